@@ -1,0 +1,550 @@
+"""Rerun sink: draws the deformed suspension of every solved step in 3D (rerun-sdk 0.41).
+
+A thin sink over the StepRecord stream (docs/CONTRACT.md). Per step it logs, on one sequence
+timeline ``"step"`` (= ``StepRecord.index``):
+
+``suspension/deformed/...``
+    the geometry with every deflection multiplied by ``exaggerate`` around the design position,
+    ``x_draw = x_design + N * (x_true - x_design)``: links, spring rods (highlighted),
+    hardpoints, bushings, the wheel (a wireframe cylinder at its exaggerated pose), the bushing
+    reactions and the applied load as arrows.
+``suspension/true/...``
+    the unexaggerated deformed hardpoints, wheel centre and load point. ``Points3D`` positions are
+    float32 in Rerun; the exact float64 values (m) are logged beside them in the component
+    ``EXACT_POSITIONS_COMPONENT`` of the same entity.
+``channels/<name>``, ``channels/inputs/<name>``, ``solver/<name>``
+    every K&C channel, every swept/held input and the solver diagnostics as ``rr.Scalars``.
+``log``
+    one ``rr.TextLog`` line per step with the label, phase and solver status.
+
+The design geometry is logged once, static and faint, under ``suspension/design/...``; a
+``rr.TextDocument`` at ``notes`` and the recording property ``virtual_kc`` state the
+magnification and the force-arrow scale.
+
+Units and frame: the vehicle frame of the paper (GRS: X forward, Y left, Z up,
+``rr.ViewCoordinates.RIGHT_HAND_Z_UP`` on ``suspension``), logged in metres; the StepRecord's
+millimetres are converted at this boundary. Channels keep the unit named in their key.
+
+``read_rrd_points`` reads the points of one entity back from a ``.rrd`` with Rerun's own reader
+(``rerun.chunk.RrdReader``), for tests and users.
+"""
+from __future__ import annotations
+
+import math
+import uuid
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import pyarrow as pa
+import rerun as rr
+import rerun.blueprint as rrb
+from rerun.chunk import RrdReader
+from scipy.spatial.transform import Rotation
+
+__all__ = [
+    "DesignGeometry",
+    "RerunSink",
+    "read_rrd_points",
+    "EXACT_POSITIONS_COMPONENT",
+    "MAIN_CHANNELS",
+    "STEP_TIMELINE",
+]
+
+Mode = Literal["file", "spawn", "connect", "serve"]
+_MODES = ("file", "spawn", "connect", "serve")
+
+STEP_TIMELINE = "step"
+"""The one sequence timeline of the recording; its value is ``StepRecord.index``."""
+
+EXACT_POSITIONS_COMPONENT = "exact_positions_m"
+"""Float64 copy (m) of the ``Points3D:positions`` under ``suspension/true/...``."""
+
+MAIN_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
+"""Channels that get their own time-series view in the default blueprint."""
+
+ROOT = "suspension"
+_MM = 1e-3  # mm -> m
+
+# Drawing style (RGBA); radii are in scene units (m).
+_GREY = (150, 150, 150, 90)
+_LINK = (70, 130, 220, 255)
+_SPRING = (255, 140, 0, 255)
+_POINT = (235, 235, 235, 255)
+_BUSHING = (220, 60, 200, 255)
+_WHEEL = (60, 60, 60, 255)
+_BUSHING_FORCE = (230, 50, 50, 255)
+_LOAD = (40, 190, 70, 255)
+_TRUE = (255, 215, 0, 255)
+
+# The cylinder archetype's axis is its local +Z; the wheel's spin axis is the carrier's Y axis.
+# This maps local +Z onto local +Y (rotation of -90 deg about X).
+_Z_TO_Y = Rotation.from_rotvec([-math.pi / 2.0, 0.0, 0.0])
+
+
+def _vec3(value: Any, what: str) -> np.ndarray:
+    arr = np.array(value, dtype=np.float64).reshape(-1)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what}: expected 3 finite numbers, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class DesignGeometry:
+    """The undeformed geometry the sink draws and exaggerates around (built by the core).
+
+    hardpoints_mm
+        Design positions in GRS, mm, keyed ``"body/point"``.
+    links
+        ``(name, ["body/point", ...])``: each drawn as one line strip through the listed
+        hardpoints in order (rigid bodies and spring rods).
+    wheel_centre_key
+        The hardpoint that is the design wheel centre.
+    wheel_radius_mm, wheel_width_mm
+        Size of the drawn wheel cylinder.
+    spring_rods
+        Names of the ``links`` that are spring rods: drawn highlighted; if the step has a
+        ``spring_rods[name]`` its axial force labels the rod.
+    bushings
+        Hardpoint keys at which bushings sit; the StepRecord's ``bushings`` dict is keyed by the
+        same strings (a step bushing whose key is not a hardpoint is drawn unexaggerated).
+    wheel_rotation_design
+        Design wheel-carrier orientation (columns = carrier axes in GRS); ``None`` = identity.
+        Only used to exaggerate the wheel's rotation (camber/toe) in the drawing.
+    """
+
+    hardpoints_mm: Mapping[str, np.ndarray]
+    links: Sequence[tuple[str, Sequence[str]]]
+    wheel_centre_key: str
+    wheel_radius_mm: float = 320.0
+    wheel_width_mm: float = 200.0
+    spring_rods: Sequence[str] = ()
+    bushings: Sequence[str] = ()
+    wheel_rotation_design: np.ndarray | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        hps = {str(k): _vec3(v, f"hardpoint {k!r}") for k, v in self.hardpoints_mm.items()}
+        links = tuple((str(name), tuple(str(k) for k in keys)) for name, keys in self.links)
+        names = [name for name, _ in links]
+        if len(set(names)) != len(names):
+            raise ValueError(f"duplicate link names in {names}")
+        for name, keys in links:
+            if len(keys) < 2:
+                raise ValueError(f"link {name!r} needs at least 2 hardpoints, got {list(keys)}")
+            missing = [k for k in keys if k not in hps]
+            if missing:
+                raise ValueError(f"link {name!r} refers to unknown hardpoints {missing}")
+        if self.wheel_centre_key not in hps:
+            raise ValueError(f"wheel_centre_key {self.wheel_centre_key!r} is not a hardpoint")
+        for what in ("wheel_radius_mm", "wheel_width_mm"):
+            v = float(getattr(self, what))
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{what} must be a positive finite number, got {v!r}")
+            object.__setattr__(self, what, v)
+        springs = tuple(str(s) for s in self.spring_rods)
+        unknown = [s for s in springs if s not in names]
+        if unknown:
+            raise ValueError(f"spring_rods {unknown} are not link names")
+        bushings = tuple(str(b) for b in self.bushings)
+        unknown = [b for b in bushings if b not in hps]
+        if unknown:
+            raise ValueError(f"bushings {unknown} are not hardpoint keys")
+        rot = self.wheel_rotation_design
+        if rot is not None:
+            rot = np.array(rot, dtype=np.float64)
+            if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
+                raise ValueError("wheel_rotation_design must be a finite 3x3 matrix")
+            rot.setflags(write=False)
+        object.__setattr__(self, "hardpoints_mm", hps)
+        object.__setattr__(self, "links", links)
+        object.__setattr__(self, "spring_rods", springs)
+        object.__setattr__(self, "bushings", bushings)
+        object.__setattr__(self, "wheel_rotation_design", rot)
+
+
+def _rotation(matrix: Any) -> Rotation:
+    """Nearest proper rotation to a (near-orthonormal) 3x3 matrix."""
+    return Rotation.from_matrix(np.asarray(matrix, dtype=np.float64).reshape(3, 3))
+
+
+def _exact_column(points_m: np.ndarray) -> pa.Array:
+    flat = pa.array(np.ascontiguousarray(points_m, dtype=np.float64).reshape(-1))
+    return pa.FixedSizeListArray.from_arrays(flat, 3)
+
+
+def _esc(name: str) -> str:
+    return rr.escape_entity_path_part(str(name))
+
+
+class RerunSink:
+    """Rerun sink over the StepRecord stream; see the module docstring for what is logged.
+
+    mode
+        ``"file"`` (``path`` required; the only mode testable without a viewer), ``"spawn"``
+        (start a native viewer), ``"connect"`` (to a running viewer at ``address``, a
+        ``rerun+http://host:port/proxy`` URL; ``None`` = Rerun's default), ``"serve"`` (serve
+        gRPC on ``serve_port``, default 9876; the URL is in ``self.url``; the server stops at
+        ``close()``).
+    exaggerate
+        Magnification N of the deflections in ``suspension/deformed`` (> 0).
+    force_scale_mm_per_N
+        Arrow length per newton (default 0.1 mm/N, i.e. 1 mm per 10 N).
+    design
+        The ``DesignGeometry`` to draw and to exaggerate around.
+
+    Uses its own ``rr.RecordingStream`` (never the global one), so several sinks can coexist.
+    ``close()`` flushes and disconnects, which writes the ``.rrd`` footer; it is idempotent and
+    runs on exceptions (``with`` block) so the file always verifies.
+    """
+
+    def __init__(
+        self,
+        *,
+        mode: Mode,
+        design: DesignGeometry,
+        path: str | Path | None = None,
+        address: str | None = None,
+        exaggerate: float = 20.0,
+        application_id: str = "virtual_kc",
+        recording_name: str | None = None,
+        recording_id: str | None = None,
+        force_scale_mm_per_N: float = 0.1,
+        serve_port: int | None = None,
+    ) -> None:
+        if mode not in _MODES:
+            raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+        if mode == "file" and path is None:
+            raise ValueError('mode="file" needs a path')
+        if not isinstance(design, DesignGeometry):
+            raise TypeError(f"design must be a DesignGeometry, got {type(design).__name__}")
+        exaggerate = float(exaggerate)
+        if not (math.isfinite(exaggerate) and exaggerate > 0.0):
+            raise ValueError(f"exaggerate must be a positive finite number, got {exaggerate!r}")
+        force_scale_mm_per_N = float(force_scale_mm_per_N)
+        if not (math.isfinite(force_scale_mm_per_N) and force_scale_mm_per_N > 0.0):
+            raise ValueError(f"force_scale_mm_per_N must be positive, got {force_scale_mm_per_N!r}")
+        self.mode: Mode = mode
+        self.path = Path(path) if path is not None else None
+        self.address = address
+        self.serve_port = serve_port
+        self.exaggerate = exaggerate
+        self.force_scale_m_per_N = force_scale_mm_per_N * _MM
+        self.application_id = application_id
+        if recording_name is None:
+            recording_name = self.path.stem if self.path is not None else "virtual_kc run"
+        self.recording_name = recording_name
+        self.recording_id = recording_id or str(uuid.uuid4())
+        self.design = design
+        self.url: str | None = None
+        self._rec: rr.RecordingStream | None = None
+        self._closed = False
+
+        self._design_m = {k: v * _MM for k, v in design.hardpoints_mm.items()}
+        self._keys = list(self._design_m)
+        self._springs = set(design.spring_rods)
+        self._wheel_c0 = self._design_m[design.wheel_centre_key]
+        self._wheel_r0 = _rotation(
+            np.eye(3) if design.wheel_rotation_design is None else design.wheel_rotation_design
+        )
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def __enter__(self) -> RerunSink:
+        self.open()
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> bool:
+        if exc_type is None:
+            self.close()
+        else:
+            # Never mask the original exception with a failure while closing.
+            try:
+                self.close()
+            except Exception as close_error:  # noqa: BLE001
+                warnings.warn(f"RerunSink.close() failed after {exc_type.__name__}: {close_error}",
+                              RuntimeWarning, stacklevel=2)
+        return False
+
+    @property
+    def is_open(self) -> bool:
+        return self._rec is not None
+
+    def open(self) -> None:
+        if self._rec is not None:
+            raise RuntimeError("RerunSink is already open")
+        if self._closed:
+            raise RuntimeError("RerunSink was closed; make a new one")
+        rec = rr.RecordingStream(self.application_id, recording_id=self.recording_id)
+        # One timeline only: "step". (log_time/log_tick would add wall-clock timelines.)
+        rec.set_log_time_enabled(False)
+        rec.set_log_tick_enabled(False)
+        blueprint = self.blueprint()
+        if self.mode == "file":
+            assert self.path is not None
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            rec.save(self.path, default_blueprint=blueprint)
+        elif self.mode == "spawn":
+            rec.spawn(default_blueprint=blueprint)
+        elif self.mode == "connect":
+            rec.connect_grpc(self.address, default_blueprint=blueprint)
+        else:
+            self.url = rec.serve_grpc(grpc_port=self.serve_port, default_blueprint=blueprint)
+        self._rec = rec
+        try:
+            self._log_static()
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        """Flush and disconnect (writes the .rrd footer). Idempotent."""
+        rec, self._rec = self._rec, None
+        if rec is None:
+            return
+        self._closed = True
+        flush_error: Exception | None = None
+        try:
+            rec.flush()
+        except Exception as e:  # noqa: BLE001 - e.g. a gRPC viewer that never answered
+            flush_error = e
+        finally:
+            rec.disconnect()
+        if flush_error is not None:
+            if self.mode == "file":
+                raise flush_error
+            warnings.warn(f"RerunSink ({self.mode}): data may be incomplete: {flush_error}",
+                          RuntimeWarning, stacklevel=2)
+
+    # ------------------------------------------------------------------ layout
+
+    def blueprint(self) -> rrb.Blueprint:
+        """3D view (with the text log below it) beside a column of the main channels."""
+        series = [rrb.TimeSeriesView(origin=f"channels/{c}", name=c) for c in MAIN_CHANNELS]
+        return rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Vertical(
+                    rrb.Spatial3DView(origin=ROOT, name="suspension (deflections x"
+                                      f"{self.exaggerate:g})"),
+                    rrb.TextLogView(origin="log", name="steps"),
+                    row_shares=[4, 1],
+                ),
+                rrb.Vertical(*series),
+                column_shares=[3, 2],
+            ),
+            collapse_panels=False,
+        )
+
+    def notes(self) -> str:
+        scale_mm_per_kN = self.force_scale_m_per_N / _MM * 1000.0
+        return (
+            "# virtual_kc K&C run\n\n"
+            f"* Frame: GRS (X forward, Y left, Z up), units **m** in 3D.\n"
+            f"* `{ROOT}/deformed`: deflections magnified **x{self.exaggerate:g}** around the "
+            "design (x_draw = x_design + N (x - x_design)); the wheel rotation is magnified "
+            "the same way.\n"
+            f"* `{ROOT}/true`: the true (unmagnified) deformed geometry; exact float64 values "
+            f"in the component `{EXACT_POSITIONS_COMPONENT}`.\n"
+            f"* `{ROOT}/design`: the design geometry (grey).\n"
+            f"* Force arrows: {scale_mm_per_kN:g} mm per kN ({self.force_scale_m_per_N / _MM:g} "
+            "mm/N); bushing reactions = rotation @ force_local_N as reported by the solver, "
+            "drawn at the magnified bushing positions; the applied load at the load point "
+            "carried with the magnified wheel.\n"
+            "* Channels: `channels/<name>` (unit in the name), inputs under `channels/inputs`, "
+            "solver diagnostics under `solver`.\n"
+        )
+
+    # ------------------------------------------------------------------ logging
+
+    def _log_static(self) -> None:
+        rec = self._rec
+        assert rec is not None
+        rec.send_recording_name(self.recording_name)
+        rec.send_property("virtual_kc", rr.AnyValues(
+            exaggerate=self.exaggerate,
+            force_scale_mm_per_N=self.force_scale_m_per_N / _MM,
+            frame="GRS: X forward, Y left, Z up; metres",
+            true_geometry_entity=f"{ROOT}/true",
+        ))
+        rec.log(ROOT, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("notes", rr.TextDocument(self.notes(), media_type=rr.MediaType.MARKDOWN),
+                static=True)
+        d = self.design
+        if d.links:
+            rec.log(f"{ROOT}/design/links", rr.LineStrips3D(
+                [[self._design_m[k] for k in keys] for _, keys in d.links],
+                radii=0.002, colors=_GREY, labels=[n for n, _ in d.links], show_labels=False,
+            ), static=True)
+        rec.log(f"{ROOT}/design/hardpoints", rr.Points3D(
+            [self._design_m[k] for k in self._keys], radii=0.004, colors=_GREY,
+            labels=self._keys, show_labels=False,
+        ), static=True)
+        rec.log(f"{ROOT}/design/wheel", self._wheel(self._wheel_c0, self._wheel_r0, _GREY),
+                static=True)
+
+    def _wheel(self, centre_m: np.ndarray, rot: Rotation, colour: tuple[int, ...]) -> rr.Cylinders3D:
+        q = (rot * _Z_TO_Y).as_quat()  # scalar-last (x, y, z, w), as rr.Quaternion
+        return rr.Cylinders3D(
+            lengths=[self.design.wheel_width_mm * _MM],
+            radii=[self.design.wheel_radius_mm * _MM],
+            centers=[centre_m],
+            quaternions=[rr.Quaternion(xyzw=q)],
+            colors=[colour],
+            fill_mode=rr.components.FillMode.MajorWireframe,
+            labels=["wheel"],
+            show_labels=False,
+        )
+
+    def _magnify(self, design_m: np.ndarray, true_m: np.ndarray) -> np.ndarray:
+        return design_m + self.exaggerate * (true_m - design_m)
+
+    def write(self, step: Any) -> None:
+        """Log one StepRecord (fields as in docs/CONTRACT.md)."""
+        rec = self._rec
+        if rec is None:
+            raise RuntimeError("RerunSink is not open")
+        N = self.exaggerate
+        d = self.design
+        rec.set_time(STEP_TIMELINE, sequence=int(step.index))
+
+        # --- hardpoints: true (only those the step reports) and magnified (all design points;
+        # a point the step does not report, e.g. on ground, stays at its design position).
+        true_m: dict[str, np.ndarray] = {
+            str(k): np.asarray(v, dtype=np.float64).reshape(3) * _MM
+            for k, v in step.hardpoints_mm.items()
+        }
+        true_keys = [k for k in self._keys if k in true_m] + [k for k in true_m
+                                                              if k not in self._design_m]
+        drawn = {k: (self._magnify(self._design_m[k], true_m[k]) if k in true_m
+                     else self._design_m[k]) for k in self._keys}
+        if true_keys:
+            pts = np.array([true_m[k] for k in true_keys])
+            rec.log(f"{ROOT}/true/hardpoints",
+                    rr.Points3D(pts, radii=0.003, colors=_TRUE, labels=true_keys,
+                                show_labels=False),
+                    rr.AnyValues(**{EXACT_POSITIONS_COMPONENT: _exact_column(pts)}))
+        rec.log(f"{ROOT}/deformed/hardpoints", rr.Points3D(
+            [drawn[k] for k in self._keys], radii=0.008, colors=_POINT, labels=self._keys,
+            show_labels=False,
+        ))
+
+        # --- links and spring rods
+        rigid = [(n, keys) for n, keys in d.links if n not in self._springs]
+        springs = [(n, keys) for n, keys in d.links if n in self._springs]
+        if rigid:
+            rec.log(f"{ROOT}/deformed/links", rr.LineStrips3D(
+                [[drawn[k] for k in keys] for _, keys in rigid], radii=0.006, colors=_LINK,
+                labels=[n for n, _ in rigid], show_labels=False,
+            ))
+        if springs:
+            rod_states = getattr(step, "spring_rods", None) or {}
+            labels = []
+            for n, _ in springs:
+                state = rod_states.get(n)
+                labels.append(n if state is None else f"{n}: {float(state.axial_force_N):.0f} N")
+            rec.log(f"{ROOT}/deformed/spring_rods", rr.LineStrips3D(
+                [[drawn[k] for k in keys] for _, keys in springs], radii=0.012, colors=_SPRING,
+                labels=labels, show_labels=True,
+            ))
+
+        # --- wheel: magnified centre and magnified rotation (global-frame rotation vector)
+        c_true = np.asarray(step.wheel_centre_mm, dtype=np.float64).reshape(3) * _MM
+        r_true = _rotation(step.wheel_rotation)
+        c_draw = self._magnify(self._wheel_c0, c_true)
+        delta = (r_true * self._wheel_r0.inv()).as_rotvec()
+        r_draw = Rotation.from_rotvec(N * delta) * self._wheel_r0
+        rec.log(f"{ROOT}/deformed/wheel", self._wheel(c_draw, r_draw, _WHEEL))
+        rec.log(f"{ROOT}/true/wheel_centre",
+                rr.Points3D([c_true], radii=0.01, colors=_TRUE, labels=["wheel centre"]),
+                rr.AnyValues(**{EXACT_POSITIONS_COMPONENT: _exact_column(c_true[None, :])}))
+
+        # --- bushings: magnified positions and reaction arrows (global = rotation @ local)
+        bushings = getattr(step, "bushings", None) or {}
+        order = [b for b in d.bushings if b in bushings] + [b for b in bushings
+                                                            if b not in d.bushings]
+        if order:
+            pos, vec, labels = [], [], []
+            for name in order:
+                b = bushings[name]
+                p_true = np.asarray(b.position_mm, dtype=np.float64).reshape(3) * _MM
+                p0 = self._design_m.get(name)
+                pos.append(p_true if p0 is None else self._magnify(p0, p_true))
+                f_global = (np.asarray(b.rotation, dtype=np.float64).reshape(3, 3)
+                            @ np.asarray(b.force_local_N, dtype=np.float64).reshape(3))
+                vec.append(f_global * self.force_scale_m_per_N)
+                labels.append(f"{name}: {np.linalg.norm(f_global):.0f} N")
+            rec.log(f"{ROOT}/deformed/bushings", rr.Points3D(
+                pos, radii=0.012, colors=_BUSHING, labels=order, show_labels=False))
+            rec.log(f"{ROOT}/deformed/bushing_forces", rr.Arrows3D(
+                origins=pos, vectors=vec, radii=0.004, colors=_BUSHING_FORCE, labels=labels,
+                show_labels=False))
+
+        # --- applied load: the load point is carried rigidly with the magnified wheel
+        p_load = np.asarray(step.load_point_mm, dtype=np.float64).reshape(3) * _MM
+        f_load = np.asarray(step.load_force_N, dtype=np.float64).reshape(3)
+        p_load_draw = c_draw + r_draw.apply(r_true.inv().apply(p_load - c_true))
+        rec.log(f"{ROOT}/deformed/load", rr.Arrows3D(
+            origins=[p_load_draw], vectors=[f_load * self.force_scale_m_per_N], radii=0.006,
+            colors=_LOAD, labels=[f"load: {np.linalg.norm(f_load):.0f} N"], show_labels=True))
+        rec.log(f"{ROOT}/true/load_point",
+                rr.Points3D([p_load], radii=0.008, colors=_TRUE, labels=["load point"]),
+                rr.AnyValues(**{EXACT_POSITIONS_COMPONENT: _exact_column(p_load[None, :])}))
+
+        # --- scalar channels
+        for name, value in step.channels.items():
+            rec.log(f"channels/{_esc(name)}", rr.Scalars(float(value)))
+        for name, value in step.inputs.items():
+            rec.log(f"channels/inputs/{_esc(name)}", rr.Scalars(float(value)))
+        for name in ("residual_N", "residual_Nmm", "iterations", "substeps", "solve_ms"):
+            rec.log(f"solver/{name}", rr.Scalars(float(getattr(step, name))))
+        rec.log("solver/converged", rr.Scalars(1.0 if step.converged else 0.0))
+
+        # --- text log
+        msg = (f"[{int(step.index)}] {step.label} (phase {step.phase}): "
+               f"{'converged' if step.converged else 'NOT CONVERGED'}, "
+               f"{int(step.iterations)} it, residual {float(step.residual_N):.3g} N / "
+               f"{float(step.residual_Nmm):.3g} N*mm, {float(step.solve_ms):.1f} ms")
+        if step.message:
+            msg += f" - {step.message}"
+        rec.log("log", rr.TextLog(msg, level=rr.TextLogLevel.INFO if step.converged
+                                  else rr.TextLogLevel.WARN))
+
+
+def read_rrd_points(
+    path: str | Path,
+    entity_path: str,
+    *,
+    component: str = "Points3D:positions",
+) -> dict[int, np.ndarray]:
+    """Points logged at ``entity_path`` in a .rrd, per value of the ``"step"`` timeline.
+
+    Returns ``{step: ndarray (N, 3) float64}`` in metres. The default component is Rerun's
+    float32 ``Points3D:positions``; pass ``component=EXACT_POSITIONS_COMPONENT`` for the exact
+    float64 copy under ``suspension/true/...``. Static rows (no step) are skipped. Reads with
+    ``rerun.chunk.RrdReader`` (first recording store in the file). Raises ``KeyError`` if the
+    entity/component has no rows on the step timeline.
+    """
+    entity = "/" + entity_path.strip("/")
+    stream = RrdReader(path).stream().filter(
+        content=entity, has_timeline=STEP_TIMELINE, components=component)
+    rows: dict[int, np.ndarray] = {}
+    for chunk in stream.to_chunks():
+        if chunk.entity_path != entity:
+            continue
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        if STEP_TIMELINE not in names or component not in names:
+            continue
+        steps = batch.column(STEP_TIMELINE).to_pylist()
+        values = batch.column(component).to_pylist()
+        for s, v in zip(steps, values):
+            if v is None:
+                continue
+            rows[int(s)] = np.array(v, dtype=np.float64).reshape(-1, 3)
+    if not rows:
+        raise KeyError(f"no {component!r} rows on timeline {STEP_TIMELINE!r} at {entity!r} "
+                       f"in {path}")
+    return dict(sorted(rows.items()))
