@@ -1,0 +1,322 @@
+"""Force-deflection characteristics of bushings and spring rods.
+
+Every characteristic the config can describe (linear, polynomial, the paper's Eq. 90 form, a table
+of measured points, any of these with a clearance, and sums of them such as a spring plus a bump
+stop) is compiled at load time into one form: a **piecewise polynomial**. Knots split the
+deflection axis into segments; segment ``j`` evaluates ``sum_i c[j, i] * (u - origin[j])**i``.
+
+That single form lets the solver evaluate every curve of the model in one vectorised call
+(:class:`CurveBank`), for real or complex deflections (the complex step gives the exact tangent
+stiffness). Units are the config's: translations in mm giving N, rotations in deg giving N*mm.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .yamlio import Field
+
+DEGREE = 5  # highest polynomial degree stored per segment (Eq. 90 is fifth degree)
+
+# Shorthand stiffnesses, documented in the README.
+RIGID_TRANSLATION_N_per_mm = 1.0e6
+RIGID_ROTATION_Nmm_per_deg = 1.0e8
+BALL_JOINT_ROTATION_Nmm_per_deg = 1.0  # a ball joint carries no moment; 1 N*mm/deg only fixes link spin
+
+# Absurd-stiffness guard for config validation.
+MAX_RATE = 1.0e12
+
+
+@dataclass(frozen=True)
+class Segment:
+    origin: float
+    coeffs: tuple  # c0..c5
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A piecewise-polynomial characteristic F(u), ``len(segments) == len(knots) + 1``."""
+
+    knots: tuple = ()
+    segments: tuple = (Segment(0.0, (0.0,) * (DEGREE + 1)),)
+    description: str = ""
+
+    def __call__(self, u):
+        """Evaluate for a scalar or array ``u`` (real)."""
+        u = np.asarray(u, dtype=float)
+        seg = np.searchsorted(np.asarray(self.knots, dtype=float), u, side="right") if self.knots else np.zeros(
+            u.shape, dtype=int)
+        out = np.zeros(u.shape)
+        for j, s in enumerate(self.segments):
+            m = seg == j
+            if np.any(m):
+                x = u[m] - s.origin
+                out[m] = np.polyval(list(reversed(s.coeffs)), x)
+        return out if out.ndim else float(out)
+
+    def slope_at_zero(self) -> float:
+        h = 1e-6
+        return float((self(h) - self(-h)) / (2 * h))
+
+    def scaled(self, factor: float, part: str = "all") -> "Curve":
+        """Scale the whole curve, or only its nonlinear (degree >= 2) polynomial terms."""
+        segs = []
+        for s in self.segments:
+            c = list(s.coeffs)
+            if part == "all":
+                c = [factor * v for v in c]
+            elif part == "nonlinear":
+                c = c[:2] + [factor * v for v in c[2:]]
+            else:
+                raise ValueError(part)
+            segs.append(Segment(s.origin, tuple(c)))
+        return Curve(self.knots, tuple(segs), self.description + f" x{factor:g}({part})")
+
+
+def _zero_coeffs():
+    return (0.0,) * (DEGREE + 1)
+
+
+def polynomial_curve(coeffs_from_degree1, description="") -> Curve:
+    c = [0.0] + [float(v) for v in coeffs_from_degree1]
+    c = (c + [0.0] * (DEGREE + 1))[: DEGREE + 1]
+    return Curve((), (Segment(0.0, tuple(c)),), description)
+
+
+def linear_curve(rate: float) -> Curve:
+    return polynomial_curve([rate], f"linear {rate:g}")
+
+
+def with_clearance(curve: Curve, clearance: float) -> Curve:
+    """Dead band: F = 0 for |u| < clearance; beyond it the curve acts on (u -/+ clearance)."""
+    if clearance == 0:
+        return curve
+    neg = _shift(curve, -clearance, side="negative")
+    pos = _shift(curve, +clearance, side="positive")
+    knots = tuple(neg[0]) + (-clearance, clearance) + tuple(pos[0])
+    segs = tuple(neg[1]) + (Segment(0.0, _zero_coeffs()),) + tuple(pos[1])
+    return Curve(knots, segs, curve.description + f" clearance {clearance:g}")
+
+
+def _shift(curve: Curve, offset: float, side: str):
+    """The part of ``curve`` on one side of zero, moved by ``offset`` along u."""
+    knots = list(curve.knots)
+    segs = list(curve.segments)
+    # Split at 0 so that each side is a clean set of segments.
+    if 0.0 not in knots:
+        j = int(np.searchsorted(knots, 0.0, side="right"))
+        knots.insert(j, 0.0)
+        segs.insert(j, segs[j])
+    j0 = knots.index(0.0)
+    if side == "negative":
+        k = [x + offset for x in knots[:j0]]
+        s = [Segment(sg.origin + offset, sg.coeffs) for sg in segs[: j0 + 1]]
+    else:
+        k = [x + offset for x in knots[j0 + 1:]]
+        s = [Segment(sg.origin + offset, sg.coeffs) for sg in segs[j0 + 1:]]
+    return k, s
+
+
+def stop_curve(curve: Curve, clearance: float, kind: str) -> Curve:
+    """A one-sided stop: engages beyond +clearance (bump) or below -clearance (rebound)."""
+    zero = Segment(0.0, _zero_coeffs())
+    if kind == "bump":
+        k, s = _shift(curve, clearance, "positive")
+        return Curve(tuple([clearance] + k), tuple([zero] + s), f"bump stop at {clearance:g}")
+    k, s = _shift(curve, -clearance, "negative")
+    return Curve(tuple(k + [-clearance]), tuple(s + [zero]), f"rebound stop at {-clearance:g}")
+
+
+def add_curves(a: Curve, b: Curve) -> Curve:
+    """Sum of two piecewise polynomials (knots merged, coefficients re-expanded about origin 0)."""
+    knots = sorted(set(a.knots) | set(b.knots))
+    edges = [-np.inf] + knots + [np.inf]
+    segs = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        mid = _interior(lo, hi)
+        ca = _about_zero(_segment_at(a, mid))
+        cb = _about_zero(_segment_at(b, mid))
+        segs.append(Segment(0.0, tuple(x + y for x, y in zip(ca, cb))))
+    return Curve(tuple(knots), tuple(segs), f"{a.description} + {b.description}")
+
+
+def _interior(lo, hi):
+    if np.isinf(lo) and np.isinf(hi):
+        return 0.0
+    if np.isinf(lo):
+        return hi - 1.0
+    if np.isinf(hi):
+        return lo + 1.0
+    return 0.5 * (lo + hi)
+
+
+def _segment_at(c: Curve, u) -> Segment:
+    j = int(np.searchsorted(np.asarray(c.knots, float), u, side="right")) if c.knots else 0
+    return c.segments[j]
+
+
+def _about_zero(seg: Segment):
+    """Coefficients of sum c_i (u - o)^i re-expanded in powers of u."""
+    from math import comb
+    o = seg.origin
+    out = [0.0] * (DEGREE + 1)
+    for i, ci in enumerate(seg.coeffs):
+        if ci == 0.0:
+            continue
+        for k in range(i + 1):
+            out[k] += ci * comb(i, k) * (-o) ** (i - k)
+    return tuple(out)
+
+
+def table_curve(points, interpolation="linear", description="table") -> Curve:
+    """Measured points (u, F), strictly increasing u. Outside the table the end slope continues."""
+    u = np.array([p[0] for p in points], float)
+    f = np.array([p[1] for p in points], float)
+    n = len(u)
+    h = np.diff(u)
+    delta = np.diff(f) / h
+    segs = []
+    if interpolation == "linear":
+        for j in range(n - 1):
+            segs.append(Segment(u[j], (f[j], delta[j], 0, 0, 0, 0)))
+        first = Segment(u[0], (f[0], delta[0], 0, 0, 0, 0))
+        last = Segment(u[-1], (f[-1], delta[-1], 0, 0, 0, 0))
+    else:  # monotone cubic Hermite (Fritsch-Carlson), C1, no overshoot between measured points
+        d = np.zeros(n)
+        for j in range(1, n - 1):
+            if delta[j - 1] * delta[j] > 0:
+                w1 = 2 * h[j] + h[j - 1]
+                w2 = h[j] + 2 * h[j - 1]
+                d[j] = (w1 + w2) / (w1 / delta[j - 1] + w2 / delta[j])
+        d[0], d[-1] = delta[0], delta[-1]
+        for j in range(n - 1):
+            c2 = (3 * delta[j] - 2 * d[j] - d[j + 1]) / h[j]
+            c3 = (d[j] + d[j + 1] - 2 * delta[j]) / h[j] ** 2
+            segs.append(Segment(u[j], (f[j], d[j], c2, c3, 0, 0)))
+        first = Segment(u[0], (f[0], d[0], 0, 0, 0, 0))
+        last = Segment(u[-1], (f[-1], d[-1], 0, 0, 0, 0))
+    return Curve(tuple(u), tuple([first] + segs + [last]), description)
+
+
+# ----------------------------------------------------------------------------------------------
+# Parsing from config
+# ----------------------------------------------------------------------------------------------
+CURVE_TYPES = ("linear", "polynomial", "magri", "table")
+
+
+def parse_curve(fld: Field, unit: str) -> Curve:
+    """Parse one characteristic. ``unit`` names the rate unit, e.g. 'N/mm' or 'N*mm/deg'."""
+    v = fld.value
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        rate = fld.number(f"a stiffness rate in {unit} (>= 0)", nonnegative=True, max_abs=MAX_RATE)
+        return linear_curve(rate)
+    fld.mapping(f"a stiffness rate in {unit}, or a mapping with 'type' ({', '.join(CURVE_TYPES)})")
+    kind = fld.get("type", expected=f"one of {', '.join(CURVE_TYPES)}").text(choices=CURVE_TYPES)
+    common = ("type", "clearance", "scale")
+    if kind == "linear":
+        fld.check_keys(common + ("rate",), ("rate",))
+        curve = linear_curve(fld.get("rate").number(f"a stiffness rate in {unit} (>= 0)", nonnegative=True,
+                                                     max_abs=MAX_RATE))
+    elif kind == "polynomial":
+        fld.check_keys(common + ("coefficients",), ("coefficients",))
+        items = fld.get("coefficients").list(
+            f"a list of 1 to {DEGREE} coefficients c1..c{DEGREE} of F = c1*u + c2*u^2 + ...", min_len=1)
+        if len(items) > DEGREE:
+            raise fld.get("coefficients").error(f"a list of {len(items)} items",
+                                                f"at most {DEGREE} coefficients (degree {DEGREE})")
+        coeffs = [it.number("a finite coefficient", max_abs=MAX_RATE) for it in items]
+        if coeffs[0] < 0:
+            raise items[0].error(f"the number {coeffs[0]!r}", f"a non-negative linear rate c1 in {unit}")
+        curve = polynomial_curve(coeffs, "polynomial")
+    elif kind == "magri":
+        fld.check_keys(common + ("rate", "c5"), ("rate",))
+        rate = fld.get("rate").number(f"a linear rate in {unit} (>= 0)", nonnegative=True, max_abs=MAX_RATE)
+        c5 = fld.get("c5", 1.0).number("a non-negative fifth-degree coefficient", nonnegative=True,
+                                       max_abs=MAX_RATE)
+        curve = polynomial_curve([rate, 0, 0, 0, c5], f"magri rate {rate:g} c5 {c5:g}")
+    else:
+        fld.check_keys(common + ("points", "interpolation"), ("points",))
+        interp = fld.get("interpolation", "linear").text(choices=("linear", "smooth"))
+        pts_f = fld.get("points")
+        pts = pts_f.list("a list of at least 2 [deflection, force] pairs", min_len=2 if interp == "linear" else 3)
+        points = [p.vector(2, "a [deflection, force] pair of finite numbers") for p in pts]
+        for a, b, pf in zip(points[:-1], points[1:], pts[1:]):
+            if not b[0] > a[0]:
+                raise pf.error(f"deflection {b[0]!r} after {a[0]!r}", "strictly increasing deflections")
+            if b[1] < a[1]:
+                raise pf.error(f"force {b[1]!r} after {a[1]!r} (a negative stiffness)",
+                               "non-decreasing forces (a characteristic must not soften below zero rate)")
+        if not points[0][0] <= 0.0 <= points[-1][0]:
+            raise pts_f.error(f"deflections from {points[0][0]!r} to {points[-1][0]!r}",
+                              "a table that spans zero deflection")
+        curve = table_curve(points, interp)
+        f0 = curve(0.0)
+        fmax = max(abs(p[1]) for p in points)
+        if abs(f0) > 1e-6 * max(fmax, 1.0):
+            raise pts_f.error(f"a force of {f0:g} at zero deflection",
+                              "zero force at zero deflection (an unloaded bushing carries nothing)")
+    if fld.has("scale"):
+        curve = curve.scaled(fld.get("scale").number("a positive scale factor", positive=True, max_abs=1e6))
+    if fld.has("clearance"):
+        curve = with_clearance(curve, fld.get("clearance").number(
+            "a non-negative clearance (mm or deg)", nonnegative=True, max_abs=1e3))
+    return curve
+
+
+# ----------------------------------------------------------------------------------------------
+# Vectorised evaluation
+# ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class CurveBank:
+    """Many curves packed into arrays, evaluated together.
+
+    ``evaluate(u)`` takes deflections of shape (..., C) (real or complex) and returns forces of the
+    same shape. Complex inputs take the segment chosen by the real part, so the complex-step
+    derivative is the exact slope of the active segment.
+    """
+
+    curves: tuple
+    knots: np.ndarray = field(init=False)  # (C, K) padded with +inf
+    origins: np.ndarray = field(init=False)  # (C, K+1)
+    coeffs: np.ndarray = field(init=False)  # (C, K+1, D+1)
+    simple: bool = field(init=False)
+
+    def __post_init__(self):
+        C = len(self.curves)
+        K = max((len(c.knots) for c in self.curves), default=0)
+        knots = np.full((C, K), np.inf)
+        origins = np.zeros((C, K + 1))
+        coeffs = np.zeros((C, K + 1, DEGREE + 1))
+        for i, c in enumerate(self.curves):
+            knots[i, : len(c.knots)] = c.knots
+            for j, s in enumerate(c.segments):
+                origins[i, j] = s.origin
+                coeffs[i, j, :] = s.coeffs
+        for name, val in (("knots", knots), ("origins", origins), ("coeffs", coeffs)):
+            val.setflags(write=False)
+            object.__setattr__(self, name, val)
+        object.__setattr__(self, "simple", K == 0)
+
+    def __len__(self):
+        return len(self.curves)
+
+    def evaluate(self, u):
+        if self.simple:
+            c = self.coeffs[:, 0, :]  # (C, D+1)
+            x = u - self.origins[:, 0]
+            out = c[:, DEGREE] * x
+            for i in range(DEGREE - 1, 0, -1):
+                out = (out + c[:, i]) * x
+            return out + c[:, 0]
+        ur = u.real if np.iscomplexobj(u) else u
+        seg = (ur[..., None] >= self.knots).sum(axis=-1)  # (..., C)
+        C = len(self.curves)
+        idx = np.arange(C)
+        o = self.origins[idx, seg]
+        c = self.coeffs[idx, seg]  # (..., C, D+1)
+        x = u - o
+        out = c[..., DEGREE] * x
+        for i in range(DEGREE - 1, 0, -1):
+            out = (out + c[..., i]) * x
+        return out + c[..., 0]

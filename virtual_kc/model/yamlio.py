@@ -1,0 +1,242 @@
+"""YAML loading that remembers where every value came from.
+
+:func:`load_yaml` returns plain Python data whose mappings are :class:`LineDict` (a dict that also
+knows the line of each key) and whose sequences are :class:`LineList`. :class:`Field` wraps a value
+with its file, line and dotted path, so validation errors can name all three.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from pathlib import Path
+from typing import Any, Iterable
+
+import yaml
+
+from ..errors import ConfigError
+
+
+class LineDict(dict):
+    """A dict that records the 1-based line of each key (``key_lines``) and of itself (``line``)."""
+
+    line: int | None = None
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.key_lines: dict = {}
+
+
+class LineList(list):
+    """A list that records its own line and the line of each item."""
+
+    line: int | None = None
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.item_lines: list = []
+
+
+class _Loader(yaml.SafeLoader):
+    pass
+
+
+def _construct_mapping(loader, node, deep=False):
+    loader.flatten_mapping(node)
+    out = LineDict()
+    out.line = node.start_mark.line + 1
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            hash(key)
+        except TypeError:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"unhashable key {key!r}", key_node.start_mark)
+        if key in out:
+            raise _DuplicateKey(key, key_node.start_mark.line + 1)
+        out[key] = loader.construct_object(value_node, deep=True)
+        out.key_lines[key] = key_node.start_mark.line + 1
+    return out
+
+
+def _construct_sequence(loader, node, deep=False):
+    out = LineList(loader.construct_object(child, deep=True) for child in node.value)
+    out.line = node.start_mark.line + 1
+    out.item_lines = [child.start_mark.line + 1 for child in node.value]
+    return out
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, key, line):
+        self.key, self.line = key, line
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
+
+
+def parse_yaml_text(text: str, file: str) -> Any:
+    """Parse YAML text; syntax errors and duplicate keys become :class:`ConfigError`."""
+    try:
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+    except _DuplicateKey as e:
+        raise ConfigError(file, e.line, str(e.key), f"the key {e.key!r} a second time",
+                          "each name once in its mapping") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ConfigError(file, line, "<yaml>", f"a YAML syntax error ({problem})",
+                          "valid YAML") from None
+    if data is None:
+        raise ConfigError(file, 1, "<top level>", "an empty file", "a YAML mapping")
+    return data
+
+
+def load_yaml(path) -> tuple[Any, str]:
+    """Read and parse a YAML file. Returns (data, text)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(str(path), None, "<file>", "no such file", "an existing YAML file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(str(path), None, "<file>", f"an unreadable file ({e})", "a UTF-8 text file") from None
+    return parse_yaml_text(text, str(path)), text
+
+
+def _type_name(v) -> str:
+    if v is None:
+        return "nothing (null)"
+    if isinstance(v, bool):
+        return f"the boolean {v}"
+    if isinstance(v, (int, float)):
+        return f"the number {v!r}"
+    if isinstance(v, str):
+        return f"the text {v!r}"
+    if isinstance(v, list):
+        return f"a list of {len(v)} items"
+    if isinstance(v, dict):
+        return "a mapping"
+    return type(v).__name__
+
+
+class Field:
+    """A value from a YAML file together with its file, line and dotted path.
+
+    Accessors validate and raise :class:`ConfigError` naming where the value came from.
+    """
+
+    __slots__ = ("value", "file", "line", "path")
+
+    def __init__(self, value, file, line, path=""):
+        self.value = value
+        self.file = file
+        self.line = line
+        self.path = path
+
+    # -- navigation -------------------------------------------------------------------------
+    def error(self, found, expected) -> ConfigError:
+        return ConfigError(self.file, self.line, self.path, found, expected)
+
+    def _child_path(self, key) -> str:
+        if isinstance(key, int):
+            return f"{self.path}[{key}]"
+        return f"{self.path}.{key}" if self.path else str(key)
+
+    def mapping(self, expected="a mapping") -> "Field":
+        if not isinstance(self.value, dict):
+            raise self.error(_type_name(self.value), expected)
+        return self
+
+    def has(self, key) -> bool:
+        return isinstance(self.value, dict) and key in self.value
+
+    def get(self, key, default=..., expected="a value") -> "Field":
+        """Child field ``key``; a missing required key is an error unless ``default`` is given."""
+        self.mapping()
+        if key in self.value:
+            lines = getattr(self.value, "key_lines", {})
+            return Field(self.value[key], self.file, lines.get(key, self.line), self._child_path(key))
+        if default is ...:
+            raise ConfigError(self.file, self.line, self._child_path(key), "nothing (the field is missing)",
+                              expected)
+        return Field(default, self.file, self.line, self._child_path(key))
+
+    def items(self):
+        self.mapping()
+        lines = getattr(self.value, "key_lines", {})
+        for k, v in self.value.items():
+            yield k, Field(v, self.file, lines.get(k, self.line), self._child_path(k))
+
+    def list(self, expected="a list", min_len=0) -> list["Field"]:
+        if not isinstance(self.value, list):
+            raise self.error(_type_name(self.value), expected)
+        if len(self.value) < min_len:
+            raise self.error(f"a list of {len(self.value)} items", expected)
+        lines = getattr(self.value, "item_lines", [])
+        return [Field(v, self.file, lines[i] if i < len(lines) else self.line, self._child_path(i))
+                for i, v in enumerate(self.value)]
+
+    def check_keys(self, allowed: Iterable[str], required: Iterable[str] = ()):
+        """Reject unknown keys (with a did-you-mean hint) and missing required ones."""
+        self.mapping()
+        allowed = list(allowed)
+        for k in self.value:
+            if k not in allowed:
+                hint = difflib.get_close_matches(str(k), [str(a) for a in allowed], n=1)
+                line = getattr(self.value, "key_lines", {}).get(k, self.line)
+                exp = f"one of {', '.join(allowed)}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
+                raise ConfigError(self.file, line, self._child_path(k), f"an unknown field {k!r}", exp)
+        for r in required:
+            if r not in self.value:
+                raise ConfigError(self.file, self.line, self._child_path(r), "nothing (the field is missing)",
+                                  f"the required field {r!r}")
+        return self
+
+    # -- scalar accessors ---------------------------------------------------------------------
+    def number(self, expected="a finite number", *, positive=False, nonnegative=False,
+               max_abs=None, integer=False) -> float:
+        v = self.value
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.error(_type_name(v), expected)
+        if not math.isfinite(v):
+            raise self.error(f"the non-finite number {v!r}", expected)
+        if integer and (not isinstance(v, int)):
+            raise self.error(_type_name(v), expected)
+        if positive and not v > 0:
+            raise self.error(f"the number {v!r}", expected)
+        if nonnegative and v < 0:
+            raise self.error(f"the number {v!r}", expected)
+        if max_abs is not None and abs(v) > max_abs:
+            raise self.error(f"the number {v!r}, beyond the plausible limit {max_abs:g}", expected)
+        return int(v) if integer else float(v)
+
+    def integer(self, expected="a whole number", *, minimum=None) -> int:
+        v = self.value
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self.error(_type_name(v), expected)
+        if minimum is not None and v < minimum:
+            raise self.error(f"the number {v!r}", expected)
+        return int(v)
+
+    def text(self, expected="a text", choices=None) -> str:
+        v = self.value
+        if not isinstance(v, str) or not v.strip():
+            raise self.error(_type_name(v), expected)
+        if choices is not None and v not in choices:
+            hint = difflib.get_close_matches(v, list(choices), n=1)
+            exp = f"one of {', '.join(choices)}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
+            raise self.error(f"the text {v!r}", exp)
+        return v
+
+    def boolean(self, expected="true or false") -> bool:
+        if not isinstance(self.value, bool):
+            raise self.error(_type_name(self.value), expected)
+        return self.value
+
+    def vector(self, n=3, expected=None, max_abs=None) -> tuple[float, ...]:
+        expected = expected or f"a list of {n} finite numbers"
+        items = self.list(expected)
+        if len(items) != n:
+            raise self.error(f"a list of {len(items)} items", expected)
+        return tuple(it.number(expected, max_abs=max_abs) for it in items)

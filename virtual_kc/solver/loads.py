@@ -1,0 +1,83 @@
+"""Load cases: what a K&C rig applies to the wheel, in config units (mm, N, N*mm).
+
+A :class:`LoadCase` is the user-facing description; :func:`to_action` turns it into the numeric
+:class:`~virtual_kc.solver.residual.Action` the residual consumes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .residual import Action
+
+PAD_RATE_N_per_mm = 1.0e6  # wheel-pad actuator: dZ follows its target within F / rate (0.01 mm at 10 kN)
+
+
+@dataclass(frozen=True)
+class PointLoad:
+    """A force and a moment applied at a point of a body.
+
+    ``point`` is a hardpoint name or design coordinates [x, y, z] in mm; the point moves with the
+    body while the directions of ``force_N`` and ``moment_Nmm`` stay fixed in the vehicle frame.
+    """
+
+    body: str
+    point: object
+    force_N: tuple = (0.0, 0.0, 0.0)
+    moment_Nmm: tuple = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    """Everything applied in one solve.
+
+    - ``loads``: point loads (force-controlled inputs);
+    - ``rack_mm``: rack travel along the model's rack axis (default +Y);
+    - ``preload_factor``: fraction of the spring preloads applied (1 = as designed; 0 = none);
+    - ``wheel_travel_mm``: if set, the contact patch is held at this vertical displacement by a stiff
+      wheel-pad actuator (displacement control), as a physical rig's wheel pad does.
+    """
+
+    loads: tuple = ()
+    rack_mm: float = 0.0
+    preload_factor: float = 1.0
+    wheel_travel_mm: float | None = None
+    pad_rate_N_per_mm: float = PAD_RATE_N_per_mm
+    name: str = ""
+
+    @staticmethod
+    def at_wheel(model, force_N=(0, 0, 0), moment_Nmm=(0, 0, 0), at: str = "contact_patch", **kw) -> "LoadCase":
+        """A load on the wheel carrier at its contact patch (``at='contact_patch'``), its wheel centre
+        (``'centre'``), a hardpoint name or [x, y, z] mm."""
+        point = {"contact_patch": model.wheel.contact_patch, "centre": model.wheel.centre}.get(at, at) \
+            if isinstance(at, str) else at
+        return LoadCase(loads=(PointLoad(model.wheel.carrier, point, tuple(force_N), tuple(moment_Nmm)),), **kw)
+
+    @staticmethod
+    def zero() -> "LoadCase":
+        """Nothing applied, not even the spring preload: the design position is the answer."""
+        return LoadCase(preload_factor=0.0)
+
+
+def to_action(model, load: LoadCase) -> Action:
+    L = model.layout
+    ent, rel, F, M = [], [], [], []
+    for pl in load.loads:
+        if pl.body not in L.entity_index:
+            raise ValueError(f"load on unknown body {pl.body!r}; the model has {', '.join(L.entity_index)}")
+        e = L.entity_index[pl.body]
+        p = np.asarray(model.hardpoints[pl.point] if isinstance(pl.point, str) else pl.point, float)
+        ent.append(e)
+        rel.append(p - L.ref_mm[e])
+        F.append(np.asarray(pl.force_N, float))
+        M.append(np.asarray(pl.moment_Nmm, float))
+    kw = {}
+    if load.wheel_travel_mm is not None:
+        e = L.entity_index[model.wheel.carrier]
+        cp = model.hardpoints[model.wheel.contact_patch]
+        kw = dict(act_entity=np.array([e]), act_rel_mm=np.array([cp - L.ref_mm[e]]),
+                  act_dir=np.array([[0.0, 0.0, 1.0]]), act_rate_N_per_mm=np.array([float(load.pad_rate_N_per_mm)]),
+                  act_target_mm=np.array([float(load.wheel_travel_mm)]))
+    return Action(np.array(ent, int), np.array(rel, float).reshape(-1, 3), np.array(F, float).reshape(-1, 3),
+                  np.array(M, float).reshape(-1, 3), float(load.rack_mm), float(load.preload_factor), **kw)

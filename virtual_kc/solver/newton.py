@@ -1,0 +1,173 @@
+"""Newton-Raphson with adaptive load stepping (paper Eq. 11 and Fig. 3).
+
+``solve(model, load, start=None)`` ramps everything applied (loads, rack travel, spring preload,
+wheel-pad target) from the start state to the load case. Each load step is solved by full Newton
+with the exact (complex-step) Jacobian and a backtracking line search; when a step diverges or
+stalls, it is halved, down to ``min_step``. A previous result passed as ``start`` is the warm start
+(the previous state *and* the previous load, so only the increment is ramped).
+
+Convergence: every force and axial balance below ``tol_N`` (N) and every moment balance below
+``tol_Nmm`` (N*mm). The paper uses max|f| < 1e-5; so do the defaults. For very stiff models the
+floating-point floor (``50 eps * size * stiffest rate``) is larger than 1e-5 N, and the tolerance
+is raised to it; the result reports the tolerance used.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .loads import LoadCase, to_action
+from .residual import Action, evaluate, jacobian
+from .result import SolveResult
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    tol_N: float = 1e-5  # force and axial balances, N
+    tol_Nmm: float = 1e-5  # moment balances, N*mm
+    max_iterations: int = 40  # Newton iterations per load step
+    load_steps: int = 1  # initial number of load steps (halved automatically on trouble)
+    min_step: float = 1.0 / 4096  # smallest load-step fraction before giving up
+    line_search: bool = True
+
+
+DEFAULT_OPTIONS = SolverOptions()
+
+
+def _tolerances(model, options):
+    L = model.layout
+    floor_N = 50 * np.finfo(float).eps * L.size_mm * max(L.max_rate, 1.0)
+    tol_N = max(options.tol_N, floor_N)
+    tol_Nmm = max(options.tol_Nmm, floor_N * L.size_mm)
+    return tol_N, tol_Nmm
+
+
+def _moment_mask(model):
+    nE = model.layout.n_entities
+    m = np.zeros(model.n_unknowns, bool)
+    for e in range(nE):
+        m[6 * e + 3: 6 * e + 6] = True
+    return m
+
+
+def _norms(f, mmask):
+    fN = np.abs(f[~mmask]).max(initial=0.0)
+    fM = np.abs(f[mmask]).max(initial=0.0)
+    return fN, fM
+
+
+def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, J=None, f=None):
+    """Full Newton at fixed action. Returns (ok, U, iterations, f, J)."""
+    if f is None or J is None:
+        f, J = jacobian(model, U, action)
+    scale = np.where(mmask, 1.0 / tol_Nmm, 1.0 / tol_N)
+    it = 0
+    while True:
+        if not np.all(np.isfinite(f)):
+            return False, U, it, f, J
+        fN, fM = _norms(f, mmask)
+        if fN <= tol_N and fM <= tol_Nmm:
+            return True, U, it, f, J
+        if it >= options.max_iterations:
+            return False, U, it, f, J
+        try:
+            dx = np.linalg.solve(J, -f)
+        except np.linalg.LinAlgError:
+            return False, U, it, f, J
+        if not np.all(np.isfinite(dx)):
+            return False, U, it, f, J
+        merit0 = np.linalg.norm(f * scale)
+        alpha = 1.0
+        while True:
+            U1 = U + alpha * dx
+            f1 = evaluate(model, U1[None, :], action)[0]
+            merit1 = np.linalg.norm(f1 * scale) if np.all(np.isfinite(f1)) else np.inf
+            if merit1 < merit0 or not options.line_search:
+                break
+            alpha *= 0.5
+            if alpha < 1.0 / 32:
+                # Stalled: accept only if it is already at rounding level, else give up this step.
+                return False, U, it + 1, f, J
+        it += 1
+        U = U1
+        fN, fM = _norms(f1, mmask)
+        if fN <= tol_N and fM <= tol_Nmm and np.all(np.isfinite(f1)):
+            return True, U, it, f1, J  # J is one iterate old; good enough as a tangent for warm starts
+        f, J = jacobian(model, U, action)
+
+
+def solve(model, load: LoadCase, start: SolveResult | None = None,
+          options: SolverOptions = DEFAULT_OPTIONS) -> SolveResult:
+    """Solve the suspension under ``load``. Never raises for non-convergence: see ``result.converged``."""
+    t0 = time.perf_counter()
+    target = to_action(model, load)
+    tol_N, tol_Nmm = _tolerances(model, options)
+    mmask = _moment_mask(model)
+    if start is not None and start.action.same_structure(target):
+        U = start.x.copy()
+        a0 = start.action
+    else:
+        U = np.zeros(model.n_unknowns)
+        a0 = target.zero_like()
+        if start is not None:
+            U = start.x.copy()
+            # a different structure (e.g. a wheel pad appears): it engages where the wheel is now
+            a0 = _engage_at_current(model, target, start)
+    lam = 0.0
+    h = 1.0 / max(1, options.load_steps)
+    iterations = 0
+    substeps = 0
+    halvings = 0
+    J = f = None
+    msg = "converged"
+    ok = True
+    while lam < 1.0 - 1e-15:
+        step = min(h, 1.0 - lam)
+        act = a0.blend(target, lam + step)
+        good, U1, it, f1, J1 = _newton(model, U, act, tol_N, tol_Nmm, mmask, options)
+        iterations += it
+        if good:
+            U, f, J = U1, f1, J1
+            lam += step
+            substeps += 1
+            if halvings == 0 or it <= 4:
+                h = min(2 * h, 1.0)
+        else:
+            h = step / 2
+            halvings += 1
+            if h < options.min_step:
+                ok = False
+                f = evaluate(model, U[None, :], a0.blend(target, lam))[0]
+                msg = (f"load step too small: reached {100 * lam:.1f}% of the load; the next step "
+                       f"({100 * step:.3g}%) did not converge")
+                break
+    final_action = target if ok else a0.blend(target, lam)
+    if f is None:
+        f = evaluate(model, U[None, :], final_action)[0]
+    fN, fM = _norms(f, mmask)
+    return SolveResult(model=model, load=load, action=final_action, x=U, converged=ok, message=msg,
+                       iterations=iterations, substeps=substeps, residual_N=float(fN), residual_Nmm=float(fM),
+                       residual_vector=f, tol_N=tol_N, tol_Nmm=tol_Nmm, load_fraction=lam if not ok else 1.0,
+                       solve_ms=1e3 * (time.perf_counter() - t0), jacobian=J)
+
+
+def _engage_at_current(model, target: Action, start: SolveResult) -> Action:
+    """Start action for a warm start whose structure differs (loads or actuators appear/disappear)."""
+    a0 = target.zero_like()
+    if len(target.act_entity):
+        # a pad that appears is placed where the contact patch is now (no force jump)
+        det = start.details
+        disp = []
+        for e, rel, n in zip(target.act_entity, target.act_rel_mm, target.act_dir):
+            R = det["R"][0, e]
+            p = det["centre"][0, e] + R @ rel
+            disp.append(float((p - (model.layout.ref_mm[e] + rel)) @ n))
+        a0 = Action(a0.load_entity, a0.load_rel_mm, a0.load_force_N, a0.load_moment_Nmm,
+                    start.action.rack_mm, start.action.preload_factor, a0.act_entity, a0.act_rel_mm,
+                    a0.act_dir, a0.act_rate_N_per_mm, np.array(disp))
+    else:
+        a0 = Action(a0.load_entity, a0.load_rel_mm, a0.load_force_N, a0.load_moment_Nmm,
+                    start.action.rack_mm, start.action.preload_factor)
+    return a0

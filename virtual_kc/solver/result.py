@@ -1,0 +1,235 @@
+"""What a solve returns: the state plus everything a K&C rig reports, in config units.
+
+Sign conventions of the wheel channels (checked against the paper's Tables 6 and 7 for its left
+wheel, and mirrored so that they mean the same on a right wheel):
+
+- ``dX_mm``, ``dY_mm``, ``dZ_mm``: wheel-centre displacement in the vehicle frame (X forward,
+  Y left, Z up). ``dTrack_mm`` is the outward lateral displacement (``side_sign * dY``) and
+  ``dWheelbase_mm`` equals ``dX_mm``.
+- ``dCamber_deg``: positive top outward. Left wheel: ``-rx``; right wheel: ``+rx``.
+- ``dToe_deg``: positive toe-in (front of the wheel inward). Left: ``-rz``; right: ``+rz``.
+- ``dSWA_deg`` (side view angle): positive top rearward, ``-ry`` on both sides.
+
+``rx, ry, rz`` are the X1Z2Y3 rotation angles of the wheel carrier (paper Eq. 27).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from ..model.model import DIRECTIONS
+from ..model.rotations import angles_from_matrix
+from .residual import Action, evaluate
+
+WHEEL_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
+
+
+@dataclass(frozen=True)
+class BushingState:
+    """One bushing after a solve.
+
+    ``deformation_local``: (x, y, z in mm, rx, ry, rz in deg) of side B relative to side A in the
+    bushing frame. ``force_local_N`` / ``moment_local_Nmm``: the reaction the bushing exerts on side A,
+    in the bushing frame (side B receives the opposite). ``rotation``: the bushing frame in the GRS
+    (columns are the local axes). ``force_global_N`` / ``moment_global_Nmm`` in the GRS.
+    """
+
+    name: str
+    position_mm: np.ndarray
+    rotation: np.ndarray
+    deformation_local: np.ndarray
+    force_local_N: np.ndarray
+    moment_local_Nmm: np.ndarray
+    force_global_N: np.ndarray
+    moment_global_Nmm: np.ndarray
+
+
+@dataclass(frozen=True)
+class SpringRodState:
+    """``axial_force_N`` positive in compression; ``axial_deformation_mm`` positive in compression."""
+
+    name: str
+    axial_force_N: float
+    axial_deformation_mm: float
+    end1_mm: np.ndarray
+    end2_mm: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SolveResult:
+    """The outcome of :func:`virtual_kc.solve`, like scipy's OptimizeResult: it tells the truth.
+
+    ``converged``, ``message``, ``iterations`` (Newton iterations, all load steps), ``substeps``
+    (accepted load steps), ``residual_N`` / ``residual_Nmm`` (max |f| of the force and the moment
+    balances), ``load_fraction`` (1.0 when converged; how far it got otherwise), ``solve_ms``.
+    """
+
+    model: object
+    load: object
+    action: Action
+    x: np.ndarray
+    converged: bool
+    message: str
+    iterations: int
+    substeps: int
+    residual_N: float
+    residual_Nmm: float
+    residual_vector: np.ndarray
+    tol_N: float
+    tol_Nmm: float
+    load_fraction: float
+    solve_ms: float
+    jacobian: np.ndarray | None = field(default=None, repr=False)
+
+    # ------------------------------------------------------------------------------------------
+    @cached_property
+    def details(self):
+        return evaluate(self.model, self.x[None, :], self.action, details=True)[1]
+
+    def dominant_equations(self, n: int = 3):
+        """The ``n`` equations with the largest residual, as (label, value) pairs."""
+        lab = self.model.layout.equation_labels
+        order = np.argsort(-np.abs(self.residual_vector))[:n]
+        return [(lab[i], float(self.residual_vector[i])) for i in order]
+
+    # -- poses -------------------------------------------------------------------------------------
+    def body_pose(self, name: str):
+        """(translation of the reference point in mm, rotation matrix, X1Z2Y3 angles in rad)."""
+        e = self.model.entity_index(name)
+        return (self.x[6 * e: 6 * e + 3].copy(), self.details["R"][0, e].copy(), self.x[6 * e + 3: 6 * e + 6].copy())
+
+    def point_position(self, body: str, design_point_mm) -> np.ndarray:
+        """Deformed position (mm) of a point carried by ``body``, given its design position."""
+        m = self.model
+        e = m.entity_index(body)
+        rel = np.asarray(design_point_mm, float) - m.layout.ref_mm[e]
+        scale = 1.0
+        ent = m.entities[e]
+        if ent.kind == "spring_rod":
+            rod = m.spring_rod(body)
+            if np.allclose(design_point_mm, m.hardpoints[rod.ends[1]]):
+                k = [s.name for s in m.spring_rods].index(body)
+                scale = 1.0 - self.details["ua"][0, k] / rod.length_mm
+        return self.details["centre"][0, e] + scale * (self.details["R"][0, e] @ rel)
+
+    @cached_property
+    def hardpoints_mm(self) -> dict:
+        """Deformed hardpoints keyed ``"body/point"`` (a point shared by two bodies appears twice)."""
+        out = {}
+        for ent in self.model.entities:
+            for p in ent.points:
+                out[f"{ent.name}/{p}"] = self.point_position(ent.name, self.model.hardpoints[p])
+        return out
+
+    # -- wheel ------------------------------------------------------------------------------------
+    @cached_property
+    def wheel_centre_mm(self) -> np.ndarray:
+        w = self.model.wheel
+        return self.point_position(w.carrier, self.model.hardpoints[w.centre])
+
+    @cached_property
+    def contact_patch_mm(self) -> np.ndarray:
+        w = self.model.wheel
+        return self.point_position(w.carrier, self.model.hardpoints[w.contact_patch])
+
+    @cached_property
+    def wheel_rotation(self) -> np.ndarray:
+        return self.body_pose(self.model.wheel.carrier)[1]
+
+    @cached_property
+    def wheel_angles_rad(self) -> np.ndarray:
+        """X1Z2Y3 angles (rx, ry, rz) of the wheel carrier, rad."""
+        return angles_from_matrix(self.wheel_rotation)
+
+    @cached_property
+    def channels(self) -> dict:
+        """The K&C channels of this state (see the module docstring for signs), config units."""
+        m = self.model
+        s = m.side_sign
+        d = self.wheel_centre_mm - m.hardpoints[m.wheel.centre]
+        rx, ry, rz = np.rad2deg(self.wheel_angles_rad)
+        ch = {
+            "dX_mm": float(d[0]), "dY_mm": float(d[1]), "dZ_mm": float(d[2]),
+            "dCamber_deg": float(-s * rx), "dSWA_deg": float(-ry), "dToe_deg": float(-s * rz),
+            "dTrack_mm": float(s * d[1]), "dWheelbase_mm": float(d[0]),
+        }
+        for rod in self.spring_rods.values():
+            ch[f"{rod.name}.force_N"] = rod.axial_force_N
+            ch[f"{rod.name}.deformation_mm"] = rod.axial_deformation_mm
+        if self.details["act_force_N"] is not None:
+            ch["pad_force_N"] = float(self.details["act_force_N"][0, 0])
+        ch["rack_force_N"] = float(self.details["W_rack"][0, :3] @ m.rack_axis)
+        return ch
+
+    # -- elements ---------------------------------------------------------------------------------
+    @cached_property
+    def bushings(self) -> dict:
+        det = self.details
+        out = {}
+        for k, b in enumerate(self.model.bushings):
+            out[b.name] = BushingState(
+                b.name, det["x"][0, k, 0].copy(), det["E"][0, k].copy(), det["q"][0, k].copy(),
+                det["f_loc"][0, k, :3].copy(), det["f_loc"][0, k, 3:].copy(), det["Fg"][0, k].copy(),
+                det["Mg"][0, k].copy())
+        return out
+
+    @cached_property
+    def spring_rods(self) -> dict:
+        det = self.details
+        out = {}
+        for k, rod in enumerate(self.model.spring_rods):
+            p1 = self.point_position(rod.name, self.model.hardpoints[rod.ends[0]])
+            p2 = self.point_position(rod.name, self.model.hardpoints[rod.ends[1]])
+            out[rod.name] = SpringRodState(rod.name, float(det["axial_N"][0, k]), float(det["ua"][0, k]), p1, p2)
+        return out
+
+    @cached_property
+    def chassis_load(self) -> np.ndarray:
+        """The wrench (Fx, Fy, Fz N; Mx, My, Mz N*mm about the GRS origin) the suspension puts into
+        the chassis and the rack (the chassis reactions, with the sign of a load on the chassis)."""
+        return self.details["W_ground"][0].copy()
+
+    @cached_property
+    def applied_load(self) -> np.ndarray:
+        """Resultant of the applied point loads (and wheel-pad force) about the GRS origin."""
+        det = self.details
+        a = self.action
+        W = np.zeros(6)
+        for e, rel, F, M in zip(a.load_entity, a.load_rel_mm, a.load_force_N, a.load_moment_Nmm):
+            p = det["centre"][0, e] + det["R"][0, e] @ rel
+            W[:3] += F
+            W[3:] += M + np.cross(p, F)
+        if det["act_force_N"] is not None:
+            for j, (e, rel, n) in enumerate(zip(a.act_entity, a.act_rel_mm, a.act_dir)):
+                p = det["centre"][0, e] + det["R"][0, e] @ rel
+                F = det["act_force_N"][0, j] * n
+                W[:3] += F
+                W[3:] += np.cross(p, F)
+        return W
+
+    @cached_property
+    def load_resultant(self):
+        """(point mm, force N, moment N*mm) of the applied point loads, reduced to the first load's
+        current application point (the contact patch or wheel centre in K&C use)."""
+        a = self.action
+        det = self.details
+        if not len(a.load_entity):
+            return self.contact_patch_mm, np.zeros(3), np.zeros(3)
+        pts = [det["centre"][0, e] + det["R"][0, e] @ rel for e, rel in zip(a.load_entity, a.load_rel_mm)]
+        p0 = pts[0]
+        F = a.load_force_N.sum(axis=0)
+        M = sum((Mi + np.cross(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
+                np.zeros(3))
+        return p0, F, M
+
+    def equilibrium_error(self) -> float:
+        """Relative mismatch between chassis reactions and applied loads (global equilibrium)."""
+        diff = self.chassis_load - self.applied_load
+        scale_F = max(np.abs(self.applied_load[:3]).max(), 1.0)
+        scale_M = max(np.abs(self.applied_load[3:]).max(), scale_F * self.model.layout.size_mm)
+        return float(max(np.abs(diff[:3]).max() / scale_F, np.abs(diff[3:]).max() / scale_M))
+
+
+__all__ = ["SolveResult", "BushingState", "SpringRodState", "WHEEL_CHANNELS", "DIRECTIONS"]
