@@ -1,0 +1,77 @@
+# virtual_kc developer entry points. Everything runs inside .venv (created on first use).
+#
+#   make rig SEQUENCE=lateral.yaml [MODEL=car.yaml] [ARGS="..."]   run the ROS 2 rig node
+#   make test                                                       run the whole test suite
+#   make venv | bench | bench-smoke | clean | distclean | help
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+# The interpreter the venv is made from: whatever `python3` is on PATH (a pyenv shim is fine).
+PYTHON ?= python3
+VENV   := .venv
+VPY    := $(VENV)/bin/python
+STAMP  := $(VENV)/.stamp
+
+SEQUENCE ?=
+MODEL    ?=
+ARGS     ?=
+
+.PHONY: help venv test rig bench bench-smoke clean distclean
+
+help:
+	@echo "make rig SEQUENCE=lateral.yaml [MODEL=...] [ARGS=...]  run the rig on a test sequence"
+	@echo "make test          run the whole test suite (what CI runs)"
+	@echo "make venv          create/update .venv from requirements.txt (skipped when current)"
+	@echo "make bench         run the benchmarks;  make bench-smoke: quick benchmark run"
+	@echo "make clean         remove build/test artefacts (keeps .venv and runs/)"
+	@echo "make distclean     clean + remove .venv"
+
+venv: $(STAMP)
+
+# Re-installs only when requirements.txt, setup.py or setup.cfg changed since the last install.
+# The editable install (--no-deps: requirements.txt already pinned everything) puts the console
+# scripts rig, replay and virtual-kc in .venv/bin; they import the code of this checkout, so
+# source edits need no reinstall. --no-build-isolation: build with the pinned setuptools.
+$(STAMP): requirements.txt setup.py setup.cfg
+	@if ! $(VPY) -c 'import sys' >/dev/null 2>&1; then \
+	  echo "creating $(VENV) with $$(command -v $(PYTHON)) ($$($(PYTHON) --version 2>&1))"; \
+	  rm -rf $(VENV) && $(PYTHON) -m venv $(VENV); \
+	fi
+	$(VPY) -m pip install --disable-pip-version-check -q -r requirements.txt
+	$(VPY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	@for exe in rig replay virtual-kc; do \
+	  test -x $(VENV)/bin/$$exe || { echo "make venv: $(VENV)/bin/$$exe was not installed" >&2; exit 1; }; \
+	done
+	@touch $@
+
+test: venv
+	$(VPY) -m pytest -q tests
+
+rig: venv
+	@test -f virtual_kc/ros/rig.py || { \
+	  echo "make rig: virtual_kc/ros/rig.py does not exist yet: the rig node has not been written, nothing to run." >&2; \
+	  exit 1; }
+	@test -n "$(SEQUENCE)" || { \
+	  echo "make rig: say which test sequence to run, e.g. make rig SEQUENCE=lateral.yaml" >&2; \
+	  exit 1; }
+	$(VENV)/bin/rig --sequence $(SEQUENCE) $(if $(MODEL),--model $(MODEL)) $(ARGS)
+
+bench: venv
+	@test -f benchmarks/__main__.py || { \
+	  echo "make bench: benchmarks/__main__.py does not exist yet: there are no benchmarks to run." >&2; \
+	  exit 1; }
+	$(VPY) -m benchmarks $(ARGS)
+
+bench-smoke: venv
+	@test -f benchmarks/__main__.py || { \
+	  echo "make bench-smoke: benchmarks/__main__.py does not exist yet: there are no benchmarks to run." >&2; \
+	  exit 1; }
+	$(VPY) -m benchmarks --smoke $(ARGS)
+
+clean:
+	rm -rf build/ install/ log/ *.egg-info .pytest_cache .hypothesis
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,59 @@
+"""Shared test set-up.
+
+Runs at import, before any test module (and so before any ``import rclpy``): every test run gets
+its own ROS domain, restricted to this host, so parallel runs and other ROS graphs on the machine
+cannot see each other's topics. Set ``VKC_TEST_DOMAIN_ID`` to force a domain.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def _pick_domain_id() -> str:
+    forced = os.environ.get("VKC_TEST_DOMAIN_ID", "").strip()
+    if forced:
+        if not forced.isdigit() or not 0 <= int(forced) <= 232:
+            raise pytest.UsageError(f"VKC_TEST_DOMAIN_ID must be an integer 0..232, got {forced!r}")
+        return forced
+    # 1..101: avoids 0 (the default domain of every ROS 2 install) and stays far below the
+    # Fast DDS port limit (domain <= 232); derived from the pid so concurrent runs differ.
+    return str(1 + os.getpid() % 101)
+
+
+ROS_DOMAIN_ID = _pick_domain_id()
+os.environ["ROS_DOMAIN_ID"] = ROS_DOMAIN_ID
+# Jazzy: ROS_AUTOMATIC_DISCOVERY_RANGE replaces the deprecated ROS_LOCALHOST_ONLY.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_LOCALHOST_ONLY", None)
+os.environ.pop("ROS_STATIC_PEERS", None)
+os.environ["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
+os.environ.setdefault("PYTHONUNBUFFERED", "1")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "ros: needs a working ROS 2 (rclpy + RMW) and spawns nodes")
+    config.addinivalue_line("markers", "slow: takes more than a few seconds (still run by make test)")
+
+
+def pytest_report_header(config):
+    return (f"ROS_DOMAIN_ID={ROS_DOMAIN_ID} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "
+            f"RMW_IMPLEMENTATION=rmw_fastrtps_cpp python={sys.executable}")
+
+
+@pytest.fixture
+def ros_env() -> dict:
+    """Environment for ROS subprocesses: this run's domain, localhost only, Fast DDS."""
+    env = dict(os.environ)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    return REPO_ROOT

@@ -1,0 +1,146 @@
+"""Build the package with the real colcon and check the installed ROS 2 layout.
+
+A copy of the package goes into <tmp>/ws/src/virtual_kc, `colcon build --packages-select
+virtual_kc` runs in <tmp>/ws, and the tests check what `ros2 run virtual_kc rig` and
+get_package_share_directory("virtual_kc") rely on. colcon is the one of this interpreter's
+environment (the venv of `make venv`), so the installed scripts get this interpreter's shebang.
+"""
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PKG = "virtual_kc"
+COPIED = ["package.xml", "setup.py", "setup.cfg", "resource", "virtual_kc", "config",
+          "test_sequences", "README.md"]
+KINDS = ("config", "test_sequences")
+EXECUTABLES = ("rig", "replay", "virtual-kc")
+
+
+def _yaml_names(folder: Path):
+    return sorted(p.name for p in folder.glob("*.yaml") if p.is_file()) if folder.is_dir() else []
+
+
+@pytest.fixture(scope="module")
+def ws(tmp_path_factory):
+    """A colcon workspace with the package built; returns a dict of useful paths."""
+    root = tmp_path_factory.mktemp("colcon")
+    ws = root / "ws"
+    src = ws / "src" / PKG
+    src.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info", ".pytest_cache")
+    for name in COPIED:
+        s = REPO / name
+        if s.is_dir():
+            shutil.copytree(s, src / name, ignore=ignore)
+        elif s.is_file():
+            shutil.copy2(s, src / name)
+    # With no YAML in the repo yet, a throwaway file in the COPY proves the globbing works.
+    throwaway = {}
+    for kind in KINDS:
+        (src / kind).mkdir(exist_ok=True)
+        if not _yaml_names(src / kind):
+            (src / kind / f"zz_layout_probe_{kind}.yaml").write_text("probe: true\n")
+            throwaway[kind] = True
+
+    colcon = Path(sys.executable).parent / "colcon"
+    assert colcon.is_file(), f"colcon not found next to {sys.executable}; run `make venv`"
+    env = dict(os.environ)
+    for var in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "CMAKE_PREFIX_PATH", "COLCON_DEFAULTS_FILE"):
+        env.pop(var, None)
+    env["COLCON_HOME"] = str(root / "colcon_home")  # ignore the user's colcon defaults
+    proc = subprocess.run(
+        [str(colcon), "--log-base", "log", "build", "--packages-select", PKG,
+         "--event-handlers", "console_cohesion+", "summary+"],
+        cwd=ws, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=180)
+    output = proc.stdout + proc.stderr
+    assert proc.returncode == 0, f"colcon build failed (rc={proc.returncode}):\n{output}"
+    return {"root": root, "ws": ws, "src": src, "install": ws / "install" / PKG,
+            "output": output, "env": env, "throwaway": throwaway}
+
+
+def _sourced(ws, command, cwd=None, timeout=60):
+    """Run `command` in bash after sourcing the workspace's install/setup.bash."""
+    setup = ws["ws"] / "install" / "setup.bash"
+    script = f"source {shlex.quote(str(setup))} && {command}"
+    return subprocess.run(["bash", "-c", script], cwd=cwd or ws["ws"], env=ws["env"],
+                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout)
+
+
+def test_colcon_used_no_implicit_fallbacks(ws):
+    # colcon-ros warns and installs these itself when setup.py forgets them
+    assert "doesn't explicitly install" not in ws["output"], ws["output"]
+
+
+def test_executables_in_lib_package_dir(ws):
+    libdir = ws["install"] / "lib" / PKG
+    for exe in EXECUTABLES:
+        path = libdir / exe
+        assert path.is_file(), f"{path} missing; lib/{PKG} has {sorted(os.listdir(libdir))}"
+        assert os.access(path, os.X_OK), f"{path} not executable"
+        shebang = path.read_text().splitlines()[0]
+        assert shebang.startswith("#!") and "python" in shebang, shebang
+    assert not (ws["install"] / "bin").exists(), "scripts must go to lib/virtual_kc (setup.cfg)"
+
+
+def test_ament_index_marker_and_package_xml(ws):
+    share = ws["install"] / "share"
+    assert (share / "ament_index" / "resource_index" / "packages" / PKG).is_file()
+    installed = share / PKG / "package.xml"
+    assert installed.is_file()
+    assert installed.read_bytes() == (REPO / "package.xml").read_bytes()
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_yaml_files_installed(ws, kind):
+    expected = _yaml_names(ws["src"] / kind)
+    assert expected, "the copy always has at least one YAML"
+    assert _yaml_names(ws["install"] / "share" / PKG / kind) == expected
+
+
+def test_python_package_installed(ws):
+    found = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}/resources.py"))
+    assert len(found) == 1, sorted(str(p) for p in ws["install"].rglob("resources.py"))
+
+
+def test_versions_agree(ws):
+    xml_version = ET.parse(REPO / "package.xml").getroot().findtext("version")
+    setup_version = re.search(r'^VERSION = "([^"]+)"', (REPO / "setup.py").read_text(), re.M).group(1)
+    assert xml_version == setup_version
+    meta = list(ws["install"].glob("lib/python3*/*-packages/*.egg-info/PKG-INFO"))
+    assert meta and f"Version: {xml_version}" in meta[0].read_text()
+    init = (REPO / PKG / "__init__.py").read_text()
+    m = re.search(r'^__version__\s*=\s*["\']([^"\']+)["\']', init, re.M)
+    assert m and m.group(1) == xml_version
+
+
+def test_installed_rig_help(ws):
+    rig = ws["install"] / "lib" / PKG / "rig"
+    proc = _sourced(ws, f"{shlex.quote(str(rig))} --help")
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, f"installed rig --help failed (rc={proc.returncode}):\n{out}"
+    assert "usage:" in proc.stdout.lower(), out
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_installed_resolver_uses_ament_index(ws, kind):
+    name = _yaml_names(ws["src"] / kind)[0]
+    bare = name[: -len(".yaml")]
+    empty = ws["root"] / f"empty_cwd_{kind}"
+    empty.mkdir()
+    code = ("import virtual_kc, virtual_kc.resources as r; print(virtual_kc.__file__); "
+            f"print(r.resolve_resource({bare!r}, {kind!r})); print(r.bundled_names({kind!r}))")
+    proc = _sourced(ws, f"{shlex.quote(sys.executable)} -c {shlex.quote(code)}", cwd=empty)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    module_file, resolved, names = proc.stdout.strip().splitlines()[-3:]
+    # the installed copy, not this checkout, and the file from the install's share directory
+    assert Path(module_file).is_relative_to(ws["install"]), module_file
+    assert Path(resolved) == ws["install"] / "share" / PKG / kind / name
+    assert name in names
