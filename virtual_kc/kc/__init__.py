@@ -1,0 +1,1 @@
+"""K&C test sequences, channels, gradients and runs."""

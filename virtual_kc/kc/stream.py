@@ -1,0 +1,68 @@
+"""The one stream of step results that every sink consumes.
+
+A :class:`StepRecord` is what one solved step of a K&C sequence reports, in config units (mm, N,
+N*mm, deg) and the vehicle frame of the paper (X forward, Y left, Z up, origin at the front axle
+centre). Sinks (CSV, MCAP, ROS topics, Rerun) convert at their own boundary and nowhere else.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..solver.result import BushingState, SolveResult, SpringRodState
+
+
+@dataclass(frozen=True, eq=False)
+class StepRecord:
+    index: int  # 0-based step index in the run
+    label: str  # human label, e.g. "sweep_up/003"
+    phase: str  # phase name from the sequence
+    inputs: dict  # swept and held inputs, unit in the key ("Fy_N", "Mz_Nm", "rack_mm", ...)
+    channels: dict  # K&C channels, unit in the key (dX_mm ... dToe_deg, dTrack_mm, "<rod>.force_N", ...)
+    converged: bool
+    iterations: int
+    substeps: int
+    residual_N: float
+    residual_Nmm: float
+    solve_ms: float
+    message: str
+    wheel_centre_mm: np.ndarray  # (3,) deformed wheel centre
+    wheel_rotation: np.ndarray  # (3, 3) carrier orientation, columns = carrier axes in the GRS
+    load_point_mm: np.ndarray  # (3,) current application point of the applied load
+    load_force_N: np.ndarray  # (3,)
+    load_moment_Nmm: np.ndarray  # (3,) about load_point_mm
+    bushings: dict  # name -> BushingState
+    spring_rods: dict  # name -> SpringRodState
+    hardpoints_mm: dict  # "body/point" -> (3,) deformed position
+    chassis_load: np.ndarray  # (6,) N and N*mm about the GRS origin, what goes into the chassis
+    equilibrium_error: float  # relative mismatch of chassis reactions and applied loads
+    load_fraction: float = 1.0  # 1.0 when converged; how far the load stepping got otherwise
+    compliance_6x6: np.ndarray | None = None  # see virtual_kc.kc.compliance
+    dominant_equations: tuple = ()  # (label, residual) of the largest residuals when not converged
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """Converged and finite: safe to publish and record as a valid step."""
+        return self.converged and all(np.isfinite(v) for v in self.channels.values())
+
+
+def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveResult,
+                compliance=None) -> StepRecord:
+    """Build a :class:`StepRecord` from a solve result."""
+    p, F, M = result.load_resultant
+    return StepRecord(
+        index=index, label=label, phase=phase, inputs=dict(inputs), channels=dict(result.channels),
+        converged=bool(result.converged), iterations=int(result.iterations), substeps=int(result.substeps),
+        residual_N=float(result.residual_N), residual_Nmm=float(result.residual_Nmm),
+        solve_ms=float(result.solve_ms), message=result.message,
+        wheel_centre_mm=result.wheel_centre_mm, wheel_rotation=result.wheel_rotation,
+        load_point_mm=np.asarray(p), load_force_N=np.asarray(F), load_moment_Nmm=np.asarray(M),
+        bushings=result.bushings, spring_rods=result.spring_rods, hardpoints_mm=result.hardpoints_mm,
+        chassis_load=result.chassis_load, equilibrium_error=result.equilibrium_error(),
+        load_fraction=float(result.load_fraction), compliance_6x6=compliance,
+        dominant_equations=tuple(result.dominant_equations()) if not result.converged else ())
+
+
+__all__ = ["StepRecord", "step_record", "BushingState", "SpringRodState"]
