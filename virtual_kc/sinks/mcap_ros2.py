@@ -1,0 +1,860 @@
+"""Write and read rosbag2-compatible MCAP files of ROS 2 messages (generic, no K&C physics).
+
+Writing
+-------
+:class:`Ros2McapWriter` writes what the rosbag2 MCAP storage plugin of ROS 2 Jazzy writes
+(``rosbag2_storage_mcap/src/mcap_storage.cpp`` and ``rosbag2_cpp/.../sequential_writer.cpp``):
+
+* header profile ``"ros2"``; library ``"virtual_kc <version>; mcap-python/<version>"``;
+* one Schema per message type: name ``pkg/msg/Type``, encoding ``ros2msg``, data = the complete
+  ``.msg`` text with every dependency (see :mod:`virtual_kc.sinks.msgdefs`);
+* one Channel per topic: message encoding ``cdr``; metadata ``offered_qos_profiles`` (the
+  rosbag2 metadata-version-9 YAML list, enums as strings such as ``reliable``) and
+  ``topic_type_hash`` (``RIHS01_...``);
+* messages serialized with ``rclpy.serialization.serialize_message``; log time and publish
+  time are both the ``stamp_ns`` given to :meth:`Ros2McapWriter.write`; the sequence number
+  counts the messages of each channel from 0 (rosbag2 writes 0 for all);
+* a Metadata record ``rosbag2`` with key ``serialized_metadata`` = the YAML of the rosbag2
+  ``BagMetadata`` (version 9, storage identifier ``mcap``), written when the file is closed.
+  rosbag2's SequentialWriter also writes a first, empty one at open and its reader keeps the
+  last; one record is written here, so that readers such as ``rerun mcap`` that warn about a
+  repeated ``serialized_metadata`` key see exactly one;
+* chunks (``zstd``, ``lz4`` or no compression), message indexes, and a summary with schemas,
+  channels, Statistics, chunk, attachment and metadata indexes.
+
+Crash safety: a chunk is closed and written when its uncompressed size passes ``chunk_size``
+bytes, after ``max_chunk_messages`` messages, or on :meth:`Ros2McapWriter.flush`. Every write
+goes to the operating system at once (no user-space buffer), so when the process is killed
+(SIGKILL, ``os._exit``, a crash) the file keeps the header, every attachment and metadata
+record written so far, and every closed chunk with its message indexes (the Schema and Channel
+records travel in the chunk of a topic's first message). Lost are the messages of the open
+chunk and the end of the file: the ``rosbag2`` metadata record, summary, Statistics, footer.
+Such an unfinished file is read with ``iter_messages(path, recover=True)`` (or
+``rerun mcap info --recover``); summary-based readers (rosbags, ``iter_messages`` without
+``recover``) refuse it. A power loss can lose more unless ``flush(fsync=True)`` was called.
+
+``close()`` is idempotent, runs from ``__exit__`` whatever the exception (``KeyboardInterrupt``
+included) and at interpreter exit for a writer left open; while it finishes the file it holds
+back SIGINT and SIGTERM (when called from the main thread) and re-delivers them afterwards.
+
+rosbag2 directory
+-----------------
+With ``bag_dir=True`` the ``path`` is a rosbag2 bag directory, laid out as ``ros2 bag record``
+does: ``<path>/<name>_0.mcap`` (``<name>`` = the directory's name) and, written at close,
+``<path>/metadata.yaml`` with the same BagMetadata under ``rosbag2_bagfile_information``
+(the layout of rosbag2's ``MetadataIo::write_metadata``, read by ``ros2 bag info`` and by
+rosbags' ``AnyReader``). With ``bag_dir=False`` (the default) ``path`` is the ``.mcap`` file
+itself, which rosbags' ``Reader``/``AnyReader`` open directly (rosbag2 itself was not
+available to test here). After a crash a bag directory has no ``metadata.yaml``, as with
+rosbag2.
+
+Reading
+-------
+:func:`iter_messages` yields :class:`RecordedMessage` tuples ``(topic, msgtype, data,
+log_time_ns, qos)`` using the ``mcap`` package's summary-based reader, in log-time order;
+:func:`deserialize` turns the CDR bytes back into a message object. :func:`read_attachments`,
+:func:`read_metadata` and :func:`read_bag_metadata` read the other records. Every reader takes
+the ``.mcap`` file or a bag directory.
+"""
+from __future__ import annotations
+
+import atexit
+import contextlib
+import io
+import os
+import signal
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from collections.abc import Iterable, Iterator, Mapping
+from typing import Any, NamedTuple
+
+import yaml
+from mcap.exceptions import EndOfFile, McapError
+from mcap.reader import make_reader
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+from rclpy.serialization import deserialize_message, serialize_message
+
+from virtual_kc import __version__
+from virtual_kc.sinks.msgdefs import (
+    full_message_definition,
+    get_message,
+    msgtype_name,
+    type_description_hash,
+)
+
+__all__ = [
+    "AttachmentRecord",
+    "BAG_METADATA_VERSION",
+    "DEFAULT_COMPRESSION",
+    "QosSpec",
+    "RecordedMessage",
+    "Ros2McapWriter",
+    "UnfinishedMcapError",
+    "deserialize",
+    "is_finished",
+    "iter_messages",
+    "read_attachments",
+    "read_bag_metadata",
+    "read_metadata",
+    "resolve_mcap_paths",
+]
+
+#: rosbag2 BagMetadata version written (ROS 2 Jazzy).
+BAG_METADATA_VERSION = 9
+#: Name of the rosbag2 metadata record and its key (rosbag2_storage_mcap).
+ROSBAG2_METADATA_NAME = "rosbag2"
+ROSBAG2_METADATA_KEY = "serialized_metadata"
+#: ``std::chrono::nanoseconds::max()``: rosbag2's starting time of a bag without messages.
+_NO_MESSAGES_START_NS = 2**63 - 1
+#: RMW_DURATION_INFINITE as rosbag2 writes it, in seconds and nanoseconds.
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def _available_compressions() -> tuple[str, ...]:
+    found = ["none"]
+    try:
+        import lz4.frame  # noqa: F401
+
+        found.insert(0, "lz4")
+    except ImportError:
+        pass
+    try:
+        import zstandard  # noqa: F401
+
+        found.insert(0, "zstd")
+    except ImportError:
+        pass
+    return tuple(found)
+
+
+#: Chunk compressions usable here, best first.
+AVAILABLE_COMPRESSIONS = _available_compressions()
+#: ``"zstd"`` when the zstandard package is installed, else ``"lz4"``, else ``"none"``.
+DEFAULT_COMPRESSION = AVAILABLE_COMPRESSIONS[0]
+_COMPRESSION_TYPES = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                      "none": CompressionType.NONE}
+
+
+class UnfinishedMcapError(McapError):
+    """The MCAP file has no footer/summary (its writer was killed); read it with recover=True."""
+
+
+# --------------------------------------------------------------------------------------------
+# QoS
+# --------------------------------------------------------------------------------------------
+
+_RELIABILITY = ("reliable", "best_effort")
+_DURABILITY = ("volatile", "transient_local")
+_HISTORY = ("keep_last", "keep_all")
+#: rosbag2's default depth (rmw_qos_profile_default.depth), used when a recorded profile has none.
+_DEFAULT_DEPTH = 10
+_V8_HISTORY = {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}
+_V8_RELIABILITY = {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown",
+                   4: "best_available"}
+_V8_DURABILITY = {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown",
+                  4: "best_available"}
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """The QoS a topic is offered with: what rosbag2 stores as ``offered_qos_profiles``.
+
+    Attributes:
+        reliability: ``"reliable"`` or ``"best_effort"``.
+        durability: ``"volatile"`` or ``"transient_local"`` (latched).
+        history: ``"keep_last"`` or ``"keep_all"``.
+        depth: queue depth in messages (used with ``keep_last``), >= 1.
+
+    Deadline, lifespan and liveliness lease duration are infinite and liveliness is
+    ``automatic``: the values a default rclpy publisher ends up with.
+    """
+
+    reliability: str = "reliable"
+    durability: str = "volatile"
+    history: str = "keep_last"
+    depth: int = _DEFAULT_DEPTH
+
+    def __post_init__(self) -> None:
+        if self.reliability not in _RELIABILITY:
+            raise ValueError(f"reliability must be one of {_RELIABILITY}, got {self.reliability!r}")
+        if self.durability not in _DURABILITY:
+            raise ValueError(f"durability must be one of {_DURABILITY}, got {self.durability!r}")
+        if self.history not in _HISTORY:
+            raise ValueError(f"history must be one of {_HISTORY}, got {self.history!r}")
+        if isinstance(self.depth, bool) or not isinstance(self.depth, int) or self.depth < 1:
+            raise ValueError(f"depth must be an int >= 1, got {self.depth!r}")
+
+    def to_rclpy(self) -> Any:
+        """Return the equivalent ``rclpy.qos.QoSProfile``."""
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        return QoSProfile(
+            history=HistoryPolicy.get_from_short_key(self.history),
+            depth=self.depth,
+            reliability=ReliabilityPolicy.get_from_short_key(self.reliability),
+            durability=DurabilityPolicy.get_from_short_key(self.durability),
+        )
+
+    def to_rosbag2_dict(self) -> dict[str, Any]:
+        """Return one rosbag2 (metadata version 9) QoS profile, keys in rosbag2's order."""
+        return {
+            "history": self.history,
+            "depth": self.depth,
+            "reliability": self.reliability,
+            "durability": self.durability,
+            "deadline": dict(_INFINITE),
+            "lifespan": dict(_INFINITE),
+            "liveliness": "automatic",
+            "liveliness_lease_duration": dict(_INFINITE),
+            "avoid_ros_namespace_conventions": False,
+        }
+
+    def offered_qos_profiles_yaml(self) -> str:
+        """Return the channel metadata value ``offered_qos_profiles``: a YAML list of one profile."""
+        return _dump_yaml([self.to_rosbag2_dict()])
+
+    @classmethod
+    def from_rosbag2_dict(cls, profile: Mapping[str, Any]) -> "QosSpec":
+        """Build a QosSpec from one recorded rosbag2 profile (version 9 strings or version 8 ints).
+
+        Policies that a recording cannot know (``unknown``, ``system_default``,
+        ``best_available``) fall back as rosbag2's player does: history keep_last with depth 10
+        (when the recorded depth is 0), reliability reliable, durability volatile.
+        """
+        def norm(value: Any, v8: Mapping[int, str]) -> str:
+            if isinstance(value, int) and not isinstance(value, bool):
+                return v8.get(value, "unknown")
+            return str(value).lower()
+
+        history = norm(profile.get("history", "keep_last"), _V8_HISTORY)
+        reliability = norm(profile.get("reliability", "reliable"), _V8_RELIABILITY)
+        durability = norm(profile.get("durability", "volatile"), _V8_DURABILITY)
+        depth = int(profile.get("depth", 0) or 0)
+        if history not in _HISTORY:
+            history = "keep_last"
+        return cls(
+            reliability=reliability if reliability in _RELIABILITY else "reliable",
+            durability=durability if durability in _DURABILITY else "volatile",
+            history=history,
+            depth=depth if depth >= 1 else _DEFAULT_DEPTH,
+        )
+
+
+def _dump_yaml(data: Any) -> str:
+    # Block style, keys in insertion order, like yaml-cpp's YAML::Dump (which adds no final newline).
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False).rstrip("\n")
+
+
+# --------------------------------------------------------------------------------------------
+# Writer
+# --------------------------------------------------------------------------------------------
+
+class _WriteThroughFile:
+    """A binary output file without a user-space buffer: each write() reaches the OS at once."""
+
+    def __init__(self, path: Path, overwrite: bool) -> None:
+        self._raw = io.FileIO(path, "wb" if overwrite else "xb")
+
+    def write(self, data: bytes) -> int:
+        view = memoryview(data)
+        done = 0
+        while done < len(view):
+            written = self._raw.write(view[done:])
+            if not written:
+                raise OSError(f"write to {self._raw.name} made no progress")
+            done += written
+        return done
+
+    def tell(self) -> int:
+        return self._raw.tell()
+
+    def flush(self) -> None:
+        """Nothing is buffered in user space; see fsync() for durability against power loss."""
+
+    def fsync(self) -> None:
+        os.fsync(self._raw.fileno())
+
+    def close(self) -> None:
+        self._raw.close()
+
+
+@dataclass
+class _Topic:
+    name: str
+    msgtype: str
+    qos: QosSpec
+    type_hash: str
+    channel_id: int
+    message_count: int = 0
+
+
+@contextlib.contextmanager
+def _deferred_signals() -> Iterator[None]:
+    """Hold back SIGINT/SIGTERM for the duration (main thread only), then re-deliver them."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    previous: dict[int, Any] = {}
+
+    def hold(signum: int, _frame: Any) -> None:
+        pending.append(signum)
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[signum] = signal.signal(signum, hold)
+        except (ValueError, OSError):  # not settable here
+            pass
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+        for signum in dict.fromkeys(pending):
+            signal.raise_signal(signum)
+
+
+class Ros2McapWriter:
+    """Writes ROS 2 messages to a rosbag2-compatible MCAP file (see the module docstring).
+
+    Args:
+        path: the ``.mcap`` file to create, or with ``bag_dir=True`` the bag directory.
+        bag_dir: write a rosbag2 bag directory (``<name>_0.mcap`` + ``metadata.yaml``).
+        compression: chunk compression, ``"zstd"``, ``"lz4"`` or ``"none"``
+            (default: :data:`DEFAULT_COMPRESSION`).
+        chunk_size: a chunk is closed when its uncompressed size passes this many bytes.
+        max_chunk_messages: a chunk is closed after this many messages (None: no limit).
+        overwrite: replace an existing file (and, for a bag directory, its metadata.yaml);
+            otherwise an existing file or non-empty directory raises FileExistsError.
+        custom_data: rosbag2 ``custom_data`` (string keys and values) stored in the BagMetadata.
+        ros_distro: the ``ros_distro`` stored in the BagMetadata (default: $ROS_DISTRO or
+            ``"jazzy"``, the distribution of the pinned ros-jazzy-* packages).
+
+    Use as a context manager, or call :meth:`open` and :meth:`close`. Thread-safe.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        bag_dir: bool = False,
+        compression: str = DEFAULT_COMPRESSION,
+        chunk_size: int = 64 * 1024,
+        max_chunk_messages: int | None = 1000,
+        overwrite: bool = False,
+        custom_data: Mapping[str, str] | None = None,
+        ros_distro: str | None = None,
+    ) -> None:
+        if compression not in _COMPRESSION_TYPES:
+            raise ValueError(f"compression must be one of {tuple(_COMPRESSION_TYPES)}, "
+                             f"got {compression!r}")
+        if compression not in AVAILABLE_COMPRESSIONS:
+            raise ValueError(f"compression {compression!r} needs a package that is not installed; "
+                             f"available: {AVAILABLE_COMPRESSIONS}")
+        if chunk_size < 1:
+            raise ValueError(f"chunk_size must be >= 1 byte, got {chunk_size}")
+        if max_chunk_messages is not None and max_chunk_messages < 1:
+            raise ValueError(f"max_chunk_messages must be >= 1 or None, got {max_chunk_messages}")
+        path = Path(path)
+        self._bag_path: Path | None = path if bag_dir else None
+        self._mcap_path = path / f"{path.name}_0.mcap" if bag_dir else path
+        self._compression = compression
+        self._chunk_size = chunk_size
+        self._max_chunk_messages = max_chunk_messages
+        self._overwrite = overwrite
+        self._custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
+        self._ros_distro = ros_distro or os.environ.get("ROS_DISTRO") or "jazzy"
+        self._lock = threading.RLock()
+        self._state = "new"  # new -> open -> closed
+        self._stream: _WriteThroughFile | None = None
+        self._writer: Writer | None = None
+        self._topics: dict[str, _Topic] = {}
+        self._schema_ids: dict[str, int] = {}
+        self._reserved_metadata_names = {ROSBAG2_METADATA_NAME}
+        self._message_count = 0
+        self._messages_in_chunk = 0
+        self._start_ns = _NO_MESSAGES_START_NS
+        self._end_ns = 0
+
+    # -- properties -------------------------------------------------------------------------
+    @property
+    def mcap_path(self) -> Path:
+        """The ``.mcap`` file being written."""
+        return self._mcap_path
+
+    @property
+    def bag_path(self) -> Path | None:
+        """The bag directory (``bag_dir=True``), else None."""
+        return self._bag_path
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return self._message_count
+
+    @property
+    def is_open(self) -> bool:
+        return self._state == "open"
+
+    # -- lifecycle --------------------------------------------------------------------------
+    def __enter__(self) -> "Ros2McapWriter":
+        return self.open()
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    def open(self) -> "Ros2McapWriter":
+        """Create the file (and bag directory) and write the MCAP header."""
+        with self._lock:
+            if self._state == "open":
+                return self
+            if self._state == "closed":
+                raise RuntimeError(f"{self._mcap_path} was already written and closed")
+            if self._bag_path is not None:
+                self._prepare_bag_dir(self._bag_path)
+            else:
+                self._mcap_path.parent.mkdir(parents=True, exist_ok=True)
+            self._stream = _WriteThroughFile(self._mcap_path, self._overwrite)
+            try:
+                self._writer = Writer(
+                    self._stream,  # type: ignore[arg-type]  # duck-typed stream
+                    chunk_size=self._chunk_size,
+                    compression=_COMPRESSION_TYPES[self._compression],
+                )
+                self._writer.start(profile="ros2",
+                                   library=f"virtual_kc {__version__}; {LIBRARY_IDENTIFIER}")
+            except BaseException:
+                self._stream.close()
+                self._stream = None
+                self._writer = None
+                raise
+            self._state = "open"
+            atexit.register(self.close)
+            return self
+
+    def _prepare_bag_dir(self, bag: Path) -> None:
+        if bag.exists():
+            if not bag.is_dir():
+                raise FileExistsError(f"bag directory path exists and is not a directory: {bag}")
+            ours = {self._mcap_path.name, "metadata.yaml"}
+            others = [p.name for p in bag.iterdir() if p.name not in ours]
+            clashes = [p.name for p in bag.iterdir() if p.name in ours]
+            if others or (clashes and not self._overwrite):
+                raise FileExistsError(f"bag directory already exists and is not empty: {bag}")
+            if clashes:
+                (bag / "metadata.yaml").unlink(missing_ok=True)
+        bag.mkdir(parents=True, exist_ok=True)
+
+    def close(self) -> None:
+        """Finish the file (last chunk, rosbag2 metadata, summary, footer) and close it.
+
+        Idempotent. For a bag directory, metadata.yaml is written after the ``.mcap`` is
+        finished. SIGINT/SIGTERM arriving meanwhile are delivered when the file is complete.
+        """
+        with self._lock:
+            if self._state != "open":
+                self._state = "closed"
+                return
+            self._state = "closed"
+            with contextlib.suppress(Exception):
+                atexit.unregister(self.close)
+            with _deferred_signals():
+                assert self._writer is not None and self._stream is not None
+                try:
+                    metadata = self._bag_metadata()
+                    self._writer.add_metadata(ROSBAG2_METADATA_NAME,
+                                              {ROSBAG2_METADATA_KEY: _dump_yaml(metadata)})
+                    self._writer.finish()
+                finally:
+                    self._stream.close()
+                    self._writer = None
+                    self._stream = None
+                if self._bag_path is not None:
+                    target = self._bag_path / "metadata.yaml"
+                    tmp = target.with_name(".metadata.yaml.tmp")
+                    tmp.write_text(_dump_yaml({"rosbag2_bagfile_information": metadata}) + "\n",
+                                   encoding="utf-8")
+                    os.replace(tmp, target)
+
+    def _require_open(self) -> Writer:
+        if self._state != "open" or self._writer is None:
+            raise RuntimeError(f"writer for {self._mcap_path} is not open (call open() or use 'with')")
+        return self._writer
+
+    # -- content ----------------------------------------------------------------------------
+    def add_topic(self, topic: str, msgtype: str, qos: QosSpec | None = None) -> None:
+        """Register a topic (Schema + Channel) before its first message, or with none at all.
+
+        Args:
+            topic: ROS topic name, e.g. ``"/kc/wheel_pose"``.
+            msgtype: message type ``pkg/msg/Type``.
+            qos: the QoS the topic is offered with (default ``QosSpec()``).
+
+        Raises:
+            ValueError: the topic is already registered with another type or QoS.
+        """
+        with self._lock:
+            self._topic(topic, msgtype, qos)
+
+    def _topic(self, topic: str, msgtype: str, qos: QosSpec | None) -> _Topic:
+        writer = self._require_open()
+        known = self._topics.get(topic)
+        if known is not None:
+            if known.msgtype != msgtype:
+                raise ValueError(f"topic {topic!r} has type {known.msgtype}, not {msgtype}")
+            if qos is not None and qos != known.qos:
+                raise ValueError(f"topic {topic!r} was registered with {known.qos}, not {qos}")
+            return known
+        if not topic:
+            raise ValueError("topic name must not be empty")
+        qos = qos if qos is not None else QosSpec()
+        schema_id = self._schema_ids.get(msgtype)
+        if schema_id is None:
+            definition = full_message_definition(msgtype)
+            schema_id = writer.register_schema(name=msgtype, encoding=definition.encoding,
+                                               data=definition.text.encode("utf-8"))
+            self._schema_ids[msgtype] = schema_id
+        type_hash = type_description_hash(msgtype)
+        channel_id = writer.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=schema_id,
+            metadata={"offered_qos_profiles": qos.offered_qos_profiles_yaml(),
+                      "topic_type_hash": type_hash})
+        known = _Topic(topic, msgtype, qos, type_hash, channel_id)
+        self._topics[topic] = known
+        return known
+
+    def write(self, topic: str, msg: Any, stamp_ns: int, qos: QosSpec | None = None) -> None:
+        """Serialize ``msg`` to CDR and write it on ``topic``.
+
+        Args:
+            topic: ROS topic name.
+            msg: a generated ROS 2 message object.
+            stamp_ns: log and publish time, integer nanoseconds since the UNIX epoch (or another
+                epoch the reader understands), 0 <= stamp_ns < 2**63.
+            qos: the topic's QoS; needed (or defaulted to ``QosSpec()``) on first use only.
+        """
+        msgtype = msgtype_name(msg)
+        self.write_serialized(topic, msgtype, serialize_message(msg), stamp_ns, qos)
+
+    def write_serialized(self, topic: str, msgtype: str, data: bytes, stamp_ns: int,
+                         qos: QosSpec | None = None) -> None:
+        """Write an already CDR-serialized message (bytes as ``serialize_message`` makes them).
+
+        Args as :meth:`write`; ``msgtype`` is ``pkg/msg/Type`` and ``data`` the CDR bytes.
+        """
+        if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, int):
+            raise TypeError(f"stamp_ns must be an int (nanoseconds), got {type(stamp_ns).__name__}")
+        if not 0 <= stamp_ns < 2**63:
+            raise ValueError(f"stamp_ns must be in [0, 2**63) nanoseconds, got {stamp_ns}")
+        with self._lock:
+            info = self._topic(topic, msgtype, qos)
+            writer = self._require_open()
+            writer.add_message(channel_id=info.channel_id, log_time=stamp_ns, data=bytes(data),
+                               publish_time=stamp_ns, sequence=info.message_count)
+            info.message_count += 1
+            self._message_count += 1
+            self._start_ns = min(self._start_ns, stamp_ns)
+            self._end_ns = max(self._end_ns, stamp_ns)
+            self._messages_in_chunk += 1
+            if (self._max_chunk_messages is not None
+                    and self._messages_in_chunk >= self._max_chunk_messages):
+                self._flush_locked(fsync=False)
+
+    def attach(self, name: str, data: bytes, media_type: str, *,
+               log_time_ns: int | None = None, create_time_ns: int | None = None) -> None:
+        """Store a file in the MCAP (e.g. the run configuration), written to disk at once.
+
+        Args:
+            name: attachment name, e.g. ``"config.yaml"``.
+            data: the file's bytes.
+            media_type: MIME type, e.g. ``"application/yaml"``.
+            log_time_ns: nanosecond timestamp of recording (default: now, UNIX epoch).
+            create_time_ns: nanosecond timestamp of creation (default: ``log_time_ns``).
+        """
+        with self._lock:
+            writer = self._require_open()
+            log_time = time.time_ns() if log_time_ns is None else int(log_time_ns)
+            create_time = log_time if create_time_ns is None else int(create_time_ns)
+            writer.add_attachment(create_time=create_time, log_time=log_time, name=name,
+                                  media_type=media_type, data=bytes(data))
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """Write a Metadata record (string keys and values), written to disk at once.
+
+        The name ``rosbag2`` is reserved for the BagMetadata this writer maintains.
+        """
+        if name in self._reserved_metadata_names:
+            raise ValueError(f"metadata name {name!r} is reserved")
+        items = dict(data)
+        bad = [k for k, v in items.items() if not isinstance(k, str) or not isinstance(v, str)]
+        if bad:
+            raise TypeError(f"metadata keys and values must be str; offending keys: {bad!r}")
+        with self._lock:
+            self._require_open().add_metadata(name, items)
+
+    def flush(self, fsync: bool = False) -> None:
+        """Close the open chunk and hand everything written so far to the OS.
+
+        Args:
+            fsync: also ``os.fsync`` the file, so it survives a power loss, not only a crash.
+        """
+        with self._lock:
+            self._require_open()
+            self._flush_locked(fsync)
+
+    def _flush_locked(self, fsync: bool) -> None:
+        assert self._writer is not None and self._stream is not None
+        self._writer.flush()
+        self._messages_in_chunk = 0
+        if fsync:
+            self._stream.fsync()
+
+    # -- rosbag2 metadata -------------------------------------------------------------------
+    def _bag_metadata(self) -> dict[str, Any]:
+        """The rosbag2 BagMetadata (version 9) as rosbag2's YAML encoder lays it out."""
+        count = self._message_count
+        start = self._start_ns if count else _NO_MESSAGES_START_NS
+        duration = self._end_ns - self._start_ns if count else 0
+        return {
+            "version": BAG_METADATA_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.msgtype,
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": [t.qos.to_rosbag2_dict()],
+                        "type_description_hash": t.type_hash,
+                    },
+                    "message_count": t.message_count,
+                }
+                for t in self._topics.values()
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self._mcap_path.name],
+            "files": [{
+                "path": self._mcap_path.name,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": {"nanoseconds": duration},
+                "message_count": count,
+            }],
+            "custom_data": dict(self._custom_data) or None,
+            "ros_distro": self._ros_distro,
+        }
+
+
+# --------------------------------------------------------------------------------------------
+# Reading
+# --------------------------------------------------------------------------------------------
+
+class RecordedMessage(NamedTuple):
+    """One message read back from an MCAP file.
+
+    Attributes:
+        topic: topic name.
+        msgtype: ``pkg/msg/Type``.
+        data: CDR bytes (see :func:`deserialize`).
+        log_time_ns: log time, integer nanoseconds.
+        qos: the first ``offered_qos_profiles`` entry of the channel as a dict (rosbag2 YAML
+            keys; ``{}`` when the channel has none). ``QosSpec.from_rosbag2_dict(qos)`` makes a
+            QosSpec of it.
+    """
+
+    topic: str
+    msgtype: str
+    data: bytes
+    log_time_ns: int
+    qos: dict
+
+
+class AttachmentRecord(NamedTuple):
+    """An attachment read back: name, media type, bytes, and nanosecond log/create times."""
+
+    name: str
+    media_type: str
+    data: bytes
+    log_time_ns: int
+    create_time_ns: int
+
+
+def resolve_mcap_paths(path: str | os.PathLike[str]) -> list[Path]:
+    """Return the ``.mcap`` files of ``path``: the file itself, or those of a bag directory.
+
+    For a directory, the files listed in ``metadata.yaml`` (``relative_file_paths``) are used
+    when it exists, else every ``*.mcap`` in it, sorted by name.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        if not path.exists():
+            raise FileNotFoundError(path)
+        return [path]
+    meta_file = path / "metadata.yaml"
+    if meta_file.exists():
+        info = yaml.safe_load(meta_file.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+        files = [path / Path(p).name for p in info.get("relative_file_paths", [])]
+        files = [f for f in files if f.suffix == ".mcap"]
+    else:
+        files = sorted(path.glob("*.mcap"))
+    if not files:
+        raise FileNotFoundError(f"no .mcap file in bag directory {path}")
+    return files
+
+
+def is_finished(path: str | os.PathLike[str]) -> bool:
+    """True when the ``.mcap`` file ends with the MCAP magic (its writer finished it)."""
+    with open(path, "rb") as handle:
+        handle.seek(0, io.SEEK_END)
+        if handle.tell() < 2 * len(_MCAP_MAGIC):
+            return False
+        handle.seek(-len(_MCAP_MAGIC), io.SEEK_END)
+        return handle.read() == _MCAP_MAGIC
+
+
+def _first_qos(channel: Channel) -> dict:
+    text = channel.metadata.get("offered_qos_profiles", "")
+    if not text:
+        return {}
+    profiles = yaml.safe_load(text)
+    return dict(profiles[0]) if isinstance(profiles, list) and profiles else {}
+
+
+def _require_finished(path: Path) -> None:
+    if not is_finished(path):
+        raise UnfinishedMcapError(
+            f"{path} is not finished (no footer: its writer was killed); "
+            "pass recover=True to read what it holds")
+
+
+def _stream_records(path: Path) -> Iterator[Any]:
+    """All records of the file in file order; stops quietly where an unfinished file ends."""
+    with open(path, "rb") as handle:
+        try:
+            yield from StreamReader(handle, validate_crcs=True).records
+        except EndOfFile:
+            return
+
+
+def iter_messages(
+    path: str | os.PathLike[str],
+    topics: Iterable[str] | None = None,
+    *,
+    recover: bool = False,
+) -> Iterator[RecordedMessage]:
+    """Yield the messages of an MCAP file or bag directory.
+
+    Args:
+        path: a ``.mcap`` file or a bag directory.
+        topics: only these topics (None: all).
+        recover: allow an unfinished file (writer killed). Such a file is read record by record
+            and its messages come in file order; a finished file is always read through its
+            summary and chunk indexes, in log-time order.
+
+    Raises:
+        UnfinishedMcapError: the file is unfinished and ``recover`` is False.
+    """
+    wanted = None if topics is None else set(topics)
+    for mcap_file in resolve_mcap_paths(path):
+        if is_finished(mcap_file):
+            yield from _iter_indexed(mcap_file, wanted)
+        elif recover:
+            yield from _iter_streaming(mcap_file, wanted)
+        else:
+            _require_finished(mcap_file)
+
+
+def _iter_indexed(path: Path, wanted: set[str] | None) -> Iterator[RecordedMessage]:
+    qos_cache: dict[int, dict] = {}
+    with open(path, "rb") as handle:
+        reader = make_reader(handle)
+        for schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=True):
+            qos = qos_cache.get(channel.id)
+            if qos is None:
+                qos = qos_cache[channel.id] = _first_qos(channel)
+            yield RecordedMessage(channel.topic, schema.name if schema else "", message.data,
+                                  message.log_time, dict(qos))
+
+
+def _iter_streaming(path: Path, wanted: set[str] | None) -> Iterator[RecordedMessage]:
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    qos_cache: dict[int, dict] = {}
+    for record in _stream_records(path):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message):
+            channel = channels.get(record.channel_id)
+            if channel is None:
+                raise McapError(f"{path}: message on unknown channel {record.channel_id}")
+            if wanted is not None and channel.topic not in wanted:
+                continue
+            schema = schemas.get(channel.schema_id)
+            qos = qos_cache.get(channel.id)
+            if qos is None:
+                qos = qos_cache[channel.id] = _first_qos(channel)
+            yield RecordedMessage(channel.topic, schema.name if schema else "", record.data,
+                                  record.log_time, dict(qos))
+
+
+def deserialize(msgtype: str, data: bytes) -> Any:
+    """Turn CDR bytes back into a message object of type ``msgtype`` (``pkg/msg/Type``)."""
+    return deserialize_message(bytes(data), get_message(msgtype))
+
+
+def _records_of(path: str | os.PathLike[str], kind: type, recover: bool) -> Iterator[Any]:
+    for mcap_file in resolve_mcap_paths(path):
+        if is_finished(mcap_file):
+            with open(mcap_file, "rb") as handle:
+                reader = make_reader(handle)
+                if kind is Attachment:
+                    yield from reader.iter_attachments()
+                else:
+                    yield from reader.iter_metadata()
+        elif recover:
+            yield from (r for r in _stream_records(mcap_file) if isinstance(r, kind))
+        else:
+            _require_finished(mcap_file)
+
+
+def read_attachments(path: str | os.PathLike[str], *, recover: bool = False) -> list[AttachmentRecord]:
+    """Return the attachments of an MCAP file or bag directory, in file order."""
+    return [AttachmentRecord(a.name, a.media_type, bytes(a.data), a.log_time, a.create_time)
+            for a in _records_of(path, Attachment, recover)]
+
+
+def read_metadata(path: str | os.PathLike[str], *,
+                  recover: bool = False) -> list[tuple[str, dict[str, str]]]:
+    """Return every Metadata record as ``(name, {key: value})``, in file order.
+
+    The rosbag2 record (name ``rosbag2``) is included; see :func:`read_bag_metadata`.
+    """
+    return [(m.name, dict(m.metadata)) for m in _records_of(path, Metadata, recover)]
+
+
+def read_bag_metadata(path: str | os.PathLike[str], *, recover: bool = False) -> dict:
+    """Return the rosbag2 BagMetadata stored in the file, parsed from YAML.
+
+    The last ``rosbag2`` record wins, as in rosbag2_storage_mcap.
+
+    Raises:
+        LookupError: the file has no rosbag2 metadata record (e.g. an unfinished file, whose
+            record was never written).
+    """
+    serialized = None
+    for name, data in read_metadata(path, recover=recover):
+        if name == ROSBAG2_METADATA_NAME and ROSBAG2_METADATA_KEY in data:
+            serialized = data[ROSBAG2_METADATA_KEY]
+    if serialized is None:
+        raise LookupError(f"{path} has no '{ROSBAG2_METADATA_NAME}' metadata record")
+    return yaml.safe_load(serialized)
