@@ -125,6 +125,8 @@ def test_installed_rig_help(ws):
     rig = ws["install"] / "lib" / PKG / "rig"
     proc = _sourced(ws, f"{shlex.quote(str(rig))} --help")
     out = proc.stdout + proc.stderr
+    if not (REPO / PKG / "ros" / "rig.py").is_file():
+        out = f"(virtual_kc/ros/rig.py does not exist in the source tree yet)\n{out}"
     assert proc.returncode == 0, f"installed rig --help failed (rc={proc.returncode}):\n{out}"
     assert "usage:" in proc.stdout.lower(), out
 
