@@ -215,7 +215,7 @@ class QosSpec:
         }
 
     def offered_qos_profiles_yaml(self) -> str:
-        """Return the channel metadata value ``offered_qos_profiles``: a YAML list of one profile."""
+        """Return the channel metadata ``offered_qos_profiles``: a YAML list of one profile."""
         return _dump_yaml([self.to_rosbag2_dict()])
 
     @classmethod
@@ -246,7 +246,7 @@ class QosSpec:
 
 
 def _dump_yaml(data: Any) -> str:
-    # Block style, keys in insertion order, like yaml-cpp's YAML::Dump (which adds no final newline).
+    # Block style, keys in insertion order, like yaml-cpp's YAML::Dump (no final newline).
     return yaml.safe_dump(data, sort_keys=False, default_flow_style=False).rstrip("\n")
 
 
@@ -483,7 +483,8 @@ class Ros2McapWriter:
 
     def _require_open(self) -> Writer:
         if self._state != "open" or self._writer is None:
-            raise RuntimeError(f"writer for {self._mcap_path} is not open (call open() or use 'with')")
+            raise RuntimeError(
+                f"writer for {self._mcap_path} is not open (call open() or use 'with')")
         return self._writer
 
     # -- content ----------------------------------------------------------------------------
@@ -827,7 +828,8 @@ def _records_of(path: str | os.PathLike[str], kind: type, recover: bool) -> Iter
             _require_finished(mcap_file)
 
 
-def read_attachments(path: str | os.PathLike[str], *, recover: bool = False) -> list[AttachmentRecord]:
+def read_attachments(path: str | os.PathLike[str], *,
+                     recover: bool = False) -> list[AttachmentRecord]:
     """Return the attachments of an MCAP file or bag directory, in file order."""
     return [AttachmentRecord(a.name, a.media_type, bytes(a.data), a.log_time, a.create_time)
             for a in _records_of(path, Attachment, recover)]
