@@ -20,9 +20,9 @@ from .yamlio import Field
 DEGREE = 5  # highest polynomial degree stored per segment (Eq. 90 is fifth degree)
 
 # Shorthand stiffnesses, documented in the README.
-RIGID_TRANSLATION_N_per_mm = 1.0e6
-RIGID_ROTATION_Nmm_per_deg = 1.0e8
-BALL_JOINT_ROTATION_Nmm_per_deg = 1.0  # a ball joint carries no moment; 1 N*mm/deg only fixes link spin
+RIGID_TRANSLATION_N_per_mm = 1.0e5
+RIGID_ROTATION_Nmm_per_deg = 1.0e7
+BALL_JOINT_ROTATION_Nmm_per_deg = 100.0  # 0.1 N*m/deg, the order of a ball joint's friction torque; it also fixes link spin
 
 # Absurd-stiffness guard for config validation.
 MAX_RATE = 1.0e12

@@ -155,6 +155,20 @@ class SuspensionModel:
                          dict(self.hardpoints), self.entities, tuple(new), self.spring_rods, self.wheel,
                          self.rack_axis)
 
+    def with_rod_axial_scale(self, factor: float, rods: str = "spring") -> "SuspensionModel":
+        """A copy whose spring rods named ``rods`` (or with that role) have their axial curve scaled.
+
+        The paper's Section 6 makes the spring "of infinite stiffness" to isolate the bushings:
+        ``with_rod_axial_scale(1e4, "spring")``. The preload force is kept.
+        """
+        hit = [s for s in self.spring_rods if rods in (s.name, s.role)]
+        if not hit:
+            raise ValueError(f"no spring rod named or with role {rods!r}; the model has "
+                             f"{', '.join(s.name for s in self.spring_rods) or 'none'}")
+        new = tuple(replace(s, axial=s.axial.scaled(factor)) if s in hit else s for s in self.spring_rods)
+        return _assemble(self.name, self.description, self.file, self.source_text, self.side,
+                         dict(self.hardpoints), self.entities, self.bushings, new, self.wheel, self.rack_axis)
+
     def with_translational_scale(self, factor: float) -> "SuspensionModel":
         """A copy with every bushing's translational curves scaled (the rigid-link limit test)."""
         m = self

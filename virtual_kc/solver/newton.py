@@ -31,6 +31,7 @@ class SolverOptions:
     load_steps: int = 1  # initial number of load steps (halved automatically on trouble)
     min_step: float = 1.0 / 4096  # smallest load-step fraction before giving up
     line_search: bool = True
+    max_rotation_step_rad: float = 0.1  # trust region: largest element rotation per Newton step
 
 
 DEFAULT_OPTIONS = SolverOptions()
@@ -58,7 +59,7 @@ def _norms(f, mmask):
     return fN, fM
 
 
-def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, J=None, f=None):
+def _newton(model, U, action, tol_N, tol_Nmm, mmask, rmask, options, J=None, f=None):
     """Full Newton at fixed action. Returns (ok, U, iterations, f, J)."""
     if f is None or J is None:
         f, J = jacobian(model, U, action)
@@ -79,7 +80,11 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, J=None, f=None):
         if not np.all(np.isfinite(dx)):
             return False, U, it, f, J
         merit0 = np.linalg.norm(f * scale)
-        alpha = 1.0
+        # Trust region on rotations: a Newton step that turns an element by more than
+        # max_rotation_step_rad (for example the free spin of a link between two ball joints,
+        # driven by the geometric stiffness of a poor intermediate iterate) is scaled down.
+        rot = np.abs(dx[rmask]).max(initial=0.0)
+        alpha = min(1.0, options.max_rotation_step_rad / rot) if rot > 0 else 1.0
         while True:
             U1 = U + alpha * dx
             f1 = evaluate(model, U1[None, :], action)[0]
@@ -87,7 +92,7 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, J=None, f=None):
             if merit1 < merit0 or not options.line_search:
                 break
             alpha *= 0.5
-            if alpha < 1.0 / 32:
+            if alpha < 1.0 / 64:
                 # Stalled: accept only if it is already at rounding level, else give up this step.
                 return False, U, it + 1, f, J
         it += 1
@@ -126,7 +131,7 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     while lam < 1.0 - 1e-15:
         step = min(h, 1.0 - lam)
         act = a0.blend(target, lam + step)
-        good, U1, it, f1, J1 = _newton(model, U, act, tol_N, tol_Nmm, mmask, options)
+        good, U1, it, f1, J1 = _newton(model, U, act, tol_N, tol_Nmm, mmask, mmask, options)
         iterations += it
         if good:
             U, f, J = U1, f1, J1
