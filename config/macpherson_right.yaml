@@ -1,0 +1,102 @@
+# RIGHT-side variant of macpherson.yaml: the same suspension mirrored in the XZ plane (Y -> -Y).
+# Generated from the left file; tests/test_solver_invariants.py checks that it gives mirrored
+# results (dX, dZ, camber, toe, SWA equal; dY opposite) under mirrored loads.
+#
+# A MacPherson strut front suspension, RIGHT front corner, of a C-segment passenger car
+# (1600 kg class, about 4.7 kN static front wheel load as in the paper's Table 4).
+#
+# Hardpoints are plausible, not a real car: they follow the usual MacPherson layout of textbook
+# and multibody-template geometry (Reimpell, Stoll & Betzler, "The Automotive Chassis", ch. 1 and 3;
+# the MacPherson template of MSC Adams/Car): kingpin inclination about 14 deg, caster about 3 deg,
+# small positive scrub radius, tie rod at wheel-centre height ahead of the axle (front steer).
+# Bushing rates are typical catalogue orders of magnitude for this class.
+#
+# Mapping onto the paper's elements (Section 2): the strut is a SPRING ROD from the top mount
+# (bushing to the chassis) to the knuckle, where its bushing is RIGID (the strut tube is clamped
+# to the knuckle); its axial characteristic is the coil spring plus the bump stop. The lower
+# control arm is a RIGID ELEMENT; the tie rod is a spring rod whose inner end moves with the rack.
+#
+# Units: mm, N, N*mm, deg. Frame: X forward, Y left, Z up, origin at the front axle centre (this corner is at -Y).
+name: macpherson_front_right
+description: MacPherson strut, L-shaped lower control arm, rack-and-pinion steering, right front (mirror of macpherson.yaml).
+units: {length: mm, force: N, moment: N*mm, angle: deg}
+side: right
+
+hardpoints:
+  LCA_front:   [60, -350, 180]     # lower control arm front bushing (chassis), axis along X
+  LCA_rear:    [-260, -380, 190]   # lower control arm rear bushing (chassis), vertical axis
+  LCA_ball:    [0, -700, 150]      # lower ball joint on the knuckle
+  strut_top:   [-30, -560, 720]    # top mount (chassis)
+  strut_lower: [-10, -640, 330]    # strut clamp on the knuckle
+  TR_inner:    [150, -380, 260]    # tie rod inner joint (rack)
+  TR_outer:    [140, -680, 260]    # tie rod outer ball joint (steering arm)
+  WC:          [0, -760, 310]      # wheel centre (wheel radius 310 mm)
+  CP:          [0, -760, 0]        # contact patch
+
+bushing_types:
+  lca_front:            # axis along X: x is axial, y/z radial; rx torsion, ry/rz conical
+    x: 900
+    y: 6500
+    z: 6500
+    rx: 3000
+    ry: 40000
+    rz: 40000
+  lca_rear:             # vertical-axis bushing, soft radially in X for longitudinal compliance
+    x: 1800
+    y: 3500
+    z: 700
+    rx: 30000
+    ry: 30000
+    rz: 3000
+  top_mount:            # strut top mount, local z along the strut axis (see orientation_deg)
+    x: 1500
+    y: 1500
+    z: {type: table, interpolation: smooth,       # progressive axial rate (measured-style table)
+        points: [[-6, -9000], [-3, -3600], [0, 0], [3, 3600], [6, 9000]]}
+    rx: 250             # conical, N*mm/deg (about 0.25 N*m/deg)
+    ry: 250
+    rz: 5               # the strut bearing turns freely with the steering
+  rack_mount:           # tie rod inner joint plus rack housing compliance along the rack (Y)
+    x: 100000
+    y: 4000
+    z: 100000
+    rx: 1
+    ry: 1
+    rz: 1
+
+spring_rods:
+  strut:
+    role: strut
+    ends: [strut_top, strut_lower]
+    axial: {type: linear, rate: 28}            # coil spring, N/mm (about 1:1 motion ratio)
+    preload: {force_N: 5200}                   # holds the 4.7 kN static wheel load near design height
+    bump_stop:
+      clearance_mm: 55
+      curve: {type: polynomial, coefficients: [150, 0, 0, 0, 0.05]}
+    rebound_stop:
+      clearance_mm: 80
+      curve: {type: linear, rate: 2000}
+  tie_rod:
+    role: trackrod
+    ends: [TR_inner, TR_outer]
+    axial: {type: linear, rate: 30000}         # steel rod, N/mm
+
+bodies:
+  lower_arm: {points: [LCA_front, LCA_rear, LCA_ball], reference: LCA_front}
+  knuckle:   {points: [LCA_ball, strut_lower, TR_outer, WC, CP], reference: LCA_ball}
+
+bushings:
+  LCA_front: {connects: [chassis, lower_arm], at: LCA_front, stiffness: lca_front}
+  LCA_rear:  {connects: [chassis, lower_arm], at: LCA_rear, stiffness: lca_rear}
+  LCA_ball:  {connects: [lower_arm, knuckle], at: LCA_ball, stiffness: ball_joint}
+  strut_top:                                 # mirrored: -11.6 deg about X, -2.9 deg about Y (X1Z2Y3 angles mirror as (-a, b, -c))
+    connects: [chassis, strut]
+    at: strut_top
+    orientation_deg: [-11.6, -2.9, 0]
+    stiffness: top_mount
+  strut_lower: {connects: [strut, knuckle], at: strut_lower, stiffness: rigid}   # clamped strut tube
+  TR_inner:  {connects: [rack, tie_rod], at: TR_inner, stiffness: rack_mount}
+  TR_outer:  {connects: [tie_rod, knuckle], at: TR_outer, stiffness: ball_joint}
+
+rack: {axis: [0, 1, 0]}
+wheel: {carrier: knuckle, centre: WC, contact_patch: CP, radius_mm: 310, width_mm: 205}
