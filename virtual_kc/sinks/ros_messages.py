@@ -204,8 +204,40 @@ class PublishContext:
     clock: StepClock = field(default_factory=StepClock)
     topic_names: dict = field(default_factory=dict)
 
+    _cache: tuple = field(default=(None, None), repr=False)
+    _serialized: tuple = field(default=(None, None), repr=False)
+
     def topic(self, relative: str) -> str:
         return self.topic_names.get(relative) or join_topic(self.namespace, relative)
+
+    def messages_for(self, step: Any, **layout: Any) -> list[tuple[str, Any]]:
+        """``step_messages`` of ``step`` stamped by this run's clock, computed once per step and
+        shared by every sink of the run (so the recorder holds the very messages published)."""
+        key = (id(step), int(step.index), tuple(sorted((k, repr(v)) for k, v in layout.items())))
+        cached_key, cached = self._cache
+        if cached_key == key:
+            return cached
+        msgs = step_messages(step, stamp=stamp_msg(self.clock.stamp_ns(int(step.index))),
+                             frame_id=self.frame_id, **layout)
+        self._cache = (key, msgs)
+        self._serialized = (None, None)
+        return msgs
+
+    def serialized_for(self, step: Any, **layout: Any) -> list[tuple[str, str, bytes]]:
+        """``[(relative_topic, msgtype, cdr_bytes), ...]`` of :meth:`messages_for`, serialized
+        once: the live topics and the recording carry the same bytes (rclpy's serializer leaves
+        padding bytes uninitialised, so two serializations of one message may differ there)."""
+        from rclpy.serialization import serialize_message
+
+        from virtual_kc.sinks.msgdefs import msgtype_name
+
+        msgs = self.messages_for(step, **layout)
+        key, data = self._serialized
+        if key is not None and key is self._cache[1]:
+            return data
+        data = [(rel, msgtype_name(m), serialize_message(m)) for rel, m in msgs]
+        self._serialized = (msgs, data)
+        return data
 
 
 _CONTEXT: contextvars.ContextVar[PublishContext | None] = contextvars.ContextVar(
@@ -485,7 +517,11 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
         k2, v2 = si(str(k), v)
         names.append(f"input/{k2}")
         values.append(v2)
-    out.append(("wheel/channels", JointState(header=hdr, name=names, position=values)))
+    # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a message
+    # that ends in an empty float64[] by 8 bytes, which strict CDR readers (rosbags) reject.
+    zeros = [0.0] * len(values)
+    out.append(("wheel/channels", JointState(header=hdr, name=names, position=values,
+                                             velocity=zeros, effort=list(zeros))))
 
     out.append(("load", _wrench(_header(stamp, LOAD_FRAME), step.load_force_N,
                                 np.asarray(step.load_moment_Nmm, dtype=float) * _MM)))
@@ -502,7 +538,7 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
             continue
         out.append((f"spring_rods/{safe_name(r)}", JointState(
             header=hdr, name=[str(r)], position=[float(s.axial_deformation_mm) * _MM],
-            effort=[float(s.axial_force_N)])))
+            velocity=[0.0], effort=[float(s.axial_force_N)])))
     out.append(("geometry", _geometry(step, hdr, rod_names, bushing_names, wheel_radius_m,
                                       wheel_width_m)))
     return out

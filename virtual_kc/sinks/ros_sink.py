@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 from virtual_kc.sinks.ros_messages import (
     FRAME_ID, SETUP_TOPIC, STATUS_TOPIC, PublishContext, StepClock, current_context,
-    layout_of_model, setup_message, stamp_msg, step_messages, topic_specs,
+    layout_of_model, setup_message, topic_specs,
 )
 
 __all__ = ["RosPublisherSink", "SubscriberWaitTimeout"]
@@ -155,11 +155,9 @@ class RosPublisherSink:
                 delay = t0 + (index - i0) / self.rate - now
                 if delay > 0:
                     time.sleep(delay)
-        stamp = stamp_msg(self.context.clock.stamp_ns(index))
-        msgs = step_messages(step, stamp=stamp, frame_id=self.frame_id, n_steps=self.n_steps,
-                             **self._layout)
-        for rel, msg in msgs:
-            self._pubs[rel].publish(msg)
+        for rel, _msgtype, data in self.context.serialized_for(step, n_steps=self.n_steps,
+                                                              **self._layout):
+            self._pubs[rel].publish(data)  # rclpy publishes bytes as a serialized message
         self.published_steps += 1
 
     def wait_for_acks(self, timeout_s: float | None = None) -> bool:

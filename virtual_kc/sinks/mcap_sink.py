@@ -1,0 +1,258 @@
+"""MCAP recorder sink: one rosbag2 bag per run, holding exactly what the rig publishes.
+
+Layout: ``<run_dir>/bag/`` is a rosbag2 bag directory (``ros2 bag play <run_dir>/bag``,
+``ros2 bag info``, rosbags' ``AnyReader`` and Foxglove open it):
+
+* ``bag/bag_0.mcap``: profile ``ros2``, CDR messages on the rig's topics
+  (:mod:`virtual_kc.sinks.ros_messages`, same topic names, QoS and header stamps as the live
+  topics; log time = header stamp), the latched ``setup`` message, attachments ``model.yaml``
+  and ``sequence.yaml`` (the resolved YAML), and a metadata record ``virtual_kc`` (version,
+  frame, namespace, stamp period, number of steps, sha256 of the sequence and model texts,
+  solver settings, recording start time); a second record ``virtual_kc/run`` is added at close
+  (steps written, last index, end time, how the run ended).
+* ``bag/metadata.yaml``: the rosbag2 BagMetadata, written at close.
+
+Crash safety: the chunk is closed and handed to the OS after every step (``flush_every=1``), so
+a SIGKILL loses at most the step being written plus the file's end (summary, footer,
+``metadata.yaml``); ``iter_messages(path, recover=True)`` and ``virtual-kc export`` read such a
+file. On an exception, SIGINT or SIGTERM the run pipeline closes the sink, which finishes the
+file with every completed step.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Mapping
+
+from virtual_kc import __version__
+from virtual_kc.sinks.mcap_ros2 import Ros2McapWriter
+from virtual_kc.sinks.ros_messages import (
+    SETUP_TOPIC, PublishContext, current_context, layout_of_model, setup_message, setup_text,
+    topic_specs, _file_of, _text_of,
+)
+
+__all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "McapSink", "make_mcap_sink",
+           "mcap_path_of"]
+
+BAG_DIRNAME = "bag"
+METADATA_NAME = "virtual_kc"
+RUN_METADATA_NAME = "virtual_kc/run"
+MODEL_ATTACHMENT = "model.yaml"
+SEQUENCE_ATTACHMENT = "sequence.yaml"
+
+
+def mcap_path_of(run_dir: str | Path) -> Path:
+    """The ``.mcap`` file of a run folder (``<run_dir>/bag/bag_0.mcap``)."""
+    return Path(run_dir) / BAG_DIRNAME / f"{BAG_DIRNAME}_0.mcap"
+
+
+def _sha256(text: str | None) -> str:
+    return hashlib.sha256((text or "").encode("utf-8")).hexdigest()
+
+
+def _n_steps(sequence: Any) -> int | None:
+    if sequence is None:
+        return None
+    for attr in ("n_steps", "num_steps", "step_count"):
+        v = getattr(sequence, attr, None)
+        if callable(v):
+            v = v()
+        if isinstance(v, int):
+            return v
+    steps = getattr(sequence, "steps", None)
+    if callable(steps):
+        steps = steps()
+    try:
+        return len(steps) if steps is not None else None
+    except TypeError:
+        return None
+
+
+def _solver_settings(sequence: Any) -> str:
+    """The solver settings as JSON (from the sequence's ``solver``/``options`` if it has one)."""
+    import dataclasses
+
+    for attr in ("solver", "solver_options", "options"):
+        v = getattr(sequence, attr, None)
+        if v is None:
+            continue
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            v = dataclasses.asdict(v)
+        try:
+            return json.dumps(v, sort_keys=True, default=repr)
+        except (TypeError, ValueError):
+            return json.dumps(repr(v))
+    try:
+        from virtual_kc.solver import SolverOptions
+
+        d = SolverOptions()
+        return json.dumps(dataclasses.asdict(d) if dataclasses.is_dataclass(d) else repr(d),
+                          sort_keys=True, default=repr)
+    except Exception:  # noqa: BLE001 - informational only
+        return "{}"
+
+
+class McapSink:
+    """Records the rig's messages of every step into a rosbag2 MCAP (see the module docstring).
+
+    Args:
+        path: the bag directory (``bag_dir=True``, default) or the ``.mcap`` file.
+        model: the SuspensionModel (topic set, wheel size, ``model.yaml`` attachment).
+        sequence: the sequence object or its YAML text (``sequence.yaml``, sha256, step count).
+        n_steps: number of steps (default: from ``sequence``); sets the recorded QoS depth.
+        context: the run's :class:`PublishContext` (default: the current one, else a new one),
+            shared with the live publisher so both stamp alike.
+        setup: the ``setup`` text (default: :func:`setup_text` of model and sequence).
+        flush_every: close the chunk every this many steps (1: lose at most one step on SIGKILL).
+        overwrite: replace an existing bag.
+        extra_metadata: more string key/values for the ``virtual_kc`` metadata record.
+    """
+
+    def __init__(self, path: str | Path, *, model: Any, sequence: Any = None,
+                 bag_dir: bool = True, n_steps: int | None = None,
+                 context: PublishContext | None = None, setup: str | None = None,
+                 flush_every: int = 1, overwrite: bool = False,
+                 extra_metadata: Mapping[str, str] | None = None) -> None:
+        self.path = Path(path)
+        self.model = model
+        self.sequence = sequence
+        self.n_steps = n_steps if n_steps is not None else _n_steps(sequence)
+        self.context = context or current_context() or PublishContext()
+        self.setup = setup if setup is not None else setup_text(model, sequence)
+        self.flush_every = max(1, int(flush_every))
+        self.extra_metadata = {str(k): str(v) for k, v in (extra_metadata or {}).items()}
+        self._layout = layout_of_model(model)
+        self._qos = {s.name: s.qos for s in topic_specs(self._layout["bushing_names"],
+                                                        self._layout["rod_names"], self.n_steps)}
+        self._types = {s.name: s.msgtype for s in topic_specs(self._layout["bushing_names"],
+                                                              self._layout["rod_names"])}
+        self._writer = Ros2McapWriter(self.path, bag_dir=bag_dir, overwrite=overwrite,
+                                      max_chunk_messages=None)
+        self._setup_written = False
+        self._steps = 0
+        self._last_index: int | None = None
+        self._since_flush = 0
+        self._closed = False
+        self.outcome = "completed"
+
+    @property
+    def mcap_path(self) -> Path:
+        return self._writer.mcap_path
+
+    @property
+    def steps_written(self) -> int:
+        return self._steps
+
+    def __enter__(self) -> "McapSink":
+        self.open()
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> bool:
+        if exc_type is not None:
+            self.outcome = exc_type.__name__
+        self.close()
+        return False
+
+    def open(self) -> None:
+        if self._writer.is_open:
+            return
+        if self._closed:
+            raise RuntimeError("McapSink was closed; make a new one")
+        self._writer.open()
+        try:
+            now = time.time_ns()
+            model_text = _text_of(self.model) or ""
+            seq_text = _text_of(self.sequence) or ""
+            self._writer.attach(MODEL_ATTACHMENT, model_text.encode("utf-8"), "application/yaml",
+                                log_time_ns=now)
+            self._writer.attach(SEQUENCE_ATTACHMENT, seq_text.encode("utf-8"), "application/yaml",
+                                log_time_ns=now)
+            meta = {
+                "virtual_kc_version": __version__,
+                "frame_id": self.context.frame_id,
+                "namespace": self.context.namespace,
+                "units": "SI (m, rad, N, N*m), REP-103",
+                "stamp": "t0 + index * stamp_period_ns (t0 = first stamp of the run)",
+                "stamp_period_ns": str(self.context.clock.period_ns),
+                "n_steps": "" if self.n_steps is None else str(self.n_steps),
+                "model_file": _file_of(self.model),
+                "model_name": str(getattr(self.model, "name", "")),
+                "model_sha256": _sha256(model_text),
+                "sequence_file": _file_of(self.sequence),
+                "sequence_name": str(getattr(self.sequence, "name", "") or ""),
+                "sequence_sha256": _sha256(seq_text),
+                "solver_settings": _solver_settings(self.sequence),
+                "recording_start_ns": str(now),
+                "recording_start": datetime.fromtimestamp(now / 1e9, timezone.utc).isoformat(),
+            }
+            meta.update(self.extra_metadata)
+            self._writer.add_metadata(METADATA_NAME, meta)
+        except BaseException:
+            self._writer.close()
+            self._closed = True
+            raise
+
+    def _write_setup(self) -> None:
+        if self._setup_written:
+            return
+        self._setup_written = True
+        self._writer.write(self.context.topic(SETUP_TOPIC), setup_message(self.setup),
+                           self.context.clock.t0_ns, self._qos[SETUP_TOPIC])
+
+    def write(self, step: Any) -> None:
+        if not self._writer.is_open:
+            raise RuntimeError("McapSink is not open")
+        data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
+        stamp_ns = self.context.clock.stamp_ns(int(step.index))
+        self._write_setup()
+        for rel, msgtype, cdr in data:
+            self._writer.write_serialized(self.context.topic(rel), msgtype, cdr, stamp_ns,
+                                          self._qos[rel])
+        self._steps += 1
+        self._last_index = int(step.index)
+        self._since_flush += 1
+        if self._since_flush >= self.flush_every:
+            self._writer.flush()
+            self._since_flush = 0
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """Write another metadata record now (e.g. what the run pipeline knows at its end)."""
+        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+
+    def close(self) -> None:
+        """Finish the file (setup if no step came, run record, summary, metadata.yaml). Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        if not self._writer.is_open:
+            self._writer.close()
+            return
+        exc = sys.exc_info()[1]  # close() in a finally: the exception that ends the run
+        if exc is not None and self.outcome == "completed":
+            self.outcome = type(exc).__name__
+        try:
+            self._write_setup()
+            now = time.time_ns()
+            self._writer.add_metadata(RUN_METADATA_NAME, {
+                "steps_written": str(self._steps),
+                "last_index": "" if self._last_index is None else str(self._last_index),
+                "outcome": self.outcome,
+                "recording_end_ns": str(now),
+            })
+        finally:
+            self._writer.close()
+
+
+def make_mcap_sink(run_dir: str | Path, model: Any, sequence: Any, **kwargs: Any) -> McapSink:
+    """The run pipeline's MCAP sink: a bag directory ``<run_dir>/bag/`` (see module docstring).
+
+    Uses the current :class:`PublishContext` (set by the rig) so that the recording has the
+    rig's topic names and stamps; without one (``virtual-kc run``) the default namespace
+    ``/virtual_kc`` and a 1 ms step period. ``kwargs`` go to :class:`McapSink`.
+    """
+    kwargs.setdefault("overwrite", True)
+    return McapSink(Path(run_dir) / BAG_DIRNAME, model=model, sequence=sequence, **kwargs)
