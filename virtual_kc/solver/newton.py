@@ -121,7 +121,7 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
             # a different structure (e.g. a wheel pad appears): it engages where the wheel is now
             a0 = _engage_at_current(model, target, start)
     lam = 0.0
-    h = 1.0 / max(1, options.load_steps)
+    h0 = h = 1.0 / max(1, options.load_steps)
     iterations = 0
     substeps = 0
     halvings = 0
@@ -137,8 +137,8 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
             U, f, J = U1, f1, J1
             lam += step
             substeps += 1
-            if halvings == 0 or it <= 4:
-                h = min(2 * h, 1.0)
+            if halvings and it <= 4:
+                h = min(2 * h, h0)  # grow back after a halving, never beyond the requested step
         else:
             h = step / 2
             halvings += 1

@@ -1,0 +1,162 @@
+"""Physics invariants of the solver, on every bundled suspension."""
+import numpy as np
+import pytest
+
+from virtual_kc import LoadCase, SolverOptions, load_model, solve
+from virtual_kc.resources import bundled_names
+
+MODELS = bundled_names("config")
+
+
+@pytest.fixture(scope="module", params=MODELS)
+def model(request):
+    return load_model(request.param)
+
+
+def test_bundled_models_found():
+    assert {"double_wishbone.yaml", "double_wishbone_nonlinear.yaml", "macpherson.yaml", "macpherson_right.yaml",
+            "multilink_5link.yaml", "integral_link.yaml"} <= set(MODELS)
+
+
+def test_zero_load_gives_zero_displacement(model):
+    r = solve(model, LoadCase.zero())
+    assert r.converged and r.iterations == 0
+    assert np.abs(r.x).max() == 0.0
+    for k in ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg"):
+        assert r.channels[k] == 0.0
+
+
+def _static(model):
+    return LoadCase.at_wheel(model, (0, 0, 4709))
+
+
+def test_global_equilibrium(model):
+    """The chassis reactions balance the applied loads (forces and moments about the origin)."""
+    r = solve(model, LoadCase.at_wheel(model, (-2000, 1500 * model.side_sign, 4709), (0, 0, 50e3)))
+    assert r.converged, r.message
+    assert r.equilibrium_error() < 1e-6
+    np.testing.assert_allclose(r.chassis_load[:3], [-2000, 1500 * model.side_sign, 4709], atol=1e-3)
+
+
+def test_small_loads_are_linear(model):
+    """About the static state, responses to +F, 2F and -F are proportional to the load."""
+    base = solve(model, _static(model))
+    ch = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
+    def delta(fy, fx):
+        r = solve(model, LoadCase.at_wheel(model, (fx, fy, 4709)), start=base)
+        assert r.converged
+        return np.array([r.channels[c] - base.channels[c] for c in ch])
+    d1 = delta(5.0, 3.0)
+    d2 = delta(10.0, 6.0)
+    dm = delta(-5.0, -3.0)
+    scale = np.abs(d1).max()
+    assert scale > 1e-5
+    np.testing.assert_allclose(d2, 2 * d1, atol=2e-3 * scale)
+    np.testing.assert_allclose(dm, -d1, atol=2e-3 * scale)
+
+
+def test_result_does_not_depend_on_load_steps(model):
+    load = LoadCase.at_wheel(model, (-2500, 2500 * model.side_sign, 5400), (0, 0, 40e3))
+    ref = solve(model, load, options=SolverOptions(load_steps=1))
+    for n in (3, 7):
+        r = solve(model, load, options=SolverOptions(load_steps=n))
+        assert r.converged and r.substeps >= n
+        np.testing.assert_allclose(r.x, ref.x, atol=1e-6, rtol=1e-6)
+
+
+def test_rigid_link_limit(model):
+    """Translational bushing stiffness x 10,000 (and rigid link rods): every link keeps its length
+    within 1e-3 mm over +/-50 mm of wheel travel."""
+    stiff = model.with_translational_scale(1e4)
+    for rod in stiff.spring_rods:
+        if rod.role != "spring" and rod.role != "strut":
+            stiff = stiff.with_rod_axial_scale(1e4, rod.name)
+    prev = None
+    for z in (0.0, 25.0, 50.0, 25.0, 0.0, -25.0, -50.0):
+        r = solve(stiff, LoadCase(wheel_travel_mm=z), start=prev)
+        assert r.converged, (z, r.message)
+        assert abs(r.channels["dZ_mm"] - z) < 0.2
+        x = r.details["x"][0]  # (bushing, side, xyz) attachment points as solved
+        for ent in stiff.entities:
+            rod = next((s for s in stiff.spring_rods if s.name == ent.name), None)
+            if rod is not None and rod.role in ("spring", "strut"):
+                continue  # a spring is meant to change length
+            ks = [k for k, b in enumerate(stiff.bushings) if ent.name in (b.side_a, b.side_b)]
+            for i in ks:
+                for j in ks:
+                    if j <= i:
+                        continue
+                    bi, bj = stiff.bushings[i], stiff.bushings[j]
+                    # measured on the parts the link attaches to, i.e. across both bushings:
+                    # the link itself is rigid, so only the two bushing deflections count
+                    pi = x[i, 0 if bi.side_b == ent.name else 1]
+                    pj = x[j, 0 if bj.side_b == ent.name else 1]
+                    length = np.linalg.norm(pi - pj)
+                    design = np.linalg.norm(bi.position_mm - bj.position_mm)
+                    assert abs(length - design) < 1e-3, (
+                        ent.name, bi.name, bj.name, z, length - design)
+        prev = r
+
+
+def test_right_side_mirror():
+    """The right-side MacPherson under mirrored loads gives mirrored results."""
+    left, right = load_model("macpherson.yaml"), load_model("macpherson_right.yaml")
+    a = solve(left, LoadCase.at_wheel(left, (1500, -3000, 4709), (100e3, 200e3, 50e3), rack_mm=5))
+    b = solve(right, LoadCase.at_wheel(right, (1500, 3000, 4709), (-100e3, 200e3, -50e3), rack_mm=-5))
+    assert a.converged and b.converged
+    for k in ("dX_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm"):
+        assert a.channels[k] == pytest.approx(b.channels[k], abs=1e-9)
+    assert a.channels["dY_mm"] == pytest.approx(-b.channels["dY_mm"], abs=1e-9)
+    assert abs(a.channels["dToe_deg"]) > 0.1  # the comparison is not trivially zero
+
+
+def test_toe_in_and_camber_sign_conventions():
+    """Left paper wheel: lateral force towards the car (−Y) at the patch tips the top outward
+    (positive camber) and rack travel to −Y steers the front of the wheel inward (toe-in)."""
+    m = load_model("double_wishbone.yaml")
+    r = solve(m, LoadCase.at_wheel(m, (0, -3000, 0), preload_factor=0.0))
+    assert r.channels["dCamber_deg"] > 0
+    r = solve(m, LoadCase(rack_mm=-5.0, preload_factor=0.0))
+    assert r.channels["dToe_deg"] > 0
+
+
+def test_nonlinear_n8_ramp():
+    """Fig. 14: case N8 from 10 % to 100 % (preload and rack ramped too) converges on the nonlinear
+    model, and the linear-to-nonlinear difference grows with the load: below 0.1 mm of dZ at 10 %,
+    over 50 mm at 100 % (the fifth-degree bushing terms stiffen the suspension as the load grows)."""
+    lin, nl = load_model("double_wishbone.yaml"), load_model("double_wishbone_nonlinear.yaml")
+    diffs = []
+    prev_l = prev_n = None
+    for f in np.linspace(0.1, 1.0, 10):
+        lc = lambda m: LoadCase.at_wheel(m, (-4080.96 * f, -4630 * f, 8009 * f), (0, 0, 92.6e3 * f),
+                                         rack_mm=-20 * f, preload_factor=f)
+        rl = solve(lin, lc(lin), start=prev_l)
+        rn = solve(nl, lc(nl), start=prev_n)
+        assert rl.converged and rn.converged
+        diffs.append(abs(rl.channels["dZ_mm"] - rn.channels["dZ_mm"]))
+        prev_l, prev_n = rl, rn
+    assert diffs[0] < 0.1
+    assert diffs[-1] > 50
+    assert all(b >= a - 1e-9 for a, b in zip(diffs, diffs[1:]))
+    # the spring stays short of its 40 mm bump-stop clearance: the stiffening is the bushings' 5th-degree term
+    assert rn.spring_rods["spring"].axial_deformation_mm < 40
+
+
+def test_compliance_matrix_against_finite_differences():
+    from virtual_kc.kc.compliance import wheel_centre_compliance
+    from virtual_kc.solver import PointLoad
+    m = load_model("double_wishbone_nonlinear.yaml")
+    def lc(W):
+        return LoadCase(loads=(PointLoad("upright", "CP", (0, -3000, 4709)),
+                               PointLoad("upright", "WC", tuple(W[:3]), tuple(W[3:]))))
+    r0 = solve(m, lc(np.zeros(6)))
+    C = wheel_centre_compliance(r0)
+    def q(r):
+        return np.r_[r.wheel_centre_mm, np.rad2deg(r.wheel_angles_rad)]
+    FD = np.zeros((6, 6))
+    for j, d in enumerate([1, 1, 1, 1000, 1000, 1000]):
+        Wp = np.zeros(6); Wp[j] = d
+        FD[:, j] = (q(solve(m, lc(Wp), start=r0)) - q(solve(m, lc(-Wp), start=r0))) / (2 * d)
+    np.testing.assert_allclose(C, FD, atol=1e-6 * np.abs(C).max())
+    assert C[2, 2] > 0.01  # vertical compliance (mm/N) of the spring path
+
