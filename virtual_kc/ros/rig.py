@@ -10,7 +10,11 @@ rclpy is imported inside :func:`main`, never at module import, so ``rig --help``
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+import threading
+import time
+import traceback
 
 PROG = "rig"
 
@@ -47,13 +51,240 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+NODE_NAME = "rig"
+DEFAULT_NAMESPACE = "/virtual_kc"
+EXIT_OK, EXIT_STEP_FAILED, EXIT_BAD_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 2, 130, 143
+
+# ROS parameters: name -> (default, python type). Same names as the options (dashes -> underscores).
+PARAMETERS = {
+    "sequence": ("", str), "model": ("", str), "out": ("", str), "rate": (0.0, float),
+    "wait_for_subscribers": (0, int), "hold": (False, bool), "no_mcap": (False, bool),
+    "no_rerun": (False, bool), "rerun": ("file", str), "exaggerate": (20.0, float),
+    "on_failure": ("stop", str), "force": (False, bool), "debug": (False, bool),
+}
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM as an exception in the main thread, so that every ``finally`` closes its outputs
+    (a KeyboardInterrupt subclass: code that handles Ctrl-C handles it too)."""
+
+
+class BadInput(ValueError):
+    """An option or parameter value that cannot be used."""
+
+
+def _one_line(e: BaseException) -> str:
+    return "; ".join(line.strip() for line in str(e).splitlines() if line.strip()) or type(e).__name__
+
+
+def _coerce(name: str, value, kind):
+    if value is None:
+        return None
+    try:
+        if kind is bool:
+            if isinstance(value, str):
+                if value.lower() in ("true", "1", "yes", "on"):
+                    return True
+                if value.lower() in ("false", "0", "no", "off", ""):
+                    return False
+                raise ValueError(value)
+            return bool(value)
+        return kind(value)
+    except (TypeError, ValueError):
+        raise BadInput(f"parameter {name}: {value!r} is not a {kind.__name__}") from None
+
+
+def settings(args: argparse.Namespace, node=None) -> dict:
+    """Options merged with ROS parameters: a command-line option wins over a parameter."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    cli = {
+        "sequence": args.sequence, "model": args.model, "out": args.out, "rate": args.rate,
+        "wait_for_subscribers": args.wait_for_subscribers, "hold": args.hold,
+        "no_mcap": args.no_mcap, "no_rerun": args.no_rerun,
+        "rerun": " ".join(args.rerun) if args.rerun else None, "exaggerate": args.exaggerate,
+        "on_failure": args.on_failure, "force": args.force, "debug": args.debug,
+    }
+    out = {}
+    for name, (default, kind) in PARAMETERS.items():
+        value = default
+        if node is not None:
+            node.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
+            value = node.get_parameter(name).value
+        if cli[name] is not None:
+            value = cli[name]
+        out[name] = _coerce(name, value, kind)
+    if not out["sequence"]:
+        raise BadInput("no test sequence: give --sequence NAME (or -p sequence:=NAME)")
+    if out["rate"] is not None and out["rate"] < 0:
+        raise BadInput(f"--rate must be >= 0 Hz, got {out['rate']:g}")
+    if out["wait_for_subscribers"] < 0:
+        raise BadInput("--wait-for-subscribers must be >= 0")
+    if out["on_failure"] not in ("stop", "continue"):
+        raise BadInput(f"--on-failure must be stop or continue, got {out['on_failure']!r}")
+    if not (out["exaggerate"] > 0):
+        raise BadInput(f"--exaggerate must be > 0, got {out['exaggerate']:g}")
+    out["rerun_mode"] = _rerun_mode(out)
+    return out
+
+
+def _rerun_mode(s: dict):
+    """``None`` (no Rerun), ``"file"``, ``"spawn"``, ``"serve"`` or ``("connect", ADDR|None)``."""
+    if s["no_rerun"]:
+        return None
+    words = (s["rerun"] or "file").split()
+    mode = words[0]
+    if mode not in ("file", "spawn", "connect", "serve"):
+        raise BadInput(f"--rerun must be file, spawn, connect ADDR or serve; got {s['rerun']!r}")
+    if mode == "connect":
+        return ("connect", words[1] if len(words) > 1 else None)
+    if len(words) > 1:
+        raise BadInput(f"--rerun {mode} takes no address")
+    return mode
+
+
 def main(argv=None) -> int:
+    """Entry point of ``rig`` (and ``ros2 run virtual_kc rig``); returns the exit code."""
     if argv is None:
         argv = sys.argv[1:]
-    args_wo_ros = _strip_ros_args(list(argv))
-    build_parser().parse_args(args_wo_ros)
-    print(f"{PROG}: the ROS node is not implemented yet", file=sys.stderr)
-    return 2
+    argv = list(argv)
+    args = build_parser().parse_args(_strip_ros_args(argv))  # --help exits here, before rclpy
+
+    import signal
+
+    def on_sigterm(signum, frame):
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, on_sigterm)
+    try:
+        return _main(args, argv)
+    except Terminated:
+        return EXIT_SIGTERM
+    except KeyboardInterrupt:
+        return EXIT_SIGINT
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _ros_session(argv):
+    """``rclpy.init()`` as a context (rclpy 7 / Jazzy's init() returns None): shuts down on exit.
+
+    rclpy's own SIGINT/SIGTERM handlers are not installed: they would shut the context down
+    under the running sequence; KeyboardInterrupt and :class:`Terminated` end the run instead."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=[PROG] + list(argv), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()
+
+
+def _main(args, argv) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    debug = bool(args.debug)
+    try:
+        with _ros_session(argv):
+            node = rclpy.create_node(NODE_NAME, namespace=DEFAULT_NAMESPACE)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            spinner = threading.Thread(target=_spin, args=(executor,), name="rig-spin", daemon=True)
+            spinner.start()
+            try:
+                s = settings(args, node)
+                debug = s["debug"]
+                return run_rig(node, s)
+            finally:
+                executor.shutdown(timeout_sec=2.0)
+                node.destroy_node()
+    except ExternalShutdownException:
+        return EXIT_SIGINT
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except Exception as e:  # noqa: BLE001 - one line for users, the traceback with --debug
+        if debug:
+            traceback.print_exc()
+        rc = EXIT_BAD_INPUT if _is_bad_input(e) else EXIT_STEP_FAILED
+        print(f"{PROG}: error: {_one_line(e)}", file=sys.stderr, flush=True)
+        return rc
+
+
+def _spin(executor) -> None:
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        executor.spin()
+    except (ExternalShutdownException, Exception):  # noqa: BLE001 - shutting down
+        pass
+
+
+def _is_bad_input(e: BaseException) -> bool:
+    from virtual_kc.errors import ConfigError
+
+    return isinstance(e, (BadInput, ConfigError, FileNotFoundError, FileExistsError,
+                          IsADirectoryError, NotADirectoryError))
+
+
+def run_rig(node, s: dict) -> int:
+    """Run the sequence with the ROS publisher as an extra sink of the run pipeline."""
+    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.kc.runner import resolve_model
+    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.sinks.ros_messages import (PublishContext, StepClock, setup_text, topic_specs,
+                                               use_context)
+    from virtual_kc.sinks.ros_sink import RosPublisherSink
+
+    log = node.get_logger()
+    sequence = load_sequence(s["sequence"])
+    model = resolve_model(s["model"] or None, sequence)
+    n_steps = sequence.n_steps
+    rate = s["rate"] or None
+    ctx = PublishContext(namespace=node.get_namespace(), clock=StepClock.for_rate(rate))
+    names = [b.name for b in model.bushings], [r.name for r in model.spring_rods]
+    for spec in topic_specs(*names):
+        ctx.topic_names[spec.name] = node.resolve_topic_name(spec.name)
+    sink = RosPublisherSink(node, model=model, n_steps=n_steps, setup=setup_text(model, sequence),
+                            rate=rate, wait_for_subscribers=s["wait_for_subscribers"],
+                            context=ctx, keep_publishers=s["hold"])
+    if s["wait_for_subscribers"]:
+        log.info(f"waiting for {s['wait_for_subscribers']} subscriber(s) on "
+                 f"{ctx.topic('status')}")
+    log.info(f"{sequence.name}: {n_steps} steps on {getattr(model, 'name', 'model')}, topics "
+             f"under {node.get_namespace()}")
+    try:
+        with use_context(ctx):
+            outcome = run_sequence(
+                sequence, model=model, out_dir=s["out"] or None, force=s["force"],
+                on_failure=s["on_failure"], extra_sinks=[sink], mcap=not s["no_mcap"],
+                rerun=s["rerun_mode"], exaggerate=s["exaggerate"])
+        rc = EXIT_OK if _succeeded(outcome) else EXIT_STEP_FAILED
+        run_dir = getattr(outcome, "run_dir", None) or getattr(outcome, "out_dir", None)
+        print(f"{PROG}: {'done' if rc == EXIT_OK else 'a step failed'}"
+              + (f"; run folder {run_dir}" if run_dir else ""), flush=True)
+        if s["hold"]:
+            log.info("holding the last state (transient-local topics); Ctrl-C to exit")
+            try:
+                while True:
+                    time.sleep(0.5)
+            except KeyboardInterrupt:
+                if isinstance(sys.exc_info()[1], Terminated):
+                    raise
+        return rc
+    finally:
+        sink.destroy()
+
+
+def _succeeded(outcome) -> bool:
+    for attr in ("ok", "succeeded", "success"):
+        v = getattr(outcome, attr, None)
+        if v is not None:
+            return bool(v() if callable(v) else v)
+    failed = getattr(outcome, "failed_steps", None) or getattr(outcome, "n_failed", None)
+    return not failed
 
 
 def _strip_ros_args(argv):
