@@ -8,8 +8,10 @@ Layout: ``<run_dir>/bag/`` is a rosbag2 bag directory (``ros2 bag play <run_dir>
   topics; log time = header stamp), the latched ``setup`` message, attachments ``model.yaml``
   and ``sequence.yaml`` (the resolved YAML), and a metadata record ``virtual_kc`` (version,
   frame, namespace, stamp period, number of steps, sha256 of the sequence and model texts,
-  solver settings, recording start time); a second record ``virtual_kc/run`` is added at close
-  (steps written, last index, end time, how the run ended).
+  solver settings, recording start time); ``virtual_kc/run_meta`` (the run metadata of
+  :func:`virtual_kc.kc.rows.run_meta` as JSON, which with the CSV rows on ``status`` determines
+  ``summary.json``); and ``virtual_kc/run``, added at close (steps written, last index, end time,
+  how the run ended).
 * ``bag/metadata.yaml``: the rosbag2 BagMetadata, written at close.
 
 Crash safety: the chunk is closed and handed to the OS after every step (``flush_every=1``), so
@@ -35,12 +37,13 @@ from virtual_kc.sinks.ros_messages import (
     topic_specs, _file_of, _text_of,
 )
 
-__all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "McapSink", "make_mcap_sink",
-           "mcap_path_of"]
+__all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME", "McapSink",
+           "make_mcap_sink", "mcap_path_of"]
 
 BAG_DIRNAME = "bag"
 METADATA_NAME = "virtual_kc"
 RUN_METADATA_NAME = "virtual_kc/run"
+RUN_META_NAME = "virtual_kc/run_meta"  # key "json": virtual_kc.kc.rows.run_meta(...) as JSON
 MODEL_ATTACHMENT = "model.yaml"
 SEQUENCE_ATTACHMENT = "sequence.yaml"
 
@@ -110,13 +113,18 @@ class McapSink:
         flush_every: close the chunk every this many steps (1: lose at most one step on SIGKILL).
         overwrite: replace an existing bag.
         extra_metadata: more string key/values for the ``virtual_kc`` metadata record.
+        meta: the run metadata (:func:`virtual_kc.kc.rows.run_meta`) that, with the CSV rows on
+            ``status``, determines ``summary.json``; stored as the metadata record
+            ``virtual_kc/run_meta`` (key ``json``) so that ``virtual-kc export`` can rebuild it.
+            May also be given later with :meth:`set_run_meta`.
     """
 
     def __init__(self, path: str | Path, *, model: Any, sequence: Any = None,
                  bag_dir: bool = True, n_steps: int | None = None,
                  context: PublishContext | None = None, setup: str | None = None,
                  flush_every: int = 1, overwrite: bool = False,
-                 extra_metadata: Mapping[str, str] | None = None) -> None:
+                 extra_metadata: Mapping[str, str] | None = None,
+                 meta: Mapping[str, Any] | None = None) -> None:
         self.path = Path(path)
         self.model = model
         self.sequence = sequence
@@ -132,6 +140,8 @@ class McapSink:
                                                               self._layout["rod_names"])}
         self._writer = Ros2McapWriter(self.path, bag_dir=bag_dir, overwrite=overwrite,
                                       max_chunk_messages=None)
+        self._meta = dict(meta) if meta is not None else None
+        self._meta_written = False
         self._setup_written = False
         self._steps = 0
         self._last_index: int | None = None
@@ -191,10 +201,26 @@ class McapSink:
             }
             meta.update(self.extra_metadata)
             self._writer.add_metadata(METADATA_NAME, meta)
+            self._write_run_meta()
         except BaseException:
             self._writer.close()
             self._closed = True
             raise
+
+    def set_run_meta(self, meta: Mapping[str, Any]) -> None:
+        """Store the run metadata (see ``meta`` above); written at once if the sink is open."""
+        if self._meta_written:
+            raise RuntimeError("the run metadata was already written")
+        self._meta = dict(meta)
+        if self._writer.is_open:
+            self._write_run_meta()
+
+    def _write_run_meta(self) -> None:
+        if self._meta is None or self._meta_written:
+            return
+        self._meta_written = True
+        self._writer.add_metadata(RUN_META_NAME, {
+            "json": json.dumps(self._meta, sort_keys=True, allow_nan=False)})
 
     def _write_setup(self) -> None:
         if self._setup_written:
