@@ -150,7 +150,14 @@ def _from_si(name: str, value: float) -> tuple[str, float]:
 
 
 def design_geometry(model: Any):
-    """A :class:`~virtual_kc.sinks.rerun_sink.DesignGeometry` of the model's design state."""
+    """A :class:`~virtual_kc.sinks.rerun_sink.DesignGeometry` of the model's design state (the
+    run pipeline's, :func:`virtual_kc.kc.geometry.design_geometry`, when available)."""
+    try:
+        from virtual_kc.kc.geometry import design_geometry as pipeline_design
+    except ImportError:
+        pipeline_design = None
+    if pipeline_design is not None:
+        return pipeline_design(model)
     import numpy as np
 
     from virtual_kc.sinks.rerun_sink import DesignGeometry
