@@ -17,8 +17,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from .loads import LoadCase, to_action
+from . import kernel
 from .residual import Action, evaluate, jacobian
 from .result import SolveResult
 
@@ -32,6 +34,8 @@ class SolverOptions:
     min_step: float = 1.0 / 4096  # smallest load-step fraction before giving up
     line_search: bool = True
     max_rotation_step_rad: float = 0.1  # trust region: largest element rotation per Newton step
+    compiled: bool = True  # use the numba kernel when numba is installed (same equations)
+    reuse_tangent: bool = True  # warm starts begin with the previous step's Jacobian (chord method)
 
 
 DEFAULT_OPTIONS = SolverOptions()
@@ -59,48 +63,85 @@ def _norms(f, mmask):
     return fN, fM
 
 
-def _newton(model, U, action, tol_N, tol_Nmm, mmask, rmask, options, J=None, f=None):
-    """Full Newton at fixed action. Returns (ok, U, iterations, f, J)."""
-    if f is None or J is None:
-        f, J = jacobian(model, U, action)
+class _Tangent:
+    """A Jacobian with its LU factors, and whether it was computed at the current iterate."""
+
+    __slots__ = ("J", "lu", "fresh")
+
+    def __init__(self, J, fresh):
+        self.J = J
+        self.lu = scipy.linalg.lu_factor(J, check_finite=False)
+        self.fresh = fresh
+
+
+def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None):
+    """Newton at fixed action. Returns (ok, U, iterations, f, tangent).
+
+    With a ``tangent`` from an earlier state (a warm start), the iterations first reuse its
+    factorisation (the chord method); as soon as a step fails to halve the scaled residual the
+    Jacobian is recomputed at the current iterate, which makes it full Newton.
+    """
+    res, jac = _backend(options)
+    if tangent is None:
+        f, J = jac(model, U, action)
+        tangent = _Tangent(J, True)
+    else:
+        f = res(model, U, action)
+        tangent.fresh = False
     scale = np.where(mmask, 1.0 / tol_Nmm, 1.0 / tol_N)
     it = 0
     while True:
         if not np.all(np.isfinite(f)):
-            return False, U, it, f, J
+            return False, U, it, f, tangent
         fN, fM = _norms(f, mmask)
         if fN <= tol_N and fM <= tol_Nmm:
-            return True, U, it, f, J
+            return True, U, it, f, tangent
         if it >= options.max_iterations:
-            return False, U, it, f, J
-        try:
-            dx = np.linalg.solve(J, -f)
-        except np.linalg.LinAlgError:
-            return False, U, it, f, J
+            return False, U, it, f, tangent
+        dx = scipy.linalg.lu_solve(tangent.lu, -f, check_finite=False)
         if not np.all(np.isfinite(dx)):
-            return False, U, it, f, J
+            return False, U, it, f, tangent
         merit0 = np.linalg.norm(f * scale)
         # Trust region on rotations: a Newton step that turns an element by more than
         # max_rotation_step_rad (for example the free spin of a link between two ball joints,
         # driven by the geometric stiffness of a poor intermediate iterate) is scaled down.
-        rot = np.abs(dx[rmask]).max(initial=0.0)
+        rot = np.abs(dx[mmask]).max(initial=0.0)
         alpha = min(1.0, options.max_rotation_step_rad / rot) if rot > 0 else 1.0
-        while True:
-            U1 = U + alpha * dx
-            f1 = evaluate(model, U1[None, :], action)[0]
-            merit1 = np.linalg.norm(f1 * scale) if np.all(np.isfinite(f1)) else np.inf
-            if merit1 < merit0 or not options.line_search:
-                break
+        U1 = U + alpha * dx
+        f1 = res(model, U1, action)
+        merit1 = np.linalg.norm(f1 * scale) if np.all(np.isfinite(f1)) else np.inf
+        if not tangent.fresh and not merit1 < 0.5 * merit0:
+            # the old tangent no longer serves: recompute it here and redo the step
+            f, J = jac(model, U, action)
+            tangent = _Tangent(J, True)
+            continue
+        while not merit1 < merit0 and options.line_search:
             alpha *= 0.5
             if alpha < 1.0 / 64:
-                # Stalled: accept only if it is already at rounding level, else give up this step.
-                return False, U, it + 1, f, J
+                return False, U, it + 1, f, tangent  # stalled
+            U1 = U + alpha * dx
+            f1 = res(model, U1, action)
+            merit1 = np.linalg.norm(f1 * scale) if np.all(np.isfinite(f1)) else np.inf
         it += 1
-        U = U1
-        fN, fM = _norms(f1, mmask)
-        if fN <= tol_N and fM <= tol_Nmm and np.all(np.isfinite(f1)):
-            return True, U, it, f1, J  # J is one iterate old; good enough as a tangent for warm starts
-        f, J = jacobian(model, U, action)
+        U, f = U1, f1
+        fN, fM = _norms(f, mmask)
+        if fN <= tol_N and fM <= tol_Nmm and np.all(np.isfinite(f)):
+            return True, U, it, f, tangent
+        if tangent.fresh and merit1 < 0.1 * merit0:
+            tangent.fresh = False  # converging fast: keep the factorisation for the next step
+        else:
+            f, J = jac(model, U, action)
+            tangent = _Tangent(J, True)
+
+
+def _backend(options):
+    if options.compiled and kernel.AVAILABLE:
+        return kernel.residual, kernel.jacobian
+    return _numpy_residual, jacobian
+
+
+def _numpy_residual(model, U, action):
+    return evaluate(model, U[None, :], action)[0]
 
 
 def solve(model, load: LoadCase, start: SolveResult | None = None,
@@ -125,16 +166,19 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     iterations = 0
     substeps = 0
     halvings = 0
-    J = f = None
+    f = None
+    tangent = None
+    if start is not None and options.reuse_tangent and isinstance(start.tangent, _Tangent):
+        tangent = start.tangent
     msg = "converged"
     ok = True
     while lam < 1.0 - 1e-15:
         step = min(h, 1.0 - lam)
         act = a0.blend(target, lam + step)
-        good, U1, it, f1, J1 = _newton(model, U, act, tol_N, tol_Nmm, mmask, mmask, options)
+        good, U1, it, f1, tangent = _newton(model, U, act, tol_N, tol_Nmm, mmask, options, tangent)
         iterations += it
         if good:
-            U, f, J = U1, f1, J1
+            U, f = U1, f1
             lam += step
             substeps += 1
             if halvings and it <= 4:
@@ -144,18 +188,18 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
             halvings += 1
             if h < options.min_step:
                 ok = False
-                f = evaluate(model, U[None, :], a0.blend(target, lam))[0]
+                f = _numpy_residual(model, U, a0.blend(target, lam))
                 msg = (f"load step too small: reached {100 * lam:.1f}% of the load; the next step "
                        f"({100 * step:.3g}%) did not converge")
                 break
     final_action = target if ok else a0.blend(target, lam)
     if f is None:
-        f = evaluate(model, U[None, :], final_action)[0]
+        f = _numpy_residual(model, U, final_action)
     fN, fM = _norms(f, mmask)
     return SolveResult(model=model, load=load, action=final_action, x=U, converged=ok, message=msg,
                        iterations=iterations, substeps=substeps, residual_N=float(fN), residual_Nmm=float(fM),
                        residual_vector=f, tol_N=tol_N, tol_Nmm=tol_Nmm, load_fraction=lam if not ok else 1.0,
-                       solve_ms=1e3 * (time.perf_counter() - t0), jacobian=J)
+                       solve_ms=1e3 * (time.perf_counter() - t0), tangent=tangent)
 
 
 def _engage_at_current(model, target: Action, start: SolveResult) -> Action:

@@ -67,11 +67,11 @@ class Action:
 
     def same_structure(self, other: "Action") -> bool:
         return (np.array_equal(self.load_entity, other.load_entity)
-                and np.allclose(self.load_rel_mm, other.load_rel_mm)
+                and np.array_equal(self.load_rel_mm, other.load_rel_mm)
                 and np.array_equal(self.act_entity, other.act_entity)
-                and np.allclose(self.act_rel_mm, other.act_rel_mm)
-                and np.allclose(self.act_dir, other.act_dir)
-                and np.allclose(self.act_rate_N_per_mm, other.act_rate_N_per_mm))
+                and np.array_equal(self.act_rel_mm, other.act_rel_mm)
+                and np.array_equal(self.act_dir, other.act_dir)
+                and np.array_equal(self.act_rate_N_per_mm, other.act_rate_N_per_mm))
 
     def zero_like(self) -> "Action":
         """The same structure with nothing applied (loads, rack, preload zero; actuators at rest)."""

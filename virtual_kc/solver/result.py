@@ -81,7 +81,7 @@ class SolveResult:
     tol_Nmm: float
     load_fraction: float
     solve_ms: float
-    jacobian: np.ndarray | None = field(default=None, repr=False)
+    tangent: object = field(default=None, repr=False)  # the solver's last Jacobian and its LU factors
 
     # ------------------------------------------------------------------------------------------
     @cached_property

@@ -1,0 +1,270 @@
+"""A compiled (numba) version of the residual in :mod:`.residual`, for speed.
+
+Same equations, same conventions, written as loops over bushings for one state at a time, real or
+complex. The numpy implementation in :mod:`.residual` stays the reference (and the source of all
+post-processing); ``tests/test_kernel.py`` checks that the two agree to rounding for every bundled
+model. The Jacobian is the complex step, one compiled residual call per unknown.
+
+If numba is not installed, :data:`AVAILABLE` is False and the solver uses the numpy path.
+"""
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+
+try:  # pragma: no cover - exercised by whichever environment runs the tests
+    import numba
+    from numba import njit
+    AVAILABLE = True
+except ImportError:  # pragma: no cover
+    AVAILABLE = False
+
+COMPLEX_STEP = 1e-30
+
+if AVAILABLE:
+
+    @njit(cache=True, nogil=True)
+    def _rot(a, b, c, out):
+        ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+        out[0, 0] = cc * cb
+        out[0, 1] = -sc
+        out[0, 2] = cc * sb
+        out[1, 0] = ca * sc * cb + sa * sb
+        out[1, 1] = ca * cc
+        out[1, 2] = ca * sc * sb - sa * cb
+        out[2, 0] = sa * sc * cb - ca * sb
+        out[2, 1] = sa * cc
+        out[2, 2] = sa * sc * sb + ca * cb
+
+    @njit(cache=True, nogil=True)
+    def _curve(u, ch, knots, origins, coeffs):
+        ur = u.real
+        seg = 0
+        for j in range(knots.shape[1]):
+            if ur >= knots[ch, j]:
+                seg += 1
+        xx = u - origins[ch, seg]
+        out = coeffs[ch, seg, 5] * xx
+        for i in range(4, 0, -1):
+            out = (out + coeffs[ch, seg, i]) * xx
+        return out + coeffs[ch, seg, 0]
+
+    @njit(cache=True, nogil=True)
+    def residual_kernel(x, out, only_entity, only_ua, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
+                        rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign,
+                        rod_axis_rel, rack_axis, load_entity, load_rel, load_F, load_M, rack_mm, preload_factor,
+                        act_entity, act_rel, act_dir, act_rate, act_target):
+        dt = x.dtype
+        nT = nE + 2
+        trans = np.zeros((nT, 3), dt)
+        R = np.zeros((nT, 3, 3), dt)
+        for e in range(nE):
+            for i in range(3):
+                trans[e, i] = x[6 * e + i]
+            _rot(x[6 * e + 3], x[6 * e + 4], x[6 * e + 5], R[e])
+        for e in range(nE, nT):
+            for i in range(3):
+                R[e, i, i] = 1.0
+        for i in range(3):
+            trans[nE + 1, i] = rack_mm * rack_axis[i]
+        W = np.zeros((nT, 6), dt)
+        nBu = side_entity.shape[0]
+        Fall = np.zeros((nBu, 3), dt)
+        xs = np.zeros((2, 3), dt)
+        arms = np.zeros((2, 3), dt)
+        d = np.zeros(3, dt)
+        E = np.zeros((3, 3), dt)
+        EB = np.zeros((3, 3), dt)
+        Rr = np.zeros((3, 3), dt)
+        q = np.zeros(6, dt)
+        Fl = np.zeros(3, dt)
+        Ml = np.zeros(3, dt)
+        Fg = np.zeros(3, dt)
+        Mg = np.zeros(3, dt)
+        for k in range(nBu):
+            if only_entity >= 0 or only_ua >= 0:
+                # Jacobian column of one element: bushings not attached to it contribute nothing
+                if (side_entity[k, 0] != only_entity and side_entity[k, 1] != only_entity
+                        and side_ua[k, 0] != only_ua and side_ua[k, 1] != only_ua):
+                    continue
+            for s in range(2):
+                e = side_entity[k, s]
+                iu = side_ua[k, s]
+                ua = x[6 * nE + iu] if iu < nR else 0.0
+                scale = 1.0 - ua * side_inv_len[k, s]
+                for i in range(3):
+                    acc = 0.0 * x[0]
+                    for j in range(3):
+                        acc += R[e, i, j] * rel[k, s, j]
+                    arms[s, i] = scale * acc
+                    xs[s, i] = ref[e, i] + trans[e, i] + arms[s, i]
+            eA = side_entity[k, 0]
+            eB = side_entity[k, 1]
+            for i in range(3):
+                d[i] = xs[1, i] - xs[0, i]
+                for j in range(3):
+                    a1 = 0.0 * x[0]
+                    a2 = 0.0 * x[0]
+                    for m in range(3):
+                        a1 += R[eA, i, m] * Rb[k, m, j]
+                        a2 += R[eB, i, m] * Rb[k, m, j]
+                    E[i, j] = a1
+                    EB[i, j] = a2
+            for i in range(3):
+                acc = 0.0 * x[0]
+                for m in range(3):
+                    acc += E[m, i] * d[m]
+                q[i] = acc
+                for j in range(3):
+                    acc = 0.0 * x[0]
+                    for m in range(3):
+                        acc += E[m, i] * EB[m, j]
+                    Rr[i, j] = acc
+            q[5] = np.arcsin(-Rr[0, 1]) * (180.0 / np.pi)
+            q[3] = np.arctan(Rr[2, 1] / Rr[1, 1]) * (180.0 / np.pi)
+            q[4] = np.arctan(Rr[0, 2] / Rr[0, 0]) * (180.0 / np.pi)
+            for i in range(3):
+                Fl[i] = _curve(q[i], 6 * k + i, knots, origins, coeffs)
+                Ml[i] = _curve(q[3 + i], 6 * k + 3 + i, knots, origins, coeffs)
+            for i in range(3):
+                a1 = 0.0 * x[0]
+                a2 = 0.0 * x[0]
+                for m in range(3):
+                    a1 += E[i, m] * Fl[m]
+                    a2 += E[i, m] * Ml[m]
+                Fg[i] = a1
+                Mg[i] = a2
+                Fall[k, i] = a1
+            # side A: +F at xA, +M + d x F ; side B: -F at xB, -M ; moments about entity centres
+            aA = arms[0]
+            aB = arms[1]
+            W[eA, 0] += Fg[0]
+            W[eA, 1] += Fg[1]
+            W[eA, 2] += Fg[2]
+            W[eA, 3] += Mg[0] + (d[1] + aA[1]) * Fg[2] - (d[2] + aA[2]) * Fg[1]
+            W[eA, 4] += Mg[1] + (d[2] + aA[2]) * Fg[0] - (d[0] + aA[0]) * Fg[2]
+            W[eA, 5] += Mg[2] + (d[0] + aA[0]) * Fg[1] - (d[1] + aA[1]) * Fg[0]
+            W[eB, 0] -= Fg[0]
+            W[eB, 1] -= Fg[1]
+            W[eB, 2] -= Fg[2]
+            W[eB, 3] -= Mg[0] + aB[1] * Fg[2] - aB[2] * Fg[1]
+            W[eB, 4] -= Mg[1] + aB[2] * Fg[0] - aB[0] * Fg[2]
+            W[eB, 5] -= Mg[2] + aB[0] * Fg[1] - aB[1] * Fg[0]
+        for l in range(load_entity.shape[0]):
+            e = load_entity[l]
+            if only_entity >= 0 and e != only_entity:
+                continue
+            for i in range(3):
+                acc = 0.0 * x[0]
+                for j in range(3):
+                    acc += R[e, i, j] * load_rel[l, j]
+                arms[0, i] = acc
+            F0, F1, F2 = load_F[l, 0], load_F[l, 1], load_F[l, 2]
+            W[e, 0] += F0
+            W[e, 1] += F1
+            W[e, 2] += F2
+            W[e, 3] += load_M[l, 0] + arms[0, 1] * F2 - arms[0, 2] * F1
+            W[e, 4] += load_M[l, 1] + arms[0, 2] * F0 - arms[0, 0] * F2
+            W[e, 5] += load_M[l, 2] + arms[0, 0] * F1 - arms[0, 1] * F0
+        for l in range(act_entity.shape[0]):
+            e = act_entity[l]
+            if only_entity >= 0 and e != only_entity:
+                continue
+            disp = 0.0 * x[0]
+            for i in range(3):
+                acc = 0.0 * x[0]
+                for j in range(3):
+                    acc += R[e, i, j] * act_rel[l, j]
+                arms[0, i] = acc
+                disp += (trans[e, i] + acc - act_rel[l, i]) * act_dir[l, i]
+            fm = act_rate[l] * (act_target[l] - disp)
+            F0, F1, F2 = fm * act_dir[l, 0], fm * act_dir[l, 1], fm * act_dir[l, 2]
+            W[e, 0] += F0
+            W[e, 1] += F1
+            W[e, 2] += F2
+            W[e, 3] += arms[0, 1] * F2 - arms[0, 2] * F1
+            W[e, 4] += arms[0, 2] * F0 - arms[0, 0] * F2
+            W[e, 5] += arms[0, 0] * F1 - arms[0, 1] * F0
+        for e in range(nE):
+            for i in range(6):
+                out[6 * e + i] = W[e, i]
+        for r in range(nR):
+            e = rod_entity[r]
+            b = rod_end2_bushing[r]
+            L = np.sqrt(rod_axis_rel[r, 0] ** 2 + rod_axis_rel[r, 1] ** 2 + rod_axis_rel[r, 2] ** 2)
+            dot = 0.0 * x[0]
+            for i in range(3):
+                acc = 0.0 * x[0]
+                for j in range(3):
+                    acc += R[e, i, j] * rod_axis_rel[r, j]
+                dot += rod_end2_sign[r] * Fall[b, i] * (-acc / L)
+            ua = x[6 * nE + r]
+            out[6 * nE + r] = dot - (_curve(ua, r, rknots, rorigins, rcoeffs) + preload_factor * rod_preload[r])
+
+    @njit(cache=True, nogil=True)
+    def jacobian_kernel(x, J, f, h, nE, *args):
+        N = x.shape[0]
+        residual_kernel(x, f, -1, -1, nE, *args)
+        xc = np.zeros(N, np.complex128)
+        out = np.zeros(N, np.complex128)
+        for i in range(N):
+            xc[i] = x[i]
+        for k in range(N):
+            xc[k] = x[k] + 1j * h
+            if k < 6 * nE:
+                residual_kernel(xc, out, k // 6, -1, nE, *args)
+            else:
+                residual_kernel(xc, out, -1, k - 6 * nE, nE, *args)
+            xc[k] = x[k]
+            for i in range(N):
+                J[i, k] = out[i].imag / h
+
+
+_PACKED = weakref.WeakKeyDictionary()
+
+
+def _model_args(model):
+    """The model's arrays in the order the kernel takes them (cached per layout)."""
+    L = model.layout
+    try:
+        return _PACKED[L]
+    except KeyError:
+        pass
+    bc, rc = L.bushing_curves, L.rod_axial
+    c64 = np.ascontiguousarray
+    rk = rc.knots if len(rc) else np.zeros((0, 0))
+    ro = rc.origins if len(rc) else np.zeros((0, 1))
+    rco = rc.coeffs if len(rc) else np.zeros((0, 1, 6))
+    args = (np.int64(L.n_entities), np.int64(L.n_rods), c64(L.ref_mm), c64(L.side_entity.astype(np.int64)),
+            c64(L.side_ua.astype(np.int64)), c64(L.side_inv_len), c64(L.bushing_rel_mm), c64(L.bushing_R),
+            c64(bc.knots), c64(bc.origins), c64(bc.coeffs), c64(rk), c64(ro), c64(rco),
+            c64(L.rod_preload_N), c64(L.rod_entity.astype(np.int64)), c64(L.rod_end2_bushing.astype(np.int64)),
+            c64(L.rod_end2_sign), c64(L.rod_axis_rel_mm.reshape(-1, 3)), c64(model.rack_axis))
+    _PACKED[L] = args
+    return args
+
+
+def _action_args(action):
+    c = np.ascontiguousarray
+    return (c(action.load_entity.astype(np.int64)), c(action.load_rel_mm.reshape(-1, 3)),
+            c(action.load_force_N.reshape(-1, 3)), c(action.load_moment_Nmm.reshape(-1, 3)),
+            float(action.rack_mm), float(action.preload_factor), c(action.act_entity.astype(np.int64)),
+            c(action.act_rel_mm.reshape(-1, 3)), c(action.act_dir.reshape(-1, 3)),
+            c(action.act_rate_N_per_mm.astype(float)), c(action.act_target_mm.astype(float)))
+
+
+def residual(model, U, action):
+    """f(U) for one state (N,), compiled."""
+    out = np.zeros(U.shape[0])
+    residual_kernel(np.ascontiguousarray(U, dtype=float), out, -1, -1, *_model_args(model), *_action_args(action))
+    return out
+
+
+def jacobian(model, U, action, h: float = COMPLEX_STEP):
+    """(f, J) at state U by the complex step, compiled."""
+    N = U.shape[0]
+    J = np.empty((N, N))
+    f = np.empty(N)
+    jacobian_kernel(np.ascontiguousarray(U, dtype=float), J, f, h, *_model_args(model), *_action_args(action))
+    return f, J
