@@ -2,20 +2,22 @@
 """Example test-bench subscriber for the virtual_kc rig: needs only rclpy and common_interfaces.
 
     python examples/bench_subscriber.py [--namespace /virtual_kc] [--timeout 30] [--jsonl]
-                                        [--raw] [--ros-args ...]
+                                        [--raw] [--count N] [--ros-args ...]
 
 Subscribes to every topic under the rig's namespace as it appears (``status``, ``wheel/pose``,
 ``wheel/channels``, ``load``, ``bushings/*``, ``spring_rods/*``, ``geometry``, ``setup``) with
 reliable + transient local + keep all: the rig offers transient local with a depth of the whole
 run, so this subscriber misses nothing even if it matches after the rig started publishing.
-By default it prints one line per step:
+By default it prints two lines per step, the status and the wheel channels (SI):
 
-    step 3 lateral/003 OK dY_m=-0.00141 dCamber_rad=0.0161 dToe_rad=-0.00931
+    step 3 lateral/003 OK converged
+       dX_m=-0.000429 dY_m=-0.000639 dZ_m=0.00221 dCamber_rad=0.00874 dSWA_rad=-0.01 dToe_rad=-0.00576
 
-With ``--jsonl`` every message is one JSON line ``{"topic", "type", "stamp_ns", "msg"}`` (the
-message as nested dicts, SI units; ``--raw`` adds ``"cdr"``, the received bytes in hex). It exits
-0 once the last step (``progress`` n/n on ``status``) has arrived together with as many messages
-on every per-step topic as steps were published, 1 on timeout.
+With ``--jsonl`` every message is one JSON line ``{"topic", "type", "stamp_ns", "received_ns",
+"msg"}`` (the message as nested dicts, SI units; ``received_ns`` the wall-clock arrival time;
+``--raw`` adds ``"cdr"``, the received bytes in hex). It exits 0 once the last step (``progress`` n/n on ``status``) has arrived together with as many messages
+on every per-step topic as steps were published (or after ``--count N`` status messages), 1 on
+timeout.
 """
 from __future__ import annotations
 
@@ -60,6 +62,7 @@ class BenchSubscriber:
         self.subs, self.counts = {}, {}
         self.published_steps, self.total_steps, self.last_index = 0, None, None
         self.last_new_topic = time.monotonic()
+        self.statuses = 0
 
     def discover(self):
         for topic, types in self.node.get_topic_names_and_types():
@@ -78,7 +81,8 @@ class BenchSubscriber:
         header = getattr(msg, "header", None)
         stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec if header else None
         if self.jsonl:
-            line = {"topic": topic, "type": type_name, "stamp_ns": stamp_ns, "msg": to_dict(msg)}
+            line = {"topic": topic, "type": type_name, "stamp_ns": stamp_ns,
+                    "received_ns": time.time_ns(), "msg": to_dict(msg)}
             if self.raw:
                 line["cdr"] = bytes(data).hex()
             print(json.dumps(line), flush=True)
@@ -89,6 +93,7 @@ class BenchSubscriber:
             print("   " + " ".join(f"{k}={values[k]:.6g}" for k in WHEEL if k in values), flush=True)
 
     def on_status(self, msg):
+        self.statuses += 1
         for st in msg.status:
             if st.name != "virtual_kc/step":
                 continue
@@ -120,6 +125,8 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=30.0, help="give up after this many seconds")
     ap.add_argument("--jsonl", action="store_true", help="one JSON line per message")
     ap.add_argument("--raw", action="store_true", help="with --jsonl: include the CDR bytes")
+    ap.add_argument("--count", type=int, default=None, metavar="N",
+                    help="exit after N status messages instead of at the end of the run")
     args = ap.parse_args(remove_ros_args(argv)[1:])
 
     rclpy.init(args=argv)
@@ -134,7 +141,11 @@ def main(argv=None) -> int:
                 bench.discover()
                 next_discovery = time.monotonic() + 0.1
             rclpy.spin_once(node, timeout_sec=0.05)
-            if bench.complete():
+            if args.count is not None:
+                if bench.statuses >= args.count:
+                    print(f"DONE {bench.statuses} status messages", file=sys.stderr, flush=True)
+                    return 0
+            elif bench.complete():
                 # a last look: messages that arrived meanwhile
                 for _ in range(5):
                     rclpy.spin_once(node, timeout_sec=0.02)
