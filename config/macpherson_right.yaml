@@ -28,7 +28,7 @@ hardpoints:
   LCA_ball:    [0, -700, 150]      # lower ball joint on the knuckle
   strut_top:   [-30, -560, 720]    # top mount (chassis)
   strut_lower: [-10, -640, 330]    # strut clamp on the knuckle
-  TR_inner:    [150, -380, 260]    # tie rod inner joint (rack)
+  TR_inner:    [150, -380, 272]    # tie rod inner joint (rack); height set for near-zero bump steer
   TR_outer:    [140, -680, 260]    # tie rod outer ball joint (steering arm)
   WC:          [0, -760, 310]      # wheel centre (wheel radius 310 mm)
   CP:          [0, -760, 0]        # contact patch
