@@ -25,6 +25,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- optional speed-up: the solver falls back to numpy without it -->
+  <exec_depend>python3-numba</exec_depend>
 
   <!-- Not declared here because they are pip-only (no rosdep key / Ubuntu package):
        mcap (MCAP writer) and rerun-sdk (Rerun viewer sink).
