@@ -1,0 +1,196 @@
+"""``virtual-kc``: the umbrella command line of virtual_kc (no ROS needed for run and validate).
+
+    virtual-kc run --sequence S [--model M] [--out DIR] [--force] [--on-failure stop|continue]
+                   [--no-mcap] [--no-rerun] [--exaggerate N] [--debug]
+    virtual-kc validate FILE [FILE ...] [--kind model|sequence]
+    virtual-kc export ...    (virtual_kc.recording.export)
+    virtual-kc replay ...    (virtual_kc.ros.replay)
+
+Exit codes: 0 every step converged (validate: every file OK); 1 a step failed (or the run
+stopped on an unexpected error); 2 bad input (a ConfigError or a bad option: ONE line
+``virtual-kc: error: <message>`` on stderr, the traceback only with ``--debug``); 130 Ctrl-C
+(SIGINT); 143 SIGTERM. Interrupted runs still close every file they write.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import traceback
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 2, 130, 143
+PROG = "virtual-kc"
+
+
+def _error(msg: str) -> None:
+    print(f"{PROG}: error: {msg}", file=sys.stderr)
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split()) or type(e).__name__
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description="virtual K&C rig for passenger-car suspensions")
+    sub = p.add_subparsers(dest="command", metavar="{run,validate,export,replay}")
+    r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
+    r.add_argument("--sequence", "-s", required=True, help="test sequence: a path or a bundled name (e.g. lateral)")
+    r.add_argument("--model", "-m", help="model file (default: the sequence's model)")
+    r.add_argument("--out", "-o", help="run folder (default runs/<sequence>-<YYYYmmdd-HHMMSS>/)")
+    r.add_argument("--force", action="store_true", help="reuse an existing run folder (removes only run files)")
+    r.add_argument("--on-failure", choices=("stop", "continue"), default="stop",
+                   help="after a step that does not converge: stop the run (default) or go on")
+    r.add_argument("--no-mcap", action="store_true", help="do not record run.mcap")
+    r.add_argument("--no-rerun", action="store_true", help="do not record run.rrd")
+    r.add_argument("--no-plots", action="store_true", help="write no plots and no report.html (faster)")
+    r.add_argument("--exaggerate", type=float, default=20.0, metavar="N",
+                   help="magnification of the deflections in the Rerun view (default 20)")
+    r.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
+                   help="progress bar on stderr (auto: only when stderr is a terminal)")
+    r.add_argument("--debug", action="store_true", help="show tracebacks")
+    v = sub.add_parser("validate", help="load model files or test sequences and report OK or the error")
+    v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
+    v.add_argument("--kind", choices=("auto", "model", "sequence"), default="auto")
+    v.add_argument("--debug", action="store_true")
+    sub.add_parser("export", help="export a recording (see virtual-kc export --help)", add_help=False)
+    sub.add_parser("replay", help="replay a recording on ROS topics (see virtual-kc replay --help)", add_help=False)
+    return p
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("export", "replay"):
+        return _delegate(argv[0], argv[1:])
+    p = _parser()
+    args = p.parse_args(argv)
+    if args.command is None:
+        p.print_help(sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.command == "run":
+        return _run(args)
+    return _validate(args)
+
+
+def _delegate(cmd: str, argv) -> int:
+    mod = {"export": "virtual_kc.recording.export", "replay": "virtual_kc.ros.replay"}[cmd]
+    try:
+        import importlib
+        m = importlib.import_module(mod)
+    except ImportError as e:
+        if getattr(e, "name", None) and not mod.startswith(e.name) and e.name != mod:
+            _error(f"{cmd} needs {e.name}, which is not installed ({_one_line(e)})")
+        else:
+            _error(f"{cmd} is not available: {mod} is not installed")
+        return EXIT_BAD_INPUT
+    rc = m.main(argv)
+    return int(rc or 0)
+
+
+
+def _run(args) -> int:
+    from .errors import VirtualKCError
+    from .kc.run import RunTerminated, run_sequence
+
+    def on_term(signum, frame):
+        raise RunTerminated()
+
+    try:
+        old = signal.signal(signal.SIGTERM, on_term)
+    except ValueError:  # not in the main thread
+        old = None
+    try:
+        progress = {"auto": None, "on": True, "off": False}[args.progress]
+        out = run_sequence(args.sequence, model=args.model, out_dir=args.out, force=args.force,
+                           on_failure=args.on_failure, mcap=not args.no_mcap, rerun=None if args.no_rerun else "file",
+                           exaggerate=args.exaggerate, progress=progress, plots=not args.no_plots)
+    except KeyboardInterrupt:
+        _error("interrupted (SIGINT); the files written so far are closed and valid")
+        return EXIT_SIGINT
+    except RunTerminated:
+        _error("terminated (SIGTERM); the files written so far are closed and valid")
+        return EXIT_SIGTERM
+    except (VirtualKCError, ValueError) as e:
+        if args.debug:
+            traceback.print_exc()
+        _error(_one_line(e))
+        return EXIT_BAD_INPUT
+    except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
+        if args.debug:
+            traceback.print_exc()
+        _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
+        return EXIT_FAILED
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+    _print_outcome(out)
+    return out.exit_code
+
+
+def _print_outcome(out) -> None:
+    print(f"{out.sequence} on {out.model}: {out.converged}/{out.planned} steps converged ({out.status})")
+    for key, g in sorted((out.summary.get("gradients") or {}).items()):
+        if g.get("groups"):
+            vals = ", ".join(f"{','.join(f'{b}={e[b]:g}' for b in g['by'])}: "
+                             + (f"{e['value']:.4g}" if e["value"] is not None else "-") for e in g["groups"])
+            print(f"  {key} [{g['unit']}]: {vals}")
+        else:
+            v = g.get("value")
+            r2 = g.get("r2")
+            print(f"  {key} = " + (f"{v:.4g} {g['unit']}" if v is not None else f"- ({g.get('status')})")
+                  + (f" (R2 {r2:.5f}, {g['n_points']} points)" if r2 is not None else ""))
+    for f in (out.summary.get("steps") or {}).get("failures", []):
+        print(f"  FAILED step {f['step']} {f['label']}: {f['message']}")
+    for n in out.notes:
+        print(f"  note: {n}")
+    print(f"  -> {out.run_dir}")
+
+
+def _kind_of(name: str) -> str:
+    from .model.yamlio import load_yaml
+    from .resources import resolve_resource
+    for kind in ("test_sequences", "config"):
+        try:
+            path = resolve_resource(name, kind)
+        except (FileNotFoundError, ValueError):
+            continue
+        try:
+            data, _ = load_yaml(path)
+        except Exception:  # noqa: BLE001 - the real load reports it
+            return "sequence" if kind == "test_sequences" else "model"
+        if isinstance(data, dict):
+            if "phases" in data:
+                return "sequence"
+            if "hardpoints" in data:
+                return "model"
+        return "sequence" if kind == "test_sequences" else "model"
+    return "sequence"
+
+
+def _validate(args) -> int:
+    from .errors import VirtualKCError
+    rc = EXIT_OK
+    for name in args.files:
+        kind = _kind_of(name) if args.kind == "auto" else args.kind
+        try:
+            if kind == "model":
+                from .model.model import load_model
+                m = load_model(name)
+                print(f"OK: model {m.name} ({m.file}; {len(m.entities)} elements, {len(m.bushings)} bushings, "
+                      f"{m.n_unknowns} unknowns)")
+            else:
+                from .kc.sequence import load_sequence
+                s = load_sequence(name)
+                m = s.load_model()
+                s.check_model(m)
+                print(f"OK: sequence {s.name} ({s.file}; {s.n_steps} steps on {m.name}; reports "
+                      f"{', '.join(r.key for r in s.reports) or 'no gradients'})")
+        except (VirtualKCError, ValueError) as e:
+            if args.debug:
+                traceback.print_exc()
+            _error(_one_line(e))
+            rc = EXIT_BAD_INPUT
+    return rc
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

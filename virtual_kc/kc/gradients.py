@@ -1,0 +1,277 @@
+"""K&C gradients as physical rigs (ABD SPMM, MTS) report them: least-squares slopes over a window.
+
+Each gradient is the slope of a straight line fitted by least squares to the converged steps of a
+run whose driving input lies within ``window`` of its base value (and whose other inputs are at
+their base values), reported with the fit's R², its number of points and the window. The fits
+are computed from the CSV rows (:func:`fit_all`), so ``summary.json`` can be rebuilt from any log
+that carries the rows.
+
+Sign conventions (the same on a left and a right wheel, i.e. mirrored where the vehicle frame is
+not; the wheel channels are already mirrored, see :mod:`virtual_kc.solver.result`):
+
+- toe ``dToe_deg``: positive toe-in; camber ``dCamber_deg``: positive top outward; track
+  ``dTrack_mm``: positive outward (the wheel centre's lateral displacement, outward).
+- lateral force: positive **outward** (``+Fy`` on a left wheel, ``-Fy`` on a right wheel). The
+  cornering force on the outer wheel is inward, so a positive lateral steer (toe-in per outward
+  kN) means the outer front wheel toes out in a turn: compliance understeer on a front axle.
+- longitudinal force: positive forward (traction). **Brake steer is per kN of braking force**
+  (``-Fx`` at the contact patch, positive braking), traction steer per kN of traction force
+  (``+Fx`` at the wheel centre), as rigs quote them; toe-in positive in both.
+- aligning torque: the moment about Z in the toe-out sense of the wheel (``+Mz`` on a left wheel,
+  ``-Mz`` on a right one); the reported compliance steer is the steer angle **in the direction of
+  the moment** per 100 N*m, so it is positive for a compliant suspension (``-dToe`` per moment).
+- rack travel: positive towards the wheel's side (``+Y`` on a left wheel); toe per rack travel is
+  the toe-in change per mm of that travel.
+- vertical gradients use the wheel-centre vertical displacement ``dZ_mm`` (positive up, bump)
+  as abscissa, as rigs do, in a displacement-controlled (``wheel_travel_mm``) sweep: bump steer
+  (toe-in per m of bump), camber gain (camber per m of bump; negative = the wheel gains negative
+  camber in bump), wheel recession (**rearward** wheel-centre motion per m of bump, ``-dX``),
+  track change (outward per m of bump) and wheel rate (``d pad_force_N / d dZ_mm``, N/mm).
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+
+
+
+@dataclass(frozen=True)
+class GradientDef:
+    """One gradient: slope of ``channel_sign * channel`` against the regressor, times ``scale``."""
+
+    name: str
+    key: str  # with its unit, the name in summary.json
+    unit: str
+    channel: str
+    channel_sign: float
+    inputs: tuple  # driving inputs accepted, the first is the default
+    regressor: str  # "input" (the driving input itself) or a channel name such as "dZ_mm"
+    regressor_sign: str  # "+", "-" or "side" (times the model's side sign: outward positive)
+    scale: float  # slope in channel unit per regressor unit -> ``unit``
+    window: float  # default half width of the fit window, in the driving input's unit
+    definition: str
+
+
+def _g(name, unit, channel, cs, inputs, regressor, rs, scale, window, definition):
+    key = name + "_" + unit.replace("/", "_per_").replace(" ", "").replace("*", "")
+    return GradientDef(name, key, unit, channel, cs, tuple(inputs), regressor, rs, scale, window, definition)
+
+
+CATALOGUE = MappingProxyType({g.name: g for g in (
+    _g("lateral_steer", "deg/kN", "dToe_deg", 1, ("Fy_N", "Fy_wc_N"), "input", "side", 1000.0, 1000.0,
+       "toe-in change per kN of outward lateral force (positive = the outer wheel toes out in a turn)"),
+    _g("lateral_camber", "deg/kN", "dCamber_deg", 1, ("Fy_N", "Fy_wc_N"), "input", "side", 1000.0, 1000.0,
+       "camber change (top outward positive) per kN of outward lateral force"),
+    _g("lateral_compliance", "mm/kN", "dTrack_mm", 1, ("Fy_N", "Fy_wc_N"), "input", "side", 1000.0, 1000.0,
+       "outward wheel-centre displacement per kN of outward lateral force"),
+    _g("longitudinal_compliance", "mm/kN", "dX_mm", 1, ("Fx_N", "Fx_wc_N"), "input", "+", 1000.0, 1000.0,
+       "forward wheel-centre displacement per kN of forward longitudinal force"),
+    _g("longitudinal_camber", "deg/kN", "dCamber_deg", 1, ("Fx_N", "Fx_wc_N"), "input", "+", 1000.0, 1000.0,
+       "camber change (top outward positive) per kN of forward longitudinal force"),
+    _g("longitudinal_track", "mm/kN", "dTrack_mm", 1, ("Fx_N", "Fx_wc_N"), "input", "+", 1000.0, 1000.0,
+       "outward wheel-centre displacement (track change) per kN of forward longitudinal force"),
+    _g("brake_steer", "deg/kN", "dToe_deg", 1, ("Fx_N",), "input", "-", 1000.0, 1000.0,
+       "toe-in change per kN of braking force at the contact patch (braking force = -Fx)"),
+    _g("traction_steer", "deg/kN", "dToe_deg", 1, ("Fx_wc_N",), "input", "+", 1000.0, 1000.0,
+       "toe-in change per kN of traction force at the wheel centre (+Fx)"),
+    _g("aligning_torque_steer", "deg/100 N*m", "dToe_deg", -1, ("Mz_Nm",), "input", "side", 100.0, 100.0,
+       "steer angle in the direction of the applied moment about Z (toe-out sense) per 100 N*m"),
+    _g("toe_per_rack", "deg/mm", "dToe_deg", 1, ("rack_mm",), "input", "side", 1.0, 5.0,
+       "toe-in change per mm of rack travel towards the wheel's side"),
+    _g("bump_steer", "deg/m", "dToe_deg", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "toe-in change per m of wheel-centre bump travel"),
+    _g("camber_gain", "deg/m", "dCamber_deg", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "camber change (top outward positive) per m of wheel-centre bump travel"),
+    _g("wheel_recession", "mm/m", "dX_mm", -1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "rearward wheel-centre displacement per m of bump travel"),
+    _g("track_change", "mm/m", "dTrack_mm", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "outward wheel-centre displacement per m of bump travel (one wheel, half the axle's track change)"),
+    _g("wheel_rate", "N/mm", "pad_force_N", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1.0, 20.0,
+       "vertical wheel-pad force per mm of wheel-centre bump travel"),
+)})
+"""Every gradient a sequence can report, by name."""
+
+BY_KEY = MappingProxyType({g.key: g for g in CATALOGUE.values()})
+
+_UNITS = {"Fx_N": "N", "Fy_N": "N", "Fz_N": "N", "Fx_wc_N": "N", "Fy_wc_N": "N", "Fz_wc_N": "N",
+          "Mx_Nm": "N*m", "My_Nm": "N*m", "Mz_Nm": "N*m", "rack_mm": "mm", "wheel_travel_mm": "mm"}
+
+
+def lookup(name: str) -> GradientDef:
+    """A gradient by its name (``lateral_steer``) or key (``lateral_steer_deg_per_kN``)."""
+    if name in CATALOGUE:
+        return CATALOGUE[name]
+    if name in BY_KEY:
+        return BY_KEY[name]
+    raise KeyError(name)
+
+
+# ------------------------------------------------------------------------------------------------
+# Sequence side: what a sequence asks for
+# ------------------------------------------------------------------------------------------------
+def _varied_inputs(seq) -> list:
+    names = []
+    for ph in seq.phases:
+        for n in list(ph.swept_inputs) + [n for n, _ in ph.for_each]:
+            if n not in names:
+                names.append(n)
+    return names
+
+
+def parse_request(fld, seq):
+    """One entry of ``reports:``: a gradient name, or ``{name, window, input, by}``."""
+    from .sequence import GradientRequest
+    if isinstance(fld.value, str):
+        name_f, opts = fld, None
+    else:
+        fld.mapping("a gradient name or {name, window, input, by}")
+        fld.check_keys(("name", "window", "input", "by"), ("name",))
+        name_f, opts = fld.get("name"), fld
+    name = name_f.text("a gradient name")
+    try:
+        g = lookup(name)
+    except KeyError:
+        choices = list(CATALOGUE)
+        hint = difflib.get_close_matches(name, choices + list(BY_KEY), n=1, cutoff=0.5)
+        raise name_f.error(f"the unknown gradient {name!r}",
+                           "one of " + ", ".join(choices) + (f" (did you mean {hint[0]!r}?)" if hint else "")) from None
+    varied = _varied_inputs(seq)
+    if opts is not None and opts.has("input"):
+        inp_f = opts.get("input")
+        inp = inp_f.text("a driving input", choices=g.inputs)
+        if inp not in varied:
+            raise inp_f.error(f"the input {inp!r}, which no phase sweeps",
+                              f"an input a phase sweeps (the sequence sweeps {', '.join(varied) or 'nothing'})")
+    else:
+        cands = [i for i in g.inputs if i in varied]
+        if not cands:
+            raise name_f.error(f"the gradient {g.name!r} in a sequence that does not sweep "
+                               + " or ".join(g.inputs),
+                               f"a phase that sweeps {' or '.join(g.inputs)} (this one sweeps "
+                               f"{', '.join(varied) or 'nothing'})")
+        inp = cands[0]
+    window = g.window
+    by = ()
+    if opts is not None:
+        if opts.has("window"):
+            window = opts.get("window").number(f"a positive half width of the fit window in {_UNITS[inp]}",
+                                               positive=True, max_abs=1e7)
+        if opts.has("by"):
+            bf = opts.get("by")
+            items = [bf] if isinstance(bf.value, str) else bf.list("an input or parameter name, or a list of them")
+            names = []
+            for it in items:
+                n = it.text("an input or parameter of the sequence")
+                if n not in seq.inputs or n == inp:
+                    raise it.error(f"the name {n!r}", "an input or parameter the sequence varies, other than "
+                                   f"{inp} ({', '.join(x for x in varied if x != inp)})")
+                names.append(n)
+            by = tuple(names)
+    key = g.key if inp == g.inputs[0] else f"{g.key}@{inp}"
+    return GradientRequest(g.name, key, inp, float(window), by)
+
+
+def resolve(req, seq, side_sign: int) -> dict:
+    """The JSON-ready, self-contained definition of a requested gradient for one model side."""
+    g = CATALOGUE[req.name]
+    centre = seq.base_value(req.input)
+    rs = {"+": 1.0, "-": -1.0, "side": float(side_sign)}[g.regressor_sign]
+    fixed = {n: seq.base_value(n) for n in seq.inputs if n != req.input and n not in req.by}
+    return {
+        "name": g.name, "key": req.key, "unit": g.unit, "definition": g.definition,
+        "channel": g.channel, "channel_sign": float(g.channel_sign),
+        "input": req.input, "regressor": req.input if g.regressor == "input" else g.regressor,
+        "regressor_sign": rs if g.regressor == "input" else 1.0, "scale": g.scale,
+        "window": {"input": req.input, "unit": _UNITS[req.input], "centre": centre, "half_width": req.window,
+                   "from": centre - req.window, "to": centre + req.window},
+        "fixed": fixed, "by": list(req.by),
+    }
+
+
+# ------------------------------------------------------------------------------------------------
+# Fitting (pure functions of the rows)
+# ------------------------------------------------------------------------------------------------
+def linear_fit(x, y) -> dict:
+    """Least-squares line y = a + b x: slope, intercept, R² (None when y does not vary)."""
+    n = len(x)
+    xm = math.fsum(x) / n
+    ym = math.fsum(y) / n
+    sxx = math.fsum((xi - xm) ** 2 for xi in x)
+    sxy = math.fsum((xi - xm) * (yi - ym) for xi, yi in zip(x, y))
+    b = sxy / sxx
+    a = ym - b * xm
+    ss_res = math.fsum((yi - (a + b * xi)) ** 2 for xi, yi in zip(x, y))
+    ss_tot = math.fsum((yi - ym) ** 2 for yi in y)
+    r2 = None if ss_tot == 0.0 else 1.0 - ss_res / ss_tot
+    return {"slope": b, "intercept": a, "r2": r2}
+
+
+def _num(row, k):
+    return float(row[k])
+
+
+def _matches(row, fixed) -> bool:
+    for n, v in fixed.items():
+        if n not in row:
+            continue
+        x = float(row[n])
+        if abs(x - v) > 1e-9 * max(1.0, abs(v)):
+            return False
+    return True
+
+
+def fit_one(spec: dict, rows) -> dict:
+    """Fit one resolved gradient (see :func:`resolve`) to CSV rows (dicts of strings)."""
+    w = spec["window"]
+    lo, hi = w["from"], w["to"]
+    tol = 1e-9 * max(1.0, abs(w["half_width"]))
+    sel = [r for r in rows if r.get("converged") == "true" and spec["channel"] in r and spec["regressor"] in r
+           and lo - tol <= float(r[spec["input"]]) <= hi + tol and _matches(r, spec["fixed"])]
+    groups = {}
+    for r in sel:
+        key = tuple(float(r[b]) for b in spec["by"])
+        groups.setdefault(key, []).append(r)
+    out = {k: spec[k] for k in ("unit", "definition", "channel", "input", "regressor", "window")}
+    results = []
+    for key in sorted(groups) if groups else [()]:
+        rs = groups.get(key, [])
+        entry = {b: v for b, v in zip(spec["by"], key)}
+        entry.update(_fit_rows(spec, rs))
+        results.append(entry)
+    if spec["by"]:
+        out["by"] = list(spec["by"])
+        out["groups"] = results
+        vals = [e["value"] for e in results if e["value"] is not None]
+        out["value"] = None
+        out["range"] = [min(vals), max(vals)] if vals else None
+        out["status"] = "ok" if vals and len(vals) == len(results) else "incomplete"
+    else:
+        out.update(results[0])
+    return out
+
+
+def _fit_rows(spec, rs) -> dict:
+    x = [spec["regressor_sign"] * float(r[spec["regressor"]]) for r in rs]
+    y = [spec["channel_sign"] * float(r[spec["channel"]]) for r in rs]
+    res = {"n_points": len(rs), "value": None, "r2": None, "intercept": None,
+           "x_range": [min(x), max(x)] if x else None}
+    if not all(math.isfinite(v) for v in x + y):
+        res["status"] = "non-finite values in the window"
+        return res
+    if len(set(x)) < 2:
+        res["status"] = f"insufficient points in the window ({len(set(x))} distinct abscissae, need 2)"
+        return res
+    f = linear_fit(x, y)
+    res.update(value=f["slope"] * spec["scale"], r2=f["r2"], intercept=f["intercept"], status="ok")
+    return res
+
+
+def fit_all(specs, rows) -> dict:
+    """Every resolved gradient fitted to the rows, keyed by gradient key."""
+    return {s["key"]: fit_one(s, rows) for s in specs}
+
+
+__all__ = ["CATALOGUE", "GradientDef", "lookup", "parse_request", "resolve", "linear_fit", "fit_one", "fit_all"]
+

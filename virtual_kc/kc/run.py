@@ -1,0 +1,256 @@
+"""The offline run: a test sequence on a model, written to a new run folder (no ROS needed).
+
+A run is three things in a fixed order::
+
+    open the sinks  ->  for step in iter_steps(...): every sink.write(step)  ->  close every sink
+
+and the sinks are closed in a ``finally`` (on a failed step, an exception, Ctrl-C, or SIGTERM when
+the caller turns it into :class:`RunTerminated`), so every file left behind is valid.
+
+The run folder (default ``runs/<sequence>-<YYYYmmdd-HHMMSS>/``, never reused unless ``force``)::
+
+    results.csv      one row per step (kc/rows.py); results.csv.partial while running
+    summary.json     gradients (unit, fit window, R²), per-step solver statistics, status
+    plots/*.png      channels against the swept inputs, gradient fits, heat maps
+    report.html      one self-contained page: model, sequence, gradients, plots, 3D geometry
+    model.yaml       copy of the model file used;  sequence.yaml: copy of the sequence file
+    run.rrd          Rerun recording (rerun="file")
+    bag/             MCAP recording (a rosbag2 bag, bag/bag_0.mcap), by virtual_kc.sinks.mcap_sink
+                     when it is installed (mcap=True)
+
+:func:`run_sequence` is the API the ROS rig node reuses (with ``extra_sinks``).
+"""
+from __future__ import annotations
+
+import shutil
+import sys
+import time
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+from ..errors import VirtualKCError
+from .report import ReportSink
+from .rows import run_meta
+from .runner import ON_FAILURE, iter_steps, resolve_model
+from .sequence import Sequence, load_sequence
+
+RUN_FILES = ("results.csv", "results.csv.partial", "summary.json", "summary.json.tmp", "report.html",
+             "report.html.tmp", "model.yaml", "sequence.yaml", "run.rrd")
+RUN_DIRS = ("plots", "bag")
+
+
+class RunTerminated(BaseException):
+    """Raised by the CLI's SIGTERM handler so that every ``finally`` closes its sink."""
+
+
+class OutputExistsError(VirtualKCError):
+    """The run folder exists and ``force`` was not given."""
+
+
+@dataclass
+class RunOutcome:
+    """What a run did. ``exit_code``: 0 all steps converged, 1 a step failed (or none ran)."""
+
+    run_dir: Path
+    sequence: str
+    model: str
+    planned: int
+    solved: int
+    converged: int
+    failed: list  # labels of the steps that did not converge
+    status: str  # as in summary.json
+    summary: dict
+    files: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    @property
+    def all_converged(self) -> bool:
+        return self.solved == self.planned and not self.failed
+
+    @property
+    def ok(self) -> bool:
+        """Same as :attr:`all_converged`."""
+        return self.all_converged
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.all_converged else 1
+
+
+def make_mcap_sink(run_dir, model, sequence, *, meta=None):
+    """The MCAP sink of a run: ``virtual_kc.sinks.mcap_sink.make_mcap_sink`` (imported lazily).
+
+    Returns ``(sink, None)``, or ``(None, note)`` when that module is not installed. ``meta`` is
+    :func:`virtual_kc.kc.rows.run_meta` (JSON); the sink stores it so that the recording alone
+    (its rows are ``row_of(step)``) rebuilds ``results.csv`` and ``summary.json``.
+    """
+    try:
+        from ..sinks import mcap_sink as mod
+    except ImportError as e:
+        if getattr(e, "name", None) not in (None, "virtual_kc.sinks.mcap_sink"):
+            raise
+        return None, "MCAP recording skipped: virtual_kc.sinks.mcap_sink is not installed"
+    return mod.make_mcap_sink(Path(run_dir), model, sequence, meta=meta), None
+
+
+def default_run_dir(sequence_name: str, root="runs") -> Path:
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path(root) / f"{sequence_name}-{stamp}"
+    p, k = base, 2
+    while p.exists():
+        p = base.with_name(f"{base.name}-{k}")
+        k += 1
+    return p
+
+
+def _prepare_dir(run_dir: Path, force: bool) -> None:
+    if run_dir.exists():
+        if not run_dir.is_dir():
+            raise OutputExistsError(f"{run_dir} exists and is not a folder")
+        if not force and any(run_dir.iterdir()):
+            raise OutputExistsError(f"the run folder {run_dir} exists; give another --out or --force to reuse it")
+        # --force: remove only what a run writes, never anything else in the folder
+        for name in RUN_FILES:
+            p = run_dir / name
+            if p.is_file() or p.is_symlink():
+                p.unlink()
+        for name in RUN_DIRS:
+            p = run_dir / name
+            if p.is_dir():
+                shutil.rmtree(p)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+
+def _copy_text(path: Path, text: str, source: str):
+    header = f"# virtual_kc run copy of {source}\n"
+    path.write_text(header + (text if text.endswith("\n") or not text else text + "\n"), encoding="utf-8")
+
+
+class Progress:
+    """A one-line progress bar on stderr (only drawn when ``enabled``)."""
+
+    def __init__(self, total: int, enabled: bool, stream=None):
+        self.total = max(1, total)
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+        self.n = 0
+        self.t0 = time.perf_counter()
+
+    def update(self, step):
+        self.n += 1
+        if not self.enabled:
+            return
+        frac = min(1.0, self.n / self.total)
+        bar = "#" * int(30 * frac)
+        flag = "" if step.converged else " NOT CONVERGED"
+        self.stream.write(f"\r[{bar:<30}] {self.n}/{self.total} {step.label[:40]:<40}{flag}")
+        self.stream.flush()
+
+    def close(self):
+        if self.enabled:
+            self.stream.write(f"\r{' ' * 100}\r")
+            self.stream.flush()
+
+
+def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool = False, on_failure: str = "stop",
+                 extra_sinks=(), mcap: bool = True, rerun="file", exaggerate: float = 20.0, progress=None,
+                 plots: bool = True, solver_options=None, runs_root="runs") -> RunOutcome:
+    """Run a test sequence and write its run folder (see the module docstring).
+
+    ``sequence_path_or_obj``: a sequence file name/path or a :class:`Sequence`. ``model``: None
+    (the sequence's model), a model file name/path, or a SuspensionModel. ``out_dir``: the run
+    folder (default ``<runs_root>/<sequence>-<YYYYmmdd-HHMMSS>``); an existing non-empty folder is
+    an :class:`OutputExistsError` unless ``force`` (which removes only the files a run writes).
+    ``on_failure``: "stop" ends the run at the first failed step, "continue" goes on.
+    ``extra_sinks``: more sinks (open/write/close context managers), written after the built-in
+    ones and closed with them. ``mcap``: record the MCAP bag if the MCAP sink is installed (else a note
+    in summary.json), in ``bag/``. ``rerun``: "file" (run.rrd), None/False (none) or a RerunSink mode ("spawn",
+    "connect", "serve"). ``progress``: None = a bar on stderr when it is a TTY, True/False to force.
+
+    Raises :class:`~virtual_kc.errors.ConfigError` (bad sequence/model) and OutputExistsError
+    before anything runs; KeyboardInterrupt and RunTerminated after closing every sink. A failed
+    step is not an exception: see ``RunOutcome.exit_code``.
+    """
+    if on_failure not in ON_FAILURE:
+        raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
+    seq = sequence_path_or_obj if isinstance(sequence_path_or_obj, Sequence) else load_sequence(sequence_path_or_obj)
+    mdl = resolve_model(model, seq)
+    seq.check_model(mdl)
+    run_dir = Path(out_dir) if out_dir is not None else default_run_dir(seq.name, runs_root)
+    _prepare_dir(run_dir, force)
+    _copy_text(run_dir / "model.yaml", mdl.source_text, mdl.file)
+    _copy_text(run_dir / "sequence.yaml", seq.text, seq.file)
+
+    notes = []
+    started = datetime.now().astimezone().isoformat(timespec="seconds")
+    # the MCAP note must be in the metadata, which is fixed before the first step
+    mcap_missing = False
+    if mcap:
+        try:
+            import importlib.util
+            mcap_missing = importlib.util.find_spec("virtual_kc.sinks.mcap_sink") is None
+        except (ImportError, ValueError):
+            mcap_missing = True
+        if mcap_missing:
+            notes.append("MCAP recording skipped: virtual_kc.sinks.mcap_sink is not installed")
+    else:
+        notes.append("MCAP recording not requested")
+    if not rerun:
+        notes.append("Rerun recording not requested")
+    if seq.parameters:
+        notes.append("model.yaml is the base model; the parameters " + ", ".join(seq.parameters)
+                     + " modify it per step as the sequence says")
+    meta = run_meta(mdl, seq, run_dir=str(run_dir), on_failure=on_failure, started=started, notes=notes)
+
+    sinks = []
+    from ..sinks.csv_sink import CsvSink
+    sinks.append(CsvSink(run_dir / "results.csv"))
+    if mcap and not mcap_missing:
+        mcap_sink, _ = make_mcap_sink(run_dir, mdl, seq, meta=meta)
+        if mcap_sink is not None:
+            sinks.append(mcap_sink)
+    if rerun:
+        from ..sinks.rerun_sink import RerunSink
+        from .geometry import design_geometry
+        mode = "file" if rerun is True else str(rerun)
+        kw = {"path": run_dir / "run.rrd"} if mode == "file" else {}
+        sinks.append(RerunSink(mode=mode, design=design_geometry(mdl), exaggerate=exaggerate,
+                               recording_name=f"{seq.name} on {mdl.name}", **kw))
+    sinks.extend(extra_sinks)
+    report = ReportSink(run_dir, model=mdl, sequence=seq, meta=meta, plots=plots)
+    sinks.append(report)
+
+    planned = seq.n_steps
+    bar = Progress(planned, sys.stderr.isatty() if progress is None else bool(progress))
+    failed = []
+    solved = converged = 0
+    try:
+        with ExitStack() as stack:
+            for s in sinks:
+                stack.enter_context(s)
+            stack.callback(bar.close)
+            for step in iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options):
+                for s in sinks:
+                    s.write(step)
+                solved += 1
+                if step.converged:
+                    converged += 1
+                else:
+                    failed.append(step.label)
+                bar.update(step)
+    finally:
+        files = {"run_dir": run_dir}
+        for name in ("results.csv", "summary.json", "report.html", "run.rrd", "bag", "model.yaml",
+                     "sequence.yaml"):
+            if (run_dir / name).exists():
+                files[name] = run_dir / name
+    summary = report.summary or {}
+    return RunOutcome(run_dir=run_dir, sequence=seq.name, model=mdl.name, planned=planned, solved=solved,
+                      converged=converged, failed=failed, status=summary.get("status", ""), summary=summary,
+                      files=files, notes=notes + report.notes)
+
+
+__all__ = ["run_sequence", "RunOutcome", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
+           "Progress"]

@@ -1,0 +1,208 @@
+"""Run a test sequence on a model: one :class:`~virtual_kc.kc.stream.StepRecord` per step.
+
+:func:`iter_steps` is the one loop every front end uses (the offline ``virtual-kc run``, the ROS
+rig node): a generator, so a caller can stop it, publish each step as it comes, or feed it to
+sinks. Each step is warm-started from the previous converged step (the solver then ramps only
+the increment), except in ``from_rest`` phases, which start every step from the design state.
+
+The load structure is the same for every step of a run (the same point loads, zero when unused;
+the wheel pad present all run when the sequence uses ``wheel_travel_mm``), so that warm starts
+really ramp only the increment.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from ..solver import LoadCase, PointLoad, SolverOptions, solve
+from .sequence import INPUTS, Sequence, load_sequence
+from .stream import StepRecord, step_record
+
+ON_FAILURE = ("stop", "continue")
+NM_TO_NMM = 1000.0  # the one unit conversion of sequence inputs (N*m -> N*mm)
+
+
+def _compliance_function():
+    """``virtual_kc.kc.compliance.wheel_centre_compliance`` or None when it is not there."""
+    try:
+        from .compliance import wheel_centre_compliance
+    except ImportError:
+        return None
+    return wheel_centre_compliance
+
+
+class ModelVariants:
+    """The model for each distinct set of parameter values of a sequence, built once and cached.
+
+    ``rod_rate_scale`` parameters are applied to the model's YAML source (the rod's axial curve
+    gets a ``scale``), ``bushing_scale`` ones with :meth:`SuspensionModel.with_bushing_scale`, in
+    the order the sequence declares them.
+    """
+
+    def __init__(self, model, sequence: Sequence):
+        self.model = model
+        self.params = list(sequence.parameters.values())
+        self._cache = {}
+
+    def get(self, inputs) -> object:
+        if not self.params:
+            return self.model
+        key = tuple(float(inputs[p.name]) for p in self.params)
+        m = self._cache.get(key)
+        if m is None:
+            m = self._build(key)
+            self._cache[key] = m
+        return m
+
+    def _build(self, values):
+        m = self.model
+        rods = [(p, v) for p, v in zip(self.params, values) if p.kind == "rod_rate_scale" and v != 1.0]
+        if rods:
+            m = _with_rod_scales(m, {p.options["rod"]: v for p, v in rods})
+        for p, v in zip(self.params, values):
+            if p.kind == "bushing_scale" and v != 1.0:
+                m = m.with_bushing_scale(v, p.options["group"], p.options["part"], p.options["directions"])
+        return m
+
+    def __len__(self):
+        return len(self._cache)
+
+
+def _with_rod_scales(model, scales: dict):
+    from ..model.model import model_from_data
+    from ..model.yamlio import parse_yaml_text
+    data = parse_yaml_text(model.source_text, model.file)
+    for rod, f in scales.items():
+        spec = data["spring_rods"][rod]
+        axial = spec["axial"]
+        if isinstance(axial, dict):
+            axial = type(axial)(axial)
+            if hasattr(spec["axial"], "key_lines"):
+                axial.key_lines = dict(spec["axial"].key_lines)
+                axial.line = spec["axial"].line
+            axial["scale"] = float(axial.get("scale", 1.0)) * f
+        else:
+            axial = {"type": "linear", "rate": float(axial) * f}
+        spec["axial"] = axial
+    return model_from_data(data, model.file, model.source_text)
+
+
+class LoadPlan:
+    """Turns a step's inputs into a :class:`LoadCase` with the run's constant load structure."""
+
+    def __init__(self, model, sequence: Sequence):
+        self.model = model
+        self.sequence = sequence
+        w = model.wheel
+        self.points = []
+        for la in sequence.load_points:
+            self.points.append(self._point(la))
+        self.keys = list(sequence.load_points)
+
+    def _point(self, la):
+        w = self.model.wheel
+        if la == "contact_patch":
+            return w.contact_patch
+        if la == "centre":
+            return w.centre
+        return tuple(float(v) for v in la)
+
+    def load_case(self, inputs, load_at) -> LoadCase:
+        return load_case(self.model, self.sequence, inputs, load_at, self.keys, self.points)
+
+
+def load_case(model, sequence: Sequence, inputs, load_at, keys=None, points=None) -> LoadCase:
+    """The solver's :class:`LoadCase` for one step (converts N*m to N*mm: the only place)."""
+    if keys is None:
+        plan = LoadPlan(model, sequence)
+        keys, points = plan.keys, plan.points
+    F = {k: np.zeros(3) for k in keys}
+    M = {k: np.zeros(3) for k in keys}
+    for name, value in inputs.items():
+        spec = INPUTS.get(name)
+        if spec is None or spec.kind not in ("force", "moment"):
+            continue
+        at = "centre" if spec.at == "centre" else load_at
+        if spec.kind == "force":
+            F[at][spec.axis] += value
+        else:
+            M[at][spec.axis] += value * NM_TO_NMM
+    carrier = model.wheel.carrier
+    loads = tuple(PointLoad(carrier, p, tuple(float(v) for v in F[k]), tuple(float(v) for v in M[k]))
+                  for k, p in zip(keys, points))
+    travel = float(inputs["wheel_travel_mm"]) if sequence.displacement_control else None
+    return LoadCase(loads=loads, rack_mm=float(inputs.get("rack_mm", 0.0)),
+                    preload_factor=float(inputs.get("preload_factor", 1.0)), wheel_travel_mm=travel)
+
+
+def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None,
+               compliance: bool = True) -> Iterator[StepRecord]:
+    """Solve ``sequence`` on ``model`` step by step, yielding a :class:`StepRecord` per step.
+
+    ``model``: a :class:`~virtual_kc.model.model.SuspensionModel`, a model file name/path, or None
+    for the sequence's own model. ``sequence``: a :class:`~virtual_kc.kc.sequence.Sequence` or a
+    sequence file name/path. Every step starts from the previous converged step (warm start),
+    ``from_rest`` steps from the design state. A step that does not converge is yielded with
+    ``converged=False``; then ``on_failure="stop"`` ends the iteration and ``"continue"`` goes on,
+    the next step starting again from the last converged state.
+
+    ``StepRecord.compliance_6x6`` holds the wheel-centre compliance matrix of each converged step
+    (NaN for a failed one) when :mod:`virtual_kc.kc.compliance` is available and ``compliance``
+    is true. ``StepRecord.extra["direction"]`` is ``up``, ``down``, ``hold`` or ``step``.
+    Raises :class:`~virtual_kc.errors.ConfigError` before the first step if the sequence cannot
+    run on the model.
+    """
+    if on_failure not in ON_FAILURE:
+        raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
+    seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
+    model = resolve_model(model, seq)
+    seq.check_model(model)
+    options = solver_options or SolverOptions()
+    comp = _compliance_function() if compliance else None
+    variants = ModelVariants(model, seq)
+    plan = LoadPlan(model, seq)
+    specs = seq.steps()
+    return _iterate(specs, variants, plan, options, comp, on_failure)
+
+
+def _iterate(specs, variants, plan, options, comp, on_failure):
+    prev = None  # last converged result
+    for spec in specs:
+        m = variants.get(spec.inputs)
+        load = plan.load_case(spec.inputs, spec.load_at)
+        res = solve(m, load, start=None if spec.from_rest else prev, options=options)
+        C = None
+        if comp is not None:
+            C = np.full((6, 6), np.nan)
+            if res.converged:
+                try:
+                    C = np.asarray(comp(res), float)
+                except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+                    C = np.full((6, 6), np.nan)
+        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
+        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at)})
+        yield rec
+        if res.converged:
+            prev = res
+        elif on_failure == "stop":
+            return
+
+
+def _load_at_text(la) -> str:
+    return la if isinstance(la, str) else "[" + ", ".join(f"{v:g}" for v in la) + "]"
+
+
+def resolve_model(model, seq: Sequence):
+    """A model object from ``model`` (object, file name/path) or, if None, the sequence's."""
+    if model is None:
+        return seq.load_model()
+    if isinstance(model, (str, Path)):
+        from ..model.model import load_model
+        return load_model(model)
+    return model
+
+
+__all__ = ["iter_steps", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "ON_FAILURE"]
