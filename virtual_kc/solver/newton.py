@@ -39,6 +39,8 @@ class SolverOptions:
 
 
 DEFAULT_OPTIONS = SolverOptions()
+# A reused (stale) Jacobian is kept only while each step cuts the scaled residual by this factor.
+CHORD_CONTRACTION = 0.05
 
 
 def _tolerances(model, options):
@@ -110,7 +112,7 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None):
         U1 = U + alpha * dx
         f1 = res(model, U1, action)
         merit1 = np.linalg.norm(f1 * scale) if np.all(np.isfinite(f1)) else np.inf
-        if not tangent.fresh and not merit1 < 0.5 * merit0:
+        if not tangent.fresh and not merit1 < CHORD_CONTRACTION * merit0:
             # the old tangent no longer serves: recompute it here and redo the step
             f, J = jac(model, U, action)
             tangent = _Tangent(J, True)
@@ -127,8 +129,10 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None):
         fN, fM = _norms(f, mmask)
         if fN <= tol_N and fM <= tol_Nmm and np.all(np.isfinite(f)):
             return True, U, it, f, tangent
-        if tangent.fresh and merit1 < 0.1 * merit0:
-            tangent.fresh = False  # converging fast: keep the factorisation for the next step
+        if not tangent.fresh:
+            continue  # the old tangent still contracts the residual fast: keep it (chord method)
+        if merit1 < 0.1 * merit0:
+            tangent.fresh = False  # converging fast: keep the factorisation for the next iterations
         else:
             f, J = jac(model, U, action)
             tangent = _Tangent(J, True)
