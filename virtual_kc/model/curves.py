@@ -239,7 +239,9 @@ def parse_curve(fld: Field, unit: str) -> Curve:
         fld.check_keys(common + ("points", "interpolation"), ("points",))
         interp = fld.get("interpolation", "linear").text(choices=("linear", "smooth"))
         pts_f = fld.get("points")
-        pts = pts_f.list("a list of at least 2 [deflection, force] pairs", min_len=2 if interp == "linear" else 3)
+        n_min = 2 if interp == "linear" else 3
+        pts = pts_f.list(f"a list of at least {n_min} [deflection, force] pairs ({interp} interpolation)",
+                         min_len=n_min)
         points = [p.vector(2, "a [deflection, force] pair of finite numbers") for p in pts]
         for a, b, pf in zip(points[:-1], points[1:], pts[1:]):
             if not b[0] > a[0]:
@@ -247,10 +249,18 @@ def parse_curve(fld: Field, unit: str) -> Curve:
             if b[1] < a[1]:
                 raise pf.error(f"force {b[1]!r} after {a[1]!r} (a negative stiffness)",
                                "non-decreasing forces (a characteristic must not soften below zero rate)")
+            rate = (b[1] - a[1]) / (b[0] - a[0])
+            if not rate <= MAX_RATE:  # also catches an overflow to inf
+                raise pf.error(f"a rate of {rate:g} {unit} from the previous point",
+                               f"at most {MAX_RATE:g} {unit} between table points")
         if not points[0][0] <= 0.0 <= points[-1][0]:
             raise pts_f.error(f"deflections from {points[0][0]!r} to {points[-1][0]!r}",
                               "a table that spans zero deflection")
-        curve = table_curve(points, interp)
+        with np.errstate(over="ignore", invalid="ignore"):
+            curve = table_curve(points, interp)
+        if not all(np.isfinite(c) for sg in curve.segments for c in sg.coeffs):
+            raise pts_f.error("a table whose interpolation overflows (points too close or too large)",
+                              f"deflections and forces of plausible size (rates up to {MAX_RATE:g} {unit})")
         f0 = curve(0.0)
         fmax = max(abs(p[1]) for p in points)
         if abs(f0) > 1e-6 * max(fmax, 1.0):

@@ -22,7 +22,7 @@ from ..errors import ConfigError
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import matrix_from_angles_deg
-from .yamlio import Field, load_yaml, parse_yaml_text
+from .yamlio import Field, _type_name, load_yaml, parse_yaml_text
 
 GROUND = "chassis"
 RACK = "rack"
@@ -234,6 +234,8 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
     root.check_keys(TOP_KEYS, ("name", "units", "side", "hardpoints", "bushings", "wheel"))
     name = root.get("name").text("a model name")
     description = root.get("description", "").value or ""
+    if not isinstance(description, str):
+        raise root.get("description").error(_type_name(description), "a description text")
     _check_units(root.get("units"))
     side = root.get("side").text("left or right", choices=("left", "right"))
 
@@ -427,9 +429,10 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
         rf = root.get("rack")
         rf.check_keys(("axis",))
         ax = np.array(rf.get("axis", [0, 1, 0]).vector(3, "a direction [x, y, z]"))
-        if np.linalg.norm(ax) < 1e-9:
+        norm = math.hypot(*ax)  # np.linalg.norm overflows to inf for 1e200 and the axis became zero
+        if norm < 1e-9:
             raise rf.get("axis").error("a zero vector", "a non-zero direction")
-        rack_axis = ax / np.linalg.norm(ax)
+        rack_axis = ax / norm
 
     _check_connected(entities, bushings, root)
     model = _assemble(name, description, file, text, side, hardpoints, tuple(entities), tuple(bushings),
@@ -452,13 +455,14 @@ def _names_hint(what, names) -> str:
 
 def _check_units(uf: Field):
     uf.mapping("units: {length: mm, force: N, angle: deg}")
-    uf.check_keys(("length", "force", "moment", "angle"), ("length", "force", "angle"))
+    uf.check_keys(("length", "force", "moment", "angle"))
     want = {"length": "mm", "force": "N", "moment": "N*mm", "angle": "deg"}
-    for k, v in want.items():
+    for k, v in want.items():  # a wrong unit (length: m) is the real mistake; report it before a missing one
         if uf.has(k):
             got = uf.get(k).text(f"{v}")
             if got.replace("·", "*").replace(" ", "") not in (v, v.replace("*", "")):
                 raise uf.get(k).error(f"the unit {got!r}", f"{v} (config files use the paper's units: mm, N, N*mm, deg)")
+    uf.check_keys(("length", "force", "moment", "angle"), ("length", "force", "angle"))
 
 
 def _reject_radians(fld: Field, ang):
@@ -508,7 +512,13 @@ def _check_connected(entities, bushings, root: Field):
 def _check_not_a_mechanism(model: SuspensionModel, root: Field):
     from ..solver.residual import tangent_stiffness
     J = tangent_stiffness(model)
-    s = np.linalg.svd(J, compute_uv=False)
+    try:
+        if not np.all(np.isfinite(J)):
+            raise np.linalg.LinAlgError
+        s = np.linalg.svd(J, compute_uv=False)
+    except np.linalg.LinAlgError:  # an overflowing characteristic; the SVD below would fail too
+        raise root.get("bushings").error("a stiffness matrix with non-finite entries at the design position",
+                                         "characteristics with finite forces and rates") from None
     if not np.all(np.isfinite(s)) or s[-1] <= 1e-13 * s[0]:
         _, _, vt = np.linalg.svd(J)
         v = vt[-1]

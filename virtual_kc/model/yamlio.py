@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -41,18 +42,23 @@ class _Loader(yaml.SafeLoader):
 
 
 def _construct_mapping(loader, node, deep=False):
-    loader.flatten_mapping(node)
+    n_own = sum(1 for k, _ in node.value if k.tag != "tag:yaml.org,2002:merge")
+    loader.flatten_mapping(node)  # puts the pairs of merged mappings (<<: *anchor) first
+    n_merged = len(node.value) - n_own
     out = LineDict()
     out.line = node.start_mark.line + 1
-    for key_node, value_node in node.value:
+    own = set()
+    for i, (key_node, value_node) in enumerate(node.value):
         key = loader.construct_object(key_node, deep=True)
         try:
             hash(key)
         except TypeError:
             raise yaml.constructor.ConstructorError(
                 None, None, f"unhashable key {key!r}", key_node.start_mark)
-        if key in out:
-            raise _DuplicateKey(key, key_node.start_mark.line + 1)
+        if i >= n_merged:  # a key written in this mapping may override a merged one, not repeat itself
+            if key in own:
+                raise _DuplicateKey(key, key_node.start_mark.line + 1)
+            own.add(key)
         out[key] = loader.construct_object(value_node, deep=True)
         out.key_lines[key] = key_node.start_mark.line + 1
     return out
@@ -72,6 +78,11 @@ class _DuplicateKey(Exception):
 
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
+# YAML 1.2 floats: PyYAML (YAML 1.1) reads 1e5 and 1.0e5 as text; only 1.0e+5 was a number.
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
 
 
 def parse_yaml_text(text: str, file: str) -> Any:
@@ -83,8 +94,16 @@ def parse_yaml_text(text: str, file: str) -> Any:
                           "each name once in its mapping") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
-        line = mark.line + 1 if mark is not None else None
         problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        context, cmark = getattr(e, "context", None), getattr(e, "context_mark", None)
+        if context and cmark is not None and mark is not None and cmark.line != mark.line:
+            # e.g. an unclosed bracket or quote: also name the line where it was opened, and blame
+            # that line when the problem is only noticed at the end of the file
+            context = context.replace("while parsing ", "in ").replace("while scanning ", "in ")
+            problem += f"; {context} started at line {cmark.line + 1}"
+            if "end of stream" in problem:
+                mark = cmark
+        line = mark.line + 1 if mark is not None else None
         raise ConfigError(file, line, "<yaml>", f"a YAML syntax error ({problem})",
                           "valid YAML") from None
     if data is None:
@@ -199,7 +218,11 @@ class Field:
         v = self.value
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.error(_type_name(v), expected)
-        if not math.isfinite(v):
+        try:
+            finite = math.isfinite(v)
+        except OverflowError:  # an integer with hundreds of digits
+            raise self.error("a whole number too large for a float", expected) from None
+        if not finite:
             raise self.error(f"the non-finite number {v!r}", expected)
         if integer and (not isinstance(v, int)):
             raise self.error(_type_name(v), expected)
