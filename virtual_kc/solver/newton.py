@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+from scipy.linalg.lapack import dgetrf as _getrf, dgetrs as _getrs
 
 from .loads import LoadCase, to_action
 from . import kernel
@@ -72,7 +72,8 @@ class _Tangent:
 
     def __init__(self, J, fresh):
         self.J = J
-        self.lu = scipy.linalg.lu_factor(J, check_finite=False)
+        lu, piv, info = _getrf(J)
+        self.lu = (lu, piv)
         self.fresh = fresh
 
 
@@ -100,7 +101,7 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None):
             return True, U, it, f, tangent
         if it >= options.max_iterations:
             return False, U, it, f, tangent
-        dx = scipy.linalg.lu_solve(tangent.lu, -f, check_finite=False)
+        dx, info = _getrs(tangent.lu[0], tangent.lu[1], -f)
         if not np.all(np.isfinite(dx)):
             return False, U, it, f, tangent
         merit0 = np.linalg.norm(f * scale)
