@@ -64,11 +64,6 @@ PARAMETERS = {
 }
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM as an exception in the main thread, so that every ``finally`` closes its outputs
-    (a KeyboardInterrupt subclass: code that handles Ctrl-C handles it too)."""
-
-
 class BadInput(ValueError):
     """An option or parameter value that cannot be used."""
 
@@ -152,13 +147,17 @@ def main(argv=None) -> int:
 
     import signal
 
+    # SIGTERM becomes the run pipeline's RunTerminated in the main thread: every finally closes
+    # its outputs (CSV, MCAP, Rerun, report) as on Ctrl-C.
+    from virtual_kc.kc.run import RunTerminated
+
     def on_sigterm(signum, frame):
-        raise Terminated()
+        raise RunTerminated()
 
     previous = signal.signal(signal.SIGTERM, on_sigterm)
     try:
         return _main(args, argv)
-    except Terminated:
+    except RunTerminated:
         return EXIT_SIGTERM
     except KeyboardInterrupt:
         return EXIT_SIGINT
@@ -171,7 +170,7 @@ def _ros_session(argv):
     """``rclpy.init()`` as a context (rclpy 7 / Jazzy's init() returns None): shuts down on exit.
 
     rclpy's own SIGINT/SIGTERM handlers are not installed: they would shut the context down
-    under the running sequence; KeyboardInterrupt and :class:`Terminated` end the run instead."""
+    under the running sequence; KeyboardInterrupt and RunTerminated end the run instead."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -192,13 +191,18 @@ def _main(args, argv) -> int:
             node = rclpy.create_node(NODE_NAME, namespace=DEFAULT_NAMESPACE)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
-            spinner = threading.Thread(target=_spin, args=(executor,), name="rig-spin", daemon=True)
+            stop = threading.Event()
+            # Spins the node (parameter services, graph events) beside the run in the main thread.
+            spinner = threading.Thread(target=_spin, args=(executor, stop), name="rig-spin",
+                                       daemon=True)
             spinner.start()
             try:
                 s = settings(args, node)
                 debug = s["debug"]
                 return run_rig(node, s)
             finally:
+                stop.set()
+                spinner.join(timeout=5.0)
                 executor.shutdown(timeout_sec=2.0)
                 node.destroy_node()
     except ExternalShutdownException:
@@ -213,20 +217,22 @@ def _main(args, argv) -> int:
         return rc
 
 
-def _spin(executor) -> None:
+def _spin(executor, stop: threading.Event) -> None:
     from rclpy.executors import ExternalShutdownException
 
     try:
-        executor.spin()
+        while not stop.is_set() and executor.context.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (ExternalShutdownException, Exception):  # noqa: BLE001 - shutting down
         pass
 
 
 def _is_bad_input(e: BaseException) -> bool:
     from virtual_kc.errors import ConfigError
+    from virtual_kc.kc.run import OutputExistsError
 
-    return isinstance(e, (BadInput, ConfigError, FileNotFoundError, FileExistsError,
-                          IsADirectoryError, NotADirectoryError))
+    return isinstance(e, (BadInput, ConfigError, OutputExistsError, FileNotFoundError,
+                          FileExistsError, IsADirectoryError, NotADirectoryError))
 
 
 def run_rig(node, s: dict) -> int:
@@ -255,36 +261,40 @@ def run_rig(node, s: dict) -> int:
                  f"{ctx.topic('status')}")
     log.info(f"{sequence.name}: {n_steps} steps on {getattr(model, 'name', 'model')}, topics "
              f"under {node.get_namespace()}")
+    extra_sinks = [sink]
+    rerun = s["rerun_mode"]
+    if isinstance(rerun, tuple):  # ("connect", ADDR): run_sequence takes a mode, not an address
+        addr = rerun[1]
+        rerun = "connect"
+        if addr is not None:
+            from virtual_kc.kc.geometry import design_geometry
+            from virtual_kc.sinks.rerun_sink import RerunSink
+
+            rerun = None
+            extra_sinks.append(RerunSink(mode="connect", address=addr,
+                                         design=design_geometry(model),
+                                         exaggerate=s["exaggerate"],
+                                         recording_name=f"{sequence.name} on {model.name}"))
     try:
         with use_context(ctx):
             outcome = run_sequence(
                 sequence, model=model, out_dir=s["out"] or None, force=s["force"],
-                on_failure=s["on_failure"], extra_sinks=[sink], mcap=not s["no_mcap"],
-                rerun=s["rerun_mode"], exaggerate=s["exaggerate"])
-        rc = EXIT_OK if _succeeded(outcome) else EXIT_STEP_FAILED
-        run_dir = getattr(outcome, "run_dir", None) or getattr(outcome, "out_dir", None)
-        print(f"{PROG}: {'done' if rc == EXIT_OK else 'a step failed'}"
-              + (f"; run folder {run_dir}" if run_dir else ""), flush=True)
+                on_failure=s["on_failure"], extra_sinks=extra_sinks, mcap=not s["no_mcap"],
+                rerun=rerun, exaggerate=s["exaggerate"])
+        rc = EXIT_OK if outcome.exit_code == 0 else EXIT_STEP_FAILED
+        print(f"{PROG}: {outcome.status or ('done' if rc == EXIT_OK else 'a step failed')}: "
+              f"{outcome.solved}/{outcome.planned} steps, {len(outcome.failed)} failed; "
+              f"run folder {outcome.run_dir}", flush=True)
         if s["hold"]:
             log.info("holding the last state (transient-local topics); Ctrl-C to exit")
             try:
                 while True:
                     time.sleep(0.5)
-            except KeyboardInterrupt:
-                if isinstance(sys.exc_info()[1], Terminated):
-                    raise
+            except KeyboardInterrupt:  # the normal end of --hold: exit with the run's code
+                pass
         return rc
     finally:
         sink.destroy()
-
-
-def _succeeded(outcome) -> bool:
-    for attr in ("ok", "succeeded", "success"):
-        v = getattr(outcome, attr, None)
-        if v is not None:
-            return bool(v() if callable(v) else v)
-    failed = getattr(outcome, "failed_steps", None) or getattr(outcome, "n_failed", None)
-    return not failed
 
 
 def _strip_ros_args(argv):
