@@ -48,19 +48,33 @@ class StepRecord:
         return self.converged and all(np.isfinite(v) for v in self.channels.values())
 
 
+EQUILIBRIUM_TOLERANCE = 1e-6  # relative; a step beyond it is flagged as failed, never published
+
+
 def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveResult,
                 compliance=None) -> StepRecord:
-    """Build a :class:`StepRecord` from a solve result."""
+    """Build a :class:`StepRecord` from a solve result.
+
+    Every step passes the global equilibrium check here: the chassis reactions must balance the
+    applied loads to :data:`EQUILIBRIUM_TOLERANCE`. A converged solve that fails it (which would
+    mean an error in the equations, not a hard load) is reported as not converged.
+    """
     p, F, M = result.load_resultant
+    eq = result.equilibrium_error()
+    converged = bool(result.converged)
+    message = result.message
+    if converged and not eq <= EQUILIBRIUM_TOLERANCE:
+        converged = False
+        message = f"failed the global equilibrium check: relative error {eq:.3g} > {EQUILIBRIUM_TOLERANCE:g}"
     return StepRecord(
         index=index, label=label, phase=phase, inputs=dict(inputs), channels=dict(result.channels),
-        converged=bool(result.converged), iterations=int(result.iterations), substeps=int(result.substeps),
+        converged=converged, iterations=int(result.iterations), substeps=int(result.substeps),
         residual_N=float(result.residual_N), residual_Nmm=float(result.residual_Nmm),
-        solve_ms=float(result.solve_ms), message=result.message,
+        solve_ms=float(result.solve_ms), message=message,
         wheel_centre_mm=result.wheel_centre_mm, wheel_rotation=result.wheel_rotation,
         load_point_mm=np.asarray(p), load_force_N=np.asarray(F), load_moment_Nmm=np.asarray(M),
         bushings=result.bushings, spring_rods=result.spring_rods, hardpoints_mm=result.hardpoints_mm,
-        chassis_load=result.chassis_load, equilibrium_error=result.equilibrium_error(),
+        chassis_load=result.chassis_load, equilibrium_error=eq,
         load_fraction=float(result.load_fraction), compliance_6x6=compliance,
         dominant_equations=tuple(result.dominant_equations()) if not result.converged else ())
 
