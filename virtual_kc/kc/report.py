@@ -179,9 +179,13 @@ def _heatmaps(plt, prow, ph, x, plot_dir):
     comp = np.gradient(tr, xs, axis=1) * 1000.0 if len(xs) > 2 else np.full_like(tr, np.nan)
     for ax, Z, title in ((axes[0, 0], cam, "dCamber_deg"), (axes[0, 1], tr, "dTrack_mm"),
                          (axes[0, 2], comp, "local track compliance d dTrack/d" + x + " (mm/kN)")):
-        m = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="RdBu_r" if "compliance" in title else "viridis")
-        if "compliance" in title and np.nanmin(Z) < 0 < np.nanmax(Z):
+        spans_zero = bool(np.nanmin(Z) < 0 < np.nanmax(Z)) if np.isfinite(Z).any() else False
+        if "compliance" in title and spans_zero:
+            from matplotlib.colors import TwoSlopeNorm
+            m = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="RdBu_r", norm=TwoSlopeNorm(0.0))
             ax.contour(xs, ys, Z, levels=[0.0], colors="k", linewidths=1.5)
+        else:
+            m = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="viridis")
         fig.colorbar(m, ax=ax)
         ax.set_xlabel(x)
         ax.set_ylabel(y)

@@ -64,6 +64,7 @@ class RunOutcome:
     summary: dict
     files: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    meta: dict = field(default_factory=dict)  # run_meta(): with the CSV rows it determines summary.json
 
     @property
     def all_converged(self) -> bool:
@@ -249,7 +250,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     summary = report.summary or {}
     return RunOutcome(run_dir=run_dir, sequence=seq.name, model=mdl.name, planned=planned, solved=solved,
                       converged=converged, failed=failed, status=summary.get("status", ""), summary=summary,
-                      files=files, notes=notes + report.notes)
+                      files=files, notes=notes + report.notes, meta=meta)
 
 
 __all__ = ["run_sequence", "RunOutcome", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
