@@ -1,0 +1,7 @@
+# Bad input: no phases.
+name: bad_sequence
+model: double_wishbone.yaml
+reports:
+  - lateral_steer
+base:
+  Fz_N: 4709

@@ -1,0 +1,17 @@
+# Bad input: a negative preload factor.
+name: bad_sequence
+model: double_wishbone.yaml
+reports:
+  - lateral_steer
+base:
+  Fz_N: 4709
+  preload_factor: -1  # <-- error
+phases:
+  - name: static
+    steps:
+      - {label: static}
+  - name: lateral
+    load_at: contact_patch
+    sweep:
+      Fy_N: {from: -4000, to: 4000, steps: 17}
+    up_down: true

@@ -1,0 +1,16 @@
+# Bad input: a step that is a number.
+name: bad_sequence
+model: double_wishbone.yaml
+reports:
+  - lateral_steer
+base:
+  Fz_N: 4709
+phases:
+  - name: static
+    steps:
+      - 4709  # <-- error
+  - name: lateral
+    load_at: contact_patch
+    sweep:
+      Fy_N: {from: -4000, to: 4000, steps: 17}
+    up_down: true

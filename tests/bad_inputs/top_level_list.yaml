@@ -1,0 +1,3 @@
+# Bad input: a list instead of a mapping at the top.
+- name: bad_case  # <-- error
+- side: left

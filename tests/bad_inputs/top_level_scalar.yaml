@@ -1,0 +1,1 @@
+double_wishbone.yaml  # <-- error
