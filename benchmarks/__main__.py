@@ -1,0 +1,110 @@
+"""``python -m benchmarks [--smoke] [--out FILE] [--only SECTION ...]`` (``make bench``, ``make bench-smoke``).
+
+Prints the table and writes the JSON results. The full run writes ``benchmarks/results.json``
+(committed); ``--smoke`` runs a few seconds' worth of every section and, unless ``--out`` is
+given, writes to the temporary directory so the committed results are not overwritten.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+import traceback
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def _jsonable(o):
+    import numpy as np
+    if isinstance(o, dict):
+        return {str(k): _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _jsonable(o.tolist())
+    if isinstance(o, (np.bool_,)):
+        return bool(o)
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, (float, np.floating)):
+        v = float(o)
+        return v if v == v and abs(v) != float("inf") else None
+    return o
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true", help="a few seconds: every section, tiny sizes")
+    ap.add_argument("--out", metavar="FILE", help="JSON results (default: benchmarks/results.json; with --smoke "
+                                                  "the temporary directory)")
+    ap.add_argument("--only", nargs="+", metavar="SECTION",
+                    choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e"),
+                    help="run only these sections (development; the JSON then lacks the others)")
+    ap.add_argument("--print", dest="print_file", metavar="FILE", help="print the table of an existing results file")
+    a = ap.parse_args(argv)
+
+    from . import report
+    if a.print_file:
+        print(report.text(json.loads(Path(a.print_file).read_text())))
+        return 0
+
+    t_start = time.perf_counter()
+    # The very first solve of the process (imports done, numba's cached machine code loaded on demand).
+    from virtual_kc import LoadCase, load_model, solve
+    m0 = load_model("double_wishbone.yaml")
+    t0 = time.perf_counter()
+    solve(m0, LoadCase.at_wheel(m0, (0.0, 0.0, 4709.0)))
+    cold_ms = 1e3 * (time.perf_counter() - t0)
+
+    from . import cases, e2e, machine
+    plan = cases.Plan.smoke_plan() if a.smoke else cases.Plan.full()
+    results = {"schema": 1, "mode": "smoke" if a.smoke else "full", "machine": machine.machine_info(),
+               "solver": machine.solver_info(), "cold_first_solve_ms": cold_ms}
+    steps = [("limits", cases.limits), ("paper_cases", cases.paper_cases), ("sweep", cases.sweep),
+             ("sensitivity", cases.sensitivity), ("scaling", cases.scaling), ("batch", cases.batch),
+             ("e2e", e2e.e2e)]
+    failed = []
+    for name, fn in steps:
+        if a.only and name not in a.only:
+            continue
+        t0 = time.perf_counter()
+        print(f"[bench] {name} ...", file=sys.stderr, flush=True)
+        try:
+            results[name] = fn(plan)
+        except Exception:
+            results[name] = {"error": traceback.format_exc()}
+            failed.append(name)
+        results.setdefault("section_s", {})[name] = time.perf_counter() - t0
+        print(f"[bench] {name}: {results['section_s'][name]:.1f} s", file=sys.stderr, flush=True)
+    results["agreement"] = report.agreement(results)
+    results["targets"] = report.targets(results)
+    results["duration_s"] = time.perf_counter() - t_start
+    if hasattr(os, "getloadavg"):
+        results["machine"]["load_average_at_end"] = list(os.getloadavg())
+    results = _jsonable(results)
+
+    if a.out:
+        out = Path(a.out)
+    elif a.smoke:
+        out = Path(tempfile.gettempdir()) / f"virtual_kc_bench_smoke_{os.getuid()}.json"
+    else:
+        out = HERE / "results.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=1) + "\n")
+    print(report.text(results))
+    print(f"\nresults written to {out}", flush=True)
+    if failed:
+        print(f"benchmarks: sections failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    if not results["agreement"]["ok"]:
+        print("benchmarks: the fast solver and the paper's algorithm disagree (see 'agreement')", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,254 @@
+"""The printed table, the agreement summary and the targets of issue #7 (met / not met)."""
+from __future__ import annotations
+
+import numpy as np
+
+from .cases import AGREE_TOL
+
+SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
+            "agreement", "targets")
+
+
+# ------------------------------------------------------------------------------------------------
+# agreement of the fast solver and the paper's algorithm
+# ------------------------------------------------------------------------------------------------
+def _agreement_records(obj, path=""):
+    if isinstance(obj, dict):
+        if "max_abs_dx" in obj and "agree" in obj:
+            yield path, obj
+        for k, v in obj.items():
+            yield from _agreement_records(v, f"{path}.{k}" if path else str(k))
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from _agreement_records(v, f"{path}[{i}]")
+
+
+def agreement(results) -> dict:
+    recs = [(p, r) for sec in ("paper_cases", "sweep", "sensitivity", "scaling", "batch")
+            for p, r in _agreement_records(results.get(sec, {}), sec)]
+    comparable = [(p, r) for p, r in recs if r["fast_converged"] and r["baseline_converged"]]
+    not_comparable = [{"where": p, "fast_converged": r["fast_converged"],
+                       "baseline_converged": r["baseline_converged"],
+                       "baseline_residual_max": r["baseline_residual_max"], "max_abs_dx": r["max_abs_dx"]}
+                      for p, r in recs if not (r["fast_converged"] and r["baseline_converged"])]
+    worst = max(comparable, key=lambda pr: pr[1]["max_abs_dx"], default=(None, {"max_abs_dx": None}))
+    disagree = [p for p, r in comparable if not r["agree"]]
+    return {"tolerance": AGREE_TOL, "compared": len(comparable), "max_abs_dx": worst[1]["max_abs_dx"],
+            "worst_at": worst[0], "disagree": disagree, "not_comparable": not_comparable,
+            "ok": bool(comparable) and not disagree,
+            "note": "max |x_fast - x_baseline| over every comparison where both solvers converged "
+                    "(mm for translations and rod deformations, rad for rotations)"}
+
+
+# ------------------------------------------------------------------------------------------------
+# targets
+# ------------------------------------------------------------------------------------------------
+def _ok(sec):
+    return isinstance(sec, dict) and bool(sec) and "error" not in sec
+
+
+def _why(sec):
+    return "section not run" if not sec else "section failed"
+
+
+def targets(results) -> list:
+    lim = results.get("limits", {})
+    lu_ms = lim.get("lu32_us", np.nan) / 1e3 if _ok(lim) else np.nan
+    res_ms = lim.get("residual_us", np.nan) / 1e3 if _ok(lim) else np.nan
+    out = []
+
+    def add(name, target, value, met, unit="ms", note="", limit_ms=None):
+        t = {"name": name, "target": target, "value": value, "unit": unit, "met": met, "note": note}
+        if limit_ms is not None and limit_ms == limit_ms and limit_ms > 0:
+            t["x_lu32"] = limit_ms / lu_ms if lu_ms == lu_ms else None
+            t["x_residual"] = limit_ms / res_ms if res_ms == res_ms else None
+        out.append(t)
+
+    pc = results.get("paper_cases", {})
+    if _ok(pc):
+        rows = [r for m in pc["models"].values() for r in m["cases"]]
+        worst_ms = max(r["fast_ms"] for r in rows)
+        med_ms = float(np.median([r["fast_ms"] for r in rows]))
+        min_sp = min(r["speedup"] for r in rows)
+        add("paper load case from rest: time", "<= 2 ms (every case, both models)", worst_ms, worst_ms <= 2.0,
+            note=f"slowest of {len(rows)}; median {med_ms:.3g} ms", limit_ms=worst_ms)
+        add("paper load case from rest: speed-up vs paper Fig. 3", ">= 100x (every case)", min_sp,
+            min_sp >= 100.0, unit="x", note=f"smallest of {len(rows)}; median "
+                                              f"{float(np.median([r['speedup'] for r in rows])):.0f}x")
+    else:
+        add("paper load case from rest", "<= 2 ms and >= 100x", None, None, note=_why(pc))
+
+    sw = results.get("sweep", {})
+    if _ok(sw):
+        med = max(m["median_ms"] for m in sw["models"].values())
+        p99 = max(m["p99_ms"] for m in sw["models"].values())
+        add("warm sweep step: median", "<= 0.5 ms", med, med <= 0.5, note="worse of linear / nonlinear",
+            limit_ms=med)
+        add("warm sweep step: p99", "<= 2 ms", p99, p99 <= 2.0, note="worse of linear / nonlinear", limit_ms=p99)
+    else:
+        add("warm sweep step", "median <= 0.5 ms, p99 <= 2 ms", None, None, note=_why(sw))
+
+    b = results.get("batch", {})
+    if _ok(b):
+        note = f"{b['mode']}; {b['solved']} of {b['variants']} solved"
+        if b.get("extrapolated"):
+            note += ", total extrapolated"
+        add(f"{b['variants']} variant solves", "<= 5 s" if b["variants"] == 10_000 else "<= 5 s for 10,000",
+            b["total_s"] * 10_000 / b["variants"], b["total_s"] * 10_000 / b["variants"] <= 5.0, unit="s",
+            note=note + ("" if b["variants"] == 10_000 else f"; scaled to 10,000 from {b['variants']}"),
+            limit_ms=b["per_solve_ms"])
+    else:
+        add("10,000 variant solves", "<= 5 s", None, None, note=_why(b))
+
+    e = results.get("e2e", {})
+    rig = e.get("rig", {}) if _ok(e) else {}
+    if rig.get("available") and rig.get("succeeded"):
+        add("whole lateral rig run (wall)", "<= 3 s", rig["wall_s_median"], rig["wall_s_median"] <= 3.0, unit="s",
+            note=f"median of {len(rig['runs'])} runs, process start included")
+        add("rig peak RSS", "reported", rig["peak_rss_mb_max"], True, unit="MB")
+    else:
+        why = rig.get("reason", "not measured")
+        add("whole lateral rig run (wall)", "<= 3 s", None, None, unit="s", note=why)
+        add("rig peak RSS", "reported", None, None, unit="MB", note=why)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# text table
+# ------------------------------------------------------------------------------------------------
+def _f(v, fmt=".3g"):
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    try:
+        return format(v, fmt)
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def _met(m):
+    return {True: "MET", False: "NOT MET", None: "not measured"}[m]
+
+
+def _table(headers, rows):
+    w = [max(len(str(h)), *(len(str(r[i])) for r in rows)) if rows else len(str(h)) for i, h in enumerate(headers)]
+    line = "  ".join(str(h).rjust(w[i]) if i else str(h).ljust(w[i]) for i, h in enumerate(headers))
+    out = [line, "-" * len(line)]
+    for r in rows:
+        out.append("  ".join(str(c).rjust(w[i]) if i else str(c).ljust(w[i]) for i, c in enumerate(r)))
+    return "\n".join(out)
+
+
+def text(results) -> str:
+    L = []
+    m = results.get("machine", {})
+    L.append(f"virtual_kc benchmarks ({results.get('mode')} run, {results.get('duration_s', 0):.1f} s) "
+             f"{m.get('date', '')}")
+    blas = m.get("blas", {})
+    bl = blas.get("blas", {}) if isinstance(blas, dict) else {}
+    L.append(f"machine: {m.get('cpu')}, {m.get('cores')} cores; Python {m.get('python')}, numpy {m.get('numpy')}, "
+             f"scipy {m.get('scipy')}; BLAS {bl.get('name', blas.get('source'))} {bl.get('version', '')}; "
+             f"load average {_f((m.get('load_average_at_start') or [None])[0], '.2f')} at start, "
+             f"{_f((m.get('load_average_at_end') or [None])[0], '.2f')} at end")
+    s = results.get("solver", {})
+    L.append(f"solver: commit {s.get('git_commit')}{' + local changes' if s.get('solver_tree_modified') else ''}; "
+             f"compiled kernel {s.get('kernel.AVAILABLE', s.get('kernel_module'))}; solve_batch "
+             f"{s.get('solve_batch') or 'none'}; first solve of the process "
+             f"{_f(results.get('cold_first_solve_ms'))} ms")
+    lim = results.get("limits", {})
+    if _ok(lim):
+        L.append(f"physical-limit references: 32x32 LU {lim['lu32_us']:.2f} us; one residual "
+                 f"{lim['residual_us']:.2f} us ({lim['residual_used']}; numpy {lim['residual_numpy_us']:.1f} us)")
+    L.append("")
+
+    pc = results.get("paper_cases", {})
+    if _ok(pc):
+        L.append("Paper load cases (Table 4) from rest: ms per solve (median), speed-up = baseline / fast")
+        mods = pc["models"]
+        lin, nl = mods.get("linear", {}).get("cases", []), mods.get("nonlinear", {}).get("cases", [])
+        rows = []
+        for a, b in zip(lin, nl):
+            rows.append([f"N{a['case']}", _f(a["fast_ms"]), _f(a["baseline_ms"], ".1f"), _f(a["speedup"], ".0f"),
+                         _f(a.get("speedup_vs_kernel_baseline"), ".1f"), _f(a["max_abs_dx"], ".0e"),
+                         _f(b["fast_ms"]), _f(b["baseline_ms"], ".1f"), _f(b["speedup"], ".0f"),
+                         _f(b.get("speedup_vs_kernel_baseline"), ".1f"), _f(b["max_abs_dx"], ".0e")])
+        L.append(_table(["case", "lin ms", "paper ms", "x", "x(kern)", "|dx|", "nonlin ms", "paper ms", "x",
+                         "x(kern)", "|dx|"], rows))
+        L.append("  x(kern): against the same paper algorithm running on the compiled residual")
+        L.append("")
+    sw = results.get("sweep", {})
+    if _ok(sw):
+        L.append(f"Warm-started lateral sweep ({next(iter(sw['models'].values()))['steps']} steps): ms per step")
+        rows = [[k, _f(v["median_ms"]), _f(v["p99_ms"]), _f(v["max_ms"]), _f(v["mean_iterations"], ".2f"),
+                 _f(v["baseline_from_rest_median_ms"], ".1f"), _f(v["speedup"], ".0f"), _f(v["all_converged"])]
+                for k, v in sw["models"].items()]
+        L.append(_table(["model", "median", "p99", "max", "iters", "paper (rest)", "x", "converged"], rows))
+        L.append("")
+    se = results.get("sensitivity", {})
+    if _ok(se):
+        L.append(f"Sensitivity grid {se['n_K']} K x {se['n_Fx']} Fx = {se['solves']} solves (nonlinear): "
+                 f"warm {se['warm_total_s']:.3f} s, from rest {se['from_rest_total_s']:.3f} s; paper algorithm "
+                 f"{se['baseline_total_s_extrapolated']:.1f} s (extrapolated); x{se['speedup_warm']:.0f} warm, "
+                 f"x{se['speedup_from_rest']:.0f} from rest; model variants built in {se['model_build_ms']:.0f} ms")
+        L.append("")
+    sc = results.get("scaling", {})
+    if _ok(sc):
+        L.append("Size against time, from rest: ms per solve (median)")
+        rows = []
+        for r in sc["bundled"] + sc["synthetic"]:
+            st, la = r["static"], r["lateral"]
+            rows.append([r["model"], r["n_unknowns"], _f(st["fast_ms"]), _f(la["fast_ms"]),
+                         _f(la.get("baseline_ms"), ".1f"), _f(la.get("speedup"), ".0f"),
+                         _f(max(st.get("max_abs_dx", 0), la.get("max_abs_dx", 0)), ".0e"),
+                         "yes" if st.get("agree", True) and la.get("agree", True) else
+                         ("n/c" if not (st.get("baseline_converged", True) and la.get("baseline_converged", True))
+                          else "NO")])
+        L.append(_table(["model", "N", "static", "lateral", "paper lat.", "x", "|dx|", "agree"], rows))
+        L.append("  n/c: not comparable, the paper algorithm did not reach max|f| < 1e-5 (rounding floor)")
+        L.append("")
+    b = results.get("batch", {})
+    if _ok(b):
+        L.append(f"Batched study: {b['variants']} variants ({b['kind']}); {b['mode']}"
+                 f"{' (extrapolated from ' + str(b['solved']) + ')' if b.get('extrapolated') else ''}: "
+                 f"{b['total_s']:.2f} s total, {b['per_solve_ms']:.3f} ms per solve, {b['converged']} converged; "
+                 f"paper algorithm {b['baseline_total_s_extrapolated']:.0f} s (extrapolated), x{b['speedup']:.0f}")
+        L.append("")
+    e = results.get("e2e", {})
+    if _ok(e):
+        for k, label in (("rig", "rig --sequence lateral.yaml"), ("offline", "virtual-kc run (offline)")):
+            r = e.get(k, {})
+            if r.get("available") and r.get("succeeded"):
+                solver = (f"solver {r['solver_s']:.3f} s (summary.json), everything else "
+                          f"{r['outside_solver_s']:.2f} s" if r.get("solver_s") is not None
+                          else "summary.json reports no timing")
+                L.append(f"{label}: wall {r['wall_s_median']:.2f} s (median of {len(r['runs'])}, process start "
+                         f"included), peak RSS {r['peak_rss_mb_max']:.0f} MB; {solver}")
+            else:
+                L.append(f"{label}: {r.get('reason', 'not measured')}")
+        pa = e.get("parts", {})
+        if pa and not pa.get("skipped"):
+            imp = pa.get("import_s", {})
+            top = sorted(((k, v) for k, v in imp.items() if isinstance(v, float)), key=lambda kv: -kv[1])[:5]
+            L.append(f"  where the time goes (fresh processes): interpreter start {_f(pa.get('python_start_s'), '.2f')} s; "
+                     f"imports {_f(pa.get('import_total_s'), '.2f')} s ("
+                     + ", ".join(f"{k} {v:.2f}" for k, v in top) + "); offline run "
+                     f"{' '.join(pa.get('offline_without', []))}: {_f(pa.get('offline_bare_wall_s'), '.2f')} s")
+        L.append("")
+    ag = results.get("agreement", {})
+    L.append(f"Agreement with the paper's algorithm: {ag.get('compared')} comparisons, max |dx| "
+             f"{_f(ag.get('max_abs_dx'), '.1e')} (tolerance {_f(ag.get('tolerance'), '.0e')}): "
+             f"{'OK' if ag.get('ok') else 'FAILED ' + str(ag.get('disagree'))}; "
+             f"{len(ag.get('not_comparable', []))} not comparable")
+    L.append("")
+    rows = []
+    for t in results.get("targets", []):
+        rows.append([t["name"], t["target"], f"{_f(t['value'])} {t['unit']}" if t["value"] is not None else "-",
+                     _met(t["met"]), _f(t.get("x_lu32"), ".0f"), _f(t.get("x_residual"), ".0f"), t["note"]])
+    L.append("Targets (issue #7); x LU / x residual = the figure in units of one 32x32 LU / one residual call")
+    L.append(_table(["target", "goal", "value", "status", "x LU", "x resid", "note"], rows))
+    for sec in SECTIONS:
+        v = results.get(sec)
+        if isinstance(v, dict) and "error" in v:
+            L.append(f"section {sec} FAILED: {v['error'].strip().splitlines()[-1]}")
+    return "\n".join(L)

@@ -1,0 +1,55 @@
+"""The benchmark harness works: ``python -m benchmarks --smoke`` runs every section, writes the JSON
+and the fast solver agrees with the paper's algorithm (benchmarks/baseline.py).
+
+No timing is asserted here (or anywhere in the tests): figures depend on the machine and its load.
+"""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
+            "agreement", "targets")
+
+
+def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
+    out = tmp_path / "results.json"
+    p = subprocess.run([sys.executable, "-m", "benchmarks", "--smoke", "--out", str(out)], cwd=REPO,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, f"exit {p.returncode}\nstdout:\n{p.stdout[-3000:]}\nstderr:\n{p.stderr[-3000:]}"
+    res = json.loads(out.read_text())
+    assert res["mode"] == "smoke"
+    for sec in SECTIONS:
+        assert sec in res, f"section {sec!r} missing"
+        assert not (isinstance(res[sec], dict) and "error" in res[sec]), f"section {sec!r} failed:\n{res[sec]}"
+    m = res["machine"]
+    for k in ("cpu", "cores", "python", "numpy", "blas", "date"):
+        assert m.get(k) is not None, k
+
+    # agreement of the two solvers: compared somewhere in every solving section, all within tolerance
+    ag = res["agreement"]
+    assert ag["ok"], ag
+    assert ag["compared"] >= 5
+    assert ag["max_abs_dx"] < ag["tolerance"] <= 1e-6
+    for case in res["paper_cases"]["models"].values():
+        for row in case["cases"]:
+            assert row["fast_converged"] and row["baseline_converged"] and row["agree"], row
+    assert all(a["agree"] for m in res["sweep"]["models"].values() for a in m["agreement"])
+    assert all(a["agree"] for a in res["sensitivity"]["agreement"])
+    assert all(a["agree"] for a in res["batch"]["agreement"])
+    assert res["scaling"]["bundled"] and res["scaling"]["synthetic"]
+
+    # every target is reported with a verdict slot (met may be None when not measured), no timing asserted
+    names = " | ".join(t["name"] for t in res["targets"])
+    for needle in ("paper load case", "sweep step: median", "sweep step: p99", "variant solves", "rig run", "RSS"):
+        assert needle in names, needle
+    for t in res["targets"]:
+        assert t["met"] in (True, False, None)
+        if t["met"] is None:
+            assert t["note"], t  # a reason when not measured
+    # the e2e section says why it did not run rather than inventing a figure
+    for k in ("rig", "offline"):
+        e = res["e2e"][k]
+        assert e["available"] or e.get("reason")
+    assert "Targets" in p.stdout  # the table was printed
