@@ -145,7 +145,9 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     ``model``: a :class:`~virtual_kc.model.model.SuspensionModel`, a model file name/path, or None
     for the sequence's own model. ``sequence``: a :class:`~virtual_kc.kc.sequence.Sequence` or a
     sequence file name/path. Every step starts from the previous converged step (warm start),
-    ``from_rest`` steps from the design state. A step that does not converge is yielded with
+    ``from_rest`` steps from the design state (and so does a step whose sequence parameters changed
+    the model, when the warm start from the other model's state does not converge: noted in
+    ``StepRecord.extra["warm_start_failed"]``). A step that does not converge is yielded with
     ``converged=False``; then ``on_failure="stop"`` ends the iteration and ``"continue"`` goes on,
     the next step starting again from the last converged state.
 
@@ -173,7 +175,16 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
     for spec in specs:
         m = variants.get(spec.inputs)
         load = plan.load_case(spec.inputs, spec.load_at)
-        res = solve(m, load, start=None if spec.from_rest else prev, options=options)
+        start = None if spec.from_rest else prev
+        res = solve(m, load, start=start, options=options)
+        extra = {}
+        if not res.converged and start is not None and start.model is not m:
+            # A parameter changed the model: the solver ramps loads, not a model change, so a warm
+            # start from another model's state can stall (its line search rejects the first full
+            # Newton step). Solve that step again from the design state.
+            retry = solve(m, load, start=None, options=options)
+            extra["warm_start_failed"] = f"{res.iterations} iterations: {res.message}; solved again from rest"
+            res = retry
         C = None
         if comp is not None:
             C = np.full((6, 6), np.nan)
@@ -183,7 +194,7 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
                 except (np.linalg.LinAlgError, ValueError, FloatingPointError):
                     C = np.full((6, 6), np.nan)
         rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
-        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at)})
+        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
         yield rec
         if res.converged:
             prev = res

@@ -659,7 +659,11 @@ def _phase(pf: Field, params, default_load_at) -> Phase:
         ff = pf.get("for_each").mapping("a mapping of inputs or parameters to value lists or {from, to, steps}")
         for k, v in ff.items():
             n = _check_input_name(v, k, params, "a for_each input or parameter")
-            fe.append((n, _values_spec(v, n, params)))
+            vals = _values_spec(v, n, params)
+            if len(set(vals)) != len(vals):
+                raise v.error(f"the value {next(x for x in vals if vals.count(x) > 1)!r} twice",
+                              "distinct values (each for_each value runs the phase once; use repeat)")
+            fe.append((n, vals))
     # an input may be given in one place per phase only
     seen = {}
     for where, names in (("set", list(setv)), ("for_each", [n for n, _ in fe]),
