@@ -200,6 +200,7 @@ class Sequence:
     load_points: tuple  # distinct load points used, in order of first use
     displacement_control: bool  # True when wheel_travel_mm is used: the wheel pad is there all run
     model_line: int | None = None
+    lines: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))  # field path -> YAML line
 
     # -- expansion ----------------------------------------------------------------------------------
     def steps(self) -> list:
@@ -257,27 +258,29 @@ class Sequence:
     def check_model(self, model) -> None:
         """Check that this sequence can run on ``model``; a ConfigError says why not."""
         if not self.applies(model):
-            raise ConfigError(self.file, None, "applies_to",
+            raise ConfigError(self.file, self.lines.get("applies_to"), "applies_to",
                               f"the model {Path(model.file).name!r} ({model.name})",
                               "a model the sequence applies to: " + ", ".join(self.applies_to))
         if any(self._uses_nonzero("rack_mm")) and not any(b.side_a == "rack" for b in model.bushings):
-            raise ConfigError(self.file, None, "rack_mm", f"rack travel on the model {model.name!r}, which has no rack",
+            raise ConfigError(self.file, self.lines.get("rack_mm"), "rack_mm", f"rack travel on the model {model.name!r}, which has no rack",
                               "a model with a bushing connected to the rack (a steered wheel)")
         for p in self.parameters.values():
             if p.kind == "bushing_scale":
                 g = p.options["group"]
                 if g != "all" and g not in model.bushing_groups():
-                    raise ConfigError(self.file, None, f"parameters.{p.name}.bushing_scale.group",
+                    path = f"parameters.{p.name}.bushing_scale.group"
+                    raise ConfigError(self.file, self.lines.get(path), path,
                                       f"the bushing group {g!r}, which the model {model.name!r} does not have",
                                       "one of " + ", ".join(model.bushing_groups() + ["all"]))
             elif p.kind == "rod_rate_scale":
                 rods = [s.name for s in model.spring_rods]
                 if p.options["rod"] not in rods:
-                    raise ConfigError(self.file, None, f"parameters.{p.name}.rod_rate_scale.rod",
+                    path = f"parameters.{p.name}.rod_rate_scale.rod"
+                    raise ConfigError(self.file, self.lines.get(path), path,
                                       f"the spring rod {p.options['rod']!r}, which the model {model.name!r} "
                                       "does not have", "one of " + ", ".join(rods))
                 if not model.source_text:
-                    raise ConfigError(self.file, None, f"parameters.{p.name}",
+                    raise ConfigError(self.file, self.lines.get(f"parameters.{p.name}"), f"parameters.{p.name}",
                                       "a model built in code (no YAML source)", "a model loaded from a file")
 
     def _uses_nonzero(self, name):
@@ -533,11 +536,13 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
     if any(INPUTS[n].at == "centre" for n in used if n in INPUTS) and "centre" not in load_points:
         load_points.append("centre")
 
+    lines = _field_lines(root)
     seq = Sequence(name=name, description=description.strip(), file=file, text=text, model=model,
                    model_path=model_path, applies_to=applies_to, expect=expect, reports=(),
                    parameters=MappingProxyType(params), base=MappingProxyType(base), phases=tuple(phases),
                    inputs=inputs, load_points=tuple(load_points),
-                   displacement_control="wheel_travel_mm" in used, model_line=model_line)
+                   displacement_control="wheel_travel_mm" in used, model_line=model_line,
+                   lines=MappingProxyType(lines))
     total = 0
     for ph in phases:
         total += _phase_len(ph)
@@ -557,6 +562,40 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
             keys[req.key] = True
             reports.append(req)
     return replace(seq, reports=tuple(reports))
+
+
+def _field_lines(root: Field) -> dict:
+    """Lines for errors found later against a model: applies_to, parameter options, and the
+    first place (in file order) each input is used."""
+    lines = {}
+    if root.has("applies_to"):
+        lines["applies_to"] = root.get("applies_to").line
+    if root.has("parameters"):
+        for pn, pf in root.get("parameters").items():
+            lines[f"parameters.{pn}"] = pf.line
+            for kind, kf in pf.items():
+                if isinstance(kf.value, dict):
+                    for opt, of in kf.items():
+                        lines[f"parameters.{pn}.{kind}.{opt}"] = of.line
+    first = []
+
+    def note(fld: Field):
+        if isinstance(fld.value, dict):
+            for k, v in fld.items():
+                if k in INPUTS:
+                    first.append((v.line or 0, k))
+    if root.has("base"):
+        note(root.get("base"))
+    for pf in root.get("phases").list():
+        for key in ("set", "for_each", "sweep"):
+            if pf.has(key):
+                note(pf.get(key))
+        if pf.has("steps"):
+            for sf in pf.get("steps").list():
+                note(sf)
+    for line, k in sorted(first):
+        lines.setdefault(k, line)
+    return lines
 
 
 def _phase_len(ph: Phase) -> int:
