@@ -45,9 +45,13 @@ def main(argv=None) -> int:
                     choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e"),
                     help="run only these sections (development; the JSON then lacks the others)")
     ap.add_argument("--print", dest="print_file", metavar="FILE", help="print the table of an existing results file")
+    ap.add_argument("--markdown", metavar="FILE", help="print an existing results file as Markdown (README)")
     a = ap.parse_args(argv)
 
     from . import report
+    if a.markdown:
+        print(report.markdown(json.loads(Path(a.markdown).read_text())))
+        return 0
     if a.print_file:
         print(report.text(json.loads(Path(a.print_file).read_text())))
         return 0

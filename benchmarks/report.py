@@ -252,3 +252,79 @@ def text(results) -> str:
         if isinstance(v, dict) and "error" in v:
             L.append(f"section {sec} FAILED: {v['error'].strip().splitlines()[-1]}")
     return "\n".join(L)
+
+
+# ------------------------------------------------------------------------------------------------
+# Markdown for the README "Performance" section (python -m benchmarks --markdown results.json)
+# ------------------------------------------------------------------------------------------------
+def markdown(results) -> str:
+    m, s, lim = results.get("machine", {}), results.get("solver", {}), results.get("limits", {})
+    blas = m.get("blas", {}).get("blas", {}) if isinstance(m.get("blas"), dict) else {}
+    la = lambda k: _f((m.get(k) or [None])[0], ".1f")  # noqa: E731
+    L = [f"Latest full run: {m.get('date', '?')[:10]}, commit `{s.get('git_commit')}`"
+         f"{' (+ local changes in solver/model)' if s.get('solver_tree_modified') else ''}, "
+         f"{results.get('duration_s', 0):.0f} s. Machine: {m.get('cpu')}, {m.get('cores')} cores, "
+         f"Python {m.get('python')}, numpy {m.get('numpy')}, scipy {m.get('scipy')}, "
+         f"BLAS {blas.get('name', '?')} {blas.get('version', '')}; load average {la('load_average_at_start')} "
+         f"at start, {la('load_average_at_end')} at end (shared machine: other jobs ran meanwhile).", ""]
+    if _ok(lim):
+        L.append(f"Physical-limit references: one 32x32 LU (`scipy.linalg.lu_factor`) {lim['lu32_us']:.1f} us; one "
+                 f"residual evaluation {lim['residual_us']:.1f} us ({lim['residual_used']}; the numpy reference "
+                 f"{lim['residual_numpy_us']:.0f} us).")
+        L.append("")
+    pc = results.get("paper_cases", {})
+    if _ok(pc):
+        L += ["| Paper case (from rest) | linear ms | paper alg. ms | speed-up | nonlinear ms | paper alg. ms | speed-up |",
+              "|---|---:|---:|---:|---:|---:|---:|"]
+        for a, b in zip(pc["models"]["linear"]["cases"], pc["models"]["nonlinear"]["cases"]):
+            L.append(f"| N{a['case']} | {a['fast_ms']:.2f} | {a['baseline_ms']:.0f} | {a['speedup']:.0f}x | "
+                     f"{b['fast_ms']:.2f} | {b['baseline_ms']:.0f} | {b['speedup']:.0f}x |")
+        L.append("")
+    rows = []
+    sw = results.get("sweep", {})
+    if _ok(sw):
+        for k, v in sw["models"].items():
+            rows.append(f"| warm lateral sweep step, {k} ({v['steps']} steps x {v['samples'] // v['steps']}) | "
+                        f"median {v['median_ms']:.3f} ms, p99 {v['p99_ms']:.3f} ms, max {v['max_ms']:.2f} ms | "
+                        f"{v['baseline_from_rest_median_ms']:.0f} ms (from rest) | {v['speedup']:.0f}x |")
+    se = results.get("sensitivity", {})
+    if _ok(se):
+        rows.append(f"| sensitivity grid {se['n_K']} K x {se['n_Fx']} Fx ({se['solves']} solves) | "
+                    f"{se['warm_total_s']:.2f} s warm, {se['from_rest_total_s']:.2f} s from rest | "
+                    f"{se['baseline_total_s_extrapolated']:.0f} s (extrapolated) | {se['speedup_warm']:.0f}x |")
+    b = results.get("batch", {})
+    if _ok(b):
+        rows.append(f"| {b['variants']} load-case variants, {b['mode']} | {b['total_s']:.2f} s "
+                    f"({b['per_solve_ms']:.2f} ms each); loop from rest {b['from_rest_loop']['per_solve_ms']:.2f} ms each | "
+                    f"{b['baseline_total_s_extrapolated']:.0f} s (extrapolated) | {b['speedup']:.0f}x |")
+    e = results.get("e2e", {})
+    if _ok(e):
+        for k, label in (("rig", "`rig --sequence lateral.yaml` (whole process, MCAP + Rerun)"),
+                         ("offline", "`virtual-kc run --sequence lateral.yaml` (whole process)")):
+            r = e.get(k, {})
+            if r.get("available") and r.get("succeeded"):
+                extra = (f"; solver {r['solver_s']:.2f} s of it" if r.get("solver_s") is not None else "")
+                rows.append(f"| {label} | {r['wall_s_median']:.2f} s wall, peak RSS {r['peak_rss_mb_max']:.0f} MB"
+                            f"{extra} | - | - |")
+            else:
+                rows.append(f"| {label} | {r.get('reason', 'not measured')} | - | - |")
+    if rows:
+        L += ["| Case | virtual_kc | paper alg. | speed-up |", "|---|---|---:|---:|"] + rows + [""]
+    sc = results.get("scaling", {})
+    if _ok(sc):
+        L += ["| Model | unknowns | static ms | lateral ms | paper alg. lateral ms |", "|---|---:|---:|---:|---:|"]
+        for r in sc["bundled"] + sc["synthetic"]:
+            L.append(f"| {r['model']} | {r['n_unknowns']} | {r['static']['fast_ms']:.2f} | "
+                     f"{r['lateral']['fast_ms']:.2f} | {_f(r['lateral'].get('baseline_ms'), '.0f')} |")
+        L.append("")
+    ag = results.get("agreement", {})
+    L.append(f"Agreement: in {ag.get('compared')} comparisons the two solvers' answers differ by at most "
+             f"{_f(ag.get('max_abs_dx'), '.1e')} mm/rad (required < {_f(ag.get('tolerance'), '.0e')}); "
+             f"{len(ag.get('not_comparable', []))} comparisons were not possible because one solver did not converge.")
+    L += ["", "| Target (issue #7) | goal | measured | status | in 32x32 LUs | in residual calls |",
+          "|---|---|---:|---|---:|---:|"]
+    for t in results.get("targets", []):
+        val = f"{_f(t['value'])} {t['unit']}" if t["value"] is not None else "-"
+        L.append(f"| {t['name']} | {t['target']} | {val} | {_met(t['met'])} | {_f(t.get('x_lu32'), '.0f')} | "
+                 f"{_f(t.get('x_residual'), '.0f')} |")
+    return "\n".join(L)
