@@ -82,7 +82,9 @@ def _delegate(cmd: str, argv) -> int:
         else:
             _error(f"{cmd} is not available: {mod} is not installed")
         return EXIT_BAD_INPUT
-    rc = m.main(argv)
+    import inspect
+    kw = {"prog": f"{PROG} {cmd}"} if "prog" in inspect.signature(m.main).parameters else {}
+    rc = m.main(list(argv), **kw)
     return int(rc or 0)
 
 

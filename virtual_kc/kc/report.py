@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .geometry import design_hardpoints, links
-from .rows import row_of, summary_from_rows, write_summary
+from .rows import read_csv, row_of, summary_from_rows, write_summary
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
 _STYLE = {"up": dict(ls="-", marker="o", ms=3), "down": dict(ls="--", marker="v", ms=3),
@@ -408,12 +408,16 @@ def _peak_step(steps, inputs, base):
 class ReportSink:
     """Collects the rows; on close writes ``summary.json``, ``plots/*.png`` and ``report.html``.
 
+    With ``csv_path`` the rows are read back from that CSV at close (close this sink after the
+    CSV sink), so ``summary.json`` is always what the CSV rows rebuild.
+
     ``plots=False`` skips the plots and the report (summary only). Plot or report failures do not
     lose the summary: they are recorded in :attr:`notes` and in the report if it can be written.
     """
 
-    def __init__(self, run_dir, *, model, sequence, meta, plots=True):
+    def __init__(self, run_dir, *, model, sequence, meta, plots=True, csv_path=None):
         self.run_dir = Path(run_dir)
+        self.csv_path = Path(csv_path) if csv_path is not None else None
         self.model = model
         self.sequence = sequence
         self.meta = meta
@@ -444,6 +448,13 @@ class ReportSink:
         if not self._open:
             return
         self._open = False
+        if self.csv_path is not None:
+            # the truth is what results.csv holds (a run interrupted between two sinks' writes
+            # must not give a summary that the CSV rows do not rebuild)
+            for p in (self.csv_path, self.csv_path.with_name(self.csv_path.name + ".partial")):
+                if p.is_file():
+                    self.rows = read_csv(p)
+                    break
         self.summary = summary_from_rows(self.rows, self.meta)
         self.files["summary"] = write_summary(self.run_dir / "summary.json", self.summary)
         if not self.plots:

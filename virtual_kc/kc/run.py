@@ -220,7 +220,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
         sinks.append(RerunSink(mode=mode, design=design_geometry(mdl), exaggerate=exaggerate,
                                recording_name=f"{seq.name} on {mdl.name}", **kw))
     sinks.extend(extra_sinks)
-    report = ReportSink(run_dir, model=mdl, sequence=seq, meta=meta, plots=plots)
+    report = ReportSink(run_dir, model=mdl, sequence=seq, meta=meta, plots=plots, csv_path=run_dir / "results.csv")
     sinks.append(report)
 
     planned = seq.n_steps
@@ -229,7 +229,9 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     solved = converged = 0
     try:
         with ExitStack() as stack:
-            for s in sinks:
+            # entered first so that it closes last: the summary is built from the closed CSV
+            stack.enter_context(report)
+            for s in sinks[:-1]:
                 stack.enter_context(s)
             stack.callback(bar.close)
             for step in iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options):

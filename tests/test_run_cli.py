@@ -1,0 +1,286 @@
+"""The offline run (`virtual-kc run`, kc/run.py) and the umbrella CLI.
+
+Physics: the paper's ten load cases through the CLI reproduce Tables 6 and 7 (nRMSE per channel
+= RMSE / RMS of the reference: <= 2 % against Simscape, Table 7; <= 5 % against the paper's own
+model, Table 6). Plumbing: the run folder and its files, never overwriting, exit codes 0/1/2/130/143,
+one-line errors, files that stay valid when the run is interrupted, summary.json rebuilt from the
+rows alone.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from paper_data import CHANNELS, LOAD_CASES, TABLE6, TABLE7
+from virtual_kc.cli import main
+from virtual_kc.kc.rows import dump_summary, read_csv, summary_from_rows
+from virtual_kc.kc.run import OutputExistsError, Progress, RunTerminated, run_sequence
+from virtual_kc.kc.sequence import load_sequence, sequence_from_text
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def nrmse(a, ref):
+    return np.sqrt(((a - ref) ** 2).mean(axis=0)) / np.sqrt((ref ** 2).mean(axis=0))
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    """The paper's load cases through the CLI, with every sink (CSV, MCAP bag, Rerun, report)."""
+    out = tmp_path_factory.mktemp("cli") / "paper"
+    rc = main(["run", "--sequence", "paper_load_cases", "--out", str(out)])
+    return rc, out
+
+
+def test_paper_load_cases_reproduce_tables_6_and_7(paper_run, capsys):
+    rc, out = paper_run
+    assert rc == 0
+    rows = read_csv(out / "results.csv")
+    assert [r["label"].split("_")[0] for r in rows] == [f"N{i}" for i in range(1, 11)]
+    got = np.array([[float(r[c]) for c in CHANNELS] for r in rows])
+    e7, e6 = nrmse(got, TABLE7), nrmse(got, TABLE6)
+    msg = "nRMSE % vs Table 7: " + " ".join(f"{c} {100 * v:.2f}" for c, v in zip(CHANNELS, e7)) + \
+          " | vs Table 6: " + " ".join(f"{c} {100 * v:.2f}" for c, v in zip(CHANNELS, e6))
+    print(msg)
+    assert np.all(e7 <= 0.02), msg
+    assert np.all(e6 <= 0.05), msg
+
+
+def test_paper_sequence_applies_the_paper_loads(paper_run):
+    """The YAML transcription against tests/paper_data.py (typed in separately)."""
+    rows = read_csv(paper_run[1] / "results.csv")
+    for r, (n, case) in zip(rows, sorted(LOAD_CASES.items())):
+        fx, fy, fz, mx, my, mz, point, rack = case
+        assert [float(r[k]) for k in ("Fx_N", "Fy_N", "Fz_N", "My_Nm", "Mz_Nm", "rack_mm")] == \
+            [fx, fy, fz, my, mz, rack], n
+        assert mx == 0
+        want = "contact_patch" if tuple(point) == (0, 750, 0) else "[" + ", ".join(f"{v:g}" for v in point) + "]"
+        assert r["load_at"] == want
+
+
+def test_run_folder_holds_every_file(paper_run):
+    out = paper_run[1]
+    for name in ("results.csv", "summary.json", "report.html", "model.yaml", "sequence.yaml", "run.rrd",
+                 "bag/bag_0.mcap", "bag/metadata.yaml"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    assert not list(out.glob("*.partial")) and not list(out.glob("*.tmp"))
+    assert list((out / "plots").glob("*.png"))
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "complete" and s["steps"]["all_converged"] and s["expectation_met"]
+    assert s["sequence"]["name"] == "paper_load_cases" and s["model"]["name"] == "paper_double_wishbone_linear"
+    assert len(s["solver"]["per_step"]) == 10 and all(p["converged"] for p in s["solver"]["per_step"])
+    assert "virtual_kc run copy of" in (out / "model.yaml").read_text().splitlines()[0]
+    assert "1004.544" in (out / "sequence.yaml").read_text()
+
+
+def test_report_is_one_self_contained_page(paper_run):
+    page = (paper_run[1] / "report.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") and page.rstrip().endswith("</html>")
+    assert not re.search(r"""(src|href)\s*=\s*['"](?!data:)""", page)  # nothing loaded from elsewhere
+    assert page.count("data:image/png;base64,") >= 2  # the plots and the 3D drawing
+    assert "Geometry at the peak load" in page and "paper_double_wishbone_linear" in page
+    assert "UAFc" in page and "N8_cornering_braking" in page
+
+
+def test_export_rebuilds_the_run_from_its_recording(paper_run, tmp_path):
+    out = paper_run[1]
+    assert main(["export", str(out), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
+    assert (tmp_path / "summary.json").read_bytes() == (out / "summary.json").read_bytes()
+
+
+def test_summary_is_rebuilt_from_the_rows_and_meta(tmp_path):
+    seq = load_sequence("lateral")
+    out = run_sequence(seq, out_dir=tmp_path / "r", mcap=False, rerun=None, plots=False)
+    assert out.exit_code == 0 and out.ok and out.solved == out.planned == seq.n_steps
+    text = (tmp_path / "r" / "summary.json").read_text()
+    meta = json.loads(json.dumps(out.meta))
+    assert dump_summary(summary_from_rows(read_csv(tmp_path / "r" / "results.csv"), meta)) == text
+    g = out.summary["gradients"]["lateral_steer_deg_per_kN"]
+    assert g["unit"] == "deg/kN" and g["window"]["half_width"] == 1000.0 and g["r2"] > 0.999
+
+
+def test_default_run_folder_is_new_every_time(tmp_path):
+    seq = load_sequence("steer").thinned(2)
+    a = run_sequence(seq, runs_root=tmp_path, mcap=False, rerun=None, plots=False)
+    b = run_sequence(seq, runs_root=tmp_path, mcap=False, rerun=None, plots=False)
+    assert a.run_dir != b.run_dir
+    assert re.fullmatch(r"steer-\d{8}-\d{6}(-\d+)?", a.run_dir.name), a.run_dir.name
+    assert a.run_dir.parent == tmp_path == b.run_dir.parent
+
+
+def test_never_overwrites_unless_forced(tmp_path, capsys):
+    out = tmp_path / "r"
+    args = ["run", "--sequence", "aligning_torque", "--out", str(out), "--no-mcap", "--no-rerun", "--no-plots"]
+    assert main(args) == 0
+    (out / "my_notes.txt").write_text("keep me")
+    before = (out / "results.csv").read_bytes()
+    capsys.readouterr()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("virtual-kc: error: ") and "exists" in err
+    assert (out / "results.csv").read_bytes() == before
+    assert main(args + ["--force"]) == 0
+    assert (out / "my_notes.txt").read_text() == "keep me"
+    with pytest.raises(OutputExistsError):
+        run_sequence("aligning_torque", out_dir=out, mcap=False, rerun=None, plots=False)
+
+
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
+    assert main(["run", "--sequence", "no_such_sequence", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("virtual-kc: error: ") and "Traceback" not in err
+    assert "no such test sequence" in err and not (tmp_path / "x").exists()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nphases:\n  - name: a\n    sweep: {Fy_N: {from: 0, to: 1, steps: 0}}\n")
+    assert main(["run", "--sequence", str(bad), "--out", str(tmp_path / "y")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{bad}:4: phases[0].sweep.Fy_N.steps: found the step count 0" in err
+    assert main(["run", "--sequence", str(bad), "--out", str(tmp_path / "y"), "--debug"]) == 2
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_overload_exits_1_with_a_clear_failure_report(tmp_path, capsys):
+    out = tmp_path / "over"
+    assert main(["run", "--sequence", "overload", "--out", str(out), "--no-mcap", "--no-rerun", "--no-plots"]) == 1
+    text = capsys.readouterr().out
+    assert "FAILED step 18 overload/up/018" in text and "did not converge" in text
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "stopped at a failed step" and s["expectation_met"] and not s["steps"]["all_converged"]
+    f = s["steps"]["failures"][0]
+    assert f["label"] == "overload/up/018" and 0 < f["load_fraction"] < 1
+    rows = read_csv(out / "results.csv")
+    assert len(rows) == 19 and rows[-1]["converged"] == "false" and rows[-2]["converged"] == "true"
+
+
+def test_on_failure_continue(tmp_path):
+    seq = sequence_from_text("""
+name: t
+base: {Fz_N: 4709}
+phases:
+  - {name: big, sweep: {Fy_N: {from: -1000, to: -60000, steps: 2}}}
+  - {name: after, steps: [{Fy_N: -2000}]}
+""")
+    out = run_sequence(seq, out_dir=tmp_path / "c", on_failure="continue", mcap=False, rerun=None, plots=False)
+    assert out.exit_code == 1 and out.solved == 3 and out.converged == 2 and out.failed == ["big/up/001"]
+    assert out.summary["status"] == "complete with failed steps"
+
+
+class _Boom:
+    """A sink that interrupts the run at its third step, like Ctrl-C would."""
+
+    def __init__(self, exc):
+        self.exc, self.n, self.closed = exc, 0, False
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        self.closed = True
+
+    def write(self, step):
+        self.n += 1
+        if self.n == 3:
+            raise self.exc
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, RunTerminated])
+def test_interrupted_run_closes_every_file(tmp_path, exc):
+    boom = _Boom(exc())
+    out = tmp_path / "i"
+    with pytest.raises(exc):
+        run_sequence("lateral", out_dir=out, extra_sinks=[boom], mcap=True, rerun="file", plots=False)
+    assert boom.closed
+    rows = read_csv(out / "results.csv")
+    assert len(rows) == 3 and not (out / "results.csv.partial").exists()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["steps"]["solved"] == 3 and s["steps"]["planned"] == 34
+    assert (out / "bag" / "metadata.yaml").is_file() and (out / "run.rrd").stat().st_size > 0
+
+
+def _spawn(args, cwd):
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.Popen([sys.executable, "-m", "virtual_kc.cli", *args], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signals_give_exit_codes_and_valid_files(tmp_path, sig, code):
+    out = tmp_path / "s"
+    p = _spawn(["run", "--sequence", "sensitivity", "--out", str(out), "--no-plots"], tmp_path)
+    partial = out / "results.csv.partial"
+    t0 = time.monotonic()
+    try:
+        while time.monotonic() - t0 < 60:
+            if partial.exists() and partial.read_text().count("\n") >= 4:
+                break
+            if p.poll() is not None:
+                break
+            time.sleep(0.05)
+        assert p.poll() is None, "the run ended before the signal: " + p.stderr.read()
+        p.send_signal(sig)
+        stdout, stderr = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == code, stderr
+    assert stderr.count("\n") == 1 and stderr.startswith("virtual-kc: error: ") and "Traceback" not in stderr
+    with open(out / "results.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    assert 3 <= len(body) < 270 and all(len(r) == len(header) for r in body)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["steps"]["solved"] == len(body)
+    assert (out / "bag" / "metadata.yaml").is_file()
+
+
+def test_progress_bar_only_when_asked(tmp_path):
+    import io
+    buf = io.StringIO()
+    bar = Progress(4, True, buf)
+    steps = list(__import__("virtual_kc.kc.runner", fromlist=["iter_steps"]).iter_steps(
+        None, load_sequence("steer").thinned(2)))
+    for s in steps:
+        bar.update(s)
+    bar.close()
+    assert "[" in buf.getvalue() and "steer/up/001" in buf.getvalue()
+    quiet = io.StringIO()
+    Progress(4, False, quiet).update(steps[0])
+    assert quiet.getvalue() == ""
+
+
+def test_no_progress_output_when_stderr_is_not_a_terminal(tmp_path, capfd):
+    assert main(["run", "--sequence", "steer", "--out", str(tmp_path / "q"), "--no-mcap", "--no-rerun",
+                 "--no-plots"]) == 0
+    captured = capfd.readouterr()
+    assert captured.err == "" and "steer on paper_double_wishbone_linear: 50/50 steps converged" in captured.out
+    assert "toe_per_rack_deg_per_mm = " in captured.out
+
+
+def test_validate(tmp_path, capsys):
+    assert main(["validate", "lateral", "double_wishbone.yaml", "sensitivity"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("OK: sequence lateral") and "34 steps" in lines[0]
+    assert lines[1].startswith("OK: model paper_double_wishbone_linear")
+    assert lines[2].startswith("OK: sequence sensitivity") and "270 steps" in lines[2]
+    bad = tmp_path / "bad_model.yaml"
+    bad.write_text("name: x\nunits: {length: m, force: N, angle: deg}\n")
+    assert main(["validate", str(bad), "--kind", "model"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("virtual-kc: error: ") and str(bad) in err
+
+
+def test_no_command_prints_help_and_exits_2(capsys):
+    assert main([]) == 2
+    assert "run" in capsys.readouterr().err
