@@ -94,6 +94,16 @@ def _timed(fn, *a, **k):
     return r, 1e3 * (time.perf_counter() - t0)
 
 
+def _timed2(fn, *a, **k):
+    """(result, wall ms, CPU ms of this process). Wall is the figure; CPU time tells a slow step
+    from one that was preempted by other jobs on the machine (CPU << wall)."""
+    c0 = time.process_time()
+    t0 = time.perf_counter()
+    r = fn(*a, **k)
+    t1 = time.perf_counter()
+    return r, 1e3 * (t1 - t0), 1e3 * (time.process_time() - c0)
+
+
 def _median(xs):
     return float(statistics.median(xs)) if xs else None
 
@@ -189,15 +199,17 @@ def paper_cases(plan: Plan) -> dict:
         for n in plan.paper_cases:
             lc = pdata.load_case(m, n)
             solve(m, lc)  # warm-up
-            ts, r = [], None
+            ts, cs, r = [], [], None
             for _ in range(plan.paper_repeats):
-                r, t = _timed(solve, m, lc)
+                r, t, c = _timed2(solve, m, lc)
                 ts.append(t)
+                cs.append(c)
             bts, b = [], None
             for _ in range(plan.paper_base_repeats):
                 b, t = _timed(paper_solve, m, lc)
                 bts.append(t)
-            row = {"case": n, "fast_ms": _median(ts), "fast_min_ms": min(ts), "iterations": r.iterations,
+            row = {"case": n, "fast_ms": _median(ts), "fast_min_ms": min(ts), "fast_cpu_ms": _median(cs),
+                   "iterations": r.iterations,
                    "substeps": r.substeps, "baseline_ms": _median(bts), "baseline_iterations": b.iterations,
                    "baseline_residual_calls": b.residual_calls}
             row["speedup"] = row["baseline_ms"] / row["fast_ms"]
@@ -229,13 +241,14 @@ def sweep(plan: Plan) -> dict:
         fys = np.linspace(0.0, -4000.0, plan.sweep_steps + 1)
         loads = [LoadCase.at_wheel(m, (0.0, fy, STATIC_FZ_N)) for fy in fys]
         solve(m, loads[0])  # warm-up
-        times, its, ok, xs = [], [], True, None
+        times, cpus, its, ok, xs = [], [], [], True, None
         for rep in range(plan.sweep_repeats):
             prev = solve(m, loads[0])
             xs_rep = [prev.x]
             for lc in loads[1:]:
-                prev, t = _timed(solve, m, lc, start=prev)
+                prev, t, c = _timed2(solve, m, lc, start=prev)
                 times.append(t)
+                cpus.append(c)
                 its.append(prev.iterations)
                 ok &= prev.converged
                 xs_rep.append(prev.x)
@@ -248,6 +261,8 @@ def sweep(plan: Plan) -> dict:
             agree.append(dict(step=int(i), **_agree(ok, b, _dx(xs[i], b.x))))
         rec = {"file": fname, "steps": plan.sweep_steps, "samples": len(times), "all_converged": bool(ok),
                "median_ms": _median(times), "p99_ms": _pct(times, 99), "max_ms": max(times),
+               "cpu_median_ms": _median(cpus), "cpu_p99_ms": _pct(cpus, 99),
+               "steps_wall_over_2x_cpu": int(sum(t > 2 * c + 0.05 for t, c in zip(times, cpus))),
                "mean_iterations": float(np.mean(its)), "total_per_sweep_ms": float(np.sum(times)) / plan.sweep_repeats,
                "baseline_from_rest_median_ms": _median(bts), "agreement": agree}
         rec["speedup"] = rec["baseline_from_rest_median_ms"] / rec["median_ms"]
@@ -322,11 +337,13 @@ def _size_row(name, m, loads, repeats, base_repeats):
         solve(m, lc)  # warm-up
     row = {"model": name, "n_unknowns": m.n_unknowns}
     for lname, lc in loads.items():
-        ts, r = [], None
+        ts, cs, r = [], [], None
         for _ in range(repeats):
-            r, t = _timed(solve, m, lc)
+            r, t, c = _timed2(solve, m, lc)
             ts.append(t)
-        rec = {"fast_ms": _median(ts), "iterations": r.iterations, "converged": bool(r.converged),
+            cs.append(c)
+        rec = {"fast_ms": _median(ts), "fast_cpu_ms": _median(cs), "iterations": r.iterations,
+               "converged": bool(r.converged),
                "tol_N": float(r.tol_N)}
         if base_repeats:
             bts, b = [], None

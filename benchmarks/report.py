@@ -84,7 +84,9 @@ def targets(results) -> list:
         p99 = max(m["p99_ms"] for m in sw["models"].values())
         add("warm sweep step: median", "<= 0.5 ms", med, med <= 0.5, note="worse of linear / nonlinear",
             limit_ms=med)
-        add("warm sweep step: p99", "<= 2 ms", p99, p99 <= 2.0, note="worse of linear / nonlinear", limit_ms=p99)
+        cpu99 = max((m.get("cpu_p99_ms") or 0.0) for m in sw["models"].values())
+        add("warm sweep step: p99", "<= 2 ms", p99, p99 <= 2.0,
+            note=f"worse of linear / nonlinear; CPU-time p99 {cpu99:.3g} ms", limit_ms=p99)
     else:
         add("warm sweep step", "median <= 0.5 ms, p99 <= 2 ms", None, None, note=_why(sw))
 
@@ -180,10 +182,14 @@ def text(results) -> str:
     sw = results.get("sweep", {})
     if _ok(sw):
         L.append(f"Warm-started lateral sweep ({next(iter(sw['models'].values()))['steps']} steps): ms per step")
-        rows = [[k, _f(v["median_ms"]), _f(v["p99_ms"]), _f(v["max_ms"]), _f(v["mean_iterations"], ".2f"),
+        rows = [[k, _f(v["median_ms"]), _f(v["p99_ms"]), _f(v["max_ms"]), _f(v.get("cpu_median_ms")),
+                 _f(v.get("cpu_p99_ms")), _f(v["mean_iterations"], ".2f"),
                  _f(v["baseline_from_rest_median_ms"], ".1f"), _f(v["speedup"], ".0f"), _f(v["all_converged"])]
                 for k, v in sw["models"].items()]
-        L.append(_table(["model", "median", "p99", "max", "iters", "paper (rest)", "x", "converged"], rows))
+        L.append(_table(["model", "median", "p99", "max", "cpu med", "cpu p99", "iters", "paper (rest)", "x",
+                         "converged"], rows))
+        L.append("  cpu: process CPU time of the same steps; wall >> cpu means the step waited for the CPU "
+                 "(other jobs on the machine)")
         L.append("")
     se = results.get("sensitivity", {})
     if _ok(se):
@@ -285,7 +291,8 @@ def markdown(results) -> str:
     if _ok(sw):
         for k, v in sw["models"].items():
             rows.append(f"| warm lateral sweep step, {k} ({v['steps']} steps x {v['samples'] // v['steps']}) | "
-                        f"median {v['median_ms']:.3f} ms, p99 {v['p99_ms']:.3f} ms, max {v['max_ms']:.2f} ms | "
+                        f"median {v['median_ms']:.3f} ms, p99 {v['p99_ms']:.3f} ms, max {v['max_ms']:.2f} ms "
+                        f"(CPU time: median {_f(v.get('cpu_median_ms'))} ms, p99 {_f(v.get('cpu_p99_ms'))} ms) | "
                         f"{v['baseline_from_rest_median_ms']:.0f} ms (from rest) | {v['speedup']:.0f}x |")
     se = results.get("sensitivity", {})
     if _ok(se):
