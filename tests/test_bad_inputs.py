@@ -209,3 +209,11 @@ def test_cli_validate_whole_corpus(kind):
     for n, ln in zip(names, lines):
         assert ln.startswith("virtual-kc: error: "), ln
         assert EXPECTED[n].get("file", n) in ln and EXPECTED[n]["fragment"] in ln, (n, ln)
+
+
+def test_missing_model_file_lists_the_bundled_models(tmp_path):
+    with pytest.raises(ConfigError) as info:
+        load_model(str(tmp_path / "no_such_model.yaml"))
+    e = info.value
+    assert (e.line, e.field, e.found) == (None, "<file>", "no such model file")
+    assert "double_wishbone.yaml" in e.expected and str(e).startswith(f"{tmp_path / 'no_such_model.yaml'}: <file>: ")

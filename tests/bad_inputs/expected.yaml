@@ -497,17 +497,14 @@ seq_rack_without_rack.yaml:
   kind: sequence
   field: rack_mm
   fragment: which has no rack
-  known_gap: Sequence.check_model (virtual_kc/kc/sequence.py) raises this ConfigError with line None
 seq_applies_to_mismatch.yaml:
   kind: sequence
   field: applies_to
   fragment: a model the sequence applies to
-  known_gap: Sequence.check_model (virtual_kc/kc/sequence.py) raises this ConfigError with line None
 seq_parameter_unknown_group.yaml:
   kind: sequence
   field: parameters.K.bushing_scale.group
   fragment: the bushing group 'chasis'
-  known_gap: Sequence.check_model (virtual_kc/kc/sequence.py) raises this ConfigError with line None
 seq_model_is_broken.yaml:
   kind: sequence
   field: bushing_types.soft.x

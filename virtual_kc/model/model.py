@@ -215,11 +215,13 @@ TOP_KEYS = ("name", "description", "units", "side", "hardpoints", "bushing_types
 
 def load_model(path) -> SuspensionModel:
     """Load, validate and freeze a suspension model from a YAML file (a path or a bundled name)."""
-    from ..resources import resolve_resource
+    from ..resources import bundled_names, resolve_resource
     try:
         p = resolve_resource(str(path), "config")
-    except FileNotFoundError as e:
-        raise ConfigError(str(path), None, "<file>", "no such model file", str(e).splitlines()[0]) from None
+    except FileNotFoundError:
+        raise ConfigError(str(path), None, "<file>", "no such model file",
+                          "a model file path or a bundled model name (" + ", ".join(bundled_names("config")) + ")"
+                          ) from None
     data, text = load_yaml(p)
     return model_from_data(data, str(p), text)
 
