@@ -477,3 +477,14 @@ def test_summary_status_of_partial_and_failed_runs(lateral_steps):
     s = summary_from_rows(rows[:9] + [bad], meta)
     assert s["status"] == "stopped at a failed step" and s["steps"]["failures"][0]["label"] == bad["label"]
     assert not s["steps"]["all_converged"]
+
+
+def test_the_readme_example_is_a_valid_sequence():
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    part = text.split("### Schema, with one annotated example", 1)[1]
+    example = part.split("```yaml\n", 1)[1].split("```", 1)[0]
+    seq = sequence_from_text(example, "README.md")
+    assert seq.name == "my_lateral" and [r.key for r in seq.reports] == ["lateral_steer_deg_per_kN",
+                                                                         "lateral_camber_deg_per_kN"]
+    steps = list(iter_steps(None, seq.thinned(2)))
+    assert steps and all(s.converged for s in steps)
