@@ -160,3 +160,16 @@ def test_compliance_matrix_against_finite_differences():
     np.testing.assert_allclose(C, FD, atol=1e-6 * np.abs(C).max())
     assert C[2, 2] > 0.01  # vertical compliance (mm/N) of the spring path
 
+
+
+def test_warm_start_from_another_model_ramps_its_residual_away():
+    """A sensitivity study warm-starts each variant from its neighbour: the neighbour's state is
+    not in equilibrium in the new model, and the homotopy must still reach the cold answer."""
+    m = load_model("double_wishbone.yaml")
+    stiffer = m.with_rod_axial_scale(2.0, "spring")
+    lc = LoadCase(wheel_travel_mm=20.0)
+    warm = solve(stiffer, lc, start=solve(m, lc))
+    cold = solve(stiffer, lc)
+    assert warm.converged and cold.converged
+    np.testing.assert_allclose(warm.x, cold.x, atol=1e-8)
+    assert warm.channels["pad_force_N"] > solve(m, lc).channels["pad_force_N"] + 100

@@ -48,8 +48,8 @@ def design_hardpoints(model) -> dict:
 def design_geometry(model):
     """The :class:`virtual_kc.sinks.rerun_sink.DesignGeometry` of ``model``.
 
-    ``bushings`` is left empty: the sink keys bushings by hardpoint key while StepRecord keys them
-    by bushing name, so the sink draws them at their true (unexaggerated) positions.
+    Bushings are given by name with their design positions (``bushing_design_mm``), the way
+    StepRecord keys them, so the sink draws them magnified like the hardpoints.
     """
     from ..sinks.rerun_sink import DesignGeometry
     w = model.wheel
@@ -61,6 +61,7 @@ def design_geometry(model):
         wheel_width_mm=float(w.width_mm),
         spring_rods=[s.name for s in model.spring_rods],
         bushings=(),
+        bushing_design_mm={b.name: np.array(b.position_mm, float) for b in model.bushings},
         wheel_rotation_design=np.eye(3),
     )
 

@@ -112,6 +112,10 @@ class DesignGeometry:
     bushings
         Hardpoint keys at which bushings sit; the StepRecord's ``bushings`` dict is keyed by the
         same strings (a step bushing whose key is not a hardpoint is drawn unexaggerated).
+    bushing_design_mm
+        Design positions of bushings by bushing name (GRS, mm), for StepRecords whose
+        ``bushings`` dict is keyed by bushing name: they are then drawn magnified like the
+        hardpoints.
     wheel_rotation_design
         Design wheel-carrier orientation (columns = carrier axes in GRS); ``None`` = identity.
         Only used to exaggerate the wheel's rotation (camber/toe) in the drawing.
@@ -125,6 +129,7 @@ class DesignGeometry:
     spring_rods: Sequence[str] = ()
     bushings: Sequence[str] = ()
     wheel_rotation_design: np.ndarray | None = field(default=None)
+    bushing_design_mm: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         hps = {str(k): _vec3(v, f"hardpoint {k!r}") for k, v in self.hardpoints_mm.items()}
@@ -164,6 +169,8 @@ class DesignGeometry:
         object.__setattr__(self, "spring_rods", springs)
         object.__setattr__(self, "bushings", bushings)
         object.__setattr__(self, "wheel_rotation_design", rot)
+        object.__setattr__(self, "bushing_design_mm", {str(k): _vec3(v, f"bushing {k!r}")
+                                                       for k, v in self.bushing_design_mm.items()})
 
 
 def _rotation(matrix: Any) -> Rotation:
@@ -244,6 +251,7 @@ class RerunSink:
         self._closed = False
 
         self._design_m = {k: v * _MM for k, v in design.hardpoints_mm.items()}
+        self._bushing_design_m = {k: v * _MM for k, v in design.bushing_design_mm.items()}
         self._keys = list(self._design_m)
         self._springs = set(design.spring_rods)
         self._wheel_c0 = self._design_m[design.wheel_centre_key]
@@ -470,7 +478,7 @@ class RerunSink:
             for name in order:
                 b = bushings[name]
                 p_true = np.asarray(b.position_mm, dtype=np.float64).reshape(3) * _MM
-                p0 = self._design_m.get(name)
+                p0 = self._bushing_design_m.get(name, self._design_m.get(name))
                 pos.append(p_true if p0 is None else self._magnify(p0, p_true))
                 f_global = (np.asarray(b.rotation, dtype=np.float64).reshape(3, 3)
                             @ np.asarray(b.force_local_N, dtype=np.float64).reshape(3))

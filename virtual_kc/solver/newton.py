@@ -77,7 +77,7 @@ class _Tangent:
         self.fresh = fresh
 
 
-def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None):
+def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offset=None):
     """Newton at fixed action. Returns (ok, U, iterations, f, tangent).
 
     With a ``tangent`` from an earlier state (a warm start), the iterations first reuse its
@@ -85,6 +85,10 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None):
     Jacobian is recomputed at the current iterate, which makes it full Newton.
     """
     res, jac = _backend(options)
+    if offset is not None:  # homotopy term: solve f(U) - offset = 0
+        res0, jac0 = res, jac
+        res = lambda m, u, a: res0(m, u, a) - offset  # noqa: E731
+        jac = lambda m, u, a: (lambda fj: (fj[0] - offset, fj[1]))(jac0(m, u, a))  # noqa: E731
     if tangent is None:
         f, J = jac(model, U, action)
         tangent = _Tangent(J, True)
@@ -173,14 +177,25 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     halvings = 0
     f = None
     tangent = None
-    if start is not None and options.reuse_tangent and isinstance(start.tangent, _Tangent):
+    if (start is not None and options.reuse_tangent and isinstance(start.tangent, _Tangent)
+            and start.model is model):
         tangent = start.tangent
+    # A start that is not in equilibrium here (another model, e.g. a changed stiffness in a
+    # sensitivity study) is ramped away too: solve f(U, a(lam)) - (1 - lam) f(U0, a0) = 0, a
+    # Newton homotopy that starts exactly at U0 and ends at the true equations.
+    r0 = None
+    if start is not None:
+        r0 = _backend(options)[0](model, U, a0)
+        fN0, fM0 = _norms(r0, mmask)
+        if fN0 <= tol_N and fM0 <= tol_Nmm:
+            r0 = None
     msg = "converged"
     ok = True
     while lam < 1.0 - 1e-15:
         step = min(h, 1.0 - lam)
         act = a0.blend(target, lam + step)
-        good, U1, it, f1, tangent = _newton(model, U, act, tol_N, tol_Nmm, mmask, options, tangent)
+        offset = None if r0 is None else (1.0 - (lam + step)) * r0
+        good, U1, it, f1, tangent = _newton(model, U, act, tol_N, tol_Nmm, mmask, options, tangent, offset)
         iterations += it
         if good:
             U, f = U1, f1
