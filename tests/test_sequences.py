@@ -397,8 +397,9 @@ phases:
     assert pad[0] == pytest.approx(pad[1], rel=1e-9) and pad[2] == pytest.approx(pad[3], rel=1e-9)
     assert pad[2] > pad[0]  # stiffer chassis bushings
     assert len({s.label for s in steps}) == len(steps)
-    # the warm start from the S=1 state stalls for the S=2 model; the step is solved from rest
-    assert "warm_start_failed" in steps[5].extra and steps[5].converged
+    # the warm start from the S=1 state is not in equilibrium for the S=2 model: the solver's
+    # homotopy ramps that residual away, so no fallback solve from rest is needed
+    assert "warm_start_failed" not in steps[5].extra and steps[5].converged
     rate1 = (pad[0] - pad[4]) / (steps[0].channels["dZ_mm"] - steps[4].channels["dZ_mm"])
     rate2 = (pad[6] - pad[5]) / (steps[6].channels["dZ_mm"] - steps[5].channels["dZ_mm"])
     assert rate2 > 1.4 * rate1  # twice the spring rate: a much stiffer wheel rate
