@@ -2,7 +2,7 @@
 """Example test-bench subscriber for the virtual_kc rig: needs only rclpy and common_interfaces.
 
     python examples/bench_subscriber.py [--namespace /virtual_kc] [--timeout 30] [--jsonl]
-                                        [--raw] [--count N] [--ros-args ...]
+                                        [--raw] [--count N] [--volatile] [--ros-args ...]
 
 Subscribes to every topic under the rig's namespace as it appears (``status``, ``wheel/pose``,
 ``wheel/channels``, ``load``, ``bushings/*``, ``spring_rods/*``, ``geometry``, ``setup``) with
@@ -56,8 +56,8 @@ def to_dict(msg):
 
 
 class BenchSubscriber:
-    def __init__(self, node, namespace: str, jsonl: bool, raw: bool):
-        self.node, self.ns = node, "/" + namespace.strip("/")
+    def __init__(self, node, namespace: str, jsonl: bool, raw: bool, qos=QOS):
+        self.node, self.ns, self.qos = node, "/" + namespace.strip("/"), qos
         self.jsonl, self.raw = jsonl, raw
         self.subs, self.counts = {}, {}
         self.published_steps, self.total_steps, self.last_index = 0, None, None
@@ -73,12 +73,14 @@ class BenchSubscriber:
                 # raw=True: the callback gets the serialized bytes, deserialized here
                 self.subs[topic] = self.node.create_subscription(
                     cls, topic, lambda data, t=topic, c=cls, n=types[0]: self.on_message(t, c, n, data),
-                    QOS, raw=True)
+                    self.qos, raw=True)
 
     def on_message(self, topic, cls, type_name, data):
         msg = deserialize_message(data, cls)
         self.counts[topic] += 1
         header = getattr(msg, "header", None)
+        if header is None and getattr(msg, "markers", None):  # MarkerArray: the markers' stamp
+            header = msg.markers[0].header
         stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec if header else None
         if self.jsonl:
             line = {"topic": topic, "type": type_name, "stamp_ns": stamp_ns,
@@ -125,13 +127,21 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=30.0, help="give up after this many seconds")
     ap.add_argument("--jsonl", action="store_true", help="one JSON line per message")
     ap.add_argument("--raw", action="store_true", help="with --jsonl: include the CDR bytes")
+    ap.add_argument("--volatile", action="store_true",
+                    help="volatile durability: only what is published after matching (start the "
+                         "rig with --wait-for-subscribers 1)")
     ap.add_argument("--count", type=int, default=None, metavar="N",
                     help="exit after N status messages instead of at the end of the run")
     args = ap.parse_args(remove_ros_args(argv)[1:])
 
     rclpy.init(args=argv)
     node = rclpy.create_node("bench_subscriber")
-    bench = BenchSubscriber(node, args.namespace, args.jsonl, args.raw)
+    qos = QOS
+    if args.volatile:
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_ALL,
+                         depth=1)
+    bench = BenchSubscriber(node, args.namespace, args.jsonl, args.raw, qos)
     print("READY", file=sys.stderr, flush=True)
     deadline = time.monotonic() + args.timeout
     next_discovery = 0.0
@@ -151,7 +161,9 @@ def main(argv=None) -> int:
                     rclpy.spin_once(node, timeout_sec=0.02)
                 print(f"DONE {bench.published_steps} steps", file=sys.stderr, flush=True)
                 return 0
-        print(f"TIMEOUT after {args.timeout:g} s: {bench.counts}", file=sys.stderr, flush=True)
+        seen = sorted(t for t, _ in node.get_topic_names_and_types())
+        print(f"TIMEOUT after {args.timeout:g} s: received {bench.counts}; topics in the graph: "
+              f"{seen}", file=sys.stderr, flush=True)
         return 1
     except KeyboardInterrupt:
         return 130

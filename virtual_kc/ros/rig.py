@@ -255,7 +255,7 @@ def run_rig(node, s: dict) -> int:
         ctx.topic_names[spec.name] = node.resolve_topic_name(spec.name)
     sink = RosPublisherSink(node, model=model, n_steps=n_steps, setup=setup_text(model, sequence),
                             rate=rate, wait_for_subscribers=s["wait_for_subscribers"],
-                            context=ctx, keep_publishers=s["hold"])
+                            context=ctx, keep_publishers=True)
     if s["wait_for_subscribers"]:
         log.info(f"waiting for {s['wait_for_subscribers']} subscriber(s) on "
                  f"{ctx.topic('status')}")
@@ -285,6 +285,9 @@ def run_rig(node, s: dict) -> int:
         print(f"{PROG}: {outcome.status or ('done' if rc == EXIT_OK else 'a step failed')}: "
               f"{outcome.solved}/{outcome.planned} steps, {len(outcome.failed)} failed; "
               f"run folder {outcome.run_dir}", flush=True)
+        # The publishers outlive run_sequence (keep_publishers): a subscriber that matched while
+        # the run folder was being written still gets the transient-local history; wait for it.
+        sink.wait_for_acks()
         if s["hold"]:
             log.info("holding the last state (transient-local topics); Ctrl-C to exit")
             try:

@@ -33,7 +33,8 @@ from typing import Any, Mapping
 from virtual_kc import __version__
 from virtual_kc.sinks.mcap_ros2 import Ros2McapWriter
 from virtual_kc.sinks.ros_messages import (
-    SETUP_TOPIC, PublishContext, current_context, layout_of_model, setup_message, setup_text,
+    SETUP_TOPIC, PublishContext, current_context, hold_signals, layout_of_model, setup_message,
+    setup_text,
     topic_specs, _file_of, _text_of,
 )
 
@@ -234,16 +235,17 @@ class McapSink:
             raise RuntimeError("McapSink is not open")
         data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
         stamp_ns = self.context.clock.stamp_ns(int(step.index))
-        self._write_setup()
-        for rel, msgtype, cdr in data:
-            self._writer.write_serialized(self.context.topic(rel), msgtype, cdr, stamp_ns,
-                                          self._qos[rel])
-        self._steps += 1
-        self._last_index = int(step.index)
-        self._since_flush += 1
-        if self._since_flush >= self.flush_every:
-            self._writer.flush()
-            self._since_flush = 0
+        with hold_signals():  # a step is recorded completely or not at all
+            self._write_setup()
+            for rel, msgtype, cdr in data:
+                self._writer.write_serialized(self.context.topic(rel), msgtype, cdr, stamp_ns,
+                                              self._qos[rel])
+            self._steps += 1
+            self._last_index = int(step.index)
+            self._since_flush += 1
+            if self._since_flush >= self.flush_every:
+                self._writer.flush()
+                self._since_flush = 0
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Write another metadata record now (e.g. what the run pipeline knows at its end)."""

@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 from virtual_kc.sinks.ros_messages import (
     FRAME_ID, SETUP_TOPIC, STATUS_TOPIC, PublishContext, StepClock, current_context,
-    layout_of_model, setup_message, topic_specs,
+    hold_signals, layout_of_model, setup_message, topic_specs,
 )
 
 __all__ = ["RosPublisherSink", "SubscriberWaitTimeout"]
@@ -146,19 +146,21 @@ class RosPublisherSink:
         if not self._open:
             raise RuntimeError("RosPublisherSink is not open")
         index = int(step.index)
-        if self.rate is not None:
-            now = time.monotonic()
-            if self._pace0 is None:
-                self._pace0 = (now, index)
-            else:
-                t0, i0 = self._pace0
-                delay = t0 + (index - i0) / self.rate - now
-                if delay > 0:
-                    time.sleep(delay)
-        for rel, _msgtype, data in self.context.serialized_for(step, n_steps=self.n_steps,
-                                                              **self._layout):
-            self._pubs[rel].publish(data)  # rclpy publishes bytes as a serialized message
-        self.published_steps += 1
+        if self.rate is not None and self._pace0 is None:
+            self._pace0 = (time.monotonic(), index)
+        data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
+        with hold_signals():  # every topic gets the step, or none does
+            for rel, _msgtype, cdr in data:
+                self._pubs[rel].publish(cdr)  # rclpy publishes bytes as a serialized message
+            self.published_steps += 1
+        # Pacing after publishing: step i goes out as soon as it is solved, then the sink waits
+        # until step i+1 is due. A Ctrl-C during the wait thus finds step i published (and in the
+        # sinks before this one), not half-distributed.
+        if self.rate is not None and (self.n_steps is None or index + 1 < self.n_steps):
+            t0, i0 = self._pace0
+            delay = t0 + (index + 1 - i0) / self.rate - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
 
     def wait_for_acks(self, timeout_s: float | None = None) -> bool:
         """Wait until every subscriber acknowledged everything (True) or the time is up."""
