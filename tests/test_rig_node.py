@@ -349,3 +349,47 @@ def test_help_without_rclpy():
             "assert 'rclpy' not in sys.modules, 'rclpy imported for --help'\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_hold_latches_the_run_for_a_late_subscriber(tmp_path, ros_env):
+    """--hold: after the run, a transient-local subscriber still gets every step, ending with
+    the last state; Ctrl-C ends the hold with the run's exit code."""
+    run_dir = tmp_path / "run"
+    t0 = time.monotonic()
+    rig = _rig(["--sequence", SEQUENCE, "--out", str(run_dir), "--no-rerun", "--hold"], ros_env)
+    sub = None
+    try:
+        line = ""
+        while not line.startswith("rig: ") and time.monotonic() - t0 < 15:
+            line = rig.stdout.readline()
+            if not line and rig.poll() is not None:
+                break
+        assert line.startswith("rig: complete"), (line, rig.poll())
+        assert rig.poll() is None, "rig did not hold"
+        sub = _subscriber(["--timeout", "12"], ros_env)
+        sub_out, sub_err = sub.communicate(timeout=BUDGET_S - (time.monotonic() - t0))
+        assert sub.returncode == 0, sub_err
+        rig.send_signal(signal.SIGINT)
+        rig.communicate(timeout=10)
+    finally:
+        for p in (rig, sub):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait(timeout=5)
+    assert rig.returncode == 0
+    received = _received(sub_out)
+    for topic, lines in received.items():
+        assert len(lines) == (1 if topic.endswith("/setup") else 34), topic
+    rows = read_csv(run_dir / "results.csv")
+    last = received["/virtual_kc/wheel/channels"][-1]["msg"]
+    values = dict(zip(last["name"], last["position"]))
+    assert values["dY_m"] == float(rows[-1]["dY_mm"]) * 1e-3
+
+
+def test_virtual_kc_replay_and_export_delegate(tmp_path):
+    for cmd, word in (("replay", "usage: virtual-kc replay"), ("export", "usage: virtual-kc export")):
+        proc = subprocess.run([sys.executable, "-m", "virtual_kc.cli", cmd, "--help"],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0 and word in proc.stdout, proc.stdout + proc.stderr
