@@ -1,6 +1,6 @@
 """Tests of ``replay``: a recorded run republished, in separate processes with timeouts.
 
-The recording is made in-process with make_mcap_sink from real solver steps and a 150 ms step
+The recording is made in-process with make_mcap_sink from real solver steps and a 300 ms step
 period; ``replay`` runs as a subprocess and examples/bench_subscriber.py (``--jsonl --raw``)
 receives what it publishes in another one.
 """
@@ -25,7 +25,7 @@ from virtual_kc.sinks.mcap_sink import make_mcap_sink
 REPO = Path(__file__).resolve().parents[1]
 SUBSCRIBER = REPO / "examples" / "bench_subscriber.py"
 N = 6
-PERIOD_NS = 150_000_000
+PERIOD_NS = 300_000_000
 BUDGET_S = 25.0
 
 
@@ -110,10 +110,10 @@ def test_replay_publishes_recorded_bytes_in_order_at_rate(recording, ros_env):
             assert have[:len(want)] == want and 0 <= pad <= 3, (topic, i, pad)
     assert len(recorded["/vkc_replay/status"]) == N
 
-    # recorded span (N-1) * 150 ms = 750 ms, at --rate 2: 375 ms
+    # recorded span (N-1) * 300 ms = 1.5 s, at --rate 2: 0.75 s (rate 1 would be 1.5 s)
     span = (arrivals[-1] - arrivals[0]) / 1e9
     expected = (N - 1) * PERIOD_NS / 1e9 / 2
-    assert expected * 0.8 < span < expected + 0.25, (span, expected)
+    assert expected * 0.8 < span < expected + 0.4, (span, expected)
 
 
 @pytest.mark.ros
