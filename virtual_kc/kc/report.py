@@ -393,16 +393,31 @@ def write_report(path, *, model, sequence_text, summary, plots=(), geometry_png=
 # ------------------------------------------------------------------------------------------------
 # The sink
 # ------------------------------------------------------------------------------------------------
-def _peak_step(steps, inputs, base):
-    """The converged step farthest from the base state (inputs normalised by their own range)."""
-    conv = [s for s in steps if s.converged]
-    if not conv:
-        return None
-    names = [n for n in inputs if any(s.inputs.get(n, 0.0) != base.get(n, 0.0) for s in conv)]
-    if not names:
-        return conv[-1]
-    span = {n: max(abs(s.inputs[n] - base.get(n, 0.0)) for s in conv) or 1.0 for n in names}
-    return max(conv, key=lambda s: sum(abs(s.inputs[n] - base.get(n, 0.0)) / span[n] for n in names))
+class _PeakTracker:
+    """Keeps the one converged step farthest from the base state, without keeping the others.
+
+    Distance: the sum over swept inputs of |input - base| / span, with the spans taken from the
+    sequence's planned steps (known before the run starts), so memory stays flat on long runs.
+    """
+
+    def __init__(self, planned_inputs, base):
+        self.base = dict(base)
+        names = sorted({n for inp in planned_inputs for n in inp})
+        span = {}
+        for n in names:
+            dev = max((abs(inp.get(n, 0.0) - self.base.get(n, 0.0)) for inp in planned_inputs), default=0.0)
+            if dev > 0:
+                span[n] = dev
+        self.span = span
+        self.best = None
+        self.best_score = -1.0
+
+    def offer(self, step):
+        if not step.converged:
+            return
+        score = sum(abs(step.inputs.get(n, 0.0) - self.base.get(n, 0.0)) / s for n, s in self.span.items())
+        if score > self.best_score or not self.span:  # with nothing swept: the last converged step
+            self.best, self.best_score = step, score
 
 
 class ReportSink:
@@ -423,7 +438,7 @@ class ReportSink:
         self.meta = meta
         self.plots = plots
         self.rows = []
-        self._steps = []
+        self._peak = None
         self.summary = None
         self.notes = []
         self.files = {}
@@ -439,10 +454,13 @@ class ReportSink:
 
     def open(self):
         self._open = True
+        planned = [st.inputs for st in self.sequence.steps()]
+        self._peak = _PeakTracker(planned, self.meta["sequence"]["base"])
 
     def write(self, step):
-        self.rows.append(row_of(step))
-        self._steps.append(step)
+        if self.csv_path is None:  # otherwise the rows are read back from results.csv at close
+            self.rows.append(row_of(step))
+        self._peak.offer(step)
 
     def close(self):
         if not self._open:
@@ -466,7 +484,7 @@ class ReportSink:
             self.notes.append(f"plots failed: {type(e).__name__}: {e}")
         geo = None
         try:
-            peak = _peak_step(self._steps, self.sequence.inputs, self.meta["sequence"]["base"])
+            peak = self._peak.best if self._peak is not None else None
             title = f"{self.model.name}: design and step {peak.label}" if peak is not None else self.model.name
             geo = draw_geometry_png(self.model, peak, title)
         except Exception as e:  # noqa: BLE001
