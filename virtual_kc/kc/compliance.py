@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.rotations import matrix_from_angles
+from ..solver import kernel
 from ..solver.residual import jacobian
 
 ROWS = ("dx_mm", "dy_mm", "dz_mm", "rx_deg", "ry_deg", "rz_deg")
@@ -24,7 +25,8 @@ def wheel_centre_compliance(result) -> np.ndarray:
     e = L.entity_index[model.wheel.carrier]
     rel = model.hardpoints[model.wheel.centre] - L.ref_mm[e]
     x = result.x
-    J = jacobian(model, x, result.action)[1]  # exact tangent at the converged state
+    jac = kernel.jacobian if kernel.AVAILABLE else jacobian  # the same equations either way
+    J = jac(model, x, result.action)[1]  # exact tangent at the converged state
     ang = x[6 * e + 3: 6 * e + 6]
     R = matrix_from_angles(ang)
     arm = R @ rel
