@@ -51,14 +51,14 @@ if AVAILABLE:
         return out + coeffs[ch, seg, 0]
 
     @njit(cache=True, nogil=True)
-    def residual_kernel(x, out, only_entity, only_ua, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
-                        rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign,
-                        rod_axis_rel, rack_axis, load_entity, load_rel, load_F, load_M, rack_mm, preload_factor,
-                        act_entity, act_rel, act_dir, act_rate, act_target):
-        dt = x.dtype
+    def _poses(x, nE, rack_mm, rack_axis, trans, R):
+        """Translations and rotation matrices of every entity, plus chassis and rack."""
         nT = nE + 2
-        trans = np.zeros((nT, 3), dt)
-        R = np.zeros((nT, 3, 3), dt)
+        for e in range(nT):
+            for i in range(3):
+                trans[e, i] = 0.0
+                for j in range(3):
+                    R[e, i, j] = 0.0
         for e in range(nE):
             for i in range(3):
                 trans[e, i] = x[6 * e + i]
@@ -68,20 +68,37 @@ if AVAILABLE:
                 R[e, i, i] = 1.0
         for i in range(3):
             trans[nE + 1, i] = rack_mm * rack_axis[i]
-        W = np.zeros((nT, 6), dt)
+
+    @njit(cache=True, nogil=True)
+    def _workspace(x, nE, nBu):
+        dt = x.dtype
+        nT = nE + 2
+        return (np.zeros((nT, 3), dt), np.zeros((nT, 3, 3), dt), np.zeros((nT, 6), dt), np.zeros((nBu, 3), dt),
+                np.zeros((2, 3), dt), np.zeros((2, 3), dt), np.zeros(3, dt), np.zeros((3, 3), dt),
+                np.zeros((3, 3), dt), np.zeros((3, 3), dt), np.zeros(6, dt), np.zeros(3, dt), np.zeros(3, dt),
+                np.zeros(3, dt), np.zeros(3, dt))
+
+    @njit(cache=True, nogil=True)
+    def residual_kernel(x, out, only_entity, only_ua, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                        load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
+        ws = _workspace(x, nE, side_entity.shape[0])
+        _poses(x, nE, rack_mm, rack_axis, ws[0], ws[1])
+        _core(x, out, only_entity, only_ua, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+              load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+
+    @njit(cache=True, nogil=True)
+    def _core(x, out, only_entity, only_ua, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+              load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
+        """The residual for poses already in ws[0] (trans) and ws[1] (R)."""
+        trans, R, W, Fall, xs, arms, d, E, EB, Rr, q, Fl, Ml, Fg, Mg = ws
+        nT = nE + 2
+        for e in range(nT):
+            for i in range(6):
+                W[e, i] = 0.0
         nBu = side_entity.shape[0]
-        Fall = np.zeros((nBu, 3), dt)
-        xs = np.zeros((2, 3), dt)
-        arms = np.zeros((2, 3), dt)
-        d = np.zeros(3, dt)
-        E = np.zeros((3, 3), dt)
-        EB = np.zeros((3, 3), dt)
-        Rr = np.zeros((3, 3), dt)
-        q = np.zeros(6, dt)
-        Fl = np.zeros(3, dt)
-        Ml = np.zeros(3, dt)
-        Fg = np.zeros(3, dt)
-        Mg = np.zeros(3, dt)
+        for k in range(nBu):
+            for i in range(3):
+                Fall[k, i] = 0.0
         for k in range(nBu):
             if only_entity >= 0 or only_ua >= 0:
                 # Jacobian column of one element: bushings not attached to it contribute nothing
@@ -203,22 +220,164 @@ if AVAILABLE:
             out[6 * nE + r] = dot - (_curve(ua, r, rknots, rorigins, rcoeffs) + preload_factor * rod_preload[r])
 
     @njit(cache=True, nogil=True)
-    def jacobian_kernel(x, J, f, h, nE, *args):
+    def jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                        load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
+        """f and the complex-step Jacobian; column k re-evaluates only what its element touches."""
         N = x.shape[0]
-        residual_kernel(x, f, -1, -1, nE, *args)
+        residual_kernel(x, f, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                        load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
         xc = np.zeros(N, np.complex128)
-        out = np.zeros(N, np.complex128)
         for i in range(N):
             xc[i] = x[i]
+        out = np.zeros(N, np.complex128)
+        ws = _workspace(xc, nE, side_entity.shape[0])
+        trans, R = ws[0], ws[1]
+        _poses(xc, nE, rack_mm, rack_axis, trans, R)
+        t_save = np.zeros(3, np.complex128)
+        R_save = np.zeros((3, 3), np.complex128)
         for k in range(N):
             xc[k] = x[k] + 1j * h
             if k < 6 * nE:
-                residual_kernel(xc, out, k // 6, -1, nE, *args)
+                e = k // 6
+                for i in range(3):
+                    t_save[i] = trans[e, i]
+                    for j in range(3):
+                        R_save[i, j] = R[e, i, j]
+                for i in range(3):
+                    trans[e, i] = xc[6 * e + i]
+                _rot(xc[6 * e + 3], xc[6 * e + 4], xc[6 * e + 5], R[e])
+                _core(xc, out, e, -1, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                      load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+                for i in range(3):
+                    trans[e, i] = t_save[i]
+                    for j in range(3):
+                        R[e, i, j] = R_save[i, j]
             else:
-                residual_kernel(xc, out, -1, k - 6 * nE, nE, *args)
+                _core(xc, out, -1, k - 6 * nE, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                      load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
             xc[k] = x[k]
             for i in range(N):
                 J[i, k] = out[i].imag / h
+
+    @njit(cache=True, nogil=True)
+    def stats_kernel(f, mmask, tol_N, tol_Nmm):
+        """(all finite, max |force balance|, max |moment balance|, norm of the scaled residual)."""
+        fN = 0.0
+        fM = 0.0
+        s2 = 0.0
+        finite = True
+        for i in range(f.shape[0]):
+            v = f[i]
+            if not np.isfinite(v):
+                finite = False
+            a = abs(v)
+            if mmask[i]:
+                if a > fM:
+                    fM = a
+                s2 += (v / tol_Nmm) ** 2
+            else:
+                if a > fN:
+                    fN = a
+                s2 += (v / tol_N) ** 2
+        return finite, fN, fM, np.sqrt(s2)
+
+
+    @njit(cache=True, nogil=True)
+    def newton_kernel(x0, J, have_J, offset, mmask, tol_N, tol_Nmm, max_it, max_rot, chord, line_search, h,
+                      nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                      load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
+        """The whole Newton iteration of :func:`virtual_kc.solver.newton._newton`, compiled.
+
+        Same algorithm as the Python version: chord steps with a reused Jacobian while they cut
+        the scaled residual by ``chord``; full Newton otherwise; trust region on rotations;
+        backtracking line search. ``J`` is used (if ``have_J``) and overwritten with the last
+        Jacobian. Returns (status, x, iterations, f, J fresh at x), status 1 = converged,
+        0 = not converged, -1 = stalled or not finite.
+        """
+        N = x0.shape[0]
+        x = x0.copy()
+        f = np.empty(N)
+        fresh = False
+        if have_J:
+            residual_kernel(x, f, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                            load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+        else:
+            jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                            load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+            fresh = True
+        for i in range(N):
+            f[i] -= offset[i]
+        finite, fN, fM, merit0 = stats_kernel(f, mmask, tol_N, tol_Nmm)
+        it = 0
+        f1 = np.empty(N)
+        x1 = np.empty(N)
+        while True:
+            if not finite:
+                return -1, x, it, f, fresh
+            if fN <= tol_N and fM <= tol_Nmm:
+                return 1, x, it, f, fresh
+            if it >= max_it:
+                return 0, x, it, f, fresh
+            dx = np.linalg.solve(J, -f)
+            rot = 0.0
+            ok = True
+            for i in range(N):
+                if not np.isfinite(dx[i]):
+                    ok = False
+                if mmask[i] and abs(dx[i]) > rot:
+                    rot = abs(dx[i])
+            if not ok:
+                return -1, x, it, f, fresh
+            alpha = 1.0
+            if rot > max_rot:
+                alpha = max_rot / rot
+            for i in range(N):
+                x1[i] = x[i] + alpha * dx[i]
+            residual_kernel(x1, f1, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                            load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+            for i in range(N):
+                f1[i] -= offset[i]
+            finite1, fN1, fM1, merit1 = stats_kernel(f1, mmask, tol_N, tol_Nmm)
+            if not finite1:
+                merit1 = np.inf
+            if not fresh and not merit1 < chord * merit0:
+                jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                                load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+                for i in range(N):
+                    f[i] -= offset[i]
+                fresh = True
+                continue
+            while line_search and not merit1 < merit0:
+                alpha *= 0.5
+                if alpha < 1.0 / 64:
+                    return -1, x, it + 1, f, fresh
+                for i in range(N):
+                    x1[i] = x[i] + alpha * dx[i]
+                residual_kernel(x1, f1, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                                load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+                for i in range(N):
+                    f1[i] -= offset[i]
+                finite1, fN1, fM1, merit1 = stats_kernel(f1, mmask, tol_N, tol_Nmm)
+                if not finite1:
+                    merit1 = np.inf
+            it += 1
+            contraction = merit1 / merit0 if merit0 > 0 else 0.0
+            for i in range(N):
+                x[i] = x1[i]
+                f[i] = f1[i]
+            finite, fN, fM, merit0 = finite1, fN1, fM1, merit1
+            if finite and fN <= tol_N and fM <= tol_Nmm:
+                return 1, x, it, f, False
+            if not fresh:
+                continue
+            if contraction < 0.1:
+                fresh = False
+            else:
+                jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                                load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+                for i in range(N):
+                    f[i] -= offset[i]
+                fresh = True
 
 
 _PACKED = weakref.WeakKeyDictionary()
@@ -252,6 +411,37 @@ def _action_args(action):
             float(action.rack_mm), float(action.preload_factor), c(action.act_entity.astype(np.int64)),
             c(action.act_rel_mm.reshape(-1, 3)), c(action.act_dir.reshape(-1, 3)),
             c(action.act_rate_N_per_mm.astype(float)), c(action.act_target_mm.astype(float)))
+
+
+def bind(model, action, h: float = COMPLEX_STEP):
+    """(res(U), jac(U)) for one model and one action, with the arrays packed once."""
+    args = _model_args(model) + _action_args(action)
+
+    def res(U):
+        out = np.empty(U.shape[0])
+        residual_kernel(U, out, -1, -1, *args)
+        return out
+
+    def jac(U):
+        N = U.shape[0]
+        J = np.empty((N, N))
+        f = np.empty(N)
+        jacobian_kernel(U, J, f, h, *args)
+        return f, J
+
+    return res, jac
+
+
+def newton(model, action, x0, J, have_J, offset, mmask, tol_N, tol_Nmm, options, h: float = COMPLEX_STEP):
+    """Run :func:`newton_kernel`; returns (status, x, iterations, f, J, fresh)."""
+    N = x0.shape[0]
+    Jw = np.array(J, dtype=float, order="C") if have_J else np.empty((N, N))
+    off = np.zeros(N) if offset is None else np.ascontiguousarray(offset, dtype=float)
+    status, x, it, f, fresh = newton_kernel(
+        np.ascontiguousarray(x0, dtype=float), Jw, have_J, off, mmask, float(tol_N), float(tol_Nmm),
+        int(options.max_iterations), float(options.max_rotation_step_rad), float(options.chord_contraction),
+        bool(options.line_search), h, *_model_args(model), *_action_args(action))
+    return status, x, it, f, Jw, fresh
 
 
 def residual(model, U, action):

@@ -36,11 +36,10 @@ class SolverOptions:
     max_rotation_step_rad: float = 0.1  # trust region: largest element rotation per Newton step
     compiled: bool = True  # use the numba kernel when numba is installed (same equations)
     reuse_tangent: bool = True  # warm starts begin with the previous step's Jacobian (chord method)
+    chord_contraction: float = 0.05  # a reused Jacobian is kept while each step cuts the residual this much
 
 
 DEFAULT_OPTIONS = SolverOptions()
-# A reused (stale) Jacobian is kept only while each step cuts the scaled residual by this factor.
-CHORD_CONTRACTION = 0.05
 
 
 def _tolerances(model, options):
@@ -66,60 +65,73 @@ def _norms(f, mmask):
 
 
 class _Tangent:
-    """A Jacobian with its LU factors, and whether it was computed at the current iterate."""
+    """A Jacobian (LU factors made on first use), and whether it was computed at the current iterate."""
 
-    __slots__ = ("J", "lu", "fresh")
+    __slots__ = ("J", "_lu", "fresh")
 
     def __init__(self, J, fresh):
         self.J = J
-        lu, piv, info = _getrf(J)
-        self.lu = (lu, piv)
+        self._lu = None
         self.fresh = fresh
+
+    @property
+    def lu(self):
+        if self._lu is None:
+            lu, piv, info = _getrf(self.J)
+            self._lu = (lu, piv)
+        return self._lu
 
 
 def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offset=None):
     """Newton at fixed action. Returns (ok, U, iterations, f, tangent).
 
     With a ``tangent`` from an earlier state (a warm start), the iterations first reuse its
-    factorisation (the chord method); as soon as a step fails to halve the scaled residual the
-    Jacobian is recomputed at the current iterate, which makes it full Newton.
+    factorisation (the chord method); as soon as a step fails to cut the scaled residual by
+    ``options.chord_contraction`` the Jacobian is recomputed at the current iterate (full Newton).
+    With numba, the same algorithm runs compiled (:func:`virtual_kc.solver.kernel.newton_kernel`).
     """
-    res, jac = _backend(options)
+    if options.compiled and kernel.AVAILABLE:
+        status, x, it, f, J, fresh = kernel.newton(
+            model, action, U, None if tangent is None else tangent.J, tangent is not None, offset, mmask,
+            tol_N, tol_Nmm, options)
+        return status == 1, (x if status >= 0 else U), it, f, _Tangent(J, fresh)
+    res, jac = _bind(model, action, options)
     if offset is not None:  # homotopy term: solve f(U) - offset = 0
         res0, jac0 = res, jac
-        res = lambda m, u, a: res0(m, u, a) - offset  # noqa: E731
-        jac = lambda m, u, a: (lambda fj: (fj[0] - offset, fj[1]))(jac0(m, u, a))  # noqa: E731
+        res = lambda u: res0(u) - offset  # noqa: E731
+        jac = lambda u: (lambda fj: (fj[0] - offset, fj[1]))(jac0(u))  # noqa: E731
+    stats = _stats_function(mmask, tol_N, tol_Nmm)
     if tangent is None:
-        f, J = jac(model, U, action)
+        f, J = jac(U)
         tangent = _Tangent(J, True)
     else:
-        f = res(model, U, action)
+        f = res(U)
         tangent.fresh = False
-    scale = np.where(mmask, 1.0 / tol_Nmm, 1.0 / tol_N)
+    finite, fN, fM, merit0 = stats(f)
     it = 0
     while True:
-        if not np.all(np.isfinite(f)):
+        if not finite:
             return False, U, it, f, tangent
-        fN, fM = _norms(f, mmask)
         if fN <= tol_N and fM <= tol_Nmm:
             return True, U, it, f, tangent
         if it >= options.max_iterations:
             return False, U, it, f, tangent
         dx, info = _getrs(tangent.lu[0], tangent.lu[1], -f)
-        if not np.all(np.isfinite(dx)):
-            return False, U, it, f, tangent
-        merit0 = np.linalg.norm(f * scale)
         # Trust region on rotations: a Newton step that turns an element by more than
         # max_rotation_step_rad (for example the free spin of a link between two ball joints,
         # driven by the geometric stiffness of a poor intermediate iterate) is scaled down.
         rot = np.abs(dx[mmask]).max(initial=0.0)
+        if info != 0 or not np.isfinite(rot) or not np.all(np.isfinite(dx)):
+            return False, U, it, f, tangent
         alpha = min(1.0, options.max_rotation_step_rad / rot) if rot > 0 else 1.0
         U1 = U + alpha * dx
-        f1 = res(model, U1, action)
-        merit1 = np.linalg.norm(f1 * scale) if np.all(np.isfinite(f1)) else np.inf
-        if not tangent.fresh and not merit1 < CHORD_CONTRACTION * merit0:
+        f1 = res(U1)
+        finite1, fN1, fM1, merit1 = stats(f1)
+        if not finite1:
+            merit1 = np.inf
+        if not tangent.fresh and not merit1 < options.chord_contraction * merit0:
             # the old tangent no longer serves: recompute it here and redo the step
-            f, J = jac(model, U, action)
+            f, J = jac(U)
             tangent = _Tangent(J, True)
             continue
         while not merit1 < merit0 and options.line_search:
@@ -127,26 +139,40 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offs
             if alpha < 1.0 / 64:
                 return False, U, it + 1, f, tangent  # stalled
             U1 = U + alpha * dx
-            f1 = res(model, U1, action)
-            merit1 = np.linalg.norm(f1 * scale) if np.all(np.isfinite(f1)) else np.inf
+            f1 = res(U1)
+            finite1, fN1, fM1, merit1 = stats(f1)
+            if not finite1:
+                merit1 = np.inf
         it += 1
-        U, f = U1, f1
-        fN, fM = _norms(f, mmask)
-        if fN <= tol_N and fM <= tol_Nmm and np.all(np.isfinite(f)):
+        contraction = merit1 / merit0 if merit0 > 0 else 0.0
+        U, f, finite, fN, fM, merit0 = U1, f1, finite1, fN1, fM1, merit1
+        if finite and fN <= tol_N and fM <= tol_Nmm:
             return True, U, it, f, tangent
         if not tangent.fresh:
             continue  # the old tangent still contracts the residual fast: keep it (chord method)
-        if merit1 < 0.1 * merit0:
+        if contraction < 0.1:
             tangent.fresh = False  # converging fast: keep the factorisation for the next iterations
         else:
-            f, J = jac(model, U, action)
+            f, J = jac(U)
             tangent = _Tangent(J, True)
 
 
-def _backend(options):
+def _bind(model, action, options):
+    """(res(U), jac(U)) of the chosen backend for this model and action."""
     if options.compiled and kernel.AVAILABLE:
-        return kernel.residual, kernel.jacobian
-    return _numpy_residual, jacobian
+        return kernel.bind(model, action)
+    return (lambda u: _numpy_residual(model, u, action)), (lambda u: jacobian(model, u, action))
+
+
+def _stats_function(mmask, tol_N, tol_Nmm):
+    if kernel.AVAILABLE:
+        return lambda f: kernel.stats_kernel(f, mmask, tol_N, tol_Nmm)
+
+    def stats(f):
+        fN, fM = _norms(f, mmask)
+        scale = np.where(mmask, 1.0 / tol_Nmm, 1.0 / tol_N)
+        return bool(np.all(np.isfinite(f))), fN, fM, float(np.linalg.norm(f * scale))
+    return stats
 
 
 def _numpy_residual(model, U, action):
@@ -185,7 +211,7 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     # Newton homotopy that starts exactly at U0 and ends at the true equations.
     r0 = None
     if start is not None:
-        r0 = _backend(options)[0](model, U, a0)
+        r0 = _bind(model, a0, options)[0](U)
         fN0, fM0 = _norms(r0, mmask)
         if fN0 <= tol_N and fM0 <= tol_Nmm:
             r0 = None
