@@ -199,17 +199,20 @@ def _check_mcap_readers(run_dir, rows, ns, interrupted=False):
 @pytest.mark.ros
 @pytest.mark.slow
 def test_subscriber_from_the_start_gets_every_topic_of_every_step(tmp_path, ros_env):
+    t0 = time.monotonic()
     for attempt in range(2):
         run_dir = tmp_path / f"run{attempt}"
+        left = BUDGET_S - (time.monotonic() - t0)
         rig, rig_out, rig_err, sub, sub_out, sub_err = _exchange(
             ["--sequence", SEQUENCE, "--out", str(run_dir), "--no-rerun"], ["--timeout", "25"],
-            ros_env)
+            ros_env, grace_s=3.0, budget=left - 3.5)
         report = (f"rig rc={rig.returncode}\n{rig_out}\n{rig_err}\nsub rc={sub.returncode}\n"
                   f"{sub_err}")
         assert rig.returncode == 0, report
-        # Retried once only when DDS discovery never connected the two processes (nothing at
-        # all received; seen on a loaded shared host): missing messages are never retried.
-        if sub_out.strip() or attempt == 1:
+        # Retried once, if time is left, only when DDS discovery never connected the two
+        # processes (nothing at all received; seen on a loaded shared host): missing messages
+        # are never retried.
+        if sub_out.strip() or BUDGET_S - (time.monotonic() - t0) < 12.0:
             break
     assert sub.returncode == 0, report
     received = _received(sub_out)
