@@ -45,12 +45,15 @@ BUSHING_COMPONENTS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
 
 
 def fmt(v) -> str:
-    """Exact text of a number: ``repr`` of the float (``nan``, ``inf`` as Python writes them)."""
-    return repr(float(v))
+    """Exact text of a number: ``repr`` of the float. A non-finite value (a compliance entry of a
+    failed step, say) is an empty cell: nothing non-finite is ever written or recorded."""
+    v = float(v)
+    return repr(v) if math.isfinite(v) else ""
 
 
 def parse(s: str) -> float:
-    return float(s)
+    """The number of a cell; an empty cell (no value) reads as NaN."""
+    return float(s) if s != "" else math.nan
 
 
 def row_of(step) -> dict:
