@@ -170,13 +170,10 @@ def _check_bytes_match_mcap(received, run_dir):
 def _check_mcap_readers(run_dir, rows, ns, interrupted=False):
     n_ok = sum(r["converged"] == "true" for r in rows)
     if interrupted:
-        # The sinks get a step one after the other (CSV first); a signal that lands while a
-        # step is handed out can leave it in results.csv but not (yet) in the recording. Every
-        # recorded step is complete (each sink writes a step with SIGINT/SIGTERM held back).
+        # run_sequence hands each step to every sink with SIGINT/SIGTERM held back, so an
+        # interrupted run has exactly the same steps in results.csv and in the recording.
         n_status = sum(1 for m in iter_messages(run_dir / "bag") if m.topic == f"{ns}/status")
-        assert n_status in (len(rows), len(rows) - 1), (n_status, len(rows))
-        rows = rows[:n_status]
-        n_ok = sum(r["converged"] == "true" for r in rows)
+        assert n_status == len(rows), (n_status, len(rows))
     with AnyReader([run_dir / "bag"]) as reader:
         counts = {}
         for conn, t, raw in reader.messages():
@@ -304,9 +301,8 @@ def test_signal_mid_sequence_leaves_valid_outputs(tmp_path, ros_env, sig, code):
     assert ver.returncode == 0, ver.stdout + ver.stderr
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["steps"]["planned"] == 34 and summary["status"] == "interrupted"
-    # summary.json comes from the report sink, the last sink of a step: a signal that lands
-    # while the step is being handed out (e.g. in the rig's pacing wait) leaves it one step short
-    assert summary["steps"]["solved"] in (len(rows), len(rows) - 1)
+    # every sink got the same steps (signals are held while a step is handed out)
+    assert summary["steps"]["solved"] == len(rows)
 
 
 @pytest.mark.ros

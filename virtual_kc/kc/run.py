@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
+from ..signals import hold_signals
 from ..errors import VirtualKCError
 from .report import ReportSink
 from .rows import run_meta
@@ -235,8 +236,9 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
                 stack.enter_context(s)
             stack.callback(bar.close)
             for step in iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options):
-                for s in sinks:
-                    s.write(step)
+                with hold_signals():  # every sink gets the step, or none does
+                    for s in sinks:
+                        s.write(step)
                 solved += 1
                 if step.converged:
                     converged += 1

@@ -67,6 +67,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from virtual_kc.signals import hold_signals  # noqa: F401 - re-exported for the sinks
 from virtual_kc.sinks.mcap_ros2 import QosSpec
 
 __all__ = [
@@ -256,33 +257,6 @@ def use_context(ctx: PublishContext) -> Iterator[PublishContext]:
         yield ctx
     finally:
         _CONTEXT.reset(token)
-
-
-@contextlib.contextmanager
-def hold_signals() -> Iterator[None]:
-    """Hold back SIGINT and SIGTERM for the duration, then deliver them (main thread only).
-
-    The sinks write one step inside it, so that a recording or the live topics hold a step
-    completely or not at all; the interrupt then ends the run between two writes."""
-    import signal
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    pending: list[int] = []
-    previous: dict[int, Any] = {}
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        try:
-            previous[signum] = signal.signal(signum, lambda n, f: pending.append(n))
-        except (ValueError, OSError):
-            pass
-    try:
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
-        for signum in dict.fromkeys(pending):
-            signal.raise_signal(signum)
 
 
 def stamp_msg(stamp_ns: int):
