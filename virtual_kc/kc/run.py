@@ -157,7 +157,8 @@ class Progress:
 
 
 def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool = False, on_failure: str = "stop",
-                 extra_sinks=(), mcap: bool = True, rerun="file", exaggerate: float = 20.0, progress=None,
+                 extra_sinks=(), mcap: bool = True, rerun="file", rerun_address=None, exaggerate: float = 20.0,
+                 progress=None,
                  plots: bool = True, solver_options=None, runs_root="runs") -> RunOutcome:
     """Run a test sequence and write its run folder (see the module docstring).
 
@@ -169,7 +170,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     ``extra_sinks``: more sinks (open/write/close context managers), written after the built-in
     ones and closed with them. ``mcap``: record the MCAP bag if the MCAP sink is installed (else a note
     in summary.json), in ``bag/``. ``rerun``: "file" (run.rrd), None/False (none) or a RerunSink mode ("spawn",
-    "connect", "serve"). ``progress``: None = a bar on stderr when it is a TTY, True/False to force.
+    "connect", "serve"); ``rerun_address``: the viewer address for "connect". ``progress``: None = a bar on stderr when it is a TTY, True/False to force.
 
     Raises :class:`~virtual_kc.errors.ConfigError` (bad sequence/model) and OutputExistsError
     before anything runs; KeyboardInterrupt and RunTerminated after closing every sink. A failed
@@ -218,6 +219,8 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
         from .geometry import design_geometry
         mode = "file" if rerun is True else str(rerun)
         kw = {"path": run_dir / "run.rrd"} if mode == "file" else {}
+        if mode == "connect" and rerun_address:
+            kw["address"] = rerun_address
         sinks.append(RerunSink(mode=mode, design=design_geometry(mdl), exaggerate=exaggerate,
                                recording_name=f"{seq.name} on {mdl.name}", **kw))
     sinks.extend(extra_sinks)

@@ -263,24 +263,15 @@ def run_rig(node, s: dict) -> int:
              f"under {node.get_namespace()}")
     extra_sinks = [sink]
     rerun = s["rerun_mode"]
-    if isinstance(rerun, tuple):  # ("connect", ADDR): run_sequence takes a mode, not an address
-        addr = rerun[1]
-        rerun = "connect"
-        if addr is not None:
-            from virtual_kc.kc.geometry import design_geometry
-            from virtual_kc.sinks.rerun_sink import RerunSink
-
-            rerun = None
-            extra_sinks.append(RerunSink(mode="connect", address=addr,
-                                         design=design_geometry(model),
-                                         exaggerate=s["exaggerate"],
-                                         recording_name=f"{sequence.name} on {model.name}"))
+    rerun_address = None
+    if isinstance(rerun, tuple):  # ("connect", ADDR)
+        rerun, rerun_address = rerun
     try:
         with use_context(ctx):
             outcome = run_sequence(
                 sequence, model=model, out_dir=s["out"] or None, force=s["force"],
                 on_failure=s["on_failure"], extra_sinks=extra_sinks, mcap=not s["no_mcap"],
-                rerun=rerun, exaggerate=s["exaggerate"])
+                rerun=rerun, rerun_address=rerun_address, exaggerate=s["exaggerate"])
         rc = EXIT_OK if outcome.exit_code == 0 else EXIT_STEP_FAILED
         print(f"{PROG}: {outcome.status or ('done' if rc == EXIT_OK else 'a step failed')}: "
               f"{outcome.solved}/{outcome.planned} steps, {len(outcome.failed)} failed; "
