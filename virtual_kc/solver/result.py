@@ -100,39 +100,54 @@ class SolveResult:
         e = self.model.entity_index(name)
         return (self.x[6 * e: 6 * e + 3].copy(), self.details["R"][0, e].copy(), self.x[6 * e + 3: 6 * e + 6].copy())
 
-    def point_position(self, body: str, design_point_mm) -> np.ndarray:
-        """Deformed position (mm) of a point carried by ``body``, given its design position."""
+    def point_position(self, body: str, design_point_mm, point_name: str | None = None) -> np.ndarray:
+        """Deformed position (mm) of a point carried by ``body``, given its design position.
+
+        On a spring rod, the rod's end 2 (by ``point_name``, or by position) also moves with the
+        axial deformation; every other point moves rigidly with the element.
+        """
         m = self.model
         e = m.entity_index(body)
-        rel = np.asarray(design_point_mm, float) - m.layout.ref_mm[e]
+        p = np.asarray(design_point_mm, float)
+        rel = p - m.layout.ref_mm[e]
         scale = 1.0
-        ent = m.entities[e]
-        if ent.kind == "spring_rod":
-            rod = m.spring_rod(body)
-            if np.allclose(design_point_mm, m.hardpoints[rod.ends[1]]):
-                k = [s.name for s in m.spring_rods].index(body)
+        if m.entities[e].kind == "spring_rod":
+            k, rod = next((k, s) for k, s in enumerate(m.spring_rods) if s.name == body)
+            is_end2 = (point_name == rod.ends[1]) if point_name is not None else bool(
+                np.all(np.abs(p - m.hardpoints[rod.ends[1]]) <= 1e-9))
+            if is_end2:
                 scale = 1.0 - self.details["ua"][0, k] / rod.length_mm
         return self.details["centre"][0, e] + scale * (self.details["R"][0, e] @ rel)
 
     @cached_property
     def hardpoints_mm(self) -> dict:
         """Deformed hardpoints keyed ``"body/point"`` (a point shared by two bodies appears twice)."""
+        m = self.model
+        det = self.details
+        rods = {s.name: (k, s) for k, s in enumerate(m.spring_rods)}
         out = {}
-        for ent in self.model.entities:
-            for p in ent.points:
-                out[f"{ent.name}/{p}"] = self.point_position(ent.name, self.model.hardpoints[p])
+        for e, ent in enumerate(m.entities):
+            P = np.array([m.hardpoints[p] for p in ent.points]) - m.layout.ref_mm[e]
+            X = P @ det["R"][0, e].T
+            if ent.name in rods:
+                k, rod = rods[ent.name]
+                j = ent.points.index(rod.ends[1])
+                X[j] *= 1.0 - det["ua"][0, k] / rod.length_mm
+            X += det["centre"][0, e]
+            for p, x in zip(ent.points, X):
+                out[f"{ent.name}/{p}"] = x
         return out
 
     # -- wheel ------------------------------------------------------------------------------------
     @cached_property
     def wheel_centre_mm(self) -> np.ndarray:
         w = self.model.wheel
-        return self.point_position(w.carrier, self.model.hardpoints[w.centre])
+        return self.hardpoints_mm[f"{w.carrier}/{w.centre}"]
 
     @cached_property
     def contact_patch_mm(self) -> np.ndarray:
         w = self.model.wheel
-        return self.point_position(w.carrier, self.model.hardpoints[w.contact_patch])
+        return self.hardpoints_mm[f"{w.carrier}/{w.contact_patch}"]
 
     @cached_property
     def wheel_rotation(self) -> np.ndarray:
@@ -180,8 +195,8 @@ class SolveResult:
         det = self.details
         out = {}
         for k, rod in enumerate(self.model.spring_rods):
-            p1 = self.point_position(rod.name, self.model.hardpoints[rod.ends[0]])
-            p2 = self.point_position(rod.name, self.model.hardpoints[rod.ends[1]])
+            p1 = self.hardpoints_mm[f"{rod.name}/{rod.ends[0]}"]
+            p2 = self.hardpoints_mm[f"{rod.name}/{rod.ends[1]}"]
             out[rod.name] = SpringRodState(rod.name, float(det["axial_N"][0, k]), float(det["ua"][0, k]), p1, p2)
         return out
 
