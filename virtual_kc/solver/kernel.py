@@ -283,9 +283,26 @@ if AVAILABLE:
 
 
     @njit(cache=True, nogil=True)
+    def _trial(x, dx, alpha, x1, f1, offset, mmask, tol_N, tol_Nmm, margs, aargs):
+        """x1 = x + alpha dx, f1 = f(x1) - offset; returns (finite, max force, max moment, merit)."""
+        for i in range(x.shape[0]):
+            x1[i] = x[i] + alpha * dx[i]
+        residual_kernel(x1, f1, -1, -1, *margs, *aargs)
+        for i in range(x.shape[0]):
+            f1[i] -= offset[i]
+        finite, fN, fM, merit = stats_kernel(f1, mmask, tol_N, tol_Nmm)
+        return finite, fN, fM, (merit if finite else np.inf)
+
+    @njit(cache=True, nogil=True)
+    def _tangent(x, J, f, offset, h, margs, aargs):
+        """J and f = f(x) - offset at x."""
+        jacobian_kernel(x, J, f, h, *margs, *aargs)
+        for i in range(x.shape[0]):
+            f[i] -= offset[i]
+
+    @njit(cache=True, nogil=True)
     def newton_kernel(x0, J, have_J, offset, mmask, tol_N, tol_Nmm, max_it, max_rot, chord, line_search, h,
-                      nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                      load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
+                      margs, aargs):
         """The whole Newton iteration of :func:`virtual_kc.solver.newton._newton`, compiled.
 
         Same algorithm as the Python version: chord steps with a reused Jacobian while they cut
@@ -297,20 +314,17 @@ if AVAILABLE:
         N = x0.shape[0]
         x = x0.copy()
         f = np.empty(N)
-        fresh = False
-        if have_J:
-            residual_kernel(x, f, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                            load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
-        else:
-            jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                            load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
-            fresh = True
-        for i in range(N):
-            f[i] -= offset[i]
-        finite, fN, fM, merit0 = stats_kernel(f, mmask, tol_N, tol_Nmm)
-        it = 0
-        f1 = np.empty(N)
         x1 = np.empty(N)
+        f1 = np.empty(N)
+        zero = np.zeros(N)
+        if have_J:
+            finite, fN, fM, merit0 = _trial(x0, zero, 0.0, x, f, offset, mmask, tol_N, tol_Nmm, margs, aargs)
+            fresh = False
+        else:
+            _tangent(x, J, f, offset, h, margs, aargs)
+            finite, fN, fM, merit0 = stats_kernel(f, mmask, tol_N, tol_Nmm)
+            fresh = True
+        it = 0
         while True:
             if not finite:
                 return -1, x, it, f, fresh
@@ -320,63 +334,36 @@ if AVAILABLE:
                 return 0, x, it, f, fresh
             dx = np.linalg.solve(J, -f)
             rot = 0.0
-            ok = True
             for i in range(N):
                 if not np.isfinite(dx[i]):
-                    ok = False
+                    return -1, x, it, f, fresh
                 if mmask[i] and abs(dx[i]) > rot:
                     rot = abs(dx[i])
-            if not ok:
-                return -1, x, it, f, fresh
-            alpha = 1.0
-            if rot > max_rot:
-                alpha = max_rot / rot
-            for i in range(N):
-                x1[i] = x[i] + alpha * dx[i]
-            residual_kernel(x1, f1, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                            load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
-            for i in range(N):
-                f1[i] -= offset[i]
-            finite1, fN1, fM1, merit1 = stats_kernel(f1, mmask, tol_N, tol_Nmm)
-            if not finite1:
-                merit1 = np.inf
+            alpha = max_rot / rot if rot > max_rot else 1.0
+            finite1, fN1, fM1, merit1 = _trial(x, dx, alpha, x1, f1, offset, mmask, tol_N, tol_Nmm, margs, aargs)
             if not fresh and not merit1 < chord * merit0:
-                jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                                load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
-                for i in range(N):
-                    f[i] -= offset[i]
+                _tangent(x, J, f, offset, h, margs, aargs)  # the old tangent no longer serves
                 fresh = True
                 continue
             while line_search and not merit1 < merit0:
                 alpha *= 0.5
                 if alpha < 1.0 / 64:
                     return -1, x, it + 1, f, fresh
-                for i in range(N):
-                    x1[i] = x[i] + alpha * dx[i]
-                residual_kernel(x1, f1, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                                load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
-                for i in range(N):
-                    f1[i] -= offset[i]
-                finite1, fN1, fM1, merit1 = stats_kernel(f1, mmask, tol_N, tol_Nmm)
-                if not finite1:
-                    merit1 = np.inf
+                finite1, fN1, fM1, merit1 = _trial(x, dx, alpha, x1, f1, offset, mmask, tol_N, tol_Nmm, margs,
+                                                   aargs)
             it += 1
             contraction = merit1 / merit0 if merit0 > 0 else 0.0
-            for i in range(N):
-                x[i] = x1[i]
-                f[i] = f1[i]
+            x[:] = x1
+            f[:] = f1
             finite, fN, fM, merit0 = finite1, fN1, fM1, merit1
             if finite and fN <= tol_N and fM <= tol_Nmm:
                 return 1, x, it, f, False
             if not fresh:
                 continue
             if contraction < 0.1:
-                fresh = False
+                fresh = False  # converging fast: keep the tangent for the next iterations
             else:
-                jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                                load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
-                for i in range(N):
-                    f[i] -= offset[i]
+                _tangent(x, J, f, offset, h, margs, aargs)
                 fresh = True
 
 
@@ -440,7 +427,7 @@ def newton(model, action, x0, J, have_J, offset, mmask, tol_N, tol_Nmm, options,
     status, x, it, f, fresh = newton_kernel(
         np.ascontiguousarray(x0, dtype=float), Jw, have_J, off, mmask, float(tol_N), float(tol_Nmm),
         int(options.max_iterations), float(options.max_rotation_step_rad), float(options.chord_contraction),
-        bool(options.line_search), h, *_model_args(model), *_action_args(action))
+        bool(options.line_search), h, _model_args(model), _action_args(action))
     return status, x, it, f, Jw, fresh
 
 
