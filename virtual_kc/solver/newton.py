@@ -234,9 +234,16 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
             halvings += 1
             if h < options.min_step:
                 ok = False
-                f = _numpy_residual(model, U, a0.blend(target, lam))
-                msg = (f"load step too small: reached {100 * lam:.1f}% of the load; the next step "
-                       f"({100 * step:.3g}%) did not converge")
+                # report the residual of the attempt that failed (at lam + step), not the
+                # converged partial state: that is what says which equations cannot be met
+                f = f1 if f1 is not None and np.all(np.isfinite(f1)) else _numpy_residual(model, U, act)
+                fN, fM = _norms(f, mmask)
+                lab = model.layout.equation_labels
+                worst = ", ".join(f"{lab[i]} {f[i]:.4g}" for i in np.argsort(-np.abs(f * np.where(
+                    mmask, 1.0 / tol_Nmm, 1.0 / tol_N)))[:3])
+                msg = (f"did not converge: reached {100 * lam:.1f}% of the load; the next load step "
+                       f"({100 * step:.3g}% of the load, the smallest allowed) failed with residuals "
+                       f"{fN:.4g} N and {fM:.4g} N*mm, largest: {worst}")
                 break
     final_action = target if ok else a0.blend(target, lam)
     if f is None:

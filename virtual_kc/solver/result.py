@@ -64,6 +64,10 @@ class SolveResult:
     ``converged``, ``message``, ``iterations`` (Newton iterations, all load steps), ``substeps``
     (accepted load steps), ``residual_N`` / ``residual_Nmm`` (max |f| of the force and the moment
     balances), ``load_fraction`` (1.0 when converged; how far it got otherwise), ``solve_ms``.
+
+    When not converged, the state (``x``, channels, forces) is the last converged one, at
+    ``load_fraction`` of the load, while ``residual_N``, ``residual_Nmm``, ``residual_vector`` and
+    :meth:`dominant_equations` describe the load step that failed: what could not be balanced.
     """
 
     model: object
