@@ -173,3 +173,18 @@ def test_warm_start_from_another_model_ramps_its_residual_away():
     assert warm.converged and cold.converged
     np.testing.assert_allclose(warm.x, cold.x, atol=1e-8)
     assert warm.channels["pad_force_N"] > solve(m, lc).channels["pad_force_N"] + 100
+
+
+def test_a_load_beyond_capacity_is_reported_not_raised():
+    """The linear double wishbone cannot carry 36 kN sideways (a limit point near 34 kN): the
+    solve returns converged=False with how far it got, the residual in N and N*mm and the
+    dominant equations, and the returned state is the last converged one (in equilibrium)."""
+    m = load_model("double_wishbone.yaml")
+    r = solve(m, LoadCase.at_wheel(m, (0, -36000, 4709)))
+    assert not r.converged
+    assert 0.5 < r.load_fraction < 1.0
+    assert "reached" in r.message and " N and " in r.message and "N*mm" in r.message
+    label, value = r.dominant_equations(1)[0]
+    assert label in r.message and ("balance" in label)
+    assert r.residual_N > r.tol_N or r.residual_Nmm > r.tol_Nmm
+    assert r.equilibrium_error() < 1e-6  # the partial state itself is a valid equilibrium
