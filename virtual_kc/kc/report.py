@@ -1,15 +1,23 @@
 """Plots and the self-contained HTML report of a run, built from the CSV rows and the run metadata.
 
 :func:`write_plots` draws, per phase, every wheel channel against the swept input (loading
-``up`` and unloading ``down`` told apart, the fitted gradients drawn over their windows), one
-figure per gradient, bar charts for explicit load cases and, for a phase swept over a grid
-(``for_each`` times a sweep, e.g. the paper's Section 6), heat maps of camber, track and the
-local track compliance with its zero contour. :func:`write_report` writes ``report.html``: the
-model and its hardpoints, the sequence, the gradient table, the plots (base64 PNG) and a 3D
-drawing of the design and the deformed geometry at the peak load.
+``up`` and unloading ``down`` told apart) with each fitted gradient drawn on its channel's panel
+over its fit window (value, unit and R² in the panel's legend), bar charts for explicit load
+cases and, for a phase swept over a grid (``for_each`` times a sweep, e.g. the paper's Section
+6), the channel families, the fitted gradients per group and heat maps of camber, track and the
+local track compliance with its zero contour. A gradient that no panel shows (its input swept in
+no plotted phase) gets a panel of its own in ``gradients.png``. :func:`write_report` writes
+``report.html``: the model and its hardpoints, the sequence, the gradient table, the plots
+(base64 PNG) and a drawing of the design and the deformed geometry at the peak load
+(:func:`draw_geometry_png`: deflections magnified, the factor in the title).
 
-:class:`ReportSink` is the last sink of a run: it collects the rows and, on close, writes
-``summary.json`` (first, atomically), the plots and the report.
+The plots need a few numbers per step, not the rows: :class:`PlotData` keeps them as float arrays
+(about 100 bytes a step), so a long run is plotted in flat memory. matplotlib is imported only
+when plotting (Agg canvas, no pyplot), figures are drawn at 80 dpi without ``tight_layout``.
+
+:class:`ReportSink` is the last sink of a run: on close it streams ``results.csv`` once into a
+:class:`~virtual_kc.kc.rows.SummaryBuilder` and a :class:`PlotData`, then writes ``summary.json``
+(first, atomically), the plots and the report.
 """
 from __future__ import annotations
 
@@ -18,19 +26,33 @@ import html
 import io
 import math
 import re
+from array import array
 from pathlib import Path
 
 import numpy as np
 
 from .geometry import design_hardpoints, links
-from .rows import read_csv, row_of, summary_from_rows, write_summary
+from .rows import SummaryBuilder, iter_csv, parse, row_of, write_summary
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
+DIRECTIONS = ("up", "down", "hold", "step")
 _STYLE = {"up": dict(ls="-", marker="o", ms=3), "down": dict(ls="--", marker="v", ms=3),
           "hold": dict(ls="none", marker="x", ms=5), "step": dict(ls="-", marker="o", ms=3)}
+_DIR_TEXT = {"up": "loading (up)", "down": "unloading (down)", "hold": "hold", "step": "steps"}
+DPI = 80
+FIT_COLOUR = "crimson"
+MAX_MARKERS = 40  # per line: a 10,000-step sweep keeps a readable line, not a wall of markers
+
+
+def _mpl():
+    """(Figure, FigureCanvasAgg), imported on first use: only a run that plots pays for matplotlib."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    return Figure, FigureCanvasAgg
 
 
 def _plt():
+    """matplotlib.pyplot with the Agg backend (kept for callers; the report itself does not use pyplot)."""
     import matplotlib
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -48,8 +70,8 @@ def _f(r, k):
         return math.nan
 
 
-def _force_channel(rows):
-    keys = rows[0].keys() if rows else ()
+def _force_channel(keys):
+    keys = list(keys)
     if "pad_force_N" in keys:
         return "pad_force_N"
     for k in keys:
@@ -58,130 +80,378 @@ def _force_channel(rows):
     return None
 
 
-def _save(fig, path, plt):
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+# ------------------------------------------------------------------------------------------------
+# What the plots need, compactly
+# ------------------------------------------------------------------------------------------------
+class PlotData:
+    """The numbers the plots of a run need, kept as float arrays, fed one CSV row at a time.
+
+    Only converged rows are kept (the plots show nothing else): their phase, direction, the
+    sequence's inputs, the wheel channels, the force channel and the gradients' channels and
+    regressors, and the labels of explicit load cases (bar charts). Nothing else of a row.
+    """
+
+    def __init__(self, meta: dict):
+        seq = meta.get("sequence") or {}
+        self.meta = meta
+        self.phases = [ph["name"] for ph in seq.get("phases", [])]
+        self._phase_no = {n: i for i, n in enumerate(self.phases)}
+        self._labelled = {ph["name"] for ph in seq.get("phases", []) if ph.get("explicit") and not ph.get("for_each")}
+        self._wanted = list(dict.fromkeys(
+            list(seq.get("inputs", [])) + list(MAIN)
+            + [k for spec in meta.get("gradients", []) for k in (spec["input"], spec["regressor"], spec["channel"],
+                                                               *spec["by"])]))
+        self.names = None  # columns kept, fixed by the first row
+        self.force = None
+        self._cols = {}
+        self._phase = array("h")
+        self._dir = array("b")
+        self._labels = {}  # row number -> label, explicit load-case phases only
+        self.n = 0
+
+    def add(self, r: dict) -> None:
+        if r.get("converged") != "true":
+            return
+        if self.names is None:
+            self.force = _force_channel(r.keys())
+            names = self._wanted + ([self.force] if self.force and self.force not in self._wanted else [])
+            self.names = [k for k in names if k in r]
+            self._cols = {k: array("d") for k in self.names}
+        ph = r.get("phase")
+        self._phase.append(self._phase_no.get(ph, -1))
+        d = r.get("direction")
+        self._dir.append(DIRECTIONS.index(d) if d in DIRECTIONS else -1)
+        if ph in self._labelled:
+            self._labels[self.n] = r.get("label", "")
+        for k, a in self._cols.items():
+            v = r.get(k, "")
+            try:
+                a.append(parse(v))
+            except ValueError:
+                a.append(math.nan)
+        self.n += 1
+
+    @classmethod
+    def from_rows(cls, rows, meta):
+        d = cls(meta)
+        for r in rows:
+            d.add(r)
+        return d
+
+    def has(self, k) -> bool:
+        return k in self._cols
+
+    def col(self, k, idx=None) -> np.ndarray:
+        """Column ``k`` of the kept rows (a copy: the arrays keep growing while a run is fed in)."""
+        a = self._cols.get(k)
+        v = np.array(a, dtype=float) if a is not None else np.full(self.n, np.nan)
+        return v if idx is None else v[idx]
+
+    def rows_of(self, phase=None, direction=None) -> np.ndarray:
+        """Indices of the kept rows of a phase (and direction)."""
+        m = np.ones(self.n, bool)
+        if phase is not None:
+            m &= np.array(self._phase, dtype=np.int16) == self._phase_no.get(phase, -2)
+        if direction is not None:
+            m &= np.array(self._dir, dtype=np.int8) == DIRECTIONS.index(direction)
+        return np.flatnonzero(m)
+
+    def label(self, i) -> str:
+        return self._labels.get(int(i), str(i))
 
 
-def _gradient_line(ax, spec, res, x_is_input: bool):
-    """Draw a fitted gradient over its window on an axis of channel vs input."""
-    if res.get("value") is None or res.get("intercept") is None:
-        return
+def _window_rows(data, spec, idx):
+    """Of the rows ``idx``: those a gradient's fit uses (input in its window, other inputs at base)."""
     w = spec["window"]
-    xs = np.linspace(w["from"], w["to"], 2)
-    xr = spec["regressor_sign"] * xs
-    y = spec["channel_sign"] * (res["intercept"] + res["value"] / spec["scale"] * xr)
-    ax.plot(xs, y, color="crimson", lw=2.2, alpha=0.8,
-            label=f"fit {res['value']:.4g} {spec['unit']}")
+    tol = 1e-9 * max(1.0, abs(w["half_width"]))
+    if not (data.has(spec["input"]) and data.has(spec["channel"]) and data.has(spec["regressor"])):
+        return idx[:0]
+    x = data.col(spec["input"], idx)
+    m = (w["from"] - tol <= x) & (x <= w["to"] + tol)
+    for n, v in spec["fixed"].items():
+        if data.has(n):
+            m &= ~(np.abs(data.col(n, idx) - v) > 1e-9 * max(1.0, abs(v)))
+    return idx[m]
 
 
-def write_plots(rows, meta, plot_dir) -> list:
-    """Write the PNG plots of a run; returns their paths (see the module docstring)."""
-    plt = _plt()
+def _fit_label(spec, g) -> str:
+    """``lateral_steer 0.2726 deg/kN, R² 1.0000, 11 pts``, and on a second line what was fitted
+    when it is not the panel's axes (``fit: -dX_mm vs dZ_mm``)."""
+    sx = "-" if spec["regressor_sign"] < 0 else ""
+    sy = "-" if spec["channel_sign"] < 0 else ""
+    r2 = g.get("r2")
+    text = (f"{spec['name']} {g['value']:.4g} {spec['unit']}" + (f", R² {r2:.4f}" if r2 is not None else "")
+            + f", {g.get('n_points', '?')} pts")
+    if sx or sy or spec["regressor"] != spec["input"]:
+        text += f"\nfit: {sy}{spec['channel']} vs {sx}{spec['regressor']}"
+    return text
+
+
+def _draw_fit(ax, data, spec, g, idx, colour=FIT_COLOUR, label=True):
+    """The fitted gradient on a panel of ``channel`` against the spec's input, over the rows ``idx``
+    of its window: the fit's prediction at each of those rows (a straight line when the regressor
+    is the input itself), and the window shaded."""
+    if g.get("value") is None or g.get("intercept") is None or not len(idx):
+        return False
+    xin = data.col(spec["input"], idx)
+    xr = spec["regressor_sign"] * data.col(spec["regressor"], idx)
+    y = spec["channel_sign"] * (g["intercept"] + g["value"] / spec["scale"] * xr)
+    o = np.argsort(xin, kind="stable")
+    ax.plot(xin[o], y[o], color=colour, lw=2.4, alpha=0.85, zorder=5, label=_fit_label(spec, g) if label else None)
+    return True
+
+
+def _shade_window(ax, spec):
+    w = spec["window"]
+    ax.axvspan(w["from"], w["to"], color=FIT_COLOUR, alpha=0.06, lw=0)
+
+
+def _lines(ax, x, y, d, label=None, **kw):
+    st = dict(_STYLE[d], **kw)
+    n = len(x)
+    if n > MAX_MARKERS and st.get("ls") != "none":
+        st["markevery"] = max(1, n // MAX_MARKERS)
+    ax.plot(x, y, label=label, **st)
+
+
+class _Canvas:
+    """One matplotlib figure reused for every plot of a run (cleared between plots)."""
+
+    def __init__(self):
+        Figure, Canvas = _mpl()
+        from matplotlib.ticker import MaxNLocator
+        self.locator = MaxNLocator
+        self.fig = Figure(dpi=DPI)
+        Canvas(self.fig)
+
+    def new(self, w, h):
+        self.fig.clear()
+        self.fig.set_size_inches(w, h)
+        return self.fig
+
+    def grid(self, nr, nc, w, h, **kw):
+        fig = self.new(w, h)
+        axes = fig.subplots(nr, nc, squeeze=False, **kw)
+        for ax in axes.flat:
+            ax.xaxis.set_major_locator(self.locator(4))  # few ticks: each tick is costly to draw
+            ax.yaxis.set_major_locator(self.locator(4))
+            ax.tick_params(labelsize=8)
+        return fig, axes
+
+    def save(self, path):
+        self.fig.savefig(path, dpi=DPI)
+        self.fig.clear()
+        return path
+
+
+def write_plots(data, meta, plot_dir, gradients=None) -> list:
+    """Write the PNG plots of a run; returns their paths (see the module docstring).
+
+    ``data``: a :class:`PlotData`, or the CSV rows (any iterable of dicts of strings).
+    ``gradients``: the summary's fitted gradients (``summary["gradients"]``); computed from the
+    rows when not given.
+    """
+    if not isinstance(data, PlotData):
+        rows = data
+        data = PlotData(meta)
+        sb = SummaryBuilder(meta) if gradients is None else None
+        for r in rows:
+            data.add(r)
+            if sb is not None:
+                sb.add(r)
+        if sb is not None:
+            gradients = sb.gradients()
+    specs = meta.get("gradients", [])
+    if gradients is None:
+        gradients = {}
     plot_dir = Path(plot_dir)
     plot_dir.mkdir(parents=True, exist_ok=True)
     out = []
-    conv = [r for r in rows if r.get("converged") == "true"]
-    specs = meta.get("gradients", [])
-    summary_g = summary_from_rows(rows, meta)["gradients"] if specs else {}
-    force = _force_channel(rows)
+    if data.n == 0:
+        return out
+    cv = _Canvas()
+    drawn = set()
+    chans = [c for c in list(MAIN) + ([data.force] if data.force else []) if data.has(c)]
     for ph in (meta.get("sequence") or {}).get("phases", []):
-        prow = [r for r in conv if r.get("phase") == ph["name"]]
-        if len(prow) < 2:
+        idx = data.rows_of(ph["name"])
+        if len(idx) < 2:
             continue
         if ph["explicit"] and not ph["for_each"]:
-            out.append(_bars(plt, prow, ph, plot_dir))
+            out.append(_bars(cv, data, idx, ph, plot_dir))
             continue
         x = ph["swept"][0]
-        chans = list(MAIN) + ([force] if force else [])
-        if ph["for_each"]:
-            out.append(_family(plt, prow, ph, x, chans, plot_dir))
-            if len(ph["for_each"]) == 1:
-                out.append(_heatmaps(plt, prow, ph, x, plot_dir))
+        if not data.has(x):
             continue
-        fig, axes = plt.subplots(3, 3, figsize=(13, 10), squeeze=False)
-        for ax, ch in zip(axes.flat, chans):
-            for d in ("up", "down", "hold", "step"):
-                pts = [r for r in prow if r.get("direction") == d]
-                if pts:
-                    ax.plot([_f(r, x) for r in pts], [_f(r, ch) for r in pts], label=d, **_STYLE[d])
-            for spec in specs:
-                if spec["input"] == x and spec["channel"] == ch and spec["regressor"] == x and not spec["by"]:
-                    _gradient_line(ax, spec, summary_g.get(spec["key"], {}), True)
-            ax.set_xlabel(x)
-            ax.set_ylabel(ch)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-        for ax in list(axes.flat)[len(chans):]:
-            ax.axis("off")
-        fig.suptitle(f"{meta['sequence']['name']}: phase {ph['name']} (solid: loading, dashed: unloading)")
-        fig.tight_layout()
-        out.append(_save(fig, plot_dir / f"{_safe(ph['name'])}_{_safe(x)}.png", plt))
-    for spec in specs:
-        p = _gradient_plot(plt, conv, spec, summary_g.get(spec["key"], {}), plot_dir)
+        if ph["for_each"]:
+            out.append(_family(cv, data, idx, ph, x, chans, specs, gradients, drawn, plot_dir))
+            if len(ph["for_each"]) == 1:
+                out.append(_heatmaps(cv, data, idx, ph, x, plot_dir))
+            continue
+        out.append(_channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir))
+    by = [s for s in specs if s["by"] and s["key"] in gradients and len(s["by"]) == 1]
+    if by:
+        out.append(_by_groups(cv, by, gradients, plot_dir))
+        drawn.update(s["key"] for s in by)
+    rest = [s for s in specs if s["key"] not in drawn]
+    if rest:
+        p = _gradient_panels(cv, data, rest, gradients, plot_dir)
         if p is not None:
             out.append(p)
     return out
 
 
-def _bars(plt, prow, ph, plot_dir):
-    labels = [r["label"] for r in prow]
-    fig, axes = plt.subplots(2, 3, figsize=(14, 7), squeeze=False)
-    for ax, ch in zip(axes.flat, MAIN[:6]):
-        ax.bar(range(len(prow)), [_f(r, ch) for r in prow], color="steelblue")
-        ax.set_xticks(range(len(prow)))
-        ax.set_xticklabels(labels, rotation=70, fontsize=6)
-        ax.set_title(ch)
-        ax.grid(alpha=0.3, axis="y")
-    fig.suptitle(f"phase {ph['name']}: wheel channels per step")
-    fig.tight_layout()
-    return _save(fig, plot_dir / f"{_safe(ph['name'])}_cases.png", plt)
-
-
-def _family(plt, prow, ph, x, chans, plot_dir):
-    fe = ph["for_each"]
-    keys = sorted({tuple(_f(r, n) for n in fe) for r in prow})
-    cmap = plt.get_cmap("viridis")
-    fig, axes = plt.subplots(3, 3, figsize=(13, 10), squeeze=False)
+def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir):
+    """Every channel of a sweep phase against the swept input, the fitted gradients on their panels."""
+    nr = max(1, math.ceil(len(chans) / 3))
+    fig, axes = cv.grid(nr, 3, 11, 2.6 * nr + 0.6, sharex=True)
+    by_dir = [(d, data.rows_of(ph["name"], d)) for d in DIRECTIONS]
+    by_dir = [(d, i) for d, i in by_dir if len(i)]
+    fits = [s for s in specs if s["input"] == x and not s["by"]]
+    handles = {}
     for ax, ch in zip(axes.flat, chans):
-        for i, k in enumerate(keys):
-            pts = [r for r in prow if tuple(_f(r, n) for n in fe) == k]
-            pts.sort(key=lambda r: _f(r, x))
-            ax.plot([_f(r, x) for r in pts], [_f(r, ch) for r in pts], color=cmap(i / max(1, len(keys) - 1)),
-                    label=",".join(f"{n}={v:g}" for n, v in zip(fe, k)), lw=1.2)
-        ax.set_xlabel(x)
-        ax.set_ylabel(ch)
+        for d, i in by_dir:
+            _lines(ax, data.col(x, i), data.col(ch, i), d, label=_DIR_TEXT[d])
+        titles = []
+        for spec in fits:
+            if spec["channel"] != ch or spec["key"] not in gradients:
+                continue
+            win = _window_rows(data, spec, idx)
+            if _draw_fit(ax, data, spec, gradients[spec["key"]], win, label=False):
+                if not titles:
+                    _shade_window(ax, spec)
+                titles.append(_fit_label(spec, gradients[spec["key"]]))
+                drawn.add(spec["key"])
+        if titles:  # the fitted gradient, in the fit's colour, above its panel
+            ax.set_title("\n".join(titles), fontsize=7.5, color=FIT_COLOUR, pad=3)
+        ax.set_ylabel(ch, fontsize=9)
         ax.grid(alpha=0.3)
-    axes.flat[0].legend(fontsize=6)
+        for h in ax.get_lines():
+            lab = h.get_label()
+            if lab in _DIR_TEXT.values() and lab not in handles:
+                handles[lab] = h
     for ax in list(axes.flat)[len(chans):]:
         ax.axis("off")
-    fig.suptitle(f"phase {ph['name']}: channels against {x} for each {', '.join(fe)}")
-    fig.tight_layout()
-    return _save(fig, plot_dir / f"{_safe(ph['name'])}_{_safe(x)}_family.png", plt)
+    for ax in axes[-1]:
+        ax.set_xlabel(x, fontsize=9)
+        ax.xaxis.set_tick_params(labelbottom=True)
+    n_hidden = len(list(axes.flat)) - len(chans)
+    for k in range(n_hidden):  # the last row's empty panels: label the x axis of the panel above
+        col = 2 - k
+        if nr > 1:
+            axes[nr - 2, col].set_xlabel(x, fontsize=9)
+            axes[nr - 2, col].xaxis.set_tick_params(labelbottom=True)
+    fig.legend(handles=list(handles.values()) + ([_fit_proxy(fig)] if drawn else []), loc="upper right",
+               ncol=4, fontsize=8, frameon=False)
+    fig.suptitle(f"{meta['sequence']['name']}: phase {ph['name']}, channels against {x}", x=0.01, ha="left",
+                 fontsize=11)
+    fig.subplots_adjust(left=0.07, right=0.985, bottom=0.07, top=1 - 0.75 / fig.get_figheight(), wspace=0.28,
+                        hspace=0.28)
+    return cv.save(plot_dir / f"{_safe(ph['name'])}_{_safe(x)}.png")
+
+
+def _fit_proxy(fig):
+    from matplotlib.lines import Line2D
+    return Line2D([], [], color=FIT_COLOUR, lw=2.4, label="fitted gradient (window shaded)")
+
+
+def _bars(cv, data, idx, ph, plot_dir):
+    labels = [data.label(i) for i in idx]
+    fig, axes = cv.grid(2, 3, 12, 6.5)
+    n = len(idx)
+    for ax, ch in zip(axes.flat, MAIN[:6]):
+        ax.bar(range(n), data.col(ch, idx), color="steelblue")
+        if n <= 60:
+            ax.set_xticks(range(n))
+            ax.set_xticklabels(labels, rotation=70, fontsize=6, ha="right")
+        else:
+            ax.set_xlabel("step of the phase", fontsize=8)
+        ax.set_title(ch, fontsize=9)
+        ax.grid(alpha=0.3, axis="y")
+    fig.suptitle(f"phase {ph['name']}: wheel channels per step", fontsize=11)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.2, top=0.9, wspace=0.3, hspace=0.75)
+    return cv.save(plot_dir / f"{_safe(ph['name'])}_cases.png")
+
+
+def _group_keys(data, idx, names):
+    cols = np.column_stack([data.col(n, idx) for n in names]) if names else np.zeros((len(idx), 0))
+    keys = sorted({tuple(float(v) for v in row) for row in cols})
+    return cols, keys
+
+
+def _family(cv, data, idx, ph, x, chans, specs, gradients, drawn, plot_dir):
+    from matplotlib import colormaps
+    fe = ph["for_each"]
+    cols, keys = _group_keys(data, idx, fe)
+    cmap = colormaps["viridis"]
+    nr = max(1, math.ceil(len(chans) / 3))
+    fig, axes = cv.grid(nr, 3, 11, 2.6 * nr + 0.6, sharex=True)
+    fits = [s for s in specs if s["input"] == x and s["key"] in gradients]
+    for ax, ch in zip(axes.flat, chans):
+        for i, k in enumerate(keys):
+            sel = idx[np.all(cols == np.array(k), axis=1)] if fe else idx
+            o = np.argsort(data.col(x, sel), kind="stable")
+            sel = sel[o]
+            col = cmap(i / max(1, len(keys) - 1))
+            ax.plot(data.col(x, sel), data.col(ch, sel), color=col, lw=1.2,
+                    label=",".join(f"{n}={v:g}" for n, v in zip(fe, k)))
+            for spec in fits:
+                if spec["channel"] != ch:
+                    continue
+                g = gradients[spec["key"]]
+                if spec["by"]:
+                    if list(spec["by"]) != list(fe):
+                        continue
+                    grp = next((e for e in g.get("groups") or []
+                                if all(abs(e.get(b, math.nan) - v) <= 1e-12 * max(1.0, abs(v)) for b, v in zip(fe, k))),
+                               None)
+                    if grp is not None:
+                        _draw_fit(ax, data, spec, grp, _window_rows(data, spec, sel), colour=col, label=False)
+                        drawn.add(spec["key"])
+        ax.set_ylabel(ch, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=6, loc="upper left", ncol=2)
+    for ax in list(axes.flat)[len(chans):]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel(x, fontsize=9)
+    fig.suptitle(f"phase {ph['name']}: channels against {x} for each {', '.join(fe)}"
+                 + (" (thick: fitted gradient per group)" if any(s["by"] for s in fits) else ""), fontsize=11)
+    fig.subplots_adjust(left=0.07, right=0.985, bottom=0.07, top=1 - 0.6 / fig.get_figheight(), wspace=0.3,
+                        hspace=0.12)
+    return cv.save(plot_dir / f"{_safe(ph['name'])}_{_safe(x)}_family.png")
 
 
 def grid_of(prow, x, y, ch):
-    """(xs, ys, Z[len(ys), len(xs)]) of channel ``ch`` over the grid of inputs x and y."""
-    xs = sorted({_f(r, x) for r in prow})
-    ys = sorted({_f(r, y) for r in prow})
+    """(xs, ys, Z[len(ys), len(xs)]) of channel ``ch`` over the grid of inputs x and y.
+
+    ``prow``: CSV rows (dicts), or ``(PlotData, indices)``."""
+    if isinstance(prow, tuple) and len(prow) == 2 and isinstance(prow[0], PlotData):
+        data, idx = prow
+        X, Y, C = data.col(x, idx), data.col(y, idx), data.col(ch, idx)
+    else:
+        X = np.array([_f(r, x) for r in prow])
+        Y = np.array([_f(r, y) for r in prow])
+        C = np.array([_f(r, ch) for r in prow])
+    xs = np.array(sorted(set(X.tolist())))
+    ys = np.array(sorted(set(Y.tolist())))
     Z = np.full((len(ys), len(xs)), np.nan)
-    for r in prow:
-        Z[ys.index(_f(r, y)), xs.index(_f(r, x))] = _f(r, ch)
-    return np.array(xs), np.array(ys), Z
+    if len(X):
+        Z[np.searchsorted(ys, Y), np.searchsorted(xs, X)] = C
+    return xs, ys, Z
 
 
-def _heatmaps(plt, prow, ph, x, plot_dir):
+def _heatmaps(cv, data, idx, ph, x, plot_dir):
+    from matplotlib.colors import TwoSlopeNorm
     y = ph["for_each"][0]
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8), squeeze=False)
-    xs, ys, cam = grid_of(prow, x, y, "dCamber_deg")
-    _, _, tr = grid_of(prow, x, y, "dTrack_mm")
+    fig = cv.new(15, 4.6)
+    axes = fig.subplots(1, 3, squeeze=False)
+    xs, ys, cam = grid_of((data, idx), x, y, "dCamber_deg")
+    _, _, tr = grid_of((data, idx), x, y, "dTrack_mm")
     comp = np.gradient(tr, xs, axis=1) * 1000.0 if len(xs) > 2 else np.full_like(tr, np.nan)
     for ax, Z, title in ((axes[0, 0], cam, "dCamber_deg"), (axes[0, 1], tr, "dTrack_mm"),
                          (axes[0, 2], comp, "local track compliance d dTrack/d" + x + " (mm/kN)")):
         spans_zero = bool(np.nanmin(Z) < 0 < np.nanmax(Z)) if np.isfinite(Z).any() else False
         if "compliance" in title and spans_zero:
-            from matplotlib.colors import TwoSlopeNorm
             m = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="RdBu_r", norm=TwoSlopeNorm(0.0))
             ax.contour(xs, ys, Z, levels=[0.0], colors="k", linewidths=1.5)
         else:
@@ -190,105 +460,231 @@ def _heatmaps(plt, prow, ph, x, plot_dir):
         ax.set_xlabel(x)
         ax.set_ylabel(y)
         ax.set_title(title, fontsize=9)
-    fig.suptitle(f"phase {ph['name']}: camber and track over {x} and {y} (black line: compliance sign change)")
-    fig.tight_layout()
-    return _save(fig, plot_dir / f"{_safe(ph['name'])}_{_safe(x)}_{_safe(y)}_maps.png", plt)
+    fig.suptitle(f"phase {ph['name']}: camber and track over {x} and {y} (black line: compliance sign change)",
+                 fontsize=11)
+    fig.subplots_adjust(left=0.05, right=0.98, bottom=0.12, top=0.85, wspace=0.25)
+    return cv.save(plot_dir / f"{_safe(ph['name'])}_{_safe(x)}_{_safe(y)}_maps.png")
 
 
-def _gradient_plot(plt, conv, spec, res, plot_dir):
-    inp = spec["input"]
-    reg = spec["regressor"]
-    ch = spec["channel"]
-    pts = [r for r in conv if ch in r and reg in r and inp in r]
-    if len(pts) < 2:
+def _by_groups(cv, specs, gradients, plot_dir):
+    """Each gradient fitted per group (``by``) against the group's value: one panel per gradient."""
+    n = len(specs)
+    nc = min(3, n)
+    nr = math.ceil(n / nc)
+    fig, axes = cv.grid(nr, nc, 3.8 * nc, 3.2 * nr + 0.5)
+    for ax, spec in zip(axes.flat, specs):
+        g = gradients[spec["key"]]
+        b = spec["by"][0]
+        pts = [(e[b], e["value"]) for e in g.get("groups") or [] if e.get("value") is not None and b in e]
+        if pts:
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=FIT_COLOUR, ms=4)
+        ax.set_xlabel(b, fontsize=9)
+        ax.set_ylabel(spec["unit"], fontsize=9)
+        ax.set_title(spec["key"], fontsize=8)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    fig.suptitle("gradients fitted per group (values in the gradient table)", fontsize=10)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.15, top=1 - 0.8 / fig.get_figheight(), wspace=0.35,
+                        hspace=0.5)
+    return cv.save(plot_dir / f"gradients_by_{_safe(specs[0]['by'][0])}.png")
+
+
+def _gradient_panels(cv, data, specs, gradients, plot_dir):
+    """One panel per gradient no channel panel shows: its rows, those in the window, the fit."""
+    todo = []
+    for spec in specs:
+        if not (data.has(spec["channel"]) and data.has(spec["regressor"]) and data.has(spec["input"])):
+            continue
+        todo.append(spec)
+    if not todo:
         return None
-    fig, ax = plt.subplots(figsize=(7, 5))
-    w = spec["window"]
-    groups = res.get("groups") if spec["by"] else [res]
-    cmap = plt.get_cmap("viridis")
-    for i, g in enumerate(groups or []):
-        sel = pts
-        if spec["by"]:
-            sel = [r for r in pts if all(abs(_f(r, b) - g.get(b, math.nan)) <= 1e-12 * max(1, abs(g.get(b, 0)))
-                                         for b in spec["by"])]
-        inwin = [r for r in sel if w["from"] - 1e-9 <= _f(r, inp) <= w["to"] + 1e-9]
-        col = cmap(i / max(1, len(groups) - 1)) if spec["by"] else "tab:blue"
-        xr = [spec["regressor_sign"] * _f(r, reg) for r in sel]
-        yr = [spec["channel_sign"] * _f(r, ch) for r in sel]
-        ax.plot(xr, yr, ".", color=col, alpha=0.35)
-        ax.plot([spec["regressor_sign"] * _f(r, reg) for r in inwin],
-                [spec["channel_sign"] * _f(r, ch) for r in inwin], "o", color=col, ms=4)
-        if g.get("value") is not None and inwin:
-            xx = np.array([min(spec["regressor_sign"] * _f(r, reg) for r in inwin),
-                           max(spec["regressor_sign"] * _f(r, reg) for r in inwin)])
-            lab = ",".join(f"{b}={g[b]:g}" for b in spec["by"]) + " " if spec["by"] else ""
-            r2 = g.get("r2")
-            ax.plot(xx, g["intercept"] + g["value"] / spec["scale"] * xx, "-", color="crimson" if not spec["by"] else col,
-                    lw=2, label=f"{lab}{g['value']:.4g} {spec['unit']}" + (f", R²={r2:.4f}" if r2 is not None else ""))
-    sx = {1.0: "", -1.0: "-"}.get(spec["regressor_sign"], "")
-    sy = {1.0: "", -1.0: "-"}.get(spec["channel_sign"], "")
-    ax.set_xlabel(f"{sx}{reg}")
-    ax.set_ylabel(f"{sy}{ch}")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    ax.set_title(f"{spec['key']}\nfit window {inp} in [{w['from']:g}, {w['to']:g}] {w['unit']}", fontsize=9)
-    fig.tight_layout()
-    return _save(fig, plot_dir / f"gradient_{_safe(spec['key'])}.png", plt)
+    n = len(todo)
+    nc = min(3, n)
+    nr = math.ceil(n / nc)
+    fig, axes = cv.grid(nr, nc, 3.8 * nc, 3.2 * nr + 0.3)
+    allidx = np.arange(data.n)
+    for ax, spec in zip(axes.flat, todo):
+        g = gradients.get(spec["key"], {})
+        win = _window_rows(data, spec, allidx)
+        xr = spec["regressor_sign"] * data.col(spec["regressor"])
+        yr = spec["channel_sign"] * data.col(spec["channel"])
+        ax.plot(xr, yr, ".", color="tab:blue", alpha=0.35, ms=3)
+        ax.plot(xr[win], yr[win], "o", color="tab:blue", ms=3)
+        if g.get("value") is not None and len(win):
+            xx = np.array([xr[win].min(), xr[win].max()])
+            ax.plot(xx, g["intercept"] + g["value"] / spec["scale"] * xx, "-", color=FIT_COLOUR, lw=2,
+                    label=_fit_label(spec, g))
+            ax.legend(fontsize=6, loc="upper left")
+        sx = "-" if spec["regressor_sign"] < 0 else ""
+        sy = "-" if spec["channel_sign"] < 0 else ""
+        ax.set_xlabel(f"{sx}{spec['regressor']}", fontsize=8)
+        ax.set_ylabel(f"{sy}{spec['channel']}", fontsize=8)
+        ax.set_title(spec["key"], fontsize=8)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.15, top=1 - 0.4 / fig.get_figheight(), wspace=0.35,
+                        hspace=0.5)
+    return cv.save(plot_dir / "gradients.png")
 
 
 # ------------------------------------------------------------------------------------------------
-# 3D drawing
+# The geometry drawing
 # ------------------------------------------------------------------------------------------------
 def _wheel_circle(centre, R, radius, n=48):
     t = np.linspace(0, 2 * np.pi, n)
     return np.array(centre)[None, :] + radius * (np.cos(t)[:, None] * R[:, 0][None, :] + np.sin(t)[:, None] * R[:, 2][None, :])
 
 
-def draw_geometry_png(model, step=None, title="") -> bytes:
-    """PNG of a matplotlib 3D drawing: design (grey) and, if given, the step's deformed geometry (red, true scale)."""
-    plt = _plt()
-    fig = plt.figure(figsize=(9, 7))
-    ax = fig.add_subplot(projection="3d")
+def _scaled_rotation(R, f):
+    """The rotation R with its angle multiplied by f (same axis): magnified deflection of a rotation."""
+    R = np.asarray(R, float)
+    c = max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0))
+    th = math.acos(c)
+    if th < 1e-12:
+        return np.eye(3)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    nv = np.linalg.norm(v)
+    if nv < 1e-15:
+        return R
+    k = v / nv
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    a = f * th
+    return np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * (K @ K)
+
+
+def magnification(model, step, target=0.12) -> float:
+    """A round factor (1, 2 or 5 x 10^k, at least 1) that makes the step's largest hardpoint
+    displacement about ``target`` of the suspension's size on the drawing."""
+    if step is None:
+        return 1.0
+    design = design_hardpoints(model)
+    P = np.array(list(design.values()))
+    size = float((P.max(0) - P.min(0)).max()) if len(P) else 1.0
+    d = max((float(np.linalg.norm(np.asarray(step.hardpoints_mm[k]) - v)) for k, v in design.items()
+             if k in step.hardpoints_mm), default=0.0)
+    if not d > 0 or not math.isfinite(d):
+        return 1.0
+    want = target * size / d
+    if want <= 1.0:
+        return 1.0
+    e = 10 ** math.floor(math.log10(want))
+    return float(max(m * e for m in (1, 2, 5) if m * e <= want))
+
+
+# the views of the drawing: (title, horizontal axis, vertical axis, flip horizontal for a left wheel)
+_VIEWS = (("front view (from ahead)", 1, 2, False), ("top view (from above, X forward)", 0, 1, False),
+          ("side view (from outside the wheel)", 0, 2, True))
+_AXIS = ("X mm (forward)", "Y mm (left)", "Z mm (up)")
+
+
+def _iso_basis(side):
+    """Screen axes (right, up) of an axonometric view from ahead, outside and above the wheel."""
+    az = math.radians(35.0 if side == "left" else -35.0)  # from +X towards the outside (+Y on a left wheel)
+    el = math.radians(25.0)
+    cam = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])  # towards the camera
+    right = np.cross(-cam, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    return right, np.cross(right, -cam)
+
+
+def _project_iso(P, side):
+    right, up = _iso_basis(side)
+    P = np.atleast_2d(P)
+    return np.column_stack([P @ right, P @ up])
+
+
+def draw_geometry_png(model, step=None, title="", exaggerate=None) -> bytes:
+    """PNG of the design (grey) and, if given, the step's deformed geometry (red) with the
+    deflections magnified ``exaggerate`` times (default :func:`magnification`: a round factor that
+    makes the largest displacement visible; the factor is in the title and the legend). Four
+    views: an axonometric one and the front, top and side views, each at equal scale."""
+    Figure, Canvas = _mpl()
+    from matplotlib.ticker import MaxNLocator
+    f = float(exaggerate) if exaggerate is not None else magnification(model, step)
     design = design_hardpoints(model)
     lk = links(model)
     w = model.wheel
-    allpts = []
-    for name, hp, col, lw, R, c in (
-            ("design", design, "0.45", 1.5, np.eye(3), model.hardpoints[w.centre]),
-            ("deformed", step.hardpoints_mm if step is not None else None, "crimson", 2.2,
-             None if step is None else np.asarray(step.wheel_rotation), None if step is None else step.wheel_centre_mm)):
-        if hp is None:
-            continue
-        first = True
-        for ln, keys in lk:
-            pts = np.array([hp[k] for k in keys if k in hp])
-            if len(pts) < 2:
-                continue
-            allpts.append(pts)
-            ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=col, lw=lw, label=name if first else None)
-            first = False
-        circ = _wheel_circle(c, R, w.radius_mm)
-        ax.plot(circ[:, 0], circ[:, 1], circ[:, 2], color=col, lw=0.8, ls=":")
-        allpts.append(circ)
-    chassis = [b.position_mm for b in model.bushings if b.side_a in ("chassis", "rack")]
-    if chassis:
-        c = np.array(chassis)
-        ax.scatter(c[:, 0], c[:, 1], c[:, 2], color="k", marker="s", s=12, label="chassis bushings")
-    P = np.vstack(allpts)
-    mid = 0.5 * (P.max(0) + P.min(0))
-    half = 0.5 * float((P.max(0) - P.min(0)).max())
-    ax.set_xlim(mid[0] - half, mid[0] + half)
-    ax.set_ylim(mid[1] - half, mid[1] + half)
-    ax.set_zlim(mid[2] - half, mid[2] + half)
-    ax.set_xlabel("X mm (forward)")
-    ax.set_ylabel("Y mm (left)")
-    ax.set_zlabel("Z mm (up)")
-    ax.view_init(elev=18, azim=-125 if model.side == "left" else -55)
-    ax.legend(fontsize=8, loc="upper left")
-    ax.set_title(title, fontsize=9)
+    c0 = np.asarray(model.hardpoints[w.centre], float)
+    shapes = [("design", design, "0.5", 1.6, np.eye(3), c0)]
+    if step is not None:
+        hp = {k: design[k] + f * (np.asarray(v, float) - design[k]) if k in design else np.asarray(v, float)
+              for k, v in step.hardpoints_mm.items()}
+        cw = c0 + f * (np.asarray(step.wheel_centre_mm, float) - c0)
+        lab = "deformed" + (f", deflections x{f:g}" if f != 1 else ", true scale")
+        shapes.append((lab, hp, FIT_COLOUR, 2.2, _scaled_rotation(step.wheel_rotation, f), cw))
+    chassis = np.array([b.position_mm for b in model.bushings if b.side_a in ("chassis", "rack")], float)
+    load = None
+    if step is not None and np.linalg.norm(step.load_force_N) > 0:
+        load = (np.asarray(step.load_point_mm, float), np.asarray(step.load_force_N, float))
+
+    fig = Figure(figsize=(11, 8.2), dpi=DPI)
+    Canvas(fig)
+    axes = fig.subplots(2, 2, squeeze=False)
+    allp = np.vstack([np.array(list(design.values()))] + ([chassis] if len(chassis) else []))
+    size = float((allp.max(0) - allp.min(0)).max())
+    panels = [("3D view (from ahead, outside, above)", None)] + [(t, (i, j, flip)) for t, i, j, flip in _VIEWS]
+    for ax, (ptitle, view) in zip(axes.flat, panels):
+        if view is None:
+            proj = lambda P: _project_iso(np.atleast_2d(P), model.side)  # noqa: E731
+        else:
+            i, j, flip = view
+            proj = (lambda P, i=i, j=j: np.atleast_2d(P)[:, [i, j]])
+        for name, hp, col, lw, R, c in shapes:
+            # every link of the shape in one line (NaN-separated): one artist, not one per link
+            segs = []
+            for _, keys in lk:
+                pts = np.array([hp[k] for k in keys if k in hp])
+                if len(pts) >= 2:
+                    segs += [pts, np.full((1, 3), np.nan)]
+            if segs:
+                q = proj(np.vstack(segs))
+                ax.plot(q[:, 0], q[:, 1], color=col, lw=lw, label=name, solid_capstyle="round")
+            circ = proj(np.vstack([_wheel_circle(c, R, w.radius_mm), np.full((1, 3), np.nan), c[None, :]]))
+            ax.plot(circ[:-2, 0], circ[:-2, 1], color=col, lw=0.9, ls=":")
+            ax.plot(circ[-1:, 0], circ[-1:, 1], "+", color=col, ms=7)
+        if len(chassis):
+            q = proj(chassis)
+            ax.plot(q[:, 0], q[:, 1], "s", color="k", ms=3.5, label="chassis bushings", ls="none")
+        if load is not None:
+            lp, F = load
+            tip = lp - 0.2 * size * F / np.linalg.norm(F)  # the arrow points at the application point
+            a, b = proj(tip)[0], proj(lp)[0]
+            ax.annotate("", xy=b, xytext=a, arrowprops=dict(arrowstyle="-|>", color="tab:blue", lw=1.5))
+            ax.plot([a[0]], [a[1]], ls="none", marker="none")  # the arrow's tail inside the view
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(ptitle, fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.yaxis.set_major_locator(MaxNLocator(5))
+        if view is None:
+            ax.set_xticks([])
+            ax.set_yticks([])
+            o = proj(np.array([allp.min(0)]))[0]
+            for k, (lab, col) in enumerate((("X", "tab:red"), ("Y", "tab:green"), ("Z", "tab:blue"))):
+                e = np.zeros(3)
+                e[k] = 0.12 * size
+                t = proj(np.array([allp.min(0) + e]))[0]
+                ax.annotate("", xy=t, xytext=o, arrowprops=dict(arrowstyle="->", color=col, lw=1))
+                ax.text(t[0], t[1], lab, fontsize=7, color=col)
+        else:
+            i, j, flip = view
+            ax.set_xlabel(_AXIS[i], fontsize=8)
+            ax.set_ylabel(_AXIS[j], fontsize=8)
+            if flip and model.side == "left":
+                ax.invert_xaxis()
+            ax.grid(alpha=0.25)
+    h, l = axes[0, 0].get_legend_handles_labels()
+    if load is not None:
+        from matplotlib.lines import Line2D
+        h.append(Line2D([], [], color="tab:blue", lw=1.5))
+        l.append(f"applied force {np.linalg.norm(load[1]) / 1000:.3g} kN (direction)")
+    fig.legend(h, l, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle(title + (f" (deflections x{f:g})" if step is not None and f != 1 else ""), fontsize=10)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.1, top=0.92, wspace=0.15, hspace=0.22)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
+    fig.savefig(buf, format="png", dpi=DPI)
     return buf.getvalue()
 
 
@@ -329,63 +725,79 @@ def _gradient_table(summary) -> str:
     return "<table>" + "".join(rows) + "</table>"
 
 
-def write_report(path, *, model, sequence_text, summary, plots=(), geometry_png=None, notes=()) -> Path:
-    """Write the self-contained ``report.html``."""
+def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, geometry_text):
+    """The pieces of ``report.html`` in order (one per plot, one per step of the solver table)."""
     s = summary
     st = s.get("steps", {})
     ok = st.get("all_converged")
     seq = s.get("sequence") or {}
-    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>virtual_kc: {html.escape(seq.get('name', ''))}"
-             f"</title><style>{_CSS}</style></head><body>"]
-    parts.append(f"<h1>virtual_kc run: {html.escape(seq.get('name', ''))}</h1>")
-    parts.append(f"<p>{html.escape(seq.get('description', ''))}</p>")
+    yield (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>virtual_kc: {html.escape(seq.get('name', ''))}"
+           f"</title><style>{_CSS}</style></head><body>")
+    yield f"<h1>virtual_kc run: {html.escape(seq.get('name', ''))}</h1>"
+    yield f"<p>{html.escape(seq.get('description', ''))}</p>"
     run = s.get("run") or {}
-    parts.append("<table>"
-                 f"<tr><th>model</th><td>{html.escape(model.name)} ({html.escape(Path(model.file).name)}, "
-                 f"{html.escape(model.side)} wheel, {model.n_unknowns} unknowns)</td></tr>"
-                 f"<tr><th>status</th><td class='{'ok' if ok else 'bad'}'>{html.escape(s.get('status', ''))}: "
-                 f"{st.get('converged')} of {st.get('planned')} steps converged</td></tr>"
-                 f"<tr><th>expected</th><td>{html.escape(seq.get('expect', ''))} "
-                 f"({'met' if s.get('expectation_met') else 'NOT met'})</td></tr>"
-                 f"<tr><th>started</th><td>{html.escape(str(run.get('started')))}</td></tr>"
-                 f"<tr><th>solver</th><td>total {_num((s.get('solver') or {}).get('total_solve_ms'), 4)} ms, "
-                 f"max {_num((s.get('solver') or {}).get('max_iterations'))} iterations per step</td></tr></table>")
+    yield ("<table>"
+           f"<tr><th>model</th><td>{html.escape(model.name)} ({html.escape(Path(model.file).name)}, "
+           f"{html.escape(model.side)} wheel, {model.n_unknowns} unknowns)</td></tr>"
+           f"<tr><th>status</th><td class='{'ok' if ok else 'bad'}'>{html.escape(s.get('status', ''))}: "
+           f"{st.get('converged')} of {st.get('planned')} steps converged</td></tr>"
+           f"<tr><th>expected</th><td>{html.escape(seq.get('expect', ''))} "
+           f"({'met' if s.get('expectation_met') else 'NOT met'})</td></tr>"
+           f"<tr><th>started</th><td>{html.escape(str(run.get('started')))}</td></tr>"
+           f"<tr><th>solver</th><td>total {_num((s.get('solver') or {}).get('total_solve_ms'), 4)} ms, "
+           f"max {_num((s.get('solver') or {}).get('max_iterations'))} iterations per step</td></tr></table>")
     if st.get("failures"):
-        parts.append("<h2>Failed steps</h2><table><tr><th>step</th><th>label</th><th>load fraction</th><th>message</th></tr>")
+        yield "<h2>Failed steps</h2><table><tr><th>step</th><th>label</th><th>load fraction</th><th>message</th></tr>"
         for f in st["failures"]:
-            parts.append(f"<tr><td>{f['step']}</td><td>{html.escape(f['label'])}</td><td>{_num(f.get('load_fraction'))}"
-                         f"</td><td>{html.escape(f['message'])}</td></tr>")
-        parts.append("</table>")
-    parts.append("<h2>Gradients</h2>" + _gradient_table(s))
+            yield (f"<tr><td>{f['step']}</td><td>{html.escape(f['label'])}</td><td>{_num(f.get('load_fraction'))}"
+                   f"</td><td>{html.escape(f['message'])}</td></tr>")
+        yield "</table>"
+    yield "<h2>Gradients</h2>" + _gradient_table(s)
     if plots:
-        parts.append("<h2>Plots</h2>")
+        yield ("<h2>Plots</h2><p>Each channel against the swept input: loading solid (o), unloading dashed (v); "
+               "each fitted gradient in red over its fit window (shaded), its value, unit and R² in the "
+               "panel's legend.</p>")
         for p in plots:
             data = base64.b64encode(Path(p).read_bytes()).decode("ascii")
-            parts.append(f"<div><img alt='{html.escape(Path(p).name)}' src='data:image/png;base64,{data}'></div>")
+            yield f"<div><img alt='{html.escape(Path(p).name)}' src='data:image/png;base64,{data}'></div>"
     if geometry_png:
-        parts.append("<h2>Geometry at the peak load</h2><p>Design (grey) and deformed (red, true scale, not magnified).</p>")
-        parts.append(f"<img alt='geometry' src='data:image/png;base64,{base64.b64encode(geometry_png).decode('ascii')}'>")
-    parts.append("<h2>Model hardpoints (design, mm)</h2><table><tr><th>point</th><th>X</th><th>Y</th><th>Z</th></tr>")
+        yield f"<h2>Geometry at the peak load</h2><p>{html.escape(geometry_text)}</p>"
+        yield f"<img alt='geometry' src='data:image/png;base64,{base64.b64encode(geometry_png).decode('ascii')}'>"
+    yield "<h2>Model hardpoints (design, mm)</h2><table><tr><th>point</th><th>X</th><th>Y</th><th>Z</th></tr>"
     for k, v in model.hardpoints.items():
-        parts.append(f"<tr><td>{html.escape(k)}</td><td>{v[0]:g}</td><td>{v[1]:g}</td><td>{v[2]:g}</td></tr>")
-    parts.append("</table>")
-    parts.append("<h2>Sequence</h2><pre>" + html.escape(sequence_text or "") + "</pre>")
+        yield f"<tr><td>{html.escape(k)}</td><td>{v[0]:g}</td><td>{v[1]:g}</td><td>{v[2]:g}</td></tr>"
+    yield "</table>"
+    yield "<h2>Sequence</h2><pre>" + html.escape(sequence_text or "") + "</pre>"
     per = (s.get("solver") or {}).get("per_step", [])
-    parts.append(f"<details><summary>Solver statistics per step ({len(per)})</summary><table><tr><th>step</th>"
-                 "<th>label</th><th>converged</th><th>iterations</th><th>substeps</th><th>residual N</th>"
-                 "<th>residual N*mm</th><th>ms</th></tr>")
+    yield (f"<details><summary>Solver statistics per step ({len(per)})</summary><table><tr><th>step</th>"
+           "<th>label</th><th>converged</th><th>iterations</th><th>substeps</th><th>residual N</th>"
+           "<th>residual N*mm</th><th>ms</th></tr>")
     for p in per:
-        parts.append(f"<tr><td>{p['step']}</td><td>{html.escape(p['label'])}</td><td>{p['converged']}</td>"
-                     f"<td>{p['iterations']}</td><td>{p['substeps']}</td><td>{_num(p['residual_N'], 3)}</td>"
-                     f"<td>{_num(p['residual_Nmm'], 3)}</td><td>{_num(p['solve_ms'], 4)}</td></tr>")
-    parts.append("</table></details>")
+        yield (f"<tr><td>{p['step']}</td><td>{html.escape(p['label'])}</td><td>{p['converged']}</td>"
+               f"<td>{p['iterations']}</td><td>{p['substeps']}</td><td>{_num(p['residual_N'], 3)}</td>"
+               f"<td>{_num(p['residual_Nmm'], 3)}</td><td>{_num(p['solve_ms'], 4)}</td></tr>")
+    yield "</table></details>"
     allnotes = list(s.get("notes") or []) + list(notes)
     if allnotes:
-        parts.append("<h2>Notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in allnotes) + "</ul>")
-    parts.append("</body></html>\n")
+        yield "<h2>Notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in allnotes) + "</ul>"
+    yield "</body></html>\n"
+
+
+def write_report(path, *, model, sequence_text, summary, plots=(), geometry_png=None, notes=(),
+                 geometry_text="Design (grey) and deformed (red) geometry.") -> Path:
+    """Write the self-contained ``report.html`` (streamed to a temporary name, then renamed)."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(parts), encoding="utf-8")
+    with open(tmp, "w", encoding="utf-8") as f:
+        buf, size = [], 0
+        for part in _report_parts(model=model, sequence_text=sequence_text, summary=summary, plots=plots,
+                                  geometry_png=geometry_png, notes=notes, geometry_text=geometry_text):
+            buf.append(part)
+            size += len(part)
+            if size > 1 << 16:
+                f.write("".join(buf))
+                buf, size = [], 0
+        f.write("".join(buf))
     tmp.replace(path)
     return path
 
@@ -421,10 +833,13 @@ class _PeakTracker:
 
 
 class ReportSink:
-    """Collects the rows; on close writes ``summary.json``, ``plots/*.png`` and ``report.html``.
+    """On close writes ``summary.json``, ``plots/*.png`` and ``report.html``, in flat memory.
 
     With ``csv_path`` the rows are read back from that CSV at close (close this sink after the
-    CSV sink), so ``summary.json`` is always what the CSV rows rebuild.
+    CSV sink), so ``summary.json`` is always what the CSV rows rebuild; they are streamed once
+    into a :class:`~virtual_kc.kc.rows.SummaryBuilder` and a :class:`PlotData` and not kept.
+    Without it each step's row is fed to them as it is written. Only the peak step (for the
+    drawing) is kept as a StepRecord.
 
     ``plots=False`` skips the plots and the report (summary only). Plot or report failures do not
     lose the summary: they are recorded in :attr:`notes` and in the report if it can be written.
@@ -437,8 +852,9 @@ class ReportSink:
         self.sequence = sequence
         self.meta = meta
         self.plots = plots
-        self.rows = []
         self._peak = None
+        self._builder = None
+        self._data = None
         self.summary = None
         self.notes = []
         self.files = {}
@@ -452,14 +868,24 @@ class ReportSink:
         self.close()
         return False
 
+    def _fresh(self):
+        self._builder = SummaryBuilder(self.meta)
+        self._data = PlotData(self.meta) if self.plots else None
+
+    def _add(self, row):
+        self._builder.add(row)
+        if self._data is not None:
+            self._data.add(row)
+
     def open(self):
         self._open = True
         planned = [st.inputs for st in self.sequence.steps()]
         self._peak = _PeakTracker(planned, self.meta["sequence"]["base"])
+        self._fresh()
 
     def write(self, step):
         if self.csv_path is None:  # otherwise the rows are read back from results.csv at close
-            self.rows.append(row_of(step))
+            self._add(row_of(step))
         self._peak.offer(step)
 
     def close(self):
@@ -469,30 +895,43 @@ class ReportSink:
         if self.csv_path is not None:
             # the truth is what results.csv holds (a run interrupted between two sinks' writes
             # must not give a summary that the CSV rows do not rebuild)
+            self._fresh()
             for p in (self.csv_path, self.csv_path.with_name(self.csv_path.name + ".partial")):
                 if p.is_file():
-                    self.rows = read_csv(p)
+                    for row in iter_csv(p):
+                        self._add(row)
                     break
-        self.summary = summary_from_rows(self.rows, self.meta)
+        self.summary = self._builder.summary()
+        self._builder = None
         self.files["summary"] = write_summary(self.run_dir / "summary.json", self.summary)
         if not self.plots:
             return
         plot_paths = []
         try:
-            plot_paths = write_plots(self.rows, self.meta, self.run_dir / "plots")
+            plot_paths = write_plots(self._data, self.meta, self.run_dir / "plots",
+                                     gradients=self.summary.get("gradients") or {})
         except Exception as e:  # noqa: BLE001 - a plot must never lose the run's results
             self.notes.append(f"plots failed: {type(e).__name__}: {e}")
+        self._data = None
         geo = None
+        geo_text = ""
         try:
             peak = self._peak.best if self._peak is not None else None
+            f = magnification(self.model, peak)
             title = f"{self.model.name}: design and step {peak.label}" if peak is not None else self.model.name
-            geo = draw_geometry_png(self.model, peak, title)
+            geo = draw_geometry_png(self.model, peak, title, exaggerate=f)
+            geo_text = ("Design (grey) and the deformed geometry (red) at the step farthest from the base state"
+                        + (f", deflections magnified x{f:g} (true scale: divide the displacements from the design "
+                           f"by {f:g})" if f != 1 else ", true scale") + "; the arrow shows the applied force's "
+                        "direction at its point. Views: axonometric, front, top and side.")
         except Exception as e:  # noqa: BLE001
             self.notes.append(f"3D drawing failed: {type(e).__name__}: {e}")
         self.files["plots"] = plot_paths
         self.files["report"] = write_report(self.run_dir / "report.html", model=self.model,
                                             sequence_text=self.sequence.text, summary=self.summary,
-                                            plots=plot_paths, geometry_png=geo, notes=self.notes)
+                                            plots=plot_paths, geometry_png=geo, notes=self.notes,
+                                            geometry_text=geo_text)
 
 
-__all__ = ["write_plots", "write_report", "draw_geometry_png", "ReportSink", "grid_of"]
+__all__ = ["write_plots", "write_report", "draw_geometry_png", "magnification", "ReportSink", "PlotData",
+           "grid_of"]

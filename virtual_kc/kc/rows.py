@@ -30,9 +30,11 @@ import io
 import json
 import math
 import os
+from array import array
+from collections.abc import Sequence
 from pathlib import Path
 
-from .gradients import fit_all
+from .gradients import fit_one
 
 FORMAT = "virtual_kc.summary/1"
 WHEEL_COLUMNS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
@@ -56,8 +58,24 @@ def parse(s: str) -> float:
     return float(s) if s != "" else math.nan
 
 
+_LAST_ROW = (None, None)  # (step, row): the row of the step last converted
+
+
 def row_of(step) -> dict:
-    """The CSV row of one :class:`~virtual_kc.kc.stream.StepRecord`, as strings (see module doc)."""
+    """The CSV row of one :class:`~virtual_kc.kc.stream.StepRecord`, as strings (see module doc).
+
+    Several sinks ask for the row of the same step (CSV, MCAP, ROS); the last step's row is
+    remembered and a copy of it returned, so it is formatted once per step."""
+    global _LAST_ROW
+    last, row = _LAST_ROW
+    if last is step and row is not None:
+        return dict(row)
+    row = _row_of(step)
+    _LAST_ROW = (step, row)
+    return dict(row)
+
+
+def _row_of(step) -> dict:
     extra = getattr(step, "extra", None) or {}
     row = {"step": str(int(step.index)), "label": str(step.label), "phase": str(step.phase),
            "direction": str(extra.get("direction", "")), "load_at": str(extra.get("load_at", ""))}
@@ -104,18 +122,26 @@ class CsvRowWriter:
         self.stream = stream
         self.columns = None
         self._w = None
+        self._known = None
+        self._buf = io.StringIO()
+        self._line = None
 
     def write(self, row: dict) -> None:
         if self.columns is None:
             self.columns = list(row)
+            self._known = frozenset(self.columns)
             self._w = csv.DictWriter(self.stream, fieldnames=self.columns, lineterminator="\n", restval="",
                                      extrasaction="raise")
             self._w.writeheader()
-        extra = [k for k in row if k not in self._w.fieldnames]
-        if extra:
+            self._line = csv.writer(self._buf, lineterminator="\n")
+        if not self._known.issuperset(row):
+            extra = [k for k in row if k not in self._known]
             raise ValueError(f"row {row.get('step')} has columns the header does not: {', '.join(extra[:5])}")
-        buf = io.StringIO()  # one write() per row: a reader of the partial file never sees half a row
-        csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n", restval="").writerow(row)
+        # one write() per row: a reader of the partial file never sees half a row
+        buf = self._buf
+        buf.seek(0)
+        buf.truncate()
+        self._line.writerow([row.get(k, "") for k in self.columns])
         self.stream.write(buf.getvalue())
 
 
@@ -159,72 +185,316 @@ def _clean(o):
     return o
 
 
+PER_STEP_KEYS = ("step", "label", "converged", "iterations", "substeps", "residual_N", "residual_Nmm", "solve_ms")
+
+
+class PerStep(Sequence):
+    """The per-step solver statistics of a run (``summary["solver"]["per_step"]``), compact.
+
+    A read-only sequence of dicts ``{step, label, converged, iterations, substeps, residual_N,
+    residual_Nmm, solve_ms}`` (what summary.json lists), stored as typed arrays: about 60 bytes a
+    step instead of a dict of strings per row, so a long run's summary stays small. It compares
+    equal to the list of those dicts; :meth:`tolist` gives that list; :func:`dump_summary`
+    serialises it exactly as it serialises the list.
+    """
+
+    __slots__ = ("_step", "_label", "_conv", "_it", "_sub", "_rn", "_rm", "_ms")
+
+    def __init__(self, items=()):
+        self._step, self._it, self._sub = array("q"), array("q"), array("q")
+        self._rn, self._rm, self._ms = array("d"), array("d"), array("d")
+        self._conv = bytearray()
+        self._label = []
+        for p in items:
+            self.append(p)
+
+    def append(self, p: dict) -> None:
+        self._step.append(int(p["step"]))
+        self._label.append(str(p["label"]))
+        self._conv.append(1 if p["converged"] else 0)
+        self._it.append(int(p["iterations"]))
+        self._sub.append(int(p["substeps"]))
+        for a, k in ((self._rn, "residual_N"), (self._rm, "residual_Nmm"), (self._ms, "solve_ms")):
+            v = p[k]
+            a.append(math.nan if v is None else float(v))
+
+    def add_row(self, r: dict) -> None:
+        """Append the statistics of one CSV row (strings)."""
+        self._step.append(int(r["step"]))
+        self._label.append(r["label"])
+        self._conv.append(1 if r.get("converged") == "true" else 0)
+        self._it.append(int(r["iterations"]))
+        self._sub.append(int(r["substeps"]))
+        self._rn.append(parse(r["residual_N"]))
+        self._rm.append(parse(r["residual_Nmm"]))
+        self._ms.append(parse(r["solve_ms"]))
+
+    def __len__(self):
+        return len(self._step)
+
+    def _item(self, i) -> dict:
+        return {"step": self._step[i], "label": self._label[i], "converged": bool(self._conv[i]),
+                "iterations": self._it[i], "substeps": self._sub[i], "residual_N": _finite(self._rn[i]),
+                "residual_Nmm": _finite(self._rm[i]), "solve_ms": _finite(self._ms[i])}
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self._item(j) for j in range(*i.indices(len(self)))]
+        n = len(self)
+        if i < 0:
+            i += n
+        if not 0 <= i < n:
+            raise IndexError("per_step index out of range")
+        return self._item(i)
+
+    def __iter__(self):
+        for i in range(len(self)):
+            yield self._item(i)
+
+    def __eq__(self, other):
+        if isinstance(other, (PerStep, list, tuple)):
+            return len(self) == len(other) and all(a == b for a, b in zip(self, other))
+        return NotImplemented
+
+    __hash__ = None
+
+    def __repr__(self):
+        return f"PerStep({len(self)} steps)"
+
+    def tolist(self) -> list:
+        return list(self)
+
+    # the statistics summary_from_rows derives from the per-step values
+    def total_solve_ms(self):
+        return math.fsum(self._ms) if len(self) else 0.0
+
+    def max_solve_ms(self):
+        return max(self._ms) if len(self) else None
+
+    def max_iterations(self):
+        return max(self._it) if len(self) else None
+
+    def max_residual(self, which):
+        a = self._rn if which == "N" else self._rm
+        return max((a[i] for i in range(len(self)) if self._conv[i]), default=None)
+
+    def json_items(self, indent: str):
+        """The JSON text of each item, as ``json.dumps(item, sort_keys=True, indent=2)`` indented by ``indent``."""
+        i2 = indent + "  "
+        enc = json.encoder.encode_basestring_ascii
+        for i in range(len(self)):
+            yield (f"{indent}{{\n"
+                   f"{i2}\"converged\": {'true' if self._conv[i] else 'false'},\n"
+                   f"{i2}\"iterations\": {int.__repr__(self._it[i])},\n"
+                   f"{i2}\"label\": {enc(self._label[i])},\n"
+                   f"{i2}\"residual_N\": {_json_float(self._rn[i])},\n"
+                   f"{i2}\"residual_Nmm\": {_json_float(self._rm[i])},\n"
+                   f"{i2}\"solve_ms\": {_json_float(self._ms[i])},\n"
+                   f"{i2}\"step\": {int.__repr__(self._step[i])},\n"
+                   f"{i2}\"substeps\": {int.__repr__(self._sub[i])}\n"
+                   f"{indent}}}")
+
+
+def _at_fixed(r, fixed) -> bool:
+    """The other inputs at their base values (the test the gradient fit applies to its rows)."""
+    for n, v in fixed.items():
+        if n in r and abs(float(r[n]) - v) > 1e-9 * max(1.0, abs(v)):
+            return False
+    return True
+
+
+def _finite(v):
+    return v if math.isfinite(v) else None
+
+
+def _json_float(v) -> str:
+    return float.__repr__(v) if math.isfinite(v) else "null"
+
+
+class SummaryBuilder:
+    """:func:`summary_from_rows`, one row at a time: ``add(row)`` for each row, then :meth:`summary`.
+
+    Nothing per row is kept but the compact per-step statistics (:class:`PerStep`), the failed
+    steps, and, for each gradient, the few numbers of the rows inside its fit window (as floats):
+    memory stays flat on long runs, whatever the number of columns. The result is the same as
+    :func:`summary_from_rows` over the same rows (it is how that function is computed).
+    """
+
+    def __init__(self, meta: dict):
+        self.meta = meta
+        self.specs = list(meta.get("gradients", []))
+        self.per_step = PerStep()
+        self.n = 0
+        self.n_conv = 0
+        self.failures = []
+        self.last_converged = None
+        self._g = []
+        for spec in self.specs:
+            w = spec["window"]
+            keys = [spec["input"], spec["regressor"], spec["channel"], *spec["by"], *spec["fixed"]]
+            keys = list(dict.fromkeys(keys))
+            self._g.append({"spec": spec, "keys": keys, "lo": w["from"], "hi": w["to"],
+                            "tol": 1e-9 * max(1.0, abs(w["half_width"])), "present": None, "values": array("d")})
+
+    def add(self, r: dict) -> None:
+        self.n += 1
+        conv = r.get("converged") == "true"
+        self.last_converged = conv
+        self.per_step.add_row(r)
+        if not conv:
+            self.failures.append({"step": int(r["step"]), "label": r["label"], "message": r.get("message", ""),
+                                  "load_fraction": float(r["load_fraction"]) if r.get("load_fraction") else None})
+            return
+        self.n_conv += 1
+        for g in self._g:
+            spec = g["spec"]
+            if spec["channel"] not in r or spec["regressor"] not in r:
+                continue
+            if not g["lo"] - g["tol"] <= float(r[spec["input"]]) <= g["hi"] + g["tol"]:
+                continue
+            if not _at_fixed(r, spec["fixed"]):
+                continue
+            if g["present"] is None:  # the columns of a run are the same in every row
+                g["present"] = [k for k in g["keys"] if k in r]
+            g["values"].extend(parse(r[k]) if k in r else math.nan for k in g["present"])
+
+    def _window_rows(self, g):
+        keys, vals = g["present"] or [], g["values"]
+        k = len(keys)
+        for i in range(0, len(vals), k) if k else ():
+            row = dict(zip(keys, vals[i:i + k]))
+            row["converged"] = "true"
+            yield row
+
+    def gradients(self) -> dict:
+        return {g["spec"]["key"]: fit_one(g["spec"], list(self._window_rows(g))) for g in self._g}
+
+    def summary(self) -> dict:
+        meta = self.meta
+        n, failed = self.n, self.failures
+        planned = meta.get("planned_steps")
+        on_failure = meta.get("on_failure", "stop")
+        if failed and on_failure == "stop" and self.last_converged is False:
+            status = "stopped at a failed step"
+        elif planned is not None and n < planned:
+            status = "interrupted"
+        elif failed:
+            status = "complete with failed steps"
+        else:
+            status = "complete"
+        per = self.per_step
+        solver = {
+            "per_step": per,
+            "total_solve_ms": per.total_solve_ms(),
+            "max_solve_ms": per.max_solve_ms(),
+            "max_iterations": per.max_iterations(),
+            "max_residual_N": per.max_residual("N"),
+            "max_residual_Nmm": per.max_residual("Nmm"),
+        }
+        expect = (meta.get("sequence") or {}).get("expect", "convergence")
+        summary = {
+            "format": FORMAT,
+            "sequence": meta.get("sequence"),
+            "model": meta.get("model"),
+            "run": meta.get("run"),
+            "notes": list(meta.get("notes", [])),
+            "status": status,
+            "expectation_met": (not failed) if expect == "convergence" else bool(failed),
+            "steps": {
+                "planned": planned, "solved": n, "converged": self.n_conv, "failed": len(failed),
+                "all_converged": n > 0 and not failed and (planned is None or n == planned),
+                "failures": [dict(f) for f in failed],
+            },
+            "solver": solver,
+            "gradients": self.gradients(),
+        }
+        return _clean(summary)
+
+
 def summary_from_rows(rows, meta: dict) -> dict:
     """The run summary: a pure function of the CSV rows and the run metadata (:func:`run_meta`).
 
     Holds the sequence and model identification from ``meta``, the run status, step counts, the
     per-step solver statistics (converged, iterations, substeps, residuals, solve wall time) and
     every gradient the sequence reports, with its unit, fit window, R² and number of points.
+    ``rows`` may be any iterable (a generator over a CSV is read once and not kept);
+    ``solver.per_step`` is a list here (:class:`SummaryBuilder` keeps it compact).
     """
-    rows = list(rows)
-    n = len(rows)
-    conv = [r for r in rows if r.get("converged") == "true"]
-    failed = [r for r in rows if r.get("converged") != "true"]
-    planned = meta.get("planned_steps")
-    on_failure = meta.get("on_failure", "stop")
-    if failed and on_failure == "stop" and rows[-1].get("converged") != "true":
-        status = "stopped at a failed step"
-    elif planned is not None and n < planned:
-        status = "interrupted"
-    elif failed:
-        status = "complete with failed steps"
+    b = SummaryBuilder(meta)
+    for r in rows:
+        b.add(r)
+    s = b.summary()
+    s["solver"]["per_step"] = s["solver"]["per_step"].tolist()
+    return s
+
+
+def iter_csv(path):
+    """The rows of a ``results.csv`` one at a time (dicts of strings), without keeping them."""
+    with open(path, encoding="utf-8", newline="") as f:
+        yield from csv.DictReader(f)
+
+
+_PER_STEP_MARK = "\x00virtual_kc:per_step\x00"
+
+
+def iter_summary_text(d: dict):
+    """``summary.json`` text in pieces (their concatenation is :func:`dump_summary`): the per-step
+    statistics are written one step at a time, never as one big string."""
+    d = _clean(d)
+    per = (d.get("solver") or {}).get("per_step") if isinstance(d, dict) else None
+    if per is None or isinstance(per, str):
+        yield json.dumps(d, sort_keys=True, indent=2, allow_nan=False) + "\n"
+        return
+    d = dict(d)
+    d["solver"] = dict(d["solver"], per_step=_PER_STEP_MARK)
+    text = json.dumps(d, sort_keys=True, indent=2, allow_nan=False) + "\n"
+    parts = text.split(json.dumps(_PER_STEP_MARK))
+    if len(parts) != 2 or not isinstance(per, (PerStep, list, tuple)):
+        d["solver"]["per_step"] = list(per)
+        yield json.dumps(d, sort_keys=True, indent=2, allow_nan=False) + "\n"
+        return
+    head, tail = parts
+    yield head
+    if not len(per):
+        yield "[]"
     else:
-        status = "complete"
-    per_step = [{"step": int(r["step"]), "label": r["label"], "converged": r.get("converged") == "true",
-                 "iterations": int(r["iterations"]), "substeps": int(r["substeps"]),
-                 "residual_N": float(r["residual_N"]), "residual_Nmm": float(r["residual_Nmm"]),
-                 "solve_ms": float(r["solve_ms"])} for r in rows]
-    ms = [p["solve_ms"] for p in per_step]
-    solver = {
-        "per_step": per_step,
-        "total_solve_ms": math.fsum(ms) if ms else 0.0,
-        "max_solve_ms": max(ms) if ms else None,
-        "max_iterations": max((p["iterations"] for p in per_step), default=None),
-        "max_residual_N": max((p["residual_N"] for p in per_step if p["converged"]), default=None),
-        "max_residual_Nmm": max((p["residual_Nmm"] for p in per_step if p["converged"]), default=None),
-    }
-    expect = (meta.get("sequence") or {}).get("expect", "convergence")
-    summary = {
-        "format": FORMAT,
-        "sequence": meta.get("sequence"),
-        "model": meta.get("model"),
-        "run": meta.get("run"),
-        "notes": list(meta.get("notes", [])),
-        "status": status,
-        "expectation_met": (not failed) if expect == "convergence" else bool(failed),
-        "steps": {
-            "planned": planned, "solved": n, "converged": len(conv), "failed": len(failed),
-            "all_converged": n > 0 and not failed and (planned is None or n == planned),
-            "failures": [{"step": int(r["step"]), "label": r["label"], "message": r.get("message", ""),
-                          "load_fraction": float(r["load_fraction"]) if r.get("load_fraction") else None}
-                         for r in failed],
-        },
-        "solver": solver,
-        "gradients": fit_all(meta.get("gradients", []), rows),
-    }
-    return _clean(summary)
+        indent = head[head.rindex("\n") + 1:]
+        indent = indent[:len(indent) - len(indent.lstrip(" "))]
+        inner = indent + "  "
+        if isinstance(per, PerStep):
+            items = per.json_items(inner)
+        else:  # any list: each item exactly as json.dumps nests it
+            items = (inner + json.dumps(p, sort_keys=True, indent=2, allow_nan=False).replace("\n", "\n" + inner)
+                     for p in per)
+        yield "[\n"
+        first = True
+        for item in items:
+            yield item if first else ",\n" + item
+            first = False
+        yield "\n" + indent + "]"
+    yield tail
 
 
 def dump_summary(d: dict) -> str:
     """``summary.json`` text: JSON, sorted keys, indent 2, one trailing newline."""
-    return json.dumps(_clean(d), sort_keys=True, indent=2, allow_nan=False) + "\n"
+    return "".join(iter_summary_text(d))
 
 
 def write_summary(path, d: dict) -> Path:
-    """Write ``summary.json`` atomically (temporary name, then renamed)."""
+    """Write ``summary.json`` atomically (temporary name, then renamed), streamed: a long run's
+    per-step statistics are never held as one string."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(dump_summary(d), encoding="utf-8")
+    with open(tmp, "w", encoding="utf-8") as f:
+        buf = []
+        size = 0
+        for part in iter_summary_text(d):
+            buf.append(part)
+            size += len(part)
+            if size > 1 << 16:
+                f.write("".join(buf))
+                buf, size = [], 0
+        f.write("".join(buf))
     os.replace(tmp, path)
     return path
 
@@ -262,5 +532,6 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
     return _clean(meta)
 
 
-__all__ = ["row_of", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "summary_from_rows",
-           "dump_summary", "write_summary", "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS"]
+__all__ = ["row_of", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
+           "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary",
+           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS"]
