@@ -372,3 +372,74 @@ def test_serve_mode_opens_and_closes(steps):
         assert sink.url is not None and sink.url.startswith("rerun+http://")
         sink.write(steps[0])
     assert not sink.is_open
+
+
+def _all_rows(path: Path) -> dict:
+    """{(entity, component, step): value} of every temporal row in a .rrd."""
+    out = {}
+    for chunk in RrdReader(path).stream().filter(has_timeline="step").to_chunks():
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name == "step" or name.startswith("rerun."):
+                continue
+            for s, v in zip(batch.column("step").to_pylist(), batch.column(name).to_pylist()):
+                if v is not None:
+                    assert (chunk.entity_path, name, s) not in out
+                    out[(chunk.entity_path, name, s)] = v
+    return out
+
+
+def test_batching_does_not_change_what_is_recorded(tmp_path, steps):
+    """Rows are buffered and sent per entity in batches: any batch size records the same rows."""
+    paths = {}
+    for batch in (1, 2, 64):
+        paths[batch] = tmp_path / f"b{batch}.rrd"
+        with RerunSink(mode="file", path=paths[batch], design=make_design(),
+                       exaggerate=EXAGGERATE, batch_steps=batch) as sink:
+            for s in steps:
+                sink.write(s)
+        verify(paths[batch])
+    one = _all_rows(paths[1])
+    assert {k[2] for k in one} == set(range(N_STEPS))
+    assert _all_rows(paths[2]) == one
+    assert _all_rows(paths[64]) == one
+    with pytest.raises(ValueError):
+        RerunSink(mode="file", path=tmp_path / "z.rrd", design=make_design(), batch_steps=0)
+
+
+def test_quaternion_helpers_match_scipy():
+    """The sink's own rotation arithmetic is scipy's (scipy.spatial is not imported by the sink)."""
+    from virtual_kc.sinks import rerun_sink as rs
+
+    rng = np.random.default_rng(7)
+    mats = [np.eye(3), Rotation.from_rotvec([np.pi, 0, 0]).as_matrix(),
+            Rotation.from_rotvec([0, np.pi, 0]).as_matrix(),
+            Rotation.from_rotvec([0, 0, np.pi]).as_matrix(),
+            Rotation.from_rotvec([1e-9, -2e-9, 3e-10]).as_matrix()]
+    mats += list(Rotation.random(50, random_state=3).as_matrix())
+    mats.append(mats[-1] + 1e-7 * rng.standard_normal((3, 3)))  # not orthonormal: SVD path
+    for m in mats:
+        q = np.array(rs._quat_from_matrix(m))
+        ref = Rotation.from_matrix(m)
+        np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(), ref.as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(rs._quat_matrix(tuple(q)), ref.as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(np.abs(q), np.abs(ref.as_quat()), atol=1e-12)
+    for _ in range(50):
+        p, q = Rotation.random(2, random_state=rng.integers(1 << 30)).as_quat()
+        np.testing.assert_allclose(rs._quat_mul(tuple(p), tuple(q)),
+                                   (Rotation.from_quat(p) * Rotation.from_quat(q)).as_quat(),
+                                   atol=1e-14)
+        np.testing.assert_allclose(rs._quat_as_rotvec(tuple(q)),
+                                   Rotation.from_quat(q).as_rotvec(), atol=1e-12)
+    for v in ([0, 0, 0], [1e-5, 2e-6, -3e-6], [0.3, -1.2, 2.0], [np.pi, 0, 0]):
+        np.testing.assert_allclose(rs._quat_from_rotvec(v), Rotation.from_rotvec(v).as_quat(),
+                                   atol=1e-15)
+    with pytest.raises(ValueError, match="determinant"):
+        rs._quat_from_matrix(np.diag([1.0, 1.0, -1.0]))
+
+
+def test_import_needs_no_scipy_spatial():
+    code = ("import sys\nimport virtual_kc.sinks.rerun_sink\n"
+            "assert 'scipy.spatial' not in sys.modules, 'scipy.spatial imported'\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr

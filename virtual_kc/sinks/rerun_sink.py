@@ -27,14 +27,23 @@ millimetres are converted at this boundary. Channels keep the unit named in thei
 
 ``read_rrd_points`` reads the points of one entity back from a ``.rrd`` with Rerun's own reader
 (``rerun.chunk.RrdReader``), for tests and users.
+
+Batching: the per-step rows are buffered and sent with ``send_columns``, one call per entity for
+a batch of steps, instead of about 32 ``log`` calls per step (what is recorded, entity by entity
+and step by step, is the same). In ``file`` mode a batch is sent every ``batch_steps`` steps
+(default 64) or when its oldest step is ``batch_age_s`` old (default 1 s), and at ``close()``; in
+the live modes every step is sent at once. A process killed with SIGKILL thus loses, besides
+what Rerun had not written yet, at most one batch of steps of the ``.rrd``.
 """
 from __future__ import annotations
 
 import math
+import time
 import uuid
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from itertools import chain
 from pathlib import Path
 from typing import Any, Literal
 
@@ -42,8 +51,6 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
-from rerun.chunk import RrdReader
-from scipy.spatial.transform import Rotation
 
 __all__ = [
     "DesignGeometry",
@@ -80,9 +87,92 @@ _BUSHING_FORCE = (230, 50, 50, 255)
 _LOAD = (40, 190, 70, 255)
 _TRUE = (255, 215, 0, 255)
 
+_SOLVER_SCALARS = ("residual_N", "residual_Nmm", "iterations", "substeps", "solve_ms")
+
+# --------------------------------------------------------------------------- rotations
+# Unit quaternions (x, y, z, w) as tuples of floats: the operations of
+# scipy.spatial.transform.Rotation the sink needs (same formulas: from_matrix with the SVD
+# orthogonalisation of a matrix that is not orthonormal to 1e-12, Shepperd's branch choice,
+# compose, inv, as/from_rotvec with their small-angle series, apply), without importing
+# scipy.spatial (0.1 s) and without its per-call overhead. (virtual_kc.sinks.ros_messages
+# has its own copy of _quat_from_matrix, to keep either module free of the other's imports.)
+
+
+def _quat_from_matrix(matrix: Any) -> tuple[float, float, float, float]:
+    """Nearest proper rotation to a (near-orthonormal) 3x3 matrix, as a quaternion."""
+    m = np.asarray(matrix, dtype=np.float64).reshape(3, 3)
+    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if det <= 0.0:
+        raise ValueError(f"non-positive determinant (left-handed or null frame) in {m.tolist()}")
+    gram = m @ m.T
+    if not np.all(np.abs(gram - np.eye(3)) <= 1e-12 + 1e-5 * np.eye(3)):
+        u, _, vt = np.linalg.svd(m)
+        (a, b, c), (d, e, f), (g, h, i) = (u @ vt).tolist()
+    trace = a + e + i
+    decision = (a, e, i, trace)
+    choice = decision.index(max(decision))
+    if choice == 0:
+        q = (1.0 - trace + 2.0 * a, d + b, g + c, h - f)
+    elif choice == 1:
+        q = (d + b, 1.0 - trace + 2.0 * e, h + f, c - g)
+    elif choice == 2:
+        q = (g + c, h + f, 1.0 - trace + 2.0 * i, d - b)
+    else:
+        q = (h - f, c - g, d - b, 1.0 + trace)
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
+    """``p * q`` (apply q first, then p), as ``Rotation.__mul__``."""
+    px, py, pz, pw = p
+    qx, qy, qz, qw = q
+    cx, cy, cz = py * qz - pz * qy, pz * qx - px * qz, px * qy - py * qx
+    return (pw * qx + qw * px + cx, pw * qy + qw * py + cy, pw * qz + qw * pz + cz,
+            pw * qw - px * qx - py * qy - pz * qz)
+
+
+def _quat_inv(q: tuple) -> tuple[float, float, float, float]:
+    return (-q[0], -q[1], -q[2], q[3])
+
+
+def _quat_as_rotvec(q: tuple) -> tuple[float, float, float]:
+    x, y, z, w = q
+    if w < 0 or (w == 0 and (x < 0 or (x == 0 and (y < 0 or (y == 0 and z < 0))))):
+        x, y, z, w = -x, -y, -z, -w
+    angle = 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
+    if angle <= 1e-3:
+        a2 = angle * angle
+        scale = 2.0 + a2 / 12.0 + 7.0 * a2 * a2 / 2880.0
+    else:
+        scale = angle / math.sin(angle / 2.0)
+    return (scale * x, scale * y, scale * z)
+
+
+def _quat_from_rotvec(v: Sequence[float]) -> tuple[float, float, float, float]:
+    x, y, z = v
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle <= 1e-3:
+        a2 = angle * angle
+        scale = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0
+    else:
+        scale = math.sin(angle / 2.0) / angle
+    return (x * scale, y * scale, z * scale, math.cos(angle / 2.0))
+
+
+def _quat_matrix(q: tuple) -> np.ndarray:
+    x, y, z, w = q
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array([[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+                     [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+                     [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]])
+
+
 # The cylinder archetype's axis is its local +Z; the wheel's spin axis is the carrier's Y axis.
 # This maps local +Z onto local +Y (rotation of -90 deg about X).
-_Z_TO_Y = Rotation.from_rotvec([-math.pi / 2.0, 0.0, 0.0])
+_Z_TO_Y = _quat_from_rotvec((-math.pi / 2.0, 0.0, 0.0))
 
 
 def _vec3(value: Any, what: str) -> np.ndarray:
@@ -173,11 +263,6 @@ class DesignGeometry:
                                                        for k, v in self.bushing_design_mm.items()})
 
 
-def _rotation(matrix: Any) -> Rotation:
-    """Nearest proper rotation to a (near-orthonormal) 3x3 matrix."""
-    return Rotation.from_matrix(np.asarray(matrix, dtype=np.float64).reshape(3, 3))
-
-
 def _exact_column(points_m: np.ndarray) -> pa.Array:
     flat = pa.array(np.ascontiguousarray(points_m, dtype=np.float64).reshape(-1))
     return pa.FixedSizeListArray.from_arrays(flat, 3)
@@ -185,6 +270,51 @@ def _exact_column(points_m: np.ndarray) -> pa.Array:
 
 def _esc(name: str) -> str:
     return rr.escape_entity_path_part(str(name))
+
+
+class _Rows:
+    """The buffered rows of one entity: per component, one list of items per step.
+
+    ``const`` components are the same in every row (logged in every row all the same, as the
+    archetype constructor would); ``exact`` holds the float64 copy of the positions.
+    """
+
+    __slots__ = ("archetype", "const", "steps", "fields", "exact")
+
+    def __init__(self, archetype: Any, const: Mapping[str, Any], fields: Sequence[str],
+                 exact: bool = False) -> None:
+        self.archetype = archetype
+        self.const = dict(const)
+        self.steps: list[int] = []
+        self.fields: dict[str, list] = {f: [] for f in fields}
+        self.exact: list | None = [] if exact else None
+
+    def columns(self) -> list:
+        n = len(self.steps)
+        cols: list = []
+        for name, rows in self.fields.items():
+            lengths = [len(r) for r in rows]
+            if isinstance(rows[0], np.ndarray):
+                data: Any = np.concatenate(rows)
+            else:
+                data = list(chain.from_iterable(rows))
+            col = self.archetype.columns(**{name: data})
+            cols += col if all(k == 1 for k in lengths) else col.partition(lengths)
+        for name, value in self.const.items():
+            cols += self.archetype.columns(**{name: [value] * n})
+        if self.exact is not None:
+            batch = rr.AnyBatchValue(EXACT_POSITIONS_COMPONENT,
+                                     _exact_column(np.concatenate(self.exact)))
+            cols.append(rr.ComponentColumn(batch.component_descriptor(), batch,
+                                           lengths=[len(r) for r in self.exact]))
+        return cols
+
+    def clear(self) -> None:
+        self.steps.clear()
+        for rows in self.fields.values():
+            rows.clear()
+        if self.exact is not None:
+            self.exact.clear()
 
 
 class RerunSink:
@@ -202,6 +332,9 @@ class RerunSink:
         Arrow length per newton (default 0.1 mm/N, i.e. 1 mm per 10 N).
     design
         The ``DesignGeometry`` to draw and to exaggerate around.
+    batch_steps, batch_age_s
+        Send the buffered steps when this many are buffered or the oldest is this old (see the
+        module docstring). Default: 64 steps and 1 s in ``file`` mode, every step otherwise.
 
     Uses its own ``rr.RecordingStream`` (never the global one), so several sinks can coexist.
     ``close()`` flushes and disconnects, which writes the ``.rrd`` footer; it is idempotent and
@@ -221,6 +354,8 @@ class RerunSink:
         recording_id: str | None = None,
         force_scale_mm_per_N: float = 0.1,
         serve_port: int | None = None,
+        batch_steps: int | None = None,
+        batch_age_s: float = 1.0,
     ) -> None:
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
@@ -250,14 +385,36 @@ class RerunSink:
         self._rec: rr.RecordingStream | None = None
         self._closed = False
 
+        if batch_steps is None:
+            batch_steps = 64 if mode == "file" else 1
+        if int(batch_steps) < 1:
+            raise ValueError(f"batch_steps must be >= 1, got {batch_steps!r}")
+        self.batch_steps = int(batch_steps)
+        self.batch_age_s = float(batch_age_s)
+
         self._design_m = {k: v * _MM for k, v in design.hardpoints_mm.items()}
         self._bushing_design_m = {k: v * _MM for k, v in design.bushing_design_mm.items()}
         self._keys = list(self._design_m)
+        self._index = {k: i for i, k in enumerate(self._keys)}
+        self._design_arr = (np.array([self._design_m[k] for k in self._keys], dtype=np.float64)
+                            .reshape(-1, 3))
         self._springs = set(design.spring_rods)
+        self._rigid = [(n, keys) for n, keys in design.links if n not in self._springs]
+        self._spring_links = [(n, keys) for n, keys in design.links if n in self._springs]
+        self._rigid_idx = [np.array([self._index[k] for k in keys]) for _, keys in self._rigid]
+        self._spring_idx = [np.array([self._index[k] for k in keys])
+                            for _, keys in self._spring_links]
         self._wheel_c0 = self._design_m[design.wheel_centre_key]
-        self._wheel_r0 = _rotation(
+        self._wheel_q0 = _quat_from_matrix(
             np.eye(3) if design.wheel_rotation_design is None else design.wheel_rotation_design
         )
+        self._wheel_q0_inv = _quat_inv(self._wheel_q0)
+        # Per-step rows, buffered until sent (one send_columns per entity per batch).
+        self._rows: dict[str, _Rows] = {}
+        self._pending = 0
+        self._pending_since = 0.0
+        self._bushing_cache: tuple | None = None  # (order, design positions or None per row)
+        self._entity_names: dict[tuple[str, str], str] = {}
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -310,16 +467,18 @@ class RerunSink:
 
     def close(self) -> None:
         """Flush and disconnect (writes the .rrd footer). Idempotent."""
-        rec, self._rec = self._rec, None
+        rec = self._rec
         if rec is None:
             return
         self._closed = True
         flush_error: Exception | None = None
         try:
+            self._send_rows()
             rec.flush()
         except Exception as e:  # noqa: BLE001 - e.g. a gRPC viewer that never answered
             flush_error = e
         finally:
+            self._rec = None
             rec.disconnect()
         if flush_error is not None:
             if self.mode == "file":
@@ -390,135 +549,220 @@ class RerunSink:
             [self._design_m[k] for k in self._keys], radii=0.004, colors=_GREY,
             labels=self._keys, show_labels=False,
         ), static=True)
-        rec.log(f"{ROOT}/design/wheel", self._wheel(self._wheel_c0, self._wheel_r0, _GREY),
+        rec.log(f"{ROOT}/design/wheel", self._wheel(self._wheel_c0, self._wheel_q0, _GREY),
                 static=True)
+        self._init_rows()
 
-    def _wheel(self, centre_m: np.ndarray, rot: Rotation, colour: tuple[int, ...]) -> rr.Cylinders3D:
-        q = (rot * _Z_TO_Y).as_quat()  # scalar-last (x, y, z, w), as rr.Quaternion
-        return rr.Cylinders3D(
-            lengths=[self.design.wheel_width_mm * _MM],
-            radii=[self.design.wheel_radius_mm * _MM],
-            centers=[centre_m],
-            quaternions=[rr.Quaternion(xyzw=q)],
-            colors=[colour],
-            fill_mode=rr.components.FillMode.MajorWireframe,
-            labels=["wheel"],
-            show_labels=False,
-        )
+    def _wheel(self, centre_m: np.ndarray, q: tuple, colour: tuple[int, ...]) -> rr.Cylinders3D:
+        q = _quat_mul(q, _Z_TO_Y)  # scalar-last (x, y, z, w), as rr.Quaternion
+        return rr.Cylinders3D(**self._wheel_const(colour), centers=[centre_m],
+                              quaternions=[rr.Quaternion(xyzw=q)])
+
+    def _wheel_const(self, colour: tuple[int, ...]) -> dict:
+        return dict(lengths=[self.design.wheel_width_mm * _MM],
+                    radii=[self.design.wheel_radius_mm * _MM], colors=[colour],
+                    fill_mode=rr.components.FillMode.MajorWireframe, labels=["wheel"],
+                    show_labels=False)
 
     def _magnify(self, design_m: np.ndarray, true_m: np.ndarray) -> np.ndarray:
         return design_m + self.exaggerate * (true_m - design_m)
 
+    # ------------------------------------------------------------------ batching
+
+    def _init_rows(self) -> None:
+        """The per-step entities, with the components that are the same in every row."""
+        P, A, L = rr.Points3D, rr.Arrows3D, rr.LineStrips3D
+        wheel = {k: v[0] if isinstance(v, list) else v for k, v in self._wheel_const(_WHEEL).items()}
+        self._rows = {
+            f"{ROOT}/true/hardpoints": _Rows(P, {"radii": 0.003, "colors": _TRUE,
+                                                 "show_labels": False},
+                                            ("positions", "labels"), exact=True),
+            f"{ROOT}/deformed/hardpoints": _Rows(P, {"radii": 0.008, "colors": _POINT,
+                                                     "show_labels": False},
+                                                 ("positions", "labels")),
+            f"{ROOT}/deformed/links": _Rows(L, {"radii": 0.006, "colors": _LINK,
+                                                "show_labels": False}, ("strips", "labels")),
+            f"{ROOT}/deformed/spring_rods": _Rows(L, {"radii": 0.012, "colors": _SPRING,
+                                                      "show_labels": True}, ("strips", "labels")),
+            f"{ROOT}/deformed/wheel": _Rows(rr.Cylinders3D, wheel, ("centers", "quaternions")),
+            f"{ROOT}/true/wheel_centre": _Rows(P, {"radii": 0.01, "colors": _TRUE,
+                                                   "labels": "wheel centre"},
+                                               ("positions",), exact=True),
+            f"{ROOT}/deformed/bushings": _Rows(P, {"radii": 0.012, "colors": _BUSHING,
+                                                   "show_labels": False},
+                                               ("positions", "labels")),
+            f"{ROOT}/deformed/bushing_forces": _Rows(A, {"radii": 0.004,
+                                                         "colors": _BUSHING_FORCE,
+                                                         "show_labels": False},
+                                                     ("origins", "vectors", "labels")),
+            f"{ROOT}/deformed/load": _Rows(A, {"radii": 0.006, "colors": _LOAD,
+                                               "show_labels": True},
+                                           ("origins", "vectors", "labels")),
+            f"{ROOT}/true/load_point": _Rows(P, {"radii": 0.008, "colors": _TRUE,
+                                                 "labels": "load point"},
+                                             ("positions",), exact=True),
+        }
+
+    def _row(self, entity: str, step: int, **values: Any) -> None:
+        rows = self._rows[entity]
+        rows.steps.append(step)
+        for name, value in values.items():
+            if name == "exact":
+                rows.exact.append(value)  # type: ignore[union-attr]
+            else:
+                rows.fields[name].append(value)
+
+    def _scalar(self, group: str, name: str, step: int, value: float) -> None:
+        key = (group, name)
+        entity = self._entity_names.get(key)
+        if entity is None:
+            entity = self._entity_names[key] = f"{group}/{_esc(name)}" if group != "solver" \
+                else f"solver/{name}"
+        rows = self._rows.get(entity)
+        if rows is None:
+            rows = self._rows[entity] = _Rows(rr.Scalars, {}, ("scalars",))
+        rows.steps.append(step)
+        rows.fields["scalars"].append((value,))
+
+    def _send_rows(self) -> None:
+        """Send every buffered row: one ``send_columns`` per entity."""
+        rec = self._rec
+        if rec is None or not self._pending:
+            return
+        self._pending = 0
+        for entity, rows in self._rows.items():
+            if not rows.steps:
+                continue
+            try:
+                rec.send_columns(entity, indexes=[rr.TimeColumn(STEP_TIMELINE, sequence=rows.steps)],
+                                 columns=rows.columns())
+            finally:
+                rows.clear()
+
     def write(self, step: Any) -> None:
         """Log one StepRecord (fields as in docs/CONTRACT.md)."""
-        rec = self._rec
-        if rec is None:
+        if self._rec is None:
             raise RuntimeError("RerunSink is not open")
         N = self.exaggerate
-        d = self.design
-        rec.set_time(STEP_TIMELINE, sequence=int(step.index))
+        i = int(step.index)
+        rows: list[tuple[str, dict]] = []  # computed first, buffered only when all are known
 
         # --- hardpoints: true (only those the step reports) and magnified (all design points;
         # a point the step does not report, e.g. on ground, stays at its design position).
-        true_m: dict[str, np.ndarray] = {
-            str(k): np.asarray(v, dtype=np.float64).reshape(3) * _MM
-            for k, v in step.hardpoints_mm.items()
-        }
-        true_keys = [k for k in self._keys if k in true_m] + [k for k in true_m
-                                                              if k not in self._design_m]
-        drawn = {k: (self._magnify(self._design_m[k], true_m[k]) if k in true_m
-                     else self._design_m[k]) for k in self._keys}
+        hp = step.hardpoints_mm
+        if list(hp) == self._keys:  # the usual case: the step reports every design point
+            true_keys = self._keys
+            pts = (np.array([np.asarray(v, dtype=np.float64).reshape(3) for v in hp.values()])
+                   .reshape(-1, 3) * _MM)
+            drawn = self._design_arr + N * (pts - self._design_arr)
+        else:
+            true_m = {str(k): np.asarray(v, dtype=np.float64).reshape(3) * _MM
+                      for k, v in hp.items()}
+            true_keys = [k for k in self._keys if k in true_m] + [k for k in true_m
+                                                                  if k not in self._design_m]
+            pts = np.array([true_m[k] for k in true_keys]).reshape(-1, 3)
+            drawn = self._design_arr.copy()
+            for k, j in self._index.items():
+                if k in true_m:
+                    drawn[j] = self._magnify(self._design_arr[j], true_m[k])
         if true_keys:
-            pts = np.array([true_m[k] for k in true_keys])
-            rec.log(f"{ROOT}/true/hardpoints",
-                    rr.Points3D(pts, radii=0.003, colors=_TRUE, labels=true_keys,
-                                show_labels=False),
-                    rr.AnyValues(**{EXACT_POSITIONS_COMPONENT: _exact_column(pts)}))
-        rec.log(f"{ROOT}/deformed/hardpoints", rr.Points3D(
-            [drawn[k] for k in self._keys], radii=0.008, colors=_POINT, labels=self._keys,
-            show_labels=False,
-        ))
+            rows.append((f"{ROOT}/true/hardpoints",
+                         {"positions": pts, "labels": true_keys, "exact": pts}))
+        rows.append((f"{ROOT}/deformed/hardpoints", {"positions": drawn, "labels": self._keys}))
 
         # --- links and spring rods
-        rigid = [(n, keys) for n, keys in d.links if n not in self._springs]
-        springs = [(n, keys) for n, keys in d.links if n in self._springs]
-        if rigid:
-            rec.log(f"{ROOT}/deformed/links", rr.LineStrips3D(
-                [[drawn[k] for k in keys] for _, keys in rigid], radii=0.006, colors=_LINK,
-                labels=[n for n, _ in rigid], show_labels=False,
-            ))
-        if springs:
+        if self._rigid:
+            rows.append((f"{ROOT}/deformed/links", {
+                "strips": [drawn[idx] for idx in self._rigid_idx],
+                "labels": [n for n, _ in self._rigid]}))
+        if self._spring_links:
             rod_states = getattr(step, "spring_rods", None) or {}
             labels = []
-            for n, _ in springs:
+            for n, _ in self._spring_links:
                 state = rod_states.get(n)
                 labels.append(n if state is None else f"{n}: {float(state.axial_force_N):.0f} N")
-            rec.log(f"{ROOT}/deformed/spring_rods", rr.LineStrips3D(
-                [[drawn[k] for k in keys] for _, keys in springs], radii=0.012, colors=_SPRING,
-                labels=labels, show_labels=True,
-            ))
+            rows.append((f"{ROOT}/deformed/spring_rods", {
+                "strips": [drawn[idx] for idx in self._spring_idx], "labels": labels}))
 
         # --- wheel: magnified centre and magnified rotation (global-frame rotation vector)
         c_true = np.asarray(step.wheel_centre_mm, dtype=np.float64).reshape(3) * _MM
-        r_true = _rotation(step.wheel_rotation)
+        q_true = _quat_from_matrix(step.wheel_rotation)
         c_draw = self._magnify(self._wheel_c0, c_true)
-        delta = (r_true * self._wheel_r0.inv()).as_rotvec()
-        r_draw = Rotation.from_rotvec(N * delta) * self._wheel_r0
-        rec.log(f"{ROOT}/deformed/wheel", self._wheel(c_draw, r_draw, _WHEEL))
-        rec.log(f"{ROOT}/true/wheel_centre",
-                rr.Points3D([c_true], radii=0.01, colors=_TRUE, labels=["wheel centre"]),
-                rr.AnyValues(**{EXACT_POSITIONS_COMPONENT: _exact_column(c_true[None, :])}))
+        delta = _quat_as_rotvec(_quat_mul(q_true, self._wheel_q0_inv))
+        q_draw = _quat_mul(_quat_from_rotvec((N * delta[0], N * delta[1], N * delta[2])),
+                           self._wheel_q0)
+        rows.append((f"{ROOT}/deformed/wheel", {"centers": [c_draw],
+                                                "quaternions": [_quat_mul(q_draw, _Z_TO_Y)]}))
+        c_true_row = c_true[None, :]
+        rows.append((f"{ROOT}/true/wheel_centre", {"positions": c_true_row, "exact": c_true_row}))
 
         # --- bushings: magnified positions and reaction arrows (global = rotation @ local)
         bushings = getattr(step, "bushings", None) or {}
-        order = [b for b in d.bushings if b in bushings] + [b for b in bushings
-                                                            if b not in d.bushings]
-        if order:
+        if bushings:
+            names = tuple(bushings)
+            cache = self._bushing_cache
+            if cache is None or cache[0] != names:
+                d_bushings = self.design.bushings
+                order = [b for b in d_bushings if b in bushings] + [b for b in bushings
+                                                                    if b not in d_bushings]
+                p0 = [self._bushing_design_m.get(n, self._design_m.get(n)) for n in order]
+                cache = self._bushing_cache = (names, order, p0)
+            _, order, p0 = cache
             pos, vec, labels = [], [], []
-            for name in order:
+            for name, d0 in zip(order, p0):
                 b = bushings[name]
                 p_true = np.asarray(b.position_mm, dtype=np.float64).reshape(3) * _MM
-                p0 = self._bushing_design_m.get(name, self._design_m.get(name))
-                pos.append(p_true if p0 is None else self._magnify(p0, p_true))
+                pos.append(p_true if d0 is None else d0 + N * (p_true - d0))
                 f_global = (np.asarray(b.rotation, dtype=np.float64).reshape(3, 3)
                             @ np.asarray(b.force_local_N, dtype=np.float64).reshape(3))
                 vec.append(f_global * self.force_scale_m_per_N)
-                labels.append(f"{name}: {np.linalg.norm(f_global):.0f} N")
-            rec.log(f"{ROOT}/deformed/bushings", rr.Points3D(
-                pos, radii=0.012, colors=_BUSHING, labels=order, show_labels=False))
-            rec.log(f"{ROOT}/deformed/bushing_forces", rr.Arrows3D(
-                origins=pos, vectors=vec, radii=0.004, colors=_BUSHING_FORCE, labels=labels,
-                show_labels=False))
+                labels.append(f"{name}: {math.sqrt(float(f_global @ f_global)):.0f} N")
+            pos_a = np.array(pos).reshape(-1, 3)
+            rows.append((f"{ROOT}/deformed/bushings", {"positions": pos_a, "labels": order}))
+            rows.append((f"{ROOT}/deformed/bushing_forces", {
+                "origins": pos_a, "vectors": np.array(vec).reshape(-1, 3), "labels": labels}))
 
         # --- applied load: the load point is carried rigidly with the magnified wheel
         p_load = np.asarray(step.load_point_mm, dtype=np.float64).reshape(3) * _MM
         f_load = np.asarray(step.load_force_N, dtype=np.float64).reshape(3)
-        p_load_draw = c_draw + r_draw.apply(r_true.inv().apply(p_load - c_true))
-        rec.log(f"{ROOT}/deformed/load", rr.Arrows3D(
-            origins=[p_load_draw], vectors=[f_load * self.force_scale_m_per_N], radii=0.006,
-            colors=_LOAD, labels=[f"load: {np.linalg.norm(f_load):.0f} N"], show_labels=True))
-        rec.log(f"{ROOT}/true/load_point",
-                rr.Points3D([p_load], radii=0.008, colors=_TRUE, labels=["load point"]),
-                rr.AnyValues(**{EXACT_POSITIONS_COMPONENT: _exact_column(p_load[None, :])}))
-
-        # --- scalar channels
-        for name, value in step.channels.items():
-            rec.log(f"channels/{_esc(name)}", rr.Scalars(float(value)))
-        for name, value in step.inputs.items():
-            rec.log(f"channels/inputs/{_esc(name)}", rr.Scalars(float(value)))
-        for name in ("residual_N", "residual_Nmm", "iterations", "substeps", "solve_ms"):
-            rec.log(f"solver/{name}", rr.Scalars(float(getattr(step, name))))
-        rec.log("solver/converged", rr.Scalars(1.0 if step.converged else 0.0))
+        p_load_draw = c_draw + _quat_matrix(q_draw) @ (_quat_matrix(q_true).T @ (p_load - c_true))
+        rows.append((f"{ROOT}/deformed/load", {
+            "origins": p_load_draw[None, :], "vectors": (f_load * self.force_scale_m_per_N)[None, :],
+            "labels": [f"load: {math.sqrt(float(f_load @ f_load)):.0f} N"]}))
+        rows.append((f"{ROOT}/true/load_point", {"positions": p_load[None, :],
+                                                 "exact": p_load[None, :]}))
 
         # --- text log
-        msg = (f"[{int(step.index)}] {step.label} (phase {step.phase}): "
+        msg = (f"[{i}] {step.label} (phase {step.phase}): "
                f"{'converged' if step.converged else 'NOT CONVERGED'}, "
                f"{int(step.iterations)} it, residual {float(step.residual_N):.3g} N / "
                f"{float(step.residual_Nmm):.3g} N*mm, {float(step.solve_ms):.1f} ms")
         if step.message:
             msg += f" - {step.message}"
-        rec.log("log", rr.TextLog(msg, level=rr.TextLogLevel.INFO if step.converged
-                                  else rr.TextLogLevel.WARN))
+        level = rr.TextLogLevel.INFO if step.converged else rr.TextLogLevel.WARN
+        scalars = ([("channels", str(k), float(v)) for k, v in step.channels.items()]
+                   + [("channels/inputs", str(k), float(v)) for k, v in step.inputs.items()]
+                   + [("solver", k, float(getattr(step, k))) for k in _SOLVER_SCALARS]
+                   + [("solver", "converged", 1.0 if step.converged else 0.0)])
+
+        # --- buffer the rows (nothing above raised: the step is buffered whole)
+        for entity, values in rows:
+            self._row(entity, i, **values)
+        for group, name, value in scalars:
+            self._scalar(group, name, i, value)
+        log = self._rows.get("log")
+        if log is None:
+            log = self._rows["log"] = _Rows(rr.TextLog, {}, ("text", "level"))
+        log.steps.append(i)
+        log.fields["text"].append((msg,))
+        log.fields["level"].append((level,))
+
+        if not self._pending:
+            self._pending_since = time.monotonic()
+        self._pending += 1
+        if (self._pending >= self.batch_steps
+                or time.monotonic() - self._pending_since >= self.batch_age_s):
+            self._send_rows()
 
 
 def read_rrd_points(
@@ -535,6 +779,8 @@ def read_rrd_points(
     ``rerun.chunk.RrdReader`` (first recording store in the file). Raises ``KeyError`` if the
     entity/component has no rows on the step timeline.
     """
+    from rerun.chunk import RrdReader
+
     entity = "/" + entity_path.strip("/")
     stream = RrdReader(path).stream().filter(
         content=entity, has_timeline=STEP_TIMELINE, components=component)
