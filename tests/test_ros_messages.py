@@ -253,3 +253,41 @@ def test_setup_text_round_trips(model):
     assert data["model_yaml"] == model.source_text
     assert data["sequence_yaml"] == Seq.text
     assert data["sequence_file"] == "/x/lateral.yaml" and data["frame_id"] == "vehicle"
+
+
+def test_quaternions_match_scipy(step, msgs):
+    """The mapping's own quaternion arithmetic (no scipy.spatial) agrees with scipy's."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(11)
+    mats = [np.eye(3), Rotation.from_rotvec([np.pi, 0, 0]).as_matrix(),
+            Rotation.from_rotvec([0, 0, np.pi]).as_matrix()]
+    mats += list(Rotation.random(30, random_state=5).as_matrix())
+    mats.append(mats[-1] + 1e-7 * rng.standard_normal((3, 3)))  # not orthonormal: SVD path
+    for m in mats:
+        q = rm._quat_from_matrix(m)
+        np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(),
+                                   Rotation.from_matrix(m).as_matrix(), atol=1e-12)
+    wheel = {mk.ns: mk for mk in msgs["geometry"].markers}["wheel"].pose.orientation
+    expected = (Rotation.from_matrix(step.wheel_rotation)
+                * Rotation.from_rotvec([-math.pi / 2.0, 0.0, 0.0])).as_quat()
+    np.testing.assert_allclose([wheel.x, wheel.y, wheel.z, wheel.w], expected, atol=1e-15)
+
+
+def test_messages_cached_per_step_for_every_sink(model, step):
+    """Two sinks with equal (not identical) layouts share one set of messages per step."""
+    ctx = rm.PublishContext(clock=rm.StepClock(t0_ns=10**18))
+    a, b = rm.layout_of_model(model), rm.layout_of_model(model)
+    assert a is not b and a["bushing_names"] is not b["bushing_names"]
+    assert ctx.serialized_for(step, n_steps=3, **a) is ctx.serialized_for(step, n_steps=3, **b)
+    assert ctx.messages_for(step, n_steps=4, **a) is not ctx.messages_for(step, n_steps=3, **a)
+
+
+def test_setup_text_is_dumped_once_per_content(model):
+    class Seq:
+        text = "name: s\nphases: []\n"
+        file = "/x/s.yaml"
+
+    first = rm.setup_text(model, Seq())
+    assert rm.setup_text(model, Seq()) is first
+    assert rm.setup_text(model, Seq(), extra={"k": "v"}) != first

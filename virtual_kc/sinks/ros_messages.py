@@ -58,10 +58,12 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import functools
 import math
 import re
 import threading
 import time
+import types
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Iterator, Mapping, Sequence
 
@@ -214,7 +216,7 @@ class PublishContext:
     def messages_for(self, step: Any, **layout: Any) -> list[tuple[str, Any]]:
         """``step_messages`` of ``step`` stamped by this run's clock, computed once per step and
         shared by every sink of the run (so the recorder holds the very messages published)."""
-        key = (id(step), int(step.index), tuple(sorted((k, repr(v)) for k, v in layout.items())))
+        key = (id(step), int(step.index), _layout_key(layout))
         cached_key, cached = self._cache
         if cached_key == key:
             return cached
@@ -241,6 +243,12 @@ class PublishContext:
         return data
 
 
+def _layout_key(layout: Mapping) -> tuple:
+    """A hashable, by-value key of ``step_messages`` keyword arguments (lists become tuples)."""
+    return tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v)
+                        for k, v in layout.items()))
+
+
 _CONTEXT: contextvars.ContextVar[PublishContext | None] = contextvars.ContextVar(
     "virtual_kc_publish_context", default=None)
 
@@ -259,11 +267,22 @@ def use_context(ctx: PublishContext) -> Iterator[PublishContext]:
         _CONTEXT.reset(token)
 
 
-def stamp_msg(stamp_ns: int):
+@functools.lru_cache(maxsize=None)
+def _msg() -> types.SimpleNamespace:
+    """The message classes, imported once (on first use: importing this module needs no ROS)."""
     from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3, Wrench, WrenchStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import ColorRGBA, Header
+    from visualization_msgs.msg import Marker, MarkerArray
 
+    return types.SimpleNamespace(**{k: v for k, v in locals().items()})
+
+
+def stamp_msg(stamp_ns: int):
     stamp_ns = int(stamp_ns)
-    return Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+    return _msg().Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -303,9 +322,11 @@ def step_is_publishable(step: Any) -> bool:
     for r in step.spring_rods.values():
         values += [r.axial_force_N, r.axial_deformation_mm, r.end1_mm, r.end2_mm]
     try:
-        return _finite(*values)
+        # one isfinite over everything (the values are scalars, 3-vectors and 3x3 matrices)
+        flat = np.concatenate([np.asarray(v, dtype=float).reshape(-1) for v in values])
     except (TypeError, ValueError):
         return False
+    return bool(np.isfinite(flat).all())
 
 
 def _fmt(v: Any) -> str:
@@ -338,45 +359,125 @@ def layout_of_model(model: Any) -> dict:
 
 
 def _header(stamp, frame_id):
-    from std_msgs.msg import Header
+    return _msg().Header(stamp=stamp, frame_id=frame_id)
 
-    return Header(stamp=stamp, frame_id=frame_id)
+
+def _quat_from_matrix(matrix: Any) -> tuple[float, float, float, float]:
+    """Nearest proper rotation to a (near-orthonormal) 3x3 matrix, as a quaternion (x, y, z, w).
+
+    The formulas of ``scipy.spatial.transform.Rotation.from_matrix`` (SVD orthogonalisation of a
+    matrix that is not orthonormal to 1e-12, Shepperd's branch choice), without importing
+    scipy.spatial or paying its per-call overhead. (virtual_kc.sinks.rerun_sink has the same.)
+    """
+    m = np.asarray(matrix, dtype=float).reshape(3, 3)
+    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if det <= 0.0:
+        raise ValueError(f"non-positive determinant (left-handed or null frame) in {m.tolist()}")
+    if not np.all(np.abs(m @ m.T - np.eye(3)) <= 1e-12 + 1e-5 * np.eye(3)):
+        u, _, vt = np.linalg.svd(m)
+        (a, b, c), (d, e, f), (g, h, i) = (u @ vt).tolist()
+    trace = a + e + i
+    decision = (a, e, i, trace)
+    choice = decision.index(max(decision))
+    if choice == 0:
+        q = (1.0 - trace + 2.0 * a, d + b, g + c, h - f)
+    elif choice == 1:
+        q = (d + b, 1.0 - trace + 2.0 * e, h + f, c - g)
+    elif choice == 2:
+        q = (g + c, h + f, 1.0 - trace + 2.0 * i, d - b)
+    else:
+        q = (h - f, c - g, d - b, 1.0 + trace)
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
 def _quat_xyzw(matrix: Any) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
+    return np.array(_quat_from_matrix(matrix))
 
-    return Rotation.from_matrix(np.asarray(matrix, dtype=float).reshape(3, 3)).as_quat()
+
+# The wheel marker: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin
+# axis), i.e. composed with a rotation of -90 deg about X.
+_Z_TO_Y = (-math.sin(math.pi / 4.0), 0.0, 0.0, math.cos(math.pi / 4.0))
+
+
+def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
+    """``p * q`` (q first, then p), as ``Rotation.__mul__``."""
+    px, py, pz, pw = p
+    qx, qy, qz, qw = q
+    cx, cy, cz = py * qz - pz * qy, pz * qx - px * qz, px * qy - py * qx
+    return (pw * qx + qw * px + cx, pw * qy + qw * py + cy, pw * qz + qw * pz + cz,
+            pw * qw - px * qx - py * qy - pz * qz)
 
 
 def _point(p_m: Any):
-    from geometry_msgs.msg import Point
-
-    return Point(x=float(p_m[0]), y=float(p_m[1]), z=float(p_m[2]))
+    return _msg().Point(x=float(p_m[0]), y=float(p_m[1]), z=float(p_m[2]))
 
 
 def _vector(v: Any):
-    from geometry_msgs.msg import Vector3
-
-    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+    return _msg().Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
 def _color(r: float, g: float, b: float, a: float = 1.0):
-    from std_msgs.msg import ColorRGBA
-
-    return ColorRGBA(r=r, g=g, b=b, a=a)
+    return _msg().ColorRGBA(r=r, g=g, b=b, a=a)
 
 
 def _wrench(header, force_N: Any, torque_Nm: Any):
-    from geometry_msgs.msg import Wrench, WrenchStamped
+    M = _msg()
+    return M.WrenchStamped(header=header, wrench=M.Wrench(force=_vector(force_N),
+                                                          torque=_vector(torque_Nm)))
 
-    return WrenchStamped(header=header, wrench=Wrench(force=_vector(force_N), torque=_vector(torque_Nm)))
+
+@functools.lru_cache(maxsize=64)
+def _si_key(key: str) -> tuple[str, int]:
+    """``si`` of a key: the SI key and the conversion (0 none, 1 x 1e-3, 2 deg -> rad)."""
+    if key.endswith("_Nmm"):
+        return key[:-4] + "_Nm", 1
+    if key.endswith("_mm"):
+        return key[:-3] + "_m", 1
+    if key.endswith("_deg"):
+        return key[:-4] + "_rad", 2
+    return key, 0
+
+
+def _si_value(kind: int, value: Any) -> float:
+    v = float(value)
+    return v * _MM if kind == 1 else math.radians(v) if kind == 2 else v
+
+
+@functools.lru_cache(maxsize=16)
+def _topic_plan(bushing_names: tuple, rod_names: tuple) -> tuple:
+    """Per bushing ``(name, topic, frame_id)`` and per rod ``(name, topic)``, in model order."""
+    return (tuple((b, f"bushings/{safe_name(b)}", f"bushing/{safe_name(b)}")
+                  for b in bushing_names),
+            tuple((r, f"spring_rods/{safe_name(r)}") for r in rod_names))
+
+
+@functools.lru_cache(maxsize=16)
+def _link_plan(keys: tuple, rod_names: tuple) -> tuple:
+    """The ``links`` LINE_LIST as indices into the hardpoints (keys ``"body/point"``): each body
+    that is not a rod, its points in order; 2 points: one line, more: a closed loop."""
+    bodies: dict[str, list[int]] = {}
+    for j, key in enumerate(keys):
+        bodies.setdefault(key.split("/", 1)[0], []).append(j)
+    rods = set(rod_names)
+    out: list[int] = []
+    for body, idx in bodies.items():
+        if body in rods:
+            continue
+        if len(idx) == 2:
+            out += [idx[0], idx[1]]
+        elif len(idx) > 2:
+            for i in range(len(idx)):
+                out += [idx[i], idx[(i + 1) % len(idx)]]
+    return tuple(out)
 
 
 def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping | None = None,
                    publishable: bool | None = None):
     """``status``: DiagnosticArray with ``virtual_kc/step`` and (if known) ``virtual_kc/row``."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    M = _msg()
+    DiagnosticArray, DiagnosticStatus, KeyValue = M.DiagnosticArray, M.DiagnosticStatus, M.KeyValue
 
     ok = step_is_publishable(step) if publishable is None else publishable
     progress = f"{int(step.index) + 1}/{n_steps}" if n_steps else str(int(step.index) + 1)
@@ -406,65 +507,50 @@ def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping
 
 
 def _geometry(step: Any, header, rod_names: Sequence[str], bushing_names: Sequence[str],
-              wheel_radius_m: float, wheel_width_m: float):
-    from geometry_msgs.msg import Pose, Quaternion, Vector3
-    from visualization_msgs.msg import Marker, MarkerArray
+               wheel_radius_m: float, wheel_width_m: float):
+    M = _msg()
+    Marker, Point, Pose, Quaternion, Vector3 = M.Marker, M.Point, M.Pose, M.Quaternion, M.Vector3
 
-    identity = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+    def points_of(arr: np.ndarray) -> list:
+        return [Point(x=x, y=y, z=z) for x, y, z in arr.reshape(-1, 3).tolist()]
 
     def marker(ns: str, mtype: int, scale: tuple, color, points=(), pose=None) -> Marker:
         return Marker(header=header, ns=ns, id=0, type=mtype, action=Marker.ADD,
-                      pose=pose or Pose(orientation=identity),
+                      pose=pose or Pose(orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
                       scale=Vector3(x=scale[0], y=scale[1], z=scale[2]), color=color,
-                      points=[_point(p) for p in points], frame_locked=False)
+                      points=points, frame_locked=False)
 
-    hp = {k: np.asarray(v, dtype=float).reshape(3) * _MM for k, v in step.hardpoints_mm.items()}
-    bodies: dict[str, list] = {}
-    for key, p in hp.items():
-        body = key.split("/", 1)[0]
-        bodies.setdefault(body, []).append(p)
-    rods = set(rod_names)
-    links = []
-    for body, pts in bodies.items():
-        if body in rods:
-            continue
-        if len(pts) == 2:
-            links += [pts[0], pts[1]]
-        elif len(pts) > 2:
-            for i in range(len(pts)):
-                links += [pts[i], pts[(i + 1) % len(pts)]]
-    rod_pts = []
-    for name in rod_names:
-        r = step.spring_rods.get(name)
-        if r is not None:
-            rod_pts += [np.asarray(r.end1_mm, dtype=float) * _MM,
-                        np.asarray(r.end2_mm, dtype=float) * _MM]
-    bush_pts = [np.asarray(step.bushings[b].position_mm, dtype=float) * _MM
+    hp_keys = tuple(step.hardpoints_mm)
+    hp = points_of(np.array([np.asarray(v, dtype=float).reshape(3)
+                             for v in step.hardpoints_mm.values()]).reshape(-1, 3) * _MM)
+    links = [hp[j] for j in _link_plan(hp_keys, tuple(rod_names))]
+    rod_arr = [np.asarray(e, dtype=float).reshape(3) * _MM
+               for name in rod_names if (r := step.spring_rods.get(name)) is not None
+               for e in (r.end1_mm, r.end2_mm)]
+    rod_pts = points_of(np.array(rod_arr)) if rod_arr else []
+    bush_arr = [np.asarray(step.bushings[b].position_mm, dtype=float).reshape(3) * _MM
                 for b in bushing_names if b in step.bushings]
+    bush_pts = points_of(np.array(bush_arr)) if bush_arr else []
 
     # The wheel: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin axis).
-    from scipy.spatial.transform import Rotation
-
-    rot = Rotation.from_matrix(np.asarray(step.wheel_rotation, dtype=float).reshape(3, 3))
-    q = (rot * Rotation.from_rotvec([-math.pi / 2.0, 0.0, 0.0])).as_quat()
+    q = _quat_mul(_quat_from_matrix(step.wheel_rotation), _Z_TO_Y)
     wheel_pose = Pose(position=_point(np.asarray(step.wheel_centre_mm, dtype=float) * _MM),
-                      orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]),
-                                             w=float(q[3])))
+                      orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
     p_load = np.asarray(step.load_point_mm, dtype=float) * _MM
     f_load = np.asarray(step.load_force_N, dtype=float)
     markers = [
         marker("links", Marker.LINE_LIST, (0.006, 0.0, 0.0), _color(0.27, 0.51, 0.86), links),
         marker("spring_rods", Marker.LINE_LIST, (0.012, 0.0, 0.0), _color(1.0, 0.55, 0.0), rod_pts),
         marker("hardpoints", Marker.SPHERE_LIST, (0.015, 0.015, 0.015), _color(0.92, 0.92, 0.92),
-               list(hp.values())),
+               hp),
         marker("bushings", Marker.SPHERE_LIST, (0.025, 0.025, 0.025), _color(0.86, 0.24, 0.78),
                bush_pts),
         marker("wheel", Marker.CYLINDER, (2 * wheel_radius_m, 2 * wheel_radius_m, wheel_width_m),
                _color(0.24, 0.24, 0.24, 0.5), pose=wheel_pose),
         marker("load", Marker.ARROW, (0.006, 0.012, 0.02), _color(0.16, 0.75, 0.27),
-               [p_load, p_load + f_load * _FORCE_ARROW_M_PER_N]),
+               points_of(np.array([p_load, p_load + f_load * _FORCE_ARROW_M_PER_N]))),
     ]
-    return MarkerArray(markers=markers)
+    return M.MarkerArray(markers=markers)
 
 
 def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Sequence[str],
@@ -487,9 +573,7 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
     Returns the ``status`` first; a step that is not publishable (not converged or not finite)
     yields the ``status`` only.
     """
-    from geometry_msgs.msg import Pose, PoseStamped, Quaternion
-    from sensor_msgs.msg import JointState
-
+    M = _msg()
     if isinstance(stamp, int):
         stamp = stamp_msg(stamp)
     if row is True:
@@ -503,41 +587,41 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
         return out
     hdr = _header(stamp, frame_id)
 
-    q = _quat_xyzw(step.wheel_rotation)
-    pose = PoseStamped(header=hdr, pose=Pose(
+    q = _quat_from_matrix(step.wheel_rotation)
+    pose = M.PoseStamped(header=hdr, pose=M.Pose(
         position=_point(np.asarray(step.wheel_centre_mm, dtype=float) * _MM),
-        orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))))
+        orientation=M.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
     out.append(("wheel/pose", pose))
 
     names, values = [], []
     for k, v in step.channels.items():
-        k2, v2 = si(str(k), v)
+        k2, kind = _si_key(str(k))
         names.append(k2)
-        values.append(v2)
+        values.append(_si_value(kind, v))
     for k, v in step.inputs.items():
-        k2, v2 = si(str(k), v)
+        k2, kind = _si_key(str(k))
         names.append(f"input/{k2}")
-        values.append(v2)
+        values.append(_si_value(kind, v))
     # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a message
     # that ends in an empty float64[] by 8 bytes, which strict CDR readers (rosbags) reject.
     zeros = [0.0] * len(values)
-    out.append(("wheel/channels", JointState(header=hdr, name=names, position=values,
-                                             velocity=zeros, effort=list(zeros))))
+    out.append(("wheel/channels", M.JointState(header=hdr, name=names, position=values,
+                                               velocity=zeros, effort=list(zeros))))
 
     out.append(("load", _wrench(_header(stamp, LOAD_FRAME), step.load_force_N,
                                 np.asarray(step.load_moment_Nmm, dtype=float) * _MM)))
-    for b in bushing_names:
+    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names))
+    for b, topic, frame in bushing_plan:
         s = step.bushings.get(b)
         if s is None:
             continue
-        out.append((f"bushings/{safe_name(b)}",
-                    _wrench(_header(stamp, f"bushing/{safe_name(b)}"), s.force_local_N,
-                            np.asarray(s.moment_local_Nmm, dtype=float) * _MM)))
-    for r in rod_names:
+        out.append((topic, _wrench(_header(stamp, frame), s.force_local_N,
+                                   np.asarray(s.moment_local_Nmm, dtype=float) * _MM)))
+    for r, topic in rod_plan:
         s = step.spring_rods.get(r)
         if s is None:
             continue
-        out.append((f"spring_rods/{safe_name(r)}", JointState(
+        out.append((topic, M.JointState(
             header=hdr, name=[str(r)], position=[float(s.axial_deformation_mm) * _MM],
             velocity=[0.0], effort=[float(s.axial_force_N)])))
     out.append(("geometry", _geometry(step, hdr, rod_names, bushing_names, wheel_radius_m,
@@ -586,6 +670,14 @@ def setup_text(model: Any, sequence: Any, extra: Mapping | None = None) -> str:
     data.update(dict(extra or {}))
     data["model_yaml"] = _text_of(model) or ""
     data["sequence_yaml"] = _text_of(sequence) or ""
+    try:  # the rig and the recorder of one run ask for the same text: dump it once
+        key = tuple(data.items())
+        hash(key)
+    except TypeError:
+        key = None
+    text = _SETUP_TEXTS.get(key) if key is not None else None
+    if text is not None:
+        return text
 
     class _Dumper(yaml.SafeDumper):
         pass
@@ -595,7 +687,15 @@ def setup_text(model: Any, sequence: Any, extra: Mapping | None = None) -> str:
         return dumper.represent_scalar("tag:yaml.org,2002:str", value, style=style)
 
     _Dumper.add_representer(str, _str)
-    return yaml.dump(data, Dumper=_Dumper, sort_keys=False, allow_unicode=True, width=100000)
+    text = yaml.dump(data, Dumper=_Dumper, sort_keys=False, allow_unicode=True, width=100000)
+    if key is not None:
+        if len(_SETUP_TEXTS) >= 8:
+            _SETUP_TEXTS.clear()
+        _SETUP_TEXTS[key] = text
+    return text
+
+
+_SETUP_TEXTS: dict = {}
 
 
 def setup_message(text: str):
