@@ -615,3 +615,20 @@ def test_rerun_mcap_recovers_a_killed_writers_file(tmp_path):
     assert info.returncode == 0, info.stderr
     assert re.search(rf"Messages\s+{len(SURVIVORS)}\b", info.stdout), info.stdout
     assert re.search(r"Summary\s+reconstructed", info.stdout), info.stdout
+
+
+def test_yaml_texts_are_the_pure_python_dumpers(recorded):
+    """The bag metadata and QoS YAML (libyaml's emitter when available, QoS texts cached) are
+    exactly what yaml.safe_dump writes."""
+    from virtual_kc.sinks import mcap_ros2
+
+    def reference(data):
+        return yaml.safe_dump(data, sort_keys=False, default_flow_style=False).rstrip("\n")
+
+    meta = read_bag_metadata(recorded["mcap"])
+    meta["custom_data"] = {"a b": "x: y", "empty": "", "quote'": '"q"', "long": "w " * 80,
+                           "unicode": "Zürich"}
+    assert mcap_ros2._dump_yaml(meta) == reference(meta)
+    for q in (QosSpec(), QosSpec("best_effort", "transient_local", "keep_all", 7)):
+        assert q.offered_qos_profiles_yaml() == reference([q.to_rosbag2_dict()])
+        assert q.offered_qos_profiles_yaml() is q.offered_qos_profiles_yaml()

@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import functools
 import io
 import os
 import signal
@@ -216,7 +217,7 @@ class QosSpec:
 
     def offered_qos_profiles_yaml(self) -> str:
         """Return the channel metadata ``offered_qos_profiles``: a YAML list of one profile."""
-        return _dump_yaml([self.to_rosbag2_dict()])
+        return _offered_qos_profiles_yaml(self)
 
     @classmethod
     def from_rosbag2_dict(cls, profile: Mapping[str, Any]) -> "QosSpec":
@@ -245,9 +246,21 @@ class QosSpec:
         )
 
 
+#: libyaml's emitter when PyYAML has it (about 5x faster; the same text as yaml.SafeDumper for
+#: these documents, see tests/test_mcap_ros2.py), else the pure-Python one.
+_SAFE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
 def _dump_yaml(data: Any) -> str:
     # Block style, keys in insertion order, like yaml-cpp's YAML::Dump (no final newline).
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False).rstrip("\n")
+    return yaml.dump(data, Dumper=_SAFE_DUMPER, sort_keys=False,
+                     default_flow_style=False).rstrip("\n")
+
+
+@functools.lru_cache(maxsize=64)
+def _offered_qos_profiles_yaml(qos: QosSpec) -> str:
+    """``offered_qos_profiles`` of one QosSpec (a frozen value: one YAML text per profile)."""
+    return _dump_yaml([qos.to_rosbag2_dict()])
 
 
 # --------------------------------------------------------------------------------------------
