@@ -6,11 +6,16 @@
         [--ros-args -p sequence:=lateral.yaml -r __ns:=/front_left ...]
 
 rclpy is imported inside :func:`main`, never at module import, so ``rig --help`` works anywhere.
+
+Run as a program (``main()`` without ``argv``: the ``rig`` executable, ``ros2 run``), the process
+ends with ``os._exit`` once every output is closed and ROS is shut down: the interpreter's own
+teardown of numba, scipy, matplotlib, Rerun and rclpy (0.5 to 0.8 s) does nothing the rig needs.
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 import threading
 import time
@@ -139,9 +144,13 @@ def _rerun_mode(s: dict):
 
 
 def main(argv=None) -> int:
-    """Entry point of ``rig`` (and ``ros2 run virtual_kc rig``); returns the exit code."""
+    """Entry point of ``rig`` (and ``ros2 run virtual_kc rig``); returns the exit code.
+
+    Without ``argv`` (the executable) it reads ``sys.argv`` and ends the process with the exit
+    code instead of returning (see :func:`_exit_now`)."""
     if argv is None:
-        argv = sys.argv[1:]
+        rc = main(sys.argv[1:])
+        _exit_now(rc)
     argv = list(argv)
     args = build_parser().parse_args(_strip_ros_args(argv))  # --help exits here, before rclpy
 
@@ -165,6 +174,24 @@ def main(argv=None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _exit_now(rc: int):
+    """End the process with ``rc`` at once (see the module docstring); the rig's outputs (run
+    folder, MCAP, Rerun, ROS) are all closed when :func:`main` returns. Under coverage or a
+    tracer the normal exit runs instead, so that their atexit handlers still write."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - a closed pipe: nothing more to say
+            pass
+    cov = getattr(sys.modules.get("coverage"), "Coverage", None)  # numba imports coverage
+    if sys.gettrace() is not None or (cov is not None and cov.current() is not None):
+        sys.exit(rc)
+    import logging
+
+    logging.shutdown()
+    os._exit(rc)
+
+
 @contextlib.contextmanager
 def _ros_session(argv):
     """``rclpy.init()`` as a context (rclpy 7 / Jazzy's init() returns None): shuts down on exit.
@@ -176,9 +203,13 @@ def _ros_session(argv):
 
     rclpy.init(args=[PROG] + list(argv), signal_handler_options=SignalHandlerOptions.NO)
     try:
-        yield
+        yield time.monotonic()  # when the rig joined the ROS graph (its DDS participant exists)
     finally:
         rclpy.try_shutdown()
+        # Finalise the context (its DDS participant) now, not whenever it is collected.
+        from rclpy.utilities import get_default_context
+
+        get_default_context().destroy()
 
 
 def _main(args, argv) -> int:
@@ -187,7 +218,7 @@ def _main(args, argv) -> int:
 
     debug = bool(args.debug)
     try:
-        with _ros_session(argv):
+        with _ros_session(argv) as joined:
             node = rclpy.create_node(NODE_NAME, namespace=DEFAULT_NAMESPACE)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
@@ -199,9 +230,10 @@ def _main(args, argv) -> int:
             try:
                 s = settings(args, node)
                 debug = s["debug"]
-                return run_rig(node, s)
+                return run_rig(node, s, joined=joined)
             finally:
                 stop.set()
+                executor.wake()  # out of spin_once's wait now, not at its 0.1 s timeout
                 spinner.join(timeout=5.0)
                 executor.shutdown(timeout_sec=2.0)
                 node.destroy_node()
@@ -235,8 +267,47 @@ def _is_bad_input(e: BaseException) -> bool:
                           FileExistsError, IsADirectoryError, NotADirectoryError))
 
 
-def run_rig(node, s: dict) -> int:
-    """Run the sequence with the ROS publisher as an extra sink of the run pipeline."""
+#: How long the rig stays in the ROS graph at least (from joining it) before it removes its
+#: publishers, when it was not told which subscribers to wait for: a participant that was
+#: already running may discover a newly joined one only with its next periodic announcement
+#: (every 3 s with Fast DDS's defaults; measured here: 1.2 to 3.6 s with a localhost-only
+#: range), and only then can its subscriptions match and get the transient-local history.
+DISCOVERY_GRACE_S = 3.3
+#: Then, if other nodes are in the graph: until the subscription counts of every topic have
+#: not changed for this long (at most DISCOVERY_SETTLE_MAX_S), and every reader acknowledged.
+DISCOVERY_SETTLE_S = 0.4
+DISCOVERY_SETTLE_MAX_S = 3.0
+
+
+def _discovery_grace(node, sink, joined: float | None) -> None:
+    """Keep the publishers until subscribers that existed before the rig have matched (above)."""
+
+    if joined is None or os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() == "OFF":
+        return
+    left = joined + DISCOVERY_GRACE_S - time.monotonic()
+    if left > 0:
+        time.sleep(left)
+    me = (node.get_name(), node.get_namespace())
+    if not any(tuple(n) != me for n in node.get_node_names_and_namespaces()):
+        return  # nobody else in the graph: nothing to wait for
+    pubs = list(sink.publishers.values())
+    counts, stable_since = None, time.monotonic()
+    end = time.monotonic() + DISCOVERY_SETTLE_MAX_S
+    while time.monotonic() < end:
+        now = [p.get_subscription_count() for p in pubs]
+        if now != counts:
+            counts, stable_since = now, time.monotonic()
+        elif time.monotonic() - stable_since >= DISCOVERY_SETTLE_S:
+            break
+        time.sleep(0.02)
+
+
+def run_rig(node, s: dict, *, joined: float | None = None) -> int:
+    """Run the sequence with the ROS publisher as an extra sink of the run pipeline.
+
+    ``joined``: ``time.monotonic()`` when the rig joined the ROS graph; without
+    ``wait_for_subscribers`` or ``hold`` the publishers stay at least ``DISCOVERY_GRACE_S``
+    from then (see there), so that a subscriber started before the rig gets every step."""
     from virtual_kc.kc.run import run_sequence
     from virtual_kc.kc.runner import resolve_model
     from virtual_kc.kc.sequence import load_sequence
@@ -278,6 +349,8 @@ def run_rig(node, s: dict) -> int:
               f"run folder {outcome.run_dir}", flush=True)
         # The publishers outlive run_sequence (keep_publishers): a subscriber that matched while
         # the run folder was being written still gets the transient-local history; wait for it.
+        if not s["wait_for_subscribers"] and not s["hold"]:
+            _discovery_grace(node, sink, joined)
         sink.wait_for_acks()
         if s["hold"]:
             log.info("holding the last state (transient-local topics); Ctrl-C to exit")
