@@ -238,8 +238,16 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
             for s in sinks[:-1]:
                 stack.enter_context(s)
             stack.callback(bar.close)
-            for step in iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options):
-                with hold_signals():  # every sink gets the step, or none does
+            steps = iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options)
+            while True:
+                # SIGINT/SIGTERM are held back while a step is solved and handed to every sink:
+                # every sink gets the step, or none does, and the signal's exception is never
+                # raised inside the solver's compiled kernel (which would turn it into a
+                # SystemError); it is delivered between two steps.
+                with hold_signals():
+                    step = next(steps, None)
+                    if step is None:
+                        break
                     for s in sinks:
                         s.write(step)
                 solved += 1
