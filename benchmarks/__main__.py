@@ -36,14 +36,49 @@ def _jsonable(o):
     return o
 
 
+def _out_path(a) -> Path:
+    if a.out:
+        return Path(a.out)
+    if a.smoke:
+        return Path(tempfile.gettempdir()) / f"virtual_kc_bench_smoke_{os.getuid()}.json"
+    return HERE / "results.json"
+
+
+def _keep_other_sections(results, path: Path, only) -> None:
+    """With ``--only``: the sections not run now come from the existing results file (same mode),
+    so running one section does not destroy the others."""
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return
+    if old.get("mode") != results.get("mode"):
+        return
+    # this run's machine and commit describe only the sections run now: they go to "merged", the
+    # header keeps describing the run that measured the other sections
+    now = {k: results.pop(k) for k in ("machine", "solver", "cold_first_solve_ms") if k in results}
+    for k, v in old.items():
+        if k not in results and k not in ("agreement", "targets", "merged"):
+            results[k] = v
+    results.setdefault("section_s", {})
+    for k, v in (old.get("section_s") or {}).items():
+        results["section_s"].setdefault(k, v)
+    merged = dict(old.get("merged") or {})
+    for sec in only:
+        merged[sec] = {"date": (now.get("machine") or {}).get("date"),
+                       "git_commit": (now.get("solver") or {}).get("git_commit"), "machine": now.get("machine"),
+                       "solver": now.get("solver")}
+    results["merged"] = merged
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true", help="a few seconds: every section, tiny sizes")
     ap.add_argument("--out", metavar="FILE", help="JSON results (default: benchmarks/results.json; with --smoke "
                                                   "the temporary directory)")
     ap.add_argument("--only", nargs="+", metavar="SECTION",
-                    choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e"),
-                    help="run only these sections (development; the JSON then lacks the others)")
+                    choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e", "long_run"),
+                    help="run only these sections; the other sections of an existing JSON results file of the "
+                         "same mode are kept")
     ap.add_argument("--print", dest="print_file", metavar="FILE", help="print the table of an existing results file")
     ap.add_argument("--markdown", metavar="FILE", help="print an existing results file as Markdown (README)")
     a = ap.parse_args(argv)
@@ -64,13 +99,13 @@ def main(argv=None) -> int:
     solve(m0, LoadCase.at_wheel(m0, (0.0, 0.0, 4709.0)))
     cold_ms = 1e3 * (time.perf_counter() - t0)
 
-    from . import cases, e2e, machine
+    from . import cases, e2e, long_run, machine
     plan = cases.Plan.smoke_plan() if a.smoke else cases.Plan.full()
     results = {"schema": 1, "mode": "smoke" if a.smoke else "full", "machine": machine.machine_info(),
                "solver": machine.solver_info(), "cold_first_solve_ms": cold_ms}
     steps = [("limits", cases.limits), ("paper_cases", cases.paper_cases), ("sweep", cases.sweep),
              ("sensitivity", cases.sensitivity), ("scaling", cases.scaling), ("batch", cases.batch),
-             ("e2e", e2e.e2e)]
+             ("e2e", e2e.e2e), ("long_run", long_run.long_run)]
     failed = []
     for name, fn in steps:
         if a.only and name not in a.only:
@@ -84,19 +119,23 @@ def main(argv=None) -> int:
             failed.append(name)
         results.setdefault("section_s", {})[name] = time.perf_counter() - t0
         print(f"[bench] {name}: {results['section_s'][name]:.1f} s", file=sys.stderr, flush=True)
+    if a.only:
+        _keep_other_sections(results, _out_path(a), a.only)
     results["agreement"] = report.agreement(results)
     results["targets"] = report.targets(results)
-    results["duration_s"] = time.perf_counter() - t_start
-    if hasattr(os, "getloadavg"):
-        results["machine"]["load_average_at_end"] = list(os.getloadavg())
+    if a.only and results.get("merged"):
+        for sec in a.only:
+            if sec in results["merged"]:
+                results["merged"][sec]["duration_s"] = time.perf_counter() - t_start
+                if hasattr(os, "getloadavg") and results["merged"][sec].get("machine"):
+                    results["merged"][sec]["machine"]["load_average_at_end"] = list(os.getloadavg())
+    else:
+        results["duration_s"] = time.perf_counter() - t_start
+        if hasattr(os, "getloadavg"):
+            results["machine"]["load_average_at_end"] = list(os.getloadavg())
     results = _jsonable(results)
 
-    if a.out:
-        out = Path(a.out)
-    elif a.smoke:
-        out = Path(tempfile.gettempdir()) / f"virtual_kc_bench_smoke_{os.getuid()}.json"
-    else:
-        out = HERE / "results.json"
+    out = _out_path(a)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=1) + "\n")
     print(report.text(results))

@@ -61,6 +61,8 @@ class Plan:
     e2e_repeats: int = 3
     e2e: bool = True
     limit_repeats: int = 2000
+    long_run_offline_steps: tuple = (1000, 10_000)  # benchmarks/long_run.py (issue #8)
+    long_run_rig_steps: tuple = (1000, 4000)
 
     @staticmethod
     def full() -> "Plan":
@@ -74,7 +76,8 @@ class Plan:
                     bundled_models=("double_wishbone.yaml", "macpherson.yaml"), bundled_repeats=2,
                     bundled_base_repeats=1, synthetic_corners=(2,), synthetic_repeats=2,
                     synthetic_base=True, batch_n=100, batch_budget_s=5.0, batch_base_points=1, batch_rest_sample=20,
-                    e2e_repeats=1, e2e=False, limit_repeats=300)
+                    e2e_repeats=1, e2e=False, limit_repeats=300,
+                    long_run_offline_steps=(40, 200), long_run_rig_steps=())
 
 
 # ------------------------------------------------------------------------------------------------

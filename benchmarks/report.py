@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
-            "agreement", "targets")
+            "long_run", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -241,6 +241,10 @@ def text(results) -> str:
                      + ", ".join(f"{k} {v:.2f}" for k, v in top) + "); offline run "
                      f"{' '.join(pa.get('offline_without', []))}: {_f(pa.get('offline_bare_wall_s'), '.2f')} s")
         L.append("")
+    lr = results.get("long_run", {})
+    if _ok(lr):
+        from .long_run import text_lines
+        L += text_lines(lr) + [""]
     ag = results.get("agreement", {})
     L.append(f"Agreement with the paper's algorithm: {ag.get('compared')} comparisons, max |dx| "
              f"{_f(ag.get('max_abs_dx'), '.1e')} (tolerance {_f(ag.get('tolerance'), '.0e')}): "
@@ -273,6 +277,10 @@ def markdown(results) -> str:
          f"Python {m.get('python')}, numpy {m.get('numpy')}, scipy {m.get('scipy')}, "
          f"BLAS {blas.get('name', '?')} {blas.get('version', '')}; load average {la('load_average_at_start')} "
          f"at start, {la('load_average_at_end')} at end (shared machine: other jobs ran meanwhile).", ""]
+    for sec, mm in sorted((results.get("merged") or {}).items()):
+        L[-1:-1] = [f"The `{sec}` section was measured separately (`python -m benchmarks --only {sec}`): "
+                    f"{(mm.get('date') or '?')[:10]}, commit `{mm.get('git_commit')}`, "
+                    f"{mm.get('duration_s', 0):.0f} s.", ""]
     if _ok(lim):
         L.append(f"Physical-limit references: one 32x32 LU (`scipy.linalg.lu_factor`) {lim['lu32_us']:.1f} us; one "
                  f"residual evaluation {lim['residual_us']:.1f} us ({lim['residual_used']}; the numpy reference "
@@ -315,6 +323,10 @@ def markdown(results) -> str:
                             f"{extra} | - | - |")
             else:
                 rows.append(f"| {label} | {r.get('reason', 'not measured')} | - | - |")
+    lr = results.get("long_run", {})
+    if _ok(lr):
+        from .long_run import markdown_rows
+        rows += markdown_rows(lr)
     if rows:
         L += ["| Case | virtual_kc | paper alg. | speed-up |", "|---|---|---:|---:|"] + rows + [""]
     sc = results.get("scaling", {})
