@@ -227,7 +227,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     report = ReportSink(run_dir, model=mdl, sequence=seq, meta=meta, plots=plots, csv_path=run_dir / "results.csv")
     sinks.append(report)
 
-    planned = seq.n_steps
+    planned = meta["planned_steps"]  # = seq.n_steps (which expands every step again)
     bar = Progress(planned, sys.stderr.isatty() if progress is None else bool(progress))
     failed = []
     solved = converged = 0
