@@ -6,9 +6,26 @@ Four lines from model to answer::
     model = load_model("double_wishbone.yaml")
     result = solve(model, LoadCase.at_wheel(model, force_N=(0, -4630, 6867)))
     print(result.converged, result.channels["dToe_deg"])
+
+The names below are imported on first use, so that ``import virtual_kc.ros.rig`` (and
+``rig --help``) does not pay for numpy, scipy and the compiled solver before it needs them.
 """
 
 __version__ = "0.1.0"
 
-from .model import load_model, SuspensionModel  # noqa: E402,F401
-from .solver import solve, LoadCase, PointLoad, SolverOptions, SolveResult  # noqa: E402,F401
+_LAZY = {
+    "load_model": "virtual_kc.model", "SuspensionModel": "virtual_kc.model",
+    "solve": "virtual_kc.solver", "LoadCase": "virtual_kc.solver", "PointLoad": "virtual_kc.solver",
+    "SolverOptions": "virtual_kc.solver", "SolveResult": "virtual_kc.solver",
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'virtual_kc' has no attribute {name!r}")

@@ -6,6 +6,10 @@ import threading
 from typing import Any, Iterator
 
 
+class RunTerminated(BaseException):
+    """Raised by the CLI's and the rig's SIGTERM handler so that every ``finally`` closes its sink."""
+
+
 @contextlib.contextmanager
 def hold_signals() -> Iterator[None]:
     """Hold back SIGINT and SIGTERM for the duration, then deliver them (main thread only).

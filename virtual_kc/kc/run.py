@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from ..signals import hold_signals
+from ..signals import RunTerminated, hold_signals  # noqa: F401 - RunTerminated re-exported
 from ..errors import VirtualKCError
 from .report import ReportSink
 from .rows import run_meta
@@ -40,10 +40,6 @@ from .sequence import Sequence, load_sequence
 RUN_FILES = ("results.csv", "results.csv.partial", "summary.json", "summary.json.tmp", "report.html",
              "report.html.tmp", "model.yaml", "sequence.yaml", "run.rrd")
 RUN_DIRS = ("plots", "bag")
-
-
-class RunTerminated(BaseException):
-    """Raised by the CLI's SIGTERM handler so that every ``finally`` closes its sink."""
 
 
 class OutputExistsError(VirtualKCError):

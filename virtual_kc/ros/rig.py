@@ -158,7 +158,7 @@ def main(argv=None) -> int:
 
     # SIGTERM becomes the run pipeline's RunTerminated in the main thread: every finally closes
     # its outputs (CSV, MCAP, Rerun, report) as on Ctrl-C.
-    from virtual_kc.kc.run import RunTerminated
+    from virtual_kc.signals import RunTerminated
 
     def on_sigterm(signum, frame):
         raise RunTerminated()
