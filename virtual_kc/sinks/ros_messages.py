@@ -69,6 +69,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from virtual_kc.model.quaternions import _quat_from_matrix, _quat_mul
 from virtual_kc.signals import hold_signals  # noqa: F401 - re-exported for the sinks
 from virtual_kc.sinks.mcap_ros2 import QosSpec
 
@@ -362,36 +363,6 @@ def _header(stamp, frame_id):
     return _msg().Header(stamp=stamp, frame_id=frame_id)
 
 
-def _quat_from_matrix(matrix: Any) -> tuple[float, float, float, float]:
-    """Nearest proper rotation to a (near-orthonormal) 3x3 matrix, as a quaternion (x, y, z, w).
-
-    The formulas of ``scipy.spatial.transform.Rotation.from_matrix`` (SVD orthogonalisation of a
-    matrix that is not orthonormal to 1e-12, Shepperd's branch choice), without importing
-    scipy.spatial or paying its per-call overhead. (virtual_kc.sinks.rerun_sink has the same.)
-    """
-    m = np.asarray(matrix, dtype=float).reshape(3, 3)
-    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if det <= 0.0:
-        raise ValueError(f"non-positive determinant (left-handed or null frame) in {m.tolist()}")
-    if not np.all(np.abs(m @ m.T - np.eye(3)) <= 1e-12 + 1e-5 * np.eye(3)):
-        u, _, vt = np.linalg.svd(m)
-        (a, b, c), (d, e, f), (g, h, i) = (u @ vt).tolist()
-    trace = a + e + i
-    decision = (a, e, i, trace)
-    choice = decision.index(max(decision))
-    if choice == 0:
-        q = (1.0 - trace + 2.0 * a, d + b, g + c, h - f)
-    elif choice == 1:
-        q = (d + b, 1.0 - trace + 2.0 * e, h + f, c - g)
-    elif choice == 2:
-        q = (g + c, h + f, 1.0 - trace + 2.0 * i, d - b)
-    else:
-        q = (h - f, c - g, d - b, 1.0 + trace)
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
-
-
 def _quat_xyzw(matrix: Any) -> np.ndarray:
     return np.array(_quat_from_matrix(matrix))
 
@@ -399,15 +370,6 @@ def _quat_xyzw(matrix: Any) -> np.ndarray:
 # The wheel marker: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin
 # axis), i.e. composed with a rotation of -90 deg about X.
 _Z_TO_Y = (-math.sin(math.pi / 4.0), 0.0, 0.0, math.cos(math.pi / 4.0))
-
-
-def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
-    """``p * q`` (q first, then p), as ``Rotation.__mul__``."""
-    px, py, pz, pw = p
-    qx, qy, qz, qw = q
-    cx, cy, cz = py * qz - pz * qy, pz * qx - px * qz, px * qy - py * qx
-    return (pw * qx + qw * px + cx, pw * qy + qw * py + cy, pw * qz + qw * pz + cz,
-            pw * qw - px * qx - py * qy - pz * qz)
 
 
 def _point(p_m: Any):
