@@ -32,12 +32,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray, UVCoordinate
 
+from virtual_kc.signals import hold_signals
 from virtual_kc.sinks import msgdefs
 from virtual_kc.sinks.mcap_ros2 import (
     QosSpec,
     Ros2McapWriter,
     UnfinishedMcapError,
-    _deferred_signals,
     deserialize,
     is_finished,
     iter_messages,
@@ -510,7 +510,7 @@ def test_exception_inside_with_still_finishes_the_file(tmp_path, error):
 
 def test_signals_during_close_are_delivered_after_it():
     with pytest.raises(KeyboardInterrupt):
-        with _deferred_signals():
+        with hold_signals():
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.05)  # the handler has run by now; it only recorded the signal
             finished = True

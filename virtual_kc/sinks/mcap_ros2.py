@@ -63,7 +63,6 @@ import contextlib
 import functools
 import io
 import os
-import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -72,6 +71,8 @@ from collections.abc import Iterable, Iterator, Mapping
 from typing import Any, NamedTuple
 
 import yaml
+
+from virtual_kc.signals import hold_signals
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
@@ -306,32 +307,6 @@ class _Topic:
     message_count: int = 0
 
 
-@contextlib.contextmanager
-def _deferred_signals() -> Iterator[None]:
-    """Hold back SIGINT/SIGTERM for the duration (main thread only), then re-deliver them."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    pending: list[int] = []
-    previous: dict[int, Any] = {}
-
-    def hold(signum: int, _frame: Any) -> None:
-        pending.append(signum)
-
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        try:
-            previous[signum] = signal.signal(signum, hold)
-        except (ValueError, OSError):  # not settable here
-            pass
-    try:
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
-        for signum in dict.fromkeys(pending):
-            signal.raise_signal(signum)
-
-
 class Ros2McapWriter:
     """Writes ROS 2 messages to a rosbag2-compatible MCAP file (see the module docstring).
 
@@ -476,7 +451,7 @@ class Ros2McapWriter:
             self._state = "closed"
             with contextlib.suppress(Exception):
                 atexit.unregister(self.close)
-            with _deferred_signals():
+            with hold_signals():
                 assert self._writer is not None and self._stream is not None
                 try:
                     metadata = self._bag_metadata()
