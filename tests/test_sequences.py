@@ -489,3 +489,14 @@ def test_the_readme_example_is_a_valid_sequence():
                                                                          "lateral_camber_deg_per_kN"]
     steps = list(iter_steps(None, seq.thinned(2)))
     assert steps and all(s.converged for s in steps)
+
+
+def test_a_dot_slash_model_path_is_relative_to_the_sequence_file(tmp_path, monkeypatch):
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "car.yaml").write_text((Path(__file__).resolve().parents[1] / "config" / "macpherson.yaml").read_text())
+    (sub / "s.yaml").write_text("name: rel\nmodel: ./car.yaml\nbase: {Fz_N: 4709}\n"
+                                "phases:\n  - name: a\n    steps: [{}]\n")
+    monkeypatch.chdir(tmp_path)  # the working directory has no car.yaml
+    seq = load_sequence(str(sub / "s.yaml"))
+    assert seq.model_path == str((sub / "car.yaml").absolute())

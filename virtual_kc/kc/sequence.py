@@ -612,7 +612,8 @@ def _phase_len(ph: Phase) -> int:
 def _resolve_model(model: str, seq_file: str) -> str | None:
     from ..resources import resolve_resource
     m = Path(model).expanduser()
-    if not m.is_absolute() and m.parent != Path(".") and seq_file and not seq_file.startswith("<"):
+    has_folder = m.parent != Path(".") or model.startswith(("./", ".\\"))  # "./car.yaml" names a folder too
+    if not m.is_absolute() and has_folder and seq_file and not seq_file.startswith("<"):
         # a relative path with a folder: relative to the sequence file first
         cand = Path(seq_file).parent / m
         for c in (cand, cand.with_name(cand.name + ".yaml")):
