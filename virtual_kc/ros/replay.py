@@ -22,6 +22,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from virtual_kc.ros import strip_ros_args
+
 PROG = "replay"
 
 
@@ -48,18 +50,6 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument("--wait-timeout", type=float, default=None, metavar="S",
                    help="give up waiting for subscribers after S seconds (exit 2)")
     return p
-
-
-def _strip_ros_args(argv: list[str]) -> list[str]:
-    out, inside = [], False
-    for a in argv:
-        if a == "--ros-args":
-            inside = True
-        elif inside and a == "--":
-            inside = False
-        elif not inside:
-            out.append(a)
-    return out
 
 
 def recording_path(path: str | Path) -> Path:
@@ -313,7 +303,7 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
     if argv is None:
         argv = sys.argv[1:]
     argv = list(argv)
-    args = build_parser(prog).parse_args(_strip_ros_args(argv))
+    args = build_parser(prog).parse_args(strip_ros_args(argv))
 
     def on_term(signum, frame):
         raise _Terminated()

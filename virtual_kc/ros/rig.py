@@ -21,6 +21,8 @@ import threading
 import time
 import traceback
 
+from virtual_kc.ros import strip_ros_args
+
 PROG = "rig"
 
 
@@ -152,7 +154,7 @@ def main(argv=None) -> int:
         rc = main(sys.argv[1:])
         _exit_now(rc)
     argv = list(argv)
-    args = build_parser().parse_args(_strip_ros_args(argv))  # --help exits here, before rclpy
+    args = build_parser().parse_args(strip_ros_args(argv))  # --help exits here, before rclpy
 
     import signal
 
@@ -362,19 +364,6 @@ def run_rig(node, s: dict, *, joined: float | None = None) -> int:
         return rc
     finally:
         sink.destroy()
-
-
-def _strip_ros_args(argv):
-    """argv without ``--ros-args ... [--]`` sections (what rclpy.utilities.remove_ros_args does)."""
-    out, inside = [], False
-    for a in argv:
-        if a == "--ros-args":
-            inside = True
-        elif inside and a == "--":
-            inside = False
-        elif not inside:
-            out.append(a)
-    return out
 
 
 if __name__ == "__main__":
