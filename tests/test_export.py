@@ -7,14 +7,12 @@ McapSink, summary_from_rows), and also after the writer was killed.
 """
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
+from subprocesses import kill_after_progress
 from virtual_kc.kc.rows import read_csv, run_meta, summary_from_rows, write_summary
 from virtual_kc.kc.runner import iter_steps, resolve_model
 from virtual_kc.kc.sequence import load_sequence
@@ -89,21 +87,7 @@ def test_export_after_sigkill_matches_the_partial_csv(tmp_path):
     run_dir.mkdir()
     proc = subprocess.Popen([sys.executable, "-c", KILLED_RUN, str(run_dir)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    last = -1
-    try:
-        deadline = time.monotonic() + 25
-        while last < 5 and time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            if line.startswith("STEP"):
-                last = int(line.split()[1])
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=10)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=5)
+    last = kill_after_progress(proc, "STEP", 5, 25)
     assert last >= 5, proc.stderr.read()
     out = tmp_path / "exported"
     assert export_main([str(run_dir / "bag"), "--out", str(out)]) == 0

@@ -8,12 +8,9 @@ step readable. The recording of a real run (run_sequence) is checked in test_rig
 from __future__ import annotations
 
 import hashlib
-import os
-import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
@@ -21,6 +18,7 @@ import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
+from subprocesses import kill_after_progress
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.kc.stream import step_record
 from rclpy.serialization import serialize_message
@@ -205,21 +203,7 @@ def test_sigkill_keeps_every_completed_step(tmp_path, model):
     bag = tmp_path / "bag"
     proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(bag)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    written = -1
-    try:
-        deadline = time.monotonic() + 20
-        while written < 3 and time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            if line.startswith("WROTE"):
-                written = int(line.split()[1])
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=10)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=5)
+    written = kill_after_progress(proc, "WROTE", 3, 20)
     assert written >= 3, proc.stderr.read()
     mcap = bag / "bag_0.mcap"
     assert not is_finished(mcap) and not (bag / "metadata.yaml").exists()
