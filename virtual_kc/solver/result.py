@@ -104,25 +104,6 @@ class SolveResult:
         e = self.model.entity_index(name)
         return (self.x[6 * e: 6 * e + 3].copy(), self.details["R"][0, e].copy(), self.x[6 * e + 3: 6 * e + 6].copy())
 
-    def point_position(self, body: str, design_point_mm, point_name: str | None = None) -> np.ndarray:
-        """Deformed position (mm) of a point carried by ``body``, given its design position.
-
-        On a spring rod, the rod's end 2 (by ``point_name``, or by position) also moves with the
-        axial deformation; every other point moves rigidly with the element.
-        """
-        m = self.model
-        e = m.entity_index(body)
-        p = np.asarray(design_point_mm, float)
-        rel = p - m.layout.ref_mm[e]
-        scale = 1.0
-        if m.entities[e].kind == "spring_rod":
-            k, rod = next((k, s) for k, s in enumerate(m.spring_rods) if s.name == body)
-            is_end2 = (point_name == rod.ends[1]) if point_name is not None else bool(
-                np.all(np.abs(p - m.hardpoints[rod.ends[1]]) <= 1e-9))
-            if is_end2:
-                scale = 1.0 - self.details["ua"][0, k] / rod.length_mm
-        return self.details["centre"][0, e] + scale * (self.details["R"][0, e] @ rel)
-
     @cached_property
     def hardpoints_mm(self) -> dict:
         """Deformed hardpoints keyed ``"body/point"`` (a point shared by two bodies appears twice)."""
