@@ -33,6 +33,8 @@ setup(
     name=PACKAGE,
     version=VERSION,
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
+    # the Fast DDS participant profile of the rig and replay (virtual_kc/ros/discovery.py)
+    package_data={PACKAGE + ".ros": ["*.xml"]},
     data_files=data_files,
     zip_safe=False,
     maintainer="virtual_kc maintainers",

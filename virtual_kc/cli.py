@@ -104,7 +104,8 @@ def _run(args) -> int:
         progress = {"auto": None, "on": True, "off": False}[args.progress]
         out = run_sequence(args.sequence, model=args.model, out_dir=args.out, force=args.force,
                            on_failure=args.on_failure, mcap=not args.no_mcap, rerun=None if args.no_rerun else "file",
-                           exaggerate=args.exaggerate, progress=progress, plots=not args.no_plots)
+                           exaggerate=args.exaggerate, progress=progress, plots=not args.no_plots,
+                           side_processes=True)
     except KeyboardInterrupt:
         _error("interrupted (SIGINT); the files written so far are closed and valid")
         return EXIT_SIGINT

@@ -600,11 +600,15 @@ def draw_geometry_png(model, step=None, title="", exaggerate=None) -> bytes:
     deflections magnified ``exaggerate`` times (default :func:`magnification`: a round factor that
     makes the largest displacement visible; the factor is in the title and the legend). Four
     views: an axonometric one and the front, top and side views, each at equal scale."""
-    Figure, Canvas = _mpl()
-    from matplotlib.ticker import MaxNLocator
+    return render_geometry_png(geometry_scene(model, step, exaggerate), title)
+
+
+def geometry_scene(model, step=None, exaggerate=None) -> dict:
+    """What :func:`render_geometry_png` draws, as plain numbers (no model object): the design and
+    the magnified deformed shapes, the chassis bushings and the applied force. It can be
+    pickled, so that another process can render it (``run_sequence(side_processes=True)``)."""
     f = float(exaggerate) if exaggerate is not None else magnification(model, step)
     design = design_hardpoints(model)
-    lk = links(model)
     w = model.wheel
     c0 = np.asarray(model.hardpoints[w.centre], float)
     shapes = [("design", design, "0.5", 1.6, np.eye(3), c0)]
@@ -618,7 +622,18 @@ def draw_geometry_png(model, step=None, title="", exaggerate=None) -> bytes:
     load = None
     if step is not None and np.linalg.norm(step.load_force_N) > 0:
         load = (np.asarray(step.load_point_mm, float), np.asarray(step.load_force_N, float))
+    return {"exaggerate": f, "has_step": step is not None, "design": design, "links": links(model),
+            "wheel_radius_mm": float(w.radius_mm), "shapes": shapes, "chassis": chassis, "load": load,
+            "side": model.side}
 
+
+def render_geometry_png(scene: dict, title="") -> bytes:
+    """The PNG of a :func:`geometry_scene` (matplotlib, Agg)."""
+    Figure, Canvas = _mpl()
+    from matplotlib.ticker import MaxNLocator
+    f, design, lk, shapes, chassis, load, side = (scene[k] for k in (
+        "exaggerate", "design", "links", "shapes", "chassis", "load", "side"))
+    radius_mm = scene["wheel_radius_mm"]
     fig = Figure(figsize=(11, 8.2), dpi=DPI)
     Canvas(fig)
     axes = fig.subplots(2, 2, squeeze=False)
@@ -627,7 +642,7 @@ def draw_geometry_png(model, step=None, title="", exaggerate=None) -> bytes:
     panels = [("3D view (from ahead, outside, above)", None)] + [(t, (i, j, flip)) for t, i, j, flip in _VIEWS]
     for ax, (ptitle, view) in zip(axes.flat, panels):
         if view is None:
-            proj = lambda P: _project_iso(np.atleast_2d(P), model.side)  # noqa: E731
+            proj = lambda P: _project_iso(np.atleast_2d(P), side)  # noqa: E731
         else:
             i, j, flip = view
             proj = (lambda P, i=i, j=j: np.atleast_2d(P)[:, [i, j]])
@@ -641,7 +656,7 @@ def draw_geometry_png(model, step=None, title="", exaggerate=None) -> bytes:
             if segs:
                 q = proj(np.vstack(segs))
                 ax.plot(q[:, 0], q[:, 1], color=col, lw=lw, label=name, solid_capstyle="round")
-            circ = proj(np.vstack([_wheel_circle(c, R, w.radius_mm), np.full((1, 3), np.nan), c[None, :]]))
+            circ = proj(np.vstack([_wheel_circle(c, R, radius_mm), np.full((1, 3), np.nan), c[None, :]]))
             ax.plot(circ[:-2, 0], circ[:-2, 1], color=col, lw=0.9, ls=":")
             ax.plot(circ[-1:, 0], circ[-1:, 1], "+", color=col, ms=7)
         if len(chassis):
@@ -672,7 +687,7 @@ def draw_geometry_png(model, step=None, title="", exaggerate=None) -> bytes:
             i, j, flip = view
             ax.set_xlabel(_AXIS[i], fontsize=8)
             ax.set_ylabel(_AXIS[j], fontsize=8)
-            if flip and model.side == "left":
+            if flip and side == "left":
                 ax.invert_xaxis()
             ax.grid(alpha=0.25)
     h, l = axes[0, 0].get_legend_handles_labels()
@@ -681,7 +696,7 @@ def draw_geometry_png(model, step=None, title="", exaggerate=None) -> bytes:
         h.append(Line2D([], [], color="tab:blue", lw=1.5))
         l.append(f"applied force {np.linalg.norm(load[1]) / 1000:.3g} kN (direction)")
     fig.legend(h, l, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle(title + (f" (deflections x{f:g})" if step is not None and f != 1 else ""), fontsize=10)
+    fig.suptitle(title + (f" (deflections x{f:g})" if scene["has_step"] and f != 1 else ""), fontsize=10)
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.1, top=0.92, wspace=0.15, hspace=0.22)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
@@ -832,6 +847,41 @@ class _PeakTracker:
             self.best, self.best_score = step, score
 
 
+def _submit(renderer, function, *args, **kwargs):
+    """Start ``function`` in a side process; None (render here) if that process is gone."""
+    from virtual_kc.sinks.side_process import SideProcessError
+
+    try:
+        return renderer.submit(function, *args, **kwargs)
+    except SideProcessError:
+        return None
+
+
+def _result_or_here(call, function, *args, **kwargs):
+    """The side process's result; if it failed or there is none, ``function`` run here (so a
+    crashed side process costs time, never a plot)."""
+    from virtual_kc.sinks.side_process import SideProcessError
+
+    if call is not None:
+        try:
+            return call.result()
+        except SideProcessError:
+            pass
+    return function(*args, **kwargs)
+
+
+def warm_up() -> None:
+    """Import matplotlib and draw a small text figure: in a side process started at the beginning
+    of a run, it pays matplotlib's import and font loading while the run solves."""
+    Figure, Canvas = _mpl()
+    fig = Figure(figsize=(1, 1), dpi=DPI)
+    Canvas(fig)
+    ax = fig.subplots()
+    ax.plot([0, 1], [0, 1])
+    ax.set_title("warm up", fontsize=9)
+    fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+
+
 class ReportSink:
     """On close writes ``summary.json``, ``plots/*.png`` and ``report.html``, in flat memory.
 
@@ -845,8 +895,11 @@ class ReportSink:
     lose the summary: they are recorded in :attr:`notes` and in the report if it can be written.
     """
 
-    def __init__(self, run_dir, *, model, sequence, meta, plots=True, csv_path=None):
+    def __init__(self, run_dir, *, model, sequence, meta, plots=True, csv_path=None, renderers=()):
         self.run_dir = Path(run_dir)
+        # side processes (virtual_kc.sinks.side_process) that render the plots and the drawing
+        # while this process goes on: the first renders the plots, the last the drawing
+        self.renderers = list(renderers)
         self.csv_path = Path(csv_path) if csv_path is not None else None
         self.model = model
         self.sequence = sequence
@@ -906,26 +959,40 @@ class ReportSink:
         self.files["summary"] = write_summary(self.run_dir / "summary.json", self.summary)
         if not self.plots:
             return
+        gradients = self.summary.get("gradients") or {}
+        peak = self._peak.best if self._peak is not None else None
+        title = f"{self.model.name}: design and step {peak.label}" if peak is not None else self.model.name
+        scene = None
+        try:
+            scene = geometry_scene(self.model, peak, magnification(self.model, peak))
+        except Exception as e:  # noqa: BLE001 - a drawing must never lose the run's results
+            self.notes.append(f"3D drawing failed: {type(e).__name__}: {e}")
+        plots_call = geo_call = None
+        if self.renderers:  # both start now, on the other core(s); collected below
+            plots_call = _submit(self.renderers[0], "virtual_kc.kc.report:write_plots", self._data,
+                                 self.meta, self.run_dir / "plots", gradients=gradients)
+            if scene is not None:
+                geo_call = _submit(self.renderers[-1], "virtual_kc.kc.report:render_geometry_png",
+                                   scene, title)
         plot_paths = []
         try:
-            plot_paths = write_plots(self._data, self.meta, self.run_dir / "plots",
-                                     gradients=self.summary.get("gradients") or {})
+            plot_paths = _result_or_here(plots_call, write_plots, self._data, self.meta,
+                                         self.run_dir / "plots", gradients=gradients)
         except Exception as e:  # noqa: BLE001 - a plot must never lose the run's results
             self.notes.append(f"plots failed: {type(e).__name__}: {e}")
         self._data = None
         geo = None
         geo_text = ""
-        try:
-            peak = self._peak.best if self._peak is not None else None
-            f = magnification(self.model, peak)
-            title = f"{self.model.name}: design and step {peak.label}" if peak is not None else self.model.name
-            geo = draw_geometry_png(self.model, peak, title, exaggerate=f)
-            geo_text = ("Design (grey) and the deformed geometry (red) at the step farthest from the base state"
-                        + (f", deflections magnified x{f:g} (true scale: divide the displacements from the design "
-                           f"by {f:g})" if f != 1 else ", true scale") + "; the arrow shows the applied force's "
-                        "direction at its point. Views: axonometric, front, top and side.")
-        except Exception as e:  # noqa: BLE001
-            self.notes.append(f"3D drawing failed: {type(e).__name__}: {e}")
+        if scene is not None:
+            try:
+                geo = _result_or_here(geo_call, render_geometry_png, scene, title)
+                f = scene["exaggerate"]
+                geo_text = ("Design (grey) and the deformed geometry (red) at the step farthest from the base state"
+                            + (f", deflections magnified x{f:g} (true scale: divide the displacements from the "
+                               f"design by {f:g})" if f != 1 else ", true scale") + "; the arrow shows the applied "
+                            "force's direction at its point. Views: axonometric, front, top and side.")
+            except Exception as e:  # noqa: BLE001
+                self.notes.append(f"3D drawing failed: {type(e).__name__}: {e}")
         self.files["plots"] = plot_paths
         self.files["report"] = write_report(self.run_dir / "report.html", model=self.model,
                                             sequence_text=self.sequence.text, summary=self.summary,
@@ -933,5 +1000,5 @@ class ReportSink:
                                             geometry_text=geo_text)
 
 
-__all__ = ["write_plots", "write_report", "draw_geometry_png", "magnification", "ReportSink", "PlotData",
-           "grid_of"]
+__all__ = ["write_plots", "write_report", "draw_geometry_png", "geometry_scene", "render_geometry_png",
+           "magnification", "ReportSink", "PlotData", "grid_of", "warm_up"]

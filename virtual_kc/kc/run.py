@@ -36,6 +36,7 @@ from .report import ReportSink
 from .rows import run_meta
 from .runner import ON_FAILURE, iter_steps, resolve_model
 from .sequence import Sequence, load_sequence
+from ..sinks.side_process import start_side_processes
 
 RUN_FILES = ("results.csv", "results.csv.partial", "summary.json", "summary.json.tmp", "report.html",
              "report.html.tmp", "model.yaml", "sequence.yaml", "run.rrd")
@@ -152,10 +153,21 @@ class Progress:
             self.stream.flush()
 
 
+def _remote_sink(side, factory: str, kwargs):
+    """``factory(**kwargs)`` in the side process, or here if that process is gone."""
+    from ..sinks.side_process import SideProcessError, _resolve
+
+    try:
+        return side.sink(factory, **kwargs)
+    except SideProcessError:
+        return _resolve(factory)(**kwargs)
+
+
 def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool = False, on_failure: str = "stop",
                  extra_sinks=(), mcap: bool = True, rerun="file", rerun_address=None, exaggerate: float = 20.0,
                  progress=None,
-                 plots: bool = True, solver_options=None, runs_root="runs") -> RunOutcome:
+                 plots: bool = True, solver_options=None, runs_root="runs",
+                 side_processes=False) -> RunOutcome:
     """Run a test sequence and write its run folder (see the module docstring).
 
     ``sequence_path_or_obj``: a sequence file name/path or a :class:`Sequence`. ``model``: None
@@ -167,6 +179,10 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     ones and closed with them. ``mcap``: record the MCAP bag if the MCAP sink is installed (else a note
     in summary.json), in ``bag/``. ``rerun``: "file" (run.rrd), None/False (none) or a RerunSink mode ("spawn",
     "connect", "serve"); ``rerun_address``: the viewer address for "connect". ``progress``: None = a bar on stderr when it is a TTY, True/False to force.
+    ``side_processes``: True to record the Rerun file and render the plots and the drawing in two
+    child processes (:mod:`virtual_kc.sinks.side_process`), started now, so that their imports and
+    rendering use the other CPU core (the ``rig`` and ``virtual-kc run`` do; the same files), or
+    the list :func:`start_side_processes` returned earlier. The run closes them.
 
     Raises :class:`~virtual_kc.errors.ConfigError` (bad sequence/model) and OutputExistsError
     before anything runs; KeyboardInterrupt and RunTerminated after closing every sink. A failed
@@ -203,24 +219,46 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
                      + " modify it per step as the sequence says")
     meta = run_meta(mdl, seq, run_dir=str(run_dir), on_failure=on_failure, started=started, notes=notes)
 
+    if side_processes is True:
+        sides = start_side_processes(rerun == "file" or rerun is True, plots)
+    else:
+        sides = list(side_processes or ())
+    try:
+        return _run(seq=seq, mdl=mdl, run_dir=run_dir, meta=meta, notes=notes, mcap=mcap and not mcap_missing,
+                    rerun=rerun, rerun_address=rerun_address, exaggerate=exaggerate, extra_sinks=extra_sinks,
+                    plots=plots, progress=progress, on_failure=on_failure, solver_options=solver_options,
+                    sides=sides)
+    finally:
+        for side in sides:  # closed already, unless the run failed before it started
+            side.close()
+
+
+def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggerate, extra_sinks, plots, progress,
+         on_failure, solver_options, sides) -> RunOutcome:
+    """The body of :func:`run_sequence`, once the inputs are checked and the folder prepared."""
     sinks = []
     from ..sinks.csv_sink import CsvSink
     sinks.append(CsvSink(run_dir / "results.csv"))
-    if mcap and not mcap_missing:
+    if mcap:
         mcap_sink, _ = make_mcap_sink(run_dir, mdl, seq, meta=meta)
         if mcap_sink is not None:
             sinks.append(mcap_sink)
     if rerun:
-        from ..sinks.rerun_sink import RerunSink
         from .geometry import design_geometry
         mode = "file" if rerun is True else str(rerun)
         kw = {"path": run_dir / "run.rrd"} if mode == "file" else {}
         if mode == "connect" and rerun_address:
             kw["address"] = rerun_address
-        sinks.append(RerunSink(mode=mode, design=design_geometry(mdl), exaggerate=exaggerate,
-                               recording_name=f"{seq.name} on {mdl.name}", **kw))
+        kw.update(mode=mode, design=design_geometry(mdl), exaggerate=exaggerate,
+                  recording_name=f"{seq.name} on {mdl.name}")
+        if sides and mode == "file":  # rerun is imported there, not here
+            sinks.append(_remote_sink(sides[0], "virtual_kc.sinks.rerun_sink:RerunSink", kw))
+        else:
+            from ..sinks.rerun_sink import RerunSink
+            sinks.append(RerunSink(**kw))
     sinks.extend(extra_sinks)
-    report = ReportSink(run_dir, model=mdl, sequence=seq, meta=meta, plots=plots, csv_path=run_dir / "results.csv")
+    report = ReportSink(run_dir, model=mdl, sequence=seq, meta=meta, plots=plots, csv_path=run_dir / "results.csv",
+                        renderers=sides)
     sinks.append(report)
 
     planned = meta["planned_steps"]  # = seq.n_steps (which expands every step again)
@@ -229,6 +267,8 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     solved = converged = 0
     try:
         with ExitStack() as stack:
+            for side in sides:  # closed after everything they host or render
+                stack.enter_context(side)
             # entered first so that it closes last: the summary is built from the closed CSV
             stack.enter_context(report)
             for s in sinks[:-1]:
@@ -264,5 +304,5 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
                       files=files, notes=notes + report.notes, meta=meta)
 
 
-__all__ = ["run_sequence", "RunOutcome", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
+__all__ = ["run_sequence", "start_side_processes", "RunOutcome", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
            "Progress"]

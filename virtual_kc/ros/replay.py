@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from virtual_kc.ros import strip_ros_args
+from virtual_kc.ros.discovery import configure_discovery
 
 PROG = "replay"
 
@@ -341,6 +342,7 @@ def _publish_main(prog: str, argv: list[str], args: argparse.Namespace, msgs: li
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
+    configure_discovery()  # before rclpy.init(): subscribers already running match at once
     rclpy.init(args=[prog] + argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = rclpy.create_node("replay")

@@ -22,6 +22,7 @@ import time
 import traceback
 
 from virtual_kc.ros import strip_ros_args
+from virtual_kc.ros.discovery import GRACE_WITHOUT_PROFILE_S, configure_discovery
 
 PROG = "rig"
 
@@ -166,13 +167,20 @@ def main(argv=None) -> int:
         raise RunTerminated()
 
     previous = signal.signal(signal.SIGTERM, on_sigterm)
+    # first of all: the run's side processes import rerun and matplotlib on the other core while
+    # this one imports rclpy and the solver (virtual_kc.sinks.side_process)
+    from virtual_kc.sinks.side_process import start_side_processes
+
+    sides = start_side_processes(rerun_file=not args.no_rerun and (not args.rerun or args.rerun[0] == "file"))
     try:
-        return _main(args, argv)
+        return _main(args, argv, sides)
     except RunTerminated:
         return EXIT_SIGTERM
     except KeyboardInterrupt:
         return EXIT_SIGINT
     finally:
+        for side in sides:  # the run closes them; not if it never started (bad input)
+            side.close()
         signal.signal(signal.SIGTERM, previous)
 
 
@@ -203,9 +211,11 @@ def _ros_session(argv):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    discovery = configure_discovery()  # before rclpy.init(): Fast DDS reads it at the participant
     rclpy.init(args=[PROG] + list(argv), signal_handler_options=SignalHandlerOptions.NO)
     try:
-        yield time.monotonic()  # when the rig joined the ROS graph (its DDS participant exists)
+        # when the rig joined the ROS graph (its DDS participant exists), and how
+        yield time.monotonic(), discovery
     finally:
         rclpy.try_shutdown()
         # Finalise the context (its DDS participant) now, not whenever it is collected.
@@ -214,14 +224,15 @@ def _ros_session(argv):
         get_default_context().destroy()
 
 
-def _main(args, argv) -> int:
+def _main(args, argv, sides=()) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     debug = bool(args.debug)
     try:
-        with _ros_session(argv) as joined:
+        with _ros_session(argv) as (joined, discovery):
             node = rclpy.create_node(NODE_NAME, namespace=DEFAULT_NAMESPACE)
+            node.get_logger().debug(discovery.describe())
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             stop = threading.Event()
@@ -232,7 +243,7 @@ def _main(args, argv) -> int:
             try:
                 s = settings(args, node)
                 debug = s["debug"]
-                return run_rig(node, s, joined=joined)
+                return run_rig(node, s, joined=joined, grace_s=discovery.grace_s, sides=sides)
             finally:
                 stop.set()
                 executor.wake()  # out of spin_once's wait now, not at its 0.1 s timeout
@@ -269,24 +280,21 @@ def _is_bad_input(e: BaseException) -> bool:
                           FileExistsError, IsADirectoryError, NotADirectoryError))
 
 
-#: How long the rig stays in the ROS graph at least (from joining it) before it removes its
-#: publishers, when it was not told which subscribers to wait for: a participant that was
-#: already running may discover a newly joined one only with its next periodic announcement
-#: (every 3 s with Fast DDS's defaults; measured here: 1.2 to 3.6 s with a localhost-only
-#: range), and only then can its subscriptions match and get the transient-local history.
-DISCOVERY_GRACE_S = 3.3
 #: Then, if other nodes are in the graph: until the subscription counts of every topic have
 #: not changed for this long (at most DISCOVERY_SETTLE_MAX_S), and every reader acknowledged.
 DISCOVERY_SETTLE_S = 0.4
 DISCOVERY_SETTLE_MAX_S = 3.0
 
 
-def _discovery_grace(node, sink, joined: float | None) -> None:
-    """Keep the publishers until subscribers that existed before the rig have matched (above)."""
+def _discovery_grace(node, sink, joined: float | None, grace_s: float) -> None:
+    """Keep the publishers until subscribers that existed before the rig have matched.
 
-    if joined is None or os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() == "OFF":
+    At least ``grace_s`` from joining the graph (virtual_kc.ros.discovery says how long a
+    participant that was already running may take to discover the rig), then the settling above."""
+
+    if joined is None or grace_s <= 0:
         return
-    left = joined + DISCOVERY_GRACE_S - time.monotonic()
+    left = joined + grace_s - time.monotonic()
     if left > 0:
         time.sleep(left)
     me = (node.get_name(), node.get_namespace())
@@ -304,12 +312,14 @@ def _discovery_grace(node, sink, joined: float | None) -> None:
         time.sleep(0.02)
 
 
-def run_rig(node, s: dict, *, joined: float | None = None) -> int:
+def run_rig(node, s: dict, *, joined: float | None = None,
+            grace_s: float = GRACE_WITHOUT_PROFILE_S, sides=True) -> int:
     """Run the sequence with the ROS publisher as an extra sink of the run pipeline.
 
     ``joined``: ``time.monotonic()`` when the rig joined the ROS graph; without
-    ``wait_for_subscribers`` or ``hold`` the publishers stay at least ``DISCOVERY_GRACE_S``
-    from then (see there), so that a subscriber started before the rig gets every step."""
+    ``wait_for_subscribers`` or ``hold`` the publishers stay at least ``grace_s`` from then
+    (see virtual_kc.ros.discovery), so that a subscriber started before the rig gets every step.
+    ``sides``: the run's side processes, started already, or True to start them now."""
     from virtual_kc.kc.run import run_sequence
     from virtual_kc.kc.runner import resolve_model
     from virtual_kc.kc.sequence import load_sequence
@@ -344,7 +354,8 @@ def run_rig(node, s: dict, *, joined: float | None = None) -> int:
             outcome = run_sequence(
                 sequence, model=model, out_dir=s["out"] or None, force=s["force"],
                 on_failure=s["on_failure"], extra_sinks=extra_sinks, mcap=not s["no_mcap"],
-                rerun=rerun, rerun_address=rerun_address, exaggerate=s["exaggerate"])
+                rerun=rerun, rerun_address=rerun_address, exaggerate=s["exaggerate"],
+                side_processes=sides)
         rc = EXIT_OK if outcome.exit_code == 0 else EXIT_STEP_FAILED
         print(f"{PROG}: {outcome.status or ('done' if rc == EXIT_OK else 'a step failed')}: "
               f"{outcome.solved}/{outcome.planned} steps, {len(outcome.failed)} failed; "
@@ -352,7 +363,7 @@ def run_rig(node, s: dict, *, joined: float | None = None) -> int:
         # The publishers outlive run_sequence (keep_publishers): a subscriber that matched while
         # the run folder was being written still gets the transient-local history; wait for it.
         if not s["wait_for_subscribers"] and not s["hold"]:
-            _discovery_grace(node, sink, joined)
+            _discovery_grace(node, sink, joined, grace_s)
         sink.wait_for_acks()
         if s["hold"]:
             log.info("holding the last state (transient-local topics); Ctrl-C to exit")

@@ -17,7 +17,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dgetrf as _getrf, dgetrs as _getrs
 
 from .loads import LoadCase, to_action
 from . import kernel
@@ -64,6 +63,12 @@ def _norms(f, mmask):
     return fN, fM
 
 
+def _getrs():
+    from scipy.linalg.lapack import dgetrs  # numpy path only: scipy is not imported otherwise
+
+    return dgetrs
+
+
 class _Tangent:
     """A Jacobian (LU factors made on first use), and whether it was computed at the current iterate."""
 
@@ -77,7 +82,9 @@ class _Tangent:
     @property
     def lu(self):
         if self._lu is None:
-            lu, piv, info = _getrf(self.J)
+            from scipy.linalg.lapack import dgetrf  # numpy path only: scipy is not imported otherwise
+
+            lu, piv, info = dgetrf(self.J)
             self._lu = (lu, piv)
         return self._lu
 
@@ -116,7 +123,7 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offs
             return True, U, it, f, tangent
         if it >= options.max_iterations:
             return False, U, it, f, tangent
-        dx, info = _getrs(tangent.lu[0], tangent.lu[1], -f)
+        dx, info = _getrs()(tangent.lu[0], tangent.lu[1], -f)
         # Trust region on rotations: a Newton step that turns an element by more than
         # max_rotation_step_rad (for example the free spin of a link between two ball joints,
         # driven by the geometric stiffness of a poor intermediate iterate) is scaled down.

@@ -1,0 +1,349 @@
+"""Sinks and render jobs in a child Python process: the run's second CPU core.
+
+A run's critical path is one Python thread: imports, the solve, each sink's ``write``, then the
+plots. Two parts of it need nothing from the solver but the step stream: the Rerun recording
+(``rerun`` takes about 0.5 s to import) and the PNG rendering (matplotlib: about 0.35 s to import,
+then about 0.4 s per figure). A :class:`SideProcess` is a fresh interpreter, started at the
+beginning of a run, that imports those while the main process solves, then runs
+
+* sinks (:meth:`SideProcess.sink`): a :class:`RemoteSink` stands for the real sink in the main
+  process and forwards ``__enter__`` / ``write(step)`` / ``__exit__`` (the
+  :class:`~virtual_kc.kc.stream.StepRecord` is pickled; about 8 kB a step);
+* calls (:meth:`SideProcess.submit`): ``module:function`` with picklable arguments, the result
+  sent back (the plots, the geometry PNG).
+
+Used by ``run_sequence(side_processes=True)`` (the ``rig`` and ``virtual-kc run``); a notebook's
+``run_sequence()`` keeps everything in its own process.
+
+Failure semantics match the in-process sinks: an exception in the child is raised in the main
+process (as :class:`SideProcessError`, with the child's traceback) at the next write, enter, exit
+or result. The child ignores SIGINT (Ctrl-C reaches the whole process group; the main process
+closes the child's sinks in order, as it does its own), and if the main process dies (SIGKILL),
+the child sees the end of its input, exits its open sinks as interrupted and exits.
+
+Protocol: length-prefixed pickles; requests on the child's stdin, replies on a private copy of
+its stdout (its file descriptor 1 then points at stderr, so that a stray print cannot corrupt it).
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import pickle
+import select
+import struct
+import subprocess
+import sys
+import traceback
+
+_HEADER = struct.Struct("<Q")
+
+
+class SideProcessError(RuntimeError):
+    """An exception raised in a side process (its type, message and traceback are in the text)."""
+
+
+def _send(f, obj) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    f.write(_HEADER.pack(len(data)))
+    f.write(data)
+    f.flush()
+
+
+def _read_exact(f, n: int) -> bytes | None:
+    chunks = []
+    while n:
+        b = f.read(n)
+        if not b:
+            return None
+        chunks.append(b)
+        n -= len(b)
+    return b"".join(chunks)
+
+
+def _recv(f):
+    head = _read_exact(f, _HEADER.size)
+    if head is None:
+        raise EOFError
+    body = _read_exact(f, _HEADER.unpack(head)[0])
+    if body is None:
+        raise EOFError
+    return pickle.loads(body)
+
+
+def _resolve(path: str):
+    module, _, name = path.partition(":")
+    obj = importlib.import_module(module)
+    for part in name.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+class SideProcess:
+    """A child interpreter (``python -m virtual_kc.sinks.side_process``) that hosts sinks and calls.
+
+    ``preload``: modules it imports at once, while the parent goes on (``rerun``,
+    ``virtual_kc.kc.report``, ...). Use it as a context manager, or call :meth:`close`."""
+
+    def __init__(self, preload=(), *, name="side"):
+        self.name = name
+        env = dict(os.environ)
+        env["PYTHONUNBUFFERED"] = "1"
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "virtual_kc.sinks.side_process", *preload],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, close_fds=True)
+        self._next_id = 0
+        self._pending = {}  # request id -> reply, for replies read while waiting for another
+        self._unawaited = set()  # requests whose success nobody waits for (their errors count)
+        self._closed = False
+        self.peak_rss_kb = None  # the child's peak resident set, reported when it exits
+
+    # -- requests -------------------------------------------------------------------------------
+    def _request(self, *msg) -> int:
+        if self._closed:
+            raise SideProcessError(f"side process {self.name}: already closed")
+        self._next_id += 1
+        try:
+            _send(self._proc.stdin, (msg[0], self._next_id) + msg[1:])
+        except (BrokenPipeError, OSError):
+            self._raise_dead()
+        return self._next_id
+
+    def _raise_dead(self):
+        code = self._proc.poll()
+        raise SideProcessError(f"side process {self.name} ended unexpectedly"
+                               + (f" (exit code {code})" if code is not None else ""))
+
+    def _read_reply(self):
+        try:
+            return _recv(self._proc.stdout)
+        except (EOFError, OSError, pickle.UnpicklingError):
+            self._raise_dead()
+
+    def _store(self, kind, got, payload) -> None:
+        if kind == "error":  # this request's, or an earlier one's: raise it now
+            raise SideProcessError(f"in side process {self.name}: {payload}")
+        if got in self._unawaited:
+            self._unawaited.discard(got)
+        else:
+            self._pending[got] = (kind, payload)
+
+    def _wait(self, rid: int):
+        while rid not in self._pending:
+            self._store(*self._read_reply())
+        kind, payload = self._pending.pop(rid)
+        if kind == "error":
+            raise SideProcessError(f"in side process {self.name}: {payload}")
+        return payload
+
+    def check(self) -> None:
+        """Raise now if the child already reported an error for a request that expects no reply
+        (a sink's ``write``)."""
+        while select.select([self._proc.stdout], [], [], 0)[0]:
+            self._store(*self._read_reply())
+
+    # -- API ------------------------------------------------------------------------------------
+    def _request_unawaited(self, *msg) -> int:
+        rid = self._request(*msg)
+        self._unawaited.add(rid)
+        return rid
+
+    def submit(self, function: str, *args, **kwargs) -> "Call":
+        """Call ``module:function(*args, **kwargs)`` in the child; ``.result()`` waits for it
+        (a call whose result nobody asks for still raises its error at the next request)."""
+        return Call(self, self._request("call", function, args, kwargs))
+
+    def sink(self, factory: str, *, result_attributes=(), **kwargs) -> "RemoteSink":
+        """A sink built in the child by ``module:factory(**kwargs)``, used like the real one here.
+
+        Returns at once: the child builds it when it gets there (after its preloads); an error
+        is raised at the next request. ``result_attributes``: attributes of the real sink copied
+        onto this one when it closes."""
+        rid = self._request_unawaited("new", factory, kwargs)
+        return RemoteSink(self, rid, factory, tuple(result_attributes))
+
+    def close(self, timeout_s: float = 30.0) -> None:
+        """Let the child exit (after it finished everything asked of it)."""
+        if self._closed:
+            return
+        try:
+            rid = self._request("quit")
+            self.peak_rss_kb = self._wait(rid)
+        except SideProcessError:
+            pass
+        finally:
+            self._closed = True
+            for f in (self._proc.stdin, self._proc.stdout):
+                try:
+                    f.close()
+                except OSError:
+                    pass
+            try:
+                self._proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
+                self._proc.wait()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+class Call:
+    """A call running in a side process."""
+
+    def __init__(self, side: SideProcess, rid: int):
+        self._side, self._rid = side, rid
+
+    def result(self):
+        """Wait for the call's result (once: it is not kept after that)."""
+        return self._side._wait(self._rid)
+
+
+class RemoteSink:
+    """Stands for a sink that lives in a :class:`SideProcess` (``open``/``write``/``close`` and
+    the context-manager protocol, like every sink)."""
+
+    def __init__(self, side: SideProcess, sid: int, factory: str, result_attributes: tuple):
+        self._side, self._sid, self.factory = side, sid, factory
+        self._result_attributes = result_attributes
+        self._open = False
+
+    def __enter__(self):
+        self._side._request_unawaited("enter", self._sid)  # an error comes with the next request
+        self._open = True
+        return self
+
+    def write(self, step) -> None:
+        self._side.check()
+        self._side._request("write", self._sid, step)
+
+    def __exit__(self, exc_type, exc, tb):
+        if not self._open:
+            return False
+        self._open = False
+        # the exception itself may not pickle: its type name and text are enough for the sink
+        kind = None if exc_type is None else exc_type.__name__
+        attrs = self._side._wait(self._side._request("exit", self._sid, kind,
+                                                     None if exc is None else str(exc),
+                                                     self._result_attributes))
+        for k, v in (attrs or {}).items():
+            setattr(self, k, v)
+        return False
+
+    def close(self) -> None:
+        self.__exit__(None, None, None)
+
+
+def start_side_processes(rerun_file: bool = True, plots: bool = True) -> list:
+    """The side processes of a run (``run_sequence(side_processes=...)``): one, which records the
+    Rerun file and renders the plots and the drawing. Empty if it has no work or cannot start
+    (the run then does everything itself). Started before the run (the ``rig`` does, before it
+    imports rclpy), it imports rerun and matplotlib meanwhile.
+
+    One, not two: a second renderer (the drawing beside the plots) measured no faster on two
+    cores, as its own matplotlib import costs about as much CPU as it saves."""
+    if not (rerun_file or plots):
+        return []
+    report = ("virtual_kc.kc.report", "matplotlib.figure", "matplotlib.backends.backend_agg")
+    sides = []
+    try:
+        sides.append(SideProcess((("virtual_kc.sinks.rerun_sink",) if rerun_file else ())
+                                 + (report if plots else ()), name="rerun and report"))
+        if plots:
+            sides[0].submit("virtual_kc.kc.report:warm_up")  # fonts too, while the run solves
+    except (OSError, SideProcessError):
+        for side in sides:
+            side.close()
+        return []
+    return sides
+
+
+# ------------------------------------------------------------------------------------------------
+# the child
+# ------------------------------------------------------------------------------------------------
+def _exit_all(sinks: dict, entered: set, exc_type=KeyboardInterrupt, text="") -> None:
+    for sid in sorted(entered, reverse=True):
+        try:
+            sinks[sid].__exit__(exc_type, exc_type(text), None)
+        except Exception:  # noqa: BLE001 - the parent is gone: nobody to tell
+            traceback.print_exc()
+    entered.clear()
+
+
+def _child(preload) -> int:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C: the parent closes us in order
+    replies = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)  # a stray print goes to stderr, not into the replies
+    sys.stdout = sys.stderr
+    requests = sys.stdin.buffer
+    for module in preload:
+        importlib.import_module(module)
+    sinks, entered = {}, set()
+    exceptions = {"KeyboardInterrupt": KeyboardInterrupt}
+    while True:
+        try:
+            msg = _recv(requests)
+        except EOFError:  # the parent died without closing us: close what is open, as interrupted
+            _exit_all(sinks, entered)
+            return 1
+        kind, rid = msg[0], msg[1]
+        try:
+            if kind == "new":
+                factory, kwargs = msg[2], msg[3]
+                sinks[rid] = _resolve(factory)(**kwargs)
+                reply = None
+            elif kind == "enter":
+                sinks[msg[2]].__enter__()
+                entered.add(msg[2])
+                reply = None
+            elif kind == "write":
+                sinks[msg[2]].write(msg[3])
+                continue  # no reply unless it fails
+            elif kind == "exit":
+                sid, exc_name, text = msg[2], msg[3], msg[4]
+                entered.discard(sid)
+                sink = sinks.pop(sid)
+                if exc_name is None:
+                    sink.__exit__(None, None, None)
+                else:
+                    etype = exceptions.get(exc_name)
+                    if etype is None:
+                        from virtual_kc.signals import RunTerminated
+
+                        etype = RunTerminated if exc_name == "RunTerminated" else RuntimeError
+                    sink.__exit__(etype, etype(text or ""), None)
+                reply = {a: getattr(sink, a, None) for a in msg[5]}
+            elif kind == "call":
+                reply = _resolve(msg[2])(*msg[3], **msg[4])
+            elif kind == "quit":
+                import resource
+
+                _exit_all(sinks, entered)  # every sink is closed (flushed) by now
+                _send(replies, ("ok", rid, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
+                sys.stderr.flush()
+                # no interpreter teardown (0.2 to 0.3 s with rerun and matplotlib loaded):
+                # everything this process wrote is closed, and the parent waits for the exit
+                os._exit(0)
+            else:
+                raise ValueError(f"unknown request {kind!r}")
+        except Exception as e:  # noqa: BLE001 - reported to the parent, which raises it
+            text = f"{type(e).__name__}: {e}\n{traceback.format_exc()}"
+            try:
+                _send(replies, ("error", rid, text))
+            except (BrokenPipeError, OSError):
+                return 1
+            continue
+        try:
+            _send(replies, ("ok", rid, reply))
+        except (BrokenPipeError, OSError):
+            _exit_all(sinks, entered)
+            return 1
+
+
+if __name__ == "__main__":
+    sys.exit(_child(sys.argv[1:]))
