@@ -33,6 +33,10 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 os.environ.pop("ROS_STATIC_PEERS", None)
 os.environ["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
+# the rig's own Fast DDS set-up (virtual_kc.ros.discovery) is what the tests check, not a profile
+# of the machine's
+for _var in ("FASTRTPS_DEFAULT_PROFILES_FILE", "VIRTUAL_KC_FASTDDS_PROFILE"):
+    os.environ.pop(_var, None)
 os.environ.setdefault("PYTHONUNBUFFERED", "1")
 
 

@@ -194,18 +194,46 @@ class _Boom:
             raise self.exc
 
 
+@pytest.mark.parametrize("side", [False, True], ids=["here", "side_process"])
 @pytest.mark.parametrize("exc", [KeyboardInterrupt, RunTerminated])
-def test_interrupted_run_closes_every_file(tmp_path, exc):
+def test_interrupted_run_closes_every_file(tmp_path, exc, side):
     boom = _Boom(exc())
     out = tmp_path / "i"
     with pytest.raises(exc):
-        run_sequence("lateral", out_dir=out, extra_sinks=[boom], mcap=True, rerun="file", plots=False)
+        run_sequence("lateral", out_dir=out, extra_sinks=[boom], mcap=True, rerun="file", plots=False,
+                      side_processes=side)
     assert boom.closed
     rows = read_csv(out / "results.csv")
     assert len(rows) == 3 and not (out / "results.csv.partial").exists()
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and s["steps"]["solved"] == 3 and s["steps"]["planned"] == 34
     assert (out / "bag" / "metadata.yaml").is_file() and (out / "run.rrd").stat().st_size > 0
+
+
+def test_side_process_gives_the_same_run_folder(tmp_path):
+    """run_sequence(side_processes=True) (the rig, virtual-kc run): the Rerun file and the PNGs
+    come from a child process; the rows, gradients and every PNG are the same as without it."""
+    import hashlib
+
+    runs = {}
+    for side in (False, True):
+        out = tmp_path / str(side)
+        runs[side] = (out, run_sequence("lateral", out_dir=out, mcap=False, rerun="file", progress=False,
+                                        side_processes=side))
+    (a, ra), (b, rb) = runs[False], runs[True]
+    assert ra.ok and rb.ok
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "solve_ms"} for r in rows]  # noqa: E731
+    assert strip(read_csv(a / "results.csv")) == strip(read_csv(b / "results.csv"))
+    assert ra.summary["gradients"] == rb.summary["gradients"]
+    assert not [n for n in rb.notes if "failed" in n]
+    pngs = sorted(p.name for p in (a / "plots").glob("*.png"))
+    assert pngs and pngs == sorted(p.name for p in (b / "plots").glob("*.png"))
+    for name in pngs:
+        assert hashlib.sha256((a / "plots" / name).read_bytes()).digest() == \
+            hashlib.sha256((b / "plots" / name).read_bytes()).digest(), name
+    drawing = lambda d: (d / "report.html").read_text().split("data:image/png;base64,")[1].split('"')[0]  # noqa: E731
+    assert drawing(a) == drawing(b)  # the embedded 3D drawing
+    assert (b / "run.rrd").stat().st_size > 0.5 * (a / "run.rrd").stat().st_size
 
 
 def _spawn(args, cwd):

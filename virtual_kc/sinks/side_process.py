@@ -94,6 +94,7 @@ class SideProcess:
         self._next_id = 0
         self._pending = {}  # request id -> reply, for replies read while waiting for another
         self._unawaited = set()  # requests whose success nobody waits for (their errors count)
+        self._waiting_for = set()
         self._closed = False
         self.peak_rss_kb = None  # the child's peak resident set, reported when it exits
 
@@ -119,17 +120,26 @@ class SideProcess:
         except (EOFError, OSError, pickle.UnpicklingError):
             self._raise_dead()
 
-    def _store(self, kind, got, payload) -> None:
-        if kind == "error":  # this request's, or an earlier one's: raise it now
+    def _store(self, kind, got, payload, *, others_errors=True) -> None:
+        if kind == "error" and (others_errors or got in self._waiting_for):
+            # this request's, or an earlier one's: raise it now
             raise SideProcessError(f"in side process {self.name}: {payload}")
+        if kind == "error":  # already unwinding from an earlier error: that one is reported
+            return
         if got in self._unawaited:
             self._unawaited.discard(got)
         else:
             self._pending[got] = (kind, payload)
 
-    def _wait(self, rid: int):
-        while rid not in self._pending:
-            self._store(*self._read_reply())
+    def _wait(self, rid: int, *, others_errors=True):
+        """The reply to request ``rid``. ``others_errors=False``: errors of other requests (an
+        earlier write's, while the caller already unwinds from it) are not raised again."""
+        self._waiting_for = {rid}
+        try:
+            while rid not in self._pending:
+                self._store(*self._read_reply(), others_errors=others_errors)
+        finally:
+            self._waiting_for = set()
         kind, payload = self._pending.pop(rid)
         if kind == "error":
             raise SideProcessError(f"in side process {self.name}: {payload}")
@@ -228,7 +238,8 @@ class RemoteSink:
         kind = None if exc_type is None else exc_type.__name__
         attrs = self._side._wait(self._side._request("exit", self._sid, kind,
                                                      None if exc is None else str(exc),
-                                                     self._result_attributes))
+                                                     self._result_attributes),
+                                 others_errors=exc_type is None)
         for k, v in (attrs or {}).items():
             setattr(self, k, v)
         return False
@@ -283,7 +294,7 @@ def _child(preload) -> int:
     requests = sys.stdin.buffer
     for module in preload:
         importlib.import_module(module)
-    sinks, entered = {}, set()
+    sinks, entered, broken = {}, set(), set()
     exceptions = {"KeyboardInterrupt": KeyboardInterrupt}
     while True:
         try:
@@ -302,7 +313,12 @@ def _child(preload) -> int:
                 entered.add(msg[2])
                 reply = None
             elif kind == "write":
-                sinks[msg[2]].write(msg[3])
+                if msg[2] not in broken:  # after a failed write the sink gets no more steps
+                    try:
+                        sinks[msg[2]].write(msg[3])
+                    except Exception:
+                        broken.add(msg[2])
+                        raise
                 continue  # no reply unless it fails
             elif kind == "exit":
                 sid, exc_name, text = msg[2], msg[3], msg[4]

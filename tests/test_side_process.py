@@ -1,0 +1,138 @@
+"""virtual_kc.sinks.side_process: sinks and render calls in a child process give the same files as
+in this process, errors come back here, and a parent that dies loses nothing already written."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from virtual_kc.kc.report import (PlotData, geometry_scene, magnification, render_geometry_png,
+                                  write_plots)
+from virtual_kc.kc.rows import row_of, run_meta
+from virtual_kc.kc.runner import iter_steps, resolve_model
+from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.sinks.csv_sink import CsvSink
+from virtual_kc.sinks.side_process import SideProcess, SideProcessError
+from subprocesses import kill_after_progress
+
+HELPERS = Path(__file__).parent / "helpers"
+
+
+@pytest.fixture(scope="module")
+def lateral():
+    seq = load_sequence("lateral.yaml")
+    model = resolve_model(None, seq)
+    return model, seq, list(iter_steps(model, seq))
+
+
+@pytest.fixture
+def helpers_on_path(monkeypatch):
+    """The side process finds the test sinks (it inherits this environment)."""
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(
+        [str(HELPERS)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+
+
+def _sha(path):
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def test_remote_csv_sink_writes_the_same_file(tmp_path, lateral):
+    _, _, steps = lateral
+    with CsvSink(tmp_path / "here.csv") as sink:
+        for s in steps:
+            sink.write(s)
+    with SideProcess(("virtual_kc.sinks.csv_sink",)) as side:
+        remote = side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "there.csv",
+                           result_attributes=("rows_written",))
+        with remote:
+            for s in steps:
+                remote.write(s)
+        assert remote.rows_written == len(steps) == 34
+    assert (tmp_path / "there.csv").read_bytes() == (tmp_path / "here.csv").read_bytes()
+    assert side.peak_rss_kb > 0  # reported when it exits
+
+
+def test_an_error_in_the_side_process_is_raised_here(tmp_path, lateral, helpers_on_path):
+    _, _, steps = lateral
+    out = tmp_path / "labels.jsonl"
+    with SideProcess(("sinks_for_tests",)) as side:
+        sink = side.sink("sinks_for_tests:FailingSink", path=out, fail_at=3)
+        with pytest.raises(SideProcessError, match="ValueError: no room for step 3"):
+            with sink:
+                for s in steps:
+                    sink.write(s)
+                    time.sleep(0.01)  # the error reply has time to arrive: raised by a later write
+        with pytest.raises(SideProcessError, match="KeyError: 'x'"):
+            side.submit("sinks_for_tests:boom", "x").result()
+        assert side.submit("os.path:join", "a", "b").result() == os.path.join("a", "b")  # still serves
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    assert [d["index"] for d in lines[:-1]] == [0, 1, 2]  # no more steps after the failed one
+    # closed with the parent's exception (an unknown type arrives as a RuntimeError)
+    assert lines[-1] == {"closed": "RuntimeError"}
+
+
+def test_plots_and_drawing_rendered_there_are_byte_identical(tmp_path, lateral):
+    model, seq, steps = lateral
+    meta = run_meta(model, seq, run_dir=str(tmp_path), on_failure="stop", started="now", notes=[])
+    data = PlotData(meta)
+    for s in steps:
+        data.add({k: str(v) for k, v in row_of(s).items()})
+    here = write_plots(data, meta, tmp_path / "here")
+    peak = steps[len(steps) // 2]
+    scene = geometry_scene(model, peak, magnification(model, peak))
+    png_here = render_geometry_png(scene, "title")
+    with SideProcess(("virtual_kc.kc.report",)) as side:
+        plots = side.submit("virtual_kc.kc.report:write_plots", data, meta, tmp_path / "there")
+        drawing = side.submit("virtual_kc.kc.report:render_geometry_png", scene, "title")
+        there = plots.result()
+        png_there = drawing.result()
+    assert len(here) == len(there) >= 1
+    assert [Path(p).name for p in here] == [Path(p).name for p in there]
+    assert [_sha(p) for p in here] == [_sha(p) for p in there]
+    assert png_there == png_here
+
+
+def test_parent_killed_side_process_closes_its_sinks_and_exits(tmp_path, lateral, helpers_on_path):
+    _, _, steps = lateral
+    (tmp_path / "steps.pickle").write_bytes(pickle.dumps(steps[:10]))
+    out = tmp_path / "labels.jsonl"
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(HELPERS), str(Path(__file__).parent)]
+                                        + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    parent = subprocess.Popen([sys.executable, str(HELPERS / "side_process_parent.py"),
+                               str(tmp_path / "steps.pickle"), str(out)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    first = parent.stdout.readline()
+    assert first.startswith("PID "), first + parent.stderr.read()
+    child = int(first.split()[1])
+    assert kill_after_progress(parent, "WROTE", 10, timeout_s=60) == 10
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        if _zombie(child):
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child, signal.SIGKILL)
+        pytest.fail("the side process outlived its parent by 10 s")
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    assert [d["index"] for d in lines[:-1]] == list(range(10))  # every step it was given
+    assert lines[-1] == {"closed": "KeyboardInterrupt"}  # closed as interrupted
+
+
+def _zombie(pid) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
+    except OSError:
+        return False
