@@ -98,17 +98,66 @@ def offline_command(out_dir):
     return cmd, None
 
 
+def _tree_rss_kb(root: int) -> tuple[int, int]:
+    """(summed VmRSS in kB, number of processes) of ``root`` and its descendants, from /proc."""
+    children, rss = {}, {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            kb = 0
+            for line in (d / "status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    kb = int(line.split()[1])
+                    break
+        except (OSError, ValueError, IndexError):
+            continue
+        children.setdefault(ppid, []).append(int(d.name))
+        rss[int(d.name)] = kb
+    total, n, todo = 0, 0, [root]
+    while todo:
+        pid = todo.pop()
+        total += rss.get(pid, 0)
+        n += pid in rss
+        todo += children.get(pid, [])
+    return total, n
+
+
 def _measure(cmd):
-    """Run inside the wrapper process: one child, its wall time and peak RSS."""
+    """Run inside the wrapper process: one child, its wall time and peak RSS (ru_maxrss: the
+    largest single process of its tree), and the peak of the tree's summed RSS (the rig and its
+    side process; sampled every 20 ms; pages they share are counted in each)."""
     import resource
+    import threading
     import time
     t0 = time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S, env=_env(), cwd=REPO)
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=REPO)
+    peak = {"kb": 0, "procs": 0}
+    done = threading.Event()
+
+    def sample():
+        while not done.wait(0.02):
+            kb, n = _tree_rss_kb(p.pid)
+            if kb > peak["kb"]:
+                peak.update(kb=kb, procs=n)
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    try:
+        out, err = p.communicate(timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        out, err = p.communicate()
     wall = time.perf_counter() - t0
+    done.set()
+    sampler.join()
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     return {"rc": p.returncode, "wall_s": wall, "peak_rss_mb": ru.ru_maxrss / 1024.0,
+            "peak_tree_rss_mb": peak["kb"] / 1024.0, "tree_processes_at_peak": peak["procs"],
             "user_s": ru.ru_utime, "sys_s": ru.ru_stime,
-            "stdout_tail": p.stdout[-1500:], "stderr_tail": p.stderr[-1500:]}
+            "stdout_tail": out[-1500:], "stderr_tail": err[-1500:]}
 
 
 def _run_measured(cmd):
@@ -192,14 +241,20 @@ def run_case(name, make_cmd, repeats) -> dict:
         rec["wall_s_median"] = statistics.median(r["wall_s"] for r in ok)
         rec["wall_s_min"] = min(r["wall_s"] for r in ok)
         rec["peak_rss_mb_max"] = max(r["peak_rss_mb"] for r in ok)
+        rec["peak_tree_rss_mb_max"] = max(r.get("peak_tree_rss_mb", 0.0) for r in ok)
+        rec["cpu_s_median"] = statistics.median(r["user_s"] + r["sys_s"] for r in ok)
         rec["summary_timings"] = ok[0].get("summary_timings")
         return rec
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-IMPORTS = ("numpy", "scipy.linalg", "yaml", "numba", "virtual_kc", "virtual_kc.kc.run", "rclpy", "mcap", "rerun",
-           "matplotlib.pyplot", "virtual_kc.ros.rig")
+# What the rig's main process imports, in that order, and what its side process imports (while the
+# main one works: virtual_kc.sinks.side_process)
+IMPORTS = ("numpy", "yaml", "numba", "virtual_kc", "virtual_kc.kc.run", "rclpy", "mcap", "virtual_kc.sinks.mcap_sink",
+           "virtual_kc.ros.rig")
+SIDE_IMPORTS = ("numpy", "virtual_kc.sinks.rerun_sink", "virtual_kc.kc.report", "matplotlib.figure",
+                "matplotlib.backends.backend_agg")
 _IMPORT_SCRIPT = """
 import importlib, json, sys, time
 out = {}
@@ -221,13 +276,14 @@ def where_time_goes(offline_cmd_fn) -> dict:
     out = {}
     r = _run_measured([sys.executable, "-c", "pass"])
     out["python_start_s"] = r.get("wall_s")
-    p = subprocess.run([sys.executable, "-c", _IMPORT_SCRIPT, *IMPORTS], capture_output=True, text=True,
-                       timeout=120, env=_env(), cwd=REPO)
-    try:
-        out["import_s"] = json.loads(p.stdout.strip().splitlines()[-1])
-        out["import_total_s"] = sum(v for v in out["import_s"].values() if isinstance(v, float))
-    except (ValueError, IndexError):
-        out["import_s"] = {"error": p.stderr[-500:]}
+    for key, names in (("import", IMPORTS), ("side_import", SIDE_IMPORTS)):
+        p = subprocess.run([sys.executable, "-c", _IMPORT_SCRIPT, *names], capture_output=True, text=True,
+                           timeout=120, env=_env(), cwd=REPO)
+        try:
+            out[f"{key}_s"] = json.loads(p.stdout.strip().splitlines()[-1])
+            out[f"{key}_total_s"] = sum(v for v in out[f"{key}_s"].values() if isinstance(v, float))
+        except (ValueError, IndexError):
+            out[f"{key}_s"] = {"error": p.stderr[-500:]}
     tmp = Path(tempfile.mkdtemp(prefix="vkc_bench_bare_"))
     try:
         cmd, why = offline_cmd_fn(tmp / "run")

@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
-            "long_run", "agreement", "targets")
+            "discovery", "long_run", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -107,7 +107,10 @@ def targets(results) -> list:
     if rig.get("available") and rig.get("succeeded"):
         add("whole lateral rig run (wall)", "<= 3 s", rig["wall_s_median"], rig["wall_s_median"] <= 3.0, unit="s",
             note=f"median of {len(rig['runs'])} runs, process start included")
-        add("rig peak RSS", "reported", rig["peak_rss_mb_max"], True, unit="MB")
+        tree = rig.get("peak_tree_rss_mb_max")
+        add("rig peak RSS", "reported", tree or rig["peak_rss_mb_max"], True, unit="MB",
+            note=(f"the rig and its side process summed (shared pages counted in each); largest single "
+                  f"process {rig['peak_rss_mb_max']:.0f} MB") if tree else "")
     else:
         why = rig.get("reason", "not measured")
         add("whole lateral rig run (wall)", "<= 3 s", None, None, unit="s", note=why)
@@ -228,19 +231,29 @@ def text(results) -> str:
                 solver = (f"solver {r['solver_s']:.3f} s (summary.json), everything else "
                           f"{r['outside_solver_s']:.2f} s" if r.get("solver_s") is not None
                           else "summary.json reports no timing")
-                L.append(f"{label}: wall {r['wall_s_median']:.2f} s (median of {len(r['runs'])}, process start "
-                         f"included), peak RSS {r['peak_rss_mb_max']:.0f} MB; {solver}")
+                L.append(f"{label}: wall {r['wall_s_median']:.2f} s (median of {len(r['runs'])}, min "
+                         f"{r['wall_s_min']:.2f} s, process start included), CPU {_f(r.get('cpu_s_median'), '.2f')} s, "
+                         f"peak RSS {r['peak_rss_mb_max']:.0f} MB (largest process), "
+                         f"{_f(r.get('peak_tree_rss_mb_max'), '.0f')} MB (with its side process); {solver}")
             else:
                 L.append(f"{label}: {r.get('reason', 'not measured')}")
         pa = e.get("parts", {})
         if pa and not pa.get("skipped"):
             imp = pa.get("import_s", {})
             top = sorted(((k, v) for k, v in imp.items() if isinstance(v, float)), key=lambda kv: -kv[1])[:5]
+            side = pa.get("side_import_s", {})
+            stop = sorted(((k, v) for k, v in side.items() if isinstance(v, float)), key=lambda kv: -kv[1])[:3]
             L.append(f"  where the time goes (fresh processes): interpreter start {_f(pa.get('python_start_s'), '.2f')} s; "
-                     f"imports {_f(pa.get('import_total_s'), '.2f')} s ("
-                     + ", ".join(f"{k} {v:.2f}" for k, v in top) + "); offline run "
+                     f"main process imports {_f(pa.get('import_total_s'), '.2f')} s ("
+                     + ", ".join(f"{k} {v:.2f}" for k, v in top) + "); side process imports (meanwhile) "
+                     f"{_f(pa.get('side_import_total_s'), '.2f')} s (" + ", ".join(f"{k} {v:.2f}" for k, v in stop)
+                     + "); offline run "
                      f"{' '.join(pa.get('offline_without', []))}: {_f(pa.get('offline_bare_wall_s'), '.2f')} s")
         L.append("")
+    di = results.get("discovery", {})
+    if _ok(di):
+        from .discovery import text_lines as discovery_lines
+        L += discovery_lines(di) + [""]
     lr = results.get("long_run", {})
     if _ok(lr):
         from .long_run import text_lines
@@ -319,10 +332,17 @@ def markdown(results) -> str:
             r = e.get(k, {})
             if r.get("available") and r.get("succeeded"):
                 extra = (f"; solver {r['solver_s']:.2f} s of it" if r.get("solver_s") is not None else "")
-                rows.append(f"| {label} | {r['wall_s_median']:.2f} s wall, peak RSS {r['peak_rss_mb_max']:.0f} MB"
+                tree = r.get("peak_tree_rss_mb_max")
+                rss = (f"peak RSS {tree:.0f} MB with its side process ({r['peak_rss_mb_max']:.0f} MB largest)"
+                       if tree else f"peak RSS {r['peak_rss_mb_max']:.0f} MB")
+                rows.append(f"| {label} | {r['wall_s_median']:.2f} s wall (median of {len(r['runs'])}), {rss}"
                             f"{extra} | - | - |")
             else:
                 rows.append(f"| {label} | {r.get('reason', 'not measured')} | - | - |")
+    di = results.get("discovery", {})
+    if _ok(di):
+        from .discovery import markdown_rows as discovery_rows
+        rows += discovery_rows(di)
     lr = results.get("long_run", {})
     if _ok(lr):
         from .long_run import markdown_rows

@@ -52,4 +52,7 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     for k in ("rig", "offline"):
         e = res["e2e"][k]
         assert e["available"] or e.get("reason")
+    # the discovery probe ran with the rig's Fast DDS profile and every join matched the subscriber
+    d = res["discovery"]["with_profile"]
+    assert d["profile_applied"] and d["joins"] == d["matched"] >= 1, d
     assert "Targets" in p.stdout  # the table was printed
