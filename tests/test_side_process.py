@@ -67,9 +67,12 @@ def test_an_error_in_the_side_process_is_raised_here(tmp_path, lateral, helpers_
         sink = side.sink("sinks_for_tests:FailingSink", path=out, fail_at=3)
         with pytest.raises(SideProcessError, match="ValueError: no room for step 3"):
             with sink:
-                for s in steps:
+                for s in steps[:5]:
                     sink.write(s)
-                    time.sleep(0.01)  # the error reply has time to arrive: raised by a later write
+                deadline = time.monotonic() + 20
+                while time.monotonic() < deadline:  # raised by the next request (check() is the
+                    sink._side.check()              # first thing every write does)
+                    time.sleep(0.01)
         with pytest.raises(SideProcessError, match="KeyError: 'x'"):
             side.submit("sinks_for_tests:boom", "x").result()
         assert side.submit("os.path:join", "a", "b").result() == os.path.join("a", "b")  # still serves

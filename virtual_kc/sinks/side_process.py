@@ -42,11 +42,31 @@ class SideProcessError(RuntimeError):
     """An exception raised in a side process (its type, message and traceback are in the text)."""
 
 
-def _send(f, obj) -> None:
+def _frame(obj) -> bytes:
     data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    f.write(_HEADER.pack(len(data)))
-    f.write(data)
+    return _HEADER.pack(len(data)) + data
+
+
+def _send(f, obj) -> None:
+    view = memoryview(_frame(obj))
+    while view:  # a raw (unbuffered) pipe write may take only part of it
+        n = f.write(view)
+        view = view[n if n is not None else 0:]
     f.flush()
+
+
+#: Requested size of the pipe to the child (Linux F_SETPIPE_SZ; the default is 64 kB, the limit
+#: for a normal user /proc/sys/fs/pipe-max-size, 1 MB by default).
+PIPE_BYTES = 1 << 20
+
+
+def _grow_pipe(f) -> None:
+    try:
+        import fcntl
+
+        fcntl.fcntl(f.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), PIPE_BYTES)
+    except (ImportError, OSError, ValueError):
+        pass  # another OS, or a lower limit: writes then wait for the child sooner
 
 
 def _read_exact(f, n: int) -> bytes | None:
@@ -90,7 +110,12 @@ class SideProcess:
         env["PYTHONUNBUFFERED"] = "1"
         self._proc = subprocess.Popen(
             [sys.executable, "-m", "virtual_kc.sinks.side_process", *preload],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, close_fds=True)
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, close_fds=True,
+            bufsize=0)  # unbuffered: select() on the replies sees every byte not read yet
+        # A pipe of PIPE_BYTES: while the child still imports, the run's steps wait in the kernel
+        # (about 8 kB each), not in a blocked write; and they are the child's even if this
+        # process dies right after writing them.
+        _grow_pipe(self._proc.stdin)
         self._next_id = 0
         self._pending = {}  # request id -> reply, for replies read while waiting for another
         self._unawaited = set()  # requests whose success nobody waits for (their errors count)
@@ -105,7 +130,7 @@ class SideProcess:
         self._next_id += 1
         try:
             _send(self._proc.stdin, (msg[0], self._next_id) + msg[1:])
-        except (BrokenPipeError, OSError):
+        except (BrokenPipeError, OSError, ValueError):
             self._raise_dead()
         return self._next_id
 
@@ -292,10 +317,21 @@ def _child(preload) -> int:
     os.dup2(2, 1)  # a stray print goes to stderr, not into the replies
     sys.stdout = sys.stderr
     requests = sys.stdin.buffer
+    parent_gone = False
+
+    def reply(kind, rid, payload) -> None:
+        nonlocal parent_gone
+        if parent_gone:
+            return
+        try:
+            _send(replies, (kind, rid, payload))
+        except (BrokenPipeError, OSError):
+            # the parent died: what it sent before is still in the pipe, and is done to the end
+            parent_gone = True
+
     for module in preload:
         importlib.import_module(module)
     sinks, entered, broken = {}, set(), set()
-    exceptions = {"KeyboardInterrupt": KeyboardInterrupt}
     while True:
         try:
             msg = _recv(requests)
@@ -307,11 +343,11 @@ def _child(preload) -> int:
             if kind == "new":
                 factory, kwargs = msg[2], msg[3]
                 sinks[rid] = _resolve(factory)(**kwargs)
-                reply = None
+                result = None
             elif kind == "enter":
                 sinks[msg[2]].__enter__()
                 entered.add(msg[2])
-                reply = None
+                result = None
             elif kind == "write":
                 if msg[2] not in broken:  # after a failed write the sink gets no more steps
                     try:
@@ -327,20 +363,16 @@ def _child(preload) -> int:
                 if exc_name is None:
                     sink.__exit__(None, None, None)
                 else:
-                    etype = exceptions.get(exc_name)
-                    if etype is None:
-                        from virtual_kc.signals import RunTerminated
-
-                        etype = RunTerminated if exc_name == "RunTerminated" else RuntimeError
+                    etype = _exception_type(exc_name)
                     sink.__exit__(etype, etype(text or ""), None)
-                reply = {a: getattr(sink, a, None) for a in msg[5]}
+                result = {a: getattr(sink, a, None) for a in msg[5]}
             elif kind == "call":
-                reply = _resolve(msg[2])(*msg[3], **msg[4])
+                result = _resolve(msg[2])(*msg[3], **msg[4])
             elif kind == "quit":
                 import resource
 
                 _exit_all(sinks, entered)  # every sink is closed (flushed) by now
-                _send(replies, ("ok", rid, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
+                reply("ok", rid, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
                 sys.stderr.flush()
                 # no interpreter teardown (0.2 to 0.3 s with rerun and matplotlib loaded):
                 # everything this process wrote is closed, and the parent waits for the exit
@@ -348,17 +380,20 @@ def _child(preload) -> int:
             else:
                 raise ValueError(f"unknown request {kind!r}")
         except Exception as e:  # noqa: BLE001 - reported to the parent, which raises it
-            text = f"{type(e).__name__}: {e}\n{traceback.format_exc()}"
-            try:
-                _send(replies, ("error", rid, text))
-            except (BrokenPipeError, OSError):
-                return 1
+            reply("error", rid, f"{type(e).__name__}: {e}\n{traceback.format_exc()}")
             continue
-        try:
-            _send(replies, ("ok", rid, reply))
-        except (BrokenPipeError, OSError):
-            _exit_all(sinks, entered)
-            return 1
+        reply("ok", rid, result)
+
+
+def _exception_type(name: str):
+    """The parent's exception, by name, for a sink's ``__exit__`` (other types: RuntimeError)."""
+    if name == "KeyboardInterrupt":
+        return KeyboardInterrupt
+    if name == "RunTerminated":
+        from virtual_kc.signals import RunTerminated
+
+        return RunTerminated
+    return RuntimeError
 
 
 if __name__ == "__main__":
