@@ -65,13 +65,6 @@ def test_profile_is_a_default_participant_profile_that_makes_builtin_writers_asy
     assert len(list(parts[0].iter())) == 5  # participant, rtps, controller and its two values: nothing else
 
 
-def test_profile_is_installed_with_the_package():
-    import setuptools  # noqa: F401 - setup.py's package_data must list it
-
-    text = (Path(__file__).parents[1] / "setup.py").read_text()
-    assert '".ros": ["*.xml"]' in text and PROFILE.is_file()
-
-
 @pytest.mark.ros
 @pytest.mark.slow
 def test_new_participant_discovers_a_running_subscriber_at_once(ros_env):

@@ -108,6 +108,9 @@ def test_yaml_files_installed(ws, kind):
 def test_python_package_installed(ws):
     found = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}/resources.py"))
     assert len(found) == 1, sorted(str(p) for p in ws["install"].rglob("resources.py"))
+    # package data: the rig's Fast DDS profile (virtual_kc/ros/discovery.py), the same bytes
+    xml = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}/ros/fastdds_participant.xml"))
+    assert len(xml) == 1 and xml[0].read_bytes() == (REPO / PKG / "ros" / "fastdds_participant.xml").read_bytes()
 
 
 def test_versions_agree(ws):

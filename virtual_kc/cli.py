@@ -90,6 +90,18 @@ def _delegate(cmd: str, argv) -> int:
 
 
 def _run(args) -> int:
+    # first: the side process imports rerun and matplotlib while this one imports the solver
+    from .sinks.side_process import start_side_processes
+
+    sides = start_side_processes(rerun_file=not args.no_rerun, plots=not args.no_plots)
+    try:
+        return _run_with(args, sides)
+    finally:
+        for side in sides:  # the run closed them; if it never started (bad input): at once
+            side.discard()
+
+
+def _run_with(args, sides) -> int:
     from .errors import VirtualKCError
     from .kc.run import RunTerminated, run_sequence
 
@@ -105,7 +117,7 @@ def _run(args) -> int:
         out = run_sequence(args.sequence, model=args.model, out_dir=args.out, force=args.force,
                            on_failure=args.on_failure, mcap=not args.no_mcap, rerun=None if args.no_rerun else "file",
                            exaggerate=args.exaggerate, progress=progress, plots=not args.no_plots,
-                           side_processes=True)
+                           side_processes=sides)
     except KeyboardInterrupt:
         _error("interrupted (SIGINT); the files written so far are closed and valid")
         return EXIT_SIGINT

@@ -179,8 +179,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         return EXIT_SIGINT
     finally:
-        for side in sides:  # the run closes them; not if it never started (bad input)
-            side.close()
+        for side in sides:  # the run closed them; if it never started (bad input): at once
+            side.discard()
         signal.signal(signal.SIGTERM, previous)
 
 
@@ -232,7 +232,8 @@ def _main(args, argv, sides=()) -> int:
     try:
         with _ros_session(argv) as (joined, discovery):
             node = rclpy.create_node(NODE_NAME, namespace=DEFAULT_NAMESPACE)
-            node.get_logger().debug(discovery.describe())
+            log = node.get_logger()
+            (log.info if debug else log.debug)(discovery.describe())  # --debug: say it
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             stop = threading.Event()

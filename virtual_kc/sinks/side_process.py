@@ -218,6 +218,20 @@ class SideProcess:
                 self._proc.kill()
                 self._proc.wait()
 
+    def discard(self) -> None:
+        """End the child now, without waiting for it: for a side process that was never given
+        anything that must be finished (a run that stopped on bad input). No-op once closed."""
+        if self._closed:
+            return
+        self._closed = True
+        self._proc.kill()
+        for f in (self._proc.stdin, self._proc.stdout):
+            try:
+                f.close()
+            except OSError:
+                pass
+        self._proc.wait()
+
     def __enter__(self):
         return self
 
@@ -292,7 +306,7 @@ def start_side_processes(rerun_file: bool = True, plots: bool = True) -> list:
             sides[0].submit("virtual_kc.kc.report:warm_up")  # fonts too, while the run solves
     except (OSError, SideProcessError):
         for side in sides:
-            side.close()
+            side.discard()
         return []
     return sides
 
