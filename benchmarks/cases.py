@@ -58,7 +58,7 @@ class Plan:
     batch_budget_s: float = 60.0  # looped solves beyond this are extrapolated, and say so
     batch_base_points: int = 10
     batch_rest_sample: int = 300
-    e2e_repeats: int = 5
+    e2e_repeats: int = 7
     e2e: bool = True
     limit_repeats: int = 2000
     long_run_offline_steps: tuple = (1000, 10_000)  # benchmarks/long_run.py (issue #8)
