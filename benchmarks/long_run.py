@@ -74,7 +74,8 @@ def _one(tool: str, n: int, tmp: Path) -> dict:
         return {"steps": n, "available": False, "reason": why}
     r = e2e._run_measured(cmd)
     rec = {"steps": n, "available": True, "rc": r.get("rc"), "wall_s": r.get("wall_s"),
-           "peak_rss_mb": r.get("peak_rss_mb"), "user_s": r.get("user_s"), "sys_s": r.get("sys_s")}
+           "peak_rss_mb": r.get("peak_rss_mb"), "peak_tree_rss_mb": r.get("peak_tree_rss_mb"),
+           "user_s": r.get("user_s"), "sys_s": r.get("sys_s")}
     if r.get("rc") != 0:
         tail = (r.get("stderr_tail") or r.get("error") or "").strip().splitlines()
         rec["error"] = tail[-1] if tail else "no output"

@@ -68,15 +68,17 @@ def test_profile_is_a_default_participant_profile_that_makes_builtin_writers_asy
 @pytest.mark.ros
 @pytest.mark.slow
 def test_new_participant_discovers_a_running_subscriber_at_once(ros_env):
-    """20 joins in turn; each must match the subscriber within 1 s (measured here with the
-    profile: at most about 0.4 s; with Fast DDS's defaults about a third take 1 to 3 s)."""
+    """25 joins in turn; each must match the subscriber within 1.5 s. This checks the race is
+    gone, not a speed target: with the profile every join matched within about 0.45 s here; with
+    Fast DDS's defaults about a third wait for the next periodic announcement (uniform up to 3 s),
+    so 25 joins all under 1.5 s happen about 1 time in 100 without the profile."""
     topic = "/vkc_test/discovery"
     sub = subprocess.Popen([sys.executable, str(HELPERS / "ros_subscriber.py"), topic, "1000000",
                             "--timeout-s", "60"], env=ros_env, stdin=subprocess.DEVNULL,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert sub.stdout.readline().strip() == "READY"
-        probe = subprocess.run([sys.executable, str(HELPERS / "discovery_probe.py"), topic, "20"],
+        probe = subprocess.run([sys.executable, str(HELPERS / "discovery_probe.py"), topic, "25"],
                                env=ros_env, capture_output=True, text=True, timeout=120)
         assert probe.returncode == 0, probe.stderr
         got = json.loads(probe.stdout.strip().splitlines()[-1])
@@ -85,5 +87,5 @@ def test_new_participant_discovers_a_running_subscriber_at_once(ros_env):
         sub.communicate(timeout=10)
     assert got["profile_applied"]
     times = got["match_s"]
-    assert len(times) == 20 and min(times) >= 0, times
-    assert max(times) < 1.0, times
+    assert len(times) == 25 and min(times) >= 0, times
+    assert max(times) < 1.5, times
