@@ -33,6 +33,10 @@ top_level_scalar.yaml:
   kind: model
   field: <top level>
   fragment: found the text 'double_wishbone.yaml'
+top_level_scalar_after_comments.yaml:
+  kind: model
+  field: <top level>
+  fragment: found the text 'double_wishbone.yaml'
 python_tag.yaml:
   kind: model
   field: <yaml>
@@ -495,7 +499,7 @@ seq_step_not_mapping.yaml:
   fragment: found the number 4709
 seq_rack_without_rack.yaml:
   kind: sequence
-  field: rack_mm
+  field: phases[1].sweep.rack_mm
   fragment: which has no rack
 seq_applies_to_mismatch.yaml:
   kind: sequence

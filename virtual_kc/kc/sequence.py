@@ -24,7 +24,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import ConfigError
-from ..model.yamlio import Field, load_yaml, parse_yaml_text
+from ..model.yamlio import Field, document_line, load_yaml, parse_yaml_text
 
 DEFAULT_MODEL = "double_wishbone.yaml"
 MAX_STEPS_PER_SWEEP = 10_000
@@ -201,6 +201,9 @@ class Sequence:
     displacement_control: bool  # True when wheel_travel_mm is used: the wheel pad is there all run
     model_line: int | None = None
     lines: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))  # field path -> YAML line
+    # input -> the field path of its first use in the file (e.g. "phases[1].sweep.rack_mm"), for
+    # errors found later against a model
+    input_paths: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
 
     # -- expansion ----------------------------------------------------------------------------------
     def steps(self) -> list:
@@ -262,7 +265,8 @@ class Sequence:
                               f"the model {Path(model.file).name!r} ({model.name})",
                               "a model the sequence applies to: " + ", ".join(self.applies_to))
         if any(self._uses_nonzero("rack_mm")) and not any(b.side_a == "rack" for b in model.bushings):
-            raise ConfigError(self.file, self.lines.get("rack_mm"), "rack_mm", f"rack travel on the model {model.name!r}, which has no rack",
+            raise ConfigError(self.file, self.lines.get("rack_mm"), self.input_paths.get("rack_mm", "rack_mm"),
+                              f"rack travel on the model {model.name!r}, which has no rack",
                               "a model with a bushing connected to the rack (a steered wheel)")
         for p in self.parameters.values():
             if p.kind == "bushing_scale":
@@ -468,7 +472,7 @@ def _sweep(fld: Field, name, params) -> Sweep:
 
 
 def sequence_from_data(data, file: str, text: str = "") -> Sequence:
-    root = Field(data, file, getattr(data, "line", 1), "")
+    root = Field(data, file, document_line(data, text), "")
     root.mapping("a mapping with the fields " + ", ".join(TOP_KEYS))
     root.check_keys(TOP_KEYS, ("name", "phases"))
     name = root.get("name").text("a sequence name")
@@ -536,13 +540,13 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
     if any(INPUTS[n].at == "centre" for n in used if n in INPUTS) and "centre" not in load_points:
         load_points.append("centre")
 
-    lines = _field_lines(root)
+    lines, input_paths = _field_lines(root)
     seq = Sequence(name=name, description=description.strip(), file=file, text=text, model=model,
                    model_path=model_path, applies_to=applies_to, expect=expect, reports=(),
                    parameters=MappingProxyType(params), base=MappingProxyType(base), phases=tuple(phases),
                    inputs=inputs, load_points=tuple(load_points),
                    displacement_control="wheel_travel_mm" in used, model_line=model_line,
-                   lines=MappingProxyType(lines))
+                   lines=MappingProxyType(lines), input_paths=MappingProxyType(input_paths))
     total = 0
     for ph in phases:
         total += _phase_len(ph)
@@ -564,9 +568,9 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
     return replace(seq, reports=tuple(reports))
 
 
-def _field_lines(root: Field) -> dict:
+def _field_lines(root: Field) -> tuple[dict, dict]:
     """Lines for errors found later against a model: applies_to, parameter options, and the
-    first place (in file order) each input is used."""
+    first place (in file order) each input is used; and that place's field path per input."""
     lines = {}
     if root.has("applies_to"):
         lines["applies_to"] = root.get("applies_to").line
@@ -583,7 +587,7 @@ def _field_lines(root: Field) -> dict:
         if isinstance(fld.value, dict):
             for k, v in fld.items():
                 if k in INPUTS:
-                    first.append((v.line or 0, k))
+                    first.append((v.line or 0, k, v.path))
     if root.has("base"):
         note(root.get("base"))
     for pf in root.get("phases").list():
@@ -593,9 +597,11 @@ def _field_lines(root: Field) -> dict:
         if pf.has("steps"):
             for sf in pf.get("steps").list():
                 note(sf)
-    for line, k in sorted(first):
+    paths = {}
+    for line, k, path in sorted(first):
         lines.setdefault(k, line)
-    return lines
+        paths.setdefault(k, path)
+    return lines, paths
 
 
 def _phase_len(ph: Phase) -> int:

@@ -22,7 +22,7 @@ from ..errors import ConfigError
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import matrix_from_angles_deg
-from .yamlio import Field, _type_name, load_yaml, parse_yaml_text
+from .yamlio import Field, _type_name, document_line, load_yaml, parse_yaml_text
 
 GROUND = "chassis"
 RACK = "rack"
@@ -231,7 +231,7 @@ def model_from_text(text: str, file: str = "<text>") -> SuspensionModel:
 
 
 def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
-    root = Field(data, file, getattr(data, "line", 1), "")
+    root = Field(data, file, document_line(data, text), "")
     root.mapping("a mapping with the fields " + ", ".join(TOP_KEYS))
     root.check_keys(TOP_KEYS, ("name", "units", "side", "hardpoints", "bushings", "wheel"))
     name = root.get("name").text("a model name")

@@ -111,6 +111,20 @@ def parse_yaml_text(text: str, file: str) -> Any:
     return data
 
 
+def document_line(data, text: str = "") -> int:
+    """The line where the YAML document's top-level value starts: a mapping or list knows it; a
+    scalar does not, so it is the first line of ``text`` that is not blank, a comment or a
+    document marker (1 when there is no text)."""
+    line = getattr(data, "line", None)
+    if line:
+        return line
+    for i, raw in enumerate(text.splitlines(), 1):
+        t = raw.strip()
+        if t and not t.startswith("#") and t not in ("---", "...") and not t.startswith("%"):
+            return i
+    return 1
+
+
 def load_yaml(path) -> tuple[Any, str]:
     """Read and parse a YAML file. Returns (data, text)."""
     p = Path(path)
