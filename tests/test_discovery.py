@@ -68,17 +68,18 @@ def test_profile_is_a_default_participant_profile_that_makes_builtin_writers_asy
 @pytest.mark.ros
 @pytest.mark.slow
 def test_new_participant_discovers_a_running_subscriber_at_once(ros_env):
-    """25 joins in turn; each must match the subscriber within 1.5 s. This checks the race is
-    gone, not a speed target: with the profile every join matched within about 0.45 s here; with
-    Fast DDS's defaults about a third wait for the next periodic announcement (uniform up to 3 s),
-    so 25 joins all under 1.5 s happen about 1 time in 100 without the profile."""
+    """60 joins in turn against a subscriber that was already running. This checks the race is
+    (nearly) gone, not a speed target. With the profile a join matched within about 0.45 s here,
+    except about 1 in 200 (the sender thread can still send before the receivers listen; then
+    up to 3 s); with Fast DDS's defaults about 1 in 6 took over 1.5 s. At most 2 of 60 over 1.5 s:
+    with the profile that fails about 1 time in 2,000; without it, it passes about 1 time in 800."""
     topic = "/vkc_test/discovery"
     sub = subprocess.Popen([sys.executable, str(HELPERS / "ros_subscriber.py"), topic, "1000000",
                             "--timeout-s", "60"], env=ros_env, stdin=subprocess.DEVNULL,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert sub.stdout.readline().strip() == "READY"
-        probe = subprocess.run([sys.executable, str(HELPERS / "discovery_probe.py"), topic, "25"],
+        probe = subprocess.run([sys.executable, str(HELPERS / "discovery_probe.py"), topic, "60"],
                                env=ros_env, capture_output=True, text=True, timeout=120)
         assert probe.returncode == 0, probe.stderr
         got = json.loads(probe.stdout.strip().splitlines()[-1])
@@ -87,5 +88,5 @@ def test_new_participant_discovers_a_running_subscriber_at_once(ros_env):
         sub.communicate(timeout=10)
     assert got["profile_applied"]
     times = got["match_s"]
-    assert len(times) == 25 and min(times) >= 0, times
-    assert max(times) < 1.5, times
+    assert len(times) == 60 and min(times) >= 0, times
+    assert sum(t > 1.5 for t in times) <= 2, times

@@ -6,7 +6,8 @@ publishers before the rig exits, or it gets nothing of a run that lasts two seco
 announcement before it listens, the old participant's immediate answer is lost, and the new one
 learns of the old one only at the old one's next periodic announcement (every 3 s).
 ``fastdds_participant.xml`` (next to this file) makes the discovery writers asynchronous, which
-closes that window (measured: ``python -m benchmarks --only discovery``).
+narrows that window from about 1 start in 3 to about 1 in 200 (measured:
+``python -m benchmarks --only discovery`` and tests/test_discovery.py).
 
 :func:`configure_discovery` applies it by pointing ``FASTRTPS_DEFAULT_PROFILES_FILE`` at it, before
 ``rclpy.init()``, unless the user configures Fast DDS themselves or runs another RMW; the returned
@@ -31,7 +32,9 @@ FASTDDS_RMWS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 OPT_OUT_ENV = "VIRTUAL_KC_FASTDDS_PROFILE"
 
 #: Minimum time in the graph with the profile: participant discovery then takes at most about
-#: 0.4 s here; the rest covers one lost endpoint-discovery packet (Fast DDS resends after 1 s).
+#: 0.45 s here, except about 1 join in 200 (the race is narrowed, not closed: up to 3 s then);
+#: the rest covers one lost endpoint-discovery packet (Fast DDS resends after 1 s). A bench that
+#: must get every step starts the rig with --wait-for-subscribers.
 GRACE_WITH_PROFILE_S = 1.5
 #: Without it: the old participant's next periodic announcement (Fast DDS: every 3 s) plus the
 #: endpoint exchange that follows (measured 1.2 to 3.4 s after joining, here).

@@ -11,7 +11,8 @@
   and that answer is often lost (about 4 times in 10 on this 2-core machine). The new participant
   then learns of the old one only with the old one's next periodic announcement, up to 3 s later,
   so a test bench started before the rig could miss a short run. Sent from the sender thread, the
-  first announcement leaves after the receivers are registered and the answer is received.
+  first announcement almost always leaves after the receivers are registered and the answer is
+  received (measured here: about 1 start in 200 still loses it, instead of 1 in 3).
 
   The element is the participant-level throughput controller, which Fast DDS 2.x reads as "make
   the built-in writers asynchronous" (PDP::create_builtin_writer_attributes). The limit is set
