@@ -149,3 +149,20 @@ def test_installed_resolver_uses_ament_index(ws, kind):
     assert Path(module_file).is_relative_to(ws["install"]), module_file
     assert Path(resolved) == ws["install"] / "share" / PKG / kind / name
     assert name in names
+
+
+def test_installed_side_process_and_fastdds_profile(ws):
+    """From the colcon install (an empty working directory): the run's side process starts with
+    the installed package, serves calls, and the installed discovery module finds its profile."""
+    empty = ws["root"] / "empty_cwd_side"
+    empty.mkdir()
+    code = ("from virtual_kc.sinks.side_process import SideProcess\n"
+            "with SideProcess(('virtual_kc.kc.report',)) as side:\n"
+            "    print(side.submit('virtual_kc.resources:resolve_resource', 'bounce', 'test_sequences').result())\n"
+            "    setup = side.submit('virtual_kc.ros.discovery:plan_discovery', {}).result()\n"
+            "    print(setup.profile_applied, setup.grace_s)\n")
+    proc = _sourced(ws, f"{shlex.quote(sys.executable)} -c {shlex.quote(code)}", cwd=empty)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    resolved, applied = proc.stdout.strip().splitlines()[-2:]
+    assert Path(resolved) == ws["install"] / "share" / PKG / "test_sequences" / "bounce.yaml"
+    assert applied.split()[0] == "True", proc.stdout + proc.stderr
