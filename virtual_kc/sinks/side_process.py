@@ -19,7 +19,8 @@ Failure semantics match the in-process sinks: an exception in the child is raise
 process (as :class:`SideProcessError`, with the child's traceback) at the next write, enter, exit
 or result. The child ignores SIGINT (Ctrl-C reaches the whole process group; the main process
 closes the child's sinks in order, as it does its own), and if the main process dies (SIGKILL),
-the child sees the end of its input, exits its open sinks as interrupted and exits.
+the child still does everything already in the pipe (the steps written so far), then exits its
+open sinks as interrupted and exits.
 
 Protocol: length-prefixed pickles; requests on the child's stdin, replies on a private copy of
 its stdout (its file descriptor 1 then points at stderr, so that a stray print cannot corrupt it).
@@ -293,8 +294,9 @@ def start_side_processes(rerun_file: bool = True, plots: bool = True) -> list:
     (the run then does everything itself). Started before the run (the ``rig`` does, before it
     imports rclpy), it imports rerun and matplotlib meanwhile.
 
-    One, not two: a second renderer (the drawing beside the plots) measured no faster on two
-    cores, as its own matplotlib import costs about as much CPU as it saves."""
+    One, not two: a second renderer (the drawing beside the plots) measured slower on two cores
+    (a lateral rig run 2.68 vs 2.39 s, median of 10), as its own matplotlib import costs more CPU
+    than it saves."""
     if not (rerun_file or plots):
         return []
     report = ("virtual_kc.kc.report", "matplotlib.figure", "matplotlib.backends.backend_agg")
