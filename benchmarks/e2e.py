@@ -203,6 +203,26 @@ def _timings(summary):
     return found
 
 
+TIMELINE_LINE = re.compile(r"timeline \(s since the process started\): (.*)$", re.M)
+
+
+def _rig_timeline(make_cmd, out) -> dict | None:
+    """{phase: seconds since the process started} from one ``rig --debug`` run (not timed)."""
+    cmd, _ = make_cmd(out)
+    p = subprocess.run(cmd + ["--debug"], capture_output=True, text=True, timeout=TIMEOUT_S, env=_env(), cwd=REPO)
+    m = TIMELINE_LINE.search(p.stderr)
+    if p.returncode != 0 or m is None:
+        return None
+    out = {}
+    for part in m.group(1).split(", "):
+        name, _, value = part.rpartition(" ")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            return None
+    return out
+
+
 def run_case(name, make_cmd, repeats) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix=f"vkc_bench_{name}_"))
     try:
@@ -238,6 +258,8 @@ def run_case(name, make_cmd, repeats) -> dict:
             if "not implemented" in " ".join(tail):
                 rec.update(available=False, reason="not available yet: " + tail[-1])
             return rec
+        if name == "rig":  # one more run, with --debug: the rig prints when each phase ended
+            rec["timeline_s"] = _rig_timeline(make_cmd, tmp / "timeline")
         rec["wall_s_median"] = statistics.median(r["wall_s"] for r in ok)
         rec["wall_s_min"] = min(r["wall_s"] for r in ok)
         rec["peak_rss_mb_max"] = max(r["peak_rss_mb"] for r in ok)

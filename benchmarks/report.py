@@ -237,6 +237,10 @@ def text(results) -> str:
                          f"{_f(r.get('peak_tree_rss_mb_max'), '.0f')} MB (with its side process); {solver}")
             else:
                 L.append(f"{label}: {r.get('reason', 'not measured')}")
+        tl = (e.get("rig") or {}).get("timeline_s")
+        if tl:
+            L.append("  rig timeline (one more run, --debug; s since the process started): "
+                     + ", ".join(f"{k} {v:.2f}" for k, v in tl.items()))
         pa = e.get("parts", {})
         if pa and not pa.get("skipped"):
             imp = pa.get("import_s", {})
@@ -339,6 +343,10 @@ def markdown(results) -> str:
                             f"{extra} | - | - |")
             else:
                 rows.append(f"| {label} | {r.get('reason', 'not measured')} | - | - |")
+        tl = (e.get("rig") or {}).get("timeline_s")
+        if tl:
+            rows.append("| `rig` timeline, one more run with `--debug` (s since the process started) | "
+                        + ", ".join(f"{k} {v:.2f}" for k, v in tl.items()) + " | - | - |")
     di = results.get("discovery", {})
     if _ok(di):
         from .discovery import markdown_rows as discovery_rows

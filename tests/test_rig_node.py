@@ -310,9 +310,18 @@ def test_signal_mid_sequence_leaves_valid_outputs(tmp_path, ros_env, sig, code):
 def test_failed_step_exit_1_status_only(tmp_path, ros_env):
     run_dir = tmp_path / "run"
     proc = subprocess.run([sys.executable, "-m", "virtual_kc.ros.rig", "--sequence", "overload",
-                           "--out", str(run_dir), "--no-rerun"], env=ros_env, capture_output=True,
+                           "--out", str(run_dir), "--no-rerun", "--debug"], env=ros_env, capture_output=True,
                           text=True, timeout=BUDGET_S)
     assert proc.returncode == 1, proc.stderr
+    # --debug: how the rig joined the graph, and when each phase of the run ended, in order
+    assert "Fast DDS profile fastdds_participant.xml applied" in proc.stderr, proc.stderr
+    line = [x for x in proc.stderr.splitlines() if "timeline (s since the process started): " in x]
+    assert len(line) == 1, proc.stderr
+    marks = [part.rpartition(" ") for part in line[0].split(": ", 2)[-1].split(", ")]
+    assert [m[0] for m in marks] == ["joined the ROS graph", "run started", "outputs open", "first step",
+                                     "last step", "outputs closed", "subscribers served"], line
+    values = [float(m[2]) for m in marks]
+    assert values == sorted(values) and 0 < values[0] < values[-1] < BUDGET_S, line
     rows = read_csv(run_dir / "results.csv")
     assert rows[-1]["converged"] == "false"
     _check_mcap_readers(run_dir, rows, "/virtual_kc")  # the failed step: on status only

@@ -210,6 +210,15 @@ def test_interrupted_run_closes_every_file(tmp_path, exc, side):
     assert (out / "bag" / "metadata.yaml").is_file() and (out / "run.rrd").stat().st_size > 0
 
 
+def test_outcome_timeline_has_every_phase_in_order(tmp_path):
+    from virtual_kc.kc.run import TIMELINE
+
+    out = run_sequence("bounce", out_dir=tmp_path / "t", mcap=False, rerun=None, plots=False, progress=False)
+    assert list(out.timeline) == list(TIMELINE)
+    values = list(out.timeline.values())
+    assert values == sorted(values) and values[-1] - values[0] < 120
+
+
 def test_side_process_gives_the_same_run_folder(tmp_path):
     """run_sequence(side_processes=True) (the rig, virtual-kc run): the Rerun file and the PNGs
     come from a child process; the rows, gradients and every PNG are the same as without it."""

@@ -47,6 +47,10 @@ class OutputExistsError(VirtualKCError):
     """The run folder exists and ``force`` was not given."""
 
 
+#: The phases of :attr:`RunOutcome.timeline`, in order.
+TIMELINE = ("started", "outputs_open", "first_step", "last_step", "outputs_closed")
+
+
 @dataclass
 class RunOutcome:
     """What a run did. ``exit_code``: 0 all steps converged, 1 a step failed (or none ran)."""
@@ -63,6 +67,9 @@ class RunOutcome:
     files: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     meta: dict = field(default_factory=dict)  # run_meta(): with the CSV rows it determines summary.json
+    # where the run's wall time went: time.monotonic() when each phase ended (keys in TIMELINE);
+    # not in summary.json, which is a function of the rows and the metadata only
+    timeline: dict = field(default_factory=dict)
 
     @property
     def all_converged(self) -> bool:
@@ -188,6 +195,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     before anything runs; KeyboardInterrupt and RunTerminated after closing every sink. A failed
     step is not an exception: see ``RunOutcome.exit_code``.
     """
+    timeline = {"started": time.monotonic()}
     if on_failure not in ON_FAILURE:
         raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
     seq = sequence_path_or_obj if isinstance(sequence_path_or_obj, Sequence) else load_sequence(sequence_path_or_obj)
@@ -227,14 +235,14 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
         return _run(seq=seq, mdl=mdl, run_dir=run_dir, meta=meta, notes=notes, mcap=mcap and not mcap_missing,
                     rerun=rerun, rerun_address=rerun_address, exaggerate=exaggerate, extra_sinks=extra_sinks,
                     plots=plots, progress=progress, on_failure=on_failure, solver_options=solver_options,
-                    sides=sides)
+                    sides=sides, timeline=timeline)
     finally:
         for side in sides:  # closed already, unless the run failed before it started
             side.close()
 
 
 def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggerate, extra_sinks, plots, progress,
-         on_failure, solver_options, sides) -> RunOutcome:
+         on_failure, solver_options, sides, timeline) -> RunOutcome:
     """The body of :func:`run_sequence`, once the inputs are checked and the folder prepared."""
     sinks = []
     from ..sinks.csv_sink import CsvSink
@@ -274,6 +282,8 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
             for s in sinks[:-1]:
                 stack.enter_context(s)
             stack.callback(bar.close)
+            stack.callback(lambda: timeline.setdefault("last_step", time.monotonic()))  # none, or interrupted
+            timeline["outputs_open"] = time.monotonic()
             steps = iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options)
             while True:
                 # SIGINT/SIGTERM are held back while a step is solved and handed to every sink:
@@ -283,7 +293,9 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
                 with hold_signals():
                     step = next(steps, None)
                     if step is None:
+                        timeline["last_step"] = time.monotonic()
                         break
+                    timeline.setdefault("first_step", time.monotonic())
                     for s in sinks:
                         s.write(step)
                 solved += 1
@@ -293,6 +305,7 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
                     failed.append(step.label)
                 bar.update(step)
     finally:
+        timeline["outputs_closed"] = time.monotonic()
         files = {"run_dir": run_dir}
         for name in ("results.csv", "summary.json", "report.html", "run.rrd", "bag", "model.yaml",
                      "sequence.yaml"):
@@ -301,8 +314,8 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
     summary = report.summary or {}
     return RunOutcome(run_dir=run_dir, sequence=seq.name, model=mdl.name, planned=planned, solved=solved,
                       converged=converged, failed=failed, status=summary.get("status", ""), summary=summary,
-                      files=files, notes=notes + report.notes, meta=meta)
+                      files=files, notes=notes + report.notes, meta=meta, timeline=timeline)
 
 
-__all__ = ["run_sequence", "start_side_processes", "RunOutcome", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
+__all__ = ["run_sequence", "start_side_processes", "RunOutcome", "TIMELINE", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
            "Progress"]

@@ -20,11 +20,13 @@ import sys
 import threading
 import time
 import traceback
+from pathlib import Path
 
 from virtual_kc.ros import strip_ros_args
 from virtual_kc.ros.discovery import GRACE_WITHOUT_PROFILE_S, configure_discovery
 
 PROG = "rig"
+_IMPORTED = time.monotonic()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -313,6 +315,30 @@ def _discovery_grace(node, sink, joined: float | None, grace_s: float) -> None:
         time.sleep(0.02)
 
 
+def process_start_monotonic() -> float:
+    """``time.monotonic()`` when this process started (Linux: from /proc, 10 ms resolution; else
+    when this module was imported)."""
+    try:
+        stat = Path("/proc/self/stat").read_text()
+        start_ticks = int(stat.rsplit(")", 1)[1].split()[19])
+        age = time.clock_gettime(time.CLOCK_BOOTTIME) - start_ticks / os.sysconf("SC_CLK_TCK")
+        return time.monotonic() - age
+    except (OSError, ValueError, IndexError, AttributeError):
+        return _IMPORTED
+
+
+def timeline_text(timeline: dict, joined: float | None) -> str:
+    """One line: when each phase of the run ended, in seconds since the process started."""
+    from virtual_kc.kc.run import TIMELINE
+
+    t0 = process_start_monotonic()
+    label = {"started": "run started"}
+    marks = ([("joined the ROS graph", joined)] if joined is not None else []) + [
+        (label.get(k, k.replace("_", " ")), timeline[k]) for k in TIMELINE if k in timeline]
+    marks.append(("subscribers served", time.monotonic()))
+    return "timeline (s since the process started): " + ", ".join(f"{k} {v - t0:.2f}" for k, v in marks)
+
+
 def run_rig(node, s: dict, *, joined: float | None = None,
             grace_s: float = GRACE_WITHOUT_PROFILE_S, sides=True) -> int:
     """Run the sequence with the ROS publisher as an extra sink of the run pipeline.
@@ -366,6 +392,8 @@ def run_rig(node, s: dict, *, joined: float | None = None,
         if not s["wait_for_subscribers"] and not s["hold"]:
             _discovery_grace(node, sink, joined, grace_s)
         sink.wait_for_acks()
+        if s["debug"]:
+            print(f"{PROG}: {timeline_text(outcome.timeline, joined)}", file=sys.stderr, flush=True)
         if s["hold"]:
             log.info("holding the last state (transient-local topics); Ctrl-C to exit")
             try:
