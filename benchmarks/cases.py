@@ -40,8 +40,8 @@ class Plan:
 
     smoke: bool
     paper_cases: tuple = tuple(range(1, 11))
-    paper_repeats: int = 15
-    paper_base_repeats: int = 3
+    paper_repeats: int = 101  # a burst of noise on a shared machine must hit 51 solves to move a median
+    paper_base_repeats: int = 5
     sweep_steps: int = 100
     sweep_repeats: int = 10
     sweep_base_points: int = 5
