@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .geometry import design_hardpoints, links
-from .rows import SummaryBuilder, iter_csv, parse, row_of, write_summary
+from .rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
 DIRECTIONS = ("up", "down", "hold", "step")
@@ -801,20 +801,9 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
 def write_report(path, *, model, sequence_text, summary, plots=(), geometry_png=None, notes=(),
                  geometry_text="Design (grey) and deformed (red) geometry.") -> Path:
     """Write the self-contained ``report.html`` (streamed to a temporary name, then renamed)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        buf, size = [], 0
-        for part in _report_parts(model=model, sequence_text=sequence_text, summary=summary, plots=plots,
-                                  geometry_png=geometry_png, notes=notes, geometry_text=geometry_text):
-            buf.append(part)
-            size += len(part)
-            if size > 1 << 16:
-                f.write("".join(buf))
-                buf, size = [], 0
-        f.write("".join(buf))
-    tmp.replace(path)
-    return path
+    return write_text_parts(path, _report_parts(model=model, sequence_text=sequence_text, summary=summary,
+                                                plots=plots, geometry_png=geometry_png, notes=notes,
+                                                geometry_text=geometry_text))
 
 
 # ------------------------------------------------------------------------------------------------

@@ -480,15 +480,14 @@ def dump_summary(d: dict) -> str:
     return "".join(iter_summary_text(d))
 
 
-def write_summary(path, d: dict) -> Path:
-    """Write ``summary.json`` atomically (temporary name, then renamed), streamed: a long run's
-    per-step statistics are never held as one string."""
+def write_text_parts(path, parts) -> Path:
+    """Write the text ``parts`` (any iterable of str) to ``path`` atomically (``<name>.tmp``, then
+    renamed), streamed in about 64 kB writes: the whole text is never held as one string."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", encoding="utf-8") as f:
-        buf = []
-        size = 0
-        for part in iter_summary_text(d):
+        buf, size = [], 0
+        for part in parts:
             buf.append(part)
             size += len(part)
             if size > 1 << 16:
@@ -497,6 +496,12 @@ def write_summary(path, d: dict) -> Path:
         f.write("".join(buf))
     os.replace(tmp, path)
     return path
+
+
+def write_summary(path, d: dict) -> Path:
+    """Write ``summary.json`` atomically, streamed: a long run's per-step statistics are never
+    held as one string."""
+    return write_text_parts(path, iter_summary_text(d))
 
 
 def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, notes=(), options=None) -> dict:
@@ -533,5 +538,5 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
 
 
 __all__ = ["row_of", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
-           "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary",
+           "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary", "write_text_parts",
            "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS"]
