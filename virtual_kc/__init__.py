@@ -22,10 +22,19 @@ _LAZY = {
 __all__ = ["__version__", *_LAZY]
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'virtual_kc' has no attribute {name!r}")
+def _lazy_getattr(module: str, table: dict, namespace: dict):
+    """A module ``__getattr__`` (PEP 562): ``table[name]`` is the module that defines ``name``,
+    imported on first use; the value is then kept in ``namespace`` (the module's globals)."""
+
+    def __getattr__(name):
+        if name in table:
+            import importlib
+            value = getattr(importlib.import_module(table[name]), name)
+            namespace[name] = value
+            return value
+        raise AttributeError(f"module {module!r} has no attribute {name!r}")
+
+    return __getattr__
+
+
+__getattr__ = _lazy_getattr(__name__, _LAZY, globals())

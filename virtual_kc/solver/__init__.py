@@ -14,11 +14,6 @@ _LAZY = {
 
 __all__ = list(_LAZY)
 
+from virtual_kc import _lazy_getattr  # noqa: E402 - after the table it serves
 
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'virtual_kc.solver' has no attribute {name!r}")
+__getattr__ = _lazy_getattr(__name__, _LAZY, globals())
