@@ -91,14 +91,10 @@ def _delegate(cmd: str, argv) -> int:
 
 def _run(args) -> int:
     # first: the side process imports rerun and matplotlib while this one imports the solver
-    from .sinks.side_process import start_side_processes
+    from .sinks.side_process import side_processes_for
 
-    sides = start_side_processes(rerun_file=not args.no_rerun, plots=not args.no_plots)
-    try:
+    with side_processes_for(rerun_file=not args.no_rerun, plots=not args.no_plots) as sides:
         return _run_with(args, sides)
-    finally:
-        for side in sides:  # the run closed them; if it never started (bad input): at once
-            side.discard()
 
 
 def _run_with(args, sides) -> int:

@@ -171,18 +171,17 @@ def main(argv=None) -> int:
     previous = signal.signal(signal.SIGTERM, on_sigterm)
     # first of all: the run's side processes import rerun and matplotlib on the other core while
     # this one imports rclpy and the solver (virtual_kc.sinks.side_process)
-    from virtual_kc.sinks.side_process import start_side_processes
+    from virtual_kc.sinks.side_process import side_processes_for
 
-    sides = start_side_processes(rerun_file=not args.no_rerun and (not args.rerun or args.rerun[0] == "file"))
     try:
-        return _main(args, argv, sides)
+        with side_processes_for(rerun_file=not args.no_rerun
+                                and (not args.rerun or args.rerun[0] == "file")) as sides:
+            return _main(args, argv, sides)
     except RunTerminated:
         return EXIT_SIGTERM
     except KeyboardInterrupt:
         return EXIT_SIGINT
     finally:
-        for side in sides:  # the run closed them; if it never started (bad input): at once
-            side.discard()
         signal.signal(signal.SIGTERM, previous)
 
 

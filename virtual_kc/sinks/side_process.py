@@ -27,6 +27,7 @@ its stdout (its file descriptor 1 then points at stderr, so that a stray print c
 """
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import pickle
@@ -43,16 +44,11 @@ class SideProcessError(RuntimeError):
     """An exception raised in a side process (its type, message and traceback are in the text)."""
 
 
-def _frame(obj) -> bytes:
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    return _HEADER.pack(len(data)) + data
-
-
 def _send(f, obj) -> None:
-    view = memoryview(_frame(obj))
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    view = memoryview(_HEADER.pack(len(data)) + data)
     while view:  # a raw (unbuffered) pipe write may take only part of it
-        n = f.write(view)
-        view = view[n if n is not None else 0:]
+        view = view[f.write(view):]
     f.flush()
 
 
@@ -311,6 +307,18 @@ def start_side_processes(rerun_file: bool = True, plots: bool = True) -> list:
             side.discard()
         return []
     return sides
+
+
+@contextlib.contextmanager
+def side_processes_for(rerun_file: bool = True, plots: bool = True):
+    """:func:`start_side_processes` for the life of a command (``rig``, ``virtual-kc run``): the
+    run closes them in order; one it never got to (bad input) is ended at once on the way out."""
+    sides = start_side_processes(rerun_file, plots)
+    try:
+        yield sides
+    finally:
+        for side in sides:
+            side.discard()  # no-op once closed
 
 
 # ------------------------------------------------------------------------------------------------
