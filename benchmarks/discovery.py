@@ -66,24 +66,21 @@ def discovery(plan) -> dict:
     return out
 
 
-def text_lines(d) -> list:
-    L = []
-    for key, label in (("with_profile", "with the rig's Fast DDS profile"), ("fastdds_defaults", "Fast DDS defaults")):
+def _measured(d):
+    """(how the probe joined, its stats) for each measured set of joins, profile first."""
+    for key, how in (("with_profile", "with the rig's Fast DDS profile"), ("fastdds_defaults", "with Fast DDS defaults")):
         r = d.get(key)
-        if not r or "error" in r:
-            continue
-        L.append(f"Discovery of a running subscriber by a new participant, {label}: median {r['median_s']:.3f} s, "
-                 f"p90 {r['p90_s']:.3f} s, max {r['max_s']:.3f} s, {r['over_1s']}/{r['joins']} over 1 s, "
-                 f"{r['unmatched']} never (5 s)")
-    return L
+        if r and "error" not in r:
+            yield how, r
+
+
+def text_lines(d) -> list:
+    return [f"Discovery of a running subscriber by a new participant, {how}: median {r['median_s']:.3f} s, "
+            f"p90 {r['p90_s']:.3f} s, max {r['max_s']:.3f} s, {r['over_1s']}/{r['joins']} over 1 s, "
+            f"{r['unmatched']} never (5 s)" for how, r in _measured(d)]
 
 
 def markdown_rows(d) -> list:
-    rows = []
-    for key, label in (("with_profile", "with the rig's Fast DDS profile"), ("fastdds_defaults", "with Fast DDS defaults")):
-        r = d.get(key)
-        if not r or "error" in r:
-            continue
-        rows.append(f"| new participant discovers a running subscriber, {label} ({r['joins']} joins) | "
-                    f"median {r['median_s']:.2f} s, max {r['max_s']:.2f} s, {r['over_1s']} over 1 s | - | - |")
-    return rows
+    return [f"| new participant discovers a running subscriber, {how} ({r['joins']} joins) | "
+            f"median {r['median_s']:.2f} s, max {r['max_s']:.2f} s, {r['over_1s']} over 1 s | - | - |"
+            for how, r in _measured(d)]

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sinks.side_process import SideProcessError
 from .geometry import design_hardpoints, links
 from .rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
 
@@ -838,8 +839,6 @@ class _PeakTracker:
 
 def _submit(renderer, function, *args, **kwargs):
     """Start ``function`` in a side process; None (render here) if that process is gone."""
-    from virtual_kc.sinks.side_process import SideProcessError
-
     try:
         return renderer.submit(function, *args, **kwargs)
     except SideProcessError:
@@ -849,8 +848,6 @@ def _submit(renderer, function, *args, **kwargs):
 def _result_or_here(call, function, *args, **kwargs):
     """The side process's result; if it failed or there is none, ``function`` run here (so a
     crashed side process costs time, never a plot)."""
-    from virtual_kc.sinks.side_process import SideProcessError
-
     if call is not None:
         try:
             return call.result()
