@@ -185,21 +185,27 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
             retry = solve(m, load, start=None, options=options)
             extra["warm_start_failed"] = f"{res.iterations} iterations: {res.message}; solved again from rest"
             res = retry
-        C = None
-        if comp is not None:
-            C = np.full((6, 6), np.nan)
-            if res.converged:
-                try:
-                    C = np.asarray(comp(res), float)
-                except (np.linalg.LinAlgError, ValueError, FloatingPointError):
-                    C = np.full((6, 6), np.nan)
-        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
+        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res,
+                          compliance=compliance_of(comp, res))
         rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
         yield rec
         if res.converged:
             prev = res
         elif on_failure == "stop":
             return
+
+
+def compliance_of(comp, res):
+    """The wheel-centre compliance ``comp(res)`` of a converged result, NaN (6, 6) when it did not
+    converge or the tangent is singular; None without ``comp``."""
+    if comp is None:
+        return None
+    if res.converged:
+        try:
+            return np.asarray(comp(res), float)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+            pass
+    return np.full((6, 6), np.nan)
 
 
 def _load_at_text(la) -> str:
@@ -216,4 +222,4 @@ def resolve_model(model, seq: Sequence):
     return model
 
 
-__all__ = ["iter_steps", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "ON_FAILURE"]
+__all__ = ["iter_steps", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "compliance_of", "ON_FAILURE"]

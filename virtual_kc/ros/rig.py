@@ -58,6 +58,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what to do after a step fails to converge (default stop)")
     p.add_argument("--force", action="store_true", default=None, help="overwrite an existing run folder")
     p.add_argument("--debug", action="store_true", default=None, help="tracebacks and debug logging")
+    live = p.add_argument_group("live rig (docs/live_rig.md)")
+    live.add_argument("--live", action="store_true", default=None,
+                      help="instead of a sequence, solve each command on the command topic "
+                           "(sensor_msgs/JointState: input/Fy_N, input/rack_m, ...) until Ctrl-C")
+    live.add_argument("--wheel-pad", action="store_true", default=None,
+                      help="live: displacement control, the command input input/wheel_travel_m")
+    live.add_argument("--geometry-rate", type=float, metavar="HZ",
+                      help="live: publish the geometry markers at most HZ times per second of "
+                           "command stamps (default 20; 0: with every answer)")
     return p
 
 
@@ -71,6 +80,7 @@ PARAMETERS = {
     "wait_for_subscribers": (0, int), "hold": (False, bool), "no_mcap": (False, bool),
     "no_rerun": (False, bool), "rerun": ("file", str), "exaggerate": (20.0, float),
     "on_failure": ("stop", str), "force": (False, bool), "debug": (False, bool),
+    "live": (False, bool), "wheel_pad": (False, bool), "geometry_rate": (20.0, float),
 }
 
 
@@ -109,6 +119,7 @@ def settings(args: argparse.Namespace, node=None) -> dict:
         "no_mcap": args.no_mcap, "no_rerun": args.no_rerun,
         "rerun": " ".join(args.rerun) if args.rerun else None, "exaggerate": args.exaggerate,
         "on_failure": args.on_failure, "force": args.force, "debug": args.debug,
+        "live": args.live, "wheel_pad": args.wheel_pad, "geometry_rate": args.geometry_rate,
     }
     out = {}
     for name, (default, kind) in PARAMETERS.items():
@@ -119,8 +130,12 @@ def settings(args: argparse.Namespace, node=None) -> dict:
         if cli[name] is not None:
             value = cli[name]
         out[name] = _coerce(name, value, kind)
-    if not out["sequence"]:
-        raise BadInput("no test sequence: give --sequence NAME (or -p sequence:=NAME)")
+    if out["live"] and out["sequence"]:
+        raise BadInput("--live takes its loads from the command topic: give --live or --sequence, not both")
+    if not out["sequence"] and not out["live"]:
+        raise BadInput("no test sequence: give --sequence NAME (or -p sequence:=NAME), or --live")
+    if not out["geometry_rate"] >= 0:
+        raise BadInput(f"--geometry-rate must be >= 0 Hz, got {out['geometry_rate']:g}")
     if out["rate"] is not None and out["rate"] < 0:
         raise BadInput(f"--rate must be >= 0 Hz, got {out['rate']:g}")
     if out["wait_for_subscribers"] < 0:
@@ -174,8 +189,9 @@ def main(argv=None) -> int:
     from virtual_kc.sinks.side_process import side_processes_for
 
     try:
-        with side_processes_for(rerun_file=not args.no_rerun
-                                and (not args.rerun or args.rerun[0] == "file")) as sides:
+        with side_processes_for(rerun_file=not args.no_rerun and not args.live
+                                and (not args.rerun or args.rerun[0] == "file"),
+                                plots=not args.live) as sides:
             return _main(args, argv, sides)
     except RunTerminated:
         return EXIT_SIGTERM
@@ -245,6 +261,12 @@ def _main(args, argv, sides=()) -> int:
             try:
                 s = settings(args, node)
                 debug = s["debug"]
+                if s["live"]:  # virtual_kc.ros.live: commands in, equilibria out
+                    from virtual_kc.ros.live import run_live
+
+                    for side in sides:  # a sequence's Rerun and report helper: not needed
+                        side.discard()
+                    return run_live(node, s)
                 return run_rig(node, s, joined=joined, grace_s=discovery.grace_s, sides=sides)
             finally:
                 stop.set()

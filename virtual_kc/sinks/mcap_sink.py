@@ -118,6 +118,7 @@ class McapSink:
             ``status``, determines ``summary.json``; stored as the metadata record
             ``virtual_kc/run_meta`` (key ``json``) so that ``virtual-kc export`` can rebuild it.
             May also be given later with :meth:`set_run_meta`.
+        qos: the per-step topics' recorded QoS instead of the one for ``n_steps`` (the live rig's).
     """
 
     def __init__(self, path: str | Path, *, model: Any, sequence: Any = None,
@@ -125,7 +126,7 @@ class McapSink:
                  context: PublishContext | None = None, setup: str | None = None,
                  flush_every: int = 1, overwrite: bool = False,
                  extra_metadata: Mapping[str, str] | None = None,
-                 meta: Mapping[str, Any] | None = None) -> None:
+                 meta: Mapping[str, Any] | None = None, qos: Any = None) -> None:
         self.path = Path(path)
         self.model = model
         self.sequence = sequence
@@ -135,8 +136,9 @@ class McapSink:
         self.flush_every = max(1, int(flush_every))
         self.extra_metadata = {str(k): str(v) for k, v in (extra_metadata or {}).items()}
         self._layout = layout_of_model(model)
-        self._qos = {s.name: s.qos for s in topic_specs(self._layout["bushing_names"],
-                                                        self._layout["rod_names"], self.n_steps)}
+        self._qos = {s.name: s.qos if qos is None or s.name == SETUP_TOPIC else qos
+                     for s in topic_specs(self._layout["bushing_names"], self._layout["rod_names"],
+                                          self.n_steps)}
         self._types = {s.name: s.msgtype for s in topic_specs(self._layout["bushing_names"],
                                                               self._layout["rod_names"])}
         self._writer = Ros2McapWriter(self.path, bag_dir=bag_dir, overwrite=overwrite,
@@ -244,6 +246,24 @@ class McapSink:
             self._last_index = int(step.index)
             self._since_flush += 1
             if self._since_flush >= self.flush_every:
+                self._writer.flush()
+                self._since_flush = 0
+
+    def write_serialized(self, relative_topic: str, msgtype: str, data: bytes, stamp_ns: int,
+                         qos: Any = None) -> None:
+        """Record one message outside the step stream (CDR bytes): the live rig's commands
+        (``qos``: the subscription's) and the ``status`` of a command it rejected."""
+        if not self._writer.is_open:
+            raise RuntimeError("McapSink is not open")
+        with hold_signals():
+            self._write_setup()
+            self._writer.write_serialized(self.context.topic(relative_topic), msgtype, data,
+                                          int(stamp_ns), qos or self._qos.get(relative_topic))
+
+    def flush(self) -> None:
+        """Close the open chunk and hand it to the OS now (the live rig does, every 0.1 s)."""
+        if self._writer.is_open:
+            with hold_signals():
                 self._writer.flush()
                 self._since_flush = 0
 

@@ -74,6 +74,8 @@ from virtual_kc.signals import hold_signals  # noqa: F401 - re-exported for the 
 from virtual_kc.sinks.mcap_ros2 import QosSpec
 
 __all__ = [
+    "COMMAND_STATUS", "COMMAND_TOPIC", "CommandClock", "LIVE_DEPTH", "command_qos",
+    "command_status_message", "live_qos",
     "DEFAULT_NAMESPACE", "DEFAULT_PERIOD_NS", "FRAME_ID", "FRAMES", "LOAD_FRAME", "ROW_STATUS",
     "STEP_STATUS", "SETUP_QOS", "SETUP_TOPIC", "STATUS_TOPIC", "PublishContext", "StepClock",
     "TopicSpec", "current_context", "hold_signals", "layout_of_model", "row_of_step", "safe_name", "setup_message",
@@ -111,6 +113,27 @@ def step_qos(n_steps: int | None) -> QosSpec:
                        depth=1000)
     return QosSpec(reliability="reliable", durability="transient_local", history="keep_last",
                    depth=int(n_steps))
+
+
+#: The live rig (``rig --live``): the command topic and the per-step topics' history depth.
+COMMAND_TOPIC = "command"
+COMMAND_STATUS = "virtual_kc/command"
+LIVE_DEPTH = 1000  # 1 s of answers at 1 kHz: bounded memory, a short stall of a reader loses nothing
+
+
+def live_qos(depth: int = LIVE_DEPTH) -> QosSpec:
+    """QoS of the live rig's per-step topics and of its command subscription: reliable, transient
+    local (a transient-local reader matches too, and a late one gets the last ``depth`` answers),
+    keep last ``depth`` (memory stays flat however long the session runs)."""
+    return QosSpec(reliability="reliable", durability="transient_local", history="keep_last",
+                   depth=int(depth))
+
+
+def command_qos(depth: int = LIVE_DEPTH) -> QosSpec:
+    """QoS of the command subscription: reliable, volatile (any reliable publisher matches),
+    keep last ``depth``."""
+    return QosSpec(reliability="reliable", durability="volatile", history="keep_last",
+                   depth=int(depth))
 
 
 def safe_name(name: str) -> str:
@@ -195,18 +218,43 @@ class StepClock:
         return self.t0_ns + int(index) * self.period_ns
 
 
+class CommandClock(StepClock):
+    """The live rig's clock: step ``index`` is stamped with the ``header.stamp`` of the command it
+    answers (:meth:`set` before the step's messages are made); ``t0`` is the session start."""
+
+    KEEP = 64  # stamps remembered (the sinks ask for the step being written only)
+
+    def __init__(self) -> None:
+        super().__init__(DEFAULT_PERIOD_NS, time.time_ns())
+        self._stamps: dict[int, int] = {}
+
+    def set(self, index: int, stamp_ns: int) -> None:
+        self._stamps[int(index)] = int(stamp_ns)
+        if len(self._stamps) > self.KEEP:
+            del self._stamps[next(iter(self._stamps))]
+
+    def stamp_ns(self, index: int) -> int:
+        stamp = self._stamps.get(int(index))
+        return super().stamp_ns(index) if stamp is None else stamp
+
+
 @dataclass
 class PublishContext:
     """What the publisher and the recorder of one run must agree on.
 
     ``topic_names`` maps relative names to the names the node really uses (after namespace and
-    remapping); a missing entry is ``join_topic(namespace, relative)``.
+    remapping); a missing entry is ``join_topic(namespace, relative)``. ``geometry_period_ns``:
+    0 puts ``geometry`` in every step; else only in a step stamped at least this long after the
+    last step that had it (the live rig: the bulky markers at a lower rate, decided once per step
+    for every sink from the stamps, so the recording holds what was published).
     """
 
     namespace: str = DEFAULT_NAMESPACE
     frame_id: str = FRAME_ID
     clock: StepClock = field(default_factory=StepClock)
     topic_names: dict = field(default_factory=dict)
+    geometry_period_ns: int = 0
+    _geometry: tuple = field(default=(None, None, True), repr=False)  # (index, last stamp, decision)
 
     _cache: tuple = field(default=(None, None), repr=False)
     _serialized: tuple = field(default=(None, None), repr=False)
@@ -221,8 +269,17 @@ class PublishContext:
         cached_key, cached = self._cache
         if cached_key == key:
             return cached
-        msgs = step_messages(step, stamp=stamp_msg(self.clock.stamp_ns(int(step.index))),
-                             frame_id=self.frame_id, **layout)
+        stamp_ns = self.clock.stamp_ns(int(step.index))
+        geometry = True
+        if self.geometry_period_ns > 0:  # decided once per step: every sink gets the same
+            index, last, decided = self._geometry
+            if index == int(step.index):
+                geometry = decided
+            else:
+                geometry = last is None or abs(stamp_ns - last) >= self.geometry_period_ns
+                self._geometry = (int(step.index), stamp_ns if geometry else last, geometry)
+        msgs = step_messages(step, stamp=stamp_msg(stamp_ns), frame_id=self.frame_id,
+                             geometry=geometry, **layout)
         self._cache = (key, msgs)
         self._serialized = (None, None)
         return msgs
@@ -518,7 +575,7 @@ def _geometry(step: Any, header, rod_names: Sequence[str], bushing_names: Sequen
 def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Sequence[str],
                   rod_names: Sequence[str], n_steps: int | None = None,
                   wheel_radius_m: float = 0.32, wheel_width_m: float = 0.205,
-                  row: Mapping | None | bool = True) -> list[tuple[str, Any]]:
+                  row: Mapping | None | bool = True, geometry: bool = True) -> list[tuple[str, Any]]:
     """The messages of one step as ``[(relative_topic, msg), ...]`` (see the module docstring).
 
     Args:
@@ -531,6 +588,8 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
         wheel_radius_m, wheel_width_m: size of the wheel marker.
         row: the CSV row (``row_of(step)``) for ``virtual_kc/row``; True (default) computes it
             with ``virtual_kc.kc.rows.row_of``; None/False leaves the row status out.
+        geometry: False leaves out the ``geometry`` markers (the live rig sends them at a lower
+            rate, see ``PublishContext.geometry_period_ns``).
 
     Returns the ``status`` first; a step that is not publishable (not converged or not finite)
     yields the ``status`` only.
@@ -586,9 +645,20 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
         out.append((topic, M.JointState(
             header=hdr, name=[str(r)], position=[float(s.axial_deformation_mm) * _MM],
             velocity=[0.0], effort=[float(s.axial_force_N)])))
-    out.append(("geometry", _geometry(step, hdr, rod_names, bushing_names, wheel_radius_m,
-                                      wheel_width_m)))
+    if geometry:
+        out.append(("geometry", _geometry(step, hdr, rod_names, bushing_names, wheel_radius_m,
+                                          wheel_width_m)))
     return out
+
+
+def command_status_message(*, stamp, message: str, values: Iterable[tuple[str, Any]] = ()):
+    """``status`` for a live command that was rejected before any solve (level ERROR, name
+    ``virtual_kc/command``, the reason as message; KeyValues such as the command's count)."""
+    M = _msg()
+    st = M.DiagnosticStatus(level=M.DiagnosticStatus.ERROR, name=COMMAND_STATUS,
+                            message=str(message), hardware_id=HARDWARE_ID,
+                            values=[M.KeyValue(key=str(k), value=_fmt(v)) for k, v in values])
+    return M.DiagnosticArray(header=_header(stamp, ""), status=[st])
 
 
 # ------------------------------------------------------------------------------------------------

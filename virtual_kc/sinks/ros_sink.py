@@ -43,6 +43,9 @@ class RosPublisherSink:
         ack_timeout_s: ``close()`` waits at most this long for acknowledgements.
         keep_publishers: ``close()`` keeps the publishers (``--hold``: the transient-local
             history stays available to late subscribers); ``destroy()`` removes them.
+        qos: the per-step topics' QoS instead of the one for ``n_steps`` (the live rig's).
+        first: relative topics published first in each step, in this order (the live rig: the
+            pose and the channels a bench waits for, before the rest).
     """
 
     def __init__(self, node: Any, *, model: Any = None, bushing_names: Sequence[str] | None = None,
@@ -50,7 +53,8 @@ class RosPublisherSink:
                  setup: str | None = None, rate: float | None = None,
                  wait_for_subscribers: int = 0, wait_timeout_s: float | None = None,
                  context: PublishContext | None = None, frame_id: str | None = None,
-                 ack_timeout_s: float = 5.0, keep_publishers: bool = False) -> None:
+                 ack_timeout_s: float = 5.0, keep_publishers: bool = False,
+                 qos: Any = None, first: Sequence[str] = ()) -> None:
         self.node = node
         layout = layout_of_model(model) if model is not None else {}
         if bushing_names is not None:
@@ -75,6 +79,8 @@ class RosPublisherSink:
         self.frame_id = frame_id or ctx.frame_id
         self.ack_timeout_s = ack_timeout_s
         self.keep_publishers = keep_publishers
+        self.qos = qos
+        self._first = {rel: k for k, rel in enumerate(first)}
         self._pubs: dict[str, Any] = {}
         self._open = False
         self._closed = False
@@ -108,8 +114,9 @@ class RosPublisherSink:
 
         for spec in topic_specs(self._layout["bushing_names"], self._layout["rod_names"],
                                 self.n_steps):
+            qos = spec.qos if self.qos is None or spec.name == SETUP_TOPIC else self.qos
             pub = self.node.create_publisher(get_message(spec.msgtype), spec.name,
-                                             spec.qos.to_rclpy())
+                                             qos.to_rclpy())
             self._pubs[spec.name] = pub
             self.context.topic_names[spec.name] = pub.topic_name
         self._open = True
@@ -149,6 +156,9 @@ class RosPublisherSink:
         if self.rate is not None and self._pace0 is None:
             self._pace0 = (time.monotonic(), index)
         data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
+        if self._first:
+            rank = self._first
+            data = sorted(data, key=lambda d: rank.get(d[0], len(rank)))  # stable: the rest in order
         with hold_signals():  # every topic gets the step, or none does
             for rel, _msgtype, cdr in data:
                 self._pubs[rel].publish(cdr)  # rclpy publishes bytes as a serialized message
@@ -161,6 +171,13 @@ class RosPublisherSink:
             delay = t0 + (index + 1 - i0) / self.rate - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
+
+    def publish_serialized(self, relative_topic: str, data: bytes) -> None:
+        """Publish one message outside the step stream (CDR bytes) on one of the rig's topics:
+        the live rig's ``status`` for a command it rejected."""
+        if not self._open:
+            raise RuntimeError("RosPublisherSink is not open")
+        self._pubs[relative_topic].publish(data)
 
     def wait_for_acks(self, timeout_s: float | None = None) -> bool:
         """Wait until every subscriber acknowledged everything (True) or the time is up."""

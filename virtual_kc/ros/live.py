@@ -1,0 +1,255 @@
+"""``rig --live``: the rig as a plant model. Commands in on ``command``, equilibria out.
+
+The ROS plumbing only: the physics is :class:`virtual_kc.kc.live.LiveSolver` (command names,
+validation, warm-started solve, StepRecord) and the outputs are the run pipeline's sinks
+(:class:`~virtual_kc.sinks.ros_sink.RosPublisherSink`, :class:`~virtual_kc.sinks.mcap_sink.McapSink`,
+:class:`~virtual_kc.sinks.csv_sink.CsvSink`) over the same StepRecord stream. docs/live_rig.md
+documents the topics, names, QoS and figures.
+
+Per command (a ``sensor_msgs/JointState`` on ``command``, handled in the executor's thread as it
+arrives): parse and check it, solve it, publish the answer on the per-step topics stamped with the
+command's ``header.stamp`` (``wheel/pose`` and ``wheel/channels`` first; ``geometry`` at most
+``geometry_rate`` times a second of command stamps), then record the command and the answer in the
+run folder's MCAP and the answer's row in ``results.csv``. A command that is not valid, or that
+raises in the solver, gets a ``status`` of level ERROR (``virtual_kc/command``, the reason) and
+changes nothing; one that does not converge gets the usual ERROR ``virtual_kc/step`` status and
+the next command starts again from the last converged state.
+
+Ctrl-C (SIGINT) and SIGTERM end the session in the main thread: the command being handled is
+finished, no further command is taken, and every output is closed (MCAP finished with its
+summary and ``metadata.yaml``, ``results.csv`` renamed from ``.partial``); exit 130 / 143.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from pathlib import Path
+
+PROG = "rig"
+#: The MCAP chunk is closed (handed to the OS) when it is this old: at most this much of a
+#: session is lost on SIGKILL, and the per-command path does not compress a chunk every command.
+MCAP_FLUSH_S = 0.1
+DEFAULT_GEOMETRY_RATE_HZ = 20.0
+
+
+def _stamp_ns(msg) -> int | None:
+    s = msg.header.stamp
+    if s.sec < 0:
+        return None
+    return int(s.sec) * 1_000_000_000 + int(s.nanosec)
+
+
+class LiveRig:
+    """The live session of one node: the solver, the sinks and the command subscription.
+
+    ``handle(data)`` takes one serialized command (the subscription's callback); ``close()`` stops
+    taking commands and closes every output. Thread-safe: a command is handled completely, or not
+    at all, before ``close()`` goes on."""
+
+    def __init__(self, node, *, model, run_dir: Path, wheel_pad: bool = False,
+                 geometry_rate_hz: float = DEFAULT_GEOMETRY_RATE_HZ, mcap: bool = True):
+        from rclpy.serialization import deserialize_message  # noqa: F401 - fail early without ROS
+        from sensor_msgs.msg import JointState
+
+        from virtual_kc.kc.live import LiveSolver
+        from virtual_kc.sinks.csv_sink import CsvSink
+        from virtual_kc.sinks.mcap_sink import make_mcap_sink
+        from virtual_kc.sinks.ros_messages import (COMMAND_TOPIC, CommandClock, PublishContext,
+                                                   command_qos, live_qos, setup_text, topic_specs)
+        from virtual_kc.sinks.ros_sink import RosPublisherSink
+
+        self.node = node
+        self.solver = LiveSolver(model, wheel_pad=wheel_pad)
+        self.run_dir = Path(run_dir)
+        self._JointState = JointState
+        self.clock = CommandClock()
+        period = int(round(1e9 / geometry_rate_hz)) if geometry_rate_hz and geometry_rate_hz > 0 else 0
+        self.context = ctx = PublishContext(namespace=node.get_namespace(), clock=self.clock,
+                                            geometry_period_ns=period)
+        for spec in topic_specs([b.name for b in model.bushings], [r.name for r in model.spring_rods]):
+            ctx.topic_names[spec.name] = node.resolve_topic_name(spec.name)
+        ctx.topic_names[COMMAND_TOPIC] = node.resolve_topic_name(COMMAND_TOPIC)
+        setup = setup_text(model, self.solver.sequence)
+        qos = live_qos()
+        self.command_qos = command_qos()
+        # n_steps=0: a session of unknown length (status progress "k", not "k/n"); the same value
+        # for both sinks, so that they share each step's serialized messages
+        self.ros = RosPublisherSink(node, model=model, n_steps=0, setup=setup, context=ctx,
+                                    qos=qos, first=("wheel/pose", "wheel/channels"),
+                                    ack_timeout_s=2.0)
+        self.sinks = [self.ros]
+        self.mcap = None
+        if mcap:
+            self.mcap = make_mcap_sink(self.run_dir, model, self.solver.sequence, context=ctx,
+                                       setup=setup, qos=qos, n_steps=0, flush_every=1 << 62)
+            self.sinks.append(self.mcap)
+        self.csv = CsvSink(self.run_dir / "results.csv")
+        self.sinks.append(self.csv)
+        self._lock = threading.Lock()
+        self._open = False
+        self._last_flush = time.monotonic()
+        self.received = self.answered = self.rejected = self.failed = 0
+        self.subscription = None
+
+    # -- lifecycle ------------------------------------------------------------------------------
+    def warm_up(self) -> None:
+        """Solve and serialize one command of the design load on a throwaway solver: loads the
+        compiled kernels and the message classes before the first real command (its solve would
+        otherwise take about a second)."""
+        from virtual_kc.kc.live import LiveSolver
+        from virtual_kc.sinks.ros_messages import PublishContext, layout_of_model
+
+        step = LiveSolver(self.solver.model, wheel_pad=self.solver.wheel_pad).step([], [])
+        PublishContext().serialized_for(step, n_steps=0, **layout_of_model(self.solver.model))
+
+    def open(self) -> None:
+        from virtual_kc.sinks.ros_messages import COMMAND_TOPIC
+
+        opened = []
+        try:
+            for s in self.sinks:
+                s.open()
+                opened.append(s)
+        except BaseException:
+            for s in reversed(opened):
+                s.close()
+            raise
+        self._open = True
+        # the subscription last: a command never finds the outputs closed
+        self.subscription = self.node.create_subscription(
+            self._JointState, COMMAND_TOPIC, self.handle, self.command_qos.to_rclpy(), raw=True)
+
+    def close(self) -> None:
+        """Take no more commands; close every output (the MCAP last but one: it records the
+        outcome; the CSV is renamed from ``.partial``). Idempotent."""
+        from virtual_kc.signals import hold_signals
+
+        with hold_signals():  # a second Ctrl-C does not cut the closing short
+            with self._lock:
+                if not self._open:
+                    return
+                self._open = False
+            if self.subscription is not None:
+                try:
+                    self.node.destroy_subscription(self.subscription)
+                except Exception:  # noqa: BLE001 - the context is already gone
+                    pass
+            exc = sys.exc_info()
+            for s in self.sinks:
+                try:
+                    if hasattr(s, "__exit__"):
+                        s.__exit__(*exc)
+                    else:
+                        s.close()
+                except Exception as e:  # noqa: BLE001 - close the others; say it
+                    print(f"{PROG}: live: closing {type(s).__name__} failed: {e}", file=sys.stderr)
+
+    # -- one command ----------------------------------------------------------------------------
+    def handle(self, data: bytes) -> None:
+        """The subscription callback: one serialized ``sensor_msgs/JointState``."""
+        from rclpy.serialization import deserialize_message
+
+        from virtual_kc.kc.live import CommandError
+
+        with self._lock:
+            if not self._open:
+                return
+            self.received += 1
+            count = self.received
+            try:
+                msg = deserialize_message(data, self._JointState)
+            except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
+                self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
+                return
+            stamp = _stamp_ns(msg)
+            if stamp is None:
+                self._reject(None, data, "command: found a negative header.stamp; expected the "
+                                         "command's time (UNIX epoch, sec >= 0)", count)
+                return
+            try:
+                inputs = self.solver.parse(msg.name, msg.position)
+            except CommandError as e:
+                self._reject(stamp, data, str(e), count)
+                return
+            self.clock.set(self.solver.index, stamp)
+            try:
+                step = self.solver.solve(inputs)
+            except Exception as e:  # noqa: BLE001 - a solver exception: report it, keep serving
+                self._reject(stamp, data, f"command: the solver raised {type(e).__name__}: {e}",
+                             count)
+                return
+            self.ros.write(step)  # the answer first: the rest is off the command's latency
+            self._record_command(stamp, data)
+            if self.mcap is not None:
+                self.mcap.write(step)
+            self.csv.write(step)
+            if step.ok:
+                self.answered += 1
+            else:
+                self.failed += 1
+            self._maybe_flush()
+
+    def _record_command(self, stamp: int, data: bytes) -> None:
+        from virtual_kc.sinks.ros_messages import COMMAND_TOPIC
+
+        if self.mcap is not None:
+            self.mcap.write_serialized(COMMAND_TOPIC, "sensor_msgs/msg/JointState", data, stamp,
+                                       self.command_qos)
+
+    def _reject(self, stamp: int | None, data: bytes, message: str, count: int) -> None:
+        from rclpy.serialization import serialize_message
+
+        from virtual_kc.sinks.ros_messages import STATUS_TOPIC, command_status_message
+
+        self.rejected += 1
+        t = time.time_ns() if stamp is None else stamp
+        status = command_status_message(stamp=t, message=message,
+                                        values=[("command", count), ("stamp_ns", t),
+                                                ("answers", self.solver.index)])
+        cdr = serialize_message(status)
+        self.ros.publish_serialized(STATUS_TOPIC, cdr)
+        self._record_command(t, data)
+        if self.mcap is not None:
+            self.mcap.write_serialized(STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", cdr, t)
+        self.node.get_logger().warn(message)
+        self._maybe_flush()
+
+    def _maybe_flush(self) -> None:
+        now = time.monotonic()
+        if self.mcap is not None and now - self._last_flush >= MCAP_FLUSH_S:
+            self.mcap.flush()
+            self._last_flush = now
+
+
+def run_live(node, s: dict) -> int:
+    """Serve commands until SIGINT/SIGTERM (KeyboardInterrupt / RunTerminated propagate to the
+    rig's ``main``, which exits 130 / 143 once everything here is closed)."""
+    from virtual_kc.kc.run import _copy_text, _prepare_dir, default_run_dir
+    from virtual_kc.model.model import load_model
+    from virtual_kc.kc.sequence import DEFAULT_MODEL
+
+    log = node.get_logger()
+    model = load_model(s["model"] or DEFAULT_MODEL)
+    run_dir = Path(s["out"]) if s["out"] else default_run_dir("live")
+    _prepare_dir(run_dir, s["force"])
+    rig = LiveRig(node, model=model, run_dir=run_dir, wheel_pad=s.get("wheel_pad", False),
+                  geometry_rate_hz=s.get("geometry_rate", DEFAULT_GEOMETRY_RATE_HZ),
+                  mcap=not s["no_mcap"])
+    _copy_text(run_dir / "model.yaml", model.source_text, model.file)
+    _copy_text(run_dir / "sequence.yaml", rig.solver.sequence.text, "the live session's inputs")
+    rig.warm_up()
+    rig.open()
+    topic = rig.context.topic("command")
+    log.info(f"live: {model.name}, commands on {topic} ({', '.join(rig.solver.names)})")
+    print(f"{PROG}: live: ready, commands on {topic}; run folder {run_dir}", flush=True)
+    try:
+        while True:
+            time.sleep(0.2)
+    finally:
+        rig.close()
+        print(f"{PROG}: live: {rig.received} commands, {rig.answered} answered, {rig.failed} not "
+              f"converged, {rig.rejected} rejected; run folder {run_dir}", flush=True)
+
+
+__all__ = ["LiveRig", "run_live", "MCAP_FLUSH_S", "DEFAULT_GEOMETRY_RATE_HZ"]
