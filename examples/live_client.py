@@ -15,8 +15,9 @@ and increasing), so an answer is matched to its command by its stamp.
 
 It subscribes to ``wheel/pose``, ``wheel/channels`` and ``status``, and measures, per command,
 the latency from publishing the command to receiving its ``wheel/pose``. At the end it prints one
-JSON line: commands sent, answered (a pose or an ERROR status with the command's stamp), lost,
-answered twice, out of order, errors, and the latency percentiles in ms. ``--jsonl OUT`` writes
+JSON line: commands sent, answered (a ``status`` with the command's stamp: every command gets one,
+OK with its pose and channels, or ERROR alone), lost, answered twice, out of order, errors, and the
+latency percentiles in ms. ``--jsonl OUT`` writes
 every answer received (pose, channels, status) as a JSON line. Exit 0 when every command was
 answered once and in order, 1 otherwise.
 
@@ -81,11 +82,13 @@ class LiveClient:
         self.sent = {}  # stamp_ns -> perf_counter_ns at publish
         self.order = []  # stamps in sending order
         self.latency_ns = {}  # stamp -> latency to wheel/pose
-        self.poses = {}  # stamp -> count
-        self.errors = {}  # stamp -> message
-        self.answer_order = []  # stamps of the poses, in arrival order
-        self.unknown = 0  # answers to no command of this session
+        self.count = {"wheel/pose": {}, "wheel/channels": {}, "status": {}}  # topic -> stamp -> n
+        self.errors = {}  # stamp -> message of an ERROR status
+        self.arrival = {"wheel/pose": [], "status": []}  # stamps in arrival order
+        self.unknown = 0  # answers to no command of this session (an earlier session's history)
         self.done = threading.Event()
+        self.expected = None  # commands to be sent: done when that many are answered completely
+        self._complete = 0
         self._last_stamp = 0
 
     def ready(self) -> bool:
@@ -104,40 +107,54 @@ class LiveClient:
         self.pub.publish(msg)
         return stamp
 
-    def _answered(self) -> int:
-        return len(set(self.poses) | set(self.errors))
+    def _got(self, topic: str, stamp: int) -> bool:
+        """Count an answer message (under the lock); False if it answers no command of ours.
+        A command is answered completely by its status, plus its pose and channels unless the
+        status is an ERROR (then nothing else is published)."""
+        if stamp not in self.sent:
+            self.unknown += 1
+            return False
+        seen = self.count[topic]
+        seen[stamp] = seen.get(stamp, 0) + 1
+        if topic in self.arrival:
+            self.arrival[topic].append(stamp)
+        st = self.count["status"]
+        if stamp in st and (stamp in self.errors or (stamp in self.count["wheel/pose"]
+                                                     and stamp in self.count["wheel/channels"])):
+            if seen[stamp] == 1:
+                self._complete += 1
+            if self.expected is not None and self._complete >= self.expected:
+                self.done.set()
+        return True
 
     def on_pose(self, msg) -> None:
         now = time.perf_counter_ns()
         stamp = _ns(msg.header.stamp)
         with self.lock:
-            t = self.sent.get(stamp)
-            if t is None:
-                self.unknown += 1
+            if not self._got("wheel/pose", stamp):
                 return
-            self.poses[stamp] = self.poses.get(stamp, 0) + 1
-            self.latency_ns.setdefault(stamp, now - t)
-            self.answer_order.append(stamp)
-            if self._answered() == len(self.sent):
-                self.done.set()
+            self.latency_ns.setdefault(stamp, now - self.sent[stamp])
         self._write({"topic": "wheel/pose", "stamp_ns": stamp, "position": [
             msg.pose.position.x, msg.pose.position.y, msg.pose.position.z],
             "orientation": [msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
                             msg.pose.orientation.w]})
 
     def on_channels(self, msg) -> None:
-        self._write({"topic": "wheel/channels", "stamp_ns": _ns(msg.header.stamp),
+        stamp = _ns(msg.header.stamp)
+        with self.lock:
+            if not self._got("wheel/channels", stamp):
+                return
+        self._write({"topic": "wheel/channels", "stamp_ns": stamp,
                      "name": list(msg.name), "position": list(msg.position)})
 
     def on_status(self, msg) -> None:
         stamp = _ns(msg.header.stamp)
         st = msg.status[0]
-        if st.level == ERROR:
-            with self.lock:
-                if stamp in self.sent:
-                    self.errors[stamp] = st.message
-                    if self._answered() == len(self.sent):
-                        self.done.set()
+        with self.lock:
+            if st.level == ERROR and stamp in self.sent:
+                self.errors[stamp] = st.message
+            if not self._got("status", stamp):
+                return
         self._write({"topic": "status", "stamp_ns": stamp, "name": st.name,
                      "level": int.from_bytes(st.level, "little"), "message": st.message,
                      "values": {kv.key: kv.value for kv in st.values}})
@@ -150,16 +167,14 @@ class LiveClient:
     def result(self) -> dict:
         with self.lock:
             lat = [v / 1e6 for v in self.latency_ns.values()]
-            answered = set(self.poses) | set(self.errors)
-            first = {}
-            for s in self.answer_order:
-                first.setdefault(s, len(first))
-            arrival = list(first)
-            sent_rank = {s: i for i, s in enumerate(self.order)}
-            out_of_order = sum(1 for a, b in zip(arrival, arrival[1:]) if sent_rank[b] < sent_rank[a])
+            answered = set(self.count["status"])
+            rank = {s: i for i, s in enumerate(self.order)}
+            out_of_order = 0
+            for arrived in self.arrival.values():
+                out_of_order += sum(1 for a, b in zip(arrived, arrived[1:]) if rank[b] < rank[a])
+            twice = {s for c in self.count.values() for s, n in c.items() if n > 1}
             return {"sent": len(self.sent), "answered": len(answered),
-                    "lost": len(self.sent) - len(answered),
-                    "answered_twice": sum(1 for n in self.poses.values() if n > 1),
+                    "lost": len(self.sent) - len(answered), "answered_twice": len(twice),
                     "out_of_order": out_of_order, "errors": len(self.errors),
                     "unknown_answers": self.unknown,
                     "latency_ms": {"n": len(lat), "median": percentile(lat, 50), "p90": percentile(lat, 90),
@@ -218,6 +233,8 @@ def main(argv=None) -> int:
                 commands = [(c["name"], c["position"]) for c in json.load(f)]
         else:
             commands = list(sine_commands(a.count, a.rate, a.fz, a.fy_amplitude, a.rack_amplitude, a.period))
+        with client.lock:
+            client.expected = len(commands)
         period_ns = int(1e9 / a.rate)
         t0 = time.perf_counter_ns()
         for k, (names, values) in enumerate(commands):

@@ -147,7 +147,18 @@ class LiveRig:
 
     # -- one command ----------------------------------------------------------------------------
     def handle(self, data: bytes) -> None:
-        """The subscription callback: one serialized ``sensor_msgs/JointState``."""
+        """The subscription callback: one serialized ``sensor_msgs/JointState``. Never raises (an
+        exception here would end the executor's thread, and with it the serving): an unexpected
+        error is logged and the rig goes on with the next command."""
+        try:
+            self._handle(data)
+        except Exception as e:  # noqa: BLE001 - see above
+            import traceback
+
+            self.node.get_logger().error(f"live: command {self.received} failed: {type(e).__name__}: "
+                                         f"{e}\n{traceback.format_exc()}")
+
+    def _handle(self, data: bytes) -> None:
         from rclpy.serialization import deserialize_message
 
         from virtual_kc.kc.live import CommandError

@@ -655,6 +655,8 @@ def command_status_message(*, stamp, message: str, values: Iterable[tuple[str, A
     """``status`` for a live command that was rejected before any solve (level ERROR, name
     ``virtual_kc/command``, the reason as message; KeyValues such as the command's count)."""
     M = _msg()
+    if isinstance(stamp, int):
+        stamp = stamp_msg(stamp)
     st = M.DiagnosticStatus(level=M.DiagnosticStatus.ERROR, name=COMMAND_STATUS,
                             message=str(message), hardware_id=HARDWARE_ID,
                             values=[M.KeyValue(key=str(k), value=_fmt(v)) for k, v in values])
