@@ -256,14 +256,14 @@ class PublishContext:
     geometry_period_ns: int = 0
     _geometry: tuple = field(default=(None, None, True), repr=False)  # (index, last stamp, decision)
 
-    _cache: tuple = field(default=(None, None), repr=False)
-    _serialized: tuple = field(default=(None, None), repr=False)
+    _cache: tuple = field(default=(None, None), repr=False)  # (key, step_parts)
+    _rendered: dict = field(default_factory=dict, repr=False)  # "messages"/"cdr" -> (parts, value)
 
     def topic(self, relative: str) -> str:
         return self.topic_names.get(relative) or join_topic(self.namespace, relative)
 
-    def messages_for(self, step: Any, **layout: Any) -> list[tuple[str, Any]]:
-        """``step_messages`` of ``step`` stamped by this run's clock, computed once per step and
+    def parts_for(self, step: Any, **layout: Any) -> list:
+        """:func:`step_parts` of ``step`` stamped by this run's clock, computed once per step and
         shared by every sink of the run (so the recorder holds the very messages published)."""
         key = (id(step), int(step.index), _layout_key(layout))
         cached_key, cached = self._cache
@@ -278,27 +278,31 @@ class PublishContext:
             else:
                 geometry = last is None or abs(stamp_ns - last) >= self.geometry_period_ns
                 self._geometry = (int(step.index), stamp_ns if geometry else last, geometry)
-        msgs = step_messages(step, stamp=stamp_msg(stamp_ns), frame_id=self.frame_id,
-                             geometry=geometry, **layout)
-        self._cache = (key, msgs)
-        self._serialized = (None, None)
-        return msgs
+        parts = step_parts(step, stamp=stamp_ns, frame_id=self.frame_id, geometry=geometry, **layout)
+        self._cache = (key, parts)
+        return parts
+
+    def _render(self, what: str, step: Any, layout: Mapping, render):
+        parts = self.parts_for(step, **layout)
+        done = self._rendered.get(what)
+        if done is not None and done[0] is parts:
+            return done[1]
+        value = render(parts)
+        self._rendered[what] = (parts, value)
+        return value
+
+    def messages_for(self, step: Any, **layout: Any) -> list[tuple[str, Any]]:
+        """``step_messages`` of ``step`` (of :meth:`parts_for`), made once per step."""
+        return self._render("messages", step, layout,
+                            lambda parts: [(t, part_message(k, d)) for t, k, d in parts])
 
     def serialized_for(self, step: Any, **layout: Any) -> list[tuple[str, str, bytes]]:
-        """``[(relative_topic, msgtype, cdr_bytes), ...]`` of :meth:`messages_for`, serialized
-        once: the live topics and the recording carry the same bytes (rclpy's serializer leaves
-        padding bytes uninitialised, so two serializations of one message may differ there)."""
-        from rclpy.serialization import serialize_message
+        """``[(relative_topic, msgtype, cdr_bytes), ...]`` of :meth:`parts_for`, encoded once
+        (:mod:`virtual_kc.sinks.cdr`, no message objects): the live topics and the recording
+        carry the same bytes."""
+        from virtual_kc.sinks.cdr import encode_parts
 
-        from virtual_kc.sinks.msgdefs import msgtype_name
-
-        msgs = self.messages_for(step, **layout)
-        key, data = self._serialized
-        if key is not None and key is self._cache[1]:
-            return data
-        data = [(rel, msgtype_name(m), serialize_message(m)) for rel, m in msgs]
-        self._serialized = (msgs, data)
-        return data
+        return self._render("cdr", step, layout, encode_parts)
 
 
 def _layout_key(layout: Mapping) -> tuple:
@@ -492,13 +496,8 @@ def _link_plan(keys: tuple, rod_names: tuple) -> tuple:
     return tuple(out)
 
 
-def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping | None = None,
-                   publishable: bool | None = None):
-    """``status``: DiagnosticArray with ``virtual_kc/step`` and (if known) ``virtual_kc/row``."""
-    M = _msg()
-    DiagnosticArray, DiagnosticStatus, KeyValue = M.DiagnosticArray, M.DiagnosticStatus, M.KeyValue
-
-    ok = step_is_publishable(step) if publishable is None else publishable
+def _status_parts(step: Any, n_steps: int | None, row: Mapping | None, ok: bool) -> list:
+    """``status`` as plain data: ``[(level, name, message, hardware_id, [(key, text), ...])]``."""
     progress = f"{int(step.index) + 1}/{n_steps}" if n_steps else str(int(step.index) + 1)
     values = [("index", int(step.index)), ("label", step.label), ("phase", step.phase),
               ("converged", bool(step.converged)), ("published", ok),
@@ -511,65 +510,188 @@ def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping
         message = step.message or ("not converged" if not step.converged else "non-finite values")
         if step.converged:
             message = f"non-finite values; {message}"
-        level = DiagnosticStatus.ERROR
+        level = LEVEL_ERROR
     else:
         message = step.message or "converged"
-        level = DiagnosticStatus.OK
-    statuses = [DiagnosticStatus(level=level, name=STEP_STATUS, message=str(message),
-                                 hardware_id=HARDWARE_ID,
-                                 values=[KeyValue(key=k, value=_fmt(v)) for k, v in values])]
+        level = LEVEL_OK
+    statuses = [(level, STEP_STATUS, str(message), HARDWARE_ID, [(k, _fmt(v)) for k, v in values])]
     if row is not None:
-        statuses.append(DiagnosticStatus(
-            level=level, name=ROW_STATUS, message=str(step.label), hardware_id=HARDWARE_ID,
-            values=[KeyValue(key=str(k), value=str(v)) for k, v in row.items()]))
-    return DiagnosticArray(header=_header(stamp, ""), status=statuses)
+        statuses.append((level, ROW_STATUS, str(step.label), HARDWARE_ID,
+                         [(str(k), str(v)) for k, v in row.items()]))
+    return statuses
 
 
-def _geometry(step: Any, header, rod_names: Sequence[str], bushing_names: Sequence[str],
-               wheel_radius_m: float, wheel_width_m: float):
-    M = _msg()
-    Marker, Point, Pose, Quaternion, Vector3 = M.Marker, M.Point, M.Pose, M.Quaternion, M.Vector3
+LEVEL_OK, LEVEL_ERROR = 0, 2  # diagnostic_msgs/DiagnosticStatus OK and ERROR
 
-    def points_of(arr: np.ndarray) -> list:
-        return [Point(x=x, y=y, z=z) for x, y, z in arr.reshape(-1, 3).tolist()]
 
-    def marker(ns: str, mtype: int, scale: tuple, color, points=(), pose=None) -> Marker:
-        return Marker(header=header, ns=ns, id=0, type=mtype, action=Marker.ADD,
-                      pose=pose or Pose(orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
-                      scale=Vector3(x=scale[0], y=scale[1], z=scale[2]), color=color,
-                      points=points, frame_locked=False)
+def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping | None = None,
+                   publishable: bool | None = None):
+    """``status``: DiagnosticArray with ``virtual_kc/step`` and (if known) ``virtual_kc/row``."""
+    ok = step_is_publishable(step) if publishable is None else publishable
+    if isinstance(stamp, int):
+        stamp = stamp_msg(stamp)
+    return _status_msg(_stamp_pair(stamp), _status_parts(step, n_steps, row, ok))
 
+
+def _stamp_pair(stamp) -> tuple[int, int]:
+    """A ``builtin_interfaces/Time`` or integer nanoseconds as ``(sec, nanosec)``."""
+    if isinstance(stamp, int):
+        return stamp // 1_000_000_000, stamp % 1_000_000_000
+    return int(stamp.sec), int(stamp.nanosec)
+
+
+def _geometry_parts(step: Any, rod_names: Sequence[str], bushing_names: Sequence[str],
+                    wheel_radius_m: float, wheel_width_m: float) -> list:
+    """``geometry`` as plain data: per marker ``(ns, type, pose, scale, rgba, points)``, ``pose``
+    ``None`` (identity) or ``(position, xyzw)``, ``points`` an (N, 3) float array in m."""
     hp_keys = tuple(step.hardpoints_mm)
-    hp = points_of(np.array([np.asarray(v, dtype=float).reshape(3)
-                             for v in step.hardpoints_mm.values()]).reshape(-1, 3) * _MM)
-    links = [hp[j] for j in _link_plan(hp_keys, tuple(rod_names))]
+    hp = np.array([np.asarray(v, dtype=float).reshape(3)
+                   for v in step.hardpoints_mm.values()]).reshape(-1, 3) * _MM
+    links = hp[list(_link_plan(hp_keys, tuple(rod_names)))].reshape(-1, 3)
     rod_arr = [np.asarray(e, dtype=float).reshape(3) * _MM
                for name in rod_names if (r := step.spring_rods.get(name)) is not None
                for e in (r.end1_mm, r.end2_mm)]
-    rod_pts = points_of(np.array(rod_arr)) if rod_arr else []
     bush_arr = [np.asarray(step.bushings[b].position_mm, dtype=float).reshape(3) * _MM
                 for b in bushing_names if b in step.bushings]
-    bush_pts = points_of(np.array(bush_arr)) if bush_arr else []
-
     # The wheel: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin axis).
     q = _quat_mul(_quat_from_matrix(step.wheel_rotation), _Z_TO_Y)
-    wheel_pose = Pose(position=_point(np.asarray(step.wheel_centre_mm, dtype=float) * _MM),
-                      orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+    wheel_pose = (np.asarray(step.wheel_centre_mm, dtype=float) * _MM, q)
     p_load = np.asarray(step.load_point_mm, dtype=float) * _MM
     f_load = np.asarray(step.load_force_N, dtype=float)
-    markers = [
-        marker("links", Marker.LINE_LIST, (0.006, 0.0, 0.0), _color(0.27, 0.51, 0.86), links),
-        marker("spring_rods", Marker.LINE_LIST, (0.012, 0.0, 0.0), _color(1.0, 0.55, 0.0), rod_pts),
-        marker("hardpoints", Marker.SPHERE_LIST, (0.015, 0.015, 0.015), _color(0.92, 0.92, 0.92),
-               hp),
-        marker("bushings", Marker.SPHERE_LIST, (0.025, 0.025, 0.025), _color(0.86, 0.24, 0.78),
-               bush_pts),
-        marker("wheel", Marker.CYLINDER, (2 * wheel_radius_m, 2 * wheel_radius_m, wheel_width_m),
-               _color(0.24, 0.24, 0.24, 0.5), pose=wheel_pose),
-        marker("load", Marker.ARROW, (0.006, 0.012, 0.02), _color(0.16, 0.75, 0.27),
-               points_of(np.array([p_load, p_load + f_load * _FORCE_ARROW_M_PER_N]))),
+    none = np.zeros((0, 3))
+    return [
+        ("links", MARKER_LINE_LIST, None, (0.006, 0.0, 0.0), (0.27, 0.51, 0.86, 1.0), links),
+        ("spring_rods", MARKER_LINE_LIST, None, (0.012, 0.0, 0.0), (1.0, 0.55, 0.0, 1.0),
+         np.array(rod_arr).reshape(-1, 3) if rod_arr else none),
+        ("hardpoints", MARKER_SPHERE_LIST, None, (0.015, 0.015, 0.015), (0.92, 0.92, 0.92, 1.0), hp),
+        ("bushings", MARKER_SPHERE_LIST, None, (0.025, 0.025, 0.025), (0.86, 0.24, 0.78, 1.0),
+         np.array(bush_arr).reshape(-1, 3) if bush_arr else none),
+        ("wheel", MARKER_CYLINDER, wheel_pose, (2 * wheel_radius_m, 2 * wheel_radius_m, wheel_width_m),
+         (0.24, 0.24, 0.24, 0.5), none),
+        ("load", MARKER_ARROW, None, (0.006, 0.012, 0.02), (0.16, 0.75, 0.27, 1.0),
+         np.array([p_load, p_load + f_load * _FORCE_ARROW_M_PER_N])),
     ]
-    return M.MarkerArray(markers=markers)
+
+
+# visualization_msgs/Marker types
+MARKER_ARROW, MARKER_CYLINDER, MARKER_LINE_LIST, MARKER_SPHERE_LIST = 0, 3, 5, 7
+
+
+def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Sequence[str],
+               rod_names: Sequence[str], n_steps: int | None = None,
+               wheel_radius_m: float = 0.32, wheel_width_m: float = 0.205,
+               row: Mapping | None | bool = True, geometry: bool = True) -> list:
+    """The messages of one step as plain data, ``[(relative_topic, kind, data), ...]``: the one
+    mapping of a StepRecord to the rig's messages (units, frames, names, order), rendered as
+    message objects by :func:`step_messages` and as CDR bytes by :mod:`virtual_kc.sinks.cdr`.
+
+    ``kind`` and ``data`` (``stamp`` = ``(sec, nanosec)``; every float a Python float):
+    ``"status"``: ``(stamp, [(level, name, message, hardware_id, [(key, text)])])``;
+    ``"pose"``: ``(stamp, frame, (x, y, z), (qx, qy, qz, qw))``;
+    ``"joints"``: ``(stamp, frame, names, position, velocity, effort)``;
+    ``"wrench"``: ``(stamp, frame, force, torque)``;
+    ``"markers"``: ``(stamp, frame, [marker parts of _geometry_parts])``.
+    Arguments as :func:`step_messages`."""
+    stamp = _stamp_pair(stamp)
+    if row is True:
+        row = row_of_step(step)
+    elif row is False:
+        row = None
+    ok = step_is_publishable(step)
+    out: list = [(STATUS_TOPIC, "status", (stamp, _status_parts(step, n_steps, row, ok)))]
+    if not ok:
+        return out
+    q = _quat_from_matrix(step.wheel_rotation)
+    c = np.asarray(step.wheel_centre_mm, dtype=float) * _MM
+    out.append(("wheel/pose", "pose", (stamp, frame_id, (float(c[0]), float(c[1]), float(c[2])),
+                                       tuple(float(v) for v in q))))
+    names, values = [], []
+    for k, v in step.channels.items():
+        k2, kind = _si_key(str(k))
+        names.append(k2)
+        values.append(_si_value(kind, v))
+    for k, v in step.inputs.items():
+        k2, kind = _si_key(str(k))
+        names.append(f"input/{k2}")
+        values.append(_si_value(kind, v))
+    # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a message
+    # that ends in an empty float64[] by 8 bytes, which strict CDR readers (rosbags) reject.
+    zeros = [0.0] * len(values)
+    out.append(("wheel/channels", "joints", (stamp, frame_id, names, values, zeros, list(zeros))))
+    moment = np.asarray(step.load_moment_Nmm, dtype=float) * _MM
+    out.append(("load", "wrench", (stamp, LOAD_FRAME, _floats3(step.load_force_N), _floats3(moment))))
+    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names))
+    for b, topic, frame in bushing_plan:
+        st = step.bushings.get(b)
+        if st is None:
+            continue
+        out.append((topic, "wrench", (stamp, frame, _floats3(st.force_local_N),
+                                      _floats3(np.asarray(st.moment_local_Nmm, dtype=float) * _MM))))
+    for r, topic in rod_plan:
+        st = step.spring_rods.get(r)
+        if st is None:
+            continue
+        out.append((topic, "joints", (stamp, frame_id, [str(r)], [float(st.axial_deformation_mm) * _MM],
+                                      [0.0], [float(st.axial_force_N)])))
+    if geometry:
+        out.append(("geometry", "markers", (stamp, frame_id, _geometry_parts(
+            step, rod_names, bushing_names, wheel_radius_m, wheel_width_m))))
+    return out
+
+
+def _floats3(v: Any) -> tuple:
+    return float(v[0]), float(v[1]), float(v[2])
+
+
+def _time(stamp: tuple):
+    return _msg().Time(sec=stamp[0], nanosec=stamp[1])
+
+
+def _status_msg(stamp: tuple, statuses: list):
+    M = _msg()
+    DiagnosticStatus, KeyValue = M.DiagnosticStatus, M.KeyValue
+    return M.DiagnosticArray(header=_header(_time(stamp), ""), status=[
+        DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hw,
+                         values=[KeyValue(key=k, value=v) for k, v in values])
+        for level, name, message, hw, values in statuses])
+
+
+def _markers_msg(header, markers: list):
+    M = _msg()
+    Marker, Point, Pose, Quaternion, Vector3 = M.Marker, M.Point, M.Pose, M.Quaternion, M.Vector3
+    out = []
+    for ns, mtype, pose, scale, rgba, points in markers:
+        if pose is None:
+            pose_msg = Pose(orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
+        else:
+            q = pose[1]
+            pose_msg = Pose(position=_point(pose[0]), orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+        out.append(Marker(header=header, ns=ns, id=0, type=mtype, action=Marker.ADD, pose=pose_msg,
+                          scale=Vector3(x=scale[0], y=scale[1], z=scale[2]), color=_color(*rgba),
+                          points=[Point(x=x, y=y, z=z) for x, y, z in np.asarray(points).tolist()]
+                          if pose is None else (),  # a posed marker (the wheel) has no points
+                          frame_locked=False))
+    return M.MarkerArray(markers=out)
+
+
+def part_message(kind: str, data: tuple):
+    """The message object of one :func:`step_parts` entry."""
+    M = _msg()
+    if kind == "status":
+        return _status_msg(*data)
+    stamp, frame = _time(data[0]), data[1]
+    hdr = _header(stamp, frame)
+    if kind == "pose":
+        p, q = data[2], data[3]
+        return M.PoseStamped(header=hdr, pose=M.Pose(position=M.Point(x=p[0], y=p[1], z=p[2]),
+                                                     orientation=M.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
+    if kind == "joints":
+        return M.JointState(header=hdr, name=data[2], position=data[3], velocity=data[4], effort=data[5])
+    if kind == "wrench":
+        return _wrench(hdr, data[2], data[3])
+    if kind == "markers":
+        return _markers_msg(hdr, data[2])
+    raise ValueError(f"unknown message part {kind!r}")
 
 
 def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Sequence[str],
@@ -592,63 +714,12 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
             rate, see ``PublishContext.geometry_period_ns``).
 
     Returns the ``status`` first; a step that is not publishable (not converged or not finite)
-    yields the ``status`` only.
+    yields the ``status`` only. The messages are :func:`step_parts` as message objects.
     """
-    M = _msg()
-    if isinstance(stamp, int):
-        stamp = stamp_msg(stamp)
-    if row is True:
-        row = row_of_step(step)
-    elif row is False:
-        row = None
-    ok = step_is_publishable(step)
-    out: list[tuple[str, Any]] = [
-        (STATUS_TOPIC, status_message(step, stamp=stamp, n_steps=n_steps, row=row, publishable=ok))]
-    if not ok:
-        return out
-    hdr = _header(stamp, frame_id)
-
-    q = _quat_from_matrix(step.wheel_rotation)
-    pose = M.PoseStamped(header=hdr, pose=M.Pose(
-        position=_point(np.asarray(step.wheel_centre_mm, dtype=float) * _MM),
-        orientation=M.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
-    out.append(("wheel/pose", pose))
-
-    names, values = [], []
-    for k, v in step.channels.items():
-        k2, kind = _si_key(str(k))
-        names.append(k2)
-        values.append(_si_value(kind, v))
-    for k, v in step.inputs.items():
-        k2, kind = _si_key(str(k))
-        names.append(f"input/{k2}")
-        values.append(_si_value(kind, v))
-    # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a message
-    # that ends in an empty float64[] by 8 bytes, which strict CDR readers (rosbags) reject.
-    zeros = [0.0] * len(values)
-    out.append(("wheel/channels", M.JointState(header=hdr, name=names, position=values,
-                                               velocity=zeros, effort=list(zeros))))
-
-    out.append(("load", _wrench(_header(stamp, LOAD_FRAME), step.load_force_N,
-                                np.asarray(step.load_moment_Nmm, dtype=float) * _MM)))
-    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names))
-    for b, topic, frame in bushing_plan:
-        s = step.bushings.get(b)
-        if s is None:
-            continue
-        out.append((topic, _wrench(_header(stamp, frame), s.force_local_N,
-                                   np.asarray(s.moment_local_Nmm, dtype=float) * _MM)))
-    for r, topic in rod_plan:
-        s = step.spring_rods.get(r)
-        if s is None:
-            continue
-        out.append((topic, M.JointState(
-            header=hdr, name=[str(r)], position=[float(s.axial_deformation_mm) * _MM],
-            velocity=[0.0], effort=[float(s.axial_force_N)])))
-    if geometry:
-        out.append(("geometry", _geometry(step, hdr, rod_names, bushing_names, wheel_radius_m,
-                                          wheel_width_m)))
-    return out
+    return [(topic, part_message(kind, data)) for topic, kind, data in
+            step_parts(step, stamp=stamp, frame_id=frame_id, bushing_names=bushing_names,
+                       rod_names=rod_names, n_steps=n_steps, wheel_radius_m=wheel_radius_m,
+                       wheel_width_m=wheel_width_m, row=row, geometry=geometry)]
 
 
 def command_status_message(*, stamp, message: str, values: Iterable[tuple[str, Any]] = ()):

@@ -1,0 +1,173 @@
+"""CDR bytes of the rig's per-step messages, written straight from their plain data.
+
+:func:`virtual_kc.sinks.ros_messages.step_parts` is the one mapping of a StepRecord to the rig's
+messages; :func:`~virtual_kc.sinks.ros_messages.step_messages` turns it into message objects, and
+this module into the serialized bytes the live topics and the recording carry, without building
+the objects (about 150 KeyValues, 60 Points and 40 Headers a step) or calling rclpy's serializer:
+that was most of a step's output cost (docs/live_rig.md, "Per-step output cost").
+
+Encoding: ROS 2's ``CDR_LE`` (XCDR1, little endian, the 4-byte encapsulation header
+``00 01 00 00``), every primitive aligned to its size from the end of that header, strings as a
+uint32 length (with the terminating NUL) and the bytes, sequences as a uint32 count and the
+elements; padding bytes are zero (rclpy leaves them uninitialised) and nothing follows the last
+field. tests/test_cdr.py checks every topic of every bundled model against rclpy: the bytes
+deserialize to the very messages ``step_messages`` makes, and rosbags reads them.
+"""
+from __future__ import annotations
+
+import struct
+from typing import Iterable
+
+import numpy as np
+
+__all__ = ["encode_part", "encode_parts", "MSGTYPES"]
+
+MSGTYPES = {"status": "diagnostic_msgs/msg/DiagnosticArray", "pose": "geometry_msgs/msg/PoseStamped",
+            "joints": "sensor_msgs/msg/JointState", "wrench": "geometry_msgs/msg/WrenchStamped",
+            "markers": "visualization_msgs/msg/MarkerArray"}
+
+_ENCAPSULATION = b"\x00\x01\x00\x00"
+_U32 = struct.Struct("<I")
+_TIME = struct.Struct("<iI")
+_F64x3 = struct.Struct("<3d")
+_F64x6 = struct.Struct("<6d")
+_F64x7 = struct.Struct("<7d")
+_F32x4 = struct.Struct("<4f")
+_I32x3 = struct.Struct("<3i")
+_ZEROS = bytes(8)
+_ADD = 0  # visualization_msgs/Marker ADD
+
+
+class _Buffer:
+    """A CDR stream: ``b`` holds the encapsulation header and what was written after it."""
+
+    __slots__ = ("b",)
+
+    def __init__(self) -> None:
+        self.b = bytearray(_ENCAPSULATION)
+
+    def align(self, n: int) -> None:
+        pad = -(len(self.b) - 4) % n
+        if pad:
+            self.b += _ZEROS[:pad]
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.b += _U32.pack(v)
+
+    def string(self, s: str) -> None:
+        data = s.encode("utf-8")
+        self.align(4)
+        self.b += _U32.pack(len(data) + 1)
+        self.b += data
+        self.b.append(0)
+
+    def strings(self, items) -> None:
+        self.u32(len(items))
+        for s in items:
+            self.string(s)
+
+    def f64s(self, values) -> None:
+        """A float64[] sequence."""
+        n = len(values)
+        self.u32(n)
+        if n:
+            self.align(8)
+            self.b += struct.pack(f"<{n}d", *values)
+
+    def header(self, stamp, frame: str) -> None:
+        self.align(4)
+        self.b += _TIME.pack(stamp[0], stamp[1])
+        self.string(frame)
+
+
+def _status(w: _Buffer, data) -> None:
+    stamp, statuses = data
+    w.header(stamp, "")
+    w.u32(len(statuses))
+    for level, name, message, hw, values in statuses:
+        w.b.append(level)  # octet: no alignment
+        w.string(name)
+        w.string(message)
+        w.string(hw)
+        w.u32(len(values))
+        for k, v in values:
+            w.string(k)
+            w.string(v)
+
+
+def _pose(w: _Buffer, data) -> None:
+    stamp, frame, p, q = data
+    w.header(stamp, frame)
+    w.align(8)
+    w.b += _F64x7.pack(p[0], p[1], p[2], q[0], q[1], q[2], q[3])
+
+
+def _joints(w: _Buffer, data) -> None:
+    stamp, frame, names, position, velocity, effort = data
+    w.header(stamp, frame)
+    w.strings(names)
+    w.f64s(position)
+    w.f64s(velocity)
+    w.f64s(effort)
+
+
+def _wrench(w: _Buffer, data) -> None:
+    stamp, frame, f, t = data
+    w.header(stamp, frame)
+    w.align(8)
+    w.b += _F64x6.pack(f[0], f[1], f[2], t[0], t[1], t[2])
+
+
+_IDENTITY_POSE = _F64x7.pack(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def _markers(w: _Buffer, data) -> None:
+    stamp, frame, markers = data
+    w.u32(len(markers))
+    for ns, mtype, pose, scale, rgba, points in markers:
+        w.header(stamp, frame)
+        w.string(ns)
+        w.align(4)
+        w.b += _I32x3.pack(0, mtype, _ADD)  # id, type, action
+        w.align(8)
+        if pose is None:
+            w.b += _IDENTITY_POSE
+        else:
+            p, q = pose
+            w.b += _F64x7.pack(float(p[0]), float(p[1]), float(p[2]), q[0], q[1], q[2], q[3])
+        w.b += _F64x3.pack(*scale)
+        w.b += _F32x4.pack(*rgba)  # color: aligned (4) after the float64s
+        w.b += _TIME.pack(0, 0)  # lifetime
+        w.b.append(0)  # frame_locked
+        pts = np.ascontiguousarray(points, dtype="<f8").reshape(-1, 3) if pose is None else ()
+        w.u32(len(pts))
+        if len(pts):
+            w.align(8)
+            w.b += pts.tobytes()
+        w.u32(0)  # colors
+        w.string("")  # texture_resource
+        w.header((0, 0), "")  # texture: sensor_msgs/CompressedImage
+        w.string("")  # texture.format
+        w.u32(0)  # texture.data
+        w.u32(0)  # uv_coordinates
+        w.string("")  # text
+        w.string("")  # mesh_resource
+        w.string("")  # mesh_file.filename
+        w.u32(0)  # mesh_file.data
+        w.b.append(0)  # mesh_use_embedded_materials
+
+
+_ENCODERS = {"status": _status, "pose": _pose, "joints": _joints, "wrench": _wrench, "markers": _markers}
+
+
+def encode_part(kind: str, data) -> bytes:
+    """The CDR bytes of one ``step_parts`` entry (``kind``, ``data``)."""
+    w = _Buffer()
+    _ENCODERS[kind](w, data)
+    return bytes(w.b)
+
+
+def encode_parts(parts: Iterable) -> list:
+    """``[(relative_topic, msgtype, cdr_bytes), ...]`` of ``step_parts(...)``, in order."""
+    return [(topic, MSGTYPES[kind], encode_part(kind, data)) for topic, kind, data in parts]
