@@ -81,6 +81,28 @@ class _Buffer:
         self.string(frame)
 
 
+_PADS = (b"", b"\x00\x00\x00", b"\x00\x00", b"\x00")  # by (position % 4)
+
+
+def _key_values(b: bytearray, values) -> None:
+    """KeyValue[] elements (two strings each), the hot loop of ``status``: one join, no calls
+    per string but encode and pack."""
+    pos = len(b) - 4
+    out = []
+    add = out.append
+    pack = _U32.pack
+    for pair in values:
+        for s in pair:
+            d = s.encode("utf-8")
+            pad = _PADS[pos & 3]
+            add(pad)
+            add(pack(len(d) + 1))
+            add(d)
+            add(b"\x00")
+            pos += len(pad) + 5 + len(d)
+    b += b"".join(out)
+
+
 def _status(w: _Buffer, data) -> None:
     stamp, statuses = data
     w.header(stamp, "")
@@ -91,9 +113,7 @@ def _status(w: _Buffer, data) -> None:
         w.string(message)
         w.string(hw)
         w.u32(len(values))
-        for k, v in values:
-            w.string(k)
-            w.string(v)
+        _key_values(w.b, values)
 
 
 def _pose(w: _Buffer, data) -> None:

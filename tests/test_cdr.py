@@ -1,0 +1,80 @@
+"""virtual_kc.sinks.cdr: the CDR bytes written straight from ros_messages.step_parts.
+
+For every topic of every bundled model (converged, failed and paced/decimated steps): rclpy
+deserializes the bytes into exactly the message step_messages makes, rclpy's own serialization
+has the same length (the bytes differ at most in padding, which rclpy leaves uninitialised), and
+rosbags, an independent CDR implementation, reads them with the same values.
+"""
+from __future__ import annotations
+
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
+
+from virtual_kc import load_model
+from virtual_kc.kc.runner import iter_steps
+from virtual_kc.kc.sequence import sequence_from_text
+from virtual_kc.resources import bundled_names
+from virtual_kc.sinks import cdr
+from virtual_kc.sinks import ros_messages as rm
+from virtual_kc.sinks.msgdefs import msgtype_name
+
+STAMP = 1_700_000_000_123_456_789
+SWEEP = """
+name: cdr_check
+base: {Fz_N: 4709}
+phases:
+  - name: sweep
+    sweep: {Fy_N: {from: -3000, to: 3000, steps: 3}, Mz_Nm: {from: -50, to: 50, steps: 3}}
+"""
+
+
+def _steps(model_file):
+    model = load_model(model_file)
+    steps = list(iter_steps(model, sequence_from_text(SWEEP)))
+    if model_file == "double_wishbone.yaml":  # and a step that did not converge (status only)
+        steps += list(iter_steps(model, "overload", on_failure="continue"))[-1:]
+        assert not steps[-1].converged
+    return model, steps
+
+
+@pytest.mark.parametrize("model_file", [n for n in bundled_names("config")])
+def test_cdr_bytes_are_the_messages_of_step_messages(model_file):
+    model, steps = _steps(model_file)
+    layout = rm.layout_of_model(model)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for step in steps:
+        for geometry in (True, False):
+            kw = dict(stamp=STAMP + step.index, n_steps=len(steps), geometry=geometry, **layout)
+            msgs = rm.step_messages(step, **kw)
+            data = cdr.encode_parts(rm.step_parts(step, **kw))
+            assert [t for t, _ in msgs] == [t for t, _, _ in data]
+            for (topic, msg), (_, msgtype, raw) in zip(msgs, data):
+                assert msgtype == msgtype_name(msg)
+                reference = serialize_message(msg)
+                assert len(raw) == len(reference), topic
+                back = deserialize_message(raw, type(msg))
+                assert back == deserialize_message(reference, type(msg)), topic
+                other = store.deserialize_cdr(raw, msgtype)  # strict about the length, too
+                if msgtype.endswith("JointState"):
+                    assert list(other.name) == list(msg.name)
+                    assert list(other.position) == list(msg.position)
+                elif msgtype.endswith("PoseStamped"):
+                    assert other.pose.position.x == msg.pose.position.x
+                    assert other.header.stamp.nanosec == msg.header.stamp.nanosec
+                elif msgtype.endswith("DiagnosticArray"):
+                    assert [kv.value for kv in other.status[-1].values] == \
+                           [kv.value for kv in msg.status[-1].values]
+            if not step.ok:
+                assert [t for t, _, _ in data] == ["status"]
+
+
+def test_publish_context_shares_one_encoding_per_step():
+    model, steps = _steps("double_wishbone.yaml")
+    ctx = rm.PublishContext()
+    layout = rm.layout_of_model(model)
+    a = ctx.serialized_for(steps[0], n_steps=3, **layout)
+    assert ctx.serialized_for(steps[0], n_steps=3, **layout) is a  # every sink: the same bytes
+    msgs = ctx.messages_for(steps[0], n_steps=3, **layout)
+    for (topic, msg), (_, _, raw) in zip(msgs, a):
+        assert deserialize_message(raw, type(msg)) == deserialize_message(serialize_message(msg), type(msg))
