@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
-            "discovery", "long_run", "agreement", "targets")
+            "discovery", "long_run", "live", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -115,6 +115,22 @@ def targets(results) -> list:
         why = rig.get("reason", "not measured")
         add("whole lateral rig run (wall)", "<= 3 s", None, None, unit="s", note=why)
         add("rig peak RSS", "reported", None, None, unit="MB", note=why)
+
+    lv = results.get("live", {})
+    k = (lv.get("rates") or {}).get("1000") if _ok(lv) else None
+    if k and not k.get("error"):
+        lat = k["latency_ms"]
+        lossless = k["lost"] == 0 and k["answered_twice"] == 0 and k["out_of_order"] == 0
+        add("live rig 1 kHz: nothing lost, none twice, in order", "0 / 0 / 0", k["lost"], lossless,
+            unit="lost", note=f"{k['sent']} commands; {k['answered_twice']} twice, {k['out_of_order']} out of order")
+        add("live rig 1 kHz: latency median", "<= 1 ms", lat["median"], lat["median"] <= 1.0)
+        add("live rig 1 kHz: latency p99", "<= 3 ms", lat["p99"], lat["p99"] <= 3.0)
+        g = k.get("rss_growth_mb")
+        add("live rig 1 kHz: RSS flat", f"<= {lv['rss_flat_mb']:g} MB growth", g,
+            None if g is None else abs(g) <= lv["rss_flat_mb"], unit="MB")
+    else:
+        why = "section not run" if not lv else ((k or {}).get("error") or "1 kHz not in this plan (smoke)")
+        add("live rig 1 kHz", "nothing lost; median <= 1 ms, p99 <= 3 ms; RSS flat", None, None, note=why)
     return out
 
 
@@ -262,6 +278,10 @@ def text(results) -> str:
     if _ok(lr):
         from .long_run import text_lines
         L += text_lines(lr) + [""]
+    lv = results.get("live", {})
+    if _ok(lv):
+        from .live import text_lines as live_lines
+        L += live_lines(lv) + [""]
     ag = results.get("agreement", {})
     L.append(f"Agreement with the paper's algorithm: {ag.get('compared')} comparisons, max |dx| "
              f"{_f(ag.get('max_abs_dx'), '.1e')} (tolerance {_f(ag.get('tolerance'), '.0e')}): "

@@ -55,4 +55,7 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     # the discovery probe ran with the rig's Fast DDS profile and every join matched the subscriber
     d = res["discovery"]["with_profile"]
     assert d["profile_applied"] and d["joins"] == d["matched"] >= 1, d
+    # the live rig answered every command of its smoke stream, once, in order (no timing asserted)
+    r = res["live"]["rates"]["100"]
+    assert r["sent"] == r["answered"] == 200 and r["lost"] == r["answered_twice"] == r["out_of_order"] == 0, r
     assert "Targets" in p.stdout  # the table was printed

@@ -21,6 +21,7 @@ summary and ``metadata.yaml``, ``results.csv`` renamed from ``.partial``); exit 
 """
 from __future__ import annotations
 
+import collections
 import sys
 import threading
 import time
@@ -90,6 +91,8 @@ class LiveRig:
         self._open = False
         self._last_flush = time.monotonic()
         self.received = self.answered = self.rejected = self.failed = 0
+        # how long each command took in handle() (solve, publish, record), the last 100,000
+        self.handle_ms = collections.deque(maxlen=100_000)
         self.subscription = None
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -115,6 +118,8 @@ class LiveRig:
             for s in reversed(opened):
                 s.close()
             raise
+        if self.mcap is not None:
+            self.mcap.register_topics([(COMMAND_TOPIC, "sensor_msgs/msg/JointState", self.command_qos)])
         self._open = True
         # the subscription last: a command never finds the outputs closed
         self.subscription = self.node.create_subscription(
@@ -150,8 +155,10 @@ class LiveRig:
         """The subscription callback: one serialized ``sensor_msgs/JointState``. Never raises (an
         exception here would end the executor's thread, and with it the serving): an unexpected
         error is logged and the rig goes on with the next command."""
+        t0 = time.perf_counter()
         try:
             self._handle(data)
+            self.handle_ms.append(1e3 * (time.perf_counter() - t0))
         except Exception as e:  # noqa: BLE001 - see above
             import traceback
 
@@ -261,6 +268,11 @@ def run_live(node, s: dict) -> int:
         rig.close()
         print(f"{PROG}: live: {rig.received} commands, {rig.answered} answered, {rig.failed} not "
               f"converged, {rig.rejected} rejected; run folder {run_dir}", flush=True)
+        if rig.handle_ms:
+            ms = sorted(rig.handle_ms)
+            print(f"{PROG}: live: per command in the rig (solve, publish, record): median "
+                  f"{ms[len(ms) // 2]:.2f} ms, p99 {ms[min(len(ms) - 1, int(0.99 * len(ms)))]:.2f} ms, "
+                  f"max {ms[-1]:.2f} ms", flush=True)
 
 
 __all__ = ["LiveRig", "run_live", "MCAP_FLUSH_S", "DEFAULT_GEOMETRY_RATE_HZ"]

@@ -249,6 +249,16 @@ class McapSink:
                 self._writer.flush()
                 self._since_flush = 0
 
+    def register_topics(self, extra=()) -> None:
+        """Write every topic's Schema and Channel now instead of with its first message (the live
+        rig: before the first command, off its latency). ``extra``: more ``(relative_topic,
+        msgtype, qos)``."""
+        with hold_signals():
+            for rel, msgtype in self._types.items():
+                self._writer.add_topic(self.context.topic(rel), msgtype, self._qos[rel])
+            for rel, msgtype, qos in extra:
+                self._writer.add_topic(self.context.topic(rel), msgtype, qos)
+
     def write_serialized(self, relative_topic: str, msgtype: str, data: bytes, stamp_ns: int,
                          qos: Any = None) -> None:
         """Record one message outside the step stream (CDR bytes): the live rig's commands

@@ -296,12 +296,19 @@ class PublishContext:
         return self._render("messages", step, layout,
                             lambda parts: [(t, part_message(k, d)) for t, k, d in parts])
 
-    def serialized_for(self, step: Any, **layout: Any) -> list[tuple[str, str, bytes]]:
+    def serialized_for(self, step: Any, only: frozenset | None = None,
+                       **layout: Any) -> list[tuple[str, str, bytes]]:
         """``[(relative_topic, msgtype, cdr_bytes), ...]`` of :meth:`parts_for`, encoded once
         (:mod:`virtual_kc.sinks.cdr`, no message objects): the live topics and the recording
-        carry the same bytes."""
+        carry the same bytes. ``only`` (a subset of ``wheel/pose``, ``wheel/channels``): those
+        alone, made before the rest (the encoding is deterministic: the same bytes as in the
+        whole step's)."""
         from virtual_kc.sinks.cdr import encode_parts
 
+        if only is not None:
+            stamp_ns = self.clock.stamp_ns(int(step.index))
+            return encode_parts(step_parts(step, stamp=stamp_ns, frame_id=self.frame_id, only=only,
+                                           **layout))
         return self._render("cdr", step, layout, encode_parts)
 
 
@@ -580,7 +587,8 @@ MARKER_ARROW, MARKER_CYLINDER, MARKER_LINE_LIST, MARKER_SPHERE_LIST = 0, 3, 5, 7
 def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Sequence[str],
                rod_names: Sequence[str], n_steps: int | None = None,
                wheel_radius_m: float = 0.32, wheel_width_m: float = 0.205,
-               row: Mapping | None | bool = True, geometry: bool = True) -> list:
+               row: Mapping | None | bool = True, geometry: bool = True,
+               only: frozenset | None = None) -> list:
     """The messages of one step as plain data, ``[(relative_topic, kind, data), ...]``: the one
     mapping of a StepRecord to the rig's messages (units, frames, names, order), rendered as
     message objects by :func:`step_messages` and as CDR bytes by :mod:`virtual_kc.sinks.cdr`.
@@ -591,14 +599,17 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
     ``"joints"``: ``(stamp, frame, names, position, velocity, effort)``;
     ``"wrench"``: ``(stamp, frame, force, torque)``;
     ``"markers"``: ``(stamp, frame, [marker parts of _geometry_parts])``.
-    Arguments as :func:`step_messages`."""
+    Arguments as :func:`step_messages`; ``only``: just these topics of ``wheel/pose``,
+    ``wheel/channels`` (the live rig sends them first, see ``PublishContext.serialized_for``)."""
     stamp = _stamp_pair(stamp)
-    if row is True:
-        row = row_of_step(step)
-    elif row is False:
-        row = None
     ok = step_is_publishable(step)
-    out: list = [(STATUS_TOPIC, "status", (stamp, _status_parts(step, n_steps, row, ok)))]
+    out: list = []
+    if only is None:
+        if row is True:
+            row = row_of_step(step)
+        elif row is False:
+            row = None
+        out.append((STATUS_TOPIC, "status", (stamp, _status_parts(step, n_steps, row, ok))))
     if not ok:
         return out
     q = _quat_from_matrix(step.wheel_rotation)
@@ -618,6 +629,8 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
     # that ends in an empty float64[] by 8 bytes, which strict CDR readers (rosbags) reject.
     zeros = [0.0] * len(values)
     out.append(("wheel/channels", "joints", (stamp, frame_id, names, values, zeros, list(zeros))))
+    if only is not None:
+        return [p for p in out if p[0] in only]
     moment = np.asarray(step.load_moment_Nmm, dtype=float) * _MM
     out.append(("load", "wrench", (stamp, LOAD_FRAME, _floats3(step.load_force_N), _floats3(moment))))
     bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names))

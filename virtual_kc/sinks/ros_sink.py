@@ -81,6 +81,9 @@ class RosPublisherSink:
         self.keep_publishers = keep_publishers
         self.qos = qos
         self._first = {rel: k for k, rel in enumerate(first)}
+        self._first_set = frozenset(first)
+        if not self._first_set <= {"wheel/pose", "wheel/channels"}:
+            raise ValueError(f"first: wheel/pose and/or wheel/channels, got {list(first)}")
         self._pubs: dict[str, Any] = {}
         self._open = False
         self._closed = False
@@ -155,13 +158,18 @@ class RosPublisherSink:
         index = int(step.index)
         if self.rate is not None and self._pace0 is None:
             self._pace0 = (time.monotonic(), index)
-        data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
-        if self._first:
-            rank = self._first
-            data = sorted(data, key=lambda d: rank.get(d[0], len(rank)))  # stable: the rest in order
         with hold_signals():  # every topic gets the step, or none does
-            for rel, _msgtype, cdr in data:
-                self._pubs[rel].publish(cdr)  # rclpy publishes bytes as a serialized message
+            sent = ()
+            if self._first:  # these before the rest of the step is even made
+                early = self.context.serialized_for(step, only=self._first_set, n_steps=self.n_steps,
+                                                    **self._layout)
+                early.sort(key=lambda d: self._first[d[0]])
+                for rel, _msgtype, cdr in early:
+                    self._pubs[rel].publish(cdr)
+                sent = self._first_set
+            for rel, _msgtype, cdr in self.context.serialized_for(step, n_steps=self.n_steps, **self._layout):
+                if rel not in sent:
+                    self._pubs[rel].publish(cdr)  # rclpy publishes bytes as a serialized message
             self.published_steps += 1
         # Pacing after publishing: step i goes out as soon as it is solved, then the sink waits
         # until step i+1 is due. A Ctrl-C during the wait thus finds step i published (and in the

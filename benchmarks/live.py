@@ -1,0 +1,162 @@
+"""The live rig (issue #17): per-command latency, loss and memory of ``rig --live``.
+
+The rig (``rig --live --no-mcap`` is not used: every default output is on) and the example
+client ``examples/live_client.py`` run as two processes on this host, in a ROS domain of their
+own. The client sends the sinusoidal lateral force and rack travel at a fixed rate and measures,
+per command, the time from publishing it to receiving its ``wheel/pose``. For each rate it
+reports the latency median, p90, p99 and max, commands lost, answered twice and out of order, and
+the rig's resident memory (VmRSS, sampled every 0.25 s) at the start and the end of the stream.
+
+Rates: 100 Hz and 1 kHz (10,000 commands each in the full plan), then the ladder
+:data:`LADDER_HZ` (2,000 commands each) for the highest rate at which p99 stays under
+:data:`P99_LIMIT_MS`. Timing on a shared machine is noisy: the load average at the start of each
+rate is recorded with it.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+CLIENT = REPO / "examples" / "live_client.py"
+P99_LIMIT_MS = 5.0
+LADDER_HZ = (100, 200, 300, 500, 700, 1000)
+RSS_FLAT_MB = 10.0
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(150 + os.getpid() % 50)  # away from the tests' 1..101
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def _rss_mb(pid: int) -> float | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError):
+        return None
+    return None
+
+
+def _one_rate(rate: float, count: int, tmp: Path, env: dict) -> dict:
+    run_dir = tmp / f"live_{int(rate)}"
+    rig = subprocess.Popen([sys.executable, "-m", "virtual_kc.ros.rig", "--live", "--out", str(run_dir),
+                            "--force"], env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, cwd=REPO)
+    samples: list = []
+    stop = threading.Event()
+    try:
+        line = rig.stdout.readline()
+        if "ready" not in line:
+            return {"rate_hz": rate, "error": f"rig did not start: {line.strip()} {rig.stderr.read()[-500:]}"}
+
+        def sample():
+            while not stop.is_set():
+                v = _rss_mb(rig.pid)
+                if v is not None:
+                    samples.append((time.monotonic(), v))
+                stop.wait(0.25)
+
+        sampler = threading.Thread(target=sample, daemon=True)
+        sampler.start()
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+        t0 = time.monotonic()
+        c = subprocess.run([sys.executable, str(CLIENT), "--rate", str(rate), "--count", str(count),
+                            "--timeout", "30"], env=env, capture_output=True, text=True,
+                           timeout=count / rate + 120, cwd=REPO)
+        t1 = time.monotonic()
+        stop.set()
+        sampler.join(timeout=2)
+        try:
+            res = json.loads(c.stdout.strip().splitlines()[-1])
+        except (IndexError, ValueError):
+            return {"rate_hz": rate, "error": "client: " + (c.stderr or c.stdout)[-500:]}
+        stream = [v for t, v in samples if t0 <= t <= t1]
+        res.update(commands=count, load_average=load, rss_start_mb=stream[0] if stream else None,
+                   rss_end_mb=stream[-1] if stream else None, rss_max_mb=max(stream) if stream else None)
+        if stream:
+            # after the first 10 % (the first answers' allocations), the growth to the end
+            k = max(0, len(stream) // 10)
+            res["rss_growth_mb"] = stream[-1] - stream[k]
+        return res
+    finally:
+        stop.set()
+        if rig.poll() is None:
+            rig.send_signal(signal.SIGINT)
+            try:
+                rig.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                rig.kill()
+                rig.communicate(timeout=10)
+        shutil.rmtree(run_dir, ignore_errors=True)
+
+
+def _ok(r: dict, limit_ms: float) -> bool:
+    lat = r.get("latency_ms") or {}
+    return (not r.get("error") and r.get("lost") == 0 and r.get("answered_twice") == 0
+            and r.get("out_of_order") == 0 and (lat.get("p99") or 1e9) < limit_ms)
+
+
+def live(plan) -> dict:
+    smoke = plan.smoke
+    n_main = 200 if smoke else 10_000
+    n_ladder = 0 if smoke else 2000
+    tmp = Path(tempfile.mkdtemp(prefix="vkc_bench_live_"))
+    env = _env()
+    out = {"p99_limit_ms": P99_LIMIT_MS, "rss_flat_mb": RSS_FLAT_MB, "rates": {}, "ladder": {}}
+    try:
+        for rate in ((100.0,) if smoke else (100.0, 1000.0)):
+            out["rates"][str(int(rate))] = _one_rate(rate, n_main, tmp, env)
+        best = None
+        for rate in (LADDER_HZ if n_ladder else ()):
+            r = _one_rate(float(rate), n_ladder, tmp, env)
+            out["ladder"][str(rate)] = r
+            if not _ok(r, P99_LIMIT_MS):
+                break
+            best = rate
+        out["highest_rate_p99_under_limit_hz"] = best
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out
+
+
+def _line(rate: str, r: dict) -> str:
+    if r.get("error"):
+        return f"live rig {rate} Hz: FAILED ({r['error']})"
+    lat = r["latency_ms"]
+    rss = ""
+    if r.get("rss_growth_mb") is not None:
+        flat = "flat" if abs(r["rss_growth_mb"]) <= RSS_FLAT_MB else "GROWS"
+        rss = f"; rig RSS {r['rss_start_mb']:.0f} -> {r['rss_end_mb']:.0f} MB ({flat})"
+    return (f"live rig {rate} Hz, {r['sent']} commands: latency median {lat['median']:.2f} ms, "
+            f"p90 {lat['p90']:.2f}, p99 {lat['p99']:.2f}, max {lat['max']:.1f}; lost {r['lost']}, "
+            f"twice {r['answered_twice']}, out of order {r['out_of_order']}{rss}; load average "
+            f"{r.get('load_average') or float('nan'):.1f}")
+
+
+def text_lines(res) -> list:
+    L = [_line(rate, r) for rate, r in (res.get("rates") or {}).items()]
+    ladder = res.get("ladder") or {}
+    if ladder:
+        L.append("live rig ladder (2,000 commands each): " + ", ".join(
+            f"{rate} Hz p99 {(r.get('latency_ms') or {}).get('p99', float('nan')):.1f} ms"
+            + ("" if _ok(r, res['p99_limit_ms']) else " (over)") for rate, r in ladder.items()))
+        L.append(f"live rig: highest rate with p99 < {res['p99_limit_ms']:g} ms and nothing lost: "
+                 f"{res.get('highest_rate_p99_under_limit_hz') or 'none of the ladder'} Hz")
+    return L
+
+
+__all__ = ["live", "text_lines", "P99_LIMIT_MS", "LADDER_HZ"]
