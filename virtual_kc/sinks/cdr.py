@@ -84,22 +84,35 @@ class _Buffer:
 _PADS = (b"", b"\x00\x00\x00", b"\x00\x00", b"\x00")  # by (position % 4)
 
 
+_KEYS: dict = {}  # key text -> its CDR string (length, bytes, NUL): the same columns every step
+
+
 def _key_values(b: bytearray, values) -> None:
-    """KeyValue[] elements (two strings each), the hot loop of ``status``: one join, no calls
-    per string but encode and pack."""
+    """KeyValue[] elements (two strings each), the hot loop of ``status``: one join; the keys
+    (the CSV columns, the same every step) encoded once."""
     pos = len(b) - 4
     out = []
     add = out.append
     pack = _U32.pack
-    for pair in values:
-        for s in pair:
-            d = s.encode("utf-8")
-            pad = _PADS[pos & 3]
-            add(pad)
-            add(pack(len(d) + 1))
-            add(d)
-            add(b"\x00")
-            pos += len(pad) + 5 + len(d)
+    keys = _KEYS
+    for k, v in values:
+        e = keys.get(k)
+        if e is None:
+            if len(keys) > 10_000:
+                keys.clear()
+            d = k.encode("utf-8")
+            e = keys[k] = pack(len(d) + 1) + d + b"\x00"
+        pad = _PADS[pos & 3]
+        add(pad)
+        add(e)
+        pos += len(pad) + len(e)
+        d = v.encode("utf-8")
+        pad = _PADS[pos & 3]
+        add(pad)
+        add(pack(len(d) + 1))
+        add(d)
+        add(b"\x00")
+        pos += len(pad) + 5 + len(d)
     b += b"".join(out)
 
 
