@@ -34,8 +34,8 @@ FZ = 4709.0
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-def _start_rig(args, env, budget=90.0):
-    rig = subprocess.Popen([sys.executable, "-m", "virtual_kc.ros.rig", "--live", *args], env=env,
+def _start_rig(args, env, live=("--live",)):
+    rig = subprocess.Popen([sys.executable, "-m", "virtual_kc.ros.rig", *live, *args], env=env,
                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True)
     line = rig.stdout.readline()  # "rig: live: ready, ..." once it takes commands
@@ -168,7 +168,8 @@ def test_bad_commands_get_an_error_status_and_the_rig_goes_on(tmp_path, ros_env)
         (["input/Fz_N", "input/Fy_N"], [FZ, -100e3]),  # valid, but no equilibrium (overload)
         (["input/Fz_N", "input/Fy_N"], [FZ, 1500.0]),  # from the last good state
     ]
-    rig = _start_rig(["--out", str(run_dir)], ros_env)
+    # live as a ROS parameter this time
+    rig = _start_rig(["--out", str(run_dir)], ros_env, live=("--ros-args", "-p", "live:=true", "--"))
     try:
         client, result, answers = _client(commands, tmp_path, ros_env, rate=20.0)
         assert rig.poll() is None  # it survived them all

@@ -30,6 +30,7 @@ takes no wheel prefix; an axle model will name its wheels there (``input/front_l
 """
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, replace
 from typing import Iterable, Mapping, Sequence as Seq
@@ -118,7 +119,8 @@ def live_sequence(model, wheel_pad: bool = False) -> Sequence:
 
     names = live_inputs(model, wheel_pad)
     base = "\n".join(f"  {n}: {INPUTS[n].default:g}" for n in names)
-    model_line = f"model: {model.file}\n" if model.file and Path(model.file).is_file() else ""
+    # a JSON string is a YAML double-quoted scalar: any path reads back as itself
+    model_line = f"model: {json.dumps(str(model.file))}\n" if model.file and Path(model.file).is_file() else ""
     text = _SEQUENCE.format(model_name=model.name, model_line=model_line, base=base,
                             pad=", wheel pad (displacement control)" if wheel_pad else "")
     return sequence_from_text(text, "<live>")

@@ -91,8 +91,8 @@ class LiveRig:
         self._open = False
         self._last_flush = time.monotonic()
         self.received = self.answered = self.rejected = self.failed = 0
-        # how long each command took in handle() (solve, publish, record), the last 100,000
-        self.handle_ms = collections.deque(maxlen=100_000)
+        # how long each command took in handle() (solve, publish, record), the last 10,000
+        self.handle_ms = collections.deque(maxlen=10_000)
         self.subscription = None
 
     # -- lifecycle ------------------------------------------------------------------------------
