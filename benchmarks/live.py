@@ -5,7 +5,9 @@ client ``examples/live_client.py`` run as two processes on this host, in a ROS d
 own. The client sends the sinusoidal lateral force and rack travel at a fixed rate and measures,
 per command, the time from publishing it to receiving its ``wheel/pose``. For each rate it
 reports the latency median, p90, p99 and max, commands lost, answered twice and out of order, and
-the rig's resident memory (VmRSS, sampled every 0.25 s) at the start and the end of the stream.
+the rig's resident memory (VmRSS, sampled every 0.25 s) at the start and the end of the stream,
+and its growth once the topics' histories (the last 1,000 answers) are full: "flat" within
+:data:`RSS_FLAT_MB`.
 
 Rates: 100 Hz and 1 kHz (10,000 commands each in the full plan), then the ladder
 :data:`LADDER_HZ` (2,000 commands each) for the highest rate at which p99 stays under
@@ -87,10 +89,14 @@ def _one_rate(rate: float, count: int, tmp: Path, env: dict) -> dict:
         stream = [v for t, v in samples if t0 <= t <= t1]
         res.update(commands=count, load_average=load, rss_start_mb=stream[0] if stream else None,
                    rss_end_mb=stream[-1] if stream else None, rss_max_mb=max(stream) if stream else None)
-        if stream:
-            # after the first 10 % (the first answers' allocations), the growth to the end
-            k = max(0, len(stream) // 10)
-            res["rss_growth_mb"] = stream[-1] - stream[k]
+        # the growth once the topics' histories are full (keep last LIVE_DEPTH answers, reached
+        # LIVE_DEPTH / rate s into the stream), to the end
+        from virtual_kc.sinks.ros_messages import LIVE_DEPTH
+
+        full = [v for t, v in samples if t0 + LIVE_DEPTH / rate + 1.0 <= t <= t1]
+        if len(full) >= 2:
+            res["rss_growth_mb"] = full[-1] - full[0]
+            res["rss_growth_kb_per_command"] = 1024.0 * res["rss_growth_mb"] / max(1, count - LIVE_DEPTH)
         return res
     finally:
         stop.set()
@@ -140,7 +146,8 @@ def _line(rate: str, r: dict) -> str:
     rss = ""
     if r.get("rss_growth_mb") is not None:
         flat = "flat" if abs(r["rss_growth_mb"]) <= RSS_FLAT_MB else "GROWS"
-        rss = f"; rig RSS {r['rss_start_mb']:.0f} -> {r['rss_end_mb']:.0f} MB ({flat})"
+        rss = (f"; rig RSS {r['rss_start_mb']:.0f} -> {r['rss_end_mb']:.0f} MB, "
+               f"{r['rss_growth_mb']:+.1f} MB once the histories are full ({flat})")
     return (f"live rig {rate} Hz, {r['sent']} commands: latency median {lat['median']:.2f} ms, "
             f"p90 {lat['p90']:.2f}, p99 {lat['p99']:.2f}, max {lat['max']:.1f}; lost {r['lost']}, "
             f"twice {r['answered_twice']}, out of order {r['out_of_order']}{rss}; load average "
