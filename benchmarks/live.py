@@ -10,7 +10,7 @@ and its growth once the topics' histories (the last 1,000 answers) are full: "fl
 :data:`RSS_FLAT_MB`.
 
 Rates: 100 Hz and 1 kHz (10,000 commands each in the full plan), then the ladder
-:data:`LADDER_HZ` (2,000 commands each) for the highest rate at which p99 stays under
+:data:`LADDER_HZ` (2,000 commands each, at most :data:`LADDER_S` of them) for the highest rate at which p99 stays under
 :data:`P99_LIMIT_MS`. Timing on a shared machine is noisy: the load average at the start of each
 rate is recorded with it.
 """
@@ -30,7 +30,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 CLIENT = REPO / "examples" / "live_client.py"
 P99_LIMIT_MS = 5.0
-LADDER_HZ = (100, 200, 300, 500, 700, 1000)
+LADDER_HZ = (25, 50, 100, 200, 300, 500, 700, 1000)
+LADDER_S = 20.0  # each rung: 2,000 commands, or this many seconds of them at a low rate
 RSS_FLAT_MB = 10.0
 
 
@@ -128,7 +129,7 @@ def live(plan) -> dict:
             out["rates"][str(int(rate))] = _one_rate(rate, n_main, tmp, env)
         best = None
         for rate in (LADDER_HZ if n_ladder else ()):
-            r = _one_rate(float(rate), n_ladder, tmp, env)
+            r = _one_rate(float(rate), min(n_ladder, int(LADDER_S * rate)), tmp, env)
             out["ladder"][str(rate)] = r
             if not _ok(r, P99_LIMIT_MS):
                 break
@@ -158,7 +159,7 @@ def text_lines(res) -> list:
     L = [_line(rate, r) for rate, r in (res.get("rates") or {}).items()]
     ladder = res.get("ladder") or {}
     if ladder:
-        L.append("live rig ladder (2,000 commands each): " + ", ".join(
+        L.append("live rig ladder (2,000 commands or 20 s each): " + ", ".join(
             f"{rate} Hz p99 {(r.get('latency_ms') or {}).get('p99', float('nan')):.1f} ms"
             + ("" if _ok(r, res['p99_limit_ms']) else " (over)") for rate, r in ladder.items()))
         L.append(f"live rig: highest rate with p99 < {res['p99_limit_ms']:g} ms and nothing lost: "

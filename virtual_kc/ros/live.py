@@ -83,13 +83,13 @@ class LiveRig:
         self.mcap = None
         if mcap:
             self.mcap = make_mcap_sink(self.run_dir, model, self.solver.sequence, context=ctx,
-                                       setup=setup, qos=qos, n_steps=0, flush_every=1 << 62)
+                                       setup=setup, qos=qos, n_steps=0, flush_every=1 << 62,
+                                       flush_interval_s=MCAP_FLUSH_S)
             self.sinks.append(self.mcap)
         self.csv = CsvSink(self.run_dir / "results.csv")
         self.sinks.append(self.csv)
         self._lock = threading.Lock()
         self._open = False
-        self._last_flush = time.monotonic()
         self.received = self.answered = self.rejected = self.failed = 0
         # how long each command took in handle() (solve, publish, record), the last 10,000
         self.handle_ms = collections.deque(maxlen=10_000)
@@ -206,7 +206,6 @@ class LiveRig:
                 self.answered += 1
             else:
                 self.failed += 1
-            self._maybe_flush()
 
     def _record_command(self, stamp: int, data: bytes) -> None:
         from virtual_kc.sinks.ros_messages import COMMAND_TOPIC
@@ -231,13 +230,6 @@ class LiveRig:
         if self.mcap is not None:
             self.mcap.write_serialized(STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", cdr, t)
         self.node.get_logger().warn(message)
-        self._maybe_flush()
-
-    def _maybe_flush(self) -> None:
-        now = time.monotonic()
-        if self.mcap is not None and now - self._last_flush >= MCAP_FLUSH_S:
-            self.mcap.flush()
-            self._last_flush = now
 
 
 def run_live(node, s: dict) -> int:

@@ -112,6 +112,9 @@ class McapSink:
             shared with the live publisher so both stamp alike.
         setup: the ``setup`` text (default: :func:`setup_text` of model and sequence).
         flush_every: close the chunk every this many steps (1: lose at most one step on SIGKILL).
+        flush_interval_s: also close it when the last close is this old (None: by count only);
+            with a large ``flush_every``, a SIGKILL loses at most this much of the run, and the
+            file has one chunk (and one chunk index in memory) per interval, not per step.
         overwrite: replace an existing bag.
         extra_metadata: more string key/values for the ``virtual_kc`` metadata record.
         meta: the run metadata (:func:`virtual_kc.kc.rows.run_meta`) that, with the CSV rows on
@@ -126,7 +129,8 @@ class McapSink:
                  context: PublishContext | None = None, setup: str | None = None,
                  flush_every: int = 1, overwrite: bool = False,
                  extra_metadata: Mapping[str, str] | None = None,
-                 meta: Mapping[str, Any] | None = None, qos: Any = None) -> None:
+                 meta: Mapping[str, Any] | None = None, qos: Any = None,
+                 flush_interval_s: float | None = None) -> None:
         self.path = Path(path)
         self.model = model
         self.sequence = sequence
@@ -134,6 +138,8 @@ class McapSink:
         self.context = context or current_context() or PublishContext()
         self.setup = setup if setup is not None else setup_text(model, sequence)
         self.flush_every = max(1, int(flush_every))
+        self.flush_interval_s = flush_interval_s
+        self._last_flush = time.monotonic()
         self.extra_metadata = {str(k): str(v) for k, v in (extra_metadata or {}).items()}
         self._layout = layout_of_model(model)
         self._qos = {s.name: s.qos if qos is None or s.name == SETUP_TOPIC else qos
@@ -245,9 +251,12 @@ class McapSink:
             self._steps += 1
             self._last_index = int(step.index)
             self._since_flush += 1
-            if self._since_flush >= self.flush_every:
+            if self._since_flush >= self.flush_every or (
+                    self.flush_interval_s is not None
+                    and time.monotonic() - self._last_flush >= self.flush_interval_s):
                 self._writer.flush()
                 self._since_flush = 0
+                self._last_flush = time.monotonic()
 
     def register_topics(self, extra=()) -> None:
         """Write every topic's Schema and Channel now instead of with its first message (the live
@@ -271,11 +280,12 @@ class McapSink:
                                           int(stamp_ns), qos or self._qos.get(relative_topic))
 
     def flush(self) -> None:
-        """Close the open chunk and hand it to the OS now (the live rig does, every 0.1 s)."""
+        """Close the open chunk and hand it to the OS now."""
         if self._writer.is_open:
             with hold_signals():
                 self._writer.flush()
                 self._since_flush = 0
+                self._last_flush = time.monotonic()
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Write another metadata record now (e.g. what the run pipeline knows at its end)."""
@@ -305,12 +315,22 @@ class McapSink:
             self._writer.close()
 
 
+SIDE_FLUSH_S = 0.1
+
+
 def remote_mcap_sink(run_dir: str, *, model_file: str, model_text: str, sequence_file: str,
                      sequence_text: str, **kwargs: Any) -> McapSink:
     """:func:`make_mcap_sink` from plain data, for a side process (virtual_kc.sinks.side_process):
     the model and the sequence are built again from their YAML texts (the same texts give the same
     topics, names and recording), since a SuspensionModel does not pickle. ``virtual-kc run``
-    records its MCAP there, off the main process's step loop."""
+    records its MCAP there, off the main process's step loop.
+
+    The chunk is closed every :data:`SIDE_FLUSH_S` (not after every step): the side process gets
+    every step the main process handed out, and finishes the file even when the main process is
+    killed (virtual_kc.sinks.side_process); only a SIGKILL of the side process itself loses up to
+    that much. One chunk per step would cost a chunk index (about 1.5 KB) per step in memory."""
+    kwargs.setdefault("flush_every", 1 << 62)
+    kwargs.setdefault("flush_interval_s", SIDE_FLUSH_S)
     from virtual_kc.kc.sequence import sequence_from_text
     from virtual_kc.model.model import model_from_data
     from virtual_kc.model.yamlio import parse_yaml_text
