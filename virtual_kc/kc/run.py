@@ -170,19 +170,6 @@ def _remote_sink(side, factory: str, kwargs):
         return _resolve(factory)(**kwargs)
 
 
-def _remote_mcap_kwargs(sides, mdl, seq, run_dir, meta):
-    """The side process's MCAP sink arguments, or None to record here: with a side process, for
-    a run without a ROS publish context (``virtual-kc run``: the rig's recording must share its
-    node's topic names and clock) whose model and sequence come from YAML texts."""
-    if not sides or not mdl.source_text or not mdl.file or not seq.text:
-        return None
-    rm = sys.modules.get("virtual_kc.sinks.ros_messages")  # not imported: no context is set
-    if rm is not None and rm.current_context() is not None:
-        return None
-    return {"run_dir": str(run_dir), "model_file": str(mdl.file), "model_text": mdl.source_text,
-            "sequence_file": str(seq.file), "sequence_text": seq.text, "meta": meta}
-
-
 def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool = False, on_failure: str = "stop",
                  extra_sinks=(), mcap: bool = True, rerun="file", rerun_address=None, exaggerate: float = 20.0,
                  progress=None,
@@ -261,13 +248,9 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
     from ..sinks.csv_sink import CsvSink
     sinks.append(CsvSink(run_dir / "results.csv"))
     if mcap:
-        remote = _remote_mcap_kwargs(sides, mdl, seq, run_dir, meta)
-        if remote is not None:  # recorded in the side process, off this step loop (the same file)
-            sinks.append(_remote_sink(sides[0], "virtual_kc.sinks.mcap_sink:remote_mcap_sink", remote))
-        else:
-            mcap_sink, _ = make_mcap_sink(run_dir, mdl, seq, meta=meta)
-            if mcap_sink is not None:
-                sinks.append(mcap_sink)
+        mcap_sink, _ = make_mcap_sink(run_dir, mdl, seq, meta=meta)
+        if mcap_sink is not None:
+            sinks.append(mcap_sink)
     if rerun:
         from .geometry import design_geometry
         mode = "file" if rerun is True else str(rerun)

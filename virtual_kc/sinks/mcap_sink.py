@@ -39,7 +39,7 @@ from virtual_kc.sinks.ros_messages import (
 )
 
 __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME", "McapSink",
-           "make_mcap_sink", "mcap_path_of", "remote_mcap_sink"]
+           "make_mcap_sink", "mcap_path_of"]
 
 BAG_DIRNAME = "bag"
 METADATA_NAME = "virtual_kc"
@@ -313,31 +313,6 @@ class McapSink:
             })
         finally:
             self._writer.close()
-
-
-SIDE_FLUSH_S = 0.1
-
-
-def remote_mcap_sink(run_dir: str, *, model_file: str, model_text: str, sequence_file: str,
-                     sequence_text: str, **kwargs: Any) -> McapSink:
-    """:func:`make_mcap_sink` from plain data, for a side process (virtual_kc.sinks.side_process):
-    the model and the sequence are built again from their YAML texts (the same texts give the same
-    topics, names and recording), since a SuspensionModel does not pickle. ``virtual-kc run``
-    records its MCAP there, off the main process's step loop.
-
-    The chunk is closed every :data:`SIDE_FLUSH_S` (not after every step): the side process gets
-    every step the main process handed out, and finishes the file even when the main process is
-    killed (virtual_kc.sinks.side_process); only a SIGKILL of the side process itself loses up to
-    that much. One chunk per step would cost a chunk index (about 1.5 KB) per step in memory."""
-    kwargs.setdefault("flush_every", 1 << 62)
-    kwargs.setdefault("flush_interval_s", SIDE_FLUSH_S)
-    from virtual_kc.kc.sequence import sequence_from_text
-    from virtual_kc.model.model import model_from_data
-    from virtual_kc.model.yamlio import parse_yaml_text
-
-    model = model_from_data(parse_yaml_text(model_text, model_file), model_file, model_text)
-    sequence = sequence_from_text(sequence_text, sequence_file)
-    return make_mcap_sink(Path(run_dir), model, sequence, **kwargs)
 
 
 def make_mcap_sink(run_dir: str | Path, model: Any, sequence: Any, **kwargs: Any) -> McapSink:

@@ -118,7 +118,6 @@ class SideProcess:
         self._unawaited = set()  # requests whose success nobody waits for (their errors count)
         self._waiting_for = set()
         self._closed = False
-        self._last_step = None  # the step written last (write_step)
         self.peak_rss_kb = None  # the child's peak resident set, reported when it exits
 
     # -- requests -------------------------------------------------------------------------------
@@ -173,15 +172,6 @@ class SideProcess:
         (a sink's ``write``)."""
         while select.select([self._proc.stdout], [], [], 0)[0]:
             self._store(*self._read_reply())
-
-    def write_step(self, sid: int, step) -> None:
-        """``write(step)`` to the child's sink ``sid``. The step is pickled once for all the
-        sinks the child hosts: a step sent to one is sent to the next as ``None`` (the same)."""
-        if self._last_step is step:
-            self._request("write", sid, None)
-        else:
-            self._last_step = step  # held: its id cannot be reused while it is the last one
-            self._request("write", sid, step)
 
     # -- API ------------------------------------------------------------------------------------
     def _request_unawaited(self, *msg) -> int:
@@ -274,7 +264,7 @@ class RemoteSink:
 
     def write(self, step) -> None:
         self._side.check()
-        self._side.write_step(self._sid, step)
+        self._side._request("write", self._sid, step)
 
     def __exit__(self, exc_type, exc, tb):
         if not self._open:
@@ -366,7 +356,6 @@ def _child(preload) -> int:
     for module in preload:
         importlib.import_module(module)
     sinks, entered, broken = {}, set(), set()
-    last_step = None
     while True:
         try:
             msg = _recv(requests)
@@ -384,11 +373,9 @@ def _child(preload) -> int:
                 entered.add(msg[2])
                 result = None
             elif kind == "write":
-                if msg[3] is not None:  # None: the step written last, to another sink
-                    last_step = msg[3]
                 if msg[2] not in broken:  # after a failed write the sink gets no more steps
                     try:
-                        sinks[msg[2]].write(last_step)
+                        sinks[msg[2]].write(msg[3])
                     except Exception:
                         broken.add(msg[2])
                         raise
