@@ -167,3 +167,17 @@ def test_solve_commands_gives_the_live_answers(model):
     for rec, (n, v) in zip(out, cmds):
         ref = s.step(n, v)
         assert rec.channels == ref.channels  # the same chain: the same numbers, exactly
+
+
+def test_deferred_compliance_gives_the_same_record(model):
+    a, b = LiveSolver(model), LiveSolver(model)
+    cmd = (["input/Fz_N", "input/Fy_N"], [FZ, -1500.0])
+    whole = a.step(*cmd)
+    early = b.solve(b.parse(*cmd), defer_compliance=True)
+    assert early.compliance_6x6 is None and early.channels == whole.channels
+    done = b.with_compliance(early)
+    assert np.array_equal(done.compliance_6x6, whole.compliance_6x6)
+    # the compliance is the wheel centre's: dY per Fy positive (pushed left, moves left)
+    assert done.compliance_6x6[1, 1] > 0
+    with pytest.raises(ValueError):
+        b.with_compliance(early)  # once

@@ -212,25 +212,42 @@ class LiveSolver:
         self._comp = _compliance_function() if self.compliance else None
         self._rack = _has_rack(self.model)
         self.last = None  # the last converged SolveResult: the next command's warm start
+        self._pending = None  # (record, result) of a solve whose compliance is deferred
         self.index = 0  # answers given (the next StepRecord's index)
 
     def parse(self, names: Seq[str], values: Seq[float]) -> dict:
         """The sequence inputs of a command (see :func:`command_inputs`); raises CommandError."""
         return command_inputs(names, values, self.inputs, rack=self._rack, wheel_pad=self.wheel_pad)
 
-    def solve(self, inputs: Mapping[str, float], label: str | None = None) -> StepRecord:
-        """Solve one parsed command; the record's ``converged`` says whether it is an answer."""
+    def solve(self, inputs: Mapping[str, float], label: str | None = None, *,
+              defer_compliance: bool = False) -> StepRecord:
+        """Solve one parsed command; the record's ``converged`` says whether it is an answer.
+
+        ``defer_compliance``: leave ``compliance_6x6`` out (None) for now; :meth:`with_compliance`
+        adds it (the live rig publishes the pose first, then completes the record)."""
         load = self._plan.load_case(inputs, LOAD_AT)
         res = solve(self.model, load, start=self.last, options=self._options)
         index = self.index
         rec = step_record(index, label or f"command/{index}", LIVE_PHASE,
                           {n: float(inputs[n]) for n in self.inputs}, res,
-                          compliance=compliance_of(self._comp, res))
+                          compliance=None if defer_compliance else compliance_of(self._comp, res))
         rec = replace(rec, extra={"direction": "step", "load_at": LOAD_AT})
         self.index += 1
+        self._pending = (rec, res) if defer_compliance else None
         if rec.ok:
             self.last = res
         return rec
+
+    def with_compliance(self, rec: StepRecord) -> StepRecord:
+        """``rec`` (the last :meth:`solve` with ``defer_compliance``) with its compliance: the
+        record :meth:`solve` would have returned."""
+        pending, res = self._pending or (None, None)
+        if pending is not rec:
+            raise ValueError("with_compliance: not the record of the last solve(defer_compliance=True)")
+        self._pending = None
+        if self._comp is None:
+            return rec
+        return replace(rec, compliance_6x6=compliance_of(self._comp, res))
 
     def step(self, names: Seq[str], values: Seq[float], label: str | None = None) -> StepRecord:
         return self.solve(self.parse(names, values), label)

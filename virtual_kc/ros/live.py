@@ -192,12 +192,14 @@ class LiveRig:
                 return
             self.clock.set(self.solver.index, stamp)
             try:
-                step = self.solver.solve(inputs)
+                step = self.solver.solve(inputs, defer_compliance=True)
+                self.ros.write_first(step)  # the pose and channels: what the bench waits for
+                step = self.solver.with_compliance(step)
             except Exception as e:  # noqa: BLE001 - a solver exception: report it, keep serving
                 self._reject(stamp, data, f"command: the solver raised {type(e).__name__}: {e}",
                              count)
                 return
-            self.ros.write(step)  # the answer first: the rest is off the command's latency
+            self.ros.write(step)  # the rest of the answer; then the records, off its latency
             self._record_command(stamp, data)
             if self.mcap is not None:
                 self.mcap.write(step)

@@ -82,6 +82,7 @@ class RosPublisherSink:
         self.qos = qos
         self._first = {rel: k for k, rel in enumerate(first)}
         self._first_set = frozenset(first)
+        self._early_index = None  # the step whose first topics write_first published
         if not self._first_set <= {"wheel/pose", "wheel/channels"}:
             raise ValueError(f"first: wheel/pose and/or wheel/channels, got {list(first)}")
         self._pubs: dict[str, Any] = {}
@@ -161,11 +162,9 @@ class RosPublisherSink:
         with hold_signals():  # every topic gets the step, or none does
             sent = ()
             if self._first:  # these before the rest of the step is even made
-                early = self.context.serialized_for(step, only=self._first_set, n_steps=self.n_steps,
-                                                    **self._layout)
-                early.sort(key=lambda d: self._first[d[0]])
-                for rel, _msgtype, cdr in early:
-                    self._pubs[rel].publish(cdr)
+                if self._early_index != index:
+                    self.write_first(step)
+                self._early_index = None
                 sent = self._first_set
             for rel, _msgtype, cdr in self.context.serialized_for(step, n_steps=self.n_steps, **self._layout):
                 if rel not in sent:
@@ -179,6 +178,20 @@ class RosPublisherSink:
             delay = t0 + (index + 1 - i0) / self.rate - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
+
+    def write_first(self, step: Any) -> None:
+        """Publish the ``first`` topics of ``step`` now; the next ``write`` of the same step
+        index publishes the rest (the live rig: the pose goes out before the record is
+        complete; ``wheel/pose`` and ``wheel/channels`` do not depend on what is added)."""
+        if not self._open:
+            raise RuntimeError("RosPublisherSink is not open")
+        early = self.context.serialized_for(step, only=self._first_set, n_steps=self.n_steps,
+                                            **self._layout)
+        early.sort(key=lambda d: self._first[d[0]])
+        with hold_signals():
+            for rel, _msgtype, cdr in early:
+                self._pubs[rel].publish(cdr)
+            self._early_index = int(step.index)
 
     def publish_serialized(self, relative_topic: str, data: bytes) -> None:
         """Publish one message outside the step stream (CDR bytes) on one of the rig's topics:
