@@ -84,7 +84,9 @@ class LiveRig:
         if mcap:
             self.mcap = make_mcap_sink(self.run_dir, model, self.solver.sequence, context=ctx,
                                        setup=setup, qos=qos, n_steps=0, flush_every=1 << 62,
-                                       flush_interval_s=MCAP_FLUSH_S)
+                                       flush_interval_s=MCAP_FLUSH_S,
+                                       extra_metadata={"live": "true", "n_steps": "",
+                                                       "stamp": "the header.stamp of the command answered"})
             self.sinks.append(self.mcap)
         self.csv = CsvSink(self.run_dir / "results.csv")
         self.sinks.append(self.csv)
