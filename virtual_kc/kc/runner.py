@@ -18,7 +18,7 @@ from typing import Iterator
 import numpy as np
 
 from ..solver import LoadCase, PointLoad, SolverOptions, solve
-from .sequence import INPUTS, Sequence, load_sequence
+from .sequence import WHEEL_INPUT_KINDS, Sequence, input_spec, load_sequence, split_input
 from .stream import StepRecord, step_record
 
 ON_FAILURE = ("stop", "continue")
@@ -91,51 +91,66 @@ def _with_rod_scales(model, scales: dict):
 
 
 class LoadPlan:
-    """Turns a step's inputs into a :class:`LoadCase` with the run's constant load structure."""
+    """Turns a step's inputs into a :class:`LoadCase` with the run's constant load structure.
+
+    Every wheel of the model gets a point load at each of the sequence's load points (zero when
+    unused), in wheel order, so that the structure is the same in every step."""
 
     def __init__(self, model, sequence: Sequence):
         self.model = model
         self.sequence = sequence
-        w = model.wheel
-        self.points = []
-        for la in sequence.load_points:
-            self.points.append(self._point(la))
         self.keys = list(sequence.load_points)
+        self.points = {w.name: [self._point(la, w) for la in self.keys] for w in model.wheels}
+        # which wheels each input addresses (unprefixed: all)
+        self.targets = {}
+        for n in sequence.inputs:
+            spec = input_spec(n)
+            if spec is None or spec.kind not in WHEEL_INPUT_KINDS:
+                continue
+            pre = split_input(n)[0]
+            self.targets[n] = (spec, tuple(w.name for w in (model.wheels_addressed(pre) if pre else model.wheels)))
 
-    def _point(self, la):
-        w = self.model.wheel
+    def _point(self, la, wheel):
         if la == "contact_patch":
-            return w.contact_patch
+            return wheel.contact_patch
         if la == "centre":
-            return w.centre
-        return tuple(float(v) for v in la)
+            return wheel.centre
+        p = tuple(float(v) for v in la)  # a point of the left wheels; a right wheel gets its mirror image
+        return p if wheel.side == "left" or not self.model.is_axle else (p[0], -p[1], p[2])
 
     def load_case(self, inputs, load_at) -> LoadCase:
-        return load_case(self.model, self.sequence, inputs, load_at, self.keys, self.points)
+        """The solver's :class:`LoadCase` for one step (converts N*m to N*mm: the only place)."""
+        model = self.model
+        F = {w.name: {k: np.zeros(3) for k in self.keys} for w in model.wheels}
+        M = {w.name: {k: np.zeros(3) for k in self.keys} for w in model.wheels}
+        travel = {w.name: 0.0 for w in model.wheels}
+        for name, value in inputs.items():
+            t = self.targets.get(name)
+            if t is None:
+                continue
+            spec, wheels = t
+            for wn in wheels:
+                if spec.kind == "travel":
+                    travel[wn] += float(value)
+                    continue
+                at = "centre" if spec.at == "centre" else load_at
+                if spec.kind == "force":
+                    F[wn][at][spec.axis] += value
+                else:
+                    M[wn][at][spec.axis] += value * NM_TO_NMM
+        loads = tuple(PointLoad(w.carrier, p, tuple(float(v) for v in F[w.name][k]),
+                                tuple(float(v) for v in M[w.name][k]))
+                      for w in model.wheels for k, p in zip(self.keys, self.points[w.name]))
+        tr = None
+        if self.sequence.displacement_control:
+            tr = travel[model.wheel.name] if not model.is_axle else travel
+        return LoadCase(loads=loads, rack_mm=float(inputs.get("rack_mm", 0.0)),
+                        preload_factor=float(inputs.get("preload_factor", 1.0)), wheel_travel_mm=tr)
 
 
-def load_case(model, sequence: Sequence, inputs, load_at, keys=None, points=None) -> LoadCase:
-    """The solver's :class:`LoadCase` for one step (converts N*m to N*mm: the only place)."""
-    if keys is None:
-        plan = LoadPlan(model, sequence)
-        keys, points = plan.keys, plan.points
-    F = {k: np.zeros(3) for k in keys}
-    M = {k: np.zeros(3) for k in keys}
-    for name, value in inputs.items():
-        spec = INPUTS.get(name)
-        if spec is None or spec.kind not in ("force", "moment"):
-            continue
-        at = "centre" if spec.at == "centre" else load_at
-        if spec.kind == "force":
-            F[at][spec.axis] += value
-        else:
-            M[at][spec.axis] += value * NM_TO_NMM
-    carrier = model.wheel.carrier
-    loads = tuple(PointLoad(carrier, p, tuple(float(v) for v in F[k]), tuple(float(v) for v in M[k]))
-                  for k, p in zip(keys, points))
-    travel = float(inputs["wheel_travel_mm"]) if sequence.displacement_control else None
-    return LoadCase(loads=loads, rack_mm=float(inputs.get("rack_mm", 0.0)),
-                    preload_factor=float(inputs.get("preload_factor", 1.0)), wheel_travel_mm=travel)
+def load_case(model, sequence: Sequence, inputs, load_at) -> LoadCase:
+    """The solver's :class:`LoadCase` for one step (see :meth:`LoadPlan.load_case`)."""
+    return LoadPlan(model, sequence).load_case(inputs, load_at)
 
 
 def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None,

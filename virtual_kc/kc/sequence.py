@@ -68,6 +68,40 @@ INPUTS = MappingProxyType({s.name: s for s in _forces() + [
 ]})
 """The inputs a sequence can set, by name (units in every name)."""
 
+WHEEL_INPUT_KINDS = ("force", "moment", "travel")
+"""Inputs that act on a wheel: unprefixed they act on every wheel of the model (the same value in
+the vehicle frame), ``<wheel>.<input>`` on one wheel by name (``front_left.Fy_N``) and
+``left.<input>`` / ``right.<input>`` on the wheels of that side. A wheel gets the sum of the
+unprefixed value and every prefixed one that addresses it. ``rack_mm`` and ``preload_factor``
+act on the whole model."""
+
+
+def split_input(name: str) -> tuple:
+    """``(prefix, base input)`` of an input name: ``("", "Fy_N")``, ``("front_left", "Fy_N")``."""
+    if "." in name:
+        pre, base = name.split(".", 1)
+        return pre, base
+    return "", name
+
+
+def input_spec(name: str) -> InputSpec | None:
+    """The :class:`InputSpec` of an input, prefixed (``left.Fy_N``) or not; None if it is none."""
+    pre, base = split_input(name)
+    spec = INPUTS.get(base)
+    if spec is None or (pre and (spec.kind not in WHEEL_INPUT_KINDS or not pre.isidentifier())):
+        return None
+    return spec
+
+
+def _input_order(used) -> tuple:
+    """Canonical order: the INPUTS order; each wheel-addressed input after its unprefixed one."""
+    out = []
+    for n in INPUTS:
+        if n in used:
+            out.append(n)
+        out.extend(sorted(u for u in used if "." in u and split_input(u)[1] == n))
+    return tuple(out)
+
 PARAMETER_KINDS = ("bushing_scale", "rod_rate_scale")
 LOAD_AT_NAMES = ("contact_patch", "centre")
 RESERVED_NAMES = ("step", "label", "phase", "direction", "converged", "iterations", "substeps", "residual_N",
@@ -224,7 +258,7 @@ class Sequence:
             return self.base[name]
         if name in self.parameters:
             return self.parameters[name].default
-        return INPUTS[name].default
+        return input_spec(name).default
 
     def thinned(self, max_points: int = 3) -> "Sequence":
         """A shorter copy for smoke tests: every sweep and for_each keeps at most ``max_points``
@@ -268,6 +302,12 @@ class Sequence:
             raise ConfigError(self.file, self.lines.get("rack_mm"), self.input_paths.get("rack_mm", "rack_mm"),
                               f"rack travel on the model {model.name!r}, which has no rack",
                               "a model with a bushing connected to the rack (a steered wheel)")
+        for n in self.inputs:
+            pre = split_input(n)[0]
+            if pre and not model.wheels_addressed(pre):
+                raise ConfigError(self.file, self.lines.get(n), self.input_paths.get(n, n),
+                                  f"the wheel prefix {pre!r}, which addresses no wheel of the model {model.name!r}",
+                                  "a wheel name (" + ", ".join(w.name for w in model.wheels) + "), left or right")
         for p in self.parameters.values():
             if p.kind == "bushing_scale":
                 g = p.options["group"]
@@ -399,7 +439,7 @@ def _input_value(fld: Field, name: str, params) -> float:
     if name in params:
         v = fld.number(f"a positive factor for the parameter {name}", positive=True, max_abs=1e6)
         return v
-    spec = INPUTS[name]
+    spec = input_spec(name)
     if spec.kind == "preload":
         return fld.number("a preload factor between 0 and 10 (1 = as designed)", nonnegative=True, max_abs=spec.max_abs)
     unit = {"force": "N", "moment": "N*m", "rack": "mm", "travel": "mm"}[spec.kind]
@@ -409,6 +449,14 @@ def _input_value(fld: Field, name: str, params) -> float:
 def _check_input_name(fld: Field, key, params, what="an input") -> str:
     name = str(key)
     allowed = list(INPUTS) + list(params)
+    if input_spec(name) is not None and name not in params:
+        return name
+    if "." in name and INPUTS.get(split_input(name)[1]) is not None:
+        pre, base = split_input(name)
+        raise ConfigError(fld.file, fld.line, fld.path, f"the input {name!r}",
+                          f"{what}: a wheel prefix (a wheel name, left or right) only on the wheel inputs "
+                          + ", ".join(n for n, sp in INPUTS.items() if sp.kind in WHEEL_INPUT_KINDS)
+                          + (f" ({base} acts on the whole model)" if pre.isidentifier() else ""))
     if name not in allowed:
         raise ConfigError(fld.file, fld.line, fld.path, f"the unknown input {name!r}",
                           f"{what}: one of {', '.join(allowed)}{_did_you_mean(name, allowed)}{_unit_hint(name)}")
@@ -531,13 +579,13 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
         used.update(s.input for s in ph.sweeps)
         for st in ph.explicit:
             used.update(st.inputs)
-    inputs = tuple(n for n in INPUTS if n in used) + tuple(params)
+    inputs = _input_order(used) + tuple(params)
     load_points = []
     for ph in phases:
         for la in [ph.load_at] + [st.load_at for st in ph.explicit if st.load_at is not None]:
             if la not in load_points:
                 load_points.append(la)
-    if any(INPUTS[n].at == "centre" for n in used if n in INPUTS) and "centre" not in load_points:
+    if any(input_spec(n).at == "centre" for n in used if n not in params) and "centre" not in load_points:
         load_points.append("centre")
 
     lines, input_paths = _field_lines(root)
@@ -545,7 +593,8 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
                    model_path=model_path, applies_to=applies_to, expect=expect, reports=(),
                    parameters=MappingProxyType(params), base=MappingProxyType(base), phases=tuple(phases),
                    inputs=inputs, load_points=tuple(load_points),
-                   displacement_control="wheel_travel_mm" in used, model_line=model_line,
+                   displacement_control=any(split_input(n)[1] == "wheel_travel_mm" for n in used),
+                   model_line=model_line,
                    lines=MappingProxyType(lines), input_paths=MappingProxyType(input_paths))
     total = 0
     for ph in phases:
@@ -586,7 +635,7 @@ def _field_lines(root: Field) -> tuple[dict, dict]:
     def note(fld: Field):
         if isinstance(fld.value, dict):
             for k, v in fld.items():
-                if k in INPUTS:
+                if input_spec(str(k)) is not None:
                     first.append((v.line or 0, k, v.path))
     if root.has("base"):
         note(root.get("base"))
@@ -735,5 +784,5 @@ def _phase(pf: Field, params, default_load_at) -> Phase:
                  from_rest, load_at, pf.line)
 
 
-__all__ = ["INPUTS", "InputSpec", "Sequence", "Phase", "Sweep", "ExplicitStep", "ParameterSpec", "GradientRequest",
+__all__ = ["INPUTS", "InputSpec", "input_spec", "split_input", "WHEEL_INPUT_KINDS", "Sequence", "Phase", "Sweep", "ExplicitStep", "ParameterSpec", "GradientRequest",
            "StepSpec", "load_sequence", "sequence_from_text", "sequence_from_data", "DEFAULT_MODEL"]

@@ -330,3 +330,12 @@ class CurveBank:
         for i in range(DEGREE - 1, 0, -1):
             out = (out + c[..., i]) * x
         return out + c[..., 0]
+
+
+def mirrored_curve(curve: Curve) -> Curve:
+    """The point reflection -g(-u) of a characteristic g: the curve of a deflection direction whose
+    sign a mirror image reverses (the same curve when g is odd, e.g. linear or symmetric)."""
+    segs = []
+    for s in reversed(curve.segments):
+        segs.append(Segment(-s.origin, tuple(((-1.0) ** (i + 1)) * c + 0.0 for i, c in enumerate(s.coeffs))))
+    return Curve(tuple(-k for k in reversed(curve.knots)), tuple(segs), curve.description + " mirrored")

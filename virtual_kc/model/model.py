@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import ConfigError
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
-from .rotations import matrix_from_angles_deg
+from .rotations import angles_from_matrix, matrix_from_angles_deg
 from .yamlio import Field, _type_name, document_line, load_yaml, parse_yaml_text
 
 GROUND = "chassis"
@@ -79,11 +79,43 @@ class SpringRod:
 
 @dataclass(frozen=True)
 class WheelDeclaration:
+    """One wheel of the model. A single-corner file declares one (``wheel:`` and the top-level
+    ``side:``); an axle one per corner, named after the corner."""
+
     carrier: str  # the body whose attitude gives camber, toe and side view angle
     centre: str  # hardpoint of the wheel centre WC
     contact_patch: str  # hardpoint of the contact patch
     radius_mm: float
     width_mm: float
+    name: str = "wheel"  # the wheel's name (an axle's corner name, e.g. front_left)
+    side: str = "left"  # "left" (outward is +Y) or "right"
+
+    @property
+    def side_sign(self) -> int:
+        """+1 for a left wheel (outward is +Y), -1 for a right wheel."""
+        return 1 if self.side == "left" else -1
+
+
+@dataclass(frozen=True, eq=False)
+class AntiRollBar:
+    """An anti-roll bar, expanded by the loader into ordinary elements (see ``anti_roll_bars``).
+
+    Two half-bar bodies (``arms``: the left one first) turn on ``pivot_bushings`` (rigid in
+    translation, free in rotation) and are joined at the bar centre by ``torsion_bushing``, whose
+    local x axis is the bar axis: rigid in every direction but the twist, which carries the bar's
+    torsional characteristic. The ``drop_links`` are spring rods from each arm end to a body of
+    each corner. Twist is the torsion bushing's rx deflection (deg), the right half relative to
+    the left about ``axis`` (a unit vector from the right pivot to the left one).
+    """
+
+    name: str
+    arms: tuple  # (left half-bar body, right half-bar body)
+    pivot_bushings: tuple  # (left, right)
+    torsion_bushing: str
+    drop_links: tuple  # (left spring rod, right spring rod)
+    attach_to: tuple  # (body of the left drop link's lower end, body of the right one's)
+    axis: np.ndarray  # unit bar axis in the vehicle frame
+    rate_Nmm_per_deg: float  # torsional rate at zero twist
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,15 +135,46 @@ class SuspensionModel:
     entities: tuple
     bushings: tuple
     spring_rods: tuple
-    wheel: WheelDeclaration
+    wheel: WheelDeclaration  # the first (for a single corner: the only) wheel of ``wheels``
     rack_axis: np.ndarray
     layout: "Layout" = field(repr=False)
+    wheels: tuple = ()  # every wheel (WheelDeclaration), in file order; () = (wheel,)
+    anti_roll_bars: tuple = ()  # AntiRollBar
+    # element name (body, spring rod, bushing) -> the wheel (corner) it belongs to, "" for none
+    element_wheel: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
+
+    def __post_init__(self):
+        if not self.wheels:
+            object.__setattr__(self, "wheels", (self.wheel,))
+        if not self.element_wheel and len(self.wheels) == 1:
+            names = [e.name for e in self.entities] + [b.name for b in self.bushings]
+            object.__setattr__(self, "element_wheel", MappingProxyType({n: self.wheel.name for n in names}))
 
     # -- convenience ---------------------------------------------------------------------------
     @property
     def side_sign(self) -> int:
-        """+1 for a left wheel (outward is +Y), -1 for a right wheel."""
+        """+1 for a left wheel (outward is +Y), -1 for a right wheel (of the first wheel)."""
         return 1 if self.side == "left" else -1
+
+    @property
+    def is_axle(self) -> bool:
+        """True when the model has more than one wheel (then channels carry the wheel's name)."""
+        return len(self.wheels) > 1
+
+    def channel_prefix(self, wheel) -> str:
+        """The prefix of a wheel's channels and inputs: "" on a single corner, "<name>." on an axle."""
+        return f"{wheel.name}." if self.is_axle else ""
+
+    def wheel_named(self, name: str) -> WheelDeclaration:
+        for w in self.wheels:
+            if w.name == name:
+                return w
+        raise KeyError(name)
+
+    def wheels_addressed(self, selector: str) -> tuple:
+        """The wheels an input prefix addresses: a wheel name, ``left`` or ``right`` (by side)."""
+        hit = tuple(w for w in self.wheels if w.name == selector)
+        return hit or tuple(w for w in self.wheels if w.side == selector)
 
     @property
     def n_unknowns(self) -> int:
@@ -151,9 +214,7 @@ class SuspensionModel:
                 new.append(replace(b, curves=curves))
             else:
                 new.append(b)
-        return _assemble(self.name, self.description, self.file, self.source_text, self.side,
-                         dict(self.hardpoints), self.entities, tuple(new), self.spring_rods, self.wheel,
-                         self.rack_axis)
+        return self._rebuild(bushings=tuple(new))
 
     def with_rod_axial_scale(self, factor: float, rods: str = "spring") -> "SuspensionModel":
         """A copy whose spring rods named ``rods`` (or with that role) have their axial curve scaled.
@@ -166,8 +227,7 @@ class SuspensionModel:
             raise ValueError(f"no spring rod named or with role {rods!r}; the model has "
                              f"{', '.join(s.name for s in self.spring_rods) or 'none'}")
         new = tuple(replace(s, axial=s.axial.scaled(factor)) if s in hit else s for s in self.spring_rods)
-        return _assemble(self.name, self.description, self.file, self.source_text, self.side,
-                         dict(self.hardpoints), self.entities, self.bushings, new, self.wheel, self.rack_axis)
+        return self._rebuild(spring_rods=new)
 
     def with_translational_scale(self, factor: float) -> "SuspensionModel":
         """A copy with every bushing's translational curves scaled (the rigid-link limit test)."""
@@ -175,6 +235,69 @@ class SuspensionModel:
         for g in self.bushing_groups():
             m = m.with_bushing_scale(factor, g, "all", directions=("x", "y", "z"))
         return m
+
+    def _rebuild(self, **changes) -> "SuspensionModel":
+        """A copy with some of the parts replaced, index maps rebuilt (no YAML is read again)."""
+        parts = dict(name=self.name, description=self.description, file=self.file, text=self.source_text,
+                     side=self.side, hardpoints=dict(self.hardpoints), entities=self.entities,
+                     bushings=self.bushings, spring_rods=self.spring_rods, wheels=self.wheels,
+                     rack_axis=self.rack_axis, anti_roll_bars=self.anti_roll_bars,
+                     element_wheel=dict(self.element_wheel))
+        parts.update(changes)
+        return _assemble(**parts)
+
+    def renamed(self, suffix: str = "", wheel_name: str | None = None) -> "SuspensionModel":
+        """The same model with every name (hardpoint, element, bushing) given ``suffix``; a single
+        wheel may be renamed ``wheel_name`` (how an axle file takes over a corner file)."""
+        return self._transformed(suffix, wheel_name, mirror=False)
+
+    def mirrored(self, suffix: str = "", wheel_name: str | None = None) -> "SuspensionModel":
+        """The mirror image in the vehicle's XZ plane (Y -> -Y), every name given ``suffix``.
+
+        Hardpoints change the sign of Y; each bushing frame R becomes M R M (M = diag(1, -1, 1),
+        X1Z2Y3 angles (a, b, c) -> (-a, b, -c)), so its local y, rx and rz deflections change
+        sign, and its y, rx and rz characteristics g become -g(-u) (the same for a symmetric
+        curve): the mirror image deflects and pushes back exactly as the original does. A wheel's
+        side flips. The rack axis is kept: one rack moves along the same vehicle-frame axis on
+        both sides (rack travel +r in the mirror image is the mirror of -r in the original).
+        """
+        return self._transformed(suffix, wheel_name, mirror=True)
+
+    def _transformed(self, suffix: str, wheel_name, mirror: bool) -> "SuspensionModel":
+        from .curves import mirrored_curve
+        M = np.diag([1.0, -1.0, 1.0]) if mirror else np.eye(3)
+        sy = -1.0 if mirror else 1.0
+        n = (lambda s: s + suffix) if suffix else (lambda s: s)
+        keep = (GROUND, RACK)
+        el = lambda s: s if s in keep else n(s)  # noqa: E731
+        hp = {n(k): v * np.array([1.0, sy, 1.0]) for k, v in self.hardpoints.items()}
+        ents = tuple(Entity(n(e.name), e.kind, n(e.reference), tuple(n(p) for p in e.points))
+                     for e in self.entities)
+        bus = []
+        for b in self.bushings:
+            if mirror:
+                ang = tuple(float(a) + 0.0 for a in (-b.orientation_deg[0], b.orientation_deg[1], -b.orientation_deg[2]))
+                curves = tuple(mirrored_curve(c) if d in ("y", "rx", "rz") else c
+                               for c, d in zip(b.curves, DIRECTIONS))
+                bus.append(Bushing(n(b.name), el(b.side_a), el(b.side_b), n(b.at), _frozen(b.position_mm @ M), ang,
+                                   _frozen(M @ b.orientation @ M), curves, b.group))
+            else:
+                bus.append(replace(b, name=n(b.name), side_a=el(b.side_a), side_b=el(b.side_b), at=n(b.at)))
+        rods = tuple(replace(r, name=n(r.name), ends=tuple(n(e) for e in r.ends),
+                             end_bushings=tuple(n(e) for e in r.end_bushings)) for r in self.spring_rods)
+        wheels = tuple(replace(w, carrier=n(w.carrier), centre=n(w.centre), contact_patch=n(w.contact_patch),
+                               side=("right" if w.side == "left" else "left") if mirror else w.side,
+                               name=(wheel_name if wheel_name and len(self.wheels) == 1 else w.name))
+                       for w in self.wheels)
+        order = (lambda t: tuple(n(x) for x in reversed(t))) if mirror else (lambda t: tuple(n(x) for x in t))
+        bars = tuple(replace(a, name=n(a.name), arms=order(a.arms), pivot_bushings=order(a.pivot_bushings),
+                             torsion_bushing=n(a.torsion_bushing), drop_links=order(a.drop_links),
+                             attach_to=order(a.attach_to), axis=_frozen(-(M @ a.axis)) if mirror else a.axis)
+                     for a in self.anti_roll_bars)
+        wname = {w.name: w2.name for w, w2 in zip(self.wheels, wheels)}
+        ew = {el(k): wname.get(v, v) for k, v in self.element_wheel.items()}
+        return self._rebuild(hardpoints=hp, entities=ents, bushings=tuple(bus), spring_rods=rods, wheels=wheels,
+                             side=wheels[0].side, anti_roll_bars=bars, element_wheel=ew)
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,7 +333,7 @@ class Layout:
 # Loading
 # ------------------------------------------------------------------------------------------------
 TOP_KEYS = ("name", "description", "units", "side", "hardpoints", "bushing_types", "bodies", "spring_rods",
-            "bushings", "rack", "wheel")
+            "bushings", "rack", "wheel", "wheels")
 
 
 def load_model(path) -> SuspensionModel:
@@ -232,200 +355,51 @@ def model_from_text(text: str, file: str = "<text>") -> SuspensionModel:
 
 def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
     root = Field(data, file, document_line(data, text), "")
+    if isinstance(data, dict) and "corners" in data:
+        return _axle_from_data(root, file, text)
     root.mapping("a mapping with the fields " + ", ".join(TOP_KEYS))
-    root.check_keys(TOP_KEYS, ("name", "units", "side", "hardpoints", "bushings", "wheel"))
+    several = root.has("wheels")  # several wheels in one file, each with its side
+    root.check_keys(TOP_KEYS, tuple(k for k in ("name", "units", "side", "hardpoints", "bushings", "wheel")
+                                    if not (several and k in ("side", "wheel"))))
+    name, description = _name_and_description(root)
+    _check_units(root.get("units"))
+    side = None if several else root.get("side").text("left or right", choices=("left", "right"))
+    b = _Builder(root)
+    b.add_hardpoints(root.get("hardpoints"), required=True)
+    if root.has("bushing_types"):
+        b.add_types(root.get("bushing_types"))
+    b.add_bodies(root.get("bodies", {}))
+    b.add_rods(root.get("spring_rods", {}))
+    if not b.entity_names:
+        raise root.error("no bodies and no spring rods", "at least one rigid body or spring rod")
+    bushings_f = root.get("bushings").mapping("a mapping of bushing names")
+    b.add_bushings(bushings_f)
+    if not b.bushings:
+        raise bushings_f.error("an empty mapping", "at least one bushing")
+    if several:
+        if root.has("wheel") or root.has("side"):
+            raise root.get("wheels").error("wheels together with " + ("wheel" if root.has("wheel") else "side"),
+                                           "either wheel and side (one corner) or wheels (each with its side)")
+        wf = root.get("wheels").mapping("a mapping of wheel names to {carrier, centre, contact_patch, side, ...}")
+        for wn, f in wf.items():
+            b.add_wheel(f, str(wn), None)
+        if not b.wheels:
+            raise wf.error("an empty mapping", "at least one wheel")
+    else:
+        b.add_wheel(root.get("wheel"), "wheel", side)
+    rack_axis = _rack_axis(root)
+    return b.finish(name, description, file, text, rack_axis)
+
+
+def _name_and_description(root: Field):
     name = root.get("name").text("a model name")
     description = root.get("description", "").value or ""
     if not isinstance(description, str):
         raise root.get("description").error(_type_name(description), "a description text")
-    _check_units(root.get("units"))
-    side = root.get("side").text("left or right", choices=("left", "right"))
+    return name, description
 
-    # hardpoints
-    hardpoints = {}
-    for hp_name, hp in root.get("hardpoints").mapping("a mapping of hardpoint names to [x, y, z] in mm").items():
-        hardpoints[str(hp_name)] = np.array(hp.vector(3, "[x, y, z] in mm, three finite numbers",
-                                                      max_abs=MAX_COORD_mm))
-    if not hardpoints:
-        raise root.get("hardpoints").error("an empty mapping", "at least one hardpoint")
 
-    def point(fld: Field) -> str:
-        n = fld.text("a hardpoint name")
-        if n not in hardpoints:
-            raise fld.error(f"the unknown hardpoint {n!r}", _names_hint("a hardpoint", hardpoints))
-        return n
-
-    # bushing types
-    types = {}
-    if root.has("bushing_types"):
-        for tn, tf in root.get("bushing_types").mapping("a mapping of bushing type names").items():
-            types[str(tn)] = _parse_stiffness(tf)
-
-    # bodies and rods
-    bodies_f = root.get("bodies", {})
-    rods_f = root.get("spring_rods", {})
-    entity_names = []
-    body_specs = {}
-    for bn, bf in bodies_f.mapping("a mapping of rigid body names").items():
-        bn = str(bn)
-        if bn in (GROUND, RACK):
-            raise bf.error(f"the reserved name {bn!r}", "a body name other than chassis and rack")
-        bf.check_keys(("points", "reference", "description"))
-        pts = [point(p) for p in bf.get("points", []).list("a list of hardpoint names")]
-        ref = point(bf.get("reference")) if bf.has("reference") else None
-        body_specs[bn] = (pts, ref, bf)
-        entity_names.append(bn)
-    rod_specs = {}
-    for rn, rf in rods_f.mapping("a mapping of spring rod names").items():
-        rn = str(rn)
-        if rn in (GROUND, RACK) or rn in body_specs:
-            raise rf.error(f"the name {rn!r} again", "a spring rod name not used by a body, chassis or rack")
-        rf.check_keys(("ends", "axial", "preload", "bump_stop", "rebound_stop", "role", "description"),
-                      ("ends", "axial"))
-        ends_f = rf.get("ends")
-        ends = [point(e) for e in ends_f.list("two hardpoint names [end1, end2]", min_len=2)]
-        if len(ends) != 2:
-            raise ends_f.error(f"a list of {len(ends)} items", "two hardpoint names [end1, end2]")
-        L = float(np.linalg.norm(hardpoints[ends[1]] - hardpoints[ends[0]]))
-        if L < 1.0:
-            raise ends_f.error(f"a spring rod of length {L:.3g} mm", "two distinct ends at least 1 mm apart")
-        axial = parse_curve(rf.get("axial"), "N/mm")
-        for stop_key, kind in (("bump_stop", "bump"), ("rebound_stop", "rebound")):
-            if rf.has(stop_key):
-                sf = rf.get(stop_key)
-                sf.check_keys(("clearance_mm", "curve"), ("clearance_mm", "curve"))
-                cl = sf.get("clearance_mm").number("a non-negative clearance in mm", nonnegative=True, max_abs=1e3)
-                axial = add_curves(axial, stop_curve(parse_curve(sf.get("curve"), "N/mm"), cl, kind))
-        preload = 0.0
-        if rf.has("preload"):
-            pf = rf.get("preload")
-            pf.mapping("a mapping with force_N or length_mm")
-            pf.check_keys(("force_N", "length_mm"))
-            if pf.has("force_N") == pf.has("length_mm"):
-                raise pf.error("both or neither of force_N and length_mm", "exactly one of force_N, length_mm")
-            if pf.has("force_N"):
-                preload = pf.get("force_N").number("a preload force in N (compression positive)", max_abs=1e7)
-            else:
-                lm = pf.get("length_mm").number("a preload compression in mm", max_abs=1e4)
-                preload = float(axial(lm))
-        role = rf.get("role", "link").text(choices=("spring", "trackrod", "link", "strut"))
-        rod_specs[rn] = (ends, L, axial, preload, role, rf)
-        entity_names.append(rn)
-    if not entity_names:
-        raise root.error("no bodies and no spring rods", "at least one rigid body or spring rod")
-
-    # bushings
-    bushings_f = root.get("bushings").mapping("a mapping of bushing names")
-    bushings = []
-    seen_sides = {}
-    valid_sides = [GROUND, RACK] + entity_names
-    for bu_name, bf in bushings_f.items():
-        bu_name = str(bu_name)
-        bf.check_keys(("connects", "at", "orientation_deg", "stiffness", "group", "description"),
-                      ("connects", "at", "stiffness"))
-        cf = bf.get("connects")
-        items = cf.list("two names [side A, side B] of bodies, spring rods, chassis or rack", min_len=2)
-        if len(items) != 2:
-            raise cf.error(f"a list of {len(items)} items", "two names [side A, side B]")
-        sides = []
-        for it in items:
-            n = it.text("a body, spring rod, chassis or rack name")
-            if n not in valid_sides:
-                raise it.error(f"the unknown element {n!r}", _names_hint("an element", valid_sides))
-            sides.append(n)
-        if sides[0] == sides[1]:
-            raise cf.error(f"{sides[0]!r} on both sides", "two different elements")
-        if sides[1] in (GROUND, RACK):
-            if sides[0] in (GROUND, RACK):
-                raise cf.error("chassis or rack on both sides", "at most one chassis or rack side")
-            sides = [sides[1], sides[0]]
-        at = point(bf.get("at"))
-        ang = (0.0, 0.0, 0.0)
-        if bf.has("orientation_deg"):
-            of = bf.get("orientation_deg")
-            ang = of.vector(3, "three X1Z2Y3 angles [about x, about y, about z] in degrees", max_abs=360.0)
-            _reject_radians(of, ang)
-        stiff_f = bf.get("stiffness")
-        if isinstance(stiff_f.value, str):
-            tn = stiff_f.value
-            if tn == "rigid":
-                curves = _shorthand("rigid")
-            elif tn == "ball_joint":
-                curves = _shorthand("ball_joint")
-            elif tn in types:
-                curves = types[tn]
-            else:
-                raise stiff_f.error(f"the unknown bushing type {tn!r}",
-                                    _names_hint("a bushing type", ["rigid", "ball_joint"] + list(types)))
-        else:
-            curves = _parse_stiffness(stiff_f)
-        for s in sides:
-            if s in rod_specs:
-                ends = rod_specs[s][0]
-                if at not in ends:
-                    raise bf.get("at").error(f"the hardpoint {at!r}, not an end of spring rod {s!r}",
-                                             f"one of its ends {ends[0]!r} or {ends[1]!r}")
-                key = (s, at)
-                if key in seen_sides:
-                    raise bf.get("at").error(f"a second bushing at end {at!r} of spring rod {s!r}",
-                                             f"one bushing per rod end (the first is {seen_sides[key]!r})")
-                seen_sides[key] = bu_name
-        default_group = "chassis" if sides[0] in (GROUND, RACK) else "wheel"
-        group = bf.get("group", default_group).text("a group name")
-        bushings.append(Bushing(bu_name, sides[0], sides[1], at, _frozen(hardpoints[at]), ang,
-                                _frozen(matrix_from_angles_deg(ang)), tuple(curves), group))
-    if not bushings:
-        raise bushings_f.error("an empty mapping", "at least one bushing")
-
-    # entities
-    entities = []
-    per_entity_bushings = {n: [] for n in entity_names}
-    for b in bushings:
-        for s in (b.side_a, b.side_b):
-            if s in per_entity_bushings:
-                per_entity_bushings[s].append(b)
-    spring_rods = []
-    for n in entity_names:
-        if n in body_specs:
-            pts, ref, bf = body_specs[n]
-            bu = per_entity_bushings[n]
-            if not bu:
-                raise bf.error(f"a body {n!r} that no bushing connects", "at least one bushing on every body")
-            allp = list(dict.fromkeys(pts + [b.at for b in bu]))
-            ref = ref or bu[0].at
-            if ref not in allp:
-                allp.insert(0, ref)
-            entities.append(Entity(n, "body", ref, tuple(allp)))
-        else:
-            ends, L, axial, preload, role, rf = rod_specs[n]
-            eb = []
-            for e in ends:
-                key = (n, e)
-                if key not in seen_sides:
-                    raise rf.get("ends").error(f"no bushing at end {e!r} of spring rod {n!r}",
-                                               "a bushing at each end of a spring rod")
-                eb.append(seen_sides[key])
-            entities.append(Entity(n, "spring_rod", ends[0], tuple(ends)))
-            spring_rods.append(SpringRod(n, tuple(ends), L, axial, preload, role, tuple(eb)))
-
-    # wheel
-    wf = root.get("wheel")
-    wf.check_keys(("carrier", "centre", "contact_patch", "radius_mm", "width_mm"),
-                  ("carrier", "centre", "contact_patch"))
-    carrier = wf.get("carrier").text("the name of the wheel carrier body")
-    if carrier not in body_specs:
-        raise wf.get("carrier").error(f"the unknown body {carrier!r}", _names_hint("a rigid body", body_specs))
-    wc = point(wf.get("centre"))
-    cp = point(wf.get("contact_patch"))
-    wheel = WheelDeclaration(carrier, wc, cp,
-                             wf.get("radius_mm", float(hardpoints[wc][2] - hardpoints[cp][2])).number(
-                                 "a positive wheel radius in mm", positive=True, max_abs=2000),
-                             wf.get("width_mm", 200.0).number("a positive width in mm", positive=True, max_abs=2000))
-    for i, e in enumerate(entities):
-        if e.name == carrier:
-            extra = [p for p in (wc, cp) if p not in e.points]
-            entities[i] = replace(e, points=e.points + tuple(extra))
-
+def _rack_axis(root: Field):
     rack_axis = np.array([0.0, 1.0, 0.0])
     if root.has("rack"):
         rf = root.get("rack")
@@ -435,12 +409,421 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
         if norm < 1e-9:
             raise rf.get("axis").error("a zero vector", "a non-zero direction")
         rack_axis = ax / norm
+    return rack_axis
 
-    _check_connected(entities, bushings, root)
-    model = _assemble(name, description, file, text, side, hardpoints, tuple(entities), tuple(bushings),
-                      tuple(spring_rods), wheel, _frozen(rack_axis))
-    _check_not_a_mechanism(model, root)
-    return model
+
+class _Builder:
+    """The elements of a model as they are read: from one file, or from the corners of an axle
+    file plus the elements it adds. One set of rules for both (a corner is read exactly as a
+    single-corner file is)."""
+
+    def __init__(self, root: Field):
+        self.root = root
+        self.hardpoints = {}
+        self.types = {}
+        self.body_specs = {}  # name -> (points, reference or None, Field or None)
+        self.rod_specs = {}  # name -> (ends, length, axial, preload, role, Field or None)
+        self.entity_names = []
+        self.bushings = []
+        self.seen_sides = {}  # (spring rod, end hardpoint) -> bushing name
+        self.wheels = []
+        self.element_wheel = {}
+        self.bars = []
+
+    # -- names -------------------------------------------------------------------------------------
+    def point(self, fld: Field) -> str:
+        n = fld.text("a hardpoint name")
+        if n not in self.hardpoints:
+            raise fld.error(f"the unknown hardpoint {n!r}", _names_hint("a hardpoint", self.hardpoints))
+        return n
+
+    def _new_hardpoint(self, fld: Field, name: str, xyz):
+        if name in self.hardpoints:
+            raise fld.error(f"the hardpoint name {name!r} again", "a hardpoint name not used by a corner")
+        self.hardpoints[name] = np.array(xyz, float)
+
+    def _new_element(self, fld: Field, name: str, what: str):
+        if name in (GROUND, RACK):
+            raise fld.error(f"the reserved name {name!r}", f"a {what} name other than chassis and rack")
+        if name in self.body_specs or name in self.rod_specs:
+            raise fld.error(f"the name {name!r} again", f"a {what} name not used by a body, spring rod, chassis or rack")
+
+    # -- sections of a file ------------------------------------------------------------------------
+    def add_hardpoints(self, fld: Field, required: bool = False):
+        for hp_name, hp in fld.mapping("a mapping of hardpoint names to [x, y, z] in mm").items():
+            self._new_hardpoint(hp, str(hp_name), hp.vector(3, "[x, y, z] in mm, three finite numbers",
+                                                           max_abs=MAX_COORD_mm))
+        if required and not self.hardpoints:
+            raise fld.error("an empty mapping", "at least one hardpoint")
+
+    def add_types(self, fld: Field):
+        for tn, tf in fld.mapping("a mapping of bushing type names").items():
+            self.types[str(tn)] = _parse_stiffness(tf)
+
+    def add_bodies(self, fld: Field):
+        for bn, bf in fld.mapping("a mapping of rigid body names").items():
+            bn = str(bn)
+            if bn in (GROUND, RACK):
+                raise bf.error(f"the reserved name {bn!r}", "a body name other than chassis and rack")
+            if bn in self.body_specs or bn in self.rod_specs:
+                raise bf.error(f"the name {bn!r} again", "a body name not used by a corner")
+            bf.check_keys(("points", "reference", "description"))
+            pts = [self.point(p) for p in bf.get("points", []).list("a list of hardpoint names")]
+            ref = self.point(bf.get("reference")) if bf.has("reference") else None
+            self.body_specs[bn] = (pts, ref, bf)
+            self.entity_names.append(bn)
+
+    def add_rods(self, fld: Field):
+        for rn, rf in fld.mapping("a mapping of spring rod names").items():
+            rn = str(rn)
+            if rn in (GROUND, RACK) or rn in self.body_specs or rn in self.rod_specs:
+                raise rf.error(f"the name {rn!r} again", "a spring rod name not used by a body, chassis or rack")
+            rf.check_keys(("ends", "axial", "preload", "bump_stop", "rebound_stop", "role", "description"),
+                          ("ends", "axial"))
+            ends_f = rf.get("ends")
+            ends = [self.point(e) for e in ends_f.list("two hardpoint names [end1, end2]", min_len=2)]
+            if len(ends) != 2:
+                raise ends_f.error(f"a list of {len(ends)} items", "two hardpoint names [end1, end2]")
+            L = float(np.linalg.norm(self.hardpoints[ends[1]] - self.hardpoints[ends[0]]))
+            if L < 1.0:
+                raise ends_f.error(f"a spring rod of length {L:.3g} mm", "two distinct ends at least 1 mm apart")
+            axial = parse_curve(rf.get("axial"), "N/mm")
+            for stop_key, kind in (("bump_stop", "bump"), ("rebound_stop", "rebound")):
+                if rf.has(stop_key):
+                    sf = rf.get(stop_key)
+                    sf.check_keys(("clearance_mm", "curve"), ("clearance_mm", "curve"))
+                    cl = sf.get("clearance_mm").number("a non-negative clearance in mm", nonnegative=True,
+                                                       max_abs=1e3)
+                    axial = add_curves(axial, stop_curve(parse_curve(sf.get("curve"), "N/mm"), cl, kind))
+            preload = 0.0
+            if rf.has("preload"):
+                pf = rf.get("preload")
+                pf.mapping("a mapping with force_N or length_mm")
+                pf.check_keys(("force_N", "length_mm"))
+                if pf.has("force_N") == pf.has("length_mm"):
+                    raise pf.error("both or neither of force_N and length_mm", "exactly one of force_N, length_mm")
+                if pf.has("force_N"):
+                    preload = pf.get("force_N").number("a preload force in N (compression positive)", max_abs=1e7)
+                else:
+                    lm = pf.get("length_mm").number("a preload compression in mm", max_abs=1e4)
+                    preload = float(axial(lm))
+            role = rf.get("role", "link").text(choices=("spring", "trackrod", "link", "strut"))
+            self.rod_specs[rn] = (ends, L, axial, preload, role, rf)
+            self.entity_names.append(rn)
+
+    def _curves_of(self, stiff_f: Field):
+        if isinstance(stiff_f.value, str):
+            tn = stiff_f.value
+            if tn in ("rigid", "ball_joint"):
+                return _shorthand(tn)
+            if tn in self.types:
+                return self.types[tn]
+            raise stiff_f.error(f"the unknown bushing type {tn!r}",
+                                _names_hint("a bushing type", ["rigid", "ball_joint"] + list(self.types)))
+        return _parse_stiffness(stiff_f)
+
+    def add_bushings(self, fld: Field):
+        names = {b.name for b in self.bushings}
+        for bu_name, bf in fld.items():
+            bu_name = str(bu_name)
+            if bu_name in names:
+                raise bf.error(f"the bushing name {bu_name!r} again", "a bushing name not used by a corner")
+            bf.check_keys(("connects", "at", "orientation_deg", "stiffness", "group", "description"),
+                          ("connects", "at", "stiffness"))
+            cf = bf.get("connects")
+            items = cf.list("two names [side A, side B] of bodies, spring rods, chassis or rack", min_len=2)
+            if len(items) != 2:
+                raise cf.error(f"a list of {len(items)} items", "two names [side A, side B]")
+            valid_sides = [GROUND, RACK] + self.entity_names
+            sides = []
+            for it in items:
+                n = it.text("a body, spring rod, chassis or rack name")
+                if n not in valid_sides:
+                    raise it.error(f"the unknown element {n!r}", _names_hint("an element", valid_sides))
+                sides.append(n)
+            if sides[0] == sides[1]:
+                raise cf.error(f"{sides[0]!r} on both sides", "two different elements")
+            if sides[1] in (GROUND, RACK):
+                if sides[0] in (GROUND, RACK):
+                    raise cf.error("chassis or rack on both sides", "at most one chassis or rack side")
+                sides = [sides[1], sides[0]]
+            at = self.point(bf.get("at"))
+            ang = (0.0, 0.0, 0.0)
+            if bf.has("orientation_deg"):
+                of = bf.get("orientation_deg")
+                ang = of.vector(3, "three X1Z2Y3 angles [about x, about y, about z] in degrees", max_abs=360.0)
+                _reject_radians(of, ang)
+            curves = self._curves_of(bf.get("stiffness"))
+            default_group = "chassis" if sides[0] in (GROUND, RACK) else "wheel"
+            group = bf.get("group", default_group).text("a group name")
+            self._add_bushing(Bushing(bu_name, sides[0], sides[1], at, _frozen(self.hardpoints[at]), ang,
+                                      _frozen(matrix_from_angles_deg(ang)), tuple(curves), group), bf.get("at"))
+            names.add(bu_name)
+
+    def _add_bushing(self, b: Bushing, at_f: Field | None):
+        for s in (b.side_a, b.side_b):
+            if s in self.rod_specs:
+                ends = self.rod_specs[s][0]
+                if b.at not in ends:
+                    raise at_f.error(f"the hardpoint {b.at!r}, not an end of spring rod {s!r}",
+                                     f"one of its ends {ends[0]!r} or {ends[1]!r}")
+                key = (s, b.at)
+                if key in self.seen_sides:
+                    raise at_f.error(f"a second bushing at end {b.at!r} of spring rod {s!r}",
+                                     f"one bushing per rod end (the first is {self.seen_sides[key]!r})")
+                self.seen_sides[key] = b.name
+        self.bushings.append(b)
+
+    def add_wheel(self, wf: Field, name: str, side: str | None):
+        keys = ("carrier", "centre", "contact_patch", "radius_mm", "width_mm")
+        if side is None:
+            wf.check_keys(keys + ("side",), ("carrier", "centre", "contact_patch", "side"))
+            side = wf.get("side").text("left or right", choices=("left", "right"))
+        else:
+            wf.check_keys(keys, ("carrier", "centre", "contact_patch"))
+        carrier = wf.get("carrier").text("the name of the wheel carrier body")
+        if carrier not in self.body_specs:
+            raise wf.get("carrier").error(f"the unknown body {carrier!r}", _names_hint("a rigid body", self.body_specs))
+        wc = self.point(wf.get("centre"))
+        cp = self.point(wf.get("contact_patch"))
+        hp = self.hardpoints
+        self.wheels.append(WheelDeclaration(
+            carrier, wc, cp,
+            wf.get("radius_mm", float(hp[wc][2] - hp[cp][2])).number("a positive wheel radius in mm", positive=True,
+                                                                      max_abs=2000),
+            wf.get("width_mm", 200.0).number("a positive width in mm", positive=True, max_abs=2000), name, side))
+
+    # -- corners of an axle ----------------------------------------------------------------------
+    def add_corner(self, corner: SuspensionModel, fld: Field):
+        """Take over the elements of a loaded (validated, renamed, maybe mirrored) corner model."""
+        for k, v in corner.hardpoints.items():
+            self._new_hardpoint(fld, k, v)
+        for e in corner.entities:
+            self._new_element(fld, e.name, "corner element")
+        for e in corner.entities:
+            if e.kind == "body":
+                self.body_specs[e.name] = (list(e.points), e.reference, None)
+            self.entity_names.append(e.name)
+        for r in corner.spring_rods:
+            self.rod_specs[r.name] = (list(r.ends), r.length_mm, r.axial, r.preload_N, r.role, None)
+        names = {b.name for b in self.bushings}
+        for b in corner.bushings:
+            if b.name in names:
+                raise fld.error(f"the bushing name {b.name!r} again", "corners whose names are made distinct (suffix)")
+            self._add_bushing(b, None)
+        self.wheels.extend(corner.wheels)
+        self.element_wheel.update(corner.element_wheel)
+
+    # -- the finished model ----------------------------------------------------------------------
+    def finish(self, name, description, file, text, rack_axis) -> SuspensionModel:
+        entities = []
+        per_entity = {n: [] for n in self.entity_names}
+        for b in self.bushings:
+            for s in (b.side_a, b.side_b):
+                if s in per_entity:
+                    per_entity[s].append(b)
+        spring_rods = []
+        carriers = {}
+        for w in self.wheels:
+            carriers.setdefault(w.carrier, []).extend([w.centre, w.contact_patch])
+        for n in self.entity_names:
+            if n in self.body_specs:
+                pts, ref, bf = self.body_specs[n]
+                bu = per_entity[n]
+                if not bu:
+                    raise bf.error(f"a body {n!r} that no bushing connects", "at least one bushing on every body")
+                allp = list(dict.fromkeys(pts + [b.at for b in bu]))
+                ref = ref or bu[0].at
+                if ref not in allp:
+                    allp.insert(0, ref)
+                allp += [p for p in dict.fromkeys(carriers.get(n, ())) if p not in allp]
+                entities.append(Entity(n, "body", ref, tuple(allp)))
+            else:
+                ends, L, axial, preload, role, rf = self.rod_specs[n]
+                eb = []
+                for e in ends:
+                    key = (n, e)
+                    if key not in self.seen_sides:
+                        raise rf.get("ends").error(f"no bushing at end {e!r} of spring rod {n!r}",
+                                                   "a bushing at each end of a spring rod")
+                    eb.append(self.seen_sides[key])
+                entities.append(Entity(n, "spring_rod", ends[0], tuple(ends)))
+                spring_rods.append(SpringRod(n, tuple(ends), L, axial, preload, role, tuple(eb)))
+        _check_connected(entities, self.bushings, self.root)
+        wheels = tuple(self.wheels)
+        ew = dict(self.element_wheel)
+        if len(wheels) == 1:
+            ew = {n: wheels[0].name for n in [e.name for e in entities] + [b.name for b in self.bushings]}
+        for n in [e.name for e in entities] + [b.name for b in self.bushings]:
+            ew.setdefault(n, "")
+        model = _assemble(name, description, file, text, wheels[0].side, self.hardpoints, tuple(entities),
+                          tuple(self.bushings), tuple(spring_rods), wheels, _frozen(rack_axis),
+                          anti_roll_bars=tuple(self.bars), element_wheel=ew)
+        _check_not_a_mechanism(model, self.root)
+        return model
+
+
+# ------------------------------------------------------------------------------------------------
+# Axles: corners (one file each, maybe mirrored) plus what joins them
+# ------------------------------------------------------------------------------------------------
+AXLE_KEYS = ("name", "description", "units", "corners", "hardpoints", "bushing_types", "bodies", "spring_rods",
+             "bushings", "rack", "anti_roll_bars")
+CORNER_KEYS = ("file", "mirror", "suffix", "description")
+
+
+def _axle_from_data(root: Field, file: str, text: str) -> SuspensionModel:
+    root.mapping("a mapping with the fields " + ", ".join(AXLE_KEYS))
+    root.check_keys(AXLE_KEYS, ("name", "units", "corners"))
+    name, description = _name_and_description(root)
+    _check_units(root.get("units"))
+    b = _Builder(root)
+    cf = root.get("corners").mapping("a mapping of wheel names to {file, mirror, suffix}")
+    first_axis = None
+    for wn, f in cf.items():
+        wn = str(wn)
+        if not wn.isidentifier():
+            raise f.error(f"the wheel name {wn!r}", "an identifier (letters, digits, _), e.g. front_left")
+        f.mapping("a corner: {file: a single-corner model file, mirror: true|false, suffix: text}")
+        f.check_keys(CORNER_KEYS, ("file",))
+        corner = _load_corner(f.get("file"), file)
+        if corner.is_axle:
+            raise f.get("file").error(f"the axle model {corner.name!r}", "a single-corner model file")
+        mirror = f.get("mirror", False).boolean("true or false (the corner's mirror image, Y -> -Y)")
+        suffix = f.get("suffix", "_" + wn).text("a suffix that makes the corner's names distinct, e.g. _L")
+        if first_axis is None:
+            first_axis = corner.rack_axis
+        corner = corner.mirrored(suffix, wn) if mirror else corner.renamed(suffix, wn)
+        b.add_corner(corner, f)
+    if not b.wheels:
+        raise cf.error("an empty mapping", "at least one corner")
+    if root.has("hardpoints"):
+        b.add_hardpoints(root.get("hardpoints"))
+    if root.has("bushing_types"):
+        b.add_types(root.get("bushing_types"))
+    b.add_bodies(root.get("bodies", {}))
+    b.add_rods(root.get("spring_rods", {}))
+    if root.has("anti_roll_bars"):
+        for bn, bf in root.get("anti_roll_bars").mapping("a mapping of anti-roll bar names").items():
+            _expand_anti_roll_bar(b, str(bn), bf)
+    if root.has("bushings"):
+        b.add_bushings(root.get("bushings").mapping("a mapping of bushing names"))
+    rack_axis = _rack_axis(root) if root.has("rack") else first_axis
+    return b.finish(name, description, file, text, rack_axis)
+
+
+def _load_corner(fld: Field, axle_file: str) -> SuspensionModel:
+    from ..resources import bundled_names, resolve_resource
+    rel = fld.text("a single-corner model file (a path relative to this file, or a bundled name)")
+    cand = Path(axle_file).parent / rel if not axle_file.startswith("<") else Path(rel)
+    try:
+        p = cand if cand.is_file() else resolve_resource(rel, "config")
+    except (FileNotFoundError, ValueError):
+        raise fld.error(f"the model file {rel!r}, which does not exist",
+                        "a model file path or a bundled model name (" + ", ".join(bundled_names("config")) + ")"
+                        ) from None
+    return load_model(p)
+
+
+ARB_KEYS = ("pivots", "arm_ends", "drop_links", "rate_Nm_per_deg", "torsion", "pivot_stiffness",
+            "drop_link_axial", "description")
+DROP_LINK_KEYS = ("to", "body")
+
+
+def _expand_anti_roll_bar(b: _Builder, name: str, fld: Field):
+    """An anti-roll bar as the elements the model already has (see :class:`AntiRollBar`)."""
+    fld.mapping("an anti-roll bar: {pivots, arm_ends, drop_links, rate_Nm_per_deg or torsion}")
+    fld.check_keys(ARB_KEYS, ("pivots", "arm_ends", "drop_links"))
+
+    def two(key, what):
+        items = fld.get(key).list(f"two hardpoint names [left, right] of the {what}", min_len=2)
+        if len(items) != 2:
+            raise fld.get(key).error(f"a list of {len(items)} items", f"two hardpoint names [left, right] of the {what}")
+        return [b.point(it) for it in items], items
+
+    pivots, pf = two("pivots", "bar's pivot bearings on the chassis")
+    arm_ends, _ = two("arm_ends", "arm ends (the drop links' upper joints)")
+    hp = b.hardpoints
+    if not (hp[pivots[0]][1] > 0 > hp[pivots[1]][1]):
+        raise fld.get("pivots").error(f"pivots at Y {hp[pivots[0]][1]:g} and {hp[pivots[1]][1]:g} mm",
+                                      "the left pivot first (Y > 0), then the right one (Y < 0)")
+    links = fld.get("drop_links").list("two drop links [{to, body}, {to, body}] (left, right)", min_len=2)
+    if len(links) != 2:
+        raise fld.get("drop_links").error(f"a list of {len(links)} items", "two drop links (left, right)")
+    if fld.has("rate_Nm_per_deg") == fld.has("torsion"):
+        raise fld.error("both or neither of rate_Nm_per_deg and torsion",
+                        "exactly one: rate_Nm_per_deg (N*m/deg) or torsion (a curve in N*mm/deg)")
+    if fld.has("rate_Nm_per_deg"):
+        rate = fld.get("rate_Nm_per_deg").number("a torsional rate in N*m/deg (>= 0)", nonnegative=True,
+                                                 max_abs=1e6)
+        torsion = linear_curve(rate * 1000.0)
+    else:
+        torsion = parse_curve(fld.get("torsion"), "N*mm/deg")
+    rigid_t = linear_curve(RIGID_TRANSLATION_N_per_mm)
+    rigid_r = linear_curve(RIGID_ROTATION_Nmm_per_deg)
+    free = linear_curve(0.0)
+    pivot_curves = _parse_stiffness(fld.get("pivot_stiffness")) if fld.has("pivot_stiffness") else \
+        (rigid_t, rigid_t, rigid_t, free, free, free)
+    link_axial = parse_curve(fld.get("drop_link_axial"), "N/mm") if fld.has("drop_link_axial") else rigid_t
+    axis = hp[pivots[0]] - hp[pivots[1]]
+    axis = axis / np.linalg.norm(axis)
+    R = _frame_along(axis)
+    ang = tuple(float(a) for a in np.rad2deg(angles_from_matrix(R)))
+    centre = f"{name}_centre"
+    b._new_hardpoint(fld, centre, 0.5 * (hp[pivots[0]] + hp[pivots[1]]))
+    arms, pivot_bu, rods, bodies = [], [], [], []
+    for k, side in enumerate(("left", "right")):
+        lf = links[k]
+        lf.mapping("a drop link: {to: its lower end (a hardpoint), body: the body it acts on}")
+        lf.check_keys(DROP_LINK_KEYS, DROP_LINK_KEYS)
+        low = b.point(lf.get("to"))
+        body = lf.get("body").text("the body the drop link acts on (e.g. a corner's lower arm)")
+        if body not in b.entity_names:
+            raise lf.get("body").error(f"the unknown element {body!r}", _names_hint("an element", b.entity_names))
+        arm = f"{name}_arm_{side}"
+        link = f"{name}_link_{side}"
+        for n in (arm, link):
+            b._new_element(fld, n, "anti-roll bar element")
+        b.body_specs[arm] = ([pivots[k], arm_ends[k], centre], pivots[k], fld)
+        b.entity_names.append(arm)
+        L = float(np.linalg.norm(hp[low] - hp[arm_ends[k]]))
+        if L < 1.0:
+            raise lf.get("to").error(f"a drop link of length {L:.3g} mm", "a lower end at least 1 mm from the arm end")
+        b.rod_specs[link] = ([arm_ends[k], low], L, link_axial, 0.0, "link", fld)
+        b.entity_names.append(link)
+        pv = f"{name}_pivot_{side}"
+        b._add_bushing(Bushing(pv, GROUND, arm, pivots[k], _frozen(hp[pivots[k]]), ang, _frozen(matrix_from_angles_deg(ang)),
+                               pivot_curves, "anti_roll_bar"), fld)
+        # drop-link joints: spherical, the link's spin held at the arm end only, so that a bar of
+        # zero rate puts exactly nothing into the corner
+        lax = (hp[low] - hp[arm_ends[k]]) / L
+        la = tuple(float(a) for a in np.rad2deg(angles_from_matrix(_frame_along(lax))))
+        spin = linear_curve(BALL_JOINT_ROTATION_Nmm_per_deg)
+        b._add_bushing(Bushing(f"{link}_top", arm, link, arm_ends[k], _frozen(hp[arm_ends[k]]), la,
+                               _frozen(matrix_from_angles_deg(la)), (rigid_t, rigid_t, rigid_t, spin, free, free),
+                               "anti_roll_bar"), fld)
+        b._add_bushing(Bushing(f"{link}_bottom", link, body, low, _frozen(hp[low]), la,
+                               _frozen(matrix_from_angles_deg(la)), (rigid_t, rigid_t, rigid_t, free, free, free),
+                               "anti_roll_bar"), fld)
+        arms.append(arm)
+        pivot_bu.append(pv)
+        rods.append(link)
+        bodies.append(body)
+    tb = f"{name}_torsion"
+    b._add_bushing(Bushing(tb, arms[0], arms[1], centre, _frozen(hp[centre]), ang, _frozen(matrix_from_angles_deg(ang)),
+                           (rigid_t, rigid_t, rigid_t, torsion, rigid_r, rigid_r), "anti_roll_bar"), fld)
+    b.bars.append(AntiRollBar(name, tuple(arms), tuple(pivot_bu), tb, tuple(rods), tuple(bodies), _frozen(axis),
+                              float(torsion.slope_at_zero())))
+
+
+def _frame_along(axis) -> np.ndarray:
+    """A right-handed frame (columns) whose x axis is ``axis``; z as close to the vehicle's Z as it can be."""
+    x = np.asarray(axis, float) / np.linalg.norm(axis)
+    up = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    z = up - (up @ x) * x
+    z /= np.linalg.norm(z)
+    y = np.cross(z, x)
+    return np.column_stack([x, y, z])
+
 
 
 def _frozen(a):
@@ -531,7 +914,11 @@ def _check_not_a_mechanism(model: SuspensionModel, root: Field):
             "bushings that restrain every body and spring rod in all six directions")
 
 
-def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheel, rack_axis):
+def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,
+              anti_roll_bars=(), element_wheel=None):
+    if isinstance(wheels, WheelDeclaration):
+        wheels = (wheels,)
+    wheels = tuple(wheels)
     hardpoints = {k: _frozen(v) for k, v in hardpoints.items()}
     nE = len(entities)
     nR = len(spring_rods)
@@ -601,4 +988,5 @@ def _assemble(name, description, file, text, side, hardpoints, entities, bushing
     for arr in (side_entity, side_ua, rod_entity, rod_end2_bushing):
         arr.setflags(write=False)
     return SuspensionModel(name, description, file, text, side, MappingProxyType(hardpoints), entities, bushings,
-                           spring_rods, wheel, rack_axis, layout)
+                           spring_rods, wheels[0], _frozen(rack_axis), layout, wheels=wheels,
+                           anti_roll_bars=tuple(anti_roll_bars), element_wheel=MappingProxyType(dict(element_wheel or {})))

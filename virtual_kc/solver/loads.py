@@ -36,28 +36,51 @@ class LoadCase:
     - ``rack_mm``: rack travel along the model's rack axis (default +Y);
     - ``preload_factor``: fraction of the spring preloads applied (1 = as designed; 0 = none);
     - ``wheel_travel_mm``: if set, the contact patch is held at this vertical displacement by a stiff
-      wheel-pad actuator (displacement control), as a physical rig's wheel pad does.
+      wheel-pad actuator (displacement control), as a physical rig's wheel pad does. A number holds
+      every wheel of the model at that travel; a mapping ``{wheel name: mm}`` puts a pad under the
+      wheels it names only (an axle's wheels, see ``model.wheels``).
     """
 
     loads: tuple = ()
     rack_mm: float = 0.0
     preload_factor: float = 1.0
-    wheel_travel_mm: float | None = None
+    wheel_travel_mm: float | dict | None = None
     pad_rate_N_per_mm: float = PAD_RATE_N_per_mm
     name: str = ""
 
     @staticmethod
-    def at_wheel(model, force_N=(0, 0, 0), moment_Nmm=(0, 0, 0), at: str = "contact_patch", **kw) -> "LoadCase":
-        """A load on the wheel carrier at its contact patch (``at='contact_patch'``), its wheel centre
-        (``'centre'``), a hardpoint name or [x, y, z] mm."""
-        point = {"contact_patch": model.wheel.contact_patch, "centre": model.wheel.centre}.get(at, at) \
-            if isinstance(at, str) else at
-        return LoadCase(loads=(PointLoad(model.wheel.carrier, point, tuple(force_N), tuple(moment_Nmm)),), **kw)
+    def at_wheel(model, force_N=(0, 0, 0), moment_Nmm=(0, 0, 0), at: str = "contact_patch", wheel=None,
+                 **kw) -> "LoadCase":
+        """A load on a wheel carrier at its contact patch (``at='contact_patch'``), its wheel centre
+        (``'centre'``), a hardpoint name or [x, y, z] mm. ``wheel``: the wheel's name on an axle
+        model (default: the first wheel)."""
+        w = model.wheel if wheel is None else model.wheel_named(wheel)
+        return LoadCase(loads=(wheel_load(w, force_N, moment_Nmm, at),), **kw)
 
     @staticmethod
     def zero() -> "LoadCase":
         """Nothing applied, not even the spring preload: the design position is the answer."""
         return LoadCase(preload_factor=0.0)
+
+
+def wheel_load(wheel, force_N=(0, 0, 0), moment_Nmm=(0, 0, 0), at="contact_patch") -> PointLoad:
+    """A :class:`PointLoad` on a wheel's carrier at its contact patch, centre, a hardpoint or [x, y, z] mm."""
+    point = {"contact_patch": wheel.contact_patch, "centre": wheel.centre}.get(at, at) if isinstance(at, str) else at
+    return PointLoad(wheel.carrier, point, tuple(float(v) for v in force_N), tuple(float(v) for v in moment_Nmm))
+
+
+def pad_targets(model, load: LoadCase) -> list:
+    """``[(wheel, travel mm)]`` of the wheel pads of ``load``, in the model's wheel order."""
+    t = load.wheel_travel_mm
+    if t is None:
+        return []
+    if isinstance(t, dict):
+        unknown = [n for n in t if n not in {w.name for w in model.wheels}]
+        if unknown:
+            raise ValueError(f"wheel travel for unknown wheel {unknown[0]!r}; the model has "
+                             f"{', '.join(w.name for w in model.wheels)}")
+        return [(w, float(t[w.name])) for w in model.wheels if w.name in t]
+    return [(w, float(t)) for w in model.wheels]
 
 
 def to_action(model, load: LoadCase) -> Action:
@@ -73,11 +96,13 @@ def to_action(model, load: LoadCase) -> Action:
         F.append(np.asarray(pl.force_N, float))
         M.append(np.asarray(pl.moment_Nmm, float))
     kw = {}
-    if load.wheel_travel_mm is not None:
-        e = L.entity_index[model.wheel.carrier]
-        cp = model.hardpoints[model.wheel.contact_patch]
-        kw = dict(act_entity=np.array([e]), act_rel_mm=np.array([cp - L.ref_mm[e]]),
-                  act_dir=np.array([[0.0, 0.0, 1.0]]), act_rate_N_per_mm=np.array([float(load.pad_rate_N_per_mm)]),
-                  act_target_mm=np.array([float(load.wheel_travel_mm)]))
+    pads = pad_targets(model, load)
+    if pads:
+        ents = [L.entity_index[w.carrier] for w, _ in pads]
+        kw = dict(act_entity=np.array(ents, int),
+                  act_rel_mm=np.array([model.hardpoints[w.contact_patch] - L.ref_mm[e] for (w, _), e in zip(pads, ents)]),
+                  act_dir=np.tile([0.0, 0.0, 1.0], (len(pads), 1)),
+                  act_rate_N_per_mm=np.full(len(pads), float(load.pad_rate_N_per_mm)),
+                  act_target_mm=np.array([t for _, t in pads], float))
     return Action(np.array(ent, int), np.array(rel, float).reshape(-1, 3), np.array(F, float).reshape(-1, 3),
                   np.array(M, float).reshape(-1, 3), float(load.rack_mm), float(load.preload_factor), **kw)

@@ -57,6 +57,19 @@ class SpringRodState:
     end2_mm: np.ndarray
 
 
+@dataclass(frozen=True)
+class WheelState:
+    """One wheel after a solve: deformed wheel centre and contact patch (mm, vehicle frame), the
+    carrier's orientation (columns = carrier axes in the vehicle frame) and its X1Z2Y3 angles (rad)."""
+
+    name: str
+    side: str
+    centre_mm: np.ndarray
+    contact_patch_mm: np.ndarray
+    rotation: np.ndarray
+    angles_rad: np.ndarray
+
+
 @dataclass(frozen=True, eq=False)
 class SolveResult:
     """The outcome of :func:`virtual_kc.solve`, like scipy's OptimizeResult: it tells the truth.
@@ -123,44 +136,76 @@ class SolveResult:
                 out[f"{ent.name}/{p}"] = x
         return out
 
-    # -- wheel ------------------------------------------------------------------------------------
+    # -- wheels -----------------------------------------------------------------------------------
+    @cached_property
+    def wheel_states(self) -> dict:
+        """Every wheel's deformed state, by wheel name (model order): :class:`WheelState`."""
+        m = self.model
+        hp = self.hardpoints_mm
+        out = {}
+        for w in m.wheels:
+            R = self.body_pose(w.carrier)[1]
+            out[w.name] = WheelState(w.name, w.side, hp[f"{w.carrier}/{w.centre}"], hp[f"{w.carrier}/{w.contact_patch}"],
+                                     R, angles_from_matrix(R))
+        return out
+
     @cached_property
     def wheel_centre_mm(self) -> np.ndarray:
-        w = self.model.wheel
-        return self.hardpoints_mm[f"{w.carrier}/{w.centre}"]
+        """The deformed wheel centre of the (first) wheel, mm."""
+        return self.wheel_states[self.model.wheel.name].centre_mm
 
     @cached_property
     def contact_patch_mm(self) -> np.ndarray:
-        w = self.model.wheel
-        return self.hardpoints_mm[f"{w.carrier}/{w.contact_patch}"]
+        return self.wheel_states[self.model.wheel.name].contact_patch_mm
 
     @cached_property
     def wheel_rotation(self) -> np.ndarray:
-        return self.body_pose(self.model.wheel.carrier)[1]
+        return self.wheel_states[self.model.wheel.name].rotation
 
     @cached_property
     def wheel_angles_rad(self) -> np.ndarray:
-        """X1Z2Y3 angles (rx, ry, rz) of the wheel carrier, rad."""
-        return angles_from_matrix(self.wheel_rotation)
+        """X1Z2Y3 angles (rx, ry, rz) of the (first) wheel carrier, rad."""
+        return self.wheel_states[self.model.wheel.name].angles_rad
 
     @cached_property
     def channels(self) -> dict:
-        """The K&C channels of this state (see the module docstring for signs), config units."""
+        """The K&C channels of this state (see the module docstring for signs), config units.
+
+        Per wheel: the wheel channels (and its pad force), named with the wheel's prefix on an
+        axle (``front_left.dToe_deg``) and without on a single corner (``dToe_deg``); then every
+        spring rod's force and deformation, ``rack_force_N`` and each anti-roll bar's twist and
+        torque."""
         m = self.model
-        s = m.side_sign
-        d = self.wheel_centre_mm - m.hardpoints[m.wheel.centre]
-        rx, ry, rz = np.rad2deg(self.wheel_angles_rad)
-        ch = {
-            "dX_mm": float(d[0]), "dY_mm": float(d[1]), "dZ_mm": float(d[2]),
-            "dCamber_deg": float(-s * rx), "dSWA_deg": float(-ry), "dToe_deg": float(-s * rz),
-            "dTrack_mm": float(s * d[1]), "dWheelbase_mm": float(d[0]),
-        }
+        det = self.details
+        ch = {}
+        pads = {}
+        if det["act_force_N"] is not None:
+            from .loads import pad_targets
+            pads = {w.name: j for j, (w, _) in enumerate(pad_targets(m, self.load))}
+        for w in m.wheels:
+            st = self.wheel_states[w.name]
+            s = w.side_sign
+            p = m.channel_prefix(w)
+            d = st.centre_mm - m.hardpoints[w.centre]
+            rx, ry, rz = np.rad2deg(st.angles_rad)
+            ch.update({
+                p + "dX_mm": float(d[0]), p + "dY_mm": float(d[1]), p + "dZ_mm": float(d[2]),
+                p + "dCamber_deg": float(-s * rx), p + "dSWA_deg": float(-ry), p + "dToe_deg": float(-s * rz),
+                p + "dTrack_mm": float(s * d[1]), p + "dWheelbase_mm": float(d[0]),
+            })
         for rod in self.spring_rods.values():
             ch[f"{rod.name}.force_N"] = rod.axial_force_N
             ch[f"{rod.name}.deformation_mm"] = rod.axial_deformation_mm
-        if self.details["act_force_N"] is not None:
-            ch["pad_force_N"] = float(self.details["act_force_N"][0, 0])
-        ch["rack_force_N"] = float(self.details["W_rack"][0, :3] @ m.rack_axis)
+        for w in m.wheels:
+            if w.name in pads:
+                ch[m.channel_prefix(w) + "pad_force_N"] = float(det["act_force_N"][0, pads[w.name]])
+        ch["rack_force_N"] = float(det["W_rack"][0, :3] @ m.rack_axis)
+        if m.anti_roll_bars:
+            idx = {b.name: k for k, b in enumerate(m.bushings)}
+            for bar in m.anti_roll_bars:
+                k = idx[bar.torsion_bushing]
+                ch[f"{bar.name}.twist_deg"] = float(det["q"][0, k, 3])
+                ch[f"{bar.name}.torque_Nm"] = float(det["f_loc"][0, k, 3]) / 1000.0
         return ch
 
     # -- elements ---------------------------------------------------------------------------------
@@ -232,4 +277,4 @@ class SolveResult:
         return float(max(np.abs(diff[:3]).max() / scale_F, np.abs(diff[3:]).max() / scale_M))
 
 
-__all__ = ["SolveResult", "BushingState", "SpringRodState", "WHEEL_CHANNELS", "DIRECTIONS"]
+__all__ = ["SolveResult", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS"]
