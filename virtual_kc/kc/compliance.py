@@ -18,33 +18,55 @@ ROWS = ("dx_mm", "dy_mm", "dz_mm", "rx_deg", "ry_deg", "rz_deg")
 COLS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
 
 
-def wheel_centre_compliance(result) -> np.ndarray:
-    """(6, 6) compliance at the wheel centre of a converged :class:`SolveResult`, units above."""
+def wheel_centre_compliance(result, wheel=None) -> np.ndarray:
+    """(6, 6) compliance at the wheel centre of a converged :class:`SolveResult`, units above.
+
+    ``wheel``: a wheel name of an axle model (default: the first wheel)."""
+    names = None if wheel is None else [wheel]
+    return wheel_compliance_matrix(result, names, rack=False)
+
+
+def wheel_compliance_matrix(result, wheels=None, rack: bool = False) -> np.ndarray:
+    """The compliance of several wheel centres at once: ``(6 W, 6 W [+ 1])``.
+
+    Block ``(a, b)`` is the displacement and rotation of wheel ``a`` (rows as above) per wrench at
+    the centre of wheel ``b`` (columns as above): the axle's wheel-centre compliance matrix, as
+    Adams/Car reports it. ``wheels``: wheel names (default: every wheel of the model, in order).
+    With ``rack``, a last column holds the response to rack travel (mm or deg per mm)."""
     model = result.model
     L = model.layout
-    e = L.entity_index[model.wheel.carrier]
-    rel = model.hardpoints[model.wheel.centre] - L.ref_mm[e]
+    ws = list(model.wheels) if wheels is None else [model.wheel_named(w) for w in wheels]
     x = result.x
     jac = kernel.jacobian if kernel.AVAILABLE else jacobian  # the same equations either way
     J = jac(model, x, result.action)[1]  # exact tangent at the converged state
-    ang = x[6 * e + 3: 6 * e + 6]
-    R = matrix_from_angles(ang)
-    arm = R @ rel
-    # d residual / d W for a wrench at the (moving) wheel centre
-    dr_dW = np.zeros((len(x), 6))
-    dr_dW[6 * e: 6 * e + 3, 0:3] = np.eye(3)
-    dr_dW[6 * e + 3: 6 * e + 6, 0:3] = _skew(arm)
-    dr_dW[6 * e + 3: 6 * e + 6, 3:6] = np.eye(3)
-    dU_dW = -np.linalg.solve(J, dr_dW)
-    # d q / d U for the carrier's entries: position of WC and the angles
-    dq_dU = np.zeros((6, len(x)))
-    dq_dU[0:3, 6 * e: 6 * e + 3] = np.eye(3)
+    n = len(ws)
+    dr_dW = np.zeros((len(x), 6 * n + (1 if rack else 0)))
+    dq_dU = np.zeros((6 * n, len(x)))
     h = 1e-30
-    for k in range(3):
-        a = ang.astype(complex)
-        a[k] += 1j * h
-        dq_dU[0:3, 6 * e + 3 + k] = (matrix_from_angles(a) @ rel).imag / h
-    dq_dU[3:6, 6 * e + 3: 6 * e + 6] = np.eye(3) * (180.0 / np.pi)
+    for k, w in enumerate(ws):
+        e = L.entity_index[w.carrier]
+        rel = model.hardpoints[w.centre] - L.ref_mm[e]
+        ang = x[6 * e + 3: 6 * e + 6]
+        arm = matrix_from_angles(ang) @ rel
+        c = 6 * k
+        # d residual / d W for a wrench at the (moving) wheel centre
+        dr_dW[6 * e: 6 * e + 3, c:c + 3] = np.eye(3)
+        dr_dW[6 * e + 3: 6 * e + 6, c:c + 3] = _skew(arm)
+        dr_dW[6 * e + 3: 6 * e + 6, c + 3:c + 6] = np.eye(3)
+        # d q / d U for the carrier's entries: position of WC and the angles
+        dq_dU[c:c + 3, 6 * e: 6 * e + 3] = np.eye(3)
+        for j in range(3):
+            a = ang.astype(complex)
+            a[j] += 1j * h
+            dq_dU[c:c + 3, 6 * e + 3 + j] = (matrix_from_angles(a) @ rel).imag / h
+        dq_dU[c + 3:c + 6, 6 * e + 3: 6 * e + 6] = np.eye(3) * (180.0 / np.pi)
+    if rack:
+        from dataclasses import replace
+        a0 = result.action
+        ac = replace(a0, rack_mm=complex(a0.rack_mm, h))
+        from ..solver.residual import evaluate
+        dr_dW[:, -1] = evaluate(model, x[None, :].astype(complex), ac)[0].imag / h
+    dU_dW = -np.linalg.solve(J, dr_dW)
     return dq_dU @ dU_dW
 
 

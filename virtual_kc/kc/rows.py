@@ -82,8 +82,11 @@ def _row_of(step) -> dict:
     for k, v in step.inputs.items():
         row[k] = fmt(v)
     ch = step.channels
-    for k in WHEEL_COLUMNS:
-        row[k] = fmt(ch.get(k, math.nan))
+    wheels = list(getattr(step, "wheels", None) or ())
+    axle = len(wheels) > 1
+    if not axle:  # a single corner: the wheel columns first, always (an axle's come per wheel)
+        for k in WHEEL_COLUMNS:
+            row[k] = fmt(ch.get(k, math.nan))
     for k, v in ch.items():
         if k not in row:
             row[k] = fmt(v)
@@ -102,9 +105,12 @@ def _row_of(step) -> dict:
     row["message"] = str(step.message)
     C = step.compliance_6x6
     if C is not None:
-        for i, r in enumerate(COMPLIANCE_ROWS):
-            for j, c in enumerate(COMPLIANCE_COLS):
-                row[f"C_{r}_per_{c}"] = fmt(C[i][j])
+        # each wheel's own 6 x 6 block (an axle's cross terms are in summary.json's axle matrix)
+        for k, p in enumerate([f"{w}." for w in wheels] if axle else [""]):
+            o = 6 * k
+            for i, r in enumerate(COMPLIANCE_ROWS):
+                for j, c in enumerate(COMPLIANCE_COLS):
+                    row[f"{p}C_{r}_per_{c}"] = fmt(C[o + i][o + j])
     return row
 
 

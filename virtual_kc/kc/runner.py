@@ -26,12 +26,13 @@ NM_TO_NMM = 1000.0  # the one unit conversion of sequence inputs (N*m -> N*mm)
 
 
 def _compliance_function():
-    """``virtual_kc.kc.compliance.wheel_centre_compliance`` or None when it is not there."""
+    """The wheel-centre compliance of a result (every wheel's on an axle: (6 W, 6 W)), or None
+    when :mod:`virtual_kc.kc.compliance` is not there."""
     try:
-        from .compliance import wheel_centre_compliance
+        from .compliance import wheel_compliance_matrix
     except ImportError:
         return None
-    return wheel_centre_compliance
+    return wheel_compliance_matrix
 
 
 class ModelVariants:
@@ -202,12 +203,13 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
             res = retry
         C = None
         if comp is not None:
-            C = np.full((6, 6), np.nan)
+            n = 6 * len(m.wheels)
+            C = np.full((n, n), np.nan)
             if res.converged:
                 try:
                     C = np.asarray(comp(res), float)
                 except (np.linalg.LinAlgError, ValueError, FloatingPointError):
-                    C = np.full((6, 6), np.nan)
+                    C = np.full((n, n), np.nan)
         rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
         rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
         yield rec

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..solver.result import BushingState, SolveResult, SpringRodState
+from ..solver.result import BushingState, SolveResult, SpringRodState, WheelState
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,6 +41,13 @@ class StepRecord:
     compliance_6x6: np.ndarray | None = None  # see virtual_kc.kc.compliance
     dominant_equations: tuple = ()  # (label, residual) of the largest residuals when not converged
     extra: dict = field(default_factory=dict)
+    # every wheel by name (model order), WheelState (centre_mm, contact_patch_mm, rotation, side);
+    # on an axle compliance_6x6 is then the (6 W, 6 W) matrix of all wheel centres (same units)
+    wheels: dict = field(default_factory=dict)
+
+    @property
+    def is_axle(self) -> bool:
+        return len(self.wheels) > 1
 
     @property
     def ok(self) -> bool:
@@ -76,7 +83,8 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
         bushings=result.bushings, spring_rods=result.spring_rods, hardpoints_mm=result.hardpoints_mm,
         chassis_load=result.chassis_load, equilibrium_error=eq,
         load_fraction=float(result.load_fraction), compliance_6x6=compliance,
-        dominant_equations=tuple(result.dominant_equations()) if not result.converged else ())
+        dominant_equations=tuple(result.dominant_equations()) if not result.converged else (),
+        wheels=dict(result.wheel_states))
 
 
-__all__ = ["StepRecord", "step_record", "BushingState", "SpringRodState"]
+__all__ = ["StepRecord", "step_record", "BushingState", "SpringRodState", "WheelState"]

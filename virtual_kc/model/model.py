@@ -105,7 +105,9 @@ class AntiRollBar:
     local x axis is the bar axis: rigid in every direction but the twist, which carries the bar's
     torsional characteristic. The ``drop_links`` are spring rods from each arm end to a body of
     each corner. Twist is the torsion bushing's rx deflection (deg), the right half relative to
-    the left about ``axis`` (a unit vector from the right pivot to the left one).
+    the left about ``axis`` (a unit vector along the line through the pivots, towards +Y for a bar
+    across the car). The torsion bushing's local frame is the vehicle frame turned by the least
+    rotation that lays its nearest axis (y for a bar across the car) on the bar axis.
     """
 
     name: str
@@ -114,8 +116,9 @@ class AntiRollBar:
     torsion_bushing: str
     drop_links: tuple  # (left spring rod, right spring rod)
     attach_to: tuple  # (body of the left drop link's lower end, body of the right one's)
-    axis: np.ndarray  # unit bar axis in the vehicle frame
+    axis: np.ndarray  # unit bar axis in the vehicle frame (the torsion bushing's twist axis)
     rate_Nmm_per_deg: float  # torsional rate at zero twist
+    twist_direction: int = 4  # index (3 rx, 4 ry, 5 rz) of the twist in the torsion bushing's deflection
 
 
 @dataclass(frozen=True, eq=False)
@@ -766,8 +769,10 @@ def _expand_anti_roll_bar(b: _Builder, name: str, fld: Field):
     link_axial = parse_curve(fld.get("drop_link_axial"), "N/mm") if fld.has("drop_link_axial") else rigid_t
     axis = hp[pivots[0]] - hp[pivots[1]]
     axis = axis / np.linalg.norm(axis)
-    R = _frame_along(axis)
-    ang = tuple(float(a) for a in np.rad2deg(angles_from_matrix(R)))
+    R, kt = _frame_along(axis)
+    if R[:, kt] @ axis < 0:
+        axis = -axis
+    ang = _angles_deg(R)
     centre = f"{name}_centre"
     b._new_hardpoint(fld, centre, 0.5 * (hp[pivots[0]] + hp[pivots[1]]))
     arms, pivot_bu, rods, bodies = [], [], [], []
@@ -791,39 +796,49 @@ def _expand_anti_roll_bar(b: _Builder, name: str, fld: Field):
         b.rod_specs[link] = ([arm_ends[k], low], L, link_axial, 0.0, "link", fld)
         b.entity_names.append(link)
         pv = f"{name}_pivot_{side}"
-        b._add_bushing(Bushing(pv, GROUND, arm, pivots[k], _frozen(hp[pivots[k]]), ang, _frozen(matrix_from_angles_deg(ang)),
+        b._add_bushing(Bushing(pv, GROUND, arm, pivots[k], _frozen(hp[pivots[k]]), ang, _frozen(R),
                                pivot_curves, "anti_roll_bar"), fld)
         # drop-link joints: spherical, the link's spin held at the arm end only, so that a bar of
         # zero rate puts exactly nothing into the corner
-        lax = (hp[low] - hp[arm_ends[k]]) / L
-        la = tuple(float(a) for a in np.rad2deg(angles_from_matrix(_frame_along(lax))))
-        spin = linear_curve(BALL_JOINT_ROTATION_Nmm_per_deg)
-        b._add_bushing(Bushing(f"{link}_top", arm, link, arm_ends[k], _frozen(hp[arm_ends[k]]), la,
-                               _frozen(matrix_from_angles_deg(la)), (rigid_t, rigid_t, rigid_t, spin, free, free),
-                               "anti_roll_bar"), fld)
-        b._add_bushing(Bushing(f"{link}_bottom", link, body, low, _frozen(hp[low]), la,
-                               _frozen(matrix_from_angles_deg(la)), (rigid_t, rigid_t, rigid_t, free, free, free),
-                               "anti_roll_bar"), fld)
+        RL, ks = _frame_along(hp[low] - hp[arm_ends[k]])
+        la = _angles_deg(RL)
+        spin = [free, free, free]
+        spin[ks] = linear_curve(BALL_JOINT_ROTATION_Nmm_per_deg)
+        b._add_bushing(Bushing(f"{link}_top", arm, link, arm_ends[k], _frozen(hp[arm_ends[k]]), la, _frozen(RL),
+                               (rigid_t, rigid_t, rigid_t, *spin), "anti_roll_bar"), fld)
+        b._add_bushing(Bushing(f"{link}_bottom", link, body, low, _frozen(hp[low]), la, _frozen(RL),
+                               (rigid_t, rigid_t, rigid_t, free, free, free), "anti_roll_bar"), fld)
         arms.append(arm)
         pivot_bu.append(pv)
         rods.append(link)
         bodies.append(body)
     tb = f"{name}_torsion"
-    b._add_bushing(Bushing(tb, arms[0], arms[1], centre, _frozen(hp[centre]), ang, _frozen(matrix_from_angles_deg(ang)),
-                           (rigid_t, rigid_t, rigid_t, torsion, rigid_r, rigid_r), "anti_roll_bar"), fld)
+    rot = [rigid_r, rigid_r, rigid_r]
+    rot[kt] = torsion
+    b._add_bushing(Bushing(tb, arms[0], arms[1], centre, _frozen(hp[centre]), ang, _frozen(R),
+                           (rigid_t, rigid_t, rigid_t, *rot), "anti_roll_bar"), fld)
     b.bars.append(AntiRollBar(name, tuple(arms), tuple(pivot_bu), tb, tuple(rods), tuple(bodies), _frozen(axis),
-                              float(torsion.slope_at_zero())))
+                              float(torsion.slope_at_zero()), 3 + kt))
 
 
-def _frame_along(axis) -> np.ndarray:
-    """A right-handed frame (columns) whose x axis is ``axis``; z as close to the vehicle's Z as it can be."""
-    x = np.asarray(axis, float) / np.linalg.norm(axis)
-    up = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    z = up - (up @ x) * x
-    z /= np.linalg.norm(z)
-    y = np.cross(z, x)
-    return np.column_stack([x, y, z])
+def _frame_along(axis) -> tuple:
+    """``(R, k)``: the bushing frame closest to the vehicle frame whose local axis ``k`` (0 x, 1 y,
+    2 z: the one nearest to ``axis``) points along ``axis``: the smallest rotation taking that
+    vehicle axis onto it (so its X1Z2Y3 angles stay far from their 90-degree limit)."""
+    d = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = int(np.argmax(np.abs(d)))
+    if d[k] < 0:
+        d = -d
+    e = np.eye(3)[k]
+    v = np.cross(e, d)
+    c = float(e @ d)
+    V = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    R = np.eye(3) + V + V @ V / (1.0 + c)  # Rodrigues: rotates e onto d
+    return R, k
 
+
+def _angles_deg(R) -> tuple:
+    return tuple(float(a) + 0.0 for a in np.rad2deg(angles_from_matrix(R)))
 
 
 def _frozen(a):
@@ -877,6 +892,10 @@ def _parse_stiffness(fld: Field):
     return tuple(parse_curve(fld.get(d), "N/mm" if d in ("x", "y", "z") else "N*mm/deg") for d in DIRECTIONS)
 
 
+def _bushings_field(root: Field) -> Field:
+    return root.get("bushings") if root.has("bushings") else root
+
+
 def _check_connected(entities, bushings, root: Field):
     """Every entity needs a path of bushings to the chassis, or it floats free (a mechanism)."""
     grounded = {GROUND, RACK}
@@ -890,7 +909,7 @@ def _check_connected(entities, bushings, root: Field):
                     changed = True
     floating = [e.name for e in entities if e.name not in grounded]
     if floating:
-        raise root.get("bushings").error(f"no elastic path to the chassis from {', '.join(floating)}",
+        raise _bushings_field(root).error(f"no elastic path to the chassis from {', '.join(floating)}",
                                          "every body and spring rod connected to the chassis through bushings")
 
 
@@ -902,14 +921,14 @@ def _check_not_a_mechanism(model: SuspensionModel, root: Field):
             raise np.linalg.LinAlgError
         s = np.linalg.svd(J, compute_uv=False)
     except np.linalg.LinAlgError:  # an overflowing characteristic; the SVD below would fail too
-        raise root.get("bushings").error("a stiffness matrix with non-finite entries at the design position",
+        raise _bushings_field(root).error("a stiffness matrix with non-finite entries at the design position",
                                          "characteristics with finite forces and rates") from None
     if not np.all(np.isfinite(s)) or s[-1] <= 1e-13 * s[0]:
         _, _, vt = np.linalg.svd(J)
         v = vt[-1]
         lab = model.layout.unknown_labels
         top = [lab[i] for i in np.argsort(-np.abs(v))[:3]]
-        raise root.get("bushings").error(
+        raise _bushings_field(root).error(
             f"a mechanism: the stiffness matrix is singular at the design position (free motion in {', '.join(top)})",
             "bushings that restrain every body and spring rod in all six directions")
 

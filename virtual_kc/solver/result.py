@@ -204,8 +204,8 @@ class SolveResult:
             idx = {b.name: k for k, b in enumerate(m.bushings)}
             for bar in m.anti_roll_bars:
                 k = idx[bar.torsion_bushing]
-                ch[f"{bar.name}.twist_deg"] = float(det["q"][0, k, 3])
-                ch[f"{bar.name}.torque_Nm"] = float(det["f_loc"][0, k, 3]) / 1000.0
+                ch[f"{bar.name}.twist_deg"] = float(det["q"][0, k, bar.twist_direction])
+                ch[f"{bar.name}.torque_Nm"] = float(det["f_loc"][0, k, bar.twist_direction]) / 1000.0
         return ch
 
     # -- elements ---------------------------------------------------------------------------------

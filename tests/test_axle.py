@@ -1,0 +1,166 @@
+"""Axle models (issue 13): two corners, an anti-roll bar, the physics that ties them.
+
+Every test here asserts physics: a detached bar gives back the single corners, a mirrored axle
+under mirrored loads is mirror-symmetric, parallel bounce does not twist the bar, the bar's roll
+wheel rate equals the hand formula on a rigid variant, global equilibrium, reciprocity.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from virtual_kc import LoadCase, load_model, solve
+from virtual_kc.kc.compliance import wheel_compliance_matrix
+from virtual_kc.model.model import model_from_text
+from virtual_kc.solver.loads import wheel_load
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+AXLE = CONFIG / "double_wishbone_axle.yaml"
+WHEEL_KEYS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
+
+
+def _axle_variant(old: str, new: str, path: Path = AXLE):
+    text = path.read_text()
+    assert old in text
+    return model_from_text(text.replace(old, new), str(path))  # corner files resolve next to it
+
+
+def _static(model, fy=(0.0, 0.0), fz=4709.0, mz=(0.0, 0.0), **kw):
+    return LoadCase(loads=tuple(wheel_load(w, (0.0, fy[k], fz), (0.0, 0.0, mz[k]))
+                                for k, w in enumerate(model.wheels)), **kw)
+
+
+@pytest.fixture(scope="module")
+def axle():
+    return load_model(AXLE)
+
+
+def test_axle_structure(axle):
+    assert [w.name for w in axle.wheels] == ["front_left", "front_right"]
+    assert [w.side for w in axle.wheels] == ["left", "right"]
+    assert axle.n_unknowns == 90
+    bar = axle.anti_roll_bars[0]
+    assert bar.rate_Nmm_per_deg == pytest.approx(20e3)
+    # the right corner is the left one's mirror image
+    for k, v in load_model(CONFIG / "double_wishbone.yaml").hardpoints.items():
+        assert np.array_equal(axle.hardpoints[k + "_L"], v)
+        assert np.array_equal(axle.hardpoints[k + "_R"], v * [1, -1, 1])
+    assert axle.element_wheel["upright_R"] == "front_right" and axle.element_wheel["front_bar_torsion"] == ""
+
+
+def test_mirror_of_a_corner_is_its_right_hand_file():
+    """model.mirrored() of macpherson.yaml solves exactly as the hand-written macpherson_right.yaml."""
+    left = load_model(CONFIG / "macpherson.yaml")
+    right = load_model(CONFIG / "macpherson_right.yaml")
+    m = left.mirrored()
+    for mod in (m, right):
+        assert mod.side == "right"
+    lc = lambda mod: LoadCase.at_wheel(mod, force_N=(-1500, 2500, 4500), moment_Nmm=(0, 0, -80e3), rack_mm=7)  # noqa
+    a, b = solve(m, lc(m)), solve(right, lc(right))
+    assert a.converged and b.converged
+    for k in WHEEL_KEYS:
+        assert a.channels[k] == pytest.approx(b.channels[k], abs=1e-9)
+
+
+def test_detached_bar_gives_the_single_corners():
+    """Bar rate 0: each wheel of the axle is its corner alone (the right one: the mirrored corner), 1e-9."""
+    axle0 = _axle_variant("rate_Nm_per_deg: 20", "rate_Nm_per_deg: 0")
+    left = load_model(CONFIG / "double_wishbone.yaml")
+    right = left.mirrored()
+    loads = dict(fy=(-3000.0, -2200.0), mz=(40e3, -25e3))
+    r = solve(axle0, _static(axle0, **loads), )
+    assert r.converged
+    rl = solve(left, LoadCase.at_wheel(left, force_N=(0, -3000, 4709), moment_Nmm=(0, 0, 40e3)))
+    rr = solve(right, LoadCase.at_wheel(right, force_N=(0, -2200, 4709), moment_Nmm=(0, 0, -25e3)))
+    for wheel, single in (("front_left", rl), ("front_right", rr)):
+        for k in WHEEL_KEYS:
+            assert r.channels[f"{wheel}.{k}"] == pytest.approx(single.channels[k], abs=1e-9), (wheel, k)
+    assert abs(r.channels["front_bar.torque_Nm"]) < 1e-9
+
+
+def test_mirrored_loads_give_mirrored_answers(axle):
+    """Fy mirrored, Mz mirrored: equal camber, toe, SWA, dX, dZ; opposite dY."""
+    r = solve(axle, _static(axle, fy=(-3000.0, 3000.0), mz=(50e3, -50e3)))
+    assert r.converged
+    ch = r.channels
+    for k in ("dCamber_deg", "dToe_deg", "dSWA_deg", "dX_mm", "dZ_mm"):
+        assert ch[f"front_left.{k}"] == pytest.approx(ch[f"front_right.{k}"], abs=1e-9), k
+    assert ch["front_left.dY_mm"] == pytest.approx(-ch["front_right.dY_mm"], abs=1e-9)
+    assert abs(ch["front_left.dToe_deg"]) > 1e-3  # the loads did something
+
+
+def test_parallel_bounce_does_not_twist_the_bar(axle):
+    r = solve(axle, _static(axle, wheel_travel_mm={"front_left": 25.0, "front_right": 25.0}))
+    assert r.converged
+    assert abs(r.channels["front_bar.twist_deg"]) < 1e-9
+    assert abs(r.channels["front_bar.torque_Nm"]) < 1e-6
+    roll = solve(axle, _static(axle, wheel_travel_mm={"front_left": 25.0, "front_right": -25.0}))
+    assert roll.channels["front_bar.twist_deg"] > 1.0  # it does in roll
+
+
+def test_global_equilibrium_of_the_axle(axle):
+    r = solve(axle, _static(axle, fy=(-4000.0, -3000.0), mz=(60e3, 20e3), rack_mm=5.0,
+                            wheel_travel_mm={"front_left": 30.0, "front_right": -10.0}))
+    assert r.converged
+    assert r.equilibrium_error() < 1e-9
+    # what goes into the chassis balances what the pads and the loads put in
+    assert np.allclose(r.chassis_load, r.applied_load, rtol=0, atol=1e-6 * np.abs(r.applied_load).max())
+
+
+def test_reciprocity_of_the_axle_compliance(axle):
+    """The linear model's 12 x 12 wheel-centre compliance at design is symmetric (rotations in rad)."""
+    r = solve(axle, LoadCase.zero())
+    C = wheel_compliance_matrix(r, rack=True)
+    assert C.shape == (12, 13)
+    S = C[:, :12].copy()
+    for k in (3, 4, 5, 9, 10, 11):
+        S[k, :] *= np.pi / 180.0  # deg -> rad: rotations are the work conjugates of the moments
+    assert np.abs(S - S.T).max() <= 1e-6 * np.abs(S).max()
+    # the rack moves both wheels: toe of each wheel responds
+    assert abs(C[5, 12]) > 1e-3 and abs(C[11, 12]) > 1e-3
+
+
+def _opposed_rate(model, z=1.0):
+    r = [solve(model, _static(model, wheel_travel_mm={"front_left": s * z, "front_right": -s * z})) for s in (1, -1)]
+    assert all(x.converged for x in r)
+    return (r[0].channels["front_left.pad_force_N"] - r[1].channels["front_left.pad_force_N"]) / (
+        r[0].channels["front_left.dZ_mm"] - r[1].channels["front_left.dZ_mm"])
+
+
+def test_bar_roll_rate_equals_the_hand_formula_on_a_rigid_variant():
+    """With rigid corner bushings (translations), the bar adds k_bar * (d twist / d z)^2 / 2 per wheel.
+
+    The hand formula uses only the geometry: the lower arm's rotation per wheel travel (the corner's
+    kinematics, from the bar-free solve), the drop link's direction and the arm's lever about the
+    bar axis, all from the hardpoints."""
+    bar_text = "rate_Nm_per_deg: 20"
+    rigid = lambda m: m.with_bushing_scale(1e3, "chassis", directions=("x", "y", "z")).with_bushing_scale(  # noqa
+        1e3, "wheel", directions=("x", "y", "z"))
+    with_bar = rigid(load_model(AXLE))
+    no_bar = rigid(_axle_variant(bar_text, "rate_Nm_per_deg: 0"))
+    k_solver = _opposed_rate(with_bar) - _opposed_rate(no_bar)
+    # hand: lower arm rotation per mm of wheel travel, from the bar-free kinematics
+    m = no_bar
+    hp = m.hardpoints
+    dz = 0.5
+    res = [solve(m, _static(m, wheel_travel_mm={"front_left": s * dz, "front_right": -s * dz})) for s in (1, -1)]
+    axis = hp["LARc_L"] - hp["LAFc_L"]
+    axis /= np.linalg.norm(axis)
+    rot = [r.body_pose("lower_arm_L")[1] for r in res]
+    W = (rot[0] - rot[1]) / (res[0].channels["front_left.dZ_mm"] - res[1].channels["front_left.dZ_mm"])
+    omega = np.array([W[2, 1], W[0, 2], W[1, 0]])  # d(rotation)/dz at design, rad/mm
+    omega = (omega @ axis) * axis  # the arm turns about its pivot axis
+    p_link, p_arm = hp["ARB_link_L"], hp["ARB_arm_L"]
+    u = (p_arm - p_link) / np.linalg.norm(p_arm - p_link)
+    v_link = np.cross(omega, p_link - hp["LAFc_L"])  # mm per mm of wheel travel
+    bar_axis = m.anti_roll_bars[0].axis
+    lever = np.cross(p_arm - hp["ARB_pivot_L"], u) @ bar_axis  # mm: moment arm of the link force
+    dtheta_dz = (v_link @ u) / lever  # rad per mm, one arm; the other turns the opposite way
+    k_bar_rad = 20e3 * 180.0 / np.pi  # N*mm/rad
+    k_hand = 2.0 * k_bar_rad * dtheta_dz ** 2  # per wheel: bar energy k (2 a z)^2 / 2 over two pads
+    assert k_solver == pytest.approx(k_hand, rel=0.02), (k_solver, k_hand)
+    # on the compliant bundled axle the bushings act in series with the bar: less at the wheel
+    k_compliant = _opposed_rate(load_model(AXLE)) - _opposed_rate(_axle_variant(bar_text, "rate_Nm_per_deg: 0"))
+    assert k_compliant < k_solver
