@@ -22,8 +22,14 @@ def test_zero_load_gives_zero_displacement(model):
     r = solve(model, LoadCase.zero())
     assert r.converged and r.iterations == 0
     assert np.abs(r.x).max() == 0.0
-    for k in ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg"):
-        assert r.channels[k] == 0.0
+    for w in model.wheels:  # every wheel of an axle
+        for k in ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg"):
+            assert r.channels[model.channel_prefix(w) + k] == 0.0
+
+
+def _ch(model, r, k):
+    """Channel ``k`` of the model's first wheel (the one ``LoadCase.at_wheel`` loads)."""
+    return r.channels[model.channel_prefix(model.wheel) + k]
 
 
 def _static(model):
@@ -45,7 +51,7 @@ def test_small_loads_are_linear(model):
     def delta(fy, fx):
         r = solve(model, LoadCase.at_wheel(model, (fx, fy, 4709)), start=base)
         assert r.converged
-        return np.array([r.channels[c] - base.channels[c] for c in ch])
+        return np.array([_ch(model, r, c) - _ch(model, base, c) for c in ch])
     d1 = delta(5.0, 3.0)
     d2 = delta(10.0, 6.0)
     dm = delta(-5.0, -3.0)
@@ -75,7 +81,7 @@ def test_rigid_link_limit(model):
     for z in (0.0, 25.0, 50.0, 25.0, 0.0, -25.0, -50.0):
         r = solve(stiff, LoadCase(wheel_travel_mm=z), start=prev)
         assert r.converged, (z, r.message)
-        assert abs(r.channels["dZ_mm"] - z) < 0.2
+        assert abs(_ch(stiff, r, "dZ_mm") - z) < 0.2
         x = r.details["x"][0]  # (bushing, side, xyz) attachment points as solved
         for ent in stiff.entities:
             rod = next((s for s in stiff.spring_rods if s.name == ent.name), None)

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 
 
@@ -52,11 +52,12 @@ class GradientDef:
     scale: float  # slope in channel unit per regressor unit -> ``unit``
     window: float  # default half width of the fit window, in the driving input's unit
     definition: str
+    scope: str = "wheel"  # "wheel" (per wheel on an axle), "axle" (one per axle) or "bar" (per anti-roll bar)
 
 
-def _g(name, unit, channel, cs, inputs, regressor, rs, scale, window, definition):
+def _g(name, unit, channel, cs, inputs, regressor, rs, scale, window, definition, scope="wheel"):
     key = name + "_" + unit.replace("/", "_per_").replace(" ", "").replace("*", "")
-    return GradientDef(name, key, unit, channel, cs, tuple(inputs), regressor, rs, scale, window, definition)
+    return GradientDef(name, key, unit, channel, cs, tuple(inputs), regressor, rs, scale, window, definition, scope)
 
 
 CATALOGUE = MappingProxyType({g.name: g for g in (
@@ -90,6 +91,16 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
        "outward wheel-centre displacement per m of bump travel (one wheel, half the axle's track change)"),
     _g("wheel_rate", "N/mm", "pad_force_N", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1.0, 20.0,
        "vertical wheel-pad force per mm of wheel-centre bump travel"),
+    # an axle of a left and a right wheel, in roll (opposed wheel travel)
+    _g("roll_stiffness", "N*m/deg", "roll_moment_Nm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
+       "roll moment the wheel pads put into the body per deg of roll angle (axle)", "axle"),
+    _g("bar_roll_stiffness", "N*m/deg", "{bar}.roll_moment_Nm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+",
+       1.0, 20.0, "roll moment carried by the anti-roll bar's pivots per deg of roll angle (its share of "
+       "roll_stiffness)", "bar"),
+    _g("roll_steer", "deg/deg", "dToe_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
+       "toe-in change per deg of roll angle (positive roll: right side down)"),
+    _g("roll_camber", "deg/deg", "dCamber_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
+       "camber change (top outward positive) per deg of roll angle (positive roll: right side down)"),
 )})
 """Every gradient a sequence can report, by name."""
 
@@ -137,6 +148,7 @@ def parse_request(fld, seq):
         hint = difflib.get_close_matches(name, choices + list(BY_KEY), n=1, cutoff=0.5)
         raise name_f.error(f"the unknown gradient {name!r}",
                            "one of " + ", ".join(choices) + (f" (did you mean {hint[0]!r}?)" if hint else "")) from None
+    from .sequence import split_input
     varied = _varied_inputs(seq)
     if opts is not None and opts.has("input"):
         inp_f = opts.get("input")
@@ -145,7 +157,7 @@ def parse_request(fld, seq):
             raise inp_f.error(f"the input {inp!r}, which no phase sweeps",
                               f"an input a phase sweeps (the sequence sweeps {', '.join(varied) or 'nothing'})")
     else:
-        cands = [i for i in g.inputs if i in varied]
+        cands = [n for i in g.inputs for n in varied if split_input(n)[1] == i]  # wheel-addressed too
         if not cands:
             raise name_f.error(f"the gradient {g.name!r} in a sequence that does not sweep "
                                + " or ".join(g.inputs),
@@ -156,7 +168,8 @@ def parse_request(fld, seq):
     by = ()
     if opts is not None:
         if opts.has("window"):
-            window = opts.get("window").number(f"a positive half width of the fit window in {_UNITS[inp]}",
+            window = opts.get("window").number(f"a positive half width of the fit window in "
+                                               f"{_UNITS[split_input(inp)[1]]}",
                                                positive=True, max_abs=1e7)
         if opts.has("by"):
             bf = opts.get("by")
@@ -169,23 +182,58 @@ def parse_request(fld, seq):
                                    f"{inp} ({', '.join(x for x in varied if x != inp)})")
                 names.append(n)
             by = tuple(names)
-    key = g.key if inp == g.inputs[0] else f"{g.key}@{inp}"
+    base = split_input(inp)[1]
+    key = g.key if base == g.inputs[0] else f"{g.key}@{base}"
     return GradientRequest(g.name, key, inp, float(window), by)
 
 
-def resolve(req, seq, side_sign: int) -> dict:
-    """The JSON-ready, self-contained definition of a requested gradient for one model side."""
+def resolve_all(req, seq, model) -> list:
+    """Every resolved gradient of a request on ``model``: one on a single corner (:func:`resolve`);
+    on an axle one per wheel (``front_left.lateral_steer_deg_per_kN``, driven by the input that
+    addresses that wheel), per anti-roll bar or one for the axle, as the gradient's scope says."""
+    from .sequence import split_input
+    g = CATALOGUE[req.name]
+    if not model.is_axle:
+        return [resolve(req, seq, model.side_sign)] if g.scope == "wheel" else []
+    family = [n for n in seq.inputs if split_input(n)[1] == split_input(req.input)[1]]
+    out = []
+    if g.scope == "wheel":
+        for w in model.wheels:
+            mine = [n for n in family if split_input(n)[0] and model.wheels_addressed(split_input(n)[0])
+                    and w in model.wheels_addressed(split_input(n)[0])]
+            inp = (mine or [n for n in family if not split_input(n)[0]] or [None])[0]
+            if inp is None:
+                continue
+            p = model.channel_prefix(w)
+            reg = None if g.regressor == "input" else (g.regressor if g.regressor.startswith("roll_")
+                                                       else p + g.regressor)
+            out.append(resolve(replace(req, input=inp, key=p + req.key), seq, w.side_sign, channel=p + g.channel,
+                               regressor=reg, exclude=family))
+    else:
+        names = [b.name for b in model.anti_roll_bars] if g.scope == "bar" else [""]
+        for bar in names:
+            key = f"{bar}.{req.key}" if bar else req.key
+            out.append(resolve(replace(req, key=key), seq, 1, channel=g.channel.format(bar=bar), exclude=family))
+    return out
+
+
+def resolve(req, seq, side_sign: int, channel=None, regressor=None, exclude=()) -> dict:
+    """The JSON-ready, self-contained definition of a requested gradient for one model side.
+
+    ``channel`` / ``regressor``: the channel names on an axle (with the wheel's prefix);
+    ``exclude``: inputs swept in lockstep with the driving one (not held at their base values)."""
     g = CATALOGUE[req.name]
     centre = seq.base_value(req.input)
     rs = {"+": 1.0, "-": -1.0, "side": float(side_sign)}[g.regressor_sign]
-    fixed = {n: seq.base_value(n) for n in seq.inputs if n != req.input and n not in req.by}
+    fixed = {n: seq.base_value(n) for n in seq.inputs if n != req.input and n not in req.by and n not in exclude}
+    from .sequence import split_input
     return {
         "name": g.name, "key": req.key, "unit": g.unit, "definition": g.definition,
-        "channel": g.channel, "channel_sign": float(g.channel_sign),
-        "input": req.input, "regressor": req.input if g.regressor == "input" else g.regressor,
+        "channel": channel or g.channel, "channel_sign": float(g.channel_sign),
+        "input": req.input, "regressor": req.input if g.regressor == "input" else (regressor or g.regressor),
         "regressor_sign": rs if g.regressor == "input" else 1.0, "scale": g.scale,
-        "window": {"input": req.input, "unit": _UNITS[req.input], "centre": centre, "half_width": req.window,
-                   "from": centre - req.window, "to": centre + req.window},
+        "window": {"input": req.input, "unit": _UNITS[split_input(req.input)[1]], "centre": centre,
+                   "half_width": req.window, "from": centre - req.window, "to": centre + req.window},
         "fixed": fixed, "by": list(req.by),
     }
 
@@ -273,5 +321,5 @@ def fit_all(specs, rows) -> dict:
     return {s["key"]: fit_one(s, rows) for s in specs}
 
 
-__all__ = ["CATALOGUE", "GradientDef", "lookup", "parse_request", "resolve", "linear_fit", "fit_one", "fit_all"]
+__all__ = ["CATALOGUE", "GradientDef", "lookup", "parse_request", "resolve", "resolve_all", "linear_fit", "fit_one", "fit_all"]
 

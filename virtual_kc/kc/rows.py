@@ -517,7 +517,7 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
     base model (before sequence parameters), ``sequence`` a loaded Sequence.
     """
     from .. import __version__
-    from .gradients import resolve
+    from .gradients import resolve_all
     side = model.side_sign
     phases = []
     for ph in sequence.phases:
@@ -532,12 +532,14 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                                                                for k, v in p.options.items()}}
                                     for p in sequence.parameters.values()}},
         "model": {"name": model.name, "file": model.file, "side": model.side, "side_sign": side,
-                  "n_unknowns": int(model.n_unknowns)},
+                  "n_unknowns": int(model.n_unknowns),
+                  **({"wheels": [{"name": w.name, "side": w.side} for w in model.wheels],
+                      "anti_roll_bars": [b.name for b in model.anti_roll_bars]} if model.is_axle else {})},
         "run": {"dir": str(run_dir) if run_dir is not None else None, "started": started,
                 "on_failure": on_failure, "virtual_kc": __version__, "solver_options": options or {}},
         "planned_steps": sequence.n_steps,
         "on_failure": on_failure,
-        "gradients": [resolve(r, sequence, side) for r in sequence.reports],
+        "gradients": [g for r in sequence.reports for g in resolve_all(r, sequence, model)],
         "notes": list(notes),
     }
     return _clean(meta)

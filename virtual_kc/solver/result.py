@@ -200,6 +200,7 @@ class SolveResult:
             if w.name in pads:
                 ch[m.channel_prefix(w) + "pad_force_N"] = float(det["act_force_N"][0, pads[w.name]])
         ch["rack_force_N"] = float(det["W_rack"][0, :3] @ m.rack_axis)
+        ch.update(self._roll_channels(pads))
         if m.anti_roll_bars:
             idx = {b.name: k for k, b in enumerate(m.bushings)}
             for bar in m.anti_roll_bars:
@@ -207,6 +208,41 @@ class SolveResult:
                 ch[f"{bar.name}.twist_deg"] = float(det["q"][0, k, bar.twist_direction])
                 ch[f"{bar.name}.torque_Nm"] = float(det["f_loc"][0, k, bar.twist_direction]) / 1000.0
         return ch
+
+    def _roll_channels(self, pads) -> dict:
+        """An axle of one left and one right wheel: its roll, as a K&C rig measures it.
+
+        ``roll_angle_deg``: the wheels' relative vertical travel at the contact patches over the
+        design track t, ``atan((dZ_right - dZ_left) / t)``: positive when the body would roll
+        right side down relative to the wheels (ISO 8855). ``roll_moment_Nm``: the moment about X
+        the wheel pads' forces put into the body against that roll, ``t/2 (F_right - F_left)``
+        (with pads under both wheels). Per anti-roll bar, ``<bar>.roll_moment_Nm``: the part of
+        the roll moment the bar's pivots carry into the chassis (same sign)."""
+        m = self.model
+        left = [w for w in m.wheels if w.side == "left"]
+        right = [w for w in m.wheels if w.side == "right"]
+        if len(left) != 1 or len(right) != 1 or len(m.wheels) != 2:
+            return {}
+        L, R = left[0], right[0]
+        t = float(m.hardpoints[L.contact_patch][1] - m.hardpoints[R.contact_patch][1])
+        st = self.wheel_states
+        zl = st[L.name].contact_patch_mm[2] - m.hardpoints[L.contact_patch][2]
+        zr = st[R.name].contact_patch_mm[2] - m.hardpoints[R.contact_patch][2]
+        out = {"roll_angle_deg": float(np.degrees(np.arctan((zr - zl) / t)))}
+        det = self.details
+        if L.name in pads and R.name in pads:
+            f = det["act_force_N"][0]
+            out["roll_moment_Nm"] = float(0.5 * t * (f[pads[R.name]] - f[pads[L.name]]) / 1000.0)
+            idx = {b.name: k for k, b in enumerate(m.bushings)}
+            for bar in m.anti_roll_bars:
+                mx = 0.0
+                for bn in bar.pivot_bushings:  # the chassis is side A: it receives +F, +M + d x F at its point
+                    k = idx[bn]
+                    F = det["Fg"][0, k]
+                    M = det["Mg"][0, k] + np.cross(det["d"][0, k], F)
+                    mx += (M + np.cross(det["x"][0, k, 0], F))[0]
+                out[f"{bar.name}.roll_moment_Nm"] = float(-mx / 1000.0)
+        return out
 
     # -- elements ---------------------------------------------------------------------------------
     @cached_property
