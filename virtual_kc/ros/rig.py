@@ -359,8 +359,8 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     n_steps = sequence.n_steps
     rate = s["rate"] or None
     ctx = PublishContext(namespace=node.get_namespace(), clock=StepClock.for_rate(rate))
-    names = [b.name for b in model.bushings], [r.name for r in model.spring_rods]
-    for spec in topic_specs(*names):
+    from virtual_kc.sinks.ros_messages import layout_of_model
+    for spec in topic_specs(**layout_of_model(model)):
         ctx.topic_names[spec.name] = node.resolve_topic_name(spec.name)
     sink = RosPublisherSink(node, model=model, n_steps=n_steps, setup=setup_text(model, sequence),
                             rate=rate, wait_for_subscribers=s["wait_for_subscribers"],

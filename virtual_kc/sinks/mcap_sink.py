@@ -135,10 +135,8 @@ class McapSink:
         self.flush_every = max(1, int(flush_every))
         self.extra_metadata = {str(k): str(v) for k, v in (extra_metadata or {}).items()}
         self._layout = layout_of_model(model)
-        self._qos = {s.name: s.qos for s in topic_specs(self._layout["bushing_names"],
-                                                        self._layout["rod_names"], self.n_steps)}
-        self._types = {s.name: s.msgtype for s in topic_specs(self._layout["bushing_names"],
-                                                              self._layout["rod_names"])}
+        self._qos = {s.name: s.qos for s in topic_specs(n_steps=self.n_steps, **self._layout)}
+        self._types = {s.name: s.msgtype for s in topic_specs(**self._layout)}
         self._writer = Ros2McapWriter(self.path, bag_dir=bag_dir, overwrite=overwrite,
                                       max_chunk_messages=None)
         self._meta = dict(meta) if meta is not None else None

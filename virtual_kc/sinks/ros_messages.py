@@ -134,18 +134,31 @@ class TopicSpec:
 
 
 def topic_specs(bushing_names: Iterable[str], rod_names: Iterable[str],
-                n_steps: int | None = None) -> list[TopicSpec]:
-    """Every topic the rig publishes, in a fixed order (relative names)."""
+                n_steps: int | None = None, *, axle_wheels: Sequence[str] = (),
+                element_ns: Sequence[tuple] = (), **_layout: Any) -> list[TopicSpec]:
+    """Every topic the rig publishes, in a fixed order (relative names).
+
+    On an axle (``axle_wheels``: its wheel names) each wheel has its own namespace:
+    ``<wheel>/wheel/pose``, ``<wheel>/wheel/channels``, and its elements' ``<wheel>/bushings/<name>``
+    and ``<wheel>/spring_rods/<name>`` (``element_ns``: (element, wheel) pairs); elements of no
+    wheel (an anti-roll bar) keep ``bushings/<name>``; ``axle/channels`` carries the channels of
+    no wheel (roll, bar, rack, spring rods) and every input. Extra layout keywords are ignored, so
+    ``topic_specs(**layout_of_model(model))`` works."""
     q = step_qos(n_steps)
     specs = [TopicSpec(SETUP_TOPIC, "std_msgs/msg/String", SETUP_QOS),
-             TopicSpec(STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", q),
-             TopicSpec("wheel/pose", "geometry_msgs/msg/PoseStamped", q),
-             TopicSpec("wheel/channels", "sensor_msgs/msg/JointState", q),
-             TopicSpec("load", "geometry_msgs/msg/WrenchStamped", q)]
-    specs += [TopicSpec(f"bushings/{safe_name(b)}", "geometry_msgs/msg/WrenchStamped", q)
-              for b in bushing_names]
-    specs += [TopicSpec(f"spring_rods/{safe_name(r)}", "sensor_msgs/msg/JointState", q)
-              for r in rod_names]
+             TopicSpec(STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", q)]
+    if axle_wheels:
+        for w in axle_wheels:
+            specs += [TopicSpec(f"{w}/wheel/pose", "geometry_msgs/msg/PoseStamped", q),
+                      TopicSpec(f"{w}/wheel/channels", "sensor_msgs/msg/JointState", q)]
+        specs.append(TopicSpec("axle/channels", "sensor_msgs/msg/JointState", q))
+    else:
+        specs += [TopicSpec("wheel/pose", "geometry_msgs/msg/PoseStamped", q),
+                  TopicSpec("wheel/channels", "sensor_msgs/msg/JointState", q)]
+    specs.append(TopicSpec("load", "geometry_msgs/msg/WrenchStamped", q))
+    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names), tuple(element_ns))
+    specs += [TopicSpec(topic, "geometry_msgs/msg/WrenchStamped", q) for _, topic, _ in bushing_plan]
+    specs += [TopicSpec(topic, "sensor_msgs/msg/JointState", q) for _, topic in rod_plan]
     specs.append(TopicSpec("geometry", "visualization_msgs/msg/MarkerArray", q))
     return specs
 
@@ -352,11 +365,18 @@ def row_of_step(step: Any) -> dict | None:
 # ------------------------------------------------------------------------------------------------
 
 def layout_of_model(model: Any) -> dict:
-    """Keyword arguments of :func:`step_messages` that come from the model."""
-    return {"bushing_names": [b.name for b in model.bushings],
-            "rod_names": [r.name for r in model.spring_rods],
-            "wheel_radius_m": float(model.wheel.radius_mm) * _MM,
-            "wheel_width_m": float(model.wheel.width_mm) * _MM}
+    """Keyword arguments of :func:`step_messages` (and :func:`topic_specs`) that come from the model.
+
+    An axle adds ``axle_wheels`` (its wheel names) and ``element_ns`` ((element, wheel) pairs of
+    the elements that belong to a wheel), which put each wheel's topics in its namespace."""
+    out = {"bushing_names": [b.name for b in model.bushings],
+           "rod_names": [r.name for r in model.spring_rods],
+           "wheel_radius_m": float(model.wheel.radius_mm) * _MM,
+           "wheel_width_m": float(model.wheel.width_mm) * _MM}
+    if getattr(model, "is_axle", False):
+        out["axle_wheels"] = [w.name for w in model.wheels]
+        out["element_ns"] = [(k, v) for k, v in model.element_wheel.items() if v]
+    return out
 
 
 def _header(stamp, frame_id):
@@ -408,11 +428,13 @@ def _si_value(kind: int, value: Any) -> float:
 
 
 @functools.lru_cache(maxsize=16)
-def _topic_plan(bushing_names: tuple, rod_names: tuple) -> tuple:
-    """Per bushing ``(name, topic, frame_id)`` and per rod ``(name, topic)``, in model order."""
-    return (tuple((b, f"bushings/{safe_name(b)}", f"bushing/{safe_name(b)}")
+def _topic_plan(bushing_names: tuple, rod_names: tuple, element_ns: tuple = ()) -> tuple:
+    """Per bushing ``(name, topic, frame_id)`` and per rod ``(name, topic)``, in model order
+    (an axle's wheel elements under their wheel's namespace, see :func:`topic_specs`)."""
+    ns = {e: f"{w}/" for e, w in element_ns}
+    return (tuple((b, f"{ns.get(b, '')}bushings/{safe_name(b)}", f"bushing/{safe_name(b)}")
                   for b in bushing_names),
-            tuple((r, f"spring_rods/{safe_name(r)}") for r in rod_names))
+            tuple((r, f"{ns.get(r, '')}spring_rods/{safe_name(r)}") for r in rod_names))
 
 
 @functools.lru_cache(maxsize=16)
@@ -495,9 +517,11 @@ def _geometry(step: Any, header, rod_names: Sequence[str], bushing_names: Sequen
     bush_pts = points_of(np.array(bush_arr)) if bush_arr else []
 
     # The wheel: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin axis).
-    q = _quat_mul(_quat_from_matrix(step.wheel_rotation), _Z_TO_Y)
-    wheel_pose = Pose(position=_point(np.asarray(step.wheel_centre_mm, dtype=float) * _MM),
-                      orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+    def wheel_pose_of(centre_mm, rotation):
+        q = _quat_mul(_quat_from_matrix(rotation), _Z_TO_Y)
+        return Pose(position=_point(np.asarray(centre_mm, dtype=float) * _MM),
+                    orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+    wheel_pose = wheel_pose_of(step.wheel_centre_mm, step.wheel_rotation)
     p_load = np.asarray(step.load_point_mm, dtype=float) * _MM
     f_load = np.asarray(step.load_force_N, dtype=float)
     markers = [
@@ -512,13 +536,21 @@ def _geometry(step: Any, header, rod_names: Sequence[str], bushing_names: Sequen
         marker("load", Marker.ARROW, (0.006, 0.012, 0.02), _color(0.16, 0.75, 0.27),
                points_of(np.array([p_load, p_load + f_load * _FORCE_ARROW_M_PER_N]))),
     ]
+    wheels = getattr(step, "wheels", None) or {}
+    if len(wheels) > 1:  # an axle: every wheel, one marker id each (the first is the one above)
+        for k, st in enumerate(list(wheels.values())[1:], start=1):
+            m = marker("wheel", Marker.CYLINDER, (2 * wheel_radius_m, 2 * wheel_radius_m, wheel_width_m),
+                       _color(0.24, 0.24, 0.24, 0.5), pose=wheel_pose_of(st.centre_mm, st.rotation))
+            m.id = k
+            markers.append(m)
     return M.MarkerArray(markers=markers)
 
 
 def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Sequence[str],
                   rod_names: Sequence[str], n_steps: int | None = None,
                   wheel_radius_m: float = 0.32, wheel_width_m: float = 0.205,
-                  row: Mapping | None | bool = True) -> list[tuple[str, Any]]:
+                  row: Mapping | None | bool = True, axle_wheels: Sequence[str] = (),
+                  element_ns: Sequence[tuple] = ()) -> list[tuple[str, Any]]:
     """The messages of one step as ``[(relative_topic, msg), ...]`` (see the module docstring).
 
     Args:
@@ -529,6 +561,8 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
             the topic set (a name missing from the step is skipped).
         n_steps: the run's number of steps (for ``progress``).
         wheel_radius_m, wheel_width_m: size of the wheel marker.
+        axle_wheels, element_ns: an axle's wheel names and (element, wheel) pairs: per-wheel
+            topics (see :func:`topic_specs`).
         row: the CSV row (``row_of(step)``) for ``virtual_kc/row``; True (default) computes it
             with ``virtual_kc.kc.rows.row_of``; None/False leaves the row status out.
 
@@ -549,30 +583,45 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
         return out
     hdr = _header(stamp, frame_id)
 
-    q = _quat_from_matrix(step.wheel_rotation)
-    pose = M.PoseStamped(header=hdr, pose=M.Pose(
-        position=_point(np.asarray(step.wheel_centre_mm, dtype=float) * _MM),
-        orientation=M.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
-    out.append(("wheel/pose", pose))
+    def pose_of(centre_mm, rotation):
+        q = _quat_from_matrix(rotation)
+        return M.PoseStamped(header=hdr, pose=M.Pose(
+            position=_point(np.asarray(centre_mm, dtype=float) * _MM),
+            orientation=M.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
 
-    names, values = [], []
-    for k, v in step.channels.items():
-        k2, kind = _si_key(str(k))
-        names.append(k2)
-        values.append(_si_value(kind, v))
-    for k, v in step.inputs.items():
-        k2, kind = _si_key(str(k))
-        names.append(f"input/{k2}")
-        values.append(_si_value(kind, v))
-    # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a message
-    # that ends in an empty float64[] by 8 bytes, which strict CDR readers (rosbags) reject.
-    zeros = [0.0] * len(values)
-    out.append(("wheel/channels", M.JointState(header=hdr, name=names, position=values,
-                                               velocity=zeros, effort=list(zeros))))
+    def channels_msg(items, with_inputs=True):
+        names, values = [], []
+        for k, v in items:
+            k2, kind = _si_key(str(k))
+            names.append(k2)
+            values.append(_si_value(kind, v))
+        if with_inputs:
+            for k, v in step.inputs.items():
+                k2, kind = _si_key(str(k))
+                names.append(f"input/{k2}")
+                values.append(_si_value(kind, v))
+        # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a
+        # message that ends in an empty float64[] by 8 bytes, which strict CDR readers reject.
+        zeros = [0.0] * len(values)
+        return M.JointState(header=hdr, name=names, position=values, velocity=zeros, effort=list(zeros))
+
+    if axle_wheels:  # per wheel: its pose and its channels (without the wheel prefix)
+        taken = set()
+        for w in axle_wheels:
+            st = step.wheels[w]
+            out.append((f"{w}/wheel/pose", pose_of(st.centre_mm, st.rotation)))
+            pre = f"{w}."
+            mine = [(k[len(pre):], v) for k, v in step.channels.items() if k.startswith(pre)]
+            taken.update(pre + k for k, _ in mine)
+            out.append((f"{w}/wheel/channels", channels_msg(mine, with_inputs=False)))
+        out.append(("axle/channels", channels_msg([(k, v) for k, v in step.channels.items() if k not in taken])))
+    else:
+        out.append(("wheel/pose", pose_of(step.wheel_centre_mm, step.wheel_rotation)))
+        out.append(("wheel/channels", channels_msg(step.channels.items())))
 
     out.append(("load", _wrench(_header(stamp, LOAD_FRAME), step.load_force_N,
                                 np.asarray(step.load_moment_Nmm, dtype=float) * _MM)))
-    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names))
+    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names), tuple(map(tuple, element_ns)))
     for b, topic, frame in bushing_plan:
         s = step.bushings.get(b)
         if s is None:

@@ -106,8 +106,7 @@ class RosPublisherSink:
             raise RuntimeError("RosPublisherSink was closed; make a new one")
         from virtual_kc.sinks.msgdefs import get_message
 
-        for spec in topic_specs(self._layout["bushing_names"], self._layout["rod_names"],
-                                self.n_steps):
+        for spec in topic_specs(n_steps=self.n_steps, **self._layout):
             pub = self.node.create_publisher(get_message(spec.msgtype), spec.name,
                                              spec.qos.to_rclpy())
             self._pubs[spec.name] = pub
