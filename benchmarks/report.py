@@ -5,7 +5,7 @@ import numpy as np
 
 from .cases import AGREE_TOL
 
-SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
+SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
             "discovery", "long_run", "agreement", "targets")
 
 
@@ -101,6 +101,16 @@ def targets(results) -> list:
             limit_ms=b["per_solve_ms"])
     else:
         add("10,000 variant solves", "<= 5 s", None, None, note=_why(b))
+
+    ax = results.get("axle", {})
+    if _ok(ax) and ax.get("models"):
+        for name, r in ax["models"].items():
+            add(f"axle from rest ({r['n_unknowns']} unknowns)", "<= 3 ms", r["from_rest_worst_median_ms"],
+                r["from_rest_worst_median_ms"] <= 3.0, note=f"{name}, slowest of 3 cases (medians)")
+            add("axle warm sweep step: median", "<= 1 ms", r["warm_median_ms"], r["warm_median_ms"] <= 1.0,
+                note=f"{name}; p99 {r['warm_p99_ms']:.3g} ms, {r['warm_mean_iterations']:.2g} iterations")
+    else:
+        add("axle from rest / warm step", "<= 3 ms / <= 1 ms", None, None, note=_why(ax))
 
     e = results.get("e2e", {})
     rig = e.get("rig", {}) if _ok(e) else {}

@@ -10,6 +10,7 @@ description: >
   Moment about Z at both contact patches, the same in the vehicle frame, -200 to +200 N*m and
   back, static wheel loads held (4709 N per wheel), rack held.
 model: double_wishbone_axle.yaml
+applies_to: ["*axle*"]         # axle models (two wheels); the single-corner tests are the plain ones
 reports:
   - aligning_torque_steer
 base:

@@ -164,3 +164,33 @@ def test_bar_roll_rate_equals_the_hand_formula_on_a_rigid_variant():
     # on the compliant bundled axle the bushings act in series with the bar: less at the wheel
     k_compliant = _opposed_rate(load_model(AXLE)) - _opposed_rate(_axle_variant(bar_text, "rate_Nm_per_deg: 0"))
     assert k_compliant < k_solver
+
+
+def test_roll_gradients_match_finite_differences(axle):
+    """The roll sequence's fitted gradients (through rows and summary, as a run reports them)
+    against central differences of the solver at +-0.5 mm of opposed pad travel."""
+    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.runner import iter_steps
+    from virtual_kc.kc.sequence import load_sequence
+    seq = load_sequence("roll")
+    rows = [row_of(s) for s in iter_steps(axle, seq)]
+    g = summary_from_rows(rows, run_meta(axle, seq))["gradients"]
+    d = 0.5
+    a, b = (solve(axle, LoadCase(wheel_travel_mm={"front_left": s * d, "front_right": -s * d})).channels
+            for s in (-1, 1))  # a: left down, right up = positive roll
+    dphi = a["roll_angle_deg"] - b["roll_angle_deg"]
+    assert dphi > 0
+    fd = {"roll_stiffness_Nm_per_deg": (a["roll_moment_Nm"] - b["roll_moment_Nm"]) / dphi,
+          "front_bar.bar_roll_stiffness_Nm_per_deg":
+              (a["front_bar.roll_moment_Nm"] - b["front_bar.roll_moment_Nm"]) / dphi,
+          "front_left.roll_steer_deg_per_deg": (a["front_left.dToe_deg"] - b["front_left.dToe_deg"]) / dphi,
+          "front_right.roll_camber_deg_per_deg": (a["front_right.dCamber_deg"] - b["front_right.dCamber_deg"]) / dphi}
+    for key, ref in fd.items():
+        assert g[key]["status"] == "ok" and g[key]["n_points"] >= 5
+        assert g[key]["value"] == pytest.approx(ref, rel=0.02), (key, g[key]["value"], ref)
+    # mirror: the right wheel reports what the left reports, with the sign of the roll
+    assert g["front_right.roll_steer_deg_per_deg"]["value"] == pytest.approx(
+        -g["front_left.roll_steer_deg_per_deg"]["value"], rel=1e-9)
+    # the bar carries a part of the roll moment, not all of it and not nothing
+    share = g["front_bar.bar_roll_stiffness_Nm_per_deg"]["value"] / g["roll_stiffness_Nm_per_deg"]["value"]
+    assert 0.2 < share < 0.6

@@ -117,7 +117,9 @@ def test_gradient_matches_finite_differences(dw, dw_gradients, key):
 
 
 def test_every_catalogue_gradient_is_covered():
-    assert {_fd_name(k).split("@")[0] for k in EXPECTED} | {"longitudinal_track"} == set(CATALOGUE)
+    # the axle's roll gradients are checked against finite differences in tests/test_axle.py
+    roll = {"roll_stiffness", "bar_roll_stiffness", "roll_steer", "roll_camber"}
+    assert {_fd_name(k).split("@")[0] for k in EXPECTED} | {"longitudinal_track"} | roll == set(CATALOGUE)
 
 
 def test_gradients_report_unit_window_and_r2(dw_gradients):
