@@ -50,7 +50,8 @@ hardpoints:
   # the contact patch (scrub radius) and 12 mm ahead of it (mechanical trail).
   TRw:  [120, 745, 170]      # trackrod, steering arm end (115 mm ahead of the kingpin)
   TRc:  [120, 240, 148]      # trackrod, rack end: on the line from the outer point to the front-view
-                             # instant centre, at the inboard pivots' line (zero bump steer, 2-D rule)
+                             # instant centre, at the inboard pivots' line (the 2-D rule for zero
+                             # bump steer; in 3-D the bounce sequence gives 2.2 deg/m toe-in)
   # Pushrod: picked up on the lower wishbone 60 mm inboard of the ball joint (a clevis 25 mm above
   # the wishbone), 730 mm long, 39 deg above the horizontal in front view.
   PRw:  [0, 700, 165]        # pushrod, wishbone end
@@ -95,10 +96,16 @@ spring_rods:
   spring:
     role: spring
     ends: [Sc, RS]           # end 1 on the chassis, end 2 on the rocker
-    # 250 N/mm (1430 lb/in), a usual front spring of the class. With the motion ratio of about 0.7
-    # (spring per wheel travel) it gives a wheel rate near 250 * 0.7^2 = 120 N/mm: a ride frequency
-    # of sqrt(120 000 / 210) / (2 pi) = 3.8 Hz for the 210 kg front corner, a stiff-but-not-ground-
-    # effect aero car.
+    # 250 N/mm (1430 lb/in), a usual front spring of the class. The linkage's motion ratio is 0.77
+    # mm of spring per mm of wheel travel (0.74 with the rod ends' and pushrod's compliance in
+    # series; docs/rockers_pushrods.md), so the wheel rate is about 250 * 0.77^2 = 148 N/mm, plus
+    # 5 N/mm from the rocker's rising ratio under the spring force: the bounce sequence reports
+    # 148 N/mm. That is a ride frequency of sqrt(148 000 / 214) / (2 pi) = 4.2 Hz on the 214 kg
+    # (2100 N) front corner: a stiff aero car, not a ground-effect one.
+    # The spring is linear both ways: past about 34 mm of rebound from the design position it goes
+    # into tension (a real coil-over's spring would come loose and the damper's droop stop take
+    # over). The bundled bounce sequence's +-60 mm is a passenger car's travel, more than this
+    # car's; its gradients are fitted over +-20 mm.
     axial: {type: linear, rate: 250}
     # Set so that the design position carries the bundled sequences' 4709 N (see the header): the
     # bounce sequence's pad force at zero travel is 4709 N within 1 N (tests/test_pushrod.py).
