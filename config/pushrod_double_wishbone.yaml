@@ -18,6 +18,12 @@
 # - the rack sits ahead of the axle, its trackrod nearly parallel to the lower wishbone in front
 #   view (small bump steer).
 #
+# Compliance: every part is rigid and every joint a spherical bearing, so the lateral and
+# longitudinal compliances come out small (lateral 0.007 mm/kN, lateral camber -0.005 deg/kN,
+# longitudinal 0.03 mm/kN). A real car's come mostly from the flex of its upright, hub, wheel and
+# wishbones, which this file leaves out (a hub body on a bearing bushing would add it; see
+# multilink_5link.yaml). Flex in the pushrod's load path would also lower the motion ratio a little.
+#
 # How the paper's elements map onto it (Section 2; see docs/rockers_pushrods.md):
 # - the rocker is a RIGID ELEMENT on one chassis bushing (its pivot), rigid in translation and in
 #   the two rotations across the pivot axis and soft about it; the bushing's local x axis is the
