@@ -181,8 +181,9 @@ def test_roll_gradients_match_finite_differences(axle):
     dphi = a["roll_angle_deg"] - b["roll_angle_deg"]
     assert dphi > 0
     fd = {"roll_stiffness_Nm_per_deg": (a["roll_moment_Nm"] - b["roll_moment_Nm"]) / dphi,
-          "front_bar.bar_roll_stiffness_Nm_per_deg":
-              (a["front_bar.roll_moment_Nm"] - b["front_bar.roll_moment_Nm"]) / dphi,
+          "front_bar.bar_roll_stiffness_Nm_per_deg":  # bar's term of the elastic energy in roll
+              (a["front_bar.torque_Nm"] - b["front_bar.torque_Nm"]) / dphi
+              * (a["front_bar.twist_deg"] - b["front_bar.twist_deg"]) / dphi,
           "front_left.roll_steer_deg_per_deg": (a["front_left.dToe_deg"] - b["front_left.dToe_deg"]) / dphi,
           "front_right.roll_camber_deg_per_deg": (a["front_right.dCamber_deg"] - b["front_right.dCamber_deg"]) / dphi}
     for key, ref in fd.items():

@@ -53,11 +53,13 @@ class GradientDef:
     window: float  # default half width of the fit window, in the driving input's unit
     definition: str
     scope: str = "wheel"  # "wheel" (per wheel on an axle), "axle" (one per axle) or "bar" (per anti-roll bar)
+    times: str = ""  # a second channel: the value is the product of both slopes (see bar_roll_stiffness)
 
 
-def _g(name, unit, channel, cs, inputs, regressor, rs, scale, window, definition, scope="wheel"):
+def _g(name, unit, channel, cs, inputs, regressor, rs, scale, window, definition, scope="wheel", times=""):
     key = name + "_" + unit.replace("/", "_per_").replace(" ", "").replace("*", "")
-    return GradientDef(name, key, unit, channel, cs, tuple(inputs), regressor, rs, scale, window, definition, scope)
+    return GradientDef(name, key, unit, channel, cs, tuple(inputs), regressor, rs, scale, window, definition, scope,
+                       times)
 
 
 CATALOGUE = MappingProxyType({g.name: g for g in (
@@ -94,9 +96,9 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
     # an axle of a left and a right wheel, in roll (opposed wheel travel)
     _g("roll_stiffness", "N*m/deg", "roll_moment_Nm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
        "roll moment the wheel pads put into the body per deg of roll angle (axle)", "axle"),
-    _g("bar_roll_stiffness", "N*m/deg", "{bar}.roll_moment_Nm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+",
-       1.0, 20.0, "roll moment carried by the anti-roll bar's pivots per deg of roll angle (its share of "
-       "roll_stiffness)", "bar"),
+    _g("bar_roll_stiffness", "N*m/deg", "{bar}.torque_Nm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+",
+       1.0, 20.0, "the anti-roll bar's share of roll_stiffness: d torque / d roll times d twist / d roll "
+       "(its term of the roll stiffness's elastic energy, k_bar,eff (d twist / d roll)^2)", "bar", "{bar}.twist_deg"),
     _g("roll_steer", "deg/deg", "dToe_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
        "toe-in change per deg of roll angle (positive roll: right side down)"),
     _g("roll_camber", "deg/deg", "dCamber_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
@@ -213,7 +215,10 @@ def resolve_all(req, seq, model) -> list:
         names = [b.name for b in model.anti_roll_bars] if g.scope == "bar" else [""]
         for bar in names:
             key = f"{bar}.{req.key}" if bar else req.key
-            out.append(resolve(replace(req, key=key), seq, 1, channel=g.channel.format(bar=bar), exclude=family))
+            spec = resolve(replace(req, key=key), seq, 1, channel=g.channel.format(bar=bar), exclude=family)
+            if g.times:
+                spec["times"] = g.times.format(bar=bar)
+            out.append(spec)
     return out
 
 
@@ -276,6 +281,7 @@ def fit_one(spec: dict, rows) -> dict:
     lo, hi = w["from"], w["to"]
     tol = 1e-9 * max(1.0, abs(w["half_width"]))
     sel = [r for r in rows if r.get("converged") == "true" and spec["channel"] in r and spec["regressor"] in r
+           and (not spec.get("times") or spec["times"] in r)
            and lo - tol <= float(r[spec["input"]]) <= hi + tol and _matches(r, spec["fixed"])]
     groups = {}
     for r in sel:
@@ -313,6 +319,13 @@ def _fit_rows(spec, rs) -> dict:
         return res
     f = linear_fit(x, y)
     res.update(value=f["slope"] * spec["scale"], r2=f["r2"], intercept=f["intercept"], status="ok")
+    if spec.get("times"):  # the product of two slopes against the same regressor
+        y2 = [float(r[spec["times"]]) for r in rs]
+        if not all(math.isfinite(v) for v in y2):
+            res.update(value=None, status="non-finite values in the window")
+            return res
+        f2 = linear_fit(x, y2)
+        res.update(value=res["value"] * f2["slope"], times_slope=f2["slope"], times_r2=f2["r2"])
     return res
 
 

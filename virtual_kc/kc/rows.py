@@ -337,7 +337,8 @@ class SummaryBuilder:
         self._g = []
         for spec in self.specs:
             w = spec["window"]
-            keys = [spec["input"], spec["regressor"], spec["channel"], *spec["by"], *spec["fixed"]]
+            keys = [spec["input"], spec["regressor"], spec["channel"], *([spec["times"]] if spec.get("times") else []),
+                    *spec["by"], *spec["fixed"]]
             keys = list(dict.fromkeys(keys))
             self._g.append({"spec": spec, "keys": keys, "lo": w["from"], "hi": w["to"],
                             "tol": 1e-9 * max(1.0, abs(w["half_width"])), "present": None, "values": array("d")})

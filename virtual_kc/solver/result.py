@@ -216,8 +216,7 @@ class SolveResult:
         design track t, ``atan((dZ_right - dZ_left) / t)``: positive when the body would roll
         right side down relative to the wheels (ISO 8855). ``roll_moment_Nm``: the moment about X
         the wheel pads' forces put into the body against that roll, ``t/2 (F_right - F_left)``
-        (with pads under both wheels). Per anti-roll bar, ``<bar>.roll_moment_Nm``: the part of
-        the roll moment the bar's pivots carry into the chassis (same sign)."""
+        (with pads under both wheels)."""
         m = self.model
         left = [w for w in m.wheels if w.side == "left"]
         right = [w for w in m.wheels if w.side == "right"]
@@ -233,15 +232,6 @@ class SolveResult:
         if L.name in pads and R.name in pads:
             f = det["act_force_N"][0]
             out["roll_moment_Nm"] = float(0.5 * t * (f[pads[R.name]] - f[pads[L.name]]) / 1000.0)
-            idx = {b.name: k for k, b in enumerate(m.bushings)}
-            for bar in m.anti_roll_bars:
-                mx = 0.0
-                for bn in bar.pivot_bushings:  # the chassis is side A: it receives +F, +M + d x F at its point
-                    k = idx[bn]
-                    F = det["Fg"][0, k]
-                    M = det["Mg"][0, k] + np.cross(det["d"][0, k], F)
-                    mx += (M + np.cross(det["x"][0, k, 0], F))[0]
-                out[f"{bar.name}.roll_moment_Nm"] = float(-mx / 1000.0)
         return out
 
     # -- elements ---------------------------------------------------------------------------------
