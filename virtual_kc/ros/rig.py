@@ -44,7 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, metavar="HZ",
                    help="publish at most HZ steps per second (default: as fast as the solver goes)")
     p.add_argument("--wait-for-subscribers", type=int, default=None, metavar="N",
-                   help="before the first step, wait until N subscribers are on the status topic")
+                   help="before the first step, wait until N subscribers are there: N distinct "
+                        "nodes that subscribe to any of the rig's topics (one 'ros2 topic echo' of "
+                        "any topic, e.g. wheel/pose or bushings/<name>, counts as one)")
     p.add_argument("--hold", action="store_true", default=None,
                    help="after the last step stay up, the last state latched, until Ctrl-C")
     p.add_argument("--no-mcap", action="store_true", default=None, help="do not record an MCAP file")
@@ -366,8 +368,8 @@ def run_rig(node, s: dict, *, joined: float | None = None,
                             rate=rate, wait_for_subscribers=s["wait_for_subscribers"],
                             context=ctx, keep_publishers=True)
     if s["wait_for_subscribers"]:
-        log.info(f"waiting for {s['wait_for_subscribers']} subscriber(s) on "
-                 f"{ctx.topic('status')}")
+        log.info(f"waiting for {s['wait_for_subscribers']} subscriber(s): distinct nodes on any "
+                 f"of the rig's topics (e.g. {ctx.topic('wheel/pose')})")
     log.info(f"{sequence.name}: {n_steps} steps on {getattr(model, 'name', 'model')}, topics "
              f"under {node.get_namespace()}")
     extra_sinks = [sink]

@@ -13,11 +13,34 @@ import time
 from typing import Any, Sequence
 
 from virtual_kc.sinks.ros_messages import (
-    FRAME_ID, SETUP_TOPIC, STATUS_TOPIC, PublishContext, StepClock, current_context,
+    FRAME_ID, SETUP_TOPIC, PublishContext, StepClock, current_context,
     hold_signals, layout_of_model, setup_message, topic_specs,
 )
 
-__all__ = ["RosPublisherSink", "SubscriberWaitTimeout"]
+__all__ = ["RosPublisherSink", "SubscriberWaitTimeout", "subscribing_nodes"]
+
+
+def _subscriptions(node: Any, topic: str, exclude: tuple[str, str] | None = None) -> list:
+    """The graph's subscriptions on ``topic`` (``TopicEndpointInfo``), without ``exclude``'s
+    (a ``(namespace, name)`` node)."""
+    infos = node.get_subscriptions_info_by_topic(topic)
+    return [i for i in infos if exclude is None or (i.node_namespace, i.node_name) != exclude]
+
+
+def subscribing_nodes(node: Any, topics: Sequence[str],
+                      exclude: tuple[str, str] | None = None) -> set:
+    """The distinct nodes that subscribe to any of ``topics`` (resolved names), as seen in the
+    ROS graph by ``node``: one key ``(namespace, name, participant)`` per node, so a node that
+    subscribes to several of the topics counts once, and two processes that run nodes of the
+    same name count twice. ``participant`` is the DDS participant's GUID prefix (the first 12
+    bytes of the endpoint GID, RTPS); readers of plain DDS programs, whose node name is unknown,
+    count once per participant. ``exclude``: a ``(namespace, name)`` node not to count (the
+    rig's own)."""
+    out = set()
+    for topic in topics:
+        for info in _subscriptions(node, topic, exclude):
+            out.add((info.node_namespace, info.node_name, bytes(info.endpoint_gid[:12])))
+    return out
 
 
 class SubscriberWaitTimeout(TimeoutError):
@@ -34,8 +57,9 @@ class RosPublisherSink:
         n_steps: the run's number of steps (QoS depth and ``progress``); None = unknown.
         setup: the ``setup`` YAML text (:func:`~virtual_kc.sinks.ros_messages.setup_text`).
         rate: publish at most ``rate`` steps per second (None/0: as fast as they come).
-        wait_for_subscribers: in ``open()``, wait until this many subscribers are matched on
-            ``status``, then until the matches on all topics settle (0.3 s without change).
+        wait_for_subscribers: in ``open()``, wait until this many distinct subscribing nodes
+            (:func:`subscribing_nodes`) are on any of the rig's topics, then until the matches on
+            all topics settle (0.3 s without change).
         wait_timeout_s: give up waiting after this long (None: wait forever) with
             :class:`SubscriberWaitTimeout`.
         context: the run's :class:`PublishContext` (shared with the MCAP recorder); default:
@@ -123,22 +147,31 @@ class RosPublisherSink:
             raise
 
     def wait_for(self, n: int, timeout_s: float | None = None, settle_s: float = 0.3) -> None:
-        """Block until ``n`` subscribers are matched on ``status`` and the matches settled."""
+        """Block until ``n`` distinct nodes subscribe to any of the rig's topics (one
+        ``ros2 topic echo`` of any topic counts as one), then until every subscription the
+        graph shows is matched and the matches settled (``settle_s`` without change, at most
+        3 s). The rig's own node is not counted."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
-        status = self._pubs[STATUS_TOPIC]
-        while status.get_subscription_count() < n:
+        pubs = list(self._pubs.values())
+        names = [p.topic_name for p in pubs]
+        me = (self.node.get_namespace(), self.node.get_name())
+        while len(subscribing_nodes(self.node, names, exclude=me)) < n:
             if deadline is not None and time.monotonic() > deadline:
                 raise SubscriberWaitTimeout(
-                    f"{n} subscriber(s) on {status.topic_name} not seen within {timeout_s:g} s")
+                    f"{n} subscribing node(s) on the topics under {self.context.namespace} not "
+                    f"seen within {timeout_s:g} s")
             time.sleep(0.02)
         counts = None
         stable_since = time.monotonic()
         end = time.monotonic() + 3.0
         while time.monotonic() < end:
-            now = [p.get_subscription_count() for p in self._pubs.values()]
+            # matched (publisher side) and seen (graph) subscriptions per topic
+            now = [(p.get_subscription_count(), len(_subscriptions(self.node, p.topic_name, me)))
+                   for p in pubs]
             if now != counts:
                 counts, stable_since = now, time.monotonic()
-            elif time.monotonic() - stable_since >= settle_s:
+            elif (time.monotonic() - stable_since >= settle_s
+                  and all(matched >= seen for matched, seen in now)):
                 break
             time.sleep(0.02)
 
