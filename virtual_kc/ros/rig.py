@@ -284,6 +284,26 @@ def _is_bad_input(e: BaseException) -> bool:
                           FileExistsError, IsADirectoryError, NotADirectoryError))
 
 
+def _publish_parameters(node, s: dict, *, model: str, out: str, sink) -> dict:
+    """Every ROS parameter set to the value in effect (virtual_kc.ros.parameters); returns the
+    live values of the dynamic ones (``rate``, ``hold``), which their parameters change."""
+    from virtual_kc.ros.parameters import hold_in_effect
+
+    values = {name: s[name] for name in PARAMETERS}
+    values.update(model=model, out=out)
+    live = {"rate": s["rate"], "hold": bool(s["hold"])}
+
+    def on_change(name, value):
+        if name == "rate":
+            sink.set_rate(value or None)
+        live[name] = value
+        node.get_logger().info(f"parameter {name} set to {value!r}")
+
+    help_of = {a.dest: a.help for a in build_parser()._actions if a.help}
+    hold_in_effect(node, values, help_of, on_change)
+    return live
+
+
 #: Then, if other nodes are in the graph: until the subscription counts of every topic have
 #: not changed for this long (at most DISCOVERY_SETTLE_MAX_S), and every reader acknowledged.
 DISCOVERY_SETTLE_S = 0.4
@@ -348,7 +368,7 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     ``wait_for_subscribers`` or ``hold`` the publishers stay at least ``grace_s`` from then
     (see virtual_kc.ros.discovery), so that a subscriber started before the rig gets every step.
     ``sides``: the run's side processes, started already, or True to start them now."""
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.kc.run import default_run_dir, run_sequence
     from virtual_kc.kc.runner import resolve_model
     from virtual_kc.kc.sequence import load_sequence
     from virtual_kc.sinks.ros_messages import (PublishContext, StepClock, setup_text, topic_specs,
@@ -367,6 +387,9 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     sink = RosPublisherSink(node, model=model, n_steps=n_steps, setup=setup_text(model, sequence),
                             rate=rate, wait_for_subscribers=s["wait_for_subscribers"],
                             context=ctx, keep_publishers=True)
+    # the run folder chosen now (as run_sequence would), so that the parameter `out` shows it
+    out_dir = s["out"] or str(default_run_dir(sequence.name))
+    live = _publish_parameters(node, s, model=s["model"] or str(model.file), out=out_dir, sink=sink)
     if s["wait_for_subscribers"]:
         log.info(f"waiting for {s['wait_for_subscribers']} subscriber(s): distinct nodes on any "
                  f"of the rig's topics (e.g. {ctx.topic('wheel/pose')})")
@@ -380,7 +403,7 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     try:
         with use_context(ctx):
             outcome = run_sequence(
-                sequence, model=model, out_dir=s["out"] or None, force=s["force"],
+                sequence, model=model, out_dir=out_dir, force=s["force"],
                 on_failure=s["on_failure"], extra_sinks=extra_sinks, mcap=not s["no_mcap"],
                 rerun=rerun, rerun_address=rerun_address, exaggerate=s["exaggerate"],
                 side_processes=sides)
@@ -390,16 +413,17 @@ def run_rig(node, s: dict, *, joined: float | None = None,
               f"run folder {outcome.run_dir}", flush=True)
         # The publishers outlive run_sequence (keep_publishers): a subscriber that matched while
         # the run folder was being written still gets the transient-local history; wait for it.
-        if not s["wait_for_subscribers"] and not s["hold"]:
+        if not s["wait_for_subscribers"] and not live["hold"]:
             _discovery_grace(node, sink, joined, grace_s)
         sink.wait_for_acks()
         if s["debug"]:
             print(f"{PROG}: {timeline_text(outcome.timeline, joined)}", file=sys.stderr, flush=True)
-        if s["hold"]:
-            log.info("holding the last state (transient-local topics); Ctrl-C to exit")
+        if live["hold"]:
+            log.info("holding the last state (transient-local topics); Ctrl-C (or "
+                     f"`ros2 param set {node.get_fully_qualified_name()} hold false`) to exit")
             try:
-                while True:
-                    time.sleep(0.5)
+                while live["hold"]:
+                    time.sleep(0.1)
             except KeyboardInterrupt:  # the normal end of --hold: exit with the run's code
                 pass
         return rc

@@ -9,6 +9,7 @@ arrive. Publishing needs no spinning, so ``write`` works from the thread that ru
 """
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any, Sequence
 
@@ -103,6 +104,9 @@ class RosPublisherSink:
         self._open = False
         self._closed = False
         self._pace0: tuple[float, int] | None = None
+        self._last_published: tuple[float, int] | None = None
+        self._pace_lock = threading.Lock()
+        self._repaced = threading.Event()
         self.published_steps = 0
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -179,21 +183,46 @@ class RosPublisherSink:
         if not self._open:
             raise RuntimeError("RosPublisherSink is not open")
         index = int(step.index)
-        if self.rate is not None and self._pace0 is None:
-            self._pace0 = (time.monotonic(), index)
+        with self._pace_lock:
+            if self.rate is not None and self._pace0 is None:
+                self._pace0 = (time.monotonic(), index)
         data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
         with hold_signals():  # every topic gets the step, or none does
             for rel, _msgtype, cdr in data:
                 self._pubs[rel].publish(cdr)  # rclpy publishes bytes as a serialized message
             self.published_steps += 1
+            self._last_published = (time.monotonic(), index)
         # Pacing after publishing: step i goes out as soon as it is solved, then the sink waits
         # until step i+1 is due. A Ctrl-C during the wait thus finds step i published (and in the
         # sinks before this one), not half-distributed.
-        if self.rate is not None and (self.n_steps is None or index + 1 < self.n_steps):
-            t0, i0 = self._pace0
-            delay = t0 + (index + 1 - i0) / self.rate - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
+        if self.n_steps is None or index + 1 < self.n_steps:
+            self._wait_until_due(index + 1)
+
+    def set_rate(self, rate: float | None) -> None:
+        """Publish the steps still to come at most ``rate`` steps per second (None or 0: as fast
+        as they come), counted from the last step published; a wait for the next step is cut
+        short. The step stamps keep the period the run started with (the run's StepClock), so
+        a stamp still identifies its step. Thread-safe (the rig calls it from its ``rate``
+        parameter's callback)."""
+        rate = float(rate) if rate else None
+        if rate is not None and not (rate > 0 and rate < float("inf")):
+            raise ValueError(f"rate must be > 0 Hz, got {rate}")
+        with self._pace_lock:
+            self.rate = rate
+            self._pace0 = self._last_published if rate is not None else None
+            self._repaced.set()
+
+    def _wait_until_due(self, index: int) -> None:
+        """Sleep until step ``index`` is due at the current rate; :meth:`set_rate` wakes it."""
+        while True:
+            with self._pace_lock:
+                if self.rate is None or self._pace0 is None:
+                    return
+                t0, i0 = self._pace0
+                delay = t0 + (index - i0) / self.rate - time.monotonic()
+                self._repaced.clear()
+            if delay <= 0 or not self._repaced.wait(delay):
+                return
 
     def wait_for_acks(self, timeout_s: float | None = None) -> bool:
         """Wait until every subscriber acknowledged everything (True) or the time is up."""
