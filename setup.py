@@ -28,6 +28,10 @@ for _kind in ("config", "test_sequences"):
     _files = _yaml_files(_kind)
     if _files:
         data_files.append(("share/%s/%s" % (PACKAGE, _kind), _files))
+# the Foxglove layout of the rig's topics and recordings (docs/foxglove.md)
+_layouts = sorted(p for p in glob(os.path.join("foxglove", "*.json")) if os.path.isfile(p))
+if _layouts:
+    data_files.append(("share/%s/foxglove" % PACKAGE, _layouts))
 
 setup(
     name=PACKAGE,

@@ -19,7 +19,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PKG = "virtual_kc"
 COPIED = ["package.xml", "setup.py", "setup.cfg", "resource", "virtual_kc", "config",
-          "test_sequences", "README.md"]
+          "test_sequences", "foxglove", "README.md"]
 KINDS = ("config", "test_sequences")
 EXECUTABLES = ("rig", "replay", "virtual-kc")
 
@@ -103,6 +103,11 @@ def test_yaml_files_installed(ws, kind):
     expected = _yaml_names(ws["src"] / kind)
     assert expected, "the copy always has at least one YAML"
     assert _yaml_names(ws["install"] / "share" / PKG / kind) == expected
+
+
+def test_foxglove_layout_installed(ws):
+    installed = ws["install"] / "share" / PKG / "foxglove" / "virtual_kc.json"
+    assert installed.read_bytes() == (REPO / "foxglove" / "virtual_kc.json").read_bytes()
 
 
 def test_python_package_installed(ws):
