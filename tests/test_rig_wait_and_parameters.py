@@ -101,8 +101,9 @@ def test_one_subscriber_on_any_one_topic_starts_the_run(tmp_path, ros_env, topic
         partial = run_dir / "results.csv.partial"
         solved = len(partial.read_text().splitlines()) - 1 if partial.exists() else 0
         assert solved <= 0, "the rig started without a subscriber"
-        sub = subprocess.Popen([sys.executable, str(HELPERS / "one_topic_subscriber.py"),
-                                f"/virtual_kc/{topic}", msgtype, str(N_STEPS), "--timeout-s", "20"],
+        sub = subprocess.Popen([sys.executable, str(HELPERS / "ros_subscriber.py"),
+                                f"/virtual_kc/{topic}", str(N_STEPS), "--type", msgtype,
+                                "--timeout-s", "20"],
                                env=ros_env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
         rig_out, rig_err = rig.communicate(timeout=BUDGET_S - (time.monotonic() - t0))

@@ -1,26 +1,31 @@
-"""Subscribe to a std_msgs/String topic and print every message received, in arrival order.
+"""Subscribe to one topic (reliable, volatile) and print every message received, in arrival order.
 
-Usage: python ros_subscriber.py TOPIC N [--timeout-s SECONDS]
+Usage: python ros_subscriber.py TOPIC N [--type PKG/msg/TYPE] [--timeout-s SECONDS]
 
-Prints READY once the subscription exists, then "RECV <data>" per message, then DONE <count>.
-Exits 0 after N messages, 1 on timeout (having printed what it got).
+The type defaults to std_msgs/msg/String. Prints READY once the subscription exists, then
+"RECV <data>" per message (a String's data; for other types the message's header stamp), then
+DONE <count>. Exits 0 after N messages, 1 on timeout (having printed what it got). Like
+``ros2 topic echo TOPIC``: one node, one subscription.
 """
 import argparse
+import importlib
 import sys
 import time
 
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import String
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("topic")
     ap.add_argument("n", type=int)
+    ap.add_argument("--type", default="std_msgs/msg/String")
     ap.add_argument("--timeout-s", type=float, default=20.0)
     args = ap.parse_args(argv)
 
+    pkg, kind, name = args.type.split("/")
+    cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL,
                      depth=max(args.n, 1), durability=DurabilityPolicy.VOLATILE)
     received = []
@@ -28,10 +33,11 @@ def main(argv=None):
     node = rclpy.create_node("vkc_test_subscriber")
 
     def on_msg(msg):
-        received.append(msg.data)
-        print(f"RECV {msg.data}", flush=True)
+        text = msg.data if hasattr(msg, "data") else msg.header.stamp
+        received.append(text)
+        print(f"RECV {text}", flush=True)
 
-    node.create_subscription(String, args.topic, on_msg, qos)
+    node.create_subscription(cls, args.topic, on_msg, qos)
     print("READY", flush=True)
     try:
         deadline = time.monotonic() + args.timeout_s

@@ -36,7 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "publishes every step on ROS topics (SI units, REP-103) and writes the run folder "
                     "(results.csv, summary.json, report, MCAP, Rerun).",
         epilog="Every option is also a ROS parameter: --ros-args -p sequence:=lateral.yaml "
-               "-p rate:=10.0 -p wait_for_subscribers:=1 ... Command-line options win over parameters. "
+               "-p rate:=10.0 -p wait_for_subscribers:=1 ... Command-line options win over parameters; "
+               "once the run starts each parameter holds the value in effect, and all but rate and "
+               "hold (which take effect at once: ros2 param set /virtual_kc/rig rate 50) are read-only. "
                "Standard remapping works: --ros-args -r __ns:=/front_left (default namespace /virtual_kc).")
     p.add_argument("--sequence", help="test sequence (path or bundled name, e.g. lateral.yaml); required")
     p.add_argument("--model", help="suspension model file (path or bundled name); default: the sequence's model")
