@@ -90,6 +90,9 @@ class DesignGeometry:
     bushings: Sequence[str] = ()
     wheel_rotation_design: np.ndarray | None = field(default=None)
     bushing_design_mm: Mapping[str, np.ndarray] = field(default_factory=dict)
+    # an axle's other wheels: the hardpoint keys of their design wheel centres (model order);
+    # their design orientation is the identity, like the first wheel's
+    other_wheel_centre_keys: Sequence[str] = ()
 
     def __post_init__(self) -> None:
         hps = {str(k): _vec3(v, f"hardpoint {k!r}") for k, v in self.hardpoints_mm.items()}
@@ -103,8 +106,10 @@ class DesignGeometry:
             missing = [k for k in keys if k not in hps]
             if missing:
                 raise ValueError(f"link {name!r} refers to unknown hardpoints {missing}")
-        if self.wheel_centre_key not in hps:
-            raise ValueError(f"wheel_centre_key {self.wheel_centre_key!r} is not a hardpoint")
+        for key in (self.wheel_centre_key, *self.other_wheel_centre_keys):
+            if key not in hps:
+                raise ValueError(f"wheel centre key {key!r} is not a hardpoint")
+        object.__setattr__(self, "other_wheel_centre_keys", tuple(str(k) for k in self.other_wheel_centre_keys))
         for what in ("wheel_radius_mm", "wheel_width_mm"):
             v = float(getattr(self, what))
             if not (math.isfinite(v) and v > 0.0):
@@ -155,6 +160,7 @@ def design_geometry(model):
         bushings=(),
         bushing_design_mm={b.name: np.array(b.position_mm, float) for b in model.bushings},
         wheel_rotation_design=np.eye(3),
+        other_wheel_centre_keys=[f"{o.carrier}/{o.centre}" for o in model.wheels[1:]],
     )
 
 

@@ -242,6 +242,8 @@ class RerunSink:
         self._spring_idx = [np.array([self._index[k] for k in keys])
                             for _, keys in self._spring_links]
         self._wheel_c0 = self._design_m[design.wheel_centre_key]
+        # every wheel's design centre (an axle's other wheels after the first)
+        self._wheel_c0s = [self._wheel_c0] + [self._design_m[k] for k in design.other_wheel_centre_keys]
         self._wheel_q0 = _quat_from_matrix(
             np.eye(3) if design.wheel_rotation_design is None else design.wheel_rotation_design
         )
@@ -386,14 +388,14 @@ class RerunSink:
             [self._design_m[k] for k in self._keys], radii=0.004, colors=_GREY,
             labels=self._keys, show_labels=False,
         ), static=True)
-        rec.log(f"{ROOT}/design/wheel", self._wheel(self._wheel_c0, self._wheel_q0, _GREY),
+        rec.log(f"{ROOT}/design/wheel", self._wheel(self._wheel_c0s, self._wheel_q0, _GREY),
                 static=True)
         self._init_rows()
 
-    def _wheel(self, centre_m: np.ndarray, q: tuple, colour: tuple[int, ...]) -> rr.Cylinders3D:
+    def _wheel(self, centres_m: list, q: tuple, colour: tuple[int, ...]) -> rr.Cylinders3D:
         q = _quat_mul(q, _Z_TO_Y)  # scalar-last (x, y, z, w), as rr.Quaternion
-        return rr.Cylinders3D(**self._wheel_const(colour), centers=[centre_m],
-                              quaternions=[rr.Quaternion(xyzw=q)])
+        return rr.Cylinders3D(**self._wheel_const(colour), centers=list(centres_m),
+                              quaternions=[rr.Quaternion(xyzw=q)] * len(centres_m))
 
     def _wheel_const(self, colour: tuple[int, ...]) -> dict:
         return dict(lengths=[self.design.wheel_width_mm * _MM],
@@ -522,15 +524,23 @@ class RerunSink:
                 "strips": [drawn[idx] for idx in self._spring_idx], "labels": labels}))
 
         # --- wheel: magnified centre and magnified rotation (global-frame rotation vector)
-        c_true = np.asarray(step.wheel_centre_mm, dtype=np.float64).reshape(3) * _MM
-        q_true = _quat_from_matrix(step.wheel_rotation)
-        c_draw = self._magnify(self._wheel_c0, c_true)
-        delta = _quat_as_rotvec(_quat_mul(q_true, self._wheel_q0_inv))
-        q_draw = _quat_mul(_quat_from_rotvec((N * delta[0], N * delta[1], N * delta[2])),
-                           self._wheel_q0)
-        rows.append((f"{ROOT}/deformed/wheel", {"centers": [c_draw],
-                                                "quaternions": [_quat_mul(q_draw, _Z_TO_Y)]}))
-        c_true_row = c_true[None, :]
+        wheel_states = list((getattr(step, "wheels", None) or {}).values())
+        poses = ([(w.centre_mm, w.rotation) for w in wheel_states] if len(wheel_states) > 1
+                 else [(step.wheel_centre_mm, step.wheel_rotation)])
+        centres, quats, trues = [], [], []
+        for c0, (centre_mm, rotation) in zip(self._wheel_c0s, poses):
+            c_true = np.asarray(centre_mm, dtype=np.float64).reshape(3) * _MM
+            q_true = _quat_from_matrix(rotation)
+            delta = _quat_as_rotvec(_quat_mul(q_true, self._wheel_q0_inv))
+            q_draw = _quat_mul(_quat_from_rotvec((N * delta[0], N * delta[1], N * delta[2])),
+                               self._wheel_q0)
+            centres.append(self._magnify(c0, c_true))
+            quats.append(_quat_mul(q_draw, _Z_TO_Y))
+            trues.append(c_true)
+            if len(trues) == 1:  # the load point is carried with the first wheel (the loaded one)
+                first = (centres[0], q_draw, q_true, c_true)
+        rows.append((f"{ROOT}/deformed/wheel", {"centers": centres, "quaternions": quats}))
+        c_true_row = np.array(trues).reshape(-1, 3)
         rows.append((f"{ROOT}/true/wheel_centre", {"positions": c_true_row, "exact": c_true_row}))
 
         # --- bushings: magnified positions and reaction arrows (global = rotation @ local)
@@ -562,6 +572,7 @@ class RerunSink:
         # --- applied load: the load point is carried rigidly with the magnified wheel
         p_load = np.asarray(step.load_point_mm, dtype=np.float64).reshape(3) * _MM
         f_load = np.asarray(step.load_force_N, dtype=np.float64).reshape(3)
+        c_draw, q_draw, q_true, c_true = first
         p_load_draw = c_draw + _quat_matrix(q_draw) @ (_quat_matrix(q_true).T @ (p_load - c_true))
         rows.append((f"{ROOT}/deformed/load", {
             "origins": p_load_draw[None, :], "vectors": (f_load * self.force_scale_m_per_N)[None, :],
