@@ -42,6 +42,7 @@ _STYLE = {"up": dict(ls="-", marker="o", ms=3), "down": dict(ls="--", marker="v"
 _DIR_TEXT = {"up": "loading (up)", "down": "unloading (down)", "hold": "hold", "step": "steps"}
 DPI = 80
 FIT_COLOUR = "crimson"
+WHEEL_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:brown")  # an axle's wheels, overlaid
 MAX_MARKERS = 40  # per line: a 10,000-step sweep keeps a readable line, not a wall of markers
 
 
@@ -98,8 +99,15 @@ class PlotData:
         self.phases = [ph["name"] for ph in seq.get("phases", [])]
         self._phase_no = {n: i for i, n in enumerate(self.phases)}
         self._labelled = {ph["name"] for ph in seq.get("phases", []) if ph.get("explicit") and not ph.get("for_each")}
+        mod = meta.get("model") or {}
+        # an axle: every wheel's channels (left and right overlaid), the roll and bar channels
+        self.wheels = [w["name"] for w in mod.get("wheels", [])]
+        axle = [f"{w}.{c}" for c in MAIN + ("pad_force_N",) for w in self.wheels]
+        if self.wheels:
+            axle += ["roll_angle_deg", "roll_moment_Nm"] + [f"{b}.{c}" for b in mod.get("anti_roll_bars", [])
+                                                            for c in ("twist_deg", "torque_Nm")]
         self._wanted = list(dict.fromkeys(
-            list(seq.get("inputs", [])) + list(MAIN)
+            list(seq.get("inputs", [])) + list(MAIN) + axle
             + [k for spec in meta.get("gradients", []) for k in (spec["input"], spec["regressor"], spec["channel"],
                                                                *spec["by"])]))
         self.names = None  # columns kept, fixed by the first row
@@ -188,15 +196,17 @@ def _fit_label(spec, g) -> str:
     return text
 
 
-def _draw_fit(ax, data, spec, g, idx, colour=FIT_COLOUR, label=True):
-    """The fitted gradient on a panel of ``channel`` against the spec's input, over the rows ``idx``
-    of its window: the fit's prediction at each of those rows (a straight line when the regressor
-    is the input itself), and the window shaded."""
+def _draw_fit(ax, data, spec, g, idx, colour=FIT_COLOUR, label=True, x=None):
+    """The fitted gradient on a panel of ``channel`` against the spec's input (or ``x``, an input
+    swept in lockstep with it), over the rows ``idx`` of its window: the fit's prediction at each
+    of those rows (a straight line when the regressor is the input itself), and the window shaded.
+    A product of two slopes (``times``) draws its channel's own slope."""
     if g.get("value") is None or g.get("intercept") is None or not len(idx):
         return False
-    xin = data.col(spec["input"], idx)
+    xin = data.col(x or spec["input"], idx)
     xr = spec["regressor_sign"] * data.col(spec["regressor"], idx)
-    y = spec["channel_sign"] * (g["intercept"] + g["value"] / spec["scale"] * xr)
+    slope = g["value"] / g["times_slope"] if spec.get("times") and g.get("times_slope") else g["value"]
+    y = spec["channel_sign"] * (g["intercept"] + slope / spec["scale"] * xr)
     o = np.argsort(xin, kind="stable")
     ax.plot(xin[o], y[o], color=colour, lw=2.4, alpha=0.85, zorder=5, label=_fit_label(spec, g) if label else None)
     return True
@@ -273,6 +283,9 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
     cv = _Canvas()
     drawn = set()
     chans = [c for c in list(MAIN) + ([data.force] if data.force else []) if data.has(c)]
+    if data.wheels:  # an axle: a panel per wheel channel, the wheels overlaid, then the axle's own
+        chans = [c for c in MAIN + ("pad_force_N",) if any(data.has(f"{w}.{c}") for w in data.wheels)]
+        chans += [c for c in data.names or () if c.startswith("roll_") or c.endswith((".twist_deg", ".torque_Nm"))]
     for ph in (meta.get("sequence") or {}).get("phases", []):
         idx = data.rows_of(ph["name"])
         if len(idx) < 2:
@@ -307,18 +320,23 @@ def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_d
     fig, axes = cv.grid(nr, 3, 11, 2.6 * nr + 0.6, sharex=True)
     by_dir = [(d, data.rows_of(ph["name"], d)) for d in DIRECTIONS]
     by_dir = [(d, i) for d, i in by_dir if len(i)]
-    fits = [s for s in specs if s["input"] == x and not s["by"]]
+    fits = [s for s in specs if s["input"] in ph["swept"] and not s["by"]]  # lockstep inputs too
     handles = {}
+    wheels = [w for w in data.wheels]
     for ax, ch in zip(axes.flat, chans):
-        for d, i in by_dir:
-            _lines(ax, data.col(x, i), data.col(ch, i), d, label=_DIR_TEXT[d])
+        series = [(w, f"{w}.{ch}") for w in wheels if data.has(f"{w}.{ch}")] if wheels and not data.has(ch) \
+            else [("", ch)]
+        for k, (w, col) in enumerate(series):
+            colour = {} if not w else {"color": WHEEL_COLOURS[k % len(WHEEL_COLOURS)]}
+            for d, i in by_dir:
+                _lines(ax, data.col(x, i), data.col(col, i), d, label=f"{w} {_DIR_TEXT[d]}".strip(), **colour)
         titles = []
         for spec in fits:
-            if spec["channel"] != ch or spec["key"] not in gradients:
+            if spec["channel"] not in [c for _, c in series] or spec["key"] not in gradients:
                 continue
             win = _window_rows(data, spec, idx)
-            if _draw_fit(ax, data, spec, gradients[spec["key"]], win, label=False):
-                if not titles:
+            if _draw_fit(ax, data, spec, gradients[spec["key"]], win, label=False, x=x):
+                if not titles and spec["input"] == x:
                     _shade_window(ax, spec)
                 titles.append(_fit_label(spec, gradients[spec["key"]]))
                 drawn.add(spec["key"])
@@ -328,7 +346,7 @@ def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_d
         ax.grid(alpha=0.3)
         for h in ax.get_lines():
             lab = h.get_label()
-            if lab in _DIR_TEXT.values() and lab not in handles:
+            if (lab in _DIR_TEXT.values() or lab.split(" ", 1)[-1] in _DIR_TEXT.values()) and lab not in handles:
                 handles[lab] = h
     for ax in list(axes.flat)[len(chans):]:
         ax.axis("off")
@@ -342,7 +360,7 @@ def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_d
             axes[nr - 2, col].set_xlabel(x, fontsize=9)
             axes[nr - 2, col].xaxis.set_tick_params(labelbottom=True)
     fig.legend(handles=list(handles.values()) + ([_fit_proxy(fig)] if drawn else []), loc="upper right",
-               ncol=4, fontsize=8, frameon=False)
+               ncol=4 if len(handles) < 4 else 3, fontsize=8, frameon=False)
     fig.suptitle(f"{meta['sequence']['name']}: phase {ph['name']}, channels against {x}", x=0.01, ha="left",
                  fontsize=11)
     fig.subplots_adjust(left=0.07, right=0.985, bottom=0.07, top=1 - 0.75 / fig.get_figheight(), wspace=0.28,
