@@ -227,6 +227,18 @@ clearance_negative.yaml:
   kind: model
   field: spring_rods.spring.axial.clearance
   fragment: a non-negative clearance
+valid_range_excludes_zero.yaml:
+  kind: model
+  field: spring_rods.spring.axial.valid_range
+  fragment: zero deflection, must be inside
+valid_range_one_number.yaml:
+  kind: model
+  field: bushing_types.soft.x.valid_range
+  fragment: "found a list of 1 items; expected [lowest, highest] deflection in mm"
+stop_travel_negative.yaml:
+  kind: model
+  field: spring_rods.spring.bump_stop.travel_mm
+  fragment: a positive travel in mm beyond the clearance
 table_not_increasing.yaml:
   kind: model
   field: spring_rods.spring.axial.points[2]

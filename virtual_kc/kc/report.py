@@ -768,6 +768,18 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
             yield (f"<tr><td>{f['step']}</td><td>{html.escape(f['label'])}</td><td>{_num(f.get('load_fraction'))}"
                    f"</td><td>{html.escape(f['message'])}</td></tr>")
         yield "</table>"
+    warn = s.get("warnings") or {}
+    if warn.get("steps"):
+        kinds = ", ".join(f"{html.escape(k)} {v}" for k, v in sorted((warn.get("by_kind") or {}).items()))
+        yield (f"<h2>Validity warnings</h2><p class='bad'>{warn['steps']} of {st.get('solved')} steps are outside "
+               f"the range where the model means something ({kinds}): the numbers are the model's, the model "
+               "is out of its range.</p><table><tr><th>step</th><th>label</th><th>warnings</th></tr>")
+        for w in warn.get("first_steps") or []:
+            yield (f"<tr><td>{w['step']}</td><td>{html.escape(w['label'])}</td>"
+                   f"<td>{'<br>'.join(html.escape(t) for t in w['warnings'].split('; '))}</td></tr>")
+        yield "</table>"
+        if warn["steps"] > len(warn.get("first_steps") or []):
+            yield "<p>(the first steps only; every step's warnings are in the warnings column of results.csv)</p>"
     yield "<h2>Gradients</h2>" + _gradient_table(s)
     if plots:
         yield ("<h2>Plots</h2><p>Each channel against the swept input: loading solid (o), unloading dashed (v); "

@@ -21,7 +21,8 @@ reaction on its side A in its local frame (``<bushing>.Fx_N .. .Mz_Nmm``), the s
 ``converged iterations substeps residual_N residual_Nmm solve_ms equilibrium_error load_fraction
 message``, and, when the run has them, the 36 wheel-centre compliance entries
 ``C_<row>_per_<col>`` (rows ``dX_mm dY_mm dZ_mm rx_deg ry_deg rz_deg``, columns ``Fx_N Fy_N Fz_N
-Mx_Nmm My_Nmm Mz_Nmm``, see :mod:`virtual_kc.kc.compliance`).
+Mx_Nmm My_Nmm Mz_Nmm``, see :mod:`virtual_kc.kc.compliance`), and last ``warnings``: the step's
+validity warnings joined by ``"; "``, empty when it has none (:mod:`virtual_kc.kc.validity`).
 """
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .gradients import fit_one
+from .validity import kinds_of_text, warnings_text
 
 FORMAT = "virtual_kc.summary/1"
 WHEEL_COLUMNS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
@@ -44,6 +46,8 @@ COMPLIANCE_ROWS = ("dX_mm", "dY_mm", "dZ_mm", "rx_deg", "ry_deg", "rz_deg")
 COMPLIANCE_COLS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
 COMPLIANCE_COLUMNS = tuple(f"C_{r}_per_{c}" for r in COMPLIANCE_ROWS for c in COMPLIANCE_COLS)
 BUSHING_COMPONENTS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
+WARNINGS_COLUMN = "warnings"  # the last column: the step's validity warnings (virtual_kc.kc.validity)
+WARNINGS_LISTED = 10  # summary.json lists the first this many steps with warnings
 
 
 def fmt(v) -> str:
@@ -105,6 +109,7 @@ def _row_of(step) -> dict:
         for i, r in enumerate(COMPLIANCE_ROWS):
             for j, c in enumerate(COMPLIANCE_COLS):
                 row[f"C_{r}_per_{c}"] = fmt(C[i][j])
+    row[WARNINGS_COLUMN] = warnings_text(getattr(step, "warnings", ()))
     return row
 
 
@@ -328,6 +333,9 @@ class SummaryBuilder:
         self.n_conv = 0
         self.failures = []
         self.last_converged = None
+        self.warned = 0  # steps with validity warnings
+        self.warning_kinds = {}
+        self.warned_steps = []  # the first WARNINGS_LISTED of them
         self._g = []
         for spec in self.specs:
             w = spec["window"]
@@ -341,6 +349,13 @@ class SummaryBuilder:
         conv = r.get("converged") == "true"
         self.last_converged = conv
         self.per_step.add_row(r)
+        text = r.get(WARNINGS_COLUMN, "")
+        if text:
+            self.warned += 1
+            for k in kinds_of_text(text):
+                self.warning_kinds[k] = self.warning_kinds.get(k, 0) + 1
+            if len(self.warned_steps) < WARNINGS_LISTED:
+                self.warned_steps.append({"step": int(r["step"]), "label": r["label"], "warnings": text})
         if not conv:
             self.failures.append({"step": int(r["step"]), "label": r["label"], "message": r.get("message", ""),
                                   "load_fraction": float(r["load_fraction"]) if r.get("load_fraction") else None})
@@ -407,6 +422,8 @@ class SummaryBuilder:
             },
             "solver": solver,
             "gradients": self.gradients(),
+            "warnings": {"steps": self.warned, "by_kind": dict(self.warning_kinds),
+                         "first_steps": [dict(w) for w in self.warned_steps]},
         }
         return _clean(summary)
 
@@ -415,8 +432,10 @@ def summary_from_rows(rows, meta: dict) -> dict:
     """The run summary: a pure function of the CSV rows and the run metadata (:func:`run_meta`).
 
     Holds the sequence and model identification from ``meta``, the run status, step counts, the
-    per-step solver statistics (converged, iterations, substeps, residuals, solve wall time) and
-    every gradient the sequence reports, with its unit, fit window, R² and number of points.
+    per-step solver statistics (converged, iterations, substeps, residuals, solve wall time),
+    every gradient the sequence reports, with its unit, fit window, R² and number of points, and
+    the validity warnings: ``warnings.steps`` (how many steps have any), ``warnings.by_kind``
+    (warnings per kind) and ``warnings.first_steps`` (the first 10 such steps with their text).
     ``rows`` may be any iterable (a generator over a CSV is read once and not kept);
     ``solver.per_step`` is a list here (:class:`SummaryBuilder` keeps it compact).
     """
@@ -539,4 +558,4 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
 
 __all__ = ["row_of", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
            "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary", "write_text_parts",
-           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS"]
+           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN"]

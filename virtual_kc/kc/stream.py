@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..solver.result import BushingState, SolveResult, SpringRodState
+from .validity import step_warnings
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,6 +42,9 @@ class StepRecord:
     compliance_6x6: np.ndarray | None = None  # see virtual_kc.kc.compliance
     dominant_equations: tuple = ()  # (label, residual) of the largest residuals when not converged
     extra: dict = field(default_factory=dict)
+    # validity warnings (virtual_kc.kc.validity.StepWarning): deflections outside the range where
+    # the model's curves mean something; the step still counts as converged
+    warnings: tuple = ()
 
     @property
     def ok(self) -> bool:
@@ -58,6 +62,9 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
     Every step passes the global equilibrium check here: the chassis reactions must balance the
     applied loads to :data:`EQUILIBRIUM_TOLERANCE`. A converged solve that fails it (which would
     mean an error in the equations, not a hard load) is reported as not converged.
+
+    ``warnings`` are :func:`virtual_kc.kc.validity.step_warnings` of the state the step reports
+    (of every step, converged or not: a failed step reports its last converged load step).
     """
     p, F, M = result.load_resultant
     eq = result.equilibrium_error()
@@ -76,7 +83,8 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
         bushings=result.bushings, spring_rods=result.spring_rods, hardpoints_mm=result.hardpoints_mm,
         chassis_load=result.chassis_load, equilibrium_error=eq,
         load_fraction=float(result.load_fraction), compliance_6x6=compliance,
-        dominant_equations=tuple(result.dominant_equations()) if not result.converged else ())
+        dominant_equations=tuple(result.dominant_equations()) if not result.converged else (),
+        warnings=step_warnings(result.model, result))
 
 
 __all__ = ["StepRecord", "step_record", "BushingState", "SpringRodState"]

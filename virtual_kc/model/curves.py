@@ -11,7 +11,8 @@ stiffness). Units are the config's: translations in mm giving N, rotations in de
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -35,12 +36,35 @@ class Segment:
 
 
 @dataclass(frozen=True)
+class CurveLimit:
+    """A deflection range in which a curve means something (checked by :mod:`virtual_kc.kc.validity`).
+
+    ``lo``/``hi`` are on the deflection axis the curve is evaluated on (the bushing's deflection in
+    mm or deg, a spring rod's ``ua`` in mm); -inf/+inf where that side is open. ``kind``:
+    ``table_range`` (the first and last point of a ``table``, moved out by a clearance with the
+    curve), ``valid_range`` (the curve's optional ``valid_range``, as written) or ``stop_travel`` (a
+    bump or rebound stop's physical travel). ``part``: "" for the curve itself, ``bump stop`` or
+    ``rebound stop`` for the stop it came from.
+    """
+
+    kind: str
+    lo: float
+    hi: float
+    part: str = ""
+
+
+@dataclass(frozen=True)
 class Curve:
-    """A piecewise-polynomial characteristic F(u), ``len(segments) == len(knots) + 1``."""
+    """A piecewise-polynomial characteristic F(u), ``len(segments) == len(knots) + 1``.
+
+    ``limits``: the :class:`CurveLimit` ranges of validity the config gave it (none for a plain
+    polynomial without ``valid_range``); they do not change the force.
+    """
 
     knots: tuple = ()
     segments: tuple = (Segment(0.0, (0.0,) * (DEGREE + 1)),)
     description: str = ""
+    limits: tuple = ()
 
     def __call__(self, u):
         """Evaluate for a scalar or array ``u`` (real)."""
@@ -71,7 +95,7 @@ class Curve:
             else:
                 raise ValueError(part)
             segs.append(Segment(s.origin, tuple(c)))
-        return Curve(self.knots, tuple(segs), self.description + f" x{factor:g}({part})")
+        return Curve(self.knots, tuple(segs), self.description + f" x{factor:g}({part})", self.limits)
 
 
 def _zero_coeffs():
@@ -96,7 +120,9 @@ def with_clearance(curve: Curve, clearance: float) -> Curve:
     pos = _shift(curve, +clearance, side="positive")
     knots = tuple(neg[0]) + (-clearance, clearance) + tuple(pos[0])
     segs = tuple(neg[1]) + (Segment(0.0, _zero_coeffs()),) + tuple(pos[1])
-    return Curve(knots, segs, curve.description + f" clearance {clearance:g}")
+    limits = tuple(replace(lim, lo=lim.lo - clearance, hi=lim.hi + clearance) if lim.kind == "table_range" else lim
+                   for lim in curve.limits)
+    return Curve(knots, segs, curve.description + f" clearance {clearance:g}", limits)
 
 
 def _shift(curve: Curve, offset: float, side: str):
@@ -118,14 +144,42 @@ def _shift(curve: Curve, offset: float, side: str):
     return k, s
 
 
-def stop_curve(curve: Curve, clearance: float, kind: str) -> Curve:
-    """A one-sided stop: engages beyond +clearance (bump) or below -clearance (rebound)."""
+def stop_curve(curve: Curve, clearance: float, kind: str, travel_mm: float | None = None) -> Curve:
+    """A one-sided stop: engages beyond +clearance (bump) or below -clearance (rebound).
+
+    With ``x >= 0`` the stop's compression beyond its clearance, a bump stop adds ``g(x)`` at
+    ``ua = clearance + x``, a rebound stop adds ``g(-x)`` at ``ua = -(clearance + x)``: the rebound
+    stop uses the **negative branch** of its curve ``g`` as written (a table's points at negative
+    deflections, a polynomial's odd and even terms as they are), not the mirror image ``-g(x)``.
+    A rebound curve that is odd (``-g(x) == g(-x)``) gives the same either way.
+
+    Limits (:class:`CurveLimit`): the stop's physical travel is ``travel_mm`` beyond the clearance
+    when given, else the end of its curve's ``table`` on the stop's side (kind ``stop_travel``;
+    with ``travel_mm`` the table's end stays a ``table_range`` limit). A ``valid_range`` of the
+    stop's curve is on the rod's ``ua`` axis, as written; only its side of the stop is kept.
+    """
     zero = Segment(0.0, _zero_coeffs())
-    if kind == "bump":
+    bump = kind == "bump"
+    part = "bump stop" if bump else "rebound stop"
+    inf = float("inf")
+    limits = []
+    for lim in curve.limits:
+        if lim.kind == "table_range":
+            end = lim.hi + clearance if bump else lim.lo - clearance
+            k = "table_range" if travel_mm is not None else "stop_travel"
+        else:
+            end = lim.hi if bump else lim.lo
+            k = lim.kind
+        if math.isfinite(end):
+            limits.append(CurveLimit(k, -inf if bump else end, end if bump else inf, part))
+    if travel_mm is not None:
+        end = clearance + travel_mm
+        limits.append(CurveLimit("stop_travel", -inf if bump else -end, end if bump else inf, part))
+    if bump:
         k, s = _shift(curve, clearance, "positive")
-        return Curve(tuple([clearance] + k), tuple([zero] + s), f"bump stop at {clearance:g}")
+        return Curve(tuple([clearance] + k), tuple([zero] + s), f"bump stop at {clearance:g}", tuple(limits))
     k, s = _shift(curve, -clearance, "negative")
-    return Curve(tuple(k + [-clearance]), tuple(s + [zero]), f"rebound stop at {-clearance:g}")
+    return Curve(tuple(k + [-clearance]), tuple(s + [zero]), f"rebound stop at {-clearance:g}", tuple(limits))
 
 
 def add_curves(a: Curve, b: Curve) -> Curve:
@@ -138,7 +192,7 @@ def add_curves(a: Curve, b: Curve) -> Curve:
         ca = _about_zero(_segment_at(a, mid))
         cb = _about_zero(_segment_at(b, mid))
         segs.append(Segment(0.0, tuple(x + y for x, y in zip(ca, cb))))
-    return Curve(tuple(knots), tuple(segs), f"{a.description} + {b.description}")
+    return Curve(tuple(knots), tuple(segs), f"{a.description} + {b.description}", a.limits + b.limits)
 
 
 def _interior(lo, hi):
@@ -196,7 +250,8 @@ def table_curve(points, interpolation="linear", description="table") -> Curve:
             segs.append(Segment(u[j], (f[j], d[j], c2, c3, 0, 0)))
         first = Segment(u[0], (f[0], d[0], 0, 0, 0, 0))
         last = Segment(u[-1], (f[-1], d[-1], 0, 0, 0, 0))
-    return Curve(tuple(u), tuple([first] + segs + [last]), description)
+    return Curve(tuple(u), tuple([first] + segs + [last]), description,
+                 (CurveLimit("table_range", float(u[0]), float(u[-1])),))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -213,7 +268,7 @@ def parse_curve(fld: Field, unit: str) -> Curve:
         return linear_curve(rate)
     fld.mapping(f"a stiffness rate in {unit}, or a mapping with 'type' ({', '.join(CURVE_TYPES)})")
     kind = fld.get("type", expected=f"one of {', '.join(CURVE_TYPES)}").text(choices=CURVE_TYPES)
-    common = ("type", "clearance", "scale")
+    common = ("type", "clearance", "scale", "valid_range")
     if kind == "linear":
         fld.check_keys(common + ("rate",), ("rate",))
         curve = linear_curve(fld.get("rate").number(f"a stiffness rate in {unit} (>= 0)", nonnegative=True,
@@ -271,7 +326,21 @@ def parse_curve(fld: Field, unit: str) -> Curve:
     if fld.has("clearance"):
         curve = with_clearance(curve, fld.get("clearance").number(
             "a non-negative clearance (mm or deg)", nonnegative=True, max_abs=1e3))
+    if fld.has("valid_range"):
+        curve = replace(curve, limits=curve.limits + (parse_valid_range(fld.get("valid_range"), unit),))
     return curve
+
+
+def parse_valid_range(fld: Field, unit: str) -> CurveLimit:
+    """``valid_range: [lo, hi]``: the deflection range (mm or deg, the element's own deflection,
+    clearance included) in which the curve is trusted; ``lo <= 0 <= hi``, ``lo < hi``."""
+    what = "mm" if unit.startswith("N/") else "deg"
+    expected = f"[lowest, highest] deflection in {what}, two finite numbers with lowest <= 0 <= highest"
+    lo, hi = fld.vector(2, expected, max_abs=1e4)
+    if not (lo <= 0.0 <= hi and lo < hi):
+        raise fld.error(f"the range [{lo!r}, {hi!r}]", expected + " (the design position, zero deflection, "
+                        "must be inside)")
+    return CurveLimit("valid_range", float(lo), float(hi))
 
 
 # ----------------------------------------------------------------------------------------------

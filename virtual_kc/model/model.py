@@ -293,9 +293,13 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
         for stop_key, kind in (("bump_stop", "bump"), ("rebound_stop", "rebound")):
             if rf.has(stop_key):
                 sf = rf.get(stop_key)
-                sf.check_keys(("clearance_mm", "curve"), ("clearance_mm", "curve"))
+                sf.check_keys(("clearance_mm", "curve", "travel_mm"), ("clearance_mm", "curve"))
                 cl = sf.get("clearance_mm").number("a non-negative clearance in mm", nonnegative=True, max_abs=1e3)
-                axial = add_curves(axial, stop_curve(parse_curve(sf.get("curve"), "N/mm"), cl, kind))
+                travel = None
+                if sf.has("travel_mm"):  # physical travel beyond the clearance (see virtual_kc.kc.validity)
+                    travel = sf.get("travel_mm").number("a positive travel in mm beyond the clearance",
+                                                        positive=True, max_abs=1e4)
+                axial = add_curves(axial, stop_curve(parse_curve(sf.get("curve"), "N/mm"), cl, kind, travel))
         preload = 0.0
         if rf.has("preload"):
             pf = rf.get("preload")

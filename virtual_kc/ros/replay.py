@@ -178,6 +178,7 @@ def steps_from_recording(msgs: list, model: Any):
     import numpy as np
 
     from virtual_kc.kc.stream import StepRecord
+    from virtual_kc.kc.validity import STATUS_MARK, warnings_from_text
     from virtual_kc.sinks.mcap_ros2 import deserialize
     from virtual_kc.sinks.ros_messages import ROW_STATUS, STEP_STATUS, safe_name
     from virtual_kc.solver.result import BushingState, SpringRodState
@@ -258,7 +259,7 @@ def steps_from_recording(msgs: list, model: Any):
             [load.wrench.force.x, load.wrench.force.y, load.wrench.force.z])
         lm = np.zeros(3) if load is None else np.array(
             [load.wrench.torque.x, load.wrench.torque.y, load.wrench.torque.z]) * 1e3
-        message = st[STEP_STATUS].message
+        message = st[STEP_STATUS].message.split(STATUS_MARK)[0]  # without the validity warnings
         out.append(StepRecord(
             index=int(kv.get("index", len(out))), label=kv.get("label", ""),
             phase=kv.get("phase", ""), inputs=inputs, channels=channels,
@@ -272,6 +273,7 @@ def steps_from_recording(msgs: list, model: Any):
             load_moment_Nmm=lm, bushings=bushings, spring_rods=rods, hardpoints_mm=hardpoints,
             chassis_load=np.zeros(6), equilibrium_error=float(kv.get("equilibrium_error", "nan")),
             load_fraction=float(kv.get("load_fraction", "1")),
+            warnings=warnings_from_text(kv.get("warnings", "")),
             extra={"row": {v.key: v.value for v in st[ROW_STATUS].values}} if ROW_STATUS in st
             else {}))
     return out

@@ -15,7 +15,8 @@ timeline ``"step"`` (= ``StepRecord.index``):
 ``channels/<name>``, ``channels/inputs/<name>``, ``solver/<name>``
     every K&C channel, every swept/held input and the solver diagnostics as ``rr.Scalars``.
 ``log``
-    one ``rr.TextLog`` line per step with the label, phase and solver status.
+    one ``rr.TextLog`` line per step with the label, phase and solver status (level WARN for a
+    failed step and for one with validity warnings, whose reasons it lists).
 
 The design geometry is logged once, static and faint, under ``suspension/design/...``; a
 ``rr.TextDocument`` at ``notes`` and the recording property ``virtual_kc`` state the
@@ -576,7 +577,10 @@ class RerunSink:
                f"{float(step.residual_Nmm):.3g} N*mm, {float(step.solve_ms):.1f} ms")
         if step.message:
             msg += f" - {step.message}"
-        level = rr.TextLogLevel.INFO if step.converged else rr.TextLogLevel.WARN
+        warnings = tuple(getattr(step, "warnings", ()) or ())
+        if warnings:  # validity warnings (virtual_kc.kc.validity): WARN, as a failed step
+            msg += f" - outside the model's validity ({len(warnings)}): " + "; ".join(map(str, warnings))
+        level = rr.TextLogLevel.INFO if step.converged and not warnings else rr.TextLogLevel.WARN
         scalars = ([("channels", str(k), float(v)) for k, v in step.channels.items()]
                    + [("channels/inputs", str(k), float(v)) for k, v in step.inputs.items()]
                    + [("solver", k, float(getattr(step, k))) for k in _SOLVER_SCALARS]

@@ -47,6 +47,14 @@ NaN or inf is never published. A step that did not converge, or has any non-fini
 published on ``status`` only (level ERROR, the solver message and the CSV row, whose strings may
 read ``nan``); the other topics skip that step.
 
+Validity warnings
+-----------------
+A converged step with validity warnings (``StepRecord.warnings``, see
+:mod:`virtual_kc.kc.validity`) is published as any other, with level WARN on ``status``: the
+message is the solver's followed by ``; outside the model's validity (N): <reasons>``. The
+``virtual_kc/step`` KeyValue ``warnings`` holds the reasons joined by ``"; "`` (empty for none),
+as does the row's ``warnings`` column.
+
 QoS
 ---
 Per-step topics: reliable, transient local, keep-last with a depth of the run's number of steps
@@ -69,6 +77,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from virtual_kc.kc.validity import SEPARATOR as WARNING_SEPARATOR, STATUS_MARK
 from virtual_kc.model.quaternions import _quat_from_matrix, _quat_mul
 from virtual_kc.signals import hold_signals  # noqa: F401 - re-exported for the sinks
 from virtual_kc.sinks.mcap_ros2 import QosSpec
@@ -450,6 +459,9 @@ def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping
               ("load_fraction", float(step.load_fraction)),
               ("equilibrium_error", float(step.equilibrium_error)),
               ("solve_ms", float(step.solve_ms)), ("progress", progress)]
+    warnings = tuple(getattr(step, "warnings", ()) or ())
+    warn_text = WARNING_SEPARATOR.join(str(w) for w in warnings)
+    values.append(("warnings", warn_text))
     if not ok:
         message = step.message or ("not converged" if not step.converged else "non-finite values")
         if step.converged:
@@ -458,6 +470,9 @@ def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping
     else:
         message = step.message or "converged"
         level = DiagnosticStatus.OK
+        if warnings:  # converged, but outside the range where the model means something
+            message = f"{message}{STATUS_MARK}{len(warnings)}): {warn_text}"
+            level = DiagnosticStatus.WARN
     statuses = [DiagnosticStatus(level=level, name=STEP_STATUS, message=str(message),
                                  hardware_id=HARDWARE_ID,
                                  values=[KeyValue(key=k, value=_fmt(v)) for k, v in values])]
