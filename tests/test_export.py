@@ -110,3 +110,27 @@ def test_export_of_a_real_run_is_byte_identical(tmp_path):
     assert proc.returncode == 0, proc.stderr
     for name in ("results.csv", "summary.json"):
         assert (out / name).read_bytes() == (run_dir / name).read_bytes(), name
+
+
+def test_export_of_a_run_with_validity_warnings_is_byte_identical(tmp_path):
+    """A step outside the model's validity (900 mm of rebound): its warnings column and the
+    summary's warning count come back from the recording byte for byte."""
+    from virtual_kc.kc.run import run_sequence
+
+    seq = tmp_path / "rebound.yaml"
+    seq.write_text(textwrap.dedent("""\
+        name: rebound
+        model: double_wishbone.yaml
+        base: {wheel_travel_mm: 0}
+        phases:
+          - name: travel
+            steps: [{label: design}, {label: rebound_900, wheel_travel_mm: -900}]
+        """), encoding="utf-8")
+    run_dir = tmp_path / "run"
+    out = run_sequence(str(seq), out_dir=run_dir, rerun=None, progress=False, plots=False)
+    assert out.exit_code == 0 and out.summary["warnings"]["steps"] == 1
+    assert [bool(r["warnings"]) for r in read_csv(run_dir / "results.csv")] == [False, True]
+    exported = tmp_path / "exported"
+    assert export_main([str(run_dir / "bag"), "--out", str(exported)]) == 0
+    for name in ("results.csv", "summary.json"):
+        assert (exported / name).read_bytes() == (run_dir / name).read_bytes(), name
