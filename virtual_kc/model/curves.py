@@ -224,7 +224,19 @@ def _about_zero(seg: Segment):
 
 
 def table_curve(points, interpolation="linear", description="table") -> Curve:
-    """Measured points (u, F), strictly increasing u. Outside the table the end slope continues."""
+    """Measured points (u, F), strictly increasing u. Outside the table the end slope continues.
+
+    ``linear``: straight segments; outside, the end segments' lines continue.
+    ``smooth``: a monotone C1 cubic Hermite through the points. Slopes ``d_k`` at the points:
+    interior points as PCHIP (scipy's ``PchipInterpolator``): 0 where the secants ``delta`` on
+    either side differ in sign or one is 0, else the weighted harmonic mean
+    ``(w1 + w2) / (w1 / delta[k-1] + w2 / delta[k])``, ``w1 = 2 h[k] + h[k-1]``,
+    ``w2 = h[k] + 2 h[k-1]``; the two END points take their end segment's secant,
+    ``d_0 = delta[0]`` and ``d_n = delta[-1]`` (not scipy's three-point end rule), and outside
+    the table the curve is the straight line at that slope. Between the two points nearest each
+    end the curve therefore differs from scipy's; elsewhere it is the same.
+    The table's first and last deflection are its ``table_range`` :class:`CurveLimit`.
+    """
     u = np.array([p[0] for p in points], float)
     f = np.array([p[1] for p in points], float)
     n = len(u)
@@ -236,7 +248,7 @@ def table_curve(points, interpolation="linear", description="table") -> Curve:
             segs.append(Segment(u[j], (f[j], delta[j], 0, 0, 0, 0)))
         first = Segment(u[0], (f[0], delta[0], 0, 0, 0, 0))
         last = Segment(u[-1], (f[-1], delta[-1], 0, 0, 0, 0))
-    else:  # monotone cubic Hermite (Fritsch-Carlson), C1, no overshoot between measured points
+    else:  # monotone cubic Hermite (PCHIP slopes inside, end secants at the ends), C1, no overshoot
         d = np.zeros(n)
         for j in range(1, n - 1):
             if delta[j - 1] * delta[j] > 0:
