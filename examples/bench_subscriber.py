@@ -107,7 +107,8 @@ class BenchSubscriber:
             if total:
                 self.total_steps = int(total)
             if not self.jsonl:
-                level = "OK" if st.level == b"\x00" else "FAILED"
+                # OK; WARN: converged but outside the model's validity (the reasons in the message)
+                level = {b"\x00": "OK", b"\x01": "WARN"}.get(bytes(st.level), "FAILED")
                 print(f"step {kv['index']} {kv['label']} {level} {st.message}", flush=True)
 
     def complete(self) -> bool:

@@ -23,7 +23,9 @@ from virtual_kc.errors import ConfigError
 from virtual_kc.kc.stream import step_record
 from virtual_kc.kc.validity import (DEFAULT_LIMITS, KINDS, ValidityLimits, kinds_of_text, step_warnings,
                                     warnings_from_text, warnings_text)
+from virtual_kc.model.curves import CurveLimit, parse_curve, stop_curve, table_curve
 from virtual_kc.model.model import DIRECTIONS, model_from_text
+from virtual_kc.model.yamlio import Field
 from virtual_kc.resources import resolve_resource
 
 DW = Path(resolve_resource("double_wishbone.yaml", "config")).read_text(encoding="utf-8")
@@ -80,8 +82,6 @@ def test_table_range_flags_exactly_the_deflections_beyond_the_table():
         assert x.text.startswith(f"table_range: bushing {x.element} z deflection ")
     # with a clearance the table's ends move out by the clearance, as the curve does (a dead band
     # at the design position would make this model a mechanism: checked on the curve itself)
-    from virtual_kc.model.curves import parse_curve
-    from virtual_kc.model.yamlio import Field
     spec = {"type": "table", "clearance": 0.5, "points": [[-1, -3000], [0, 0], [1, 3000]]}
     lim = parse_curve(Field(spec, "c.yaml", 1, "x"), "N/mm").limits
     assert [(x.kind, x.lo, x.hi) for x in lim] == [("table_range", -1.5, 1.5)]
@@ -108,8 +108,6 @@ def test_valid_range_flags_deflections_outside_it_and_replaces_the_default_limit
     for x in w:
         assert x.limit == (0.5 if x.value > 0.5 else -1.5) and "outside its valid_range (-1.5 to 0.5 mm)" in x.text
     # with a clearance the valid_range stays where it was written
-    from virtual_kc.model.curves import parse_curve
-    from virtual_kc.model.yamlio import Field
     spec = {"type": "linear", "rate": 2000, "clearance": 0.2, "valid_range": [-1.5, 0.5]}
     lim = parse_curve(Field(spec, "c.yaml", 1, "y"), "N/mm").limits
     assert [(x.kind, x.lo, x.hi) for x in lim] == [("valid_range", -1.5, 0.5)]
@@ -201,7 +199,6 @@ def test_stop_travel_of_a_rebound_stop_given_by_its_table():
 
 def test_stop_limits_follow_the_stop_side_and_clearance():
     """travel_mm and a table's end give the stop's physical travel on its own side only."""
-    from virtual_kc.model.curves import CurveLimit, stop_curve, table_curve
     t = table_curve([(-10, -500), (0, 0), (8, 400)])
     inf = math.inf
     assert stop_curve(t, 30, "bump").limits == (CurveLimit("stop_travel", -inf, 38.0, "bump stop"),)
@@ -339,3 +336,37 @@ def test_run_with_an_out_of_range_step_status_in_the_recording(rebound_run):
 def _row(run_dir, i):
     with open(run_dir / "results.csv", encoding="utf-8", newline="") as f:
         return list(csv.DictReader(f))[i]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_live_status_topic_is_warn_with_the_reason(tmp_path, ros_env):
+    """The rig publishes the out-of-range step with level WARN and the reason on ``status``, as
+    the example bench subscriber shows it; the rig still exits 0."""
+    import subprocess
+    import sys
+
+    import os
+
+    seq = tmp_path / "rebound_900.yaml"
+    seq.write_text(REBOUND_900, encoding="utf-8")
+    ns = f"/validity_{os.getpid()}"  # apart from any other rig on this ROS domain
+    sub = subprocess.Popen([sys.executable, str(Path(__file__).resolve().parents[1] / "examples" / "bench_subscriber.py"),
+                            "--timeout", "40", "--namespace", ns], env=ros_env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        assert sub.stderr.readline().strip() == "READY"
+        rig = subprocess.run([sys.executable, "-m", "virtual_kc.ros.rig", "--sequence", str(seq), "--out",
+                              str(tmp_path / "run"), "--no-rerun", "--ros-args", "-r", f"__ns:={ns}"], env=ros_env, stdin=subprocess.DEVNULL,
+                             capture_output=True, text=True, timeout=60)
+        out, err = sub.communicate(timeout=45)
+    finally:
+        if sub.poll() is None:
+            sub.kill()
+    assert rig.returncode == 0, rig.stderr
+    assert sub.returncode == 0, err
+    steps = [ln for ln in out.splitlines() if ln.startswith("step ")]
+    warnings = _row(tmp_path / "run", 2)["warnings"]
+    assert steps == ["step 0 design OK converged", "step 1 rebound_60 OK converged",
+                     f"step 2 rebound_900 WARN converged; outside the model's validity "
+                     f"({len(kinds_of_text(warnings))}): {warnings}"], out
