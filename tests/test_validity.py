@@ -22,7 +22,7 @@ from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.stream import step_record
 from virtual_kc.kc.validity import (DEFAULT_LIMITS, KINDS, ValidityLimits, kinds_of_text, step_warnings,
-                                    warnings_from_text, warnings_text)
+                                    summary_line, warnings_from_text, warnings_text)
 from virtual_kc.model.curves import CurveLimit, parse_curve, stop_curve, table_curve
 from virtual_kc.model.model import DIRECTIONS, model_from_text
 from virtual_kc.model.yamlio import Field
@@ -364,6 +364,8 @@ def test_live_status_topic_is_warn_with_the_reason(tmp_path, ros_env):
         if sub.poll() is None:
             sub.kill()
     assert rig.returncode == 0, rig.stderr
+    assert [ln for ln in rig.stdout.splitlines() if "WARNING" in ln] == [
+        "rig: " + summary_line(json.loads((tmp_path / "run" / "summary.json").read_text(encoding="utf-8")))]
     assert sub.returncode == 0, err
     steps = [ln for ln in out.splitlines() if ln.startswith("step ")]
     warnings = _row(tmp_path / "run", 2)["warnings"]

@@ -153,28 +153,11 @@ def _print_outcome(out) -> None:
         print(f"  FAILED step {f['step']} {f['label']}: {f['message']}")
     for n in out.notes:
         print(f"  note: {n}")
-    line = warnings_line(out.summary)
+    from .kc.validity import summary_line
+    line = summary_line(out.summary)
     if line:
         print(f"  {line}")
     print(f"  -> {out.run_dir}")
-
-
-def warnings_line(summary) -> str:
-    """One line on the run's validity warnings (``summary["warnings"]``), "" when there are none."""
-    w = (summary or {}).get("warnings") or {}
-    n = w.get("steps") or 0
-    if not n:
-        return ""
-    solved = (summary.get("steps") or {}).get("solved")
-    kinds = ", ".join(f"{k} {v}" for k, v in sorted((w.get("by_kind") or {}).items()))
-    line = (f"WARNING: {n} of {solved} steps outside the model's validity ({kinds}); "
-            "see the warnings column of results.csv")
-    first = (w.get("first_steps") or [None])[0]
-    if first:
-        texts = first["warnings"].split("; ")
-        more = f" (+{len(texts) - 1} more)" if len(texts) > 1 else ""
-        line += f"; first: step {first['step']} {first['label']}: {texts[0]}{more}"
-    return line
 
 
 def _kind_of(name: str) -> str:

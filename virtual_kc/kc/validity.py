@@ -145,8 +145,26 @@ def warnings_from_text(text: str) -> tuple:
                  for part in text.split(SEPARATOR)) if text else ()
 
 
+def summary_line(summary) -> str:
+    """One line on the run's validity warnings (``summary["warnings"]``), "" when there are none."""
+    w = (summary or {}).get("warnings") or {}
+    n = w.get("steps") or 0
+    if not n:
+        return ""
+    solved = (summary.get("steps") or {}).get("solved")
+    kinds = ", ".join(f"{k} {v}" for k, v in sorted((w.get("by_kind") or {}).items()))
+    line = (f"WARNING: {n} of {solved} steps outside the model's validity ({kinds}); "
+            "see the warnings column of results.csv")
+    first = (w.get("first_steps") or [None])[0]
+    if first:
+        texts = first["warnings"].split(SEPARATOR)
+        more = f" (+{len(texts) - 1} more)" if len(texts) > 1 else ""
+        line += f"; first: step {first['step']} {first['label']}: {texts[0]}{more}"
+    return line
+
+
 STATUS_MARK = "; outside the model's validity ("  # what ROS status messages append (ros_messages)
 
 
-__all__ = ["warnings_from_text", "STATUS_MARK", "step_warnings", "StepWarning", "ValidityLimits", "DEFAULT_LIMITS", "KINDS", "warnings_text",
-           "kinds_of_text"]
+__all__ = ["step_warnings", "StepWarning", "ValidityLimits", "DEFAULT_LIMITS", "KINDS", "warnings_text",
+           "kinds_of_text", "warnings_from_text", "summary_line", "STATUS_MARK", "SEPARATOR"]

@@ -386,6 +386,9 @@ def run_rig(node, s: dict, *, joined: float | None = None,
         print(f"{PROG}: {outcome.status or ('done' if rc == EXIT_OK else 'a step failed')}: "
               f"{outcome.solved}/{outcome.planned} steps, {len(outcome.failed)} failed; "
               f"run folder {outcome.run_dir}", flush=True)
+        from virtual_kc.kc.validity import summary_line
+        if summary_line(outcome.summary):  # converged steps outside the model's validity
+            print(f"{PROG}: {summary_line(outcome.summary)}", flush=True)
         # The publishers outlive run_sequence (keep_publishers): a subscriber that matched while
         # the run folder was being written still gets the transient-local history; wait for it.
         if not s["wait_for_subscribers"] and not s["hold"]:
