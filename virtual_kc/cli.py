@@ -153,6 +153,10 @@ def _print_outcome(out) -> None:
         print(f"  FAILED step {f['step']} {f['label']}: {f['message']}")
     for n in out.notes:
         print(f"  note: {n}")
+    from .kc.validity import summary_line
+    line = summary_line(out.summary)
+    if line:
+        print(f"  {line}")
     print(f"  -> {out.run_dir}")
 
 
