@@ -48,14 +48,21 @@ bushing_types:
     ry: 3000
     rz: 3000
 
+# Masses (optional; only `virtual-kc modes` uses them, see docs/modes.md). Not in the paper:
+# plausible values for a mid-size car's corner. kg; centre of mass in mm (vehicle frame);
+# inertia tensors about the centre of mass in kg*mm^2 (1 kg*m^2 = 1e6 kg*mm^2), vehicle axes.
 bodies:
-  upper_arm: {points: [UAFc, UARc, UAW], reference: UAFc}
-  lower_arm: {points: [LAFc, LARc, LAW, Sw], reference: LAFc}
-  upright:   {points: [UAW, LAW, TRw, WC, CP], reference: UAW}
+  upper_arm: {points: [UAFc, UARc, UAW], reference: UAFc,   # forged steel arm, 1.5 kg
+              inertia: {mass_kg: 1.5, centre_of_mass: [-53, 493, 467], inertia_kgmm2: {xx: 1.0e4, yy: 6.0e3, zz: 1.4e4}}}
+  lower_arm: {points: [LAFc, LARc, LAW, Sw], reference: LAFc,   # pressed steel arm with the spring seat, 3 kg
+              inertia: {mass_kg: 3.0, centre_of_mass: [-90, 450, 210], inertia_kgmm2: {xx: 4.0e4, yy: 2.5e4, zz: 6.0e4}}}
+  upright:   {points: [UAW, LAW, TRw, WC, CP], reference: UAW,   # upright 3 + hub and bearing 2 + disc and caliper 5 + wheel and tyre 15 kg
+              inertia: {mass_kg: 25.0, centre_of_mass: [0, 730, 320], inertia_kgmm2: {xx: 6.0e5, yy: 1.0e6, zz: 6.0e5}}}
 
 spring_rods:
   spring:
     role: spring
+    end_masses_kg: [0.8, 0.8]   # coil spring 1.6 kg, half at each end (kg)
     ends: [Sc, Sw]              # end 1 on the chassis, end 2 on the lower arm
     axial: {type: linear, rate: 60}   # N/mm, Section 4 (the same k_s as Eq. 95)
     # The paper does not state the preload. Fitted to Table 7 (Simscape): the dZ of load cases
@@ -65,6 +72,7 @@ spring_rods:
     preload: {force_N: 7200}
   trackrod:
     role: trackrod
+    end_masses_kg: [0.3, 0.3]   # kg at end 1, end 2
     ends: [TRc, TRw]            # end 1 on the rack, end 2 on the upright
     axial: {type: linear, rate: 5000}  # N/mm (Eq. 94's linear term, 1000 * 5 N)
 

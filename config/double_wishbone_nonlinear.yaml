@@ -49,14 +49,21 @@ bushing_types:
     ry: {type: magri, rate: 3000, c5: 1}
     rz: {type: magri, rate: 3000, c5: 1}
 
+# Masses (optional; only `virtual-kc modes` uses them, see docs/modes.md). Not in the paper:
+# plausible values for a mid-size car's corner. kg; centre of mass in mm (vehicle frame);
+# inertia tensors about the centre of mass in kg*mm^2 (1 kg*m^2 = 1e6 kg*mm^2), vehicle axes.
 bodies:
-  upper_arm: {points: [UAFc, UARc, UAW], reference: UAFc}
-  lower_arm: {points: [LAFc, LARc, LAW, Sw], reference: LAFc}
-  upright:   {points: [UAW, LAW, TRw, WC, CP], reference: UAW}
+  upper_arm: {points: [UAFc, UARc, UAW], reference: UAFc,   # forged steel arm, 1.5 kg
+              inertia: {mass_kg: 1.5, centre_of_mass: [-53, 493, 467], inertia_kgmm2: {xx: 1.0e4, yy: 6.0e3, zz: 1.4e4}}}
+  lower_arm: {points: [LAFc, LARc, LAW, Sw], reference: LAFc,   # pressed steel arm with the spring seat, 3 kg
+              inertia: {mass_kg: 3.0, centre_of_mass: [-90, 450, 210], inertia_kgmm2: {xx: 4.0e4, yy: 2.5e4, zz: 6.0e4}}}
+  upright:   {points: [UAW, LAW, TRw, WC, CP], reference: UAW,   # upright 3 + hub and bearing 2 + disc and caliper 5 + wheel and tyre 15 kg
+              inertia: {mass_kg: 25.0, centre_of_mass: [0, 730, 320], inertia_kgmm2: {xx: 6.0e5, yy: 1.0e6, zz: 6.0e5}}}
 
 spring_rods:
   spring:
     role: spring
+    end_masses_kg: [0.8, 0.8]   # coil spring 1.6 kg, half at each end (kg)
     ends: [Sc, Sw]
     axial: {type: linear, rate: 60}          # Eq. 95: k_s = 60 N/mm
     preload: {force_N: 7200}                 # as in the linear model (see double_wishbone.yaml)
@@ -65,6 +72,7 @@ spring_rods:
       curve: {type: polynomial, coefficients: [200, 0, 0, 0, 0.2]}
   trackrod:
     role: trackrod
+    end_masses_kg: [0.3, 0.3]   # kg at end 1, end 2
     ends: [TRc, TRw]
     axial: {type: magri, rate: 5000, c5: 1}  # Eq. 94: ua^5 + 1000 * 5 * ua
 

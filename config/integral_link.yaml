@@ -68,16 +68,22 @@ bushing_types:
     ry: 2000
     rz: 500
 
+# Masses (optional; only `virtual-kc modes` uses them, see docs/modes.md). Not in the paper:
+# plausible values for a mid-size car's corner. kg; centre of mass in mm (vehicle frame);
+# inertia tensors about the centre of mass in kg*mm^2 (1 kg*m^2 = 1e6 kg*mm^2), vehicle axes.
 bodies:
-  lower_arm: {points: [LA_front, LA_rear, LA_knuckle, LA_seat, IL_low], reference: LA_front}
-  knuckle:   {points: [LA_knuckle, IL_up, CL_w, TL_w, WC, CP], reference: LA_knuckle}
+  lower_arm: {points: [LA_front, LA_rear, LA_knuckle, LA_seat, IL_low], reference: LA_front,   # steel lower arm with the spring seat, 4 kg
+              inertia: {mass_kg: 4.0, centre_of_mass: [-2810, 467, 177], inertia_kgmm2: {xx: 5.0e4, yy: 4.0e4, zz: 8.0e4}}}
+  knuckle:   {points: [LA_knuckle, IL_up, CL_w, TL_w, WC, CP], reference: LA_knuckle,   # knuckle 4 + hub 2 + disc and caliper 4 + wheel and tyre 15 kg
+              inertia: {mass_kg: 25.0, centre_of_mass: [-2750, 735, 310], inertia_kgmm2: {xx: 6.0e5, yy: 1.0e6, zz: 6.0e5}}}
 
 spring_rods:
-  integral_link: {role: link, ends: [IL_low, IL_up], axial: 60000}
-  camber_link:   {role: link, ends: [CL_c, CL_w], axial: 100000}
-  toe_link:      {role: trackrod, ends: [TL_c, TL_w], axial: 100000}
+  integral_link: {role: link, ends: [IL_low, IL_up], axial: 60000, end_masses_kg: [0.2, 0.2]}   # kg at end 1, end 2
+  camber_link:   {role: link, ends: [CL_c, CL_w], axial: 100000, end_masses_kg: [0.4, 0.4]}   # kg at end 1, end 2
+  toe_link:      {role: trackrod, ends: [TL_c, TL_w], axial: 100000, end_masses_kg: [0.3, 0.3]}   # kg at end 1, end 2
   spring:
     role: spring
+    end_masses_kg: [0.8, 0.8]   # coil spring 1.6 kg, half at each end (kg)
     ends: [S_top, LA_seat]
     axial: {type: linear, rate: 60}
     preload: {force_N: 6800}

@@ -63,6 +63,7 @@ bushing_types:
 spring_rods:
   strut:
     role: strut
+    end_masses_kg: [1.5, 3.0]   # top mount and upper spring half 1.5 kg; damper tube and lower spring half 3 kg
     ends: [strut_top, strut_lower]
     axial: {type: linear, rate: 28}            # coil spring, N/mm (about 1:1 motion ratio)
     preload: {force_N: 5200}                   # holds the 4.7 kN static wheel load near design height
@@ -74,12 +75,18 @@ spring_rods:
       curve: {type: linear, rate: 2000}
   tie_rod:
     role: trackrod
+    end_masses_kg: [0.3, 0.3]   # kg at end 1, end 2
     ends: [TR_inner, TR_outer]
     axial: {type: linear, rate: 30000}         # steel rod, N/mm
 
+# Masses (optional; only `virtual-kc modes` uses them, see docs/modes.md). Not in the paper:
+# plausible values for a mid-size car's corner. kg; centre of mass in mm (vehicle frame);
+# inertia tensors about the centre of mass in kg*mm^2 (1 kg*m^2 = 1e6 kg*mm^2), vehicle axes.
 bodies:
-  lower_arm: {points: [LCA_front, LCA_rear, LCA_ball], reference: LCA_front}
-  knuckle:   {points: [LCA_ball, strut_lower, TR_outer, WC, CP], reference: LCA_ball}
+  lower_arm: {points: [LCA_front, LCA_rear, LCA_ball], reference: LCA_front,   # pressed steel arm, 2.5 kg
+              inertia: {mass_kg: 2.5, centre_of_mass: [-67, 477, 173], inertia_kgmm2: {xx: 3.0e4, yy: 2.0e4, zz: 4.5e4}}}
+  knuckle:   {points: [LCA_ball, strut_lower, TR_outer, WC, CP], reference: LCA_ball,   # knuckle 3 + hub 2 + disc and caliper 5 + wheel and tyre 14 kg
+              inertia: {mass_kg: 24.0, centre_of_mass: [0, 735, 310], inertia_kgmm2: {xx: 6.0e5, yy: 1.0e6, zz: 6.0e5}}}
 
 bushings:
   LCA_front: {connects: [chassis, lower_arm], at: LCA_front, stiffness: lca_front}

@@ -72,18 +72,25 @@ bushing_types:
     ry: 10000000        # brake locked: as stiff as the "rigid" shorthand (1e7 N*mm/deg)
     rz: 1200000
 
+# Masses (optional; only `virtual-kc modes` uses them, see docs/modes.md). Not in the paper:
+# plausible values for a mid-size car's corner. kg; centre of mass in mm (vehicle frame);
+# inertia tensors about the centre of mass in kg*mm^2 (1 kg*m^2 = 1e6 kg*mm^2), vehicle axes.
 bodies:
-  carrier:    {points: [UF_w, UR_w, LF_w, TL_w, SL_w, WC]}
-  hub:        {points: [WC, CP], reference: WC}
-  spring_link: {points: [SL_c, SL_w, SL_s], reference: SL_c}
+  carrier:    {points: [UF_w, UR_w, LF_w, TL_w, SL_w, WC],   # cast wheel carrier, 5 kg
+               inertia: {mass_kg: 5.0, centre_of_mass: [-2750, 715, 300], inertia_kgmm2: {xx: 3.0e4, yy: 2.0e4, zz: 3.0e4}}}
+  hub:        {points: [WC, CP], reference: WC,   # hub 2 + disc and caliper 4 + wheel and tyre 14 kg
+               inertia: {mass_kg: 20.0, centre_of_mass: WC, inertia_kgmm2: {xx: 6.0e5, yy: 1.0e6, zz: 6.0e5}}}
+  spring_link: {points: [SL_c, SL_w, SL_s], reference: SL_c,   # steel spring link with the seat, 2.5 kg
+                inertia: {mass_kg: 2.5, centre_of_mass: [-2793, 530, 162], inertia_kgmm2: {xx: 3.0e4, yy: 1.0e4, zz: 3.5e4}}}
 
 spring_rods:
-  upper_front: {role: link, ends: [UF_c, UF_w], axial: 100000}
-  upper_rear:  {role: link, ends: [UR_c, UR_w], axial: 100000}
-  lower_front: {role: link, ends: [LF_c, LF_w], axial: 100000}
-  toe_link:    {role: trackrod, ends: [TL_c, TL_w], axial: 100000}
+  upper_front: {role: link, ends: [UF_c, UF_w], axial: 100000, end_masses_kg: [0.4, 0.4]}   # kg at end 1, end 2
+  upper_rear:  {role: link, ends: [UR_c, UR_w], axial: 100000, end_masses_kg: [0.4, 0.4]}   # kg at end 1, end 2
+  lower_front: {role: link, ends: [LF_c, LF_w], axial: 100000, end_masses_kg: [0.4, 0.4]}   # kg at end 1, end 2
+  toe_link:    {role: trackrod, ends: [TL_c, TL_w], axial: 100000, end_masses_kg: [0.3, 0.3]}   # kg at end 1, end 2
   spring:
     role: spring
+    end_masses_kg: [0.8, 0.8]   # coil spring 1.6 kg, half at each end (kg)
     ends: [S_top, SL_s]
     axial: {type: linear, rate: 65}           # N/mm coil spring
     preload: {force_N: 7000}                  # near design height at the static rear load

@@ -170,7 +170,34 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     return _iterate(specs, variants, plan, options, comp, on_failure)
 
 
+def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None):
+    """Like :func:`iter_steps` but yields ``(StepSpec, SolveResult, extra)``: the solver's results
+    themselves, for algorithms that need the state (e.g. :func:`virtual_kc.kc.modes.modes`)."""
+    if on_failure not in ON_FAILURE:
+        raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
+    seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
+    model = resolve_model(model, seq)
+    seq.check_model(model)
+    return _results(seq.steps(), ModelVariants(model, seq), LoadPlan(model, seq), solver_options or SolverOptions(),
+                    on_failure)
+
+
 def _iterate(specs, variants, plan, options, comp, on_failure):
+    for spec, res, extra in _results(specs, variants, plan, options, on_failure):
+        C = None
+        if comp is not None:
+            C = np.full((6, 6), np.nan)
+            if res.converged:
+                try:
+                    C = np.asarray(comp(res), float)
+                except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+                    C = np.full((6, 6), np.nan)
+        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
+        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
+        yield rec
+
+
+def _results(specs, variants, plan, options, on_failure):
     prev = None  # last converged result
     for spec in specs:
         m = variants.get(spec.inputs)
@@ -185,17 +212,7 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
             retry = solve(m, load, start=None, options=options)
             extra["warm_start_failed"] = f"{res.iterations} iterations: {res.message}; solved again from rest"
             res = retry
-        C = None
-        if comp is not None:
-            C = np.full((6, 6), np.nan)
-            if res.converged:
-                try:
-                    C = np.asarray(comp(res), float)
-                except (np.linalg.LinAlgError, ValueError, FloatingPointError):
-                    C = np.full((6, 6), np.nan)
-        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
-        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
-        yield rec
+        yield spec, res, extra
         if res.converged:
             prev = res
         elif on_failure == "stop":
@@ -216,4 +233,4 @@ def resolve_model(model, seq: Sequence):
     return model
 
 
-__all__ = ["iter_steps", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "ON_FAILURE"]
+__all__ = ["iter_steps", "iter_results", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "ON_FAILURE"]

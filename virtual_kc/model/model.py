@@ -19,6 +19,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import ConfigError
+from .inertia import MassProperties, parse_end_masses, parse_inertia
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import matrix_from_angles_deg
@@ -38,6 +39,7 @@ class Entity:
     kind: str  # "body" or "spring_rod"
     reference: str  # hardpoint name of the reference point (the paper's main bushing)
     points: tuple  # hardpoint names carried by this entity
+    inertia: object = None  # MassProperties (model/inertia.py) or None: massless (only modal analysis uses it)
 
 
 @dataclass(frozen=True)
@@ -266,22 +268,25 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
     rods_f = root.get("spring_rods", {})
     entity_names = []
     body_specs = {}
+    inertias = {}  # element name -> MassProperties (optional blocks)
     for bn, bf in bodies_f.mapping("a mapping of rigid body names").items():
         bn = str(bn)
         if bn in (GROUND, RACK):
             raise bf.error(f"the reserved name {bn!r}", "a body name other than chassis and rack")
-        bf.check_keys(("points", "reference", "description"))
+        bf.check_keys(("points", "reference", "inertia", "description"))
         pts = [point(p) for p in bf.get("points", []).list("a list of hardpoint names")]
         ref = point(bf.get("reference")) if bf.has("reference") else None
         body_specs[bn] = (pts, ref, bf)
+        if bf.has("inertia"):
+            inertias[bn] = parse_inertia(bf.get("inertia"), hardpoints)
         entity_names.append(bn)
     rod_specs = {}
     for rn, rf in rods_f.mapping("a mapping of spring rod names").items():
         rn = str(rn)
         if rn in (GROUND, RACK) or rn in body_specs:
             raise rf.error(f"the name {rn!r} again", "a spring rod name not used by a body, chassis or rack")
-        rf.check_keys(("ends", "axial", "preload", "bump_stop", "rebound_stop", "role", "description"),
-                      ("ends", "axial"))
+        rf.check_keys(("ends", "axial", "preload", "bump_stop", "rebound_stop", "role", "inertia", "end_masses_kg",
+                       "description"), ("ends", "axial"))
         ends_f = rf.get("ends")
         ends = [point(e) for e in ends_f.list("two hardpoint names [end1, end2]", min_len=2)]
         if len(ends) != 2:
@@ -310,6 +315,10 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
                 preload = float(axial(lm))
         role = rf.get("role", "link").text(choices=("spring", "trackrod", "link", "strut"))
         rod_specs[rn] = (ends, L, axial, preload, role, rf)
+        if rf.has("inertia") or rf.has("end_masses_kg"):
+            mp = parse_inertia(rf.get("inertia"), hardpoints) if rf.has("inertia") else None
+            em = parse_end_masses(rf.get("end_masses_kg")) if rf.has("end_masses_kg") else (0.0, 0.0)
+            inertias[rn] = replace(mp, end_masses_kg=em) if mp is not None else MassProperties(end_masses_kg=em)
         entity_names.append(rn)
     if not entity_names:
         raise root.error("no bodies and no spring rods", "at least one rigid body or spring rod")
@@ -395,7 +404,7 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
             ref = ref or bu[0].at
             if ref not in allp:
                 allp.insert(0, ref)
-            entities.append(Entity(n, "body", ref, tuple(allp)))
+            entities.append(Entity(n, "body", ref, tuple(allp), inertias.get(n)))
         else:
             ends, L, axial, preload, role, rf = rod_specs[n]
             eb = []
@@ -405,7 +414,7 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
                     raise rf.get("ends").error(f"no bushing at end {e!r} of spring rod {n!r}",
                                                "a bushing at each end of a spring rod")
                 eb.append(seen_sides[key])
-            entities.append(Entity(n, "spring_rod", ends[0], tuple(ends)))
+            entities.append(Entity(n, "spring_rod", ends[0], tuple(ends), inertias.get(n)))
             spring_rods.append(SpringRod(n, tuple(ends), L, axial, preload, role, tuple(eb)))
 
     # wheel
