@@ -318,7 +318,8 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
         if rf.has("inertia") or rf.has("end_masses_kg"):
             mp = parse_inertia(rf.get("inertia"), hardpoints) if rf.has("inertia") else None
             em = parse_end_masses(rf.get("end_masses_kg")) if rf.has("end_masses_kg") else (0.0, 0.0)
-            inertias[rn] = replace(mp, end_masses_kg=em) if mp is not None else MassProperties(end_masses_kg=em)
+            inertias[rn] = replace(mp, end_masses_kg=em) if mp is not None else \
+                MassProperties(0.0, hardpoints[ends[0]].copy(), np.zeros((3, 3)), em)
         entity_names.append(rn)
     if not entity_names:
         raise root.error("no bodies and no spring rods", "at least one rigid body or spring rod")
