@@ -3,6 +3,7 @@
     virtual-kc run --sequence S [--model M] [--out DIR] [--force] [--on-failure stop|continue]
                    [--no-mcap] [--no-rerun] [--exaggerate N] [--debug]
     virtual-kc validate FILE [FILE ...] [--kind model|sequence]
+    virtual-kc modes --model M [--sequence S [--step LABEL] [--every-step]] [--out DIR] ...
     virtual-kc export ...    (virtual_kc.recording.export)
     virtual-kc replay ...    (virtual_kc.ros.replay)
 
@@ -32,7 +33,7 @@ def _one_line(e: BaseException) -> str:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description="virtual K&C rig for passenger-car suspensions")
-    sub = p.add_subparsers(dest="command", metavar="{run,validate,export,replay}")
+    sub = p.add_subparsers(dest="command", metavar="{run,validate,modes,export,replay}")
     r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
     r.add_argument("--sequence", "-s", required=True, help="test sequence: a path or a bundled name (e.g. lateral)")
     r.add_argument("--model", "-m", help="model file (default: the sequence's model)")
@@ -52,6 +53,21 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
     v.add_argument("--kind", choices=("auto", "model", "sequence"), default="auto")
     v.add_argument("--debug", action="store_true")
+    mo = sub.add_parser("modes", help="natural frequencies and mode shapes at an equilibrium (docs/modes.md)")
+    mo.add_argument("--model", "-m", help="model file (default: the sequence's model)")
+    mo.add_argument("--sequence", "-s", help="take the equilibrium from this test sequence")
+    mo.add_argument("--step", help="label of the sequence step (default: its first step)")
+    mo.add_argument("--every-step", action="store_true", help="modes at every step of the sequence, tracked")
+    mo.add_argument("--out", "-o", help="output folder (default runs/modes-<name>-<YYYYmmdd-HHMMSS>/)")
+    mo.add_argument("--force", action="store_true", help="reuse an existing folder (removes only the files it writes)")
+    mo.add_argument("--wheel-load-N", type=float, default=4709.0, metavar="F",
+                    help="without a sequence: static vertical wheel load at the contact patch (default 4709 N)")
+    mo.add_argument("--tyre-rate-N-per-mm", type=float, default=None, metavar="K",
+                    help="vertical tyre spring at the contact patch (default: none, the wheel is free)")
+    mo.add_argument("--modes", type=int, default=6, metavar="N", help="modes drawn and animated (default 6)")
+    mo.add_argument("--no-rerun", action="store_true", help="do not write modes.rrd")
+    mo.add_argument("--no-report", action="store_true", help="do not write report.html")
+    mo.add_argument("--debug", action="store_true", help="show tracebacks")
     sub.add_parser("export", help="export a recording (see virtual-kc export --help)", add_help=False)
     sub.add_parser("replay", help="replay a recording on ROS topics (see virtual-kc replay --help)", add_help=False)
     return p
@@ -68,6 +84,8 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     if args.command == "run":
         return _run(args)
+    if args.command == "modes":
+        return _modes(args)
     return _validate(args)
 
 
@@ -135,6 +153,34 @@ def _run_with(args, sides) -> int:
             signal.signal(signal.SIGTERM, old)
     _print_outcome(out)
     return out.exit_code
+
+
+def _modes(args) -> int:
+    from .errors import VirtualKCError
+    try:
+        if args.model is None and args.sequence is None:
+            raise ValueError("give --model M (or --sequence S, whose model is used)")
+        if args.modes < 1:
+            raise ValueError(f"--modes must be at least 1, got {args.modes}")
+        from .kc.modes_run import print_outcome, run_modes
+        out = run_modes(args.model, args.sequence, step=args.step, every_step=args.every_step, out_dir=args.out,
+                        force=args.force, wheel_load_N=args.wheel_load_N, tyre_rate_N_per_mm=args.tyre_rate_N_per_mm,
+                        n_report=args.modes, rerun=not args.no_rerun, report=not args.no_report)
+    except KeyboardInterrupt:
+        _error("interrupted (SIGINT)")
+        return EXIT_SIGINT
+    except (VirtualKCError, ValueError) as e:
+        if args.debug:
+            traceback.print_exc()
+        _error(_one_line(e))
+        return EXIT_BAD_INPUT
+    except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
+        if args.debug:
+            traceback.print_exc()
+        _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
+        return EXIT_FAILED
+    print_outcome(out)
+    return EXIT_OK
 
 
 def _print_outcome(out) -> None:

@@ -1,0 +1,214 @@
+"""``virtual-kc modes``: natural frequencies and mode shapes at an equilibrium, written to a folder.
+
+    virtual-kc modes --model M [--sequence S [--step LABEL] [--every-step]] [--out DIR] [--force]
+                     [--wheel-load-N F] [--tyre-rate-N-per-mm K] [--modes N] [--no-rerun] [--no-report]
+
+The equilibrium is the model under a static vertical wheel load at the contact patch (``--wheel-load-N``,
+default 4709 N, the bundled sequences' static front-wheel load, with the spring preload), or the
+step ``LABEL`` of a sequence (default its first step) solved the way ``virtual-kc run`` solves it
+(each step warm-started from the previous one). ``--every-step`` computes the modes at every step
+of the sequence and tracks them against the swept input.
+
+Files: ``summary.json`` (frequencies, descriptions, energy fractions; per step with
+``--every-step``), ``report.html`` (the table, a picture of each of the first modes, the
+frequencies against the swept input), ``modes.rrd`` (each mode animated on its own timeline
+``mode_<n>``, see :mod:`virtual_kc.sinks.rerun_modes`) and with ``--every-step`` ``modes.csv`` (one
+row per step: the inputs and the frequencies).
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import html
+import math
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from .modes import CARRIER_MEANING, KE_DIRECTIONS, _require_masses, modes
+
+STATIC_WHEEL_LOAD_N = 4709.0
+MODE_FILES = ("summary.json", "report.html", "modes.rrd", "modes.csv")
+ASSUMPTIONS = ("Small vibrations about the equilibrium (the tangent stiffness at the converged state, loads "
+               "and preloads included); no damping; loads held as dead loads (value and direction); the wheel "
+               "pad of a displacement-controlled step replaced by its force (wheel free, no tyre) unless a tyre "
+               "rate is given; massless unknowns condensed statically (Guyan, exact for massless unknowns). "
+               "Units: kg, mm, s (1 N/mm = 1000 kg/s^2).")
+
+
+@dataclass
+class ModesOutcome:
+    out_dir: Path
+    summary: dict
+    modal: object  # ModalResult at the chosen equilibrium
+    files: dict = field(default_factory=dict)
+    exit_code: int = 0
+
+
+def default_out_dir(name: str, root="runs") -> Path:
+    base = Path(root) / f"modes-{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+    p, k = base, 2
+    while p.exists():
+        p = base.with_name(f"{base.name}-{k}")
+        k += 1
+    return p
+
+
+def _prepare(out: Path, force: bool):
+    from .run import OutputExistsError
+    if out.exists():
+        if not out.is_dir():
+            raise OutputExistsError(f"{out} exists and is not a folder")
+        if not force and any(out.iterdir()):
+            raise OutputExistsError(f"the folder {out} exists; give another --out or --force to reuse it")
+        for name in MODE_FILES:
+            p = out / name
+            if p.is_file():
+                p.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def mode_result(mr, i: int, amplitude: float):
+    """The SolveResult-like state ``x_eq + amplitude * phi_i`` (for drawing: hardpoints, wheel pose)."""
+    r = mr.result
+    return dataclasses.replace(r, x=r.x + amplitude * mr.shapes[:, i], tangent=None)
+
+
+def display_amplitude(mr, i: int, target_fraction: float = 0.05) -> float:
+    """Amplitude (of the mass-normalised shape) whose largest hardpoint motion is ``target_fraction``
+    of the suspension's size: mode shapes have no size of their own."""
+    base = mr.result.hardpoints_mm
+    P = np.array(list(base.values()))
+    size = float((P.max(0) - P.min(0)).max()) or 1.0
+    eps = 1e-3 / max(float(np.abs(mr.shapes[:, i]).max()), 1e-300)
+    hp = mode_result(mr, i, eps).hardpoints_mm
+    d = max(float(np.linalg.norm(hp[k] - base[k])) for k in base) / eps
+    return target_fraction * size / d if d > 0 else 0.0
+
+
+def carrier_modes_Hz(mr) -> dict:
+    """Per direction of the wheel carrier (named as in CARRIER_MEANING), the frequency of the mode
+    with the largest kinetic energy share in that direction: the modes tracked along a sequence."""
+    e = mr.model.entity_index(mr.model.wheel.carrier)
+    out = {}
+    for j, d in enumerate(KE_DIRECTIONS):
+        i = int(np.argmax(mr.kinetic[:, e, j]))
+        out[CARRIER_MEANING[d]] = float(mr.frequencies_Hz[i])
+    return out
+
+
+def run_modes(model=None, sequence=None, *, step: str | None = None, every_step: bool = False, out_dir=None,
+              force: bool = False, wheel_load_N: float = STATIC_WHEEL_LOAD_N, tyre_rate_N_per_mm=None,
+              n_report: int = 6, rerun: bool = True, report: bool = True, runs_root="runs") -> ModesOutcome:
+    """Modes at one equilibrium (or every step of a sequence) and the files; see the module docstring.
+
+    Raises :class:`~virtual_kc.errors.ConfigError` (bad files, a model without masses) and
+    ValueError (an unknown step label, a step that did not converge) before writing anything.
+    """
+    from ..model.model import load_model
+    from ..solver import LoadCase, solve
+    from .runner import iter_results, resolve_model
+    from .sequence import load_sequence
+
+    seq = load_sequence(sequence) if sequence is not None else None
+    if seq is None:
+        if model is None:
+            raise ValueError("give --model (or --sequence, whose model is used)")
+        mdl = model if not isinstance(model, (str, Path)) else load_model(model)
+    else:
+        mdl = resolve_model(model, seq)
+    _require_masses(mdl)
+    if (step is not None or every_step) and seq is None:
+        raise ValueError("--step and --every-step need --sequence")
+
+    track = []
+    chosen = None
+    if seq is None:
+        res = solve(mdl, LoadCase.at_wheel(mdl, (0.0, 0.0, float(wheel_load_N))))
+        where = {"label": "static", "phase": "", "inputs": {"Fz_N": float(wheel_load_N)}}
+        if not res.converged:
+            raise ValueError(f"the static equilibrium did not converge: {res.message}")
+        chosen = (where, modes(res, tyre_rate_N_per_mm))
+    else:
+        labels = [s.label for s in seq.steps()]
+        if step is not None and step not in labels:
+            near = ", ".join(labels[:8]) + (" ..." if len(labels) > 8 else "")
+            raise ValueError(f"no step {step!r} in sequence {seq.name!r}; its steps are {near}")
+        want = step if step is not None else labels[0]
+        for spec, res, _ in iter_results(mdl, seq, on_failure="continue"):
+            where = {"label": spec.label, "phase": spec.phase, "inputs": dict(spec.inputs), "index": spec.index}
+            if not res.converged:
+                if spec.label == want:
+                    raise ValueError(f"step {want!r} did not converge: {res.message}")
+                if every_step:
+                    track.append({**where, "converged": False})
+                continue
+            if every_step or spec.label == want:
+                mr = modes(res, tyre_rate_N_per_mm)
+                if spec.label == want:
+                    chosen = (where, mr)
+                if every_step:
+                    track.append({**where, "converged": True, "frequencies_Hz": [float(f) for f in mr.frequencies_Hz],
+                                  "descriptions": list(mr.descriptions[:n_report]),
+                                  "carrier_modes_Hz": carrier_modes_Hz(mr), "compute_ms": mr.compute_ms})
+                elif chosen is not None:
+                    break
+    where, mr = chosen
+    out = Path(out_dir) if out_dir is not None else default_out_dir(seq.name if seq else mdl.name, runs_root)
+    _prepare(out, force)
+    summary = {
+        "kind": "modes", "assumptions": ASSUMPTIONS,
+        "model": {"name": mdl.name, "file": mdl.file, "unknowns": mdl.n_unknowns},
+        "sequence": None if seq is None else {"name": seq.name, "file": seq.file},
+        "equilibrium": {**where, "channels": {k: v for k, v in mr.result.channels.items()},
+                        "iterations": mr.result.iterations},
+        "units": {"frequency": "Hz", "shapes": "mm/sqrt(kg) and rad/sqrt(kg) (mass-normalised)",
+                  "mass": "kg, kg*mm^2", "stiffness": "N/mm, N*mm/rad"},
+        "modes": mr.to_dict(),
+    }
+    if every_step:
+        summary["every_step"] = track
+    files = {}
+    from .rows import write_summary
+    files["summary.json"] = write_summary(out / "summary.json", summary)
+    if every_step:
+        files["modes.csv"] = _write_csv(out / "modes.csv", track)
+    if report:
+        from .modes_report import write_modes_report
+        files["report.html"] = write_modes_report(out / "report.html", mr, summary, n_report=n_report,
+                                                  track=track if every_step else None, sequence=seq)
+    if rerun:
+        from ..sinks.rerun_modes import write_modes_rrd
+        files["modes.rrd"] = write_modes_rrd(out / "modes.rrd", mr, n_modes=max(n_report, 1))
+    return ModesOutcome(out, summary, mr, files)
+
+
+def _write_csv(path: Path, track) -> Path:
+    inputs = sorted({k for t in track for k in t["inputs"]})
+    n = max((len(t.get("frequencies_Hz", [])) for t in track), default=0)
+    carrier = list(CARRIER_MEANING.values())
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(["step", "label", "phase", *inputs, "converged", *[f"f{i + 1}_Hz" for i in range(n)],
+                    *[f"{c} mode_Hz" for c in carrier]])
+        for t in track:
+            fr = t.get("frequencies_Hz", [])
+            cm = t.get("carrier_modes_Hz", {})
+            w.writerow([t["index"], t["label"], t["phase"], *[repr(float(t["inputs"].get(k, math.nan))) for k in inputs],
+                        "true" if t["converged"] else "false", *[repr(v) for v in fr] + [""] * (n - len(fr)),
+                        *[repr(cm[c]) if c in cm else "" for c in carrier]])
+    return path
+
+
+def print_outcome(o: ModesOutcome, n: int = 8) -> None:
+    s = o.summary
+    eq = s["equilibrium"]
+    print(f"modes of {s['model']['name']} at {eq['label']}"
+          + (f" of {s['sequence']['name']}" if s["sequence"] else "") + f": {s['modes']['n_modes']} modes")
+    for m in s["modes"]["modes"][:n]:
+        print(f"  {m['mode']:2d}  {m['frequency_Hz']:9.3f} Hz  {m['description']}")
+    print(f"  -> {o.out_dir}")
+
+
