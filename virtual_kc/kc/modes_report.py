@@ -14,19 +14,17 @@ from .rows import write_text_parts
 
 
 def mode_scene(mr, i: int) -> dict:
-    """A :func:`geometry_scene` of mode i: the equilibrium (grey) and the shape at plus (red) and
-    minus (blue) a display amplitude (the largest hardpoint motion 5 % of the suspension's size)."""
-    from .modes_run import display_amplitude, mode_result
+    """A :func:`geometry_scene` of mode i: the equilibrium (grey) and the linearised shape at plus
+    (red) and minus (blue) the amplitude of :func:`~virtual_kc.kc.modes_run.mode_motion`."""
+    from .modes_run import mode_motion
 
-    model = mr.model
-    scene = geometry_scene(model, None)
-    a = display_amplitude(mr, i)
+    scene = geometry_scene(mr.model, None)
+    mo = mode_motion(mr, i)
     shapes = []
-    for lab, amp, col, lw in (("equilibrium", 0.0, "0.5", 1.6), ("mode, +", a, FIT_COLOUR, 2.2),
-                              ("mode, -", -a, "tab:blue", 1.2)):
-        r = mode_result(mr, i, amp) if amp else mr.result
-        shapes.append((lab, {k: np.asarray(v, float) for k, v in r.hardpoints_mm.items()}, col, lw,
-                       np.asarray(r.wheel_rotation, float), np.asarray(r.wheel_centre_mm, float)))
+    for lab, s, col, lw in (("equilibrium", 0.0, "0.5", 1.6), ("mode, +", 1.0, FIT_COLOUR, 2.2),
+                            ("mode, -", -1.0, "tab:blue", 1.2)):
+        hp, c, R = mo.at(s)
+        shapes.append((lab, hp, col, lw, R, c))
     scene.update(shapes=shapes, has_step=True, exaggerate=1.0, load=None)
     return scene
 
@@ -109,7 +107,7 @@ def _parts(mr, summary, n_report, track, sequence):
     if track:
         yield "<h2>Along the sequence</h2>"
         yield _img(tracking_png(track, n_report), "frequencies along the sequence")
-    yield ("<h2>Mode shapes</h2><p>Equilibrium (grey) and the mode shape at plus (red) and minus (blue) an "
+    yield ("<h2>Mode shapes</h2><p>Equilibrium (grey) and the mode shape, linearised, at plus (red) and minus (blue) an "
            "amplitude that makes its largest hardpoint motion 5 % of the suspension's size (a mode shape has no "
            "size of its own).</p>")
     for i in range(min(n_report, mr.n_modes)):

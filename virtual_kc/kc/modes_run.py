@@ -70,22 +70,52 @@ def _prepare(out: Path, force: bool):
     out.mkdir(parents=True, exist_ok=True)
 
 
-def mode_result(mr, i: int, amplitude: float):
-    """The SolveResult-like state ``x_eq + amplitude * phi_i`` (for drawing: hardpoints, wheel pose)."""
+@dataclass(frozen=True)
+class ModeMotion:
+    """The linearised motion of mode i for drawing: at time fraction t the hardpoints are
+    ``equilibrium + amplitude * sin(2 pi t) * rate`` and the wheel turns by ``amplitude * sin(2 pi t) *
+    wheel_spin`` (rad, vehicle frame) about its centre. ``rate`` (mm per unit of the mass-normalised
+    shape) comes from the complex step through the model's kinematics; ``amplitude`` makes the
+    largest hardpoint motion ``target_fraction`` of the suspension's size."""
+
+    equilibrium: dict
+    rate: dict
+    wheel_centre: np.ndarray
+    wheel_centre_rate: np.ndarray
+    wheel_rotation: np.ndarray
+    wheel_spin: np.ndarray
+    amplitude: float
+
+    def at(self, s: float):
+        """(hardpoints dict, wheel centre, wheel rotation) at ``amplitude * s`` (s in [-1, 1])."""
+        a = self.amplitude * s
+        hp = {k: v + a * self.rate[k] for k, v in self.equilibrium.items()}
+        return hp, self.wheel_centre + a * self.wheel_centre_rate, _rotvec(a * self.wheel_spin) @ self.wheel_rotation
+
+
+def _rotvec(w):
+    th = float(np.linalg.norm(w))
+    if th < 1e-15:
+        return np.eye(3)
+    k = w / th
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(th) * K + (1 - math.cos(th)) * (K @ K)
+
+
+def mode_motion(mr, i: int, target_fraction: float = 0.05) -> ModeMotion:
     r = mr.result
-    return dataclasses.replace(r, x=r.x + amplitude * mr.shapes[:, i], tangent=None)
-
-
-def display_amplitude(mr, i: int, target_fraction: float = 0.05) -> float:
-    """Amplitude (of the mass-normalised shape) whose largest hardpoint motion is ``target_fraction``
-    of the suspension's size: mode shapes have no size of their own."""
-    base = mr.result.hardpoints_mm
-    P = np.array(list(base.values()))
+    h = 1e-30
+    rc = dataclasses.replace(r, x=r.x + 1j * h * mr.shapes[:, i], tangent=None)
+    eq = {k: np.asarray(v, float) for k, v in r.hardpoints_mm.items()}
+    rate = {k: np.asarray(v).imag / h for k, v in rc.hardpoints_mm.items()}
+    Rc = np.asarray(rc.wheel_rotation)
+    W = (Rc.imag / h) @ Rc.real.T
+    spin = np.array([W[2, 1], W[0, 2], W[1, 0]])
+    P = np.array(list(eq.values()))
     size = float((P.max(0) - P.min(0)).max()) or 1.0
-    eps = 1e-3 / max(float(np.abs(mr.shapes[:, i]).max()), 1e-300)
-    hp = mode_result(mr, i, eps).hardpoints_mm
-    d = max(float(np.linalg.norm(hp[k] - base[k])) for k in base) / eps
-    return target_fraction * size / d if d > 0 else 0.0
+    d = max(float(np.linalg.norm(v)) for v in rate.values())
+    return ModeMotion(eq, rate, np.asarray(r.wheel_centre_mm, float), np.asarray(rc.wheel_centre_mm).imag / h,
+                      np.asarray(r.wheel_rotation, float), spin, target_fraction * size / d if d > 0 else 0.0)
 
 
 def carrier_modes_Hz(mr) -> dict:
