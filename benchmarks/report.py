@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
-            "discovery", "long_run", "agreement", "targets")
+            "discovery", "long_run", "modes", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -101,6 +101,15 @@ def targets(results) -> list:
             limit_ms=b["per_solve_ms"])
     else:
         add("10,000 variant solves", "<= 5 s", None, None, note=_why(b))
+
+    mo = results.get("modes", {})
+    paper = (mo.get("models") or {}).get("double_wishbone.yaml") if _ok(mo) else None
+    if paper:
+        add("all modes of the paper's model at one equilibrium", "<= 5 ms", paper["median_ms"],
+            paper["median_ms"] <= 5.0, note=f"median; best {paper['best_ms']:.3g} ms, cpu {paper['cpu_median_ms']:.3g} ms; "
+                                            f"{paper['n_modes']} modes", limit_ms=paper["median_ms"])
+    else:
+        add("all modes of the paper's model at one equilibrium", "<= 5 ms", None, None, note=_why(mo))
 
     e = results.get("e2e", {})
     rig = e.get("rig", {}) if _ok(e) else {}
@@ -262,6 +271,10 @@ def text(results) -> str:
     if _ok(lr):
         from .long_run import text_lines
         L += text_lines(lr) + [""]
+    mo = results.get("modes", {})
+    if _ok(mo):
+        from .modes import text_lines as modes_lines
+        L += modes_lines(mo) + [""]
     ag = results.get("agreement", {})
     L.append(f"Agreement with the paper's algorithm: {ag.get('compared')} comparisons, max |dx| "
              f"{_f(ag.get('max_abs_dx'), '.1e')} (tolerance {_f(ag.get('tolerance'), '.0e')}): "
