@@ -75,8 +75,8 @@ class ModalResult:
     (1 - elastic / total).
     """
 
-    model: object
-    result: object
+    model: object = field(repr=False)
+    result: object = field(repr=False)
     action: Action = field(repr=False)  # what the vibration happens under (see modal_action)
     frequencies_Hz: np.ndarray
     shapes: np.ndarray = field(repr=False)
