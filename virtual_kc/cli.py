@@ -107,6 +107,19 @@ def _delegate(cmd: str, argv) -> int:
 
 
 
+def _failed(e: Exception, debug: bool) -> int:
+    """One line on stderr (the traceback with --debug) and the exit code: bad input
+    (VirtualKCError, ValueError) 2, anything else an internal error 1."""
+    from .errors import VirtualKCError
+    if debug:
+        traceback.print_exc()
+    if isinstance(e, (VirtualKCError, ValueError)):
+        _error(_one_line(e))
+        return EXIT_BAD_INPUT
+    _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
+    return EXIT_FAILED
+
+
 def _run(args) -> int:
     # first: the side process imports rerun and matplotlib while this one imports the solver
     from .sinks.side_process import side_processes_for
@@ -116,7 +129,6 @@ def _run(args) -> int:
 
 
 def _run_with(args, sides) -> int:
-    from .errors import VirtualKCError
     from .kc.run import RunTerminated, run_sequence
 
     def on_term(signum, frame):
@@ -138,16 +150,8 @@ def _run_with(args, sides) -> int:
     except RunTerminated:
         _error("terminated (SIGTERM); the files written so far are closed and valid")
         return EXIT_SIGTERM
-    except (VirtualKCError, ValueError) as e:
-        if args.debug:
-            traceback.print_exc()
-        _error(_one_line(e))
-        return EXIT_BAD_INPUT
     except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
-        if args.debug:
-            traceback.print_exc()
-        _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
-        return EXIT_FAILED
+        return _failed(e, args.debug)
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
@@ -156,7 +160,6 @@ def _run_with(args, sides) -> int:
 
 
 def _modes(args) -> int:
-    from .errors import VirtualKCError
     try:
         if args.model is None and args.sequence is None:
             raise ValueError("give --model M (or --sequence S, whose model is used)")
@@ -169,16 +172,8 @@ def _modes(args) -> int:
     except KeyboardInterrupt:
         _error("interrupted (SIGINT)")
         return EXIT_SIGINT
-    except (VirtualKCError, ValueError) as e:
-        if args.debug:
-            traceback.print_exc()
-        _error(_one_line(e))
-        return EXIT_BAD_INPUT
     except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
-        if args.debug:
-            traceback.print_exc()
-        _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
-        return EXIT_FAILED
+        return _failed(e, args.debug)
     print_outcome(out)
     return EXIT_OK
 

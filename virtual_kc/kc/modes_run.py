@@ -19,10 +19,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import html
 import math
 from dataclasses import dataclass, field
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -45,29 +43,6 @@ class ModesOutcome:
     modal: object  # ModalResult at the chosen equilibrium
     files: dict = field(default_factory=dict)
     exit_code: int = 0
-
-
-def default_out_dir(name: str, root="runs") -> Path:
-    base = Path(root) / f"modes-{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
-    p, k = base, 2
-    while p.exists():
-        p = base.with_name(f"{base.name}-{k}")
-        k += 1
-    return p
-
-
-def _prepare(out: Path, force: bool):
-    from .run import OutputExistsError
-    if out.exists():
-        if not out.is_dir():
-            raise OutputExistsError(f"{out} exists and is not a folder")
-        if not force and any(out.iterdir()):
-            raise OutputExistsError(f"the folder {out} exists; give another --out or --force to reuse it")
-        for name in MODE_FILES:
-            p = out / name
-            if p.is_file():
-                p.unlink()
-    out.mkdir(parents=True, exist_ok=True)
 
 
 @dataclass(frozen=True)
@@ -186,8 +161,9 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
                 elif chosen is not None:
                     break
     where, mr = chosen
-    out = Path(out_dir) if out_dir is not None else default_out_dir(seq.name if seq else mdl.name, runs_root)
-    _prepare(out, force)
+    from .run import _prepare_dir, default_run_dir
+    out = Path(out_dir) if out_dir is not None else default_run_dir(f"modes-{seq.name if seq else mdl.name}", runs_root)
+    _prepare_dir(out, force, files=MODE_FILES, dirs=())
     summary = {
         "kind": "modes", "assumptions": ASSUMPTIONS,
         "model": {"name": mdl.name, "file": mdl.file, "unknowns": mdl.n_unknowns},

@@ -111,18 +111,22 @@ def default_run_dir(sequence_name: str, root="runs") -> Path:
     return p
 
 
-def _prepare_dir(run_dir: Path, force: bool) -> None:
+def _prepare_dir(run_dir: Path, force: bool, files=None, dirs=None) -> None:
+    """Create ``run_dir``; an existing non-empty one only with ``force``, which removes only the
+    ``files`` and ``dirs`` a run writes (default: those of ``virtual-kc run``)."""
+    files = RUN_FILES if files is None else files
+    dirs = RUN_DIRS if dirs is None else dirs
     if run_dir.exists():
         if not run_dir.is_dir():
             raise OutputExistsError(f"{run_dir} exists and is not a folder")
         if not force and any(run_dir.iterdir()):
             raise OutputExistsError(f"the run folder {run_dir} exists; give another --out or --force to reuse it")
         # --force: remove only what a run writes, never anything else in the folder
-        for name in RUN_FILES:
+        for name in files:
             p = run_dir / name
             if p.is_file() or p.is_symlink():
                 p.unlink()
-        for name in RUN_DIRS:
+        for name in dirs:
             p = run_dir / name
             if p.is_dir():
                 shutil.rmtree(p)
