@@ -179,6 +179,13 @@ def test_double_wishbone_vertical_mode_matches_the_bounce_wheel_rate(dw):
     # the arms and rods carry no mass: every one of their unknowns was condensed out
     assert len(mr.massless) == dw.n_unknowns - 6
     assert mr.strain[0, mr.strain_labels.index("spring axial")] > 0.5  # the spring carries the bounce
+    # the rig's wheel pad became a dead load; a tyre instead adds its rate in parallel (wheel hop)
+    kt = 100.0
+    mt = modes(design, tyre_rate_N_per_mm=kt)
+    i = int(np.argmax(mt.kinetic[:, upright_only.entity_index("upright"), 2]))
+    assert mt.frequencies_Hz[i] == pytest.approx(np.sqrt((rate + kt) * N_PER_MM_TO_KG_PER_S2 / mass) / (2 * np.pi),
+                                                 rel=0.03)
+    assert mt.strain[i, mt.strain_labels.index("tyre")] > 0.5
 
 
 def test_mass_matrix_is_symmetric_positive_definite_on_the_massive_unknowns(dw, dw_static):
@@ -193,10 +200,22 @@ def test_mass_matrix_is_symmetric_positive_definite_on_the_massive_unknowns(dw, 
 
 
 def test_mass_matrix_is_the_kinetic_energy_of_differentiated_positions(dw, dw_static):
+    _check_kinetic_energy(dw, dw_static.x)
+    # a spring rod with its own rigid inertia besides the end masses
+    text = dw.source_text.replace("end_masses_kg: [0.8, 0.8]", "end_masses_kg: [0.8, 0.8]\n    inertia: {mass_kg: 1.2, "
+                                  "centre_of_mass: [10, 500, 440], inertia_kgmm2: {xx: 9.0e3, yy: 8.0e3, zz: 2.0e3}}")
+    m = model_from_text(text)
+    assert m.entities[m.entity_index("spring")].inertia.mass_kg == 1.2
+    r = solve(m, LoadCase.at_wheel(m, (0.0, 0.0, 4709.0)))
+    _check_kinetic_energy(m, r.x)
+    w = np.linalg.eigvalsh(mass_matrix(m, r.x))
+    assert np.sum(w < 1e-9 * w.max()) == 1  # only the trackrod's spin is massless now
+
+
+def _check_kinetic_energy(dw, x):
     """Independent of the rate matrix T and the velocity maps: positions of the centres of mass and
     rod end masses, and the rotation matrices, differentiated by the complex step along a random
     velocity; then 2 KE = sum m v^2 + w^T J w must equal udot^T M udot."""
-    x = dw_static.x
     L = dw.layout
     rng = np.random.default_rng(1)
     nE = L.n_entities
@@ -213,7 +232,7 @@ def test_mass_matrix_is_the_kinetic_energy_of_differentiated_positions(dw, dw_st
             w = np.array([W[2, 1], W[0, 2], W[1, 0]])
             ke2 += w @ (R.real @ mp.inertia_kgmm2 @ R.real.T) @ w
             pts = [(mp.mass_kg, centre + R @ (mp.centre_of_mass_mm - L.ref_mm[e]))] if mp.mass_kg else []
-            if ent.kind == "spring_rod":
+            if ent.kind == "spring_rod" and any(mp.end_masses_kg):
                 k = [s.name for s in dw.spring_rods].index(ent.name)
                 s = dw.spring_rods[k]
                 ua = xc[6 * nE + k]
@@ -249,6 +268,13 @@ def test_stiffness_is_symmetric_for_conservative_elements_and_not_under_a_fixed_
     K = generalised_stiffness(m, r.x, modal_action(r))
     assert np.abs(K - K.T).max() < 1e-9 * np.abs(K).max()
     assert modes(r).asymmetry < 1e-10
+    # the bushings' rotational law (moments of the X1Z2Y3 angles) is not conservative once twisted
+    # and loaded: slightly non-symmetric, a second-order effect on the frequencies
+    full = model_from_text(THREE_MOUNTS)
+    rr_ = solve(full, LoadCase.at_wheel(full, (2000.0, -3000.0, 4000.0)))
+    mr = modes(rr_)
+    assert 1e-8 < mr.asymmetry < 1e-3 and mr.nonsymmetric_shift < 1e-6
+    assert modes(solve(full, LoadCase.zero())).asymmetry < 1e-12  # unloaded: symmetric
     # a moment of fixed direction is not conservative: K is not symmetric, and the result says so
     r2 = solve(m, LoadCase.at_wheel(m, (0.0, 0.0, 4000.0), moment_Nmm=(3e5, -2e5, 4e5)))
     mr2 = modes(r2)
