@@ -164,3 +164,42 @@ def test_bad_input_is_exit_2_with_one_line(argv, fragment, tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("virtual-kc: error: ") and fragment in err[0], err
     assert not (tmp_path / "o").exists()  # nothing written
 
+
+
+def test_run_with_modes_puts_the_frequencies_in_the_step_stream(tmp_path):
+    """``virtual-kc run --modes``: every step's natural frequencies are channels of the one step
+    stream, so results.csv (and every other sink) has them; they equal modes() at that state."""
+    from virtual_kc.kc.modes import MODE_CHANNELS
+    from virtual_kc.kc.rows import read_csv
+
+    seq_file = tmp_path / "short_braking.yaml"
+    seq_file.write_text(SHORT_BRAKING)
+    out = tmp_path / "run"
+    assert main(["run", "--sequence", str(seq_file), "--modes", "--out", str(out), "--no-mcap", "--no-rerun",
+                 "--no-plots", "--progress", "off"]) == 0
+    rows = read_csv(out / "results.csv")
+    assert len(rows) == 3 and all(k in rows[0] for k in MODE_CHANNELS)
+    m = load_model("double_wishbone.yaml")
+    e = m.entity_index("upright")
+    for row in rows:
+        mr = modes(solve(m, LoadCase.at_wheel(m, (float(row["Fx_N"]), 0.0, 4709.0))))
+        assert float(row["mode_1_Hz"]) == pytest.approx(mr.frequencies_Hz[0], rel=1e-6)
+        f_long = mr.frequencies_Hz[int(np.argmax(mr.kinetic[:, e, 0]))]
+        assert float(row["mode_longitudinal_Hz"]) == pytest.approx(f_long, rel=1e-6)
+    # without --modes the columns are what they were
+    out2 = tmp_path / "plain"
+    assert main(["run", "--sequence", str(seq_file), "--out", str(out2), "--no-mcap", "--no-rerun", "--no-plots",
+                 "--progress", "off"]) == 0
+    assert not any(k.startswith("mode_") for k in read_csv(out2 / "results.csv")[0])
+
+
+def test_run_with_modes_on_a_model_without_masses_is_bad_input(tmp_path, capsys):
+    p = tmp_path / "nomass.yaml"
+    p.write_text(NO_MASS)
+    seq = tmp_path / "s.yaml"
+    seq.write_text(SHORT_BRAKING.replace("model: double_wishbone.yaml", f"model: {p}"))
+    assert main(["run", "--sequence", str(seq), "--modes", "--out", str(tmp_path / "o"), "--no-mcap", "--no-rerun",
+                 "--no-plots", "--progress", "off"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "found a model without masses" in err[0]
+    assert not (tmp_path / "o").exists()

@@ -48,6 +48,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="magnification of the deflections in the Rerun view (default 20)")
     r.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
                    help="progress bar on stderr (auto: only when stderr is a terminal)")
+    r.add_argument("--modes", action="store_true",
+                   help="also report each step's natural frequencies as channels (the model needs masses)")
     r.add_argument("--debug", action="store_true", help="show tracebacks")
     v = sub.add_parser("validate", help="load model files or test sequences and report OK or the error")
     v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
@@ -143,7 +145,7 @@ def _run_with(args, sides) -> int:
         out = run_sequence(args.sequence, model=args.model, out_dir=args.out, force=args.force,
                            on_failure=args.on_failure, mcap=not args.no_mcap, rerun=None if args.no_rerun else "file",
                            exaggerate=args.exaggerate, progress=progress, plots=not args.no_plots,
-                           side_processes=sides)
+                           side_processes=sides, modes=args.modes)
     except KeyboardInterrupt:
         _error("interrupted (SIGINT); the files written so far are closed and valid")
         return EXIT_SIGINT

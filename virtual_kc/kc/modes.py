@@ -107,6 +107,17 @@ class ModalResult:
                 break
         return out
 
+    def carrier_modes_Hz(self, keys: str = "meaning") -> dict:
+        """Per direction of the wheel carrier, the frequency of the mode with the largest kinetic
+        energy share in that direction (the modes tracked along a sequence), keyed by its meaning
+        (CARRIER_MEANING: "longitudinal compliance", ...) or by ``keys="direction"`` ("x", ...)."""
+        e = self.model.entity_index(self.model.wheel.carrier)
+        out = {}
+        for j, d in enumerate(KE_DIRECTIONS):
+            i = int(np.argmax(self.kinetic[:, e, j]))
+            out[CARRIER_MEANING[d] if keys == "meaning" else d] = float(self.frequencies_Hz[i])
+        return out
+
     @cached_property
     def _strain(self):
         return _strain_energies(self.model, self.result.x, self.action, self.shapes, self.stiffness)
@@ -139,6 +150,26 @@ class ModalResult:
                 "massless_condensed": list(self.massless), "asymmetry": self.asymmetry,
                 "nonsymmetric_shift": self.nonsymmetric_shift, "tyre_rate_N_per_mm": self.tyre_rate_N_per_mm,
                 "compute_ms": self.compute_ms, "modes": modes}
+
+
+MODE_CHANNELS = ("mode_1_Hz", "mode_vertical_Hz", "mode_longitudinal_Hz", "mode_lateral_Hz", "mode_camber_Hz",
+                 "mode_wind_up_Hz", "mode_steer_Hz")
+"""Per-step channels of ``virtual-kc run --modes``: the lowest frequency, then per direction of the
+wheel carrier (z, x, y, rx, ry, rz) the frequency of the mode with the most kinetic energy in it."""
+_CHANNEL_DIRECTION = {"mode_vertical_Hz": "z", "mode_longitudinal_Hz": "x", "mode_lateral_Hz": "y",
+                      "mode_camber_Hz": "rx", "mode_wind_up_Hz": "ry", "mode_steer_Hz": "rz"}
+
+
+def mode_channels(result) -> dict:
+    """The :data:`MODE_CHANNELS` of a converged result (Hz); NaN for None (a failed step)."""
+    if result is None:
+        return {k: float("nan") for k in MODE_CHANNELS}
+    mr = modes(result)
+    ch = {"mode_1_Hz": float(mr.frequencies_Hz[0])}
+    by_dir = mr.carrier_modes_Hz(keys="direction")
+    for k, d in _CHANNEL_DIRECTION.items():
+        ch[k] = by_dir[d]
+    return ch
 
 
 # ------------------------------------------------------------------------------------------------

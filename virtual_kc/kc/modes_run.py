@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .modes import CARRIER_MEANING, KE_DIRECTIONS, _require_masses, modes
+from .modes import CARRIER_MEANING, _require_masses, modes
 
 STATIC_WHEEL_LOAD_N = 4709.0
 MODE_FILES = ("summary.json", "report.html", "modes.rrd", "modes.csv")
@@ -93,17 +93,6 @@ def mode_motion(mr, i: int, target_fraction: float = 0.05) -> ModeMotion:
                       np.asarray(r.wheel_rotation, float), spin, target_fraction * size / d if d > 0 else 0.0)
 
 
-def carrier_modes_Hz(mr) -> dict:
-    """Per direction of the wheel carrier (named as in CARRIER_MEANING), the frequency of the mode
-    with the largest kinetic energy share in that direction: the modes tracked along a sequence."""
-    e = mr.model.entity_index(mr.model.wheel.carrier)
-    out = {}
-    for j, d in enumerate(KE_DIRECTIONS):
-        i = int(np.argmax(mr.kinetic[:, e, j]))
-        out[CARRIER_MEANING[d]] = float(mr.frequencies_Hz[i])
-    return out
-
-
 def run_modes(model=None, sequence=None, *, step: str | None = None, every_step: bool = False, out_dir=None,
               force: bool = False, wheel_load_N: float = STATIC_WHEEL_LOAD_N, tyre_rate_N_per_mm=None,
               n_report: int = 6, rerun: bool = True, report: bool = True, runs_root="runs") -> ModesOutcome:
@@ -157,7 +146,7 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
                 if every_step:
                     track.append({**where, "converged": True, "frequencies_Hz": [float(f) for f in mr.frequencies_Hz],
                                   "descriptions": list(mr.descriptions[:n_report]),
-                                  "carrier_modes_Hz": carrier_modes_Hz(mr), "compute_ms": mr.compute_ms})
+                                  "carrier_modes_Hz": mr.carrier_modes_Hz(), "compute_ms": mr.compute_ms})
                 elif chosen is not None:
                     break
     where, mr = chosen

@@ -178,7 +178,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
                  extra_sinks=(), mcap: bool = True, rerun="file", rerun_address=None, exaggerate: float = 20.0,
                  progress=None,
                  plots: bool = True, solver_options=None, runs_root="runs",
-                 side_processes=False) -> RunOutcome:
+                 side_processes=False, modes: bool = False) -> RunOutcome:
     """Run a test sequence and write its run folder (see the module docstring).
 
     ``sequence_path_or_obj``: a sequence file name/path or a :class:`Sequence`. ``model``: None
@@ -193,7 +193,9 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     ``side_processes``: True to record the Rerun file and render the plots and the drawing in two
     child processes (:mod:`virtual_kc.sinks.side_process`), started now, so that their imports and
     rendering use the other CPU core (the ``rig`` and ``virtual-kc run`` do; the same files), or
-    the list :func:`start_side_processes` returned earlier. The run closes them.
+    the list :func:`start_side_processes` returned earlier. The run closes them. ``modes``: every
+    step also reports its natural frequencies as channels (:data:`virtual_kc.kc.modes.MODE_CHANNELS`;
+    the model needs masses, docs/modes.md).
 
     Raises :class:`~virtual_kc.errors.ConfigError` (bad sequence/model) and OutputExistsError
     before anything runs; KeyboardInterrupt and RunTerminated after closing every sink. A failed
@@ -205,6 +207,9 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     seq = sequence_path_or_obj if isinstance(sequence_path_or_obj, Sequence) else load_sequence(sequence_path_or_obj)
     mdl = resolve_model(model, seq)
     seq.check_model(mdl)
+    if modes:
+        from .modes import _require_masses
+        _require_masses(mdl)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(seq.name, runs_root)
     _prepare_dir(run_dir, force)
     _copy_text(run_dir / "model.yaml", mdl.source_text, mdl.file)
@@ -239,14 +244,14 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
         return _run(seq=seq, mdl=mdl, run_dir=run_dir, meta=meta, notes=notes, mcap=mcap and not mcap_missing,
                     rerun=rerun, rerun_address=rerun_address, exaggerate=exaggerate, extra_sinks=extra_sinks,
                     plots=plots, progress=progress, on_failure=on_failure, solver_options=solver_options,
-                    sides=sides, timeline=timeline)
+                    sides=sides, timeline=timeline, modes=modes)
     finally:
         for side in sides:  # closed already, unless the run failed before it started
             side.close()
 
 
 def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggerate, extra_sinks, plots, progress,
-         on_failure, solver_options, sides, timeline) -> RunOutcome:
+         on_failure, solver_options, sides, timeline, modes=False) -> RunOutcome:
     """The body of :func:`run_sequence`, once the inputs are checked and the folder prepared."""
     sinks = []
     from ..sinks.csv_sink import CsvSink
@@ -288,7 +293,7 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
             stack.callback(bar.close)
             stack.callback(lambda: timeline.setdefault("last_step", time.monotonic()))  # none, or interrupted
             timeline["outputs_open"] = time.monotonic()
-            steps = iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options)
+            steps = iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options, modes=modes)
             while True:
                 # SIGINT/SIGTERM are held back while a step is solved and handed to every sink:
                 # every sink gets the step, or none does, and the signal's exception is never

@@ -139,7 +139,7 @@ def load_case(model, sequence: Sequence, inputs, load_at, keys=None, points=None
 
 
 def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None,
-               compliance: bool = True) -> Iterator[StepRecord]:
+               compliance: bool = True, modes: bool = False) -> Iterator[StepRecord]:
     """Solve ``sequence`` on ``model`` step by step, yielding a :class:`StepRecord` per step.
 
     ``model``: a :class:`~virtual_kc.model.model.SuspensionModel`, a model file name/path, or None
@@ -153,7 +153,9 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
 
     ``StepRecord.compliance_6x6`` holds the wheel-centre compliance matrix of each converged step
     (NaN for a failed one) when :mod:`virtual_kc.kc.compliance` is available and ``compliance``
-    is true. ``StepRecord.extra["direction"]`` is ``up``, ``down``, ``hold`` or ``step``.
+    is true. ``StepRecord.extra["direction"]`` is ``up``, ``down``, ``hold`` or ``step``. With
+    ``modes`` (the model needs masses) every step also gets the natural-frequency channels of
+    :data:`virtual_kc.kc.modes.MODE_CHANNELS` (Hz; NaN for a step that did not converge).
     Raises :class:`~virtual_kc.errors.ConfigError` before the first step if the sequence cannot
     run on the model.
     """
@@ -164,10 +166,15 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     seq.check_model(model)
     options = solver_options or SolverOptions()
     comp = _compliance_function() if compliance else None
+    modal = None
+    if modes:
+        from .modes import _require_masses, mode_channels
+        _require_masses(model)
+        modal = mode_channels
     variants = ModelVariants(model, seq)
     plan = LoadPlan(model, seq)
     specs = seq.steps()
-    return _iterate(specs, variants, plan, options, comp, on_failure)
+    return _iterate(specs, variants, plan, options, comp, on_failure, modal)
 
 
 def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None):
@@ -182,7 +189,7 @@ def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: S
                     on_failure)
 
 
-def _iterate(specs, variants, plan, options, comp, on_failure):
+def _iterate(specs, variants, plan, options, comp, on_failure, modal=None):
     for spec, res, extra in _results(specs, variants, plan, options, on_failure):
         C = None
         if comp is not None:
@@ -194,6 +201,8 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
                     C = np.full((6, 6), np.nan)
         rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
         rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
+        if modal is not None:
+            rec = replace(rec, channels={**rec.channels, **modal(res if rec.converged else None)})
         yield rec
 
 
