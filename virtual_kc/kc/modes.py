@@ -419,7 +419,11 @@ def modes(result, tyre_rate_N_per_mm: float | None = None, n_modes: int | None =
     asym = float(np.linalg.norm((K - K.T) * scale) / np.linalg.norm((K + K.T) * scale))
 
     T_r, T_n, lam_r, light = _master_basis(M, maps)
-    Kred, G = _condense(Ks, T_r, T_n)
+    try:
+        Kred, G = _condense(Ks, T_r, T_n)
+    except np.linalg.LinAlgError:
+        raise ValueError("the massless unknowns cannot be condensed: their stiffness matrix is singular (a "
+                         "massless mechanism); give those elements mass or stiffness") from None
     # M_red = diag(lam_r): the standard symmetric problem in y' = sqrt(lam) y (LAPACK's generalised
     # driver gains nothing here and is slow under thread contention on a busy machine)
     sq = 1.0 / np.sqrt(lam_r)
