@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-            "discovery", "long_run", "agreement", "targets")
+            "discovery", "long_run", "modes", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -111,6 +111,14 @@ def targets(results) -> list:
                 note=f"{name}; p99 {r['warm_p99_ms']:.3g} ms, {r['warm_mean_iterations']:.2g} iterations")
     else:
         add("axle from rest / warm step", "<= 3 ms / <= 1 ms", None, None, note=_why(ax))
+    mo = results.get("modes", {})
+    paper = (mo.get("models") or {}).get("double_wishbone.yaml") if _ok(mo) else None
+    if paper:
+        add("all modes of the paper's model at one equilibrium", "<= 5 ms", paper["median_ms"],
+            paper["median_ms"] <= 5.0, note=f"median; best {paper['best_ms']:.3g} ms, cpu {paper['cpu_median_ms']:.3g} ms; "
+                                            f"{paper['n_modes']} modes", limit_ms=paper["median_ms"])
+    else:
+        add("all modes of the paper's model at one equilibrium", "<= 5 ms", None, None, note=_why(mo))
 
     e = results.get("e2e", {})
     rig = e.get("rig", {}) if _ok(e) else {}
@@ -272,6 +280,10 @@ def text(results) -> str:
     if _ok(lr):
         from .long_run import text_lines
         L += text_lines(lr) + [""]
+    mo = results.get("modes", {})
+    if _ok(mo):
+        from .modes import text_lines as modes_lines
+        L += modes_lines(mo) + [""]
     ag = results.get("agreement", {})
     L.append(f"Agreement with the paper's algorithm: {ag.get('compared')} comparisons, max |dx| "
              f"{_f(ag.get('max_abs_dx'), '.1e')} (tolerance {_f(ag.get('tolerance'), '.0e')}): "

@@ -155,7 +155,7 @@ def load_case(model, sequence: Sequence, inputs, load_at) -> LoadCase:
 
 
 def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None,
-               compliance: bool = True) -> Iterator[StepRecord]:
+               compliance: bool = True, modes: bool = False) -> Iterator[StepRecord]:
     """Solve ``sequence`` on ``model`` step by step, yielding a :class:`StepRecord` per step.
 
     ``model``: a :class:`~virtual_kc.model.model.SuspensionModel`, a model file name/path, or None
@@ -169,7 +169,9 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
 
     ``StepRecord.compliance_6x6`` holds the wheel-centre compliance matrix of each converged step
     (NaN for a failed one) when :mod:`virtual_kc.kc.compliance` is available and ``compliance``
-    is true. ``StepRecord.extra["direction"]`` is ``up``, ``down``, ``hold`` or ``step``.
+    is true. ``StepRecord.extra["direction"]`` is ``up``, ``down``, ``hold`` or ``step``. With
+    ``modes`` (the model needs masses) every step also gets the natural-frequency channels of
+    :data:`virtual_kc.kc.modes.MODE_CHANNELS` (Hz; NaN for a step that did not converge).
     Raises :class:`~virtual_kc.errors.ConfigError` before the first step if the sequence cannot
     run on the model.
     """
@@ -180,13 +182,48 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     seq.check_model(model)
     options = solver_options or SolverOptions()
     comp = _compliance_function() if compliance else None
+    modal = None
+    if modes:
+        from .modes import _require_masses, mode_channels
+        _require_masses(model)
+        modal = mode_channels
     variants = ModelVariants(model, seq)
     plan = LoadPlan(model, seq)
     specs = seq.steps()
-    return _iterate(specs, variants, plan, options, comp, on_failure)
+    return _iterate(specs, variants, plan, options, comp, on_failure, modal)
 
 
-def _iterate(specs, variants, plan, options, comp, on_failure):
+def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None):
+    """Like :func:`iter_steps` but yields ``(StepSpec, SolveResult, extra)``: the solver's results
+    themselves, for algorithms that need the state (e.g. :func:`virtual_kc.kc.modes.modes`)."""
+    if on_failure not in ON_FAILURE:
+        raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
+    seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
+    model = resolve_model(model, seq)
+    seq.check_model(model)
+    return _results(seq.steps(), ModelVariants(model, seq), LoadPlan(model, seq), solver_options or SolverOptions(),
+                    on_failure)
+
+
+def _iterate(specs, variants, plan, options, comp, on_failure, modal=None):
+    for spec, res, extra in _results(specs, variants, plan, options, on_failure):
+        C = None
+        if comp is not None:
+            n = 6 * len(res.model.wheels)  # every wheel centre's compliance on an axle
+            C = np.full((n, n), np.nan)
+            if res.converged:
+                try:
+                    C = np.asarray(comp(res), float)
+                except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+                    C = np.full((n, n), np.nan)
+        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
+        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
+        if modal is not None:
+            rec = replace(rec, channels={**rec.channels, **modal(res if rec.converged else None)})
+        yield rec
+
+
+def _results(specs, variants, plan, options, on_failure):
     prev = None  # last converged result
     for spec in specs:
         m = variants.get(spec.inputs)
@@ -201,18 +238,7 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
             retry = solve(m, load, start=None, options=options)
             extra["warm_start_failed"] = f"{res.iterations} iterations: {res.message}; solved again from rest"
             res = retry
-        C = None
-        if comp is not None:
-            n = 6 * len(m.wheels)
-            C = np.full((n, n), np.nan)
-            if res.converged:
-                try:
-                    C = np.asarray(comp(res), float)
-                except (np.linalg.LinAlgError, ValueError, FloatingPointError):
-                    C = np.full((n, n), np.nan)
-        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
-        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
-        yield rec
+        yield spec, res, extra
         if res.converged:
             prev = res
         elif on_failure == "stop":
@@ -233,4 +259,4 @@ def resolve_model(model, seq: Sequence):
     return model
 
 
-__all__ = ["iter_steps", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "ON_FAILURE"]
+__all__ = ["iter_steps", "iter_results", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "ON_FAILURE"]

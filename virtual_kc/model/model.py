@@ -19,6 +19,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import ConfigError
+from .inertia import MassProperties, parse_end_masses, parse_inertia
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import angles_from_matrix, matrix_from_angles_deg
@@ -38,6 +39,7 @@ class Entity:
     kind: str  # "body" or "spring_rod"
     reference: str  # hardpoint name of the reference point (the paper's main bushing)
     points: tuple  # hardpoint names carried by this entity
+    inertia: object = None  # MassProperties (model/inertia.py) or None: massless (only modal analysis uses it)
 
 
 @dataclass(frozen=True)
@@ -274,7 +276,12 @@ class SuspensionModel:
         keep = (GROUND, RACK)
         el = lambda s: s if s in keep else n(s)  # noqa: E731
         hp = {n(k): v * np.array([1.0, sy, 1.0]) for k, v in self.hardpoints.items()}
-        ents = tuple(Entity(n(e.name), e.kind, n(e.reference), tuple(n(p) for p in e.points))
+        def inertia(mp):  # the mirror image's centre of mass and inertia tensor (M I M)
+            if mp is None or not mirror:
+                return mp
+            return replace(mp, centre_of_mass_mm=np.asarray(mp.centre_of_mass_mm) * np.array([1.0, -1.0, 1.0]),
+                           inertia_kgmm2=M @ np.asarray(mp.inertia_kgmm2) @ M)
+        ents = tuple(Entity(n(e.name), e.kind, n(e.reference), tuple(n(p) for p in e.points), inertia(e.inertia))
                      for e in self.entities)
         bus = []
         for b in self.bushings:
@@ -432,6 +439,7 @@ class _Builder:
         self.wheels = []
         self.element_wheel = {}
         self.bars = []
+        self.inertias = {}  # element name -> MassProperties (optional blocks; modal analysis uses them)
 
     # -- names -------------------------------------------------------------------------------------
     def point(self, fld: Field) -> str:
@@ -470,10 +478,12 @@ class _Builder:
                 raise bf.error(f"the reserved name {bn!r}", "a body name other than chassis and rack")
             if bn in self.body_specs or bn in self.rod_specs:
                 raise bf.error(f"the name {bn!r} again", "a body name not used by a corner")
-            bf.check_keys(("points", "reference", "description"))
+            bf.check_keys(("points", "reference", "inertia", "description"))
             pts = [self.point(p) for p in bf.get("points", []).list("a list of hardpoint names")]
             ref = self.point(bf.get("reference")) if bf.has("reference") else None
             self.body_specs[bn] = (pts, ref, bf)
+            if bf.has("inertia"):
+                self.inertias[bn] = parse_inertia(bf.get("inertia"), self.hardpoints)
             self.entity_names.append(bn)
 
     def add_rods(self, fld: Field):
@@ -481,8 +491,8 @@ class _Builder:
             rn = str(rn)
             if rn in (GROUND, RACK) or rn in self.body_specs or rn in self.rod_specs:
                 raise rf.error(f"the name {rn!r} again", "a spring rod name not used by a body, chassis or rack")
-            rf.check_keys(("ends", "axial", "preload", "bump_stop", "rebound_stop", "role", "description"),
-                          ("ends", "axial"))
+            rf.check_keys(("ends", "axial", "preload", "bump_stop", "rebound_stop", "role", "inertia",
+                           "end_masses_kg", "description"), ("ends", "axial"))
             ends_f = rf.get("ends")
             ends = [self.point(e) for e in ends_f.list("two hardpoint names [end1, end2]", min_len=2)]
             if len(ends) != 2:
@@ -516,6 +526,12 @@ class _Builder:
                     preload = float(axial(lm))
             role = rf.get("role", "link").text(choices=("spring", "trackrod", "link", "strut"))
             self.rod_specs[rn] = (ends, L, axial, preload, role, rf)
+            if rf.has("inertia") or rf.has("end_masses_kg"):
+                hp = self.hardpoints
+                mp = parse_inertia(rf.get("inertia"), hp) if rf.has("inertia") else None
+                em = parse_end_masses(rf.get("end_masses_kg")) if rf.has("end_masses_kg") else (0.0, 0.0)
+                self.inertias[rn] = replace(mp, end_masses_kg=em) if mp is not None else \
+                    MassProperties(0.0, hp[ends[0]].copy(), np.zeros((3, 3)), em)
             self.entity_names.append(rn)
 
     def _curves_of(self, stiff_f: Field):
@@ -610,6 +626,8 @@ class _Builder:
         for e in corner.entities:
             if e.kind == "body":
                 self.body_specs[e.name] = (list(e.points), e.reference, None)
+            if e.inertia is not None:
+                self.inertias[e.name] = e.inertia
             self.entity_names.append(e.name)
         for r in corner.spring_rods:
             self.rod_specs[r.name] = (list(r.ends), r.length_mm, r.axial, r.preload_N, r.role, None)
@@ -644,7 +662,7 @@ class _Builder:
                 if ref not in allp:
                     allp.insert(0, ref)
                 allp += [p for p in dict.fromkeys(carriers.get(n, ())) if p not in allp]
-                entities.append(Entity(n, "body", ref, tuple(allp)))
+                entities.append(Entity(n, "body", ref, tuple(allp), self.inertias.get(n)))
             else:
                 ends, L, axial, preload, role, rf = self.rod_specs[n]
                 eb = []
@@ -654,7 +672,7 @@ class _Builder:
                         raise rf.get("ends").error(f"no bushing at end {e!r} of spring rod {n!r}",
                                                    "a bushing at each end of a spring rod")
                     eb.append(self.seen_sides[key])
-                entities.append(Entity(n, "spring_rod", ends[0], tuple(ends)))
+                entities.append(Entity(n, "spring_rod", ends[0], tuple(ends), self.inertias.get(n)))
                 spring_rods.append(SpringRod(n, tuple(ends), L, axial, preload, role, tuple(eb)))
         _check_connected(entities, self.bushings, self.root)
         wheels = tuple(self.wheels)
