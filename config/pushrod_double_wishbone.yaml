@@ -87,11 +87,17 @@ bushing_types:
     ry: 1.0e7                # N*mm/deg, the rigid shorthand's rate
     rz: 1.0e7
 
+# Masses (only the modal analysis uses them: virtual-kc modes, docs/modes.md): kg, centre of mass
+# in mm (vehicle frame), inertia tensors about the centre of mass in kg*mm^2, vehicle axes.
 bodies:
-  upper_arm: {points: [UAFc, UARc, UAW], reference: UAFc}
-  lower_arm: {points: [LAFc, LARc, LAW, PRw], reference: LAFc}
-  upright:   {points: [UAW, LAW, TRw, WC, CP], reference: LAW}
-  rocker:    {points: [RP, PRr, RS], reference: RP}
+  upper_arm: {points: [UAFc, UARc, UAW], reference: UAFc,   # steel tube wishbone, 1.2 kg
+              inertia: {mass_kg: 1.2, centre_of_mass: [-5, 450, 490], inertia_kgmm2: {xx: 1.2e4, yy: 1.8e4, zz: 2.8e4}}}
+  lower_arm: {points: [LAFc, LARc, LAW, PRw], reference: LAFc,   # steel tube wishbone with the pushrod clevis, 1.8 kg
+              inertia: {mass_kg: 1.8, centre_of_mass: [0, 470, 130], inertia_kgmm2: {xx: 2.5e4, yy: 3.5e4, zz: 5.5e4}}}
+  upright:   {points: [UAW, LAW, TRw, WC, CP], reference: LAW,   # upright 2.5 + hub 1.5 + brake 4 + 18 in wheel and slick 13 kg
+              inertia: {mass_kg: 21.0, centre_of_mass: [0, 790, 330], inertia_kgmm2: {xx: 5.5e5, yy: 9.0e5, zz: 5.5e5}}}
+  rocker:    {points: [RP, PRr, RS], reference: RP,   # machined aluminium rocker, 0.6 kg
+              inertia: {mass_kg: 0.6, centre_of_mass: [0, 80, 550], inertia_kgmm2: {xx: 1.5e3, yy: 1.0e3, zz: 1.0e3}}}
 
 spring_rods:
   pushrod:

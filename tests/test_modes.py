@@ -337,11 +337,16 @@ def test_bundled_models_have_masses_and_plausible_first_modes():
         m = load_model(f)
         carrier = m.entities[m.entity_index(m.wheel.carrier)].inertia
         assert carrier is not None and 15 <= carrier.mass_kg <= 30, f
-        r = solve(m, LoadCase.at_wheel(m, (0.0, 0.0, 4709.0)))
+        from virtual_kc.solver.loads import wheel_load
+        r = solve(m, LoadCase(loads=tuple(wheel_load(w, (0.0, 0.0, 4709.0)) for w in m.wheels)))
         mr = modes(r)
-        # the first mode is the wheel's vertical motion on the spring, 4-12 Hz without a tyre
-        assert "vertical (wheel hop)" in mr.descriptions[0], (f, mr.descriptions[0])
-        assert 4.0 < mr.frequencies_Hz[0] < 12.0, (f, mr.frequencies_Hz[0])
+        # the first modes are the wheels' vertical motion on the springs (an axle: one per wheel,
+        # in phase and in opposition), 4-12 Hz without a tyre on a passenger car; the racing
+        # pushrod corner (148 N/mm wheel rate, 21 kg) sits near sqrt(148e3 / 21) / 2 pi = 13.4 Hz
+        top = 16.0 if "pushrod" in Path(f).name else 12.0
+        for k in range(len(m.wheels)):
+            assert "vertical (wheel hop)" in mr.descriptions[k], (f, k, mr.descriptions[k])
+            assert 4.0 < mr.frequencies_Hz[k] < top, (f, mr.frequencies_Hz[k])
 
 
 # -- errors ---------------------------------------------------------------------------------------

@@ -213,11 +213,12 @@ def modal_action(result, tyre_rate_N_per_mm: float | None = None) -> Action:
     det = result.details
     L = model.layout
     ent, rel, F, Mo = list(a.load_entity), list(a.load_rel_mm), list(a.load_force_N), list(a.load_moment_Nmm)
-    pad_force = 0.0
+    pad_force = {}  # carrier entity -> the pad force a tyre spring takes over
+    carriers = [L.entity_index[w.carrier] for w in model.wheels]
     for j, (e, r, n) in enumerate(zip(a.act_entity, a.act_rel_mm, a.act_dir)):
         f = float(det["act_force_N"][0, j])
-        if tyre_rate_N_per_mm is not None and j == 0:
-            pad_force = f
+        if tyre_rate_N_per_mm is not None and int(e) in carriers and int(e) not in pad_force:
+            pad_force[int(e)] = f
             continue
         ent.append(e)
         rel.append(r)
@@ -227,13 +228,18 @@ def modal_action(result, tyre_rate_N_per_mm: float | None = None) -> Action:
     if tyre_rate_N_per_mm is not None:
         if not tyre_rate_N_per_mm > 0:
             raise ValueError(f"tyre_rate_N_per_mm must be positive, got {tyre_rate_N_per_mm!r}")
-        e = L.entity_index[model.wheel.carrier]
-        r = model.hardpoints[model.wheel.contact_patch] - L.ref_mm[e]
-        p = det["centre"][0, e] + det["R"][0, e] @ r
-        disp = float(p[2] - (L.ref_mm[e] + r)[2])
-        kw = dict(act_entity=np.array([e]), act_rel_mm=np.array([r]), act_dir=np.array([[0.0, 0.0, 1.0]]),
-                  act_rate_N_per_mm=np.array([float(tyre_rate_N_per_mm)]),
-                  act_target_mm=np.array([disp + pad_force / float(tyre_rate_N_per_mm)]))
+        es, rs, targets = [], [], []
+        for w in model.wheels:  # a tyre under every wheel (an axle's too)
+            e = L.entity_index[w.carrier]
+            r = model.hardpoints[w.contact_patch] - L.ref_mm[e]
+            p = det["centre"][0, e] + det["R"][0, e] @ r
+            disp = float(p[2] - (L.ref_mm[e] + r)[2])
+            es.append(e)
+            rs.append(r)
+            targets.append(disp + pad_force.get(e, 0.0) / float(tyre_rate_N_per_mm))
+        k = len(es)
+        kw = dict(act_entity=np.array(es), act_rel_mm=np.array(rs), act_dir=np.tile([0.0, 0.0, 1.0], (k, 1)),
+                  act_rate_N_per_mm=np.full(k, float(tyre_rate_N_per_mm)), act_target_mm=np.array(targets))
     return Action(np.array(ent, int), np.array(rel, float).reshape(-1, 3), np.array(F, float).reshape(-1, 3),
                   np.array(Mo, float).reshape(-1, 3), a.rack_mm, a.preload_factor, **kw)
 
@@ -491,7 +497,7 @@ def describe(mr: ModalResult, i: int) -> str:
     parts = mr.dominant(i)
     e, d, frac = parts[0]
     text = f"{e} {d} {100 * frac:.0f} %"
-    meaning = CARRIER_MEANING.get(d) if e == mr.model.wheel.carrier else None
+    meaning = CARRIER_MEANING.get(d) if e in {w.carrier for w in mr.model.wheels} else None
     if meaning:
         text += f": {meaning}"
     rest = ", ".join(f"{e2} {d2} {100 * f2:.0f} %" for e2, d2, f2 in parts[1:] if f2 >= 0.05)
