@@ -342,8 +342,9 @@ def test_bundled_models_have_masses_and_plausible_first_modes():
         mr = modes(r)
         # the first modes are the wheels' vertical motion on the springs (an axle: one per wheel,
         # in phase and in opposition), 4-12 Hz without a tyre on a passenger car; the racing
-        # pushrod corner (148 N/mm wheel rate, 21 kg) sits near sqrt(148e3 / 21) / 2 pi = 13.4 Hz
-        top = 16.0 if "pushrod" in Path(f).name else 12.0
+        # pushrod corner (148 N/mm wheel rate, 21 kg) sits near sqrt(148e3 / 21) / 2 pi = 13.4 Hz,
+        # its axle's opposed mode (the bar adds about 80 N/mm) near 16.6 Hz
+        top = 20.0 if "pushrod" in Path(f).name else 12.0
         for k in range(len(m.wheels)):
             assert "vertical (wheel hop)" in mr.descriptions[k], (f, k, mr.descriptions[k])
             assert 4.0 < mr.frequencies_Hz[k] < top, (f, mr.frequencies_Hz[k])
