@@ -82,4 +82,14 @@ bushings:
 # All bushings are oriented like the GRS (Section 4), so orientation_deg is left at [0, 0, 0].
 
 rack: {axis: [0, 1, 0]}         # rack travel moves the TRc anchor along +Y (Eq. 74)
-wheel: {carrier: upright, centre: WC, contact_patch: CP, radius_mm: 320, width_mm: 205}
+# Steering (kingpin) axis: the upper and the lower ball joint of the upright (virtual_kc.kc.metrics).
+wheel: {carrier: upright, centre: WC, contact_patch: CP, radius_mm: 320, width_mm: 205, steering_axis: [UAW, LAW]}
+
+# Vehicle data for anti-dive / anti-lift (the paper gives none: assumed values of a C-segment car,
+# front-wheel drive, outboard brakes). Only the anti-feature channels use them.
+vehicle:
+  wheelbase_mm: 2700
+  cg_height_mm: 550
+  brake_front_fraction: 0.7   # 70 % of the braking force on the front axle
+  brakes: outboard
+  drive_front_fraction: 1.0   # front-wheel drive

@@ -81,4 +81,14 @@ bushings:
   Sw:   {connects: [lower_arm, spring], at: Sw, stiffness: wheel_side}
 
 rack: {axis: [0, 1, 0]}
-wheel: {carrier: upright, centre: WC, contact_patch: CP, radius_mm: 320, width_mm: 205}
+# Steering (kingpin) axis: the upper and the lower ball joint of the upright (virtual_kc.kc.metrics).
+wheel: {carrier: upright, centre: WC, contact_patch: CP, radius_mm: 320, width_mm: 205, steering_axis: [UAW, LAW]}
+
+# Vehicle data for anti-dive / anti-lift (the paper gives none: assumed values of a C-segment car,
+# front-wheel drive, outboard brakes). Only the anti-feature channels use them.
+vehicle:
+  wheelbase_mm: 2700
+  cg_height_mm: 550
+  brake_front_fraction: 0.7   # 70 % of the braking force on the front axle
+  brakes: outboard
+  drive_front_fraction: 1.0   # front-wheel drive

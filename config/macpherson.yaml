@@ -95,4 +95,15 @@ bushings:
   TR_outer:  {connects: [tie_rod, knuckle], at: TR_outer, stiffness: ball_joint}
 
 rack: {axis: [0, 1, 0]}
-wheel: {carrier: knuckle, centre: WC, contact_patch: CP, radius_mm: 310, width_mm: 205}
+# Steering (kingpin) axis of a MacPherson: the strut top mount (carried by the strut, which is clamped
+# to the knuckle) and the lower ball joint.
+wheel: {carrier: knuckle, centre: WC, contact_patch: CP, radius_mm: 310, width_mm: 205,
+        steering_axis: [strut_top, LCA_ball]}
+
+# Vehicle data for anti-dive / anti-lift (assumed, C-segment front-wheel-drive car, outboard brakes).
+vehicle:
+  wheelbase_mm: 2650
+  cg_height_mm: 540
+  brake_front_fraction: 0.7   # 70 % of the braking force on the front axle
+  brakes: outboard
+  drive_front_fraction: 1.0   # front-wheel drive

@@ -106,4 +106,15 @@ bushings:
   SL_s: {connects: [spring_link, spring], at: SL_s, stiffness: spring_seat}
   bearing: {connects: [carrier, hub], at: WC, stiffness: wheel_bearing, group: bearing}
 
+# No steering axis is declared: no two points define it (a virtual kingpin), so the metrics use the
+# carrier's instantaneous screw axis under a toe-link lengthening with the spring travel locked.
 wheel: {carrier: hub, centre: WC, contact_patch: CP, radius_mm: 320, width_mm: 225}
+
+# Vehicle data for anti-lift / anti-squat (assumed: the frame's origin is the front axle centre, so
+# this rear axle at X = -2750 gives the wheelbase; rear-wheel drive, outboard brakes).
+vehicle:
+  wheelbase_mm: 2750
+  cg_height_mm: 550
+  brake_front_fraction: 0.7   # 70 % of the braking force on the front axle, 30 % here
+  brakes: outboard
+  drive_front_fraction: 0.0   # rear-wheel drive

@@ -25,8 +25,10 @@ def wheel_centre_compliance(result) -> np.ndarray:
     e = L.entity_index[model.wheel.carrier]
     rel = model.hardpoints[model.wheel.centre] - L.ref_mm[e]
     x = result.x
-    jac = kernel.jacobian if kernel.AVAILABLE else jacobian  # the same equations either way
-    J = jac(model, x, result.action)[1]  # exact tangent at the converged state
+    J = getattr(result, "exact_tangent", None)  # exact tangent at the converged state, shared with the metrics
+    if J is None:
+        jac = kernel.jacobian if kernel.AVAILABLE else jacobian  # the same equations either way
+        J = jac(model, x, result.action)[1]
     ang = x[6 * e + 3: 6 * e + 6]
     R = matrix_from_angles(ang)
     arm = R @ rel

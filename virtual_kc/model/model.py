@@ -22,6 +22,7 @@ from ..errors import ConfigError
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import matrix_from_angles_deg
+from .vehicle import parse_vehicle
 from .yamlio import Field, _type_name, document_line, load_yaml, parse_yaml_text
 
 GROUND = "chassis"
@@ -84,6 +85,10 @@ class WheelDeclaration:
     contact_patch: str  # hardpoint of the contact patch
     radius_mm: float
     width_mm: float
+    # Two hardpoints (upper, lower) on the steering (kingpin) axis, each carried by the wheel carrier
+    # or by an element bushed to it (a MacPherson's strut top mount); () = none declared, the metrics
+    # then use the carrier's instantaneous screw axis under steering (virtual_kc.kc.metrics).
+    steering_axis: tuple = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,6 +111,7 @@ class SuspensionModel:
     wheel: WheelDeclaration
     rack_axis: np.ndarray
     layout: "Layout" = field(repr=False)
+    vehicle: object = None  # VehicleData of the optional ``vehicle:`` block (virtual_kc.model.vehicle), or None
 
     # -- convenience ---------------------------------------------------------------------------
     @property
@@ -153,7 +159,7 @@ class SuspensionModel:
                 new.append(b)
         return _assemble(self.name, self.description, self.file, self.source_text, self.side,
                          dict(self.hardpoints), self.entities, tuple(new), self.spring_rods, self.wheel,
-                         self.rack_axis)
+                         self.rack_axis, vehicle=self.vehicle)
 
     def with_rod_axial_scale(self, factor: float, rods: str = "spring") -> "SuspensionModel":
         """A copy whose spring rods named ``rods`` (or with that role) have their axial curve scaled.
@@ -167,7 +173,8 @@ class SuspensionModel:
                              f"{', '.join(s.name for s in self.spring_rods) or 'none'}")
         new = tuple(replace(s, axial=s.axial.scaled(factor)) if s in hit else s for s in self.spring_rods)
         return _assemble(self.name, self.description, self.file, self.source_text, self.side,
-                         dict(self.hardpoints), self.entities, self.bushings, new, self.wheel, self.rack_axis)
+                         dict(self.hardpoints), self.entities, self.bushings, new, self.wheel, self.rack_axis,
+                         vehicle=self.vehicle)
 
     def with_translational_scale(self, factor: float) -> "SuspensionModel":
         """A copy with every bushing's translational curves scaled (the rigid-link limit test)."""
@@ -210,7 +217,7 @@ class Layout:
 # Loading
 # ------------------------------------------------------------------------------------------------
 TOP_KEYS = ("name", "description", "units", "side", "hardpoints", "bushing_types", "bodies", "spring_rods",
-            "bushings", "rack", "wheel")
+            "bushings", "rack", "wheel", "vehicle")
 
 
 def load_model(path) -> SuspensionModel:
@@ -410,7 +417,7 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
 
     # wheel
     wf = root.get("wheel")
-    wf.check_keys(("carrier", "centre", "contact_patch", "radius_mm", "width_mm"),
+    wf.check_keys(("carrier", "centre", "contact_patch", "radius_mm", "width_mm", "steering_axis"),
                   ("carrier", "centre", "contact_patch"))
     carrier = wf.get("carrier").text("the name of the wheel carrier body")
     if carrier not in body_specs:
@@ -420,7 +427,8 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
     wheel = WheelDeclaration(carrier, wc, cp,
                              wf.get("radius_mm", float(hardpoints[wc][2] - hardpoints[cp][2])).number(
                                  "a positive wheel radius in mm", positive=True, max_abs=2000),
-                             wf.get("width_mm", 200.0).number("a positive width in mm", positive=True, max_abs=2000))
+                             wf.get("width_mm", 200.0).number("a positive width in mm", positive=True, max_abs=2000),
+                             _steering_axis(wf, carrier, body_specs, rod_specs, bushings, point, hardpoints))
     for i, e in enumerate(entities):
         if e.name == carrier:
             extra = [p for p in (wc, cp) if p not in e.points]
@@ -438,9 +446,45 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
 
     _check_connected(entities, bushings, root)
     model = _assemble(name, description, file, text, side, hardpoints, tuple(entities), tuple(bushings),
-                      tuple(spring_rods), wheel, _frozen(rack_axis))
+                      tuple(spring_rods), wheel, _frozen(rack_axis),
+                      vehicle=parse_vehicle(root.get("vehicle")) if root.has("vehicle") else None)
     _check_not_a_mechanism(model, root)
     return model
+
+
+def _steering_axis(wf: Field, carrier, body_specs, rod_specs, bushings, point, hardpoints) -> tuple:
+    """``wheel.steering_axis``: [upper, lower] hardpoints of the carrier or of an element bushed to it."""
+    if not wf.has("steering_axis"):
+        return ()
+    af = wf.get("steering_axis")
+    items = af.list("two hardpoint names [upper, lower] on the steering axis", min_len=2)
+    if len(items) != 2:
+        raise af.error(f"a list of {len(items)} items", "two hardpoint names [upper, lower] on the steering axis")
+    near = {carrier}  # the carrier and every element bushed to it
+    for b in bushings:
+        if carrier in (b.side_a, b.side_b):
+            near.update((b.side_a, b.side_b))
+    carried = {}
+    for n in near:
+        if n in body_specs:
+            carried.update((p, n) for p in body_specs[n][0])
+        elif n in rod_specs:
+            carried.update((p, n) for p in rod_specs[n][0])
+    carried.update((b.at, b.side_b) for b in bushings if b.side_a in near or b.side_b in near)
+    names = []
+    for it in items:
+        n = point(it)
+        if n not in carried and n not in (wf.value.get("centre"), wf.value.get("contact_patch")):
+            raise it.error(f"the hardpoint {n!r}, which neither the carrier {carrier!r} nor an element bushed to it carries",
+                           "a point of the wheel carrier (ball joint) or of an element bushed to it (strut top mount)")
+        names.append(n)
+    d = float(np.linalg.norm(hardpoints[names[0]] - hardpoints[names[1]]))
+    if d < 1.0:
+        raise af.error(f"two points {d:.3g} mm apart", "two distinct points at least 1 mm apart")
+    if hardpoints[names[0]][2] <= hardpoints[names[1]][2]:
+        raise af.error(f"the upper point {names[0]!r} not above the lower point {names[1]!r}",
+                       "[upper, lower]: the first point higher (Z) than the second")
+    return tuple(names)
 
 
 def _frozen(a):
@@ -531,7 +575,8 @@ def _check_not_a_mechanism(model: SuspensionModel, root: Field):
             "bushings that restrain every body and spring rod in all six directions")
 
 
-def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheel, rack_axis):
+def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheel, rack_axis,
+              vehicle=None):
     hardpoints = {k: _frozen(v) for k, v in hardpoints.items()}
     nE = len(entities)
     nR = len(spring_rods)
@@ -601,4 +646,4 @@ def _assemble(name, description, file, text, side, hardpoints, entities, bushing
     for arr in (side_entity, side_ua, rod_entity, rod_end2_bushing):
         arr.setflags(write=False)
     return SuspensionModel(name, description, file, text, side, MappingProxyType(hardpoints), entities, bushings,
-                           spring_rods, wheel, rack_axis, layout)
+                           spring_rods, wheel, rack_axis, layout, vehicle)

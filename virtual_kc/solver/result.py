@@ -161,7 +161,24 @@ class SolveResult:
         if self.details["act_force_N"] is not None:
             ch["pad_force_N"] = float(self.details["act_force_N"][0, 0])
         ch["rack_force_N"] = float(self.details["W_rack"][0, :3] @ m.rack_axis)
+        ch.update(self.geometry)
         return ch
+
+    @cached_property
+    def exact_tangent(self) -> np.ndarray:
+        """df/dU at this state by the complex step (the solver's ``tangent`` may be an older chord)."""
+        from ..kc.metrics import exact_jacobian
+        return exact_jacobian(self.model, self.x, self.action)
+
+    @cached_property
+    def geometry(self) -> dict:
+        """Geometry metrics of this state (caster, kingpin inclination, scrub, roll centre, ...; see
+        :mod:`virtual_kc.kc.metrics`), config units; NaN where the tangent is singular."""
+        from ..kc.metrics import state_metrics, nan_metrics
+        try:
+            return state_metrics(self, self.exact_tangent)
+        except np.linalg.LinAlgError:
+            return nan_metrics(self.model)
 
     # -- elements ---------------------------------------------------------------------------------
     @cached_property
