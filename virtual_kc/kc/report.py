@@ -36,6 +36,11 @@ from .geometry import design_hardpoints, links
 from .rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
+# Geometry metrics (virtual_kc.kc.metrics) plotted against the swept input, in a figure of their own;
+# the spring motion ratios ("<rod>.motion_ratio") join them.
+GEOMETRY = ("caster_deg", "kingpin_inclination_deg", "scrub_radius_mm", "caster_trail_mm", "kingpin_offset_wc_mm",
+            "roll_centre_height_mm", "fv_swing_arm_mm", "fv_ic_height_mm", "sv_swing_arm_mm", "sv_ic_height_mm",
+            "anti_dive_pct", "anti_lift_pct", "anti_squat_pct", "dTrack_cp_mm", "dSteer_deg")
 DIRECTIONS = ("up", "down", "hold", "step")
 _STYLE = {"up": dict(ls="-", marker="o", ms=3), "down": dict(ls="--", marker="v", ms=3),
           "hold": dict(ls="none", marker="x", ms=5), "step": dict(ls="-", marker="o", ms=3)}
@@ -99,7 +104,7 @@ class PlotData:
         self._phase_no = {n: i for i, n in enumerate(self.phases)}
         self._labelled = {ph["name"] for ph in seq.get("phases", []) if ph.get("explicit") and not ph.get("for_each")}
         self._wanted = list(dict.fromkeys(
-            list(seq.get("inputs", [])) + list(MAIN)
+            list(seq.get("inputs", [])) + list(MAIN) + list(GEOMETRY)
             + [k for spec in meta.get("gradients", []) for k in (spec["input"], spec["regressor"], spec["channel"],
                                                                *spec["by"])]))
         self.names = None  # columns kept, fixed by the first row
@@ -116,7 +121,8 @@ class PlotData:
         if self.names is None:
             self.force = _force_channel(r.keys())
             names = self._wanted + ([self.force] if self.force and self.force not in self._wanted else [])
-            self.names = [k for k in names if k in r]
+            self.names = [k for k in names if k in r] + [k for k in r if k.endswith(".motion_ratio")
+                                                         and k not in names]
             self._cols = {k: array("d") for k in self.names}
         ph = r.get("phase")
         self._phase.append(self._phase_no.get(ph, -1))
@@ -289,6 +295,10 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
                 out.append(_heatmaps(cv, data, idx, ph, x, plot_dir))
             continue
         out.append(_channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir))
+        geo = [c for c in data.names if (c in GEOMETRY or c.endswith(".motion_ratio")) and c != x]
+        if geo:
+            out.append(_channels(cv, data, idx, ph, x, geo, specs, gradients, drawn, meta, plot_dir,
+                                 what="geometry metrics"))
     by = [s for s in specs if s["by"] and s["key"] in gradients and len(s["by"]) == 1]
     if by:
         out.append(_by_groups(cv, by, gradients, plot_dir))
@@ -301,7 +311,7 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
     return out
 
 
-def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir):
+def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir, what="channels"):
     """Every channel of a sweep phase against the swept input, the fitted gradients on their panels."""
     nr = max(1, math.ceil(len(chans) / 3))
     fig, axes = cv.grid(nr, 3, 11, 2.6 * nr + 0.6, sharex=True)
@@ -343,11 +353,12 @@ def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_d
             axes[nr - 2, col].xaxis.set_tick_params(labelbottom=True)
     fig.legend(handles=list(handles.values()) + ([_fit_proxy(fig)] if drawn else []), loc="upper right",
                ncol=4, fontsize=8, frameon=False)
-    fig.suptitle(f"{meta['sequence']['name']}: phase {ph['name']}, channels against {x}", x=0.01, ha="left",
+    fig.suptitle(f"{meta['sequence']['name']}: phase {ph['name']}, {what} against {x}", x=0.01, ha="left",
                  fontsize=11)
     fig.subplots_adjust(left=0.07, right=0.985, bottom=0.07, top=1 - 0.75 / fig.get_figheight(), wspace=0.28,
                         hspace=0.28)
-    return cv.save(plot_dir / f"{_safe(ph['name'])}_{_safe(x)}.png")
+    tail = "" if what == "channels" else "_" + _safe(what.split()[0])
+    return cv.save(plot_dir / f"{_safe(ph['name'])}_{_safe(x)}{tail}.png")
 
 
 def _fit_proxy(fig):
@@ -741,6 +752,16 @@ def _gradient_table(summary) -> str:
     return "<table>" + "".join(rows) + "</table>"
 
 
+def _design_geometry_table(summary) -> str:
+    """The model's geometry metrics at the design position (``summary["model"]["design_geometry"]``)."""
+    g = (summary.get("model") or {}).get("design_geometry")
+    if not g:
+        return ""
+    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{_num(v, 6)}</td></tr>" for k, v in g["values"].items())
+    return (f"<h2>Geometry at the design position</h2><p>steering axis: {html.escape(g['steering_axis'])}; "
+            "definitions and signs in docs/geometry_metrics.md</p><table>" + rows + "</table>")
+
+
 def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, geometry_text):
     """The pieces of ``report.html`` in order (one per plot, one per step of the solver table)."""
     s = summary
@@ -751,6 +772,7 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
            f"</title><style>{_CSS}</style></head><body>")
     yield f"<h1>virtual_kc run: {html.escape(seq.get('name', ''))}</h1>"
     yield f"<p>{html.escape(seq.get('description', ''))}</p>"
+    yield _design_geometry_table(s)
     run = s.get("run") or {}
     yield ("<table>"
            f"<tr><th>model</th><td>{html.escape(model.name)} ({html.escape(Path(model.file).name)}, "

@@ -526,7 +526,7 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                                                                for k, v in p.options.items()}}
                                     for p in sequence.parameters.values()}},
         "model": {"name": model.name, "file": model.file, "side": model.side, "side_sign": side,
-                  "n_unknowns": int(model.n_unknowns)},
+                  "n_unknowns": int(model.n_unknowns), "design_geometry": _design_geometry(model)},
         "run": {"dir": str(run_dir) if run_dir is not None else None, "started": started,
                 "on_failure": on_failure, "virtual_kc": __version__, "solver_options": options or {}},
         "planned_steps": sequence.n_steps,
@@ -535,6 +535,16 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
         "notes": list(notes),
     }
     return _clean(meta)
+
+
+def _design_geometry(model):
+    """The geometry metrics at the design position (virtual_kc.kc.metrics), or None if unavailable."""
+    try:
+        from .metrics import design_metrics, steering_axis_source
+        values = design_metrics(model)
+    except (ImportError, ValueError, KeyError):  # numpy.linalg.LinAlgError is a ValueError
+        return None
+    return {"steering_axis": steering_axis_source(model), "values": values}
 
 
 __all__ = ["row_of", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
