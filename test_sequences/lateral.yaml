@@ -15,6 +15,8 @@ reports:
   - lateral_steer          # toe-in per kN of outward force, deg/kN
   - lateral_camber         # camber per kN of outward force, deg/kN
   - lateral_compliance     # outward wheel-centre displacement per kN, mm/kN
+  - lateral_compliance_cp  # outward contact-patch displacement per kN, mm/kN
+  - scrub_change           # scrub radius change per kN of outward force, mm/kN
 base:
   Fz_N: 4709               # static front wheel load, N, held throughout
 phases:

@@ -58,10 +58,11 @@ def channels(model, *, F_cp=(0.0, 0.0, FZ), M_Nmm=(0.0, 0.0, 0.0), F_wc=None, ra
 def fd(model, name):
     """The gradient ``name`` by central differences, with its sign convention spelled out."""
     s = model.side_sign
-    if name in ("lateral_steer", "lateral_camber", "lateral_compliance"):
+    if name in ("lateral_steer", "lateral_camber", "lateral_compliance", "lateral_compliance_cp", "scrub_change"):
         d = 20.0  # N
         a, b = channels(model, F_cp=(0, d, FZ)), channels(model, F_cp=(0, -d, FZ))
-        ch = {"lateral_steer": "dToe_deg", "lateral_camber": "dCamber_deg", "lateral_compliance": "dTrack_mm"}[name]
+        ch = {"lateral_steer": "dToe_deg", "lateral_camber": "dCamber_deg", "lateral_compliance": "dTrack_mm",
+              "lateral_compliance_cp": "dTrack_cp_mm", "scrub_change": "scrub_radius_mm"}[name]
         return s * (a[ch] - b[ch]) / (2 * d) * 1000.0  # per kN of outward force
     if name in ("brake_steer", "longitudinal_compliance", "longitudinal_camber"):
         d = 20.0
@@ -84,6 +85,10 @@ def fd(model, name):
         d = 0.1  # mm
         a, b = channels(model, rack=s * d), channels(model, rack=-s * d)
         return (a["dToe_deg"] - b["dToe_deg"]) / (2 * d)
+    if name == "steering_gain":  # ISO 8855 steer angle (positive left) per mm of rack travel along +Y
+        d = 0.1
+        a, b = channels(model, rack=d), channels(model, rack=-d)
+        return (a["dSteer_deg"] - b["dSteer_deg"]) / (2 * d)
     d = 0.5  # mm of wheel travel (displacement control, no other load)
     a = channels(model, F_cp=(0, 0, 0), travel=d)
     b = channels(model, F_cp=(0, 0, 0), travel=-d)
@@ -91,7 +96,9 @@ def fd(model, name):
     if name == "wheel_rate":
         return (a["pad_force_N"] - b["pad_force_N"]) / dz
     ch, sign = {"bump_steer": ("dToe_deg", 1), "camber_gain": ("dCamber_deg", 1), "wheel_recession": ("dX_mm", -1),
-                "track_change": ("dTrack_mm", 1)}[name]
+                "track_change": ("dTrack_mm", 1), "track_change_cp": ("dTrack_cp_mm", 1),
+                "caster_change": ("caster_deg", 1), "kingpin_inclination_change": ("kingpin_inclination_deg", 1),
+                "roll_centre_migration": ("roll_centre_height_mm", 1)}[name]
     return sign * (a[ch] - b[ch]) / dz * 1000.0  # per m of wheel-centre travel
 
 
@@ -99,7 +106,10 @@ EXPECTED = ("lateral_steer_deg_per_kN", "lateral_camber_deg_per_kN", "lateral_co
             "brake_steer_deg_per_kN", "longitudinal_compliance_mm_per_kN", "longitudinal_camber_deg_per_kN",
             "traction_steer_deg_per_kN", "longitudinal_compliance_mm_per_kN@Fx_wc_N",
             "aligning_torque_steer_deg_per_100Nm", "toe_per_rack_deg_per_mm", "bump_steer_deg_per_m",
-            "camber_gain_deg_per_m", "wheel_recession_mm_per_m", "track_change_mm_per_m", "wheel_rate_N_per_mm")
+            "camber_gain_deg_per_m", "wheel_recession_mm_per_m", "track_change_mm_per_m", "wheel_rate_N_per_mm",
+            "steering_gain_deg_per_mm", "track_change_cp_mm_per_m", "lateral_compliance_cp_mm_per_kN",
+            "caster_change_deg_per_m", "kingpin_inclination_change_deg_per_m", "roll_centre_migration_mm_per_m",
+            "scrub_change_mm_per_kN")
 
 
 def _fd_name(key):

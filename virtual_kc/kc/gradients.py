@@ -90,6 +90,21 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
        "outward wheel-centre displacement per m of bump travel (one wheel, half the axle's track change)"),
     _g("wheel_rate", "N/mm", "pad_force_N", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1.0, 20.0,
        "vertical wheel-pad force per mm of wheel-centre bump travel"),
+    # geometry metrics (virtual_kc.kc.metrics) and the contact-patch and steer-angle habits of rigs
+    _g("steering_gain", "deg/mm", "dSteer_deg", 1, ("rack_mm",), "input", "+", 1.0, 5.0,
+       "road-wheel steer angle (ISO 8855, positive to the left) per mm of rack travel (+Y)"),
+    _g("track_change_cp", "mm/m", "dTrack_cp_mm", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "outward contact-patch displacement (tread change) per m of wheel-centre bump travel"),
+    _g("lateral_compliance_cp", "mm/kN", "dTrack_cp_mm", 1, ("Fy_N", "Fy_wc_N"), "input", "side", 1000.0, 1000.0,
+       "outward contact-patch displacement per kN of outward lateral force"),
+    _g("caster_change", "deg/m", "caster_deg", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "caster angle change (top rearward positive) per m of wheel-centre bump travel"),
+    _g("kingpin_inclination_change", "deg/m", "kingpin_inclination_deg", 1, ("wheel_travel_mm",), "dZ_mm", "+",
+       1000.0, 20.0, "kingpin inclination change (top inboard positive) per m of wheel-centre bump travel"),
+    _g("roll_centre_migration", "mm/m", "roll_centre_height_mm", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "kinematic roll centre height change per m of wheel-centre bump travel (mirror-symmetric axle)"),
+    _g("scrub_change", "mm/kN", "scrub_radius_mm", 1, ("Fy_N", "Fy_wc_N"), "input", "side", 1000.0, 1000.0,
+       "scrub radius change (axis meeting the ground inboard of the patch positive) per kN of outward lateral force"),
 )})
 """Every gradient a sequence can report, by name."""
 
@@ -233,7 +248,10 @@ def fit_one(spec: dict, rows) -> dict:
     for r in sel:
         key = tuple(float(r[b]) for b in spec["by"])
         groups.setdefault(key, []).append(r)
-    out = {k: spec[k] for k in ("unit", "definition", "channel", "input", "regressor", "window")}
+    # the sign factors and the scale with the names: value = scale * slope of (channel_sign * channel)
+    # against (regressor_sign * regressor) over the window, other inputs at "fixed"; refit it from the rows
+    out = {k: spec[k] for k in ("unit", "definition", "channel", "channel_sign", "input", "regressor",
+                                "regressor_sign", "scale", "window", "fixed")}
     results = []
     for key in sorted(groups) if groups else [()]:
         rs = groups.get(key, [])
