@@ -113,6 +113,21 @@ def test_channels_in_si_with_names(step, msgs):
     assert values["input/Mz_Nm"] == 12.0  # already SI
 
 
+def test_geometry_metrics_in_si(step, msgs):
+    """The geometry channels (virtual_kc.kc.metrics) convert like the others: mm -> m, deg -> rad,
+    percent and motion ratios (no unit in the name) unchanged."""
+    values = dict(zip(msgs["wheel/channels"].name, msgs["wheel/channels"].position))
+    ch = step.channels
+    assert values["caster_rad"] == math.radians(ch["caster_deg"])
+    assert values["kingpin_inclination_rad"] == math.radians(ch["kingpin_inclination_deg"])
+    assert values["scrub_radius_m"] == ch["scrub_radius_mm"] * 1e-3
+    assert values["roll_centre_height_m"] == ch["roll_centre_height_mm"] * 1e-3
+    assert values["dTrack_cp_m"] == ch["dTrack_cp_mm"] * 1e-3
+    assert values["anti_dive_pct"] == ch["anti_dive_pct"]
+    assert values["spring.motion_ratio"] == ch["spring.motion_ratio"]
+    assert 5.0 < math.degrees(values["caster_rad"]) < 20.0  # the paper's DW: about 13.5 deg at design
+
+
 def test_load_bushings_rods(step, msgs):
     load = msgs["load"]
     assert load.header.frame_id == rm.LOAD_FRAME

@@ -85,7 +85,7 @@ class Twist:
     rod_rates: dict
 
     def velocity_of(self, p) -> np.ndarray:
-        return self.velocity_mm + np.cross(self.omega, np.asarray(p, float) - self.point_mm)
+        return self.velocity_mm + _cross(self.omega, np.asarray(p, float) - self.point_mm)
 
     def scaled(self, k: float) -> "Twist":
         return Twist(self.omega * k, self.point_mm, self.velocity_mm * k, {n: v * k for n, v in self.rod_rates.items()})
@@ -95,7 +95,7 @@ class Twist:
         w2 = float(self.omega @ self.omega)
         if not w2 > 0.0:
             return None
-        return self.point_mm + np.cross(self.omega, self.velocity_mm) / w2, self.omega / math.sqrt(w2)
+        return self.point_mm + _cross(self.omega, self.velocity_mm) / w2, self.omega / math.sqrt(w2)
 
 
 def point_of(hardpoints: dict, name: str, carrier: str) -> np.ndarray:
@@ -194,6 +194,13 @@ def geometry_channels(wheel, side_sign: int, design_hardpoints, hardpoints, rota
     return ch
 
 
+def _cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ten times more for one pair)."""
+    a1, a2, a3 = a
+    b1, b2, b3 = b
+    return np.array([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1])
+
+
 def _ratio(a, b) -> float:
     return float(a / b) if b != 0.0 else math.copysign(math.inf, a) if a != 0.0 else math.nan
 
@@ -265,7 +272,7 @@ def carrier_twists(model, U, action, J=None, *, steer: bool | None = None) -> di
     arm = R @ (model.hardpoints[model.wheel.contact_patch] - L.ref_mm[e])
     df = np.zeros(model.n_unknowns)
     df[6 * e + 2] = 1.0
-    df[6 * e + 3: 6 * e + 6] = np.cross(arm, [0.0, 0.0, 1.0])
+    df[6 * e + 3: 6 * e + 6] = _cross(arm, [0.0, 0.0, 1.0])
     springs = {r.name for r in model.spring_rods if r.role in SPRING_ROLES}
     out = {"bump": _twist(model, U, -np.linalg.solve(J, df), springs)}
     if steer is None:
