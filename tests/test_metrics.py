@@ -195,16 +195,20 @@ def _points(result_or_model, plane):
     return {k: np.array([v[i], v[2]], float) for k, v in get.items()}
 
 
+def _at_travel(m, travel_mm):
+    """(channels, their hardpoint source): the design position, or a solve after ``travel_mm`` of bump."""
+    if travel_mm is None:
+        return design_metrics(m), m
+    r = solve(m, LoadCase(preload_factor=0.0, wheel_travel_mm=travel_mm))
+    assert r.converged
+    assert r.channels["dZ_mm"] == pytest.approx(travel_mm, abs=0.05)
+    return r.channels, r
+
+
 @pytest.mark.parametrize("travel_mm", [None, 15.0, -20.0])
 def test_planar_front_view_instant_centre_and_roll_centre_equal_the_graphical_construction(travel_mm):
     m = model_from_text(_planar_text("front", FRONT_VIEW, ""), "planar_front.yaml")
-    if travel_mm is None:
-        ch, src = design_metrics(m), m
-    else:
-        r = solve(m, LoadCase(preload_factor=0.0, wheel_travel_mm=travel_mm))
-        assert r.converged
-        ch, src = r.channels, r
-        assert r.channels["dZ_mm"] == pytest.approx(travel_mm, abs=0.05)
+    ch, src = _at_travel(m, travel_mm)
     p = _points(src, "front")
     ic = _intersect(p["Uc"], p["Uw"], p["Lc"], p["Lw"])
     cp = p["CP"]
@@ -227,12 +231,7 @@ def test_planar_side_view_anti_features_equal_the_graphical_construction(travel_
     if axle == "rear":  # the same linkage turned round onto the rear axle (X -> -X - wheelbase)
         pts = {k: (-v[0] - 2600, v[1], v[2]) for k, v in pts.items()}
     m = model_from_text(_planar_text("side", pts, VEHICLE.format(brakes=brakes)), "planar_side.yaml")
-    if travel_mm is None:
-        ch, src = design_metrics(m), m
-    else:
-        r = solve(m, LoadCase(preload_factor=0.0, wheel_travel_mm=travel_mm))
-        assert r.converged
-        ch, src = r.channels, r
+    ch, src = _at_travel(m, travel_mm)
     p = _points(src, "side")
     ic = _intersect(p["Uc"], p["Uw"], p["Lc"], p["Lw"])
     cp, wc = p["CP"], p["WC"]
