@@ -342,3 +342,25 @@ def test_bad_vehicle_block_is_a_one_line_error(vehicle, found):
     with pytest.raises(ConfigError) as e:
         model_from_text(_dw_text("steering_axis: [UAW, LAW]", vehicle + "\n"), "dw.yaml")
     assert found in str(e.value) and "vehicle" in str(e.value)
+
+
+def test_design_values_in_summary_json_and_as_the_reports_first_table():
+    from virtual_kc.kc.report import _report_parts
+    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.runner import iter_steps
+    from virtual_kc.kc.sequence import sequence_from_text
+    m = load_model("macpherson")
+    seq = sequence_from_text("name: one\nmodel: macpherson.yaml\nphases:\n  - name: static\n    steps:\n"
+                             "      - {label: static, Fz_N: 4000}\n", "one.yaml")
+    rows = [row_of(s) for s in iter_steps(m, seq)]
+    summary = summary_from_rows(rows, run_meta(m, seq))
+    g = summary["model"]["design_geometry"]
+    assert g["steering_axis"] == "declared [strut_top, LCA_ball]"
+    assert g["values"]["caster_deg"] == pytest.approx(3.0128, abs=1e-4)
+    assert "dSteer_deg" not in g["values"]  # a displacement, zero at design by definition
+    assert "caster_deg" in rows[0] and float(rows[0]["caster_deg"]) != pytest.approx(g["values"]["caster_deg"])
+    page = "".join(_report_parts(model=m, sequence_text="", summary=summary, plots=(), geometry_png=None, notes=(),
+                                 geometry_text=""))
+    first = page.index("<table>")
+    assert page.index("Geometry at the design position") < first < page.index("<th>model</th>")
+    assert "<th>kingpin_inclination_deg</th><td>13.7995</td>" in page

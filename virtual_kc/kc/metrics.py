@@ -69,6 +69,7 @@ _H = 1e-30  # complex step
 _RACK_STEP_mm = 1e-3  # central difference in rack travel: truncation ~1e-7 relative, rounding ~1e-12
 AXIS_CHANNELS = ("caster_deg", "kingpin_inclination_deg", "scrub_radius_mm", "caster_trail_mm",
                  "kingpin_offset_wc_mm")
+DISPLACEMENT_CHANNELS = ("dTrack_cp_mm", "dSteer_deg")  # zero at design by definition
 BUMP_CHANNELS = ("fv_swing_arm_mm", "fv_ic_height_mm", "sv_swing_arm_mm", "sv_ic_height_mm",
                  "roll_centre_height_mm")
 
@@ -220,9 +221,9 @@ def exact_jacobian(model, U, action) -> np.ndarray:
     return jac(model, np.asarray(U, float), action)[1]
 
 
-def _twist(model, U, dU, rods) -> Twist:
+def _twist(model, U, dU, rods, carrier) -> Twist:
     L = model.layout
-    e = L.entity_index[model.wheel.carrier]
+    e = L.entity_index[carrier]
     ang = np.asarray(U[6 * e + 3: 6 * e + 6], float)
     R = matrix_from_angles(ang)
     dR = matrix_from_angles(ang + 1j * _H * dU[6 * e + 3: 6 * e + 6]).imag / _H
@@ -258,25 +259,27 @@ def steering_input(model, U, action):
     return None
 
 
-def carrier_twists(model, U, action, J=None, *, steer: bool | None = None) -> dict:
+def carrier_twists(model, U, action, J=None, *, wheel=None, steer: bool | None = None) -> dict:
     """The carrier's :class:`Twist` under a vertical contact-patch force (``"bump"``, per N) and,
     when ``steer`` (default: no steering axis declared), under steering with the spring travel locked
-    (``"steer"``, per mm of input). ``J``: df/dU at ``U`` (computed when None)."""
+    (``"steer"``, per mm of input). ``J``: df/dU at ``U`` (computed when None); ``wheel``: the
+    :class:`~virtual_kc.model.model.WheelDeclaration` (default ``model.wheel``)."""
+    wheel = wheel or model.wheel
     U = np.asarray(U, float)
     if J is None:
         J = exact_jacobian(model, U, action)
     L = model.layout
     nE = L.n_entities
-    e = L.entity_index[model.wheel.carrier]
+    e = L.entity_index[wheel.carrier]
     R = matrix_from_angles(U[6 * e + 3: 6 * e + 6])
-    arm = R @ (model.hardpoints[model.wheel.contact_patch] - L.ref_mm[e])
+    arm = R @ (model.hardpoints[wheel.contact_patch] - L.ref_mm[e])
     df = np.zeros(model.n_unknowns)
     df[6 * e + 2] = 1.0
     df[6 * e + 3: 6 * e + 6] = _cross(arm, [0.0, 0.0, 1.0])
     springs = {r.name for r in model.spring_rods if r.role in SPRING_ROLES}
-    out = {"bump": _twist(model, U, -np.linalg.solve(J, df), springs)}
+    out = {"bump": _twist(model, U, -np.linalg.solve(J, df), springs, wheel.carrier)}
     if steer is None:
-        steer = not model.wheel.steering_axis
+        steer = not wheel.steering_axis
     if steer:
         dfs = steering_input(model, U, action)
         if dfs is not None:
@@ -286,7 +289,7 @@ def carrier_twists(model, U, action, J=None, *, steer: bool | None = None) -> di
                     keep[6 * nE + k] = False  # spring travel locked: its length fixed, its force a reaction
             dU = np.zeros(model.n_unknowns)
             dU[keep] = -np.linalg.solve(J[np.ix_(keep, keep)], dfs[keep])
-            out["steer"] = _twist(model, U, dU, ())
+            out["steer"] = _twist(model, U, dU, (), wheel.carrier)
     return out
 
 
@@ -295,27 +298,33 @@ def design_hardpoints(model) -> dict:
     return {f"{e.name}/{p}": np.asarray(model.hardpoints[p], float) for e in model.entities for p in e.points}
 
 
-def state_metrics(result, J=None) -> dict:
-    """The geometry channels of a :class:`~virtual_kc.solver.result.SolveResult`'s state."""
+def state_metrics(result, J=None, *, wheel=None, side_sign=None) -> dict:
+    """The geometry channels of a :class:`~virtual_kc.solver.result.SolveResult`'s state, for
+    ``wheel`` (default the model's) on ``side_sign`` (default the model's)."""
     m = result.model
-    tw = carrier_twists(m, result.x, result.action, J)
-    return geometry_channels(m.wheel, m.side_sign, m.hardpoints, result.hardpoints_mm, result.wheel_rotation,
-                             vehicle=m.vehicle, bump=tw["bump"], steer=tw.get("steer"))
+    wheel = wheel or m.wheel
+    tw = carrier_twists(m, result.x, result.action, J, wheel=wheel)
+    return geometry_channels(wheel, m.side_sign if side_sign is None else side_sign, m.hardpoints,
+                             result.hardpoints_mm, result.body_pose(wheel.carrier)[1], vehicle=m.vehicle,
+                             bump=tw["bump"], steer=tw.get("steer"))
 
 
-def design_metrics(model) -> dict:
+def design_metrics(model, *, wheel=None, side_sign=None) -> dict:
     """The geometry channels at the design position (hardpoints as given, nothing applied, no preload)."""
     from ..solver.residual import Action
+    wheel = wheel or model.wheel
     U = np.zeros(model.n_unknowns)
-    tw = carrier_twists(model, U, Action())
-    return geometry_channels(model.wheel, model.side_sign, model.hardpoints, design_hardpoints(model), np.eye(3),
-                             vehicle=model.vehicle, bump=tw["bump"], steer=tw.get("steer"))
+    tw = carrier_twists(model, U, Action(), wheel=wheel)
+    return geometry_channels(wheel, model.side_sign if side_sign is None else side_sign, model.hardpoints,
+                             design_hardpoints(model), np.eye(3), vehicle=model.vehicle, bump=tw["bump"],
+                             steer=tw.get("steer"))
 
 
-def steering_axis_source(model) -> str:
+def steering_axis_source(model, wheel=None) -> str:
     """How the metrics get the steering axis: ``"declared [A, B]"`` or the screw axis' input."""
-    if model.wheel.steering_axis:
-        return "declared [" + ", ".join(model.wheel.steering_axis) + "]"
+    wheel = wheel or model.wheel
+    if wheel.steering_axis:
+        return "declared [" + ", ".join(wheel.steering_axis) + "]"
     if any(b.side_a == "rack" for b in model.bushings):
         return "screw axis under rack travel, spring travel locked"
     if any(r.role == "trackrod" for r in model.spring_rods):
@@ -324,7 +333,8 @@ def steering_axis_source(model) -> str:
 
 
 __all__ = ["Twist", "nan_metrics", "geometry_channels", "carrier_twists", "state_metrics", "design_metrics", "design_hardpoints",
-           "exact_jacobian", "steering_input", "steering_axis_source", "point_of", "AXIS_CHANNELS", "BUMP_CHANNELS"]
+           "exact_jacobian", "steering_input", "steering_axis_source", "point_of", "AXIS_CHANNELS", "BUMP_CHANNELS",
+           "DISPLACEMENT_CHANNELS"]
 
 
 def nan_metrics(model) -> dict:

@@ -540,8 +540,8 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
 def _design_geometry(model):
     """The geometry metrics at the design position (virtual_kc.kc.metrics), or None if unavailable."""
     try:
-        from .metrics import design_metrics, steering_axis_source
-        values = design_metrics(model)
+        from .metrics import DISPLACEMENT_CHANNELS, design_metrics, steering_axis_source
+        values = {k: v for k, v in design_metrics(model).items() if k not in DISPLACEMENT_CHANNELS}
     except (ImportError, ValueError, KeyError):  # numpy.linalg.LinAlgError is a ValueError
         return None
     return {"steering_axis": steering_axis_source(model), "values": values}
