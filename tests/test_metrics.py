@@ -233,6 +233,8 @@ def test_planar_side_view_anti_features_equal_the_graphical_construction(travel_
     m = model_from_text(_planar_text("side", pts, VEHICLE.format(brakes=brakes)), "planar_side.yaml")
     ch, src = _at_travel(m, travel_mm)
     p = _points(src, "side")
+    # no rotation in the front view: its instant centre is at infinity, reported as +-1 km, finite
+    assert abs(ch["fv_swing_arm_mm"]) == 1.0e6 and all(math.isfinite(v) for v in ch.values())
     ic = _intersect(p["Uc"], p["Uw"], p["Lc"], p["Lw"])
     cp, wc = p["CP"], p["WC"]
     towards_centre = 1.0 if axle == "front" else -1.0  # the IC lies behind a front, ahead of a rear wheel

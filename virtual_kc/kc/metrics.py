@@ -37,7 +37,8 @@ Definitions and signs (SAE J670 / ISO 8855 as Adams/Car uses them; ``docs/geomet
 - ``roll_centre_height_mm``: height above the ground where the line CP to front-view IC crosses the
   vehicle centre plane Y = 0 (a mirror-symmetric axle: both sides' lines meet there). Computed as
   ``y_CP * v_y / v_z`` (that line is normal to the patch's front-view velocity), finite also when
-  the IC is at infinity.
+  the IC is at infinity. Lengths beyond 1 km (parallel arms) are reported as +-1 km
+  (:data:`MAX_LENGTH_mm`): every channel stays finite.
 - Anti-features (``vehicle:`` block needed), in %: ``100 * fraction * tan(theta) * wheelbase /
   cg_height`` with ``tan(theta)`` the slope of the line from the force's point (CP for outboard
   brakes, WC for inboard brakes and for traction) to the side-view IC. Front wheel: ``anti_dive_pct``
@@ -69,6 +70,7 @@ _H = 1e-30  # complex step
 _RACK_STEP_mm = 1e-3  # central difference in rack travel: truncation ~1e-7 relative, rounding ~1e-12
 AXIS_CHANNELS = ("caster_deg", "kingpin_inclination_deg", "scrub_radius_mm", "caster_trail_mm",
                  "kingpin_offset_wc_mm")
+MAX_LENGTH_mm = 1.0e6  # swing arms, instant-centre and roll-centre heights beyond 1 km are reported as +-1 km
 DISPLACEMENT_CHANNELS = ("dTrack_cp_mm", "dSteer_deg")  # zero at design by definition
 BUMP_CHANNELS = ("fv_swing_arm_mm", "fv_ic_height_mm", "sv_swing_arm_mm", "sv_ic_height_mm",
                  "roll_centre_height_mm")
@@ -203,7 +205,12 @@ def _cross(a, b) -> np.ndarray:
 
 
 def _ratio(a, b) -> float:
-    return float(a / b) if b != 0.0 else math.copysign(math.inf, a) if a != 0.0 else math.nan
+    """a / b, finite: beyond MAX_LENGTH_mm (parallel arms, an instant centre at infinity) it is
+    reported as +-MAX_LENGTH_mm, so a step of a symmetric linkage stays a valid, publishable step."""
+    a, b = float(a), float(b)
+    if abs(a) <= MAX_LENGTH_mm * abs(b):
+        return a / b if b != 0.0 else 0.0
+    return math.copysign(MAX_LENGTH_mm, a) * math.copysign(1.0, b)
 
 
 def _mirrored(t: Twist, M, s) -> Twist:
@@ -333,7 +340,7 @@ def steering_axis_source(model, wheel=None) -> str:
 
 
 __all__ = ["Twist", "nan_metrics", "geometry_channels", "carrier_twists", "state_metrics", "design_metrics", "design_hardpoints",
-           "exact_jacobian", "steering_input", "steering_axis_source", "point_of", "AXIS_CHANNELS", "BUMP_CHANNELS",
+           "exact_jacobian", "steering_input", "steering_axis_source", "point_of", "AXIS_CHANNELS", "BUMP_CHANNELS", "MAX_LENGTH_mm",
            "DISPLACEMENT_CHANNELS"]
 
 
