@@ -460,10 +460,10 @@ def _steering_axis(wf: Field, carrier, body_specs, rod_specs, bushings, point, h
     items = af.list("two hardpoint names [upper, lower] on the steering axis", min_len=2)
     if len(items) != 2:
         raise af.error(f"a list of {len(items)} items", "two hardpoint names [upper, lower] on the steering axis")
-    near = {carrier}  # the carrier and every element bushed to it
+    near = {carrier}  # the carrier and every element (not the chassis or the rack) bushed to it
     for b in bushings:
         if carrier in (b.side_a, b.side_b):
-            near.update((b.side_a, b.side_b))
+            near.update(n for n in (b.side_a, b.side_b) if n not in (GROUND, RACK))
     carried = {}
     for n in near:
         if n in body_specs:
