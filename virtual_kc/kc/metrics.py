@@ -47,8 +47,9 @@ Definitions and signs (SAE J670 / ISO 8855 as Adams/Car uses them; ``docs/geomet
 - ``<rod>.motion_ratio``: spring (or strut) compression per unit wheel-centre bump travel, under the
   same vertical contact-patch force.
 - ``dTrack_cp_mm``: outward lateral displacement of the contact patch (tread change), beside the
-  wheel-centre ``dTrack_mm``; ``dSteer_deg``: road-wheel steer angle change (ISO 8855, rotation
-  about Z, positive to the left on both sides).
+  wheel-centre ``dTrack_mm``; ``dSteer_deg``: road-wheel steer angle change (ISO 8855: the angle
+  of the wheel heading, the wheel plane's intersection with the ground, to the X axis; positive to
+  the left on both sides).
 
 Steering axis: the two declared points ``wheel.steering_axis`` (each taken on the carrier, else on
 the element bushed to it that carries it), else the carrier's instantaneous screw axis relative to
@@ -138,7 +139,8 @@ def geometry_channels(wheel, side_sign: int, design_hardpoints, hardpoints, rota
     lat = np.array([-h[1], h[0], 0.0])  # Z x heading: outboard
     zg = cp[2]
     ch = {"dTrack_cp_mm": float(cp[1] - cp0[1]),
-          "dSteer_deg": float(math.degrees(math.atan2(R[1, 0], R[0, 0])))}
+          # the wheel heading (wheel plane x ground) from the carrier's spin axis, in the vehicle frame
+          "dSteer_deg": float(math.degrees(math.atan2(-R[0, 1], R[1, 1])))}
 
     axis = None
     if wheel.steering_axis:
