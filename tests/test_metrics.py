@@ -21,6 +21,7 @@ from virtual_kc.errors import ConfigError
 from virtual_kc.kc.metrics import carrier_twists, design_metrics, geometry_channels, state_metrics
 from virtual_kc.model.model import load_model, model_from_text
 from virtual_kc.solver import LoadCase, PointLoad, solve
+from virtual_kc.solver.residual import Action
 
 BUNDLED = ("double_wishbone", "double_wishbone_nonlinear", "macpherson", "macpherson_right", "multilink_5link",
            "integral_link")
@@ -366,3 +367,24 @@ def test_design_values_in_summary_json_and_as_the_reports_first_table():
     first = page.index("<table>")
     assert page.index("Geometry at the design position") < first < page.index("<th>model</th>")
     assert "<th>kingpin_inclination_deg</th><td>13.7995</td>" in page
+
+
+def test_axle_roll_centre_from_both_sides_lines():
+    """The axle form of the roll centre: on the mirrored MacPherson pair it is the single-corner
+    value on Y = 0; with one side's geometry changed it is the crossing of the two lines, by hand."""
+    from virtual_kc.kc.metrics import axle_roll_centre
+    out = []
+    for name in ("macpherson", "macpherson_right"):
+        m = load_model(name)
+        tw = carrier_twists(m, np.zeros(m.n_unknowns), Action())["bump"]
+        cp = m.hardpoints["CP"]
+        out.append((cp, tw.velocity_of(cp)))
+    y, z = axle_roll_centre(out[0][0], out[0][1], out[1][0], out[1][1])
+    assert y == pytest.approx(0.0, abs=1e-9)
+    assert z == pytest.approx(design_metrics(load_model("macpherson"))["roll_centre_height_mm"], abs=1e-9)
+    # asymmetric: left line through (760, 0) with slope 0.2, right through (-700, 10) with slope -0.1
+    y, z = axle_roll_centre((0, 760, 0), (0, -0.2, 1.0), (0, -700, 10), (0, 0.1, 1.0))
+    # the lines normal to (v_y, v_z): left z = 0.2 (y - 760), right z = 10 - 0.1 (y + 700)
+    yy = (10 + 0.2 * 760 + 0.1 * (-700)) / (0.2 + 0.1)  # 0.2 (y - 760) = 10 - 0.1 (y + 700)
+    assert y == pytest.approx(yy) and z == pytest.approx(0.2 * (yy - 760))
+    assert axle_roll_centre((0, 760, 0), (0, -0.2, 1.0), (0, -760, 0), (0, -0.2, 1.0)) is None  # parallel

@@ -199,6 +199,26 @@ def geometry_channels(wheel, side_sign: int, design_hardpoints, hardpoints, rota
     return ch
 
 
+def axle_roll_centre(left_cp_mm, left_velocity, right_cp_mm, right_velocity):
+    """Kinematic roll centre of an axle from both sides' front-view lines, in the vehicle frame.
+
+    Each wheel's line runs through its contact patch normal to the patch's front-view velocity
+    under bump (``(v_y, v_z)``: the line contact patch to front-view instant centre); the roll
+    centre is where the two lines cross. Arguments are (3,) positions (mm) and velocities (any
+    common scale) in the vehicle frame, not mirrored. Returns ``(y_mm, z_mm)``, or None for
+    parallel lines. On a mirror-symmetric axle it lies on Y = 0 at the single-corner
+    ``roll_centre_height_mm`` above a level ground.
+    """
+    p = [np.array([c[1], c[2]], float) for c in (left_cp_mm, right_cp_mm)]
+    d = [np.array([-v[2], v[1]], float) for v in (left_velocity, right_velocity)]  # normal to (v_y, v_z)
+    a = np.column_stack([d[0], -d[1]])
+    if abs(np.linalg.det(a)) <= 1e-12 * np.linalg.norm(d[0]) * np.linalg.norm(d[1]):
+        return None
+    t = np.linalg.solve(a, p[1] - p[0])
+    y, z = p[0] + t[0] * d[0]
+    return float(y), float(z)
+
+
 def _cross(a, b) -> np.ndarray:
     """a x b of two 3-vectors (np.cross costs ten times more for one pair)."""
     a1, a2, a3 = a
@@ -341,7 +361,7 @@ def steering_axis_source(model, wheel=None) -> str:
     return "none (no rack and no trackrod)"
 
 
-__all__ = ["Twist", "nan_metrics", "geometry_channels", "carrier_twists", "state_metrics", "design_metrics", "design_hardpoints",
+__all__ = ["Twist", "axle_roll_centre", "nan_metrics", "geometry_channels", "carrier_twists", "state_metrics", "design_metrics", "design_hardpoints",
            "exact_jacobian", "steering_input", "steering_axis_source", "point_of", "AXIS_CHANNELS", "BUMP_CHANNELS", "MAX_LENGTH_mm",
            "DISPLACEMENT_CHANNELS"]
 
