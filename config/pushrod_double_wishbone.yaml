@@ -150,4 +150,15 @@ bushings:
   RS:   {connects: [rocker, spring], at: RS, stiffness: ball_joint}
 
 rack: {axis: [0, 1, 0]}      # rack travel moves the TRc anchor along +Y
-wheel: {carrier: upright, centre: WC, contact_patch: CP, radius_mm: 330, width_mm: 300}
+# The steering (kingpin) axis: the upper and lower ball joints (4.5 deg inclination, 3.0 deg caster).
+wheel: {carrier: upright, centre: WC, contact_patch: CP, radius_mm: 330, width_mm: 300, steering_axis: [UAW, LAW]}
+
+# Vehicle data for anti-dive / anti-lift (assumed: a 1000 kg prototype, 2750 mm wheelbase, low
+# centre of mass, outboard brakes with a front bias of 60 %, rear-wheel drive). Only the
+# anti-feature channels use them.
+vehicle:
+  wheelbase_mm: 2750
+  cg_height_mm: 300
+  brake_front_fraction: 0.6
+  brakes: outboard
+  drive_front_fraction: 0.0   # rear-wheel drive

@@ -37,8 +37,10 @@ def wheel_compliance_matrix(result, wheels=None, rack: bool = False) -> np.ndarr
     L = model.layout
     ws = list(model.wheels) if wheels is None else [model.wheel_named(w) for w in wheels]
     x = result.x
-    jac = kernel.jacobian if kernel.AVAILABLE else jacobian  # the same equations either way
-    J = jac(model, x, result.action)[1]  # exact tangent at the converged state
+    J = getattr(result, "exact_tangent", None)  # exact tangent at the converged state, shared with the metrics
+    if J is None:
+        jac = kernel.jacobian if kernel.AVAILABLE else jacobian  # the same equations either way
+        J = jac(model, x, result.action)[1]
     n = len(ws)
     dr_dW = np.zeros((len(x), 6 * n + (1 if rack else 0)))
     dq_dU = np.zeros((6 * n, len(x)))

@@ -552,7 +552,7 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                                                                for k, v in p.options.items()}}
                                     for p in sequence.parameters.values()}},
         "model": {"name": model.name, "file": model.file, "side": model.side, "side_sign": side,
-                  "n_unknowns": int(model.n_unknowns),
+                  "n_unknowns": int(model.n_unknowns), "design_geometry": _design_geometry(model),
                   **({"wheels": [{"name": w.name, "side": w.side} for w in model.wheels],
                       "anti_roll_bars": [b.name for b in model.anti_roll_bars]} if model.is_axle else {})},
         "run": {"dir": str(run_dir) if run_dir is not None else None, "started": started,
@@ -563,6 +563,21 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
         "notes": list(notes),
     }
     return _clean(meta)
+
+
+def _design_geometry(model):
+    """The geometry metrics at the design position (virtual_kc.kc.metrics), or None if unavailable."""
+    try:
+        from .metrics import DISPLACEMENT_CHANNELS, design_metrics, steering_axis_source
+        values, axes = {}, []
+        for w in model.wheels:  # an axle: every wheel's, with its channel prefix
+            p = model.channel_prefix(w)
+            values.update({p + k: v for k, v in design_metrics(model, wheel=w, side_sign=w.side_sign).items()
+                           if k not in DISPLACEMENT_CHANNELS})
+            axes.append(p.rstrip(".") + ": " + steering_axis_source(model, w) if p else steering_axis_source(model, w))
+    except (ImportError, ValueError, KeyError):  # numpy.linalg.LinAlgError is a ValueError
+        return None
+    return {"steering_axis": "; ".join(axes), "values": values}
 
 
 __all__ = ["row_of", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",

@@ -23,6 +23,7 @@ from .inertia import MassProperties, parse_end_masses, parse_inertia
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import angles_from_matrix, matrix_from_angles_deg
+from .vehicle import parse_vehicle
 from .yamlio import Field, _type_name, document_line, load_yaml, parse_yaml_text
 
 GROUND = "chassis"
@@ -91,6 +92,10 @@ class WheelDeclaration:
     width_mm: float
     name: str = "wheel"  # the wheel's name (an axle's corner name, e.g. front_left)
     side: str = "left"  # "left" (outward is +Y) or "right"
+    # Two hardpoints (upper, lower) on the steering (kingpin) axis, each carried by the wheel carrier
+    # or by an element bushed to it (a MacPherson's strut top mount); () = none declared, the metrics
+    # then use the carrier's instantaneous screw axis under steering (virtual_kc.kc.metrics).
+    steering_axis: tuple = ()
 
     @property
     def side_sign(self) -> int:
@@ -147,6 +152,7 @@ class SuspensionModel:
     anti_roll_bars: tuple = ()  # AntiRollBar
     # element name (body, spring rod, bushing) -> the wheel (corner) it belongs to, "" for none
     element_wheel: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
+    vehicle: object = None  # VehicleData of the optional ``vehicle:`` block (virtual_kc.model.vehicle), or None
 
     def __post_init__(self):
         if not self.wheels:
@@ -247,7 +253,7 @@ class SuspensionModel:
                      side=self.side, hardpoints=dict(self.hardpoints), entities=self.entities,
                      bushings=self.bushings, spring_rods=self.spring_rods, wheels=self.wheels,
                      rack_axis=self.rack_axis, anti_roll_bars=self.anti_roll_bars,
-                     element_wheel=dict(self.element_wheel))
+                     element_wheel=dict(self.element_wheel), vehicle=self.vehicle)
         parts.update(changes)
         return _assemble(**parts)
 
@@ -296,6 +302,7 @@ class SuspensionModel:
         rods = tuple(replace(r, name=n(r.name), ends=tuple(n(e) for e in r.ends),
                              end_bushings=tuple(n(e) for e in r.end_bushings)) for r in self.spring_rods)
         wheels = tuple(replace(w, carrier=n(w.carrier), centre=n(w.centre), contact_patch=n(w.contact_patch),
+                               steering_axis=tuple(n(p) for p in w.steering_axis),
                                side=("right" if w.side == "left" else "left") if mirror else w.side,
                                name=(wheel_name if wheel_name and len(self.wheels) == 1 else w.name))
                        for w in self.wheels)
@@ -343,7 +350,7 @@ class Layout:
 # Loading
 # ------------------------------------------------------------------------------------------------
 TOP_KEYS = ("name", "description", "units", "side", "hardpoints", "bushing_types", "bodies", "spring_rods",
-            "bushings", "rack", "wheel", "wheels")
+            "bushings", "rack", "wheel", "wheels", "vehicle")
 
 
 def load_model(path) -> SuspensionModel:
@@ -398,7 +405,8 @@ def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
     else:
         b.add_wheel(root.get("wheel"), "wheel", side)
     rack_axis = _rack_axis(root)
-    return b.finish(name, description, file, text, rack_axis)
+    return b.finish(name, description, file, text, rack_axis,
+                    parse_vehicle(root.get("vehicle")) if root.has("vehicle") else None)
 
 
 def _name_and_description(root: Field):
@@ -598,7 +606,7 @@ class _Builder:
         self.bushings.append(b)
 
     def add_wheel(self, wf: Field, name: str, side: str | None):
-        keys = ("carrier", "centre", "contact_patch", "radius_mm", "width_mm")
+        keys = ("carrier", "centre", "contact_patch", "radius_mm", "width_mm", "steering_axis")
         if side is None:
             wf.check_keys(keys + ("side",), ("carrier", "centre", "contact_patch", "side"))
             side = wf.get("side").text("left or right", choices=("left", "right"))
@@ -614,7 +622,8 @@ class _Builder:
             carrier, wc, cp,
             wf.get("radius_mm", float(hp[wc][2] - hp[cp][2])).number("a positive wheel radius in mm", positive=True,
                                                                       max_abs=2000),
-            wf.get("width_mm", 200.0).number("a positive width in mm", positive=True, max_abs=2000), name, side))
+            wf.get("width_mm", 200.0).number("a positive width in mm", positive=True, max_abs=2000), name, side,
+            _steering_axis(wf, carrier, self.body_specs, self.rod_specs, self.bushings, self.point, hp)))
 
     # -- corners of an axle ----------------------------------------------------------------------
     def add_corner(self, corner: SuspensionModel, fld: Field):
@@ -640,7 +649,7 @@ class _Builder:
         self.element_wheel.update(corner.element_wheel)
 
     # -- the finished model ----------------------------------------------------------------------
-    def finish(self, name, description, file, text, rack_axis) -> SuspensionModel:
+    def finish(self, name, description, file, text, rack_axis, vehicle=None) -> SuspensionModel:
         entities = []
         per_entity = {n: [] for n in self.entity_names}
         for b in self.bushings:
@@ -683,7 +692,7 @@ class _Builder:
             ew.setdefault(n, "")
         model = _assemble(name, description, file, text, wheels[0].side, self.hardpoints, tuple(entities),
                           tuple(self.bushings), tuple(spring_rods), wheels, _frozen(rack_axis),
-                          anti_roll_bars=tuple(self.bars), element_wheel=ew)
+                          anti_roll_bars=tuple(self.bars), element_wheel=ew, vehicle=vehicle)
         _check_not_a_mechanism(model, self.root)
         return model
 
@@ -692,7 +701,7 @@ class _Builder:
 # Axles: corners (one file each, maybe mirrored) plus what joins them
 # ------------------------------------------------------------------------------------------------
 AXLE_KEYS = ("name", "description", "units", "corners", "hardpoints", "bushing_types", "bodies", "spring_rods",
-             "bushings", "rack", "anti_roll_bars")
+             "bushings", "rack", "anti_roll_bars", "vehicle")
 CORNER_KEYS = ("file", "mirror", "suffix", "description")
 
 
@@ -703,7 +712,7 @@ def _axle_from_data(root: Field, file: str, text: str) -> SuspensionModel:
     _check_units(root.get("units"))
     b = _Builder(root)
     cf = root.get("corners").mapping("a mapping of wheel names to {file, mirror, suffix}")
-    first_axis = None
+    first_axis = first_vehicle = None
     for wn, f in cf.items():
         wn = str(wn)
         if not wn.isidentifier():
@@ -716,7 +725,7 @@ def _axle_from_data(root: Field, file: str, text: str) -> SuspensionModel:
         mirror = f.get("mirror", False).boolean("true or false (the corner's mirror image, Y -> -Y)")
         suffix = f.get("suffix", "_" + wn).text("a suffix that makes the corner's names distinct, e.g. _L")
         if first_axis is None:
-            first_axis = corner.rack_axis
+            first_axis, first_vehicle = corner.rack_axis, corner.vehicle
         corner = corner.mirrored(suffix, wn) if mirror else corner.renamed(suffix, wn)
         b.add_corner(corner, f)
     if not b.wheels:
@@ -733,7 +742,8 @@ def _axle_from_data(root: Field, file: str, text: str) -> SuspensionModel:
     if root.has("bushings"):
         b.add_bushings(root.get("bushings").mapping("a mapping of bushing names"))
     rack_axis = _rack_axis(root) if root.has("rack") else first_axis
-    return b.finish(name, description, file, text, rack_axis)
+    vehicle = parse_vehicle(root.get("vehicle")) if root.has("vehicle") else first_vehicle
+    return b.finish(name, description, file, text, rack_axis, vehicle)
 
 
 def _load_corner(fld: Field, axle_file: str) -> SuspensionModel:
@@ -863,6 +873,41 @@ def _angles_deg(R) -> tuple:
     return tuple(float(a) + 0.0 for a in np.rad2deg(angles_from_matrix(R)))
 
 
+def _steering_axis(wf: Field, carrier, body_specs, rod_specs, bushings, point, hardpoints) -> tuple:
+    """``wheel.steering_axis``: [upper, lower] hardpoints of the carrier or of an element bushed to it."""
+    if not wf.has("steering_axis"):
+        return ()
+    af = wf.get("steering_axis")
+    items = af.list("two hardpoint names [upper, lower] on the steering axis", min_len=2)
+    if len(items) != 2:
+        raise af.error(f"a list of {len(items)} items", "two hardpoint names [upper, lower] on the steering axis")
+    near = {carrier}  # the carrier and every element (not the chassis or the rack) bushed to it
+    for b in bushings:
+        if carrier in (b.side_a, b.side_b):
+            near.update(n for n in (b.side_a, b.side_b) if n not in (GROUND, RACK))
+    carried = {}
+    for n in near:
+        if n in body_specs:
+            carried.update((p, n) for p in body_specs[n][0])
+        elif n in rod_specs:
+            carried.update((p, n) for p in rod_specs[n][0])
+    carried.update((b.at, b.side_b) for b in bushings if b.side_a in near or b.side_b in near)
+    names = []
+    for it in items:
+        n = point(it)
+        if n not in carried and n not in (wf.value.get("centre"), wf.value.get("contact_patch")):
+            raise it.error(f"the hardpoint {n!r}, which neither the carrier {carrier!r} nor an element bushed to it carries",
+                           "a point of the wheel carrier (ball joint) or of an element bushed to it (strut top mount)")
+        names.append(n)
+    d = float(np.linalg.norm(hardpoints[names[0]] - hardpoints[names[1]]))
+    if d < 1.0:
+        raise af.error(f"two points {d:.3g} mm apart", "two distinct points at least 1 mm apart")
+    if hardpoints[names[0]][2] <= hardpoints[names[1]][2]:
+        raise af.error(f"the upper point {names[0]!r} not above the lower point {names[1]!r}",
+                       "[upper, lower]: the first point higher (Z) than the second")
+    return tuple(names)
+
+
 def _frozen(a):
     a = np.array(a, dtype=float)
     a.setflags(write=False)
@@ -914,6 +959,129 @@ def _parse_stiffness(fld: Field):
     return tuple(parse_curve(fld.get(d), "N/mm" if d in ("x", "y", "z") else "N*mm/deg") for d in DIRECTIONS)
 
 
+def _steering_axis(wf: Field, carrier, body_specs, rod_specs, bushings, point, hardpoints) -> tuple:
+    """``wheel.steering_axis``: [upper, lower] hardpoints of the carrier or of an element bushed to it."""
+    if not wf.has("steering_axis"):
+        return ()
+    af = wf.get("steering_axis")
+    items = af.list("two hardpoint names [upper, lower] on the steering axis", min_len=2)
+    if len(items) != 2:
+        raise af.error(f"a list of {len(items)} items", "two hardpoint names [upper, lower] on the steering axis")
+    near = {carrier}  # the carrier and every element (not the chassis or the rack) bushed to it
+    for b in bushings:
+        if carrier in (b.side_a, b.side_b):
+            near.update(n for n in (b.side_a, b.side_b) if n not in (GROUND, RACK))
+    carried = {}
+    for n in near:
+        if n in body_specs:
+            carried.update((p, n) for p in body_specs[n][0])
+        elif n in rod_specs:
+            carried.update((p, n) for p in rod_specs[n][0])
+    carried.update((b.at, b.side_b) for b in bushings if b.side_a in near or b.side_b in near)
+    names = []
+    for it in items:
+        n = point(it)
+        if n not in carried and n not in (wf.value.get("centre"), wf.value.get("contact_patch")):
+            raise it.error(f"the hardpoint {n!r}, which neither the carrier {carrier!r} nor an element bushed to it carries",
+                           "a point of the wheel carrier (ball joint) or of an element bushed to it (strut top mount)")
+        names.append(n)
+    d = float(np.linalg.norm(hardpoints[names[0]] - hardpoints[names[1]]))
+    if d < 1.0:
+        raise af.error(f"two points {d:.3g} mm apart", "two distinct points at least 1 mm apart")
+    if hardpoints[names[0]][2] <= hardpoints[names[1]][2]:
+        raise af.error(f"the upper point {names[0]!r} not above the lower point {names[1]!r}",
+                       "[upper, lower]: the first point higher (Z) than the second")
+    return tuple(names)
+
+
+def _frozen(a):
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _names_hint(what, names) -> str:
+    names = sorted(str(n) for n in names)
+    shown = ", ".join(names[:12]) + (" ..." if len(names) > 12 else "")
+    return f"{what} defined in the file ({shown})"
+
+
+def _check_units(uf: Field):
+    uf.mapping("units: {length: mm, force: N, angle: deg}")
+    uf.check_keys(("length", "force", "moment", "angle"))
+    want = {"length": "mm", "force": "N", "moment": "N*mm", "angle": "deg"}
+    for k, v in want.items():  # a wrong unit (length: m) is the real mistake; report it before a missing one
+        if uf.has(k):
+            got = uf.get(k).text(f"{v}")
+            if got.replace("·", "*").replace(" ", "") not in (v, v.replace("*", "")):
+                raise uf.get(k).error(f"the unit {got!r}", f"{v} (config files use the paper's units: mm, N, N*mm, deg)")
+    uf.check_keys(("length", "force", "moment", "angle"), ("length", "force", "angle"))
+
+
+def _reject_radians(fld: Field, ang):
+    """Angles like 1.5708 or 3.1416 are radians typed into a degree field."""
+    for a in ang:
+        if a == 0:
+            continue
+        for k in (1, 2, 3, 4, 6):
+            for m in (1, 2, 3, 4):
+                r = m * math.pi / k
+                if abs(abs(a) - r) < 2e-3 and abs(abs(a) - round(abs(a))) > 1e-3:
+                    raise fld.error(f"the angle {a!r}, which looks like radians ({m}*pi/{k})",
+                                    "angles in degrees (orientation_deg)")
+
+
+def _shorthand(kind: str):
+    t = linear_curve(RIGID_TRANSLATION_N_per_mm)
+    r = linear_curve(RIGID_ROTATION_Nmm_per_deg if kind == "rigid" else BALL_JOINT_ROTATION_Nmm_per_deg)
+    return (t, t, t, r, r, r)
+
+
+def _parse_stiffness(fld: Field):
+    if isinstance(fld.value, str):
+        return _shorthand(fld.text(choices=("rigid", "ball_joint")))
+    fld.mapping("a mapping of the six directions x, y, z (N/mm) and rx, ry, rz (N*mm/deg), or rigid / ball_joint")
+    fld.check_keys(DIRECTIONS + ("description",), DIRECTIONS)
+    return tuple(parse_curve(fld.get(d), "N/mm" if d in ("x", "y", "z") else "N*mm/deg") for d in DIRECTIONS)
+
+
+def _check_connected(entities, bushings, root: Field):
+    """Every entity needs a path of bushings to the chassis, or it floats free (a mechanism)."""
+    grounded = {GROUND, RACK}
+    changed = True
+    while changed:
+        changed = False
+        for b in bushings:
+            for s, o in ((b.side_a, b.side_b), (b.side_b, b.side_a)):
+                if s in grounded and o not in grounded:
+                    grounded.add(o)
+                    changed = True
+    floating = [e.name for e in entities if e.name not in grounded]
+    if floating:
+        raise root.get("bushings").error(f"no elastic path to the chassis from {', '.join(floating)}",
+                                         "every body and spring rod connected to the chassis through bushings")
+
+
+def _check_not_a_mechanism(model: SuspensionModel, root: Field):
+    from ..solver.residual import tangent_stiffness
+    J = tangent_stiffness(model)
+    try:
+        if not np.all(np.isfinite(J)):
+            raise np.linalg.LinAlgError
+        s = np.linalg.svd(J, compute_uv=False)
+    except np.linalg.LinAlgError:  # an overflowing characteristic; the SVD below would fail too
+        raise root.get("bushings").error("a stiffness matrix with non-finite entries at the design position",
+                                         "characteristics with finite forces and rates") from None
+    if not np.all(np.isfinite(s)) or s[-1] <= 1e-13 * s[0]:
+        _, _, vt = np.linalg.svd(J)
+        v = vt[-1]
+        lab = model.layout.unknown_labels
+        top = [lab[i] for i in np.argsort(-np.abs(v))[:3]]
+        raise root.get("bushings").error(
+            f"a mechanism: the stiffness matrix is singular at the design position (free motion in {', '.join(top)})",
+            "bushings that restrain every body and spring rod in all six directions")
+
+
 def _bushings_field(root: Field) -> Field:
     return root.get("bushings") if root.has("bushings") else root
 
@@ -956,7 +1124,7 @@ def _check_not_a_mechanism(model: SuspensionModel, root: Field):
 
 
 def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,
-              anti_roll_bars=(), element_wheel=None):
+              anti_roll_bars=(), element_wheel=None, vehicle=None):
     if isinstance(wheels, WheelDeclaration):
         wheels = (wheels,)
     wheels = tuple(wheels)
@@ -1030,4 +1198,5 @@ def _assemble(name, description, file, text, side, hardpoints, entities, bushing
         arr.setflags(write=False)
     return SuspensionModel(name, description, file, text, side, MappingProxyType(hardpoints), entities, bushings,
                            spring_rods, wheels[0], _frozen(rack_axis), layout, wheels=wheels,
-                           anti_roll_bars=tuple(anti_roll_bars), element_wheel=MappingProxyType(dict(element_wheel or {})))
+                           anti_roll_bars=tuple(anti_roll_bars), element_wheel=MappingProxyType(dict(element_wheel or {})),
+                           vehicle=vehicle)

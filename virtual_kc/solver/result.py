@@ -200,6 +200,7 @@ class SolveResult:
             if w.name in pads:
                 ch[m.channel_prefix(w) + "pad_force_N"] = float(det["act_force_N"][0, pads[w.name]])
         ch["rack_force_N"] = float(det["W_rack"][0, :3] @ m.rack_axis)
+        ch.update(self.geometry)
         ch.update(self._roll_channels(pads))
         if m.anti_roll_bars:
             idx = {b.name: k for k, b in enumerate(m.bushings)}
@@ -208,6 +209,51 @@ class SolveResult:
                 ch[f"{bar.name}.twist_deg"] = float(det["q"][0, k, bar.twist_direction])
                 ch[f"{bar.name}.torque_Nm"] = float(det["f_loc"][0, k, bar.twist_direction]) / 1000.0
         return ch
+
+    @cached_property
+    def exact_tangent(self) -> np.ndarray:
+        """df/dU at this state by the complex step (the solver's ``tangent`` may be an older chord)."""
+        from ..kc.metrics import exact_jacobian
+        return exact_jacobian(self.model, self.x, self.action)
+
+    @cached_property
+    def geometry(self) -> dict:
+        """Geometry metrics of this state (caster, kingpin inclination, scrub, roll centre, ...; see
+        :mod:`virtual_kc.kc.metrics`), config units, per wheel with its channel prefix; on an axle of
+        a left and a right wheel also the axle's kinematic roll centre from both sides' front-view
+        lines (``axle_roll_centre_height_mm``, ``axle_roll_centre_y_mm``). NaN where the tangent is
+        singular."""
+        from ..kc.metrics import axle_roll_centre, carrier_twists, nan_metrics, state_metrics
+        m = self.model
+        out = {}
+        try:
+            J = self.exact_tangent
+            for w in m.wheels:
+                p = m.channel_prefix(w)
+                out.update({p + k: v for k, v in state_metrics(self, J, wheel=w, side_sign=w.side_sign).items()})
+            if self._axle_pair() is not None:
+                Lw, Rw = self._axle_pair()
+                cps = [self.wheel_states[w.name].contact_patch_mm for w in (Lw, Rw)]
+                vs = [carrier_twists(m, self.x, self.action, J, wheel=w, steer=False)["bump"].velocity_of(c)
+                      for w, c in zip((Lw, Rw), cps)]
+                rc = axle_roll_centre(cps[0], vs[0], cps[1], vs[1])
+                out["axle_roll_centre_height_mm"], out["axle_roll_centre_y_mm"] = (
+                    (float(np.clip(rc[1], -1e6, 1e6)), float(np.clip(rc[0], -1e6, 1e6))) if rc else (1e6, 0.0))
+        except np.linalg.LinAlgError:
+            out = {}
+            for w in m.wheels:
+                p = m.channel_prefix(w)
+                out.update({p + k: v for k, v in nan_metrics(m).items()})
+            if self._axle_pair() is not None:
+                out["axle_roll_centre_height_mm"] = out["axle_roll_centre_y_mm"] = float("nan")
+        return out
+
+    def _axle_pair(self):
+        """(left wheel, right wheel) of an axle of exactly one of each, else None."""
+        m = self.model
+        left = [w for w in m.wheels if w.side == "left"]
+        right = [w for w in m.wheels if w.side == "right"]
+        return (left[0], right[0]) if len(left) == 1 and len(right) == 1 and len(m.wheels) == 2 else None
 
     def _roll_channels(self, pads) -> dict:
         """An axle of one left and one right wheel: its roll, as a K&C rig measures it.
@@ -218,11 +264,10 @@ class SolveResult:
         the wheel pads' forces put into the body against that roll, ``t/2 (F_right - F_left)``
         (with pads under both wheels)."""
         m = self.model
-        left = [w for w in m.wheels if w.side == "left"]
-        right = [w for w in m.wheels if w.side == "right"]
-        if len(left) != 1 or len(right) != 1 or len(m.wheels) != 2:
+        pair = self._axle_pair()
+        if pair is None:
             return {}
-        L, R = left[0], right[0]
+        L, R = pair
         t = float(m.hardpoints[L.contact_patch][1] - m.hardpoints[R.contact_patch][1])
         st = self.wheel_states
         zl = st[L.name].contact_patch_mm[2] - m.hardpoints[L.contact_patch][2]
