@@ -195,3 +195,98 @@ def test_roll_gradients_match_finite_differences(axle):
     # the bar carries a part of the roll moment, not all of it and not nothing
     share = g["front_bar.bar_roll_stiffness_Nm_per_deg"]["value"] / g["roll_stiffness_Nm_per_deg"]["value"]
     assert 0.2 < share < 0.6
+
+
+HAND_BAR = """
+name: dw_axle_bar_by_hand
+units: {length: mm, force: N, moment: N*mm, angle: deg}
+corners:
+  front_left:  {file: double_wishbone.yaml, suffix: _L}
+  front_right: {file: double_wishbone.yaml, mirror: true, suffix: _R}
+hardpoints:
+  ARB_pivot_L: [-250, 330, 260]
+  ARB_pivot_R: [-250, -330, 260]
+  ARB_arm_L:   [-50, 520, 320]
+  ARB_arm_R:   [-50, -520, 320]
+  ARB_link_L:  [-50, 520, 200]
+  ARB_link_R:  [-50, -520, 200]
+  front_bar_centre: [-250, 0, 260]
+bushing_types:   # the bar along Y and the vertical drop links need no orientation: frames = vehicle axes
+  pivot:       {x: 1.0e5, y: 1.0e5, z: 1.0e5, rx: 0, ry: 0, rz: 0}
+  torsion:     {x: 1.0e5, y: 1.0e5, z: 1.0e5, rx: 1.0e7, ry: 20000, rz: 1.0e7}   # 20 N*m/deg about Y
+  link_top:    {x: 1.0e5, y: 1.0e5, z: 1.0e5, rx: 0, ry: 0, rz: 100}             # the link's spin held here
+  link_bottom: {x: 1.0e5, y: 1.0e5, z: 1.0e5, rx: 0, ry: 0, rz: 0}
+bodies:
+  front_bar_arm_left:  {points: [ARB_pivot_L, ARB_arm_L, front_bar_centre], reference: ARB_pivot_L}
+  front_bar_arm_right: {points: [ARB_pivot_R, ARB_arm_R, front_bar_centre], reference: ARB_pivot_R}
+spring_rods:
+  front_bar_link_left:  {role: link, ends: [ARB_arm_L, ARB_link_L], axial: 1.0e5}
+  front_bar_link_right: {role: link, ends: [ARB_arm_R, ARB_link_R], axial: 1.0e5}
+bushings:
+  front_bar_pivot_left:  {connects: [chassis, front_bar_arm_left], at: ARB_pivot_L, stiffness: pivot}
+  front_bar_pivot_right: {connects: [chassis, front_bar_arm_right], at: ARB_pivot_R, stiffness: pivot}
+  front_bar_torsion:     {connects: [front_bar_arm_left, front_bar_arm_right], at: front_bar_centre, stiffness: torsion}
+  front_bar_link_left_top:     {connects: [front_bar_arm_left, front_bar_link_left], at: ARB_arm_L, stiffness: link_top}
+  front_bar_link_left_bottom:  {connects: [front_bar_link_left, lower_arm_L], at: ARB_link_L, stiffness: link_bottom}
+  front_bar_link_right_top:    {connects: [front_bar_arm_right, front_bar_link_right], at: ARB_arm_R, stiffness: link_top}
+  front_bar_link_right_bottom: {connects: [front_bar_link_right, lower_arm_R], at: ARB_link_R, stiffness: link_bottom}
+"""
+
+
+def test_a_bar_written_out_by_hand_is_the_same_bar(axle):
+    """The anti_roll_bars element and the same bar written from bodies, spring rods and bushings
+    give the same answer to 1e-9, in roll and under loads."""
+    hand = model_from_text(HAND_BAR, str(AXLE))
+    assert hand.n_unknowns == axle.n_unknowns and not hand.anti_roll_bars
+    cases = [_static(axle, fy=(-3000.0, -1000.0), mz=(40e3, 0.0), rack_mm=4.0),
+             LoadCase(wheel_travel_mm={"front_left": 30.0, "front_right": -30.0})]
+    for lc in cases:
+        a, b = solve(axle, lc), solve(hand, lc)
+        assert a.converged and b.converged
+        common = [k for k in b.channels if k in a.channels]
+        assert len(common) > 40 and "front_bar_link_left.force_N" in common
+        for k in common:
+            assert a.channels[k] == pytest.approx(b.channels[k], abs=1e-9, rel=1e-9), k
+        assert abs(a.bushings["front_bar_torsion"].moment_local_Nmm[1]
+                   - b.bushings["front_bar_torsion"].moment_local_Nmm[1]) < 1e-6
+
+
+def test_ackermann_formula_and_the_steer_run():
+    from virtual_kc.kc.ackermann import ackermann
+    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.runner import iter_steps
+    from virtual_kc.kc.sequence import load_sequence
+    import math
+    t, L = 1500.0, 2700.0
+    outer = 10.0
+    ideal = math.degrees(math.atan(1 / (1 / math.tan(math.radians(outer)) - t / L)))
+    assert ackermann(ideal, outer, t, L)["ackermann_pct"] == pytest.approx(100.0)  # left turn, left wheel inner
+    assert ackermann(outer, outer, t, L)["ackermann_pct"] == pytest.approx(0.0)  # parallel steer
+    right = ackermann(-outer, -ideal, t, L)  # a right turn: the right wheel is inner
+    assert right["turn"] == "right" and right["ackermann_pct"] == pytest.approx(100.0)
+    # the steer sequence on the axle: the summary's Ackermann is that of the rows at full rack travel
+    m = load_model(AXLE)
+    seq = load_sequence("steer").thinned(3)
+    rows = [row_of(s) for s in iter_steps(m, seq)]
+    s = summary_from_rows(rows, run_meta(m, seq))
+    turns = {tt["rack_mm"]: tt for tt in s["ackermann"]["turns"]}
+    assert set(turns) == {30.0, -30.0}
+    r = next(r for r in rows if float(r["rack_mm"]) == 30.0)
+    ref = ackermann(float(r["front_left.dSteer_deg"]), float(r["front_right.dSteer_deg"]), t, L)
+    assert turns[30.0]["ackermann_pct"] == pytest.approx(ref["ackermann_pct"], rel=1e-12)
+    assert turns[30.0]["turn"] != turns[-30.0]["turn"]
+
+
+def test_the_bar_gives_less_at_the_wheels_than_its_ideal(axle):
+    """The bar's effective share of the roll stiffness (fitted) against its ideal one (rate x the
+    rigid variant's twist per roll, squared) that summary.json and the report set side by side."""
+    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.runner import iter_steps
+    from virtual_kc.kc.sequence import load_sequence
+    seq = load_sequence("roll")
+    meta = run_meta(axle, seq)
+    ideal = meta["model"]["anti_roll_bars_ideal"]["front_bar"]
+    s = summary_from_rows([row_of(x) for x in iter_steps(axle, seq)], meta)
+    eff = s["gradients"]["front_bar.bar_roll_stiffness_Nm_per_deg"]["value"]
+    assert ideal["ideal_roll_stiffness_Nm_per_deg"] == pytest.approx(20.0 * ideal["twist_per_roll_ideal"] ** 2)
+    assert 0.8 < eff / ideal["ideal_roll_stiffness_Nm_per_deg"] < 1.0

@@ -783,6 +783,53 @@ def _design_geometry_table(summary) -> str:
             "definitions and signs in docs/geometry_metrics.md</p><table>" + rows + "</table>")
 
 
+def _axle_tables(summary) -> str:
+    """An axle's own results: the anti-roll bars' effective against ideal share of the roll
+    stiffness, Ackermann, and the wheel-centre compliance matrix at design."""
+    mod = summary.get("model") or {}
+    if not mod.get("wheels"):
+        return ""
+    out = ["<h2>Axle</h2><p>wheels: " + ", ".join(f"{html.escape(w['name'])} ({w['side']})" for w in mod["wheels"])
+           + "; anti-roll bars: " + (", ".join(html.escape(b) for b in mod.get("anti_roll_bars", [])) or "none")
+           + " (docs/axles.md)</p>"]
+    ideal = mod.get("anti_roll_bars_ideal") or {}
+    g = summary.get("gradients") or {}
+    if ideal:
+        out.append("<table><tr><th>anti-roll bar</th><th>rate (N*m/deg)</th><th>ideal share of the roll stiffness "
+                   "(N*m/deg: rate x (twist per roll)² with nothing in series)</th><th>effective share (N*m/deg, "
+                   "fitted)</th><th>effective / ideal</th></tr>")
+        for bar, d in ideal.items():
+            eff = (g.get(f"{bar}.bar_roll_stiffness_Nm_per_deg") or {}).get("value")
+            ratio = eff / d["ideal_roll_stiffness_Nm_per_deg"] if eff is not None and d["ideal_roll_stiffness_Nm_per_deg"] else None
+            out.append(f"<tr><td>{html.escape(bar)}</td><td>{_num(d['rate_Nm_per_deg'], 4)}</td>"
+                       f"<td>{_num(d['ideal_roll_stiffness_Nm_per_deg'], 5)}</td><td>{_num(eff, 5)}</td>"
+                       f"<td>{'&ndash;' if ratio is None else f'{100 * ratio:.1f} %'}</td></tr>")
+        out.append("</table><p>The bushings, pivots and joints act in series with the bar: at the wheels it gives "
+                   "the effective share, less than the ideal one.</p>")
+    ack = summary.get("ackermann")
+    if ack and ack.get("turns"):
+        out.append(f"<h3>Ackermann</h3><p>track {ack['track_mm']:g} mm, wheelbase {ack['wheelbase_mm']:g} mm; "
+                   f"{html.escape(ack['definition'])}</p><table><tr><th>rack travel (mm)</th><th>turn</th>"
+                   "<th>inner (deg)</th><th>outer (deg)</th><th>ideal inner (deg)</th><th>Ackermann</th>"
+                   "<th>toe error (deg)</th></tr>")
+        for t in ack["turns"]:
+            pct = t.get("ackermann_pct")
+            out.append(f"<tr><td>{t['rack_mm']:g}</td><td>{t['turn']}</td><td>{_num(t.get('inner_deg'), 5)}</td>"
+                       f"<td>{_num(t.get('outer_deg'), 5)}</td><td>{_num(t.get('ideal_inner_deg'), 5)}</td>"
+                       f"<td>{'&ndash;' if pct is None else f'{pct:.1f} %'}</td><td>{_num(t.get('toe_error_deg'), 4)}</td></tr>")
+        out.append("</table>")
+    C = mod.get("axle_compliance_design")
+    if C:
+        out.append("<h3>Wheel-centre compliance at design</h3><p>rows: displacement (mm) and rotation (deg) of "
+                   "each wheel centre; columns: force (N) or moment (N*mm) at each wheel centre, and rack travel "
+                   "(mm); the linear model's, nothing applied.</p><table><tr><th></th>"
+                   + "".join(f"<th>{html.escape(c)}</th>" for c in C["columns"]) + "</tr>")
+        for name, row in zip(C["rows"], C["values"]):
+            out.append(f"<tr><th>{html.escape(name)}</th>" + "".join(f"<td>{v:.3g}</td>" for v in row) + "</tr>")
+        out.append("</table>")
+    return "".join(out)
+
+
 def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, geometry_text):
     """The pieces of ``report.html`` in order (one per plot, one per step of the solver table)."""
     s = summary
@@ -797,7 +844,8 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
     run = s.get("run") or {}
     yield ("<table>"
            f"<tr><th>model</th><td>{html.escape(model.name)} ({html.escape(Path(model.file).name)}, "
-           f"{html.escape(model.side)} wheel, {model.n_unknowns} unknowns)</td></tr>"
+           f"{html.escape(model.side) + ' wheel' if not getattr(model, 'is_axle', False) else f'{len(model.wheels)} wheels'}, "
+           f"{model.n_unknowns} unknowns)</td></tr>"
            f"<tr><th>status</th><td class='{'ok' if ok else 'bad'}'>{html.escape(s.get('status', ''))}: "
            f"{st.get('converged')} of {st.get('planned')} steps converged</td></tr>"
            f"<tr><th>expected</th><td>{html.escape(seq.get('expect', ''))} "
@@ -824,6 +872,7 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
         if warn["steps"] > len(warn.get("first_steps") or []):
             yield "<p>(the first steps only; every step's warnings are in the warnings column of results.csv)</p>"
     yield "<h2>Gradients</h2>" + _gradient_table(s)
+    yield _axle_tables(s)
     if plots:
         yield ("<h2>Plots</h2><p>Each channel against the swept input: loading solid (o), unloading dashed (v); "
                "each fitted gradient in red over its fit window (shaded), its value, unit and R² in the "

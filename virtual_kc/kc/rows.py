@@ -339,6 +339,12 @@ class SummaryBuilder:
         self.n_conv = 0
         self.failures = []
         self.last_converged = None
+        ack = (meta.get("model") or {}).get("ackermann")
+        if ack:
+            from .ackermann import Tracker
+            self.ackermann = Tracker(ack)
+        else:
+            self.ackermann = None
         self.warned = 0  # steps with validity warnings
         self.warning_kinds = {}
         self.warned_steps = []  # the first WARNINGS_LISTED of them
@@ -368,6 +374,8 @@ class SummaryBuilder:
                                   "load_fraction": float(r["load_fraction"]) if r.get("load_fraction") else None})
             return
         self.n_conv += 1
+        if self.ackermann is not None:
+            self.ackermann.add(r)
         for g in self._g:
             spec = g["spec"]
             if spec["channel"] not in r or spec["regressor"] not in r:
@@ -429,6 +437,7 @@ class SummaryBuilder:
             },
             "solver": solver,
             "gradients": self.gradients(),
+            **({"ackermann": self.ackermann.result()} if self.ackermann is not None else {}),
             "warnings": {"steps": self.warned, "by_kind": dict(self.warning_kinds),
                          "first_steps": [dict(w) for w in self.warned_steps]},
         }
@@ -537,6 +546,7 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
     base model (before sequence parameters), ``sequence`` a loaded Sequence.
     """
     from .. import __version__
+    from .ackermann import ackermann_meta
     from .gradients import resolve_all
     side = model.side_sign
     phases = []
@@ -554,7 +564,12 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
         "model": {"name": model.name, "file": model.file, "side": model.side, "side_sign": side,
                   "n_unknowns": int(model.n_unknowns), "design_geometry": _design_geometry(model),
                   **({"wheels": [{"name": w.name, "side": w.side} for w in model.wheels],
-                      "anti_roll_bars": [b.name for b in model.anti_roll_bars]} if model.is_axle else {})},
+                      "anti_roll_bars": [b.name for b in model.anti_roll_bars]} if model.is_axle else {}),
+                  **({"ackermann": ack} if (ack := ackermann_meta(model, sequence)) else {}),
+                  **({"axle_compliance_design": _axle_compliance(model)} if model.is_axle else {}),
+                  **({"anti_roll_bars_ideal": _bars_ideal(model)}
+                     if model.anti_roll_bars and any(r.name == "bar_roll_stiffness" for r in sequence.reports)
+                     else {})},
         "run": {"dir": str(run_dir) if run_dir is not None else None, "started": started,
                 "on_failure": on_failure, "virtual_kc": __version__, "solver_options": options or {}},
         "planned_steps": sequence.n_steps,
@@ -563,6 +578,54 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
         "notes": list(notes),
     }
     return _clean(meta)
+
+
+def _bars_ideal(model):
+    """Each anti-roll bar's ideal share of the roll stiffness: its rate times the square of its
+    twist per degree of roll on a rigid variant of the axle (every bushing of the corners 1000 times
+    stiffer in translation, the bar's joints rigid): what the bar would give at the wheels with
+    nothing in series with it. ``{bar: {rate_Nm_per_deg, twist_per_roll_ideal,
+    ideal_roll_stiffness_Nm_per_deg}}``; the report sets the fitted share against it."""
+    try:
+        from ..solver import LoadCase, solve
+        rigid = model
+        for g in model.bushing_groups():
+            if g != "anti_roll_bar":
+                rigid = rigid.with_bushing_scale(1e3, g, directions=("x", "y", "z"))
+        res = []
+        for s in (1.0, -1.0):
+            r = solve(rigid, LoadCase(wheel_travel_mm={w.name: 0.5 * s * w.side_sign for w in model.wheels},
+                                      preload_factor=0.0))
+            if not r.converged or "roll_angle_deg" not in r.channels:
+                return None
+            res.append(r.channels)
+    except (ImportError, ValueError):
+        return None
+    dphi = res[0]["roll_angle_deg"] - res[1]["roll_angle_deg"]
+    out = {}
+    for bar in model.anti_roll_bars:
+        ratio = (res[0][f"{bar.name}.twist_deg"] - res[1][f"{bar.name}.twist_deg"]) / dphi
+        k = bar.rate_Nmm_per_deg / 1000.0
+        out[bar.name] = {"rate_Nm_per_deg": k, "twist_per_roll_ideal": ratio,
+                         "ideal_roll_stiffness_Nm_per_deg": k * ratio * ratio}
+    return out
+
+
+def _axle_compliance(model):
+    """The axle's wheel-centre compliance matrix at the design position (nothing applied, no
+    preload: the linear model's), every wheel's 6 rows and columns plus the rack column, as
+    Adams/Car reports it: ``{"rows": [...], "columns": [...], "values": [[...]]}`` (mm and deg per
+    N, N*mm and mm; see :mod:`virtual_kc.kc.compliance`), or None when it cannot be computed."""
+    try:
+        from ..solver import LoadCase, solve
+        from .compliance import wheel_compliance_matrix
+        r = solve(model, LoadCase.zero())
+        C = wheel_compliance_matrix(r, rack=True)
+    except (ImportError, ValueError):  # numpy.linalg.LinAlgError is a ValueError
+        return None
+    rows = [f"{w.name}.{q}" for w in model.wheels for q in COMPLIANCE_ROWS]
+    cols = [f"{w.name}.{c}" for w in model.wheels for c in COMPLIANCE_COLS] + ["rack_mm"]
+    return {"rows": rows, "columns": cols, "values": [[float(v) for v in row] for row in C]}
 
 
 def _design_geometry(model):
