@@ -122,9 +122,10 @@ def test_long_run_report_sink_keeps_no_rows(tmp_path):
     assert data.n == 400
     nbytes = sum(a.itemsize * len(a) for a in data._cols.values())
     assert nbytes <= 400 * 8 * (len(data.names) + 1)  # floats only: a few numbers per step
-    # every gradient drawn on its channel's panel: one figure, no separate gradient figures
+    # every gradient drawn on its channel's panel: one figure of the channels and one of the geometry
+    # metrics (issue 14), no separate gradient figures
     plots = sorted(p.name for p in (tmp_path / "r" / "plots").glob("*.png"))
-    assert plots == ["lateral_Fy_N.png"]
+    assert plots == ["lateral_Fy_N.png", "lateral_Fy_N_geometry.png"]
     page = (tmp_path / "r" / "report.html").read_text()
     assert "deflections magnified x" in page and "Geometry at the peak load" in page
 
