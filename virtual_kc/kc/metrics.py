@@ -327,12 +327,13 @@ def design_hardpoints(model) -> dict:
     return {f"{e.name}/{p}": np.asarray(model.hardpoints[p], float) for e in model.entities for p in e.points}
 
 
-def state_metrics(result, J=None, *, wheel=None, side_sign=None) -> dict:
+def state_metrics(result, J=None, *, wheel=None, side_sign=None, twists=None) -> dict:
     """The geometry channels of a :class:`~virtual_kc.solver.result.SolveResult`'s state, for
-    ``wheel`` (default the model's) on ``side_sign`` (default the model's)."""
+    ``wheel`` (default the model's) on ``side_sign`` (default the model's); ``twists``: that
+    wheel's :func:`carrier_twists` when the caller has them already."""
     m = result.model
     wheel = wheel or m.wheel
-    tw = carrier_twists(m, result.x, result.action, J, wheel=wheel)
+    tw = twists or carrier_twists(m, result.x, result.action, J, wheel=wheel)
     return geometry_channels(wheel, m.side_sign if side_sign is None else side_sign, m.hardpoints,
                              result.hardpoints_mm, result.body_pose(wheel.carrier)[1], vehicle=m.vehicle,
                              bump=tw["bump"], steer=tw.get("steer"))

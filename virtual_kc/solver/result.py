@@ -228,14 +228,16 @@ class SolveResult:
         out = {}
         try:
             J = self.exact_tangent
+            twists = {}
             for w in m.wheels:
                 p = m.channel_prefix(w)
-                out.update({p + k: v for k, v in state_metrics(self, J, wheel=w, side_sign=w.side_sign).items()})
+                tw = twists[w.name] = carrier_twists(m, self.x, self.action, J, wheel=w)
+                out.update({p + k: v for k, v in state_metrics(self, J, wheel=w, side_sign=w.side_sign,
+                                                               twists=tw).items()})
             if self._axle_pair() is not None:
                 Lw, Rw = self._axle_pair()
                 cps = [self.wheel_states[w.name].contact_patch_mm for w in (Lw, Rw)]
-                vs = [carrier_twists(m, self.x, self.action, J, wheel=w, steer=False)["bump"].velocity_of(c)
-                      for w, c in zip((Lw, Rw), cps)]
+                vs = [twists[w.name]["bump"].velocity_of(c) for w, c in zip((Lw, Rw), cps)]
                 rc = axle_roll_centre(cps[0], vs[0], cps[1], vs[1])
                 out["axle_roll_centre_height_mm"], out["axle_roll_centre_y_mm"] = (
                     (float(np.clip(rc[1], -1e6, 1e6)), float(np.clip(rc[0], -1e6, 1e6))) if rc else (1e6, 0.0))
