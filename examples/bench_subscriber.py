@@ -5,13 +5,17 @@
                                         [--raw] [--count N] [--volatile] [--ros-args ...]
 
 Subscribes to every topic under the rig's namespace as it appears (``status``, ``wheel/pose``,
-``wheel/channels``, ``load``, ``bushings/*``, ``spring_rods/*``, ``geometry``, ``setup``) with
+``wheel/channels``, ``load``, ``bushings/*``, ``spring_rods/*``, ``geometry``, ``setup``; on an
+axle each wheel's ``<wheel>/wheel/pose``, ``<wheel>/wheel/channels``, ``<wheel>/bushings/*`` and
+the ``axle/channels``) with
 reliable + transient local + keep all: the rig offers transient local with a depth of the whole
 run, so this subscriber misses nothing even if it matches after the rig started publishing.
 By default it prints two lines per step, the status and the wheel channels (SI):
 
     step 3 lateral/003 OK converged
        dX_m=-0.000429 dY_m=-0.000639 dZ_m=0.00221 dCamber_rad=0.00874 dSWA_rad=-0.01 dToe_rad=-0.00576
+
+(on an axle one such line per wheel, ``front_left: dX_m=...``).
 
 With ``--jsonl`` every message is one JSON line ``{"topic", "type", "stamp_ns", "received_ns",
 "msg"}`` (the message as nested dicts, SI units; ``received_ns`` the wall-clock arrival time;
@@ -91,8 +95,11 @@ class BenchSubscriber:
         if topic.endswith("/status"):
             self.on_status(msg)
         elif topic.endswith("/wheel/channels") and not self.jsonl:
+            # an axle publishes one wheel/channels per wheel, under the wheel's name
+            wheel = topic[len(self.ns) + 1:-len("/wheel/channels")]
             values = dict(zip(msg.name, msg.position))
-            print("   " + " ".join(f"{k}={values[k]:.6g}" for k in WHEEL if k in values), flush=True)
+            print("   " + (f"{wheel}: " if wheel else "") + " ".join(f"{k}={values[k]:.6g}" for k in WHEEL
+                                                                    if k in values), flush=True)
 
     def on_status(self, msg):
         self.statuses += 1

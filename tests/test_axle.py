@@ -6,6 +6,7 @@ wheel rate equals the hand formula on a rigid variant, global equilibrium, recip
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -290,3 +291,51 @@ def test_the_bar_gives_less_at_the_wheels_than_its_ideal(axle):
     eff = s["gradients"]["front_bar.bar_roll_stiffness_Nm_per_deg"]["value"]
     assert ideal["ideal_roll_stiffness_Nm_per_deg"] == pytest.approx(20.0 * ideal["twist_per_roll_ideal"] ** 2)
     assert 0.8 < eff / ideal["ideal_roll_stiffness_Nm_per_deg"] < 1.0
+
+
+@pytest.mark.ros
+def test_the_rig_publishes_both_wheels_of_an_axle(tmp_path, ros_env):
+    """``rig --sequence roll`` on the axle: the example bench subscriber (another process) gets
+    every step on both wheels' pose and channels topics and the bar's bushings, with the values of
+    results.csv after the SI conversion."""
+    import json
+    import subprocess
+    import sys
+    from virtual_kc.kc.rows import read_csv
+    repo = Path(__file__).resolve().parents[1]
+    sub = subprocess.Popen([sys.executable, str(repo / "examples" / "bench_subscriber.py"), "--jsonl",
+                            "--timeout", "60"], env=ros_env, stdin=subprocess.DEVNULL,
+                           stdout=open(tmp_path / "sub.jsonl", "w"), stderr=subprocess.PIPE, text=True)
+    try:
+        assert sub.stderr.readline().strip() == "READY"
+        rig = subprocess.run([sys.executable, "-m", "virtual_kc.ros.rig", "--sequence", "roll", "--model",
+                              str(AXLE), "--out", str(tmp_path / "run"), "--no-rerun", "--wait-for-subscribers", "1"],
+                             env=ros_env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=120)
+        assert rig.returncode == 0, rig.stderr[-3000:]
+        sub.wait(timeout=60)
+        assert sub.returncode == 0, sub.stderr.read()[-3000:]
+    finally:
+        if sub.poll() is None:
+            sub.kill()
+    got = {}
+    for line in (tmp_path / "sub.jsonl").read_text().splitlines():
+        d = json.loads(line)
+        got.setdefault(d["topic"], []).append(d)
+    rows = read_csv(tmp_path / "run" / "results.csv")
+    assert len(rows) == 41
+    for w in ("front_left", "front_right"):
+        poses = got[f"/virtual_kc/{w}/wheel/pose"]
+        chans = got[f"/virtual_kc/{w}/wheel/channels"]
+        assert len(poses) == len(chans) == 41
+        for d, r in zip(chans, rows):
+            values = dict(zip(d["msg"]["name"], d["msg"]["position"]))
+            assert values["dZ_m"] == float(r[f"{w}.dZ_mm"]) * 1e-3
+            assert values["dToe_rad"] == pytest.approx(math.radians(float(r[f"{w}.dToe_deg"])), abs=1e-15)
+        for d, r in zip(poses, rows):
+            assert d["msg"]["pose"]["position"]["z"] == pytest.approx(  # the design wheel centre is 320 mm up
+                (320.0 + float(r[f"{w}.dZ_mm"])) * 1e-3, abs=1e-12)
+    axle_ch = got["/virtual_kc/axle/channels"]
+    values = dict(zip(axle_ch[-1]["msg"]["name"], axle_ch[-1]["msg"]["position"]))
+    assert values["front_bar.twist_rad"] == pytest.approx(math.radians(float(rows[-1]["front_bar.twist_deg"])))
+    assert len(got["/virtual_kc/bushings/front_bar_torsion"]) == 41
+    assert len(got["/virtual_kc/front_left/bushings/UAFc_L"]) == 41
