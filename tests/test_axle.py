@@ -339,3 +339,24 @@ def test_the_rig_publishes_both_wheels_of_an_axle(tmp_path, ros_env):
     assert values["front_bar.twist_rad"] == pytest.approx(math.radians(float(rows[-1]["front_bar.twist_deg"])))
     assert len(got["/virtual_kc/bushings/front_bar_torsion"]) == 41
     assert len(got["/virtual_kc/front_left/bushings/UAFc_L"]) == 41
+
+
+@pytest.mark.parametrize("sequence", ["roll", "steer"])
+def test_an_axle_run_exports_byte_for_byte(tmp_path, sequence):
+    """results.csv and summary.json of an axle run (per-wheel columns, roll, Ackermann, the
+    compliance matrix) come back from the MCAP recording alone, byte for byte."""
+    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.recording.export import main as export_main
+    run_dir = tmp_path / "run"
+    seq = load_sequence(sequence).thinned(5)
+    out = run_sequence(seq, model=load_model(AXLE), out_dir=run_dir, rerun=None, progress=False, plots=False)
+    assert out.exit_code == 0
+    exported = tmp_path / "exported"
+    assert export_main([str(run_dir / "bag"), "--out", str(exported)]) == 0
+    for name in ("results.csv", "summary.json"):
+        assert (exported / name).read_bytes() == (run_dir / name).read_bytes(), name
+    import json
+    s = json.loads((run_dir / "summary.json").read_text())
+    assert s["model"]["axle_compliance_design"]["columns"][-1] == "rack_mm"
+    assert ("ackermann" in s) == (sequence == "steer")
