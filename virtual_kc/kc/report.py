@@ -655,9 +655,18 @@ def geometry_scene(model, step=None, exaggerate=None) -> dict:
     load = None
     if step is not None and np.linalg.norm(step.load_force_N) > 0:
         load = (np.asarray(step.load_point_mm, float), np.asarray(step.load_force_N, float))
-    return {"exaggerate": f, "has_step": step is not None, "design": design, "links": links(model),
-            "wheel_radius_mm": float(w.radius_mm), "shapes": shapes, "chassis": chassis, "load": load,
-            "side": model.side}
+    scene = {"exaggerate": f, "has_step": step is not None, "design": design, "links": links(model),
+             "wheel_radius_mm": float(w.radius_mm), "shapes": shapes, "chassis": chassis, "load": load,
+             "side": model.side}
+    if getattr(model, "is_axle", False):  # every wheel of an axle, per shape: [(rotation, centre), ...]
+        c0s = [np.asarray(model.hardpoints[o.centre], float) for o in model.wheels]
+        wheels = [[(np.eye(3), c) for c in c0s]]
+        if step is not None and getattr(step, "wheels", None):
+            wheels.append([(_scaled_rotation(step.wheels[o.name].rotation, f),
+                            c + f * (np.asarray(step.wheels[o.name].centre_mm, float) - c))
+                           for o, c in zip(model.wheels, c0s)])
+        scene["wheels"] = wheels
+    return scene
 
 
 def render_geometry_png(scene: dict, title="") -> bytes:
@@ -679,7 +688,7 @@ def render_geometry_png(scene: dict, title="") -> bytes:
         else:
             i, j, flip = view
             proj = (lambda P, i=i, j=j: np.atleast_2d(P)[:, [i, j]])
-        for name, hp, col, lw, R, c in shapes:
+        for k, (name, hp, col, lw, R, c) in enumerate(shapes):
             # every link of the shape in one line (NaN-separated): one artist, not one per link
             segs = []
             for _, keys in lk:
@@ -689,9 +698,10 @@ def render_geometry_png(scene: dict, title="") -> bytes:
             if segs:
                 q = proj(np.vstack(segs))
                 ax.plot(q[:, 0], q[:, 1], color=col, lw=lw, label=name, solid_capstyle="round")
-            circ = proj(np.vstack([_wheel_circle(c, R, radius_mm), np.full((1, 3), np.nan), c[None, :]]))
-            ax.plot(circ[:-2, 0], circ[:-2, 1], color=col, lw=0.9, ls=":")
-            ax.plot(circ[-1:, 0], circ[-1:, 1], "+", color=col, ms=7)
+            for Rw, cw in (scene["wheels"][k] if "wheels" in scene else [(R, c)]):  # an axle: every wheel
+                circ = proj(np.vstack([_wheel_circle(cw, Rw, radius_mm), np.full((1, 3), np.nan), cw[None, :]]))
+                ax.plot(circ[:-2, 0], circ[:-2, 1], color=col, lw=0.9, ls=":")
+                ax.plot(circ[-1:, 0], circ[-1:, 1], "+", color=col, ms=7)
         if len(chassis):
             q = proj(chassis)
             ax.plot(q[:, 0], q[:, 1], "s", color="k", ms=3.5, label="chassis bushings", ls="none")
