@@ -527,3 +527,31 @@ seq_model_is_broken.yaml:
   fragment: 'stiffness_nan.yaml:13: bushing_types.soft.x: found the non-finite number nan'
   line: 13
   file: stiffness_nan.yaml
+axle_corner_missing.yaml:
+  kind: model
+  field: corners.front_left.file
+  fragment: the model file 'no_such_corner.yaml', which does not exist
+axle_drop_link_unknown_body.yaml:
+  kind: model
+  field: anti_roll_bars.bar.drop_links[0].body
+  fragment: the unknown element 'lower_arm'
+axle_bar_pivots_right_first.yaml:
+  kind: model
+  field: anti_roll_bars.bar.pivots
+  fragment: the left pivot first (Y > 0)
+axle_bar_rate_and_torsion.yaml:
+  kind: model
+  field: anti_roll_bars.bar
+  fragment: 'exactly one: rate_Nm_per_deg (N*m/deg) or torsion'
+axle_same_suffix.yaml:
+  kind: model
+  field: corners.front_right
+  fragment: again
+seq_wheel_prefix_on_rack.yaml:
+  kind: sequence
+  field: phases[0].sweep.left.rack_mm
+  fragment: (rack_mm acts on the whole model)
+seq_wheel_prefix_unknown.yaml:
+  kind: sequence
+  field: phases[0].sweep.rear_left.Fy_N
+  fragment: the wheel prefix 'rear_left', which addresses no wheel
