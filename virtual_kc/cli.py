@@ -3,6 +3,7 @@
     virtual-kc run --sequence S [--model M] [--out DIR] [--force] [--on-failure stop|continue]
                    [--no-mcap] [--no-rerun] [--exaggerate N] [--debug]
     virtual-kc validate FILE [FILE ...] [--kind model|sequence]
+    virtual-kc study STUDY [--out DIR] [--workers N | --scheduler ADDRESS | --serial] [--resume]
     virtual-kc export ...    (virtual_kc.recording.export)
     virtual-kc replay ...    (virtual_kc.ros.replay)
 
@@ -32,7 +33,7 @@ def _one_line(e: BaseException) -> str:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description="virtual K&C rig for passenger-car suspensions")
-    sub = p.add_subparsers(dest="command", metavar="{run,validate,export,replay}")
+    sub = p.add_subparsers(dest="command", metavar="{run,validate,study,export,replay}")
     r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
     r.add_argument("--sequence", "-s", required=True, help="test sequence: a path or a bundled name (e.g. lateral)")
     r.add_argument("--model", "-m", help="model file (default: the sequence's model)")
@@ -52,6 +53,19 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
     v.add_argument("--kind", choices=("auto", "model", "sequence"), default="auto")
     v.add_argument("--debug", action="store_true")
+    st = sub.add_parser("study", help="run a design study (DOE, tolerance Monte Carlo, sensitivity) on Dask")
+    st.add_argument("study", help="study file: a path or a bundled name (e.g. hardpoint_tolerance)")
+    st.add_argument("--out", "-o", help="study folder (default runs/study-<name>-<YYYYmmdd-HHMMSS>/)")
+    eng = st.add_mutually_exclusive_group()
+    eng.add_argument("--workers", type=int, metavar="N",
+                     help="worker processes of the local Dask cluster (default: the usable cores)")
+    eng.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
+    eng.add_argument("--serial", action="store_true", help="no Dask: one chunk after the other in this process")
+    st.add_argument("--resume", action="store_true", help="finish the study in --out, skipping the chunks written")
+    st.add_argument("--no-plots", action="store_true", help="write no plots and no report.html")
+    st.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
+                    help="progress bar on stderr (auto: only when stderr is a terminal)")
+    st.add_argument("--debug", action="store_true", help="show tracebacks")
     sub.add_parser("export", help="export a recording (see virtual-kc export --help)", add_help=False)
     sub.add_parser("replay", help="replay a recording on ROS topics (see virtual-kc replay --help)", add_help=False)
     return p
@@ -68,6 +82,8 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     if args.command == "run":
         return _run(args)
+    if args.command == "study":
+        return _study(args)
     return _validate(args)
 
 
@@ -154,6 +170,61 @@ def _print_outcome(out) -> None:
     for n in out.notes:
         print(f"  note: {n}")
     print(f"  -> {out.run_dir}")
+
+
+def _study(args) -> int:
+    from .errors import VirtualKCError
+    if args.workers is not None and args.workers < 1:
+        _error("--workers: expected a whole number of worker processes, 1 or more")
+        return EXIT_BAD_INPUT
+    if args.resume and not args.out:
+        _error("--resume: give the study folder to finish with --out DIR")
+        return EXIT_BAD_INPUT
+    backend = "serial" if args.serial else ("scheduler" if args.scheduler else "local")
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+
+    try:
+        old = signal.signal(signal.SIGTERM, on_term)
+    except ValueError:  # not in the main thread
+        old = None
+    try:
+        from .study.engine import run_study
+        out = run_study(args.study, out_dir=args.out, backend=backend, workers=args.workers,
+                        scheduler=args.scheduler, resume=args.resume,
+                        progress={"auto": None, "on": True, "off": False}[args.progress], report=not args.no_plots)
+    except KeyboardInterrupt:
+        _error("interrupted; the chunks written so far are kept (finish with --resume --out DIR)")
+        return EXIT_SIGINT
+    except (VirtualKCError, ValueError, OSError) as e:
+        if args.debug:
+            traceback.print_exc()
+        _error(_one_line(e))
+        return EXIT_BAD_INPUT
+    except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
+        if args.debug:
+            traceback.print_exc()
+        _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
+        return EXIT_FAILED
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+    s = out.summary
+    v = s["variants"]
+    print(f"{s['study']} on {s['model']}: {v['converged']}/{v['total']} variants converged "
+          f"({out.backend}; {out.chunks_run} chunks run, {out.chunks_skipped} skipped; {out.wall_s:.1f} s)")
+    for name, e in s["responses"].items():
+        st = e["stats"]
+        if st.get("n"):
+            print(f"  {name} [{e['unit']}]: nominal {e['nominal']:.5g}, mean {st['mean']:.5g}, std "
+                  f"{(st['std'] or 0):.3g}, p5..p95 {st['percentiles']['p5']:.5g} .. {st['percentiles']['p95']:.5g}")
+        else:
+            print(f"  {name} [{e['unit']}]: no converged value")
+    for f in v["failures"][:5]:
+        print(f"  NOT CONVERGED variant {f['variant']}: {f['message']}")
+    print(f"  -> {out.out_dir}")
+    return out.exit_code
 
 
 def _kind_of(name: str) -> str:

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import List, Optional
 
 PACKAGE = "virtual_kc"
-KINDS = ("config", "test_sequences")
+KINDS = ("config", "test_sequences", "studies")
 SUFFIX = ".yaml"
 
 __all__ = ["KINDS", "ResourceNotFoundError", "bundled_names", "resolve_resource", "search_dirs"]

@@ -169,6 +169,42 @@ class SuspensionModel:
         return _assemble(self.name, self.description, self.file, self.source_text, self.side,
                          dict(self.hardpoints), self.entities, self.bushings, new, self.wheel, self.rack_axis)
 
+    def with_parts(self, hardpoints=None, bushings=None, spring_rods=None) -> "SuspensionModel":
+        """A copy with some parts replaced, re-assembled once, without reading YAML again.
+
+        ``hardpoints``: {name: [x, y, z] mm} of the points to move (the others stay); bushing
+        positions and spring rod lengths follow them. ``bushings`` / ``spring_rods``: full
+        replacement tuples (same names and order, e.g. with scaled curves). This is what design
+        studies use per variant (well under 1 ms); it keeps the checks a perturbation can break:
+        finite coordinates within 10 m of the origin and spring rods at least 1 mm long (a
+        ``ValueError`` names the part). The entity topology is unchanged, so the connectivity
+        found at load time still holds.
+        """
+        hp = dict(self.hardpoints)
+        bus = tuple(self.bushings if bushings is None else bushings)
+        rods = tuple(self.spring_rods if spring_rods is None else spring_rods)
+        if hardpoints:
+            for n, v in hardpoints.items():
+                if n not in hp:
+                    raise ValueError(f"no hardpoint {n!r} in the model {self.name!r}")
+                a = np.array(v, dtype=float).reshape(3)
+                if not np.all(np.isfinite(a)) or np.abs(a).max() > MAX_COORD_mm:
+                    raise ValueError(f"hardpoint {n!r} moved to {a.tolist()}: not finite or beyond "
+                                     f"{MAX_COORD_mm:g} mm from the origin")
+                hp[n] = _frozen(a)
+            bus = tuple(replace(b, position_mm=hp[b.at]) if b.at in hardpoints else b for b in bus)
+            new_rods = []
+            for s in rods:
+                if s.ends[0] in hardpoints or s.ends[1] in hardpoints:
+                    L = math.dist(hp[s.ends[1]], hp[s.ends[0]])
+                    if not L >= 1.0:
+                        raise ValueError(f"spring rod {s.name!r} would be {L:.3g} mm long (at least 1 mm)")
+                    s = replace(s, length_mm=L)
+                new_rods.append(s)
+            rods = tuple(new_rods)
+        return _assemble(self.name, self.description, self.file, self.source_text, self.side, hp, self.entities,
+                         bus, rods, self.wheel, self.rack_axis, reuse=self.layout)
+
     def with_translational_scale(self, factor: float) -> "SuspensionModel":
         """A copy with every bushing's translational curves scaled (the rigid-link limit test)."""
         m = self
@@ -531,8 +567,13 @@ def _check_not_a_mechanism(model: SuspensionModel, root: Field):
             "bushings that restrain every body and spring rod in all six directions")
 
 
-def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheel, rack_axis):
-    hardpoints = {k: _frozen(v) for k, v in hardpoints.items()}
+def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheel, rack_axis,
+              reuse: "Layout | None" = None):
+    """The frozen model and its solver layout. ``reuse``: the layout of a model with the same
+    entities, bushings and rods in the same order, whose curve banks (and stiffest rate) are taken
+    over where the curves are the same objects (a hardpoint perturbation rebuilds no curve bank)."""
+    hardpoints = {k: v if isinstance(v, np.ndarray) and not v.flags.writeable else _frozen(v)
+                  for k, v in hardpoints.items()}
     nE = len(entities)
     nR = len(spring_rods)
     eidx = {e.name: i for i, e in enumerate(entities)}
@@ -585,14 +626,29 @@ def _assemble(name, description, file, text, side, hardpoints, entities, bushing
     for s in spring_rods:
         eq_labels.append(f"{s.name} axial balance (N)")
         un_labels.append(f"{s.name} axial deformation")
-    max_rate = max(abs(c.slope_at_zero()) for b in bushings for c in b.curves[:3])
+    if (reuse is not None and len(reuse.bushing_curves.curves) == len(curves)
+            and all(a is b for a, b in zip(reuse.bushing_curves.curves, curves))):
+        bank, max_rate = reuse.bushing_curves, reuse.max_rate
+    else:
+        bank = CurveBank(tuple(curves))
+        # the slope at zero of every translational curve (Curve.slope_at_zero), in one vectorised call
+        h = 1e-6
+        trans = np.tile(np.array([True, True, True, False, False, False]), nBu)
+        slopes = (bank.evaluate(np.full(len(curves), h)) - bank.evaluate(np.full(len(curves), -h))) / (2 * h)
+        max_rate = float(np.max(np.abs(slopes[trans])))
+    rod_curves = tuple(s.axial for s in spring_rods)
+    if (reuse is not None and len(reuse.rod_axial.curves) == len(rod_curves)
+            and all(a is b for a, b in zip(reuse.rod_axial.curves, rod_curves))):
+        rod_bank = reuse.rod_axial
+    else:
+        rod_bank = CurveBank(rod_curves)
     size = float(max(np.linalg.norm(v) for v in hardpoints.values()))
     layout = Layout(
         n_entities=nE, n_rods=nR, n_unknowns=6 * nE + nR, entity_index=MappingProxyType(eidx),
         ref_mm=_frozen(ref), side_entity=side_entity, side_ua=side_ua, side_inv_len=_frozen(side_inv_len),
         bushing_pos_mm=_frozen(pos), bushing_rel_mm=_frozen(rel), bushing_R=_frozen(Rb),
-        bushing_curves=CurveBank(tuple(curves)),
-        rod_axial=CurveBank(tuple(s.axial for s in spring_rods)),
+        bushing_curves=bank,
+        rod_axial=rod_bank,
         rod_preload_N=_frozen([s.preload_N for s in spring_rods]),
         rod_entity=rod_entity, rod_end2_bushing=rod_end2_bushing, rod_end2_sign=_frozen(rod_end2_sign),
         rod_axis_rel_mm=_frozen(rod_axis), incidence=_frozen(incidence),
