@@ -1,8 +1,8 @@
 """Build script of the virtual_kc ROS 2 package (build type ament_python).
 
 colcon runs this file (`setup.py install ...`) from the package directory; `make venv` uses it
-for an editable install. The YAML files are globbed at build time, so a new file in config/ or
-test_sequences/ is installed without touching this file.
+for an editable install. The YAML files are globbed at build time, so a new file in config/,
+test_sequences/ or studies/ is installed without touching this file.
 """
 from glob import glob
 import os
@@ -24,7 +24,7 @@ data_files = [
     ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
     ("share/" + PACKAGE, ["package.xml"]),
 ]
-for _kind in ("config", "test_sequences"):
+for _kind in ("config", "test_sequences", "studies"):
     _files = _yaml_files(_kind)
     if _files:
         data_files.append(("share/%s/%s" % (PACKAGE, _kind), _files))

@@ -19,8 +19,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PKG = "virtual_kc"
 COPIED = ["package.xml", "setup.py", "setup.cfg", "resource", "virtual_kc", "config",
-          "test_sequences", "README.md"]
-KINDS = ("config", "test_sequences")
+          "test_sequences", "studies", "README.md"]
+KINDS = ("config", "test_sequences", "studies")
 EXECUTABLES = ("rig", "replay", "virtual-kc")
 
 

@@ -1,4 +1,4 @@
-"""Find bundled model files and test sequences by bare name.
+"""Find bundled model files, test sequences and studies by bare name.
 
 ``resolve_resource("lateral.yaml", "test_sequences")`` works the same from a source checkout,
 a venv (``make venv``) and a colcon install (``ros2 run virtual_kc rig --sequence lateral``).
@@ -11,7 +11,8 @@ Rules:
 
   1. the working directory;
   2. the installed share directory,
-     ``ament_index_python.get_package_share_directory("virtual_kc")/<kind>/``
+     ``ament_index_python.get_package_share_directory("virtual_kc")/<kind>/`` (kind: ``config``,
+     ``test_sequences`` or ``studies``)
      (skipped when ament_index_python is missing or the package is not in the ament index);
   3. the source tree, ``<repo>/<kind>/`` (only when this module runs from a checkout, i.e.
      ``<repo>/package.xml`` exists).
@@ -46,7 +47,7 @@ class ResourceNotFoundError(FileNotFoundError):
         self.kind = kind
         self.searched = list(searched)
         self.bundled = list(bundled)
-        what = "model file" if kind == "config" else "test sequence"
+        what = {"config": "model file", "test_sequences": "test sequence", "studies": "study file"}[kind]
         lines = [f"{what} {name!r} not found."]
         lines.append("bundled %s: %s" % (kind, ", ".join(self.bundled) if self.bundled else "(none)"))
         lines.append("searched:")
