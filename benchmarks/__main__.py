@@ -70,6 +70,11 @@ def _keep_other_sections(results, path: Path, only) -> None:
     results["merged"] = merged
 
 
+def _study_section(plan):
+    from . import study
+    return study.study(plan)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true", help="a few seconds: every section, tiny sizes")
@@ -77,7 +82,7 @@ def main(argv=None) -> int:
                                                   "the temporary directory)")
     ap.add_argument("--only", nargs="+", metavar="SECTION",
                     choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e", "discovery",
-                             "long_run"),
+                             "long_run", "study"),
                     help="run only these sections; the other sections of an existing JSON results file of the "
                          "same mode are kept")
     ap.add_argument("--print", dest="print_file", metavar="FILE", help="print the table of an existing results file")
@@ -106,7 +111,8 @@ def main(argv=None) -> int:
                "solver": machine.solver_info(), "cold_first_solve_ms": cold_ms}
     steps = [("limits", cases.limits), ("paper_cases", cases.paper_cases), ("sweep", cases.sweep),
              ("sensitivity", cases.sensitivity), ("scaling", cases.scaling), ("batch", cases.batch),
-             ("e2e", e2e.e2e), ("discovery", discovery.discovery), ("long_run", long_run.long_run)]
+             ("e2e", e2e.e2e), ("discovery", discovery.discovery), ("long_run", long_run.long_run),
+             ("study", _study_section)]
     failed = []
     for name, fn in steps:
         if a.only and name not in a.only:

@@ -7,9 +7,9 @@
 # wheel load held) and bump steer and camber gain (a wheel-travel test, the wheel pad holding the
 # contact patch height).
 #
-# What a physical K&C rig would do: measure 10,000 cars off the line. The sweeps are short (three
-# points across each force gradient's fit window, two for the wheel travel ones) so that a
-# variant costs a few milliseconds.
+# What a physical K&C rig would do: measure 10,000 cars off the line. The tests are short (each
+# gradient is the slope between the two ends of its fit window, +-1 kN or +-20 mm: six solves a
+# variant) so that a variant costs a few milliseconds.
 #
 #   virtual-kc study hardpoint_tolerance                  # local Dask cluster, one worker per core
 #   virtual-kc study hardpoint_tolerance --serial         # no Dask: the reference
@@ -27,8 +27,7 @@ evaluate:
       base: {Fz_N: 4709}              # static front wheel load, N
       phases:
         - name: forces
-          steps:                      # each gradient fits three points: -1 kN, the static step, +1 kN
-            - {label: static}
+          steps:                      # each gradient: the slope between -1 kN and +1 kN
             - {label: lateral_in, Fy_N: -1000}
             - {label: lateral_out, Fy_N: 1000}
             - {label: braking, Fx_N: -1000}

@@ -226,13 +226,14 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     notes = []
     timing = {"chunks": {}}
     src = study.source
+    t_compute = time.perf_counter()
     try:
         if backend == "serial" or not todo:
             for c in todo:
                 a, b = bounds[c]
                 t = time.perf_counter()
                 cols = evaluate_chunk(src, c, a, X[a:b])
-                timing["chunks"][c] = time.perf_counter() - t
+                timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
                 write_chunk(out_dir, c, cols, schema)
                 bar.add(b - a, int(len(cols["converged"]) - sum(cols["converged"])))
             used = "serial"
@@ -241,12 +242,16 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
                              timing)
     finally:
         bar.close()
+    timing["compute_s"] = time.perf_counter() - t_compute - timing.get("cluster_start_s", 0.0)
     nominal = evaluate_chunk(src, -1, -1, nominal_row(study)[None, :])  # from the design state, as a plain run
     from .analysis import analyse, write_outputs
     data = read_dataset(out_dir)
     summary = analyse(study, data, nominal)
     summary["engine"] = {"backend": used, "chunk_size": size, "chunks": len(bounds), "chunks_run": len(todo),
                          "chunks_skipped": skipped, "wall_s": time.perf_counter() - t0,
+                         "compute_s": timing.get("compute_s"), "cluster_start_s": timing.get("cluster_start_s"),
+                         # per chunk run now: [chunk, worker process id, wall and CPU seconds spent on it]
+                         "chunk_times": [[c, *t] for c, t in sorted(timing["chunks"].items())],
                          **({"workers": timing["workers"]} if "workers" in timing else {}),
                          **({"dashboard": timing["dashboard"]} if timing.get("dashboard") else {})}
     write_outputs(out_dir, study, data, summary, plots=report)
@@ -262,6 +267,7 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
         raise VirtualKCError(f"the Dask backends need dask[distributed] ({e}); use --serial") from None
     cluster = None
     dash = None
+    t0 = time.perf_counter()
     if backend == "scheduler":
         client = Client(scheduler, timeout="20s")
         used = f"scheduler {scheduler}"
@@ -283,7 +289,10 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
                 link = client.dashboard_link
             except Exception:  # noqa: BLE001 - no dashboard (bokeh missing on the scheduler)
                 link = None
-        timing["workers"] = len(client.scheduler_info().get("workers", {}))
+        if cluster is not None:
+            client.wait_for_workers(len(cluster.workers), timeout=120)
+        timing["workers"] = len(client.nthreads())
+        timing["cluster_start_s"] = time.perf_counter() - t0
         if link:
             timing["dashboard"] = link
             log(f"virtual-kc study: Dask dashboard at {link}")
@@ -301,6 +310,7 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
                 continue
             write_chunk(out_dir, c, cols, schema)
             written.add(c)
+            timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
             bar.add(len(cols["variant"]), int(len(cols["converged"]) - sum(cols["converged"])))
             fut.release()
     finally:

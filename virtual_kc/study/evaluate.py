@@ -239,6 +239,9 @@ def _solve_step(m, load, across, within):
 def evaluate_chunk(source, chunk_index: int, first_index: int, values) -> dict:
     """The task a worker runs: the study rebuilt once per process from ``source`` (a
     :class:`~virtual_kc.study.spec.StudySource`), then the chunk's columns."""
+    import os
+    import time
+    t0, c0 = time.perf_counter(), time.process_time()
     key = source.digest
     ev = _CACHE.get(key)
     if ev is None:
@@ -248,6 +251,10 @@ def evaluate_chunk(source, chunk_index: int, first_index: int, values) -> dict:
         _CACHE[key] = ev
     cols = ev.evaluate(first_index, values)
     cols["chunk"] = [int(chunk_index)] * len(cols["variant"])
+    # not written to the dataset (timing is not a response): where and how long the chunk ran
+    cols["_worker"] = os.getpid()
+    cols["_elapsed_s"] = time.perf_counter() - t0
+    cols["_cpu_s"] = time.process_time() - c0
     return cols
 
 
