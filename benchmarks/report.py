@@ -115,6 +115,25 @@ def targets(results) -> list:
         why = rig.get("reason", "not measured")
         add("whole lateral rig run (wall)", "<= 3 s", None, None, unit="s", note=why)
         add("rig peak RSS", "reported", None, None, unit="MB", note=why)
+
+    st = results.get("study", {})
+    if _ok(st):
+        add("study: build one variant (hardpoint perturbation)", "<= 1 ms", st["build_variant_ms"],
+            st["build_variant_ms"] <= 1.0, note=f"CPU {st['build_variant_cpu_ms']:.3g} ms")
+        f = st["full"]
+        n = f["variants"]
+        t = st["full_extrapolated_to_100k_s"]
+        add("study: 100,000 variants, 2 local workers", "<= 300 s", t, t <= 300.0, unit="s",
+            note=("measured" if n == 100_000 else f"measured {n:,}, scaled to 100,000")
+            + f"; on 2 unshared cores (workers' CPU time) {st['full_100k_unshared_estimate_s']:.0f} s")
+        sp = st["speedup_2_workers"]
+        add("study: 2 workers vs --serial", ">= 1.8x", sp, sp >= 1.8, unit="x",
+            note=f"wall-clock throughput; from CPU time {st['speedup_2_workers_cpu']:.2f}x")
+        add("study: scheduler round trip per chunk", "< 5 % of a chunk", st["overhead"]["ms_per_task"], None,
+            note=f"chunks of {f['chunk_size']} variants; projection 10^6 on 64 workers "
+                 f"{st['projection_1e6_on_64']['seconds']:.0f} s")
+    else:
+        add("study: 100,000 variants, 2 local workers", "<= 300 s", None, None, unit="s", note=_why(st))
     return out
 
 

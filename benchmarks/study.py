@@ -72,7 +72,6 @@ def _empty_task_overhead_ms(workers: int, n_tasks: int) -> dict:
 
 def study(plan_or_smoke, variants: int | None = None) -> dict:
     smoke = getattr(plan_or_smoke, "smoke", plan_or_smoke)
-    import numpy as np
     from virtual_kc.study.engine import run_study
     from virtual_kc.study.evaluate import VariantBuilder
     from virtual_kc.study.spec import design_matrix

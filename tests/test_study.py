@@ -27,7 +27,7 @@ from virtual_kc.solver import LoadCase, solve
 from virtual_kc.study.analysis import sobol_indices, src
 from virtual_kc.study.engine import StudyOutputError, chunk_path, read_dataset, run_study
 from virtual_kc.study.evaluate import VariantBuilder, evaluate_chunk
-from virtual_kc.study.spec import design_matrix, load_study, n_variants, study_from_text
+from virtual_kc.study.spec import design_matrix, load_study, n_variants
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -482,3 +482,10 @@ def test_existing_cluster_and_a_killed_worker(tmp_path):
         for pr in reversed(procs):
             _stop(pr)
         log.close()
+
+
+def test_dask_and_pyarrow_are_not_imported_with_virtual_kc():
+    code = ("import sys, virtual_kc, virtual_kc.cli, virtual_kc.study, virtual_kc.study.evaluate; "
+            "print(sorted(m for m in ('dask', 'distributed', 'pyarrow') if m in sys.modules))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and p.stdout.strip() == "[]", p.stdout + p.stderr

@@ -113,9 +113,11 @@ def _run(args) -> int:
         return _run_with(args, sides)
 
 
-def _run_with(args, sides) -> int:
+def _guarded(args, call, kept: str, bad_input=()):
+    """``call()`` with SIGTERM raising RunTerminated. Returns ``(result, None)``, or ``(None, exit
+    code)`` after one error line (``kept`` says what the interrupted command leaves behind)."""
     from .errors import VirtualKCError
-    from .kc.run import RunTerminated, run_sequence
+    from .signals import RunTerminated
 
     def on_term(signum, frame):
         raise RunTerminated()
@@ -125,30 +127,39 @@ def _run_with(args, sides) -> int:
     except ValueError:  # not in the main thread
         old = None
     try:
-        progress = {"auto": None, "on": True, "off": False}[args.progress]
-        out = run_sequence(args.sequence, model=args.model, out_dir=args.out, force=args.force,
-                           on_failure=args.on_failure, mcap=not args.no_mcap, rerun=None if args.no_rerun else "file",
-                           exaggerate=args.exaggerate, progress=progress, plots=not args.no_plots,
-                           side_processes=sides)
+        return call(), None
     except KeyboardInterrupt:
-        _error("interrupted (SIGINT); the files written so far are closed and valid")
-        return EXIT_SIGINT
+        _error(f"interrupted (SIGINT); {kept}")
+        return None, EXIT_SIGINT
     except RunTerminated:
-        _error("terminated (SIGTERM); the files written so far are closed and valid")
-        return EXIT_SIGTERM
-    except (VirtualKCError, ValueError) as e:
+        _error(f"terminated (SIGTERM); {kept}")
+        return None, EXIT_SIGTERM
+    except (VirtualKCError, ValueError) + tuple(bad_input) as e:
         if args.debug:
             traceback.print_exc()
         _error(_one_line(e))
-        return EXIT_BAD_INPUT
+        return None, EXIT_BAD_INPUT
     except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
         if args.debug:
             traceback.print_exc()
         _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
-        return EXIT_FAILED
+        return None, EXIT_FAILED
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+
+
+def _run_with(args, sides) -> int:
+    from .kc.run import run_sequence
+
+    progress = {"auto": None, "on": True, "off": False}[args.progress]
+    out, rc = _guarded(args, lambda: run_sequence(
+        args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
+        mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
+        progress=progress, plots=not args.no_plots, side_processes=sides),
+        "the files written so far are closed and valid")
+    if out is None:
+        return rc
     _print_outcome(out)
     return out.exit_code
 
@@ -173,7 +184,6 @@ def _print_outcome(out) -> None:
 
 
 def _study(args) -> int:
-    from .errors import VirtualKCError
     if args.workers is not None and args.workers < 1:
         _error("--workers: expected a whole number of worker processes, 1 or more")
         return EXIT_BAD_INPUT
@@ -182,34 +192,16 @@ def _study(args) -> int:
         return EXIT_BAD_INPUT
     backend = "serial" if args.serial else ("scheduler" if args.scheduler else "local")
 
-    def on_term(signum, frame):
-        raise KeyboardInterrupt
-
-    try:
-        old = signal.signal(signal.SIGTERM, on_term)
-    except ValueError:  # not in the main thread
-        old = None
-    try:
+    def call():
         from .study.engine import run_study
-        out = run_study(args.study, out_dir=args.out, backend=backend, workers=args.workers,
-                        scheduler=args.scheduler, resume=args.resume,
-                        progress={"auto": None, "on": True, "off": False}[args.progress], report=not args.no_plots)
-    except KeyboardInterrupt:
-        _error("interrupted; the chunks written so far are kept (finish with --resume --out DIR)")
-        return EXIT_SIGINT
-    except (VirtualKCError, ValueError, OSError) as e:
-        if args.debug:
-            traceback.print_exc()
-        _error(_one_line(e))
-        return EXIT_BAD_INPUT
-    except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
-        if args.debug:
-            traceback.print_exc()
-        _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
-        return EXIT_FAILED
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
+        return run_study(args.study, out_dir=args.out, backend=backend, workers=args.workers,
+                         scheduler=args.scheduler, resume=args.resume,
+                         progress={"auto": None, "on": True, "off": False}[args.progress], report=not args.no_plots)
+
+    out, rc = _guarded(args, call, "the chunks written so far are kept (finish with --resume --out DIR)",
+                       bad_input=(OSError,))
+    if out is None:
+        return rc
     s = out.summary
     v = s["variants"]
     print(f"{s['study']} on {s['model']}: {v['converged']}/{v['total']} variants converged "

@@ -25,12 +25,12 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import VirtualKCError
+from ..kc.run import Progress as _RunProgress
 from .evaluate import evaluate_chunk
 from .spec import Study, design_matrix, load_study, nominal_row
 
@@ -135,16 +135,10 @@ def _chunk_done(out_dir: Path, c: int, n_rows: int) -> bool:
 
 
 # ------------------------------------------------------------------------------------------------
-class Progress:
-    """A progress bar over variants on stderr (drawn only when ``enabled``)."""
+class Progress(_RunProgress):
+    """The run's progress bar (:class:`virtual_kc.kc.run.Progress`), counted in variants."""
 
-    def __init__(self, total: int, enabled: bool, stream=None):
-        self.total = max(1, total)
-        self.enabled = enabled
-        self.stream = stream or sys.stderr
-        self.n = 0
-        self.failed = 0
-        self.t0 = time.perf_counter()
+    failed = 0
 
     def add(self, n: int, failed: int) -> None:
         self.n += n
@@ -157,11 +151,6 @@ class Progress:
         self.stream.write(f"\r[{'#' * int(30 * frac):<30}] {self.n}/{self.total} variants, {rate:.0f}/s"
                           + (f", {self.failed} not converged" if self.failed else "") + " " * 8)
         self.stream.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 def _prepare(out_dir: Path, study: Study, n: int, size: int, resume: bool) -> None:
@@ -187,12 +176,9 @@ def _prepare(out_dir: Path, study: Study, n: int, size: int, resume: bool) -> No
 
 
 def default_out_dir(name: str, root="runs") -> Path:
-    base = Path(root) / f"study-{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
-    p, k = base, 2
-    while p.exists():
-        p = base.with_name(f"{base.name}-{k}")
-        k += 1
-    return p
+    """``<root>/study-<name>-<YYYYmmdd-HHMMSS>`` (a new folder, as a run's)."""
+    from ..kc.run import default_run_dir
+    return default_run_dir(f"study-{name}", root)
 
 
 def run_study(study, *, out_dir=None, backend: str = "local", workers: int | None = None,
@@ -231,7 +217,6 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
         if backend == "serial" or not todo:
             for c in todo:
                 a, b = bounds[c]
-                t = time.perf_counter()
                 cols = evaluate_chunk(src, c, a, X[a:b])
                 timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
                 write_chunk(out_dir, c, cols, schema)
