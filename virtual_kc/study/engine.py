@@ -263,8 +263,12 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
             dash = ":0"
         except ImportError:
             dash = None
-        cluster = LocalCluster(n_workers=nw, threads_per_worker=1, processes=True, dashboard_address=dash,
-                               host="127.0.0.1")
+        import dask
+        # the workers' statistical profiler samples every 10 ms from a second thread: about 10 %
+        # of a variant's CPU time (benchmarks/study.py); the dashboard's profile page stays empty
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(n_workers=nw, threads_per_worker=1, processes=True, dashboard_address=dash,
+                                   host="127.0.0.1")
         client = Client(cluster)
         used = f"local cluster of {nw} worker processes"
     try:
