@@ -129,8 +129,10 @@ def targets(results) -> list:
         sp = st["speedup_2_workers"]
         add("study: 2 workers vs --serial", ">= 1.8x", sp, sp >= 1.8, unit="x",
             note=f"wall-clock throughput; from CPU time {st['speedup_2_workers_cpu']:.2f}x")
-        add("study: scheduler round trip per chunk", "< 5 % of a chunk", st["overhead"]["ms_per_task"], None,
-            note=f"chunks of {f['chunk_size']} variants; projection 10^6 on 64 workers "
+        chunk_ms = f["chunk_size"] * (f["steady_cpu_ms_per_variant"] or 0.0)
+        ov = st["overhead"]["ms_per_task"]
+        add("study: scheduler round trip per chunk", "< 5 % of a chunk", ov, (ov < 0.05 * chunk_ms) if chunk_ms else None,
+            note=f"chunks of {f['chunk_size']} variants ({chunk_ms / 1e3:.2g} s CPU); projection 10^6 on 64 workers "
                  f"{st['projection_1e6_on_64']['seconds']:.0f} s")
     else:
         add("study: 100,000 variants, 2 local workers", "<= 300 s", None, None, unit="s", note=_why(st))

@@ -55,7 +55,9 @@ def _throughput(out, n):
             "in_chunks_cpu_s": sum(c for _, _, _, c in eng["chunk_times"]),
             "steady_ms_per_variant": (1e3 * statistics.median(steady) / chunk) if steady else None,
             "steady_cpu_ms_per_variant": (1e3 * statistics.median(steady_cpu) / chunk) if steady_cpu else None,
-            "converged": out.summary["variants"]["converged"], "wall_s": out.wall_s}
+            "converged": out.summary["variants"]["converged"], "wall_s": out.wall_s,
+            "client_write_ms_per_chunk": (1e3 * eng["client_write_s"] / eng["chunks"]) if eng.get("client_write_s")
+            else None}
 
 
 def _empty_task_overhead_ms(workers: int, n_tasks: int) -> dict:
@@ -124,13 +126,19 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
     sched_ms = res["overhead"]["ms_per_task"]
     n_chunks = 1_000_000 // 1000
     compute = 1e6 * ms_v / 1e3 / 64
+    # the client receives and writes every chunk: it keeps up when that takes less than the
+    # interval between two chunk results (a 1000-variant chunk every 1000 * ms_v / 64 ms)
+    write_ms = 2 * (f["client_write_ms_per_chunk"] or 0.0)  # chunks of 1000 instead of 500
+    res["client_keeps_up_1e6_on_64"] = {"write_ms_per_1000_chunk": write_ms,
+                                        "interval_between_chunks_ms": 1000 * ms_v / 64}
     res["projection_1e6_on_64"] = {
         "seconds": compute + n_chunks * sched_ms / 1e3 + 15.0,
         "assumptions": (f"{ms_v:.3g} ms CPU per variant per worker (this machine's steady state, "
                         f"{f['workers']} workers); 64 workers of the same speed, one per core, no contention; chunks of 1000 "
                         f"(1000 tasks); the scheduler's cost {sched_ms:.3g} ms per task paid serially; 15 s to "
-                        "start the workers and load virtual_kc; results (~0.4 MB a chunk) gathered and written "
-                        "by the client as they come, overlapping the compute"),
+                        "start the workers and load virtual_kc; results gathered and written by the client as "
+                        f"they come, overlapping the compute ({write_ms:.0f} ms a chunk against a chunk every "
+                        f"{1000 * ms_v / 64:.0f} ms)"),
     }
     res["load_average_end"] = list(os.getloadavg())
     return res

@@ -10,7 +10,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
-            "agreement", "targets")
+            "study", "agreement", "targets")
 
 
 def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
@@ -42,7 +42,8 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
 
     # every target is reported with a verdict slot (met may be None when not measured), no timing asserted
     names = " | ".join(t["name"] for t in res["targets"])
-    for needle in ("paper load case", "sweep step: median", "sweep step: p99", "variant solves", "rig run", "RSS"):
+    for needle in ("paper load case", "sweep step: median", "sweep step: p99", "variant solves", "rig run", "RSS",
+                   "study: 100,000 variants", "study: 2 workers vs --serial"):
         assert needle in names, needle
     for t in res["targets"]:
         assert t["met"] in (True, False, None)

@@ -235,6 +235,7 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     summary["engine"] = {"backend": used, "chunk_size": size, "chunks": len(bounds), "chunks_run": len(todo),
                          "chunks_skipped": skipped, "wall_s": time.perf_counter() - t0,
                          "compute_s": timing.get("compute_s"), "cluster_start_s": timing.get("cluster_start_s"),
+                         "client_write_s": timing.get("write_s"),
                          # per chunk run now: [chunk, worker process id, wall and CPU seconds spent on it]
                          "chunk_times": [[c, *t] for c, t in sorted(timing["chunks"].items())],
                          **({"workers": timing["workers"]} if "workers" in timing else {}),
@@ -297,7 +298,9 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
             c = cols["chunk"][0]
             if c in written:  # a chunk's result arrives once; never write it twice
                 continue
+            tw = time.perf_counter()
             write_chunk(out_dir, c, cols, schema)
+            timing["write_s"] = timing.get("write_s", 0.0) + time.perf_counter() - tw
             written.add(c)
             timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
             bar.add(len(cols["variant"]), int(len(cols["converged"]) - sum(cols["converged"])))
