@@ -489,3 +489,43 @@ def test_dask_and_pyarrow_are_not_imported_with_virtual_kc():
             "print(sorted(m for m in ('dask', 'distributed', 'pyarrow') if m in sys.modules))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and p.stdout.strip() == "[]", p.stdout + p.stderr
+
+
+def test_a_variant_that_does_not_converge_keeps_its_other_responses(tmp_path):
+    text = """
+name: overload_study
+model: double_wishbone.yaml
+evaluate:
+  - sequence:
+      name: over
+      base: {Fz_N: 4709}
+      phases:
+        - name: p
+          steps:
+            - {label: fine, Fy_N: -1000}
+            - {label: too_much, Fy_N: -60000}    # beyond the ~34 kN the linear model can carry
+    responses:
+      - {channel: dToe_deg, step: fine, name: toe_fine_deg}
+      - {channel: dToe_deg, step: too_much, name: toe_over_deg}
+factors:
+  - {hardpoint: TRw, axis: z, values_mm: [-0.5, 0.5]}
+design: {type: full_factorial}
+"""
+    st = load_study(write(tmp_path, text))
+    cols = evaluate_chunk(st.source, 0, 0, design_matrix(st))
+    for i in range(2):
+        assert not cols["converged"][i]
+        assert "over/too_much: did not converge" in cols["message"][i]
+        assert math.isfinite(cols["toe_fine_deg"][i]) and math.isnan(cols["toe_over_deg"][i])
+    # the trackrod height moves the toe under lateral force
+    assert cols["toe_fine_deg"][0] != cols["toe_fine_deg"][1]
+
+
+def test_validate_knows_study_files(tmp_path, capsys):
+    assert main(["validate", "hardpoint_tolerance", "bushing_doe", "paper_section6"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [o.split()[2] for o in out] == ["hardpoint_tolerance", "bushing_doe", "paper_section6"]
+    assert "10000 variants" in out[0] and "36 factors" in out[0]
+    p = write(tmp_path, small_study("- {hardpoint: XYZ, axis: z, tolerance_mm: 0.5}", "type: sobol\nsamples: 8\nseed: 1"))
+    assert main(["validate", str(p)]) == 2
+    assert "XYZ" in capsys.readouterr().err

@@ -51,7 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--debug", action="store_true", help="show tracebacks")
     v = sub.add_parser("validate", help="load model files or test sequences and report OK or the error")
     v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
-    v.add_argument("--kind", choices=("auto", "model", "sequence"), default="auto")
+    v.add_argument("--kind", choices=("auto", "model", "sequence", "study"), default="auto")
     v.add_argument("--debug", action="store_true")
     st = sub.add_parser("study", help="run a design study (DOE, tolerance Monte Carlo, sensitivity) on Dask")
     st.add_argument("study", help="study file: a path or a bundled name (e.g. hardpoint_tolerance)")
@@ -222,7 +222,8 @@ def _study(args) -> int:
 def _kind_of(name: str) -> str:
     from .model.yamlio import load_yaml
     from .resources import resolve_resource
-    for kind in ("test_sequences", "config"):
+    default = {"test_sequences": "sequence", "config": "model", "studies": "study"}
+    for kind in ("test_sequences", "config", "studies"):
         try:
             path = resolve_resource(name, kind)
         except (FileNotFoundError, ValueError):
@@ -230,13 +231,15 @@ def _kind_of(name: str) -> str:
         try:
             data, _ = load_yaml(path)
         except Exception:  # noqa: BLE001 - the real load reports it
-            return "sequence" if kind == "test_sequences" else "model"
+            return default[kind]
         if isinstance(data, dict):
             if "phases" in data:
                 return "sequence"
             if "hardpoints" in data:
                 return "model"
-        return "sequence" if kind == "test_sequences" else "model"
+            if "evaluate" in data or "factors" in data:
+                return "study"
+        return default[kind]
     return "sequence"
 
 
@@ -246,7 +249,13 @@ def _validate(args) -> int:
     for name in args.files:
         kind = _kind_of(name) if args.kind == "auto" else args.kind
         try:
-            if kind == "model":
+            if kind == "study":
+                from .study.spec import load_study, n_variants
+                st = load_study(name)
+                print(f"OK: study {st.name} ({st.file}; {n_variants(st.design, st.factors)} variants of "
+                      f"{st.model.name}, {len(st.factors)} factors, {st.design.kind}; responses "
+                      f"{', '.join(r.name for r in st.responses)})")
+            elif kind == "model":
                 from .model.model import load_model
                 m = load_model(name)
                 print(f"OK: model {m.name} ({m.file}; {len(m.entities)} elements, {len(m.bushings)} bushings, "
