@@ -221,7 +221,7 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
                 timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
                 write_chunk(out_dir, c, cols, schema)
                 bar.add(b - a, int(len(cols["converged"]) - sum(cols["converged"])))
-            used = "serial"
+            used = "serial" if todo else "none (every chunk was written before)"
         else:
             used = _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, scheduler, log,
                              timing)

@@ -129,6 +129,7 @@ class _Plan:
         lp = LoadPlan(model, seq)
         self.loads = [lp.load_case(s.inputs, s.load_at) for s in self.specs]
         self.params = list(seq.parameters.values())
+        self.param_keys = [tuple(sorted((k, repr(v)) for k, v in p.options.items())) for p in self.params]
         self.responses = evaluation.responses
         reqs = {r.key: r for r in seq.reports}
         self.fits = {r.name: resolve(reqs[r.gradient], seq, model.side_sign) for r in evaluation.responses
@@ -171,11 +172,14 @@ class ChunkEvaluator:
             channels = [None] * len(plan.specs)
             prev = None
             for j, spec in enumerate(plan.specs):
-                key = tuple(float(spec.inputs[p.name]) for p in plan.params)
+                values = tuple(float(spec.inputs[p.name]) for p in plan.params)
+                # the model of this variant under these sequence parameters (shared by the
+                # evaluations whose parameters mean the same)
+                key = tuple((p.kind, plan.param_keys[k], v) for k, (p, v) in enumerate(zip(plan.params, values)))
                 m = models.get(key)
                 if m is None:
                     try:
-                        m = self.builder.build(row, tuple(zip(plan.params, key)))
+                        m = self.builder.build(row, tuple(zip(plan.params, values)))
                     except ValueError as ex:
                         return {}, False, its, f"variant not built: {ex}"
                     models[key] = m
