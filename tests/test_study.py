@@ -529,3 +529,30 @@ def test_validate_knows_study_files(tmp_path, capsys):
     p = write(tmp_path, small_study("- {hardpoint: XYZ, axis: z, tolerance_mm: 0.5}", "type: sobol\nsamples: 8\nseed: 1"))
     assert main(["validate", str(p)]) == 2
     assert "XYZ" in capsys.readouterr().err
+
+
+def test_interrupted_study_keeps_its_chunks_and_resumes(tmp_path):
+    text = small_study("- {hardpoints: [TRc, TRw], axes: [z], tolerance_mm: 0.5}",
+                       "type: latin_hypercube\nsamples: 120\nseed: 4", chunk=10)
+    p = write(tmp_path, text)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([str(BIN / "virtual-kc"), "study", str(p), "--serial", "--out", str(out), "--no-plots"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and len(list((out / "variants").glob("*.parquet"))) < 2:
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    kept = sorted((out / "variants").glob("chunk-*.parquet"))
+    assert proc.returncode == 143, err
+    assert "--resume" in err and 2 <= len(kept) < 12
+    assert not list((out / "variants").glob("*.tmp"))  # no half-written chunk
+    done = run_study(p, backend="serial", out_dir=out, resume=True, progress=False, report=False)
+    assert done.chunks_skipped >= len(kept) and done.chunks_run + done.chunks_skipped == 12
+    data = read_dataset(out)
+    assert np.array_equal(data["variant"], np.arange(120)) and data["converged"].all()

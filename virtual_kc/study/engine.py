@@ -106,8 +106,12 @@ def write_chunk(out_dir: Path, c: int, cols: dict, schema) -> Path:
     table = pa.Table.from_pydict({f.name: cols[f.name] for f in schema}, schema=schema)
     p = chunk_path(out_dir, c)
     tmp = p.with_name(p.name + ".tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, p)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, p)
+    except BaseException:  # Ctrl-C, SIGTERM, a full disk: no half-written chunk stays behind
+        tmp.unlink(missing_ok=True)
+        raise
     return p
 
 
