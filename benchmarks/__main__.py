@@ -70,6 +70,11 @@ def _keep_other_sections(results, path: Path, only) -> None:
     results["merged"] = merged
 
 
+def _study_section(plan):
+    from . import study
+    return study.study(plan)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true", help="a few seconds: every section, tiny sizes")
@@ -77,7 +82,7 @@ def main(argv=None) -> int:
                                                   "the temporary directory)")
     ap.add_argument("--only", nargs="+", metavar="SECTION",
                     choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-                             "discovery", "long_run", "modes"),
+                             "discovery", "long_run", "modes", "study"),
                     help="run only these sections; the other sections of an existing JSON results file of the "
                          "same mode are kept")
     ap.add_argument("--print", dest="print_file", metavar="FILE", help="print the table of an existing results file")
@@ -108,7 +113,7 @@ def main(argv=None) -> int:
              ("sensitivity", cases.sensitivity), ("scaling", cases.scaling), ("batch", cases.batch),
              ("axle", axle.axle),
              ("e2e", e2e.e2e), ("discovery", discovery.discovery), ("long_run", long_run.long_run),
-             ("modes", modes.modes_bench)]
+             ("modes", modes.modes_bench), ("study", _study_section)]
     failed = []
     for name, fn in steps:
         if a.only and name not in a.only:

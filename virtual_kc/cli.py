@@ -4,6 +4,7 @@
                    [--no-mcap] [--no-rerun] [--exaggerate N] [--debug]
     virtual-kc validate FILE [FILE ...] [--kind model|sequence]
     virtual-kc modes --model M [--sequence S [--step LABEL] [--every-step]] [--out DIR] ...
+    virtual-kc study STUDY [--out DIR] [--workers N | --scheduler ADDRESS | --serial] [--resume]
     virtual-kc export ...    (virtual_kc.recording.export)
     virtual-kc replay ...    (virtual_kc.ros.replay)
 
@@ -33,7 +34,7 @@ def _one_line(e: BaseException) -> str:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description="virtual K&C rig for passenger-car suspensions")
-    sub = p.add_subparsers(dest="command", metavar="{run,validate,modes,export,replay}")
+    sub = p.add_subparsers(dest="command", metavar="{run,validate,modes,study,export,replay}")
     r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
     r.add_argument("--sequence", "-s", required=True, help="test sequence: a path or a bundled name (e.g. lateral)")
     r.add_argument("--model", "-m", help="model file (default: the sequence's model)")
@@ -53,7 +54,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--debug", action="store_true", help="show tracebacks")
     v = sub.add_parser("validate", help="load model files or test sequences and report OK or the error")
     v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
-    v.add_argument("--kind", choices=("auto", "model", "sequence"), default="auto")
+    v.add_argument("--kind", choices=("auto", "model", "sequence", "study"), default="auto")
     v.add_argument("--debug", action="store_true")
     mo = sub.add_parser("modes", help="natural frequencies and mode shapes at an equilibrium (docs/modes.md)")
     mo.add_argument("--model", "-m", help="model file (default: the sequence's model)")
@@ -70,6 +71,19 @@ def _parser() -> argparse.ArgumentParser:
     mo.add_argument("--no-rerun", action="store_true", help="do not write modes.rrd")
     mo.add_argument("--no-report", action="store_true", help="do not write report.html")
     mo.add_argument("--debug", action="store_true", help="show tracebacks")
+    st = sub.add_parser("study", help="run a design study (DOE, tolerance Monte Carlo, sensitivity) on Dask")
+    st.add_argument("study", help="study file: a path or a bundled name (e.g. hardpoint_tolerance)")
+    st.add_argument("--out", "-o", help="study folder (default runs/study-<name>-<YYYYmmdd-HHMMSS>/)")
+    eng = st.add_mutually_exclusive_group()
+    eng.add_argument("--workers", type=int, metavar="N",
+                     help="worker processes of the local Dask cluster (default: the usable cores)")
+    eng.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
+    eng.add_argument("--serial", action="store_true", help="no Dask: one chunk after the other in this process")
+    st.add_argument("--resume", action="store_true", help="finish the study in --out, skipping the chunks written")
+    st.add_argument("--no-plots", action="store_true", help="write no plots and no report.html")
+    st.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
+                    help="progress bar on stderr (auto: only when stderr is a terminal)")
+    st.add_argument("--debug", action="store_true", help="show tracebacks")
     sub.add_parser("export", help="export a recording (see virtual-kc export --help)", add_help=False)
     sub.add_parser("replay", help="replay a recording on ROS topics (see virtual-kc replay --help)", add_help=False)
     return p
@@ -88,6 +102,8 @@ def main(argv=None) -> int:
         return _run(args)
     if args.command == "modes":
         return _modes(args)
+    if args.command == "study":
+        return _study(args)
     return _validate(args)
 
 
@@ -130,8 +146,11 @@ def _run(args) -> int:
         return _run_with(args, sides)
 
 
-def _run_with(args, sides) -> int:
-    from .kc.run import RunTerminated, run_sequence
+def _guarded(args, call, kept: str, bad_input=()):
+    """``call()`` with SIGTERM raising RunTerminated. Returns ``(result, None)``, or ``(None, exit
+    code)`` after one error line (``kept`` says what the interrupted command leaves behind)."""
+    from .errors import VirtualKCError
+    from .signals import RunTerminated
 
     def on_term(signum, frame):
         raise RunTerminated()
@@ -141,22 +160,39 @@ def _run_with(args, sides) -> int:
     except ValueError:  # not in the main thread
         old = None
     try:
-        progress = {"auto": None, "on": True, "off": False}[args.progress]
-        out = run_sequence(args.sequence, model=args.model, out_dir=args.out, force=args.force,
-                           on_failure=args.on_failure, mcap=not args.no_mcap, rerun=None if args.no_rerun else "file",
-                           exaggerate=args.exaggerate, progress=progress, plots=not args.no_plots,
-                           side_processes=sides, modes=args.modes)
+        return call(), None
     except KeyboardInterrupt:
-        _error("interrupted (SIGINT); the files written so far are closed and valid")
-        return EXIT_SIGINT
+        _error(f"interrupted (SIGINT); {kept}")
+        return None, EXIT_SIGINT
     except RunTerminated:
-        _error("terminated (SIGTERM); the files written so far are closed and valid")
-        return EXIT_SIGTERM
+        _error(f"terminated (SIGTERM); {kept}")
+        return None, EXIT_SIGTERM
+    except (VirtualKCError, ValueError) + tuple(bad_input) as e:
+        if args.debug:
+            traceback.print_exc()
+        _error(_one_line(e))
+        return None, EXIT_BAD_INPUT
     except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
-        return _failed(e, args.debug)
+        if args.debug:
+            traceback.print_exc()
+        _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
+        return None, EXIT_FAILED
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+
+
+def _run_with(args, sides) -> int:
+    from .kc.run import run_sequence
+
+    progress = {"auto": None, "on": True, "off": False}[args.progress]
+    out, rc = _guarded(args, lambda: run_sequence(
+        args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
+        mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
+        progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes),
+        "the files written so far are closed and valid")
+    if out is None:
+        return rc
     _print_outcome(out)
     return out.exit_code
 
@@ -203,10 +239,47 @@ def _print_outcome(out) -> None:
     print(f"  -> {out.run_dir}")
 
 
+def _study(args) -> int:
+    if args.workers is not None and args.workers < 1:
+        _error("--workers: expected a whole number of worker processes, 1 or more")
+        return EXIT_BAD_INPUT
+    if args.resume and not args.out:
+        _error("--resume: give the study folder to finish with --out DIR")
+        return EXIT_BAD_INPUT
+    backend = "serial" if args.serial else ("scheduler" if args.scheduler else "local")
+
+    def call():
+        from .study.engine import run_study
+        return run_study(args.study, out_dir=args.out, backend=backend, workers=args.workers,
+                         scheduler=args.scheduler, resume=args.resume,
+                         progress={"auto": None, "on": True, "off": False}[args.progress], report=not args.no_plots)
+
+    out, rc = _guarded(args, call, "the chunks written so far are kept (finish with --resume --out DIR)",
+                       bad_input=(OSError,))
+    if out is None:
+        return rc
+    s = out.summary
+    v = s["variants"]
+    print(f"{s['study']} on {s['model']}: {v['converged']}/{v['total']} variants converged "
+          f"({out.backend}; {out.chunks_run} chunks run, {out.chunks_skipped} skipped; {out.wall_s:.1f} s)")
+    for name, e in s["responses"].items():
+        st = e["stats"]
+        if st.get("n"):
+            print(f"  {name} [{e['unit']}]: nominal {e['nominal']:.5g}, mean {st['mean']:.5g}, std "
+                  f"{(st['std'] or 0):.3g}, p5..p95 {st['percentiles']['p5']:.5g} .. {st['percentiles']['p95']:.5g}")
+        else:
+            print(f"  {name} [{e['unit']}]: no converged value")
+    for f in v["failures"][:5]:
+        print(f"  NOT CONVERGED variant {f['variant']}: {f['message']}")
+    print(f"  -> {out.out_dir}")
+    return out.exit_code
+
+
 def _kind_of(name: str) -> str:
     from .model.yamlio import load_yaml
     from .resources import resolve_resource
-    for kind in ("test_sequences", "config"):
+    default = {"test_sequences": "sequence", "config": "model", "studies": "study"}
+    for kind in ("test_sequences", "config", "studies"):
         try:
             path = resolve_resource(name, kind)
         except (FileNotFoundError, ValueError):
@@ -214,13 +287,15 @@ def _kind_of(name: str) -> str:
         try:
             data, _ = load_yaml(path)
         except Exception:  # noqa: BLE001 - the real load reports it
-            return "sequence" if kind == "test_sequences" else "model"
+            return default[kind]
         if isinstance(data, dict):
             if "phases" in data:
                 return "sequence"
             if "hardpoints" in data:
                 return "model"
-        return "sequence" if kind == "test_sequences" else "model"
+            if "evaluate" in data or "factors" in data:
+                return "study"
+        return default[kind]
     return "sequence"
 
 
@@ -230,7 +305,13 @@ def _validate(args) -> int:
     for name in args.files:
         kind = _kind_of(name) if args.kind == "auto" else args.kind
         try:
-            if kind == "model":
+            if kind == "study":
+                from .study.spec import load_study, n_variants
+                st = load_study(name)
+                print(f"OK: study {st.name} ({st.file}; {n_variants(st.design, st.factors)} variants of "
+                      f"{st.model.name}, {len(st.factors)} factors, {st.design.kind}; responses "
+                      f"{', '.join(r.name for r in st.responses)})")
+            elif kind == "model":
                 from .model.model import load_model
                 m = load_model(name)
                 print(f"OK: model {m.name} ({m.file}; {len(m.entities)} elements, {len(m.bushings)} bushings, "
