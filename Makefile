@@ -9,7 +9,7 @@ SHELL := /bin/bash
 
 # The interpreter the venv is made from: whatever `python3` is on PATH (a pyenv shim is fine).
 PYTHON ?= python3
-VENV   := .venv
+VENV   ?= .venv
 VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.stamp
 

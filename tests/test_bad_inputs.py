@@ -146,7 +146,7 @@ def test_yaml_merge_keys_may_be_overridden():
         assert [c(1.0) for c in m.bushing(b).curves] == [c(1.0) for c in ref.bushing(b).curves]
     # a key written twice in the same mapping is still a duplicate, merged or not
     dup = text.replace("    <<: *cs\n    rx: 150\n", "    <<: *cs\n    rx: 150\n    rx: 160\n")
-    with pytest.raises(ConfigError, match=r"merge\.yaml:\d+: rx: found the key 'rx' a second time"):
+    with pytest.raises(ConfigError, match=r"merge\.yaml:\d+: bushing_types\.wheel_side\.rx: found the key 'rx' a second time"):
         model_from_text(dup, "merge.yaml")
 
 

@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.sequence import sequence_from_text
 from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.model.yamlio import child_path
 
 REPO = Path(__file__).resolve().parents[1]
 MODEL_FILES = sorted((REPO / "config").glob("*.yaml"))
@@ -113,6 +114,15 @@ def _get(d, path):
     return d
 
 
+def _larger_and_nudged(value):
+    """(value * 1e20, value + 1e-7), for any number in the tree. An int beyond the float range (a
+    10 ** 400 that an earlier mutation put there) stays an exact int: int * float and int + float
+    raise OverflowError for it."""
+    if isinstance(value, int) and abs(value) > 1e300:
+        return value * 10 ** 20, value + 1
+    return value * 1e20, value + 1e-7
+
+
 def _mutate(data, draw):
     paths = list(_paths(data))
     if not paths:
@@ -127,7 +137,7 @@ def _mutate(data, draw):
         parent[key] = copy.deepcopy(draw(WEIRD))
     elif op == "number":
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            parent[key] = draw(st.sampled_from([math.nan, math.inf, -math.inf, -value, value * 1e20, value + 1e-7,
+            parent[key] = draw(st.sampled_from([math.nan, math.inf, -math.inf, -value, *_larger_and_nudged(value),
                                                 str(value), f"{value} mm", 10 ** 400, -1e300]))
         else:
             parent[key] = draw(st.sampled_from([math.nan, -1.0, 1.0e300]))
@@ -177,12 +187,13 @@ def _text_mutation(draw, text: str) -> str:
 # Exact line numbers: a duplicate key, and a number replaced by .nan
 # ------------------------------------------------------------------------------------------------
 def _block_keys(text: str):
-    """(line index, key) of block-mapping keys whose line can be copied as is: the value is on the
-    same line and ends there, or is a block collection below it."""
+    """(line index, field path) of block-mapping keys whose line can be copied as is: the value is on
+    the same line and ends there, or is a block collection below it. The path is the ConfigError's
+    field (``hardpoints.TRw``, ``phases[1].name``)."""
     out = []
     lines = text.splitlines()
 
-    def walk(node):
+    def walk(node, path=""):
         if isinstance(node, yaml.MappingNode):
             for k, v in node.value:
                 if (not node.flow_style and isinstance(k, yaml.ScalarNode)
@@ -191,11 +202,11 @@ def _block_keys(text: str):
                         and ((isinstance(v, yaml.ScalarNode) and v.style is None and v.end_mark.line == k.start_mark.line)
                              or (isinstance(v, (yaml.MappingNode, yaml.SequenceNode)) and not v.flow_style)
                              or (v.start_mark.line == v.end_mark.line == k.start_mark.line))):
-                    out.append((k.start_mark.line, k.value))
-                walk(v)
+                    out.append((k.start_mark.line, child_path(path, k.value)))
+                walk(v, child_path(path, k.value))
         elif isinstance(node, yaml.SequenceNode):
-            for v in node.value:
-                walk(v)
+            for i, v in enumerate(node.value):
+                walk(v, child_path(path, i))
 
     walk(yaml.compose(text))
     return out
@@ -221,13 +232,14 @@ def _numbers(text: str):
 
 
 def _duplicate_a_key(draw, path: Path):
+    """(text with one key line written twice, the copy's 1-based line, the key's field path)."""
     text = TEXT[path]
     keys = _block_keys(text)
-    line, key = draw(st.sampled_from(keys))
+    line, field = draw(st.sampled_from(keys))
     lines = text.splitlines(keepends=True)
     if not lines[line].endswith("\n"):
         lines[line] += "\n"
-    return "".join(lines[: line + 1] + [lines[line]] + lines[line + 1:]), line + 2, key
+    return "".join(lines[: line + 1] + [lines[line]] + lines[line + 1:]), line + 2, field
 
 
 NON_FINITE = [".nan", ".NaN", ".inf", "-.inf", "+.Inf"]
@@ -273,10 +285,10 @@ def test_model_text_mutations(data):
 @given(st.data())
 def test_model_duplicate_key_names_its_line(data):
     path = data.draw(st.sampled_from(MODEL_FILES))
-    text, line, key = _duplicate_a_key(data.draw, path)
+    text, line, field = _duplicate_a_key(data.draw, path)
     e = _load_model(text, "dup.yaml")
-    assert isinstance(e, ConfigError), f"a duplicate {key!r} at line {line} was accepted"
-    assert (e.line, e.field) == (line, key) and "a second time" in str(e), str(e)
+    assert isinstance(e, ConfigError), f"a duplicate {field!r} at line {line} was accepted"
+    assert (e.line, e.field) == (line, field) and "a second time" in str(e), str(e)
 
 
 @FUZZ
@@ -338,10 +350,10 @@ def test_sequence_text_mutations(data):
 @given(st.data())
 def test_sequence_duplicate_key_names_its_line(data):
     path = data.draw(st.sampled_from(SEQUENCE_FILES))
-    text, line, key = _duplicate_a_key(data.draw, path)
+    text, line, field = _duplicate_a_key(data.draw, path)
     e = _load_sequence(text, "dup_seq.yaml")
-    assert isinstance(e, ConfigError), f"a duplicate {key!r} at line {line} was accepted"
-    assert (e.line, e.field) == (line, key) and "a second time" in str(e), str(e)
+    assert isinstance(e, ConfigError), f"a duplicate {field!r} at line {line} was accepted"
+    assert (e.line, e.field) == (line, field) and "a second time" in str(e), str(e)
 
 
 @needs_sequences
@@ -355,3 +367,11 @@ def test_sequence_number_replaced(data):
     if by in NON_FINITE:
         assert isinstance(e, ConfigError), f"{by} at line {line} was accepted"
         assert e.line == line, str(e)
+
+
+def test_number_mutation_of_a_huge_int_stays_a_number():
+    """The mutation helper itself: a 10 ** 400 drawn by an earlier mutation (Python 3.12 drew it
+    into test_model_data_mutations) is scaled and nudged exactly, not an OverflowError."""
+    big, nudged = _larger_and_nudged(10 ** 400)
+    assert big == 10 ** 420 and nudged - 10 ** 400 == 1
+    assert _larger_and_nudged(-2.5) == (-2.5e20, -2.5 + 1e-7)

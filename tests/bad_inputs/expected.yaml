@@ -43,16 +43,24 @@ python_tag.yaml:
   fragment: a YAML syntax error
 duplicate_hardpoint.yaml:
   kind: model
-  field: B
+  field: hardpoints.B
   fragment: found the key 'B' a second time
 duplicate_bushing.yaml:
   kind: model
-  field: A
+  field: bushings.A
   fragment: found the key 'A' a second time
 duplicate_key_in_flow.yaml:
   kind: model
-  field: at
+  field: bushings.A.at
   fragment: found the key 'at' a second time
+dw_duplicate_hardpoint.yaml:
+  kind: model
+  field: hardpoints.TRw
+  fragment: found the key 'TRw' a second time
+dw_duplicate_bushing_type.yaml:
+  kind: model
+  field: bushing_types.chassis_side
+  fragment: found the key 'chassis_side' a second time
 duplicate_body_rod_name.yaml:
   kind: model
   field: spring_rods.upright
@@ -467,8 +475,12 @@ seq_empty.yaml:
   line: 1
 seq_duplicate_key.yaml:
   kind: sequence
-  field: Fz_N
+  field: base.Fz_N
   fragment: found the key 'Fz_N' a second time
+seq_duplicate_key_in_phase.yaml:
+  kind: sequence
+  field: phases[1].sweep.Fy_N.from
+  fragment: found the key 'from' a second time
 seq_hold_negative.yaml:
   kind: sequence
   field: phases[1].hold

@@ -59,21 +59,50 @@ def _construct_mapping(loader, node, deep=False):
             if key in own:
                 raise _DuplicateKey(key, key_node.start_mark.line + 1)
             own.add(key)
-        out[key] = loader.construct_object(value_node, deep=True)
+        try:
+            out[key] = loader.construct_object(value_node, deep=True)
+        except _DuplicateKey as e:  # in a mapping below this key: the path grows outwards
+            e.path.insert(0, key)
+            raise
         out.key_lines[key] = key_node.start_mark.line + 1
     return out
 
 
 def _construct_sequence(loader, node, deep=False):
-    out = LineList(loader.construct_object(child, deep=True) for child in node.value)
+    out = LineList()
+    for i, child in enumerate(node.value):
+        try:
+            out.append(loader.construct_object(child, deep=True))
+        except _DuplicateKey as e:
+            e.path.insert(0, i)
+            raise
     out.line = node.start_mark.line + 1
     out.item_lines = [child.start_mark.line + 1 for child in node.value]
     return out
 
 
 class _DuplicateKey(Exception):
+    """A key written twice in one mapping; ``path``: the keys and list indices from the top level
+    down to it (the constructors of the enclosing mappings and lists prepend theirs)."""
+
     def __init__(self, key, line):
         self.key, self.line = key, line
+        self.path = [key]
+
+    def field(self) -> str:
+        """The dotted field path, written as :class:`Field` writes it (``bushings.A.at``,
+        ``phases[1].base.Fz_N``)."""
+        out = ""
+        for k in self.path:
+            out = child_path(out, k)
+        return out
+
+
+def child_path(path: str, key) -> str:
+    """The path of ``key`` (a mapping key, or a list index if an int) below ``path``."""
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else str(key)
 
 
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
@@ -90,7 +119,7 @@ def parse_yaml_text(text: str, file: str) -> Any:
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
     except _DuplicateKey as e:
-        raise ConfigError(file, e.line, str(e.key), f"the key {e.key!r} a second time",
+        raise ConfigError(file, e.line, e.field(), f"the key {e.key!r} a second time",
                           "each name once in its mapping") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
@@ -172,9 +201,7 @@ class Field:
         return ConfigError(self.file, self.line, self.path, found, expected)
 
     def _child_path(self, key) -> str:
-        if isinstance(key, int):
-            return f"{self.path}[{key}]"
-        return f"{self.path}.{key}" if self.path else str(key)
+        return child_path(self.path, key)
 
     def mapping(self, expected="a mapping") -> "Field":
         if not isinstance(self.value, dict):
