@@ -217,3 +217,60 @@ def test_missing_model_file_lists_the_bundled_models(tmp_path):
     e = info.value
     assert (e.line, e.field, e.found) == (None, "<file>", "no such model file")
     assert "double_wishbone.yaml" in e.expected and str(e).startswith(f"{tmp_path / 'no_such_model.yaml'}: <file>: ")
+
+
+# ------------------------------------------------------------------------------------------------
+# Large files: libyaml's parser, the same messages as the pure-Python one, a size limit
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", CASES)
+def test_pure_python_parser_gives_the_same_message(name, monkeypatch):
+    """With libyaml (the default where PyYAML has it) and without it, word for word."""
+    from virtual_kc.model import yamlio
+
+    first = _error(name)
+    monkeypatch.setattr(yamlio, "_CLoader", None)
+    assert str(_error(name)) == str(first)
+
+
+def _big_duplicate_model(path: Path, size: int) -> int:
+    """config/double_wishbone.yaml with its hardpoint line TRw repeated until the file has about
+    ``size`` bytes; returns the line of the first repetition."""
+    line = "  TRw:  [100, 660, 450]    # trackrod, upright end\n"
+    assert DW.count(line) == 1
+    i = DW.index(line) + len(line)
+    n = (size - len(DW)) // len(line)
+    path.write_text(DW[:i] + line * n + DW[i:], encoding="utf-8")
+    return DW[:i].count("\n") + 1
+
+
+def test_five_megabyte_duplicate_key_is_named_with_its_line(tmp_path):
+    from virtual_kc.model.yamlio import MAX_CONFIG_BYTES
+
+    path = tmp_path / "big_duplicate.yaml"
+    line = _big_duplicate_model(path, 5_000_000)
+    assert 4_900_000 < path.stat().st_size <= min(5_000_000, MAX_CONFIG_BYTES)
+    with pytest.raises(ConfigError) as info:
+        load_model(str(path))
+    e = info.value
+    assert (e.file, e.line, e.field) == (str(path), line, "hardpoints.TRw"), str(e)
+    assert "found the key 'TRw' a second time" in str(e)
+
+
+def test_file_above_the_size_limit_is_refused_unread(tmp_path, monkeypatch):
+    from virtual_kc.model import yamlio
+
+    path = tmp_path / "too_big.yaml"
+    with path.open("wb") as f:  # sparse: no 5 MB written; a valid model file up to the limit
+        f.write(DW.encode())
+        f.truncate(yamlio.MAX_CONFIG_BYTES + 1)
+    monkeypatch.setattr(yamlio.Path, "read_text", lambda *a, **k: pytest.fail("the file was read"))
+    with pytest.raises(ConfigError) as info:
+        load_model(str(path))
+    e = info.value
+    assert (e.line, e.field) == (None, "<file>"), str(e)
+    assert f"({yamlio.MAX_CONFIG_BYTES + 1} bytes)" in e.found and f"at most {yamlio.MAX_CONFIG_BYTES} bytes" in e.expected
+    # the same limit for text given directly (model_from_text, sequence_from_text)
+    with pytest.raises(ConfigError, match=r"big\.yaml: <file>: found a file of 5\.2 MB"):
+        model_from_text(DW + "#" * yamlio.MAX_CONFIG_BYTES, "big.yaml")
+    with pytest.raises(ConfigError, match=r"found a file of"):  # multi-byte characters count as bytes
+        sequence_from_text("name: x\n# " + "\u00e9" * (yamlio.MAX_CONFIG_BYTES // 2), "s.yaml")

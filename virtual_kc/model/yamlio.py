@@ -37,8 +37,57 @@ class LineList(list):
         self.item_lines: list = []
 
 
-class _Loader(yaml.SafeLoader):
-    pass
+#: Config files (models, sequences) larger than this are refused before they are read: YAML
+#: parsing and validation of a file up to this size take well under 2 s with libyaml.
+MAX_CONFIG_BYTES = 5 * 1024 * 1024
+
+#: A YAML syntax error found by libyaml in a text up to this size is parsed again by the
+#: pure-Python parser, so that its message is word for word the one a Python-only install gives.
+#: Above it, libyaml's own wording (the same line) is kept: the Python parser needs ~3 s per MB.
+PYTHON_REPARSE_BYTES = 256 * 1024
+
+
+_INT_TAG, _FLOAT_TAG, _STR_TAG = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:str"
+# Plain scalars whose implicit tag is certain without PyYAML's list of regular expressions (which
+# costs ~10 us a scalar: most of the time of a large file once libyaml parses it). Anything else
+# (0x1f, 1_000, 1e5, .inf, ~, yes, 2024-01-01, 1:30, ...) goes through PyYAML's resolver.
+_PLAIN_INT = re.compile(r"[-+]?(?:0|[1-9][0-9]*)\Z")
+_PLAIN_FLOAT = re.compile(r"[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)\Z")
+_PLAIN_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_YAML11_WORDS = frozenset("y Y yes Yes YES n N no No NO true True TRUE false False FALSE on On ON off Off OFF "
+                          "null Null NULL".split())
+
+
+class _QuickResolver:
+    """``resolve`` of PyYAML's Resolver, the same tags, remembered per value within one file."""
+
+    def resolve(self, kind, value, implicit):
+        if kind is yaml.ScalarNode and implicit[0]:
+            tags = self.__dict__.setdefault("_tags", {})
+            tag = tags.get(value)
+            if tag is None:
+                if _PLAIN_INT.match(value):
+                    tag = _INT_TAG
+                elif _PLAIN_FLOAT.match(value):
+                    tag = _FLOAT_TAG
+                elif _PLAIN_WORD.match(value) and value not in _YAML11_WORDS:
+                    tag = _STR_TAG
+                else:
+                    tag = super().resolve(kind, value, implicit)
+                tags[value] = tag
+            return tag
+        return super().resolve(kind, value, implicit)
+
+
+class _Loader(_QuickResolver, yaml.SafeLoader):
+    """The pure-Python loader: the reference for every message."""
+
+
+#: libyaml's parser (C) with the same constructors and resolvers; None without libyaml.
+_CLoader = None
+if getattr(yaml, "__with_libyaml__", False):
+    class _CLoader(_QuickResolver, yaml.CSafeLoader):  # noqa: F811 - only where libyaml exists
+        """libyaml's scanner, parser and composer (C, ~20x faster) with our Python constructors."""
 
 
 def _construct_mapping(loader, node, deep=False):
@@ -105,19 +154,49 @@ def child_path(path: str, key) -> str:
     return f"{path}.{key}" if path else str(key)
 
 
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
-# YAML 1.2 floats: PyYAML (YAML 1.1) reads 1e5 and 1.0e5 as text; only 1.0e+5 was a number.
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."))
+for _cls in (_Loader, _CLoader):
+    if _cls is None:
+        continue
+    _cls.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+    _cls.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
+    # YAML 1.2 floats: PyYAML (YAML 1.1) reads 1e5 and 1.0e5 as text; only 1.0e+5 was a number.
+    _cls.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+        list("-+0123456789."))
 
 
-def parse_yaml_text(text: str, file: str) -> Any:
-    """Parse YAML text; syntax errors and duplicate keys become :class:`ConfigError`."""
+def _too_large(file: str, n_bytes: int) -> ConfigError:
+    return ConfigError(file, None, "<file>", f"a file of {n_bytes / 1e6:.1f} MB ({n_bytes} bytes)",
+                       f"a config file of at most {MAX_CONFIG_BYTES} bytes ({MAX_CONFIG_BYTES / 2 ** 20:g} MiB)")
+
+
+def _utf8_size(text: str) -> int:
+    # a character is 1 to 4 bytes: count them only where the answer could be above the limit
+    return len(text) if 4 * len(text) <= MAX_CONFIG_BYTES else len(text.encode("utf-8", "surrogatepass"))
+
+
+def parse_yaml_text(text: str, file: str, *, use_libyaml: bool | None = None) -> Any:
+    """Parse YAML text; syntax errors and duplicate keys become :class:`ConfigError`.
+
+    A text above :data:`MAX_CONFIG_BYTES` (UTF-8) is refused unparsed. ``use_libyaml``: None =
+    libyaml's parser where PyYAML has it (the messages are the same either way, see
+    :data:`PYTHON_REPARSE_BYTES`), False = the pure-Python parser."""
+    size = _utf8_size(text)
+    if size > MAX_CONFIG_BYTES:
+        raise _too_large(file, size)
+    loader = _CLoader if use_libyaml is not False and _CLoader is not None else _Loader
     try:
-        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+        return _parse(text, file, loader)
+    except ConfigError as e:
+        if loader is _Loader or e.field != "<yaml>" or size > PYTHON_REPARSE_BYTES:
+            raise
+    return _parse(text, file, _Loader)  # a syntax error: in the reference parser's words
+
+
+def _parse(text: str, file: str, loader) -> Any:
+    try:
+        data = yaml.load(text, Loader=loader)  # noqa: S506 - SafeLoader subclasses
     except _DuplicateKey as e:
         raise ConfigError(file, e.line, e.field(), f"the key {e.key!r} a second time",
                           "each name once in its mapping") from None
@@ -155,9 +234,13 @@ def document_line(data, text: str = "") -> int:
 
 
 def load_yaml(path) -> tuple[Any, str]:
-    """Read and parse a YAML file. Returns (data, text)."""
+    """Read and parse a YAML file. Returns (data, text). A file above :data:`MAX_CONFIG_BYTES`
+    is refused before it is read."""
     p = Path(path)
     try:
+        size = p.stat().st_size
+        if size > MAX_CONFIG_BYTES and p.is_file():
+            raise _too_large(str(path), size)
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(str(path), None, "<file>", "no such file", "an existing YAML file") from None
