@@ -12,6 +12,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.stamp
+KERNEL := $(VENV)/.kernel-cache
 
 SEQUENCE ?=
 MODEL    ?=
@@ -22,12 +23,13 @@ ARGS     ?=
 help:
 	@echo "make rig SEQUENCE=lateral.yaml [MODEL=...] [ARGS=...]  run the rig on a test sequence"
 	@echo "make test          run the whole test suite (what CI runs)"
-	@echo "make venv          create/update .venv from requirements.txt (skipped when current)"
+	@echo "make venv          create/update .venv from requirements.txt and compile the solver kernel (skipped when current)"
+	@echo "                   PYTHON=python3.12 VENV=.venv-3.12: another interpreter, its own venv (also for make test)"
 	@echo "make bench         run the benchmarks;  make bench-smoke: quick benchmark run"
 	@echo "make clean         remove build/test artefacts (keeps .venv and runs/)"
 	@echo "make distclean     clean + remove .venv"
 
-venv: $(STAMP)
+venv: $(STAMP) $(KERNEL)
 
 # Re-installs only when requirements.txt, setup.py or setup.cfg changed since the last install.
 # The editable install (--no-deps: requirements.txt already pinned everything) puts the console
@@ -43,6 +45,12 @@ $(STAMP): requirements.txt setup.py setup.cfg
 	@for exe in rig replay virtual-kc; do \
 	  test -x $(VENV)/bin/$$exe || { echo "make venv: $(VENV)/bin/$$exe was not installed" >&2; exit 1; }; \
 	done
+	@touch $@
+
+# numba compiles the solver kernel once (~30 s) into virtual_kc/solver/__pycache__, where every
+# later run, test and benchmark loads it (~0.3 s); again only when kernel.py changed.
+$(KERNEL): $(STAMP) virtual_kc/solver/kernel.py
+	$(VPY) -m virtual_kc.solver.kernel_cache
 	@touch $@
 
 test: venv
@@ -71,6 +79,7 @@ bench-smoke: venv
 
 clean:
 	rm -rf build/ install/ log/ *.egg-info .pytest_cache .hypothesis
+	rm -f $(VENV)/.kernel-cache  # the kernel's numba cache is in __pycache__: compile it again
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
 
 distclean: clean

@@ -6,8 +6,11 @@ test_sequences/ is installed without touching this file.
 """
 from glob import glob
 import os
+import subprocess
+import sys
 
 from setuptools import find_packages, setup
+from setuptools.command.install_lib import install_lib as _install_lib
 
 PACKAGE = "virtual_kc"
 # Keep in sync with package.xml and virtual_kc/__init__.py (tests/test_install_layout.py checks).
@@ -29,8 +32,45 @@ for _kind in ("config", "test_sequences"):
     if _files:
         data_files.append(("share/%s/%s" % (PACKAGE, _kind), _files))
 
+class install_lib(_install_lib):
+    """Install the Python package, then compile the solver kernel into the installed copy's numba
+    cache (``<site-packages>/virtual_kc/solver/__pycache__``, ~30 s once per build), so that the
+    first ``ros2 run virtual_kc rig`` after ``colcon build`` loads it instead of compiling.
+
+    numba keys the cache by the content of kernel.py, the numba version, the Python version and
+    the CPU (virtual_kc/solver/kernel_cache.py), so it serves this machine's install; elsewhere
+    the first run compiles, and says so. VIRTUAL_KC_NO_KERNEL_CACHE=1 skips this step (e.g.
+    when building for another machine). A failure here warns and never fails the build."""
+
+    def run(self):
+        super().run()
+        self._kernel_cache = []
+        if os.environ.get("VIRTUAL_KC_NO_KERNEL_CACHE", "") not in ("", "0"):
+            return
+        site = os.path.abspath(self.install_dir)
+        model = os.path.abspath(os.path.join("config", "double_wishbone.yaml"))
+        cache = os.path.join(site, PACKAGE, "solver", "__pycache__")
+        before = set(glob(os.path.join(cache, "*.nb[ic]")))
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([site] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
+        # cwd = the install: `python -m` puts it first on sys.path, so the installed copy is
+        # imported (and cached), not the sources in this directory
+        proc = subprocess.run([sys.executable, "-m", PACKAGE + ".solver.kernel_cache", "--model", model],
+                              cwd=site, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True)
+        text = (proc.stdout + proc.stderr).strip()
+        if proc.returncode != 0:
+            self.warn("could not compile the solver kernel now (the first run will): " + text[-600:])
+        elif text:
+            self.announce(text.splitlines()[-1], level=2)
+        self._kernel_cache = sorted(set(glob(os.path.join(cache, "*.nb[ic]"))) - before)
+
+    def get_outputs(self):
+        # recorded (--record) with the rest of the install
+        return super().get_outputs() + list(getattr(self, "_kernel_cache", []))
+
+
 setup(
     name=PACKAGE,
+    cmdclass={"install_lib": install_lib},
     version=VERSION,
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
     # the Fast DDS participant profile of the rig and replay (virtual_kc/ros/discovery.py)

@@ -76,8 +76,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", metavar="FILE", help="JSON results (default: benchmarks/results.json; with --smoke "
                                                   "the temporary directory)")
     ap.add_argument("--only", nargs="+", metavar="SECTION",
-                    choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e", "discovery",
-                             "long_run"),
+                    choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e", "first_run",
+                             "discovery", "long_run"),
                     help="run only these sections; the other sections of an existing JSON results file of the "
                          "same mode are kept")
     ap.add_argument("--print", dest="print_file", metavar="FILE", help="print the table of an existing results file")
@@ -100,13 +100,14 @@ def main(argv=None) -> int:
     solve(m0, LoadCase.at_wheel(m0, (0.0, 0.0, 4709.0)))
     cold_ms = 1e3 * (time.perf_counter() - t0)
 
-    from . import cases, discovery, e2e, long_run, machine
+    from . import cases, discovery, e2e, first_run, long_run, machine
     plan = cases.Plan.smoke_plan() if a.smoke else cases.Plan.full()
     results = {"schema": 1, "mode": "smoke" if a.smoke else "full", "machine": machine.machine_info(),
                "solver": machine.solver_info(), "cold_first_solve_ms": cold_ms}
     steps = [("limits", cases.limits), ("paper_cases", cases.paper_cases), ("sweep", cases.sweep),
              ("sensitivity", cases.sensitivity), ("scaling", cases.scaling), ("batch", cases.batch),
-             ("e2e", e2e.e2e), ("discovery", discovery.discovery), ("long_run", long_run.long_run)]
+             ("e2e", e2e.e2e), ("first_run", first_run.first_run), ("discovery", discovery.discovery),
+             ("long_run", long_run.long_run)]
     failed = []
     for name, fn in steps:
         if a.only and name not in a.only:

@@ -160,9 +160,10 @@ def _measure(cmd):
             "stdout_tail": out[-1500:], "stderr_tail": err[-1500:]}
 
 
-def _run_measured(cmd):
+def _run_measured(cmd, env=None):
+    """``env``: the wrapper's (and so the run's) environment, default this process's."""
     w = subprocess.run([sys.executable, "-m", "benchmarks.e2e", "--measure", "--", *cmd],
-                       capture_output=True, text=True, timeout=TIMEOUT_S + 30, cwd=REPO)
+                       capture_output=True, text=True, timeout=TIMEOUT_S + 30, cwd=REPO, env=env)
     if w.returncode != 0:
         return {"rc": None, "error": "measuring wrapper failed: " + w.stderr[-800:]}
     return json.loads(w.stdout.strip().splitlines()[-1])

@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
-            "discovery", "long_run", "agreement", "targets")
+            "first_run", "discovery", "long_run", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -115,6 +115,10 @@ def targets(results) -> list:
         why = rig.get("reason", "not measured")
         add("whole lateral rig run (wall)", "<= 3 s", None, None, unit="s", note=why)
         add("rig peak RSS", "reported", None, None, unit="MB", note=why)
+    fr = results.get("first_run")
+    if isinstance(fr, dict) and not fr.get("skipped"):
+        from .first_run import targets as first_run_targets
+        first_run_targets(fr if _ok(fr) else {"reason": _why(fr)}, add)
     return out
 
 
@@ -254,6 +258,10 @@ def text(results) -> str:
                      + "); offline run "
                      f"{' '.join(pa.get('offline_without', []))}: {_f(pa.get('offline_bare_wall_s'), '.2f')} s")
         L.append("")
+    fr = results.get("first_run", {})
+    if _ok(fr):
+        from .first_run import text_lines as first_run_lines
+        L += first_run_lines(fr) + [""]
     di = results.get("discovery", {})
     if _ok(di):
         from .discovery import text_lines as discovery_lines
@@ -347,6 +355,10 @@ def markdown(results) -> str:
         if tl:
             rows.append("| `rig` timeline, one more run with `--debug` (s since the process started) | "
                         + ", ".join(f"{k} {v:.2f}" for k, v in tl.items()) + " | - | - |")
+    fr = results.get("first_run", {})
+    if _ok(fr):
+        from .first_run import markdown_rows as first_run_rows
+        rows += first_run_rows(fr)
     di = results.get("discovery", {})
     if _ok(di):
         from .discovery import markdown_rows as discovery_rows

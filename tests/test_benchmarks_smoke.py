@@ -10,7 +10,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
-            "agreement", "targets")
+            "first_run", "agreement", "targets")
 
 
 def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
@@ -52,6 +52,8 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     for k in ("rig", "offline"):
         e = res["e2e"][k]
         assert e["available"] or e.get("reason")
+    # the first-run measurement (a fresh numba cache, ~30 s of compiling) is for the full run only
+    assert res["first_run"]["skipped"] and res["first_run"]["reason"]
     # the discovery probe ran with the rig's Fast DDS profile and every join matched the subscriber
     d = res["discovery"]["with_profile"]
     assert d["profile_applied"] and d["joins"] == d["matched"] >= 1, d

@@ -53,13 +53,16 @@ def ws(tmp_path_factory):
     colcon = Path(sys.executable).parent / "colcon"
     assert colcon.is_file(), f"colcon not found next to {sys.executable}; run `make venv`"
     env = dict(os.environ)
-    for var in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "CMAKE_PREFIX_PATH", "COLCON_DEFAULTS_FILE"):
+    # NUMBA_CACHE_DIR, VIRTUAL_KC_NO_KERNEL_CACHE: the build compiles the solver kernel into the
+    # installed package's own numba cache (setup.py install_lib)
+    for var in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "CMAKE_PREFIX_PATH", "COLCON_DEFAULTS_FILE",
+                "NUMBA_CACHE_DIR", "VIRTUAL_KC_NO_KERNEL_CACHE"):
         env.pop(var, None)
     env["COLCON_HOME"] = str(root / "colcon_home")  # ignore the user's colcon defaults
     proc = subprocess.run(
         [str(colcon), "--log-base", "log", "build", "--packages-select", PKG,
          "--event-handlers", "console_cohesion+", "summary+"],
-        cwd=ws, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=180)
+        cwd=ws, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=600)
     output = proc.stdout + proc.stderr
     assert proc.returncode == 0, f"colcon build failed (rc={proc.returncode}):\n{output}"
     return {"root": root, "ws": ws, "src": src, "install": ws / "install" / PKG,
@@ -166,3 +169,31 @@ def test_installed_side_process_and_fastdds_profile(ws):
     resolved, applied = proc.stdout.strip().splitlines()[-2:]
     assert Path(resolved) == ws["install"] / "share" / PKG / "test_sequences" / "bounce.yaml"
     assert applied.split()[0] == "True", proc.stdout + proc.stderr
+
+
+def test_installed_package_finds_its_compiled_kernel(ws):
+    """colcon build compiled the solver kernel into the install (setup.py install_lib): the first
+    solve of a fresh process, a whole lateral run, loads every kernel from numba's cache in the
+    installed package and compiles none (numba's dispatcher statistics, not a timing)."""
+    empty = ws["root"] / "empty_cwd_kernel"
+    empty.mkdir()
+    code = ("import json, tempfile\n"
+            "import virtual_kc.solver.kernel_cache as kc\n"
+            "before = kc.state()\n"
+            "from virtual_kc.kc.run import run_sequence\n"
+            "run_sequence('lateral', out_dir=tempfile.mkdtemp(), mcap=False, rerun=None, plots=False, progress=False)\n"
+            "print(json.dumps({'before': before, 'dir': kc.cache_dir(), 'stats': kc.compile_stats()}))\n")
+    proc = _sourced(ws, f"{shlex.quote(sys.executable)} -c {shlex.quote(code)}", cwd=empty, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    import json
+
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    site = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}"))
+    assert len(site) == 1 and Path(out["dir"]) == site[0] / "solver" / "__pycache__", out["dir"]
+    assert out["before"] == "cached", out
+    stats = out["stats"]
+    assert sum(k["cache_misses"] for k in stats.values()) == 0, f"compiled at run time: {stats}"
+    assert stats["newton_kernel"]["cache_hits"] >= 1 and stats["jacobian_kernel"]["cache_hits"] >= 1, stats
+    # the cache files are part of the install: colcon's record lists them (uninstall removes them)
+    record = (ws["ws"] / "build" / PKG / "install.log").read_text().splitlines()
+    assert any(line.endswith(".nbi") and "/solver/__pycache__/kernel.newton_kernel" in line for line in record)

@@ -143,6 +143,17 @@ class Progress:
         self.stream = stream or sys.stderr
         self.n = 0
         self.t0 = time.perf_counter()
+        self._width = 0  # of the longest line drawn: a shorter one is padded to cover it
+
+    def _draw(self, text: str):
+        self.stream.write(f"\r{text:<{self._width}}")
+        self.stream.flush()
+        self._width = max(self._width, len(text))
+
+    def note(self, text: str):
+        """Say ``text`` on the bar's line until the next step (e.g. while the kernel compiles)."""
+        if self.enabled:
+            self._draw(f"[{'':<30}] {self.n}/{self.total} {text}")
 
     def update(self, step):
         self.n += 1
@@ -151,13 +162,22 @@ class Progress:
         frac = min(1.0, self.n / self.total)
         bar = "#" * int(30 * frac)
         flag = "" if step.converged else " NOT CONVERGED"
-        self.stream.write(f"\r[{bar:<30}] {self.n}/{self.total} {step.label[:40]:<40}{flag}")
-        self.stream.flush()
+        self._draw(f"[{bar:<30}] {self.n}/{self.total} {step.label[:40]:<40}{flag}")
 
     def close(self):
         if self.enabled:
-            self.stream.write(f"\r{' ' * 100}\r")
+            self.stream.write(f"\r{' ' * max(100, self._width)}\r")
             self.stream.flush()
+
+
+def kernel_compile_note(solver_options=None) -> str | None:
+    """What to say before the first step when it will compile the solver kernel (~30 s, once
+    after set-up: see :mod:`virtual_kc.solver.kernel_cache`), else None."""
+    if solver_options is not None and not getattr(solver_options, "compiled", True):
+        return None
+    from ..solver.kernel_cache import compile_note
+
+    return compile_note()
 
 
 def _remote_sink(side, factory: str, kwargs):
@@ -284,6 +304,9 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
             stack.callback(bar.close)
             stack.callback(lambda: timeline.setdefault("last_step", time.monotonic()))  # none, or interrupted
             timeline["outputs_open"] = time.monotonic()
+            note = kernel_compile_note(solver_options)
+            if note:  # the first step will take ~30 s: say why
+                bar.note(note)
             steps = iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options)
             while True:
                 # SIGINT/SIGTERM are held back while a step is solved and handed to every sink:
@@ -318,4 +341,4 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
 
 
 __all__ = ["run_sequence", "start_side_processes", "RunOutcome", "TIMELINE", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
-           "Progress"]
+           "Progress", "kernel_compile_note"]

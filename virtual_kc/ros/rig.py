@@ -346,7 +346,7 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     ``wait_for_subscribers`` or ``hold`` the publishers stay at least ``grace_s`` from then
     (see virtual_kc.ros.discovery), so that a subscriber started before the rig gets every step.
     ``sides``: the run's side processes, started already, or True to start them now."""
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.kc.run import kernel_compile_note, run_sequence
     from virtual_kc.kc.runner import resolve_model
     from virtual_kc.kc.sequence import load_sequence
     from virtual_kc.sinks.ros_messages import (PublishContext, StepClock, setup_text, topic_specs,
@@ -370,6 +370,9 @@ def run_rig(node, s: dict, *, joined: float | None = None,
                  f"{ctx.topic('status')}")
     log.info(f"{sequence.name}: {n_steps} steps on {getattr(model, 'name', 'model')}, topics "
              f"under {node.get_namespace()}")
+    note = kernel_compile_note()
+    if note:  # also on the run's progress line (a terminal)
+        log.info(note)
     extra_sinks = [sink]
     rerun = s["rerun_mode"]
     rerun_address = None
