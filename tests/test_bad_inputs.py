@@ -274,3 +274,21 @@ def test_file_above_the_size_limit_is_refused_unread(tmp_path, monkeypatch):
         model_from_text(DW + "#" * yamlio.MAX_CONFIG_BYTES, "big.yaml")
     with pytest.raises(ConfigError, match=r"found a file of"):  # multi-byte characters count as bytes
         sequence_from_text("name: x\n# " + "\u00e9" * (yamlio.MAX_CONFIG_BYTES // 2), "s.yaml")
+
+
+def test_table_of_too_many_points_is_refused_at_its_line(tmp_path):
+    from virtual_kc.model.curves import MAX_TABLE_POINTS
+
+    mp = (REPO / "config" / "macpherson.yaml").read_text(encoding="utf-8")
+    old = "points: [[-6, -9000], [-3, -3600], [0, 0], [3, 3600], [6, 9000]]}"
+    assert mp.count(old) == 1
+    n = MAX_TABLE_POINTS + 1
+    pts = ", ".join(f"[{(k - n // 2) / 100:.2f}, {(k - n // 2) * 15:d}]" for k in range(n))
+    path = tmp_path / "long_table.yaml"
+    path.write_text(mp.replace(old, f"points: [{pts}]}}"), encoding="utf-8")
+    with pytest.raises(ConfigError) as info:
+        load_model(str(path))
+    e = info.value
+    assert e.line == mp[: mp.index(old)].count("\n") + 1, str(e)
+    assert e.field == "bushing_types.top_mount.z.points" and f"a table of {n} points" in str(e), str(e)
+    assert f"at most {MAX_TABLE_POINTS} points" in str(e)

@@ -203,6 +203,8 @@ def table_curve(points, interpolation="linear", description="table") -> Curve:
 # Parsing from config
 # ----------------------------------------------------------------------------------------------
 CURVE_TYPES = ("linear", "polynomial", "magri", "table")
+#: Points of one table curve at most (a measured characteristic has tens to hundreds).
+MAX_TABLE_POINTS = 10_000
 
 
 def parse_curve(fld: Field, unit: str) -> Curve:
@@ -242,6 +244,8 @@ def parse_curve(fld: Field, unit: str) -> Curve:
         n_min = 2 if interp == "linear" else 3
         pts = pts_f.list(f"a list of at least {n_min} [deflection, force] pairs ({interp} interpolation)",
                          min_len=n_min)
+        if len(pts) > MAX_TABLE_POINTS:  # refused before the curve is built (a 5 MB table: ~8 s)
+            raise pts_f.error(f"a table of {len(pts)} points", f"at most {MAX_TABLE_POINTS} points")
         points = [p.vector(2, "a [deflection, force] pair of finite numbers") for p in pts]
         for a, b, pf in zip(points[:-1], points[1:], pts[1:]):
             if not b[0] > a[0]:

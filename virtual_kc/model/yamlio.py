@@ -194,9 +194,130 @@ def parse_yaml_text(text: str, file: str, *, use_libyaml: bool | None = None) ->
     return _parse(text, file, _Loader)  # a syntax error: in the reference parser's words
 
 
+class _Unusual(Exception):
+    """An anchor, alias, explicit tag, merge key, non-scalar key, several documents or a scalar
+    other than text, number, boolean and null: :func:`_stream_load` leaves the file to PyYAML's
+    composer and constructor."""
+
+
+_PLAIN_TAGS = frozenset(("tag:yaml.org,2002:str", "tag:yaml.org,2002:int", "tag:yaml.org,2002:float",
+                         "tag:yaml.org,2002:bool", "tag:yaml.org,2002:null"))
+
+
+def _stream_load(text: str, loader_cls) -> Any:
+    """What ``yaml.load(text, Loader=loader_cls)`` returns, built straight from the parser's
+    events: no node tree (most of the time of a large file), and a duplicate key is raised
+    where it is met, without parsing the rest of the file first. Scalars are resolved and
+    constructed by the loader's own resolver and constructors. Raises :class:`_Unusual` for what
+    only the full loader handles."""
+    from yaml.events import (MappingEndEvent, MappingStartEvent, ScalarEvent, SequenceEndEvent, SequenceStartEvent,
+                             StreamEndEvent)
+
+    loader = loader_cls(text)
+    try:
+        get = loader.get_event
+        get()  # StreamStart
+        if isinstance(get(), StreamEndEvent):
+            return None  # no document: an empty file, or only comments
+        scalars = {}  # plain scalar text -> its value (text, numbers, booleans, null are immutable)
+        resolve, scalar_node = loader.resolve, yaml.ScalarNode
+        # the collection being filled: cur (None before the top level), is_map, key (the key
+        # waiting for its value, _NO_KEY if none) and path_key (cur's key or index in its parent);
+        # stack: the enclosing ones, saved as such tuples
+        cur, is_map, key, path_key = None, False, _NO_KEY, None
+        stack = []
+        while True:
+            ev = get()
+            t = type(ev)
+            if t is ScalarEvent:
+                if ev.anchor is not None or (ev.tag is not None and ev.tag != "!"):
+                    raise _Unusual()
+                if not ev.style:  # plain (libyaml's events say '', PyYAML's None)
+                    v = scalars.get(ev.value, _NO_KEY)
+                    if v is _NO_KEY:
+                        v = scalars[ev.value] = _construct_scalar(loader, resolve, scalar_node, ev)
+                else:  # quoted, literal, folded: text
+                    v = _construct_scalar(loader, resolve, scalar_node, ev)
+                if is_map:
+                    if key is _NO_KEY:  # v is a key (key_lines: the keys written so far)
+                        if v in cur.key_lines:
+                            e = _DuplicateKey(v, ev.start_mark.line + 1)
+                            e.path = [f[3] for f in stack[1:]] + ([path_key] if stack else []) + [v]
+                            raise e
+                        cur.key_lines[v] = ev.start_mark.line + 1
+                        key = v
+                    else:
+                        cur[key] = v
+                        key = _NO_KEY
+                elif cur is not None:
+                    cur.append(v)
+                    cur.item_lines.append(ev.start_mark.line + 1)
+                else:
+                    root = v  # the document is one scalar
+                    break
+            elif t is MappingStartEvent or t is SequenceStartEvent:
+                if ev.anchor is not None or (ev.tag is not None and ev.tag != "!"):
+                    raise _Unusual()
+                new = LineDict() if t is MappingStartEvent else LineList()
+                new.line = ev.start_mark.line + 1
+                if cur is not None:
+                    if is_map:
+                        if key is _NO_KEY:
+                            raise _Unusual()  # a mapping or a list as a key
+                        cur[key] = new
+                        new_key = key
+                    else:
+                        new_key = len(cur)
+                        cur.append(new)
+                        cur.item_lines.append(new.line)
+                    stack.append((cur, is_map, _NO_KEY, path_key))
+                    path_key = new_key
+                cur, is_map, key = new, t is MappingStartEvent, _NO_KEY
+            elif t is MappingEndEvent or t is SequenceEndEvent:
+                if not stack:
+                    root = cur
+                    break
+                cur, is_map, key, path_key = stack.pop()
+            else:  # an alias (or, never inside a document, anything else)
+                raise _Unusual()
+        if not isinstance(get(), yaml.events.DocumentEndEvent) or not isinstance(get(), StreamEndEvent):
+            raise _Unusual()  # a second document: the full loader says so, in its words
+        return root
+    finally:
+        loader.dispose()
+
+
+_NO_KEY = object()
+
+
+_PLAIN = re.compile(r"(?:([-+]?(?:0|[1-9][0-9]*))|([-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+))|([A-Za-z_][A-Za-z0-9_]*))\Z")
+
+
+def _construct_scalar(loader, resolve, scalar_node, ev):
+    if not ev.style:  # the plain scalars whose tag and value are certain (see _QuickResolver)
+        m = _PLAIN.match(ev.value)
+        if m is not None:
+            kind = m.lastindex
+            if kind == 1:
+                return int(ev.value)
+            if kind == 2:
+                return float(ev.value)
+            if ev.value not in _YAML11_WORDS:
+                return ev.value
+    tag = resolve(scalar_node, ev.value, ev.implicit)
+    if tag not in _PLAIN_TAGS or (tag == "tag:yaml.org,2002:str" and ev.value == "<<"):
+        raise _Unusual()
+    if tag == "tag:yaml.org,2002:str":
+        return ev.value
+    return loader.construct_object(scalar_node(tag, ev.value, ev.start_mark, ev.end_mark, ev.style))
+
+
 def _parse(text: str, file: str, loader) -> Any:
     try:
-        data = yaml.load(text, Loader=loader)  # noqa: S506 - SafeLoader subclasses
+        try:
+            data = _stream_load(text, loader)
+        except _Unusual:
+            data = yaml.load(text, Loader=loader)  # noqa: S506 - SafeLoader subclasses
     except _DuplicateKey as e:
         raise ConfigError(file, e.line, e.field(), f"the key {e.key!r} a second time",
                           "each name once in its mapping") from None
