@@ -79,8 +79,8 @@ bench-smoke: venv
 
 clean:
 	rm -rf build/ install/ log/ *.egg-info .pytest_cache .hypothesis
-	rm -f $(VENV)/.kernel-cache  # the kernel's numba cache is in __pycache__: compile it again
-	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+	rm -f $(VENV)/.kernel-cache .venv/.kernel-cache .venv-*/.kernel-cache  # the kernel's cache is in __pycache__
+	find . \( -path ./$(VENV) -o -path ./.venv -o -path './.venv-*' \) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
 
 distclean: clean
 	rm -rf $(VENV)
