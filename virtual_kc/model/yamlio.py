@@ -176,16 +176,16 @@ def _utf8_size(text: str) -> int:
     return len(text) if 4 * len(text) <= MAX_CONFIG_BYTES else len(text.encode("utf-8", "surrogatepass"))
 
 
-def parse_yaml_text(text: str, file: str, *, use_libyaml: bool | None = None) -> Any:
+def parse_yaml_text(text: str, file: str) -> Any:
     """Parse YAML text; syntax errors and duplicate keys become :class:`ConfigError`.
 
-    A text above :data:`MAX_CONFIG_BYTES` (UTF-8) is refused unparsed. ``use_libyaml``: None =
-    libyaml's parser where PyYAML has it (the messages are the same either way, see
-    :data:`PYTHON_REPARSE_BYTES`), False = the pure-Python parser."""
+    A text above :data:`MAX_CONFIG_BYTES` (UTF-8) is refused unparsed. libyaml's parser is used
+    where PyYAML has it, else the pure-Python one (~3 s per MB of a valid file); the messages are
+    the same either way (see :data:`PYTHON_REPARSE_BYTES`)."""
     size = _utf8_size(text)
     if size > MAX_CONFIG_BYTES:
         raise _too_large(file, size)
-    loader = _CLoader if use_libyaml is not False and _CLoader is not None else _Loader
+    loader = _CLoader if _CLoader is not None else _Loader
     try:
         return _parse(text, file, loader)
     except ConfigError as e:
