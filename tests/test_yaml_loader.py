@@ -116,3 +116,40 @@ def test_a_duplicate_is_found_without_parsing_the_rest():
     with pytest.raises(ConfigError) as info:
         yamlio.parse_yaml_text(text, "d.yaml")
     assert (info.value.line, info.value.field) == (3, "a.b")
+
+
+ODD_SCALARS = ["0", "-0", "+0", "+.5", "-1.", "+1.e5", "007", "08", "09", "1_0", "1.", ".5", "-.5", "+1.5", "1.5e3", "1e3", "1E-3",
+               "0x1F", "0o17", "0b101", "1:30", "1:30.5", ".inf", "-.inf", ".NaN", "~", "", "null", "Null", "NULL",
+               "true", "True", "y", "Y", "n", "yes", "ON", "off", "abc", "_x", "x_1", "2024-01-02",
+               "2001-12-14t21:59:43.10-05:00", "=", "<<", "1.0.0", "+", "-", ".", "1e", "12abc", "\u0663",
+               "\uff11\uff12", "1.5 ", "Fz_N", "UAFc", "-1.0e+300", "123456789012345678901234567890"]
+
+
+def _all_scalars():
+    out = set(ODD_SCALARS)
+    for p in FILES:
+        try:
+            for ev in yaml.parse(p.read_text(encoding="utf-8"), Loader=yaml.SafeLoader):
+                if isinstance(ev, yaml.ScalarEvent) and ev.style is None:
+                    out.add(ev.value)
+        except yaml.YAMLError:
+            pass
+    return sorted(out)
+
+
+def test_scalar_shortcuts_agree_with_pyyaml():
+    """The tags of _QuickResolver and the values of the loader's plain-scalar fast path are
+    PyYAML's own (its Resolver and SafeConstructor, with the YAML 1.2 float rule added)."""
+    loader = yamlio._Loader("")
+    ref_resolve = yaml.SafeLoader.resolve  # the plain Resolver.resolve, on the same resolvers
+    values = _all_scalars()
+    assert len(values) > 200
+    for v in values:
+        tag = ref_resolve(loader, yaml.ScalarNode, v, (True, False))
+        assert loader.resolve(yaml.ScalarNode, v, (True, False)) == tag, v
+        if tag in yamlio._PLAIN_TAGS and v != "<<":
+            node = yaml.ScalarNode(tag, v)
+            want = loader.construct_object(node)
+            ev = yaml.ScalarEvent(None, None, (True, False), v, style=None)
+            got = yamlio._construct_scalar(loader, loader.resolve, yaml.ScalarNode, ev)
+            assert type(got) is type(want) and (got == want or (got != got and want != want)), (v, got, want)

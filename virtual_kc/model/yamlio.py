@@ -52,7 +52,7 @@ _INT_TAG, _FLOAT_TAG, _STR_TAG = "tag:yaml.org,2002:int", "tag:yaml.org,2002:flo
 # costs ~10 us a scalar: most of the time of a large file once libyaml parses it). Anything else
 # (0x1f, 1_000, 1e5, .inf, ~, yes, 2024-01-01, 1:30, ...) goes through PyYAML's resolver.
 _PLAIN_INT = re.compile(r"[-+]?(?:0|[1-9][0-9]*)\Z")
-_PLAIN_FLOAT = re.compile(r"[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)\Z")
+_PLAIN_FLOAT = re.compile(r"(?:[-+]?[0-9]+\.[0-9]*|\.[0-9]+)\Z")  # YAML 1.1: no sign before ".5"
 _PLAIN_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _YAML11_WORDS = frozenset("y Y yes Yes YES n N no No NO true True TRUE false False FALSE on On ON off Off OFF "
                           "null Null NULL".split())
@@ -290,7 +290,7 @@ def _stream_load(text: str, loader_cls) -> Any:
 _NO_KEY = object()
 
 
-_PLAIN = re.compile(r"(?:([-+]?(?:0|[1-9][0-9]*))|([-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+))|([A-Za-z_][A-Za-z0-9_]*))\Z")
+_PLAIN = re.compile(r"(?:([-+]?(?:0|[1-9][0-9]*))|([-+]?[0-9]+\.[0-9]*|\.[0-9]+)|([A-Za-z_][A-Za-z0-9_]*))\Z")
 
 
 def _construct_scalar(loader, resolve, scalar_node, ev):
