@@ -32,6 +32,7 @@ for _kind in ("config", "test_sequences"):
     if _files:
         data_files.append(("share/%s/%s" % (PACKAGE, _kind), _files))
 
+
 class install_lib(_install_lib):
     """Install the Python package, then compile the solver kernel into the installed copy's numba
     cache (``<site-packages>/virtual_kc/solver/__pycache__``, ~30 s once per build), so that the
