@@ -6,7 +6,9 @@ with its file, line and dotted path, so validation errors can name all three.
 """
 from __future__ import annotations
 
+import contextlib
 import difflib
+import gc
 import math
 import re
 from pathlib import Path
@@ -312,12 +314,26 @@ def _construct_scalar(loader, resolve, scalar_node, ev):
     return loader.construct_object(scalar_node(tag, ev.value, ev.start_mark, ev.end_mark, ev.style))
 
 
+@contextlib.contextmanager
+def _gc_paused():
+    """No cyclic garbage collection while a file's data are built: they are all kept, and the
+    collector's passes over a growing heap of young objects cost ~30 % of a large file's time."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def _parse(text: str, file: str, loader) -> Any:
     try:
-        try:
-            data = _stream_load(text, loader)
-        except _Unusual:
-            data = yaml.load(text, Loader=loader)  # noqa: S506 - SafeLoader subclasses
+        with _gc_paused():
+            try:
+                data = _stream_load(text, loader)
+            except _Unusual:
+                data = yaml.load(text, Loader=loader)  # noqa: S506 - SafeLoader subclasses
     except _DuplicateKey as e:
         raise ConfigError(file, e.line, e.field(), f"the key {e.key!r} a second time",
                           "each name once in its mapping") from None
