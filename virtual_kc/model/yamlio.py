@@ -39,8 +39,9 @@ class LineList(list):
         self.item_lines: list = []
 
 
-#: Config files (models, sequences) larger than this are refused before they are read: YAML
-#: parsing and validation of a file up to this size take well under 2 s with libyaml.
+#: Config files (models, sequences) larger than this are refused before they are read. Up to it,
+#: with libyaml, a file is parsed in under ~1.5 s of CPU (a duplicate key: where it is met);
+#: docs/first_run_and_config_loading.md has the figures.
 MAX_CONFIG_BYTES = 5 * 1024 * 1024
 
 #: A YAML syntax error found by libyaml in a text up to this size is parsed again by the
