@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-            "discovery", "long_run", "modes", "agreement", "targets")
+            "first_run", "discovery", "long_run", "modes", "study", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -154,6 +154,10 @@ def targets(results) -> list:
                  f"{st['projection_1e6_on_64']['seconds']:.0f} s")
     else:
         add("study: 100,000 variants, 2 local workers", "<= 300 s", None, None, unit="s", note=_why(st))
+    fr = results.get("first_run")
+    if isinstance(fr, dict) and not fr.get("skipped"):
+        from .first_run import targets as first_run_targets
+        first_run_targets(fr if _ok(fr) else {"reason": _why(fr)}, add)
     return out
 
 
@@ -293,6 +297,10 @@ def text(results) -> str:
                      + "); offline run "
                      f"{' '.join(pa.get('offline_without', []))}: {_f(pa.get('offline_bare_wall_s'), '.2f')} s")
         L.append("")
+    fr = results.get("first_run", {})
+    if _ok(fr):
+        from .first_run import text_lines as first_run_lines
+        L += first_run_lines(fr) + [""]
     di = results.get("discovery", {})
     if _ok(di):
         from .discovery import text_lines as discovery_lines
@@ -390,6 +398,10 @@ def markdown(results) -> str:
         if tl:
             rows.append("| `rig` timeline, one more run with `--debug` (s since the process started) | "
                         + ", ".join(f"{k} {v:.2f}" for k, v in tl.items()) + " | - | - |")
+    fr = results.get("first_run", {})
+    if _ok(fr):
+        from .first_run import markdown_rows as first_run_rows
+        rows += first_run_rows(fr)
     di = results.get("discovery", {})
     if _ok(di):
         from .discovery import markdown_rows as discovery_rows
