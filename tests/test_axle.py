@@ -162,6 +162,9 @@ def test_bar_roll_rate_equals_the_hand_formula_on_a_rigid_variant():
     k_bar_rad = 20e3 * 180.0 / np.pi  # N*mm/rad
     k_hand = 2.0 * k_bar_rad * dtheta_dz ** 2  # per wheel: bar energy k (2 a z)^2 / 2 over two pads
     assert k_solver == pytest.approx(k_hand, rel=0.02), (k_solver, k_hand)
+    # the bar's motion ratio channel (its arm's turn per mm of the wheel's bump) is that lever ratio
+    mr = solve(with_bar, LoadCase.zero()).channels["front_left.front_bar.motion_ratio_deg_per_mm"]
+    assert abs(mr) == pytest.approx(abs(np.degrees(dtheta_dz)), rel=0.01), (mr, np.degrees(dtheta_dz))
     # on the compliant bundled axle the bushings act in series with the bar: less at the wheel
     k_compliant = _opposed_rate(load_model(AXLE)) - _opposed_rate(_axle_variant(bar_text, "rate_Nm_per_deg: 0"))
     assert k_compliant < k_solver
@@ -360,3 +363,15 @@ def test_an_axle_run_exports_byte_for_byte(tmp_path, sequence):
     s = json.loads((run_dir / "summary.json").read_text())
     assert s["model"]["axle_compliance_design"]["columns"][-1] == "rack_mm"
     assert ("ackermann" in s) == (sequence == "steer")
+
+
+def test_the_axle_roll_centre_from_both_sides(axle):
+    """Both sides' front-view lines: on the mirror-symmetric axle they cross on the centre line at
+    the single corner's roll centre height; under a lateral load the roll centre moves sideways."""
+    r = solve(axle, _static(axle))
+    ch = r.channels
+    assert abs(ch["axle_roll_centre_y_mm"]) < 1e-6
+    assert ch["axle_roll_centre_height_mm"] == pytest.approx(ch["front_left.roll_centre_height_mm"], abs=1e-6)
+    assert ch["front_left.roll_centre_height_mm"] == pytest.approx(ch["front_right.roll_centre_height_mm"], abs=1e-6)
+    loaded = solve(axle, _static(axle, fy=(-3000.0, -3000.0))).channels
+    assert abs(loaded["axle_roll_centre_y_mm"]) > 10.0

@@ -305,8 +305,15 @@ def carrier_twists(model, U, action, J=None, *, wheel=None, steer: bool | None =
     df = np.zeros(model.n_unknowns)
     df[6 * e + 2] = 1.0
     df[6 * e + 3: 6 * e + 6] = _cross(arm, [0.0, 0.0, 1.0])
-    springs = {r.name for r in model.spring_rods if r.role in SPRING_ROLES}
-    out = {"bump": _twist(model, U, -np.linalg.solve(J, df), springs, wheel.carrier)}
+    # the springs of this wheel's corner (an axle's other corner has its own)
+    springs = {r.name for r in model.spring_rods
+               if r.role in SPRING_ROLES and model.element_wheel.get(r.name, wheel.name) == wheel.name}
+    dU_bump = -np.linalg.solve(J, df)
+    out = {"bump": _twist(model, U, dU_bump, springs, wheel.carrier)}
+    for bar in model.anti_roll_bars:  # the bar's arm on this wheel's side: its rotation per unit bump force
+        for arm, body in zip(bar.arms, bar.attach_to):
+            if model.element_wheel.get(body) == wheel.name:
+                out[f"arm:{bar.name}"] = _twist(model, U, dU_bump, (), arm)
     if steer is None:
         steer = not wheel.steering_axis
     if steer:

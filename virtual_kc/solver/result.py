@@ -221,7 +221,10 @@ class SolveResult:
         """Geometry metrics of this state (caster, kingpin inclination, scrub, roll centre, ...; see
         :mod:`virtual_kc.kc.metrics`), config units, per wheel with its channel prefix; on an axle of
         a left and a right wheel also the axle's kinematic roll centre from both sides' front-view
-        lines (``axle_roll_centre_height_mm``, ``axle_roll_centre_y_mm``). NaN where the tangent is
+        lines (``axle_roll_centre_height_mm`` above the ground the contact patches stand on,
+        ``axle_roll_centre_y_mm``) and each anti-roll bar's motion ratio per wheel
+        (``<wheel>.<bar>.motion_ratio_deg_per_mm``: its arm's turn about the bar axis per mm of that
+        wheel's bump, under the same vertical contact-patch force). NaN where the tangent is
         singular."""
         from ..kc.metrics import axle_roll_centre, carrier_twists, nan_metrics, state_metrics
         m = self.model
@@ -234,18 +237,26 @@ class SolveResult:
                 tw = twists[w.name] = carrier_twists(m, self.x, self.action, J, wheel=w)
                 out.update({p + k: v for k, v in state_metrics(self, J, wheel=w, side_sign=w.side_sign,
                                                                twists=tw).items()})
+                for bar in m.anti_roll_bars:  # the bar's motion ratio: its arm's turn per mm of this wheel's bump
+                    arm = tw.get(f"arm:{bar.name}")
+                    if arm is not None:
+                        dz = tw["bump"].velocity_of(self.wheel_states[w.name].centre_mm)[2]
+                        out[f"{p}{bar.name}.motion_ratio_deg_per_mm"] = float(
+                            np.degrees(arm.omega @ bar.axis) / dz) if dz else float("nan")
             if self._axle_pair() is not None:
                 Lw, Rw = self._axle_pair()
                 cps = [self.wheel_states[w.name].contact_patch_mm for w in (Lw, Rw)]
                 vs = [twists[w.name]["bump"].velocity_of(c) for w, c in zip((Lw, Rw), cps)]
                 rc = axle_roll_centre(cps[0], vs[0], cps[1], vs[1])
+                ground = 0.5 * (cps[0][2] + cps[1][2])  # the height above the ground the contact patches stand on
                 out["axle_roll_centre_height_mm"], out["axle_roll_centre_y_mm"] = (
-                    (float(np.clip(rc[1], -1e6, 1e6)), float(np.clip(rc[0], -1e6, 1e6))) if rc else (1e6, 0.0))
+                    (float(np.clip(rc[1] - ground, -1e6, 1e6)), float(np.clip(rc[0], -1e6, 1e6))) if rc else (1e6, 0.0))
         except np.linalg.LinAlgError:
             out = {}
             for w in m.wheels:
                 p = m.channel_prefix(w)
                 out.update({p + k: v for k, v in nan_metrics(m).items()})
+                out.update({f"{p}{bar.name}.motion_ratio_deg_per_mm": float("nan") for bar in m.anti_roll_bars})
             if self._axle_pair() is not None:
                 out["axle_roll_centre_height_mm"] = out["axle_roll_centre_y_mm"] = float("nan")
         return out
