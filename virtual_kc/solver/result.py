@@ -173,8 +173,21 @@ class SolveResult:
 
         Per wheel: the wheel channels (and its pad force), named with the wheel's prefix on an
         axle (``front_left.dToe_deg``) and without on a single corner (``dToe_deg``); then every
-        spring rod's force and deformation, ``rack_force_N`` and each anti-roll bar's twist and
-        torque."""
+        spring rod's force and deformation, ``rack_force_N``, the geometry metrics
+        (:attr:`geometry`), an axle's roll and each anti-roll bar's twist and torque."""
+        head, tail = self._kc_channels
+        return {**head, **self.geometry, **tail}
+
+    @cached_property
+    def kc_channels(self) -> dict:
+        """:attr:`channels` without the geometry metrics (what a study that fits no geometry
+        channel needs: the metrics cost an exact Jacobian and a few solves per state)."""
+        head, tail = self._kc_channels
+        return {**head, **tail}
+
+    @cached_property
+    def _kc_channels(self) -> tuple:
+        """(the channels before the geometry metrics, the channels after them)."""
         m = self.model
         det = self.details
         ch = {}
@@ -200,15 +213,14 @@ class SolveResult:
             if w.name in pads:
                 ch[m.channel_prefix(w) + "pad_force_N"] = float(det["act_force_N"][0, pads[w.name]])
         ch["rack_force_N"] = float(det["W_rack"][0, :3] @ m.rack_axis)
-        ch.update(self.geometry)
-        ch.update(self._roll_channels(pads))
+        tail = dict(self._roll_channels(pads))
         if m.anti_roll_bars:
             idx = {b.name: k for k, b in enumerate(m.bushings)}
             for bar in m.anti_roll_bars:
                 k = idx[bar.torsion_bushing]
-                ch[f"{bar.name}.twist_deg"] = float(det["q"][0, k, bar.twist_direction])
-                ch[f"{bar.name}.torque_Nm"] = float(det["f_loc"][0, k, bar.twist_direction]) / 1000.0
-        return ch
+                tail[f"{bar.name}.twist_deg"] = float(det["q"][0, k, bar.twist_direction])
+                tail[f"{bar.name}.torque_Nm"] = float(det["f_loc"][0, k, bar.twist_direction]) / 1000.0
+        return ch, tail
 
     @cached_property
     def exact_tangent(self) -> np.ndarray:

@@ -135,6 +135,13 @@ class _Plan:
         self.fits = {r.name: resolve(reqs[r.gradient], seq, model.side_sign) for r in evaluation.responses
                      if r.gradient}
         self.step_of = {s.label: j for j, s in enumerate(self.specs)}
+        # the geometry metrics cost an exact Jacobian per step: only when a response needs them
+        from ..kc.metrics import nan_metrics
+        geometry = set(nan_metrics(model))
+        wanted = {r.channel for r in evaluation.responses if not r.gradient}
+        for f in self.fits.values():
+            wanted.update((f["channel"], f["regressor"], f["input"]))
+        self.needs_geometry = bool(wanted & geometry)
 
 
 class ChunkEvaluator:
@@ -197,8 +204,9 @@ class ChunkEvaluator:
                 r = dict(spec.inputs)
                 r["converged"] = "true" if ok else "false"
                 if ok:
-                    r.update(res.channels)
-                    channels[j] = res.channels
+                    ch = res.channels if plan.needs_geometry else res.kc_channels
+                    r.update(ch)
+                    channels[j] = ch
                 rows.append(r)
             for rsp in plan.responses:
                 if rsp.gradient:
