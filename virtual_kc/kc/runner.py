@@ -207,16 +207,7 @@ def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: S
 
 def _iterate(specs, variants, plan, options, comp, on_failure, modal=None):
     for spec, res, extra in _results(specs, variants, plan, options, on_failure):
-        C = None
-        if comp is not None:
-            n = 6 * len(res.model.wheels)  # every wheel centre's compliance on an axle
-            C = np.full((n, n), np.nan)
-            if res.converged:
-                try:
-                    C = np.asarray(comp(res), float)
-                except (np.linalg.LinAlgError, ValueError, FloatingPointError):
-                    C = np.full((n, n), np.nan)
-        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=C)
+        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=compliance_of(comp, res))
         rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
         if modal is not None:
             rec = replace(rec, channels={**rec.channels, **modal(res if rec.converged else None)})
@@ -245,6 +236,21 @@ def _results(specs, variants, plan, options, on_failure):
             return
 
 
+def compliance_of(comp, res):
+    """The wheel-centre compliance ``comp(res)`` of a converged result (every wheel's on an axle:
+    (6 W, 6 W)), NaN of that shape when it did not converge or the tangent is singular; None
+    without ``comp``."""
+    if comp is None:
+        return None
+    if res.converged:
+        try:
+            return np.asarray(comp(res), float)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+            pass
+    n = 6 * len(res.model.wheels)
+    return np.full((n, n), np.nan)
+
+
 def _load_at_text(la) -> str:
     return la if isinstance(la, str) else "[" + ", ".join(f"{v:g}" for v in la) + "]"
 
@@ -259,4 +265,4 @@ def resolve_model(model, seq: Sequence):
     return model
 
 
-__all__ = ["iter_steps", "iter_results", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "ON_FAILURE"]
+__all__ = ["iter_steps", "iter_results", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "compliance_of", "ON_FAILURE"]

@@ -112,12 +112,16 @@ class McapSink:
             shared with the live publisher so both stamp alike.
         setup: the ``setup`` text (default: :func:`setup_text` of model and sequence).
         flush_every: close the chunk every this many steps (1: lose at most one step on SIGKILL).
+        flush_interval_s: also close it when the last close is this old (None: by count only);
+            with a large ``flush_every``, a SIGKILL loses at most this much of the run, and the
+            file has one chunk (and one chunk index in memory) per interval, not per step.
         overwrite: replace an existing bag.
         extra_metadata: more string key/values for the ``virtual_kc`` metadata record.
         meta: the run metadata (:func:`virtual_kc.kc.rows.run_meta`) that, with the CSV rows on
             ``status``, determines ``summary.json``; stored as the metadata record
             ``virtual_kc/run_meta`` (key ``json``) so that ``virtual-kc export`` can rebuild it.
             May also be given later with :meth:`set_run_meta`.
+        qos: the per-step topics' recorded QoS instead of the one for ``n_steps`` (the live rig's).
     """
 
     def __init__(self, path: str | Path, *, model: Any, sequence: Any = None,
@@ -125,7 +129,8 @@ class McapSink:
                  context: PublishContext | None = None, setup: str | None = None,
                  flush_every: int = 1, overwrite: bool = False,
                  extra_metadata: Mapping[str, str] | None = None,
-                 meta: Mapping[str, Any] | None = None) -> None:
+                 meta: Mapping[str, Any] | None = None, qos: Any = None,
+                 flush_interval_s: float | None = None) -> None:
         self.path = Path(path)
         self.model = model
         self.sequence = sequence
@@ -133,9 +138,12 @@ class McapSink:
         self.context = context or current_context() or PublishContext()
         self.setup = setup if setup is not None else setup_text(model, sequence)
         self.flush_every = max(1, int(flush_every))
+        self.flush_interval_s = flush_interval_s
+        self._last_flush = time.monotonic()
         self.extra_metadata = {str(k): str(v) for k, v in (extra_metadata or {}).items()}
         self._layout = layout_of_model(model)
-        self._qos = {s.name: s.qos for s in topic_specs(n_steps=self.n_steps, **self._layout)}
+        self._qos = {s.name: s.qos if qos is None or s.name == SETUP_TOPIC else qos
+                     for s in topic_specs(n_steps=self.n_steps, **self._layout)}
         self._types = {s.name: s.msgtype for s in topic_specs(**self._layout)}
         self._writer = Ros2McapWriter(self.path, bag_dir=bag_dir, overwrite=overwrite,
                                       max_chunk_messages=None)
@@ -241,9 +249,41 @@ class McapSink:
             self._steps += 1
             self._last_index = int(step.index)
             self._since_flush += 1
-            if self._since_flush >= self.flush_every:
+            if self._since_flush >= self.flush_every or (
+                    self.flush_interval_s is not None
+                    and time.monotonic() - self._last_flush >= self.flush_interval_s):
                 self._writer.flush()
                 self._since_flush = 0
+                self._last_flush = time.monotonic()
+
+    def register_topics(self, extra=()) -> None:
+        """Write every topic's Schema and Channel now instead of with its first message (the live
+        rig: before the first command, off its latency). ``extra``: more ``(relative_topic,
+        msgtype, qos)``."""
+        with hold_signals():
+            for rel, msgtype in self._types.items():
+                self._writer.add_topic(self.context.topic(rel), msgtype, self._qos[rel])
+            for rel, msgtype, qos in extra:
+                self._writer.add_topic(self.context.topic(rel), msgtype, qos)
+
+    def write_serialized(self, relative_topic: str, msgtype: str, data: bytes, stamp_ns: int,
+                         qos: Any = None) -> None:
+        """Record one message outside the step stream (CDR bytes): the live rig's commands
+        (``qos``: the subscription's) and the ``status`` of a command it rejected."""
+        if not self._writer.is_open:
+            raise RuntimeError("McapSink is not open")
+        with hold_signals():
+            self._write_setup()
+            self._writer.write_serialized(self.context.topic(relative_topic), msgtype, data,
+                                          int(stamp_ns), qos or self._qos.get(relative_topic))
+
+    def flush(self) -> None:
+        """Close the open chunk and hand it to the OS now."""
+        if self._writer.is_open:
+            with hold_signals():
+                self._writer.flush()
+                self._since_flush = 0
+                self._last_flush = time.monotonic()
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Write another metadata record now (e.g. what the run pipeline knows at its end)."""
