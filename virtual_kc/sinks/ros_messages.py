@@ -578,7 +578,9 @@ def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping
 
 
 def _stamp_pair(stamp) -> tuple[int, int]:
-    """A ``builtin_interfaces/Time`` or integer nanoseconds as ``(sec, nanosec)``."""
+    """A ``builtin_interfaces/Time`` or integer nanoseconds as ``(sec, nanosec)`` (None: zero)."""
+    if stamp is None:
+        return 0, 0
     if isinstance(stamp, int):
         return stamp // 1_000_000_000, stamp % 1_000_000_000
     return int(stamp.sec), int(stamp.nanosec)
