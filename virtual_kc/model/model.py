@@ -908,41 +908,6 @@ def _angles_deg(R) -> tuple:
     return tuple(float(a) + 0.0 for a in np.rad2deg(angles_from_matrix(R)))
 
 
-def _steering_axis(wf: Field, carrier, body_specs, rod_specs, bushings, point, hardpoints) -> tuple:
-    """``wheel.steering_axis``: [upper, lower] hardpoints of the carrier or of an element bushed to it."""
-    if not wf.has("steering_axis"):
-        return ()
-    af = wf.get("steering_axis")
-    items = af.list("two hardpoint names [upper, lower] on the steering axis", min_len=2)
-    if len(items) != 2:
-        raise af.error(f"a list of {len(items)} items", "two hardpoint names [upper, lower] on the steering axis")
-    near = {carrier}  # the carrier and every element (not the chassis or the rack) bushed to it
-    for b in bushings:
-        if carrier in (b.side_a, b.side_b):
-            near.update(n for n in (b.side_a, b.side_b) if n not in (GROUND, RACK))
-    carried = {}
-    for n in near:
-        if n in body_specs:
-            carried.update((p, n) for p in body_specs[n][0])
-        elif n in rod_specs:
-            carried.update((p, n) for p in rod_specs[n][0])
-    carried.update((b.at, b.side_b) for b in bushings if b.side_a in near or b.side_b in near)
-    names = []
-    for it in items:
-        n = point(it)
-        if n not in carried and n not in (wf.value.get("centre"), wf.value.get("contact_patch")):
-            raise it.error(f"the hardpoint {n!r}, which neither the carrier {carrier!r} nor an element bushed to it carries",
-                           "a point of the wheel carrier (ball joint) or of an element bushed to it (strut top mount)")
-        names.append(n)
-    d = float(np.linalg.norm(hardpoints[names[0]] - hardpoints[names[1]]))
-    if d < 1.0:
-        raise af.error(f"two points {d:.3g} mm apart", "two distinct points at least 1 mm apart")
-    if hardpoints[names[0]][2] <= hardpoints[names[1]][2]:
-        raise af.error(f"the upper point {names[0]!r} not above the lower point {names[1]!r}",
-                       "[upper, lower]: the first point higher (Z) than the second")
-    return tuple(names)
-
-
 def _frozen(a):
     a = np.array(a, dtype=float)
     a.setflags(write=False)
