@@ -375,3 +375,18 @@ def test_the_axle_roll_centre_from_both_sides(axle):
     assert ch["front_left.roll_centre_height_mm"] == pytest.approx(ch["front_right.roll_centre_height_mm"], abs=1e-6)
     loaded = solve(axle, _static(axle, fy=(-3000.0, -3000.0))).channels
     assert abs(loaded["axle_roll_centre_y_mm"]) > 10.0
+
+
+def test_modes_of_the_axle_heave_and_roll(axle):
+    """Wheel hop in phase (heave) is the corner's: the bar does not twist; in opposition (roll) the
+    bar's roll wheel rate adds: f_roll / f_heave = sqrt((k_wheel + k_bar) / k_wheel)."""
+    from virtual_kc import modes
+    corner = load_model(CONFIG / "double_wishbone.yaml")
+    f_corner = modes(solve(corner, LoadCase.at_wheel(corner, (0.0, 0.0, 4709.0)))).frequencies_Hz[0]
+    mr = modes(solve(axle, _static(axle)))
+    heave, roll = mr.frequencies_Hz[0], mr.frequencies_Hz[1]
+    assert heave == pytest.approx(f_corner, rel=1e-6)
+    k_wheel = _opposed_rate(_axle_variant("rate_Nm_per_deg: 20", "rate_Nm_per_deg: 0"))
+    k_axle = _opposed_rate(axle)
+    # the free wheel (no pad) against the pad's displacement control: the ratio of the rates holds
+    assert roll / heave == pytest.approx(math.sqrt(k_axle / k_wheel), rel=0.02)

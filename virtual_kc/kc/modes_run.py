@@ -120,7 +120,9 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
     track = []
     chosen = None
     if seq is None:
-        res = solve(mdl, LoadCase.at_wheel(mdl, (0.0, 0.0, float(wheel_load_N))))
+        from ..solver.loads import wheel_load
+        # the static load on every wheel (an axle's too), at the contact patches
+        res = solve(mdl, LoadCase(loads=tuple(wheel_load(w, (0.0, 0.0, float(wheel_load_N))) for w in mdl.wheels)))
         where = {"label": "static", "phase": "", "inputs": {"Fz_N": float(wheel_load_N)}}
         if not res.converged:
             raise ValueError(f"the static equilibrium did not converge: {res.message}")

@@ -698,7 +698,8 @@ def render_geometry_png(scene: dict, title="") -> bytes:
             if segs:
                 q = proj(np.vstack(segs))
                 ax.plot(q[:, 0], q[:, 1], color=col, lw=lw, label=name, solid_capstyle="round")
-            for Rw, cw in (scene["wheels"][k] if "wheels" in scene else [(R, c)]):  # an axle: every wheel
+            wheels = scene.get("wheels") or ()
+            for Rw, cw in (wheels[k] if k < len(wheels) else [(R, c)]):  # an axle: every wheel (of the shapes it has)
                 circ = proj(np.vstack([_wheel_circle(cw, Rw, radius_mm), np.full((1, 3), np.nan), cw[None, :]]))
                 ax.plot(circ[:-2, 0], circ[:-2, 1], color=col, lw=0.9, ls=":")
                 ax.plot(circ[-1:, 0], circ[-1:, 1], "+", color=col, ms=7)
