@@ -494,7 +494,7 @@ class _Builder:
     def _new_hardpoint(self, fld: Field, name: str, xyz):
         if name in self.hardpoints:
             raise fld.error(f"the hardpoint name {name!r} again", "a hardpoint name not used by a corner")
-        self.hardpoints[name] = np.array(xyz, float)
+        self.hardpoints[name] = _frozen(xyz)
 
     def _new_element(self, fld: Field, name: str, what: str):
         if name in (GROUND, RACK):
