@@ -5,8 +5,8 @@ import numpy as np
 
 from .cases import AGREE_TOL
 
-SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "e2e",
-            "discovery", "long_run", "live", "agreement", "targets")
+SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
+            "first_run", "discovery", "long_run", "modes", "study", "live", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -102,6 +102,24 @@ def targets(results) -> list:
     else:
         add("10,000 variant solves", "<= 5 s", None, None, note=_why(b))
 
+    ax = results.get("axle", {})
+    if _ok(ax) and ax.get("models"):
+        for name, r in ax["models"].items():
+            add(f"axle from rest ({r['n_unknowns']} unknowns)", "<= 3 ms", r["from_rest_worst_median_ms"],
+                r["from_rest_worst_median_ms"] <= 3.0, note=f"{name}, slowest of 3 cases (medians)")
+            add("axle warm sweep step: median", "<= 1 ms", r["warm_median_ms"], r["warm_median_ms"] <= 1.0,
+                note=f"{name}; p99 {r['warm_p99_ms']:.3g} ms, {r['warm_mean_iterations']:.2g} iterations")
+    else:
+        add("axle from rest / warm step", "<= 3 ms / <= 1 ms", None, None, note=_why(ax))
+    mo = results.get("modes", {})
+    paper = (mo.get("models") or {}).get("double_wishbone.yaml") if _ok(mo) else None
+    if paper:
+        add("all modes of the paper's model at one equilibrium", "<= 5 ms", paper["median_ms"],
+            paper["median_ms"] <= 5.0, note=f"median; best {paper['best_ms']:.3g} ms, cpu {paper['cpu_median_ms']:.3g} ms; "
+                                            f"{paper['n_modes']} modes", limit_ms=paper["median_ms"])
+    else:
+        add("all modes of the paper's model at one equilibrium", "<= 5 ms", None, None, note=_why(mo))
+
     e = results.get("e2e", {})
     rig = e.get("rig", {}) if _ok(e) else {}
     if rig.get("available") and rig.get("succeeded"):
@@ -116,6 +134,30 @@ def targets(results) -> list:
         add("whole lateral rig run (wall)", "<= 3 s", None, None, unit="s", note=why)
         add("rig peak RSS", "reported", None, None, unit="MB", note=why)
 
+    st = results.get("study", {})
+    if _ok(st):
+        add("study: build one variant (hardpoint perturbation)", "<= 1 ms", st["build_variant_ms"],
+            st["build_variant_ms"] <= 1.0, note=f"CPU {st['build_variant_cpu_ms']:.3g} ms")
+        f = st["full"]
+        n = f["variants"]
+        t = st["full_extrapolated_to_100k_s"]
+        add("study: 100,000 variants, 2 local workers", "<= 300 s", t, t <= 300.0, unit="s",
+            note=("measured" if n == 100_000 else f"measured {n:,}, scaled to 100,000")
+            + f"; on 2 unshared cores (workers' CPU time) {st['full_100k_unshared_estimate_s']:.0f} s")
+        sp = st["speedup_2_workers"]
+        add("study: 2 workers vs --serial", ">= 1.8x", sp, sp >= 1.8, unit="x",
+            note=f"wall-clock throughput; from CPU time {st['speedup_2_workers_cpu']:.2f}x")
+        chunk_ms = f["chunk_size"] * (f["steady_cpu_ms_per_variant"] or 0.0)
+        ov = st["overhead"]["ms_per_task"]
+        add("study: scheduler round trip per chunk", "< 5 % of a chunk", ov, (ov < 0.05 * chunk_ms) if chunk_ms else None,
+            note=f"chunks of {f['chunk_size']} variants ({chunk_ms / 1e3:.2g} s CPU); projection 10^6 on 64 workers "
+                 f"{st['projection_1e6_on_64']['seconds']:.0f} s")
+    else:
+        add("study: 100,000 variants, 2 local workers", "<= 300 s", None, None, unit="s", note=_why(st))
+    fr = results.get("first_run")
+    if isinstance(fr, dict) and not fr.get("skipped"):
+        from .first_run import targets as first_run_targets
+        first_run_targets(fr if _ok(fr) else {"reason": _why(fr)}, add)
     lv = results.get("live", {})
     k = (lv.get("rates") or {}).get("1000") if _ok(lv) else None
     if k and not k.get("error"):
@@ -270,6 +312,10 @@ def text(results) -> str:
                      + "); offline run "
                      f"{' '.join(pa.get('offline_without', []))}: {_f(pa.get('offline_bare_wall_s'), '.2f')} s")
         L.append("")
+    fr = results.get("first_run", {})
+    if _ok(fr):
+        from .first_run import text_lines as first_run_lines
+        L += first_run_lines(fr) + [""]
     di = results.get("discovery", {})
     if _ok(di):
         from .discovery import text_lines as discovery_lines
@@ -278,6 +324,10 @@ def text(results) -> str:
     if _ok(lr):
         from .long_run import text_lines
         L += text_lines(lr) + [""]
+    mo = results.get("modes", {})
+    if _ok(mo):
+        from .modes import text_lines as modes_lines
+        L += modes_lines(mo) + [""]
     lv = results.get("live", {})
     if _ok(lv):
         from .live import text_lines as live_lines
@@ -367,6 +417,10 @@ def markdown(results) -> str:
         if tl:
             rows.append("| `rig` timeline, one more run with `--debug` (s since the process started) | "
                         + ", ".join(f"{k} {v:.2f}" for k, v in tl.items()) + " | - | - |")
+    fr = results.get("first_run", {})
+    if _ok(fr):
+        from .first_run import markdown_rows as first_run_rows
+        rows += first_run_rows(fr)
     di = results.get("discovery", {})
     if _ok(di):
         from .discovery import markdown_rows as discovery_rows

@@ -3,6 +3,8 @@
     virtual-kc run --sequence S [--model M] [--out DIR] [--force] [--on-failure stop|continue]
                    [--no-mcap] [--no-rerun] [--exaggerate N] [--debug]
     virtual-kc validate FILE [FILE ...] [--kind model|sequence]
+    virtual-kc modes --model M [--sequence S [--step LABEL] [--every-step]] [--out DIR] ...
+    virtual-kc study STUDY [--out DIR] [--workers N | --scheduler ADDRESS | --serial] [--resume]
     virtual-kc export ...    (virtual_kc.recording.export)
     virtual-kc replay ...    (virtual_kc.ros.replay)
 
@@ -32,7 +34,7 @@ def _one_line(e: BaseException) -> str:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description="virtual K&C rig for passenger-car suspensions")
-    sub = p.add_subparsers(dest="command", metavar="{run,validate,export,replay}")
+    sub = p.add_subparsers(dest="command", metavar="{run,validate,modes,study,export,replay}")
     r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
     r.add_argument("--sequence", "-s", required=True, help="test sequence: a path or a bundled name (e.g. lateral)")
     r.add_argument("--model", "-m", help="model file (default: the sequence's model)")
@@ -47,11 +49,41 @@ def _parser() -> argparse.ArgumentParser:
                    help="magnification of the deflections in the Rerun view (default 20)")
     r.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
                    help="progress bar on stderr (auto: only when stderr is a terminal)")
+    r.add_argument("--modes", action="store_true",
+                   help="also report each step's natural frequencies as channels (the model needs masses)")
     r.add_argument("--debug", action="store_true", help="show tracebacks")
     v = sub.add_parser("validate", help="load model files or test sequences and report OK or the error")
     v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
-    v.add_argument("--kind", choices=("auto", "model", "sequence"), default="auto")
+    v.add_argument("--kind", choices=("auto", "model", "sequence", "study"), default="auto")
     v.add_argument("--debug", action="store_true")
+    mo = sub.add_parser("modes", help="natural frequencies and mode shapes at an equilibrium (docs/modes.md)")
+    mo.add_argument("--model", "-m", help="model file (default: the sequence's model)")
+    mo.add_argument("--sequence", "-s", help="take the equilibrium from this test sequence")
+    mo.add_argument("--step", help="label of the sequence step (default: its first step)")
+    mo.add_argument("--every-step", action="store_true", help="modes at every step of the sequence, tracked")
+    mo.add_argument("--out", "-o", help="output folder (default runs/modes-<name>-<YYYYmmdd-HHMMSS>/)")
+    mo.add_argument("--force", action="store_true", help="reuse an existing folder (removes only the files it writes)")
+    mo.add_argument("--wheel-load-N", type=float, default=4709.0, metavar="F",
+                    help="without a sequence: static vertical wheel load at the contact patch (default 4709 N)")
+    mo.add_argument("--tyre-rate-N-per-mm", type=float, default=None, metavar="K",
+                    help="vertical tyre spring at the contact patch (default: none, the wheel is free)")
+    mo.add_argument("--modes", type=int, default=6, metavar="N", help="modes drawn and animated (default 6)")
+    mo.add_argument("--no-rerun", action="store_true", help="do not write modes.rrd")
+    mo.add_argument("--no-report", action="store_true", help="do not write report.html")
+    mo.add_argument("--debug", action="store_true", help="show tracebacks")
+    st = sub.add_parser("study", help="run a design study (DOE, tolerance Monte Carlo, sensitivity) on Dask")
+    st.add_argument("study", help="study file: a path or a bundled name (e.g. hardpoint_tolerance)")
+    st.add_argument("--out", "-o", help="study folder (default runs/study-<name>-<YYYYmmdd-HHMMSS>/)")
+    eng = st.add_mutually_exclusive_group()
+    eng.add_argument("--workers", type=int, metavar="N",
+                     help="worker processes of the local Dask cluster (default: the usable cores)")
+    eng.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
+    eng.add_argument("--serial", action="store_true", help="no Dask: one chunk after the other in this process")
+    st.add_argument("--resume", action="store_true", help="finish the study in --out, skipping the chunks written")
+    st.add_argument("--no-plots", action="store_true", help="write no plots and no report.html")
+    st.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
+                    help="progress bar on stderr (auto: only when stderr is a terminal)")
+    st.add_argument("--debug", action="store_true", help="show tracebacks")
     sub.add_parser("export", help="export a recording (see virtual-kc export --help)", add_help=False)
     sub.add_parser("replay", help="replay a recording on ROS topics (see virtual-kc replay --help)", add_help=False)
     return p
@@ -68,6 +100,10 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     if args.command == "run":
         return _run(args)
+    if args.command == "modes":
+        return _modes(args)
+    if args.command == "study":
+        return _study(args)
     return _validate(args)
 
 
@@ -89,6 +125,19 @@ def _delegate(cmd: str, argv) -> int:
 
 
 
+def _failed(e: Exception, debug: bool) -> int:
+    """One line on stderr (the traceback with --debug) and the exit code: bad input
+    (VirtualKCError, ValueError) 2, anything else an internal error 1."""
+    from .errors import VirtualKCError
+    if debug:
+        traceback.print_exc()
+    if isinstance(e, (VirtualKCError, ValueError)):
+        _error(_one_line(e))
+        return EXIT_BAD_INPUT
+    _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
+    return EXIT_FAILED
+
+
 def _run(args) -> int:
     # first: the side process imports rerun and matplotlib while this one imports the solver
     from .sinks.side_process import side_processes_for
@@ -97,9 +146,11 @@ def _run(args) -> int:
         return _run_with(args, sides)
 
 
-def _run_with(args, sides) -> int:
+def _guarded(args, call, kept: str, bad_input=()):
+    """``call()`` with SIGTERM raising RunTerminated. Returns ``(result, None)``, or ``(None, exit
+    code)`` after one error line (``kept`` says what the interrupted command leaves behind)."""
     from .errors import VirtualKCError
-    from .kc.run import RunTerminated, run_sequence
+    from .signals import RunTerminated
 
     def on_term(signum, frame):
         raise RunTerminated()
@@ -109,32 +160,60 @@ def _run_with(args, sides) -> int:
     except ValueError:  # not in the main thread
         old = None
     try:
-        progress = {"auto": None, "on": True, "off": False}[args.progress]
-        out = run_sequence(args.sequence, model=args.model, out_dir=args.out, force=args.force,
-                           on_failure=args.on_failure, mcap=not args.no_mcap, rerun=None if args.no_rerun else "file",
-                           exaggerate=args.exaggerate, progress=progress, plots=not args.no_plots,
-                           side_processes=sides)
+        return call(), None
     except KeyboardInterrupt:
-        _error("interrupted (SIGINT); the files written so far are closed and valid")
-        return EXIT_SIGINT
+        _error(f"interrupted (SIGINT); {kept}")
+        return None, EXIT_SIGINT
     except RunTerminated:
-        _error("terminated (SIGTERM); the files written so far are closed and valid")
-        return EXIT_SIGTERM
-    except (VirtualKCError, ValueError) as e:
+        _error(f"terminated (SIGTERM); {kept}")
+        return None, EXIT_SIGTERM
+    except (VirtualKCError, ValueError) + tuple(bad_input) as e:
         if args.debug:
             traceback.print_exc()
         _error(_one_line(e))
-        return EXIT_BAD_INPUT
+        return None, EXIT_BAD_INPUT
     except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
         if args.debug:
             traceback.print_exc()
         _error(f"internal error: {type(e).__name__}: {_one_line(e)} (run with --debug for the traceback)")
-        return EXIT_FAILED
+        return None, EXIT_FAILED
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+
+
+def _run_with(args, sides) -> int:
+    from .kc.run import run_sequence
+
+    progress = {"auto": None, "on": True, "off": False}[args.progress]
+    out, rc = _guarded(args, lambda: run_sequence(
+        args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
+        mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
+        progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes),
+        "the files written so far are closed and valid")
+    if out is None:
+        return rc
     _print_outcome(out)
     return out.exit_code
+
+
+def _modes(args) -> int:
+    try:
+        if args.model is None and args.sequence is None:
+            raise ValueError("give --model M (or --sequence S, whose model is used)")
+        if args.modes < 1:
+            raise ValueError(f"--modes must be at least 1, got {args.modes}")
+        from .kc.modes_run import print_outcome, run_modes
+        out = run_modes(args.model, args.sequence, step=args.step, every_step=args.every_step, out_dir=args.out,
+                        force=args.force, wheel_load_N=args.wheel_load_N, tyre_rate_N_per_mm=args.tyre_rate_N_per_mm,
+                        n_report=args.modes, rerun=not args.no_rerun, report=not args.no_report)
+    except KeyboardInterrupt:
+        _error("interrupted (SIGINT)")
+        return EXIT_SIGINT
+    except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
+        return _failed(e, args.debug)
+    print_outcome(out)
+    return EXIT_OK
 
 
 def _print_outcome(out) -> None:
@@ -153,13 +232,54 @@ def _print_outcome(out) -> None:
         print(f"  FAILED step {f['step']} {f['label']}: {f['message']}")
     for n in out.notes:
         print(f"  note: {n}")
+    from .kc.validity import summary_line
+    line = summary_line(out.summary)
+    if line:
+        print(f"  {line}")
     print(f"  -> {out.run_dir}")
+
+
+def _study(args) -> int:
+    if args.workers is not None and args.workers < 1:
+        _error("--workers: expected a whole number of worker processes, 1 or more")
+        return EXIT_BAD_INPUT
+    if args.resume and not args.out:
+        _error("--resume: give the study folder to finish with --out DIR")
+        return EXIT_BAD_INPUT
+    backend = "serial" if args.serial else ("scheduler" if args.scheduler else "local")
+
+    def call():
+        from .study.engine import run_study
+        return run_study(args.study, out_dir=args.out, backend=backend, workers=args.workers,
+                         scheduler=args.scheduler, resume=args.resume,
+                         progress={"auto": None, "on": True, "off": False}[args.progress], report=not args.no_plots)
+
+    out, rc = _guarded(args, call, "the chunks written so far are kept (finish with --resume --out DIR)",
+                       bad_input=(OSError,))
+    if out is None:
+        return rc
+    s = out.summary
+    v = s["variants"]
+    print(f"{s['study']} on {s['model']}: {v['converged']}/{v['total']} variants converged "
+          f"({out.backend}; {out.chunks_run} chunks run, {out.chunks_skipped} skipped; {out.wall_s:.1f} s)")
+    for name, e in s["responses"].items():
+        st = e["stats"]
+        if st.get("n"):
+            print(f"  {name} [{e['unit']}]: nominal {e['nominal']:.5g}, mean {st['mean']:.5g}, std "
+                  f"{(st['std'] or 0):.3g}, p5..p95 {st['percentiles']['p5']:.5g} .. {st['percentiles']['p95']:.5g}")
+        else:
+            print(f"  {name} [{e['unit']}]: no converged value")
+    for f in v["failures"][:5]:
+        print(f"  NOT CONVERGED variant {f['variant']}: {f['message']}")
+    print(f"  -> {out.out_dir}")
+    return out.exit_code
 
 
 def _kind_of(name: str) -> str:
     from .model.yamlio import load_yaml
     from .resources import resolve_resource
-    for kind in ("test_sequences", "config"):
+    default = {"test_sequences": "sequence", "config": "model", "studies": "study"}
+    for kind in ("test_sequences", "config", "studies"):
         try:
             path = resolve_resource(name, kind)
         except (FileNotFoundError, ValueError):
@@ -167,13 +287,15 @@ def _kind_of(name: str) -> str:
         try:
             data, _ = load_yaml(path)
         except Exception:  # noqa: BLE001 - the real load reports it
-            return "sequence" if kind == "test_sequences" else "model"
+            return default[kind]
         if isinstance(data, dict):
             if "phases" in data:
                 return "sequence"
             if "hardpoints" in data:
                 return "model"
-        return "sequence" if kind == "test_sequences" else "model"
+            if "evaluate" in data or "factors" in data:
+                return "study"
+        return default[kind]
     return "sequence"
 
 
@@ -183,7 +305,13 @@ def _validate(args) -> int:
     for name in args.files:
         kind = _kind_of(name) if args.kind == "auto" else args.kind
         try:
-            if kind == "model":
+            if kind == "study":
+                from .study.spec import load_study, n_variants
+                st = load_study(name)
+                print(f"OK: study {st.name} ({st.file}; {n_variants(st.design, st.factors)} variants of "
+                      f"{st.model.name}, {len(st.factors)} factors, {st.design.kind}; responses "
+                      f"{', '.join(r.name for r in st.responses)})")
+            elif kind == "model":
                 from .model.model import load_model
                 m = load_model(name)
                 print(f"OK: model {m.name} ({m.file}; {len(m.entities)} elements, {len(m.bushings)} bushings, "

@@ -43,16 +43,24 @@ python_tag.yaml:
   fragment: a YAML syntax error
 duplicate_hardpoint.yaml:
   kind: model
-  field: B
+  field: hardpoints.B
   fragment: found the key 'B' a second time
 duplicate_bushing.yaml:
   kind: model
-  field: A
+  field: bushings.A
   fragment: found the key 'A' a second time
 duplicate_key_in_flow.yaml:
   kind: model
-  field: at
+  field: bushings.A.at
   fragment: found the key 'at' a second time
+dw_duplicate_hardpoint.yaml:
+  kind: model
+  field: hardpoints.TRw
+  fragment: found the key 'TRw' a second time
+dw_duplicate_bushing_type.yaml:
+  kind: model
+  field: bushing_types.chassis_side
+  fragment: found the key 'chassis_side' a second time
 duplicate_body_rod_name.yaml:
   kind: model
   field: spring_rods.upright
@@ -227,6 +235,18 @@ clearance_negative.yaml:
   kind: model
   field: spring_rods.spring.axial.clearance
   fragment: a non-negative clearance
+valid_range_excludes_zero.yaml:
+  kind: model
+  field: spring_rods.spring.axial.valid_range
+  fragment: zero deflection, must be inside
+valid_range_one_number.yaml:
+  kind: model
+  field: bushing_types.soft.x.valid_range
+  fragment: "found a list of 1 items; expected [lowest, highest] deflection in mm"
+stop_travel_negative.yaml:
+  kind: model
+  field: spring_rods.spring.bump_stop.travel_mm
+  fragment: a positive travel in mm beyond the clearance
 table_not_increasing.yaml:
   kind: model
   field: spring_rods.spring.axial.points[2]
@@ -467,8 +487,12 @@ seq_empty.yaml:
   line: 1
 seq_duplicate_key.yaml:
   kind: sequence
-  field: Fz_N
+  field: base.Fz_N
   fragment: found the key 'Fz_N' a second time
+seq_duplicate_key_in_phase.yaml:
+  kind: sequence
+  field: phases[1].sweep.Fy_N.from
+  fragment: found the key 'from' a second time
 seq_hold_negative.yaml:
   kind: sequence
   field: phases[1].hold
@@ -515,3 +539,31 @@ seq_model_is_broken.yaml:
   fragment: 'stiffness_nan.yaml:13: bushing_types.soft.x: found the non-finite number nan'
   line: 13
   file: stiffness_nan.yaml
+axle_corner_missing.yaml:
+  kind: model
+  field: corners.front_left.file
+  fragment: the model file 'no_such_corner.yaml', which does not exist
+axle_drop_link_unknown_body.yaml:
+  kind: model
+  field: anti_roll_bars.bar.drop_links[0].body
+  fragment: the unknown element 'lower_arm'
+axle_bar_pivots_right_first.yaml:
+  kind: model
+  field: anti_roll_bars.bar.pivots
+  fragment: the left pivot first (Y > 0)
+axle_bar_rate_and_torsion.yaml:
+  kind: model
+  field: anti_roll_bars.bar
+  fragment: 'exactly one: rate_Nm_per_deg (N*m/deg) or torsion'
+axle_same_suffix.yaml:
+  kind: model
+  field: corners.front_right
+  fragment: again
+seq_wheel_prefix_on_rack.yaml:
+  kind: sequence
+  field: phases[0].sweep.left.rack_mm
+  fragment: (rack_mm acts on the whole model)
+seq_wheel_prefix_unknown.yaml:
+  kind: sequence
+  field: phases[0].sweep.rear_left.Fy_N
+  fragment: the wheel prefix 'rear_left', which addresses no wheel

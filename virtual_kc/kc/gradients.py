@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 
 
@@ -52,11 +52,14 @@ class GradientDef:
     scale: float  # slope in channel unit per regressor unit -> ``unit``
     window: float  # default half width of the fit window, in the driving input's unit
     definition: str
+    scope: str = "wheel"  # "wheel" (per wheel on an axle), "axle" (one per axle) or "bar" (per anti-roll bar)
+    times: str = ""  # a second channel: the value is the product of both slopes (see bar_roll_stiffness)
 
 
-def _g(name, unit, channel, cs, inputs, regressor, rs, scale, window, definition):
+def _g(name, unit, channel, cs, inputs, regressor, rs, scale, window, definition, scope="wheel", times=""):
     key = name + "_" + unit.replace("/", "_per_").replace(" ", "").replace("*", "")
-    return GradientDef(name, key, unit, channel, cs, tuple(inputs), regressor, rs, scale, window, definition)
+    return GradientDef(name, key, unit, channel, cs, tuple(inputs), regressor, rs, scale, window, definition, scope,
+                       times)
 
 
 CATALOGUE = MappingProxyType({g.name: g for g in (
@@ -90,6 +93,31 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
        "outward wheel-centre displacement per m of bump travel (one wheel, half the axle's track change)"),
     _g("wheel_rate", "N/mm", "pad_force_N", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1.0, 20.0,
        "vertical wheel-pad force per mm of wheel-centre bump travel"),
+    # an axle of a left and a right wheel, in roll (opposed wheel travel)
+    _g("roll_stiffness", "N*m/deg", "roll_moment_Nm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
+       "roll moment the wheel pads put into the body per deg of roll angle (axle)", "axle"),
+    _g("bar_roll_stiffness", "N*m/deg", "{bar}.torque_Nm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+",
+       1.0, 20.0, "the anti-roll bar's share of roll_stiffness: d torque / d roll times d twist / d roll "
+       "(its term of the roll stiffness's elastic energy, k_bar,eff (d twist / d roll)^2)", "bar", "{bar}.twist_deg"),
+    _g("roll_steer", "deg/deg", "dToe_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
+       "toe-in change per deg of roll angle (positive roll: right side down)"),
+    _g("roll_camber", "deg/deg", "dCamber_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
+       "camber change (top outward positive) per deg of roll angle (positive roll: right side down)"),
+    # geometry metrics (virtual_kc.kc.metrics) and the contact-patch and steer-angle habits of rigs
+    _g("steering_gain", "deg/mm", "dSteer_deg", 1, ("rack_mm",), "input", "+", 1.0, 5.0,
+       "road-wheel steer angle (ISO 8855, positive to the left) per mm of rack travel (+Y)"),
+    _g("track_change_cp", "mm/m", "dTrack_cp_mm", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "outward contact-patch displacement (tread change) per m of wheel-centre bump travel"),
+    _g("lateral_compliance_cp", "mm/kN", "dTrack_cp_mm", 1, ("Fy_N", "Fy_wc_N"), "input", "side", 1000.0, 1000.0,
+       "outward contact-patch displacement per kN of outward lateral force"),
+    _g("caster_change", "deg/m", "caster_deg", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "caster angle change (top rearward positive) per m of wheel-centre bump travel"),
+    _g("kingpin_inclination_change", "deg/m", "kingpin_inclination_deg", 1, ("wheel_travel_mm",), "dZ_mm", "+",
+       1000.0, 20.0, "kingpin inclination change (top inboard positive) per m of wheel-centre bump travel"),
+    _g("roll_centre_migration", "mm/m", "roll_centre_height_mm", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,
+       "kinematic roll centre height change per m of wheel-centre bump travel (mirror-symmetric axle)"),
+    _g("scrub_change", "mm/kN", "scrub_radius_mm", 1, ("Fy_N", "Fy_wc_N"), "input", "side", 1000.0, 1000.0,
+       "scrub radius change (axis meeting the ground inboard of the patch positive) per kN of outward lateral force"),
 )})
 """Every gradient a sequence can report, by name."""
 
@@ -137,6 +165,7 @@ def parse_request(fld, seq):
         hint = difflib.get_close_matches(name, choices + list(BY_KEY), n=1, cutoff=0.5)
         raise name_f.error(f"the unknown gradient {name!r}",
                            "one of " + ", ".join(choices) + (f" (did you mean {hint[0]!r}?)" if hint else "")) from None
+    from .sequence import split_input
     varied = _varied_inputs(seq)
     if opts is not None and opts.has("input"):
         inp_f = opts.get("input")
@@ -145,7 +174,7 @@ def parse_request(fld, seq):
             raise inp_f.error(f"the input {inp!r}, which no phase sweeps",
                               f"an input a phase sweeps (the sequence sweeps {', '.join(varied) or 'nothing'})")
     else:
-        cands = [i for i in g.inputs if i in varied]
+        cands = [n for i in g.inputs for n in varied if split_input(n)[1] == i]  # wheel-addressed too
         if not cands:
             raise name_f.error(f"the gradient {g.name!r} in a sequence that does not sweep "
                                + " or ".join(g.inputs),
@@ -156,7 +185,8 @@ def parse_request(fld, seq):
     by = ()
     if opts is not None:
         if opts.has("window"):
-            window = opts.get("window").number(f"a positive half width of the fit window in {_UNITS[inp]}",
+            window = opts.get("window").number(f"a positive half width of the fit window in "
+                                               f"{_UNITS[split_input(inp)[1]]}",
                                                positive=True, max_abs=1e7)
         if opts.has("by"):
             bf = opts.get("by")
@@ -169,23 +199,61 @@ def parse_request(fld, seq):
                                    f"{inp} ({', '.join(x for x in varied if x != inp)})")
                 names.append(n)
             by = tuple(names)
-    key = g.key if inp == g.inputs[0] else f"{g.key}@{inp}"
+    base = split_input(inp)[1]
+    key = g.key if base == g.inputs[0] else f"{g.key}@{base}"
     return GradientRequest(g.name, key, inp, float(window), by)
 
 
-def resolve(req, seq, side_sign: int) -> dict:
-    """The JSON-ready, self-contained definition of a requested gradient for one model side."""
+def resolve_all(req, seq, model) -> list:
+    """Every resolved gradient of a request on ``model``: one on a single corner (:func:`resolve`);
+    on an axle one per wheel (``front_left.lateral_steer_deg_per_kN``, driven by the input that
+    addresses that wheel), per anti-roll bar or one for the axle, as the gradient's scope says."""
+    from .sequence import split_input
+    g = CATALOGUE[req.name]
+    if not model.is_axle:
+        return [resolve(req, seq, model.side_sign)] if g.scope == "wheel" else []
+    family = [n for n in seq.inputs if split_input(n)[1] == split_input(req.input)[1]]
+    out = []
+    if g.scope == "wheel":
+        for w in model.wheels:
+            mine = [n for n in family if split_input(n)[0] and model.wheels_addressed(split_input(n)[0])
+                    and w in model.wheels_addressed(split_input(n)[0])]
+            inp = (mine or [n for n in family if not split_input(n)[0]] or [None])[0]
+            if inp is None:
+                continue
+            p = model.channel_prefix(w)
+            reg = None if g.regressor == "input" else (g.regressor if g.regressor.startswith("roll_")
+                                                       else p + g.regressor)
+            out.append(resolve(replace(req, input=inp, key=p + req.key), seq, w.side_sign, channel=p + g.channel,
+                               regressor=reg, exclude=family))
+    else:
+        names = [b.name for b in model.anti_roll_bars] if g.scope == "bar" else [""]
+        for bar in names:
+            key = f"{bar}.{req.key}" if bar else req.key
+            spec = resolve(replace(req, key=key), seq, 1, channel=g.channel.format(bar=bar), exclude=family)
+            if g.times:
+                spec["times"] = g.times.format(bar=bar)
+            out.append(spec)
+    return out
+
+
+def resolve(req, seq, side_sign: int, channel=None, regressor=None, exclude=()) -> dict:
+    """The JSON-ready, self-contained definition of a requested gradient for one model side.
+
+    ``channel`` / ``regressor``: the channel names on an axle (with the wheel's prefix);
+    ``exclude``: inputs swept in lockstep with the driving one (not held at their base values)."""
     g = CATALOGUE[req.name]
     centre = seq.base_value(req.input)
     rs = {"+": 1.0, "-": -1.0, "side": float(side_sign)}[g.regressor_sign]
-    fixed = {n: seq.base_value(n) for n in seq.inputs if n != req.input and n not in req.by}
+    fixed = {n: seq.base_value(n) for n in seq.inputs if n != req.input and n not in req.by and n not in exclude}
+    from .sequence import split_input
     return {
         "name": g.name, "key": req.key, "unit": g.unit, "definition": g.definition,
-        "channel": g.channel, "channel_sign": float(g.channel_sign),
-        "input": req.input, "regressor": req.input if g.regressor == "input" else g.regressor,
+        "channel": channel or g.channel, "channel_sign": float(g.channel_sign),
+        "input": req.input, "regressor": req.input if g.regressor == "input" else (regressor or g.regressor),
         "regressor_sign": rs if g.regressor == "input" else 1.0, "scale": g.scale,
-        "window": {"input": req.input, "unit": _UNITS[req.input], "centre": centre, "half_width": req.window,
-                   "from": centre - req.window, "to": centre + req.window},
+        "window": {"input": req.input, "unit": _UNITS[split_input(req.input)[1]], "centre": centre,
+                   "half_width": req.window, "from": centre - req.window, "to": centre + req.window},
         "fixed": fixed, "by": list(req.by),
     }
 
@@ -228,12 +296,16 @@ def fit_one(spec: dict, rows) -> dict:
     lo, hi = w["from"], w["to"]
     tol = 1e-9 * max(1.0, abs(w["half_width"]))
     sel = [r for r in rows if r.get("converged") == "true" and spec["channel"] in r and spec["regressor"] in r
+           and (not spec.get("times") or spec["times"] in r)
            and lo - tol <= float(r[spec["input"]]) <= hi + tol and _matches(r, spec["fixed"])]
     groups = {}
     for r in sel:
         key = tuple(float(r[b]) for b in spec["by"])
         groups.setdefault(key, []).append(r)
-    out = {k: spec[k] for k in ("unit", "definition", "channel", "input", "regressor", "window")}
+    # the sign factors and the scale with the names: value = scale * slope of (channel_sign * channel)
+    # against (regressor_sign * regressor) over the window, other inputs at "fixed"; refit it from the rows
+    out = {k: spec[k] for k in ("unit", "definition", "channel", "channel_sign", "input", "regressor",
+                                "regressor_sign", "scale", "window", "fixed")}
     results = []
     for key in sorted(groups) if groups else [()]:
         rs = groups.get(key, [])
@@ -265,6 +337,13 @@ def _fit_rows(spec, rs) -> dict:
         return res
     f = linear_fit(x, y)
     res.update(value=f["slope"] * spec["scale"], r2=f["r2"], intercept=f["intercept"], status="ok")
+    if spec.get("times"):  # the product of two slopes against the same regressor
+        y2 = [float(r[spec["times"]]) for r in rs]
+        if not all(math.isfinite(v) for v in y2):
+            res.update(value=None, status="non-finite values in the window")
+            return res
+        f2 = linear_fit(x, y2)
+        res.update(value=res["value"] * f2["slope"], times_slope=f2["slope"], times_r2=f2["r2"])
     return res
 
 
@@ -273,5 +352,5 @@ def fit_all(specs, rows) -> dict:
     return {s["key"]: fit_one(s, rows) for s in specs}
 
 
-__all__ = ["CATALOGUE", "GradientDef", "lookup", "parse_request", "resolve", "linear_fit", "fit_one", "fit_all"]
+__all__ = ["CATALOGUE", "GradientDef", "lookup", "parse_request", "resolve", "resolve_all", "linear_fit", "fit_one", "fit_all"]
 

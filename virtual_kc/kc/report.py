@@ -36,12 +36,18 @@ from .geometry import design_hardpoints, links
 from .rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
+# Geometry metrics (virtual_kc.kc.metrics) plotted against the swept input, in a figure of their own;
+# the spring motion ratios ("<rod>.motion_ratio") join them.
+GEOMETRY = ("caster_deg", "kingpin_inclination_deg", "scrub_radius_mm", "caster_trail_mm", "kingpin_offset_wc_mm",
+            "roll_centre_height_mm", "fv_swing_arm_mm", "fv_ic_height_mm", "sv_swing_arm_mm", "sv_ic_height_mm",
+            "anti_dive_pct", "anti_lift_pct", "anti_squat_pct", "dTrack_cp_mm", "dSteer_deg")
 DIRECTIONS = ("up", "down", "hold", "step")
 _STYLE = {"up": dict(ls="-", marker="o", ms=3), "down": dict(ls="--", marker="v", ms=3),
           "hold": dict(ls="none", marker="x", ms=5), "step": dict(ls="-", marker="o", ms=3)}
 _DIR_TEXT = {"up": "loading (up)", "down": "unloading (down)", "hold": "hold", "step": "steps"}
 DPI = 80
 FIT_COLOUR = "crimson"
+WHEEL_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:brown")  # an axle's wheels, overlaid
 MAX_MARKERS = 40  # per line: a 10,000-step sweep keeps a readable line, not a wall of markers
 
 
@@ -98,8 +104,15 @@ class PlotData:
         self.phases = [ph["name"] for ph in seq.get("phases", [])]
         self._phase_no = {n: i for i, n in enumerate(self.phases)}
         self._labelled = {ph["name"] for ph in seq.get("phases", []) if ph.get("explicit") and not ph.get("for_each")}
+        mod = meta.get("model") or {}
+        # an axle: every wheel's channels (left and right overlaid), the roll and bar channels
+        self.wheels = [w["name"] for w in mod.get("wheels", [])]
+        axle = [f"{w}.{c}" for c in MAIN + ("pad_force_N",) + GEOMETRY for w in self.wheels]
+        if self.wheels:
+            axle += ["roll_angle_deg", "roll_moment_Nm"] + [f"{b}.{c}" for b in mod.get("anti_roll_bars", [])
+                                                            for c in ("twist_deg", "torque_Nm")]
         self._wanted = list(dict.fromkeys(
-            list(seq.get("inputs", [])) + list(MAIN)
+            list(seq.get("inputs", [])) + list(MAIN) + list(GEOMETRY) + axle
             + [k for spec in meta.get("gradients", []) for k in (spec["input"], spec["regressor"], spec["channel"],
                                                                *spec["by"])]))
         self.names = None  # columns kept, fixed by the first row
@@ -116,7 +129,8 @@ class PlotData:
         if self.names is None:
             self.force = _force_channel(r.keys())
             names = self._wanted + ([self.force] if self.force and self.force not in self._wanted else [])
-            self.names = [k for k in names if k in r]
+            self.names = [k for k in names if k in r] + [k for k in r if k.endswith(".motion_ratio")
+                                                         and k not in names]
             self._cols = {k: array("d") for k in self.names}
         ph = r.get("phase")
         self._phase.append(self._phase_no.get(ph, -1))
@@ -188,15 +202,17 @@ def _fit_label(spec, g) -> str:
     return text
 
 
-def _draw_fit(ax, data, spec, g, idx, colour=FIT_COLOUR, label=True):
-    """The fitted gradient on a panel of ``channel`` against the spec's input, over the rows ``idx``
-    of its window: the fit's prediction at each of those rows (a straight line when the regressor
-    is the input itself), and the window shaded."""
+def _draw_fit(ax, data, spec, g, idx, colour=FIT_COLOUR, label=True, x=None):
+    """The fitted gradient on a panel of ``channel`` against the spec's input (or ``x``, an input
+    swept in lockstep with it), over the rows ``idx`` of its window: the fit's prediction at each
+    of those rows (a straight line when the regressor is the input itself), and the window shaded.
+    A product of two slopes (``times``) draws its channel's own slope."""
     if g.get("value") is None or g.get("intercept") is None or not len(idx):
         return False
-    xin = data.col(spec["input"], idx)
+    xin = data.col(x or spec["input"], idx)
     xr = spec["regressor_sign"] * data.col(spec["regressor"], idx)
-    y = spec["channel_sign"] * (g["intercept"] + g["value"] / spec["scale"] * xr)
+    slope = g["value"] / g["times_slope"] if spec.get("times") and g.get("times_slope") else g["value"]
+    y = spec["channel_sign"] * (g["intercept"] + slope / spec["scale"] * xr)
     o = np.argsort(xin, kind="stable")
     ax.plot(xin[o], y[o], color=colour, lw=2.4, alpha=0.85, zorder=5, label=_fit_label(spec, g) if label else None)
     return True
@@ -273,6 +289,9 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
     cv = _Canvas()
     drawn = set()
     chans = [c for c in list(MAIN) + ([data.force] if data.force else []) if data.has(c)]
+    if data.wheels:  # an axle: a panel per wheel channel, the wheels overlaid, then the axle's own
+        chans = [c for c in MAIN + ("pad_force_N",) if any(data.has(f"{w}.{c}") for w in data.wheels)]
+        chans += [c for c in data.names or () if c.startswith("roll_") or c.endswith((".twist_deg", ".torque_Nm"))]
     for ph in (meta.get("sequence") or {}).get("phases", []):
         idx = data.rows_of(ph["name"])
         if len(idx) < 2:
@@ -289,6 +308,13 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
                 out.append(_heatmaps(cv, data, idx, ph, x, plot_dir))
             continue
         out.append(_channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir))
+        geo = [c for c in data.names if (c in GEOMETRY or c.endswith(".motion_ratio")) and c != x]
+        if data.wheels:  # an axle: each metric once, the wheels overlaid on its panel
+            geo = [c for c in GEOMETRY if any(data.has(f"{w}.{c}") for w in data.wheels)] + \
+                [c for c in data.names if c.endswith(".motion_ratio") or c.startswith("axle_roll_centre")]
+        if geo:
+            out.append(_channels(cv, data, idx, ph, x, geo, specs, gradients, drawn, meta, plot_dir,
+                                 what="geometry metrics"))
     by = [s for s in specs if s["by"] and s["key"] in gradients and len(s["by"]) == 1]
     if by:
         out.append(_by_groups(cv, by, gradients, plot_dir))
@@ -301,24 +327,29 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
     return out
 
 
-def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir):
+def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir, what="channels"):
     """Every channel of a sweep phase against the swept input, the fitted gradients on their panels."""
     nr = max(1, math.ceil(len(chans) / 3))
     fig, axes = cv.grid(nr, 3, 11, 2.6 * nr + 0.6, sharex=True)
     by_dir = [(d, data.rows_of(ph["name"], d)) for d in DIRECTIONS]
     by_dir = [(d, i) for d, i in by_dir if len(i)]
-    fits = [s for s in specs if s["input"] == x and not s["by"]]
+    fits = [s for s in specs if s["input"] in ph["swept"] and not s["by"]]  # lockstep inputs too
     handles = {}
+    wheels = [w for w in data.wheels]
     for ax, ch in zip(axes.flat, chans):
-        for d, i in by_dir:
-            _lines(ax, data.col(x, i), data.col(ch, i), d, label=_DIR_TEXT[d])
+        series = [(w, f"{w}.{ch}") for w in wheels if data.has(f"{w}.{ch}")] if wheels and not data.has(ch) \
+            else [("", ch)]
+        for k, (w, col) in enumerate(series):
+            colour = {} if not w else {"color": WHEEL_COLOURS[k % len(WHEEL_COLOURS)]}
+            for d, i in by_dir:
+                _lines(ax, data.col(x, i), data.col(col, i), d, label=f"{w} {_DIR_TEXT[d]}".strip(), **colour)
         titles = []
         for spec in fits:
-            if spec["channel"] != ch or spec["key"] not in gradients:
+            if spec["channel"] not in [c for _, c in series] or spec["key"] not in gradients:
                 continue
             win = _window_rows(data, spec, idx)
-            if _draw_fit(ax, data, spec, gradients[spec["key"]], win, label=False):
-                if not titles:
+            if _draw_fit(ax, data, spec, gradients[spec["key"]], win, label=False, x=x):
+                if not titles and spec["input"] == x:
                     _shade_window(ax, spec)
                 titles.append(_fit_label(spec, gradients[spec["key"]]))
                 drawn.add(spec["key"])
@@ -328,7 +359,7 @@ def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_d
         ax.grid(alpha=0.3)
         for h in ax.get_lines():
             lab = h.get_label()
-            if lab in _DIR_TEXT.values() and lab not in handles:
+            if (lab in _DIR_TEXT.values() or lab.split(" ", 1)[-1] in _DIR_TEXT.values()) and lab not in handles:
                 handles[lab] = h
     for ax in list(axes.flat)[len(chans):]:
         ax.axis("off")
@@ -342,12 +373,13 @@ def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_d
             axes[nr - 2, col].set_xlabel(x, fontsize=9)
             axes[nr - 2, col].xaxis.set_tick_params(labelbottom=True)
     fig.legend(handles=list(handles.values()) + ([_fit_proxy(fig)] if drawn else []), loc="upper right",
-               ncol=4, fontsize=8, frameon=False)
-    fig.suptitle(f"{meta['sequence']['name']}: phase {ph['name']}, channels against {x}", x=0.01, ha="left",
+               ncol=4 if len(handles) < 4 else 3, fontsize=8, frameon=False)
+    fig.suptitle(f"{meta['sequence']['name']}: phase {ph['name']}, {what} against {x}", x=0.01, ha="left",
                  fontsize=11)
     fig.subplots_adjust(left=0.07, right=0.985, bottom=0.07, top=1 - 0.75 / fig.get_figheight(), wspace=0.28,
                         hspace=0.28)
-    return cv.save(plot_dir / f"{_safe(ph['name'])}_{_safe(x)}.png")
+    tail = "" if what == "channels" else "_" + _safe(what.split()[0])
+    return cv.save(plot_dir / f"{_safe(ph['name'])}_{_safe(x)}{tail}.png")
 
 
 def _fit_proxy(fig):
@@ -623,9 +655,18 @@ def geometry_scene(model, step=None, exaggerate=None) -> dict:
     load = None
     if step is not None and np.linalg.norm(step.load_force_N) > 0:
         load = (np.asarray(step.load_point_mm, float), np.asarray(step.load_force_N, float))
-    return {"exaggerate": f, "has_step": step is not None, "design": design, "links": links(model),
-            "wheel_radius_mm": float(w.radius_mm), "shapes": shapes, "chassis": chassis, "load": load,
-            "side": model.side}
+    scene = {"exaggerate": f, "has_step": step is not None, "design": design, "links": links(model),
+             "wheel_radius_mm": float(w.radius_mm), "shapes": shapes, "chassis": chassis, "load": load,
+             "side": model.side}
+    if getattr(model, "is_axle", False):  # every wheel of an axle, per shape: [(rotation, centre), ...]
+        c0s = [np.asarray(model.hardpoints[o.centre], float) for o in model.wheels]
+        wheels = [[(np.eye(3), c) for c in c0s]]
+        if step is not None and getattr(step, "wheels", None):
+            wheels.append([(_scaled_rotation(step.wheels[o.name].rotation, f),
+                            c + f * (np.asarray(step.wheels[o.name].centre_mm, float) - c))
+                           for o, c in zip(model.wheels, c0s)])
+        scene["wheels"] = wheels
+    return scene
 
 
 def render_geometry_png(scene: dict, title="") -> bytes:
@@ -647,7 +688,7 @@ def render_geometry_png(scene: dict, title="") -> bytes:
         else:
             i, j, flip = view
             proj = (lambda P, i=i, j=j: np.atleast_2d(P)[:, [i, j]])
-        for name, hp, col, lw, R, c in shapes:
+        for k, (name, hp, col, lw, R, c) in enumerate(shapes):
             # every link of the shape in one line (NaN-separated): one artist, not one per link
             segs = []
             for _, keys in lk:
@@ -657,9 +698,11 @@ def render_geometry_png(scene: dict, title="") -> bytes:
             if segs:
                 q = proj(np.vstack(segs))
                 ax.plot(q[:, 0], q[:, 1], color=col, lw=lw, label=name, solid_capstyle="round")
-            circ = proj(np.vstack([_wheel_circle(c, R, radius_mm), np.full((1, 3), np.nan), c[None, :]]))
-            ax.plot(circ[:-2, 0], circ[:-2, 1], color=col, lw=0.9, ls=":")
-            ax.plot(circ[-1:, 0], circ[-1:, 1], "+", color=col, ms=7)
+            wheels = scene.get("wheels") or ()
+            for Rw, cw in (wheels[k] if k < len(wheels) else [(R, c)]):  # an axle: every wheel (of the shapes it has)
+                circ = proj(np.vstack([_wheel_circle(cw, Rw, radius_mm), np.full((1, 3), np.nan), cw[None, :]]))
+                ax.plot(circ[:-2, 0], circ[:-2, 1], color=col, lw=0.9, ls=":")
+                ax.plot(circ[-1:, 0], circ[-1:, 1], "+", color=col, ms=7)
         if len(chassis):
             q = proj(chassis)
             ax.plot(q[:, 0], q[:, 1], "s", color="k", ms=3.5, label="chassis bushings", ls="none")
@@ -741,6 +784,63 @@ def _gradient_table(summary) -> str:
     return "<table>" + "".join(rows) + "</table>"
 
 
+def _design_geometry_table(summary) -> str:
+    """The model's geometry metrics at the design position (``summary["model"]["design_geometry"]``)."""
+    g = (summary.get("model") or {}).get("design_geometry")
+    if not g:
+        return ""
+    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{_num(v, 6)}</td></tr>" for k, v in g["values"].items())
+    return (f"<h2>Geometry at the design position</h2><p>steering axis: {html.escape(g['steering_axis'])}; "
+            "definitions and signs in docs/geometry_metrics.md</p><table>" + rows + "</table>")
+
+
+def _axle_tables(summary) -> str:
+    """An axle's own results: the anti-roll bars' effective against ideal share of the roll
+    stiffness, Ackermann, and the wheel-centre compliance matrix at design."""
+    mod = summary.get("model") or {}
+    if not mod.get("wheels"):
+        return ""
+    out = ["<h2>Axle</h2><p>wheels: " + ", ".join(f"{html.escape(w['name'])} ({w['side']})" for w in mod["wheels"])
+           + "; anti-roll bars: " + (", ".join(html.escape(b) for b in mod.get("anti_roll_bars", [])) or "none")
+           + " (docs/axles.md)</p>"]
+    ideal = mod.get("anti_roll_bars_ideal") or {}
+    g = summary.get("gradients") or {}
+    if ideal:
+        out.append("<table><tr><th>anti-roll bar</th><th>rate (N*m/deg)</th><th>ideal share of the roll stiffness "
+                   "(N*m/deg: rate x (twist per roll)² with nothing in series)</th><th>effective share (N*m/deg, "
+                   "fitted)</th><th>effective / ideal</th></tr>")
+        for bar, d in ideal.items():
+            eff = (g.get(f"{bar}.bar_roll_stiffness_Nm_per_deg") or {}).get("value")
+            ratio = eff / d["ideal_roll_stiffness_Nm_per_deg"] if eff is not None and d["ideal_roll_stiffness_Nm_per_deg"] else None
+            out.append(f"<tr><td>{html.escape(bar)}</td><td>{_num(d['rate_Nm_per_deg'], 4)}</td>"
+                       f"<td>{_num(d['ideal_roll_stiffness_Nm_per_deg'], 5)}</td><td>{_num(eff, 5)}</td>"
+                       f"<td>{'&ndash;' if ratio is None else f'{100 * ratio:.1f} %'}</td></tr>")
+        out.append("</table><p>The bushings, pivots and joints act in series with the bar: at the wheels it gives "
+                   "the effective share, less than the ideal one.</p>")
+    ack = summary.get("ackermann")
+    if ack and ack.get("turns"):
+        out.append(f"<h3>Ackermann</h3><p>track {ack['track_mm']:g} mm, wheelbase {ack['wheelbase_mm']:g} mm; "
+                   f"{html.escape(ack['definition'])}</p><table><tr><th>rack travel (mm)</th><th>turn</th>"
+                   "<th>inner (deg)</th><th>outer (deg)</th><th>ideal inner (deg)</th><th>Ackermann</th>"
+                   "<th>toe error (deg)</th></tr>")
+        for t in ack["turns"]:
+            pct = t.get("ackermann_pct")
+            out.append(f"<tr><td>{t['rack_mm']:g}</td><td>{t['turn']}</td><td>{_num(t.get('inner_deg'), 5)}</td>"
+                       f"<td>{_num(t.get('outer_deg'), 5)}</td><td>{_num(t.get('ideal_inner_deg'), 5)}</td>"
+                       f"<td>{'&ndash;' if pct is None else f'{pct:.1f} %'}</td><td>{_num(t.get('toe_error_deg'), 4)}</td></tr>")
+        out.append("</table>")
+    C = mod.get("axle_compliance_design")
+    if C:
+        out.append("<h3>Wheel-centre compliance at design</h3><p>rows: displacement (mm) and rotation (deg) of "
+                   "each wheel centre; columns: force (N) or moment (N*mm) at each wheel centre, and rack travel "
+                   "(mm); the linear model's, nothing applied.</p><table><tr><th></th>"
+                   + "".join(f"<th>{html.escape(c)}</th>" for c in C["columns"]) + "</tr>")
+        for name, row in zip(C["rows"], C["values"]):
+            out.append(f"<tr><th>{html.escape(name)}</th>" + "".join(f"<td>{v:.3g}</td>" for v in row) + "</tr>")
+        out.append("</table>")
+    return "".join(out)
+
+
 def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, geometry_text):
     """The pieces of ``report.html`` in order (one per plot, one per step of the solver table)."""
     s = summary
@@ -751,10 +851,12 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
            f"</title><style>{_CSS}</style></head><body>")
     yield f"<h1>virtual_kc run: {html.escape(seq.get('name', ''))}</h1>"
     yield f"<p>{html.escape(seq.get('description', ''))}</p>"
+    yield _design_geometry_table(s)
     run = s.get("run") or {}
     yield ("<table>"
            f"<tr><th>model</th><td>{html.escape(model.name)} ({html.escape(Path(model.file).name)}, "
-           f"{html.escape(model.side)} wheel, {model.n_unknowns} unknowns)</td></tr>"
+           f"{html.escape(model.side) + ' wheel' if not getattr(model, 'is_axle', False) else f'{len(model.wheels)} wheels'}, "
+           f"{model.n_unknowns} unknowns)</td></tr>"
            f"<tr><th>status</th><td class='{'ok' if ok else 'bad'}'>{html.escape(s.get('status', ''))}: "
            f"{st.get('converged')} of {st.get('planned')} steps converged</td></tr>"
            f"<tr><th>expected</th><td>{html.escape(seq.get('expect', ''))} "
@@ -768,7 +870,20 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
             yield (f"<tr><td>{f['step']}</td><td>{html.escape(f['label'])}</td><td>{_num(f.get('load_fraction'))}"
                    f"</td><td>{html.escape(f['message'])}</td></tr>")
         yield "</table>"
+    warn = s.get("warnings") or {}
+    if warn.get("steps"):
+        kinds = ", ".join(f"{html.escape(k)} {v}" for k, v in sorted((warn.get("by_kind") or {}).items()))
+        yield (f"<h2>Validity warnings</h2><p class='bad'>{warn['steps']} of {st.get('solved')} steps are outside "
+               f"the range where the model means something ({kinds}): the numbers are the model's, the model "
+               "is out of its range.</p><table><tr><th>step</th><th>label</th><th>warnings</th></tr>")
+        for w in warn.get("first_steps") or []:
+            yield (f"<tr><td>{w['step']}</td><td>{html.escape(w['label'])}</td>"
+                   f"<td>{'<br>'.join(html.escape(t) for t in w['warnings'].split('; '))}</td></tr>")
+        yield "</table>"
+        if warn["steps"] > len(warn.get("first_steps") or []):
+            yield "<p>(the first steps only; every step's warnings are in the warnings column of results.csv)</p>"
     yield "<h2>Gradients</h2>" + _gradient_table(s)
+    yield _axle_tables(s)
     if plots:
         yield ("<h2>Plots</h2><p>Each channel against the swept input: loading solid (o), unloading dashed (v); "
                "each fitted gradient in red over its fit window (shaded), its value, unit and R² in the "

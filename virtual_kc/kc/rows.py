@@ -21,7 +21,8 @@ reaction on its side A in its local frame (``<bushing>.Fx_N .. .Mz_Nmm``), the s
 ``converged iterations substeps residual_N residual_Nmm solve_ms equilibrium_error load_fraction
 message``, and, when the run has them, the 36 wheel-centre compliance entries
 ``C_<row>_per_<col>`` (rows ``dX_mm dY_mm dZ_mm rx_deg ry_deg rz_deg``, columns ``Fx_N Fy_N Fz_N
-Mx_Nmm My_Nmm Mz_Nmm``, see :mod:`virtual_kc.kc.compliance`).
+Mx_Nmm My_Nmm Mz_Nmm``, see :mod:`virtual_kc.kc.compliance`), and last ``warnings``: the step's
+validity warnings joined by ``"; "``, empty when it has none (:mod:`virtual_kc.kc.validity`).
 """
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .gradients import fit_one
+from .validity import kinds_of_text, warnings_text
 
 FORMAT = "virtual_kc.summary/1"
 WHEEL_COLUMNS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
@@ -44,6 +46,8 @@ COMPLIANCE_ROWS = ("dX_mm", "dY_mm", "dZ_mm", "rx_deg", "ry_deg", "rz_deg")
 COMPLIANCE_COLS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
 COMPLIANCE_COLUMNS = tuple(f"C_{r}_per_{c}" for r in COMPLIANCE_ROWS for c in COMPLIANCE_COLS)
 BUSHING_COMPONENTS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
+WARNINGS_COLUMN = "warnings"  # the last column: the step's validity warnings (virtual_kc.kc.validity)
+WARNINGS_LISTED = 10  # summary.json lists the first this many steps with warnings
 
 
 def fmt(v) -> str:
@@ -82,8 +86,11 @@ def _row_of(step) -> dict:
     for k, v in step.inputs.items():
         row[k] = fmt(v)
     ch = step.channels
-    for k in WHEEL_COLUMNS:
-        row[k] = fmt(ch.get(k, math.nan))
+    wheels = list(getattr(step, "wheels", None) or ())
+    axle = len(wheels) > 1
+    if not axle:  # a single corner: the wheel columns first, always (an axle's come per wheel)
+        for k in WHEEL_COLUMNS:
+            row[k] = fmt(ch.get(k, math.nan))
     for k, v in ch.items():
         if k not in row:
             row[k] = fmt(v)
@@ -102,9 +109,13 @@ def _row_of(step) -> dict:
     row["message"] = str(step.message)
     C = step.compliance_6x6
     if C is not None:
-        for i, r in enumerate(COMPLIANCE_ROWS):
-            for j, c in enumerate(COMPLIANCE_COLS):
-                row[f"C_{r}_per_{c}"] = fmt(C[i][j])
+        # each wheel's own 6 x 6 block (an axle's cross terms are in summary.json's axle matrix)
+        for k, p in enumerate([f"{w}." for w in wheels] if axle else [""]):
+            o = 6 * k
+            for i, r in enumerate(COMPLIANCE_ROWS):
+                for j, c in enumerate(COMPLIANCE_COLS):
+                    row[f"{p}C_{r}_per_{c}"] = fmt(C[o + i][o + j])
+    row[WARNINGS_COLUMN] = warnings_text(getattr(step, "warnings", ()))
     return row
 
 
@@ -328,10 +339,20 @@ class SummaryBuilder:
         self.n_conv = 0
         self.failures = []
         self.last_converged = None
+        ack = (meta.get("model") or {}).get("ackermann")
+        if ack:
+            from .ackermann import Tracker
+            self.ackermann = Tracker(ack)
+        else:
+            self.ackermann = None
+        self.warned = 0  # steps with validity warnings
+        self.warning_kinds = {}
+        self.warned_steps = []  # the first WARNINGS_LISTED of them
         self._g = []
         for spec in self.specs:
             w = spec["window"]
-            keys = [spec["input"], spec["regressor"], spec["channel"], *spec["by"], *spec["fixed"]]
+            keys = [spec["input"], spec["regressor"], spec["channel"], *([spec["times"]] if spec.get("times") else []),
+                    *spec["by"], *spec["fixed"]]
             keys = list(dict.fromkeys(keys))
             self._g.append({"spec": spec, "keys": keys, "lo": w["from"], "hi": w["to"],
                             "tol": 1e-9 * max(1.0, abs(w["half_width"])), "present": None, "values": array("d")})
@@ -341,11 +362,20 @@ class SummaryBuilder:
         conv = r.get("converged") == "true"
         self.last_converged = conv
         self.per_step.add_row(r)
+        text = r.get(WARNINGS_COLUMN, "")
+        if text:
+            self.warned += 1
+            for k in kinds_of_text(text):
+                self.warning_kinds[k] = self.warning_kinds.get(k, 0) + 1
+            if len(self.warned_steps) < WARNINGS_LISTED:
+                self.warned_steps.append({"step": int(r["step"]), "label": r["label"], "warnings": text})
         if not conv:
             self.failures.append({"step": int(r["step"]), "label": r["label"], "message": r.get("message", ""),
                                   "load_fraction": float(r["load_fraction"]) if r.get("load_fraction") else None})
             return
         self.n_conv += 1
+        if self.ackermann is not None:
+            self.ackermann.add(r)
         for g in self._g:
             spec = g["spec"]
             if spec["channel"] not in r or spec["regressor"] not in r:
@@ -407,6 +437,9 @@ class SummaryBuilder:
             },
             "solver": solver,
             "gradients": self.gradients(),
+            **({"ackermann": self.ackermann.result()} if self.ackermann is not None else {}),
+            "warnings": {"steps": self.warned, "by_kind": dict(self.warning_kinds),
+                         "first_steps": [dict(w) for w in self.warned_steps]},
         }
         return _clean(summary)
 
@@ -415,8 +448,10 @@ def summary_from_rows(rows, meta: dict) -> dict:
     """The run summary: a pure function of the CSV rows and the run metadata (:func:`run_meta`).
 
     Holds the sequence and model identification from ``meta``, the run status, step counts, the
-    per-step solver statistics (converged, iterations, substeps, residuals, solve wall time) and
-    every gradient the sequence reports, with its unit, fit window, R² and number of points.
+    per-step solver statistics (converged, iterations, substeps, residuals, solve wall time),
+    every gradient the sequence reports, with its unit, fit window, R² and number of points, and
+    the validity warnings: ``warnings.steps`` (how many steps have any), ``warnings.by_kind``
+    (warnings per kind) and ``warnings.first_steps`` (the first 10 such steps with their text).
     ``rows`` may be any iterable (a generator over a CSV is read once and not kept);
     ``solver.per_step`` is a list here (:class:`SummaryBuilder` keeps it compact).
     """
@@ -511,7 +546,8 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
     base model (before sequence parameters), ``sequence`` a loaded Sequence.
     """
     from .. import __version__
-    from .gradients import resolve
+    from .ackermann import ackermann_meta
+    from .gradients import resolve_all
     side = model.side_sign
     phases = []
     for ph in sequence.phases:
@@ -526,17 +562,87 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                                                                for k, v in p.options.items()}}
                                     for p in sequence.parameters.values()}},
         "model": {"name": model.name, "file": model.file, "side": model.side, "side_sign": side,
-                  "n_unknowns": int(model.n_unknowns)},
+                  "n_unknowns": int(model.n_unknowns), "design_geometry": _design_geometry(model),
+                  **({"wheels": [{"name": w.name, "side": w.side} for w in model.wheels],
+                      "anti_roll_bars": [b.name for b in model.anti_roll_bars]} if model.is_axle else {}),
+                  **({"ackermann": ack} if (ack := ackermann_meta(model, sequence)) else {}),
+                  **({"axle_compliance_design": _axle_compliance(model)} if model.is_axle else {}),
+                  **({"anti_roll_bars_ideal": _bars_ideal(model)}
+                     if model.anti_roll_bars and any(r.name == "bar_roll_stiffness" for r in sequence.reports)
+                     else {})},
         "run": {"dir": str(run_dir) if run_dir is not None else None, "started": started,
                 "on_failure": on_failure, "virtual_kc": __version__, "solver_options": options or {}},
         "planned_steps": sequence.n_steps,
         "on_failure": on_failure,
-        "gradients": [resolve(r, sequence, side) for r in sequence.reports],
+        "gradients": [g for r in sequence.reports for g in resolve_all(r, sequence, model)],
         "notes": list(notes),
     }
     return _clean(meta)
 
 
+def _bars_ideal(model):
+    """Each anti-roll bar's ideal share of the roll stiffness: its rate times the square of its
+    twist per degree of roll on a rigid variant of the axle (every bushing of the corners 1000 times
+    stiffer in translation, the bar's joints rigid): what the bar would give at the wheels with
+    nothing in series with it. ``{bar: {rate_Nm_per_deg, twist_per_roll_ideal,
+    ideal_roll_stiffness_Nm_per_deg}}``; the report sets the fitted share against it."""
+    try:
+        from ..solver import LoadCase, solve
+        rigid = model
+        for g in model.bushing_groups():
+            if g != "anti_roll_bar":
+                rigid = rigid.with_bushing_scale(1e3, g, directions=("x", "y", "z"))
+        res = []
+        for s in (1.0, -1.0):
+            r = solve(rigid, LoadCase(wheel_travel_mm={w.name: 0.5 * s * w.side_sign for w in model.wheels},
+                                      preload_factor=0.0))
+            if not r.converged or "roll_angle_deg" not in r.channels:
+                return None
+            res.append(r.channels)
+    except (ImportError, ValueError):
+        return None
+    dphi = res[0]["roll_angle_deg"] - res[1]["roll_angle_deg"]
+    out = {}
+    for bar in model.anti_roll_bars:
+        ratio = (res[0][f"{bar.name}.twist_deg"] - res[1][f"{bar.name}.twist_deg"]) / dphi
+        k = bar.rate_Nmm_per_deg / 1000.0
+        out[bar.name] = {"rate_Nm_per_deg": k, "twist_per_roll_ideal": ratio,
+                         "ideal_roll_stiffness_Nm_per_deg": k * ratio * ratio}
+    return out
+
+
+def _axle_compliance(model):
+    """The axle's wheel-centre compliance matrix at the design position (nothing applied, no
+    preload: the linear model's), every wheel's 6 rows and columns plus the rack column, as
+    Adams/Car reports it: ``{"rows": [...], "columns": [...], "values": [[...]]}`` (mm and deg per
+    N, N*mm and mm; see :mod:`virtual_kc.kc.compliance`), or None when it cannot be computed."""
+    try:
+        from ..solver import LoadCase, solve
+        from .compliance import wheel_compliance_matrix
+        r = solve(model, LoadCase.zero())
+        C = wheel_compliance_matrix(r, rack=True)
+    except (ImportError, ValueError):  # numpy.linalg.LinAlgError is a ValueError
+        return None
+    rows = [f"{w.name}.{q}" for w in model.wheels for q in COMPLIANCE_ROWS]
+    cols = [f"{w.name}.{c}" for w in model.wheels for c in COMPLIANCE_COLS] + ["rack_mm"]
+    return {"rows": rows, "columns": cols, "values": [[float(v) for v in row] for row in C]}
+
+
+def _design_geometry(model):
+    """The geometry metrics at the design position (virtual_kc.kc.metrics), or None if unavailable."""
+    try:
+        from .metrics import DISPLACEMENT_CHANNELS, design_metrics, steering_axis_source
+        values, axes = {}, []
+        for w in model.wheels:  # an axle: every wheel's, with its channel prefix
+            p = model.channel_prefix(w)
+            values.update({p + k: v for k, v in design_metrics(model, wheel=w, side_sign=w.side_sign).items()
+                           if k not in DISPLACEMENT_CHANNELS})
+            axes.append(p.rstrip(".") + ": " + steering_axis_source(model, w) if p else steering_axis_source(model, w))
+    except (ImportError, ValueError, KeyError):  # numpy.linalg.LinAlgError is a ValueError
+        return None
+    return {"steering_axis": "; ".join(axes), "values": values}
+
+
 __all__ = ["row_of", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
            "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary", "write_text_parts",
-           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS"]
+           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN"]

@@ -18,7 +18,7 @@ from typing import Iterator
 import numpy as np
 
 from ..solver import LoadCase, PointLoad, SolverOptions, solve
-from .sequence import INPUTS, Sequence, load_sequence
+from .sequence import WHEEL_INPUT_KINDS, Sequence, input_spec, load_sequence, split_input
 from .stream import StepRecord, step_record
 
 ON_FAILURE = ("stop", "continue")
@@ -26,12 +26,13 @@ NM_TO_NMM = 1000.0  # the one unit conversion of sequence inputs (N*m -> N*mm)
 
 
 def _compliance_function():
-    """``virtual_kc.kc.compliance.wheel_centre_compliance`` or None when it is not there."""
+    """The wheel-centre compliance of a result (every wheel's on an axle: (6 W, 6 W)), or None
+    when :mod:`virtual_kc.kc.compliance` is not there."""
     try:
-        from .compliance import wheel_centre_compliance
+        from .compliance import wheel_compliance_matrix
     except ImportError:
         return None
-    return wheel_centre_compliance
+    return wheel_compliance_matrix
 
 
 class ModelVariants:
@@ -91,55 +92,70 @@ def _with_rod_scales(model, scales: dict):
 
 
 class LoadPlan:
-    """Turns a step's inputs into a :class:`LoadCase` with the run's constant load structure."""
+    """Turns a step's inputs into a :class:`LoadCase` with the run's constant load structure.
+
+    Every wheel of the model gets a point load at each of the sequence's load points (zero when
+    unused), in wheel order, so that the structure is the same in every step."""
 
     def __init__(self, model, sequence: Sequence):
         self.model = model
         self.sequence = sequence
-        w = model.wheel
-        self.points = []
-        for la in sequence.load_points:
-            self.points.append(self._point(la))
         self.keys = list(sequence.load_points)
+        self.points = {w.name: [self._point(la, w) for la in self.keys] for w in model.wheels}
+        # which wheels each input addresses (unprefixed: all)
+        self.targets = {}
+        for n in sequence.inputs:
+            spec = input_spec(n)
+            if spec is None or spec.kind not in WHEEL_INPUT_KINDS:
+                continue
+            pre = split_input(n)[0]
+            self.targets[n] = (spec, tuple(w.name for w in (model.wheels_addressed(pre) if pre else model.wheels)))
 
-    def _point(self, la):
-        w = self.model.wheel
+    def _point(self, la, wheel):
         if la == "contact_patch":
-            return w.contact_patch
+            return wheel.contact_patch
         if la == "centre":
-            return w.centre
-        return tuple(float(v) for v in la)
+            return wheel.centre
+        p = tuple(float(v) for v in la)  # a point of the left wheels; a right wheel gets its mirror image
+        return p if wheel.side == "left" or not self.model.is_axle else (p[0], -p[1], p[2])
 
     def load_case(self, inputs, load_at) -> LoadCase:
-        return load_case(self.model, self.sequence, inputs, load_at, self.keys, self.points)
+        """The solver's :class:`LoadCase` for one step (converts N*m to N*mm: the only place)."""
+        model = self.model
+        F = {w.name: {k: np.zeros(3) for k in self.keys} for w in model.wheels}
+        M = {w.name: {k: np.zeros(3) for k in self.keys} for w in model.wheels}
+        travel = {w.name: 0.0 for w in model.wheels}
+        for name, value in inputs.items():
+            t = self.targets.get(name)
+            if t is None:
+                continue
+            spec, wheels = t
+            for wn in wheels:
+                if spec.kind == "travel":
+                    travel[wn] += float(value)
+                    continue
+                at = "centre" if spec.at == "centre" else load_at
+                if spec.kind == "force":
+                    F[wn][at][spec.axis] += value
+                else:
+                    M[wn][at][spec.axis] += value * NM_TO_NMM
+        loads = tuple(PointLoad(w.carrier, p, tuple(float(v) for v in F[w.name][k]),
+                                tuple(float(v) for v in M[w.name][k]))
+                      for w in model.wheels for k, p in zip(self.keys, self.points[w.name]))
+        tr = None
+        if self.sequence.displacement_control:
+            tr = travel[model.wheel.name] if not model.is_axle else travel
+        return LoadCase(loads=loads, rack_mm=float(inputs.get("rack_mm", 0.0)),
+                        preload_factor=float(inputs.get("preload_factor", 1.0)), wheel_travel_mm=tr)
 
 
-def load_case(model, sequence: Sequence, inputs, load_at, keys=None, points=None) -> LoadCase:
-    """The solver's :class:`LoadCase` for one step (converts N*m to N*mm: the only place)."""
-    if keys is None:
-        plan = LoadPlan(model, sequence)
-        keys, points = plan.keys, plan.points
-    F = {k: np.zeros(3) for k in keys}
-    M = {k: np.zeros(3) for k in keys}
-    for name, value in inputs.items():
-        spec = INPUTS.get(name)
-        if spec is None or spec.kind not in ("force", "moment"):
-            continue
-        at = "centre" if spec.at == "centre" else load_at
-        if spec.kind == "force":
-            F[at][spec.axis] += value
-        else:
-            M[at][spec.axis] += value * NM_TO_NMM
-    carrier = model.wheel.carrier
-    loads = tuple(PointLoad(carrier, p, tuple(float(v) for v in F[k]), tuple(float(v) for v in M[k]))
-                  for k, p in zip(keys, points))
-    travel = float(inputs["wheel_travel_mm"]) if sequence.displacement_control else None
-    return LoadCase(loads=loads, rack_mm=float(inputs.get("rack_mm", 0.0)),
-                    preload_factor=float(inputs.get("preload_factor", 1.0)), wheel_travel_mm=travel)
+def load_case(model, sequence: Sequence, inputs, load_at) -> LoadCase:
+    """The solver's :class:`LoadCase` for one step (see :meth:`LoadPlan.load_case`)."""
+    return LoadPlan(model, sequence).load_case(inputs, load_at)
 
 
 def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None,
-               compliance: bool = True) -> Iterator[StepRecord]:
+               compliance: bool = True, modes: bool = False) -> Iterator[StepRecord]:
     """Solve ``sequence`` on ``model`` step by step, yielding a :class:`StepRecord` per step.
 
     ``model``: a :class:`~virtual_kc.model.model.SuspensionModel`, a model file name/path, or None
@@ -153,7 +169,9 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
 
     ``StepRecord.compliance_6x6`` holds the wheel-centre compliance matrix of each converged step
     (NaN for a failed one) when :mod:`virtual_kc.kc.compliance` is available and ``compliance``
-    is true. ``StepRecord.extra["direction"]`` is ``up``, ``down``, ``hold`` or ``step``.
+    is true. ``StepRecord.extra["direction"]`` is ``up``, ``down``, ``hold`` or ``step``. With
+    ``modes`` (the model needs masses) every step also gets the natural-frequency channels of
+    :data:`virtual_kc.kc.modes.MODE_CHANNELS` (Hz; NaN for a step that did not converge).
     Raises :class:`~virtual_kc.errors.ConfigError` before the first step if the sequence cannot
     run on the model.
     """
@@ -164,13 +182,39 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     seq.check_model(model)
     options = solver_options or SolverOptions()
     comp = _compliance_function() if compliance else None
+    modal = None
+    if modes:
+        from .modes import _require_masses, mode_channels
+        _require_masses(model)
+        modal = mode_channels
     variants = ModelVariants(model, seq)
     plan = LoadPlan(model, seq)
     specs = seq.steps()
-    return _iterate(specs, variants, plan, options, comp, on_failure)
+    return _iterate(specs, variants, plan, options, comp, on_failure, modal)
 
 
-def _iterate(specs, variants, plan, options, comp, on_failure):
+def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None):
+    """Like :func:`iter_steps` but yields ``(StepSpec, SolveResult, extra)``: the solver's results
+    themselves, for algorithms that need the state (e.g. :func:`virtual_kc.kc.modes.modes`)."""
+    if on_failure not in ON_FAILURE:
+        raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
+    seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
+    model = resolve_model(model, seq)
+    seq.check_model(model)
+    return _results(seq.steps(), ModelVariants(model, seq), LoadPlan(model, seq), solver_options or SolverOptions(),
+                    on_failure)
+
+
+def _iterate(specs, variants, plan, options, comp, on_failure, modal=None):
+    for spec, res, extra in _results(specs, variants, plan, options, on_failure):
+        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=compliance_of(comp, res))
+        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
+        if modal is not None:
+            rec = replace(rec, channels={**rec.channels, **modal(res if rec.converged else None)})
+        yield rec
+
+
+def _results(specs, variants, plan, options, on_failure):
     prev = None  # last converged result
     for spec in specs:
         m = variants.get(spec.inputs)
@@ -185,10 +229,7 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
             retry = solve(m, load, start=None, options=options)
             extra["warm_start_failed"] = f"{res.iterations} iterations: {res.message}; solved again from rest"
             res = retry
-        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res,
-                          compliance=compliance_of(comp, res))
-        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
-        yield rec
+        yield spec, res, extra
         if res.converged:
             prev = res
         elif on_failure == "stop":
@@ -196,8 +237,9 @@ def _iterate(specs, variants, plan, options, comp, on_failure):
 
 
 def compliance_of(comp, res):
-    """The wheel-centre compliance ``comp(res)`` of a converged result, NaN (6, 6) when it did not
-    converge or the tangent is singular; None without ``comp``."""
+    """The wheel-centre compliance ``comp(res)`` of a converged result (every wheel's on an axle:
+    (6 W, 6 W)), NaN of that shape when it did not converge or the tangent is singular; None
+    without ``comp``."""
     if comp is None:
         return None
     if res.converged:
@@ -205,7 +247,8 @@ def compliance_of(comp, res):
             return np.asarray(comp(res), float)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError):
             pass
-    return np.full((6, 6), np.nan)
+    n = 6 * len(res.model.wheels)
+    return np.full((n, n), np.nan)
 
 
 def _load_at_text(la) -> str:
@@ -222,4 +265,4 @@ def resolve_model(model, seq: Sequence):
     return model
 
 
-__all__ = ["iter_steps", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "compliance_of", "ON_FAILURE"]
+__all__ = ["iter_steps", "iter_results", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "compliance_of", "ON_FAILURE"]

@@ -47,6 +47,14 @@ NaN or inf is never published. A step that did not converge, or has any non-fini
 published on ``status`` only (level ERROR, the solver message and the CSV row, whose strings may
 read ``nan``); the other topics skip that step.
 
+Validity warnings
+-----------------
+A converged step with validity warnings (``StepRecord.warnings``, see
+:mod:`virtual_kc.kc.validity`) is published as any other, with level WARN on ``status``: the
+message is the solver's followed by ``; outside the model's validity (N): <reasons>``. The
+``virtual_kc/step`` KeyValue ``warnings`` holds the reasons joined by ``"; "`` (empty for none),
+as does the row's ``warnings`` column.
+
 QoS
 ---
 Per-step topics: reliable, transient local, keep-last with a depth of the run's number of steps
@@ -69,6 +77,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from virtual_kc.kc.validity import SEPARATOR as WARNING_SEPARATOR, STATUS_MARK
 from virtual_kc.model.quaternions import _quat_from_matrix, _quat_mul
 from virtual_kc.signals import hold_signals  # noqa: F401 - re-exported for the sinks
 from virtual_kc.sinks.mcap_ros2 import QosSpec
@@ -157,18 +166,31 @@ class TopicSpec:
 
 
 def topic_specs(bushing_names: Iterable[str], rod_names: Iterable[str],
-                n_steps: int | None = None) -> list[TopicSpec]:
-    """Every topic the rig publishes, in a fixed order (relative names)."""
+                n_steps: int | None = None, *, axle_wheels: Sequence[str] = (),
+                element_ns: Sequence[tuple] = (), **_layout: Any) -> list[TopicSpec]:
+    """Every topic the rig publishes, in a fixed order (relative names).
+
+    On an axle (``axle_wheels``: its wheel names) each wheel has its own namespace:
+    ``<wheel>/wheel/pose``, ``<wheel>/wheel/channels``, and its elements' ``<wheel>/bushings/<name>``
+    and ``<wheel>/spring_rods/<name>`` (``element_ns``: (element, wheel) pairs); elements of no
+    wheel (an anti-roll bar) keep ``bushings/<name>``; ``axle/channels`` carries the channels of
+    no wheel (roll, bar, rack, spring rods) and every input. Extra layout keywords are ignored, so
+    ``topic_specs(**layout_of_model(model))`` works."""
     q = step_qos(n_steps)
     specs = [TopicSpec(SETUP_TOPIC, "std_msgs/msg/String", SETUP_QOS),
-             TopicSpec(STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", q),
-             TopicSpec("wheel/pose", "geometry_msgs/msg/PoseStamped", q),
-             TopicSpec("wheel/channels", "sensor_msgs/msg/JointState", q),
-             TopicSpec("load", "geometry_msgs/msg/WrenchStamped", q)]
-    specs += [TopicSpec(f"bushings/{safe_name(b)}", "geometry_msgs/msg/WrenchStamped", q)
-              for b in bushing_names]
-    specs += [TopicSpec(f"spring_rods/{safe_name(r)}", "sensor_msgs/msg/JointState", q)
-              for r in rod_names]
+             TopicSpec(STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", q)]
+    if axle_wheels:
+        for w in axle_wheels:
+            specs += [TopicSpec(f"{w}/wheel/pose", "geometry_msgs/msg/PoseStamped", q),
+                      TopicSpec(f"{w}/wheel/channels", "sensor_msgs/msg/JointState", q)]
+        specs.append(TopicSpec("axle/channels", "sensor_msgs/msg/JointState", q))
+    else:
+        specs += [TopicSpec("wheel/pose", "geometry_msgs/msg/PoseStamped", q),
+                  TopicSpec("wheel/channels", "sensor_msgs/msg/JointState", q)]
+    specs.append(TopicSpec("load", "geometry_msgs/msg/WrenchStamped", q))
+    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names), tuple(map(tuple, element_ns)))
+    specs += [TopicSpec(topic, "geometry_msgs/msg/WrenchStamped", q) for _, topic, _ in bushing_plan]
+    specs += [TopicSpec(topic, "sensor_msgs/msg/JointState", q) for _, topic in rod_plan]
     specs.append(TopicSpec("geometry", "visualization_msgs/msg/MarkerArray", q))
     return specs
 
@@ -420,11 +442,18 @@ def row_of_step(step: Any) -> dict | None:
 # ------------------------------------------------------------------------------------------------
 
 def layout_of_model(model: Any) -> dict:
-    """Keyword arguments of :func:`step_messages` that come from the model."""
-    return {"bushing_names": [b.name for b in model.bushings],
-            "rod_names": [r.name for r in model.spring_rods],
-            "wheel_radius_m": float(model.wheel.radius_mm) * _MM,
-            "wheel_width_m": float(model.wheel.width_mm) * _MM}
+    """Keyword arguments of :func:`step_messages` (and :func:`topic_specs`) that come from the model.
+
+    An axle adds ``axle_wheels`` (its wheel names) and ``element_ns`` ((element, wheel) pairs of
+    the elements that belong to a wheel), which put each wheel's topics in its namespace."""
+    out = {"bushing_names": [b.name for b in model.bushings],
+           "rod_names": [r.name for r in model.spring_rods],
+           "wheel_radius_m": float(model.wheel.radius_mm) * _MM,
+           "wheel_width_m": float(model.wheel.width_mm) * _MM}
+    if getattr(model, "is_axle", False):
+        out["axle_wheels"] = [w.name for w in model.wheels]
+        out["element_ns"] = [(k, v) for k, v in model.element_wheel.items() if v]
+    return out
 
 
 def _header(stamp, frame_id):
@@ -476,11 +505,13 @@ def _si_value(kind: int, value: Any) -> float:
 
 
 @functools.lru_cache(maxsize=16)
-def _topic_plan(bushing_names: tuple, rod_names: tuple) -> tuple:
-    """Per bushing ``(name, topic, frame_id)`` and per rod ``(name, topic)``, in model order."""
-    return (tuple((b, f"bushings/{safe_name(b)}", f"bushing/{safe_name(b)}")
+def _topic_plan(bushing_names: tuple, rod_names: tuple, element_ns: tuple = ()) -> tuple:
+    """Per bushing ``(name, topic, frame_id)`` and per rod ``(name, topic)``, in model order
+    (an axle's wheel elements under their wheel's namespace, see :func:`topic_specs`)."""
+    ns = {e: f"{w}/" for e, w in element_ns}
+    return (tuple((b, f"{ns.get(b, '')}bushings/{safe_name(b)}", f"bushing/{safe_name(b)}")
                   for b in bushing_names),
-            tuple((r, f"spring_rods/{safe_name(r)}") for r in rod_names))
+            tuple((r, f"{ns.get(r, '')}spring_rods/{safe_name(r)}") for r in rod_names))
 
 
 @functools.lru_cache(maxsize=16)
@@ -513,6 +544,9 @@ def _status_parts(step: Any, n_steps: int | None, row: Mapping | None, ok: bool)
               ("load_fraction", float(step.load_fraction)),
               ("equilibrium_error", float(step.equilibrium_error)),
               ("solve_ms", float(step.solve_ms)), ("progress", progress)]
+    warnings = tuple(getattr(step, "warnings", ()) or ())
+    warn_text = WARNING_SEPARATOR.join(str(w) for w in warnings)
+    values.append(("warnings", warn_text))
     if not ok:
         message = step.message or ("not converged" if not step.converged else "non-finite values")
         if step.converged:
@@ -521,6 +555,9 @@ def _status_parts(step: Any, n_steps: int | None, row: Mapping | None, ok: bool)
     else:
         message = step.message or "converged"
         level = LEVEL_OK
+        if warnings:  # converged, but outside the range where the model means something
+            message = f"{message}{STATUS_MARK}{len(warnings)}): {warn_text}"
+            level = LEVEL_WARN
     statuses = [(level, STEP_STATUS, str(message), HARDWARE_ID, [(k, _fmt(v)) for k, v in values])]
     if row is not None:
         statuses.append((level, ROW_STATUS, str(step.label), HARDWARE_ID,
@@ -528,7 +565,7 @@ def _status_parts(step: Any, n_steps: int | None, row: Mapping | None, ok: bool)
     return statuses
 
 
-LEVEL_OK, LEVEL_ERROR = 0, 2  # diagnostic_msgs/DiagnosticStatus OK and ERROR
+LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus OK, WARN and ERROR
 
 
 def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping | None = None,
@@ -541,7 +578,9 @@ def status_message(step: Any, *, stamp, n_steps: int | None = None, row: Mapping
 
 
 def _stamp_pair(stamp) -> tuple[int, int]:
-    """A ``builtin_interfaces/Time`` or integer nanoseconds as ``(sec, nanosec)``."""
+    """A ``builtin_interfaces/Time`` or integer nanoseconds as ``(sec, nanosec)`` (None: zero)."""
+    if stamp is None:
+        return 0, 0
     if isinstance(stamp, int):
         return stamp // 1_000_000_000, stamp % 1_000_000_000
     return int(stamp.sec), int(stamp.nanosec)
@@ -561,12 +600,13 @@ def _geometry_parts(step: Any, rod_names: Sequence[str], bushing_names: Sequence
     bush_arr = [np.asarray(step.bushings[b].position_mm, dtype=float).reshape(3) * _MM
                 for b in bushing_names if b in step.bushings]
     # The wheel: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin axis).
-    q = _quat_mul(_quat_from_matrix(step.wheel_rotation), _Z_TO_Y)
-    wheel_pose = (np.asarray(step.wheel_centre_mm, dtype=float) * _MM, q)
+    def wheel_pose_of(centre_mm, rotation):
+        return np.asarray(centre_mm, dtype=float) * _MM, _quat_mul(_quat_from_matrix(rotation), _Z_TO_Y)
+    wheel_pose = wheel_pose_of(step.wheel_centre_mm, step.wheel_rotation)
     p_load = np.asarray(step.load_point_mm, dtype=float) * _MM
     f_load = np.asarray(step.load_force_N, dtype=float)
     none = np.zeros((0, 3))
-    return [
+    markers = [
         ("links", MARKER_LINE_LIST, None, (0.006, 0.0, 0.0), (0.27, 0.51, 0.86, 1.0), links),
         ("spring_rods", MARKER_LINE_LIST, None, (0.012, 0.0, 0.0), (1.0, 0.55, 0.0, 1.0),
          np.array(rod_arr).reshape(-1, 3) if rod_arr else none),
@@ -578,6 +618,12 @@ def _geometry_parts(step: Any, rod_names: Sequence[str], bushing_names: Sequence
         ("load", MARKER_ARROW, None, (0.006, 0.012, 0.02), (0.16, 0.75, 0.27, 1.0),
          np.array([p_load, p_load + f_load * _FORCE_ARROW_M_PER_N])),
     ]
+    wheels = getattr(step, "wheels", None) or {}
+    if len(wheels) > 1:  # an axle: every wheel (the first is the one above), each under its name
+        for name, st in list(wheels.items())[1:]:
+            markers.append((f"wheel/{name}", MARKER_CYLINDER, wheel_pose_of(st.centre_mm, st.rotation),
+                            (2 * wheel_radius_m, 2 * wheel_radius_m, wheel_width_m), (0.24, 0.24, 0.24, 0.5), none))
+    return markers
 
 
 # visualization_msgs/Marker types
@@ -588,7 +634,8 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
                rod_names: Sequence[str], n_steps: int | None = None,
                wheel_radius_m: float = 0.32, wheel_width_m: float = 0.205,
                row: Mapping | None | bool = True, geometry: bool = True,
-               only: frozenset | None = None) -> list:
+               only: frozenset | None = None, axle_wheels: Sequence[str] = (),
+               element_ns: Sequence[tuple] = ()) -> list:
     """The messages of one step as plain data, ``[(relative_topic, kind, data), ...]``: the one
     mapping of a StepRecord to the rig's messages (units, frames, names, order), rendered as
     message objects by :func:`step_messages` and as CDR bytes by :mod:`virtual_kc.sinks.cdr`.
@@ -599,8 +646,9 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
     ``"joints"``: ``(stamp, frame, names, position, velocity, effort)``;
     ``"wrench"``: ``(stamp, frame, force, torque)``;
     ``"markers"``: ``(stamp, frame, [marker parts of _geometry_parts])``.
-    Arguments as :func:`step_messages`; ``only``: just these topics of ``wheel/pose``,
-    ``wheel/channels`` (the live rig sends them first, see ``PublishContext.serialized_for``)."""
+    Arguments as :func:`step_messages`; ``only``: just these of the wheel topics (``wheel/pose``,
+    ``wheel/channels``; an axle's ``<wheel>/wheel/...``: the live rig sends them first, see
+    ``PublishContext.serialized_for``)."""
     stamp = _stamp_pair(stamp)
     ok = step_is_publishable(step)
     out: list = []
@@ -612,28 +660,45 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
         out.append((STATUS_TOPIC, "status", (stamp, _status_parts(step, n_steps, row, ok))))
     if not ok:
         return out
-    q = _quat_from_matrix(step.wheel_rotation)
-    c = np.asarray(step.wheel_centre_mm, dtype=float) * _MM
-    out.append(("wheel/pose", "pose", (stamp, frame_id, (float(c[0]), float(c[1]), float(c[2])),
-                                       tuple(float(v) for v in q))))
-    names, values = [], []
-    for k, v in step.channels.items():
-        k2, kind = _si_key(str(k))
-        names.append(k2)
-        values.append(_si_value(kind, v))
-    for k, v in step.inputs.items():
-        k2, kind = _si_key(str(k))
-        names.append(f"input/{k2}")
-        values.append(_si_value(kind, v))
-    # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a message
-    # that ends in an empty float64[] by 8 bytes, which strict CDR readers (rosbags) reject.
-    zeros = [0.0] * len(values)
-    out.append(("wheel/channels", "joints", (stamp, frame_id, names, values, zeros, list(zeros))))
+    def pose_part(topic, centre_mm, rotation):
+        q = _quat_from_matrix(rotation)
+        c = np.asarray(centre_mm, dtype=float) * _MM
+        return (topic, "pose", (stamp, frame_id, (float(c[0]), float(c[1]), float(c[2])), tuple(float(v) for v in q)))
+
+    def joints_part(topic, items, with_inputs=True):
+        names, values = [], []
+        for k, v in items:
+            k2, kind = _si_key(str(k))
+            names.append(k2)
+            values.append(_si_value(kind, v))
+        if with_inputs:
+            for k, v in step.inputs.items():
+                k2, kind = _si_key(str(k))
+                names.append(f"input/{k2}")
+                values.append(_si_value(kind, v))
+        # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a
+        # message that ends in an empty float64[] by 8 bytes, which strict CDR readers reject.
+        zeros = [0.0] * len(values)
+        return (topic, "joints", (stamp, frame_id, names, values, zeros, list(zeros)))
+
+    if axle_wheels:  # per wheel: its pose and its channels (without the wheel prefix)
+        taken = set()
+        for w in axle_wheels:
+            st = step.wheels[w]
+            out.append(pose_part(f"{w}/wheel/pose", st.centre_mm, st.rotation))
+            pre = f"{w}."
+            mine = [(k[len(pre):], v) for k, v in step.channels.items() if k.startswith(pre)]
+            taken.update(pre + k for k, _ in mine)
+            out.append(joints_part(f"{w}/wheel/channels", mine, with_inputs=False))
+        out.append(joints_part("axle/channels", [(k, v) for k, v in step.channels.items() if k not in taken]))
+    else:
+        out.append(pose_part("wheel/pose", step.wheel_centre_mm, step.wheel_rotation))
+        out.append(joints_part("wheel/channels", step.channels.items()))
     if only is not None:
         return [p for p in out if p[0] in only]
     moment = np.asarray(step.load_moment_Nmm, dtype=float) * _MM
     out.append(("load", "wrench", (stamp, LOAD_FRAME, _floats3(step.load_force_N), _floats3(moment))))
-    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names))
+    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names), tuple(map(tuple, element_ns)))
     for b, topic, frame in bushing_plan:
         st = step.bushings.get(b)
         if st is None:
@@ -710,7 +775,8 @@ def part_message(kind: str, data: tuple):
 def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Sequence[str],
                   rod_names: Sequence[str], n_steps: int | None = None,
                   wheel_radius_m: float = 0.32, wheel_width_m: float = 0.205,
-                  row: Mapping | None | bool = True, geometry: bool = True) -> list[tuple[str, Any]]:
+                  row: Mapping | None | bool = True, geometry: bool = True, axle_wheels: Sequence[str] = (),
+                  element_ns: Sequence[tuple] = ()) -> list[tuple[str, Any]]:
     """The messages of one step as ``[(relative_topic, msg), ...]`` (see the module docstring).
 
     Args:
@@ -725,6 +791,8 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
             with ``virtual_kc.kc.rows.row_of``; None/False leaves the row status out.
         geometry: False leaves out the ``geometry`` markers (the live rig sends them at a lower
             rate, see ``PublishContext.geometry_period_ns``).
+        axle_wheels, element_ns: an axle's wheel names and (element, wheel) pairs: per-wheel
+            topics (see :func:`topic_specs`).
 
     Returns the ``status`` first; a step that is not publishable (not converged or not finite)
     yields the ``status`` only. The messages are :func:`step_parts` as message objects.
@@ -732,7 +800,8 @@ def step_messages(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: 
     return [(topic, part_message(kind, data)) for topic, kind, data in
             step_parts(step, stamp=stamp, frame_id=frame_id, bushing_names=bushing_names,
                        rod_names=rod_names, n_steps=n_steps, wheel_radius_m=wheel_radius_m,
-                       wheel_width_m=wheel_width_m, row=row, geometry=geometry)]
+                       wheel_width_m=wheel_width_m, row=row, geometry=geometry, axle_wheels=axle_wheels,
+                       element_ns=element_ns)]
 
 
 def command_status_message(*, stamp, message: str, values: Iterable[tuple[str, Any]] = ()):

@@ -57,6 +57,19 @@ class SpringRodState:
     end2_mm: np.ndarray
 
 
+@dataclass(frozen=True)
+class WheelState:
+    """One wheel after a solve: deformed wheel centre and contact patch (mm, vehicle frame), the
+    carrier's orientation (columns = carrier axes in the vehicle frame) and its X1Z2Y3 angles (rad)."""
+
+    name: str
+    side: str
+    centre_mm: np.ndarray
+    contact_patch_mm: np.ndarray
+    rotation: np.ndarray
+    angles_rad: np.ndarray
+
+
 @dataclass(frozen=True, eq=False)
 class SolveResult:
     """The outcome of :func:`virtual_kc.solve`, like scipy's OptimizeResult: it tells the truth.
@@ -123,45 +136,173 @@ class SolveResult:
                 out[f"{ent.name}/{p}"] = x
         return out
 
-    # -- wheel ------------------------------------------------------------------------------------
+    # -- wheels -----------------------------------------------------------------------------------
+    @cached_property
+    def wheel_states(self) -> dict:
+        """Every wheel's deformed state, by wheel name (model order): :class:`WheelState`."""
+        m = self.model
+        hp = self.hardpoints_mm
+        out = {}
+        for w in m.wheels:
+            R = self.body_pose(w.carrier)[1]
+            out[w.name] = WheelState(w.name, w.side, hp[f"{w.carrier}/{w.centre}"], hp[f"{w.carrier}/{w.contact_patch}"],
+                                     R, angles_from_matrix(R))
+        return out
+
     @cached_property
     def wheel_centre_mm(self) -> np.ndarray:
-        w = self.model.wheel
-        return self.hardpoints_mm[f"{w.carrier}/{w.centre}"]
+        """The deformed wheel centre of the (first) wheel, mm."""
+        return self.wheel_states[self.model.wheel.name].centre_mm
 
     @cached_property
     def contact_patch_mm(self) -> np.ndarray:
-        w = self.model.wheel
-        return self.hardpoints_mm[f"{w.carrier}/{w.contact_patch}"]
+        return self.wheel_states[self.model.wheel.name].contact_patch_mm
 
     @cached_property
     def wheel_rotation(self) -> np.ndarray:
-        return self.body_pose(self.model.wheel.carrier)[1]
+        return self.wheel_states[self.model.wheel.name].rotation
 
     @cached_property
     def wheel_angles_rad(self) -> np.ndarray:
-        """X1Z2Y3 angles (rx, ry, rz) of the wheel carrier, rad."""
-        return angles_from_matrix(self.wheel_rotation)
+        """X1Z2Y3 angles (rx, ry, rz) of the (first) wheel carrier, rad."""
+        return self.wheel_states[self.model.wheel.name].angles_rad
 
     @cached_property
     def channels(self) -> dict:
-        """The K&C channels of this state (see the module docstring for signs), config units."""
+        """The K&C channels of this state (see the module docstring for signs), config units.
+
+        Per wheel: the wheel channels (and its pad force), named with the wheel's prefix on an
+        axle (``front_left.dToe_deg``) and without on a single corner (``dToe_deg``); then every
+        spring rod's force and deformation, ``rack_force_N``, the geometry metrics
+        (:attr:`geometry`), an axle's roll and each anti-roll bar's twist and torque."""
+        head, tail = self._kc_channels
+        return {**head, **self.geometry, **tail}
+
+    @cached_property
+    def kc_channels(self) -> dict:
+        """:attr:`channels` without the geometry metrics (what a study that fits no geometry
+        channel needs: the metrics cost an exact Jacobian and a few solves per state)."""
+        head, tail = self._kc_channels
+        return {**head, **tail}
+
+    @cached_property
+    def _kc_channels(self) -> tuple:
+        """(the channels before the geometry metrics, the channels after them)."""
         m = self.model
-        s = m.side_sign
-        d = self.wheel_centre_mm - m.hardpoints[m.wheel.centre]
-        rx, ry, rz = np.rad2deg(self.wheel_angles_rad)
-        ch = {
-            "dX_mm": float(d[0]), "dY_mm": float(d[1]), "dZ_mm": float(d[2]),
-            "dCamber_deg": float(-s * rx), "dSWA_deg": float(-ry), "dToe_deg": float(-s * rz),
-            "dTrack_mm": float(s * d[1]), "dWheelbase_mm": float(d[0]),
-        }
+        det = self.details
+        ch = {}
+        pads = {}
+        if det["act_force_N"] is not None:
+            from .loads import pad_targets
+            pads = {w.name: j for j, (w, _) in enumerate(pad_targets(m, self.load))}
+        for w in m.wheels:
+            st = self.wheel_states[w.name]
+            s = w.side_sign
+            p = m.channel_prefix(w)
+            d = st.centre_mm - m.hardpoints[w.centre]
+            rx, ry, rz = np.rad2deg(st.angles_rad)
+            ch.update({
+                p + "dX_mm": float(d[0]), p + "dY_mm": float(d[1]), p + "dZ_mm": float(d[2]),
+                p + "dCamber_deg": float(-s * rx), p + "dSWA_deg": float(-ry), p + "dToe_deg": float(-s * rz),
+                p + "dTrack_mm": float(s * d[1]), p + "dWheelbase_mm": float(d[0]),
+            })
         for rod in self.spring_rods.values():
             ch[f"{rod.name}.force_N"] = rod.axial_force_N
             ch[f"{rod.name}.deformation_mm"] = rod.axial_deformation_mm
-        if self.details["act_force_N"] is not None:
-            ch["pad_force_N"] = float(self.details["act_force_N"][0, 0])
-        ch["rack_force_N"] = float(self.details["W_rack"][0, :3] @ m.rack_axis)
-        return ch
+        for w in m.wheels:
+            if w.name in pads:
+                ch[m.channel_prefix(w) + "pad_force_N"] = float(det["act_force_N"][0, pads[w.name]])
+        ch["rack_force_N"] = float(det["W_rack"][0, :3] @ m.rack_axis)
+        tail = dict(self._roll_channels(pads))
+        if m.anti_roll_bars:
+            idx = {b.name: k for k, b in enumerate(m.bushings)}
+            for bar in m.anti_roll_bars:
+                k = idx[bar.torsion_bushing]
+                tail[f"{bar.name}.twist_deg"] = float(det["q"][0, k, bar.twist_direction])
+                tail[f"{bar.name}.torque_Nm"] = float(det["f_loc"][0, k, bar.twist_direction]) / 1000.0
+        return ch, tail
+
+    @cached_property
+    def exact_tangent(self) -> np.ndarray:
+        """df/dU at this state by the complex step (the solver's ``tangent`` may be an older chord)."""
+        from ..kc.metrics import exact_jacobian
+        return exact_jacobian(self.model, self.x, self.action)
+
+    @cached_property
+    def geometry(self) -> dict:
+        """Geometry metrics of this state (caster, kingpin inclination, scrub, roll centre, ...; see
+        :mod:`virtual_kc.kc.metrics`), config units, per wheel with its channel prefix; on an axle of
+        a left and a right wheel also the axle's kinematic roll centre from both sides' front-view
+        lines (``axle_roll_centre_height_mm`` above the ground the contact patches stand on,
+        ``axle_roll_centre_y_mm``) and each anti-roll bar's motion ratio per wheel
+        (``<wheel>.<bar>.motion_ratio_deg_per_mm``: its arm's turn about the bar axis per mm of that
+        wheel's bump, under the same vertical contact-patch force). NaN where the tangent is
+        singular."""
+        from ..kc.metrics import axle_roll_centre, carrier_twists, nan_metrics, state_metrics
+        m = self.model
+        out = {}
+        try:
+            J = self.exact_tangent
+            twists = {}
+            for w in m.wheels:
+                p = m.channel_prefix(w)
+                tw = twists[w.name] = carrier_twists(m, self.x, self.action, J, wheel=w)
+                out.update({p + k: v for k, v in state_metrics(self, J, wheel=w, side_sign=w.side_sign,
+                                                               twists=tw).items()})
+                for bar in m.anti_roll_bars:  # the bar's motion ratio: its arm's turn per mm of this wheel's bump
+                    arm = tw.get(f"arm:{bar.name}")
+                    if arm is not None:
+                        dz = tw["bump"].velocity_of(self.wheel_states[w.name].centre_mm)[2]
+                        out[f"{p}{bar.name}.motion_ratio_deg_per_mm"] = float(
+                            np.degrees(arm.omega @ bar.axis) / dz) if dz else float("nan")
+            if self._axle_pair() is not None:
+                Lw, Rw = self._axle_pair()
+                cps = [self.wheel_states[w.name].contact_patch_mm for w in (Lw, Rw)]
+                vs = [twists[w.name]["bump"].velocity_of(c) for w, c in zip((Lw, Rw), cps)]
+                rc = axle_roll_centre(cps[0], vs[0], cps[1], vs[1])
+                ground = 0.5 * (cps[0][2] + cps[1][2])  # the height above the ground the contact patches stand on
+                out["axle_roll_centre_height_mm"], out["axle_roll_centre_y_mm"] = (
+                    (float(np.clip(rc[1] - ground, -1e6, 1e6)), float(np.clip(rc[0], -1e6, 1e6))) if rc else (1e6, 0.0))
+        except np.linalg.LinAlgError:
+            out = {}
+            for w in m.wheels:
+                p = m.channel_prefix(w)
+                out.update({p + k: v for k, v in nan_metrics(m).items()})
+                out.update({f"{p}{bar.name}.motion_ratio_deg_per_mm": float("nan") for bar in m.anti_roll_bars})
+            if self._axle_pair() is not None:
+                out["axle_roll_centre_height_mm"] = out["axle_roll_centre_y_mm"] = float("nan")
+        return out
+
+    def _axle_pair(self):
+        """(left wheel, right wheel) of an axle of exactly one of each, else None."""
+        m = self.model
+        left = [w for w in m.wheels if w.side == "left"]
+        right = [w for w in m.wheels if w.side == "right"]
+        return (left[0], right[0]) if len(left) == 1 and len(right) == 1 and len(m.wheels) == 2 else None
+
+    def _roll_channels(self, pads) -> dict:
+        """An axle of one left and one right wheel: its roll, as a K&C rig measures it.
+
+        ``roll_angle_deg``: the wheels' relative vertical travel at the contact patches over the
+        design track t, ``atan((dZ_right - dZ_left) / t)``: positive when the body would roll
+        right side down relative to the wheels (ISO 8855). ``roll_moment_Nm``: the moment about X
+        the wheel pads' forces put into the body against that roll, ``t/2 (F_right - F_left)``
+        (with pads under both wheels)."""
+        m = self.model
+        pair = self._axle_pair()
+        if pair is None:
+            return {}
+        L, R = pair
+        t = float(m.hardpoints[L.contact_patch][1] - m.hardpoints[R.contact_patch][1])
+        st = self.wheel_states
+        zl = st[L.name].contact_patch_mm[2] - m.hardpoints[L.contact_patch][2]
+        zr = st[R.name].contact_patch_mm[2] - m.hardpoints[R.contact_patch][2]
+        out = {"roll_angle_deg": float(np.degrees(np.arctan((zr - zl) / t)))}
+        det = self.details
+        if L.name in pads and R.name in pads:
+            f = det["act_force_N"][0]
+            out["roll_moment_Nm"] = float(0.5 * t * (f[pads[R.name]] - f[pads[L.name]]) / 1000.0)
+        return out
 
     # -- elements ---------------------------------------------------------------------------------
     @cached_property
@@ -232,4 +373,4 @@ class SolveResult:
         return float(max(np.abs(diff[:3]).max() / scale_F, np.abs(diff[3:]).max() / scale_M))
 
 
-__all__ = ["SolveResult", "BushingState", "SpringRodState", "WHEEL_CHANNELS", "DIRECTIONS"]
+__all__ = ["SolveResult", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS"]
