@@ -14,7 +14,7 @@ import pytest
 
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.kc import live
-from virtual_kc.kc.live import CommandError, LiveSolver
+from virtual_kc.kc.live import CommandError, LiveSolver, command_names
 from virtual_kc.solver import PointLoad
 from virtual_kc.sinks import ros_messages as rm
 
@@ -181,3 +181,22 @@ def test_deferred_compliance_gives_the_same_record(model):
     assert done.compliance_6x6[1, 1] > 0
     with pytest.raises(ValueError):
         b.with_compliance(early)  # once
+
+
+def test_an_axle_takes_per_wheel_commands():
+    """On an axle a command names a wheel (input/front_left.Fy_N) or none (every wheel); the answer
+    equals a direct solve of the same per-wheel loads; an unknown wheel is refused in one line."""
+    from virtual_kc.solver.loads import wheel_load
+    m = load_model("double_wishbone_axle.yaml")
+    names = command_names(m)
+    assert "input/front_left.Fy_N" in names and "input/Fy_N" in names and "input/front_left.rack_m" not in names
+    live = LiveSolver(m, compliance=False)
+    rec = live.step(["input/Fz_N", "input/front_left.Fy_N", "input/front_right.Fy_N", "input/Fy_N"],
+                    [4709.0, 2500.0, -3500.0, 500.0])
+    assert rec.converged
+    ref = solve(m, LoadCase(loads=(wheel_load(m.wheels[0], (0.0, 3000.0, 4709.0)),
+                                   wheel_load(m.wheels[1], (0.0, -3000.0, 4709.0)))))
+    for k in ("front_left.dTrack_mm", "front_right.dToe_deg", "front_bar.twist_deg"):
+        assert rec.channels[k] == pytest.approx(ref.channels[k], abs=1e-9)
+    with pytest.raises(CommandError, match="wheel prefix 'rear_left'"):
+        live.parse(["input/rear_left.Fy_N"], [1.0])

@@ -38,7 +38,7 @@ from typing import Iterable, Mapping, Sequence as Seq
 from ..errors import VirtualKCError
 from ..solver import SolverOptions, solve
 from .runner import LoadPlan, _compliance_function, compliance_of
-from .sequence import INPUTS, Sequence, _did_you_mean, sequence_from_text
+from .sequence import INPUTS, WHEEL_INPUT_KINDS, Sequence, _did_you_mean, input_spec, sequence_from_text
 from .stream import StepRecord, step_record
 
 COMMAND_PREFIX = "input/"
@@ -81,7 +81,8 @@ def _has_rack(model) -> bool:
 def live_inputs(model, wheel_pad: bool = False) -> tuple:
     """The sequence inputs a live session on ``model`` takes, in the canonical order of
     :data:`INPUTS`: every force and moment, ``rack_mm`` (a model with a rack), ``wheel_travel_mm``
-    (with the wheel pad) and ``preload_factor``."""
+    (with the wheel pad) and ``preload_factor``; on an axle each wheel input also per wheel
+    (``front_left.Fy_N``: that wheel only; unprefixed: every wheel, the sum where both are given)."""
     out = []
     for name, spec in INPUTS.items():
         if spec.kind == "rack" and not _has_rack(model):
@@ -89,6 +90,8 @@ def live_inputs(model, wheel_pad: bool = False) -> tuple:
         if spec.kind == "travel" and not wheel_pad:
             continue
         out.append(name)
+        if getattr(model, "is_axle", False) and spec.kind in WHEEL_INPUT_KINDS:
+            out.extend(f"{w.name}.{name}" for w in model.wheels)
     return tuple(out)
 
 
@@ -118,7 +121,7 @@ def live_sequence(model, wheel_pad: bool = False) -> Sequence:
     from pathlib import Path
 
     names = live_inputs(model, wheel_pad)
-    base = "\n".join(f"  {n}: {INPUTS[n].default:g}" for n in names)
+    base = "\n".join(f"  {n}: {input_spec(n).default:g}" for n in names)
     # a JSON string is a YAML double-quoted scalar: any path reads back as itself
     model_line = f"model: {json.dumps(str(model.file))}\n" if model.file and Path(model.file).is_file() else ""
     text = _SEQUENCE.format(model_name=model.name, model_line=model_line, base=base,
@@ -147,14 +150,19 @@ def command_inputs(names: Seq[str], values: Seq[float], allowed: Seq[str], *,
         raise CommandError(f"command: {len(names)} names but {len(values)} positions; expected "
                            "one position per name")
     by_si = {si_input_name(n)[0]: n for n in allowed}
-    out = {n: float(INPUTS[n].default) for n in allowed}
+    out = {n: float(input_spec(n).default) for n in allowed}
+    wheels = sorted({n.split(".", 1)[0] for n in allowed if "." in n})  # an axle's wheel names
     seen = set()
     for raw, value in zip(names, values):
         wheel, si = split_command_name(raw)
-        if wheel is not None:
+        if wheel is not None and not wheels:
             raise CommandError(f"command: input {raw!r}: found the wheel prefix {wheel!r}; expected "
                                "no wheel prefix (the model is a single corner): e.g. input/Fy_N")
-        name = by_si.get(si)
+        if wheel is not None and wheel not in wheels:
+            raise CommandError(f"command: input {raw!r}: found the wheel prefix {wheel!r}; expected a wheel "
+                               f"of the model ({', '.join(wheels)}) or none (every wheel)"
+                               f"{_did_you_mean(wheel, wheels)}")
+        name = by_si.get(si if wheel is None else f"{wheel}.{si}")
         if name is None:
             if si == "rack_m" and not rack:
                 why = "rack travel on a model without a rack"
@@ -169,7 +177,7 @@ def command_inputs(names: Seq[str], values: Seq[float], allowed: Seq[str], *,
         if raw in seen or name in seen:
             raise CommandError(f"command: input {raw!r} given twice; expected each input once")
         seen.update((raw, name))
-        spec = INPUTS[name]
+        spec = input_spec(name)
         try:
             v = float(value)
         except (TypeError, ValueError):
