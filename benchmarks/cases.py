@@ -139,12 +139,15 @@ def _kernel_residual():
 
 def lateral_load(model, fy_outward_N=-4000.0, fz=STATIC_FZ_N) -> LoadCase:
     """Lateral force at the contact patch (the paper's sign for a left wheel; mirrored for a right
-    one) with the static wheel load held."""
-    return LoadCase.at_wheel(model, (0.0, fy_outward_N * model.side_sign, fz))
+    one) with the static wheel load held, on every wheel of the model (an axle's too)."""
+    from virtual_kc.solver.loads import wheel_load
+    return LoadCase(loads=tuple(wheel_load(w, (0.0, fy_outward_N * w.side_sign, fz)) for w in model.wheels))
 
 
 def static_load(model, fz=STATIC_FZ_N) -> LoadCase:
-    return LoadCase.at_wheel(model, (0.0, 0.0, fz))
+    """The static wheel load on every wheel of the model."""
+    from virtual_kc.solver.loads import wheel_load
+    return LoadCase(loads=tuple(wheel_load(w, (0.0, 0.0, fz)) for w in model.wheels))
 
 
 # ------------------------------------------------------------------------------------------------
