@@ -275,7 +275,10 @@ def _study(args) -> int:
     return out.exit_code
 
 
-def _kind_of(name: str) -> str:
+def _kind_of(name: str):
+    """``(kind, parsed)`` of a file to validate: its kind from its fields (else from the folder it
+    was found in), and ``(path, data, text)`` of the one parse, which the validation reuses (a large
+    file is read once), or None when it did not parse (the real load reports why)."""
     from .model.yamlio import load_yaml
     from .resources import resolve_resource
     default = {"test_sequences": "sequence", "config": "model", "studies": "study"}
@@ -285,25 +288,26 @@ def _kind_of(name: str) -> str:
         except (FileNotFoundError, ValueError):
             continue
         try:
-            data, _ = load_yaml(path)
+            data, text = load_yaml(path)
         except Exception:  # noqa: BLE001 - the real load reports it
-            return default[kind]
+            return default[kind], None
+        parsed = (path, data, text)
         if isinstance(data, dict):
             if "phases" in data:
-                return "sequence"
-            if "hardpoints" in data:
-                return "model"
+                return "sequence", parsed
+            if "hardpoints" in data or "corners" in data:
+                return "model", parsed
             if "evaluate" in data or "factors" in data:
-                return "study"
-        return default[kind]
-    return "sequence"
+                return "study", None
+        return default[kind], parsed
+    return "sequence", None
 
 
 def _validate(args) -> int:
     from .errors import VirtualKCError
     rc = EXIT_OK
     for name in args.files:
-        kind = _kind_of(name) if args.kind == "auto" else args.kind
+        kind, parsed = _kind_of(name) if args.kind == "auto" else (args.kind, None)
         try:
             if kind == "study":
                 from .study.spec import load_study, n_variants
@@ -312,13 +316,13 @@ def _validate(args) -> int:
                       f"{st.model.name}, {len(st.factors)} factors, {st.design.kind}; responses "
                       f"{', '.join(r.name for r in st.responses)})")
             elif kind == "model":
-                from .model.model import load_model
-                m = load_model(name)
+                from .model.model import load_model, model_from_data
+                m = model_from_data(parsed[1], str(parsed[0]), parsed[2]) if parsed else load_model(name)
                 print(f"OK: model {m.name} ({m.file}; {len(m.entities)} elements, {len(m.bushings)} bushings, "
                       f"{m.n_unknowns} unknowns)")
             else:
-                from .kc.sequence import load_sequence
-                s = load_sequence(name)
+                from .kc.sequence import load_sequence, sequence_from_data
+                s = sequence_from_data(parsed[1], str(parsed[0]), parsed[2]) if parsed else load_sequence(name)
                 m = s.load_model()
                 s.check_model(m)
                 print(f"OK: sequence {s.name} ({s.file}; {s.n_steps} steps on {m.name}; reports "

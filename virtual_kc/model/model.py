@@ -504,7 +504,18 @@ class _Builder:
 
     # -- sections of a file ------------------------------------------------------------------------
     def add_hardpoints(self, fld: Field, required: bool = False):
-        for hp_name, hp in fld.mapping("a mapping of hardpoint names to [x, y, z] in mm").items():
+        m = fld.mapping("a mapping of hardpoint names to [x, y, z] in mm")
+        for hp_name, v in m.value.items():
+            # the common case, three plain numbers within range, without a Field per value (a file of
+            # 10^5 hardpoints); anything else takes Field.vector, which names what is wrong
+            if (isinstance(v, list) and len(v) == 3 and all(type(x) in (int, float) for x in v)
+                    and all(abs(x) <= MAX_COORD_mm for x in v)):
+                name = str(hp_name)
+                if name in self.hardpoints:
+                    self._new_hardpoint(m.get(hp_name), name, v)  # raises: the name again
+                self.hardpoints[name] = _frozen(v)
+                continue
+            hp = m.get(hp_name)
             self._new_hardpoint(hp, str(hp_name), hp.vector(3, "[x, y, z] in mm, three finite numbers",
                                                            max_abs=MAX_COORD_mm))
         if required and not self.hardpoints:
