@@ -1005,57 +1005,6 @@ def _steering_axis(wf: Field, carrier, body_specs, rod_specs, bushings, point, h
     return tuple(names)
 
 
-def _frozen(a):
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
-
-
-def _names_hint(what, names) -> str:
-    names = sorted(str(n) for n in names)
-    shown = ", ".join(names[:12]) + (" ..." if len(names) > 12 else "")
-    return f"{what} defined in the file ({shown})"
-
-
-def _check_units(uf: Field):
-    uf.mapping("units: {length: mm, force: N, angle: deg}")
-    uf.check_keys(("length", "force", "moment", "angle"))
-    want = {"length": "mm", "force": "N", "moment": "N*mm", "angle": "deg"}
-    for k, v in want.items():  # a wrong unit (length: m) is the real mistake; report it before a missing one
-        if uf.has(k):
-            got = uf.get(k).text(f"{v}")
-            if got.replace("·", "*").replace(" ", "") not in (v, v.replace("*", "")):
-                raise uf.get(k).error(f"the unit {got!r}", f"{v} (config files use the paper's units: mm, N, N*mm, deg)")
-    uf.check_keys(("length", "force", "moment", "angle"), ("length", "force", "angle"))
-
-
-def _reject_radians(fld: Field, ang):
-    """Angles like 1.5708 or 3.1416 are radians typed into a degree field."""
-    for a in ang:
-        if a == 0:
-            continue
-        for k in (1, 2, 3, 4, 6):
-            for m in (1, 2, 3, 4):
-                r = m * math.pi / k
-                if abs(abs(a) - r) < 2e-3 and abs(abs(a) - round(abs(a))) > 1e-3:
-                    raise fld.error(f"the angle {a!r}, which looks like radians ({m}*pi/{k})",
-                                    "angles in degrees (orientation_deg)")
-
-
-def _shorthand(kind: str):
-    t = linear_curve(RIGID_TRANSLATION_N_per_mm)
-    r = linear_curve(RIGID_ROTATION_Nmm_per_deg if kind == "rigid" else BALL_JOINT_ROTATION_Nmm_per_deg)
-    return (t, t, t, r, r, r)
-
-
-def _parse_stiffness(fld: Field):
-    if isinstance(fld.value, str):
-        return _shorthand(fld.text(choices=("rigid", "ball_joint")))
-    fld.mapping("a mapping of the six directions x, y, z (N/mm) and rx, ry, rz (N*mm/deg), or rigid / ball_joint")
-    fld.check_keys(DIRECTIONS + ("description",), DIRECTIONS)
-    return tuple(parse_curve(fld.get(d), "N/mm" if d in ("x", "y", "z") else "N*mm/deg") for d in DIRECTIONS)
-
-
 def _check_connected(entities, bushings, root: Field):
     """Every entity needs a path of bushings to the chassis, or it floats free (a mechanism)."""
     grounded = {GROUND, RACK}
