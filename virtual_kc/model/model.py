@@ -1005,43 +1005,6 @@ def _steering_axis(wf: Field, carrier, body_specs, rod_specs, bushings, point, h
     return tuple(names)
 
 
-def _check_connected(entities, bushings, root: Field):
-    """Every entity needs a path of bushings to the chassis, or it floats free (a mechanism)."""
-    grounded = {GROUND, RACK}
-    changed = True
-    while changed:
-        changed = False
-        for b in bushings:
-            for s, o in ((b.side_a, b.side_b), (b.side_b, b.side_a)):
-                if s in grounded and o not in grounded:
-                    grounded.add(o)
-                    changed = True
-    floating = [e.name for e in entities if e.name not in grounded]
-    if floating:
-        raise root.get("bushings").error(f"no elastic path to the chassis from {', '.join(floating)}",
-                                         "every body and spring rod connected to the chassis through bushings")
-
-
-def _check_not_a_mechanism(model: SuspensionModel, root: Field):
-    from ..solver.residual import tangent_stiffness
-    J = tangent_stiffness(model)
-    try:
-        if not np.all(np.isfinite(J)):
-            raise np.linalg.LinAlgError
-        s = np.linalg.svd(J, compute_uv=False)
-    except np.linalg.LinAlgError:  # an overflowing characteristic; the SVD below would fail too
-        raise root.get("bushings").error("a stiffness matrix with non-finite entries at the design position",
-                                         "characteristics with finite forces and rates") from None
-    if not np.all(np.isfinite(s)) or s[-1] <= 1e-13 * s[0]:
-        _, _, vt = np.linalg.svd(J)
-        v = vt[-1]
-        lab = model.layout.unknown_labels
-        top = [lab[i] for i in np.argsort(-np.abs(v))[:3]]
-        raise root.get("bushings").error(
-            f"a mechanism: the stiffness matrix is singular at the design position (free motion in {', '.join(top)})",
-            "bushings that restrain every body and spring rod in all six directions")
-
-
 def _bushings_field(root: Field) -> Field:
     return root.get("bushings") if root.has("bushings") else root
 
