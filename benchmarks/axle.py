@@ -6,8 +6,6 @@ each step warm-started from the previous one (median and p99 of the step times).
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 AXLES = ("double_wishbone_axle.yaml",)
@@ -20,14 +18,10 @@ def _loads(model, fy):
     return LoadCase(loads=tuple(wheel_load(w, (0.0, fy, STATIC_FZ_N)) for w in model.wheels))
 
 
-def _time(fn, *a, **k):
-    t = time.perf_counter()
-    r = fn(*a, **k)
-    return r, 1e3 * (time.perf_counter() - t)
-
-
 def axle(plan) -> dict:
     from virtual_kc import LoadCase, load_model, solve
+
+    from .cases import _timed as _time
     from virtual_kc.resources import bundled_names
     repeats = 5 if plan.smoke else 51
     steps = 10 if plan.smoke else 100

@@ -24,11 +24,9 @@ def ackermann_meta(model, sequence) -> dict | None:
     axle of one left and one right wheel with vehicle data, or no rack sweep)."""
     if not getattr(model, "is_axle", False) or "rack_mm" not in sequence.inputs or model.vehicle is None:
         return None
-    left = [w for w in model.wheels if w.side == "left"]
-    right = [w for w in model.wheels if w.side == "right"]
-    if len(left) != 1 or len(right) != 1 or len(model.wheels) != 2:
+    if model.left_right_wheels is None:
         return None
-    L, R = left[0], right[0]
+    L, R = model.left_right_wheels
     t = float(model.hardpoints[L.contact_patch][1] - model.hardpoints[R.contact_patch][1])
     fixed = {n: sequence.base_value(n) for n in sequence.inputs if n != "rack_mm"}
     return {"left": L.name, "right": R.name, "track_mm": t, "wheelbase_mm": float(model.vehicle.wheelbase_mm),

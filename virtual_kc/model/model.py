@@ -182,6 +182,14 @@ class SuspensionModel:
                 return w
         raise KeyError(name)
 
+    @property
+    def left_right_wheels(self):
+        """(left wheel, right wheel) of an axle of exactly one of each (what its roll, Ackermann and
+        roll centre need), else None."""
+        left = [w for w in self.wheels if w.side == "left"]
+        right = [w for w in self.wheels if w.side == "right"]
+        return (left[0], right[0]) if len(left) == 1 and len(right) == 1 and len(self.wheels) == 2 else None
+
     def wheels_addressed(self, selector: str) -> tuple:
         """The wheels an input prefix addresses: a wheel name, ``left`` or ``right`` (by side)."""
         hit = tuple(w for w in self.wheels if w.name == selector)
@@ -819,10 +827,10 @@ def _expand_anti_roll_bar(b: _Builder, name: str, fld: Field):
         items = fld.get(key).list(f"two hardpoint names [left, right] of the {what}", min_len=2)
         if len(items) != 2:
             raise fld.get(key).error(f"a list of {len(items)} items", f"two hardpoint names [left, right] of the {what}")
-        return [b.point(it) for it in items], items
+        return [b.point(it) for it in items]
 
-    pivots, pf = two("pivots", "bar's pivot bearings on the chassis")
-    arm_ends, _ = two("arm_ends", "arm ends (the drop links' upper joints)")
+    pivots = two("pivots", "bar's pivot bearings on the chassis")
+    arm_ends = two("arm_ends", "arm ends (the drop links' upper joints)")
     hp = b.hardpoints
     if not (hp[pivots[0]][1] > 0 > hp[pivots[1]][1]):
         raise fld.get("pivots").error(f"pivots at Y {hp[pivots[0]][1]:g} and {hp[pivots[1]][1]:g} mm",

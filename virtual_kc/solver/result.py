@@ -255,8 +255,8 @@ class SolveResult:
                         dz = tw["bump"].velocity_of(self.wheel_states[w.name].centre_mm)[2]
                         out[f"{p}{bar.name}.motion_ratio_deg_per_mm"] = float(
                             np.degrees(arm.omega @ bar.axis) / dz) if dz else float("nan")
-            if self._axle_pair() is not None:
-                Lw, Rw = self._axle_pair()
+            if m.left_right_wheels is not None:
+                Lw, Rw = m.left_right_wheels
                 cps = [self.wheel_states[w.name].contact_patch_mm for w in (Lw, Rw)]
                 vs = [twists[w.name]["bump"].velocity_of(c) for w, c in zip((Lw, Rw), cps)]
                 rc = axle_roll_centre(cps[0], vs[0], cps[1], vs[1])
@@ -269,16 +269,9 @@ class SolveResult:
                 p = m.channel_prefix(w)
                 out.update({p + k: v for k, v in nan_metrics(m).items()})
                 out.update({f"{p}{bar.name}.motion_ratio_deg_per_mm": float("nan") for bar in m.anti_roll_bars})
-            if self._axle_pair() is not None:
+            if m.left_right_wheels is not None:
                 out["axle_roll_centre_height_mm"] = out["axle_roll_centre_y_mm"] = float("nan")
         return out
-
-    def _axle_pair(self):
-        """(left wheel, right wheel) of an axle of exactly one of each, else None."""
-        m = self.model
-        left = [w for w in m.wheels if w.side == "left"]
-        right = [w for w in m.wheels if w.side == "right"]
-        return (left[0], right[0]) if len(left) == 1 and len(right) == 1 and len(m.wheels) == 2 else None
 
     def _roll_channels(self, pads) -> dict:
         """An axle of one left and one right wheel: its roll, as a K&C rig measures it.
@@ -289,7 +282,7 @@ class SolveResult:
         the wheel pads' forces put into the body against that roll, ``t/2 (F_right - F_left)``
         (with pads under both wheels)."""
         m = self.model
-        pair = self._axle_pair()
+        pair = m.left_right_wheels
         if pair is None:
             return {}
         L, R = pair
