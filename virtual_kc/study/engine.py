@@ -31,6 +31,7 @@ import numpy as np
 
 from ..errors import VirtualKCError
 from ..kc.run import Progress as _RunProgress
+from ..signals import hold_signals
 from .evaluate import evaluate_chunk
 from .spec import Study, design_matrix, load_study, nominal_row
 
@@ -221,9 +222,12 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
         if backend == "serial" or not todo:
             for c in todo:
                 a, b = bounds[c]
-                cols = evaluate_chunk(src, c, a, X[a:b])
-                timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
-                write_chunk(out_dir, c, cols, schema)
+                # Ctrl-C / SIGTERM between two chunks, never inside the compiled solver (a Python
+                # exception raised in a numba call surfaces as a SystemError) nor half a chunk written
+                with hold_signals():
+                    cols = evaluate_chunk(src, c, a, X[a:b])
+                    timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
+                    write_chunk(out_dir, c, cols, schema)
                 bar.add(b - a, int(len(cols["converged"]) - sum(cols["converged"])))
             used = "serial" if todo else "none (every chunk was written before)"
         else:
@@ -232,7 +236,8 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     finally:
         bar.close()
     timing["compute_s"] = time.perf_counter() - t_compute - timing.get("cluster_start_s", 0.0)
-    nominal = evaluate_chunk(src, -1, -1, nominal_row(study)[None, :])  # from the design state, as a plain run
+    with hold_signals():
+        nominal = evaluate_chunk(src, -1, -1, nominal_row(study)[None, :])  # from the design state, as a plain run
     from .analysis import analyse, write_outputs
     data = read_dataset(out_dir)
     summary = analyse(study, data, nominal)
