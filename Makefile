@@ -18,11 +18,12 @@ SEQUENCE ?=
 MODEL    ?=
 ARGS     ?=
 
-.PHONY: help venv test rig bench bench-smoke clean distclean
+.PHONY: help venv test fuzz rig bench bench-smoke clean distclean
 
 help:
 	@echo "make rig SEQUENCE=lateral.yaml [MODEL=...] [ARGS=...]  run the rig on a test sequence"
 	@echo "make test          run the whole test suite (what CI runs)"
+	@echo "make fuzz          random property-based fuzzing of the loaders and curves (10x the examples)"
 	@echo "make venv          create/update .venv from requirements.txt and compile the solver kernel (skipped when current)"
 	@echo "                   PYTHON=python3.12 VENV=.venv-3.12: another interpreter, its own venv (also for make test)"
 	@echo "make bench         run the benchmarks;  make bench-smoke: quick benchmark run"
@@ -55,6 +56,11 @@ $(KERNEL): $(STAMP) virtual_kc/solver/kernel.py
 
 test: venv
 	$(VPY) -m pytest -q tests
+
+# Random property-based fuzzing, ten times the examples of `make test` (which draws the same ones
+# every run): finds new loader failures; each one found becomes a plain regression test.
+fuzz: venv
+	VKC_HYPOTHESIS_PROFILE=explore VKC_FUZZ_SCALE=10 $(VPY) -m pytest -q tests/test_fuzz_loaders.py tests/test_curves.py tests/test_sequences.py
 
 rig: venv
 	@test -f virtual_kc/ros/rig.py || { \

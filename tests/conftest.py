@@ -39,6 +39,16 @@ for _var in ("FASTRTPS_DEFAULT_PROFILES_FILE", "VIRTUAL_KC_FASTDDS_PROFILE"):
     os.environ.pop(_var, None)
 os.environ.setdefault("PYTHONUNBUFFERED", "1")
 
+# Hypothesis: `make test` (and so CI) draws the same examples on every run (derandomized, no
+# example database), so a clean clone passes or fails the same way each time; `make fuzz` explores
+# (random draws, VKC_FUZZ_SCALE times as many examples) to find new failures, which then become
+# plain regression tests. Choose with VKC_HYPOTHESIS_PROFILE=repeatable|explore.
+from hypothesis import settings as _hypothesis_settings  # noqa: E402
+
+_hypothesis_settings.register_profile("repeatable", derandomize=True, database=None)
+_hypothesis_settings.register_profile("explore", derandomize=False)
+_hypothesis_settings.load_profile(os.environ.get("VKC_HYPOTHESIS_PROFILE", "repeatable"))
+
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "ros: needs a working ROS 2 (rclpy + RMW) and spawns nodes")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from pathlib import Path
 
 import pytest
@@ -29,10 +30,12 @@ REPO = Path(__file__).resolve().parents[1]
 MODEL_FILES = sorted((REPO / "config").glob("*.yaml"))
 SEQUENCE_FILES = sorted((REPO / "test_sequences").glob("*.yaml"))
 TEXT = {p: p.read_text(encoding="utf-8") for p in MODEL_FILES + SEQUENCE_FILES}
-FUZZ = settings(max_examples=150, deadline=None, derandomize=False,
+# `make fuzz` (VKC_FUZZ_SCALE=10, random draws) explores; `make test` draws the same examples each run
+SCALE = max(1, int(os.environ.get("VKC_FUZZ_SCALE", "1")))
+FUZZ = settings(max_examples=150 * SCALE, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                        HealthCheck.filter_too_much])
-FEW = settings(FUZZ, max_examples=60)
+FEW = settings(FUZZ, max_examples=60 * SCALE)
 
 assert MODEL_FILES, "no bundled model files"
 
@@ -375,3 +378,16 @@ def test_number_mutation_of_a_huge_int_stays_a_number():
     big, nudged = _larger_and_nudged(10 ** 400)
     assert big == 10 ** 420 and nudged - 10 ** 400 == 1
     assert _larger_and_nudged(-2.5) == (-2.5e20, -2.5 + 1e-7)
+
+
+@needs_sequences
+def test_a_multi_line_value_in_an_error_stays_one_line():
+    """What CI's fuzzing found: the folded, multi-line ``description`` swapped into ``applies_to``
+    made the model check's error two lines (the pattern list is quoted in ``expected``)."""
+    path = REPO / "test_sequences" / "aligning_torque_parallel.yaml"
+    d = yaml.safe_load(TEXT[path])
+    d["applies_to"][0], d["description"] = d["description"], "a description"
+    assert d["applies_to"][0].endswith("\n")
+    e = _load_sequence(yaml.safe_dump(d, sort_keys=False))
+    assert isinstance(e, ConfigError) and e.field == "applies_to", e
+    assert "rack held." in str(e) and "\n" not in str(e)

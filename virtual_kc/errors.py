@@ -5,6 +5,15 @@ what was expected, in one line, so that the CLI can print it without a traceback
 """
 from __future__ import annotations
 
+import re
+
+_BREAK = re.compile(r"\s*[\r\n\v\f\x1c-\x1e\x85\u2028\u2029]+\s*")
+
+
+def _one_line(text) -> str:
+    """``text`` with every line break (and the blanks around it) made one space."""
+    return _BREAK.sub(" ", str(text)).strip()
+
 
 class VirtualKCError(Exception):
     """Base class of the errors virtual_kc raises on purpose."""
@@ -24,7 +33,8 @@ class ConfigError(VirtualKCError, ValueError):
         self.found = found
         self.expected = expected
         where = self.file if line is None else f"{self.file}:{line}"
-        super().__init__(f"{where}: {self.field}: found {found}; expected {expected}")
+        # One line whatever the texts hold (a multi-line YAML value swapped into a field, say).
+        super().__init__(_one_line(f"{where}: {self.field}: found {found}; expected {expected}"))
 
 
 class SolverError(VirtualKCError):
