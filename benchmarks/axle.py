@@ -8,7 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-AXLES = ("double_wishbone_axle.yaml",)
+# every bundled axle; the target (<= 3 ms from rest) is for axles of about 70-80 unknowns, so
+# it is judged on those up to TARGET_MAX_UNKNOWNS and the larger ones are reported beside them
+AXLES = ("macpherson_axle.yaml", "double_wishbone_axle.yaml", "pushrod_double_wishbone_axle.yaml",
+         "multilink_5link_axle.yaml")
+SMOKE_AXLES = ("double_wishbone_axle.yaml",)
+TARGET_MAX_UNKNOWNS = 100
 STATIC_FZ_N = 4709.0
 
 
@@ -29,7 +34,7 @@ def axle(plan) -> dict:
                                  f"median of {repeats} solves each (the slowest case is reported); warm: a roll "
                                  f"sweep (opposed pad travel 0 -> 50 mm) and a parallel lateral sweep (Fy 0 -> "
                                  f"-4000 N) in {steps} steps each, every step warm-started from the previous one"}
-    names = [n for n in AXLES if n in bundled_names("config")]
+    names = [n for n in (SMOKE_AXLES if plan.smoke else AXLES) if n in bundled_names("config")]
     for name in names:
         m = load_model(name)
         rest = {}

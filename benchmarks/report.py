@@ -104,10 +104,19 @@ def targets(results) -> list:
 
     ax = results.get("axle", {})
     if _ok(ax) and ax.get("models"):
+        from .axle import TARGET_MAX_UNKNOWNS
         for name, r in ax["models"].items():
-            add(f"axle from rest ({r['n_unknowns']} unknowns)", "<= 3 ms", r["from_rest_worst_median_ms"],
-                r["from_rest_worst_median_ms"] <= 3.0, note=f"{name}, slowest of 3 cases (medians)")
-            add("axle warm sweep step: median", "<= 1 ms", r["warm_median_ms"], r["warm_median_ms"] <= 1.0,
+            its = "/".join(str(c["iterations"]) for c in r["from_rest"].values())
+            note = f"{name}, slowest of 3 cases (medians); {its} Newton iterations"
+            if r["n_unknowns"] <= TARGET_MAX_UNKNOWNS:  # noqa: SIM108
+                add(f"axle from rest ({r['n_unknowns']} unknowns)", "<= 3 ms", r["from_rest_worst_median_ms"],
+                    r["from_rest_worst_median_ms"] <= 3.0, note=note)
+            else:
+                add(f"axle from rest ({r['n_unknowns']} unknowns)", "reported (beyond the 70-80 unknowns of the target)",
+                    r["from_rest_worst_median_ms"], True, note=note)
+            small = r["n_unknowns"] <= TARGET_MAX_UNKNOWNS
+            add("axle warm sweep step: median", "<= 1 ms" if small else "reported (beyond the 70-80 unknowns of the target)",
+                r["warm_median_ms"], r["warm_median_ms"] <= 1.0 if small else True,
                 note=f"{name}; p99 {r['warm_p99_ms']:.3g} ms, {r['warm_mean_iterations']:.2g} iterations")
     else:
         add("axle from rest / warm step", "<= 3 ms / <= 1 ms", None, None, note=_why(ax))

@@ -38,3 +38,40 @@ def test_warm_start_reuses_the_tangent_and_matches_a_cold_solve():
     cold = solve(m, LoadCase.at_wheel(m, (0, -200, 4709)))
     assert warm.converged and warm.tangent is not None
     np.testing.assert_allclose(warm.x, cold.x, atol=1e-7)
+
+
+def _both_wheels(m, fy_N):
+    from virtual_kc.solver.loads import wheel_load
+    return LoadCase(loads=tuple(wheel_load(w, (0.0, fy_N, 4709.0)) for w in m.wheels))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_the_watchdog_keeps_full_newton_steps_and_finds_the_same_equilibrium(compiled):
+    """The axle from rest under -4 kN lateral on both wheels: the first full Newton step raises
+    the merit, the next one cuts it far below the start (Newton's basin), so the watchdog keeps
+    both where the line search alone creeps along (15 iterations). Same equilibrium either way,
+    in equilibrium; compiled and numpy Newton take the same iterations."""
+    m = load_model("double_wishbone_axle.yaml")
+    lc = _both_wheels(m, -4000.0)
+    wd = solve(m, lc, options=SolverOptions(compiled=compiled))
+    ls = solve(m, lc, options=SolverOptions(compiled=compiled, watchdog=False))
+    assert wd.converged and ls.converged
+    assert wd.iterations <= 8 < 12 <= ls.iterations, (wd.iterations, ls.iterations)
+    np.testing.assert_allclose(wd.x, ls.x, rtol=0, atol=1e-7)
+    assert wd.equilibrium_error() < 1e-6
+    other = solve(m, lc, options=SolverOptions(compiled=not compiled))
+    assert other.iterations == wd.iterations
+    np.testing.assert_allclose(other.x, wd.x, rtol=0, atol=1e-9)
+
+
+def test_the_watchdog_does_not_take_a_lucky_dip():
+    """The MacPherson corner at -4 kN lateral from rest: the strut wants to spin (pure Newton
+    diverges), and a two-step dip in the merit that is not Newton-like convergence must not be
+    taken (it stalled there and halved the load step). One load step, the same equilibrium as the
+    line search alone."""
+    m = load_model("macpherson.yaml")
+    lc = _both_wheels(m, -4000.0)
+    wd = solve(m, lc)
+    ls = solve(m, lc, options=SolverOptions(watchdog=False))
+    assert wd.converged and wd.substeps == 1 and wd.iterations <= ls.iterations
+    np.testing.assert_allclose(wd.x, ls.x, rtol=0, atol=1e-7)

@@ -301,21 +301,36 @@ if AVAILABLE:
             f[i] -= offset[i]
 
     @njit(cache=True, nogil=True)
-    def newton_kernel(x0, J, have_J, offset, mmask, tol_N, tol_Nmm, max_it, max_rot, chord, line_search, h,
-                      margs, aargs):
+    def _step_scale(dx, mmask, max_rot):
+        """The trust region on rotations: the factor (<= 1) that keeps every element rotation of
+        the step ``dx`` within ``max_rot`` rad; -1.0 if ``dx`` is not finite."""
+        rot = 0.0
+        for i in range(dx.shape[0]):
+            if not np.isfinite(dx[i]):
+                return -1.0
+            if mmask[i] and abs(dx[i]) > rot:
+                rot = abs(dx[i])
+        return max_rot / rot if rot > max_rot else 1.0
+
+    @njit(cache=True, nogil=True)
+    def newton_kernel(x0, J, have_J, offset, mmask, tol_N, tol_Nmm, max_it, max_rot, chord, line_search,
+                      watchdog, h, margs, aargs):
         """The whole Newton iteration of :func:`virtual_kc.solver.newton._newton`, compiled.
 
         Same algorithm as the Python version: chord steps with a reused Jacobian while they cut
-        the scaled residual by ``chord``; full Newton otherwise; trust region on rotations;
-        backtracking line search. ``J`` is used (if ``have_J``) and overwritten with the last
-        Jacobian. Returns (status, x, iterations, f, J fresh at x), status 1 = converged,
-        0 = not converged, -1 = stalled or not finite.
+        the scaled residual by ``chord``; full Newton otherwise; trust region on rotations; a
+        watchdog for full steps the merit test rejects; backtracking line search. ``J`` is used
+        (if ``have_J``) and overwritten with the last Jacobian. Returns (status, x, iterations, f,
+        J fresh at x), status 1 = converged, 0 = not converged, -1 = stalled or not finite.
         """
         N = x0.shape[0]
         x = x0.copy()
         f = np.empty(N)
         x1 = np.empty(N)
         f1 = np.empty(N)
+        x2 = np.empty(N)
+        f2 = np.empty(N)
+        J2 = np.empty((N, N))
         zero = np.zeros(N)
         if have_J:
             finite, fN, fM, merit0 = _trial(x0, zero, 0.0, x, f, offset, mmask, tol_N, tol_Nmm, margs, aargs)
@@ -333,18 +348,41 @@ if AVAILABLE:
             if it >= max_it:
                 return 0, x, it, f, fresh
             dx = np.linalg.solve(J, -f)
-            rot = 0.0
-            for i in range(N):
-                if not np.isfinite(dx[i]):
-                    return -1, x, it, f, fresh
-                if mmask[i] and abs(dx[i]) > rot:
-                    rot = abs(dx[i])
-            alpha = max_rot / rot if rot > max_rot else 1.0
+            alpha = _step_scale(dx, mmask, max_rot)
+            if alpha < 0.0:
+                return -1, x, it, f, fresh
             finite1, fN1, fM1, merit1 = _trial(x, dx, alpha, x1, f1, offset, mmask, tol_N, tol_Nmm, margs, aargs)
             if not fresh and not merit1 < chord * merit0:
                 _tangent(x, J, f, offset, h, margs, aargs)  # the old tangent no longer serves
                 fresh = True
                 continue
+            if watchdog and line_search and fresh and alpha == 1.0 and finite1 and not merit1 < merit0:
+                # Watchdog: the merit (scaled residual norm) is not the distance to the solution,
+                # and a full Newton step that raises it is often still on its way (from rest
+                # under a large load, say). Look one Newton step further, from x1: if that step
+                # is full too (within the trust region) and lands below the merit at x, keep both
+                # steps; if not, back off from x as before.
+                _tangent(x1, J2, f2, offset, h, margs, aargs)
+                dx2 = np.linalg.solve(J2, -f2)
+                alpha2 = _step_scale(dx2, mmask, max_rot)
+                if alpha2 == 1.0:
+                    finite2, fN2, fM2, merit2 = _trial(x1, dx2, alpha2, x2, f2, offset, mmask, tol_N, tol_Nmm,
+                                                       margs, aargs)
+                    if finite2 and merit2 < 0.1 * merit0:
+                        it += 2
+                        contraction = merit2 / merit0
+                        x[:] = x2
+                        f[:] = f2
+                        J[:, :] = J2
+                        finite, fN, fM, merit0 = finite2, fN2, fM2, merit2
+                        if fN <= tol_N and fM <= tol_Nmm:
+                            return 1, x, it, f, False
+                        if contraction < 0.1:
+                            fresh = False  # J (made at x1) still serves: keep it for the next steps
+                        else:
+                            _tangent(x, J, f, offset, h, margs, aargs)
+                            fresh = True
+                        continue
             while line_search and not merit1 < merit0:
                 alpha *= 0.5
                 if alpha < 1.0 / 64:
@@ -427,7 +465,7 @@ def newton(model, action, x0, J, have_J, offset, mmask, tol_N, tol_Nmm, options,
     status, x, it, f, fresh = newton_kernel(
         np.ascontiguousarray(x0, dtype=float), Jw, have_J, off, mmask, float(tol_N), float(tol_Nmm),
         int(options.max_iterations), float(options.max_rotation_step_rad), float(options.chord_contraction),
-        bool(options.line_search), h, _model_args(model), _action_args(action))
+        bool(options.line_search), bool(options.watchdog), h, _model_args(model), _action_args(action))
     return status, x, it, f, Jw, fresh
 
 

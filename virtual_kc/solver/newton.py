@@ -32,6 +32,9 @@ class SolverOptions:
     load_steps: int = 1  # initial number of load steps (halved automatically on trouble)
     min_step: float = 1.0 / 4096  # smallest load-step fraction before giving up
     line_search: bool = True
+    # a full step that raises the merit is kept if one more full Newton step from it cuts the
+    # merit it started from tenfold (a watchdog, Chamberlain et al. 1982); else the line search backs off
+    watchdog: bool = True
     max_rotation_step_rad: float = 0.1  # trust region: largest element rotation per Newton step
     compiled: bool = True  # use the numba kernel when numba is installed (same equations)
     reuse_tangent: bool = True  # warm starts begin with the previous step's Jacobian (chord method)
@@ -123,14 +126,9 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offs
             return True, U, it, f, tangent
         if it >= options.max_iterations:
             return False, U, it, f, tangent
-        dx, info = _getrs()(tangent.lu[0], tangent.lu[1], -f)
-        # Trust region on rotations: a Newton step that turns an element by more than
-        # max_rotation_step_rad (for example the free spin of a link between two ball joints,
-        # driven by the geometric stiffness of a poor intermediate iterate) is scaled down.
-        rot = np.abs(dx[mmask]).max(initial=0.0)
-        if info != 0 or not np.isfinite(rot) or not np.all(np.isfinite(dx)):
+        dx, alpha = _newton_step(tangent, f, mmask, options)
+        if dx is None:
             return False, U, it, f, tangent
-        alpha = min(1.0, options.max_rotation_step_rad / rot) if rot > 0 else 1.0
         U1 = U + alpha * dx
         f1 = res(U1)
         finite1, fN1, fM1, merit1 = stats(f1)
@@ -141,6 +139,31 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offs
             f, J = jac(U)
             tangent = _Tangent(J, True)
             continue
+        if (options.watchdog and options.line_search and tangent.fresh and alpha == 1.0 and finite1
+                and not merit1 < merit0):
+            # the watchdog (see newton_kernel): one more Newton step from U1; keep both if it is
+            # full too and the two cut the merit at U tenfold, else back off from U as before
+            f2, J2 = jac(U1)
+            t2 = _Tangent(J2, True)
+            dx2, alpha2 = _newton_step(t2, f2, mmask, options)
+            if dx2 is not None and alpha2 == 1.0:
+                U2 = U1 + alpha2 * dx2
+                f2 = res(U2)
+                finite2, fN2, fM2, merit2 = stats(f2)
+                if finite2 and merit2 < 0.1 * merit0:
+                    it += 2
+                    contraction = merit2 / merit0
+                    U, f, finite, fN, fM, merit0 = U2, f2, finite2, fN2, fM2, merit2
+                    tangent = t2
+                    if fN <= tol_N and fM <= tol_Nmm:
+                        tangent.fresh = False
+                        return True, U, it, f, tangent
+                    if contraction < 0.1:
+                        tangent.fresh = False  # made at U1, still serves: keep it
+                    else:
+                        f, J = jac(U)
+                        tangent = _Tangent(J, True)
+                    continue
         while not merit1 < merit0 and options.line_search:
             alpha *= 0.5
             if alpha < 1.0 / 64:
@@ -162,6 +185,21 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offs
         else:
             f, J = jac(U)
             tangent = _Tangent(J, True)
+
+
+def _newton_step(tangent, f, mmask, options):
+    """(dx, alpha): the Newton step of ``tangent`` at residual ``f`` and its trust-region factor;
+    (None, 0) when the step cannot be made (singular or not finite).
+
+    Trust region on rotations: a Newton step that turns an element by more than
+    max_rotation_step_rad (for example the free spin of a link between two ball joints, driven by
+    the geometric stiffness of a poor intermediate iterate) is scaled down.
+    """
+    dx, info = _getrs()(tangent.lu[0], tangent.lu[1], -f)
+    rot = np.abs(dx[mmask]).max(initial=0.0)
+    if info != 0 or not np.isfinite(rot) or not np.all(np.isfinite(dx)):
+        return None, 0.0
+    return dx, (min(1.0, options.max_rotation_step_rad / rot) if rot > 0 else 1.0)
 
 
 def _bind(model, action, options):
