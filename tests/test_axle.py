@@ -390,3 +390,66 @@ def test_modes_of_the_axle_heave_and_roll(axle):
     k_axle = _opposed_rate(axle)
     # the free wheel (no pad) against the pad's displacement control: the ratio of the rates holds
     assert roll / heave == pytest.approx(math.sqrt(k_axle / k_wheel), rel=0.02)
+
+
+def test_an_axle_run_folder_and_its_recording_make_the_same_model_again(tmp_path, monkeypatch):
+    """An axle of the user's own corner files: the run folder (model.yaml + corners/) and the MCAP
+    recording alone make the same model again, wherever they are read from. The user's corner is
+    called double_wishbone.yaml like the bundled one but has half its spring rate: a copy of the
+    axle file alone would have loaded the bundled corner (a stiffer axle) without a word."""
+    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.model.sources import corner_texts
+    from virtual_kc.recording.export import main as export_main
+    from virtual_kc.sinks.mcap_ros2 import read_attachments
+    from virtual_kc.sinks.mcap_sink import mcap_path_of
+
+    user = tmp_path / "user"
+    user.mkdir()
+    corner = (CONFIG / "double_wishbone.yaml").read_text(encoding="utf-8")
+    assert "axial: {type: linear, rate: 60}" in corner
+    (user / "double_wishbone.yaml").write_text(corner.replace("axial: {type: linear, rate: 60}",
+                                                              "axial: {type: linear, rate: 30}"), encoding="utf-8")
+    (user / "axle.yaml").write_text(AXLE.read_text(encoding="utf-8"), encoding="utf-8")
+    mine = load_model(user / "axle.yaml")
+    lc = LoadCase(wheel_travel_mm={"front_left": 30.0, "front_right": -30.0})
+    want = solve(mine, lc).channels
+    stiffer = solve(load_model(AXLE), lc).channels
+    assert abs(want["roll_moment_Nm"]) < 0.9 * abs(stiffer["roll_moment_Nm"])  # the user's corner counts
+
+    run_dir = tmp_path / "run"
+    out = run_sequence(load_sequence("roll").thinned(5), model=mine, out_dir=run_dir, rerun=None, progress=False,
+                       plots=False)
+    assert out.exit_code == 0
+    assert sorted(p.name for p in (run_dir / "corners").iterdir()) == ["double_wishbone.yaml"]
+    monkeypatch.chdir(tmp_path)  # neither the user's folder nor the run folder
+    att = {a.name: a.data.decode("utf-8") for a in read_attachments(mcap_path_of(run_dir))}
+    assert set(att) >= {"model.yaml", "sequence.yaml", "corners/double_wishbone.yaml"}
+    exported = tmp_path / "exported"
+    assert export_main([str(run_dir / "bag"), "--out", str(exported), "--inputs"]) == 0
+    for again in (load_model(run_dir / "model.yaml"), load_model(exported / "model.yaml"),
+                  model_from_text(att["model.yaml"], "model.yaml", corner_texts(att))):
+        got = solve(again, lc).channels
+        assert again.n_unknowns == mine.n_unknowns
+        for k in ("roll_moment_Nm", "front_left.dToe_deg", "front_right.dCamber_deg"):
+            assert got[k] == pytest.approx(want[k], rel=1e-12, abs=1e-12), k
+
+
+def test_portable_sources_point_every_corner_at_its_copy_or_say_why_not():
+    """The ``file:`` value on its own line is pointed at the copy too; a value written so that it
+    cannot be found in the text (an escape in a quoted scalar) is an error naming the file, line
+    and field, never a set that does not reload."""
+    import yaml
+
+    from virtual_kc.model.sources import corner_texts, portable_sources
+    base = AXLE.read_text(encoding="utf-8")
+    text = base.replace("{file: double_wishbone.yaml, suffix: _L}", "\n    file:\n      double_wishbone.yaml\n    suffix: _L")
+    src = portable_sources(model_from_text(text, str(AXLE)))
+    again = model_from_text(src["model.yaml"], "model.yaml", corner_texts(src))
+    assert again.n_unknowns == load_model(AXLE).n_unknowns
+    files = [c["file"] for c in yaml.safe_load(src["model.yaml"])["corners"].values()]
+    assert files == ["corners/double_wishbone.yaml"] * 2
+    text = base.replace("{file: double_wishbone.yaml, suffix: _L}", '{file: "double_wishbone\\x2eyaml", suffix: _L}')
+    m = model_from_text(text, str(AXLE))
+    with pytest.raises(ValueError, match=r"double_wishbone_axle.yaml:\d+: corners\.front_left\.file"):
+        portable_sources(m)

@@ -40,7 +40,7 @@ from ..sinks.side_process import start_side_processes
 
 RUN_FILES = ("results.csv", "results.csv.partial", "summary.json", "summary.json.tmp", "report.html",
              "report.html.tmp", "model.yaml", "sequence.yaml", "run.rrd")
-RUN_DIRS = ("plots", "bag")
+RUN_DIRS = ("plots", "bag", "corners")
 
 
 class OutputExistsError(VirtualKCError):
@@ -138,6 +138,20 @@ def _copy_text(path: Path, text: str, source: str):
     path.write_text(header + (text if text.endswith("\n") or not text else text + "\n"), encoding="utf-8")
 
 
+def write_model_files(run_dir: Path, model) -> list:
+    """``model.yaml`` and, for an axle, ``corners/<file>`` (the model's portable sources, see
+    :mod:`virtual_kc.model.sources`): the run folder alone makes the model again. Returns the
+    paths written."""
+    from ..model.sources import portable_files
+    written = []
+    for name, text, origin in portable_files(model):
+        path = run_dir / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _copy_text(path, text, origin)
+        written.append(path)
+    return written
+
+
 class Progress:
     """A one-line progress bar on stderr (only drawn when ``enabled``)."""
 
@@ -232,7 +246,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
         _require_masses(mdl)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(seq.name, runs_root)
     _prepare_dir(run_dir, force)
-    _copy_text(run_dir / "model.yaml", mdl.source_text, mdl.file)
+    write_model_files(run_dir, mdl)
     _copy_text(run_dir / "sequence.yaml", seq.text, seq.file)
 
     notes = []

@@ -153,6 +153,9 @@ class SuspensionModel:
     # element name (body, spring rod, bushing) -> the wheel (corner) it belongs to, "" for none
     element_wheel: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
     vehicle: object = None  # VehicleData of the optional ``vehicle:`` block (virtual_kc.model.vehicle), or None
+    # an axle file's corner files as read (virtual_kc.model.sources.CornerSource), so that a run
+    # folder or a recording holds everything the model was made of (see portable_sources)
+    corner_sources: tuple = field(default=(), repr=False)
 
     def __post_init__(self):
         if not self.wheels:
@@ -296,9 +299,19 @@ class SuspensionModel:
                      side=self.side, hardpoints=dict(self.hardpoints), entities=self.entities,
                      bushings=self.bushings, spring_rods=self.spring_rods, wheels=self.wheels,
                      rack_axis=self.rack_axis, anti_roll_bars=self.anti_roll_bars,
-                     element_wheel=dict(self.element_wheel), vehicle=self.vehicle)
+                     element_wheel=dict(self.element_wheel), vehicle=self.vehicle,
+                     corner_sources=self.corner_sources)
         parts.update(changes)
         return _assemble(**parts)
+
+    def portable_sources(self) -> dict:
+        """The model's files as a self-contained set, ``{name: text}``: ``model.yaml`` and, for an
+        axle, its corner files as ``corners/<file>`` with the axle's ``file:`` fields pointing
+        there. Written side by side (a run folder) or read back with ``model_from_text(...,
+        corner_texts=...)`` (a recording), they make this model again, whatever the current
+        directory holds. See :mod:`virtual_kc.model.sources`."""
+        from .sources import portable_sources
+        return portable_sources(self)
 
     def renamed(self, suffix: str = "", wheel_name: str | None = None) -> "SuspensionModel":
         """The same model with every name (hardpoint, element, bushing) given ``suffix``; a single
@@ -409,14 +422,16 @@ def load_model(path) -> SuspensionModel:
     return model_from_data(data, str(p), text)
 
 
-def model_from_text(text: str, file: str = "<text>") -> SuspensionModel:
-    return model_from_data(parse_yaml_text(text, file), file, text)
+def model_from_text(text: str, file: str = "<text>", corner_texts: dict | None = None) -> SuspensionModel:
+    """A model from YAML text. ``corner_texts`` ({file as written in ``corners:``: text}) supplies
+    an axle's corner files, e.g. from a recording's attachments; others are read from disk."""
+    return model_from_data(parse_yaml_text(text, file), file, text, corner_texts)
 
 
-def model_from_data(data, file: str, text: str = "") -> SuspensionModel:
+def model_from_data(data, file: str, text: str = "", corner_texts: dict | None = None) -> SuspensionModel:
     root = Field(data, file, document_line(data, text), "")
     if isinstance(data, dict) and "corners" in data:
-        return _axle_from_data(root, file, text)
+        return _axle_from_data(root, file, text, corner_texts)
     root.mapping("a mapping with the fields " + ", ".join(TOP_KEYS))
     several = root.has("wheels")  # several wheels in one file, each with its side
     root.check_keys(TOP_KEYS, tuple(k for k in ("name", "units", "side", "hardpoints", "bushings", "wheel")
@@ -703,7 +718,7 @@ class _Builder:
         self.element_wheel.update(corner.element_wheel)
 
     # -- the finished model ----------------------------------------------------------------------
-    def finish(self, name, description, file, text, rack_axis, vehicle=None) -> SuspensionModel:
+    def finish(self, name, description, file, text, rack_axis, vehicle=None, corner_sources=()) -> SuspensionModel:
         entities = []
         per_entity = {n: [] for n in self.entity_names}
         for b in self.bushings:
@@ -746,7 +761,8 @@ class _Builder:
             ew.setdefault(n, "")
         model = _assemble(name, description, file, text, wheels[0].side, self.hardpoints, tuple(entities),
                           tuple(self.bushings), tuple(spring_rods), wheels, _frozen(rack_axis),
-                          anti_roll_bars=tuple(self.bars), element_wheel=ew, vehicle=vehicle)
+                          anti_roll_bars=tuple(self.bars), element_wheel=ew, vehicle=vehicle,
+                          corner_sources=corner_sources)
         _check_not_a_mechanism(model, self.root)
         return model
 
@@ -759,7 +775,8 @@ AXLE_KEYS = ("name", "description", "units", "corners", "hardpoints", "bushing_t
 CORNER_KEYS = ("file", "mirror", "suffix", "description")
 
 
-def _axle_from_data(root: Field, file: str, text: str) -> SuspensionModel:
+def _axle_from_data(root: Field, file: str, text: str, corner_texts: dict | None = None) -> SuspensionModel:
+    from .sources import CornerSource
     root.mapping("a mapping with the fields " + ", ".join(AXLE_KEYS))
     root.check_keys(AXLE_KEYS, ("name", "units", "corners"))
     name, description = _name_and_description(root)
@@ -767,13 +784,15 @@ def _axle_from_data(root: Field, file: str, text: str) -> SuspensionModel:
     b = _Builder(root)
     cf = root.get("corners").mapping("a mapping of wheel names to {file, mirror, suffix}")
     first_axis = first_vehicle = None
+    sources = []
     for wn, f in cf.items():
         wn = str(wn)
         if not wn.isidentifier():
             raise f.error(f"the wheel name {wn!r}", "an identifier (letters, digits, _), e.g. front_left")
         f.mapping("a corner: {file: a single-corner model file, mirror: true|false, suffix: text}")
         f.check_keys(CORNER_KEYS, ("file",))
-        corner = _load_corner(f.get("file"), file)
+        corner = _load_corner(f.get("file"), file, corner_texts)
+        sources.append(CornerSource(wn, f.get("file").line, str(f.get("file").value), corner.file, corner.source_text))
         if corner.is_axle:
             raise f.get("file").error(f"the axle model {corner.name!r}", "a single-corner model file")
         mirror = f.get("mirror", False).boolean("true or false (the corner's mirror image, Y -> -Y)")
@@ -797,12 +816,14 @@ def _axle_from_data(root: Field, file: str, text: str) -> SuspensionModel:
         b.add_bushings(root.get("bushings").mapping("a mapping of bushing names"))
     rack_axis = _rack_axis(root) if root.has("rack") else first_axis
     vehicle = parse_vehicle(root.get("vehicle")) if root.has("vehicle") else first_vehicle
-    return b.finish(name, description, file, text, rack_axis, vehicle)
+    return b.finish(name, description, file, text, rack_axis, vehicle, corner_sources=tuple(sources))
 
 
-def _load_corner(fld: Field, axle_file: str) -> SuspensionModel:
+def _load_corner(fld: Field, axle_file: str, corner_texts: dict | None = None) -> SuspensionModel:
     from ..resources import bundled_names, resolve_resource
     rel = fld.text("a single-corner model file (a path relative to this file, or a bundled name)")
+    if corner_texts is not None and rel in corner_texts:
+        return model_from_text(corner_texts[rel], rel)
     cand = Path(axle_file).parent / rel if not axle_file.startswith("<") else Path(rel)
     try:
         p = cand if cand.is_file() else resolve_resource(rel, "config")
@@ -1055,7 +1076,8 @@ def _check_not_a_mechanism(model: SuspensionModel, root: Field):
 
 
 def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,
-              anti_roll_bars=(), element_wheel=None, vehicle=None, reuse: "Layout | None" = None):
+              anti_roll_bars=(), element_wheel=None, vehicle=None, reuse: "Layout | None" = None,
+              corner_sources=()):
     """The frozen model and its solver layout. ``reuse``: the layout of a model with the same
     entities, bushings and rods in the same order, whose curve banks (and stiffest rate) are taken
     over where the curves are the same objects (a hardpoint perturbation rebuilds no curve bank)."""
@@ -1149,4 +1171,4 @@ def _assemble(name, description, file, text, side, hardpoints, entities, bushing
     return SuspensionModel(name, description, file, text, side, MappingProxyType(hardpoints), entities, bushings,
                            spring_rods, wheels[0], _frozen(rack_axis), layout, wheels=wheels,
                            anti_roll_bars=tuple(anti_roll_bars), element_wheel=MappingProxyType(dict(element_wheel or {})),
-                           vehicle=vehicle)
+                           vehicle=vehicle, corner_sources=tuple(corner_sources))

@@ -22,6 +22,8 @@ import json
 import sys
 from pathlib import Path
 
+from ..model.sources import is_corner_name
+
 PROG = "virtual-kc export"
 
 __all__ = ["main", "rows_from_recording", "meta_from_recording", "export"]
@@ -39,7 +41,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default=".", help="where to write (default: the "
                    "current directory)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
-    p.add_argument("--inputs", action="store_true", help="also write model.yaml and sequence.yaml")
+    p.add_argument("--inputs", action="store_true", help="also write model.yaml (an axle's corner files in corners/) and sequence.yaml")
     return p
 
 
@@ -104,7 +106,7 @@ def export(path, out, *, force: bool = False, inputs: bool = False) -> list[Path
     attachments = {}
     if inputs:
         attachments = {a.name: a.data for a in read_attachments(rec, recover=True)
-                       if a.name in ("model.yaml", "sequence.yaml")}
+                       if a.name in ("model.yaml", "sequence.yaml") or is_corner_name(a.name)}
         targets += [out / n for n in attachments]
     existing = [str(t) for t in targets if t.exists()]
     if existing and not force:
@@ -113,6 +115,7 @@ def export(path, out, *, force: bool = False, inputs: bool = False) -> list[Path
     written = [write_csv(out / "results.csv", rows),
                write_summary(out / "summary.json", summary_from_rows(rows, meta))]
     for name, data in attachments.items():
+        (out / name).parent.mkdir(parents=True, exist_ok=True)  # corners/ of an axle
         (out / name).write_bytes(data)
         written.append(out / name)
     return written

@@ -239,7 +239,7 @@ class LiveRig:
 def run_live(node, s: dict) -> int:
     """Serve commands until SIGINT/SIGTERM (KeyboardInterrupt / RunTerminated propagate to the
     rig's ``main``, which exits 130 / 143 once everything here is closed)."""
-    from virtual_kc.kc.run import _copy_text, _prepare_dir, default_run_dir
+    from virtual_kc.kc.run import _copy_text, _prepare_dir, default_run_dir, write_model_files
     from virtual_kc.model.model import load_model
     from virtual_kc.kc.sequence import DEFAULT_MODEL
 
@@ -250,7 +250,7 @@ def run_live(node, s: dict) -> int:
     rig = LiveRig(node, model=model, run_dir=run_dir, wheel_pad=s.get("wheel_pad", False),
                   geometry_rate_hz=s.get("geometry_rate", DEFAULT_GEOMETRY_RATE_HZ),
                   mcap=not s["no_mcap"])
-    _copy_text(run_dir / "model.yaml", model.source_text, model.file)
+    write_model_files(run_dir, model)
     _copy_text(run_dir / "sequence.yaml", rig.solver.sequence.text, "the live session's inputs")
     rig.warm_up()
     rig.open()

@@ -282,6 +282,7 @@ def steps_from_recording(msgs: list, model: Any):
 def render_rerun(path: str | Path, out: str | Path, *, exaggerate: float = 20.0) -> int:
     """Write a Rerun recording ``out`` from the recording at ``path``; returns steps drawn."""
     from virtual_kc.model.model import model_from_text
+    from virtual_kc.model.sources import corner_texts
     from virtual_kc.sinks.mcap_ros2 import read_attachments
     from virtual_kc.sinks.rerun_sink import RerunSink
 
@@ -289,7 +290,8 @@ def render_rerun(path: str | Path, out: str | Path, *, exaggerate: float = 20.0)
     att = {a.name: a for a in read_attachments(rec, recover=True)}
     if "model.yaml" not in att:
         raise ValueError(f"{path}: no model.yaml attachment: not a virtual_kc recording")
-    model = model_from_text(att["model.yaml"].data.decode("utf-8"), file="model.yaml")
+    model = model_from_text(att["model.yaml"].data.decode("utf-8"), file="model.yaml",
+                            corner_texts=corner_texts({n: a.data.decode("utf-8") for n, a in att.items()}))
     steps = steps_from_recording(load_recording(rec), model)
     with RerunSink(mode="file", path=Path(out), design=design_geometry(model),
                    exaggerate=exaggerate, recording_name=f"replay of {Path(path).name}") as sink:

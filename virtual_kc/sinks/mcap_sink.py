@@ -54,6 +54,16 @@ def mcap_path_of(run_dir: str | Path) -> Path:
     return Path(run_dir) / BAG_DIRNAME / f"{BAG_DIRNAME}_0.mcap"
 
 
+def _model_files(model) -> dict:
+    """``{attachment name: text}`` of the model: ``model.yaml`` and, for an axle, its corner files
+    (``corners/<file>``, which the attached ``model.yaml`` points to), so that the recording alone
+    makes the model again (virtual_kc.model.sources)."""
+    portable = getattr(model, "portable_sources", None)
+    if callable(portable):
+        return dict(portable())
+    return {MODEL_ATTACHMENT: _text_of(model) or ""}
+
+
 def _sha256(text: str | None) -> str:
     return hashlib.sha256((text or "").encode("utf-8")).hexdigest()
 
@@ -182,10 +192,13 @@ class McapSink:
         self._writer.open()
         try:
             now = time.time_ns()
-            model_text = _text_of(self.model) or ""
+            files = _model_files(self.model)
+            model_text = files.pop(MODEL_ATTACHMENT)
             seq_text = _text_of(self.sequence) or ""
             self._writer.attach(MODEL_ATTACHMENT, model_text.encode("utf-8"), "application/yaml",
                                 log_time_ns=now)
+            for name, text in files.items():  # an axle's corner files (corners/<file>)
+                self._writer.attach(name, text.encode("utf-8"), "application/yaml", log_time_ns=now)
             self._writer.attach(SEQUENCE_ATTACHMENT, seq_text.encode("utf-8"), "application/yaml",
                                 log_time_ns=now)
             meta = {

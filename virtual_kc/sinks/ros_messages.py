@@ -855,7 +855,11 @@ def setup_text(model: Any, sequence: Any, extra: Mapping | None = None) -> str:
             "units": "SI (m, rad, N, N*m), REP-103",
             "model_file": _file_of(model), "sequence_file": _file_of(sequence)}
     data.update(dict(extra or {}))
-    data["model_yaml"] = _text_of(model) or ""
+    portable = getattr(model, "portable_sources", None)
+    files = dict(portable()) if callable(portable) else {"model.yaml": _text_of(model) or ""}
+    data["model_yaml"] = files.pop("model.yaml")
+    if files:  # an axle: the corner files its model_yaml points to (corners/<file>)
+        data["model_corners"] = files
     data["sequence_yaml"] = _text_of(sequence) or ""
     try:  # the rig and the recorder of one run ask for the same text: dump it once
         key = tuple(data.items())
