@@ -21,6 +21,7 @@ except ImportError:  # pragma: no cover
     AVAILABLE = False
 
 COMPLEX_STEP = 1e-30
+WATCHDOG_LOOKS = 2  # failed watchdog looks per Newton solve (one load step) before it stops looking
 
 if AVAILABLE:
 
@@ -49,6 +50,19 @@ if AVAILABLE:
         for i in range(4, 0, -1):
             out = (out + coeffs[ch, seg, i]) * xx
         return out + coeffs[ch, seg, 0]
+
+    @njit(cache=True, nogil=True)
+    def _curve_slope(u, ch, knots, origins, coeffs):
+        """d/du of :func:`_curve` at a real ``u`` (the same segment, the polynomial's derivative)."""
+        seg = 0
+        for j in range(knots.shape[1]):
+            if u >= knots[ch, j]:
+                seg += 1
+        xx = u - origins[ch, seg]
+        out = 5.0 * coeffs[ch, seg, 5]
+        for i in range(4, 0, -1):
+            out = out * xx + i * coeffs[ch, seg, i]
+        return out
 
     @njit(cache=True, nogil=True)
     def _poses(x, nE, rack_mm, rack_axis, trans, R):
@@ -220,9 +234,146 @@ if AVAILABLE:
             out[6 * nE + r] = dot - (_curve(ua, r, rknots, rorigins, rcoeffs) + preload_factor * rod_preload[r])
 
     @njit(cache=True, nogil=True)
+    def _translation_columns(x, J, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
+                             rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, rack_mm,
+                             act_entity, act_rel, act_dir, act_rate):
+        """The Jacobian's translation columns (6 e + i, i < 3), in closed form.
+
+        A translation of an entity turns nothing: in each bushing it touches only the separation
+        d (by -u or +u on side A or B) and so the local deflections q = E^T d; the angles, the
+        moment arms and the moments of the curves stay. So dq = +-E[i, :], dF_local = g'(q) dq,
+        dF = E dF_local, and the wrenches' derivatives follow from the residual's own sums
+        (side A: dF and dd x F + (d + a_A) x dF; side B: -dF and -a_B x dF; the spring rod
+        whose second end is the bushing: its axial projection of dF; a wheel pad: its rate along
+        its direction). The same numbers as the complex step (tests/test_kernel.py), in real
+        arithmetic, once per bushing instead of once per column.
+        """
+        N = x.shape[0]
+        nT = nE + 2
+        trans = np.zeros((nT, 3))
+        R = np.zeros((nT, 3, 3))
+        _poses(x, nE, rack_mm, rack_axis, trans, R)
+        for e in range(nE):
+            for i in range(3):
+                for r in range(N):
+                    J[r, 6 * e + i] = 0.0
+        E = np.empty((3, 3))
+        arms = np.empty((2, 3))
+        d = np.empty(3)
+        Fl = np.empty(3)
+        Fg = np.empty(3)
+        slope = np.empty(3)
+        dFl = np.empty(3)
+        dF = np.empty(3)
+        for k in range(side_entity.shape[0]):
+            eA = side_entity[k, 0]
+            eB = side_entity[k, 1]
+            if (eA >= nE and eB >= nE) or eA == eB:
+                continue
+            for s in range(2):
+                e = side_entity[k, s]
+                iu = side_ua[k, s]
+                ua = x[6 * nE + iu] if iu < nR else 0.0
+                scale = 1.0 - ua * side_inv_len[k, s]
+                for i in range(3):
+                    acc = 0.0
+                    for j in range(3):
+                        acc += R[e, i, j] * rel[k, s, j]
+                    arms[s, i] = scale * acc
+            for i in range(3):
+                d[i] = (ref[eB, i] + trans[eB, i] + arms[1, i]) - (ref[eA, i] + trans[eA, i] + arms[0, i])
+                for j in range(3):
+                    acc = 0.0
+                    for m in range(3):
+                        acc += R[eA, i, m] * Rb[k, m, j]
+                    E[i, j] = acc
+            for i in range(3):
+                qi = 0.0
+                for m in range(3):
+                    qi += E[m, i] * d[m]
+                Fl[i] = _curve(qi, 6 * k + i, knots, origins, coeffs)
+                slope[i] = _curve_slope(qi, 6 * k + i, knots, origins, coeffs)
+            for i in range(3):
+                Fg[i] = E[i, 0] * Fl[0] + E[i, 1] * Fl[1] + E[i, 2] * Fl[2]
+            for s in range(2):
+                e = side_entity[k, s]
+                if e >= nE:
+                    continue
+                sigma = 1.0 if s == 1 else -1.0
+                for i in range(3):
+                    c = 6 * e + i
+                    for m in range(3):
+                        dFl[m] = slope[m] * sigma * E[i, m]
+                    for m in range(3):
+                        dF[m] = E[m, 0] * dFl[0] + E[m, 1] * dFl[1] + E[m, 2] * dFl[2]
+                    if eA < nE:
+                        rA = 6 * eA
+                        # (d + a_A) x dF, plus dd x F with dd = sigma u_i
+                        lx = d[0] + arms[0, 0]
+                        ly = d[1] + arms[0, 1]
+                        lz = d[2] + arms[0, 2]
+                        J[rA + 0, c] += dF[0]
+                        J[rA + 1, c] += dF[1]
+                        J[rA + 2, c] += dF[2]
+                        J[rA + 3, c] += ly * dF[2] - lz * dF[1]
+                        J[rA + 4, c] += lz * dF[0] - lx * dF[2]
+                        J[rA + 5, c] += lx * dF[1] - ly * dF[0]
+                        if i == 0:
+                            J[rA + 4, c] -= sigma * Fg[2]
+                            J[rA + 5, c] += sigma * Fg[1]
+                        elif i == 1:
+                            J[rA + 3, c] += sigma * Fg[2]
+                            J[rA + 5, c] -= sigma * Fg[0]
+                        else:
+                            J[rA + 3, c] -= sigma * Fg[1]
+                            J[rA + 4, c] += sigma * Fg[0]
+                    if eB < nE:
+                        rB = 6 * eB
+                        J[rB + 0, c] -= dF[0]
+                        J[rB + 1, c] -= dF[1]
+                        J[rB + 2, c] -= dF[2]
+                        J[rB + 3, c] -= arms[1, 1] * dF[2] - arms[1, 2] * dF[1]
+                        J[rB + 4, c] -= arms[1, 2] * dF[0] - arms[1, 0] * dF[2]
+                        J[rB + 5, c] -= arms[1, 0] * dF[1] - arms[1, 1] * dF[0]
+                    for r in range(nR):
+                        if rod_end2_bushing[r] != k:
+                            continue
+                        er = rod_entity[r]
+                        L = np.sqrt(rod_axis_rel[r, 0] ** 2 + rod_axis_rel[r, 1] ** 2 + rod_axis_rel[r, 2] ** 2)
+                        dot = 0.0
+                        for m in range(3):
+                            acc = 0.0
+                            for j in range(3):
+                                acc += R[er, m, j] * rod_axis_rel[r, j]
+                            dot += dF[m] * (-acc / L)
+                        J[6 * nE + r, c] += rod_end2_sign[r] * dot
+        for l in range(act_entity.shape[0]):
+            e = act_entity[l]
+            if e >= nE:
+                continue
+            for i in range(3):
+                acc = 0.0
+                for j in range(3):
+                    acc += R[e, i, j] * act_rel[l, j]
+                arms[0, i] = acc
+            for i in range(3):
+                c = 6 * e + i
+                dfm = -act_rate[l] * act_dir[l, i]
+                for m in range(3):
+                    dF[m] = dfm * act_dir[l, m]
+                J[6 * e + 0, c] += dF[0]
+                J[6 * e + 1, c] += dF[1]
+                J[6 * e + 2, c] += dF[2]
+                J[6 * e + 3, c] += arms[0, 1] * dF[2] - arms[0, 2] * dF[1]
+                J[6 * e + 4, c] += arms[0, 2] * dF[0] - arms[0, 0] * dF[2]
+                J[6 * e + 5, c] += arms[0, 0] * dF[1] - arms[0, 1] * dF[0]
+
+    @njit(cache=True, nogil=True)
     def jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
                         load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
-        """f and the complex-step Jacobian; column k re-evaluates only what its element touches."""
+        """f and the Jacobian: the rotation and spring-rod columns by the complex step (each
+        re-evaluates only what its element touches), the translation columns in closed form
+        (:func:`_translation_columns`)."""
         N = x.shape[0]
         residual_kernel(x, f, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
                         load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
@@ -235,7 +386,12 @@ if AVAILABLE:
         _poses(xc, nE, rack_mm, rack_axis, trans, R)
         t_save = np.zeros(3, np.complex128)
         R_save = np.zeros((3, 3), np.complex128)
+        _translation_columns(x, J, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
+                             rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, rack_mm,
+                             act_entity, act_rel, act_dir, act_rate)
         for k in range(N):
+            if k < 6 * nE and k % 6 < 3:
+                continue  # a translation column: done above
             xc[k] = x[k] + 1j * h
             if k < 6 * nE:
                 e = k // 6
@@ -332,6 +488,7 @@ if AVAILABLE:
         f2 = np.empty(N)
         J2 = np.empty((N, N))
         zero = np.zeros(N)
+        looks_left = WATCHDOG_LOOKS if watchdog else 0  # failed watchdog looks allowed in this solve
         if have_J:
             finite, fN, fM, merit0 = _trial(x0, zero, 0.0, x, f, offset, mmask, tol_N, tol_Nmm, margs, aargs)
             fresh = False
@@ -356,12 +513,13 @@ if AVAILABLE:
                 _tangent(x, J, f, offset, h, margs, aargs)  # the old tangent no longer serves
                 fresh = True
                 continue
-            if watchdog and line_search and fresh and alpha == 1.0 and finite1 and not merit1 < merit0:
+            if looks_left > 0 and line_search and fresh and alpha == 1.0 and finite1 and not merit1 < merit0:
                 # Watchdog: the merit (scaled residual norm) is not the distance to the solution,
                 # and a full Newton step that raises it is often still on its way (from rest
                 # under a large load, say). Look one Newton step further, from x1: if that step
                 # is full too (within the trust region) and lands below the merit at x, keep both
-                # steps; if not, back off from x as before.
+                # steps; if not, back off from x as before. Each look costs a Jacobian, and looks
+                # that fail say the line search is needed here: after WATCHDOG_LOOKS, no more.
                 _tangent(x1, J2, f2, offset, h, margs, aargs)
                 dx2 = np.linalg.solve(J2, -f2)
                 alpha2 = _step_scale(dx2, mmask, max_rot)
@@ -383,6 +541,7 @@ if AVAILABLE:
                             _tangent(x, J, f, offset, h, margs, aargs)
                             fresh = True
                         continue
+                looks_left -= 1
             while line_search and not merit1 < merit0:
                 alpha *= 0.5
                 if alpha < 1.0 / 64:

@@ -34,6 +34,7 @@ class SolverOptions:
     line_search: bool = True
     # a full step that raises the merit is kept if one more full Newton step from it cuts the
     # merit it started from tenfold (a watchdog, Chamberlain et al. 1982); else the line search backs off
+    # (after kernel.WATCHDOG_LOOKS such failed looks in one load step it stops looking)
     watchdog: bool = True
     max_rotation_step_rad: float = 0.1  # trust region: largest element rotation per Newton step
     compiled: bool = True  # use the numba kernel when numba is installed (same equations)
@@ -119,6 +120,7 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offs
         tangent.fresh = False
     finite, fN, fM, merit0 = stats(f)
     it = 0
+    looks_left = kernel.WATCHDOG_LOOKS if options.watchdog else 0  # failed looks allowed (see newton_kernel)
     while True:
         if not finite:
             return False, U, it, f, tangent
@@ -139,7 +141,7 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offs
             f, J = jac(U)
             tangent = _Tangent(J, True)
             continue
-        if (options.watchdog and options.line_search and tangent.fresh and alpha == 1.0 and finite1
+        if (looks_left > 0 and options.line_search and tangent.fresh and alpha == 1.0 and finite1
                 and not merit1 < merit0):
             # the watchdog (see newton_kernel): one more Newton step from U1; keep both if it is
             # full too and the two cut the merit at U tenfold, else back off from U as before
@@ -164,6 +166,7 @@ def _newton(model, U, action, tol_N, tol_Nmm, mmask, options, tangent=None, offs
                         f, J = jac(U)
                         tangent = _Tangent(J, True)
                     continue
+            looks_left -= 1
         while not merit1 < merit0 and options.line_search:
             alpha *= 0.5
             if alpha < 1.0 / 64:
