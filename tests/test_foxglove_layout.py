@@ -1,8 +1,10 @@
-"""The Foxglove layout foxglove/virtual_kc.json (issue 12, item 6) against a recorded run.
+"""The Foxglove layouts foxglove/virtual_kc.json (issue 12, item 6) and virtual_kc_axle.json
+against recorded runs.
 
 The layout is Foxglove's layout JSON (``configById``, ``layout`` a react-mosaic tree of panel
 ids ``<Type>!<id>``). Every message path it names is evaluated here on the messages of a real
-recording (the MCAP of a lateral run on the default model), with the subset of Foxglove's
+recording (the MCAP of a lateral run on the default model; of a roll run on the double-wishbone
+axle for the axle layout), with the subset of Foxglove's
 message-path syntax the layout uses: ``/topic.field.sub[3]``, ``[:]`` and ``{field=="value"}``.
 """
 from __future__ import annotations
@@ -18,6 +20,9 @@ from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages
 
 REPO = Path(__file__).resolve().parents[1]
 LAYOUT = REPO / "foxglove" / "virtual_kc.json"
+AXLE_LAYOUT = REPO / "foxglove" / "virtual_kc_axle.json"
+AXLE_MODEL = "double_wishbone_axle.yaml"
+WHEELS = ("front_left", "front_right")
 NS = "/virtual_kc"
 #: how many bushings the layout plots: the most loaded ones of the recorded lateral run
 N_BUSHINGS = 3
@@ -26,8 +31,8 @@ _TOPIC = re.compile(r"(/[A-Za-z0-9_]+)+")
 _PART = re.compile(r'\.([A-Za-z0-9_]+)|\[(-?\d+)\]|\[:\]|\{([A-Za-z0-9_]+)=="([^"]*)"\}')
 
 
-def _layout():
-    return json.loads(LAYOUT.read_text())
+def _layout(path=LAYOUT):
+    return json.loads(path.read_text())
 
 
 def _panels(node):
@@ -126,8 +131,7 @@ def recording(tmp_path_factory):
     return msgs
 
 
-def test_every_path_of_the_layout_resolves_in_a_recorded_run(recording):
-    layout = _layout()
+def _check_every_path(layout, recording):
     topics = {_split_path(path)[0] for _, path, _ in _message_paths(layout)}
     topics |= set(layout["configById"]["3D!vkc_geometry"]["topics"])
     missing = topics - set(recording)
@@ -139,10 +143,13 @@ def test_every_path_of_the_layout_resolves_in_a_recorded_run(recording):
             assert values, (pid, path)
             if pid.startswith("Plot!"):
                 assert len(values) == 1 and math.isfinite(values[0]), (pid, path, values)
-        if topic == f"{NS}/wheel/channels":
-            # a JointState position[i] is the channel name[i]: the label the plot shows
+        if topic.endswith("/channels"):
+            # a JointState position[i] is the channel name[i]: the label the plot shows (an
+            # axle's wheel channels carry the wheel's name in the label, not in the message)
             index = parts[-1][1]
-            assert {m.name[index] for m in recording[topic]} == {label}, (path, label)
+            names = {m.name[index] for m in recording[topic]}
+            wheel = topic[len(NS) + 1:].split("/", 1)[0]
+            assert names == {label.removeprefix(f"{wheel}.") if wheel in WHEELS else label}, (path, label)
         if pid.startswith("Table!") or pid.startswith("RawMessages!"):
             # the step's solver status, not the CSV row
             first = recording[topic][0]
@@ -151,6 +158,53 @@ def test_every_path_of_the_layout_resolves_in_a_recorded_run(recording):
             assert {"converged", "iterations", "residual_N", "progress"} <= keys, (path, keys)
     for msg in recording[f"{NS}/geometry"]:
         assert {mk.header.frame_id for mk in msg.markers} == {"vehicle"}
+
+
+def test_every_path_of_the_layout_resolves_in_a_recorded_run(recording):
+    _check_every_path(_layout(), recording)
+
+
+@pytest.fixture(scope="module")
+def axle_recording(tmp_path_factory):
+    """topic -> [deserialized message, ...] of a recorded roll run of the double-wishbone axle."""
+    from virtual_kc import load_model
+    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.kc.sequence import load_sequence
+
+    run_dir = tmp_path_factory.mktemp("foxglove_axle") / "run"
+    out = run_sequence(load_sequence("roll").thinned(5), model=load_model(AXLE_MODEL), out_dir=run_dir,
+                       rerun=None, plots=False, mcap=True, progress=False)
+    assert out.exit_code == 0
+    msgs = {}
+    for m in iter_messages(run_dir / "bag"):
+        msgs.setdefault(m.topic, []).append(deserialize(m.msgtype, m.data))
+    return msgs
+
+
+def test_the_axle_layout_overlays_left_and_right_and_plots_the_roll(axle_recording):
+    """The axle layout: toe, camber and wheel travel of both wheels overlaid, the roll angle and
+    moment with the bar's twist and torque; every path resolves on a recorded roll run, and the
+    roll it shows is a roll: opposite wheel travel and a roll moment growing with the angle."""
+    layout = _layout(AXLE_LAYOUT)
+    panels = _panels(layout["layout"])
+    assert len(panels) == len(set(panels)) and set(panels) == set(layout["configById"])
+    types = [pid.split("!", 1)[0] for pid in panels]
+    assert types.count("3D") == 1 and types.count("Plot") == 5 and {"Table", "RawMessages"} <= set(types)
+    _check_every_path(layout, axle_recording)
+    per_wheel = [pid for pid, path, _ in _message_paths(layout) if "/wheel/channels" in path]
+    for pid in set(per_wheel):  # each per-wheel plot has both wheels, same channel
+        paths = [p["value"] for p in layout["configById"][pid]["paths"]]
+        assert sorted(_split_path(p)[0].split("/")[2] for p in paths) == sorted(WHEELS), pid
+        assert len({_split_path(p)[1][-1] for p in paths}) == 1, pid
+    dz = [layout["configById"]["Plot!vkc_dz"]["paths"][i]["value"] for i in range(2)]
+    last = [_evaluate(axle_recording[_split_path(p)[0]][-1], _split_path(p)[1])[0] for p in dz]
+    assert last[0] == pytest.approx(-last[1], rel=0.02) and abs(last[0]) > 0.01  # opposite, > 10 mm
+    angle, moment = (_split_path(layout["configById"][pid]["paths"][0]["value"])
+                     for pid in ("Plot!vkc_roll_angle", "Plot!vkc_roll_moment"))
+    series = [(abs(_evaluate(a, angle[1])[0]), abs(_evaluate(m, moment[1])[0]))
+              for a, m in zip(axle_recording[angle[0]], axle_recording[moment[0]])]
+    big = max(series)
+    assert big[0] > 0.01 and big[1] > 100.0  # > 0.6 deg, > 100 N*m at the largest roll
 
 
 def test_the_bushings_plotted_are_the_most_loaded_of_the_run(recording):
