@@ -10,6 +10,41 @@ class RunTerminated(BaseException):
     """Raised by the CLI's and the rig's SIGTERM handler so that every ``finally`` closes its sink."""
 
 
+def signal_raised_in(exc: BaseException) -> BaseException | None:
+    """The KeyboardInterrupt, RunTerminated or SystemExit that ``exc`` hides, if any.
+
+    A signal handler that raises while a compiled (numba) function runs leaves the exception set
+    when the function returns its result, and CPython reports that as a SystemError ("returned a
+    result with an exception set") caused by it, sometimes twice over. Walks ``__cause__`` and
+    ``__context__``."""
+    seen = set()
+    e = exc
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        if isinstance(e, (KeyboardInterrupt, RunTerminated, SystemExit)):
+            return e
+        e = e.__cause__ or e.__context__
+    return None
+
+
+def compiled_call(fn):
+    """``fn`` (a call into compiled code) with the interrupt a signal handler raised during it
+    re-raised as itself instead of a SystemError: Ctrl-C or SIGTERM during a solve then ends a
+    run as it does anywhere else (exit 130 or 143, outputs closed), not as an internal error."""
+    import functools
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except SystemError as e:
+            interrupt = signal_raised_in(e)
+            if interrupt is None:
+                raise
+            raise interrupt.with_traceback(None) from None
+    return call
+
+
 @contextlib.contextmanager
 def hold_signals() -> Iterator[None]:
     """Hold back SIGINT and SIGTERM for the duration, then deliver them (main thread only).

@@ -13,6 +13,8 @@ import weakref
 
 import numpy as np
 
+from ..signals import compiled_call
+
 try:  # pragma: no cover - exercised by whichever environment runs the tests
     import numba
     from numba import njit
@@ -601,11 +603,13 @@ def bind(model, action, h: float = COMPLEX_STEP):
     """(res(U), jac(U)) for one model and one action, with the arrays packed once."""
     args = _model_args(model) + _action_args(action)
 
+    @compiled_call
     def res(U):
         out = np.empty(U.shape[0])
         residual_kernel(U, out, -1, -1, *args)
         return out
 
+    @compiled_call
     def jac(U):
         N = U.shape[0]
         J = np.empty((N, N))
@@ -616,6 +620,7 @@ def bind(model, action, h: float = COMPLEX_STEP):
     return res, jac
 
 
+@compiled_call
 def newton(model, action, x0, J, have_J, offset, mmask, tol_N, tol_Nmm, options, h: float = COMPLEX_STEP):
     """Run :func:`newton_kernel`; returns (status, x, iterations, f, J, fresh)."""
     N = x0.shape[0]
@@ -628,6 +633,7 @@ def newton(model, action, x0, J, have_J, offset, mmask, tol_N, tol_Nmm, options,
     return status, x, it, f, Jw, fresh
 
 
+@compiled_call
 def residual(model, U, action):
     """f(U) for one state (N,), compiled."""
     out = np.zeros(U.shape[0])
@@ -635,6 +641,7 @@ def residual(model, U, action):
     return out
 
 
+@compiled_call
 def jacobian(model, U, action, h: float = COMPLEX_STEP):
     """(f, J) at state U by the complex step, compiled."""
     N = U.shape[0]
