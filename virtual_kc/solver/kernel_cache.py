@@ -9,7 +9,7 @@ decides whether an install finds the code compiled at build time:
   absolute path>`` when NUMBA_CACHE_DIR is set; else numba's user-wide cache (``~/.cache/numba``).
   A read-only ``__pycache__`` is not read: numba needs to be able to write where it reads.
 - **index** (``kernel.<function>-<line>.py311.nbi``): valid for one numba version and one content
-  of ``kernel.py`` (a SHA-256 of the file, not its mtime: a copy of the file hits);
+  of ``kernel.py`` (of ``details_kernel.py`` for the post-processing kernel) (a SHA-256 of the file, not its mtime: a copy of the file hits);
 - **entry**: the argument types, the CPU (LLVM target triple, CPU name and features) and a hash of
   the function's bytecode (so one Python minor version).
 
@@ -23,10 +23,13 @@ import argparse
 import sys
 import time
 
-from . import kernel
+from . import details_kernel, kernel
 
-#: The kernels Python calls (the others are compiled into them).
-ENTRY_POINTS = ("newton_kernel", "jacobian_kernel", "residual_kernel", "stats_kernel")
+#: The kernels Python calls (the others are compiled into them): the solver's (:mod:`.kernel`) and
+#: the post-processing's (:mod:`.details_kernel`, what ``SolveResult.details`` computes).
+ENTRY_POINTS = ("newton_kernel", "jacobian_kernel", "residual_kernel", "stats_kernel", "details_kernel")
+#: The modules whose kernels are cached (each keyed by its own file's content).
+MODULES = (kernel, details_kernel)
 #: What a first run prints while the kernel compiles (run progress line, rig log).
 COMPILE_NOTE = "compiling the solver kernel, once (about 30 s; later runs load it from numba's cache)"
 
@@ -36,7 +39,8 @@ def _dispatchers(names=None):
         return {}
     from numba.core.registry import CPUDispatcher
 
-    found = {n: d for n, d in vars(kernel).items() if isinstance(d, CPUDispatcher)}
+    found = {n: d for mod in MODULES for n, d in vars(mod).items()
+             if isinstance(d, CPUDispatcher) and d.py_func.__module__ == mod.__name__}
     return {n: found[n] for n in (names or found)}
 
 
@@ -93,7 +97,8 @@ def compile_stats() -> dict:
 def warm_up(model="double_wishbone.yaml") -> dict:
     """Compile (or load) every kernel signature a run uses: the bundled lateral sequence's
     steps (Newton, compliance) and the compiled residual, Jacobian and residual statistics
-    that :func:`virtual_kc.solver.newton.solve` and the gradients call. Returns
+    that :func:`virtual_kc.solver.newton.solve` and the gradients call, and the compiled
+    ``SolveResult.details`` (every step's channels). Returns
     :func:`compile_stats` and the time taken."""
     import numpy as np
 
@@ -120,6 +125,7 @@ def warm_up(model="double_wishbone.yaml") -> dict:
         kernel.jacobian(m, result.x, result.action)
         mmask = np.zeros(f.shape[0], dtype=bool)
         kernel.stats_kernel(f, mmask, 1.0, 1.0)
+        details_kernel.details(m, result.x, result.action)
     return {"seconds": time.perf_counter() - t0, "kernels": compile_stats()}
 
 

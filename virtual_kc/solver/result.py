@@ -21,6 +21,7 @@ import numpy as np
 
 from ..model.model import DIRECTIONS
 from ..model.rotations import angles_from_matrix
+from . import details_kernel as _details_kernel
 from .residual import Action, evaluate
 
 WHEEL_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
@@ -103,6 +104,11 @@ class SolveResult:
     # ------------------------------------------------------------------------------------------
     @cached_property
     def details(self):
+        """Poses, bushing deflections and wrenches, rod forces and chassis loads of this state
+        (the ``details`` of :func:`.residual.evaluate`), compiled when numba is installed
+        (:mod:`.details_kernel`, the same entries to rounding), else by the numpy reference."""
+        if _details_kernel.AVAILABLE and np.isrealobj(self.x):
+            return _details_kernel.details(self.model, self.x, self.action)
         return evaluate(self.model, self.x[None, :], self.action, details=True)[1]
 
     def dominant_equations(self, n: int = 3):
