@@ -93,6 +93,38 @@ def test_solve_result_uses_the_compiled_details(monkeypatch):
     assert calls == [1]
     for k, v in r.kc_channels.items():
         assert r2.kc_channels[k] == pytest.approx(v, rel=1e-12, abs=1e-9), k
+    np.testing.assert_allclose(r.applied_load, r2.applied_load, rtol=1e-12, atol=1e-9)
+    assert r.applied_load[1] == 1000.0 and r.applied_load[2] == 4709.0
+    assert list(r.hardpoints_mm) == list(r2.hardpoints_mm)
+    for k, v in r.hardpoints_mm.items():
+        np.testing.assert_allclose(v, r2.hardpoints_mm[k], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["double_wishbone.yaml", "multilink_5link_axle.yaml"])
+def test_deformed_hardpoints_are_the_design_ones_at_rest_and_move_rigidly(name):
+    """At the design position every deformed hardpoint is its design position; under load, the
+    points of a rigid body keep their distances and a spring rod's ends are its deformation
+    closer (the hardpoint layout cached per model)."""
+    m = load_model(name)
+    rest = solve(m, LoadCase.zero())
+    assert rest.converged
+    for key, p in rest.hardpoints_mm.items():
+        np.testing.assert_allclose(p, m.hardpoints[key.split("/", 1)[1]], atol=1e-9)
+    r = solve(m, LoadCase(loads=tuple(wheel_load(w, (2000, 3000, 6000)) for w in m.wheels)))
+    hp = r.hardpoints_mm
+    rods = {s.name: s for s in m.spring_rods}
+    for ent in m.entities:
+        pts = [np.asarray(hp[f"{ent.name}/{p}"]) for p in ent.points]
+        des = [np.asarray(m.hardpoints[p]) for p in ent.points]
+        if ent.name in rods:
+            rod = rods[ent.name]
+            a, b = (ent.points.index(e) for e in rod.ends)
+            ua = r.spring_rods[rod.name].axial_deformation_mm
+            assert np.linalg.norm(pts[b] - pts[a]) == pytest.approx(rod.length_mm - ua, abs=1e-9)
+            continue
+        for i in range(len(pts)):
+            for j in range(i):
+                assert np.linalg.norm(pts[i] - pts[j]) == pytest.approx(np.linalg.norm(des[i] - des[j]), abs=1e-9)
 
 
 def test_the_kernel_helpers_it_inlines_are_unchanged():
@@ -104,6 +136,7 @@ def test_the_kernel_helpers_it_inlines_are_unchanged():
 
 def test_kernel_cache_knows_the_details_kernel():
     from virtual_kc.solver import kernel_cache
-    assert "details_kernel" in kernel_cache.ENTRY_POINTS
-    assert set(kernel_cache._dispatchers()) >= {"details_kernel", "newton_kernel"}
-    assert not set(kernel_cache._dispatchers()) - set(vars(kernel)) - {"details_kernel"}
+    compiled_here = {"details_kernel", "applied_load_kernel"}
+    assert compiled_here <= set(kernel_cache.ENTRY_POINTS)
+    # the helpers it imports from kernel.py are counted once, as kernel.py's
+    assert set(kernel_cache._dispatchers()) - set(vars(kernel)) == compiled_here

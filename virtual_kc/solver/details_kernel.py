@@ -194,6 +194,36 @@ if AVAILABLE:
         W_ground[0, 5] += c0 * G1 - c1 * G0
         return trans, R, centre, xb, d, E, q, f_loc, Fg, Mg, axial_N, W_ground, W_rack, act_force
 
+    @njit(cache=True, nogil=True)
+    def applied_load_kernel(centre, R, load_entity, load_rel, load_F, load_M, act_entity, act_rel, act_dir,
+                            act_force):
+        """The resultant (6,) of the applied point loads and wheel-pad forces about the GRS origin:
+        each at its current point ``centre[e] + R[e] @ rel`` (``centre``, ``R``: one state's)."""
+        W = np.zeros(6)
+        p = np.empty(3)
+        for l in range(load_entity.shape[0] + act_entity.shape[0]):
+            pad = l >= load_entity.shape[0]
+            j = l - load_entity.shape[0] if pad else l
+            e = act_entity[j] if pad else load_entity[j]
+            for i in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += R[e, i, m] * (act_rel[j, m] if pad else load_rel[j, m])
+                p[i] = centre[e, i] + acc
+            if pad:
+                F0, F1, F2 = act_force[j] * act_dir[j, 0], act_force[j] * act_dir[j, 1], act_force[j] * act_dir[j, 2]
+                M0 = M1 = M2 = 0.0
+            else:
+                F0, F1, F2 = load_F[j, 0], load_F[j, 1], load_F[j, 2]
+                M0, M1, M2 = load_M[j, 0], load_M[j, 1], load_M[j, 2]
+            W[0] += F0
+            W[1] += F1
+            W[2] += F2
+            W[3] += M0 + (p[1] * F2 - p[2] * F1)
+            W[4] += M1 + (p[2] * F0 - p[0] * F2)
+            W[5] += M2 + (p[0] * F1 - p[1] * F0)
+        return W
+
 
 def details(model, U, action) -> dict:
     """The entries of ``evaluate(model, U[None, :], action, details=True)[1]`` for one real state
@@ -207,6 +237,14 @@ def details(model, U, action) -> dict:
                 act_force_N=act_force if len(action.act_entity) else None)
 
 
+def applied_load(details: dict, action) -> np.ndarray:
+    """:attr:`SolveResult.applied_load` from a state's ``details``, compiled (6,)."""
+    a = kernel._action_args(action)
+    f = details["act_force_N"]
+    return applied_load_kernel(details["centre"][0], details["R"][0], a[0], a[1], a[2], a[3], a[6], a[7], a[8],
+                               np.zeros(0) if f is None else f[0])
+
+
 def helpers_digest() -> str:
     """The digest :data:`KERNEL_HELPERS_SHA256` records, of the helpers' current source."""
     import hashlib
@@ -217,4 +255,4 @@ def helpers_digest() -> str:
     return h.hexdigest()[:16]
 
 
-__all__ = ["AVAILABLE", "details", "helpers_digest", "KERNEL_HELPERS_SHA256"]
+__all__ = ["AVAILABLE", "details", "applied_load", "helpers_digest", "KERNEL_HELPERS_SHA256"]

@@ -27,7 +27,8 @@ from . import details_kernel, kernel
 
 #: The kernels Python calls (the others are compiled into them): the solver's (:mod:`.kernel`) and
 #: the post-processing's (:mod:`.details_kernel`, what ``SolveResult.details`` computes).
-ENTRY_POINTS = ("newton_kernel", "jacobian_kernel", "residual_kernel", "stats_kernel", "details_kernel")
+ENTRY_POINTS = ("newton_kernel", "jacobian_kernel", "residual_kernel", "stats_kernel", "details_kernel",
+                "applied_load_kernel")
 #: The modules whose kernels are cached (each keyed by its own file's content).
 MODULES = (kernel, details_kernel)
 #: What a first run prints while the kernel compiles (run progress line, rig log).
@@ -125,7 +126,7 @@ def warm_up(model="double_wishbone.yaml") -> dict:
         kernel.jacobian(m, result.x, result.action)
         mmask = np.zeros(f.shape[0], dtype=bool)
         kernel.stats_kernel(f, mmask, 1.0, 1.0)
-        details_kernel.details(m, result.x, result.action)
+        details_kernel.applied_load(details_kernel.details(m, result.x, result.action), result.action)
     return {"seconds": time.perf_counter() - t0, "kernels": compile_stats()}
 
 

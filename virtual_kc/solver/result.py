@@ -14,6 +14,7 @@ wheel, and mirrored so that they mean the same on a right wheel):
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -71,6 +72,31 @@ class WheelState:
     angles_rad: np.ndarray
 
 
+_HARDPOINT_LAYOUTS = weakref.WeakKeyDictionary()
+
+
+def _hardpoint_layout(m) -> tuple:
+    """Per entity of model ``m`` (cached per model): (entity index, its ``"body/point"`` keys,
+    its design points relative to its reference point (mm, rows), and for a spring rod the row of
+    its end 2, the rod's index and length (else -1, -1, 1.0))."""
+    try:
+        return _HARDPOINT_LAYOUTS[m]
+    except KeyError:
+        pass
+    rods = {s.name: (k, s) for k, s in enumerate(m.spring_rods)}
+    out = []
+    for e, ent in enumerate(m.entities):
+        P = np.array([m.hardpoints[p] for p in ent.points]) - m.layout.ref_mm[e]
+        P.setflags(write=False)
+        j, k, length = -1, -1, 1.0
+        if ent.name in rods:
+            k, rod = rods[ent.name]
+            j, length = ent.points.index(rod.ends[1]), rod.length_mm
+        out.append((e, tuple(f"{ent.name}/{p}" for p in ent.points), P, j, k, length))
+    _HARDPOINT_LAYOUTS[m] = out = tuple(out)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class SolveResult:
     """The outcome of :func:`virtual_kc.solve`, like scipy's OptimizeResult: it tells the truth.
@@ -126,20 +152,15 @@ class SolveResult:
     @cached_property
     def hardpoints_mm(self) -> dict:
         """Deformed hardpoints keyed ``"body/point"`` (a point shared by two bodies appears twice)."""
-        m = self.model
         det = self.details
-        rods = {s.name: (k, s) for k, s in enumerate(m.spring_rods)}
+        R, centre, ua = det["R"][0], det["centre"][0], det["ua"][0]
         out = {}
-        for e, ent in enumerate(m.entities):
-            P = np.array([m.hardpoints[p] for p in ent.points]) - m.layout.ref_mm[e]
-            X = P @ det["R"][0, e].T
-            if ent.name in rods:
-                k, rod = rods[ent.name]
-                j = ent.points.index(rod.ends[1])
-                X[j] *= 1.0 - det["ua"][0, k] / rod.length_mm
-            X += det["centre"][0, e]
-            for p, x in zip(ent.points, X):
-                out[f"{ent.name}/{p}"] = x
+        for e, keys, P, j, k, length in _hardpoint_layout(self.model):
+            X = P @ R[e].T
+            if k >= 0:  # a spring rod: its end 2 moves along the rod by its deformation
+                X[j] *= 1.0 - ua[k] / length
+            X += centre[e]
+            out.update(zip(keys, X))
         return out
 
     # -- wheels -----------------------------------------------------------------------------------
@@ -335,6 +356,8 @@ class SolveResult:
     def applied_load(self) -> np.ndarray:
         """Resultant of the applied point loads (and wheel-pad force) about the GRS origin."""
         det = self.details
+        if _details_kernel.AVAILABLE and np.isrealobj(self.x):
+            return _details_kernel.applied_load(det, self.action)
         a = self.action
         W = np.zeros(6)
         for e, rel, F, M in zip(a.load_entity, a.load_rel_mm, a.load_force_N, a.load_moment_Nmm):

@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import VirtualKCError
 from ..kc.run import Progress as _RunProgress
 from ..signals import hold_signals
-from .evaluate import evaluate_chunk
+from .evaluate import evaluate_chunk, warm_up
 from .spec import Study, design_matrix, load_study, nominal_row
 
 CHUNK_DIR = "variants"
@@ -217,6 +217,9 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     notes = []
     timing = {"chunks": {}}
     src = study.source
+    if backend == "serial" and todo:
+        with hold_signals():  # as each worker does before the compute phase (the study, the kernels)
+            timing["warm_up_s"] = warm_up(src)["seconds"]
     t_compute = time.perf_counter()
     try:
         if backend == "serial" or not todo:
@@ -244,6 +247,8 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     summary["engine"] = {"backend": used, "chunk_size": size, "chunks": len(bounds), "chunks_run": len(todo),
                          "chunks_skipped": skipped, "wall_s": time.perf_counter() - t0,
                          "compute_s": timing.get("compute_s"), "cluster_start_s": timing.get("cluster_start_s"),
+                         # of which (serial: before the compute phase) building the study and loading the kernels
+                         "warm_up_s": timing.get("warm_up_s"),
                          "client_write_s": timing.get("write_s"),
                          # per chunk run now: [chunk, worker process id, wall and CPU seconds spent on it]
                          "chunk_times": [[c, *t] for c, t in sorted(timing["chunks"].items())],
@@ -291,6 +296,11 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
         if cluster is not None:
             client.wait_for_workers(len(cluster.workers), timeout=120)
         timing["workers"] = len(client.nthreads())
+        # every worker builds the study and loads the compiled kernels now, in parallel, rather
+        # than in its first chunk (a worker that joins later does it in its first chunk)
+        tw = time.perf_counter()
+        client.run(warm_up, study.source)
+        timing["warm_up_s"] = time.perf_counter() - tw
         timing["cluster_start_s"] = time.perf_counter() - t0
         if link:
             timing["dashboard"] = link

@@ -248,12 +248,8 @@ def _solve_step(m, load, across, within):
     return res, n
 
 
-def evaluate_chunk(source, chunk_index: int, first_index: int, values) -> dict:
-    """The task a worker runs: the study rebuilt once per process from ``source`` (a
-    :class:`~virtual_kc.study.spec.StudySource`), then the chunk's columns."""
-    import os
-    import time
-    t0, c0 = time.perf_counter(), time.process_time()
+def _evaluator(source) -> ChunkEvaluator:
+    """The study of ``source`` and its evaluator, built once per process."""
     key = source.digest
     ev = _CACHE.get(key)
     if ev is None:
@@ -261,6 +257,16 @@ def evaluate_chunk(source, chunk_index: int, first_index: int, values) -> dict:
         ev = ChunkEvaluator(study_from_source(source))
         _CACHE.clear()
         _CACHE[key] = ev
+    return ev
+
+
+def evaluate_chunk(source, chunk_index: int, first_index: int, values) -> dict:
+    """The task a worker runs: the study rebuilt once per process from ``source`` (a
+    :class:`~virtual_kc.study.spec.StudySource`), then the chunk's columns."""
+    import os
+    import time
+    t0, c0 = time.perf_counter(), time.process_time()
+    ev = _evaluator(source)
     cols = ev.evaluate(first_index, values)
     cols["chunk"] = [int(chunk_index)] * len(cols["variant"])
     # not written to the dataset (timing is not a response): where and how long the chunk ran
@@ -270,4 +276,20 @@ def evaluate_chunk(source, chunk_index: int, first_index: int, values) -> dict:
     return cols
 
 
-__all__ = ["VariantBuilder", "ChunkEvaluator", "evaluate_chunk"]
+def warm_up(source) -> dict:
+    """Make this process ready to evaluate chunks of the study of ``source``: the study built
+    (:func:`evaluate_chunk` then finds it), the solver's and the post-processing's compiled kernels
+    loaded, by evaluating the nominal variant once (its result is dropped; every chunk starts its
+    warm starts afresh, so this changes no response). The engine runs it on every worker before
+    the compute phase, so a worker's first chunk costs what the others do. Returns
+    ``{"pid", "seconds", "cpu_s"}``."""
+    import os
+    import time
+    from .spec import nominal_row
+    t0, c0 = time.perf_counter(), time.process_time()
+    ev = _evaluator(source)
+    ev.evaluate(-1, nominal_row(ev.study)[None, :])
+    return {"pid": os.getpid(), "seconds": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+
+
+__all__ = ["VariantBuilder", "ChunkEvaluator", "evaluate_chunk", "warm_up"]
