@@ -7,7 +7,8 @@ variant):
 - the cost of building one variant (``VariantBuilder.build``: a hardpoint perturbation of the
   frozen model, no YAML), target <= 1 ms;
 - the throughput of ``--serial``, of a local cluster of 1 worker and of 2 workers (variants/s over
-  the compute phase, the cluster's start-up reported apart), target 2 workers >= 1.8x serial;
+  the compute phase, from the first chunk submitted to the last written; the cluster's start-up,
+  the workers' warm-up included, and its stop reported apart), target 2 workers >= 1.8x serial;
 - the scheduler overhead per chunk: the round trip of an empty task on the running cluster, and
   the part of the compute phase not spent inside chunks;
 - the full study (default 100,000 variants, the target: <= 5 min with 2 local workers) and a
@@ -49,7 +50,8 @@ def _throughput(out, n):
     steady_cpu = [cpu for es in per_worker.values() for _, cpu in es[1:]]
     chunk = eng["chunk_size"]
     return {"variants": n, "compute_s": eng["compute_s"], "variants_per_s": n / eng["compute_s"],
-            "cluster_start_s": eng.get("cluster_start_s"), "workers": eng.get("workers", 1),
+            "cluster_start_s": eng.get("cluster_start_s"), "warm_up_s": eng.get("warm_up_s"),
+            "cluster_stop_s": eng.get("cluster_stop_s"), "workers": eng.get("workers", 1),
             "chunks": eng["chunks"], "chunk_size": chunk,
             "in_chunks_s": sum(e for _, _, e, _ in eng["chunk_times"]),
             "in_chunks_cpu_s": sum(c for _, _, _, c in eng["chunk_times"]),
@@ -113,11 +115,13 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
     if "local_1" in res:
         res["speedup_1_worker"] = res["local_1"]["variants_per_s"] / ser
     f = res["full"]
-    res["full_extrapolated_to_100k_s"] = (f["cluster_start_s"] or 0) + 100_000 / f["variants_per_s"]
+    res["full_extrapolated_to_100k_s"] = ((f["cluster_start_s"] or 0) + 100_000 / f["variants_per_s"]
+                                          + (f["cluster_stop_s"] or 0))
     # what the same work takes on two cores of its own: the workers' CPU time per variant (on a
     # shared machine, wall time per variant is inflated by the other processes' share of the cores)
     cpu_ms = f["steady_cpu_ms_per_variant"] or 1e3 * f["in_chunks_cpu_s"] / n_full
-    res["full_100k_unshared_estimate_s"] = (f["cluster_start_s"] or 0) + 100_000 * cpu_ms / 1e3 / f["workers"]
+    res["full_100k_unshared_estimate_s"] = ((f["cluster_start_s"] or 0) + 100_000 * cpu_ms / 1e3 / f["workers"]
+                                            + (f["cluster_stop_s"] or 0))
     ser_cpu = 1e3 * res["serial"]["in_chunks_cpu_s"] / res["serial"]["variants"]
     two_cpu = 1e3 * res["local_2"]["in_chunks_cpu_s"] / res["local_2"]["variants"]
     res["speedup_2_workers_cpu"] = 2 * ser_cpu / two_cpu  # if each worker had a core: 2 x (serial / worker cost)

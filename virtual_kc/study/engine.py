@@ -238,7 +238,9 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
                              timing)
     finally:
         bar.close()
-    timing["compute_s"] = time.perf_counter() - t_compute - timing.get("cluster_start_s", 0.0)
+    # from the first chunk submitted to the last one written (the cluster's start and stop apart)
+    timing["compute_s"] = (timing.get("compute_end", time.perf_counter()) - t_compute
+                           - timing.get("cluster_start_s", 0.0))
     with hold_signals():
         nominal = evaluate_chunk(src, -1, -1, nominal_row(study)[None, :])  # from the design state, as a plain run
     from .analysis import analyse, write_outputs
@@ -247,6 +249,7 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     summary["engine"] = {"backend": used, "chunk_size": size, "chunks": len(bounds), "chunks_run": len(todo),
                          "chunks_skipped": skipped, "wall_s": time.perf_counter() - t0,
                          "compute_s": timing.get("compute_s"), "cluster_start_s": timing.get("cluster_start_s"),
+                         "cluster_stop_s": timing.get("cluster_stop_s"),
                          # of which (serial: before the compute phase) building the study and loading the kernels
                          "warm_up_s": timing.get("warm_up_s"),
                          "client_write_s": timing.get("write_s"),
@@ -324,10 +327,13 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
             timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
             bar.add(len(cols["variant"]), int(len(cols["converged"]) - sum(cols["converged"])))
             fut.release()
+        timing["compute_end"] = time.perf_counter()
     finally:
+        ts = time.perf_counter()
         client.close()
         if cluster is not None:
             cluster.close()
+        timing["cluster_stop_s"] = time.perf_counter() - ts
     return used
 
 
