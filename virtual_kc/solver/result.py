@@ -76,9 +76,10 @@ _HARDPOINT_LAYOUTS = weakref.WeakKeyDictionary()
 
 
 def _hardpoint_layout(m) -> tuple:
-    """Per entity of model ``m`` (cached per model): (entity index, its ``"body/point"`` keys,
-    its design points relative to its reference point (mm, rows), and for a spring rod the row of
-    its end 2, the rod's index and length (else -1, -1, 1.0))."""
+    """(per entity of model ``m``: (entity index, its ``"body/point"`` keys, its design points
+    relative to its reference point (mm, rows), and for a spring rod the row of its end 2, the
+    rod's index and length, else -1, -1, 1.0); {``"body/point"``: (entity index, row)}), cached
+    per model."""
     try:
         return _HARDPOINT_LAYOUTS[m]
     except KeyError:
@@ -93,7 +94,8 @@ def _hardpoint_layout(m) -> tuple:
             k, rod = rods[ent.name]
             j, length = ent.points.index(rod.ends[1]), rod.length_mm
         out.append((e, tuple(f"{ent.name}/{p}" for p in ent.points), P, j, k, length))
-    _HARDPOINT_LAYOUTS[m] = out = tuple(out)
+    rows = {key: (e, i) for e, keys, *_ in out for i, key in enumerate(keys)}
+    _HARDPOINT_LAYOUTS[m] = out = (tuple(out), rows)
     return out
 
 
@@ -152,27 +154,45 @@ class SolveResult:
     @cached_property
     def hardpoints_mm(self) -> dict:
         """Deformed hardpoints keyed ``"body/point"`` (a point shared by two bodies appears twice)."""
-        det = self.details
-        R, centre, ua = det["R"][0], det["centre"][0], det["ua"][0]
         out = {}
-        for e, keys, P, j, k, length in _hardpoint_layout(self.model):
-            X = P @ R[e].T
-            if k >= 0:  # a spring rod: its end 2 moves along the rod by its deformation
-                X[j] *= 1.0 - ua[k] / length
-            X += centre[e]
-            out.update(zip(keys, X))
+        for e, keys, *_ in _hardpoint_layout(self.model)[0]:
+            out.update(zip(keys, self._entity_points(e)))
         return out
+
+    @cached_property
+    def _deformed_points(self) -> dict:
+        """{entity index: its deformed points (n, 3) mm}, filled as they are asked for."""
+        return {}
+
+    def _entity_points(self, e: int) -> np.ndarray:
+        """The deformed points of entity ``e`` in the order of its ``points`` (mm, vehicle frame)."""
+        X = self._deformed_points.get(e)
+        if X is None:
+            _, _, P, j, k, length = _hardpoint_layout(self.model)[0][e]
+            det = self.details
+            X = P @ det["R"][0, e].T
+            if k >= 0:  # a spring rod: its end 2 moves along the rod by its deformation
+                X[j] *= 1.0 - det["ua"][0, k] / length
+            X += det["centre"][0, e]
+            self._deformed_points[e] = X
+        return X
+
+    def hardpoint_mm(self, key: str) -> np.ndarray:
+        """One deformed hardpoint ``"body/point"`` of :attr:`hardpoints_mm` (mm), computing only
+        its body's points."""
+        e, i = _hardpoint_layout(self.model)[1][key]
+        return self._entity_points(e)[i]
 
     # -- wheels -----------------------------------------------------------------------------------
     @cached_property
     def wheel_states(self) -> dict:
         """Every wheel's deformed state, by wheel name (model order): :class:`WheelState`."""
         m = self.model
-        hp = self.hardpoints_mm
+        hp = self.hardpoint_mm
         out = {}
         for w in m.wheels:
             R = self.body_pose(w.carrier)[1]
-            out[w.name] = WheelState(w.name, w.side, hp[f"{w.carrier}/{w.centre}"], hp[f"{w.carrier}/{w.contact_patch}"],
+            out[w.name] = WheelState(w.name, w.side, hp(f"{w.carrier}/{w.centre}"), hp(f"{w.carrier}/{w.contact_patch}"),
                                      R, angles_from_matrix(R))
         return out
 
@@ -341,8 +361,8 @@ class SolveResult:
         det = self.details
         out = {}
         for k, rod in enumerate(self.model.spring_rods):
-            p1 = self.hardpoints_mm[f"{rod.name}/{rod.ends[0]}"]
-            p2 = self.hardpoints_mm[f"{rod.name}/{rod.ends[1]}"]
+            p1 = self.hardpoint_mm(f"{rod.name}/{rod.ends[0]}")
+            p2 = self.hardpoint_mm(f"{rod.name}/{rod.ends[1]}")
             out[rod.name] = SpringRodState(rod.name, float(det["axial_N"][0, k]), float(det["ua"][0, k]), p1, p2)
         return out
 
@@ -389,10 +409,15 @@ class SolveResult:
 
     def equilibrium_error(self) -> float:
         """Relative mismatch between chassis reactions and applied loads (global equilibrium)."""
-        diff = self.chassis_load - self.applied_load
-        scale_F = max(np.abs(self.applied_load[:3]).max(), 1.0)
-        scale_M = max(np.abs(self.applied_load[3:]).max(), scale_F * self.model.layout.size_mm)
-        return float(max(np.abs(diff[:3]).max() / scale_F, np.abs(diff[3:]).max() / scale_M))
+        c, a = self.chassis_load, self.applied_load
+        if not (np.isfinite(c).all() and np.isfinite(a).all()):
+            return float("nan")
+        # six numbers: Python floats (the same IEEE operations as numpy's, a tenth of the overhead)
+        c, a = c.tolist(), a.tolist()
+        diff = [abs(x - y) for x, y in zip(c, a)]
+        scale_F = max(abs(a[0]), abs(a[1]), abs(a[2]), 1.0)
+        scale_M = max(abs(a[3]), abs(a[4]), abs(a[5]), scale_F * self.model.layout.size_mm)
+        return float(max(max(diff[:3]) / scale_F, max(diff[3:]) / scale_M))
 
 
 __all__ = ["SolveResult", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS"]
