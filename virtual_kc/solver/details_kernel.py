@@ -229,6 +229,8 @@ def details(model, U, action) -> dict:
     """The entries of ``evaluate(model, U[None, :], action, details=True)[1]`` for one real state
     ``U`` (N,), compiled. Needs numba (:data:`AVAILABLE`)."""
     U = np.ascontiguousarray(U, dtype=float)
+    if not U.flags.writeable:  # numba types a read-only array apart: one compiled signature only
+        U = U.copy()
     L = model.layout
     (trans, R, centre, xb, d, E, q, f_loc, Fg, Mg, axial_N, W_ground, W_rack,
      act_force) = details_kernel(U, *kernel._model_args(model), *kernel._action_args(action))
