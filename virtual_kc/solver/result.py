@@ -72,6 +72,13 @@ class WheelState:
     angles_rad: np.ndarray
 
 
+def _cross3(a, b) -> np.ndarray:
+    """a x b of two 3-vectors: np.cross's operations (the same values) without its overhead."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 _HARDPOINT_LAYOUTS = weakref.WeakKeyDictionary()
 
 
@@ -403,7 +410,7 @@ class SolveResult:
         pts = [det["centre"][0, e] + det["R"][0, e] @ rel for e, rel in zip(a.load_entity, a.load_rel_mm)]
         p0 = pts[0]
         F = a.load_force_N.sum(axis=0)
-        M = sum((Mi + np.cross(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
+        M = sum((Mi + _cross3(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
                 np.zeros(3))
         return p0, F, M
 
