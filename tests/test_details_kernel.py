@@ -138,5 +138,6 @@ def test_kernel_cache_knows_the_details_kernel():
     from virtual_kc.solver import kernel_cache
     compiled_here = {"details_kernel", "applied_load_kernel"}
     assert compiled_here <= set(kernel_cache.ENTRY_POINTS)
-    # the helpers it imports from kernel.py are counted once, as kernel.py's
-    assert set(kernel_cache._dispatchers()) - set(vars(kernel)) == compiled_here
+    found = set(kernel_cache._dispatchers())
+    assert set(kernel_cache.ENTRY_POINTS) <= found
+    assert compiled_here <= found - set(vars(kernel))

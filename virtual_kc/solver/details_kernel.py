@@ -37,6 +37,16 @@ if AVAILABLE:
     from .kernel import _curve, _poses
 
     @njit(cache=True, nogil=True)
+    def _add_wrench(W, e, F0, F1, F2, M0, M1, M2, a0, a1, a2):
+        """W[e] += (F, (M + a x F)): force F applied at arm a from W's reference point."""
+        W[e, 0] += F0
+        W[e, 1] += F1
+        W[e, 2] += F2
+        W[e, 3] += M0 + (a1 * F2 - a2 * F1)
+        W[e, 4] += M1 + (a2 * F0 - a0 * F2)
+        W[e, 5] += M2 + (a0 * F1 - a1 * F0)
+
+    @njit(cache=True, nogil=True)
     def details_kernel(x, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots,
                        rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel,
                        rack_axis, load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity,
@@ -119,20 +129,10 @@ if AVAILABLE:
             F0, F1, F2 = Fg[0, k, 0], Fg[0, k, 1], Fg[0, k, 2]
             d0, d1, d2 = d[0, k, 0], d[0, k, 1], d[0, k, 2]
             # side A: +F, +M + d x F, plus arm x F about its entity centre; side B: -F, -M + arm x (-F)
-            aA = arm[0]
-            aB = arm[1]
-            W[eA, 0] += F0
-            W[eA, 1] += F1
-            W[eA, 2] += F2
-            W[eA, 3] += (Mg[0, k, 0] + (d1 * F2 - d2 * F1)) + (aA[1] * F2 - aA[2] * F1)
-            W[eA, 4] += (Mg[0, k, 1] + (d2 * F0 - d0 * F2)) + (aA[2] * F0 - aA[0] * F2)
-            W[eA, 5] += (Mg[0, k, 2] + (d0 * F1 - d1 * F0)) + (aA[0] * F1 - aA[1] * F0)
-            W[eB, 0] += -F0
-            W[eB, 1] += -F1
-            W[eB, 2] += -F2
-            W[eB, 3] += -Mg[0, k, 0] + (aB[1] * -F2 - aB[2] * -F1)
-            W[eB, 4] += -Mg[0, k, 1] + (aB[2] * -F0 - aB[0] * -F2)
-            W[eB, 5] += -Mg[0, k, 2] + (aB[0] * -F1 - aB[1] * -F0)
+            _add_wrench(W, eA, F0, F1, F2, Mg[0, k, 0] + (d1 * F2 - d2 * F1), Mg[0, k, 1] + (d2 * F0 - d0 * F2),
+                        Mg[0, k, 2] + (d0 * F1 - d1 * F0), arm[0, 0], arm[0, 1], arm[0, 2])
+            _add_wrench(W, eB, -F0, -F1, -F2, -Mg[0, k, 0], -Mg[0, k, 1], -Mg[0, k, 2], arm[1, 0], arm[1, 1],
+                        arm[1, 2])
         # external point loads, summed per entity, then added (as the numpy version does)
         if nL:
             Wl = np.zeros((nT, 6))
@@ -143,13 +143,8 @@ if AVAILABLE:
                     for j in range(3):
                         acc += R[0, e, i, j] * load_rel[l, j]
                     arm[0, i] = acc
-                F0, F1, F2 = load_F[l, 0], load_F[l, 1], load_F[l, 2]
-                Wl[e, 0] += F0
-                Wl[e, 1] += F1
-                Wl[e, 2] += F2
-                Wl[e, 3] += load_M[l, 0] + (arm[0, 1] * F2 - arm[0, 2] * F1)
-                Wl[e, 4] += load_M[l, 1] + (arm[0, 2] * F0 - arm[0, 0] * F2)
-                Wl[e, 5] += load_M[l, 2] + (arm[0, 0] * F1 - arm[0, 1] * F0)
+                _add_wrench(Wl, e, load_F[l, 0], load_F[l, 1], load_F[l, 2], load_M[l, 0], load_M[l, 1],
+                            load_M[l, 2], arm[0, 0], arm[0, 1], arm[0, 2])
             for e in range(nT):
                 for i in range(6):
                     W[e, i] = W[e, i] + Wl[e, i]
@@ -168,13 +163,8 @@ if AVAILABLE:
                     disp += ((centre[0, e, i] + acc) - (ref[e, i] + act_rel[l, i])) * act_dir[l, i]
                 fm = act_rate[l] * (act_target[l] - disp)
                 act_force[0, l] = fm
-                F0, F1, F2 = fm * act_dir[l, 0], fm * act_dir[l, 1], fm * act_dir[l, 2]
-                Wa[e, 0] += F0
-                Wa[e, 1] += F1
-                Wa[e, 2] += F2
-                Wa[e, 3] += arm[0, 1] * F2 - arm[0, 2] * F1
-                Wa[e, 4] += arm[0, 2] * F0 - arm[0, 0] * F2
-                Wa[e, 5] += arm[0, 0] * F1 - arm[0, 1] * F0
+                _add_wrench(Wa, e, fm * act_dir[l, 0], fm * act_dir[l, 1], fm * act_dir[l, 2], 0.0, 0.0, 0.0,
+                            arm[0, 0], arm[0, 1], arm[0, 2])
             for e in range(nT):
                 for i in range(6):
                     W[e, i] = W[e, i] + Wa[e, i]
@@ -199,7 +189,7 @@ if AVAILABLE:
                             act_force):
         """The resultant (6,) of the applied point loads and wheel-pad forces about the GRS origin:
         each at its current point ``centre[e] + R[e] @ rel`` (``centre``, ``R``: one state's)."""
-        W = np.zeros(6)
+        W = np.zeros((1, 6))
         p = np.empty(3)
         for l in range(load_entity.shape[0] + act_entity.shape[0]):
             pad = l >= load_entity.shape[0]
@@ -211,18 +201,13 @@ if AVAILABLE:
                     acc += R[e, i, m] * (act_rel[j, m] if pad else load_rel[j, m])
                 p[i] = centre[e, i] + acc
             if pad:
-                F0, F1, F2 = act_force[j] * act_dir[j, 0], act_force[j] * act_dir[j, 1], act_force[j] * act_dir[j, 2]
-                M0 = M1 = M2 = 0.0
+                f = act_force[j]
+                _add_wrench(W, 0, f * act_dir[j, 0], f * act_dir[j, 1], f * act_dir[j, 2], 0.0, 0.0, 0.0, p[0], p[1],
+                            p[2])
             else:
-                F0, F1, F2 = load_F[j, 0], load_F[j, 1], load_F[j, 2]
-                M0, M1, M2 = load_M[j, 0], load_M[j, 1], load_M[j, 2]
-            W[0] += F0
-            W[1] += F1
-            W[2] += F2
-            W[3] += M0 + (p[1] * F2 - p[2] * F1)
-            W[4] += M1 + (p[2] * F0 - p[0] * F2)
-            W[5] += M2 + (p[0] * F1 - p[1] * F0)
-        return W
+                _add_wrench(W, 0, load_F[j, 0], load_F[j, 1], load_F[j, 2], load_M[j, 0], load_M[j, 1], load_M[j, 2],
+                            p[0], p[1], p[2])
+        return W[0]
 
 
 def details(model, U, action) -> dict:
