@@ -21,6 +21,8 @@ and updating it here changes this file, which invalidates the cache.
 """
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from . import kernel
@@ -210,6 +212,19 @@ if AVAILABLE:
         return W[0]
 
 
+_ACTION_ARGS = weakref.WeakKeyDictionary()
+
+
+def _action_args(action) -> tuple:
+    """:func:`.kernel._action_args` of ``action``, packed once per action (a solve result's
+    details and applied load both need them)."""
+    try:
+        return _ACTION_ARGS[action]
+    except KeyError:
+        args = _ACTION_ARGS[action] = kernel._action_args(action)
+        return args
+
+
 def details(model, U, action) -> dict:
     """The entries of ``evaluate(model, U[None, :], action, details=True)[1]`` for one real state
     ``U`` (N,), compiled. Needs numba (:data:`AVAILABLE`)."""
@@ -218,7 +233,7 @@ def details(model, U, action) -> dict:
         U = U.copy()
     L = model.layout
     (trans, R, centre, xb, d, E, q, f_loc, Fg, Mg, axial_N, W_ground, W_rack,
-     act_force) = details_kernel(U, *kernel._model_args(model), *kernel._action_args(action))
+     act_force) = details_kernel(U, *kernel._model_args(model), *_action_args(action))
     return dict(trans=trans, R=R, centre=centre, x=xb, d=d, E=E, q=q, f_loc=f_loc, Fg=Fg, Mg=Mg,
                 ua=U[None, 6 * L.n_entities:], axial_N=axial_N, W_ground=W_ground, W_rack=W_rack,
                 act_force_N=act_force if len(action.act_entity) else None)
@@ -226,7 +241,7 @@ def details(model, U, action) -> dict:
 
 def applied_load(details: dict, action) -> np.ndarray:
     """:attr:`SolveResult.applied_load` from a state's ``details``, compiled (6,)."""
-    a = kernel._action_args(action)
+    a = _action_args(action)
     f = details["act_force_N"]
     return applied_load_kernel(details["centre"][0], details["R"][0], a[0], a[1], a[2], a[3], a[6], a[7], a[8],
                                np.zeros(0) if f is None else f[0])
