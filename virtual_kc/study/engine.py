@@ -264,13 +264,13 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
 
 
 def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, scheduler, log, timing):
+    t0 = time.perf_counter()  # the start-up: importing dask (~1 s the first time), the cluster, the warm-up
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError as e:  # pragma: no cover - dask is in requirements.txt
         raise VirtualKCError(f"the Dask backends need dask[distributed] ({e}); use --serial") from None
     cluster = None
     dash = None
-    t0 = time.perf_counter()
     if backend == "scheduler":
         client = Client(scheduler, timeout="20s")
         used = f"scheduler {scheduler}"
@@ -299,16 +299,17 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
         if cluster is not None:
             client.wait_for_workers(len(cluster.workers), timeout=120)
         timing["workers"] = len(client.nthreads())
-        # every worker builds the study and loads the compiled kernels now, in parallel, rather
-        # than in its first chunk (a worker that joins later does it in its first chunk)
+        # every worker gets the study's texts and builds the study and loads the compiled kernels
+        # now, in parallel, rather than in its first chunk (a worker that joins later does it in
+        # its first chunk)
         tw = time.perf_counter()
+        src = client.scatter(study.source, broadcast=True)
         client.run(warm_up, study.source)
         timing["warm_up_s"] = time.perf_counter() - tw
         timing["cluster_start_s"] = time.perf_counter() - t0
         if link:
             timing["dashboard"] = link
             log(f"virtual-kc study: Dask dashboard at {link}")
-        src = client.scatter(study.source, broadcast=True)
         futures = []
         for c in todo:
             a, b = bounds[c]
