@@ -14,6 +14,7 @@ wheel, and mirrored so that they mean the same on a right wheel):
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -21,6 +22,7 @@ import numpy as np
 
 from ..model.model import DIRECTIONS
 from ..model.rotations import angles_from_matrix
+from . import details_kernel as _details_kernel
 from .residual import Action, evaluate
 
 WHEEL_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
@@ -70,6 +72,40 @@ class WheelState:
     angles_rad: np.ndarray
 
 
+def _cross3(a, b) -> np.ndarray:
+    """a x b of two 3-vectors: np.cross's operations (the same values) without its overhead."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+_HARDPOINT_LAYOUTS = weakref.WeakKeyDictionary()
+
+
+def _hardpoint_layout(m) -> tuple:
+    """(per entity of model ``m``: (entity index, its ``"body/point"`` keys, its design points
+    relative to its reference point (mm, rows), and for a spring rod the row of its end 2, the
+    rod's index and length, else -1, -1, 1.0); {``"body/point"``: (entity index, row)}), cached
+    per model."""
+    try:
+        return _HARDPOINT_LAYOUTS[m]
+    except KeyError:
+        pass
+    rods = {s.name: (k, s) for k, s in enumerate(m.spring_rods)}
+    out = []
+    for e, ent in enumerate(m.entities):
+        P = np.array([m.hardpoints[p] for p in ent.points]) - m.layout.ref_mm[e]
+        P.setflags(write=False)
+        j, k, length = -1, -1, 1.0
+        if ent.name in rods:
+            k, rod = rods[ent.name]
+            j, length = ent.points.index(rod.ends[1]), rod.length_mm
+        out.append((e, tuple(f"{ent.name}/{p}" for p in ent.points), P, j, k, length))
+    rows = {key: (e, i) for e, keys, *_ in out for i, key in enumerate(keys)}
+    _HARDPOINT_LAYOUTS[m] = out = (tuple(out), rows)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class SolveResult:
     """The outcome of :func:`virtual_kc.solve`, like scipy's OptimizeResult: it tells the truth.
@@ -103,6 +139,11 @@ class SolveResult:
     # ------------------------------------------------------------------------------------------
     @cached_property
     def details(self):
+        """Poses, bushing deflections and wrenches, rod forces and chassis loads of this state
+        (the ``details`` of :func:`.residual.evaluate`), compiled when numba is installed
+        (:mod:`.details_kernel`, the same entries to rounding), else by the numpy reference."""
+        if _details_kernel.AVAILABLE and np.isrealobj(self.x):
+            return _details_kernel.details(self.model, self.x, self.action)
         return evaluate(self.model, self.x[None, :], self.action, details=True)[1]
 
     def dominant_equations(self, n: int = 3):
@@ -120,32 +161,45 @@ class SolveResult:
     @cached_property
     def hardpoints_mm(self) -> dict:
         """Deformed hardpoints keyed ``"body/point"`` (a point shared by two bodies appears twice)."""
-        m = self.model
-        det = self.details
-        rods = {s.name: (k, s) for k, s in enumerate(m.spring_rods)}
         out = {}
-        for e, ent in enumerate(m.entities):
-            P = np.array([m.hardpoints[p] for p in ent.points]) - m.layout.ref_mm[e]
-            X = P @ det["R"][0, e].T
-            if ent.name in rods:
-                k, rod = rods[ent.name]
-                j = ent.points.index(rod.ends[1])
-                X[j] *= 1.0 - det["ua"][0, k] / rod.length_mm
-            X += det["centre"][0, e]
-            for p, x in zip(ent.points, X):
-                out[f"{ent.name}/{p}"] = x
+        for e, keys, *_ in _hardpoint_layout(self.model)[0]:
+            out.update(zip(keys, self._entity_points(e)))
         return out
+
+    @cached_property
+    def _deformed_points(self) -> dict:
+        """{entity index: its deformed points (n, 3) mm}, filled as they are asked for."""
+        return {}
+
+    def _entity_points(self, e: int) -> np.ndarray:
+        """The deformed points of entity ``e`` in the order of its ``points`` (mm, vehicle frame)."""
+        X = self._deformed_points.get(e)
+        if X is None:
+            _, _, P, j, k, length = _hardpoint_layout(self.model)[0][e]
+            det = self.details
+            X = P @ det["R"][0, e].T
+            if k >= 0:  # a spring rod: its end 2 moves along the rod by its deformation
+                X[j] *= 1.0 - det["ua"][0, k] / length
+            X += det["centre"][0, e]
+            self._deformed_points[e] = X
+        return X
+
+    def hardpoint_mm(self, key: str) -> np.ndarray:
+        """One deformed hardpoint ``"body/point"`` of :attr:`hardpoints_mm` (mm), computing only
+        its body's points."""
+        e, i = _hardpoint_layout(self.model)[1][key]
+        return self._entity_points(e)[i]
 
     # -- wheels -----------------------------------------------------------------------------------
     @cached_property
     def wheel_states(self) -> dict:
         """Every wheel's deformed state, by wheel name (model order): :class:`WheelState`."""
         m = self.model
-        hp = self.hardpoints_mm
+        hp = self.hardpoint_mm
         out = {}
         for w in m.wheels:
             R = self.body_pose(w.carrier)[1]
-            out[w.name] = WheelState(w.name, w.side, hp[f"{w.carrier}/{w.centre}"], hp[f"{w.carrier}/{w.contact_patch}"],
+            out[w.name] = WheelState(w.name, w.side, hp(f"{w.carrier}/{w.centre}"), hp(f"{w.carrier}/{w.contact_patch}"),
                                      R, angles_from_matrix(R))
         return out
 
@@ -314,8 +368,8 @@ class SolveResult:
         det = self.details
         out = {}
         for k, rod in enumerate(self.model.spring_rods):
-            p1 = self.hardpoints_mm[f"{rod.name}/{rod.ends[0]}"]
-            p2 = self.hardpoints_mm[f"{rod.name}/{rod.ends[1]}"]
+            p1 = self.hardpoint_mm(f"{rod.name}/{rod.ends[0]}")
+            p2 = self.hardpoint_mm(f"{rod.name}/{rod.ends[1]}")
             out[rod.name] = SpringRodState(rod.name, float(det["axial_N"][0, k]), float(det["ua"][0, k]), p1, p2)
         return out
 
@@ -329,6 +383,8 @@ class SolveResult:
     def applied_load(self) -> np.ndarray:
         """Resultant of the applied point loads (and wheel-pad force) about the GRS origin."""
         det = self.details
+        if _details_kernel.AVAILABLE and np.isrealobj(self.x):
+            return _details_kernel.applied_load(det, self.action)
         a = self.action
         W = np.zeros(6)
         for e, rel, F, M in zip(a.load_entity, a.load_rel_mm, a.load_force_N, a.load_moment_Nmm):
@@ -354,16 +410,21 @@ class SolveResult:
         pts = [det["centre"][0, e] + det["R"][0, e] @ rel for e, rel in zip(a.load_entity, a.load_rel_mm)]
         p0 = pts[0]
         F = a.load_force_N.sum(axis=0)
-        M = sum((Mi + np.cross(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
+        M = sum((Mi + _cross3(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
                 np.zeros(3))
         return p0, F, M
 
     def equilibrium_error(self) -> float:
         """Relative mismatch between chassis reactions and applied loads (global equilibrium)."""
-        diff = self.chassis_load - self.applied_load
-        scale_F = max(np.abs(self.applied_load[:3]).max(), 1.0)
-        scale_M = max(np.abs(self.applied_load[3:]).max(), scale_F * self.model.layout.size_mm)
-        return float(max(np.abs(diff[:3]).max() / scale_F, np.abs(diff[3:]).max() / scale_M))
+        c, a = self.chassis_load, self.applied_load
+        if not (np.isfinite(c).all() and np.isfinite(a).all()):
+            return float("nan")
+        # six numbers: Python floats (the same IEEE operations as numpy's, a tenth of the overhead)
+        c, a = c.tolist(), a.tolist()
+        diff = [abs(x - y) for x, y in zip(c, a)]
+        scale_F = max(abs(a[0]), abs(a[1]), abs(a[2]), 1.0)
+        scale_M = max(abs(a[3]), abs(a[4]), abs(a[5]), scale_F * self.model.layout.size_mm)
+        return float(max(max(diff[:3]) / scale_F, max(diff[3:]) / scale_M))
 
 
 __all__ = ["SolveResult", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS"]

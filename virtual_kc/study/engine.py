@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import VirtualKCError
 from ..kc.run import Progress as _RunProgress
 from ..signals import hold_signals
-from .evaluate import evaluate_chunk
+from .evaluate import evaluate_chunk, warm_up
 from .spec import Study, design_matrix, load_study, nominal_row
 
 CHUNK_DIR = "variants"
@@ -217,6 +217,9 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     notes = []
     timing = {"chunks": {}}
     src = study.source
+    if backend == "serial" and todo:
+        with hold_signals():  # as each worker does before the compute phase (the study, the kernels)
+            timing["warm_up_s"] = warm_up(src)["seconds"]
     t_compute = time.perf_counter()
     try:
         if backend == "serial" or not todo:
@@ -235,7 +238,9 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
                              timing)
     finally:
         bar.close()
-    timing["compute_s"] = time.perf_counter() - t_compute - timing.get("cluster_start_s", 0.0)
+    # from the first chunk submitted to the last one written (the cluster's start and stop apart)
+    timing["compute_s"] = (timing.get("compute_end", time.perf_counter()) - t_compute
+                           - timing.get("cluster_start_s", 0.0))
     with hold_signals():
         nominal = evaluate_chunk(src, -1, -1, nominal_row(study)[None, :])  # from the design state, as a plain run
     from .analysis import analyse, write_outputs
@@ -244,6 +249,9 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     summary["engine"] = {"backend": used, "chunk_size": size, "chunks": len(bounds), "chunks_run": len(todo),
                          "chunks_skipped": skipped, "wall_s": time.perf_counter() - t0,
                          "compute_s": timing.get("compute_s"), "cluster_start_s": timing.get("cluster_start_s"),
+                         "cluster_stop_s": timing.get("cluster_stop_s"),
+                         # of which (serial: before the compute phase) building the study and loading the kernels
+                         "warm_up_s": timing.get("warm_up_s"),
                          "client_write_s": timing.get("write_s"),
                          # per chunk run now: [chunk, worker process id, wall and CPU seconds spent on it]
                          "chunk_times": [[c, *t] for c, t in sorted(timing["chunks"].items())],
@@ -256,13 +264,13 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
 
 
 def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, scheduler, log, timing):
+    t0 = time.perf_counter()  # the start-up: importing dask (~1 s the first time), the cluster, the warm-up
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError as e:  # pragma: no cover - dask is in requirements.txt
         raise VirtualKCError(f"the Dask backends need dask[distributed] ({e}); use --serial") from None
     cluster = None
     dash = None
-    t0 = time.perf_counter()
     if backend == "scheduler":
         client = Client(scheduler, timeout="20s")
         used = f"scheduler {scheduler}"
@@ -291,11 +299,17 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
         if cluster is not None:
             client.wait_for_workers(len(cluster.workers), timeout=120)
         timing["workers"] = len(client.nthreads())
+        # every worker gets the study's texts and builds the study and loads the compiled kernels
+        # now, in parallel, rather than in its first chunk (a worker that joins later does it in
+        # its first chunk)
+        tw = time.perf_counter()
+        src = client.scatter(study.source, broadcast=True)
+        client.run(warm_up, study.source)
+        timing["warm_up_s"] = time.perf_counter() - tw
         timing["cluster_start_s"] = time.perf_counter() - t0
         if link:
             timing["dashboard"] = link
             log(f"virtual-kc study: Dask dashboard at {link}")
-        src = client.scatter(study.source, broadcast=True)
         futures = []
         for c in todo:
             a, b = bounds[c]
@@ -314,10 +328,13 @@ def _run_dask(study, X, bounds, todo, out_dir, schema, bar, backend, workers, sc
             timing["chunks"][c] = (cols["_worker"], cols["_elapsed_s"], cols["_cpu_s"])
             bar.add(len(cols["variant"]), int(len(cols["converged"]) - sum(cols["converged"])))
             fut.release()
+        timing["compute_end"] = time.perf_counter()
     finally:
+        ts = time.perf_counter()
         client.close()
         if cluster is not None:
             cluster.close()
+        timing["cluster_stop_s"] = time.perf_counter() - ts
     return used
 
 
