@@ -25,6 +25,7 @@ import weakref
 
 import numpy as np
 
+from ..signals import compiled_call
 from . import kernel
 from .kernel import AVAILABLE
 
@@ -225,6 +226,7 @@ def _action_args(action) -> tuple:
         return args
 
 
+@compiled_call
 def details(model, U, action) -> dict:
     """The entries of ``evaluate(model, U[None, :], action, details=True)[1]`` for one real state
     ``U`` (N,), compiled. Needs numba (:data:`AVAILABLE`)."""
@@ -239,6 +241,7 @@ def details(model, U, action) -> dict:
                 act_force_N=act_force if len(action.act_entity) else None)
 
 
+@compiled_call
 def applied_load(details: dict, action) -> np.ndarray:
     """:attr:`SolveResult.applied_load` from a state's ``details``, compiled (6,)."""
     a = _action_args(action)
