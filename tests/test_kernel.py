@@ -75,3 +75,26 @@ def test_the_watchdog_does_not_take_a_lucky_dip():
     ls = solve(m, lc, options=SolverOptions(watchdog=False))
     assert wd.converged and wd.substeps == 1 and wd.iterations <= ls.iterations
     np.testing.assert_allclose(wd.x, ls.x, rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("name", bundled_names("config"))
+def test_the_closed_form_columns_are_the_complex_step(name):
+    """The translation and rotation columns are differentiated in closed form, the spring rods'
+    by the complex step; each block equals the numpy complex step of the whole residual, at states
+    turned by up to a few tenths of a radian, with and without wheel pads."""
+    m = load_model(name)
+    nE = m.layout.n_entities
+    blocks = {"translation": [6 * e + i for e in range(nE) for i in range(3)],
+              "rotation": [6 * e + 3 + i for e in range(nE) for i in range(3)],
+              "spring rod": list(range(6 * nE, m.n_unknowns))}
+    for seed, pad_mm, spread in ((3, None, 0.1), (4, 20.0, 0.3)):
+        act = to_action(m, LoadCase.at_wheel(m, (800, -2500, 4000), (2e4, -1e4, 5e4), rack_mm=-4,
+                                             wheel_travel_mm=pad_mm))
+        U = np.random.default_rng(seed).normal(size=m.n_unknowns) * spread
+        _, J_np = residual.jacobian(m, U, act)
+        _, J_k = kernel.jacobian(m, U, act)
+        for what, cols in blocks.items():
+            if cols:
+                scale = np.abs(J_np[:, cols]).max()
+                err = np.abs(J_k[:, cols] - J_np[:, cols]).max() / scale
+                assert err < 1e-11, (what, seed, err)

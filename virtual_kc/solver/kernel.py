@@ -3,7 +3,10 @@
 Same equations, same conventions, written as loops over bushings for one state at a time, real or
 complex. The numpy implementation in :mod:`.residual` stays the reference (and the source of all
 post-processing); ``tests/test_kernel.py`` checks that the two agree to rounding for every bundled
-model. The Jacobian is the complex step, one compiled residual call per unknown.
+model. The Jacobian is exact: the columns of the bodies' translations and rotations are
+differentiated in closed form (forward, in real arithmetic, once per bushing side), those of the
+spring rods' axial deformations by the complex step; the numpy reference is the complex step of
+the whole residual, and the two agree to rounding (tests/test_kernel.py).
 
 If numba is not installed, :data:`AVAILABLE` is False and the solver uses the numpy path.
 """
@@ -236,183 +239,301 @@ if AVAILABLE:
             out[6 * nE + r] = dot - (_curve(ua, r, rknots, rorigins, rcoeffs) + preload_factor * rod_preload[r])
 
     @njit(cache=True, nogil=True)
-    def _translation_columns(x, J, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
-                             rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, rack_mm,
-                             act_entity, act_rel, act_dir, act_rate):
-        """The Jacobian's translation columns (6 e + i, i < 3), in closed form.
+    def _add_rod_readings(J, c, k, dF, R, nE, nR, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel):
+        """Column ``c``: what each spring rod whose second end is bushing ``k`` reads of the change
+        ``dF`` of that bushing's force (its axial projection, as in the residual)."""
+        for r in range(nR):
+            if rod_end2_bushing[r] != k:
+                continue
+            er = rod_entity[r]
+            L = np.sqrt(rod_axis_rel[r, 0] ** 2 + rod_axis_rel[r, 1] ** 2 + rod_axis_rel[r, 2] ** 2)
+            dot = 0.0
+            for m in range(3):
+                acc = 0.0
+                for n in range(3):
+                    acc += R[er, m, n] * rod_axis_rel[r, n]
+                dot += dF[m] * (-acc / L)
+            J[6 * nE + r, c] += rod_end2_sign[r] * dot
 
-        A translation of an entity turns nothing: in each bushing it touches only the separation
-        d (by -u or +u on side A or B) and so the local deflections q = E^T d; the angles, the
-        moment arms and the moments of the curves stay. So dq = +-E[i, :], dF_local = g'(q) dq,
-        dF = E dF_local, and the wrenches' derivatives follow from the residual's own sums
-        (side A: dF and dd x F + (d + a_A) x dF; side B: -dF and -a_B x dF; the spring rod
-        whose second end is the bushing: its axial projection of dF; a wheel pad: its rate along
-        its direction). The same numbers as the complex step (tests/test_kernel.py), in real
-        arithmetic, once per bushing instead of once per column.
+    @njit(cache=True, nogil=True)
+    def _body_columns(x, J, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
+                      rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, rack_mm,
+                      load_entity, load_rel, load_F, act_entity, act_rel, act_dir, act_rate, act_target):
+        """The Jacobian's columns of the bodies' translations and rotations (6 e + j), by forward
+        differentiation in real arithmetic, once per bushing side.
+
+        Per bushing, the residual's own chain is evaluated once (arms, separation d, frames E
+        and E_B, local deflections q, curves g and slopes g', wrenches), then differentiated for
+        each coordinate of each side's entity:
+
+        - a translation (unit u) turns nothing: dd = -+u, dq = E^T dd (the angles stay), dF_local
+          = g'(q) dq;
+        - a rotation (angle j) turns the entity's arm and frame: dR/d(angle j) is the complex step
+          of the 3x3 rotation alone; d arm = scale dR rel, dE = dR R_b (side A) or dE_B (side
+          B), dq = dE^T d + E^T dd, and the angles' derivatives of arcsin and arctan of R_rel =
+          E^T E_B.
+
+        The wrenches follow (dF = dE g + E g' dq; side A: dF and dM + (dd + da_A) x F + (d +
+        a_A) x dF, side B the opposite of F and M + a_B x F), then the spring rod reading the
+        bushing, the loads and the wheel pads on the entity. The same numbers as the complex step
+        of the whole residual to rounding (tests/test_kernel.py).
         """
         N = x.shape[0]
         nT = nE + 2
         trans = np.zeros((nT, 3))
         R = np.zeros((nT, 3, 3))
         _poses(x, nE, rack_mm, rack_axis, trans, R)
+        dR = np.zeros((nE, 3, 3, 3))  # dR[e, j] = d R[e] / d angle j
+        Rc = np.zeros((3, 3), np.complex128)
         for e in range(nE):
-            for i in range(3):
+            for j in range(3):
+                a = x[6 * e + 3] + (1j * h if j == 0 else 0j)
+                b = x[6 * e + 4] + (1j * h if j == 1 else 0j)
+                c = x[6 * e + 5] + (1j * h if j == 2 else 0j)
+                _rot(a, b, c, Rc)
+                for m in range(3):
+                    for n in range(3):
+                        dR[e, j, m, n] = Rc[m, n].imag / h
+        for e in range(nE):
+            for j in range(6):
                 for r in range(N):
-                    J[r, 6 * e + i] = 0.0
-        E = np.empty((3, 3))
+                    J[r, 6 * e + j] = 0.0
+        nBu = side_entity.shape[0]
+        Fall = np.zeros((nBu, 3))
         arms = np.empty((2, 3))
+        darms = np.zeros((2, 3))
         d = np.empty(3)
-        Fl = np.empty(3)
+        dd = np.empty(3)
+        E = np.empty((3, 3))
+        EB = np.empty((3, 3))
+        dE = np.zeros((3, 3))
+        dEB = np.zeros((3, 3))
+        Rr = np.empty((3, 3))
+        dRr = np.empty((3, 3))
+        q = np.empty(6)
+        dq = np.empty(6)
+        g = np.empty(6)
+        slope = np.empty(6)
+        dgl = np.empty(6)
         Fg = np.empty(3)
-        slope = np.empty(3)
-        dFl = np.empty(3)
-        dF = np.empty(3)
-        for k in range(side_entity.shape[0]):
+        Mg = np.empty(3)
+        dFg = np.empty(3)
+        dMg = np.empty(3)
+        scale = np.empty(2)
+        deg = 180.0 / np.pi
+        for k in range(nBu):
             eA = side_entity[k, 0]
             eB = side_entity[k, 1]
             if (eA >= nE and eB >= nE) or eA == eB:
-                continue
+                continue  # nothing moves it, or it moves rigidly with its one entity
             for s in range(2):
                 e = side_entity[k, s]
                 iu = side_ua[k, s]
                 ua = x[6 * nE + iu] if iu < nR else 0.0
-                scale = 1.0 - ua * side_inv_len[k, s]
+                scale[s] = 1.0 - ua * side_inv_len[k, s]
                 for i in range(3):
                     acc = 0.0
-                    for j in range(3):
-                        acc += R[e, i, j] * rel[k, s, j]
-                    arms[s, i] = scale * acc
+                    for m in range(3):
+                        acc += R[e, i, m] * rel[k, s, m]
+                    arms[s, i] = scale[s] * acc
             for i in range(3):
                 d[i] = (ref[eB, i] + trans[eB, i] + arms[1, i]) - (ref[eA, i] + trans[eA, i] + arms[0, i])
-                for j in range(3):
+                for n in range(3):
+                    a1 = 0.0
+                    a2 = 0.0
+                    for m in range(3):
+                        a1 += R[eA, i, m] * Rb[k, m, n]
+                        a2 += R[eB, i, m] * Rb[k, m, n]
+                    E[i, n] = a1
+                    EB[i, n] = a2
+            for i in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += E[m, i] * d[m]
+                q[i] = acc
+                for n in range(3):
                     acc = 0.0
                     for m in range(3):
-                        acc += R[eA, i, m] * Rb[k, m, j]
-                    E[i, j] = acc
+                        acc += E[m, i] * EB[m, n]
+                    Rr[i, n] = acc
+            q[5] = np.arcsin(-Rr[0, 1]) * deg
+            q[3] = np.arctan(Rr[2, 1] / Rr[1, 1]) * deg
+            q[4] = np.arctan(Rr[0, 2] / Rr[0, 0]) * deg
+            for i in range(6):
+                g[i] = _curve(q[i], 6 * k + i, knots, origins, coeffs)
+                slope[i] = _curve_slope(q[i], 6 * k + i, knots, origins, coeffs)
             for i in range(3):
-                qi = 0.0
-                for m in range(3):
-                    qi += E[m, i] * d[m]
-                Fl[i] = _curve(qi, 6 * k + i, knots, origins, coeffs)
-                slope[i] = _curve_slope(qi, 6 * k + i, knots, origins, coeffs)
-            for i in range(3):
-                Fg[i] = E[i, 0] * Fl[0] + E[i, 1] * Fl[1] + E[i, 2] * Fl[2]
+                Fg[i] = E[i, 0] * g[0] + E[i, 1] * g[1] + E[i, 2] * g[2]
+                Mg[i] = E[i, 0] * g[3] + E[i, 1] * g[4] + E[i, 2] * g[5]
+                Fall[k, i] = Fg[i]
             for s in range(2):
                 e = side_entity[k, s]
                 if e >= nE:
                     continue
                 sigma = 1.0 if s == 1 else -1.0
-                for i in range(3):
-                    c = 6 * e + i
-                    for m in range(3):
-                        dFl[m] = slope[m] * sigma * E[i, m]
-                    for m in range(3):
-                        dF[m] = E[m, 0] * dFl[0] + E[m, 1] * dFl[1] + E[m, 2] * dFl[2]
+                for j in range(6):
+                    c = 6 * e + j
+                    if j < 3:  # translation along axis j: d moves by sigma u_j, nothing turns
+                        for i in range(3):
+                            dd[i] = sigma if i == j else 0.0
+                            darms[s, i] = 0.0
+                            for n in range(3):
+                                dE[i, n] = 0.0
+                                dEB[i, n] = 0.0
+                        for i in range(3):
+                            dq[i] = sigma * E[j, i]
+                            dq[3 + i] = 0.0
+                    else:  # rotation about angle j - 3: the side's arm and frame turn
+                        jr = j - 3
+                        for i in range(3):
+                            acc = 0.0
+                            for m in range(3):
+                                acc += dR[e, jr, i, m] * rel[k, s, m]
+                            darms[s, i] = scale[s] * acc
+                        for i in range(3):
+                            dd[i] = sigma * darms[s, i]
+                            for n in range(3):
+                                acc = 0.0
+                                for m in range(3):
+                                    acc += dR[e, jr, i, m] * Rb[k, m, n]
+                                dE[i, n] = acc if s == 0 else 0.0
+                                dEB[i, n] = acc if s == 1 else 0.0
+                        for i in range(3):
+                            acc = 0.0
+                            for m in range(3):
+                                acc += dE[m, i] * d[m] + E[m, i] * dd[m]
+                            dq[i] = acc
+                            for n in range(3):
+                                acc = 0.0
+                                for m in range(3):
+                                    acc += dE[m, i] * EB[m, n] + E[m, i] * dEB[m, n]
+                                dRr[i, n] = acc
+                        dq[5] = -dRr[0, 1] / np.sqrt(1.0 - Rr[0, 1] * Rr[0, 1]) * deg
+                        dq[3] = (dRr[2, 1] * Rr[1, 1] - Rr[2, 1] * dRr[1, 1]) / (Rr[1, 1] ** 2 + Rr[2, 1] ** 2) * deg
+                        dq[4] = (dRr[0, 2] * Rr[0, 0] - Rr[0, 2] * dRr[0, 0]) / (Rr[0, 0] ** 2 + Rr[0, 2] ** 2) * deg
+                    for i in range(6):
+                        dgl[i] = slope[i] * dq[i]
+                    for i in range(3):
+                        dFg[i] = (dE[i, 0] * g[0] + dE[i, 1] * g[1] + dE[i, 2] * g[2]
+                                  + E[i, 0] * dgl[0] + E[i, 1] * dgl[1] + E[i, 2] * dgl[2])
+                        dMg[i] = (dE[i, 0] * g[3] + dE[i, 1] * g[4] + dE[i, 2] * g[5]
+                                  + E[i, 0] * dgl[3] + E[i, 1] * dgl[4] + E[i, 2] * dgl[5])
                     if eA < nE:
                         rA = 6 * eA
-                        # (d + a_A) x dF, plus dd x F with dd = sigma u_i
-                        lx = d[0] + arms[0, 0]
-                        ly = d[1] + arms[0, 1]
-                        lz = d[2] + arms[0, 2]
-                        J[rA + 0, c] += dF[0]
-                        J[rA + 1, c] += dF[1]
-                        J[rA + 2, c] += dF[2]
-                        J[rA + 3, c] += ly * dF[2] - lz * dF[1]
-                        J[rA + 4, c] += lz * dF[0] - lx * dF[2]
-                        J[rA + 5, c] += lx * dF[1] - ly * dF[0]
-                        if i == 0:
-                            J[rA + 4, c] -= sigma * Fg[2]
-                            J[rA + 5, c] += sigma * Fg[1]
-                        elif i == 1:
-                            J[rA + 3, c] += sigma * Fg[2]
-                            J[rA + 5, c] -= sigma * Fg[0]
-                        else:
-                            J[rA + 3, c] -= sigma * Fg[1]
-                            J[rA + 4, c] += sigma * Fg[0]
+                        # d[M + (d + a_A) x F] = dM + (dd + da_A) x F + (d + a_A) x dF
+                        lx, ly, lz = d[0] + arms[0, 0], d[1] + arms[0, 1], d[2] + arms[0, 2]
+                        dlx, dly, dlz = dd[0] + darms[0, 0], dd[1] + darms[0, 1], dd[2] + darms[0, 2]
+                        J[rA + 0, c] += dFg[0]
+                        J[rA + 1, c] += dFg[1]
+                        J[rA + 2, c] += dFg[2]
+                        J[rA + 3, c] += dMg[0] + dly * Fg[2] - dlz * Fg[1] + ly * dFg[2] - lz * dFg[1]
+                        J[rA + 4, c] += dMg[1] + dlz * Fg[0] - dlx * Fg[2] + lz * dFg[0] - lx * dFg[2]
+                        J[rA + 5, c] += dMg[2] + dlx * Fg[1] - dly * Fg[0] + lx * dFg[1] - ly * dFg[0]
                     if eB < nE:
                         rB = 6 * eB
-                        J[rB + 0, c] -= dF[0]
-                        J[rB + 1, c] -= dF[1]
-                        J[rB + 2, c] -= dF[2]
-                        J[rB + 3, c] -= arms[1, 1] * dF[2] - arms[1, 2] * dF[1]
-                        J[rB + 4, c] -= arms[1, 2] * dF[0] - arms[1, 0] * dF[2]
-                        J[rB + 5, c] -= arms[1, 0] * dF[1] - arms[1, 1] * dF[0]
-                    for r in range(nR):
-                        if rod_end2_bushing[r] != k:
-                            continue
-                        er = rod_entity[r]
-                        L = np.sqrt(rod_axis_rel[r, 0] ** 2 + rod_axis_rel[r, 1] ** 2 + rod_axis_rel[r, 2] ** 2)
-                        dot = 0.0
-                        for m in range(3):
-                            acc = 0.0
-                            for j in range(3):
-                                acc += R[er, m, j] * rod_axis_rel[r, j]
-                            dot += dF[m] * (-acc / L)
-                        J[6 * nE + r, c] += rod_end2_sign[r] * dot
+                        bx, by, bz = arms[1, 0], arms[1, 1], arms[1, 2]
+                        dbx, dby, dbz = darms[1, 0], darms[1, 1], darms[1, 2]
+                        J[rB + 0, c] -= dFg[0]
+                        J[rB + 1, c] -= dFg[1]
+                        J[rB + 2, c] -= dFg[2]
+                        J[rB + 3, c] -= dMg[0] + dby * Fg[2] - dbz * Fg[1] + by * dFg[2] - bz * dFg[1]
+                        J[rB + 4, c] -= dMg[1] + dbz * Fg[0] - dbx * Fg[2] + bz * dFg[0] - bx * dFg[2]
+                        J[rB + 5, c] -= dMg[2] + dbx * Fg[1] - dby * Fg[0] + bx * dFg[1] - by * dFg[0]
+                    _add_rod_readings(J, c, k, dFg, R, nE, nR, rod_entity, rod_end2_bushing, rod_end2_sign,
+                                      rod_axis_rel)
+                    darms[s, 0] = darms[s, 1] = darms[s, 2] = 0.0
+        # a spring rod's axis turns with the rod: its reading of the (unchanged) bushing force
+        for r in range(nR):
+            er = rod_entity[r]
+            if er >= nE:
+                continue
+            b = rod_end2_bushing[r]
+            L = np.sqrt(rod_axis_rel[r, 0] ** 2 + rod_axis_rel[r, 1] ** 2 + rod_axis_rel[r, 2] ** 2)
+            for j in range(3):
+                dot = 0.0
+                for m in range(3):
+                    acc = 0.0
+                    for n in range(3):
+                        acc += dR[er, j, m, n] * rod_axis_rel[r, n]
+                    dot += Fall[b, m] * (-acc / L)
+                J[6 * nE + r, 6 * er + 3 + j] += rod_end2_sign[r] * dot
+        # loads: the application point turns with the entity (a translation changes nothing)
+        for l in range(load_entity.shape[0]):
+            e = load_entity[l]
+            if e >= nE:
+                continue
+            F0, F1, F2 = load_F[l, 0], load_F[l, 1], load_F[l, 2]
+            for j in range(3):
+                c = 6 * e + 3 + j
+                a0 = dR[e, j, 0, 0] * load_rel[l, 0] + dR[e, j, 0, 1] * load_rel[l, 1] + dR[e, j, 0, 2] * load_rel[l, 2]
+                a1 = dR[e, j, 1, 0] * load_rel[l, 0] + dR[e, j, 1, 1] * load_rel[l, 1] + dR[e, j, 1, 2] * load_rel[l, 2]
+                a2 = dR[e, j, 2, 0] * load_rel[l, 0] + dR[e, j, 2, 1] * load_rel[l, 1] + dR[e, j, 2, 2] * load_rel[l, 2]
+                J[6 * e + 3, c] += a1 * F2 - a2 * F1
+                J[6 * e + 4, c] += a2 * F0 - a0 * F2
+                J[6 * e + 5, c] += a0 * F1 - a1 * F0
+        # wheel pads: the pad's travel along its direction, and so its force, follows the contact
+        # point, which moves with the entity and turns with it
         for l in range(act_entity.shape[0]):
             e = act_entity[l]
             if e >= nE:
                 continue
+            disp = 0.0
             for i in range(3):
                 acc = 0.0
-                for j in range(3):
-                    acc += R[e, i, j] * act_rel[l, j]
-                arms[0, i] = acc
-            for i in range(3):
-                c = 6 * e + i
-                dfm = -act_rate[l] * act_dir[l, i]
                 for m in range(3):
-                    dF[m] = dfm * act_dir[l, m]
-                J[6 * e + 0, c] += dF[0]
-                J[6 * e + 1, c] += dF[1]
-                J[6 * e + 2, c] += dF[2]
-                J[6 * e + 3, c] += arms[0, 1] * dF[2] - arms[0, 2] * dF[1]
-                J[6 * e + 4, c] += arms[0, 2] * dF[0] - arms[0, 0] * dF[2]
-                J[6 * e + 5, c] += arms[0, 0] * dF[1] - arms[0, 1] * dF[0]
+                    acc += R[e, i, m] * act_rel[l, m]
+                arms[0, i] = acc
+                disp += (trans[e, i] + acc - act_rel[l, i]) * act_dir[l, i]
+            fm = act_rate[l] * (act_target[l] - disp)
+            F0, F1, F2 = fm * act_dir[l, 0], fm * act_dir[l, 1], fm * act_dir[l, 2]
+            for j in range(6):
+                c = 6 * e + j
+                ddisp = 0.0
+                for i in range(3):
+                    if j < 3:
+                        darms[0, i] = 0.0
+                        ddisp += act_dir[l, i] if i == j else 0.0
+                    else:
+                        acc = 0.0
+                        for m in range(3):
+                            acc += dR[e, j - 3, i, m] * act_rel[l, m]
+                        darms[0, i] = acc
+                        ddisp += acc * act_dir[l, i]
+                dfm = -act_rate[l] * ddisp
+                d0, d1, d2 = dfm * act_dir[l, 0], dfm * act_dir[l, 1], dfm * act_dir[l, 2]
+                a0, a1, a2 = arms[0, 0], arms[0, 1], arms[0, 2]
+                b0, b1, b2 = darms[0, 0], darms[0, 1], darms[0, 2]
+                J[6 * e + 0, c] += d0
+                J[6 * e + 1, c] += d1
+                J[6 * e + 2, c] += d2
+                J[6 * e + 3, c] += b1 * F2 - b2 * F1 + a1 * d2 - a2 * d1
+                J[6 * e + 4, c] += b2 * F0 - b0 * F2 + a2 * d0 - a0 * d2
+                J[6 * e + 5, c] += b0 * F1 - b1 * F0 + a0 * d1 - a1 * d0
 
     @njit(cache=True, nogil=True)
     def jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
                         load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
-        """f and the Jacobian: the rotation and spring-rod columns by the complex step (each
-        re-evaluates only what its element touches), the translation columns in closed form
-        (:func:`_translation_columns`)."""
+        """f and the Jacobian: the bodies' columns in closed form (:func:`_body_columns`), the
+        spring rods' axial-deformation columns by the complex
+        step (each re-evaluates only the bushings its rod's ends touch)."""
         N = x.shape[0]
         residual_kernel(x, f, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
                         load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+        _body_columns(x, J, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
+                      rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, rack_mm,
+                      load_entity, load_rel, load_F, act_entity, act_rel, act_dir, act_rate, act_target)
+        if N == 6 * nE:
+            return
         xc = np.zeros(N, np.complex128)
         for i in range(N):
             xc[i] = x[i]
         out = np.zeros(N, np.complex128)
         ws = _workspace(xc, nE, side_entity.shape[0])
-        trans, R = ws[0], ws[1]
-        _poses(xc, nE, rack_mm, rack_axis, trans, R)
-        t_save = np.zeros(3, np.complex128)
-        R_save = np.zeros((3, 3), np.complex128)
-        _translation_columns(x, J, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
-                             rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, rack_mm,
-                             act_entity, act_rel, act_dir, act_rate)
-        for k in range(N):
-            if k < 6 * nE and k % 6 < 3:
-                continue  # a translation column: done above
+        _poses(xc, nE, rack_mm, rack_axis, ws[0], ws[1])
+        for k in range(6 * nE, N):
             xc[k] = x[k] + 1j * h
-            if k < 6 * nE:
-                e = k // 6
-                for i in range(3):
-                    t_save[i] = trans[e, i]
-                    for j in range(3):
-                        R_save[i, j] = R[e, i, j]
-                for i in range(3):
-                    trans[e, i] = xc[6 * e + i]
-                _rot(xc[6 * e + 3], xc[6 * e + 4], xc[6 * e + 5], R[e])
-                _core(xc, out, e, -1, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                      load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
-                for i in range(3):
-                    trans[e, i] = t_save[i]
-                    for j in range(3):
-                        R[e, i, j] = R_save[i, j]
-            else:
-                _core(xc, out, -1, k - 6 * nE, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
-                      load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
+            _core(xc, out, -1, k - 6 * nE, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+                  load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
             xc[k] = x[k]
             for i in range(N):
                 J[i, k] = out[i].imag / h
@@ -643,7 +764,7 @@ def residual(model, U, action):
 
 @compiled_call
 def jacobian(model, U, action, h: float = COMPLEX_STEP):
-    """(f, J) at state U by the complex step, compiled."""
+    """(f, J) at state U, exact (closed form and complex step, see :func:`jacobian_kernel`), compiled."""
     N = U.shape[0]
     J = np.empty((N, N))
     f = np.empty(N)

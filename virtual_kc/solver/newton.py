@@ -2,7 +2,8 @@
 
 ``solve(model, load, start=None)`` ramps everything applied (loads, rack travel, spring preload,
 wheel-pad target) from the start state to the load case. Each load step is solved by full Newton
-with the exact (complex-step) Jacobian and a backtracking line search; when a step diverges or
+with the exact Jacobian (closed form and complex step, see :mod:`.kernel`) and a backtracking
+line search with a watchdog; when a step diverges or
 stalls, it is halved, down to ``min_step``. A previous result passed as ``start`` is the warm start
 (the previous state *and* the previous load, so only the increment is ramped).
 
