@@ -139,3 +139,42 @@ def _zombie(pid) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
     except OSError:
         return False
+
+
+def _same(a, b):
+    """Bit for bit: arrays of the same dtype, shape and bytes; dataclasses field by field."""
+    import dataclasses
+
+    import numpy as np
+    if isinstance(a, np.ndarray):
+        return (isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape
+                and a.tobytes() == b.tobytes())
+    if dataclasses.is_dataclass(a):
+        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name))
+                                          for f in dataclasses.fields(a))
+    if isinstance(a, dict):
+        return type(b) is dict and list(a) == list(b) and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return type(a) is type(b) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    return type(a) is type(b) and (a == b or (a != a and b != b))
+
+
+@pytest.mark.parametrize("sequence", ["lateral.yaml", "roll.yaml"])
+def test_a_pickled_step_comes_back_bit_for_bit(sequence):
+    """What the side process gets (a StepRecord is pickled as one float buffer plus its
+    structure): every field, every element state and hardpoint, the same bits; the arrays
+    writable, as the solver's; a failed step (NaN compliance) too."""
+    import dataclasses
+
+    import numpy as np
+    seq = load_sequence(sequence)
+    model = resolve_model(None, seq)
+    steps = list(iter_steps(model, seq))[:6]
+    bad = dataclasses.replace(steps[1], converged=False, compliance_6x6=np.full_like(steps[1].compliance_6x6,
+                                                                                    np.nan))
+    for step in steps + [bad]:
+        back = pickle.loads(pickle.dumps(step, protocol=pickle.HIGHEST_PROTOCOL))
+        assert _same(step, back)
+        assert back.bushings and back.hardpoints_mm and back.wheels
+        assert all(b.force_local_N.flags.writeable for b in back.bushings.values())
+    assert row_of(back) == row_of(bad)

@@ -6,7 +6,7 @@ centre). Sinks (CSV, MCAP, ROS topics, Rerun) convert at their own boundary and 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -49,6 +49,12 @@ class StepRecord:
     # the model's curves mean something; the step still counts as converged
     warnings: tuple = ()
 
+    def __reduce__(self):
+        # pickled as one float64 buffer plus the structure (see _pack): the side process gets
+        # each step this way, and unpickling ~150 small arrays one by one cost more than the
+        # step's solve (docs/performance.md, "Per-step output cost")
+        return _unpack, _pack(self)
+
     @property
     def is_axle(self) -> bool:
         return len(self.wheels) > 1
@@ -57,6 +63,90 @@ class StepRecord:
     def ok(self) -> bool:
         """Converged and finite: safe to publish and record as a valid step."""
         return self.converged and all(np.isfinite(v) for v in self.channels.values())
+
+
+# ------------------------------------------------------------------------------------------------
+# pickling: every float64 array of a step (its own, its hardpoints', its element states') in one
+# buffer; the rest (names, floats, strings, dicts of floats) as pickle does it. The values come
+# back bit for bit (tests/test_side_process.py); arrays are views into one owned, writable copy.
+# ------------------------------------------------------------------------------------------------
+_FIELDS = None  # the StepRecord field names, in order
+_PLAIN, _ARRAY, _ARRAY_DICT, _STATE_DICT = 0, 1, 2, 3
+_STATES = (BushingState, SpringRodState, WheelState)
+
+
+def _is_f64(v) -> bool:
+    return type(v) is np.ndarray and v.dtype == np.float64
+
+
+def _pack(rec: "StepRecord") -> tuple:
+    global _FIELDS
+    if _FIELDS is None:
+        _FIELDS = tuple(f.name for f in fields(StepRecord))
+    chunks = []
+    add = chunks.append
+    out = []
+    for name in _FIELDS:
+        v = getattr(rec, name)
+        if _is_f64(v):
+            add(v.reshape(-1))
+            out.append((_ARRAY, v.shape))
+        elif type(v) is dict and v:
+            first = next(iter(v.values()))
+            if _is_f64(first) and all(_is_f64(a) for a in v.values()):
+                shapes = []
+                for a in v.values():
+                    add(a.reshape(-1))
+                    shapes.append(a.shape)
+                out.append((_ARRAY_DICT, tuple(v), tuple(shapes)))
+            elif type(first) in _STATES and all(type(s) is type(first) for s in v.values()):
+                # every state dataclass as (plain values, array shapes) of its fields in order
+                rows = []
+                for st in v.values():
+                    row = []
+                    for a in st.__dict__.values():
+                        if _is_f64(a):
+                            add(a.reshape(-1))
+                            row.append((_ARRAY, a.shape))
+                        else:
+                            row.append((_PLAIN, a))
+                    rows.append(tuple(row))
+                out.append((_STATE_DICT, type(first), tuple(v), tuple(rows)))
+            else:
+                out.append((_PLAIN, v))
+        else:
+            out.append((_PLAIN, v))
+    buf = np.concatenate(chunks).tobytes() if chunks else b""
+    return buf, tuple(out)
+
+
+def _unpack(buf: bytes, packed: tuple) -> "StepRecord":
+    flat = np.frombuffer(buf, dtype=np.float64).copy()  # owned and writable, as the originals
+    pos = 0
+
+    def take(shape):
+        nonlocal pos
+        n = 1
+        for d in shape:
+            n *= d
+        a = flat[pos:pos + n].reshape(shape)
+        pos += n
+        return a
+
+    values = []
+    for item in packed:
+        tag = item[0]
+        if tag == _PLAIN:
+            values.append(item[1])
+        elif tag == _ARRAY:
+            values.append(take(item[1]))
+        elif tag == _ARRAY_DICT:
+            values.append({k: take(s) for k, s in zip(item[1], item[2])})
+        else:
+            cls, keys, rows = item[1], item[2], item[3]
+            values.append({k: cls(*[take(x) if t == _ARRAY else x for t, x in row])
+                           for k, row in zip(keys, rows)})
+    return StepRecord(*values)
 
 
 EQUILIBRIUM_TOLERANCE = 1e-6  # relative; a step beyond it is flagged as failed, never published
