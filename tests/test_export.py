@@ -82,7 +82,8 @@ KILLED_RUN = textwrap.dedent("""
 
 
 def test_export_after_sigkill_matches_the_partial_csv(tmp_path):
-    """A killed run: the export has exactly the rows of results.csv.partial (complete rows)."""
+    """A killed run: the export has exactly the first rows of results.csv.partial (complete
+    rows), all but those of the last RUN_FLUSH_S."""
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     proc = subprocess.Popen([sys.executable, "-c", KILLED_RUN, str(run_dir)], stdout=subprocess.PIPE,
@@ -93,8 +94,12 @@ def test_export_after_sigkill_matches_the_partial_csv(tmp_path):
     assert export_main([str(run_dir / "bag"), "--out", str(out)]) == 0
     exported = read_csv(out / "results.csv")
     partial = read_csv(run_dir / "results.csv.partial")
-    assert len(exported) >= last + 1
-    assert exported == partial[:len(exported)] and len(partial) - len(exported) <= 1
+    # the recorder closes its chunk every RUN_FLUSH_S (the steps here are 0.05 s apart): what a
+    # SIGKILL loses is the steps of the open chunk, and the one the CSV may hold and it not yet
+    from virtual_kc.sinks.mcap_sink import RUN_FLUSH_S
+    lost = int(RUN_FLUSH_S / 0.05) + 2
+    assert len(exported) >= last + 1 - lost
+    assert exported == partial[:len(exported)] and len(partial) - len(exported) <= lost
 
 
 def test_export_of_a_real_run_is_byte_identical(tmp_path):

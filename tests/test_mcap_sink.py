@@ -110,7 +110,9 @@ def test_mcap_summary_indexes_and_counts(recorded, model):
     for ci in summary.chunk_indexes:
         indexed |= set(ci.message_index_offsets)
     assert indexed == set(summary.channels), "every channel has message indexes"
-    assert len(summary.chunk_indexes) >= N  # one chunk per step (flushed after every step)
+    # a run's recorder closes its chunk every RUN_FLUSH_S (McapSink's default: every step), so
+    # these N steps, written at once, share fewer chunks than one per step
+    assert 1 <= len(summary.chunk_indexes) < N
     names = {s.name for s in summary.schemas.values()}
     assert "visualization_msgs/msg/MarkerArray" in names and all(
         s.encoding == "ros2msg" for s in summary.schemas.values())

@@ -554,6 +554,36 @@ class Ros2McapWriter:
                     and self._messages_in_chunk >= self._max_chunk_messages):
                 self._flush_locked(fsync=False)
 
+    def write_serialized_many(self, items: Iterable[tuple], stamp_ns: int) -> None:
+        """Write several CDR messages of one stamp: ``items`` are ``(topic, msgtype, data, qos)``
+        (as :meth:`write_serialized`, in order), under one lock and one check of the stamp."""
+        if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, int):
+            raise TypeError(f"stamp_ns must be an int (nanoseconds), got {type(stamp_ns).__name__}")
+        if not 0 <= stamp_ns < 2**63:
+            raise ValueError(f"stamp_ns must be in [0, 2**63) nanoseconds, got {stamp_ns}")
+        with self._lock:
+            writer = self._require_open()
+            topics = self._topics
+            n = 0
+            for topic, msgtype, data, qos in items:
+                info = topics.get(topic)
+                if info is None or info.msgtype != msgtype or (qos is not None and qos is not info.qos
+                                                                and qos != info.qos):
+                    info = self._topic(topic, msgtype, qos)  # registers it, or raises as write does
+                writer.add_message(channel_id=info.channel_id, log_time=stamp_ns, data=bytes(data),
+                                   publish_time=stamp_ns, sequence=info.message_count)
+                info.message_count += 1
+                n += 1
+            if not n:
+                return
+            self._message_count += n
+            self._start_ns = min(self._start_ns, stamp_ns)
+            self._end_ns = max(self._end_ns, stamp_ns)
+            self._messages_in_chunk += n
+            if (self._max_chunk_messages is not None
+                    and self._messages_in_chunk >= self._max_chunk_messages):
+                self._flush_locked(fsync=False)
+
     def attach(self, name: str, data: bytes, media_type: str, *,
                log_time_ns: int | None = None, create_time_ns: int | None = None) -> None:
         """Store a file in the MCAP (e.g. the run configuration), written to disk at once.

@@ -14,10 +14,13 @@ Layout: ``<run_dir>/bag/`` is a rosbag2 bag directory (``ros2 bag play <run_dir>
   how the run ended).
 * ``bag/metadata.yaml``: the rosbag2 BagMetadata, written at close.
 
-Crash safety: the chunk is closed and handed to the OS after every step (``flush_every=1``), so
-a SIGKILL loses at most the step being written plus the file's end (summary, footer,
-``metadata.yaml``); ``iter_messages(path, recover=True)`` and ``virtual-kc export`` read such a
-file. On an exception, SIGINT or SIGTERM the run pipeline closes the sink, which finishes the
+Crash safety: a run's recorder (:func:`make_mcap_sink`) closes the chunk and hands it to the OS
+when the last close is :data:`RUN_FLUSH_S` old or the step came that long after the one before
+(checked after each step: a paced or slow run closes it every step) and when the chunk passes
+:data:`CHUNK_BYTES`, so a SIGKILL loses at most the steps of the last 0.1 s plus the file's end (summary, footer, ``metadata.yaml``); a step is never half-written.
+``McapSink(flush_every=1)`` (its default) closes it after every step instead, which cost more
+than the step's solve (compressing and indexing a 12 kB chunk per step). ``iter_messages(path,
+recover=True)`` and ``virtual-kc export`` read such a file. On an exception, SIGINT or SIGTERM the run pipeline closes the sink, which finishes the
 file with every completed step.
 """
 from __future__ import annotations
@@ -46,6 +49,11 @@ METADATA_NAME = "virtual_kc"
 RUN_METADATA_NAME = "virtual_kc/run"
 RUN_META_NAME = "virtual_kc/run_meta"  # key "json": virtual_kc.kc.rows.run_meta(...) as JSON
 MODEL_ATTACHMENT = "model.yaml"
+#: A run's recorder closes its chunk when the last close is this old (s): the steps of at most
+#: this long are lost on SIGKILL (the live rig's, virtual_kc.ros.live, the same).
+RUN_FLUSH_S = 0.1
+#: A chunk is closed when its uncompressed size passes this (about 80 lateral steps).
+CHUNK_BYTES = 1 << 20
 SEQUENCE_ATTACHMENT = "sequence.yaml"
 
 
@@ -112,6 +120,7 @@ class McapSink:
             shared with the live publisher so both stamp alike.
         setup: the ``setup`` text (default: :func:`setup_text` of model and sequence).
         flush_every: close the chunk every this many steps (1: lose at most one step on SIGKILL).
+        chunk_bytes: also close it when its uncompressed size passes this many bytes.
         flush_interval_s: also close it when the last close is this old (None: by count only);
             with a large ``flush_every``, a SIGKILL loses at most this much of the run, and the
             file has one chunk (and one chunk index in memory) per interval, not per step.
@@ -130,7 +139,7 @@ class McapSink:
                  flush_every: int = 1, overwrite: bool = False,
                  extra_metadata: Mapping[str, str] | None = None,
                  meta: Mapping[str, Any] | None = None, qos: Any = None,
-                 flush_interval_s: float | None = None) -> None:
+                 flush_interval_s: float | None = None, chunk_bytes: int = CHUNK_BYTES) -> None:
         self.path = Path(path)
         self.model = model
         self.sequence = sequence
@@ -139,14 +148,14 @@ class McapSink:
         self.setup = setup if setup is not None else setup_text(model, sequence)
         self.flush_every = max(1, int(flush_every))
         self.flush_interval_s = flush_interval_s
-        self._last_flush = time.monotonic()
+        self._last_flush = self._last_write = time.monotonic()
         self.extra_metadata = {str(k): str(v) for k, v in (extra_metadata or {}).items()}
         self._layout = layout_of_model(model)
         self._qos = {s.name: s.qos if qos is None or s.name == SETUP_TOPIC else qos
                      for s in topic_specs(n_steps=self.n_steps, **self._layout)}
         self._types = {s.name: s.msgtype for s in topic_specs(**self._layout)}
         self._writer = Ros2McapWriter(self.path, bag_dir=bag_dir, overwrite=overwrite,
-                                      max_chunk_messages=None)
+                                      max_chunk_messages=None, chunk_size=int(chunk_bytes))
         self._meta = dict(meta) if meta is not None else None
         self._meta_written = False
         self._setup_written = False
@@ -241,20 +250,25 @@ class McapSink:
             raise RuntimeError("McapSink is not open")
         data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
         stamp_ns = self.context.clock.stamp_ns(int(step.index))
+        topic, qos = self.context.topic, self._qos
         with hold_signals():  # a step is recorded completely or not at all
             self._write_setup()
-            for rel, msgtype, cdr in data:
-                self._writer.write_serialized(self.context.topic(rel), msgtype, cdr, stamp_ns,
-                                              self._qos[rel])
+            self._writer.write_serialized_many(
+                [(topic(rel), msgtype, cdr, qos[rel]) for rel, msgtype, cdr in data], stamp_ns)
             self._steps += 1
             self._last_index = int(step.index)
             self._since_flush += 1
+            now = time.monotonic()
+            # by count; or by time: the last close is flush_interval_s old, or this step came that
+            # long after the one before (a slow or paced run: every step at once)
             if self._since_flush >= self.flush_every or (
                     self.flush_interval_s is not None
-                    and time.monotonic() - self._last_flush >= self.flush_interval_s):
+                    and (now - self._last_flush >= self.flush_interval_s
+                         or now - self._last_write >= self.flush_interval_s)):
                 self._writer.flush()
                 self._since_flush = 0
                 self._last_flush = time.monotonic()
+            self._last_write = now
 
     def register_topics(self, extra=()) -> None:
         """Write every topic's Schema and Channel now instead of with its first message (the live
@@ -316,9 +330,13 @@ class McapSink:
 def make_mcap_sink(run_dir: str | Path, model: Any, sequence: Any, **kwargs: Any) -> McapSink:
     """The run pipeline's MCAP sink: a bag directory ``<run_dir>/bag/`` (see module docstring).
 
-    Uses the current :class:`PublishContext` (set by the rig) so that the recording has the
-    rig's topic names and stamps; without one (``virtual-kc run``) the default namespace
+    The chunk is closed every :data:`RUN_FLUSH_S` (unless ``flush_every`` is given). Uses the
+    current :class:`PublishContext` (set by the rig) so that the recording has the rig's topic
+    names and stamps; without one (``virtual-kc run``) the default namespace
     ``/virtual_kc`` and a 1 ms step period. ``kwargs`` go to :class:`McapSink`.
     """
     kwargs.setdefault("overwrite", True)
+    if "flush_every" not in kwargs:  # by time: see the module docstring, "Crash safety"
+        kwargs["flush_every"] = 1 << 62
+        kwargs.setdefault("flush_interval_s", RUN_FLUSH_S)
     return McapSink(Path(run_dir) / BAG_DIRNAME, model=model, sequence=sequence, **kwargs)
