@@ -27,6 +27,7 @@ validity warnings joined by ``"; "``, empty when it has none (:mod:`virtual_kc.k
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import math
@@ -34,6 +35,8 @@ import os
 from array import array
 from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 from .gradients import fit_one
 from .validity import kinds_of_text, warnings_text
@@ -79,25 +82,40 @@ def row_of(step) -> dict:
     return dict(row)
 
 
+def _fmts(values) -> list:
+    """:func:`fmt` of each value (one pass: a row has about 140 numbers)."""
+    return [repr(v) if v - v == 0.0 else "" for v in map(float, values)]  # v - v: NaN unless finite
+
+
+@functools.lru_cache(maxsize=16)
+def _bushing_columns(names: tuple) -> tuple:
+    return tuple(f"{name}.{comp}" for name in names for comp in BUSHING_COMPONENTS)
+
+
+@functools.lru_cache(maxsize=16)
+def _compliance_columns(prefixes: tuple) -> tuple:
+    return tuple(f"{p}C_{r}_per_{c}" for p in prefixes for r in COMPLIANCE_ROWS for c in COMPLIANCE_COLS)
+
+
 def _row_of(step) -> dict:
     extra = getattr(step, "extra", None) or {}
     row = {"step": str(int(step.index)), "label": str(step.label), "phase": str(step.phase),
            "direction": str(extra.get("direction", "")), "load_at": str(extra.get("load_at", ""))}
-    for k, v in step.inputs.items():
-        row[k] = fmt(v)
+    inputs = step.inputs
+    row.update(zip(inputs, _fmts(inputs.values())))
     ch = step.channels
     wheels = list(getattr(step, "wheels", None) or ())
     axle = len(wheels) > 1
     if not axle:  # a single corner: the wheel columns first, always (an axle's come per wheel)
-        for k in WHEEL_COLUMNS:
-            row[k] = fmt(ch.get(k, math.nan))
-    for k, v in ch.items():
-        if k not in row:
-            row[k] = fmt(v)
-    for name, b in step.bushings.items():
-        vals = list(b.force_local_N) + list(b.moment_local_Nmm)
-        for comp, v in zip(BUSHING_COMPONENTS, vals):
-            row[f"{name}.{comp}"] = fmt(v)
+        row.update(zip(WHEEL_COLUMNS, _fmts([ch.get(k, math.nan) for k in WHEEL_COLUMNS])))
+    rest = [k for k in ch if k not in row]
+    row.update(zip(rest, _fmts([ch[k] for k in rest])))
+    bushings = step.bushings
+    vals = []
+    for b in bushings.values():
+        vals += np.asarray(b.force_local_N, dtype=float).tolist()
+        vals += np.asarray(b.moment_local_Nmm, dtype=float).tolist()
+    row.update(zip(_bushing_columns(tuple(bushings)), _fmts(vals)))
     row["converged"] = "true" if step.converged else "false"
     row["iterations"] = str(int(step.iterations))
     row["substeps"] = str(int(step.substeps))
@@ -110,11 +128,10 @@ def _row_of(step) -> dict:
     C = step.compliance_6x6
     if C is not None:
         # each wheel's own 6 x 6 block (an axle's cross terms are in summary.json's axle matrix)
-        for k, p in enumerate([f"{w}." for w in wheels] if axle else [""]):
-            o = 6 * k
-            for i, r in enumerate(COMPLIANCE_ROWS):
-                for j, c in enumerate(COMPLIANCE_COLS):
-                    row[f"{p}C_{r}_per_{c}"] = fmt(C[o + i][o + j])
+        prefixes = tuple(f"{w}." for w in wheels) if axle else ("",)
+        C = np.asarray(C, dtype=float)
+        vals = [v for o in range(0, 6 * len(prefixes), 6) for v in C[o:o + 6, o:o + 6].ravel().tolist()]
+        row.update(zip(_compliance_columns(prefixes), _fmts(vals)))
     row[WARNINGS_COLUMN] = warnings_text(getattr(step, "warnings", ()))
     return row
 

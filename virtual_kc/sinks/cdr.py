@@ -56,16 +56,19 @@ class _Buffer:
         self.b += _U32.pack(v)
 
     def string(self, s: str) -> None:
-        data = s.encode("utf-8")
         self.align(4)
-        self.b += _U32.pack(len(data) + 1)
-        self.b += data
-        self.b.append(0)
+        self.b += _string(s)
 
     def strings(self, items) -> None:
-        self.u32(len(items))
-        for s in items:
-            self.string(s)
+        """A string[] sequence (the names of a JointState: the same every step, encoded once)."""
+        self.align(4)
+        key = tuple(items)
+        e = _STRINGS.get(key)
+        if e is None:
+            if len(_STRINGS) > 1000:
+                _STRINGS.clear()
+            e = _STRINGS[key] = _U32.pack(len(key)) + _padded_strings(key)
+        self.b += e
 
     def f64s(self, values) -> None:
         """A float64[] sequence."""
@@ -78,42 +81,70 @@ class _Buffer:
     def header(self, stamp, frame: str) -> None:
         self.align(4)
         self.b += _TIME.pack(stamp[0], stamp[1])
-        self.string(frame)
+        self.b += _string(frame)  # aligned: the stamp is 8 bytes
 
 
 _PADS = (b"", b"\x00\x00\x00", b"\x00\x00", b"\x00")  # by (position % 4)
+_NUL_PADS = tuple(b"\x00" + p for p in _PADS)  # a string's NUL and the padding after it, by (length % 4)
+
+# Strings that are the same every step (frames, marker namespaces, the CSV columns, the channel
+# names), encoded once: a CDR string is its uint32 length (with the NUL), its bytes and the NUL.
+# Started at a multiple of 4, a string followed by the padding to the next multiple of 4 is a
+# function of the string alone, so a run of strings (a string[], KeyValue[]) is the join of
+# those, without the last one's padding.
+_STRING: dict = {}
+_PADDED: dict = {}  # text -> its CDR string and the padding after it
+_STRINGS: dict = {}  # tuple of texts -> a string[] (count and elements)
+_KEYS = _PADDED  # the KeyValue keys (the CSV columns, the same every step)
 
 
-_KEYS: dict = {}  # key text -> its CDR string (length, bytes, NUL): the same columns every step
+def _string(s: str) -> bytes:
+    e = _STRING.get(s)
+    if e is None:
+        if len(_STRING) > 10_000:
+            _STRING.clear()
+        d = s.encode("utf-8")
+        e = _STRING[s] = _U32.pack(len(d) + 1) + d + b"\x00"
+    return e
+
+
+def _padded(s: str) -> bytes:
+    e = _PADDED.get(s)
+    if e is None:
+        if len(_PADDED) > 10_000:
+            _PADDED.clear()
+        d = s.encode("utf-8")
+        n = len(d) + 1
+        e = _PADDED[s] = _U32.pack(n) + d + _NUL_PADS[n & 3]
+    return e
+
+
+def _padded_strings(items) -> bytes:
+    """Strings one after another from a multiple of 4 (no padding after the last)."""
+    if not items:
+        return b""
+    return b"".join([_padded(t) for t in items[:-1]]) + _string(items[-1])
 
 
 def _key_values(b: bytearray, values) -> None:
-    """KeyValue[] elements (two strings each), the hot loop of ``status``: one join; the keys
-    (the CSV columns, the same every step) encoded once."""
-    pos = len(b) - 4
+    """KeyValue[] elements (two strings each) from a multiple of 4, the hot loop of ``status``:
+    one join; the keys encoded once."""
     out = []
     add = out.append
     pack = _U32.pack
-    keys = _KEYS
+    nul_pads = _NUL_PADS
+    padded = _PADDED
     for k, v in values:
-        e = keys.get(k)
-        if e is None:
-            if len(keys) > 10_000:
-                keys.clear()
-            d = k.encode("utf-8")
-            e = keys[k] = pack(len(d) + 1) + d + b"\x00"
-        pad = _PADS[pos & 3]
-        add(pad)
-        add(e)
-        pos += len(pad) + len(e)
+        e = padded.get(k)
+        add(e if e is not None else _padded(k))
         d = v.encode("utf-8")
-        pad = _PADS[pos & 3]
-        add(pad)
-        add(pack(len(d) + 1))
+        n = len(d) + 1
+        add(pack(n))
         add(d)
-        add(b"\x00")
-        pos += len(pad) + 5 + len(d)
-    b += b"".join(out)
+        add(nul_pads[n & 3])
+    if out:
+        out[-1] = b"\x00"  # nothing is aligned after the last value
+        b += b"".join(out)
 
 
 def _status(w: _Buffer, data) -> None:
@@ -125,7 +156,7 @@ def _status(w: _Buffer, data) -> None:
         w.string(name)
         w.string(message)
         w.string(hw)
-        w.u32(len(values))
+        w.u32(len(values))  # KeyValue[]: from a multiple of 4 on
         _key_values(w.b, values)
 
 
@@ -178,17 +209,29 @@ def _markers(w: _Buffer, data) -> None:
         if len(pts):
             w.align(8)
             w.b += pts.tobytes()
-        w.u32(0)  # colors
-        w.string("")  # texture_resource
-        w.header((0, 0), "")  # texture: sensor_msgs/CompressedImage
-        w.string("")  # texture.format
-        w.u32(0)  # texture.data
-        w.u32(0)  # uv_coordinates
-        w.string("")  # text
-        w.string("")  # mesh_resource
-        w.string("")  # mesh_file.filename
-        w.u32(0)  # mesh_file.data
-        w.b.append(0)  # mesh_use_embedded_materials
+        w.align(4)
+        w.b += _MARKER_TAIL
+
+
+def _marker_tail() -> bytes:
+    """The fields after a Marker's points, always empty (from a multiple of 4 on, which is all
+    their alignment asks: no float64 among them)."""
+    w = _Buffer()
+    w.u32(0)  # colors
+    w.string("")  # texture_resource
+    w.header((0, 0), "")  # texture: sensor_msgs/CompressedImage
+    w.string("")  # texture.format
+    w.u32(0)  # texture.data
+    w.u32(0)  # uv_coordinates
+    w.string("")  # text
+    w.string("")  # mesh_resource
+    w.string("")  # mesh_file.filename
+    w.u32(0)  # mesh_file.data
+    w.b.append(0)  # mesh_use_embedded_materials
+    return bytes(w.b[len(_ENCAPSULATION):])
+
+
+_MARKER_TAIL = _marker_tail()
 
 
 _ENCODERS = {"status": _status, "pose": _pose, "joints": _joints, "wrench": _wrench, "markers": _markers}
