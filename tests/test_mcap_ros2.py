@@ -632,3 +632,26 @@ def test_yaml_texts_are_the_pure_python_dumpers(recorded):
     for q in (QosSpec(), QosSpec("best_effort", "transient_local", "keep_all", 7)):
         assert q.offered_qos_profiles_yaml() == reference([q.to_rosbag2_dict()])
         assert q.offered_qos_profiles_yaml() is q.offered_qos_profiles_yaml()
+
+
+def test_write_serialized_many_writes_the_file_add_message_writes(tmp_path, monkeypatch):
+    """The batched path (Message records appended to the chunk in one write) against the mcap
+    library's own add_message: the same bytes, chunks closed at the same points."""
+    import virtual_kc.sinks.mcap_ros2 as m
+
+    def write(name, fast):
+        monkeypatch.setattr(m, "_FAST_MCAP", m._FAST_MCAP if fast else ())
+        path = tmp_path / name / "x.mcap"  # the same name: the rosbag2 metadata holds it
+        with m.Ros2McapWriter(path, chunk_size=10**7) as w:
+            for i in range(60):
+                w.write_serialized_many([("/a", "std_msgs/msg/String", b"\x00\x01\x00\x00" + bytes([i % 7]) * (3 + i), None),
+                                         ("/b", "std_msgs/msg/String", b"\x00\x01\x00\x00xyz", None)], 1000 + i)
+                if i % 10 == 9:
+                    w.flush()
+        return path.read_bytes()
+
+    assert m._MCAP_VERSION in m._FAST_MCAP  # else this compares the library with itself
+    fast, slow = write("fast", True), write("slow", False)
+    assert fast == slow
+    msgs = list(m.iter_messages(tmp_path / "fast" / "x.mcap"))
+    assert [x.log_time_ns for x in msgs if x.topic == "/a"] == list(range(1000, 1060))

@@ -63,6 +63,7 @@ import contextlib
 import functools
 import io
 import os
+import struct
 import threading
 import time
 from dataclasses import dataclass
@@ -75,7 +76,7 @@ import yaml
 from virtual_kc.signals import hold_signals
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
-from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Message, MessageIndex, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 from rclpy.serialization import deserialize_message, serialize_message
@@ -305,6 +306,52 @@ class _Topic:
     type_hash: str
     channel_id: int
     message_count: int = 0
+
+
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length; channel id, sequence, log and publish time
+_MESSAGE_OPCODE = 0x05
+_FAST_MCAP = ("1.6.0",)  # the mcap versions whose Writer internals _add_messages knows
+try:
+    from mcap import __version__ as _MCAP_VERSION
+except ImportError:  # pragma: no cover - a version without it: the library's add_message
+    _MCAP_VERSION = None
+
+
+def _add_messages(writer: Writer, batch: list, stamp_ns: int) -> bool:
+    """Append Message records ``(channel_id, sequence, data)`` of one stamp to ``writer``'s open
+    chunk as ``Writer.add_message`` does (the same records, message indexes and statistics), in
+    one write, then close the chunk if it is full; False (nothing done) when this mcap version's
+    internals are not the known ones. ``add_message`` builds a record object and makes five
+    small writes per message: about half of a step's recording cost."""
+    if _MCAP_VERSION not in _FAST_MCAP:
+        return False
+    st = getattr(writer, "_Writer__statistics", None)
+    cb = getattr(writer, "_Writer__chunk_builder", None)
+    if st is None or cb is None:
+        return False
+    buf = cb.record_writer._buffer
+    pos = buf.tell()
+    st.message_start_time = stamp_ns if st.message_count == 0 else min(stamp_ns, st.message_start_time)
+    st.message_end_time = max(stamp_ns, st.message_end_time)
+    cb.message_start_time = stamp_ns if cb.num_messages == 0 else min(cb.message_start_time, stamp_ns)
+    cb.message_end_time = max(cb.message_end_time, stamp_ns)
+    indices, counts = cb.message_indices, st.channel_message_counts
+    head = _MESSAGE_HEAD.pack
+    parts = []
+    for channel_id, sequence, data in batch:
+        index = indices.get(channel_id)
+        if index is None:
+            index = indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+        index.records.append((stamp_ns, pos))
+        parts.append(head(_MESSAGE_OPCODE, 22 + len(data), channel_id, sequence, stamp_ns, stamp_ns))
+        parts.append(data)
+        pos += 31 + len(data)
+        counts[channel_id] += 1
+    buf.write(b"".join(parts))
+    st.message_count += len(batch)
+    cb.num_messages += len(batch)
+    writer._Writer__maybe_finalize_chunk()
+    return True
 
 
 class Ros2McapWriter:
@@ -564,18 +611,21 @@ class Ros2McapWriter:
         with self._lock:
             writer = self._require_open()
             topics = self._topics
-            n = 0
+            batch = []
             for topic, msgtype, data, qos in items:
                 info = topics.get(topic)
                 if info is None or info.msgtype != msgtype or (qos is not None and qos is not info.qos
                                                                 and qos != info.qos):
                     info = self._topic(topic, msgtype, qos)  # registers it, or raises as write does
-                writer.add_message(channel_id=info.channel_id, log_time=stamp_ns, data=bytes(data),
-                                   publish_time=stamp_ns, sequence=info.message_count)
+                batch.append((info.channel_id, info.message_count, bytes(data)))
                 info.message_count += 1
-                n += 1
+            n = len(batch)
             if not n:
                 return
+            if not _add_messages(writer, batch, stamp_ns):
+                for channel_id, sequence, data in batch:
+                    writer.add_message(channel_id=channel_id, log_time=stamp_ns, data=data,
+                                       publish_time=stamp_ns, sequence=sequence)
             self._message_count += n
             self._start_ns = min(self._start_ns, stamp_ns)
             self._end_ns = max(self._end_ns, stamp_ns)
