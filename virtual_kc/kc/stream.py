@@ -75,38 +75,36 @@ _PLAIN, _ARRAY, _ARRAY_DICT, _STATE_DICT = 0, 1, 2, 3
 _STATES = (BushingState, SpringRodState, WheelState)
 
 
-def _is_f64(v) -> bool:
-    return type(v) is np.ndarray and v.dtype == np.float64
+_F64 = np.dtype(np.float64)  # the native float64 dtype: a singleton, compared by identity
+_ndarray = np.ndarray
 
 
 def _pack(rec: "StepRecord") -> tuple:
     global _FIELDS
     if _FIELDS is None:
         _FIELDS = tuple(f.name for f in fields(StepRecord))
-    chunks = []
+    chunks = []  # the arrays, flattened at the end in one concatenate
     add = chunks.append
     out = []
     for name in _FIELDS:
         v = getattr(rec, name)
-        if _is_f64(v):
-            add(v.reshape(-1))
+        if type(v) is _ndarray and (v.dtype is _F64 or v.dtype == _F64):
+            add(v)
             out.append((_ARRAY, v.shape))
         elif type(v) is dict and v:
-            first = next(iter(v.values()))
-            if _is_f64(first) and all(_is_f64(a) for a in v.values()):
-                shapes = []
-                for a in v.values():
-                    add(a.reshape(-1))
-                    shapes.append(a.shape)
-                out.append((_ARRAY_DICT, tuple(v), tuple(shapes)))
-            elif type(first) in _STATES and all(type(s) is type(first) for s in v.values()):
+            vals = list(v.values())
+            first = vals[0]
+            if type(first) is _ndarray and all(type(a) is _ndarray and (a.dtype is _F64 or a.dtype == _F64) for a in vals):
+                chunks += vals
+                out.append((_ARRAY_DICT, tuple(v), tuple([a.shape for a in vals])))
+            elif type(first) in _STATES and all(type(st) is type(first) for st in vals):
                 # every state dataclass as (plain values, array shapes) of its fields in order
                 rows = []
-                for st in v.values():
+                for st in vals:
                     row = []
                     for a in st.__dict__.values():
-                        if _is_f64(a):
-                            add(a.reshape(-1))
+                        if type(a) is _ndarray and (a.dtype is _F64 or a.dtype == _F64):
+                            add(a)
                             row.append((_ARRAY, a.shape))
                         else:
                             row.append((_PLAIN, a))
@@ -116,7 +114,7 @@ def _pack(rec: "StepRecord") -> tuple:
                 out.append((_PLAIN, v))
         else:
             out.append((_PLAIN, v))
-    buf = np.concatenate(chunks).tobytes() if chunks else b""
+    buf = np.concatenate([a.ravel() for a in chunks]).tobytes() if chunks else b""
     return buf, tuple(out)
 
 
