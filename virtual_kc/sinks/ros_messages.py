@@ -401,10 +401,29 @@ def _finite(*arrays: Any) -> bool:
     return True
 
 
+_PUBLISHABLE: tuple = ((), False)  # (what the last answer was of, the answer)
+
+
 def step_is_publishable(step: Any) -> bool:
-    """Converged and every value that goes on a topic finite."""
+    """Converged and every value that goes on a topic finite.
+
+    The answer for the last step's values is remembered (by the identity of the objects it
+    looked at: a record ``dataclasses.replace`` made with another compliance shares them), so
+    the sinks of a run and the live rig's early topics check a step once."""
+    global _PUBLISHABLE
     if not step.converged:
         return False
+    of = (step.channels, step.inputs, step.wheel_centre_mm, step.wheel_rotation, step.load_point_mm,
+          step.load_force_N, step.load_moment_Nmm, step.hardpoints_mm, step.bushings, step.spring_rods)
+    last, answer = _PUBLISHABLE
+    if len(last) == len(of) and all(a is b for a, b in zip(last, of)):
+        return answer
+    answer = _is_publishable(step)
+    _PUBLISHABLE = (of, answer)
+    return answer
+
+
+def _is_publishable(step: Any) -> bool:
     values = [list(step.channels.values()), list(step.inputs.values()), step.wheel_centre_mm,
               step.wheel_rotation, step.load_point_mm, step.load_force_N, step.load_moment_Nmm]
     values += [v for v in step.hardpoints_mm.values()]
@@ -499,6 +518,25 @@ def _si_key(key: str) -> tuple[str, int]:
     return key, 0
 
 
+_INPUT_KEY = "\x00input/"  # an input's key in _si_plan: "input/" + its SI name (no channel has a NUL)
+
+
+@functools.lru_cache(maxsize=64)
+def _si_plan(keys: tuple) -> tuple:
+    """The SI names and conversions (:func:`_si_key`) of a JointState's keys (the same every
+    step); a key ``_INPUT_KEY + name`` is the input ``name``, published as ``input/<SI name>``."""
+    names, kinds = [], []
+    for k in keys:
+        if k.startswith(_INPUT_KEY):
+            k2, kind = _si_key(str(k[len(_INPUT_KEY):]))
+            k2 = f"input/{k2}"
+        else:
+            k2, kind = _si_key(str(k))
+        names.append(k2)
+        kinds.append(kind)
+    return tuple(names), tuple(kinds)
+
+
 def _si_value(kind: int, value: Any) -> float:
     v = float(value)
     return v * _MM if kind == 1 else math.radians(v) if kind == 2 else v
@@ -560,8 +598,10 @@ def _status_parts(step: Any, n_steps: int | None, row: Mapping | None, ok: bool)
             level = LEVEL_WARN
     statuses = [(level, STEP_STATUS, str(message), HARDWARE_ID, [(k, _fmt(v)) for k, v in values])]
     if row is not None:
-        statuses.append((level, ROW_STATUS, str(step.label), HARDWARE_ID,
-                         [(str(k), str(v)) for k, v in row.items()]))
+        items = list(row.items())
+        if not all(type(k) is str and type(v) is str for k, v in items):  # a row of row_of is
+            items = [(str(k), str(v)) for k, v in items]
+        statuses.append((level, ROW_STATUS, str(step.label), HARDWARE_ID, items))
     return statuses
 
 
@@ -591,8 +631,10 @@ def _geometry_parts(step: Any, rod_names: Sequence[str], bushing_names: Sequence
     """``geometry`` as plain data: per marker ``(ns, type, pose, scale, rgba, points)``, ``pose``
     ``None`` (identity) or ``(position, xyzw)``, ``points`` an (N, 3) float array in m."""
     hp_keys = tuple(step.hardpoints_mm)
-    hp = np.array([np.asarray(v, dtype=float).reshape(3)
-                   for v in step.hardpoints_mm.values()]).reshape(-1, 3) * _MM
+    hp = np.array(list(step.hardpoints_mm.values()), dtype=float)  # (N, 3) when each is a 3-vector
+    if hp.shape != (len(hp_keys), 3):
+        hp = np.array([np.asarray(v, dtype=float).reshape(3) for v in step.hardpoints_mm.values()])
+    hp = hp.reshape(-1, 3) * _MM
     links = hp[list(_link_plan(hp_keys, tuple(rod_names)))].reshape(-1, 3)
     rod_arr = [np.asarray(e, dtype=float).reshape(3) * _MM
                for name in rod_names if (r := step.spring_rods.get(name)) is not None
@@ -666,16 +708,18 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
         return (topic, "pose", (stamp, frame_id, (float(c[0]), float(c[1]), float(c[2])), tuple(float(v) for v in q)))
 
     def joints_part(topic, items, with_inputs=True):
-        names, values = [], []
+        keys, vals = [], []
         for k, v in items:
-            k2, kind = _si_key(str(k))
-            names.append(k2)
-            values.append(_si_value(kind, v))
+            keys.append(k)
+            vals.append(v)
         if with_inputs:
-            for k, v in step.inputs.items():
-                k2, kind = _si_key(str(k))
-                names.append(f"input/{k2}")
-                values.append(_si_value(kind, v))
+            inputs = step.inputs
+            keys += [_INPUT_KEY + k for k in inputs]
+            vals += inputs.values()
+        names, kinds = _si_plan(tuple(keys))
+        names = list(names)
+        values = [v if kind == 0 else v * _MM if kind == 1 else math.radians(v)
+                  for kind, v in zip(kinds, map(float, vals))]  # as _si_value, one pass
         # velocity and effort: 0.0 (quasi-static). Not left empty: rclpy's serializer pads a
         # message that ends in an empty float64[] by 8 bytes, which strict CDR readers reject.
         zeros = [0.0] * len(values)
