@@ -424,19 +424,23 @@ def step_is_publishable(step: Any) -> bool:
 
 
 def _is_publishable(step: Any) -> bool:
-    values = [list(step.channels.values()), list(step.inputs.values()), step.wheel_centre_mm,
-              step.wheel_rotation, step.load_point_mm, step.load_force_N, step.load_moment_Nmm]
-    values += [v for v in step.hardpoints_mm.values()]
-    for b in step.bushings.values():
-        values += [b.position_mm, b.force_local_N, b.moment_local_Nmm]
-    for r in step.spring_rods.values():
-        values += [r.axial_force_N, r.axial_deformation_mm, r.end1_mm, r.end2_mm]
     try:
+        isfinite = math.isfinite
+        if not (all(map(isfinite, step.channels.values())) and all(map(isfinite, step.inputs.values()))):
+            return False
+        arrays = [step.wheel_centre_mm, step.wheel_rotation, step.load_point_mm, step.load_force_N,
+                  step.load_moment_Nmm]
+        arrays += step.hardpoints_mm.values()
+        for b in step.bushings.values():
+            arrays += (b.position_mm, b.force_local_N, b.moment_local_Nmm)
+        for r in step.spring_rods.values():
+            arrays += (r.axial_force_N, r.axial_deformation_mm, r.end1_mm, r.end2_mm)
         # one isfinite over everything (the values are scalars, 3-vectors and 3x3 matrices)
-        flat = np.concatenate([np.asarray(v, dtype=float).reshape(-1) for v in values])
+        flat = np.concatenate([a.ravel() if type(a) is np.ndarray else np.asarray(a, dtype=float).reshape(-1)
+                               for a in arrays])
+        return bool(np.isfinite(flat).all())
     except (TypeError, ValueError):
         return False
-    return bool(np.isfinite(flat).all())
 
 
 def _fmt(v: Any) -> str:
@@ -626,6 +630,20 @@ def _stamp_pair(stamp) -> tuple[int, int]:
     return int(stamp.sec), int(stamp.nanosec)
 
 
+_QUAT: tuple = (None, None)  # (matrix, its quaternion): the wheel's, asked by its pose and by its marker
+
+
+def _quat_of(matrix: Any) -> tuple:
+    """``_quat_from_matrix(matrix)``, remembered for the last matrix object (a step's wheel
+    rotation is turned into a quaternion once, not once per topic)."""
+    global _QUAT
+    last, q = _QUAT
+    if last is not matrix:
+        q = _quat_from_matrix(matrix)
+        _QUAT = (matrix, q)
+    return q
+
+
 def _geometry_parts(step: Any, rod_names: Sequence[str], bushing_names: Sequence[str],
                     wheel_radius_m: float, wheel_width_m: float) -> list:
     """``geometry`` as plain data: per marker ``(ns, type, pose, scale, rgba, points)``, ``pose``
@@ -643,7 +661,7 @@ def _geometry_parts(step: Any, rod_names: Sequence[str], bushing_names: Sequence
                 for b in bushing_names if b in step.bushings]
     # The wheel: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin axis).
     def wheel_pose_of(centre_mm, rotation):
-        return np.asarray(centre_mm, dtype=float) * _MM, _quat_mul(_quat_from_matrix(rotation), _Z_TO_Y)
+        return np.asarray(centre_mm, dtype=float) * _MM, _quat_mul(_quat_of(rotation), _Z_TO_Y)
     wheel_pose = wheel_pose_of(step.wheel_centre_mm, step.wheel_rotation)
     p_load = np.asarray(step.load_point_mm, dtype=float) * _MM
     f_load = np.asarray(step.load_force_N, dtype=float)
@@ -703,7 +721,7 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
     if not ok:
         return out
     def pose_part(topic, centre_mm, rotation):
-        q = _quat_from_matrix(rotation)
+        q = _quat_of(rotation)
         c = np.asarray(centre_mm, dtype=float) * _MM
         return (topic, "pose", (stamp, frame_id, (float(c[0]), float(c[1]), float(c[2])), tuple(float(v) for v in q)))
 
