@@ -139,3 +139,27 @@ def test_export_of_a_run_with_validity_warnings_is_byte_identical(tmp_path):
     assert export_main([str(run_dir / "bag"), "--out", str(exported)]) == 0
     for name in ("results.csv", "summary.json"):
         assert (exported / name).read_bytes() == (run_dir / name).read_bytes(), name
+
+
+def test_csv_rows_are_what_the_csv_module_writes():
+    """The row writer's own join (rows that need no quotes) against csv.DictWriter, on rows of
+    random fields with commas, quotes, line breaks, blanks and empty fields."""
+    import csv
+    import io
+    import random
+
+    from virtual_kc.kc.rows import CsvRowWriter
+    rnd = random.Random(17)
+    pieces = ["a", ",", '"', "\n", "\r", " ", "", "1.5", "-0.25", "x\ty", "\\"]
+    for _ in range(2000):
+        ncol = rnd.randint(1, 4)
+        rows = [{f"c{j}": "".join(rnd.choice(pieces) for _ in range(rnd.randint(0, 3))) for j in range(ncol)}
+                for _ in range(3)]
+        ours, theirs = io.StringIO(), io.StringIO()
+        w = CsvRowWriter(ours)
+        ref = csv.DictWriter(theirs, fieldnames=list(rows[0]), lineterminator="\n")
+        ref.writeheader()
+        for r in rows:
+            w.write(r)
+            ref.writerow(r)
+        assert ours.getvalue() == theirs.getvalue(), rows

@@ -166,11 +166,20 @@ class CsvRowWriter:
             extra = [k for k in row if k not in self._known]
             raise ValueError(f"row {row.get('step')} has columns the header does not: {', '.join(extra[:5])}")
         # one write() per row: a reader of the partial file never sees half a row
-        buf = self._buf
-        buf.seek(0)
-        buf.truncate()
-        self._line.writerow([row.get(k, "") for k in self.columns])
-        self.stream.write(buf.getvalue())
+        values = [row.get(k, "") for k in self.columns]
+        line = ",".join(values)
+        # what csv.writer writes when no field needs quotes (none holds a comma, a quote or a
+        # line break, and the row is not one empty field): the numbers and most labels
+        if ('"' in line or "\n" in line or "\r" in line or line.count(",") != len(values) - 1
+                or line == ""):
+            buf = self._buf
+            buf.seek(0)
+            buf.truncate()
+            self._line.writerow(values)
+            line = buf.getvalue()
+        else:
+            line += "\n"
+        self.stream.write(line)
 
 
 def csv_text(rows) -> str:
