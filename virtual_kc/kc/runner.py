@@ -207,8 +207,8 @@ def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: S
 
 def _iterate(specs, variants, plan, options, comp, on_failure, modal=None):
     for spec, res, extra in _results(specs, variants, plan, options, on_failure):
-        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=compliance_of(comp, res))
-        rec = replace(rec, extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
+        rec = step_record(spec.index, spec.label, spec.phase, spec.inputs, res, compliance=compliance_of(comp, res),
+                          extra={"direction": spec.direction, "load_at": _load_at_text(spec.load_at), **extra})
         if modal is not None:
             rec = replace(rec, channels={**rec.channels, **modal(res if rec.converged else None)})
         yield rec

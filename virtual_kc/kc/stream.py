@@ -151,7 +151,7 @@ EQUILIBRIUM_TOLERANCE = 1e-6  # relative; a step beyond it is flagged as failed,
 
 
 def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveResult,
-                compliance=None) -> StepRecord:
+                compliance=None, extra: dict | None = None) -> StepRecord:
     """Build a :class:`StepRecord` from a solve result.
 
     Every step passes the global equilibrium check here: the chassis reactions must balance the
@@ -160,6 +160,7 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
 
     ``warnings`` are :func:`virtual_kc.kc.validity.step_warnings` of the state the step reports
     (of every step, converged or not: a failed step reports its last converged load step).
+    ``extra``: the record's ``extra`` (a copy).
     """
     p, F, M = result.load_resultant
     eq = result.equilibrium_error()
@@ -180,7 +181,7 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
         load_fraction=float(result.load_fraction), compliance_6x6=compliance,
         dominant_equations=tuple(result.dominant_equations()) if not result.converged else (),
         wheels=dict(result.wheel_states),
-        warnings=step_warnings(result.model, result))
+        warnings=step_warnings(result.model, result), extra={} if extra is None else dict(extra))
 
 
 __all__ = ["StepRecord", "step_record", "BushingState", "SpringRodState", "WheelState"]
