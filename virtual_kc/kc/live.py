@@ -238,8 +238,8 @@ class LiveSolver:
         index = self.index
         rec = step_record(index, label or f"command/{index}", LIVE_PHASE,
                           {n: float(inputs[n]) for n in self.inputs}, res,
-                          compliance=None if defer_compliance else compliance_of(self._comp, res))
-        rec = replace(rec, extra={"direction": "step", "load_at": LOAD_AT})
+                          compliance=None if defer_compliance else compliance_of(self._comp, res),
+                          extra={"direction": "step", "load_at": LOAD_AT})
         self.index += 1
         self._pending = (rec, res) if defer_compliance else None
         if rec.ok:
