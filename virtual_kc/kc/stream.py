@@ -6,6 +6,7 @@ centre). Sinks (CSV, MCAP, ROS topics, Rerun) convert at their own boundary and 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -62,7 +63,12 @@ class StepRecord:
     @property
     def ok(self) -> bool:
         """Converged and finite: safe to publish and record as a valid step."""
-        return self.converged and all(np.isfinite(v) for v in self.channels.values())
+        if not self.converged:
+            return False
+        try:
+            return all(map(math.isfinite, self.channels.values()))
+        except TypeError:  # a value that is not a number
+            return all(np.isfinite(v) for v in self.channels.values())
 
 
 # ------------------------------------------------------------------------------------------------

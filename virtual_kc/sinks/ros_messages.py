@@ -603,7 +603,7 @@ def _status_parts(step: Any, n_steps: int | None, row: Mapping | None, ok: bool)
     statuses = [(level, STEP_STATUS, str(message), HARDWARE_ID, [(k, _fmt(v)) for k, v in values])]
     if row is not None:
         items = list(row.items())
-        if not all(type(k) is str and type(v) is str for k, v in items):  # a row of row_of is
+        if {*map(type, row), *map(type, row.values())} != {str}:  # a row of row_of is all str
             items = [(str(k), str(v)) for k, v in items]
         statuses.append((level, ROW_STATUS, str(step.label), HARDWARE_ID, items))
     return statuses

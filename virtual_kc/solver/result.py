@@ -328,19 +328,20 @@ class SolveResult:
     @cached_property
     def applied_load(self) -> np.ndarray:
         """Resultant of the applied point loads (and wheel-pad force) about the GRS origin."""
+        from ..kc.metrics import _cross  # np.cross's arithmetic, without its overhead for one pair
         det = self.details
         a = self.action
         W = np.zeros(6)
         for e, rel, F, M in zip(a.load_entity, a.load_rel_mm, a.load_force_N, a.load_moment_Nmm):
             p = det["centre"][0, e] + det["R"][0, e] @ rel
             W[:3] += F
-            W[3:] += M + np.cross(p, F)
+            W[3:] += M + _cross(p, F)
         if det["act_force_N"] is not None:
             for j, (e, rel, n) in enumerate(zip(a.act_entity, a.act_rel_mm, a.act_dir)):
                 p = det["centre"][0, e] + det["R"][0, e] @ rel
                 F = det["act_force_N"][0, j] * n
                 W[:3] += F
-                W[3:] += np.cross(p, F)
+                W[3:] += _cross(p, F)
         return W
 
     @cached_property
@@ -354,7 +355,8 @@ class SolveResult:
         pts = [det["centre"][0, e] + det["R"][0, e] @ rel for e, rel in zip(a.load_entity, a.load_rel_mm)]
         p0 = pts[0]
         F = a.load_force_N.sum(axis=0)
-        M = sum((Mi + np.cross(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
+        from ..kc.metrics import _cross
+        M = sum((Mi + _cross(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
                 np.zeros(3))
         return p0, F, M
 
