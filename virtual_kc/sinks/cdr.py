@@ -95,28 +95,25 @@ _NUL_PADS = tuple(b"\x00" + p for p in _PADS)  # a string's NUL and the padding 
 _STRING: dict = {}
 _PADDED: dict = {}  # text -> its CDR string and the padding after it
 _STRINGS: dict = {}  # tuple of texts -> a string[] (count and elements)
-_KEYS = _PADDED  # the KeyValue keys (the CSV columns, the same every step)
+
+
+def _encoded(cache: dict, s: str, padded: bool) -> bytes:
+    e = cache.get(s)
+    if e is None:
+        if len(cache) > 10_000:
+            cache.clear()
+        d = s.encode("utf-8")
+        n = len(d) + 1
+        e = cache[s] = _U32.pack(n) + d + (_NUL_PADS[n & 3] if padded else b"\x00")
+    return e
 
 
 def _string(s: str) -> bytes:
-    e = _STRING.get(s)
-    if e is None:
-        if len(_STRING) > 10_000:
-            _STRING.clear()
-        d = s.encode("utf-8")
-        e = _STRING[s] = _U32.pack(len(d) + 1) + d + b"\x00"
-    return e
+    return _STRING.get(s) or _encoded(_STRING, s, False)
 
 
 def _padded(s: str) -> bytes:
-    e = _PADDED.get(s)
-    if e is None:
-        if len(_PADDED) > 10_000:
-            _PADDED.clear()
-        d = s.encode("utf-8")
-        n = len(d) + 1
-        e = _PADDED[s] = _U32.pack(n) + d + _NUL_PADS[n & 3]
-    return e
+    return _PADDED.get(s) or _encoded(_PADDED, s, True)
 
 
 def _padded_strings(items) -> bytes:
