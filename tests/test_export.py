@@ -82,7 +82,8 @@ KILLED_RUN = textwrap.dedent("""
 
 
 def test_export_after_sigkill_matches_the_partial_csv(tmp_path):
-    """A killed run: the export has exactly the rows of results.csv.partial (complete rows)."""
+    """A killed run: the export has exactly the first rows of results.csv.partial (complete
+    rows), all but those of the last RUN_FLUSH_S."""
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     proc = subprocess.Popen([sys.executable, "-c", KILLED_RUN, str(run_dir)], stdout=subprocess.PIPE,
@@ -93,8 +94,12 @@ def test_export_after_sigkill_matches_the_partial_csv(tmp_path):
     assert export_main([str(run_dir / "bag"), "--out", str(out)]) == 0
     exported = read_csv(out / "results.csv")
     partial = read_csv(run_dir / "results.csv.partial")
-    assert len(exported) >= last + 1
-    assert exported == partial[:len(exported)] and len(partial) - len(exported) <= 1
+    # the recorder closes its chunk every RUN_FLUSH_S (the steps here are 0.05 s apart): what a
+    # SIGKILL loses is the steps of the open chunk, and the one the CSV may hold and it not yet
+    from virtual_kc.sinks.mcap_sink import RUN_FLUSH_S
+    lost = int(RUN_FLUSH_S / 0.05) + 2
+    assert len(exported) >= last + 1 - lost
+    assert exported == partial[:len(exported)] and len(partial) - len(exported) <= lost
 
 
 def test_export_of_a_real_run_is_byte_identical(tmp_path):
@@ -134,3 +139,27 @@ def test_export_of_a_run_with_validity_warnings_is_byte_identical(tmp_path):
     assert export_main([str(run_dir / "bag"), "--out", str(exported)]) == 0
     for name in ("results.csv", "summary.json"):
         assert (exported / name).read_bytes() == (run_dir / name).read_bytes(), name
+
+
+def test_csv_rows_are_what_the_csv_module_writes():
+    """The row writer's own join (rows that need no quotes) against csv.DictWriter, on rows of
+    random fields with commas, quotes, line breaks, blanks and empty fields."""
+    import csv
+    import io
+    import random
+
+    from virtual_kc.kc.rows import CsvRowWriter
+    rnd = random.Random(17)
+    pieces = ["a", ",", '"', "\n", "\r", " ", "", "1.5", "-0.25", "x\ty", "\\"]
+    for _ in range(2000):
+        ncol = rnd.randint(1, 4)
+        rows = [{f"c{j}": "".join(rnd.choice(pieces) for _ in range(rnd.randint(0, 3))) for j in range(ncol)}
+                for _ in range(3)]
+        ours, theirs = io.StringIO(), io.StringIO()
+        w = CsvRowWriter(ours)
+        ref = csv.DictWriter(theirs, fieldnames=list(rows[0]), lineterminator="\n")
+        ref.writeheader()
+        for r in rows:
+            w.write(r)
+            ref.writerow(r)
+        assert ours.getvalue() == theirs.getvalue(), rows

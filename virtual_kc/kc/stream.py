@@ -6,7 +6,8 @@ centre). Sinks (CSV, MCAP, ROS topics, Rerun) convert at their own boundary and 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -49,6 +50,12 @@ class StepRecord:
     # the model's curves mean something; the step still counts as converged
     warnings: tuple = ()
 
+    def __reduce__(self):
+        # pickled as one float64 buffer plus the structure (see _pack): the side process gets
+        # each step this way, and unpickling ~150 small arrays one by one cost more than the
+        # step's solve (docs/performance.md, "Per-step output cost")
+        return _unpack, _pack(self)
+
     @property
     def is_axle(self) -> bool:
         return len(self.wheels) > 1
@@ -56,14 +63,101 @@ class StepRecord:
     @property
     def ok(self) -> bool:
         """Converged and finite: safe to publish and record as a valid step."""
-        return self.converged and all(np.isfinite(v) for v in self.channels.values())
+        if not self.converged:
+            return False
+        try:
+            return all(map(math.isfinite, self.channels.values()))
+        except TypeError:  # a value that is not a number
+            return all(np.isfinite(v) for v in self.channels.values())
+
+
+# ------------------------------------------------------------------------------------------------
+# pickling: every float64 array of a step (its own, its hardpoints', its element states') in one
+# buffer; the rest (names, floats, strings, dicts of floats) as pickle does it. The values come
+# back bit for bit (tests/test_side_process.py); arrays are views into one owned, writable copy.
+# ------------------------------------------------------------------------------------------------
+_FIELDS = None  # the StepRecord field names, in order
+_PLAIN, _ARRAY, _ARRAY_DICT, _STATE_DICT = 0, 1, 2, 3
+_STATES = (BushingState, SpringRodState, WheelState)
+
+
+_F64 = np.dtype(np.float64)  # the native float64 dtype: a singleton, compared by identity
+_ndarray = np.ndarray
+
+
+def _pack(rec: "StepRecord") -> tuple:
+    global _FIELDS
+    if _FIELDS is None:
+        _FIELDS = tuple(f.name for f in fields(StepRecord))
+    chunks = []  # the arrays, flattened at the end in one concatenate
+    add = chunks.append
+    out = []
+    for name in _FIELDS:
+        v = getattr(rec, name)
+        if type(v) is _ndarray and (v.dtype is _F64 or v.dtype == _F64):
+            add(v)
+            out.append((_ARRAY, v.shape))
+        elif type(v) is dict and v:
+            vals = list(v.values())
+            first = vals[0]
+            if type(first) is _ndarray and all(type(a) is _ndarray and (a.dtype is _F64 or a.dtype == _F64) for a in vals):
+                chunks += vals
+                out.append((_ARRAY_DICT, tuple(v), tuple([a.shape for a in vals])))
+            elif type(first) in _STATES and all(type(st) is type(first) for st in vals):
+                # every state dataclass as (plain values, array shapes) of its fields in order
+                rows = []
+                for st in vals:
+                    row = []
+                    for a in st.__dict__.values():
+                        if type(a) is _ndarray and (a.dtype is _F64 or a.dtype == _F64):
+                            add(a)
+                            row.append((_ARRAY, a.shape))
+                        else:
+                            row.append((_PLAIN, a))
+                    rows.append(tuple(row))
+                out.append((_STATE_DICT, type(first), tuple(v), tuple(rows)))
+            else:
+                out.append((_PLAIN, v))
+        else:
+            out.append((_PLAIN, v))
+    buf = np.concatenate([a.ravel() for a in chunks]).tobytes() if chunks else b""
+    return buf, tuple(out)
+
+
+def _unpack(buf: bytes, packed: tuple) -> "StepRecord":
+    flat = np.frombuffer(buf, dtype=np.float64).copy()  # owned and writable, as the originals
+    pos = 0
+
+    def take(shape):
+        nonlocal pos
+        n = 1
+        for d in shape:
+            n *= d
+        a = flat[pos:pos + n].reshape(shape)
+        pos += n
+        return a
+
+    values = []
+    for item in packed:
+        tag = item[0]
+        if tag == _PLAIN:
+            values.append(item[1])
+        elif tag == _ARRAY:
+            values.append(take(item[1]))
+        elif tag == _ARRAY_DICT:
+            values.append({k: take(s) for k, s in zip(item[1], item[2])})
+        else:
+            cls, keys, rows = item[1], item[2], item[3]
+            values.append({k: cls(*[take(x) if t == _ARRAY else x for t, x in row])
+                           for k, row in zip(keys, rows)})
+    return StepRecord(*values)
 
 
 EQUILIBRIUM_TOLERANCE = 1e-6  # relative; a step beyond it is flagged as failed, never published
 
 
 def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveResult,
-                compliance=None) -> StepRecord:
+                compliance=None, extra: dict | None = None) -> StepRecord:
     """Build a :class:`StepRecord` from a solve result.
 
     Every step passes the global equilibrium check here: the chassis reactions must balance the
@@ -72,6 +166,7 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
 
     ``warnings`` are :func:`virtual_kc.kc.validity.step_warnings` of the state the step reports
     (of every step, converged or not: a failed step reports its last converged load step).
+    ``extra``: the record's ``extra`` (a copy).
     """
     p, F, M = result.load_resultant
     eq = result.equilibrium_error()
@@ -92,7 +187,7 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
         load_fraction=float(result.load_fraction), compliance_6x6=compliance,
         dominant_equations=tuple(result.dominant_equations()) if not result.converged else (),
         wheels=dict(result.wheel_states),
-        warnings=step_warnings(result.model, result))
+        warnings=step_warnings(result.model, result), extra={} if extra is None else dict(extra))
 
 
 __all__ = ["StepRecord", "step_record", "BushingState", "SpringRodState", "WheelState"]
