@@ -55,6 +55,8 @@ class Action:
 
     def blend(self, other: "Action", lam: float) -> "Action":
         """(1 - lam) * self + lam * other, for load stepping. Both must have the same structure."""
+        if lam == 1.0:
+            return other  # the end of the ramp (every one-step solve): exactly the target
         a = 1.0 - lam
         return Action(
             other.load_entity, other.load_rel_mm,
@@ -66,18 +68,21 @@ class Action:
             a * self.act_target_mm + lam * other.act_target_mm)
 
     def same_structure(self, other: "Action") -> bool:
-        return (np.array_equal(self.load_entity, other.load_entity)
-                and np.array_equal(self.load_rel_mm, other.load_rel_mm)
-                and np.array_equal(self.act_entity, other.act_entity)
-                and np.array_equal(self.act_rel_mm, other.act_rel_mm)
-                and np.array_equal(self.act_dir, other.act_dir)
-                and np.array_equal(self.act_rate_N_per_mm, other.act_rate_N_per_mm))
+        return (_same(self.load_entity, other.load_entity) and _same(self.load_rel_mm, other.load_rel_mm)
+                and _same(self.act_entity, other.act_entity) and _same(self.act_rel_mm, other.act_rel_mm)
+                and _same(self.act_dir, other.act_dir)
+                and _same(self.act_rate_N_per_mm, other.act_rate_N_per_mm))
 
     def zero_like(self) -> "Action":
         """The same structure with nothing applied (loads, rack, preload zero; actuators at rest)."""
         z = np.zeros_like
         return Action(self.load_entity, self.load_rel_mm, z(self.load_force_N), z(self.load_moment_Nmm), 0.0, 0.0,
                       self.act_entity, self.act_rel_mm, self.act_dir, self.act_rate_N_per_mm, z(self.act_target_mm))
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.array_equal`` for two arrays, without its conversions (called on every warm start)."""
+    return a is b or (a.shape == b.shape and bool((a == b).all()))
 
 
 def _cross(a, b):
