@@ -152,7 +152,7 @@ def main(argv=None) -> int:
     if failed:
         print(f"benchmarks: sections failed: {', '.join(failed)}", file=sys.stderr)
         return 1
-    if not results["agreement"]["ok"]:
+    if results["agreement"]["ok"] is False:
         print("benchmarks: the fast solver and the paper's algorithm disagree (see 'agreement')", file=sys.stderr)
         return 1
     return 0

@@ -35,7 +35,8 @@ def agreement(results) -> dict:
     disagree = [p for p, r in comparable if not r["agree"]]
     return {"tolerance": AGREE_TOL, "compared": len(comparable), "max_abs_dx": worst[1]["max_abs_dx"],
             "worst_at": worst[0], "disagree": disagree, "not_comparable": not_comparable,
-            "ok": bool(comparable) and not disagree,
+            # None when no section that runs the paper's algorithm was run (e.g. --only axle)
+            "ok": (not disagree) if comparable else None,
             "note": "max |x_fast - x_baseline| over every comparison where both solvers converged "
                     "(mm for translations and rod deformations, rad for rotations)"}
 
@@ -344,7 +345,7 @@ def text(results) -> str:
     ag = results.get("agreement", {})
     L.append(f"Agreement with the paper's algorithm: {ag.get('compared')} comparisons, max |dx| "
              f"{_f(ag.get('max_abs_dx'), '.1e')} (tolerance {_f(ag.get('tolerance'), '.0e')}): "
-             f"{'OK' if ag.get('ok') else 'FAILED ' + str(ag.get('disagree'))}; "
+             f"{ {True: 'OK', None: 'not measured (no section with the paper algorithm ran)'}.get(ag.get('ok'), 'FAILED ' + str(ag.get('disagree')))}; "
              f"{len(ag.get('not_comparable', []))} not comparable")
     L.append("")
     rows = []
