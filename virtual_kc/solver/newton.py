@@ -15,6 +15,7 @@ is raised to it; the result reports the tolerance used.
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,23 +47,38 @@ class SolverOptions:
 DEFAULT_OPTIONS = SolverOptions()
 
 
-def _tolerances(model, options):
+_PER_LAYOUT = weakref.WeakKeyDictionary()  # layout -> (floor_N, floor_Nmm, moment mask), made once
+
+
+def _layout_constants(model):
     L = model.layout
-    floor_N = 50 * np.finfo(float).eps * L.size_mm * max(L.max_rate, 1.0)
-    tol_N = max(options.tol_N, floor_N)
-    tol_Nmm = max(options.tol_Nmm, floor_N * L.size_mm)
-    return tol_N, tol_Nmm
+    try:
+        return _PER_LAYOUT[L]
+    except KeyError:
+        floor_N = 50 * np.finfo(float).eps * L.size_mm * max(L.max_rate, 1.0)
+        m = np.zeros(model.n_unknowns, bool)
+        for e in range(L.n_entities):
+            m[6 * e + 3: 6 * e + 6] = True
+        c = _PER_LAYOUT[L] = (floor_N, floor_N * L.size_mm, m)
+        return c
+
+
+def _tolerances(model, options):
+    floor_N, floor_Nmm = _layout_constants(model)[:2]
+    return max(options.tol_N, floor_N), max(options.tol_Nmm, floor_Nmm)
 
 
 def _moment_mask(model):
-    nE = model.layout.n_entities
-    m = np.zeros(model.n_unknowns, bool)
-    for e in range(nE):
-        m[6 * e + 3: 6 * e + 6] = True
-    return m
+    return _layout_constants(model)[2]
 
 
 def _norms(f, mmask):
+    """(max |force balance|, max |moment balance|); compiled when numba is there (the same maxima;
+    numpy's when a value is not finite, which it propagates)."""
+    if kernel.AVAILABLE:
+        finite, fN, fM, _ = kernel.stats_kernel(f, mmask, 1.0, 1.0)
+        if finite:
+            return fN, fM
     fN = np.abs(f[~mmask]).max(initial=0.0)
     fM = np.abs(f[mmask]).max(initial=0.0)
     return fN, fM
@@ -259,7 +275,10 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     # sensitivity study) is ramped away too: solve f(U, a(lam)) - (1 - lam) f(U0, a0) = 0, a
     # Newton homotopy that starts exactly at U0 and ends at the true equations.
     r0 = None
-    if start is not None:
+    if (start is not None and start.converged and start.model is model and a0 is start.action
+            and start.tol_N <= tol_N and start.tol_Nmm <= tol_Nmm):
+        pass  # the start's own converged state and action: in equilibrium here, no homotopy
+    elif start is not None:
         r0 = _bind(model, a0, options)[0](U)
         fN0, fM0 = _norms(r0, mmask)
         if fN0 <= tol_N and fM0 <= tol_Nmm:
