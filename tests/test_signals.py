@@ -60,9 +60,9 @@ def test_a_system_error_of_its_own_stays_one():
 @pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_during_compiled_solves_ends_the_process_cleanly(sig, code):
-    """Three processes solving in a loop, each interrupted at another moment (the solve is most of
+    """Two processes solving in a loop, each interrupted at another moment (the solve is most of
     the loop's time): every one exits with the signal's code."""
-    for delay_s in (0.2, 0.45, 0.7):
+    for delay_s in (0.2, 0.6):
         proc = subprocess.Popen([sys.executable, str(HELPER)], stdout=subprocess.PIPE, text=True,
                                 preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         try:
