@@ -14,6 +14,9 @@ from ..model.rotations import matrix_from_angles
 from ..solver import kernel
 from ..solver.residual import jacobian
 
+_EYE3 = np.eye(3)
+_DEG3 = np.eye(3) * (180.0 / np.pi)
+_DIAG3 = np.arange(3)
 ROWS = ("dx_mm", "dy_mm", "dz_mm", "rx_deg", "ry_deg", "rz_deg")
 COLS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
 
@@ -52,16 +55,18 @@ def wheel_compliance_matrix(result, wheels=None, rack: bool = False) -> np.ndarr
         arm = matrix_from_angles(ang) @ rel
         c = 6 * k
         # d residual / d W for a wrench at the (moving) wheel centre
-        dr_dW[6 * e: 6 * e + 3, c:c + 3] = np.eye(3)
+        dr_dW[6 * e: 6 * e + 3, c:c + 3] = _EYE3
         dr_dW[6 * e + 3: 6 * e + 6, c:c + 3] = _skew(arm)
-        dr_dW[6 * e + 3: 6 * e + 6, c + 3:c + 6] = np.eye(3)
-        # d q / d U for the carrier's entries: position of WC and the angles
-        dq_dU[c:c + 3, 6 * e: 6 * e + 3] = np.eye(3)
+        dr_dW[6 * e + 3: 6 * e + 6, c + 3:c + 6] = _EYE3
+        # d q / d U for the carrier's entries: position of WC and the angles (the complex step
+        # of each angle: the three rotations in one call, the same operations element by element)
+        dq_dU[c:c + 3, 6 * e: 6 * e + 3] = _EYE3
+        a = np.repeat(ang.astype(complex)[None, :], 3, axis=0)
+        a[_DIAG3, _DIAG3] += 1j * h
+        Rs = matrix_from_angles(a)
         for j in range(3):
-            a = ang.astype(complex)
-            a[j] += 1j * h
-            dq_dU[c:c + 3, 6 * e + 3 + j] = (matrix_from_angles(a) @ rel).imag / h
-        dq_dU[c + 3:c + 6, 6 * e + 3: 6 * e + 6] = np.eye(3) * (180.0 / np.pi)
+            dq_dU[c:c + 3, 6 * e + 3 + j] = (Rs[j] @ rel).imag / h
+        dq_dU[c + 3:c + 6, 6 * e + 3: 6 * e + 6] = _DEG3
     if rack:
         from dataclasses import replace
         a0 = result.action

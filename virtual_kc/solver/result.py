@@ -355,13 +355,12 @@ class SolveResult:
     @cached_property
     def bushings(self) -> dict:
         det = self.details
-        out = {}
-        for k, b in enumerate(self.model.bushings):
-            out[b.name] = BushingState(
-                b.name, det["x"][0, k, 0].copy(), det["E"][0, k].copy(), det["q"][0, k].copy(),
-                det["f_loc"][0, k, :3].copy(), det["f_loc"][0, k, 3:].copy(), det["Fg"][0, k].copy(),
-                det["Mg"][0, k].copy())
-        return out
+        # one copy of each array (the states own their values, apart from ``details``), each
+        # bushing's entries views into it: 7 copies a step instead of 7 per bushing
+        X, E, q, f = det["x"][0, :, 0].copy(), det["E"][0].copy(), det["q"][0].copy(), det["f_loc"][0].copy()
+        Fg, Mg = det["Fg"][0].copy(), det["Mg"][0].copy()
+        return {b.name: BushingState(b.name, X[k], E[k], q[k], f[k, :3], f[k, 3:], Fg[k], Mg[k])
+                for k, b in enumerate(self.model.bushings)}
 
     @cached_property
     def spring_rods(self) -> dict:
