@@ -120,7 +120,7 @@ def _pack(rec: "StepRecord") -> tuple:
                 out.append((_PLAIN, v))
         else:
             out.append((_PLAIN, v))
-    buf = np.concatenate([a.ravel() for a in chunks]).tobytes() if chunks else b""
+    buf = np.concatenate(chunks, axis=None).tobytes() if chunks else b""  # axis=None: each flattened in C
     return buf, tuple(out)
 
 
