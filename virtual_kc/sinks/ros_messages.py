@@ -436,8 +436,7 @@ def _is_publishable(step: Any) -> bool:
         for r in step.spring_rods.values():
             arrays += (r.axial_force_N, r.axial_deformation_mm, r.end1_mm, r.end2_mm)
         # one isfinite over everything (the values are scalars, 3-vectors and 3x3 matrices)
-        flat = np.concatenate([a.ravel() if type(a) is np.ndarray else np.asarray(a, dtype=float).reshape(-1)
-                               for a in arrays])
+        flat = np.concatenate(arrays, axis=None, dtype=float)  # axis=None: each flattened in C
         return bool(np.isfinite(flat).all())
     except (TypeError, ValueError):
         return False

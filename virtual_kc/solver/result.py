@@ -197,8 +197,9 @@ class SolveResult:
         m = self.model
         hp = self.hardpoint_mm
         out = {}
+        R_all = self.details["R"][0]
         for w in m.wheels:
-            R = self.body_pose(w.carrier)[1]
+            R = R_all[m.entity_index(w.carrier)].copy()  # body_pose's rotation, without its two other copies
             out[w.name] = WheelState(w.name, w.side, hp(f"{w.carrier}/{w.centre}"), hp(f"{w.carrier}/{w.contact_patch}"),
                                      R, angles_from_matrix(R))
         return out
