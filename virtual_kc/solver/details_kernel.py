@@ -14,7 +14,8 @@ is absent (:data:`AVAILABLE` False).
 Only real states: the complex step differentiates the residual, never the details.
 
 numba's on-disk cache of :func:`details_kernel` is keyed by the content of this file only, yet
-the kernel inlines :func:`.kernel._rot`, :func:`.kernel._curve` and :func:`.kernel._poses`: a
+the kernel inlines :func:`.kernel._rot`, :func:`.kernel._curve`, :func:`.kernel._poses` and
+:func:`.kernel._bushing_kinematics` (the bushings' kinematics, shared with the residual): a
 change to those would leave stale machine code in the cache. :data:`KERNEL_HELPERS_SHA256` is
 the digest of their source; ``tests/test_details_kernel.py`` fails when it no longer matches,
 and updating it here changes this file, which invalidates the cache.
@@ -31,13 +32,13 @@ from .kernel import AVAILABLE
 
 #: The helpers of :mod:`.kernel` that :func:`details_kernel` inlines, and the first 16 hex digits
 #: of the SHA-256 of their source (see the module docstring: update it when they change).
-KERNEL_HELPERS = ("_rot", "_curve", "_poses")
-KERNEL_HELPERS_SHA256 = "73867b1f4195ea79"
+KERNEL_HELPERS = ("_rot", "_curve", "_poses", "_bushing_kinematics")
+KERNEL_HELPERS_SHA256 = "461d3a637416bd9b"
 
 if AVAILABLE:
     from numba import njit
 
-    from .kernel import _curve, _poses
+    from .kernel import _bushing_kinematics, _curve, _poses
 
     @njit(cache=True, nogil=True)
     def _add_wrench(W, e, F0, F1, F2, M0, M1, M2, a0, a1, a2):
@@ -76,49 +77,14 @@ if AVAILABLE:
         Mg = np.empty((1, nBu, 3))
         W = np.zeros((nT, 6))
         arm = np.empty((2, 3))
+        scale = np.empty(2)
         EB = np.empty((3, 3))
         Rr = np.empty((3, 3))
         for k in range(nBu):
-            for s in range(2):
-                e = side_entity[k, s]
-                iu = side_ua[k, s]
-                ua = x[6 * nE + iu] if iu < nR else 0.0
-                scale = 1.0 - ua * side_inv_len[k, s]
-                for i in range(3):
-                    acc = 0.0
-                    for j in range(3):
-                        acc += R[0, e, i, j] * rel[k, s, j]
-                    arm[s, i] = scale * acc
-                    xb[0, k, s, i] = centre[0, e, i] + arm[s, i]
+            _bushing_kinematics(x, 0.0, k, nE, nR, ref, trans[0], R[0], side_entity, side_ua, side_inv_len, rel, Rb,
+                                scale, arm, xb[0, k], d[0, k], E[0, k], EB, Rr, q[0, k])
             eA = side_entity[k, 0]
             eB = side_entity[k, 1]
-            for i in range(3):
-                d[0, k, i] = xb[0, k, 1, i] - xb[0, k, 0, i]
-                for j in range(3):
-                    a1 = 0.0
-                    a2 = 0.0
-                    for m in range(3):
-                        a1 += R[0, eA, i, m] * Rb[k, m, j]
-                        a2 += R[0, eB, i, m] * Rb[k, m, j]
-                    E[0, k, i, j] = a1
-                    EB[i, j] = a2
-            for i in range(3):
-                acc = 0.0
-                for m in range(3):
-                    acc += E[0, k, m, i] * d[0, k, m]
-                q[0, k, i] = acc
-                for j in range(3):
-                    acc = 0.0
-                    for m in range(3):
-                        acc += E[0, k, m, i] * EB[m, j]
-                    Rr[i, j] = acc
-            # angles_from_matrix (X1Z2Y3) of the relative rotation, in deg
-            c = np.arcsin(-Rr[0, 1])
-            a = np.arctan(Rr[2, 1] / Rr[1, 1])
-            b = np.arctan(Rr[0, 2] / Rr[0, 0])
-            q[0, k, 3] = a * (180.0 / np.pi)
-            q[0, k, 4] = b * (180.0 / np.pi)
-            q[0, k, 5] = c * (180.0 / np.pi)
             for i in range(6):
                 f_loc[0, k, i] = _curve(q[0, k, i], 6 * k + i, knots, origins, coeffs)
             for i in range(3):

@@ -89,13 +89,59 @@ if AVAILABLE:
             trans[nE + 1, i] = rack_mm * rack_axis[i]
 
     @njit(cache=True, nogil=True)
+    def _bushing_kinematics(x, zero, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
+                            scale, arms, xs, d, E, EB, Rr, q):
+        """Bushing ``k`` at the poses ``trans``, ``R``: each side's spring-rod scale, arm from its
+        entity's centre and attachment point ``xs``; the separation ``d`` (side B - side A); the
+        frames ``E`` (side A) and ``EB`` (side B); the relative rotation ``Rr = E^T EB``; and the
+        local deflections ``q`` (E^T d in mm, then the X1Z2Y3 angles of Rr in deg). The residual,
+        its Jacobian and the post-processing all read the bushing through this one function; each
+        sum starts at ``zero`` (``0.0 * x[0]`` in the residual, of the state's type)."""
+        for s in range(2):
+            e = side_entity[k, s]
+            iu = side_ua[k, s]
+            ua = x[6 * nE + iu] if iu < nR else 0.0
+            scale[s] = 1.0 - ua * side_inv_len[k, s]
+            for i in range(3):
+                acc = zero
+                for j in range(3):
+                    acc += R[e, i, j] * rel[k, s, j]
+                arms[s, i] = scale[s] * acc
+                xs[s, i] = ref[e, i] + trans[e, i] + arms[s, i]
+        eA = side_entity[k, 0]
+        eB = side_entity[k, 1]
+        for i in range(3):
+            d[i] = xs[1, i] - xs[0, i]
+            for j in range(3):
+                a1 = zero
+                a2 = zero
+                for m in range(3):
+                    a1 += R[eA, i, m] * Rb[k, m, j]
+                    a2 += R[eB, i, m] * Rb[k, m, j]
+                E[i, j] = a1
+                EB[i, j] = a2
+        for i in range(3):
+            acc = zero
+            for m in range(3):
+                acc += E[m, i] * d[m]
+            q[i] = acc
+            for j in range(3):
+                acc = zero
+                for m in range(3):
+                    acc += E[m, i] * EB[m, j]
+                Rr[i, j] = acc
+        q[5] = np.arcsin(-Rr[0, 1]) * (180.0 / np.pi)
+        q[3] = np.arctan(Rr[2, 1] / Rr[1, 1]) * (180.0 / np.pi)
+        q[4] = np.arctan(Rr[0, 2] / Rr[0, 0]) * (180.0 / np.pi)
+
+    @njit(cache=True, nogil=True)
     def _workspace(x, nE, nBu):
         dt = x.dtype
         nT = nE + 2
         return (np.zeros((nT, 3), dt), np.zeros((nT, 3, 3), dt), np.zeros((nT, 6), dt), np.zeros((nBu, 3), dt),
                 np.zeros((2, 3), dt), np.zeros((2, 3), dt), np.zeros(3, dt), np.zeros((3, 3), dt),
                 np.zeros((3, 3), dt), np.zeros((3, 3), dt), np.zeros(6, dt), np.zeros(3, dt), np.zeros(3, dt),
-                np.zeros(3, dt), np.zeros(3, dt))
+                np.zeros(3, dt), np.zeros(3, dt), np.zeros(2, dt))
 
     @njit(cache=True, nogil=True)
     def residual_kernel(x, out, only_entity, only_ua, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
@@ -109,7 +155,8 @@ if AVAILABLE:
     def _core(x, out, only_entity, only_ua, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
               load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
         """The residual for poses already in ws[0] (trans) and ws[1] (R)."""
-        trans, R, W, Fall, xs, arms, d, E, EB, Rr, q, Fl, Ml, Fg, Mg = ws
+        trans, R, W, Fall, xs, arms, d, E, EB, Rr, q, Fl, Ml, Fg, Mg, scale = ws
+        zero = 0.0 * x[0]
         nT = nE + 2
         for e in range(nT):
             for i in range(6):
@@ -124,42 +171,10 @@ if AVAILABLE:
                 if (side_entity[k, 0] != only_entity and side_entity[k, 1] != only_entity
                         and side_ua[k, 0] != only_ua and side_ua[k, 1] != only_ua):
                     continue
-            for s in range(2):
-                e = side_entity[k, s]
-                iu = side_ua[k, s]
-                ua = x[6 * nE + iu] if iu < nR else 0.0
-                scale = 1.0 - ua * side_inv_len[k, s]
-                for i in range(3):
-                    acc = 0.0 * x[0]
-                    for j in range(3):
-                        acc += R[e, i, j] * rel[k, s, j]
-                    arms[s, i] = scale * acc
-                    xs[s, i] = ref[e, i] + trans[e, i] + arms[s, i]
+            _bushing_kinematics(x, zero, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
+                                scale, arms, xs, d, E, EB, Rr, q)
             eA = side_entity[k, 0]
             eB = side_entity[k, 1]
-            for i in range(3):
-                d[i] = xs[1, i] - xs[0, i]
-                for j in range(3):
-                    a1 = 0.0 * x[0]
-                    a2 = 0.0 * x[0]
-                    for m in range(3):
-                        a1 += R[eA, i, m] * Rb[k, m, j]
-                        a2 += R[eB, i, m] * Rb[k, m, j]
-                    E[i, j] = a1
-                    EB[i, j] = a2
-            for i in range(3):
-                acc = 0.0 * x[0]
-                for m in range(3):
-                    acc += E[m, i] * d[m]
-                q[i] = acc
-                for j in range(3):
-                    acc = 0.0 * x[0]
-                    for m in range(3):
-                        acc += E[m, i] * EB[m, j]
-                    Rr[i, j] = acc
-            q[5] = np.arcsin(-Rr[0, 1]) * (180.0 / np.pi)
-            q[3] = np.arctan(Rr[2, 1] / Rr[1, 1]) * (180.0 / np.pi)
-            q[4] = np.arctan(Rr[0, 2] / Rr[0, 0]) * (180.0 / np.pi)
             for i in range(3):
                 Fl[i] = _curve(q[i], 6 * k + i, knots, origins, coeffs)
                 Ml[i] = _curve(q[3 + i], 6 * k + 3 + i, knots, origins, coeffs)
@@ -301,6 +316,7 @@ if AVAILABLE:
         nBu = side_entity.shape[0]
         Fall = np.zeros((nBu, 3))
         arms = np.empty((2, 3))
+        xs = np.empty((2, 3))
         darms = np.zeros((2, 3))
         d = np.empty(3)
         dd = np.empty(3)
@@ -326,39 +342,8 @@ if AVAILABLE:
             eB = side_entity[k, 1]
             if (eA >= nE and eB >= nE) or eA == eB:
                 continue  # nothing moves it, or it moves rigidly with its one entity
-            for s in range(2):
-                e = side_entity[k, s]
-                iu = side_ua[k, s]
-                ua = x[6 * nE + iu] if iu < nR else 0.0
-                scale[s] = 1.0 - ua * side_inv_len[k, s]
-                for i in range(3):
-                    acc = 0.0
-                    for m in range(3):
-                        acc += R[e, i, m] * rel[k, s, m]
-                    arms[s, i] = scale[s] * acc
-            for i in range(3):
-                d[i] = (ref[eB, i] + trans[eB, i] + arms[1, i]) - (ref[eA, i] + trans[eA, i] + arms[0, i])
-                for n in range(3):
-                    a1 = 0.0
-                    a2 = 0.0
-                    for m in range(3):
-                        a1 += R[eA, i, m] * Rb[k, m, n]
-                        a2 += R[eB, i, m] * Rb[k, m, n]
-                    E[i, n] = a1
-                    EB[i, n] = a2
-            for i in range(3):
-                acc = 0.0
-                for m in range(3):
-                    acc += E[m, i] * d[m]
-                q[i] = acc
-                for n in range(3):
-                    acc = 0.0
-                    for m in range(3):
-                        acc += E[m, i] * EB[m, n]
-                    Rr[i, n] = acc
-            q[5] = np.arcsin(-Rr[0, 1]) * deg
-            q[3] = np.arctan(Rr[2, 1] / Rr[1, 1]) * deg
-            q[4] = np.arctan(Rr[0, 2] / Rr[0, 0]) * deg
+            _bushing_kinematics(x, 0.0, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
+                                scale, arms, xs, d, E, EB, Rr, q)
             for i in range(6):
                 g[i] = _curve(q[i], 6 * k + i, knots, origins, coeffs)
                 slope[i] = _curve_slope(q[i], 6 * k + i, knots, origins, coeffs)
