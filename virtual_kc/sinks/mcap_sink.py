@@ -38,7 +38,7 @@ from virtual_kc.sinks.mcap_ros2 import Ros2McapWriter
 from virtual_kc.sinks.ros_messages import (
     SETUP_TOPIC, PublishContext, current_context, hold_signals, layout_of_model, setup_message,
     setup_text,
-    topic_specs, _file_of, _text_of,
+    topic_specs, _file_of, _model_files_of, _text_of,
 )
 
 __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME", "McapSink",
@@ -60,16 +60,6 @@ SEQUENCE_ATTACHMENT = "sequence.yaml"
 def mcap_path_of(run_dir: str | Path) -> Path:
     """The ``.mcap`` file of a run folder (``<run_dir>/bag/bag_0.mcap``)."""
     return Path(run_dir) / BAG_DIRNAME / f"{BAG_DIRNAME}_0.mcap"
-
-
-def _model_files(model) -> dict:
-    """``{attachment name: text}`` of the model: ``model.yaml`` and, for an axle, its corner files
-    (``corners/<file>``, which the attached ``model.yaml`` points to), so that the recording alone
-    makes the model again (virtual_kc.model.sources)."""
-    portable = getattr(model, "portable_sources", None)
-    if callable(portable):
-        return dict(portable())
-    return {MODEL_ATTACHMENT: _text_of(model) or ""}
 
 
 def _sha256(text: str | None) -> str:
@@ -201,7 +191,7 @@ class McapSink:
         self._writer.open()
         try:
             now = time.time_ns()
-            files = _model_files(self.model)
+            files = _model_files_of(self.model)  # model.yaml, and an axle's corners/<file>
             model_text = files.pop(MODEL_ATTACHMENT)
             seq_text = _text_of(self.sequence) or ""
             self._writer.attach(MODEL_ATTACHMENT, model_text.encode("utf-8"), "application/yaml",

@@ -898,6 +898,16 @@ def _text_of(obj: Any) -> str | None:
     return None
 
 
+def _model_files_of(model: Any) -> dict:
+    """``{name: text}`` of a model: ``model.yaml`` and, for an axle, its corner files
+    (``corners/<file>``, which that ``model.yaml`` points to; virtual_kc.model.sources), so that a
+    recording alone makes the model again; ``model.yaml`` alone for anything else."""
+    portable = getattr(model, "portable_sources", None)
+    if callable(portable):
+        return dict(portable())
+    return {"model.yaml": _text_of(model) or ""}
+
+
 def _file_of(obj: Any) -> str:
     for attr in ("file", "path", "source_file"):
         v = getattr(obj, attr, None)
@@ -916,8 +926,7 @@ def setup_text(model: Any, sequence: Any, extra: Mapping | None = None) -> str:
             "units": "SI (m, rad, N, N*m), REP-103",
             "model_file": _file_of(model), "sequence_file": _file_of(sequence)}
     data.update(dict(extra or {}))
-    portable = getattr(model, "portable_sources", None)
-    files = dict(portable()) if callable(portable) else {"model.yaml": _text_of(model) or ""}
+    files = _model_files_of(model)
     data["model_yaml"] = files.pop("model.yaml")
     if files:  # an axle: the corner files its model_yaml points to (corners/<file>)
         data["model_corners"] = files
