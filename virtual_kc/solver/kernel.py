@@ -740,6 +740,12 @@ def newton(model, action, x0, J, have_J, offset, mmask, tol_N, tol_Nmm, options,
 
 
 @compiled_call
+def stats(f, mmask, tol_N, tol_Nmm):
+    """:func:`stats_kernel` called from Python (an interrupt during it raised as itself)."""
+    return stats_kernel(f, mmask, tol_N, tol_Nmm)
+
+
+@compiled_call
 def residual(model, U, action):
     """f(U) for one state (N,), compiled."""
     out = np.zeros(U.shape[0])

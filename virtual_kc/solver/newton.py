@@ -76,7 +76,7 @@ def _norms(f, mmask):
     """(max |force balance|, max |moment balance|); compiled when numba is there (the same maxima;
     numpy's when a value is not finite, which it propagates)."""
     if kernel.AVAILABLE:
-        finite, fN, fM, _ = kernel.stats_kernel(f, mmask, 1.0, 1.0)
+        finite, fN, fM, _ = kernel.stats(f, mmask, 1.0, 1.0)
         if finite:
             return fN, fM
     fN = np.abs(f[~mmask]).max(initial=0.0)
@@ -231,7 +231,7 @@ def _bind(model, action, options):
 
 def _stats_function(mmask, tol_N, tol_Nmm):
     if kernel.AVAILABLE:
-        return lambda f: kernel.stats_kernel(f, mmask, tol_N, tol_Nmm)
+        return lambda f: kernel.stats(f, mmask, tol_N, tol_Nmm)
 
     def stats(f):
         fN, fM = _norms(f, mmask)
