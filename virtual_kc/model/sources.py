@@ -56,7 +56,7 @@ def portable_files(model) -> list:
         if not 0 <= i < len(lines):
             raise ValueError(f"{model.file}: corners.{c.wheel}.file: no line {c.file_line} to point at the copy")
         copy = names[c.file_value, c.text]
-        new, n = _FILE_VALUE(c.file_value).subn(lambda m: m.group(1) + copy, lines[i], count=1)
+        new, n = _file_value_pattern(c.file_value).subn(lambda m: m.group(1) + copy, lines[i], count=1)
         if n == 1:
             lines[i] = new
             continue
@@ -79,7 +79,7 @@ def portable_files(model) -> list:
     return out
 
 
-def _FILE_VALUE(value: str):
+def _file_value_pattern(value: str):
     """``file: <value>`` with the value plain, 'single' or "double" quoted."""
     v = re.escape(value)
     return re.compile(r"(\bfile\s*:\s*)(?:" + v + r"(?=\s*[,}#\n\r]|\s*$)|'" + v + r"'|\"" + v + r"\")")
