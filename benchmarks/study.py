@@ -9,6 +9,8 @@ variant):
 - the throughput of ``--serial``, of a local cluster of 1 worker and of 2 workers (variants/s over
   the compute phase, from the first chunk submitted to the last written; the cluster's start-up,
   the workers' warm-up included, and its stop reported apart), target 2 workers >= 1.8x serial;
+  4,000 variants in the engine's default chunks for that size (125: 32 chunks), the same
+  boundaries for every backend;
 - the scheduler overhead per chunk: the round trip of an empty task on the running cluster, and
   the part of the compute phase not spent inside chunks;
 - the full study (default 100,000 variants, the target: <= 5 min with 2 local workers) and a
@@ -76,7 +78,7 @@ def _empty_task_overhead_ms(workers: int, n_tasks: int) -> dict:
 
 def study(plan_or_smoke, variants: int | None = None) -> dict:
     smoke = getattr(plan_or_smoke, "smoke", plan_or_smoke)
-    from virtual_kc.study.engine import run_study
+    from virtual_kc.study.engine import default_chunk_size, run_study
     from virtual_kc.study.evaluate import VariantBuilder
     from virtual_kc.study.spec import design_matrix
     n_full = variants or (400 if smoke else 100_000)
@@ -95,7 +97,11 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
     res["build_variant_cpu_ms"] = 1e3 * (time.process_time() - c) / 2000
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
-        cmp_chunk = max(25, n_cmp // 8)
+        # the engine's own chunking for this many variants (n/32, within 50..1000), what a study
+        # without chunk_size gets: with the bundled 500 (8 chunks of 4,000), each worker runs 4
+        # and one waits for the other's last for half a chunk on average, ~12 % of the phase,
+        # a property of the small comparison, not of the engine (the 100k study has 200)
+        cmp_chunk = default_chunk_size(n_cmp)
         s = _study(n_cmp, cmp_chunk)
         res["serial"] = _throughput(run_study(s, backend="serial", out_dir=d / "serial", progress=False,
                                               report=False), n_cmp)
