@@ -116,9 +116,11 @@ def main(argv=None) -> int:
              ("long_run", long_run.long_run), ("modes", modes.modes_bench), ("study", _study_section),
              ("live", live.live)]
     failed = []
+    probes = {}  # the host's speed before each section (machine.speed_probe)
     for name, fn in steps:
         if a.only and name not in a.only:
             continue
+        probes[name] = machine.speed_probe()
         t0 = time.perf_counter()
         print(f"[bench] {name} ...", file=sys.stderr, flush=True)
         try:
@@ -128,6 +130,8 @@ def main(argv=None) -> int:
             failed.append(name)
         results.setdefault("section_s", {})[name] = time.perf_counter() - t0
         print(f"[bench] {name}: {results['section_s'][name]:.1f} s", file=sys.stderr, flush=True)
+    probes["end"] = machine.speed_probe()
+    results["machine"]["host_speed"] = machine.probe_summary(probes)
     if a.only:
         _keep_other_sections(results, _out_path(a), a.only)
     results["agreement"] = report.agreement(results)

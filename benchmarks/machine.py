@@ -114,3 +114,46 @@ def solver_info() -> dict:
     except Exception as e:
         info["kernel_module"] = False if isinstance(e, ModuleNotFoundError) else f"import failed: {e!r}"
     return info
+
+
+#: The host-speed probe's fixed work: a pure-Python loop (the interpreter-bound part of a step)
+#: and a small dense solve (the numeric part), about 40 ms on this machine when it is quiet.
+PROBE_LOOP = 400_000
+PROBE_SOLVES = 300
+#: The probe's spread (slowest / fastest of a run) beyond which the run's timings are flagged.
+PROBE_SPREAD_LIMIT = 1.25
+
+
+def speed_probe(repeats: int = 5) -> float:
+    """Milliseconds for the probe's fixed work, the fastest of ``repeats``: the host's speed now.
+
+    On a virtual machine whose host runs other guests, the same work takes up to twice as long
+    from one minute to the next (measured on this machine: 0.25 to 0.47 s for one loop), which
+    neither the load average nor the process's CPU time shows. The bench runs the probe before
+    each section, so a figure can be read against the speed it was measured at."""
+    import time
+
+    import numpy as np
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((90, 90)) + 90 * np.eye(90)  # the size of an axle's tangent
+    b = rng.standard_normal(90)
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        s = 0
+        for i in range(PROBE_LOOP):
+            s += i * i
+        for _ in range(PROBE_SOLVES):
+            np.linalg.solve(A, b)
+        best = min(best, time.perf_counter() - t)
+    return 1e3 * best
+
+
+def probe_summary(probes: dict) -> dict:
+    """``{section: probe ms}`` -> the spread over the run and whether it is beyond the limit."""
+    vals = [v for v in probes.values() if v]
+    if not vals:
+        return {"probes_ms": probes}
+    spread = max(vals) / min(vals)
+    return {"probes_ms": probes, "fastest_ms": min(vals), "slowest_ms": max(vals), "spread": spread,
+            "spread_limit": PROBE_SPREAD_LIMIT, "steady": spread <= PROBE_SPREAD_LIMIT}

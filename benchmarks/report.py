@@ -213,6 +213,17 @@ def _table(headers, rows):
     return "\n".join(out)
 
 
+def host_speed_lines(machine: dict, what: str) -> list:
+    """One line on the host's speed over the run (benchmarks.machine.speed_probe), if probed."""
+    h = machine.get("host_speed") or {}
+    if not h.get("fastest_ms"):
+        return []
+    verdict = ("steady" if h.get("steady") else
+               f"NOT steady (over {h.get('spread_limit')}x): timings of this run vary with the host, not the code")
+    return [f"host speed ({what}): probe {h['fastest_ms']:.0f}-{h['slowest_ms']:.0f} ms before the sections "
+            f"and at the end, spread {h['spread']:.2f}x, {verdict}"]
+
+
 def text(results) -> str:
     L = []
     m = results.get("machine", {})
@@ -224,6 +235,9 @@ def text(results) -> str:
              f"scipy {m.get('scipy')}; BLAS {bl.get('name', blas.get('source'))} {bl.get('version', '')}; "
              f"load average {_f((m.get('load_average_at_start') or [None])[0], '.2f')} at start, "
              f"{_f((m.get('load_average_at_end') or [None])[0], '.2f')} at end")
+    L.extend(host_speed_lines(m, "machine"))
+    for sec, mm in sorted((results.get("merged") or {}).items()):
+        L.extend(host_speed_lines(mm.get("machine") or {}, f"section {sec} (run separately)"))
     s = results.get("solver", {})
     L.append(f"solver: commit {s.get('git_commit')}{' + local changes' if s.get('solver_tree_modified') else ''}; "
              f"compiled kernel {s.get('kernel.AVAILABLE', s.get('kernel_module'))}; solve_batch "
@@ -373,7 +387,8 @@ def markdown(results) -> str:
          f"{results.get('duration_s', 0):.0f} s. Machine: {m.get('cpu')}, {m.get('cores')} cores, "
          f"Python {m.get('python')}, numpy {m.get('numpy')}, scipy {m.get('scipy')}, "
          f"BLAS {blas.get('name', '?')} {blas.get('version', '')}; load average {la('load_average_at_start')} "
-         f"at start, {la('load_average_at_end')} at end (shared machine: other jobs ran meanwhile).", ""]
+         f"at start, {la('load_average_at_end')} at end (shared machine: other jobs ran meanwhile).",
+         *[line[0].upper() + line[1:] + "." for line in host_speed_lines(m, "the full run")], ""]
     for sec, mm in sorted((results.get("merged") or {}).items()):
         L[-1:-1] = [f"The `{sec}` section was measured separately (`python -m benchmarks --only {sec}`): "
                     f"{(mm.get('date') or '?')[:10]}, commit `{mm.get('git_commit')}`, "

@@ -26,6 +26,12 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     m = res["machine"]
     for k in ("cpu", "cores", "python", "numpy", "blas", "date"):
         assert m.get(k) is not None, k
+    # the host's speed is probed before every section run and at the end
+    h = m["host_speed"]
+    assert set(h["probes_ms"]) == {s for s in res["section_s"]} | {"end"}
+    assert 0 < h["fastest_ms"] <= h["slowest_ms"] and h["spread"] >= 1.0
+    assert h["steady"] == (h["spread"] <= h["spread_limit"])
+    assert "host speed" in p.stdout
 
     # agreement of the two solvers: compared somewhere in every solving section, all within tolerance
     ag = res["agreement"]
