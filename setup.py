@@ -10,6 +10,7 @@ import subprocess
 import sys
 
 from setuptools import find_packages, setup
+from setuptools.command.develop import develop as _develop
 from setuptools.command.install_lib import install_lib as _install_lib
 
 PACKAGE = "virtual_kc"
@@ -37,45 +38,62 @@ if _layouts:
     data_files.append(("share/%s/foxglove" % PACKAGE, _layouts))
 
 
-class install_lib(_install_lib):
-    """Install the Python package, then compile the solver kernel into the installed copy's numba
-    cache (``<site-packages>/virtual_kc/solver/__pycache__``, ~30 s once per build), so that the
-    first ``ros2 run virtual_kc rig`` after ``colcon build`` loads it instead of compiling.
+def compile_kernels(command, site):
+    """Compile the solver kernel into the numba cache of the package imported from ``site`` (the
+    folder that holds ``virtual_kc/``): ~30 s once per build, so that the first ``ros2 run
+    virtual_kc rig`` loads it instead of compiling. Returns the cache files it added.
 
     numba keys the cache by the content of kernel.py, the numba version, the Python version and
-    the CPU (virtual_kc/solver/kernel_cache.py), so it serves this machine's install; elsewhere
+    the CPU (virtual_kc/solver/kernel_cache.py), so it serves this machine's build; elsewhere
     the first run compiles, and says so. VIRTUAL_KC_NO_KERNEL_CACHE=1 skips this step (e.g.
     when building for another machine). A failure here warns and never fails the build."""
+    if os.environ.get("VIRTUAL_KC_NO_KERNEL_CACHE", "") not in ("", "0"):
+        return []
+    site = os.path.abspath(site)
+    model = os.path.abspath(os.path.join("config", "double_wishbone.yaml"))
+    cache = os.path.join(site, PACKAGE, "solver", "__pycache__")
+    before = set(glob(os.path.join(cache, "*.nb[ic]")))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([site] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
+    # cwd = site: `python -m` puts it first on sys.path, so the copy there is imported (and
+    # cached), not another one on the path
+    proc = subprocess.run([sys.executable, "-m", PACKAGE + ".solver.kernel_cache", "--model", model],
+                          cwd=site, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True)
+    text = (proc.stdout + proc.stderr).strip()
+    if proc.returncode != 0:
+        command.warn("could not compile the solver kernel now (the first run will): " + text[-600:])
+    elif text:
+        command.announce(text.splitlines()[-1], level=2)
+    return sorted(set(glob(os.path.join(cache, "*.nb[ic]"))) - before)
+
+
+class install_lib(_install_lib):
+    """Install the Python package, then compile the solver kernel into the installed copy's numba
+    cache (``<site-packages>/virtual_kc/solver/__pycache__``): see :func:`compile_kernels`."""
 
     def run(self):
         super().run()
-        self._kernel_cache = []
-        if os.environ.get("VIRTUAL_KC_NO_KERNEL_CACHE", "") not in ("", "0"):
-            return
-        site = os.path.abspath(self.install_dir)
-        model = os.path.abspath(os.path.join("config", "double_wishbone.yaml"))
-        cache = os.path.join(site, PACKAGE, "solver", "__pycache__")
-        before = set(glob(os.path.join(cache, "*.nb[ic]")))
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join([site] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
-        # cwd = the install: `python -m` puts it first on sys.path, so the installed copy is
-        # imported (and cached), not the sources in this directory
-        proc = subprocess.run([sys.executable, "-m", PACKAGE + ".solver.kernel_cache", "--model", model],
-                              cwd=site, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True)
-        text = (proc.stdout + proc.stderr).strip()
-        if proc.returncode != 0:
-            self.warn("could not compile the solver kernel now (the first run will): " + text[-600:])
-        elif text:
-            self.announce(text.splitlines()[-1], level=2)
-        self._kernel_cache = sorted(set(glob(os.path.join(cache, "*.nb[ic]"))) - before)
+        self._kernel_cache = compile_kernels(self, self.install_dir)
 
     def get_outputs(self):
         # recorded (--record) with the rest of the install
         return super().get_outputs() + list(getattr(self, "_kernel_cache", []))
 
 
+class develop(_develop):
+    """``colcon build --symlink-install`` runs ``setup.py develop`` (no install_lib): the package
+    is imported from the build folder's link to the sources, so the kernel is compiled into the
+    sources' numba cache (``virtual_kc/solver/__pycache__``), as ``make venv`` does for a
+    checkout: see :func:`compile_kernels`."""
+
+    def run(self):
+        super().run()
+        if not self.uninstall:
+            compile_kernels(self, self.egg_path or os.getcwd())
+
+
 setup(
     name=PACKAGE,
-    cmdclass={"install_lib": install_lib},
+    cmdclass={"install_lib": install_lib, "develop": develop},
     version=VERSION,
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
     # the Fast DDS participant profile of the rig and replay (virtual_kc/ros/discovery.py)

@@ -31,7 +31,11 @@ def _yaml_names(folder: Path):
 @pytest.fixture(scope="module")
 def ws(tmp_path_factory):
     """A colcon workspace with the package built; returns a dict of useful paths."""
-    root = tmp_path_factory.mktemp("colcon")
+    return _built_workspace(tmp_path_factory.mktemp("colcon"))
+
+
+def _built_workspace(root, *build_args):
+    """A copy of the package in ``root``/ws/src, built there by colcon with ``build_args``."""
     ws = root / "ws"
     src = ws / "src" / PKG
     src.mkdir(parents=True)
@@ -60,7 +64,7 @@ def ws(tmp_path_factory):
         env.pop(var, None)
     env["COLCON_HOME"] = str(root / "colcon_home")  # ignore the user's colcon defaults
     proc = subprocess.run(
-        [str(colcon), "--log-base", "log", "build", "--packages-select", PKG,
+        [str(colcon), "--log-base", "log", "build", "--packages-select", PKG, *build_args,
          "--event-handlers", "console_cohesion+", "summary+"],
         cwd=ws, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=600)
     output = proc.stdout + proc.stderr
@@ -176,10 +180,9 @@ def test_installed_side_process_and_fastdds_profile(ws):
     assert applied.split()[0] == "True", proc.stdout + proc.stderr
 
 
-def test_installed_package_finds_its_compiled_kernel(ws):
-    """colcon build compiled the solver kernel into the install (setup.py install_lib): the first
-    solve of a fresh process, a whole lateral run, loads every kernel from numba's cache in the
-    installed package and compiles none (numba's dispatcher statistics, not a timing)."""
+def _first_run_kernel_use(ws) -> dict:
+    """A whole lateral run, the first of a fresh process from an empty folder of the sourced
+    workspace: numba's dispatcher statistics, where the cache is, and its state before."""
     empty = ws["root"] / "empty_cwd_kernel"
     empty.mkdir()
     code = ("import json, tempfile\n"
@@ -192,7 +195,14 @@ def test_installed_package_finds_its_compiled_kernel(ws):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     import json
 
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_installed_package_finds_its_compiled_kernel(ws):
+    """colcon build compiled the solver kernel into the install (setup.py install_lib): the first
+    solve of a fresh process, a whole lateral run, loads every kernel from numba's cache in the
+    installed package and compiles none (numba's dispatcher statistics, not a timing)."""
+    out = _first_run_kernel_use(ws)
     site = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}"))
     assert len(site) == 1 and Path(out["dir"]) == site[0] / "solver" / "__pycache__", out["dir"]
     assert out["before"] == "cached", out
@@ -202,3 +212,16 @@ def test_installed_package_finds_its_compiled_kernel(ws):
     # the cache files are part of the install: colcon's record lists them (uninstall removes them)
     record = (ws["ws"] / "build" / PKG / "install.log").read_text().splitlines()
     assert any(line.endswith(".nbi") and "/solver/__pycache__/kernel.newton_kernel" in line for line in record)
+
+
+def test_symlink_install_finds_its_compiled_kernel(tmp_path_factory):
+    """``colcon build --symlink-install`` (setup.py develop: the package is imported from the
+    build folder's link to the sources) compiles the kernel too (setup.py develop), into the
+    sources' cache: the first run of the sourced workspace compiles nothing."""
+    ws = _built_workspace(tmp_path_factory.mktemp("colcon_symlink"), "--symlink-install")
+    out = _first_run_kernel_use(ws)
+    assert Path(out["dir"]).resolve() == (ws["src"] / PKG / "solver" / "__pycache__").resolve(), out["dir"]
+    assert out["before"] == "cached", out
+    stats = out["stats"]
+    assert sum(k["cache_misses"] for k in stats.values()) == 0, f"compiled at run time: {stats}"
+    assert stats["newton_kernel"]["cache_hits"] >= 1, stats
