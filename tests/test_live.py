@@ -200,3 +200,31 @@ def test_an_axle_takes_per_wheel_commands():
         assert rec.channels[k] == pytest.approx(ref.channels[k], abs=1e-9)
     with pytest.raises(CommandError, match="wheel prefix 'rear_left'"):
         live.parse(["input/rear_left.Fy_N"], [1.0])
+
+
+@pytest.mark.parametrize("model_file", ["double_wishbone.yaml", "double_wishbone_axle.yaml"])
+def test_poses_published_on_equilibrium_are_the_bytes_of_the_whole_answer(model_file):
+    """The live rig publishes the wheel poses from ``on_equilibrium``, before the record exists:
+    called once per converged, equilibrium-checked command with that command's index, and
+    ``pose_parts`` of its result give the very CDR bytes the whole step's messages carry (the
+    recording and the live topics agree). A command that does not converge calls nothing."""
+    m = load_model(model_file)
+    s = LiveSolver(m, compliance=False)
+    ctx = rm.PublishContext(clock=rm.CommandClock())
+    layout = rm.layout_of_model(m)
+    calls = []
+    for k, fy in enumerate((1500.0, -2500.0)):
+        ctx.clock.set(s.index, 1_000_000_000 + 7 * k)
+        rec = s.solve(s.parse(["input/Fz_N", "input/Fy_N"], [FZ, fy]),
+                      on_equilibrium=lambda i, res: calls.append((i, ctx.serialized_poses(
+                          i, res.wheel_centre_mm, res.wheel_rotation, res.wheel_states, **layout))))
+        assert rec.ok and len(calls) == k + 1 and calls[-1][0] == rec.index == k
+        whole = {t: cdr for t, _, cdr in ctx.serialized_for(rec, n_steps=0, **layout)}
+        poses = calls[-1][1]
+        expected = [f"{w.name}/wheel/pose" for w in m.wheels] if m.is_axle else ["wheel/pose"]
+        assert [t for t, _, _ in poses] == expected
+        for t, msgtype, cdr in poses:
+            assert msgtype == "geometry_msgs/msg/PoseStamped" and cdr == whole[t], t
+    bad = s.solve(s.parse(["input/Fz_N", "input/Fy_N"], [FZ, -100e3]),
+                  on_equilibrium=lambda i, res: calls.append(i))
+    assert not bad.converged and len(calls) == 2

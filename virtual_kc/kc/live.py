@@ -35,11 +35,13 @@ import math
 from dataclasses import dataclass, replace
 from typing import Iterable, Mapping, Sequence as Seq
 
+import numpy as np
+
 from ..errors import VirtualKCError
 from ..solver import SolverOptions, solve
 from .runner import LoadPlan, _compliance_function, compliance_of
 from .sequence import INPUTS, WHEEL_INPUT_KINDS, Sequence, _did_you_mean, input_spec, sequence_from_text
-from .stream import StepRecord, step_record
+from .stream import EQUILIBRIUM_TOLERANCE, StepRecord, step_record
 
 COMMAND_PREFIX = "input/"
 LIVE_PHASE = "live"
@@ -228,14 +230,23 @@ class LiveSolver:
         return command_inputs(names, values, self.inputs, rack=self._rack, wheel_pad=self.wheel_pad)
 
     def solve(self, inputs: Mapping[str, float], label: str | None = None, *,
-              defer_compliance: bool = False) -> StepRecord:
+              defer_compliance: bool = False, on_equilibrium=None) -> StepRecord:
         """Solve one parsed command; the record's ``converged`` says whether it is an answer.
 
         ``defer_compliance``: leave ``compliance_6x6`` out (None) for now; :meth:`with_compliance`
-        adds it (the live rig publishes the pose first, then completes the record)."""
+        adds it (the live rig publishes the pose first, then completes the record).
+        ``on_equilibrium(index, result)``: called with the record's index and the
+        :class:`~virtual_kc.solver.result.SolveResult` as soon as the solve converged, passed
+        the global equilibrium check of every record (:func:`~virtual_kc.kc.stream.step_record`)
+        and gave a finite pose of every wheel, before the rest of the record (channels, geometry
+        metrics, element states) is made: the live rig publishes the wheel poses then."""
         load = self._plan.load_case(inputs, LOAD_AT)
         res = solve(self.model, load, start=self.last, options=self._options)
         index = self.index
+        if on_equilibrium is not None and res.converged and res.equilibrium_error() <= EQUILIBRIUM_TOLERANCE:
+            wheels = res.wheel_states
+            if all(np.isfinite(w.centre_mm).all() and np.isfinite(w.rotation).all() for w in wheels.values()):
+                on_equilibrium(index, res)
         rec = step_record(index, label or f"command/{index}", LIVE_PHASE,
                           {n: float(inputs[n]) for n in self.inputs}, res,
                           compliance=None if defer_compliance else compliance_of(self._comp, res),

@@ -8,9 +8,10 @@ documents the topics, names, QoS and figures.
 
 Per command (a ``sensor_msgs/JointState`` on ``command``, handled in the executor's thread as it
 arrives): parse and check it, solve it, publish the answer on the per-step topics stamped with the
-command's ``header.stamp`` (``wheel/pose`` and ``wheel/channels`` first; ``geometry`` at most
-``geometry_rate`` times a second of command stamps), then record the command and the answer in the
-run folder's MCAP and the answer's row in ``results.csv``. A command that is not valid, or that
+command's ``header.stamp`` (``wheel/pose`` as soon as the equilibrium is found and passes the
+global equilibrium check, before the rest of the record is made; then ``wheel/channels``; then the
+rest, ``geometry`` at most ``geometry_rate`` times a second of command stamps), then record the
+command and the answer in the run folder's MCAP and the answer's row in ``results.csv``. A command that is not valid, or that
 raises in the solver, gets a ``status`` of level ERROR (``virtual_kc/command``, the reason) and
 changes nothing; one that does not converge gets the usual ERROR ``virtual_kc/step`` status and
 the next command starts again from the last converged state.
@@ -57,7 +58,8 @@ class LiveRig:
         from virtual_kc.sinks.csv_sink import CsvSink
         from virtual_kc.sinks.mcap_sink import make_mcap_sink
         from virtual_kc.sinks.ros_messages import (COMMAND_TOPIC, CommandClock, PublishContext,
-                                                   command_qos, live_qos, setup_text, topic_specs)
+                                                   command_qos, layout_of_model, live_qos, setup_text,
+                                                   topic_specs)
         from virtual_kc.sinks.ros_sink import RosPublisherSink
 
         self.node = node
@@ -76,6 +78,7 @@ class LiveRig:
         self.command_qos = command_qos()
         # n_steps=0: a session of unknown length (status progress "k", not "k/n"); the same value
         # for both sinks, so that they share each step's serialized messages
+        self._layout = layout_of_model(model)
         self.ros = RosPublisherSink(node, model=model, n_steps=0, setup=setup, context=ctx,
                                     qos=qos, first=("wheel/pose", "wheel/channels"),
                                     ack_timeout_s=2.0)
@@ -193,9 +196,11 @@ class LiveRig:
                 self._reject(stamp, data, str(e), count)
                 return
             self.clock.set(self.solver.index, stamp)
+            early = []  # the wheel poses published as soon as the equilibrium was checked
             try:
-                step = self.solver.solve(inputs, defer_compliance=True)
-                self.ros.write_first(step)  # the pose and channels: what the bench waits for
+                step = self.solver.solve(inputs, defer_compliance=True,
+                                         on_equilibrium=lambda index, res: early.extend(self._publish_poses(index, res)))
+                self.ros.write_first(step)  # the channels (the poses went out already)
                 step = self.solver.with_compliance(step)
             except Exception as e:  # noqa: BLE001 - a solver exception: report it, keep serving
                 self._reject(stamp, data, f"command: the solver raised {type(e).__name__}: {e}",
@@ -205,11 +210,24 @@ class LiveRig:
             self._record_command(stamp, data)
             if self.mcap is not None:
                 self.mcap.write(step)
+                if early and not step.ok:
+                    # published, but the record is not (a non-finite channel): the recording
+                    # still holds every message that went out
+                    for rel, msgtype, cdr in early:
+                        self.mcap.write_serialized(rel, msgtype, cdr, stamp)
             self.csv.write(step)
             if step.ok:
                 self.answered += 1
             else:
                 self.failed += 1
+
+    def _publish_poses(self, index: int, res) -> list:
+        """Publish the wheel poses of an equilibrium found and checked (LiveSolver's
+        ``on_equilibrium``), before its record is made: the answer a bench waits for."""
+        poses = self.context.serialized_poses(index, res.wheel_centre_mm, res.wheel_rotation, res.wheel_states,
+                                              **self._layout)
+        self.ros.publish_early(index, poses)
+        return poses
 
     def _record_command(self, stamp: int, data: bytes) -> None:
         from virtual_kc.sinks.ros_messages import COMMAND_TOPIC

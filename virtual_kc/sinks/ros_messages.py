@@ -87,7 +87,8 @@ __all__ = [
     "command_status_message", "live_qos",
     "DEFAULT_NAMESPACE", "DEFAULT_PERIOD_NS", "FRAME_ID", "FRAMES", "LOAD_FRAME", "ROW_STATUS",
     "STEP_STATUS", "SETUP_QOS", "SETUP_TOPIC", "STATUS_TOPIC", "PublishContext", "StepClock",
-    "TopicSpec", "current_context", "hold_signals", "layout_of_model", "row_of_step", "safe_name", "setup_message",
+    "TopicSpec", "current_context", "hold_signals", "layout_of_model", "pose_parts", "row_of_step", "safe_name",
+    "setup_message",
     "setup_text", "si", "stamp_msg", "step_messages", "step_qos", "topic_specs", "use_context",
 ]
 
@@ -317,6 +318,15 @@ class PublishContext:
         """``step_messages`` of ``step`` (of :meth:`parts_for`), made once per step."""
         return self._render("messages", step, layout,
                             lambda parts: [(t, part_message(k, d)) for t, k, d in parts])
+
+    def serialized_poses(self, index: int, wheel_centre_mm, wheel_rotation, wheels: Mapping,
+                         **layout: Any) -> list[tuple[str, str, bytes]]:
+        """The CDR of :func:`pose_parts` for step ``index`` (stamped by this run's clock): the
+        bytes :meth:`serialized_for` gives the same poses in the whole step."""
+        from virtual_kc.sinks.cdr import encode_parts
+
+        return encode_parts(pose_parts(wheel_centre_mm, wheel_rotation, wheels, stamp=self.clock.stamp_ns(int(index)),
+                                       frame_id=self.frame_id, **layout))
 
     def serialized_for(self, step: Any, only: frozenset | None = None,
                        **layout: Any) -> list[tuple[str, str, bytes]]:
@@ -689,6 +699,28 @@ def _geometry_parts(step: Any, rod_names: Sequence[str], bushing_names: Sequence
 MARKER_ARROW, MARKER_CYLINDER, MARKER_LINE_LIST, MARKER_SPHERE_LIST = 0, 3, 5, 7
 
 
+def _pose_part(topic: str, stamp: tuple, frame_id: str, centre_mm, rotation) -> tuple:
+    """The ``pose`` part of a wheel: its centre (mm -> m) and carrier orientation."""
+    q = _quat_of(rotation)
+    c = np.asarray(centre_mm, dtype=float) * _MM
+    return (topic, "pose", (stamp, frame_id, (float(c[0]), float(c[1]), float(c[2])), tuple(float(v) for v in q)))
+
+
+def pose_parts(wheel_centre_mm, wheel_rotation, wheels: Mapping, *, stamp, frame_id: str = FRAME_ID,
+               axle_wheels: Sequence[str] = (), **_layout: Any) -> list:
+    """The wheel pose parts alone, as :func:`step_parts` makes them (the same values give the
+    same parts, so the same bytes): ``wheel/pose`` of a single corner (``wheel_centre_mm``,
+    ``wheel_rotation``), or ``<wheel>/wheel/pose`` of each of an axle's ``axle_wheels`` (their
+    :class:`~virtual_kc.solver.result.WheelState` in ``wheels``). The live rig publishes them
+    as soon as a command's equilibrium is found and checked, before the rest of its record is
+    made; the other layout keywords are accepted and ignored."""
+    stamp = _stamp_pair(stamp)
+    if axle_wheels:
+        return [_pose_part(f"{w}/wheel/pose", stamp, frame_id, wheels[w].centre_mm, wheels[w].rotation)
+                for w in axle_wheels]
+    return [_pose_part("wheel/pose", stamp, frame_id, wheel_centre_mm, wheel_rotation)]
+
+
 def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Sequence[str],
                rod_names: Sequence[str], n_steps: int | None = None,
                wheel_radius_m: float = 0.32, wheel_width_m: float = 0.205,
@@ -720,9 +752,7 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
     if not ok:
         return out
     def pose_part(topic, centre_mm, rotation):
-        q = _quat_of(rotation)
-        c = np.asarray(centre_mm, dtype=float) * _MM
-        return (topic, "pose", (stamp, frame_id, (float(c[0]), float(c[1]), float(c[2])), tuple(float(v) for v in q)))
+        return _pose_part(topic, stamp, frame_id, centre_mm, rotation)
 
     def joints_part(topic, items, with_inputs=True):
         keys, vals = [], []

@@ -113,6 +113,7 @@ class RosPublisherSink:
         self._first = {rel: k for k, rel in enumerate(first)}
         self._first_set = frozenset(first)
         self._early_index = None  # the step whose first topics write_first published
+        self._early_sent = (None, frozenset())  # (step index, the first topics publish_early published)
         self._pubs: dict[str, Any] = {}
         self._open = False
         self._closed = False
@@ -243,19 +244,41 @@ class RosPublisherSink:
             if delay <= 0 or not self._repaced.wait(delay):
                 return
 
-    def write_first(self, step: Any) -> None:
-        """Publish the ``first`` topics of ``step`` now; the next ``write`` of the same step
-        index publishes the rest (the live rig: the pose goes out before the record is
-        complete; ``wheel/pose`` and ``wheel/channels`` do not depend on what is added)."""
+    def publish_early(self, index: int, serialized) -> None:
+        """Publish ``[(relative_topic, msgtype, cdr), ...]`` of ``first`` topics for step
+        ``index`` before its record exists (the live rig: the wheel poses, as soon as the
+        command's equilibrium is found and checked,
+        :meth:`~virtual_kc.sinks.ros_messages.PublishContext.serialized_poses`); the
+        ``write_first`` and ``write`` of that index do not publish them again."""
         if not self._open:
             raise RuntimeError("RosPublisherSink is not open")
-        early = self.context.serialized_for(step, only=self._first_set, n_steps=self.n_steps,
-                                            **self._layout)
+        rels = [rel for rel, _, _ in serialized]
+        if not set(rels) <= self._first_set:
+            raise ValueError(f"publish_early: only the first topics {sorted(self._first_set)}, got {rels}")
+        with hold_signals():
+            for rel, _msgtype, cdr in serialized:
+                self._pubs[rel].publish(cdr)
+            index = int(index)
+            done = self._early_sent[1] if self._early_sent[0] == index else frozenset()
+            self._early_sent = (index, done | frozenset(rels))
+
+    def write_first(self, step: Any) -> None:
+        """Publish the ``first`` topics of ``step`` now (those :meth:`publish_early` has not);
+        the next ``write`` of the same step index publishes the rest (the live rig: the pose and
+        channels go out before the record is complete; ``wheel/pose`` and ``wheel/channels`` do
+        not depend on what is added)."""
+        if not self._open:
+            raise RuntimeError("RosPublisherSink is not open")
+        index = int(step.index)
+        sent = self._early_sent[1] if self._early_sent[0] == index else frozenset()
+        todo = self._first_set - sent
+        early = self.context.serialized_for(step, only=todo, n_steps=self.n_steps,
+                                            **self._layout) if todo else []
         early.sort(key=lambda d: self._first[d[0]])
         with hold_signals():
             for rel, _msgtype, cdr in early:
                 self._pubs[rel].publish(cdr)
-            self._early_index = int(step.index)
+            self._early_index = index
 
     def publish_serialized(self, relative_topic: str, data: bytes) -> None:
         """Publish one message outside the step stream (CDR bytes) on one of the rig's topics:
