@@ -32,7 +32,7 @@ millimetres are converted at this boundary. Channels keep the unit named in thei
 Batching: the per-step rows are buffered and sent with ``send_columns``, one call per entity for
 a batch of steps, instead of about 32 ``log`` calls per step (what is recorded, entity by entity
 and step by step, is the same). In ``file`` mode a batch is sent every ``batch_steps`` steps
-(default 64) or when its oldest step is ``batch_age_s`` old (default 1 s), and at ``close()``; in
+(default 256) or when its oldest step is ``batch_age_s`` old (default 1 s), and at ``close()``; in
 the live modes every step is sent at once. A process killed with SIGKILL thus loses, besides
 what Rerun had not written yet, at most one batch of steps of the ``.rrd``.
 """
@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import time
+from array import array
 import uuid
 import warnings
 from collections.abc import Mapping, Sequence
@@ -155,6 +156,35 @@ class _Rows:
             self.exact.clear()
 
 
+class _ScalarRows:
+    """The buffered rows of one scalar series (a channel, an input, a solver figure): the steps
+    and the values as machine arrays (8 bytes a value, not a tuple and a float object each;
+    a series per channel, ~150 of them, is most of what a batch buffers)."""
+
+    __slots__ = ("steps", "values")
+
+    def __init__(self) -> None:
+        self.steps = array("q")
+        self.values = array("d")
+
+    def columns(self) -> list:
+        return list(rr.Scalars.columns(scalars=np.frombuffer(self.values, dtype=np.float64)))
+
+    def clear(self) -> None:
+        self.steps = array("q")
+        self.values = array("d")
+
+
+#: ``file`` mode: send the buffered steps when this many are buffered (or the oldest is
+#: ``batch_age_s`` old). Every batch is at least one Rerun chunk per entity (~190), and Rerun's
+#: file writer keeps what it knows of every chunk in memory until it writes the footer at close:
+#: the memory of a run grows by 2.1 KB a step with 64-step batches, 0.7 KB with 256 and 1.3 KB
+#: with 1,024 (larger batches are split into more chunks again and allocate more at a time;
+#: measured over 10,000 steps of the double wishbone). The .rrd is smaller too (2.7 MB per 1,000
+#: steps instead of 3.4).
+FILE_BATCH_STEPS = 256
+
+
 class RerunSink:
     """Rerun sink over the StepRecord stream; see the module docstring for what is logged.
 
@@ -172,7 +202,8 @@ class RerunSink:
         The ``DesignGeometry`` to draw and to exaggerate around.
     batch_steps, batch_age_s
         Send the buffered steps when this many are buffered or the oldest is this old (see the
-        module docstring). Default: 64 steps and 1 s in ``file`` mode, every step otherwise.
+        module docstring). Default: :data:`FILE_BATCH_STEPS` steps and 1 s in ``file`` mode,
+        every step otherwise.
 
     Uses its own ``rr.RecordingStream`` (never the global one), so several sinks can coexist.
     ``close()`` flushes and disconnects, which writes the ``.rrd`` footer; it is idempotent and
@@ -224,7 +255,7 @@ class RerunSink:
         self._closed = False
 
         if batch_steps is None:
-            batch_steps = 64 if mode == "file" else 1
+            batch_steps = FILE_BATCH_STEPS if mode == "file" else 1
         if int(batch_steps) < 1:
             raise ValueError(f"batch_steps must be >= 1, got {batch_steps!r}")
         self.batch_steps = int(batch_steps)
@@ -250,7 +281,7 @@ class RerunSink:
         )
         self._wheel_q0_inv = _quat_inv(self._wheel_q0)
         # Per-step rows, buffered until sent (one send_columns per entity per batch).
-        self._rows: dict[str, _Rows] = {}
+        self._rows: dict[str, _Rows | _ScalarRows] = {}
         self._pending = 0
         self._pending_since = 0.0
         self._bushing_cache: tuple | None = None  # (order, design positions or None per row)
@@ -460,9 +491,9 @@ class RerunSink:
                 else f"solver/{name}"
         rows = self._rows.get(entity)
         if rows is None:
-            rows = self._rows[entity] = _Rows(rr.Scalars, {}, ("scalars",))
+            rows = self._rows[entity] = _ScalarRows()
         rows.steps.append(step)
-        rows.fields["scalars"].append((value,))
+        rows.values.append(value)
 
     def _send_rows(self) -> None:
         """Send every buffered row: one ``send_columns`` per entity."""
@@ -474,7 +505,8 @@ class RerunSink:
             if not rows.steps:
                 continue
             try:
-                rec.send_columns(entity, indexes=[rr.TimeColumn(STEP_TIMELINE, sequence=rows.steps)],
+                rec.send_columns(entity, indexes=[rr.TimeColumn(STEP_TIMELINE, sequence=np.asarray(rows.steps,
+                                                                                                   dtype=np.int64))],
                                  columns=rows.columns())
             finally:
                 rows.clear()
