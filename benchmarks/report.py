@@ -156,7 +156,9 @@ def targets(results) -> list:
             + f"; on 2 unshared cores (workers' CPU time) {st['full_100k_unshared_estimate_s']:.0f} s")
         sp = st["speedup_2_workers"]
         add("study: 2 workers vs --serial", ">= 1.8x", sp, sp >= 1.8, unit="x",
-            note=f"wall-clock throughput; from CPU time {st['speedup_2_workers_cpu']:.2f}x")
+            note=f"wall-clock throughput, median of {len(st.get('pairs') or [1])} alternating pairs"
+                 + (f" ({', '.join(f'{p_['ratio']:.2f}' for p_ in st['pairs'])})" if st.get("pairs") else "")
+                 + f"; from CPU time {st['speedup_2_workers_cpu']:.2f}x")
         chunk_ms = f["chunk_size"] * (f["steady_cpu_ms_per_variant"] or 0.0)
         ov = st["overhead"]["ms_per_task"]
         add("study: scheduler round trip per chunk", "< 5 % of a chunk", ov, (ov < 0.05 * chunk_ms) if chunk_ms else None,

@@ -10,7 +10,8 @@ variant):
   the compute phase, from the first chunk submitted to the last written; the cluster's start-up,
   the workers' warm-up included, and its stop reported apart), target 2 workers >= 1.8x serial;
   4,000 variants in the engine's default chunks for that size (125: 32 chunks), the same
-  boundaries for every backend;
+  boundaries for every backend; serial and 2 workers run in three alternating pairs and the
+  median of the pairs' ratios is the figure (the host's speed drifts between runs);
 - the scheduler overhead per chunk: the round trip of an empty task on the running cluster, and
   the part of the compute phase not spent inside chunks;
 - the full study (default 100,000 variants, the target: <= 5 min with 2 local workers) and a
@@ -29,6 +30,9 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+
+PAIRS = 3  # serial / 2-worker pairs of the comparison (the full run)
 
 
 def _study(n: int, chunk: int | None = None):
@@ -103,11 +107,29 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
         # a property of the small comparison, not of the engine (the 100k study has 200)
         cmp_chunk = default_chunk_size(n_cmp)
         s = _study(n_cmp, cmp_chunk)
-        res["serial"] = _throughput(run_study(s, backend="serial", out_dir=d / "serial", progress=False,
-                                              report=False), n_cmp)
-        for w in ((2,) if smoke else (1, 2)):
-            res[f"local_{w}"] = _throughput(run_study(s, backend="local", workers=w, out_dir=d / f"local{w}",
-                                                      progress=False, report=False, log=lambda m: None), n_cmp)
+        # serial and 2 workers in PAIRS alternating pairs, the ratio of each pair taken: the host's
+        # speed drifts by up to 2x over minutes (benchmarks.machine.speed_probe), so one serial
+        # run against one 2-worker run a minute later measures the host as much as the engine;
+        # the pair with the median ratio is reported as "serial" and "local_2"
+        from .machine import speed_probe
+        pairs = []
+        for k in range(1 if smoke else PAIRS):
+            probe = speed_probe()
+            ser = _throughput(run_study(s, backend="serial", out_dir=d / f"serial{k}", progress=False,
+                                        report=False), n_cmp)
+            two = _throughput(run_study(s, backend="local", workers=2, out_dir=d / f"local2_{k}", progress=False,
+                                        report=False, log=lambda m: None), n_cmp)
+            pairs.append({"serial": ser, "local_2": two, "ratio": two["variants_per_s"] / ser["variants_per_s"],
+                          "probe_ms_before": probe, "probe_ms_after": speed_probe()})
+        mid = sorted(pairs, key=lambda p: p["ratio"])[len(pairs) // 2]
+        res["serial"], res["local_2"] = mid["serial"], mid["local_2"]
+        res["pairs"] = [{"serial_variants_per_s": p["serial"]["variants_per_s"],
+                         "local_2_variants_per_s": p["local_2"]["variants_per_s"], "ratio": p["ratio"],
+                         "probe_ms_before": p["probe_ms_before"], "probe_ms_after": p["probe_ms_after"]}
+                        for p in pairs]
+        if not smoke:
+            res["local_1"] = _throughput(run_study(s, backend="local", workers=1, out_dir=d / "local1",
+                                                   progress=False, report=False, log=lambda m: None), n_cmp)
         res["overhead"] = _empty_task_overhead_ms(2, 50 if smoke else 500)
         full = _study(n_full)
         out = run_study(full, backend="local", workers=2, out_dir=d / "full", progress=False, report=True,
@@ -116,8 +138,7 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
         eng = out.summary["engine"]
         in_chunks = res["full"]["in_chunks_s"] / res["full"]["workers"]
         res["full"]["not_in_chunks_per_chunk_ms"] = 1e3 * max(0.0, eng["compute_s"] - in_chunks) / eng["chunks"]
-    ser, two = res["serial"]["variants_per_s"], res["local_2"]["variants_per_s"]
-    res["speedup_2_workers"] = two / ser
+    res["speedup_2_workers"] = mid["ratio"]  # the median of the pairs' ratios
     if "local_1" in res:
         res["speedup_1_worker"] = res["local_1"]["variants_per_s"] / ser
     f = res["full"]

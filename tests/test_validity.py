@@ -372,3 +372,36 @@ def test_live_status_topic_is_warn_with_the_reason(tmp_path, ros_env):
     assert steps == ["step 0 design OK converged", "step 1 rebound_60 OK converged",
                      f"step 2 rebound_900 WARN converged; outside the model's validity "
                      f"({len(kinds_of_text(warnings))}): {warnings}"], out
+
+
+def test_the_in_range_shortcut_gives_what_the_direction_by_direction_check_gives(monkeypatch):
+    """step_warnings first compares every deflection with the intersection of its ranges at once
+    and returns nothing when all are inside; otherwise it checks direction by direction. On
+    deflections drawn around every range end of a model with tables, valid ranges, stops and
+    default limits, the shortcut (on) and the direction-by-direction check alone (off) agree."""
+    from types import SimpleNamespace
+
+    from virtual_kc.kc import validity
+
+    m = _dw_with(x="{type: linear, rate: 1000, valid_range: [-0.4, 0.6]}",
+                 z="{type: table, points: [[-1, -3000], [0, 0], [1, 3000]]}")
+    lo, hi = validity._in_range_box(m, DEFAULT_LIMITS)
+    assert np.isfinite(lo).all() and np.isfinite(hi).all() and (lo < hi).all()
+    rng = np.random.default_rng(3)
+    n_in = n_out = 0
+    for k in range(400):
+        # within 2 % of the box (mostly inside) or up to 1.3 times it (often outside), a NaN now and then
+        scale = 0.98 if k % 2 else 1.3
+        q = rng.uniform(lo * scale, hi * scale)
+        if k % 37 == 0:
+            q[k % len(m.bushings), k % 6] = math.nan
+        state = SimpleNamespace(bushings={b.name: SimpleNamespace(deformation_local=q[j])
+                                          for j, b in enumerate(m.bushings)}, spring_rods={})
+        on = step_warnings(m, state)
+        monkeypatch.setattr(validity, "_in_range_box", lambda model, limits: (np.full_like(lo, np.nan),) * 2)
+        off = step_warnings(m, state)
+        monkeypatch.undo()
+        assert on == off, k
+        n_in += not off
+        n_out += bool(off)
+    assert n_in > 50 and n_out > 50, (n_in, n_out)

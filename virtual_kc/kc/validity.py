@@ -35,6 +35,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..model.model import DIRECTIONS
 
 KINDS = ("table_range", "valid_range", "deflection_limit", "stop_travel")
@@ -97,13 +99,54 @@ def _check(out, element, label, direction, u, unit, limits):
                                f"{lim.kind}: {label} {what} {_num(u)} {unit} {why}"))
 
 
+_BOXES: dict = {}  # (id(model), limits) -> (weak reference to the model, lo, hi): see _in_range_box
+
+
+def _in_range_box(model, limits: ValidityLimits):
+    """``(lo, hi)``, each ``(n_bushings, 6)``: the deflections of every bushing direction that no
+    range of :func:`step_warnings` excludes (the intersection of its curve's limits, or the
+    default limit when the curve gives none). Made once per model."""
+    import weakref
+
+    key = (id(model), limits)
+    hit = _BOXES.get(key)
+    if hit is not None and hit[0]() is model:
+        return hit[1], hit[2]
+    n = len(model.bushings)
+    lo, hi = np.full((n, 6), -math.inf), np.full((n, 6), math.inf)
+    for k, b in enumerate(model.bushings):
+        for j, curve in enumerate(b.curves):
+            if curve.limits:
+                lo[k, j] = max(lim.lo for lim in curve.limits)
+                hi[k, j] = min(lim.hi for lim in curve.limits)
+            else:
+                lim = limits.translation_mm if j < 3 else limits.rotation_deg
+                lo[k, j], hi[k, j] = -lim, lim
+    if len(_BOXES) > 64:
+        _BOXES.clear()
+    _BOXES[key] = (weakref.ref(model), lo, hi)
+    return lo, hi
+
+
 def step_warnings(model, result, limits: ValidityLimits = DEFAULT_LIMITS) -> tuple:
     """The :class:`StepWarning` s of one solved state (a :class:`~virtual_kc.solver.SolveResult`,
     or anything with its ``bushings`` and ``spring_rods`` dicts), in model order: bushings
     (directions x .. rz), then spring rods. Empty when everything is in range."""
     out = []
     states = result.bushings
-    for b in model.bushings:
+    bushings = model.bushings
+    if len(states) == len(bushings) and bushings:
+        # the usual case first: every deflection inside every range, one comparison of arrays
+        # (a NaN or a deflection out of a range takes the loop below, which says which)
+        try:
+            q = np.array([states[b.name].deformation_local for b in bushings], dtype=float)
+        except KeyError:
+            q = None
+        if q is not None and q.shape == (len(bushings), 6):
+            lo, hi = _in_range_box(model, limits)
+            if ((lo <= q) & (q <= hi)).all():
+                bushings = ()
+    for b in bushings:
         st = states.get(b.name)
         if st is None:
             continue
