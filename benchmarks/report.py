@@ -157,7 +157,7 @@ def targets(results) -> list:
         sp = st["speedup_2_workers"]
         add("study: 2 workers vs --serial", ">= 1.8x", sp, sp >= 1.8, unit="x",
             note=f"wall-clock throughput, median of {len(st.get('pairs') or [1])} alternating pairs"
-                 + (f" ({', '.join(f'{p_['ratio']:.2f}' for p_ in st['pairs'])})" if st.get("pairs") else "")
+                 + (" (" + ", ".join("%.2f" % p_["ratio"] for p_ in st["pairs"]) + ")" if st.get("pairs") else "")
                  + f"; from CPU time {st['speedup_2_workers_cpu']:.2f}x")
         chunk_ms = f["chunk_size"] * (f["steady_cpu_ms_per_variant"] or 0.0)
         ov = st["overhead"]["ms_per_task"]
