@@ -140,7 +140,7 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
         res["full"]["not_in_chunks_per_chunk_ms"] = 1e3 * max(0.0, eng["compute_s"] - in_chunks) / eng["chunks"]
     res["speedup_2_workers"] = mid["ratio"]  # the median of the pairs' ratios
     if "local_1" in res:
-        res["speedup_1_worker"] = res["local_1"]["variants_per_s"] / ser
+        res["speedup_1_worker"] = res["local_1"]["variants_per_s"] / res["serial"]["variants_per_s"]
     f = res["full"]
     res["full_extrapolated_to_100k_s"] = ((f["cluster_start_s"] or 0) + 100_000 / f["variants_per_s"]
                                           + (f["cluster_stop_s"] or 0))
