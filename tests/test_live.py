@@ -228,3 +228,62 @@ def test_poses_published_on_equilibrium_are_the_bytes_of_the_whole_answer(model_
     bad = s.solve(s.parse(["input/Fz_N", "input/Fy_N"], [FZ, -100e3]),
                   on_equilibrium=lambda i, res: calls.append(i))
     assert not bad.converged and len(calls) == 2
+
+
+class _Publisher:
+    def __init__(self, log, name):
+        self.log, self.topic_name = log, f"/virtual_kc/{name}"
+
+    def publish(self, data):
+        self.log.append((self.topic_name, data))
+
+    def get_subscription_count(self):
+        return 0
+
+
+class _Node:
+    """What RosPublisherSink uses of an rclpy node, recording every publish in order."""
+
+    def __init__(self):
+        self.log = []
+
+    def get_namespace(self):
+        return "/virtual_kc"
+
+    def create_publisher(self, msgtype, name, qos):
+        return _Publisher(self.log, name)
+
+    def destroy_publisher(self, pub):
+        pass
+
+
+def test_the_sink_publishes_each_topic_of_an_answer_once_the_poses_first(model):
+    """The live rig's order on the wire: the poses (publish_early, from the checked equilibrium),
+    then the channels (write_first), then the rest (write); nothing twice. publish_early takes
+    only the early topics."""
+    pytest.importorskip("rclpy")
+    from virtual_kc.sinks.ros_sink import RosPublisherSink
+
+    node = _Node()
+    ctx = rm.PublishContext(clock=rm.CommandClock())
+    layout = rm.layout_of_model(model)
+    sink = RosPublisherSink(node, model=model, n_steps=0, context=ctx, first=("wheel/pose", "wheel/channels"),
+                            qos=rm.live_qos())
+    sink.open()
+    s = LiveSolver(model, compliance=False)
+    for k in range(2):
+        del node.log[:]
+        ctx.clock.set(s.index, 2_000_000_000 + k)
+        rec = s.solve(s.parse(["input/Fz_N", "input/Fy_N"], [FZ, 800.0 * (k + 1)]),
+                      on_equilibrium=lambda i, res: sink.publish_early(i, ctx.serialized_poses(
+                          i, res.wheel_centre_mm, res.wheel_rotation, res.wheel_states, **layout)))
+        sink.write_first(rec)
+        sink.write(rec)
+        topics = [t for t, _ in node.log]
+        assert topics[:2] == ["/virtual_kc/wheel/pose", "/virtual_kc/wheel/channels"], topics[:3]
+        assert len(topics) == len(set(topics)) and "/virtual_kc/status" in topics[2:], topics
+        whole = {f"/virtual_kc/{t}": cdr for t, _, cdr in ctx.serialized_for(rec, n_steps=0, **layout)}
+        assert all(whole[t] == cdr for t, cdr in node.log)  # the bytes of the whole answer
+    with pytest.raises(ValueError, match="only the first topics"):
+        sink.publish_early(s.index, [("status", "diagnostic_msgs/msg/DiagnosticArray", b"")])
+    sink.close()
