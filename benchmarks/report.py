@@ -158,7 +158,9 @@ def targets(results) -> list:
         add("study: 2 workers vs --serial", ">= 1.8x", sp, sp >= 1.8, unit="x",
             note=f"wall-clock throughput, median of {len(st.get('pairs') or [1])} alternating pairs"
                  + (" (" + ", ".join("%.2f" % p_["ratio"] for p_ in st["pairs"]) + ")" if st.get("pairs") else "")
-                 + f"; from CPU time {st['speedup_2_workers_cpu']:.2f}x")
+                 + f"; from CPU time {st['speedup_2_workers_cpu']:.2f}x"
+                 + (f"; 1 worker {st['speedup_1_worker']:.2f}x serial, 2 workers {st['speedup_2_vs_1_workers']:.2f}x 1 worker"
+                    if st.get("speedup_2_vs_1_workers") else ""))
         chunk_ms = f["chunk_size"] * (f["steady_cpu_ms_per_variant"] or 0.0)
         ov = st["overhead"]["ms_per_task"]
         add("study: scheduler round trip per chunk", "< 5 % of a chunk", ov, (ov < 0.05 * chunk_ms) if chunk_ms else None,

@@ -141,6 +141,9 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
     res["speedup_2_workers"] = mid["ratio"]  # the median of the pairs' ratios
     if "local_1" in res:
         res["speedup_1_worker"] = res["local_1"]["variants_per_s"] / res["serial"]["variants_per_s"]
+        # the engine's own scaling, without the serial process (whose heap, the bench's, is larger
+        # than a fresh worker's: 1 worker ran 1.14x serial in the run that added this)
+        res["speedup_2_vs_1_workers"] = res["local_2"]["variants_per_s"] / res["local_1"]["variants_per_s"]
     f = res["full"]
     res["full_extrapolated_to_100k_s"] = ((f["cluster_start_s"] or 0) + 100_000 / f["variants_per_s"]
                                           + (f["cluster_stop_s"] or 0))
