@@ -245,3 +245,39 @@ def test_live_and_sequence_together_is_bad_input(ros_env):
                           env=ros_env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("rig: error: --live takes its loads")
+
+
+def test_the_single_threaded_executor_serves_commands_too(tmp_path, ros_env):
+    """The rig spins its node with rclpy's EventsExecutor where rclpy has it;
+    VIRTUAL_KC_EXECUTOR=single keeps the SingleThreadedExecutor (a fallback): the same answers."""
+    from virtual_kc.ros.rig import EXECUTOR_ENV, make_executor
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    try:
+        from rclpy.experimental import EventsExecutor  # noqa: F401
+        has_events = True
+    except ImportError:  # an rclpy without it: the fallback
+        has_events = False
+    rclpy.init()
+    try:
+        ex = make_executor()
+        assert isinstance(ex, SingleThreadedExecutor) is not has_events
+        assert type(ex).__name__ == ("EventsExecutor" if has_events else "SingleThreadedExecutor")
+        ex.shutdown()
+    finally:
+        rclpy.shutdown()
+    env = dict(ros_env, **{EXECUTOR_ENV: "single"})
+    run_dir = tmp_path / "run"
+    commands = _sine(40)
+    rig = _start_rig(["--out", str(run_dir), "--debug"], env)
+    try:
+        client, result, answers = _client(commands, tmp_path, env, rate=100.0)
+    finally:
+        out, err = _stop_rig(rig, signal.SIGINT)
+    assert rig.returncode == 130, err[-3000:]
+    assert "executor: SingleThreadedExecutor" in out + err, (out + err)[-3000:]
+    assert result["answered"] == 40 and result["lost"] == 0 and result["answered_twice"] == 0, result
+    stamps = _sent_stamps(run_dir)
+    assert _check_answers_against_offline(answers, commands, stamps, load_model("double_wishbone.yaml")) == 40

@@ -247,7 +247,7 @@ def _ros_session(argv):
 
 def _main(args, argv, sides=()) -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     debug = bool(args.debug)
     try:
@@ -255,7 +255,8 @@ def _main(args, argv, sides=()) -> int:
             node = rclpy.create_node(NODE_NAME, namespace=DEFAULT_NAMESPACE)
             log = node.get_logger()
             (log.info if debug else log.debug)(discovery.describe())  # --debug: say it
-            executor = SingleThreadedExecutor()
+            executor = make_executor()
+            (log.info if debug else log.debug)(f"executor: {type(executor).__name__}")
             executor.add_node(node)
             stop = threading.Event()
             # Spins the node (parameter services, graph events) beside the run in the main thread.
@@ -288,6 +289,31 @@ def _main(args, argv, sides=()) -> int:
         rc = EXIT_BAD_INPUT if _is_bad_input(e) else EXIT_STEP_FAILED
         print(f"{PROG}: error: {_one_line(e)}", file=sys.stderr, flush=True)
         return rc
+
+
+#: ``VIRTUAL_KC_EXECUTOR=single``: spin the node with rclpy's SingleThreadedExecutor instead of
+#: the EventsExecutor (rclpy.experimental, in C++), e.g. should the latter misbehave somewhere.
+EXECUTOR_ENV = "VIRTUAL_KC_EXECUTOR"
+
+
+def make_executor():
+    """The executor that spins the rig's node: rclpy's EventsExecutor when this rclpy has it
+    (Jazzy's does, as ``rclpy.experimental``) and ``VIRTUAL_KC_EXECUTOR`` is not ``single``, else
+    the SingleThreadedExecutor. The EventsExecutor dispatches in C++: the live rig handles a
+    command with about 0.3 ms less Python around it, which at 300 Hz of commands is the
+    difference between keeping up and falling behind (docs/live_rig.md)."""
+    import os
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    if os.environ.get(EXECUTOR_ENV, "").strip().lower() != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor()
+    return SingleThreadedExecutor()
 
 
 def _spin(executor, stop: threading.Event) -> None:
