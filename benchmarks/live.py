@@ -11,8 +11,10 @@ and its growth once the topics' histories (the last 1,000 answers) are full: "fl
 
 Rates: 100 Hz and 1 kHz (10,000 commands each in the full plan), then the ladder
 :data:`LADDER_HZ` (2,000 commands each, at most :data:`LADDER_S` of them) for the highest rate at which p99 stays under
-:data:`P99_LIMIT_MS`. Timing on a shared machine is noisy: the load average at the start of each
-rate is recorded with it.
+:data:`P99_LIMIT_MS`: every rung runs until one falls behind (a command lost or a median over
+:data:`BEHIND_MEDIAN_MS`), since a slow rung can be over the limit while a faster one is not.
+Timing on a shared machine is noisy: the load average at the start of each rate is recorded
+with it.
 """
 from __future__ import annotations
 
@@ -117,6 +119,15 @@ def _ok(r: dict, limit_ms: float) -> bool:
             and r.get("out_of_order") == 0 and (lat.get("p99") or 1e9) < limit_ms)
 
 
+BEHIND_MEDIAN_MS = 100.0  # a rung whose median latency passes this has fallen behind its commands
+
+
+def _behind(r: dict) -> bool:
+    """The rig did not keep up at this rate: commands lost, or answers queued."""
+    lat = r.get("latency_ms") or {}
+    return bool(r.get("error")) or (r.get("lost") or 0) > 0 or (lat.get("median") or 0.0) > BEHIND_MEDIAN_MS
+
+
 def live(plan) -> dict:
     smoke = plan.smoke
     n_main = 200 if smoke else 10_000
@@ -131,9 +142,13 @@ def live(plan) -> dict:
         for rate in (LADDER_HZ if n_ladder else ()):
             r = _one_rate(float(rate), min(n_ladder, int(LADDER_S * rate)), tmp, env)
             out["ladder"][str(rate)] = r
-            if not _ok(r, P99_LIMIT_MS):
+            if _ok(r, P99_LIMIT_MS):
+                best = rate
+            elif _behind(r):  # a faster rung only falls further behind
                 break
-            best = rate
+            # else on: the latency is not monotonic in the rate (a rig idle between commands
+            # wakes up with cold caches, docs/live_rig.md), so a slow rung over the limit does
+            # not say that a faster one is
         out["highest_rate_p99_under_limit_hz"] = best
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
