@@ -160,7 +160,9 @@ def targets(results) -> list:
                  + (" (" + ", ".join("%.2f" % p_["ratio"] for p_ in st["pairs"]) + ")" if st.get("pairs") else "")
                  + f"; from CPU time {st['speedup_2_workers_cpu']:.2f}x"
                  + (f"; 1 worker {st['speedup_1_worker']:.2f}x serial, 2 workers {st['speedup_2_vs_1_workers']:.2f}x 1 worker"
-                    if st.get("speedup_2_vs_1_workers") else ""))
+                    if st.get("speedup_2_vs_1_workers") else "")
+                 + (f"; two independent serial processes {st['machine_ceiling']['ceiling']:.2f}x one (the machine's ceiling)"
+                    if st.get("machine_ceiling") else ""))
         chunk_ms = f["chunk_size"] * (f["steady_cpu_ms_per_variant"] or 0.0)
         ov = st["overhead"]["ms_per_task"]
         add("study: scheduler round trip per chunk", "< 5 % of a chunk", ov, (ov < 0.05 * chunk_ms) if chunk_ms else None,

@@ -11,7 +11,8 @@ variant):
   the workers' warm-up included, and its stop reported apart), target 2 workers >= 1.8x serial;
   4,000 variants in the engine's default chunks for that size (125: 32 chunks), the same
   boundaries for every backend; serial and 2 workers run in three alternating pairs and the
-  median of the pairs' ratios is the figure (the host's speed drifts between runs);
+  median of the pairs' ratios is the figure (the host's speed drifts between runs); beside it,
+  the machine's own ceiling: two independent serial processes at once against one alone;
 - the scheduler overhead per chunk: the round trip of an empty task on the running cluster, and
   the part of the compute phase not spent inside chunks;
 - the full study (default 100,000 variants, the target: <= 5 min with 2 local workers) and a
@@ -66,6 +67,39 @@ def _throughput(out, n):
             "converged": out.summary["variants"]["converged"], "wall_s": out.wall_s,
             "client_write_ms_per_chunk": (1e3 * eng["client_write_s"] / eng["chunks"]) if eng.get("client_write_s")
             else None}
+
+
+_SERIAL_PROCESS = """\
+import json, sys, tempfile
+sys.path.insert(0, {repo!r})
+from benchmarks.study import _study
+from virtual_kc.study.engine import run_study
+out = run_study(_study({n}, {chunk}), out_dir=tempfile.mkdtemp() + "/s", backend="serial", progress=False,
+                report=False)
+print(json.dumps({{"compute_s": out.summary["engine"]["compute_s"]}}))
+"""
+
+
+def _machine_ceiling(n: int, chunk: int) -> dict:
+    """What two cores give two independent processes here: one ``--serial`` study process alone,
+    then two at once (no Dask, nothing shared), ``2 x alone / together`` from their compute
+    phases. On this virtual machine two busy CPUs each run slower than one alone (the host's
+    cores, caches or siblings are shared), so this, not 2.0, is the most 2 workers can give."""
+    import subprocess
+    repo = str(Path(__file__).resolve().parent.parent)
+    code = _SERIAL_PROCESS.format(repo=repo, n=n, chunk=chunk)
+
+    def start():
+        return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+
+    def compute_s(p):
+        out, _ = p.communicate(timeout=600)
+        return json.loads(out.strip().splitlines()[-1])["compute_s"]
+
+    alone = compute_s(start())
+    a, b = start(), start()
+    together = max(compute_s(a), compute_s(b))
+    return {"variants": n, "alone_s": alone, "together_s": together, "ceiling": 2 * alone / together}
 
 
 def _empty_task_overhead_ms(workers: int, n_tasks: int) -> dict:
@@ -127,6 +161,7 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
                          "local_2_variants_per_s": p["local_2"]["variants_per_s"], "ratio": p["ratio"],
                          "probe_ms_before": p["probe_ms_before"], "probe_ms_after": p["probe_ms_after"]}
                         for p in pairs]
+        res["machine_ceiling"] = _machine_ceiling(n_cmp, cmp_chunk)
         if not smoke:
             res["local_1"] = _throughput(run_study(s, backend="local", workers=1, out_dir=d / "local1",
                                                    progress=False, report=False, log=lambda m: None), n_cmp)
