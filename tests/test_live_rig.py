@@ -281,3 +281,20 @@ def test_the_single_threaded_executor_serves_commands_too(tmp_path, ros_env):
     assert result["answered"] == 40 and result["lost"] == 0 and result["answered_twice"] == 0, result
     stamps = _sent_stamps(run_dir)
     assert _check_answers_against_offline(answers, commands, stamps, load_model("double_wishbone.yaml")) == 40
+
+
+def test_an_unknown_executor_choice_is_bad_input(tmp_path, ros_env, monkeypatch):
+    """VIRTUAL_KC_EXECUTOR takes events or single: anything else stops the rig before it starts,
+    exit 2, one line naming the variable, what was found and what is expected."""
+    from virtual_kc.ros.rig import EXECUTOR_ENV, BadInput, make_executor
+
+    monkeypatch.setenv(EXECUTOR_ENV, "singel")
+    with pytest.raises(BadInput, match="VIRTUAL_KC_EXECUTOR: found 'singel'; expected 'events' or 'single'"):
+        make_executor()
+    p = subprocess.run([sys.executable, "-m", "virtual_kc.ros.rig", "--live", "--out", "unused"],
+                       env=dict(ros_env, **{EXECUTOR_ENV: "singel"}), capture_output=True, text=True,
+                       timeout=120, stdin=subprocess.DEVNULL, cwd=tmp_path)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert not (tmp_path / "unused").exists()  # stopped before anything was written
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert lines[-1].startswith("rig: error: environment variable VIRTUAL_KC_EXECUTOR: found 'singel'"), p.stderr

@@ -292,7 +292,8 @@ def _main(args, argv, sides=()) -> int:
 
 
 #: ``VIRTUAL_KC_EXECUTOR=single``: spin the node with rclpy's SingleThreadedExecutor instead of
-#: the EventsExecutor (rclpy.experimental, in C++), e.g. should the latter misbehave somewhere.
+#: the EventsExecutor (rclpy.experimental, in C++), e.g. should the latter misbehave somewhere;
+#: ``events`` (or unset): the EventsExecutor where rclpy has it; anything else is bad input.
 EXECUTOR_ENV = "VIRTUAL_KC_EXECUTOR"
 
 
@@ -306,7 +307,12 @@ def make_executor():
 
     from rclpy.executors import SingleThreadedExecutor
 
-    if os.environ.get(EXECUTOR_ENV, "").strip().lower() != "single":
+    raw = os.environ.get(EXECUTOR_ENV, "")
+    choice = raw.strip().lower()
+    if choice not in ("", "events", "single"):
+        raise BadInput(f"environment variable {EXECUTOR_ENV}: found {raw!r}; expected 'events' or 'single' "
+                       "(or unset: events where rclpy has it)")
+    if choice != "single":
         try:
             from rclpy.experimental import EventsExecutor
         except ImportError:
