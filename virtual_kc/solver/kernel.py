@@ -89,6 +89,21 @@ if AVAILABLE:
             trans[nE + 1, i] = rack_mm * rack_axis[i]
 
     @njit(cache=True, nogil=True)
+    def _pad_force(zero, e, l, trans, R, act_rel, act_dir, act_rate, act_target, arms):
+        """Wheel pad ``l`` on entity ``e``: its contact point's arm ``R rel`` (into ``arms[0]``)
+        and its force along its direction, ``rate (target - travel)``, the travel being the
+        contact point's displacement along the direction. ``zero``: 0 of the arithmetic (real,
+        or complex for the complex step). Shared by the residual and the closed-form Jacobian."""
+        disp = zero
+        for i in range(3):
+            acc = zero
+            for j in range(3):
+                acc += R[e, i, j] * act_rel[l, j]
+            arms[0, i] = acc
+            disp += (trans[e, i] + acc - act_rel[l, i]) * act_dir[l, i]
+        return act_rate[l] * (act_target[l] - disp)
+
+    @njit(cache=True, nogil=True)
     def _bushing_kinematics(x, zero, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
                             scale, arms, xs, d, E, EB, Rr, q):
         """Bushing ``k`` at the poses ``trans``, ``R``: each side's spring-rod scale, arm from its
@@ -222,14 +237,7 @@ if AVAILABLE:
             e = act_entity[l]
             if only_entity >= 0 and e != only_entity:
                 continue
-            disp = 0.0 * x[0]
-            for i in range(3):
-                acc = 0.0 * x[0]
-                for j in range(3):
-                    acc += R[e, i, j] * act_rel[l, j]
-                arms[0, i] = acc
-                disp += (trans[e, i] + acc - act_rel[l, i]) * act_dir[l, i]
-            fm = act_rate[l] * (act_target[l] - disp)
+            fm = _pad_force(zero, e, l, trans, R, act_rel, act_dir, act_rate, act_target, arms)
             F0, F1, F2 = fm * act_dir[l, 0], fm * act_dir[l, 1], fm * act_dir[l, 2]
             W[e, 0] += F0
             W[e, 1] += F1
@@ -462,14 +470,7 @@ if AVAILABLE:
             e = act_entity[l]
             if e >= nE:
                 continue
-            disp = 0.0
-            for i in range(3):
-                acc = 0.0
-                for m in range(3):
-                    acc += R[e, i, m] * act_rel[l, m]
-                arms[0, i] = acc
-                disp += (trans[e, i] + acc - act_rel[l, i]) * act_dir[l, i]
-            fm = act_rate[l] * (act_target[l] - disp)
+            fm = _pad_force(0.0, e, l, trans, R, act_rel, act_dir, act_rate, act_target, arms)
             F0, F1, F2 = fm * act_dir[l, 0], fm * act_dir[l, 1], fm * act_dir[l, 2]
             for j in range(6):
                 c = 6 * e + j
