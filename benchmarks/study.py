@@ -9,10 +9,11 @@ variant):
 - the throughput of ``--serial``, of a local cluster of 1 worker and of 2 workers (variants/s over
   the compute phase, from the first chunk submitted to the last written; the cluster's start-up,
   the workers' warm-up included, and its stop reported apart), target 2 workers >= 1.8x serial;
-  4,000 variants in the engine's default chunks for that size (125: 32 chunks), the same
-  boundaries for every backend; serial and 2 workers run in three alternating pairs and the
-  median of the pairs' ratios is the figure (the host's speed drifts between runs); beside it,
-  the machine's own ceiling: two independent serial processes at once against one alone;
+  8,000 variants in the engine's default chunks for that size (250: 32 chunks), the same
+  boundaries for every backend; serial and 2 workers run in five pairs, in ABBA order (serial
+  first in one pair, 2 workers first in the next: a steady drift of the host's speed then tilts
+  alternate pairs both ways) and the median of the pairs' ratios is the figure; beside it, the
+  machine's own ceiling: two independent serial processes at once against one alone;
 - the scheduler overhead per chunk: the round trip of an empty task on the running cluster, and
   the part of the compute phase not spent inside chunks;
 - the full study (default 100,000 variants, the target: <= 5 min with 2 local workers) and a
@@ -33,7 +34,7 @@ import time
 from pathlib import Path
 
 
-PAIRS = 3  # serial / 2-worker pairs of the comparison (the full run)
+PAIRS = 5  # serial / 2-worker pairs of the comparison (the full run), in ABBA order
 
 
 def _study(n: int, chunk: int | None = None):
@@ -120,7 +121,7 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
     from virtual_kc.study.evaluate import VariantBuilder
     from virtual_kc.study.spec import design_matrix
     n_full = variants or (400 if smoke else 100_000)
-    n_cmp = 200 if smoke else min(n_full, 4000)  # serial vs 1 vs 2 workers
+    n_cmp = 200 if smoke else min(n_full, 8000)  # serial vs 1 vs 2 workers
     res = {"study": "hardpoint_tolerance", "smoke": bool(smoke), "cores": os.cpu_count(),
            "load_average_start": list(os.getloadavg())}
     st = _study(2000)
@@ -136,29 +137,37 @@ def study(plan_or_smoke, variants: int | None = None) -> dict:
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
         # the engine's own chunking for this many variants (n/32, within 50..1000), what a study
-        # without chunk_size gets: with the bundled 500 (8 chunks of 4,000), each worker runs 4
-        # and one waits for the other's last for half a chunk on average, ~12 % of the phase,
-        # a property of the small comparison, not of the engine (the 100k study has 200)
+        # without chunk_size gets: with the bundled 500 (8 chunks of 4,000), each worker ran 4
+        # and one waited for the other's last for half a chunk on average, ~12 % of the phase,
+        # a property of the small comparison, not of the engine (the 100k study has 200). With
+        # 4,000 variants (chunks of 125) the client's and scheduler's share of a core per chunk
+        # (~10 ms: the result, its Parquet file, the transitions) was ~4 % of the phase; 8,000
+        # (chunks of 250) halves that, as a study of that size gets it
         cmp_chunk = default_chunk_size(n_cmp)
         s = _study(n_cmp, cmp_chunk)
-        # serial and 2 workers in PAIRS alternating pairs, the ratio of each pair taken: the host's
-        # speed drifts by up to 2x over minutes (benchmarks.machine.speed_probe), so one serial
-        # run against one 2-worker run a minute later measures the host as much as the engine;
-        # the pair with the median ratio is reported as "serial" and "local_2"
+        # serial and 2 workers in PAIRS pairs, the ratio of each pair taken: the host's speed
+        # drifts by up to 2x over minutes (benchmarks.machine.speed_probe), so one serial run
+        # against one 2-worker run a minute later measures the host as much as the engine; ABBA
+        # order (serial first in even pairs, 2 workers first in odd ones); the pair with the
+        # median ratio is reported as "serial" and "local_2"
         from .machine import speed_probe
         pairs = []
         for k in range(1 if smoke else PAIRS):
             probe = speed_probe()
-            ser = _throughput(run_study(s, backend="serial", out_dir=d / f"serial{k}", progress=False,
-                                        report=False), n_cmp)
-            two = _throughput(run_study(s, backend="local", workers=2, out_dir=d / f"local2_{k}", progress=False,
-                                        report=False, log=lambda m: None), n_cmp)
+            runs = {}
+            for backend in (("serial", "local") if k % 2 == 0 else ("local", "serial")):
+                runs[backend] = _throughput(run_study(s, backend=backend, workers=2 if backend == "local" else None,
+                                                      out_dir=d / f"pair{k}_{backend}", progress=False, report=False,
+                                                      log=lambda m: None), n_cmp)
+            ser, two = runs["serial"], runs["local"]
             pairs.append({"serial": ser, "local_2": two, "ratio": two["variants_per_s"] / ser["variants_per_s"],
+                          "first": "serial" if k % 2 == 0 else "local_2",
                           "probe_ms_before": probe, "probe_ms_after": speed_probe()})
         mid = sorted(pairs, key=lambda p: p["ratio"])[len(pairs) // 2]
         res["serial"], res["local_2"] = mid["serial"], mid["local_2"]
         res["pairs"] = [{"serial_variants_per_s": p["serial"]["variants_per_s"],
                          "local_2_variants_per_s": p["local_2"]["variants_per_s"], "ratio": p["ratio"],
+                         "first": p["first"],
                          "probe_ms_before": p["probe_ms_before"], "probe_ms_after": p["probe_ms_after"]}
                         for p in pairs]
         res["machine_ceiling"] = _machine_ceiling(n_cmp, cmp_chunk)
