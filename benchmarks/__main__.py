@@ -57,17 +57,35 @@ def _keep_other_sections(results, path: Path, only) -> None:
     # header keeps describing the run that measured the other sections
     now = {k: results.pop(k) for k in ("machine", "solver", "cold_first_solve_ms") if k in results}
     for k, v in old.items():
-        if k not in results and k not in ("agreement", "targets", "merged"):
+        if k not in results and k not in ("agreement", "targets", "merged", "failed_attempts"):
             results[k] = v
     results.setdefault("section_s", {})
     for k, v in (old.get("section_s") or {}).items():
         results["section_s"].setdefault(k, v)
     merged = dict(old.get("merged") or {})
+    failed_attempts = dict(old.get("failed_attempts") or {})
     for sec in only:
+        prev = old.get(sec)
+        if (isinstance(results.get(sec), dict) and "error" in results[sec] and isinstance(prev, dict)
+                and "error" not in prev):
+            # a section that failed now keeps the figures it had (the file is committed): the
+            # failure is kept beside them, with when and on which commit it happened
+            failed_attempts[sec] = {"date": (now.get("machine") or {}).get("date"),
+                                    "git_commit": (now.get("solver") or {}).get("git_commit"),
+                                    "error": results[sec]["error"]}
+            results[sec] = prev
+            if sec in (old.get("section_s") or {}):
+                results["section_s"][sec] = old["section_s"][sec]
+            continue
+        failed_attempts.pop(sec, None)
         merged[sec] = {"date": (now.get("machine") or {}).get("date"),
                        "git_commit": (now.get("solver") or {}).get("git_commit"), "machine": now.get("machine"),
                        "solver": now.get("solver")}
     results["merged"] = merged
+    if failed_attempts:
+        results["failed_attempts"] = failed_attempts
+    else:
+        results.pop("failed_attempts", None)
 
 
 def _study_section(plan):

@@ -378,6 +378,9 @@ def text(results) -> str:
         v = results.get(sec)
         if isinstance(v, dict) and "error" in v:
             L.append(f"section {sec} FAILED: {v['error'].strip().splitlines()[-1]}")
+    for sec, f in (results.get("failed_attempts") or {}).items():
+        L.append(f"section {sec} FAILED in the run of {f.get('date')} (commit {f.get('git_commit')}): "
+                 f"{f['error'].strip().splitlines()[-1]}; its figures above are the previous run's")
     return "\n".join(L)
 
 

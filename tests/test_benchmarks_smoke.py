@@ -68,3 +68,38 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     r = res["live"]["rates"]["100"]
     assert r["sent"] == r["answered"] == 200 and r["lost"] == r["answered_twice"] == r["out_of_order"] == 0, r
     assert "Targets" in p.stdout  # the table was printed
+
+
+def test_only_run_whose_section_fails_keeps_that_sections_previous_figures(tmp_path):
+    """``--only SECTION`` merges into the committed results file: a section that fails now must
+    not replace the figures it had (they were measured, and the file is committed); the failure
+    is kept beside them and printed."""
+    import json
+
+    from benchmarks.__main__ import _keep_other_sections
+    from benchmarks.report import text
+
+    path = tmp_path / "results.json"
+    old = {"mode": "full", "study": {"speedup_2_workers": 1.9}, "other": {"x": 1},
+           "section_s": {"study": 300.0, "other": 5.0}}
+    path.write_text(json.dumps(old))
+    now = {"mode": "full", "machine": {"date": "today"}, "solver": {"git_commit": "abc"},
+           "study": {"error": "Traceback ...\nStudyOutputError: the study folder exists"},
+           "section_s": {"study": 12.0}}
+    _keep_other_sections(now, path, ["study"])
+    assert now["study"] == {"speedup_2_workers": 1.9}
+    assert now["other"] == {"x": 1}
+    assert now["section_s"]["study"] == 300.0
+    assert now["failed_attempts"]["study"]["git_commit"] == "abc"
+    assert "study" not in now["merged"]
+    assert ("section study FAILED in the run of today (commit abc): StudyOutputError: the study folder exists; "
+            "its figures above are the previous run's") in text({"failed_attempts": now["failed_attempts"]})
+
+    # a later run of the section that succeeds replaces the figures and clears the failure
+    path.write_text(json.dumps(now))
+    again = {"mode": "full", "machine": {"date": "tomorrow"}, "solver": {"git_commit": "def"},
+             "study": {"speedup_2_workers": 1.95}, "section_s": {"study": 301.0}}
+    _keep_other_sections(again, path, ["study"])
+    assert again["study"] == {"speedup_2_workers": 1.95}
+    assert "failed_attempts" not in again
+    assert again["merged"]["study"]["git_commit"] == "def"
