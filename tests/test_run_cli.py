@@ -219,16 +219,22 @@ def test_outcome_timeline_has_every_phase_in_order(tmp_path):
     assert values == sorted(values) and values[-1] - values[0] < 120
 
 
-def test_side_process_gives_the_same_run_folder(tmp_path):
-    """run_sequence(side_processes=True) (the rig, virtual-kc run): the Rerun file and the PNGs
-    come from a child process; the rows, gradients and every PNG are the same as without it."""
+def test_side_process_gives_the_same_run_folder(tmp_path, monkeypatch):
+    """run_sequence(side_processes=True) (the rig, virtual-kc run): the Rerun file, the PNGs and
+    (with no ROS publish context: virtual-kc run) the MCAP recording come from a child process;
+    the rows, gradients, every PNG and the recording are the same as without it."""
     import hashlib
 
+    import virtual_kc.kc.run as run_module
+    remote = []  # the MCAP sinks built in the side process
+    build = run_module._remote_mcap_sink
+    monkeypatch.setattr(run_module, "_remote_mcap_sink", lambda *a: remote.append(build(*a)) or remote[-1])
     runs = {}
     for side in (False, True):
         out = tmp_path / str(side)
-        runs[side] = (out, run_sequence("lateral", out_dir=out, mcap=False, rerun="file", progress=False,
+        runs[side] = (out, run_sequence("lateral", out_dir=out, mcap=True, rerun="file", progress=False,
                                         side_processes=side))
+    assert [type(r).__name__ for r in remote] == ["RemoteSink"]  # the second run's, there
     (a, ra), (b, rb) = runs[False], runs[True]
     assert ra.ok and rb.ok
     strip = lambda rows: [{k: v for k, v in r.items() if k != "solve_ms"} for r in rows]  # noqa: E731
@@ -243,6 +249,47 @@ def test_side_process_gives_the_same_run_folder(tmp_path):
     drawing = lambda d: (d / "report.html").read_text().split("data:image/png;base64,")[1].split('"')[0]  # noqa: E731
     assert drawing(a) == drawing(b)  # the embedded 3D drawing
     assert (b / "run.rrd").stat().st_size > 0.5 * (a / "run.rrd").stat().st_size
+    _assert_same_recording(a / "bag", b / "bag")
+
+
+def _assert_same_recording(a, b):
+    """Two recordings of the same run: the same messages (topics, types, QoS, order, spacing in
+    time; the same poses and channels bit for bit, the same status rows but for solve_ms), the
+    same attachments and metadata (but for the wall-clock times)."""
+    from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages, read_attachments, read_metadata
+
+    ma, mb = list(iter_messages(a)), list(iter_messages(b))
+    assert [(m.topic, m.msgtype, m.qos) for m in ma] == [(m.topic, m.msgtype, m.qos) for m in mb]
+    assert [m.log_time_ns - ma[0].log_time_ns for m in ma] == [m.log_time_ns - mb[0].log_time_ns for m in mb]
+    n_pose = 0
+    for x, y in zip(ma, mb):
+        if x.topic.endswith("/wheel/pose"):
+            px, py = deserialize(x.msgtype, x.data).pose, deserialize(y.msgtype, y.data).pose
+            assert (px.position, px.orientation) == (py.position, py.orientation)
+            n_pose += 1
+        elif x.topic.endswith("/wheel/channels"):
+            jx, jy = deserialize(x.msgtype, x.data), deserialize(y.msgtype, y.data)
+            assert (list(jx.name), list(jx.position)) == (list(jy.name), list(jy.position))
+        elif x.topic.endswith("/status"):
+            kv = lambda m: [(s.name, s.level, [(v.key, v.value) for v in s.values if v.key != "solve_ms"])  # noqa: E731
+                            for s in deserialize(m.msgtype, m.data).status]
+            assert kv(x) == kv(y)
+    assert n_pose > 10
+    assert [(r.name, r.media_type, r.data) for r in read_attachments(a)] == \
+        [(r.name, r.media_type, r.data) for r in read_attachments(b)]
+    clock = ("recording_start_ns", "recording_start", "recording_end_ns")
+
+    def meta(p):
+        out = []
+        for name, d in read_metadata(p):
+            if name == "virtual_kc/run_meta":  # the run's folder and start time are its own
+                m = json.loads(d["json"])
+                m["run"] = {k: v for k, v in m["run"].items() if k not in ("dir", "started")}
+                d = {"json": m}
+            if name != "rosbag2":
+                out.append((name, {k: v for k, v in d.items() if k not in clock}))
+        return out
+    assert meta(a) == meta(b)
 
 
 def _spawn(args, cwd):

@@ -60,6 +60,35 @@ def test_remote_csv_sink_writes_the_same_file(tmp_path, lateral):
     assert side.peak_rss_kb > 0  # reported when it exits
 
 
+def test_two_sinks_of_one_side_process_get_each_step_sent_once(tmp_path, lateral, monkeypatch):
+    """The second sink of a child that gets the step the first just got is told to write the one
+    the child has: the step crosses the pipe once, and both files are the same as here; a step
+    that is a different object (even if equal) is sent again."""
+    import virtual_kc.sinks.side_process as sp
+
+    _, _, steps = lateral
+    with CsvSink(tmp_path / "here.csv") as sink:
+        for s in steps:
+            sink.write(s)
+    sent = []
+    send = sp._send
+    monkeypatch.setattr(sp, "_send", lambda f, msg: (sent.append(msg[0]), send(f, msg))[1])
+    with SideProcess(("virtual_kc.sinks.csv_sink",)) as side:
+        a = side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "a.csv")
+        b = side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "b.csv")
+        with a, b:
+            for s in steps:
+                a.write(s)
+                b.write(s)
+            copy = pickle.loads(pickle.dumps(steps[-1]))  # equal, but another object
+            b.write(copy)
+    assert sent.count("write") == len(steps) + 1 and sent.count("write_last") == len(steps)
+    here = (tmp_path / "here.csv").read_bytes()
+    assert (tmp_path / "a.csv").read_bytes() == here
+    lines = (tmp_path / "b.csv").read_bytes().splitlines(keepends=True)
+    assert b"".join(lines[:-1]) == here and lines[-1] == lines[-2]
+
+
 def test_an_error_in_the_side_process_is_raised_here(tmp_path, lateral, helpers_on_path):
     _, _, steps = lateral
     out = tmp_path / "labels.jsonl"

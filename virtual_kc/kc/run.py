@@ -208,6 +208,18 @@ def _remote_sink(side, factory: str, kwargs):
         return _resolve(factory)(**kwargs)
 
 
+def _remote_mcap_sink(side, run_dir, model, sequence, meta):
+    """The run's MCAP sink built in ``side`` from the model's and sequence's
+    ``recording_subject`` (the model itself does not pickle); None when the MCAP sink is not
+    installed (the caller's ``make_mcap_sink`` then says so)."""
+    try:
+        from ..sinks.mcap_sink import recording_subject
+    except ImportError:
+        return None
+    return _remote_sink(side, "virtual_kc.sinks.mcap_sink:make_mcap_sink",
+                        {"run_dir": run_dir, "subject": recording_subject(model, sequence), "meta": meta})
+
+
 def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool = False, on_failure: str = "stop",
                  extra_sinks=(), mcap: bool = True, rerun="file", rerun_address=None, exaggerate: float = 20.0,
                  progress=None,
@@ -291,7 +303,16 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
     from ..sinks.csv_sink import CsvSink
     sinks.append(CsvSink(run_dir / "results.csv"))
     if mcap:
-        mcap_sink, _ = make_mcap_sink(run_dir, mdl, seq, meta=meta)
+        remote = None
+        if sides:
+            # with no ROS publisher sharing the messages' bytes (``virtual-kc run``: the rig sets
+            # a publish context), the recorder runs in the side process beside the Rerun file:
+            # its CDR encoding and chunk writing, about 0.4 ms a step, leave the critical path
+            # (the step is pickled once for both; docs/performance.md "Per-step output cost")
+            from ..sinks.ros_messages import current_context
+            if current_context() is None:
+                remote = _remote_mcap_sink(sides[0], run_dir, mdl, seq, meta)
+        mcap_sink = remote if remote is not None else make_mcap_sink(run_dir, mdl, seq, meta=meta)[0]
         if mcap_sink is not None:
             sinks.append(mcap_sink)
     if rerun:

@@ -42,7 +42,7 @@ from virtual_kc.sinks.ros_messages import (
 )
 
 __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME", "McapSink",
-           "make_mcap_sink", "mcap_path_of"]
+           "make_mcap_sink", "mcap_path_of", "recording_subject"]
 
 BAG_DIRNAME = "bag"
 METADATA_NAME = "virtual_kc"
@@ -108,6 +108,20 @@ def _solver_settings(sequence: Any) -> str:
         return "{}"
 
 
+def recording_subject(model: Any, sequence: Any = None) -> dict:
+    """What a recording needs of its model and sequence, as plain (picklable) data: the model's
+    files (``model.yaml`` and an axle's corner files), file and name; the topic layout; the
+    sequence's text, file, name, solver settings and step count; the ``setup`` text. An
+    :class:`McapSink` built from it (``subject=``) writes the same file as one given the model
+    and the sequence: ``virtual-kc run`` builds its recorder in the side process this way."""
+    return {"model_files": _model_files_of(model), "model_file": _file_of(model),
+            "model_name": str(getattr(model, "name", "")), "layout": layout_of_model(model),
+            "sequence_text": _text_of(sequence) or "", "sequence_file": _file_of(sequence),
+            "sequence_name": str(getattr(sequence, "name", "") or ""),
+            "solver_settings": _solver_settings(sequence), "n_steps": _n_steps(sequence),
+            "setup": setup_text(model, sequence)}
+
+
 class McapSink:
     """Records the rig's messages of every step into a rosbag2 MCAP (see the module docstring).
 
@@ -115,6 +129,7 @@ class McapSink:
         path: the bag directory (``bag_dir=True``, default) or the ``.mcap`` file.
         model: the SuspensionModel (topic set, wheel size, ``model.yaml`` attachment).
         sequence: the sequence object or its YAML text (``sequence.yaml``, sha256, step count).
+        subject: instead of ``model`` and ``sequence``, their :func:`recording_subject`.
         n_steps: number of steps (default: from ``sequence``); sets the recorded QoS depth.
         context: the run's :class:`PublishContext` (default: the current one, else a new one),
             shared with the live publisher so both stamp alike.
@@ -133,24 +148,30 @@ class McapSink:
         qos: the per-step topics' recorded QoS instead of the one for ``n_steps`` (the live rig's).
     """
 
-    def __init__(self, path: str | Path, *, model: Any, sequence: Any = None,
+    def __init__(self, path: str | Path, *, model: Any = None, sequence: Any = None,
                  bag_dir: bool = True, n_steps: int | None = None,
                  context: PublishContext | None = None, setup: str | None = None,
                  flush_every: int = 1, overwrite: bool = False,
                  extra_metadata: Mapping[str, str] | None = None,
                  meta: Mapping[str, Any] | None = None, qos: Any = None,
-                 flush_interval_s: float | None = None, chunk_bytes: int = CHUNK_BYTES) -> None:
+                 flush_interval_s: float | None = None, chunk_bytes: int = CHUNK_BYTES,
+                 subject: Mapping[str, Any] | None = None) -> None:
+        if subject is None:
+            if model is None:
+                raise TypeError("McapSink needs a model (or its recording_subject)")
+            subject = recording_subject(model, sequence)
         self.path = Path(path)
         self.model = model
         self.sequence = sequence
-        self.n_steps = n_steps if n_steps is not None else _n_steps(sequence)
+        self._subject = dict(subject)
+        self.n_steps = n_steps if n_steps is not None else subject["n_steps"]
         self.context = context or current_context() or PublishContext()
-        self.setup = setup if setup is not None else setup_text(model, sequence)
+        self.setup = setup if setup is not None else subject["setup"]
         self.flush_every = max(1, int(flush_every))
         self.flush_interval_s = flush_interval_s
         self._last_flush = self._last_write = time.monotonic()
         self.extra_metadata = {str(k): str(v) for k, v in (extra_metadata or {}).items()}
-        self._layout = layout_of_model(model)
+        self._layout = dict(subject["layout"])
         self._qos = {s.name: s.qos if qos is None or s.name == SETUP_TOPIC else qos
                      for s in topic_specs(n_steps=self.n_steps, **self._layout)}
         self._types = {s.name: s.msgtype for s in topic_specs(**self._layout)}
@@ -191,9 +212,10 @@ class McapSink:
         self._writer.open()
         try:
             now = time.time_ns()
-            files = _model_files_of(self.model)  # model.yaml, and an axle's corners/<file>
+            sub = self._subject
+            files = dict(sub["model_files"])  # model.yaml, and an axle's corners/<file>
             model_text = files.pop(MODEL_ATTACHMENT)
-            seq_text = _text_of(self.sequence) or ""
+            seq_text = sub["sequence_text"]
             self._writer.attach(MODEL_ATTACHMENT, model_text.encode("utf-8"), "application/yaml",
                                 log_time_ns=now)
             for name, text in files.items():  # an axle's corner files (corners/<file>)
@@ -208,13 +230,13 @@ class McapSink:
                 "stamp": "t0 + index * stamp_period_ns (t0 = first stamp of the run)",
                 "stamp_period_ns": str(self.context.clock.period_ns),
                 "n_steps": "" if self.n_steps is None else str(self.n_steps),
-                "model_file": _file_of(self.model),
-                "model_name": str(getattr(self.model, "name", "")),
+                "model_file": sub["model_file"],
+                "model_name": sub["model_name"],
                 "model_sha256": _sha256(model_text),
-                "sequence_file": _file_of(self.sequence),
-                "sequence_name": str(getattr(self.sequence, "name", "") or ""),
+                "sequence_file": sub["sequence_file"],
+                "sequence_name": sub["sequence_name"],
                 "sequence_sha256": _sha256(seq_text),
-                "solver_settings": _solver_settings(self.sequence),
+                "solver_settings": sub["solver_settings"],
                 "recording_start_ns": str(now),
                 "recording_start": datetime.fromtimestamp(now / 1e9, timezone.utc).isoformat(),
             }
@@ -330,7 +352,7 @@ class McapSink:
             self._writer.close()
 
 
-def make_mcap_sink(run_dir: str | Path, model: Any, sequence: Any, **kwargs: Any) -> McapSink:
+def make_mcap_sink(run_dir: str | Path, model: Any = None, sequence: Any = None, **kwargs: Any) -> McapSink:
     """The run pipeline's MCAP sink: a bag directory ``<run_dir>/bag/`` (see module docstring).
 
     The chunk is closed every :data:`RUN_FLUSH_S` (unless ``flush_every`` is given). Uses the

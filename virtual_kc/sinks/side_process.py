@@ -8,7 +8,8 @@ beginning of a run, that imports those while the main process solves, then runs
 
 * sinks (:meth:`SideProcess.sink`): a :class:`RemoteSink` stands for the real sink in the main
   process and forwards ``__enter__`` / ``write(step)`` / ``__exit__`` (the
-  :class:`~virtual_kc.kc.stream.StepRecord` is pickled; about 8 kB a step);
+  :class:`~virtual_kc.kc.stream.StepRecord` is pickled, about 8 kB a step, once per step however
+  many sinks of the child write it);
 * calls (:meth:`SideProcess.submit`): ``module:function`` with picklable arguments, the result
   sent back (the plots, the geometry PNG).
 
@@ -119,6 +120,10 @@ class SideProcess:
         self._waiting_for = set()
         self._closed = False
         self.peak_rss_kb = None  # the child's peak resident set, reported when it exits
+        # the step sent last (a strong reference, so that ``is`` cannot match a new object at
+        # its address): a second sink of this child that gets the same step is told to write
+        # the one it has ("write_last"), not sent it again
+        self._last_step = None
 
     # -- requests -------------------------------------------------------------------------------
     def _request(self, *msg) -> int:
@@ -263,8 +268,14 @@ class RemoteSink:
         return self
 
     def write(self, step) -> None:
-        self._side.check()
-        self._side._request("write", self._sid, step)
+        side = self._side
+        side.check()
+        if step is side._last_step:  # another sink of this child has it already: not pickled again
+            side._request("write_last", self._sid)
+            return
+        side._last_step = None  # a failed send must not leave the old step standing for this one
+        side._request("write", self._sid, step)
+        side._last_step = step
 
     def __exit__(self, exc_type, exc, tb):
         if not self._open:
@@ -356,6 +367,7 @@ def _child(preload) -> int:
     for module in preload:
         importlib.import_module(module)
     sinks, entered, broken = {}, set(), set()
+    last_step = None  # the step of the last "write", for "write_last"
     while True:
         try:
             msg = _recv(requests)
@@ -372,10 +384,12 @@ def _child(preload) -> int:
                 sinks[msg[2]].__enter__()
                 entered.add(msg[2])
                 result = None
-            elif kind == "write":
+            elif kind in ("write", "write_last"):
+                if kind == "write":
+                    last_step = msg[3]
                 if msg[2] not in broken:  # after a failed write the sink gets no more steps
                     try:
-                        sinks[msg[2]].write(msg[3])
+                        sinks[msg[2]].write(last_step)
                     except Exception:
                         broken.add(msg[2])
                         raise
