@@ -229,6 +229,7 @@ def test_side_process_gives_the_same_run_folder(tmp_path, monkeypatch):
     remote = []  # the MCAP sinks built in the side process
     build = run_module._remote_mcap_sink
     monkeypatch.setattr(run_module, "_remote_mcap_sink", lambda *a: remote.append(build(*a)) or remote[-1])
+    monkeypatch.setattr(run_module, "REMOTE_MCAP_MIN_STEPS", 1)  # a long run's placement, on 34 steps
     runs = {}
     for side in (False, True):
         out = tmp_path / str(side)
@@ -327,6 +328,13 @@ def test_signals_give_exit_codes_and_valid_files(tmp_path, sig, code):
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and s["steps"]["solved"] == len(body)
     assert (out / "bag" / "metadata.yaml").is_file()
+    # the bag (recorded in the side process: the sequence has over 200 steps) holds the very
+    # steps of the CSV, and says how the run ended
+    from virtual_kc.sinks.mcap_ros2 import iter_messages, read_metadata
+    poses = [m for m in iter_messages(out / "bag") if m.topic == "/virtual_kc/wheel/pose"]
+    assert len(poses) == len(body)
+    run = dict(read_metadata(out / "bag"))["virtual_kc/run"]
+    assert run["steps_written"] == str(len(body)) and run["outcome"] in ("KeyboardInterrupt", "RunTerminated")
 
 
 def test_progress_bar_only_when_asked(tmp_path):

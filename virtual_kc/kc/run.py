@@ -208,6 +208,12 @@ def _remote_sink(side, factory: str, kwargs):
         return _resolve(factory)(**kwargs)
 
 
+#: ``virtual-kc run`` records its MCAP bag in the side process from this many planned steps on:
+#: ~0.6 ms less a step on the critical path; below it (the lateral sequence has 34 steps) the
+#: in-process recorder is ~0.07 s quicker, its close overlapping the side process's plots.
+REMOTE_MCAP_MIN_STEPS = 200
+
+
 def _remote_mcap_sink(side, run_dir, model, sequence, meta):
     """The run's MCAP sink built in ``side`` from the model's and sequence's
     ``recording_subject`` (the model itself does not pickle); None when the MCAP sink is not
@@ -304,11 +310,12 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
     sinks.append(CsvSink(run_dir / "results.csv"))
     if mcap:
         remote = None
-        if sides:
+        if sides and meta["planned_steps"] >= REMOTE_MCAP_MIN_STEPS:
             # with no ROS publisher sharing the messages' bytes (``virtual-kc run``: the rig sets
-            # a publish context), the recorder runs in the side process beside the Rerun file:
-            # its CDR encoding and chunk writing, about 0.4 ms a step, leave the critical path
-            # (the step is pickled once for both; docs/performance.md "Per-step output cost")
+            # a publish context), a long run's recorder runs in the side process beside the Rerun
+            # file: its CDR encoding and chunk writing, about 0.4 ms a step, leave the critical
+            # path (the step is pickled once for both; docs/performance.md "Per-step output
+            # cost"). A short run's stays here, where closing it overlaps the side process's plots
             from ..sinks.ros_messages import current_context
             if current_context() is None:
                 remote = _remote_mcap_sink(sides[0], run_dir, mdl, seq, meta)
