@@ -337,6 +337,63 @@ def test_signals_give_exit_codes_and_valid_files(tmp_path, sig, code):
     assert run["steps_written"] == str(len(body)) and run["outcome"] in ("KeyboardInterrupt", "RunTerminated")
 
 
+@pytest.mark.slow
+def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
+    """A long ``virtual-kc run`` (200 steps or more) records its bag in the side process: when the
+    main process is killed outright, the side process still records every step it was sent and
+    finishes the file, which then holds exactly the steps of ``results.csv.partial``."""
+    from virtual_kc.sinks.mcap_ros2 import is_finished, iter_messages, read_metadata
+    seq = tmp_path / "long_lateral.yaml"
+    seq.write_text(_LONG_LATERAL)
+    out = tmp_path / "k"
+    p = _spawn(["run", "--sequence", str(seq), "--out", str(out), "--no-plots"], tmp_path)  # Rerun: a side process
+    partial = out / "results.csv.partial"
+    t0 = time.monotonic()
+    try:
+        while time.monotonic() - t0 < 60:
+            if partial.exists() and partial.read_text().count("\n") >= 300:
+                break
+            if p.poll() is not None:
+                break
+            time.sleep(0.05)
+        assert p.poll() is None, "the run ended before the kill: " + p.stderr.read()
+        p.kill()
+        p.wait(timeout=10)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    metadata = out / "bag" / "metadata.yaml"
+    deadline = time.monotonic() + 30
+    while not metadata.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert metadata.is_file(), "the side process did not finish the bag"
+    mcap = next((out / "bag").glob("*.mcap"))
+    assert is_finished(mcap)
+    with open(partial, newline="") as f:
+        rows = list(csv.reader(f))[1:]
+    poses = [m for m in iter_messages(out / "bag") if m.topic == "/virtual_kc/wheel/pose"]
+    assert 300 <= len(rows) < 3000 and len(poses) == len(rows)
+    assert dict(read_metadata(out / "bag"))["virtual_kc/run"]["steps_written"] == str(len(rows))
+
+
+_LONG_LATERAL = """\
+name: long_lateral
+description: Lateral force sweep -4 to +4 kN and back in 3,001 steps (the SIGKILL test).
+model: double_wishbone.yaml
+base:
+  Fz_N: 4709
+phases:
+  - name: static
+    steps:
+      - {label: static}
+  - name: lateral
+    load_at: contact_patch
+    sweep:
+      Fy_N: {from: -4000, to: 4000, steps: 1500}
+    up_down: true
+"""
+
+
 def test_progress_bar_only_when_asked(tmp_path):
     import io
     buf = io.StringIO()
