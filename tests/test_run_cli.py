@@ -293,6 +293,18 @@ def _assert_same_recording(a, b):
     assert meta(a) == meta(b)
 
 
+def _wait_for_lines(p, partial, n, timeout_s=60.0):
+    """Wait until the running ``p`` has written ``n`` lines to ``partial`` (its results.csv.partial)."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        if partial.exists() and partial.read_text().count("\n") >= n:
+            break
+        if p.poll() is not None:
+            break
+        time.sleep(0.05)
+    assert p.poll() is None, "the run ended first: " + p.stderr.read()
+
+
 def _spawn(args, cwd):
     env = dict(os.environ, PYTHONPATH=str(REPO))
     return subprocess.Popen([sys.executable, "-m", "virtual_kc.cli", *args], cwd=cwd, env=env,
@@ -305,15 +317,8 @@ def test_signals_give_exit_codes_and_valid_files(tmp_path, sig, code):
     out = tmp_path / "s"
     p = _spawn(["run", "--sequence", "sensitivity", "--out", str(out), "--no-plots"], tmp_path)
     partial = out / "results.csv.partial"
-    t0 = time.monotonic()
     try:
-        while time.monotonic() - t0 < 60:
-            if partial.exists() and partial.read_text().count("\n") >= 4:
-                break
-            if p.poll() is not None:
-                break
-            time.sleep(0.05)
-        assert p.poll() is None, "the run ended before the signal: " + p.stderr.read()
+        _wait_for_lines(p, partial, 4)
         p.send_signal(sig)
         stdout, stderr = p.communicate(timeout=60)
     finally:
@@ -348,15 +353,8 @@ def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
     out = tmp_path / "k"
     p = _spawn(["run", "--sequence", str(seq), "--out", str(out), "--no-plots"], tmp_path)  # Rerun: a side process
     partial = out / "results.csv.partial"
-    t0 = time.monotonic()
     try:
-        while time.monotonic() - t0 < 60:
-            if partial.exists() and partial.read_text().count("\n") >= 300:
-                break
-            if p.poll() is not None:
-                break
-            time.sleep(0.05)
-        assert p.poll() is None, "the run ended before the kill: " + p.stderr.read()
+        _wait_for_lines(p, partial, 300)
         p.kill()
         p.wait(timeout=10)
     finally:
