@@ -60,19 +60,25 @@ def test_remote_csv_sink_writes_the_same_file(tmp_path, lateral):
     assert side.peak_rss_kb > 0  # reported when it exits
 
 
-def test_two_sinks_of_one_side_process_get_each_step_sent_once(tmp_path, lateral, monkeypatch):
-    """The second sink of a child that gets the step the first just got is told to write the one
-    the child has: the step crosses the pipe once, and both files are the same as here; a step
-    that is a different object (even if equal) is sent again."""
+def _csv_here_and_sends(tmp_path, steps, monkeypatch) -> list:
+    """``here.csv`` written in this process; the list that every request sent from now on goes to."""
     import virtual_kc.sinks.side_process as sp
 
-    _, _, steps = lateral
     with CsvSink(tmp_path / "here.csv") as sink:
         for s in steps:
             sink.write(s)
     sent = []
     send = sp._send
-    monkeypatch.setattr(sp, "_send", lambda f, msg: (sent.append(msg[0]), send(f, msg))[1])
+    monkeypatch.setattr(sp, "_send", lambda f, msg: (sent.append(msg), send(f, msg))[1])
+    return sent
+
+
+def test_two_sinks_of_one_side_process_get_each_step_sent_once(tmp_path, lateral, monkeypatch):
+    """The second sink of a child that gets the step the first just got is told to write the one
+    the child has: the step crosses the pipe once, and both files are the same as here; a step
+    that is a different object (even if equal) is sent again."""
+    _, _, steps = lateral
+    sent = _csv_here_and_sends(tmp_path, steps, monkeypatch)
     with SideProcess(("virtual_kc.sinks.csv_sink",)) as side:
         a = side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "a.csv")
         b = side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "b.csv")
@@ -82,11 +88,39 @@ def test_two_sinks_of_one_side_process_get_each_step_sent_once(tmp_path, lateral
                 b.write(s)
             copy = pickle.loads(pickle.dumps(steps[-1]))  # equal, but another object
             b.write(copy)
-    assert sent.count("write") == len(steps) + 1 and sent.count("write_last") == len(steps)
+    kinds = [m[0] for m in sent]
+    assert kinds.count("write") == len(steps) + 1 and kinds.count("write_last") == len(steps)
     here = (tmp_path / "here.csv").read_bytes()
     assert (tmp_path / "a.csv").read_bytes() == here
     lines = (tmp_path / "b.csv").read_bytes().splitlines(keepends=True)
     assert b"".join(lines[:-1]) == here and lines[-1] == lines[-2]
+
+
+def test_a_sink_with_row_gets_the_row_made_here_with_the_step(tmp_path, lateral, monkeypatch):
+    """``with_row``: the CSV row this process made for a step (the run's CSV sink writes first)
+    goes with the step, its keys once; the child's ``row_of`` gives that row instead of formatting
+    the floats again. A row marked here shows it came from here; a step whose row was not made
+    here is formatted there, so the files are still the same as one written here."""
+    from virtual_kc.kc.rows import remember_row
+
+    _, _, steps = lateral
+    sent = _csv_here_and_sends(tmp_path, steps, monkeypatch)
+    with SideProcess(("virtual_kc.sinks.csv_sink",)) as side:
+        with side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "a.csv", with_row=True) as a:
+            for k, s in enumerate(steps):
+                if k % 2:  # made here (every other step; the rest go without a row)
+                    row_of(s)
+                a.write(s)
+        with side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "b.csv", with_row=True) as b:
+            row = row_of(steps[0])
+            remember_row(steps[0], {**row, "label": "made here"})
+            b.write(steps[0])
+    writes = [m for m in sent if m[0] == "write"]
+    with_rows = [m for m in writes if len(m) > 4]
+    assert len(with_rows) == len(steps) // 2 + 1
+    assert [m[4] is not None for m in with_rows] == [True] + [False] * (len(steps) // 2 - 1) + [False]
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "here.csv").read_bytes()
+    assert "made here" in (tmp_path / "b.csv").read_text().splitlines()[1]
 
 
 def test_an_error_in_the_side_process_is_raised_here(tmp_path, lateral, helpers_on_path):

@@ -87,3 +87,96 @@ def _hold(signal) -> Iterator[None]:
             signal.raise_signal(signum)
 
 
+
+
+class SignalHold:
+    """:func:`hold_signals` for the bodies of a loop, with the handlers set once for the whole
+    loop: ``hold_signals`` sets and restores two handlers each time (about 12 us, a run's every
+    step), a body here costs two method calls.
+
+    ::
+
+        with SignalHold() as hold:     # the handlers are set here and restored at the end
+            while more:
+                with hold.body:        # a signal is delivered when the body ends
+                    ...
+
+    A signal that comes during a body is delivered when the body ends (the previous handlers
+    restored for it, so it acts as it would have: e.g. KeyboardInterrupt); one that comes
+    between two bodies, when the next one begins (or when the loop ends). Outside the main
+    thread, or inside another hold, it holds nothing itself (the outer hold delivers)."""
+
+    def __init__(self) -> None:
+        self._pending: list[int] = []
+        self._previous: dict[int, Any] = {}
+        self._active = False
+        self.body = _HoldBody(self)
+
+    def __enter__(self) -> "SignalHold":
+        global _DEPTH
+        if _DEPTH or threading.current_thread() is not threading.main_thread():
+            return self
+        self._install()
+        self._active = True
+        _DEPTH += 1
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        global _DEPTH
+        if self._active:
+            self._active = False
+            _DEPTH -= 1
+            self._restore()
+            self._raise_pending()
+        return False
+
+    def _install(self) -> None:
+        import signal
+
+        pending = self._pending
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._previous[signum] = signal.signal(signum, lambda n, f: pending.append(n))
+            except (ValueError, OSError):
+                pass
+
+    def _restore(self) -> None:
+        import signal
+
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+        self._previous.clear()
+
+    def _raise_pending(self) -> None:
+        import signal
+
+        pending = list(dict.fromkeys(self._pending))
+        self._pending.clear()
+        for signum in pending:
+            signal.raise_signal(signum)
+
+    def deliver(self) -> None:
+        """Deliver what came so far, with the previous handlers (then hold again)."""
+        if not (self._pending and self._active):
+            return
+        self._restore()
+        try:
+            self._raise_pending()
+        finally:
+            self._install()
+
+
+class _HoldBody:
+    __slots__ = ("_hold",)
+
+    def __init__(self, hold: SignalHold) -> None:
+        self._hold = hold
+
+    def __enter__(self) -> None:
+        if self._hold._pending:  # came between two bodies
+            self._hold.deliver()
+
+    def __exit__(self, *exc) -> bool:
+        if self._hold._pending:
+            self._hold.deliver()
+        return False

@@ -82,6 +82,19 @@ def row_of(step) -> dict:
     return dict(row)
 
 
+def cached_row(step) -> dict | None:
+    """The row :func:`row_of` made last, if it is ``step``'s, else None (not a copy: read only)."""
+    last, row = _LAST_ROW
+    return row if last is step and row is not None else None
+
+
+def remember_row(step, row: dict) -> None:
+    """Make ``row`` the row :func:`row_of` gives for ``step``: a side process is sent the row its
+    parent made for the CSV with the step, and does not format the same ~140 floats again."""
+    global _LAST_ROW
+    _LAST_ROW = (step, dict(row))
+
+
 def _fmts(values) -> list:
     """:func:`fmt` of each value (one pass: a row has about 140 numbers)."""
     return [repr(v) if v - v == 0.0 else "" for v in map(float, values)]  # v - v: NaN unless finite
@@ -669,6 +682,6 @@ def _design_geometry(model):
     return {"steering_axis": "; ".join(axes), "values": values}
 
 
-__all__ = ["row_of", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
+__all__ = ["row_of", "cached_row", "remember_row", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
            "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary", "write_text_parts",
            "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN"]

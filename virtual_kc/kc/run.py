@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from ..signals import RunTerminated, hold_signals  # noqa: F401 - RunTerminated re-exported
+from ..signals import RunTerminated, SignalHold, hold_signals  # noqa: F401 - RunTerminated re-exported
 from ..errors import VirtualKCError
 from .report import ReportSink
 from .rows import run_meta
@@ -198,12 +198,13 @@ def kernel_compile_note(solver_options=None) -> str | None:
     return compile_note()
 
 
-def _remote_sink(side, factory: str, kwargs):
-    """``factory(**kwargs)`` in the side process, or here if that process is gone."""
+def _remote_sink(side, factory: str, kwargs, *, with_row: bool = False):
+    """``factory(**kwargs)`` in the side process, or here if that process is gone (``with_row``:
+    see ``SideProcess.sink``)."""
     from ..sinks.side_process import SideProcessError, _resolve
 
     try:
-        return side.sink(factory, **kwargs)
+        return side.sink(factory, with_row=with_row, **kwargs)
     except SideProcessError:
         return _resolve(factory)(**kwargs)
 
@@ -223,7 +224,8 @@ def _remote_mcap_sink(side, run_dir, model, sequence, meta):
     except ImportError:
         return None
     return _remote_sink(side, "virtual_kc.sinks.mcap_sink:make_mcap_sink",
-                        {"run_dir": run_dir, "subject": recording_subject(model, sequence), "meta": meta})
+                        {"run_dir": run_dir, "subject": recording_subject(model, sequence), "meta": meta},
+                        with_row=True)  # its status topic carries the CSV row: made here already
 
 
 def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool = False, on_failure: str = "stop",
@@ -359,12 +361,13 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
             if note:  # the first step will take ~30 s: say why
                 bar.note(note)
             steps = iter_steps(mdl, seq, on_failure=on_failure, solver_options=solver_options, modes=modes)
+            hold = stack.enter_context(SignalHold()).body  # last in: restored before the sinks close
             while True:
                 # SIGINT/SIGTERM are held back while a step is solved and handed to every sink:
                 # every sink gets the step, or none does, and the signal's exception is never
                 # raised inside the solver's compiled kernel (which would turn it into a
                 # SystemError); it is delivered between two steps.
-                with hold_signals():
+                with hold:
                     step = next(steps, None)
                     if step is None:
                         timeline["last_step"] = time.monotonic()

@@ -124,6 +124,7 @@ class SideProcess:
         # its address): a second sink of this child that gets the same step is told to write
         # the one it has ("write_last"), not sent it again
         self._last_step = None
+        self._row_keys = None  # the CSV row's keys the child was sent last (see _row_parts)
 
     # -- requests -------------------------------------------------------------------------------
     def _request(self, *msg) -> int:
@@ -189,14 +190,30 @@ class SideProcess:
         (a call whose result nobody asks for still raises its error at the next request)."""
         return Call(self, self._request("call", function, args, kwargs))
 
-    def sink(self, factory: str, *, result_attributes=(), **kwargs) -> "RemoteSink":
+    def sink(self, factory: str, *, result_attributes=(), with_row: bool = False, **kwargs) -> "RemoteSink":
         """A sink built in the child by ``module:factory(**kwargs)``, used like the real one here.
 
         Returns at once: the child builds it when it gets there (after its preloads); an error
         is raised at the next request. ``result_attributes``: attributes of the real sink copied
-        onto this one when it closes."""
+        onto this one when it closes. ``with_row``: the sink uses each step's CSV row
+        (``virtual_kc.kc.rows.row_of``): when this process has made it already (the run's CSV
+        sink writes first), it goes with the step and the child does not format it again."""
         rid = self._request_unawaited("new", factory, kwargs)
-        return RemoteSink(self, rid, factory, tuple(result_attributes))
+        return RemoteSink(self, rid, factory, tuple(result_attributes), with_row=with_row)
+
+    def _row_parts(self, step) -> tuple:
+        """``(keys or None, values)`` of ``step``'s row made here, ``()`` if none was: the keys
+        only when they differ from the last ones sent (the columns of a run stay the same)."""
+        from ..kc.rows import cached_row
+
+        row = cached_row(step)
+        if row is None:
+            return ()
+        keys = tuple(row)
+        if keys == self._row_keys:
+            return None, tuple(row.values())
+        self._row_keys = None  # a failed send must not leave keys the child never got
+        return keys, tuple(row.values())
 
     def close(self, timeout_s: float = 30.0) -> None:
         """Let the child exit (after it finished everything asked of it)."""
@@ -257,9 +274,11 @@ class RemoteSink:
     """Stands for a sink that lives in a :class:`SideProcess` (``open``/``write``/``close`` and
     the context-manager protocol, like every sink)."""
 
-    def __init__(self, side: SideProcess, sid: int, factory: str, result_attributes: tuple):
+    def __init__(self, side: SideProcess, sid: int, factory: str, result_attributes: tuple, *,
+                 with_row: bool = False):
         self._side, self._sid, self.factory = side, sid, factory
         self._result_attributes = result_attributes
+        self._with_row = with_row
         self._open = False
 
     def __enter__(self):
@@ -274,8 +293,11 @@ class RemoteSink:
             side._request("write_last", self._sid)
             return
         side._last_step = None  # a failed send must not leave the old step standing for this one
-        side._request("write", self._sid, step)
+        row = side._row_parts(step) if self._with_row else ()
+        side._request("write", self._sid, step, *row)
         side._last_step = step
+        if row and row[0] is not None:
+            side._row_keys = row[0]
 
     def __exit__(self, exc_type, exc, tb):
         if not self._open:
@@ -366,8 +388,14 @@ def _child(preload) -> int:
 
     for module in preload:
         importlib.import_module(module)
+    import gc
+
+    # what the imports made lives as long as this process: out of the collector's full passes,
+    # which would otherwise walk rerun's and matplotlib's objects again every few thousand steps
+    gc.freeze()
     sinks, entered, broken = {}, set(), set()
     last_step = None  # the step of the last "write", for "write_last"
+    row_keys = None  # the keys of the CSV rows the parent sends with the steps
     while True:
         try:
             msg = _recv(requests)
@@ -387,6 +415,12 @@ def _child(preload) -> int:
             elif kind in ("write", "write_last"):
                 if kind == "write":
                     last_step = msg[3]
+                    if len(msg) > 4:  # the step's CSV row, made by the parent: not formatted again
+                        from ..kc.rows import remember_row
+
+                        if msg[4] is not None:
+                            row_keys = msg[4]
+                        remember_row(last_step, dict(zip(row_keys, msg[5])))
                 if msg[2] not in broken:  # after a failed write the sink gets no more steps
                     try:
                         sinks[msg[2]].write(last_step)
