@@ -49,8 +49,9 @@ $(STAMP): requirements.txt setup.py setup.cfg
 	@touch $@
 
 # numba compiles the solver kernel once (~30 s) into virtual_kc/solver/__pycache__, where every
-# later run, test and benchmark loads it (~0.3 s); again only when kernel.py or details_kernel.py changed.
-$(KERNEL): $(STAMP) virtual_kc/solver/kernel.py virtual_kc/solver/details_kernel.py
+# later run, test and benchmark loads it (~0.3 s); again only when kernel.py, details_kernel.py,
+# response_kernel.py or sinks/cdr_kernel.py changed.
+$(KERNEL): $(STAMP) virtual_kc/solver/kernel.py virtual_kc/solver/details_kernel.py virtual_kc/solver/response_kernel.py virtual_kc/sinks/cdr_kernel.py
 	$(VPY) -m virtual_kc.solver.kernel_cache
 	@touch $@
 

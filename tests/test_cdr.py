@@ -78,3 +78,28 @@ def test_publish_context_shares_one_encoding_per_step():
     msgs = ctx.messages_for(steps[0], n_steps=3, **layout)
     for (topic, msg), (_, _, raw) in zip(msgs, a):
         assert deserialize_message(raw, type(msg)) == deserialize_message(serialize_message(msg), type(msg))
+
+
+@pytest.mark.parametrize("n", [cdr.COMPILED_MIN_KEY_VALUES, 141])
+def test_compiled_key_values_are_the_python_bytes(n, monkeypatch):
+    """A long KeyValue run (the CSV row's) encoded by the compiled cdr_kernel gives the bytes of
+    the Python encoder: values of every length modulo 4, empty ones, keys of any length; a
+    value that is not ASCII goes the Python way (its UTF-8 length is not its length)."""
+    from virtual_kc.sinks import cdr_kernel
+
+    if not cdr_kernel.AVAILABLE:
+        pytest.skip("numba is not installed")
+    values = [(f"k{'x' * (i % 7)}{i}", "" if i % 5 == 0 else "9" * (i % 11)) for i in range(n)]
+    status = ((1, 2), [(0, "virtual_kc/row", "label", "virtual_kc", values)])
+    compiled = cdr.encode_part("status", status)
+    assert cdr._KEY_BLOCKS  # the compiled path ran
+    monkeypatch.setattr(cdr, "COMPILED_MIN_KEY_VALUES", 10 ** 9)
+    python = cdr.encode_part("status", status)
+    assert compiled == python
+    msg = deserialize_message(compiled, rm._msg().DiagnosticArray)
+    assert [(kv.key, kv.value) for kv in msg.status[0].values] == values
+    values[3] = ("degrees", "12 \u00b0")  # not ASCII
+    status = ((1, 2), [(0, "virtual_kc/row", "label", "virtual_kc", values)])
+    monkeypatch.undo()  # the compiled path is tried, and declines
+    msg = deserialize_message(cdr.encode_part("status", status), rm._msg().DiagnosticArray)
+    assert [(kv.key, kv.value) for kv in msg.status[0].values] == values

@@ -37,6 +37,17 @@ def wheel_compliance_matrix(result, wheels=None, rack: bool = False) -> np.ndarr
     Adams/Car reports it. ``wheels``: wheel names (default: every wheel of the model, in order).
     With ``rack``, a last column holds the response to rack travel (mm or deg per mm)."""
     model = result.model
+    if not rack and (wheels is None or list(wheels) == [w.name for w in model.wheels]):
+        responses = getattr(result, "wheel_responses", None)  # compiled, one LU with the metrics
+        if responses is not None:
+            return responses[0].copy()
+    return wheel_compliance_numpy(result, wheels, rack)
+
+
+def wheel_compliance_numpy(result, wheels=None, rack: bool = False) -> np.ndarray:
+    """:func:`wheel_compliance_matrix` in numpy, whatever the state: the reference of the
+    compiled ``SolveResult.wheel_responses`` and the path without numba."""
+    model = result.model
     L = model.layout
     ws = list(model.wheels) if wheels is None else [model.wheel_named(w) for w in wheels]
     x = result.x

@@ -288,27 +288,32 @@ def steering_input(model, U, action):
     return None
 
 
-def carrier_twists(model, U, action, J=None, *, wheel=None, steer: bool | None = None) -> dict:
+def carrier_twists(model, U, action, J=None, *, wheel=None, steer: bool | None = None, bump_dU=None) -> dict:
     """The carrier's :class:`Twist` under a vertical contact-patch force (``"bump"``, per N) and,
     when ``steer`` (default: no steering axis declared), under steering with the spring travel locked
     (``"steer"``, per mm of input). ``J``: df/dU at ``U`` (computed when None); ``wheel``: the
-    :class:`~virtual_kc.model.model.WheelDeclaration` (default ``model.wheel``)."""
+    :class:`~virtual_kc.model.model.WheelDeclaration` (default ``model.wheel``); ``bump_dU``: the
+    state's response to that force, ``-J^-1 df``, when the caller has it already
+    (``SolveResult.wheel_responses``, solved with the compliance in one LU)."""
     wheel = wheel or model.wheel
     U = np.asarray(U, float)
     if J is None:
         J = exact_jacobian(model, U, action)
     L = model.layout
     nE = L.n_entities
-    e = L.entity_index[wheel.carrier]
-    R = matrix_from_angles(U[6 * e + 3: 6 * e + 6])
-    arm = R @ (model.hardpoints[wheel.contact_patch] - L.ref_mm[e])
-    df = np.zeros(model.n_unknowns)
-    df[6 * e + 2] = 1.0
-    df[6 * e + 3: 6 * e + 6] = _cross(arm, [0.0, 0.0, 1.0])
     # the springs of this wheel's corner (an axle's other corner has its own)
     springs = {r.name for r in model.spring_rods
                if r.role in SPRING_ROLES and model.element_wheel.get(r.name, wheel.name) == wheel.name}
-    dU_bump = -np.linalg.solve(J, df)
+    if bump_dU is None:
+        e = L.entity_index[wheel.carrier]
+        R = matrix_from_angles(U[6 * e + 3: 6 * e + 6])
+        arm = R @ (model.hardpoints[wheel.contact_patch] - L.ref_mm[e])
+        df = np.zeros(model.n_unknowns)
+        df[6 * e + 2] = 1.0
+        df[6 * e + 3: 6 * e + 6] = _cross(arm, [0.0, 0.0, 1.0])
+        dU_bump = -np.linalg.solve(J, df)
+    else:
+        dU_bump = np.asarray(bump_dU, float)
     out = {"bump": _twist(model, U, dU_bump, springs, wheel.carrier)}
     for bar in model.anti_roll_bars:  # the bar's arm on this wheel's side: its rotation per unit bump force
         for arm, body in zip(bar.arms, bar.attach_to):

@@ -123,9 +123,44 @@ def _padded_strings(items) -> bytes:
     return b"".join([_padded(t) for t in items[:-1]]) + _string(items[-1])
 
 
+#: From this many KeyValues on (the ``virtual_kc/row`` status: one per CSV column, about 140), a
+#: run of ASCII values is encoded by the compiled :mod:`.cdr_kernel` (the same bytes).
+COMPILED_MIN_KEY_VALUES = 32
+_KEY_BLOCKS: dict = {}  # keys (tuple) -> (their CDR strings with padding, one uint8 block; offsets)
+_KV_KERNEL = []  # [the compiled encoder, or None without numba], imported at the first long run
+
+
+def _compiled_key_values(b: bytearray, values) -> bool:
+    """:func:`_key_values` by the compiled encoder; False (nothing written) if it cannot: no
+    numba, or a value that is not ASCII (its UTF-8 length is not its length)."""
+    if not _KV_KERNEL:
+        from . import cdr_kernel
+
+        _KV_KERNEL.append(cdr_kernel.key_values_kernel if cdr_kernel.AVAILABLE else None)
+    kernel = _KV_KERNEL[0]
+    if kernel is None:
+        return False
+    keys = tuple([k for k, _ in values])
+    text = "\x00".join([v for _, v in values]) + "\x00"  # each value ended by its NUL
+    if not text.isascii() or text.count("\x00") != len(keys):  # a NUL inside a value: as Python does
+        return False
+    plan = _KEY_BLOCKS.get(keys)
+    if plan is None:
+        if len(_KEY_BLOCKS) > 100:
+            _KEY_BLOCKS.clear()
+        blocks = [_padded(k) for k in keys]
+        plan = _KEY_BLOCKS[keys] = (np.frombuffer(b"".join(blocks), np.uint8),
+                                    np.cumsum([0] + [len(x) for x in blocks], dtype=np.int64))
+    # a memoryview: ``bytearray += ndarray`` would be numpy's elementwise add
+    b += memoryview(kernel(plan[0], plan[1], np.frombuffer(text.encode("ascii"), np.uint8)))
+    return True
+
+
 def _key_values(b: bytearray, values) -> None:
     """KeyValue[] elements (two strings each) from a multiple of 4, the hot loop of ``status``:
-    one join; the keys encoded once."""
+    one join; the keys encoded once. A long run of ASCII values: :func:`_compiled_key_values`."""
+    if len(values) >= COMPILED_MIN_KEY_VALUES and _compiled_key_values(b, values):
+        return
     out = []
     add = out.append
     pack = _U32.pack

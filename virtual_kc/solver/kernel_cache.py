@@ -9,7 +9,7 @@ decides whether an install finds the code compiled at build time:
   absolute path>`` when NUMBA_CACHE_DIR is set; else numba's user-wide cache (``~/.cache/numba``).
   A read-only ``__pycache__`` is not read: numba needs to be able to write where it reads.
 - **index** (``kernel.<function>-<line>.py311.nbi``): valid for one numba version and one content
-  of ``kernel.py`` (of ``details_kernel.py`` for the post-processing kernel) (a SHA-256 of the file, not its mtime: a copy of the file hits);
+  of ``kernel.py`` (of ``details_kernel.py`` and ``response_kernel.py`` for the post-processing kernels) (a SHA-256 of the file, not its mtime: a copy of the file hits);
 - **entry**: the argument types, the CPU (LLVM target triple, CPU name and features) and a hash of
   the function's bytecode (so one Python minor version).
 
@@ -23,14 +23,17 @@ import argparse
 import sys
 import time
 
-from . import details_kernel, kernel
+from ..sinks import cdr_kernel
+from . import details_kernel, kernel, response_kernel
 
 #: The kernels Python calls (the others are compiled into them): the solver's (:mod:`.kernel`) and
-#: the post-processing's (:mod:`.details_kernel`, what ``SolveResult.details`` computes).
+#: the post-processing's (:mod:`.details_kernel`, what ``SolveResult.details`` computes;
+#: :mod:`.response_kernel`, the compliance and bump response of ``SolveResult.wheel_responses``) and
+#: the recorder's (:mod:`virtual_kc.sinks.cdr_kernel`, the CSV row's KeyValues of every step).
 ENTRY_POINTS = ("newton_kernel", "jacobian_kernel", "residual_kernel", "stats_kernel", "details_kernel",
-                "applied_load_kernel")
+                "applied_load_kernel", "wheel_responses_kernel", "key_values_kernel")
 #: The modules whose kernels are cached (each keyed by its own file's content).
-MODULES = (kernel, details_kernel)
+MODULES = (kernel, details_kernel, response_kernel, cdr_kernel)
 #: What a first run prints while the kernel compiles (run progress line, rig log).
 COMPILE_NOTE = "compiling the solver kernel, once (about 30 s; later runs load it from numba's cache)"
 
@@ -97,7 +100,7 @@ def compile_stats() -> dict:
 
 def warm_up(model="double_wishbone.yaml") -> dict:
     """Compile (or load) every kernel signature a run uses: the bundled lateral sequence's
-    steps (Newton, compliance) and the compiled residual, Jacobian and residual statistics
+    steps (Newton, compliance and geometry metrics: ``SolveResult.wheel_responses``) and the compiled residual, Jacobian and residual statistics
     that :func:`virtual_kc.solver.newton.solve` and the gradients call, and the compiled
     ``SolveResult.details`` (every step's channels). Returns
     :func:`compile_stats` and the time taken."""
@@ -127,6 +130,8 @@ def warm_up(model="double_wishbone.yaml") -> dict:
         mmask = np.zeros(f.shape[0], dtype=bool)
         kernel.stats_kernel(f, mmask, 1.0, 1.0)
         details_kernel.applied_load(details_kernel.details(m, result.x, result.action), result.action)
+        from ..sinks import cdr
+        cdr.encode_part("status", ((0, 0), [(0, "warm-up", "", "", [(f"k{i}", str(i)) for i in range(40)])]))
     return {"seconds": time.perf_counter() - t0, "kernels": compile_stats()}
 
 

@@ -284,6 +284,17 @@ class SolveResult:
         return exact_jacobian(self.model, self.x, self.action)
 
     @cached_property
+    def wheel_responses(self):
+        """``(C, bump)`` of :func:`.response_kernel.wheel_responses` at this state (one LU of the
+        exact tangent for the wheel-centre compliance and every wheel's bump response), or None
+        where that compiled kernel does not apply (no numba, a complex state): the compliance and
+        the geometry metrics then solve with numpy. Raises LinAlgError for a singular tangent."""
+        from . import response_kernel
+        if not (response_kernel.AVAILABLE and np.isrealobj(self.x)):
+            return None
+        return response_kernel.wheel_responses(self.model, self.x, self.exact_tangent)
+
+    @cached_property
     def geometry(self) -> dict:
         """Geometry metrics of this state (caster, kingpin inclination, scrub, roll centre, ...; see
         :mod:`virtual_kc.kc.metrics`), config units, per wheel with its channel prefix; on an axle of
@@ -298,10 +309,12 @@ class SolveResult:
         out = {}
         try:
             J = self.exact_tangent
+            responses = self.wheel_responses
             twists = {}
-            for w in m.wheels:
+            for k, w in enumerate(m.wheels):
                 p = m.channel_prefix(w)
-                tw = twists[w.name] = carrier_twists(m, self.x, self.action, J, wheel=w)
+                tw = twists[w.name] = carrier_twists(m, self.x, self.action, J, wheel=w,
+                                                     bump_dU=None if responses is None else responses[1][:, k])
                 out.update({p + k: v for k, v in state_metrics(self, J, wheel=w, side_sign=w.side_sign,
                                                                twists=tw).items()})
                 for bar in m.anti_roll_bars:  # the bar's motion ratio: its arm's turn per mm of this wheel's bump
