@@ -269,6 +269,28 @@ def test_deformed_hardpoints_are_magnified(rrd, steps):
         assert np.max(np.abs(expected - t)) > 1e-3
 
 
+def test_links_and_spring_rods_are_strips_of_the_drawn_hardpoints(rrd, steps):
+    """Each step's links and spring rods (cut from the drawn hardpoints when a batch is sent)
+    are the magnified hardpoints of each link, in its order, with its label."""
+    design = make_design()
+    strips = temporal_rows(rrd, "/suspension/deformed/links", "LineStrips3D:strips")
+    labels = temporal_rows(rrd, "/suspension/deformed/links", "LineStrips3D:labels")
+    rods = temporal_rows(rrd, "/suspension/deformed/spring_rods", "LineStrips3D:strips")
+    links = [(n, keys) for n, keys in LINKS if n != "spring"]
+    for s in steps:
+        def drawn(k):
+            d = design.hardpoints_mm[k] * 1e-3
+            return d + EXAGGERATE * (s.hardpoints_mm[k] * 1e-3 - d)
+        assert labels[s.index] == [n for n, _ in links]
+        assert len(strips[s.index]) == len(links)
+        for strip, (_, keys) in zip(strips[s.index], links):
+            np.testing.assert_allclose(np.array(strip), np.array([drawn(k) for k in keys], dtype=np.float32),
+                                       rtol=0, atol=TOL_M)
+        (rod,) = rods[s.index]
+        np.testing.assert_allclose(np.array(rod), np.array([drawn(k) for k in ("damper/bottom", "damper/top")],
+                                                           dtype=np.float32), rtol=0, atol=TOL_M)
+
+
 def test_true_hardpoints_exact(rrd, steps):
     keys = list(HARDPOINTS)
     exact = read_rrd_points(rrd, "suspension/true/hardpoints", component=EXACT_POSITIONS_COMPONENT)

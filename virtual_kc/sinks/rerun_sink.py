@@ -156,6 +156,45 @@ class _Rows:
             self.exact.clear()
 
 
+class _StripRows(_Rows):
+    """The rows of a line-strip entity whose strips are fixed runs of the drawn hardpoints (the
+    links, the spring rods): a step buffers the drawn points (one array) and its labels; the
+    batch's strips are cut from all of them at once and sent as one Arrow array (Rerun's own
+    conversion takes each strip of each step apart, about 0.05 ms a step).
+
+    ``strips``: per strip, the indices of its points in the drawn points (model order)."""
+
+    __slots__ = ("_take", "_counts")
+
+    def __init__(self, const: Mapping[str, Any], strips: Sequence[np.ndarray]) -> None:
+        super().__init__(rr.LineStrips3D, const, ("strips", "labels"))
+        self._take = np.concatenate([np.asarray(i, dtype=np.int64) for i in strips])
+        self._counts = np.array([len(i) for i in strips], dtype=np.int64)
+
+    def columns(self) -> list:
+        drawn = self.fields["strips"]
+        n, k = len(drawn), len(self._counts)
+        # every step's strips one after another, float32 as the component stores them
+        points = np.stack(drawn)[:, self._take].astype(np.float32).reshape(-1)
+        offsets = np.concatenate([[0], np.cumsum(np.tile(self._counts, n))]).astype(np.int32)
+        fsl = pa.FixedSizeListArray.from_arrays(pa.array(points, type=pa.float32()), type=_POINT3_TYPE)
+        strips = pa.ListArray.from_arrays(pa.array(offsets), fsl, type=_STRIP_TYPE)
+        batch = rr.AnyBatchValue(rr.LineStrips3D.descriptor_strips(), strips)
+        cols = [rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), batch, lengths=[k] * n)]
+        labels = self.fields["labels"]
+        lengths = [len(r) for r in labels]
+        col = self.archetype.columns(labels=list(chain.from_iterable(labels)))
+        cols += col if all(x == 1 for x in lengths) else col.partition(lengths)
+        for name, value in self.const.items():
+            cols += self.archetype.columns(**{name: [value] * n})
+        return cols
+
+
+# the Arrow types of rerun.components.LineStrip3D (a strip: a list of non-null float32 3-vectors)
+_POINT3_TYPE = pa.list_(pa.field("item", pa.float32(), nullable=False), 3)
+_STRIP_TYPE = pa.list_(pa.field("item", _POINT3_TYPE, nullable=False))
+
+
 class _ScalarRows:
     """The buffered rows of one scalar series (a channel, an input, a solver figure): the steps
     and the values as machine arrays (8 bytes a value, not a tuple and a float object each;
@@ -286,6 +325,9 @@ class RerunSink:
         self._pending_since = 0.0
         self._bushing_cache: tuple | None = None  # (order, design positions or None per row)
         self._entity_names: dict[tuple[str, str], str] = {}
+        # (channel names, input names) -> the _ScalarRows of every scalar series of a step, in
+        # the order they are logged (a run's steps all have the same names: one lookup a step)
+        self._scalar_plans: dict[tuple, list] = {}
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -451,10 +493,10 @@ class RerunSink:
             f"{ROOT}/deformed/hardpoints": _Rows(P, {"radii": 0.008, "colors": _POINT,
                                                      "show_labels": False},
                                                  ("positions", "labels")),
-            f"{ROOT}/deformed/links": _Rows(L, {"radii": 0.006, "colors": _LINK,
-                                                "show_labels": False}, ("strips", "labels")),
-            f"{ROOT}/deformed/spring_rods": _Rows(L, {"radii": 0.012, "colors": _SPRING,
-                                                      "show_labels": True}, ("strips", "labels")),
+            f"{ROOT}/deformed/links": _StripRows({"radii": 0.006, "colors": _LINK,
+                                                  "show_labels": False}, self._rigid_idx),
+            f"{ROOT}/deformed/spring_rods": _StripRows({"radii": 0.012, "colors": _SPRING,
+                                                        "show_labels": True}, self._spring_idx),
             f"{ROOT}/deformed/wheel": _Rows(rr.Cylinders3D, wheel, ("centers", "quaternions")),
             f"{ROOT}/true/wheel_centre": _Rows(P, {"radii": 0.01, "colors": _TRUE,
                                                    "labels": "wheel centre"},
@@ -483,7 +525,8 @@ class RerunSink:
             else:
                 rows.fields[name].append(value)
 
-    def _scalar(self, group: str, name: str, step: int, value: float) -> None:
+    def _scalar_rows(self, group: str, name: str) -> _ScalarRows:
+        """The buffered rows of one scalar series (created, and its entity named, when new)."""
         key = (group, name)
         entity = self._entity_names.get(key)
         if entity is None:
@@ -492,8 +535,20 @@ class RerunSink:
         rows = self._rows.get(entity)
         if rows is None:
             rows = self._rows[entity] = _ScalarRows()
-        rows.steps.append(step)
-        rows.values.append(value)
+        return rows
+
+    def _scalar_plan(self, channels: tuple, inputs: tuple) -> list:
+        """Every scalar series of a step with these channel and input names, in logging order:
+        the channels, the inputs, the solver figures and ``converged``."""
+        plan = self._scalar_plans.get((channels, inputs))
+        if plan is None:
+            if len(self._scalar_plans) > 64:
+                self._scalar_plans.clear()
+            plan = self._scalar_plans[(channels, inputs)] = (
+                [self._scalar_rows("channels", str(k)) for k in channels]
+                + [self._scalar_rows("channels/inputs", str(k)) for k in inputs]
+                + [self._scalar_rows("solver", k) for k in (*_SOLVER_SCALARS, "converged")])
+        return plan
 
     def _send_rows(self) -> None:
         """Send every buffered row: one ``send_columns`` per entity."""
@@ -524,8 +579,10 @@ class RerunSink:
         hp = step.hardpoints_mm
         if list(hp) == self._keys:  # the usual case: the step reports every design point
             true_keys = self._keys
-            pts = (np.array([np.asarray(v, dtype=np.float64).reshape(3) for v in hp.values()])
-                   .reshape(-1, 3) * _MM)
+            flat = np.concatenate(list(hp.values()), axis=None) if hp else np.zeros(0)
+            if flat.shape[0] != 3 * len(hp):  # not one 3-vector each: let reshape(3) say which
+                flat = np.array([np.asarray(v, dtype=np.float64).reshape(3) for v in hp.values()])
+            pts = flat.astype(np.float64, copy=False).reshape(-1, 3) * _MM
             drawn = self._design_arr + N * (pts - self._design_arr)
         else:
             true_m = {str(k): np.asarray(v, dtype=np.float64).reshape(3) * _MM
@@ -545,7 +602,7 @@ class RerunSink:
         # --- links and spring rods
         if self._rigid:
             rows.append((f"{ROOT}/deformed/links", {
-                "strips": [drawn[idx] for idx in self._rigid_idx],
+                "strips": drawn,  # cut into the links when the batch is sent (_StripRows)
                 "labels": [n for n, _ in self._rigid]}))
         if self._spring_links:
             rod_states = getattr(step, "spring_rods", None) or {}
@@ -554,7 +611,7 @@ class RerunSink:
                 state = rod_states.get(n)
                 labels.append(n if state is None else f"{n}: {float(state.axial_force_N):.0f} N")
             rows.append((f"{ROOT}/deformed/spring_rods", {
-                "strips": [drawn[idx] for idx in self._spring_idx], "labels": labels}))
+                "strips": drawn, "labels": labels}))
 
         # --- wheel: magnified centre and magnified rotation (global-frame rotation vector)
         wheel_states = list((getattr(step, "wheels", None) or {}).values())
@@ -586,21 +643,25 @@ class RerunSink:
                 order = [b for b in d_bushings if b in bushings] + [b for b in bushings
                                                                     if b not in d_bushings]
                 p0 = [self._bushing_design_m.get(n, self._design_m.get(n)) for n in order]
-                cache = self._bushing_cache = (names, order, p0)
-            _, order, p0 = cache
-            pos, vec, labels = [], [], []
-            for name, d0 in zip(order, p0):
-                b = bushings[name]
-                p_true = np.asarray(b.position_mm, dtype=np.float64).reshape(3) * _MM
-                pos.append(p_true if d0 is None else d0 + N * (p_true - d0))
-                f_global = (np.asarray(b.rotation, dtype=np.float64).reshape(3, 3)
-                            @ np.asarray(b.force_local_N, dtype=np.float64).reshape(3))
-                vec.append(f_global * self.force_scale_m_per_N)
-                labels.append(f"{name}: {math.sqrt(float(f_global @ f_global)):.0f} N")
-            pos_a = np.array(pos).reshape(-1, 3)
+                # the design positions as one array (a bushing without one is drawn where it is)
+                magnified = np.array([d0 is not None for d0 in p0])[:, None]
+                d0s = np.array([np.zeros(3) if d0 is None else d0 for d0 in p0]).reshape(-1, 3)
+                cache = self._bushing_cache = (names, order, magnified, d0s)
+            _, order, magnified, d0s = cache
+            # every bushing at once: positions, and forces in the GRS (rotation @ local force)
+            states = [bushings[name] for name in order]
+            p_true = np.concatenate([b.position_mm for b in states], axis=None).astype(np.float64, copy=False)
+            rot = np.concatenate([b.rotation for b in states], axis=None).astype(np.float64, copy=False)
+            f_loc = np.concatenate([b.force_local_N for b in states], axis=None).astype(np.float64, copy=False)
+            n_b = len(states)
+            p_true = p_true.reshape(n_b, 3) * _MM
+            f_global = np.matmul(rot.reshape(n_b, 3, 3), f_loc.reshape(n_b, 3, 1))[:, :, 0]
+            pos_a = np.where(magnified, d0s + N * (p_true - d0s), p_true)
+            labels = [f"{name}: {f:.0f} N" for name, f in
+                      zip(order, np.sqrt(np.einsum("ij,ij->i", f_global, f_global)).tolist())]
             rows.append((f"{ROOT}/deformed/bushings", {"positions": pos_a, "labels": order}))
             rows.append((f"{ROOT}/deformed/bushing_forces", {
-                "origins": pos_a, "vectors": np.array(vec).reshape(-1, 3), "labels": labels}))
+                "origins": pos_a, "vectors": f_global * self.force_scale_m_per_N, "labels": labels}))
 
         # --- applied load: the load point is carried rigidly with the magnified wheel
         p_load = np.asarray(step.load_point_mm, dtype=np.float64).reshape(3) * _MM
@@ -624,16 +685,16 @@ class RerunSink:
         if warnings:  # validity warnings (virtual_kc.kc.validity): WARN, as a failed step
             msg += f" - outside the model's validity ({len(warnings)}): " + "; ".join(map(str, warnings))
         level = rr.TextLogLevel.INFO if step.converged and not warnings else rr.TextLogLevel.WARN
-        scalars = ([("channels", str(k), float(v)) for k, v in step.channels.items()]
-                   + [("channels/inputs", str(k), float(v)) for k, v in step.inputs.items()]
-                   + [("solver", k, float(getattr(step, k))) for k in _SOLVER_SCALARS]
-                   + [("solver", "converged", 1.0 if step.converged else 0.0)])
+        channels, inputs = step.channels, step.inputs
+        scalars = [*map(float, channels.values()), *map(float, inputs.values()),
+                   *[float(getattr(step, k)) for k in _SOLVER_SCALARS], 1.0 if step.converged else 0.0]
 
         # --- buffer the rows (nothing above raised: the step is buffered whole)
         for entity, values in rows:
             self._row(entity, i, **values)
-        for group, name, value in scalars:
-            self._scalar(group, name, i, value)
+        for series, value in zip(self._scalar_plan(tuple(channels), tuple(inputs)), scalars):
+            series.steps.append(i)
+            series.values.append(value)
         log = self._rows.get("log")
         if log is None:
             log = self._rows["log"] = _Rows(rr.TextLog, {}, ("text", "level"))
