@@ -241,3 +241,42 @@ def test_a_pickled_step_comes_back_bit_for_bit(sequence):
         assert back.bushings and back.hardpoints_mm and back.wheels
         assert all(b.force_local_N.flags.writeable for b in back.bushings.values())
     assert row_of(back) == row_of(bad)
+
+
+def test_packed_steps_come_back_bit_for_bit_with_their_layout_sent_once():
+    """What a side process gets since the StepPacker: a step's layout once (again only when it
+    changes: a single corner's steps, then an axle's, then the single corner's again), then its
+    arrays and floats as buffers: every field, element state and hardpoint comes back with the
+    same bits and types, arrays writable; a failed step (NaN compliance, a non-float channel,
+    an element state of another shape) too; a step without its layout is refused."""
+    import dataclasses
+
+    import numpy as np
+
+    from virtual_kc.kc.stream import StepPacker, StepUnpacker
+
+    runs = []
+    for name in ("lateral.yaml", "roll.yaml"):
+        seq = load_sequence(name)
+        runs.append(list(iter_steps(resolve_model(None, seq), seq))[:4])
+    single, axle = runs
+    bad = dataclasses.replace(single[1], converged=False,
+                              compliance_6x6=np.full_like(single[1].compliance_6x6, np.nan),
+                              channels={**single[1].channels, "odd": np.float64(1.5), "count": 3})
+    first = next(iter(single[2].bushings.values()))
+    odd_state = dataclasses.replace(first, force_local_N=np.zeros(4))
+    odd = dataclasses.replace(single[2], bushings={**single[2].bushings, first.name: odd_state})
+    packer, unpacker = StepPacker(), StepUnpacker()
+    layouts = []
+    for step in single + axle + [bad, odd] + single:
+        packed = packer.pack(step)
+        message = packer.message(packed)
+        layouts.append(message[0] is not None)
+        back = unpacker.unpack(pickle.loads(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)))
+        packer.sent(packed)
+        assert _same(step, back)
+        assert all(b.force_local_N.flags.writeable for b in back.bushings.values())
+        assert all(type(v) is type(step.channels[k]) for k, v in back.channels.items())
+    assert layouts == [True, False, False, False, True, False, False, False, True, True, True, False, False, False]
+    with pytest.raises(ValueError, match="without its layout"):
+        StepUnpacker().unpack(packer.message(packer.pack(single[0])))

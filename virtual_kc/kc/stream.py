@@ -7,6 +7,7 @@ centre). Sinks (CSV, MCAP, ROS topics, Rerun) convert at their own boundary and 
 from __future__ import annotations
 
 import math
+from array import array as _F64_ARRAY
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -153,6 +154,183 @@ def _unpack(buf: bytes, packed: tuple) -> "StepRecord":
     return StepRecord(*values)
 
 
+# ------------------------------------------------------------------------------------------------
+# a stream of steps (a side process's pipe): the layout once, then each step's numbers
+# ------------------------------------------------------------------------------------------------
+_FLOAT, _FLOAT_DICT = 4, 5
+
+
+class StepPacker:
+    """Packs the StepRecords of one stream (``virtual_kc.sinks.side_process``) for a
+    :class:`StepUnpacker` at the other end: the layout of a step (which field is an array of
+    which shape, the keys of its dicts, its element states' classes) goes once, then again only
+    when it changes; each step sends its arrays and floats as two buffers and its other values
+    (label, message, ints, ...) as they are. The values come back bit for bit and type for type,
+    as with pickling a step (tests/test_side_process.py).
+
+    ``pack(step)`` returns what to send; ``sent(packed)`` records that the other end has it
+    (call it once the send succeeded, so that a failed send does not skip a layout)."""
+
+    def __init__(self) -> None:
+        self._layout = None
+
+    def pack(self, rec: "StepRecord") -> tuple:
+        global _FIELDS
+        if _FIELDS is None:
+            _FIELDS = tuple(f.name for f in fields(StepRecord))
+        arrays, floats, plains, layout = [], [], [], []
+        for name in _FIELDS:
+            v = getattr(rec, name)
+            t = type(v)
+            if t is _ndarray and (v.dtype is _F64 or v.dtype == _F64):
+                arrays.append(v)
+                layout.append((_ARRAY, v.shape))
+            elif t is float:
+                floats.append(v)
+                layout.append((_FLOAT,))
+            elif t is dict and v:
+                vals = list(v.values())
+                first = type(vals[0])
+                types = set(map(type, vals))
+                if types == _FLOAT_TYPE:
+                    floats += vals
+                    layout.append((_FLOAT_DICT, tuple(v)))
+                    continue
+                if types == _ARRAY_TYPE and {a.dtype for a in vals} == _F64_SET:
+                    arrays += vals
+                    layout.append((_ARRAY_DICT, tuple(v), tuple([a.shape for a in vals])))
+                    continue
+                states = _state_columns(vals) if first in _STATES else None
+                if states is None:
+                    plains.append(v)
+                    layout.append((_PLAIN,))
+                    continue
+                kinds, columns = states
+                for kind, col in zip(kinds, columns):
+                    if kind[0] == _ARRAY:
+                        arrays += col
+                    elif kind[0] == _FLOAT:
+                        floats += col
+                    else:
+                        plains.append(tuple(col))
+                layout.append((_STATE_DICT, first, tuple(v), kinds))
+            else:
+                plains.append(v)
+                layout.append((_PLAIN,))
+        layout = tuple(layout)
+        buf = b"".join([a.tobytes() for a in arrays])  # each in C order: a third of a concatenate
+        return (None if layout == self._layout else layout, buf, _F64_ARRAY("d", floats).tobytes(),
+                tuple(plains), layout)
+
+    def sent(self, packed: tuple) -> None:
+        self._layout = packed[4]
+
+    @staticmethod
+    def message(packed: tuple) -> tuple:
+        """What crosses the pipe: the layout only when new."""
+        return packed[:4]
+
+
+def _state_columns(vals):
+    """The element states ``vals`` (one class) field by field: (kinds, columns), a kind per field
+    (``(_ARRAY, shape)``, ``(_FLOAT,)`` or ``(_PLAIN,)``, the same in every state), a column the
+    field's values in state order; None if the states differ in kind or shape."""
+    cls = type(vals[0])
+    rows = []
+    for st in vals:
+        if type(st) is not cls:
+            return None
+        rows.append(list(st.__dict__.values()))
+    columns = list(zip(*rows))
+    kinds = []
+    for col in columns:
+        types = set(map(type, col))
+        if types == _ARRAY_TYPE:
+            shapes = {x.shape for x in col}
+            if len(shapes) != 1 or {x.dtype for x in col} != _F64_SET or not col[0].shape:
+                return None  # arrays of several shapes or another dtype: the states go whole
+            kinds.append((_ARRAY, col[0].shape))
+        elif types == _FLOAT_TYPE:
+            kinds.append((_FLOAT,))
+        else:
+            kinds.append((_PLAIN,))
+    return tuple(kinds), columns
+
+
+_ARRAY_TYPE, _FLOAT_TYPE, _F64_SET = {_ndarray}, {float}, {_F64}
+
+
+class StepUnpacker:
+    """The other end of a :class:`StepPacker`: ``unpack(message)`` is the StepRecord."""
+
+    def __init__(self) -> None:
+        self._layout = None
+
+    def unpack(self, message: tuple) -> "StepRecord":
+        layout, buf, float_bytes, plains = message
+        if layout is not None:
+            self._layout = layout
+        elif self._layout is None:
+            raise ValueError("a step without its layout: the stream lost a message")
+        flat = np.frombuffer(buf, dtype=np.float64).copy()  # owned and writable, as the originals
+        fl = _F64_ARRAY("d", float_bytes).tolist()
+        pos = fpos = ppos = 0
+        values = []
+        for item in self._layout:
+            tag = item[0]
+            if tag == _ARRAY:
+                n = _size(item[1])
+                values.append(flat[pos:pos + n].reshape(item[1]))
+                pos += n
+            elif tag == _FLOAT:
+                values.append(fl[fpos])
+                fpos += 1
+            elif tag == _PLAIN:
+                values.append(plains[ppos])
+                ppos += 1
+            elif tag == _FLOAT_DICT:
+                keys = item[1]
+                values.append(dict(zip(keys, fl[fpos:fpos + len(keys)])))
+                fpos += len(keys)
+            elif tag == _ARRAY_DICT:
+                keys, shapes = item[1], item[2]
+                n = len(keys)
+                if n and all(sh == (3,) for sh in shapes):  # hardpoints: rows of one block
+                    values.append(dict(zip(keys, flat[pos:pos + 3 * n].reshape(n, 3))))
+                    pos += 3 * n
+                else:
+                    d = {}
+                    for k, sh in zip(keys, shapes):
+                        m = _size(sh)
+                        d[k] = flat[pos:pos + m].reshape(sh)
+                        pos += m
+                    values.append(d)
+            else:  # _STATE_DICT, field by field
+                cls, keys, kinds = item[1], item[2], item[3]
+                n = len(keys)
+                columns = []
+                for kind in kinds:
+                    if kind[0] == _ARRAY:
+                        m = _size(kind[1])
+                        columns.append(flat[pos:pos + m * n].reshape((n,) + kind[1]))
+                        pos += m * n
+                    elif kind[0] == _FLOAT:
+                        columns.append(fl[fpos:fpos + n])
+                        fpos += n
+                    else:
+                        columns.append(plains[ppos])
+                        ppos += 1
+                values.append({k: cls(*args) for k, args in zip(keys, zip(*columns))})
+        return StepRecord(*values)
+
+
+def _size(shape) -> int:
+    n = 1
+    for d in shape:
+        n *= d
+    return n
+
+
 EQUILIBRIUM_TOLERANCE = 1e-6  # relative; a step beyond it is flagged as failed, never published
 
 
@@ -190,4 +368,4 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
         warnings=step_warnings(result.model, result), extra={} if extra is None else dict(extra))
 
 
-__all__ = ["StepRecord", "step_record", "BushingState", "SpringRodState", "WheelState"]
+__all__ = ["StepRecord", "step_record", "StepPacker", "StepUnpacker", "BushingState", "SpringRodState", "WheelState"]

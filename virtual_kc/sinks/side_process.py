@@ -125,6 +125,7 @@ class SideProcess:
         # the one it has ("write_last"), not sent it again
         self._last_step = None
         self._row_keys = None  # the CSV row's keys the child was sent last (see _row_parts)
+        self._packer = None  # see _step_packer
 
     # -- requests -------------------------------------------------------------------------------
     def _request(self, *msg) -> int:
@@ -200,6 +201,15 @@ class SideProcess:
         sink writes first), it goes with the step and the child does not format it again."""
         rid = self._request_unawaited("new", factory, kwargs)
         return RemoteSink(self, rid, factory, tuple(result_attributes), with_row=with_row)
+
+    def _step_packer(self):
+        """The :class:`~virtual_kc.kc.stream.StepPacker` of the steps sent to this child (the
+        layout of a step once, then its numbers: a third of the cost of pickling it whole)."""
+        if self._packer is None:
+            from ..kc.stream import StepPacker
+
+            self._packer = StepPacker()
+        return self._packer
 
     def _row_parts(self, step) -> tuple:
         """``(keys or None, values)`` of ``step``'s row made here, ``()`` if none was: the keys
@@ -294,7 +304,10 @@ class RemoteSink:
             return
         side._last_step = None  # a failed send must not leave the old step standing for this one
         row = side._row_parts(step) if self._with_row else ()
-        side._request("write", self._sid, step, *row)
+        packer = side._step_packer()
+        packed = packer.pack(step)
+        side._request("write", self._sid, packer.message(packed), *row)
+        packer.sent(packed)
         side._last_step = step
         if row and row[0] is not None:
             side._row_keys = row[0]
@@ -396,6 +409,7 @@ def _child(preload) -> int:
     sinks, entered, broken = {}, set(), set()
     last_step = None  # the step of the last "write", for "write_last"
     row_keys = None  # the keys of the CSV rows the parent sends with the steps
+    unpacker = None  # the StepUnpacker of the steps the parent sends (their layout once)
     while True:
         try:
             msg = _recv(requests)
@@ -414,7 +428,11 @@ def _child(preload) -> int:
                 result = None
             elif kind in ("write", "write_last"):
                 if kind == "write":
-                    last_step = msg[3]
+                    if unpacker is None:
+                        from ..kc.stream import StepUnpacker
+
+                        unpacker = StepUnpacker()
+                    last_step = unpacker.unpack(msg[3])
                     if len(msg) > 4:  # the step's CSV row, made by the parent: not formatted again
                         from ..kc.rows import remember_row
 
