@@ -219,30 +219,66 @@ _IDENTITY_POSE = _F64x7.pack(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
 
 
 def _markers(w: _Buffer, data) -> None:
+    """A MarkerArray. Between a marker's stamp and its points, everything but the pose is the
+    same every step: the bytes after the stamp up to the pose (frame, namespace, id, type,
+    action; their padding depends only on where the stamp ends, modulo 8) and those after the
+    pose up to the points' count (scale, color, lifetime, frame_locked and the padding to the
+    count: the pose ends 8-aligned, so that padding is always 3) are encoded once."""
     stamp, frame, markers = data
     w.u32(len(markers))
+    b = w.b
+    t = _TIME.pack(stamp[0], stamp[1])
+    mids, ends = _MARKER_MIDS, _MARKER_ENDS
     for ns, mtype, pose, scale, rgba, points in markers:
-        w.header(stamp, frame)
-        w.string(ns)
-        w.align(4)
-        w.b += _I32x3.pack(0, mtype, _ADD)  # id, type, action
-        w.align(8)
+        pad = -(len(b) - 4) % 4  # the header: 4-aligned
+        if pad:
+            b += _ZEROS[:pad]
+        b += t
+        key = ((len(b) - 4) & 7, frame, ns, mtype)
+        mid = mids.get(key)
+        b += mid if mid is not None else _marker_mid(*key)
         if pose is None:
-            w.b += _IDENTITY_POSE
+            b += _IDENTITY_POSE
         else:
             p, q = pose
-            w.b += _F64x7.pack(float(p[0]), float(p[1]), float(p[2]), q[0], q[1], q[2], q[3])
-        w.b += _F64x3.pack(*scale)
-        w.b += _F32x4.pack(*rgba)  # color: aligned (4) after the float64s
-        w.b += _TIME.pack(0, 0)  # lifetime
-        w.b.append(0)  # frame_locked
+            b += _F64x7.pack(float(p[0]), float(p[1]), float(p[2]), q[0], q[1], q[2], q[3])
+        end = ends.get((scale, rgba))
+        b += end if end is not None else _marker_end(scale, rgba)
         pts = np.ascontiguousarray(points, dtype="<f8").reshape(-1, 3) if pose is None else ()
-        w.u32(len(pts))
-        if len(pts):
-            w.align(8)
-            w.b += pts.tobytes()
-        w.align(4)
-        w.b += _MARKER_TAIL
+        b += _U32.pack(len(pts))
+        if len(pts):  # 8-aligned here: no padding
+            b += pts.tobytes()
+        b += _MARKER_TAIL  # 4-aligned after the float64 points
+
+
+_MARKER_MIDS: dict = {}  # (position after the stamp % 8, frame, ns, type) -> bytes up to the pose
+_MARKER_ENDS: dict = {}  # (scale, rgba) -> bytes from the pose's end to the points' count
+
+
+def _marker_mid(q8: int, frame: str, ns: str, mtype: int) -> bytes:
+    w = _Buffer()
+    w.b += bytes(q8)  # where the stamp ended
+    w.b += _string(frame)  # 4-aligned after the stamp
+    w.string(ns)
+    w.align(4)
+    w.b += _I32x3.pack(0, mtype, _ADD)  # id, type, action
+    w.align(8)  # the pose
+    if len(_MARKER_MIDS) > 1000:
+        _MARKER_MIDS.clear()
+    e = _MARKER_MIDS[(q8, frame, ns, mtype)] = bytes(w.b[len(_ENCAPSULATION) + q8:])
+    return e
+
+
+def _marker_end(scale, rgba) -> bytes:
+    e = (_F64x3.pack(*scale)
+         + _F32x4.pack(*rgba)  # color: aligned (4) after the float64s
+         + _TIME.pack(0, 0)  # lifetime
+         + b"\x00"  # frame_locked
+         + b"\x00\x00\x00")  # to the points' count: the pose ended 8-aligned, 49 bytes before
+    if len(_MARKER_ENDS) > 1000:
+        _MARKER_ENDS.clear()
+    _MARKER_ENDS[(tuple(scale), tuple(rgba))] = e
+    return e
 
 
 def _marker_tail() -> bytes:
