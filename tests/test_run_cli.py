@@ -431,3 +431,25 @@ def test_validate(tmp_path, capsys):
 def test_no_command_prints_help_and_exits_2(capsys):
     assert main([]) == 2
     assert "run" in capsys.readouterr().err
+
+
+def test_a_commands_run_keeps_its_start_up_objects_out_of_full_collections():
+    """``start_up_objects_frozen`` (``virtual-kc run``, the rig): the objects there before the
+    run are out of the collector's passes during it and back after it; objects someone else
+    froze are left alone."""
+    import gc
+
+    from virtual_kc.kc.run import start_up_objects_frozen
+
+    assert gc.get_freeze_count() == 0
+    with start_up_objects_frozen():
+        assert gc.get_freeze_count() > 0
+    assert gc.get_freeze_count() == 0
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        with start_up_objects_frozen():
+            pass
+        assert gc.get_freeze_count() == frozen
+    finally:
+        gc.unfreeze()

@@ -424,7 +424,7 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     ``wait_for_subscribers`` or ``hold`` the publishers stay at least ``grace_s`` from then
     (see virtual_kc.ros.discovery), so that a subscriber started before the rig gets every step.
     ``sides``: the run's side processes, started already, or True to start them now."""
-    from virtual_kc.kc.run import default_run_dir, kernel_compile_note, run_sequence
+    from virtual_kc.kc.run import default_run_dir, kernel_compile_note, run_sequence, start_up_objects_frozen
     from virtual_kc.kc.runner import resolve_model
     from virtual_kc.kc.sequence import load_sequence
     from virtual_kc.sinks.ros_messages import (PublishContext, StepClock, setup_text, topic_specs,
@@ -460,7 +460,7 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     if isinstance(rerun, tuple):  # ("connect", ADDR)
         rerun, rerun_address = rerun
     try:
-        with use_context(ctx):
+        with use_context(ctx), start_up_objects_frozen():
             outcome = run_sequence(
                 sequence, model=model, out_dir=out_dir, force=s["force"],
                 on_failure=s["on_failure"], extra_sinks=extra_sinks, mcap=not s["no_mcap"],
