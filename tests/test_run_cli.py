@@ -346,8 +346,10 @@ def test_signals_give_exit_codes_and_valid_files(tmp_path, sig, code):
 def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
     """A long ``virtual-kc run`` (200 steps or more) records its bag in the side process: when the
     main process is killed outright, the side process still records every step it was sent and
-    finishes the file, which then holds exactly the steps of ``results.csv.partial``."""
-    from virtual_kc.sinks.mcap_ros2 import is_finished, iter_messages, read_metadata
+    finishes the file, which then holds the steps of ``results.csv.partial``: all of them, or
+    all but the last when the kill came after that step's CSV row was written and before the
+    step was sent (the main process writes the row first)."""
+    from virtual_kc.sinks.mcap_ros2 import deserialize, is_finished, iter_messages, read_metadata
     seq = tmp_path / "long_lateral.yaml"
     seq.write_text(_LONG_LATERAL)
     out = tmp_path / "k"
@@ -370,8 +372,12 @@ def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
     with open(partial, newline="") as f:
         rows = list(csv.reader(f))[1:]
     poses = [m for m in iter_messages(out / "bag") if m.topic == "/virtual_kc/wheel/pose"]
-    assert 300 <= len(rows) < 3000 and len(poses) == len(rows)
-    assert dict(read_metadata(out / "bag"))["virtual_kc/run"]["steps_written"] == str(len(rows))
+    assert 300 <= len(rows) < 3000 and len(rows) - len(poses) in (0, 1)
+    assert dict(read_metadata(out / "bag"))["virtual_kc/run"]["steps_written"] == str(len(poses))
+    # the bag's steps are the CSV's first ones: its row statuses carry their labels
+    labels = [deserialize(m.msgtype, m.data).status[1].message
+              for m in iter_messages(out / "bag", ["/virtual_kc/status"])]
+    assert labels == [r[1] for r in rows[:len(poses)]]
 
 
 _LONG_LATERAL = """\
@@ -433,23 +439,16 @@ def test_no_command_prints_help_and_exits_2(capsys):
     assert "run" in capsys.readouterr().err
 
 
-def test_a_commands_run_keeps_its_start_up_objects_out_of_full_collections():
-    """``start_up_objects_frozen`` (``virtual-kc run``, the rig): the objects there before the
-    run are out of the collector's passes during it and back after it; objects someone else
-    froze are left alone."""
+def test_only_the_executable_freezes_its_start_up_objects(tmp_path):
+    """``freeze_start_up_objects`` (the ``virtual-kc`` and ``rig`` executables, whose process
+    ends with the run) moves what exists out of the collector's passes; ``main(argv)`` called
+    from Python (this test, a notebook) leaves the caller's objects alone."""
     import gc
 
-    from virtual_kc.kc.run import start_up_objects_frozen
-
-    assert gc.get_freeze_count() == 0
-    with start_up_objects_frozen():
-        assert gc.get_freeze_count() > 0
-    assert gc.get_freeze_count() == 0
-    gc.freeze()
-    try:
-        frozen = gc.get_freeze_count()
-        with start_up_objects_frozen():
-            pass
-        assert gc.get_freeze_count() == frozen
-    finally:
-        gc.unfreeze()
+    before = gc.get_freeze_count()  # Python 3.12 starts with a few hundred
+    assert main(["run", "--sequence", "lateral", "--out", str(tmp_path / "r"), "--no-mcap", "--no-rerun",
+                 "--no-plots", "--progress", "off"]) == 0
+    assert gc.get_freeze_count() == before
+    code = ("import gc; from virtual_kc.kc.run import freeze_start_up_objects; "
+            "b = gc.get_freeze_count(); freeze_start_up_objects(); assert gc.get_freeze_count() > b + 10000")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

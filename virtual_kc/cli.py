@@ -90,6 +90,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    own_process = argv is None  # the executable: this process ends with the command
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("export", "replay"):
         return _delegate(argv[0], argv[1:])
@@ -99,6 +100,7 @@ def main(argv=None) -> int:
         p.print_help(sys.stderr)
         return EXIT_BAD_INPUT
     if args.command == "run":
+        args.own_process = own_process
         return _run(args)
     if args.command == "modes":
         return _modes(args)
@@ -183,16 +185,17 @@ def _guarded(args, call, kept: str, bad_input=()):
 
 
 def _run_with(args, sides) -> int:
-    from .kc.run import run_sequence, start_up_objects_frozen
+    from .kc.run import freeze_start_up_objects, run_sequence
 
     progress = {"auto": None, "on": True, "off": False}[args.progress]
+    if getattr(args, "own_process", False):
+        freeze_start_up_objects()
 
     def run():
-        with start_up_objects_frozen():
-            return run_sequence(
-                args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
-                mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
-                progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes)
+        return run_sequence(
+            args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
+            mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
+            progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes)
 
     out, rc = _guarded(args, run, "the files written so far are closed and valid")
     if out is None:

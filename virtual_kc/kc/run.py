@@ -22,8 +22,6 @@ The run folder (default ``runs/<sequence>-<YYYYmmdd-HHMMSS>/``, never reused unl
 """
 from __future__ import annotations
 
-import contextlib
-
 import shutil
 import sys
 import time
@@ -200,24 +198,15 @@ def kernel_compile_note(solver_options=None) -> str | None:
     return compile_note()
 
 
-@contextlib.contextmanager
-def start_up_objects_frozen():
-    """For the run of a command (``virtual-kc run``, the rig): what the imports, the model and
-    the sequence made lives through the run, so it is kept out of the garbage collector's full
-    passes meanwhile (``gc.freeze``; they would walk those ~10^5 objects again every few
-    thousand steps, about 70 ms each), and handed back at the end (``gc.unfreeze``: a process
-    that goes on, e.g. a test calling the CLI, collects as before). Nothing is done when
-    something else froze objects already."""
+def freeze_start_up_objects() -> None:
+    """For a process that is the command's own (the ``virtual-kc`` and ``rig`` executables,
+    which end with their run), just before the run: what the imports made lives as long as the
+    process, so it is moved out of the garbage collector's full passes (``gc.freeze``), which
+    would otherwise walk those ~10^5 objects again every few thousand steps (about 70 ms each).
+    Not for a caller that goes on (``cli.main(argv)`` from Python does not call it)."""
     import gc
 
-    if gc.get_freeze_count():
-        yield
-        return
     gc.freeze()
-    try:
-        yield
-    finally:
-        gc.unfreeze()
 
 
 def _remote_sink(side, factory: str, kwargs, *, with_row: bool = False):
@@ -416,5 +405,5 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
                       files=files, notes=notes + report.notes, meta=meta, timeline=timeline)
 
 
-__all__ = ["run_sequence", "start_up_objects_frozen", "start_side_processes", "RunOutcome", "TIMELINE", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
+__all__ = ["run_sequence", "freeze_start_up_objects", "start_side_processes", "RunOutcome", "TIMELINE", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
            "Progress", "kernel_compile_note"]

@@ -167,12 +167,17 @@ def _rerun_mode(s: dict):
     return mode
 
 
+_OWN_PROCESS = False  # main() runs as the executable (see freeze_start_up_objects)
+
+
 def main(argv=None) -> int:
     """Entry point of ``rig`` (and ``ros2 run virtual_kc rig``); returns the exit code.
 
     Without ``argv`` (the executable) it reads ``sys.argv`` and ends the process with the exit
     code instead of returning (see :func:`_exit_now`)."""
     if argv is None:
+        global _OWN_PROCESS
+        _OWN_PROCESS = True
         rc = main(sys.argv[1:])
         _exit_now(rc)
     argv = list(argv)
@@ -424,7 +429,7 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     ``wait_for_subscribers`` or ``hold`` the publishers stay at least ``grace_s`` from then
     (see virtual_kc.ros.discovery), so that a subscriber started before the rig gets every step.
     ``sides``: the run's side processes, started already, or True to start them now."""
-    from virtual_kc.kc.run import default_run_dir, kernel_compile_note, run_sequence, start_up_objects_frozen
+    from virtual_kc.kc.run import default_run_dir, freeze_start_up_objects, kernel_compile_note, run_sequence
     from virtual_kc.kc.runner import resolve_model
     from virtual_kc.kc.sequence import load_sequence
     from virtual_kc.sinks.ros_messages import (PublishContext, StepClock, setup_text, topic_specs,
@@ -459,8 +464,10 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     rerun_address = None
     if isinstance(rerun, tuple):  # ("connect", ADDR)
         rerun, rerun_address = rerun
+    if _OWN_PROCESS:  # the executable: this process ends with the run
+        freeze_start_up_objects()
     try:
-        with use_context(ctx), start_up_objects_frozen():
+        with use_context(ctx):
             outcome = run_sequence(
                 sequence, model=model, out_dir=out_dir, force=s["force"],
                 on_failure=s["on_failure"], extra_sinks=extra_sinks, mcap=not s["no_mcap"],
