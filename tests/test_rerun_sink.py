@@ -465,3 +465,17 @@ def test_import_needs_no_scipy_spatial():
             "assert 'scipy.spatial' not in sys.modules, 'scipy.spatial imported'\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_a_design_without_spring_rods_is_recorded(tmp_path):
+    """No spring rods (or no rigid links): that strip entity simply gets no rows."""
+    d = make_design()
+    design = DesignGeometry(hardpoints_mm=d.hardpoints_mm, links=[l for l in LINKS if l[0] != "spring"],
+                            wheel_centre_key=d.wheel_centre_key, wheel_radius_mm=320.0, wheel_width_mm=200.0,
+                            spring_rods=[], bushings=BUSHINGS)
+    path = tmp_path / "no_rods.rrd"
+    with RerunSink(mode="file", path=path, design=design) as sink:
+        for i in range(N_STEPS):
+            sink.write(make_step(i))
+    verify(path)
+    assert len(temporal_rows(path, "/suspension/deformed/links", "LineStrips3D:strips")) == N_STEPS

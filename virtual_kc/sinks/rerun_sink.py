@@ -168,7 +168,8 @@ class _StripRows(_Rows):
 
     def __init__(self, const: Mapping[str, Any], strips: Sequence[np.ndarray]) -> None:
         super().__init__(rr.LineStrips3D, const, ("strips", "labels"))
-        self._take = np.concatenate([np.asarray(i, dtype=np.int64) for i in strips])
+        self._take = (np.concatenate([np.asarray(i, dtype=np.int64) for i in strips]) if len(strips)
+                      else np.zeros(0, dtype=np.int64))  # no such strips: the entity gets no rows
         self._counts = np.array([len(i) for i in strips], dtype=np.int64)
 
     def columns(self) -> list:
