@@ -164,7 +164,7 @@ class RosPublisherSink:
             self.close()
             raise
 
-    def wait_for(self, n: int, timeout_s: float | None = None, settle_s: float = 0.3) -> None:
+    def wait_for(self, n: int, timeout_s: float | None = None, settle_s: float = 1.0) -> None:
         """Block until ``n`` distinct nodes subscribe to any of the rig's topics (one
         ``ros2 topic echo`` of any topic counts as one), then until every subscription the
         graph shows is matched and the matches settled (``settle_s`` without change, at most
