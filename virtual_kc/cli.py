@@ -191,13 +191,11 @@ def _run_with(args, sides) -> int:
     if getattr(args, "own_process", False):
         freeze_start_up_objects()
 
-    def run():
-        return run_sequence(
-            args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
-            mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
-            progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes)
-
-    out, rc = _guarded(args, run, "the files written so far are closed and valid")
+    out, rc = _guarded(args, lambda: run_sequence(
+        args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
+        mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
+        progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes),
+        "the files written so far are closed and valid")
     if out is None:
         return rc
     _print_outcome(out)

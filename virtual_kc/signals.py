@@ -52,41 +52,16 @@ def hold_signals() -> Iterator[None]:
     The run loop hands each step to every sink inside it, and each sink writes inside it, so
     that the CSV, the recording and the live topics hold a step completely or not at all; the
     interrupt then ends the run between two steps. Nested use is fine."""
-    global _DEPTH
-    import signal
-
     if _DEPTH or threading.current_thread() is not threading.main_thread():
         # held already (nested: the outer hold delivers them when it ends), or not the main
         # thread (where signal handlers cannot be set)
         yield
         return
-    _DEPTH += 1
-    try:
-        yield from _hold(signal)
-    finally:
-        _DEPTH -= 1
+    with SignalHold():  # one body: the handlers set, then restored and what came delivered
+        yield
 
 
 _DEPTH = 0  # holds in effect in the main thread (only the outermost sets handlers)
-
-
-def _hold(signal) -> Iterator[None]:
-    pending: list[int] = []
-    previous: dict[int, Any] = {}
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        try:
-            previous[signum] = signal.signal(signum, lambda n, f: pending.append(n))
-        except (ValueError, OSError):
-            pass
-    try:
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
-        for signum in dict.fromkeys(pending):
-            signal.raise_signal(signum)
-
-
 
 
 class SignalHold:

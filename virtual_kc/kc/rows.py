@@ -74,11 +74,10 @@ def row_of(step) -> dict:
     Several sinks ask for the row of the same step (CSV, MCAP, ROS); the last step's row is
     remembered and a copy of it returned, so it is formatted once per step."""
     global _LAST_ROW
-    last, row = _LAST_ROW
-    if last is step and row is not None:
-        return dict(row)
-    row = _row_of(step)
-    _LAST_ROW = (step, row)
+    row = cached_row(step)
+    if row is None:
+        row = _row_of(step)
+        _LAST_ROW = (step, row)
     return dict(row)
 
 

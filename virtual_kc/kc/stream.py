@@ -52,10 +52,11 @@ class StepRecord:
     warnings: tuple = ()
 
     def __reduce__(self):
-        # pickled as one float64 buffer plus the structure (see _pack): the side process gets
-        # each step this way, and unpickling ~150 small arrays one by one cost more than the
-        # step's solve (docs/performance.md, "Per-step output cost")
-        return _unpack, _pack(self)
+        # pickled as a StepPacker message (its layout, one float64 buffer of its arrays, one of
+        # its floats, its other values): unpickling ~150 small arrays one by one cost more than
+        # the step's solve (docs/performance.md, "Per-step output cost")
+        packer = StepPacker()
+        return _unpack_message, (packer.message(packer.pack(self)),)
 
     @property
     def is_axle(self) -> bool:
@@ -72,90 +73,18 @@ class StepRecord:
             return all(np.isfinite(v) for v in self.channels.values())
 
 
-# ------------------------------------------------------------------------------------------------
-# pickling: every float64 array of a step (its own, its hardpoints', its element states') in one
-# buffer; the rest (names, floats, strings, dicts of floats) as pickle does it. The values come
-# back bit for bit (tests/test_side_process.py); arrays are views into one owned, writable copy.
-# ------------------------------------------------------------------------------------------------
 _FIELDS = None  # the StepRecord field names, in order
 _PLAIN, _ARRAY, _ARRAY_DICT, _STATE_DICT = 0, 1, 2, 3
 _STATES = (BushingState, SpringRodState, WheelState)
-
-
 _F64 = np.dtype(np.float64)  # the native float64 dtype: a singleton, compared by identity
 _ndarray = np.ndarray
 
 
-def _pack(rec: "StepRecord") -> tuple:
-    global _FIELDS
-    if _FIELDS is None:
-        _FIELDS = tuple(f.name for f in fields(StepRecord))
-    chunks = []  # the arrays, flattened at the end in one concatenate
-    add = chunks.append
-    out = []
-    for name in _FIELDS:
-        v = getattr(rec, name)
-        if type(v) is _ndarray and (v.dtype is _F64 or v.dtype == _F64):
-            add(v)
-            out.append((_ARRAY, v.shape))
-        elif type(v) is dict and v:
-            vals = list(v.values())
-            first = vals[0]
-            if type(first) is _ndarray and all(type(a) is _ndarray and (a.dtype is _F64 or a.dtype == _F64) for a in vals):
-                chunks += vals
-                out.append((_ARRAY_DICT, tuple(v), tuple([a.shape for a in vals])))
-            elif type(first) in _STATES and all(type(st) is type(first) for st in vals):
-                # every state dataclass as (plain values, array shapes) of its fields in order
-                rows = []
-                for st in vals:
-                    row = []
-                    for a in st.__dict__.values():
-                        if type(a) is _ndarray and (a.dtype is _F64 or a.dtype == _F64):
-                            add(a)
-                            row.append((_ARRAY, a.shape))
-                        else:
-                            row.append((_PLAIN, a))
-                    rows.append(tuple(row))
-                out.append((_STATE_DICT, type(first), tuple(v), tuple(rows)))
-            else:
-                out.append((_PLAIN, v))
-        else:
-            out.append((_PLAIN, v))
-    buf = np.concatenate(chunks, axis=None).tobytes() if chunks else b""  # axis=None: each flattened in C
-    return buf, tuple(out)
-
-
-def _unpack(buf: bytes, packed: tuple) -> "StepRecord":
-    flat = np.frombuffer(buf, dtype=np.float64).copy()  # owned and writable, as the originals
-    pos = 0
-
-    def take(shape):
-        nonlocal pos
-        n = 1
-        for d in shape:
-            n *= d
-        a = flat[pos:pos + n].reshape(shape)
-        pos += n
-        return a
-
-    values = []
-    for item in packed:
-        tag = item[0]
-        if tag == _PLAIN:
-            values.append(item[1])
-        elif tag == _ARRAY:
-            values.append(take(item[1]))
-        elif tag == _ARRAY_DICT:
-            values.append({k: take(s) for k, s in zip(item[1], item[2])})
-        else:
-            cls, keys, rows = item[1], item[2], item[3]
-            values.append({k: cls(*[take(x) if t == _ARRAY else x for t, x in row])
-                           for k, row in zip(keys, rows)})
-    return StepRecord(*values)
-
-
 # ------------------------------------------------------------------------------------------------
-# a stream of steps (a side process's pipe): the layout once, then each step's numbers
+# a stream of steps (a side process's pipe; one pickled step is a stream of one): the layout
+# once, then each step's arrays (one float64 buffer), floats (another) and other values. The
+# values come back bit for bit (tests/test_side_process.py); arrays are views into one owned,
+# writable copy.
 # ------------------------------------------------------------------------------------------------
 _FLOAT, _FLOAT_DICT = 4, 5
 
@@ -165,8 +94,8 @@ class StepPacker:
     :class:`StepUnpacker` at the other end: the layout of a step (which field is an array of
     which shape, the keys of its dicts, its element states' classes) goes once, then again only
     when it changes; each step sends its arrays and floats as two buffers and its other values
-    (label, message, ints, ...) as they are. The values come back bit for bit and type for type,
-    as with pickling a step (tests/test_side_process.py).
+    (label, message, ints, ...) as they are. The values come back bit for bit and type for type
+    (tests/test_side_process.py). A step pickled alone is a stream of one (``__reduce__``).
 
     ``pack(step)`` returns what to send; ``sent(packed)`` records that the other end has it
     (call it once the send succeeded, so that a failed send does not skip a layout)."""
@@ -279,7 +208,7 @@ class StepUnpacker:
         for item in self._layout:
             tag = item[0]
             if tag == _ARRAY:
-                n = _size(item[1])
+                n = math.prod(item[1])
                 values.append(flat[pos:pos + n].reshape(item[1]))
                 pos += n
             elif tag == _FLOAT:
@@ -301,7 +230,7 @@ class StepUnpacker:
                 else:
                     d = {}
                     for k, sh in zip(keys, shapes):
-                        m = _size(sh)
+                        m = math.prod(sh)
                         d[k] = flat[pos:pos + m].reshape(sh)
                         pos += m
                     values.append(d)
@@ -311,7 +240,7 @@ class StepUnpacker:
                 columns = []
                 for kind in kinds:
                     if kind[0] == _ARRAY:
-                        m = _size(kind[1])
+                        m = math.prod(kind[1])
                         columns.append(flat[pos:pos + m * n].reshape((n,) + kind[1]))
                         pos += m * n
                     elif kind[0] == _FLOAT:
@@ -324,11 +253,9 @@ class StepUnpacker:
         return StepRecord(*values)
 
 
-def _size(shape) -> int:
-    n = 1
-    for d in shape:
-        n *= d
-    return n
+def _unpack_message(message: tuple) -> "StepRecord":
+    """A step pickled alone (``StepRecord.__reduce__``): a stream of one message."""
+    return StepUnpacker().unpack(message)
 
 
 EQUILIBRIUM_TOLERANCE = 1e-6  # relative; a step beyond it is flagged as failed, never published

@@ -132,13 +132,7 @@ class _Rows:
         n = len(self.steps)
         cols: list = []
         for name, rows in self.fields.items():
-            lengths = [len(r) for r in rows]
-            if isinstance(rows[0], np.ndarray):
-                data: Any = np.concatenate(rows)
-            else:
-                data = list(chain.from_iterable(rows))
-            col = self.archetype.columns(**{name: data})
-            cols += col if all(k == 1 for k in lengths) else col.partition(lengths)
+            cols += self._field_columns(name, rows)
         for name, value in self.const.items():
             cols += self.archetype.columns(**{name: [value] * n})
         if self.exact is not None:
@@ -147,6 +141,16 @@ class _Rows:
             cols.append(rr.ComponentColumn(batch.component_descriptor(), batch,
                                            lengths=[len(r) for r in self.exact]))
         return cols
+
+    def _field_columns(self, name: str, rows: list) -> list:
+        """The column(s) of one component: each step's items, partitioned by step."""
+        lengths = [len(r) for r in rows]
+        if isinstance(rows[0], np.ndarray):
+            data: Any = np.concatenate(rows)
+        else:
+            data = list(chain.from_iterable(rows))
+        col = self.archetype.columns(**{name: data})
+        return list(col) if all(k == 1 for k in lengths) else list(col.partition(lengths))
 
     def clear(self) -> None:
         self.steps.clear()
@@ -172,23 +176,17 @@ class _StripRows(_Rows):
                       else np.zeros(0, dtype=np.int64))  # no such strips: the entity gets no rows
         self._counts = np.array([len(i) for i in strips], dtype=np.int64)
 
-    def columns(self) -> list:
-        drawn = self.fields["strips"]
-        n, k = len(drawn), len(self._counts)
+    def _field_columns(self, name: str, rows: list) -> list:
+        if name != "strips":
+            return super()._field_columns(name, rows)
+        n, k = len(rows), len(self._counts)  # rows: each step's drawn points
         # every step's strips one after another, float32 as the component stores them
-        points = np.stack(drawn)[:, self._take].astype(np.float32).reshape(-1)
+        points = np.stack(rows)[:, self._take].astype(np.float32).reshape(-1)
         offsets = np.concatenate([[0], np.cumsum(np.tile(self._counts, n))]).astype(np.int32)
         fsl = pa.FixedSizeListArray.from_arrays(pa.array(points, type=pa.float32()), type=_POINT3_TYPE)
         strips = pa.ListArray.from_arrays(pa.array(offsets), fsl, type=_STRIP_TYPE)
         batch = rr.AnyBatchValue(rr.LineStrips3D.descriptor_strips(), strips)
-        cols = [rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), batch, lengths=[k] * n)]
-        labels = self.fields["labels"]
-        lengths = [len(r) for r in labels]
-        col = self.archetype.columns(labels=list(chain.from_iterable(labels)))
-        cols += col if all(x == 1 for x in lengths) else col.partition(lengths)
-        for name, value in self.const.items():
-            cols += self.archetype.columns(**{name: [value] * n})
-        return cols
+        return [rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), batch, lengths=[k] * n)]
 
 
 # the Arrow types of rerun.components.LineStrip3D (a strip: a list of non-null float32 3-vectors)
@@ -485,7 +483,7 @@ class RerunSink:
 
     def _init_rows(self) -> None:
         """The per-step entities, with the components that are the same in every row."""
-        P, A, L = rr.Points3D, rr.Arrows3D, rr.LineStrips3D
+        P, A = rr.Points3D, rr.Arrows3D
         wheel = {k: v[0] if isinstance(v, list) else v for k, v in self._wheel_const(_WHEEL).items()}
         self._rows = {
             f"{ROOT}/true/hardpoints": _Rows(P, {"radii": 0.003, "colors": _TRUE,

@@ -124,8 +124,8 @@ class SideProcess:
         # its address): a second sink of this child that gets the same step is told to write
         # the one it has ("write_last"), not sent it again
         self._last_step = None
-        self._row_keys = None  # the CSV row's keys the child was sent last (see _row_parts)
-        self._packer = None  # see _step_packer
+        self._row_keys = None  # the CSV row's keys the child was sent last (see _write_step)
+        self._packer = None  # see _write_step
 
     # -- requests -------------------------------------------------------------------------------
     def _request(self, *msg) -> int:
@@ -202,28 +202,29 @@ class SideProcess:
         rid = self._request_unawaited("new", factory, kwargs)
         return RemoteSink(self, rid, factory, tuple(result_attributes), with_row=with_row)
 
-    def _step_packer(self):
-        """The :class:`~virtual_kc.kc.stream.StepPacker` of the steps sent to this child (the
-        layout of a step once, then its numbers: a third of the cost of pickling it whole)."""
+    def _write_step(self, sid: int, step, with_row: bool) -> None:
+        """Send ``step`` to sink ``sid`` through this child's
+        :class:`~virtual_kc.kc.stream.StepPacker` (its layout once, then its numbers), with the
+        CSV row this process made for it when ``with_row`` (its keys only when they differ from
+        the last ones sent: a run's columns stay the same). What the child was sent is recorded
+        only once the send succeeded."""
         if self._packer is None:
             from ..kc.stream import StepPacker
 
             self._packer = StepPacker()
-        return self._packer
+        row = ()
+        if with_row:
+            from ..kc.rows import cached_row
 
-    def _row_parts(self, step) -> tuple:
-        """``(keys or None, values)`` of ``step``'s row made here, ``()`` if none was: the keys
-        only when they differ from the last ones sent (the columns of a run stay the same)."""
-        from ..kc.rows import cached_row
-
-        row = cached_row(step)
-        if row is None:
-            return ()
-        keys = tuple(row)
-        if keys == self._row_keys:
-            return None, tuple(row.values())
-        self._row_keys = None  # a failed send must not leave keys the child never got
-        return keys, tuple(row.values())
+            made = cached_row(step)
+            if made is not None:
+                keys = tuple(made)
+                row = (None if keys == self._row_keys else keys, tuple(made.values()))
+        packed = self._packer.pack(step)
+        self._request("write", sid, self._packer.message(packed), *row)
+        self._packer.sent(packed)
+        if row and row[0] is not None:
+            self._row_keys = row[0]
 
     def close(self, timeout_s: float = 30.0) -> None:
         """Let the child exit (after it finished everything asked of it)."""
@@ -303,14 +304,8 @@ class RemoteSink:
             side._request("write_last", self._sid)
             return
         side._last_step = None  # a failed send must not leave the old step standing for this one
-        row = side._row_parts(step) if self._with_row else ()
-        packer = side._step_packer()
-        packed = packer.pack(step)
-        side._request("write", self._sid, packer.message(packed), *row)
-        packer.sent(packed)
+        side._write_step(self._sid, step, self._with_row)
         side._last_step = step
-        if row and row[0] is not None:
-            side._row_keys = row[0]
 
     def __exit__(self, exc_type, exc, tb):
         if not self._open:

@@ -311,10 +311,10 @@ class SolveResult:
             J = self.exact_tangent
             responses = self.wheel_responses
             twists = {}
-            for k, w in enumerate(m.wheels):
+            for i, w in enumerate(m.wheels):
                 p = m.channel_prefix(w)
                 tw = twists[w.name] = carrier_twists(m, self.x, self.action, J, wheel=w,
-                                                     bump_dU=None if responses is None else responses[1][:, k])
+                                                     bump_dU=None if responses is None else responses[1][:, i])
                 out.update({p + k: v for k, v in state_metrics(self, J, wheel=w, side_sign=w.side_sign,
                                                                twists=tw).items()})
                 for bar in m.anti_roll_bars:  # the bar's motion ratio: its arm's turn per mm of this wheel's bump
