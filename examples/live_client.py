@@ -14,7 +14,14 @@ sinusoidal lateral force ``input/Fy_N`` and a sinusoidal rack travel ``input/rac
 and increasing), so an answer is matched to its command by its stamp.
 
 It subscribes to ``wheel/pose``, ``wheel/channels`` and ``status``, and measures, per command,
-the latency from publishing the command to receiving its ``wheel/pose``. At the end it prints one
+the latency from publishing the command to receiving its ``wheel/pose``. To count the answers it
+needs only their stamps: ``wheel/channels`` and ``status`` are taken as serialized bytes, and the
+stamp (and a status's level) read from the head of the CDR (:func:`header_stamp_ns`,
+:func:`first_status_level`); a message is deserialized only when it is needed (``--jsonl``, or a
+status of level ERROR, for its message). A ``status`` with ~140 KeyValues (the results row) costs
+a few tenths of a millisecond to deserialize in Python: at 1 kHz that, and the SingleThreadedExecutor,
+made the client, not the rig, the bottleneck of a bench on a two-core host. The node is spun by
+rclpy's EventsExecutor where rclpy has it (``rclpy.experimental``), else the SingleThreadedExecutor. At the end it prints one
 JSON line: commands sent, answered (a ``status`` with the command's stamp: every command gets one,
 OK with its pose and channels, or ERROR alone), lost, answered twice, out of order, errors, and the
 latency percentiles in ms. ``--jsonl OUT`` writes
@@ -33,6 +40,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import struct
 import sys
 import threading
 import time
@@ -41,6 +49,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
@@ -69,14 +78,53 @@ def _ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+_STAMP = struct.Struct("<iI")
+_U32 = struct.Struct("<I")
+
+
+def _little_endian(data) -> bool:
+    """A CDR stream in little endian (encapsulation ``00 01``, as ROS 2 writes on x86 and ARM)."""
+    return len(data) >= 12 and data[0] == 0 and data[1] == 1
+
+
+def header_stamp_ns(data) -> int | None:
+    """The ``header.stamp`` (ns) of a serialized message that starts with a ``std_msgs/Header``
+    (PoseStamped, JointState, DiagnosticArray, ...): the two 32-bit fields right after the 4-byte
+    CDR encapsulation. None for a stream that is not little-endian CDR."""
+    if not _little_endian(data):
+        return None
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def first_status_level(data) -> bytes | None:
+    """The ``level`` (one byte, as rclpy gives it) of the first status of a serialized
+    ``diagnostic_msgs/DiagnosticArray``: after the header's stamp, its ``frame_id`` string
+    (uint32 length with the NUL, the bytes), the padding to 4 (alignment counts from after the
+    encapsulation), the statuses' count, then the level octet. None if it cannot be read so
+    (another encoding, no status, truncated): the caller deserializes the message then."""
+    if not _little_endian(data):
+        return None
+    (n,) = _U32.unpack_from(data, 12)
+    o = 16 + n
+    o += -(o - 4) % 4
+    if o + 5 > len(data):
+        return None
+    (count,) = _U32.unpack_from(data, o)
+    return bytes(data[o + 4:o + 5]) if count else None
+
+
 class LiveClient:
     def __init__(self, node, namespace: str, jsonl=None):
         ns = "/" + namespace.strip("/")
         self.node = node
         self.pub = node.create_publisher(JointState, f"{ns}/command", COMMAND_QOS)
+        # channels and status as bytes: counting them needs only the stamp (see the module's doc)
         self.subs = [node.create_subscription(PoseStamped, f"{ns}/wheel/pose", self.on_pose, ANSWER_QOS),
-                     node.create_subscription(JointState, f"{ns}/wheel/channels", self.on_channels, ANSWER_QOS),
-                     node.create_subscription(DiagnosticArray, f"{ns}/status", self.on_status, ANSWER_QOS)]
+                     node.create_subscription(JointState, f"{ns}/wheel/channels", self.on_channels_data,
+                                              ANSWER_QOS, raw=True),
+                     node.create_subscription(DiagnosticArray, f"{ns}/status", self.on_status_data,
+                                              ANSWER_QOS, raw=True)]
         self.jsonl = jsonl
         self.lock = threading.Lock()
         self.sent = {}  # stamp_ns -> perf_counter_ns at publish
@@ -139,6 +187,21 @@ class LiveClient:
             "orientation": [msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
                             msg.pose.orientation.w]})
 
+    def on_channels_data(self, data) -> None:
+        stamp = header_stamp_ns(data)
+        if stamp is None or self.jsonl is not None:  # the values are written: decode them
+            return self.on_channels(deserialize_message(data, JointState))
+        with self.lock:
+            self._got("wheel/channels", stamp)
+
+    def on_status_data(self, data) -> None:
+        stamp = header_stamp_ns(data)
+        level = first_status_level(data)
+        if stamp is None or level is None or level == ERROR or self.jsonl is not None:
+            return self.on_status(deserialize_message(data, DiagnosticArray))
+        with self.lock:
+            self._got("status", stamp)
+
     def on_channels(self, msg) -> None:
         stamp = _ns(msg.header.stamp)
         with self.lock:
@@ -182,6 +245,16 @@ class LiveClient:
                                    "mean": sum(lat) / len(lat) if lat else math.nan}}
 
 
+def make_executor():
+    """rclpy's EventsExecutor (it dispatches in C++) where this rclpy has it, else the
+    SingleThreadedExecutor."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return SingleThreadedExecutor()
+    return EventsExecutor()
+
+
 def sine_commands(count: int, rate: float, fz: float, fy_amp: float, rack_amp: float, period: float):
     names = ["input/Fz_N", "input/Fy_N", "input/rack_m"]
     for k in range(count):
@@ -210,7 +283,7 @@ def main(argv=None) -> int:
     jsonl = open(a.jsonl, "w", encoding="utf-8") if a.jsonl else None
     node = rclpy.create_node("live_client")
     client = LiveClient(node, a.namespace, jsonl)
-    ex = SingleThreadedExecutor()
+    ex = make_executor()
     ex.add_node(node)
     stop = threading.Event()
 

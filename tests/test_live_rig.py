@@ -298,3 +298,48 @@ def test_an_unknown_executor_choice_is_bad_input(tmp_path, ros_env, monkeypatch)
     assert not (tmp_path / "unused").exists()  # stopped before anything was written
     lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert lines[-1].startswith("rig: error: environment variable VIRTUAL_KC_EXECUTOR: found 'singel'"), p.stderr
+
+
+def _client_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("live_client", CLIENT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("frame", ["", "a", "ab", "abc", "abcd", "base_link", "wheel_centre_frame_1"])
+def test_the_client_reads_stamps_and_a_status_level_from_the_bytes_as_rclpy_decodes_them(frame):
+    """The example client counts answers from the head of their CDR (stamp; the first status's
+    level) and deserializes only what it must: those fields agree with rclpy's decoding, for
+    every length of frame_id (the padding after it), and an unreadable stream gives None (the
+    client then deserializes)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    client = _client_module()
+    stamp = (1_797_000_123, 987_654_321)
+    want = stamp[0] * 1_000_000_000 + stamp[1]
+    for level in (0, 1, 2, 3):
+        msg = DiagnosticArray()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+        msg.header.frame_id = frame
+        msg.status = [DiagnosticStatus(level=bytes([level]), name="virtual_kc/step", message="m",
+                                       values=[KeyValue(key="k", value="v")]),
+                      DiagnosticStatus(level=b"\x00", name="virtual_kc/row")]
+        data = serialize_message(msg)
+        assert client.header_stamp_ns(data) == want
+        assert client.first_status_level(data) == bytes([level])
+    msg.status = []
+    assert client.first_status_level(serialize_message(msg)) is None  # no status: decode it
+    for other in (PoseStamped(), JointState(name=["a"], position=[1.0])):
+        other.header.stamp.sec, other.header.stamp.nanosec = stamp
+        other.header.frame_id = frame
+        assert client.header_stamp_ns(serialize_message(other)) == want
+    data = bytearray(serialize_message(other))
+    data[1] = 0  # big-endian CDR: not read from the bytes
+    assert client.header_stamp_ns(bytes(data)) is None and client.first_status_level(bytes(data)) is None
+    assert client.header_stamp_ns(b"\x00\x01\x00\x00") is None  # truncated

@@ -135,33 +135,37 @@ def step_warnings(model, result, limits: ValidityLimits = DEFAULT_LIMITS) -> tup
     out = []
     states = result.bushings
     bushings = model.bushings
+    todo = None  # (bushing, direction index) pairs to check, in model order; None: all of them
     if len(states) == len(bushings) and bushings:
-        # the usual case first: every deflection inside every range, one comparison of arrays
-        # (a NaN or a deflection out of a range takes the loop below, which says which)
+        # one comparison of arrays against the box no range excludes: only a deflection outside
+        # it (or a NaN) can give a warning, and only those are checked one by one below, in the
+        # same order (bushings in model order, directions x .. rz)
         try:
             q = np.array([states[b.name].deformation_local for b in bushings], dtype=float)
         except KeyError:
             q = None
         if q is not None and q.shape == (len(bushings), 6):
             lo, hi = _in_range_box(model, limits)
-            if ((lo <= q) & (q <= hi)).all():
-                bushings = ()
-    for b in bushings:
-        st = states.get(b.name)
-        if st is None:
-            continue
-        q = st.deformation_local
-        for k, (d, curve) in enumerate(zip(DIRECTIONS, b.curves)):
-            u = float(q[k])
-            unit = "mm" if k < 3 else "deg"
-            if curve.limits:
-                _check(out, b.name, f"bushing {b.name}", d, u, unit, curve.limits)
+            inside = (lo <= q) & (q <= hi)
+            if inside.all():
+                todo = []
             else:
-                lim = limits.translation_mm if k < 3 else limits.rotation_deg
-                if abs(u) > lim:
-                    out.append(StepWarning("deflection_limit", b.name, d, u, math.copysign(lim, u), unit,
-                                           f"deflection_limit: bushing {b.name} {d} deflection {_num(u)} {unit} "
-                                           f"beyond the default limit of +-{_num(lim)} {unit}"))
+                rows, cols = np.nonzero(~inside)
+                todo = [(bushings[i], j) for i, j in zip(rows.tolist(), cols.tolist())]
+    if todo is None:
+        todo = [(b, k) for b in bushings if b.name in states for k in range(len(b.curves))]
+    for b, k in todo:
+        u = float(states[b.name].deformation_local[k])
+        d, curve = DIRECTIONS[k], b.curves[k]
+        unit = "mm" if k < 3 else "deg"
+        if curve.limits:
+            _check(out, b.name, f"bushing {b.name}", d, u, unit, curve.limits)
+        else:
+            lim = limits.translation_mm if k < 3 else limits.rotation_deg
+            if abs(u) > lim:
+                out.append(StepWarning("deflection_limit", b.name, d, u, math.copysign(lim, u), unit,
+                                       f"deflection_limit: bushing {b.name} {d} deflection {_num(u)} {unit} "
+                                       f"beyond the default limit of +-{_num(lim)} {unit}"))
     rods = result.spring_rods
     for r in model.spring_rods:
         st = rods.get(r.name)
