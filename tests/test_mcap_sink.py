@@ -222,3 +222,64 @@ def test_sigkill_keeps_every_completed_step(tmp_path, model):
         deserialize(m.msgtype, m.data)
     names = {a.name for a in read_attachments(bag, recover=True)}
     assert names == {"model.yaml", "sequence.yaml"}
+
+
+_TIMES = ("recording_start_ns", "recording_start", "recording_end_ns")  # when, not what
+
+
+def _recording_of(bag):
+    """Everything a bag holds, but the wall-clock times of its writing: messages (topic, type,
+    log time, bytes), channels' QoS, attachments, metadata records, rosbag2's metadata.yaml."""
+    from virtual_kc.sinks.mcap_ros2 import read_bag_metadata
+
+    msgs = [(m.topic, m.msgtype, m.log_time_ns, bytes(m.data)) for m in iter_messages(bag)]
+    with open(mcap_path_of(bag.parent), "rb") as f:
+        summary = make_reader(f).get_summary()
+    channels = sorted((c.topic, c.message_encoding, dict(c.metadata)) for c in summary.channels.values())
+    attachments = [(a.name, a.media_type, a.data) for a in read_attachments(bag)]
+    metadata = [(name, {k: v for k, v in d.items() if k not in _TIMES})
+                for name, d in read_metadata(bag) if name != "rosbag2"]
+    info = read_bag_metadata(bag)
+    for key in ("starting_time", "duration"):
+        info.pop(key, None)
+    return msgs, channels, attachments, metadata
+
+
+def test_a_forwarding_sink_in_a_side_process_records_the_same_bag(tmp_path, model, steps):
+    """ForwardingMcapSink (the rig's recorder beside its Rerun file): each step serialized here
+    once, its bytes written there. The bag is the in-process recorder's, message for message,
+    with a namespace and a remapped topic, the messages outside the step stream (the live rig's
+    commands, with their QoS) and the run metadata; only the times of writing differ."""
+    from virtual_kc.sinks.mcap_sink import forwarding_mcap_sink
+    from virtual_kc.sinks.side_process import SideProcess
+
+    meta = {"planned_steps": N, "sequence": "synthetic"}
+    command = serialize_message(rm.part_message("joints", ((1, 2), "", ["input/Fy_N"], [1.0], [], [])))
+
+    def record(sink):
+        with sink:
+            sink.register_topics([("command", "sensor_msgs/msg/JointState", rm.command_qos())])
+            for s in steps:
+                sink.write(s)
+                sink.write_serialized("command", "sensor_msgs/msg/JointState", command,
+                                      T0 + 17 * int(s.index), rm.command_qos())
+            sink.flush()
+
+    def context():
+        ctx = rm.PublishContext(namespace="/front", clock=rm.StepClock(period_ns=2_000_000, t0_ns=T0))
+        ctx.topic_names["wheel/pose"] = "/front/remapped/pose"
+        return ctx
+
+    here = tmp_path / "here"
+    record(make_mcap_sink(here, model, FakeSequence(), context=context(), meta=meta))
+    there = tmp_path / "there"
+    with SideProcess(("virtual_kc.sinks.mcap_sink",)) as side:
+        sink = forwarding_mcap_sink(side, there, model=model, sequence=FakeSequence(), context=context(),
+                                    meta=meta)
+        record(sink)
+        assert sink.steps_written == N
+    a, b = _recording_of(here / BAG_DIRNAME), _recording_of(there / BAG_DIRNAME)
+    assert len(a[0]) == N * (len(_per_step_topics(model)) + 1) + 1  # + the commands, the setup
+    assert "/front/remapped/pose" in {m[0] for m in a[0]}
+    assert a == b
+    assert is_finished(mcap_path_of(there))

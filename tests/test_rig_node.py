@@ -305,6 +305,84 @@ def test_signal_mid_sequence_leaves_valid_outputs(tmp_path, ros_env, sig, code):
     assert summary["steps"]["solved"] == len(rows)
 
 
+LONG_SEQUENCE = """\
+# a lateral sweep long enough for the rig to record in its side process
+name: lateral_long
+model: double_wishbone.yaml
+base:
+  Fz_N: 4709
+phases:
+  - name: static
+    steps:
+      - {label: static}
+  - name: lateral
+    load_at: contact_patch
+    sweep:
+      Fy_N: {from: -4000, to: 4000, steps: 120}
+    up_down: true
+"""
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_long_run_recorded_in_the_side_process_holds_the_bytes_published(tmp_path, ros_env):
+    """From REMOTE_MCAP_MIN_STEPS steps on, the rig's recorder runs in its side process, fed the
+    bytes the publisher made (ForwardingMcapSink): what a subscriber received is what the bag
+    holds, step for step, and the bag reads back as any other (rosbags, the mcap summary)."""
+    from virtual_kc.kc.run import REMOTE_MCAP_MIN_STEPS
+
+    seq = tmp_path / "lateral_long.yaml"
+    seq.write_text(LONG_SEQUENCE)
+    n = 1 + 120 + 119
+    assert n >= REMOTE_MCAP_MIN_STEPS  # else this run would record in the rig's own process
+    run_dir = tmp_path / "run"
+    rig, rig_out, rig_err, sub, sub_out, sub_err = _exchange(
+        ["--sequence", str(seq), "--out", str(run_dir), "--no-rerun"], ["--timeout", "40"],
+        ros_env, grace_s=4.0, budget=45.0)
+    report = f"rig rc={rig.returncode}\n{rig_out}\n{rig_err}\nsub rc={sub.returncode}\n{sub_err}"
+    assert rig.returncode == 0 and sub.returncode == 0, report
+    rows = read_csv(run_dir / "results.csv")
+    assert len(rows) == n
+    received = _received(sub_out)
+    assert len(received["/virtual_kc/status"]) == n, report
+    _check_against_csv(received, rows, "/virtual_kc")
+    _check_bytes_match_mcap(received, run_dir)
+    _check_mcap_readers(run_dir, rows, "/virtual_kc")
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_a_long_run_leaves_the_same_steps_in_the_bag_and_the_csv(tmp_path, ros_env, sig, code):
+    """The side process's recorder gets the steps in batches: a run interrupted mid-way still
+    has in its finished bag exactly the steps of its results.csv."""
+    seq = tmp_path / "lateral_long.yaml"
+    seq.write_text(LONG_SEQUENCE)
+    run_dir = tmp_path / "run"
+    t0 = time.monotonic()
+    rig = _rig(["--sequence", str(seq), "--out", str(run_dir), "--rate", "100", "--no-rerun"], ros_env)
+    try:
+        partial = run_dir / "results.csv.partial"
+        while time.monotonic() - t0 < 30:
+            if partial.exists() and len(partial.read_text().splitlines()) >= 51:  # header + 50
+                break
+            if rig.poll() is not None:
+                break
+            time.sleep(0.05)
+        assert rig.poll() is None, rig.communicate()
+        rig.send_signal(sig)
+        out, err = rig.communicate(timeout=20)
+    finally:
+        if rig.poll() is None:
+            rig.kill()
+            rig.wait(timeout=5)
+    assert rig.returncode == code, err
+    rows = read_csv(run_dir / "results.csv")
+    assert 50 <= len(rows) < 240
+    assert is_finished(mcap_path_of(run_dir)) and (run_dir / "bag" / "metadata.yaml").is_file()
+    _check_mcap_readers(run_dir, rows, "/virtual_kc", interrupted=True)
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 def test_failed_step_exit_1_status_only(tmp_path, ros_env):

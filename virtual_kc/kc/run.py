@@ -239,6 +239,23 @@ def _remote_mcap_sink(side, run_dir, model, sequence, meta):
                         with_row=True)  # its status topic carries the CSV row: made here already
 
 
+def _forwarding_mcap_sink(side, run_dir, model, sequence, meta, context):
+    """The rig's MCAP sink in ``side``, fed the bytes its publisher makes here
+    (:class:`~virtual_kc.sinks.mcap_sink.ForwardingMcapSink`); None when the MCAP sink is not
+    installed or the side process is gone (the caller then records here)."""
+    from ..sinks.side_process import SideProcessError
+
+    try:
+        from ..sinks.mcap_sink import forwarding_mcap_sink
+    except ImportError:
+        return None
+    try:
+        return forwarding_mcap_sink(side, run_dir, model=model, sequence=sequence,
+                                    context=context, meta=meta)
+    except SideProcessError:
+        return None
+
+
 def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool = False, on_failure: str = "stop",
                  extra_sinks=(), mcap: bool = True, rerun="file", rerun_address=None, exaggerate: float = 20.0,
                  progress=None,
@@ -324,14 +341,19 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
     if mcap:
         remote = None
         if sides and meta["planned_steps"] >= REMOTE_MCAP_MIN_STEPS:
-            # with no ROS publisher sharing the messages' bytes (``virtual-kc run``: the rig sets
-            # a publish context), a long run's recorder runs in the side process beside the Rerun
-            # file: its CDR encoding and chunk writing, about 0.4 ms a step, leave the critical
-            # path (the step is pickled once for both; docs/performance.md "Per-step output
-            # cost"). A short run's stays here, where closing it overlaps the side process's plots
+            # a long run's recorder runs in the side process beside the Rerun file, off the
+            # critical path (docs/performance.md "Per-step output cost"). With no ROS publisher
+            # (``virtual-kc run``) it gets the step (pickled once for both) and encodes it there:
+            # about 0.4 ms a step. The rig sets a publish context: its publisher serializes every
+            # message here anyway, so the recorder is sent those bytes and only writes and
+            # compresses the chunks there (ForwardingMcapSink). A short run's stays here, where
+            # closing it overlaps the side process's plots
             from ..sinks.ros_messages import current_context
-            if current_context() is None:
+            ctx = current_context()
+            if ctx is None:
                 remote = _remote_mcap_sink(sides[0], run_dir, mdl, seq, meta)
+            else:
+                remote = _forwarding_mcap_sink(sides[0], run_dir, mdl, seq, meta, ctx)
         mcap_sink = remote if remote is not None else make_mcap_sink(run_dir, mdl, seq, meta=meta)[0]
         if mcap_sink is not None:
             sinks.append(mcap_sink)

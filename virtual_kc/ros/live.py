@@ -56,7 +56,7 @@ class LiveRig:
 
         from virtual_kc.kc.live import LiveSolver
         from virtual_kc.sinks.csv_sink import CsvSink
-        from virtual_kc.sinks.mcap_sink import make_mcap_sink
+        from virtual_kc.sinks.mcap_sink import forwarding_mcap_sink, make_mcap_sink
         from virtual_kc.sinks.ros_messages import (COMMAND_TOPIC, CommandClock, PublishContext,
                                                    command_qos, layout_of_model, live_qos, setup_text,
                                                    topic_specs)
@@ -84,12 +84,19 @@ class LiveRig:
                                     ack_timeout_s=2.0)
         self.sinks = [self.ros]
         self.mcap = None
+        self.recorder = None  # the side process that writes the MCAP
         if mcap:
-            self.mcap = make_mcap_sink(self.run_dir, model, self.solver.sequence, context=ctx,
-                                       setup=setup, qos=qos, n_steps=0, flush_every=1 << 62,
-                                       flush_interval_s=MCAP_FLUSH_S,
-                                       extra_metadata={"live": "true", "n_steps": "",
-                                                       "stamp": "the header.stamp of the command answered"})
+            kw = dict(setup=setup, qos=qos, n_steps=0, flush_every=1 << 62, flush_interval_s=MCAP_FLUSH_S,
+                      extra_metadata={"live": "true", "n_steps": "",
+                                      "stamp": "the header.stamp of the command answered"})
+            self.recorder = _start_recorder()
+            if self.recorder is not None:
+                # the answers' bytes, serialized here for the topics, are written and compressed
+                # into chunks there: off the command path (docs/live_rig.md "The run folder")
+                self.mcap = forwarding_mcap_sink(self.recorder, self.run_dir, model=model,
+                                                 sequence=self.solver.sequence, context=ctx, **kw)
+            else:
+                self.mcap = make_mcap_sink(self.run_dir, model, self.solver.sequence, context=ctx, **kw)
             self.sinks.append(self.mcap)
         self.csv = CsvSink(self.run_dir / "results.csv")
         self.sinks.append(self.csv)
@@ -122,6 +129,7 @@ class LiveRig:
         except BaseException:
             for s in reversed(opened):
                 s.close()
+            self._close_recorder()
             raise
         if self.mcap is not None:
             self.mcap.register_topics([(COMMAND_TOPIC, "sensor_msgs/msg/JointState", self.command_qos)])
@@ -154,6 +162,11 @@ class LiveRig:
                         s.close()
                 except Exception as e:  # noqa: BLE001 - close the others; say it
                     print(f"{PROG}: live: closing {type(s).__name__} failed: {e}", file=sys.stderr)
+            self._close_recorder()
+
+    def _close_recorder(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()  # after its sink: the MCAP is finished by then
 
     # -- one command ----------------------------------------------------------------------------
     def handle(self, data: bytes) -> None:
@@ -252,6 +265,17 @@ class LiveRig:
         if self.mcap is not None:
             self.mcap.write_serialized(STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", cdr, t)
         self.node.get_logger().warn(message)
+
+
+def _start_recorder():
+    """The side process that records the live session's MCAP, or None if it cannot start (the
+    rig then records in its own process, as before)."""
+    from virtual_kc.sinks.side_process import SideProcess, SideProcessError
+
+    try:
+        return SideProcess(("virtual_kc.sinks.mcap_sink",), name="live recorder")
+    except (OSError, SideProcessError):
+        return None
 
 
 def run_live(node, s: dict) -> int:

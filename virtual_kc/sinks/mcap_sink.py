@@ -36,13 +36,14 @@ from typing import Any, Mapping
 from virtual_kc import __version__
 from virtual_kc.sinks.mcap_ros2 import Ros2McapWriter
 from virtual_kc.sinks.ros_messages import (
-    SETUP_TOPIC, PublishContext, current_context, hold_signals, layout_of_model, setup_message,
-    setup_text,
+    SETUP_TOPIC, PublishContext, StepClock, current_context, hold_signals, layout_of_model,
+    setup_message, setup_text,
     topic_specs, _file_of, _model_files_of, _text_of,
 )
 
 __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME", "McapSink",
-           "make_mcap_sink", "mcap_path_of", "recording_subject"]
+           "ForwardingMcapSink", "forwarding_mcap_sink", "make_mcap_sink", "mcap_path_of",
+           "recording_subject"]
 
 BAG_DIRNAME = "bag"
 METADATA_NAME = "virtual_kc"
@@ -274,14 +275,24 @@ class McapSink:
         if not self._writer.is_open:
             raise RuntimeError("McapSink is not open")
         data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
-        stamp_ns = self.context.clock.stamp_ns(int(step.index))
+        self.write_serialized_step(int(step.index), self.context.clock.stamp_ns(int(step.index)), data)
+
+    def write_serialized_step(self, index: int, stamp_ns: int, data, t0_ns: int | None = None) -> None:
+        """Record one step given as its serialized messages (``data``: ``[(relative_topic,
+        msgtype, cdr_bytes), ...]``, what ``PublishContext.serialized_for`` gives), stamped
+        ``stamp_ns``. ``t0_ns``: the run clock's start, for a sink whose context is a copy of the
+        run's (:class:`ForwardingMcapSink`): the latched ``setup`` is logged at it."""
+        if not self._writer.is_open:
+            raise RuntimeError("McapSink is not open")
+        if t0_ns is not None and not self.context.clock.started:
+            self.context.clock = StepClock(self.context.clock.period_ns, t0_ns)
         topic, qos = self.context.topic, self._qos
         with hold_signals():  # a step is recorded completely or not at all
             self._write_setup()
             self._writer.write_serialized_many(
                 [(topic(rel), msgtype, cdr, qos[rel]) for rel, msgtype, cdr in data], stamp_ns)
             self._steps += 1
-            self._last_index = int(step.index)
+            self._last_index = int(index)
             self._since_flush += 1
             now = time.monotonic()
             # by count; or by time: the last close is flush_interval_s old, or this step came that
@@ -315,6 +326,27 @@ class McapSink:
             self._write_setup()
             self._writer.write_serialized(self.context.topic(relative_topic), msgtype, data,
                                           int(stamp_ns), qos or self._qos.get(relative_topic))
+
+    def write_batch(self, t0_ns: int, entries) -> None:
+        """A :class:`ForwardingMcapSink` batch, in order: each entry pickled, either ``("step",
+        index, stamp_ns, topics_number, topics_or_None, [cdr, ...])`` (the step's
+        ``(relative_topic, msgtype)`` list comes once, with the first step that has it) or
+        ``("message", ...)``, the arguments of :meth:`write_serialized`."""
+        import pickle
+
+        topic_sets = self.__dict__.setdefault("_forwarded_topic_sets", {})
+        for raw in entries:
+            entry = pickle.loads(raw)
+            if entry[0] == "step":
+                _, index, stamp_ns, number, topics, cdrs = entry
+                if topics is not None:
+                    topic_sets[number] = topics
+                self.write_serialized_step(index, stamp_ns, [(rel, msgtype, cdr) for (rel, msgtype), cdr
+                                                             in zip(topic_sets[number], cdrs)], t0_ns)
+            elif entry[0] == "message":
+                self.write_serialized(*entry[1:])
+            else:
+                raise ValueError(f"write_batch: unknown entry {entry[0]!r}")
 
     def flush(self) -> None:
         """Close the open chunk and hand it to the OS now."""
@@ -365,3 +397,134 @@ def make_mcap_sink(run_dir: str | Path, model: Any = None, sequence: Any = None,
         kwargs["flush_every"] = 1 << 62
         kwargs.setdefault("flush_interval_s", RUN_FLUSH_S)
     return McapSink(Path(run_dir) / BAG_DIRNAME, model=model, sequence=sequence, **kwargs)
+
+
+# ------------------------------------------------------------------------------------------------
+# the recorder in a side process, fed the bytes the publisher made
+# ------------------------------------------------------------------------------------------------
+def _context_spec(context: PublishContext) -> dict:
+    """What a copy of ``context`` in another process needs to record alike: the topic names,
+    the frame and the clock's period (its start comes with the steps)."""
+    return {"namespace": context.namespace, "frame_id": context.frame_id,
+            "topic_names": dict(context.topic_names), "period_ns": int(context.clock.period_ns)}
+
+
+def make_forwarded_mcap_sink(run_dir: str | Path, *, context_spec: Mapping[str, Any], **kwargs: Any) -> McapSink:
+    """The side process's half of :class:`ForwardingMcapSink`: :func:`make_mcap_sink` with a
+    context rebuilt from ``context_spec`` (:func:`_context_spec`)."""
+    spec = dict(context_spec)
+    ctx = PublishContext(namespace=spec["namespace"], frame_id=spec["frame_id"],
+                         clock=StepClock(spec["period_ns"]), topic_names=dict(spec["topic_names"]))
+    return make_mcap_sink(run_dir, context=ctx, **kwargs)
+
+
+class ForwardingMcapSink:
+    """The recorder of a run whose publisher serializes every message already (the ``rig``, the
+    live rig), running in a :class:`~virtual_kc.sinks.side_process.SideProcess`: each step's
+    messages are serialized here once (``PublishContext.serialized_for``, shared with the
+    publisher) and their bytes sent to the :class:`McapSink` there, which writes and compresses
+    the chunks. The file is the one an in-process :func:`make_mcap_sink` writes (the same
+    messages, stamps, QoS, metadata and attachments), off this process's critical path.
+
+    Sent in batches: a step (or a message outside the step stream, e.g. a live command) is
+    pickled at once and kept here until :data:`BATCH_ENTRIES` are waiting or the last batch went
+    :data:`BATCH_S` ago (checked at each write), then the batch goes in one request: waking the
+    side process costs about 20 us on this kind of host, more than the pickling. A SIGKILL of
+    this process thus loses at most the last ``BATCH_S`` of steps from the file (the side
+    process finishes the file with everything it got); the in-process recorder loses the
+    ``flush_interval_s`` of its open chunk and leaves the file unfinished.
+
+    Use :func:`forwarding_mcap_sink` to make one. The methods the run and the live rig call on a
+    recorder (``write``, ``write_serialized``, ``register_topics``, ``flush``, the context
+    protocol, ``close``) are forwarded in order; an error there is raised here at the next call."""
+
+    #: a batch goes when this many entries wait, or when the last one went this long ago
+    BATCH_ENTRIES = 16
+    BATCH_S = 0.02
+
+    def __init__(self, remote, *, context: PublishContext, n_steps: int | None, layout: Mapping):
+        self._remote = remote
+        self.context = context
+        self.n_steps = n_steps
+        self._layout = dict(layout)
+        self._open = False
+        self.steps_written = 0
+        self._batch: list = []  # pickled entries not sent yet (see McapSink.write_batch)
+        self._last_sent = time.monotonic()
+        self._topic_sets: dict = {}  # a step's (topic, msgtype) list -> its number (sent once)
+
+    def __enter__(self) -> "ForwardingMcapSink":
+        self.open()
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> bool:
+        if self._open:
+            self._open = False
+            try:
+                self._send()
+            finally:
+                self._remote.__exit__(exc_type, exc, tb)
+            self.steps_written = getattr(self._remote, "steps_written", self.steps_written)
+        return False
+
+    def open(self) -> None:
+        if not self._open:
+            self._remote.__enter__()
+            self._open = True
+
+    def close(self) -> None:
+        self.__exit__(*sys.exc_info())
+
+    def _add(self, entry: tuple) -> None:
+        import pickle
+
+        self._batch.append(pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))
+        if (len(self._batch) >= self.BATCH_ENTRIES
+                or time.monotonic() - self._last_sent >= self.BATCH_S):
+            self._send()
+
+    def _send(self) -> None:
+        if self._batch:
+            batch, self._batch = self._batch, []
+            self._remote.call("write_batch", self.context.clock.t0_ns, batch)
+        self._last_sent = time.monotonic()
+
+    def write(self, step: Any) -> None:
+        if not self._open:
+            raise RuntimeError("ForwardingMcapSink is not open")
+        index = int(step.index)
+        data = self.context.serialized_for(step, n_steps=self.n_steps, **self._layout)
+        topics = tuple([(rel, msgtype) for rel, msgtype, _ in data])
+        number = self._topic_sets.get(topics)
+        new = None
+        if number is None:  # a new set of topics (the first step; the live rig's geometry every
+            number = self._topic_sets[topics] = len(self._topic_sets)  # few steps): sent once
+            new = topics
+        self._add(("step", index, self.context.clock.stamp_ns(index), number, new,
+                   [cdr for _, _, cdr in data]))
+        self.steps_written += 1
+
+    def write_serialized(self, relative_topic: str, msgtype: str, data: bytes, stamp_ns: int,
+                         qos: Any = None) -> None:
+        self._add(("message", relative_topic, msgtype, bytes(data), int(stamp_ns), qos))
+
+    def register_topics(self, extra=()) -> None:
+        self._send()
+        self._remote.call("register_topics", list(extra))
+
+    def flush(self) -> None:
+        self._send()
+        self._remote.call("flush")
+
+
+def forwarding_mcap_sink(side, run_dir: str | Path, *, model: Any, sequence: Any = None,
+                         context: PublishContext, n_steps: int | None = None, **kwargs: Any) -> ForwardingMcapSink:
+    """A :class:`ForwardingMcapSink` whose :class:`McapSink` (:func:`make_mcap_sink` of
+    ``run_dir``, ``kwargs``) lives in ``side``. ``context``: the run's, shared with its
+    publisher; ``n_steps``: as the publisher's (the two share each step's bytes)."""
+    subject = recording_subject(model, sequence)
+    n = n_steps if n_steps is not None else subject["n_steps"]
+    remote = side.sink("virtual_kc.sinks.mcap_sink:make_forwarded_mcap_sink", run_dir=Path(run_dir),
+                       subject=subject, context_spec=_context_spec(context), n_steps=n,
+                       result_attributes=("steps_written",), **kwargs)
+    return ForwardingMcapSink(remote, context=context, n_steps=n, layout=layout_of_model(model))

@@ -11,7 +11,10 @@ beginning of a run, that imports those while the main process solves, then runs
   :class:`~virtual_kc.kc.stream.StepRecord` is pickled, about 8 kB a step, once per step however
   many sinks of the child write it);
 * calls (:meth:`SideProcess.submit`): ``module:function`` with picklable arguments, the result
-  sent back (the plots, the geometry PNG).
+  sent back (the plots, the geometry PNG);
+* a sink's own methods (:meth:`RemoteSink.call`), in order with its writes: the rig's recorder
+  (:class:`~virtual_kc.sinks.mcap_sink.ForwardingMcapSink`) is sent the bytes of the messages
+  the rig published, not the step.
 
 Used by ``run_sequence(side_processes=True)`` (the ``rig`` and ``virtual-kc run``); a notebook's
 ``run_sequence()`` keeps everything in its own process.
@@ -307,6 +310,16 @@ class RemoteSink:
         side._write_step(self._sid, step, self._with_row)
         side._last_step = step
 
+    def call(self, method: str, *args) -> None:
+        """``sink.method(*args)`` on the real sink, in order with its writes; like ``write``, no
+        reply is awaited (an error is raised at the next request, and the sink gets nothing
+        more). The arguments must pickle: a forwarding sink here sends what it made for the
+        real one (e.g. :class:`~virtual_kc.sinks.mcap_sink.ForwardingMcapSink`, the serialized
+        messages of a step)."""
+        side = self._side
+        side.check()
+        side._request("call_sink", self._sid, method, args)
+
     def __exit__(self, exc_type, exc, tb):
         if not self._open:
             return False
@@ -437,6 +450,14 @@ def _child(preload) -> int:
                 if msg[2] not in broken:  # after a failed write the sink gets no more steps
                     try:
                         sinks[msg[2]].write(last_step)
+                    except Exception:
+                        broken.add(msg[2])
+                        raise
+                continue  # no reply unless it fails
+            elif kind == "call_sink":  # a method of the sink, in order with its writes
+                if msg[2] not in broken:
+                    try:
+                        getattr(sinks[msg[2]], msg[3])(*msg[4])
                     except Exception:
                         broken.add(msg[2])
                         raise
