@@ -75,6 +75,26 @@ def _finish(procs, t0, budget=BUDGET_S):
     return outs
 
 
+def _signal_after_rows(rig, run_dir, rows: int, sig, *, timeout_s: float):
+    """Send ``sig`` to the rig once its results.csv.partial has ``rows`` rows; its output."""
+    t0 = time.monotonic()
+    try:
+        partial = run_dir / "results.csv.partial"
+        while time.monotonic() - t0 < timeout_s:
+            if partial.exists() and len(partial.read_text().splitlines()) >= rows + 1:  # + header
+                break
+            if rig.poll() is not None:
+                break
+            time.sleep(0.05)
+        assert rig.poll() is None, rig.communicate()
+        rig.send_signal(sig)
+        return rig.communicate(timeout=20)
+    finally:
+        if rig.poll() is None:
+            rig.kill()
+            rig.wait(timeout=5)
+
+
 def _exchange(rig_args, sub_args, env, *, sub_first=True, grace_s=4.0, budget=13.0):
     """Run the rig and a subscriber; the subscriber gets ``grace_s`` after the rig exits.
 
@@ -271,23 +291,8 @@ def test_late_volatile_subscriber_with_wait_misses_nothing_params_and_namespace(
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_mid_sequence_leaves_valid_outputs(tmp_path, ros_env, sig, code):
     run_dir = tmp_path / "run"
-    t0 = time.monotonic()
     rig = _rig(["--sequence", SEQUENCE, "--out", str(run_dir), "--rate", "10"], ros_env)
-    try:
-        partial = run_dir / "results.csv.partial"
-        while time.monotonic() - t0 < 20:
-            if partial.exists() and len(partial.read_text().splitlines()) >= 6:  # header + 5
-                break
-            if rig.poll() is not None:
-                break
-            time.sleep(0.05)
-        assert rig.poll() is None, rig.communicate()
-        rig.send_signal(sig)
-        out, err = rig.communicate(timeout=15)
-    finally:
-        if rig.poll() is None:
-            rig.kill()
-            rig.wait(timeout=5)
+    out, err = _signal_after_rows(rig, run_dir, 5, sig, timeout_s=20)
     assert rig.returncode == code, err
     rows = read_csv(run_dir / "results.csv")  # renamed from .partial at close: complete rows
     assert 5 <= len(rows) < 34
@@ -305,22 +310,6 @@ def test_signal_mid_sequence_leaves_valid_outputs(tmp_path, ros_env, sig, code):
     assert summary["steps"]["solved"] == len(rows)
 
 
-LONG_SEQUENCE = """\
-# a lateral sweep long enough for the rig to record in its side process
-name: lateral_long
-model: double_wishbone.yaml
-base:
-  Fz_N: 4709
-phases:
-  - name: static
-    steps:
-      - {label: static}
-  - name: lateral
-    load_at: contact_patch
-    sweep:
-      Fy_N: {from: -4000, to: 4000, steps: 120}
-    up_down: true
-"""
 
 
 @pytest.mark.ros
@@ -331,9 +320,9 @@ def test_a_long_run_recorded_in_the_side_process_holds_the_bytes_published(tmp_p
     holds, step for step, and the bag reads back as any other (rosbags, the mcap summary)."""
     from virtual_kc.kc.run import REMOTE_MCAP_MIN_STEPS
 
-    seq = tmp_path / "lateral_long.yaml"
-    seq.write_text(LONG_SEQUENCE)
-    n = 1 + 120 + 119
+    from benchmarks.long_run import write_sequence
+    n = 240
+    seq = write_sequence(tmp_path, n)  # the long-run benchmark's lateral sweep
     assert n >= REMOTE_MCAP_MIN_STEPS  # else this run would record in the rig's own process
     run_dir = tmp_path / "run"
     rig, rig_out, rig_err, sub, sub_out, sub_err = _exchange(
@@ -356,26 +345,11 @@ def test_a_long_run_recorded_in_the_side_process_holds_the_bytes_published(tmp_p
 def test_a_signal_during_a_long_run_leaves_the_same_steps_in_the_bag_and_the_csv(tmp_path, ros_env, sig, code):
     """The side process's recorder gets the steps in batches: a run interrupted mid-way still
     has in its finished bag exactly the steps of its results.csv."""
-    seq = tmp_path / "lateral_long.yaml"
-    seq.write_text(LONG_SEQUENCE)
+    from benchmarks.long_run import write_sequence
+    seq = write_sequence(tmp_path, 240)
     run_dir = tmp_path / "run"
-    t0 = time.monotonic()
     rig = _rig(["--sequence", str(seq), "--out", str(run_dir), "--rate", "100", "--no-rerun"], ros_env)
-    try:
-        partial = run_dir / "results.csv.partial"
-        while time.monotonic() - t0 < 30:
-            if partial.exists() and len(partial.read_text().splitlines()) >= 51:  # header + 50
-                break
-            if rig.poll() is not None:
-                break
-            time.sleep(0.05)
-        assert rig.poll() is None, rig.communicate()
-        rig.send_signal(sig)
-        out, err = rig.communicate(timeout=20)
-    finally:
-        if rig.poll() is None:
-            rig.kill()
-            rig.wait(timeout=5)
+    out, err = _signal_after_rows(rig, run_dir, 50, sig, timeout_s=30)
     assert rig.returncode == code, err
     rows = read_csv(run_dir / "results.csv")
     assert 50 <= len(rows) < 240

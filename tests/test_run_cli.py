@@ -350,8 +350,8 @@ def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
     all but the last when the kill came after that step's CSV row was written and before the
     step was sent (the main process writes the row first)."""
     from virtual_kc.sinks.mcap_ros2 import deserialize, is_finished, iter_messages, read_metadata
-    seq = tmp_path / "long_lateral.yaml"
-    seq.write_text(_LONG_LATERAL)
+    from benchmarks.long_run import write_sequence
+    seq = write_sequence(tmp_path, 3000)  # the long-run benchmark's lateral sweep
     out = tmp_path / "k"
     p = _spawn(["run", "--sequence", str(seq), "--out", str(out), "--no-plots"], tmp_path)  # Rerun: a side process
     partial = out / "results.csv.partial"
@@ -380,22 +380,6 @@ def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
     assert labels == [r[1] for r in rows[:len(poses)]]
 
 
-_LONG_LATERAL = """\
-name: long_lateral
-description: Lateral force sweep -4 to +4 kN and back in 3,001 steps (the SIGKILL test).
-model: double_wishbone.yaml
-base:
-  Fz_N: 4709
-phases:
-  - name: static
-    steps:
-      - {label: static}
-  - name: lateral
-    load_at: contact_patch
-    sweep:
-      Fy_N: {from: -4000, to: 4000, steps: 1500}
-    up_down: true
-"""
 
 
 def test_progress_bar_only_when_asked(tmp_path):
