@@ -14,7 +14,9 @@ Rates: 100 Hz and 1 kHz (10,000 commands each in the full plan), then the ladder
 :data:`P99_LIMIT_MS`: every rung runs until one falls behind (a command lost or a median over
 :data:`BEHIND_MEDIAN_MS`), since a slow rung can be over the limit while a faster one is not.
 Timing on a shared machine is noisy: the load average at the start of each rate is recorded
-with it.
+with it, and where each rung's time went (``phases_s``: the rig's start, the client process, the
+rig's exit after SIGINT; a rig killed because it did not exit within :data:`RIG_EXIT_S` is
+marked and named in the text).
 """
 from __future__ import annotations
 
@@ -35,6 +37,8 @@ P99_LIMIT_MS = 5.0
 LADDER_HZ = (25, 50, 100, 200, 300, 500, 700, 1000)
 LADDER_S = 20.0  # each rung: 2,000 commands, or this many seconds of them at a low rate
 RSS_FLAT_MB = 10.0
+RIG_EXIT_S = 60.0  # the rig must exit this soon after SIGINT, else it is killed (and that reported)
+SLOW_EXIT_S = 5.0  # a rig exit slower than this is named in the text
 
 
 def _env() -> dict:
@@ -58,6 +62,10 @@ def _rss_mb(pid: int) -> float | None:
 
 def _one_rate(rate: float, count: int, tmp: Path, env: dict) -> dict:
     run_dir = tmp / f"live_{int(rate)}"
+    # where a rung's time goes (s): the rig's start to "ready", the client process (start, send,
+    # wait for the last answers, exit), the rig's exit after SIGINT (killed after 60 s)
+    phases: dict = {}
+    t_spawn = time.monotonic()
     rig = subprocess.Popen([sys.executable, "-m", "virtual_kc.ros.rig", "--live", "--out", str(run_dir),
                             "--force"], env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, cwd=REPO)
@@ -67,6 +75,7 @@ def _one_rate(rate: float, count: int, tmp: Path, env: dict) -> dict:
         line = rig.stdout.readline()
         if "ready" not in line:
             return {"rate_hz": rate, "error": f"rig did not start: {line.strip()} {rig.stderr.read()[-500:]}"}
+        phases["rig_start"] = time.monotonic() - t_spawn
 
         def sample():
             while not stop.is_set():
@@ -83,6 +92,7 @@ def _one_rate(rate: float, count: int, tmp: Path, env: dict) -> dict:
                             "--timeout", "30"], env=env, capture_output=True, text=True,
                            timeout=count / rate + 120, cwd=REPO)
         t1 = time.monotonic()
+        phases["client"] = t1 - t0
         stop.set()
         sampler.join(timeout=2)
         try:
@@ -90,7 +100,8 @@ def _one_rate(rate: float, count: int, tmp: Path, env: dict) -> dict:
         except (IndexError, ValueError):
             return {"rate_hz": rate, "error": "client: " + (c.stderr or c.stdout)[-500:]}
         stream = [v for t, v in samples if t0 <= t <= t1]
-        res.update(commands=count, load_average=load, rss_start_mb=stream[0] if stream else None,
+        res.update(commands=count, load_average=load, phases_s=phases,
+                   rss_start_mb=stream[0] if stream else None,
                    rss_end_mb=stream[-1] if stream else None, rss_max_mb=max(stream) if stream else None)
         # the growth once the topics' histories are full (keep last LIVE_DEPTH answers, reached
         # LIVE_DEPTH / rate s into the stream), to the end
@@ -104,12 +115,15 @@ def _one_rate(rate: float, count: int, tmp: Path, env: dict) -> dict:
     finally:
         stop.set()
         if rig.poll() is None:
+            t_stop = time.monotonic()
             rig.send_signal(signal.SIGINT)
             try:
-                rig.communicate(timeout=60)
+                rig.communicate(timeout=RIG_EXIT_S)
             except subprocess.TimeoutExpired:
                 rig.kill()
                 rig.communicate(timeout=10)
+                phases["rig_killed"] = True
+            phases["rig_exit"] = time.monotonic() - t_stop
         shutil.rmtree(run_dir, ignore_errors=True)
 
 
@@ -167,7 +181,17 @@ def _line(rate: str, r: dict) -> str:
     return (f"live rig {rate} Hz, {r['sent']} commands: latency median {lat['median']:.2f} ms, "
             f"p90 {lat['p90']:.2f}, p99 {lat['p99']:.2f}, max {lat['max']:.1f}; lost {r['lost']}, "
             f"twice {r['answered_twice']}, out of order {r['out_of_order']}{rss}; load average "
-            f"{r.get('load_average') or float('nan'):.1f}")
+            f"{r.get('load_average') or float('nan'):.1f}{_slow_exit(r)}")
+
+
+def _slow_exit(r: dict) -> str:
+    """A note when the rig was slow to exit after SIGINT (or was killed), else ""."""
+    ph = r.get("phases_s") or {}
+    if ph.get("rig_killed"):
+        return f"; the rig did not exit within {RIG_EXIT_S:g} s of SIGINT (killed)"
+    if (ph.get("rig_exit") or 0.0) > SLOW_EXIT_S:
+        return f"; the rig took {ph['rig_exit']:.1f} s to exit"
+    return ""
 
 
 def text_lines(res) -> list:
@@ -176,7 +200,8 @@ def text_lines(res) -> list:
     if ladder:
         L.append("live rig ladder (2,000 commands or 20 s each): " + ", ".join(
             f"{rate} Hz p99 {(r.get('latency_ms') or {}).get('p99', float('nan')):.1f} ms"
-            + ("" if _ok(r, res['p99_limit_ms']) else " (over)") for rate, r in ladder.items()))
+            + ("" if _ok(r, res['p99_limit_ms']) else " (over)") + _slow_exit(r)
+            for rate, r in ladder.items()))
         L.append(f"live rig: highest rate with p99 < {res['p99_limit_ms']:g} ms and nothing lost: "
                  f"{res.get('highest_rate_p99_under_limit_hz') or 'none of the ladder'} Hz")
     return L

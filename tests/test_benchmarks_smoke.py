@@ -67,6 +67,8 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     # the live rig answered every command of its smoke stream, once, in order (no timing asserted)
     r = res["live"]["rates"]["100"]
     assert r["sent"] == r["answered"] == 200 and r["lost"] == r["answered_twice"] == r["out_of_order"] == 0, r
+    # and exited on SIGINT by itself (the bench kills a rig that does not, and says so)
+    assert not r["phases_s"].get("rig_killed") and r["phases_s"]["rig_exit"] >= 0.0, r["phases_s"]
     assert "Targets" in p.stdout  # the table was printed
 
 
