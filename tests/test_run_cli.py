@@ -373,7 +373,9 @@ def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
         rows = list(csv.reader(f))[1:]
     poses = [m for m in iter_messages(out / "bag") if m.topic == "/virtual_kc/wheel/pose"]
     assert 300 <= len(rows) < 3000 and len(rows) - len(poses) in (0, 1)
-    assert dict(read_metadata(out / "bag"))["virtual_kc/run"]["steps_written"] == str(len(poses))
+    run = dict(read_metadata(out / "bag"))["virtual_kc/run"]
+    assert run["steps_written"] == str(len(poses))
+    assert run["outcome"] == "ParentProcessEnded"  # not a Ctrl-C: the run's process was killed
     # the bag's steps are the CSV's first ones: its row statuses carry their labels
     labels = [deserialize(m.msgtype, m.data).status[1].message
               for m in iter_messages(out / "bag", ["/virtual_kc/status"])]

@@ -194,7 +194,7 @@ def test_parent_killed_side_process_closes_its_sinks_and_exits(tmp_path, lateral
         pytest.fail("the side process outlived its parent by 10 s")
     lines = [json.loads(x) for x in out.read_text().splitlines()]
     assert [d["index"] for d in lines[:-1]] == list(range(10))  # every step it was given
-    assert lines[-1] == {"closed": "KeyboardInterrupt"}  # closed as interrupted
+    assert lines[-1] == {"closed": "ParentProcessEnded"}  # closed as interrupted, saying why
 
 
 def _zombie(pid) -> bool:

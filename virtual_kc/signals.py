@@ -10,6 +10,12 @@ class RunTerminated(BaseException):
     """Raised by the CLI's and the rig's SIGTERM handler so that every ``finally`` closes its sink."""
 
 
+class ParentProcessEnded(KeyboardInterrupt):
+    """What a side process (:mod:`virtual_kc.sinks.side_process`) closes its sinks with when its
+    parent ended without closing it (killed, say): they close as interrupted (a KeyboardInterrupt),
+    and a recording names this, not a Ctrl-C, as how the run ended."""
+
+
 def signal_raised_in(exc: BaseException) -> BaseException | None:
     """The KeyboardInterrupt, RunTerminated or SystemExit that ``exc`` hides, if any.
 

@@ -24,7 +24,8 @@ process (as :class:`SideProcessError`, with the child's traceback) at the next w
 or result. The child ignores SIGINT (Ctrl-C reaches the whole process group; the main process
 closes the child's sinks in order, as it does its own), and if the main process dies (SIGKILL),
 the child still does everything already in the pipe (the steps written so far), then exits its
-open sinks as interrupted and exits.
+open sinks as interrupted (:class:`~virtual_kc.signals.ParentProcessEnded`, a
+KeyboardInterrupt: a recording's outcome names it) and exits.
 
 Protocol: length-prefixed pickles; requests on the child's stdin, replies on a private copy of
 its stdout (its file descriptor 1 then points at stderr, so that a stray print cannot corrupt it).
@@ -422,7 +423,10 @@ def _child(preload) -> int:
         try:
             msg = _recv(requests)
         except EOFError:  # the parent died without closing us: close what is open, as interrupted
-            _exit_all(sinks, entered)
+            from virtual_kc.signals import ParentProcessEnded
+
+            _exit_all(sinks, entered, ParentProcessEnded,
+                      "the parent process ended without closing its side process")
             return 1
         kind, rid = msg[0], msg[1]
         try:
