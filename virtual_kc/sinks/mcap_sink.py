@@ -185,6 +185,7 @@ class McapSink:
         self._last_index: int | None = None
         self._since_flush = 0
         self._closed = False
+        self._forwarded_topic_sets: dict = {}  # write_batch: a step's (topic, msgtype) list by number
         self.outcome = "completed"
 
     @property
@@ -334,7 +335,7 @@ class McapSink:
         ``("message", ...)``, the arguments of :meth:`write_serialized`."""
         import pickle
 
-        topic_sets = self.__dict__.setdefault("_forwarded_topic_sets", {})
+        topic_sets = self._forwarded_topic_sets
         for raw in entries:
             entry = pickle.loads(raw)
             if entry[0] == "step":
@@ -527,4 +528,4 @@ def forwarding_mcap_sink(side, run_dir: str | Path, *, model: Any, sequence: Any
     remote = side.sink("virtual_kc.sinks.mcap_sink:make_forwarded_mcap_sink", run_dir=Path(run_dir),
                        subject=subject, context_spec=_context_spec(context), n_steps=n,
                        result_attributes=("steps_written",), **kwargs)
-    return ForwardingMcapSink(remote, context=context, n_steps=n, layout=layout_of_model(model))
+    return ForwardingMcapSink(remote, context=context, n_steps=n, layout=subject["layout"])

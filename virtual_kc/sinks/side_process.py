@@ -451,20 +451,10 @@ def _child(preload) -> int:
                         if msg[4] is not None:
                             row_keys = msg[4]
                         remember_row(last_step, dict(zip(row_keys, msg[5])))
-                if msg[2] not in broken:  # after a failed write the sink gets no more steps
-                    try:
-                        sinks[msg[2]].write(last_step)
-                    except Exception:
-                        broken.add(msg[2])
-                        raise
+                _feed(sinks, broken, msg[2], "write", (last_step,))
                 continue  # no reply unless it fails
             elif kind == "call_sink":  # a method of the sink, in order with its writes
-                if msg[2] not in broken:
-                    try:
-                        getattr(sinks[msg[2]], msg[3])(*msg[4])
-                    except Exception:
-                        broken.add(msg[2])
-                        raise
+                _feed(sinks, broken, msg[2], msg[3], msg[4])
                 continue  # no reply unless it fails
             elif kind == "exit":
                 sid, exc_name, text = msg[2], msg[3], msg[4]
@@ -493,6 +483,18 @@ def _child(preload) -> int:
             reply("error", rid, f"{type(e).__name__}: {e}\n{traceback.format_exc()}")
             continue
         reply("ok", rid, result)
+
+
+def _feed(sinks: dict, broken: set, sid: int, method: str, args: tuple) -> None:
+    """``sinks[sid].method(*args)`` (a write, or a method ``RemoteSink.call`` asked for), unless
+    the sink failed before: after a failed call it gets nothing more."""
+    if sid in broken:
+        return
+    try:
+        getattr(sinks[sid], method)(*args)
+    except Exception:
+        broken.add(sid)
+        raise
 
 
 def _exception_type(name: str):
