@@ -103,3 +103,56 @@ def test_compiled_key_values_are_the_python_bytes(n, monkeypatch):
     monkeypatch.undo()  # the compiled path is tried, and declines
     msg = deserialize_message(cdr.encode_part("status", status), rm._msg().DiagnosticArray)
     assert [(kv.key, kv.value) for kv in msg.status[0].values] == values
+
+
+def _joint_state(frame_id, names, position, velocity=(), effort=(), sec=1_700_000_000, nanosec=123):
+    from sensor_msgs.msg import JointState
+
+    m = JointState()
+    m.header.frame_id = frame_id
+    m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
+    m.name, m.position, m.velocity, m.effort = list(names), list(position), list(velocity), list(effort)
+    return m
+
+
+def _rclpy_fields(data):
+    from sensor_msgs.msg import JointState
+
+    m = deserialize_message(data, JointState)
+    return m.header.stamp.sec, m.header.stamp.nanosec, list(m.name), list(m.position)
+
+
+@pytest.mark.parametrize("frame_id", ["", "a", "abc", "base_link", "ü"])
+def test_decode_joint_state_reads_what_rclpy_reads(frame_id):
+    """The live rig's command reader: the values rclpy gives, for every padding after the
+    frame_id and the names, empty and full sequences; every prefix of a message it reads only
+    where rclpy reads the same values (else None: rclpy takes it then)."""
+    cases = [([], [], [], []), (["input/Fy_N"], [3000.5], [], []),
+             (["input/Fz_N", "input/Fy_N", "input/rack_m"], [4709.0, -1e-300, 0.005], [], []),
+             (["a", "bb", "ccc"], [], [1.0, 2.0], [3.0]), (["é"], [1.0, 2.0, 3.0], [], [7.0])]
+    for names, pos, vel, eff in cases:
+        data = serialize_message(_joint_state(frame_id, names, pos, vel, eff, sec=7, nanosec=999_999_999))
+        assert cdr.decode_joint_state(data) == _rclpy_fields(data) == (7, 999_999_999, names, pos)
+        for k in range(len(data)):
+            got = cdr.decode_joint_state(data[:k])
+            if got is not None:
+                assert got == _rclpy_fields(data[:k]), k
+
+
+def test_decode_joint_state_leaves_other_streams_to_rclpy():
+    data = bytearray(serialize_message(_joint_state("f", ["input/Fy_N"], [1.0])))
+    assert cdr.decode_joint_state(bytes(data))[2:] == (["input/Fy_N"], [1.0])
+    big = bytearray(data)
+    big[1] = 0  # big-endian encapsulation
+    assert cdr.decode_joint_state(bytes(big)) is None
+    i = data.find(b"input/Fy_N")
+    nul = bytearray(data)
+    nul[i + 3] = 0  # a NUL inside the name
+    assert cdr.decode_joint_state(bytes(nul)) is None
+    bad_utf8 = bytearray(data)
+    bad_utf8[i] = 0xFF
+    assert cdr.decode_joint_state(bytes(bad_utf8)) is None
+    unterminated = bytearray(data)
+    unterminated[i + len("input/Fy_N")] = ord("x")  # the NUL replaced
+    assert cdr.decode_joint_state(bytes(unterminated)) is None
+    assert cdr.decode_joint_state(b"") is None and cdr.decode_joint_state(b"\x00\x01\x00\x00") is None

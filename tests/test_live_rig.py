@@ -300,6 +300,49 @@ def test_an_unknown_executor_choice_is_bad_input(tmp_path, ros_env, monkeypatch)
     assert lines[-1].startswith("rig: error: environment variable VIRTUAL_KC_EXECUTOR: found 'singel'"), p.stderr
 
 
+def test_commands_read_from_the_bytes_get_the_answers_of_rclpys_reading(tmp_path, ros_env, monkeypatch):
+    """The rig reads a command straight from its CDR (virtual_kc.sinks.cdr.decode_joint_state) and
+    leaves what that reader does not take to rclpy: the same results.csv either way, and a stream
+    that is no JointState or has a negative stamp is rejected on both paths, the rig serving on."""
+    import rclpy
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from virtual_kc.ros.live import LiveRig
+    from virtual_kc.sinks import cdr
+
+    def command(names, values, sec=1000, nanosec=5):
+        m = JointState()
+        m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
+        m.name, m.position = names, values
+        return serialize_message(m)
+
+    stream = [command(["input/Fz_N", "input/Fy_N"], [FZ, 1000.0 * k], nanosec=k) for k in range(4)]
+    stream.insert(2, b"\x00\x01\x00\x00garbage")  # no JointState
+    stream.insert(3, command(["input/Fy_N"], [1.0], sec=-1))  # a negative stamp
+    rclpy.init()
+    rows = {}
+    try:
+        for path in ("bytes", "rclpy"):
+            if path == "rclpy":
+                monkeypatch.setattr(cdr, "decode_joint_state", lambda data: None)
+            node = rclpy.create_node("vkc_live_reader_" + path, namespace=NS)
+            rig = LiveRig(node, model=load_model("double_wishbone.yaml"), run_dir=tmp_path / path, mcap=False)
+            rig.open()
+            for data in stream:
+                rig.handle(data)
+            rig.close()
+            node.destroy_node()
+            assert (rig.received, rig.answered, rig.rejected) == (6, 4, 2), path
+            rows[path] = read_csv(tmp_path / path / "results.csv")
+    finally:
+        rclpy.shutdown()
+    drop = ("solve_ms",)
+    assert [{k: v for k, v in r.items() if k not in drop} for r in rows["bytes"]] == \
+        [{k: v for k, v in r.items() if k not in drop} for r in rows["rclpy"]]
+    assert [r["Fy_N"] for r in rows["bytes"]] == ["0.0", "1000.0", "2000.0", "3000.0"]
+
+
 def _client_module():
     import importlib.util
 

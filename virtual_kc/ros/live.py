@@ -187,24 +187,32 @@ class LiveRig:
         from rclpy.serialization import deserialize_message
 
         from virtual_kc.kc.live import CommandError
+        from virtual_kc.sinks.cdr import decode_joint_state
 
         with self._lock:
             if not self._open:
                 return
             self.received += 1
             count = self.received
-            try:
-                msg = deserialize_message(data, self._JointState)
-            except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
-                self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
-                return
-            stamp = _stamp_ns(msg)
+            # read straight from the CDR (the same values as rclpy's message); anything that
+            # reader does not take (big endian, malformed, ...) goes through rclpy as before
+            fields = decode_joint_state(data)
+            if fields is None:
+                try:
+                    msg = deserialize_message(data, self._JointState)
+                except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
+                    self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
+                    return
+                stamp, names, positions = _stamp_ns(msg), msg.name, msg.position
+            else:
+                sec, nanosec, names, positions = fields
+                stamp = sec * 1_000_000_000 + nanosec if sec >= 0 else None
             if stamp is None:
                 self._reject(None, data, "command: found a negative header.stamp; expected the "
                                          "command's time (UNIX epoch, sec >= 0)", count)
                 return
             try:
-                inputs = self.solver.parse(msg.name, msg.position)
+                inputs = self.solver.parse(names, positions)
             except CommandError as e:
                 self._reject(stamp, data, str(e), count)
                 return

@@ -20,7 +20,7 @@ from typing import Iterable
 
 import numpy as np
 
-__all__ = ["encode_part", "encode_parts", "MSGTYPES"]
+__all__ = ["encode_part", "encode_parts", "decode_joint_state", "MSGTYPES"]
 
 MSGTYPES = {"status": "diagnostic_msgs/msg/DiagnosticArray", "pose": "geometry_msgs/msg/PoseStamped",
             "joints": "sensor_msgs/msg/JointState", "wrench": "geometry_msgs/msg/WrenchStamped",
@@ -315,3 +315,77 @@ def encode_part(kind: str, data) -> bytes:
 def encode_parts(parts: Iterable) -> list:
     """``[(relative_topic, msgtype, cdr_bytes), ...]`` of ``step_parts(...)``, in order."""
     return [(topic, MSGTYPES[kind], encode_part(kind, data)) for topic, kind, data in parts]
+
+
+# ------------------------------------------------------------------------------------------------
+# reading: the live rig's commands (sensor_msgs/JointState)
+# ------------------------------------------------------------------------------------------------
+_I32_U32 = struct.Struct("<iI")
+
+
+def decode_joint_state(data) -> tuple | None:
+    """``(stamp_sec, stamp_nanosec, names, positions)`` of a serialized ``sensor_msgs/JointState``
+    in little-endian CDR, every field checked: the header, ``name`` (strings NUL-terminated,
+    UTF-8), ``position``, ``velocity`` and ``effort`` (float64 sequences, aligned to 8 from the end
+    of the encapsulation), nothing cut short. None for anything else (big endian, truncated, a
+    string without its NUL or not UTF-8, ...): the caller deserializes the message with rclpy
+    then, which accepts or rejects it as before. Where this reads a message, rclpy reads the same
+    values (tests/test_cdr.py): it is the live rig's command path without rclpy's message object
+    (about 50 us a command)."""
+    try:
+        if len(data) < 16 or data[0] != 0 or data[1] != 1:
+            return None
+        mv = memoryview(data)
+        end = len(mv)
+        sec, nanosec = _I32_U32.unpack_from(mv, 4)
+        (n,) = _U32.unpack_from(mv, 12)
+        o = 16 + n
+        if _text(mv, 16, n, end) is None:  # frame_id: read only to check it
+            return None
+        # name: count, then each string (aligned to 4)
+        o += -(o - 4) & 3
+        if o + 4 > end:
+            return None
+        (count,) = _U32.unpack_from(mv, o)
+        o += 4
+        names = []
+        for _ in range(count):
+            o += -(o - 4) & 3
+            if o + 4 > end:
+                return None
+            (n,) = _U32.unpack_from(mv, o)
+            o += 4
+            name = _text(mv, o, n, end)
+            if name is None:
+                return None
+            names.append(name)
+            o += n
+        arrays = []
+        for _ in range(3):  # position, velocity, effort
+            o += -(o - 4) & 3
+            if o + 4 > end:
+                return None
+            (count,) = _U32.unpack_from(mv, o)
+            o += 4
+            if count:
+                o += -(o - 4) & 7
+                if o + 8 * count > end:
+                    return None
+                arrays.append(struct.unpack_from(f"<{count}d", mv, o))
+                o += 8 * count
+            else:
+                arrays.append(())
+        return sec, nanosec, names, list(arrays[0])
+    except (struct.error, UnicodeDecodeError, ValueError, TypeError, IndexError):
+        return None
+
+
+def _text(mv, o: int, n: int, end: int) -> str | None:
+    """The CDR string of ``n`` bytes (with its NUL) at ``o``; None unless it ends in its one NUL
+    and is UTF-8 (rclpy's handling of anything else is left to rclpy)."""
+    if n == 0 or o + n > end:
+        return None
+    raw = mv[o:o + n].tobytes()
+    if raw.find(b"\x00") != n - 1:
+        return None
+    return raw[:-1].decode("utf-8")
