@@ -39,6 +39,7 @@ LADDER_S = 20.0  # each rung: 2,000 commands, or this many seconds of them at a 
 RSS_FLAT_MB = 10.0
 RIG_EXIT_S = 60.0  # the rig must exit this soon after SIGINT, else it is killed (and that reported)
 SLOW_EXIT_S = 5.0  # a rig exit slower than this is named in the text
+FLOOR_LEVELS = ("echo", "pose", "channels")  # benchmarks/live_floor.py, at 1 kHz
 
 
 def _env() -> dict:
@@ -60,14 +61,17 @@ def _rss_mb(pid: int) -> float | None:
     return None
 
 
-def _one_rate(rate: float, count: int, tmp: Path, env: dict) -> dict:
+def _one_rate(rate: float, count: int, tmp: Path, env: dict, floor: str | None = None) -> dict:
+    """One stream of ``count`` commands at ``rate`` to ``rig --live`` (or, with ``floor``, to the
+    reduced rig of benchmarks/live_floor.py at that level)."""
     run_dir = tmp / f"live_{int(rate)}"
     # where a rung's time goes (s): the rig's start to "ready", the client process (start, send,
     # wait for the last answers, exit), the rig's exit after SIGINT (killed after 60 s)
     phases: dict = {}
     t_spawn = time.monotonic()
-    rig = subprocess.Popen([sys.executable, "-m", "virtual_kc.ros.rig", "--live", "--out", str(run_dir),
-                            "--force"], env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+    argv = (["-m", "benchmarks.live_floor", "--level", floor] if floor else
+            ["-m", "virtual_kc.ros.rig", "--live", "--out", str(run_dir), "--force"])
+    rig = subprocess.Popen([sys.executable, *argv], env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, cwd=REPO)
     samples: list = []
     stop = threading.Event()
@@ -164,6 +168,11 @@ def live(plan) -> dict:
             # wakes up with cold caches, docs/live_rig.md), so a slow rung over the limit does
             # not say that a faster one is
         out["highest_rate_p99_under_limit_hz"] = best
+        # the reduced rigs (benchmarks/live_floor.py) at 1 kHz: what the answer path costs when
+        # the rig does only part of its work (docs/live_rig.md "What 1 kHz needs")
+        floor_rate, n_floor = (100.0, 200) if smoke else (1000.0, n_main)
+        out["floor"] = {level: _one_rate(floor_rate, n_floor, tmp, env, floor=level)
+                        for level in (("pose",) if smoke else FLOOR_LEVELS)}
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out
@@ -204,7 +213,15 @@ def text_lines(res) -> list:
             for rate, r in ladder.items()))
         L.append(f"live rig: highest rate with p99 < {res['p99_limit_ms']:g} ms and nothing lost: "
                  f"{res.get('highest_rate_p99_under_limit_hz') or 'none of the ladder'} Hz")
+    for level, r in (res.get("floor") or {}).items():
+        if r.get("error"):
+            L.append(f"reduced rig '{level}': FAILED ({r['error']})")
+            continue
+        lat = r["latency_ms"]
+        L.append(f"reduced rig '{level}' (benchmarks/live_floor.py) {r.get('rate_hz', 0):g} Hz, {r['sent']} commands: "
+                 f"latency median {lat['median']:.2f} ms, p99 {lat['p99']:.2f}, max {lat['max']:.1f}; "
+                 f"lost {r['lost']}{_slow_exit(r)}")
     return L
 
 
-__all__ = ["live", "text_lines", "P99_LIMIT_MS", "LADDER_HZ"]
+__all__ = ["live", "text_lines", "P99_LIMIT_MS", "LADDER_HZ", "FLOOR_LEVELS"]

@@ -69,6 +69,10 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     assert r["sent"] == r["answered"] == 200 and r["lost"] == r["answered_twice"] == r["out_of_order"] == 0, r
     # and exited on SIGINT by itself (the bench kills a rig that does not, and says so)
     assert not r["phases_s"].get("rig_killed") and r["phases_s"]["rig_exit"] >= 0.0, r["phases_s"]
+    # so did the reduced rig of benchmarks/live_floor.py (the full run measures it at 1 kHz)
+    f = res["live"]["floor"]["pose"]
+    assert f["sent"] == f["answered"] == 200 and f["lost"] == f["answered_twice"] == 0, f
+    assert not f["phases_s"].get("rig_killed"), f["phases_s"]
     assert "Targets" in p.stdout  # the table was printed
 
 
