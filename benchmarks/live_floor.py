@@ -71,6 +71,7 @@ def main(argv=None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # Ctrl-C: KeyboardInterrupt, as in the rig
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started with SIGINT ignored
     node = rclpy.create_node("virtual_kc_rig", namespace="/virtual_kc")
     qos = rm.live_qos().to_rclpy()
     pubs = {"wheel/pose": node.create_publisher(PoseStamped, "wheel/pose", qos),

@@ -34,10 +34,10 @@ FZ = 4709.0
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-def _start_rig(args, env, live=("--live",)):
+def _start_rig(args, env, live=("--live",), preexec_fn=None):
     rig = subprocess.Popen([sys.executable, "-m", "virtual_kc.ros.rig", *live, *args], env=env,
                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
+                           text=True, preexec_fn=preexec_fn)
     line = rig.stdout.readline()  # "rig: live: ready, ..." once it takes commands
     if "ready" not in line:
         rig.kill()
@@ -238,6 +238,24 @@ def test_interruption_mid_stream_leaves_a_valid_mcap(tmp_path, ros_env, sig, cod
     with AnyReader([run_dir / "bag"]) as reader:  # an independent reader opens it
         n = sum(1 for c, *_ in reader.messages() if c.topic == f"{NS}/wheel/channels")
     assert n == len(rows)
+
+
+def test_sigint_stops_a_rig_started_with_sigint_ignored(tmp_path, ros_env):
+    """A background job of a script (``rig --live & ... kill -INT $!``) starts with SIGINT
+    ignored; the rig stops on it all the same, as rclpy's own nodes do: exit 130, outputs closed
+    (it used to go on serving until killed)."""
+    run_dir = tmp_path / "run"
+    rig = _start_rig(["--out", str(run_dir)], ros_env,
+                     preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        client, result, answers = _client(_sine(20), tmp_path, ros_env, rate=100.0)
+    finally:
+        out, err = _stop_rig(rig, signal.SIGINT)
+    assert rig.returncode == 130, err[-3000:]
+    assert result["answered"] == 20 and len(read_csv(run_dir / "results.csv")) == 20
+    assert is_finished(mcap_path_of(run_dir))
+    run = dict(read_metadata(run_dir / "bag"))["virtual_kc/run"]
+    assert run["outcome"] == "KeyboardInterrupt"
 
 
 def test_live_and_sequence_together_is_bad_input(ros_env):

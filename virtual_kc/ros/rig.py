@@ -193,6 +193,12 @@ def main(argv=None) -> int:
         raise RunTerminated()
 
     previous = signal.signal(signal.SIGTERM, on_sigterm)
+    # SIGINT stops the rig (KeyboardInterrupt, exit 130) even where it was started with SIGINT
+    # ignored, as rclpy's own nodes do: a background job of a script (`rig --live & ... kill -INT
+    # $!`) inherits SIGINT ignored, and ros2 launch stops its nodes with SIGINT first
+    previous_int = signal.getsignal(signal.SIGINT)
+    if previous_int is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     # first of all: the run's side processes import rerun and matplotlib on the other core while
     # this one imports rclpy and the solver (virtual_kc.sinks.side_process)
     from virtual_kc.sinks.side_process import side_processes_for
@@ -208,6 +214,8 @@ def main(argv=None) -> int:
         return EXIT_SIGINT
     finally:
         signal.signal(signal.SIGTERM, previous)
+        if previous_int is signal.SIG_IGN:
+            signal.signal(signal.SIGINT, previous_int)
 
 
 def _exit_now(rc: int):
