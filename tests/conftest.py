@@ -39,6 +39,15 @@ for _var in ("FASTRTPS_DEFAULT_PROFILES_FILE", "VIRTUAL_KC_FASTDDS_PROFILE"):
     os.environ.pop(_var, None)
 os.environ.setdefault("PYTHONUNBUFFERED", "1")
 
+# SIGINT as in a terminal, however the suite was started: a background job of a script (`make
+# test &`, a CI step run so) inherits SIGINT ignored, and so would every process a test starts,
+# which would make the Ctrl-C tests (exit 130, files closed) fail for a reason that is not
+# theirs. A Python handler here is reset to the default by exec in every child.
+import signal as _signal  # noqa: E402
+
+if _signal.getsignal(_signal.SIGINT) is _signal.SIG_IGN:
+    _signal.signal(_signal.SIGINT, _signal.default_int_handler)
+
 # Hypothesis: `make test` (and so CI) draws the same examples on every run (derandomized, no
 # example database), so a clean clone passes or fails the same way each time; `make fuzz` explores
 # (random draws, VKC_FUZZ_SCALE times as many examples) to find new failures, which then become
