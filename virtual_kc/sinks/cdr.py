@@ -12,6 +12,9 @@ uint32 length (with the terminating NUL) and the bytes, sequences as a uint32 co
 elements; padding bytes are zero (rclpy leaves them uninitialised) and nothing follows the last
 field. tests/test_cdr.py checks every topic of every bundled model against rclpy: the bytes
 deserialize to the very messages ``step_messages`` makes, and rosbags reads them.
+
+One reader too: :func:`decode_joint_state`, the live rig's command (``sensor_msgs/JointState``)
+read from its bytes, checked against rclpy's reading by the same tests.
 """
 from __future__ import annotations
 
