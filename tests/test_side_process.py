@@ -101,8 +101,11 @@ def test_a_sink_with_row_gets_the_row_made_here_with_the_step(tmp_path, lateral,
     goes with the step, its keys once; the child's ``row_of`` gives that row instead of formatting
     the floats again. A row marked here shows it came from here; a step whose row was not made
     here is formatted there, so the files are still the same as one written here."""
+    import virtual_kc.kc.rows as rows
     from virtual_kc.kc.rows import remember_row
 
+    # the row remembered below ("made here") is this test's only: undone when it ends
+    monkeypatch.setattr(rows, "_LAST_ROW", rows._LAST_ROW)
     _, _, steps = lateral
     sent = _csv_here_and_sends(tmp_path, steps, monkeypatch)
     with SideProcess(("virtual_kc.sinks.csv_sink",)) as side:
@@ -121,6 +124,88 @@ def test_a_sink_with_row_gets_the_row_made_here_with_the_step(tmp_path, lateral,
     assert [m[4] is not None for m in with_rows] == [True] + [False] * (len(steps) // 2 - 1) + [False]
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "here.csv").read_bytes()
     assert "made here" in (tmp_path / "b.csv").read_text().splitlines()[1]
+
+
+def _unbatched(sent) -> list:
+    """The requests of the sends recorded by ``_csv_here_and_sends``, a batch's one by one."""
+    out = []
+    for m in sent:
+        out += m[2] if m[0] == "batch" else [m]
+    return out
+
+
+def test_a_lazy_sinks_writes_go_together_and_in_order_with_the_others(tmp_path, lateral, monkeypatch):
+    """``lazy=True`` (the Rerun file): its writes wait here and go with the next request of any
+    sink of the child, or 16 together; a sink that is not lazy gets each write sent at once,
+    after the lazy ones before it. The files are those written here, and the child takes every
+    request in the order it was made."""
+    from virtual_kc.sinks.side_process import SideProcess as SP
+
+    _, _, steps = lateral  # 34 steps
+    sent = _csv_here_and_sends(tmp_path, steps, monkeypatch)
+    with SideProcess(("virtual_kc.sinks.csv_sink",)) as side:
+        lazy = side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "lazy.csv", lazy=True)
+        with lazy:
+            for s in steps:
+                lazy.write(s)
+        n_alone = len(sent)
+        eager = side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "eager.csv")
+        lazy2 = side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=tmp_path / "lazy2.csv", lazy=True)
+        with lazy2, eager:
+            for s in steps:
+                lazy2.write(s)  # waits...
+                eager.write(s)  # ...and goes with this one
+    here = (tmp_path / "here.csv").read_bytes()
+    for name in ("lazy.csv", "lazy2.csv", "eager.csv"):
+        assert (tmp_path / name).read_bytes() == here, name
+    # alone: 34 writes in at most 34 / 16 + 2 sends (a batch also goes after 20 ms), with the
+    # sink's "new" and "enter", and its "exit"
+    writes_alone = [m for m in _unbatched(sent[:n_alone]) if m[0] == "write"]
+    assert len(writes_alone) == len(steps)
+    assert sum(1 for m in sent[:n_alone] if m[0] in ("write", "batch")) <= len(steps) // SP.BATCH_REQUESTS + 3
+    # beside an eager sink: one send a step, the lazy write inside it, first
+    later = sent[n_alone:]
+    per_step = [m for m in later if m[0] == "batch" and any(r[0] == "write_last" for r in m[2])]
+    assert len(per_step) == len(steps)
+    assert all([r[0] for r in m[2]] == ["write", "write_last"] for m in per_step)
+    ids = [r[1] for r in _unbatched(sent)]
+    assert ids == sorted(ids)  # every request in the order it was made
+
+
+def test_a_lazy_write_left_waiting_goes_when_checked(tmp_path, lateral):
+    """A lazy write with nothing after it goes at the next ``check()`` once BATCH_S old (every
+    write checks first): a run whose steps come slowly still draws each one soon."""
+    _, _, steps = lateral
+    path = tmp_path / "slow.csv"
+    with SideProcess(("virtual_kc.sinks.csv_sink",)) as side:
+        with side.sink("virtual_kc.sinks.csv_sink:CsvSink", path=path, lazy=True) as sink:
+            sink.write(steps[0])
+            partial = Path(str(path) + ".partial")
+            deadline = time.monotonic() + 20
+            while time.monotonic() < deadline:
+                side.check()
+                if partial.exists() and len(partial.read_text().splitlines()) == 2:
+                    break  # the header and the step
+                time.sleep(0.01)
+            else:
+                pytest.fail("the lazy write was never sent")
+
+
+def test_a_lazy_sinks_error_is_raised_here_too(tmp_path, lateral, helpers_on_path):
+    _, _, steps = lateral
+    out = tmp_path / "labels.jsonl"
+    with SideProcess(("sinks_for_tests",)) as side:
+        sink = side.sink("sinks_for_tests:FailingSink", path=out, fail_at=3, lazy=True)
+        with pytest.raises(SideProcessError, match="ValueError: no room for step 3"):
+            with sink:
+                for s in steps[:5]:
+                    sink.write(s)
+                deadline = time.monotonic() + 20
+                while time.monotonic() < deadline:
+                    sink._side.check()
+                    time.sleep(0.01)
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    assert [d["index"] for d in lines[:-1]] == [0, 1, 2]
 
 
 def test_an_error_in_the_side_process_is_raised_here(tmp_path, lateral, helpers_on_path):

@@ -209,13 +209,13 @@ def freeze_start_up_objects() -> None:
     gc.freeze()
 
 
-def _remote_sink(side, factory: str, kwargs, *, with_row: bool = False):
-    """``factory(**kwargs)`` in the side process, or here if that process is gone (``with_row``:
-    see ``SideProcess.sink``)."""
+def _remote_sink(side, factory: str, kwargs, *, with_row: bool = False, lazy: bool = False):
+    """``factory(**kwargs)`` in the side process, or here if that process is gone (``with_row``,
+    ``lazy``: see ``SideProcess.sink``)."""
     from ..sinks.side_process import SideProcessError, _resolve
 
     try:
-        return side.sink(factory, with_row=with_row, **kwargs)
+        return side.sink(factory, with_row=with_row, lazy=lazy, **kwargs)
     except SideProcessError:
         return _resolve(factory)(**kwargs)
 
@@ -366,7 +366,9 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
         kw.update(mode=mode, design=design_geometry(mdl), exaggerate=exaggerate,
                   recording_name=f"{seq.name} on {mdl.name}")
         if sides and mode == "file":  # rerun is imported there, not here
-            sinks.append(_remote_sink(sides[0], "virtual_kc.sinks.rerun_sink:RerunSink", kw))
+            # lazy: its steps go to the side process with the next request (the recorder's, or
+            # up to 16 steps together), not in a send of their own each (SideProcess.sink)
+            sinks.append(_remote_sink(sides[0], "virtual_kc.sinks.rerun_sink:RerunSink", kw, lazy=True))
         else:
             from ..sinks.rerun_sink import RerunSink
             sinks.append(RerunSink(**kw))

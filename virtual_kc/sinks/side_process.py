@@ -25,13 +25,18 @@ or result. The child ignores SIGINT (Ctrl-C reaches the whole process group; the
 closes the child's sinks in order, as it does its own), and if the main process dies (SIGKILL),
 the child still does everything already in the pipe (the steps written so far), then exits its
 open sinks as interrupted (:class:`~virtual_kc.signals.ParentProcessEnded`, a
-KeyboardInterrupt: a recording's outcome names it) and exits.
+KeyboardInterrupt: a recording's outcome names it) and exits. The writes of a *lazy* sink (the
+Rerun file: ``sink(..., lazy=True)``) wait in the main process, at most
+``SideProcess.BATCH_REQUESTS`` requests or ``BATCH_S``, and go with the next request in one
+send: a SIGKILL loses those (an error of theirs is raised a few writes later); every other
+request, and so every other sink's write, goes at once with the lazy ones before it.
 
 Protocol: length-prefixed pickles; requests on the child's stdin, replies on a private copy of
 its stdout (its file descriptor 1 then points at stderr, so that a stray print cannot corrupt it).
 """
 from __future__ import annotations
 
+import collections
 import contextlib
 import importlib
 import os
@@ -40,6 +45,7 @@ import select
 import struct
 import subprocess
 import sys
+import time
 import traceback
 
 _HEADER = struct.Struct("<Q")
@@ -130,17 +136,51 @@ class SideProcess:
         self._last_step = None
         self._row_keys = None  # the CSV row's keys the child was sent last (see _write_step)
         self._packer = None  # see _write_step
+        # requests of lazy sinks (see ``sink``) not sent yet, in order, and when the oldest came
+        self._outbox: list = []
+        self._outbox_since = 0.0
 
     # -- requests -------------------------------------------------------------------------------
-    def _request(self, *msg) -> int:
+    #: A lazy sink's writes wait here until this many requests wait, or the oldest is this old
+    #: (checked at each request and each ``check()``), then go in one send with whatever request
+    #: comes next: waking the child costs about 0.1 ms a send on this kind of host, more than
+    #: pickling a step (docs/performance.md "Per-step output cost").
+    BATCH_REQUESTS = 16
+    BATCH_S = 0.02
+
+    def _request(self, *msg, lazy: bool = False) -> int:
+        """Send request ``msg`` (its kind, then its arguments) under a new id, after the lazy
+        requests waiting (in one send). ``lazy``: it may wait too (see ``BATCH_REQUESTS``)."""
         if self._closed:
             raise SideProcessError(f"side process {self.name}: already closed")
         self._next_id += 1
+        full = (msg[0], self._next_id) + msg[1:]
+        if lazy:
+            if not self._outbox:
+                self._outbox_since = time.monotonic()
+            self._outbox.append(full)
+            if (len(self._outbox) >= self.BATCH_REQUESTS
+                    or time.monotonic() - self._outbox_since >= self.BATCH_S):
+                self._flush()
+            return self._next_id
+        if self._outbox:
+            self._outbox.append(full)
+            self._flush()
+        else:
+            self._send_now(full)
+        return self._next_id
+
+    def _flush(self) -> None:
+        """Send the requests waiting, in one message (``batch``: the child takes them in order)."""
+        box, self._outbox = self._outbox, []
+        if box:
+            self._send_now(box[0] if len(box) == 1 else ("batch", 0, box))
+
+    def _send_now(self, msg) -> None:
         try:
-            _send(self._proc.stdin, (msg[0], self._next_id) + msg[1:])
+            _send(self._proc.stdin, msg)
         except (BrokenPipeError, OSError, ValueError):
             self._raise_dead()
-        return self._next_id
 
     def _raise_dead(self):
         code = self._proc.poll()
@@ -180,7 +220,9 @@ class SideProcess:
 
     def check(self) -> None:
         """Raise now if the child already reported an error for a request that expects no reply
-        (a sink's ``write``)."""
+        (a sink's ``write``); send the lazy requests waiting once the oldest is ``BATCH_S`` old."""
+        if self._outbox and time.monotonic() - self._outbox_since >= self.BATCH_S:
+            self._flush()
         while select.select([self._proc.stdout], [], [], 0)[0]:
             self._store(*self._read_reply())
 
@@ -195,18 +237,23 @@ class SideProcess:
         (a call whose result nobody asks for still raises its error at the next request)."""
         return Call(self, self._request("call", function, args, kwargs))
 
-    def sink(self, factory: str, *, result_attributes=(), with_row: bool = False, **kwargs) -> "RemoteSink":
+    def sink(self, factory: str, *, result_attributes=(), with_row: bool = False, lazy: bool = False,
+             **kwargs) -> "RemoteSink":
         """A sink built in the child by ``module:factory(**kwargs)``, used like the real one here.
 
         Returns at once: the child builds it when it gets there (after its preloads); an error
         is raised at the next request. ``result_attributes``: attributes of the real sink copied
         onto this one when it closes. ``with_row``: the sink uses each step's CSV row
         (``virtual_kc.kc.rows.row_of``): when this process has made it already (the run's CSV
-        sink writes first), it goes with the step and the child does not format it again."""
+        sink writes first), it goes with the step and the child does not format it again.
+        ``lazy``: its writes may wait here, up to ``BATCH_REQUESTS`` requests or ``BATCH_S``,
+        and go with the next request in one send (its order kept with every other sink's): for
+        a sink whose last steps a SIGKILL of this process may lose (the Rerun file), never for
+        one that must hold every step the run's CSV holds (the recording)."""
         rid = self._request_unawaited("new", factory, kwargs)
-        return RemoteSink(self, rid, factory, tuple(result_attributes), with_row=with_row)
+        return RemoteSink(self, rid, factory, tuple(result_attributes), with_row=with_row, lazy=lazy)
 
-    def _write_step(self, sid: int, step, with_row: bool) -> None:
+    def _write_step(self, sid: int, step, with_row: bool, lazy: bool = False) -> None:
         """Send ``step`` to sink ``sid`` through this child's
         :class:`~virtual_kc.kc.stream.StepPacker` (its layout once, then its numbers), with the
         CSV row this process made for it when ``with_row`` (its keys only when they differ from
@@ -225,7 +272,7 @@ class SideProcess:
                 keys = tuple(made)
                 row = (None if keys == self._row_keys else keys, tuple(made.values()))
         packed = self._packer.pack(step)
-        self._request("write", sid, self._packer.message(packed), *row)
+        self._request("write", sid, self._packer.message(packed), *row, lazy=lazy)
         self._packer.sent(packed)
         if row and row[0] is not None:
             self._row_keys = row[0]
@@ -258,6 +305,7 @@ class SideProcess:
         if self._closed:
             return
         self._closed = True
+        self._outbox = []
         self._proc.kill()
         for f in (self._proc.stdin, self._proc.stdout):
             try:
@@ -290,10 +338,11 @@ class RemoteSink:
     the context-manager protocol, like every sink)."""
 
     def __init__(self, side: SideProcess, sid: int, factory: str, result_attributes: tuple, *,
-                 with_row: bool = False):
+                 with_row: bool = False, lazy: bool = False):
         self._side, self._sid, self.factory = side, sid, factory
         self._result_attributes = result_attributes
         self._with_row = with_row
+        self._lazy = lazy  # see SideProcess.sink
         self._open = False
 
     def __enter__(self):
@@ -305,10 +354,10 @@ class RemoteSink:
         side = self._side
         side.check()
         if step is side._last_step:  # another sink of this child has it already: not pickled again
-            side._request("write_last", self._sid)
+            side._request("write_last", self._sid, lazy=self._lazy)
             return
         side._last_step = None  # a failed send must not leave the old step standing for this one
-        side._write_step(self._sid, step, self._with_row)
+        side._write_step(self._sid, step, self._with_row, self._lazy)
         side._last_step = step
 
     def call(self, method: str, *args) -> None:
@@ -419,16 +468,23 @@ def _child(preload) -> int:
     last_step = None  # the step of the last "write", for "write_last"
     row_keys = None  # the keys of the CSV rows the parent sends with the steps
     unpacker = None  # the StepUnpacker of the steps the parent sends (their layout once)
+    queued = collections.deque()  # the requests of a batch not taken yet
     while True:
-        try:
-            msg = _recv(requests)
-        except EOFError:  # the parent died without closing us: close what is open, as interrupted
-            from virtual_kc.signals import ParentProcessEnded
+        if queued:
+            msg = queued.popleft()
+        else:
+            try:
+                msg = _recv(requests)
+            except EOFError:  # the parent died without closing us: close what is open, as interrupted
+                from virtual_kc.signals import ParentProcessEnded
 
-            _exit_all(sinks, entered, ParentProcessEnded,
-                      "the parent process ended without closing its side process")
-            return 1
+                _exit_all(sinks, entered, ParentProcessEnded,
+                          "the parent process ended without closing its side process")
+                return 1
         kind, rid = msg[0], msg[1]
+        if kind == "batch":  # requests sent together (SideProcess._flush), taken in order
+            queued.extend(msg[2])
+            continue
         try:
             if kind == "new":
                 factory, kwargs = msg[2], msg[3]
