@@ -119,11 +119,18 @@ def _verdict(runs: list) -> dict:
     return out
 
 
+#: The full plan measures each tool's pair of runs this many times, the sizes in alternating
+#: order, and reports the pair whose marginal cost is the median: one pair's marginal cost varies
+#: by about 0.1 ms a step with the host, as much as the distance to the 1 ms target.
+REPEATS = 3
+
+
 def long_run(plan) -> dict:
     sizes = {"offline": tuple(plan.long_run_offline_steps), "rig": tuple(plan.long_run_rig_steps)}
+    repeats = 1 if plan.smoke else REPEATS
     tmp = Path(tempfile.mkdtemp(prefix="vkc_bench_long_"))
     out = {"sequence": "generated lateral sweep (lateral.yaml with n/2 points per direction)",
-           "flat_tolerance_mb": FLAT_MB}
+           "flat_tolerance_mb": FLAT_MB, "repeats": repeats}
     try:
         for tool, ns in sizes.items():
             if not ns:
@@ -131,11 +138,27 @@ def long_run(plan) -> dict:
                              if plan.smoke else "not in the plan"}
                 continue
             t0 = time.perf_counter()
-            runs = [_one(tool, n, tmp) for n in ns]
-            out[tool] = {"runs": runs, **_verdict(runs), "section_s": time.perf_counter() - t0}
+            pairs = []
+            for k in range(repeats):
+                order = ns if k % 2 == 0 else tuple(reversed(ns))
+                runs = sorted((_one(tool, n, tmp) for n in order), key=lambda r: r["steps"])
+                pairs.append({"runs": runs, **_verdict(runs)})
+            out[tool] = {**_median_pair(pairs), "section_s": time.perf_counter() - t0}
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out
+
+
+def _median_pair(pairs: list) -> dict:
+    """The pair of runs whose marginal cost is the median of ``pairs`` (every figure of the result
+    from that one pair), with every pair's marginal cost beside it."""
+    measured = [p for p in pairs if p.get("marginal_ms_per_step") is not None]
+    if not measured:
+        return pairs[0]
+    ranked = sorted(measured, key=lambda p: p["marginal_ms_per_step"])
+    pick = dict(ranked[(len(ranked) - 1) // 2])
+    pick["marginal_ms_per_step_repeats"] = [p.get("marginal_ms_per_step") for p in pairs]
+    return pick
 
 
 def text_lines(res) -> list:
@@ -157,7 +180,10 @@ def text_lines(res) -> list:
         v = r.get("verdict")
         tail = ""
         if "rss_growth_mb" in r:
-            tail = (f"; one more step {r['marginal_ms_per_step']:.2f} ms; RSS {r['rss_growth_mb']:+.1f} MB = "
+            reps = [x for x in r.get("marginal_ms_per_step_repeats") or () if x is not None]
+            spread = (f" (median of {len(reps)} pairs: " + ", ".join(f"{x:.2f}" for x in reps) + ")"
+                      if len(reps) > 1 else "")
+            tail = (f"; one more step {r['marginal_ms_per_step']:.2f} ms{spread}; RSS {r['rss_growth_mb']:+.1f} MB = "
                     f"{r['rss_growth_kb_per_step']:.2f} KB/step: " + (v.upper() if v else r.get("note", "")))
         if tool == "rig" and v == "grows":
             tail += " (by design: transient-local history as deep as the run)"
@@ -183,4 +209,4 @@ def markdown_rows(res) -> list:
     return rows
 
 
-__all__ = ["long_run", "write_sequence", "text_lines", "markdown_rows", "FLAT_MB"]
+__all__ = ["long_run", "write_sequence", "text_lines", "markdown_rows", "FLAT_MB", "REPEATS"]

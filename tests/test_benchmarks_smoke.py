@@ -109,3 +109,25 @@ def test_only_run_whose_section_fails_keeps_that_sections_previous_figures(tmp_p
     assert again["study"] == {"speedup_2_workers": 1.95}
     assert "failed_attempts" not in again
     assert again["merged"]["study"]["git_commit"] == "def"
+
+
+def test_long_run_reports_the_pair_whose_marginal_cost_is_the_median():
+    """The full plan measures each long-run pair three times (one pair's marginal cost varies by
+    about 0.1 ms a step with the host): every figure comes from the median pair, and every pair's
+    marginal cost is kept beside it."""
+    from benchmarks.long_run import _median_pair, text_lines
+
+    def pair(marginal, growth):
+        runs = [{"steps": 1000, "rc": 0, "wall_s": 3.0, "wall_ms_per_step": 3.0, "peak_rss_mb": 300.0},
+                {"steps": 10000, "rc": 0, "wall_s": 3.0 + 9 * marginal, "wall_ms_per_step": 1.2,
+                 "peak_rss_mb": 300.0 + growth}]
+        return {"runs": runs, "marginal_ms_per_step": marginal, "rss_growth_mb": growth,
+                "rss_growth_kb_per_step": growth * 1024 / 9000, "verdict": "flat"}
+
+    got = _median_pair([pair(1.10, 1.0), pair(0.95, 2.0), pair(1.02, 3.0)])
+    assert got["marginal_ms_per_step"] == 1.02 and got["rss_growth_mb"] == 3.0
+    assert got["marginal_ms_per_step_repeats"] == [1.10, 0.95, 1.02]
+    line = text_lines({"offline": got})[0]
+    assert "one more step 1.02 ms (median of 3 pairs: 1.10, 0.95, 1.02)" in line, line
+    one = _median_pair([pair(0.9, 1.0)])
+    assert one["marginal_ms_per_step"] == 0.9 and "median of" not in text_lines({"offline": one})[0]
