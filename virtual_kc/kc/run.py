@@ -366,8 +366,8 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
         kw.update(mode=mode, design=design_geometry(mdl), exaggerate=exaggerate,
                   recording_name=f"{seq.name} on {mdl.name}")
         if sides and mode == "file":  # rerun is imported there, not here
-            # lazy: its steps go to the side process with the next request (the recorder's, or
-            # up to 16 steps together), not in a send of their own each (SideProcess.sink)
+            # lazy: its steps go to the side process with the next request (the recorder's), or
+            # up to 16 requests together, not in a send of their own each (SideProcess.sink)
             sinks.append(_remote_sink(sides[0], "virtual_kc.sinks.rerun_sink:RerunSink", kw, lazy=True))
         else:
             from ..sinks.rerun_sink import RerunSink

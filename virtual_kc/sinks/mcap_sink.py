@@ -185,7 +185,7 @@ class McapSink:
         self._last_index: int | None = None
         self._since_flush = 0
         self._closed = False
-        self._forwarded_topic_sets: dict = {}  # write_batch: a step's (topic, msgtype) list by number
+        self._forwarded_topic_sets: dict = {}  # write_forwarded_step: a step's (topic, msgtype) list by number
         self.outcome = "completed"
 
     @property
@@ -328,26 +328,14 @@ class McapSink:
             self._writer.write_serialized(self.context.topic(relative_topic), msgtype, data,
                                           int(stamp_ns), qos or self._qos.get(relative_topic))
 
-    def write_batch(self, t0_ns: int, entries) -> None:
-        """A :class:`ForwardingMcapSink` batch, in order: each entry pickled, either ``("step",
-        index, stamp_ns, topics_number, topics_or_None, [cdr, ...])`` (the step's
-        ``(relative_topic, msgtype)`` list comes once, with the first step that has it) or
-        ``("message", ...)``, the arguments of :meth:`write_serialized`."""
-        import pickle
-
-        topic_sets = self._forwarded_topic_sets
-        for raw in entries:
-            entry = pickle.loads(raw)
-            if entry[0] == "step":
-                _, index, stamp_ns, number, topics, cdrs = entry
-                if topics is not None:
-                    topic_sets[number] = topics
-                self.write_serialized_step(index, stamp_ns, [(rel, msgtype, cdr) for (rel, msgtype), cdr
-                                                             in zip(topic_sets[number], cdrs)], t0_ns)
-            elif entry[0] == "message":
-                self.write_serialized(*entry[1:])
-            else:
-                raise ValueError(f"write_batch: unknown entry {entry[0]!r}")
+    def write_forwarded_step(self, t0_ns: int, index: int, stamp_ns: int, number: int, topics, cdrs) -> None:
+        """A step a :class:`ForwardingMcapSink` sent: its messages' bytes ``cdrs``, whose
+        ``(relative_topic, msgtype)`` list ``topics`` comes once, with the first step that has it
+        (``None`` after that: the list numbered ``number`` before)."""
+        if topics is not None:
+            self._forwarded_topic_sets[number] = topics
+        self.write_serialized_step(index, stamp_ns, [(rel, msgtype, cdr) for (rel, msgtype), cdr
+                                                     in zip(self._forwarded_topic_sets[number], cdrs)], t0_ns)
 
     def flush(self) -> None:
         """Close the open chunk and hand it to the OS now."""
@@ -427,21 +415,17 @@ class ForwardingMcapSink:
     the chunks. The file is the one an in-process :func:`make_mcap_sink` writes (the same
     messages, stamps, QoS, metadata and attachments), off this process's critical path.
 
-    Sent in batches: a step (or a message outside the step stream, e.g. a live command) is
-    pickled at once and kept here until :data:`BATCH_ENTRIES` are waiting or the last batch went
-    :data:`BATCH_S` ago (checked at each write), then the batch goes in one request: waking the
-    side process costs about 20 us on this kind of host, more than the pickling. A SIGKILL of
-    this process thus loses at most the last ``BATCH_S`` of steps from the file (the side
-    process finishes the file with everything it got); the in-process recorder loses the
-    ``flush_interval_s`` of its open chunk and leaves the file unfinished.
+    Its requests are lazy (``SideProcess.sink(lazy=True)``): a step's bytes, or a message
+    outside the step stream (e.g. a live command), wait here and go to the side process together,
+    16 requests or at most 20 ms of them (``SideProcess.BATCH_REQUESTS``, ``BATCH_S``): waking the
+    side process costs more than the pickling. A SIGKILL of this process thus loses at most the
+    last ``BATCH_S`` of steps from the file (the side process finishes the file with everything
+    it got); the in-process recorder loses the ``flush_interval_s`` of its open chunk and leaves
+    the file unfinished.
 
     Use :func:`forwarding_mcap_sink` to make one. The methods the run and the live rig call on a
     recorder (``write``, ``write_serialized``, ``register_topics``, ``flush``, the context
     protocol, ``close``) are forwarded in order; an error there is raised here at the next call."""
-
-    #: a batch goes when this many entries wait, or when the last one went this long ago
-    BATCH_ENTRIES = 16
-    BATCH_S = 0.02
 
     def __init__(self, remote, *, context: PublishContext, n_steps: int | None, layout: Mapping):
         self._remote = remote
@@ -450,8 +434,6 @@ class ForwardingMcapSink:
         self._layout = dict(layout)
         self._open = False
         self.steps_written = 0
-        self._batch: list = []  # pickled entries not sent yet (see McapSink.write_batch)
-        self._last_sent = time.monotonic()
         self._topic_sets: dict = {}  # a step's (topic, msgtype) list -> its number (sent once)
 
     def __enter__(self) -> "ForwardingMcapSink":
@@ -461,10 +443,7 @@ class ForwardingMcapSink:
     def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> bool:
         if self._open:
             self._open = False
-            try:
-                self._send()
-            finally:
-                self._remote.__exit__(exc_type, exc, tb)
+            self._remote.__exit__(exc_type, exc, tb)  # after the requests still waiting
             self.steps_written = getattr(self._remote, "steps_written", self.steps_written)
         return False
 
@@ -475,20 +454,6 @@ class ForwardingMcapSink:
 
     def close(self) -> None:
         self.__exit__(*sys.exc_info())
-
-    def _add(self, entry: tuple) -> None:
-        import pickle
-
-        self._batch.append(pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))
-        if (len(self._batch) >= self.BATCH_ENTRIES
-                or time.monotonic() - self._last_sent >= self.BATCH_S):
-            self._send()
-
-    def _send(self) -> None:
-        if self._batch:
-            batch, self._batch = self._batch, []
-            self._remote.call("write_batch", self.context.clock.t0_ns, batch)
-        self._last_sent = time.monotonic()
 
     def write(self, step: Any) -> None:
         if not self._open:
@@ -501,21 +466,20 @@ class ForwardingMcapSink:
         if number is None:  # a new set of topics (the first step; the live rig's geometry every
             number = self._topic_sets[topics] = len(self._topic_sets)  # few steps): sent once
             new = topics
-        self._add(("step", index, self.context.clock.stamp_ns(index), number, new,
-                   [cdr for _, _, cdr in data]))
+        stamp_ns = self.context.clock.stamp_ns(index)
+        self._remote.call("write_forwarded_step", self.context.clock.t0_ns, index, stamp_ns, number, new,
+                          [cdr for _, _, cdr in data])
         self.steps_written += 1
 
     def write_serialized(self, relative_topic: str, msgtype: str, data: bytes, stamp_ns: int,
                          qos: Any = None) -> None:
-        self._add(("message", relative_topic, msgtype, bytes(data), int(stamp_ns), qos))
+        self._remote.call("write_serialized", relative_topic, msgtype, bytes(data), int(stamp_ns), qos)
 
     def register_topics(self, extra=()) -> None:
-        self._send()
-        self._remote.call("register_topics", list(extra))
+        self._remote.call("register_topics", list(extra), lazy=False)
 
     def flush(self) -> None:
-        self._send()
-        self._remote.call("flush")
+        self._remote.call("flush", lazy=False)  # now, after what waits
 
 
 def forwarding_mcap_sink(side, run_dir: str | Path, *, model: Any, sequence: Any = None,
@@ -527,5 +491,5 @@ def forwarding_mcap_sink(side, run_dir: str | Path, *, model: Any, sequence: Any
     n = n_steps if n_steps is not None else subject["n_steps"]
     remote = side.sink("virtual_kc.sinks.mcap_sink:make_forwarded_mcap_sink", run_dir=Path(run_dir),
                        subject=subject, context_spec=_context_spec(context), n_steps=n,
-                       result_attributes=("steps_written",), **kwargs)
+                       result_attributes=("steps_written",), lazy=True, **kwargs)
     return ForwardingMcapSink(remote, context=context, n_steps=n, layout=subject["layout"])

@@ -360,15 +360,17 @@ class RemoteSink:
         side._write_step(self._sid, step, self._with_row, self._lazy)
         side._last_step = step
 
-    def call(self, method: str, *args) -> None:
+    def call(self, method: str, *args, lazy: bool | None = None) -> None:
         """``sink.method(*args)`` on the real sink, in order with its writes; like ``write``, no
         reply is awaited (an error is raised at the next request, and the sink gets nothing
-        more). The arguments must pickle: a forwarding sink here sends what it made for the
-        real one (e.g. :class:`~virtual_kc.sinks.mcap_sink.ForwardingMcapSink`, the serialized
-        messages of a step)."""
+        more), and for a lazy sink the call may wait here like its writes (``lazy``: this call's
+        choice instead of the sink's; ``False``: now, with what waits before it). The arguments must
+        pickle: a forwarding sink here sends what it made for the real one (e.g.
+        :class:`~virtual_kc.sinks.mcap_sink.ForwardingMcapSink`, the serialized messages of a
+        step)."""
         side = self._side
         side.check()
-        side._request("call_sink", self._sid, method, args)
+        side._request("call_sink", self._sid, method, args, lazy=self._lazy if lazy is None else lazy)
 
     def __exit__(self, exc_type, exc, tb):
         if not self._open:
