@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     from virtual_kc.kc.runner import LoadPlan
     from virtual_kc.kc.stream import EQUILIBRIUM_TOLERANCE, step_record
     from virtual_kc.model.model import load_model
-    from virtual_kc.ros.rig import make_executor
+    from virtual_kc.ros.rig import _spin, make_executor
     from virtual_kc.sinks import ros_messages as rm
     from virtual_kc.sinks.cdr import decode_joint_state
     from virtual_kc.solver import SolverOptions, solve
@@ -119,16 +119,7 @@ def main(argv=None) -> int:
     ex.add_node(node)
     stop = threading.Event()
 
-    def spin():
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            while not stop.is_set():
-                ex.spin_once(timeout_sec=0.1)
-        except ExternalShutdownException:
-            stop.set()
-
-    spinner = threading.Thread(target=spin, daemon=True)
+    spinner = threading.Thread(target=_spin, args=(ex, stop), daemon=True)  # as the rig spins
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     spinner.start()
     print(f"live_floor {a.level}: ready", flush=True)
@@ -138,6 +129,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         pass
     finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C does not cut the closing short
         stop.set()
         ex.wake()
         spinner.join(timeout=5)
@@ -152,4 +144,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from virtual_kc.ros.rig import _exit_now
+
+    _exit_now(main())  # as the rig ends: no interpreter teardown after everything is closed

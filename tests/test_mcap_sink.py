@@ -242,7 +242,7 @@ def _recording_of(bag):
     info = read_bag_metadata(bag)
     for key in ("starting_time", "duration"):
         info.pop(key, None)
-    return msgs, channels, attachments, metadata
+    return msgs, channels, attachments, metadata, info
 
 
 def test_a_forwarding_sink_in_a_side_process_records_the_same_bag(tmp_path, model, steps):

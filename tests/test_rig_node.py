@@ -310,8 +310,6 @@ def test_signal_mid_sequence_leaves_valid_outputs(tmp_path, ros_env, sig, code):
     assert summary["steps"]["solved"] == len(rows)
 
 
-
-
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_long_run_recorded_in_the_side_process_holds_the_bytes_published(tmp_path, ros_env):
