@@ -35,11 +35,11 @@ MCAP_FLUSH_S = 0.1
 DEFAULT_GEOMETRY_RATE_HZ = 20.0
 
 
-def _stamp_ns(msg) -> int | None:
-    s = msg.header.stamp
-    if s.sec < 0:
+def _stamp_ns(sec: int, nanosec: int) -> int | None:
+    """A command's ``header.stamp`` in ns; None for a negative one (not a time)."""
+    if sec < 0:
         return None
-    return int(s.sec) * 1_000_000_000 + int(s.nanosec)
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 class LiveRig:
@@ -203,10 +203,9 @@ class LiveRig:
                 except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
                     self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
                     return
-                stamp, names, positions = _stamp_ns(msg), msg.name, msg.position
-            else:
-                sec, nanosec, names, positions = fields
-                stamp = sec * 1_000_000_000 + nanosec if sec >= 0 else None
+                fields = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name, msg.position)
+            sec, nanosec, names, positions = fields
+            stamp = _stamp_ns(sec, nanosec)
             if stamp is None:
                 self._reject(None, data, "command: found a negative header.stamp; expected the "
                                          "command's time (UNIX epoch, sec >= 0)", count)

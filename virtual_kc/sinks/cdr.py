@@ -323,9 +323,6 @@ def encode_parts(parts: Iterable) -> list:
 # ------------------------------------------------------------------------------------------------
 # reading: the live rig's commands (sensor_msgs/JointState)
 # ------------------------------------------------------------------------------------------------
-_I32_U32 = struct.Struct("<iI")
-
-
 def decode_joint_state(data) -> tuple | None:
     """``(stamp_sec, stamp_nanosec, names, positions)`` of a serialized ``sensor_msgs/JointState``
     in little-endian CDR, every field checked: the header, ``name`` (strings NUL-terminated,
@@ -340,7 +337,7 @@ def decode_joint_state(data) -> tuple | None:
             return None
         mv = memoryview(data)
         end = len(mv)
-        sec, nanosec = _I32_U32.unpack_from(mv, 4)
+        sec, nanosec = _TIME.unpack_from(mv, 4)  # header.stamp
         (n,) = _U32.unpack_from(mv, 12)
         o = 16 + n
         if _text(mv, 16, n, end) is None:  # frame_id: read only to check it
