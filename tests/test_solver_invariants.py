@@ -81,7 +81,10 @@ def test_rigid_link_limit(model):
     for z in (0.0, 25.0, 50.0, 25.0, 0.0, -25.0, -50.0):
         r = solve(stiff, LoadCase(wheel_travel_mm=z), start=prev)
         assert r.converged, (z, r.message)
-        assert abs(_ch(stiff, r, "dZ_mm") - z) < 0.2
+        # the pad holds the contact patch (the wheel centre follows it within the camber change
+        # times the patch's lateral offset from the centre: 0.4 mm on the cambered corner)
+        cp = r.wheel_states[stiff.wheel.name].contact_patch_mm[2] - stiff.hardpoints[stiff.wheel.contact_patch][2]
+        assert abs(cp - z) < 0.2
         x = r.details["x"][0]  # (bushing, side, xyz) attachment points as solved
         for ent in stiff.entities:
             rod = next((s for s in stiff.spring_rods if s.name == ent.name), None)

@@ -5,12 +5,19 @@ the wheel centre (directions fixed in the vehicle frame) and ``q = (dx, dy, dz i
 deg)`` is the wheel-centre displacement and the X1Z2Y3 rotation of the wheel carrier, in the vehicle
 frame. This is the linearised suspension compliance that Adams/Car reports, evaluated at the
 current (loaded, deformed) state, so it changes along a nonlinear sweep.
+
+A wheel that declares its spin axis (:mod:`virtual_kc.model.wheel_axes`) has rotation rows in its
+own wheel frame instead: ``rx`` the change of the wheel plane's inclination ``phi``, ``ry`` the
+rotation about the spin axis ``theta``, ``rz`` the change of the heading ``psi`` (deg), so that, as
+without a declared axis, ``dCamber = -side_sign rx``, ``dSWA = -ry`` and ``dToe = -side_sign rz``
+to first order, now about the real spin axis.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..model.rotations import matrix_from_angles
+from ..model.wheel_axes import frame_angles_analytic
 from ..solver import kernel
 from ..solver.residual import jacobian
 
@@ -40,8 +47,32 @@ def wheel_compliance_matrix(result, wheels=None, rack: bool = False) -> np.ndarr
     if not rack and (wheels is None or list(wheels) == [w.name for w in model.wheels]):
         responses = getattr(result, "wheel_responses", None)  # compiled, one LU with the metrics
         if responses is not None:
-            return responses[0].copy()
-    return wheel_compliance_numpy(result, wheels, rack)
+            return in_wheel_axes(model, result.x, None, responses[0].copy())
+    return in_wheel_axes(model, result.x, wheels, wheel_compliance_numpy(result, wheels, rack))
+
+
+def in_wheel_axes(model, x, wheels, C) -> np.ndarray:
+    """``C`` (rows: per wheel dx dy dz rx ry rz, the carrier's X1Z2Y3 angles) with the rotation
+    rows of each wheel that declares a spin axis turned into its wheel-frame angles (module
+    docstring), in place; unchanged for wheels without one. ``wheels``: the wheel names of the
+    row blocks (None: every wheel of the model)."""
+    ws = list(model.wheels) if wheels is None else [model.wheel_named(w) for w in wheels]
+    for k, w in enumerate(ws):
+        if w.spin_axis is None:
+            continue
+        e = model.layout.entity_index[w.carrier]
+        T = wheel_angle_rates(x[6 * e + 3: 6 * e + 6], w.design_frame)
+        C[6 * k + 3: 6 * k + 6] = T @ C[6 * k + 3: 6 * k + 6]
+    return C
+
+
+def wheel_angle_rates(carrier_angles_rad, design_frame) -> np.ndarray:
+    """d(phi, theta, psi) / d(rx, ry, rz): the wheel-frame angles' rates per unit change of the
+    carrier's X1Z2Y3 angles at ``carrier_angles_rad`` (complex step, exact to rounding)."""
+    h = 1e-30
+    a = np.repeat(np.asarray(carrier_angles_rad, float).astype(complex)[None, :], 3, axis=0)
+    a[_DIAG3, _DIAG3] += 1j * h
+    return (frame_angles_analytic(matrix_from_angles(a) @ design_frame).imag / h).T
 
 
 def wheel_compliance_numpy(result, wheels=None, rack: bool = False) -> np.ndarray:

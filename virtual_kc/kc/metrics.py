@@ -22,7 +22,8 @@ Definitions and signs (SAE J670 / ISO 8855 as Adams/Car uses them; ``docs/geomet
 - ``caster_deg``: steering-axis angle in the side view (XZ plane), positive top rearward.
 - ``kingpin_inclination_deg``: steering-axis angle in the front view (YZ plane), positive top inboard.
 - The ground is the horizontal plane through the (deformed) contact patch CP; the wheel heading
-  ``h`` is the horizontal direction of the carrier's spin axis turned forward, ``l`` the horizontal
+  ``h`` is the horizontal direction of the spin axis turned forward (the declared spin axis,
+  carried by the carrier, else the carrier's Y axis; :mod:`virtual_kc.model.wheel_axes`), ``l`` the horizontal
   outboard direction normal to it. G is where the steering axis meets the ground.
   ``scrub_radius_mm = -(G - CP).l`` (positive when G is inboard of CP),
   ``caster_trail_mm = (G - CP).h`` (mechanical trail, positive when G is ahead of CP),
@@ -133,14 +134,20 @@ def geometry_channels(wheel, side_sign: int, design_hardpoints, hardpoints, rota
     wc = M * point_of(hardpoints, wheel.centre, c)
     cp0 = M * np.asarray(design_hardpoints[wheel.contact_patch], float)
     R = np.asarray(rotation, float)
-    spin = M * (s * R[:, 1])  # outboard spin axis, mirrored
+    if getattr(wheel, "spin_axis", None) is None:  # the carrier's Y axis
+        spin = M * (s * R[:, 1])  # outboard spin axis, mirrored
+        # the wheel heading (wheel plane x ground) from the carrier's spin axis, in the vehicle frame
+        steer_deg = float(math.degrees(math.atan2(-R[0, 1], R[1, 1])))
+    else:  # the declared spin axis, carried by the carrier (virtual_kc.model.wheel_axes)
+        W0 = wheel.design_frame
+        e = R @ W0[:, 1]  # the deformed spin axis, turned to +Y
+        spin = M * (s * e)
+        steer_deg = math.degrees(math.atan2(-e[0], e[1]) - math.atan2(-W0[0, 1], W0[1, 1]))
     h = np.array([spin[1], -spin[0], 0.0])  # heading: spin x Z, horizontal, forward
     h /= math.hypot(h[0], h[1])
     lat = np.array([-h[1], h[0], 0.0])  # Z x heading: outboard
     zg = cp[2]
-    ch = {"dTrack_cp_mm": float(cp[1] - cp0[1]),
-          # the wheel heading (wheel plane x ground) from the carrier's spin axis, in the vehicle frame
-          "dSteer_deg": float(math.degrees(math.atan2(-R[0, 1], R[1, 1])))}
+    ch = {"dTrack_cp_mm": float(cp[1] - cp0[1]), "dSteer_deg": steer_deg}
 
     axis = None
     if wheel.steering_axis:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
 
@@ -24,6 +25,7 @@ from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import angles_from_matrix, matrix_from_angles_deg
 from .vehicle import parse_vehicle
+from .wheel_axes import frame_angles, spin_axis_from_angles, static_angles_deg, wheel_frame
 from .yamlio import Field, _type_name, document_line, load_yaml, parse_yaml_text
 
 GROUND = "chassis"
@@ -96,11 +98,38 @@ class WheelDeclaration:
     # or by an element bushed to it (a MacPherson's strut top mount); () = none declared, the metrics
     # then use the carrier's instantaneous screw axis under steering (virtual_kc.kc.metrics).
     steering_axis: tuple = ()
+    # The design direction of the spin axis, an outward unit vector in the vehicle frame, carried
+    # by the carrier (``wheel.static_camber_deg`` / ``static_toe_deg`` or ``wheel.spin_axis``);
+    # None = not declared: the carrier's design Y axis, as in the paper (virtual_kc.model.wheel_axes).
+    spin_axis: tuple | None = None
+    spin_axis_point: str = ""  # the hardpoint ``wheel.spin_axis`` named, "" when given by angles
 
     @property
     def side_sign(self) -> int:
         """+1 for a left wheel (outward is +Y), -1 for a right wheel."""
         return 1 if self.side == "left" else -1
+
+    @property
+    def has_spin_axis(self) -> bool:
+        """True when the wheel declares its spin axis (then its angle channels follow that axis)."""
+        return self.spin_axis is not None
+
+    @cached_property
+    def design_frame(self) -> np.ndarray:
+        """The wheel frame ``W0 = [heading, spin axis (to +Y), up]`` at design (columns, vehicle
+        frame; the identity without a declared axis): :func:`~.wheel_axes.wheel_frame`."""
+        if self.spin_axis is None:
+            return np.eye(3)
+        return wheel_frame(self.spin_axis, self.side_sign)
+
+    @cached_property
+    def static_angles_deg(self) -> tuple:
+        """(static camber, static toe) in deg, ISO 8855 signs: camber positive top outward
+        (negative top inward), toe positive toe-in; (0, 0) without a declared axis."""
+        if self.spin_axis is None:
+            return 0.0, 0.0
+        phi, _, psi = frame_angles(self.design_frame)  # as the channels read them: zero change at design
+        return -self.side_sign * math.degrees(phi), -self.side_sign * math.degrees(psi)
 
 
 @dataclass(frozen=True, eq=False)
@@ -359,6 +388,9 @@ class SuspensionModel:
                              end_bushings=tuple(n(e) for e in r.end_bushings)) for r in self.spring_rods)
         wheels = tuple(replace(w, carrier=n(w.carrier), centre=n(w.centre), contact_patch=n(w.contact_patch),
                                steering_axis=tuple(n(p) for p in w.steering_axis),
+                               spin_axis=(w.spin_axis if w.spin_axis is None or not mirror
+                                          else tuple(float(v) * m for v, m in zip(w.spin_axis, (1.0, -1.0, 1.0)))),
+                               spin_axis_point=n(w.spin_axis_point) if w.spin_axis_point else "",
                                side=("right" if w.side == "left" else "left") if mirror else w.side,
                                name=(wheel_name if wheel_name and len(self.wheels) == 1 else w.name))
                        for w in self.wheels)
@@ -675,7 +707,8 @@ class _Builder:
         self.bushings.append(b)
 
     def add_wheel(self, wf: Field, name: str, side: str | None):
-        keys = ("carrier", "centre", "contact_patch", "radius_mm", "width_mm", "steering_axis")
+        keys = ("carrier", "centre", "contact_patch", "radius_mm", "width_mm", "steering_axis",
+                "static_camber_deg", "static_toe_deg", "spin_axis")
         if side is None:
             wf.check_keys(keys + ("side",), ("carrier", "centre", "contact_patch", "side"))
             side = wf.get("side").text("left or right", choices=("left", "right"))
@@ -692,7 +725,8 @@ class _Builder:
             wf.get("radius_mm", float(hp[wc][2] - hp[cp][2])).number("a positive wheel radius in mm", positive=True,
                                                                       max_abs=2000),
             wf.get("width_mm", 200.0).number("a positive width in mm", positive=True, max_abs=2000), name, side,
-            _steering_axis(wf, carrier, self.body_specs, self.rod_specs, self.bushings, self.point, hp)))
+            _steering_axis(wf, carrier, self.body_specs, self.rod_specs, self.bushings, self.point, hp),
+            *_spin_axis(wf, side, wc, self.point, hp)))
 
     # -- corners of an axle ----------------------------------------------------------------------
     def add_corner(self, corner: SuspensionModel, fld: Field):
@@ -1034,6 +1068,51 @@ def _steering_axis(wf: Field, carrier, body_specs, rod_specs, bushings, point, h
     return tuple(names)
 
 
+def _spin_axis(wf: Field, side: str, centre: str, point, hardpoints) -> tuple:
+    """``(spin_axis, spin_axis_point)`` of a wheel: the outward unit spin axis from
+    ``static_camber_deg`` / ``static_toe_deg`` or from ``spin_axis: HARDPOINT`` (outboard of the
+    wheel centre), or ``(None, "")`` when the wheel declares neither (the carrier's Y axis)."""
+    by_angle = [k for k in ("static_camber_deg", "static_toe_deg") if wf.has(k)]
+    s = 1 if side == "left" else -1
+    if wf.has("spin_axis"):
+        if by_angle:
+            raise wf.get(by_angle[0]).error(f"{by_angle[0]} together with spin_axis",
+                                            "either spin_axis (a hardpoint) or static_camber_deg / static_toe_deg")
+        af = wf.get("spin_axis")
+        name = point(af)
+        d = np.asarray(hardpoints[name], float) - np.asarray(hardpoints[centre], float)
+        length = float(np.linalg.norm(d))
+        if not length > 1.0:
+            raise af.error(f"the hardpoint {name!r}, {length:g} mm from the wheel centre {centre!r}",
+                           "a second point on the spin axis, at least 1 mm from the wheel centre")
+        if not s * d[1] > 0.0:
+            raise af.error(f"the hardpoint {name!r}, inboard of the wheel centre {centre!r} "
+                           f"(Y {hardpoints[name][1]:g} against {hardpoints[centre][1]:g} mm on a {side} wheel)",
+                           "a point on the spin axis outboard of the wheel centre (away from the car)")
+        a = d / length
+        camber, toe = static_angles_deg(a, s)
+        if abs(camber) > 30.0 or abs(toe) > 30.0:
+            raise af.error(f"a spin axis at {camber:.3g} deg of camber and {toe:.3g} deg of toe",
+                           "a point on the spin axis, near the wheel centre's Y line (|camber|, |toe| up to 30 deg)")
+        return tuple(float(v) + 0.0 for v in a), name
+    if not by_angle:
+        return None, ""
+    camber = wf.get("static_camber_deg", 0.0).number("a static camber in deg (ISO 8855: negative top inward)",
+                                                     max_abs=30)
+    toe = wf.get("static_toe_deg", 0.0).number("a static toe in deg (ISO 8855: positive toe-in)", max_abs=30)
+    return tuple(float(v) + 0.0 for v in spin_axis_from_angles(camber, toe, s)), ""
+
+
+def _spin_axis_of_points(w: WheelDeclaration, hardpoints) -> WheelDeclaration:
+    """A wheel whose spin axis a hardpoint gives, with the axis taken from the current hardpoints
+    (a study that moves that point or the wheel centre turns the axis with them)."""
+    if not w.spin_axis_point:
+        return w
+    d = np.asarray(hardpoints[w.spin_axis_point], float) - np.asarray(hardpoints[w.centre], float)
+    a = tuple(float(v) + 0.0 for v in d / np.linalg.norm(d))
+    return w if a == w.spin_axis else replace(w, spin_axis=a)
+
+
 def _bushings_field(root: Field) -> Field:
     return root.get("bushings") if root.has("bushings") else root
 
@@ -1086,6 +1165,7 @@ def _assemble(name, description, file, text, side, hardpoints, entities, bushing
     wheels = tuple(wheels)
     hardpoints = {k: v if isinstance(v, np.ndarray) and not v.flags.writeable else _frozen(v)
                   for k, v in hardpoints.items()}
+    wheels = tuple(_spin_axis_of_points(w, hardpoints) for w in wheels)
     nE = len(entities)
     nR = len(spring_rods)
     eidx = {e.name: i for i, e in enumerate(entities)}

@@ -11,9 +11,18 @@ wheel, and mirrored so that they mean the same on a right wheel):
 - ``dSWA_deg`` (side view angle): positive top rearward, ``-ry`` on both sides.
 
 ``rx, ry, rz`` are the X1Z2Y3 rotation angles of the wheel carrier (paper Eq. 27).
+
+A wheel that declares its spin axis (``static_camber_deg`` / ``static_toe_deg`` or ``spin_axis``,
+:mod:`virtual_kc.model.wheel_axes`) reads its angles from that axis instead, exactly as ISO 8855
+defines them: with ``A = R W0`` the wheel frame and ``(phi, theta, psi)`` its Z1X2Y3 angles,
+``camber_deg = -side_sign * phi`` (the wheel plane's true inclination), ``toe_deg = -side_sign * psi``
+(the spin axis' angle in the top view), ``dCamber_deg`` and ``dToe_deg`` their changes from the
+static values, and ``dSWA_deg = -theta`` (the rotation about the spin axis). Such a wheel also
+reports the absolute ``camber_deg`` and ``toe_deg``.
 """
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -22,6 +31,7 @@ import numpy as np
 
 from ..model.model import DIRECTIONS
 from ..model.rotations import angles_from_matrix
+from ..model.wheel_axes import frame_angles
 from . import details_kernel as _details_kernel
 from .residual import Action, evaluate
 
@@ -62,7 +72,9 @@ class SpringRodState:
 @dataclass(frozen=True)
 class WheelState:
     """One wheel after a solve: deformed wheel centre and contact patch (mm, vehicle frame), the
-    carrier's orientation (columns = carrier axes in the vehicle frame) and its X1Z2Y3 angles (rad)."""
+    wheel's orientation ``rotation`` (columns = the wheel frame's heading, spin axis turned to +Y and
+    up, in the vehicle frame: the carrier's rotation times the wheel's design frame, so the
+    carrier's own axes when the wheel declares no spin axis) and the carrier's X1Z2Y3 angles (rad)."""
 
     name: str
     side: str
@@ -104,6 +116,16 @@ def _hardpoint_layout(m) -> tuple:
     rows = {key: (e, i) for e, keys, *_ in out for i, key in enumerate(keys)}
     _HARDPOINT_LAYOUTS[m] = out = (tuple(out), rows)
     return out
+
+
+def wheel_angles_deg(wheel, frame) -> tuple:
+    """(camber, side view angle change, toe) in deg of a wheel with a declared spin axis whose wheel
+    frame (``WheelState.rotation``, :mod:`virtual_kc.model.wheel_axes`) is ``frame``: camber
+    positive top outward, toe positive toe-in (absolute, ISO 8855), the side view angle change
+    positive top rearward."""
+    phi, theta, psi = frame_angles(frame)
+    s = wheel.side_sign
+    return -s * math.degrees(phi), -math.degrees(theta), -s * math.degrees(psi)
 
 
 @dataclass(frozen=True, eq=False)
@@ -200,8 +222,9 @@ class SolveResult:
         R_all = self.details["R"][0]
         for w in m.wheels:
             R = R_all[m.entity_index(w.carrier)].copy()  # body_pose's rotation, without its two other copies
+            A = R if w.spin_axis is None else R @ w.design_frame  # the wheel frame
             out[w.name] = WheelState(w.name, w.side, hp(f"{w.carrier}/{w.centre}"), hp(f"{w.carrier}/{w.contact_patch}"),
-                                     R, angles_from_matrix(R))
+                                     A, angles_from_matrix(R))
         return out
 
     @cached_property
@@ -255,12 +278,22 @@ class SolveResult:
             s = w.side_sign
             p = m.channel_prefix(w)
             d = st.centre_mm - m.hardpoints[w.centre]
-            rx, ry, rz = np.rad2deg(st.angles_rad)
-            ch.update({
-                p + "dX_mm": float(d[0]), p + "dY_mm": float(d[1]), p + "dZ_mm": float(d[2]),
-                p + "dCamber_deg": float(-s * rx), p + "dSWA_deg": float(-ry), p + "dToe_deg": float(-s * rz),
-                p + "dTrack_mm": float(s * d[1]), p + "dWheelbase_mm": float(d[0]),
-            })
+            if w.spin_axis is None:  # the carrier's Y axis: the paper's X1Z2Y3 carrier angles (Eq. 27)
+                rx, ry, rz = np.rad2deg(st.angles_rad)
+                ch.update({
+                    p + "dX_mm": float(d[0]), p + "dY_mm": float(d[1]), p + "dZ_mm": float(d[2]),
+                    p + "dCamber_deg": float(-s * rx), p + "dSWA_deg": float(-ry), p + "dToe_deg": float(-s * rz),
+                    p + "dTrack_mm": float(s * d[1]), p + "dWheelbase_mm": float(d[0]),
+                })
+            else:  # the declared spin axis (module docstring): ISO camber and toe, exact
+                camber, swa, toe = wheel_angles_deg(w, st.rotation)
+                camber0, toe0 = w.static_angles_deg
+                ch.update({
+                    p + "dX_mm": float(d[0]), p + "dY_mm": float(d[1]), p + "dZ_mm": float(d[2]),
+                    p + "dCamber_deg": camber - camber0, p + "dSWA_deg": swa, p + "dToe_deg": toe - toe0,
+                    p + "dTrack_mm": float(s * d[1]), p + "dWheelbase_mm": float(d[0]),
+                    p + "camber_deg": camber, p + "toe_deg": toe,
+                })
         for rod in self.spring_rods.values():
             ch[f"{rod.name}.force_N"] = rod.axial_force_N
             ch[f"{rod.name}.deformation_mm"] = rod.axial_deformation_mm
@@ -441,4 +474,5 @@ class SolveResult:
         return float(max(max(diff[:3]) / scale_F, max(diff[3:]) / scale_M))
 
 
-__all__ = ["SolveResult", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS"]
+__all__ = ["SolveResult", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS",
+           "wheel_angles_deg"]
