@@ -288,3 +288,80 @@ def test_bad_spin_axis_declarations_name_the_field(extra, field, says):
         model_from_text(corner_text(extra), "mine.yaml")
     msg = str(e.value)
     assert "mine.yaml" in msg and f"wheel.{field}" in msg and says in msg, msg
+
+
+def _gradients(m, seq_name):
+    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    seq = load_sequence(seq_name)
+    steps = list(iter_steps(m, seq))
+    rows = [row_of(s) for s in steps]
+    return {k: v["value"] for k, v in summary_from_rows(rows, run_meta(m, seq))["gradients"].items()}, steps
+
+
+def test_the_bundled_cambered_corner_has_the_figures_the_readme_gives():
+    """README "A cambered wheel": the bundled corner with its spin axis, and the same corner read
+    from the upright's Y axis (the declaration removed)."""
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "config" / "double_wishbone_cambered.yaml").read_text()
+    decl = ",\n        static_camber_deg: -2.5, static_toe_deg: 0.15}"
+    assert decl in text
+    cambered = model_from_text(text, "double_wishbone_cambered.yaml")
+    y_axis = model_from_text(text.replace(decl, "}"), "y_axis.yaml")
+    assert cambered.wheel.static_angles_deg == pytest.approx((-2.5, 0.15), abs=1e-12)
+    # the contact patch lies in the cambered wheel plane, on the ground (within 0.05 mm)
+    cp = np.array(cambered.hardpoints["CP"]) - cambered.hardpoints["WC"]
+    assert abs(cp @ np.array(cambered.wheel.spin_axis)) < 0.05
+    got = {}
+    for name, m in (("axis", cambered), ("y", y_axis)):
+        gb, sb = _gradients(m, "bounce")
+        gs, ss = _gradients(m, "steer")
+        got[name] = (gb, gs, sb, ss)
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert "bump steer 23.71 deg/m (23.85 from the Y axis)" in readme
+    assert "-0.4211 deg/mm (-0.4179)" in readme
+    assert round(got["axis"][0]["bump_steer_deg_per_m"], 2) == 23.71
+    assert round(got["y"][0]["bump_steer_deg_per_m"], 2) == 23.85
+    assert round(got["axis"][1]["toe_per_rack_deg_per_mm"], 4) == -0.4211
+    assert round(got["y"][1]["toe_per_rack_deg_per_mm"], 4) == -0.4179
+    # with the spin axis, toe per rack is minus the steering gain exactly (one heading angle)
+    assert got["axis"][1]["toe_per_rack_deg_per_mm"] == pytest.approx(-got["axis"][1]["steering_gain_deg_per_mm"],
+                                                                      abs=1e-12)
+    for k, seq_max in ((2, 0.068), (3, 0.197)):
+        diff = max(abs(a.channels["dToe_deg"] - b.channels["dToe_deg"]) for a, b in zip(got["axis"][k], got["y"][k]))
+        assert round(diff, 3) == seq_max
+    assert "up to 0.068 deg of toe over the ±60 mm\nbounce and 0.197 deg over the ±30 mm steer" in readme
+
+
+def test_the_recorded_wheel_pose_carries_the_real_spin_axis_and_exports_byte_for_byte(tmp_path):
+    """A run of the corner written here: the ``wheel/pose`` quaternions in the MCAP bag (read with
+    rosbags, an independent reader) give back ``toe_deg`` and ``camber_deg`` of results.csv from
+    first principles, and the bag rebuilds results.csv and summary.json byte for byte."""
+    import subprocess
+    import sys
+
+    from rosbags.highlevel import AnyReader
+
+    from virtual_kc.kc.rows import read_csv
+    from virtual_kc.kc.run import run_sequence
+    run_dir = tmp_path / "run"
+    run_sequence(load_sequence("steer").thinned(4), model=model(), out_dir=run_dir, rerun=None, progress=False,
+                 plots=False)
+    rows = read_csv(run_dir / "results.csv")
+    quats = []
+    with AnyReader([run_dir / "bag"]) as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic == "/virtual_kc/wheel/pose":
+                q = reader.deserialize(raw, conn.msgtype).pose.orientation
+                quats.append((q.w, q.x, q.y, q.z))
+    assert len(quats) == len(rows) > 5
+    for (w, x, y, z), r in zip(quats, rows):
+        # the rotation matrix's second column (the wheel frame's Y axis: the spin axis, turned to +Y)
+        a = np.array([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)])
+        assert math.degrees(math.atan2(a[0], a[1])) == pytest.approx(float(r["toe_deg"]), abs=1e-9)
+        assert math.degrees(math.asin(-a[2])) == pytest.approx(float(r["camber_deg"]), abs=1e-9)
+    out = tmp_path / "exported"
+    proc = subprocess.run([sys.executable, "-m", "virtual_kc.cli", "export", str(run_dir / "bag"), "--out", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    for name in ("results.csv", "summary.json"):
+        assert (out / name).read_bytes() == (run_dir / name).read_bytes(), name

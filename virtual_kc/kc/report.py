@@ -790,8 +790,9 @@ def _design_geometry_table(summary) -> str:
     if not g:
         return ""
     rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{_num(v, 6)}</td></tr>" for k, v in g["values"].items())
+    spin = (f"spin axis: {html.escape(g['spin_axis'])} (docs/model_format.md); " if g.get("spin_axis") else "")
     return (f"<h2>Geometry at the design position</h2><p>steering axis: {html.escape(g['steering_axis'])}; "
-            "definitions and signs in docs/geometry_metrics.md</p><table>" + rows + "</table>")
+            f"{spin}definitions and signs in docs/geometry_metrics.md</p><table>" + rows + "</table>")
 
 
 def _axle_tables(summary) -> str:

@@ -676,11 +676,26 @@ def _design_geometry(model):
             values.update({p + k: v for k, v in design_metrics(model, wheel=w, side_sign=w.side_sign).items()
                            if k not in DISPLACEMENT_CHANNELS})
             axes.append(p.rstrip(".") + ": " + steering_axis_source(model, w) if p else steering_axis_source(model, w))
+            if w.spin_axis is not None:  # a declared spin axis: its static angles (ISO 8855)
+                values[p + "static_camber_deg"], values[p + "static_toe_deg"] = w.static_angles_deg
     except (ImportError, ValueError, KeyError):  # numpy.linalg.LinAlgError is a ValueError
         return None
-    return {"steering_axis": "; ".join(axes), "values": values}
+    out = {"steering_axis": "; ".join(axes), "values": values}
+    if any(w.spin_axis is not None for w in model.wheels):
+        out["spin_axis"] = "; ".join((f"{w.name}: " if model.is_axle else "") + spin_axis_source(w) for w in model.wheels)
+    return out
+
+
+def spin_axis_source(wheel) -> str:
+    """How a wheel's angle channels get its spin axis: the declared axis (by hardpoint or by
+    static angles) or the carrier's design Y axis."""
+    if wheel.spin_axis is None:
+        return "the carrier's design Y axis (no spin axis declared)"
+    camber, toe = wheel.static_angles_deg
+    how = f"through {wheel.spin_axis_point}" if wheel.spin_axis_point else "from static_camber_deg, static_toe_deg"
+    return f"declared {how}: static camber {camber:.4g} deg, static toe {toe:.4g} deg (ISO 8855)"
 
 
 __all__ = ["row_of", "cached_row", "remember_row", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
            "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary", "write_text_parts",
-           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN"]
+           "run_meta", "spin_axis_source", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN"]

@@ -31,7 +31,9 @@ class StepRecord:
     solve_ms: float
     message: str
     wheel_centre_mm: np.ndarray  # (3,) deformed wheel centre
-    wheel_rotation: np.ndarray  # (3, 3) carrier orientation, columns = carrier axes in the GRS
+    # (3, 3) wheel orientation, columns = heading, spin axis (turned to +Y), up in the GRS: the
+    # carrier's axes unless the wheel declares its spin axis (virtual_kc.model.wheel_axes)
+    wheel_rotation: np.ndarray
     load_point_mm: np.ndarray  # (3,) current application point of the applied load
     load_force_N: np.ndarray  # (3,)
     load_moment_Nmm: np.ndarray  # (3,) about load_point_mm

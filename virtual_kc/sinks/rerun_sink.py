@@ -94,7 +94,8 @@ _SOLVER_SCALARS = ("residual_N", "residual_Nmm", "iterations", "substeps", "solv
 from ..model.quaternions import (  # noqa: F401
     _quat_as_rotvec, _quat_from_matrix, _quat_from_rotvec, _quat_inv, _quat_matrix, _quat_mul)
 
-# The cylinder archetype's axis is its local +Z; the wheel's spin axis is the carrier's Y axis.
+# The cylinder archetype's axis is its local +Z; the wheel's spin axis is the wheel frame's Y axis
+# (StepRecord.wheel_rotation: the declared spin axis, else the carrier's Y axis).
 # This maps local +Z onto local +Y (rotation of -90 deg about X).
 _Z_TO_Y = _quat_from_rotvec((-math.pi / 2.0, 0.0, 0.0))
 

@@ -13,9 +13,10 @@ forward, Y left, Z up, origin at the front axle centre; REP-103 body convention)
 Topics (relative to the node namespace, default ``/virtual_kc``)
 -----------------------------------------------------------------
 =========================  ==================================  ===================================
-``wheel/pose``             geometry_msgs/msg/PoseStamped       wheel centre (m) and carrier
+``wheel/pose``             geometry_msgs/msg/PoseStamped       wheel centre (m) and wheel
                                                                orientation (quaternion of
-                                                               ``StepRecord.wheel_rotation``)
+                                                               ``StepRecord.wheel_rotation``:
+                                                               Y = the spin axis)
 ``wheel/channels``         sensor_msgs/msg/JointState          ``name[]``/``position[]``: every
                                                                K&C channel and swept input, SI,
                                                                SI unit in the name (``dX_m``,
