@@ -18,7 +18,9 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import time
 import traceback
+from pathlib import Path
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 2, 130, 143
 PROG = "virtual-kc"
@@ -36,7 +38,11 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description="virtual K&C rig for passenger-car suspensions")
     sub = p.add_subparsers(dest="command", metavar="{run,validate,modes,study,export,replay}")
     r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
-    r.add_argument("--sequence", "-s", required=True, help="test sequence: a path or a bundled name (e.g. lateral)")
+    what = r.add_mutually_exclusive_group(required=True)
+    what.add_argument("--sequence", "-s", help="test sequence: a path or a bundled name (e.g. lateral)")
+    what.add_argument("--measured", metavar="FILE",
+                      help="re-run a measured test (CSV, Parquet, .mat) along its own input path (docs/correlation.md)")
+    r.add_argument("--map", metavar="MAP.yaml", help="with --measured: the channel map of a vendor's file")
     r.add_argument("--model", "-m", help="model file (default: the sequence's model)")
     r.add_argument("--out", "-o", help="run folder (default runs/<sequence>-<YYYYmmdd-HHMMSS>/)")
     r.add_argument("--force", action="store_true", help="reuse an existing run folder (removes only run files)")
@@ -52,6 +58,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--modes", action="store_true",
                    help="also report each step's natural frequencies as channels (the model needs masses)")
     r.add_argument("--debug", action="store_true", help="show tracebacks")
+    c = sub.add_parser("compare", help="compare runs and measured tests: gradients, channels, overlaid plots "
+                                       "(docs/correlation.md)")
+    c.add_argument("sources", nargs="+", metavar="SOURCE", help="run folders and measured test files (2 or more)")
+    c.add_argument("--map", metavar="MAP.yaml", help="the channel map of the measured files in a vendor's names")
+    c.add_argument("--against", type=int, default=1, metavar="K", help="the baseline: the K-th source (default 1)")
+    c.add_argument("--out", "-o", help="output folder (default runs/compare-<YYYYmmdd-HHMMSS>/)")
+    c.add_argument("--no-plots", action="store_true", help="write no plots")
+    c.add_argument("--debug", action="store_true", help="show tracebacks")
     v = sub.add_parser("validate", help="load model files or test sequences and report OK or the error")
     v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
     v.add_argument("--kind", choices=("auto", "model", "sequence", "study"), default="auto")
@@ -106,7 +120,33 @@ def main(argv=None) -> int:
         return _modes(args)
     if args.command == "study":
         return _study(args)
+    if args.command == "compare":
+        return _compare(args)
     return _validate(args)
+
+
+def _compare(args) -> int:
+    from .report.compare import compare, load_sources, write_compare
+    try:
+        if len(args.sources) < 2:
+            raise ValueError("compare needs at least two sources (run folders or measured test files)")
+        sources = load_sources(args.sources, args.map)
+        cmp = compare(sources, against=args.against - 1)
+        out = Path(args.out) if args.out else Path("runs") / f"compare-{time.strftime('%Y%m%d-%H%M%S')}"
+        write_compare(cmp, out, plots=not args.no_plots)
+    except Exception as e:  # noqa: BLE001 - one line (the traceback with --debug)
+        return _failed(e, args.debug)
+    base = cmp.sources[cmp.baseline]
+    print(f"compared {len(cmp.sources)} sources against {base.label}:")
+    for r in cmp.gradient_rows:
+        vals = "  ".join(f"{s.label} {_g(r.get(s.label))}" for s in cmp.sources)
+        print(f"  {(r['wheel'] + '.') if r['wheel'] else ''}{r['gradient']}: {vals}")
+    print(f"  -> {out}")
+    return 0
+
+
+def _g(v) -> str:
+    return "-" if v is None else f"{v:.4g}"
 
 
 def _delegate(cmd: str, argv) -> int:
@@ -191,8 +231,16 @@ def _run_with(args, sides) -> int:
     if getattr(args, "own_process", False):
         freeze_start_up_objects()
 
+    sequence = args.sequence
+    if args.measured is not None:
+        try:
+            sequence = _measured_sequence(args)
+        except Exception as e:  # noqa: BLE001 - one line (the traceback with --debug)
+            return _failed(e, args.debug)
+    elif args.map is not None:
+        return _failed(ValueError("--map goes with --measured (the channel map of a measured test)"), args.debug)
     out, rc = _guarded(args, lambda: run_sequence(
-        args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
+        sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
         mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
         progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes),
         "the files written so far are closed and valid")
@@ -200,6 +248,17 @@ def _run_with(args, sides) -> int:
         return rc
     _print_outcome(out)
     return out.exit_code
+
+
+def _measured_sequence(args):
+    """The measured test of ``--measured`` (and ``--map``) as a sequence; ``--model`` is needed."""
+    from .measurement import load_measured
+    if args.model is None:
+        raise ValueError("--measured needs --model (the model to run along the measured input path)")
+    mt = load_measured(args.measured, args.map)
+    print(f"measured test {args.measured}: {mt.n_samples} samples driven by {mt.driving_input}"
+          + (f" (map {args.map})" if args.map else ""))
+    return mt.sequence()
 
 
 def _modes(args) -> int:

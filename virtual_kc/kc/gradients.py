@@ -245,7 +245,8 @@ def resolve(req, seq, side_sign: int, channel=None, regressor=None, exclude=()) 
     g = CATALOGUE[req.name]
     centre = seq.base_value(req.input)
     rs = {"+": 1.0, "-": -1.0, "side": float(side_sign)}[g.regressor_sign]
-    fixed = {n: seq.base_value(n) for n in seq.inputs if n != req.input and n not in req.by and n not in exclude}
+    fixed = ({} if getattr(seq, "measured", False) else
+             {n: seq.base_value(n) for n in seq.inputs if n != req.input and n not in req.by and n not in exclude})
     from .sequence import split_input
     return {
         "name": g.name, "key": req.key, "unit": g.unit, "definition": g.definition,

@@ -238,6 +238,9 @@ class Sequence:
     # input -> the field path of its first use in the file (e.g. "phases[1].sweep.rack_mm"), for
     # errors found later against a model
     input_paths: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    # a measured test re-run along its own input path (virtual_kc.measurement): its gradients hold
+    # no other input fixed (a rig holds them only nearly constant), only the driving input's window
+    measured: bool = False
 
     # -- expansion ----------------------------------------------------------------------------------
     def steps(self) -> list:
