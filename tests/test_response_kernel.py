@@ -6,7 +6,7 @@ import pytest
 
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.kc import metrics
-from virtual_kc.kc.compliance import wheel_compliance_matrix, wheel_compliance_numpy
+from virtual_kc.kc.compliance import in_wheel_axes, wheel_compliance_matrix, wheel_compliance_numpy
 from virtual_kc.resources import bundled_names
 from virtual_kc.solver import response_kernel
 from virtual_kc.solver.loads import wheel_load
@@ -41,7 +41,9 @@ def test_compiled_wheel_responses_match_the_numpy_reference(name):
                      slice(3, None, 6), slice(4, None, 6), slice(5, None, 6)):
             scale = float(np.abs(ref[rows]).max())
             np.testing.assert_allclose(C[rows], ref[rows], rtol=0, atol=1e-9 * scale, err_msg=name)
-        np.testing.assert_array_equal(wheel_compliance_matrix(r), C)  # what a step reports
+        # what a step reports: the compiled matrix, its rotation rows in the wheel frame of a
+        # wheel that declares its spin axis (unchanged without one)
+        np.testing.assert_array_equal(wheel_compliance_matrix(r), in_wheel_axes(m, r.x, None, C.copy()))
         J = r.exact_tangent
         for k, w in enumerate(m.wheels):
             e = m.layout.entity_index[w.carrier]

@@ -66,6 +66,17 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--out", "-o", help="output folder (default runs/compare-<YYYYmmdd-HHMMSS>/)")
     c.add_argument("--no-plots", action="store_true", help="write no plots")
     c.add_argument("--debug", action="store_true", help="show tracebacks")
+    fi = sub.add_parser("fit", help="fit a model's parameters to measured K&C tests (docs/correlation.md)")
+    fi.add_argument("fit", help="fit file (YAML)")
+    fi.add_argument("--out", "-o", help="fit folder (default runs/fit-<name>-<YYYYmmdd-HHMMSS>/)")
+    feng = fi.add_mutually_exclusive_group()
+    feng.add_argument("--workers", type=int, metavar="N", help="local Dask cluster of N worker processes")
+    feng.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
+    feng.add_argument("--serial", action="store_true", help="no Dask: every variant in this process")
+    fi.add_argument("--resume", action="store_true", help="go on with the interrupted fit in --out")
+    fi.add_argument("--force", action="store_true", help="reuse an existing --out folder")
+    fi.add_argument("--no-plots", action="store_true", help="no plots in the before-and-after comparison")
+    fi.add_argument("--debug", action="store_true", help="show tracebacks")
     v = sub.add_parser("validate", help="load model files or test sequences and report OK or the error")
     v.add_argument("files", nargs="+", help="model files or sequences (paths or bundled names)")
     v.add_argument("--kind", choices=("auto", "model", "sequence", "study"), default="auto")
@@ -122,6 +133,8 @@ def main(argv=None) -> int:
         return _study(args)
     if args.command == "compare":
         return _compare(args)
+    if args.command == "fit":
+        return _fit(args)
     return _validate(args)
 
 
@@ -143,6 +156,26 @@ def _compare(args) -> int:
         print(f"  {(r['wheel'] + '.') if r['wheel'] else ''}{r['gradient']}: {vals}")
     print(f"  -> {out}")
     return 0
+
+
+def _fit(args) -> int:
+    def call():
+        from .study.fit import load_fit, run_fit
+        problem = load_fit(args.fit)
+        backend = "serial" if args.serial else "scheduler" if args.scheduler else "local"
+        return run_fit(problem, out_dir=args.out, backend=backend, workers=args.workers, scheduler=args.scheduler,
+                       resume=args.resume, force=args.force, plots=not args.no_plots)
+    out, rc = _guarded(args, call, "the fit folder keeps its checkpoint: go on with --resume")
+    if out is None:
+        return rc
+    print(f"fit {out.result['name']}: cost {out.result['cost_nominal']:.6g} -> {out.result['cost']:.6g} "
+          f"({out.result['evaluations']} evaluations, {out.result['wall_s']:.1f} s, {out.result['backend']})")
+    for p in out.result["parameters"]:
+        ci = ("" if p["ci_low"] is None else f" [{p['ci_low']:.6g}, {p['ci_high']:.6g}]")
+        flag = "" if p["identifiable"] else f"  ({p.get('reason', '')})"
+        print(f"  {p['name']} = {p['value']:.6g}{ci} {p['unit']}{flag}")
+    print(f"  -> {out.out_dir}")
+    return out.exit_code
 
 
 def _g(v) -> str:

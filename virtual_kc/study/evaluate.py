@@ -248,6 +248,13 @@ def _solve_step(m, load, across, within):
     return res, n
 
 
+def solve_step(m, load, across=None, within=None):
+    """``(result, Newton iterations)`` of one step of a variant, warm-started as a study does:
+    from ``across`` (the same step of a nearby variant), else from ``within`` (this variant's
+    previous converged step), else from the design state (see the module docstring)."""
+    return _solve_step(m, load, across, within)
+
+
 def _evaluator(source) -> ChunkEvaluator:
     """The study of ``source`` and its evaluator, built once per process."""
     key = source.digest
@@ -292,4 +299,4 @@ def warm_up(source) -> dict:
     return {"pid": os.getpid(), "seconds": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
-__all__ = ["VariantBuilder", "ChunkEvaluator", "evaluate_chunk", "warm_up"]
+__all__ = ["solve_step", "VariantBuilder", "ChunkEvaluator", "evaluate_chunk", "warm_up"]

@@ -599,5 +599,20 @@ def nominal_row(study: Study) -> np.ndarray:
     return np.array([f.nominal for f in study.factors])
 
 
+def parse_factors(ff: Field, model) -> tuple:
+    """``(factors, rod_parts)`` of a list of factors in the study language (``factors:`` of a
+    study, ``parameters:`` of a fit) on ``model``: what :class:`~.evaluate.VariantBuilder` needs."""
+    rod_parts = _rod_parts(model)
+    factors = _factors(ff, model, rod_parts)
+    names = set()
+    for f in factors:
+        if f.name in names:
+            raise ConfigError(ff.file, f.line, ff.path, f"the factor name {f.name!r} twice",
+                              "a unique name per factor (give `name:`)")
+        names.add(f.name)
+    return factors, rod_parts
+
+
 __all__ = ["Study", "StudySource", "Factor", "Response", "Evaluation", "Design", "load_study", "study_from_text",
-           "study_from_source", "design_matrix", "nominal_row", "n_variants", "DESIGNS", "FACTOR_KINDS"]
+           "study_from_source", "design_matrix", "nominal_row", "n_variants", "DESIGNS", "FACTOR_KINDS",
+           "parse_factors"]

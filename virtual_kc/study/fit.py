@@ -1,0 +1,881 @@
+"""``virtual-kc fit``: correlate a model with measured K&C tests (docs/correlation.md).
+
+A fit file names the base model, the measured tests (each with its channel map and the channels
+to fit), the parameters (the study's factor language, the range being the bounds) and the
+objective. :func:`run_fit` then solves the bounded nonlinear least-squares problem
+
+    min_p  sum over tests, channels, samples of ((model(p) - measured) / noise)^2
+           [+ sum over gradients of ((g(p) - g_measured) / gradient noise)^2]
+
+with ``scipy.optimize.least_squares`` (trust-region reflective), in parameters scaled to [0, 1]
+over their bounds. Each test is re-run along its own measured input path (a loop as a loop),
+warm-started sample by sample and from the previous variant. The Jacobian is by forward finite
+differences: one batch of variants per iteration, evaluated serially or on Dask (a local cluster
+or an existing one), so a fit runs on a cluster as a study does.
+
+At the optimum: 95 % confidence intervals from the Jacobian and the residual variance, the
+parameter correlation matrix, and identifiability: a parameter no test loads is held at its
+nominal value and flagged, never fitted to noise; one whose interval is wider than its bounds,
+or that correlates beyond 0.95 with another, is "not identifiable from these tests", with the
+bundled test that would pin it. The folder also holds the fitted model as a runnable YAML file,
+the before-and-after comparison, the residual per test and channel and the iteration history.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError, VirtualKCError
+from ..model.yamlio import Field, document_line, parse_yaml_text
+
+TOP_KEYS = ("name", "description", "model", "tests", "parameters", "objective", "multistart", "seed",
+            "max_iterations", "gradient_noise_pct")
+TEST_KEYS = ("file", "map", "channels", "noise", "samples", "name")
+OBJECTIVES = ("channels", "gradients", "both")
+DEFAULT_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
+IDENTIFIABLE_CORRELATION = 0.95
+PIN_SEQUENCES = ("bounce", "lateral", "longitudinal_braking", "longitudinal_traction", "aligning_torque", "steer")
+"""The bundled tests a fit may recommend to pin a parameter it could not identify."""
+
+
+class FitOutputError(VirtualKCError):
+    """The fit folder is not usable (exists without --resume or --force)."""
+
+
+@dataclass(frozen=True, eq=False)
+class FitTest:
+    """One measured test of a fit: the test, its sequence, the channels fitted and their noise."""
+
+    name: str
+    measured: object  # virtual_kc.measurement.MeasuredTest
+    sequence: object  # its Sequence
+    channels: tuple  # channel names (with wheel prefix on an axle)
+    noise: dict  # channel -> 1-sigma noise (config units)
+    noise_given: dict  # channel -> True when the fit file gave it
+    gradient_specs: tuple  # resolved gradients (objective gradients or both)
+    gradient_values: dict  # key -> measured value
+
+
+@dataclass(frozen=True, eq=False)
+class FitProblem:
+    """A parsed, checked fit file (also what :class:`~.evaluate.VariantBuilder` needs:
+    ``model``, ``factors``, ``rod_parts``)."""
+
+    name: str
+    description: str
+    file: str
+    text: str
+    model: object
+    factors: tuple
+    rod_parts: dict
+    tests: tuple
+    objective: str
+    multistart: int
+    seed: int
+    max_iterations: int
+    gradient_noise_pct: float
+    model_sources: dict = field(default_factory=dict)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.array([f.low for f in self.factors])
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.array([f.high for f in self.factors])
+
+    @property
+    def nominal(self) -> np.ndarray:
+        return np.array([f.nominal for f in self.factors])
+
+    def to_source(self) -> "FitSource":
+        return FitSource(self.text, self.file, dict(self.model_sources), self.model.file,
+                         tuple(t.measured for t in self.tests))
+
+
+@dataclass(frozen=True)
+class FitSource:
+    """Everything a worker needs to rebuild the same :class:`FitProblem`, as plain data."""
+
+    text: str
+    file: str
+    model_sources: dict
+    model_file: str
+    measured: tuple
+
+    def digest(self) -> str:
+        h = hashlib.sha256(self.text.encode())
+        for k in sorted(self.model_sources):
+            h.update(k.encode() + self.model_sources[k].encode())
+        for mt in self.measured:
+            for d in (mt.inputs, mt.channels):
+                for k in sorted(d):
+                    h.update(k.encode() + np.ascontiguousarray(d[k]).tobytes())
+        return h.hexdigest()
+
+
+# ------------------------------------------------------------------------------------------------
+# the fit file
+# ------------------------------------------------------------------------------------------------
+def load_fit(path) -> FitProblem:
+    """Read and check a fit file (module docstring; docs/correlation.md)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(str(p), None, "<file>", "no such fit file", "a fit YAML file (docs/correlation.md)")
+    return fit_from_text(p.read_text(encoding="utf-8"), str(p))
+
+
+def fit_from_text(text: str, file: str = "<text>", *, model=None, measured=None) -> FitProblem:
+    """Parse a fit. ``model`` and ``measured`` (the tests, in order) skip reading those files
+    (a worker rebuilding the problem from a :class:`FitSource`)."""
+    from ..measurement import load_measured
+    from ..model.model import load_model
+    from .spec import parse_factors
+    data = parse_yaml_text(text, file)
+    root = Field(data, file, document_line(data, text), "")
+    root.mapping("a fit: a mapping with the fields " + ", ".join(TOP_KEYS))
+    root.check_keys(TOP_KEYS, ("name", "model", "tests", "parameters"))
+    name = root.get("name").text("a fit name")
+    if not all(c.isalnum() or c in "-_." for c in name):
+        raise root.get("name").error(f"the name {name!r}", "letters, digits, - _ . only (it names the fit folder)")
+    here = Path(file).parent
+    mf = root.get("model")
+    if model is None:
+        mname = mf.text("a model file path or a bundled model name")
+        from ..resources import resolve_resource
+        try:
+            mp = resolve_resource(str(here / mname) if (here / mname).exists() else mname, "config")
+        except (FileNotFoundError, ValueError):
+            raise mf.error(f"the model file {mname!r}, which does not exist",
+                           "a model file path (relative to the fit file) or a bundled model name") from None
+        model = load_model(mp)
+    objective = root.get("objective", "channels").text("channels, gradients or both", choices=OBJECTIVES)
+    gpct = root.get("gradient_noise_pct", 2.0).number("a positive percentage", positive=True, max_abs=100)
+    tests = []
+    tf = root.get("tests").list("a non-empty list of measured tests {file, map, channels, noise}", min_len=1)
+    for i, t in enumerate(tf):
+        t.mapping("a measured test: {file, map, channels, noise}")
+        t.check_keys(TEST_KEYS, ("file",))
+        if measured is not None:
+            mt = measured[i]
+        else:
+            ff = t.get("file")
+            mfile = here / ff.text("a measured test file (relative to the fit file)")
+            mapf = here / t.get("map").text("a channel map file") if t.has("map") else None
+            mt = load_measured(mfile, mapf)
+        if t.has("samples"):
+            sf = t.get("samples")
+            a, b = sf.vector(2, "[first, last] sample numbers (from 1)")
+            if not (1 <= a < b <= mt.n_samples) or a != int(a) or b != int(b):
+                raise sf.error(f"the samples [{a:g}, {b:g}]", f"whole sample numbers within 1..{mt.n_samples}")
+            mt = mt.window(int(a) - 1, int(b))
+        tname = t.get("name", Path(mt.file).stem).text("a test name")
+        if t.has("channels"):
+            chans = []
+            for c in t.get("channels").list("a list of channels to fit", min_len=1):
+                cn = c.text("a channel name")
+                if cn not in mt.channels:
+                    names = [k for k in mt.channels if k.endswith("." + cn)]
+                    if not names:
+                        import difflib
+                        hint = difflib.get_close_matches(cn, list(mt.channels), n=1)
+                        raise c.error(f"the channel {cn!r}, which the test {tname!r} does not carry",
+                                      "one of " + ", ".join(mt.channels) + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+                    chans.extend(names)
+                else:
+                    chans.append(cn)
+        else:
+            chans = [k for k in mt.channels if k.split(".")[-1] in DEFAULT_CHANNELS]
+        if objective != "gradients" and not chans:
+            raise t.error("a test with none of the wheel channels", "channels to fit (channels: [...])")
+        given = {}
+        if t.has("noise"):
+            for k, v in t.get("noise").mapping("a mapping of channel (or unit: mm, deg, N) to noise (1 sigma)").items():
+                given[str(k)] = v.number("a positive noise level", positive=True, max_abs=1e6)
+        noise, noise_given = {}, {}
+        for c in chans:
+            base = c.split(".")[-1]
+            unit = base.rsplit("_", 1)[-1]
+            hit = next((given[k] for k in (c, base, unit) if k in given), None)
+            if hit is not None:
+                noise[c] = hit
+                noise_given[c] = True
+            else:
+                noise[c] = estimate_noise(mt.channels[c], mt.inputs[mt.driving_input])
+                noise_given[c] = False
+        specs, gvals = (), {}
+        if objective != "channels":
+            g = mt.gradients()
+            specs = tuple(s for s in mt.gradient_specs() if g.get(s["key"], {}).get("value") is not None)
+            gvals = {s["key"]: g[s["key"]]["value"] for s in specs}
+            if not specs:
+                raise t.error(f"a test with no gradient its samples give ({', '.join(g) or 'none'})",
+                              "a test whose driving input spans a gradient's window, or objective: channels")
+        for c in chans:
+            if c not in {**mt.channels}:
+                raise t.error(f"the channel {c!r}", "a channel of the test")
+        tests.append(FitTest(tname, mt, mt.sequence(), tuple(chans), noise, noise_given, specs, gvals))
+    factors, rod_parts = parse_factors(root.get("parameters"), model)
+    multistart = root.get("multistart", 0).integer("a whole number of extra starts (0 or more)", minimum=0)
+    seed = root.get("seed", 0).integer("a whole number", minimum=0)
+    max_it = root.get("max_iterations", 50).integer("a whole number of iterations (1 or more)", minimum=1)
+    desc = root.get("description", "").value or ""
+    try:
+        sources = model.portable_sources()
+    except Exception:  # noqa: BLE001 - a model built in code has no portable source
+        sources = {}
+    return FitProblem(name, str(desc).strip(), file, text, model, factors, rod_parts, tuple(tests), objective,
+                      multistart, seed, max_it, gpct, sources)
+
+
+def fit_from_source(src: FitSource) -> FitProblem:
+    from ..model.model import model_from_text
+    corners = {k[len("corners/"):]: v for k, v in src.model_sources.items() if k.startswith("corners/")}
+    model = model_from_text(src.model_sources["model.yaml"], src.model_file, corners or None)
+    return fit_from_text(src.text, src.file, model=model, measured=list(src.measured))
+
+
+def estimate_noise(y, x=None) -> float:
+    """The white-noise level (1 sigma) of a sampled channel ``y`` against the driving input ``x``:
+    on each branch where ``x`` moves one way (loading, unloading), every inner sample's departure
+    from the straight line through its two neighbours, ``e = y_k - (w y_{k-1} + (1 - w) y_{k+1})``,
+    whose variance is ``sigma^2 (1 + w^2 + (1 - w)^2)`` for white noise on a curve that is locally
+    straight. Without ``x``, the same along the sample order. Floored at 1e-9 of the range."""
+    y = np.asarray(y, float)
+    x = np.arange(len(y), dtype=float) if x is None else np.asarray(x, float)
+    floor = max(1e-9 * float(np.ptp(y)), 1e-12)
+    terms = []
+    k = 0
+    n = len(y)
+    while k < n - 2:
+        d = np.sign(x[k + 1] - x[k])
+        j = k + 1
+        while j + 1 < n and d != 0 and np.sign(x[j + 1] - x[j]) == d:
+            j += 1
+        for i in range(k + 1, j):  # a branch k..j with x strictly monotone
+            span = x[i + 1] - x[i - 1]
+            w = (x[i + 1] - x[i]) / span
+            e = y[i] - (w * y[i - 1] + (1.0 - w) * y[i + 1])
+            terms.append(e * e / (1.0 + w * w + (1.0 - w) ** 2))
+        k = max(j, k + 1)
+    if len(terms) < 3:
+        return floor
+    return max(math.sqrt(float(np.mean(terms))), floor)
+
+
+# ------------------------------------------------------------------------------------------------
+# evaluation: one variant -> residuals
+# ------------------------------------------------------------------------------------------------
+class FitEvaluator:
+    """Residuals of parameter values: each test re-run along its input path on the variant."""
+
+    def __init__(self, problem: FitProblem):
+        from ..kc.runner import LoadPlan
+        from .evaluate import VariantBuilder
+        self.problem = problem
+        self.builder = VariantBuilder(problem)
+        self.plans = []
+        for t in problem.tests:
+            lp = LoadPlan(problem.model, t.sequence)
+            specs = t.sequence.steps()
+            self.plans.append([lp.load_case(s.inputs, s.load_at) for s in specs])
+        self._warm = [[None] * len(p) for p in self.plans]
+        self.evaluations = 0
+
+    def simulate(self, values):
+        """``(per test {channel: array}, per test rows, message)``; message is "" when every
+        sample converged, else why not (then the channels are None)."""
+        from ..kc.stream import EQUILIBRIUM_TOLERANCE
+        from .evaluate import solve_step
+        self.evaluations += 1
+        try:
+            m = self.builder.build(np.asarray(values, float))
+        except ValueError as e:
+            return None, None, f"variant not built: {e}"
+        out, all_rows = [], []
+        for ti, (t, loads) in enumerate(zip(self.problem.tests, self.plans)):
+            want = list(t.channels) + [c for s in t.gradient_specs for c in (s["channel"], s["regressor"])
+                                       if c not in t.measured.inputs]
+            cols = {c: np.empty(len(loads)) for c in dict.fromkeys(want)}
+            rows = []
+            prev = None
+            steps = t.sequence.steps()
+            for j, load in enumerate(loads):
+                res, _ = solve_step(m, load, self._warm[ti][j], prev)
+                if not res.converged or not res.equilibrium_error() <= EQUILIBRIUM_TOLERANCE:
+                    return None, None, f"{t.name} sample {j + 1}: {res.message}"
+                prev = self._warm[ti][j] = res
+                ch = res.kc_channels
+                for c in cols:
+                    if c not in ch:
+                        return None, None, f"{t.name}: the model has no channel {c!r}"
+                    cols[c][j] = ch[c]
+                if t.gradient_specs:
+                    r = dict(steps[j].inputs)
+                    r.update({c: cols[c][j] for c in cols})
+                    r["converged"] = "true"
+                    rows.append(r)
+            out.append(cols)
+            all_rows.append(rows)
+        return out, all_rows, ""
+
+    def residuals(self, values) -> np.ndarray:
+        """The weighted residual vector (module docstring); NaN-free, or raises ValueError."""
+        sims, rows, msg = self.simulate(values)
+        if sims is None:
+            raise ValueError(msg)
+        return residual_vector(self.problem, sims, rows)
+
+
+def residual_vector(problem: FitProblem, sims, rows) -> np.ndarray:
+    from ..kc.gradients import fit_one
+    parts = []
+    for t, cols, rs in zip(problem.tests, sims, rows):
+        if problem.objective != "gradients":
+            for c in t.channels:
+                y = cols[c]
+                z = t.measured.zero.get(c)
+                if z is not None:
+                    y = y - y[z]  # zeroed alike: at the sample the measurement was zeroed at
+                parts.append((y - t.measured.channels[c]) / t.noise[c])
+        if problem.objective != "channels":
+            for s in t.gradient_specs:
+                g = fit_one(s, rs).get("value")
+                gm = t.gradient_values[s["key"]]
+                sig = max(abs(gm) * problem.gradient_noise_pct / 100.0, 1e-12)
+                parts.append(np.array([((g if g is not None else math.nan) - gm) / sig]))
+    r = np.concatenate(parts) if parts else np.zeros(0)
+    if not np.all(np.isfinite(r)):
+        raise ValueError("a non-finite residual (a gradient could not be fitted on the variant)")
+    return r
+
+
+def residual_table(problem: FitProblem, sims) -> list:
+    """Per test and channel: samples, RMS of the (zeroed-alike) difference in the channel's
+    unit, the noise and RMS / noise."""
+    out = []
+    for t, cols in zip(problem.tests, sims):
+        for c in t.channels:
+            y = cols[c]
+            z = t.measured.zero.get(c)
+            if z is not None:
+                y = y - y[z]
+            d = y - t.measured.channels[c]
+            rms = float(np.sqrt(np.mean(d * d)))
+            out.append({"test": t.name, "channel": c, "samples": int(len(d)), "rms": rms, "noise": t.noise[c],
+                        "noise_given": t.noise_given[c], "rms_over_noise": rms / t.noise[c]})
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# engines: a batch of variants
+# ------------------------------------------------------------------------------------------------
+_WORKER_CACHE = {}
+
+
+def _worker_residuals(source: FitSource, batch) -> list:
+    """On a worker: the residuals of each variant of ``batch`` (None where it failed, with why)."""
+    key = source.digest()
+    ev = _WORKER_CACHE.get(key)
+    if ev is None:
+        _WORKER_CACHE.clear()
+        ev = _WORKER_CACHE[key] = FitEvaluator(fit_from_source(source))
+    out = []
+    for v in batch:
+        try:
+            out.append((ev.residuals(v), ""))
+        except ValueError as e:
+            out.append((None, str(e)))
+    return out
+
+
+class SerialEngine:
+    name = "serial"
+
+    def __init__(self, problem):
+        self.evaluator = FitEvaluator(problem)
+        self.workers = 1
+
+    def map(self, batch) -> list:
+        out = []
+        for v in batch:
+            try:
+                out.append((self.evaluator.residuals(v), ""))
+            except ValueError as e:
+                out.append((None, str(e)))
+        return out
+
+    def close(self):
+        pass
+
+
+class DaskEngine:
+    """The variants of a batch spread over a Dask cluster's workers, one chunk each."""
+
+    name = "dask"
+
+    def __init__(self, problem, workers=None, scheduler=None):
+        from distributed import Client, LocalCluster
+        self.source = problem.to_source()
+        if scheduler:
+            self.cluster = None
+            self.client = Client(scheduler)
+        else:
+            n = workers or max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                                      else (os.cpu_count() or 1), 8))
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            self.client = Client(self.cluster)
+        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})) or (workers or 1))
+        self._src = self.client.scatter(self.source, broadcast=True)
+
+    def map(self, batch) -> list:
+        n = self.workers
+        chunks = [list(batch[i::n]) for i in range(n) if batch[i::n]]
+        futures = [self.client.submit(_worker_residuals, self._src, c, pure=False) for c in chunks]
+        res = self.client.gather(futures)
+        out = [None] * len(batch)
+        for i, r in enumerate(res):
+            for k, item in enumerate(r):
+                out[i + k * n] = item
+        return out
+
+    def close(self):
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+# ------------------------------------------------------------------------------------------------
+# the fit
+# ------------------------------------------------------------------------------------------------
+@dataclass
+class FitOutcome:
+    out_dir: Path
+    status: str
+    values: dict
+    result: dict
+    files: dict
+    exit_code: int = 0
+
+
+class _Objective:
+    """least_squares' fun and jac over scaled parameters z in [0, 1] (p = lo + z (hi - lo)),
+    with the active parameters only (the frozen ones held at nominal); every batch through the engine."""
+
+    def __init__(self, problem, engine, active, progress, history, start, checkpoint):
+        self.problem, self.engine, self.active = problem, engine, np.asarray(active)
+        self.lo, self.hi = problem.lower, problem.upper
+        self.base = problem.nominal.copy()
+        self.progress, self.history, self.start, self.checkpoint = progress, history, start, checkpoint
+        self.cache = {}
+        self.evals = 0
+        self.iteration = 0
+        self.best = None
+
+    def values(self, z) -> np.ndarray:
+        p = self.base.copy()
+        p[self.active] = self.lo[self.active] + np.asarray(z, float) * (self.hi - self.lo)[self.active]
+        return p
+
+    def _eval(self, zs):
+        todo = [z for z in zs if z.tobytes() not in self.cache]
+        if todo:
+            res = self.engine.map([self.values(z) for z in todo])
+            self.evals += len(todo)
+            for z, (r, msg) in zip(todo, res):
+                self.cache[z.tobytes()] = (r, msg)
+        return [self.cache[z.tobytes()] for z in zs]
+
+    def fun(self, z):
+        z = np.asarray(z, float)
+        (r, msg), = self._eval([z])
+        if r is None:
+            raise ValueError(f"a variant did not solve ({msg}): narrow the bounds")
+        cost = 0.5 * float(r @ r)
+        if self.best is None or cost < self.best[1]:
+            self.best = (z.copy(), cost)
+        return r
+
+    def jac(self, z):
+        z = np.asarray(z, float)
+        r0 = self.fun(z)
+        hs, zs = [], []
+        for i in range(len(z)):
+            h = 1e-5 if z[i] + 1e-5 <= 1.0 else -1e-5  # forward, backward at the upper bound
+            zi = z.copy()
+            zi[i] += h
+            hs.append(h)
+            zs.append(zi)
+        res = self._eval(zs)
+        J = np.empty((len(r0), len(z)))
+        for i, ((r, msg), h) in enumerate(zip(res, hs)):
+            if r is None:
+                raise ValueError(f"a variant of the Jacobian did not solve ({msg}): narrow the bounds")
+            J[:, i] = (r - r0) / h
+        self.iteration += 1
+        cost = 0.5 * float(r0 @ r0)
+        row = {"start": self.start, "iteration": self.iteration, "cost": cost, "evaluations": self.evals,
+               **{f.name: float(v) for f, v in zip(self.problem.factors, self.values(z))}}
+        self.history.append(row)
+        self.progress(f"fit: start {self.start + 1}, iteration {self.iteration}, cost {cost:.6g}, "
+                      f"{self.evals} evaluations")
+        self.checkpoint(self)
+        self.cache = {k: v for k, v in self.cache.items() if k == z.tobytes()}  # keep memory flat
+        return J
+
+
+def run_fit(problem: FitProblem, *, out_dir=None, backend: str = "local", workers: int | None = None,
+            scheduler: str | None = None, resume: bool = False, force: bool = False, progress=None,
+            compare_report: bool = True, plots: bool = True) -> FitOutcome:
+    """Fit ``problem`` and write its folder (module docstring). ``backend``: ``local`` (a Dask
+    LocalCluster of ``workers``), ``scheduler`` (an existing cluster) or ``serial``."""
+    from scipy.optimize import least_squares
+    t0 = time.monotonic()
+    out = Path(out_dir) if out_dir else Path("runs") / f"fit-{problem.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    ckpt_path = out / "checkpoint.json"
+    state = None
+    if out.exists() and any(out.iterdir()):
+        if resume and ckpt_path.is_file():
+            state = json.loads(ckpt_path.read_text())
+            if state.get("digest") != problem.to_source().digest():
+                raise FitOutputError(f"{ckpt_path}: the checkpoint is of another fit (its files changed); "
+                                     "start a new fit folder")
+        elif not force and not resume:
+            raise FitOutputError(f"{out} exists and is not empty: give another --out, --resume or --force")
+    out.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda s: print(s, file=sys.stderr, flush=True))
+    engine = (SerialEngine(problem) if backend == "serial" else
+              DaskEngine(problem, workers=workers, scheduler=scheduler if backend == "scheduler" else None))
+    history = list(state["history"]) if state else []
+    try:
+        n = len(problem.factors)
+        lo, hi, nominal = problem.lower, problem.upper, problem.nominal
+        z_nom = (nominal - lo) / (hi - lo)
+        # which parameters the tests load: the Jacobian at the nominal values
+        probe = _Objective(problem, engine, np.arange(n), say, [], 0, lambda o: None)
+        J0 = probe.jac(z_nom)
+        r_nom = probe.fun(z_nom)
+        norms = np.linalg.norm(J0, axis=0)
+        loaded = norms > 1e-6 * max(float(norms.max()), 1e-300)
+        active = np.flatnonzero(loaded)
+        evals = probe.evals
+        if not len(active):
+            raise ValueError("no test loads any of the parameters: fit other parameters or add tests")
+        starts = [z_nom[active]]
+        if problem.multistart:
+            from scipy.stats import qmc
+            lhs = qmc.LatinHypercube(d=len(active), seed=problem.seed).random(problem.multistart)
+            starts += [np.clip(s, 0.0, 1.0) for s in lhs]
+        first = 0
+        fits = []
+        if state:
+            first = int(state["start"])
+            fits = list(state.get("fits", []))
+            starts[first] = np.asarray(state["z"], float)
+
+        def checkpoint(obj):
+            z_best = obj.best[0] if obj.best is not None else starts[obj.start]
+            ckpt_path.write_text(json.dumps({"digest": problem.to_source().digest(), "start": obj.start,
+                                             "z": [float(v) for v in z_best], "fits": fits,
+                                             "history": history}))
+
+        for s in range(first, len(starts)):
+            obj = _Objective(problem, engine, active, say, history, s, checkpoint)
+            obj.base = nominal.copy()
+            res = least_squares(obj.fun, starts[s], jac=obj.jac, bounds=(0.0, 1.0), method="trf",
+                                xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=problem.max_iterations, x_scale=1.0)
+            evals += obj.evals
+            fits.append({"start": s, "cost": float(res.cost), "z": [float(v) for v in res.x],
+                         "status": int(res.status), "message": str(res.message), "nfev": int(res.nfev)})
+        best = min(fits, key=lambda f: f["cost"])
+        obj = _Objective(problem, engine, active, say, [], best["start"], lambda o: None)
+        z = np.asarray(best["z"], float)
+        values = obj.values(z)
+        J = obj.jac(z)  # at the optimum: the intervals and the correlations
+        r = obj.fun(z)
+        evals += obj.evals
+    finally:
+        engine.close()
+    scale = (hi - lo)[active]
+    Jp = J / scale  # per unit of each parameter
+    m, k = len(r), len(active)
+    dof = max(m - k, 1)
+    s2 = float(r @ r) / dof
+    try:
+        cov = s2 * np.linalg.pinv(Jp.T @ Jp)
+    except np.linalg.LinAlgError:
+        cov = np.full((k, k), np.inf)
+    from scipy.stats import t as student_t
+    tq = float(student_t.ppf(0.975, dof))
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    corr = np.where(np.isfinite(corr), corr, 0.0)
+    params = []
+    ai = {int(a): i for i, a in enumerate(active)}
+    for j, f in enumerate(problem.factors):
+        entry = {"name": f.name, "kind": f.kind, "nominal": float(f.nominal), "low": float(f.low),
+                 "high": float(f.high), "unit": _unit(f)}
+        if j not in ai:
+            entry.update(value=float(f.nominal), ci_low=None, ci_high=None, identifiable=False,
+                         reason="no test loads it: held at its nominal value, not fitted",
+                         pin=_pin_test(problem, values, j))
+        else:
+            i = ai[j]
+            half = tq * sd[i]
+            entry.update(value=float(values[j]), ci_low=float(values[j] - half), ci_high=float(values[j] + half),
+                         sd=float(sd[i]))
+            why = []
+            if 2.0 * half > (f.high - f.low):
+                why.append("its 95 % interval is wider than its bounds")
+            partners = [problem.factors[int(active[q])].name for q in range(k)
+                        if q != i and abs(corr[i, q]) > IDENTIFIABLE_CORRELATION]
+            if partners:
+                why.append("it correlates beyond 0.95 with " + ", ".join(partners))
+            at_bound = (values[j] - f.low) < 1e-6 * (f.high - f.low) or (f.high - values[j]) < 1e-6 * (f.high - f.low)
+            entry["at_bound"] = bool(at_bound)
+            entry["identifiable"] = not why
+            if why:
+                entry["reason"] = "not identifiable from these tests: " + "; ".join(why)
+                entry["pin"] = _pin_test(problem, values, j)
+        params.append(entry)
+    sims = SerialEngine(problem).evaluator.simulate(values)[0]
+    table = residual_table(problem, sims)
+    result = {"format": "virtual_kc.fit/1", "name": problem.name, "file": problem.file,
+              "model": problem.model.name, "objective": problem.objective,
+              "tests": [{"name": t.name, "file": t.measured.file, "map": t.measured.map_file,
+                         "samples": t.measured.n_samples, "dropped": t.measured.dropped,
+                         "channels": list(t.channels)} for t in problem.tests],
+              "parameters": params,
+              "correlation": {"names": [problem.factors[int(a)].name for a in active],
+                              "matrix": [[float(v) for v in row] for row in corr]},
+              "cost_nominal": 0.5 * float(r_nom @ r_nom), "cost": 0.5 * float(r @ r), "residuals": int(m),
+              "residual_variance": s2, "dof": int(dof), "starts": fits, "evaluations": int(evals),
+              "backend": engine.name, "workers": int(engine.workers), "wall_s": time.monotonic() - t0,
+              "residual_table": table}
+    files = _write_outputs(problem, out, result, history, values, compare_report, plots)
+    if ckpt_path.exists():
+        ckpt_path.unlink()
+    say(f"fit: done, cost {result['cost_nominal']:.6g} -> {result['cost']:.6g} in {evals} evaluations, "
+        f"{result['wall_s']:.1f} s")
+    return FitOutcome(out, "complete", {p["name"]: p["value"] for p in params}, result, files)
+
+
+def _unit(f) -> str:
+    return {"hardpoint": "mm", "rod_preload": "N"}.get(f.kind, "scale")
+
+
+def _pin_test(problem: FitProblem, values, j) -> str:
+    """The bundled test that would pin parameter ``j``: of :data:`PIN_SEQUENCES` that the model
+    can run, the one whose wheel channels change most (over 0.01 mm / 0.002 deg) for a step of
+    10 % of the parameter's range."""
+    from ..kc.runner import iter_steps
+    from ..kc.sequence import load_sequence
+    from .evaluate import VariantBuilder
+    f = problem.factors[j]
+    b = VariantBuilder(problem)
+    h = 0.1 * (f.high - f.low)
+    v2 = np.array(values, float)
+    v2[j] = v2[j] + h if v2[j] + h <= f.high else v2[j] - h
+    try:
+        m1, m2 = b.build(np.asarray(values, float)), b.build(v2)
+    except ValueError:
+        return ""
+    from ..measurement.measured import REPORTS_BY_INPUT
+    used = {REPORTS_BY_INPUT.get(t.measured.driving_input.split(".")[-1]) for t in problem.tests}
+    best, score = "", 0.0
+    for name in PIN_SEQUENCES:
+        seq = load_sequence(name).thinned(5)
+        try:
+            a = list(iter_steps(m1, seq, compliance=False))
+            c = list(iter_steps(m2, seq, compliance=False))
+        except (ConfigError, ValueError):
+            continue
+        if not all(s.converged for s in a + c):
+            continue
+        s = 0.0
+        for x, y in zip(a, c):
+            for w in m1.wheels:
+                p = m1.channel_prefix(w)
+                for ch, noise in (("dToe_deg", 0.002), ("dCamber_deg", 0.002), ("dX_mm", 0.01), ("dY_mm", 0.01),
+                                  ("dZ_mm", 0.01)):
+                    s = max(s, abs(x.channels[p + ch] - y.channels[p + ch]) / noise)
+        if s > score:
+            best, score = name, s
+    if not best or score < 1.0:
+        return "none of the bundled tests moves a wheel channel measurably"
+    note = " (this fit has such a test: fit more of its channels or a wider range)" if best in used else ""
+    return f"{best} (test_sequences/{best}.yaml){note}"
+
+
+def _write_outputs(problem, out: Path, result, history, values, compare_report, plots) -> dict:
+    import csv
+    files = {}
+    (out / "fit.json").write_text(json.dumps(result, indent=1, allow_nan=False, default=_jsonable) + "\n")
+    files["fit.json"] = str(out / "fit.json")
+    with open(out / "parameters.csv", "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["name", "unit", "nominal", "low", "high", "value", "ci95_low", "ci95_high", "identifiable",
+                    "note"])
+        for p in result["parameters"]:
+            w.writerow([p["name"], p["unit"], repr(p["nominal"]), repr(p["low"]), repr(p["high"]), repr(p["value"]),
+                        "" if p["ci_low"] is None else repr(p["ci_low"]),
+                        "" if p["ci_high"] is None else repr(p["ci_high"]), str(p["identifiable"]).lower(),
+                        "; ".join(x for x in (p.get("reason", ""), ("pin it with: " + p["pin"]) if p.get("pin") else "")
+                                  if x)])
+    files["parameters.csv"] = str(out / "parameters.csv")
+    names = result["correlation"]["names"]
+    with open(out / "correlation.csv", "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow([""] + names)
+        for n, row in zip(names, result["correlation"]["matrix"]):
+            w.writerow([n] + [repr(v) for v in row])
+    with open(out / "residuals.csv", "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["test", "channel", "samples", "rms", "noise", "noise_given", "rms_over_noise"])
+        for r in result["residual_table"]:
+            w.writerow([r["test"], r["channel"], r["samples"], repr(r["rms"]), repr(r["noise"]),
+                        str(r["noise_given"]).lower(), repr(r["rms_over_noise"])])
+    cols = list(dict.fromkeys(k for h in history for k in h))
+    with open(out / "history.csv", "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(cols)
+        for h in history:
+            w.writerow([repr(h[c]) if isinstance(h.get(c), float) else h.get(c, "") for c in cols])
+    for k in ("correlation.csv", "residuals.csv", "history.csv"):
+        files[k] = str(out / k)
+    text = fitted_model_text(problem, values)
+    (out / "model.yaml").write_text(text)
+    files["model.yaml"] = str(out / "model.yaml")
+    if compare_report:
+        files["compare"] = _before_after(problem, out, plots)
+    return files
+
+
+def _jsonable(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(type(o).__name__)
+
+
+def _before_after(problem, out: Path, plots: bool) -> list:
+    """Each test re-run on the nominal and on the fitted model, compared with the measurement."""
+    from ..kc.run import run_sequence
+    from ..model.model import load_model
+    from ..report.compare import compare, measured_source, run_source, write_compare
+    fitted = load_model(out / "model.yaml")
+    done = []
+    for t in problem.tests:
+        runs = {}
+        for tag, m in (("nominal", problem.model), ("fitted", fitted)):
+            d = out / "runs" / f"{t.name}-{tag}"
+            run_sequence(t.sequence, model=m, out_dir=d, force=True, mcap=False, rerun=None, plots=False,
+                         progress=False)
+            runs[tag] = run_source(d, label=tag)
+        meas = measured_source(t.measured.file, t.measured.map_file, label="measured",
+                               sides={w.name: w.side for w in t.measured.wheels})
+        if t.measured.dropped:  # the fit window: compare what was fitted
+            meas.rows = [r for r in meas.rows if r["label"] in {s.label for s in t.sequence.steps()}]
+            meas.dropped = dict(t.measured.dropped)
+        cmp = compare([meas, runs["nominal"], runs["fitted"]])
+        write_compare(cmp, out / "compare" / t.name, plots=plots)
+        done.append(str(out / "compare" / t.name))
+    return done
+
+
+# ------------------------------------------------------------------------------------------------
+# the fitted model as a YAML file
+# ------------------------------------------------------------------------------------------------
+def fitted_model_text(problem: FitProblem, values) -> str:
+    """The base model's YAML with the fitted values written in: hardpoints moved, the scaled
+    bushings' curves given a ``scale``, the spring rods' axial curves scaled, preloads offset.
+    A runnable model file (``virtual-kc run --model``); a header says what was fitted."""
+    import yaml
+    m = problem.model
+    if not m.source_text or "corners" in (parse_yaml_text(m.source_text, m.file) or {}):
+        raise ValueError("the fitted model can be written for a model in one YAML file (not an axle of corner "
+                         "files): write the corner's parameters by hand from parameters.csv")
+    data = _plain(parse_yaml_text(m.source_text, m.file))
+    types = data.get("bushing_types", {})
+    for f, v in zip(problem.factors, values):
+        v = float(v)
+        if f.kind == "hardpoint":
+            p, axis = f.target
+            xyz = list(data["hardpoints"][p])
+            xyz[axis] = float(xyz[axis]) + v
+            data["hardpoints"][p] = xyz
+        elif f.kind == "bushing_rate":
+            if v == 1.0:
+                continue
+            for bn in f.target:
+                b = _bushing_entry(data, bn)
+                stiff = b["stiffness"]
+                if isinstance(stiff, str):
+                    if stiff not in types:
+                        raise ValueError(f"bushing {bn!r}: the shorthand stiffness {stiff!r} cannot be scaled; "
+                                         "give it a bushing type")
+                    stiff = json.loads(json.dumps(types[stiff]))
+                else:
+                    stiff = json.loads(json.dumps(stiff))
+                for d in f.directions:
+                    c = stiff.get(d)
+                    if c is None:
+                        continue
+                    if isinstance(c, (int, float)):
+                        stiff[d] = {"type": "linear", "rate": float(c) * v}
+                    elif isinstance(c, dict):
+                        c["scale"] = float(c.get("scale", 1.0)) * v
+                    else:
+                        raise ValueError(f"bushing {bn!r}: the curve {c!r} in {d} cannot be scaled")
+                b["stiffness"] = stiff
+        elif f.kind == "rod_rate":
+            if v == 1.0:
+                continue
+            rod = data["spring_rods"][f.target[0]]
+            ax = rod["axial"]
+            rod["axial"] = ({"type": "linear", "rate": float(ax) * v} if isinstance(ax, (int, float))
+                            else {**ax, "scale": float(ax.get("scale", 1.0)) * v})
+        elif f.kind == "rod_preload":
+            if v == 0.0:
+                continue
+            rod = data["spring_rods"][f.target[0]]
+            pre = rod.get("preload") or {"force_N": 0.0}
+            if "force_N" not in pre:
+                raise ValueError(f"spring rod {f.target[0]!r}: a preload given as a length cannot be offset in N")
+            rod["preload"] = {**pre, "force_N": float(pre["force_N"]) + v}
+        else:
+            raise ValueError(f"a fitted {f.kind} factor cannot be written into the model file")
+    data["name"] = f"{data.get('name', 'model')}_fitted"
+    lines = [f"# Fitted by `virtual-kc fit {Path(problem.file).name}` from {Path(m.file).name}.",
+             "# Parameters (name = value):"]
+    lines += [f"#   {f.name} = {float(v)!r}" for f, v in zip(problem.factors, values)]
+    lines += ["# See fit.json and parameters.csv beside this file for the intervals and identifiability.", ""]
+    return "\n".join(lines) + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110)
+
+
+def _bushing_entry(data, name):
+    bus = data.get("bushings")
+    if isinstance(bus, dict) and name in bus:
+        return bus[name]
+    raise ValueError(f"bushing {name!r} is not written in the model file (a generated element)")
+
+
+def _plain(o):
+    if isinstance(o, dict):
+        return {str(k): _plain(v) for k, v in o.items()}
+    if isinstance(o, list):
+        return [_plain(v) for v in o]
+    return o
+
+
+__all__ = ["FitProblem", "FitSource", "FitTest", "FitOutcome", "FitEvaluator", "FitOutputError", "load_fit",
+           "fit_from_text", "fit_from_source", "run_fit", "estimate_noise", "fitted_model_text", "residual_table",
+           "SerialEngine", "DaskEngine"]
