@@ -42,6 +42,9 @@ TEST_KEYS = ("file", "map", "channels", "noise", "samples", "name")
 OBJECTIVES = ("channels", "gradients", "both")
 DEFAULT_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
 IDENTIFIABLE_CORRELATION = 0.95
+LOADED_NOISE_FRACTION = 0.1
+"""A parameter is loaded by the tests when moving it over its whole range changes the weighted
+residual vector by more than this (in noise units): else it is held at nominal and flagged."""
 PIN_SEQUENCES = ("bounce", "lateral", "longitudinal_braking", "longitudinal_traction", "aligning_torque", "steer")
 """The bundled tests a fit may recommend to pin a parameter it could not identify."""
 
@@ -265,7 +268,7 @@ def estimate_noise(y, x=None) -> float:
             w = (x[i + 1] - x[i]) / span
             e = y[i] - (w * y[i - 1] + (1.0 - w) * y[i + 1])
             terms.append(e * e / (1.0 + w * w + (1.0 - w) ** 2))
-        k = max(j, k + 1)
+        k = j + 1  # the next branch starts after the reversal (a loop may jump there: friction)
     if len(terms) < 3:
         return floor
     return max(math.sqrt(float(np.mean(terms))), floor)
@@ -290,9 +293,12 @@ class FitEvaluator:
         self._warm = [[None] * len(p) for p in self.plans]
         self.evaluations = 0
 
-    def simulate(self, values):
+    def simulate(self, values, keep: bool = True):
         """``(per test {channel: array}, per test rows, message)``; message is "" when every
-        sample converged, else why not (then the channels are None)."""
+        sample converged, else why not (then the channels are None). Each sample starts from the
+        same sample of the last variant kept (``keep``: this one becomes it): a finite-difference
+        variant starts from its base point's states, so a parameter that changes nothing gives
+        exactly the base point's residuals."""
         from ..kc.stream import EQUILIBRIUM_TOLERANCE
         from .evaluate import solve_step
         self.evaluations += 1
@@ -312,7 +318,9 @@ class FitEvaluator:
                 res, _ = solve_step(m, load, self._warm[ti][j], prev)
                 if not res.converged or not res.equilibrium_error() <= EQUILIBRIUM_TOLERANCE:
                     return None, None, f"{t.name} sample {j + 1}: {res.message}"
-                prev = self._warm[ti][j] = res
+                prev = res
+                if keep:
+                    self._warm[ti][j] = res
                 ch = res.kc_channels
                 for c in cols:
                     if c not in ch:
@@ -327,9 +335,9 @@ class FitEvaluator:
             all_rows.append(rows)
         return out, all_rows, ""
 
-    def residuals(self, values) -> np.ndarray:
+    def residuals(self, values, keep: bool = True) -> np.ndarray:
         """The weighted residual vector (module docstring); NaN-free, or raises ValueError."""
-        sims, rows, msg = self.simulate(values)
+        sims, rows, msg = self.simulate(values, keep)
         if sims is None:
             raise ValueError(msg)
         return residual_vector(self.problem, sims, rows)
@@ -381,17 +389,27 @@ def residual_table(problem: FitProblem, sims) -> list:
 _WORKER_CACHE = {}
 
 
-def _worker_residuals(source: FitSource, batch) -> list:
-    """On a worker: the residuals of each variant of ``batch`` (None where it failed, with why)."""
+def _worker_residuals(source: FitSource, batch, base=None) -> list:
+    """On a worker: the residuals of each variant of ``batch`` (None where it failed, with why),
+    each started from ``base``'s states when given (a finite-difference batch)."""
     key = source.digest()
     ev = _WORKER_CACHE.get(key)
     if ev is None:
         _WORKER_CACHE.clear()
         ev = _WORKER_CACHE[key] = FitEvaluator(fit_from_source(source))
+    return _batch(ev, batch, base)
+
+
+def _batch(ev, batch, base) -> list:
+    if base is not None:
+        try:
+            ev.residuals(base)  # its states: where every variant of the batch starts
+        except ValueError as e:
+            return [(None, f"the base point did not solve: {e}")] * len(batch)
     out = []
     for v in batch:
         try:
-            out.append((ev.residuals(v), ""))
+            out.append((ev.residuals(v, keep=base is None), ""))
         except ValueError as e:
             out.append((None, str(e)))
     return out
@@ -404,14 +422,8 @@ class SerialEngine:
         self.evaluator = FitEvaluator(problem)
         self.workers = 1
 
-    def map(self, batch) -> list:
-        out = []
-        for v in batch:
-            try:
-                out.append((self.evaluator.residuals(v), ""))
-            except ValueError as e:
-                out.append((None, str(e)))
-        return out
+    def map(self, batch, base=None) -> list:
+        return _batch(self.evaluator, batch, base)
 
     def close(self):
         pass
@@ -436,10 +448,10 @@ class DaskEngine:
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})) or (workers or 1))
         self._src = self.client.scatter(self.source, broadcast=True)
 
-    def map(self, batch) -> list:
+    def map(self, batch, base=None) -> list:
         n = self.workers
         chunks = [list(batch[i::n]) for i in range(n) if batch[i::n]]
-        futures = [self.client.submit(_worker_residuals, self._src, c, pure=False) for c in chunks]
+        futures = [self.client.submit(_worker_residuals, self._src, c, base, pure=False) for c in chunks]
         res = self.client.gather(futures)
         out = [None] * len(batch)
         for i, r in enumerate(res):
@@ -485,10 +497,10 @@ class _Objective:
         p[self.active] = self.lo[self.active] + np.asarray(z, float) * (self.hi - self.lo)[self.active]
         return p
 
-    def _eval(self, zs):
+    def _eval(self, zs, base=None):
         todo = [z for z in zs if z.tobytes() not in self.cache]
         if todo:
-            res = self.engine.map([self.values(z) for z in todo])
+            res = self.engine.map([self.values(z) for z in todo], None if base is None else self.values(base))
             self.evals += len(todo)
             for z, (r, msg) in zip(todo, res):
                 self.cache[z.tobytes()] = (r, msg)
@@ -514,7 +526,7 @@ class _Objective:
             zi[i] += h
             hs.append(h)
             zs.append(zi)
-        res = self._eval(zs)
+        res = self._eval(zs, base=z)
         J = np.empty((len(r0), len(z)))
         for i, ((r, msg), h) in enumerate(zip(res, hs)):
             if r is None:
@@ -563,8 +575,10 @@ def run_fit(problem: FitProblem, *, out_dir=None, backend: str = "local", worker
         probe = _Objective(problem, engine, np.arange(n), say, [], 0, lambda o: None)
         J0 = probe.jac(z_nom)
         r_nom = probe.fun(z_nom)
+        # a parameter whose whole range moves the weighted residuals by less than a tenth of the
+        # noise is loaded by no test (what is left is the solver's tolerance, not a signal)
         norms = np.linalg.norm(J0, axis=0)
-        loaded = norms > 1e-6 * max(float(norms.max()), 1e-300)
+        loaded = norms > LOADED_NOISE_FRACTION
         active = np.flatnonzero(loaded)
         evals = probe.evals
         if not len(active):
