@@ -14,8 +14,18 @@ from setuptools.command.develop import develop as _develop
 from setuptools.command.install_lib import install_lib as _install_lib
 
 PACKAGE = "virtual_kc"
-# Keep in sync with package.xml and virtual_kc/__init__.py (tests/test_install_layout.py checks).
-VERSION = "0.1.0"
+
+
+def _package_xml_version():
+    """The version in package.xml: the one source of the package's version (virtual_kc/__init__.py
+    reads the same file, or this build's metadata where package.xml is not beside the package)."""
+    import re
+    here = os.path.dirname(os.path.abspath(__file__))
+    with open(os.path.join(here, "package.xml"), encoding="utf-8") as f:
+        return re.search(r"<version>\s*([^<\s]+)\s*</version>", f.read()).group(1)
+
+
+VERSION = _package_xml_version()
 
 
 def _yaml_files(folder):

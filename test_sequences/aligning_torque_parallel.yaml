@@ -10,7 +10,7 @@ description: >
   Moment about Z at both contact patches, the same in the vehicle frame, -200 to +200 N*m and
   back, static wheel loads held (4709 N per wheel), rack held.
 model: double_wishbone_axle.yaml
-applies_to: ["*axle*"]         # axle models (two wheels); the single-corner tests are the plain ones
+requires: {left_right_wheels: true}   # an axle of one left and one right wheel, whatever its file is called
 reports:
   - aligning_torque_steer
 base:

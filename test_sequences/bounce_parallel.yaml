@@ -10,7 +10,7 @@ description: >
   Parallel wheel travel of both wheels, -60 mm (rebound) to +60 mm (bump) and back, imposed at the
   contact patches by stiff wheel pads (displacement control).
 model: double_wishbone_axle.yaml
-applies_to: ["*axle*"]         # axle models (two wheels); the single-corner tests are the plain ones
+requires: {left_right_wheels: true}   # an axle of one left and one right wheel, whatever its file is called
 reports:
   - bump_steer                 # toe-in per m of bump, deg/m (per wheel)
   - camber_gain                # camber per m of bump, deg/m

@@ -11,7 +11,7 @@ description: >
   Lateral force at both contact patches in opposite directions (outward -4 to +4 kN and back),
   static wheel loads held (4709 N per wheel).
 model: double_wishbone_axle.yaml
-applies_to: ["*axle*"]         # axle models (two wheels); the single-corner tests are the plain ones
+requires: {left_right_wheels: true}   # an axle of one left and one right wheel, whatever its file is called
 reports:
   - lateral_steer
   - lateral_camber

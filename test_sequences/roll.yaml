@@ -13,7 +13,7 @@ description: >
   Opposed wheel travel, -50 mm to +50 mm on the left pad and +50 to -50 mm on the right one and
   back (displacement control at both contact patches), static loads held by the spring preloads.
 model: double_wishbone_axle.yaml
-applies_to: ["*axle*"]         # axle models (two wheels); the single-corner tests are the plain ones
+requires: {left_right_wheels: true}   # an axle of one left and one right wheel, whatever its file is called
 reports:
   - roll_stiffness             # roll moment per deg of roll, N*m/deg
   - bar_roll_stiffness         # the part of it the anti-roll bar carries, N*m/deg (per bar)

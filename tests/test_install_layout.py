@@ -126,14 +126,18 @@ def test_python_package_installed(ws):
 
 
 def test_versions_agree(ws):
+    """package.xml is the one source of the version: setup.py and virtual_kc/__init__.py write
+    none of their own, the install's metadata carries it, and the installed package (where
+    package.xml is not beside it) reports it."""
     xml_version = ET.parse(REPO / "package.xml").getroot().findtext("version")
-    setup_version = re.search(r'^VERSION = "([^"]+)"', (REPO / "setup.py").read_text(), re.M).group(1)
-    assert xml_version == setup_version
+    for f in (REPO / "setup.py", REPO / PKG / "__init__.py"):
+        assert not re.search(r'(VERSION|__version__)\s*=\s*["\']', f.read_text()), f"{f}: a version of its own"
     meta = list(ws["install"].glob("lib/python3*/*-packages/*.egg-info/PKG-INFO"))
     assert meta and f"Version: {xml_version}" in meta[0].read_text()
-    init = (REPO / PKG / "__init__.py").read_text()
-    m = re.search(r'^__version__\s*=\s*["\']([^"\']+)["\']', init, re.M)
-    assert m and m.group(1) == xml_version
+    r = _sourced(ws, "cd / && python3 -c 'import virtual_kc; print(virtual_kc.__file__, virtual_kc.__version__)'")
+    assert r.returncode == 0, r.stderr
+    where, version = r.stdout.split()
+    assert str(ws["install"]) in where and version == xml_version
 
 
 def test_installed_rig_help(ws):

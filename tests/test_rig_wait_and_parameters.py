@@ -185,7 +185,8 @@ def test_parameters_show_the_settings_in_effect_and_rate_and_hold_take_effect(tm
         "out": str(run_dir), "rate": 1000.0, "hold": True, "no_rerun": True,  # parameter
         "exaggerate": 5.0, "wait_for_subscribers": 0, "no_mcap": False,      # defaults
         "rerun": "file", "on_failure": "stop", "force": False, "debug": False,
-        "live": False, "wheel_pad": False, "geometry_rate": 20.0}                 # the live rig's (issue 17)
+        "live": False, "wheel_pad": False, "geometry_rate": 20.0,                 # the live rig's (issue 17)
+        "set": ""}                                                                # --set (issue 26)
     assert [r["name"] for r in refused] == read_only
     for r in refused:
         assert not r["successful"] and r["reason"] == f"Trying to set a read-only parameter: {r['name']}.", r

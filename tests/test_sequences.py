@@ -55,8 +55,8 @@ def test_bundled_sequence_runs_on_every_suspension_it_applies_to(seq_name):
     ran = 0
     for mname in MODELS:
         m = model(mname)
-        if not seq.applies(m):
-            with pytest.raises(ConfigError, match="applies_to"):
+        if not seq.applies(m):  # by what the model has (requires:), or tied to named models (applies_to:)
+            with pytest.raises(ConfigError, match="applies_to" if not seq.missing(m) else "requires"):
                 seq.check_model(m)
             continue
         try:

@@ -364,8 +364,9 @@ def test_live_status_topic_is_warn_with_the_reason(tmp_path, ros_env):
         if sub.poll() is None:
             sub.kill()
     assert rig.returncode == 0, rig.stderr
+    # printed as `virtual-kc run` prints it, under the run's gradients
     assert [ln for ln in rig.stdout.splitlines() if "WARNING" in ln] == [
-        "rig: " + summary_line(json.loads((tmp_path / "run" / "summary.json").read_text(encoding="utf-8")))]
+        "  " + summary_line(json.loads((tmp_path / "run" / "summary.json").read_text(encoding="utf-8")))]
     assert sub.returncode == 0, err
     steps = [ln for ln in out.splitlines() if ln.startswith("step ")]
     warnings = _row(tmp_path / "run", 2)["warnings"]

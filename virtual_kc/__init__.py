@@ -11,7 +11,30 @@ The names below are imported on first use, so that ``import virtual_kc.ros.rig``
 ``rig --help``) does not pay for numpy, scipy and the compiled solver before it needs them.
 """
 
-__version__ = "0.1.0"
+
+
+def _version() -> str:
+    """The package version: package.xml's ``<version>`` (its one source) in a source checkout or
+    an editable install, else the installed distribution's (setup.py took it from package.xml)."""
+    import re
+    from pathlib import Path
+
+    try:
+        text = (Path(__file__).resolve().parents[1] / "package.xml").read_text(encoding="utf-8")
+        m = re.search(r"<name>\s*virtual_kc\s*</name>.*?<version>\s*([^<\s]+)\s*</version>", text, re.S)
+        if m:
+            return m.group(1)
+    except OSError:
+        pass
+    try:
+        from importlib.metadata import version
+
+        return version("virtual_kc")
+    except Exception:  # noqa: BLE001 - not installed: still importable
+        return "unknown"
+
+
+__version__ = _version()
 
 _LAZY = {
     "load_model": "virtual_kc.model", "SuspensionModel": "virtual_kc.model",

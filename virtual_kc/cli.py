@@ -1,10 +1,12 @@
 """``virtual-kc``: the umbrella command line of virtual_kc (no ROS needed for run and validate).
 
     virtual-kc run --sequence S [--model M] [--out DIR] [--force] [--on-failure stop|continue]
-                   [--no-mcap] [--no-rerun] [--exaggerate N] [--debug]
+                   [--set NAME=VALUE ...] [--no-mcap] [--no-rerun] [--exaggerate N] [--debug]
     virtual-kc validate FILE [FILE ...] [--kind model|sequence]
     virtual-kc modes --model M [--sequence S [--step LABEL] [--every-step]] [--out DIR] ...
     virtual-kc study STUDY [--out DIR] [--workers N | --scheduler ADDRESS | --serial] [--resume]
+                     [--set NAME=VALUE ...]
+    virtual-kc --version
     virtual-kc export ...    (virtual_kc.recording.export)
     virtual-kc replay ...    (virtual_kc.ros.replay)
 
@@ -32,8 +34,14 @@ def _one_line(e: BaseException) -> str:
     return " ".join(str(e).split()) or type(e).__name__
 
 
+SET_HELP = ("override a base value or a sweep bound of the sequence (repeatable): Fz_N=4367, "
+            "Fz_N=design (the wheel load at design height), sweep.Fy_N.to=6000 (docs/sequences.md)")
+
+
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
     p = argparse.ArgumentParser(prog=PROG, description="virtual K&C rig for passenger-car suspensions")
+    p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = p.add_subparsers(dest="command", metavar="{run,validate,modes,study,export,replay}")
     r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
     r.add_argument("--sequence", "-s", required=True, help="test sequence: a path or a bundled name (e.g. lateral)")
@@ -42,7 +50,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="reuse an existing run folder (removes only run files)")
     r.add_argument("--on-failure", choices=("stop", "continue"), default="stop",
                    help="after a step that does not converge: stop the run (default) or go on")
-    r.add_argument("--no-mcap", action="store_true", help="do not record run.mcap")
+    r.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
+                   help=SET_HELP)
+    r.add_argument("--no-mcap", action="store_true", help="do not record the MCAP bag (bag/bag_0.mcap)")
     r.add_argument("--no-rerun", action="store_true", help="do not record run.rrd")
     r.add_argument("--no-plots", action="store_true", help="write no plots and no report.html (faster)")
     r.add_argument("--exaggerate", type=float, default=20.0, metavar="N",
@@ -79,6 +89,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="worker processes of the local Dask cluster (default: the usable cores)")
     eng.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
     eng.add_argument("--serial", action="store_true", help="no Dask: one chunk after the other in this process")
+    st.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
+                    help=SET_HELP + "; in a study: in every sequence that has NAME (design: the nominal model's)")
     st.add_argument("--resume", action="store_true", help="finish the study in --out, skipping the chunks written")
     st.add_argument("--no-plots", action="store_true", help="write no plots and no report.html")
     st.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
@@ -191,10 +203,13 @@ def _run_with(args, sides) -> int:
     if getattr(args, "own_process", False):
         freeze_start_up_objects()
 
+    from .kc.trim import parse_set
+
     out, rc = _guarded(args, lambda: run_sequence(
         args.sequence, model=args.model, out_dir=args.out, force=args.force, on_failure=args.on_failure,
         mcap=not args.no_mcap, rerun=None if args.no_rerun else "file", exaggerate=args.exaggerate,
-        progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes),
+        progress=progress, plots=not args.no_plots, side_processes=sides, modes=args.modes,
+        overrides=parse_set(args.overrides)),
         "the files written so far are closed and valid")
     if out is None:
         return rc
@@ -221,8 +236,15 @@ def _modes(args) -> int:
     return EXIT_OK
 
 
-def _print_outcome(out) -> None:
-    print(f"{out.sequence} on {out.model}: {out.converged}/{out.planned} steps converged ({out.status})")
+def _print_outcome(out, prefix: str = "") -> None:
+    """What ``virtual-kc run`` (and the rig, with ``prefix`` "rig: ") prints after a run."""
+    print(f"{prefix}{out.sequence} on {out.model}: {out.converged}/{out.planned} steps converged ({out.status})")
+    from .kc.rows import static_load_text
+    sl = out.summary.get("static_load") or {}
+    if sl:
+        print(f"  {static_load_text(out.summary)}")
+        if sl.get("warning"):
+            print(f"  WARNING: {sl['warning']}")
     for key, g in sorted((out.summary.get("gradients") or {}).items()):
         if g.get("groups"):
             vals = ", ".join(f"{','.join(f'{b}={e[b]:g}' for b in g['by'])}: "
@@ -255,8 +277,9 @@ def _study(args) -> int:
 
     def call():
         from .study.engine import run_study
+        from .kc.trim import parse_set
         return run_study(args.study, out_dir=args.out, backend=backend, workers=args.workers,
-                         scheduler=args.scheduler, resume=args.resume,
+                         scheduler=args.scheduler, resume=args.resume, overrides=parse_set(args.overrides),
                          progress={"auto": None, "on": True, "off": False}[args.progress], report=not args.no_plots)
 
     out, rc = _guarded(args, call, "the chunks written so far are kept (finish with --resume --out DIR)",

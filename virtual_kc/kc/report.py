@@ -841,6 +841,27 @@ def _axle_tables(summary) -> str:
     return "".join(out)
 
 
+def _trim_rows(s) -> str:
+    """Table rows: the static wheel load held (and where it came from), its warning, and the
+    command line's ``--set`` overrides."""
+    from .rows import static_load_text
+    seq = s.get("sequence") or {}
+    out = []
+    line = static_load_text(s)
+    if line:
+        out.append(f"<tr><th>static load</th><td>{html.escape(line[len('static load '):])}</td></tr>")
+        warn = (s.get("static_load") or {}).get("warning")
+        if warn:
+            out.append(f"<tr><th>static load warning</th><td class='bad'>WARNING: {html.escape(warn)}</td></tr>")
+    elif "wheel_travel_mm" in [n.split(".")[-1] for n in seq.get("inputs") or []]:
+        out.append("<tr><th>static load</th><td>wheel travel imposed (displacement control): the wheel load is "
+                   "the pad force, the spring preloads hold it at zero travel</td></tr>")
+    if seq.get("overrides"):
+        out.append("<tr><th>--set</th><td>" + html.escape(", ".join(f"{o['name']}={o['value']}"
+                                                                    for o in seq["overrides"])) + "</td></tr>")
+    return "".join(out)
+
+
 def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, geometry_text):
     """The pieces of ``report.html`` in order (one per plot, one per step of the solver table)."""
     s = summary
@@ -862,6 +883,7 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
            f"<tr><th>expected</th><td>{html.escape(seq.get('expect', ''))} "
            f"({'met' if s.get('expectation_met') else 'NOT met'})</td></tr>"
            f"<tr><th>started</th><td>{html.escape(str(run.get('started')))}</td></tr>"
+           + _trim_rows(s) +
            f"<tr><th>solver</th><td>total {_num((s.get('solver') or {}).get('total_solve_ms'), 4)} ms, "
            f"max {_num((s.get('solver') or {}).get('max_iterations'))} iterations per step</td></tr></table>")
     if st.get("failures"):

@@ -383,6 +383,8 @@ class SummaryBuilder:
             self.ackermann = Tracker(ack)
         else:
             self.ackermann = None
+        self.static = meta.get("static_load")  # the static step's dZ per wheel: see _static_load_meta
+        self.static_row = None
         self.warned = 0  # steps with validity warnings
         self.warning_kinds = {}
         self.warned_steps = []  # the first WARNINGS_LISTED of them
@@ -412,6 +414,10 @@ class SummaryBuilder:
                                   "load_fraction": float(r["load_fraction"]) if r.get("load_fraction") else None})
             return
         self.n_conv += 1
+        if self.static is not None and self.static_row is None and _at_base(r, self.static["base"]):
+            self.static_row = {"step": int(r["step"]), "label": r["label"],
+                               **{w["column"]: parse(r[w["column"]]) for w in self.static["wheels"]
+                                  if w["column"] in r}}
         if self.ackermann is not None:
             self.ackermann.add(r)
         for g in self._g:
@@ -478,8 +484,53 @@ class SummaryBuilder:
             **({"ackermann": self.ackermann.result()} if self.ackermann is not None else {}),
             "warnings": {"steps": self.warned, "by_kind": dict(self.warning_kinds),
                          "first_steps": [dict(w) for w in self.warned_steps]},
+            **({"static_load": static_load_summary(self.static, self.static_row)} if self.static else {}),
         }
         return _clean(summary)
+
+
+def _at_base(r: dict, base: dict) -> bool:
+    """True when the row's inputs are all at their base values (the static step)."""
+    for k, v in base.items():
+        if k not in r:
+            return False
+        x = parse(r[k])
+        if not abs(x - v) <= 1e-9 * max(1.0, abs(v)):
+            return False
+    return True
+
+
+def static_load_summary(static: dict, row) -> dict:
+    """``summary.json``'s ``static_load``: the load held, its source, the static step's wheel
+    travel from design height per wheel, and the warning when one is beyond the limit."""
+    loads = static["Fz_N"]
+    out = {"Fz_N": dict(loads), "source": static["source"], "limit_mm": static["limit_mm"],
+           **({"design_loads_N": dict(static["design_loads_N"])} if "design_loads_N" in static else {}),
+           "step": None, "dZ_mm": {}, "warning": None}
+    if row is None:
+        return out
+    out["step"] = row["label"]
+    out["dZ_mm"] = {w["name"]: row[w["column"]] for w in static["wheels"] if w["column"] in row}
+    far = [(n, dz) for n, dz in out["dZ_mm"].items() if abs(dz) > static["limit_mm"]]
+    if far:
+        what = ", ".join(f"{n} {abs(dz):.2f} mm in {'bump' if dz > 0 else 'rebound'}" for n, dz in far)
+        load = " and ".join(f"{v:.6g} N" if n == "Fz_N" else f"{n} {v:.6g} N" for n, v in loads.items())
+        text = f"the static load {load} puts {what}"
+        if static["source"] != "design":
+            text += f"; `{static['option']}` tests at design height"
+        out["warning"] = text
+    return out
+
+
+def static_load_text(summary) -> str:
+    """One line on the static load a run held ("" when it holds none): the load and its source."""
+    sl = (summary or {}).get("static_load")
+    if not sl:
+        return ""
+    load = ", ".join(f"{n} = {v:.6g} N" for n, v in sl["Fz_N"].items())
+    why = {"design": "design: the load the spring preloads hold at zero wheel travel",
+           "--set": "set on the command line (--set)", "sequence": "the sequence's base"}[sl["source"]]
+    return f"static load {load} ({why})"
 
 
 def summary_from_rows(rows, meta: dict) -> dict:
@@ -598,7 +649,9 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                      "base": {n: sequence.base_value(n) for n in sequence.inputs},
                      "parameters": {p.name: {"kind": p.kind, **{k: (list(v) if isinstance(v, tuple) else v)
                                                                for k, v in p.options.items()}}
-                                    for p in sequence.parameters.values()}},
+                                    for p in sequence.parameters.values()},
+                     **({"overrides": [{"name": n, "value": v} for n, v in sequence.overrides]}
+                        if getattr(sequence, "overrides", ()) else {})},
         "model": {"name": model.name, "file": model.file, "side": model.side, "side_sign": side,
                   "n_unknowns": int(model.n_unknowns), "design_geometry": _design_geometry(model),
                   **({"wheels": [{"name": w.name, "side": w.side} for w in model.wheels],
@@ -610,12 +663,35 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                      else {})},
         "run": {"dir": str(run_dir) if run_dir is not None else None, "started": started,
                 "on_failure": on_failure, "virtual_kc": __version__, "solver_options": options or {}},
+        **({"static_load": sl} if (sl := _static_load_meta(model, sequence)) else {}),
         "planned_steps": sequence.n_steps,
         "on_failure": on_failure,
         "gradients": [g for r in sequence.reports for g in resolve_all(r, sequence, model)],
         "notes": list(notes),
     }
     return _clean(meta)
+
+
+def _static_load_meta(model, sequence):
+    """What the summary needs to say which static wheel load a force-controlled run held and how
+    far its static step stands from design height (None when the sequence holds no ``Fz_N`` in
+    its base, or imposes wheel travel): the base ``Fz_N`` inputs, where they came from (the
+    sequence, ``--set``, or ``design``), the base state that identifies the static step, and each
+    wheel's ``dZ_mm`` column."""
+    from .sequence import split_input
+    from .trim import OPTION, RIDE_HEIGHT_LIMIT_MM
+    loads = {n: float(v) for n, v in sequence.base.items() if split_input(n)[1] == "Fz_N"}
+    if not loads or sequence.displacement_control:
+        return None
+    overridden = {n for n, _ in getattr(sequence, "overrides", ())}
+    design = getattr(sequence, "design_loads", None)
+    source = "design" if design else ("--set" if overridden & set(loads) else "sequence")
+    return {"Fz_N": loads, "source": source,
+            **({"design_loads_N": dict(design)} if design else {}),
+            "base": {n: sequence.base_value(n) for n in sequence.inputs},
+            "wheels": [{"name": w.name if model.is_axle else "the wheel", "column": model.channel_prefix(w) + "dZ_mm"}
+                       for w in model.wheels],
+            "limit_mm": RIDE_HEIGHT_LIMIT_MM, "option": OPTION}
 
 
 def _bars_ideal(model):
@@ -683,4 +759,4 @@ def _design_geometry(model):
 
 __all__ = ["row_of", "cached_row", "remember_row", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
            "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary", "write_text_parts",
-           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN"]
+           "run_meta", "static_load_summary", "static_load_text", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN"]

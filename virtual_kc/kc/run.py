@@ -260,7 +260,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
                  extra_sinks=(), mcap: bool = True, rerun="file", rerun_address=None, exaggerate: float = 20.0,
                  progress=None,
                  plots: bool = True, solver_options=None, runs_root="runs",
-                 side_processes=False, modes: bool = False) -> RunOutcome:
+                 side_processes=False, modes: bool = False, overrides=()) -> RunOutcome:
     """Run a test sequence and write its run folder (see the module docstring).
 
     ``sequence_path_or_obj``: a sequence file name/path or a :class:`Sequence`. ``model``: None
@@ -277,7 +277,8 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     rendering use the other CPU core (the ``rig`` and ``virtual-kc run`` do; the same files), or
     the list :func:`start_side_processes` returned earlier. The run closes them. ``modes``: every
     step also reports its natural frequencies as channels (:data:`virtual_kc.kc.modes.MODE_CHANNELS`;
-    the model needs masses, docs/modes.md).
+    the model needs masses, docs/modes.md). ``overrides``: ``--set`` pairs ``(name, value text)``
+    (:func:`virtual_kc.kc.trim.apply_overrides`), recorded in the metadata and the report.
 
     Raises :class:`~virtual_kc.errors.ConfigError` (bad sequence/model) and OutputExistsError
     before anything runs; KeyboardInterrupt and RunTerminated after closing every sink. A failed
@@ -287,15 +288,21 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     if on_failure not in ON_FAILURE:
         raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
     seq = sequence_path_or_obj if isinstance(sequence_path_or_obj, Sequence) else load_sequence(sequence_path_or_obj)
+    from .trim import apply_overrides, resolve_design
+    seq = apply_overrides(seq, overrides)
     mdl = resolve_model(model, seq)
     seq.check_model(mdl)
+    seq = resolve_design(seq, mdl)  # Fz_N: design -> the model's wheel load at design height
     if modes:
         from .modes import _require_masses
         _require_masses(mdl)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(seq.name, runs_root)
     _prepare_dir(run_dir, force)
     write_model_files(run_dir, mdl)
-    _copy_text(run_dir / "sequence.yaml", seq.text, seq.file)
+    text = seq.text
+    if seq.overrides:  # the copy says how the run changed it (summary.json and the report say it too)
+        text = "".join(f"# run with --set {n}={v}\n" for n, v in seq.overrides) + text
+    _copy_text(run_dir / "sequence.yaml", text, seq.file)
 
     notes = []
     started = datetime.now().astimezone().isoformat(timespec="seconds")

@@ -154,6 +154,11 @@ def load_case(model, sequence: Sequence, inputs, load_at) -> LoadCase:
     return LoadPlan(model, sequence).load_case(inputs, load_at)
 
 
+def _resolve_design(seq, model):
+    from .trim import resolve_design as resolve
+    return resolve(seq, model)
+
+
 def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None,
                compliance: bool = True, modes: bool = False) -> Iterator[StepRecord]:
     """Solve ``sequence`` on ``model`` step by step, yielding a :class:`StepRecord` per step.
@@ -180,6 +185,7 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
     model = resolve_model(model, seq)
     seq.check_model(model)
+    seq = _resolve_design(seq, model)  # base Fz_N: design -> the model's wheel load at design height
     options = solver_options or SolverOptions()
     comp = _compliance_function() if compliance else None
     modal = None
@@ -201,6 +207,7 @@ def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: S
     seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
     model = resolve_model(model, seq)
     seq.check_model(model)
+    seq = _resolve_design(seq, model)  # base Fz_N: design -> the model's wheel load at design height
     return _results(seq.steps(), ModelVariants(model, seq), LoadPlan(model, seq), solver_options or SolverOptions(),
                     on_failure)
 

@@ -108,8 +108,16 @@ RESERVED_NAMES = ("step", "label", "phase", "direction", "converged", "iteration
                   "residual_Nmm", "solve_ms", "equilibrium_error", "load_fraction", "message", "load_at")
 EXPECT = ("convergence", "non_convergence")
 
-TOP_KEYS = ("name", "description", "model", "applies_to", "expect", "reports", "parameters", "base", "load_at",
-            "phases")
+TOP_KEYS = ("name", "description", "model", "applies_to", "requires", "expect", "reports", "parameters", "base",
+            "load_at", "phases")
+
+#: What a sequence may require of a model (``requires: {left_right_wheels: true, ...}``), checked
+#: against the model's structure, whatever its file is called: name -> (what it means, the test)
+REQUIREMENTS = MappingProxyType({
+    "left_right_wheels": "one left and one right wheel (an axle of two wheels)",
+    "rack": "a steering rack (a bushing connected to the rack)",
+    "anti_roll_bar": "an anti-roll bar (anti_roll_bars:)",
+})
 PHASE_KEYS = ("name", "description", "sweep", "steps", "set", "for_each", "up_down", "hold", "repeat",
               "from_rest", "load_at")
 SWEEP_KEYS = ("from", "to", "steps")
@@ -238,10 +246,19 @@ class Sequence:
     # input -> the field path of its first use in the file (e.g. "phases[1].sweep.rack_mm"), for
     # errors found later against a model
     input_paths: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    requires: tuple = ()  # names of REQUIREMENTS the model must meet (``requires:``)
+    # base inputs whose value is ``design`` (the wheel load at design height), until
+    # virtual_kc.kc.trim.resolve_design replaces them with the model's numbers (base holds NaN)
+    design: tuple = ()
+    overrides: tuple = ()  # the --set overrides applied, ((name, value as given), ...)
+    design_loads: object = None  # {wheel: N} once ``design`` was resolved against a model
 
     # -- expansion ----------------------------------------------------------------------------------
     def steps(self) -> list:
         """Every step of the run, in order, as :class:`StepSpec`."""
+        if self.design:
+            raise ValueError(f"{self.file}: {', '.join(self.design)}: design is a wheel load of a model: resolve it "
+                             "with virtual_kc.kc.trim.resolve_design(sequence, model) first")
         out = []
         for ph in self.phases:
             for st in _expand_phase(self, ph, len(out)):
@@ -250,7 +267,7 @@ class Sequence:
 
     @property
     def n_steps(self) -> int:
-        return len(self.steps())
+        return len(replace(self, design=()).steps()) if self.design else len(self.steps())
 
     def base_value(self, name: str) -> float:
         """The value of an input or parameter when the sequence does not set it otherwise."""
@@ -286,7 +303,15 @@ class Sequence:
         return ConfigError(self.file, self.model_line, "model", f"the model file {self.model!r}, which does not exist",
                            "a model file path or a bundled model name (" + ", ".join(bundled_names("config")) + ")")
 
+    def missing(self, model) -> tuple:
+        """The ``requires:`` entries ``model`` does not meet (their names), in file order."""
+        return tuple(r for r in self.requires if not _meets(model, r))
+
     def applies(self, model) -> bool:
+        """True when ``model`` meets the sequence's ``requires:`` and matches its ``applies_to``
+        (a sequence tied to named models); every other check is :meth:`check_model`'s."""
+        if self.missing(model):
+            return False
         if not self.applies_to:
             return True
         names = {Path(model.file).name, Path(model.file).stem, model.name}
@@ -294,6 +319,12 @@ class Sequence:
 
     def check_model(self, model) -> None:
         """Check that this sequence can run on ``model``; a ConfigError says why not."""
+        missing = self.missing(model)
+        if missing:
+            r = missing[0]
+            raise ConfigError(self.file, self.lines.get(f"requires.{r}"), f"requires.{r}",
+                              f"the model {model.name!r} ({model.file}), which has {_has_text(model, r)}",
+                              f"a model with {REQUIREMENTS[r]}")
         if not self.applies(model):
             raise ConfigError(self.file, self.lines.get("applies_to"), "applies_to",
                               f"the model {Path(model.file).name!r} ({model.name})",
@@ -328,8 +359,26 @@ class Sequence:
                                       "a model built in code (no YAML source)", "a model loaded from a file")
 
     def _uses_nonzero(self, name):
-        for st in self.steps():
+        for st in (replace(self, design=()) if self.design else self).steps():  # design: NaN, not name
             yield st.inputs.get(name, 0.0) != 0.0
+
+
+def _meets(model, requirement: str) -> bool:
+    if requirement == "left_right_wheels":
+        return model.left_right_wheels is not None
+    if requirement == "rack":
+        return any(b.side_a == "rack" for b in model.bushings)
+    return bool(model.anti_roll_bars)  # anti_roll_bar
+
+
+def _has_text(model, requirement: str) -> str:
+    """What ``model`` has instead of the requirement, for the error."""
+    if requirement == "left_right_wheels":
+        ws = ", ".join(f"{w.name} ({w.side})" for w in model.wheels)
+        return f"{len(model.wheels)} wheel{'s' if len(model.wheels) != 1 else ''}: {ws}"
+    if requirement == "rack":
+        return "no bushing connected to the rack"
+    return "no anti-roll bar"
 
 
 def _thin(values, n):
@@ -543,6 +592,19 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
         af = root.get("applies_to")
         applies_to = tuple(it.text("a model file name or pattern, e.g. double_wishbone*.yaml")
                            for it in af.list("a list of model file names or patterns", min_len=1))
+    requires = ()
+    if root.has("requires"):
+        rq = root.get("requires").mapping("a mapping of requirements to true, e.g. {left_right_wheels: true} ("
+                                         + ", ".join(REQUIREMENTS) + ")")
+        names = []
+        for k, v in rq.items():
+            k = str(k)
+            if k not in REQUIREMENTS:
+                raise v.error(f"the unknown requirement {k!r}",
+                              "one of " + ", ".join(REQUIREMENTS) + _did_you_mean(k, REQUIREMENTS))
+            if v.boolean("true (the model must have it) or false (it need not)"):
+                names.append(k)
+        requires = tuple(names)
     expect = root.get("expect", "convergence").text("convergence or non_convergence", choices=EXPECT)
 
     # parameters
@@ -557,8 +619,20 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
 
     # base state
     base = {}
+    design = ()
     if root.has("base"):
-        base = _input_mapping(root.get("base"), params, "a mapping of inputs held throughout, e.g. {Fz_N: 4709}")
+        bf = root.get("base").mapping("a mapping of inputs held throughout, e.g. {Fz_N: 4709} or {Fz_N: design}")
+        for k, v in bf.items():
+            n = _check_input_name(v, k, params)
+            if n == "Fz_N" and v.value == "design":
+                # the wheel load at design height: a number once the model is known (kc/trim.py)
+                design = ("Fz_N",)
+                base[n] = math.nan
+            elif n == "Fz_N" and isinstance(v.value, str):
+                raise v.error(f"the text {v.value!r}", "a finite number in N, or design (the wheel load the "
+                              "spring preloads hold at zero wheel travel)" + _did_you_mean(v.value, ["design"]))
+            else:
+                base[n] = _input_value(v, n, params)
     default_load_at = _load_at(root.get("load_at")) if root.has("load_at") else "contact_patch"
 
     # phases
@@ -590,7 +664,8 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
 
     lines, input_paths = _field_lines(root)
     seq = Sequence(name=name, description=description.strip(), file=file, text=text, model=model,
-                   model_path=model_path, applies_to=applies_to, expect=expect, reports=(),
+                   model_path=model_path, applies_to=applies_to, requires=requires, design=design,
+                   expect=expect, reports=(),
                    parameters=MappingProxyType(params), base=MappingProxyType(base), phases=tuple(phases),
                    inputs=inputs, load_points=tuple(load_points),
                    displacement_control=any(split_input(n)[1] == "wheel_travel_mm" for n in used),
@@ -623,6 +698,9 @@ def _field_lines(root: Field) -> tuple[dict, dict]:
     lines = {}
     if root.has("applies_to"):
         lines["applies_to"] = root.get("applies_to").line
+    if root.has("requires") and isinstance(root.get("requires").value, dict):
+        for k, v in root.get("requires").items():
+            lines[f"requires.{k}"] = v.line
     if root.has("parameters"):
         for pn, pf in root.get("parameters").items():
             lines[f"parameters.{pn}"] = pf.line
@@ -784,5 +862,5 @@ def _phase(pf: Field, params, default_load_at) -> Phase:
                  from_rest, load_at, pf.line)
 
 
-__all__ = ["INPUTS", "InputSpec", "input_spec", "split_input", "WHEEL_INPUT_KINDS", "Sequence", "Phase", "Sweep", "ExplicitStep", "ParameterSpec", "GradientRequest",
+__all__ = ["REQUIREMENTS", "INPUTS", "InputSpec", "input_spec", "split_input", "WHEEL_INPUT_KINDS", "Sequence", "Phase", "Sweep", "ExplicitStep", "ParameterSpec", "GradientRequest",
            "StepSpec", "load_sequence", "sequence_from_text", "sequence_from_data", "DEFAULT_MODEL"]

@@ -2,7 +2,7 @@
 
     rig --sequence lateral.yaml [--model M] [--out DIR] [--rate HZ] [--wait-for-subscribers N]
         [--hold] [--no-mcap] [--no-rerun] [--rerun file|spawn|connect ADDR|serve]
-        [--exaggerate N] [--on-failure stop|continue] [--force] [--debug]
+        [--exaggerate N] [--on-failure stop|continue] [--force] [--set NAME=VALUE ...] [--debug]
         [--ros-args -p sequence:=lateral.yaml -r __ns:=/front_left ...]
 
 rclpy is imported inside :func:`main`, never at module import, so ``rig --help`` works anywhere.
@@ -61,6 +61,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--on-failure", choices=("stop", "continue"), default=None,
                    help="what to do after a step fails to converge (default stop)")
     p.add_argument("--force", action="store_true", default=None, help="overwrite an existing run folder")
+    p.add_argument("--set", action="append", default=None, metavar="NAME=VALUE", dest="set",
+                   help="override a base value or a sweep bound of the sequence (repeatable): Fz_N=4367, "
+                        "Fz_N=design (the wheel load at design height), sweep.Fy_N.to=6000 (docs/sequences.md); "
+                        "as a parameter, separated by spaces: -p set:='Fz_N=4367 sweep.Fy_N.to=6000'")
     p.add_argument("--debug", action="store_true", default=None, help="tracebacks and debug logging")
     live = p.add_argument_group("live rig (docs/live_rig.md)")
     live.add_argument("--live", action="store_true", default=None,
@@ -85,6 +89,7 @@ PARAMETERS = {
     "no_rerun": (False, bool), "rerun": ("file", str), "exaggerate": (20.0, float),
     "on_failure": ("stop", str), "force": (False, bool), "debug": (False, bool),
     "live": (False, bool), "wheel_pad": (False, bool), "geometry_rate": (20.0, float),
+    "set": ("", str),
 }
 
 
@@ -124,6 +129,7 @@ def settings(args: argparse.Namespace, node=None) -> dict:
         "rerun": " ".join(args.rerun) if args.rerun else None, "exaggerate": args.exaggerate,
         "on_failure": args.on_failure, "force": args.force, "debug": args.debug,
         "live": args.live, "wheel_pad": args.wheel_pad, "geometry_rate": args.geometry_rate,
+        "set": " ".join(args.set) if args.set else None,
     }
     out = {}
     for name, (default, kind) in PARAMETERS.items():
@@ -134,6 +140,8 @@ def settings(args: argparse.Namespace, node=None) -> dict:
         if cli[name] is not None:
             value = cli[name]
         out[name] = _coerce(name, value, kind)
+    if out["live"] and out["set"]:
+        raise BadInput("--set changes a sequence: the live rig has none")
     if out["live"] and out["sequence"]:
         raise BadInput("--live takes its loads from the command topic: give --live or --sequence, not both")
     if not out["sequence"] and not out["live"]:
@@ -444,9 +452,13 @@ def run_rig(node, s: dict, *, joined: float | None = None,
                                                use_context)
     from virtual_kc.sinks.ros_sink import RosPublisherSink
 
+    from virtual_kc.kc.trim import apply_overrides, parse_set, resolve_design
+
     log = node.get_logger()
-    sequence = load_sequence(s["sequence"])
+    sequence = apply_overrides(load_sequence(s["sequence"]), parse_set((s.get("set") or "").split(), "set"))
     model = resolve_model(s["model"] or None, sequence)
+    sequence.check_model(model)
+    sequence = resolve_design(sequence, model)  # Fz_N: design -> the model's wheel load at design height
     n_steps = sequence.n_steps
     rate = s["rate"] or None
     ctx = PublishContext(namespace=node.get_namespace(), clock=StepClock.for_rate(rate))
@@ -485,9 +497,11 @@ def run_rig(node, s: dict, *, joined: float | None = None,
         print(f"{PROG}: {outcome.status or ('done' if rc == EXIT_OK else 'a step failed')}: "
               f"{outcome.solved}/{outcome.planned} steps, {len(outcome.failed)} failed; "
               f"run folder {outcome.run_dir}", flush=True)
-        from virtual_kc.kc.validity import summary_line
-        if summary_line(outcome.summary):  # converged steps outside the model's validity
-            print(f"{PROG}: {summary_line(outcome.summary)}", flush=True)
+        # then what `virtual-kc run` prints: the static load, the gradients, failures, notes, the
+        # validity line and the run folder
+        from virtual_kc.cli import _print_outcome
+        _print_outcome(outcome, prefix=f"{PROG}: ")
+        sys.stdout.flush()
         # The publishers outlive run_sequence (keep_publishers): a subscriber that matched while
         # the run folder was being written still gets the transient-local history; wait for it.
         if not s["wait_for_subscribers"] and not live["hold"]:

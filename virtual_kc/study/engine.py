@@ -188,7 +188,7 @@ def default_out_dir(name: str, root="runs") -> Path:
 
 def run_study(study, *, out_dir=None, backend: str = "local", workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, progress=None, report: bool = True,
-              log=None, runs_root="runs") -> StudyOutcome:
+              log=None, runs_root="runs", overrides=()) -> StudyOutcome:
     """Run a study (a :class:`Study` or a study file name/path) and write its folder.
 
     ``backend``: "local" (a LocalCluster of ``workers`` processes, default the usable cores),
@@ -199,7 +199,9 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     """
     t0 = time.perf_counter()
     if not isinstance(study, Study):
-        study = load_study(study)
+        study = load_study(study, overrides=overrides)
+    elif overrides:
+        raise ValueError("overrides: give the study by file name (its sequences are parsed with them)")
     if backend not in ("local", "scheduler", "serial"):
         raise ValueError(f"backend must be local, scheduler or serial, got {backend!r}")
     log = log or (lambda s: print(s, file=sys.stderr))
@@ -246,6 +248,8 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     from .analysis import analyse, write_outputs
     data = read_dataset(out_dir)
     summary = analyse(study, data, nominal)
+    if study.source.overrides:  # --set, as `virtual-kc run` records it
+        summary["overrides"] = [{"name": n, "value": v} for n, v in study.source.overrides]
     summary["engine"] = {"backend": used, "chunk_size": size, "chunks": len(bounds), "chunks_run": len(todo),
                          "chunks_skipped": skipped, "wall_s": time.perf_counter() - t0,
                          "compute_s": timing.get("compute_s"), "cluster_start_s": timing.get("cluster_start_s"),

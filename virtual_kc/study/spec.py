@@ -95,11 +95,13 @@ class StudySource:
     text: str
     file: str
     sources: tuple  # ((kind, name as written, resolved file, text), ...)
+    overrides: tuple = ()  # the --set pairs (name, value text), applied to every sequence that has the name
 
     @property
     def digest(self) -> str:
         h = hashlib.sha256()
-        for part in (self.text, self.file) + tuple(x for s in self.sources for x in s):
+        for part in (self.text, self.file) + tuple(x for s in self.sources for x in s) + tuple(
+                f"--set {n}={v}" for n, v in self.overrides):
             h.update(part.encode("utf-8"))
             h.update(b"\0")
         return h.hexdigest()
@@ -124,7 +126,7 @@ class Study:
 
 
 # ------------------------------------------------------------------------------------------------
-def load_study(path) -> Study:
+def load_study(path, overrides=()) -> Study:
     """Load and validate a study file (a path, or a bundled name such as ``hardpoint_tolerance``)."""
     from ..resources import bundled_names, resolve_resource
     try:
@@ -134,12 +136,16 @@ def load_study(path) -> Study:
                           "a study file path or a bundled study name (" + ", ".join(bundled_names("studies"))
                           + ")") from None
     text = p.read_text(encoding="utf-8")
-    return study_from_text(text, str(p))
+    return study_from_text(text, str(p), overrides=overrides)
 
 
-def study_from_text(text: str, file: str = "<text>", sources=None) -> Study:
+def study_from_text(text: str, file: str = "<text>", sources=None, overrides=()) -> Study:
     """Parse a study. ``sources``: the texts of its model and sequence files (a worker passes
-    :attr:`StudySource.sources`); None reads them from disk."""
+    :attr:`StudySource.sources`); None reads them from disk. ``overrides``: ``--set`` pairs
+    (:mod:`virtual_kc.kc.trim`), applied to every sequence of the study that has the name (each
+    name must be in one at least); ``design`` is the nominal model's wheel load at design height,
+    held for every variant."""
+    overrides = tuple(overrides or ())
     data = parse_yaml_text(text, file)
     given = {(k, n): (f, t) for k, n, f, t in sources} if sources is not None else None
     used = []
@@ -178,7 +184,7 @@ def study_from_text(text: str, file: str = "<text>", sources=None) -> Study:
     mfile, mtext = fetch("model", mname, mf)
     model = model_from_text(mtext, mfile)
 
-    evaluations = _evaluations(root.get("evaluate"), model, fetch, file, text)
+    evaluations = _evaluations(root.get("evaluate"), model, fetch, file, text, overrides)
     rod_parts = _rod_parts(model)
     factors = _factors(root.get("factors"), model, rod_parts)
     names = {}
@@ -199,12 +205,12 @@ def study_from_text(text: str, file: str = "<text>", sources=None) -> Study:
         chunk = root.get("chunk_size").integer("a whole number of variants per task, 1 or more", minimum=1)
         if chunk > MAX_CHUNK:
             raise root.get("chunk_size").error(f"the number {chunk}", f"at most {MAX_CHUNK} variants per task")
-    src = StudySource(text, file, tuple(used))
+    src = StudySource(text, file, tuple(used), overrides)
     return Study(name, description.strip(), file, model, evaluations, factors, design, chunk, src, rod_parts)
 
 
 def study_from_source(src: StudySource) -> Study:
-    return study_from_text(src.text, src.file, src.sources)
+    return study_from_text(src.text, src.file, src.sources, src.overrides)
 
 
 def _relative(name: str, study_file: str) -> str:
@@ -220,10 +226,12 @@ def _relative(name: str, study_file: str) -> str:
 # ------------------------------------------------------------------------------------------------
 # evaluate
 # ------------------------------------------------------------------------------------------------
-def _evaluations(ef: Field, model, fetch, file, text) -> tuple:
+def _evaluations(ef: Field, model, fetch, file, text, overrides=()) -> tuple:
     from ..kc.sequence import sequence_from_data, sequence_from_text
+    from ..kc.trim import apply_overrides, resolve_design, settable
     items = ef.list("a non-empty list of {sequence, responses}", min_len=1)
     out = []
+    applied = set()
     for i, it in enumerate(items):
         it.mapping("a mapping {sequence, responses}")
         it.check_keys(("sequence", "responses"), ("sequence", "responses"))
@@ -242,6 +250,11 @@ def _evaluations(ef: Field, model, fetch, file, text) -> tuple:
             seq.check_model(model)
         except ConfigError as e:
             raise sf.error(f"a sequence that cannot run on the model ({e.found})", e.expected) from None
+        if overrides:  # --set: on this sequence, the names it has
+            names = settable(seq)
+            mine = tuple((n, v) for n, v in overrides if n in names)
+            applied.update(n for n, _ in mine)
+            seq = resolve_design(apply_overrides(seq, mine), model)
         for p in seq.parameters.values():
             if p.kind == "rod_rate_scale" and p.options["rod"] not in [s.name for s in model.spring_rods]:
                 raise sf.error(f"the sequence parameter {p.name!r} on a rod the model does not have",
@@ -251,6 +264,12 @@ def _evaluations(ef: Field, model, fetch, file, text) -> tuple:
         for rf in it.get("responses").list("a non-empty list of gradient names or {channel, step}", min_len=1):
             responses.append(_response(rf, seq, labels, model, i))
         out.append(_Eval(seq, tuple(responses)))
+    for n, _ in overrides:
+        if n not in applied:
+            from ..kc.sequence import _did_you_mean
+            names = list(dict.fromkeys(x for e in out for x in settable(e.seq)))
+            raise ConfigError(file, None, f"--set {n}", f"the name {n!r}, which no sequence of the study has",
+                              "one of " + ", ".join(names) + _did_you_mean(n, names))
     return tuple(Evaluation(e.seq, e.responses) for e in out)
 
 
