@@ -384,10 +384,10 @@ def test_number_mutation_of_a_huge_int_stays_a_number():
 def test_a_multi_line_value_in_an_error_stays_one_line():
     """What CI's fuzzing found: the folded, multi-line ``description`` swapped into ``applies_to``
     made the model check's error two lines (the pattern list is quoted in ``expected``)."""
-    path = REPO / "test_sequences" / "aligning_torque_parallel.yaml"
+    path = REPO / "test_sequences" / "paper_load_cases.yaml"  # (the axle sequences have requires: now)
     d = yaml.safe_load(TEXT[path])
     d["applies_to"][0], d["description"] = d["description"], "a description"
     assert d["applies_to"][0].endswith("\n")
     e = _load_sequence(yaml.safe_dump(d, sort_keys=False))
     assert isinstance(e, ConfigError) and e.field == "applies_to", e
-    assert "rack held." in str(e) and "\n" not in str(e)
+    assert "each from the design state." in str(e) and "\n" not in str(e)

@@ -529,6 +529,14 @@ seq_applies_to_mismatch.yaml:
   kind: sequence
   field: applies_to
   fragment: a model the sequence applies to
+seq_requires_left_right_wheels.yaml:
+  kind: sequence
+  field: requires.left_right_wheels
+  fragment: which has 1 wheel
+seq_requires_unknown.yaml:
+  kind: sequence
+  field: requires.left_and_right_wheels
+  fragment: (did you mean 'left_right_wheels'?)
 seq_parameter_unknown_group.yaml:
   kind: sequence
   field: parameters.K.bushing_scale.group
