@@ -301,3 +301,30 @@ def test_rig_takes_set_as_option_and_parameter():
     assert s["set"] == "Fz_N=4367 sweep.Fy_N.to=6000"
     with pytest.raises(BadInput, match="live rig has none"):
         settings(build_parser().parse_args(["--live", "--set", "Fz_N=1"]))
+
+
+@pytest.mark.ros
+def test_the_rig_runs_with_set_and_prints_what_run_prints(tmp_path, ros_env):
+    """``rig --set``: the override reaches the run (rows, summary.json), the ROS parameter
+    ``set`` says it, and the rig ends with the lines `virtual-kc run` prints: the static load,
+    every gradient with its unit and R², the run folder (issue 26, item 8)."""
+    import os
+    import subprocess
+    import sys
+    run_dir = tmp_path / "run"
+    ns = f"/trim_{os.getpid()}"
+    rig = subprocess.run([sys.executable, "-m", "virtual_kc.ros.rig", "--sequence", "lateral.yaml", "--out", str(run_dir),
+                          "--no-rerun", "--no-mcap", "--ros-args", "-p",
+                          "set:=Fz_N=design sweep.Fy_N.to=3000", "-r", f"__ns:={ns}"],
+                         env=ros_env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=120)
+    assert rig.returncode == 0, rig.stderr[-3000:]
+    s = json.loads((run_dir / "summary.json").read_text())
+    # the ROS parameter, entries separated by a space (the option: test_rig_takes_set_as_option...)
+    assert s["sequence"]["overrides"] == [{"name": "Fz_N", "value": "design"},
+                                          {"name": "sweep.Fy_N.to", "value": "3000"}]
+    assert s["static_load"]["source"] == "design"
+    lines = rig.stdout.splitlines()
+    for key, g in s["gradients"].items():
+        assert f"  {key} = {g['value']:.4g} {g['unit']} (R2 {g['r2']:.5f}, {g['n_points']} points)" in lines, key
+    assert any(ln.startswith("  static load Fz_N = 4537.13 N (design") for ln in lines), lines
+    assert f"  -> {run_dir}" in lines

@@ -112,7 +112,10 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
             raise ValueError("give --model (or --sequence, whose model is used)")
         mdl = model if not isinstance(model, (str, Path)) else load_model(model)
     else:
+        from .trim import resolve_design
         mdl = resolve_model(model, seq)
+        seq.check_model(mdl)
+        seq = resolve_design(seq, mdl)  # base Fz_N: design -> the model's wheel load at design height
     _require_masses(mdl)
     if (step is not None or every_step) and seq is None:
         raise ValueError("--step and --every-step need --sequence")
