@@ -7,7 +7,6 @@ an axle ``front_of_my_car.yaml`` of two of them with its own bar), not only on b
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import pytest
@@ -328,3 +327,50 @@ def test_the_rig_runs_with_set_and_prints_what_run_prints(tmp_path, ros_env):
         assert f"  {key} = {g['value']:.4g} {g['unit']} (R2 {g['r2']:.5f}, {g['n_points']} points)" in lines, key
     assert any(ln.startswith("  static load Fz_N = 4537.13 N (design") for ln in lines), lines
     assert f"  -> {run_dir}" in lines
+
+
+def test_design_on_an_axle_of_two_different_corners_is_per_wheel(my_car, tmp_path):
+    """Left my corner, right the paper's mirrored: their springs hold different loads at design
+    height, so ``design`` gives each wheel its own ``<wheel>.Fz_N``, and both static wheels stand
+    at design height (the state of zero pad travel, to 1e-6 mm)."""
+    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.trim import apply_overrides, resolve_design
+    from virtual_kc.solver import LoadCase, solve
+    mixed = my_car / "mixed_front.yaml"
+    mixed.write_text("name: mixed_front\nunits: {length: mm, force: N, moment: N*mm, angle: deg}\ncorners:\n"
+                     "  fl: {file: my_corner.yaml, suffix: _L}\n"
+                     "  fr: {file: double_wishbone.yaml, mirror: true, suffix: _R}\n", encoding="utf-8")
+    m = load_model(mixed)
+    seq = resolve_design(apply_overrides(load_sequence("lateral_parallel").thinned(3), [("Fz_N", "design")]), m)
+    assert "Fz_N" not in seq.base and set(seq.design_loads) == {"fl", "fr"}
+    assert abs(seq.base["fl.Fz_N"] - seq.base["fr.Fz_N"]) > 1.0
+    assert seq.inputs[:3] == ("Fy_N", "fl.Fz_N", "fr.Fz_N")
+    ref = solve(m, LoadCase(wheel_travel_mm={"fl": 0.0, "fr": 0.0}))
+    rows = [row_of(s) for s in iter_steps(m, seq)]
+    static = rows[0]
+    for w in ("fl", "fr"):
+        assert seq.base[f"{w}.Fz_N"] == pytest.approx(ref.channels[f"{w}.pad_force_N"], rel=1e-12)
+        assert float(static[f"{w}.dZ_mm"]) == pytest.approx(ref.channels[f"{w}.dZ_mm"], abs=1e-6)
+    s = summary_from_rows(rows, run_meta(m, seq))["static_load"]
+    assert s["source"] == "design" and s["Fz_N"] == {"fl.Fz_N": seq.base["fl.Fz_N"], "fr.Fz_N": seq.base["fr.Fz_N"]}
+
+
+def test_a_study_with_set_has_the_nominal_of_the_plain_run_with_set(tmp_path):
+    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.study.engine import run_study
+    study = tmp_path / "trim_study.yaml"
+    study.write_text("name: trim_study\nmodel: double_wishbone.yaml\nevaluate:\n"
+                     "  - sequence: lateral\n    responses: [lateral_steer, lateral_camber]\n"
+                     "factors:\n  - {hardpoint: LAW, axis: x, values_mm: [-0.5, 0.0, 0.5]}\n"
+                     "design:\n  type: full_factorial\n", encoding="utf-8")
+    sets = [("Fz_N", "design"), ("sweep.Fy_N.to", "3000")]
+    out = run_study(str(study), backend="serial", out_dir=tmp_path / "s", progress=False, report=True, overrides=sets)
+    plain = run_sequence("lateral", out_dir=tmp_path / "r", mcap=False, rerun=None, plots=False, progress=False,
+                         overrides=sets)
+    for key in ("lateral_steer_deg_per_kN", "lateral_camber_deg_per_kN"):
+        assert abs(out.summary["nominal"]["responses"][key] - plain.summary["gradients"][key]["value"]) <= 1e-9
+    untrimmed = run_sequence("lateral", out_dir=tmp_path / "u", mcap=False, rerun=None, plots=False, progress=False)
+    assert abs(untrimmed.summary["gradients"]["lateral_steer_deg_per_kN"]["value"]
+               - plain.summary["gradients"]["lateral_steer_deg_per_kN"]["value"]) > 1e-6  # the trim changed it
+    assert out.summary["overrides"] == [{"name": "Fz_N", "value": "design"}, {"name": "sweep.Fy_N.to", "value": "3000"}]
+    assert "Fz_N=design, sweep.Fy_N.to=3000" in (tmp_path / "s" / "report.html").read_text()

@@ -290,6 +290,8 @@ def _study(args) -> int:
     v = s["variants"]
     print(f"{s['study']} on {s['model']}: {v['converged']}/{v['total']} variants converged "
           f"({out.backend}; {out.chunks_run} chunks run, {out.chunks_skipped} skipped; {out.wall_s:.1f} s)")
+    if s.get("overrides"):
+        print("  --set " + " ".join(f"{o['name']}={o['value']}" for o in s["overrides"]))
     for name, e in s["responses"].items():
         st = e["stats"]
         if st.get("n"):

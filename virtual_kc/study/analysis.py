@@ -230,6 +230,8 @@ def _report_html(study, s, files) -> str:
     v = s["variants"]
     fails = "".join(f"<li>variant {f['variant']}: {esc(f['message'])}</li>" for f in v["failures"])
     eng = s.get("engine", {})
+    trim = ("<p>--set (every sequence that has the name): "
+            + esc(", ".join(f"{o['name']}={o['value']}" for o in s["overrides"])) + "</p>") if s.get("overrides") else ""
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{esc(study.name)}: virtual_kc study</title>
 <style>body{{font-family:sans-serif;margin:2em;max-width:1200px}}table{{border-collapse:collapse}}
@@ -239,7 +241,7 @@ td,th{{border:1px solid #ccc;padding:3px 8px;font-size:13px}}th{{background:#eee
 <p>Model <b>{esc(s['model'])}</b> ({esc(s['model_file'])}); design <b>{esc(s['design']['type'])}</b>,
 {v['total']} variants, {v['converged']} converged; {len(s['factors'])} factors; backend
 {esc(str(eng.get('backend', '')))}, {eng.get('chunks', '')} chunks of {eng.get('chunk_size', '')}.
-Dataset: <code>variants/*.parquet</code> (one file per chunk).</p>
+Dataset: <code>variants/*.parquet</code> (one file per chunk).</p>{trim}
 <h2>Responses</h2>
 <table><tr><th>response</th><th>unit</th><th>nominal</th><th>mean</th><th>std</th><th>p5</th><th>p50</th>
 <th>p95</th><th>min</th><th>max</th><th>n</th><th>R² (linear)</th></tr>{''.join(rows)}</table>
