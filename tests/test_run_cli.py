@@ -356,7 +356,7 @@ def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
     p = _spawn(["run", "--sequence", str(seq), "--out", str(out), "--no-plots"], tmp_path)  # Rerun: a side process
     partial = out / "results.csv.partial"
     try:
-        _wait_for_lines(p, partial, 300)
+        _wait_for_lines(p, partial, 301)  # the header and 300 rows (a kill at once leaves 300, asserted below)
         p.kill()
         p.wait(timeout=10)
     finally:

@@ -374,3 +374,16 @@ def test_a_study_with_set_has_the_nominal_of_the_plain_run_with_set(tmp_path):
                - plain.summary["gradients"]["lateral_steer_deg_per_kN"]["value"]) > 1e-6  # the trim changed it
     assert out.summary["overrides"] == [{"name": "Fz_N", "value": "design"}, {"name": "sweep.Fy_N.to", "value": "3000"}]
     assert "Fz_N=design, sweep.Fy_N.to=3000" in (tmp_path / "s" / "report.html").read_text()
+
+
+def test_a_study_sequence_with_design_in_its_base():
+    from virtual_kc.study.spec import study_from_text
+    text = ("name: d\nmodel: double_wishbone.yaml\nevaluate:\n  - sequence:\n      name: my_lat\n"
+            "      reports: [lateral_steer]\n      base: {Fz_N: design}\n"
+            "      phases: [{name: lat, sweep: {Fy_N: {from: -1000, to: 1000, steps: 5}}}]\n"
+            "    responses: [lateral_steer]\n"
+            "factors:\n  - {hardpoint: LAW, axis: x, values_mm: [-0.5, 0.5]}\ndesign:\n  type: full_factorial\n")
+    st = study_from_text(text, "d.yaml")
+    seq = st.evaluations[0].sequence
+    assert not seq.design and seq.base["Fz_N"] == pytest.approx(4537.13, abs=0.01)
+    assert len(seq.steps()) == 5

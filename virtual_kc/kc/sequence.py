@@ -112,7 +112,7 @@ TOP_KEYS = ("name", "description", "model", "applies_to", "requires", "expect", 
             "load_at", "phases")
 
 #: What a sequence may require of a model (``requires: {left_right_wheels: true, ...}``), checked
-#: against the model's structure, whatever its file is called: name -> (what it means, the test)
+#: against the model's structure, whatever its file is called: name -> what the model must have
 REQUIREMENTS = MappingProxyType({
     "left_right_wheels": "one left and one right wheel (an axle of two wheels)",
     "rack": "a steering rack (a bushing connected to the rack)",

@@ -254,7 +254,8 @@ def _evaluations(ef: Field, model, fetch, file, text, overrides=()) -> tuple:
             names = settable(seq)
             mine = tuple((n, v) for n, v in overrides if n in names)
             applied.update(n for n, _ in mine)
-            seq = resolve_design(apply_overrides(seq, mine), model)
+            seq = apply_overrides(seq, mine)
+        seq = resolve_design(seq, model)  # Fz_N: design -> the nominal model's load at design height
         for p in seq.parameters.values():
             if p.kind == "rod_rate_scale" and p.options["rod"] not in [s.name for s in model.spring_rods]:
                 raise sf.error(f"the sequence parameter {p.name!r} on a rod the model does not have",
