@@ -374,6 +374,11 @@ def test_a_study_with_set_has_the_nominal_of_the_plain_run_with_set(tmp_path):
                - plain.summary["gradients"]["lateral_steer_deg_per_kN"]["value"]) > 1e-6  # the trim changed it
     assert out.summary["overrides"] == [{"name": "Fz_N", "value": "design"}, {"name": "sweep.Fy_N.to", "value": "3000"}]
     assert "Fz_N=design, sweep.Fy_N.to=3000" in (tmp_path / "s" / "report.html").read_text()
+    assert (tmp_path / "s" / "study.yaml").read_text().startswith("# run with --set Fz_N=design\n")
+    from virtual_kc.study.engine import StudyOutputError
+    with pytest.raises(StudyOutputError, match="another study"):  # a resume with other trims is refused
+        run_study(str(study), backend="serial", out_dir=tmp_path / "s", resume=True, progress=False, report=False,
+                  overrides=[("Fz_N", "4000")])
 
 
 def test_a_study_sequence_with_design_in_its_base():

@@ -177,7 +177,8 @@ def _prepare(out_dir: Path, study: Study, n: int, size: int, resume: bool) -> No
                                        "since); give another --out")
     (out_dir / CHUNK_DIR).mkdir(parents=True, exist_ok=True)
     mp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    (out_dir / "study.yaml").write_text(study.source.text, encoding="utf-8")
+    trim = "".join(f"# run with --set {n}={v}\n" for n, v in study.source.overrides)  # as a run's sequence.yaml
+    (out_dir / "study.yaml").write_text(trim + study.source.text, encoding="utf-8")
 
 
 def default_out_dir(name: str, root="runs") -> Path:
