@@ -244,36 +244,28 @@ def test_noise_estimate_from_the_branches():
     assert estimate_noise(y, x) < 1e-4  # smooth: next to no noise, and no penalty for the loop's width
 
 
-def test_the_bundled_example_runs_end_to_end(tmp_path):
-    """examples/correlation: its measured files are what make_measured.py makes; compare the
-    measurement with the nominal model; fit; run the fitted model."""
+def test_the_bundled_example_recovers_its_truth_natively_and_through_the_vendor_map(tmp_path):
+    """examples/correlation: its measured files are what make_measured.py makes; the fit of its
+    nine parameters puts every truth inside its interval; with two of the five tests replaced by
+    their vendor-style copies (SPMM-style names, zeroed at the first sample, lateral positive
+    outward) read through the bundled map, it fits the same. (The commands of
+    docs/correlation.md, run, compare, fit and a run of the fitted model, run in
+    tests/test_docs_commands.py.)"""
     ex = REPO / "examples" / "correlation"
     r = subprocess.run([sys.executable, str(ex / "make_measured.py"), "--out", str(tmp_path)], capture_output=True,
                        text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     for p in sorted((ex / "measured").glob("*.csv")):
         assert (tmp_path / "measured" / p.name).read_bytes() == p.read_bytes(), p.name
-    r = vkc("run", "--measured", ex / "measured" / "lateral.csv", "--model", "double_wishbone", "--out",
-            tmp_path / "nominal", "--no-rerun", "--no-plots")
-    assert r.returncode == 0, r.stderr
-    r = vkc("compare", ex / "measured" / "lateral_spmm.csv", tmp_path / "nominal", "--map", ex / "spmm_map.yaml",
-            "--out", tmp_path / "cmp")
-    assert r.returncode == 0, r.stderr
-    r = vkc("fit", ex / "fit.yaml", "--out", tmp_path / "fit", "--serial")
-    assert r.returncode == 0, r.stderr
-    result = json.loads((tmp_path / "fit" / "fit.json").read_text())
     sys.path.insert(0, str(ex))
     try:
         import make_measured
     finally:
         sys.path.remove(str(ex))
-    for p in result["parameters"]:
+    native = run_fit(load_fit(ex / "fit.yaml"), out_dir=tmp_path / "native", backend="serial",
+                     progress=lambda s: None, compare_report=False)
+    for p in native.result["parameters"]:
         assert p["ci_low"] <= make_measured.TRUTH[p["name"]] <= p["ci_high"], p
-    r = vkc("run", "--sequence", "bounce", "--model", tmp_path / "fit" / "model.yaml", "--out", tmp_path / "after",
-            "--no-rerun", "--no-plots")
-    assert r.returncode == 0, r.stderr
-    # a vendor-style copy of two of the tests (SPMM-style names, zeroed at the first sample,
-    # lateral positive outward), read through the bundled map, fits as the native files do
     text = (ex / "fit.yaml").read_text()
     for t in ("lateral", "aligning_torque"):
         old = f"{{file: measured/{t}.csv}}"
@@ -281,6 +273,6 @@ def test_the_bundled_example_runs_end_to_end(tmp_path):
         text = text.replace(old, f"{{file: measured/{t}_spmm.csv, map: spmm_map.yaml}}")
     vendor = run_fit(fit_from_text(text, str(ex / "fit.yaml")), out_dir=tmp_path / "vendor", backend="serial",
                      progress=lambda s: None, compare_report=False)
-    for p, q in zip(result["parameters"], vendor.result["parameters"]):
+    for p, q in zip(native.result["parameters"], vendor.result["parameters"]):
         assert q["ci_low"] <= p["value"] <= q["ci_high"] and p["ci_low"] <= q["value"] <= p["ci_high"], (p, q)
         assert q["ci_low"] <= make_measured.TRUTH[p["name"]] <= q["ci_high"], q

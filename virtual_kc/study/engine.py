@@ -177,7 +177,8 @@ def _prepare(out_dir: Path, study: Study, n: int, size: int, resume: bool) -> No
                                        "since); give another --out")
     (out_dir / CHUNK_DIR).mkdir(parents=True, exist_ok=True)
     mp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    (out_dir / "study.yaml").write_text(study.source.text, encoding="utf-8")
+    trim = "".join(f"# run with --set {n}={v}\n" for n, v in study.source.overrides)  # as a run's sequence.yaml
+    (out_dir / "study.yaml").write_text(trim + study.source.text, encoding="utf-8")
 
 
 def default_out_dir(name: str, root="runs") -> Path:
@@ -188,7 +189,7 @@ def default_out_dir(name: str, root="runs") -> Path:
 
 def run_study(study, *, out_dir=None, backend: str = "local", workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, progress=None, report: bool = True,
-              log=None, runs_root="runs") -> StudyOutcome:
+              log=None, runs_root="runs", overrides=()) -> StudyOutcome:
     """Run a study (a :class:`Study` or a study file name/path) and write its folder.
 
     ``backend``: "local" (a LocalCluster of ``workers`` processes, default the usable cores),
@@ -199,7 +200,9 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     """
     t0 = time.perf_counter()
     if not isinstance(study, Study):
-        study = load_study(study)
+        study = load_study(study, overrides=overrides)
+    elif overrides:
+        raise ValueError("overrides: give the study by file name (its sequences are parsed with them)")
     if backend not in ("local", "scheduler", "serial"):
         raise ValueError(f"backend must be local, scheduler or serial, got {backend!r}")
     log = log or (lambda s: print(s, file=sys.stderr))
@@ -246,6 +249,8 @@ def run_study(study, *, out_dir=None, backend: str = "local", workers: int | Non
     from .analysis import analyse, write_outputs
     data = read_dataset(out_dir)
     summary = analyse(study, data, nominal)
+    if study.source.overrides:  # --set, as `virtual-kc run` records it
+        summary["overrides"] = [{"name": n, "value": v} for n, v in study.source.overrides]
     summary["engine"] = {"backend": used, "chunk_size": size, "chunks": len(bounds), "chunks_run": len(todo),
                          "chunks_skipped": skipped, "wall_s": time.perf_counter() - t0,
                          "compute_s": timing.get("compute_s"), "cluster_start_s": timing.get("cluster_start_s"),
