@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-            "first_run", "discovery", "long_run", "modes", "study", "live", "agreement", "targets")
+            "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -143,6 +143,17 @@ def targets(results) -> list:
         why = rig.get("reason", "not measured")
         add("whole lateral rig run (wall)", "<= 3 s", None, None, unit="s", note=why)
         add("rig peak RSS", "reported", None, None, unit="MB", note=why)
+
+    fb = results.get("fit", {})
+    if _ok(fb) and not fb.get("smoke"):
+        for key, label, target in (("nine_serial", "fit: 9 parameters, five tests, --serial", 60.0),
+                                   ("nine_2_workers", "fit: 9 parameters, five tests, 2 workers", 60.0),
+                                   ("twenty_serial", "fit: 20 parameters, five tests, --serial", 300.0)):
+            f = fb.get(key)
+            if f:
+                add(label, f"<= {target:g} s", f["wall_s"], f["wall_s"] <= target, unit="s",
+                    note=f"{f['samples']} samples, {f['evaluations']} evaluations; every truth inside its 95 % "
+                         f"interval: {'yes' if f['all_inside'] else 'no'}")
 
     st = results.get("study", {})
     if _ok(st):

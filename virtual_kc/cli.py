@@ -79,10 +79,7 @@ def _parser() -> argparse.ArgumentParser:
     fi = sub.add_parser("fit", help="fit a model's parameters to measured K&C tests (docs/correlation.md)")
     fi.add_argument("fit", help="fit file (YAML)")
     fi.add_argument("--out", "-o", help="fit folder (default runs/fit-<name>-<YYYYmmdd-HHMMSS>/)")
-    feng = fi.add_mutually_exclusive_group()
-    feng.add_argument("--workers", type=int, metavar="N", help="local Dask cluster of N worker processes")
-    feng.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
-    feng.add_argument("--serial", action="store_true", help="no Dask: every variant in this process")
+    _engine_options(fi)
     fi.add_argument("--resume", action="store_true", help="go on with the interrupted fit in --out")
     fi.add_argument("--force", action="store_true", help="reuse an existing --out folder")
     fi.add_argument("--no-plots", action="store_true", help="no plots in the before-and-after comparison")
@@ -109,11 +106,7 @@ def _parser() -> argparse.ArgumentParser:
     st = sub.add_parser("study", help="run a design study (DOE, tolerance Monte Carlo, sensitivity) on Dask")
     st.add_argument("study", help="study file: a path or a bundled name (e.g. hardpoint_tolerance)")
     st.add_argument("--out", "-o", help="study folder (default runs/study-<name>-<YYYYmmdd-HHMMSS>/)")
-    eng = st.add_mutually_exclusive_group()
-    eng.add_argument("--workers", type=int, metavar="N",
-                     help="worker processes of the local Dask cluster (default: the usable cores)")
-    eng.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
-    eng.add_argument("--serial", action="store_true", help="no Dask: one chunk after the other in this process")
+    _engine_options(st)
     st.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
                     help=SET_HELP + "; in a study: in every sequence that has NAME (design: the nominal model's)")
     st.add_argument("--resume", action="store_true", help="finish the study in --out, skipping the chunks written")
@@ -124,6 +117,15 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("export", help="export a recording (see virtual-kc export --help)", add_help=False)
     sub.add_parser("replay", help="replay a recording on ROS topics (see virtual-kc replay --help)", add_help=False)
     return p
+
+
+def _engine_options(p) -> None:
+    """--workers N | --scheduler ADDRESS | --serial: where a study's or a fit's variants run."""
+    eng = p.add_mutually_exclusive_group()
+    eng.add_argument("--workers", type=int, metavar="N",
+                     help="worker processes of the local Dask cluster (default: the usable cores)")
+    eng.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
+    eng.add_argument("--serial", action="store_true", help="no Dask: one chunk after the other in this process")
 
 
 def main(argv=None) -> int:
