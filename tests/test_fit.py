@@ -276,3 +276,24 @@ def test_the_bundled_example_recovers_its_truth_natively_and_through_the_vendor_
     for p, q in zip(native.result["parameters"], vendor.result["parameters"]):
         assert q["ci_low"] <= p["value"] <= q["ci_high"] and p["ci_low"] <= q["value"] <= p["ci_high"], (p, q)
         assert q["ci_low"] <= make_measured.TRUTH[p["name"]] <= q["ci_high"], q
+
+
+@pytest.mark.parametrize("objective", ["gradients", "both"])
+def test_the_gradient_objective_and_a_multistart(tmp_path, objective):
+    """``objective: gradients`` fits the measured gradients (lateral steer and camber, lateral
+    compliance, ...) and ``both`` adds them to the channels; a multistart from a Latin hypercube
+    runs every start and keeps the best."""
+    m = corner()
+    (tmp_path / "mine.yaml").write_text(m.source_text)
+    params = "\n  - {bushing_rate: chassis, directions: [y], scale: [0.5, 2.0], name: chassis_y}\n"
+    write_tests(tmp_path, truth_model(m, params, {"chassis_y": 0.8}), NOISE, thin=6, tests=("lateral",))
+    (tmp_path / "fit.yaml").write_text(fit_text(tests=("lateral",), params=params,
+                                                extra=f"objective: {objective}\nmultistart: 2\nseed: 3\n"))
+    problem = load_fit(tmp_path / "fit.yaml")
+    assert problem.tests[0].gradient_specs and problem.objective == objective
+    out = run_fit(problem, out_dir=tmp_path / "out", backend="serial", progress=lambda s: None,
+                  compare_report=False)
+    starts = out.result["starts"]
+    assert len(starts) == 3 and min(s["cost"] for s in starts) == pytest.approx(out.result["cost"], rel=1e-6)
+    p = out.result["parameters"][0]
+    assert abs(p["value"] - 0.8) < 0.05 * 0.8 and p["ci_low"] <= 0.8 <= p["ci_high"], p
