@@ -13,7 +13,10 @@ no plotted phase) gets a panel of its own in ``gradients.png``. :func:`write_rep
 
 The plots need a few numbers per step, not the rows: :class:`PlotData` keeps them as float arrays
 (about 100 bytes a step), so a long run is plotted in flat memory. matplotlib is imported only
-when plotting (Agg canvas, no pyplot), figures are drawn at 80 dpi without ``tight_layout``.
+when plotting (Agg canvas, no pyplot), figures are drawn at 150 dpi (at least 1650 px wide)
+without ``tight_layout``. An axle's roll phase is drawn against the roll angle; a channel that is
+zero in every step says so on its panel; the legend sits under the panels, the title names the
+model; an axle's steer sweep adds its Ackermann curve (inner against outer steer, with the ideal).
 
 :class:`ReportSink` is the last sink of a run: on close it streams ``results.csv`` once into a
 :class:`~virtual_kc.kc.rows.SummaryBuilder` and a :class:`PlotData`, then writes ``summary.json``
@@ -45,7 +48,7 @@ DIRECTIONS = ("up", "down", "hold", "step")
 _STYLE = {"up": dict(ls="-", marker="o", ms=3), "down": dict(ls="--", marker="v", ms=3),
           "hold": dict(ls="none", marker="x", ms=5), "step": dict(ls="-", marker="o", ms=3)}
 _DIR_TEXT = {"up": "loading (up)", "down": "unloading (down)", "hold": "hold", "step": "steps"}
-DPI = 80
+DPI = 150  # 11-inch figures: 1650 px wide
 FIT_COLOUR = "crimson"
 WHEEL_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:brown")  # an axle's wheels, overlaid
 MAX_MARKERS = 40  # per line: a 10,000-step sweep keeps a readable line, not a wall of markers
@@ -189,16 +192,17 @@ def _window_rows(data, spec, idx):
     return idx[m]
 
 
-def _fit_label(spec, g) -> str:
-    """``lateral_steer 0.2726 deg/kN, R² 1.0000, 11 pts``, and on a second line what was fitted
-    when it is not the panel's axes (``fit: -dX_mm vs dZ_mm``)."""
+def _fit_label(spec, g, x=None) -> str:
+    """``lateral_steer 0.2726 deg/kN, R² 1.0000, 11 pts``, and, when it is not the panel's axes
+    (``x``, default the spec's input), what was fitted (``fit: -dX_mm vs dZ_mm``), on one line."""
     sx = "-" if spec["regressor_sign"] < 0 else ""
     sy = "-" if spec["channel_sign"] < 0 else ""
     r2 = g.get("r2")
-    text = (f"{spec['name']} {g['value']:.4g} {spec['unit']}" + (f", R² {r2:.4f}" if r2 is not None else "")
+    wheel = spec["key"].split(".", 1)[0] + " " if "." in spec["key"] else ""
+    text = (f"{wheel}{spec['name']} {g['value']:.4g} {spec['unit']}" + (f", R² {r2:.4f}" if r2 is not None else "")
             + f", {g.get('n_points', '?')} pts")
-    if sx or sy or spec["regressor"] != spec["input"]:
-        text += f"\nfit: {sy}{spec['channel']} vs {sx}{spec['regressor']}"
+    if sx or sy or spec["regressor"] != (x or spec["input"]):
+        text += f" (fit: {sy}{spec['channel'].split('.')[-1]} vs {sx}{spec['regressor'].split('.')[-1]})"
     return text
 
 
@@ -308,6 +312,11 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
                 out.append(_heatmaps(cv, data, idx, ph, x, plot_dir))
             continue
         out.append(_channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir))
+        ack = (meta.get("model") or {}).get("ackermann")
+        if ack and "rack_mm" in ph["swept"]:
+            p = _ackermann_plot(cv, data, idx, ph, ack, meta, plot_dir)
+            if p is not None:
+                out.append(p)
         geo = [c for c in data.names if (c in GEOMETRY or c.endswith(".motion_ratio")) and c != x]
         if data.wheels:  # an axle: each metric once, the wheels overlaid on its panel
             geo = [c for c in GEOMETRY if any(data.has(f"{w}.{c}") for w in data.wheels)] + \
@@ -327,34 +336,64 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
     return out
 
 
+ALL_ZERO = 1e-9  # a channel within this of zero in every step (mm, deg, N, ...) is drawn as "zero"
+
+
+def roll_axis(data, x) -> str:
+    """The x axis of a phase swept by ``x``: an axle's wheel travel (a roll or bounce sweep) is
+    drawn against ``roll_angle_deg`` when the axle rolls in it, else ``x`` itself."""
+    if data.wheels and data.has("roll_angle_deg") and x.split(".")[-1] == "wheel_travel_mm":
+        return "roll_angle_deg"
+    return x
+
+
 def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_dir, what="channels"):
-    """Every channel of a sweep phase against the swept input, the fitted gradients on their panels."""
+    """Every channel of a sweep phase against the swept input (an axle's roll: the roll angle),
+    the fitted gradients on their panels."""
+    xa = roll_axis(data, x)
+    if xa != x:
+        xs = data.col(xa, idx)
+        if not np.ptp(xs) > 0.0:  # no roll in this phase (a parallel bounce): the travel itself
+            xa = x
+    chans = [c for c in chans if c != xa]
     nr = max(1, math.ceil(len(chans) / 3))
-    fig, axes = cv.grid(nr, 3, 11, 2.6 * nr + 0.6, sharex=True)
     by_dir = [(d, data.rows_of(ph["name"], d)) for d in DIRECTIONS]
     by_dir = [(d, i) for d, i in by_dir if len(i)]
     fits = [s for s in specs if s["input"] in ph["swept"] and not s["by"]]  # lockstep inputs too
-    handles = {}
     wheels = [w for w in data.wheels]
-    for ax, ch in zip(axes.flat, chans):
+    panels = []
+    for ch in chans:
         series = [(w, f"{w}.{ch}") for w in wheels if data.has(f"{w}.{ch}")] if wheels and not data.has(ch) \
             else [("", ch)]
+        mine = [sp for sp in fits if sp["channel"] in [c for _, c in series] and sp["key"] in gradients]
+        panels.append((ch, series, mine))
+    lines_per_row = [max([len(p[2]) for p in panels[r * 3:(r + 1) * 3]] or [0]) for r in range(nr)]
+    extra = 0.16 * sum(lines_per_row)  # inches for the fitted gradients above the panels
+    fig, axes = cv.grid(nr, 3, 11, 2.6 * nr + 1.3 + extra, sharex=True)
+    handles = {}
+    for ax, (ch, series, mine) in zip(axes.flat, panels):
+        ys = [data.col(col, idx) for _, col in series]
+        if all(np.all(np.abs(y) <= ALL_ZERO) for y in ys):  # say so, rather than plot 1e-15
+            peak = max(float(np.abs(y).max()) if len(y) else 0.0 for y in ys)
+            ax.text(0.5, 0.5, f"zero in every step\n(|value| <= {peak:.1g})", transform=ax.transAxes,
+                    ha="center", va="center", fontsize=9, color="0.35")
+            ax.set_yticks([])
+            ax.set_ylabel(ch, fontsize=9)
+            continue
         for k, (w, col) in enumerate(series):
             colour = {} if not w else {"color": WHEEL_COLOURS[k % len(WHEEL_COLOURS)]}
             for d, i in by_dir:
-                _lines(ax, data.col(x, i), data.col(col, i), d, label=f"{w} {_DIR_TEXT[d]}".strip(), **colour)
+                _lines(ax, data.col(xa, i), data.col(col, i), d, label=f"{w} {_DIR_TEXT[d]}".strip(), **colour)
         titles = []
-        for spec in fits:
-            if spec["channel"] not in [c for _, c in series] or spec["key"] not in gradients:
-                continue
+        for spec in mine:
             win = _window_rows(data, spec, idx)
-            if _draw_fit(ax, data, spec, gradients[spec["key"]], win, label=False, x=x):
-                if not titles and spec["input"] == x:
+            if _draw_fit(ax, data, spec, gradients[spec["key"]], win, label=False, x=xa):
+                if not titles and spec["input"] == xa:
                     _shade_window(ax, spec)
-                titles.append(_fit_label(spec, gradients[spec["key"]]))
+                titles.append(_fit_label(spec, gradients[spec["key"]], xa))
                 drawn.add(spec["key"])
-        if titles:  # the fitted gradient, in the fit's colour, above its panel
-            ax.set_title("\n".join(titles), fontsize=7.5, color=FIT_COLOUR, pad=3)
+        if titles:  # the fitted gradients, in the fit's colour, above their panel, one line each
+            ax.set_title("\n".join(titles), fontsize=7, color=FIT_COLOUR, pad=3)
         ax.set_ylabel(ch, fontsize=9)
         ax.grid(alpha=0.3)
         for h in ax.get_lines():
@@ -364,22 +403,66 @@ def _channels(cv, data, idx, ph, x, chans, specs, gradients, drawn, meta, plot_d
     for ax in list(axes.flat)[len(chans):]:
         ax.axis("off")
     for ax in axes[-1]:
-        ax.set_xlabel(x, fontsize=9)
+        ax.set_xlabel(xa, fontsize=9)
         ax.xaxis.set_tick_params(labelbottom=True)
     n_hidden = len(list(axes.flat)) - len(chans)
     for k in range(n_hidden):  # the last row's empty panels: label the x axis of the panel above
         col = 2 - k
         if nr > 1:
-            axes[nr - 2, col].set_xlabel(x, fontsize=9)
+            axes[nr - 2, col].set_xlabel(xa, fontsize=9)
             axes[nr - 2, col].xaxis.set_tick_params(labelbottom=True)
-    fig.legend(handles=list(handles.values()) + ([_fit_proxy(fig)] if drawn else []), loc="upper right",
-               ncol=4 if len(handles) < 4 else 3, fontsize=8, frameon=False)
-    fig.suptitle(f"{meta['sequence']['name']}: phase {ph['name']}, {what} against {x}", x=0.01, ha="left",
-                 fontsize=11)
-    fig.subplots_adjust(left=0.07, right=0.985, bottom=0.07, top=1 - 0.75 / fig.get_figheight(), wspace=0.28,
-                        hspace=0.28)
+    H = fig.get_figheight()
+    items = list(handles.values()) + ([_fit_proxy(fig)] if drawn else [])
+    ncol = min(4, max(1, len(items)))
+    legend_rows = math.ceil(len(items) / ncol) if items else 0
+    if items:  # under the panels: nothing above them but the title
+        fig.legend(handles=items, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    model = meta.get("model") or {}
+    run_of = f" on {model['name']}" if model.get("name") else ""
+    against = xa if xa == x else f"{xa} (the roll of {x})"
+    fig.suptitle(f"{meta['sequence']['name']}{run_of}: phase {ph['name']}, {what} against {against}", x=0.01,
+                 ha="left", fontsize=11)
+    top_in = 0.55 + 0.16 * lines_per_row[0]
+    fig.subplots_adjust(left=0.07, right=0.985, bottom=(0.55 + 0.22 * legend_rows) / H, top=1 - top_in / H,
+                        wspace=0.28, hspace=0.28 + 0.12 * max(lines_per_row[1:] or [0]))
     tail = "" if what == "channels" else "_" + _safe(what.split()[0])
     return cv.save(plot_dir / f"{_safe(ph['name'])}_{_safe(x)}{tail}.png")
+
+
+def _ackermann_plot(cv, data, idx, ph, ack, meta, plot_dir):
+    """An axle's steer sweep as a rig draws it: the inner wheel's steer against the outer's for
+    each turn (ISO 8855 road-wheel angles, ``dSteer_deg``), with the ideal Ackermann inner angle
+    ``cot(d_inner) = cot(d_outer) - track / wheelbase`` and parallel steer for reference."""
+    kl, kr = f"{ack['left']}.dSteer_deg", f"{ack['right']}.dSteer_deg"
+    if not (data.has(kl) and data.has(kr)):
+        return None
+    dl, dr = data.col(kl, idx), data.col(kr, idx)
+    left = dl + dr > 0  # a left turn: the left wheel is the inner one
+    inner = np.where(left, dl, -dr)
+    outer = np.where(left, dr, -dl)
+    fig = cv.new(11, 7.5)
+    ax = fig.add_subplot(1, 1, 1)
+    for mask, name, col, st in ((left, "left turns (inner: " + ack["left"] + ")", "tab:blue", "o-"),
+                                (~left, "right turns (inner: " + ack["right"] + ")", "tab:green", "v--")):
+        if mask.any():  # a symmetric axle: the two turns on top of each other
+            o = np.argsort(outer[mask])
+            ax.plot(outer[mask][o], inner[mask][o], st, ms=4, lw=1.4, color=col, label=name)
+    top = float(np.nanmax(np.abs(outer))) if len(outer) else 0.0
+    if top > 0:
+        g = np.linspace(1e-3, top, 100)
+        ideal = np.degrees(np.arctan(1.0 / (1.0 / np.tan(np.radians(g)) - ack["track_mm"] / ack["wheelbase_mm"])))
+        ax.plot(g, ideal, color="k", lw=1.4, ls="--", label=f"ideal Ackermann (track {ack['track_mm']:g} mm, "
+                                                             f"wheelbase {ack['wheelbase_mm']:g} mm)")
+        ax.plot(g, g, color="0.5", lw=1.0, ls=":", label="parallel steer")
+    ax.set_xlabel("outer wheel steer angle (deg)", fontsize=10)
+    ax.set_ylabel("inner wheel steer angle (deg)", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="upper left")
+    model = (meta.get("model") or {}).get("name", "")
+    fig.suptitle(f"{meta['sequence']['name']} on {model}: phase {ph['name']}, Ackermann (inner against outer steer)",
+                 x=0.01, ha="left", fontsize=11)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.09, top=0.92)
+    return cv.save(plot_dir / f"{_safe(ph['name'])}_ackermann.png")
 
 
 def _fit_proxy(fig):
@@ -504,7 +587,7 @@ def _by_groups(cv, specs, gradients, plot_dir):
     n = len(specs)
     nc = min(3, n)
     nr = math.ceil(n / nc)
-    fig, axes = cv.grid(nr, nc, 3.8 * nc, 3.2 * nr + 0.5)
+    fig, axes = cv.grid(nr, nc, max(11.0, 3.8 * nc), 3.2 * nr + 0.5)
     for ax, spec in zip(axes.flat, specs):
         g = gradients[spec["key"]]
         b = spec["by"][0]
@@ -535,7 +618,7 @@ def _gradient_panels(cv, data, specs, gradients, plot_dir):
     n = len(todo)
     nc = min(3, n)
     nr = math.ceil(n / nc)
-    fig, axes = cv.grid(nr, nc, 3.8 * nc, 3.2 * nr + 0.3)
+    fig, axes = cv.grid(nr, nc, max(11.0, 3.8 * nc), 3.2 * nr + 0.3)
     allidx = np.arange(data.n)
     for ax, spec in zip(axes.flat, todo):
         g = gradients.get(spec["key"], {})
