@@ -72,7 +72,9 @@ def test_qos():
         assert q.reliability == "reliable"
         if name != "setup":
             assert (q.history, q.depth, q.durability) == ("keep_last", 42, "transient_local")
-    assert rm.step_qos(None).history == "keep_all"
+    # memory stays flat: a long run keeps its last STEP_HISTORY_MAX steps for late joiners, not all
+    assert (rm.step_qos(None).history, rm.step_qos(None).depth) == ("keep_last", rm.STEP_HISTORY_MAX)
+    assert rm.step_qos(10_000).depth == rm.STEP_HISTORY_MAX == 1000 and rm.step_qos(999).depth == 999
 
 
 def test_one_stamp_for_every_header(msgs):

@@ -90,7 +90,7 @@ __all__ = [
     "STEP_STATUS", "SETUP_QOS", "SETUP_TOPIC", "STATUS_TOPIC", "PublishContext", "StepClock",
     "TopicSpec", "current_context", "hold_signals", "layout_of_model", "pose_parts", "row_of_step", "safe_name",
     "setup_message",
-    "setup_text", "si", "stamp_msg", "step_messages", "step_qos", "topic_specs", "use_context",
+    "setup_text", "si", "stamp_msg", "step_messages", "step_qos", "STEP_HISTORY_MAX", "topic_specs", "use_context",
 ]
 
 FRAME_ID = "vehicle"
@@ -117,13 +117,18 @@ _FORCE_ARROW_M_PER_N = 1e-4  # 0.1 mm per N, as the Rerun view
 _NAME_RE = re.compile(r"[^A-Za-z0-9_]")
 
 
+STEP_HISTORY_MAX = 1000
+"""The most steps a per-step topic keeps for a late-joining transient-local subscriber. Each kept
+step costs its messages on every topic (about 16 kB a step on the paper's corner), so a run of
+10,000 steps kept whole grew the rig by 150 MB; capped, memory stays flat. Every step of any
+length of run is in the MCAP recording; ``--wait-for-subscribers`` makes a live reader miss none."""
+
+
 def step_qos(n_steps: int | None) -> QosSpec:
-    """QoS of the per-step topics for a run of ``n_steps`` steps (None: unknown -> keep all)."""
-    if n_steps is None or n_steps < 1:
-        return QosSpec(reliability="reliable", durability="transient_local", history="keep_all",
-                       depth=1000)
-    return QosSpec(reliability="reliable", durability="transient_local", history="keep_last",
-                   depth=int(n_steps))
+    """QoS of the per-step topics for a run of ``n_steps`` steps: reliable, transient local, keep
+    last ``n_steps`` up to :data:`STEP_HISTORY_MAX` (unknown: that many)."""
+    depth = STEP_HISTORY_MAX if n_steps is None or n_steps < 1 else min(int(n_steps), STEP_HISTORY_MAX)
+    return QosSpec(reliability="reliable", durability="transient_local", history="keep_last", depth=int(depth))
 
 
 #: The live rig (``rig --live``): the command topic and the per-step topics' history depth.
