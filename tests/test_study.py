@@ -86,7 +86,7 @@ BAD = [
     ("factors:\n  - {hardpoint: UAFc, axis: z, tolerance_mm: 0.5}", "design:\n  type: monte_carlo\n  samples: 10",
      "design", "no seed"),
     ("factors:\n  - {anti_roll_bar_rate: front, scale: [0.5, 2]}", "design:\n  type: sobol\n  samples: 8\n  seed: 1",
-     "factors[0].anti_roll_bar_rate", "needs an axle model"),
+     "factors[0].anti_roll_bar_rate", "expected a model with an anti-roll bar"),
     ("factors:\n  - {hardpoint: UAFc, axis: z, tolernce_mm: 0.5}", "design:\n  type: sobol\n  samples: 8\n  seed: 1",
      "factors[0].tolernce_mm", "did you mean 'tolerance_mm'"),
 ]

@@ -403,6 +403,22 @@ def _type_name(v) -> str:
     return type(v).__name__
 
 
+def did_you_mean(name, choices) -> str:
+    """`` (did you mean 'X'?)`` for the choice nearest to a misspelt ``name``, or "": a choice
+    that differs only in case first (``TRw_l`` -> ``TRw_L``), else the closest by
+    :func:`difflib.get_close_matches`."""
+    choices = [str(c) for c in choices]
+    low = str(name).lower()
+    hit = [c for c in choices if c.lower() == low and c != str(name)]
+    if not hit:
+        hit = difflib.get_close_matches(str(name), choices, n=1)
+    if not hit:  # case aside
+        lows = {c.lower(): c for c in choices}
+        near = difflib.get_close_matches(low, list(lows), n=1)
+        hit = [lows[near[0]]] if near else []
+    return f" (did you mean {hit[0]!r}?)" if hit else ""
+
+
 class Field:
     """A value from a YAML file together with its file, line and dotted path.
 

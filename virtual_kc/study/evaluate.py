@@ -20,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..kc.gradients import fit_one, resolve
+from ..kc.gradients import fit_one
 from ..kc.runner import LoadPlan
 from ..kc.stream import EQUILIBRIUM_TOLERANCE
 from ..model.curves import add_curves
@@ -40,6 +40,7 @@ class VariantBuilder:
         self.rod_parts = study.rod_parts
         self._bidx = {b.name: k for k, b in enumerate(self.model.bushings)}
         self._ridx = {s.name: k for k, s in enumerate(self.model.spring_rods)}
+        self._bars = {b.name: b for b in self.model.anti_roll_bars}
 
     def build(self, values, params=()):
         """The variant model for ``values`` (design row) and the sequence parameters ``params``
@@ -72,6 +73,16 @@ class VariantBuilder:
                     raise ValueError(f"factor {f.name}: rate scale {v!r} is not positive")
                 if v != 1.0:
                     rod_scale[f.target[0]] = rod_scale.get(f.target[0], 1.0) * v
+            elif f.kind == "bar_rate":
+                if not v > 0:
+                    raise ValueError(f"factor {f.name}: rate scale {v!r} is not positive")
+                if v != 1.0:
+                    bus = list(m.bushings) if bus is None else bus
+                    bar = self._bars[f.target[0]]
+                    k = self._bidx[bar.torsion_bushing]
+                    curves = list(bus[k].curves)
+                    curves[bar.twist_direction] = curves[bar.twist_direction].scaled(v)
+                    bus[k] = replace(bus[k], curves=tuple(curves))
             elif f.kind == "rod_preload":
                 if v != 0.0:
                     rods = list(m.spring_rods) if rods is None else rods
@@ -131,13 +142,13 @@ class _Plan:
         self.params = list(seq.parameters.values())
         self.param_keys = [tuple(sorted((k, repr(v)) for k, v in p.options.items())) for p in self.params]
         self.responses = evaluation.responses
-        reqs = {r.key: r for r in seq.reports}
-        self.fits = {r.name: resolve(reqs[r.gradient], seq, model.side_sign) for r in evaluation.responses
-                     if r.gradient}
+        # resolved as virtual-kc run resolves them: per wheel, per bar or for the axle on an axle
+        from .spec import gradient_specs, geometry_names
+        specs = gradient_specs(seq, model)
+        self.fits = {r.name: specs[r.gradient][1] for r in evaluation.responses if r.gradient}
         self.step_of = {s.label: j for j, s in enumerate(self.specs)}
         # the geometry metrics cost an exact Jacobian per step: only when a response needs them
-        from ..kc.metrics import nan_metrics
-        geometry = set(nan_metrics(model))
+        geometry = geometry_names(model)
         wanted = {r.channel for r in evaluation.responses if not r.gradient}
         for f in self.fits.values():
             wanted.update((f["channel"], f["regressor"], f["input"]))

@@ -176,7 +176,17 @@ def study_from_text(text: str, file: str = "<text>", sources=None) -> Study:
     mf = root.get("model")
     mname = mf.text("a model file path or a bundled model name")
     mfile, mtext = fetch("model", mname, mf)
-    model = model_from_text(mtext, mfile)
+    if given is not None:  # an axle's corner files travel with the study (a worker has no files)
+        corners = {n: t for (k, n), (_, t) in given.items() if k == "corner"}
+        model = model_from_text(mtext, mfile, corners or None)
+        used.extend((k, n, f, t) for (k, n), (f, t) in given.items() if k == "corner")
+    else:
+        model = model_from_text(mtext, mfile)
+        seen = set()
+        for c in model.corner_sources:  # as read, under the name the axle file gives them
+            if c.file_value not in seen:
+                seen.add(c.file_value)
+                used.append(("corner", c.file_value, c.path, c.text))
 
     evaluations = _evaluations(root.get("evaluate"), model, fetch, file, text)
     rod_parts = _rod_parts(model)
@@ -208,11 +218,13 @@ def study_from_source(src: StudySource) -> Study:
 
 
 def _relative(name: str, study_file: str) -> str:
-    """A relative path with a folder part is relative to the study file (as in sequences)."""
+    """A relative path is relative to the study file that names it, when that file exists there
+    (with or without ``.yaml``); otherwise it is looked up as before: the working directory, then
+    the bundled files."""
     p = Path(name).expanduser()
-    if not p.is_absolute() and p.parent != Path(".") and study_file and not study_file.startswith("<"):
+    if not p.is_absolute() and study_file and not study_file.startswith("<"):
         cand = Path(study_file).parent / p
-        if cand.exists() or cand.with_name(cand.name + ".yaml").exists():
+        if cand.is_file() or cand.with_name(cand.name + ".yaml").is_file():
             return str(cand)
     return name
 
@@ -249,7 +261,7 @@ def _evaluations(ef: Field, model, fetch, file, text) -> tuple:
         responses = []
         labels = [s.label for s in seq.steps()]
         for rf in it.get("responses").list("a non-empty list of gradient names or {channel, step}", min_len=1):
-            responses.append(_response(rf, seq, labels, model, i))
+            responses.extend(_response(rf, seq, labels, model, i))
         out.append(_Eval(seq, tuple(responses)))
     return tuple(Evaluation(e.seq, e.responses) for e in out)
 
@@ -260,31 +272,88 @@ class _Eval:
     responses: tuple
 
 
+def geometry_names(model) -> set:
+    """The channels of ``model`` that are geometry metrics (they cost an exact Jacobian per step):
+    each wheel's (with its prefix on an axle), an axle's roll centre and each bar's motion ratio."""
+    from ..kc.metrics import nan_metrics
+    base = list(nan_metrics(model))
+    if not model.is_axle:
+        return set(base)
+    out = {model.channel_prefix(w) + k for w in model.wheels for k in base}
+    out.update(f"{model.channel_prefix(w)}{b.name}.motion_ratio_deg_per_mm" for w in model.wheels
+               for b in model.anti_roll_bars)
+    if model.left_right_wheels is not None:
+        out.update(("axle_roll_centre_height_mm", "axle_roll_centre_y_mm"))
+    return out
+
+
 def _channel_names(model, seq) -> list:
+    """Every channel a step of ``seq`` on ``model`` reports, as ``SolveResult.channels`` names them."""
     from ..kc.rows import WHEEL_COLUMNS
-    names = list(WHEEL_COLUMNS)
-    for s in model.spring_rods:
-        names += [f"{s.name}.force_N", f"{s.name}.deformation_mm"]
-    if seq.displacement_control:
-        names.append("pad_force_N")
-    names.append("rack_force_N")
-    return names
+    if not model.is_axle:
+        names = list(WHEEL_COLUMNS)
+        for s in model.spring_rods:
+            names += [f"{s.name}.force_N", f"{s.name}.deformation_mm"]
+        if seq.displacement_control:
+            names.append("pad_force_N")
+        names.append("rack_force_N")
+    else:
+        names = [model.channel_prefix(w) + c for w in model.wheels for c in WHEEL_COLUMNS]
+        for s in model.spring_rods:
+            names += [f"{s.name}.force_N", f"{s.name}.deformation_mm"]
+        if seq.displacement_control:  # on an axle every wheel stands on a pad then
+            names += [model.channel_prefix(w) + "pad_force_N" for w in model.wheels]
+        names.append("rack_force_N")
+        if model.left_right_wheels is not None:
+            names.append("roll_angle_deg")
+            if seq.displacement_control:
+                names.append("roll_moment_Nm")
+        for b in model.anti_roll_bars:
+            names += [f"{b.name}.twist_deg", f"{b.name}.torque_Nm"]
+    return names + sorted(geometry_names(model))
 
 
-def _response(rf: Field, seq, labels, model, i) -> Response:
+def gradient_specs(seq, model) -> dict:
+    """``{key: (request, resolved gradient)}`` of every gradient ``seq`` reports on ``model``, as
+    ``virtual-kc run`` resolves them (:func:`virtual_kc.kc.gradients.resolve_all`): one per
+    report on a single corner, one per wheel (``front_left.bump_steer_deg_per_m``), per bar
+    (``front_bar.bar_roll_stiffness_Nm_per_deg``) or for the axle on an axle."""
+    from ..kc.gradients import resolve_all
+    out = {}
+    for req in seq.reports:
+        for g in resolve_all(req, seq, model):
+            out[g["key"]] = (req, g)
+    return out
+
+
+def _response(rf: Field, seq, labels, model, i) -> list:
     import difflib
     if isinstance(rf.value, str):
         g = rf.text()
-        for req in seq.reports:
-            if g in (req.name, req.key):
-                if req.by:
-                    raise rf.error(f"the gradient {g!r}, which the sequence groups by {', '.join(req.by)}",
-                                   "a gradient without `by:` (a study varies parameters as factors)")
-                from ..kc.gradients import CATALOGUE
-                return Response(req.key, i, gradient=req.key, unit=CATALOGUE[req.name].unit)
-        keys = [r.key for r in seq.reports]
-        hint = difflib.get_close_matches(g, keys + [r.name for r in seq.reports], n=1, cutoff=0.5)
-        raise rf.error(f"the gradient {g!r}, which the sequence {seq.name!r} does not report",
+        from ..kc.gradients import CATALOGUE
+        specs = gradient_specs(seq, model)
+        exact = [(k, q) for k, (q, _) in specs.items() if k == g]
+        for req in [q for _, q in exact] or seq.reports:  # the first report the name means, as on a corner
+            hits = []
+            for key, (q, _) in specs.items():
+                if q is not req:
+                    continue
+                prefix = key[:-len(req.key)] if key.endswith(req.key) else ""
+                # the key or the name, with its wheel's or bar's prefix; bare on an axle: every wheel's
+                if g in (key, prefix + req.name, req.key, req.name):
+                    hits.append(key)
+            if not hits:
+                continue
+            if req.by:
+                raise rf.error(f"the gradient {g!r}, which the sequence groups by {', '.join(req.by)}",
+                               "a gradient without `by:` (a study varies parameters as factors)")
+            return [Response(key, i, gradient=key, unit=CATALOGUE[req.name].unit) for key in hits]
+        keys = list(specs)
+        names = keys + [r.name for r in seq.reports] + [k[:-len(q.key)] + q.name for k, (q, _) in specs.items()
+                                                        if k.endswith(q.key)]
+        hint = difflib.get_close_matches(g, names, n=1, cutoff=0.5)
+        raise rf.error(f"the gradient {g!r}, which the sequence {seq.name!r} does not report"
+                       + (f" on the model {model.name!r}" if model.is_axle else ""),
                        "one of its reports: " + (", ".join(keys) or "(none)")
                        + (f" (did you mean {hint[0]!r}?)" if hint else ""))
     rf.mapping("a gradient name or a mapping {channel, step, name}")
@@ -307,7 +376,7 @@ def _response(rf: Field, seq, labels, model, i) -> Response:
     default = f"{ch}@{st}"
     name = rf.get("name", default).text("a response name")
     unit = ch.rsplit("_", 1)[-1] if "_" in ch else ""
-    return Response(name, i, channel=ch, step=st, unit=unit)
+    return [Response(name, i, channel=ch, step=st, unit=unit)]
 
 
 # ------------------------------------------------------------------------------------------------
@@ -316,13 +385,31 @@ def _response(rf: Field, seq, labels, model, i) -> Response:
 def _rod_parts(model) -> dict:
     """Each spring rod's axial characteristic without its stops, and the stop curves, from the
     model's YAML (parsed once per study): a rate factor scales the spring, not its stops, as the
-    sequences' ``rod_rate_scale`` does."""
-    from ..model.curves import parse_curve, stop_curve
+    sequences' ``rod_rate_scale`` does. On an axle, the corners' rods come from the corner files
+    as read (``model.corner_sources``), under their suffixed names (``spring_L``; a mirror image
+    keeps a rod's axial characteristic), and the axle file's own rods from the axle file."""
     out = {}
     if not model.source_text:
         return out
     data = parse_yaml_text(model.source_text, model.file)
     root = Field(data, model.file, document_line(data, model.source_text), "")
+    if isinstance(data, dict) and "corners" in data and model.corner_sources:
+        texts = {c.wheel: c for c in model.corner_sources}
+        for wn, cf in root.get("corners").items():
+            c = texts.get(str(wn))
+            if c is None or not isinstance(cf.value, dict):
+                continue
+            suffix = str(cf.value.get("suffix", "_" + str(wn)))
+            cdata = parse_yaml_text(c.text, c.path)
+            croot = Field(cdata, c.path, document_line(cdata, c.text), "")
+            out.update({name + suffix: parts for name, parts in _rods_of(croot).items()})
+    out.update(_rods_of(root))
+    return out
+
+
+def _rods_of(root: Field) -> dict:
+    from ..model.curves import parse_curve, stop_curve
+    out = {}
     if not root.has("spring_rods"):
         return out
     for rn, rf in root.get("spring_rods").items():
@@ -331,7 +418,9 @@ def _rod_parts(model) -> dict:
         for key, kind in (("bump_stop", "bump"), ("rebound_stop", "rebound")):
             if rf.has(key):
                 sf = rf.get(key)
-                stops.append(stop_curve(parse_curve(sf.get("curve"), "N/mm"), sf.get("clearance_mm").number(), kind))
+                travel = sf.get("travel_mm").number() if sf.has("travel_mm") else None
+                stops.append(stop_curve(parse_curve(sf.get("curve"), "N/mm"), sf.get("clearance_mm").number(), kind,
+                                        travel))
         out[str(rn)] = (base, tuple(stops))
     return out
 
@@ -394,7 +483,8 @@ def _hardpoint_factors(it: Field, model, _rp, many: bool):
         excl = [x.text("a hardpoint name") for x in it.get("exclude", []).list("a list of hardpoint names")]
         for n, src in [(n, f) for n in points] + [(n, it.get("exclude")) for n in excl]:
             if n not in hp:
-                raise src.error(f"the unknown hardpoint {n!r}", "a hardpoint of the model (" + ", ".join(hp) + ")")
+                raise src.error(f"the unknown hardpoint {n!r}",
+                                "a hardpoint of the model (" + ", ".join(hp) + ")" + _hint(n, hp))
         points = [p for p in points if p not in excl]
         if not points:
             raise f.error("no hardpoint left after exclude", "at least one hardpoint")
@@ -405,7 +495,8 @@ def _hardpoint_factors(it: Field, model, _rp, many: bool):
     else:
         n = f.text("a hardpoint name")
         if n not in hp:
-            raise f.error(f"the unknown hardpoint {n!r}", "a hardpoint of the model (" + ", ".join(hp) + ")")
+            raise f.error(f"the unknown hardpoint {n!r}", "a hardpoint of the model (" + ", ".join(hp) + ")"
+                          + _hint(n, hp))
         points = [n]
         axes = [it.get("axis").text("x, y or z", choices=AXES)]
     lo, hi, levels = _range(it, "mm", 0.0, "tolerance_mm", "range_mm", "values_mm")
@@ -432,7 +523,8 @@ def _bushing_rate(it: Field, model, _rp):
         target = (t,)
     else:
         raise f.error(f"the unknown bushing or group {t!r}",
-                      "a group (" + ", ".join(groups) + "), all, or a bushing (" + ", ".join(names) + ")")
+                      "a group (" + ", ".join(groups) + "), all, or a bushing (" + ", ".join(names) + ")"
+                      + _hint(t, list(groups) + names))
     dirs = tuple(x.text("a direction", choices=DIRECTIONS)
                  for x in it.get("directions", list(DIRECTIONS)).list("a list of directions", min_len=1))
     part = it.get("part", "all").text("all or nonlinear", choices=("all", "nonlinear"))
@@ -451,9 +543,11 @@ def _rod_factor(role):
         hit = [s for s in model.spring_rods if s.name == t]
         if not hit or hit[0].role != role:
             raise f.error(f"the {role} {t!r}, which the model does not have",
-                          f"a spring rod of role {role} (" + (", ".join(s.name for s in rods) or "none") + ")")
+                          f"a spring rod of role {role} (" + (", ".join(s.name for s in rods) or "none") + ")"
+                          + _hint(t, [s.name for s in rods]))
         if t not in rod_parts:
-            raise f.error("a model built in code (no YAML source)", "a model loaded from a file")
+            raise f.error(f"the {role} {t!r} of a model built in code (no YAML source to take its stops from)",
+                          "a model loaded from a file")
         lo, hi, levels = _range(it, "scale factor", 1.0, None, "scale", "values", positive=True)
         name = it.get("name", f"{t}.rate_scale").text("a factor name")
         return [Factor(name, "rod_rate", (t,), 1.0, lo, hi, levels, line=it.line)]
@@ -466,16 +560,32 @@ def _preload(it: Field, model, _rp):
     t = f.text("a spring rod name")
     if t not in [s.name for s in model.spring_rods]:
         raise f.error(f"the spring rod {t!r}, which the model does not have",
-                      "one of " + ", ".join(s.name for s in model.spring_rods))
+                      "one of " + ", ".join(s.name for s in model.spring_rods)
+                      + _hint(t, [s.name for s in model.spring_rods]))
     lo, hi, levels = _range(it, "N (offset from the model's preload)", 0.0, "tolerance_N", "range_N", "values_N")
     name = it.get("name", f"{t}.preload_offset_N").text("a factor name")
     return [Factor(name, "rod_preload", (t,), 0.0, lo, hi, levels, line=it.line)]
 
 
 def _anti_roll_bar(it: Field, model, _rp):
-    raise it.get("anti_roll_bar_rate").error(
-        "an anti-roll bar rate factor, which needs an axle model (not available in this version)",
-        "one of hardpoint, hardpoints, bushing_rate, spring_rate, trackrod_rate, spring_preload")
+    """``{anti_roll_bar_rate: BAR, scale: [lo, hi] | values: [..]}``: a scale of the bar's torsional
+    characteristic (its torsion bushing's twist curve; the pivots and drop links stay)."""
+    it.check_keys(("anti_roll_bar_rate", "scale", "values", "name"))
+    f = it.get("anti_roll_bar_rate")
+    bars = [b.name for b in model.anti_roll_bars]
+    t = f.text("an anti-roll bar name")
+    if t not in bars:
+        raise f.error(f"the anti-roll bar {t!r}, which the model does not have",
+                      ("one of " + ", ".join(bars) + _hint(t, bars)) if bars else
+                      "a model with an anti-roll bar (an axle file's anti_roll_bars, docs/axles.md)")
+    lo, hi, levels = _range(it, "scale factor", 1.0, None, "scale", "values", positive=True)
+    name = it.get("name", f"{t}.rate_scale").text("a factor name")
+    return [Factor(name, "bar_rate", (t,), 1.0, lo, hi, levels, line=it.line)]
+
+
+def _hint(name, names) -> str:
+    from ..model.yamlio import did_you_mean
+    return did_you_mean(name, names)
 
 
 _FACTOR_PARSERS = {
