@@ -31,7 +31,7 @@ def test_compiled_wheel_responses_match_the_numpy_reference(name):
     m = load_model(name)
     for r in _results(m):
         C, bump = r.wheel_responses
-        ref = wheel_compliance_numpy(r)
+        ref = wheel_compliance_numpy(r, tangent=r.exact_tangent)  # the tangent the kernel solved (pad and all)
         assert C.shape == ref.shape == (6 * len(m.wheels),) * 2
         # rounding of two LU solves of the same system (7 right-hand sides against 6 and 1),
         # amplified by the tangent's condition (up to 2e9 on an axle): measured at most 4e-11 of
@@ -41,7 +41,11 @@ def test_compiled_wheel_responses_match_the_numpy_reference(name):
                      slice(3, None, 6), slice(4, None, 6), slice(5, None, 6)):
             scale = float(np.abs(ref[rows]).max())
             np.testing.assert_allclose(C[rows], ref[rows], rtol=0, atol=1e-9 * scale, err_msg=name)
-        np.testing.assert_array_equal(wheel_compliance_matrix(r), C)  # what a step reports
+        if r.action.act_entity is None or not len(r.action.act_entity):
+            np.testing.assert_array_equal(wheel_compliance_matrix(r), C)  # what a step reports
+        else:  # under a wheel pad a step reports the suspension's own compliance (tests/test_compliance_pad.py)
+            own = wheel_compliance_matrix(r)
+            np.testing.assert_allclose(own, wheel_compliance_numpy(r), rtol=0, atol=1e-9 * np.abs(own).max())
         J = r.exact_tangent
         for k, w in enumerate(m.wheels):
             e = m.layout.entity_index[w.carrier]

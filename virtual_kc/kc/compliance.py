@@ -5,8 +5,20 @@ the wheel centre (directions fixed in the vehicle frame) and ``q = (dx, dy, dz i
 deg)`` is the wheel-centre displacement and the X1Z2Y3 rotation of the wheel carrier, in the vehicle
 frame. This is the linearised suspension compliance that Adams/Car reports, evaluated at the
 current (loaded, deformed) state, so it changes along a nonlinear sweep.
+
+It is always the **suspension's own** compliance. In a displacement-controlled step (a wheel pad
+prescribes the contact patch's travel) the solver's tangent also holds the pad's stiffness
+(1e6 N/mm to ground, :data:`virtual_kc.solver.loads.PAD_RATE_N_per_mm`), which would make every
+entry the pad's (``C_dZ_mm_per_Fz_N`` of 1e-6 mm/N); the compliance is taken from the tangent
+with the pad replaced by the force it carries at this state, applied as a load at the contact
+patch (:func:`suspension_tangent`). That is the tangent of the force-controlled problem in the
+same state, so a bounce step reports what a force-controlled step at the same wheel load
+reports, and what the design matrix (``summary.json`` ``model.axle_compliance_design``, no pad)
+reports at the design position.
 """
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -37,21 +49,64 @@ def wheel_compliance_matrix(result, wheels=None, rack: bool = False) -> np.ndarr
     Adams/Car reports it. ``wheels``: wheel names (default: every wheel of the model, in order).
     With ``rack``, a last column holds the response to rack travel (mm or deg per mm)."""
     model = result.model
+    pads = _has_pads(result)
     if not rack and (wheels is None or list(wheels) == [w.name for w in model.wheels]):
-        responses = getattr(result, "wheel_responses", None)  # compiled, one LU with the metrics
-        if responses is not None:
-            return responses[0].copy()
+        if pads:  # the suspension's own tangent (the pad as the load it carries), compiled when it can be
+            from ..solver import response_kernel
+            if response_kernel.AVAILABLE and np.isrealobj(result.x):
+                return response_kernel.wheel_responses(model, result.x, suspension_tangent(result))[0]
+        else:
+            responses = getattr(result, "wheel_responses", None)  # compiled, one LU with the metrics
+            if responses is not None:
+                return responses[0].copy()
     return wheel_compliance_numpy(result, wheels, rack)
 
 
-def wheel_compliance_numpy(result, wheels=None, rack: bool = False) -> np.ndarray:
+def _has_pads(result) -> bool:
+    a = getattr(result, "action", None)
+    return a is not None and a.act_entity is not None and len(a.act_entity) > 0
+
+
+def suspension_action(result):
+    """The result's :class:`~virtual_kc.solver.residual.Action` with every wheel pad replaced by
+    the force it carries in this state, applied at its point as a load of fixed direction (a pad
+    pushes along the vehicle's Z at the contact patch): the same equilibrium, without the pad's
+    stiffness to ground. The action itself when there is no pad."""
+    a = result.action
+    if not _has_pads(result):
+        return a
+    f = np.asarray(result.details["act_force_N"][0], dtype=float)
+    return replace(a, load_entity=np.concatenate([np.asarray(a.load_entity, int), np.asarray(a.act_entity, int)]),
+                   load_rel_mm=np.vstack([np.reshape(a.load_rel_mm, (-1, 3)), np.reshape(a.act_rel_mm, (-1, 3))]),
+                   load_force_N=np.vstack([np.reshape(a.load_force_N, (-1, 3)),
+                                           f[:, None] * np.reshape(a.act_dir, (-1, 3))]),
+                   load_moment_Nmm=np.vstack([np.reshape(a.load_moment_Nmm, (-1, 3)), np.zeros((len(f), 3))]),
+                   act_entity=np.zeros(0, int), act_rel_mm=np.zeros((0, 3)), act_dir=np.zeros((0, 3)),
+                   act_rate_N_per_mm=np.zeros(0), act_target_mm=np.zeros(0))
+
+
+def suspension_tangent(result) -> np.ndarray:
+    """The exact tangent df/dU of the suspension at the result's state, without the wheel pads'
+    stiffness (:func:`suspension_action`); ``result.exact_tangent`` when there is no pad."""
+    if not _has_pads(result):
+        return result.exact_tangent
+    jac = kernel.jacobian if kernel.AVAILABLE else jacobian  # the same equations either way
+    return jac(result.model, np.asarray(result.x, float), suspension_action(result))[1]
+
+
+def wheel_compliance_numpy(result, wheels=None, rack: bool = False, tangent=None) -> np.ndarray:
     """:func:`wheel_compliance_matrix` in numpy, whatever the state: the reference of the
-    compiled ``SolveResult.wheel_responses`` and the path without numba."""
+    compiled ``SolveResult.wheel_responses`` and the path without numba. ``tangent``: the
+    tangent to use (default: the suspension's own, :func:`suspension_tangent`)."""
     model = result.model
     L = model.layout
     ws = list(model.wheels) if wheels is None else [model.wheel_named(w) for w in wheels]
     x = result.x
-    J = getattr(result, "exact_tangent", None)  # exact tangent at the converged state, shared with the metrics
+    J = tangent
+    if J is None and _has_pads(result):
+        J = suspension_tangent(result)
+    if J is None:
+        J = getattr(result, "exact_tangent", None)  # exact tangent at the converged state, shared with the metrics
     if J is None:
         jac = kernel.jacobian if kernel.AVAILABLE else jacobian  # the same equations either way
         J = jac(model, x, result.action)[1]
