@@ -325,6 +325,8 @@ def _validate(args) -> int:
                 m = model_from_data(parsed[1], str(parsed[0]), parsed[2]) if parsed else load_model(name)
                 print(f"OK: model {m.name} ({m.file}; {len(m.entities)} elements, {len(m.bushings)} bushings, "
                       f"{m.n_unknowns} unknowns)")
+                for w in m.load_warnings:
+                    print(f"  warning: {w}")
             else:
                 from .kc.sequence import load_sequence, sequence_from_data
                 s = sequence_from_data(parsed[1], str(parsed[0]), parsed[2]) if parsed else load_sequence(name)
@@ -332,6 +334,8 @@ def _validate(args) -> int:
                 s.check_model(m)
                 print(f"OK: sequence {s.name} ({s.file}; {s.n_steps} steps on {m.name}; reports "
                       f"{', '.join(r.key for r in s.reports) or 'no gradients'})")
+                for w in m.load_warnings:
+                    print(f"  warning: {w}")
         except (VirtualKCError, ValueError) as e:
             if args.debug:
                 traceback.print_exc()

@@ -567,3 +567,31 @@ seq_wheel_prefix_unknown.yaml:
   kind: sequence
   field: phases[0].sweep.rear_left.Fy_N
   fragment: the wheel prefix 'rear_left', which addresses no wheel
+dw_side_against_geometry.yaml:
+  kind: model
+  field: side
+  fragment: "side: left, or the hardpoints of a right corner"
+dw_hardpoints_in_metres.yaml:
+  kind: model
+  field: hardpoints
+  fragment: "coordinates in metres"
+dw_hardpoint_typo.yaml:
+  kind: model
+  field: bushings.UAFc.at
+  fragment: "did you mean 'UAFc'?"
+dw_bushing_type_typo.yaml:
+  kind: model
+  field: bushings.LAFc.stiffness
+  fragment: "did you mean 'chassis_side'?"
+dw_body_typo.yaml:
+  kind: model
+  field: bushings.LAW.connects[1]
+  fragment: "did you mean 'upright'?"
+dw_rod_typo.yaml:
+  kind: model
+  field: bushings.Sw.connects[1]
+  fragment: "did you mean 'spring'?"
+dw_carrier_case.yaml:
+  kind: model
+  field: wheel.carrier
+  fragment: "did you mean 'upright'?"

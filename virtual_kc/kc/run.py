@@ -297,7 +297,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     write_model_files(run_dir, mdl)
     _copy_text(run_dir / "sequence.yaml", seq.text, seq.file)
 
-    notes = []
+    notes = [f"model warning: {w}" for w in getattr(mdl, "load_warnings", ())]  # summary.json, the report, the CLI
     started = datetime.now().astimezone().isoformat(timespec="seconds")
     # the MCAP note must be in the metadata, which is fixed before the first step
     mcap_missing = False

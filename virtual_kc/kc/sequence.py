@@ -667,9 +667,9 @@ def _phase_len(ph: Phase) -> int:
 def _resolve_model(model: str, seq_file: str) -> str | None:
     from ..resources import resolve_resource
     m = Path(model).expanduser()
-    has_folder = m.parent != Path(".") or model.startswith(("./", ".\\"))  # "./car.yaml" names a folder too
-    if not m.is_absolute() and has_folder and seq_file and not seq_file.startswith("<"):
-        # a relative path with a folder: relative to the sequence file first
+    if not m.is_absolute() and seq_file and not seq_file.startswith("<"):
+        # a relative path (a bare file name too): relative to the sequence file first, as an
+        # axle's corner files and a study's model are; then the working directory and the bundled files
         cand = Path(seq_file).parent / m
         for c in (cand, cand.with_name(cand.name + ".yaml")):
             if c.is_file():

@@ -24,9 +24,13 @@ from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import angles_from_matrix, matrix_from_angles_deg
 from .vehicle import parse_vehicle
-from .yamlio import Field, _type_name, document_line, load_yaml, parse_yaml_text
+from .yamlio import Field, _type_name, did_you_mean, document_line, load_yaml, parse_yaml_text
 
 GROUND = "chassis"
+METRES_LIMIT_mm = 10.0  # every hardpoint of a file within this of the origin: the file is in metres
+JOINT_RATE_N_per_mm = 5.0e4  # a bushing at least this stiff in translation is a joint, not rubber
+ROTATIONAL_RATIO_mm2_per_deg = 0.04  # rubber's stiffest rotational rate (N*mm/deg) per N/mm, at least
+JOINT_DISTANCE_mm = 300.0  # a joint this far from every other point of its body is suspicious
 RACK = "rack"
 DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
 MAX_COORD_mm = 1.0e4  # a hardpoint 10 m from the axle centre is a unit mistake
@@ -156,6 +160,9 @@ class SuspensionModel:
     # an axle file's corner files as read (virtual_kc.model.sources.CornerSource), so that a run
     # folder or a recording holds everything the model was made of (see portable_sources)
     corner_sources: tuple = field(default=(), repr=False)
+    # what the loader found suspicious but not wrong (one line each, "file:line: field: found ...;
+    # expected ..."), e.g. a rotational rate that looks like N*m/deg: a run lists them in its notes
+    load_warnings: tuple = field(default=(), repr=False)
 
     def __post_init__(self):
         if not self.wheels:
@@ -300,7 +307,7 @@ class SuspensionModel:
                      bushings=self.bushings, spring_rods=self.spring_rods, wheels=self.wheels,
                      rack_axis=self.rack_axis, anti_roll_bars=self.anti_roll_bars,
                      element_wheel=dict(self.element_wheel), vehicle=self.vehicle,
-                     corner_sources=self.corner_sources)
+                     corner_sources=self.corner_sources, load_warnings=self.load_warnings)
         parts.update(changes)
         return _assemble(**parts)
 
@@ -441,6 +448,7 @@ def model_from_data(data, file: str, text: str = "", corner_texts: dict | None =
     side = None if several else root.get("side").text("left or right", choices=("left", "right"))
     b = _Builder(root)
     b.add_hardpoints(root.get("hardpoints"), required=True)
+    b.check_metres(root.get("hardpoints"), list(b.hardpoints))
     if root.has("bushing_types"):
         b.add_types(root.get("bushing_types"))
     b.add_bodies(root.get("bodies", {}))
@@ -506,12 +514,17 @@ class _Builder:
         self.element_wheel = {}
         self.bars = []
         self.inertias = {}  # element name -> MassProperties (optional blocks; modal analysis uses them)
+        self.bushing_fields = {}  # bushing name -> its Field (the warnings name it)
+        self.warnings = []  # load-time warnings (virtual_kc.model.checks): one line each, as an error's
+
+    def warn(self, fld: Field, found: str, expected: str):
+        self.warnings.append(str(ConfigError(fld.file, fld.line, fld.path or "<top level>", found, expected)))
 
     # -- names -------------------------------------------------------------------------------------
     def point(self, fld: Field) -> str:
         n = fld.text("a hardpoint name")
         if n not in self.hardpoints:
-            raise fld.error(f"the unknown hardpoint {n!r}", _names_hint("a hardpoint", self.hardpoints))
+            raise fld.error(f"the unknown hardpoint {n!r}", _names_hint("a hardpoint", self.hardpoints, n))
         return n
 
     def _new_hardpoint(self, fld: Field, name: str, xyz):
@@ -547,6 +560,7 @@ class _Builder:
     def add_types(self, fld: Field):
         for tn, tf in fld.mapping("a mapping of bushing type names").items():
             self.types[str(tn)] = _parse_stiffness(tf)
+            self.check_rotational_rates(tf, self.types[str(tn)], f"the bushing type {str(tn)!r}")
 
     def add_bodies(self, fld: Field):
         for bn, bf in fld.mapping("a mapping of rigid body names").items():
@@ -619,7 +633,7 @@ class _Builder:
             if tn in self.types:
                 return self.types[tn]
             raise stiff_f.error(f"the unknown bushing type {tn!r}",
-                                _names_hint("a bushing type", ["rigid", "ball_joint"] + list(self.types)))
+                                _names_hint("a bushing type", ["rigid", "ball_joint"] + list(self.types), tn))
         return _parse_stiffness(stiff_f)
 
     def add_bushings(self, fld: Field):
@@ -639,7 +653,7 @@ class _Builder:
             for it in items:
                 n = it.text("a body, spring rod, chassis or rack name")
                 if n not in valid_sides:
-                    raise it.error(f"the unknown element {n!r}", _names_hint("an element", valid_sides))
+                    raise it.error(f"the unknown element {n!r}", _names_hint("an element", valid_sides, n))
                 sides.append(n)
             if sides[0] == sides[1]:
                 raise cf.error(f"{sides[0]!r} on both sides", "two different elements")
@@ -656,6 +670,9 @@ class _Builder:
             curves = self._curves_of(bf.get("stiffness"))
             default_group = "chassis" if sides[0] in (GROUND, RACK) else "wheel"
             group = bf.get("group", default_group).text("a group name")
+            if not isinstance(bf.get("stiffness").value, str):
+                self.check_rotational_rates(bf.get("stiffness"), curves, f"the bushing {bu_name!r}")
+            self.bushing_fields[bu_name] = bf.get("at")
             self._add_bushing(Bushing(bu_name, sides[0], sides[1], at, _frozen(self.hardpoints[at]), ang,
                                       _frozen(matrix_from_angles_deg(ang)), tuple(curves), group), bf.get("at"))
             names.add(bu_name)
@@ -683,10 +700,25 @@ class _Builder:
             wf.check_keys(keys, ("carrier", "centre", "contact_patch"))
         carrier = wf.get("carrier").text("the name of the wheel carrier body")
         if carrier not in self.body_specs:
-            raise wf.get("carrier").error(f"the unknown body {carrier!r}", _names_hint("a rigid body", self.body_specs))
+            raise wf.get("carrier").error(f"the unknown body {carrier!r}", _names_hint("a rigid body", self.body_specs, carrier))
         wc = self.point(wf.get("centre"))
         cp = self.point(wf.get("contact_patch"))
         hp = self.hardpoints
+        y = float(hp[wc][1])
+        if (side == "left" and y < 0) or (side == "right" and y > 0):
+            sf = wf.get("side") if wf.has("side") else (self.root.get("side") if self.root.has("side") else wf)
+            other = "right" if side == "left" else "left"
+            raise sf.error(f"side: {side} with the wheel centre {wc!r} at Y = {y:g} mm (Y is left-positive, so a "
+                           f"wheel at {'-' if y < 0 else '+'}Y is a {other} wheel; every sign would flip)",
+                           f"side: {other}, or the hardpoints of a {side} corner (mirror the Y coordinates)")
+        if wf.has("radius_mm"):
+            r = float(wf.get("radius_mm").value) if isinstance(wf.get("radius_mm").value, (int, float)) else None
+            h = float(hp[wc][2] - hp[cp][2])
+            if r is not None and r > 0 and abs(h - r) > 0.1 * r:
+                self.warn(wf.get("radius_mm"), f"radius_mm: {r:g} with the wheel centre {wc!r} {h:.4g} mm above the "
+                          f"contact patch {cp!r} ({abs(h - r) / r:.0%} off)",
+                          "a wheel centre about one loaded radius above the contact patch (within 10 %): "
+                          "check both points' Z and the radius")
         self.wheels.append(WheelDeclaration(
             carrier, wc, cp,
             wf.get("radius_mm", float(hp[wc][2] - hp[cp][2])).number("a positive wheel radius in mm", positive=True,
@@ -716,6 +748,69 @@ class _Builder:
             self._add_bushing(b, None)
         self.wheels.extend(corner.wheels)
         self.element_wheel.update(corner.element_wheel)
+        self.warnings.extend(corner.load_warnings)
+
+    # -- checks of what a user writes ------------------------------------------------------------
+    def check_metres(self, fld: Field, names):
+        """Coordinates that look like metres: every hardpoint of the file within
+        :data:`METRES_LIMIT_mm` of the origin (a suspension in mm has its wheel centre hundreds of
+        mm out; the same one in metres, under 1). An error: every length would be 1000x short."""
+        pts = [self.hardpoints[n] for n in names]
+        if len(pts) < 2:
+            return
+        big = max(float(np.abs(p).max()) for p in pts)
+        if big < METRES_LIMIT_mm:
+            raise fld.error(f"every hardpoint within {METRES_LIMIT_mm:g} mm of the origin (the largest coordinate "
+                            f"is {big:g}): coordinates in metres", "coordinates in mm (units: {length: mm}): "
+                            "multiply them by 1000")
+
+    def check_rotational_rates(self, fld: Field, curves, what: str):
+        """A warning for rotational rates that look like N*m/deg (1000x too soft): a rubber bushing
+        (translational rates below :data:`JOINT_RATE_N_per_mm`) whose stiffest rotational rate in
+        N*mm/deg is below :data:`ROTATIONAL_RATIO_mm2_per_deg` times its stiffest translational
+        rate in N/mm, i.e. as if all its rubber sat within about 1.5 mm of its centre. Joints (rigid
+        in translation, free or nearly free in rotation) and all-free rotations are not flagged."""
+        kt = max(abs(c.slope_at_zero()) for c in curves[:3])
+        kr = max(abs(c.slope_at_zero()) for c in curves[3:])
+        if 0 < kt < JOINT_RATE_N_per_mm and 0 < kr < ROTATIONAL_RATIO_mm2_per_deg * kt:
+            self.warn(fld, f"{what} whose stiffest rotational rate is {kr:g} N*mm/deg against {kt:g} N/mm in "
+                      "translation (as if all its rubber sat within about 1.5 mm of its centre)",
+                      "rotational rates in N*mm/deg (1 N*m/deg = 1000 N*mm/deg): were they written in N*m/deg?")
+
+    def _check_joint_distances(self, entities):
+        """A warning for a joint far from the rest of its body: a body of three or more points
+        whose joint point is more than :data:`JOINT_DISTANCE_mm` from every other point of the
+        body and either on the other side of the car (every other point of the body more than
+        50 mm to the other side of the centre plane: a right drop link on the left knuckle) or
+        more than twice as far as those points are from each other. A two-point body (a link) is
+        as long as it is; a long wishbone's ball joint (460 mm from its pivots on the racing
+        double wishbone) is within twice its span, so 300 mm alone would flag bundled models."""
+        hp = self.hardpoints
+        for e in entities:
+            if e.kind != "body":
+                continue
+            pts = list(dict.fromkeys(e.points))
+            if len(pts) < 3:
+                continue
+            for b in self.bushings:
+                if e.name not in (b.side_a, b.side_b) or b.name not in self.bushing_fields:
+                    continue  # a corner's own bushings were checked with the corner file
+                others = [p for p in pts if p != b.at]
+                if len(others) < 2:
+                    continue
+                d = min(float(np.linalg.norm(hp[p] - hp[b.at])) for p in others)
+                span = max(float(np.linalg.norm(hp[p] - hp[q])) for i, p in enumerate(others) for q in others[i + 1:])
+                y = float(hp[b.at][1])
+                across = abs(y) > 50.0 and all(float(hp[p][1]) * y < 0 and abs(float(hp[p][1])) > 50.0
+                                               for p in others)
+                if d > JOINT_DISTANCE_mm and (across or d > 2.0 * span):
+                    near = min(others, key=lambda p: float(np.linalg.norm(hp[p] - hp[b.at])))
+                    fld = self.bushing_fields[b.name]
+                    self.warnings.append(str(ConfigError(
+                        fld.file, fld.line, fld.path or "<top level>",
+                        f"the joint {b.name!r} at {b.at!r} on the body {e.name!r}, {d:.0f} mm from its nearest other "
+                        f"point {near!r} (the body's other points span {span:.0f} mm)",
+                        "a joint on the body it belongs to: check the body it connects and its point (the other corner's?)")))
 
     # -- the finished model ----------------------------------------------------------------------
     def finish(self, name, description, file, text, rack_axis, vehicle=None, corner_sources=()) -> SuspensionModel:
@@ -759,10 +854,11 @@ class _Builder:
             ew = {n: wheels[0].name for n in [e.name for e in entities] + [b.name for b in self.bushings]}
         for n in [e.name for e in entities] + [b.name for b in self.bushings]:
             ew.setdefault(n, "")
+        self._check_joint_distances(entities)
         model = _assemble(name, description, file, text, wheels[0].side, self.hardpoints, tuple(entities),
                           tuple(self.bushings), tuple(spring_rods), wheels, _frozen(rack_axis),
                           anti_roll_bars=tuple(self.bars), element_wheel=ew, vehicle=vehicle,
-                          corner_sources=corner_sources)
+                          corner_sources=corner_sources, load_warnings=tuple(dict.fromkeys(self.warnings)))
         _check_not_a_mechanism(model, self.root)
         return model
 
@@ -804,7 +900,9 @@ def _axle_from_data(root: Field, file: str, text: str, corner_texts: dict | None
     if not b.wheels:
         raise cf.error("an empty mapping", "at least one corner")
     if root.has("hardpoints"):
+        before = set(b.hardpoints)
         b.add_hardpoints(root.get("hardpoints"))
+        b.check_metres(root.get("hardpoints"), [n for n in b.hardpoints if n not in before])
     if root.has("bushing_types"):
         b.add_types(root.get("bushing_types"))
     b.add_bodies(root.get("bodies", {}))
@@ -871,7 +969,7 @@ def _expand_anti_roll_bar(b: _Builder, name: str, fld: Field):
     rigid_t = linear_curve(RIGID_TRANSLATION_N_per_mm)
     rigid_r = linear_curve(RIGID_ROTATION_Nmm_per_deg)
     free = linear_curve(0.0)
-    pivot_curves = _parse_stiffness(fld.get("pivot_stiffness")) if fld.has("pivot_stiffness") else \
+    pivot_curves = b._curves_of(fld.get("pivot_stiffness")) if fld.has("pivot_stiffness") else \
         (rigid_t, rigid_t, rigid_t, free, free, free)
     link_axial = parse_curve(fld.get("drop_link_axial"), "N/mm") if fld.has("drop_link_axial") else rigid_t
     axis = hp[pivots[0]] - hp[pivots[1]]
@@ -890,7 +988,7 @@ def _expand_anti_roll_bar(b: _Builder, name: str, fld: Field):
         low = b.point(lf.get("to"))
         body = lf.get("body").text("the body the drop link acts on (e.g. a corner's lower arm)")
         if body not in b.entity_names:
-            raise lf.get("body").error(f"the unknown element {body!r}", _names_hint("an element", b.entity_names))
+            raise lf.get("body").error(f"the unknown element {body!r}", _names_hint("an element", b.entity_names, body))
         arm = f"{name}_arm_{side}"
         link = f"{name}_link_{side}"
         for n in (arm, link):
@@ -915,6 +1013,7 @@ def _expand_anti_roll_bar(b: _Builder, name: str, fld: Field):
                                (rigid_t, rigid_t, rigid_t, *spin), "anti_roll_bar"), fld)
         b._add_bushing(Bushing(f"{link}_bottom", link, body, low, _frozen(hp[low]), la, _frozen(RL),
                                (rigid_t, rigid_t, rigid_t, free, free, free), "anti_roll_bar"), fld)
+        b.bushing_fields[f"{link}_bottom"] = lf.get("body")
         arms.append(arm)
         pivot_bu.append(pv)
         rods.append(link)
@@ -954,10 +1053,12 @@ def _frozen(a):
     return a
 
 
-def _names_hint(what, names) -> str:
+def _names_hint(what, names, name=None) -> str:
+    """``a hardpoint defined in the file (A, B, ...)`` and, for a misspelt ``name``, the nearest
+    of them: `` (did you mean 'B'?)``."""
     names = sorted(str(n) for n in names)
     shown = ", ".join(names[:12]) + (" ..." if len(names) > 12 else "")
-    return f"{what} defined in the file ({shown})"
+    return f"{what} defined in the file ({shown})" + (did_you_mean(name, names) if name is not None else "")
 
 
 def _check_units(uf: Field):
@@ -1077,7 +1178,7 @@ def _check_not_a_mechanism(model: SuspensionModel, root: Field):
 
 def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,
               anti_roll_bars=(), element_wheel=None, vehicle=None, reuse: "Layout | None" = None,
-              corner_sources=()):
+              corner_sources=(), load_warnings=()):
     """The frozen model and its solver layout. ``reuse``: the layout of a model with the same
     entities, bushings and rods in the same order, whose curve banks (and stiffest rate) are taken
     over where the curves are the same objects (a hardpoint perturbation rebuilds no curve bank)."""
@@ -1171,4 +1272,5 @@ def _assemble(name, description, file, text, side, hardpoints, entities, bushing
     return SuspensionModel(name, description, file, text, side, MappingProxyType(hardpoints), entities, bushings,
                            spring_rods, wheels[0], _frozen(rack_axis), layout, wheels=wheels,
                            anti_roll_bars=tuple(anti_roll_bars), element_wheel=MappingProxyType(dict(element_wheel or {})),
-                           vehicle=vehicle, corner_sources=tuple(corner_sources))
+                           vehicle=vehicle, corner_sources=tuple(corner_sources),
+                           load_warnings=tuple(load_warnings))

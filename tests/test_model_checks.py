@@ -1,0 +1,144 @@
+"""Checks of a user's model (issue 26, item 4): errors for what cannot be right (side against
+the geometry and coordinates in metres: tests/bad_inputs/), warnings for what is suspicious
+(rotational rates that look like N*m/deg, a wheel radius that disagrees with the wheel centre's
+height, a joint far from the rest of its body), did-you-mean on names, a bushing type name for
+an anti-roll bar's pivot_stiffness, a sequence's model path relative to the sequence file.
+None of them fires on a bundled model."""
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from virtual_kc.errors import ConfigError
+from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.resources import bundled_names
+from virtual_kc.solver import LoadCase, solve
+
+from test_study_axle import MY_AXLE, MY_CORNER
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+DW = (REPO / "config" / "double_wishbone.yaml").read_text()
+AXLE = (REPO / "config" / "double_wishbone_axle.yaml").read_text().replace(
+    "double_wishbone.yaml", str(REPO / "config" / "double_wishbone.yaml"))
+
+
+@pytest.mark.parametrize("name", bundled_names("config"))
+def test_no_check_fires_on_a_bundled_model(name):
+    assert load_model(name).load_warnings == ()
+
+
+def test_no_check_fires_on_our_own_models(tmp_path):
+    (tmp_path / "my_wishbone.yaml").write_text(MY_CORNER)
+    (tmp_path / "front_of_my_car.yaml").write_text(MY_AXLE)
+    assert load_model(tmp_path / "my_wishbone.yaml").load_warnings == ()
+    assert load_model(tmp_path / "front_of_my_car.yaml").load_warnings == ()
+
+
+def _rates_in_Nm(text: str) -> str:
+    """The paper's bushing types with their rotational rates in N*m/deg (the user's slip)."""
+    return re.sub(r"(\n    r[xyz]: )(\d+)", lambda m: f"{m.group(1)}{int(m.group(2)) / 1000:g}", text)
+
+
+def test_rotational_rates_in_Nm_per_deg_are_a_warning_naming_the_type():
+    m = model_from_text(_rates_in_Nm(DW), "slip.yaml")
+    w = m.load_warnings
+    assert len(w) == 2, w
+    assert w[0].startswith("slip.yaml:") and "bushing_types.chassis_side: found the bushing type 'chassis_side'" in w[0]
+    assert "30 N*mm/deg against 3000 N/mm" in w[0] and "N*m/deg" in w[0]
+    assert "bushing_types.wheel_side" in w[1]
+    # inline stiffness too
+    inline = DW.replace("UAFc: {connects: [chassis, upper_arm], at: UAFc, stiffness: chassis_side}",
+                        "UAFc: {connects: [chassis, upper_arm], at: UAFc, stiffness: "
+                        "{x: 1000, y: 2000, z: 3000, rx: 1.5, ry: 30, rz: 30}}")
+    w = model_from_text(inline, "inline.yaml").load_warnings
+    assert len(w) == 1 and "bushings.UAFc.stiffness: found the bushing 'UAFc'" in w[0], w
+
+
+def test_wheel_radius_against_the_wheel_centre_height_is_a_warning():
+    assert model_from_text(DW.replace("radius_mm: 320", "radius_mm: 345"), "ok.yaml").load_warnings == ()  # 7 %
+    w = model_from_text(DW.replace("radius_mm: 320", "radius_mm: 400"), "r.yaml").load_warnings
+    assert len(w) == 1 and "wheel.radius_mm: found radius_mm: 400 with the wheel centre 'WC' 320 mm above" in w[0], w
+    # the issue's case: the wheel centre 31.7 mm above the contact patch (a slip in WC's Z)
+    low = DW.replace("WC:   [0, 750, 320]", "WC:   [0, 750, 31.7]")
+    w = model_from_text(low, "low.yaml").load_warnings
+    assert any("31.7 mm above the contact patch 'CP' (90% off)" in x for x in w), w
+
+
+def test_a_drop_link_on_the_other_corners_arm_is_a_warning():
+    wrong = AXLE.replace("- {to: ARB_link_R, body: lower_arm_R}", "- {to: ARB_link_R, body: lower_arm_L}")
+    w = model_from_text(wrong, "wrong.yaml").load_warnings
+    assert len(w) == 1, w
+    assert "anti_roll_bars.front_bar.drop_links[1].body" in w[0] and "'lower_arm_L', 822 mm" in w[0]
+    assert model_from_text(AXLE, "right.yaml").load_warnings == ()
+
+
+def test_warnings_show_in_the_run_and_validate(tmp_path):
+    p = tmp_path / "slip.yaml"
+    p.write_text(_rates_in_Nm(DW))
+    out = subprocess.run([str(BIN / "virtual-kc"), "run", "--sequence", "lateral", "--model", str(p), "--out",
+                          str(tmp_path / "run"), "--no-mcap", "--no-rerun"], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert out.stdout.count("note: model warning: ") == 2 and "bushing_types.chassis_side" in out.stdout
+    notes = json.loads((tmp_path / "run" / "summary.json").read_text())["notes"]
+    assert sum(n.startswith("model warning: ") for n in notes) == 2
+    html = (tmp_path / "run" / "report.html").read_text()
+    assert "model warning: " in html and "bushing_types.chassis_side" in html
+    v = subprocess.run([str(BIN / "virtual-kc"), "validate", str(p)], capture_output=True, text=True, timeout=120)
+    assert v.returncode == 0 and v.stdout.count("  warning: ") == 2, v.stdout + v.stderr
+
+
+def test_side_against_the_wheel_centre_is_an_error():
+    several = DW
+    m = model_from_text(several, "ok.yaml")
+    assert m.side == "left"
+    with pytest.raises(ConfigError, match=r"r\.yaml:\d+: side: found side: right with the wheel centre 'WC' at "
+                                          r"Y = 750 mm .*expected side: left"):
+        model_from_text(several.replace("side: left", "side: right"), "r.yaml")
+    # the mirrored right-hand file is fine
+    assert load_model("macpherson_right.yaml").side == "right"
+
+
+def test_did_you_mean_on_names():
+    with pytest.raises(ConfigError, match=r"steering_axis\[0\]: found the unknown hardpoint 'uaw'.*did you mean 'UAW'"):
+        model_from_text(DW.replace("steering_axis: [UAW, LAW]", "steering_axis: [uaw, LAW]"), "t.yaml")
+    with pytest.raises(ConfigError, match=r"drop_links\[0\]\.body: .*did you mean 'lower_arm_L'"):
+        model_from_text(AXLE.replace("body: lower_arm_L}", "body: lower_arm_l}"), "t.yaml")
+
+
+def test_pivot_stiffness_takes_a_bushing_type_name():
+    inline = AXLE.replace("    rate_Nm_per_deg: 20",
+                          "    rate_Nm_per_deg: 20\n    pivot_stiffness: {x: 20000, y: 5000, z: 20000, rx: 500, "
+                          "ry: 0, rz: 500}")
+    named = AXLE.replace("anti_roll_bars:", "bushing_types:\n  bar_mount: {x: 20000, y: 5000, z: 20000, rx: 500, "
+                         "ry: 0, rz: 500}\n\nanti_roll_bars:").replace(
+        "    rate_Nm_per_deg: 20", "    rate_Nm_per_deg: 20\n    pivot_stiffness: bar_mount")
+    a, b, c = (model_from_text(t, "x.yaml") for t in (inline, named, AXLE))
+    ra, rb, rc = (solve(m, LoadCase(wheel_travel_mm={"front_left": 10.0, "front_right": -10.0})) for m in (a, b, c))
+    assert ra.converged and rb.converged
+    np.testing.assert_array_equal(ra.x, rb.x)  # the same bar
+    assert np.abs(ra.x - rc.x).max() > 1e-3  # and not the default (rigid) pivots
+    with pytest.raises(ConfigError, match=r"pivot_stiffness: found the unknown bushing type 'bar_mout'.*"
+                                          r"did you mean 'bar_mount'"):
+        model_from_text(named.replace("pivot_stiffness: bar_mount", "pivot_stiffness: bar_mout"), "x.yaml")
+
+
+def test_a_sequences_model_is_relative_to_the_sequence_file(tmp_path, monkeypatch):
+    seq_dir = tmp_path / "project" / "sequences"
+    seq_dir.mkdir(parents=True)
+    (seq_dir / "my_corner.yaml").write_text(MY_CORNER)
+    text = (REPO / "test_sequences" / "lateral.yaml").read_text()
+    text = re.sub(r"(?m)^model:.*$", "model: my_corner.yaml", text)
+    (seq_dir / "lateral_mine.yaml").write_text(text)
+    monkeypatch.chdir(tmp_path)  # not the sequence's folder
+    s = load_sequence(str(seq_dir / "lateral_mine.yaml"))
+    assert Path(s.model_path) == seq_dir / "my_corner.yaml"
+    assert s.load_model().name == "my_wishbone"
