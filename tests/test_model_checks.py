@@ -142,3 +142,21 @@ def test_a_sequences_model_is_relative_to_the_sequence_file(tmp_path, monkeypatc
     s = load_sequence(str(seq_dir / "lateral_mine.yaml"))
     assert Path(s.model_path) == seq_dir / "my_corner.yaml"
     assert s.load_model().name == "my_wishbone"
+
+
+def test_a_missing_ball_joint_is_a_near_mechanism_warning_naming_the_motion():
+    no_law = DW.replace("  LAW:  {connects: [lower_arm, upright], at: LAW, stiffness: wheel_side}\n", "")
+    w = model_from_text(no_law, "no_law.yaml").load_warnings
+    assert len(w) == 1, w
+    assert w[0].startswith("no_law.yaml:") and "bushings: found a near-mechanism at the design position" in w[0]
+    k = float(re.search(r"yields ([0-9.e-]+) N/mm", w[0]).group(1))
+    assert k < 0.2  # against 32 N/mm with the joint (the spring's wheel rate)
+    assert "upright rotation about x" in w[0] and "is one missing?" in w[0]
+    # the same corner in an axle: its corner file carries the warning, once
+    axle = AXLE.replace(str(REPO / "config" / "double_wishbone.yaml"), "no_law.yaml")
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        (Path(d) / "no_law.yaml").write_text(no_law)
+        (Path(d) / "axle.yaml").write_text(axle)
+        wa = load_model(Path(d) / "axle.yaml").load_warnings
+    assert len(wa) == 1 and "no_law.yaml" in wa[0] and "near-mechanism" in wa[0], wa

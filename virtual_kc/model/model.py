@@ -860,6 +860,10 @@ class _Builder:
                           anti_roll_bars=tuple(self.bars), element_wheel=ew, vehicle=vehicle,
                           corner_sources=corner_sources, load_warnings=tuple(dict.fromkeys(self.warnings)))
         _check_not_a_mechanism(model, self.root)
+        if not corner_sources:  # an axle's corners were checked as corner files
+            near = _near_mechanism(model, self.root)
+            if near:
+                object.__setattr__(model, "load_warnings", tuple(dict.fromkeys(model.load_warnings + tuple(near))))
         return model
 
 
@@ -1174,6 +1178,51 @@ def _check_not_a_mechanism(model: SuspensionModel, root: Field):
         raise _bushings_field(root).error(
             f"a mechanism: the stiffness matrix is singular at the design position (free motion in {', '.join(top)})",
             "bushings that restrain every body and spring rod in all six directions")
+
+
+NEAR_MECHANISM_N_per_mm = 3.0  # a contact patch softer than this in some direction at design: a joint missing?
+
+
+def _near_mechanism(model: SuspensionModel, root: Field) -> list:
+    """Warnings for a near-mechanism at the design position: a wheel's contact patch that yields
+    less than :data:`NEAR_MECHANISM_N_per_mm` in its softest direction (the largest eigenvalue
+    of its 3x3 translational compliance from the tangent stiffness, no load, no preload), named by
+    the motion it makes (the unknowns with the largest share, rotations weighted by 100 mm). The
+    bundled models' softest is 32 N/mm (the paper's double wishbone, vertically: its spring); the
+    paper's corner without its lower ball joint yields 0.076 N/mm (laterally: the upright rolls)."""
+    from ..solver.residual import tangent_stiffness
+    out = []
+    try:
+        K = tangent_stiffness(model)
+        L = model.layout
+        n = K.shape[0]
+        for w in model.wheels:
+            e = L.entity_index[w.carrier]
+            r = model.hardpoints[w.contact_patch] - L.ref_mm[e]
+            rhs = np.zeros((n, 3))
+            for j in range(3):
+                F = np.zeros(3)
+                F[j] = 1.0
+                rhs[6 * e:6 * e + 3, j] = F
+                rhs[6 * e + 3:6 * e + 6, j] = np.cross(r, F)
+            dU = -np.linalg.solve(K, rhs)
+            C = dU[6 * e:6 * e + 3] + np.cross(dU[6 * e + 3:6 * e + 6].T, r).T  # d CP / d F, mm/N
+            lam, vec = np.linalg.eigh(0.5 * (C + C.T))
+            if not lam[-1] > 1.0 / NEAR_MECHANISM_N_per_mm:
+                continue
+            u = vec[:, -1] * (1.0 if vec[np.argmax(np.abs(vec[:, -1])), -1] > 0 else -1.0)
+            mode = dU @ vec[:, -1]
+            weight = np.abs(mode) * np.array([1.0 if (i < 6 * L.n_entities and i % 6 < 3) or i >= 6 * L.n_entities
+                                              else 100.0 for i in range(n)])
+            top = [L.unknown_labels[i] for i in np.argsort(-weight)[:2]]
+            wheel = f" of the wheel {w.name!r}" if model.is_axle else ""
+            out.append(str(_bushings_field(root).error(
+                f"a near-mechanism at the design position: the contact patch {w.contact_patch!r}{wheel} yields "
+                f"{1.0 / lam[-1]:.3g} N/mm along [{u[0]:.2f}, {u[1]:.2f}, {u[2]:.2f}] (mostly {', '.join(top)})",
+                "a joint that restrains that motion: is one missing?")))
+    except (np.linalg.LinAlgError, ValueError):
+        return out
+    return out
 
 
 def _assemble(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,
