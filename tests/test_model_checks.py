@@ -160,3 +160,26 @@ def test_a_missing_ball_joint_is_a_near_mechanism_warning_naming_the_motion():
         (Path(d) / "axle.yaml").write_text(axle)
         wa = load_model(Path(d) / "axle.yaml").load_warnings
     assert len(wa) == 1 and "no_law.yaml" in wa[0] and "near-mechanism" in wa[0], wa
+
+
+def test_modes_flag_a_buckled_state_a_negative_eigenvalue_and_a_large_shift(tmp_path):
+    """A spring of 10 N/mm without preload under the default 4709 N: the corner sinks 361 mm and
+    tilts 23 deg, with a divergent direction; `virtual-kc modes` says so (exit 0: the modes are
+    computed) and summary.json's checks.n_warnings is not 0. The bundled corner gets none."""
+    soft = DW.replace("axial: {type: linear, rate: 60}", "axial: {type: linear, rate: 10}").replace(
+        "preload: {force_N: 7200}", "preload: {force_N: 0}")
+    p = tmp_path / "soft_corner.yaml"
+    p.write_text(soft)
+    for model, out, n in ((str(p), tmp_path / "soft", 3), ("double_wishbone.yaml", tmp_path / "paper", 0)):
+        r = subprocess.run([str(BIN / "virtual-kc"), "modes", "--model", model, "--out", str(out), "--no-rerun"],
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stdout + r.stderr
+        checks = json.loads((out / "summary.json").read_text())["checks"]
+        assert checks["n_warnings"] == n == r.stdout.count("  warning: "), r.stdout
+        html = (out / "report.html").read_text()
+        assert html.count("<b>Warning:</b>") == n
+    soft_checks = json.loads((tmp_path / "soft" / "summary.json").read_text())["checks"]
+    assert soft_checks["max_tilt_deg"] > 20 and soft_checks["max_wheel_centre_offset_mm"] > 300
+    assert soft_checks["negative_eigenvalues"] == 1 and soft_checks["nonsymmetric_shift"] > 1.0
+    paper = json.loads((tmp_path / "paper" / "summary.json").read_text())["checks"]
+    assert paper["max_tilt_deg"] < 2 and paper["negative_eigenvalues"] == 0 and paper["nonsymmetric_shift"] < 0.01

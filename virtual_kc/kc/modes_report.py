@@ -95,6 +95,8 @@ def _parts(mr, summary, n_report, track, sequence):
            f"<tr><th>tyre</th><td>{'none (wheel free)' if mr.tyre_rate_N_per_mm is None else f'{mr.tyre_rate_N_per_mm:g} N/mm'}"
            f"</td></tr><tr><th>computed in</th><td>{mr.compute_ms:.3g} ms</td></tr></table>")
     yield f"<p>{html.escape(summary['assumptions'])}</p>"
+    for w in (summary.get("checks") or {}).get("warnings", []):
+        yield f"<p style='color:#b00'><b>Warning:</b> {html.escape(w)}</p>"
     yield ("<h2>Modes</h2><table><tr><th>mode</th><th>frequency Hz</th><th>description (kinetic energy)</th>"
            "<th>strain energy, largest shares</th><th>geometric stiffness share</th></tr>")
     for i in range(mr.n_modes):

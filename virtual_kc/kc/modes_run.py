@@ -28,6 +28,9 @@ import numpy as np
 from .modes import CARRIER_MEANING, _require_masses, modes
 
 STATIC_WHEEL_LOAD_N = 4709.0
+FAR_TILT_deg = 15.0  # a carrier tilted (camber or side view) beyond this from design: not the design state
+FAR_OFFSET_mm = 150.0  # a wheel centre moved beyond this from design
+NONSYMMETRIC_SHIFT_LIMIT = 0.05  # the full non-symmetric K moves an eigenvalue by more than 5 %
 MODE_FILES = ("summary.json", "report.html", "modes.rrd", "modes.csv")
 ASSUMPTIONS = ("Small vibrations about the equilibrium (the tangent stiffness at the converged state, loads "
                "and preloads included); no damping; loads held as dead loads (value and direction); the wheel "
@@ -152,6 +155,7 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
                 elif chosen is not None:
                     break
     where, mr = chosen
+    checks = equilibrium_checks(mr)
     from .run import _prepare_dir, default_run_dir
     out = Path(out_dir) if out_dir is not None else default_run_dir(f"modes-{seq.name if seq else mdl.name}", runs_root)
     _prepare_dir(out, force, files=MODE_FILES, dirs=())
@@ -164,6 +168,9 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
         "units": {"frequency": "Hz", "shapes": "mm/sqrt(kg) and rad/sqrt(kg) (mass-normalised)",
                   "mass": "kg, kg*mm^2", "stiffness": "N/mm, N*mm/rad"},
         "modes": mr.to_dict(),
+        # what makes these modes untrustworthy (a state far from design, a divergent direction, a
+        # large non-symmetric shift): n_warnings is 0 when there is nothing to say
+        "checks": checks,
     }
     if every_step:
         summary["every_step"] = track
@@ -180,6 +187,46 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
         from ..sinks.rerun_modes import write_modes_rrd
         files["modes.rrd"] = write_modes_rrd(out / "modes.rrd", mr, n_modes=max(n_report, 1))
     return ModesOutcome(out, summary, mr, files)
+
+
+def equilibrium_checks(mr) -> dict:
+    """The checks of a modal equilibrium: ``{"n_warnings", "warnings": [text], "max_tilt_deg",
+    "max_wheel_centre_offset_mm", "negative_eigenvalues", "nonsymmetric_shift"}``. Flags a state
+    far from design (a carrier tilted more than :data:`FAR_TILT_deg` in camber or side view, or a
+    wheel centre more than :data:`FAR_OFFSET_mm` from design: the model buckled under the load),
+    every negative eigenvalue (a divergent direction: the equilibrium is unstable, its
+    "frequency" is printed negative) and a non-symmetric shift above
+    :data:`NONSYMMETRIC_SHIFT_LIMIT`. The bundled models at the default static load: tilt 1.3 deg
+    at most, no negative eigenvalue, shift 0.002 at most."""
+    r = mr.result
+    m = r.model
+    tilt, offset, where_t, where_o = 0.0, 0.0, "", ""
+    for w in m.wheels:
+        st = r.wheel_states[w.name]
+        ang = np.degrees(np.abs(np.asarray(st.angles_rad, float)))
+        t = float(max(ang[0], ang[1]))
+        o = float(np.linalg.norm(np.asarray(st.centre_mm, float) - m.hardpoints[w.centre]))
+        if t > tilt:
+            tilt, where_t = t, w.name
+        if o > offset:
+            offset, where_o = o, w.name
+    freq = np.asarray(mr.frequencies_Hz, float)
+    neg = int(np.sum(freq < 0))
+    shift = float(mr.nonsymmetric_shift)
+    warnings = []
+    wheel = (lambda n: f" ({n})") if m.is_axle else (lambda n: "")
+    if tilt > FAR_TILT_deg or offset > FAR_OFFSET_mm:
+        warnings.append(f"the equilibrium is far from design: the wheel carrier tilted {tilt:.1f} deg{wheel(where_t)}, "
+                        f"the wheel centre moved {offset:.0f} mm{wheel(where_o)} (the model may have buckled under the "
+                        "load: check the spring preload and --wheel-load-N); these modes are not the design state's")
+    if neg:
+        warnings.append(f"{neg} negative eigenvalue{'s' if neg > 1 else ''} (lowest {freq.min():.4g} Hz, printed "
+                        "negative): the equilibrium is unstable in that direction")
+    if shift > NONSYMMETRIC_SHIFT_LIMIT:
+        warnings.append(f"the non-symmetric stiffness shifts an eigenvalue by {shift:.1%} (the modes use its "
+                        "symmetric part): large loads or rotations at this state")
+    return {"n_warnings": len(warnings), "warnings": warnings, "max_tilt_deg": tilt,
+            "max_wheel_centre_offset_mm": offset, "negative_eigenvalues": neg, "nonsymmetric_shift": shift}
 
 
 def _write_csv(path: Path, track) -> Path:
@@ -206,6 +253,8 @@ def print_outcome(o: ModesOutcome, n: int = 8) -> None:
           + (f" of {s['sequence']['name']}" if s["sequence"] else "") + f": {s['modes']['n_modes']} modes")
     for m in s["modes"]["modes"][:n]:
         print(f"  {m['mode']:2d}  {m['frequency_Hz']:9.3f} Hz  {m['description']}")
+    for w in (s.get("checks") or {}).get("warnings", []):
+        print(f"  warning: {w}")
     print(f"  -> {o.out_dir}")
 
 
