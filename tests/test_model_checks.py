@@ -183,3 +183,16 @@ def test_modes_flag_a_buckled_state_a_negative_eigenvalue_and_a_large_shift(tmp_
     assert soft_checks["negative_eigenvalues"] == 1 and soft_checks["nonsymmetric_shift"] > 1.0
     paper = json.loads((tmp_path / "paper" / "summary.json").read_text())["checks"]
     assert paper["max_tilt_deg"] < 2 and paper["negative_eigenvalues"] == 0 and paper["nonsymmetric_shift"] < 0.01
+
+
+@pytest.mark.parametrize("old, new, hint", [
+    ("rod_rate_scale: {rod: spring}", "rod_rate_scale: {rod: sprng}", "did you mean 'spring'?"),
+    ("bushing_scale: {group: chassis,", "bushing_scale: {group: chasis,", "did you mean 'chassis'?"),
+])
+def test_a_sequence_parameter_on_a_misspelt_element_gets_a_did_you_mean(tmp_path, old, new, hint):
+    from virtual_kc.kc.sequence import sequence_from_text
+    text = (REPO / "test_sequences" / "sensitivity.yaml").read_text()
+    assert old in text
+    seq = sequence_from_text(text.replace(old, new), str(tmp_path / "s.yaml"))
+    with pytest.raises(ConfigError, match=re.escape(hint)):
+        seq.check_model(load_model("double_wishbone.yaml"))

@@ -315,14 +315,15 @@ class Sequence:
                     path = f"parameters.{p.name}.bushing_scale.group"
                     raise ConfigError(self.file, self.lines.get(path), path,
                                       f"the bushing group {g!r}, which the model {model.name!r} does not have",
-                                      "one of " + ", ".join(model.bushing_groups() + ["all"]))
+                                      "one of " + ", ".join(model.bushing_groups() + ["all"])
+                                      + _did_you_mean(g, model.bushing_groups() + ["all"]))
             elif p.kind == "rod_rate_scale":
                 rods = [s.name for s in model.spring_rods]
                 if p.options["rod"] not in rods:
                     path = f"parameters.{p.name}.rod_rate_scale.rod"
                     raise ConfigError(self.file, self.lines.get(path), path,
                                       f"the spring rod {p.options['rod']!r}, which the model {model.name!r} "
-                                      "does not have", "one of " + ", ".join(rods))
+                                      "does not have", "one of " + ", ".join(rods) + _did_you_mean(p.options["rod"], rods))
                 if not model.source_text:
                     raise ConfigError(self.file, self.lines.get(f"parameters.{p.name}"), f"parameters.{p.name}",
                                       "a model built in code (no YAML source)", "a model loaded from a file")
