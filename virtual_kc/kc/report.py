@@ -789,7 +789,9 @@ def _design_geometry_table(summary) -> str:
     g = (summary.get("model") or {}).get("design_geometry")
     if not g:
         return ""
-    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{_num(v, 6)}</td></tr>" for k, v in g["values"].items())
+    inf = g.get("infinite") or {}
+    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{(('&minus;' if inf[k] == '-' else '') + '∞') if k in inf else _num(v, 6)}"
+                   "</td></tr>" for k, v in g["values"].items())
     return (f"<h2>Geometry at the design position</h2><p>steering axis: {html.escape(g['steering_axis'])}; "
             "definitions and signs in docs/geometry_metrics.md</p><table>" + rows + "</table>")
 

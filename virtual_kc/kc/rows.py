@@ -51,6 +51,23 @@ COMPLIANCE_COLUMNS = tuple(f"C_{r}_per_{c}" for r in COMPLIANCE_ROWS for c in CO
 BUSHING_COMPONENTS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
 WARNINGS_COLUMN = "warnings"  # the last column: the step's validity warnings (virtual_kc.kc.validity)
 WARNINGS_LISTED = 10  # summary.json lists the first this many steps with warnings
+# Lengths that are infinite where the geometry says so (parallel arms: an instant centre at
+# infinity). The step stream carries them as +-virtual_kc.kc.metrics.MAX_LENGTH_mm (1 km), so every
+# sink publishes the step; the files written for people say infinite: an empty cell in
+# results.csv, null in summary.json (listed in design_geometry.infinite), "∞" in the report.
+INFINITE_CHANNELS = ("fv_swing_arm_mm", "fv_ic_height_mm", "sv_swing_arm_mm", "sv_ic_height_mm",
+                     "roll_centre_height_mm", "axle_roll_centre_height_mm")
+INFINITE_mm = 1.0e6  # = virtual_kc.kc.metrics.MAX_LENGTH_mm (not imported: rows stays light)
+
+
+def is_infinite(name: str, value) -> bool:
+    """True when ``value`` of the channel ``name`` stands for an infinite length (see above)."""
+    return name.rsplit(".", 1)[-1] in INFINITE_CHANNELS and abs(float(value)) >= INFINITE_mm
+
+
+@functools.lru_cache(maxsize=16)
+def _infinite_columns(keys: tuple) -> tuple:
+    return tuple(k for k in keys if k.rsplit(".", 1)[-1] in INFINITE_CHANNELS)
 
 
 def fmt(v) -> str:
@@ -122,6 +139,9 @@ def _row_of(step) -> dict:
         row.update(zip(WHEEL_COLUMNS, _fmts([ch.get(k, math.nan) for k in WHEEL_COLUMNS])))
     rest = [k for k in ch if k not in row]
     row.update(zip(rest, _fmts([ch[k] for k in rest])))
+    for k in _infinite_columns(tuple(ch)):
+        if abs(ch[k]) >= INFINITE_mm:
+            row[k] = ""  # infinite (an instant centre at infinity): no number
     bushings = step.bushings
     vals = []
     for b in bushings.values():
@@ -678,9 +698,14 @@ def _design_geometry(model):
             axes.append(p.rstrip(".") + ": " + steering_axis_source(model, w) if p else steering_axis_source(model, w))
     except (ImportError, ValueError, KeyError):  # numpy.linalg.LinAlgError is a ValueError
         return None
-    return {"steering_axis": "; ".join(axes), "values": values}
+    infinite = {k: ("+" if v > 0 else "-") for k, v in values.items() if is_infinite(k, v)}
+    out = {"steering_axis": "; ".join(axes), "values": {k: (None if k in infinite else v) for k, v in values.items()}}
+    if infinite:
+        out["infinite"] = infinite  # {name: "+" or "-"}: the value is (plus or minus) infinity
+    return out
 
 
 __all__ = ["row_of", "cached_row", "remember_row", "fmt", "parse", "CsvRowWriter", "csv_text", "write_csv", "read_csv", "iter_csv",
            "summary_from_rows", "SummaryBuilder", "PerStep", "dump_summary", "iter_summary_text", "write_summary", "write_text_parts",
-           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN"]
+           "run_meta", "WHEEL_COLUMNS", "SOLVER_COLUMNS", "COMPLIANCE_COLUMNS", "WARNINGS_COLUMN", "INFINITE_CHANNELS",
+           "is_infinite"]
