@@ -40,8 +40,10 @@ class Factor:
     ``kind``: ``hardpoint`` (``target`` = (point, axis index); value = offset in mm),
     ``bushing_rate`` (``target`` = bushing names; value = scale of their curves in ``directions``,
     ``part`` all | nonlinear), ``rod_rate`` (``target`` = (rod,); value = scale of its axial
-    characteristic, stops excluded) or ``rod_preload`` (``target`` = (rod,); value = preload
-    offset in N). ``levels``: explicit values for full-factorial and one-at-a-time designs.
+    characteristic, stops excluded), ``rod_preload`` (``target`` = (rod,); value = preload
+    offset in N) or ``bar_rate`` (``target`` = (anti-roll bar,); value = scale of its torsional
+    characteristic). On an axle the targets carry the corners' suffixes (``spring_L``).
+    ``levels``: explicit values for full-factorial and one-at-a-time designs.
     """
 
     name: str
