@@ -295,11 +295,22 @@ def test_own_axle_not_named_axle_studies_like_a_bundled_one(my_car):
     assert pf[alone(3)] > pf[0] + 50
 
 
-def test_own_axle_nominal_on_a_local_dask_cluster_equals_serial_and_the_plain_run(my_car):
-    p = _study(my_car, "front_of_my_car.yaml", "my_roll.yaml", "my_bounce.yaml", "lf", "stab", """\
-        - {anti_roll_bar_rate: stab, values: [0.5, 1.0]}
-        - {spring_rate: coil_lh, values: [1.0, 1.2]}
-        """, name="own_axle_dask")
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["own", "bundled"])
+def test_axle_study_on_a_local_dask_cluster_equals_serial_and_its_nominal_the_plain_run(my_car, which):
+    if which == "own":
+        args = ("front_of_my_car.yaml", "my_roll.yaml", "my_bounce.yaml", "lf", "stab")
+        factors = "- {anti_roll_bar_rate: stab, values: [0.5, 1.0]}\n- {spring_rate: coil_lh, values: [1.0, 1.2]}"
+        bar, spring = "stab.rate_scale", "coil_lh.rate_scale"
+        runs = [str(my_car / "my_roll.yaml"), str(my_car / "my_bounce.yaml")]
+        model = load_model(my_car / "front_of_my_car.yaml")
+    else:
+        args = ("double_wishbone_axle.yaml", "roll", "bounce_parallel", "front_left", "front_bar")
+        factors = "- {anti_roll_bar_rate: front_bar, values: [0.5, 1.0]}\n- {spring_rate: spring_R, values: [1.0, 1.2]}"
+        bar, spring = "front_bar.rate_scale", "spring_R.rate_scale"
+        runs = ["roll", "bounce_parallel"]
+        model = "double_wishbone_axle.yaml"
+    p = _study(my_car, *args, factors, name=f"{which}_axle_dask")
     proc = subprocess.run([str(BIN / "virtual-kc"), "study", str(p), "--out", str(my_car / "local"), "--no-plots",
                            "--workers", "2"], capture_output=True, text=True, timeout=600, cwd=str(my_car))
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -311,11 +322,9 @@ def test_own_axle_nominal_on_a_local_dask_cluster_equals_serial_and_the_plain_ru
     for k in serial:
         if serial[k].dtype.kind == "f":
             assert np.array_equal(serial[k].view(np.int64), dask_data[k].view(np.int64)), k
-    model = load_model(my_car / "front_of_my_car.yaml")
-    nominal = int(np.flatnonzero((dask_data["stab.rate_scale"] == 1.0) & (dask_data["coil_lh.rate_scale"] == 1.0))[0])
-    assert _check_nominal(p, my_car / "local", dask_data, nominal,
-                          [str(my_car / "my_roll.yaml"), str(my_car / "my_bounce.yaml")], model,
-                          heads_chunk=nominal == 0) == 8
+    nominal = int(np.flatnonzero((dask_data[bar] == 1.0) & (dask_data[spring] == 1.0))[0])
+    assert _check_nominal(p, my_car / "local", dask_data, nominal, runs, model, heads_chunk=nominal == 0) == 8
+    assert _check_nominal(p, my_car / "serial", serial, nominal, runs, model, heads_chunk=nominal == 0) == 8
 
 
 def test_axle_study_carries_the_corner_files(my_car):
