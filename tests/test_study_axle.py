@@ -394,3 +394,27 @@ def test_axle_factor_errors(tmp_path, factor, field, found):
     with pytest.raises(ConfigError) as e:
         load_study(p)
     assert e.value.field == field and found in str(e.value), str(e.value)
+
+
+def test_a_sequence_rod_rate_parameter_on_an_axle_corner_rod(my_car):
+    """A sequence's rod_rate_scale on a corner's suffixed rod (was a KeyError: the axle file has
+    no spring_rods of its own): the rod's curve without its stops is scaled, the stops, the
+    preload and the other corner stay."""
+    import re
+    from virtual_kc.kc.runner import ModelVariants
+    from virtual_kc.kc.sequence import sequence_from_text
+    text = (REPO / "test_sequences" / "sensitivity.yaml").read_text().replace(
+        "rod_rate_scale: {rod: spring}", "rod_rate_scale: {rod: coil_lh}")
+    text = re.sub(r"(?m)^(model|applies_to):.*$", "", text)
+    seq = sequence_from_text(text, str(my_car / "sens.yaml"))
+    m = load_model(my_car / "front_of_my_car.yaml")
+    seq.check_model(m)
+    name = next(p.name for p in seq.parameters.values() if p.kind == "rod_rate_scale")
+    inputs = {p.name: 1.0 for p in seq.parameters.values()}
+    v = ModelVariants(m, seq).get({**inputs, name: 2.0})
+    lh, rh = v.spring_rod("coil_lh"), v.spring_rod("coil_rh")
+    assert lh.axial(10.0) == pytest.approx(2 * m.spring_rod("coil_lh").axial(10.0))  # 90 N/mm below the stop
+    # beyond the bump stop's 40 mm clearance the stop adds what it did (not doubled)
+    stop = m.spring_rod("coil_lh").axial(45.0) - 45 * 45.0
+    assert lh.axial(45.0) == pytest.approx(45 * 90.0 + stop)
+    assert rh.axial is m.spring_rod("coil_rh").axial and lh.preload_N == m.spring_rod("coil_lh").preload_N

@@ -76,6 +76,9 @@ def _with_rod_scales(model, scales: dict):
     from ..model.model import model_from_data
     from ..model.yamlio import parse_yaml_text
     data = parse_yaml_text(model.source_text, model.file)
+    own = data.get("spring_rods") if isinstance(data, dict) else None
+    if not isinstance(own, dict) or any(rod not in own for rod in scales):
+        return _with_rod_part_scales(model, scales)  # an axle's corner rods (spring_L): not in this file
     for rod, f in scales.items():
         spec = data["spring_rods"][rod]
         axial = spec["axial"]
@@ -89,6 +92,25 @@ def _with_rod_scales(model, scales: dict):
             axial = {"type": "linear", "rate": float(axial) * f}
         spec["axial"] = axial
     return model_from_data(data, model.file, model.source_text)
+
+
+def _with_rod_part_scales(model, scales: dict):
+    """Rods whose YAML is not the model file's own (an axle's corners: ``spring_L`` is the corner
+    file's ``spring`` with the corner's suffix): the rod's axial characteristic without its stops,
+    from the file it was read from (:func:`virtual_kc.model.sources.rod_parts`), scaled, its stops
+    added again; the preload force is kept (as a study's rate factor does)."""
+    from ..model.curves import add_curves
+    from ..model.sources import rod_parts
+    parts = rod_parts(model)
+    rods = list(model.spring_rods)
+    for k, s in enumerate(rods):
+        if s.name in scales:
+            base, stops = parts[s.name]
+            axial = base.scaled(scales[s.name])
+            for st in stops:
+                axial = add_curves(axial, st)
+            rods[k] = replace(s, axial=axial)
+    return model.with_parts(spring_rods=tuple(rods))
 
 
 class LoadPlan:

@@ -121,3 +121,47 @@ def corner_texts(sources: dict) -> dict:
     """The corner files of a set from :func:`portable_sources` (or a recording's attachments),
     keyed as the portable ``model.yaml`` names them, for ``model_from_text(corner_texts=...)``."""
     return {n: t for n, t in sources.items() if is_corner_name(n)}
+
+
+def rod_parts(model) -> dict:
+    """``{rod: (axial characteristic without its stops, (stop curves))}`` from the model's YAML,
+    so that a rate factor of a study or a sequence's ``rod_rate_scale`` scales the spring, not its
+    stops. On an axle, the corners' rods come from the corner files
+    as read (``model.corner_sources``), under their suffixed names (``spring_L``; a mirror image
+    keeps a rod's axial characteristic), and the axle file's own rods from the axle file."""
+    from .yamlio import Field, document_line, parse_yaml_text
+    out = {}
+    if not model.source_text:
+        return out
+    data = parse_yaml_text(model.source_text, model.file)
+    root = Field(data, model.file, document_line(data, model.source_text), "")
+    if isinstance(data, dict) and "corners" in data and model.corner_sources:
+        texts = {c.wheel: c for c in model.corner_sources}
+        for wn, cf in root.get("corners").items():
+            c = texts.get(str(wn))
+            if c is None or not isinstance(cf.value, dict):
+                continue
+            suffix = str(cf.value.get("suffix", "_" + str(wn)))
+            cdata = parse_yaml_text(c.text, c.path)
+            croot = Field(cdata, c.path, document_line(cdata, c.text), "")
+            out.update({name + suffix: parts for name, parts in _rods_of(croot).items()})
+    out.update(_rods_of(root))
+    return out
+
+
+def _rods_of(root) -> dict:
+    from .curves import parse_curve, stop_curve
+    out = {}
+    if not root.has("spring_rods"):
+        return out
+    for rn, rf in root.get("spring_rods").items():
+        base = parse_curve(rf.get("axial"), "N/mm")
+        stops = []
+        for key, kind in (("bump_stop", "bump"), ("rebound_stop", "rebound")):
+            if rf.has(key):
+                sf = rf.get(key)
+                travel = sf.get("travel_mm").number() if sf.has("travel_mm") else None
+                stops.append(stop_curve(parse_curve(sf.get("curve"), "N/mm"), sf.get("clearance_mm").number(), kind,
+                                        travel))
+        out[str(rn)] = (base, tuple(stops))
+    return out
