@@ -349,14 +349,15 @@ class Sequence:
                     path = f"parameters.{p.name}.bushing_scale.group"
                     raise ConfigError(self.file, self.lines.get(path), path,
                                       f"the bushing group {g!r}, which the model {model.name!r} does not have",
-                                      "one of " + ", ".join(model.bushing_groups() + ["all"]))
+                                      "one of " + ", ".join(model.bushing_groups() + ["all"])
+                                      + _did_you_mean(g, model.bushing_groups() + ["all"]))
             elif p.kind == "rod_rate_scale":
                 rods = [s.name for s in model.spring_rods]
                 if p.options["rod"] not in rods:
                     path = f"parameters.{p.name}.rod_rate_scale.rod"
                     raise ConfigError(self.file, self.lines.get(path), path,
                                       f"the spring rod {p.options['rod']!r}, which the model {model.name!r} "
-                                      "does not have", "one of " + ", ".join(rods))
+                                      "does not have", "one of " + ", ".join(rods) + _did_you_mean(p.options["rod"], rods))
                 if not model.source_text:
                     raise ConfigError(self.file, self.lines.get(f"parameters.{p.name}"), f"parameters.{p.name}",
                                       "a model built in code (no YAML source)", "a model loaded from a file")
@@ -748,9 +749,9 @@ def _phase_len(ph: Phase) -> int:
 def _resolve_model(model: str, seq_file: str) -> str | None:
     from ..resources import resolve_resource
     m = Path(model).expanduser()
-    has_folder = m.parent != Path(".") or model.startswith(("./", ".\\"))  # "./car.yaml" names a folder too
-    if not m.is_absolute() and has_folder and seq_file and not seq_file.startswith("<"):
-        # a relative path with a folder: relative to the sequence file first
+    if not m.is_absolute() and seq_file and not seq_file.startswith("<"):
+        # a relative path (a bare file name too): relative to the sequence file first, as an
+        # axle's corner files and a study's model are; then the working directory and the bundled files
         cand = Path(seq_file).parent / m
         for c in (cand, cand.with_name(cand.name + ".yaml")):
             if c.is_file():
