@@ -297,3 +297,28 @@ def test_the_gradient_objective_and_a_multistart(tmp_path, objective):
     assert len(starts) == 3 and min(s["cost"] for s in starts) == pytest.approx(out.result["cost"], rel=1e-6)
     p = out.result["parameters"][0]
     assert abs(p["value"] - 0.8) < 0.05 * 0.8 and p["ci_low"] <= 0.8 <= p["ci_high"], p
+
+
+def test_a_fit_on_an_axle_of_corner_files(tmp_path):
+    """An axle written here from a corner file (its right corner mirrored): per-wheel channels are
+    fitted; the values go to parameters.csv and the comparison is made on the fitted variant, and
+    fit.json says why no model.yaml is written (a corner file serves both wheels)."""
+    (tmp_path / "sla.yaml").write_text(corner_text())
+    (tmp_path / "my_front.yaml").write_text(
+        "name: my_front\nunits: {length: mm, force: N, moment: N*mm, angle: deg}\n"
+        "corners:\n  fl: {file: sla.yaml, suffix: _L}\n  fr: {file: sla.yaml, suffix: _R, mirror: true}\n")
+    axle = load_model(tmp_path / "my_front.yaml")
+    params = "\n  - {bushing_rate: chassis, directions: [y], scale: [0.5, 2.0], name: chassis_y}\n"
+    truth = truth_model(axle, params, {"chassis_y": 0.85})
+    t = synthetic_test(truth, load_sequence("lateral_parallel").thinned(4), noise=NOISE, seed=4)
+    write_measured_csv(t, tmp_path / "lat.csv")
+    (tmp_path / "fit.yaml").write_text("name: axle_fit\nmodel: my_front.yaml\ntests:\n"
+                                       "  - {file: lat.csv, noise: {mm: 0.01, deg: 0.002}}\nparameters:" + params)
+    problem = load_fit(tmp_path / "fit.yaml")
+    assert {"fl.dToe_deg", "fr.dToe_deg"} <= set(problem.tests[0].channels)
+    out = run_fit(problem, out_dir=tmp_path / "out", backend="serial", progress=lambda s: None, plots=False)
+    p = out.result["parameters"][0]
+    assert abs(p["value"] - 0.85) < 0.05 * 0.85 and p["ci_low"] <= 0.85 <= p["ci_high"], p
+    assert "not written" in out.result["model_yaml"] and not (tmp_path / "out" / "model.yaml").exists()
+    assert (tmp_path / "out" / "compare" / "lat" / "gradients.csv").is_file()
+    assert json.loads((tmp_path / "out" / "fit.json").read_text())["model_yaml"] == out.result["model_yaml"]

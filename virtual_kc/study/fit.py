@@ -556,7 +556,11 @@ def run_fit(problem: FitProblem, *, out_dir=None, backend: str = "local", worker
     state = None
     if out.exists() and any(out.iterdir()):
         if resume and ckpt_path.is_file():
-            state = json.loads(ckpt_path.read_text())
+            try:
+                state = json.loads(ckpt_path.read_text())
+            except ValueError:
+                raise FitOutputError(f"{ckpt_path}: not a readable checkpoint; start the fit again "
+                                     "with --force") from None
             if state.get("digest") != problem.to_source().digest():
                 raise FitOutputError(f"{ckpt_path}: the checkpoint is of another fit (its files changed); "
                                      "start a new fit folder")
@@ -595,11 +599,12 @@ def run_fit(problem: FitProblem, *, out_dir=None, backend: str = "local", worker
             fits = list(state.get("fits", []))
             starts[first] = np.asarray(state["z"], float)
 
-        def checkpoint(obj):
+        def checkpoint(obj):  # written whole or not at all (a kill mid-write keeps the last one)
             z_best = obj.best[0] if obj.best is not None else starts[obj.start]
-            ckpt_path.write_text(json.dumps({"digest": problem.to_source().digest(), "start": obj.start,
-                                             "z": [float(v) for v in z_best], "fits": fits,
-                                             "history": history}))
+            tmp = ckpt_path.with_suffix(".json.partial")
+            tmp.write_text(json.dumps({"digest": problem.to_source().digest(), "start": obj.start,
+                                       "z": [float(v) for v in z_best], "fits": fits, "history": history}))
+            os.replace(tmp, ckpt_path)
 
         for s in range(first, len(starts)):
             obj = _Objective(problem, engine, active, say, history, s, checkpoint)
@@ -766,11 +771,17 @@ def _write_outputs(problem, out: Path, result, history, values, compare_report, 
             w.writerow([repr(h[c]) if isinstance(h.get(c), float) else h.get(c, "") for c in cols])
     for k in ("correlation.csv", "residuals.csv", "history.csv"):
         files[k] = str(out / k)
-    text = fitted_model_text(problem, values)
-    (out / "model.yaml").write_text(text)
-    files["model.yaml"] = str(out / "model.yaml")
+    try:
+        text = fitted_model_text(problem, values)
+    except ValueError as e:  # an axle of corner files: the values are in parameters.csv
+        result["model_yaml"] = f"not written: {e}"
+        (out / "fit.json").write_text(json.dumps(result, indent=1, allow_nan=False, default=_jsonable) + "\n")
+        print(f"fit: model.yaml {result['model_yaml']}", file=sys.stderr)
+    else:
+        (out / "model.yaml").write_text(text)
+        files["model.yaml"] = str(out / "model.yaml")
     if compare_report:
-        files["compare"] = _before_after(problem, out, plots)
+        files["compare"] = _before_after(problem, out, plots, values)
     return files
 
 
@@ -780,12 +791,14 @@ def _jsonable(o):
     raise TypeError(type(o).__name__)
 
 
-def _before_after(problem, out: Path, plots: bool) -> list:
+def _before_after(problem, out: Path, plots: bool, values) -> list:
     """Each test re-run on the nominal and on the fitted model, compared with the measurement."""
     from ..kc.run import run_sequence
     from ..model.model import load_model
     from ..report.compare import compare, measured_source, run_source, write_compare
-    fitted = load_model(out / "model.yaml")
+    from .evaluate import VariantBuilder
+    fitted = (load_model(out / "model.yaml") if (out / "model.yaml").is_file()
+              else VariantBuilder(problem).build(np.asarray(values, float)))
     done = []
     for t in problem.tests:
         runs = {}
