@@ -196,3 +196,23 @@ def test_a_sequence_parameter_on_a_misspelt_element_gets_a_did_you_mean(tmp_path
     seq = sequence_from_text(text.replace(old, new), str(tmp_path / "s.yaml"))
     with pytest.raises(ConfigError, match=re.escape(hint)):
         seq.check_model(load_model("double_wishbone.yaml"))
+
+
+def test_a_failure_at_step_0_names_the_near_mechanism(tmp_path):
+    """A corner written here without its lower ball joint fails the static step of lateral; the
+    FAILED line names the soft motion, not only the force balance that could not be met."""
+    import subprocess
+    import sys
+
+    from test_spin_axis import corner_text
+    text = corner_text().replace("  low_ball: {connects: [bottom_link, knuckle], at: low_ball, orientation_deg: "
+                                 "[0, 0, 0.0], stiffness: ball}\n", "")
+    assert "low_ball: {connects" not in text
+    (tmp_path / "no_ball.yaml").write_text(text)
+    r = subprocess.run([sys.executable, "-c", "import sys; from virtual_kc.cli import main; sys.exit(main())", "run",
+                        "--sequence", "lateral", "--model", str(tmp_path / "no_ball.yaml"), "--out",
+                        str(tmp_path / "run"), "--no-rerun", "--no-plots", "--no-mcap"],
+                       capture_output=True, text=True, timeout=300)
+    failed = [ln for ln in r.stdout.splitlines() if "FAILED step 0" in ln]
+    assert r.returncode == 1 and failed, r.stdout + r.stderr
+    assert "likely cause: a near-mechanism at the design position" in failed[0] and "knuckle" in failed[0], failed

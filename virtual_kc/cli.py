@@ -349,8 +349,12 @@ def _print_outcome(out, prefix: str = "") -> None:
             r2 = g.get("r2")
             print(f"  {key} = " + (f"{v:.4g} {g['unit']}" if v is not None else f"- ({g.get('status')})")
                   + (f" (R2 {r2:.5f}, {g['n_points']} points)" if r2 is not None else ""))
+    near = [n for n in out.notes if "near-mechanism" in n]
     for f in (out.summary.get("steps") or {}).get("failures", []):
-        print(f"  FAILED step {f['step']} {f['label']}: {f['message']}")
+        # a failure of the first step of a model with a near-mechanism: the likely cause, named
+        hint = (f" (likely cause: {near[0][near[0].index('a near-mechanism'):]})"
+                if near and int(f["step"]) == 0 else "")
+        print(f"  FAILED step {f['step']} {f['label']}: {f['message']}{hint}")
     for n in out.notes:
         print(f"  note: {n}")
     from .kc.validity import summary_line
