@@ -664,7 +664,8 @@ def run_fit(problem: FitProblem, *, out_dir=None, backend: str = "local", worker
             entry["identifiable"] = not why
             if why:
                 entry["reason"] = "not identifiable from these tests: " + "; ".join(why)
-                entry["pin"] = _pin_test(problem, values, j)
+                entry["pin"] = _pin_test(problem, values, j, [int(active[q]) for q in range(k) if q != i
+                                                              and abs(corr[i, q]) > IDENTIFIABLE_CORRELATION])
         params.append(entry)
     sims = SerialEngine(problem).evaluator.simulate(values)[0]
     table = residual_table(problem, sims)
@@ -692,20 +693,29 @@ def _unit(f) -> str:
     return {"hardpoint": "mm", "rod_preload": "N"}.get(f.kind, "scale")
 
 
-def _pin_test(problem: FitProblem, values, j) -> str:
+PIN_CHANNELS = (("dToe_deg", 0.002), ("dCamber_deg", 0.002), ("dX_mm", 0.01), ("dY_mm", 0.01), ("dZ_mm", 0.01))
+
+
+def _pin_test(problem: FitProblem, values, j, partners=()) -> str:
     """The bundled test that would pin parameter ``j``: of :data:`PIN_SEQUENCES` that the model
-    can run, the one whose wheel channels change most (over 0.01 mm / 0.002 deg) for a step of
-    10 % of the parameter's range."""
+    can run, the one where a step of 10 % of its range moves the wheel channels most, in noise
+    units (0.01 mm, 0.002 deg), **apart from what its correlated ``partners`` (factor indices)
+    would do**: the part of its signature orthogonal to theirs, which is what tells them apart."""
     from ..kc.runner import iter_steps
     from ..kc.sequence import load_sequence
     from .evaluate import VariantBuilder
-    f = problem.factors[j]
     b = VariantBuilder(problem)
-    h = 0.1 * (f.high - f.low)
-    v2 = np.array(values, float)
-    v2[j] = v2[j] + h if v2[j] + h <= f.high else v2[j] - h
+    base = np.asarray(values, float)
+
+    def stepped(k):
+        f = problem.factors[k]
+        h = 0.1 * (f.high - f.low)
+        v = base.copy()
+        v[k] = v[k] + h if v[k] + h <= f.high else v[k] - h
+        return b.build(v)
     try:
-        m1, m2 = b.build(np.asarray(values, float)), b.build(v2)
+        m0 = b.build(base)
+        models = [stepped(j)] + [stepped(k) for k in partners]
     except ValueError:
         return ""
     from ..measurement.measured import REPORTS_BY_INPUT
@@ -714,23 +724,25 @@ def _pin_test(problem: FitProblem, values, j) -> str:
     for name in PIN_SEQUENCES:
         seq = load_sequence(name).thinned(5)
         try:
-            a = list(iter_steps(m1, seq, compliance=False))
-            c = list(iter_steps(m2, seq, compliance=False))
+            runs = [list(iter_steps(m, seq, compliance=False)) for m in [m0] + models]
         except (ConfigError, ValueError):
             continue
-        if not all(s.converged for s in a + c):
+        if not all(s.converged for r in runs for s in r):
             continue
-        s = 0.0
-        for x, y in zip(a, c):
-            for w in m1.wheels:
-                p = m1.channel_prefix(w)
-                for ch, noise in (("dToe_deg", 0.002), ("dCamber_deg", 0.002), ("dX_mm", 0.01), ("dY_mm", 0.01),
-                                  ("dZ_mm", 0.01)):
-                    s = max(s, abs(x.channels[p + ch] - y.channels[p + ch]) / noise)
-        if s > score:
-            best, score = name, s
+        sig = []  # per varied model: its change of every wheel channel at every step, in noise units
+        for r in runs[1:]:
+            sig.append(np.array([(y.channels[m0.channel_prefix(w) + ch] - x.channels[m0.channel_prefix(w) + ch]) / nz
+                                 for x, y in zip(runs[0], r) for w in m0.wheels for ch, nz in PIN_CHANNELS]))
+        d = sig[0]
+        if len(sig) > 1:  # what the partners cannot mimic: d less its projection on their span
+            Q, _ = np.linalg.qr(np.column_stack(sig[1:]))
+            d = d - Q @ (Q.T @ d)
+        sc = float(np.max(np.abs(d)))
+        if sc > score:
+            best, score = name, sc
     if not best or score < 1.0:
-        return "none of the bundled tests moves a wheel channel measurably"
+        return "none of the bundled tests moves a wheel channel measurably" + (
+            " apart from its correlated parameters" if partners else "")
     note = " (this fit has such a test: fit more of its channels or a wider range)" if best in used else ""
     return f"{best} (test_sequences/{best}.yaml){note}"
 
