@@ -80,15 +80,8 @@ class MeasuredTest:
         return any(w.name for w in self.wheels)
 
     def directions(self) -> list:
-        """Per sample: "up" while the driving input rises, "down" while it falls (a reversal
-        belongs to the branch it ends), "step" for the first sample and where it stays put."""
-        x = self.inputs[self.driving_input]
-        out, last = ["step"], "step"
-        for k in range(1, len(x)):
-            d = x[k] - x[k - 1]
-            last = "up" if d > 0 else "down" if d < 0 else last
-            out.append(last)
-        return out
+        """Per sample, the branch of the driving input: :func:`directions`."""
+        return directions(self.inputs[self.driving_input])
 
     def rows(self) -> list:
         """The samples as rows like ``results.csv``'s (strings, ``converged`` true), so that the
@@ -153,6 +146,25 @@ class MeasuredTest:
                        channels={k: v[sl] for k, v in self.channels.items()}, zero=zero,
                        time_s=None if self.time_s is None else self.time_s[sl],
                        sample=None if self.sample is None else self.sample[sl], dropped=dropped)
+
+
+def driving_input(inputs: dict) -> str:
+    """Of ``inputs`` ({name: values over the samples}), the one a test sweeps: the largest
+    excursion for its kind (:data:`INPUT_SCALE`), the first of equals."""
+    return max(inputs, key=lambda k: float(np.ptp(inputs[k])) / INPUT_SCALE[input_spec(k).kind]
+               if len(inputs[k]) else 0.0)
+
+
+def directions(x) -> list:
+    """Per sample of a driving input ``x``: "up" while it rises, "down" while it falls (a reversal
+    belongs to the branch it ends), "step" for the first sample and where it stays put from the
+    start (a hold keeps the branch it is on)."""
+    out, last = ["step"], "step"
+    for k in range(1, len(x)):
+        d = x[k] - x[k - 1]
+        last = "up" if d > 0 else "down" if d < 0 else last
+        out.append(last)
+    return out
 
 
 class _WheelLayout:
@@ -227,7 +239,7 @@ def load_measured(path, channel_map=None, *, name: str | None = None, sides: dic
                               f"time going backwards at sample {back[0] + 2} ({time[back[0] + 1]!r} s after "
                               f"{time[back[0]]!r} s)", "samples in rig order, time never decreasing")
     if drives is None:
-        drives = max(inputs, key=lambda k: np.ptp(inputs[k]) / INPUT_SCALE[input_spec(k).kind])
+        drives = driving_input(inputs)
     elif drives not in inputs:
         hits = [k for k in inputs if split_input(k)[1] == drives]
         if not hits:
@@ -328,4 +340,5 @@ def _mapped(file, cols, cmap: ChannelMap, n: int):
     return values, zero, wheels, cmap.drives, time, sample
 
 
-__all__ = ["MeasuredTest", "WheelSide", "load_measured", "REPORTS_BY_INPUT", "UNIT_SUFFIXES"]
+__all__ = ["MeasuredTest", "WheelSide", "load_measured", "driving_input", "directions", "REPORTS_BY_INPUT",
+           "UNIT_SUFFIXES", "INPUT_SCALE"]

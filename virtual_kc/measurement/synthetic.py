@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .measured import MeasuredTest, WheelSide
+from .measured import MeasuredTest, WheelSide, driving_input
 
 WHEEL_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
 DEFAULT_NOISE = {"mm": 0.01, "deg": 0.002, "N": 2.0}
@@ -48,8 +48,7 @@ def synthetic_test(model, sequence, *, noise=DEFAULT_NOISE, seed: int = 0, chann
         chans[c] = y + rng.normal(0.0, sig, len(y)) if sig else y
     from ..kc.sequence import input_spec
     held = {k: v for k, v in inputs.items() if input_spec(k) is not None}
-    from .measured import INPUT_SCALE
-    drives = max(held, key=lambda k: np.ptp(held[k]) / INPUT_SCALE[input_spec(k).kind])
+    drives = driving_input(held)
     wheels = tuple(WheelSide(w.name if model.is_axle else "", w.side) for w in model.wheels)
     return MeasuredTest(file, name or seq.name, held, chans, {c: None for c in chans}, drives, wheels,
                         time_s=np.arange(len(steps), dtype=float), sample=np.arange(1, len(steps) + 1))

@@ -31,9 +31,9 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..kc.sequence import input_spec, split_input
+from ..measurement.measured import directions, driving_input
 
 PLOT_CHANNELS = ("dToe_deg", "dCamber_deg", "dSWA_deg", "dX_mm", "dY_mm", "dZ_mm")
-INPUT_SCALE = {"force": 1000.0, "moment": 100.0, "rack": 10.0, "travel": 10.0, "preload": 1.0}
 _COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f")
 
 
@@ -61,20 +61,13 @@ class Source:
 
 
 def driving_input_of(rows, inputs) -> str:
-    """The input a run sweeps: of ``inputs`` (the sequence's), the one with the largest excursion
-    for its kind."""
-    best, score = None, -1.0
-    for k in inputs:
-        spec = input_spec(k)
-        if spec is None or k not in rows[0]:
-            continue
-        v = np.array([float(r[k]) for r in rows if r.get(k, "") != ""])
-        s = float(np.ptp(v)) / INPUT_SCALE[spec.kind] if v.size else 0.0
-        if s > score:
-            best, score = k, s
-    if best is None:
+    """The input a run sweeps: of ``inputs`` (the sequence's), the one
+    :func:`~virtual_kc.measurement.measured.driving_input` picks, as for a measured test."""
+    cols = {k: np.array([float(r[k]) for r in rows if r.get(k, "") != ""])
+            for k in inputs if input_spec(k) is not None and k in rows[0]}
+    if not cols:
         raise ValueError("no input column in the rows")
-    return best
+    return driving_input(cols)
 
 
 def run_source(path, label=None) -> Source:
@@ -225,11 +218,8 @@ def _driving_for(s: Source, wheel: str) -> str:
 
 
 def _directions(x) -> list:
-    out, last = ["step"], "step"
-    for k in range(1, len(x)):
-        d = x[k] - x[k - 1]
-        last = "up" if d > 0 else "down" if d < 0 else last
-        out.append(last)
+    """:func:`~virtual_kc.measurement.measured.directions`, the first sample on the branch it starts."""
+    out = directions(x)
     if len(out) > 1 and out[0] == "step":
         out[0] = out[1]
     return out

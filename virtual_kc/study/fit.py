@@ -28,7 +28,8 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -114,7 +115,9 @@ class FitSource:
     model_file: str
     measured: tuple
 
+    @cached_property
     def digest(self) -> str:
+        """A hash of the fit's texts and measured data (computed once per source)."""
         h = hashlib.sha256(self.text.encode())
         for k in sorted(self.model_sources):
             h.update(k.encode() + self.model_sources[k].encode())
@@ -222,9 +225,6 @@ def fit_from_text(text: str, file: str = "<text>", *, model=None, measured=None)
             if not specs:
                 raise t.error(f"a test with no gradient its samples give ({', '.join(g) or 'none'})",
                               "a test whose driving input spans a gradient's window, or objective: channels")
-        for c in chans:
-            if c not in {**mt.channels}:
-                raise t.error(f"the channel {c!r}", "a channel of the test")
         tests.append(FitTest(tname, mt, mt.sequence(), tuple(chans), noise, noise_given, specs, gvals))
     factors, rod_parts = parse_factors(root.get("parameters"), model)
     multistart = root.get("multistart", 0).integer("a whole number of extra starts (0 or more)", minimum=0)
@@ -285,10 +285,11 @@ class FitEvaluator:
         from .evaluate import VariantBuilder
         self.problem = problem
         self.builder = VariantBuilder(problem)
-        self.plans = []
+        self.plans, self.steps = [], []
         for t in problem.tests:
             lp = LoadPlan(problem.model, t.sequence)
             specs = t.sequence.steps()
+            self.steps.append(specs)
             self.plans.append([lp.load_case(s.inputs, s.load_at) for s in specs])
         self._warm = [[None] * len(p) for p in self.plans]
         self.evaluations = 0
@@ -313,7 +314,7 @@ class FitEvaluator:
             cols = {c: np.empty(len(loads)) for c in dict.fromkeys(want)}
             rows = []
             prev = None
-            steps = t.sequence.steps()
+            steps = self.steps[ti]
             for j, load in enumerate(loads):
                 res, _ = solve_step(m, load, self._warm[ti][j], prev)
                 if not res.converged or not res.equilibrium_error() <= EQUILIBRIUM_TOLERANCE:
@@ -343,17 +344,22 @@ class FitEvaluator:
         return residual_vector(self.problem, sims, rows)
 
 
+def channel_difference(test: FitTest, cols, channel) -> np.ndarray:
+    """The model's channel less the measured one over the samples, the model's zeroed alike (at
+    the sample the measurement was zeroed at), in the channel's unit."""
+    y = cols[channel]
+    z = test.measured.zero.get(channel)
+    if z is not None:
+        y = y - y[z]
+    return y - test.measured.channels[channel]
+
+
 def residual_vector(problem: FitProblem, sims, rows) -> np.ndarray:
     from ..kc.gradients import fit_one
     parts = []
     for t, cols, rs in zip(problem.tests, sims, rows):
         if problem.objective != "gradients":
-            for c in t.channels:
-                y = cols[c]
-                z = t.measured.zero.get(c)
-                if z is not None:
-                    y = y - y[z]  # zeroed alike: at the sample the measurement was zeroed at
-                parts.append((y - t.measured.channels[c]) / t.noise[c])
+            parts += [channel_difference(t, cols, c) / t.noise[c] for c in t.channels]
         if problem.objective != "channels":
             for s in t.gradient_specs:
                 g = fit_one(s, rs).get("value")
@@ -372,11 +378,7 @@ def residual_table(problem: FitProblem, sims) -> list:
     out = []
     for t, cols in zip(problem.tests, sims):
         for c in t.channels:
-            y = cols[c]
-            z = t.measured.zero.get(c)
-            if z is not None:
-                y = y - y[z]
-            d = y - t.measured.channels[c]
+            d = channel_difference(t, cols, c)
             rms = float(np.sqrt(np.mean(d * d)))
             out.append({"test": t.name, "channel": c, "samples": int(len(d)), "rms": rms, "noise": t.noise[c],
                         "noise_given": t.noise_given[c], "rms_over_noise": rms / t.noise[c]})
@@ -392,7 +394,7 @@ _WORKER_CACHE = {}
 def _worker_residuals(source: FitSource, batch, base=None) -> list:
     """On a worker: the residuals of each variant of ``batch`` (None where it failed, with why),
     each started from ``base``'s states when given (a finite-difference batch)."""
-    key = source.digest()
+    key = source.digest
     ev = _WORKER_CACHE.get(key)
     if ev is None:
         _WORKER_CACHE.clear()
@@ -553,6 +555,7 @@ def run_fit(problem: FitProblem, *, out_dir=None, backend: str = "local", worker
     t0 = time.monotonic()
     out = Path(out_dir) if out_dir else Path("runs") / f"fit-{problem.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     ckpt_path = out / "checkpoint.json"
+    digest = problem.to_source().digest  # the fit's identity: its files' texts and measured data
     state = None
     if out.exists() and any(out.iterdir()):
         if resume and ckpt_path.is_file():
@@ -561,7 +564,7 @@ def run_fit(problem: FitProblem, *, out_dir=None, backend: str = "local", worker
             except ValueError:
                 raise FitOutputError(f"{ckpt_path}: not a readable checkpoint; start the fit again "
                                      "with --force") from None
-            if state.get("digest") != problem.to_source().digest():
+            if state.get("digest") != digest:
                 raise FitOutputError(f"{ckpt_path}: the checkpoint is of another fit (its files changed); "
                                      "start a new fit folder")
         elif not force and not resume:
@@ -602,13 +605,12 @@ def run_fit(problem: FitProblem, *, out_dir=None, backend: str = "local", worker
         def checkpoint(obj):  # written whole or not at all (a kill mid-write keeps the last one)
             z_best = obj.best[0] if obj.best is not None else starts[obj.start]
             tmp = ckpt_path.with_suffix(".json.partial")
-            tmp.write_text(json.dumps({"digest": problem.to_source().digest(), "start": obj.start,
+            tmp.write_text(json.dumps({"digest": digest, "start": obj.start,
                                        "z": [float(v) for v in z_best], "fits": fits, "history": history}))
             os.replace(tmp, ckpt_path)
 
         for s in range(first, len(starts)):
             obj = _Objective(problem, engine, active, say, history, s, checkpoint)
-            obj.base = nominal.copy()
             res = least_squares(obj.fun, starts[s], jac=obj.jac, bounds=(0.0, 1.0), method="trf",
                                 xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=problem.max_iterations, x_scale=1.0)
             evals += obj.evals
@@ -917,4 +919,4 @@ def _plain(o):
 
 __all__ = ["FitProblem", "FitSource", "FitTest", "FitOutcome", "FitEvaluator", "FitOutputError", "load_fit",
            "fit_from_text", "fit_from_source", "run_fit", "estimate_noise", "fitted_model_text", "residual_table",
-           "SerialEngine", "DaskEngine"]
+           "SerialEngine", "DaskEngine", "channel_difference"]
