@@ -66,6 +66,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..model.rotations import matrix_from_angles
+from ..model.wheel_axes import frame_angles
 
 SPRING_ROLES = ("spring", "strut")
 _H = 1e-30  # complex step
@@ -140,9 +141,9 @@ def geometry_channels(wheel, side_sign: int, design_hardpoints, hardpoints, rota
         steer_deg = float(math.degrees(math.atan2(-R[0, 1], R[1, 1])))
     else:  # the declared spin axis, carried by the carrier (virtual_kc.model.wheel_axes)
         W0 = wheel.design_frame
-        e = R @ W0[:, 1]  # the deformed spin axis, turned to +Y
-        spin = M * (s * e)
-        steer_deg = math.degrees(math.atan2(-e[0], e[1]) - math.atan2(-W0[0, 1], W0[1, 1]))
+        A = R @ W0  # the wheel frame: its Y column is the deformed spin axis, turned to +Y
+        spin = M * (s * A[:, 1])
+        steer_deg = math.degrees(frame_angles(A)[2] - frame_angles(W0)[2])  # the heading psi, from design
     h = np.array([spin[1], -spin[0], 0.0])  # heading: spin x Z, horizontal, forward
     h /= math.hypot(h[0], h[1])
     lat = np.array([-h[1], h[0], 0.0])  # Z x heading: outboard

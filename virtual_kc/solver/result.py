@@ -280,20 +280,18 @@ class SolveResult:
             d = st.centre_mm - m.hardpoints[w.centre]
             if w.spin_axis is None:  # the carrier's Y axis: the paper's X1Z2Y3 carrier angles (Eq. 27)
                 rx, ry, rz = np.rad2deg(st.angles_rad)
-                ch.update({
-                    p + "dX_mm": float(d[0]), p + "dY_mm": float(d[1]), p + "dZ_mm": float(d[2]),
-                    p + "dCamber_deg": float(-s * rx), p + "dSWA_deg": float(-ry), p + "dToe_deg": float(-s * rz),
-                    p + "dTrack_mm": float(s * d[1]), p + "dWheelbase_mm": float(d[0]),
-                })
+                dcamber, dswa, dtoe = float(-s * rx), float(-ry), float(-s * rz)
+                absolute = {}
             else:  # the declared spin axis (module docstring): ISO camber and toe, exact
-                camber, swa, toe = wheel_angles_deg(w, st.rotation)
+                camber, dswa, toe = wheel_angles_deg(w, st.rotation)
                 camber0, toe0 = w.static_angles_deg
-                ch.update({
-                    p + "dX_mm": float(d[0]), p + "dY_mm": float(d[1]), p + "dZ_mm": float(d[2]),
-                    p + "dCamber_deg": camber - camber0, p + "dSWA_deg": swa, p + "dToe_deg": toe - toe0,
-                    p + "dTrack_mm": float(s * d[1]), p + "dWheelbase_mm": float(d[0]),
-                    p + "camber_deg": camber, p + "toe_deg": toe,
-                })
+                dcamber, dtoe = camber - camber0, toe - toe0
+                absolute = {p + "camber_deg": camber, p + "toe_deg": toe}
+            ch.update({
+                p + "dX_mm": float(d[0]), p + "dY_mm": float(d[1]), p + "dZ_mm": float(d[2]),
+                p + "dCamber_deg": dcamber, p + "dSWA_deg": dswa, p + "dToe_deg": dtoe,
+                p + "dTrack_mm": float(s * d[1]), p + "dWheelbase_mm": float(d[0]), **absolute,
+            })
         for rod in self.spring_rods.values():
             ch[f"{rod.name}.force_N"] = rod.axial_force_N
             ch[f"{rod.name}.deformation_mm"] = rod.axial_deformation_mm
