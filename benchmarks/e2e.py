@@ -274,9 +274,9 @@ def run_case(name, make_cmd, repeats) -> dict:
 
 # What the rig's main process imports, in that order, and what its side process imports (while the
 # main one works: virtual_kc.sinks.side_process)
-IMPORTS = ("numpy", "yaml", "numba", "virtual_kc", "virtual_kc.kc.run", "rclpy", "mcap", "virtual_kc.sinks.mcap_sink",
+IMPORTS = ("numpy", "yaml", "numba", "virtual_kc", "virtual_kc.apps.run", "rclpy", "mcap", "virtual_kc.sinks.mcap_sink",
            "virtual_kc.ros.rig")
-SIDE_IMPORTS = ("numpy", "virtual_kc.sinks.rerun_sink", "virtual_kc.kc.report", "matplotlib.figure",
+SIDE_IMPORTS = ("numpy", "virtual_kc.sinks.rerun_sink", "virtual_kc.report.run_report", "matplotlib.figure",
                 "matplotlib.backends.backend_agg")
 _IMPORT_SCRIPT = """
 import importlib, json, sys, time

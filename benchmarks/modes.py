@@ -1,5 +1,5 @@
 """Natural frequencies and mode shapes (issue #16): all modes of the paper's model at one
-equilibrium, ``virtual_kc.kc.modes.modes(result)`` timed from a converged SolveResult (the exact
+equilibrium, ``virtual_kc.analysis.modes.modes(result)`` timed from a converged SolveResult (the exact
 tangent, the mass matrix, the condensation, the eigenproblem, the shapes, the kinetic-energy
 fractions and the descriptions; the strain-energy fractions are computed on first use and timed
 apart). Wall-clock median and best over repeats, and the CPU time (the machine is shared)."""
@@ -9,7 +9,7 @@ import statistics
 import time
 
 from virtual_kc import LoadCase, load_model, solve
-from virtual_kc.kc.modes import modes
+from virtual_kc.analysis.modes import modes
 
 MODELS = ("double_wishbone.yaml", "double_wishbone_nonlinear.yaml", "macpherson.yaml", "multilink_5link.yaml")
 STATIC_FZ_N = 4709.0

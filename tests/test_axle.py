@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from virtual_kc import LoadCase, load_model, solve
-from virtual_kc.kc.compliance import wheel_compliance_matrix
+from virtual_kc.analysis.compliance import wheel_compliance_matrix
 from virtual_kc.model.model import model_from_text
 from virtual_kc.solver.loads import wheel_load
 
@@ -256,7 +256,7 @@ def test_a_bar_written_out_by_hand_is_the_same_bar(axle):
 
 
 def test_ackermann_formula_and_the_steer_run():
-    from virtual_kc.kc.ackermann import ackermann
+    from virtual_kc.analysis.ackermann import ackermann
     from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
     from virtual_kc.kc.runner import iter_steps
     from virtual_kc.kc.sequence import load_sequence
@@ -348,7 +348,7 @@ def test_the_rig_publishes_both_wheels_of_an_axle(tmp_path, ros_env):
 def test_an_axle_run_exports_byte_for_byte(tmp_path, sequence):
     """results.csv and summary.json of an axle run (per-wheel columns, roll, Ackermann, the
     compliance matrix) come back from the MCAP recording alone, byte for byte."""
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     from virtual_kc.kc.sequence import load_sequence
     from virtual_kc.recording.export import main as export_main
     run_dir = tmp_path / "run"
@@ -397,7 +397,7 @@ def test_an_axle_run_folder_and_its_recording_make_the_same_model_again(tmp_path
     recording alone make the same model again, wherever they are read from. The user's corner is
     called double_wishbone.yaml like the bundled one but has half its spring rate: a copy of the
     axle file alone would have loaded the bundled corner (a stiffer axle) without a word."""
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     from virtual_kc.kc.sequence import load_sequence
     from virtual_kc.model.sources import corner_texts
     from virtual_kc.recording.export import main as export_main

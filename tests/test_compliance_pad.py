@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from virtual_kc.kc.compliance import suspension_action, wheel_compliance_matrix, wheel_compliance_numpy
+from virtual_kc.analysis.compliance import suspension_action, wheel_compliance_matrix, wheel_compliance_numpy
 from virtual_kc.kc.rows import row_of, run_meta
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence, sequence_from_text

@@ -116,7 +116,7 @@ def test_rebound_stop_with_an_asymmetric_table_in_a_model():
     for ua in (-85.0, -88.0):
         x = -(ua + 80.0)
         assert strut.axial(ua) == pytest.approx(28.0 * ua + g(-x), rel=1e-12)  # 300 N/mm branch
-    from virtual_kc.kc.validity import step_warnings
+    from virtual_kc.analysis.validity import step_warnings
     r = solve(m, LoadCase(wheel_travel_mm=-100.0))
     assert r.converged
     st = r.spring_rods["strut"]

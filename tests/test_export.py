@@ -103,7 +103,7 @@ def test_export_after_sigkill_matches_the_partial_csv(tmp_path):
 
 
 def test_export_of_a_real_run_is_byte_identical(tmp_path):
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
 
     run_dir = tmp_path / "run"
     run_sequence(load_sequence("lateral"), out_dir=run_dir, rerun=None, progress=False)
@@ -120,7 +120,7 @@ def test_export_of_a_real_run_is_byte_identical(tmp_path):
 def test_export_of_a_run_with_validity_warnings_is_byte_identical(tmp_path):
     """A step outside the model's validity (900 mm of rebound): its warnings column and the
     summary's warning count come back from the recording byte for byte."""
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
 
     seq = tmp_path / "rebound.yaml"
     seq.write_text(textwrap.dedent("""\

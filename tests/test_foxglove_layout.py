@@ -120,7 +120,7 @@ def test_layout_is_foxglove_layout_json_with_the_expected_panels():
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     """topic -> [deserialized message, ...] of a recorded lateral run (default model)."""
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
 
     run_dir = tmp_path_factory.mktemp("foxglove") / "run"
     out = run_sequence("lateral", out_dir=run_dir, rerun=None, plots=False, mcap=True)
@@ -168,7 +168,7 @@ def test_every_path_of_the_layout_resolves_in_a_recorded_run(recording):
 def axle_recording(tmp_path_factory):
     """topic -> [deserialized message, ...] of a recorded roll run of the double-wishbone axle."""
     from virtual_kc import load_model
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     from virtual_kc.kc.sequence import load_sequence
 
     run_dir = tmp_path_factory.mktemp("foxglove_axle") / "run"

@@ -9,7 +9,7 @@ import json
 
 import pytest
 
-from virtual_kc.kc import metrics
+from virtual_kc.analysis import metrics
 from virtual_kc.kc.rows import INFINITE_mm, is_infinite, row_of, run_meta
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence
@@ -56,7 +56,7 @@ def test_design_geometry_at_infinity_is_null_in_json_and_infinity_in_the_report(
     assert g["values"]["sv_swing_arm_mm"] is None and g["infinite"] == {"sv_swing_arm_mm": "-"}
     assert g["values"]["fv_swing_arm_mm"] == pytest.approx(-8643.1, abs=0.1)
     assert json.loads(json.dumps(g, allow_nan=False)) == g
-    from virtual_kc.kc.report import _design_geometry_table
+    from virtual_kc.report.run_report import _design_geometry_table
     html = _design_geometry_table({"model": {"design_geometry": g}})
     assert "<th>sv_swing_arm_mm</th><td>&minus;∞</td>" in html
     monkeypatch.setattr(metrics, "design_metrics", real)

@@ -173,7 +173,7 @@ def test_installed_side_process_and_fastdds_profile(ws):
     empty = ws["root"] / "empty_cwd_side"
     empty.mkdir()
     code = ("from virtual_kc.sinks.side_process import SideProcess\n"
-            "with SideProcess(('virtual_kc.kc.report',)) as side:\n"
+            "with SideProcess(('virtual_kc.report.run_report',)) as side:\n"
             "    print(side.submit('virtual_kc.resources:resolve_resource', 'bounce', 'test_sequences').result())\n"
             "    setup = side.submit('virtual_kc.ros.discovery:plan_discovery', {}).result()\n"
             "    print(setup.profile_applied, setup.grace_s)\n")
@@ -192,7 +192,7 @@ def _first_run_kernel_use(ws) -> dict:
     code = ("import json, tempfile\n"
             "import virtual_kc.solver.kernel_cache as kc\n"
             "before = kc.state()\n"
-            "from virtual_kc.kc.run import run_sequence\n"
+            "from virtual_kc.apps.run import run_sequence\n"
             "run_sequence('lateral', out_dir=tempfile.mkdtemp(), mcap=False, rerun=None, plots=False, progress=False)\n"
             "print(json.dumps({'before': before, 'dir': kc.cache_dir(), 'stats': kc.compile_stats()}))\n")
     proc = _sourced(ws, f"{shlex.quote(sys.executable)} -c {shlex.quote(code)}", cwd=empty, timeout=300)

@@ -14,8 +14,8 @@ import sys
 import pytest
 
 from virtual_kc import cli
-from virtual_kc.kc import run as run_mod
-from virtual_kc.kc.run import Progress
+from virtual_kc.apps import run as run_mod
+from virtual_kc.apps.run import Progress
 from virtual_kc.solver import kernel, kernel_cache
 
 pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")

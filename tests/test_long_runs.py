@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from virtual_kc.kc import report as report_mod
+from virtual_kc.report import run_report as report_mod
 from virtual_kc.kc.rows import (PerStep, SummaryBuilder, dump_summary, iter_csv, read_csv, row_of, run_meta,
                                 summary_from_rows, write_summary)
 from virtual_kc.kc.runner import iter_steps, resolve_model
@@ -110,7 +110,7 @@ def test_per_step_statistics_are_compact_and_exact():
 
 def test_long_run_report_sink_keeps_no_rows(tmp_path):
     """The run's close reads results.csv once, streaming; plots come from compact float arrays."""
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
 
     seq = sequence_from_text(_long_lateral(400), "lateral_400.yaml")
     out = run_sequence(seq, out_dir=tmp_path / "r", mcap=False, rerun=None, progress=False)

@@ -1,4 +1,4 @@
-"""Geometry metrics (virtual_kc.kc.metrics) against computations no solver did.
+"""Geometry metrics (virtual_kc.analysis.metrics) against computations no solver did.
 
 - by hand from the hardpoints at the design position of the paper's double wishbone and of the
   MacPherson (0.01 deg / 0.01 mm);
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from virtual_kc.errors import ConfigError
-from virtual_kc.kc.metrics import carrier_twists, design_metrics, geometry_channels, state_metrics
+from virtual_kc.analysis.metrics import carrier_twists, design_metrics, geometry_channels, state_metrics
 from virtual_kc.model.model import load_model, model_from_text
 from virtual_kc.solver import LoadCase, PointLoad, solve
 from virtual_kc.solver.residual import Action
@@ -348,7 +348,7 @@ def test_bad_vehicle_block_is_a_one_line_error(vehicle, found):
 
 
 def test_design_values_in_summary_json_and_as_the_reports_first_table():
-    from virtual_kc.kc.report import _report_parts
+    from virtual_kc.report.run_report import _report_parts
     from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
     from virtual_kc.kc.runner import iter_steps
     from virtual_kc.kc.sequence import sequence_from_text
@@ -372,7 +372,7 @@ def test_design_values_in_summary_json_and_as_the_reports_first_table():
 def test_axle_roll_centre_from_both_sides_lines():
     """The axle form of the roll centre: on the mirrored MacPherson pair it is the single-corner
     value on Y = 0; with one side's geometry changed it is the crossing of the two lines, by hand."""
-    from virtual_kc.kc.metrics import axle_roll_centre
+    from virtual_kc.analysis.metrics import axle_roll_centre
     out = []
     for name in ("macpherson", "macpherson_right"):
         m = load_model(name)

@@ -23,7 +23,7 @@ import scipy.linalg
 
 from virtual_kc import LoadCase, PointLoad, load_model, solve
 from virtual_kc.errors import ConfigError
-from virtual_kc.kc.modes import (N_PER_MM_TO_KG_PER_S2, generalised_stiffness, mass_matrix, modal_action, modes,
+from virtual_kc.analysis.modes import (N_PER_MM_TO_KG_PER_S2, generalised_stiffness, mass_matrix, modal_action, modes,
                                  rate_matrix)
 from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
 from virtual_kc.kc.runner import iter_results, iter_steps

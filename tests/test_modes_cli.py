@@ -1,4 +1,4 @@
-"""``virtual-kc modes``: the files it writes say what :func:`virtual_kc.kc.modes.modes` computes.
+"""``virtual-kc modes``: the files it writes say what :func:`virtual_kc.analysis.modes.modes` computes.
 
 summary.json holds the same frequencies as the Python API at the same equilibrium; report.html has
 the table and one picture per requested mode; modes.rrd has one timeline per mode whose frames
@@ -18,8 +18,8 @@ import pytest
 
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.cli import main
-from virtual_kc.kc.modes import modes
-from virtual_kc.kc.modes_run import mode_motion
+from virtual_kc.analysis.modes import modes
+from virtual_kc.apps.modes_run import mode_motion
 from virtual_kc.kc.runner import iter_results
 from virtual_kc.kc.sequence import load_sequence
 
@@ -169,7 +169,7 @@ def test_bad_input_is_exit_2_with_one_line(argv, fragment, tmp_path, capsys):
 def test_run_with_modes_puts_the_frequencies_in_the_step_stream(tmp_path):
     """``virtual-kc run --modes``: every step's natural frequencies are channels of the one step
     stream, so results.csv (and every other sink) has them; they equal modes() at that state."""
-    from virtual_kc.kc.modes import MODE_CHANNELS
+    from virtual_kc.analysis.modes import MODE_CHANNELS
     from virtual_kc.kc.rows import read_csv
 
     seq_file = tmp_path / "short_braking.yaml"

@@ -1,7 +1,7 @@
 """Rockers and pushrods (issue 13, part 3): config/pushrod_double_wishbone.yaml and its motion ratio.
 
 The central check: at small travel, the spring's motion ratio from the solver
-(virtual_kc.kc.motion_ratio) equals the lever geometry computed by hand from the hardpoints, with
+(virtual_kc.analysis.motion_ratio) equals the lever geometry computed by hand from the hardpoints, with
 no solver involved: the wishbones turn about their chassis axes, the upright follows from its two
 ball joints and the trackrod (a 4x4 linear velocity problem), the pushrod passes the component of
 its wishbone end's velocity along itself to the rocker, and the rocker multiplies it by the ratio
@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from virtual_kc import LoadCase, load_model, solve
-from virtual_kc.kc.motion_ratio import motion_ratio, motion_ratio_from_rows, spring_rod_name
+from virtual_kc.analysis.motion_ratio import motion_ratio, motion_ratio_from_rows, spring_rod_name
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.model.model import model_from_text
 from virtual_kc.resources import resolve_resource

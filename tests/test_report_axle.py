@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from test_spin_axis import corner_text
-from virtual_kc.kc import report
-from virtual_kc.kc.run import run_sequence
+from virtual_kc.report import run_report as report
+from virtual_kc.apps.run import run_sequence
 from virtual_kc.model.model import load_model
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from virtual_kc import LoadCase, load_model, solve
-from virtual_kc.kc import metrics
-from virtual_kc.kc.compliance import in_wheel_axes, wheel_compliance_matrix, wheel_compliance_numpy
+from virtual_kc.analysis import metrics
+from virtual_kc.analysis.compliance import in_wheel_axes, wheel_compliance_matrix, wheel_compliance_numpy
 from virtual_kc.resources import bundled_names
 from virtual_kc.solver import response_kernel
 from virtual_kc.solver.loads import wheel_load

@@ -316,7 +316,7 @@ def test_a_long_run_recorded_in_the_side_process_holds_the_bytes_published(tmp_p
     """From REMOTE_MCAP_MIN_STEPS steps on, the rig's recorder runs in its side process, fed the
     bytes the publisher made (ForwardingMcapSink): what a subscriber received is what the bag
     holds, step for step, and the bag reads back as any other (rosbags, the mcap summary)."""
-    from virtual_kc.kc.run import REMOTE_MCAP_MIN_STEPS
+    from virtual_kc.apps.run import REMOTE_MCAP_MIN_STEPS
 
     from benchmarks.long_run import write_sequence
     n = 240

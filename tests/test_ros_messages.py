@@ -116,7 +116,7 @@ def test_channels_in_si_with_names(step, msgs):
 
 
 def test_geometry_metrics_in_si(step, msgs):
-    """The geometry channels (virtual_kc.kc.metrics) convert like the others: mm -> m, deg -> rad,
+    """The geometry channels (virtual_kc.analysis.metrics) convert like the others: mm -> m, deg -> rad,
     percent and motion ratios (no unit in the name) unchanged."""
     values = dict(zip(msgs["wheel/channels"].name, msgs["wheel/channels"].position))
     ch = step.channels

@@ -24,7 +24,7 @@ import pytest
 from paper_data import CHANNELS, LOAD_CASES, TABLE6, TABLE7
 from virtual_kc.cli import main
 from virtual_kc.kc.rows import dump_summary, read_csv, summary_from_rows
-from virtual_kc.kc.run import OutputExistsError, Progress, RunTerminated, run_sequence
+from virtual_kc.apps.run import OutputExistsError, Progress, RunTerminated, run_sequence
 from virtual_kc.kc.sequence import load_sequence, sequence_from_text
 
 REPO = Path(__file__).resolve().parents[1]
@@ -211,7 +211,7 @@ def test_interrupted_run_closes_every_file(tmp_path, exc, side):
 
 
 def test_outcome_timeline_has_every_phase_in_order(tmp_path):
-    from virtual_kc.kc.run import TIMELINE
+    from virtual_kc.apps.run import TIMELINE
 
     out = run_sequence("bounce", out_dir=tmp_path / "t", mcap=False, rerun=None, plots=False, progress=False)
     assert list(out.timeline) == list(TIMELINE)
@@ -225,7 +225,7 @@ def test_side_process_gives_the_same_run_folder(tmp_path, monkeypatch):
     the rows, gradients, every PNG and the recording are the same as without it."""
     import hashlib
 
-    import virtual_kc.kc.run as run_module
+    import virtual_kc.apps.run as run_module
     remote = []  # the MCAP sinks built in the side process
     build = run_module._remote_mcap_sink
     monkeypatch.setattr(run_module, "_remote_mcap_sink", lambda *a: remote.append(build(*a)) or remote[-1])
@@ -435,6 +435,6 @@ def test_only_the_executable_freezes_its_start_up_objects(tmp_path):
     assert main(["run", "--sequence", "lateral", "--out", str(tmp_path / "r"), "--no-mcap", "--no-rerun",
                  "--no-plots", "--progress", "off"]) == 0
     assert gc.get_freeze_count() == before
-    code = ("import gc; from virtual_kc.kc.run import freeze_start_up_objects; "
+    code = ("import gc; from virtual_kc.apps.run import freeze_start_up_objects; "
             "b = gc.get_freeze_count(); freeze_start_up_objects(); assert gc.get_freeze_count() > b + 10000")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from virtual_kc.kc.report import (PlotData, geometry_scene, magnification, render_geometry_png,
+from virtual_kc.report.run_report import (PlotData, geometry_scene, magnification, render_geometry_png,
                                   write_plots)
 from virtual_kc.kc.rows import row_of, run_meta
 from virtual_kc.kc.runner import iter_steps, resolve_model
@@ -240,9 +240,9 @@ def test_plots_and_drawing_rendered_there_are_byte_identical(tmp_path, lateral):
     peak = steps[len(steps) // 2]
     scene = geometry_scene(model, peak, magnification(model, peak))
     png_here = render_geometry_png(scene, "title")
-    with SideProcess(("virtual_kc.kc.report",)) as side:
-        plots = side.submit("virtual_kc.kc.report:write_plots", data, meta, tmp_path / "there")
-        drawing = side.submit("virtual_kc.kc.report:render_geometry_png", scene, "title")
+    with SideProcess(("virtual_kc.report.run_report",)) as side:
+        plots = side.submit("virtual_kc.report.run_report:write_plots", data, meta, tmp_path / "there")
+        drawing = side.submit("virtual_kc.report.run_report:render_geometry_png", scene, "title")
         there = plots.result()
         png_there = drawing.result()
     assert len(here) == len(there) >= 1

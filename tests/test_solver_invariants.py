@@ -152,7 +152,7 @@ def test_nonlinear_n8_ramp():
 
 
 def test_compliance_matrix_against_finite_differences():
-    from virtual_kc.kc.compliance import wheel_centre_compliance
+    from virtual_kc.analysis.compliance import wheel_centre_compliance
     from virtual_kc.solver import PointLoad
     m = load_model("double_wishbone_nonlinear.yaml")
     def lc(W):

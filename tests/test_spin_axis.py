@@ -24,7 +24,7 @@ import pytest
 
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.errors import ConfigError
-from virtual_kc.kc.compliance import wheel_compliance_matrix
+from virtual_kc.analysis.compliance import wheel_compliance_matrix
 from virtual_kc.kc.gradients import fit_one
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence
@@ -342,7 +342,7 @@ def test_the_recorded_wheel_pose_carries_the_real_spin_axis_and_exports_byte_for
     from rosbags.highlevel import AnyReader
 
     from virtual_kc.kc.rows import read_csv
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     run_dir = tmp_path / "run"
     run_sequence(load_sequence("steer").thinned(4), model=model(), out_dir=run_dir, rerun=None, progress=False,
                  plots=False)

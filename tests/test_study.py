@@ -255,7 +255,7 @@ def test_a_variant_that_cannot_be_built_or_solved_is_a_row_with_its_message(tmp_
 # nominal = a plain run; paper Section 6 = the sensitivity sequence
 # ------------------------------------------------------------------------------------------------
 def _plain_run_gradients(seq, model=None):
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     import tempfile
     with tempfile.TemporaryDirectory() as d:
         out = run_sequence(seq, model=model, out_dir=Path(d) / "run", mcap=False, rerun=None, plots=False,

@@ -138,7 +138,7 @@ def _study(folder: Path, model: str, roll: str, bounce: str, wheel: str, bar: st
 
 
 def _plain_run(seq, model) -> dict:
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     with tempfile.TemporaryDirectory() as d:
         out = run_sequence(seq, model=model, out_dir=Path(d) / "run", mcap=False, rerun=None, plots=False,
                            progress=False)

@@ -356,7 +356,7 @@ def test_design_on_an_axle_of_two_different_corners_is_per_wheel(my_car, tmp_pat
 
 
 def test_a_study_with_set_has_the_nominal_of_the_plain_run_with_set(tmp_path):
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     from virtual_kc.study.engine import run_study
     study = tmp_path / "trim_study.yaml"
     study.write_text("name: trim_study\nmodel: double_wishbone.yaml\nevaluate:\n"

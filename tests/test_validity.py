@@ -21,7 +21,7 @@ import pytest
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.stream import step_record
-from virtual_kc.kc.validity import (DEFAULT_LIMITS, KINDS, ValidityLimits, kinds_of_text, step_warnings,
+from virtual_kc.analysis.validity import (DEFAULT_LIMITS, KINDS, ValidityLimits, kinds_of_text, step_warnings,
                                     summary_line, warnings_from_text, warnings_text)
 from virtual_kc.model.curves import CurveLimit, parse_curve, stop_curve, table_curve
 from virtual_kc.model.model import DIRECTIONS, model_from_text
@@ -382,7 +382,7 @@ def test_the_in_range_shortcut_gives_what_the_direction_by_direction_check_gives
     default limits, the shortcut (on) and the direction-by-direction check alone (off) agree."""
     from types import SimpleNamespace
 
-    from virtual_kc.kc import validity
+    from virtual_kc.analysis import validity
 
     m = _dw_with(x="{type: linear, rate: 1000, valid_range: [-0.4, 0.6]}",
                  z="{type: table, points: [[-1, -3000], [0, 0], [1, 3000]]}")

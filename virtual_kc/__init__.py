@@ -40,7 +40,7 @@ _LAZY = {
     "load_model": "virtual_kc.model", "SuspensionModel": "virtual_kc.model",
     "solve": "virtual_kc.solver", "LoadCase": "virtual_kc.solver", "PointLoad": "virtual_kc.solver",
     "SolverOptions": "virtual_kc.solver", "SolveResult": "virtual_kc.solver",
-    "modes": "virtual_kc.kc.modes", "ModalResult": "virtual_kc.kc.modes",
+    "modes": "virtual_kc.analysis.modes", "ModalResult": "virtual_kc.analysis.modes",
 }
 
 __all__ = ["__version__", *_LAZY]

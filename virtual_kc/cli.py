@@ -272,7 +272,7 @@ def _guarded(args, call, kept: str, bad_input=()):
 
 
 def _run_with(args, sides) -> int:
-    from .kc.run import freeze_start_up_objects, run_sequence
+    from .apps.run import freeze_start_up_objects, run_sequence
 
     progress = {"auto": None, "on": True, "off": False}[args.progress]
     if getattr(args, "own_process", False):
@@ -317,7 +317,7 @@ def _modes(args) -> int:
             raise ValueError("give --model M (or --sequence S, whose model is used)")
         if args.modes < 1:
             raise ValueError(f"--modes must be at least 1, got {args.modes}")
-        from .kc.modes_run import print_outcome, run_modes
+        from .apps.modes_run import print_outcome, run_modes
         out = run_modes(args.model, args.sequence, step=args.step, every_step=args.every_step, out_dir=args.out,
                         force=args.force, wheel_load_N=args.wheel_load_N, tyre_rate_N_per_mm=args.tyre_rate_N_per_mm,
                         n_report=args.modes, rerun=not args.no_rerun, report=not args.no_report)
@@ -357,7 +357,7 @@ def _print_outcome(out, prefix: str = "") -> None:
         print(f"  FAILED step {f['step']} {f['label']}: {f['message']}{hint}")
     for n in out.notes:
         print(f"  note: {n}")
-    from .kc.validity import summary_line
+    from .analysis.validity import summary_line
     line = summary_line(out.summary)
     if line:
         print(f"  {line}")

@@ -103,7 +103,7 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
        "toe-in change per deg of roll angle (positive roll: right side down)"),
     _g("roll_camber", "deg/deg", "dCamber_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
        "camber change (top outward positive) per deg of roll angle (positive roll: right side down)"),
-    # geometry metrics (virtual_kc.kc.metrics) and the contact-patch and steer-angle habits of rigs
+    # geometry metrics (virtual_kc.analysis.metrics) and the contact-patch and steer-angle habits of rigs
     _g("steering_gain", "deg/mm", "dSteer_deg", 1, ("rack_mm",), "input", "+", 1.0, 5.0,
        "road-wheel steer angle (ISO 8855, positive to the left) per mm of rack travel (+Y)"),
     _g("track_change_cp", "mm/m", "dTrack_cp_mm", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1000.0, 20.0,

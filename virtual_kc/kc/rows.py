@@ -21,8 +21,8 @@ reaction on its side A in its local frame (``<bushing>.Fx_N .. .Mz_Nmm``), the s
 ``converged iterations substeps residual_N residual_Nmm solve_ms equilibrium_error load_fraction
 message``, and, when the run has them, the 36 wheel-centre compliance entries
 ``C_<row>_per_<col>`` (rows ``dX_mm dY_mm dZ_mm rx_deg ry_deg rz_deg``, columns ``Fx_N Fy_N Fz_N
-Mx_Nmm My_Nmm Mz_Nmm``, see :mod:`virtual_kc.kc.compliance`), and last ``warnings``: the step's
-validity warnings joined by ``"; "``, empty when it has none (:mod:`virtual_kc.kc.validity`).
+Mx_Nmm My_Nmm Mz_Nmm``, see :mod:`virtual_kc.analysis.compliance`), and last ``warnings``: the step's
+validity warnings joined by ``"; "``, empty when it has none (:mod:`virtual_kc.analysis.validity`).
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .gradients import fit_one
-from .validity import kinds_of_text, warnings_text
+from ..analysis.validity import kinds_of_text, warnings_text
 
 FORMAT = "virtual_kc.summary/1"
 WHEEL_COLUMNS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
@@ -49,15 +49,15 @@ COMPLIANCE_ROWS = ("dX_mm", "dY_mm", "dZ_mm", "rx_deg", "ry_deg", "rz_deg")
 COMPLIANCE_COLS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
 COMPLIANCE_COLUMNS = tuple(f"C_{r}_per_{c}" for r in COMPLIANCE_ROWS for c in COMPLIANCE_COLS)
 BUSHING_COMPONENTS = ("Fx_N", "Fy_N", "Fz_N", "Mx_Nmm", "My_Nmm", "Mz_Nmm")
-WARNINGS_COLUMN = "warnings"  # the last column: the step's validity warnings (virtual_kc.kc.validity)
+WARNINGS_COLUMN = "warnings"  # the last column: the step's validity warnings (virtual_kc.analysis.validity)
 WARNINGS_LISTED = 10  # summary.json lists the first this many steps with warnings
 # Lengths that are infinite where the geometry says so (parallel arms: an instant centre at
-# infinity). The step stream carries them as +-virtual_kc.kc.metrics.MAX_LENGTH_mm (1 km), so every
+# infinity). The step stream carries them as +-virtual_kc.analysis.metrics.MAX_LENGTH_mm (1 km), so every
 # sink publishes the step; the files written for people say infinite: an empty cell in
 # results.csv, null in summary.json (listed in design_geometry.infinite), "∞" in the report.
 INFINITE_CHANNELS = ("fv_swing_arm_mm", "fv_ic_height_mm", "sv_swing_arm_mm", "sv_ic_height_mm",
                      "roll_centre_height_mm", "axle_roll_centre_height_mm")
-INFINITE_mm = 1.0e6  # = virtual_kc.kc.metrics.MAX_LENGTH_mm (not imported: rows stays light)
+INFINITE_mm = 1.0e6  # = virtual_kc.analysis.metrics.MAX_LENGTH_mm (not imported: rows stays light)
 
 
 def is_infinite(name: str, value) -> bool:
@@ -399,7 +399,7 @@ class SummaryBuilder:
         self.last_converged = None
         ack = (meta.get("model") or {}).get("ackermann")
         if ack:
-            from .ackermann import Tracker
+            from ..analysis.ackermann import Tracker
             self.ackermann = Tracker(ack)
         else:
             self.ackermann = None
@@ -655,7 +655,7 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
     base model (before sequence parameters), ``sequence`` a loaded Sequence.
     """
     from .. import __version__
-    from .ackermann import ackermann_meta
+    from ..analysis.ackermann import ackermann_meta
     from .gradients import resolve_all
     side = model.side_sign
     phases = []
@@ -749,10 +749,10 @@ def _axle_compliance(model):
     """The axle's wheel-centre compliance matrix at the design position (nothing applied, no
     preload: the linear model's), every wheel's 6 rows and columns plus the rack column, as
     Adams/Car reports it: ``{"rows": [...], "columns": [...], "values": [[...]]}`` (mm and deg per
-    N, N*mm and mm; see :mod:`virtual_kc.kc.compliance`), or None when it cannot be computed."""
+    N, N*mm and mm; see :mod:`virtual_kc.analysis.compliance`), or None when it cannot be computed."""
     try:
         from ..solver import LoadCase, solve
-        from .compliance import wheel_compliance_matrix
+        from ..analysis.compliance import wheel_compliance_matrix
         r = solve(model, LoadCase.zero())
         C = wheel_compliance_matrix(r, rack=True)
     except (ImportError, ValueError):  # numpy.linalg.LinAlgError is a ValueError
@@ -763,9 +763,9 @@ def _axle_compliance(model):
 
 
 def _design_geometry(model):
-    """The geometry metrics at the design position (virtual_kc.kc.metrics), or None if unavailable."""
+    """The geometry metrics at the design position (virtual_kc.analysis.metrics), or None if unavailable."""
     try:
-        from .metrics import DISPLACEMENT_CHANNELS, design_metrics, steering_axis_source
+        from ..analysis.metrics import DISPLACEMENT_CHANNELS, design_metrics, steering_axis_source
         values, axes = {}, []
         for w in model.wheels:  # an axle: every wheel's, with its channel prefix
             p = model.channel_prefix(w)

@@ -27,9 +27,9 @@ NM_TO_NMM = 1000.0  # the one unit conversion of sequence inputs (N*m -> N*mm)
 
 def _compliance_function():
     """The wheel-centre compliance of a result (every wheel's on an axle: (6 W, 6 W)), or None
-    when :mod:`virtual_kc.kc.compliance` is not there."""
+    when :mod:`virtual_kc.analysis.compliance` is not there."""
     try:
-        from .compliance import wheel_compliance_matrix
+        from ..analysis.compliance import wheel_compliance_matrix
     except ImportError:
         return None
     return wheel_compliance_matrix
@@ -195,10 +195,10 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     the next step starting again from the last converged state.
 
     ``StepRecord.compliance_6x6`` holds the wheel-centre compliance matrix of each converged step
-    (NaN for a failed one) when :mod:`virtual_kc.kc.compliance` is available and ``compliance``
+    (NaN for a failed one) when :mod:`virtual_kc.analysis.compliance` is available and ``compliance``
     is true. ``StepRecord.extra["direction"]`` is ``up``, ``down``, ``hold`` or ``step``. With
     ``modes`` (the model needs masses) every step also gets the natural-frequency channels of
-    :data:`virtual_kc.kc.modes.MODE_CHANNELS` (Hz; NaN for a step that did not converge).
+    :data:`virtual_kc.analysis.modes.MODE_CHANNELS` (Hz; NaN for a step that did not converge).
     Raises :class:`~virtual_kc.errors.ConfigError` before the first step if the sequence cannot
     run on the model.
     """
@@ -212,7 +212,7 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     comp = _compliance_function() if compliance else None
     modal = None
     if modes:
-        from .modes import _require_masses, mode_channels
+        from ..analysis.modes import _require_masses, mode_channels
         _require_masses(model)
         modal = mode_channels
     variants = ModelVariants(model, seq)
@@ -223,7 +223,7 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
 
 def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None):
     """Like :func:`iter_steps` but yields ``(StepSpec, SolveResult, extra)``: the solver's results
-    themselves, for algorithms that need the state (e.g. :func:`virtual_kc.kc.modes.modes`)."""
+    themselves, for algorithms that need the state (e.g. :func:`virtual_kc.analysis.modes.modes`)."""
     if on_failure not in ON_FAILURE:
         raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
     seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ..solver.result import BushingState, SolveResult, SpringRodState, WheelState
-from .validity import step_warnings
+from ..analysis.validity import step_warnings
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,13 +43,13 @@ class StepRecord:
     chassis_load: np.ndarray  # (6,) N and N*mm about the GRS origin, what goes into the chassis
     equilibrium_error: float  # relative mismatch of chassis reactions and applied loads
     load_fraction: float = 1.0  # 1.0 when converged; how far the load stepping got otherwise
-    compliance_6x6: np.ndarray | None = None  # see virtual_kc.kc.compliance
+    compliance_6x6: np.ndarray | None = None  # see virtual_kc.analysis.compliance
     dominant_equations: tuple = ()  # (label, residual) of the largest residuals when not converged
     extra: dict = field(default_factory=dict)
     # every wheel by name (model order), WheelState (centre_mm, contact_patch_mm, rotation, side);
     # on an axle compliance_6x6 is then the (6 W, 6 W) matrix of all wheel centres (same units)
     wheels: dict = field(default_factory=dict)
-    # validity warnings (virtual_kc.kc.validity.StepWarning): deflections outside the range where
+    # validity warnings (virtual_kc.analysis.validity.StepWarning): deflections outside the range where
     # the model's curves mean something; the step still counts as converged
     warnings: tuple = ()
 
@@ -271,7 +271,7 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
     applied loads to :data:`EQUILIBRIUM_TOLERANCE`. A converged solve that fails it (which would
     mean an error in the equations, not a hard load) is reported as not converged.
 
-    ``warnings`` are :func:`virtual_kc.kc.validity.step_warnings` of the state the step reports
+    ``warnings`` are :func:`virtual_kc.analysis.validity.step_warnings` of the state the step reports
     (of every step, converged or not: a failed step reports its last converged load step).
     ``extra``: the record's ``extra`` (a copy).
     """

@@ -37,7 +37,7 @@ class Segment:
 
 @dataclass(frozen=True)
 class CurveLimit:
-    """A deflection range in which a curve means something (checked by :mod:`virtual_kc.kc.validity`).
+    """A deflection range in which a curve means something (checked by :mod:`virtual_kc.analysis.validity`).
 
     ``lo``/``hi`` are on the deflection axis the curve is evaluated on (the bushing's deflection in
     mm or deg, a spring rod's ``ua`` in mm); -inf/+inf where that side is open. ``kind``:

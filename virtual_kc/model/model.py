@@ -100,7 +100,7 @@ class WheelDeclaration:
     side: str = "left"  # "left" (outward is +Y) or "right"
     # Two hardpoints (upper, lower) on the steering (kingpin) axis, each carried by the wheel carrier
     # or by an element bushed to it (a MacPherson's strut top mount); () = none declared, the metrics
-    # then use the carrier's instantaneous screw axis under steering (virtual_kc.kc.metrics).
+    # then use the carrier's instantaneous screw axis under steering (virtual_kc.analysis.metrics).
     steering_axis: tuple = ()
     # The design direction of the spin axis, an outward unit vector in the vehicle frame, carried
     # by the carrier (``wheel.static_camber_deg`` / ``static_toe_deg`` or ``wheel.spin_axis``);
@@ -631,7 +631,7 @@ class _Builder:
                     cl = sf.get("clearance_mm").number("a non-negative clearance in mm", nonnegative=True,
                                                        max_abs=1e3)
                     travel = None
-                    if sf.has("travel_mm"):  # physical travel beyond the clearance (see virtual_kc.kc.validity)
+                    if sf.has("travel_mm"):  # physical travel beyond the clearance (see virtual_kc.analysis.validity)
                         travel = sf.get("travel_mm").number("a positive travel in mm beyond the clearance",
                                                             positive=True, max_abs=1e4)
                     axial = add_curves(axial, stop_curve(parse_curve(sf.get("curve"), "N/mm"), cl, kind, travel))

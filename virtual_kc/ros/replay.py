@@ -142,9 +142,9 @@ def _from_si(name: str, value: float) -> tuple[str, float]:
 
 def design_geometry(model: Any):
     """A :class:`~virtual_kc.sinks.rerun_sink.DesignGeometry` of the model's design state (the
-    run pipeline's, :func:`virtual_kc.kc.geometry.design_geometry`, when available)."""
+    run pipeline's, :func:`virtual_kc.analysis.geometry.design_geometry`, when available)."""
     try:
-        from virtual_kc.kc.geometry import design_geometry as pipeline_design
+        from virtual_kc.analysis.geometry import design_geometry as pipeline_design
     except ImportError:
         pipeline_design = None
     if pipeline_design is not None:
@@ -178,7 +178,7 @@ def steps_from_recording(msgs: list, model: Any):
     import numpy as np
 
     from virtual_kc.kc.stream import StepRecord
-    from virtual_kc.kc.validity import STATUS_MARK, warnings_from_text
+    from virtual_kc.analysis.validity import STATUS_MARK, warnings_from_text
     from virtual_kc.sinks.mcap_ros2 import deserialize
     from virtual_kc.sinks.ros_messages import ROW_STATUS, STEP_STATUS, safe_name
     from virtual_kc.solver.result import BushingState, SpringRodState

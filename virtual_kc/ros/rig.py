@@ -355,7 +355,7 @@ def _spin(executor, stop: threading.Event) -> None:
 
 def _is_bad_input(e: BaseException) -> bool:
     from virtual_kc.errors import ConfigError
-    from virtual_kc.kc.run import OutputExistsError
+    from virtual_kc.apps.run import OutputExistsError
 
     return isinstance(e, (BadInput, ConfigError, OutputExistsError, FileNotFoundError,
                           FileExistsError, IsADirectoryError, NotADirectoryError))
@@ -427,7 +427,7 @@ def process_start_monotonic() -> float:
 
 def timeline_text(timeline: dict, joined: float | None) -> str:
     """One line: when each phase of the run ended, in seconds since the process started."""
-    from virtual_kc.kc.run import TIMELINE
+    from virtual_kc.apps.run import TIMELINE
 
     t0 = process_start_monotonic()
     label = {"started": "run started"}
@@ -445,7 +445,7 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     ``wait_for_subscribers`` or ``hold`` the publishers stay at least ``grace_s`` from then
     (see virtual_kc.ros.discovery), so that a subscriber started before the rig gets every step.
     ``sides``: the run's side processes, started already, or True to start them now."""
-    from virtual_kc.kc.run import default_run_dir, freeze_start_up_objects, kernel_compile_note, run_sequence
+    from virtual_kc.apps.run import default_run_dir, freeze_start_up_objects, kernel_compile_note, run_sequence
     from virtual_kc.kc.runner import resolve_model
     from virtual_kc.kc.sequence import load_sequence
     from virtual_kc.sinks.ros_messages import (PublishContext, StepClock, setup_text, topic_specs,

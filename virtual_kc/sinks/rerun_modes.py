@@ -1,9 +1,9 @@
-"""``modes.rrd``: each mode of a :class:`~virtual_kc.kc.modes.ModalResult` animated in Rerun (0.41).
+"""``modes.rrd``: each mode of a :class:`~virtual_kc.analysis.modes.ModalResult` animated in Rerun (0.41).
 
 One sequence timeline per mode, ``mode_1``, ``mode_2``, ...: on timeline ``mode_<n>`` the frames
 0..F-1 are one period of the linearised motion ``x_eq + a sin(2 pi k / F) phi_n`` (small vibrations;
 ``a`` makes the largest hardpoint motion 5 % of the suspension's size,
-:func:`virtual_kc.kc.modes_run.mode_motion`). Pick the timeline in the viewer to see that mode.
+:func:`virtual_kc.apps.modes_run.mode_motion`). Pick the timeline in the viewer to see that mode.
 
 ``suspension/equilibrium/...`` (static, grey): links, hardpoints and wheel at the equilibrium.
 ``suspension/mode/links``, ``.../hardpoints``, ``.../wheel``: the moving shape (the same entities on
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from ..kc.geometry import links
-from ..kc.report import _wheel_circle
+from ..analysis.geometry import links
+from ..report.run_report import _wheel_circle
 
 _MM = 1e-3
 _GREY = (150, 150, 150, 110)
@@ -37,7 +37,7 @@ def _shapes(model, hp, centre, R, lk):
 
 def write_modes_rrd(path, mr, n_modes: int = 6, frames: int = FRAMES) -> Path:
     """Write ``path`` (a .rrd) with the first ``n_modes`` modes of ``mr`` animated; returns the path."""
-    from ..kc.modes_run import mode_motion
+    from ..apps.modes_run import mode_motion
 
     path = Path(path)
     model = mr.model

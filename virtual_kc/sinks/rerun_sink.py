@@ -100,7 +100,7 @@ from ..model.quaternions import (  # noqa: F401
 _Z_TO_Y = _quat_from_rotvec((-math.pi / 2.0, 0.0, 0.0))
 
 
-from ..kc.geometry import DesignGeometry, _vec3  # noqa: E402,F401 - re-exported (rerun-free module)
+from ..analysis.geometry import DesignGeometry, _vec3  # noqa: E402,F401 - re-exported (rerun-free module)
 
 
 def _exact_column(points_m: np.ndarray) -> pa.Array:
@@ -682,7 +682,7 @@ class RerunSink:
         if step.message:
             msg += f" - {step.message}"
         warnings = tuple(getattr(step, "warnings", ()) or ())
-        if warnings:  # validity warnings (virtual_kc.kc.validity): WARN, as a failed step
+        if warnings:  # validity warnings (virtual_kc.analysis.validity): WARN, as a failed step
             msg += f" - outside the model's validity ({len(warnings)}): " + "; ".join(map(str, warnings))
         level = rr.TextLogLevel.INFO if step.converged and not warnings else rr.TextLogLevel.WARN
         channels, inputs = step.channels, step.inputs

@@ -51,7 +51,7 @@ read ``nan``); the other topics skip that step.
 Validity warnings
 -----------------
 A converged step with validity warnings (``StepRecord.warnings``, see
-:mod:`virtual_kc.kc.validity`) is published as any other, with level WARN on ``status``: the
+:mod:`virtual_kc.analysis.validity`) is published as any other, with level WARN on ``status``: the
 message is the solver's followed by ``; outside the model's validity (N): <reasons>``. The
 ``virtual_kc/step`` KeyValue ``warnings`` holds the reasons joined by ``"; "`` (empty for none),
 as does the row's ``warnings`` column.
@@ -78,7 +78,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from virtual_kc.kc.validity import SEPARATOR as WARNING_SEPARATOR, STATUS_MARK
+from virtual_kc.analysis.validity import SEPARATOR as WARNING_SEPARATOR, STATUS_MARK
 from virtual_kc.model.quaternions import _quat_from_matrix, _quat_mul
 from virtual_kc.signals import hold_signals  # noqa: F401 - re-exported for the sinks
 from virtual_kc.sinks.mcap_ros2 import QosSpec

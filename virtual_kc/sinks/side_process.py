@@ -110,7 +110,7 @@ class SideProcess:
     """A child interpreter (``python -m virtual_kc.sinks.side_process``) that hosts sinks and calls.
 
     ``preload``: modules it imports at once, while the parent goes on (``rerun``,
-    ``virtual_kc.kc.report``, ...). Use it as a context manager, or call :meth:`close`."""
+    ``virtual_kc.report.run_report``, ...). Use it as a context manager, or call :meth:`close`."""
 
     def __init__(self, preload=(), *, name="side"):
         self.name = name
@@ -401,13 +401,13 @@ def start_side_processes(rerun_file: bool = True, plots: bool = True) -> list:
     than it saves."""
     if not (rerun_file or plots):
         return []
-    report = ("virtual_kc.kc.report", "matplotlib.figure", "matplotlib.backends.backend_agg")
+    report = ("virtual_kc.report.run_report", "matplotlib.figure", "matplotlib.backends.backend_agg")
     sides = []
     try:
         sides.append(SideProcess((("virtual_kc.sinks.rerun_sink",) if rerun_file else ())
                                  + (report if plots else ()), name="rerun and report"))
         if plots:
-            sides[0].submit("virtual_kc.kc.report:warm_up")  # fonts too, while the run solves
+            sides[0].submit("virtual_kc.report.run_report:warm_up")  # fonts too, while the run solves
     except (OSError, SideProcessError):
         for side in sides:
             side.discard()

@@ -3,10 +3,10 @@
 Two post-processing quantities of every step solve the exact tangent ``J = df/dU`` at the
 converged state for loads at the wheels:
 
-- the wheel-centre compliance (:mod:`virtual_kc.kc.compliance`, the ``C_*`` columns):
+- the wheel-centre compliance (:mod:`virtual_kc.analysis.compliance`, the ``C_*`` columns):
   ``C = dq/dU @ (-J^-1 dr/dW)`` for a wrench ``W`` at each wheel centre (6 right-hand sides a
   wheel);
-- each wheel's bump response (:func:`virtual_kc.kc.metrics.carrier_twists`, the geometry
+- each wheel's bump response (:func:`virtual_kc.analysis.metrics.carrier_twists`, the geometry
   metrics' twist under a vertical contact-patch force): ``-J^-1 df`` (1 right-hand side a wheel).
 
 The numpy code in those modules solves them one after the other, with a few dozen small numpy
@@ -117,9 +117,9 @@ def _model_args(model) -> tuple:
 def wheel_responses(model, x, J) -> tuple:
     """``(C, bump)`` of a real state ``x`` (N,) with exact tangent ``J`` (N, N), compiled (needs
     :data:`AVAILABLE`): ``C`` (6 W, 6 W) the compliance of every wheel centre of the model, in
-    model order (:func:`virtual_kc.kc.compliance.wheel_compliance_matrix`, units there); ``bump``
+    model order (:func:`virtual_kc.analysis.compliance.wheel_compliance_matrix`, units there); ``bump``
     (N, W) each wheel's ``dU`` per N of vertical force at its contact patch (the response
-    :func:`virtual_kc.kc.metrics.carrier_twists` makes its ``bump`` twist of). Raises
+    :func:`virtual_kc.analysis.metrics.carrier_twists` makes its ``bump`` twist of). Raises
     ``numpy.linalg.LinAlgError`` for a singular tangent."""
     x = np.ascontiguousarray(x, dtype=float)
     J = np.ascontiguousarray(J, dtype=float)

@@ -311,7 +311,7 @@ class SolveResult:
     @cached_property
     def exact_tangent(self) -> np.ndarray:
         """df/dU at this state by the complex step (the solver's ``tangent`` may be an older chord)."""
-        from ..kc.metrics import exact_jacobian
+        from ..analysis.metrics import exact_jacobian
         return exact_jacobian(self.model, self.x, self.action)
 
     @cached_property
@@ -328,14 +328,14 @@ class SolveResult:
     @cached_property
     def geometry(self) -> dict:
         """Geometry metrics of this state (caster, kingpin inclination, scrub, roll centre, ...; see
-        :mod:`virtual_kc.kc.metrics`), config units, per wheel with its channel prefix; on an axle of
+        :mod:`virtual_kc.analysis.metrics`), config units, per wheel with its channel prefix; on an axle of
         a left and a right wheel also the axle's kinematic roll centre from both sides' front-view
         lines (``axle_roll_centre_height_mm`` above the ground the contact patches stand on,
         ``axle_roll_centre_y_mm``) and each anti-roll bar's motion ratio per wheel
         (``<wheel>.<bar>.motion_ratio_deg_per_mm``: its arm's turn about the bar axis per mm of that
         wheel's bump, under the same vertical contact-patch force). NaN where the tangent is
         singular."""
-        from ..kc.metrics import axle_roll_centre, carrier_twists, nan_metrics, state_metrics
+        from ..analysis.metrics import axle_roll_centre, carrier_twists, nan_metrics, state_metrics
         m = self.model
         out = {}
         try:
@@ -426,7 +426,7 @@ class SolveResult:
     @cached_property
     def applied_load(self) -> np.ndarray:
         """Resultant of the applied point loads (and wheel-pad force) about the GRS origin."""
-        from ..kc.metrics import _cross  # np.cross's arithmetic, without its overhead for one pair
+        from ..analysis.metrics import _cross  # np.cross's arithmetic, without its overhead for one pair
         det = self.details
         if _details_kernel.AVAILABLE and np.isrealobj(self.x):
             return _details_kernel.applied_load(det, self.action)

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VirtualKCError
-from ..kc.run import Progress as _RunProgress
+from ..apps.run import Progress as _RunProgress
 from ..signals import hold_signals
 from .evaluate import evaluate_chunk, warm_up
 from .spec import Study, design_matrix, load_study, nominal_row
@@ -141,7 +141,7 @@ def _chunk_done(out_dir: Path, c: int, n_rows: int) -> bool:
 
 # ------------------------------------------------------------------------------------------------
 class Progress(_RunProgress):
-    """The run's progress bar (:class:`virtual_kc.kc.run.Progress`), counted in variants."""
+    """The run's progress bar (:class:`virtual_kc.apps.run.Progress`), counted in variants."""
 
     failed = 0
 
@@ -183,7 +183,7 @@ def _prepare(out_dir: Path, study: Study, n: int, size: int, resume: bool) -> No
 
 def default_out_dir(name: str, root="runs") -> Path:
     """``<root>/study-<name>-<YYYYmmdd-HHMMSS>`` (a new folder, as a run's)."""
-    from ..kc.run import default_run_dir
+    from ..apps.run import default_run_dir
     return default_run_dir(f"study-{name}", root)
 
 

@@ -807,7 +807,7 @@ def _jsonable(o):
 
 def _before_after(problem, out: Path, plots: bool, values) -> list:
     """Each test re-run on the nominal and on the fitted model, compared with the measurement."""
-    from ..kc.run import run_sequence
+    from ..apps.run import run_sequence
     from ..model.model import load_model
     from ..report.compare import compare, measured_source, run_source, write_compare
     from .evaluate import VariantBuilder

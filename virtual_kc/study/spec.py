@@ -297,7 +297,7 @@ class _Eval:
 def geometry_names(model) -> set:
     """The channels of ``model`` that are geometry metrics (they cost an exact Jacobian per step):
     each wheel's (with its prefix on an axle), an axle's roll centre and each bar's motion ratio."""
-    from ..kc.metrics import nan_metrics
+    from ..analysis.metrics import nan_metrics
     base = list(nan_metrics(model))
     if not model.is_axle:
         return set(base)

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .gradients import linear_fit
+from ..kc.gradients import linear_fit
 
 
 @dataclass(frozen=True)

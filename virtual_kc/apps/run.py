@@ -32,10 +32,10 @@ from pathlib import Path
 
 from ..signals import RunTerminated, SignalHold, hold_signals  # noqa: F401 - RunTerminated re-exported
 from ..errors import VirtualKCError
-from .report import ReportSink
-from .rows import run_meta
-from .runner import ON_FAILURE, iter_steps, resolve_model
-from .sequence import Sequence, load_sequence
+from ..report.run_report import ReportSink
+from ..kc.rows import run_meta
+from ..kc.runner import ON_FAILURE, iter_steps, resolve_model
+from ..kc.sequence import Sequence, load_sequence
 from ..sinks.side_process import start_side_processes
 
 RUN_FILES = ("results.csv", "results.csv.partial", "summary.json", "summary.json.tmp", "report.html",
@@ -276,7 +276,7 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     child processes (:mod:`virtual_kc.sinks.side_process`), started now, so that their imports and
     rendering use the other CPU core (the ``rig`` and ``virtual-kc run`` do; the same files), or
     the list :func:`start_side_processes` returned earlier. The run closes them. ``modes``: every
-    step also reports its natural frequencies as channels (:data:`virtual_kc.kc.modes.MODE_CHANNELS`;
+    step also reports its natural frequencies as channels (:data:`virtual_kc.analysis.modes.MODE_CHANNELS`;
     the model needs masses, docs/modes.md). ``overrides``: ``--set`` pairs ``(name, value text)``
     (:func:`virtual_kc.kc.trim.apply_overrides`), recorded in the metadata and the report.
 
@@ -288,13 +288,13 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     if on_failure not in ON_FAILURE:
         raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
     seq = sequence_path_or_obj if isinstance(sequence_path_or_obj, Sequence) else load_sequence(sequence_path_or_obj)
-    from .trim import apply_overrides, resolve_design
+    from ..kc.trim import apply_overrides, resolve_design
     seq = apply_overrides(seq, overrides)
     mdl = resolve_model(model, seq)
     seq.check_model(mdl)
     seq = resolve_design(seq, mdl)  # Fz_N: design -> the model's wheel load at design height
     if modes:
-        from .modes import _require_masses
+        from ..analysis.modes import _require_masses
         _require_masses(mdl)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(seq.name, runs_root)
     _prepare_dir(run_dir, force)
@@ -365,7 +365,7 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
         if mcap_sink is not None:
             sinks.append(mcap_sink)
     if rerun:
-        from .geometry import design_geometry
+        from ..analysis.geometry import design_geometry
         mode = "file" if rerun is True else str(rerun)
         kw = {"path": run_dir / "run.rrd"} if mode == "file" else {}
         if mode == "connect" and rerun_address:

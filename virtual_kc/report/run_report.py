@@ -35,11 +35,11 @@ from pathlib import Path
 import numpy as np
 
 from ..sinks.side_process import SideProcessError
-from .geometry import design_hardpoints, links
-from .rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
+from ..analysis.geometry import design_hardpoints, links
+from ..kc.rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
-# Geometry metrics (virtual_kc.kc.metrics) plotted against the swept input, in a figure of their own;
+# Geometry metrics (virtual_kc.analysis.metrics) plotted against the swept input, in a figure of their own;
 # the spring motion ratios ("<rod>.motion_ratio") join them.
 GEOMETRY = ("caster_deg", "kingpin_inclination_deg", "scrub_radius_mm", "caster_trail_mm", "kingpin_offset_wc_mm",
             "roll_centre_height_mm", "fv_swing_arm_mm", "fv_ic_height_mm", "sv_swing_arm_mm", "sv_ic_height_mm",
@@ -930,7 +930,7 @@ def _axle_tables(summary) -> str:
 def _trim_rows(s) -> str:
     """Table rows: the static wheel load held (and where it came from), its warning, and the
     command line's ``--set`` overrides."""
-    from .rows import static_load_text
+    from ..kc.rows import static_load_text
     seq = s.get("sequence") or {}
     out = []
     line = static_load_text(s)
@@ -1178,10 +1178,10 @@ class ReportSink:
             self.notes.append(f"3D drawing failed: {type(e).__name__}: {e}")
         plots_call = geo_call = None
         if self.renderers:  # both start now, on the other core(s); collected below
-            plots_call = _submit(self.renderers[0], "virtual_kc.kc.report:write_plots", self._data,
+            plots_call = _submit(self.renderers[0], "virtual_kc.report.run_report:write_plots", self._data,
                                  self.meta, self.run_dir / "plots", gradients=gradients)
             if scene is not None:
-                geo_call = _submit(self.renderers[-1], "virtual_kc.kc.report:render_geometry_png",
+                geo_call = _submit(self.renderers[-1], "virtual_kc.report.run_report:render_geometry_png",
                                    scene, title)
         plot_paths = []
         try:

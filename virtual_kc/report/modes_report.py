@@ -1,5 +1,5 @@
 """``report.html`` of ``virtual-kc modes``: the mode table, a picture of each of the first modes and,
-along a sequence, the frequencies against the swept input (the style of :mod:`virtual_kc.kc.report`)."""
+along a sequence, the frequencies against the swept input (the style of :mod:`virtual_kc.report.run_report`)."""
 from __future__ import annotations
 
 import base64
@@ -8,15 +8,15 @@ import io
 
 import numpy as np
 
-from .modes import CARRIER_MEANING
-from .report import _CSS, DPI, FIT_COLOUR, _mpl, _num, geometry_scene, render_geometry_png
-from .rows import write_text_parts
+from ..analysis.modes import CARRIER_MEANING
+from .run_report import _CSS, DPI, FIT_COLOUR, _mpl, _num, geometry_scene, render_geometry_png
+from ..kc.rows import write_text_parts
 
 
 def mode_scene(mr, i: int) -> dict:
     """A :func:`geometry_scene` of mode i: the equilibrium (grey) and the linearised shape at plus
-    (red) and minus (blue) the amplitude of :func:`~virtual_kc.kc.modes_run.mode_motion`."""
-    from .modes_run import mode_motion
+    (red) and minus (blue) the amplitude of :func:`~virtual_kc.apps.modes_run.mode_motion`."""
+    from ..apps.modes_run import mode_motion
 
     scene = geometry_scene(mr.model, None)
     mo = mode_motion(mr, i)

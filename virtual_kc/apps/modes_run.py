@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .modes import CARRIER_MEANING, _require_masses, modes
+from ..analysis.modes import CARRIER_MEANING, _require_masses, modes
 
 STATIC_WHEEL_LOAD_N = 4709.0
 FAR_TILT_deg = 15.0  # a carrier tilted (camber or side view) beyond this from design: not the design state
@@ -106,8 +106,8 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
     """
     from ..model.model import load_model
     from ..solver import LoadCase, solve
-    from .runner import iter_results, resolve_model
-    from .sequence import load_sequence
+    from ..kc.runner import iter_results, resolve_model
+    from ..kc.sequence import load_sequence
 
     seq = load_sequence(sequence) if sequence is not None else None
     if seq is None:
@@ -115,7 +115,7 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
             raise ValueError("give --model (or --sequence, whose model is used)")
         mdl = model if not isinstance(model, (str, Path)) else load_model(model)
     else:
-        from .trim import resolve_design
+        from ..kc.trim import resolve_design
         mdl = resolve_model(model, seq)
         seq.check_model(mdl)
         seq = resolve_design(seq, mdl)  # base Fz_N: design -> the model's wheel load at design height
@@ -178,12 +178,12 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
     if every_step:
         summary["every_step"] = track
     files = {}
-    from .rows import write_summary
+    from ..kc.rows import write_summary
     files["summary.json"] = write_summary(out / "summary.json", summary)
     if every_step:
         files["modes.csv"] = _write_csv(out / "modes.csv", track)
     if report:
-        from .modes_report import write_modes_report
+        from ..report.modes_report import write_modes_report
         files["report.html"] = write_modes_report(out / "report.html", mr, summary, n_report=n_report,
                                                   track=track if every_step else None, sequence=seq)
     if rerun:

@@ -2,7 +2,7 @@
 
 At the largest rack travel of the run in each direction (the other inputs at their base values),
 with the road-wheel steer angles of the two wheels (``<wheel>.dSteer_deg``, ISO 8855, positive to
-the left: :mod:`virtual_kc.kc.metrics`), the inner wheel of the turn is the one on its side:
+the left: :mod:`virtual_kc.analysis.metrics`), the inner wheel of the turn is the one on its side:
 
 - ideal (Ackermann) inner angle for the outer one: ``cot(d_inner) = cot(d_outer) - t / L``, t the
   design track at the contact patches and L the wheelbase (the model's ``vehicle:`` block);
