@@ -16,6 +16,7 @@ reports:
   - lateral_steer
   - lateral_camber
   - lateral_compliance
+  - axle_lateral_steer         # the axle's mean ISO steer per kN of lateral force at each wheel, understeer positive
 base:
   Fz_N: 4709                   # static load on every wheel, N
 phases:

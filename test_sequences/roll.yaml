@@ -19,6 +19,10 @@ reports:
   - bar_roll_stiffness         # the part of it the anti-roll bar carries, N*m/deg (per bar)
   - roll_steer                 # toe-in per deg of roll, deg/deg (per wheel)
   - roll_camber                # camber per deg of roll, deg/deg (per wheel)
+  - axle_roll_steer            # the axle's mean ISO steer per deg of roll, understeer positive, deg/deg
+  - axle_roll_camber_body      # the wheels' mean lean relative to the body per deg of roll, deg/deg
+  - axle_roll_camber_ground    # ... relative to the ground (body + 1), deg/deg
+  - axle_roll_track_change     # lateral contact-patch motion per deg of roll, outward at the wheel in bump, mm/deg
 base:
   wheel_travel_mm: 0           # both pads at the design position
 phases:

@@ -35,6 +35,8 @@ import math
 from dataclasses import dataclass, replace
 from types import MappingProxyType
 
+from . import axle_figures
+
 
 
 @dataclass(frozen=True)
@@ -52,7 +54,8 @@ class GradientDef:
     scale: float  # slope in channel unit per regressor unit -> ``unit``
     window: float  # default half width of the fit window, in the driving input's unit
     definition: str
-    scope: str = "wheel"  # "wheel" (per wheel on an axle), "axle" (one per axle) or "bar" (per anti-roll bar)
+    scope: str = "wheel"  # "wheel" (per wheel on an axle), "axle" (one per axle), "bar" (per anti-roll bar) or
+    # "pair" (one per axle of a left and a right wheel, a weighted sum of both wheels' channels: kc.axle_figures)
     times: str = ""  # a second channel: the value is the product of both slopes (see bar_roll_stiffness)
 
 
@@ -103,6 +106,23 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
        "toe-in change per deg of roll angle (positive roll: right side down)"),
     _g("roll_camber", "deg/deg", "dCamber_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
        "camber change (top outward positive) per deg of roll angle (positive roll: right side down)"),
+    # the axle's own figures, for an axle of a left and a right wheel: a weighted sum of both wheels'
+    # channels (virtual_kc.kc.axle_figures: the terms, the signs, front or rear)
+    _g("axle_roll_steer", "deg/deg", "dSteer_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
+       "the axle's mean road-wheel steer angle (ISO 8855) per deg of roll, understeer positive "
+       "(-mean dSteer on a front axle, +mean dSteer on a rear one)", "pair"),
+    _g("axle_lateral_steer", "deg/kN", "dSteer_deg", 1, ("Fy_N",), "input", "+", 1000.0, 1000.0,
+       "the axle's mean road-wheel steer angle (ISO 8855) per kN of lateral force (+Y) at each contact "
+       "patch, parallel, understeer positive (-mean dSteer on a front axle, +mean dSteer on a rear one)", "pair"),
+    _g("axle_roll_camber_body", "deg/deg", "dCamber_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0,
+       20.0, "the wheels' mean lean relative to the body per deg of roll, positive in the sense of the roll "
+       "(0.5 (dCamber_right - dCamber_left))", "pair"),
+    _g("axle_roll_camber_ground", "deg/deg", "dCamber_deg", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0,
+       20.0, "the wheels' mean lean relative to the ground per deg of roll, positive in the sense of the roll "
+       "(axle_roll_camber_body + 1: 0 upright on the ground, 1 leaning with the body)", "pair"),
+    _g("axle_roll_track_change", "mm/deg", "dTrack_cp_mm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0,
+       20.0, "lateral contact-patch motion per deg of roll, outward at the wheel in bump "
+       "(0.5 (dTrack_cp_right - dTrack_cp_left))", "pair"),
     # geometry metrics (virtual_kc.analysis.metrics) and the contact-patch and steer-angle habits of rigs
     _g("steering_gain", "deg/mm", "dSteer_deg", 1, ("rack_mm",), "input", "+", 1.0, 5.0,
        "road-wheel steer angle (ISO 8855, positive to the left) per mm of rack travel (+Y)"),
@@ -226,6 +246,14 @@ def resolve_all(req, seq, model) -> list:
                                                        else p + g.regressor)
             out.append(resolve(replace(req, input=inp, key=p + req.key), seq, w.side_sign, channel=p + g.channel,
                                regressor=reg, exclude=family))
+    elif g.scope == "pair":  # an axle figure: a weighted sum of a left and a right wheel's channels
+        if model.left_right_wheels is None or (g.regressor == "input" and split_input(req.input)[0]):
+            return []  # not an axle of a left and a right wheel, or a wheel-addressed (opposed) input
+        tl = axle_figures.terms(g.name, model)
+        spec = resolve(req, seq, 1, channel=tl[0][0], exclude=family)
+        spec["terms"] = tl
+        spec["axle_position"] = axle_figures.axle_position(model)
+        out.append(spec)
     else:
         names = [b.name for b in model.anti_roll_bars] if g.scope == "bar" else [""]
         for bar in names:
@@ -297,7 +325,7 @@ def fit_one(spec: dict, rows) -> dict:
     lo, hi = w["from"], w["to"]
     tol = 1e-9 * max(1.0, abs(w["half_width"]))
     sel = [r for r in rows if r.get("converged") == "true" and spec["channel"] in r and spec["regressor"] in r
-           and (not spec.get("times") or spec["times"] in r)
+           and (not spec.get("times") or spec["times"] in r) and all(t[0] in r for t in spec.get("terms", ()))
            and lo - tol <= float(r[spec["input"]]) <= hi + tol and _matches(r, spec["fixed"])]
     groups = {}
     for r in sel:
@@ -307,6 +335,7 @@ def fit_one(spec: dict, rows) -> dict:
     # against (regressor_sign * regressor) over the window, other inputs at "fixed"; refit it from the rows
     out = {k: spec[k] for k in ("unit", "definition", "channel", "channel_sign", "input", "regressor",
                                 "regressor_sign", "scale", "window", "fixed")}
+    out.update({k: spec[k] for k in ("terms", "axle_position") if k in spec})
     results = []
     for key in sorted(groups) if groups else [()]:
         rs = groups.get(key, [])
@@ -327,7 +356,10 @@ def fit_one(spec: dict, rows) -> dict:
 
 def _fit_rows(spec, rs) -> dict:
     x = [spec["regressor_sign"] * float(r[spec["regressor"]]) for r in rs]
-    y = [spec["channel_sign"] * float(r[spec["channel"]]) for r in rs]
+    if spec.get("terms"):  # an axle figure: the weighted sum of its channels
+        y = [spec["channel_sign"] * math.fsum(w * float(r[c]) for c, w in spec["terms"]) for r in rs]
+    else:
+        y = [spec["channel_sign"] * float(r[spec["channel"]]) for r in rs]
     res = {"n_points": len(rs), "value": None, "r2": None, "intercept": None,
            "x_range": [min(x), max(x)] if x else None}
     if not all(math.isfinite(v) for v in x + y):

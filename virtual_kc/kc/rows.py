@@ -412,6 +412,7 @@ class SummaryBuilder:
         for spec in self.specs:
             w = spec["window"]
             keys = [spec["input"], spec["regressor"], spec["channel"], *([spec["times"]] if spec.get("times") else []),
+                    *(t[0] for t in spec.get("terms", ())),
                     *spec["by"], *spec["fixed"]]
             keys = list(dict.fromkeys(keys))
             self._g.append({"spec": spec, "keys": keys, "lo": w["from"], "hi": w["to"],
