@@ -140,4 +140,24 @@ def design_breakdown(model, motion: str = "bounce", preload_factor: float = 1.0)
     return breakdown_at(r, motion)
 
 
-__all__ = ["element_kinds", "breakdown_at", "design_breakdown"]
+
+
+
+def breakdown_meta(model, report_names, preload_factor: float = 1.0):
+    """``summary.json`` ``model.breakdown_design``: the design-state breakdown of what a run
+    reports, ``{"wheel_rate": ..., "roll_stiffness": ...}`` (:func:`design_breakdown`): the wheel
+    rate's when it reports ``wheel_rate``, the roll stiffness's when it reports ``roll_stiffness``
+    on an axle of a left and a right wheel; None when it reports neither (or nothing converges)."""
+    out = {}
+    for name, motion in (("wheel_rate", "bounce"), ("roll_stiffness", "roll")):
+        if name not in report_names or (motion == "roll" and model.left_right_wheels is None):
+            continue
+        try:
+            b = design_breakdown(model, motion, preload_factor)
+        except (ValueError, np.linalg.LinAlgError):
+            b = None
+        if b is not None:
+            b["preload_factor"] = float(preload_factor)
+            out[name] = b
+    return out or None
+__all__ = ["element_kinds", "breakdown_at", "design_breakdown", "breakdown_meta"]

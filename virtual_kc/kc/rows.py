@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .gradients import fit_one
+from ..analysis.breakdown import breakdown_meta
 from ..analysis.validity import kinds_of_text, warnings_text
 
 FORMAT = "virtual_kc.summary/1"
@@ -679,6 +680,9 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                       "anti_roll_bars": [b.name for b in model.anti_roll_bars]} if model.is_axle else {}),
                   **({"ackermann": ack} if (ack := ackermann_meta(model, sequence)) else {}),
                   **({"axle_compliance_design": _axle_compliance(model)} if model.is_axle else {}),
+                  **({"breakdown_design": bd} if (bd := breakdown_meta(
+                      model, [r.name for r in sequence.reports],
+                      sequence.base_value("preload_factor") if "preload_factor" in sequence.inputs else 1.0)) else {}),
                   **({"anti_roll_bars_ideal": _bars_ideal(model)}
                      if model.anti_roll_bars and any(r.name == "bar_roll_stiffness" for r in sequence.reports)
                      else {})},

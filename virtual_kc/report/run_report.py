@@ -37,6 +37,7 @@ import numpy as np
 from ..sinks.side_process import SideProcessError
 from ..analysis.geometry import design_hardpoints, links
 from ..kc.rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
+from . import axle_report
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
 # Geometry metrics (virtual_kc.analysis.metrics) plotted against the swept input, in a figure of their own;
@@ -282,7 +283,7 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
                 sb.add(r)
         if sb is not None:
             gradients = sb.gradients()
-    specs = meta.get("gradients", [])
+    specs = [s for s in meta.get("gradients", []) if not s.get("terms")]  # an axle figure: in the tables
     if gradients is None:
         gradients = {}
     plot_dir = Path(plot_dir)
@@ -333,6 +334,8 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
         p = _gradient_panels(cv, data, rest, gradients, plot_dir)
         if p is not None:
             out.append(p)
+    out += [p for p in (axle_report.wheel_rate_curve(cv, data, meta, plot_dir),
+                        axle_report.breakdown_plot(cv, meta, plot_dir)) if p is not None]
     return out
 
 
@@ -958,6 +961,7 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
            f"</title><style>{_CSS}</style></head><body>")
     yield f"<h1>virtual_kc run: {html.escape(seq.get('name', ''))}</h1>"
     yield f"<p>{html.escape(seq.get('description', ''))}</p>"
+    yield axle_report.figures_table(s)
     yield _design_geometry_table(s)
     run = s.get("run") or {}
     yield ("<table>"
@@ -992,6 +996,7 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
             yield "<p>(the first steps only; every step's warnings are in the warnings column of results.csv)</p>"
     yield "<h2>Gradients</h2>" + _gradient_table(s)
     yield _axle_tables(s)
+    yield axle_report.breakdown_tables(s)
     if plots:
         yield ("<h2>Plots</h2><p>Each channel against the swept input: loading solid (o), unloading dashed (v); "
                "each fitted gradient in red over its fit window (shaded), its value, unit and R² in the "

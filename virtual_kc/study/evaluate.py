@@ -151,7 +151,7 @@ class _Plan:
         geometry = geometry_names(model)
         wanted = {r.channel for r in evaluation.responses if not r.gradient}
         for f in self.fits.values():
-            wanted.update((f["channel"], f["regressor"], f["input"]))
+            wanted.update((f["channel"], f["regressor"], f["input"], *(t[0] for t in f.get("terms", ()))))
         self.needs_geometry = bool(wanted & geometry)
 
 

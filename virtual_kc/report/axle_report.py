@@ -1,0 +1,130 @@
+"""The report's axle figures: the rig-named axle figures table, the wheel rate and roll stiffness
+broken down by element (a table and a bar chart, :mod:`virtual_kc.analysis.breakdown`) and the
+wheel rate against travel. Plain functions of ``summary.json`` (tables) and of the run's rows
+(plots, drawn on the run report's canvas); docs/axles.md, "Axle figures", gives names and signs."""
+from __future__ import annotations
+
+import html
+
+import numpy as np
+
+FIGURES = ("roll_stiffness_Nm_per_deg", "axle_roll_steer_deg_per_deg", "axle_roll_camber_body_deg_per_deg",
+           "axle_roll_camber_ground_deg_per_deg", "axle_roll_track_change_mm_per_deg",
+           "axle_lateral_steer_deg_per_kN")
+
+
+def _num(v, p=5):
+    return "&ndash;" if v is None else f"{v:.{p}g}"
+
+
+def figures_table(summary) -> str:
+    """The axle figures of the run (those it reports), with the breakdown's totals: the report's
+    first table on an axle run that has any; "" otherwise."""
+    g = summary.get("gradients") or {}
+    bd = (summary.get("model") or {}).get("breakdown_design") or {}
+    rows = []
+    for key in FIGURES:
+        e = g.get(key)
+        if e is None:
+            continue
+        pos = f" ({e['axle_position']} axle)" if e.get("axle_position") else ""
+        rows.append(f"<tr><th>{html.escape(key)}</th><td>{_num(e.get('value'))}</td><td>{html.escape(e['unit'])}</td>"
+                    f"<td>{html.escape(e['definition'] + pos)}</td></tr>")
+    for name, b in bd.items():
+        rows.append(f"<tr><th>{html.escape(name)} at design (tangent)</th><td>{_num(b['total'])}</td>"
+                    f"<td>{html.escape(b['unit'])}</td><td>of which springs {_num(b['groups'].get('springs', 0.0), 4)}, "
+                    f"anti-roll bars {_num(b['groups'].get('anti-roll bars', 0.0), 4)}, parasitic "
+                    f"{_num(b['parasitic'], 4)} (bushings, links, preload geometry)</td></tr>")
+    if not rows:
+        return ""
+    return ("<h2>Axle figures</h2><p>Rig names and signs: docs/axles.md, \"Axle figures\" (ISO 8855, with the SAE "
+            "J670 equivalents).</p><table><tr><th>figure</th><th>value</th><th>unit</th><th>definition</th></tr>"
+            + "".join(rows) + "</table>")
+
+
+def breakdown_tables(summary) -> str:
+    """Each breakdown of ``model.breakdown_design``: groups, then every element, as a table."""
+    bd = (summary.get("model") or {}).get("breakdown_design") or {}
+    out = []
+    for name, b in bd.items():
+        u, tot = b["unit"], b["total"]
+        out.append(f"<h3>{html.escape(name)} by element (design position, {u})</h3><p>Each element's energy term "
+                   "(d force / dx)(d deflection / dx) along the motion; the preload geometry term is what the "
+                   "loads the elements already carry add as the linkage turns. The shares sum to the total.</p>"
+                   "<table><tr><th>share</th><th>value</th><th>of the total</th></tr>")
+        items = list(b["groups"].items()) + [("preload geometry", b["preload_geometry"]), ("total", tot)]
+        for k, v in items:
+            out.append(f"<tr><th>{html.escape(k)}</th><td>{_num(v)}</td>"
+                       f"<td>{100 * v / tot if tot else float('nan'):.1f} %</td></tr>")
+        out.append("</table><details><summary>every element</summary><table><tr><th>element</th><th>kind</th>"
+                   "<th>value</th></tr>")
+        for k, e in sorted(b["elements"].items(), key=lambda kv: -abs(kv[1]["value"])):
+            out.append(f"<tr><td>{html.escape(k)}</td><td>{e['kind']}</td><td>{_num(e['value'])}</td></tr>")
+        out.append("</table></details>")
+    return "".join(out)
+
+
+def breakdown_plot(cv, meta, plot_dir):
+    """A bar chart of each breakdown's shares (``plots/breakdown.png``), or None without one."""
+    bd = (meta.get("model") or {}).get("breakdown_design") or {}
+    if not bd:
+        return None
+    fig, axes = cv.grid(1, len(bd), 5.5 * len(bd), 3.8)
+    for ax, (name, b) in zip(axes.flat, bd.items()):
+        labels = list(b["groups"]) + ["preload geometry", "total"]
+        vals = list(b["groups"].values()) + [b["preload_geometry"], b["total"]]
+        colours = ["steelblue"] * (len(vals) - 1) + ["0.3"]
+        ax.barh(range(len(vals)), vals, color=colours)
+        ax.set_yticks(range(len(vals)))
+        ax.set_yticklabels(labels, fontsize=8)
+        ax.invert_yaxis()
+        ax.set_xlabel(b["unit"], fontsize=8)
+        ax.set_title(f"{name} by element (design)", fontsize=9)
+        ax.grid(alpha=0.3, axis="x")
+    fig.subplots_adjust(left=0.3, right=0.98, bottom=0.15, top=0.9, wspace=0.9)
+    return cv.save(plot_dir / "breakdown.png")
+
+
+def wheel_rate_curve(cv, data, meta, plot_dir):
+    """The wheel rate against wheel-centre travel (``plots/wheel_rate_curve.png``): the local slope
+    d pad_force / d dZ between neighbouring steps of the loading branch, per wheel, when the run
+    reports ``wheel_rate``; None otherwise. ``data``: the run report's plot data."""
+    specs = [s for s in meta.get("gradients", []) if s["key"].endswith("wheel_rate_N_per_mm")]
+    if not specs:
+        return None
+    fig, axes = cv.grid(1, 1, 6, 3.6)
+    ax = axes[0, 0]
+    drawn = False
+    for s in specs:
+        z, f = data.col(s["regressor"]), data.col(s["channel"])
+        ph = [p for p in (meta.get("sequence") or {}).get("phases", []) if s["input"] in p["swept"]]
+        for p in ph:
+            idx = data.rows_of(p["name"], "up")
+            if len(idx) < 3:
+                idx = data.rows_of(p["name"])
+            zz, ff = z[idx], f[idx]
+            ok = np.isfinite(zz) & np.isfinite(ff)
+            zz, ff = zz[ok], ff[ok]
+            order = np.argsort(zz)
+            zz, ff = zz[order], ff[order]
+            keep = np.concatenate([[True], np.diff(zz) > 1e-9]) if len(zz) else np.zeros(0, bool)
+            zz, ff = zz[keep], ff[keep]
+            if len(zz) < 2:
+                continue
+            rate = np.diff(ff) / np.diff(zz)
+            ax.plot(0.5 * (zz[1:] + zz[:-1]), rate, "o-", ms=3, label=s["key"].replace(".wheel_rate_N_per_mm", "")
+                    if "." in s["key"] else "wheel rate")
+            drawn = True
+    if not drawn:
+        cv.fig.clear()
+        return None
+    ax.set_xlabel("wheel-centre travel dZ (mm, bump +)", fontsize=8)
+    ax.set_ylabel("wheel rate (N/mm)", fontsize=8)
+    ax.set_title("wheel rate against travel (slope between neighbouring steps)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.subplots_adjust(left=0.12, right=0.98, bottom=0.15, top=0.9)
+    return cv.save(plot_dir / "wheel_rate_curve.png")
+
+
+__all__ = ["FIGURES", "figures_table", "breakdown_tables", "breakdown_plot", "wheel_rate_curve"]
