@@ -41,13 +41,14 @@ _ROT = math.pi / 180.0  # a rotational deflection in deg -> rad (its moment is i
 
 
 def element_kinds(model) -> dict:
-    """``{element name: kind}``: ``spring`` (spring rods of role spring), ``bar`` (an anti-roll
-    bar's torsion bushing), ``link`` (the other spring rods: trackrods, drop links, struts),
+    """``{element name: kind}``: ``spring`` (spring rods of role spring or strut: a McPherson strut's
+    axial characteristic is its coil spring), ``bar`` (an anti-roll bar's torsion bushing),
+    ``link`` (the other spring rods: trackrods, links, drop links),
     ``bushing`` (every other bushing, the bars' pivots and joints included)."""
     torsion = {b.torsion_bushing for b in model.anti_roll_bars}
     out = {}
     for r in model.spring_rods:
-        out[r.name] = "spring" if r.role == "spring" else "link"
+        out[r.name] = "spring" if r.role in ("spring", "strut") else "link"
     for b in model.bushings:
         out[b.name] = "bar" if b.name in torsion else "bushing"
     return out
