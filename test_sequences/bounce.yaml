@@ -17,6 +17,7 @@ reports:
   - wheel_recession            # rearward wheel-centre motion per m of bump, mm/m
   - track_change               # outward wheel-centre motion per m of bump, mm/m
   - wheel_rate                 # pad force per mm of bump, N/mm
+  - ride_rate                  # pad force per mm of pad travel (the wheel rate in series with wheel.tyre), N/mm
   - track_change_cp            # outward contact-patch motion (tread change) per m of bump, mm/m
   - caster_change              # caster angle change per m of bump, deg/m
   - kingpin_inclination_change # kingpin inclination change per m of bump, deg/m

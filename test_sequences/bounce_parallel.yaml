@@ -17,6 +17,7 @@ reports:
   - wheel_recession            # rearward wheel-centre motion per m of bump, mm/m
   - track_change               # outward wheel-centre motion per m of bump, mm/m
   - wheel_rate                 # pad force per mm of bump, N/mm
+  - ride_rate                  # pad force per mm of pad travel (the wheel rate in series with wheel.tyre), N/mm
 base:
   wheel_travel_mm: 0
 phases:

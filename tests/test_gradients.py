@@ -129,6 +129,9 @@ def test_gradient_matches_finite_differences(dw, dw_gradients, key):
 def test_every_catalogue_gradient_is_covered():
     # the axle's roll gradients are checked against finite differences in tests/test_axle.py
     roll = {"roll_stiffness", "bar_roll_stiffness", "roll_steer", "roll_camber"}
+    # the axle figures in tests/test_axle_figures.py, the ride rate in tests/test_tyre.py
+    roll |= {"axle_roll_steer", "axle_lateral_steer", "axle_roll_camber_body", "axle_roll_camber_ground",
+             "axle_roll_track_change", "ride_rate"}
     assert {_fd_name(k).split("@")[0] for k in EXPECTED} | {"longitudinal_track"} | roll == set(CATALOGUE)
 
 

@@ -96,6 +96,9 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
        "outward wheel-centre displacement per m of bump travel (one wheel, half the axle's track change)"),
     _g("wheel_rate", "N/mm", "pad_force_N", 1, ("wheel_travel_mm",), "dZ_mm", "+", 1.0, 20.0,
        "vertical wheel-pad force per mm of wheel-centre bump travel"),
+    _g("ride_rate", "N/mm", "pad_force_N", 1, ("wheel_travel_mm",), "input", "+", 1.0, 20.0,
+       "vertical pad force per mm of pad travel: the wheel rate in series with the tyre's vertical rate "
+       "(wheel.tyre; without one, the rig pad's 1e6 N/mm)"),
     # an axle of a left and a right wheel, in roll (opposed wheel travel)
     _g("roll_stiffness", "N*m/deg", "roll_moment_Nm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0, 20.0,
        "roll moment the wheel pads put into the body per deg of roll angle (axle)", "axle"),

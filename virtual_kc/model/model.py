@@ -24,6 +24,7 @@ from .inertia import MassProperties, parse_end_masses, parse_inertia
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import angles_from_matrix, matrix_from_angles_deg
+from .tyre import tyre_rate
 from .vehicle import parse_vehicle
 from .wheel_axes import frame_angles, spin_axis_from_angles, static_angles_deg, wheel_frame
 from .yamlio import Field, _type_name, did_you_mean, document_line, load_yaml, parse_yaml_text
@@ -107,6 +108,9 @@ class WheelDeclaration:
     # None = not declared: the carrier's design Y axis, as in the paper (virtual_kc.model.wheel_axes).
     spin_axis: tuple | None = None
     spin_axis_point: str = ""  # the hardpoint ``wheel.spin_axis`` named, "" when given by angles
+    # ``wheel.tyre.vertical_rate_N_per_mm``: the tyre's vertical rate, the rate of the wheel pad under
+    # this wheel in displacement control (virtual_kc.solver.loads); None = the rig's stiff pad
+    tyre_vertical_rate_N_per_mm: float | None = None
 
     @property
     def side_sign(self) -> int:
@@ -725,7 +729,7 @@ class _Builder:
 
     def add_wheel(self, wf: Field, name: str, side: str | None):
         keys = ("carrier", "centre", "contact_patch", "radius_mm", "width_mm", "steering_axis",
-                "static_camber_deg", "static_toe_deg", "spin_axis")
+                "static_camber_deg", "static_toe_deg", "spin_axis", "tyre")
         if side is None:
             wf.check_keys(keys + ("side",), ("carrier", "centre", "contact_patch", "side"))
             side = wf.get("side").text("left or right", choices=("left", "right"))
@@ -758,7 +762,7 @@ class _Builder:
                                                                       max_abs=2000),
             wf.get("width_mm", 200.0).number("a positive width in mm", positive=True, max_abs=2000), name, side,
             _steering_axis(wf, carrier, self.body_specs, self.rod_specs, self.bushings, self.point, hp),
-            *_spin_axis(wf, side, wc, self.point, hp)))
+            *_spin_axis(wf, side, wc, self.point, hp), tyre_vertical_rate_N_per_mm=tyre_rate(wf)))
 
     # -- corners of an axle ----------------------------------------------------------------------
     def add_corner(self, corner: SuspensionModel, fld: Field):

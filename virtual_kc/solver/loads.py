@@ -102,7 +102,8 @@ def to_action(model, load: LoadCase) -> Action:
         kw = dict(act_entity=np.array(ents, int),
                   act_rel_mm=np.array([model.hardpoints[w.contact_patch] - L.ref_mm[e] for (w, _), e in zip(pads, ents)]),
                   act_dir=np.tile([0.0, 0.0, 1.0], (len(pads), 1)),
-                  act_rate_N_per_mm=np.full(len(pads), float(load.pad_rate_N_per_mm)),
+                  act_rate_N_per_mm=np.array([float(load.pad_rate_N_per_mm) if w.tyre_vertical_rate_N_per_mm is None
+                                              else float(w.tyre_vertical_rate_N_per_mm) for w, _ in pads]),
                   act_target_mm=np.array([t for _, t in pads], float))
     return Action(np.array(ent, int), np.array(rel, float).reshape(-1, 3), np.array(F, float).reshape(-1, 3),
                   np.array(M, float).reshape(-1, 3), float(load.rack_mm), float(load.preload_factor), **kw)
