@@ -24,6 +24,7 @@ from .inertia import MassProperties, parse_end_masses, parse_inertia
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
 from .rotations import angles_from_matrix, matrix_from_angles_deg
+from .alignment import aligned_text
 from .tyre import tyre_rate
 from .vehicle import parse_vehicle
 from .wheel_axes import frame_angles, spin_axis_from_angles, static_angles_deg, wheel_frame
@@ -449,7 +450,7 @@ class Layout:
 # Loading
 # ------------------------------------------------------------------------------------------------
 TOP_KEYS = ("name", "description", "units", "side", "hardpoints", "bushing_types", "bodies", "spring_rods",
-            "bushings", "rack", "wheel", "wheels", "vehicle")
+            "bushings", "rack", "wheel", "wheels", "vehicle", "alignment")
 
 
 def load_model(path) -> SuspensionModel:
@@ -471,7 +472,8 @@ def model_from_text(text: str, file: str = "<text>", corner_texts: dict | None =
     return model_from_data(parse_yaml_text(text, file), file, text, corner_texts)
 
 
-def model_from_data(data, file: str, text: str = "", corner_texts: dict | None = None) -> SuspensionModel:
+def model_from_data(data, file: str, text: str = "", corner_texts: dict | None = None,
+                    align: bool = True) -> SuspensionModel:
     root = Field(data, file, document_line(data, text), "")
     if isinstance(data, dict) and "corners" in data:
         return _axle_from_data(root, file, text, corner_texts)
@@ -507,8 +509,15 @@ def model_from_data(data, file: str, text: str = "", corner_texts: dict | None =
     else:
         b.add_wheel(root.get("wheel"), "wheel", side)
     rack_axis = _rack_axis(root)
-    return b.finish(name, description, file, text, rack_axis,
-                    parse_vehicle(root.get("vehicle")) if root.has("vehicle") else None)
+    model = b.finish(name, description, file, text, rack_axis,
+                     parse_vehicle(root.get("vehicle")) if root.has("vehicle") else None)
+    if align and root.has("alignment"):  # virtual_kc.model.alignment: adjust, then build the adjusted text
+        if several:
+            raise root.get("alignment").error("alignment in a file with wheels:",
+                                              "alignment in a single-corner file (an axle aligns through its corners)")
+        text = aligned_text(model, root.get("alignment"), text, file)
+        model = model_from_data(parse_yaml_text(text, file), file, text, corner_texts, align=False)
+    return model
 
 
 def _name_and_description(root: Field):
