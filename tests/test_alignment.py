@@ -80,10 +80,25 @@ def test_aligned_text_reloads_to_the_same_model(tmp_path):
     assert _design_angles(m2)[0] == pytest.approx(0.12, abs=1e-6)
 
 
-def test_bundled_aligned_model():
+def test_bundled_aligned_model(tmp_path):
+    """`virtual-kc run --sequence bounce --model double_wishbone_aligned.yaml` reports the aligned
+    absolute toe and camber (summary.json's design geometry, the toe_deg / camber_deg channels)."""
+    import json
+    from virtual_kc.kc.rows import read_csv
     m = load_model("double_wishbone_aligned.yaml")
     t, c = _design_angles(m)
     assert abs(t - 0.1) <= 1e-6 and abs(c + 1.0) <= 1e-6
+    out = run_sequence("bounce", model="double_wishbone_aligned.yaml", out_dir=tmp_path / "b", mcap=False,
+                       rerun=None, progress=False, plots=False)
+    assert out.exit_code == 0
+    v = json.loads((tmp_path / "b" / "summary.json").read_text())["model"]["design_geometry"]["values"]
+    assert abs(v["static_toe_deg"] - 0.1) <= 1e-6 and abs(v["static_camber_deg"] + 1.0) <= 1e-6
+    plain = load_model("double_wishbone.yaml")
+    assert m.spring_rod("trackrod").length_mm < plain.spring_rod("trackrod").length_mm - 1.0
+    rows = [r for r in read_csv(tmp_path / "b" / "results.csv") if float(r["wheel_travel_mm"]) == 0.0]
+    # the absolute channels are the aligned static angles plus their changes
+    assert rows and all(abs(float(r["toe_deg"]) - float(r["dToe_deg"]) - 0.1) < 1e-9 for r in rows)
+    assert all(abs(float(r["camber_deg"]) - float(r["dCamber_deg"]) + 1.0) < 1e-9 for r in rows)
 
 
 @pytest.mark.parametrize("block, extra, words", [
