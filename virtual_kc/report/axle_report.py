@@ -69,7 +69,7 @@ def breakdown_plot(cv, meta, plot_dir):
     bd = (meta.get("model") or {}).get("breakdown_design") or {}
     if not bd:
         return None
-    fig, axes = cv.grid(1, len(bd), 5.5 * len(bd), 3.8)
+    fig, axes = cv.grid(1, len(bd), 11, 3.8)  # 11 inches wide, as every plot of the report
     for ax, (name, b) in zip(axes.flat, bd.items()):
         labels = list(b["groups"]) + ["preload geometry", "total"]
         vals = list(b["groups"].values()) + [b["preload_geometry"], b["total"]]
@@ -81,7 +81,7 @@ def breakdown_plot(cv, meta, plot_dir):
         ax.set_xlabel(b["unit"], fontsize=8)
         ax.set_title(f"{name} by element (design)", fontsize=9)
         ax.grid(alpha=0.3, axis="x")
-    fig.subplots_adjust(left=0.3, right=0.98, bottom=0.15, top=0.9, wspace=0.9)
+    fig.subplots_adjust(left=0.18, right=0.98, bottom=0.15, top=0.9, wspace=0.5)
     return cv.save(plot_dir / "breakdown.png")
 
 
@@ -92,7 +92,7 @@ def wheel_rate_curve(cv, data, meta, plot_dir):
     specs = [s for s in meta.get("gradients", []) if s["key"].endswith("wheel_rate_N_per_mm")]
     if not specs:
         return None
-    fig, axes = cv.grid(1, 1, 6, 3.6)
+    fig, axes = cv.grid(1, 1, 11, 3.6)
     ax = axes[0, 0]
     drawn = False
     for s in specs:
@@ -123,7 +123,7 @@ def wheel_rate_curve(cv, data, meta, plot_dir):
     ax.set_title("wheel rate against travel (slope between neighbouring steps)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.subplots_adjust(left=0.12, right=0.98, bottom=0.15, top=0.9)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.15, top=0.9)
     return cv.save(plot_dir / "wheel_rate_curve.png")
 
 
