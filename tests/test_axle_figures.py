@@ -162,3 +162,23 @@ def test_paper_axle_breakdown():
     assert roll["groups"]["anti-roll bars"] == pytest.approx(298.6, rel=5e-3)
     bounce = design_breakdown(m, "bounce")
     assert max(bounce["groups"], key=bounce["groups"].get) == "springs"
+
+
+def test_the_ros_status_row_carries_every_axle_figure_channel(mine):
+    """The figures reach the ROS status as the roll stiffness does: their channels are in each
+    step's row (``virtual_kc/row``), from which the figure is fitted again."""
+    from virtual_kc.kc.gradients import resolve_all
+    from virtual_kc.kc.rows import row_of
+    from virtual_kc.kc.runner import iter_steps
+    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.sinks import ros_messages as rm
+    seq = load_sequence("roll").thinned(5)
+    specs = [s for r in seq.reports for s in resolve_all(r, seq, mine) if s.get("terms")]
+    assert {s["name"] for s in specs} == {"axle_roll_steer", "axle_roll_camber_body", "axle_roll_camber_ground",
+                                          "axle_roll_track_change"}
+    step = next(s for s in iter_steps(mine, seq) if s.converged)
+    msg = rm.status_message(step, stamp=0, row=row_of(step))
+    row = {v.key: v.value for s in msg.status if s.name == rm.ROW_STATUS for v in s.values}
+    for s in specs:
+        for c, _ in s["terms"]:
+            assert c in row and math.isfinite(float(row[c])), c
