@@ -52,10 +52,11 @@ $(STAMP): requirements.txt setup.py setup.cfg
 # later run, test and benchmark loads it (~0.3 s); again only when kernel.py, details_kernel.py,
 # response_kernel.py or sinks/cdr_kernel.py changed.
 $(KERNEL): $(STAMP) virtual_kc/solver/kernel.py virtual_kc/solver/details_kernel.py virtual_kc/solver/response_kernel.py virtual_kc/sinks/cdr_kernel.py
-	$(VPY) -m virtual_kc.solver.kernel_cache
+	$(VPY) -m virtual_kc.apps.kernel_cache
 	@touch $@
 
 test: venv
+	$(VENV)/bin/lint-imports --no-cache
 	$(VPY) -m pytest -q tests
 
 # Random property-based fuzzing, ten times the examples of `make test` (which draws the same ones

@@ -54,7 +54,7 @@ def compile_kernels(command, site):
     virtual_kc rig`` loads it instead of compiling. Returns the cache files it added.
 
     numba keys the cache by the content of kernel.py, the numba version, the Python version and
-    the CPU (virtual_kc/solver/kernel_cache.py), so it serves this machine's build; elsewhere
+    the CPU (virtual_kc/apps/kernel_cache.py), so it serves this machine's build; elsewhere
     the first run compiles, and says so. VIRTUAL_KC_NO_KERNEL_CACHE=1 skips this step (e.g.
     when building for another machine). A failure here warns and never fails the build."""
     if os.environ.get("VIRTUAL_KC_NO_KERNEL_CACHE", "") not in ("", "0"):
@@ -66,7 +66,7 @@ def compile_kernels(command, site):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([site] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
     # cwd = site: `python -m` puts it first on sys.path, so the copy there is imported (and
     # cached), not another one on the path
-    proc = subprocess.run([sys.executable, "-m", PACKAGE + ".solver.kernel_cache", "--model", model],
+    proc = subprocess.run([sys.executable, "-m", PACKAGE + ".apps.kernel_cache", "--model", model],
                           cwd=site, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True)
     text = (proc.stdout + proc.stderr).strip()
     if proc.returncode != 0:

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from virtual_kc.solver.loads import to_action
-from virtual_kc.solver.residual import evaluate
+from virtual_kc.model.equations import evaluate
 
 ITER = 3  # load steps (Fig. 3 line 1)
 DX = 1e-7  # forward-difference step (line 3)
@@ -63,7 +63,7 @@ def paper_solve(model, load, iter: int = ITER, dx: float = DX, tol: float = TOL,
     """Solve ``load`` on ``model`` with the paper's Fig. 3 algorithm (see the module docstring).
 
     ``residual_fn(model, u, action) -> f`` replaces the residual; default: the numpy reference
-    ``virtual_kc.solver.residual.evaluate`` on one state. The benchmark also runs the same
+    ``virtual_kc.model.equations.evaluate`` on one state. The benchmark also runs the same
     algorithm on the compiled kernel, to separate the gain of the algorithm from the kernel's.
     """
     t0 = time.perf_counter()

@@ -22,7 +22,7 @@ import numpy as np
 
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.solver.loads import to_action
-from virtual_kc.solver.residual import evaluate
+from virtual_kc.model.equations import evaluate
 
 from .baseline import paper_solve
 from . import synthetic

@@ -1,7 +1,7 @@
 """The first run after set-up: a fresh numba cache, the set-up step, then the first and a warm run.
 
 A fresh checkout (or a new ``colcon build``) has no compiled solver kernel; ``make venv`` and
-setup.py's install step compile it (``python -m virtual_kc.solver.kernel_cache``, what this
+setup.py's install step compile it (``python -m virtual_kc.apps.kernel_cache``, what this
 measures as ``setup_s``) so that the first ``virtual-kc run`` / ``rig`` only loads it. Here the
 cache is a fresh NUMBA_CACHE_DIR (numba's own switch: the same cache files the checkout's
 ``__pycache__`` would hold), so the measurement never touches the developer's cache. Each run is
@@ -47,7 +47,7 @@ def first_run(plan) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix="vkc_bench_first_run_"))
     try:
         env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "numba_cache"))
-        setup = e2e._run_measured([sys.executable, "-m", "virtual_kc.solver.kernel_cache"], env=env)
+        setup = e2e._run_measured([sys.executable, "-m", "virtual_kc.apps.kernel_cache"], env=env)
         out = {"target": f"first run <= warm run + {TARGET_EXTRA_S:g} s",
                "setup_s": setup.get("wall_s") if setup.get("rc") == 0 else None,
                "setup_cpu_s": setup.get("user_s", 0.0) + setup.get("sys_s", 0.0),

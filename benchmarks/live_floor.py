@@ -54,7 +54,7 @@ def main(argv=None) -> int:
     from virtual_kc.ros.rig import _spin, make_executor
     from virtual_kc.sinks import ros_messages as rm
     from virtual_kc.sinks.cdr import decode_joint_state
-    from virtual_kc.solver import SolverOptions, solve
+    from virtual_kc import SolverOptions, solve
 
     model = load_model(a.model)
     live = LiveSolver(model)  # the command names and their parsing, and the design-load answer

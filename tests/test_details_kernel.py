@@ -7,7 +7,7 @@ from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.resources import bundled_names
 from virtual_kc.solver import details_kernel, kernel
 from virtual_kc.solver.loads import wheel_load
-from virtual_kc.solver.residual import Action, evaluate
+from virtual_kc.model.equations import Action, evaluate
 
 pytestmark = pytest.mark.skipif(not details_kernel.AVAILABLE, reason="numba is not installed")
 
@@ -135,7 +135,7 @@ def test_the_kernel_helpers_it_inlines_are_unchanged():
 
 
 def test_kernel_cache_knows_the_details_kernel():
-    from virtual_kc.solver import kernel_cache
+    from virtual_kc.apps import kernel_cache
     compiled_here = {"details_kernel", "applied_load_kernel"}
     assert compiled_here <= set(kernel_cache.ENTRY_POINTS)
     found = set(kernel_cache._dispatchers())

@@ -230,7 +230,7 @@ def test_a_topic_the_docs_echo_is_one_the_rig_publishes():
 def test_the_axle_roll_centre_channels_the_docs_name_are_there():
     """docs/geometry_metrics.md on the axle roll centre names the channels it is reported in."""
     from virtual_kc.model.model import load_model
-    from virtual_kc.solver import LoadCase, solve
+    from virtual_kc import LoadCase, solve
     text = (REPO / "docs" / "geometry_metrics.md").read_text(encoding="utf-8")
     para = text[text.index("**Roll centre**"):text.index("**Anti-features**")]
     assert "not wired" not in para

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from virtual_kc import LoadCase, PointLoad, load_model, solve
-from virtual_kc.kc.gradients import CATALOGUE, linear_fit
+from virtual_kc.analysis.line_fit import linear_fit
+from virtual_kc.kc.gradients import CATALOGUE
 from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence, sequence_from_text

@@ -190,7 +190,7 @@ def _first_run_kernel_use(ws) -> dict:
     empty = ws["root"] / "empty_cwd_kernel"
     empty.mkdir()
     code = ("import json, tempfile\n"
-            "import virtual_kc.solver.kernel_cache as kc\n"
+            "import virtual_kc.apps.kernel_cache as kc\n"
             "before = kc.state()\n"
             "from virtual_kc.apps.run import run_sequence\n"
             "run_sequence('lateral', out_dir=tempfile.mkdtemp(), mcap=False, rerun=None, plots=False, progress=False)\n"

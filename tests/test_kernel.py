@@ -4,7 +4,8 @@ import pytest
 
 from virtual_kc import LoadCase, SolverOptions, load_model, solve
 from virtual_kc.resources import bundled_names
-from virtual_kc.solver import kernel, residual
+from virtual_kc.model import equations as residual
+from virtual_kc.solver import kernel
 from virtual_kc.solver.loads import to_action
 
 pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")

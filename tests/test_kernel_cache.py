@@ -16,7 +16,8 @@ import pytest
 from virtual_kc import cli
 from virtual_kc.apps import run as run_mod
 from virtual_kc.apps.run import Progress
-from virtual_kc.solver import kernel, kernel_cache
+from virtual_kc.apps import kernel_cache
+from virtual_kc.solver import kernel
 
 pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")
 
@@ -29,7 +30,7 @@ def _fresh_process(code: str, cache_dir) -> dict:
 
 
 def test_an_empty_cache_is_reported_as_compile(tmp_path):
-    out = _fresh_process("import json; from virtual_kc.solver import kernel_cache as kc; "
+    out = _fresh_process("import json; from virtual_kc.apps import kernel_cache as kc; "
                          "print(json.dumps([kc.state(), kc.compile_note(), kc.cache_dir()]))", tmp_path / "nc")
     state, note, where = out
     assert state == "compile" and note == kernel_cache.COMPILE_NOTE

@@ -15,7 +15,7 @@ import pytest
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.kc import live
 from virtual_kc.kc.live import CommandError, LiveSolver, command_names
-from virtual_kc.solver import PointLoad
+from virtual_kc import PointLoad
 from virtual_kc.sinks import ros_messages as rm
 
 FZ = 4709.0

@@ -19,7 +19,7 @@ from virtual_kc.errors import ConfigError
 from virtual_kc.kc.sequence import load_sequence
 from virtual_kc.model.model import load_model, model_from_text
 from virtual_kc.resources import bundled_names
-from virtual_kc.solver import LoadCase, solve
+from virtual_kc import LoadCase, solve
 
 from test_study_axle import MY_AXLE, MY_CORNER
 

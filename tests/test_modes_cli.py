@@ -19,7 +19,7 @@ import pytest
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.cli import main
 from virtual_kc.analysis.modes import modes
-from virtual_kc.apps.modes_run import mode_motion
+from virtual_kc.analysis.modes import mode_motion
 from virtual_kc.kc.runner import iter_results
 from virtual_kc.kc.sequence import load_sequence
 

@@ -441,23 +441,23 @@ def test_quaternion_helpers_match_scipy():
     mats += list(Rotation.random(50, random_state=3).as_matrix())
     mats.append(mats[-1] + 1e-7 * rng.standard_normal((3, 3)))  # not orthonormal: SVD path
     for m in mats:
-        q = np.array(rs._quat_from_matrix(m))
+        q = np.array(rs.quat_from_matrix(m))
         ref = Rotation.from_matrix(m)
         np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(), ref.as_matrix(), atol=1e-12)
-        np.testing.assert_allclose(rs._quat_matrix(tuple(q)), ref.as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(rs.quat_matrix(tuple(q)), ref.as_matrix(), atol=1e-12)
         np.testing.assert_allclose(np.abs(q), np.abs(ref.as_quat()), atol=1e-12)
     for _ in range(50):
         p, q = Rotation.random(2, random_state=rng.integers(1 << 30)).as_quat()
-        np.testing.assert_allclose(rs._quat_mul(tuple(p), tuple(q)),
+        np.testing.assert_allclose(rs.quat_mul(tuple(p), tuple(q)),
                                    (Rotation.from_quat(p) * Rotation.from_quat(q)).as_quat(),
                                    atol=1e-14)
-        np.testing.assert_allclose(rs._quat_as_rotvec(tuple(q)),
+        np.testing.assert_allclose(rs.quat_as_rotvec(tuple(q)),
                                    Rotation.from_quat(q).as_rotvec(), atol=1e-12)
     for v in ([0, 0, 0], [1e-5, 2e-6, -3e-6], [0.3, -1.2, 2.0], [np.pi, 0, 0]):
-        np.testing.assert_allclose(rs._quat_from_rotvec(v), Rotation.from_rotvec(v).as_quat(),
+        np.testing.assert_allclose(rs.quat_from_rotvec(v), Rotation.from_rotvec(v).as_quat(),
                                    atol=1e-15)
     with pytest.raises(ValueError, match="determinant"):
-        rs._quat_from_matrix(np.diag([1.0, 1.0, -1.0]))
+        rs.quat_from_matrix(np.diag([1.0, 1.0, -1.0]))
 
 
 def test_import_needs_no_scipy_spatial():

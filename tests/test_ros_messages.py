@@ -282,7 +282,7 @@ def test_quaternions_match_scipy(step, msgs):
     mats += list(Rotation.random(30, random_state=5).as_matrix())
     mats.append(mats[-1] + 1e-7 * rng.standard_normal((3, 3)))  # not orthonormal: SVD path
     for m in mats:
-        q = rm._quat_from_matrix(m)
+        q = rm.quat_from_matrix(m)
         np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(),
                                    Rotation.from_matrix(m).as_matrix(), atol=1e-12)
     wheel = {mk.ns: mk for mk in msgs["geometry"].markers}["wheel"].pose.orientation

@@ -153,7 +153,7 @@ def test_nonlinear_n8_ramp():
 
 def test_compliance_matrix_against_finite_differences():
     from virtual_kc.analysis.compliance import wheel_centre_compliance
-    from virtual_kc.solver import PointLoad
+    from virtual_kc import PointLoad
     m = load_model("double_wishbone_nonlinear.yaml")
     def lc(W):
         return LoadCase(loads=(PointLoad("upright", "CP", (0, -3000, 4709)),

@@ -193,7 +193,7 @@ def test_design_is_the_load_the_springs_hold_at_zero_travel(tmp_path, capsys):
     """``--set Fz_N=design``: the static step under that force is the state the displacement-
     controlled solve at zero wheel travel finds (the same equilibrium, to 1e-6 mm), and the load
     is its pad force; the bundled 4709 N stands the paper's wheel 4.84 mm higher."""
-    from virtual_kc.solver import LoadCase, solve
+    from virtual_kc import LoadCase, solve
     m = load_model("double_wishbone.yaml")
     ref = solve(m, LoadCase(wheel_travel_mm={"wheel": 0.0}))
     assert ref.converged
@@ -226,7 +226,7 @@ def test_design_in_a_sequence_file_on_my_axle_per_wheel(my_car, tmp_path, capsys
     loads = s["design_loads_N"]
     assert set(loads) == {"fl", "fr"} and loads["fl"] == pytest.approx(loads["fr"], rel=1e-9)
     assert s["warning"] is None and max(abs(v) for v in s["dZ_mm"].values()) < 0.5
-    from virtual_kc.solver import LoadCase, solve
+    from virtual_kc import LoadCase, solve
     ref = solve(load_model(axle), LoadCase(wheel_travel_mm={"fl": 0.0, "fr": 0.0}))
     assert loads["fl"] == pytest.approx(ref.channels["fl.pad_force_N"], rel=1e-9)
 
@@ -334,8 +334,9 @@ def test_design_on_an_axle_of_two_different_corners_is_per_wheel(my_car, tmp_pat
     height, so ``design`` gives each wheel its own ``<wheel>.Fz_N``, and both static wheels stand
     at design height (the state of zero pad travel, to 1e-6 mm)."""
     from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
-    from virtual_kc.kc.trim import apply_overrides, resolve_design
-    from virtual_kc.solver import LoadCase, solve
+    from virtual_kc.kc.runner import resolve_design
+    from virtual_kc.kc.trim import apply_overrides
+    from virtual_kc import LoadCase, solve
     mixed = my_car / "mixed_front.yaml"
     mixed.write_text("name: mixed_front\nunits: {length: mm, force: N, moment: N*mm, angle: deg}\ncorners:\n"
                      "  fl: {file: my_corner.yaml, suffix: _L}\n"

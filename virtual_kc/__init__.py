@@ -38,15 +38,15 @@ __version__ = _version()
 
 _LAZY = {
     "load_model": "virtual_kc.model", "SuspensionModel": "virtual_kc.model",
-    "solve": "virtual_kc.solver", "LoadCase": "virtual_kc.solver", "PointLoad": "virtual_kc.solver",
-    "SolverOptions": "virtual_kc.solver", "SolveResult": "virtual_kc.solver",
+    "solve": "virtual_kc.analysis.result", "LoadCase": "virtual_kc.solver", "PointLoad": "virtual_kc.solver",
+    "SolverOptions": "virtual_kc.solver", "SolveResult": "virtual_kc.analysis.result",
     "modes": "virtual_kc.analysis.modes", "ModalResult": "virtual_kc.analysis.modes",
 }
 
 __all__ = ["__version__", *_LAZY]
 
 
-def _lazy_getattr(module: str, table: dict, namespace: dict):
+def lazy_getattr(module: str, table: dict, namespace: dict):
     """A module ``__getattr__`` (PEP 562): ``table[name]`` is the module that defines ``name``,
     imported on first use; the value is then kept in ``namespace`` (the module's globals)."""
 
@@ -61,4 +61,4 @@ def _lazy_getattr(module: str, table: dict, namespace: dict):
     return __getattr__
 
 
-__getattr__ = _lazy_getattr(__name__, _LAZY, globals())
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())

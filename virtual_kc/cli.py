@@ -213,7 +213,6 @@ def _delegate(cmd: str, argv) -> int:
     return int(rc or 0)
 
 
-
 def _failed(e: Exception, debug: bool) -> int:
     """One line on stderr (the traceback with --debug) and the exit code: bad input
     (VirtualKCError, ValueError) 2, anything else an internal error 1."""
@@ -272,7 +271,7 @@ def _guarded(args, call, kept: str, bad_input=()):
 
 
 def _run_with(args, sides) -> int:
-    from .apps.run import freeze_start_up_objects, run_sequence
+    from .apps.run import freeze_start_up_objects, print_run_outcome, run_sequence
 
     progress = {"auto": None, "on": True, "off": False}[args.progress]
     if getattr(args, "own_process", False):
@@ -296,7 +295,7 @@ def _run_with(args, sides) -> int:
         "the files written so far are closed and valid")
     if out is None:
         return rc
-    _print_outcome(out)
+    print_run_outcome(out)
     return out.exit_code
 
 
@@ -328,40 +327,6 @@ def _modes(args) -> int:
         return _failed(e, args.debug)
     print_outcome(out)
     return EXIT_OK
-
-
-def _print_outcome(out, prefix: str = "") -> None:
-    """What ``virtual-kc run`` (and the rig, with ``prefix`` "rig: ") prints after a run."""
-    print(f"{prefix}{out.sequence} on {out.model}: {out.converged}/{out.planned} steps converged ({out.status})")
-    from .kc.rows import static_load_text
-    sl = out.summary.get("static_load") or {}
-    if sl:
-        print(f"  {static_load_text(out.summary)}")
-        if sl.get("warning"):
-            print(f"  WARNING: {sl['warning']}")
-    for key, g in sorted((out.summary.get("gradients") or {}).items()):
-        if g.get("groups"):
-            vals = ", ".join(f"{','.join(f'{b}={e[b]:g}' for b in g['by'])}: "
-                             + (f"{e['value']:.4g}" if e["value"] is not None else "-") for e in g["groups"])
-            print(f"  {key} [{g['unit']}]: {vals}")
-        else:
-            v = g.get("value")
-            r2 = g.get("r2")
-            print(f"  {key} = " + (f"{v:.4g} {g['unit']}" if v is not None else f"- ({g.get('status')})")
-                  + (f" (R2 {r2:.5f}, {g['n_points']} points)" if r2 is not None else ""))
-    near = [n for n in out.notes if "near-mechanism" in n]
-    for f in (out.summary.get("steps") or {}).get("failures", []):
-        # a failure of the first step of a model with a near-mechanism: the likely cause, named
-        hint = (f" (likely cause: {near[0][near[0].index('a near-mechanism'):]})"
-                if near and int(f["step"]) == 0 else "")
-        print(f"  FAILED step {f['step']} {f['label']}: {f['message']}{hint}")
-    for n in out.notes:
-        print(f"  note: {n}")
-    from .analysis.validity import summary_line
-    line = summary_line(out.summary)
-    if line:
-        print(f"  {line}")
-    print(f"  -> {out.run_dir}")
 
 
 def _study(args) -> int:

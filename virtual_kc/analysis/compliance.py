@@ -31,7 +31,7 @@ import numpy as np
 from ..model.rotations import matrix_from_angles
 from ..model.wheel_axes import frame_angles_analytic
 from ..solver import kernel
-from ..solver.residual import jacobian
+from ..model.equations import jacobian
 
 _EYE3 = np.eye(3)
 _DEG3 = np.eye(3) * (180.0 / np.pi)
@@ -100,7 +100,7 @@ def _has_pads(result) -> bool:
 
 
 def suspension_action(result):
-    """The result's :class:`~virtual_kc.solver.residual.Action` with every wheel pad replaced by
+    """The result's :class:`~virtual_kc.model.equations.Action` with every wheel pad replaced by
     the force it carries in this state, applied at its point as a load of fixed direction (a pad
     pushes along the vehicle's Z at the contact patch): the same equilibrium, without the pad's
     stiffness to ground. The action itself when there is no pad."""
@@ -169,7 +169,7 @@ def wheel_compliance_numpy(result, wheels=None, rack: bool = False, tangent=None
         from dataclasses import replace
         a0 = result.action
         ac = replace(a0, rack_mm=complex(a0.rack_mm, h))
-        from ..solver.residual import evaluate
+        from ..model.equations import evaluate
         dr_dW[:, -1] = evaluate(model, x[None, :].astype(complex), ac)[0].imag / h
     dU_dW = -np.linalg.solve(J, dr_dW)
     return dq_dU @ dU_dW

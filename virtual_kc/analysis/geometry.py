@@ -45,7 +45,7 @@ def links(model) -> list:
     return out
 
 
-def _vec3(value: Any, what: str) -> np.ndarray:
+def vec3(value: Any, what: str) -> np.ndarray:
     arr = np.array(value, dtype=np.float64).reshape(-1)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"{what}: expected 3 finite numbers, got {value!r}")
@@ -95,7 +95,7 @@ class DesignGeometry:
     other_wheel_centre_keys: Sequence[str] = ()
 
     def __post_init__(self) -> None:
-        hps = {str(k): _vec3(v, f"hardpoint {k!r}") for k, v in self.hardpoints_mm.items()}
+        hps = {str(k): vec3(v, f"hardpoint {k!r}") for k, v in self.hardpoints_mm.items()}
         links = tuple((str(name), tuple(str(k) for k in keys)) for name, keys in self.links)
         names = [name for name, _ in links]
         if len(set(names)) != len(names):
@@ -134,7 +134,7 @@ class DesignGeometry:
         object.__setattr__(self, "spring_rods", springs)
         object.__setattr__(self, "bushings", bushings)
         object.__setattr__(self, "wheel_rotation_design", rot)
-        object.__setattr__(self, "bushing_design_mm", {str(k): _vec3(v, f"bushing {k!r}")
+        object.__setattr__(self, "bushing_design_mm", {str(k): vec3(v, f"bushing {k!r}")
                                                        for k, v in self.bushing_design_mm.items()})
 
 
@@ -164,4 +164,16 @@ def design_geometry(model):
     )
 
 
-__all__ = ["DesignGeometry", "design_geometry", "design_hardpoints", "links"]
+
+
+# ------------------------------------------------------------------------------------------------
+# The geometry drawing
+# ------------------------------------------------------------------------------------------------
+def wheel_circle(centre, R, radius, n=48):
+    """n points (mm) on the wheel's circle of ``radius`` about ``centre``, in the plane of the columns
+    0 and 2 of the wheel frame ``R`` (its X and Z axes)."""
+    t = np.linspace(0, 2 * np.pi, n)
+    return np.array(centre)[None, :] + radius * (np.cos(t)[:, None] * R[:, 0][None, :] + np.sin(t)[:, None] * R[:, 2][None, :])
+
+
+__all__ = ["wheel_circle", "DesignGeometry", "design_geometry", "design_hardpoints", "links"]

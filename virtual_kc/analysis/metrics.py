@@ -65,7 +65,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..model.rotations import matrix_from_angles
+from ..model.rotations import cross3, matrix_from_angles
+from ..solver.result import exact_jacobian
 from ..model.wheel_axes import frame_angles
 
 SPRING_ROLES = ("spring", "strut")
@@ -91,7 +92,7 @@ class Twist:
     rod_rates: dict
 
     def velocity_of(self, p) -> np.ndarray:
-        return self.velocity_mm + _cross(self.omega, np.asarray(p, float) - self.point_mm)
+        return self.velocity_mm + cross3(self.omega, np.asarray(p, float) - self.point_mm)
 
     def scaled(self, k: float) -> "Twist":
         return Twist(self.omega * k, self.point_mm, self.velocity_mm * k, {n: v * k for n, v in self.rod_rates.items()})
@@ -101,7 +102,7 @@ class Twist:
         w2 = float(self.omega @ self.omega)
         if not w2 > 0.0:
             return None
-        return self.point_mm + _cross(self.omega, self.velocity_mm) / w2, self.omega / math.sqrt(w2)
+        return self.point_mm + cross3(self.omega, self.velocity_mm) / w2, self.omega / math.sqrt(w2)
 
 
 def point_of(hardpoints: dict, name: str, carrier: str) -> np.ndarray:
@@ -227,12 +228,6 @@ def axle_roll_centre(left_cp_mm, left_velocity, right_cp_mm, right_velocity):
     return float(y), float(z)
 
 
-def _cross(a, b) -> np.ndarray:
-    """a x b of two 3-vectors (np.cross costs ten times more for one pair)."""
-    a1, a2, a3 = a
-    b1, b2, b3 = b
-    return np.array([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1])
-
 
 def _ratio(a, b) -> float:
     """a / b, finite: beyond MAX_LENGTH_mm (parallel arms, an instant centre at infinity) it is
@@ -250,13 +245,6 @@ def _mirrored(t: Twist, M, s) -> Twist:
 # ------------------------------------------------------------------------------------------------
 # twists from the tangent stiffness
 # ------------------------------------------------------------------------------------------------
-def exact_jacobian(model, U, action) -> np.ndarray:
-    """df/dU at ``U`` by the complex step (the compiled kernel when numba is there)."""
-    from ..solver import kernel
-    from ..solver.residual import jacobian
-    jac = kernel.jacobian if kernel.AVAILABLE else jacobian
-    return jac(model, np.asarray(U, float), action)[1]
-
 
 def _twist(model, U, dU, rods, carrier) -> Twist:
     L = model.layout
@@ -275,7 +263,7 @@ def steering_input(model, U, action):
     """d residual / d steering input at ``U``: rack travel (per mm) when a bushing attaches to the
     rack, else a lengthening of the (first) trackrod-role rod (per mm); None when there is neither."""
     from ..solver import kernel
-    from ..solver.residual import evaluate
+    from ..model.equations import evaluate
     if any(b.side_a == "rack" for b in model.bushings):
         if kernel.AVAILABLE:  # central difference of the compiled residual
             d = _RACK_STEP_mm
@@ -318,7 +306,7 @@ def carrier_twists(model, U, action, J=None, *, wheel=None, steer: bool | None =
         arm = R @ (model.hardpoints[wheel.contact_patch] - L.ref_mm[e])
         df = np.zeros(model.n_unknowns)
         df[6 * e + 2] = 1.0
-        df[6 * e + 3: 6 * e + 6] = _cross(arm, [0.0, 0.0, 1.0])
+        df[6 * e + 3: 6 * e + 6] = cross3(arm, [0.0, 0.0, 1.0])
         dU_bump = -np.linalg.solve(J, df)
     else:
         dU_bump = np.asarray(bump_dU, float)
@@ -361,7 +349,7 @@ def state_metrics(result, J=None, *, wheel=None, side_sign=None, twists=None) ->
 
 def design_metrics(model, *, wheel=None, side_sign=None) -> dict:
     """The geometry channels at the design position (hardpoints as given, nothing applied, no preload)."""
-    from ..solver.residual import Action
+    from ..model.equations import Action
     wheel = wheel or model.wheel
     U = np.zeros(model.n_unknowns)
     tw = carrier_twists(model, U, Action(), wheel=wheel)
@@ -383,7 +371,7 @@ def steering_axis_source(model, wheel=None) -> str:
 
 
 __all__ = ["Twist", "axle_roll_centre", "nan_metrics", "geometry_channels", "carrier_twists", "state_metrics", "design_metrics", "design_hardpoints",
-           "exact_jacobian", "steering_input", "steering_axis_source", "point_of", "AXIS_CHANNELS", "BUMP_CHANNELS", "MAX_LENGTH_mm",
+           "steering_input", "steering_axis_source", "point_of", "AXIS_CHANNELS", "BUMP_CHANNELS", "MAX_LENGTH_mm",
            "DISPLACEMENT_CHANNELS"]
 
 

@@ -42,6 +42,8 @@ by local direction, spring rods, tyre); ``geometric`` is the share of the preloa
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -51,7 +53,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..model.model import DIRECTIONS
 from ..model.rotations import matrix_from_angles
-from ..solver.residual import Action, evaluate
+from ..model.equations import Action, evaluate
 
 H = 1e-30  # complex step
 N_PER_MM_TO_KG_PER_S2 = 1.0e3  # 1 N/mm = 1000 kg/s^2 (and 1 N*mm/rad = 1000 kg*mm^2/s^2)
@@ -196,7 +198,7 @@ def has_masses(model) -> bool:
     return any(e.inertia is not None and e.inertia.total_mass_kg > 0 for e in model.entities)
 
 
-def _require_masses(model):
+def require_masses(model):
     if not has_masses(model):
         raise ConfigError(model.file, None, f"bodies.{model.wheel.carrier}.inertia",
                           "a model without masses (no body or spring rod has an inertia block)",
@@ -249,7 +251,7 @@ def generalised_stiffness(model, x, action: Action) -> np.ndarray:
     (N per mm, N*mm per rad). The exact Jacobian of f (complex step, compiled when numba is there)
     plus the ``dS/dU f`` term (zero at an exact equilibrium)."""
     from ..solver import kernel
-    from ..solver.residual import jacobian
+    from ..model.equations import jacobian
 
     jac = kernel.jacobian if kernel.AVAILABLE else jacobian
     f, J = jac(model, np.ascontiguousarray(x, dtype=float), action)
@@ -410,7 +412,7 @@ def modes(result, tyre_rate_N_per_mm: float | None = None, n_modes: int | None =
 
     t0 = time.perf_counter()
     model = result.model
-    _require_masses(model)
+    require_masses(model)
     if not result.converged:
         raise ValueError(f"modes need a converged equilibrium; this result {result.message}")
     x = result.x
@@ -502,3 +504,52 @@ def describe(mr: ModalResult, i: int) -> str:
         text += f": {meaning}"
     rest = ", ".join(f"{e2} {d2} {100 * f2:.0f} %" for e2, d2, f2 in parts[1:] if f2 >= 0.05)
     return text + (f" (with {rest})" if rest else "")
+
+
+@dataclass(frozen=True)
+class ModeMotion:
+    """The linearised motion of mode i for drawing: at time fraction t the hardpoints are
+    ``equilibrium + amplitude * sin(2 pi t) * rate`` and the wheel turns by ``amplitude * sin(2 pi t) *
+    wheel_spin`` (rad, vehicle frame) about its centre. ``rate`` (mm per unit of the mass-normalised
+    shape) comes from the complex step through the model's kinematics; ``amplitude`` makes the
+    largest hardpoint motion ``target_fraction`` of the suspension's size."""
+
+    equilibrium: dict
+    rate: dict
+    wheel_centre: np.ndarray
+    wheel_centre_rate: np.ndarray
+    wheel_rotation: np.ndarray
+    wheel_spin: np.ndarray
+    amplitude: float
+
+    def at(self, s: float):
+        """(hardpoints dict, wheel centre, wheel rotation) at ``amplitude * s`` (s in [-1, 1])."""
+        a = self.amplitude * s
+        hp = {k: v + a * self.rate[k] for k, v in self.equilibrium.items()}
+        return hp, self.wheel_centre + a * self.wheel_centre_rate, rotation_of_vector(a * self.wheel_spin) @ self.wheel_rotation
+
+
+def mode_motion(mr, i: int, target_fraction: float = 0.05) -> ModeMotion:
+    r = mr.result
+    h = 1e-30
+    rc = dataclasses.replace(r, x=r.x + 1j * h * mr.shapes[:, i], tangent=None)
+    eq = {k: np.asarray(v, float) for k, v in r.hardpoints_mm.items()}
+    rate = {k: np.asarray(v).imag / h for k, v in rc.hardpoints_mm.items()}
+    Rc = np.asarray(rc.wheel_rotation)
+    W = (Rc.imag / h) @ Rc.real.T
+    spin = np.array([W[2, 1], W[0, 2], W[1, 0]])
+    P = np.array(list(eq.values()))
+    size = float((P.max(0) - P.min(0)).max()) or 1.0
+    d = max(float(np.linalg.norm(v)) for v in rate.values())
+    return ModeMotion(eq, rate, np.asarray(r.wheel_centre_mm, float), np.asarray(rc.wheel_centre_mm).imag / h,
+                      np.asarray(r.wheel_rotation, float), spin, target_fraction * size / d if d > 0 else 0.0)
+
+
+def rotation_of_vector(w):
+    """The rotation matrix of the rotation vector ``w`` (rad; Rodrigues)."""
+    th = float(np.linalg.norm(w))
+    if th < 1e-15:
+        return np.eye(3)
+    k = w / th
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(th) * K + (1 - math.cos(th)) * (K @ K)

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..kc.gradients import linear_fit
+from .line_fit import linear_fit
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,8 @@ def motion_ratio(model, rod: str | None = None, travel_mm: float = 0.5, options=
     truncation error is of order ``travel_mm**2`` times the curvature of the spring's travel, so
     0.5 mm is small travel for any real suspension.
     """
-    from ..solver import LoadCase, solve
+    from ..solver import LoadCase
+    from .result import solve
     from ..solver.newton import DEFAULT_OPTIONS
     if not travel_mm > 0:
         raise ValueError(f"travel_mm must be positive, got {travel_mm!r}")
@@ -127,6 +128,13 @@ def motion_ratio_from_rows(rows, rod: str, window_mm: float = 20.0, centre_mm: f
         f = linear_fit(x, y)
         out.update(value=f["slope"], r2=f["r2"])
     return out
+
+
+
+
+# ------------------------------------------------------------------------------------------------
+# Fitting (pure functions of the rows)
+# ------------------------------------------------------------------------------------------------
 
 
 __all__ = ["MotionRatio", "motion_ratio", "motion_ratio_from_rows", "spring_rod_name"]

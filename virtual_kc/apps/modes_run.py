@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.modes import CARRIER_MEANING, _require_masses, modes
+from ..analysis.modes import CARRIER_MEANING, require_masses, modes
 
 STATIC_WHEEL_LOAD_N = 4709.0
 FAR_TILT_deg = 15.0  # a carrier tilted (camber or side view) beyond this from design: not the design state
@@ -48,54 +48,6 @@ class ModesOutcome:
     exit_code: int = 0
 
 
-@dataclass(frozen=True)
-class ModeMotion:
-    """The linearised motion of mode i for drawing: at time fraction t the hardpoints are
-    ``equilibrium + amplitude * sin(2 pi t) * rate`` and the wheel turns by ``amplitude * sin(2 pi t) *
-    wheel_spin`` (rad, vehicle frame) about its centre. ``rate`` (mm per unit of the mass-normalised
-    shape) comes from the complex step through the model's kinematics; ``amplitude`` makes the
-    largest hardpoint motion ``target_fraction`` of the suspension's size."""
-
-    equilibrium: dict
-    rate: dict
-    wheel_centre: np.ndarray
-    wheel_centre_rate: np.ndarray
-    wheel_rotation: np.ndarray
-    wheel_spin: np.ndarray
-    amplitude: float
-
-    def at(self, s: float):
-        """(hardpoints dict, wheel centre, wheel rotation) at ``amplitude * s`` (s in [-1, 1])."""
-        a = self.amplitude * s
-        hp = {k: v + a * self.rate[k] for k, v in self.equilibrium.items()}
-        return hp, self.wheel_centre + a * self.wheel_centre_rate, _rotvec(a * self.wheel_spin) @ self.wheel_rotation
-
-
-def _rotvec(w):
-    th = float(np.linalg.norm(w))
-    if th < 1e-15:
-        return np.eye(3)
-    k = w / th
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(th) * K + (1 - math.cos(th)) * (K @ K)
-
-
-def mode_motion(mr, i: int, target_fraction: float = 0.05) -> ModeMotion:
-    r = mr.result
-    h = 1e-30
-    rc = dataclasses.replace(r, x=r.x + 1j * h * mr.shapes[:, i], tangent=None)
-    eq = {k: np.asarray(v, float) for k, v in r.hardpoints_mm.items()}
-    rate = {k: np.asarray(v).imag / h for k, v in rc.hardpoints_mm.items()}
-    Rc = np.asarray(rc.wheel_rotation)
-    W = (Rc.imag / h) @ Rc.real.T
-    spin = np.array([W[2, 1], W[0, 2], W[1, 0]])
-    P = np.array(list(eq.values()))
-    size = float((P.max(0) - P.min(0)).max()) or 1.0
-    d = max(float(np.linalg.norm(v)) for v in rate.values())
-    return ModeMotion(eq, rate, np.asarray(r.wheel_centre_mm, float), np.asarray(rc.wheel_centre_mm).imag / h,
-                      np.asarray(r.wheel_rotation, float), spin, target_fraction * size / d if d > 0 else 0.0)
-
-
 def run_modes(model=None, sequence=None, *, step: str | None = None, every_step: bool = False, out_dir=None,
               force: bool = False, wheel_load_N: float = STATIC_WHEEL_LOAD_N, tyre_rate_N_per_mm=None,
               n_report: int = 6, rerun: bool = True, report: bool = True, runs_root="runs") -> ModesOutcome:
@@ -105,7 +57,8 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
     ValueError (an unknown step label, a step that did not converge) before writing anything.
     """
     from ..model.model import load_model
-    from ..solver import LoadCase, solve
+    from ..analysis.result import solve
+    from ..solver import LoadCase
     from ..kc.runner import iter_results, resolve_model
     from ..kc.sequence import load_sequence
 
@@ -115,11 +68,11 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
             raise ValueError("give --model (or --sequence, whose model is used)")
         mdl = model if not isinstance(model, (str, Path)) else load_model(model)
     else:
-        from ..kc.trim import resolve_design
+        from ..kc.runner import resolve_design
         mdl = resolve_model(model, seq)
         seq.check_model(mdl)
         seq = resolve_design(seq, mdl)  # base Fz_N: design -> the model's wheel load at design height
-    _require_masses(mdl)
+    require_masses(mdl)
     if (step is not None or every_step) and seq is None:
         raise ValueError("--step and --every-step need --sequence")
 
@@ -159,9 +112,9 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
                     break
     where, mr = chosen
     checks = equilibrium_checks(mr)
-    from .run import _prepare_dir, default_run_dir
+    from .run import prepare_run_dir, default_run_dir
     out = Path(out_dir) if out_dir is not None else default_run_dir(f"modes-{seq.name if seq else mdl.name}", runs_root)
-    _prepare_dir(out, force, files=MODE_FILES, dirs=())
+    prepare_run_dir(out, force, files=MODE_FILES, dirs=())
     summary = {
         "kind": "modes", "assumptions": ASSUMPTIONS,
         "model": {"name": mdl.name, "file": mdl.file, "unknowns": mdl.n_unknowns},

@@ -33,7 +33,8 @@ from pathlib import Path
 from ..signals import RunTerminated, SignalHold, hold_signals  # noqa: F401 - RunTerminated re-exported
 from ..errors import VirtualKCError
 from ..report.run_report import ReportSink
-from ..kc.rows import run_meta
+from ..analysis.validity import summary_line
+from ..kc.rows import run_meta, static_load_text
 from ..kc.runner import ON_FAILURE, iter_steps, resolve_model
 from ..kc.sequence import Sequence, load_sequence
 from ..sinks.side_process import start_side_processes
@@ -111,7 +112,7 @@ def default_run_dir(sequence_name: str, root="runs") -> Path:
     return p
 
 
-def _prepare_dir(run_dir: Path, force: bool, files=None, dirs=None) -> None:
+def prepare_run_dir(run_dir: Path, force: bool, files=None, dirs=None) -> None:
     """Create ``run_dir``; an existing non-empty one only with ``force``, which removes only the
     ``files`` and ``dirs`` a run writes (default: those of ``virtual-kc run``)."""
     files = RUN_FILES if files is None else files
@@ -133,7 +134,7 @@ def _prepare_dir(run_dir: Path, force: bool, files=None, dirs=None) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
 
 
-def _copy_text(path: Path, text: str, source: str):
+def copy_text(path: Path, text: str, source: str):
     header = f"# virtual_kc run copy of {source}\n"
     path.write_text(header + (text if text.endswith("\n") or not text else text + "\n"), encoding="utf-8")
 
@@ -147,7 +148,7 @@ def write_model_files(run_dir: Path, model) -> list:
     for name, text, origin in portable_files(model):
         path = run_dir / name
         path.parent.mkdir(parents=True, exist_ok=True)
-        _copy_text(path, text, origin)
+        copy_text(path, text, origin)
         written.append(path)
     return written
 
@@ -190,10 +191,10 @@ class Progress:
 
 def kernel_compile_note(solver_options=None) -> str | None:
     """What to say before the first step when it will compile the solver kernel (~30 s, once
-    after set-up: see :mod:`virtual_kc.solver.kernel_cache`), else None."""
+    after set-up: see :mod:`virtual_kc.apps.kernel_cache`), else None."""
     if solver_options is not None and not getattr(solver_options, "compiled", True):
         return None
-    from ..solver.kernel_cache import compile_note
+    from .kernel_cache import compile_note
 
     return compile_note()
 
@@ -212,12 +213,12 @@ def freeze_start_up_objects() -> None:
 def _remote_sink(side, factory: str, kwargs, *, with_row: bool = False, lazy: bool = False):
     """``factory(**kwargs)`` in the side process, or here if that process is gone (``with_row``,
     ``lazy``: see ``SideProcess.sink``)."""
-    from ..sinks.side_process import SideProcessError, _resolve
+    from ..sinks.side_process import SideProcessError, resolve_target
 
     try:
         return side.sink(factory, with_row=with_row, lazy=lazy, **kwargs)
     except SideProcessError:
-        return _resolve(factory)(**kwargs)
+        return resolve_target(factory)(**kwargs)
 
 
 #: ``virtual-kc run`` records its MCAP bag in the side process from this many planned steps on:
@@ -288,21 +289,22 @@ def run_sequence(sequence_path_or_obj, *, model=None, out_dir=None, force: bool 
     if on_failure not in ON_FAILURE:
         raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}")
     seq = sequence_path_or_obj if isinstance(sequence_path_or_obj, Sequence) else load_sequence(sequence_path_or_obj)
-    from ..kc.trim import apply_overrides, resolve_design
+    from ..kc.runner import resolve_design
+    from ..kc.trim import apply_overrides
     seq = apply_overrides(seq, overrides)
     mdl = resolve_model(model, seq)
     seq.check_model(mdl)
     seq = resolve_design(seq, mdl)  # Fz_N: design -> the model's wheel load at design height
     if modes:
-        from ..analysis.modes import _require_masses
-        _require_masses(mdl)
+        from ..analysis.modes import require_masses
+        require_masses(mdl)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(seq.name, runs_root)
-    _prepare_dir(run_dir, force)
+    prepare_run_dir(run_dir, force)
     write_model_files(run_dir, mdl)
     text = seq.text
     if seq.overrides:  # the copy says how the run changed it (summary.json and the report say it too)
         text = "".join(f"# run with --set {n}={v}\n" for n, v in seq.overrides) + text
-    _copy_text(run_dir / "sequence.yaml", text, seq.file)
+    copy_text(run_dir / "sequence.yaml", text, seq.file)
 
     notes = [f"model warning: {w}" for w in getattr(mdl, "load_warnings", ())]  # summary.json, the report, the CLI
     started = datetime.now().astimezone().isoformat(timespec="seconds")
@@ -436,5 +438,39 @@ def _run(*, seq, mdl, run_dir, meta, notes, mcap, rerun, rerun_address, exaggera
                       files=files, notes=notes + report.notes, meta=meta, timeline=timeline)
 
 
-__all__ = ["run_sequence", "freeze_start_up_objects", "start_side_processes", "RunOutcome", "TIMELINE", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
+
+
+def print_run_outcome(out, prefix: str = "") -> None:
+    """What ``virtual-kc run`` (and the rig, with ``prefix`` "rig: ") prints after a run."""
+    print(f"{prefix}{out.sequence} on {out.model}: {out.converged}/{out.planned} steps converged ({out.status})")
+    sl = out.summary.get("static_load") or {}
+    if sl:
+        print(f"  {static_load_text(out.summary)}")
+        if sl.get("warning"):
+            print(f"  WARNING: {sl['warning']}")
+    for key, g in sorted((out.summary.get("gradients") or {}).items()):
+        if g.get("groups"):
+            vals = ", ".join(f"{','.join(f'{b}={e[b]:g}' for b in g['by'])}: "
+                             + (f"{e['value']:.4g}" if e["value"] is not None else "-") for e in g["groups"])
+            print(f"  {key} [{g['unit']}]: {vals}")
+        else:
+            v = g.get("value")
+            r2 = g.get("r2")
+            print(f"  {key} = " + (f"{v:.4g} {g['unit']}" if v is not None else f"- ({g.get('status')})")
+                  + (f" (R2 {r2:.5f}, {g['n_points']} points)" if r2 is not None else ""))
+    near = [n for n in out.notes if "near-mechanism" in n]
+    for f in (out.summary.get("steps") or {}).get("failures", []):
+        # a failure of the first step of a model with a near-mechanism: the likely cause, named
+        hint = (f" (likely cause: {near[0][near[0].index('a near-mechanism'):]})"
+                if near and int(f["step"]) == 0 else "")
+        print(f"  FAILED step {f['step']} {f['label']}: {f['message']}{hint}")
+    for n in out.notes:
+        print(f"  note: {n}")
+    line = summary_line(out.summary)
+    if line:
+        print(f"  {line}")
+    print(f"  -> {out.run_dir}")
+
+
+__all__ = ["run_sequence", "print_run_outcome", "freeze_start_up_objects", "start_side_processes", "RunOutcome", "TIMELINE", "RunTerminated", "OutputExistsError", "make_mcap_sink", "default_run_dir",
            "Progress", "kernel_compile_note"]

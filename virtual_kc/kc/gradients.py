@@ -35,6 +35,19 @@ import math
 from dataclasses import dataclass, replace
 from types import MappingProxyType
 
+from ..analysis.line_fit import linear_fit
+from .inputs import split_input
+
+
+@dataclass(frozen=True)
+class GradientRequest:
+    """A gradient the sequence reports (see :mod:`virtual_kc.kc.gradients`)."""
+
+    name: str  # catalogue name, e.g. "lateral_steer"
+    key: str  # name in summary.json, with its unit, e.g. "lateral_steer_deg_per_kN"
+    input: str  # the swept input that drives it (its fit window is on this input)
+    window: float  # half width of the fit window around the base value of ``input``
+    by: tuple = ()  # inputs or parameters to group by (one fit per distinct value)
 
 
 @dataclass(frozen=True)
@@ -150,7 +163,6 @@ def _varied_inputs(seq) -> list:
 
 def parse_request(fld, seq):
     """One entry of ``reports:``: a gradient name, or ``{name, window, input, by}``."""
-    from .sequence import GradientRequest
     if isinstance(fld.value, str):
         name_f, opts = fld, None
     else:
@@ -165,7 +177,6 @@ def parse_request(fld, seq):
         hint = difflib.get_close_matches(name, choices + list(BY_KEY), n=1, cutoff=0.5)
         raise name_f.error(f"the unknown gradient {name!r}",
                            "one of " + ", ".join(choices) + (f" (did you mean {hint[0]!r}?)" if hint else "")) from None
-    from .sequence import split_input
     varied = _varied_inputs(seq)
     if opts is not None and opts.has("input"):
         inp_f = opts.get("input")
@@ -208,7 +219,6 @@ def resolve_all(req, seq, model) -> list:
     """Every resolved gradient of a request on ``model``: one on a single corner (:func:`resolve`);
     on an axle one per wheel (``front_left.lateral_steer_deg_per_kN``, driven by the input that
     addresses that wheel), per anti-roll bar or one for the axle, as the gradient's scope says."""
-    from .sequence import split_input
     g = CATALOGUE[req.name]
     if not model.is_axle:
         return [resolve(req, seq, model.side_sign)] if g.scope == "wheel" else []
@@ -247,7 +257,6 @@ def resolve(req, seq, side_sign: int, channel=None, regressor=None, exclude=()) 
     rs = {"+": 1.0, "-": -1.0, "side": float(side_sign)}[g.regressor_sign]
     fixed = ({} if getattr(seq, "measured", False) else
              {n: seq.base_value(n) for n in seq.inputs if n != req.input and n not in req.by and n not in exclude})
-    from .sequence import split_input
     return {
         "name": g.name, "key": req.key, "unit": g.unit, "definition": g.definition,
         "channel": channel or g.channel, "channel_sign": float(g.channel_sign),
@@ -257,24 +266,6 @@ def resolve(req, seq, side_sign: int, channel=None, regressor=None, exclude=()) 
                    "half_width": req.window, "from": centre - req.window, "to": centre + req.window},
         "fixed": fixed, "by": list(req.by),
     }
-
-
-# ------------------------------------------------------------------------------------------------
-# Fitting (pure functions of the rows)
-# ------------------------------------------------------------------------------------------------
-def linear_fit(x, y) -> dict:
-    """Least-squares line y = a + b x: slope, intercept, R² (None when y does not vary)."""
-    n = len(x)
-    xm = math.fsum(x) / n
-    ym = math.fsum(y) / n
-    sxx = math.fsum((xi - xm) ** 2 for xi in x)
-    sxy = math.fsum((xi - xm) * (yi - ym) for xi, yi in zip(x, y))
-    b = sxy / sxx
-    a = ym - b * xm
-    ss_res = math.fsum((yi - (a + b * xi)) ** 2 for xi, yi in zip(x, y))
-    ss_tot = math.fsum((yi - ym) ** 2 for yi in y)
-    r2 = None if ss_tot == 0.0 else 1.0 - ss_res / ss_tot
-    return {"slope": b, "intercept": a, "r2": r2}
 
 
 def _num(row, k):
@@ -353,5 +344,5 @@ def fit_all(specs, rows) -> dict:
     return {s["key"]: fit_one(s, rows) for s in specs}
 
 
-__all__ = ["CATALOGUE", "GradientDef", "lookup", "parse_request", "resolve", "resolve_all", "linear_fit", "fit_one", "fit_all"]
+__all__ = ["GradientRequest", "CATALOGUE", "GradientDef", "lookup", "parse_request", "resolve", "resolve_all", "linear_fit", "fit_one", "fit_all"]
 

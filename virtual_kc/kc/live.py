@@ -38,9 +38,11 @@ from typing import Iterable, Mapping, Sequence as Seq
 import numpy as np
 
 from ..errors import VirtualKCError
-from ..solver import SolverOptions, solve
-from .runner import LoadPlan, _compliance_function, compliance_of
-from .sequence import INPUTS, WHEEL_INPUT_KINDS, Sequence, _did_you_mean, input_spec, sequence_from_text
+from ..analysis.result import solve
+from ..solver import SolverOptions
+from .runner import LoadPlan, compliance_function, compliance_of
+from .inputs import INPUTS, WHEEL_INPUT_KINDS, did_you_mean, input_spec
+from .sequence import Sequence, sequence_from_text
 from .stream import EQUILIBRIUM_TOLERANCE, StepRecord, step_record
 
 COMMAND_PREFIX = "input/"
@@ -163,7 +165,7 @@ def command_inputs(names: Seq[str], values: Seq[float], allowed: Seq[str], *,
         if wheel is not None and wheel not in wheels:
             raise CommandError(f"command: input {raw!r}: found the wheel prefix {wheel!r}; expected a wheel "
                                f"of the model ({', '.join(wheels)}) or none (every wheel)"
-                               f"{_did_you_mean(wheel, wheels)}")
+                               f"{did_you_mean(wheel, wheels)}")
         name = by_si.get(si if wheel is None else f"{wheel}.{si}")
         if name is None:
             if si == "rack_m" and not rack:
@@ -173,7 +175,7 @@ def command_inputs(names: Seq[str], values: Seq[float], allowed: Seq[str], *,
             else:
                 choices = [command_name(n) for n in allowed]
                 why = (f"the unknown input {raw!r}; expected one of {', '.join(choices)}"
-                       f"{_did_you_mean(COMMAND_PREFIX + si, choices)}")
+                       f"{did_you_mean(COMMAND_PREFIX + si, choices)}")
                 raise CommandError(f"command: found {why}")
             raise CommandError(f"command: input {raw!r}: found {why}")
         if raw in seen or name in seen:
@@ -219,7 +221,7 @@ class LiveSolver:
         self.names = tuple(command_name(n) for n in self.inputs)
         self._plan = LoadPlan(self.model, self.sequence)
         self._options = self.solver_options or SolverOptions()
-        self._comp = _compliance_function() if self.compliance else None
+        self._comp = compliance_function() if self.compliance else None
         self._rack = _has_rack(self.model)
         self.last = None  # the last converged SolveResult: the next command's warm start
         self._pending = None  # (record, result) of a solve whose compliance is deferred

@@ -721,7 +721,8 @@ def _bars_ideal(model):
     nothing in series with it. ``{bar: {rate_Nm_per_deg, twist_per_roll_ideal,
     ideal_roll_stiffness_Nm_per_deg}}``; the report sets the fitted share against it."""
     try:
-        from ..solver import LoadCase, solve
+        from ..analysis.result import solve
+        from ..solver import LoadCase
         rigid = model
         for g in model.bushing_groups():
             if g != "anti_roll_bar":
@@ -751,7 +752,8 @@ def _axle_compliance(model):
     Adams/Car reports it: ``{"rows": [...], "columns": [...], "values": [[...]]}`` (mm and deg per
     N, N*mm and mm; see :mod:`virtual_kc.analysis.compliance`), or None when it cannot be computed."""
     try:
-        from ..solver import LoadCase, solve
+        from ..analysis.result import solve
+        from ..solver import LoadCase
         from ..analysis.compliance import wheel_compliance_matrix
         r = solve(model, LoadCase.zero())
         C = wheel_compliance_matrix(r, rack=True)

@@ -13,19 +13,24 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from types import MappingProxyType
 from typing import Iterator
 
 import numpy as np
 
-from ..solver import LoadCase, PointLoad, SolverOptions, solve
-from .sequence import WHEEL_INPUT_KINDS, Sequence, input_spec, load_sequence, split_input
+from ..analysis.result import solve
+from ..solver import LoadCase, PointLoad, SolverOptions
+from ..errors import ConfigError
+from .inputs import WHEEL_INPUT_KINDS, input_order, input_spec, split_input
+from .sequence import ExplicitStep, Phase, Sequence, load_sequence
+from .trim import DESIGN, DESIGN_INPUT
 from .stream import StepRecord, step_record
 
 ON_FAILURE = ("stop", "continue")
 NM_TO_NMM = 1000.0  # the one unit conversion of sequence inputs (N*m -> N*mm)
 
 
-def _compliance_function():
+def compliance_function():
     """The wheel-centre compliance of a result (every wheel's on an axle: (6 W, 6 W)), or None
     when :mod:`virtual_kc.analysis.compliance` is not there."""
     try:
@@ -176,11 +181,6 @@ def load_case(model, sequence: Sequence, inputs, load_at) -> LoadCase:
     return LoadPlan(model, sequence).load_case(inputs, load_at)
 
 
-def _resolve_design(seq, model):
-    from .trim import resolve_design as resolve
-    return resolve(seq, model)
-
-
 def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: SolverOptions | None = None,
                compliance: bool = True, modes: bool = False) -> Iterator[StepRecord]:
     """Solve ``sequence`` on ``model`` step by step, yielding a :class:`StepRecord` per step.
@@ -207,13 +207,13 @@ def iter_steps(model, sequence, *, on_failure: str = "stop", solver_options: Sol
     seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
     model = resolve_model(model, seq)
     seq.check_model(model)
-    seq = _resolve_design(seq, model)  # base Fz_N: design -> the model's wheel load at design height
+    seq = resolve_design(seq, model)  # base Fz_N: design -> the model's wheel load at design height
     options = solver_options or SolverOptions()
-    comp = _compliance_function() if compliance else None
+    comp = compliance_function() if compliance else None
     modal = None
     if modes:
-        from ..analysis.modes import _require_masses, mode_channels
-        _require_masses(model)
+        from ..analysis.modes import require_masses, mode_channels
+        require_masses(model)
         modal = mode_channels
     variants = ModelVariants(model, seq)
     plan = LoadPlan(model, seq)
@@ -229,7 +229,7 @@ def iter_results(model, sequence, *, on_failure: str = "stop", solver_options: S
     seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
     model = resolve_model(model, seq)
     seq.check_model(model)
-    seq = _resolve_design(seq, model)  # base Fz_N: design -> the model's wheel load at design height
+    seq = resolve_design(seq, model)  # base Fz_N: design -> the model's wheel load at design height
     return _results(seq.steps(), ModelVariants(model, seq), LoadPlan(model, seq), solver_options or SolverOptions(),
                     on_failure)
 
@@ -294,4 +294,55 @@ def resolve_model(model, seq: Sequence):
     return model
 
 
-__all__ = ["iter_steps", "iter_results", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "compliance_of", "ON_FAILURE"]
+
+
+def design_loads(model, seq) -> dict:
+    """``{wheel name: N}``: the wheel load each wheel's spring preloads hold at zero wheel travel
+    (the pad force with every wheel's pad at travel 0), at the base rack travel, preload factor
+    and parameters of ``seq``. A ConfigError when that step does not converge."""
+    keep = {n: seq.base_value(n) for n in seq.inputs
+            if n in seq.parameters or split_input(n)[1] in ("rack_mm", "preload_factor")}
+    base = {"wheel_travel_mm": 0.0, **keep}
+    phase = Phase("design", "", (), (ExplicitStep("design", MappingProxyType({}), None),), MappingProxyType({}),
+                  (), False, 0, 1, True, "contact_patch")
+    probe = replace(seq, base=MappingProxyType(base), phases=(phase,), inputs=tuple(base), reports=(),
+                    load_points=("contact_patch",), displacement_control=True, design=(), overrides=())
+    rec = next(iter_steps(model, probe, compliance=False), None)
+    if rec is None or not rec.converged:
+        why = rec.message if rec is not None else "no step"
+        raise ConfigError(seq.file, seq.lines.get(DESIGN_INPUT), f"{DESIGN_INPUT}: {DESIGN}",
+                          f"no equilibrium of the model {model.name!r} at zero wheel travel ({why})",
+                          "a model whose spring preloads hold the wheels at design height")
+    return {w.name: float(rec.channels[model.channel_prefix(w) + "pad_force_N"]) for w in model.wheels}
+
+
+def resolve_design(seq, model):
+    """``seq`` with ``design`` replaced by the model's design loads (:func:`design_loads`);
+    ``seq`` itself when it has none. The result remembers the loads (``Sequence.design_loads``)."""
+    if not seq.design:
+        return seq
+    loads = design_loads(model, seq)
+    vals = list(loads.values())
+    base = {k: v for k, v in seq.base.items() if k not in seq.design}
+    if max(vals) - min(vals) <= 1e-6 * max(1.0, max(abs(v) for v in vals)):
+        base[DESIGN_INPUT] = sum(vals) / len(vals)
+        inputs = seq.inputs
+    else:  # wheels of different design loads: one input per wheel
+        others = [n for n in seq.inputs if split_input(n)[1] == DESIGN_INPUT and n != DESIGN_INPUT]
+        in_phases = any(DESIGN_INPUT in ph.set or any(s.input == DESIGN_INPUT for s in ph.sweeps)
+                        or any(n == DESIGN_INPUT for n, _ in ph.for_each)
+                        or any(DESIGN_INPUT in st.inputs for st in ph.explicit) for ph in seq.phases)
+        if others or in_phases:
+            raise ConfigError(seq.file, seq.lines.get(DESIGN_INPUT), f"{DESIGN_INPUT}: {DESIGN}",
+                              "wheels of different design loads (" + ", ".join(f"{w} {v:.1f} N" for w, v in loads.items())
+                              + f") and {DESIGN_INPUT} also given per wheel or in a phase",
+                              f"{DESIGN_INPUT}: {DESIGN} only in base, or the per-wheel loads as numbers")
+        for w, v in loads.items():
+            base[f"{w}.{DESIGN_INPUT}"] = v
+        used = (set(seq.inputs) - {DESIGN_INPUT} - set(seq.parameters)) | {f"{w}.{DESIGN_INPUT}" for w in loads}
+        inputs = input_order(used) + tuple(seq.parameters)
+    return replace(seq, base=MappingProxyType(base), inputs=inputs, design=(),
+                   design_loads=MappingProxyType(loads))
+
+
+__all__ = ["iter_steps", "iter_results", "design_loads", "resolve_design", "load_case", "LoadPlan", "ModelVariants", "resolve_model", "compliance_of", "ON_FAILURE"]

@@ -25,82 +25,13 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..model.yamlio import Field, document_line, load_yaml, parse_yaml_text
+from .gradients import GradientRequest, parse_request
+from .inputs import INPUTS, WHEEL_INPUT_KINDS, InputSpec, did_you_mean as _did_you_mean, input_order as _input_order, input_spec, split_input  # noqa: F401 - re-exported
 
 DEFAULT_MODEL = "double_wishbone.yaml"
 MAX_STEPS_PER_SWEEP = 10_000
 MAX_STEPS = 100_000  # per run: a typo such as steps: 1e6 must not run for a day
 
-
-@dataclass(frozen=True)
-class InputSpec:
-    """One input a sequence may set: its kind, where it acts, its limit and its default."""
-
-    name: str
-    kind: str  # "force" | "moment" | "rack" | "travel" | "preload"
-    axis: int  # 0, 1, 2 for force and moment components, else -1
-    at: str  # "load_at" (the phase's load point) or "centre" (always the wheel centre)
-    max_abs: float
-    default: float
-    meaning: str
-
-
-def _forces():
-    out = []
-    for i, c in enumerate("xyz"):
-        out.append(InputSpec(f"F{c}_N", "force", i, "load_at", 1e6, 0.0,
-                             f"force along {c.upper()} (N) at the phase's load point (load_at, default the "
-                             "contact patch); directions fixed in the vehicle frame"))
-    for i, c in enumerate("xyz"):
-        out.append(InputSpec(f"F{c}_wc_N", "force", i, "centre", 1e6, 0.0,
-                             f"force along {c.upper()} (N) at the wheel centre"))
-    for i, c in enumerate("xyz"):
-        out.append(InputSpec(f"M{c}_Nm", "moment", i, "load_at", 1e5, 0.0,
-                             f"moment about {c.upper()} (N*m; converted to N*mm for the solver)"))
-    return out
-
-
-INPUTS = MappingProxyType({s.name: s for s in _forces() + [
-    InputSpec("rack_mm", "rack", -1, "", 500.0, 0.0, "rack travel along the model's rack axis (mm)"),
-    InputSpec("wheel_travel_mm", "travel", -1, "", 1000.0, 0.0,
-              "vertical contact-patch displacement held by a stiff wheel pad (mm, displacement control; "
-              "the pad force is the channel pad_force_N)"),
-    InputSpec("preload_factor", "preload", -1, "", 10.0, 1.0, "fraction of the spring preloads applied (1 = as designed)"),
-]})
-"""The inputs a sequence can set, by name (units in every name)."""
-
-WHEEL_INPUT_KINDS = ("force", "moment", "travel")
-"""Inputs that act on a wheel: unprefixed they act on every wheel of the model (the same value in
-the vehicle frame), ``<wheel>.<input>`` on one wheel by name (``front_left.Fy_N``) and
-``left.<input>`` / ``right.<input>`` on the wheels of that side. A wheel gets the sum of the
-unprefixed value and every prefixed one that addresses it. ``rack_mm`` and ``preload_factor``
-act on the whole model."""
-
-
-def split_input(name: str) -> tuple:
-    """``(prefix, base input)`` of an input name: ``("", "Fy_N")``, ``("front_left", "Fy_N")``."""
-    if "." in name:
-        pre, base = name.split(".", 1)
-        return pre, base
-    return "", name
-
-
-def input_spec(name: str) -> InputSpec | None:
-    """The :class:`InputSpec` of an input, prefixed (``left.Fy_N``) or not; None if it is none."""
-    pre, base = split_input(name)
-    spec = INPUTS.get(base)
-    if spec is None or (pre and (spec.kind not in WHEEL_INPUT_KINDS or not pre.isidentifier())):
-        return None
-    return spec
-
-
-def _input_order(used) -> tuple:
-    """Canonical order: the INPUTS order; each wheel-addressed input after its unprefixed one."""
-    out = []
-    for n in INPUTS:
-        if n in used:
-            out.append(n)
-        out.extend(sorted(u for u in used if "." in u and split_input(u)[1] == n))
-    return tuple(out)
 
 PARAMETER_KINDS = ("bushing_scale", "rod_rate_scale")
 LOAD_AT_NAMES = ("contact_patch", "centre")
@@ -199,17 +130,6 @@ class ParameterSpec:
 
 
 @dataclass(frozen=True)
-class GradientRequest:
-    """A gradient the sequence reports (see :mod:`virtual_kc.kc.gradients`)."""
-
-    name: str  # catalogue name, e.g. "lateral_steer"
-    key: str  # name in summary.json, with its unit, e.g. "lateral_steer_deg_per_kN"
-    input: str  # the swept input that drives it (its fit window is on this input)
-    window: float  # half width of the fit window around the base value of ``input``
-    by: tuple = ()  # inputs or parameters to group by (one fit per distinct value)
-
-
-@dataclass(frozen=True)
 class StepSpec:
     """One step to solve: the full input state and how to start it."""
 
@@ -248,7 +168,7 @@ class Sequence:
     input_paths: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
     requires: tuple = ()  # names of REQUIREMENTS the model must meet (``requires:``)
     # base inputs whose value is ``design`` (the wheel load at design height), until
-    # virtual_kc.kc.trim.resolve_design replaces them with the model's numbers (base holds NaN)
+    # virtual_kc.kc.runner.resolve_design replaces them with the model's numbers (base holds NaN)
     design: tuple = ()
     overrides: tuple = ()  # the --set overrides applied, ((name, value as given), ...)
     design_loads: object = None  # {wheel: N} once ``design`` was resolved against a model
@@ -261,7 +181,7 @@ class Sequence:
         """Every step of the run, in order, as :class:`StepSpec`."""
         if self.design:
             raise ValueError(f"{self.file}: {', '.join(self.design)}: design is a wheel load of a model: resolve it "
-                             "with virtual_kc.kc.trim.resolve_design(sequence, model) first")
+                             "with virtual_kc.kc.runner.resolve_design(sequence, model) first")
         out = []
         for ph in self.phases:
             for st in _expand_phase(self, ph, len(out)):
@@ -466,17 +386,6 @@ def sequence_from_text(text: str, file: str = "<text>") -> Sequence:
     return sequence_from_data(parse_yaml_text(text, file), file, text)
 
 
-def _did_you_mean(name, choices) -> str:
-    hint = difflib.get_close_matches(str(name), list(choices), n=1, cutoff=0.5)
-    if not hint:
-        low = {c.lower(): c for c in choices}
-        for c in choices:  # "Fy" -> "Fy_N": a missing unit suffix
-            if c.lower().startswith(str(name).lower() + "_"):
-                hint = [c]
-                break
-        if not hint and str(name).lower() in low:
-            hint = [low[str(name).lower()]]
-    return f" (did you mean {hint[0]!r}?)" if hint else ""
 
 
 def _unit_hint(name: str) -> str:
@@ -488,7 +397,7 @@ def _unit_hint(name: str) -> str:
     return ""
 
 
-def _input_value(fld: Field, name: str, params) -> float:
+def input_value(fld: Field, name: str, params) -> float:
     if name in params:
         v = fld.number(f"a positive factor for the parameter {name}", positive=True, max_abs=1e6)
         return v
@@ -521,7 +430,7 @@ def _input_mapping(fld: Field, params, what="a mapping of inputs to values") -> 
     out = {}
     for k, v in fld.items():
         name = _check_input_name(v, k, params)
-        out[name] = _input_value(v, name, params)
+        out[name] = input_value(v, name, params)
     return out
 
 
@@ -536,8 +445,8 @@ def _load_at(fld: Field):
 
 
 def _found(v):
-    from ..model.yamlio import _type_name
-    return _type_name(v)
+    from ..model.yamlio import type_name
+    return type_name(v)
 
 
 def _steps_count(fld: Field, what) -> int:
@@ -555,7 +464,7 @@ def _values_spec(fld: Field, name, params) -> tuple:
     """``[v1, v2, ...]`` or ``{from, to, steps}``: values of a for_each loop."""
     if isinstance(fld.value, list):
         items = fld.list("a non-empty list of values or {from, to, steps}", min_len=1)
-        return tuple(_input_value(it, name, params) for it in items)
+        return tuple(input_value(it, name, params) for it in items)
     sw = _sweep(fld, name, params)
     return tuple(float(x) for x in sw.values())
 
@@ -563,8 +472,8 @@ def _values_spec(fld: Field, name, params) -> tuple:
 def _sweep(fld: Field, name, params) -> Sweep:
     fld.mapping("{from: value, to: value, steps: number of points}")
     fld.check_keys(SWEEP_KEYS, SWEEP_KEYS)
-    a = _input_value(fld.get("from"), name, params)
-    b = _input_value(fld.get("to"), name, params)
+    a = input_value(fld.get("from"), name, params)
+    b = input_value(fld.get("to"), name, params)
     n = _steps_count(fld.get("steps"), "points (both ends included)")
     if n == 1 and a != b:
         raise fld.get("steps").error("1 point for a sweep from %g to %g" % (a, b),
@@ -636,7 +545,7 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
                 raise v.error(f"the text {v.value!r}", "a finite number in N, or design (the wheel load the "
                               "spring preloads hold at zero wheel travel)" + _did_you_mean(v.value, ["design"]))
             else:
-                base[n] = _input_value(v, n, params)
+                base[n] = input_value(v, n, params)
     default_load_at = _load_at(root.get("load_at")) if root.has("load_at") else "contact_patch"
 
     # phases
@@ -684,7 +593,6 @@ def sequence_from_data(data, file: str, text: str = "") -> Sequence:
     # reports (needs the phases: a gradient must be driven by a swept input)
     reports = []
     if root.has("reports"):
-        from .gradients import parse_request
         keys = {}
         for rf in root.get("reports").list("a list of gradient names or {name, window, input, by}"):
             req = parse_request(rf, seq)
@@ -827,7 +735,7 @@ def _phase(pf: Field, params, default_load_at) -> Phase:
                     la = _load_at(v)
                 else:
                     n = _check_input_name(v, k, params)
-                    vals[n] = _input_value(v, n, params)
+                    vals[n] = input_value(v, n, params)
             ex.append(ExplicitStep(lab, MappingProxyType(vals), la))
         explicit = tuple(ex)
     setv = _input_mapping(pf.get("set"), params, "a mapping of inputs held in this phase") if pf.has("set") else {}

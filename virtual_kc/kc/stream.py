@@ -9,11 +9,15 @@ from __future__ import annotations
 import math
 from array import array as _F64_ARRAY
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..solver.result import BushingState, SolveResult, SpringRodState, WheelState
 from ..analysis.validity import step_warnings
+from ..solver.result import BushingState, SpringRodState, WheelState
+
+if TYPE_CHECKING:  # the side process that unpickles StepRecords does not import the solver
+    from ..analysis.result import SolveResult
 
 
 @dataclass(frozen=True, eq=False)

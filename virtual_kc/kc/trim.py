@@ -17,7 +17,7 @@ load that the model's spring preloads hold at zero wheel travel: the pad force o
 with every wheel's travel held at 0 (displacement control), at the sequence's base rack travel,
 preload factor and parameters. It is found per wheel; on an axle whose wheels hold the same load
 (a mirrored pair) that one value is the base ``Fz_N``, otherwise each wheel gets its own
-``<wheel>.Fz_N``. :func:`resolve_design` does it against a model (``run``, the rig and
+``<wheel>.Fz_N``. :func:`virtual_kc.kc.runner.resolve_design` does it against a model (``run``, the rig and
 :func:`~virtual_kc.kc.runner.iter_steps` call it; a study resolves it on its nominal model).
 """
 from __future__ import annotations
@@ -66,7 +66,7 @@ def _error(seq, name, found, expected) -> ConfigError:
 
 
 def _value(seq, name: str, text: str, input_name: str, allow_design: bool):
-    from .sequence import _input_value
+    from .sequence import input_value
     if text == DESIGN:
         if not allow_design:
             raise _error(seq, name, f"the keyword {DESIGN!r}",
@@ -77,7 +77,7 @@ def _value(seq, name: str, text: str, input_name: str, allow_design: bool):
         v = float(text)
     except ValueError:
         v = text
-    return _input_value(Field(v, seq.file, None, f"--set {name}"), input_name, seq.parameters)
+    return input_value(Field(v, seq.file, None, f"--set {name}"), input_name, seq.parameters)
 
 
 def apply_overrides(seq, overrides):
@@ -85,7 +85,7 @@ def apply_overrides(seq, overrides):
     copy remembers them (``Sequence.overrides``) for the run's metadata and report."""
     if not overrides:
         return seq
-    from .sequence import _did_you_mean
+    from .inputs import did_you_mean as _did_you_mean
     names = settable(seq)
     base = dict(seq.base)
     design = set(seq.design)
@@ -126,57 +126,5 @@ def apply_overrides(seq, overrides):
                    overrides=tuple(seq.overrides) + tuple((n, t) for n, t in overrides))
 
 
-def design_loads(model, seq) -> dict:
-    """``{wheel name: N}``: the wheel load each wheel's spring preloads hold at zero wheel travel
-    (the pad force with every wheel's pad at travel 0), at the base rack travel, preload factor
-    and parameters of ``seq``. A ConfigError when that step does not converge."""
-    from .runner import iter_steps
-    from .sequence import ExplicitStep, Phase, split_input
-    keep = {n: seq.base_value(n) for n in seq.inputs
-            if n in seq.parameters or split_input(n)[1] in ("rack_mm", "preload_factor")}
-    base = {"wheel_travel_mm": 0.0, **keep}
-    phase = Phase("design", "", (), (ExplicitStep("design", MappingProxyType({}), None),), MappingProxyType({}),
-                  (), False, 0, 1, True, "contact_patch")
-    probe = replace(seq, base=MappingProxyType(base), phases=(phase,), inputs=tuple(base), reports=(),
-                    load_points=("contact_patch",), displacement_control=True, design=(), overrides=())
-    rec = next(iter_steps(model, probe, compliance=False), None)
-    if rec is None or not rec.converged:
-        why = rec.message if rec is not None else "no step"
-        raise ConfigError(seq.file, seq.lines.get(DESIGN_INPUT), f"{DESIGN_INPUT}: {DESIGN}",
-                          f"no equilibrium of the model {model.name!r} at zero wheel travel ({why})",
-                          "a model whose spring preloads hold the wheels at design height")
-    return {w.name: float(rec.channels[model.channel_prefix(w) + "pad_force_N"]) for w in model.wheels}
-
-
-def resolve_design(seq, model):
-    """``seq`` with ``design`` replaced by the model's design loads (:func:`design_loads`);
-    ``seq`` itself when it has none. The result remembers the loads (``Sequence.design_loads``)."""
-    if not seq.design:
-        return seq
-    from .sequence import _input_order, split_input
-    loads = design_loads(model, seq)
-    vals = list(loads.values())
-    base = {k: v for k, v in seq.base.items() if k not in seq.design}
-    if max(vals) - min(vals) <= 1e-6 * max(1.0, max(abs(v) for v in vals)):
-        base[DESIGN_INPUT] = sum(vals) / len(vals)
-        inputs = seq.inputs
-    else:  # wheels of different design loads: one input per wheel
-        others = [n for n in seq.inputs if split_input(n)[1] == DESIGN_INPUT and n != DESIGN_INPUT]
-        in_phases = any(DESIGN_INPUT in ph.set or any(s.input == DESIGN_INPUT for s in ph.sweeps)
-                        or any(n == DESIGN_INPUT for n, _ in ph.for_each)
-                        or any(DESIGN_INPUT in st.inputs for st in ph.explicit) for ph in seq.phases)
-        if others or in_phases:
-            raise ConfigError(seq.file, seq.lines.get(DESIGN_INPUT), f"{DESIGN_INPUT}: {DESIGN}",
-                              "wheels of different design loads (" + ", ".join(f"{w} {v:.1f} N" for w, v in loads.items())
-                              + f") and {DESIGN_INPUT} also given per wheel or in a phase",
-                              f"{DESIGN_INPUT}: {DESIGN} only in base, or the per-wheel loads as numbers")
-        for w, v in loads.items():
-            base[f"{w}.{DESIGN_INPUT}"] = v
-        used = (set(seq.inputs) - {DESIGN_INPUT} - set(seq.parameters)) | {f"{w}.{DESIGN_INPUT}" for w in loads}
-        inputs = _input_order(used) + tuple(seq.parameters)
-    return replace(seq, base=MappingProxyType(base), inputs=inputs, design=(),
-                   design_loads=MappingProxyType(loads))
-
-
-__all__ = ["parse_set", "settable", "apply_overrides", "design_loads", "resolve_design", "DESIGN",
+__all__ = ["parse_set", "settable", "apply_overrides", "DESIGN",
            "RIDE_HEIGHT_LIMIT_MM", "OPTION"]

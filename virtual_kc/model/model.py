@@ -26,7 +26,7 @@ from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg
 from .rotations import angles_from_matrix, matrix_from_angles_deg
 from .vehicle import parse_vehicle
 from .wheel_axes import frame_angles, spin_axis_from_angles, static_angles_deg, wheel_frame
-from .yamlio import Field, _type_name, did_you_mean, document_line, load_yaml, parse_yaml_text
+from .yamlio import Field, type_name, did_you_mean, document_line, load_yaml, parse_yaml_text
 
 GROUND = "chassis"
 METRES_LIMIT_mm = 10.0  # every hardpoint of a file within this of the origin: the file is in metres
@@ -511,7 +511,7 @@ def _name_and_description(root: Field):
     name = root.get("name").text("a model name")
     description = root.get("description", "").value or ""
     if not isinstance(description, str):
-        raise root.get("description").error(_type_name(description), "a description text")
+        raise root.get("description").error(type_name(description), "a description text")
     return name, description
 
 
@@ -1240,7 +1240,7 @@ def _check_connected(entities, bushings, root: Field):
 
 
 def _check_not_a_mechanism(model: SuspensionModel, root: Field):
-    from ..solver.residual import tangent_stiffness
+    from .equations import tangent_stiffness
     J = tangent_stiffness(model)
     try:
         if not np.all(np.isfinite(J)):
@@ -1269,7 +1269,7 @@ def _near_mechanism(model: SuspensionModel, root: Field) -> list:
     the motion it makes (the unknowns with the largest share, rotations weighted by 100 mm). The
     bundled models' softest is 32 N/mm (the paper's double wishbone, vertically: its spring); the
     paper's corner without its lower ball joint yields 0.076 N/mm (laterally: the upright rolls)."""
-    from ..solver.residual import tangent_stiffness
+    from .equations import tangent_stiffness
     out = []
     try:
         K = tangent_stiffness(model)

@@ -13,7 +13,7 @@ from typing import Any, Sequence
 import numpy as np
 
 
-def _quat_from_matrix(matrix: Any) -> tuple[float, float, float, float]:
+def quat_from_matrix(matrix: Any) -> tuple[float, float, float, float]:
     """Nearest proper rotation to a (near-orthonormal) 3x3 matrix, as a quaternion."""
     m = np.asarray(matrix, dtype=np.float64).reshape(3, 3)
     (a, b, c), (d, e, f), (g, h, i) = m.tolist()
@@ -39,7 +39,7 @@ def _quat_from_matrix(matrix: Any) -> tuple[float, float, float, float]:
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
-def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
+def quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
     """``p * q`` (apply q first, then p), as ``Rotation.__mul__``."""
     px, py, pz, pw = p
     qx, qy, qz, qw = q
@@ -48,11 +48,11 @@ def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
             pw * qw - px * qx - py * qy - pz * qz)
 
 
-def _quat_inv(q: tuple) -> tuple[float, float, float, float]:
+def quat_inv(q: tuple) -> tuple[float, float, float, float]:
     return (-q[0], -q[1], -q[2], q[3])
 
 
-def _quat_as_rotvec(q: tuple) -> tuple[float, float, float]:
+def quat_as_rotvec(q: tuple) -> tuple[float, float, float]:
     x, y, z, w = q
     if w < 0 or (w == 0 and (x < 0 or (x == 0 and (y < 0 or (y == 0 and z < 0))))):
         x, y, z, w = -x, -y, -z, -w
@@ -65,7 +65,7 @@ def _quat_as_rotvec(q: tuple) -> tuple[float, float, float]:
     return (scale * x, scale * y, scale * z)
 
 
-def _quat_from_rotvec(v: Sequence[float]) -> tuple[float, float, float, float]:
+def quat_from_rotvec(v: Sequence[float]) -> tuple[float, float, float, float]:
     x, y, z = v
     angle = math.sqrt(x * x + y * y + z * z)
     if angle <= 1e-3:
@@ -76,7 +76,7 @@ def _quat_from_rotvec(v: Sequence[float]) -> tuple[float, float, float, float]:
     return (x * scale, y * scale, z * scale, math.cos(angle / 2.0))
 
 
-def _quat_matrix(q: tuple) -> np.ndarray:
+def quat_matrix(q: tuple) -> np.ndarray:
     x, y, z, w = q
     x2, y2, z2, w2 = x * x, y * y, z * z, w * w
     xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w

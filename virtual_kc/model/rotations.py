@@ -12,6 +12,14 @@ from __future__ import annotations
 import numpy as np
 
 
+def cross3(a, b) -> np.ndarray:
+    """a x b of two 3-vectors: np.cross's arithmetic (the same values), without its overhead for
+    one pair (np.cross costs ten times more)."""
+    a1, a2, a3 = a
+    b1, b2, b3 = b
+    return np.array([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1])
+
+
 def matrix_from_angles(ang):
     """Rotation matrices (..., 3, 3) from angles (..., 3) = (about x, about y, about z), radians."""
     a, b, c = ang[..., 0], ang[..., 1], ang[..., 2]

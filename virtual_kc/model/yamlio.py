@@ -387,7 +387,7 @@ def load_yaml(path) -> tuple[Any, str]:
     return parse_yaml_text(text, str(path)), text
 
 
-def _type_name(v) -> str:
+def type_name(v) -> str:
     if v is None:
         return "nothing (null)"
     if isinstance(v, bool):
@@ -442,7 +442,7 @@ class Field:
 
     def mapping(self, expected="a mapping") -> "Field":
         if not isinstance(self.value, dict):
-            raise self.error(_type_name(self.value), expected)
+            raise self.error(type_name(self.value), expected)
         return self
 
     def has(self, key) -> bool:
@@ -467,7 +467,7 @@ class Field:
 
     def list(self, expected="a list", min_len=0) -> list["Field"]:
         if not isinstance(self.value, list):
-            raise self.error(_type_name(self.value), expected)
+            raise self.error(type_name(self.value), expected)
         if len(self.value) < min_len:
             raise self.error(f"a list of {len(self.value)} items", expected)
         lines = getattr(self.value, "item_lines", [])
@@ -495,7 +495,7 @@ class Field:
                max_abs=None, integer=False) -> float:
         v = self.value
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise self.error(_type_name(v), expected)
+            raise self.error(type_name(v), expected)
         try:
             finite = math.isfinite(v)
         except OverflowError:  # an integer with hundreds of digits
@@ -503,7 +503,7 @@ class Field:
         if not finite:
             raise self.error(f"the non-finite number {v!r}", expected)
         if integer and (not isinstance(v, int)):
-            raise self.error(_type_name(v), expected)
+            raise self.error(type_name(v), expected)
         if positive and not v > 0:
             raise self.error(f"the number {v!r}", expected)
         if nonnegative and v < 0:
@@ -515,7 +515,7 @@ class Field:
     def integer(self, expected="a whole number", *, minimum=None) -> int:
         v = self.value
         if isinstance(v, bool) or not isinstance(v, int):
-            raise self.error(_type_name(v), expected)
+            raise self.error(type_name(v), expected)
         if minimum is not None and v < minimum:
             raise self.error(f"the number {v!r}", expected)
         return int(v)
@@ -523,7 +523,7 @@ class Field:
     def text(self, expected="a text", choices=None) -> str:
         v = self.value
         if not isinstance(v, str) or not v.strip():
-            raise self.error(_type_name(v), expected)
+            raise self.error(type_name(v), expected)
         if choices is not None and v not in choices:
             hint = difflib.get_close_matches(v, list(choices), n=1)
             exp = f"one of {', '.join(choices)}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
@@ -532,7 +532,7 @@ class Field:
 
     def boolean(self, expected="true or false") -> bool:
         if not isinstance(self.value, bool):
-            raise self.error(_type_name(self.value), expected)
+            raise self.error(type_name(self.value), expected)
         return self.value
 
     def vector(self, n=3, expected=None, max_abs=None) -> tuple[float, ...]:

@@ -8,15 +8,14 @@ import io
 
 import numpy as np
 
-from ..analysis.modes import CARRIER_MEANING
-from .run_report import _CSS, DPI, FIT_COLOUR, _mpl, _num, geometry_scene, render_geometry_png
+from ..analysis.modes import CARRIER_MEANING, mode_motion
+from .run_report import REPORT_CSS, DPI, FIT_COLOUR, figure_classes, html_number, geometry_scene, render_geometry_png
 from ..kc.rows import write_text_parts
 
 
 def mode_scene(mr, i: int) -> dict:
     """A :func:`geometry_scene` of mode i: the equilibrium (grey) and the linearised shape at plus
-    (red) and minus (blue) the amplitude of :func:`~virtual_kc.apps.modes_run.mode_motion`."""
-    from ..apps.modes_run import mode_motion
+    (red) and minus (blue) the amplitude of :func:`~virtual_kc.analysis.modes.mode_motion`."""
 
     scene = geometry_scene(mr.model, None)
     mo = mode_motion(mr, i)
@@ -49,7 +48,7 @@ def _swept_input(track):
 def tracking_png(track, n_lowest: int = 6) -> bytes:
     """Frequencies against the swept input: per direction of the wheel carrier the mode with the most
     kinetic energy in it (coloured), and the n lowest frequencies (grey), loading and unloading."""
-    Figure, Canvas = _mpl()
+    Figure, Canvas = figure_classes()
     fig = Figure(figsize=(10, 5.5), dpi=DPI)
     Canvas(fig)
     ax = fig.subplots()
@@ -81,7 +80,7 @@ def _parts(mr, summary, n_report, track, sequence):
     model = mr.model
     eq = summary["equilibrium"]
     yield (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>virtual_kc modes: {html.escape(model.name)}"
-           f"</title><style>{_CSS}</style></head><body>")
+           f"</title><style>{REPORT_CSS}</style></head><body>")
     yield f"<h1>virtual_kc modes: {html.escape(model.name)}</h1>"
     where = html.escape(eq["label"]) + (f" of sequence {html.escape(sequence.name)}" if sequence is not None else "")
     inputs = ", ".join(f"{html.escape(k)} = {v:g}" for k, v in eq["inputs"].items() if v)
@@ -103,7 +102,7 @@ def _parts(mr, summary, n_report, track, sequence):
         se = np.argsort(-mr.strain[i])[:3]
         st = ", ".join(f"{html.escape(mr.strain_labels[j])} {100 * mr.strain[i, j]:.0f} %" for j in se
                        if mr.strain[i, j] >= 0.01)
-        yield (f"<tr><td>{i + 1}</td><td>{_num(float(mr.frequencies_Hz[i]), 5)}</td>"
+        yield (f"<tr><td>{i + 1}</td><td>{html_number(float(mr.frequencies_Hz[i]), 5)}</td>"
                f"<td>{html.escape(mr.descriptions[i])}</td><td>{st}</td><td>{100 * mr.geometric[i]:.1f} %</td></tr>")
     yield "</table>"
     if track:

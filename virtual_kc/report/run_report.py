@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..sinks.side_process import SideProcessError
-from ..analysis.geometry import design_hardpoints, links
+from ..analysis.geometry import design_hardpoints, links, wheel_circle
 from ..kc.rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
@@ -54,7 +54,7 @@ WHEEL_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:brown")  # an axle'
 MAX_MARKERS = 40  # per line: a 10,000-step sweep keeps a readable line, not a wall of markers
 
 
-def _mpl():
+def figure_classes():
     """(Figure, FigureCanvasAgg), imported on first use: only a run that plots pays for matplotlib."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -239,7 +239,7 @@ class _Canvas:
     """One matplotlib figure reused for every plot of a run (cleared between plots)."""
 
     def __init__(self):
-        Figure, Canvas = _mpl()
+        Figure, Canvas = figure_classes()
         from matplotlib.ticker import MaxNLocator
         self.locator = MaxNLocator
         self.fig = Figure(dpi=DPI)
@@ -645,14 +645,6 @@ def _gradient_panels(cv, data, specs, gradients, plot_dir):
     return cv.save(plot_dir / "gradients.png")
 
 
-# ------------------------------------------------------------------------------------------------
-# The geometry drawing
-# ------------------------------------------------------------------------------------------------
-def _wheel_circle(centre, R, radius, n=48):
-    t = np.linspace(0, 2 * np.pi, n)
-    return np.array(centre)[None, :] + radius * (np.cos(t)[:, None] * R[:, 0][None, :] + np.sin(t)[:, None] * R[:, 2][None, :])
-
-
 def _scaled_rotation(R, f):
     """The rotation R with its angle multiplied by f (same axis): magnified deflection of a rotation."""
     R = np.asarray(R, float)
@@ -754,7 +746,7 @@ def geometry_scene(model, step=None, exaggerate=None) -> dict:
 
 def render_geometry_png(scene: dict, title="") -> bytes:
     """The PNG of a :func:`geometry_scene` (matplotlib, Agg)."""
-    Figure, Canvas = _mpl()
+    Figure, Canvas = figure_classes()
     from matplotlib.ticker import MaxNLocator
     f, design, lk, shapes, chassis, load, side = (scene[k] for k in (
         "exaggerate", "design", "links", "shapes", "chassis", "load", "side"))
@@ -783,7 +775,7 @@ def render_geometry_png(scene: dict, title="") -> bytes:
                 ax.plot(q[:, 0], q[:, 1], color=col, lw=lw, label=name, solid_capstyle="round")
             wheels = scene.get("wheels") or ()
             for Rw, cw in (wheels[k] if k < len(wheels) else [(R, c)]):  # an axle: every wheel (of the shapes it has)
-                circ = proj(np.vstack([_wheel_circle(cw, Rw, radius_mm), np.full((1, 3), np.nan), cw[None, :]]))
+                circ = proj(np.vstack([wheel_circle(cw, Rw, radius_mm), np.full((1, 3), np.nan), cw[None, :]]))
                 ax.plot(circ[:-2, 0], circ[:-2, 1], color=col, lw=0.9, ls=":")
                 ax.plot(circ[-1:, 0], circ[-1:, 1], "+", color=col, ms=7)
         if len(chassis):
@@ -833,13 +825,13 @@ def render_geometry_png(scene: dict, title="") -> bytes:
 # ------------------------------------------------------------------------------------------------
 # HTML
 # ------------------------------------------------------------------------------------------------
-_CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1200px;color:#222}
+REPORT_CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1200px;color:#222}
 table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}
 th{background:#eee}pre{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}
 img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}.bad{color:#b00;font-weight:bold}.ok{color:#070}"""
 
 
-def _num(v, p=6):
+def html_number(v, p=6):
     if v is None:
         return "&ndash;"
     if isinstance(v, float):
@@ -860,8 +852,8 @@ def _gradient_table(summary) -> str:
         entries = e.get("groups") or [e]
         for sub in entries:
             grp = ", ".join(f"{b}={sub[b]:g}" for b in e.get("by", [])) or ""
-            rows.append(f"<tr><td>{html.escape(key)}</td><td>{html.escape(grp)}</td><td>{_num(sub.get('value'))}</td>"
-                        f"<td>{html.escape(e['unit'])}</td><td>{_num(sub.get('r2'), 6)}</td>"
+            rows.append(f"<tr><td>{html.escape(key)}</td><td>{html.escape(grp)}</td><td>{html_number(sub.get('value'))}</td>"
+                        f"<td>{html.escape(e['unit'])}</td><td>{html_number(sub.get('r2'), 6)}</td>"
                         f"<td>{sub.get('n_points', '')}</td><td>{html.escape(win)}</td>"
                         f"<td>{html.escape(e['definition'])}</td></tr>")
     return "<table>" + "".join(rows) + "</table>"
@@ -873,7 +865,7 @@ def _design_geometry_table(summary) -> str:
     if not g:
         return ""
     inf = g.get("infinite") or {}
-    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{(('&minus;' if inf[k] == '-' else '') + '∞') if k in inf else _num(v, 6)}"
+    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{(('&minus;' if inf[k] == '-' else '') + '∞') if k in inf else html_number(v, 6)}"
                    "</td></tr>" for k, v in g["values"].items())
     spin = (f"spin axis: {html.escape(g['spin_axis'])} (docs/model_format.md); " if g.get("spin_axis") else "")
     return (f"<h2>Geometry at the design position</h2><p>steering axis: {html.escape(g['steering_axis'])}; "
@@ -898,8 +890,8 @@ def _axle_tables(summary) -> str:
         for bar, d in ideal.items():
             eff = (g.get(f"{bar}.bar_roll_stiffness_Nm_per_deg") or {}).get("value")
             ratio = eff / d["ideal_roll_stiffness_Nm_per_deg"] if eff is not None and d["ideal_roll_stiffness_Nm_per_deg"] else None
-            out.append(f"<tr><td>{html.escape(bar)}</td><td>{_num(d['rate_Nm_per_deg'], 4)}</td>"
-                       f"<td>{_num(d['ideal_roll_stiffness_Nm_per_deg'], 5)}</td><td>{_num(eff, 5)}</td>"
+            out.append(f"<tr><td>{html.escape(bar)}</td><td>{html_number(d['rate_Nm_per_deg'], 4)}</td>"
+                       f"<td>{html_number(d['ideal_roll_stiffness_Nm_per_deg'], 5)}</td><td>{html_number(eff, 5)}</td>"
                        f"<td>{'&ndash;' if ratio is None else f'{100 * ratio:.1f} %'}</td></tr>")
         out.append("</table><p>The bushings, pivots and joints act in series with the bar: at the wheels it gives "
                    "the effective share, less than the ideal one.</p>")
@@ -911,9 +903,9 @@ def _axle_tables(summary) -> str:
                    "<th>toe error (deg)</th></tr>")
         for t in ack["turns"]:
             pct = t.get("ackermann_pct")
-            out.append(f"<tr><td>{t['rack_mm']:g}</td><td>{t['turn']}</td><td>{_num(t.get('inner_deg'), 5)}</td>"
-                       f"<td>{_num(t.get('outer_deg'), 5)}</td><td>{_num(t.get('ideal_inner_deg'), 5)}</td>"
-                       f"<td>{'&ndash;' if pct is None else f'{pct:.1f} %'}</td><td>{_num(t.get('toe_error_deg'), 4)}</td></tr>")
+            out.append(f"<tr><td>{t['rack_mm']:g}</td><td>{t['turn']}</td><td>{html_number(t.get('inner_deg'), 5)}</td>"
+                       f"<td>{html_number(t.get('outer_deg'), 5)}</td><td>{html_number(t.get('ideal_inner_deg'), 5)}</td>"
+                       f"<td>{'&ndash;' if pct is None else f'{pct:.1f} %'}</td><td>{html_number(t.get('toe_error_deg'), 4)}</td></tr>")
         out.append("</table>")
     C = mod.get("axle_compliance_design")
     if C:
@@ -955,7 +947,7 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
     ok = st.get("all_converged")
     seq = s.get("sequence") or {}
     yield (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>virtual_kc: {html.escape(seq.get('name', ''))}"
-           f"</title><style>{_CSS}</style></head><body>")
+           f"</title><style>{REPORT_CSS}</style></head><body>")
     yield f"<h1>virtual_kc run: {html.escape(seq.get('name', ''))}</h1>"
     yield f"<p>{html.escape(seq.get('description', ''))}</p>"
     yield _design_geometry_table(s)
@@ -970,12 +962,12 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
            f"({'met' if s.get('expectation_met') else 'NOT met'})</td></tr>"
            f"<tr><th>started</th><td>{html.escape(str(run.get('started')))}</td></tr>"
            + _trim_rows(s) +
-           f"<tr><th>solver</th><td>total {_num((s.get('solver') or {}).get('total_solve_ms'), 4)} ms, "
-           f"max {_num((s.get('solver') or {}).get('max_iterations'))} iterations per step</td></tr></table>")
+           f"<tr><th>solver</th><td>total {html_number((s.get('solver') or {}).get('total_solve_ms'), 4)} ms, "
+           f"max {html_number((s.get('solver') or {}).get('max_iterations'))} iterations per step</td></tr></table>")
     if st.get("failures"):
         yield "<h2>Failed steps</h2><table><tr><th>step</th><th>label</th><th>load fraction</th><th>message</th></tr>"
         for f in st["failures"]:
-            yield (f"<tr><td>{f['step']}</td><td>{html.escape(f['label'])}</td><td>{_num(f.get('load_fraction'))}"
+            yield (f"<tr><td>{f['step']}</td><td>{html.escape(f['label'])}</td><td>{html_number(f.get('load_fraction'))}"
                    f"</td><td>{html.escape(f['message'])}</td></tr>")
         yield "</table>"
     warn = s.get("warnings") or {}
@@ -1013,8 +1005,8 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
            "<th>residual N*mm</th><th>ms</th></tr>")
     for p in per:
         yield (f"<tr><td>{p['step']}</td><td>{html.escape(p['label'])}</td><td>{p['converged']}</td>"
-               f"<td>{p['iterations']}</td><td>{p['substeps']}</td><td>{_num(p['residual_N'], 3)}</td>"
-               f"<td>{_num(p['residual_Nmm'], 3)}</td><td>{_num(p['solve_ms'], 4)}</td></tr>")
+               f"<td>{p['iterations']}</td><td>{p['substeps']}</td><td>{html_number(p['residual_N'], 3)}</td>"
+               f"<td>{html_number(p['residual_Nmm'], 3)}</td><td>{html_number(p['solve_ms'], 4)}</td></tr>")
     yield "</table></details>"
     allnotes = list(s.get("notes") or []) + list(notes)
     if allnotes:
@@ -1082,7 +1074,7 @@ def _result_or_here(call, function, *args, **kwargs):
 def warm_up() -> None:
     """Import matplotlib and draw a small text figure: in a side process started at the beginning
     of a run, it pays matplotlib's import and font loading while the run solves."""
-    Figure, Canvas = _mpl()
+    Figure, Canvas = figure_classes()
     fig = Figure(figsize=(1, 1), dpi=DPI)
     Canvas(fig)
     ax = fig.subplots()

@@ -288,19 +288,19 @@ def _start_recorder():
 def run_live(node, s: dict) -> int:
     """Serve commands until SIGINT/SIGTERM (KeyboardInterrupt / RunTerminated propagate to the
     rig's ``main``, which exits 130 / 143 once everything here is closed)."""
-    from virtual_kc.apps.run import _copy_text, _prepare_dir, default_run_dir, write_model_files
+    from virtual_kc.apps.run import copy_text, prepare_run_dir, default_run_dir, write_model_files
     from virtual_kc.model.model import load_model
     from virtual_kc.kc.sequence import DEFAULT_MODEL
 
     log = node.get_logger()
     model = load_model(s["model"] or DEFAULT_MODEL)
     run_dir = Path(s["out"]) if s["out"] else default_run_dir("live")
-    _prepare_dir(run_dir, s["force"])
+    prepare_run_dir(run_dir, s["force"])
     rig = LiveRig(node, model=model, run_dir=run_dir, wheel_pad=s.get("wheel_pad", False),
                   geometry_rate_hz=s.get("geometry_rate", DEFAULT_GEOMETRY_RATE_HZ),
                   mcap=not s["no_mcap"])
     write_model_files(run_dir, model)
-    _copy_text(run_dir / "sequence.yaml", rig.solver.sequence.text, "the live session's inputs")
+    copy_text(run_dir / "sequence.yaml", rig.solver.sequence.text, "the live session's inputs")
     rig.warm_up()
     rig.open()
     topic = rig.context.topic("command")

@@ -452,7 +452,8 @@ def run_rig(node, s: dict, *, joined: float | None = None,
                                                use_context)
     from virtual_kc.sinks.ros_sink import RosPublisherSink
 
-    from virtual_kc.kc.trim import apply_overrides, parse_set, resolve_design
+    from virtual_kc.kc.runner import resolve_design
+    from virtual_kc.kc.trim import apply_overrides, parse_set
 
     log = node.get_logger()
     sequence = apply_overrides(load_sequence(s["sequence"]), parse_set((s.get("set") or "").split(), "set"))
@@ -499,8 +500,8 @@ def run_rig(node, s: dict, *, joined: float | None = None,
               f"run folder {outcome.run_dir}", flush=True)
         # then what `virtual-kc run` prints: the static load, the gradients, failures, notes, the
         # validity line and the run folder
-        from virtual_kc.cli import _print_outcome
-        _print_outcome(outcome, prefix=f"{PROG}: ")
+        from virtual_kc.apps.run import print_run_outcome
+        print_run_outcome(outcome, prefix=f"{PROG}: ")
         sys.stdout.flush()
         # The publishers outlive run_sequence (keep_publishers): a subscriber that matched while
         # the run folder was being written still gets the transient-local history; wait for it.

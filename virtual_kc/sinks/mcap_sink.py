@@ -38,7 +38,7 @@ from virtual_kc.sinks.mcap_ros2 import Ros2McapWriter
 from virtual_kc.sinks.ros_messages import (
     SETUP_TOPIC, PublishContext, StepClock, current_context, hold_signals, layout_of_model,
     setup_message, setup_text,
-    topic_specs, _file_of, _model_files_of, _text_of,
+    topic_specs, file_of, model_files_of, text_of,
 )
 
 __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME", "McapSink",
@@ -115,9 +115,9 @@ def recording_subject(model: Any, sequence: Any = None) -> dict:
     sequence's text, file, name, solver settings and step count; the ``setup`` text. An
     :class:`McapSink` built from it (``subject=``) writes the same file as one given the model
     and the sequence: ``virtual-kc run`` builds its recorder in the side process this way."""
-    return {"model_files": _model_files_of(model), "model_file": _file_of(model),
+    return {"model_files": model_files_of(model), "model_file": file_of(model),
             "model_name": str(getattr(model, "name", "")), "layout": layout_of_model(model),
-            "sequence_text": _text_of(sequence) or "", "sequence_file": _file_of(sequence),
+            "sequence_text": text_of(sequence) or "", "sequence_file": file_of(sequence),
             "sequence_name": str(getattr(sequence, "name", "") or ""),
             "solver_settings": _solver_settings(sequence), "n_steps": _n_steps(sequence),
             "setup": setup_text(model, sequence)}

@@ -3,7 +3,7 @@
 One sequence timeline per mode, ``mode_1``, ``mode_2``, ...: on timeline ``mode_<n>`` the frames
 0..F-1 are one period of the linearised motion ``x_eq + a sin(2 pi k / F) phi_n`` (small vibrations;
 ``a`` makes the largest hardpoint motion 5 % of the suspension's size,
-:func:`virtual_kc.apps.modes_run.mode_motion`). Pick the timeline in the viewer to see that mode.
+:func:`virtual_kc.analysis.modes.mode_motion`). Pick the timeline in the viewer to see that mode.
 
 ``suspension/equilibrium/...`` (static, grey): links, hardpoints and wheel at the equilibrium.
 ``suspension/mode/links``, ``.../hardpoints``, ``.../wheel``: the moving shape (the same entities on
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from ..analysis.geometry import links
-from ..report.run_report import _wheel_circle
+from ..analysis.geometry import links, wheel_circle
+from ..analysis.modes import mode_motion
 
 _MM = 1e-3
 _GREY = (150, 150, 150, 110)
@@ -31,14 +31,12 @@ FRAMES = 32
 def _shapes(model, hp, centre, R, lk):
     strips = [[np.asarray(hp[k], float) * _MM for k in keys if k in hp] for _, keys in lk]
     pts = np.array([np.asarray(v, float) for v in hp.values()]) * _MM
-    wheel = _wheel_circle(np.asarray(centre, float), np.asarray(R, float), model.wheel.radius_mm) * _MM
+    wheel = wheel_circle(np.asarray(centre, float), np.asarray(R, float), model.wheel.radius_mm) * _MM
     return strips, pts, wheel
 
 
 def write_modes_rrd(path, mr, n_modes: int = 6, frames: int = FRAMES) -> Path:
     """Write ``path`` (a .rrd) with the first ``n_modes`` modes of ``mr`` animated; returns the path."""
-    from ..apps.modes_run import mode_motion
-
     path = Path(path)
     model = mr.model
     lk = links(model)

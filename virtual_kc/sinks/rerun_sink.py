@@ -92,15 +92,15 @@ _TRUE = (255, 215, 0, 255)
 _SOLVER_SCALARS = ("residual_N", "residual_Nmm", "iterations", "substeps", "solve_ms")
 
 from ..model.quaternions import (  # noqa: F401
-    _quat_as_rotvec, _quat_from_matrix, _quat_from_rotvec, _quat_inv, _quat_matrix, _quat_mul)
+    quat_as_rotvec, quat_from_matrix, quat_from_rotvec, quat_inv, quat_matrix, quat_mul)
 
 # The cylinder archetype's axis is its local +Z; the wheel's spin axis is the wheel frame's Y axis
 # (StepRecord.wheel_rotation: the declared spin axis, else the carrier's Y axis).
 # This maps local +Z onto local +Y (rotation of -90 deg about X).
-_Z_TO_Y = _quat_from_rotvec((-math.pi / 2.0, 0.0, 0.0))
+_Z_TO_Y = quat_from_rotvec((-math.pi / 2.0, 0.0, 0.0))
 
 
-from ..analysis.geometry import DesignGeometry, _vec3  # noqa: E402,F401 - re-exported (rerun-free module)
+from ..analysis.geometry import DesignGeometry, vec3  # noqa: E402,F401 - re-exported (rerun-free module)
 
 
 def _exact_column(points_m: np.ndarray) -> pa.Array:
@@ -315,10 +315,10 @@ class RerunSink:
         self._wheel_c0 = self._design_m[design.wheel_centre_key]
         # every wheel's design centre (an axle's other wheels after the first)
         self._wheel_c0s = [self._wheel_c0] + [self._design_m[k] for k in design.other_wheel_centre_keys]
-        self._wheel_q0 = _quat_from_matrix(
+        self._wheel_q0 = quat_from_matrix(
             np.eye(3) if design.wheel_rotation_design is None else design.wheel_rotation_design
         )
-        self._wheel_q0_inv = _quat_inv(self._wheel_q0)
+        self._wheel_q0_inv = quat_inv(self._wheel_q0)
         # Per-step rows, buffered until sent (one send_columns per entity per batch).
         self._rows: dict[str, _Rows | _ScalarRows] = {}
         self._pending = 0
@@ -467,7 +467,7 @@ class RerunSink:
         self._init_rows()
 
     def _wheel(self, centres_m: list, q: tuple, colour: tuple[int, ...]) -> rr.Cylinders3D:
-        q = _quat_mul(q, _Z_TO_Y)  # scalar-last (x, y, z, w), as rr.Quaternion
+        q = quat_mul(q, _Z_TO_Y)  # scalar-last (x, y, z, w), as rr.Quaternion
         return rr.Cylinders3D(**self._wheel_const(colour), centers=list(centres_m),
                               quaternions=[rr.Quaternion(xyzw=q)] * len(centres_m))
 
@@ -620,12 +620,12 @@ class RerunSink:
         centres, quats, trues = [], [], []
         for c0, (centre_mm, rotation) in zip(self._wheel_c0s, poses):
             c_true = np.asarray(centre_mm, dtype=np.float64).reshape(3) * _MM
-            q_true = _quat_from_matrix(rotation)
-            delta = _quat_as_rotvec(_quat_mul(q_true, self._wheel_q0_inv))
-            q_draw = _quat_mul(_quat_from_rotvec((N * delta[0], N * delta[1], N * delta[2])),
+            q_true = quat_from_matrix(rotation)
+            delta = quat_as_rotvec(quat_mul(q_true, self._wheel_q0_inv))
+            q_draw = quat_mul(quat_from_rotvec((N * delta[0], N * delta[1], N * delta[2])),
                                self._wheel_q0)
             centres.append(self._magnify(c0, c_true))
-            quats.append(_quat_mul(q_draw, _Z_TO_Y))
+            quats.append(quat_mul(q_draw, _Z_TO_Y))
             trues.append(c_true)
             if len(trues) == 1:  # the load point is carried with the first wheel (the loaded one)
                 first = (centres[0], q_draw, q_true, c_true)
@@ -667,7 +667,7 @@ class RerunSink:
         p_load = np.asarray(step.load_point_mm, dtype=np.float64).reshape(3) * _MM
         f_load = np.asarray(step.load_force_N, dtype=np.float64).reshape(3)
         c_draw, q_draw, q_true, c_true = first
-        p_load_draw = c_draw + _quat_matrix(q_draw) @ (_quat_matrix(q_true).T @ (p_load - c_true))
+        p_load_draw = c_draw + quat_matrix(q_draw) @ (quat_matrix(q_true).T @ (p_load - c_true))
         rows.append((f"{ROOT}/deformed/load", {
             "origins": p_load_draw[None, :], "vectors": (f_load * self.force_scale_m_per_N)[None, :],
             "labels": [f"load: {math.sqrt(float(f_load @ f_load)):.0f} N"]}))

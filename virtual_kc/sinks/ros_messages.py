@@ -79,7 +79,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 import numpy as np
 
 from virtual_kc.analysis.validity import SEPARATOR as WARNING_SEPARATOR, STATUS_MARK
-from virtual_kc.model.quaternions import _quat_from_matrix, _quat_mul
+from virtual_kc.model.quaternions import quat_from_matrix, quat_mul
 from virtual_kc.signals import hold_signals  # noqa: F401 - re-exported for the sinks
 from virtual_kc.sinks.mcap_ros2 import QosSpec
 
@@ -499,7 +499,7 @@ def _header(stamp, frame_id):
 
 
 def _quat_xyzw(matrix: Any) -> np.ndarray:
-    return np.array(_quat_from_matrix(matrix))
+    return np.array(quat_from_matrix(matrix))
 
 
 # The wheel marker: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin
@@ -649,12 +649,12 @@ _QUAT: tuple = (None, None)  # (matrix, its quaternion): the wheel's, asked by i
 
 
 def _quat_of(matrix: Any) -> tuple:
-    """``_quat_from_matrix(matrix)``, remembered for the last matrix object (a step's wheel
+    """``quat_from_matrix(matrix)``, remembered for the last matrix object (a step's wheel
     rotation is turned into a quaternion once, not once per topic)."""
     global _QUAT
     last, q = _QUAT
     if last is not matrix:
-        q = _quat_from_matrix(matrix)
+        q = quat_from_matrix(matrix)
         _QUAT = (matrix, q)
     return q
 
@@ -676,7 +676,7 @@ def _geometry_parts(step: Any, rod_names: Sequence[str], bushing_names: Sequence
                 for b in bushing_names if b in step.bushings]
     # The wheel: a cylinder (axis = local Z) turned onto the carrier's Y axis (the spin axis).
     def wheel_pose_of(centre_mm, rotation):
-        return np.asarray(centre_mm, dtype=float) * _MM, _quat_mul(_quat_of(rotation), _Z_TO_Y)
+        return np.asarray(centre_mm, dtype=float) * _MM, quat_mul(_quat_of(rotation), _Z_TO_Y)
     wheel_pose = wheel_pose_of(step.wheel_centre_mm, step.wheel_rotation)
     p_load = np.asarray(step.load_point_mm, dtype=float) * _MM
     f_load = np.asarray(step.load_force_N, dtype=float)
@@ -917,7 +917,7 @@ def command_status_message(*, stamp, message: str, values: Iterable[tuple[str, A
 # setup
 # ------------------------------------------------------------------------------------------------
 
-def _text_of(obj: Any) -> str | None:
+def text_of(obj: Any) -> str | None:
     """The YAML text of a model or sequence object (or of a path / str given as such)."""
     if obj is None:
         return None
@@ -934,17 +934,17 @@ def _text_of(obj: Any) -> str | None:
     return None
 
 
-def _model_files_of(model: Any) -> dict:
+def model_files_of(model: Any) -> dict:
     """``{name: text}`` of a model: ``model.yaml`` and, for an axle, its corner files
     (``corners/<file>``, which that ``model.yaml`` points to; virtual_kc.model.sources), so that a
     recording alone makes the model again; ``model.yaml`` alone for anything else."""
     portable = getattr(model, "portable_sources", None)
     if callable(portable):
         return dict(portable())
-    return {"model.yaml": _text_of(model) or ""}
+    return {"model.yaml": text_of(model) or ""}
 
 
-def _file_of(obj: Any) -> str:
+def file_of(obj: Any) -> str:
     for attr in ("file", "path", "source_file"):
         v = getattr(obj, attr, None)
         if v:
@@ -960,13 +960,13 @@ def setup_text(model: Any, sequence: Any, extra: Mapping | None = None) -> str:
 
     data = {"virtual_kc": __version__, "frame_id": FRAME_ID,
             "units": "SI (m, rad, N, N*m), REP-103",
-            "model_file": _file_of(model), "sequence_file": _file_of(sequence)}
+            "model_file": file_of(model), "sequence_file": file_of(sequence)}
     data.update(dict(extra or {}))
-    files = _model_files_of(model)
+    files = model_files_of(model)
     data["model_yaml"] = files.pop("model.yaml")
     if files:  # an axle: the corner files its model_yaml points to (corners/<file>)
         data["model_corners"] = files
-    data["sequence_yaml"] = _text_of(sequence) or ""
+    data["sequence_yaml"] = text_of(sequence) or ""
     try:  # the rig and the recorder of one run ask for the same text: dump it once
         key = tuple(data.items())
         hash(key)

@@ -98,7 +98,7 @@ def _recv(f):
     return pickle.loads(body)
 
 
-def _resolve(path: str):
+def resolve_target(path: str):
     module, _, name = path.partition(":")
     obj = importlib.import_module(module)
     for part in name.split("."):
@@ -490,7 +490,7 @@ def _child(preload) -> int:
         try:
             if kind == "new":
                 factory, kwargs = msg[2], msg[3]
-                sinks[rid] = _resolve(factory)(**kwargs)
+                sinks[rid] = resolve_target(factory)(**kwargs)
                 result = None
             elif kind == "enter":
                 sinks[msg[2]].__enter__()
@@ -525,7 +525,7 @@ def _child(preload) -> int:
                     sink.__exit__(etype, etype(text or ""), None)
                 result = {a: getattr(sink, a, None) for a in msg[5]}
             elif kind == "call":
-                result = _resolve(msg[2])(*msg[3], **msg[4])
+                result = resolve_target(msg[2])(*msg[3], **msg[4])
             elif kind == "quit":
                 import resource
 

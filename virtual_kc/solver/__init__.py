@@ -8,12 +8,12 @@ import the Newton solver and its compiled kernel (numba).
 _LAZY = {
     "LoadCase": "virtual_kc.solver.loads", "PointLoad": "virtual_kc.solver.loads",
     "SolverOptions": "virtual_kc.solver.newton", "solve": "virtual_kc.solver.newton",
-    "SolveResult": "virtual_kc.solver.result", "BushingState": "virtual_kc.solver.result",
+    "Equilibrium": "virtual_kc.solver.result", "BushingState": "virtual_kc.solver.result",
     "SpringRodState": "virtual_kc.solver.result", "WHEEL_CHANNELS": "virtual_kc.solver.result",
 }
 
 __all__ = list(_LAZY)
 
-from virtual_kc import _lazy_getattr  # noqa: E402 - after the table it serves
+from virtual_kc import lazy_getattr  # noqa: E402 - after the table it serves
 
-__getattr__ = _lazy_getattr(__name__, _LAZY, globals())
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())

@@ -1,7 +1,7 @@
 """Many solves at once: load-case sweeps and design-variant studies.
 
 ``solve_batch(items)`` takes ``(model, load_case)`` pairs (variants may share a model or not) and
-returns one :class:`SolveResult` per item, in order. Each item is warm-started from the nearest
+returns one :class:`~.result.Equilibrium` per item, in order. Each item is warm-started from the nearest
 of the recently solved items of the same model (nearest in the applied loads, rack travel, wheel
 travel and preload), so a study laid out as a grid costs little more than a sweep even where the
 grid's inner loop wraps around. With ``workers > 1`` the items are split into chains solved on
@@ -72,7 +72,7 @@ def _chain(items, options, start):
 
 
 def solve_batch(items, *, options: SolverOptions = DEFAULT_OPTIONS, workers: int = 1, start=None):
-    """Solve ``items`` = [(model, load_case), ...]. ``start``: optional {id(model): SolveResult}."""
+    """Solve ``items`` = [(model, load_case), ...]. ``start``: optional {id(model): Equilibrium}."""
     items = list(items)
     if workers <= 1 or len(items) < 2 * workers:
         return _chain(items, options, start)

@@ -14,8 +14,8 @@ is absent (:data:`AVAILABLE` False).
 Only real states: the complex step differentiates the residual, never the details.
 
 numba's on-disk cache of :func:`details_kernel` is keyed by the content of this file only, yet
-the kernel inlines :func:`.kernel._rot`, :func:`.kernel._curve`, :func:`.kernel._poses` and
-:func:`.kernel._bushing_kinematics` (the bushings' kinematics, shared with the residual): a
+the kernel inlines :func:`.kernel._rot`, :func:`.kernel.curve_force`, :func:`.kernel.poses` and
+:func:`.kernel.bushing_kinematics` (the bushings' kinematics, shared with the residual): a
 change to those would leave stale machine code in the cache. :data:`KERNEL_HELPERS_SHA256` is
 the digest of their source; ``tests/test_details_kernel.py`` fails when it no longer matches,
 and updating it here changes this file, which invalidates the cache.
@@ -32,13 +32,13 @@ from .kernel import AVAILABLE
 
 #: The helpers of :mod:`.kernel` that :func:`details_kernel` inlines, and the first 16 hex digits
 #: of the SHA-256 of their source (see the module docstring: update it when they change).
-KERNEL_HELPERS = ("_rot", "_curve", "_poses", "_bushing_kinematics")
-KERNEL_HELPERS_SHA256 = "461d3a637416bd9b"
+KERNEL_HELPERS = ("_rot", "curve_force", "poses", "bushing_kinematics")
+KERNEL_HELPERS_SHA256 = "b002c9223218a0c3"
 
 if AVAILABLE:
     from numba import njit
 
-    from .kernel import _bushing_kinematics, _curve, _poses
+    from .kernel import bushing_kinematics, curve_force, poses
 
     @njit(cache=True, nogil=True)
     def _add_wrench(W, e, F0, F1, F2, M0, M1, M2, a0, a1, a2):
@@ -63,7 +63,7 @@ if AVAILABLE:
         nA = act_entity.shape[0]
         trans = np.zeros((1, nT, 3))
         R = np.zeros((1, nT, 3, 3))
-        _poses(x, nE, rack_mm, rack_axis, trans[0], R[0])
+        poses(x, nE, rack_mm, rack_axis, trans[0], R[0])
         centre = np.empty((1, nT, 3))
         for e in range(nT):
             for i in range(3):
@@ -81,12 +81,12 @@ if AVAILABLE:
         EB = np.empty((3, 3))
         Rr = np.empty((3, 3))
         for k in range(nBu):
-            _bushing_kinematics(x, 0.0, k, nE, nR, ref, trans[0], R[0], side_entity, side_ua, side_inv_len, rel, Rb,
+            bushing_kinematics(x, 0.0, k, nE, nR, ref, trans[0], R[0], side_entity, side_ua, side_inv_len, rel, Rb,
                                 scale, arm, xb[0, k], d[0, k], E[0, k], EB, Rr, q[0, k])
             eA = side_entity[k, 0]
             eB = side_entity[k, 1]
             for i in range(6):
-                f_loc[0, k, i] = _curve(q[0, k, i], 6 * k + i, knots, origins, coeffs)
+                f_loc[0, k, i] = curve_force(q[0, k, i], 6 * k + i, knots, origins, coeffs)
             for i in range(3):
                 a1 = 0.0
                 a2 = 0.0
@@ -139,7 +139,7 @@ if AVAILABLE:
                     W[e, i] = W[e, i] + Wa[e, i]
         axial_N = np.empty((1, nR))
         for r in range(nR):
-            axial_N[0, r] = _curve(x[6 * nE + r], r, rknots, rorigins, rcoeffs) + preload_factor * rod_preload[r]
+            axial_N[0, r] = curve_force(x[6 * nE + r], r, rknots, rorigins, rcoeffs) + preload_factor * rod_preload[r]
         # chassis load about the GRS origin: chassis plus rack, the rack's moment moved to the origin
         W_ground = np.empty((1, 6))
         W_rack = np.empty((1, 6))
@@ -183,12 +183,12 @@ _ACTION_ARGS = weakref.WeakKeyDictionary()
 
 
 def _action_args(action) -> tuple:
-    """:func:`.kernel._action_args` of ``action``, packed once per action (a solve result's
+    """:func:`.kernel.action_args` of ``action``, packed once per action (a solve result's
     details and applied load both need them)."""
     try:
         return _ACTION_ARGS[action]
     except KeyError:
-        args = _ACTION_ARGS[action] = kernel._action_args(action)
+        args = _ACTION_ARGS[action] = kernel.action_args(action)
         return args
 
 
@@ -201,7 +201,7 @@ def details(model, U, action) -> dict:
         U = U.copy()
     L = model.layout
     (trans, R, centre, xb, d, E, q, f_loc, Fg, Mg, axial_N, W_ground, W_rack,
-     act_force) = details_kernel(U, *kernel._model_args(model), *_action_args(action))
+     act_force) = details_kernel(U, *kernel.model_args(model), *_action_args(action))
     return dict(trans=trans, R=R, centre=centre, x=xb, d=d, E=E, q=q, f_loc=f_loc, Fg=Fg, Mg=Mg,
                 ua=U[None, 6 * L.n_entities:], axial_N=axial_N, W_ground=W_ground, W_rack=W_rack,
                 act_force_N=act_force if len(action.act_entity) else None)

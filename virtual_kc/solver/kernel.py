@@ -44,7 +44,7 @@ if AVAILABLE:
         out[2, 2] = sa * sc * sb + ca * cb
 
     @njit(cache=True, nogil=True)
-    def _curve(u, ch, knots, origins, coeffs):
+    def curve_force(u, ch, knots, origins, coeffs):
         ur = u.real
         seg = 0
         for j in range(knots.shape[1]):
@@ -58,7 +58,7 @@ if AVAILABLE:
 
     @njit(cache=True, nogil=True)
     def _curve_slope(u, ch, knots, origins, coeffs):
-        """d/du of :func:`_curve` at a real ``u`` (the same segment, the polynomial's derivative)."""
+        """d/du of :func:`curve_force` at a real ``u`` (the same segment, the polynomial's derivative)."""
         seg = 0
         for j in range(knots.shape[1]):
             if u >= knots[ch, j]:
@@ -70,7 +70,7 @@ if AVAILABLE:
         return out
 
     @njit(cache=True, nogil=True)
-    def _poses(x, nE, rack_mm, rack_axis, trans, R):
+    def poses(x, nE, rack_mm, rack_axis, trans, R):
         """Translations and rotation matrices of every entity, plus chassis and rack."""
         nT = nE + 2
         for e in range(nT):
@@ -104,7 +104,7 @@ if AVAILABLE:
         return act_rate[l] * (act_target[l] - disp)
 
     @njit(cache=True, nogil=True)
-    def _bushing_kinematics(x, zero, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
+    def bushing_kinematics(x, zero, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
                             scale, arms, xs, d, E, EB, Rr, q):
         """Bushing ``k`` at the poses ``trans``, ``R``: each side's spring-rod scale, arm from its
         entity's centre and attachment point ``xs``; the separation ``d`` (side B - side A); the
@@ -162,7 +162,7 @@ if AVAILABLE:
     def residual_kernel(x, out, only_entity, only_ua, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
                         load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
         ws = _workspace(x, nE, side_entity.shape[0])
-        _poses(x, nE, rack_mm, rack_axis, ws[0], ws[1])
+        poses(x, nE, rack_mm, rack_axis, ws[0], ws[1])
         _core(x, out, only_entity, only_ua, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
               load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
 
@@ -186,13 +186,13 @@ if AVAILABLE:
                 if (side_entity[k, 0] != only_entity and side_entity[k, 1] != only_entity
                         and side_ua[k, 0] != only_ua and side_ua[k, 1] != only_ua):
                     continue
-            _bushing_kinematics(x, zero, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
+            bushing_kinematics(x, zero, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
                                 scale, arms, xs, d, E, EB, Rr, q)
             eA = side_entity[k, 0]
             eB = side_entity[k, 1]
             for i in range(3):
-                Fl[i] = _curve(q[i], 6 * k + i, knots, origins, coeffs)
-                Ml[i] = _curve(q[3 + i], 6 * k + 3 + i, knots, origins, coeffs)
+                Fl[i] = curve_force(q[i], 6 * k + i, knots, origins, coeffs)
+                Ml[i] = curve_force(q[3 + i], 6 * k + 3 + i, knots, origins, coeffs)
             for i in range(3):
                 a1 = 0.0 * x[0]
                 a2 = 0.0 * x[0]
@@ -259,7 +259,7 @@ if AVAILABLE:
                     acc += R[e, i, j] * rod_axis_rel[r, j]
                 dot += rod_end2_sign[r] * Fall[b, i] * (-acc / L)
             ua = x[6 * nE + r]
-            out[6 * nE + r] = dot - (_curve(ua, r, rknots, rorigins, rcoeffs) + preload_factor * rod_preload[r])
+            out[6 * nE + r] = dot - (curve_force(ua, r, rknots, rorigins, rcoeffs) + preload_factor * rod_preload[r])
 
     @njit(cache=True, nogil=True)
     def _add_rod_readings(J, c, k, dF, R, nE, nR, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel):
@@ -305,7 +305,7 @@ if AVAILABLE:
         nT = nE + 2
         trans = np.zeros((nT, 3))
         R = np.zeros((nT, 3, 3))
-        _poses(x, nE, rack_mm, rack_axis, trans, R)
+        poses(x, nE, rack_mm, rack_axis, trans, R)
         dR = np.zeros((nE, 3, 3, 3))  # dR[e, j] = d R[e] / d angle j
         Rc = np.zeros((3, 3), np.complex128)
         for e in range(nE):
@@ -350,10 +350,10 @@ if AVAILABLE:
             eB = side_entity[k, 1]
             if (eA >= nE and eB >= nE) or eA == eB:
                 continue  # nothing moves it, or it moves rigidly with its one entity
-            _bushing_kinematics(x, 0.0, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
+            bushing_kinematics(x, 0.0, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
                                 scale, arms, xs, d, E, EB, Rr, q)
             for i in range(6):
-                g[i] = _curve(q[i], 6 * k + i, knots, origins, coeffs)
+                g[i] = curve_force(q[i], 6 * k + i, knots, origins, coeffs)
                 slope[i] = _curve_slope(q[i], 6 * k + i, knots, origins, coeffs)
             for i in range(3):
                 Fg[i] = E[i, 0] * g[0] + E[i, 1] * g[1] + E[i, 2] * g[2]
@@ -515,7 +515,7 @@ if AVAILABLE:
             xc[i] = x[i]
         out = np.zeros(N, np.complex128)
         ws = _workspace(xc, nE, side_entity.shape[0])
-        _poses(xc, nE, rack_mm, rack_axis, ws[0], ws[1])
+        poses(xc, nE, rack_mm, rack_axis, ws[0], ws[1])
         for k in range(6 * nE, N):
             xc[k] = x[k] + 1j * h
             _core(xc, out, -1, k - 6 * nE, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
@@ -676,7 +676,7 @@ if AVAILABLE:
 _PACKED = weakref.WeakKeyDictionary()
 
 
-def _model_args(model):
+def model_args(model):
     """The model's arrays in the order the kernel takes them (cached per layout)."""
     L = model.layout
     try:
@@ -697,7 +697,7 @@ def _model_args(model):
     return args
 
 
-def _action_args(action):
+def action_args(action):
     c = np.ascontiguousarray
     return (c(action.load_entity.astype(np.int64)), c(action.load_rel_mm.reshape(-1, 3)),
             c(action.load_force_N.reshape(-1, 3)), c(action.load_moment_Nmm.reshape(-1, 3)),
@@ -708,7 +708,7 @@ def _action_args(action):
 
 def bind(model, action, h: float = COMPLEX_STEP):
     """(res(U), jac(U)) for one model and one action, with the arrays packed once."""
-    args = _model_args(model) + _action_args(action)
+    args = model_args(model) + action_args(action)
 
     @compiled_call
     def res(U):
@@ -736,7 +736,7 @@ def newton(model, action, x0, J, have_J, offset, mmask, tol_N, tol_Nmm, options,
     status, x, it, f, fresh = newton_kernel(
         np.ascontiguousarray(x0, dtype=float), Jw, have_J, off, mmask, float(tol_N), float(tol_Nmm),
         int(options.max_iterations), float(options.max_rotation_step_rad), float(options.chord_contraction),
-        bool(options.line_search), bool(options.watchdog), h, _model_args(model), _action_args(action))
+        bool(options.line_search), bool(options.watchdog), h, model_args(model), action_args(action))
     return status, x, it, f, Jw, fresh
 
 
@@ -750,7 +750,7 @@ def stats(f, mmask, tol_N, tol_Nmm):
 def residual(model, U, action):
     """f(U) for one state (N,), compiled."""
     out = np.zeros(U.shape[0])
-    residual_kernel(np.ascontiguousarray(U, dtype=float), out, -1, -1, *_model_args(model), *_action_args(action))
+    residual_kernel(np.ascontiguousarray(U, dtype=float), out, -1, -1, *model_args(model), *action_args(action))
     return out
 
 
@@ -760,5 +760,5 @@ def jacobian(model, U, action, h: float = COMPLEX_STEP):
     N = U.shape[0]
     J = np.empty((N, N))
     f = np.empty(N)
-    jacobian_kernel(np.ascontiguousarray(U, dtype=float), J, f, h, *_model_args(model), *_action_args(action))
+    jacobian_kernel(np.ascontiguousarray(U, dtype=float), J, f, h, *model_args(model), *action_args(action))
     return f, J

@@ -1,7 +1,7 @@
 """Load cases: what a K&C rig applies to the wheel, in config units (mm, N, N*mm).
 
 A :class:`LoadCase` is the user-facing description; :func:`to_action` turns it into the numeric
-:class:`~virtual_kc.solver.residual.Action` the residual consumes.
+:class:`~virtual_kc.model.equations.Action` the residual consumes.
 """
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .residual import Action
+from ..model.equations import Action
 
 PAD_RATE_N_per_mm = 1.0e6  # wheel-pad actuator: dZ follows its target within F / rate (0.01 mm at 10 kN)
 

@@ -22,8 +22,8 @@ import numpy as np
 
 from .loads import LoadCase, to_action
 from . import kernel
-from .residual import Action, evaluate, jacobian
-from .result import SolveResult
+from ..model.equations import Action, evaluate, jacobian
+from .result import Equilibrium
 
 
 @dataclass(frozen=True)
@@ -244,9 +244,13 @@ def _numpy_residual(model, U, action):
     return evaluate(model, U[None, :], action)[0]
 
 
-def solve(model, load: LoadCase, start: SolveResult | None = None,
-          options: SolverOptions = DEFAULT_OPTIONS) -> SolveResult:
-    """Solve the suspension under ``load``. Never raises for non-convergence: see ``result.converged``."""
+def solve(model, load: LoadCase, start: Equilibrium | None = None,
+          options: SolverOptions = DEFAULT_OPTIONS, result_type: type = Equilibrium) -> Equilibrium:
+    """Solve the suspension under ``load``. Never raises for non-convergence: see ``result.converged``.
+
+    Returns a ``result_type``: the solver's :class:`~.result.Equilibrium`, or a subclass of it
+    (:class:`virtual_kc.analysis.result.SolveResult`, what :func:`virtual_kc.solve` returns, adds
+    the geometry metrics to its channels)."""
     t0 = time.perf_counter()
     target = to_action(model, load)
     tol_N, tol_Nmm = _tolerances(model, options)
@@ -317,13 +321,13 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     if f is None:
         f = _numpy_residual(model, U, final_action)
     fN, fM = _norms(f, mmask)
-    return SolveResult(model=model, load=load, action=final_action, x=U, converged=ok, message=msg,
+    return result_type(model=model, load=load, action=final_action, x=U, converged=ok, message=msg,
                        iterations=iterations, substeps=substeps, residual_N=float(fN), residual_Nmm=float(fM),
                        residual_vector=f, tol_N=tol_N, tol_Nmm=tol_Nmm, load_fraction=lam if not ok else 1.0,
                        solve_ms=1e3 * (time.perf_counter() - t0), tangent=tangent)
 
 
-def _engage_at_current(model, target: Action, start: SolveResult) -> Action:
+def _engage_at_current(model, target: Action, start: Equilibrium) -> Action:
     """Start action for a warm start whose structure differs (loads or actuators appear/disappear)."""
     a0 = target.zero_like()
     if len(target.act_entity):

@@ -30,10 +30,10 @@ from functools import cached_property
 import numpy as np
 
 from ..model.model import DIRECTIONS
-from ..model.rotations import angles_from_matrix
+from ..model.rotations import angles_from_matrix, cross3
 from ..model.wheel_axes import frame_angles
 from . import details_kernel as _details_kernel
-from .residual import Action, evaluate
+from ..model.equations import Action, evaluate, jacobian
 
 WHEEL_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
 
@@ -84,11 +84,11 @@ class WheelState:
     angles_rad: np.ndarray
 
 
-def _cross3(a, b) -> np.ndarray:
-    """a x b of two 3-vectors: np.cross's operations (the same values) without its overhead."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+def exact_jacobian(model, U, action) -> np.ndarray:
+    """df/dU at ``U`` by the complex step (the compiled kernel when numba is there)."""
+    from . import kernel  # numba: compiled on first use
+    jac = kernel.jacobian if kernel.AVAILABLE else jacobian
+    return jac(model, np.asarray(U, float), action)[1]
 
 
 _HARDPOINT_LAYOUTS = weakref.WeakKeyDictionary()
@@ -129,8 +129,13 @@ def wheel_angles_deg(wheel, frame) -> tuple:
 
 
 @dataclass(frozen=True, eq=False)
-class SolveResult:
-    """The outcome of :func:`virtual_kc.solve`, like scipy's OptimizeResult: it tells the truth.
+class Equilibrium:
+    """The solved state of :func:`virtual_kc.solver.solve`, like scipy's OptimizeResult: it tells the truth.
+
+    What the solver knows of a state: its unknowns, poses, element forces, reactions and the
+    channels read off them (:attr:`kc_channels`); the geometry metrics, which need the tangent
+    and a few linear solves, are :class:`virtual_kc.analysis.result.SolveResult`'s (what
+    :func:`virtual_kc.solve` returns).
 
     ``converged``, ``message``, ``iterations`` (Newton iterations, all load steps), ``substeps``
     (accepted load steps), ``residual_N`` / ``residual_Nmm`` (max |f| of the force and the moment
@@ -246,19 +251,8 @@ class SolveResult:
         return self.wheel_states[self.model.wheel.name].angles_rad
 
     @cached_property
-    def channels(self) -> dict:
-        """The K&C channels of this state (see the module docstring for signs), config units.
-
-        Per wheel: the wheel channels (and its pad force), named with the wheel's prefix on an
-        axle (``front_left.dToe_deg``) and without on a single corner (``dToe_deg``); then every
-        spring rod's force and deformation, ``rack_force_N``, the geometry metrics
-        (:attr:`geometry`), an axle's roll and each anti-roll bar's twist and torque."""
-        head, tail = self._kc_channels
-        return {**head, **self.geometry, **tail}
-
-    @cached_property
     def kc_channels(self) -> dict:
-        """:attr:`channels` without the geometry metrics (what a study that fits no geometry
+        """``SolveResult.channels`` without the geometry metrics (what a study that fits no geometry
         channel needs: the metrics cost an exact Jacobian and a few solves per state)."""
         head, tail = self._kc_channels
         return {**head, **tail}
@@ -311,7 +305,6 @@ class SolveResult:
     @cached_property
     def exact_tangent(self) -> np.ndarray:
         """df/dU at this state by the complex step (the solver's ``tangent`` may be an older chord)."""
-        from ..analysis.metrics import exact_jacobian
         return exact_jacobian(self.model, self.x, self.action)
 
     @cached_property
@@ -324,53 +317,6 @@ class SolveResult:
         if not (response_kernel.AVAILABLE and np.isrealobj(self.x)):
             return None
         return response_kernel.wheel_responses(self.model, self.x, self.exact_tangent)
-
-    @cached_property
-    def geometry(self) -> dict:
-        """Geometry metrics of this state (caster, kingpin inclination, scrub, roll centre, ...; see
-        :mod:`virtual_kc.analysis.metrics`), config units, per wheel with its channel prefix; on an axle of
-        a left and a right wheel also the axle's kinematic roll centre from both sides' front-view
-        lines (``axle_roll_centre_height_mm`` above the ground the contact patches stand on,
-        ``axle_roll_centre_y_mm``) and each anti-roll bar's motion ratio per wheel
-        (``<wheel>.<bar>.motion_ratio_deg_per_mm``: its arm's turn about the bar axis per mm of that
-        wheel's bump, under the same vertical contact-patch force). NaN where the tangent is
-        singular."""
-        from ..analysis.metrics import axle_roll_centre, carrier_twists, nan_metrics, state_metrics
-        m = self.model
-        out = {}
-        try:
-            J = self.exact_tangent
-            responses = self.wheel_responses
-            twists = {}
-            for i, w in enumerate(m.wheels):
-                p = m.channel_prefix(w)
-                tw = twists[w.name] = carrier_twists(m, self.x, self.action, J, wheel=w,
-                                                     bump_dU=None if responses is None else responses[1][:, i])
-                out.update({p + k: v for k, v in state_metrics(self, J, wheel=w, side_sign=w.side_sign,
-                                                               twists=tw).items()})
-                for bar in m.anti_roll_bars:  # the bar's motion ratio: its arm's turn per mm of this wheel's bump
-                    arm = tw.get(f"arm:{bar.name}")
-                    if arm is not None:
-                        dz = tw["bump"].velocity_of(self.wheel_states[w.name].centre_mm)[2]
-                        out[f"{p}{bar.name}.motion_ratio_deg_per_mm"] = float(
-                            np.degrees(arm.omega @ bar.axis) / dz) if dz else float("nan")
-            if m.left_right_wheels is not None:
-                Lw, Rw = m.left_right_wheels
-                cps = [self.wheel_states[w.name].contact_patch_mm for w in (Lw, Rw)]
-                vs = [twists[w.name]["bump"].velocity_of(c) for w, c in zip((Lw, Rw), cps)]
-                rc = axle_roll_centre(cps[0], vs[0], cps[1], vs[1])
-                ground = 0.5 * (cps[0][2] + cps[1][2])  # the height above the ground the contact patches stand on
-                out["axle_roll_centre_height_mm"], out["axle_roll_centre_y_mm"] = (
-                    (float(np.clip(rc[1] - ground, -1e6, 1e6)), float(np.clip(rc[0], -1e6, 1e6))) if rc else (1e6, 0.0))
-        except np.linalg.LinAlgError:
-            out = {}
-            for w in m.wheels:
-                p = m.channel_prefix(w)
-                out.update({p + k: v for k, v in nan_metrics(m).items()})
-                out.update({f"{p}{bar.name}.motion_ratio_deg_per_mm": float("nan") for bar in m.anti_roll_bars})
-            if m.left_right_wheels is not None:
-                out["axle_roll_centre_height_mm"] = out["axle_roll_centre_y_mm"] = float("nan")
-        return out
 
     def _roll_channels(self, pads) -> dict:
         """An axle of one left and one right wheel: its roll, as a K&C rig measures it.
@@ -426,7 +372,6 @@ class SolveResult:
     @cached_property
     def applied_load(self) -> np.ndarray:
         """Resultant of the applied point loads (and wheel-pad force) about the GRS origin."""
-        from ..analysis.metrics import _cross  # np.cross's arithmetic, without its overhead for one pair
         det = self.details
         if _details_kernel.AVAILABLE and np.isrealobj(self.x):
             return _details_kernel.applied_load(det, self.action)
@@ -435,13 +380,13 @@ class SolveResult:
         for e, rel, F, M in zip(a.load_entity, a.load_rel_mm, a.load_force_N, a.load_moment_Nmm):
             p = det["centre"][0, e] + det["R"][0, e] @ rel
             W[:3] += F
-            W[3:] += M + _cross(p, F)
+            W[3:] += M + cross3(p, F)
         if det["act_force_N"] is not None:
             for j, (e, rel, n) in enumerate(zip(a.act_entity, a.act_rel_mm, a.act_dir)):
                 p = det["centre"][0, e] + det["R"][0, e] @ rel
                 F = det["act_force_N"][0, j] * n
                 W[:3] += F
-                W[3:] += _cross(p, F)
+                W[3:] += cross3(p, F)
         return W
 
     @cached_property
@@ -455,7 +400,7 @@ class SolveResult:
         pts = [det["centre"][0, e] + det["R"][0, e] @ rel for e, rel in zip(a.load_entity, a.load_rel_mm)]
         p0 = pts[0]
         F = a.load_force_N.sum(axis=0)
-        M = sum((Mi + _cross3(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
+        M = sum((Mi + cross3(p - p0, Fi) for p, Fi, Mi in zip(pts, a.load_force_N, a.load_moment_Nmm)),
                 np.zeros(3))
         return p0, F, M
 
@@ -472,5 +417,5 @@ class SolveResult:
         return float(max(max(diff[:3]) / scale_F, max(diff[3:]) / scale_M))
 
 
-__all__ = ["SolveResult", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS",
+__all__ = ["Equilibrium", "exact_jacobian", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS",
            "wheel_angles_deg"]

@@ -25,7 +25,7 @@ from ..kc.runner import LoadPlan
 from ..kc.stream import EQUILIBRIUM_TOLERANCE
 from ..model.curves import add_curves
 from ..model.model import DIRECTIONS
-from ..solver import solve
+from ..analysis.result import solve
 from ..solver.loads import to_action
 
 _CACHE = {}  # StudySource digest -> (Study, ChunkEvaluator), one per worker process

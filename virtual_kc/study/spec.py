@@ -242,7 +242,8 @@ def _relative(name: str, study_file: str) -> str:
 # ------------------------------------------------------------------------------------------------
 def _evaluations(ef: Field, model, fetch, file, text, overrides=()) -> tuple:
     from ..kc.sequence import sequence_from_data, sequence_from_text
-    from ..kc.trim import apply_overrides, resolve_design, settable
+    from ..kc.runner import resolve_design
+    from ..kc.trim import apply_overrides, settable
     items = ef.list("a non-empty list of {sequence, responses}", min_len=1)
     out = []
     applied = set()
@@ -281,7 +282,7 @@ def _evaluations(ef: Field, model, fetch, file, text, overrides=()) -> tuple:
         out.append(_Eval(seq, tuple(responses)))
     for n, _ in overrides:
         if n not in applied:
-            from ..kc.sequence import _did_you_mean
+            from ..kc.inputs import did_you_mean as _did_you_mean
             names = list(dict.fromkeys(x for e in out for x in settable(e.seq)))
             raise ConfigError(file, None, f"--set {n}", f"the name {n!r}, which no sequence of the study has",
                               "one of " + ", ".join(names) + _did_you_mean(n, names))

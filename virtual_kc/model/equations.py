@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..model.rotations import angles_from_matrix, matrix_from_angles
+from .rotations import angles_from_matrix, matrix_from_angles
 
 COMPLEX_STEP = 1e-30
 

@@ -13,7 +13,7 @@ decides whether an install finds the code compiled at build time:
 - **entry**: the argument types, the CPU (LLVM target triple, CPU name and features) and a hash of
   the function's bytecode (so one Python minor version).
 
-``make venv`` and ``colcon build`` (setup.py) run ``python -m virtual_kc.solver.kernel_cache``
+``make venv`` and ``colcon build`` (setup.py) run ``python -m virtual_kc.apps.kernel_cache``
 after installing, which compiles into the cache the installed package will use. Whatever is still
 to compile at run time is said on the progress line (:func:`compile_note`).
 """
@@ -24,7 +24,7 @@ import sys
 import time
 
 from ..sinks import cdr_kernel
-from . import details_kernel, kernel, response_kernel
+from ..solver import details_kernel, kernel, response_kernel
 
 #: The kernels Python calls (the others are compiled into them): the solver's (:mod:`.kernel`) and
 #: the post-processing's (:mod:`.details_kernel`, what ``SolveResult.details`` computes;
@@ -118,8 +118,8 @@ def warm_up(model="double_wishbone.yaml") -> dict:
             "    sweep: {Fy_N: {from: 0, to: 2000, steps: 3}}\n", "<kernel warm-up>")
         for _ in iter_steps(m, seq):
             pass
-        from .loads import LoadCase
-        from .newton import solve
+        from ..solver.loads import LoadCase
+        from ..solver.newton import solve
 
         result = solve(m, LoadCase.at_wheel(m, (0.0, 0.0, 4709.0)))
         res, jac = kernel.bind(m, result.action)
@@ -136,9 +136,9 @@ def warm_up(model="double_wishbone.yaml") -> dict:
 
 
 def main(argv=None) -> int:
-    """``python -m virtual_kc.solver.kernel_cache [--check]``: fill numba's cache (a few tenths
+    """``python -m virtual_kc.apps.kernel_cache [--check]``: fill numba's cache (a few tenths
     of a second when it is warm already); ``--check``: exit 1 if the next run would compile."""
-    ap = argparse.ArgumentParser(prog="python -m virtual_kc.solver.kernel_cache", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m virtual_kc.apps.kernel_cache", description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only say whether the cache is warm (exit 1 if not)")
     ap.add_argument("--model", default="double_wishbone.yaml",
                     help="model file the warm-up solves (default: the bundled double_wishbone.yaml)")
