@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     from virtual_kc.kc.live import LOAD_AT, LiveSolver
     from virtual_kc.kc.runner import LoadPlan
     from virtual_kc.kc.stream import EQUILIBRIUM_TOLERANCE, step_record
-    from virtual_kc.model.model import load_model
+    from virtual_kc.model.loading import load_model
     from virtual_kc.ros.rig import _spin, make_executor
     from virtual_kc.sinks import ros_messages as rm
     from virtual_kc.sinks.cdr import decode_joint_state

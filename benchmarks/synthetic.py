@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 
-from virtual_kc.model.model import model_from_text
+from virtual_kc.model.loading import model_from_text
 from virtual_kc.resources import resolve_resource
 from virtual_kc.solver.loads import LoadCase, PointLoad
 

@@ -14,7 +14,7 @@ import pytest
 
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.analysis.compliance import wheel_compliance_matrix
-from virtual_kc.model.model import model_from_text
+from virtual_kc.model.loading import model_from_text
 from virtual_kc.solver.loads import wheel_load
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"

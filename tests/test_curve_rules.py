@@ -17,7 +17,7 @@ from scipy.interpolate import PchipInterpolator
 
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.model.curves import CurveBank, linear_curve, polynomial_curve, stop_curve, table_curve
-from virtual_kc.model.model import model_from_text
+from virtual_kc.model.loading import model_from_text
 from virtual_kc.resources import resolve_resource
 
 # a table whose end rules differ: scipy's three-point rule gives 2166.7 N/mm at both ends, the

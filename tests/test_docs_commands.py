@@ -211,7 +211,7 @@ def test_a_rig_command_of_the_docs_parses(doc):
 
 
 def test_a_topic_the_docs_echo_is_one_the_rig_publishes():
-    from virtual_kc.model.model import load_model
+    from virtual_kc.model.loading import load_model
     from virtual_kc.sinks.ros_messages import layout_of_model, topic_specs
     topics = {"/virtual_kc/" + s.name for s in topic_specs(**layout_of_model(load_model("double_wishbone.yaml")))}
     echoed = [(f, n, _words(c)[3]) for f, n, c in COMMANDS if _kind(c) == "topic"]
@@ -229,7 +229,7 @@ def test_a_topic_the_docs_echo_is_one_the_rig_publishes():
 
 def test_the_axle_roll_centre_channels_the_docs_name_are_there():
     """docs/geometry_metrics.md on the axle roll centre names the channels it is reported in."""
-    from virtual_kc.model.model import load_model
+    from virtual_kc.model.loading import load_model
     from virtual_kc import LoadCase, solve
     text = (REPO / "docs" / "geometry_metrics.md").read_text(encoding="utf-8")
     para = text[text.index("**Roll centre**"):text.index("**Anti-features**")]

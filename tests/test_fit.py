@@ -27,7 +27,7 @@ from virtual_kc.errors import ConfigError
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence
 from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
-from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.model.yamlio import Field, parse_yaml_text
 from virtual_kc.study.evaluate import VariantBuilder
 from virtual_kc.study.fit import estimate_noise, fit_from_text, load_fit, run_fit

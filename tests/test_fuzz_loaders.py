@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.sequence import sequence_from_text
-from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.model.yamlio import child_path
 
 REPO = Path(__file__).resolve().parents[1]

@@ -13,7 +13,7 @@ from virtual_kc.analysis import metrics
 from virtual_kc.kc.rows import INFINITE_mm, is_infinite, row_of, run_meta
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence
-from virtual_kc.model.model import load_model
+from virtual_kc.model.loading import load_model
 
 
 def test_the_stand_in_is_the_metrics_clip():

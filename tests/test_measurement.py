@@ -25,7 +25,7 @@ from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence
 from virtual_kc.measurement import load_channel_map, load_measured, read_table
 from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
-from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.report.compare import compare, load_sources, nrmse
 
 REPO = Path(__file__).resolve().parents[1]

@@ -19,7 +19,7 @@ import pytest
 
 from virtual_kc.errors import ConfigError
 from virtual_kc.analysis.metrics import carrier_twists, design_metrics, geometry_channels, state_metrics
-from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc import LoadCase, PointLoad, solve
 from virtual_kc.model.equations import Action
 

@@ -17,7 +17,7 @@ import pytest
 
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.sequence import load_sequence
-from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.resources import bundled_names
 from virtual_kc import LoadCase, solve
 

@@ -28,7 +28,7 @@ from virtual_kc.analysis.modes import (N_PER_MM_TO_KG_PER_S2, generalised_stiffn
 from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
 from virtual_kc.kc.runner import iter_results, iter_steps
 from virtual_kc.kc.sequence import load_sequence
-from virtual_kc.model.model import model_from_text
+from virtual_kc.model.loading import model_from_text
 from virtual_kc.model.rotations import matrix_from_angles
 
 DEG = 180.0 / np.pi  # N*mm/deg -> N*mm/rad

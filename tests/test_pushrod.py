@@ -17,7 +17,7 @@ import yaml
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.analysis.motion_ratio import motion_ratio, motion_ratio_from_rows, spring_rod_name
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.model.model import model_from_text
+from virtual_kc.model.loading import model_from_text
 from virtual_kc.resources import resolve_resource
 
 MODEL = "pushrod_double_wishbone.yaml"

@@ -28,7 +28,7 @@ from virtual_kc.analysis.compliance import wheel_compliance_matrix
 from virtual_kc.kc.gradients import fit_one
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence
-from virtual_kc.model.model import model_from_text
+from virtual_kc.model.loading import model_from_text
 
 # A corner of its own: an SLA front corner with its own names and points (mm), left side.
 POINTS = {

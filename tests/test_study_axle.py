@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 from virtual_kc.errors import ConfigError
-from virtual_kc.model.model import load_model
+from virtual_kc.model.loading import load_model
 from virtual_kc.study.engine import read_dataset, run_study
 from virtual_kc.study.evaluate import VariantBuilder
 from virtual_kc.study.spec import load_study

@@ -15,7 +15,7 @@ from virtual_kc import cli
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.runner import iter_steps
 from virtual_kc.kc.sequence import load_sequence, sequence_from_text
-from virtual_kc.model.model import load_model
+from virtual_kc.model.loading import load_model
 from virtual_kc.resources import resolve_resource
 
 AXLE_SEQUENCES = ("roll", "bounce_parallel", "lateral_parallel", "lateral_opposed", "aligning_torque_parallel")

@@ -24,7 +24,8 @@ from virtual_kc.kc.stream import step_record
 from virtual_kc.analysis.validity import (DEFAULT_LIMITS, KINDS, ValidityLimits, kinds_of_text, step_warnings,
                                     summary_line, warnings_from_text, warnings_text)
 from virtual_kc.model.curves import CurveLimit, parse_curve, stop_curve, table_curve
-from virtual_kc.model.model import DIRECTIONS, model_from_text
+from virtual_kc.model.loading import model_from_text
+from virtual_kc.model.elements import DIRECTIONS
 from virtual_kc.model.yamlio import Field
 from virtual_kc.resources import resolve_resource
 

@@ -409,7 +409,7 @@ def _validate(args) -> int:
                       f"{st.model.name}, {len(st.factors)} factors, {st.design.kind}; responses "
                       f"{', '.join(r.name for r in st.responses)})")
             elif kind == "model":
-                from .model.model import load_model, model_from_data
+                from .model.loading import load_model, model_from_data
                 m = model_from_data(parsed[1], str(parsed[0]), parsed[2]) if parsed else load_model(name)
                 print(f"OK: model {m.name} ({m.file}; {len(m.entities)} elements, {len(m.bushings)} bushings, "
                       f"{m.n_unknowns} unknowns)")

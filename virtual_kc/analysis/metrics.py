@@ -121,7 +121,7 @@ def geometry_channels(wheel, side_sign: int, design_hardpoints, hardpoints, rota
                       bump: Twist | None = None, steer: Twist | None = None) -> dict:
     """The geometry channels of one wheel (see the module docstring for every definition).
 
-    ``wheel``: a :class:`~virtual_kc.model.model.WheelDeclaration`; ``side_sign``: +1 left, -1 right;
+    ``wheel``: a :class:`~virtual_kc.model.elements.WheelDeclaration`; ``side_sign``: +1 left, -1 right;
     ``design_hardpoints``: name -> (3,) design positions (mm); ``hardpoints``: ``"body/point"`` ->
     (3,) deformed positions (mm); ``rotation``: the carrier's (3, 3) rotation (columns = carrier axes
     in the vehicle frame); ``vehicle``: :class:`~virtual_kc.model.vehicle.VehicleData` or None;
@@ -288,7 +288,7 @@ def carrier_twists(model, U, action, J=None, *, wheel=None, steer: bool | None =
     """The carrier's :class:`Twist` under a vertical contact-patch force (``"bump"``, per N) and,
     when ``steer`` (default: no steering axis declared), under steering with the spring travel locked
     (``"steer"``, per mm of input). ``J``: df/dU at ``U`` (computed when None); ``wheel``: the
-    :class:`~virtual_kc.model.model.WheelDeclaration` (default ``model.wheel``); ``bump_dU``: the
+    :class:`~virtual_kc.model.elements.WheelDeclaration` (default ``model.wheel``); ``bump_dU``: the
     state's response to that force, ``-J^-1 df``, when the caller has it already
     (``SolveResult.wheel_responses``, solved with the compliance in one LU)."""
     wheel = wheel or model.wheel

@@ -51,7 +51,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import ConfigError
-from ..model.model import DIRECTIONS
+from ..model.elements import DIRECTIONS
 from ..model.rotations import matrix_from_angles
 from ..model.equations import Action, evaluate
 

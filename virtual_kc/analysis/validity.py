@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.model import DIRECTIONS
+from ..model.elements import DIRECTIONS
 
 KINDS = ("table_range", "valid_range", "deflection_limit", "stop_travel")
 SEPARATOR = "; "  # between the warnings of one step in a CSV cell

@@ -108,7 +108,7 @@ def warm_up(model="double_wishbone.yaml") -> dict:
 
     from ..kc.runner import iter_steps
     from ..kc.sequence import sequence_from_text
-    from ..model.model import load_model
+    from ..model.loading import load_model
 
     t0 = time.perf_counter()
     if kernel.AVAILABLE:

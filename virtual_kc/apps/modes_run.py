@@ -56,7 +56,7 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
     Raises :class:`~virtual_kc.errors.ConfigError` (bad files, a model without masses) and
     ValueError (an unknown step label, a step that did not converge) before writing anything.
     """
-    from ..model.model import load_model
+    from ..model.loading import load_model
     from ..analysis.result import solve
     from ..solver import LoadCase
     from ..kc.runner import iter_results, resolve_model

@@ -78,7 +78,7 @@ class ModelVariants:
 
 
 def _with_rod_scales(model, scales: dict):
-    from ..model.model import model_from_data
+    from ..model.loading import model_from_data
     from ..model.yamlio import parse_yaml_text
     data = parse_yaml_text(model.source_text, model.file)
     own = data.get("spring_rods") if isinstance(data, dict) else None
@@ -289,7 +289,7 @@ def resolve_model(model, seq: Sequence):
     if model is None:
         return seq.load_model()
     if isinstance(model, (str, Path)):
-        from ..model.model import load_model
+        from ..model.loading import load_model
         return load_model(model)
     return model
 

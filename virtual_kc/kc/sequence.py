@@ -216,7 +216,7 @@ class Sequence:
     # -- model ----------------------------------------------------------------------------------------
     def load_model(self):
         """The model the sequence names (a ConfigError pointing at ``model:`` if it is missing)."""
-        from ..model.model import load_model
+        from ..model.loading import load_model
         if self.model_path is None:
             raise self._model_missing()
         return load_model(self.model_path)

@@ -289,7 +289,7 @@ def run_live(node, s: dict) -> int:
     """Serve commands until SIGINT/SIGTERM (KeyboardInterrupt / RunTerminated propagate to the
     rig's ``main``, which exits 130 / 143 once everything here is closed)."""
     from virtual_kc.apps.run import copy_text, prepare_run_dir, default_run_dir, write_model_files
-    from virtual_kc.model.model import load_model
+    from virtual_kc.model.loading import load_model
     from virtual_kc.kc.sequence import DEFAULT_MODEL
 
     log = node.get_logger()

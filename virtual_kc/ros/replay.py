@@ -281,7 +281,7 @@ def steps_from_recording(msgs: list, model: Any):
 
 def render_rerun(path: str | Path, out: str | Path, *, exaggerate: float = 20.0) -> int:
     """Write a Rerun recording ``out`` from the recording at ``path``; returns steps drawn."""
-    from virtual_kc.model.model import model_from_text
+    from virtual_kc.model.loading import model_from_text
     from virtual_kc.model.sources import corner_texts
     from virtual_kc.sinks.mcap_ros2 import read_attachments
     from virtual_kc.sinks.rerun_sink import RerunSink

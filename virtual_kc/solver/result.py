@@ -29,7 +29,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..model.model import DIRECTIONS
+from ..model.elements import DIRECTIONS
 from ..model.rotations import angles_from_matrix, cross3
 from ..model.wheel_axes import frame_angles
 from . import details_kernel as _details_kernel

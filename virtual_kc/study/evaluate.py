@@ -24,7 +24,7 @@ from ..kc.gradients import fit_one
 from ..kc.runner import LoadPlan
 from ..kc.stream import EQUILIBRIUM_TOLERANCE
 from ..model.curves import add_curves
-from ..model.model import DIRECTIONS
+from ..model.elements import DIRECTIONS
 from ..analysis.result import solve
 from ..solver.loads import to_action
 

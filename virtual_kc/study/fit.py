@@ -143,7 +143,7 @@ def fit_from_text(text: str, file: str = "<text>", *, model=None, measured=None)
     """Parse a fit. ``model`` and ``measured`` (the tests, in order) skip reading those files
     (a worker rebuilding the problem from a :class:`FitSource`)."""
     from ..measurement import load_measured
-    from ..model.model import load_model
+    from ..model.loading import load_model
     from .spec import parse_factors
     data = parse_yaml_text(text, file)
     root = Field(data, file, document_line(data, text), "")
@@ -240,7 +240,7 @@ def fit_from_text(text: str, file: str = "<text>", *, model=None, measured=None)
 
 
 def fit_from_source(src: FitSource) -> FitProblem:
-    from ..model.model import model_from_text
+    from ..model.loading import model_from_text
     corners = {k[len("corners/"):]: v for k, v in src.model_sources.items() if k.startswith("corners/")}
     model = model_from_text(src.model_sources["model.yaml"], src.model_file, corners or None)
     return fit_from_text(src.text, src.file, model=model, measured=list(src.measured))
@@ -808,7 +808,7 @@ def _jsonable(o):
 def _before_after(problem, out: Path, plots: bool, values) -> list:
     """Each test re-run on the nominal and on the fitted model, compared with the measurement."""
     from ..apps.run import run_sequence
-    from ..model.model import load_model
+    from ..model.loading import load_model
     from ..report.compare import compare, measured_source, run_source, write_compare
     from .evaluate import VariantBuilder
     fitted = (load_model(out / "model.yaml") if (out / "model.yaml").is_file()

@@ -180,7 +180,7 @@ def study_from_text(text: str, file: str = "<text>", sources=None, overrides=())
     if not isinstance(description, str):
         raise root.get("description").error(type(description).__name__, "a description text")
 
-    from ..model.model import model_from_text
+    from ..model.loading import model_from_text
     mf = root.get("model")
     mname = mf.text("a model file path or a bundled model name")
     mfile, mtext = fetch("model", mname, mf)
@@ -494,7 +494,7 @@ def _hardpoint_factors(it: Field, model, _rp, many: bool):
 
 
 def _bushing_rate(it: Field, model, _rp):
-    from ..model.model import DIRECTIONS
+    from ..model.elements import DIRECTIONS
     it.check_keys(("bushing_rate", "directions", "part", "scale", "values", "name"))
     f = it.get("bushing_rate")
     groups = model.bushing_groups()
