@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from test_spin_axis import corner_text
-from virtual_kc.report import run_report as report
+from virtual_kc.report import plots as report
 from virtual_kc.apps.run import run_sequence
 from virtual_kc.model.loading import load_model
 

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from virtual_kc.report.run_report import (PlotData, geometry_scene, magnification, render_geometry_png,
-                                  write_plots)
+from virtual_kc.report.plots import PlotData, write_plots
+from virtual_kc.report.drawing import geometry_scene, magnification, render_geometry_png
 from virtual_kc.kc.rows import row_of, run_meta
 from virtual_kc.kc.runner import iter_steps, resolve_model
 from virtual_kc.kc.sequence import load_sequence

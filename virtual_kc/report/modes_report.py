@@ -9,7 +9,9 @@ import io
 import numpy as np
 
 from ..analysis.modes import CARRIER_MEANING, mode_motion
-from .run_report import REPORT_CSS, DPI, FIT_COLOUR, figure_classes, html_number, geometry_scene, render_geometry_png
+from .run_report import REPORT_CSS, html_number
+from .plots import DPI, FIT_COLOUR, figure_classes
+from .drawing import geometry_scene, render_geometry_png
 from ..kc.rows import write_text_parts
 
 
