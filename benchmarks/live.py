@@ -109,7 +109,7 @@ def _one_rate(rate: float, count: int, tmp: Path, env: dict, floor: str | None =
                    rss_end_mb=stream[-1] if stream else None, rss_max_mb=max(stream) if stream else None)
         # the growth once the topics' histories are full (keep last LIVE_DEPTH answers, reached
         # LIVE_DEPTH / rate s into the stream), to the end
-        from virtual_kc.sinks.ros_messages import LIVE_DEPTH
+        from virtual_kc.sinks.ros_topics import LIVE_DEPTH
 
         full = [v for t, v in samples if t0 + LIVE_DEPTH / rate + 1.0 <= t <= t1]
         if len(full) >= 2:

@@ -212,7 +212,8 @@ def test_a_rig_command_of_the_docs_parses(doc):
 
 def test_a_topic_the_docs_echo_is_one_the_rig_publishes():
     from virtual_kc.model.loading import load_model
-    from virtual_kc.sinks.ros_messages import layout_of_model, topic_specs
+    from virtual_kc.sinks.ros_messages import layout_of_model
+    from virtual_kc.sinks.ros_topics import topic_specs
     topics = {"/virtual_kc/" + s.name for s in topic_specs(**layout_of_model(load_model("double_wishbone.yaml")))}
     echoed = [(f, n, _words(c)[3]) for f, n, c in COMMANDS if _kind(c) == "topic"]
     assert echoed

@@ -243,7 +243,8 @@ def test_ros_status_is_warn_with_the_reason():
     from diagnostic_msgs.msg import DiagnosticStatus
 
     from virtual_kc.kc.rows import row_of
-    from virtual_kc.sinks.ros_messages import ROW_STATUS, STEP_STATUS, status_message
+    from virtual_kc.sinks.ros_messages import status_message
+    from virtual_kc.sinks.ros_topics import ROW_STATUS, STEP_STATUS
     m = load_model("double_wishbone.yaml")
     ok = step_record(0, "t/000", "t", {}, solve(m, LoadCase.at_wheel(m, LATERAL)))
     bad = step_record(1, "t/001", "t", {}, solve(m, LoadCase(wheel_travel_mm=-900.0)))
@@ -322,7 +323,7 @@ def test_run_with_an_out_of_range_step_csv_summary_report(rebound_run):
 
 def test_run_with_an_out_of_range_step_status_in_the_recording(rebound_run):
     from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages
-    from virtual_kc.sinks.ros_messages import STEP_STATUS
+    from virtual_kc.sinks.ros_topics import STEP_STATUS
     run_dir, _, _ = rebound_run
     levels = []
     for m in iter_messages(run_dir / "bag"):

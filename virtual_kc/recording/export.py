@@ -57,7 +57,7 @@ def _recording(path) -> Path:
 def rows_from_recording(path) -> list[dict]:
     """The CSV rows carried by the ``status`` topic, in step order (one per step)."""
     from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages
-    from virtual_kc.sinks.ros_messages import ROW_STATUS
+    from virtual_kc.sinks.ros_topics import ROW_STATUS
 
     rows: dict[int, dict] = {}
     order: list[int] = []

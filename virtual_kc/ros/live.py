@@ -57,9 +57,9 @@ class LiveRig:
         from virtual_kc.kc.live import LiveSolver
         from virtual_kc.sinks.csv_sink import CsvSink
         from virtual_kc.sinks.mcap_sink import forwarding_mcap_sink, make_mcap_sink
-        from virtual_kc.sinks.ros_messages import (COMMAND_TOPIC, CommandClock, PublishContext,
-                                                   command_qos, layout_of_model, live_qos, setup_text,
-                                                   topic_specs)
+        from virtual_kc.sinks.ros_messages import PublishContext, layout_of_model
+        from virtual_kc.sinks.ros_setup import setup_text
+        from virtual_kc.sinks.ros_topics import COMMAND_TOPIC, CommandClock, command_qos, live_qos, topic_specs
         from virtual_kc.sinks.ros_sink import RosPublisherSink
 
         self.node = node
@@ -119,7 +119,7 @@ class LiveRig:
         PublishContext().serialized_for(step, n_steps=0, **layout_of_model(self.solver.model))
 
     def open(self) -> None:
-        from virtual_kc.sinks.ros_messages import COMMAND_TOPIC
+        from virtual_kc.sinks.ros_topics import COMMAND_TOPIC
 
         opened = []
         try:
@@ -250,7 +250,7 @@ class LiveRig:
         return poses
 
     def _record_command(self, stamp: int, data: bytes) -> None:
-        from virtual_kc.sinks.ros_messages import COMMAND_TOPIC
+        from virtual_kc.sinks.ros_topics import COMMAND_TOPIC
 
         if self.mcap is not None:
             self.mcap.write_serialized(COMMAND_TOPIC, "sensor_msgs/msg/JointState", data, stamp,
@@ -259,7 +259,8 @@ class LiveRig:
     def _reject(self, stamp: int | None, data: bytes, message: str, count: int) -> None:
         from rclpy.serialization import serialize_message
 
-        from virtual_kc.sinks.ros_messages import STATUS_TOPIC, command_status_message
+        from virtual_kc.sinks.ros_messages import command_status_message
+        from virtual_kc.sinks.ros_topics import STATUS_TOPIC
 
         self.rejected += 1
         t = time.time_ns() if stamp is None else stamp

@@ -180,7 +180,7 @@ def steps_from_recording(msgs: list, model: Any):
     from virtual_kc.kc.stream import StepRecord
     from virtual_kc.analysis.validity import STATUS_MARK, warnings_from_text
     from virtual_kc.sinks.mcap_ros2 import deserialize
-    from virtual_kc.sinks.ros_messages import ROW_STATUS, STEP_STATUS, safe_name
+    from virtual_kc.sinks.ros_topics import ROW_STATUS, STEP_STATUS, safe_name
     from virtual_kc.solver.result import BushingState, SpringRodState
 
     by_stamp: dict[int, dict[str, Any]] = {}

@@ -448,8 +448,9 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     from virtual_kc.apps.run import default_run_dir, freeze_start_up_objects, kernel_compile_note, run_sequence
     from virtual_kc.kc.runner import resolve_model
     from virtual_kc.kc.sequence import load_sequence
-    from virtual_kc.sinks.ros_messages import (PublishContext, StepClock, setup_text, topic_specs,
-                                               use_context)
+    from virtual_kc.sinks.ros_messages import PublishContext, use_context
+    from virtual_kc.sinks.ros_setup import setup_text
+    from virtual_kc.sinks.ros_topics import StepClock, topic_specs
     from virtual_kc.sinks.ros_sink import RosPublisherSink
 
     from virtual_kc.kc.runner import resolve_design

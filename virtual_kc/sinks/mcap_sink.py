@@ -35,11 +35,9 @@ from typing import Any, Mapping
 
 from virtual_kc import __version__
 from virtual_kc.sinks.mcap_ros2 import Ros2McapWriter
-from virtual_kc.sinks.ros_messages import (
-    SETUP_TOPIC, PublishContext, StepClock, current_context, hold_signals, layout_of_model,
-    setup_message, setup_text,
-    topic_specs, file_of, model_files_of, text_of,
-)
+from virtual_kc.sinks.ros_messages import PublishContext, current_context, hold_signals, layout_of_model
+from virtual_kc.sinks.ros_setup import setup_message, setup_text, file_of, model_files_of, text_of
+from virtual_kc.sinks.ros_topics import SETUP_TOPIC, StepClock, topic_specs
 
 __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME", "McapSink",
            "ForwardingMcapSink", "forwarding_mcap_sink", "make_mcap_sink", "mcap_path_of",

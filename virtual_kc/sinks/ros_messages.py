@@ -69,9 +69,6 @@ import contextlib
 import contextvars
 import functools
 import math
-import re
-import threading
-import time
 import types
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Iterator, Mapping, Sequence
@@ -81,7 +78,8 @@ import numpy as np
 from virtual_kc.analysis.validity import SEPARATOR as WARNING_SEPARATOR, STATUS_MARK
 from virtual_kc.model.quaternions import quat_from_matrix, quat_mul
 from virtual_kc.signals import hold_signals  # noqa: F401 - re-exported for the sinks
-from virtual_kc.sinks.mcap_ros2 import QosSpec
+from .ros_topics import COMMAND_STATUS, COMMAND_TOPIC, CommandClock, DEFAULT_NAMESPACE, DEFAULT_PERIOD_NS, FRAMES, FRAME_ID, HARDWARE_ID, LIVE_DEPTH, LOAD_FRAME, ROW_STATUS, SETUP_QOS, SETUP_TOPIC, STATUS_TOPIC, STEP_HISTORY_MAX, STEP_STATUS, StepClock, TopicSpec, command_qos, join_topic, live_qos, safe_name, step_qos, topic_specs, topic_plan
+from .ros_setup import setup_message, setup_text
 
 __all__ = [
     "COMMAND_STATUS", "COMMAND_TOPIC", "CommandClock", "LIVE_DEPTH", "command_qos",
@@ -93,178 +91,19 @@ __all__ = [
     "setup_text", "si", "stamp_msg", "step_messages", "step_qos", "STEP_HISTORY_MAX", "topic_specs", "use_context",
 ]
 
-FRAME_ID = "vehicle"
-LOAD_FRAME = "load_point"
-FRAMES = {
-    FRAME_ID: "vehicle frame (GRS): X forward, Y left, Z up, origin at the front axle centre",
-    LOAD_FRAME: "origin at the load's current application point (marker ns 'load', points[0]), "
-                "axes parallel to the vehicle frame",
-    "bushing/<name>": "bushing local frame at the deformed bushing (side A axes; origin = marker "
-                      "ns 'bushings')",
-}
-DEFAULT_NAMESPACE = "/virtual_kc"
-DEFAULT_PERIOD_NS = 1_000_000  # 1 ms per step when the run is not paced
-SETUP_TOPIC = "setup"
-STATUS_TOPIC = "status"
-STEP_STATUS = "virtual_kc/step"
-ROW_STATUS = "virtual_kc/row"
-HARDWARE_ID = "virtual_kc"
-SETUP_QOS = QosSpec(reliability="reliable", durability="transient_local", history="keep_last",
-                    depth=1)
 
 _MM = 1e-3
 _FORCE_ARROW_M_PER_N = 1e-4  # 0.1 mm per N, as the Rerun view
-_NAME_RE = re.compile(r"[^A-Za-z0-9_]")
-
-
-STEP_HISTORY_MAX = 1000
-"""The most steps a per-step topic keeps for a late-joining transient-local subscriber. Each kept
-step costs its messages on every topic (about 16 kB a step on the paper's corner), so a run of
-10,000 steps kept whole grew the rig by 150 MB; capped, memory stays flat. Every step of any
-length of run is in the MCAP recording; ``--wait-for-subscribers`` makes a live reader miss none."""
-
-
-def step_qos(n_steps: int | None) -> QosSpec:
-    """QoS of the per-step topics for a run of ``n_steps`` steps: reliable, transient local, keep
-    last ``n_steps`` up to :data:`STEP_HISTORY_MAX` (unknown: that many)."""
-    depth = STEP_HISTORY_MAX if n_steps is None or n_steps < 1 else min(int(n_steps), STEP_HISTORY_MAX)
-    return QosSpec(reliability="reliable", durability="transient_local", history="keep_last", depth=int(depth))
-
-
-#: The live rig (``rig --live``): the command topic and the per-step topics' history depth.
-COMMAND_TOPIC = "command"
-COMMAND_STATUS = "virtual_kc/command"
-LIVE_DEPTH = 1000  # 1 s of answers at 1 kHz: bounded memory, a short stall of a reader loses nothing
-
-
-def live_qos(depth: int = LIVE_DEPTH) -> QosSpec:
-    """QoS of the live rig's per-step topics and of its command subscription: reliable, transient
-    local (a transient-local reader matches too, and a late one gets the last ``depth`` answers),
-    keep last ``depth`` (memory stays flat however long the session runs)."""
-    return QosSpec(reliability="reliable", durability="transient_local", history="keep_last",
-                   depth=int(depth))
-
-
-def command_qos(depth: int = LIVE_DEPTH) -> QosSpec:
-    """QoS of the command subscription: reliable, volatile (any reliable publisher matches),
-    keep last ``depth``."""
-    return QosSpec(reliability="reliable", durability="volatile", history="keep_last",
-                   depth=int(depth))
-
-
-def safe_name(name: str) -> str:
-    """A bushing or rod name as a ROS name token: characters outside [A-Za-z0-9_] become ``_``,
-    and a leading digit gets a ``_`` prefix."""
-    s = _NAME_RE.sub("_", str(name)) or "_"
-    return "_" + s if s[0].isdigit() else s
 
 
 # ------------------------------------------------------------------------------------------------
 # topics
 # ------------------------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class TopicSpec:
-    """One topic of the rig: relative name, ``pkg/msg/Type`` and offered QoS."""
-
-    name: str
-    msgtype: str
-    qos: QosSpec
-
-
-def topic_specs(bushing_names: Iterable[str], rod_names: Iterable[str],
-                n_steps: int | None = None, *, axle_wheels: Sequence[str] = (),
-                element_ns: Sequence[tuple] = (), **_layout: Any) -> list[TopicSpec]:
-    """Every topic the rig publishes, in a fixed order (relative names).
-
-    On an axle (``axle_wheels``: its wheel names) each wheel has its own namespace:
-    ``<wheel>/wheel/pose``, ``<wheel>/wheel/channels``, and its elements' ``<wheel>/bushings/<name>``
-    and ``<wheel>/spring_rods/<name>`` (``element_ns``: (element, wheel) pairs); elements of no
-    wheel (an anti-roll bar) keep ``bushings/<name>``; ``axle/channels`` carries the channels of
-    no wheel (roll, bar, rack, spring rods) and every input. Extra layout keywords are ignored, so
-    ``topic_specs(**layout_of_model(model))`` works."""
-    q = step_qos(n_steps)
-    specs = [TopicSpec(SETUP_TOPIC, "std_msgs/msg/String", SETUP_QOS),
-             TopicSpec(STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", q)]
-    if axle_wheels:
-        for w in axle_wheels:
-            specs += [TopicSpec(f"{w}/wheel/pose", "geometry_msgs/msg/PoseStamped", q),
-                      TopicSpec(f"{w}/wheel/channels", "sensor_msgs/msg/JointState", q)]
-        specs.append(TopicSpec("axle/channels", "sensor_msgs/msg/JointState", q))
-    else:
-        specs += [TopicSpec("wheel/pose", "geometry_msgs/msg/PoseStamped", q),
-                  TopicSpec("wheel/channels", "sensor_msgs/msg/JointState", q)]
-    specs.append(TopicSpec("load", "geometry_msgs/msg/WrenchStamped", q))
-    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names), tuple(map(tuple, element_ns)))
-    specs += [TopicSpec(topic, "geometry_msgs/msg/WrenchStamped", q) for _, topic, _ in bushing_plan]
-    specs += [TopicSpec(topic, "sensor_msgs/msg/JointState", q) for _, topic in rod_plan]
-    specs.append(TopicSpec("geometry", "visualization_msgs/msg/MarkerArray", q))
-    return specs
-
-
-def join_topic(namespace: str, relative: str) -> str:
-    """``/ns`` + ``rel`` -> ``/ns/rel`` (no remapping; the node resolves real names)."""
-    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    return f"{ns}/{relative}"
-
 
 # ------------------------------------------------------------------------------------------------
 # stamps and the per-run context shared by the live publisher and the recorder
 # ------------------------------------------------------------------------------------------------
-
-class StepClock:
-    """``stamp_ns(index) = t0 + index * period_ns``; ``t0`` is fixed at the first use (or given).
-
-    One clock per run, shared by the publisher and the recorder so that they stamp alike.
-    """
-
-    def __init__(self, period_ns: int = DEFAULT_PERIOD_NS, t0_ns: int | None = None) -> None:
-        if int(period_ns) < 1:
-            raise ValueError(f"period_ns must be >= 1, got {period_ns}")
-        self.period_ns = int(period_ns)
-        self._t0 = None if t0_ns is None else int(t0_ns)
-        self._lock = threading.Lock()
-
-    @classmethod
-    def for_rate(cls, rate_hz: float | None) -> "StepClock":
-        """Period ``1/rate`` s, or 1 ms when ``rate_hz`` is None or 0 (unpaced)."""
-        if not rate_hz:
-            return cls(DEFAULT_PERIOD_NS)
-        return cls(max(1, round(1e9 / float(rate_hz))))
-
-    @property
-    def t0_ns(self) -> int:
-        with self._lock:
-            if self._t0 is None:
-                self._t0 = time.time_ns()
-            return self._t0
-
-    @property
-    def started(self) -> bool:
-        return self._t0 is not None
-
-    def stamp_ns(self, index: int) -> int:
-        return self.t0_ns + int(index) * self.period_ns
-
-
-class CommandClock(StepClock):
-    """The live rig's clock: step ``index`` is stamped with the ``header.stamp`` of the command it
-    answers (:meth:`set` before the step's messages are made); ``t0`` is the session start."""
-
-    KEEP = 64  # stamps remembered (the sinks ask for the step being written only)
-
-    def __init__(self) -> None:
-        super().__init__(DEFAULT_PERIOD_NS, time.time_ns())
-        self._stamps: dict[int, int] = {}
-
-    def set(self, index: int, stamp_ns: int) -> None:
-        self._stamps[int(index)] = int(stamp_ns)
-        if len(self._stamps) > self.KEEP:
-            del self._stamps[next(iter(self._stamps))]
-
-    def stamp_ns(self, index: int) -> int:
-        stamp = self._stamps.get(int(index))
-        return super().stamp_ns(index) if stamp is None else stamp
 
 
 @dataclass
@@ -562,16 +401,6 @@ def _si_value(kind: int, value: Any) -> float:
 
 
 @functools.lru_cache(maxsize=16)
-def _topic_plan(bushing_names: tuple, rod_names: tuple, element_ns: tuple = ()) -> tuple:
-    """Per bushing ``(name, topic, frame_id)`` and per rod ``(name, topic)``, in model order
-    (an axle's wheel elements under their wheel's namespace, see :func:`topic_specs`)."""
-    ns = {e: f"{w}/" for e, w in element_ns}
-    return (tuple((b, f"{ns.get(b, '')}bushings/{safe_name(b)}", f"bushing/{safe_name(b)}")
-                  for b in bushing_names),
-            tuple((r, f"{ns.get(r, '')}spring_rods/{safe_name(r)}") for r in rod_names))
-
-
-@functools.lru_cache(maxsize=16)
 def _link_plan(keys: tuple, rod_names: tuple) -> tuple:
     """The ``links`` LINE_LIST as indices into the hardpoints (keys ``"body/point"``): each body
     that is not a rod, its points in order; 2 points: one line, more: a closed loop."""
@@ -795,7 +624,7 @@ def step_parts(step: Any, *, stamp, frame_id: str = FRAME_ID, bushing_names: Seq
         return [p for p in out if p[0] in only]
     moment = np.asarray(step.load_moment_Nmm, dtype=float) * _MM
     out.append(("load", "wrench", (stamp, LOAD_FRAME, _floats3(step.load_force_N), _floats3(moment))))
-    bushing_plan, rod_plan = _topic_plan(tuple(bushing_names), tuple(rod_names), tuple(map(tuple, element_ns)))
+    bushing_plan, rod_plan = topic_plan(tuple(bushing_names), tuple(rod_names), tuple(map(tuple, element_ns)))
     for b, topic, frame in bushing_plan:
         st = step.bushings.get(b)
         if st is None:
@@ -917,85 +746,4 @@ def command_status_message(*, stamp, message: str, values: Iterable[tuple[str, A
 # setup
 # ------------------------------------------------------------------------------------------------
 
-def text_of(obj: Any) -> str | None:
-    """The YAML text of a model or sequence object (or of a path / str given as such)."""
-    if obj is None:
-        return None
-    if isinstance(obj, str):
-        return obj
-    for attr in ("source_text", "resolved_yaml", "text", "yaml_text"):
-        v = getattr(obj, attr, None)
-        if isinstance(v, str) and v:
-            return v
-    for meth in ("to_yaml", "dump_yaml", "as_yaml"):
-        f = getattr(obj, meth, None)
-        if callable(f):
-            return f()
-    return None
 
-
-def model_files_of(model: Any) -> dict:
-    """``{name: text}`` of a model: ``model.yaml`` and, for an axle, its corner files
-    (``corners/<file>``, which that ``model.yaml`` points to; virtual_kc.model.sources), so that a
-    recording alone makes the model again; ``model.yaml`` alone for anything else."""
-    portable = getattr(model, "portable_sources", None)
-    if callable(portable):
-        return dict(portable())
-    return {"model.yaml": text_of(model) or ""}
-
-
-def file_of(obj: Any) -> str:
-    for attr in ("file", "path", "source_file"):
-        v = getattr(obj, attr, None)
-        if v:
-            return str(v)
-    return ""
-
-
-def setup_text(model: Any, sequence: Any, extra: Mapping | None = None) -> str:
-    """The ``setup`` YAML: version, frame, units and the resolved model and sequence YAML."""
-    import yaml
-
-    from virtual_kc import __version__
-
-    data = {"virtual_kc": __version__, "frame_id": FRAME_ID,
-            "units": "SI (m, rad, N, N*m), REP-103",
-            "model_file": file_of(model), "sequence_file": file_of(sequence)}
-    data.update(dict(extra or {}))
-    files = model_files_of(model)
-    data["model_yaml"] = files.pop("model.yaml")
-    if files:  # an axle: the corner files its model_yaml points to (corners/<file>)
-        data["model_corners"] = files
-    data["sequence_yaml"] = text_of(sequence) or ""
-    try:  # the rig and the recorder of one run ask for the same text: dump it once
-        key = tuple(data.items())
-        hash(key)
-    except TypeError:
-        key = None
-    text = _SETUP_TEXTS.get(key) if key is not None else None
-    if text is not None:
-        return text
-
-    class _Dumper(yaml.SafeDumper):
-        pass
-
-    def _str(dumper, value):  # multi-line texts as literal blocks, readable in `ros2 topic echo`
-        style = "|" if "\n" in value and not value[:1].isspace() else None
-        return dumper.represent_scalar("tag:yaml.org,2002:str", value, style=style)
-
-    _Dumper.add_representer(str, _str)
-    text = yaml.dump(data, Dumper=_Dumper, sort_keys=False, allow_unicode=True, width=100000)
-    if key is not None:
-        if len(_SETUP_TEXTS) >= 8:
-            _SETUP_TEXTS.clear()
-        _SETUP_TEXTS[key] = text
-    return text
-
-
-_SETUP_TEXTS: dict = {}
-
-
-def setup_message(text: str):
-    from std_msgs.msg import String
-
-    return String(data=text)

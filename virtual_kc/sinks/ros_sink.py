@@ -13,10 +13,9 @@ import threading
 import time
 from typing import Any, Sequence
 
-from virtual_kc.sinks.ros_messages import (
-    FRAME_ID, SETUP_TOPIC, PublishContext, StepClock, current_context,
-    hold_signals, layout_of_model, setup_message, topic_specs,
-)
+from virtual_kc.sinks.ros_messages import PublishContext, current_context, hold_signals, layout_of_model
+from virtual_kc.sinks.ros_setup import setup_message
+from virtual_kc.sinks.ros_topics import FRAME_ID, SETUP_TOPIC, StepClock, topic_specs
 
 __all__ = ["RosPublisherSink", "SubscriberWaitTimeout", "subscribing_nodes"]
 
@@ -56,7 +55,7 @@ class RosPublisherSink:
         model: the SuspensionModel (gives bushing and rod names and the wheel size); or pass
             ``bushing_names`` / ``rod_names`` explicitly.
         n_steps: the run's number of steps (QoS depth and ``progress``); None = unknown.
-        setup: the ``setup`` YAML text (:func:`~virtual_kc.sinks.ros_messages.setup_text`).
+        setup: the ``setup`` YAML text (:func:`~virtual_kc.sinks.ros_setup.setup_text`).
         rate: publish at most ``rate`` steps per second (None/0: as fast as they come).
         wait_for_subscribers: in ``open()``, wait until this many distinct subscribing nodes
             (:func:`subscribing_nodes`) are on any of the rig's topics, then until the matches on
