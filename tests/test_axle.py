@@ -401,7 +401,7 @@ def test_an_axle_run_folder_and_its_recording_make_the_same_model_again(tmp_path
     from virtual_kc.kc.sequence import load_sequence
     from virtual_kc.model.sources import corner_texts
     from virtual_kc.recording.export import main as export_main
-    from virtual_kc.sinks.mcap_ros2 import read_attachments
+    from virtual_kc.sinks.mcap_reader import read_attachments
     from virtual_kc.sinks.mcap_sink import mcap_path_of
 
     user = tmp_path / "user"

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages
+from virtual_kc.sinks.mcap_reader import deserialize, iter_messages
 
 REPO = Path(__file__).resolve().parents[1]
 LAYOUT = REPO / "foxglove" / "virtual_kc.json"

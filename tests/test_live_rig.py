@@ -23,7 +23,7 @@ from virtual_kc import load_model
 from virtual_kc.kc.live import LiveSolver
 from virtual_kc.kc.rows import read_csv
 from virtual_kc.sinks import ros_messages as rm
-from virtual_kc.sinks.mcap_ros2 import deserialize, is_finished, iter_messages, read_metadata
+from virtual_kc.sinks.mcap_reader import deserialize, is_finished, iter_messages, read_metadata
 from virtual_kc.sinks.mcap_sink import mcap_path_of
 
 REPO = Path(__file__).resolve().parents[1]

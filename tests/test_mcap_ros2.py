@@ -34,17 +34,8 @@ from visualization_msgs.msg import Marker, MarkerArray, UVCoordinate
 
 from virtual_kc.signals import hold_signals
 from virtual_kc.sinks import msgdefs
-from virtual_kc.sinks.mcap_ros2 import (
-    QosSpec,
-    Ros2McapWriter,
-    UnfinishedMcapError,
-    deserialize,
-    is_finished,
-    iter_messages,
-    read_attachments,
-    read_bag_metadata,
-    read_metadata,
-)
+from virtual_kc.sinks.mcap_ros2 import QosSpec, Ros2McapWriter, UnfinishedMcapError
+from virtual_kc.sinks.mcap_reader import deserialize, is_finished, iter_messages, read_attachments, read_bag_metadata, read_metadata
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 T0_NS = 1_700_000_000_000_000_000
@@ -653,5 +644,5 @@ def test_write_serialized_many_writes_the_file_add_message_writes(tmp_path, monk
     assert m._MCAP_VERSION in m._FAST_MCAP  # else this compares the library with itself
     fast, slow = write("fast", True), write("slow", False)
     assert fast == slow
-    msgs = list(m.iter_messages(tmp_path / "fast" / "x.mcap"))
+    msgs = list(iter_messages(tmp_path / "fast" / "x.mcap"))
     assert [x.log_time_ns for x in msgs if x.topic == "/a"] == list(range(1000, 1060))

@@ -25,8 +25,7 @@ from rclpy.serialization import serialize_message
 
 from virtual_kc.sinks import ros_messages as rm
 from virtual_kc.sinks.msgdefs import msgtype_name
-from virtual_kc.sinks.mcap_ros2 import (deserialize, is_finished, iter_messages, read_attachments,
-                                        read_metadata)
+from virtual_kc.sinks.mcap_reader import deserialize, is_finished, iter_messages, read_attachments, read_metadata
 from virtual_kc.sinks.mcap_sink import (BAG_DIRNAME, METADATA_NAME, RUN_METADATA_NAME, McapSink,
                                         make_mcap_sink, mcap_path_of)
 
@@ -230,7 +229,7 @@ _TIMES = ("recording_start_ns", "recording_start", "recording_end_ns")  # when, 
 def _recording_of(bag):
     """Everything a bag holds, but the wall-clock times of its writing: messages (topic, type,
     log time, bytes), channels' QoS, attachments, metadata records, rosbag2's metadata.yaml."""
-    from virtual_kc.sinks.mcap_ros2 import read_bag_metadata
+    from virtual_kc.sinks.mcap_reader import read_bag_metadata
 
     msgs = [(m.topic, m.msgtype, m.log_time_ns, bytes(m.data)) for m in iter_messages(bag)]
     with open(mcap_path_of(bag.parent), "rb") as f:

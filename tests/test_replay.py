@@ -19,7 +19,7 @@ import pytest
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.kc.stream import step_record
 from virtual_kc.sinks import ros_messages as rm
-from virtual_kc.sinks.mcap_ros2 import iter_messages
+from virtual_kc.sinks.mcap_reader import iter_messages
 from virtual_kc.sinks.mcap_sink import make_mcap_sink
 
 REPO = Path(__file__).resolve().parents[1]

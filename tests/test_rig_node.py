@@ -20,7 +20,7 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 from virtual_kc.kc.rows import read_csv
-from virtual_kc.sinks.mcap_ros2 import is_finished, iter_messages
+from virtual_kc.sinks.mcap_reader import is_finished, iter_messages
 from virtual_kc.sinks.mcap_sink import mcap_path_of
 
 REPO = Path(__file__).resolve().parents[1]
@@ -376,7 +376,7 @@ def test_failed_step_exit_1_status_only(tmp_path, ros_env):
     assert rows[-1]["converged"] == "false"
     _check_mcap_readers(run_dir, rows, "/virtual_kc")  # the failed step: on status only
     msgs = [m for m in iter_messages(run_dir / "bag") if m.topic.endswith("/status")]
-    from virtual_kc.sinks.mcap_ros2 import deserialize
+    from virtual_kc.sinks.mcap_reader import deserialize
 
     last = deserialize(msgs[-1].msgtype, msgs[-1].data).status[0]
     assert last.level == b"\x02" and last.name == "virtual_kc/step"

@@ -257,7 +257,7 @@ def _assert_same_recording(a, b):
     """Two recordings of the same run: the same messages (topics, types, QoS, order, spacing in
     time; the same poses and channels bit for bit, the same status rows but for solve_ms), the
     same attachments and metadata (but for the wall-clock times)."""
-    from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages, read_attachments, read_metadata
+    from virtual_kc.sinks.mcap_reader import deserialize, iter_messages, read_attachments, read_metadata
 
     ma, mb = list(iter_messages(a)), list(iter_messages(b))
     assert [(m.topic, m.msgtype, m.qos) for m in ma] == [(m.topic, m.msgtype, m.qos) for m in mb]
@@ -335,7 +335,7 @@ def test_signals_give_exit_codes_and_valid_files(tmp_path, sig, code):
     assert (out / "bag" / "metadata.yaml").is_file()
     # the bag (recorded in the side process: the sequence has over 200 steps) holds the very
     # steps of the CSV, and says how the run ended
-    from virtual_kc.sinks.mcap_ros2 import iter_messages, read_metadata
+    from virtual_kc.sinks.mcap_reader import iter_messages, read_metadata
     poses = [m for m in iter_messages(out / "bag") if m.topic == "/virtual_kc/wheel/pose"]
     assert len(poses) == len(body)
     run = dict(read_metadata(out / "bag"))["virtual_kc/run"]
@@ -349,7 +349,7 @@ def test_sigkill_of_a_long_run_leaves_a_finished_bag_of_the_csv_steps(tmp_path):
     finishes the file, which then holds the steps of ``results.csv.partial``: all of them, or
     all but the last when the kill came after that step's CSV row was written and before the
     step was sent (the main process writes the row first)."""
-    from virtual_kc.sinks.mcap_ros2 import deserialize, is_finished, iter_messages, read_metadata
+    from virtual_kc.sinks.mcap_reader import deserialize, is_finished, iter_messages, read_metadata
     from benchmarks.long_run import write_sequence
     seq = write_sequence(tmp_path, 3000)  # the long-run benchmark's lateral sweep
     out = tmp_path / "k"

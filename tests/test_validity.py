@@ -322,7 +322,7 @@ def test_run_with_an_out_of_range_step_csv_summary_report(rebound_run):
 
 
 def test_run_with_an_out_of_range_step_status_in_the_recording(rebound_run):
-    from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages
+    from virtual_kc.sinks.mcap_reader import deserialize, iter_messages
     from virtual_kc.sinks.ros_topics import STEP_STATUS
     run_dir, _, _ = rebound_run
     levels = []

@@ -56,7 +56,7 @@ def _recording(path) -> Path:
 
 def rows_from_recording(path) -> list[dict]:
     """The CSV rows carried by the ``status`` topic, in step order (one per step)."""
-    from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages
+    from virtual_kc.sinks.mcap_reader import deserialize, iter_messages
     from virtual_kc.sinks.ros_topics import ROW_STATUS
 
     rows: dict[int, dict] = {}
@@ -77,7 +77,7 @@ def rows_from_recording(path) -> list[dict]:
 
 def meta_from_recording(path) -> dict | None:
     """The run metadata (``virtual_kc/run_meta``), or None when the recording has none."""
-    from virtual_kc.sinks.mcap_ros2 import read_metadata
+    from virtual_kc.sinks.mcap_reader import read_metadata
     from virtual_kc.sinks.mcap_sink import RUN_META_NAME
 
     meta = None
@@ -90,7 +90,7 @@ def meta_from_recording(path) -> dict | None:
 def export(path, out, *, force: bool = False, inputs: bool = False) -> list[Path]:
     """Write results.csv and summary.json (and with ``inputs`` the YAMLs) into ``out``."""
     from virtual_kc.kc.rows import summary_from_rows, write_csv, write_summary
-    from virtual_kc.sinks.mcap_ros2 import read_attachments
+    from virtual_kc.sinks.mcap_reader import read_attachments
 
     rec = _recording(path)
     rows = rows_from_recording(rec)

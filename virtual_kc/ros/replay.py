@@ -63,7 +63,7 @@ def recording_path(path: str | Path) -> Path:
 
 def load_recording(path: str | Path, topics: list[str] | None = None):
     """All messages (recover=True: an unfinished file as far as it goes), in log-time order."""
-    from virtual_kc.sinks.mcap_ros2 import iter_messages
+    from virtual_kc.sinks.mcap_reader import iter_messages
 
     msgs = list(iter_messages(recording_path(path), topics, recover=True))
     msgs.sort(key=lambda m: m.log_time_ns)  # stable: file order within one stamp
@@ -179,7 +179,7 @@ def steps_from_recording(msgs: list, model: Any):
 
     from virtual_kc.kc.stream import StepRecord
     from virtual_kc.analysis.validity import STATUS_MARK, warnings_from_text
-    from virtual_kc.sinks.mcap_ros2 import deserialize
+    from virtual_kc.sinks.mcap_reader import deserialize
     from virtual_kc.sinks.ros_topics import ROW_STATUS, STEP_STATUS, safe_name
     from virtual_kc.solver.result import BushingState, SpringRodState
 
@@ -283,7 +283,7 @@ def render_rerun(path: str | Path, out: str | Path, *, exaggerate: float = 20.0)
     """Write a Rerun recording ``out`` from the recording at ``path``; returns steps drawn."""
     from virtual_kc.model.loading import model_from_text
     from virtual_kc.model.sources import corner_texts
-    from virtual_kc.sinks.mcap_ros2 import read_attachments
+    from virtual_kc.sinks.mcap_reader import read_attachments
     from virtual_kc.sinks.rerun_sink import RerunSink
 
     rec = recording_path(path)
