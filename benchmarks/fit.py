@@ -48,7 +48,8 @@ def _truth():
 def _one(text: str, backend: str, workers=None, truth=None) -> dict:
     import tempfile
 
-    from virtual_kc.study.fit import fit_from_text, run_fit
+    from virtual_kc.study.fit import run_fit
+    from virtual_kc.study.fit_spec import fit_from_text
     problem = fit_from_text(text, str(EX / "fit.yaml"))
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()

@@ -30,7 +30,8 @@ from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
 from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.model.yamlio import Field, parse_yaml_text
 from virtual_kc.study.evaluate import VariantBuilder
-from virtual_kc.study.fit import estimate_noise, fit_from_text, load_fit, run_fit
+from virtual_kc.study.fit import run_fit
+from virtual_kc.study.fit_spec import estimate_noise, fit_from_text, load_fit
 from virtual_kc.study.spec import parse_factors
 
 REPO = Path(__file__).resolve().parents[1]

@@ -174,7 +174,8 @@ def _compare(args) -> int:
 
 def _fit(args) -> int:
     def call():
-        from .study.fit import load_fit, run_fit
+        from .study.fit import run_fit
+        from .study.fit_spec import load_fit
         problem = load_fit(args.fit)
         backend = "serial" if args.serial else "scheduler" if args.scheduler else "local"
         return run_fit(problem, out_dir=args.out, backend=backend, workers=args.workers, scheduler=args.scheduler,
