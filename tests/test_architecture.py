@@ -48,14 +48,14 @@ def test_a_forbidden_import_breaks_the_contract(tmp_path):
     shutil.copy(ROOT / ".importlinter", tmp_path / ".importlinter")
     assert _lint_imports(tmp_path).returncode == 0
     newton = tmp_path / "virtual_kc" / "solver" / "newton.py"
-    newton.write_text(newton.read_text() + "\n\ndef _upward():\n    from ..kc.rows import run_meta\n    return run_meta\n")
+    newton.write_text(newton.read_text() + "\n\ndef _upward():\n    from ..kc.runner import iter_steps\n    return iter_steps\n")
     r = _lint_imports(tmp_path)
     assert r.returncode != 0
     assert "virtual_kc.solver is not allowed to import virtual_kc.kc" in r.stdout
     newton.write_text(newton.read_text().split("\n\ndef _upward():")[0])
     assert _lint_imports(tmp_path).returncode == 0
     inputs = tmp_path / "virtual_kc" / "kc" / "inputs.py"
-    inputs.write_text(inputs.read_text() + "\n\ndef _loop():\n    from .sequence import load_sequence\n    return load_sequence\n")
+    inputs.write_text(inputs.read_text() + "\n\ndef _loop():\n    from .sequence import Sequence\n    return Sequence\n")
     r = _lint_imports(tmp_path)
     assert r.returncode != 0
     assert "No cycles are allowed in virtual_kc.kc" in r.stdout
@@ -97,3 +97,18 @@ def test_no_private_name_crosses_a_module():
     assert not found, "private names imported from another module:\n" + "\n".join(
         f"  {f}:{n}: {m}.{name}" for f, n, m, name in found)
 
+
+
+MAX_MODULE_LINES = 800
+
+
+def test_no_module_outgrows_one_job():
+    """Every package module stays under MAX_MODULE_LINES lines (docs/architecture.md, "Where new
+    code goes"): report.py had grown to 1,105 lines holding plots, drawing and HTML, and
+    ros_messages.py to 1,001 holding topic names, the setup message and the step's messages. A
+    module that passes the limit is holding a second job; split it along its seam."""
+    sizes = {p.relative_to(ROOT).as_posix(): len(p.read_text(encoding="utf-8").splitlines())
+             for p in PACKAGE.rglob("*.py")}
+    assert len(sizes) > 80  # the walk found the package
+    too_big = {k: n for k, n in sizes.items() if n > MAX_MODULE_LINES}
+    assert not too_big, f"modules over {MAX_MODULE_LINES} lines: {too_big}"

@@ -173,9 +173,10 @@ def test_bar_roll_rate_equals_the_hand_formula_on_a_rigid_variant():
 def test_roll_gradients_match_finite_differences(axle):
     """The roll sequence's fitted gradients (through rows and summary, as a run reports them)
     against central differences of the solver at +-0.5 mm of opposed pad travel."""
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
     from virtual_kc.kc.runner import iter_steps
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
     seq = load_sequence("roll")
     rows = [row_of(s) for s in iter_steps(axle, seq)]
     g = summary_from_rows(rows, run_meta(axle, seq))["gradients"]
@@ -257,9 +258,10 @@ def test_a_bar_written_out_by_hand_is_the_same_bar(axle):
 
 def test_ackermann_formula_and_the_steer_run():
     from virtual_kc.analysis.ackermann import ackermann
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
     from virtual_kc.kc.runner import iter_steps
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
     import math
     t, L = 1500.0, 2700.0
     outer = 10.0
@@ -284,9 +286,10 @@ def test_ackermann_formula_and_the_steer_run():
 def test_the_bar_gives_less_at_the_wheels_than_its_ideal(axle):
     """The bar's effective share of the roll stiffness (fitted) against its ideal one (rate x the
     rigid variant's twist per roll, squared) that summary.json and the report set side by side."""
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
     from virtual_kc.kc.runner import iter_steps
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
     seq = load_sequence("roll")
     meta = run_meta(axle, seq)
     ideal = meta["model"]["anti_roll_bars_ideal"]["front_bar"]
@@ -349,7 +352,7 @@ def test_an_axle_run_exports_byte_for_byte(tmp_path, sequence):
     """results.csv and summary.json of an axle run (per-wheel columns, roll, Ackermann, the
     compliance matrix) come back from the MCAP recording alone, byte for byte."""
     from virtual_kc.apps.run import run_sequence
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
     from virtual_kc.recording.export import main as export_main
     run_dir = tmp_path / "run"
     seq = load_sequence(sequence).thinned(5)
@@ -398,7 +401,7 @@ def test_an_axle_run_folder_and_its_recording_make_the_same_model_again(tmp_path
     called double_wishbone.yaml like the bundled one but has half its spring rate: a copy of the
     axle file alone would have loaded the bundled corner (a stiffer axle) without a word."""
     from virtual_kc.apps.run import run_sequence
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
     from virtual_kc.model.sources import corner_texts
     from virtual_kc.recording.export import main as export_main
     from virtual_kc.sinks.mcap_reader import read_attachments

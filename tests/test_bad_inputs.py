@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from virtual_kc.errors import ConfigError
-from virtual_kc.kc.sequence import load_sequence, sequence_from_text
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_text
 from virtual_kc.model.loading import load_model, model_from_text
 
 REPO = Path(__file__).resolve().parents[1]

@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from virtual_kc import load_model
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import sequence_from_text
+from virtual_kc.kc.sequence_file import sequence_from_text
 from virtual_kc.resources import bundled_names
 from virtual_kc.sinks import cdr
 from virtual_kc.sinks import ros_messages as rm

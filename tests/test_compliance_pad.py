@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from virtual_kc.analysis.compliance import suspension_action, wheel_compliance_matrix, wheel_compliance_numpy
-from virtual_kc.kc.rows import row_of, run_meta
+from virtual_kc.kc.rows import row_of
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence, sequence_from_text
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_text
 from virtual_kc.model.loading import load_model
 from virtual_kc import LoadCase, PointLoad, solve
 from virtual_kc.solver.loads import wheel_load

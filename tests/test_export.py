@@ -13,9 +13,10 @@ import textwrap
 from pathlib import Path
 
 from subprocesses import kill_after_progress
-from virtual_kc.kc.rows import read_csv, run_meta, summary_from_rows, write_summary
+from virtual_kc.kc.rows import read_csv, summary_from_rows, write_summary
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_steps, resolve_model
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.recording.export import main as export_main
 from virtual_kc.sinks.csv_sink import CsvSink
 from virtual_kc.sinks.mcap_sink import make_mcap_sink
@@ -63,9 +64,9 @@ def test_export_errors(tmp_path, capsys):
 KILLED_RUN = textwrap.dedent("""
     import sys, time
     from pathlib import Path
-    from virtual_kc.kc.rows import run_meta
+    from virtual_kc.kc.run_meta import run_meta
     from virtual_kc.kc.runner import iter_steps, resolve_model
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
     from virtual_kc.sinks.csv_sink import CsvSink
     from virtual_kc.sinks.mcap_sink import make_mcap_sink
     run_dir = Path(sys.argv[1])

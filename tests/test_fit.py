@@ -25,7 +25,7 @@ import pytest
 from test_spin_axis import POINTS, corner_text
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
 from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.model.yamlio import Field, parse_yaml_text
@@ -245,6 +245,22 @@ def test_noise_estimate_from_the_branches():
     assert estimate_noise(y, x) < 1e-4  # smooth: next to no noise, and no penalty for the loop's width
 
 
+def _assert_same_table(made: Path, bundled: Path) -> None:
+    """The same header and cells, numbers to 1e-12 relative: the compiled solver kernel may round
+    the last bit differently on another CPU (seen: 3 cells in 4 files move by 1 ulp between two
+    x86-64 hosts), which is not a change of the example."""
+    a, b = made.read_text().splitlines(), bundled.read_text().splitlines()
+    assert len(a) == len(b), bundled.name
+    for la, lb in zip(a, b):
+        if la == lb:
+            continue
+        ca, cb = la.split(","), lb.split(",")
+        assert len(ca) == len(cb), (bundled.name, lb)
+        for x, y in zip(ca, cb):
+            if x != y:
+                assert float(x) == pytest.approx(float(y), rel=1e-12, abs=1e-12), (bundled.name, lb)
+
+
 def test_the_bundled_example_recovers_its_truth_natively_and_through_the_vendor_map(tmp_path):
     """examples/correlation: its measured files are what make_measured.py makes; the fit of its
     nine parameters puts every truth inside its interval; with two of the five tests replaced by
@@ -257,7 +273,7 @@ def test_the_bundled_example_recovers_its_truth_natively_and_through_the_vendor_
                        text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     for p in sorted((ex / "measured").glob("*.csv")):
-        assert (tmp_path / "measured" / p.name).read_bytes() == p.read_bytes(), p.name
+        _assert_same_table(tmp_path / "measured" / p.name, p)
     sys.path.insert(0, str(ex))
     try:
         import make_measured

@@ -169,7 +169,7 @@ def axle_recording(tmp_path_factory):
     """topic -> [deserialized message, ...] of a recorded roll run of the double-wishbone axle."""
     from virtual_kc import load_model
     from virtual_kc.apps.run import run_sequence
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
 
     run_dir = tmp_path_factory.mktemp("foxglove_axle") / "run"
     out = run_sequence(load_sequence("roll").thinned(5), model=load_model(AXLE_MODEL), out_dir=run_dir,

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from virtual_kc.errors import ConfigError
-from virtual_kc.kc.sequence import sequence_from_text
+from virtual_kc.kc.sequence_file import sequence_from_text
 from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.model.yamlio import child_path
 

@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from virtual_kc import load_model
-from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+from virtual_kc.kc.rows import row_of, summary_from_rows
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 
 SEQUENCES = ("lateral", "longitudinal_braking", "longitudinal_traction", "aligning_torque", "steer", "bounce")
 

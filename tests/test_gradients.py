@@ -17,9 +17,10 @@ import pytest
 from virtual_kc import LoadCase, PointLoad, load_model, solve
 from virtual_kc.analysis.line_fit import linear_fit
 from virtual_kc.kc.gradients import CATALOGUE
-from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+from virtual_kc.kc.rows import row_of, summary_from_rows
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence, sequence_from_text
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_text
 
 FZ = 4709.0  # the static load the bundled force-controlled sequences hold
 RIG_SEQUENCES = ("lateral", "longitudinal_braking", "longitudinal_traction", "aligning_torque", "steer", "bounce")

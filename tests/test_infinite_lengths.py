@@ -10,9 +10,10 @@ import json
 import pytest
 
 from virtual_kc.analysis import metrics
-from virtual_kc.kc.rows import INFINITE_mm, is_infinite, row_of, run_meta
+from virtual_kc.kc.rows import INFINITE_mm, is_infinite, row_of
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.model.loading import load_model
 
 

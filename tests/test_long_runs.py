@@ -25,10 +25,10 @@ from pathlib import Path
 import pytest
 
 from virtual_kc.report import run_report as report_mod
-from virtual_kc.kc.rows import (PerStep, SummaryBuilder, dump_summary, iter_csv, read_csv, row_of, run_meta,
-                                summary_from_rows, write_summary)
+from virtual_kc.kc.rows import PerStep, SummaryBuilder, dump_summary, iter_csv, read_csv, row_of, summary_from_rows, write_summary
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_steps, resolve_model
-from virtual_kc.kc.sequence import load_sequence, sequence_from_text
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_text
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -22,7 +22,7 @@ import pytest
 from test_spin_axis import corner_text
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.measurement import load_channel_map, load_measured, read_table
 from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
 from virtual_kc.model.loading import load_model, model_from_text

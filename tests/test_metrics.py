@@ -349,9 +349,10 @@ def test_bad_vehicle_block_is_a_one_line_error(vehicle, found):
 
 def test_design_values_in_summary_json_and_as_the_reports_first_table():
     from virtual_kc.report.run_report import _report_parts
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
     from virtual_kc.kc.runner import iter_steps
-    from virtual_kc.kc.sequence import sequence_from_text
+    from virtual_kc.kc.sequence_file import sequence_from_text
     m = load_model("macpherson")
     seq = sequence_from_text("name: one\nmodel: macpherson.yaml\nphases:\n  - name: static\n    steps:\n"
                              "      - {label: static, Fz_N: 4000}\n", "one.yaml")

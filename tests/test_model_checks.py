@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from virtual_kc.errors import ConfigError
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.resources import bundled_names
 from virtual_kc import LoadCase, solve
@@ -190,7 +190,7 @@ def test_modes_flag_a_buckled_state_a_negative_eigenvalue_and_a_large_shift(tmp_
     ("bushing_scale: {group: chassis,", "bushing_scale: {group: chasis,", "did you mean 'chassis'?"),
 ])
 def test_a_sequence_parameter_on_a_misspelt_element_gets_a_did_you_mean(tmp_path, old, new, hint):
-    from virtual_kc.kc.sequence import sequence_from_text
+    from virtual_kc.kc.sequence_file import sequence_from_text
     text = (REPO / "test_sequences" / "sensitivity.yaml").read_text()
     assert old in text
     seq = sequence_from_text(text.replace(old, new), str(tmp_path / "s.yaml"))

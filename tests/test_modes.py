@@ -25,9 +25,10 @@ from virtual_kc import LoadCase, PointLoad, load_model, solve
 from virtual_kc.errors import ConfigError
 from virtual_kc.analysis.modes import (N_PER_MM_TO_KG_PER_S2, generalised_stiffness, mass_matrix, modal_action, modes,
                                  rate_matrix)
-from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+from virtual_kc.kc.rows import row_of, summary_from_rows
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_results, iter_steps
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.model.loading import model_from_text
 from virtual_kc.model.rotations import matrix_from_angles
 

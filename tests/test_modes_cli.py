@@ -21,7 +21,7 @@ from virtual_kc.cli import main
 from virtual_kc.analysis.modes import modes
 from virtual_kc.analysis.modes import mode_motion
 from virtual_kc.kc.runner import iter_results
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 
 NO_MASS = """
 name: no_mass

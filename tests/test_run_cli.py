@@ -25,7 +25,7 @@ from paper_data import CHANNELS, LOAD_CASES, TABLE6, TABLE7
 from virtual_kc.cli import main
 from virtual_kc.kc.rows import dump_summary, read_csv, summary_from_rows
 from virtual_kc.apps.run import OutputExistsError, Progress, RunTerminated, run_sequence
-from virtual_kc.kc.sequence import load_sequence, sequence_from_text
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_text
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -20,10 +20,11 @@ from hypothesis import strategies as st
 
 from virtual_kc import LoadCase, PointLoad, load_model, solve
 from virtual_kc.errors import ConfigError
-from virtual_kc.kc.rows import (COMPLIANCE_COLUMNS, csv_text, dump_summary, read_csv, row_of, run_meta,
-                                summary_from_rows, write_csv)
+from virtual_kc.kc.rows import COMPLIANCE_COLUMNS, csv_text, dump_summary, read_csv, row_of, summary_from_rows, write_csv
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import LoadPlan, ModelVariants, iter_steps
-from virtual_kc.kc.sequence import INPUTS, Sequence, load_sequence, sequence_from_text
+from virtual_kc.kc.sequence import INPUTS, Sequence
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_text
 from virtual_kc.resources import bundled_names
 
 SEQUENCES = bundled_names("test_sequences")

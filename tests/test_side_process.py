@@ -16,9 +16,10 @@ import pytest
 
 from virtual_kc.report.plots import PlotData, write_plots
 from virtual_kc.report.drawing import geometry_scene, magnification, render_geometry_png
-from virtual_kc.kc.rows import row_of, run_meta
+from virtual_kc.kc.rows import row_of
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_steps, resolve_model
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.sinks.csv_sink import CsvSink
 from virtual_kc.sinks.side_process import SideProcess, SideProcessError
 from subprocesses import kill_after_progress

@@ -27,7 +27,7 @@ from virtual_kc.errors import ConfigError
 from virtual_kc.analysis.compliance import wheel_compliance_matrix
 from virtual_kc.kc.gradients import fit_one
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.model.loading import model_from_text
 
 # A corner of its own: an SLA front corner with its own names and points (mm), left side.
@@ -291,7 +291,8 @@ def test_bad_spin_axis_declarations_name_the_field(extra, field, says):
 
 
 def _gradients(m, seq_name):
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
     seq = load_sequence(seq_name)
     steps = list(iter_steps(m, seq))
     rows = [row_of(s) for s in steps]

@@ -21,7 +21,7 @@ from virtual_kc.errors import ConfigError
 from virtual_kc.kc.gradients import fit_all, resolve
 from virtual_kc.kc.rows import row_of
 from virtual_kc.kc.runner import ModelVariants, iter_steps
-from virtual_kc.kc.sequence import load_sequence, sequence_from_data
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_data
 from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc import LoadCase, solve
 from virtual_kc.study.analysis import sobol_indices, src

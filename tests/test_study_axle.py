@@ -402,7 +402,7 @@ def test_a_sequence_rod_rate_parameter_on_an_axle_corner_rod(my_car):
     preload and the other corner stay."""
     import re
     from virtual_kc.kc.runner import ModelVariants
-    from virtual_kc.kc.sequence import sequence_from_text
+    from virtual_kc.kc.sequence_file import sequence_from_text
     text = (REPO / "test_sequences" / "sensitivity.yaml").read_text().replace(
         "rod_rate_scale: {rod: spring}", "rod_rate_scale: {rod: coil_lh}")
     text = re.sub(r"(?m)^(model|applies_to):.*$", "", text)

@@ -14,7 +14,7 @@ import pytest
 from virtual_kc import cli
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence, sequence_from_text
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_text
 from virtual_kc.model.loading import load_model
 from virtual_kc.resources import resolve_resource
 
@@ -255,7 +255,8 @@ def test_the_warning_fires_only_where_the_static_step_is_off_design_height():
     the static step's |dZ| is over 5 mm (measured: the two rear corners, integral_link 8.60 mm and
     multilink_5link 6.20 mm, which carry the paper's front-wheel load), never on the paper's model
     (4.84 mm) nor the McPherson (0.89 mm) nor in displacement control."""
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
     fired = {}
     for mname in ("double_wishbone.yaml", "macpherson.yaml", "integral_link.yaml", "multilink_5link.yaml",
                   "pushrod_double_wishbone.yaml"):
@@ -333,7 +334,8 @@ def test_design_on_an_axle_of_two_different_corners_is_per_wheel(my_car, tmp_pat
     """Left my corner, right the paper's mirrored: their springs hold different loads at design
     height, so ``design`` gives each wheel its own ``<wheel>.Fz_N``, and both static wheels stand
     at design height (the state of zero pad travel, to 1e-6 mm)."""
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
     from virtual_kc.kc.runner import resolve_design
     from virtual_kc.kc.trim import apply_overrides
     from virtual_kc import LoadCase, solve

@@ -417,7 +417,7 @@ def _validate(args) -> int:
                 for w in m.load_warnings:
                     print(f"  warning: {w}")
             else:
-                from .kc.sequence import load_sequence, sequence_from_data
+                from .kc.sequence_file import load_sequence, sequence_from_data
                 s = sequence_from_data(parsed[1], str(parsed[0]), parsed[2]) if parsed else load_sequence(name)
                 m = s.load_model()
                 s.check_model(m)

@@ -20,7 +20,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from virtual_kc import load_model
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
 from virtual_kc.model.yamlio import Field, parse_yaml_text
 from virtual_kc.study.evaluate import VariantBuilder

@@ -107,7 +107,7 @@ def warm_up(model="double_wishbone.yaml") -> dict:
     import numpy as np
 
     from ..kc.runner import iter_steps
-    from ..kc.sequence import sequence_from_text
+    from ..kc.sequence_file import sequence_from_text
     from ..model.loading import load_model
 
     t0 = time.perf_counter()

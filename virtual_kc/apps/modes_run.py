@@ -60,7 +60,7 @@ def run_modes(model=None, sequence=None, *, step: str | None = None, every_step:
     from ..analysis.result import solve
     from ..solver import LoadCase
     from ..kc.runner import iter_results, resolve_model
-    from ..kc.sequence import load_sequence
+    from ..kc.sequence_file import load_sequence
 
     seq = load_sequence(sequence) if sequence is not None else None
     if seq is None:

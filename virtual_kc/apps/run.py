@@ -34,9 +34,11 @@ from ..signals import RunTerminated, SignalHold, hold_signals  # noqa: F401 - Ru
 from ..errors import VirtualKCError
 from ..report.run_report import ReportSink
 from ..analysis.validity import summary_line
-from ..kc.rows import run_meta, static_load_text
+from ..kc.rows import static_load_text
+from ..kc.run_meta import run_meta
 from ..kc.runner import ON_FAILURE, iter_steps, resolve_model
-from ..kc.sequence import Sequence, load_sequence
+from ..kc.sequence import Sequence
+from ..kc.sequence_file import load_sequence
 from ..sinks.side_process import start_side_processes
 
 RUN_FILES = ("results.csv", "results.csv.partial", "summary.json", "summary.json.tmp", "report.html",
@@ -90,7 +92,7 @@ def make_mcap_sink(run_dir, model, sequence, *, meta=None):
     """The MCAP sink of a run: ``virtual_kc.sinks.mcap_sink.make_mcap_sink`` (imported lazily).
 
     Returns ``(sink, None)``, or ``(None, note)`` when that module is not installed. ``meta`` is
-    :func:`virtual_kc.kc.rows.run_meta` (JSON); the sink stores it so that the recording alone
+    :func:`virtual_kc.kc.run_meta.run_meta` (JSON); the sink stores it so that the recording alone
     (its rows are ``row_of(step)``) rebuilds ``results.csv`` and ``summary.json``.
     """
     try:

@@ -42,7 +42,8 @@ from ..analysis.result import solve
 from ..solver import SolverOptions
 from .runner import LoadPlan, compliance_function, compliance_of
 from .inputs import INPUTS, WHEEL_INPUT_KINDS, did_you_mean, input_spec
-from .sequence import Sequence, sequence_from_text
+from .sequence import Sequence
+from .sequence_file import sequence_from_text
 from .stream import EQUILIBRIUM_TOLERANCE, StepRecord, step_record
 
 COMMAND_PREFIX = "input/"

@@ -22,7 +22,8 @@ from ..analysis.result import solve
 from ..solver import LoadCase, PointLoad, SolverOptions
 from ..errors import ConfigError
 from .inputs import WHEEL_INPUT_KINDS, input_order, input_spec, split_input
-from .sequence import ExplicitStep, Phase, Sequence, load_sequence
+from .sequence import ExplicitStep, Phase, Sequence
+from .sequence_file import load_sequence
 from .trim import DESIGN, DESIGN_INPUT
 from .stream import StepRecord, step_record
 

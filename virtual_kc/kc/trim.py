@@ -66,7 +66,7 @@ def _error(seq, name, found, expected) -> ConfigError:
 
 
 def _value(seq, name: str, text: str, input_name: str, allow_design: bool):
-    from .sequence import input_value
+    from .sequence_file import input_value
     if text == DESIGN:
         if not allow_design:
             raise _error(seq, name, f"the keyword {DESIGN!r}",

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
-from ..kc.sequence import INPUTS, input_spec, sequence_from_text, split_input
+from ..kc.sequence import INPUTS, input_spec, split_input
+from ..kc.sequence_file import sequence_from_text
 from .channel_map import ChannelMap, load_channel_map
 from .tables import read_table
 
@@ -190,7 +191,7 @@ def _yaml_name(s: str) -> str:
 
 
 def _default_reports(driving: str) -> list:
-    from ..kc.sequence import load_sequence
+    from ..kc.sequence_file import load_sequence
     base = split_input(driving)[1]
     seq = load_sequence(REPORTS_BY_INPUT.get(base, "lateral"))
     names = [r.name for r in seq.reports]

@@ -26,7 +26,8 @@ def synthetic_test(model, sequence, *, noise=DEFAULT_NOISE, seed: int = 0, chann
     with gaussian noise of ``noise[unit]`` (``{"mm": 0.01, "deg": 0.002, "N": 2}``; 0 or {} for
     none), seeded by ``seed``. Raises ValueError when a step does not converge."""
     from ..kc.runner import iter_steps
-    from ..kc.sequence import Sequence, load_sequence
+    from ..kc.sequence import Sequence
+    from ..kc.sequence_file import load_sequence
     seq = sequence if isinstance(sequence, Sequence) else load_sequence(sequence)
     steps = list(iter_steps(model, seq, compliance=False))
     bad = [s.label for s in steps if not s.converged]

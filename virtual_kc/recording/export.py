@@ -7,7 +7,7 @@ wrote them:
   are exactly ``virtual_kc.kc.rows.row_of(step)`` (the CSV strings, config units), one per step
   in step order;
 * the run metadata is the MCAP metadata record ``virtual_kc/run_meta`` (JSON of
-  ``virtual_kc.kc.rows.run_meta``);
+  ``virtual_kc.kc.run_meta.run_meta``);
 * ``results.csv`` = ``write_csv(rows)``, ``summary.json`` = ``dump_summary(summary_from_rows(rows,
   meta))``, the functions the run pipeline uses.
 

@@ -447,7 +447,7 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     ``sides``: the run's side processes, started already, or True to start them now."""
     from virtual_kc.apps.run import default_run_dir, freeze_start_up_objects, kernel_compile_note, run_sequence
     from virtual_kc.kc.runner import resolve_model
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
     from virtual_kc.sinks.ros_messages import PublishContext, use_context
     from virtual_kc.sinks.ros_setup import setup_text
     from virtual_kc.sinks.ros_topics import StepClock, topic_specs

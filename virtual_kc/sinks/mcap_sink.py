@@ -9,7 +9,7 @@ Layout: ``<run_dir>/bag/`` is a rosbag2 bag directory (``ros2 bag play <run_dir>
   and ``sequence.yaml`` (the resolved YAML), and a metadata record ``virtual_kc`` (version,
   frame, namespace, stamp period, number of steps, sha256 of the sequence and model texts,
   solver settings, recording start time); ``virtual_kc/run_meta`` (the run metadata of
-  :func:`virtual_kc.kc.rows.run_meta` as JSON, which with the CSV rows on ``status`` determines
+  :func:`virtual_kc.kc.run_meta.run_meta` as JSON, which with the CSV rows on ``status`` determines
   ``summary.json``); and ``virtual_kc/run``, added at close (steps written, last index, end time,
   how the run ended).
 * ``bag/metadata.yaml``: the rosbag2 BagMetadata, written at close.
@@ -46,7 +46,7 @@ __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME",
 BAG_DIRNAME = "bag"
 METADATA_NAME = "virtual_kc"
 RUN_METADATA_NAME = "virtual_kc/run"
-RUN_META_NAME = "virtual_kc/run_meta"  # key "json": virtual_kc.kc.rows.run_meta(...) as JSON
+RUN_META_NAME = "virtual_kc/run_meta"  # key "json": virtual_kc.kc.run_meta.run_meta(...) as JSON
 MODEL_ATTACHMENT = "model.yaml"
 #: A run's recorder closes its chunk when the last close is this old (s): the steps of at most
 #: this long are lost on SIGKILL (the live rig's, virtual_kc.ros.live, the same).
@@ -140,7 +140,7 @@ class McapSink:
             file has one chunk (and one chunk index in memory) per interval, not per step.
         overwrite: replace an existing bag.
         extra_metadata: more string key/values for the ``virtual_kc`` metadata record.
-        meta: the run metadata (:func:`virtual_kc.kc.rows.run_meta`) that, with the CSV rows on
+        meta: the run metadata (:func:`virtual_kc.kc.run_meta.run_meta`) that, with the CSV rows on
             ``status``, determines ``summary.json``; stored as the metadata record
             ``virtual_kc/run_meta`` (key ``json``) so that ``virtual-kc export`` can rebuild it.
             May also be given later with :meth:`set_run_meta`.

@@ -467,7 +467,7 @@ def _pin_test(problem: FitProblem, values, j, partners=()) -> str:
     units (0.01 mm, 0.002 deg), **apart from what its correlated ``partners`` (factor indices)
     would do**: the part of its signature orthogonal to theirs, which is what tells them apart."""
     from ..kc.runner import iter_steps
-    from ..kc.sequence import load_sequence
+    from ..kc.sequence_file import load_sequence
     from .evaluate import VariantBuilder
     b = VariantBuilder(problem)
     base = np.asarray(values, float)

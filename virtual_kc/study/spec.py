@@ -241,7 +241,7 @@ def _relative(name: str, study_file: str) -> str:
 # evaluate
 # ------------------------------------------------------------------------------------------------
 def _evaluations(ef: Field, model, fetch, file, text, overrides=()) -> tuple:
-    from ..kc.sequence import sequence_from_data, sequence_from_text
+    from ..kc.sequence_file import sequence_from_data, sequence_from_text
     from ..kc.runner import resolve_design
     from ..kc.trim import apply_overrides, settable
     items = ef.list("a non-empty list of {sequence, responses}", min_len=1)
