@@ -3,7 +3,6 @@ corner written here (tests/test_spin_axis.py's own SLA corner, not a bundled fil
 bundled aligned model."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -12,7 +11,7 @@ from test_spin_axis import corner_text
 from virtual_kc import LoadCase, solve
 from virtual_kc.apps.run import run_sequence
 from virtual_kc.errors import ConfigError
-from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.model.loading import load_model, model_from_text
 
 ANGLES = ", static_camber_deg: -2.0, static_toe_deg: 0.3"
 

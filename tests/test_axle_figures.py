@@ -12,9 +12,9 @@ from test_spin_axis import corner_text
 from virtual_kc import LoadCase, solve
 from virtual_kc.analysis.breakdown import design_breakdown
 from virtual_kc.apps.run import run_sequence
-from virtual_kc.kc.gradients import linear_fit
+from virtual_kc.analysis.line_fit import linear_fit
 from virtual_kc.kc.rows import read_csv
-from virtual_kc.model.model import load_model
+from virtual_kc.model.loading import load_model
 from virtual_kc.kc import axle_figures
 
 BAR = """
@@ -170,7 +170,7 @@ def test_the_ros_status_row_carries_every_axle_figure_channel(mine):
     from virtual_kc.kc.gradients import resolve_all
     from virtual_kc.kc.rows import row_of
     from virtual_kc.kc.runner import iter_steps
-    from virtual_kc.kc.sequence import load_sequence
+    from virtual_kc.kc.sequence_file import load_sequence
     from virtual_kc.sinks import ros_messages as rm
     seq = load_sequence("roll").thinned(5)
     specs = [s for r in seq.reports for s in resolve_all(r, seq, mine) if s.get("terms")]

@@ -14,8 +14,8 @@ import pytest
 from virtual_kc import cli
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.runner import iter_steps
-from virtual_kc.kc.sequence import load_sequence, sequence_from_text
-from virtual_kc.model.model import load_model
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_text
+from virtual_kc.model.loading import load_model
 from virtual_kc.resources import resolve_resource
 
 AXLE_SEQUENCES = ("roll", "bounce_parallel", "lateral_parallel", "lateral_opposed", "aligning_torque_parallel")
@@ -193,7 +193,7 @@ def test_design_is_the_load_the_springs_hold_at_zero_travel(tmp_path, capsys):
     """``--set Fz_N=design``: the static step under that force is the state the displacement-
     controlled solve at zero wheel travel finds (the same equilibrium, to 1e-6 mm), and the load
     is its pad force; the bundled 4709 N stands the paper's wheel 4.84 mm higher."""
-    from virtual_kc.solver import LoadCase, solve
+    from virtual_kc import LoadCase, solve
     m = load_model("double_wishbone.yaml")
     ref = solve(m, LoadCase(wheel_travel_mm={"wheel": 0.0}))
     assert ref.converged
@@ -226,7 +226,7 @@ def test_design_in_a_sequence_file_on_my_axle_per_wheel(my_car, tmp_path, capsys
     loads = s["design_loads_N"]
     assert set(loads) == {"fl", "fr"} and loads["fl"] == pytest.approx(loads["fr"], rel=1e-9)
     assert s["warning"] is None and max(abs(v) for v in s["dZ_mm"].values()) < 0.5
-    from virtual_kc.solver import LoadCase, solve
+    from virtual_kc import LoadCase, solve
     ref = solve(load_model(axle), LoadCase(wheel_travel_mm={"fl": 0.0, "fr": 0.0}))
     assert loads["fl"] == pytest.approx(ref.channels["fl.pad_force_N"], rel=1e-9)
 
@@ -255,7 +255,8 @@ def test_the_warning_fires_only_where_the_static_step_is_off_design_height():
     the static step's |dZ| is over 5 mm (measured: the two rear corners, integral_link 8.60 mm and
     multilink_5link 6.20 mm, which carry the paper's front-wheel load), never on the paper's model
     (4.84 mm) nor the McPherson (0.89 mm) nor in displacement control."""
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
     fired = {}
     for mname in ("double_wishbone.yaml", "macpherson.yaml", "integral_link.yaml", "multilink_5link.yaml",
                   "pushrod_double_wishbone.yaml"):
@@ -333,9 +334,11 @@ def test_design_on_an_axle_of_two_different_corners_is_per_wheel(my_car, tmp_pat
     """Left my corner, right the paper's mirrored: their springs hold different loads at design
     height, so ``design`` gives each wheel its own ``<wheel>.Fz_N``, and both static wheels stand
     at design height (the state of zero pad travel, to 1e-6 mm)."""
-    from virtual_kc.kc.rows import row_of, run_meta, summary_from_rows
-    from virtual_kc.kc.trim import apply_overrides, resolve_design
-    from virtual_kc.solver import LoadCase, solve
+    from virtual_kc.kc.rows import row_of, summary_from_rows
+    from virtual_kc.kc.run_meta import run_meta
+    from virtual_kc.kc.runner import resolve_design
+    from virtual_kc.kc.trim import apply_overrides
+    from virtual_kc import LoadCase, solve
     mixed = my_car / "mixed_front.yaml"
     mixed.write_text("name: mixed_front\nunits: {length: mm, force: N, moment: N*mm, angle: deg}\ncorners:\n"
                      "  fl: {file: my_corner.yaml, suffix: _L}\n"

@@ -11,7 +11,7 @@ from virtual_kc import LoadCase, solve
 from virtual_kc.analysis.breakdown import design_breakdown
 from virtual_kc.apps.run import run_sequence
 from virtual_kc.errors import ConfigError
-from virtual_kc.model.model import model_from_text
+from virtual_kc.model.loading import model_from_text
 from virtual_kc.solver.loads import PAD_RATE_N_per_mm, to_action
 
 KT = 250.0

@@ -33,7 +33,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..solver import LoadCase, solve
-from ..solver.residual import evaluate
+from ..model.equations import evaluate
 from .compliance import suspension_action, suspension_tangent
 
 H = 1e-30  # complex step
@@ -76,7 +76,7 @@ def _patch_travel(model, U, action, dU):
 
 
 def breakdown_at(result, motion: str = "bounce") -> dict:
-    """The breakdown at a converged :class:`~virtual_kc.solver.result.SolveResult` whose every wheel
+    """The breakdown at a converged :class:`~virtual_kc.solver.result.Equilibrium` whose every wheel
     stands on a pad. ``motion``: ``"bounce"`` (wheel rate, N/mm) or ``"roll"`` (roll stiffness,
     N*m/deg; an axle of a left and a right wheel). Returns ``{"total", "unit", "elements": {name:
     {"kind", "value"}}, "groups": {...}, "preload_geometry", "parasitic", "energy_sum"}``."""
