@@ -112,3 +112,24 @@ def test_no_module_outgrows_one_job():
     assert len(sizes) > 80  # the walk found the package
     too_big = {k: n for k, n in sizes.items() if n > MAX_MODULE_LINES}
     assert not too_big, f"modules over {MAX_MODULE_LINES} lines: {too_big}"
+
+
+def test_the_architecture_picture_is_drawn_from_the_code(tmp_path):
+    """docs/tools/draw_architecture.py draws docs/architecture.md's picture from the import graph:
+    every layer's package is a box, every arrow points down the layers, and the edges it reads are
+    the imports the code makes (the CLI imports the study layer; the solver imports the model)."""
+    sys.path.insert(0, str(ROOT / "docs" / "tools"))
+    try:
+        import draw_architecture
+    finally:
+        sys.path.pop(0)
+    res = draw_architecture.draw(tmp_path / "architecture.png")
+    assert (tmp_path / "architecture.png").stat().st_size > 20_000
+    names = {p for row in res["layers"] for p in row}
+    assert {"model", "solver", "analysis", "kc", "sinks", "report", "cli", "ros"} <= names
+    assert res["upward"] == []
+    assert ("cli", "study") in res["edges"] and ("solver", "model") in res["edges"]
+    assert ("solver", "kc") not in res["edges"] and ("model", "solver") not in res["edges"]
+    on_disk = {p.name[:-3] if p.suffix == ".py" else p.name for p in PACKAGE.iterdir()
+               if (p.suffix == ".py" and p.name != "__init__.py") or (p / "__init__.py").exists()}
+    assert on_disk == names  # every package has its layer (the contract is exhaustive too)

@@ -438,3 +438,20 @@ def test_only_the_executable_freezes_its_start_up_objects(tmp_path):
     code = ("import gc; from virtual_kc.apps.run import freeze_start_up_objects; "
             "b = gc.get_freeze_count(); freeze_start_up_objects(); assert gc.get_freeze_count() > b + 10000")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_the_usage_line_names_every_command(capsys):
+    """`virtual-kc --help`: the usage line lists every command the parser has (it was a hand-written
+    list that lacked compare and fit)."""
+    import argparse
+
+    from virtual_kc.cli import _parser
+
+    p = _parser()
+    sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
+    names = list(sub.choices)
+    assert {"run", "compare", "fit", "validate", "modes", "study", "export", "replay"} <= set(names)
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    usage = capsys.readouterr().out.split("\n\n")[0]
+    assert "{" + ",".join(names) + "}" in " ".join(usage.split())

@@ -44,7 +44,7 @@ def _parser() -> argparse.ArgumentParser:
     from . import __version__
     p = argparse.ArgumentParser(prog=PROG, description="virtual K&C rig for passenger-car suspensions")
     p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="{run,validate,modes,study,export,replay}")
+    sub = p.add_subparsers(dest="command")  # argparse lists every command in the usage line
     r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
     what = r.add_mutually_exclusive_group(required=True)
     what.add_argument("--sequence", "-s", help="test sequence: a path or a bundled name (e.g. lateral)")
