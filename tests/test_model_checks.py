@@ -216,3 +216,30 @@ def test_a_failure_at_step_0_names_the_near_mechanism(tmp_path):
     failed = [ln for ln in r.stdout.splitlines() if "FAILED step 0" in ln]
     assert r.returncode == 1 and failed, r.stdout + r.stderr
     assert "likely cause: a near-mechanism at the design position" in failed[0] and "knuckle" in failed[0], failed
+
+
+def test_model_warnings_reach_the_recording_and_the_rig_setup_topic(tmp_path):
+    """A model's load-time warnings travel with the run to every sink: summary.json's notes, and
+    the setup message (the rig's latched ``setup`` topic and the MCAP's setup record, one text)."""
+    import yaml
+
+    from virtual_kc.sinks.mcap_reader import deserialize, iter_messages
+    from virtual_kc.sinks.ros_setup import setup_text
+
+    f = tmp_path / "my_tall_wheel.yaml"
+    f.write_text(DW.replace("radius_mm: 320", "radius_mm: 400"))
+    m = load_model(f)
+    assert len(m.load_warnings) == 1
+    data = yaml.safe_load(setup_text(m, load_sequence("bounce")))
+    assert data["model_warnings"] == list(m.load_warnings)
+    assert "model_warnings" not in yaml.safe_load(setup_text(load_model("double_wishbone.yaml"), load_sequence("bounce")))
+    out = tmp_path / "run"
+    r = subprocess.run([str(BIN / "virtual-kc"), "run", "-s", "bounce", "-m", str(f), "-o", str(out), "--no-rerun",
+                        "--no-plots", "--progress", "off"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "wheel.radius_mm" in r.stdout + r.stderr
+    notes = json.loads((out / "summary.json").read_text())["notes"]
+    assert any("wheel.radius_mm: found radius_mm: 400" in n for n in notes), notes
+    setups = [deserialize(x.msgtype, x.data).data for x in iter_messages(out / "bag") if x.topic.endswith("/setup")]
+    assert len(setups) == 1
+    assert yaml.safe_load(setups[0])["model_warnings"] == list(m.load_warnings)

@@ -44,7 +44,8 @@ _SETUP_TEXTS: dict = {}  # the last few setup texts by key (a study sends the sa
 
 
 def setup_text(model: Any, sequence: Any, extra: Mapping | None = None) -> str:
-    """The ``setup`` YAML: version, frame, units and the resolved model and sequence YAML."""
+    """The ``setup`` YAML: version, frame, units, the model's load-time warnings (``model_warnings``,
+    when it has any) and the resolved model and sequence YAML."""
     import yaml
 
     from virtual_kc import __version__
@@ -53,6 +54,9 @@ def setup_text(model: Any, sequence: Any, extra: Mapping | None = None) -> str:
             "units": "SI (m, rad, N, N*m), REP-103",
             "model_file": file_of(model), "sequence_file": file_of(sequence)}
     data.update(dict(extra or {}))
+    warnings = tuple(getattr(model, "load_warnings", ()))
+    if warnings:  # the model checks' warnings (virtual_kc.model.checks): every sink of the run carries them
+        data["model_warnings"] = list(warnings)
     files = model_files_of(model)
     data["model_yaml"] = files.pop("model.yaml")
     if files:  # an axle: the corner files its model_yaml points to (corners/<file>)
