@@ -89,7 +89,7 @@ bushings:
   Sw:   {connects: [lower_arm, spring], at: Sw, stiffness: wheel_side}
 
 rack: {axis: [0, 1, 0]}
-# Steering (kingpin) axis: the upper and the lower ball joint of the upright (virtual_kc.kc.metrics).
+# Steering (kingpin) axis: the upper and the lower ball joint of the upright (virtual_kc.analysis.metrics).
 wheel: {carrier: upright, centre: WC, contact_patch: CP, radius_mm: 320, width_mm: 205, steering_axis: [UAW, LAW]}
 
 # Vehicle data for anti-dive / anti-lift (the paper gives none: assumed values of a C-segment car,

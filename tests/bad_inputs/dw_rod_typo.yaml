@@ -84,7 +84,7 @@ bushings:
 # All bushings are oriented like the GRS (Section 4), so orientation_deg is left at [0, 0, 0].
 
 rack: {axis: [0, 1, 0]}         # rack travel moves the TRc anchor along +Y (Eq. 74)
-# Steering (kingpin) axis: the upper and the lower ball joint of the upright (virtual_kc.kc.metrics).
+# Steering (kingpin) axis: the upper and the lower ball joint of the upright (virtual_kc.analysis.metrics).
 wheel: {carrier: upright, centre: WC, contact_patch: CP, radius_mm: 320, width_mm: 205, steering_axis: [UAW, LAW]}
 
 # Vehicle data for anti-dive / anti-lift (the paper gives none: assumed values of a C-segment car,

@@ -18,7 +18,6 @@ row per step: the inputs and the frequencies).
 from __future__ import annotations
 
 import csv
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path

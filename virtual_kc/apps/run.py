@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from ..signals import RunTerminated, SignalHold, hold_signals  # noqa: F401 - RunTerminated re-exported
+from ..signals import RunTerminated, SignalHold  # noqa: F401 - RunTerminated re-exported
 from ..errors import VirtualKCError
 from ..report.run_report import ReportSink
 from ..analysis.validity import summary_line

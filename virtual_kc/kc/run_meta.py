@@ -58,7 +58,7 @@ def static_load_meta(model, sequence):
     its base, or imposes wheel travel): the base ``Fz_N`` inputs, where they came from (the
     sequence, ``--set``, or ``design``), the base state that identifies the static step, and each
     wheel's ``dZ_mm`` column."""
-    from .sequence import split_input
+    from .inputs import split_input
     from .trim import OPTION, RIDE_HEIGHT_LIMIT_MM
     loads = {n: float(v) for n, v in sequence.base.items() if split_input(n)[1] == "Fz_N"}
     if not loads or sequence.displacement_control:

@@ -1,2 +1,2 @@
-"""Reports over runs and measurements: ``compare`` (``virtual-kc compare``). The run's own report
-is still ``virtual_kc.report.run_report`` (issue 27 moves it here)."""
+"""The outputs for people: the run's report (``run_report``: HTML; ``plots``: its PNGs; ``drawing``:
+the geometry drawings), the modes report, the axle figures' tables and ``compare`` (``virtual-kc compare``)."""

@@ -5,7 +5,7 @@ A :class:`LoadCase` is the user-facing description; :func:`to_action` turns it i
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
