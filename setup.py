@@ -106,8 +106,9 @@ setup(
     cmdclass={"install_lib": install_lib, "develop": develop},
     version=VERSION,
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
-    # the Fast DDS participant profile of the rig and replay (virtual_kc/ros/discovery.py)
-    package_data={PACKAGE + ".ros": ["*.xml"]},
+    # the Fast DDS participant profile of the rig and replay (virtual_kc/ros/discovery.py) and the
+    # C source of the K&C map FMU (virtual_kc/maps/fmu.py compiles it at export)
+    package_data={PACKAGE + ".ros": ["*.xml"], PACKAGE + ".maps": ["*.c"]},
     data_files=data_files,
     zip_safe=False,
     maintainer="virtual_kc maintainers",

@@ -123,6 +123,9 @@ def test_python_package_installed(ws):
     # package data: the rig's Fast DDS profile (virtual_kc/ros/discovery.py), the same bytes
     xml = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}/ros/fastdds_participant.xml"))
     assert len(xml) == 1 and xml[0].read_bytes() == (REPO / PKG / "ros" / "fastdds_participant.xml").read_bytes()
+    # and the K&C map FMU's C source, which export-fmu compiles (virtual_kc/maps/fmu.py)
+    c = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}/maps/kc_fmu.c"))
+    assert len(c) == 1 and c[0].read_bytes() == (REPO / PKG / "maps" / "kc_fmu.c").read_bytes()
 
 
 def test_versions_agree(ws):

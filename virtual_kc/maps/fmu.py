@@ -1,0 +1,178 @@
+"""An FMI 2.0 co-simulation FMU from K&C maps (issue 31, part 2; docs/fmu.md).
+
+:func:`build_fmu` writes the FMU archive:
+
+- ``modelDescription.xml``: the inputs (each grid axis, then each wheel's wheel-centre wrench) and
+  the outputs (each wheel's pose and channels, :data:`virtual_kc.maps.maps.OUTPUTS`), with units;
+- ``sources/kc_fmu.c`` (the interpolation and the FMI 2.0 functions, package data of
+  :mod:`virtual_kc.maps`) and ``sources/kc_data.h`` (the grid and the node table, generated here);
+- ``binaries/linux64/<modelIdentifier>.so``, compiled at export with the system's C compiler
+  (``cc``/``gcc``, or ``$CC``).
+
+The FMU is quasi-static: the outputs are a function of the current inputs (direct feedthrough,
+no states), evaluated on ``fmi2DoStep`` and whenever an output is read after an input changed.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from .. import __version__
+from .maps import LOADS, OUTPUTS, Maps
+
+TEMPLATE = Path(__file__).resolve().parent / "kc_fmu.c"
+PLATFORM = "linux64"
+
+_OUTPUT_UNITS = {"centre_x_mm": "mm", "centre_y_mm": "mm", "centre_z_mm": "mm", "q_x": "1", "q_y": "1", "q_z": "1",
+                 "q_w": "1", "dX_mm": "mm", "dY_mm": "mm", "dZ_mm": "mm", "dCamber_deg": "deg", "dSWA_deg": "deg",
+                 "dToe_deg": "deg", "dTrack_mm": "mm", "dWheelbase_mm": "mm"}
+_OUTPUT_TEXT = {
+    "centre_x_mm": "wheel centre x (vehicle frame, X forward)", "centre_y_mm": "wheel centre y (Y left)",
+    "centre_z_mm": "wheel centre z (Z up)",
+    "q_x": "wheel frame orientation, unit quaternion x", "q_y": "quaternion y", "q_z": "quaternion z",
+    "q_w": "quaternion w (>= 0 at the nodes)",
+    "dX_mm": "wheel-centre displacement X", "dY_mm": "wheel-centre displacement Y",
+    "dZ_mm": "wheel-centre displacement Z", "dCamber_deg": "camber change, positive top outward",
+    "dSWA_deg": "side view angle change, positive top rearward", "dToe_deg": "toe change, positive toe-in",
+    "dTrack_mm": "outward wheel-centre displacement", "dWheelbase_mm": "forward wheel-centre displacement"}
+_LOAD_UNITS = {"Fx_wc_N": "N", "Fy_wc_N": "N", "Fz_wc_N": "N", "Mx_wc_Nm": "N.m", "My_wc_Nm": "N.m", "Mz_wc_Nm": "N.m"}
+_UNITS = ('<UnitDefinitions>\n'
+          '    <Unit name="mm"><BaseUnit m="1" factor="0.001"/></Unit>\n'
+          '    <Unit name="deg"><BaseUnit rad="1" factor="0.017453292519943295"/></Unit>\n'
+          '    <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>\n'
+          '    <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>\n'
+          '    <Unit name="1"/>\n'
+          '  </UnitDefinitions>')
+
+
+def model_identifier(name: str) -> str:
+    """A C identifier from a model name (the binary's and the FMU's name)."""
+    ident = re.sub(r"[^A-Za-z0-9_]", "_", name or "kc") or "kc"
+    return ("kc_" + ident) if not ident[0].isalpha() else ident
+
+
+def variables(maps: Maps) -> list:
+    """``[(value reference, name, causality, unit, description)]`` in value-reference order: the
+    axes, the loads, the outputs (the order of kc_fmu.c)."""
+    out = []
+    for a in maps.axes:
+        text = "rack travel along the rack axis" if a.name == "rack_mm" else \
+            "vertical contact-patch travel held by the wheel pad (displacement control)"
+        out.append((len(out), a.name, "input", "mm", f"{text}; grid {a.values[0]:g} .. {a.values[-1]:g} mm, "
+                                                    f"{a.size} nodes, clamped outside"))
+    for p in maps.prefixes:
+        for ld in LOADS:
+            out.append((len(out), p + ld, "input", _LOAD_UNITS[ld],
+                        f"{ld[:2]} at the wheel centre, vehicle-frame direction"))
+    for p in maps.prefixes:
+        for o in OUTPUTS:
+            out.append((len(out), p + o, "output", _OUTPUT_UNITS[o], _OUTPUT_TEXT[o]))
+    return out
+
+
+def model_description(maps: Maps, ident: str, guid: str) -> str:
+    vs = variables(maps)
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(maps.model_name or ident)} guid="{guid}"',
+             f'  description={quoteattr("K&C maps of " + (maps.model_file or maps.model_name))}',
+             f'  generationTool="virtual_kc {__version__}" variableNamingConvention="flat" numberOfEventIndicators="0">',
+             f'  <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="true"'
+             ' canInterpolateInputs="false" canBeInstantiatedOnlyOncePerProcess="false"'
+             ' canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">',
+             '    <SourceFiles><File name="kc_fmu.c"/></SourceFiles>',
+             '  </CoSimulation>',
+             '  ' + _UNITS,
+             '  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.001"/>',
+             '  <ModelVariables>']
+    for vr, name, causality, unit, text in vs:
+        u = "" if unit == "1" else f' unit="{unit}"'
+        start = ' start="0"' if causality == "input" else ""
+        lines.append(f'    <ScalarVariable name={quoteattr(name)} valueReference="{vr}" causality="{causality}"'
+                     f' variability="continuous" description={quoteattr(text)}><Real{u}{start}/></ScalarVariable>')
+    lines.append('  </ModelVariables>')
+    lines.append('  <ModelStructure>')
+    n_in = sum(1 for v in vs if v[2] == "input")
+    deps = " ".join(str(i + 1) for i in range(n_in))
+    kinds = " ".join(["dependent"] * n_in)
+    outs = [f'      <Unknown index="{vr + 1}" dependencies="{deps}" dependenciesKind="{kinds}"/>'
+            for vr, _, c, _, _ in vs if c == "output"]
+    lines += ['    <Outputs>'] + outs + ['    </Outputs>', '    <InitialUnknowns>'] + outs + \
+             ['    </InitialUnknowns>', '  </ModelStructure>', '</fmiModelDescription>', '']
+    return "\n".join(lines)
+
+
+def _c_array(name: str, ctype: str, values) -> str:
+    vals = [repr(float(v)) if ctype == "double" else str(int(v)) for v in values]
+    rows = [", ".join(vals[i:i + 6]) for i in range(0, len(vals), 6)]
+    return f"static const {ctype} {name}[{max(len(vals), 1)}] = {{\n  " + ",\n  ".join(rows or ["0"]) + "\n};\n"
+
+
+def data_header(maps: Maps, guid: str) -> str:
+    """``kc_data.h``: the sizes, the axes and the node table (per node the outputs, then d output /
+    d load row by row) as C constants."""
+    nw = len(maps.wheels)
+    no = len(OUTPUTS)
+    sizes = [a.size for a in maps.axes]
+    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+    n_nodes = int(np.prod(sizes))
+    table = np.concatenate([maps.values, maps.slopes.reshape(n_nodes, -1)], axis=1)
+    parts = [f"/* generated by virtual_kc {__version__} from the K&C maps of {maps.model_name} (docs/fmu.md) */\n",
+             "#ifndef KC_DATA_H\n#define KC_DATA_H\n",
+             f'#define KC_GUID "{guid}"\n',
+             f"#define KC_N_AXES {len(maps.axes)}\n#define KC_N_WHEELS {nw}\n",
+             f"#define KC_N_LOADS {6 * nw}\n#define KC_OUTPUTS_PER_WHEEL {no}\n#define KC_N_OUTPUTS {no * nw}\n",
+             f"#define KC_QUAT_OFFSET {OUTPUTS.index('q_x')}\n#define KC_N_NODES {n_nodes}\n",
+             _c_array("KC_AXIS_SIZE", "int", sizes), _c_array("KC_AXIS_OFFSET", "int", offsets),
+             _c_array("KC_AXIS_VALUES", "double", np.concatenate([a.values for a in maps.axes])),
+             _c_array("KC_INPUT_START", "double", np.zeros(len(maps.axes) + 6 * nw)),
+             _c_array("KC_NODES", "double", table.ravel()), "#endif\n"]
+    return "".join(parts)
+
+
+def compiler() -> str:
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise RuntimeError("export-fmu needs a C compiler to build the FMU's binary: found none "
+                           "(no $CC, cc or gcc on PATH); expected gcc or another C compiler")
+    return cc
+
+
+def build_fmu(maps: Maps, out_path, *, identifier: str | None = None) -> Path:
+    """Write the FMU of ``maps`` to ``out_path`` (a ``.fmu`` zip). Returns its path. Raises
+    RuntimeError with the compiler's message when the binary cannot be built."""
+    out = Path(out_path)
+    ident = identifier or model_identifier(maps.model_name)
+    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"virtual_kc/{maps.digest}/{ident}/{maps.shape}")) + "}"
+    with tempfile.TemporaryDirectory(prefix="kc_fmu_") as tmp:
+        t = Path(tmp)
+        src = t / "sources"
+        binp = t / "binaries" / PLATFORM
+        src.mkdir(parents=True)
+        binp.mkdir(parents=True)
+        shutil.copyfile(TEMPLATE, src / "kc_fmu.c")
+        (src / "kc_data.h").write_text(data_header(maps, guid))
+        (t / "modelDescription.xml").write_text(model_description(maps, ident, guid))
+        so = binp / f"{ident}.so"
+        cmd = [compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-fvisibility=hidden", "-o", str(so),
+               str(src / "kc_fmu.c"), "-lm"]
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        if p.returncode != 0:
+            raise RuntimeError(f"export-fmu: compiling the FMU's binary failed ({' '.join(cmd[:1])}): "
+                               f"{p.stderr.strip()[-2000:]}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp_zip = out.with_name(out.name + ".part")
+        with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as z:
+            for f in ("modelDescription.xml", "sources/kc_fmu.c", "sources/kc_data.h",
+                      f"binaries/{PLATFORM}/{ident}.so"):
+                z.write(t / f, f)
+        os.replace(tmp_zip, out)
+    return out

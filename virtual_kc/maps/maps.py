@@ -1,0 +1,415 @@
+"""K&C maps: the model tabulated on a grid of wheel travels and rack travel (issue 31, part 2).
+
+The grid's axes are the wheel travel of every wheel of the model (an axle: each wheel's own axis,
+so the opposite wheel's travel is an axis too; a single corner is an axle of one wheel) and the
+rack travel when the model has a rack. At each node the model is solved the way the bounce
+sequence drives travel: displacement control, a stiff wheel pad under every wheel holding its
+contact patch at the node's vertical travel (:class:`~virtual_kc.solver.LoadCase`
+``wheel_travel_mm``), ``rack_mm`` the node's rack travel, warm-started from the neighbouring node
+as a sweep is. A node records
+
+- every wheel's pose: the deformed wheel centre (mm, vehicle frame) and the wheel frame's
+  orientation as a unit quaternion (x, y, z, w; w >= 0), and its wheel channels (the rig's names
+  and signs, :mod:`virtual_kc.solver.result`) and pad force;
+- the suspension's own wheel-centre compliance (:func:`virtual_kc.kc.compliance.wheel_compliance_matrix`,
+  the pad as the load it carries, as the design matrix reports it): ``(6 W, 6 W)``;
+- the *travel-held* compliance: the same wrench's response with the pads holding the travels
+  (the node solve's own tangent, the pads' stiffness included), which is what a solve at the
+  node's travels plus a wheel-centre wrench answers to first order. Its rows are written as the
+  outputs' derivatives (``d output / d load``), so that a map reader (the FMU) adds
+  ``D @ load`` to the node's values: forces enter linearly about each node.
+
+:func:`tabulate` returns a :class:`Maps`; :func:`write_maps` writes it as CSV tables plus
+``grid.json`` (docs/fmu.md describes every column); :func:`read_maps` reads them back.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..kc.compliance import COLS, ROWS, in_wheel_axes, wheel_compliance_matrix, wheel_compliance_numpy
+from ..model.quaternions import _quat_from_matrix as quat_from_matrix
+from ..model.rotations import matrix_from_angles
+from ..solver import LoadCase, PointLoad, SolverOptions, solve
+from ..solver import kernel
+from ..solver.residual import jacobian as numpy_jacobian
+
+FORMAT = "virtual_kc.kc_maps/1"
+TRAVEL_AXIS = "wheel_travel_mm"
+RACK_AXIS = "rack_mm"
+DEFAULT_TRAVEL_MM = (-60.0, 60.0)   # the bounce sequence's range
+DEFAULT_TRAVEL_NODES = 13           # 10 mm cells
+DEFAULT_RACK_MM = (-30.0, 30.0)     # the steer sequence's range
+DEFAULT_RACK_NODES = 13             # 5 mm cells
+MAX_NODES = 200_000
+
+POSE = ("centre_x_mm", "centre_y_mm", "centre_z_mm", "q_x", "q_y", "q_z", "q_w")
+CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
+OUTPUTS = POSE + CHANNELS  # per wheel, in this order: what the FMU outputs
+LOADS = ("Fx_wc_N", "Fy_wc_N", "Fz_wc_N", "Mx_wc_Nm", "My_wc_Nm", "Mz_wc_Nm")  # per wheel: the FMU's load inputs
+LOAD_SCALE = np.array([1.0, 1.0, 1.0, 1000.0, 1000.0, 1000.0])  # LOADS -> the compliance's (N, N*mm)
+_QUAT_H = 1e-6  # rad: the central difference of the quaternion per carrier angle
+
+
+@dataclass(frozen=True)
+class Axis:
+    name: str            # "wheel_travel_mm" (single corner), "<wheel>.wheel_travel_mm", "rack_mm"
+    values: np.ndarray   # increasing node values, mm
+
+    @property
+    def size(self) -> int:
+        return len(self.values)
+
+
+@dataclass(frozen=True)
+class Maps:
+    """The tabulated model. ``axes``: the grid (node order: C order, the last axis fastest).
+    ``values``: (nodes, W * len(OUTPUTS)) per wheel the outputs at the node, no load.
+    ``slopes``: (nodes, W * len(OUTPUTS), W * 6) d output / d load (LOADS units: N and N*m) with the
+    travels held. ``compliance``: (nodes, 6 W, 6 W) the suspension's own wheel-centre compliance
+    (:data:`ROWS` per :data:`COLS`, mm, deg, N, N*mm). ``pad_force_N``: (nodes, W)."""
+
+    model_name: str
+    model_file: str
+    wheels: tuple        # wheel names, model order
+    prefixes: tuple      # channel prefixes ("" on a single corner, "<wheel>." on an axle)
+    sides: tuple
+    axes: tuple
+    values: np.ndarray
+    slopes: np.ndarray
+    compliance: np.ndarray
+    pad_force_N: np.ndarray
+    digest: str = ""
+    tabulate_s: float = 0.0
+
+    @property
+    def shape(self) -> tuple:
+        return tuple(a.size for a in self.axes)
+
+    @property
+    def output_names(self) -> tuple:
+        return tuple(p + o for p in self.prefixes for o in OUTPUTS)
+
+    @property
+    def load_names(self) -> tuple:
+        return tuple(p + n for p in self.prefixes for n in LOADS)
+
+    def nodes(self) -> np.ndarray:
+        """(nodes, axes) the node coordinates, C order."""
+        grids = np.meshgrid(*[a.values for a in self.axes], indexing="ij")
+        return np.stack([g.ravel() for g in grids], axis=1)
+
+    def interpolate(self, point, load=None) -> np.ndarray:
+        """The outputs at ``point`` (one value per axis, clamped to the grid) under ``load`` (W * 6,
+        LOADS units): multilinear interpolation of the node values and slopes, plus slopes @ load,
+        each wheel's quaternion normalised. The reference the FMU's C code is checked against."""
+        shape = self.shape
+        idx, frac = [], []
+        for a, x in zip(self.axes, point):
+            v = a.values
+            x = min(max(float(x), v[0]), v[-1])
+            i = min(int(np.searchsorted(v, x, side="right")) - 1, len(v) - 2) if len(v) > 1 else 0
+            i = max(i, 0)
+            idx.append(i)
+            frac.append(0.0 if len(v) == 1 else (x - v[i]) / (v[i + 1] - v[i]))
+        y = np.zeros(self.values.shape[1])
+        D = np.zeros(self.slopes.shape[1:])
+        for corner in range(2 ** len(shape)):
+            w = 1.0
+            node = []
+            for k in range(len(shape)):
+                bit = (corner >> k) & 1
+                if bit and shape[k] == 1:
+                    w = 0.0
+                    break
+                w *= frac[k] if bit else 1.0 - frac[k]
+                node.append(idx[k] + bit)
+            if w == 0.0:
+                continue
+            n = int(np.ravel_multi_index(node, shape))
+            y += w * self.values[n]
+            D += w * self.slopes[n]
+        if load is not None:
+            y = y + D @ np.asarray(load, float)
+        no = len(OUTPUTS)
+        for k in range(len(self.wheels)):
+            q = y[k * no + 3: k * no + 7]
+            y[k * no + 3: k * no + 7] = q / np.linalg.norm(q)
+        return y
+
+
+def grid_axes(model, travel_mm=DEFAULT_TRAVEL_MM, travel_nodes=DEFAULT_TRAVEL_NODES, rack_mm=DEFAULT_RACK_MM,
+              rack_nodes=DEFAULT_RACK_NODES, source: str = "command line") -> tuple:
+    """The grid's axes for ``model``: one wheel-travel axis per wheel, and rack travel when the
+    model has a rack (a bushing connected to it). Raises ValueError naming the option that is wrong."""
+    _check_range(travel_mm, travel_nodes, "--travel-mm", "--travel-nodes", source)
+    axes = [Axis(model.channel_prefix(w) + TRAVEL_AXIS, np.linspace(travel_mm[0], travel_mm[1], int(travel_nodes)))
+            for w in model.wheels]
+    if has_rack(model):
+        _check_range(rack_mm, rack_nodes, "--rack-mm", "--rack-nodes", source)
+        axes.append(Axis(RACK_AXIS, np.linspace(rack_mm[0], rack_mm[1], int(rack_nodes))))
+    n = int(np.prod([a.size for a in axes]))
+    if n > MAX_NODES:
+        raise ValueError(f"{source}: the grid has {n} nodes; expected at most {MAX_NODES} "
+                         "(fewer --travel-nodes / --rack-nodes)")
+    return tuple(axes)
+
+
+def _check_range(rng, nodes, rname, nname, source):
+    lo, hi = (float(v) for v in rng)
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+        raise ValueError(f"{source}: {rname}: found {lo:g} {hi:g}; expected two finite numbers MIN < MAX (mm)")
+    if int(nodes) != nodes or int(nodes) < 2:
+        raise ValueError(f"{source}: {nname}: found {nodes}; expected a whole number of nodes >= 2")
+
+
+def has_rack(model) -> bool:
+    return any(b.side_a == "rack" for b in model.bushings)
+
+
+def _load_case(model, travels, rack) -> LoadCase:
+    """The node's load case: a pad under every wheel at its travel, a zero wheel-centre point load
+    on every wheel (the structure the slopes refer to), the rack travel."""
+    loads = tuple(PointLoad(w.carrier, w.centre) for w in model.wheels)
+    tr = float(travels[0]) if not model.is_axle else {w.name: float(t) for w, t in zip(model.wheels, travels)}
+    return LoadCase(loads=loads, rack_mm=float(rack), wheel_travel_mm=tr)
+
+
+def tabulate(model, axes=None, *, solver_options: SolverOptions | None = None, progress=None) -> Maps:
+    """Solve ``model`` at every node of ``axes`` (default :func:`grid_axes`), in C order, each node
+    warm-started from its neighbour one cell back along the axis that last changed (as a sweep
+    warm-starts from its previous step). Raises ValueError naming the node that did not converge."""
+    t0 = time.perf_counter()
+    axes = grid_axes(model) if axes is None else tuple(axes)
+    shape = tuple(a.size for a in axes)
+    nw = len(model.wheels)
+    rack_axis = len(axes) > nw
+    n_nodes = int(np.prod(shape))
+    no = len(OUTPUTS)
+    values = np.zeros((n_nodes, nw * no))
+    slopes = np.zeros((n_nodes, nw * no, 6 * nw))
+    comp = np.zeros((n_nodes, 6 * nw, 6 * nw))
+    pads = np.zeros((n_nodes, nw))
+    options = solver_options or SolverOptions()
+    kept = {}  # results of the nodes a later node starts from (those at index 0 of the last axis)
+    prev = None
+    for n, idx in enumerate(np.ndindex(*shape)):
+        start = prev
+        if idx[-1] == 0:
+            k = max((j for j in range(len(idx)) if idx[j] > 0), default=None)
+            start = None if k is None else kept.get(tuple(idx[j] - (1 if j == k else 0) for j in range(len(idx))))
+        travels = [axes[k].values[idx[k]] for k in range(nw)]
+        rack = axes[-1].values[idx[-1]] if rack_axis else 0.0
+        res = solve(model, _load_case(model, travels, rack), start=start, options=options)
+        if not res.converged and start is not None:
+            res = solve(model, _load_case(model, travels, rack), options=options)
+        if not res.converged:
+            where = ", ".join(f"{a.name}={a.values[i]:g}" for a, i in zip(axes, idx))
+            raise ValueError(f"{model.file}: the solve at the grid node {where} did not converge ({res.message}); "
+                             "expected a grid inside the model's travel (a smaller --travel-mm / --rack-mm)")
+        values[n], slopes[n], comp[n], pads[n] = node_record(model, res)
+        prev = res
+        if idx[-1] == 0:
+            kept[idx] = res
+        if progress is not None:
+            progress(n + 1, n_nodes)
+    digest = hashlib.sha256(model.source_text.encode() + json.dumps([[a.name, a.values.tolist()] for a in axes]).encode()
+                            ).hexdigest()[:16]
+    return Maps(model.name, str(model.file), tuple(w.name for w in model.wheels),
+                tuple(model.channel_prefix(w) for w in model.wheels), tuple(w.side for w in model.wheels), axes,
+                values, slopes, comp, pads, digest, time.perf_counter() - t0)
+
+
+def node_record(model, res):
+    """(values, slopes, own compliance, pad forces) of one converged node solve (see :class:`Maps`)."""
+    nw = len(model.wheels)
+    no = len(OUTPUTS)
+    x = np.asarray(res.x, float)
+    ch = res.kc_channels
+    C_own = wheel_compliance_matrix(res)
+    jac = kernel.jacobian if kernel.AVAILABLE else numpy_jacobian  # the same equations either way
+    J_held = jac(model, x, res.action)[1]  # the node's own tangent: the pads' stiffness included
+    C_carrier = wheel_compliance_numpy(res, None, False, tangent=J_held)  # rows: carrier X1Z2Y3 angles
+    C_wheel = in_wheel_axes(model, x, None, C_carrier.copy())  # rows as the channels read them
+    v = np.zeros(nw * no)
+    D = np.zeros((nw * no, 6 * nw))
+    pad = np.zeros(nw)
+    scale = np.tile(LOAD_SCALE, nw)
+    for k, w in enumerate(model.wheels):
+        p = model.channel_prefix(w)
+        st = res.wheel_states[w.name]
+        q = np.array(quat_from_matrix(st.rotation))
+        if q[3] < 0:
+            q = -q
+        v[k * no: k * no + 3] = st.centre_mm
+        v[k * no + 3: k * no + 7] = q
+        v[k * no + 7: (k + 1) * no] = [ch[p + c] for c in CHANNELS]
+        pad[k] = ch.get(p + "pad_force_N", np.nan)
+        s = w.side_sign
+        rows_c = C_carrier[6 * k: 6 * k + 6] * scale  # per LOADS unit
+        rows_w = C_wheel[6 * k: 6 * k + 6] * scale
+        dq = _quat_rates(st.angles_rad, w.design_frame if w.spin_axis is not None else np.eye(3), q)
+        r = k * no
+        D[r: r + 3] = rows_c[:3]                       # centre x, y, z
+        D[r + 3: r + 7] = dq @ np.deg2rad(rows_c[3:])  # the quaternion, first order
+        D[r + 7: r + 10] = rows_c[:3]                  # dX, dY, dZ
+        D[r + 10] = -s * rows_w[3]                     # dCamber = -side_sign rx (phi)
+        D[r + 11] = -rows_w[4]                         # dSWA = -ry (theta)
+        D[r + 12] = -s * rows_w[5]                     # dToe = -side_sign rz (psi)
+        D[r + 13] = s * rows_c[1]                      # dTrack = side_sign dY
+        D[r + 14] = rows_c[0]                          # dWheelbase = dX
+    return v, D, C_own, pad
+
+
+def _quat_rates(angles_rad, frame, q0) -> np.ndarray:
+    """(4, 3) d quaternion / d carrier angle (rad) of the wheel frame ``R(angles) frame``, by
+    central differences, on the branch of ``q0``."""
+    out = np.zeros((4, 3))
+    for j in range(3):
+        qs = []
+        for sgn in (1.0, -1.0):
+            a = np.array(angles_rad, float)
+            a[j] += sgn * _QUAT_H
+            q = np.array(quat_from_matrix(matrix_from_angles(a) @ frame))
+            qs.append(q if q @ q0 >= 0 else -q)
+        out[:, j] = (qs[0] - qs[1]) / (2 * _QUAT_H)
+    return out
+
+
+# -- files ------------------------------------------------------------------------------------------
+NODES_CSV = "nodes.csv"
+SLOPES_CSV = "slopes.csv"
+COMPLIANCE_CSV = "compliance.csv"
+GRID_JSON = "grid.json"
+
+
+def _f(v) -> str:
+    return repr(float(v))
+
+
+def compliance_columns(maps: Maps) -> list:
+    """``<wheel a>.C_<row>_per_<wheel b>.<col>``: block (a, b) of the own compliance (a single
+    corner: ``C_<row>_per_<col>``, the run's CSV names)."""
+    out = []
+    for pa in maps.prefixes:
+        for r in ROWS:
+            for pb in maps.prefixes:
+                for c in COLS:
+                    out.append(f"{pa}C_{r}_per_{c}" if len(maps.prefixes) == 1 else f"{pa}C_{r}_per_{pb}{c}")
+    return out
+
+
+def slope_columns(maps: Maps) -> list:
+    return [f"d_{o}_per_{ld}" for o in maps.output_names for ld in maps.load_names]
+
+
+def write_maps(maps: Maps, out_dir) -> Path:
+    """``grid.json``, ``nodes.csv``, ``slopes.csv``, ``compliance.csv`` in ``out_dir`` (created)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    nodes = maps.nodes()
+    axis_names = [a.name for a in maps.axes]
+    pad_names = [p + "pad_force_N" for p in maps.prefixes]
+    with open(out / NODES_CSV, "w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["node"] + axis_names + list(maps.output_names) + pad_names)
+        for n in range(len(nodes)):
+            wr.writerow([n] + [_f(v) for v in nodes[n]] + [_f(v) for v in maps.values[n]] + [_f(v) for v in maps.pad_force_N[n]])
+    with open(out / SLOPES_CSV, "w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["node"] + slope_columns(maps))
+        for n in range(len(nodes)):
+            wr.writerow([n] + [_f(v) for v in maps.slopes[n].ravel()])
+    with open(out / COMPLIANCE_CSV, "w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["node"] + compliance_columns(maps))
+        for n in range(len(nodes)):
+            wr.writerow([n] + [_f(v) for v in maps.compliance[n].ravel()])
+    grid = {
+        "format": FORMAT,
+        "model": {"name": maps.model_name, "file": maps.model_file, "digest": maps.digest},
+        "wheels": [{"name": w, "prefix": p, "side": s} for w, p, s in zip(maps.wheels, maps.prefixes, maps.sides)],
+        "axes": [{"name": a.name, "unit": "mm", "nodes": a.size, "values": a.values.tolist()} for a in maps.axes],
+        "node_order": "C order over the axes (the last axis fastest): node = ravel_multi_index(indices, shape)",
+        "shape": list(maps.shape),
+        "drive": "displacement control: a stiff wheel pad (1e6 N/mm) holds each wheel's contact patch at its travel; "
+                 "rack_mm moves the rack; nothing else applied (the spring preloads as designed)",
+        "outputs": list(maps.output_names),
+        "loads": list(maps.load_names),
+        "tables": {
+            NODES_CSV: "per node: the axis values, every wheel's outputs (pose and channels) and its pad force",
+            SLOPES_CSV: "per node: d output / d load with the travels held, rows the outputs, columns the loads",
+            COMPLIANCE_CSV: "per node: the suspension's own 6 W x 6 W wheel-centre compliance (mm, deg per N, N*mm)",
+        },
+        "tabulate_s": maps.tabulate_s,
+    }
+    (out / GRID_JSON).write_text(json.dumps(grid, indent=2) + "\n")
+    return out
+
+
+def read_maps(maps_dir) -> Maps:
+    """The :class:`Maps` written by :func:`write_maps`. Raises ConfigError naming the file and the
+    field that is missing or wrong."""
+    d = Path(maps_dir)
+    gpath = d / GRID_JSON
+    try:
+        grid = json.loads(gpath.read_text())
+    except OSError as e:
+        raise ConfigError(gpath, None, None, f"no readable file ({e.strerror})", "the maps folder of export-maps") from None
+    except ValueError as e:
+        raise ConfigError(gpath, None, None, f"invalid JSON ({e})", "the grid.json of export-maps") from None
+    if not isinstance(grid, dict) or grid.get("format") != FORMAT:
+        raise ConfigError(gpath, None, "format", repr(grid.get("format") if isinstance(grid, dict) else grid), repr(FORMAT))
+    try:
+        axes = tuple(Axis(a["name"], np.asarray(a["values"], float)) for a in grid["axes"])
+        wheels = grid["wheels"]
+        names = tuple(w["name"] for w in wheels)
+        prefixes = tuple(w["prefix"] for w in wheels)
+        sides = tuple(w["side"] for w in wheels)
+        model = grid["model"]
+    except (KeyError, TypeError) as e:
+        raise ConfigError(gpath, None, str(e).strip("'"), "missing or malformed", "the fields export-maps writes") from None
+    for k, a in enumerate(axes):
+        if a.size < 2 or not np.all(np.diff(a.values) > 0):
+            raise ConfigError(gpath, None, f"axes[{k}].values", f"{a.values.tolist()[:5]}...",
+                              "at least two increasing node values")
+    nw = len(names)
+    n_nodes = int(np.prod([a.size for a in axes]))
+    no = len(OUTPUTS)
+    nodes = _read_table(d / NODES_CSV, n_nodes, 1 + len(axes) + nw * no + nw)
+    slopes = _read_table(d / SLOPES_CSV, n_nodes, 1 + nw * no * 6 * nw)
+    comp = _read_table(d / COMPLIANCE_CSV, n_nodes, 1 + 36 * nw * nw)
+    m = Maps(model.get("name", ""), model.get("file", ""), names, prefixes, sides, axes,
+             nodes[:, 1 + len(axes): 1 + len(axes) + nw * no], slopes[:, 1:].reshape(n_nodes, nw * no, 6 * nw),
+             comp[:, 1:].reshape(n_nodes, 6 * nw, 6 * nw), nodes[:, -nw:], model.get("digest", ""),
+             float(grid.get("tabulate_s", 0.0)))
+    expected = m.nodes()
+    if not np.allclose(nodes[:, 1: 1 + len(axes)], expected, rtol=0, atol=1e-9):
+        raise ConfigError(d / NODES_CSV, None, "axis columns", "node coordinates that differ from grid.json's axes",
+                          "the nodes in C order over grid.json's axes")
+    return m
+
+
+def _read_table(path: Path, rows: int, cols: int) -> np.ndarray:
+    try:
+        with open(path, newline="") as fh:
+            data = list(csv.reader(fh))
+    except OSError as e:
+        raise ConfigError(path, None, None, f"no readable file ({e.strerror})", "a table of export-maps") from None
+    body = data[1:]
+    if len(body) != rows:
+        raise ConfigError(path, None, "rows", f"{len(body)} node rows", f"{rows} (one per node of grid.json)")
+    for i, row in enumerate(body):
+        if len(row) != cols:
+            raise ConfigError(path, i + 2, "columns", f"{len(row)} values", f"{cols}")
+    try:
+        return np.array(body, float)
+    except ValueError as e:
+        raise ConfigError(path, None, "values", f"a value that is not a number ({e})", "numbers") from None
