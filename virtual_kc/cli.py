@@ -115,6 +115,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="progress bar on stderr (auto: only when stderr is a terminal)")
     st.add_argument("--debug", action="store_true", help="show tracebacks")
     sub.add_parser("export", help="export a recording (see virtual-kc export --help)", add_help=False)
+    from .maps.commands import add_subcommands as add_map_subcommands  # export-maps, export-fmu (docs/fmu.md)
+    add_map_subcommands(sub)
     sub.add_parser("replay", help="replay a recording on ROS topics (see virtual-kc replay --help)", add_help=False)
     return p
 
@@ -149,7 +151,22 @@ def main(argv=None) -> int:
         return _compare(args)
     if args.command == "fit":
         return _fit(args)
+    if args.command in ("export-maps", "export-fmu"):
+        return _export_maps(args)
     return _validate(args)
+
+
+def _export_maps(args) -> int:
+    from .maps import commands
+    try:
+        text = (commands.export_maps if args.command == "export-maps" else commands.export_fmu)(args)
+    except KeyboardInterrupt:
+        _error("interrupted (SIGINT)")
+        return EXIT_SIGINT
+    except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
+        return _failed(e, args.debug)
+    print(text)
+    return EXIT_OK
 
 
 def _compare(args) -> int:

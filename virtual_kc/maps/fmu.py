@@ -134,8 +134,24 @@ def data_header(maps: Maps, guid: str) -> str:
              _c_array("KC_AXIS_SIZE", "int", sizes), _c_array("KC_AXIS_OFFSET", "int", offsets),
              _c_array("KC_AXIS_VALUES", "double", np.concatenate([a.values for a in maps.axes])),
              _c_array("KC_INPUT_START", "double", np.zeros(len(maps.axes) + 6 * nw)),
-             _c_array("KC_NODES", "double", table.ravel()), "#endif\n"]
+             _node_bytes(table.ravel()), "#endif\n"]
     return "".join(parts)
+
+
+def _node_bytes(values) -> str:
+    """The node table as the bytes of little-endian IEEE doubles in a string literal (octal
+    escapes, three digits each): the compiler reads it in about a second where a megabyte of
+    decimal literals takes it a quarter of a minute. ``KC_NODES_FIRST`` lets the FMU check, at
+    instantiation, that the host reads the bytes back as the same doubles."""
+    data = np.ascontiguousarray(values, dtype="<f8")
+    raw = data.tobytes()
+    octal = [f"\\{c:03o}" for c in range(256)]
+    esc = ["".join(map(octal.__getitem__, raw[i:i + 64])) for i in range(0, len(raw), 64)]
+    return (f"#define KC_NODES_FIRST {float(data[0])!r}\n"
+            "/* little-endian IEEE 754 doubles (the x86-64 and AArch64 layout) */\n"
+            f"static const char KC_NODE_BYTES[{len(raw) + 1}] __attribute__((aligned(8))) =\n"
+            + "\n".join(f'  "{e}"' for e in esc) + ";\n"
+            "#define KC_NODES ((const double *)(const void *)KC_NODE_BYTES)\n")
 
 
 def compiler() -> str:
@@ -162,7 +178,7 @@ def build_fmu(maps: Maps, out_path, *, identifier: str | None = None) -> Path:
         (src / "kc_data.h").write_text(data_header(maps, guid))
         (t / "modelDescription.xml").write_text(model_description(maps, ident, guid))
         so = binp / f"{ident}.so"
-        cmd = [compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-fvisibility=hidden", "-o", str(so),
+        cmd = [compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-fno-strict-aliasing", "-fvisibility=hidden", "-o", str(so),
                str(src / "kc_fmu.c"), "-lm"]
         p = subprocess.run(cmd, capture_output=True, text=True)
         if p.returncode != 0:

@@ -12,6 +12,7 @@
  * with v_c the node's outputs and D_c its d output / d load with the travels held; each wheel's
  * quaternion is then normalised. Outside the grid an axis is clamped to its end node.
  *
+ * Built with -fno-strict-aliasing: the node table is read as doubles from its bytes (kc_data.h).
  * The FMI 2.0 types and function signatures below are written from the FMI 2.0 standard
  * (fmi2TypesPlatform.h, fmi2FunctionTypes.h, fmi2Functions.h as the standard defines them).
  */
@@ -149,6 +150,12 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
                               "logStatusError", "fmi2Instantiate: the GUID is not this FMU's");
+        return NULL;
+    }
+    if (KC_NODES[0] != KC_NODES_FIRST) {  /* a host that does not read the table's bytes as written */
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
+                              "logStatusError", "fmi2Instantiate: this host does not read the node table's doubles");
         return NULL;
     }
     s = (Instance *)calloc(1, sizeof(Instance));

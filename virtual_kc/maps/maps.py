@@ -413,3 +413,57 @@ def _read_table(path: Path, rows: int, cols: int) -> np.ndarray:
         return np.array(body, float)
     except ValueError as e:
         raise ConfigError(path, None, "values", f"a value that is not a number ({e})", "numbers") from None
+
+
+def solve_outputs(model, point, load=None, *, start=None, solver_options: SolverOptions | None = None):
+    """The outputs (:class:`Maps` layout) of the library's full solve at ``point`` (one value per
+    grid axis: the travels, then the rack) under ``load`` (W * 6 in LOADS units, at the wheel
+    centres): what the maps approximate. Returns ``(outputs, SolveResult)``; raises ValueError
+    when the solve does not converge."""
+    nw = len(model.wheels)
+    point = [float(v) for v in point]
+    L = np.zeros((nw, 6)) if load is None else np.asarray(load, float).reshape(nw, 6)
+    base = _load_case(model, point[:nw], point[nw] if len(point) > nw else 0.0)
+    loads = tuple(PointLoad(w.carrier, w.centre, tuple(L[k, :3]), tuple(L[k, 3:] * LOAD_SCALE[3:]))
+                  for k, w in enumerate(model.wheels))
+    res = solve(model, LoadCase(loads=loads, rack_mm=base.rack_mm, wheel_travel_mm=base.wheel_travel_mm),
+                start=start, options=solver_options or SolverOptions())
+    if not res.converged:
+        raise ValueError(f"{model.file}: the solve at {point} under {L.ravel().tolist()} did not converge ({res.message})")
+    out = np.zeros(nw * len(OUTPUTS))
+    ch = res.kc_channels
+    for k, w in enumerate(model.wheels):
+        st = res.wheel_states[w.name]
+        q = np.array(quat_from_matrix(st.rotation))
+        o = k * len(OUTPUTS)
+        out[o: o + 3] = st.centre_mm
+        out[o + 3: o + 7] = q if q[3] >= 0 else -q
+        out[o + 7: o + len(OUTPUTS)] = [ch[model.channel_prefix(w) + c] for c in CHANNELS]
+    return out, res
+
+
+def output_errors(maps: Maps, approx, exact) -> dict:
+    """Per state the largest error over the wheels: ``centre_mm`` (the wheel centre, per
+    component), ``camber_deg``, ``toe_deg``, ``swa_deg``. ``approx``, ``exact``: (states, outputs)."""
+    nw, no = len(maps.wheels), len(OUTPUTS)
+    d = np.abs(np.asarray(approx, float) - np.asarray(exact, float)).reshape(-1, nw, no)
+    return {"centre_mm": d[:, :, 0:3].max(axis=(1, 2)), "camber_deg": d[:, :, OUTPUTS.index("dCamber_deg")].max(axis=1),
+            "toe_deg": d[:, :, OUTPUTS.index("dToe_deg")].max(axis=1), "swa_deg": d[:, :, OUTPUTS.index("dSWA_deg")].max(axis=1)}
+
+
+SEQUENCE_AMPLITUDES = np.array([6000.0, 4000.0, 4709.0, 1280.0, 1920.0, 200.0])
+"""Per wheel the largest |load| of the bundled sequences, LOADS units, as wheel-centre wrenches:
+Fx 6 kN (longitudinal_braking.yaml), Fy 4 kN (lateral.yaml), Fz the 4709 N static load, Mz
+200 N*m (aligning_torque.yaml), and the moments about X and Y that the 6 kN and 4 kN contact-patch
+forces carry to the wheel centre 320 mm above (Mx 1280 N*m, My 1920 N*m)."""
+
+
+def random_states(maps: Maps, n: int, load_fraction: float, seed: int = 0):
+    """``n`` uniform random points inside the grid and wheel-centre loads uniform in
+    +-``load_fraction`` * :data:`SEQUENCE_AMPLITUDES` on every wheel: ``(points, loads)``."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([a.values[0] for a in maps.axes])
+    hi = np.array([a.values[-1] for a in maps.axes])
+    pts = rng.uniform(lo, hi, (n, len(maps.axes)))
+    amp = np.tile(SEQUENCE_AMPLITUDES, len(maps.wheels)) * float(load_fraction)
+    return pts, rng.uniform(-1.0, 1.0, (n, amp.size)) * amp

@@ -1,0 +1,80 @@
+"""``virtual-kc export-maps`` and ``virtual-kc export-fmu`` (docs/fmu.md): their options and what
+they run; :mod:`virtual_kc.cli` adds them to its subcommands."""
+from __future__ import annotations
+
+import sys
+import time
+
+from .maps import (DEFAULT_RACK_MM, DEFAULT_RACK_NODES, DEFAULT_TRAVEL_MM, DEFAULT_TRAVEL_NODES, grid_axes,
+                   read_maps, tabulate, write_maps)
+
+
+def add_grid_options(p) -> None:
+    p.add_argument("--travel-mm", nargs=2, type=float, default=list(DEFAULT_TRAVEL_MM), metavar=("MIN", "MAX"),
+                   help=f"every wheel's travel range (default {DEFAULT_TRAVEL_MM[0]:g} {DEFAULT_TRAVEL_MM[1]:g} mm)")
+    p.add_argument("--travel-nodes", type=int, default=DEFAULT_TRAVEL_NODES, metavar="N",
+                   help=f"nodes along each wheel's travel (default {DEFAULT_TRAVEL_NODES})")
+    p.add_argument("--rack-mm", nargs=2, type=float, default=list(DEFAULT_RACK_MM), metavar=("MIN", "MAX"),
+                   help=f"rack travel range, models with a rack (default {DEFAULT_RACK_MM[0]:g} {DEFAULT_RACK_MM[1]:g} mm)")
+    p.add_argument("--rack-nodes", type=int, default=DEFAULT_RACK_NODES, metavar="N",
+                   help=f"nodes along the rack travel (default {DEFAULT_RACK_NODES})")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+
+
+def add_subcommands(sub) -> None:
+    em = sub.add_parser("export-maps", help="tabulate a model on a grid of wheel and rack travel: K&C maps "
+                                            "(docs/fmu.md)")
+    em.add_argument("--model", "-m", required=True, help="model file: a path or a bundled name")
+    em.add_argument("--out", "-o", required=True, help="maps folder (grid.json and the CSV tables)")
+    add_grid_options(em)
+    ef = sub.add_parser("export-fmu", help="build an FMI 2.0 co-simulation FMU of a model's K&C maps (docs/fmu.md)")
+    what = ef.add_mutually_exclusive_group(required=True)
+    what.add_argument("--model", "-m", help="model file: a path or a bundled name (tabulated first)")
+    what.add_argument("--maps", metavar="DIR", help="a maps folder written by export-maps")
+    ef.add_argument("--out", "-o", required=True, help="the FMU file (e.g. kc.fmu)")
+    ef.add_argument("--maps-out", metavar="DIR", help="with --model: also write the maps to DIR")
+    add_grid_options(ef)
+
+
+def _progress(stream):
+    state = {"t": 0.0}
+
+    def show(done, total):
+        now = time.monotonic()
+        if stream.isatty() and (now - state["t"] > 0.2 or done == total):
+            state["t"] = now
+            print(f"\r  {done}/{total} nodes", end="\n" if done == total else "", file=stream, flush=True)
+    return show
+
+
+def _tabulated(args):
+    from ..model.model import load_model
+    model = load_model(args.model)
+    axes = grid_axes(model, args.travel_mm, args.travel_nodes, args.rack_mm, args.rack_nodes)
+    return tabulate(model, axes, progress=_progress(sys.stderr))
+
+
+def _grid_text(maps) -> str:
+    return " x ".join(f"{a.name} {a.values[0]:g}..{a.values[-1]:g} ({a.size})" for a in maps.axes)
+
+
+def export_maps(args) -> str:
+    maps = _tabulated(args)
+    out = write_maps(maps, args.out)
+    return (f"maps of {maps.model_name}: {len(maps.nodes())} nodes, {_grid_text(maps)}, "
+            f"{maps.tabulate_s:.1f} s\n  -> {out}")
+
+
+def export_fmu(args) -> str:
+    from .fmu import build_fmu, model_identifier
+    if args.maps is not None:
+        if args.maps_out:
+            raise ValueError("--maps-out goes with --model (with --maps the maps are already written)")
+        maps = read_maps(args.maps)
+    else:
+        maps = _tabulated(args)
+        if args.maps_out:
+            write_maps(maps, args.maps_out)
+    out = build_fmu(maps, args.out)
+    return (f"FMU {model_identifier(maps.model_name)} (FMI 2.0 co-simulation) of {maps.model_name}: "
+            f"{len(maps.nodes())} nodes, {_grid_text(maps)}\n  -> {out}")
