@@ -1,0 +1,287 @@
+"""K&C maps and the FMU (issue 31, part 2; docs/fmu.md).
+
+fmpy, an independent FMI 2.0 importer, validates and simulates the FMUs; their outputs are
+checked against the library's full solves at random states inside the grid: to 0.01 deg (toe,
+camber) and 0.1 mm (wheel centre) at the default grid without loads and with loads up to 5 % of
+the bundled sequences' amplitudes (beyond that the compliance's own nonlinearity, not the grid,
+sets the error: docs/fmu.md's table), on a bundled corner, the bundled axle and a corner written
+here (right side, no rack).
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from virtual_kc.cli import main  # noqa: E402
+from virtual_kc.errors import ConfigError  # noqa: E402
+from virtual_kc.maps.fmu import build_fmu, variables  # noqa: E402
+from virtual_kc.maps.maps import (OUTPUTS, grid_axes, output_errors, random_states, read_maps, solve_outputs,  # noqa: E402
+                                  tabulate, write_maps)
+from virtual_kc.model.model import load_model, model_from_text  # noqa: E402
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+
+TOE_CAMBER_DEG = 0.01
+CENTRE_MM = 0.1
+LOAD_FRACTION = 0.05
+
+OWN = """\
+name: rear_sla_right
+description: A right rear short-long-arm corner written for the FMU test, toe link to the chassis (no rack).
+units: {length: mm, force: N, moment: N*mm, angle: deg}
+side: right
+hardpoints:
+  TFc: [60, -420, 470]
+  TRr: [-170, -430, 475]
+  TW:  [-20, -670, 455]
+  BFc: [10, -310, 205]
+  BRc: [-290, -360, 215]
+  BW:  [25, -705, 195]
+  TLc: [-150, -380, 250]
+  TLw: [-140, -690, 250]
+  Cc:  [10, -420, 690]
+  Cw:  [-10, -610, 185]
+  HC:  [0, -760, 315]
+  GC:  [0, -760, 0]
+bushing_types:
+  body_mount: {x: 1500, y: 2500, z: 3500, rx: 2000, ry: 40000, rz: 40000}
+  knuckle_joint: {x: 1800, y: 2600, z: 3600, rx: 200, ry: 4000, rz: 4000}
+bodies:
+  top_link: {points: [TFc, TRr, TW], reference: TFc}
+  bottom_link: {points: [BFc, BRc, BW, Cw], reference: BFc}
+  knuckle: {points: [TW, BW, TLw, HC, GC], reference: TW}
+spring_rods:
+  coil:
+    role: spring
+    ends: [Cc, Cw]
+    axial: {type: linear, rate: 45}
+    preload: {force_N: 6000}
+  toe_link:
+    role: link
+    ends: [TLc, TLw]
+    axial: {type: linear, rate: 6000}
+bushings:
+  TFc: {connects: [chassis, top_link], at: TFc, stiffness: body_mount}
+  TRr: {connects: [chassis, top_link], at: TRr, stiffness: body_mount}
+  TW:  {connects: [top_link, knuckle], at: TW, stiffness: knuckle_joint}
+  BFc: {connects: [chassis, bottom_link], at: BFc, stiffness: body_mount}
+  BRc: {connects: [chassis, bottom_link], at: BRc, stiffness: body_mount}
+  BW:  {connects: [bottom_link, knuckle], at: BW, stiffness: knuckle_joint}
+  TLc: {connects: [chassis, toe_link], at: TLc, stiffness: body_mount}
+  TLw: {connects: [toe_link, knuckle], at: TLw, stiffness: knuckle_joint}
+  Cc:  {connects: [chassis, coil], at: Cc, stiffness: body_mount}
+  Cw:  {connects: [bottom_link, coil], at: Cw, stiffness: knuckle_joint}
+wheel: {carrier: knuckle, centre: HC, contact_patch: GC, radius_mm: 315, width_mm: 215}
+"""
+
+
+class Slave:
+    """One instance of an FMU through fmpy's FMI 2.0 co-simulation interface."""
+
+    def __init__(self, fmu: Path, tmp: Path):
+        md = fmpy.read_model_description(str(fmu))
+        self.unzipped = fmpy.extract(str(fmu), unzipdir=str(tmp / "unzipped"))
+        self.inputs = [v for v in md.modelVariables if v.causality == "input"]
+        self.outputs = [v for v in md.modelVariables if v.causality == "output"]
+        self.s = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipped,
+                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName="kc")
+        self.s.instantiate()
+        self.s.setupExperiment(startTime=0.0)
+        self.s.enterInitializationMode()
+        self.s.exitInitializationMode()
+        self.t = 0.0
+
+    def step(self, u) -> np.ndarray:
+        self.s.setReal([v.valueReference for v in self.inputs], [float(x) for x in u])
+        self.s.doStep(self.t, 0.001)
+        self.t += 0.001
+        return np.array(self.s.getReal([v.valueReference for v in self.outputs]))
+
+    def close(self):
+        self.s.terminate()
+        self.s.freeInstance()
+
+
+def _check_fmu(maps, fmu: Path, tmp: Path, model, n_states: int, seed: int):
+    """fmpy validates and simulates the FMU; its outputs equal the maps' interpolation (the C code
+    is the Python reference's arithmetic) and agree with full solves to the targets."""
+    assert validate_fmu(str(fmu)) == []
+    names = [v[1] for v in variables(maps)]
+    n_ax = len(maps.axes)
+    ins = names[: n_ax + 6 * len(maps.wheels)]
+    outs = names[n_ax + 6 * len(maps.wheels):]
+    # fmpy.simulate_fmu: a ramp of every input, the recorded inputs and outputs at every point
+    lo = np.array([a.values[0] for a in maps.axes])
+    hi = np.array([a.values[-1] for a in maps.axes])
+    sig = np.zeros(2, dtype=[("time", float)] + [(n, float) for n in ins])
+    sig["time"] = [0.0, 1.0]
+    for k, n in enumerate(ins):
+        a = lo[k] if k < n_ax else 0.0
+        b = hi[k] if k < n_ax else 200.0 * (1 + k % 3)
+        sig[n] = [a, b]
+    res = fmpy.simulate_fmu(str(fmu), input=sig, stop_time=1.0, step_size=0.05, output_interval=0.05,
+                            output=ins + outs)
+    assert len(res) >= 20
+    for row in res[:: 5]:
+        u = np.array([row[n] for n in ins])
+        y = np.array([row[n] for n in outs])
+        assert np.allclose(y, maps.interpolate(u[:n_ax], u[n_ax:]), rtol=0, atol=1e-9)
+    # full solves at random states
+    slave = Slave(fmu, tmp)
+    try:
+        for frac, k in ((0.0, n_states // 2), (LOAD_FRACTION, n_states - n_states // 2)):
+            pts, loads = random_states(maps, k, frac, seed=seed)
+            got = np.array([slave.step(np.concatenate([p, ld])) for p, ld in zip(pts, loads)])
+            assert np.allclose(got, [maps.interpolate(p, ld) for p, ld in zip(pts, loads)], rtol=0, atol=1e-9)
+            exact = np.array([solve_outputs(model, p, ld)[0] for p, ld in zip(pts, loads)])
+            err = output_errors(maps, got, exact)
+            assert err["toe_deg"].max() <= TOE_CAMBER_DEG, (frac, err["toe_deg"].max())
+            assert err["camber_deg"].max() <= TOE_CAMBER_DEG, (frac, err["camber_deg"].max())
+            assert err["centre_mm"].max() <= CENTRE_MM, (frac, err["centre_mm"].max())
+            # the quaternion is the wheel frame's: the FMU's rotates like the solve's, to the same order
+            no = len(OUTPUTS)
+            for w in range(len(maps.wheels)):
+                qa = got[:, w * no + 3: w * no + 7]
+                qe = exact[:, w * no + 3: w * no + 7]
+                angle_deg = np.degrees(2 * np.arccos(np.clip(np.abs(np.sum(qa * qe, axis=1)), 0, 1)))
+                assert angle_deg.max() <= 2 * TOE_CAMBER_DEG + 0.01
+    finally:
+        slave.close()
+
+
+@pytest.fixture(scope="module")
+def corner(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("corner")
+    model = load_model("double_wishbone.yaml")
+    maps = tabulate(model)
+    fmu = build_fmu(maps, tmp / "kc.fmu")
+    return model, maps, fmu, tmp
+
+
+def test_corner_maps_match_solves_at_the_nodes(corner):
+    """At a node the maps hold the node solve: the interpolation returns it exactly, and a node
+    solve under a small wheel-centre load moves as the slopes say (first order)."""
+    model, maps, _, _ = corner
+    assert [a.name for a in maps.axes] == ["wheel_travel_mm", "rack_mm"]
+    assert maps.shape == (13, 13)
+    node = maps.nodes()[100]
+    exact, _ = solve_outputs(model, node)
+    assert np.allclose(maps.interpolate(node), exact, rtol=0, atol=1e-9)
+    load = np.array([60.0, -40.0, 20.0, 5.0, -8.0, 2.0])
+    loaded, _ = solve_outputs(model, node, load)
+    lin = maps.interpolate(node, load)
+    step = np.abs(loaded - exact).max()
+    assert step > 0.01  # the load moves the wheel measurably
+    assert np.abs(lin - loaded).max() < 0.02 * step  # and the slopes predict it to first order
+
+
+def test_corner_maps_are_the_bounce_sequence(corner):
+    """The maps drive travel as the bounce sequence does: at its steps (rack 0) the maps return
+    the sequence's wheel channels, to the solver's tolerance at the nodes (every 10 mm) and to the
+    targets between them (its 5 mm steps)."""
+    from virtual_kc.kc.runner import iter_steps
+    _, maps, _, _ = corner
+    model = load_model("double_wishbone.yaml")
+    n_node = n_mid = 0
+    for st in iter_steps(model, "bounce.yaml", compliance=False):
+        z = st.inputs["wheel_travel_mm"]
+        y = maps.interpolate([z, 0.0])
+        got = {c: y[OUTPUTS.index(c)] for c in ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")}
+        on_node = abs(z / 10.0 - round(z / 10.0)) < 1e-9
+        n_node += on_node
+        n_mid += not on_node
+        for c, v in got.items():
+            tol = 1e-6 if on_node else (CENTRE_MM if c.endswith("_mm") else TOE_CAMBER_DEG)
+            assert abs(v - st.channels[c]) <= tol, (z, c, v, st.channels[c])
+    assert n_node >= 13 and n_mid >= 12
+
+
+def test_corner_fmu_validates_simulates_and_agrees_with_solves(corner):
+    model, maps, fmu, tmp = corner
+    with zipfile.ZipFile(fmu) as z:
+        names = set(z.namelist())
+    ident = fmpy.read_model_description(str(fmu)).coSimulation.modelIdentifier
+    assert {"modelDescription.xml", "sources/kc_fmu.c", "sources/kc_data.h", f"binaries/linux64/{ident}.so"} <= names
+    _check_fmu(maps, fmu, tmp, model, 60, seed=1)
+
+
+def test_error_falls_with_the_grid(corner):
+    """Interpolation error against full solves (no load): the default grid beats a coarse one by
+    about the square of the cell ratio (multilinear interpolation is second order)."""
+    model, fine, _, _ = corner
+    coarse = tabulate(model, grid_axes(model, travel_nodes=4, rack_nodes=4))
+    pts, _ = random_states(fine, 30, 0.0, seed=5)
+    exact = np.array([solve_outputs(model, p)[0] for p in pts])
+    e_fine = output_errors(fine, [fine.interpolate(p) for p in pts], exact)
+    e_coarse = output_errors(coarse, [coarse.interpolate(p) for p in pts], exact)
+    for k in ("centre_mm", "toe_deg", "camber_deg"):
+        assert e_coarse[k].max() > 4 * e_fine[k].max(), k
+
+
+def test_axle_export_fmu_cli_and_maps(tmp_path, capsys):
+    """The bundled axle through the command line, default grid: both wheels' travels and the rack
+    are axes; fmpy validates and simulates the FMU; the maps read back are what was tabulated."""
+    fmu = tmp_path / "axle.fmu"
+    assert main(["export-fmu", "--model", "double_wishbone_axle.yaml", "--out", str(fmu),
+                 "--maps-out", str(tmp_path / "maps")]) == 0
+    assert "2197 nodes" in capsys.readouterr().out
+    maps = read_maps(tmp_path / "maps")
+    grid = json.loads((tmp_path / "maps" / "grid.json").read_text())
+    assert [a["name"] for a in grid["axes"]] == ["front_left.wheel_travel_mm", "front_right.wheel_travel_mm", "rack_mm"]
+    model = load_model("double_wishbone_axle.yaml")
+    # the anti-roll bar couples the wheels: the right wheel's travel moves the left wheel's centre
+    a = maps.interpolate([30.0, -30.0, 0.0])
+    b = maps.interpolate([30.0, 30.0, 0.0])
+    assert abs(a[2] - b[2]) > 0.01 or abs(a[1] - b[1]) > 0.01
+    _check_fmu(maps, fmu, tmp_path, model, 40, seed=2)
+
+
+def test_own_corner_without_rack(tmp_path):
+    """A right corner written here, no rack: the grid has its travel only; the FMU built from the
+    maps read back from disk agrees with its solves."""
+    model = model_from_text(OWN, str(tmp_path / "rear_sla.yaml"))
+    maps = tabulate(model, grid_axes(model))
+    assert [a.name for a in maps.axes] == ["wheel_travel_mm"]
+    write_maps(maps, tmp_path / "maps")
+    back = read_maps(tmp_path / "maps")
+    assert np.array_equal(back.values, maps.values) and np.array_equal(back.slopes, maps.slopes)
+    assert np.array_equal(back.compliance, maps.compliance)
+    fmu = build_fmu(back, tmp_path / "own.fmu")
+    _check_fmu(back, fmu, tmp_path, model, 40, seed=3)
+    # a right wheel: bump moves its centre outward (-Y) or inward consistently with dTrack's sign
+    y = maps.interpolate([40.0])
+    assert y[OUTPUTS.index("dTrack_mm")] == pytest.approx(-y[OUTPUTS.index("dY_mm")])
+
+
+def test_bad_grid_options_and_maps_name_the_problem(tmp_path, capsys):
+    assert main(["export-maps", "--model", "double_wishbone.yaml", "--out", str(tmp_path / "m"),
+                 "--travel-nodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--travel-nodes" in err and "found 1" in err
+    assert main(["export-maps", "--model", "double_wishbone.yaml", "--out", str(tmp_path / "m"),
+                 "--rack-mm", "10", "-10"]) == 2
+    assert "--rack-mm" in capsys.readouterr().err
+    model = model_from_text(OWN, "rear_sla.yaml")
+    write_maps(tabulate(model, grid_axes(model, travel_nodes=3)), tmp_path / "maps")
+    g = tmp_path / "maps" / "grid.json"
+    data = json.loads(g.read_text())
+    data["axes"][0]["values"] = [0.0, 0.0, 1.0]
+    g.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match=r"grid\.json.*axes\[0\]\.values.*increasing"):
+        read_maps(tmp_path / "maps")
+    assert main(["export-fmu", "--maps", str(tmp_path / "maps"), "--out", str(tmp_path / "x.fmu")]) == 2
+    assert "axes[0].values" in capsys.readouterr().err
+    (tmp_path / "maps" / "slopes.csv").write_text("node\n0\n")
+    data["axes"][0]["values"] = [-60.0, 0.0, 60.0]
+    g.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match=r"slopes\.csv.*rows"):
+        read_maps(tmp_path / "maps")
