@@ -98,6 +98,11 @@ def _fit_section(plan):
     return fit.fit_bench(plan)
 
 
+def _fmu_section(plan):
+    from . import fmu
+    return fmu.fmu_bench(plan)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true", help="a few seconds: every section, tiny sizes")
@@ -105,7 +110,7 @@ def main(argv=None) -> int:
                                                   "the temporary directory)")
     ap.add_argument("--only", nargs="+", metavar="SECTION",
                     choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-                             "first_run", "discovery", "long_run", "modes", "study", "fit", "live"),
+                             "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "fmu"),
                     help="run only these sections; the other sections of an existing JSON results file of the "
                          "same mode are kept")
     ap.add_argument("--print", dest="print_file", metavar="FILE", help="print the table of an existing results file")
@@ -137,7 +142,7 @@ def main(argv=None) -> int:
              ("axle", axle.axle),
              ("e2e", e2e.e2e), ("first_run", first_run.first_run), ("discovery", discovery.discovery),
              ("long_run", long_run.long_run), ("modes", modes.modes_bench), ("study", _study_section),
-             ("fit", _fit_section), ("live", live.live)]
+             ("fit", _fit_section), ("live", live.live), ("fmu", _fmu_section)]
     failed = []
     probes = {}  # the host's speed before each section (machine.speed_probe)
     for name, fn in steps:

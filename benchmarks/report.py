@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-            "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "agreement", "targets")
+            "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "fmu", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -154,6 +154,22 @@ def targets(results) -> list:
                 add(label, f"<= {target:g} s", f["wall_s"], f["wall_s"] <= target, unit="s",
                     note=f"{f['samples']} samples, {f['evaluations']} evaluations; every truth inside its 95 % "
                          f"interval: {'yes' if f['all_inside'] else 'no'}")
+
+    fm = results.get("fmu", {})
+    if _ok(fm) and not fm.get("skipped"):
+        for name, rows in fm["models"].items():
+            for r in rows:
+                if not r["default"] and not fm.get("smoke"):
+                    continue
+                grid = f"{r['nodes']} nodes"
+                add(f"FMU step, {name} ({grid})", "<= 20 us", r["step_us"], r["step_us"] <= 20.0, unit="us",
+                    note=f"C driver: fmi2SetReal + fmi2DoStep + fmi2GetReal; through fmpy {r['fmpy_step_us']:.3g} us")
+                for f, e in ({} if fm.get("smoke") else r["errors"]).items():  # the smoke grids are coarse
+                    add(f"FMU error vs full solves, {name} ({grid}), loads {f} x the sequences' amplitudes",
+                        "<= 0.1 mm, <= 0.01 deg", e["centre_mm_max"], e["met"], unit="mm",
+                        note=f"{e['states']} states; toe {e['toe_deg_max']:.3g} deg, camber {e['camber_deg_max']:.3g} deg")
+    elif fm:
+        add("FMU step and error", "<= 20 us; 0.1 mm, 0.01 deg", None, None, note=fm.get("reason") or _why(fm))
 
     st = results.get("study", {})
     if _ok(st):

@@ -1,0 +1,235 @@
+"""K&C map FMU benchmark (issue 31, part 2): ``python -m benchmarks --only fmu`` or
+``python -m benchmarks.fmu [--smoke]``.
+
+For the bundled corner (config/double_wishbone.yaml) and the bundled axle
+(config/double_wishbone_axle.yaml), each at several grids (the default among them):
+
+- the time to tabulate the maps and to build the FMU;
+- **one FMU step's cost** (target <= 20 us): a small C driver compiled here loads the FMU's
+  binary with dlopen and times ``fmi2SetReal`` (every input) + ``fmi2DoStep`` + ``fmi2GetReal``
+  (every output) over 200,000 steps of changing inputs; fmpy's step (Python, ctypes) beside it;
+- **the error against full solves** at 1,000 random states inside the grid (500 in the non-default
+  grids; the smoke run 20), read from the FMU through fmpy: largest wheel-centre error (mm) and
+  toe and camber error (deg) with no load and with wheel-centre loads uniform in +-f times the
+  bundled sequences' amplitudes (:data:`virtual_kc.maps.maps.SEQUENCE_AMPLITUDES`), f = 0.05,
+  0.1, 0.25, 0.5, 1 (the default grid; the others 0 and 0.05). A state whose full solve does not
+  converge (some at full amplitude near the ends of travel) is left out and counted.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+DRIVER = r"""
+#include <dlfcn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+typedef void *(*inst_t)(const char *, int, const char *, const char *, const void *, int, int);
+typedef int (*setup_t)(void *, int, double, double, int, double);
+typedef int (*mode_t)(void *);
+typedef int (*setreal_t)(void *, const unsigned *, size_t, const double *);
+typedef int (*getreal_t)(void *, const unsigned *, size_t, double *);
+typedef int (*dostep_t)(void *, double, double, int);
+typedef void (*free_t)(void *);
+static void logger(void *env, const char *name, int status, const char *cat, const char *msg, ...) {
+    (void)env; (void)name; (void)status; (void)cat; fprintf(stderr, "fmu: %s\n", msg);
+}
+struct callbacks { void *logger, *alloc, *freem, *step, *env; };
+int main(int argc, char **argv) {
+    /* so guid n_in n_out n_steps lo_1 hi_1 ... (axes) amp_1 ... (loads) */
+    void *h = dlopen(argv[1], RTLD_NOW);
+    if (!h) { fprintf(stderr, "%s\n", dlerror()); return 2; }
+    int n_in = atoi(argv[3]), n_out = atoi(argv[4]);
+    long n_steps = atol(argv[5]);
+    inst_t inst = (inst_t)dlsym(h, "fmi2Instantiate");
+    setup_t setup = (setup_t)dlsym(h, "fmi2SetupExperiment");
+    mode_t enter = (mode_t)dlsym(h, "fmi2EnterInitializationMode"), leave = (mode_t)dlsym(h, "fmi2ExitInitializationMode");
+    setreal_t setr = (setreal_t)dlsym(h, "fmi2SetReal");
+    getreal_t getr = (getreal_t)dlsym(h, "fmi2GetReal");
+    dostep_t step = (dostep_t)dlsym(h, "fmi2DoStep");
+    free_t fr = (free_t)dlsym(h, "fmi2FreeInstance");
+    struct callbacks cb = {(void *)logger, (void *)calloc, (void *)free, NULL, NULL};
+    void *c = inst("bench", 1, argv[2], "", &cb, 0, 0);
+    if (!c) return 3;
+    setup(c, 0, 0.0, 0.0, 0, 0.0); enter(c); leave(c);
+    unsigned *vin = malloc(sizeof(unsigned) * n_in), *vout = malloc(sizeof(unsigned) * n_out);
+    for (int k = 0; k < n_in; k++) vin[k] = k;
+    for (int k = 0; k < n_out; k++) vout[k] = n_in + k;
+    int n_tab = 4096;
+    double *u = malloc(sizeof(double) * n_in * n_tab), *y = malloc(sizeof(double) * n_out);
+    srand(1);
+    for (int r = 0; r < n_tab; r++)
+        for (int k = 0; k < n_in; k++) {
+            double lo = atof(argv[6 + 2 * k]), hi = atof(argv[7 + 2 * k]);
+            u[r * n_in + k] = lo + (hi - lo) * (rand() / (double)RAND_MAX);
+        }
+    double sum = 0.0, t = 0.0;
+    struct timespec a, b;
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    for (long s = 0; s < n_steps; s++) {
+        setr(c, vin, n_in, u + (s % n_tab) * n_in);
+        step(c, t, 0.001, 1);
+        getr(c, vout, n_out, y);
+        sum += y[s % n_out];
+        t += 0.001;
+    }
+    clock_gettime(CLOCK_MONOTONIC, &b);
+    double us = ((b.tv_sec - a.tv_sec) * 1e6 + (b.tv_nsec - a.tv_nsec) / 1e3) / n_steps;
+    printf("%.6f %.17g\n", us, sum);
+    fr(c);
+    return 0;
+}
+"""
+
+FRACTIONS = (0.05, 0.1, 0.25, 0.5, 1.0)
+
+
+def _driver(tmp: Path) -> Path:
+    from virtual_kc.maps.fmu import compiler
+    src = tmp / "fmu_driver.c"
+    src.write_text(DRIVER)
+    exe = tmp / "fmu_driver"
+    subprocess.run([compiler(), "-O2", "-std=c99", "-D_POSIX_C_SOURCE=199309L", "-o", str(exe), str(src), "-ldl"],
+                   check=True, capture_output=True, text=True)
+    return exe
+
+
+def step_cost_us(fmu: Path, maps, tmp: Path, steps: int) -> float:
+    """One step (set every input, fmi2DoStep, get every output) in us, by the C driver."""
+    import fmpy
+    from virtual_kc.maps.maps import SEQUENCE_AMPLITUDES
+    md = fmpy.read_model_description(str(fmu))
+    d = Path(fmpy.extract(str(fmu), unzipdir=str(tmp / ("x_" + fmu.stem))))
+    so = d / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    n_in = sum(1 for v in md.modelVariables if v.causality == "input")
+    n_out = sum(1 for v in md.modelVariables if v.causality == "output")
+    ranges = []
+    for a in maps.axes:
+        ranges += [a.values[0], a.values[-1]]
+    for amp in np.tile(SEQUENCE_AMPLITUDES, len(maps.wheels)) * 0.05:
+        ranges += [-amp, amp]
+    p = subprocess.run([str(_driver(tmp)), str(so), md.guid, str(n_in), str(n_out), str(steps)]
+                       + [repr(float(v)) for v in ranges], check=True, capture_output=True, text=True)
+    return float(p.stdout.split()[0])
+
+
+def fmpy_step_us(fmu: Path, tmp: Path, steps: int) -> float:
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+    md = fmpy.read_model_description(str(fmu))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu), unzipdir=str(tmp / ("p_" + fmu.stem))),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    vin = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+    vout = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    u = [0.0] * len(vin)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        u[0] = (k % 100) * 0.1
+        s.setReal(vin, u)
+        s.doStep(k * 0.001, 0.001)
+        s.getReal(vout)
+    us = 1e6 * (time.perf_counter() - t0) / steps
+    s.terminate()
+    s.freeInstance()
+    return us
+
+
+def fmu_errors(fmu: Path, maps, model, tmp: Path, n: int, fractions, seed: int = 7) -> dict:
+    """Largest and 99th-percentile errors of the FMU (through fmpy) against full solves."""
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+    from virtual_kc.maps.maps import output_errors, random_states, solve_outputs
+    md = fmpy.read_model_description(str(fmu))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu), unzipdir=str(tmp / ("e_" + fmu.stem))),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="errors")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    vin = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+    vout = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    out = {}
+    for f in fractions:
+        pts, loads = random_states(maps, n, f, seed=seed)
+        got, exact = [], []
+        failed = 0
+        for k, (p, ld) in enumerate(zip(pts, loads)):
+            try:
+                exact.append(solve_outputs(model, p, ld)[0])
+            except ValueError:  # the full solve itself fails (large loads at the ends of travel)
+                failed += 1
+                continue
+            s.setReal(vin, list(np.concatenate([p, ld])))
+            s.doStep(k * 0.001, 0.001)
+            got.append(s.getReal(vout))
+        e = output_errors(maps, got, exact)
+        out[f"{f:g}"] = {"states": len(exact), "solves_not_converged": failed,
+                         **{f"{k}_max": float(v.max()) for k, v in e.items()},
+                         **{f"{k}_p99": float(np.percentile(v, 99)) for k, v in e.items()},
+                         "met": bool(e["centre_mm"].max() <= 0.1 and e["toe_deg"].max() <= 0.01
+                                     and e["camber_deg"].max() <= 0.01)}
+    s.terminate()
+    s.freeInstance()
+    return out
+
+
+def fmu_bench(plan_or_smoke) -> dict:
+    smoke = plan_or_smoke is True or getattr(plan_or_smoke, "smoke", False) or (
+        getattr(plan_or_smoke, "name", "") == "smoke")
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        return {"skipped": True, "reason": "no C compiler"}
+    from virtual_kc.maps.fmu import build_fmu
+    from virtual_kc.maps.maps import DEFAULT_RACK_NODES, DEFAULT_TRAVEL_NODES, grid_axes, tabulate
+    from virtual_kc.model.model import load_model
+    cases = {"double_wishbone.yaml": [(4, 4), (7, 7), (13, 13), (25, 25)],
+             "double_wishbone_axle.yaml": [(5, 5), (7, 7), (13, 13)]}
+    if smoke:
+        cases = {"double_wishbone.yaml": [(4, 4)], "double_wishbone_axle.yaml": [(3, 3)]}
+    default = (DEFAULT_TRAVEL_NODES, DEFAULT_RACK_NODES)
+    out = {"smoke": bool(smoke), "target_step_us": 20.0, "target_centre_mm": 0.1, "target_toe_camber_deg": 0.01,
+           "models": {}}
+    with tempfile.TemporaryDirectory(prefix="bench_fmu_") as d:
+        tmp = Path(d)
+        for name, grids in cases.items():
+            model = load_model(name)
+            rows = []
+            for tn, rn in grids:
+                t0 = time.perf_counter()
+                maps = tabulate(model, grid_axes(model, travel_nodes=tn, rack_nodes=rn))
+                t1 = time.perf_counter()
+                fmu = build_fmu(maps, tmp / f"{Path(name).stem}_{tn}_{rn}.fmu")
+                t2 = time.perf_counter()
+                is_default = (tn, rn) == default
+                n = 20 if smoke else (1000 if is_default else 500)
+                fr = (0.0,) + (FRACTIONS if is_default else (0.05,))
+                rows.append({"travel_nodes": tn, "rack_nodes": rn, "nodes": len(maps.nodes()), "default": is_default,
+                             "tabulate_s": t1 - t0, "build_s": t2 - t1, "fmu_bytes": fmu.stat().st_size,
+                             "step_us": step_cost_us(fmu, maps, tmp, 2000 if smoke else 200_000),
+                             "fmpy_step_us": fmpy_step_us(fmu, tmp, 200 if smoke else 5000),
+                             "errors": fmu_errors(fmu, maps, model, tmp, n, fr)})
+            out["models"][name] = rows
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true")
+    a = ap.parse_args(argv)
+    print(json.dumps(fmu_bench(a.smoke), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
