@@ -121,18 +121,23 @@ def step_cost_us(fmu: Path, maps, tmp: Path, steps: int) -> float:
     return float(p.stdout.split()[0])
 
 
-def fmpy_step_us(fmu: Path, tmp: Path, steps: int) -> float:
+def _slave(fmu: Path, unzip: Path):
+    """(an initialised fmpy FMU2Slave of ``fmu``, its input and output value references)."""
     import fmpy
     from fmpy.fmi2 import FMU2Slave
     md = fmpy.read_model_description(str(fmu))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu), unzipdir=str(tmp / ("p_" + fmu.stem))),
+    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu), unzipdir=str(unzip)),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
     s.instantiate()
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
-    vin = [v.valueReference for v in md.modelVariables if v.causality == "input"]
-    vout = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    return (s, [v.valueReference for v in md.modelVariables if v.causality == "input"],
+            [v.valueReference for v in md.modelVariables if v.causality == "output"])
+
+
+def fmpy_step_us(fmu: Path, tmp: Path, steps: int) -> float:
+    s, vin, vout = _slave(fmu, tmp / ("p_" + fmu.stem))
     u = [0.0] * len(vin)
     t0 = time.perf_counter()
     for k in range(steps):
@@ -148,18 +153,8 @@ def fmpy_step_us(fmu: Path, tmp: Path, steps: int) -> float:
 
 def fmu_errors(fmu: Path, maps, model, tmp: Path, n: int, fractions, seed: int = 7) -> dict:
     """Largest and 99th-percentile errors of the FMU (through fmpy) against full solves."""
-    import fmpy
-    from fmpy.fmi2 import FMU2Slave
     from virtual_kc.maps.maps import output_errors, random_states, solve_outputs
-    md = fmpy.read_model_description(str(fmu))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu), unzipdir=str(tmp / ("e_" + fmu.stem))),
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="errors")
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    vin = [v.valueReference for v in md.modelVariables if v.causality == "input"]
-    vout = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    s, vin, vout = _slave(fmu, tmp / ("e_" + fmu.stem))
     out = {}
     for f in fractions:
         pts, loads = random_states(maps, n, f, seed=seed)
