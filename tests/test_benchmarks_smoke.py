@@ -45,6 +45,12 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     assert all(a["agree"] for a in res["sensitivity"]["agreement"])
     assert all(a["agree"] for a in res["batch"]["agreement"])
     assert res["scaling"]["bundled"] and res["scaling"]["synthetic"]
+    # the FMU section built, stepped (C driver and fmpy) and checked an FMU of a corner and an axle
+    fm = res["fmu"]
+    if not fm.get("skipped"):
+        for rows in fm["models"].values():
+            assert rows and all(r["step_us"] > 0 and r["fmpy_step_us"] > 0 and r["errors"]["0"]["states"] > 0
+                                for r in rows), rows
 
     # every target is reported with a verdict slot (met may be None when not measured), no timing asserted
     names = " | ".join(t["name"] for t in res["targets"])
