@@ -138,6 +138,11 @@ def _check_fmu(maps, fmu: Path, tmp: Path, model, n_states: int, seed: int):
     # full solves at random states
     slave = Slave(fmu, tmp)
     try:
+        # outside the grid every axis is clamped to its end node (docs/fmu.md)
+        beyond = np.where(np.arange(n_ax) % 2 == 0, hi + 25.0, lo - 25.0)
+        load = np.linspace(-50.0, 50.0, 6 * len(maps.wheels))
+        assert np.allclose(slave.step(np.concatenate([beyond, load])),
+                           maps.interpolate(np.clip(beyond, lo, hi), load), rtol=0, atol=1e-9)
         for frac, k in ((0.0, n_states // 2), (LOAD_FRACTION, n_states - n_states // 2)):
             pts, loads = random_states(maps, k, frac, seed=seed)
             got = np.array([slave.step(np.concatenate([p, ld])) for p, ld in zip(pts, loads)])
@@ -182,6 +187,17 @@ def test_corner_maps_match_solves_at_the_nodes(corner):
     step = np.abs(loaded - exact).max()
     assert step > 0.01  # the load moves the wheel measurably
     assert np.abs(lin - loaded).max() < 0.02 * step  # and the slopes predict it to first order
+    # the travel is held: a vertical force at the contact patch goes into the pad (the slopes move
+    # the wheel by its 1e6 N/mm only), while the suspension's own compliance lets it move freely
+    n = 100
+    y0 = maps.values[n]
+    wc, cp = y0[:3], exact[:3] + (model.hardpoints[model.wheel.contact_patch] - model.hardpoints[model.wheel.centre])
+    F = np.array([0.0, 0.0, 4709.0])
+    M_Nm = np.cross(cp - wc, F) / 1000.0
+    W = np.concatenate([F, M_Nm])
+    held = maps.slopes[n][:3] @ W
+    own = maps.compliance[n][:3] @ np.concatenate([F, M_Nm * 1000.0])
+    assert np.abs(held).max() < 0.05 and abs(own[2]) > 20.0, (held, own)
 
 
 def test_corner_maps_are_the_bounce_sequence(corner):
