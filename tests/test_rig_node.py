@@ -20,7 +20,7 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 from virtual_kc.kc.rows import read_csv
-from virtual_kc.sinks.mcap_ros2 import is_finished, iter_messages
+from virtual_kc.sinks.mcap_reader import is_finished, iter_messages
 from virtual_kc.sinks.mcap_sink import mcap_path_of
 
 REPO = Path(__file__).resolve().parents[1]
@@ -316,7 +316,7 @@ def test_a_long_run_recorded_in_the_side_process_holds_the_bytes_published(tmp_p
     """From REMOTE_MCAP_MIN_STEPS steps on, the rig's recorder runs in its side process, fed the
     bytes the publisher made (ForwardingMcapSink): what a subscriber received is what the bag
     holds, step for step, and the bag reads back as any other (rosbags, the mcap summary)."""
-    from virtual_kc.kc.run import REMOTE_MCAP_MIN_STEPS
+    from virtual_kc.apps.run import REMOTE_MCAP_MIN_STEPS
 
     from benchmarks.long_run import write_sequence
     n = 240
@@ -376,7 +376,7 @@ def test_failed_step_exit_1_status_only(tmp_path, ros_env):
     assert rows[-1]["converged"] == "false"
     _check_mcap_readers(run_dir, rows, "/virtual_kc")  # the failed step: on status only
     msgs = [m for m in iter_messages(run_dir / "bag") if m.topic.endswith("/status")]
-    from virtual_kc.sinks.mcap_ros2 import deserialize
+    from virtual_kc.sinks.mcap_reader import deserialize
 
     last = deserialize(msgs[-1].msgtype, msgs[-1].data).status[0]
     assert last.level == b"\x02" and last.name == "virtual_kc/step"

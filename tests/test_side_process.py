@@ -14,11 +14,12 @@ from pathlib import Path
 
 import pytest
 
-from virtual_kc.kc.report import (PlotData, geometry_scene, magnification, render_geometry_png,
-                                  write_plots)
-from virtual_kc.kc.rows import row_of, run_meta
+from virtual_kc.report.plots import PlotData, write_plots
+from virtual_kc.report.drawing import geometry_scene, magnification, render_geometry_png
+from virtual_kc.kc.rows import row_of
+from virtual_kc.kc.run_meta import run_meta
 from virtual_kc.kc.runner import iter_steps, resolve_model
-from virtual_kc.kc.sequence import load_sequence
+from virtual_kc.kc.sequence_file import load_sequence
 from virtual_kc.sinks.csv_sink import CsvSink
 from virtual_kc.sinks.side_process import SideProcess, SideProcessError
 from subprocesses import kill_after_progress
@@ -240,9 +241,9 @@ def test_plots_and_drawing_rendered_there_are_byte_identical(tmp_path, lateral):
     peak = steps[len(steps) // 2]
     scene = geometry_scene(model, peak, magnification(model, peak))
     png_here = render_geometry_png(scene, "title")
-    with SideProcess(("virtual_kc.kc.report",)) as side:
-        plots = side.submit("virtual_kc.kc.report:write_plots", data, meta, tmp_path / "there")
-        drawing = side.submit("virtual_kc.kc.report:render_geometry_png", scene, "title")
+    with SideProcess(("virtual_kc.report.run_report",)) as side:
+        plots = side.submit("virtual_kc.report.run_report:write_plots", data, meta, tmp_path / "there")
+        drawing = side.submit("virtual_kc.report.run_report:render_geometry_png", scene, "title")
         there = plots.result()
         png_there = drawing.result()
     assert len(here) == len(there) >= 1

@@ -21,9 +21,9 @@ from virtual_kc.errors import ConfigError
 from virtual_kc.kc.gradients import fit_all, resolve
 from virtual_kc.kc.rows import row_of
 from virtual_kc.kc.runner import ModelVariants, iter_steps
-from virtual_kc.kc.sequence import load_sequence, sequence_from_data
-from virtual_kc.model.model import load_model, model_from_text
-from virtual_kc.solver import LoadCase, solve
+from virtual_kc.kc.sequence_file import load_sequence, sequence_from_data
+from virtual_kc.model.loading import load_model, model_from_text
+from virtual_kc import LoadCase, solve
 from virtual_kc.study.analysis import sobol_indices, src
 from virtual_kc.study.engine import StudyOutputError, chunk_path, read_dataset, run_study
 from virtual_kc.study.evaluate import VariantBuilder, evaluate_chunk
@@ -255,7 +255,7 @@ def test_a_variant_that_cannot_be_built_or_solved_is_a_row_with_its_message(tmp_
 # nominal = a plain run; paper Section 6 = the sensitivity sequence
 # ------------------------------------------------------------------------------------------------
 def _plain_run_gradients(seq, model=None):
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     import tempfile
     with tempfile.TemporaryDirectory() as d:
         out = run_sequence(seq, model=model, out_dir=Path(d) / "run", mcap=False, rerun=None, plots=False,

@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 from virtual_kc.errors import ConfigError
-from virtual_kc.model.model import load_model
+from virtual_kc.model.loading import load_model
 from virtual_kc.study.engine import read_dataset, run_study
 from virtual_kc.study.evaluate import VariantBuilder
 from virtual_kc.study.spec import load_study
@@ -138,7 +138,7 @@ def _study(folder: Path, model: str, roll: str, bounce: str, wheel: str, bar: st
 
 
 def _plain_run(seq, model) -> dict:
-    from virtual_kc.kc.run import run_sequence
+    from virtual_kc.apps.run import run_sequence
     with tempfile.TemporaryDirectory() as d:
         out = run_sequence(seq, model=model, out_dir=Path(d) / "run", mcap=False, rerun=None, plots=False,
                            progress=False)
@@ -402,7 +402,7 @@ def test_a_sequence_rod_rate_parameter_on_an_axle_corner_rod(my_car):
     preload and the other corner stay."""
     import re
     from virtual_kc.kc.runner import ModelVariants
-    from virtual_kc.kc.sequence import sequence_from_text
+    from virtual_kc.kc.sequence_file import sequence_from_text
     text = (REPO / "test_sequences" / "sensitivity.yaml").read_text().replace(
         "rod_rate_scale: {rod: spring}", "rod_rate_scale: {rod: coil_lh}")
     text = re.sub(r"(?m)^(model|applies_to):.*$", "", text)

@@ -21,10 +21,11 @@ import pytest
 from virtual_kc import LoadCase, load_model, solve
 from virtual_kc.errors import ConfigError
 from virtual_kc.kc.stream import step_record
-from virtual_kc.kc.validity import (DEFAULT_LIMITS, KINDS, ValidityLimits, kinds_of_text, step_warnings,
+from virtual_kc.analysis.validity import (DEFAULT_LIMITS, KINDS, ValidityLimits, kinds_of_text, step_warnings,
                                     summary_line, warnings_from_text, warnings_text)
 from virtual_kc.model.curves import CurveLimit, parse_curve, stop_curve, table_curve
-from virtual_kc.model.model import DIRECTIONS, model_from_text
+from virtual_kc.model.loading import model_from_text
+from virtual_kc.model.elements import DIRECTIONS
 from virtual_kc.model.yamlio import Field
 from virtual_kc.resources import resolve_resource
 
@@ -242,7 +243,8 @@ def test_ros_status_is_warn_with_the_reason():
     from diagnostic_msgs.msg import DiagnosticStatus
 
     from virtual_kc.kc.rows import row_of
-    from virtual_kc.sinks.ros_messages import ROW_STATUS, STEP_STATUS, status_message
+    from virtual_kc.sinks.ros_messages import status_message
+    from virtual_kc.sinks.ros_topics import ROW_STATUS, STEP_STATUS
     m = load_model("double_wishbone.yaml")
     ok = step_record(0, "t/000", "t", {}, solve(m, LoadCase.at_wheel(m, LATERAL)))
     bad = step_record(1, "t/001", "t", {}, solve(m, LoadCase(wheel_travel_mm=-900.0)))
@@ -320,8 +322,8 @@ def test_run_with_an_out_of_range_step_csv_summary_report(rebound_run):
 
 
 def test_run_with_an_out_of_range_step_status_in_the_recording(rebound_run):
-    from virtual_kc.sinks.mcap_ros2 import deserialize, iter_messages
-    from virtual_kc.sinks.ros_messages import STEP_STATUS
+    from virtual_kc.sinks.mcap_reader import deserialize, iter_messages
+    from virtual_kc.sinks.ros_topics import STEP_STATUS
     run_dir, _, _ = rebound_run
     levels = []
     for m in iter_messages(run_dir / "bag"):
@@ -382,7 +384,7 @@ def test_the_in_range_shortcut_gives_what_the_direction_by_direction_check_gives
     default limits, the shortcut (on) and the direction-by-direction check alone (off) agree."""
     from types import SimpleNamespace
 
-    from virtual_kc.kc import validity
+    from virtual_kc.analysis import validity
 
     m = _dw_with(x="{type: linear, rate: 1000, valid_range: [-0.4, 0.6]}",
                  z="{type: table, points: [[-1, -3000], [0, 0], [1, 3000]]}")

@@ -191,7 +191,8 @@ def _compare(args) -> int:
 
 def _fit(args) -> int:
     def call():
-        from .study.fit import load_fit, run_fit
+        from .study.fit import run_fit
+        from .study.fit_spec import load_fit
         problem = load_fit(args.fit)
         backend = "serial" if args.serial else "scheduler" if args.scheduler else "local"
         return run_fit(problem, out_dir=args.out, backend=backend, workers=args.workers, scheduler=args.scheduler,
@@ -228,7 +229,6 @@ def _delegate(cmd: str, argv) -> int:
     kw = {"prog": f"{PROG} {cmd}"} if "prog" in inspect.signature(m.main).parameters else {}
     rc = m.main(list(argv), **kw)
     return int(rc or 0)
-
 
 
 def _failed(e: Exception, debug: bool) -> int:
@@ -289,7 +289,7 @@ def _guarded(args, call, kept: str, bad_input=()):
 
 
 def _run_with(args, sides) -> int:
-    from .kc.run import freeze_start_up_objects, run_sequence
+    from .apps.run import freeze_start_up_objects, print_run_outcome, run_sequence
 
     progress = {"auto": None, "on": True, "off": False}[args.progress]
     if getattr(args, "own_process", False):
@@ -313,7 +313,7 @@ def _run_with(args, sides) -> int:
         "the files written so far are closed and valid")
     if out is None:
         return rc
-    _print_outcome(out)
+    print_run_outcome(out)
     return out.exit_code
 
 
@@ -334,7 +334,7 @@ def _modes(args) -> int:
             raise ValueError("give --model M (or --sequence S, whose model is used)")
         if args.modes < 1:
             raise ValueError(f"--modes must be at least 1, got {args.modes}")
-        from .kc.modes_run import print_outcome, run_modes
+        from .apps.modes_run import print_outcome, run_modes
         out = run_modes(args.model, args.sequence, step=args.step, every_step=args.every_step, out_dir=args.out,
                         force=args.force, wheel_load_N=args.wheel_load_N, tyre_rate_N_per_mm=args.tyre_rate_N_per_mm,
                         n_report=args.modes, rerun=not args.no_rerun, report=not args.no_report)
@@ -345,40 +345,6 @@ def _modes(args) -> int:
         return _failed(e, args.debug)
     print_outcome(out)
     return EXIT_OK
-
-
-def _print_outcome(out, prefix: str = "") -> None:
-    """What ``virtual-kc run`` (and the rig, with ``prefix`` "rig: ") prints after a run."""
-    print(f"{prefix}{out.sequence} on {out.model}: {out.converged}/{out.planned} steps converged ({out.status})")
-    from .kc.rows import static_load_text
-    sl = out.summary.get("static_load") or {}
-    if sl:
-        print(f"  {static_load_text(out.summary)}")
-        if sl.get("warning"):
-            print(f"  WARNING: {sl['warning']}")
-    for key, g in sorted((out.summary.get("gradients") or {}).items()):
-        if g.get("groups"):
-            vals = ", ".join(f"{','.join(f'{b}={e[b]:g}' for b in g['by'])}: "
-                             + (f"{e['value']:.4g}" if e["value"] is not None else "-") for e in g["groups"])
-            print(f"  {key} [{g['unit']}]: {vals}")
-        else:
-            v = g.get("value")
-            r2 = g.get("r2")
-            print(f"  {key} = " + (f"{v:.4g} {g['unit']}" if v is not None else f"- ({g.get('status')})")
-                  + (f" (R2 {r2:.5f}, {g['n_points']} points)" if r2 is not None else ""))
-    near = [n for n in out.notes if "near-mechanism" in n]
-    for f in (out.summary.get("steps") or {}).get("failures", []):
-        # a failure of the first step of a model with a near-mechanism: the likely cause, named
-        hint = (f" (likely cause: {near[0][near[0].index('a near-mechanism'):]})"
-                if near and int(f["step"]) == 0 else "")
-        print(f"  FAILED step {f['step']} {f['label']}: {f['message']}{hint}")
-    for n in out.notes:
-        print(f"  note: {n}")
-    from .kc.validity import summary_line
-    line = summary_line(out.summary)
-    if line:
-        print(f"  {line}")
-    print(f"  -> {out.run_dir}")
 
 
 def _study(args) -> int:
@@ -461,14 +427,14 @@ def _validate(args) -> int:
                       f"{st.model.name}, {len(st.factors)} factors, {st.design.kind}; responses "
                       f"{', '.join(r.name for r in st.responses)})")
             elif kind == "model":
-                from .model.model import load_model, model_from_data
+                from .model.loading import load_model, model_from_data
                 m = model_from_data(parsed[1], str(parsed[0]), parsed[2]) if parsed else load_model(name)
                 print(f"OK: model {m.name} ({m.file}; {len(m.entities)} elements, {len(m.bushings)} bushings, "
                       f"{m.n_unknowns} unknowns)")
                 for w in m.load_warnings:
                     print(f"  warning: {w}")
             else:
-                from .kc.sequence import load_sequence, sequence_from_data
+                from .kc.sequence_file import load_sequence, sequence_from_data
                 s = sequence_from_data(parsed[1], str(parsed[0]), parsed[2]) if parsed else load_sequence(name)
                 m = s.load_model()
                 s.check_model(m)

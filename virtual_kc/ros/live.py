@@ -57,9 +57,9 @@ class LiveRig:
         from virtual_kc.kc.live import LiveSolver
         from virtual_kc.sinks.csv_sink import CsvSink
         from virtual_kc.sinks.mcap_sink import forwarding_mcap_sink, make_mcap_sink
-        from virtual_kc.sinks.ros_messages import (COMMAND_TOPIC, CommandClock, PublishContext,
-                                                   command_qos, layout_of_model, live_qos, setup_text,
-                                                   topic_specs)
+        from virtual_kc.sinks.ros_messages import PublishContext, layout_of_model
+        from virtual_kc.sinks.ros_setup import setup_text
+        from virtual_kc.sinks.ros_topics import COMMAND_TOPIC, CommandClock, command_qos, live_qos, topic_specs
         from virtual_kc.sinks.ros_sink import RosPublisherSink
 
         self.node = node
@@ -119,7 +119,7 @@ class LiveRig:
         PublishContext().serialized_for(step, n_steps=0, **layout_of_model(self.solver.model))
 
     def open(self) -> None:
-        from virtual_kc.sinks.ros_messages import COMMAND_TOPIC
+        from virtual_kc.sinks.ros_topics import COMMAND_TOPIC
 
         opened = []
         try:
@@ -250,7 +250,7 @@ class LiveRig:
         return poses
 
     def _record_command(self, stamp: int, data: bytes) -> None:
-        from virtual_kc.sinks.ros_messages import COMMAND_TOPIC
+        from virtual_kc.sinks.ros_topics import COMMAND_TOPIC
 
         if self.mcap is not None:
             self.mcap.write_serialized(COMMAND_TOPIC, "sensor_msgs/msg/JointState", data, stamp,
@@ -259,7 +259,8 @@ class LiveRig:
     def _reject(self, stamp: int | None, data: bytes, message: str, count: int) -> None:
         from rclpy.serialization import serialize_message
 
-        from virtual_kc.sinks.ros_messages import STATUS_TOPIC, command_status_message
+        from virtual_kc.sinks.ros_messages import command_status_message
+        from virtual_kc.sinks.ros_topics import STATUS_TOPIC
 
         self.rejected += 1
         t = time.time_ns() if stamp is None else stamp
@@ -288,19 +289,19 @@ def _start_recorder():
 def run_live(node, s: dict) -> int:
     """Serve commands until SIGINT/SIGTERM (KeyboardInterrupt / RunTerminated propagate to the
     rig's ``main``, which exits 130 / 143 once everything here is closed)."""
-    from virtual_kc.kc.run import _copy_text, _prepare_dir, default_run_dir, write_model_files
-    from virtual_kc.model.model import load_model
+    from virtual_kc.apps.run import copy_text, prepare_run_dir, default_run_dir, write_model_files
+    from virtual_kc.model.loading import load_model
     from virtual_kc.kc.sequence import DEFAULT_MODEL
 
     log = node.get_logger()
     model = load_model(s["model"] or DEFAULT_MODEL)
     run_dir = Path(s["out"]) if s["out"] else default_run_dir("live")
-    _prepare_dir(run_dir, s["force"])
+    prepare_run_dir(run_dir, s["force"])
     rig = LiveRig(node, model=model, run_dir=run_dir, wheel_pad=s.get("wheel_pad", False),
                   geometry_rate_hz=s.get("geometry_rate", DEFAULT_GEOMETRY_RATE_HZ),
                   mcap=not s["no_mcap"])
     write_model_files(run_dir, model)
-    _copy_text(run_dir / "sequence.yaml", rig.solver.sequence.text, "the live session's inputs")
+    copy_text(run_dir / "sequence.yaml", rig.solver.sequence.text, "the live session's inputs")
     rig.warm_up()
     rig.open()
     topic = rig.context.topic("command")

@@ -63,7 +63,7 @@ def recording_path(path: str | Path) -> Path:
 
 def load_recording(path: str | Path, topics: list[str] | None = None):
     """All messages (recover=True: an unfinished file as far as it goes), in log-time order."""
-    from virtual_kc.sinks.mcap_ros2 import iter_messages
+    from virtual_kc.sinks.mcap_reader import iter_messages
 
     msgs = list(iter_messages(recording_path(path), topics, recover=True))
     msgs.sort(key=lambda m: m.log_time_ns)  # stable: file order within one stamp
@@ -142,9 +142,9 @@ def _from_si(name: str, value: float) -> tuple[str, float]:
 
 def design_geometry(model: Any):
     """A :class:`~virtual_kc.sinks.rerun_sink.DesignGeometry` of the model's design state (the
-    run pipeline's, :func:`virtual_kc.kc.geometry.design_geometry`, when available)."""
+    run pipeline's, :func:`virtual_kc.analysis.geometry.design_geometry`, when available)."""
     try:
-        from virtual_kc.kc.geometry import design_geometry as pipeline_design
+        from virtual_kc.analysis.geometry import design_geometry as pipeline_design
     except ImportError:
         pipeline_design = None
     if pipeline_design is not None:
@@ -178,9 +178,9 @@ def steps_from_recording(msgs: list, model: Any):
     import numpy as np
 
     from virtual_kc.kc.stream import StepRecord
-    from virtual_kc.kc.validity import STATUS_MARK, warnings_from_text
-    from virtual_kc.sinks.mcap_ros2 import deserialize
-    from virtual_kc.sinks.ros_messages import ROW_STATUS, STEP_STATUS, safe_name
+    from virtual_kc.analysis.validity import STATUS_MARK, warnings_from_text
+    from virtual_kc.sinks.mcap_reader import deserialize
+    from virtual_kc.sinks.ros_topics import ROW_STATUS, STEP_STATUS, safe_name
     from virtual_kc.solver.result import BushingState, SpringRodState
 
     by_stamp: dict[int, dict[str, Any]] = {}
@@ -281,9 +281,9 @@ def steps_from_recording(msgs: list, model: Any):
 
 def render_rerun(path: str | Path, out: str | Path, *, exaggerate: float = 20.0) -> int:
     """Write a Rerun recording ``out`` from the recording at ``path``; returns steps drawn."""
-    from virtual_kc.model.model import model_from_text
+    from virtual_kc.model.loading import model_from_text
     from virtual_kc.model.sources import corner_texts
-    from virtual_kc.sinks.mcap_ros2 import read_attachments
+    from virtual_kc.sinks.mcap_reader import read_attachments
     from virtual_kc.sinks.rerun_sink import RerunSink
 
     rec = recording_path(path)

@@ -9,7 +9,7 @@ Layout: ``<run_dir>/bag/`` is a rosbag2 bag directory (``ros2 bag play <run_dir>
   and ``sequence.yaml`` (the resolved YAML), and a metadata record ``virtual_kc`` (version,
   frame, namespace, stamp period, number of steps, sha256 of the sequence and model texts,
   solver settings, recording start time); ``virtual_kc/run_meta`` (the run metadata of
-  :func:`virtual_kc.kc.rows.run_meta` as JSON, which with the CSV rows on ``status`` determines
+  :func:`virtual_kc.kc.run_meta.run_meta` as JSON, which with the CSV rows on ``status`` determines
   ``summary.json``); and ``virtual_kc/run``, added at close (steps written, last index, end time,
   how the run ended).
 * ``bag/metadata.yaml``: the rosbag2 BagMetadata, written at close.
@@ -35,11 +35,9 @@ from typing import Any, Mapping
 
 from virtual_kc import __version__
 from virtual_kc.sinks.mcap_ros2 import Ros2McapWriter
-from virtual_kc.sinks.ros_messages import (
-    SETUP_TOPIC, PublishContext, StepClock, current_context, hold_signals, layout_of_model,
-    setup_message, setup_text,
-    topic_specs, _file_of, _model_files_of, _text_of,
-)
+from virtual_kc.sinks.ros_messages import PublishContext, current_context, hold_signals, layout_of_model
+from virtual_kc.sinks.ros_setup import setup_message, setup_text, file_of, model_files_of, text_of
+from virtual_kc.sinks.ros_topics import SETUP_TOPIC, StepClock, topic_specs
 
 __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME", "McapSink",
            "ForwardingMcapSink", "forwarding_mcap_sink", "make_mcap_sink", "mcap_path_of",
@@ -48,7 +46,7 @@ __all__ = ["BAG_DIRNAME", "METADATA_NAME", "RUN_METADATA_NAME", "RUN_META_NAME",
 BAG_DIRNAME = "bag"
 METADATA_NAME = "virtual_kc"
 RUN_METADATA_NAME = "virtual_kc/run"
-RUN_META_NAME = "virtual_kc/run_meta"  # key "json": virtual_kc.kc.rows.run_meta(...) as JSON
+RUN_META_NAME = "virtual_kc/run_meta"  # key "json": virtual_kc.kc.run_meta.run_meta(...) as JSON
 MODEL_ATTACHMENT = "model.yaml"
 #: A run's recorder closes its chunk when the last close is this old (s): the steps of at most
 #: this long are lost on SIGKILL (the live rig's, virtual_kc.ros.live, the same).
@@ -115,9 +113,9 @@ def recording_subject(model: Any, sequence: Any = None) -> dict:
     sequence's text, file, name, solver settings and step count; the ``setup`` text. An
     :class:`McapSink` built from it (``subject=``) writes the same file as one given the model
     and the sequence: ``virtual-kc run`` builds its recorder in the side process this way."""
-    return {"model_files": _model_files_of(model), "model_file": _file_of(model),
+    return {"model_files": model_files_of(model), "model_file": file_of(model),
             "model_name": str(getattr(model, "name", "")), "layout": layout_of_model(model),
-            "sequence_text": _text_of(sequence) or "", "sequence_file": _file_of(sequence),
+            "sequence_text": text_of(sequence) or "", "sequence_file": file_of(sequence),
             "sequence_name": str(getattr(sequence, "name", "") or ""),
             "solver_settings": _solver_settings(sequence), "n_steps": _n_steps(sequence),
             "setup": setup_text(model, sequence)}
@@ -142,7 +140,7 @@ class McapSink:
             file has one chunk (and one chunk index in memory) per interval, not per step.
         overwrite: replace an existing bag.
         extra_metadata: more string key/values for the ``virtual_kc`` metadata record.
-        meta: the run metadata (:func:`virtual_kc.kc.rows.run_meta`) that, with the CSV rows on
+        meta: the run metadata (:func:`virtual_kc.kc.run_meta.run_meta`) that, with the CSV rows on
             ``status``, determines ``summary.json``; stored as the metadata record
             ``virtual_kc/run_meta`` (key ``json``) so that ``virtual-kc export`` can rebuild it.
             May also be given later with :meth:`set_run_meta`.

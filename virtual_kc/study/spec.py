@@ -180,7 +180,7 @@ def study_from_text(text: str, file: str = "<text>", sources=None, overrides=())
     if not isinstance(description, str):
         raise root.get("description").error(type(description).__name__, "a description text")
 
-    from ..model.model import model_from_text
+    from ..model.loading import model_from_text
     mf = root.get("model")
     mname = mf.text("a model file path or a bundled model name")
     mfile, mtext = fetch("model", mname, mf)
@@ -241,8 +241,9 @@ def _relative(name: str, study_file: str) -> str:
 # evaluate
 # ------------------------------------------------------------------------------------------------
 def _evaluations(ef: Field, model, fetch, file, text, overrides=()) -> tuple:
-    from ..kc.sequence import sequence_from_data, sequence_from_text
-    from ..kc.trim import apply_overrides, resolve_design, settable
+    from ..kc.sequence_file import sequence_from_data, sequence_from_text
+    from ..kc.runner import resolve_design
+    from ..kc.trim import apply_overrides, settable
     items = ef.list("a non-empty list of {sequence, responses}", min_len=1)
     out = []
     applied = set()
@@ -281,7 +282,7 @@ def _evaluations(ef: Field, model, fetch, file, text, overrides=()) -> tuple:
         out.append(_Eval(seq, tuple(responses)))
     for n, _ in overrides:
         if n not in applied:
-            from ..kc.sequence import _did_you_mean
+            from ..kc.inputs import did_you_mean as _did_you_mean
             names = list(dict.fromkeys(x for e in out for x in settable(e.seq)))
             raise ConfigError(file, None, f"--set {n}", f"the name {n!r}, which no sequence of the study has",
                               "one of " + ", ".join(names) + _did_you_mean(n, names))
@@ -297,7 +298,7 @@ class _Eval:
 def geometry_names(model) -> set:
     """The channels of ``model`` that are geometry metrics (they cost an exact Jacobian per step):
     each wheel's (with its prefix on an axle), an axle's roll centre and each bar's motion ratio."""
-    from ..kc.metrics import nan_metrics
+    from ..analysis.metrics import nan_metrics
     base = list(nan_metrics(model))
     if not model.is_axle:
         return set(base)
@@ -493,7 +494,7 @@ def _hardpoint_factors(it: Field, model, _rp, many: bool):
 
 
 def _bushing_rate(it: Field, model, _rp):
-    from ..model.model import DIRECTIONS
+    from ..model.elements import DIRECTIONS
     it.check_keys(("bushing_rate", "directions", "part", "scale", "values", "name"))
     f = it.get("bushing_rate")
     groups = model.bushing_groups()
