@@ -187,7 +187,7 @@ def fmu_bench(plan_or_smoke) -> dict:
         return {"skipped": True, "reason": "no C compiler"}
     from virtual_kc.maps.fmu import build_fmu
     from virtual_kc.maps.maps import DEFAULT_RACK_NODES, DEFAULT_TRAVEL_NODES, grid_axes, tabulate
-    from virtual_kc.model.model import load_model
+    from virtual_kc.model.loading import load_model
     cases = {"double_wishbone.yaml": [(4, 4), (7, 7), (13, 13), (25, 25)],
              "double_wishbone_axle.yaml": [(5, 5), (7, 7), (13, 13)]}
     if smoke:

@@ -26,7 +26,7 @@ from virtual_kc.errors import ConfigError  # noqa: E402
 from virtual_kc.maps.fmu import build_fmu, variables  # noqa: E402
 from virtual_kc.maps.maps import (OUTPUTS, grid_axes, output_errors, random_states, read_maps, solve_outputs,  # noqa: E402
                                   tabulate, write_maps)
-from virtual_kc.model.model import load_model, model_from_text  # noqa: E402
+from virtual_kc.model.loading import load_model, model_from_text  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
 

@@ -158,13 +158,11 @@ def main(argv=None) -> int:
 
 def _export_maps(args) -> int:
     from .maps import commands
-    try:
-        text = (commands.export_maps if args.command == "export-maps" else commands.export_fmu)(args)
-    except KeyboardInterrupt:
-        _error("interrupted (SIGINT)")
-        return EXIT_SIGINT
-    except Exception as e:  # noqa: BLE001 - one line, the traceback with --debug
-        return _failed(e, args.debug)
+    export = commands.export_maps if args.command == "export-maps" else commands.export_fmu
+    text, rc = _guarded(args, lambda: export(args), "an FMU is written whole or not at all, a maps folder is "
+                                                    "complete once its grid.json is written")
+    if rc is not None:
+        return rc
     print(text)
     return EXIT_OK
 

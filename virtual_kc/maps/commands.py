@@ -48,7 +48,7 @@ def _progress(stream):
 
 
 def _tabulated(args):
-    from ..model.model import load_model
+    from ..model.loading import load_model
     model = load_model(args.model)
     axes = grid_axes(model, args.travel_mm, args.travel_nodes, args.rack_mm, args.rack_nodes)
     return tabulate(model, axes, progress=_progress(sys.stderr))

@@ -186,9 +186,13 @@ def build_fmu(maps: Maps, out_path, *, identifier: str | None = None) -> Path:
                                f"{p.stderr.strip()[-2000:]}")
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp_zip = out.with_name(out.name + ".part")
-        with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as z:
-            for f in ("modelDescription.xml", "sources/kc_fmu.c", "sources/kc_data.h",
-                      f"binaries/{PLATFORM}/{ident}.so"):
-                z.write(t / f, f)
-        os.replace(tmp_zip, out)
+        try:  # the FMU whole or not at all, also when interrupted
+            with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as z:
+                for f in ("modelDescription.xml", "sources/kc_fmu.c", "sources/kc_data.h",
+                          f"binaries/{PLATFORM}/{ident}.so"):
+                    z.write(t / f, f)
+            os.replace(tmp_zip, out)
+        except BaseException:
+            tmp_zip.unlink(missing_ok=True)
+            raise
     return out

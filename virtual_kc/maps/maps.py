@@ -11,7 +11,7 @@ as a sweep is. A node records
 - every wheel's pose: the deformed wheel centre (mm, vehicle frame) and the wheel frame's
   orientation as a unit quaternion (x, y, z, w; w >= 0), and its wheel channels (the rig's names
   and signs, :mod:`virtual_kc.solver.result`) and pad force;
-- the suspension's own wheel-centre compliance (:func:`virtual_kc.kc.compliance.wheel_compliance_matrix`,
+- the suspension's own wheel-centre compliance (:func:`virtual_kc.analysis.compliance.wheel_compliance_matrix`,
   the pad as the load it carries, as the design matrix reports it): ``(6 W, 6 W)``;
 - the *travel-held* compliance: the same wrench's response with the pads holding the travels
   (the node solve's own tangent, the pads' stiffness included), which is what a solve at the
@@ -33,13 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.compliance import COLS, ROWS, in_wheel_axes, wheel_compliance_matrix, wheel_compliance_numpy
 from ..errors import ConfigError
-from ..kc.compliance import COLS, ROWS, in_wheel_axes, wheel_compliance_matrix, wheel_compliance_numpy
-from ..model.quaternions import _quat_from_matrix as quat_from_matrix
+from ..model.equations import jacobian as numpy_jacobian
+from ..model.quaternions import quat_from_matrix
 from ..model.rotations import matrix_from_angles
 from ..solver import LoadCase, PointLoad, SolverOptions, solve
 from ..solver import kernel
-from ..solver.residual import jacobian as numpy_jacobian
 
 FORMAT = "virtual_kc.kc_maps/1"
 TRAVEL_AXIS = "wheel_travel_mm"
@@ -311,9 +311,11 @@ def slope_columns(maps: Maps) -> list:
 
 
 def write_maps(maps: Maps, out_dir) -> Path:
-    """``grid.json``, ``nodes.csv``, ``slopes.csv``, ``compliance.csv`` in ``out_dir`` (created)."""
+    """``grid.json``, ``nodes.csv``, ``slopes.csv``, ``compliance.csv`` in ``out_dir`` (created).
+    ``grid.json`` goes last (an earlier one first): a folder interrupted while writing has none."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    (out / GRID_JSON).unlink(missing_ok=True)
     nodes = maps.nodes()
     axis_names = [a.name for a in maps.axes]
     pad_names = [p + "pad_force_N" for p in maps.prefixes]
