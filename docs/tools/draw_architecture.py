@@ -19,7 +19,7 @@ ROLE = {  # one line per package: what it holds (docs/architecture.md says more)
     "cli": "the virtual-kc command", "ros": "the ROS 2 rig node", "study": "studies and the fit (Dask)",
     "apps": "run and modes commands", "report": "report.html and plots", "recording": "export of a run",
     "sinks": "CSV, ROS, MCAP, Rerun", "measurement": "a K&C rig's measured tests",
-    "kc": "sequences, runner, step stream", "analysis": "metrics of a solved state",
+    "kc": "sequences, runner, step stream", "maps": "K&C maps and the FMU", "analysis": "metrics of a solved state",
     "solver": "Newton, kernel, equilibrium", "model": "config -> frozen model", "errors": "error types",
     "signals": "SIGINT/SIGTERM", "resources": "bundled files",
 }
