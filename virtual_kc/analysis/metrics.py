@@ -358,6 +358,29 @@ def design_metrics(model, *, wheel=None, side_sign=None) -> dict:
                              steer=tw.get("steer"))
 
 
+KINEMATIC_SCALE = 1.0e6  # the rigid-link limit: bushing translations and trackrods 1e6 x stiffer
+
+
+def kinematic_model(model):
+    """``model`` at the rigid-link limit: every bushing's translational curves and every
+    trackrod-role rod's axial curve scaled by :data:`KINEMATIC_SCALE` (the springs, struts, bars and
+    the bushings' rotational rates as they are). Its instant centres are the linkage's kinematic
+    ones, a hand construction's; ``model``'s own include the bushings' and trackrod's compliance
+    under the bump force, as a rig's bounce test measures them."""
+    m = model.with_translational_scale(KINEMATIC_SCALE)
+    if any(r.role == "trackrod" for r in m.spring_rods):
+        m = m.with_rod_axial_scale(KINEMATIC_SCALE, "trackrod")
+    return m
+
+
+def kinematic_design_metrics(model, *, wheel=None, side_sign=None) -> dict:
+    """The instant-centre channels (:data:`BUMP_CHANNELS`) at the design position with rigid links
+    (:func:`kinematic_model`)."""
+    wheel = wheel or model.wheel
+    d = design_metrics(kinematic_model(model), wheel=wheel, side_sign=side_sign)
+    return {k: d[k] for k in BUMP_CHANNELS}
+
+
 def steering_axis_source(model, wheel=None) -> str:
     """How the metrics get the steering axis: ``"declared [A, B]"`` or the screw axis' input."""
     wheel = wheel or model.wheel
@@ -370,7 +393,7 @@ def steering_axis_source(model, wheel=None) -> str:
     return "none (no rack and no trackrod)"
 
 
-__all__ = ["Twist", "axle_roll_centre", "nan_metrics", "geometry_channels", "carrier_twists", "state_metrics", "design_metrics", "design_hardpoints",
+__all__ = ["Twist", "KINEMATIC_SCALE", "kinematic_model", "kinematic_design_metrics", "axle_roll_centre", "nan_metrics", "geometry_channels", "carrier_twists", "state_metrics", "design_metrics", "design_hardpoints",
            "steering_input", "steering_axis_source", "point_of", "AXIS_CHANNELS", "BUMP_CHANNELS", "MAX_LENGTH_mm",
            "DISPLACEMENT_CHANNELS"]
 

@@ -127,12 +127,14 @@ def _axle_compliance(model):
 def _design_geometry(model):
     """The geometry metrics at the design position (virtual_kc.analysis.metrics), or None if unavailable."""
     try:
-        from ..analysis.metrics import DISPLACEMENT_CHANNELS, design_metrics, steering_axis_source
-        values, axes = {}, []
+        from ..analysis.metrics import (DISPLACEMENT_CHANNELS, design_metrics, kinematic_design_metrics,
+                                        steering_axis_source)
+        values, axes, kinematic = {}, [], {}
         for w in model.wheels:  # an axle: every wheel's, with its channel prefix
             p = model.channel_prefix(w)
             values.update({p + k: v for k, v in design_metrics(model, wheel=w, side_sign=w.side_sign).items()
                            if k not in DISPLACEMENT_CHANNELS})
+            kinematic.update({p + k: v for k, v in kinematic_design_metrics(model, wheel=w, side_sign=w.side_sign).items()})
             axes.append(p.rstrip(".") + ": " + steering_axis_source(model, w) if p else steering_axis_source(model, w))
             if w.spin_axis is not None:  # a declared spin axis: its static angles (ISO 8855)
                 values[p + "static_camber_deg"], values[p + "static_toe_deg"] = w.static_angles_deg
@@ -142,6 +144,11 @@ def _design_geometry(model):
     out = {"steering_axis": "; ".join(axes), "values": {k: (None if k in infinite else v) for k, v in values.items()}}
     if infinite:
         out["infinite"] = infinite  # {name: "+" or "-"}: the value is (plus or minus) infinity
+    # the instant centres with rigid links (analysis.metrics.kinematic_model): the hand construction's
+    kin_inf = {k: ("+" if v > 0 else "-") for k, v in kinematic.items() if is_infinite(k, v)}
+    out["kinematic"] = {k: (None if k in kin_inf else v) for k, v in kinematic.items()}
+    if kin_inf:
+        out["kinematic_infinite"] = kin_inf
     if any(w.spin_axis is not None for w in model.wheels):
         out["spin_axis"] = "; ".join((f"{w.name}: " if model.is_axle else "") + spin_axis_source(w) for w in model.wheels)
     return out

@@ -80,11 +80,19 @@ def _design_geometry_table(summary) -> str:
     if not g:
         return ""
     inf = g.get("infinite") or {}
-    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{(('&minus;' if inf[k] == '-' else '') + '∞') if k in inf else html_number(v, 6)}"
-                   "</td></tr>" for k, v in g["values"].items())
+    kin, kin_inf = g.get("kinematic") or {}, g.get("kinematic_infinite") or {}
+
+    def cell(k, v, infinite):
+        return (('&minus;' if infinite[k] == '-' else '') + '∞') if k in infinite else html_number(v, 6)
+
+    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{cell(k, v, inf)}</td>"
+                   f"<td>{cell(k, kin[k], kin_inf) if k in kin else ''}</td></tr>" for k, v in g["values"].items())
     spin = (f"spin axis: {html.escape(g['spin_axis'])} (docs/model_format.md); " if g.get("spin_axis") else "")
     return (f"<h2>Geometry at the design position</h2><p>steering axis: {html.escape(g['steering_axis'])}; "
-            f"{spin}definitions and signs in docs/geometry_metrics.md</p><table>" + rows + "</table>")
+            f"{spin}definitions and signs in docs/geometry_metrics.md. The instant centres as the rig measures "
+            "them (with the bushings' and trackrod's compliance under the bump force) and with rigid links (the "
+            "linkage's kinematic ones, a hand construction's)</p><table><tr><th>metric</th><th>value</th>"
+            "<th>rigid links</th></tr>" + rows + "</table>")
 
 
 def _axle_tables(summary) -> str:
