@@ -251,7 +251,7 @@ def _results(specs, variants, plan, options, on_failure):
         start = None if spec.from_rest else prev
         res = solve(m, load, start=start, options=options)
         extra = {}
-        if not res.converged and start is not None and start.model is not m:
+        if not res.converged and start is not None and _model_of(start) is not m:
             # A parameter changed the model: the solver ramps loads, not a model change, so a warm
             # start from another model's state can stall (its line search rejects the first full
             # Newton step). Solve that step again from the design state.
@@ -263,6 +263,13 @@ def _results(specs, variants, plan, options, on_failure):
             prev = res
         elif on_failure == "stop":
             return
+
+
+def _model_of(res):
+    """The model a result was solved for: a friction model's result holds the model of its
+    friction state (:mod:`virtual_kc.solver.friction`), the model as loaded."""
+    st = res.friction_start
+    return res.model if st is None else st.model
 
 
 def compliance_of(comp, res):

@@ -20,6 +20,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import ConfigError
+from .friction import parse_bushing_friction, parse_rod_friction
 from .inertia import MassProperties, parse_end_masses, parse_inertia
 from .curves import (BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm,
                      CurveBank, Curve, add_curves, linear_curve, parse_curve, stop_curve)
@@ -67,6 +68,7 @@ class Bushing:
     orientation: np.ndarray
     curves: tuple  # six Curve objects in DIRECTIONS order
     group: str  # "chassis" when it attaches to chassis or rack, else "wheel" (or as configured)
+    friction: tuple = ()  # JenkinsFriction elements (virtual_kc.model.friction), by direction; () = none
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,7 @@ class SpringRod:
     preload_N: float
     role: str  # "spring", "trackrod", "link", "strut" (informational, used for channel names)
     end_bushings: tuple  # (bushing at end 1, bushing at end 2)
+    friction: object = None  # axial JenkinsFriction (virtual_kc.model.friction) or None
 
 
 @dataclass(frozen=True)
@@ -388,7 +391,7 @@ class SuspensionModel:
                 curves = tuple(mirrored_curve(c) if d in ("y", "rx", "rz") else c
                                for c, d in zip(b.curves, DIRECTIONS))
                 bus.append(Bushing(n(b.name), el(b.side_a), el(b.side_b), n(b.at), _frozen(b.position_mm @ M), ang,
-                                   _frozen(M @ b.orientation @ M), curves, b.group))
+                                   _frozen(M @ b.orientation @ M), curves, b.group, b.friction))  # Jenkins: odd
             else:
                 bus.append(replace(b, name=n(b.name), side_a=el(b.side_a), side_b=el(b.side_b), at=n(b.at)))
         rods = tuple(replace(r, name=n(r.name), ends=tuple(n(e) for e in r.ends),
@@ -539,6 +542,7 @@ class _Builder:
         self.types = {}
         self.body_specs = {}  # name -> (points, reference or None, Field or None)
         self.rod_specs = {}  # name -> (ends, length, axial, preload, role, Field or None)
+        self.rod_friction = {}  # name -> axial JenkinsFriction (virtual_kc.model.friction)
         self.entity_names = []
         self.bushings = []
         self.seen_sides = {}  # (spring rod, end hardpoint) -> bushing name
@@ -615,7 +619,7 @@ class _Builder:
             if rn in (GROUND, RACK) or rn in self.body_specs or rn in self.rod_specs:
                 raise rf.error(f"the name {rn!r} again", "a spring rod name not used by a body, chassis or rack")
             rf.check_keys(("ends", "axial", "preload", "bump_stop", "rebound_stop", "role", "inertia",
-                           "end_masses_kg", "description"), ("ends", "axial"))
+                           "end_masses_kg", "friction", "description"), ("ends", "axial"))
             ends_f = rf.get("ends")
             ends = [self.point(e) for e in ends_f.list("two hardpoint names [end1, end2]", min_len=2)]
             if len(ends) != 2:
@@ -649,6 +653,10 @@ class _Builder:
                     preload = float(axial(lm))
             role = rf.get("role", "link").text(choices=("spring", "trackrod", "link", "strut"))
             self.rod_specs[rn] = (ends, L, axial, preload, role, rf)
+            if rf.has("friction"):
+                fr = parse_rod_friction(rf.get("friction"))
+                if fr is not None:
+                    self.rod_friction[rn] = fr
             if rf.has("inertia") or rf.has("end_masses_kg"):
                 hp = self.hardpoints
                 mp = parse_inertia(rf.get("inertia"), hp) if rf.has("inertia") else None
@@ -674,7 +682,7 @@ class _Builder:
             bu_name = str(bu_name)
             if bu_name in names:
                 raise bf.error(f"the bushing name {bu_name!r} again", "a bushing name not used by a corner")
-            bf.check_keys(("connects", "at", "orientation_deg", "stiffness", "group", "description"),
+            bf.check_keys(("connects", "at", "orientation_deg", "stiffness", "group", "friction", "description"),
                           ("connects", "at", "stiffness"))
             cf = bf.get("connects")
             items = cf.list("two names [side A, side B] of bodies, spring rods, chassis or rack", min_len=2)
@@ -705,8 +713,10 @@ class _Builder:
             if not isinstance(bf.get("stiffness").value, str):
                 self.check_rotational_rates(bf.get("stiffness"), curves, f"the bushing {bu_name!r}")
             self.bushing_fields[bu_name] = bf.get("at")
+            friction = parse_bushing_friction(bf.get("friction")) if bf.has("friction") else ()
             self._add_bushing(Bushing(bu_name, sides[0], sides[1], at, _frozen(self.hardpoints[at]), ang,
-                                      _frozen(matrix_from_angles_deg(ang)), tuple(curves), group), bf.get("at"))
+                                      _frozen(matrix_from_angles_deg(ang)), tuple(curves), group, friction),
+                              bf.get("at"))
             names.add(bu_name)
 
     def _add_bushing(self, b: Bushing, at_f: Field | None):
@@ -775,6 +785,8 @@ class _Builder:
             self.entity_names.append(e.name)
         for r in corner.spring_rods:
             self.rod_specs[r.name] = (list(r.ends), r.length_mm, r.axial, r.preload_N, r.role, None)
+            if r.friction is not None:
+                self.rod_friction[r.name] = r.friction
         names = {b.name for b in self.bushings}
         for b in corner.bushings:
             if b.name in names:
@@ -880,7 +892,8 @@ class _Builder:
                                                    "a bushing at each end of a spring rod")
                     eb.append(self.seen_sides[key])
                 entities.append(Entity(n, "spring_rod", ends[0], tuple(ends), self.inertias.get(n)))
-                spring_rods.append(SpringRod(n, tuple(ends), L, axial, preload, role, tuple(eb)))
+                spring_rods.append(SpringRod(n, tuple(ends), L, axial, preload, role, tuple(eb),
+                                             self.rod_friction.get(n)))
         _check_connected(entities, self.bushings, self.root)
         wheels = tuple(self.wheels)
         ew = dict(self.element_wheel)

@@ -22,6 +22,7 @@ import numpy as np
 
 from .loads import LoadCase, to_action
 from . import kernel
+from . import friction
 from .residual import Action, evaluate, jacobian
 from .result import SolveResult
 
@@ -248,6 +249,14 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
           options: SolverOptions = DEFAULT_OPTIONS) -> SolveResult:
     """Solve the suspension under ``load``. Never raises for non-convergence: see ``result.converged``."""
     t0 = time.perf_counter()
+    fstate = None
+    if friction.layout_of(model) is not None:
+        # friction elements: solve the model of the committed state (return mapping, see .friction)
+        fstate = friction.start_state(model, start)
+        same_base = start is not None and start.friction_start is not None and start.friction_start.model is model
+        model = fstate.effective
+    else:
+        same_base = False
     target = to_action(model, load)
     tol_N, tol_Nmm = _tolerances(model, options)
     mmask = _moment_mask(model)
@@ -269,7 +278,7 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     f = None
     tangent = None
     if (start is not None and options.reuse_tangent and isinstance(start.tangent, _Tangent)
-            and start.model is model):
+            and (start.model is model or same_base)):
         tangent = start.tangent
     # A start that is not in equilibrium here (another model, e.g. a changed stiffness in a
     # sensitivity study) is ramped away too: solve f(U, a(lam)) - (1 - lam) f(U0, a0) = 0, a
@@ -320,7 +329,7 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     return SolveResult(model=model, load=load, action=final_action, x=U, converged=ok, message=msg,
                        iterations=iterations, substeps=substeps, residual_N=float(fN), residual_Nmm=float(fM),
                        residual_vector=f, tol_N=tol_N, tol_Nmm=tol_Nmm, load_fraction=lam if not ok else 1.0,
-                       solve_ms=1e3 * (time.perf_counter() - t0), tangent=tangent)
+                       solve_ms=1e3 * (time.perf_counter() - t0), tangent=tangent, friction_start=fstate)
 
 
 def _engage_at_current(model, target: Action, start: SolveResult) -> Action:

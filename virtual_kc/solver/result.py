@@ -33,6 +33,7 @@ from ..model.model import DIRECTIONS
 from ..model.rotations import angles_from_matrix
 from ..model.wheel_axes import frame_angles
 from . import details_kernel as _details_kernel
+from .friction import deflections as friction_deflections
 from .residual import Action, evaluate
 
 WHEEL_CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
@@ -157,6 +158,19 @@ class SolveResult:
     load_fraction: float
     solve_ms: float
     tangent: object = field(default=None, repr=False)  # the solver's last Jacobian and its LU factors
+    # the friction state the solve started from (virtual_kc.solver.friction.FrictionState; None for a
+    # model without friction elements): ``model`` is its ``effective`` model
+    friction_start: object = field(default=None, repr=False)
+
+    @cached_property
+    def friction(self):
+        """The friction state after this step (None without friction elements): the start's state
+        committed at this state's deflections when the step converged (return mapping), else the
+        start's state unchanged (:mod:`virtual_kc.solver.friction`)."""
+        st = self.friction_start
+        if st is None or not self.converged:
+            return st
+        return st.committed(friction_deflections(st.layout, self.x, self.details["q"][0]))
 
     # ------------------------------------------------------------------------------------------
     @cached_property

@@ -1,0 +1,242 @@
+"""The friction state a solve carries: Jenkins elements, return mapping, the branch's tangent.
+
+Each friction element of a model (:mod:`virtual_kc.model.friction`: a spring of rate ``k`` in
+series with a Coulomb slider of ``limit`` F, in parallel with a bushing direction's or a spring
+rod's elastic characteristic) has one state variable, the slider position ``s`` (mm or deg). For
+a *committed* state ``s_c`` the element's force at deflection ``u`` is the return mapping
+
+    f(u) = clip(k (u - s_c), -F, +F)
+
+-- the trial force ``k (u - s_c)`` when it is within the limit (sticking), else the limit
+(slipping). That is exactly the result of a monotonic load increment from the committed state,
+and it is a **piecewise-linear function of u** with knots at ``s_c -+ F / k``. So the solver
+needs no new equations: :attr:`FrictionState.effective` is the model whose curve banks carry
+``elastic + clip(...)`` for the friction directions (the knots merged, the elastic segments'
+polynomials kept about their own origins, the Jenkins term added in them), and both backends
+(numpy :mod:`.residual`, numba :mod:`.kernel`) evaluate it as any piecewise curve. Their
+tangent is the slope of the active segment: ``k`` sticking, 0 slipping -- the consistent tangent
+of the branch, so Newton stays quadratic away from the kinks (the step that crosses one takes an
+iteration or two more).
+
+The state is committed only when a step has converged (:meth:`FrictionState.committed`, which
+:attr:`virtual_kc.solver.result.SolveResult.friction` calls): ``s`` moves to ``u -+ F / k`` for an
+element that slipped, the dissipated energy grows by ``F |ds|``, and a slip in the direction
+opposite to the element's last one counts as a reversal. A solve without a start (``from_rest``)
+starts from the fresh state (``s = 0``: the design position is unloaded). A model without
+friction elements has no :class:`FrictionLayout` and the solver runs exactly as before.
+"""
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass, replace
+from functools import cached_property
+
+import numpy as np
+
+from ..model.curves import DEGREE, CurveBank
+
+DEG = math.pi / 180.0  # energy of a rotational element: N*mm * deg -> N*mm (per rad)
+STICK_TOL = 1e-12  # |trial force| within the limit by this fraction: still sticking (rounding)
+
+
+@dataclass(frozen=True, eq=False)
+class FrictionLayout:
+    """A model's friction elements as arrays (one entry per element).
+
+    ``bank``: 0 for a bushing direction, 1 for a spring rod's axial compression; ``channel``: the
+    curve's index in that bank (``6 k + d`` for bushing ``k``, direction ``d``; the rod's index);
+    ``limit`` (N or N*mm), ``rate`` (N/mm or N*mm/deg); ``energy_factor``: 1, or pi/180 for a
+    rotation; ``names``: ``"<bushing>.<direction>"`` or ``"<rod>.axial"``."""
+
+    bank: np.ndarray
+    channel: np.ndarray
+    limit: np.ndarray
+    rate: np.ndarray
+    energy_factor: np.ndarray
+    names: tuple
+    n_entities: int
+
+    def __len__(self):
+        return len(self.names)
+
+
+_LAYOUTS = weakref.WeakKeyDictionary()  # model -> FrictionLayout or None
+
+
+def layout_of(model) -> FrictionLayout | None:
+    """The friction elements of ``model`` (None when it has none: then nothing changes)."""
+    try:
+        return _LAYOUTS[model]
+    except KeyError:
+        pass
+    bank, chan, lim, rate, fac, names = [], [], [], [], [], []
+    dirs = ("x", "y", "z", "rx", "ry", "rz")
+    for k, b in enumerate(model.bushings):
+        for el in getattr(b, "friction", ()):
+            bank.append(0)
+            chan.append(6 * k + el.direction)
+            lim.append(el.limit)
+            rate.append(el.rate)
+            fac.append(DEG if el.direction >= 3 else 1.0)
+            names.append(f"{b.name}.{dirs[el.direction]}")
+    for r, s in enumerate(model.spring_rods):
+        el = getattr(s, "friction", None)
+        if el is not None:
+            bank.append(1)
+            chan.append(r)
+            lim.append(el.limit)
+            rate.append(el.rate)
+            fac.append(1.0)
+            names.append(f"{s.name}.axial")
+    out = None
+    if names:
+        out = FrictionLayout(np.array(bank, int), np.array(chan, int), np.array(lim, float), np.array(rate, float),
+                             np.array(fac, float), tuple(names), model.layout.n_entities)
+    _LAYOUTS[model] = out
+    return out
+
+
+def _piece(lo, a, b, s, k, F):
+    """(origin-free) Jenkins term on the segment starting at ``lo``: (c0 about origin o, c1) as a
+    function of the origin: returns (kind, value): kind 0 constant, 1 linear k (u - s)."""
+    if lo < a:
+        return 0, -F
+    if lo < b:
+        return 1, 0.0
+    return 0, F
+
+
+def _row_with_friction(knots_row, origins_row, coeffs_row, s, k, F):
+    """One curve's knots, origins and coefficients with the Jenkins term of slider ``s`` added."""
+    kn = [float(v) for v in knots_row if np.isfinite(v)]
+    a, b = s - F / k, s + F / k
+    merged = sorted(set(kn) | {a, b})
+    origins, coeffs = [], []
+    edges = [-np.inf] + merged
+    for lo in edges:
+        j = sum(1 for v in kn if v <= lo)  # the elastic segment this one lies in (u >= knot: right)
+        o = float(origins_row[j])
+        c = np.array(coeffs_row[j], dtype=float)
+        kind, val = _piece(lo, a, b, s, k, F)
+        if kind == 0:
+            c[0] += val
+        else:  # k (u - s) = k (u - o) + k (o - s)
+            c[0] += k * (o - s)
+            c[1] += k
+        origins.append(o)
+        coeffs.append(c)
+    return merged, origins, coeffs
+
+
+def _bank_with(base: CurveBank, channels, sliders, rates, limits) -> CurveBank:
+    """``base`` with the Jenkins terms added to ``channels`` (a new bank; ``base`` is unchanged).
+    Its ``curves`` stay the elastic characteristics (what the checks of validity read)."""
+    rows = {}
+    for c, s, k, F in zip(channels, sliders, rates, limits):
+        rows[int(c)] = _row_with_friction(base.knots[c], base.origins[c], base.coeffs[c], float(s), float(k),
+                                          float(F))
+    C, K = base.knots.shape
+    K2 = max([K] + [len(r[0]) for r in rows.values()])
+    knots = np.full((C, K2), np.inf)
+    origins = np.zeros((C, K2 + 1))
+    coeffs = np.zeros((C, K2 + 1, DEGREE + 1))
+    knots[:, :K] = base.knots
+    origins[:, :K + 1] = base.origins
+    coeffs[:, :K + 1] = base.coeffs
+    for c, (kn, o, co) in rows.items():
+        knots[c, :] = np.inf
+        knots[c, :len(kn)] = kn
+        origins[c, :] = 0.0
+        origins[c, :len(o)] = o
+        coeffs[c] = 0.0
+        coeffs[c, :len(co)] = co
+    bank = object.__new__(CurveBank)
+    for name, val in (("knots", knots), ("origins", origins), ("coeffs", coeffs)):
+        val.setflags(write=False)
+        object.__setattr__(bank, name, val)
+    object.__setattr__(bank, "curves", base.curves)
+    object.__setattr__(bank, "simple", False)
+    return bank
+
+
+@dataclass(frozen=True, eq=False)
+class FrictionState:
+    """The committed state of a model's friction elements (the model itself stays immutable).
+
+    ``model``: the model as loaded (without state); ``slider``: each element's slider position
+    (mm or deg, the element's deflection axis); ``slip``: the direction of its last slip (+1, -1,
+    0 = not yet slipped); ``reversals``: slips against the previous one so far; ``dissipated_Nmm``:
+    the energy the elements have dissipated since the fresh state (N*mm = mJ)."""
+
+    model: object
+    slider: np.ndarray
+    slip: np.ndarray
+    reversals: np.ndarray
+    dissipated_Nmm: float = 0.0
+
+    @property
+    def layout(self) -> FrictionLayout:
+        return layout_of(self.model)
+
+    @cached_property
+    def effective(self):
+        """The model whose characteristics include the elements' return-mapped forces for this
+        state: what the solver solves (and what its result's details are computed with)."""
+        fl = self.layout
+        L = self.model.layout
+        b, r = fl.bank == 0, fl.bank == 1
+        bb = (_bank_with(L.bushing_curves, fl.channel[b], self.slider[b], fl.rate[b], fl.limit[b])
+              if b.any() else L.bushing_curves)
+        rb = _bank_with(L.rod_axial, fl.channel[r], self.slider[r], fl.rate[r], fl.limit[r]) if r.any() else L.rod_axial
+        return replace(self.model, layout=replace(L, bushing_curves=bb, rod_axial=rb))
+
+    def forces(self, u) -> np.ndarray:
+        """The elements' forces (N or N*mm) at deflections ``u`` from this state (return mapping)."""
+        fl = self.layout
+        return np.clip(fl.rate * (np.asarray(u, float) - self.slider), -fl.limit, fl.limit)
+
+    def committed(self, u) -> "FrictionState":
+        """The state after a converged step that ended at element deflections ``u``."""
+        fl = self.layout
+        u = np.asarray(u, float)
+        trial = fl.rate * (u - self.slider)
+        slide = np.abs(trial) > fl.limit * (1.0 + STICK_TOL)
+        if not slide.any():
+            return self
+        sgn = np.sign(trial)
+        s_new = np.where(slide, u - sgn * fl.limit / fl.rate, self.slider)
+        ds = s_new - self.slider
+        d = np.sign(ds).astype(int)
+        rev = self.reversals + (slide & (self.slip != 0) & (d != self.slip) & (d != 0))
+        slip = np.where(slide & (d != 0), d, self.slip)
+        e = float(np.sum(fl.limit * np.abs(ds) * fl.energy_factor))
+        return FrictionState(self.model, s_new, slip, rev, self.dissipated_Nmm + e)
+
+
+def fresh_state(model) -> FrictionState:
+    """The state of an unloaded model (every slider at the design position)."""
+    n = len(layout_of(model))
+    return FrictionState(model, np.zeros(n), np.zeros(n, int), np.zeros(n, int), 0.0)
+
+
+def deflections(fl: FrictionLayout, x, q) -> np.ndarray:
+    """The elements' deflections: bushing directions from the local deflections ``q`` (nBu, 6),
+    spring rods' compressions from the state ``x``."""
+    out = np.empty(len(fl))
+    qf = np.asarray(q).reshape(-1)
+    for i, (bk, c) in enumerate(zip(fl.bank, fl.channel)):
+        out[i] = qf[c] if bk == 0 else x[6 * fl.n_entities + c]
+    return out
+
+
+def start_state(model, start) -> FrictionState:
+    """The state a solve of ``model`` starts from: the committed state of ``start`` when it is a
+    result of the same model, else the fresh state."""
+    st = getattr(start, "friction_start", None) if start is not None else None
+    if st is not None and st.model is model:
+        return start.friction
+    return fresh_state(model)
+
+
+__all__ = ["FrictionLayout", "FrictionState", "layout_of", "fresh_state", "start_state", "deflections"]
