@@ -39,6 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from .gradients import fit_one
+from .loops import LoopBuilder, loop_specs
+from ..solver.friction import layout_of
 from ..analysis.validity import kinds_of_text, warnings_text
 
 FORMAT = "virtual_kc.summary/1"
@@ -408,6 +410,7 @@ class SummaryBuilder:
         self.warned = 0  # steps with validity warnings
         self.warning_kinds = {}
         self.warned_steps = []  # the first WARNINGS_LISTED of them
+        self.loops = LoopBuilder(meta["loops"]) if meta.get("loops") else None
         self._g = []
         for spec in self.specs:
             w = spec["window"]
@@ -440,6 +443,8 @@ class SummaryBuilder:
                                   if w["column"] in r}}
         if self.ackermann is not None:
             self.ackermann.add(r)
+        if self.loops is not None:
+            self.loops.add(r)
         for g in self._g:
             spec = g["spec"]
             if spec["channel"] not in r or spec["regressor"] not in r:
@@ -501,6 +506,7 @@ class SummaryBuilder:
             },
             "solver": solver,
             "gradients": self.gradients(),
+            **({"loops": self.loops.result()} if self.loops is not None else {}),
             **({"ackermann": self.ackermann.result()} if self.ackermann is not None else {}),
             "warnings": {"steps": self.warned, "by_kind": dict(self.warning_kinds),
                          "first_steps": [dict(w) for w in self.warned_steps]},
@@ -689,7 +695,18 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
         "gradients": [g for r in sequence.reports for g in resolve_all(r, sequence, model)],
         "notes": list(notes),
     }
+    loops = _loops_meta(model, sequence, meta["gradients"])
+    if loops:
+        meta["loops"] = loops
     return _clean(meta)
+
+
+def _loops_meta(model, sequence, gradient_specs) -> list:
+    """The hysteresis loops of a model with friction elements on a sequence that goes up and
+    down (:mod:`.loops`); none for a model without friction (its branches coincide)."""
+    if layout_of(model) is None:
+        return []
+    return loop_specs(gradient_specs, sequence)
 
 
 def _static_load_meta(model, sequence):
