@@ -36,6 +36,7 @@ import numpy as np
 
 from ..sinks.side_process import SideProcessError
 from ..analysis.geometry import design_hardpoints, links
+from .loops_report import loop_plot, loops_table
 from ..kc.rows import SummaryBuilder, iter_csv, parse, row_of, write_summary, write_text_parts
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
@@ -265,7 +266,7 @@ class _Canvas:
         return path
 
 
-def write_plots(data, meta, plot_dir, gradients=None) -> list:
+def write_plots(data, meta, plot_dir, gradients=None, loops=None) -> list:
     """Write the PNG plots of a run; returns their paths (see the module docstring).
 
     ``data``: a :class:`PlotData`, or the CSV rows (any iterable of dicts of strings).
@@ -282,6 +283,7 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
                 sb.add(r)
         if sb is not None:
             gradients = sb.gradients()
+            loops = sb.loops.result() if sb.loops is not None else None
     specs = meta.get("gradients", [])
     if gradients is None:
         gradients = {}
@@ -331,6 +333,10 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
     rest = [s for s in specs if s["key"] not in drawn]
     if rest:
         p = _gradient_panels(cv, data, rest, gradients, plot_dir)
+        if p is not None:
+            out.append(p)
+    if meta.get("loops"):
+        p = loop_plot(cv, data, meta, loops, plot_dir)
         if p is not None:
             out.append(p)
     return out
@@ -991,6 +997,7 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
         if warn["steps"] > len(warn.get("first_steps") or []):
             yield "<p>(the first steps only; every step's warnings are in the warnings column of results.csv)</p>"
     yield "<h2>Gradients</h2>" + _gradient_table(s)
+    yield loops_table(s)
     yield _axle_tables(s)
     if plots:
         yield ("<h2>Plots</h2><p>Each channel against the swept input: loading solid (o), unloading dashed (v); "
@@ -1179,14 +1186,16 @@ class ReportSink:
         plots_call = geo_call = None
         if self.renderers:  # both start now, on the other core(s); collected below
             plots_call = _submit(self.renderers[0], "virtual_kc.report.run_report:write_plots", self._data,
-                                 self.meta, self.run_dir / "plots", gradients=gradients)
+                                 self.meta, self.run_dir / "plots", gradients=gradients,
+                                 loops=self.summary.get("loops"))
             if scene is not None:
                 geo_call = _submit(self.renderers[-1], "virtual_kc.report.run_report:render_geometry_png",
                                    scene, title)
         plot_paths = []
         try:
             plot_paths = _result_or_here(plots_call, write_plots, self._data, self.meta,
-                                         self.run_dir / "plots", gradients=gradients)
+                                         self.run_dir / "plots", gradients=gradients,
+                                         loops=self.summary.get("loops"))
         except Exception as e:  # noqa: BLE001 - a plot must never lose the run's results
             self.notes.append(f"plots failed: {type(e).__name__}: {e}")
         self._data = None
