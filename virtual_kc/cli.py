@@ -349,6 +349,9 @@ def _print_outcome(out, prefix: str = "") -> None:
             r2 = g.get("r2")
             print(f"  {key} = " + (f"{v:.4g} {g['unit']}" if v is not None else f"- ({g.get('status')})")
                   + (f" (R2 {r2:.5f}, {g['n_points']} points)" if r2 is not None else ""))
+    from .kc.loops import loop_lines
+    for line in loop_lines(out.summary):
+        print(f"  {line}")
     near = [n for n in out.notes if "near-mechanism" in n]
     for f in (out.summary.get("steps") or {}).get("failures", []):
         # a failure of the first step of a model with a near-mechanism: the likely cause, named

@@ -137,4 +137,20 @@ def _metrics(spec, rows) -> dict:
     return out
 
 
-__all__ = ["loop_specs", "LoopBuilder"]
+def loop_lines(summary) -> list:
+    """The loops of a summary as the lines ``virtual-kc run`` and the rig print (none without)."""
+    out = []
+    for key, e in sorted((summary.get("loops") or {}).items()):
+        if e.get("status") != "ok":
+            out.append(f"loop {key}: - ({e.get('status')})")
+            continue
+        unit = e["channel"].rsplit("_", 1)[-1]
+        line = (f"loop {key}: mid-loop {e['mid_loop_gradient']:.4g} {e['unit']}, width {e['width']:.4g} {unit} "
+                f"at {', '.join(f'{k} = {v:g}' for k, v in e['width_at'].items())}")
+        if e.get("friction_force_N") is not None:
+            line += f", friction force {e['friction_force_N']:.4g} N, {e['energy_per_cycle_J']:.4g} J per cycle"
+        out.append(line)
+    return out
+
+
+__all__ = ["loop_specs", "LoopBuilder", "loop_lines"]
