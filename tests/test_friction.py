@@ -177,3 +177,136 @@ def test_friction_config_errors_name_the_field():
     with pytest.raises(ConfigError) as e:
         _sled(SLED.replace("limit_N: 45", "limit_Nmm: 45"))
     assert "limit_Nmm" in str(e.value)
+
+
+# ------------------------------------------------------------------------------------------------
+# Loops through the sequence runner and the run folder (the same rows -> summary path as gradients)
+# ------------------------------------------------------------------------------------------------
+SLED_BOUNCE = """
+name: sled_bounce
+description: the sled's pad moved up and down (displacement control)
+model: friction_sled.yaml
+reports:
+  - {name: wheel_rate, window: 3}
+base:
+  wheel_travel_mm: 0
+phases:
+  - name: cycle
+    sweep:
+      wheel_travel_mm: {from: -6, to: 6, steps: 25}
+    up_down: true
+    repeat: REPEAT
+"""
+
+
+def _sled_run(tmp_path, repeat=1, text=SLED):
+    from virtual_kc.apps.run import run_sequence
+    from virtual_kc.kc.sequence import sequence_from_text
+    (tmp_path / "friction_sled.yaml").write_text(text, encoding="utf-8")
+    seq = sequence_from_text(SLED_BOUNCE.replace("REPEAT", str(repeat)), file=str(tmp_path / "sled_bounce.yaml"))
+    return run_sequence(seq, model=str(tmp_path / "friction_sled.yaml"), out_dir=tmp_path / f"run{repeat}",
+                        mcap=False, rerun=None, plots=True)
+
+
+def test_sequence_loop_metrics_of_one_element(tmp_path):
+    """The sled's pad cycled +-6 mm twice (repeat 2): the summary's loop of pad force against dZ
+    has the element's friction force F at design height, branch slopes k_e (both slipping in the
+    +-3 mm window), width -2F at travel 0, the energy of the sampled parallelogram, 2 cycles; the report
+    draws it, the printed lines name it."""
+    import json
+    out = _sled_run(tmp_path, repeat=2)
+    assert out.exit_code == 0
+    s = json.loads((out.run_dir / "summary.json").read_text())
+    lp = s["loops"]["wheel_rate_N_per_mm"]
+    assert lp["status"] == "ok" and lp["cycles"] == 2
+    assert lp["friction_force_N"] == pytest.approx(F_MAX, abs=1e-6)
+    assert lp["branch_slopes"]["up"] == pytest.approx(K_E, rel=1e-9)
+    assert lp["branch_slopes"]["down"] == pytest.approx(K_E, rel=1e-9)
+    assert lp["mid_loop_gradient"] == pytest.approx(K_E, rel=1e-9)
+    # at travel 0 the pad force is k_e dZ + f: dZ differs between branches by the pad's compliance only
+    assert lp["width"] == pytest.approx(-2 * F_MAX, rel=1e-3)
+    # the parallelogram 4 F (a - F / k_f), less the two triangles by which the rows' polygon cuts
+    # its corners after each reversal (stick over 2 F / k_f, then slip, within one 0.5 mm step);
+    # a = 6 mm of pad travel (dZ = travel - force / 1e6 N/mm: 1e-4 relative)
+    a, h, x1 = 6.0, 0.5, 2 * F_MAX / K_F
+    f1 = (K_E + K_F) * x1
+    tri = 0.5 * abs(x1 * (f1 + K_E * (h - x1)) - f1 * h)
+    assert lp["energy_per_cycle_J"] * 1e3 == pytest.approx(4 * F_MAX * (a - F_MAX / K_F) - 2 * tri, rel=1e-3)
+    assert (out.run_dir / "plots" / "loops.png").exists()
+    assert "Hysteresis loops" in (out.run_dir / "report.html").read_text()
+    from virtual_kc.kc.loops import loop_lines
+    assert any("friction force 45 N" in line for line in loop_lines(s))
+
+
+def test_repeated_cycles_agree_through_the_runner(tmp_path):
+    """Through iter_results, the second and third cycle of a repeated up_down phase agree to 1e-9
+    (the state is carried from step to step), and the first step after a from_rest phase starts
+    from the fresh state."""
+    from virtual_kc.kc.runner import iter_results
+    from virtual_kc.kc.sequence import sequence_from_text
+    m = _sled()
+    (tmp_path / "friction_sled.yaml").write_text(SLED, encoding="utf-8")
+    seq = sequence_from_text(SLED_BOUNCE.replace("REPEAT", "3") + """  - name: again
+    from_rest: true
+    steps:
+      - {wheel_travel_mm: 0}
+""", file=str(tmp_path / "sled_bounce.yaml"))
+    res = list(iter_results(m, seq))
+    cyc = [r for spec, r, _ in res if spec.phase == "cycle"]
+    n = len(cyc) // 3
+    q = np.array([r.bushings["mount"].deformation_local[2] for r in cyc])
+    assert np.max(np.abs(q[n:2 * n] - q[2 * n:])) <= 1e-9
+    last = res[-1][1]
+    assert last.friction_start.slider[0] == 0.0
+    assert last.bushings["mount"].deformation_local[2] == pytest.approx(0.0, abs=1e-9)
+    assert int(cyc[-1].friction.reversals[0]) >= 5
+
+
+def _without_timing(csv_text):
+    """results.csv's text without its one wall-time column (solve_ms): every other byte compared."""
+    lines = csv_text.split("\n")
+    j = lines[0].split(",").index("solve_ms")
+    return "\n".join(",".join(c for i, c in enumerate(ln.split(",")) if i != j) for ln in lines)
+
+
+def test_zero_friction_run_is_byte_identical(tmp_path):
+    """The bundled double wishbone with a zero friction limit written on a bushing and its spring:
+    results.csv of its bounce run is byte-identical to the plain model's (but for the solve's wall
+    time), and its summary has no
+    loops (a model without friction takes today's path)."""
+    from pathlib import Path
+    from virtual_kc.apps.run import run_sequence
+    from virtual_kc.resources import resolve_resource
+    dw = Path(resolve_resource("double_wishbone.yaml", "config")).read_text(encoding="utf-8")
+    zero = dw.replace("    preload: {force_N: 7200}\n",
+                      "    preload: {force_N: 7200}\n    friction: {limit_N: 0, rate_N_per_mm: 2000}\n")
+    zero = zero.replace("  LAW:  {connects: [lower_arm, upright], at: LAW, stiffness: wheel_side}",
+                        "  LAW:  {connects: [lower_arm, upright], at: LAW, stiffness: wheel_side,\n"
+                        "         friction: {rz: {limit_Nmm: 0, rate_Nmm_per_deg: 20000}}}")
+    assert zero.count("friction") == 2
+    (tmp_path / "dw_zero.yaml").write_text(zero, encoding="utf-8")
+    (tmp_path / "dw.yaml").write_text(dw, encoding="utf-8")
+    outs = [run_sequence("bounce.yaml", model=str(tmp_path / f), out_dir=tmp_path / f"run_{f}", mcap=False,
+                         rerun=None, plots=False) for f in ("dw.yaml", "dw_zero.yaml")]
+    a, b = (_without_timing((o.run_dir / "results.csv").read_text(encoding="utf-8")) for o in outs)
+    assert a == b and len(a.splitlines()) == 50
+    import json
+    assert "loops" not in json.loads((outs[1].run_dir / "summary.json").read_text())
+
+
+def test_bundled_friction_model_shows_a_loop(tmp_path):
+    """`virtual-kc run --sequence bounce --model double_wishbone_friction.yaml`: the bounce
+    sequence goes up and down; the summary holds the pad's friction force (the element limits
+    seen at the wheel: between 40 and 150 N) and the loop widths; without friction the same model
+    gives no loop."""
+    import json
+    from virtual_kc.cli import main
+    rc = main(["run", "--sequence", "bounce", "--model", "double_wishbone_friction.yaml", "--out",
+               str(tmp_path / "run"), "--no-mcap", "--no-rerun"])
+    assert rc == 0
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    lp = s["loops"]["wheel_rate_N_per_mm"]
+    assert 40.0 < lp["friction_force_N"] < 150.0
+    assert lp["energy_per_cycle_J"] > 0
+    assert s["loops"]["bump_steer_deg_per_m"]["width"] != 0.0
+    assert "loops.png" in (tmp_path / "run" / "report.html").read_text()
