@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -56,9 +56,26 @@ class FrictionLayout:
     energy_factor: np.ndarray
     names: tuple
     n_entities: int
+    bushing_bank: CurveBank = None  # the model's elastic banks
+    rod_bank: CurveBank = None
 
     def __len__(self):
         return len(self.names)
+
+    @cached_property
+    def templates(self) -> tuple:
+        """(bushing bank template or None, rod bank template or None)."""
+        b, r = self.bank == 0, self.bank == 1
+        return (_BankTemplate(self.bushing_bank, self.channel[b], self.rate[b], self.limit[b]) if b.any() else None,
+                _BankTemplate(self.rod_bank, self.channel[r], self.rate[r], self.limit[r]) if r.any() else None)
+
+    @cached_property
+    def bushing_rows(self) -> np.ndarray:
+        return np.flatnonzero(self.bank == 0)
+
+    @cached_property
+    def rod_rows(self) -> np.ndarray:
+        return np.flatnonzero(self.bank == 1)
 
 
 _LAYOUTS = weakref.WeakKeyDictionary()  # model -> FrictionLayout or None
@@ -92,72 +109,108 @@ def layout_of(model) -> FrictionLayout | None:
     out = None
     if names:
         out = FrictionLayout(np.array(bank, int), np.array(chan, int), np.array(lim, float), np.array(rate, float),
-                             np.array(fac, float), tuple(names), model.layout.n_entities)
+                             np.array(fac, float), tuple(names), model.layout.n_entities,
+                             model.layout.bushing_curves, model.layout.rod_axial)
     _LAYOUTS[model] = out
     return out
 
 
-def _piece(lo, a, b, s, k, F):
-    """(origin-free) Jenkins term on the segment starting at ``lo``: (c0 about origin o, c1) as a
-    function of the origin: returns (kind, value): kind 0 constant, 1 linear k (u - s)."""
-    if lo < a:
-        return 0, -F
-    if lo < b:
-        return 1, 0.0
-    return 0, F
-
-
 def _row_with_friction(knots_row, origins_row, coeffs_row, s, k, F):
-    """One curve's knots, origins and coefficients with the Jenkins term of slider ``s`` added."""
+    """One curve's knots, origins and coefficients with the Jenkins term of slider ``s`` added:
+    the elastic segments keep their polynomials about their own origins; the Jenkins term adds
+    -F below ``s - F / k``, ``k (u - s) = k (u - o) + k (o - s)`` between, +F above."""
     kn = [float(v) for v in knots_row if np.isfinite(v)]
     a, b = s - F / k, s + F / k
     merged = sorted(set(kn) | {a, b})
     origins, coeffs = [], []
-    edges = [-np.inf] + merged
-    for lo in edges:
+    for lo in [-np.inf] + merged:
         j = sum(1 for v in kn if v <= lo)  # the elastic segment this one lies in (u >= knot: right)
         o = float(origins_row[j])
         c = np.array(coeffs_row[j], dtype=float)
-        kind, val = _piece(lo, a, b, s, k, F)
-        if kind == 0:
-            c[0] += val
-        else:  # k (u - s) = k (u - o) + k (o - s)
+        if lo < a:
+            c[0] -= F
+        elif lo < b:
             c[0] += k * (o - s)
             c[1] += k
+        else:
+            c[0] += F
         origins.append(o)
         coeffs.append(c)
     return merged, origins, coeffs
 
 
-def _bank_with(base: CurveBank, channels, sliders, rates, limits) -> CurveBank:
-    """``base`` with the Jenkins terms added to ``channels`` (a new bank; ``base`` is unchanged).
-    Its ``curves`` stay the elastic characteristics (what the checks of validity read)."""
-    rows = {}
-    for c, s, k, F in zip(channels, sliders, rates, limits):
-        rows[int(c)] = _row_with_friction(base.knots[c], base.origins[c], base.coeffs[c], float(s), float(k),
-                                          float(F))
-    C, K = base.knots.shape
-    K2 = max([K] + [len(r[0]) for r in rows.values()])
-    knots = np.full((C, K2), np.inf)
-    origins = np.zeros((C, K2 + 1))
-    coeffs = np.zeros((C, K2 + 1, DEGREE + 1))
-    knots[:, :K] = base.knots
-    origins[:, :K + 1] = base.origins
-    coeffs[:, :K + 1] = base.coeffs
-    for c, (kn, o, co) in rows.items():
-        knots[c, :] = np.inf
-        knots[c, :len(kn)] = kn
-        origins[c, :] = 0.0
-        origins[c, :len(o)] = o
-        coeffs[c] = 0.0
-        coeffs[c, :len(co)] = co
-    bank = object.__new__(CurveBank)
-    for name, val in (("knots", knots), ("origins", origins), ("coeffs", coeffs)):
-        val.setflags(write=False)
-        object.__setattr__(bank, name, val)
-    object.__setattr__(bank, "curves", base.curves)
-    object.__setattr__(bank, "simple", False)
-    return bank
+class _BankTemplate:
+    """A curve bank's arrays widened for the friction rows' extra knots, made once per model:
+    each state copies them and fills its friction rows. Rows whose elastic curve is one polynomial
+    (no knots: every linear or polynomial bushing) are filled vectorised."""
+
+    def __init__(self, base: CurveBank, channels, rates, limits):
+        self.base = base
+        self.channels = np.asarray(channels, int)
+        self.rates = np.asarray(rates, float)
+        self.limits = np.asarray(limits, float)
+        C, K = base.knots.shape
+        n_kn = np.isfinite(base.knots[self.channels]).sum(axis=1) if K else np.zeros(len(self.channels), int)
+        K2 = max(K, int(n_kn.max(initial=0)) + 2)
+        self.knots = np.full((C, K2), np.inf)
+        self.origins = np.zeros((C, K2 + 1))
+        self.coeffs = np.zeros((C, K2 + 1, DEGREE + 1))
+        self.knots[:, :K] = base.knots
+        self.origins[:, :K + 1] = base.origins
+        self.coeffs[:, :K + 1] = base.coeffs
+        self.simple = n_kn == 0
+        sc = self.channels[self.simple]
+        self.simple_channels = sc
+        self.simple_origin = base.origins[sc, 0].copy()
+        self.simple_coeffs = base.coeffs[sc, 0].copy()  # (n, D+1)
+        for c in sc:  # the segments beyond the third of a simple friction row: unused (+inf knots)
+            self.origins[c, :] = 0.0
+            self.coeffs[c] = 0.0
+
+    def bank(self, sliders) -> CurveBank:
+        knots, origins, coeffs = self.knots.copy(), self.origins.copy(), self.coeffs.copy()
+        sl = np.asarray(sliders, float)
+        m = self.simple
+        if m.any():
+            sc, s, k, F = self.simple_channels, sl[m], self.rates[m], self.limits[m]
+            knots[sc, 0] = s - F / k
+            knots[sc, 1] = s + F / k
+            o = self.simple_origin
+            origins[sc, 0] = origins[sc, 1] = origins[sc, 2] = o
+            c = self.simple_coeffs
+            coeffs[sc, 0] = c
+            coeffs[sc, 0, 0] -= F
+            coeffs[sc, 1] = c
+            coeffs[sc, 1, 0] += k * (o - s)
+            coeffs[sc, 1, 1] += k
+            coeffs[sc, 2] = c
+            coeffs[sc, 2, 0] += F
+        for i in np.flatnonzero(~m):  # an elastic curve with knots (tables, stops, clearances)
+            ch = int(self.channels[i])
+            kn, o, co = _row_with_friction(self.base.knots[ch], self.base.origins[ch], self.base.coeffs[ch],
+                                           float(sl[i]), float(self.rates[i]), float(self.limits[i]))
+            knots[ch, :] = np.inf
+            knots[ch, :len(kn)] = kn
+            origins[ch, :] = 0.0
+            origins[ch, :len(o)] = o
+            coeffs[ch] = 0.0
+            coeffs[ch, :len(co)] = co
+        bank = object.__new__(CurveBank)
+        for name, val in (("knots", knots), ("origins", origins), ("coeffs", coeffs)):
+            val.setflags(write=False)
+            object.__setattr__(bank, name, val)
+        object.__setattr__(bank, "curves", self.base.curves)  # the elastic characteristics (validity checks)
+        object.__setattr__(bank, "simple", False)
+        return bank
+
+
+def _copy_with(obj, **changes):
+    """A shallow copy of a frozen dataclass instance with some fields replaced (no __init__ or
+    checks run again: the parts are the original's, already validated)."""
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    new.__dict__.update(changes)
+    return new
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,11 +238,10 @@ class FrictionState:
         state: what the solver solves (and what its result's details are computed with)."""
         fl = self.layout
         L = self.model.layout
-        b, r = fl.bank == 0, fl.bank == 1
-        bb = (_bank_with(L.bushing_curves, fl.channel[b], self.slider[b], fl.rate[b], fl.limit[b])
-              if b.any() else L.bushing_curves)
-        rb = _bank_with(L.rod_axial, fl.channel[r], self.slider[r], fl.rate[r], fl.limit[r]) if r.any() else L.rod_axial
-        return replace(self.model, layout=replace(L, bushing_curves=bb, rod_axial=rb))
+        tb, tr = fl.templates
+        bb = tb.bank(self.slider[fl.bushing_rows]) if tb is not None else L.bushing_curves
+        rb = tr.bank(self.slider[fl.rod_rows]) if tr is not None else L.rod_axial
+        return _copy_with(self.model, layout=_copy_with(L, bushing_curves=bb, rod_axial=rb))
 
     def forces(self, u) -> np.ndarray:
         """The elements' forces (N or N*mm) at deflections ``u`` from this state (return mapping)."""
@@ -224,9 +276,9 @@ def deflections(fl: FrictionLayout, x, q) -> np.ndarray:
     """The elements' deflections: bushing directions from the local deflections ``q`` (nBu, 6),
     spring rods' compressions from the state ``x``."""
     out = np.empty(len(fl))
-    qf = np.asarray(q).reshape(-1)
-    for i, (bk, c) in enumerate(zip(fl.bank, fl.channel)):
-        out[i] = qf[c] if bk == 0 else x[6 * fl.n_entities + c]
+    b, r = fl.bushing_rows, fl.rod_rows
+    out[b] = np.asarray(q).reshape(-1)[fl.channel[b]]
+    out[r] = np.asarray(x)[6 * fl.n_entities + fl.channel[r]]
     return out
 
 

@@ -284,8 +284,9 @@ def solve(model, load: LoadCase, start: SolveResult | None = None,
     # sensitivity study) is ramped away too: solve f(U, a(lam)) - (1 - lam) f(U0, a0) = 0, a
     # Newton homotopy that starts exactly at U0 and ends at the true equations.
     r0 = None
-    if (start is not None and start.converged and start.model is model and a0 is start.action
+    if (start is not None and start.converged and (start.model is model or same_base) and a0 is start.action
             and start.tol_N <= tol_N and start.tol_Nmm <= tol_Nmm):
+        # (a friction model's start: its committed state gives the same forces at its x, see .friction)
         pass  # the start's own converged state and action: in equilibrium here, no homotopy
     elif start is not None:
         r0 = _bind(model, a0, options)[0](U)

@@ -1,0 +1,69 @@
+"""Friction's cost (issue 29): a warm step of the bounce sweep with and without friction elements.
+
+The paper's double wishbone (config/double_wishbone.yaml) and its friction variant
+(config/double_wishbone_friction.yaml: seven Jenkins elements, the same model otherwise), each
+driven through the bounce sequence's path (wheel travel -60 -> +60 -> -60 mm in 5 mm steps), every
+step warm-started from the previous one as a sequence runs. Per step: the solve, plus the commit of
+the friction state the next step starts from (``result.friction``: the bushing deflections of the
+converged state, the return mapping); and the same with the step's channels computed, as every step
+of a sequence does for its record (``ratio_with_channels``). The target: a friction step costs at
+most twice a step without friction (median of the step times over the repeats).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+MODELS = ("double_wishbone.yaml", "double_wishbone_friction.yaml")
+TARGET_RATIO = 2.0
+
+
+def _path():
+    up = np.linspace(-60.0, 60.0, 25)
+    return np.concatenate([up, up[::-1][1:]])
+
+
+def _sweep(m, path, channels=False):
+    from virtual_kc import LoadCase, solve
+    prev = solve(m, LoadCase(wheel_travel_mm=0.0))
+    ts, its = [], []
+    for z in path:
+        t0 = time.perf_counter()
+        r = solve(m, LoadCase(wheel_travel_mm=float(z)), start=prev)
+        if channels:
+            r.channels  # noqa: B018 - what every step of a sequence computes for its record
+        r.friction  # noqa: B018 - the state the next step starts from (None without friction)
+        ts.append(1e3 * (time.perf_counter() - t0))
+        its.append(r.iterations)
+        assert r.converged, r.message
+        prev = r
+    return ts, its
+
+
+def friction_bench(plan) -> dict:
+    from virtual_kc import load_model
+    repeats = 2 if plan.smoke else 20
+    path = _path()
+    out = {"note": f"bounce path (wheel travel -60 -> 60 -> -60 mm, {len(path)} steps), each step warm-started "
+                   f"from the previous one, {repeats} repeats; per step the solve and the friction state's commit",
+           "models": {}}
+    for name in MODELS:
+        m = load_model(name)
+        _sweep(m, path)  # warm: caches, kernels
+        ts, its, tc = [], [], []
+        for _ in range(repeats):  # interleaved: a load change on the host hits both alike
+            t, i = _sweep(m, path)
+            ts += t
+            its += i
+            tc += _sweep(m, path, channels=True)[0]
+        out["models"][name] = {"median_step_ms": float(np.median(ts)), "p90_step_ms": float(np.percentile(ts, 90)),
+                               "median_step_with_channels_ms": float(np.median(tc)),
+                               "mean_iterations": float(np.mean(its)), "max_iterations": int(max(its))}
+    a, b = (out["models"][n]["median_step_ms"] for n in MODELS)
+    ac, bc = (out["models"][n]["median_step_with_channels_ms"] for n in MODELS)
+    out["ratio"] = b / a
+    out["ratio_with_channels"] = bc / ac
+    out["target_ratio"] = TARGET_RATIO
+    out["target_met"] = bool(b / a <= TARGET_RATIO)
+    return out
