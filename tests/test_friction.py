@@ -310,3 +310,54 @@ def test_bundled_friction_model_shows_a_loop(tmp_path):
     assert lp["energy_per_cycle_J"] > 0
     assert s["loops"]["bump_steer_deg_per_m"]["width"] != 0.0
     assert "loops.png" in (tmp_path / "run" / "report.html").read_text()
+
+
+def _summary_of(tmp_path, sequence, model):
+    import json
+    from virtual_kc.apps.run import run_sequence
+    out = run_sequence(sequence, model=model, out_dir=tmp_path / f"{sequence}_{model}", mcap=False, rerun=None,
+                       plots=False)
+    assert out.exit_code == 0
+    return json.loads((out.run_dir / "summary.json").read_text())
+
+
+def test_mirrored_axle_gives_mirrored_loops(tmp_path):
+    """The MacPherson friction axle (the right corner the left's mirror image): in bounce (both
+    pads together, a mirror-symmetric path) both wheels' loops are the same; in lateral (one Fy on
+    both wheels: outward on one, inward on the other, so the right wheel runs the left's loop the
+    other way round) the mid-loop gradients agree and the widths are opposite. The lateral loops
+    are there (the done-when of issue 29 for the MacPherson axle)."""
+    b = _summary_of(tmp_path, "bounce.yaml", "macpherson_axle_friction.yaml")["loops"]
+    keys = sorted(k.split(".", 1)[1] for k in b if k.startswith("front_left."))
+    assert "wheel_rate_N_per_mm" in keys
+    for k in keys:
+        L, R = b[f"front_left.{k}"], b[f"front_right.{k}"]
+        for f in ("mid_loop_gradient", "width", "friction_force_N", "energy_per_cycle_J"):
+            if f in L:
+                assert R[f] == pytest.approx(L[f], rel=1e-6, abs=1e-9), (k, f)
+    assert 50.0 < b["front_left.wheel_rate_N_per_mm"]["friction_force_N"] < 200.0
+    lat = _summary_of(tmp_path, "lateral.yaml", "macpherson_axle_friction.yaml")["loops"]
+    for k in ("lateral_steer_deg_per_kN", "lateral_camber_deg_per_kN", "lateral_compliance_mm_per_kN"):
+        L, R = lat[f"front_left.{k}"], lat[f"front_right.{k}"]
+        assert L["status"] == R["status"] == "ok"
+        assert R["mid_loop_gradient"] == pytest.approx(L["mid_loop_gradient"], rel=1e-6)
+        assert R["width"] == pytest.approx(-L["width"], rel=1e-6) and L["width"] != 0.0
+
+
+def test_bundled_macpherson_friction_corner(tmp_path):
+    """The single corner with friction: its strut's axial curve has bump and rebound stops (the
+    friction term merged with a curve of knots), the lateral sequence shows loops, and the
+    numpy path gives the kernel's states."""
+    m = load_model("macpherson_friction.yaml")
+    assert [s.friction.limit for s in m.spring_rods if s.friction] == [100.0]
+    s = _summary_of(tmp_path, "lateral.yaml", "macpherson_friction.yaml")
+    assert s["loops"]["lateral_camber_deg_per_kN"]["width"] != 0.0
+    from virtual_kc.solver.loads import LoadCase as LC
+    prev_c = prev_n = None
+    for fy in (0.0, 2000.0, -2000.0, 0.0):
+        load = LC.at_wheel(m, (0.0, fy, 4709.0))
+        prev_c = solve(m, load, start=prev_c)
+        prev_n = solve(m, load, start=prev_n, options=SolverOptions(compiled=False))
+        assert prev_c.converged and prev_n.converged
+        np.testing.assert_allclose(prev_n.x, prev_c.x, rtol=0, atol=1e-7)
+    assert np.any(prev_c.friction.slider != 0.0)
