@@ -361,3 +361,39 @@ def test_bundled_macpherson_friction_corner(tmp_path):
         assert prev_c.converged and prev_n.converged
         np.testing.assert_allclose(prev_n.x, prev_c.x, rtol=0, atol=1e-7)
     assert np.any(prev_c.friction.slider != 0.0)
+
+
+def test_fit_recovers_the_friction_force_of_a_synthetic_loop(tmp_path):
+    """`virtual-kc fit` with a friction factor: a synthetic bounce loop of the sled whose friction
+    limit is 1.6 times nominal (72 N), with 2 N of noise on the pad force and 0.01 mm on the
+    travels, gives back its friction force within 10 %; the fitted model file carries it."""
+    from types import SimpleNamespace
+    from virtual_kc.kc.sequence import sequence_from_text
+    from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
+    from virtual_kc.model.yamlio import Field, parse_yaml_text
+    from virtual_kc.study.evaluate import VariantBuilder
+    from virtual_kc.study.fit import load_fit, run_fit
+    from virtual_kc.study.spec import parse_factors
+    (tmp_path / "friction_sled.yaml").write_text(SLED, encoding="utf-8")
+    m = _sled()
+    params = "\n  - {friction: mount, scale: [0.3, 3.0], name: mount_friction}\n" \
+             "  - {bushing_rate: mount, directions: [z], scale: [0.5, 2.0], name: mount_z}\n"
+    factors, rp = parse_factors(Field(parse_yaml_text(params, "p.yaml"), "p.yaml", 1, "parameters"), m)
+    truth = VariantBuilder(SimpleNamespace(model=m, factors=factors, rod_parts=rp)).build([1.6, 1.2])
+    assert truth.bushing("mount").friction[0].limit == pytest.approx(72.0)
+    seq = sequence_from_text(SLED_BOUNCE.replace("REPEAT", "1"), file=str(tmp_path / "sled_bounce.yaml"))
+    t = synthetic_test(truth, seq, noise={"mm": 0.01, "deg": 0.002, "N": 2.0}, seed=3, name="bounce",
+                       channels=("dZ_mm",))
+    write_measured_csv(t, tmp_path / "bounce.csv")
+    (tmp_path / "fit.yaml").write_text(
+        "name: sled_friction_fit\nmodel: friction_sled.yaml\ntests:\n"
+        "  - {file: bounce.csv, channels: [dZ_mm, pad_force_N], noise: {mm: 0.01, N: 2}}\n"
+        "parameters:" + params, encoding="utf-8")
+    out = run_fit(load_fit(tmp_path / "fit.yaml"), out_dir=tmp_path / "out", backend="serial",
+                  progress=lambda s: None, plots=False)
+    F = F_MAX * out.values["mount_friction"]
+    assert F == pytest.approx(72.0, rel=0.10)
+    assert out.values["mount_z"] == pytest.approx(1.2, rel=0.10)
+    fitted = next((tmp_path / "out").glob("*.yaml"))
+    fm = model_from_text(fitted.read_text(encoding="utf-8"), file=str(fitted))
+    assert fm.bushing("mount").friction[0].limit == pytest.approx(F, rel=1e-9)

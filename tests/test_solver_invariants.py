@@ -4,6 +4,7 @@ import pytest
 
 from virtual_kc import LoadCase, SolverOptions, load_model, solve
 from virtual_kc.resources import bundled_names
+from virtual_kc.solver.friction import layout_of as friction_layout
 
 MODELS = bundled_names("config")
 
@@ -46,6 +47,9 @@ def test_global_equilibrium(model):
 
 def test_small_loads_are_linear(model):
     """About the static state, responses to +F, 2F and -F are proportional to the load."""
+    if friction_layout(model) is not None:
+        pytest.skip("friction elements stick one way and slip the other: not linear about a loaded state "
+                    "(tests/test_friction.py checks their branches)")
     base = solve(model, _static(model))
     ch = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg")
     def delta(fy, fx):

@@ -246,13 +246,19 @@ def _numpy_residual(model, U, action):
 
 
 def solve(model, load: LoadCase, start: SolveResult | None = None,
-          options: SolverOptions = DEFAULT_OPTIONS) -> SolveResult:
-    """Solve the suspension under ``load``. Never raises for non-convergence: see ``result.converged``."""
+          options: SolverOptions = DEFAULT_OPTIONS, friction_state=None) -> SolveResult:
+    """Solve the suspension under ``load``. Never raises for non-convergence: see ``result.converged``.
+
+    A model with friction elements starts from ``friction_state`` when given (a
+    :class:`~virtual_kc.solver.friction.FrictionState` of this model), else from ``start``'s
+    committed state when ``start`` is a result of this model, else from the fresh state."""
     t0 = time.perf_counter()
     fstate = None
     if friction.layout_of(model) is not None:
         # friction elements: solve the model of the committed state (return mapping, see .friction)
-        fstate = friction.start_state(model, start)
+        fstate = friction_state if friction_state is not None else friction.start_state(model, start)
+        if fstate.model is not model:
+            raise ValueError("friction_state: the state of another model")
         same_base = start is not None and start.friction_start is not None and start.friction_start.model is model
         model = fstate.effective
     else:

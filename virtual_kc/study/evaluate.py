@@ -25,6 +25,7 @@ from ..kc.runner import LoadPlan
 from ..kc.stream import EQUILIBRIUM_TOLERANCE
 from ..model.curves import add_curves
 from ..model.model import DIRECTIONS
+from ..solver.friction import fresh_state, layout_of
 from ..solver import solve
 from ..solver.loads import to_action
 
@@ -88,6 +89,21 @@ class VariantBuilder:
                     rods = list(m.spring_rods) if rods is None else rods
                     k = self._ridx[f.target[0]]
                     rods[k] = replace(rods[k], preload_N=rods[k].preload_N + v)
+            elif f.kind == "friction_scale":
+                if not v > 0:
+                    raise ValueError(f"factor {f.name}: friction scale {v!r} is not positive")
+                if v != 1.0:
+                    for n in f.target:
+                        if n in self._bidx:
+                            bus = list(m.bushings) if bus is None else bus
+                            k = self._bidx[n]
+                            bus[k] = replace(bus[k], friction=tuple(replace(e, limit=e.limit * v)
+                                                                    for e in bus[k].friction))
+                        else:
+                            rods = list(m.spring_rods) if rods is None else rods
+                            k = self._ridx[n]
+                            rods[k] = replace(rods[k], friction=replace(rods[k].friction,
+                                                                        limit=rods[k].friction.limit * v))
             else:  # the parser rejects unknown kinds; this is a guard for a new one
                 raise ValueError(f"factor {f.name}: unknown kind {f.kind!r}")
         bscales = []
@@ -237,6 +253,12 @@ def _solve_step(m, load, across, within):
     as a plain run does (``within``: the variant's previous converged step, or None; from the
     design state when a start from another model does not converge)."""
     n = 0
+    fs = None
+    if layout_of(m) is not None:
+        # friction: the state is this variant's own, carried along its path (its previous
+        # step's), whichever state the iteration starts from
+        fs = within.friction if within is not None and within.friction_start is not None \
+            and within.friction_start.model is m else fresh_state(m)
     if across is not None:
         # The previous variant's state under the same load, carried over to this model: the
         # loads' application points are re-resolved on this model (so the solver sees the same
@@ -244,17 +266,18 @@ def _solve_step(m, load, across, within):
         # then corrects the state for the perturbation; convergence is judged on this model's
         # own equations, to the solver's tolerances.
         across = replace(across, model=m, action=to_action(m, load))
-        res = solve(m, load, start=across)
+        res = solve(m, load, start=across, friction_state=fs)
         n += res.iterations
         if res.converged:
             return res, n
-    res = solve(m, load, start=within)
+    res = solve(m, load, start=within, friction_state=fs)
     n += res.iterations
-    if not res.converged and within is not None and within.model is not m:
-        res = solve(m, load, start=None)
+    own = None if within is None else (within.model if within.friction_start is None else within.friction_start.model)
+    if not res.converged and within is not None and own is not m:
+        res = solve(m, load, start=None, friction_state=fs)
         n += res.iterations
     if not res.converged and within is not None and across is not None:
-        res = solve(m, load, start=None)
+        res = solve(m, load, start=None, friction_state=fs)
         n += res.iterations
     return res, n
 

@@ -892,6 +892,19 @@ def fitted_model_text(problem: FitProblem, values) -> str:
             if "force_N" not in pre:
                 raise ValueError(f"spring rod {f.target[0]!r}: a preload given as a length cannot be offset in N")
             rod["preload"] = {**pre, "force_N": float(pre["force_N"]) + v}
+        elif f.kind == "friction_scale":
+            if v == 1.0:
+                continue
+            for n in f.target:
+                bus = data.get("bushings") or {}
+                entry = (bus[n] if n in bus else (data.get("spring_rods") or {}).get(n)) or {}
+                fr = entry.get("friction")
+                if not isinstance(fr, dict):
+                    raise ValueError(f"{n!r}: its friction is not written in the model file (a generated element)")
+                for el in ([fr] if "limit_N" in fr else [e for e in fr.values() if isinstance(e, dict)]):
+                    for key in ("limit_N", "limit_Nmm"):
+                        if key in el:
+                            el[key] = float(el[key]) * v
         else:
             raise ValueError(f"a fitted {f.kind} factor cannot be written into the model file")
     data["name"] = f"{data.get('name', 'model')}_fitted"

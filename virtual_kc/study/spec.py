@@ -27,7 +27,7 @@ from ..model.yamlio import Field, document_line, parse_yaml_text
 TOP_KEYS = ("name", "description", "model", "evaluate", "factors", "design", "chunk_size")
 DESIGNS = ("monte_carlo", "latin_hypercube", "sobol", "saltelli", "full_factorial", "one_at_a_time")
 FACTOR_KINDS = ("hardpoint", "hardpoints", "bushing_rate", "spring_rate", "trackrod_rate", "spring_preload",
-                "anti_roll_bar_rate")
+                "anti_roll_bar_rate", "friction")
 AXES = ("x", "y", "z")
 MAX_VARIANTS = 10_000_000
 MAX_CHUNK = 100_000
@@ -41,8 +41,9 @@ class Factor:
     ``bushing_rate`` (``target`` = bushing names; value = scale of their curves in ``directions``,
     ``part`` all | nonlinear), ``rod_rate`` (``target`` = (rod,); value = scale of its axial
     characteristic, stops excluded), ``rod_preload`` (``target`` = (rod,); value = preload
-    offset in N) or ``bar_rate`` (``target`` = (anti-roll bar,); value = scale of its torsional
-    characteristic). On an axle the targets carry the corners' suffixes (``spring_L``).
+    offset in N), ``bar_rate`` (``target`` = (anti-roll bar,); value = scale of its torsional
+    characteristic) or ``friction_scale`` (``target`` = bushing and spring rod names; value = scale
+    of their friction elements' limits, the pre-slip rates kept; docs/hysteresis.md). On an axle the targets carry the corners' suffixes (``spring_L``).
     ``levels``: explicit values for full-factorial and one-at-a-time designs.
     """
 
@@ -567,6 +568,34 @@ def _anti_roll_bar(it: Field, model, _rp):
     return [Factor(name, "bar_rate", (t,), 1.0, lo, hi, levels, line=it.line)]
 
 
+def _friction(it: Field, model, _rp):
+    """``{friction: GROUP | all | BUSHING | SPRING_ROD, scale: [lo, hi] | values: [..]}``: a scale of
+    the friction limits (force or torque) of the target's friction elements (docs/hysteresis.md)."""
+    it.check_keys(("friction", "scale", "values", "name"))
+    f = it.get("friction")
+    with_fr = [b for b in model.bushings if b.friction]
+    rods = [s for s in model.spring_rods if s.friction is not None]
+    groups = sorted({b.group for b in with_fr})
+    names = [b.name for b in with_fr] + [s.name for s in rods]
+    t = f.text("a bushing group, all, or a bushing or spring rod with friction")
+    if not names:
+        raise f.error(f"the friction of {t!r} in a model without friction elements",
+                      "a model whose bushings or spring rods have a friction field (docs/hysteresis.md)")
+    if t == "all":
+        target = tuple(names)
+    elif t in groups:
+        target = tuple(b.name for b in with_fr if b.group == t)
+    elif t in names:
+        target = (t,)
+    else:
+        raise f.error(f"the bushing, spring rod or group {t!r}, which has no friction elements",
+                      "a group (" + ", ".join(groups) + "), all, or one of " + ", ".join(names)
+                      + _hint(t, groups + names))
+    lo, hi, levels = _range(it, "scale factor", 1.0, None, "scale", "values", positive=True)
+    name = it.get("name", f"{t}.friction_scale").text("a factor name")
+    return [Factor(name, "friction_scale", target, 1.0, lo, hi, levels, line=it.line)]
+
+
 def _hint(name, names) -> str:
     from ..model.yamlio import did_you_mean
     return did_you_mean(name, names)
@@ -580,6 +609,7 @@ _FACTOR_PARSERS = {
     "trackrod_rate": _rod_factor("trackrod"),
     "spring_preload": _preload,
     "anti_roll_bar_rate": _anti_roll_bar,
+    "friction": _friction,
 }
 
 
