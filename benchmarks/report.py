@@ -200,6 +200,12 @@ def targets(results) -> list:
     else:
         why = "section not run" if not lv else ((k or {}).get("error") or "1 kHz not in this plan (smoke)")
         add("live rig 1 kHz", "nothing lost; median <= 1 ms, p99 <= 3 ms; RSS flat", None, None, note=why)
+    fr = results.get("friction", {})
+    if _ok(fr):
+        add("friction: warm step with / without friction", "<= 2x", fr["ratio"], fr["ratio"] <= fr["target_ratio"],
+            unit="x", note=f"bounce path, median step; with the step's channels {fr['ratio_with_channels']:.3g}x")
+    else:
+        add("friction: warm step with / without friction", "<= 2x", None, None, note=_why(fr))
     return out
 
 

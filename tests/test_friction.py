@@ -397,3 +397,19 @@ def test_fit_recovers_the_friction_force_of_a_synthetic_loop(tmp_path):
     fitted = next((tmp_path / "out").glob("*.yaml"))
     fm = model_from_text(fitted.read_text(encoding="utf-8"), file=str(fitted))
     assert fm.bushing("mount").friction[0].limit == pytest.approx(F, rel=1e-9)
+
+
+def test_live_rig_carries_the_friction_state():
+    """The live rig answers commands one after the other, each from the last: the sled's pad
+    at 0 mm after going to +3 mm stands on the slipped element (pad force -F, held by friction),
+    at 0 mm from rest it does not; the same command gives different answers on different paths."""
+    from virtual_kc.kc.live import LiveSolver
+    live = LiveSolver(_sled(), wheel_pad=True, compliance=False)
+    names = ["input/wheel_travel_m"]
+    first = live.step(names, [0.0])
+    up = live.step(names, [0.003])
+    back = live.step(names, [0.0])
+    assert first.ok and up.ok and back.ok
+    assert first.channels["pad_force_N"] == pytest.approx(0.0, abs=1e-6)
+    assert up.channels["pad_force_N"] == pytest.approx(K_E * up.channels["dZ_mm"] + F_MAX, rel=1e-6)
+    assert back.channels["pad_force_N"] == pytest.approx(-F_MAX, rel=1e-3)
