@@ -603,3 +603,11 @@ dw_carrier_case.yaml:
   kind: model
   field: wheel.carrier
   fragment: "did you mean 'upright'?"
+friction_negative_rate.yaml:
+  kind: model
+  field: spring_rods.spring.friction.rate_N_per_mm
+  fragment: a positive pre-slip rate in N/mm
+friction_torque_in_N.yaml:
+  kind: model
+  field: bushings.A.friction.rz.limit_N
+  fragment: an unknown field 'limit_N'
