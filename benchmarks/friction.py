@@ -27,18 +27,20 @@ def _path():
 def _sweep(m, path, channels=False):
     from virtual_kc import LoadCase, solve
     prev = solve(m, LoadCase(wheel_travel_mm=0.0))
-    ts, its = [], []
+    ts, its, cpu = [], [], []
     for z in path:
+        c0 = time.process_time()
         t0 = time.perf_counter()
         r = solve(m, LoadCase(wheel_travel_mm=float(z)), start=prev)
         if channels:
             r.channels  # noqa: B018 - what every step of a sequence computes for its record
         r.friction  # noqa: B018 - the state the next step starts from (None without friction)
         ts.append(1e3 * (time.perf_counter() - t0))
+        cpu.append(1e3 * (time.process_time() - c0))
         its.append(r.iterations)
         assert r.converged, r.message
         prev = r
-    return ts, its
+    return ts, its, cpu
 
 
 def friction_bench(plan) -> dict:
@@ -51,19 +53,27 @@ def friction_bench(plan) -> dict:
     for name in MODELS:
         m = load_model(name)
         _sweep(m, path)  # warm: caches, kernels
-        ts, its, tc = [], [], []
-        for _ in range(repeats):  # interleaved: a load change on the host hits both alike
-            t, i = _sweep(m, path)
+        ts, its, tc, cs, cc = [], [], [], [], []
+        for _ in range(repeats):
+            t, i, c = _sweep(m, path)
             ts += t
             its += i
-            tc += _sweep(m, path, channels=True)[0]
+            cs += c
+            t, _, c = _sweep(m, path, channels=True)
+            tc += t
+            cc += c
         out["models"][name] = {"median_step_ms": float(np.median(ts)), "p90_step_ms": float(np.percentile(ts, 90)),
+                               "median_step_cpu_ms": float(np.median(cs)),
                                "median_step_with_channels_ms": float(np.median(tc)),
+                               "median_step_with_channels_cpu_ms": float(np.median(cc)),
                                "mean_iterations": float(np.mean(its)), "max_iterations": int(max(its))}
-    a, b = (out["models"][n]["median_step_ms"] for n in MODELS)
-    ac, bc = (out["models"][n]["median_step_with_channels_ms"] for n in MODELS)
+    mo = out["models"]
+    a, b = (mo[n]["median_step_ms"] for n in MODELS)
     out["ratio"] = b / a
-    out["ratio_with_channels"] = bc / ac
+    out["ratio_cpu"] = mo[MODELS[1]]["median_step_cpu_ms"] / mo[MODELS[0]]["median_step_cpu_ms"]
+    out["ratio_with_channels"] = mo[MODELS[1]]["median_step_with_channels_ms"] / mo[MODELS[0]]["median_step_with_channels_ms"]
+    out["ratio_with_channels_cpu"] = (mo[MODELS[1]]["median_step_with_channels_cpu_ms"]
+                                      / mo[MODELS[0]]["median_step_with_channels_cpu_ms"])
     out["target_ratio"] = TARGET_RATIO
     out["target_met"] = bool(b / a <= TARGET_RATIO)
     return out
