@@ -62,7 +62,9 @@ def friction_bench(plan) -> dict:
             t, _, c = _sweep(m, path, channels=True)
             tc += t
             cc += c
+        best = np.min(np.array(cs).reshape(repeats, len(path)), axis=0)  # per step: its fastest repeat
         out["models"][name] = {"median_step_ms": float(np.median(ts)), "p90_step_ms": float(np.percentile(ts, 90)),
+                               "median_best_step_cpu_ms": float(np.median(best)),
                                "median_step_cpu_ms": float(np.median(cs)),
                                "median_step_with_channels_ms": float(np.median(tc)),
                                "median_step_with_channels_cpu_ms": float(np.median(cc)),
@@ -70,6 +72,7 @@ def friction_bench(plan) -> dict:
     mo = out["models"]
     a, b = (mo[n]["median_step_ms"] for n in MODELS)
     out["ratio"] = b / a
+    out["ratio_best_cpu"] = mo[MODELS[1]]["median_best_step_cpu_ms"] / mo[MODELS[0]]["median_best_step_cpu_ms"]
     out["ratio_cpu"] = mo[MODELS[1]]["median_step_cpu_ms"] / mo[MODELS[0]]["median_step_cpu_ms"]
     out["ratio_with_channels"] = mo[MODELS[1]]["median_step_with_channels_ms"] / mo[MODELS[0]]["median_step_with_channels_ms"]
     out["ratio_with_channels_cpu"] = (mo[MODELS[1]]["median_step_with_channels_cpu_ms"]

@@ -203,7 +203,8 @@ def targets(results) -> list:
     fr = results.get("friction", {})
     if _ok(fr):
         add("friction: warm step with / without friction", "<= 2x", fr["ratio"], fr["ratio"] <= fr["target_ratio"],
-            unit="x", note=f"bounce path, median step (CPU time {fr.get('ratio_cpu', float('nan')):.3g}x); "
+            unit="x", note=f"bounce path, median step (CPU time {fr.get('ratio_cpu', float('nan')):.3g}x, each step's "
+                           f"fastest repeat {fr.get('ratio_best_cpu', float('nan')):.3g}x); "
                            f"with the step's channels {fr['ratio_with_channels']:.3g}x "
                            f"(CPU {fr.get('ratio_with_channels_cpu', float('nan')):.3g}x)")
     else:

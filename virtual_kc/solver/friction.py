@@ -159,33 +159,39 @@ class _BankTemplate:
         self.origins[:, :K + 1] = base.origins
         self.coeffs[:, :K + 1] = base.coeffs
         self.simple = n_kn == 0
-        sc = self.channels[self.simple]
+        m = self.simple
+        sc = self.channels[m]
         self.simple_channels = sc
-        self.simple_origin = base.origins[sc, 0].copy()
-        self.simple_coeffs = base.coeffs[sc, 0].copy()  # (n, D+1)
-        for c in sc:  # the segments beyond the third of a simple friction row: unused (+inf knots)
-            self.origins[c, :] = 0.0
-            self.coeffs[c] = 0.0
+        self.general = np.flatnonzero(~m)
+        # a simple row's three segments: the elastic polynomial about its origin plus -F, the
+        # Jenkins line, +F; only the line's constant term and the two knots depend on the state
+        o = base.origins[sc, 0].copy()
+        c = base.coeffs[sc, 0].copy()  # (n, D+1)
+        k, F = self.rates[m], self.limits[m]
+        for j in range(3):
+            self.origins[sc, j] = o
+            self.coeffs[sc, j] = c
+        self.coeffs[sc, 0, 0] = c[:, 0] - F
+        self.coeffs[sc, 2, 0] = c[:, 0] + F
+        self.coeffs[sc, 1, 1] = c[:, 1] + k
+        self.line_c0 = c[:, 0] + k * o  # + (-k s) per state
+        self.simple_k = k
+        self.simple_half = F / k
+        self.origins[sc, 3:] = 0.0
+        self.coeffs[sc, 3:] = 0.0
+        self.origins.setflags(write=False)  # shared by every state's bank when no row has knots
 
     def bank(self, sliders) -> CurveBank:
-        knots, origins, coeffs = self.knots.copy(), self.origins.copy(), self.coeffs.copy()
+        knots, coeffs = self.knots.copy(), self.coeffs.copy()
+        origins = self.origins if not len(self.general) else self.origins.copy()
         sl = np.asarray(sliders, float)
-        m = self.simple
-        if m.any():
-            sc, s, k, F = self.simple_channels, sl[m], self.rates[m], self.limits[m]
-            knots[sc, 0] = s - F / k
-            knots[sc, 1] = s + F / k
-            o = self.simple_origin
-            origins[sc, 0] = origins[sc, 1] = origins[sc, 2] = o
-            c = self.simple_coeffs
-            coeffs[sc, 0] = c
-            coeffs[sc, 0, 0] -= F
-            coeffs[sc, 1] = c
-            coeffs[sc, 1, 0] += k * (o - s)
-            coeffs[sc, 1, 1] += k
-            coeffs[sc, 2] = c
-            coeffs[sc, 2, 0] += F
-        for i in np.flatnonzero(~m):  # an elastic curve with knots (tables, stops, clearances)
+        sc = self.simple_channels
+        if len(sc):
+            s = sl[self.simple]
+            knots[sc, 0] = s - self.simple_half
+            knots[sc, 1] = s + self.simple_half
+            coeffs[sc, 1, 0] = self.line_c0 - self.simple_k * s
+        for i in self.general:  # an elastic curve with knots (tables, stops, clearances)
             ch = int(self.channels[i])
             kn, o, co = _row_with_friction(self.base.knots[ch], self.base.origins[ch], self.base.coeffs[ch],
                                            float(sl[i]), float(self.rates[i]), float(self.limits[i]))
@@ -197,7 +203,8 @@ class _BankTemplate:
             coeffs[ch, :len(co)] = co
         bank = object.__new__(CurveBank)
         for name, val in (("knots", knots), ("origins", origins), ("coeffs", coeffs)):
-            val.setflags(write=False)
+            if val is not self.origins:
+                val.setflags(write=False)
             object.__setattr__(bank, name, val)
         object.__setattr__(bank, "curves", self.base.curves)  # the elastic characteristics (validity checks)
         object.__setattr__(bank, "simple", False)
