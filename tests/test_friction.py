@@ -2,13 +2,11 @@
 loops, energy, zero friction, the bundled friction model (docs/hysteresis.md)."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from virtual_kc.errors import ConfigError
-from virtual_kc.model.model import load_model, model_from_text
+from virtual_kc.model.loading import load_model, model_from_text
 from virtual_kc.solver import LoadCase, PointLoad, SolverOptions, solve
 from virtual_kc.solver import kernel
 
@@ -201,7 +199,7 @@ phases:
 
 def _sled_run(tmp_path, repeat=1, text=SLED):
     from virtual_kc.apps.run import run_sequence
-    from virtual_kc.kc.sequence import sequence_from_text
+    from virtual_kc.kc.sequence_file import sequence_from_text
     (tmp_path / "friction_sled.yaml").write_text(text, encoding="utf-8")
     seq = sequence_from_text(SLED_BOUNCE.replace("REPEAT", str(repeat)), file=str(tmp_path / "sled_bounce.yaml"))
     return run_sequence(seq, model=str(tmp_path / "friction_sled.yaml"), out_dir=tmp_path / f"run{repeat}",
@@ -243,7 +241,7 @@ def test_repeated_cycles_agree_through_the_runner(tmp_path):
     (the state is carried from step to step), and the first step after a from_rest phase starts
     from the fresh state."""
     from virtual_kc.kc.runner import iter_results
-    from virtual_kc.kc.sequence import sequence_from_text
+    from virtual_kc.kc.sequence_file import sequence_from_text
     m = _sled()
     (tmp_path / "friction_sled.yaml").write_text(SLED, encoding="utf-8")
     seq = sequence_from_text(SLED_BOUNCE.replace("REPEAT", "3") + """  - name: again
@@ -368,11 +366,12 @@ def test_fit_recovers_the_friction_force_of_a_synthetic_loop(tmp_path):
     limit is 1.6 times nominal (72 N), with 2 N of noise on the pad force and 0.01 mm on the
     travels, gives back its friction force within 10 %; the fitted model file carries it."""
     from types import SimpleNamespace
-    from virtual_kc.kc.sequence import sequence_from_text
+    from virtual_kc.kc.sequence_file import sequence_from_text
     from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
     from virtual_kc.model.yamlio import Field, parse_yaml_text
     from virtual_kc.study.evaluate import VariantBuilder
-    from virtual_kc.study.fit import load_fit, run_fit
+    from virtual_kc.study.fit import run_fit
+    from virtual_kc.study.fit_spec import load_fit
     from virtual_kc.study.spec import parse_factors
     (tmp_path / "friction_sled.yaml").write_text(SLED, encoding="utf-8")
     m = _sled()

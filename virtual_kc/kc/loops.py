@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 
-from .gradients import linear_fit
+from ..analysis.line_fit import linear_fit
 
 
 def loop_specs(gradient_specs, sequence) -> list:

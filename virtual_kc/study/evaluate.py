@@ -24,9 +24,9 @@ from ..kc.gradients import fit_one
 from ..kc.runner import LoadPlan
 from ..kc.stream import EQUILIBRIUM_TOLERANCE
 from ..model.curves import add_curves
-from ..model.model import DIRECTIONS
+from ..model.elements import DIRECTIONS
 from ..solver.friction import fresh_state, layout_of
-from ..solver import solve
+from ..analysis.result import solve
 from ..solver.loads import to_action
 
 _CACHE = {}  # StudySource digest -> (Study, ChunkEvaluator), one per worker process
