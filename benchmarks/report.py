@@ -216,6 +216,15 @@ def targets(results) -> list:
     else:
         why = "section not run" if not lv else ((k or {}).get("error") or "1 kHz not in this plan (smoke)")
         add("live rig 1 kHz", "nothing lost; median <= 1 ms, p99 <= 3 ms; RSS flat", None, None, note=why)
+    fr = results.get("friction", {})
+    if _ok(fr):
+        add("friction: warm step with / without friction", "<= 2x", fr["ratio"], fr["ratio"] <= fr["target_ratio"],
+            unit="x", note=f"bounce path, median step (CPU time {fr.get('ratio_cpu', float('nan')):.3g}x, each step's "
+                           f"fastest repeat {fr.get('ratio_best_cpu', float('nan')):.3g}x); "
+                           f"with the step's channels {fr['ratio_with_channels']:.3g}x "
+                           f"(CPU {fr.get('ratio_with_channels_cpu', float('nan')):.3g}x)")
+    else:
+        add("friction: warm step with / without friction", "<= 2x", None, None, note=_why(fr))
     return out
 
 

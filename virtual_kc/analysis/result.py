@@ -86,11 +86,14 @@ class SolveResult(Equilibrium):
 
 
 
-def solve(model, load, start: Equilibrium | None = None, options: SolverOptions = DEFAULT_OPTIONS) -> SolveResult:
+def solve(model, load, start: Equilibrium | None = None, options: SolverOptions = DEFAULT_OPTIONS,
+          friction_state=None) -> SolveResult:
     """Solve ``model`` under ``load`` (a :class:`~virtual_kc.solver.loads.LoadCase`) by Newton-Raphson
-    with load stepping, warm-started from ``start`` (:func:`virtual_kc.solver.newton.solve`), and
-    return the :class:`SolveResult` with its K&C channels."""
-    return solve_equilibrium(model, load, start=start, options=options, result_type=SolveResult)
+    with load stepping, warm-started from ``start`` (:func:`virtual_kc.solver.newton.solve`; a model
+    with friction elements from ``friction_state``, else ``start``'s committed state), and return the
+    :class:`SolveResult` with its K&C channels."""
+    return solve_equilibrium(model, load, start=start, options=options, result_type=SolveResult,
+                             friction_state=friction_state)
 
 
 __all__ = ["SolveResult", "solve"]

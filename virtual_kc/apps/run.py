@@ -35,6 +35,7 @@ from ..errors import VirtualKCError
 from ..report.run_report import ReportSink
 from ..analysis.validity import summary_line
 from ..kc.rows import static_load_text
+from ..kc.loops import loop_lines
 from ..kc.run_meta import run_meta
 from ..kc.runner import ON_FAILURE, iter_steps, resolve_model
 from ..kc.sequence import Sequence
@@ -460,6 +461,8 @@ def print_run_outcome(out, prefix: str = "") -> None:
             r2 = g.get("r2")
             print(f"  {key} = " + (f"{v:.4g} {g['unit']}" if v is not None else f"- ({g.get('status')})")
                   + (f" (R2 {r2:.5f}, {g['n_points']} points)" if r2 is not None else ""))
+    for line in loop_lines(out.summary):
+        print(f"  {line}")
     near = [n for n in out.notes if "near-mechanism" in n]
     for f in (out.summary.get("steps") or {}).get("failures", []):
         # a failure of the first step of a model with a near-mechanism: the likely cause, named

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .gradients import fit_one
+from .loops import LoopBuilder
 from ..analysis.validity import kinds_of_text, warnings_text
 
 FORMAT = "virtual_kc.summary/1"
@@ -408,6 +409,7 @@ class SummaryBuilder:
         self.warned = 0  # steps with validity warnings
         self.warning_kinds = {}
         self.warned_steps = []  # the first WARNINGS_LISTED of them
+        self.loops = LoopBuilder(meta["loops"]) if meta.get("loops") else None
         self._g = []
         for spec in self.specs:
             w = spec["window"]
@@ -441,6 +443,8 @@ class SummaryBuilder:
                                   if w["column"] in r}}
         if self.ackermann is not None:
             self.ackermann.add(r)
+        if self.loops is not None:
+            self.loops.add(r)
         for g in self._g:
             spec = g["spec"]
             if spec["channel"] not in r or spec["regressor"] not in r:
@@ -502,6 +506,7 @@ class SummaryBuilder:
             },
             "solver": solver,
             "gradients": self.gradients(),
+            **({"loops": self.loops.result()} if self.loops is not None else {}),
             **({"ackermann": self.ackermann.result()} if self.ackermann is not None else {}),
             "warnings": {"steps": self.warned, "by_kind": dict(self.warning_kinds),
                          "first_steps": [dict(w) for w in self.warned_steps]},

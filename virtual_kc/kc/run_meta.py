@@ -1,7 +1,9 @@
 """A run's metadata (summary.json's `meta`, the recordings' setup): the model, the sequence and its phases, the gradients it resolves, the static load, the design geometry, the axle's compliance matrix and its anti-roll bars' ideal rates."""
 from __future__ import annotations
 from ..analysis.breakdown import breakdown_meta
+from .loops import loop_specs
 from .rows import COMPLIANCE_COLS, COMPLIANCE_ROWS, clean_json, is_infinite
+from ..solver.friction import layout_of
 
 
 
@@ -49,7 +51,18 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
         "gradients": [g for r in sequence.reports for g in resolve_all(r, sequence, model)],
         "notes": list(notes),
     }
+    loops = _loops_meta(model, sequence, meta["gradients"])
+    if loops:
+        meta["loops"] = loops
     return clean_json(meta)
+
+
+def _loops_meta(model, sequence, gradient_specs) -> list:
+    """The hysteresis loops of a model with friction elements on a sequence that goes up and
+    down (:mod:`.loops`); none for a model without friction (its branches coincide)."""
+    if layout_of(model) is None:
+        return []
+    return loop_specs(gradient_specs, sequence)
 
 
 def static_load_meta(model, sequence):

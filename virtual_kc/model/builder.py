@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import replace
 import numpy as np
 from ..errors import ConfigError
+from .friction import parse_bushing_friction, parse_rod_friction
 from .inertia import MassProperties, parse_end_masses, parse_inertia
 from .curves import BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg, RIGID_TRANSLATION_N_per_mm, add_curves, linear_curve, parse_curve, stop_curve
 from .rotations import matrix_from_angles_deg
@@ -31,6 +32,7 @@ class ModelBuilder:
         self.types = {}
         self.body_specs = {}  # name -> (points, reference or None, Field or None)
         self.rod_specs = {}  # name -> (ends, length, axial, preload, role, Field or None)
+        self.rod_friction = {}  # name -> axial JenkinsFriction (virtual_kc.model.friction)
         self.entity_names = []
         self.bushings = []
         self.seen_sides = {}  # (spring rod, end hardpoint) -> bushing name
@@ -107,7 +109,7 @@ class ModelBuilder:
             if rn in (GROUND, RACK) or rn in self.body_specs or rn in self.rod_specs:
                 raise rf.error(f"the name {rn!r} again", "a spring rod name not used by a body, chassis or rack")
             rf.check_keys(("ends", "axial", "preload", "bump_stop", "rebound_stop", "role", "inertia",
-                           "end_masses_kg", "description"), ("ends", "axial"))
+                           "end_masses_kg", "friction", "description"), ("ends", "axial"))
             ends_f = rf.get("ends")
             ends = [self.point(e) for e in ends_f.list("two hardpoint names [end1, end2]", min_len=2)]
             if len(ends) != 2:
@@ -141,6 +143,10 @@ class ModelBuilder:
                     preload = float(axial(lm))
             role = rf.get("role", "link").text(choices=("spring", "trackrod", "link", "strut"))
             self.rod_specs[rn] = (ends, L, axial, preload, role, rf)
+            if rf.has("friction"):
+                fr = parse_rod_friction(rf.get("friction"))
+                if fr is not None:
+                    self.rod_friction[rn] = fr
             if rf.has("inertia") or rf.has("end_masses_kg"):
                 hp = self.hardpoints
                 mp = parse_inertia(rf.get("inertia"), hp) if rf.has("inertia") else None
@@ -166,7 +172,7 @@ class ModelBuilder:
             bu_name = str(bu_name)
             if bu_name in names:
                 raise bf.error(f"the bushing name {bu_name!r} again", "a bushing name not used by a corner")
-            bf.check_keys(("connects", "at", "orientation_deg", "stiffness", "group", "description"),
+            bf.check_keys(("connects", "at", "orientation_deg", "stiffness", "group", "friction", "description"),
                           ("connects", "at", "stiffness"))
             cf = bf.get("connects")
             items = cf.list("two names [side A, side B] of bodies, spring rods, chassis or rack", min_len=2)
@@ -197,8 +203,10 @@ class ModelBuilder:
             if not isinstance(bf.get("stiffness").value, str):
                 self.check_rotational_rates(bf.get("stiffness"), curves, f"the bushing {bu_name!r}")
             self.bushing_fields[bu_name] = bf.get("at")
+            friction = parse_bushing_friction(bf.get("friction")) if bf.has("friction") else ()
             self._add_bushing(Bushing(bu_name, sides[0], sides[1], at, frozen_array(self.hardpoints[at]), ang,
-                                      frozen_array(matrix_from_angles_deg(ang)), tuple(curves), group), bf.get("at"))
+                                      frozen_array(matrix_from_angles_deg(ang)), tuple(curves), group, friction),
+                              bf.get("at"))
             names.add(bu_name)
 
     def _add_bushing(self, b: Bushing, at_f: Field | None):
@@ -267,6 +275,8 @@ class ModelBuilder:
             self.entity_names.append(e.name)
         for r in corner.spring_rods:
             self.rod_specs[r.name] = (list(r.ends), r.length_mm, r.axial, r.preload_N, r.role, None)
+            if r.friction is not None:
+                self.rod_friction[r.name] = r.friction
         names = {b.name for b in self.bushings}
         for b in corner.bushings:
             if b.name in names:
@@ -372,7 +382,8 @@ class ModelBuilder:
                                                    "a bushing at each end of a spring rod")
                     eb.append(self.seen_sides[key])
                 entities.append(Entity(n, "spring_rod", ends[0], tuple(ends), self.inertias.get(n)))
-                spring_rods.append(SpringRod(n, tuple(ends), L, axial, preload, role, tuple(eb)))
+                spring_rods.append(SpringRod(n, tuple(ends), L, axial, preload, role, tuple(eb),
+                                             self.rod_friction.get(n)))
         check_connected(entities, self.bushings, self.root)
         wheels = tuple(self.wheels)
         ew = dict(self.element_wheel)

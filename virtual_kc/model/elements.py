@@ -47,6 +47,7 @@ class Bushing:
     orientation: np.ndarray
     curves: tuple  # six Curve objects in DIRECTIONS order
     group: str  # "chassis" when it attaches to chassis or rack, else "wheel" (or as configured)
+    friction: tuple = ()  # JenkinsFriction elements (virtual_kc.model.friction), by direction; () = none
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ class SpringRod:
     preload_N: float
     role: str  # "spring", "trackrod", "link", "strut" (informational, used for channel names)
     end_bushings: tuple  # (bushing at end 1, bushing at end 2)
+    friction: object = None  # axial JenkinsFriction (virtual_kc.model.friction) or None
 
 
 @dataclass(frozen=True)

@@ -252,7 +252,7 @@ class SuspensionModel:
                 curves = tuple(mirrored_curve(c) if d in ("y", "rx", "rz") else c
                                for c, d in zip(b.curves, DIRECTIONS))
                 bus.append(Bushing(n(b.name), el(b.side_a), el(b.side_b), n(b.at), frozen_array(b.position_mm @ M), ang,
-                                   frozen_array(M @ b.orientation @ M), curves, b.group))
+                                   frozen_array(M @ b.orientation @ M), curves, b.group, b.friction))  # Jenkins: odd
             else:
                 bus.append(replace(b, name=n(b.name), side_a=el(b.side_a), side_b=el(b.side_b), at=n(b.at)))
         rods = tuple(replace(r, name=n(r.name), ends=tuple(n(e) for e in r.ends),

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from ..kc.rows import SummaryBuilder, parse
 from . import axle_report
+from .loops_report import loop_plot
 
 
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
@@ -253,7 +254,7 @@ class _Canvas:
         return path
 
 
-def write_plots(data, meta, plot_dir, gradients=None) -> list:
+def write_plots(data, meta, plot_dir, gradients=None, loops=None) -> list:
     """Write the PNG plots of a run; returns their paths (see the module docstring).
 
     ``data``: a :class:`PlotData`, or the CSV rows (any iterable of dicts of strings).
@@ -270,6 +271,7 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
                 sb.add(r)
         if sb is not None:
             gradients = sb.gradients()
+            loops = sb.loops.result() if sb.loops is not None else None
     specs = [s for s in meta.get("gradients", []) if not s.get("terms")]  # an axle figure: in the tables
     if gradients is None:
         gradients = {}
@@ -323,6 +325,10 @@ def write_plots(data, meta, plot_dir, gradients=None) -> list:
             out.append(p)
     out += [p for p in (axle_report.wheel_rate_curve(cv, data, meta, plot_dir),
                         axle_report.breakdown_plot(cv, meta, plot_dir)) if p is not None]
+    if meta.get("loops"):
+        p = loop_plot(cv, data, meta, loops, plot_dir)
+        if p is not None:
+            out.append(p)
     return out
 
 

@@ -34,6 +34,7 @@ from ..sinks.side_process import SideProcessError
 from ..kc.rows import SummaryBuilder, iter_csv, row_of, write_summary, write_text_parts
 from . import axle_report
 from .drawing import draw_geometry_png, geometry_scene, magnification, render_geometry_png
+from .loops_report import loops_table
 from .plots import DPI, PlotData, figure_classes, grid_of, write_plots
 
 
@@ -207,6 +208,7 @@ def _report_parts(*, model, sequence_text, summary, plots, geometry_png, notes, 
         if warn["steps"] > len(warn.get("first_steps") or []):
             yield "<p>(the first steps only; every step's warnings are in the warnings column of results.csv)</p>"
     yield "<h2>Gradients</h2>" + _gradient_table(s)
+    yield loops_table(s)
     yield _axle_tables(s)
     yield axle_report.breakdown_tables(s)
     if plots:
@@ -396,14 +398,16 @@ class ReportSink:
         plots_call = geo_call = None
         if self.renderers:  # both start now, on the other core(s); collected below
             plots_call = _submit(self.renderers[0], "virtual_kc.report.run_report:write_plots", self._data,
-                                 self.meta, self.run_dir / "plots", gradients=gradients)
+                                 self.meta, self.run_dir / "plots", gradients=gradients,
+                                 loops=self.summary.get("loops"))
             if scene is not None:
                 geo_call = _submit(self.renderers[-1], "virtual_kc.report.run_report:render_geometry_png",
                                    scene, title)
         plot_paths = []
         try:
             plot_paths = _result_or_here(plots_call, write_plots, self._data, self.meta,
-                                         self.run_dir / "plots", gradients=gradients)
+                                         self.run_dir / "plots", gradients=gradients,
+                                         loops=self.summary.get("loops"))
         except Exception as e:  # noqa: BLE001 - a plot must never lose the run's results
             self.notes.append(f"plots failed: {type(e).__name__}: {e}")
         self._data = None

@@ -22,6 +22,7 @@ import numpy as np
 
 from .loads import LoadCase, to_action
 from . import kernel
+from . import friction
 from ..model.equations import Action, evaluate, jacobian
 from .result import Equilibrium
 
@@ -245,13 +246,28 @@ def _numpy_residual(model, U, action):
 
 
 def solve(model, load: LoadCase, start: Equilibrium | None = None,
-          options: SolverOptions = DEFAULT_OPTIONS, result_type: type = Equilibrium) -> Equilibrium:
+          options: SolverOptions = DEFAULT_OPTIONS, result_type: type = Equilibrium,
+          friction_state=None) -> Equilibrium:
     """Solve the suspension under ``load``. Never raises for non-convergence: see ``result.converged``.
 
     Returns a ``result_type``: the solver's :class:`~.result.Equilibrium`, or a subclass of it
     (:class:`virtual_kc.analysis.result.SolveResult`, what :func:`virtual_kc.solve` returns, adds
-    the geometry metrics to its channels)."""
+    the geometry metrics to its channels).
+
+    A model with friction elements starts from ``friction_state`` when given (a
+    :class:`~virtual_kc.solver.friction.FrictionState` of this model), else from ``start``'s
+    committed state when ``start`` is a result of this model, else from the fresh state."""
     t0 = time.perf_counter()
+    fstate = None
+    if friction.layout_of(model) is not None:
+        # friction elements: solve the model of the committed state (return mapping, see .friction)
+        fstate = friction_state if friction_state is not None else friction.start_state(model, start)
+        if fstate.model is not model:
+            raise ValueError("friction_state: the state of another model")
+        same_base = start is not None and start.friction_start is not None and start.friction_start.model is model
+        model = fstate.effective
+    else:
+        same_base = False
     target = to_action(model, load)
     tol_N, tol_Nmm = _tolerances(model, options)
     mmask = _moment_mask(model)
@@ -273,14 +289,15 @@ def solve(model, load: LoadCase, start: Equilibrium | None = None,
     f = None
     tangent = None
     if (start is not None and options.reuse_tangent and isinstance(start.tangent, _Tangent)
-            and start.model is model):
+            and (start.model is model or same_base)):
         tangent = start.tangent
     # A start that is not in equilibrium here (another model, e.g. a changed stiffness in a
     # sensitivity study) is ramped away too: solve f(U, a(lam)) - (1 - lam) f(U0, a0) = 0, a
     # Newton homotopy that starts exactly at U0 and ends at the true equations.
     r0 = None
-    if (start is not None and start.converged and start.model is model and a0 is start.action
+    if (start is not None and start.converged and (start.model is model or same_base) and a0 is start.action
             and start.tol_N <= tol_N and start.tol_Nmm <= tol_Nmm):
+        # (a friction model's start: its committed state gives the same forces at its x, see .friction)
         pass  # the start's own converged state and action: in equilibrium here, no homotopy
     elif start is not None:
         r0 = _bind(model, a0, options)[0](U)
@@ -324,7 +341,7 @@ def solve(model, load: LoadCase, start: Equilibrium | None = None,
     return result_type(model=model, load=load, action=final_action, x=U, converged=ok, message=msg,
                        iterations=iterations, substeps=substeps, residual_N=float(fN), residual_Nmm=float(fM),
                        residual_vector=f, tol_N=tol_N, tol_Nmm=tol_Nmm, load_fraction=lam if not ok else 1.0,
-                       solve_ms=1e3 * (time.perf_counter() - t0), tangent=tangent)
+                       solve_ms=1e3 * (time.perf_counter() - t0), tangent=tangent, friction_start=fstate)
 
 
 def _engage_at_current(model, target: Action, start: Equilibrium) -> Action:
