@@ -48,6 +48,8 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a test sequence offline and write a run folder")
     what = r.add_mutually_exclusive_group(required=True)
     what.add_argument("--sequence", "-s", help="test sequence: a path or a bundled name (e.g. lateral)")
+    what.add_argument("--commands", metavar="RUN_FOLDER",
+                      help="rebuild the full answer of every command of a live session (rig --live) offline")
     what.add_argument("--measured", metavar="FILE",
                       help="re-run a measured test (CSV, Parquet, .mat) along its own input path (docs/correlation.md)")
     r.add_argument("--map", metavar="MAP.yaml", help="with --measured: the channel map of a vendor's file")
@@ -228,11 +230,26 @@ def _failed(e: Exception, debug: bool) -> int:
 
 
 def _run(args) -> int:
+    if args.commands is not None:  # a live session's commands (virtual_kc.apps.commands_run)
+        return _run_commands(args)
     # first: the side process imports rerun and matplotlib while this one imports the solver
     from .sinks.side_process import side_processes_for
 
     with side_processes_for(rerun_file=not args.no_rerun, plots=not args.no_plots) as sides:
         return _run_with(args, sides)
+
+
+def _run_commands(args) -> int:
+    from .apps.commands_run import run_commands
+
+    out, rc = _guarded(args, lambda: run_commands(args.commands, out_dir=args.out, force=args.force),
+                       "the files written so far are closed")
+    if out is None:
+        return rc
+    print(f"{PROG} run --commands: {out['commands']} commands: {out['answered']} answered, "
+          f"{out['not_converged']} not converged, {out['rejected']} rejected; plant answers compared with the "
+          f"recording: {out['plant_compared']}, differing: {out['plant_differ']}; run folder {out['out']}")
+    return 0 if out["plant_differ"] == 0 else EXIT_FAILED
 
 
 def _guarded(args, call, kept: str, bad_input=()):

@@ -247,15 +247,22 @@ class LiveSolver:
             wheels = res.wheel_states
             if all(np.isfinite(w.centre_mm).all() and np.isfinite(w.rotation).all() for w in wheels.values()):
                 on_equilibrium(index, res)
-        rec = step_record(index, label or f"command/{index}", LIVE_PHASE,
-                          {n: float(inputs[n]) for n in self.inputs}, res,
-                          compliance=None if defer_compliance else compliance_of(self._comp, res),
-                          extra={"direction": "step", "load_at": LOAD_AT})
+        rec = self.record(index, inputs, res, label, compliance=not defer_compliance)
         self.index += 1
         self._pending = (rec, res) if defer_compliance else None
         if rec.ok:
             self.last = res
         return rec
+
+    def record(self, index: int, inputs: Mapping[str, float], res, label: str | None = None, *,
+               compliance: bool = True) -> StepRecord:
+        """The StepRecord of the solved command ``inputs`` (``res``: its SolveResult) as answer
+        ``index``: what :meth:`solve` returns (the plant profile, :mod:`virtual_kc.kc.plant`,
+        makes the full answer of its own solves with it)."""
+        return step_record(index, label or f"command/{index}", LIVE_PHASE,
+                           {n: float(inputs[n]) for n in self.inputs}, res,
+                           compliance=compliance_of(self._comp, res) if compliance else None,
+                           extra={"direction": "step", "load_at": LOAD_AT})
 
     def with_compliance(self, rec: StepRecord) -> StepRecord:
         """``rec`` (the last :meth:`solve` with ``defer_compliance``) with its compliance: the

@@ -39,6 +39,10 @@ def _quat_from_matrix(matrix: Any) -> tuple[float, float, float, float]:
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
+#: The public name of :func:`_quat_from_matrix` (the plant message's wheel quaternions).
+quat_from_matrix = _quat_from_matrix
+
+
 def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
     """``p * q`` (apply q first, then p), as ``Rotation.__mul__``."""
     px, py, pz, pw = p

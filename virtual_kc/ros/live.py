@@ -50,7 +50,8 @@ class LiveRig:
     at all, before ``close()`` goes on."""
 
     def __init__(self, node, *, model, run_dir: Path, wheel_pad: bool = False,
-                 geometry_rate_hz: float = DEFAULT_GEOMETRY_RATE_HZ, mcap: bool = True):
+                 geometry_rate_hz: float = DEFAULT_GEOMETRY_RATE_HZ, mcap: bool = True,
+                 metadata: dict | None = None):
         from rclpy.serialization import deserialize_message  # noqa: F401 - fail early without ROS
         from sensor_msgs.msg import JointState
 
@@ -88,7 +89,8 @@ class LiveRig:
         if mcap:
             kw = dict(setup=setup, qos=qos, n_steps=0, flush_every=1 << 62, flush_interval_s=MCAP_FLUSH_S,
                       extra_metadata={"live": "true", "n_steps": "",
-                                      "stamp": "the header.stamp of the command answered"})
+                                      "stamp": "the header.stamp of the command answered",
+                                      **(metadata or {})})
             self.recorder = _start_recorder()
             if self.recorder is not None:
                 # the answers' bytes, serialized here for the topics, are written and compressed
@@ -106,6 +108,11 @@ class LiveRig:
         # how long each command took in handle() (solve, publish, record), the last 10,000
         self.handle_ms = collections.deque(maxlen=10_000)
         self.subscription = None
+
+    @staticmethod
+    def options_of(s: dict) -> dict:
+        """The keyword arguments of this profile's rig from the rig's settings (none here)."""
+        return {}
 
     # -- lifecycle ------------------------------------------------------------------------------
     def warm_up(self) -> None:
@@ -285,7 +292,7 @@ def _start_recorder():
         return None
 
 
-def run_live(node, s: dict) -> int:
+def run_live(node, s: dict, rig_class=LiveRig) -> int:
     """Serve commands until SIGINT/SIGTERM (KeyboardInterrupt / RunTerminated propagate to the
     rig's ``main``, which exits 130 / 143 once everything here is closed)."""
     from virtual_kc.apps.run import _copy_text, _prepare_dir, default_run_dir, write_model_files
@@ -296,9 +303,9 @@ def run_live(node, s: dict) -> int:
     model = load_model(s["model"] or DEFAULT_MODEL)
     run_dir = Path(s["out"]) if s["out"] else default_run_dir("live")
     _prepare_dir(run_dir, s["force"])
-    rig = LiveRig(node, model=model, run_dir=run_dir, wheel_pad=s.get("wheel_pad", False),
-                  geometry_rate_hz=s.get("geometry_rate", DEFAULT_GEOMETRY_RATE_HZ),
-                  mcap=not s["no_mcap"])
+    rig = rig_class(node, model=model, run_dir=run_dir, wheel_pad=s.get("wheel_pad", False),
+                    geometry_rate_hz=s.get("geometry_rate", DEFAULT_GEOMETRY_RATE_HZ),
+                    mcap=not s["no_mcap"], **rig_class.options_of(s))
     write_model_files(run_dir, model)
     _copy_text(run_dir / "sequence.yaml", rig.solver.sequence.text, "the live session's inputs")
     rig.warm_up()

@@ -75,6 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     live.add_argument("--geometry-rate", type=float, metavar="HZ",
                       help="live: publish the geometry markers at most HZ times per second of "
                            "command stamps (default 20; 0: with every answer)")
+    live.add_argument("--profile", choices=("full", "plant"), default=None,
+                      help="live: full (default): every command gets the whole answer; plant: one "
+                           "compact message on plant per command, the whole answer every --full-every")
+    live.add_argument("--full-every", type=int, metavar="N",
+                      help="live, plant profile: the whole answer of every N-th command (default 10)")
     return p
 
 
@@ -89,7 +94,7 @@ PARAMETERS = {
     "no_rerun": (False, bool), "rerun": ("file", str), "exaggerate": (20.0, float),
     "on_failure": ("stop", str), "force": (False, bool), "debug": (False, bool),
     "live": (False, bool), "wheel_pad": (False, bool), "geometry_rate": (20.0, float),
-    "set": ("", str),
+    "set": ("", str), "profile": ("full", str), "full_every": (10, int),
 }
 
 
@@ -130,6 +135,7 @@ def settings(args: argparse.Namespace, node=None) -> dict:
         "on_failure": args.on_failure, "force": args.force, "debug": args.debug,
         "live": args.live, "wheel_pad": args.wheel_pad, "geometry_rate": args.geometry_rate,
         "set": " ".join(args.set) if args.set else None,
+        "profile": args.profile, "full_every": args.full_every,
     }
     out = {}
     for name, (default, kind) in PARAMETERS.items():
@@ -146,6 +152,12 @@ def settings(args: argparse.Namespace, node=None) -> dict:
         raise BadInput("--live takes its loads from the command topic: give --live or --sequence, not both")
     if not out["sequence"] and not out["live"]:
         raise BadInput("no test sequence: give --sequence NAME (or -p sequence:=NAME), or --live")
+    if out["profile"] not in ("full", "plant"):
+        raise BadInput(f"--profile must be full or plant, got {out['profile']!r}")
+    if out["profile"] != "full" and not out["live"]:
+        raise BadInput("--profile plant is a profile of the live rig: give --live too")
+    if out["full_every"] < 1:
+        raise BadInput(f"--full-every must be >= 1, got {out['full_every']}")
     if not out["geometry_rate"] >= 0:
         raise BadInput(f"--geometry-rate must be >= 0 Hz, got {out['geometry_rate']:g}")
     if out["rate"] is not None and out["rate"] < 0:
@@ -292,6 +304,10 @@ def _main(args, argv, sides=()) -> int:
 
                     for side in sides:  # a sequence's Rerun and report helper: not needed
                         side.discard()
+                    if s["profile"] == "plant":  # virtual_kc.ros.plant: one compact answer a command
+                        from virtual_kc.ros.plant import PlantRig
+
+                        return run_live(node, s, rig_class=PlantRig)
                     return run_live(node, s)
                 return run_rig(node, s, joined=joined, grace_s=discovery.grace_s, sides=sides)
             finally:
