@@ -15,9 +15,17 @@ when it falls on a full answer, the usual ERROR ``virtual_kc/step`` status).
 """
 from __future__ import annotations
 
+import os
+import queue
+import sys
+import threading
+
 from virtual_kc.ros.live import DEFAULT_GEOMETRY_RATE_HZ, LiveRig
 
 DEFAULT_FULL_EVERY = 10
+#: sys.setswitchinterval of a threaded plant rig: how long the full answers' thread may keep the
+#: interpreter from a command that arrived
+SWITCH_INTERVAL_S = 0.0002
 
 
 class PlantRig(LiveRig):
@@ -26,7 +34,7 @@ class PlantRig(LiveRig):
 
     def __init__(self, node, *, model, run_dir, wheel_pad: bool = False,
                  geometry_rate_hz: float = DEFAULT_GEOMETRY_RATE_HZ, mcap: bool = True,
-                 full_every: int = DEFAULT_FULL_EVERY):
+                 full_every: int = DEFAULT_FULL_EVERY, threaded: bool = True):
         from virtual_kc.kc.plant import PlantSolver
         from virtual_kc.sinks.plant import PlantPacker
 
@@ -40,10 +48,19 @@ class PlantRig(LiveRig):
         self.packer = PlantPacker(self.plant.names)
         self.plant_publisher = None
         self.full_answers = 0
+        # the full answers are made and written by a thread of their own (``threaded``), so that
+        # a command arriving meanwhile is answered at once; the MCAP sink is shared: one lock
+        self.threaded = bool(threaded)
+        self._mcap_lock = threading.Lock()
+        self._full = queue.SimpleQueue()
+        self._worker = None
+        self._closing = False
 
     @staticmethod
     def options_of(s: dict) -> dict:
-        return {"full_every": s.get("full_every", DEFAULT_FULL_EVERY)}
+        # VIRTUAL_KC_PLANT_THREAD=0: the full answers on the command thread (for measuring)
+        return {"full_every": s.get("full_every", DEFAULT_FULL_EVERY),
+                "threaded": os.environ.get("VIRTUAL_KC_PLANT_THREAD", "1") != "0"}
 
     def open(self) -> None:
         from virtual_kc.sinks.plant import PLANT_MSGTYPE, PLANT_TOPIC
@@ -54,9 +71,21 @@ class PlantRig(LiveRig):
         self.context.topic_names[PLANT_TOPIC] = self.node.resolve_topic_name(PLANT_TOPIC)
         self.plant_publisher = self.node.create_publisher(get_message(PLANT_MSGTYPE), PLANT_TOPIC,
                                                           self.ros.qos.to_rclpy())
+        if self.threaded:
+            self._worker = threading.Thread(target=self._full_worker, name="plant-full", daemon=True)
+            self._worker.start()
+            # a command waiting for the interpreter gets it within this, not the default 5 ms
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
         super().open()
 
     def close(self) -> None:
+        """Take no more commands, write every full answer still queued, close every output."""
+        with self._lock:  # no command in flight after this
+            self._closing = True
+        if self._worker is not None:
+            self._full.put(None)
+            self._worker.join()
+            self._worker = None
         super().close()
         if self.plant_publisher is not None:
             try:
@@ -75,7 +104,7 @@ class PlantRig(LiveRig):
         from virtual_kc.sinks.cdr import decode_joint_state
 
         with self._lock:
-            if not self._open:
+            if not self._open or self._closing:
                 return
             self.received += 1
             count = self.received
@@ -106,21 +135,45 @@ class PlantRig(LiveRig):
                 self._reject(stamp, data, f"command: the solver raised {type(e).__name__}: {e}", count)
                 return
             self._publish_plant(stamp)  # the answer a simulator waits for
-            self._record_command(stamp, data)
             if self.mcap is not None:
-                self.mcap.write_serialized(self._plant_topic, self._plant_type, self._last_cdr, stamp, self.ros.qos)
+                with self._mcap_lock:
+                    self._record_command(stamp, data)
+                    self.mcap.write_serialized(self._plant_topic, self._plant_type, self._last_cdr, stamp,
+                                               self.ros.qos)
             if status == SOLVED:
                 self.answered += 1
             else:
                 self.failed += 1
             if index % self.full_every == 0:  # the full answer, from this very solve
-                self.clock.set(index, stamp)
-                step = plant.record(index, inputs, res)
-                self.ros.write(step)
-                if self.mcap is not None:
-                    self.mcap.write(step)
-                self.csv.write(step)
-                self.full_answers += 1
+                if self._worker is not None:
+                    self._full.put((index, stamp, inputs, res))
+                else:
+                    self._write_full(index, stamp, inputs, res)
+
+    def _write_full(self, index: int, stamp: int, inputs, res) -> None:
+        """The full answer of answer ``index`` (its own solve ``res``): every per-step topic, the
+        recording and the CSV row, as the full profile gives it."""
+        self.clock.set(index, stamp)
+        step = self.plant.record(index, inputs, res)
+        self.ros.write(step)
+        if self.mcap is not None:
+            with self._mcap_lock:
+                self.mcap.write(step)
+        self.csv.write(step)
+        self.full_answers += 1
+
+    def _full_worker(self) -> None:
+        while True:
+            item = self._full.get()
+            if item is None:
+                return
+            try:
+                self._write_full(*item)
+            except Exception as e:  # noqa: BLE001 - log it, keep serving (as LiveRig.handle)
+                import traceback
+
+                self.node.get_logger().error(f"plant: the full answer {item[0]} failed: {type(e).__name__}: "
+                                             f"{e}\n{traceback.format_exc()}")
 
     _plant_topic = "plant"
     _plant_type = "sensor_msgs/msg/JointState"
@@ -138,9 +191,10 @@ class PlantRig(LiveRig):
         self.plant.reject()
         t = time.time_ns() if stamp is None else stamp
         self._publish_plant(t)
-        if self.mcap is not None:
-            self.mcap.write_serialized(self._plant_topic, self._plant_type, self._last_cdr, t, self.ros.qos)
-        super()._reject(stamp, data, message, count)
+        with self._mcap_lock:
+            if self.mcap is not None:
+                self.mcap.write_serialized(self._plant_topic, self._plant_type, self._last_cdr, t, self.ros.qos)
+            super()._reject(t, data, message, count)
 
 
 def _duration(seconds: float):
