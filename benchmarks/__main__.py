@@ -105,7 +105,7 @@ def main(argv=None) -> int:
                                                   "the temporary directory)")
     ap.add_argument("--only", nargs="+", metavar="SECTION",
                     choices=("limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-                             "first_run", "discovery", "long_run", "modes", "study", "fit", "live"),
+                             "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "plant"),
                     help="run only these sections; the other sections of an existing JSON results file of the "
                          "same mode are kept")
     ap.add_argument("--print", dest="print_file", metavar="FILE", help="print the table of an existing results file")
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
     solve(m0, LoadCase.at_wheel(m0, (0.0, 0.0, 4709.0)))
     cold_ms = 1e3 * (time.perf_counter() - t0)
 
-    from . import axle, cases, discovery, e2e, first_run, live, long_run, machine, modes
+    from . import axle, cases, discovery, e2e, first_run, live, long_run, machine, modes, plant
     plan = cases.Plan.smoke_plan() if a.smoke else cases.Plan.full()
     results = {"schema": 1, "mode": "smoke" if a.smoke else "full", "machine": machine.machine_info(),
                "solver": machine.solver_info(), "cold_first_solve_ms": cold_ms}
@@ -137,7 +137,7 @@ def main(argv=None) -> int:
              ("axle", axle.axle),
              ("e2e", e2e.e2e), ("first_run", first_run.first_run), ("discovery", discovery.discovery),
              ("long_run", long_run.long_run), ("modes", modes.modes_bench), ("study", _study_section),
-             ("fit", _fit_section), ("live", live.live)]
+             ("fit", _fit_section), ("live", live.live), ("plant", plant.plant)]
     failed = []
     probes = {}  # the host's speed before each section (machine.speed_probe)
     for name, fn in steps:

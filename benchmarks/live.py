@@ -61,16 +61,18 @@ def _rss_mb(pid: int) -> float | None:
     return None
 
 
-def _one_rate(rate: float, count: int, tmp: Path, env: dict, floor: str | None = None) -> dict:
+def _one_rate(rate: float, count: int, tmp: Path, env: dict, floor: str | None = None,
+              rig_args=(), client: Path = CLIENT) -> dict:
     """One stream of ``count`` commands at ``rate`` to ``rig --live`` (or, with ``floor``, to the
-    reduced rig of benchmarks/live_floor.py at that level)."""
+    reduced rig of benchmarks/live_floor.py at that level); ``rig_args``: more options of the rig
+    (``--profile plant``), ``client``: the bench client (benchmarks/plant.py: plant_client.py)."""
     run_dir = tmp / f"live_{int(rate)}"
     # where a rung's time goes (s): the rig's start to "ready", the client process (start, send,
     # wait for the last answers, exit), the rig's exit after SIGINT (killed after 60 s)
     phases: dict = {}
     t_spawn = time.monotonic()
     argv = (["-m", "benchmarks.live_floor", "--level", floor] if floor else
-            ["-m", "virtual_kc.ros.rig", "--live", "--out", str(run_dir), "--force"])
+            ["-m", "virtual_kc.ros.rig", "--live", "--out", str(run_dir), "--force", *rig_args])
     rig = subprocess.Popen([sys.executable, *argv], env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, cwd=REPO)
     samples: list = []
@@ -92,7 +94,7 @@ def _one_rate(rate: float, count: int, tmp: Path, env: dict, floor: str | None =
         sampler.start()
         load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
         t0 = time.monotonic()
-        c = subprocess.run([sys.executable, str(CLIENT), "--rate", str(rate), "--count", str(count),
+        c = subprocess.run([sys.executable, str(client), "--rate", str(rate), "--count", str(count),
                             "--timeout", "30"], env=env, capture_output=True, text=True,
                            timeout=count / rate + 120, cwd=REPO)
         t1 = time.monotonic()
@@ -224,4 +226,8 @@ def text_lines(res) -> list:
     return L
 
 
-__all__ = ["live", "text_lines", "P99_LIMIT_MS", "LADDER_HZ", "FLOOR_LEVELS"]
+#: One stream to a live rig (benchmarks/plant.py measures the profiles with it).
+one_rate = _one_rate
+bench_env = _env
+
+__all__ = ["live", "text_lines", "one_rate", "bench_env", "P99_LIMIT_MS", "LADDER_HZ", "FLOOR_LEVELS"]

@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-            "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "agreement", "targets")
+            "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "plant", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -200,6 +200,10 @@ def targets(results) -> list:
     else:
         why = "section not run" if not lv else ((k or {}).get("error") or "1 kHz not in this plan (smoke)")
         add("live rig 1 kHz", "nothing lost; median <= 1 ms, p99 <= 3 ms; RSS flat", None, None, note=why)
+    pl = results.get("plant")
+    if isinstance(pl, dict) and _ok(pl):
+        from .plant import targets as plant_targets
+        plant_targets(pl, add)
     return out
 
 
@@ -373,6 +377,10 @@ def text(results) -> str:
     if _ok(lv):
         from .live import text_lines as live_lines
         L += live_lines(lv) + [""]
+    pl = results.get("plant", {})
+    if _ok(pl):
+        from .plant import text_lines as plant_lines
+        L += plant_lines(pl) + [""]
     ag = results.get("agreement", {})
     L.append(f"Agreement with the paper's algorithm: {ag.get('compared')} comparisons, max |dx| "
              f"{_f(ag.get('max_abs_dx'), '.1e')} (tolerance {_f(ag.get('tolerance'), '.0e')}): "

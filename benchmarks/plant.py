@@ -1,0 +1,129 @@
+"""The live rig's profiles at simulator rates (issue #31): ``rig --live --profile plant`` and
+``rig --live`` (the full profile), rig and bench client on this host.
+
+The plant profile answers every command with one compact message on ``plant`` (and the full answer
+every ``--full-every`` = 10th command); its client is ``examples/plant_client.py``, which measures
+the time from publishing a command to receiving its plant answer. The full profile is measured as
+benchmarks/live.py measures it (``examples/live_client.py``, latency to ``wheel/pose``).
+
+Plan (full): the plant profile at 1 kHz for :data:`N_MAIN` commands (the targets: none lost, none
+twice, in order; median <= 1 ms, p99 <= 3 ms; the rig's RSS flat), then a ladder of rates per
+profile (:data:`PLANT_LADDER_HZ`, :data:`FULL_LADDER_HZ`, :data:`N_LADDER` commands each) for the
+highest rate with p99 <= :data:`P99_LIMIT_MS` and nothing lost; a rung that falls behind (lost, or
+a median over 100 ms) ends its ladder. The load average at the start of each stream is recorded
+with it: the host is shared, and the figures move with what else runs.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .live import CLIENT as FULL_CLIENT
+from .live import RSS_FLAT_MB, bench_env, one_rate
+
+REPO = Path(__file__).resolve().parent.parent
+PLANT_CLIENT = REPO / "examples" / "plant_client.py"
+P99_LIMIT_MS = 3.0
+N_MAIN = 10_000
+N_LADDER = 2000
+PLANT_LADDER_HZ = (500, 700, 1000, 1300, 1600, 2000)
+FULL_LADDER_HZ = (100, 200, 300, 400, 500)
+BEHIND_MEDIAN_MS = 100.0
+PLANT_ARGS = ("--profile", "plant")
+
+
+def _ok(r: dict) -> bool:
+    lat = r.get("latency_ms") or {}
+    return (not r.get("error") and r.get("lost") == 0 and r.get("answered_twice") == 0
+            and r.get("out_of_order") == 0 and (lat.get("p99") or 1e9) <= P99_LIMIT_MS)
+
+
+def _behind(r: dict) -> bool:
+    lat = r.get("latency_ms") or {}
+    return bool(r.get("error")) or (r.get("lost") or 0) > 0 or (lat.get("median") or 0.0) > BEHIND_MEDIAN_MS
+
+
+def _ladder(rates, tmp, env, rig_args, client) -> tuple:
+    out, best = {}, None
+    for rate in rates:
+        r = one_rate(float(rate), N_LADDER, tmp, env, rig_args=rig_args, client=client)
+        out[str(rate)] = r
+        if _ok(r):
+            best = rate
+        elif _behind(r):
+            break
+    return out, best
+
+
+def plant(plan) -> dict:
+    smoke = plan.smoke
+    tmp = Path(tempfile.mkdtemp(prefix="vkc_bench_plant_"))
+    env = bench_env()
+    out = {"p99_limit_ms": P99_LIMIT_MS, "rss_flat_mb": RSS_FLAT_MB, "cpus": os.cpu_count()}
+    try:
+        if smoke:
+            out["main"] = one_rate(100.0, 200, tmp, env, rig_args=PLANT_ARGS, client=PLANT_CLIENT)
+            return out
+        out["main"] = one_rate(1000.0, N_MAIN, tmp, env, rig_args=PLANT_ARGS, client=PLANT_CLIENT)
+        out["plant_ladder"], out["plant_highest_hz"] = _ladder(PLANT_LADDER_HZ, tmp, env, PLANT_ARGS, PLANT_CLIENT)
+        out["full_ladder"], out["full_highest_hz"] = _ladder(FULL_LADDER_HZ, tmp, env, (), FULL_CLIENT)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out
+
+
+def _stream(r: dict) -> str:
+    if r.get("error"):
+        return f"FAILED ({r['error']})"
+    lat = r["latency_ms"]
+    rss = ""
+    if r.get("rss_growth_mb") is not None:
+        flat = "flat" if abs(r["rss_growth_mb"]) <= RSS_FLAT_MB else "GROWS"
+        rss = (f"; rig RSS {r['rss_start_mb']:.0f} -> {r['rss_end_mb']:.0f} MB, "
+               f"{r['rss_growth_mb']:+.1f} MB once the histories are full ({flat})")
+    full = f", {r['full_answers']} full answers" if "full_answers" in r else ""
+    return (f"{r['sent']} commands{full}: latency median {lat['median']:.2f} ms, p90 {lat['p90']:.2f}, "
+            f"p99 {lat['p99']:.2f}, max {lat['max']:.1f}; lost {r['lost']}, twice {r['answered_twice']}, "
+            f"out of order {r['out_of_order']}{rss}; load average {r.get('load_average') or float('nan'):.1f}")
+
+
+def text_lines(res) -> list:
+    L = []
+    m = res.get("main")
+    if m:
+        L.append(f"plant profile {m.get('rate_hz', 0):g} Hz, " + _stream(m))
+    for key, name in (("plant_ladder", "plant profile"), ("full_ladder", "full profile")):
+        ladder = res.get(key) or {}
+        if not ladder:
+            continue
+        L.append(f"{name} ladder ({N_LADDER:,} commands each): " + ", ".join(
+            f"{rate} Hz median {(r.get('latency_ms') or {}).get('median', float('nan')):.2f} / p99 "
+            f"{(r.get('latency_ms') or {}).get('p99', float('nan')):.2f} ms, lost {r.get('lost')}"
+            + ("" if _ok(r) else " (over)") for rate, r in ladder.items()))
+        best = res.get(key.split("_")[0] + "_highest_hz")
+        L.append(f"{name}: highest rate with p99 <= {res['p99_limit_ms']:g} ms and nothing lost: "
+                 f"{best if best else 'none of the ladder'} Hz")
+    return L
+
+
+def targets(res, add) -> None:
+    """Issue #31's 1 kHz targets of the plant profile, for report.targets."""
+    k = res.get("main") or {}
+    if k.get("error") or not k.get("latency_ms") or k.get("rate_hz") != 1000.0:
+        add("plant profile 1 kHz", "nothing lost; median <= 1 ms, p99 <= 3 ms; RSS flat", None, None,
+            note=k.get("error") or "1 kHz not in this plan (smoke)")
+        return
+    lat = k["latency_ms"]
+    lossless = k["lost"] == 0 and k["answered_twice"] == 0 and k["out_of_order"] == 0
+    add("plant profile 1 kHz: nothing lost, none twice, in order", "0 / 0 / 0", k["lost"], lossless, unit="lost",
+        note=f"{k['sent']} commands; {k['answered_twice']} twice, {k['out_of_order']} out of order")
+    add("plant profile 1 kHz: latency median", "<= 1 ms", lat["median"], lat["median"] <= 1.0)
+    add("plant profile 1 kHz: latency p99", "<= 3 ms", lat["p99"], lat["p99"] <= 3.0)
+    g = k.get("rss_growth_mb")
+    add("plant profile 1 kHz: RSS flat", f"<= {RSS_FLAT_MB:g} MB growth", g,
+        None if g is None else abs(g) <= RSS_FLAT_MB, unit="MB")
+
+
+__all__ = ["plant", "text_lines", "targets", "P99_LIMIT_MS", "PLANT_LADDER_HZ", "FULL_LADDER_HZ"]
