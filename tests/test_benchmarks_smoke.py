@@ -73,6 +73,11 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     f = res["live"]["floor"]["pose"]
     assert f["sent"] == f["answered"] == 200 and f["lost"] == f["answered_twice"] == 0, f
     assert not f["phases_s"].get("rig_killed"), f["phases_s"]
+    # the plant profile (benchmarks/plant.py) answered every command of its stream, once, in
+    # order, with a full answer every 10th (the full run measures it at 1 kHz and its ladders)
+    pl = res["plant"]["main"]
+    assert pl["sent"] == pl["answered"] == 200 and pl["lost"] == pl["answered_twice"] == pl["out_of_order"] == 0, pl
+    assert pl["full_answers"] == 20 and not pl["phases_s"].get("rig_killed"), pl
     assert "Targets" in p.stdout  # the table was printed
 
 

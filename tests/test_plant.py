@@ -246,3 +246,36 @@ def test_rebuild_gives_the_live_chains_answers(which, request):
     steps = [st for _, _, st, _ in got if st is not None]
     assert [st.index for st in steps] == list(range(len(cmds) - 1))
     assert sum(1 for st in steps if not st.ok) == 1
+
+
+@pytest.mark.parametrize("which", ["my_corner", "axle"])
+def test_fast_parse_gives_the_live_parse_and_its_errors(which, request):
+    """PlantSolver.parse works out a name set's mapping once; it gives LiveSolver.parse's dict
+    (keys, order, every float) for random commands, and the same refusal for bad ones."""
+    from virtual_kc.kc.live import CommandError, command_names
+
+    model = request.getfixturevalue(which)
+    plant, live = PlantSolver(model), LiveSolver(model, compliance=False)
+    names = list(command_names(model))
+    rng = np.random.default_rng(31)
+    for _ in range(60):
+        chosen = list(rng.choice(names, size=int(rng.integers(0, 6)), replace=False))
+        values = [float(rng.uniform(0.0, 5.0)) if n.endswith("preload_factor") else
+                  float(rng.uniform(-0.3, 0.3)) if n.endswith("_m") else float(rng.uniform(-5e3, 5e3)) for n in chosen]
+        for _repeat in range(2):  # the second time through the cached plan
+            a, b = plant.parse(chosen, values), live.parse(chosen, values)
+            assert list(a) == list(b) and [x.hex() for x in a.values()] == [x.hex() for x in b.values()]
+    bad = [(["input/Fz_N", "input/Fz_N"], [1.0, 2.0]), (["input/Fy_N"], [math.nan]), (["input/Fy_N"], [2e6]),
+           (["input/preload_factor"], [-0.5]), (["input/Fy_N"], ["x"]), (["input/Fy_N"], [1.0, 2.0]),
+           (["input/Fq_N"], [1.0])]
+    for names_, values in bad:
+        for _repeat in range(2):
+            with pytest.raises(CommandError) as e1:
+                plant.parse(names_, values)
+            with pytest.raises(CommandError) as e2:
+                live.parse(names_, values)
+            assert str(e1.value) == str(e2.value)
+    # a good set of names with a bad value, after its plan was made, is refused as before
+    plant.parse(["input/Fy_N"], [10.0])
+    with pytest.raises(CommandError, match="beyond the limit"):
+        plant.parse(["input/Fy_N"], [2e6])

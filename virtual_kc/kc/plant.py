@@ -44,8 +44,9 @@ import numpy as np
 from ..model.quaternions import quat_from_matrix
 from ..solver import SolverOptions, solve
 from ..solver.result import wheel_angles_deg
-from .live import LOAD_AT, CommandError, LiveSolver
+from .live import LOAD_AT, CommandError, LiveSolver, si_input_name, split_command_name
 from .runner import LoadPlan
+from .sequence import input_spec
 from .stream import EQUILIBRIUM_TOLERANCE, StepRecord
 
 SOLVED, NOT_CONVERGED, REJECTED = 0, 1, 2
@@ -116,6 +117,9 @@ class PlantSolver:
         self._options = solver_options or SolverOptions()
         self._wheels = _wheel_plan(model)
         self.values = np.zeros(len(self.names))
+        self._parse_plans = {}
+        self._by_si = {si_input_name(n)[0]: n for n in self.inputs}
+        self._defaults = {n: float(input_spec(n).default) for n in self.inputs}
         self.last = None  # the last solved SolveResult: the next command's warm start
         self.index = 0
         # the held values before any command is solved: those of the empty command
@@ -124,8 +128,59 @@ class PlantSolver:
             fill_wheel_values(self._wheels, first.wheel_states, self.values)
 
     def parse(self, names: Seq[str], values: Seq[float]) -> dict:
-        """The sequence inputs of a command; raises :class:`~virtual_kc.kc.live.CommandError`."""
+        """The sequence inputs of a command; raises :class:`~virtual_kc.kc.live.CommandError`.
+
+        The result of :meth:`LiveSolver.parse <virtual_kc.kc.live.LiveSolver.parse>` (the same
+        dict, the same floats), with the names' mapping worked out once per set of names: a bench
+        sends the same names every command. Anything the fast path does not take (a name set that
+        is refused, a value that is not finite, beyond its limit or not a number) goes through
+        ``LiveSolver.parse``, which raises the error."""
+        try:
+            key = tuple(names)
+            plan = self._parse_plans.get(key)
+            if plan is None:
+                plan = self._parse_plan(key)
+            if plan is not False and len(values) == len(plan):
+                out = dict(self._defaults)
+                isfinite = math.isfinite
+                for (name, factor, preload, max_abs), value in zip(plan, values):
+                    v = float(value)
+                    if not isfinite(v):
+                        break
+                    v *= factor
+                    if (v < 0 or v > max_abs) if preload else abs(v) > max_abs:
+                        break
+                    out[name] = v
+                else:
+                    return out
+        except (TypeError, ValueError):
+            pass
         return self.live.parse(names, values)
+
+    def _parse_plan(self, key: tuple):
+        """Per name of ``key``: (sequence input, SI -> sequence unit factor, preload?, limit); False
+        for a set of names that :func:`command_inputs` refuses whatever the values."""
+        if len(self._parse_plans) > 64:
+            self._parse_plans.clear()
+        def probe(raw):  # a value every input takes: 1 for the preload factor, else 0
+            wheel, si = split_command_name(raw)
+            name = self._by_si.get(si if wheel is None else f"{wheel}.{si}")
+            spec = input_spec(name) if name is not None else None
+            return 1.0 if spec is not None and spec.kind == "preload" else 0.0
+
+        try:
+            self.live.parse(key, [probe(n) for n in key])
+        except CommandError:
+            self._parse_plans[key] = False
+            return False
+        plan = []
+        for raw in key:
+            wheel, si = split_command_name(raw)
+            name = self._by_si[si if wheel is None else f"{wheel}.{si}"]
+            spec = input_spec(name)
+            plan.append((name, si_input_name(name)[1], spec.kind == "preload", spec.max_abs))
+        self._parse_plans[key] = plan = tuple(plan)
+        return plan
 
     @staticmethod
     def _solved(res) -> bool:
