@@ -263,6 +263,22 @@ def sine_commands(count: int, rate: float, fz: float, fy_amp: float, rack_amp: f
         yield names, [fz, fy_amp * math.sin(w), rack_amp * math.sin(0.5 * w)]
 
 
+def send_paced(client, commands, rate: float) -> float:
+    """``client.send`` every command at ``rate`` Hz (examples/plant_client.py too); the seconds it took."""
+    period_ns = int(1e9 / rate)
+    t0 = time.perf_counter_ns()
+    for k, (names, values) in enumerate(commands):
+        due = t0 + k * period_ns
+        while True:  # sleep to within 0.2 ms of the due time, then spin: 1 kHz stays on time
+            left = due - time.perf_counter_ns()
+            if left <= 0:
+                break
+            if left > 200_000:
+                time.sleep((left - 150_000) / 1e9)
+        client.send(names, values)
+    return (time.perf_counter_ns() - t0) / 1e9
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     ap = argparse.ArgumentParser(prog="live_client.py", description=__doc__.splitlines()[0])
@@ -308,18 +324,7 @@ def main(argv=None) -> int:
             commands = list(sine_commands(a.count, a.rate, a.fz, a.fy_amplitude, a.rack_amplitude, a.period))
         with client.lock:
             client.expected = len(commands)
-        period_ns = int(1e9 / a.rate)
-        t0 = time.perf_counter_ns()
-        for k, (names, values) in enumerate(commands):
-            due = t0 + k * period_ns
-            while True:  # sleep to within 0.2 ms of the due time, then spin: 1 kHz stays on time
-                left = due - time.perf_counter_ns()
-                if left <= 0:
-                    break
-                if left > 200_000:
-                    time.sleep((left - 150_000) / 1e9)
-            client.send(names, values)
-        send_s = (time.perf_counter_ns() - t0) / 1e9
+        send_s = send_paced(client, commands, a.rate)
         client.done.wait(a.timeout)
         res = client.result()
         res.update(rate_hz=a.rate, send_s=send_s)

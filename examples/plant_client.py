@@ -43,7 +43,7 @@ from rclpy.utilities import remove_ros_args  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from live_client import (ANSWER_QOS, COMMAND_QOS, header_stamp_ns, make_executor, percentile,  # noqa: E402
-                         sine_commands)
+                         send_paced, sine_commands)
 
 STATUS_TEXT = {0: "solved", 1: "not converged", 2: "rejected"}
 
@@ -170,18 +170,7 @@ def main(argv=None) -> int:
             commands = list(sine_commands(a.count, a.rate, 4709.0, 4000.0, 0.005, 2.0))
         with client.lock:
             client.expected = len(commands)
-        period_ns = int(1e9 / a.rate)
-        t0 = time.perf_counter_ns()
-        for k, (names, values) in enumerate(commands):
-            due = t0 + k * period_ns
-            while True:  # sleep to within 0.2 ms of the due time, then spin (as live_client.py)
-                left = due - time.perf_counter_ns()
-                if left <= 0:
-                    break
-                if left > 200_000:
-                    time.sleep((left - 150_000) / 1e9)
-            client.send(names, values)
-        send_s = (time.perf_counter_ns() - t0) / 1e9
+        send_s = send_paced(client, commands, a.rate)
         client.done.wait(a.timeout)
         time.sleep(0.2)  # the last full answers
         res = client.result()

@@ -63,25 +63,6 @@ REBUILD_FILES = ("results.csv", "results.csv.partial", "model.yaml", "sequence.y
 REBUILD_DIRS = ("bag", "corners")
 
 
-def _prepare(out: Path, force: bool) -> None:
-    import shutil
-
-    from .run import OutputExistsError
-
-    if out.exists():
-        if not out.is_dir():
-            raise OutputExistsError(f"{out} exists and is not a folder")
-        if not force and any(out.iterdir()):
-            raise OutputExistsError(f"the run folder {out} exists; give another --out or --force to reuse it")
-        for name in REBUILD_FILES:
-            if (out / name).is_file():
-                (out / name).unlink()
-        for name in REBUILD_DIRS:
-            if (out / name).is_dir():
-                shutil.rmtree(out / name)
-    out.mkdir(parents=True, exist_ok=True)
-
-
 _UNREADABLE = (["<not a sensor_msgs/JointState>"], [0.0])  # refused again, as the rig refused it
 
 
@@ -118,7 +99,7 @@ def run_commands(run_folder, *, out_dir=None, force: bool = False, runs_root="ru
     from ..sinks.plant import PLANT_MSGTYPE, PLANT_TOPIC, PlantPacker
     from ..sinks.ros_messages import (COMMAND_TOPIC, CommandClock, PublishContext, command_qos, live_qos,
                                       setup_text)
-    from .run import default_run_dir, write_model_files
+    from .run import default_run_dir, prepare_run_dir, write_model_files
 
     run_folder = Path(run_folder)
     model_file = run_folder / "model.yaml"
@@ -130,7 +111,7 @@ def run_commands(run_folder, *, out_dir=None, force: bool = False, runs_root="ru
     wheel_pad = seq_file.is_file() and "wheel_travel_mm" in load_sequence(seq_file).inputs
     sequence = live_sequence(model, wheel_pad)
     out = Path(out_dir) if out_dir is not None else default_run_dir("commands", runs_root)
-    _prepare(out, force)
+    prepare_run_dir(out, force, REBUILD_FILES, REBUILD_DIRS)
     write_model_files(out, model)
     (out / "sequence.yaml").write_text(sequence.text, encoding="utf-8")
     clock = CommandClock()

@@ -133,6 +133,10 @@ def _prepare_dir(run_dir: Path, force: bool, files=None, dirs=None) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
 
 
+#: The public name of :func:`_prepare_dir` (``virtual-kc run --commands`` prepares its folder so).
+prepare_run_dir = _prepare_dir
+
+
 def _copy_text(path: Path, text: str, source: str):
     header = f"# virtual_kc run copy of {source}\n"
     path.write_text(header + (text if text.endswith("\n") or not text else text + "\n"), encoding="utf-8")

@@ -191,32 +191,17 @@ class LiveRig:
                                          f"{e}\n{traceback.format_exc()}")
 
     def _handle(self, data: bytes) -> None:
-        from rclpy.serialization import deserialize_message
-
         from virtual_kc.kc.live import CommandError
-        from virtual_kc.sinks.cdr import decode_joint_state
 
         with self._lock:
             if not self._open:
                 return
             self.received += 1
             count = self.received
-            # read straight from the CDR (the same values as rclpy's message); anything that
-            # reader does not take (big endian, malformed, ...) goes through rclpy as before
-            fields = decode_joint_state(data)
-            if fields is None:
-                try:
-                    msg = deserialize_message(data, self._JointState)
-                except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
-                    self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
-                    return
-                fields = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name, msg.position)
-            sec, nanosec, names, positions = fields
-            stamp = _stamp_ns(sec, nanosec)
-            if stamp is None:
-                self._reject(None, data, "command: found a negative header.stamp; expected the "
-                                         "command's time (UNIX epoch, sec >= 0)", count)
+            command = self.read_command(data, count)
+            if command is None:
                 return
+            stamp, names, positions = command
             try:
                 inputs = self.solver.parse(names, positions)
             except CommandError as e:
@@ -247,6 +232,31 @@ class LiveRig:
                 self.answered += 1
             else:
                 self.failed += 1
+
+    def read_command(self, data: bytes, count: int):
+        """``(stamp_ns, names, positions)`` of a serialized command, or None after refusing it
+        (not a JointState, a negative stamp). Read straight from the CDR (the same values as
+        rclpy's message); anything that reader does not take (big endian, malformed, ...) goes
+        through rclpy as before."""
+        from rclpy.serialization import deserialize_message
+
+        from virtual_kc.sinks.cdr import decode_joint_state
+
+        fields = decode_joint_state(data)
+        if fields is None:
+            try:
+                msg = deserialize_message(data, self._JointState)
+            except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
+                self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
+                return None
+            fields = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name, msg.position)
+        sec, nanosec, names, positions = fields
+        stamp = _stamp_ns(sec, nanosec)
+        if stamp is None:
+            self._reject(None, data, "command: found a negative header.stamp; expected the "
+                                     "command's time (UNIX epoch, sec >= 0)", count)
+            return None
+        return stamp, names, positions
 
     def _publish_poses(self, index: int, res) -> list:
         """Publish the wheel poses of an equilibrium found and checked (LiveSolver's

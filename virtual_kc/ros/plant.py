@@ -97,31 +97,18 @@ class PlantRig(LiveRig):
 
     # -- one command ----------------------------------------------------------------------------
     def _handle(self, data: bytes) -> None:
-        from rclpy.serialization import deserialize_message
-
         from virtual_kc.kc.live import CommandError
         from virtual_kc.kc.plant import SOLVED
-        from virtual_kc.sinks.cdr import decode_joint_state
 
         with self._lock:
             if not self._open or self._closing:
                 return
             self.received += 1
             count = self.received
-            fields = decode_joint_state(data)
-            if fields is None:
-                try:
-                    msg = deserialize_message(data, self._JointState)
-                except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
-                    self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
-                    return
-                fields = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name, msg.position)
-            sec, nanosec, names, positions = fields
-            stamp = None if sec < 0 else int(sec) * 1_000_000_000 + int(nanosec)
-            if stamp is None:
-                self._reject(None, data, "command: found a negative header.stamp; expected the "
-                                         "command's time (UNIX epoch, sec >= 0)", count)
+            command = self.read_command(data, count)
+            if command is None:
                 return
+            stamp, names, positions = command
             plant = self.plant
             try:
                 inputs = plant.parse(names, positions)
