@@ -55,6 +55,10 @@ class PlantRig(LiveRig):
         self._full = queue.SimpleQueue()
         self._worker = None
         self._closing = False
+        # set while no command is being handled: the full answers' thread waits for it between
+        # the parts of a full answer, so a command has the interpreter to itself
+        self._idle = threading.Event()
+        self._idle.set()
 
     @staticmethod
     def options_of(s: dict) -> dict:
@@ -97,6 +101,13 @@ class PlantRig(LiveRig):
 
     # -- one command ----------------------------------------------------------------------------
     def _handle(self, data: bytes) -> None:
+        self._idle.clear()
+        try:
+            self._handle_command(data)
+        finally:
+            self._idle.set()
+
+    def _handle_command(self, data: bytes) -> None:
         from virtual_kc.kc.live import CommandError
         from virtual_kc.kc.plant import SOLVED
 
@@ -140,12 +151,16 @@ class PlantRig(LiveRig):
     def _write_full(self, index: int, stamp: int, inputs, res) -> None:
         """The full answer of answer ``index`` (its own solve ``res``): every per-step topic, the
         recording and the CSV row, as the full profile gives it."""
+        wait = self._idle.wait if self._worker is not None else _no_wait
         self.clock.set(index, stamp)
         step = self.plant.record(index, inputs, res)
+        wait()
         self.ros.write(step)
         if self.mcap is not None:
+            wait()
             with self._mcap_lock:
                 self.mcap.write(step)
+        wait()
         self.csv.write(step)
         self.full_answers += 1
 
@@ -182,6 +197,10 @@ class PlantRig(LiveRig):
             if self.mcap is not None:
                 self.mcap.write_serialized(self._plant_topic, self._plant_type, self._last_cdr, t, self.ros.qos)
             super()._reject(t, data, message, count)
+
+
+def _no_wait() -> bool:
+    return True
 
 
 def _duration(seconds: float):
