@@ -21,6 +21,7 @@ import sys
 import threading
 
 from virtual_kc.ros.live import DEFAULT_GEOMETRY_RATE_HZ, LiveRig
+from virtual_kc.sinks.plant import PLANT_MSGTYPE, PLANT_TOPIC, PlantPacker
 
 DEFAULT_FULL_EVERY = 10
 #: sys.setswitchinterval of a threaded plant rig: how long the full answers' thread may keep the
@@ -36,7 +37,6 @@ class PlantRig(LiveRig):
                  geometry_rate_hz: float = DEFAULT_GEOMETRY_RATE_HZ, mcap: bool = True,
                  full_every: int = DEFAULT_FULL_EVERY, threaded: bool = True):
         from virtual_kc.kc.plant import PlantSolver
-        from virtual_kc.sinks.plant import PlantPacker
 
         if int(full_every) < 1:
             raise ValueError(f"full_every must be >= 1, got {full_every}")
@@ -67,7 +67,6 @@ class PlantRig(LiveRig):
                 "threaded": os.environ.get("VIRTUAL_KC_PLANT_THREAD", "1") != "0"}
 
     def open(self) -> None:
-        from virtual_kc.sinks.plant import PLANT_MSGTYPE, PLANT_TOPIC
         from virtual_kc.sinks.msgdefs import get_message
 
         # the publisher and its recording first: the subscription (LiveRig.open, last) may
@@ -84,20 +83,23 @@ class PlantRig(LiveRig):
 
     def close(self) -> None:
         """Take no more commands, write every full answer still queued, close every output."""
-        with self._lock:  # no command in flight after this
-            self._closing = True
-        if self._worker is not None:
-            self._full.put(None)
-            self._worker.join()
-            self._worker = None
-        super().close()
-        if self.plant_publisher is not None:
-            try:
-                self.plant_publisher.wait_for_all_acked(_duration(2.0))
-                self.node.destroy_publisher(self.plant_publisher)
-            except Exception:  # noqa: BLE001 - the context is already gone
-                pass
-            self.plant_publisher = None
+        from virtual_kc.signals import hold_signals
+
+        with hold_signals():  # a second Ctrl-C does not cut the closing short
+            with self._lock:  # no command in flight after this
+                self._closing = True
+            if self._worker is not None:
+                self._full.put(None)
+                self._worker.join()
+                self._worker = None
+            super().close()
+            if self.plant_publisher is not None:
+                try:
+                    self.plant_publisher.wait_for_all_acked(_duration(2.0))
+                    self.node.destroy_publisher(self.plant_publisher)
+                except Exception:  # noqa: BLE001 - the context is already gone
+                    pass
+                self.plant_publisher = None
 
     # -- one command ----------------------------------------------------------------------------
     def _handle(self, data: bytes) -> None:
@@ -136,7 +138,7 @@ class PlantRig(LiveRig):
             if self.mcap is not None:
                 with self._mcap_lock:
                     self._record_command(stamp, data)
-                    self.mcap.write_serialized(self._plant_topic, self._plant_type, self._last_cdr, stamp,
+                    self.mcap.write_serialized(PLANT_TOPIC, PLANT_MSGTYPE, self._last_cdr, stamp,
                                                self.ros.qos)
             if status == SOLVED:
                 self.answered += 1
@@ -177,8 +179,6 @@ class PlantRig(LiveRig):
                 self.node.get_logger().error(f"plant: the full answer {item[0]} failed: {type(e).__name__}: "
                                              f"{e}\n{traceback.format_exc()}")
 
-    _plant_topic = "plant"
-    _plant_type = "sensor_msgs/msg/JointState"
     _last_cdr = b""
 
     def _publish_plant(self, stamp: int) -> None:
@@ -195,7 +195,7 @@ class PlantRig(LiveRig):
         self._publish_plant(t)
         with self._mcap_lock:
             if self.mcap is not None:
-                self.mcap.write_serialized(self._plant_topic, self._plant_type, self._last_cdr, t, self.ros.qos)
+                self.mcap.write_serialized(PLANT_TOPIC, PLANT_MSGTYPE, self._last_cdr, t, self.ros.qos)
             super()._reject(t, data, message, count)
 
 
