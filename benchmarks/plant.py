@@ -72,13 +72,14 @@ def in_process_cost(n: int = 3000, model_name: str = "double_wishbone.yaml") -> 
     from virtual_kc.sinks import ros_messages as rm
     from virtual_kc.sinks.cdr import decode_joint_state
     from virtual_kc.sinks.plant import PlantPacker
+    from virtual_kc.sinks.ros_topics import CommandClock
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
     model = load_model(model_name)
     plant = PlantSolver(model)
     packer = PlantPacker(plant.names)
-    ctx = rm.PublishContext(clock=rm.CommandClock(), geometry_period_ns=0)
+    ctx = rm.PublishContext(clock=CommandClock(), geometry_period_ns=0)
     layout = rm.layout_of_model(model)
     cmds = []
     for k in range(n):

@@ -25,7 +25,8 @@ from virtual_kc.kc.plant import (NOT_CONVERGED, REJECTED, SOLVED, WHEEL_FIELDS, 
 from virtual_kc.resources import resolve_resource
 from virtual_kc.sinks import ros_messages as rm
 from virtual_kc.sinks.plant import PlantPacker, decode_plant
-from virtual_kc.solver import SolverOptions, solve
+from virtual_kc.analysis.result import solve
+from virtual_kc.solver import SolverOptions
 
 FZ = 4709.0
 

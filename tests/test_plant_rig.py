@@ -28,7 +28,7 @@ from virtual_kc import cli, load_model
 from virtual_kc.kc.plant import NOT_CONVERGED, REJECTED, SOLVED, plant_names
 from virtual_kc.kc.rows import read_csv
 from virtual_kc.resources import resolve_resource
-from virtual_kc.sinks.mcap_ros2 import is_finished, iter_messages, read_metadata
+from virtual_kc.sinks.mcap_reader import is_finished, iter_messages, read_metadata
 from virtual_kc.sinks.mcap_sink import mcap_path_of
 
 REPO = Path(__file__).resolve().parents[1]

@@ -37,7 +37,7 @@ def recorded(run_folder: Path) -> dict:
     """The session of ``run_folder``: ``namespace``, ``commands`` (``[(log time ns, bytes)]`` in
     the order recorded), ``plant`` (``{stamp_ns: [bytes, ...]}``, the plant answers of each stamp
     in order)."""
-    from ..sinks.mcap_ros2 import iter_messages
+    from ..sinks.mcap_reader import iter_messages
 
     bag = run_folder / "bag"
     if not bag.is_dir():
@@ -92,13 +92,14 @@ def run_commands(run_folder, *, out_dir=None, force: bool = False, runs_root="ru
     ``<runs_root>/commands-<YYYYmmdd-HHMMSS>``); returns the check (see the module docstring)."""
     from ..kc.live import live_sequence
     from ..kc.plant import NOT_CONVERGED, REJECTED, plant_names, rebuild
-    from ..kc.sequence import load_sequence
-    from ..model.model import load_model
+    from ..kc.sequence_file import load_sequence
+    from ..model.loading import load_model
     from ..sinks.csv_sink import CsvSink
     from ..sinks.mcap_sink import make_mcap_sink
     from ..sinks.plant import PLANT_MSGTYPE, PLANT_TOPIC, PlantPacker
-    from ..sinks.ros_messages import (COMMAND_TOPIC, CommandClock, PublishContext, command_qos, live_qos,
-                                      setup_text)
+    from ..sinks.ros_messages import PublishContext
+    from ..sinks.ros_setup import setup_text
+    from ..sinks.ros_topics import COMMAND_TOPIC, CommandClock, command_qos, live_qos
     from .run import default_run_dir, prepare_run_dir, write_model_files
 
     run_folder = Path(run_folder)

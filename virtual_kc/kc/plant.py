@@ -41,12 +41,13 @@ from typing import Iterable, Iterator, Mapping, Sequence as Seq
 
 import numpy as np
 
+from ..analysis.result import solve
 from ..model.quaternions import quat_from_matrix
-from ..solver import SolverOptions, solve
+from ..solver import SolverOptions
 from ..solver.result import wheel_angles_deg
+from .inputs import input_spec
 from .live import LOAD_AT, CommandError, LiveSolver, si_input_name, split_command_name
 from .runner import LoadPlan
-from .sequence import input_spec
 from .stream import EQUILIBRIUM_TOLERANCE, StepRecord
 
 SOLVED, NOT_CONVERGED, REJECTED = 0, 1, 2

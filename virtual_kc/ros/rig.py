@@ -463,12 +463,14 @@ def run_rig(node, s: dict, *, joined: float | None = None,
     ``sides``: the run's side processes, started already, or True to start them now."""
     from virtual_kc.apps.run import default_run_dir, freeze_start_up_objects, kernel_compile_note, run_sequence
     from virtual_kc.kc.runner import resolve_model
-    from virtual_kc.kc.sequence import load_sequence
-    from virtual_kc.sinks.ros_messages import (PublishContext, StepClock, setup_text, topic_specs,
-                                               use_context)
+    from virtual_kc.kc.sequence_file import load_sequence
+    from virtual_kc.sinks.ros_messages import PublishContext, use_context
+    from virtual_kc.sinks.ros_setup import setup_text
+    from virtual_kc.sinks.ros_topics import StepClock, topic_specs
     from virtual_kc.sinks.ros_sink import RosPublisherSink
 
-    from virtual_kc.kc.trim import apply_overrides, parse_set, resolve_design
+    from virtual_kc.kc.runner import resolve_design
+    from virtual_kc.kc.trim import apply_overrides, parse_set
 
     log = node.get_logger()
     sequence = apply_overrides(load_sequence(s["sequence"]), parse_set((s.get("set") or "").split(), "set"))
@@ -515,8 +517,8 @@ def run_rig(node, s: dict, *, joined: float | None = None,
               f"run folder {outcome.run_dir}", flush=True)
         # then what `virtual-kc run` prints: the static load, the gradients, failures, notes, the
         # validity line and the run folder
-        from virtual_kc.cli import _print_outcome
-        _print_outcome(outcome, prefix=f"{PROG}: ")
+        from virtual_kc.apps.run import print_run_outcome
+        print_run_outcome(outcome, prefix=f"{PROG}: ")
         sys.stdout.flush()
         # The publishers outlive run_sequence (keep_publishers): a subscriber that matched while
         # the run folder was being written still gets the transient-local history; wait for it.

@@ -24,8 +24,8 @@ from ..kc.gradients import fit_one
 from ..kc.runner import LoadPlan
 from ..kc.stream import EQUILIBRIUM_TOLERANCE
 from ..model.curves import add_curves
-from ..model.model import DIRECTIONS
-from ..solver import solve
+from ..model.elements import DIRECTIONS
+from ..analysis.result import solve
 from ..solver.loads import to_action
 
 _CACHE = {}  # StudySource digest -> (Study, ChunkEvaluator), one per worker process
