@@ -180,19 +180,26 @@ def live(plan) -> dict:
     return out
 
 
-def _line(rate: str, r: dict) -> str:
-    if r.get("error"):
-        return f"live rig {rate} Hz: FAILED ({r['error']})"
+def stream_text(r: dict) -> str:
+    """The figures of one stream ``r`` (:func:`one_rate`'s result, without an error): commands (and
+    full answers, for the plant client), latency, loss, order, the rig's RSS, the load average.
+    benchmarks/plant.py prints its streams with it too."""
     lat = r["latency_ms"]
     rss = ""
     if r.get("rss_growth_mb") is not None:
         flat = "flat" if abs(r["rss_growth_mb"]) <= RSS_FLAT_MB else "GROWS"
         rss = (f"; rig RSS {r['rss_start_mb']:.0f} -> {r['rss_end_mb']:.0f} MB, "
                f"{r['rss_growth_mb']:+.1f} MB once the histories are full ({flat})")
-    return (f"live rig {rate} Hz, {r['sent']} commands: latency median {lat['median']:.2f} ms, "
-            f"p90 {lat['p90']:.2f}, p99 {lat['p99']:.2f}, max {lat['max']:.1f}; lost {r['lost']}, "
-            f"twice {r['answered_twice']}, out of order {r['out_of_order']}{rss}; load average "
-            f"{r.get('load_average') or float('nan'):.1f}{_slow_exit(r)}")
+    full = f", {r['full_answers']} full answers" if "full_answers" in r else ""
+    return (f"{r['sent']} commands{full}: latency median {lat['median']:.2f} ms, p90 {lat['p90']:.2f}, "
+            f"p99 {lat['p99']:.2f}, max {lat['max']:.1f}; lost {r['lost']}, twice {r['answered_twice']}, "
+            f"out of order {r['out_of_order']}{rss}; load average {r.get('load_average') or float('nan'):.1f}")
+
+
+def _line(rate: str, r: dict) -> str:
+    if r.get("error"):
+        return f"live rig {rate} Hz: FAILED ({r['error']})"
+    return f"live rig {rate} Hz, {stream_text(r)}{_slow_exit(r)}"
 
 
 def _slow_exit(r: dict) -> str:

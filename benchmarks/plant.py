@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 
 from .live import CLIENT as FULL_CLIENT
-from .live import RSS_FLAT_MB, bench_env, one_rate
+from .live import RSS_FLAT_MB, bench_env, one_rate, stream_text
 
 REPO = Path(__file__).resolve().parent.parent
 PLANT_CLIENT = REPO / "examples" / "plant_client.py"
@@ -132,18 +132,7 @@ def plant(plan) -> dict:
 
 
 def _stream(r: dict) -> str:
-    if r.get("error"):
-        return f"FAILED ({r['error']})"
-    lat = r["latency_ms"]
-    rss = ""
-    if r.get("rss_growth_mb") is not None:
-        flat = "flat" if abs(r["rss_growth_mb"]) <= RSS_FLAT_MB else "GROWS"
-        rss = (f"; rig RSS {r['rss_start_mb']:.0f} -> {r['rss_end_mb']:.0f} MB, "
-               f"{r['rss_growth_mb']:+.1f} MB once the histories are full ({flat})")
-    full = f", {r['full_answers']} full answers" if "full_answers" in r else ""
-    return (f"{r['sent']} commands{full}: latency median {lat['median']:.2f} ms, p90 {lat['p90']:.2f}, "
-            f"p99 {lat['p99']:.2f}, max {lat['max']:.1f}; lost {r['lost']}, twice {r['answered_twice']}, "
-            f"out of order {r['out_of_order']}{rss}; load average {r.get('load_average') or float('nan'):.1f}")
+    return f"FAILED ({r['error']})" if r.get("error") else stream_text(r)
 
 
 def text_lines(res) -> list:

@@ -114,7 +114,31 @@ def first_status_level(data) -> bytes | None:
     return bytes(data[o + 4:o + 5]) if count else None
 
 
-class LiveClient:
+class CommandSender:
+    """What both bench clients (this one and plant_client.py's) send with: ``self.pub`` (the
+    command publisher), ``self.lock``, ``self.sent`` (stamp -> perf_counter_ns at publish),
+    ``self.order`` (stamps in sending order) and ``self._last_stamp``."""
+
+    def send(self, names, values) -> int:
+        stamp = max(time.time_ns(), self._last_stamp + 1)  # unique and increasing
+        self._last_stamp = stamp
+        msg = JointState(name=list(names), position=[float(v) for v in values])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+        with self.lock:
+            self.sent[stamp] = time.perf_counter_ns()
+            self.order.append(stamp)
+        self.pub.publish(msg)
+        return stamp
+
+
+def latency_summary(lat_ms) -> dict:
+    """The latency percentiles of a client's result (ms)."""
+    return {"n": len(lat_ms), "median": percentile(lat_ms, 50), "p90": percentile(lat_ms, 90),
+            "p99": percentile(lat_ms, 99), "max": max(lat_ms) if lat_ms else math.nan,
+            "mean": sum(lat_ms) / len(lat_ms) if lat_ms else math.nan}
+
+
+class LiveClient(CommandSender):
     def __init__(self, node, namespace: str, jsonl=None):
         ns = "/" + namespace.strip("/")
         self.node = node
@@ -143,17 +167,6 @@ class LiveClient:
         """The rig's command subscription and its answer publishers are matched."""
         return (self.pub.get_subscription_count() >= 1
                 and all(s.get_publisher_count() >= 1 for s in self.subs))
-
-    def send(self, names, values) -> int:
-        stamp = max(time.time_ns(), self._last_stamp + 1)  # unique and increasing
-        self._last_stamp = stamp
-        msg = JointState(name=list(names), position=[float(v) for v in values])
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        with self.lock:
-            self.sent[stamp] = time.perf_counter_ns()
-            self.order.append(stamp)
-        self.pub.publish(msg)
-        return stamp
 
     def _got(self, topic: str, stamp: int) -> bool:
         """Count an answer message (under the lock); False if it answers no command of ours.
@@ -240,9 +253,7 @@ class LiveClient:
                     "lost": len(self.sent) - len(answered), "answered_twice": len(twice),
                     "out_of_order": out_of_order, "errors": len(self.errors),
                     "unknown_answers": self.unknown,
-                    "latency_ms": {"n": len(lat), "median": percentile(lat, 50), "p90": percentile(lat, 90),
-                                   "p99": percentile(lat, 99), "max": max(lat) if lat else math.nan,
-                                   "mean": sum(lat) / len(lat) if lat else math.nan}}
+                    "latency_ms": latency_summary(lat)}
 
 
 def make_executor():
@@ -295,10 +306,20 @@ def main(argv=None) -> int:
                     help="wait this long for the rig, and for the last answers (s)")
     a = ap.parse_args(remove_ros_args(["live_client.py"] + argv)[1:])
 
-    rclpy.init(args=["live_client.py"] + argv)
+    return serve(LiveClient, "live_client.py", argv, a, lambda: sine_commands(
+        a.count, a.rate, a.fz, a.fy_amplitude, a.rack_amplitude, a.period), what="live rig")
+
+
+def serve(client_class, prog: str, argv, a, default_commands, *, what: str, tail_s: float = 0.0) -> int:
+    """Run a bench client (this one, or plant_client.py's): ``client_class(node, a.namespace,
+    jsonl)`` on its own executor thread; wait for ``what`` on the command topic, send
+    ``a.commands``' file or ``default_commands()`` at ``a.rate`` Hz, wait ``a.timeout`` for the
+    answers (and ``tail_s`` more), print the client's result as one JSON line. Exit 0 when every
+    command was answered once and in order."""
+    rclpy.init(args=[prog] + argv)
     jsonl = open(a.jsonl, "w", encoding="utf-8") if a.jsonl else None
-    node = rclpy.create_node("live_client")
-    client = LiveClient(node, a.namespace, jsonl)
+    node = rclpy.create_node(prog.removesuffix(".py"))
+    client = client_class(node, a.namespace, jsonl)
     ex = make_executor()
     ex.add_node(node)
     stop = threading.Event()
@@ -313,7 +334,7 @@ def main(argv=None) -> int:
         deadline = time.monotonic() + a.timeout
         while not client.ready():
             if time.monotonic() > deadline:
-                print(json.dumps({"error": f"no live rig on {a.namespace}/command within {a.timeout:g} s"}))
+                print(json.dumps({"error": f"no {what} on {a.namespace}/command within {a.timeout:g} s"}))
                 return 1
             time.sleep(0.02)
         time.sleep(0.3)  # let the other end's matches settle too
@@ -321,11 +342,13 @@ def main(argv=None) -> int:
             with open(a.commands, encoding="utf-8") as f:
                 commands = [(c["name"], c["position"]) for c in json.load(f)]
         else:
-            commands = list(sine_commands(a.count, a.rate, a.fz, a.fy_amplitude, a.rack_amplitude, a.period))
+            commands = list(default_commands())
         with client.lock:
             client.expected = len(commands)
         send_s = send_paced(client, commands, a.rate)
         client.done.wait(a.timeout)
+        if tail_s:
+            time.sleep(tail_s)
         res = client.result()
         res.update(rate_hz=a.rate, send_s=send_s)
         print(json.dumps(res), flush=True)

@@ -4,7 +4,7 @@
     python examples/plant_client.py [--namespace /virtual_kc] [--rate 1000] [--count 10000]
                                     [--commands FILE.json] [--jsonl OUT] [--timeout 10] [--ros-args ...]
 
-Needs rclpy and common_interfaces only (it imports the command stream and the percentiles of
+Needs rclpy and common_interfaces only (it imports the command stream, the sender and the run loop of
 ``live_client.py`` beside it). It publishes the commands of ``live_client.py`` (a static wheel
 load, a sinusoidal lateral force and rack travel, or ``--commands FILE.json``) at ``--rate`` Hz
 on ``<namespace>/command`` and subscribes to ``<namespace>/plant``: one ``sensor_msgs/JointState``
@@ -36,19 +36,18 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from rclpy.utilities import remove_ros_args  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from live_client import (ANSWER_QOS, COMMAND_QOS, header_stamp_ns, make_executor, percentile,  # noqa: E402
-                         send_paced, sine_commands)
+from live_client import (ANSWER_QOS, COMMAND_QOS, CommandSender, header_stamp_ns, latency_summary, serve,  # noqa: E402
+                         sine_commands)
 
 STATUS_TEXT = {0: "solved", 1: "not converged", 2: "rejected"}
 
 
-class PlantClient:
+class PlantClient(CommandSender):
     def __init__(self, node, namespace: str, jsonl=None):
         ns = "/" + namespace.strip("/")
         self.pub = node.create_publisher(JointState, f"{ns}/command", COMMAND_QOS)
@@ -70,17 +69,6 @@ class PlantClient:
 
     def ready(self) -> bool:
         return self.pub.get_subscription_count() >= 1 and all(s.get_publisher_count() >= 1 for s in self.subs)
-
-    def send(self, names, values) -> int:
-        stamp = max(time.time_ns(), self._last_stamp + 1)
-        self._last_stamp = stamp
-        msg = JointState(name=list(names), position=[float(v) for v in values])
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        with self.lock:
-            self.sent[stamp] = time.perf_counter_ns()
-            self.order.append(stamp)
-        self.pub.publish(msg)
-        return stamp
 
     def on_plant(self, data) -> None:
         now = time.perf_counter_ns()
@@ -125,9 +113,7 @@ class PlantClient:
             return {"sent": len(self.sent), "answered": len(self.count), "lost": len(self.sent) - len(self.count),
                     "answered_twice": sum(1 for n in self.count.values() if n > 1), "out_of_order": out_of_order,
                     "full_answers": len(self.full), "unknown_answers": self.unknown,
-                    "latency_ms": {"n": len(lat), "median": percentile(lat, 50), "p90": percentile(lat, 90),
-                                   "p99": percentile(lat, 99), "max": max(lat) if lat else float("nan"),
-                                   "mean": sum(lat) / len(lat) if lat else float("nan")}}
+                    "latency_ms": latency_summary(lat)}
 
 
 def main(argv=None) -> int:
@@ -141,50 +127,9 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=10.0, help="wait this long for the rig and the last answers (s)")
     a = ap.parse_args(remove_ros_args(["plant_client.py"] + argv)[1:])
 
-    rclpy.init(args=["plant_client.py"] + argv)
-    jsonl = open(a.jsonl, "w", encoding="utf-8") if a.jsonl else None
-    node = rclpy.create_node("plant_client")
-    client = PlantClient(node, a.namespace, jsonl)
-    ex = make_executor()
-    ex.add_node(node)
-    stop = threading.Event()
-
-    def spin():
-        while not stop.is_set():
-            ex.spin_once(timeout_sec=0.05)
-
-    spinner = threading.Thread(target=spin, daemon=True)
-    spinner.start()
-    try:
-        deadline = time.monotonic() + a.timeout
-        while not client.ready():
-            if time.monotonic() > deadline:
-                print(json.dumps({"error": f"no plant rig on {a.namespace}/command within {a.timeout:g} s"}))
-                return 1
-            time.sleep(0.02)
-        time.sleep(0.3)
-        if a.commands:
-            with open(a.commands, encoding="utf-8") as f:
-                commands = [(c["name"], c["position"]) for c in json.load(f)]
-        else:
-            commands = list(sine_commands(a.count, a.rate, 4709.0, 4000.0, 0.005, 2.0))
-        with client.lock:
-            client.expected = len(commands)
-        send_s = send_paced(client, commands, a.rate)
-        client.done.wait(a.timeout)
-        time.sleep(0.2)  # the last full answers
-        res = client.result()
-        res.update(rate_hz=a.rate, send_s=send_s)
-        print(json.dumps(res), flush=True)
-        return 0 if res["lost"] == 0 and res["answered_twice"] == 0 and res["out_of_order"] == 0 else 1
-    finally:
-        stop.set()
-        spinner.join(timeout=2.0)
-        ex.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
-        if jsonl is not None:
-            jsonl.close()
+    return serve(PlantClient, "plant_client.py", argv, a,
+                 lambda: sine_commands(a.count, a.rate, 4709.0, 4000.0, 0.005, 2.0),
+                 what="plant rig", tail_s=0.2)  # tail: the last full answers
 
 
 if __name__ == "__main__":

@@ -194,14 +194,10 @@ class LiveRig:
         from virtual_kc.kc.live import CommandError
 
         with self._lock:
-            if not self._open:
-                return
-            self.received += 1
-            count = self.received
-            command = self.read_command(data, count)
+            command = self.take_command(data)
             if command is None:
                 return
-            stamp, names, positions = command
+            count, stamp, names, positions = command
             try:
                 inputs = self.solver.parse(names, positions)
             except CommandError as e:
@@ -232,6 +228,17 @@ class LiveRig:
                 self.answered += 1
             else:
                 self.failed += 1
+
+    def take_command(self, data: bytes):
+        """With the lock held: ``(count, stamp_ns, names, positions)`` of a command to answer
+        (``count``: the commands received, this one included), or None when the rig is closed or
+        the command was refused (:meth:`read_command`)."""
+        if not self._open:
+            return None
+        self.received += 1
+        count = self.received
+        command = self.read_command(data, count)
+        return None if command is None else (count, *command)
 
     def read_command(self, data: bytes, count: int):
         """``(stamp_ns, names, positions)`` of a serialized command, or None after refusing it

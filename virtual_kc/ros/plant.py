@@ -114,14 +114,10 @@ class PlantRig(LiveRig):
         from virtual_kc.kc.plant import SOLVED
 
         with self._lock:
-            if not self._open or self._closing:
-                return
-            self.received += 1
-            count = self.received
-            command = self.read_command(data, count)
+            command = None if self._closing else self.take_command(data)
             if command is None:
                 return
-            stamp, names, positions = command
+            count, stamp, names, positions = command
             plant = self.plant
             try:
                 inputs = plant.parse(names, positions)
