@@ -6,7 +6,7 @@ import numpy as np
 from .cases import AGREE_TOL
 
 SECTIONS = ("machine", "solver", "limits", "paper_cases", "sweep", "sensitivity", "scaling", "batch", "axle", "e2e",
-            "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "fmu", "agreement", "targets")
+            "first_run", "discovery", "long_run", "modes", "study", "fit", "live", "fmu", "plant", "agreement", "targets")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -225,6 +225,10 @@ def targets(results) -> list:
                            f"(CPU {fr.get('ratio_with_channels_cpu', float('nan')):.3g}x)")
     else:
         add("friction: warm step with / without friction", "<= 2x", None, None, note=_why(fr))
+    pl = results.get("plant")
+    if isinstance(pl, dict) and _ok(pl):
+        from .plant import targets as plant_targets
+        plant_targets(pl, add)
     return out
 
 
@@ -398,6 +402,10 @@ def text(results) -> str:
     if _ok(lv):
         from .live import text_lines as live_lines
         L += live_lines(lv) + [""]
+    pl = results.get("plant", {})
+    if _ok(pl):
+        from .plant import text_lines as plant_lines
+        L += plant_lines(pl) + [""]
     ag = results.get("agreement", {})
     L.append(f"Agreement with the paper's algorithm: {ag.get('compared')} comparisons, max |dx| "
              f"{_f(ag.get('max_abs_dx'), '.1e')} (tolerance {_f(ag.get('tolerance'), '.0e')}): "

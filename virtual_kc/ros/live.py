@@ -50,7 +50,8 @@ class LiveRig:
     at all, before ``close()`` goes on."""
 
     def __init__(self, node, *, model, run_dir: Path, wheel_pad: bool = False,
-                 geometry_rate_hz: float = DEFAULT_GEOMETRY_RATE_HZ, mcap: bool = True):
+                 geometry_rate_hz: float = DEFAULT_GEOMETRY_RATE_HZ, mcap: bool = True,
+                 metadata: dict | None = None):
         from rclpy.serialization import deserialize_message  # noqa: F401 - fail early without ROS
         from sensor_msgs.msg import JointState
 
@@ -88,7 +89,8 @@ class LiveRig:
         if mcap:
             kw = dict(setup=setup, qos=qos, n_steps=0, flush_every=1 << 62, flush_interval_s=MCAP_FLUSH_S,
                       extra_metadata={"live": "true", "n_steps": "",
-                                      "stamp": "the header.stamp of the command answered"})
+                                      "stamp": "the header.stamp of the command answered",
+                                      **(metadata or {})})
             self.recorder = _start_recorder()
             if self.recorder is not None:
                 # the answers' bytes, serialized here for the topics, are written and compressed
@@ -106,6 +108,11 @@ class LiveRig:
         # how long each command took in handle() (solve, publish, record), the last 10,000
         self.handle_ms = collections.deque(maxlen=10_000)
         self.subscription = None
+
+    @staticmethod
+    def options_of(s: dict) -> dict:
+        """The keyword arguments of this profile's rig from the rig's settings (none here)."""
+        return {}
 
     # -- lifecycle ------------------------------------------------------------------------------
     def warm_up(self) -> None:
@@ -184,32 +191,13 @@ class LiveRig:
                                          f"{e}\n{traceback.format_exc()}")
 
     def _handle(self, data: bytes) -> None:
-        from rclpy.serialization import deserialize_message
-
         from virtual_kc.kc.live import CommandError
-        from virtual_kc.sinks.cdr import decode_joint_state
 
         with self._lock:
-            if not self._open:
+            command = self.take_command(data)
+            if command is None:
                 return
-            self.received += 1
-            count = self.received
-            # read straight from the CDR (the same values as rclpy's message); anything that
-            # reader does not take (big endian, malformed, ...) goes through rclpy as before
-            fields = decode_joint_state(data)
-            if fields is None:
-                try:
-                    msg = deserialize_message(data, self._JointState)
-                except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
-                    self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
-                    return
-                fields = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name, msg.position)
-            sec, nanosec, names, positions = fields
-            stamp = _stamp_ns(sec, nanosec)
-            if stamp is None:
-                self._reject(None, data, "command: found a negative header.stamp; expected the "
-                                         "command's time (UNIX epoch, sec >= 0)", count)
-                return
+            count, stamp, names, positions = command
             try:
                 inputs = self.solver.parse(names, positions)
             except CommandError as e:
@@ -240,6 +228,42 @@ class LiveRig:
                 self.answered += 1
             else:
                 self.failed += 1
+
+    def take_command(self, data: bytes):
+        """With the lock held: ``(count, stamp_ns, names, positions)`` of a command to answer
+        (``count``: the commands received, this one included), or None when the rig is closed or
+        the command was refused (:meth:`read_command`)."""
+        if not self._open:
+            return None
+        self.received += 1
+        count = self.received
+        command = self.read_command(data, count)
+        return None if command is None else (count, *command)
+
+    def read_command(self, data: bytes, count: int):
+        """``(stamp_ns, names, positions)`` of a serialized command, or None after refusing it
+        (not a JointState, a negative stamp). Read straight from the CDR (the same values as
+        rclpy's message); anything that reader does not take (big endian, malformed, ...) goes
+        through rclpy as before."""
+        from rclpy.serialization import deserialize_message
+
+        from virtual_kc.sinks.cdr import decode_joint_state
+
+        fields = decode_joint_state(data)
+        if fields is None:
+            try:
+                msg = deserialize_message(data, self._JointState)
+            except Exception as e:  # noqa: BLE001 - a malformed message must not end the rig
+                self._reject(None, data, f"command: not a sensor_msgs/JointState ({e})", count)
+                return None
+            fields = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name, msg.position)
+        sec, nanosec, names, positions = fields
+        stamp = _stamp_ns(sec, nanosec)
+        if stamp is None:
+            self._reject(None, data, "command: found a negative header.stamp; expected the "
+                                     "command's time (UNIX epoch, sec >= 0)", count)
+            return None
+        return stamp, names, positions
 
     def _publish_poses(self, index: int, res) -> list:
         """Publish the wheel poses of an equilibrium found and checked (LiveSolver's
@@ -286,7 +310,7 @@ def _start_recorder():
         return None
 
 
-def run_live(node, s: dict) -> int:
+def run_live(node, s: dict, rig_class=LiveRig) -> int:
     """Serve commands until SIGINT/SIGTERM (KeyboardInterrupt / RunTerminated propagate to the
     rig's ``main``, which exits 130 / 143 once everything here is closed)."""
     from virtual_kc.apps.run import copy_text, prepare_run_dir, default_run_dir, write_model_files
@@ -297,9 +321,9 @@ def run_live(node, s: dict) -> int:
     model = load_model(s["model"] or DEFAULT_MODEL)
     run_dir = Path(s["out"]) if s["out"] else default_run_dir("live")
     prepare_run_dir(run_dir, s["force"])
-    rig = LiveRig(node, model=model, run_dir=run_dir, wheel_pad=s.get("wheel_pad", False),
-                  geometry_rate_hz=s.get("geometry_rate", DEFAULT_GEOMETRY_RATE_HZ),
-                  mcap=not s["no_mcap"])
+    rig = rig_class(node, model=model, run_dir=run_dir, wheel_pad=s.get("wheel_pad", False),
+                    geometry_rate_hz=s.get("geometry_rate", DEFAULT_GEOMETRY_RATE_HZ),
+                    mcap=not s["no_mcap"], **rig_class.options_of(s))
     write_model_files(run_dir, model)
     copy_text(run_dir / "sequence.yaml", rig.solver.sequence.text, "the live session's inputs")
     rig.warm_up()
