@@ -340,6 +340,11 @@ def test_mirrored_axle_gives_mirrored_loops(tmp_path):
         assert L["status"] == R["status"] == "ok"
         assert R["mid_loop_gradient"] == pytest.approx(L["mid_loop_gradient"], rel=1e-6)
         assert R["width"] == pytest.approx(-L["width"], rel=1e-6) and L["width"] != 0.0
+    for k in ("lateral_compliance_mm_per_kN", "lateral_compliance_cp_mm_per_kN"):  # the compliance loops' friction
+        L, R = lat[f"front_left.{k}"], lat[f"front_right.{k}"]
+        assert L["friction_force_N"] > 0.0 and R["friction_force_N"] == pytest.approx(L["friction_force_N"], rel=1e-6)
+        assert L["energy_per_cycle_J"] > 0.0 and R["energy_per_cycle_J"] == pytest.approx(L["energy_per_cycle_J"], rel=1e-6)
+    assert "friction_force_N" not in lat["front_left.lateral_camber_deg_per_kN"]  # an angle: no force to speak of
 
 
 def test_bundled_macpherson_friction_corner(tmp_path):
@@ -412,3 +417,49 @@ def test_live_rig_carries_the_friction_state():
     assert first.channels["pad_force_N"] == pytest.approx(0.0, abs=1e-6)
     assert up.channels["pad_force_N"] == pytest.approx(K_E * up.channels["dZ_mm"] + F_MAX, rel=1e-6)
     assert back.channels["pad_force_N"] == pytest.approx(-F_MAX, rel=1e-3)
+
+
+SLED_PUSH = """
+name: sled_push
+description: a lateral force at the sled's patch, up and down (force control), a compliance loop
+model: friction_sled.yaml
+reports:
+  - {name: lateral_compliance_cp, window: 150}
+base:
+  Fy_N: 0
+phases:
+  - name: cycle
+    sweep:
+      Fy_N: {from: -300, to: 300, steps: 25}
+    up_down: true
+    repeat: 2
+"""
+
+
+def test_a_compliance_loop_has_its_friction_force_and_energy(tmp_path):
+    """Issue 29, "the same for lateral": a displacement against a force (a compliance loop, as
+    lateral's dTrack against Fy) reports the friction force too, from the axes swapped: half the
+    force difference of the branches at the loop's mid displacement. On the sled turned sideways
+    (its element on y, F = 45 N, pushed +-300 N at the bushing, slipping at both ends) that is F, and the loop's
+    area is the closed form 4 F (a - F / k_f) of the force against the displacement, less the
+    sampled polygon's two cut corners (<= 1 %)."""
+    import json
+
+    from virtual_kc.apps.run import run_sequence
+    from virtual_kc.kc.sequence_file import sequence_from_text
+    lateral = SLED.replace(f"y: 700, z: {K_E:g}", f"y: {K_E:g}, z: 700").replace("friction: {z:", "friction: {y:")
+    assert lateral != SLED
+    (tmp_path / "friction_sled.yaml").write_text(lateral, encoding="utf-8")
+    seq = sequence_from_text(SLED_PUSH, file=str(tmp_path / "sled_push.yaml"))
+    out = run_sequence(seq, model=str(tmp_path / "friction_sled.yaml"), out_dir=tmp_path / "run", mcap=False,
+                       rerun=None, plots=False)
+    assert out.exit_code == 0
+    s = json.loads((out.run_dir / "summary.json").read_text())
+    (key, lp), = [(k, v) for k, v in s["loops"].items() if k.startswith("lateral_compliance_cp")]
+    assert lp["status"] == "ok" and lp["cycles"] == 2
+    assert lp["friction_force_N"] == pytest.approx(F_MAX, rel=1e-6)
+    # slipping: the branches' slope is the elastic path's 1 / k_e (mm/N, reported per kN)
+    assert lp["branch_slopes"]["up"] == pytest.approx(1e3 / K_E, rel=1e-6)
+    a = (300.0 - F_MAX) / K_E  # the travel at the load's peak: the element slipping, elastic k_e carries the rest
+    closed = 4 * F_MAX * (a - F_MAX / K_F)
+    assert lp["energy_per_cycle_J"] * 1e3 == pytest.approx(closed, rel=0.02)

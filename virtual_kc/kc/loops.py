@@ -15,7 +15,15 @@ one such pair per cycle. Of the last complete cycle (the steady loop) the summar
   against the wheel-centre travel ``dZ_mm``): ``friction_force_N``, half the force difference of
   the two branches at design height (regressor 0, interpolated along the regressor), and
   ``energy_per_cycle_J``, the loop's area (the closed integral of the force over the
-  displacement: the energy dissipated per cycle).
+  displacement: the energy dissipated per cycle);
+- for a displacement against a force (a compliance: channel one of :data:`DISPLACEMENTS`,
+  regressor in N, e.g. the lateral compliance, ``dTrack_mm`` against ``Fy_N``), the same two from the axes swapped: ``friction_force_N``, half the
+  force difference of the two branches at the loop's mid displacement (the mean of the branches'
+  channel at the driving input's base value), the force by which the rig must go past the other
+  branch to move the wheel there; ``energy_per_cycle_J``, the loop's area in (displacement, force),
+  as a magnitude (the work of the rig's force over that displacement in one cycle: at the contact
+  patch, ``dTrack_cp_mm``, the energy the suspension dissipates; at the wheel centre the rig's figure
+  of the same loop).
 
 Like the gradients these are pure functions of the CSV rows and the run metadata, so
 ``summary.json`` can be rebuilt from any log of the rows. docs/hysteresis.md defines them.
@@ -25,6 +33,9 @@ from __future__ import annotations
 import math
 
 from ..analysis.line_fit import linear_fit
+
+
+DISPLACEMENTS = ("dX_mm", "dY_mm", "dZ_mm", "dTrack_mm", "dTrack_cp_mm")  # a compliance loop's channels
 
 
 def loop_specs(gradient_specs, sequence) -> list:
@@ -37,9 +48,11 @@ def loop_specs(gradient_specs, sequence) -> list:
         if g.get("by") or g.get("times"):
             continue
         force = g["channel"].endswith("_N") and g["regressor"].endswith("_mm")
+        displacement = (g["channel"].rsplit(".", 1)[-1] in DISPLACEMENTS and g["regressor"].endswith("_N"))
         out.append({"key": g["key"], "input": g["input"], "channel": g["channel"], "regressor": g["regressor"],
                     "channel_sign": g["channel_sign"], "regressor_sign": g["regressor_sign"], "scale": g["scale"],
-                    "unit": g["unit"], "window": g["window"], "fixed": g["fixed"], "force_displacement": force})
+                    "unit": g["unit"], "window": g["window"], "fixed": g["fixed"], "force_displacement": force,
+                    "displacement_force": displacement})
     return out
 
 
@@ -134,6 +147,16 @@ def _metrics(spec, rows) -> dict:
         for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1]):  # closed: the last point back to the first
             area += 0.5 * (y0 + y1) * (x1 - x0)
         out["energy_per_cycle_J"] = area * 1e-3  # N*mm -> J
+    elif spec.get("displacement_force"):
+        y_mid = None if width is None else 0.5 * (yu + yd)
+        fu = None if y_mid is None else _interp([(y, x) for _, _, x, y in up], y_mid)
+        fd = None if y_mid is None else _interp([(y, x) for _, _, x, y in down], y_mid)
+        out["friction_force_N"] = None if fu is None or fd is None else 0.5 * abs(fu - fd)
+        pts = [(y, x) for _, _, x, y in up] + [(y, x) for _, _, x, y in down[1:]]
+        area = 0.0
+        for (y0, f0), (y1, f1) in zip(pts, pts[1:] + pts[:1]):  # the closed integral of F dy
+            area += 0.5 * (f0 + f1) * (y1 - y0)
+        out["energy_per_cycle_J"] = abs(area) * 1e-3  # N*mm -> J; its sign is the channel's sign convention
     return out
 
 
@@ -153,4 +176,4 @@ def loop_lines(summary) -> list:
     return out
 
 
-__all__ = ["loop_specs", "LoopBuilder", "loop_lines"]
+__all__ = ["DISPLACEMENTS", "loop_specs", "LoopBuilder", "loop_lines"]
