@@ -92,6 +92,36 @@ def _private_imports():
     return out
 
 
+def _private_method_calls():
+    """(file, line, name) of every ``obj._name`` (``obj`` not ``self`` or ``cls``) where ``_name`` is a
+    method or attribute defined only in a class of another module: a private method called across
+    modules (the model loader once called the builder's ``add_bushing``)."""
+    defined = {}  # private class-member name -> modules that define it
+    trees = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        tree = trees[path] = ast.parse(path.read_text(encoding="utf-8"))
+        for cls in (n for n in ast.walk(tree) if isinstance(n, ast.ClassDef)):
+            for item in cls.body:
+                if isinstance(item, (ast.FunctionDef, ast.AsyncFunctionDef)) and item.name.startswith("_") \
+                        and not item.name.startswith("__"):
+                    defined.setdefault(item.name, set()).add(_module_of(path))
+    out = []
+    for path, tree in trees.items():
+        here = _module_of(path)
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id not in ("self", "cls") and node.attr in defined
+                    and here not in defined[node.attr]):
+                out.append((path.relative_to(ROOT).as_posix(), node.lineno, node.attr))
+    return out
+
+
+def test_no_private_method_is_called_from_another_module():
+    found = _private_method_calls()
+    assert not found, "private methods called from another module:\n" + "\n".join(
+        f"  {f}:{n}: .{name}" for f, n, name in found)
+
+
 def test_no_private_name_crosses_a_module():
     found = _private_imports()
     assert not found, "private names imported from another module:\n" + "\n".join(

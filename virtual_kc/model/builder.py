@@ -53,12 +53,14 @@ class ModelBuilder:
             raise fld.error(f"the unknown hardpoint {n!r}", names_hint("a hardpoint", self.hardpoints, n))
         return n
 
-    def _new_hardpoint(self, fld: Field, name: str, xyz):
+    def new_hardpoint(self, fld: Field, name: str, xyz):
+        """Add a hardpoint the builder makes (an anti-roll bar's centre), refusing a name in use."""
         if name in self.hardpoints:
             raise fld.error(f"the hardpoint name {name!r} again", "a hardpoint name not used by a corner")
         self.hardpoints[name] = frozen_array(xyz)
 
-    def _new_element(self, fld: Field, name: str, what: str):
+    def new_element(self, fld: Field, name: str, what: str):
+        """Check a new element's name (``what`` names its kind in the error): not reserved, not in use."""
         if name in (GROUND, RACK):
             raise fld.error(f"the reserved name {name!r}", f"a {what} name other than chassis and rack")
         if name in self.body_specs or name in self.rod_specs:
@@ -74,11 +76,11 @@ class ModelBuilder:
                     and all(abs(x) <= MAX_COORD_mm for x in v)):
                 name = str(hp_name)
                 if name in self.hardpoints:
-                    self._new_hardpoint(m.get(hp_name), name, v)  # raises: the name again
+                    self.new_hardpoint(m.get(hp_name), name, v)  # raises: the name again
                 self.hardpoints[name] = frozen_array(v)
                 continue
             hp = m.get(hp_name)
-            self._new_hardpoint(hp, str(hp_name), hp.vector(3, "[x, y, z] in mm, three finite numbers",
+            self.new_hardpoint(hp, str(hp_name), hp.vector(3, "[x, y, z] in mm, three finite numbers",
                                                            max_abs=MAX_COORD_mm))
         if required and not self.hardpoints:
             raise fld.error("an empty mapping", "at least one hardpoint")
@@ -155,7 +157,8 @@ class ModelBuilder:
                     MassProperties(0.0, hp[ends[0]].copy(), np.zeros((3, 3)), em)
             self.entity_names.append(rn)
 
-    def _curves_of(self, stiff_f: Field):
+    def curves_of(self, stiff_f: Field):
+        """The six curves of a stiffness field: a ``bushing_types`` name or an inline mapping."""
         if isinstance(stiff_f.value, str):
             tn = stiff_f.value
             if tn in ("rigid", "ball_joint"):
@@ -197,19 +200,20 @@ class ModelBuilder:
                 of = bf.get("orientation_deg")
                 ang = of.vector(3, "three X1Z2Y3 angles [about x, about y, about z] in degrees", max_abs=360.0)
                 reject_radians(of, ang)
-            curves = self._curves_of(bf.get("stiffness"))
+            curves = self.curves_of(bf.get("stiffness"))
             default_group = "chassis" if sides[0] in (GROUND, RACK) else "wheel"
             group = bf.get("group", default_group).text("a group name")
             if not isinstance(bf.get("stiffness").value, str):
                 self.check_rotational_rates(bf.get("stiffness"), curves, f"the bushing {bu_name!r}")
             self.bushing_fields[bu_name] = bf.get("at")
             friction = parse_bushing_friction(bf.get("friction")) if bf.has("friction") else ()
-            self._add_bushing(Bushing(bu_name, sides[0], sides[1], at, frozen_array(self.hardpoints[at]), ang,
+            self.add_bushing(Bushing(bu_name, sides[0], sides[1], at, frozen_array(self.hardpoints[at]), ang,
                                       frozen_array(matrix_from_angles_deg(ang)), tuple(curves), group, friction),
                               bf.get("at"))
             names.add(bu_name)
 
-    def _add_bushing(self, b: Bushing, at_f: Field | None):
+    def add_bushing(self, b: Bushing, at_f: Field | None):
+        """Add one bushing (from the file or made by the builder, e.g. an anti-roll bar's pivots)."""
         for s in (b.side_a, b.side_b):
             if s in self.rod_specs:
                 ends = self.rod_specs[s][0]
@@ -264,9 +268,9 @@ class ModelBuilder:
     def add_corner(self, corner: SuspensionModel, fld: Field):
         """Take over the elements of a loaded (validated, renamed, maybe mirrored) corner model."""
         for k, v in corner.hardpoints.items():
-            self._new_hardpoint(fld, k, v)
+            self.new_hardpoint(fld, k, v)
         for e in corner.entities:
-            self._new_element(fld, e.name, "corner element")
+            self.new_element(fld, e.name, "corner element")
         for e in corner.entities:
             if e.kind == "body":
                 self.body_specs[e.name] = (list(e.points), e.reference, None)
@@ -281,7 +285,7 @@ class ModelBuilder:
         for b in corner.bushings:
             if b.name in names:
                 raise fld.error(f"the bushing name {b.name!r} again", "corners whose names are made distinct (suffix)")
-            self._add_bushing(b, None)
+            self.add_bushing(b, None)
         self.wheels.extend(corner.wheels)
         self.element_wheel.update(corner.element_wheel)
         self.warnings.extend(corner.load_warnings)

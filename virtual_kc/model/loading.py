@@ -220,7 +220,7 @@ def expand_anti_roll_bar(b: ModelBuilder, name: str, fld: Field):
     rigid_t = linear_curve(RIGID_TRANSLATION_N_per_mm)
     rigid_r = linear_curve(RIGID_ROTATION_Nmm_per_deg)
     free = linear_curve(0.0)
-    pivot_curves = b._curves_of(fld.get("pivot_stiffness")) if fld.has("pivot_stiffness") else \
+    pivot_curves = b.curves_of(fld.get("pivot_stiffness")) if fld.has("pivot_stiffness") else \
         (rigid_t, rigid_t, rigid_t, free, free, free)
     link_axial = parse_curve(fld.get("drop_link_axial"), "N/mm") if fld.has("drop_link_axial") else rigid_t
     axis = hp[pivots[0]] - hp[pivots[1]]
@@ -230,7 +230,7 @@ def expand_anti_roll_bar(b: ModelBuilder, name: str, fld: Field):
         axis = -axis
     ang = angles_deg(R)
     centre = f"{name}_centre"
-    b._new_hardpoint(fld, centre, 0.5 * (hp[pivots[0]] + hp[pivots[1]]))
+    b.new_hardpoint(fld, centre, 0.5 * (hp[pivots[0]] + hp[pivots[1]]))
     arms, pivot_bu, rods, bodies = [], [], [], []
     for k, side in enumerate(("left", "right")):
         lf = links[k]
@@ -243,7 +243,7 @@ def expand_anti_roll_bar(b: ModelBuilder, name: str, fld: Field):
         arm = f"{name}_arm_{side}"
         link = f"{name}_link_{side}"
         for n in (arm, link):
-            b._new_element(fld, n, "anti-roll bar element")
+            b.new_element(fld, n, "anti-roll bar element")
         b.body_specs[arm] = ([pivots[k], arm_ends[k], centre], pivots[k], fld)
         b.entity_names.append(arm)
         L = float(np.linalg.norm(hp[low] - hp[arm_ends[k]]))
@@ -252,7 +252,7 @@ def expand_anti_roll_bar(b: ModelBuilder, name: str, fld: Field):
         b.rod_specs[link] = ([arm_ends[k], low], L, link_axial, 0.0, "link", fld)
         b.entity_names.append(link)
         pv = f"{name}_pivot_{side}"
-        b._add_bushing(Bushing(pv, GROUND, arm, pivots[k], frozen_array(hp[pivots[k]]), ang, frozen_array(R),
+        b.add_bushing(Bushing(pv, GROUND, arm, pivots[k], frozen_array(hp[pivots[k]]), ang, frozen_array(R),
                                pivot_curves, "anti_roll_bar"), fld)
         # drop-link joints: spherical, the link's spin held at the arm end only, so that a bar of
         # zero rate puts exactly nothing into the corner
@@ -260,9 +260,9 @@ def expand_anti_roll_bar(b: ModelBuilder, name: str, fld: Field):
         la = angles_deg(RL)
         spin = [free, free, free]
         spin[ks] = linear_curve(BALL_JOINT_ROTATION_Nmm_per_deg)
-        b._add_bushing(Bushing(f"{link}_top", arm, link, arm_ends[k], frozen_array(hp[arm_ends[k]]), la, frozen_array(RL),
+        b.add_bushing(Bushing(f"{link}_top", arm, link, arm_ends[k], frozen_array(hp[arm_ends[k]]), la, frozen_array(RL),
                                (rigid_t, rigid_t, rigid_t, *spin), "anti_roll_bar"), fld)
-        b._add_bushing(Bushing(f"{link}_bottom", link, body, low, frozen_array(hp[low]), la, frozen_array(RL),
+        b.add_bushing(Bushing(f"{link}_bottom", link, body, low, frozen_array(hp[low]), la, frozen_array(RL),
                                (rigid_t, rigid_t, rigid_t, free, free, free), "anti_roll_bar"), fld)
         b.bushing_fields[f"{link}_bottom"] = lf.get("body")
         arms.append(arm)
@@ -272,7 +272,7 @@ def expand_anti_roll_bar(b: ModelBuilder, name: str, fld: Field):
     tb = f"{name}_torsion"
     rot = [rigid_r, rigid_r, rigid_r]
     rot[kt] = torsion
-    b._add_bushing(Bushing(tb, arms[0], arms[1], centre, frozen_array(hp[centre]), ang, frozen_array(R),
+    b.add_bushing(Bushing(tb, arms[0], arms[1], centre, frozen_array(hp[centre]), ang, frozen_array(R),
                            (rigid_t, rigid_t, rigid_t, *rot), "anti_roll_bar"), fld)
     b.bars.append(AntiRollBar(name, tuple(arms), tuple(pivot_bu), tb, tuple(rods), tuple(bodies), frozen_array(axis),
                               float(torsion.slope_at_zero()), 3 + kt))
