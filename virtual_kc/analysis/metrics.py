@@ -6,7 +6,7 @@ Two layers, both without ROS:
 
 - :func:`geometry_channels` is a pure function of plain data: the wheel declaration and its side,
   the design and the deformed hardpoints (keyed ``"body/point"`` like
-  :attr:`~virtual_kc.solver.result.SolveResult.hardpoints_mm`), the carrier's rotation, the vehicle
+  :attr:`~virtual_kc.analysis.result.SolveResult.hardpoints_mm`), the carrier's rotation, the vehicle
   data, and the carrier's instantaneous motion (:class:`Twist`) under bump and, where no steering
   axis is declared, under steering. It returns channels with units in their names.
 - :func:`carrier_twists` gets those twists from the tangent stiffness of a state
@@ -336,7 +336,7 @@ def design_hardpoints(model) -> dict:
 
 
 def state_metrics(result, J=None, *, wheel=None, side_sign=None, twists=None) -> dict:
-    """The geometry channels of a :class:`~virtual_kc.solver.result.SolveResult`'s state, for
+    """The geometry channels of a :class:`~virtual_kc.analysis.result.SolveResult`'s state, for
     ``wheel`` (default the model's) on ``side_sign`` (default the model's); ``twists``: that
     wheel's :func:`carrier_twists` when the caller has them already."""
     m = result.model

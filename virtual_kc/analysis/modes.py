@@ -401,7 +401,7 @@ def _condense(K, T_r, T_n):
 
 def modes(result, tyre_rate_N_per_mm: float | None = None, n_modes: int | None = None) -> ModalResult:
     """Natural frequencies (Hz) and mass-normalised mode shapes about the equilibrium of a converged
-    :class:`~virtual_kc.solver.result.SolveResult` (see the module docstring for the method).
+    :class:`~virtual_kc.analysis.result.SolveResult` (see the module docstring for the method).
 
     ``tyre_rate_N_per_mm``: a vertical tyre spring at the contact patch (default: none, the wheel
     hangs free; a rig's wheel pad becomes a dead load). ``n_modes``: keep only the lowest ones.

@@ -14,7 +14,7 @@ for every sequence), solves it warm-started from the previous converged equilibr
 the :class:`~virtual_kc.kc.stream.StepRecord` that every sink consumes. A command it cannot solve
 gives a StepRecord with ``converged=False`` (the sinks publish it on ``status`` only) and the next
 command starts again from the last converged state. A command that is not valid (an unknown name,
-a non-finite value, a value beyond the documented limit of :data:`virtual_kc.kc.sequence.INPUTS`,
+a non-finite value, a value beyond the documented limit of :data:`virtual_kc.kc.inputs.INPUTS`,
 rack travel on a model without a rack, wheel travel without the wheel pad) raises
 :class:`CommandError`, one line naming the input and what is wrong, and changes nothing.
 
@@ -239,7 +239,7 @@ class LiveSolver:
         ``defer_compliance``: leave ``compliance_6x6`` out (None) for now; :meth:`with_compliance`
         adds it (the live rig publishes the pose first, then completes the record).
         ``on_equilibrium(index, result)``: called with the record's index and the
-        :class:`~virtual_kc.solver.result.SolveResult` as soon as the solve converged, passed
+        :class:`~virtual_kc.analysis.result.SolveResult` as soon as the solve converged, passed
         the global equilibrium check of every record (:func:`~virtual_kc.kc.stream.step_record`)
         and gave a finite pose of every wheel, before the rest of the record (channels, geometry
         metrics, element states) is made: the live rig publishes the wheel poses then."""

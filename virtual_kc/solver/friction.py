@@ -19,7 +19,7 @@ of the branch, so Newton stays quadratic away from the kinks (the step that cros
 iteration or two more).
 
 The state is committed only when a step has converged (:meth:`FrictionState.committed`, which
-:attr:`virtual_kc.solver.result.SolveResult.friction` calls): ``s`` moves to ``u -+ F / k`` for an
+:attr:`virtual_kc.solver.result.Equilibrium.friction` calls): ``s`` moves to ``u -+ F / k`` for an
 element that slipped, the dissipated energy grows by ``F |ds|``, and a slip in the direction
 opposite to the element's last one counts as a reversal. A solve without a start (``from_rest``)
 starts from the fresh state (``s = 0``: the design position is unloaded). A model without
