@@ -61,7 +61,7 @@ def _missing(paths):
 
 def rig_command(out_dir):
     """(argv, reason): the rig command, or None and why it is not available yet."""
-    miss = _missing(["virtual_kc/ros/rig.py", "virtual_kc/kc/run.py", f"test_sequences/{SEQUENCE}"])
+    miss = _missing(["virtual_kc/ros/rig.py", "virtual_kc/apps/run.py", f"test_sequences/{SEQUENCE}"])
     if miss:
         return None, "not available yet: " + ", ".join(miss) + " missing from the source tree"
     exe = _exe("rig")
@@ -80,7 +80,7 @@ def rig_command(out_dir):
 
 def offline_command(out_dir):
     """(argv, reason) for ``virtual-kc run`` on the same sequence (no ROS)."""
-    miss = _missing(["virtual_kc/cli.py", "virtual_kc/kc/run.py", f"test_sequences/{SEQUENCE}"])
+    miss = _missing(["virtual_kc/cli.py", "virtual_kc/apps/run.py", f"test_sequences/{SEQUENCE}"])
     if miss:
         return None, "not available yet: " + ", ".join(miss) + " missing from the source tree"
     exe = _exe("virtual-kc")

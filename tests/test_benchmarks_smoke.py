@@ -61,10 +61,16 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
         assert t["met"] in (True, False, None)
         if t["met"] is None:
             assert t["note"], t  # a reason when not measured
-    # the e2e section says why it did not run rather than inventing a figure
+    # the whole-run section is for the full run; it checks its sources exist, and once looked for a
+    # module that the issue-27 restructure had moved (kc/run.py): the full run then reported "not
+    # available" and no figure. The only reason to skip it here is the smoke mode.
     for k in ("rig", "offline"):
         e = res["e2e"][k]
-        assert e["available"] or e.get("reason")
+        assert e["available"] or e.get("reason", "").startswith("skipped in --smoke mode"), e.get("reason")
+    from benchmarks import e2e
+    for command in (e2e.rig_command, e2e.offline_command):  # what the full run would run
+        argv, why = command(tmp_path / "e2e")
+        assert argv and why is None, why
     # the first-run measurement (a fresh numba cache, ~30 s of compiling) is for the full run only
     assert res["first_run"]["skipped"] and res["first_run"]["reason"]
     # the discovery probe ran with the rig's Fast DDS profile and every join matched the subscriber

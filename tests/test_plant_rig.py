@@ -161,6 +161,11 @@ def test_plant_profile_answers_every_command_and_the_rebuild_matches_bit_for_bit
     assert counts[first_wheel] == len([s for s in full_stamps if statuses[stamps.index(s)] == SOLVED])
     meta = dict(read_metadata(run_dir / "bag"))["virtual_kc"]
     assert meta["profile"] == "plant" and meta["full_every"] == str(every)
+    # the histories: the plant topic keeps LIVE_DEPTH answers, the full answers' topics LIVE_DEPTH / N
+    # of theirs (1 s of each at 1 kHz; the rig's memory flat after 1 s, benchmarks/plant.py)
+    from virtual_kc.sinks.ros_topics import LIVE_DEPTH
+    depth = {m.topic: m.qos.get("depth") for m in iter_messages(run_dir / "bag")}
+    assert depth[f"{NS}/plant"] == LIVE_DEPTH and depth[first_wheel] == LIVE_DEPTH // every, depth
 
     # offline: the full answer of every command, the plant answers bit for bit
     rebuilt = tmp_path / "rebuilt"

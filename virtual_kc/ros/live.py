@@ -51,7 +51,7 @@ class LiveRig:
 
     def __init__(self, node, *, model, run_dir: Path, wheel_pad: bool = False,
                  geometry_rate_hz: float = DEFAULT_GEOMETRY_RATE_HZ, mcap: bool = True,
-                 metadata: dict | None = None):
+                 metadata: dict | None = None, depth: int | None = None):
         from rclpy.serialization import deserialize_message  # noqa: F401 - fail early without ROS
         from sensor_msgs.msg import JointState
 
@@ -75,7 +75,7 @@ class LiveRig:
             ctx.topic_names[spec.name] = node.resolve_topic_name(spec.name)
         ctx.topic_names[COMMAND_TOPIC] = node.resolve_topic_name(COMMAND_TOPIC)
         setup = setup_text(model, self.solver.sequence)
-        qos = live_qos()
+        qos = live_qos() if depth is None else live_qos(depth)  # depth: the answers' history (LIVE_DEPTH)
         self.command_qos = command_qos()
         # n_steps=0: a session of unknown length (status progress "k", not "k/n"); the same value
         # for both sinks, so that they share each step's serialized messages

@@ -21,6 +21,7 @@ import sys
 import threading
 
 from virtual_kc.ros.live import DEFAULT_GEOMETRY_RATE_HZ, LiveRig
+from virtual_kc.sinks.ros_topics import LIVE_DEPTH, live_qos
 from virtual_kc.sinks.plant import PLANT_MSGTYPE, PLANT_TOPIC, PlantPacker
 
 DEFAULT_FULL_EVERY = 10
@@ -41,9 +42,14 @@ class PlantRig(LiveRig):
         if int(full_every) < 1:
             raise ValueError(f"full_every must be >= 1, got {full_every}")
         self.full_every = int(full_every)
+        # the full answers' topics keep 1 s of them at the command rate LIVE_DEPTH is sized for (the
+        # plant topic keeps LIVE_DEPTH answers): LIVE_DEPTH full answers of ~15 kB each would hold
+        # 15 MB more, filling over LIVE_DEPTH x full_every commands (10 s at 1 kHz)
         super().__init__(node, model=model, run_dir=run_dir, wheel_pad=wheel_pad,
                          geometry_rate_hz=geometry_rate_hz, mcap=mcap,
-                         metadata={"profile": "plant", "full_every": str(self.full_every)})
+                         metadata={"profile": "plant", "full_every": str(self.full_every)},
+                         depth=max(1, LIVE_DEPTH // self.full_every))
+        self.plant_qos = live_qos()
         self.plant = PlantSolver(model, wheel_pad=wheel_pad)
         self.packer = PlantPacker(self.plant.names)
         self.plant_publisher = None
@@ -73,7 +79,7 @@ class PlantRig(LiveRig):
         # deliver a command at once
         self.context.topic_names[PLANT_TOPIC] = self.node.resolve_topic_name(PLANT_TOPIC)
         self.plant_publisher = self.node.create_publisher(get_message(PLANT_MSGTYPE), PLANT_TOPIC,
-                                                          self.ros.qos.to_rclpy())
+                                                          self.plant_qos.to_rclpy())
         if self.threaded:
             self._worker = threading.Thread(target=self._full_worker, name="plant-full", daemon=True)
             self._worker.start()
@@ -135,7 +141,7 @@ class PlantRig(LiveRig):
                 with self._mcap_lock:
                     self._record_command(stamp, data)
                     self.mcap.write_serialized(PLANT_TOPIC, PLANT_MSGTYPE, self._last_cdr, stamp,
-                                               self.ros.qos)
+                                               self.plant_qos)
             if status == SOLVED:
                 self.answered += 1
             else:
@@ -191,7 +197,7 @@ class PlantRig(LiveRig):
         self._publish_plant(t)
         with self._mcap_lock:
             if self.mcap is not None:
-                self.mcap.write_serialized(PLANT_TOPIC, PLANT_MSGTYPE, self._last_cdr, t, self.ros.qos)
+                self.mcap.write_serialized(PLANT_TOPIC, PLANT_MSGTYPE, self._last_cdr, t, self.plant_qos)
             super()._reject(t, data, message, count)
 
 
