@@ -47,18 +47,23 @@ def test_a_forbidden_import_breaks_the_contract(tmp_path):
     shutil.copytree(PACKAGE, tmp_path / "virtual_kc", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(ROOT / ".importlinter", tmp_path / ".importlinter")
     assert _lint_imports(tmp_path).returncode == 0
-    newton = tmp_path / "virtual_kc" / "solver" / "newton.py"
-    newton.write_text(newton.read_text() + "\n\ndef _upward():\n    from ..kc.runner import iter_steps\n    return iter_steps\n")
-    r = _lint_imports(tmp_path)
-    assert r.returncode != 0
-    assert "virtual_kc.solver is not allowed to import virtual_kc.kc" in r.stdout
-    newton.write_text(newton.read_text().split("\n\ndef _upward():")[0])
-    assert _lint_imports(tmp_path).returncode == 0
-    inputs = tmp_path / "virtual_kc" / "kc" / "inputs.py"
-    inputs.write_text(inputs.read_text() + "\n\ndef _loop():\n    from .sequence import Sequence\n    return Sequence\n")
-    r = _lint_imports(tmp_path)
-    assert r.returncode != 0
-    assert "No cycles are allowed in virtual_kc.kc" in r.stdout
+
+    def breaks(module: str, function: str, message: str) -> None:
+        """Append ``function`` to ``module`` (a path in the package): the contract breaks with
+        ``message``; taken out again, it holds."""
+        path = tmp_path / "virtual_kc" / module
+        text = path.read_text()
+        path.write_text(text + function)
+        r = _lint_imports(tmp_path)
+        assert r.returncode != 0
+        assert message in r.stdout
+        path.write_text(text)
+        assert _lint_imports(tmp_path).returncode == 0
+
+    breaks("solver/newton.py", "\n\ndef _upward():\n    from ..kc.runner import iter_steps\n    return iter_steps\n",
+           "virtual_kc.solver is not allowed to import virtual_kc.kc")
+    breaks("kc/inputs.py", "\n\ndef _loop():\n    from .sequence import Sequence\n    return Sequence\n",
+           "No cycles are allowed in virtual_kc.kc")
 
 
 def _private_imports():

@@ -61,6 +61,7 @@ axis" locks the spring travel.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -366,11 +367,20 @@ def kinematic_model(model):
     trackrod-role rod's axial curve scaled by :data:`KINEMATIC_SCALE` (the springs, struts, bars and
     the bushings' rotational rates as they are). Its instant centres are the linkage's kinematic
     ones, a hand construction's; ``model``'s own include the bushings' and trackrod's compliance
-    under the bump force, as a rig's bounce test measures them."""
+    under the bump force, as a rig's bounce test measures them. Built once per model (an axle's
+    wheels share it)."""
+    try:
+        return _KINEMATIC_MODELS[model]
+    except KeyError:
+        pass
     m = model.with_translational_scale(KINEMATIC_SCALE)
     if any(r.role == "trackrod" for r in m.spring_rods):
         m = m.with_rod_axial_scale(KINEMATIC_SCALE, "trackrod")
+    _KINEMATIC_MODELS[model] = m
     return m
+
+
+_KINEMATIC_MODELS = weakref.WeakKeyDictionary()  # model -> its kinematic_model
 
 
 def kinematic_design_metrics(model, *, wheel=None, side_sign=None) -> dict:

@@ -138,25 +138,22 @@ def _metrics(spec, rows) -> dict:
     out = {**base, "branch_slopes": slopes, "mid_loop_gradient": mid, "width": width,
            "width_at": {spec["input"]: centre}, "status": "ok" if mid is not None and width is not None else
            "incomplete: a branch does not reach the base value or has too few points in the window"}
-    if spec["force_displacement"]:
-        fu = _interp([(x, y) for _, _, x, y in up], 0.0)
-        fd = _interp([(x, y) for _, _, x, y in down], 0.0)
+    swapped = spec.get("displacement_force", False)  # a compliance: the displacement is the channel
+    if spec["force_displacement"] or swapped:
+        def branch(rows):  # (displacement, force) along the branch
+            return [(y, x) if swapped else (x, y) for _, _, x, y in rows]
+
+        # the force difference at design height, or at a compliance loop's mid displacement
+        at = 0.0 if not swapped else (None if width is None else 0.5 * (yu + yd))
+        fu = None if at is None else _interp(branch(up), at)
+        fd = None if at is None else _interp(branch(down), at)
         out["friction_force_N"] = None if fu is None or fd is None else 0.5 * abs(fu - fd)
-        pts = [(x, y) for _, _, x, y in up] + [(x, y) for _, _, x, y in down[1:]]
+        pts = branch(up) + branch(down)[1:]
         area = 0.0
         for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1]):  # closed: the last point back to the first
             area += 0.5 * (y0 + y1) * (x1 - x0)
-        out["energy_per_cycle_J"] = area * 1e-3  # N*mm -> J
-    elif spec.get("displacement_force"):
-        y_mid = None if width is None else 0.5 * (yu + yd)
-        fu = None if y_mid is None else _interp([(y, x) for _, _, x, y in up], y_mid)
-        fd = None if y_mid is None else _interp([(y, x) for _, _, x, y in down], y_mid)
-        out["friction_force_N"] = None if fu is None or fd is None else 0.5 * abs(fu - fd)
-        pts = [(y, x) for _, _, x, y in up] + [(y, x) for _, _, x, y in down[1:]]
-        area = 0.0
-        for (y0, f0), (y1, f1) in zip(pts, pts[1:] + pts[:1]):  # the closed integral of F dy
-            area += 0.5 * (f0 + f1) * (y1 - y0)
-        out["energy_per_cycle_J"] = abs(area) * 1e-3  # N*mm -> J; its sign is the channel's sign convention
+        # N*mm -> J; a compliance loop's sign is its channel's sign convention: the magnitude
+        out["energy_per_cycle_J"] = (abs(area) if swapped else area) * 1e-3
     return out
 
 

@@ -142,29 +142,40 @@ def _design_geometry(model):
     try:
         from ..analysis.metrics import (DISPLACEMENT_CHANNELS, design_metrics, kinematic_design_metrics,
                                         steering_axis_source)
-        values, axes, kinematic = {}, [], {}
+        values, axes = {}, []
         for w in model.wheels:  # an axle: every wheel's, with its channel prefix
             p = model.channel_prefix(w)
             values.update({p + k: v for k, v in design_metrics(model, wheel=w, side_sign=w.side_sign).items()
                            if k not in DISPLACEMENT_CHANNELS})
-            kinematic.update({p + k: v for k, v in kinematic_design_metrics(model, wheel=w, side_sign=w.side_sign).items()})
             axes.append(p.rstrip(".") + ": " + steering_axis_source(model, w) if p else steering_axis_source(model, w))
             if w.spin_axis is not None:  # a declared spin axis: its static angles (ISO 8855)
                 values[p + "static_camber_deg"], values[p + "static_toe_deg"] = w.static_angles_deg
     except (ImportError, ValueError, KeyError):  # numpy.linalg.LinAlgError is a ValueError
         return None
-    infinite = {k: ("+" if v > 0 else "-") for k, v in values.items() if is_infinite(k, v)}
-    out = {"steering_axis": "; ".join(axes), "values": {k: (None if k in infinite else v) for k, v in values.items()}}
+    out = {"steering_axis": "; ".join(axes)}
+    out["values"], infinite = _finite_or_null(values)
     if infinite:
         out["infinite"] = infinite  # {name: "+" or "-"}: the value is (plus or minus) infinity
     # the instant centres with rigid links (analysis.metrics.kinematic_model): the hand construction's
-    kin_inf = {k: ("+" if v > 0 else "-") for k, v in kinematic.items() if is_infinite(k, v)}
-    out["kinematic"] = {k: (None if k in kin_inf else v) for k, v in kinematic.items()}
-    if kin_inf:
-        out["kinematic_infinite"] = kin_inf
+    try:
+        kinematic = {model.channel_prefix(w) + k: v for w in model.wheels
+                     for k, v in kinematic_design_metrics(model, wheel=w, side_sign=w.side_sign).items()}
+    except ValueError:  # a singular rigid-link tangent: the values above stand without them
+        kinematic = None
+    if kinematic is not None:
+        out["kinematic"], kin_inf = _finite_or_null(kinematic)
+        if kin_inf:
+            out["kinematic_infinite"] = kin_inf
     if any(w.spin_axis is not None for w in model.wheels):
         out["spin_axis"] = "; ".join((f"{w.name}: " if model.is_axle else "") + spin_axis_source(w) for w in model.wheels)
     return out
+
+
+def _finite_or_null(values: dict) -> tuple:
+    """(values with the infinite ones None, {name: "+" or "-"} of those): the files for people say
+    infinite where the step stream carries the +-1 km stand-in (rows.is_infinite)."""
+    infinite = {k: ("+" if v > 0 else "-") for k, v in values.items() if is_infinite(k, v)}
+    return {k: (None if k in infinite else v) for k, v in values.items()}, infinite
 
 
 def spin_axis_source(wheel) -> str:
