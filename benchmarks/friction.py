@@ -8,6 +8,11 @@ the friction state the next step starts from (``result.friction``: the bushing d
 converged state, the return mapping); and the same with the step's channels computed, as every step
 of a sequence does for its record (``ratio_with_channels``). The target: a friction step costs at
 most twice a step without friction (median of the step times over the repeats).
+
+``force_dependent``: the same for the MacPherson corner (config/macpherson.yaml) and its friction
+variant, whose ball-joint and strut limits grow with their load (config/macpherson_friction.yaml:
+the solver's fixed point, a few solves per step). Reported beside the target, which is the
+constant limits' (the force-dependent limits are an option a model chooses, at this cost).
 """
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ import time
 import numpy as np
 
 MODELS = ("double_wishbone.yaml", "double_wishbone_friction.yaml")
+FORCE_DEPENDENT = ("macpherson.yaml", "macpherson_friction.yaml")
 TARGET_RATIO = 2.0
 
 
@@ -43,14 +49,10 @@ def _sweep(m, path, channels=False):
     return ts, its, cpu
 
 
-def friction_bench(plan) -> dict:
+def _measure(names, repeats, path) -> dict:
     from virtual_kc import load_model
-    repeats = 2 if plan.smoke else 20
-    path = _path()
-    out = {"note": f"bounce path (wheel travel -60 -> 60 -> -60 mm, {len(path)} steps), each step warm-started "
-                   f"from the previous one, {repeats} repeats; per step the solve and the friction state's commit",
-           "models": {}}
-    for name in MODELS:
+    models = {}
+    for name in names:
         m = load_model(name)
         _sweep(m, path)  # warm: caches, kernels
         ts, its, tc, cs, cc = [], [], [], [], []
@@ -63,12 +65,21 @@ def friction_bench(plan) -> dict:
             tc += t
             cc += c
         best = np.min(np.array(cs).reshape(repeats, len(path)), axis=0)  # per step: its fastest repeat
-        out["models"][name] = {"median_step_ms": float(np.median(ts)), "p90_step_ms": float(np.percentile(ts, 90)),
-                               "median_best_step_cpu_ms": float(np.median(best)),
-                               "median_step_cpu_ms": float(np.median(cs)),
-                               "median_step_with_channels_ms": float(np.median(tc)),
-                               "median_step_with_channels_cpu_ms": float(np.median(cc)),
-                               "mean_iterations": float(np.mean(its)), "max_iterations": int(max(its))}
+        models[name] = {"median_step_ms": float(np.median(ts)), "p90_step_ms": float(np.percentile(ts, 90)),
+                        "median_best_step_cpu_ms": float(np.median(best)),
+                        "median_step_cpu_ms": float(np.median(cs)),
+                        "median_step_with_channels_ms": float(np.median(tc)),
+                        "median_step_with_channels_cpu_ms": float(np.median(cc)),
+                        "mean_iterations": float(np.mean(its)), "max_iterations": int(max(its))}
+    return models
+
+
+def friction_bench(plan) -> dict:
+    repeats = 2 if plan.smoke else 20
+    path = _path()
+    out = {"note": f"bounce path (wheel travel -60 -> 60 -> -60 mm, {len(path)} steps), each step warm-started "
+                   f"from the previous one, {repeats} repeats; per step the solve and the friction state's commit",
+           "models": _measure(MODELS, repeats, path)}
     mo = out["models"]
     a, b = (mo[n]["median_step_ms"] for n in MODELS)
     out["ratio"] = b / a
@@ -79,4 +90,9 @@ def friction_bench(plan) -> dict:
                                       / mo[MODELS[0]]["median_step_with_channels_cpu_ms"])
     out["target_ratio"] = TARGET_RATIO
     out["target_met"] = bool(b / a <= TARGET_RATIO)
+    fd = _measure(FORCE_DEPENDENT, repeats, path)
+    a, b = (fd[n]["median_step_ms"] for n in FORCE_DEPENDENT)
+    out["force_dependent"] = {"models": fd, "ratio": b / a,
+                              "ratio_cpu": fd[FORCE_DEPENDENT[1]]["median_step_cpu_ms"]
+                              / fd[FORCE_DEPENDENT[0]]["median_step_cpu_ms"]}
     return out

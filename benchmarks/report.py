@@ -222,7 +222,9 @@ def targets(results) -> list:
             unit="x", note=f"bounce path, median step (CPU time {fr.get('ratio_cpu', float('nan')):.3g}x, each step's "
                            f"fastest repeat {fr.get('ratio_best_cpu', float('nan')):.3g}x); "
                            f"with the step's channels {fr['ratio_with_channels']:.3g}x "
-                           f"(CPU {fr.get('ratio_with_channels_cpu', float('nan')):.3g}x)")
+                           f"(CPU {fr.get('ratio_with_channels_cpu', float('nan')):.3g}x); limits that grow with "
+                           f"the load (MacPherson, not in the target) "
+                           f"{(fr.get('force_dependent') or {}).get('ratio', float('nan')):.3g}x")
     else:
         add("friction: warm step with / without friction", "<= 2x", None, None, note=_why(fr))
     pl = results.get("plant")

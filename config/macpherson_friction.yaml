@@ -1,10 +1,16 @@
 # The MacPherson corner of config/macpherson.yaml with FRICTION (rate-independent Jenkins
-# elements, docs/hysteresis.md): 1.5 N*m about each axis of the lower ball joint (service manuals
-# give 1-3.5 N*m of rotating torque for new ball joints, see config/double_wishbone_friction.yaml
-# for the references) and 100 N along the strut (the damper makes up to 80 % of a suspension's
-# friction, 10.1177/09544070241289270; issue 29's range for strut friction is 50-150 N). A strut's
-# friction grows with its side load (Deubel and Prokop, 10.1177/10775463221140324); here it is
-# constant. Everything else is macpherson.yaml's, so the loops are the friction's alone.
+# elements, docs/hysteresis.md) whose limits GROW WITH THE LOAD, as a real strut's and ball joint's do:
+# - Lower ball joint, about each axis: 0.5 N*m of preload torque plus mu |F| r with mu = 0.04 and a
+#   ball radius of 14 mm (a greased POM/PTFE-lined ball: mu of a few hundredths): 1.5 N*m at the
+#   static 1.8 kN joint force, 5.2 N*m at a 6 kN braking force. Service manuals give 1-3.5 N*m of
+#   rotating torque for new, unloaded ball joints (see config/double_wishbone_friction.yaml).
+# - Strut (the damper's rod guide and piston): 60 N plus 0.06 times its side load: 100 N at the
+#   static 663 N side load, 161 N at 4 kN lateral force. The damper makes up to 80 % of a
+#   suspension's friction (10.1177/09544070241289270) and its friction grows with the side load the
+#   tyre's lateral force puts on it (Deubel and Prokop, 10.1177/10775463221140324); issue 29's range
+#   for strut friction is 50-150 N. The 0.06 is an effective coefficient: it carries the guide's
+#   and the piston's lever ratio (docs/hysteresis.md).
+# Everything else is macpherson.yaml's, so the loops are the friction's alone.
 #
 # A MacPherson strut front suspension, LEFT front corner, of a C-segment passenger car
 # (1600 kg class, about 4.7 kN static front wheel load as in the paper's Table 4).
@@ -75,7 +81,7 @@ spring_rods:
     ends: [strut_top, strut_lower]
     axial: {type: linear, rate: 28}            # coil spring, N/mm (about 1:1 motion ratio)
     preload: {force_N: 5200}                   # holds the 4.7 kN static wheel load near design height
-    friction: {limit_N: 100, rate_N_per_mm: 2000}   # the damper's rod friction (see the top)
+    friction: {limit_N: 60, rate_N_per_mm: 2000, mu: 0.06}   # the damper's rod friction, 60 N + 0.06 x side load (see the top)
     bump_stop:
       clearance_mm: 55
       curve: {type: polynomial, coefficients: [150, 0, 0, 0, 0.05]}
@@ -100,9 +106,10 @@ bodies:
 bushings:
   LCA_front: {connects: [chassis, lower_arm], at: LCA_front, stiffness: lca_front}
   LCA_rear:  {connects: [chassis, lower_arm], at: LCA_rear, stiffness: lca_rear}
-  LCA_ball:  {connects: [lower_arm, knuckle], at: LCA_ball, stiffness: ball_joint,   # ball joint, 1.5 N*m
-              friction: {rx: {limit_Nmm: 1500, rate_Nmm_per_deg: 20000}, ry: {limit_Nmm: 1500, rate_Nmm_per_deg: 20000},
-                         rz: {limit_Nmm: 1500, rate_Nmm_per_deg: 20000}}}
+  LCA_ball:  {connects: [lower_arm, knuckle], at: LCA_ball, stiffness: ball_joint,   # ball joint, 0.5 N*m + 0.04 |F| 14 mm
+              friction: {rx: {limit_Nmm: 500, rate_Nmm_per_deg: 20000, mu: 0.04, radius_mm: 14},
+                         ry: {limit_Nmm: 500, rate_Nmm_per_deg: 20000, mu: 0.04, radius_mm: 14},
+                         rz: {limit_Nmm: 500, rate_Nmm_per_deg: 20000, mu: 0.04, radius_mm: 14}}}
   strut_top:                                 # local z tilted along the strut axis: 11.6 deg about X, -2.9 deg about Y
     connects: [chassis, strut]
     at: strut_top

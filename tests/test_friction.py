@@ -313,8 +313,8 @@ def test_bundled_friction_model_shows_a_loop(tmp_path):
 def _summary_of(tmp_path, sequence, model):
     import json
     from virtual_kc.apps.run import run_sequence
-    out = run_sequence(sequence, model=model, out_dir=tmp_path / f"{sequence}_{model}", mcap=False, rerun=None,
-                       plots=False)
+    out = run_sequence(sequence, model=model, out_dir=tmp_path / f"{getattr(sequence, 'name', sequence)}_{model}",
+                       mcap=False, rerun=None, plots=False)
     assert out.exit_code == 0
     return json.loads((out.run_dir / "summary.json").read_text())
 
@@ -323,8 +323,12 @@ def test_mirrored_axle_gives_mirrored_loops(tmp_path):
     """The MacPherson friction axle (the right corner the left's mirror image): in bounce (both
     pads together, a mirror-symmetric path) both wheels' loops are the same; in lateral (one Fy on
     both wheels: outward on one, inward on the other, so the right wheel runs the left's loop the
-    other way round) the mid-loop gradients agree and the widths are opposite. The lateral loops
-    are there (the done-when of issue 29 for the MacPherson axle)."""
+    other way round) the steady loops' mid-loop gradients agree and the widths are opposite. The
+    lateral loops are there (the done-when of issue 29 for the MacPherson axle). Steady: the
+    sequence run three times, the third cycle reported -- the strut's and ball joint's limits grow with
+    their load, so the first cycle depends on the lead from the static state to -4 kN, which is
+    inward for one wheel and outward for the other; cycle by cycle, both wheels settle on the
+    same loop (the second to 4e-6, the third to 1e-10: sticking elements remember a little longer)."""
     b = _summary_of(tmp_path, "bounce.yaml", "macpherson_axle_friction.yaml")["loops"]
     keys = sorted(k.split(".", 1)[1] for k in b if k.startswith("front_left."))
     assert "wheel_rate_N_per_mm" in keys
@@ -334,7 +338,14 @@ def test_mirrored_axle_gives_mirrored_loops(tmp_path):
             if f in L:
                 assert R[f] == pytest.approx(L[f], rel=1e-6, abs=1e-9), (k, f)
     assert 50.0 < b["front_left.wheel_rate_N_per_mm"]["friction_force_N"] < 200.0
-    lat = _summary_of(tmp_path, "lateral.yaml", "macpherson_axle_friction.yaml")["loops"]
+    from virtual_kc.kc.sequence_file import sequence_from_text
+    from virtual_kc.resources import resolve_resource
+    text = resolve_resource("lateral.yaml", "test_sequences").read_text(encoding="utf-8")
+    assert "    up_down: true\n" in text
+    thrice = sequence_from_text(text.replace("    up_down: true\n", "    up_down: true\n    repeat: 3\n"),
+                                file=str(tmp_path / "lateral_thrice.yaml"))
+    lat = _summary_of(tmp_path, thrice, "macpherson_axle_friction.yaml")["loops"]
+    assert lat["front_left.lateral_steer_deg_per_kN"]["cycles"] == 3
     for k in ("lateral_steer_deg_per_kN", "lateral_camber_deg_per_kN", "lateral_compliance_mm_per_kN"):
         L, R = lat[f"front_left.{k}"], lat[f"front_right.{k}"]
         assert L["status"] == R["status"] == "ok"
@@ -352,7 +363,7 @@ def test_bundled_macpherson_friction_corner(tmp_path):
     friction term merged with a curve of knots), the lateral sequence shows loops, and the
     numpy path gives the kernel's states."""
     m = load_model("macpherson_friction.yaml")
-    assert [s.friction.limit for s in m.spring_rods if s.friction] == [100.0]
+    assert [(s.friction.limit, s.friction.mu) for s in m.spring_rods if s.friction] == [(60.0, 0.06)]
     s = _summary_of(tmp_path, "lateral.yaml", "macpherson_friction.yaml")
     assert s["loops"]["lateral_camber_deg_per_kN"]["width"] != 0.0
     from virtual_kc.solver.loads import LoadCase as LC
@@ -369,7 +380,8 @@ def test_bundled_macpherson_friction_corner(tmp_path):
 def test_fit_recovers_the_friction_force_of_a_synthetic_loop(tmp_path):
     """`virtual-kc fit` with a friction factor: a synthetic bounce loop of the sled whose friction
     limit is 1.6 times nominal (72 N), with 2 N of noise on the pad force and 0.01 mm on the
-    travels, gives back its friction force within 10 %; the fitted model file carries it."""
+    travels, gives back its friction force within 1 % (71.68 N: 0.45 %; the issue asks 10 %); the
+    fitted model file carries it."""
     from types import SimpleNamespace
     from virtual_kc.kc.sequence_file import sequence_from_text
     from virtual_kc.measurement.synthetic import synthetic_test, write_measured_csv
@@ -396,7 +408,7 @@ def test_fit_recovers_the_friction_force_of_a_synthetic_loop(tmp_path):
     out = run_fit(load_fit(tmp_path / "fit.yaml"), out_dir=tmp_path / "out", backend="serial",
                   progress=lambda s: None, plots=False)
     F = F_MAX * out.values["mount_friction"]
-    assert F == pytest.approx(72.0, rel=0.10)
+    assert F == pytest.approx(72.0, rel=0.01)
     assert out.values["mount_z"] == pytest.approx(1.2, rel=0.10)
     fitted = next((tmp_path / "out").glob("*.yaml"))
     fm = model_from_text(fitted.read_text(encoding="utf-8"), file=str(fitted))

@@ -20,7 +20,14 @@ Config (units in the names, as everywhere):
 - a spring rod (axially, along its compression ``ua``): ``friction: {limit_N: 100,
   rate_N_per_mm: 2000}``.
 
-A limit of zero is no friction (the element is left out, so the model is today's model).
+**Force-dependent limits** (optional): a ball joint's friction torque grows with the force it
+carries, ``limit = limit_Nmm + mu |F| radius_mm`` (``rx``/``ry``/``rz`` with ``mu`` and
+``radius_mm``: |F| is the magnitude of the bushing's force); a strut's rod friction grows with its
+side load, ``limit = limit_N + mu |F_side|`` (a spring rod with ``mu``: |F_side| is the force its
+ends carry across its axis). The solver makes the limits consistent with the step's own forces
+(:mod:`virtual_kc.solver.friction`).
+
+A limit of zero, and no ``mu``, is no friction (the element is left out, so the model is today's model).
 """
 from __future__ import annotations
 
@@ -32,6 +39,8 @@ DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
 MAX_LIMIT_N = 1.0e5
 MAX_LIMIT_Nmm = 1.0e8
 MAX_RATE = 1.0e9
+MAX_MU = 10.0
+MAX_RADIUS_mm = 1.0e3
 
 
 @dataclass(frozen=True)
@@ -43,6 +52,14 @@ class JenkinsFriction:
     direction: int
     limit: float
     rate: float
+    mu: float = 0.0  # friction coefficient of a force-dependent limit (0: a constant limit)
+    radius_mm: float = 0.0  # a ball joint's radius (a rotation's limit grows by mu |F| radius_mm)
+
+    @property
+    def gain(self) -> float:
+        """The limit's growth per N of the normal force: ``mu radius_mm`` (N*mm/N) for a
+        rotation, ``mu`` (N/N) for a translation or a spring rod's side load."""
+        return self.mu * self.radius_mm if self.direction >= 3 else self.mu
 
     @property
     def slip_deflection(self) -> float:
@@ -50,16 +67,26 @@ class JenkinsFriction:
         return 2.0 * self.limit / self.rate
 
 
-def _element(fld: Field, rotation: bool, direction: int) -> JenkinsFriction | None:
+def _element(fld: Field, rotation: bool, direction: int, rod: bool = False) -> JenkinsFriction | None:
     lim_key, rate_key, lim_max = (("limit_Nmm", "rate_Nmm_per_deg", MAX_LIMIT_Nmm) if rotation
                                   else ("limit_N", "rate_N_per_mm", MAX_LIMIT_N))
     fld.mapping(f"a mapping with {lim_key} and {rate_key} (a Jenkins friction element)")
-    fld.check_keys((lim_key, rate_key, "description"), (lim_key, rate_key))
+    grows = ("mu", "radius_mm") if rotation else (("mu",) if rod else ())
+    fld.check_keys((lim_key, rate_key, "description") + grows, (lim_key, rate_key))
     unit = "N*mm" if rotation else "N"
     limit = fld.get(lim_key).number(f"a non-negative friction limit in {unit}", nonnegative=True, max_abs=lim_max)
     rate = fld.get(rate_key).number(f"a positive pre-slip rate in {unit}/{'deg' if rotation else 'mm'}",
                                     positive=True, max_abs=MAX_RATE)
-    return JenkinsFriction(direction, limit, rate) if limit > 0 else None
+    mu = fld.get("mu").number("a non-negative friction coefficient", nonnegative=True, max_abs=MAX_MU) \
+        if fld.has("mu") else 0.0
+    radius = 0.0
+    if rotation and (fld.has("mu") or fld.has("radius_mm")):
+        if not (fld.has("mu") and fld.has("radius_mm")):
+            missing = "radius_mm" if fld.has("mu") else "mu"
+            fld.get(missing, expected="mu and radius_mm together: a ball joint's friction torque grows "
+                    "by mu * |F| * radius_mm (docs/hysteresis.md)")
+        radius = fld.get("radius_mm").number("a positive ball radius in mm", positive=True, max_abs=MAX_RADIUS_mm)
+    return JenkinsFriction(direction, limit, rate, mu, radius) if limit > 0 or mu > 0 else None
 
 
 def parse_bushing_friction(fld: Field) -> tuple:
@@ -77,7 +104,7 @@ def parse_bushing_friction(fld: Field) -> tuple:
 
 def parse_rod_friction(fld: Field) -> JenkinsFriction | None:
     """The axial Jenkins element of a spring rod's ``friction`` field (None for a zero limit)."""
-    return _element(fld, False, 0)
+    return _element(fld, False, 0, rod=True)
 
 
 __all__ = ["JenkinsFriction", "parse_bushing_friction", "parse_rod_friction"]

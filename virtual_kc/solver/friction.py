@@ -24,6 +24,15 @@ element that slipped, the dissipated energy grows by ``F |ds|``, and a slip in t
 opposite to the element's last one counts as a reversal. A solve without a start (``from_rest``)
 starts from the fresh state (``s = 0``: the design position is unloaded). A model without
 friction elements has no :class:`FrictionLayout` and the solver runs exactly as before.
+
+**Force-dependent limits** (a ball joint's ``limit + mu |F| radius``, a strut's ``limit + mu
+|F_side|``): a state carries its own limits (:attr:`FrictionState.limit`), and the solver makes
+them consistent with the step's own forces by a fixed point around the Newton solve
+(:func:`virtual_kc.solver.newton.solve`): solve with the state's limits, compute the limits from
+the converged forces (:func:`limits_at`), solve again from there with those limits, until they
+change by less than the solver's force tolerance. Each solve is a Newton solve of a piecewise
+curve as above; the fixed point converges fast because a friction force changes the joint forces
+that set it only a little (a ball joint's ``mu radius`` is a few mm against lever arms of hundreds).
 """
 from __future__ import annotations
 
@@ -58,6 +67,12 @@ class FrictionLayout:
     n_entities: int
     bushing_bank: CurveBank = None  # the model's elastic banks
     rod_bank: CurveBank = None
+    gain: np.ndarray = None  # limit growth per N of normal force (JenkinsFriction.gain); zeros: constant
+
+    @cached_property
+    def force_dependent(self) -> bool:
+        """True when some element's limit grows with a force (the solver's fixed point is needed)."""
+        return self.gain is not None and bool(np.any(self.gain > 0))
 
     def __len__(self):
         return len(self.names)
@@ -87,7 +102,7 @@ def layout_of(model) -> FrictionLayout | None:
         return _LAYOUTS[model]
     except KeyError:
         pass
-    bank, chan, lim, rate, fac, names = [], [], [], [], [], []
+    bank, chan, lim, rate, fac, names, gain = [], [], [], [], [], [], []
     dirs = ("x", "y", "z", "rx", "ry", "rz")
     for k, b in enumerate(model.bushings):
         for el in getattr(b, "friction", ()):
@@ -95,6 +110,7 @@ def layout_of(model) -> FrictionLayout | None:
             chan.append(6 * k + el.direction)
             lim.append(el.limit)
             rate.append(el.rate)
+            gain.append(el.gain)
             fac.append(DEG if el.direction >= 3 else 1.0)
             names.append(f"{b.name}.{dirs[el.direction]}")
     for r, s in enumerate(model.spring_rods):
@@ -104,13 +120,15 @@ def layout_of(model) -> FrictionLayout | None:
             chan.append(r)
             lim.append(el.limit)
             rate.append(el.rate)
+            gain.append(el.gain)
             fac.append(1.0)
             names.append(f"{s.name}.axial")
     out = None
     if names:
         out = FrictionLayout(np.array(bank, int), np.array(chan, int), np.array(lim, float), np.array(rate, float),
                              np.array(fac, float), tuple(names), model.layout.n_entities,
-                             model.layout.bushing_curves, model.layout.rod_axial)
+                             model.layout.bushing_curves, model.layout.rod_axial,
+                             np.array(gain, float))
     _LAYOUTS[model] = out
     return out
 
@@ -175,26 +193,35 @@ class _BankTemplate:
         self.coeffs[sc, 2, 0] = c[:, 0] + F
         self.coeffs[sc, 1, 1] = c[:, 1] + k
         self.line_c0 = c[:, 0] + k * o  # + (-k s) per state
+        self.simple_c0 = c[:, 0]
         self.simple_k = k
         self.simple_half = F / k
         self.origins[sc, 3:] = 0.0
         self.coeffs[sc, 3:] = 0.0
         self.origins.setflags(write=False)  # shared by every state's bank when no row has knots
 
-    def bank(self, sliders) -> CurveBank:
+    def bank(self, sliders, limits=None) -> CurveBank:
+        """The bank of a state: sliders ``sliders``, limits ``limits`` (None: the template's)."""
         knots, coeffs = self.knots.copy(), self.coeffs.copy()
         origins = self.origins if not len(self.general) else self.origins.copy()
         sl = np.asarray(sliders, float)
+        lims = self.limits if limits is None else np.asarray(limits, float)
         sc = self.simple_channels
         if len(sc):
             s = sl[self.simple]
-            knots[sc, 0] = s - self.simple_half
-            knots[sc, 1] = s + self.simple_half
+            half = self.simple_half
+            if limits is not None:  # a state's own limits: the two constant segments and the knots
+                F = lims[self.simple]
+                half = F / self.simple_k
+                coeffs[sc, 0, 0] = self.simple_c0 - F
+                coeffs[sc, 2, 0] = self.simple_c0 + F
+            knots[sc, 0] = s - half
+            knots[sc, 1] = s + half
             coeffs[sc, 1, 0] = self.line_c0 - self.simple_k * s
         for i in self.general:  # an elastic curve with knots (tables, stops, clearances)
             ch = int(self.channels[i])
             kn, o, co = _row_with_friction(self.base.knots[ch], self.base.origins[ch], self.base.coeffs[ch],
-                                           float(sl[i]), float(self.rates[i]), float(self.limits[i]))
+                                           float(sl[i]), float(self.rates[i]), float(lims[i]))
             knots[ch, :] = np.inf
             knots[ch, :len(kn)] = kn
             origins[ch, :] = 0.0
@@ -227,13 +254,26 @@ class FrictionState:
     ``model``: the model as loaded (without state); ``slider``: each element's slider position
     (mm or deg, the element's deflection axis); ``slip``: the direction of its last slip (+1, -1,
     0 = not yet slipped); ``reversals``: slips against the previous one so far; ``dissipated_Nmm``:
-    the energy the elements have dissipated since the fresh state (N*mm = mJ)."""
+    the energy the elements have dissipated since the fresh state (N*mm = mJ); ``limits``: each
+    element's limit in this state (None: the layout's constant limits; a force-dependent element's
+    limit is the one of the step that committed the state, see :func:`limits_at`)."""
 
     model: object
     slider: np.ndarray
     slip: np.ndarray
     reversals: np.ndarray
     dissipated_Nmm: float = 0.0
+    limits: np.ndarray = None
+
+    @property
+    def limit(self) -> np.ndarray:
+        """Each element's limit in this state (N or N*mm)."""
+        return self.layout.limit if self.limits is None else self.limits
+
+    def with_limits(self, limits) -> "FrictionState":
+        """The same sliders with other limits (the force-dependent fixed point's next try)."""
+        return FrictionState(self.model, self.slider, self.slip, self.reversals, self.dissipated_Nmm,
+                             np.asarray(limits, float))
 
     @property
     def layout(self) -> FrictionLayout:
@@ -246,31 +286,35 @@ class FrictionState:
         fl = self.layout
         L = self.model.layout
         tb, tr = fl.templates
-        bb = tb.bank(self.slider[fl.bushing_rows]) if tb is not None else L.bushing_curves
-        rb = tr.bank(self.slider[fl.rod_rows]) if tr is not None else L.rod_axial
+        lim = self.limits
+        bb = tb.bank(self.slider[fl.bushing_rows], None if lim is None else lim[fl.bushing_rows]) \
+            if tb is not None else L.bushing_curves
+        rb = tr.bank(self.slider[fl.rod_rows], None if lim is None else lim[fl.rod_rows]) \
+            if tr is not None else L.rod_axial
         return _copy_with(self.model, layout=_copy_with(L, bushing_curves=bb, rod_axial=rb))
 
     def forces(self, u) -> np.ndarray:
         """The elements' forces (N or N*mm) at deflections ``u`` from this state (return mapping)."""
         fl = self.layout
-        return np.clip(fl.rate * (np.asarray(u, float) - self.slider), -fl.limit, fl.limit)
+        return np.clip(fl.rate * (np.asarray(u, float) - self.slider), -self.limit, self.limit)
 
     def committed(self, u) -> "FrictionState":
         """The state after a converged step that ended at element deflections ``u``."""
         fl = self.layout
         u = np.asarray(u, float)
+        lim = self.limit
         trial = fl.rate * (u - self.slider)
-        slide = np.abs(trial) > fl.limit * (1.0 + STICK_TOL)
+        slide = np.abs(trial) > lim * (1.0 + STICK_TOL)
         if not slide.any():
             return self
         sgn = np.sign(trial)
-        s_new = np.where(slide, u - sgn * fl.limit / fl.rate, self.slider)
+        s_new = np.where(slide, u - sgn * lim / fl.rate, self.slider)
         ds = s_new - self.slider
         d = np.sign(ds).astype(int)
         rev = self.reversals + (slide & (self.slip != 0) & (d != self.slip) & (d != 0))
         slip = np.where(slide & (d != 0), d, self.slip)
-        e = float(np.sum(fl.limit * np.abs(ds) * fl.energy_factor))
-        return FrictionState(self.model, s_new, slip, rev, self.dissipated_Nmm + e)
+        e = float(np.sum(lim * np.abs(ds) * fl.energy_factor))
+        return FrictionState(self.model, s_new, slip, rev, self.dissipated_Nmm + e, self.limits)
 
 
 def fresh_state(model) -> FrictionState:
@@ -289,6 +333,31 @@ def deflections(fl: FrictionLayout, x, q) -> np.ndarray:
     return out
 
 
+def normal_forces(fl: FrictionLayout, model, details) -> np.ndarray:
+    """The force each element's limit grows with, from a solve's ``details`` (one state): a
+    bushing direction's is the magnitude of the bushing's force (N); a spring rod's its side load,
+    the part of its end-2 bushing's force across the rod's axis (N): the rod is loaded at its two
+    ends only, so both carry the same side load."""
+    out = np.zeros(len(fl))
+    Fg = np.asarray(details["Fg"][0].real)
+    b, r = fl.bushing_rows, fl.rod_rows
+    out[b] = np.linalg.norm(Fg[fl.channel[b] // 6], axis=1)
+    if len(r):
+        L = model.layout
+        rods = fl.channel[r]
+        R = np.asarray(details["R"][0].real)[L.rod_entity[rods]]
+        axis = -np.einsum("rij,rj->ri", R, L.rod_axis_rel_mm[rods])
+        axis /= np.linalg.norm(axis, axis=1)[:, None]
+        F2 = Fg[L.rod_end2_bushing[rods]]
+        out[r] = np.linalg.norm(F2 - np.einsum("ri,ri->r", F2, axis)[:, None] * axis, axis=1)
+    return out
+
+
+def limits_at(fl: FrictionLayout, model, details) -> np.ndarray:
+    """Each element's limit for the forces of ``details``: ``limit + gain * normal force``."""
+    return fl.limit + fl.gain * normal_forces(fl, model, details)
+
+
 def start_state(model, start) -> FrictionState:
     """The state a solve of ``model`` starts from: the committed state of ``start`` when it is a
     result of the same model, else the fresh state."""
@@ -298,4 +367,5 @@ def start_state(model, start) -> FrictionState:
     return fresh_state(model)
 
 
-__all__ = ["FrictionLayout", "FrictionState", "layout_of", "fresh_state", "start_state", "deflections"]
+__all__ = ["FrictionLayout", "FrictionState", "layout_of", "fresh_state", "start_state", "deflections",
+           "normal_forces", "limits_at"]

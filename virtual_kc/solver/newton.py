@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -46,6 +46,8 @@ class SolverOptions:
 
 
 DEFAULT_OPTIONS = SolverOptions()
+LIMIT_ITERATIONS = 50  # solves of the force-dependent friction limits' fixed point, at most
+LIMIT_TOLERANCE = 1.0  # the fixed point ends when no limit changes by more than this times the force tolerance
 
 
 _PER_LAYOUT = weakref.WeakKeyDictionary()  # layout -> (floor_N, floor_Nmm, moment mask), made once
@@ -256,7 +258,38 @@ def solve(model, load: LoadCase, start: Equilibrium | None = None,
 
     A model with friction elements starts from ``friction_state`` when given (a
     :class:`~virtual_kc.solver.friction.FrictionState` of this model), else from ``start``'s
-    committed state when ``start`` is a result of this model, else from the fresh state."""
+    committed state when ``start`` is a result of this model, else from the fresh state.
+
+    Force-dependent friction limits (:mod:`.friction`) are made consistent with the step's forces
+    by a fixed point: solve with the state's limits, set them from the converged forces, solve
+    again from there, until no limit changes by more than the force (N) or moment (N*mm)
+    tolerance; ``iterations`` counts every Newton iteration of it."""
+    fl = friction.layout_of(model)
+    if fl is None or not fl.force_dependent:
+        return _solve_once(model, load, start, options, result_type, friction_state)
+    t0 = time.perf_counter()
+    fstate = friction_state if friction_state is not None else friction.start_state(model, start)
+    rotational = fl.energy_factor != 1.0
+    iterations = 0
+    res = start
+    for _ in range(LIMIT_ITERATIONS):
+        res = _solve_once(model, load, res, options, result_type, fstate)
+        iterations += res.iterations
+        if not res.converged:
+            return replace(res, iterations=iterations, solve_ms=1e3 * (time.perf_counter() - t0))
+        new = friction.limits_at(fl, model, res.details)
+        change = np.abs(new - fstate.limit)
+        if np.all(change <= LIMIT_TOLERANCE * np.where(rotational, res.tol_Nmm, res.tol_N)):
+            return replace(res, iterations=iterations, solve_ms=1e3 * (time.perf_counter() - t0))
+        fstate = fstate.with_limits(new)
+    worst = int(np.argmax(change))
+    return replace(res, converged=False, iterations=iterations, solve_ms=1e3 * (time.perf_counter() - t0),
+                   message=f"did not converge: the force-dependent friction limits did not settle in "
+                           f"{LIMIT_ITERATIONS} solves (largest change: {fl.names[worst]} {change[worst]:.4g})")
+
+
+def _solve_once(model, load, start, options, result_type, friction_state) -> Equilibrium:
+    """One Newton solve with load stepping (friction: with ``friction_state``'s limits)."""
     t0 = time.perf_counter()
     fstate = None
     if friction.layout_of(model) is not None:

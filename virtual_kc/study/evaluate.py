@@ -97,13 +97,13 @@ class VariantBuilder:
                         if n in self._bidx:
                             bus = list(m.bushings) if bus is None else bus
                             k = self._bidx[n]
-                            bus[k] = replace(bus[k], friction=tuple(replace(e, limit=e.limit * v)
+                            bus[k] = replace(bus[k], friction=tuple(replace(e, limit=e.limit * v, mu=e.mu * v)
                                                                     for e in bus[k].friction))
                         else:
                             rods = list(m.spring_rods) if rods is None else rods
                             k = self._ridx[n]
-                            rods[k] = replace(rods[k], friction=replace(rods[k].friction,
-                                                                        limit=rods[k].friction.limit * v))
+                            fr = rods[k].friction
+                            rods[k] = replace(rods[k], friction=replace(fr, limit=fr.limit * v, mu=fr.mu * v))
             else:  # the parser rejects unknown kinds; this is a guard for a new one
                 raise ValueError(f"factor {f.name}: unknown kind {f.kind!r}")
         bscales = []

@@ -665,7 +665,7 @@ def fitted_model_text(problem: FitProblem, values) -> str:
                 if not isinstance(fr, dict):
                     raise ValueError(f"{n!r}: its friction is not written in the model file (a generated element)")
                 for el in ([fr] if "limit_N" in fr else [e for e in fr.values() if isinstance(e, dict)]):
-                    for key in ("limit_N", "limit_Nmm"):
+                    for key in ("limit_N", "limit_Nmm", "mu"):
                         if key in el:
                             el[key] = float(el[key]) * v
         else:
