@@ -16,7 +16,7 @@ def model(request):
 
 def test_bundled_models_found():
     assert {"double_wishbone.yaml", "double_wishbone_nonlinear.yaml", "macpherson.yaml", "macpherson_right.yaml",
-            "multilink_5link.yaml", "integral_link.yaml"} <= set(MODELS)
+            "multilink_5link.yaml", "integral_link.yaml", "twist_beam_axle.yaml"} <= set(MODELS)
 
 
 def test_zero_load_gives_zero_displacement(model):
@@ -78,6 +78,7 @@ def test_rigid_link_limit(model):
     """Translational bushing stiffness x 10,000 (and rigid link rods): every link keeps its length
     within 1e-3 mm over +/-50 mm of wheel travel."""
     stiff = model.with_translational_scale(1e4)
+    beam_segments = {seg for bm in stiff.beams for seg in bm.segments}
     for rod in stiff.spring_rods:
         if rod.role != "spring" and rod.role != "strut":
             stiff = stiff.with_rod_axial_scale(1e4, rod.name)
@@ -94,7 +95,8 @@ def test_rigid_link_limit(model):
             rod = next((s for s in stiff.spring_rods if s.name == ent.name), None)
             if rod is not None and rod.role in ("spring", "strut"):
                 continue  # a spring is meant to change length
-            ks = [k for k, b in enumerate(stiff.bushings) if ent.name in (b.side_a, b.side_b)]
+            ks = [k for k, b in enumerate(stiff.bushings) if ent.name in (b.side_a, b.side_b)
+                  and b.name not in beam_segments]  # a beam (twist beam) is structure meant to deform
             for i in ks:
                 for j in ks:
                     if j <= i:

@@ -43,14 +43,15 @@ _ROT = math.pi / 180.0  # a rotational deflection in deg -> rad (its moment is i
 def element_kinds(model) -> dict:
     """``{element name: kind}``: ``spring`` (spring rods of role spring or strut: a McPherson strut's
     axial characteristic is its coil spring), ``bar`` (an anti-roll bar's torsion bushing),
-    ``link`` (the other spring rods: trackrods, links, drop links),
-    ``bushing`` (every other bushing, the bars' pivots and joints included)."""
+    ``link`` (the other spring rods: trackrods, links, drop links), ``beam`` (a beam's segments,
+    virtual_kc.model.beams), ``bushing`` (every other bushing, the bars' pivots and joints included)."""
     torsion = {b.torsion_bushing for b in model.anti_roll_bars}
+    segments = {s for bm in model.beams for s in bm.segments}
     out = {}
     for r in model.spring_rods:
         out[r.name] = "spring" if r.role in ("spring", "strut") else "link"
     for b in model.bushings:
-        out[b.name] = "bar" if b.name in torsion else "bushing"
+        out[b.name] = "bar" if b.name in torsion else ("beam" if b.name in segments else "bushing")
     return out
 
 
@@ -120,13 +121,13 @@ def breakdown_at(result, motion: str = "bounce") -> dict:
     energy = math.fsum(e["value"] for e in elements.values())
     groups = {}
     for name, e in elements.items():
-        key = {"spring": "springs", "bar": "anti-roll bars", "link": "links"}.get(e["kind"])
+        key = {"spring": "springs", "bar": "anti-roll bars", "link": "links", "beam": "beams"}.get(e["kind"])
         if key is None:
             b = model.bushing(name)
             key = f"bushings ({b.group})"
         groups[key] = groups.get(key, 0.0) + e["value"]
     geometry = total - energy
-    parasitic = total - groups.get("springs", 0.0) - groups.get("anti-roll bars", 0.0)
+    parasitic = total - groups.get("springs", 0.0) - groups.get("anti-roll bars", 0.0) - groups.get("beams", 0.0)
     return {"total": total, "unit": unit, "motion": motion, "elements": elements,
             "groups": {k: groups[k] for k in sorted(groups)}, "energy_sum": energy,
             "preload_geometry": geometry, "parasitic": parasitic}

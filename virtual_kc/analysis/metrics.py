@@ -364,8 +364,8 @@ KINEMATIC_SCALE = 1.0e6  # the rigid-link limit: bushing translations and trackr
 
 def kinematic_model(model):
     """``model`` at the rigid-link limit: every bushing's translational curves and every
-    trackrod-role rod's axial curve scaled by :data:`KINEMATIC_SCALE` (the springs, struts, bars and
-    the bushings' rotational rates as they are). Its instant centres are the linkage's kinematic
+    trackrod-role rod's axial curve scaled by :data:`KINEMATIC_SCALE` (the springs, struts, bars,
+    beams and the bushings' rotational rates as they are). Its instant centres are the linkage's kinematic
     ones, a hand construction's; ``model``'s own include the bushings' and trackrod's compliance
     under the bump force, as a rig's bounce test measures them. Built once per model (an axle's
     wheels share it)."""

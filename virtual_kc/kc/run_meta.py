@@ -35,6 +35,8 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                   "n_unknowns": int(model.n_unknowns), "design_geometry": _design_geometry(model),
                   **({"wheels": [{"name": w.name, "side": w.side} for w in model.wheels],
                       "anti_roll_bars": [b.name for b in model.anti_roll_bars]} if model.is_axle else {}),
+                  **({"beams": [{"name": b.name, "connects": [b.side_a, b.side_b], "length_mm": b.length_mm,
+                                 "segments": list(b.segments)} for b in model.beams]} if model.beams else {}),
                   **({"ackermann": ack} if (ack := ackermann_meta(model, sequence)) else {}),
                   **({"axle_compliance_design": _axle_compliance(model)} if model.is_axle else {}),
                   **({"breakdown_design": bd} if (bd := breakdown_meta(

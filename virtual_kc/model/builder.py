@@ -39,6 +39,7 @@ class ModelBuilder:
         self.wheels = []
         self.element_wheel = {}
         self.bars = []
+        self.beams = []  # Beam (virtual_kc.model.beams), expanded into node bodies and segment bushings
         self.inertias = {}  # element name -> MassProperties (optional blocks; modal analysis uses them)
         self.bushing_fields = {}  # bushing name -> its Field (the warnings name it)
         self.warnings = []  # load-time warnings (virtual_kc.model.checks): one line each, as an error's
@@ -398,7 +399,7 @@ class ModelBuilder:
         self._check_joint_distances(entities)
         model = assemble_model(name, description, file, text, wheels[0].side, self.hardpoints, tuple(entities),
                           tuple(self.bushings), tuple(spring_rods), wheels, frozen_array(rack_axis),
-                          anti_roll_bars=tuple(self.bars), element_wheel=ew, vehicle=vehicle,
+                          anti_roll_bars=tuple(self.bars), beams=tuple(self.beams), element_wheel=ew, vehicle=vehicle,
                           corner_sources=corner_sources, load_warnings=tuple(dict.fromkeys(self.warnings)))
         check_not_a_mechanism(model, self.root)
         if not corner_sources:  # an axle's corners were checked as corner files

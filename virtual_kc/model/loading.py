@@ -9,6 +9,7 @@ from .curves import BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg,
 from .alignment import aligned_text
 from .vehicle import parse_vehicle
 from .yamlio import Field, type_name, document_line, load_yaml, parse_yaml_text
+from .beams import add_beams
 from .builder import ModelBuilder, frame_along, names_hint
 from .checks import check_units
 from .elements import AntiRollBar, Bushing, GROUND
@@ -19,7 +20,7 @@ from .model import SuspensionModel, angles_deg, frozen_array
 # Loading
 # ------------------------------------------------------------------------------------------------
 TOP_KEYS = ("name", "description", "units", "side", "hardpoints", "bushing_types", "bodies", "spring_rods",
-            "bushings", "rack", "wheel", "wheels", "vehicle", "alignment")
+            "bushings", "rack", "wheel", "wheels", "vehicle", "alignment", "beams")
 
 
 def load_model(path) -> SuspensionModel:
@@ -49,7 +50,8 @@ def model_from_data(data, file: str, text: str = "", corner_texts: dict | None =
     root.mapping("a mapping with the fields " + ", ".join(TOP_KEYS))
     several = root.has("wheels")  # several wheels in one file, each with its side
     root.check_keys(TOP_KEYS, tuple(k for k in ("name", "units", "side", "hardpoints", "bushings", "wheel")
-                                    if not (several and k in ("side", "wheel"))))
+                                    if not (several and k in ("side", "wheel"))
+                                    and not (k == "bushings" and root.has("beams"))))
     name, description = name_and_description(root)
     check_units(root.get("units"))
     side = None if several else root.get("side").text("left or right", choices=("left", "right"))
@@ -62,8 +64,10 @@ def model_from_data(data, file: str, text: str = "", corner_texts: dict | None =
     b.add_rods(root.get("spring_rods", {}))
     if not b.entity_names:
         raise root.error("no bodies and no spring rods", "at least one rigid body or spring rod")
-    bushings_f = root.get("bushings").mapping("a mapping of bushing names")
+    bushings_f = root.get("bushings", {}).mapping("a mapping of bushing names")
     b.add_bushings(bushings_f)
+    if root.has("beams"):  # beams (virtual_kc.model.beams): node bodies and segment bushings
+        add_beams(b, root.get("beams"))
     if not b.bushings:
         raise bushings_f.error("an empty mapping", "at least one bushing")
     if several:
@@ -114,7 +118,7 @@ def parse_rack_axis(root: Field):
 # Axles: corners (one file each, maybe mirrored) plus what joins them
 # ------------------------------------------------------------------------------------------------
 AXLE_KEYS = ("name", "description", "units", "corners", "hardpoints", "bushing_types", "bodies", "spring_rods",
-             "bushings", "rack", "anti_roll_bars", "vehicle")
+             "bushings", "rack", "anti_roll_bars", "vehicle", "beams")
 
 
 CORNER_KEYS = ("file", "mirror", "suffix", "description")
@@ -161,6 +165,8 @@ def axle_from_data(root: Field, file: str, text: str, corner_texts: dict | None 
             expand_anti_roll_bar(b, str(bn), bf)
     if root.has("bushings"):
         b.add_bushings(root.get("bushings").mapping("a mapping of bushing names"))
+    if root.has("beams"):
+        add_beams(b, root.get("beams"))
     rack_axis = parse_rack_axis(root) if root.has("rack") else first_axis
     vehicle = parse_vehicle(root.get("vehicle")) if root.has("vehicle") else first_vehicle
     return b.finish(name, description, file, text, rack_axis, vehicle, corner_sources=tuple(sources))

@@ -47,6 +47,7 @@ class SuspensionModel:
     layout: "Layout" = field(repr=False)
     wheels: tuple = ()  # every wheel (WheelDeclaration), in file order; () = (wheel,)
     anti_roll_bars: tuple = ()  # AntiRollBar
+    beams: tuple = ()  # Beam (virtual_kc.model.beams): each already a chain of bushings and node bodies
     # element name (body, spring rod, bushing) -> the wheel (corner) it belongs to, "" for none
     element_wheel: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
     vehicle: object = None  # VehicleData of the optional ``vehicle:`` block (virtual_kc.model.vehicle), or None
@@ -187,9 +188,13 @@ class SuspensionModel:
         return self._rebuild(hardpoints=hp, bushings=bus, spring_rods=rods, reuse=self.layout)
 
     def with_translational_scale(self, factor: float) -> "SuspensionModel":
-        """A copy with every bushing's translational curves scaled (the rigid-link limit test)."""
+        """A copy with every bushing's translational curves scaled (the rigid-link limit test). A
+        beam's segments (group ``beam``, virtual_kc.model.beams) are structure, not rubber: kept as
+        they are, as the springs are (a twist beam's twist is the axle's roll)."""
         m = self
         for g in self.bushing_groups():
+            if g == "beam":
+                continue
             m = m.with_bushing_scale(factor, g, "all", directions=("x", "y", "z"))
         return m
 
@@ -198,7 +203,7 @@ class SuspensionModel:
         parts = dict(name=self.name, description=self.description, file=self.file, text=self.source_text,
                      side=self.side, hardpoints=dict(self.hardpoints), entities=self.entities,
                      bushings=self.bushings, spring_rods=self.spring_rods, wheels=self.wheels,
-                     rack_axis=self.rack_axis, anti_roll_bars=self.anti_roll_bars,
+                     rack_axis=self.rack_axis, anti_roll_bars=self.anti_roll_bars, beams=self.beams,
                      element_wheel=dict(self.element_wheel), vehicle=self.vehicle,
                      corner_sources=self.corner_sources, load_warnings=self.load_warnings)
         parts.update(changes)
@@ -270,10 +275,11 @@ class SuspensionModel:
                              torsion_bushing=n(a.torsion_bushing), drop_links=order(a.drop_links),
                              attach_to=order(a.attach_to), axis=frozen_array(-(M @ a.axis)) if mirror else a.axis)
                      for a in self.anti_roll_bars)
+        beams = tuple(bm.renamed(n, el) for bm in self.beams)
         wname = {w.name: w2.name for w, w2 in zip(self.wheels, wheels)}
         ew = {el(k): wname.get(v, v) for k, v in self.element_wheel.items()}
         return self._rebuild(hardpoints=hp, entities=ents, bushings=tuple(bus), spring_rods=rods, wheels=wheels,
-                             side=wheels[0].side, anti_roll_bars=bars, element_wheel=ew)
+                             side=wheels[0].side, anti_roll_bars=bars, beams=beams, element_wheel=ew)
 
 
 @dataclass(frozen=True, eq=False)
@@ -317,7 +323,7 @@ def frozen_array(a):
 
 def assemble_model(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,
               anti_roll_bars=(), element_wheel=None, vehicle=None, reuse: "Layout | None" = None,
-              corner_sources=(), load_warnings=()):
+              corner_sources=(), load_warnings=(), beams=()):
     """The frozen model and its solver layout. ``reuse``: the layout of a model with the same
     entities, bushings and rods in the same order, whose curve banks (and stiffest rate) are taken
     over where the curves are the same objects (a hardpoint perturbation rebuilds no curve bank)."""
@@ -411,6 +417,7 @@ def assemble_model(name, description, file, text, side, hardpoints, entities, bu
         arr.setflags(write=False)
     return SuspensionModel(name, description, file, text, side, MappingProxyType(hardpoints), entities, bushings,
                            spring_rods, wheels[0], frozen_array(rack_axis), layout, wheels=wheels,
-                           anti_roll_bars=tuple(anti_roll_bars), element_wheel=MappingProxyType(dict(element_wheel or {})),
+                           anti_roll_bars=tuple(anti_roll_bars), beams=tuple(beams),
+                           element_wheel=MappingProxyType(dict(element_wheel or {})),
                            vehicle=vehicle, corner_sources=tuple(corner_sources),
                            load_warnings=tuple(load_warnings))

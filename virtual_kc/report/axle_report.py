@@ -33,7 +33,9 @@ def figures_table(summary) -> str:
     for name, b in bd.items():
         rows.append(f"<tr><th>{html.escape(name)} at design (tangent)</th><td>{_num(b['total'])}</td>"
                     f"<td>{html.escape(b['unit'])}</td><td>of which springs {_num(b['groups'].get('springs', 0.0), 4)}, "
-                    f"anti-roll bars {_num(b['groups'].get('anti-roll bars', 0.0), 4)}, parasitic "
+                    f"anti-roll bars {_num(b['groups'].get('anti-roll bars', 0.0), 4)}, "
+                    + (f"beams {_num(b['groups']['beams'], 4)}, " if "beams" in b["groups"] else "")
+                    + "parasitic "
                     f"{_num(b['parasitic'], 4)} (bushings, links, preload geometry)</td></tr>")
     if not rows:
         return ""

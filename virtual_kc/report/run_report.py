@@ -104,6 +104,8 @@ def _axle_tables(summary) -> str:
         return ""
     out = ["<h2>Axle</h2><p>wheels: " + ", ".join(f"{html.escape(w['name'])} ({w['side']})" for w in mod["wheels"])
            + "; anti-roll bars: " + (", ".join(html.escape(b) for b in mod.get("anti_roll_bars", [])) or "none")
+           + "".join(f"; beam {html.escape(b['name'])} ({html.escape(' - '.join(b['connects']))}, "
+                     f"{b['length_mm']:.0f} mm)" for b in mod.get("beams", []))
            + " (docs/axles.md)</p>"]
     ideal = mod.get("anti_roll_bars_ideal") or {}
     g = summary.get("gradients") or {}
