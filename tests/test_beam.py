@@ -417,6 +417,10 @@ def test_twist_beam_roll_fit_matches_the_breakdown_and_is_symmetric():
     ("elements: 1", "elements: 0", "beams.arm.elements", "number 0"),
     ("GJ_Nmm2: 3", "GJ_Nmm2: -3", "beams.arm.section.GJ_Nmm2", "number -3"),
     ("GJ_Nmm2: 3", "GJ_mm4: 3", "beams.arm.section.GJ_mm4", "unknown field"),
+    ("y_axis: [0, 0, 1]", "y_axis: NOWHERE", "beams.arm.y_axis", "unknown hardpoint 'NOWHERE'"),
+    ("elements: 1", "elements: 1\n    material: {E_MPa: 210000, G_MPa: 80770}", "beams.arm.section.EA_N",
+     "EA_N together with material"),
+    ("connects: [chassis, tip]", "connects: [rack, tip]", "beams.arm.connects[0]", "the rack"),
 ])
 def test_bad_beam_input_names_file_field_and_problem(old, new, field, found):
     text = cantilever_text()
@@ -573,3 +577,36 @@ def test_roll_steer_sign_follows_the_shear_centre_height():
     assert s_up > 0.01 and s_dn < -0.01
     assert s_up == pytest.approx(-s_dn, rel=0.1)
     assert c_up == pytest.approx(c_dn, rel=0.05) and c_up < 0
+
+
+def test_a_corner_with_a_beam_mirrors_into_an_axle():
+    """A single-corner file with a beam, taken as both corners of an axle (the right one
+    mirrored): the beam is renamed with the corner's suffix, its frame mirrored, and the two
+    wheels respond to mirrored loads as mirror images; the corner alone gives the axle's left
+    wheel's response."""
+    corner = LINK.replace("__JOINT__\n", "beams:\n  knee_beam:\n    connects: [inner, outer]\n"
+                          "    ends: [KNEE, HUB]\n    y_axis: [1, 0, 0]\n"
+                          "    section: {EA_N: 2.0e8, EI_y_Nmm2: 3.0e10, EI_z_Nmm2: 2.0e10, GJ_Nmm2: 2.5e10}\n"
+                          "    elements: 3\n")
+    axle = textwrap.dedent("""
+        name: beam_corners
+        units: {length: mm, force: N, moment: N*mm, angle: deg}
+        corners:
+          left_wheel: {file: corner.yaml, suffix: _L}
+          right_wheel: {file: corner.yaml, mirror: true, suffix: _R}
+        """)
+    m = model_from_text(axle, "axle.yaml", corner_texts={"corner.yaml": corner})
+    assert [b.name for b in m.beams] == ["knee_beam_L", "knee_beam_R"]
+    assert m.beams[1].segments == ("knee_beam_seg1_R", "knee_beam_seg2_R", "knee_beam_seg3_R")
+    assert m.beams[1].side_a == "inner_R" and m.beams[1].nodes == ("knee_beam_node1_R", "knee_beam_node2_R")
+    single = model_from_text(corner, "corner.yaml")
+    f = (300.0, 1500.0, 800.0)
+    a = solve(m, LoadCase.at_wheel(m, f, wheel="left_wheel"))
+    b = solve(m, LoadCase.at_wheel(m, (f[0], -f[1], f[2]), wheel="right_wheel"))
+    c = solve(single, LoadCase.at_wheel(single, f))
+    assert a.converged and b.converged and c.converged
+    for k, sgn in (("dX_mm", 1), ("dY_mm", -1), ("dZ_mm", 1), ("dCamber_deg", 1), ("dToe_deg", 1)):
+        la, rb = a.channels[f"left_wheel.{k}"], b.channels[f"right_wheel.{k}"]
+        assert la == pytest.approx(sgn * rb, abs=1e-9 + 1e-7 * abs(la)), k
+        assert la == pytest.approx(c.channels[k], abs=1e-9 + 1e-7 * abs(la)), k
+    assert abs(a.channels["left_wheel.dToe_deg"]) > 1e-3  # not trivially zero

@@ -288,6 +288,7 @@ class ModelBuilder:
                 raise fld.error(f"the bushing name {b.name!r} again", "corners whose names are made distinct (suffix)")
             self.add_bushing(b, None)
         self.wheels.extend(corner.wheels)
+        self.beams.extend(corner.beams)  # already expanded into the corner's bodies and bushings
         self.element_wheel.update(corner.element_wheel)
         self.warnings.extend(corner.load_warnings)
 
