@@ -421,6 +421,7 @@ def test_twist_beam_roll_fit_matches_the_breakdown_and_is_symmetric():
     ("elements: 1", "elements: 1\n    material: {E_MPa: 210000, G_MPa: 80770}", "beams.arm.section.EA_N",
      "EA_N together with material"),
     ("connects: [chassis, tip]", "connects: [rack, tip]", "beams.arm.connects[0]", "the rack"),
+    ("EI_y_Nmm2: 800000000000.0", "EI_y_Nmm2: 8.0e16", "beams.arm.section", "segment rate of"),
 ])
 def test_bad_beam_input_names_file_field_and_problem(old, new, field, found):
     text = cantilever_text()
@@ -610,3 +611,28 @@ def test_a_corner_with_a_beam_mirrors_into_an_axle():
         assert la == pytest.approx(sgn * rb, abs=1e-9 + 1e-7 * abs(la)), k
         assert la == pytest.approx(c.channels[k], abs=1e-9 + 1e-7 * abs(la)), k
     assert abs(a.channels["left_wheel.dToe_deg"]) > 1e-3  # not trivially zero
+
+
+def test_an_axle_files_own_beam_joins_its_corners():
+    """A beam in an axle file (after its corners), here a steel tube between the paper axle's
+    lower-arm ball joints: it belongs to no wheel, adds its share to the roll stiffness, and the
+    breakdown names it and still sums to the total."""
+    from virtual_kc.resources import resolve_resource
+    text = open(resolve_resource("double_wishbone_axle.yaml", "config")).read()
+    base = model_from_text(text, str(resolve_resource("double_wishbone_axle.yaml", "config")))
+    beam = textwrap.dedent("""
+        beams:
+          cross_tube:
+            connects: [lower_arm_L, lower_arm_R]
+            ends: [LAW_L, LAW_R]
+            y_axis: [1, 0, 0]
+            material: {E_MPa: 210000, G_MPa: 80770}
+            section: {A_mm2: 300, I_y_mm4: 2.0e4, I_z_mm4: 2.0e4, J_mm4: 4.0e4}
+        """)
+    m = model_from_text(text + beam, str(resolve_resource("double_wishbone_axle.yaml", "config")))
+    assert [b.name for b in m.beams] == ["cross_tube"] and m.element_wheel["cross_tube"] == ""
+    r0, r1 = design_breakdown(base, "roll"), design_breakdown(m, "roll")
+    assert r1["groups"]["beams"] > 0.05 * r1["total"]
+    assert r1["total"] > r0["total"] + 0.5 * r1["groups"]["beams"]
+    assert math.fsum(e["value"] for e in r1["elements"].values()) + r1["preload_geometry"] == pytest.approx(
+        r1["total"], rel=1e-9)

@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .builder import names_hint
-from .curves import linear_curve
+from .curves import MAX_RATE, linear_curve
 from .elements import Bushing, GROUND, RACK
 from .model import angles_deg, frozen_array
 from .yamlio import Field
@@ -195,6 +195,11 @@ def expand_beam(b, name: str, fld: Field):
     Ls = L / n_el
     k = segment_stiffness(Ls, sec["EA_N"], sec["EI_y_Nmm2"], sec["EI_z_Nmm2"], sec["GJ_Nmm2"], sec["GA_y_N"],
                           sec["GA_z_N"])
+    kmax = max(float(k[:3].max()), float(k[3:].max()) * math.pi / 180.0)
+    if kmax > MAX_RATE:
+        raise fld.get("section").error(
+            f"a segment rate of {kmax:.3g} (N/mm or N*mm/deg; {n_el} element(s) of {Ls:.4g} mm)",
+            f"segment rates up to {MAX_RATE:g}: fewer elements, a softer section, or a rigid joint")
     trans = [linear_curve(float(k[perm[i]])) for i in range(3)]
     rot = [linear_curve(float(k[3 + perm[i]]) * math.pi / 180.0) for i in range(3)]  # N*mm/rad -> N*mm/deg
     curves = tuple(trans + rot)
