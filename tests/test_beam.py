@@ -636,3 +636,24 @@ def test_an_axle_files_own_beam_joins_its_corners():
     assert r1["total"] > r0["total"] + 0.5 * r1["groups"]["beams"]
     assert math.fsum(e["value"] for e in r1["elements"].values()) + r1["preload_geometry"] == pytest.approx(
         r1["total"], rel=1e-9)
+
+
+def test_moving_a_beams_end_rebuilds_it_as_loading_does():
+    """A design study's hardpoint move (``with_parts``) of the bundled twist beam's ends gives the
+    model the file with the moved points loads: the same stiffness matrix (so the same roll
+    steer and roll stiffness); a move that lays the section's y axis on the beam is refused."""
+    from virtual_kc.resources import resolve_resource
+    text = open(resolve_resource("twist_beam_axle.yaml", "config")).read()
+    m = load_model("twist_beam_axle.yaml")
+    moved = m.with_parts(hardpoints={"BEAM_L": [-2330, 560, 310], "BEAM_R": [-2330, -560, 310]})
+    fresh = model_from_text(text.replace("BEAM_L:   [-2350, 560, 350]", "BEAM_L:   [-2330, 560, 310]").replace(
+        "BEAM_R:   [-2350, -560, 350]", "BEAM_R:   [-2330, -560, 310]"), "tb.yaml")
+    J1, J2, J0 = tangent_stiffness(moved), tangent_stiffness(fresh), tangent_stiffness(m)
+    np.testing.assert_allclose(J1, J2, atol=1e-9 * np.abs(J2).max())
+    assert np.abs(J1 - J0).max() > 1e-3 * np.abs(J0).max()  # the move matters
+    assert moved.beams[0].length_mm == pytest.approx(1120.0)
+    np.testing.assert_allclose(moved.hardpoints["twist_beam_node1"], [-2330, 0, 310])
+    with pytest.raises(ValueError, match="twist_beam.*y axis"):
+        m.with_parts(hardpoints={"BEAM_L": [-2350 + 1120, 0, 350], "BEAM_R": [-2350, 0, 350]})
+    with pytest.raises(ValueError, match="'twist_beam_node1' is made by the beam 'twist_beam'"):
+        m.with_parts(hardpoints={"twist_beam_node1": [-2350, 0, 360]})

@@ -18,6 +18,13 @@ RACK = "rack"
 DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
 
 
+def frozen_array(a):
+    """``a`` as a read-only float array (the records' arrays never change once loaded)."""
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
 @dataclass(frozen=True)
 class Entity:
     """A rigid body or a spring rod: six pose unknowns about its reference point."""

@@ -9,11 +9,12 @@ from .curves import BALL_JOINT_ROTATION_Nmm_per_deg, RIGID_ROTATION_Nmm_per_deg,
 from .alignment import aligned_text
 from .vehicle import parse_vehicle
 from .yamlio import Field, type_name, document_line, load_yaml, parse_yaml_text
-from .beams import add_beams
+from .beam_config import add_beams
 from .builder import ModelBuilder, frame_along, names_hint
 from .checks import check_units
 from .elements import AntiRollBar, Bushing, GROUND
-from .model import SuspensionModel, angles_deg, frozen_array
+from .model import SuspensionModel, frozen_array
+from .rotations import angles_deg
 
 
 # ------------------------------------------------------------------------------------------------

@@ -17,10 +17,10 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .beams import BEAM_GROUP, moved_beam
 from .curves import CurveBank
-from .rotations import angles_from_matrix
 from .checks import spin_axis_of_points
-from .elements import Bushing, DIRECTIONS, Entity, GROUND, RACK, SpringRod, WheelDeclaration
+from .elements import Bushing, DIRECTIONS, Entity, GROUND, RACK, SpringRod, WheelDeclaration, frozen_array
 
 MAX_COORD_mm = 1.0e4  # a hardpoint 10 m from the axle centre is a unit mistake
 
@@ -156,7 +156,8 @@ class SuspensionModel:
         """A copy with some parts replaced, re-assembled once, without reading YAML again.
 
         ``hardpoints``: {name: [x, y, z] mm} of the points to move (the others stay); bushing
-        positions and spring rod lengths follow them. ``bushings`` / ``spring_rods``: full
+        positions, spring rod lengths and beams (their nodes, segments and rates, from their
+        section: virtual_kc.model.beams.moved_beam) follow them. ``bushings`` / ``spring_rods``: full
         replacement tuples (same names and order, e.g. with scaled curves). This is what design
         studies use per variant (well under 1 ms); it keeps the checks a perturbation can break:
         finite coordinates within 10 m of the origin and spring rods at least 1 mm long (a
@@ -185,6 +186,20 @@ class SuspensionModel:
                     s = replace(s, length_mm=L)
                 new_rods.append(s)
             rods = tuple(new_rods)
+            beams = []
+            for bm in self.beams:  # a beam whose end moved: its segments again, from its section
+                made = set(bm.nodes) | {f"{g}_mid" for g in bm.segments}
+                if made & set(hardpoints):
+                    raise ValueError(f"hardpoint {sorted(made & set(hardpoints))[0]!r} is made by the beam {bm.name!r}: "
+                                     f"move its ends {bm.ends[0]!r}, {bm.ends[1]!r} instead")
+                if bm.ends[0] in hardpoints or bm.ends[1] in hardpoints:
+                    bm, points, seg = moved_beam(bm, hp)
+                    hp.update(points)
+                    bus = tuple(replace(b, position_mm=seg[b.name][0], orientation_deg=seg[b.name][1],
+                                        orientation=seg[b.name][2], curves=seg[b.name][3]) if b.name in seg else b
+                                for b in bus)
+                beams.append(bm)
+            return self._rebuild(hardpoints=hp, bushings=bus, spring_rods=rods, beams=tuple(beams), reuse=self.layout)
         return self._rebuild(hardpoints=hp, bushings=bus, spring_rods=rods, reuse=self.layout)
 
     def with_translational_scale(self, factor: float) -> "SuspensionModel":
@@ -193,7 +208,7 @@ class SuspensionModel:
         they are, as the springs are (a twist beam's twist is the axle's roll)."""
         m = self
         for g in self.bushing_groups():
-            if g == "beam":
+            if g == BEAM_GROUP:
                 continue
             m = m.with_bushing_scale(factor, g, "all", directions=("x", "y", "z"))
         return m
@@ -275,7 +290,7 @@ class SuspensionModel:
                              torsion_bushing=n(a.torsion_bushing), drop_links=order(a.drop_links),
                              attach_to=order(a.attach_to), axis=frozen_array(-(M @ a.axis)) if mirror else a.axis)
                      for a in self.anti_roll_bars)
-        beams = tuple(bm.renamed(n, el) for bm in self.beams)
+        beams = tuple(bm.renamed(n, el, mirror) for bm in self.beams)
         wname = {w.name: w2.name for w, w2 in zip(self.wheels, wheels)}
         ew = {el(k): wname.get(v, v) for k, v in self.element_wheel.items()}
         return self._rebuild(hardpoints=hp, entities=ents, bushings=tuple(bus), spring_rods=rods, wheels=wheels,
@@ -309,16 +324,6 @@ class Layout:
     unknown_labels: tuple
     max_rate: float  # stiffest translational rate in the model, N/mm
     size_mm: float  # largest hardpoint distance from the origin, mm
-
-
-def angles_deg(R) -> tuple:
-    return tuple(float(a) + 0.0 for a in np.rad2deg(angles_from_matrix(R)))
-
-
-def frozen_array(a):
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 def assemble_model(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,

@@ -51,3 +51,8 @@ def angles_from_matrix(R):
 
 def matrix_from_angles_deg(ang_deg):
     return matrix_from_angles(np.deg2rad(np.asarray(ang_deg, float)))
+
+
+def angles_deg(R) -> tuple:
+    """The X1Z2Y3 angles of the rotation matrix ``R`` in deg, as plain floats (-0.0 made 0.0)."""
+    return tuple(float(a) + 0.0 for a in np.rad2deg(angles_from_matrix(R)))
