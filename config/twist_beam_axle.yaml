@@ -78,13 +78,14 @@ bushing_types:
     ry: 2000
     rz: 500
 
-# Masses (optional; only `virtual-kc modes` uses them): arm with half the beam 9 kg, plus the
-# hub, disc and caliper 6 kg and the wheel and tyre 17 kg at the wheel centre (vehicle axes).
+# Masses (optional; only `virtual-kc modes` uses them): the arm with half the beam 8 kg (a
+# C-segment twist-beam axle weighs some 16 kg), the hub and brake 5 kg and the 16-inch wheel and
+# tyre 15 kg at the wheel centre: 28 kg per side, centre of mass near the wheel (vehicle axes).
 bodies:
   arm_L: {points: [PIVOT_L, BEAM_L, SEAT_L, WC_L, CP_L], reference: PIVOT_L,
-          inertia: {mass_kg: 32.0, centre_of_mass: [-2550, 700, 300], inertia_kgmm2: {xx: 1.2e6, yy: 1.6e6, zz: 1.2e6}}}
+          inertia: {mass_kg: 28.0, centre_of_mass: [-2560, 710, 300], inertia_kgmm2: {xx: 1.2e6, yy: 1.6e6, zz: 1.2e6}}}
   arm_R: {points: [PIVOT_R, BEAM_R, SEAT_R, WC_R, CP_R], reference: PIVOT_R,
-          inertia: {mass_kg: 32.0, centre_of_mass: [-2550, -700, 300], inertia_kgmm2: {xx: 1.2e6, yy: 1.6e6, zz: 1.2e6}}}
+          inertia: {mass_kg: 28.0, centre_of_mass: [-2560, -710, 300], inertia_kgmm2: {xx: 1.2e6, yy: 1.6e6, zz: 1.2e6}}}
 
 spring_rods:
   spring_L: {ends: [SEAT_L, TOP_L], axial: 32, preload: {force_N: 3100}, role: spring}   # 32 N/mm; 3100 N holds 2650 N at the wheel
