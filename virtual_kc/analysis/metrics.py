@@ -265,7 +265,7 @@ def steering_input(model, U, action):
     rack, else a lengthening of the (first) trackrod-role rod (per mm); None when there is neither."""
     from ..solver import kernel
     from ..model.equations import evaluate
-    if any(b.side_a == "rack" for b in model.bushings):
+    if model.has_rack:  # a prescribed rack, or a steering system's commanded travel
         if kernel.AVAILABLE:  # central difference of the compiled residual
             d = _RACK_STEP_mm
             U = np.asarray(U, float)
@@ -396,7 +396,7 @@ def steering_axis_source(model, wheel=None) -> str:
     wheel = wheel or model.wheel
     if wheel.steering_axis:
         return "declared [" + ", ".join(wheel.steering_axis) + "]"
-    if any(b.side_a == "rack" for b in model.bushings):
+    if model.has_rack:
         return "screw axis under rack travel, spring travel locked"
     if any(r.role == "trackrod" for r in model.spring_rods):
         return "screw axis under trackrod lengthening, spring travel locked"

@@ -15,6 +15,7 @@ import numpy as np
 from ..solver.newton import DEFAULT_OPTIONS, SolverOptions
 from ..solver.newton import solve as solve_equilibrium
 from ..solver.result import Equilibrium
+from .steering import steering_geometry_channels
 from .metrics import axle_roll_centre, carrier_twists, nan_metrics, state_metrics
 
 
@@ -34,8 +35,11 @@ class SolveResult(Equilibrium):
         Per wheel: the wheel channels (and its pad force), named with the wheel's prefix on an
         axle (``front_left.dToe_deg``) and without on a single corner (``dToe_deg``); then every
         spring rod's force and deformation, ``rack_force_N``, the geometry metrics
-        (:attr:`geometry`), an axle's roll and each anti-roll bar's twist and torque."""
+        (:attr:`geometry`), an axle's roll and each anti-roll bar's twist and torque, and a steering
+        system's channels (:mod:`.steering`, docs/steering.md)."""
         head, tail = self._kc_channels
+        if self.model.steering is not None and self.model.left_right_wheels is not None:
+            return {**head, **self.geometry, **tail, **steering_geometry_channels(self, self.geometry, tail, solve)}
         return {**head, **self.geometry, **tail}
 
     @cached_property

@@ -65,6 +65,12 @@ def terms(name: str, model) -> list:
         return [[pl + "dCamber_deg", -0.5], [pr + "dCamber_deg", 0.5], ["roll_angle_deg", 1.0]]
     if name == "axle_roll_track_change":
         return [[pl + "dTrack_cp_mm", -0.5], [pr + "dTrack_cp_mm", 0.5]]
+    if name == "steering_compliance":  # the mean ISO steer, positive left (the sense of +Mz)
+        return [[pl + "dSteer_deg", 0.5], [pr + "dSteer_deg", 0.5]]
+    if name == "steering_lateral_steer":  # the rack's share of axle_lateral_steer, the same sign
+        return [["steering.rack_steer_deg", understeer_sign(model)]]
+    if name in ("steering_ratio", "rack_lateral_compliance"):
+        return []  # one channel of the steering system (its gradient's own)
     raise KeyError(name)
 
 

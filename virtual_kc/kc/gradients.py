@@ -66,8 +66,9 @@ class GradientDef:
     scale: float  # slope in channel unit per regressor unit -> ``unit``
     window: float  # default half width of the fit window, in the driving input's unit
     definition: str
-    scope: str = "wheel"  # "wheel" (per wheel on an axle), "axle" (one per axle), "bar" (per anti-roll bar) or
+    scope: str = "wheel"  # "wheel" (per wheel on an axle), "axle" (one per axle), "bar" (per anti-roll bar),
     # "pair" (one per axle of a left and a right wheel, a weighted sum of both wheels' channels: kc.axle_figures)
+    # or "steering" (as "pair", only on a model with a steering system; terms where kc.axle_figures has them)
     times: str = ""  # a second channel: the value is the product of both slopes (see bar_roll_stiffness)
 
 
@@ -138,6 +139,22 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
     _g("axle_roll_track_change", "mm/deg", "dTrack_cp_mm", 1, ("wheel_travel_mm",), "roll_angle_deg", "+", 1.0,
        20.0, "lateral contact-patch motion per deg of roll, outward at the wheel in bump "
        "(0.5 (dTrack_cp_right - dTrack_cp_left))", "pair"),
+    # a steering system's figures (docs/steering.md), on an axle of a left and a right wheel with a
+    # steering: block, the steering wheel held; parallel loads only (unprefixed inputs)
+    _g("steering_ratio", "deg/deg", "steering.wheel_angle_deg", 1, ("swa_deg", "rack_mm"),
+       "steering.road_wheel_angle_deg", "+", 1.0, 30.0,
+       "overall steering ratio on centre: steering-wheel angle per deg of the axle's mean road-wheel steer "
+       "angle (ISO 8855), the wheel held", "steering"),
+    _g("steering_compliance", "deg/100 N*m", "dSteer_deg", 1, ("Mz_Nm",), "input", "+", 100.0, 100.0,
+       "the axle's mean road-wheel steer angle (ISO 8855, positive left) per 100 N*m of aligning torque "
+       "(+Mz) at each contact patch, parallel, the steering wheel held", "steering"),
+    _g("steering_lateral_steer", "deg/kN", "steering.rack_steer_deg", 1, ("Fy_N",), "input", "+", 1000.0, 1000.0,
+       "the steering system's share of axle_lateral_steer: the mean road-wheel steer its rack travel "
+       "explains per kN of parallel lateral force (+Y), understeer positive; zero in opposed loading",
+       "steering"),
+    _g("rack_lateral_compliance", "mm/kN", "steering.rack_travel_mm", 1, ("Fy_N",), "input", "+", 1000.0,
+       1000.0, "rack travel relative to the chassis (along +rack axis) per kN of parallel lateral force (+Y) at "
+       "each contact patch, the steering wheel held", "steering"),
     # geometry metrics (virtual_kc.analysis.metrics) and the contact-patch and steer-angle habits of rigs
     _g("steering_gain", "deg/mm", "dSteer_deg", 1, ("rack_mm",), "input", "+", 1.0, 5.0,
        "road-wheel steer angle (ISO 8855, positive to the left) per mm of rack travel (+Y)"),
@@ -159,7 +176,7 @@ CATALOGUE = MappingProxyType({g.name: g for g in (
 BY_KEY = MappingProxyType({g.key: g for g in CATALOGUE.values()})
 
 _UNITS = {"Fx_N": "N", "Fy_N": "N", "Fz_N": "N", "Fx_wc_N": "N", "Fy_wc_N": "N", "Fz_wc_N": "N",
-          "Mx_Nm": "N*m", "My_Nm": "N*m", "Mz_Nm": "N*m", "rack_mm": "mm", "wheel_travel_mm": "mm"}
+          "Mx_Nm": "N*m", "My_Nm": "N*m", "Mz_Nm": "N*m", "rack_mm": "mm", "swa_deg": "deg", "wheel_travel_mm": "mm"}
 
 
 def lookup(name: str) -> GradientDef:
@@ -264,6 +281,16 @@ def resolve_all(req, seq, model) -> list:
         tl = axle_figures.terms(g.name, model)
         spec = resolve(req, seq, 1, channel=tl[0][0], exclude=family)
         spec["terms"] = tl
+        spec["axle_position"] = axle_figures.axle_position(model)
+        out.append(spec)
+    elif g.scope == "steering":  # a steering system's figure: parallel loads on an axle with a steering: block
+        if (getattr(model, "steering", None) is None or model.left_right_wheels is None
+                or split_input(req.input)[0]):
+            return []
+        tl = axle_figures.terms(g.name, model)
+        spec = resolve(req, seq, 1, channel=tl[0][0] if tl else None, exclude=family)
+        if tl:
+            spec["terms"] = tl
         spec["axle_position"] = axle_figures.axle_position(model)
         out.append(spec)
     else:

@@ -13,7 +13,7 @@ class InputSpec:
     """One input a sequence may set: its kind, where it acts, its limit and its default."""
 
     name: str
-    kind: str  # "force" | "moment" | "rack" | "travel" | "preload"
+    kind: str  # "force" | "moment" | "rack" | "steer" | "travel" | "preload"
     axis: int  # 0, 1, 2 for force and moment components, else -1
     at: str  # "load_at" (the phase's load point) or "centre" (always the wheel centre)
     max_abs: float
@@ -37,7 +37,10 @@ def _forces():
 
 
 INPUTS = MappingProxyType({s.name: s for s in _forces() + [
-    InputSpec("rack_mm", "rack", -1, "", 500.0, 0.0, "rack travel along the model's rack axis (mm)"),
+    InputSpec("rack_mm", "rack", -1, "", 500.0, 0.0, "rack travel along the model's rack axis (mm); with a "
+              "steering system the commanded travel (pinion turn times c-factor / 360)"),
+    InputSpec("swa_deg", "steer", -1, "", 1800.0, 0.0, "steering-wheel angle, the wheel held (deg, positive "
+              "drives the rack along +rack axis; a model with a steering system, docs/steering.md)"),
     InputSpec("wheel_travel_mm", "travel", -1, "", 1000.0, 0.0,
               "vertical contact-patch displacement held by a stiff wheel pad (mm, displacement control; "
               "the pad force is the channel pad_force_N)"),
@@ -49,8 +52,8 @@ WHEEL_INPUT_KINDS = ("force", "moment", "travel")
 """Inputs that act on a wheel: unprefixed they act on every wheel of the model (the same value in
 the vehicle frame), ``<wheel>.<input>`` on one wheel by name (``front_left.Fy_N``) and
 ``left.<input>`` / ``right.<input>`` on the wheels of that side. A wheel gets the sum of the
-unprefixed value and every prefixed one that addresses it. ``rack_mm`` and ``preload_factor``
-act on the whole model."""
+unprefixed value and every prefixed one that addresses it. ``rack_mm``, ``swa_deg`` and
+``preload_factor`` act on the whole model."""
 
 
 def split_input(name: str) -> tuple:

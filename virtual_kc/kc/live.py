@@ -80,7 +80,7 @@ def split_command_name(name: str) -> tuple[str | None, str]:
 
 
 def _has_rack(model) -> bool:
-    return any(b.side_a == "rack" for b in model.bushings)
+    return model.has_rack
 
 
 def live_inputs(model, wheel_pad: bool = False) -> tuple:
@@ -91,6 +91,8 @@ def live_inputs(model, wheel_pad: bool = False) -> tuple:
     out = []
     for name, spec in INPUTS.items():
         if spec.kind == "rack" and not _has_rack(model):
+            continue
+        if spec.kind == "steer" and getattr(model, "steering", None) is None:
             continue
         if spec.kind == "travel" and not wheel_pad:
             continue

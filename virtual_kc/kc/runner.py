@@ -173,7 +173,10 @@ class LoadPlan:
         tr = None
         if self.sequence.displacement_control:
             tr = travel[model.wheel.name] if not model.is_axle else travel
-        return LoadCase(loads=loads, rack_mm=float(inputs.get("rack_mm", 0.0)),
+        rack = float(inputs.get("rack_mm", 0.0))
+        if "swa_deg" in inputs and model.steering is not None:  # the commanded rack travel: swa c / 360
+            rack += float(inputs["swa_deg"]) / model.steering.swa_per_mm()
+        return LoadCase(loads=loads, rack_mm=rack,
                         preload_factor=float(inputs.get("preload_factor", 1.0)), wheel_travel_mm=tr)
 
 

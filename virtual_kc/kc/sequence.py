@@ -249,7 +249,11 @@ class Sequence:
             raise ConfigError(self.file, self.lines.get("applies_to"), "applies_to",
                               f"the model {Path(model.file).name!r} ({model.name})",
                               "a model the sequence applies to: " + ", ".join(self.applies_to))
-        if any(self._uses_nonzero("rack_mm")) and not any(b.side_a == "rack" for b in model.bushings):
+        if any(self._uses_nonzero("swa_deg")) and getattr(model, "steering", None) is None:
+            raise ConfigError(self.file, self.lines.get("swa_deg"), self.input_paths.get("swa_deg", "swa_deg"),
+                              f"a steering-wheel angle on the model {model.name!r}, which has no steering system",
+                              "a model with a steering: block (docs/steering.md), or rack_mm for its rack")
+        if any(self._uses_nonzero("rack_mm")) and not model.has_rack:
             raise ConfigError(self.file, self.lines.get("rack_mm"), self.input_paths.get("rack_mm", "rack_mm"),
                               f"rack travel on the model {model.name!r}, which has no rack",
                               "a model with a bushing connected to the rack (a steered wheel)")
@@ -288,7 +292,7 @@ def _meets(model, requirement: str) -> bool:
     if requirement == "left_right_wheels":
         return model.left_right_wheels is not None
     if requirement == "rack":
-        return any(b.side_a == "rack" for b in model.bushings)
+        return model.has_rack
     return bool(model.anti_roll_bars)  # anti_roll_bar
 
 

@@ -39,6 +39,7 @@ class ModelBuilder:
         self.wheels = []
         self.element_wheel = {}
         self.bars = []
+        self.steering = None  # elements.SteeringSystem of a steering: block (virtual_kc.model.steering)
         self.inertias = {}  # element name -> MassProperties (optional blocks; modal analysis uses them)
         self.bushing_fields = {}  # bushing name -> its Field (the warnings name it)
         self.warnings = []  # load-time warnings (virtual_kc.model.checks): one line each, as an error's
@@ -399,7 +400,8 @@ class ModelBuilder:
         model = assemble_model(name, description, file, text, wheels[0].side, self.hardpoints, tuple(entities),
                           tuple(self.bushings), tuple(spring_rods), wheels, frozen_array(rack_axis),
                           anti_roll_bars=tuple(self.bars), element_wheel=ew, vehicle=vehicle,
-                          corner_sources=corner_sources, load_warnings=tuple(dict.fromkeys(self.warnings)))
+                          corner_sources=corner_sources, load_warnings=tuple(dict.fromkeys(self.warnings)),
+                          steering=self.steering)
         check_not_a_mechanism(model, self.root)
         if not corner_sources:  # an axle's corners were checked as corner files
             near = near_mechanism_warnings(model, self.root)

@@ -425,3 +425,14 @@ def mirrored_curve(curve: Curve) -> Curve:
         segs.append(Segment(-s.origin, tuple(((-1.0) ** (i + 1)) * c + 0.0 for i, c in enumerate(s.coeffs))))
     limits = tuple(replace(lim, lo=-lim.hi, hi=-lim.lo) for lim in curve.limits)  # the range reflects too
     return Curve(tuple(-k for k in reversed(curve.knots)), tuple(segs), curve.description + " mirrored", limits)
+
+
+def argument_scaled(curve: Curve, a: float) -> Curve:
+    """``u -> curve(a u)`` for ``a > 0``: the same piecewise polynomial on a stretched axis (knots and
+    origins divided by ``a``, the degree-i coefficients times ``a^i``), e.g. a power-assist force of
+    torsion-bar torque seen as a force of rack deflection (virtual_kc.model.steering)."""
+    if not a > 0:
+        raise ValueError(f"argument scale {a!r}: expected a positive number")
+    segs = tuple(Segment(s.origin / a, tuple(c * a ** i for i, c in enumerate(s.coeffs))) for s in curve.segments)
+    limits = tuple(replace(lim, lo=lim.lo / a, hi=lim.hi / a) for lim in curve.limits)
+    return Curve(tuple(k / a for k in curve.knots), segs, curve.description + f" (u x {a:g})", limits)

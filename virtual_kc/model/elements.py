@@ -144,3 +144,50 @@ class AntiRollBar:
     axis: np.ndarray  # unit bar axis in the vehicle frame (the torsion bushing's twist axis)
     rate_Nmm_per_deg: float  # torsional rate at zero twist
     twist_direction: int = 4  # index (3 rx, 4 ry, 5 rz) of the twist in the torsion bushing's deflection
+
+
+@dataclass(frozen=True)
+class SteeringSystem:
+    """A rack-and-pinion steering system, expanded by the loader into ordinary elements (the
+    ``steering:`` block, docs/steering.md).
+
+    Two bodies: the rack ``housing`` on its ``mount_bushings`` to the chassis, and the ``rack``
+    that slides in it. The ``gear_bushing`` joins them at the pinion: stiff in the two transverse
+    translations and the three rotations; along the rack axis (its local direction
+    ``axial_direction``) it is the steering gear, the column and torsion bar (``k_series``, N*mm/deg
+    of steering-wheel angle) seen through the pinion of c-factor ``c_mm_per_rev`` (mm of rack per
+    pinion revolution), plus the power assist: rate ``k_series * 360 * 2 pi / c^2`` in N/mm. Its
+    axial deflection is the rack's travel relative to the housing minus the commanded travel
+    ``s_cmd = swa c / 360`` (the per-bushing prescribed offset :attr:`Layout.bushing_shift`), so
+    the torsion bar twists by ``-(360 / c) u``. Every trackrod bushing that a corner connects to
+    the rack connects to the ``rack`` body.
+    """
+
+    housing: str  # body name
+    rack: str  # body name
+    mount_bushings: tuple  # bushing names (housing to chassis)
+    gear_bushing: str  # bushing name (housing side A, rack side B)
+    axial_direction: int  # 0, 1, 2: the gear bushing's local axis along the rack axis
+    axial_sign: float  # +1 when that local axis points along the rack axis, -1 against it
+    c_mm_per_rev: float  # pinion c-factor, mm of rack travel per revolution
+    torsion_bar_Nmm_per_deg: float
+    column_Nmm_per_deg: float  # math.inf: a rigid column
+    boost: object = None  # the assist force curve of torsion-bar torque (N per N*m), None: no assist
+
+    @property
+    def series_Nmm_per_deg(self) -> float:
+        """The column and the torsion bar in series, N*mm per deg of steering-wheel angle."""
+        inv = 1.0 / self.torsion_bar_Nmm_per_deg + (0.0 if math.isinf(self.column_Nmm_per_deg)
+                                                   else 1.0 / self.column_Nmm_per_deg)
+        return 1.0 / inv
+
+    @property
+    def gear_rate_N_per_mm(self) -> float:
+        """The gear's axial rate without assist: ``k_series (360 / c) (2 pi / c)`` in N/mm (a
+        torque T in N*mm on the pinion pushes the rack with T 2 pi / c; the twist per mm of rack
+        travel is 360 / c deg)."""
+        return self.series_Nmm_per_deg * 360.0 * 2.0 * math.pi / self.c_mm_per_rev ** 2
+
+    def swa_per_mm(self) -> float:
+        """Steering-wheel angle per mm of commanded rack travel, deg/mm (360 / c)."""
+        return 360.0 / self.c_mm_per_rev

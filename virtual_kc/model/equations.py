@@ -125,6 +125,8 @@ def evaluate(model, U, action: Action, details: bool = False):
     Rrel = np.swapaxes(E, -1, -2) @ (Rs[:, :, 1] @ L.bushing_R)
     ang_deg = angles_from_matrix(Rrel) * (180.0 / np.pi)
     q = np.concatenate([d_loc, ang_deg], axis=-1)  # (B, nBu, 6)
+    if L.has_shift:  # the steering gear: its axial deflection is relative to the commanded rack travel
+        q = q - action.rack_mm * L.bushing_shift
     f_loc = L.bushing_curves.evaluate(q.reshape(B, -1)).reshape(q.shape)
     Fg = np.einsum("bkij,bkj->bki", E, f_loc[..., :3])
     Mg = np.einsum("bkij,bkj->bki", E, f_loc[..., 3:])

@@ -13,13 +13,14 @@ from .builder import ModelBuilder, frame_along, names_hint
 from .checks import check_units
 from .elements import AntiRollBar, Bushing, GROUND
 from .model import SuspensionModel, angles_deg, frozen_array
+from .steering import expand_steering
 
 
 # ------------------------------------------------------------------------------------------------
 # Loading
 # ------------------------------------------------------------------------------------------------
 TOP_KEYS = ("name", "description", "units", "side", "hardpoints", "bushing_types", "bodies", "spring_rods",
-            "bushings", "rack", "wheel", "wheels", "vehicle", "alignment")
+            "bushings", "rack", "wheel", "wheels", "vehicle", "alignment", "steering")
 
 
 def load_model(path) -> SuspensionModel:
@@ -78,6 +79,12 @@ def model_from_data(data, file: str, text: str = "", corner_texts: dict | None =
     else:
         b.add_wheel(root.get("wheel"), "wheel", side)
     rack_axis = parse_rack_axis(root)
+    if root.has("steering"):
+        if not several:
+            raise root.get("steering").error("a steering system in a single-corner file",
+                                             "steering: in an axle file (corners:) or a file with wheels: (one rack "
+                                             "for the axle's wheels)")
+        expand_steering(b, root.get("steering"), rack_axis)
     model = b.finish(name, description, file, text, rack_axis,
                      parse_vehicle(root.get("vehicle")) if root.has("vehicle") else None)
     if align and root.has("alignment"):  # virtual_kc.model.alignment: adjust, then build the adjusted text
@@ -114,7 +121,7 @@ def parse_rack_axis(root: Field):
 # Axles: corners (one file each, maybe mirrored) plus what joins them
 # ------------------------------------------------------------------------------------------------
 AXLE_KEYS = ("name", "description", "units", "corners", "hardpoints", "bushing_types", "bodies", "spring_rods",
-             "bushings", "rack", "anti_roll_bars", "vehicle")
+             "bushings", "rack", "anti_roll_bars", "vehicle", "steering")
 
 
 CORNER_KEYS = ("file", "mirror", "suffix", "description")
@@ -162,6 +169,8 @@ def axle_from_data(root: Field, file: str, text: str, corner_texts: dict | None 
     if root.has("bushings"):
         b.add_bushings(root.get("bushings").mapping("a mapping of bushing names"))
     rack_axis = parse_rack_axis(root) if root.has("rack") else first_axis
+    if root.has("steering"):
+        expand_steering(b, root.get("steering"), rack_axis)
     vehicle = parse_vehicle(root.get("vehicle")) if root.has("vehicle") else first_vehicle
     return b.finish(name, description, file, text, rack_axis, vehicle, corner_sources=tuple(sources))
 

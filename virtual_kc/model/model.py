@@ -56,6 +56,9 @@ class SuspensionModel:
     # what the loader found suspicious but not wrong (one line each, "file:line: field: found ...;
     # expected ..."), e.g. a rotational rate that looks like N*m/deg: a run lists them in its notes
     load_warnings: tuple = field(default=(), repr=False)
+    # the rack-and-pinion steering system of a ``steering:`` block (elements.SteeringSystem), or None:
+    # the rack is then the prescribed chassis-fixed anchor (rack travel moves it, docs/steering.md)
+    steering: object = None
 
     def __post_init__(self):
         if not self.wheels:
@@ -97,6 +100,12 @@ class SuspensionModel:
         """The wheels an input prefix addresses: a wheel name, ``left`` or ``right`` (by side)."""
         hit = tuple(w for w in self.wheels if w.name == selector)
         return hit or tuple(w for w in self.wheels if w.side == selector)
+
+    @property
+    def has_rack(self) -> bool:
+        """True when rack travel means something: a bushing on the prescribed rack, or a steering
+        system (whose rack body the trackrods end on; rack travel is then its commanded travel)."""
+        return self.steering is not None or any(b.side_a == RACK for b in self.bushings)
 
     @property
     def n_unknowns(self) -> int:
@@ -200,7 +209,8 @@ class SuspensionModel:
                      bushings=self.bushings, spring_rods=self.spring_rods, wheels=self.wheels,
                      rack_axis=self.rack_axis, anti_roll_bars=self.anti_roll_bars,
                      element_wheel=dict(self.element_wheel), vehicle=self.vehicle,
-                     corner_sources=self.corner_sources, load_warnings=self.load_warnings)
+                     corner_sources=self.corner_sources, load_warnings=self.load_warnings,
+                     steering=self.steering)
         parts.update(changes)
         return assemble_model(**parts)
 
@@ -272,8 +282,12 @@ class SuspensionModel:
                      for a in self.anti_roll_bars)
         wname = {w.name: w2.name for w, w2 in zip(self.wheels, wheels)}
         ew = {el(k): wname.get(v, v) for k, v in self.element_wheel.items()}
+        st = self.steering
+        if st is not None:  # its names follow; a mirror image keeps the rack axis, so the gear's frame
+            st = replace(st, housing=n(st.housing), rack=n(st.rack), gear_bushing=n(st.gear_bushing),
+                         mount_bushings=tuple(n(x) for x in st.mount_bushings))
         return self._rebuild(hardpoints=hp, entities=ents, bushings=tuple(bus), spring_rods=rods, wheels=wheels,
-                             side=wheels[0].side, anti_roll_bars=bars, element_wheel=ew)
+                             side=wheels[0].side, anti_roll_bars=bars, element_wheel=ew, steering=st)
 
 
 @dataclass(frozen=True, eq=False)
@@ -299,6 +313,11 @@ class Layout:
     rod_end2_sign: np.ndarray  # (nR,) +1 if the rod is side A of that bushing, -1 if side B
     rod_axis_rel_mm: np.ndarray  # (nR, 3) end2 - end1 at design
     incidence: np.ndarray  # (nE+2, nBu, 2) 1 where bushing side s belongs to entity e
+    # (nBu, 6) per bushing direction, the deflection's prescribed offset per mm of rack travel
+    # (q -= rack_mm * shift): the steering gear's axial direction, 0 elsewhere and on a model
+    # without a steering system (then has_shift is False and the solver skips it)
+    bushing_shift: np.ndarray
+    has_shift: bool
     equation_labels: tuple
     unknown_labels: tuple
     max_rate: float  # stiffest translational rate in the model, N/mm
@@ -317,7 +336,7 @@ def frozen_array(a):
 
 def assemble_model(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,
               anti_roll_bars=(), element_wheel=None, vehicle=None, reuse: "Layout | None" = None,
-              corner_sources=(), load_warnings=()):
+              corner_sources=(), load_warnings=(), steering=None):
     """The frozen model and its solver layout. ``reuse``: the layout of a model with the same
     entities, bushings and rods in the same order, whose curve banks (and stiffest rate) are taken
     over where the curves are the same objects (a hardpoint perturbation rebuilds no curve bank)."""
@@ -361,6 +380,9 @@ def assemble_model(name, description, file, text, side, hardpoints, entities, bu
                     side_ua[k, s] = rod_of[sname]
                     side_inv_len[k, s] = 1.0 / rod.length_mm
     bidx = {b.name: k for k, b in enumerate(bushings)}
+    shift = np.zeros((nBu, 6))
+    if steering is not None:
+        shift[bidx[steering.gear_bushing], steering.axial_direction] = steering.axial_sign
     rod_entity = np.array([eidx[s.name] for s in spring_rods], dtype=int)
     rod_end2_bushing = np.array([bidx[s.end_bushings[1]] for s in spring_rods], dtype=int)
     rod_end2_sign = np.array([1.0 if bushings[bidx[s.end_bushings[1]]].side_a == s.name else -1.0
@@ -405,6 +427,7 @@ def assemble_model(name, description, file, text, side, hardpoints, entities, bu
         rod_preload_N=frozen_array([s.preload_N for s in spring_rods]),
         rod_entity=rod_entity, rod_end2_bushing=rod_end2_bushing, rod_end2_sign=frozen_array(rod_end2_sign),
         rod_axis_rel_mm=frozen_array(rod_axis), incidence=frozen_array(incidence),
+        bushing_shift=frozen_array(shift), has_shift=steering is not None,
         equation_labels=tuple(eq_labels), unknown_labels=tuple(un_labels),
         max_rate=float(max_rate), size_mm=max(size, 1.0))
     for arr in (side_entity, side_ua, rod_entity, rod_end2_bushing):
@@ -413,4 +436,4 @@ def assemble_model(name, description, file, text, side, hardpoints, entities, bu
                            spring_rods, wheels[0], frozen_array(rack_axis), layout, wheels=wheels,
                            anti_roll_bars=tuple(anti_roll_bars), element_wheel=MappingProxyType(dict(element_wheel or {})),
                            vehicle=vehicle, corner_sources=tuple(corner_sources),
-                           load_warnings=tuple(load_warnings))
+                           load_warnings=tuple(load_warnings), steering=steering)

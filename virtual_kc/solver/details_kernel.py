@@ -53,7 +53,7 @@ if AVAILABLE:
     @njit(cache=True, nogil=True)
     def details_kernel(x, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots,
                        rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel,
-                       rack_axis, load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity,
+                       rack_axis, shift, load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity,
                        act_rel, act_dir, act_rate, act_target):
         """(trans, R, centre, x, d, E, q, f_loc, Fg, Mg, axial_N, W_ground, W_rack, act_force_N) of
         state ``x`` (N,), each with a leading axis of 1 (the shapes of :func:`.residual.evaluate`)."""
@@ -83,6 +83,9 @@ if AVAILABLE:
         for k in range(nBu):
             bushing_kinematics(x, 0.0, k, nE, nR, ref, trans[0], R[0], side_entity, side_ua, side_inv_len, rel, Rb,
                                 scale, arm, xb[0, k], d[0, k], E[0, k], EB, Rr, q[0, k])
+            if shift.shape[0]:  # the steering gear's prescribed offset, as in the residual
+                for i in range(6):
+                    q[0, k, i] -= rack_mm * shift[k, i]
             eA = side_entity[k, 0]
             eB = side_entity[k, 1]
             for i in range(6):

@@ -159,15 +159,15 @@ if AVAILABLE:
                 np.zeros(3, dt), np.zeros(3, dt), np.zeros(2, dt))
 
     @njit(cache=True, nogil=True)
-    def residual_kernel(x, out, only_entity, only_ua, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+    def residual_kernel(x, out, only_entity, only_ua, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, shift,
                         load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
         ws = _workspace(x, nE, side_entity.shape[0])
         poses(x, nE, rack_mm, rack_axis, ws[0], ws[1])
-        _core(x, out, only_entity, only_ua, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+        _core(x, out, only_entity, only_ua, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, shift,
               load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
 
     @njit(cache=True, nogil=True)
-    def _core(x, out, only_entity, only_ua, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+    def _core(x, out, only_entity, only_ua, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, shift,
               load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
         """The residual for poses already in ws[0] (trans) and ws[1] (R)."""
         trans, R, W, Fall, xs, arms, d, E, EB, Rr, q, Fl, Ml, Fg, Mg, scale = ws
@@ -188,6 +188,9 @@ if AVAILABLE:
                     continue
             bushing_kinematics(x, zero, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
                                 scale, arms, xs, d, E, EB, Rr, q)
+            if shift.shape[0]:  # the steering gear's prescribed offset (model.Layout.bushing_shift)
+                for i in range(6):
+                    q[i] -= rack_mm * shift[k, i]
             eA = side_entity[k, 0]
             eB = side_entity[k, 1]
             for i in range(3):
@@ -280,7 +283,7 @@ if AVAILABLE:
 
     @njit(cache=True, nogil=True)
     def _body_columns(x, J, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
-                      rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, rack_mm,
+                      rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, shift, rack_mm,
                       load_entity, load_rel, load_F, act_entity, act_rel, act_dir, act_rate, act_target):
         """The Jacobian's columns of the bodies' translations and rotations (6 e + j), by forward
         differentiation in real arithmetic, once per bushing side.
@@ -352,6 +355,9 @@ if AVAILABLE:
                 continue  # nothing moves it, or it moves rigidly with its one entity
             bushing_kinematics(x, 0.0, k, nE, nR, ref, trans, R, side_entity, side_ua, side_inv_len, rel, Rb,
                                 scale, arms, xs, d, E, EB, Rr, q)
+            if shift.shape[0]:  # the offset does not depend on x: the same dq, g and g' at the shifted q
+                for i in range(6):
+                    q[i] -= rack_mm * shift[k, i]
             for i in range(6):
                 g[i] = curve_force(q[i], 6 * k + i, knots, origins, coeffs)
                 slope[i] = _curve_slope(q[i], 6 * k + i, knots, origins, coeffs)
@@ -497,16 +503,16 @@ if AVAILABLE:
                 J[6 * e + 5, c] += b0 * F1 - b1 * F0 + a0 * d1 - a1 * d0
 
     @njit(cache=True, nogil=True)
-    def jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+    def jacobian_kernel(x, J, f, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, shift,
                         load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target):
         """f and the Jacobian: the bodies' columns in closed form (:func:`_body_columns`), the
         spring rods' axial-deformation columns by the complex
         step (each re-evaluates only the bushings its rod's ends touch)."""
         N = x.shape[0]
-        residual_kernel(x, f, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+        residual_kernel(x, f, -1, -1, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, shift,
                         load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
         _body_columns(x, J, h, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs,
-                      rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, rack_mm,
+                      rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, shift, rack_mm,
                       load_entity, load_rel, load_F, act_entity, act_rel, act_dir, act_rate, act_target)
         if N == 6 * nE:
             return
@@ -518,7 +524,7 @@ if AVAILABLE:
         poses(xc, nE, rack_mm, rack_axis, ws[0], ws[1])
         for k in range(6 * nE, N):
             xc[k] = x[k] + 1j * h
-            _core(xc, out, -1, k - 6 * nE, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis,
+            _core(xc, out, -1, k - 6 * nE, ws, nE, nR, ref, side_entity, side_ua, side_inv_len, rel, Rb, knots, origins, coeffs, rknots, rorigins, rcoeffs, rod_preload, rod_entity, rod_end2_bushing, rod_end2_sign, rod_axis_rel, rack_axis, shift,
                   load_entity, load_rel, load_F, load_M, rack_mm, preload_factor, act_entity, act_rel, act_dir, act_rate, act_target)
             xc[k] = x[k]
             for i in range(N):
@@ -692,7 +698,8 @@ def model_args(model):
             c64(L.side_ua.astype(np.int64)), c64(L.side_inv_len), c64(L.bushing_rel_mm), c64(L.bushing_R),
             c64(bc.knots), c64(bc.origins), c64(bc.coeffs), c64(rk), c64(ro), c64(rco),
             c64(L.rod_preload_N), c64(L.rod_entity.astype(np.int64)), c64(L.rod_end2_bushing.astype(np.int64)),
-            c64(L.rod_end2_sign), c64(L.rod_axis_rel_mm.reshape(-1, 3)), c64(model.rack_axis))
+            c64(L.rod_end2_sign), c64(L.rod_axis_rel_mm.reshape(-1, 3)), c64(model.rack_axis),
+            c64(L.bushing_shift) if L.has_shift else np.zeros((0, 6)))
     _PACKED[L] = args
     return args
 

@@ -308,6 +308,10 @@ class Equilibrium:
                 ch[m.channel_prefix(w) + "pad_force_N"] = float(det["act_force_N"][0, pads[w.name]])
         ch["rack_force_N"] = float(det["W_rack"][0, :3] @ m.rack_axis)
         tail = dict(self._roll_channels(pads))
+        if m.steering is not None:
+            steering = self._steering_channels()
+            ch["rack_force_N"] = steering.pop("rack_force_N")
+            tail.update(steering)
         if m.anti_roll_bars:
             idx = {b.name: k for k, b in enumerate(m.bushings)}
             for bar in m.anti_roll_bars:
@@ -331,6 +335,43 @@ class Equilibrium:
         if not (response_kernel.AVAILABLE and np.isrealobj(self.x)):
             return None
         return response_kernel.wheel_responses(self.model, self.x, self.exact_tangent)
+
+    def _steering_channels(self) -> dict:
+        """A steering system's channels (docs/steering.md), wheel held at the commanded angle.
+
+        ``u`` is the gear's axial deflection along the rack axis: the rack's travel relative to the
+        housing minus the commanded travel (``action.rack_mm``). The torsion bar and column, in
+        series, twist by ``-(360 / c) u`` together and carry the torque ``T = -k_series (360 / c) u``:
+        the torque at the held steering wheel (positive in the sense of a positive steering-wheel
+        angle, which commands the rack along +rack axis). ``rack_force_N`` is the trackrods' force
+        on the rack along the rack axis (the gear's axial force: the pinion's plus the assist)."""
+        m = self.model
+        st = m.steering
+        det = self.details
+        k = self._bushing_index[st.gear_bushing]
+        ax = st.axial_direction
+        u = st.axial_sign * float(det["q"][0, k, ax])
+        T = -st.series_Nmm_per_deg * st.swa_per_mm() * u  # N*mm
+        s_cmd = float(np.real(self.action.rack_mm))
+        rack_abs = float(det["trans"][0, m.entity_index(st.rack)] @ m.rack_axis)
+        rel = u + s_cmd
+        out = {
+            "rack_force_N": float(det["Fg"][0, k] @ m.rack_axis),
+            "steering.wheel_angle_deg": s_cmd * st.swa_per_mm(),
+            "steering.wheel_torque_Nm": T / 1000.0,
+            "steering.torsion_bar_twist_deg": T / st.torsion_bar_Nmm_per_deg,
+            "steering.column_twist_deg": 0.0 if np.isinf(st.column_Nmm_per_deg) else T / st.column_Nmm_per_deg,
+            "steering.rack_travel_mm": rack_abs,
+            "steering.rack_travel_rel_mm": rel,
+            "steering.housing_travel_mm": rack_abs - rel,
+        }
+        if st.boost is not None:
+            out["steering.assist_force_N"] = float(st.boost(T / 1000.0))
+        return out
+
+    @cached_property
+    def _bushing_index(self) -> dict:
+        return {b.name: k for k, b in enumerate(self.model.bushings)}
 
     def _roll_channels(self, pads) -> dict:
         """An axle of one left and one right wheel: its roll, as a K&C rig measures it.
