@@ -13,6 +13,7 @@ model: double_wishbone_axle.yaml
 requires: {left_right_wheels: true}   # an axle of one left and one right wheel, whatever its file is called
 reports:
   - aligning_torque_steer
+  - steering_compliance        # with a steering system: mean road-wheel steer per 100 N*m, the wheel held
 base:
   Fz_N: 4709
 phases:

@@ -17,6 +17,8 @@ reports:
   - lateral_camber
   - lateral_compliance
   - axle_lateral_steer         # the axle's mean ISO steer per kN of lateral force at each wheel, understeer positive
+  - steering_lateral_steer     # with a steering system: the share of it the rack's travel gives (docs/steering.md)
+  - rack_lateral_compliance    # with a steering system: rack travel per kN (the steering wheel held)
 base:
   Fz_N: 4709                   # static load on every wheel, N
 phases:

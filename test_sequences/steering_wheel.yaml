@@ -10,7 +10,7 @@ description: >
   Steering-wheel angle from -90 to +90 deg and back, the wheel held at each angle, static wheel
   loads held (4709 N per wheel).
 model: double_wishbone_axle_steering.yaml
-requires: {left_right_wheels: true}
+requires: {left_right_wheels: true, steering_system: true}   # an axle with a steering: block
 reports:
   - steering_ratio             # overall ratio on centre, steering-wheel deg per road-wheel deg
 base:

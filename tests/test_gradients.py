@@ -134,6 +134,8 @@ def test_every_catalogue_gradient_is_covered():
     # the axle figures in tests/test_axle_figures.py, the ride rate in tests/test_tyre.py
     roll |= {"axle_roll_steer", "axle_lateral_steer", "axle_roll_camber_body", "axle_roll_camber_ground",
              "axle_roll_track_change", "ride_rate"}
+    # a steering system's figures in tests/test_steering.py (closed forms on an axle written there)
+    roll |= {"steering_ratio", "steering_compliance", "steering_lateral_steer", "rack_lateral_compliance"}
     assert {_fd_name(k).split("@")[0] for k in EXPECTED} | {"longitudinal_track"} | roll == set(CATALOGUE)
 
 

@@ -45,6 +45,7 @@ REQUIREMENTS = MappingProxyType({
     "left_right_wheels": "one left and one right wheel (an axle of two wheels)",
     "rack": "a steering rack (a bushing connected to the rack)",
     "anti_roll_bar": "an anti-roll bar (anti_roll_bars:)",
+    "steering_system": "a steering system (steering:, docs/steering.md)",
 })
 PHASE_KEYS = ("name", "description", "sweep", "steps", "set", "for_each", "up_down", "hold", "repeat",
               "from_rest", "load_at")
@@ -293,6 +294,8 @@ def _meets(model, requirement: str) -> bool:
         return model.left_right_wheels is not None
     if requirement == "rack":
         return model.has_rack
+    if requirement == "steering_system":
+        return getattr(model, "steering", None) is not None
     return bool(model.anti_roll_bars)  # anti_roll_bar
 
 
@@ -303,6 +306,8 @@ def _has_text(model, requirement: str) -> str:
         return f"{len(model.wheels)} wheel{'s' if len(model.wheels) != 1 else ''}: {ws}"
     if requirement == "rack":
         return "no bushing connected to the rack"
+    if requirement == "steering_system":
+        return "no steering system"
     return "no anti-roll bar"
 
 

@@ -10,7 +10,8 @@ import numpy as np
 
 FIGURES = ("roll_stiffness_Nm_per_deg", "axle_roll_steer_deg_per_deg", "axle_roll_camber_body_deg_per_deg",
            "axle_roll_camber_ground_deg_per_deg", "axle_roll_track_change_mm_per_deg",
-           "axle_lateral_steer_deg_per_kN")
+           "axle_lateral_steer_deg_per_kN", "steering_lateral_steer_deg_per_kN", "rack_lateral_compliance_mm_per_kN",
+           "steering_compliance_deg_per_100Nm", "steering_ratio_deg_per_deg")
 
 
 def _num(v, p=5):
@@ -38,8 +39,25 @@ def figures_table(summary) -> str:
     if not rows:
         return ""
     return ("<h2>Axle figures</h2><p>Rig names and signs: docs/axles.md, \"Axle figures\" (ISO 8855, with the SAE "
-            "J670 equivalents).</p><table><tr><th>figure</th><th>value</th><th>unit</th><th>definition</th></tr>"
-            + "".join(rows) + "</table>")
+            "J670 equivalents); a steering system's: docs/steering.md.</p><table><tr><th>figure</th><th>value</th>"
+            "<th>unit</th><th>definition</th></tr>" + "".join(rows) + "</table>" + steering_note(g))
+
+
+def steering_note(g) -> str:
+    """The sentence that explains a parallel lateral test's steer on an axle with a steering system:
+    how much of it the steering compliance (the rack's travel) gives, which opposed loading lacks."""
+    tot, share = g.get("axle_lateral_steer_deg_per_kN"), g.get("steering_lateral_steer_deg_per_kN")
+    if not tot or not share or tot.get("value") is None or share.get("value") is None:
+        return ""
+    rack = (g.get("rack_lateral_compliance_mm_per_kN") or {}).get("value")
+    moved = f" (the rack moves {_num(rack, 4)} mm/kN)" if rack is not None else ""
+    rest = tot["value"] - share["value"]
+    return (f"<p><b>Steering compliance.</b> Of the axle's lateral steer, {_num(tot['value'], 4)} deg/kN, the "
+            f"steering system gives {_num(share['value'], 4)} deg/kN{moved}: in parallel loading both trackrods "
+            "push the rack the same way, so it slides against the torsion bar, column and housing mounts. In "
+            "opposed loading (lateral_opposed) their forces on the rack cancel, the rack stays and only the "
+            f"corners' own compliance steer remains, about {_num(rest, 4)} deg/kN: the difference between the two "
+            "tests is the steering compliance.</p>")
 
 
 def breakdown_tables(summary) -> str:
