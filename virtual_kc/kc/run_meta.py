@@ -1,5 +1,7 @@
 """A run's metadata (summary.json's `meta`, the recordings' setup): the model, the sequence and its phases, the gradients it resolves, the static load, the design geometry, the axle's compliance matrix and its anti-roll bars' ideal rates."""
 from __future__ import annotations
+
+import math
 from ..analysis.breakdown import breakdown_meta
 from .loops import loop_specs
 from .rows import COMPLIANCE_COLS, COMPLIANCE_ROWS, clean_json, is_infinite
@@ -42,7 +44,8 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
                       sequence.base_value("preload_factor") if "preload_factor" in sequence.inputs else 1.0)) else {}),
                   **({"anti_roll_bars_ideal": _bars_ideal(model)}
                      if model.anti_roll_bars and any(r.name == "bar_roll_stiffness" for r in sequence.reports)
-                     else {})},
+                     else {}),
+                  **({"steering": _steering_meta(model)} if getattr(model, "steering", None) is not None else {})},
         "run": {"dir": str(run_dir) if run_dir is not None else None, "started": started,
                 "on_failure": on_failure, "virtual_kc": __version__, "solver_options": options or {}},
         **({"static_load": sl} if (sl := static_load_meta(model, sequence)) else {}),
@@ -55,6 +58,21 @@ def run_meta(model, sequence, *, run_dir=None, on_failure="stop", started=None, 
     if loops:
         meta["loops"] = loops
     return clean_json(meta)
+
+
+def _steering_meta(model) -> dict:
+    """A steering system's values (docs/steering.md) and its kinematic figures on centre: the
+    axle's mean road-wheel steer per mm of rack travel (analysis.steering.rack_steer_gain) and the
+    overall ratio it gives with the pinion, (360 / c) / G."""
+    from ..analysis.result import solve
+    from ..analysis.steering import rack_steer_gain
+    st = model.steering
+    G = rack_steer_gain(model, solve) if model.left_right_wheels is not None else float("nan")
+    return {"c_factor_mm_per_rev": st.c_mm_per_rev, "torsion_bar_Nm_per_deg": st.torsion_bar_Nmm_per_deg / 1000.0,
+            "column_Nm_per_deg": None if math.isinf(st.column_Nmm_per_deg) else st.column_Nmm_per_deg / 1000.0,
+            "series_Nm_per_deg": st.series_Nmm_per_deg / 1000.0, "gear_rate_N_per_mm": st.gear_rate_N_per_mm,
+            "assist": st.boost is not None, "rack_steer_gain_deg_per_mm": G,
+            "kinematic_ratio": st.swa_per_mm() / G if G else float("nan")}
 
 
 def _loops_meta(model, sequence, gradient_specs) -> list:

@@ -31,6 +31,13 @@ def figures_table(summary) -> str:
         pos = f" ({e['axle_position']} axle)" if e.get("axle_position") else ""
         rows.append(f"<tr><th>{html.escape(key)}</th><td>{_num(e.get('value'))}</td><td>{html.escape(e['unit'])}</td>"
                     f"<td>{html.escape(e['definition'] + pos)}</td></tr>")
+    st = (summary.get("model") or {}).get("steering")
+    if st and any(k.startswith(("steering_", "rack_")) for k in g):
+        rows.append(f"<tr><th>steering system (design)</th><td>{_num(st.get('kinematic_ratio'), 4)}</td><td>:1</td>"
+                    f"<td>kinematic overall ratio (360 / c) / G: c-factor {_num(st['c_factor_mm_per_rev'], 4)} mm/rev, "
+                    f"G = {_num(st.get('rack_steer_gain_deg_per_mm'), 4)} deg of mean road-wheel steer per mm of rack; "
+                    f"gear rate {_num(st['gear_rate_N_per_mm'], 5)} N/mm (torsion bar and column in series, "
+                    f"{_num(st['series_Nm_per_deg'], 4)} N*m/deg{', with assist' if st.get('assist') else ''})</td></tr>")
     for name, b in bd.items():
         rows.append(f"<tr><th>{html.escape(name)} at design (tangent)</th><td>{_num(b['total'])}</td>"
                     f"<td>{html.escape(b['unit'])}</td><td>of which springs {_num(b['groups'].get('springs', 0.0), 4)}, "

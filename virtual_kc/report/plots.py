@@ -11,6 +11,15 @@ from . import axle_report
 from .loops_report import loop_plot
 
 
+STEERING_PLOTTED = ("steering.rack_travel_mm", "steering.rack_travel_rel_mm", "steering.wheel_torque_Nm",
+                    "steering.torsion_bar_twist_deg")
+
+
+def mod_steering(meta) -> bool:
+    """True when the run's model has a steering system (run metadata ``model.steering``)."""
+    return bool((meta.get("model") or {}).get("steering"))
+
+
 MAIN = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
 
 
@@ -103,6 +112,8 @@ class PlotData:
         if self.wheels:
             axle += ["roll_angle_deg", "roll_moment_Nm"] + [f"{b}.{c}" for b in mod.get("anti_roll_bars", [])
                                                             for c in ("twist_deg", "torque_Nm")]
+            if mod.get("steering"):  # a steering system's channels (docs/steering.md)
+                axle += list(STEERING_PLOTTED) + ["rack_force_N"]
         self._wanted = list(dict.fromkeys(
             list(seq.get("inputs", [])) + list(MAIN) + list(GEOMETRY) + axle
             + [k for spec in meta.get("gradients", []) for k in (spec["input"], spec["regressor"], spec["channel"],
@@ -286,6 +297,7 @@ def write_plots(data, meta, plot_dir, gradients=None, loops=None) -> list:
     if data.wheels:  # an axle: a panel per wheel channel, the wheels overlaid, then the axle's own
         chans = [c for c in MAIN + ("pad_force_N",) if any(data.has(f"{w}.{c}") for w in data.wheels)]
         chans += [c for c in data.names or () if c.startswith("roll_") or c.endswith((".twist_deg", ".torque_Nm"))]
+        chans += [c for c in STEERING_PLOTTED + ("rack_force_N",) if data.has(c) and mod_steering(meta)]
     for ph in (meta.get("sequence") or {}).get("phases", []):
         idx = data.rows_of(ph["name"])
         if len(idx) < 2:
