@@ -322,6 +322,84 @@ def test_bundled_steering_axle_parallel_opposed_and_ratio():
     assert par.equilibrium_error() < 1e-9
 
 
+K_KP = 2.0e5  # N*mm/deg: a kingpin that resists steer, so that the free wheel is not a mechanism
+
+
+def test_free_wheel_closed_forms():
+    """The rig's free-wheel mode (with_steering_free): the gear's rate is gone and the torque at the
+    wheel is prescribed. With no torque, parallel moments turn the knuckles against their kingpins
+    alone (the trackrods carry nothing, the rack follows): Mz / k_kp each. A torque T pushes the
+    rack with F = T 2 pi / c, each trackrod with F / 2: the knuckles turn by F a / (2 k_kp); the
+    wheel turns by the pinion's angle (360 / c) (rack travel relative to the housing) plus T / k_series."""
+    m = _model(**{"rz: 0}": f"rz: {K_KP}}}"}).with_steering_free()
+    assert m.steering.free and m.bushing("steering_gear").curves[1](1.0) == 0.0
+    mz = 20e3
+    ch = solve(m, _loads(m, mz=(mz, mz))).channels
+    for w in ("wl", "wr"):
+        assert ch[f"{w}.dSteer_deg"] == pytest.approx(mz / K_KP, rel=2e-3)
+    assert ch["steering.rack_travel_mm"] == pytest.approx(ARM_mm * math.radians(mz / K_KP), rel=2e-3)
+    assert abs(ch["rack_force_N"]) < 1e-6 and ch["steering.wheel_torque_Nm"] == 0.0
+    T = 5.0
+    res = solve(m, _loads(m, steering_wheel_torque_Nm=T))
+    assert res.converged  # the applied loads are an internal pair: compare the reactions absolutely
+    assert np.allclose(res.chassis_load[:3], res.applied_load[:3], atol=1e-3)
+    assert np.allclose(res.chassis_load[3:], res.applied_load[3:], atol=1.0)
+    ch = res.channels
+    F = 1000.0 * T * 2.0 * math.pi / C
+    steer = F / 2.0 * ARM_mm / K_KP
+    for w in ("wl", "wr"):
+        assert ch[f"{w}.dSteer_deg"] == pytest.approx(steer, rel=2e-3)
+    assert ch["rack_force_N"] == pytest.approx(-F, rel=1e-9)  # the trackrods hold the pinion's push
+    housing = -F / (2.0 * K_MOUNT_Y)
+    assert ch["steering.housing_travel_mm"] == pytest.approx(housing, rel=2e-3)
+    rack = ARM_mm * math.radians(steer) + F / 2.0 / K_TR
+    assert ch["steering.rack_travel_mm"] == pytest.approx(rack, rel=2e-3)
+    swa = 360.0 / C * (rack - housing) + 1000.0 * T / _k_series_Nmm_per_deg()
+    assert ch["steering.wheel_angle_deg"] == pytest.approx(swa, rel=2e-3)
+    assert ch["steering.torsion_bar_twist_deg"] == pytest.approx(T / K_TB, rel=1e-12)
+
+
+def test_a_sequence_with_swt_runs_the_wheel_free(tmp_path):
+    """swt_Nm in a sequence: the free-wheel mode for the whole run. With the wheel free a parallel
+    lateral load meets no rack stiffness (the trackrods carry nothing: the kingpins alone, TRAIL
+    per kN over k_kp); an opposed one leaves the rack where it is, free or held, so it steers as
+    the held wheel's opposed test does."""
+    m = _model(**{"rz: 0}": f"rz: {K_KP}}}"})
+    g = {}
+    for name, sweep in (("par", "Fy_N: {from: -1000, to: 1000, steps: 5}"),
+                        ("opp", "left.Fy_N: {from: -1000, to: 1000, steps: 5}\n      "
+                                "right.Fy_N: {from: 1000, to: -1000, steps: 5}")):
+        seq = sequence_from_text(f"""
+name: free_{name}
+requires: {{left_right_wheels: true, steering_system: true}}
+reports: [lateral_steer]
+base: {{preload_factor: 0, swt_Nm: 0}}
+phases:
+  - name: lateral
+    sweep:
+      {sweep}
+""")
+        out = run_sequence(seq, model=m, out_dir=tmp_path / name, mcap=False, rerun=None, progress=False,
+                           plots=False)
+        assert out.exit_code == 0
+        g[name] = json.loads((tmp_path / name / "summary.json").read_text())["gradients"]
+    toe = math.degrees(math.radians(TRAIL_mm * 1000.0 / K_KP))  # deg of toe-in per outward kN
+    assert g["par"]["wl.lateral_steer_deg_per_kN"]["value"] == pytest.approx(toe, rel=5e-3)
+    # opposed: the rack stays whether the wheel is free or held (the trackrods' forces on it cancel)
+    held = _lateral_steer(m, False)
+    assert g["opp"]["wl.lateral_steer_deg_per_kN"]["value"] == pytest.approx(held, rel=1e-3)
+    assert held < 0.5 * toe
+    bad = sequence_from_text("""
+name: both
+base: {swt_Nm: 1}
+phases:
+  - name: turn
+    sweep: {swa_deg: {from: -20, to: 20, steps: 3}}
+""")
+    with pytest.raises(ConfigError, match="held and free"):
+        bad.check_model(m)
+
+
 def test_bad_steering_input_names_the_field():
     with pytest.raises(ConfigError, match="steering.c_factor_mm_per_rev"):
         _model(STEERING.replace(f"c_factor_mm_per_rev: {C}", "c_factor_mm_per_rev: -3"))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import weakref
 
 RACK_PROBE_mm = 0.5  # the commanded rack travel each way that measures G (a central difference)
+FREE_PROBE_Nm_per_mm = 0.02  # with a free wheel: the steering-wheel torque per probe mm (0.01 N*m each way)
 
 _GAINS = weakref.WeakKeyDictionary()
 
@@ -32,8 +33,11 @@ def rack_steer_gain(model, solve) -> float:
     L, R = model.left_right_wheels
     pl, pr = model.channel_prefix(L), model.channel_prefix(R)
     ends = []
+    free = model.steering.free  # the free wheel: a small torque at the wheel moves the rack instead
     for s in (RACK_PROBE_mm, -RACK_PROBE_mm):
-        res = solve(model, LoadCase(rack_mm=s, preload_factor=0.0))  # the design state, unloaded
+        probe = (LoadCase(steering_wheel_torque_Nm=s * FREE_PROBE_Nm_per_mm, preload_factor=0.0) if free else
+                 LoadCase(rack_mm=s, preload_factor=0.0))  # the design state, unloaded
+        res = solve(model, probe)
         if not res.converged:
             _GAINS[model] = float("nan")
             return _GAINS[model]

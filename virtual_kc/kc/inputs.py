@@ -13,7 +13,7 @@ class InputSpec:
     """One input a sequence may set: its kind, where it acts, its limit and its default."""
 
     name: str
-    kind: str  # "force" | "moment" | "rack" | "steer" | "travel" | "preload"
+    kind: str  # "force" | "moment" | "rack" | "steer" | "steer_torque" | "travel" | "preload"
     axis: int  # 0, 1, 2 for force and moment components, else -1
     at: str  # "load_at" (the phase's load point) or "centre" (always the wheel centre)
     max_abs: float
@@ -41,6 +41,8 @@ INPUTS = MappingProxyType({s.name: s for s in _forces() + [
               "steering system the commanded travel (pinion turn times c-factor / 360)"),
     InputSpec("swa_deg", "steer", -1, "", 1800.0, 0.0, "steering-wheel angle, the wheel held (deg, positive "
               "drives the rack along +rack axis; a model with a steering system, docs/steering.md)"),
+    InputSpec("swt_Nm", "steer_torque", -1, "", 200.0, 0.0, "steering-wheel torque, the wheel free (N*m, in the "
+              "sense of a positive steering-wheel angle): a sequence that sets it runs in the rig's free-wheel mode"),
     InputSpec("wheel_travel_mm", "travel", -1, "", 1000.0, 0.0,
               "vertical contact-patch displacement held by a stiff wheel pad (mm, displacement control; "
               "the pad force is the channel pad_force_N)"),

@@ -94,6 +94,8 @@ def live_inputs(model, wheel_pad: bool = False) -> tuple:
             continue
         if spec.kind == "steer" and getattr(model, "steering", None) is None:
             continue
+        if spec.kind == "steer_torque":  # the free wheel is a rig mode of a whole run (a sequence), not a command
+            continue
         if spec.kind == "travel" and not wheel_pad:
             continue
         out.append(name)

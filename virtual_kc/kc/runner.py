@@ -177,7 +177,9 @@ class LoadPlan:
         if "swa_deg" in inputs and model.steering is not None:  # the commanded rack travel: swa c / 360
             rack += float(inputs["swa_deg"]) / model.steering.swa_per_mm()
         return LoadCase(loads=loads, rack_mm=rack,
-                        preload_factor=float(inputs.get("preload_factor", 1.0)), wheel_travel_mm=tr)
+                        preload_factor=float(inputs.get("preload_factor", 1.0)), wheel_travel_mm=tr,
+                        **({"steering_wheel_torque_Nm": float(inputs.get("swt_Nm", 0.0))}
+                           if getattr(model.steering, "free", False) else {}))
 
 
 def load_case(model, sequence: Sequence, inputs, load_at) -> LoadCase:
@@ -296,12 +298,16 @@ def _load_at_text(la) -> str:
 
 
 def resolve_model(model, seq: Sequence):
-    """A model object from ``model`` (object, file name/path) or, if None, the sequence's."""
+    """A model object from ``model`` (object, file name/path) or, if None, the sequence's; in the
+    rig's free-wheel mode (a sequence that sets ``swt_Nm``) a steering model's free variant
+    (``with_steering_free``, docs/steering.md)."""
     if model is None:
-        return seq.load_model()
-    if isinstance(model, (str, Path)):
+        model = seq.load_model()
+    elif isinstance(model, (str, Path)):
         from ..model.loading import load_model
-        return load_model(model)
+        model = load_model(model)
+    if "swt_Nm" in seq.inputs and getattr(model, "steering", None) is not None:
+        return model.with_steering_free()
     return model
 
 

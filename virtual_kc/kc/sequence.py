@@ -254,6 +254,16 @@ class Sequence:
             raise ConfigError(self.file, self.lines.get("swa_deg"), self.input_paths.get("swa_deg", "swa_deg"),
                               f"a steering-wheel angle on the model {model.name!r}, which has no steering system",
                               "a model with a steering: block (docs/steering.md), or rack_mm for its rack")
+        if "swt_Nm" in self.inputs:
+            if getattr(model, "steering", None) is None:
+                raise ConfigError(self.file, self.lines.get("swt_Nm"), self.input_paths.get("swt_Nm", "swt_Nm"),
+                                  f"a steering-wheel torque on the model {model.name!r}, which has no steering system",
+                                  "a model with a steering: block (docs/steering.md)")
+            held = [n for n in ("swa_deg", "rack_mm") if any(self._uses_nonzero(n))]
+            if held:
+                raise ConfigError(self.file, self.lines.get(held[0]), self.input_paths.get(held[0], held[0]),
+                                  f"{held[0]} with swt_Nm (the wheel held and free at once)",
+                                  "either swa_deg / rack_mm (the wheel held) or swt_Nm (the wheel free)")
         if any(self._uses_nonzero("rack_mm")) and not model.has_rack:
             raise ConfigError(self.file, self.lines.get("rack_mm"), self.input_paths.get("rack_mm", "rack_mm"),
                               f"rack travel on the model {model.name!r}, which has no rack",

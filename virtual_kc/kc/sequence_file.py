@@ -51,7 +51,7 @@ def input_value(fld: Field, name: str, params) -> float:
     spec = input_spec(name)
     if spec.kind == "preload":
         return fld.number("a preload factor between 0 and 10 (1 = as designed)", nonnegative=True, max_abs=spec.max_abs)
-    unit = {"force": "N", "moment": "N*m", "rack": "mm", "steer": "deg", "travel": "mm"}[spec.kind]
+    unit = {"force": "N", "moment": "N*m", "rack": "mm", "steer": "deg", "steer_torque": "N*m", "travel": "mm"}[spec.kind]
     return fld.number(f"a finite number in {unit} (|value| <= {spec.max_abs:g})", max_abs=spec.max_abs)
 
 

@@ -29,7 +29,7 @@ from .tables import read_table
 UNIT_SUFFIXES = ("_mm", "_deg", "_N", "_Nm", "_Nmm", "_s", "_pct", "_Hz", "_N_per_mm", "_mm_per_N", "_deg_per_N",
                  "_Nm_per_deg")
 META_COLUMNS = ("time_s", "sample")
-INPUT_SCALE = {"force": 1000.0, "moment": 100.0, "rack": 10.0, "steer": 100.0, "travel": 10.0, "preload": 1.0}
+INPUT_SCALE = {"force": 1000.0, "moment": 100.0, "rack": 10.0, "steer": 100.0, "steer_torque": 10.0, "travel": 10.0, "preload": 1.0}
 """A typical excursion of each input kind (N, N*m, mm, mm): how the driving input is told apart
 from the held ones when the map does not name it."""
 REPORTS_BY_INPUT = {"Fy_N": "lateral", "Fy_wc_N": "lateral", "Fx_N": "longitudinal_braking",

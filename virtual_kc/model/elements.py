@@ -173,6 +173,14 @@ class SteeringSystem:
     torsion_bar_Nmm_per_deg: float
     column_Nmm_per_deg: float  # math.inf: a rigid column
     boost: object = None  # the assist force curve of torsion-bar torque (N per N*m), None: no assist
+    pinion: str = ""  # the gear bushing's hardpoint (where the pinion meshes)
+    free: bool = False  # the rig's free-wheel mode: the gear's axial rate removed, its force prescribed
+
+    def pinion_force_N(self, torque_Nm: float) -> float:
+        """The force on the rack along +rack axis of a torsion-bar torque (N*m): the pinion's
+        ``T 2 pi / c`` plus the assist ``F_assist(T)``."""
+        f = 1000.0 * torque_Nm * 2.0 * math.pi / self.c_mm_per_rev
+        return f + (float(self.boost(torque_Nm)) if self.boost is not None else 0.0)
 
     @property
     def series_Nmm_per_deg(self) -> float:

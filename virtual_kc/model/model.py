@@ -12,6 +12,7 @@ paper: X forward, Y left, Z up, origin at the front axle centre.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
@@ -23,6 +24,7 @@ from .checks import spin_axis_of_points
 from .elements import Bushing, DIRECTIONS, Entity, GROUND, RACK, SpringRod, WheelDeclaration
 
 MAX_COORD_mm = 1.0e4  # a hardpoint 10 m from the axle centre is a unit mistake
+_FREE = weakref.WeakKeyDictionary()  # model -> its free-wheel steering variant (with_steering_free)
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,6 +196,27 @@ class SuspensionModel:
                 new_rods.append(s)
             rods = tuple(new_rods)
         return self._rebuild(hardpoints=hp, bushings=bus, spring_rods=rods, reuse=self.layout)
+
+    def with_steering_free(self) -> "SuspensionModel":
+        """The rig's free-wheel mode of a model with a steering system (docs/steering.md): the same
+        model with the steering gear's axial rate removed (its other five directions stay rigid),
+        so that the torsion-bar torque's force on the rack is a prescribed load pair between rack
+        and housing (:func:`virtual_kc.solver.loads.to_action`). Cached per model."""
+        if self.steering is None:
+            raise ValueError(f"the model {self.name!r} has no steering system")
+        if self.steering.free:
+            return self
+        try:
+            return _FREE[self]
+        except KeyError:
+            pass
+        from .curves import linear_curve
+        st = self.steering
+        bus = tuple(replace(b, curves=tuple(linear_curve(0.0) if i == st.axial_direction else c
+                                            for i, c in enumerate(b.curves))) if b.name == st.gear_bushing else b
+                    for b in self.bushings)
+        m = _FREE[self] = self._rebuild(bushings=bus, steering=replace(st, free=True))
+        return m
 
     def with_translational_scale(self, factor: float) -> "SuspensionModel":
         """A copy with every bushing's translational curves scaled (the rigid-link limit test)."""

@@ -72,7 +72,7 @@ def expand_steering(b: ModelBuilder, fld: Field, rack_axis) -> None:
     R, k_ax = frame_along(rack_axis)
     sigma = 1.0 if float(R[:, k_ax] @ np.asarray(rack_axis, float)) > 0 else -1.0
     system = SteeringSystem(HOUSING, RACK_BODY, tuple(f"steering_mount_{m}" for m in mounts), GEAR, k_ax, sigma, c,
-                            k_tb, k_col, boost)
+                            k_tb, k_col, boost, pinion)
     hp = b.hardpoints
     b.body_specs[HOUSING] = (list(dict.fromkeys(mounts + [pinion])), pinion, fld)
     b.entity_names.append(HOUSING)

@@ -38,7 +38,11 @@ class LoadCase:
     - ``wheel_travel_mm``: if set, the contact patch is held at this vertical displacement by a stiff
       wheel-pad actuator (displacement control), as a physical rig's wheel pad does. A number holds
       every wheel of the model at that travel; a mapping ``{wheel name: mm}`` puts a pad under the
-      wheels it names only (an axle's wheels, see ``model.wheels``).
+      wheels it names only (an axle's wheels, see ``model.wheels``);
+    - ``steering_wheel_torque_Nm``: on a model whose steering system is free
+      (``model.with_steering_free()``, docs/steering.md), the torque at the free steering wheel: the
+      torsion bar's, which pushes the rack with ``SteeringSystem.pinion_force_N`` (a load pair
+      between rack and housing at the pinion, along the rack axis).
     """
 
     loads: tuple = ()
@@ -47,6 +51,7 @@ class LoadCase:
     wheel_travel_mm: float | dict | None = None
     pad_rate_N_per_mm: float = PAD_RATE_N_per_mm
     name: str = ""
+    steering_wheel_torque_Nm: float = 0.0
 
     @staticmethod
     def at_wheel(model, force_N=(0, 0, 0), moment_Nmm=(0, 0, 0), at: str = "contact_patch", wheel=None,
@@ -86,7 +91,15 @@ def pad_targets(model, load: LoadCase) -> list:
 def to_action(model, load: LoadCase) -> Action:
     L = model.layout
     ent, rel, F, M = [], [], [], []
-    for pl in load.loads:
+    loads = load.loads
+    st = model.steering
+    if st is not None and st.free:  # the free wheel: the pinion's force, on the rack and back on the housing
+        f = st.pinion_force_N(float(load.steering_wheel_torque_Nm)) * np.asarray(model.rack_axis, float)
+        loads = tuple(loads) + (PointLoad(st.rack, st.pinion, tuple(f)), PointLoad(st.housing, st.pinion, tuple(-f)))
+    elif load.steering_wheel_torque_Nm:
+        raise ValueError("a steering-wheel torque on a model without a free steering system "
+                         "(model.with_steering_free(), docs/steering.md)")
+    for pl in loads:
         if pl.body not in L.entity_index:
             raise ValueError(f"load on unknown body {pl.body!r}; the model has {', '.join(L.entity_index)}")
         e = L.entity_index[pl.body]

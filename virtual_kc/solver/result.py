@@ -344,20 +344,31 @@ class Equilibrium:
         series, twist by ``-(360 / c) u`` together and carry the torque ``T = -k_series (360 / c) u``:
         the torque at the held steering wheel (positive in the sense of a positive steering-wheel
         angle, which commands the rack along +rack axis). ``rack_force_N`` is the trackrods' force
-        on the rack along the rack axis (the gear's axial force: the pinion's plus the assist)."""
+        on the rack along the rack axis (the gear's axial force: the pinion's plus the assist).
+
+        The free wheel (``st.free``): the torque is the load case's ``steering_wheel_torque_Nm``,
+        the pinion's force on the rack a load pair (solver.loads.to_action), and the wheel turns
+        by the pinion's angle plus the twist, ``(360 / c) rel + T / k_series``."""
         m = self.model
         st = m.steering
         det = self.details
         k = self._bushing_index[st.gear_bushing]
         ax = st.axial_direction
         u = st.axial_sign * float(det["q"][0, k, ax])
-        T = -st.series_Nmm_per_deg * st.swa_per_mm() * u  # N*mm
         s_cmd = float(np.real(self.action.rack_mm))
         rack_abs = float(det["trans"][0, m.entity_index(st.rack)] @ m.rack_axis)
         rel = u + s_cmd
+        force = float(det["Fg"][0, k] @ m.rack_axis)
+        if st.free:
+            T = 1000.0 * float(self.load.steering_wheel_torque_Nm)
+            force -= st.pinion_force_N(T / 1000.0)  # the trackrods hold the pinion's push
+            swa = rel * st.swa_per_mm() + T / st.series_Nmm_per_deg
+        else:
+            T = -st.series_Nmm_per_deg * st.swa_per_mm() * u  # N*mm
+            swa = s_cmd * st.swa_per_mm()
         out = {
-            "rack_force_N": float(det["Fg"][0, k] @ m.rack_axis),
-            "steering.wheel_angle_deg": s_cmd * st.swa_per_mm(),
+            "rack_force_N": force,
+            "steering.wheel_angle_deg": swa,
             "steering.wheel_torque_Nm": T / 1000.0,
             "steering.torsion_bar_twist_deg": T / st.torsion_bar_Nmm_per_deg,
             "steering.column_twist_deg": 0.0 if np.isinf(st.column_Nmm_per_deg) else T / st.column_Nmm_per_deg,
