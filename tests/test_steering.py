@@ -149,6 +149,14 @@ def test_rack_travel_under_parallel_aligning_torque_is_the_closed_form(axle):
     assert ch["steering.rack_steer_deg"] == pytest.approx(math.degrees((rel + housing) / ARM_mm), rel=2e-3)
 
 
+def test_the_steering_channels_are_the_listed_ones(axle):
+    """What a study may ask for (Equilibrium.steering_channel_names) is what a step reports."""
+    from virtual_kc.solver.result import Equilibrium
+    ch = solve(axle, _loads(axle, mz=(1e3, 1e3))).kc_channels
+    assert {k for k in ch if k.startswith("steering.")} == set(Equilibrium.steering_channel_names(axle))
+    assert Equilibrium.steering_channel_names(_model("")) == []
+
+
 def test_global_equilibrium_with_the_steering_system(axle):
     """The chassis reactions (corner bushings and housing mounts) balance the applied loads."""
     res = solve(axle, _loads(axle, fy=(1500.0, -700.0), mz=(30e3, 10e3), rack_mm=2.0))

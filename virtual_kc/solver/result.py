@@ -92,6 +92,11 @@ def exact_jacobian(model, U, action) -> np.ndarray:
     return jac(model, np.asarray(U, float), action)[1]
 
 
+#: A steering system's channels of every step (docs/steering.md), besides ``rack_force_N``
+STEERING_CHANNELS = ("steering.wheel_angle_deg", "steering.wheel_torque_Nm", "steering.torsion_bar_twist_deg",
+                     "steering.column_twist_deg", "steering.rack_travel_mm", "steering.rack_travel_rel_mm",
+                     "steering.housing_travel_mm")
+
 _HARDPOINT_LAYOUTS = weakref.WeakKeyDictionary()
 
 
@@ -335,6 +340,15 @@ class Equilibrium:
         if not (response_kernel.AVAILABLE and np.isrealobj(self.x)):
             return None
         return response_kernel.wheel_responses(self.model, self.x, self.exact_tangent)
+
+    @staticmethod
+    def steering_channel_names(model) -> list:
+        """The names of :meth:`_steering_channels` on ``model`` (none without a steering system;
+        ``rack_force_N`` is every model's)."""
+        st = getattr(model, "steering", None)
+        if st is None:
+            return []
+        return list(STEERING_CHANNELS) + (["steering.assist_force_N"] if st.boost is not None else [])
 
     def _steering_channels(self) -> dict:
         """A steering system's channels (docs/steering.md), wheel held at the commanded angle.

@@ -314,6 +314,7 @@ def geometry_names(model) -> set:
 def _channel_names(model, seq) -> list:
     """Every channel a step of ``seq`` on ``model`` reports, as ``SolveResult.channels`` names them."""
     from ..kc.rows import WHEEL_COLUMNS
+    from ..solver.result import Equilibrium
     if not model.is_axle:
         names = list(WHEEL_COLUMNS)
         for s in model.spring_rods:
@@ -334,6 +335,7 @@ def _channel_names(model, seq) -> list:
                 names.append("roll_moment_Nm")
         for b in model.anti_roll_bars:
             names += [f"{b.name}.twist_deg", f"{b.name}.torque_Nm"]
+        names += Equilibrium.steering_channel_names(model)  # a steering system's (docs/steering.md)
     return names + sorted(geometry_names(model))
 
 
