@@ -13,6 +13,7 @@ model: double_wishbone.yaml
 reports:
   - toe_per_rack               # toe-in per mm of rack travel towards the wheel's side, deg/mm
   - steering_gain              # road-wheel steer angle (ISO 8855, positive left) per mm of rack travel, deg/mm
+  - {name: steering_ratio, window: 5}   # with a steering system: overall ratio on centre, over +-5 mm
 base:
   Fz_N: 4709
 phases:
