@@ -423,3 +423,16 @@ phases:
 """)
     with pytest.raises(ConfigError, match="no steering system"):
         seq.check_model(_model(""))
+    free = sequence_from_text("""
+name: swt_on_a_plain_rack
+base: {swt_Nm: 0}
+phases:
+  - name: push
+    sweep: {Fy_N: {from: -20, to: 20, steps: 3}}
+""")
+    with pytest.raises(ConfigError, match="swt_Nm: found a steering-wheel torque"):
+        free.check_model(_model(""))
+    corner = load_model("double_wishbone.yaml")
+    with pytest.raises(ConfigError, match="steering: found a steering system in a single-corner file"):
+        model_from_text(corner.source_text + STEERING.replace("pin", "TRc").replace("mount_L", "UAFc")
+                        .replace("mount_R", "UARc"), "corner.yaml")
