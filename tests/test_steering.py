@@ -436,3 +436,15 @@ phases:
     with pytest.raises(ConfigError, match="steering: found a steering system in a single-corner file"):
         model_from_text(corner.source_text + STEERING.replace("pin", "TRc").replace("mount_L", "UAFc")
                         .replace("mount_R", "UARc"), "corner.yaml")
+
+
+def test_the_live_rig_takes_a_steering_wheel_angle(axle):
+    """A live command input/swa_deg on a steering model is the commanded rack travel swa c / 360;
+    a model without steering (and the free-wheel torque, a whole-run mode) offer no such command."""
+    from virtual_kc.kc.live import command_names, solve_commands
+    assert "input/swa_deg" in command_names(axle) and "input/swt_Nm" not in command_names(axle)
+    assert "input/swa_deg" not in command_names(_model(""))
+    rec = list(solve_commands(axle, [(["input/swa_deg", "input/Mz_Nm"], [36.0, 20.0])]))[-1]
+    ref = solve(axle, _loads(axle, mz=(20e3, 20e3), rack_mm=36.0 * C / 360.0)).channels
+    assert rec.converged and rec.channels["steering.wheel_angle_deg"] == pytest.approx(36.0, rel=1e-12)
+    assert rec.channels["steering.rack_travel_mm"] == pytest.approx(ref["steering.rack_travel_mm"], rel=1e-9)
