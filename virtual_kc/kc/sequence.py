@@ -45,6 +45,7 @@ REQUIREMENTS = MappingProxyType({
     "left_right_wheels": "one left and one right wheel (an axle of two wheels)",
     "rack": "a steering rack (a bushing connected to the rack)",
     "anti_roll_bar": "an anti-roll bar (anti_roll_bars:)",
+    "steering_system": "a steering system (steering:, docs/steering.md)",
 })
 PHASE_KEYS = ("name", "description", "sweep", "steps", "set", "for_each", "up_down", "hold", "repeat",
               "from_rest", "load_at")
@@ -249,7 +250,21 @@ class Sequence:
             raise ConfigError(self.file, self.lines.get("applies_to"), "applies_to",
                               f"the model {Path(model.file).name!r} ({model.name})",
                               "a model the sequence applies to: " + ", ".join(self.applies_to))
-        if any(self._uses_nonzero("rack_mm")) and not any(b.side_a == "rack" for b in model.bushings):
+        if any(self._uses_nonzero("swa_deg")) and getattr(model, "steering", None) is None:
+            raise ConfigError(self.file, self.lines.get("swa_deg"), self.input_paths.get("swa_deg", "swa_deg"),
+                              f"a steering-wheel angle on the model {model.name!r}, which has no steering system",
+                              "a model with a steering: block (docs/steering.md), or rack_mm for its rack")
+        if "swt_Nm" in self.inputs:
+            if getattr(model, "steering", None) is None:
+                raise ConfigError(self.file, self.lines.get("swt_Nm"), self.input_paths.get("swt_Nm", "swt_Nm"),
+                                  f"a steering-wheel torque on the model {model.name!r}, which has no steering system",
+                                  "a model with a steering: block (docs/steering.md)")
+            held = [n for n in ("swa_deg", "rack_mm") if any(self._uses_nonzero(n))]
+            if held:
+                raise ConfigError(self.file, self.lines.get(held[0]), self.input_paths.get(held[0], held[0]),
+                                  f"{held[0]} with swt_Nm (the wheel held and free at once)",
+                                  "either swa_deg / rack_mm (the wheel held) or swt_Nm (the wheel free)")
+        if any(self._uses_nonzero("rack_mm")) and not model.has_rack:
             raise ConfigError(self.file, self.lines.get("rack_mm"), self.input_paths.get("rack_mm", "rack_mm"),
                               f"rack travel on the model {model.name!r}, which has no rack",
                               "a model with a bushing connected to the rack (a steered wheel)")
@@ -288,7 +303,9 @@ def _meets(model, requirement: str) -> bool:
     if requirement == "left_right_wheels":
         return model.left_right_wheels is not None
     if requirement == "rack":
-        return any(b.side_a == "rack" for b in model.bushings)
+        return model.has_rack
+    if requirement == "steering_system":
+        return getattr(model, "steering", None) is not None
     return bool(model.anti_roll_bars)  # anti_roll_bar
 
 
@@ -299,6 +316,8 @@ def _has_text(model, requirement: str) -> str:
         return f"{len(model.wheels)} wheel{'s' if len(model.wheels) != 1 else ''}: {ws}"
     if requirement == "rack":
         return "no bushing connected to the rack"
+    if requirement == "steering_system":
+        return "no steering system"
     return "no anti-roll bar"
 
 

@@ -12,6 +12,7 @@ paper: X forward, Y left, Z up, origin at the front axle centre.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
@@ -23,6 +24,7 @@ from .checks import spin_axis_of_points
 from .elements import Bushing, DIRECTIONS, Entity, GROUND, RACK, SpringRod, WheelDeclaration, frozen_array
 
 MAX_COORD_mm = 1.0e4  # a hardpoint 10 m from the axle centre is a unit mistake
+_FREE = weakref.WeakKeyDictionary()  # model -> its free-wheel steering variant (with_steering_free)
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,6 +59,9 @@ class SuspensionModel:
     # what the loader found suspicious but not wrong (one line each, "file:line: field: found ...;
     # expected ..."), e.g. a rotational rate that looks like N*m/deg: a run lists them in its notes
     load_warnings: tuple = field(default=(), repr=False)
+    # the rack-and-pinion steering system of a ``steering:`` block (elements.SteeringSystem), or None:
+    # the rack is then the prescribed chassis-fixed anchor (rack travel moves it, docs/steering.md)
+    steering: object = None
 
     def __post_init__(self):
         if not self.wheels:
@@ -98,6 +103,12 @@ class SuspensionModel:
         """The wheels an input prefix addresses: a wheel name, ``left`` or ``right`` (by side)."""
         hit = tuple(w for w in self.wheels if w.name == selector)
         return hit or tuple(w for w in self.wheels if w.side == selector)
+
+    @property
+    def has_rack(self) -> bool:
+        """True when rack travel means something: a bushing on the prescribed rack, or a steering
+        system (whose rack body the trackrods end on; rack travel is then its commanded travel)."""
+        return self.steering is not None or any(b.side_a == RACK for b in self.bushings)
 
     @property
     def n_unknowns(self) -> int:
@@ -202,6 +213,27 @@ class SuspensionModel:
             return self._rebuild(hardpoints=hp, bushings=bus, spring_rods=rods, beams=tuple(beams), reuse=self.layout)
         return self._rebuild(hardpoints=hp, bushings=bus, spring_rods=rods, reuse=self.layout)
 
+    def with_steering_free(self) -> "SuspensionModel":
+        """The rig's free-wheel mode of a model with a steering system (docs/steering.md): the same
+        model with the steering gear's axial rate removed (its other five directions stay rigid),
+        so that the torsion-bar torque's force on the rack is a prescribed load pair between rack
+        and housing (:func:`virtual_kc.solver.loads.to_action`). Cached per model."""
+        if self.steering is None:
+            raise ValueError(f"the model {self.name!r} has no steering system")
+        if self.steering.free:
+            return self
+        try:
+            return _FREE[self]
+        except KeyError:
+            pass
+        from .curves import linear_curve
+        st = self.steering
+        bus = tuple(replace(b, curves=tuple(linear_curve(0.0) if i == st.axial_direction else c
+                                            for i, c in enumerate(b.curves))) if b.name == st.gear_bushing else b
+                    for b in self.bushings)
+        m = _FREE[self] = self._rebuild(bushings=bus, steering=replace(st, free=True))
+        return m
+
     def with_translational_scale(self, factor: float) -> "SuspensionModel":
         """A copy with every bushing's translational curves scaled (the rigid-link limit test). A
         beam's segments (group ``beam``, virtual_kc.model.beams) are structure, not rubber: kept as
@@ -220,7 +252,8 @@ class SuspensionModel:
                      bushings=self.bushings, spring_rods=self.spring_rods, wheels=self.wheels,
                      rack_axis=self.rack_axis, anti_roll_bars=self.anti_roll_bars, beams=self.beams,
                      element_wheel=dict(self.element_wheel), vehicle=self.vehicle,
-                     corner_sources=self.corner_sources, load_warnings=self.load_warnings)
+                     corner_sources=self.corner_sources, load_warnings=self.load_warnings,
+                     steering=self.steering)
         parts.update(changes)
         return assemble_model(**parts)
 
@@ -293,8 +326,12 @@ class SuspensionModel:
         beams = tuple(bm.renamed(n, el, mirror) for bm in self.beams)
         wname = {w.name: w2.name for w, w2 in zip(self.wheels, wheels)}
         ew = {el(k): wname.get(v, v) for k, v in self.element_wheel.items()}
+        st = self.steering
+        if st is not None:  # its names follow; a mirror image keeps the rack axis, so the gear's frame
+            st = replace(st, housing=n(st.housing), rack=n(st.rack), gear_bushing=n(st.gear_bushing),
+                         mount_bushings=tuple(n(x) for x in st.mount_bushings))
         return self._rebuild(hardpoints=hp, entities=ents, bushings=tuple(bus), spring_rods=rods, wheels=wheels,
-                             side=wheels[0].side, anti_roll_bars=bars, beams=beams, element_wheel=ew)
+                             side=wheels[0].side, anti_roll_bars=bars, beams=beams, element_wheel=ew, steering=st)
 
 
 @dataclass(frozen=True, eq=False)
@@ -320,6 +357,11 @@ class Layout:
     rod_end2_sign: np.ndarray  # (nR,) +1 if the rod is side A of that bushing, -1 if side B
     rod_axis_rel_mm: np.ndarray  # (nR, 3) end2 - end1 at design
     incidence: np.ndarray  # (nE+2, nBu, 2) 1 where bushing side s belongs to entity e
+    # (nBu, 6) per bushing direction, the deflection's prescribed offset per mm of rack travel
+    # (q -= rack_mm * shift): the steering gear's axial direction, 0 elsewhere and on a model
+    # without a steering system (then has_shift is False and the solver skips it)
+    bushing_shift: np.ndarray
+    has_shift: bool
     equation_labels: tuple
     unknown_labels: tuple
     max_rate: float  # stiffest translational rate in the model, N/mm
@@ -328,7 +370,7 @@ class Layout:
 
 def assemble_model(name, description, file, text, side, hardpoints, entities, bushings, spring_rods, wheels, rack_axis,
               anti_roll_bars=(), element_wheel=None, vehicle=None, reuse: "Layout | None" = None,
-              corner_sources=(), load_warnings=(), beams=()):
+              corner_sources=(), load_warnings=(), beams=(), steering=None):
     """The frozen model and its solver layout. ``reuse``: the layout of a model with the same
     entities, bushings and rods in the same order, whose curve banks (and stiffest rate) are taken
     over where the curves are the same objects (a hardpoint perturbation rebuilds no curve bank)."""
@@ -372,6 +414,9 @@ def assemble_model(name, description, file, text, side, hardpoints, entities, bu
                     side_ua[k, s] = rod_of[sname]
                     side_inv_len[k, s] = 1.0 / rod.length_mm
     bidx = {b.name: k for k, b in enumerate(bushings)}
+    shift = np.zeros((nBu, 6))
+    if steering is not None:
+        shift[bidx[steering.gear_bushing], steering.axial_direction] = steering.axial_sign
     rod_entity = np.array([eidx[s.name] for s in spring_rods], dtype=int)
     rod_end2_bushing = np.array([bidx[s.end_bushings[1]] for s in spring_rods], dtype=int)
     rod_end2_sign = np.array([1.0 if bushings[bidx[s.end_bushings[1]]].side_a == s.name else -1.0
@@ -416,6 +461,7 @@ def assemble_model(name, description, file, text, side, hardpoints, entities, bu
         rod_preload_N=frozen_array([s.preload_N for s in spring_rods]),
         rod_entity=rod_entity, rod_end2_bushing=rod_end2_bushing, rod_end2_sign=frozen_array(rod_end2_sign),
         rod_axis_rel_mm=frozen_array(rod_axis), incidence=frozen_array(incidence),
+        bushing_shift=frozen_array(shift), has_shift=steering is not None,
         equation_labels=tuple(eq_labels), unknown_labels=tuple(un_labels),
         max_rate=float(max_rate), size_mm=max(size, 1.0))
     for arr in (side_entity, side_ua, rod_entity, rod_end2_bushing):
@@ -425,4 +471,4 @@ def assemble_model(name, description, file, text, side, hardpoints, entities, bu
                            anti_roll_bars=tuple(anti_roll_bars), beams=tuple(beams),
                            element_wheel=MappingProxyType(dict(element_wheel or {})),
                            vehicle=vehicle, corner_sources=tuple(corner_sources),
-                           load_warnings=tuple(load_warnings))
+                           load_warnings=tuple(load_warnings), steering=steering)

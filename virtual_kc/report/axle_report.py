@@ -10,7 +10,8 @@ import numpy as np
 
 FIGURES = ("roll_stiffness_Nm_per_deg", "axle_roll_steer_deg_per_deg", "axle_roll_camber_body_deg_per_deg",
            "axle_roll_camber_ground_deg_per_deg", "axle_roll_track_change_mm_per_deg",
-           "axle_lateral_steer_deg_per_kN")
+           "axle_lateral_steer_deg_per_kN", "steering_lateral_steer_deg_per_kN", "rack_lateral_compliance_mm_per_kN",
+           "steering_compliance_deg_per_100Nm", "steering_ratio_deg_per_deg")
 
 
 def _num(v, p=5):
@@ -30,6 +31,13 @@ def figures_table(summary) -> str:
         pos = f" ({e['axle_position']} axle)" if e.get("axle_position") else ""
         rows.append(f"<tr><th>{html.escape(key)}</th><td>{_num(e.get('value'))}</td><td>{html.escape(e['unit'])}</td>"
                     f"<td>{html.escape(e['definition'] + pos)}</td></tr>")
+    st = (summary.get("model") or {}).get("steering")
+    if st and any(k.startswith(("steering_", "rack_")) for k in g):
+        rows.append(f"<tr><th>steering system (design)</th><td>{_num(st.get('kinematic_ratio'), 4)}</td><td>:1</td>"
+                    f"<td>kinematic overall ratio (360 / c) / G: c-factor {_num(st['c_factor_mm_per_rev'], 4)} mm/rev, "
+                    f"G = {_num(st.get('rack_steer_gain_deg_per_mm'), 4)} deg of mean road-wheel steer per mm of rack; "
+                    f"gear rate {_num(st['gear_rate_N_per_mm'], 5)} N/mm (torsion bar and column in series, "
+                    f"{_num(st['series_Nm_per_deg'], 4)} N*m/deg{', with assist' if st.get('assist') else ''})</td></tr>")
     for name, b in bd.items():
         rows.append(f"<tr><th>{html.escape(name)} at design (tangent)</th><td>{_num(b['total'])}</td>"
                     f"<td>{html.escape(b['unit'])}</td><td>of which springs {_num(b['groups'].get('springs', 0.0), 4)}, "
@@ -40,8 +48,25 @@ def figures_table(summary) -> str:
     if not rows:
         return ""
     return ("<h2>Axle figures</h2><p>Rig names and signs: docs/axles.md, \"Axle figures\" (ISO 8855, with the SAE "
-            "J670 equivalents).</p><table><tr><th>figure</th><th>value</th><th>unit</th><th>definition</th></tr>"
-            + "".join(rows) + "</table>")
+            "J670 equivalents); a steering system's: docs/steering.md.</p><table><tr><th>figure</th><th>value</th>"
+            "<th>unit</th><th>definition</th></tr>" + "".join(rows) + "</table>" + steering_note(g))
+
+
+def steering_note(g) -> str:
+    """The sentence that explains a parallel lateral test's steer on an axle with a steering system:
+    how much of it the steering compliance (the rack's travel) gives, which opposed loading lacks."""
+    tot, share = g.get("axle_lateral_steer_deg_per_kN"), g.get("steering_lateral_steer_deg_per_kN")
+    if not tot or not share or tot.get("value") is None or share.get("value") is None:
+        return ""
+    rack = (g.get("rack_lateral_compliance_mm_per_kN") or {}).get("value")
+    moved = f" (the rack moves {_num(rack, 4)} mm/kN)" if rack is not None else ""
+    rest = tot["value"] - share["value"]
+    return (f"<p><b>Steering compliance.</b> Of the axle's lateral steer, {_num(tot['value'], 4)} deg/kN, the "
+            f"steering system gives {_num(share['value'], 4)} deg/kN{moved}: in parallel loading both trackrods "
+            "push the rack the same way, so it slides against the torsion bar, column and housing mounts. In "
+            "opposed loading (lateral_opposed) their forces on the rack cancel, the rack stays and only the "
+            f"corners' own compliance steer remains, about {_num(rest, 4)} deg/kN: the difference between the two "
+            "tests is the steering compliance.</p>")
 
 
 def breakdown_tables(summary) -> str:

@@ -92,6 +92,11 @@ def exact_jacobian(model, U, action) -> np.ndarray:
     return jac(model, np.asarray(U, float), action)[1]
 
 
+#: A steering system's channels of every step (docs/steering.md), besides ``rack_force_N``
+STEERING_CHANNELS = ("steering.wheel_angle_deg", "steering.wheel_torque_Nm", "steering.torsion_bar_twist_deg",
+                     "steering.column_twist_deg", "steering.rack_travel_mm", "steering.rack_travel_rel_mm",
+                     "steering.housing_travel_mm")
+
 _HARDPOINT_LAYOUTS = weakref.WeakKeyDictionary()
 
 
@@ -308,6 +313,10 @@ class Equilibrium:
                 ch[m.channel_prefix(w) + "pad_force_N"] = float(det["act_force_N"][0, pads[w.name]])
         ch["rack_force_N"] = float(det["W_rack"][0, :3] @ m.rack_axis)
         tail = dict(self._roll_channels(pads))
+        if m.steering is not None:
+            steering = self._steering_channels()
+            ch["rack_force_N"] = steering.pop("rack_force_N")
+            tail.update(steering)
         if m.anti_roll_bars:
             idx = {b.name: k for k, b in enumerate(m.bushings)}
             for bar in m.anti_roll_bars:
@@ -331,6 +340,63 @@ class Equilibrium:
         if not (response_kernel.AVAILABLE and np.isrealobj(self.x)):
             return None
         return response_kernel.wheel_responses(self.model, self.x, self.exact_tangent)
+
+    @staticmethod
+    def steering_channel_names(model) -> list:
+        """The names of :meth:`_steering_channels` on ``model`` (none without a steering system;
+        ``rack_force_N`` is every model's)."""
+        st = getattr(model, "steering", None)
+        if st is None:
+            return []
+        return list(STEERING_CHANNELS) + (["steering.assist_force_N"] if st.boost is not None else [])
+
+    def _steering_channels(self) -> dict:
+        """A steering system's channels (docs/steering.md), wheel held at the commanded angle.
+
+        ``u`` is the gear's axial deflection along the rack axis: the rack's travel relative to the
+        housing minus the commanded travel (``action.rack_mm``). The torsion bar and column, in
+        series, twist by ``-(360 / c) u`` together and carry the torque ``T = -k_series (360 / c) u``:
+        the torque at the held steering wheel (positive in the sense of a positive steering-wheel
+        angle, which commands the rack along +rack axis). ``rack_force_N`` is the trackrods' force
+        on the rack along the rack axis (the gear's axial force: the pinion's plus the assist).
+
+        The free wheel (``st.free``): the torque is the load case's ``steering_wheel_torque_Nm``,
+        the pinion's force on the rack a load pair (solver.loads.to_action), and the wheel turns
+        by the pinion's angle plus the twist, ``(360 / c) rel + T / k_series``."""
+        m = self.model
+        st = m.steering
+        det = self.details
+        k = self._bushing_index[st.gear_bushing]
+        ax = st.axial_direction
+        u = st.axial_sign * float(det["q"][0, k, ax])
+        s_cmd = float(np.real(self.action.rack_mm))
+        rack_abs = float(det["trans"][0, m.entity_index(st.rack)] @ m.rack_axis)
+        rel = u + s_cmd
+        force = float(det["Fg"][0, k] @ m.rack_axis)
+        if st.free:
+            T = 1000.0 * float(self.load.steering_wheel_torque_Nm)
+            force -= st.pinion_force_N(T / 1000.0)  # the trackrods hold the pinion's push
+            swa = rel * st.swa_per_mm() + T / st.series_Nmm_per_deg
+        else:
+            T = -st.series_Nmm_per_deg * st.swa_per_mm() * u  # N*mm
+            swa = s_cmd * st.swa_per_mm()
+        out = {
+            "rack_force_N": force,
+            "steering.wheel_angle_deg": swa,
+            "steering.wheel_torque_Nm": T / 1000.0,
+            "steering.torsion_bar_twist_deg": T / st.torsion_bar_Nmm_per_deg,
+            "steering.column_twist_deg": 0.0 if np.isinf(st.column_Nmm_per_deg) else T / st.column_Nmm_per_deg,
+            "steering.rack_travel_mm": rack_abs,
+            "steering.rack_travel_rel_mm": rel,
+            "steering.housing_travel_mm": rack_abs - rel,
+        }
+        if st.boost is not None:
+            out["steering.assist_force_N"] = float(st.boost(T / 1000.0))
+        return out
+
+    @cached_property
+    def _bushing_index(self) -> dict:
+        return {b.name: k for k, b in enumerate(self.model.bushings)}
 
     def _roll_channels(self, pads) -> dict:
         """An axle of one left and one right wheel: its roll, as a K&C rig measures it.
