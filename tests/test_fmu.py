@@ -1,17 +1,20 @@
 """K&C maps and the FMU (issue 31, part 2; docs/fmu.md).
 
-fmpy, an independent FMI 2.0 importer, validates and simulates the FMUs; their outputs are
-checked against the library's full solves at random states inside the grid: to 0.01 deg (toe,
-camber) and 0.1 mm (wheel centre) at the default grid without loads and with loads up to 5 % of
-the bundled sequences' amplitudes (beyond that the compliance's own nonlinearity, not the grid,
-sets the error: docs/fmu.md's table), on a bundled corner, the bundled axle and a corner written
-here (right side, no rack).
+fmpy, an independent FMI 2.0 importer, validates and simulates the FMUs; their outputs equal the
+maps' interpolation (the Python reference) to 1e-9 and are checked against the library's full
+solves at random states inside the grid: to 0.01 deg (toe, camber) and 0.1 mm (wheel centre) at the
+default grid without loads, with loads up to 5 % of the bundled sequences' amplitudes and, through
+the load tables, with each bundled sequence's load pattern alone at up to its full amplitude; on a
+bundled corner, the bundled axle (a coarser load grid, a looser bound that the slopes alone miss)
+and a corner written here (right side, no rack). Combined loads (every pattern at once) are not
+held to the targets: their bound is the one docs/fmu.md's table measures.
 """
 from __future__ import annotations
 
 import json
 import shutil
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,8 +27,9 @@ from fmpy.validation import validate_fmu  # noqa: E402
 from virtual_kc.cli import main  # noqa: E402
 from virtual_kc.errors import ConfigError  # noqa: E402
 from virtual_kc.maps.fmu import build_fmu, variables  # noqa: E402
-from virtual_kc.maps.maps import (OUTPUTS, grid_axes, output_errors, random_states, read_maps, solve_outputs,  # noqa: E402
-                                  tabulate, write_maps)
+from virtual_kc.maps.load_tables import AMPLITUDES, CHANNELS, hermite, pattern_matrix  # noqa: E402
+from virtual_kc.maps.maps import (OUTPUTS, grid_axes, load_grid_axes, output_errors, random_states, read_maps,  # noqa: E402
+                                  solve_outputs, tabulate, write_maps)
 from virtual_kc.model.loading import load_model, model_from_text  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
@@ -33,6 +37,28 @@ pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc
 TOE_CAMBER_DEG = 0.01
 CENTRE_MM = 0.1
 LOAD_FRACTION = 0.05
+PATTERN_BOUND = (CENTRE_MM, 0.03)  # mm, deg: one pattern at full amplitude, default grid (docs/fmu.md: toe up to
+# 0.025 deg at the grid's rebound / full-rack corner under 5 kN of braking; 0.1 mm and 0.01 deg elsewhere)
+AXLE_COARSE_BOUND = (0.5, 0.1)  # mm, deg: the axle's 3 x 3 x 3 load grid (the slopes alone: 5.8 mm, 1.7 deg)
+COMBINED_FULL = (4.0, 2.5, 1.0)  # mm, toe deg, camber deg: every pattern at once at full amplitude (100 states:
+# 3.0 mm, 2.14 deg, 0.86 deg; the slopes alone 8.1 mm, 3.54 deg, 1.27 deg)
+SEQUENCE_CHANNELS = ("Fx_cp_N", "Fx_hub_N", "Fy_cp_N", "Fz_cp_N", "Mz_Nm")  # braking, traction, lateral, wheel load, aligning
+
+
+def pattern_states(maps, n, channels, seed, fraction=1.0):
+    """``n`` random points inside the grid with, on every wheel, the load channels ``channels``
+    uniform in +-fraction x their amplitude (the others zero), as wheel-centre wrenches."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([a.values[0] for a in maps.axes])
+    hi = np.array([a.values[-1] for a in maps.axes])
+    pts = rng.uniform(lo, hi, (n, len(maps.axes)))
+    idx = [CHANNELS.index(c) for c in channels]
+    loads = np.zeros((n, 6 * len(maps.wheels)))
+    for k, B in enumerate(maps.loads.patterns):
+        a = np.zeros((n, 6))
+        a[:, idx] = rng.uniform(-1.0, 1.0, (n, len(idx))) * AMPLITUDES[idx] * fraction
+        loads[:, 6 * k: 6 * k + 6] = a @ B.T
+    return pts, loads
 
 OWN = """\
 name: rear_sla_right
@@ -111,9 +137,12 @@ class Slave:
         self.s.freeInstance()
 
 
-def _check_fmu(maps, fmu: Path, tmp: Path, model, n_states: int, seed: int):
+def _check_fmu(maps, fmu: Path, tmp: Path, model, n_states: int, seed: int, pattern_bound=PATTERN_BOUND):
     """fmpy validates and simulates the FMU; its outputs equal the maps' interpolation (the C code
-    is the Python reference's arithmetic) and agree with full solves to the targets."""
+    is the Python reference's arithmetic) and agree with full solves to the targets (with no load
+    and 5 % loads), and to ``pattern_bound`` (mm, deg) with each bundled sequence's load pattern
+    alone at up to its full amplitude, where the slopes alone miss the wheel centre beyond the bound
+    and five times as far."""
     assert validate_fmu(str(fmu)) == []
     names = [v[1] for v in variables(maps)]
     n_ax = len(maps.axes)
@@ -143,22 +172,31 @@ def _check_fmu(maps, fmu: Path, tmp: Path, model, n_states: int, seed: int):
         load = np.linspace(-50.0, 50.0, 6 * len(maps.wheels))
         assert np.allclose(slave.step(np.concatenate([beyond, load])),
                            maps.interpolate(np.clip(beyond, lo, hi), load), rtol=0, atol=1e-9)
-        for frac, k in ((0.0, n_states // 2), (LOAD_FRACTION, n_states - n_states // 2)):
-            pts, loads = random_states(maps, k, frac, seed=seed)
+        cases = [(random_states(maps, n_states // 2, 0.0, seed=seed), (CENTRE_MM, TOE_CAMBER_DEG), None),
+                 (random_states(maps, n_states - n_states // 2, LOAD_FRACTION, seed=seed),
+                  (CENTRE_MM, TOE_CAMBER_DEG), None)]
+        cases += [(pattern_states(maps, max(n_states // 4, 6), [c], seed + i), pattern_bound, c)
+                  for i, c in enumerate(SEQUENCE_CHANNELS)]
+        slopes_only = replace(maps, loads=None)
+        for (pts, loads), (b_mm, b_deg), channel in cases:
             got = np.array([slave.step(np.concatenate([p, ld])) for p, ld in zip(pts, loads)])
             assert np.allclose(got, [maps.interpolate(p, ld) for p, ld in zip(pts, loads)], rtol=0, atol=1e-9)
             exact = np.array([solve_outputs(model, p, ld)[0] for p, ld in zip(pts, loads)])
             err = output_errors(maps, got, exact)
-            assert err["toe_deg"].max() <= TOE_CAMBER_DEG, (frac, err["toe_deg"].max())
-            assert err["camber_deg"].max() <= TOE_CAMBER_DEG, (frac, err["camber_deg"].max())
-            assert err["centre_mm"].max() <= CENTRE_MM, (frac, err["centre_mm"].max())
+            assert err["toe_deg"].max() <= b_deg, (channel, err["toe_deg"].max())
+            assert err["camber_deg"].max() <= b_deg, (channel, err["camber_deg"].max())
+            assert err["centre_mm"].max() <= b_mm, (channel, err["centre_mm"].max())
+            if channel == "Fx_cp_N":  # braking: the slopes alone (no load tables) miss it by far
+                lin = output_errors(maps, [slopes_only.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
+                assert lin["centre_mm"].max() > max(b_mm, 5 * err["centre_mm"].max()), lin
+                assert lin["toe_deg"].max() > b_deg, lin
             # the quaternion is the wheel frame's: the FMU's rotates like the solve's, to the same order
             no = len(OUTPUTS)
             for w in range(len(maps.wheels)):
                 qa = got[:, w * no + 3: w * no + 7]
                 qe = exact[:, w * no + 3: w * no + 7]
                 angle_deg = np.degrees(2 * np.arccos(np.clip(np.abs(np.sum(qa * qe, axis=1)), 0, 1)))
-                assert angle_deg.max() <= 2 * TOE_CAMBER_DEG + 0.01
+                assert angle_deg.max() <= 2 * b_deg + 0.01, (channel, angle_deg.max())
     finally:
         slave.close()
 
@@ -234,7 +272,7 @@ def test_error_falls_with_the_grid(corner):
     """Interpolation error against full solves (no load): the default grid beats a coarse one by
     about the square of the cell ratio (multilinear interpolation is second order)."""
     model, fine, _, _ = corner
-    coarse = tabulate(model, grid_axes(model, travel_nodes=4, rack_nodes=4))
+    coarse = tabulate(model, grid_axes(model, travel_nodes=4, rack_nodes=4), load_levels=0)
     pts, _ = random_states(fine, 30, 0.0, seed=5)
     exact = np.array([solve_outputs(model, p)[0] for p in pts])
     e_fine = output_errors(fine, [fine.interpolate(p) for p in pts], exact)
@@ -244,12 +282,14 @@ def test_error_falls_with_the_grid(corner):
 
 
 def test_axle_export_fmu_cli_and_maps(tmp_path, capsys):
-    """The bundled axle through the command line, default grid: both wheels' travels and the rack
-    are axes; fmpy validates and simulates the FMU; the maps read back are what was tabulated."""
+    """The bundled axle through the command line, default grid, a coarse load grid (3 x 3 x 3, to
+    keep the test short: the default one's errors are docs/fmu.md's): both wheels' travels and the
+    rack are axes; fmpy validates and simulates the FMU; the maps read back are what was tabulated."""
     fmu = tmp_path / "axle.fmu"
     assert main(["export-fmu", "--model", "double_wishbone_axle.yaml", "--out", str(fmu),
-                 "--maps-out", str(tmp_path / "maps")]) == 0
-    assert "2197 nodes" in capsys.readouterr().out
+                 "--maps-out", str(tmp_path / "maps"), "--load-travel-nodes", "3", "--load-rack-nodes", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "2197 nodes" in out and "load tables: 5 levels per channel on 3 x 3 x 3 nodes" in out
     maps = read_maps(tmp_path / "maps")
     grid = json.loads((tmp_path / "maps" / "grid.json").read_text())
     assert [a["name"] for a in grid["axes"]] == ["front_left.wheel_travel_mm", "front_right.wheel_travel_mm", "rack_mm"]
@@ -258,7 +298,7 @@ def test_axle_export_fmu_cli_and_maps(tmp_path, capsys):
     a = maps.interpolate([30.0, -30.0, 0.0])
     b = maps.interpolate([30.0, 30.0, 0.0])
     assert abs(a[2] - b[2]) > 0.01 or abs(a[1] - b[1]) > 0.01
-    _check_fmu(maps, fmu, tmp_path, model, 40, seed=2)
+    _check_fmu(maps, fmu, tmp_path, model, 40, seed=2, pattern_bound=AXLE_COARSE_BOUND)
 
 
 def test_own_corner_without_rack(tmp_path):
@@ -271,6 +311,7 @@ def test_own_corner_without_rack(tmp_path):
     back = read_maps(tmp_path / "maps")
     assert np.array_equal(back.values, maps.values) and np.array_equal(back.slopes, maps.slopes)
     assert np.array_equal(back.compliance, maps.compliance)
+    assert np.array_equal(back.loads.table, maps.loads.table) and back.loads.shape == (7,)
     fmu = build_fmu(back, tmp_path / "own.fmu")
     _check_fmu(back, fmu, tmp_path, model, 40, seed=3)
     # a right wheel: bump moves its centre outward (-Y) or inward consistently with dTrack's sign
@@ -283,6 +324,13 @@ def test_bad_grid_options_and_maps_name_the_problem(tmp_path, capsys):
                  "--travel-nodes", "1"]) == 2
     err = capsys.readouterr().err
     assert "--travel-nodes" in err and "found 1" in err
+    assert main(["export-maps", "--model", "double_wishbone.yaml", "--out", str(tmp_path / "m"),
+                 "--load-levels", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "--load-levels" in err and "found 4" in err and "odd" in err
+    assert main(["export-maps", "--model", "double_wishbone.yaml", "--out", str(tmp_path / "m"),
+                 "--load-travel-nodes", "1"]) == 2
+    assert "--load-travel-nodes" in capsys.readouterr().err
     assert main(["export-maps", "--model", "double_wishbone.yaml", "--out", str(tmp_path / "m"),
                  "--rack-mm", "10", "-10"]) == 2
     assert "--rack-mm" in capsys.readouterr().err
@@ -301,3 +349,60 @@ def test_bad_grid_options_and_maps_name_the_problem(tmp_path, capsys):
     g.write_text(json.dumps(data))
     with pytest.raises(ConfigError, match=r"slopes\.csv.*rows"):
         read_maps(tmp_path / "maps")
+    write_maps(tabulate(model, grid_axes(model, travel_nodes=3), load_axes=load_grid_axes(model, grid_axes(
+        model, travel_nodes=3), 2), load_levels=3), tmp_path / "lt")
+    g = tmp_path / "lt" / "grid.json"
+    data = json.loads(g.read_text())
+    data["load_tables"]["level_fractions"] = [-1.0, 0.0, 0.5, 1.0]
+    g.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match=r"load_tables\.level_fractions.*odd number"):
+        read_maps(tmp_path / "lt")
+
+
+def test_load_tables_hold_the_level_solves(corner):
+    """The load channels' basis is the sequences' patterns (a force at the contact patch carries
+    its moment about the wheel centre, 320 mm above); at a load-grid node and a level the maps
+    return that level's full solve (to the solver's tolerance), and Hermite interpolation is
+    exact for a cubic."""
+    model, maps, _, _ = corner
+    B = pattern_matrix(model, model.wheels[0])
+    assert np.allclose(B[:, CHANNELS.index("Fx_cp_N")], [1, 0, 0, 0, -0.32, 0])
+    assert np.allclose(B[:, CHANNELS.index("Fy_cp_N")], [0, 1, 0, 0.32, 0, 0])
+    assert np.allclose(B[:, CHANNELS.index("Fx_hub_N")], [1, 0, 0, 0, 0, 0])
+    lt = maps.loads
+    assert lt.shape == (7, 7) and len(lt.fractions) == 5
+    node = [a.values[i] for a, i in zip(lt.axes, (2, 5))]  # a load-grid node that is a maps node
+    for c in ("Fx_cp_N", "Fy_cp_N", "Mz_Nm"):
+        for f in (1.0, -0.5):
+            u = B[:, CHANNELS.index(c)] * AMPLITUDES[CHANNELS.index(c)] * f
+            exact, _ = solve_outputs(model, node, u)
+            assert np.abs(maps.interpolate(node, u) - exact).max() < 1e-6, c
+    x = np.array([-2.0, -0.5, 1.0, 3.0])
+    cubic = (lambda t: 0.3 * t ** 3 - t ** 2 + 2 * t - 1, lambda t: 0.9 * t ** 2 - 2 * t + 2)
+    for t in (-1.7, 0.2, 2.9):
+        assert hermite(x, cubic[0](x), cubic[1](x), t) == pytest.approx(cubic[0](t), abs=1e-12)
+    assert hermite(x, cubic[0](x), cubic[1](x), 4.0) == pytest.approx(cubic[0](3.0) + cubic[1](3.0))  # tangent beyond
+
+
+def test_combined_loads_are_superposed(corner):
+    """Every bundled pattern at once (braking, traction, lateral, wheel load, aligning torque, each
+    uniform in +-its amplitude) is the superposition of the channels' tables. The FMU does not
+    meet the targets there (docs/fmu.md: the channels interact): at full amplitude the tables cut
+    the slopes' wheel-centre error by more than half and their toe error by a fifth (camber not:
+    0.86 against 1.27 deg over 100 states); at 10 % of the amplitudes the wheel centre meets
+    0.1 mm, toe and camber stay within 0.015 deg."""
+    model, maps, _, _ = corner
+    slopes_only = replace(maps, loads=None)
+    pts, loads = pattern_states(maps, 16, SEQUENCE_CHANNELS, seed=11)
+    exact = [solve_outputs(model, p, ld)[0] for p, ld in zip(pts, loads)]
+    tab = output_errors(maps, [maps.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
+    lin = output_errors(maps, [slopes_only.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
+    assert tab["centre_mm"].max() < 0.5 * lin["centre_mm"].max()
+    assert tab["toe_deg"].max() < 0.8 * lin["toe_deg"].max()
+    for k, bound in zip(("centre_mm", "toe_deg", "camber_deg"), COMBINED_FULL):
+        assert tab[k].max() < bound, (k, tab[k].max())
+    pts, loads = pattern_states(maps, 16, SEQUENCE_CHANNELS, seed=12, fraction=0.1)
+    exact = [solve_outputs(model, p, ld)[0] for p, ld in zip(pts, loads)]
+    tab = output_errors(maps, [maps.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
+    assert tab["centre_mm"].max() <= CENTRE_MM
+    assert tab["toe_deg"].max() <= 0.015 and tab["camber_deg"].max() <= 0.015

@@ -5,8 +5,9 @@ from __future__ import annotations
 import sys
 import time
 
+from .load_tables import DEFAULT_LEVELS, DEFAULT_LOAD_RACK_NODES, DEFAULT_LOAD_TRAVEL_NODES, check_levels
 from .maps import (DEFAULT_RACK_MM, DEFAULT_RACK_NODES, DEFAULT_TRAVEL_MM, DEFAULT_TRAVEL_NODES, grid_axes,
-                   read_maps, tabulate, write_maps)
+                   load_grid_axes, read_maps, tabulate, write_maps)
 
 
 def add_grid_options(p) -> None:
@@ -18,6 +19,13 @@ def add_grid_options(p) -> None:
                    help=f"rack travel range, models with a rack (default {DEFAULT_RACK_MM[0]:g} {DEFAULT_RACK_MM[1]:g} mm)")
     p.add_argument("--rack-nodes", type=int, default=DEFAULT_RACK_NODES, metavar="N",
                    help=f"nodes along the rack travel (default {DEFAULT_RACK_NODES})")
+    p.add_argument("--load-levels", type=int, default=DEFAULT_LEVELS, metavar="K",
+                   help=f"load levels per load channel in +-its amplitude, odd, zero among them (default "
+                        f"{DEFAULT_LEVELS}; 0: no load tables, the loads enter through the slopes only)")
+    p.add_argument("--load-travel-nodes", type=int, default=DEFAULT_LOAD_TRAVEL_NODES, metavar="N",
+                   help=f"the load tables' nodes along each wheel's travel (default {DEFAULT_LOAD_TRAVEL_NODES})")
+    p.add_argument("--load-rack-nodes", type=int, default=DEFAULT_LOAD_RACK_NODES, metavar="N",
+                   help=f"the load tables' nodes along the rack travel (default {DEFAULT_LOAD_RACK_NODES})")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
 
 
@@ -51,11 +59,18 @@ def _tabulated(args):
     from ..model.loading import load_model
     model = load_model(args.model)
     axes = grid_axes(model, args.travel_mm, args.travel_nodes, args.rack_mm, args.rack_nodes)
-    return tabulate(model, axes, progress=_progress(sys.stderr))
+    check_levels(args.load_levels)
+    load_axes = load_grid_axes(model, axes, args.load_travel_nodes, args.load_rack_nodes) if args.load_levels else None
+    return tabulate(model, axes, progress=_progress(sys.stderr), load_axes=load_axes, load_levels=args.load_levels)
 
 
 def _grid_text(maps) -> str:
-    return " x ".join(f"{a.name} {a.values[0]:g}..{a.values[-1]:g} ({a.size})" for a in maps.axes)
+    text = " x ".join(f"{a.name} {a.values[0]:g}..{a.values[-1]:g} ({a.size})" for a in maps.axes)
+    lt = maps.loads
+    if lt is None:
+        return text + "; no load tables"
+    return text + (f"; load tables: {len(lt.fractions)} levels per channel on "
+                   + " x ".join(str(a.size) for a in lt.axes) + " nodes")
 
 
 def export_maps(args) -> str:

@@ -9,8 +9,10 @@
  *
  *   y = sum over the cell's corners c of w_c (v_c + D_c u)      (multilinear weights w_c)
  *
- * with v_c the node's outputs and D_c its d output / d load with the travels held; each wheel's
- * quaternion is then normalised. Outside the grid an axis is clamped to its end node.
+ * with v_c the node's outputs and D_c its d output / d load with the travels held; with load
+ * tables (KC_N_LEVELS > 0) a wheel's own load enters its outputs through the tables instead of D_c
+ * (kc_add_load_increments). Each wheel's quaternion is then normalised. Outside the grid an axis
+ * is clamped to its end node.
  *
  * Built with -fno-strict-aliasing: the node table is read as doubles from its bytes (kc_data.h).
  * The FMI 2.0 types and function signatures below are written from the FMI 2.0 standard
@@ -80,38 +82,112 @@ static void kc_log(Instance *s, fmi2Status st, const char *msg) {
     if (s && s->cb.logger) s->cb.logger(s->cb.componentEnvironment, s->name, st, "logStatusError", msg);
 }
 
-/* The outputs at the current inputs: multilinear interpolation of node values and slopes. */
-static void kc_evaluate(Instance *s) {
+/* The grid cell holding the inputs x (one per axis, each clamped to its end nodes; NaN -> the
+ * first node): its corners' node numbers (C order) and multilinear weights, corners of weight
+ * zero left out. Returns their count. */
+static int kc_cell(const int *size, const int *offset, const double *values, const double *x,
+                   long nodes[], double weights[]) {
     int base[KC_N_AXES];
     double frac[KC_N_AXES];
-    int a, c, k, j;
+    int a, c, m = 0;
     for (a = 0; a < KC_N_AXES; a++) {
-        const double *v = KC_AXIS_VALUES + KC_AXIS_OFFSET[a];
-        int n = KC_AXIS_SIZE[a];
-        double x = s->u[a];
+        const double *v = values + offset[a];
+        int n = size[a];
+        double xa = x[a];
         int lo = 0, hi = n - 1;
-        if (!(x > v[0])) x = v[0];          /* also NaN -> the first node */
-        if (x > v[n - 1]) x = v[n - 1];
+        if (!(xa > v[0])) xa = v[0];
+        if (xa > v[n - 1]) xa = v[n - 1];
         while (hi - lo > 1) {               /* the cell [v[lo], v[lo + 1]] holding x */
             int mid = (lo + hi) / 2;
-            if (v[mid] <= x) lo = mid; else hi = mid;
+            if (v[mid] <= xa) lo = mid; else hi = mid;
         }
         base[a] = lo;
-        frac[a] = (x - v[lo]) / (v[lo + 1] - v[lo]);
+        frac[a] = (xa - v[lo]) / (v[lo + 1] - v[lo]);
     }
-    memset(s->acc, 0, sizeof(s->acc));
     for (c = 0; c < (1 << KC_N_AXES); c++) {
         double w = 1.0;
         long node = 0;
-        const double *p;
         for (a = 0; a < KC_N_AXES; a++) {
             int bit = (c >> a) & 1;
             w *= bit ? frac[a] : 1.0 - frac[a];
-            node = node * KC_AXIS_SIZE[a] + base[a] + bit;
+            node = node * size[a] + base[a] + bit;
         }
         if (w == 0.0) continue;
-        p = KC_NODES + node * (long)KC_NODE_STRIDE;
-        for (k = 0; k < KC_NODE_STRIDE; k++) s->acc[k] += w * p[k];
+        nodes[m] = node;
+        weights[m] = w;
+        m++;
+    }
+    return m;
+}
+
+#if KC_N_LEVELS > 0
+#define KC_LOAD_STRIDE (KC_N_WHEELS * KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
+
+/* Every wheel's own outputs' remainder under its load beyond the slopes' part (docs/fmu.md, "The
+ * load tables"): the load's
+ * channel coordinates a = B^-1 u, per channel the cubic Hermite interpolation of the levels'
+ * increments and derivatives (beyond the end levels the end level's tangent line), multilinear
+ * over the load grid's cell, summed over the channels. */
+static void kc_add_load_increments(Instance *s) {
+    long nodes[1 << KC_N_AXES];
+    double wts[1 << KC_N_AXES];
+    int m = kc_cell(KC_LOAD_AXIS_SIZE, KC_LOAD_AXIS_OFFSET, KC_LOAD_AXIS_VALUES, s->u, nodes, wts);
+    int k, i, j, o, c;
+    for (k = 0; k < KC_N_WHEELS; k++) {
+        const double *binv = KC_BINV + 36 * k;
+        const double *uk = s->u + KC_N_AXES + 6 * k;
+        for (i = 0; i < 6; i++) {
+            const double *lv = KC_LEVELS + i * KC_N_LEVELS;
+            double x = 0.0, h = 0.0, t = 0.0;
+            int seg = 0, inside = 0;
+            for (j = 0; j < 6; j++) x += binv[6 * i + j] * uk[j];
+            if (x <= lv[0]) {
+                seg = 0;
+            } else if (x >= lv[KC_N_LEVELS - 1]) {
+                seg = KC_N_LEVELS - 1;
+            } else {
+                while (seg < KC_N_LEVELS - 2 && x >= lv[seg + 1]) seg++;
+                inside = 1;
+                h = lv[seg + 1] - lv[seg];
+                t = (x - lv[seg]) / h;
+            }
+            for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) {
+                long off = (long)((k * KC_OUTPUTS_PER_WHEEL + o) * 6 + i) * 2 * KC_N_LEVELS;
+                double va = 0.0, da = 0.0, vb = 0.0, db = 0.0;
+                for (c = 0; c < m; c++) {
+                    const double *p = KC_LOAD_NODES + nodes[c] * (long)KC_LOAD_STRIDE + off;
+                    va += wts[c] * p[seg];
+                    da += wts[c] * p[KC_N_LEVELS + seg];
+                    if (inside) {
+                        vb += wts[c] * p[seg + 1];
+                        db += wts[c] * p[KC_N_LEVELS + seg + 1];
+                    }
+                }
+                if (inside) {
+                    double t2 = t * t, t3 = t2 * t;
+                    s->y[k * KC_OUTPUTS_PER_WHEEL + o] +=
+                        (2.0 * t3 - 3.0 * t2 + 1.0) * va + (t3 - 2.0 * t2 + t) * h * da
+                        + (-2.0 * t3 + 3.0 * t2) * vb + (t3 - t2) * h * db;
+                } else {
+                    s->y[k * KC_OUTPUTS_PER_WHEEL + o] += va + da * (x - lv[seg]);
+                }
+            }
+        }
+    }
+}
+#endif
+
+/* The outputs at the current inputs: multilinear interpolation of node values and slopes, plus
+ * (with load tables) the tables' remainders of every wheel's own load. */
+static void kc_evaluate(Instance *s) {
+    long nodes[1 << KC_N_AXES];
+    double wts[1 << KC_N_AXES];
+    int m = kc_cell(KC_AXIS_SIZE, KC_AXIS_OFFSET, KC_AXIS_VALUES, s->u, nodes, wts);
+    int c, k, j;
+    memset(s->acc, 0, sizeof(s->acc));
+    for (c = 0; c < m; c++) {
+        const double *p = KC_NODES + nodes[c] * (long)KC_NODE_STRIDE;
+        for (k = 0; k < KC_NODE_STRIDE; k++) s->acc[k] += wts[c] * p[k];
     }
     for (k = 0; k < KC_N_OUTPUTS; k++) {
         const double *d = s->acc + KC_N_OUTPUTS + k * KC_N_LOADS;
@@ -119,6 +195,9 @@ static void kc_evaluate(Instance *s) {
         for (j = 0; j < KC_N_LOADS; j++) y += d[j] * s->u[KC_N_AXES + j];
         s->y[k] = y;
     }
+#if KC_N_LEVELS > 0
+    kc_add_load_increments(s);
+#endif
     for (k = 0; k < KC_N_WHEELS; k++) {     /* each wheel's quaternion back to unit length */
         double *q = s->y + k * KC_OUTPUTS_PER_WHEEL + KC_QUAT_OFFSET;
         double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
@@ -152,7 +231,11 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
                               "logStatusError", "fmi2Instantiate: the GUID is not this FMU's");
         return NULL;
     }
-    if (KC_NODES[0] != KC_NODES_FIRST) {  /* a host that does not read the table's bytes as written */
+    if (KC_NODES[0] != KC_NODES_FIRST
+#if KC_N_LEVELS > 0
+        || KC_LOAD_NODES[0] != KC_LOAD_NODES_FIRST
+#endif
+        ) {  /* a host that does not read the table's bytes as written */
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
                               "logStatusError", "fmi2Instantiate: this host does not read the node table's doubles");

@@ -40,8 +40,13 @@ from ..model.quaternions import quat_from_matrix
 from ..model.rotations import matrix_from_angles
 from ..solver import LoadCase, PointLoad, SolverOptions, solve
 from ..solver import kernel
+from .load_tables import CHANNELS as LOAD_CHANNELS
+from .load_tables import (CHANNEL_TEXT, DEFAULT_LEVELS, DEFAULT_LOAD_RACK_NODES, DEFAULT_LOAD_TRAVEL_NODES, LoadTables,
+                          check_basis, level_fractions, pattern_matrix)
+from .load_tables import column_names as load_table_columns
 
-FORMAT = "virtual_kc.kc_maps/1"
+FORMAT = "virtual_kc.kc_maps/2"
+FORMATS_READ = ("virtual_kc.kc_maps/1", FORMAT)  # /1: maps without load tables
 TRAVEL_AXIS = "wheel_travel_mm"
 RACK_AXIS = "rack_mm"
 DEFAULT_TRAVEL_MM = (-60.0, 60.0)   # the bounce sequence's range
@@ -88,6 +93,7 @@ class Maps:
     pad_force_N: np.ndarray
     digest: str = ""
     tabulate_s: float = 0.0
+    loads: LoadTables | None = None  # the load tables (:mod:`.load_tables`), None: the slopes only
 
     @property
     def shape(self) -> tuple:
@@ -108,41 +114,52 @@ class Maps:
 
     def interpolate(self, point, load=None) -> np.ndarray:
         """The outputs at ``point`` (one value per axis, clamped to the grid) under ``load`` (W * 6,
-        LOADS units): multilinear interpolation of the node values and slopes, plus slopes @ load,
-        each wheel's quaternion normalised. The reference the FMU's C code is checked against."""
-        shape = self.shape
-        idx, frac = [], []
-        for a, x in zip(self.axes, point):
-            v = a.values
-            x = min(max(float(x), v[0]), v[-1])
-            i = min(int(np.searchsorted(v, x, side="right")) - 1, len(v) - 2) if len(v) > 1 else 0
-            i = max(i, 0)
-            idx.append(i)
-            frac.append(0.0 if len(v) == 1 else (x - v[i]) / (v[i + 1] - v[i]))
+        LOADS units), each wheel's quaternion normalised; the reference the FMU's C code is checked
+        against: multilinear interpolation of the node values and slopes, plus slopes @ load, plus
+        with load tables (:mod:`.load_tables`) the remainder their levels hold beyond the slopes."""
         y = np.zeros(self.values.shape[1])
         D = np.zeros(self.slopes.shape[1:])
-        for corner in range(2 ** len(shape)):
-            w = 1.0
-            node = []
-            for k in range(len(shape)):
-                bit = (corner >> k) & 1
-                if bit and shape[k] == 1:
-                    w = 0.0
-                    break
-                w *= frac[k] if bit else 1.0 - frac[k]
-                node.append(idx[k] + bit)
-            if w == 0.0:
-                continue
-            n = int(np.ravel_multi_index(node, shape))
+        for n, w in cell_weights(self.axes, point):
             y += w * self.values[n]
             D += w * self.slopes[n]
-        if load is not None:
-            y = y + D @ np.asarray(load, float)
         no = len(OUTPUTS)
+        if load is not None:
+            load = np.asarray(load, float)
+            y = y + D @ load
+            if self.loads is not None:
+                y = y + self.loads.increments(point, load, cell_weights).ravel()
         for k in range(len(self.wheels)):
             q = y[k * no + 3: k * no + 7]
             y[k * no + 3: k * no + 7] = q / np.linalg.norm(q)
         return y
+
+
+def cell_weights(axes, point) -> list:
+    """``[(node, weight)]``: the multilinear weights of the grid cell of ``axes`` holding ``point``
+    (each axis clamped to its end nodes), nodes in C order, corners of weight zero left out."""
+    shape = tuple(a.size for a in axes)
+    idx, frac = [], []
+    for a, x in zip(axes, point):
+        v = a.values
+        x = min(max(float(x), v[0]), v[-1])
+        i = min(int(np.searchsorted(v, x, side="right")) - 1, len(v) - 2) if len(v) > 1 else 0
+        i = max(i, 0)
+        idx.append(i)
+        frac.append(0.0 if len(v) == 1 else (x - v[i]) / (v[i + 1] - v[i]))
+    out = []
+    for corner in range(2 ** len(shape)):
+        w = 1.0
+        node = []
+        for k in range(len(shape)):
+            bit = (corner >> k) & 1
+            if bit and shape[k] == 1:
+                w = 0.0
+                break
+            w *= frac[k] if bit else 1.0 - frac[k]
+            node.append(idx[k] + bit)
+        if w != 0.0:
+            out.append((int(np.ravel_multi_index(node, shape)), w))
+    return out
 
 
 def grid_axes(model, travel_mm=DEFAULT_TRAVEL_MM, travel_nodes=DEFAULT_TRAVEL_NODES, rack_mm=DEFAULT_RACK_MM,
@@ -182,22 +199,13 @@ def _load_case(model, travels, rack) -> LoadCase:
     return LoadCase(loads=loads, rack_mm=float(rack), wheel_travel_mm=tr)
 
 
-def tabulate(model, axes=None, *, solver_options: SolverOptions | None = None, progress=None) -> Maps:
-    """Solve ``model`` at every node of ``axes`` (default :func:`grid_axes`), in C order, each node
-    warm-started from its neighbour one cell back along the axis that last changed (as a sweep
-    warm-starts from its previous step). Raises ValueError naming the node that did not converge."""
-    t0 = time.perf_counter()
-    axes = grid_axes(model) if axes is None else tuple(axes)
+def _node_solves(model, axes, options, what="grid node"):
+    """``(node, indices, result)`` of every node of ``axes`` in C order, each warm-started from its
+    neighbour one cell back along the axis that last changed (as a sweep warm-starts from its
+    previous step). Raises ValueError naming the node that did not converge."""
     shape = tuple(a.size for a in axes)
     nw = len(model.wheels)
     rack_axis = len(axes) > nw
-    n_nodes = int(np.prod(shape))
-    no = len(OUTPUTS)
-    values = np.zeros((n_nodes, nw * no))
-    slopes = np.zeros((n_nodes, nw * no, 6 * nw))
-    comp = np.zeros((n_nodes, 6 * nw, 6 * nw))
-    pads = np.zeros((n_nodes, nw))
-    options = solver_options or SolverOptions()
     kept = {}  # results of the nodes a later node starts from (those at index 0 of the last axis)
     prev = None
     for n, idx in enumerate(np.ndindex(*shape)):
@@ -212,46 +220,127 @@ def tabulate(model, axes=None, *, solver_options: SolverOptions | None = None, p
             res = solve(model, _load_case(model, travels, rack), options=options)
         if not res.converged:
             where = ", ".join(f"{a.name}={a.values[i]:g}" for a, i in zip(axes, idx))
-            raise ValueError(f"{model.file}: the solve at the grid node {where} did not converge ({res.message}); "
+            raise ValueError(f"{model.file}: the solve at the {what} {where} did not converge ({res.message}); "
                              "expected a grid inside the model's travel (a smaller --travel-mm / --rack-mm)")
-        values[n], slopes[n], comp[n], pads[n] = node_record(model, res)
         prev = res
         if idx[-1] == 0:
             kept[idx] = res
+        yield n, idx, res
+
+
+def load_grid_axes(model, axes, travel_nodes=DEFAULT_LOAD_TRAVEL_NODES, rack_nodes=DEFAULT_LOAD_RACK_NODES,
+                   source: str = "command line") -> tuple:
+    """The load tables' grid: the maps' axes and ranges, ``travel_nodes`` per wheel travel and
+    ``rack_nodes`` on the rack (``--load-travel-nodes``, ``--load-rack-nodes``)."""
+    nw = len(model.wheels)
+    out = []
+    for k, a in enumerate(axes):
+        n, opt = (travel_nodes, "--load-travel-nodes") if k < nw else (rack_nodes, "--load-rack-nodes")
+        if int(n) != n or int(n) < 2:
+            raise ValueError(f"{source}: {opt}: found {n}; expected a whole number of nodes >= 2")
+        out.append(Axis(a.name, np.linspace(a.values[0], a.values[-1], int(n))))
+    return tuple(out)
+
+
+def tabulate(model, axes=None, *, solver_options: SolverOptions | None = None, progress=None,
+             load_axes=None, load_levels: int = DEFAULT_LEVELS) -> Maps:
+    """Solve ``model`` at every node of ``axes`` (default :func:`grid_axes`), in C order (see
+    :func:`_node_solves`), and tabulate the loads (:func:`tabulate_loads`) on ``load_axes`` (default
+    :func:`load_grid_axes`) at ``load_levels`` levels per channel (0: no load tables, the slopes
+    only). Raises ValueError naming the node or the level that did not converge."""
+    t0 = time.perf_counter()
+    axes = grid_axes(model) if axes is None else tuple(axes)
+    shape = tuple(a.size for a in axes)
+    nw = len(model.wheels)
+    n_nodes = int(np.prod(shape))
+    no = len(OUTPUTS)
+    values = np.zeros((n_nodes, nw * no))
+    slopes = np.zeros((n_nodes, nw * no, 6 * nw))
+    comp = np.zeros((n_nodes, 6 * nw, 6 * nw))
+    pads = np.zeros((n_nodes, nw))
+    options = solver_options or SolverOptions()
+    loads = None
+    if load_levels:
+        load_axes = load_grid_axes(model, axes) if load_axes is None else tuple(load_axes)
+        n_load = int(np.prod([a.size for a in load_axes]))
+    else:
+        n_load = 0
+    total = n_nodes + n_load
+    for n, idx, res in _node_solves(model, axes, options):
+        values[n], slopes[n], comp[n], pads[n] = node_record(model, res)
         if progress is not None:
-            progress(n + 1, n_nodes)
-    digest = hashlib.sha256(model.source_text.encode() + json.dumps([[a.name, a.values.tolist()] for a in axes]).encode()
-                            ).hexdigest()[:16]
+            progress(n + 1, total)
+    if load_levels:
+        loads = tabulate_loads(model, load_axes, load_levels, options,
+                               None if progress is None else (lambda k, _: progress(n_nodes + k, total)))
+    digest = hashlib.sha256(model.source_text.encode() + json.dumps(
+        [[a.name, a.values.tolist()] for a in axes] + ([] if loads is None else [
+            [a.name, a.values.tolist()] for a in loads.axes] + [int(load_levels)])).encode()).hexdigest()[:16]
     return Maps(model.name, str(model.file), tuple(w.name for w in model.wheels),
                 tuple(model.channel_prefix(w) for w in model.wheels), tuple(w.side for w in model.wheels), axes,
-                values, slopes, comp, pads, digest, time.perf_counter() - t0)
+                values, slopes, comp, pads, digest, time.perf_counter() - t0, loads)
 
 
-def node_record(model, res):
-    """(values, slopes, own compliance, pad forces) of one converged node solve (see :class:`Maps`)."""
+def tabulate_loads(model, load_axes, n_levels: int, options: SolverOptions, progress=None) -> LoadTables:
+    """The load tables (:mod:`.load_tables`): at every node of ``load_axes``, for every wheel and
+    channel, the solves at the channel's levels, warm-started outward from the unloaded node, one
+    level from the one before. Raises ValueError naming the node, the wheel, the channel and the
+    level whose solve did not converge."""
+    from .load_tables import AMPLITUDES
+    nw = len(model.wheels)
+    no = len(OUTPUTS)
+    patterns = np.array([pattern_matrix(model, w) for w in model.wheels])
+    check_basis(model, patterns)
+    fr = level_fractions(n_levels)
+    zero = int(np.argmin(np.abs(fr)))
+    shape = tuple(a.size for a in load_axes)
+    table = np.zeros((int(np.prod(shape)), nw, no, 6, 2, len(fr)))
+    for n, idx, res0 in _node_solves(model, load_axes, options, "load-grid node"):
+        point = [a.values[i] for a, i in zip(load_axes, idx)]
+        y0 = outputs_of(model, res0)
+        D0 = held_slopes(model, res0)
+        for k in range(nw):
+            own = slice(k * no, (k + 1) * no)
+            for i in range(6):
+                u = np.zeros(6 * nw)
+                lin = D0[own, 6 * k: 6 * k + 6] @ patterns[k][:, i]  # the slopes' part, per unit of the channel
+                for order in (range(zero + 1, len(fr)), range(zero - 1, -1, -1)):
+                    start = res0
+                    for j in order:
+                        u[6 * k: 6 * k + 6] = patterns[k][:, i] * AMPLITUDES[i] * fr[j]
+                        res = solve(model, loaded_case(model, point, u), start=start, options=options)
+                        if not res.converged:
+                            where = ", ".join(f"{a.name}={v:g}" for a, v in zip(load_axes, point))
+                            raise ValueError(
+                                f"{model.file}: the solve at the load-grid node {where}, wheel {model.wheels[k].name}, "
+                                f"{LOAD_CHANNELS[i]} = {AMPLITUDES[i] * fr[j]:g} did not converge ({res.message}); "
+                                "expected fewer --load-levels or a smaller grid range")
+                        level = AMPLITUDES[i] * fr[j]
+                        table[n, k, :, i, 0, j] = outputs_of(model, res)[own] - y0[own] - lin * level
+                        table[n, k, :, i, 1, j] = held_slopes(model, res)[own, 6 * k: 6 * k + 6] @ patterns[k][:, i] - lin
+                        start = res
+        if progress is not None:
+            progress(n + 1, table.shape[0])
+    return LoadTables(load_axes, fr, patterns, table)
+
+
+def held_slopes(model, res) -> np.ndarray:
+    """(W outputs, 6 W) d output / d load (LOADS units) with the travels held, at a converged solve
+    (its own tangent, the pads' stiffness included; see :class:`Maps`)."""
     nw = len(model.wheels)
     no = len(OUTPUTS)
     x = np.asarray(res.x, float)
-    ch = res.kc_channels
-    C_own = wheel_compliance_matrix(res)
     jac = kernel.jacobian if kernel.AVAILABLE else numpy_jacobian  # the same equations either way
     J_held = jac(model, x, res.action)[1]  # the node's own tangent: the pads' stiffness included
     C_carrier = wheel_compliance_numpy(res, None, False, tangent=J_held)  # rows: carrier X1Z2Y3 angles
     C_wheel = in_wheel_axes(model, x, None, C_carrier.copy())  # rows as the channels read them
-    v = np.zeros(nw * no)
     D = np.zeros((nw * no, 6 * nw))
-    pad = np.zeros(nw)
     scale = np.tile(LOAD_SCALE, nw)
     for k, w in enumerate(model.wheels):
-        p = model.channel_prefix(w)
         st = res.wheel_states[w.name]
         q = np.array(quat_from_matrix(st.rotation))
         if q[3] < 0:
             q = -q
-        v[k * no: k * no + 3] = st.centre_mm
-        v[k * no + 3: k * no + 7] = q
-        v[k * no + 7: (k + 1) * no] = [ch[p + c] for c in CHANNELS]
-        pad[k] = ch.get(p + "pad_force_N", np.nan)
         s = w.side_sign
         rows_c = C_carrier[6 * k: 6 * k + 6] * scale  # per LOADS unit
         rows_w = C_wheel[6 * k: 6 * k + 6] * scale
@@ -265,7 +354,14 @@ def node_record(model, res):
         D[r + 12] = -s * rows_w[5]                     # dToe = -side_sign rz (psi)
         D[r + 13] = s * rows_c[1]                      # dTrack = side_sign dY
         D[r + 14] = rows_c[0]                          # dWheelbase = dX
-    return v, D, C_own, pad
+    return D
+
+
+def node_record(model, res):
+    """(values, slopes, own compliance, pad forces) of one converged node solve (see :class:`Maps`)."""
+    ch = res.kc_channels
+    pad = np.array([ch.get(model.channel_prefix(w) + "pad_force_N", np.nan) for w in model.wheels])
+    return outputs_of(model, res), held_slopes(model, res), wheel_compliance_matrix(res), pad
 
 
 def _quat_rates(angles_rad, frame, q0) -> np.ndarray:
@@ -288,6 +384,7 @@ NODES_CSV = "nodes.csv"
 SLOPES_CSV = "slopes.csv"
 COMPLIANCE_CSV = "compliance.csv"
 GRID_JSON = "grid.json"
+LOAD_TABLES_CSV = "load_tables.csv"
 
 
 def _f(v) -> str:
@@ -334,6 +431,15 @@ def write_maps(maps: Maps, out_dir) -> Path:
         wr.writerow(["node"] + compliance_columns(maps))
         for n in range(len(nodes)):
             wr.writerow([n] + [_f(v) for v in maps.compliance[n].ravel()])
+    lt = maps.loads
+    (out / LOAD_TABLES_CSV).unlink(missing_ok=True)
+    if lt is not None:
+        lnodes = np.stack([g.ravel() for g in np.meshgrid(*[a.values for a in lt.axes], indexing="ij")], axis=1)
+        with open(out / LOAD_TABLES_CSV, "w", newline="") as fh:
+            wr = csv.writer(fh)
+            wr.writerow(["node"] + axis_names + load_table_columns(maps.prefixes, OUTPUTS, len(lt.fractions)))
+            for n in range(len(lnodes)):
+                wr.writerow([n] + [_f(v) for v in lnodes[n]] + [_f(v) for v in lt.table[n].ravel()])
     grid = {
         "format": FORMAT,
         "model": {"name": maps.model_name, "file": maps.model_file, "digest": maps.digest},
@@ -349,6 +455,19 @@ def write_maps(maps: Maps, out_dir) -> Path:
             NODES_CSV: "per node: the axis values, every wheel's outputs (pose and channels) and its pad force",
             SLOPES_CSV: "per node: d output / d load with the travels held, rows the outputs, columns the loads",
             COMPLIANCE_CSV: "per node: the suspension's own 6 W x 6 W wheel-centre compliance (mm, deg per N, N*mm)",
+            **({} if lt is None else {LOAD_TABLES_CSV: "per load-grid node: every wheel's outputs' increment and "
+                                                       "derivative at each load level of each load channel"}),
+        },
+        "load_tables": None if lt is None else {
+            "channels": [{"name": c, "unit": c.rsplit("_", 1)[1].replace("Nm", "N*m"), "amplitude": float(a),
+                          "meaning": CHANNEL_TEXT[c]} for c, a in zip(LOAD_CHANNELS, lt.amplitudes)],
+            "level_fractions": lt.fractions.tolist(),
+            "patterns": {"rows": list(LOADS), "columns": list(LOAD_CHANNELS),
+                         "per_wheel": [B.tolist() for B in lt.patterns]},
+            "axes": [{"name": a.name, "unit": "mm", "nodes": a.size, "values": a.values.tolist()} for a in lt.axes],
+            "shape": list(lt.shape),
+            "interpolation": "a = B^-1 u per wheel; per channel cubic Hermite over the levels (beyond the end "
+                             "levels the end level's tangent line), multilinear over the load grid; channels summed",
         },
         "tabulate_s": maps.tabulate_s,
     }
@@ -367,8 +486,9 @@ def read_maps(maps_dir) -> Maps:
         raise ConfigError(gpath, None, None, f"no readable file ({e.strerror})", "the maps folder of export-maps") from None
     except ValueError as e:
         raise ConfigError(gpath, None, None, f"invalid JSON ({e})", "the grid.json of export-maps") from None
-    if not isinstance(grid, dict) or grid.get("format") != FORMAT:
-        raise ConfigError(gpath, None, "format", repr(grid.get("format") if isinstance(grid, dict) else grid), repr(FORMAT))
+    if not isinstance(grid, dict) or grid.get("format") not in FORMATS_READ:
+        raise ConfigError(gpath, None, "format", repr(grid.get("format") if isinstance(grid, dict) else grid),
+                          " or ".join(map(repr, FORMATS_READ)))
     try:
         axes = tuple(Axis(a["name"], np.asarray(a["values"], float)) for a in grid["axes"])
         wheels = grid["wheels"]
@@ -391,12 +511,44 @@ def read_maps(maps_dir) -> Maps:
     m = Maps(model.get("name", ""), model.get("file", ""), names, prefixes, sides, axes,
              nodes[:, 1 + len(axes): 1 + len(axes) + nw * no], slopes[:, 1:].reshape(n_nodes, nw * no, 6 * nw),
              comp[:, 1:].reshape(n_nodes, 6 * nw, 6 * nw), nodes[:, -nw:], model.get("digest", ""),
-             float(grid.get("tabulate_s", 0.0)))
+             float(grid.get("tabulate_s", 0.0)), _read_load_tables(d, grid, axes, nw))
     expected = m.nodes()
     if not np.allclose(nodes[:, 1: 1 + len(axes)], expected, rtol=0, atol=1e-9):
         raise ConfigError(d / NODES_CSV, None, "axis columns", "node coordinates that differ from grid.json's axes",
                           "the nodes in C order over grid.json's axes")
     return m
+
+
+def _read_load_tables(d: Path, grid: dict, axes, nw: int):
+    """The :class:`LoadTables` of grid.json's ``load_tables`` and load_tables.csv (None without)."""
+    gpath = d / GRID_JSON
+    spec = grid.get("load_tables")
+    if spec is None:
+        return None
+    try:
+        fr = np.asarray(spec["level_fractions"], float)
+        amps = np.asarray([c["amplitude"] for c in spec["channels"]], float)
+        names = [c["name"] for c in spec["channels"]]
+        patterns = np.asarray(spec["patterns"]["per_wheel"], float)
+        laxes = tuple(Axis(a["name"], np.asarray(a["values"], float)) for a in spec["axes"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise ConfigError(gpath, None, "load_tables", f"missing or malformed ({e})", "the fields export-maps writes") from None
+    if tuple(names) != LOAD_CHANNELS:
+        raise ConfigError(gpath, None, "load_tables.channels", str(names), str(list(LOAD_CHANNELS)))
+    if len(fr) < 3 or len(fr) % 2 == 0 or not np.all(np.diff(fr) > 0):
+        raise ConfigError(gpath, None, "load_tables.level_fractions", str(fr.tolist()),
+                          "an odd number (>= 3) of increasing fractions, zero among them")
+    if patterns.shape != (nw, 6, 6):
+        raise ConfigError(gpath, None, "load_tables.patterns.per_wheel", f"shape {patterns.shape}",
+                          f"({nw}, 6, 6): one 6 x 6 matrix per wheel")
+    if [a.name for a in laxes] != [a.name for a in axes] or any(
+            a.size < 2 or not np.all(np.diff(a.values) > 0) for a in laxes):
+        raise ConfigError(gpath, None, "load_tables.axes", str([a.name for a in laxes]),
+                          "the grid's axes, each with at least two increasing node values")
+    n = int(np.prod([a.size for a in laxes]))
+    per = nw * len(OUTPUTS) * 6 * 2 * len(fr)
+    t = _read_table(d / LOAD_TABLES_CSV, n, 1 + len(laxes) + per)
+    return LoadTables(laxes, fr, patterns, t[:, 1 + len(laxes):].reshape(n, nw, len(OUTPUTS), 6, 2, len(fr)), amps)
 
 
 def _read_table(path: Path, rows: int, cols: int) -> np.ndarray:
@@ -417,22 +569,22 @@ def _read_table(path: Path, rows: int, cols: int) -> np.ndarray:
         raise ConfigError(path, None, "values", f"a value that is not a number ({e})", "numbers") from None
 
 
-def solve_outputs(model, point, load=None, *, start=None, solver_options: SolverOptions | None = None):
-    """The outputs (:class:`Maps` layout) of the library's full solve at ``point`` (one value per
-    grid axis: the travels, then the rack) under ``load`` (W * 6 in LOADS units, at the wheel
-    centres): what the maps approximate. Returns ``(outputs, SolveResult)``; raises ValueError
-    when the solve does not converge."""
+def loaded_case(model, point, load=None) -> LoadCase:
+    """The load case of a node at ``point`` (the travels, then the rack) plus ``load`` (W * 6 in
+    LOADS units) at the wheel centres: what the maps' outputs at ``point`` under ``load`` stand for."""
     nw = len(model.wheels)
     point = [float(v) for v in point]
     L = np.zeros((nw, 6)) if load is None else np.asarray(load, float).reshape(nw, 6)
     base = _load_case(model, point[:nw], point[nw] if len(point) > nw else 0.0)
     loads = tuple(PointLoad(w.carrier, w.centre, tuple(L[k, :3]), tuple(L[k, 3:] * LOAD_SCALE[3:]))
                   for k, w in enumerate(model.wheels))
-    res = solve(model, LoadCase(loads=loads, rack_mm=base.rack_mm, wheel_travel_mm=base.wheel_travel_mm),
-                start=start, options=solver_options or SolverOptions())
-    if not res.converged:
-        raise ValueError(f"{model.file}: the solve at {point} under {L.ravel().tolist()} did not converge ({res.message})")
-    out = np.zeros(nw * len(OUTPUTS))
+    return LoadCase(loads=loads, rack_mm=base.rack_mm, wheel_travel_mm=base.wheel_travel_mm)
+
+
+def outputs_of(model, res) -> np.ndarray:
+    """The outputs (:class:`Maps` layout) of a solve: every wheel's pose (the quaternion with
+    w >= 0) and channels."""
+    out = np.zeros(len(model.wheels) * len(OUTPUTS))
     ch = res.kc_channels
     for k, w in enumerate(model.wheels):
         st = res.wheel_states[w.name]
@@ -441,7 +593,19 @@ def solve_outputs(model, point, load=None, *, start=None, solver_options: Solver
         out[o: o + 3] = st.centre_mm
         out[o + 3: o + 7] = q if q[3] >= 0 else -q
         out[o + 7: o + len(OUTPUTS)] = [ch[model.channel_prefix(w) + c] for c in CHANNELS]
-    return out, res
+    return out
+
+
+def solve_outputs(model, point, load=None, *, start=None, solver_options: SolverOptions | None = None):
+    """The outputs (:class:`Maps` layout) of the library's full solve at ``point`` (one value per
+    grid axis: the travels, then the rack) under ``load`` (W * 6 in LOADS units, at the wheel
+    centres): what the maps approximate. Returns ``(outputs, SolveResult)``; raises ValueError
+    when the solve does not converge."""
+    res = solve(model, loaded_case(model, point, load), start=start, options=solver_options or SolverOptions())
+    if not res.converged:
+        L = np.zeros(6 * len(model.wheels)) if load is None else np.asarray(load, float).ravel()
+        raise ValueError(f"{model.file}: the solve at {list(point)} under {L.tolist()} did not converge ({res.message})")
+    return outputs_of(model, res), res
 
 
 def output_errors(maps: Maps, approx, exact) -> dict:

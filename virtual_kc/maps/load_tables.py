@@ -1,0 +1,163 @@
+"""The maps' load tables: how the outputs bend with the load (docs/fmu.md, "The load tables").
+
+A node's slopes (:mod:`.maps`) hold the response to a wheel-centre load to first order. The
+paper's double wishbone is soft enough that the bundled sequences' loads bend it far beyond that
+(6 kN of braking at the contact patch: the linear term misses the wheel centre by 5.8 mm and toe
+by 1.7 deg). So each wheel's load is also tabulated, one *load channel* at a time:
+
+- A wheel's wrench at the wheel centre ``u`` (:data:`.maps.LOADS`: N and N*m) is written in the
+  basis of the bundled sequences' load patterns (:data:`CHANNELS`), ``u = B a``: the longitudinal
+  force at the contact patch with the moment it carries to the wheel centre (longitudinal_braking),
+  the longitudinal force at the wheel centre alone (longitudinal_traction), the lateral and vertical
+  forces at the contact patch (lateral; the wheel load), pure moments about X and Z (aligning_torque).
+  ``B`` (one per wheel, from its design wheel centre and contact patch) is a basis whenever the
+  contact patch is below the wheel centre, so every wrench has its coordinates ``a = B^-1 u``, and
+  each bundled sequence loads one channel only.
+- At each node of the load grid (the travels and the rack, as the maps' grid, possibly coarser),
+  for each wheel and channel, the node is solved at the channel's load levels
+  (``levels * amplitude``: :data:`DEFAULT_LEVELS` evenly spaced in [-1, 1], zero among them),
+  warm-started outward from the unloaded node along the load; a level records the *remainder*:
+  the wheel's outputs' increment over the unloaded node minus the node's slopes' part (the maps'
+  first-order term, slopes @ load), and its derivative along the channel (the level solve's own
+  tangent, the pads included, minus the node's slope).
+- The FMU adds to the maps' values + slopes @ load, per channel, the cubic Hermite interpolation
+  of the levels' remainders and derivatives at the channel coordinate (beyond the end levels the
+  end level's tangent line), multilinear over the load grid's cell; a combined load adds the
+  channels' remainders (superposition). The slopes' part comes from the maps' own (finer) grid,
+  so that a load grid coarser than the maps' costs less accuracy than the increments would.
+  Another wheel's load enters a wheel's outputs through the slopes alone.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+CHANNELS = ("Fx_cp_N", "Fx_hub_N", "Fy_cp_N", "Fz_cp_N", "Mx_Nm", "Mz_Nm")
+AMPLITUDES = np.array([6000.0, 4000.0, 4000.0, 4709.0, 1280.0, 200.0])
+"""The channels' table ranges +-amplitude (N, N*m), the bundled sequences' largest loads:
+longitudinal_braking 6 kN, longitudinal_traction 4 kN, lateral 4 kN, the 4709 N static wheel
+load, 1280 N*m (4 kN at the contact patch 320 mm below the wheel centre), aligning_torque 200 N*m."""
+CHANNEL_TEXT = {
+    "Fx_cp_N": "longitudinal force at the contact patch (braking negative), with its moment about the wheel centre",
+    "Fx_hub_N": "longitudinal force at the wheel centre, no moment (traction through the drive shafts)",
+    "Fy_cp_N": "lateral force at the contact patch, with its moment about the wheel centre",
+    "Fz_cp_N": "vertical force at the contact patch, with its moment about the wheel centre",
+    "Mx_Nm": "moment about X at the wheel centre", "Mz_Nm": "moment about Z (aligning torque)"}
+DEFAULT_LEVELS = 5           # levels per channel: -A, -A/2, 0, A/2, A
+DEFAULT_LOAD_TRAVEL_NODES = 7   # 20 mm cells: the remainders vary slowly with travel
+DEFAULT_LOAD_RACK_NODES = 7     # 10 mm cells
+
+
+def pattern_matrix(model, wheel) -> np.ndarray:
+    """(6, 6) ``B``: column j is channel j's wrench at the wheel centre per unit of the channel
+    (N or N*m), rows :data:`.maps.LOADS`. ``d`` = contact patch - wheel centre at design (m)."""
+    d = (np.asarray(model.hardpoints[wheel.contact_patch], float)
+         - np.asarray(model.hardpoints[wheel.centre], float)) / 1000.0
+    e = np.eye(3)
+    B = np.zeros((6, 6))
+    for j, (f, at_cp) in enumerate(((e[0], True), (e[0], False), (e[1], True), (e[2], True))):
+        B[:3, j] = f
+        B[3:, j] = np.cross(d, f) if at_cp else 0.0
+    B[3, 4] = 1.0
+    B[5, 5] = 1.0
+    return B
+
+
+def check_basis(model, patterns) -> None:
+    for w, B in zip(model.wheels, patterns):
+        if np.linalg.cond(B) > 1e8:
+            raise ValueError(f"{model.file}: wheel {w.name}: the load channels are no basis of the wheel-centre "
+                             "wrench (the contact patch is not below the wheel centre); expected a contact patch "
+                             "below the wheel centre, or --load-levels 0 (the linear slopes only)")
+
+
+def level_fractions(n: int) -> np.ndarray:
+    return np.linspace(-1.0, 1.0, int(n))
+
+
+def check_levels(n, source: str = "command line") -> None:
+    if int(n) != n or (int(n) != 0 and (int(n) < 3 or int(n) % 2 == 0)):
+        raise ValueError(f"{source}: --load-levels: found {n}; expected 0 (no load tables) or an odd whole "
+                         "number >= 3 (zero load is a level)")
+
+
+@dataclass(frozen=True)
+class LoadTables:
+    """``axes``: the load grid (the maps' axes' names, its own node values). ``fractions``: (K,)
+    the levels as fractions of :data:`AMPLITUDES`. ``patterns``: (W, 6, 6) every wheel's ``B``.
+    ``table``: (load nodes, W, outputs per wheel, 6 channels, 2, K): [..., 0, k] the wheel's outputs'
+    remainder at level k (the increment over the unloaded node minus the node's slopes' part),
+    [..., 1, k] its derivative along the channel (per N or N*m)."""
+
+    axes: tuple
+    fractions: np.ndarray
+    patterns: np.ndarray
+    table: np.ndarray
+    amplitudes: np.ndarray = field(default_factory=AMPLITUDES.copy)
+
+    @property
+    def shape(self) -> tuple:
+        return tuple(a.size for a in self.axes)
+
+    def levels(self) -> np.ndarray:
+        """(6, K) the levels of every channel, N or N*m."""
+        return self.amplitudes[:, None] * self.fractions[None, :]
+
+    def coordinates(self, load) -> np.ndarray:
+        """(W, 6) every wheel's channel coordinates ``B^-1 u`` of ``load`` (W * 6, LOADS units)."""
+        u = np.asarray(load, float).reshape(len(self.patterns), 6)
+        return np.array([inverse(B) @ uk for B, uk in zip(self.patterns, u)])
+
+    def increments(self, point, load, cell) -> np.ndarray:
+        """(W, outputs per wheel) every wheel's own outputs' remainder under ``load``: the Hermite
+        interpolation of each channel's levels, multilinear over the load grid's cell (``cell``:
+        the :func:`.maps.cell_weights` function), summed over the channels."""
+        acc = None
+        for n, w in cell(self.axes, point):
+            acc = w * self.table[n] if acc is None else acc + w * self.table[n]
+        a = self.coordinates(load)
+        lev = self.levels()
+        out = np.zeros(acc.shape[:2])
+        for k in range(acc.shape[0]):
+            for i in range(6):
+                out[k] += hermite(lev[i], acc[k, :, i, 0, :], acc[k, :, i, 1, :], a[k, i])
+        return out
+
+
+def inverse(B) -> np.ndarray:
+    """``B^-1`` (the FMU's data header holds this same matrix)."""
+    return np.linalg.inv(np.asarray(B, float))
+
+
+def hermite(levels, values, slopes, x) -> np.ndarray:
+    """Piecewise cubic Hermite interpolation at ``x`` of ``values`` (..., K) with derivatives
+    ``slopes`` (..., K) at the increasing ``levels`` (K); beyond the end levels the end level's
+    tangent line. The arithmetic of kc_fmu.c's ``kc_hermite``."""
+    K = len(levels)
+    if x <= levels[0]:
+        return values[..., 0] + slopes[..., 0] * (x - levels[0])
+    if x >= levels[K - 1]:
+        return values[..., K - 1] + slopes[..., K - 1] * (x - levels[K - 1])
+    j = 0
+    while j < K - 2 and x >= levels[j + 1]:
+        j += 1
+    h = levels[j + 1] - levels[j]
+    s = (x - levels[j]) / h
+    s2 = s * s
+    s3 = s2 * s
+    return ((2.0 * s3 - 3.0 * s2 + 1.0) * values[..., j] + (s3 - 2.0 * s2 + s) * h * slopes[..., j]
+            + (-2.0 * s3 + 3.0 * s2) * values[..., j + 1] + (s3 - s2) * h * slopes[..., j + 1])
+
+
+def column_names(prefixes, outputs, n_levels: int) -> list:
+    """``load_tables.csv``'s columns after ``node`` and the axes, in the order of
+    :attr:`LoadTables.table` raveled: per wheel, output, channel, ``<p>rem_<output>_<channel>_L<k>``
+    (the remainder at level k) for every level k, then ``<p>d_<output>_per_<channel>_L<k>``."""
+    cols = []
+    for p in prefixes:
+        for o in outputs:
+            for c in CHANNELS:
+                cols += [f"{p}rem_{o}_{c}_L{k}" for k in range(int(n_levels))]
+                cols += [f"{p}d_{o}_per_{c}_L{k}" for k in range(int(n_levels))]
+    return cols
