@@ -10,10 +10,13 @@ For the bundled corner (config/double_wishbone.yaml) and the bundled axle
   (every output) over 200,000 steps of changing inputs; fmpy's step (Python, ctypes) beside it;
 - **the error against full solves** at 1,000 random states inside the grid (500 in the non-default
   grids; the smoke run 20), read from the FMU through fmpy: largest wheel-centre error (mm) and
-  toe and camber error (deg) with no load and with wheel-centre loads uniform in +-f times the
-  bundled sequences' amplitudes (:data:`virtual_kc.maps.maps.SEQUENCE_AMPLITUDES`), f = 0.05,
-  0.1, 0.25, 0.5, 1 (the default grid; the others 0 and 0.05). A state whose full solve does not
-  converge (some at full amplitude near the ends of travel) is left out and counted.
+  toe and camber error (deg), per load case (:func:`load_cases`): every wrench component at once
+  uniform in +-f times the bundled sequences' amplitudes
+  (:data:`virtual_kc.maps.maps.SEQUENCE_AMPLITUDES`), f = 0, 0.05, 0.1, 0.25, 0.5, 1 (the default
+  grid; the others 0 and 0.05); each load channel alone (:mod:`virtual_kc.maps.load_tables`: the
+  sequences' patterns) uniform in +-its full amplitude; every sequence pattern at once at
+  f = 0.1, 0.25, 0.5, 1 (the default grid). A state whose full solve does not converge (some at
+  full amplitude near the ends of travel) is left out and counted.
 """
 from __future__ import annotations
 
@@ -90,6 +93,42 @@ int main(int argc, char **argv) {
 """
 
 FRACTIONS = (0.05, 0.1, 0.25, 0.5, 1.0)
+COMBINED_FRACTIONS = (0.1, 0.25, 0.5, 1.0)
+SEQUENCE_CHANNELS = ("Fx_cp_N", "Fx_hub_N", "Fy_cp_N", "Fz_cp_N", "Mz_Nm")  # the bundled sequences' patterns
+
+
+def pattern_states(maps, n, channels, fraction, seed):
+    """``n`` random points inside the grid and, on every wheel, the load channels ``channels``
+    (:data:`virtual_kc.maps.load_tables.CHANNELS`) uniform in +-fraction x their amplitude, the
+    others zero, as wheel-centre wrenches (the channels' patterns)."""
+    from virtual_kc.maps.load_tables import AMPLITUDES, CHANNELS, pattern_matrix
+    from virtual_kc.model.loading import load_model
+    rng = np.random.default_rng(seed)
+    lo = np.array([a.values[0] for a in maps.axes])
+    hi = np.array([a.values[-1] for a in maps.axes])
+    pts = rng.uniform(lo, hi, (n, len(maps.axes)))
+    model = load_model(maps.model_file)
+    idx = [CHANNELS.index(c) for c in channels]
+    loads = np.zeros((n, 6 * len(maps.wheels)))
+    for k, w in enumerate(model.wheels):
+        a = np.zeros((n, 6))
+        a[:, idx] = rng.uniform(-1.0, 1.0, (n, len(idx))) * AMPLITUDES[idx] * fraction
+        loads[:, 6 * k: 6 * k + 6] = a @ pattern_matrix(model, w).T
+    return pts, loads
+
+
+def load_cases(maps, n, default: bool, seed: int = 7) -> list:
+    """``[(label, points, loads)]``: every wrench component at once uniform in +-f x
+    SEQUENCE_AMPLITUDES (``all@f``), each channel alone at full amplitude (``<channel>``), every
+    sequence pattern at once (``patterns@f``)."""
+    from virtual_kc.maps.load_tables import CHANNELS
+    from virtual_kc.maps.maps import random_states
+    out = [(f"all@{f:g}", *random_states(maps, n, f, seed=seed)) for f in (0.0,) + (FRACTIONS if default else (0.05,))]
+    out += [(c, *pattern_states(maps, n, [c], 1.0, seed + 1 + i)) for i, c in enumerate(CHANNELS)]
+    if default:
+        out += [(f"patterns@{f:g}", *pattern_states(maps, n, SEQUENCE_CHANNELS, f, seed + 11 + i))
+                for i, f in enumerate(COMBINED_FRACTIONS)]
+    return out
 
 
 def _driver(tmp: Path) -> Path:
@@ -114,7 +153,7 @@ def step_cost_us(fmu: Path, maps, tmp: Path, steps: int) -> float:
     ranges = []
     for a in maps.axes:
         ranges += [a.values[0], a.values[-1]]
-    for amp in np.tile(SEQUENCE_AMPLITUDES, len(maps.wheels)) * 0.05:
+    for amp in np.tile(SEQUENCE_AMPLITUDES, len(maps.wheels)):  # loads over the tables' whole range
         ranges += [-amp, amp]
     p = subprocess.run([str(_driver(tmp)), str(so), md.guid, str(n_in), str(n_out), str(steps)]
                        + [repr(float(v)) for v in ranges], check=True, capture_output=True, text=True)
@@ -151,13 +190,13 @@ def fmpy_step_us(fmu: Path, tmp: Path, steps: int) -> float:
     return us
 
 
-def fmu_errors(fmu: Path, maps, model, tmp: Path, n: int, fractions, seed: int = 7) -> dict:
-    """Largest and 99th-percentile errors of the FMU (through fmpy) against full solves."""
-    from virtual_kc.maps.maps import output_errors, random_states, solve_outputs
+def fmu_errors(fmu: Path, maps, model, tmp: Path, cases) -> dict:
+    """Largest and 99th-percentile errors of the FMU (through fmpy) against full solves, per load
+    case of :func:`load_cases`."""
+    from virtual_kc.maps.maps import output_errors, solve_outputs
     s, vin, vout = _slave(fmu, tmp / ("e_" + fmu.stem))
     out = {}
-    for f in fractions:
-        pts, loads = random_states(maps, n, f, seed=seed)
+    for label, pts, loads in cases:
         got, exact = [], []
         failed = 0
         for k, (p, ld) in enumerate(zip(pts, loads)):
@@ -170,11 +209,11 @@ def fmu_errors(fmu: Path, maps, model, tmp: Path, n: int, fractions, seed: int =
             s.doStep(k * 0.001, 0.001)
             got.append(s.getReal(vout))
         e = output_errors(maps, got, exact)
-        out[f"{f:g}"] = {"states": len(exact), "solves_not_converged": failed,
-                         **{f"{k}_max": float(v.max()) for k, v in e.items()},
-                         **{f"{k}_p99": float(np.percentile(v, 99)) for k, v in e.items()},
-                         "met": bool(e["centre_mm"].max() <= 0.1 and e["toe_deg"].max() <= 0.01
-                                     and e["camber_deg"].max() <= 0.01)}
+        out[label] = {"states": len(exact), "solves_not_converged": failed,
+                      **{f"{k}_max": float(v.max()) for k, v in e.items()},
+                      **{f"{k}_p99": float(np.percentile(v, 99)) for k, v in e.items()},
+                      "met": bool(e["centre_mm"].max() <= 0.1 and e["toe_deg"].max() <= 0.01
+                                  and e["camber_deg"].max() <= 0.01)}
     s.terminate()
     s.freeInstance()
     return out
@@ -186,13 +225,17 @@ def fmu_bench(plan_or_smoke) -> dict:
     if shutil.which("cc") is None and shutil.which("gcc") is None:
         return {"skipped": True, "reason": "no C compiler"}
     from virtual_kc.maps.fmu import build_fmu
-    from virtual_kc.maps.maps import DEFAULT_RACK_NODES, DEFAULT_TRAVEL_NODES, grid_axes, tabulate
+    from virtual_kc.maps.load_tables import DEFAULT_LEVELS, DEFAULT_LOAD_RACK_NODES, DEFAULT_LOAD_TRAVEL_NODES
+    from virtual_kc.maps.maps import DEFAULT_RACK_NODES, DEFAULT_TRAVEL_NODES, grid_axes, load_grid_axes, tabulate
     from virtual_kc.model.loading import load_model
-    cases = {"double_wishbone.yaml": [(4, 4), (7, 7), (13, 13), (25, 25)],
-             "double_wishbone_axle.yaml": [(5, 5), (7, 7), (13, 13)]}
+    # (travel nodes, rack nodes, load levels, load travel nodes, load rack nodes)
+    default = (DEFAULT_TRAVEL_NODES, DEFAULT_RACK_NODES, DEFAULT_LEVELS, DEFAULT_LOAD_TRAVEL_NODES,
+               DEFAULT_LOAD_RACK_NODES)
+    cases = {"double_wishbone.yaml": [(4, 4, 5, 4, 4), (7, 7, 5, 7, 7), default, (13, 13, 0, 0, 0),
+                                      (13, 13, 5, 13, 13), (25, 25, 5, 13, 13)],
+             "double_wishbone_axle.yaml": [(5, 5, 5, 5, 5), default, (13, 13, 0, 0, 0)]}
     if smoke:
-        cases = {"double_wishbone.yaml": [(4, 4)], "double_wishbone_axle.yaml": [(3, 3)]}
-    default = (DEFAULT_TRAVEL_NODES, DEFAULT_RACK_NODES)
+        cases = {"double_wishbone.yaml": [(4, 4, 3, 3, 3)], "double_wishbone_axle.yaml": [(3, 3, 3, 2, 2)]}
     out = {"smoke": bool(smoke), "target_step_us": 20.0, "target_centre_mm": 0.1, "target_toe_camber_deg": 0.01,
            "models": {}}
     with tempfile.TemporaryDirectory(prefix="bench_fmu_") as d:
@@ -200,20 +243,24 @@ def fmu_bench(plan_or_smoke) -> dict:
         for name, grids in cases.items():
             model = load_model(name)
             rows = []
-            for tn, rn in grids:
+            for tn, rn, lv, ltn, lrn in grids:
                 t0 = time.perf_counter()
-                maps = tabulate(model, grid_axes(model, travel_nodes=tn, rack_nodes=rn))
+                axes = grid_axes(model, travel_nodes=tn, rack_nodes=rn)
+                maps = tabulate(model, axes, load_levels=lv,
+                                load_axes=load_grid_axes(model, axes, ltn, lrn) if lv else None)
                 t1 = time.perf_counter()
-                fmu = build_fmu(maps, tmp / f"{Path(name).stem}_{tn}_{rn}.fmu")
+                fmu = build_fmu(maps, tmp / f"{Path(name).stem}_{tn}_{rn}_{lv}_{ltn}_{lrn}.fmu")
                 t2 = time.perf_counter()
-                is_default = (tn, rn) == default
+                is_default = (tn, rn, lv, ltn, lrn) == default
                 n = 20 if smoke else (1000 if is_default else 500)
-                fr = (0.0,) + (FRACTIONS if is_default else (0.05,))
                 rows.append({"travel_nodes": tn, "rack_nodes": rn, "nodes": len(maps.nodes()), "default": is_default,
+                             "load_levels": lv, "load_travel_nodes": ltn if lv else None,
+                             "load_rack_nodes": lrn if lv else None,
+                             "load_nodes": 0 if maps.loads is None else int(np.prod(maps.loads.shape)),
                              "tabulate_s": t1 - t0, "build_s": t2 - t1, "fmu_bytes": fmu.stat().st_size,
                              "step_us": step_cost_us(fmu, maps, tmp, 2000 if smoke else 200_000),
                              "fmpy_step_us": fmpy_step_us(fmu, tmp, 200 if smoke else 5000),
-                             "errors": fmu_errors(fmu, maps, model, tmp, n, fr)})
+                             "errors": fmu_errors(fmu, maps, model, tmp, load_cases(maps, n, is_default or smoke))})
             out["models"][name] = rows
     return out
 

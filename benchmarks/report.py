@@ -155,6 +155,14 @@ def targets(results) -> list:
                     note=f"{f['samples']} samples, {f['evaluations']} evaluations; every truth inside its 95 % "
                          f"interval: {'yes' if f['all_inside'] else 'no'}")
 
+    def _fmu_case(label):  # benchmarks/fmu.py load_cases' labels
+        kind, _, f = label.partition("@")
+        if kind == "all":
+            return f"every wrench component at once, {f} x the sequences' amplitudes"
+        if kind == "patterns":
+            return f"every sequence load pattern at once, {f} x their amplitudes"
+        return f"load channel {kind} alone, full amplitude"
+
     fm = results.get("fmu", {})
     if _ok(fm) and not fm.get("skipped"):
         for name, rows in fm["models"].items():
@@ -165,7 +173,7 @@ def targets(results) -> list:
                 add(f"FMU step, {name} ({grid})", "<= 20 us", r["step_us"], r["step_us"] <= 20.0, unit="us",
                     note=f"C driver: fmi2SetReal + fmi2DoStep + fmi2GetReal; through fmpy {r['fmpy_step_us']:.3g} us")
                 for f, e in ({} if fm.get("smoke") else r["errors"]).items():  # the smoke grids are coarse
-                    add(f"FMU error vs full solves, {name} ({grid}), loads {f} x the sequences' amplitudes",
+                    add(f"FMU error vs full solves, {name} ({grid}), {_fmu_case(f)}",
                         "<= 0.1 mm, <= 0.01 deg", e["centre_mm_max"], e["met"], unit="mm",
                         note=f"{e['states']} states; toe {e['toe_deg_max']:.3g} deg, camber {e['camber_deg_max']:.3g} deg")
     elif fm:

@@ -49,7 +49,7 @@ def test_smoke_run_writes_every_section_and_solvers_agree(tmp_path):
     fm = res["fmu"]
     if not fm.get("skipped"):
         for rows in fm["models"].values():
-            assert rows and all(r["step_us"] > 0 and r["fmpy_step_us"] > 0 and r["errors"]["0"]["states"] > 0
+            assert rows and all(r["step_us"] > 0 and r["fmpy_step_us"] > 0 and r["errors"]["all@0"]["states"] > 0
                                 for r in rows), rows
 
     # every target is reported with a verdict slot (met may be None when not measured), no timing asserted

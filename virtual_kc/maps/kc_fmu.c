@@ -65,11 +65,15 @@ typedef struct {
 #define KC_N_INPUTS (KC_N_AXES + KC_N_LOADS)
 #define KC_N_VARS (KC_N_INPUTS + KC_N_OUTPUTS)
 #define KC_NODE_STRIDE (KC_N_OUTPUTS * (1 + KC_N_LOADS))
+#define KC_LOAD_STRIDE (KC_N_WHEELS * KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
 
 typedef struct {
     double u[KC_N_INPUTS];
     double y[KC_N_OUTPUTS];
     double acc[KC_NODE_STRIDE];
+#if KC_N_LEVELS > 0
+    double lacc[KC_N_WHEELS * KC_OUTPUTS_PER_WHEEL * 6 * 4];
+#endif
     int dirty;
     double time;
     fmi2CallbackFunctions cb;
@@ -121,7 +125,6 @@ static int kc_cell(const int *size, const int *offset, const double *values, con
 }
 
 #if KC_N_LEVELS > 0
-#define KC_LOAD_STRIDE (KC_N_WHEELS * KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
 
 /* Every wheel's own outputs' remainder under its load beyond the slopes' part (docs/fmu.md, "The
  * load tables"): the load's
@@ -132,48 +135,68 @@ static void kc_add_load_increments(Instance *s) {
     long nodes[1 << KC_N_AXES];
     double wts[1 << KC_N_AXES];
     int m = kc_cell(KC_LOAD_AXIS_SIZE, KC_LOAD_AXIS_OFFSET, KC_LOAD_AXIS_VALUES, s->u, nodes, wts);
+    int seg[KC_N_WHEELS * 6], inside[KC_N_WHEELS * 6];
+    double x[KC_N_WHEELS * 6], h[KC_N_WHEELS * 6], t[KC_N_WHEELS * 6];
     int k, i, j, o, c;
+    /* each wheel's channel coordinates and the level segment holding each */
     for (k = 0; k < KC_N_WHEELS; k++) {
         const double *binv = KC_BINV + 36 * k;
         const double *uk = s->u + KC_N_AXES + 6 * k;
         for (i = 0; i < 6; i++) {
             const double *lv = KC_LEVELS + i * KC_N_LEVELS;
-            double x = 0.0, h = 0.0, t = 0.0;
-            int seg = 0, inside = 0;
-            for (j = 0; j < 6; j++) x += binv[6 * i + j] * uk[j];
-            if (x <= lv[0]) {
-                seg = 0;
-            } else if (x >= lv[KC_N_LEVELS - 1]) {
-                seg = KC_N_LEVELS - 1;
+            int q = 6 * k + i;
+            double a = 0.0;
+            for (j = 0; j < 6; j++) a += binv[6 * i + j] * uk[j];
+            x[q] = a;
+            seg[q] = 0;
+            inside[q] = 0;
+            h[q] = t[q] = 0.0;
+            if (a <= lv[0]) {
+                seg[q] = 0;
+            } else if (a >= lv[KC_N_LEVELS - 1]) {
+                seg[q] = KC_N_LEVELS - 1;
             } else {
-                while (seg < KC_N_LEVELS - 2 && x >= lv[seg + 1]) seg++;
-                inside = 1;
-                h = lv[seg + 1] - lv[seg];
-                t = (x - lv[seg]) / h;
-            }
-            for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) {
-                long off = (long)((k * KC_OUTPUTS_PER_WHEEL + o) * 6 + i) * 2 * KC_N_LEVELS;
-                double va = 0.0, da = 0.0, vb = 0.0, db = 0.0;
-                for (c = 0; c < m; c++) {
-                    const double *p = KC_LOAD_NODES + nodes[c] * (long)KC_LOAD_STRIDE + off;
-                    va += wts[c] * p[seg];
-                    da += wts[c] * p[KC_N_LEVELS + seg];
-                    if (inside) {
-                        vb += wts[c] * p[seg + 1];
-                        db += wts[c] * p[KC_N_LEVELS + seg + 1];
-                    }
-                }
-                if (inside) {
-                    double t2 = t * t, t3 = t2 * t;
-                    s->y[k * KC_OUTPUTS_PER_WHEEL + o] +=
-                        (2.0 * t3 - 3.0 * t2 + 1.0) * va + (t3 - 2.0 * t2 + t) * h * da
-                        + (-2.0 * t3 + 3.0 * t2) * vb + (t3 - t2) * h * db;
-                } else {
-                    s->y[k * KC_OUTPUTS_PER_WHEEL + o] += va + da * (x - lv[seg]);
-                }
+                while (seg[q] < KC_N_LEVELS - 2 && a >= lv[seg[q] + 1]) seg[q]++;
+                inside[q] = 1;
+                h[q] = lv[seg[q] + 1] - lv[seg[q]];
+                t[q] = (a - lv[seg[q]]) / h[q];
             }
         }
     }
+    /* the cell's weighted sums of the four numbers each (wheel, output, channel) needs, reading
+     * every load node's block in order */
+    memset(s->lacc, 0, sizeof(s->lacc));
+    for (c = 0; c < m; c++) {
+        const double *p = KC_LOAD_NODES + nodes[c] * (long)KC_LOAD_STRIDE;
+        double w = wts[c];
+        double *acc = s->lacc;
+        for (k = 0; k < KC_N_WHEELS; k++)
+            for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
+                for (i = 0; i < 6; i++, p += 2 * KC_N_LEVELS, acc += 4) {
+                    int q = 6 * k + i, sg = seg[q];
+                    acc[0] += w * p[sg];
+                    acc[1] += w * p[KC_N_LEVELS + sg];
+                    if (inside[q]) {
+                        acc[2] += w * p[sg + 1];
+                        acc[3] += w * p[KC_N_LEVELS + sg + 1];
+                    }
+                }
+    }
+    for (k = 0; k < KC_N_WHEELS; k++)
+        for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
+            for (i = 0; i < 6; i++) {
+                int q = 6 * k + i;
+                const double *acc = s->lacc + 4 * ((k * KC_OUTPUTS_PER_WHEEL + o) * 6 + i);
+                const double *lv = KC_LEVELS + i * KC_N_LEVELS;
+                if (inside[q]) {
+                    double tt = t[q], t2 = tt * tt, t3 = t2 * tt;
+                    s->y[k * KC_OUTPUTS_PER_WHEEL + o] +=
+                        (2.0 * t3 - 3.0 * t2 + 1.0) * acc[0] + (t3 - 2.0 * t2 + tt) * h[q] * acc[1]
+                        + (-2.0 * t3 + 3.0 * t2) * acc[2] + (t3 - t2) * h[q] * acc[3];
+                } else {
+                    s->y[k * KC_OUTPUTS_PER_WHEEL + o] += acc[0] + acc[1] * (x[q] - lv[seg[q]]);
+                }
+            }
 }
 #endif
 
