@@ -388,9 +388,9 @@ def test_combined_loads_are_superposed(corner):
     """Every bundled pattern at once (braking, traction, lateral, wheel load, aligning torque, each
     uniform in +-its amplitude) is the superposition of the channels' tables. The FMU does not
     meet the targets there (docs/fmu.md: the channels interact): at full amplitude the tables cut
-    the slopes' wheel-centre error by more than half and their toe error by a fifth (camber not:
-    0.86 against 1.27 deg over 100 states); at 10 % of the amplitudes the wheel centre meets
-    0.1 mm, toe and camber stay within 0.015 deg."""
+    the slopes' wheel-centre error by more than half and their toe error by a fifth (camber by a
+    third over 100 states, 0.86 against 1.27 deg, hardly over these 16); at 10 % of the amplitudes
+    the wheel centre meets 0.1 mm, toe and camber stay within 0.015 deg."""
     model, maps, _, _ = corner
     slopes_only = replace(maps, loads=None)
     pts, loads = pattern_states(maps, 16, SEQUENCE_CHANNELS, seed=11)
