@@ -357,6 +357,14 @@ def test_bad_grid_options_and_maps_name_the_problem(tmp_path, capsys):
     g.write_text(json.dumps(data))
     with pytest.raises(ConfigError, match=r"load_tables\.level_fractions.*odd number"):
         read_maps(tmp_path / "lt")
+    # maps of before the load tables (format /1, no load_tables) still read, without them
+    data["format"] = "virtual_kc.kc_maps/1"
+    del data["load_tables"]
+    g.write_text(json.dumps(data))
+    old = read_maps(tmp_path / "lt")
+    assert old.loads is None and old.values.shape == (3, 15)
+    with pytest.raises(ValueError, match="--load-levels: found 4"):
+        tabulate(model, grid_axes(model, travel_nodes=3), load_levels=4)
 
 
 def test_load_tables_hold_the_level_solves(corner):

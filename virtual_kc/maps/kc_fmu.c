@@ -11,7 +11,7 @@
  *
  * with v_c the node's outputs and D_c its d output / d load with the travels held; with load
  * tables (KC_N_LEVELS > 0) a wheel's own load enters its outputs through the tables instead of D_c
- * (kc_add_load_increments). Each wheel's quaternion is then normalised. Outside the grid an axis
+ * (kc_add_load_remainders). Each wheel's quaternion is then normalised. Outside the grid an axis
  * is clamped to its end node.
  *
  * Built with -fno-strict-aliasing: the node table is read as doubles from its bytes (kc_data.h).
@@ -131,7 +131,7 @@ static int kc_cell(const int *size, const int *offset, const double *values, con
  * channel coordinates a = B^-1 u, per channel the cubic Hermite interpolation of the levels'
  * increments and derivatives (beyond the end levels the end level's tangent line), multilinear
  * over the load grid's cell, summed over the channels. */
-static void kc_add_load_increments(Instance *s) {
+static void kc_add_load_remainders(Instance *s) {
     long nodes[1 << KC_N_AXES];
     double wts[1 << KC_N_AXES];
     int m = kc_cell(KC_LOAD_AXIS_SIZE, KC_LOAD_AXIS_OFFSET, KC_LOAD_AXIS_VALUES, s->u, nodes, wts);
@@ -219,7 +219,7 @@ static void kc_evaluate(Instance *s) {
         s->y[k] = y;
     }
 #if KC_N_LEVELS > 0
-    kc_add_load_increments(s);
+    kc_add_load_remainders(s);
 #endif
     for (k = 0; k < KC_N_WHEELS; k++) {     /* each wheel's quaternion back to unit length */
         double *q = s->y + k * KC_OUTPUTS_PER_WHEEL + KC_QUAT_OFFSET;

@@ -109,7 +109,7 @@ class LoadTables:
         u = np.asarray(load, float).reshape(len(self.patterns), 6)
         return np.array([inverse(B) @ uk for B, uk in zip(self.patterns, u)])
 
-    def increments(self, point, load, cell) -> np.ndarray:
+    def remainders(self, point, load, cell) -> np.ndarray:
         """(W, outputs per wheel) every wheel's own outputs' remainder under ``load``: the Hermite
         interpolation of each channel's levels, multilinear over the load grid's cell (``cell``:
         the :func:`.maps.cell_weights` function), summed over the channels."""

@@ -17,7 +17,10 @@ as a sweep is. A node records
   (the node solve's own tangent, the pads' stiffness included), which is what a solve at the
   node's travels plus a wheel-centre wrench answers to first order. Its rows are written as the
   outputs' derivatives (``d output / d load``), so that a map reader (the FMU) adds
-  ``D @ load`` to the node's values: forces enter linearly about each node.
+  ``D @ load`` to the node's values: forces enter linearly about each node;
+- and, on a load grid of its own, the load tables (:mod:`.load_tables`): every wheel's load, one
+  bundled sequence's load pattern at a time, solved at a few levels in +-its amplitude, for what
+  the load moves beyond the linear term.
 
 :func:`tabulate` returns a :class:`Maps`; :func:`write_maps` writes it as CSV tables plus
 ``grid.json`` (docs/fmu.md describes every column); :func:`read_maps` reads them back.
@@ -42,7 +45,7 @@ from ..solver import LoadCase, PointLoad, SolverOptions, solve
 from ..solver import kernel
 from .load_tables import CHANNELS as LOAD_CHANNELS
 from .load_tables import (CHANNEL_TEXT, DEFAULT_LEVELS, DEFAULT_LOAD_RACK_NODES, DEFAULT_LOAD_TRAVEL_NODES, LoadTables,
-                          check_basis, level_fractions, pattern_matrix)
+                          check_basis, check_levels, level_fractions, pattern_matrix)
 from .load_tables import column_names as load_table_columns
 
 FORMAT = "virtual_kc.kc_maps/2"
@@ -127,7 +130,7 @@ class Maps:
             load = np.asarray(load, float)
             y = y + D @ load
             if self.loads is not None:
-                y = y + self.loads.increments(point, load, cell_weights).ravel()
+                y = y + self.loads.remainders(point, load, cell_weights).ravel()
         for k in range(len(self.wheels)):
             q = y[k * no + 3: k * no + 7]
             y[k * no + 3: k * no + 7] = q / np.linalg.norm(q)
@@ -260,6 +263,7 @@ def tabulate(model, axes=None, *, solver_options: SolverOptions | None = None, p
     pads = np.zeros((n_nodes, nw))
     options = solver_options or SolverOptions()
     loads = None
+    check_levels(load_levels, "tabulate")
     if load_levels:
         load_axes = load_grid_axes(model, axes) if load_axes is None else tuple(load_axes)
         n_load = int(np.prod([a.size for a in load_axes]))
