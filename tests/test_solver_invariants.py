@@ -203,3 +203,26 @@ def test_a_load_beyond_capacity_is_reported_not_raised():
     assert label in r.message and ("balance" in label)
     assert r.residual_N > r.tol_N or r.residual_Nmm > r.tol_Nmm
     assert r.equilibrium_error() < 1e-6  # the partial state itself is a valid equilibrium
+
+
+def test_equilibrium_check_allows_the_solvers_own_tolerance_not_more():
+    """Nothing applied and no spring preload, reached from a loaded state: the converged state's
+    chassis reactions are the sum of the bodies' residual balances (a few 1e-6 N), which the
+    relative check (1e-6 of a 1 N floor) would call a failure; ``balanced`` allows exactly what
+    the solver's tolerance leaves. A mismatch beyond that still fails."""
+    from virtual_kc.kc.stream import EQUILIBRIUM_TOLERANCE, step_record
+    from virtual_kc.solver.loads import LoadCase as LC
+    m = load_model("double_wishbone.yaml")
+    opt = SolverOptions(tol_N=1e-3, tol_Nmm=0.1)
+    loaded = solve(m, LC.at_wheel(m, (1500.0, 3000.0, 2000.0), preload_factor=0.0), options=opt)
+    r = solve(m, LC(preload_factor=0.0), start=loaded, options=opt)
+    assert r.converged and not np.any(r.applied_load)
+    eq = r.equilibrium_error()
+    assert EQUILIBRIUM_TOLERANCE < eq < 1e-3  # the relative measure alone would reject it
+    assert np.abs(r.chassis_load[:3]).max() <= m.layout.n_entities * r.tol_N
+    assert r.balanced(EQUILIBRIUM_TOLERANCE)
+    assert step_record(0, "zero", "p", {}, r).converged
+    # a reaction wrong by more than the residuals allow is still caught
+    r.__dict__["chassis_load"] = r.chassis_load + np.array([0.0, 0.0, 3 * m.layout.n_entities * r.tol_N, 0, 0, 0])
+    assert not r.balanced(EQUILIBRIUM_TOLERANCE)
+    assert not step_record(0, "zero", "p", {}, r).converged

@@ -250,7 +250,7 @@ class LiveSolver:
         load = self._plan.load_case(inputs, LOAD_AT)
         res = solve(self.model, load, start=self.last, options=self._options)
         index = self.index
-        if on_equilibrium is not None and res.converged and res.equilibrium_error() <= EQUILIBRIUM_TOLERANCE:
+        if on_equilibrium is not None and res.converged and res.balanced(EQUILIBRIUM_TOLERANCE):
             wheels = res.wheel_states
             if all(np.isfinite(w.centre_mm).all() and np.isfinite(w.rotation).all() for w in wheels.values()):
                 on_equilibrium(index, res)

@@ -185,7 +185,7 @@ class PlantSolver:
 
     @staticmethod
     def _solved(res) -> bool:
-        if not (res.converged and res.equilibrium_error() <= EQUILIBRIUM_TOLERANCE):
+        if not (res.converged and res.balanced(EQUILIBRIUM_TOLERANCE)):
             return False
         return all(np.isfinite(w.centre_mm).all() and np.isfinite(w.rotation).all()
                    for w in res.wheel_states.values())

@@ -272,7 +272,9 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
     """Build a :class:`StepRecord` from a solve result.
 
     Every step passes the global equilibrium check here: the chassis reactions must balance the
-    applied loads to :data:`EQUILIBRIUM_TOLERANCE`. A converged solve that fails it (which would
+    applied loads to :data:`EQUILIBRIUM_TOLERANCE` relative, or to the solver's own tolerance when
+    little or nothing is applied (:meth:`~virtual_kc.solver.result.Equilibrium.balanced`). A
+    converged solve that fails it (which would
     mean an error in the equations, not a hard load) is reported as not converged.
 
     ``warnings`` are :func:`virtual_kc.analysis.validity.step_warnings` of the state the step reports
@@ -283,7 +285,7 @@ def step_record(index: int, label: str, phase: str, inputs: dict, result: SolveR
     eq = result.equilibrium_error()
     converged = bool(result.converged)
     message = result.message
-    if converged and not eq <= EQUILIBRIUM_TOLERANCE:
+    if converged and not result.balanced(EQUILIBRIUM_TOLERANCE):
         converged = False
         message = f"failed the global equilibrium check: relative error {eq:.3g} > {EQUILIBRIUM_TOLERANCE:g}"
     return StepRecord(

@@ -496,6 +496,24 @@ class Equilibrium:
         scale_M = max(abs(a[3]), abs(a[4]), abs(a[5]), scale_F * self.model.layout.size_mm)
         return float(max(max(diff[:3]) / scale_F, max(diff[3:]) / scale_M))
 
+    def balanced(self, tolerance: float) -> bool:
+        """The global equilibrium check: the chassis reactions balance the applied loads to
+        ``tolerance`` relative (:meth:`equilibrium_error`), or to what the solver's own tolerance
+        leaves: the global imbalance is the sum of the bodies' force (and moment) balances, each
+        within ``tol_N`` (``tol_Nmm``), so with little or nothing applied (a model without
+        spring preload at zero load) a converged state may differ from zero by that much."""
+        eq = self.equilibrium_error()
+        if eq <= tolerance:
+            return True
+        if not eq == eq:  # nan: not finite
+            return False
+        c, a = self.chassis_load.tolist(), self.applied_load.tolist()
+        n = self.model.layout.n_entities
+        allowed_F = n * self.tol_N * (1.0 + 1e-9)
+        allowed_M = n * (self.tol_Nmm + 2.0 * self.model.layout.size_mm * self.tol_N) * (1.0 + 1e-9)
+        return (max(abs(x - y) for x, y in zip(c[:3], a[:3])) <= allowed_F
+                and max(abs(x - y) for x, y in zip(c[3:], a[3:])) <= allowed_M)
+
 
 __all__ = ["Equilibrium", "exact_jacobian", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS",
            "wheel_angles_deg"]

@@ -223,7 +223,7 @@ class ChunkEvaluator:
                 if ok:
                     prev = res
                     warm[e][j] = res
-                    if not res.equilibrium_error() <= EQUILIBRIUM_TOLERANCE:
+                    if not res.balanced(EQUILIBRIUM_TOLERANCE):
                         ok = False
                         problems.append(f"{plan.seq.name}/{spec.label}: failed the global equilibrium check")
                 else:

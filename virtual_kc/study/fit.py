@@ -80,7 +80,7 @@ class FitEvaluator:
             steps = self.steps[ti]
             for j, load in enumerate(loads):
                 res, _ = solve_step(m, load, self._warm[ti][j], prev)
-                if not res.converged or not res.equilibrium_error() <= EQUILIBRIUM_TOLERANCE:
+                if not res.converged or not res.balanced(EQUILIBRIUM_TOLERANCE):
                     return None, None, f"{t.name} sample {j + 1}: {res.message}"
                 prev = res
                 if keep:
