@@ -119,7 +119,8 @@ def _c_array(name: str, ctype: str, values) -> str:
 def data_header(maps: Maps, guid: str) -> str:
     """``kc_data.h``: the sizes, the axes and the node table (per node the outputs, then d output /
     d load row by row) as C constants; with load tables (:mod:`.load_tables`) their grid, the
-    channels' levels (N, N*m), every wheel's B^-1 and the load-node table."""
+    channels' levels (N, N*m), every wheel's B^-1 and the load-node table; the axes' spline
+    derivative matrices (:mod:`.hermite`)."""
     from .load_tables import inverse
     nw = len(maps.wheels)
     no = len(OUTPUTS)
@@ -137,6 +138,8 @@ def data_header(maps: Maps, guid: str) -> str:
              f"#define KC_N_LEVELS {0 if lt is None else len(lt.fractions)}\n",
              _c_array("KC_AXIS_SIZE", "int", sizes), _c_array("KC_AXIS_OFFSET", "int", offsets),
              _c_array("KC_AXIS_VALUES", "double", np.concatenate([a.values for a in maps.axes])),
+             f"#define KC_HAS_RACK {int(len(maps.axes) > nw)}\n",
+             *_splines("KC_SPLINE", maps.axes),
              _c_array("KC_INPUT_START", "double", np.zeros(len(maps.axes) + 6 * nw)),
              _node_bytes(table.ravel())]
     if lt is not None:
@@ -144,10 +147,20 @@ def data_header(maps: Maps, guid: str) -> str:
         parts += [_c_array("KC_LOAD_AXIS_SIZE", "int", ls),
                   _c_array("KC_LOAD_AXIS_OFFSET", "int", np.concatenate([[0], np.cumsum(ls)[:-1]]).astype(int)),
                   _c_array("KC_LOAD_AXIS_VALUES", "double", np.concatenate([a.values for a in lt.axes])),
+                  f"#define KC_N_LOAD_NODES {int(np.prod(ls))}\n", *_splines("KC_LOAD_SPLINE", lt.axes),
                   _c_array("KC_LEVELS", "double", lt.levels().ravel()),
                   _c_array("KC_BINV", "double", np.concatenate([inverse(B).ravel() for B in lt.patterns])),
                   _node_bytes(lt.table.ravel(), "KC_LOAD_NODES")]
     return "".join(parts + ["#endif\n"])
+
+
+def _splines(name: str, axes) -> list:
+    """Every axis's not-a-knot spline derivative matrix (:func:`.hermite.spline_operator`), row by
+    row, concatenated, and their offsets: what kc_fmu.c differentiates the tables with."""
+    from .hermite import spline_operator
+    ops = [spline_operator(a.values).ravel() for a in axes]
+    return [_c_array(name, "double", np.concatenate(ops)),
+            _c_array(name + "_OFFSET", "int", np.concatenate([[0], np.cumsum([len(o) for o in ops])[:-1]]).astype(int))]
 
 
 def _node_bytes(values, name: str = "KC_NODES") -> str:

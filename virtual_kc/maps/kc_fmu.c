@@ -7,9 +7,12 @@
  * Outputs (the next KC_N_OUTPUTS value references): per wheel the wheel-centre position (mm), the
  * wheel frame's quaternion (x, y, z, w) and the wheel channels (mm, deg).
  *
- *   y = sum over the cell's corners c of w_c (v_c + D_c u)      (multilinear weights w_c)
+ *   y = sum over the cell's corners c and blocks m of w_cm (v_cm + D_cm u)
  *
- * with v_c the node's outputs and D_c its d output / d load with the travels held; with load
+ * with v_c the node's outputs and D_c its d output / d load with the travels held, and the blocks
+ * m their derivatives along the wheel's own travel and the rack (the not-a-knot cubic spline's,
+ * computed at the first instantiation), w_cm the cubic Hermite weights along those axes and the
+ * multilinear ones along the other wheels' travels; with load
  * tables (KC_N_LEVELS > 0) a wheel's own load enters its outputs through the tables instead of D_c
  * (kc_add_load_remainders). Each wheel's quaternion is then normalised. Outside the grid an axis
  * is clamped to its end node.
@@ -67,6 +70,11 @@ typedef struct {
 #define KC_NODE_STRIDE (KC_N_OUTPUTS * (1 + KC_N_LOADS))
 #define KC_LOAD_STRIDE (KC_N_WHEELS * KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
 
+#define KC_N_COMBOS (2 << KC_HAS_RACK)  /* per node: the table, d/d own travel, (d/d rack, d2/d own travel d rack) */
+#define KC_WHEEL_VALUES KC_OUTPUTS_PER_WHEEL
+#define KC_WHEEL_SLOPES (KC_OUTPUTS_PER_WHEEL * KC_N_LOADS)
+#define KC_WHEEL_LOAD_BLOCK (KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
+
 typedef struct {
     double u[KC_N_INPUTS];
     double y[KC_N_OUTPUTS];
@@ -86,14 +94,92 @@ static void kc_log(Instance *s, fmi2Status st, const char *msg) {
     if (s && s->cb.logger) s->cb.logger(s->cb.componentEnvironment, s->name, st, "logStatusError", msg);
 }
 
+/* ---- the derivative tables (docs/fmu.md, "What a step computes"), built at the first
+ * instantiation and shared by the instances: per node KC_N_COMBOS blocks of the table's stride,
+ * block m = the table differentiated along the row's wheel's own travel (bit 0 of m) and the rack
+ * (bit 1) by the not-a-knot cubic spline through the nodes of the axis line (KC_SPLINE: per axis
+ * the n x n matrix S, f' = S f; virtual_kc/maps/hermite.py) ---- */
+static double *kc_ext = NULL;
+#if KC_N_LEVELS > 0
+static double *kc_lext = NULL;
+#endif
+static int kc_users = 0;
+
+/* Block mdst of every node = block msrc differentiated along, per row r, the axis row_axis[r]. */
+static void kc_derive(double *t, long n_nodes, int stride, int msrc, int mdst, const int *size,
+                      const double *spline, const int *spline_offset, const int *row_axis) {
+    long astr[KC_N_AXES], n;
+    int a, r, j;
+    astr[KC_N_AXES - 1] = 1;
+    for (a = KC_N_AXES - 2; a >= 0; a--) astr[a] = astr[a + 1] * size[a + 1];
+    for (n = 0; n < n_nodes; n++) {
+        int idx[KC_N_AXES];
+        double *dst = t + (n * KC_N_COMBOS + mdst) * (long)stride;
+        for (a = 0; a < KC_N_AXES; a++) idx[a] = (int)((n / astr[a]) % size[a]);
+        for (r = 0; r < stride; r++) {
+            int ax = row_axis[r], i = idx[ax];
+            const double *S = spline + spline_offset[ax] + (long)i * size[ax];
+            long base = n - i * astr[ax];
+            double v = 0.0;
+            for (j = 0; j < size[ax]; j++) v += S[j] * t[((base + j * astr[ax]) * KC_N_COMBOS + msrc) * (long)stride + r];
+            dst[r] = v;
+        }
+    }
+}
+
+/* The table src (n_nodes x stride) with its derivative blocks; row_wheel[r]: the wheel whose
+ * outputs row r holds. NULL when out of memory. */
+static double *kc_extend(const double *src, long n_nodes, int stride, const int *size, const double *spline,
+                         const int *spline_offset, const int *row_wheel) {
+    double *t = (double *)malloc(sizeof(double) * (size_t)n_nodes * KC_N_COMBOS * (size_t)stride);
+    int *rack = (int *)malloc(sizeof(int) * (size_t)stride);
+    long n;
+    int r;
+    if (!t || !rack) { free(t); free(rack); return NULL; }
+    for (n = 0; n < n_nodes; n++) memcpy(t + n * KC_N_COMBOS * (long)stride, src + n * (long)stride, sizeof(double) * stride);
+    kc_derive(t, n_nodes, stride, 0, 1, size, spline, spline_offset, row_wheel);
+#if KC_HAS_RACK
+    for (r = 0; r < stride; r++) rack[r] = KC_N_AXES - 1;
+    kc_derive(t, n_nodes, stride, 0, 2, size, spline, spline_offset, rack);
+    kc_derive(t, n_nodes, stride, 1, 3, size, spline, spline_offset, rack);
+#else
+    (void)r;
+#endif
+    free(rack);
+    return t;
+}
+
+static int kc_build_tables(void) {
+    int *rw = (int *)malloc(sizeof(int) * KC_NODE_STRIDE);
+    int r;
+    if (!rw) return 0;
+    for (r = 0; r < KC_NODE_STRIDE; r++)
+        rw[r] = r < KC_N_OUTPUTS ? r / KC_OUTPUTS_PER_WHEEL : (r - KC_N_OUTPUTS) / KC_N_LOADS / KC_OUTPUTS_PER_WHEEL;
+    kc_ext = kc_extend(KC_NODES, KC_N_NODES, KC_NODE_STRIDE, KC_AXIS_SIZE, KC_SPLINE, KC_SPLINE_OFFSET, rw);
+    free(rw);
+    if (!kc_ext) return 0;
+#if KC_N_LEVELS > 0
+    rw = (int *)malloc(sizeof(int) * KC_LOAD_STRIDE);
+    if (!rw) { free(kc_ext); kc_ext = NULL; return 0; }
+    for (r = 0; r < KC_LOAD_STRIDE; r++) rw[r] = r / KC_WHEEL_LOAD_BLOCK;
+    kc_lext = kc_extend(KC_LOAD_NODES, KC_N_LOAD_NODES, KC_LOAD_STRIDE, KC_LOAD_AXIS_SIZE, KC_LOAD_SPLINE,
+                        KC_LOAD_SPLINE_OFFSET, rw);
+    free(rw);
+    if (!kc_lext) { free(kc_ext); kc_ext = NULL; return 0; }
+#endif
+    return 1;
+}
+
 /* The grid cell holding the inputs x (one per axis, each clamped to its end nodes; NaN -> the
- * first node): its corners' node numbers (C order) and multilinear weights, corners of weight
- * zero left out. Returns their count. */
-static int kc_cell(const int *size, const int *offset, const double *values, const double *x,
-                   long nodes[], double weights[]) {
+ * first node) and, per wheel, the weights of its 2^d corners' KC_N_COMBOS blocks: along the
+ * wheel's own travel and the rack the cubic Hermite basis (the blocks' derivatives times the cell
+ * width), along the other travels the linear one (virtual_kc/maps/hermite.py's terms). Returns
+ * the corners' node numbers (C order) in nodes. */
+static void kc_cell(const int *size, const int *offset, const double *values, const double *x,
+                    long nodes[], double weights[][1 << KC_N_AXES][KC_N_COMBOS]) {
     int base[KC_N_AXES];
-    double frac[KC_N_AXES];
-    int a, c, m = 0;
+    double frac[KC_N_AXES], width[KC_N_AXES];
+    int a, c, k, m;
     for (a = 0; a < KC_N_AXES; a++) {
         const double *v = values + offset[a];
         int n = size[a];
@@ -106,38 +192,48 @@ static int kc_cell(const int *size, const int *offset, const double *values, con
             if (v[mid] <= xa) lo = mid; else hi = mid;
         }
         base[a] = lo;
-        frac[a] = (xa - v[lo]) / (v[lo + 1] - v[lo]);
+        width[a] = v[lo + 1] - v[lo];
+        frac[a] = (xa - v[lo]) / width[a];
     }
     for (c = 0; c < (1 << KC_N_AXES); c++) {
-        double w = 1.0;
         long node = 0;
-        for (a = 0; a < KC_N_AXES; a++) {
-            int bit = (c >> a) & 1;
-            w *= bit ? frac[a] : 1.0 - frac[a];
-            node = node * size[a] + base[a] + bit;
-        }
-        if (w == 0.0) continue;
-        nodes[m] = node;
-        weights[m] = w;
-        m++;
+        for (a = 0; a < KC_N_AXES; a++) node = node * size[a] + base[a] + ((c >> a) & 1);
+        nodes[c] = node;
     }
-    return m;
+    for (k = 0; k < KC_N_WHEELS; k++)
+        for (c = 0; c < (1 << KC_N_AXES); c++)
+            for (m = 0; m < KC_N_COMBOS; m++) {
+                double w = 1.0;
+                for (a = 0; a < KC_N_AXES; a++) {
+                    int bit = (c >> a) & 1;
+                    double s = frac[a];
+                    int cubic_bit = a == k ? 0 : (KC_HAS_RACK && a == KC_N_AXES - 1) ? 1 : -1;
+                    if (cubic_bit < 0) {
+                        w *= bit ? s : 1.0 - s;
+                    } else {
+                        double s2 = s * s, s3 = s2 * s;
+                        if ((m >> cubic_bit) & 1) w *= (bit ? s3 - s2 : s3 - 2.0 * s2 + s) * width[a];
+                        else w *= bit ? -2.0 * s3 + 3.0 * s2 : 2.0 * s3 - 3.0 * s2 + 1.0;
+                    }
+                }
+                weights[k][c][m] = w;
+            }
 }
 
 #if KC_N_LEVELS > 0
 
 /* Every wheel's own outputs' remainder under its load beyond the slopes' part (docs/fmu.md, "The
- * load tables"): the load's
- * channel coordinates a = B^-1 u, per channel the cubic Hermite interpolation of the levels'
- * increments and derivatives (beyond the end levels the end level's tangent line), multilinear
- * over the load grid's cell, summed over the channels. */
+ * load tables"): the load's channel coordinates a = B^-1 u, per channel the cubic Hermite
+ * interpolation of the levels' increments and derivatives (beyond the end levels the end level's
+ * tangent line), interpolated over the load grid's cell as the node table is, summed over the
+ * channels. */
 static void kc_add_load_remainders(Instance *s) {
     long nodes[1 << KC_N_AXES];
-    double wts[1 << KC_N_AXES];
-    int m = kc_cell(KC_LOAD_AXIS_SIZE, KC_LOAD_AXIS_OFFSET, KC_LOAD_AXIS_VALUES, s->u, nodes, wts);
+    double wts[KC_N_WHEELS][1 << KC_N_AXES][KC_N_COMBOS];
     int seg[KC_N_WHEELS * 6], inside[KC_N_WHEELS * 6];
     double x[KC_N_WHEELS * 6], h[KC_N_WHEELS * 6], t[KC_N_WHEELS * 6];
-    int k, i, j, o, c;
+    int k, i, j, o, c, m;
+    kc_cell(KC_LOAD_AXIS_SIZE, KC_LOAD_AXIS_OFFSET, KC_LOAD_AXIS_VALUES, s->u, nodes, wts);
     /* each wheel's channel coordinates and the level segment holding each */
     for (k = 0; k < KC_N_WHEELS; k++) {
         const double *binv = KC_BINV + 36 * k;
@@ -164,24 +260,28 @@ static void kc_add_load_remainders(Instance *s) {
         }
     }
     /* the cell's weighted sums of the four numbers each (wheel, output, channel) needs, reading
-     * every load node's block in order */
+     * every load node's blocks in order */
     memset(s->lacc, 0, sizeof(s->lacc));
-    for (c = 0; c < m; c++) {
-        const double *p = KC_LOAD_NODES + nodes[c] * (long)KC_LOAD_STRIDE;
-        double w = wts[c];
-        double *acc = s->lacc;
-        for (k = 0; k < KC_N_WHEELS; k++)
-            for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
-                for (i = 0; i < 6; i++, p += 2 * KC_N_LEVELS, acc += 4) {
-                    int q = 6 * k + i, sg = seg[q];
-                    acc[0] += w * p[sg];
-                    acc[1] += w * p[KC_N_LEVELS + sg];
-                    if (inside[q]) {
-                        acc[2] += w * p[sg + 1];
-                        acc[3] += w * p[KC_N_LEVELS + sg + 1];
+    for (c = 0; c < (1 << KC_N_AXES); c++)
+        for (m = 0; m < KC_N_COMBOS; m++) {
+            const double *blk = kc_lext + (nodes[c] * KC_N_COMBOS + m) * (long)KC_LOAD_STRIDE;
+            for (k = 0; k < KC_N_WHEELS; k++) {
+                const double *p = blk + k * (long)KC_WHEEL_LOAD_BLOCK;
+                double w = wts[k][c][m];
+                double *acc = s->lacc + 4 * 6 * KC_OUTPUTS_PER_WHEEL * k;
+                if (w == 0.0) continue;
+                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
+                    for (i = 0; i < 6; i++, p += 2 * KC_N_LEVELS, acc += 4) {
+                        int q = 6 * k + i, sg = seg[q];
+                        acc[0] += w * p[sg];
+                        acc[1] += w * p[KC_N_LEVELS + sg];
+                        if (inside[q]) {
+                            acc[2] += w * p[sg + 1];
+                            acc[3] += w * p[KC_N_LEVELS + sg + 1];
+                        }
                     }
-                }
-    }
+            }
+        }
     for (k = 0; k < KC_N_WHEELS; k++)
         for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
             for (i = 0; i < 6; i++) {
@@ -200,18 +300,27 @@ static void kc_add_load_remainders(Instance *s) {
 }
 #endif
 
-/* The outputs at the current inputs: multilinear interpolation of node values and slopes, plus
- * (with load tables) the tables' remainders of every wheel's own load. */
+/* The outputs at the current inputs: the node values and slopes interpolated (cubic along each
+ * wheel's own travel and the rack), plus (with load tables) the tables' remainders of every
+ * wheel's own load. */
 static void kc_evaluate(Instance *s) {
     long nodes[1 << KC_N_AXES];
-    double wts[1 << KC_N_AXES];
-    int m = kc_cell(KC_AXIS_SIZE, KC_AXIS_OFFSET, KC_AXIS_VALUES, s->u, nodes, wts);
-    int c, k, j;
+    double wts[KC_N_WHEELS][1 << KC_N_AXES][KC_N_COMBOS];
+    int c, k, j, m;
+    kc_cell(KC_AXIS_SIZE, KC_AXIS_OFFSET, KC_AXIS_VALUES, s->u, nodes, wts);
     memset(s->acc, 0, sizeof(s->acc));
-    for (c = 0; c < m; c++) {
-        const double *p = KC_NODES + nodes[c] * (long)KC_NODE_STRIDE;
-        for (k = 0; k < KC_NODE_STRIDE; k++) s->acc[k] += wts[c] * p[k];
-    }
+    for (c = 0; c < (1 << KC_N_AXES); c++)
+        for (m = 0; m < KC_N_COMBOS; m++) {
+            const double *p = kc_ext + (nodes[c] * KC_N_COMBOS + m) * (long)KC_NODE_STRIDE;
+            for (k = 0; k < KC_N_WHEELS; k++) {
+                double w = wts[k][c][m];
+                const double *pv = p + k * KC_WHEEL_VALUES, *ps = p + KC_N_OUTPUTS + k * KC_WHEEL_SLOPES;
+                double *av = s->acc + k * KC_WHEEL_VALUES, *as = s->acc + KC_N_OUTPUTS + k * KC_WHEEL_SLOPES;
+                if (w == 0.0) continue;
+                for (j = 0; j < KC_WHEEL_VALUES; j++) av[j] += w * pv[j];
+                for (j = 0; j < KC_WHEEL_SLOPES; j++) as[j] += w * ps[j];
+            }
+        }
     for (k = 0; k < KC_N_OUTPUTS; k++) {
         const double *d = s->acc + KC_N_OUTPUTS + k * KC_N_LOADS;
         double y = s->acc[k];
@@ -264,8 +373,15 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
                               "logStatusError", "fmi2Instantiate: this host does not read the node table's doubles");
         return NULL;
     }
+    if (!kc_ext && !kc_build_tables()) {
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
+                              "logStatusError", "fmi2Instantiate: out of memory for the derivative tables");
+        return NULL;
+    }
     s = (Instance *)calloc(1, sizeof(Instance));
     if (!s) return NULL;
+    kc_users++;
     if (functions) memcpy((void *)&s->cb, functions, sizeof(fmi2CallbackFunctions));
     strncpy(s->name, instanceName ? instanceName : "kc", sizeof(s->name) - 1);
     s->logging = loggingOn;
@@ -274,7 +390,18 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
     return (fmi2Component)s;
 }
 
-KC_EXPORT void fmi2FreeInstance(fmi2Component c) { free(c); }
+KC_EXPORT void fmi2FreeInstance(fmi2Component c) {
+    if (!c) return;
+    free(c);
+    if (--kc_users == 0) {  /* the last instance: the derivative tables go too */
+        free(kc_ext);
+        kc_ext = NULL;
+#if KC_N_LEVELS > 0
+        free(kc_lext);
+        kc_lext = NULL;
+#endif
+    }
+}
 
 KC_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                          fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {

@@ -30,8 +30,11 @@ by 1.7 deg). So each wheel's load is also tabulated, one *load channel* at a tim
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
+
+from .hermite import Derivatives, cubic_axes, terms
 
 CHANNELS = ("Fx_cp_N", "Fx_hub_N", "Fy_cp_N", "Fz_cp_N", "Mx_Nm", "Mz_Nm")
 AMPLITUDES = np.array([6000.0, 4000.0, 4000.0, 4709.0, 1280.0, 200.0])
@@ -109,19 +112,26 @@ class LoadTables:
         u = np.asarray(load, float).reshape(len(self.patterns), 6)
         return np.array([inverse(B) @ uk for B, uk in zip(self.patterns, u)])
 
-    def remainders(self, point, load, cell) -> np.ndarray:
+    @cached_property
+    def derivatives(self) -> Derivatives:
+        """The table and its spline derivatives along the load grid's axes (:mod:`.hermite`), by mask."""
+        return Derivatives(self.axes, self.table)
+
+    def remainders(self, point, load, cubic: bool = True) -> np.ndarray:
         """(W, outputs per wheel) every wheel's own outputs' remainder under ``load``: the Hermite
-        interpolation of each channel's levels, multilinear over the load grid's cell (``cell``:
-        the :func:`.maps.cell_weights` function), summed over the channels."""
-        acc = None
-        for n, w in cell(self.axes, point):
-            acc = w * self.table[n] if acc is None else acc + w * self.table[n]
+        interpolation of each channel's levels, interpolated over the load grid's cell as the node
+        table is (:mod:`.hermite`; ``cubic=False``: multilinear), summed over the channels."""
+        nw = len(self.patterns)
         a = self.coordinates(load)
         lev = self.levels()
-        out = np.zeros(acc.shape[:2])
-        for k in range(acc.shape[0]):
+        out = np.zeros((nw, self.table.shape[2]))
+        for k in range(nw):
+            acc = 0.0
+            cub = cubic_axes(nw, len(self.axes), k) if cubic else ()
+            for n, mask, w in terms(self.axes, point, cub):
+                acc = acc + w * self.derivatives[mask][n, k]
             for i in range(6):
-                out[k] += hermite(lev[i], acc[k, :, i, 0, :], acc[k, :, i, 1, :], a[k, i])
+                out[k] += hermite(lev[i], acc[:, i, 0, :], acc[:, i, 1, :], a[k, i])
         return out
 
 

@@ -32,6 +32,7 @@ import hashlib
 import json
 import time
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,7 @@ from ..model.quaternions import quat_from_matrix
 from ..model.rotations import matrix_from_angles
 from ..solver import LoadCase, PointLoad, SolverOptions, solve
 from ..solver import kernel
+from .hermite import Derivatives, cubic_axes, terms
 from .load_tables import CHANNELS as LOAD_CHANNELS
 from .load_tables import (CHANNEL_TEXT, DEFAULT_LEVELS, DEFAULT_LOAD_RACK_NODES, DEFAULT_LOAD_TRAVEL_NODES, LoadTables,
                           check_basis, check_levels, level_fractions, pattern_matrix)
@@ -115,54 +117,40 @@ class Maps:
         grids = np.meshgrid(*[a.values for a in self.axes], indexing="ij")
         return np.stack([g.ravel() for g in grids], axis=1)
 
-    def interpolate(self, point, load=None) -> np.ndarray:
+    @cached_property
+    def derivatives(self) -> Derivatives:
+        """The node table (values, then the slopes raveled) and its spline derivatives along the
+        axes (:mod:`.hermite`), by mask."""
+        return Derivatives(self.axes, np.concatenate([self.values, self.slopes.reshape(len(self.values), -1)], axis=1))
+
+    def interpolate(self, point, load=None, *, cubic: bool = True) -> np.ndarray:
         """The outputs at ``point`` (one value per axis, clamped to the grid) under ``load`` (W * 6,
         LOADS units), each wheel's quaternion normalised; the reference the FMU's C code is checked
-        against: multilinear interpolation of the node values and slopes, plus slopes @ load, plus
-        with load tables (:mod:`.load_tables`) the remainder their levels hold beyond the slopes."""
-        y = np.zeros(self.values.shape[1])
-        D = np.zeros(self.slopes.shape[1:])
-        for n, w in cell_weights(self.axes, point):
-            y += w * self.values[n]
-            D += w * self.slopes[n]
-        no = len(OUTPUTS)
+        against: the node values and slopes interpolated (:mod:`.hermite`: cubic Hermite along each
+        wheel's own travel and the rack, linear along the other travels; ``cubic=False``: multilinear
+        along every axis, the interpolation of maps format /2), plus slopes @ load, plus with load
+        tables (:mod:`.load_tables`) the remainder their levels hold beyond the slopes."""
+        nw, no = len(self.wheels), len(OUTPUTS)
+        nl = 6 * nw
+        y = np.zeros(nw * no)
+        D = np.zeros((nw * no, nl))
+        for k in range(nw):
+            rows = slice(k * no, (k + 1) * no)
+            srows = slice(nw * no + k * no * nl, nw * no + (k + 1) * no * nl)
+            cub = cubic_axes(nw, len(self.axes), k) if cubic else ()
+            for n, mask, w in terms(self.axes, point, cub):
+                t = self.derivatives[mask][n]
+                y[rows] += w * t[rows]
+                D[rows] += w * t[srows].reshape(no, nl)
         if load is not None:
             load = np.asarray(load, float)
             y = y + D @ load
             if self.loads is not None:
-                y = y + self.loads.remainders(point, load, cell_weights).ravel()
-        for k in range(len(self.wheels)):
+                y = y + self.loads.remainders(point, load, cubic).ravel()
+        for k in range(nw):
             q = y[k * no + 3: k * no + 7]
             y[k * no + 3: k * no + 7] = q / np.linalg.norm(q)
         return y
-
-
-def cell_weights(axes, point) -> list:
-    """``[(node, weight)]``: the multilinear weights of the grid cell of ``axes`` holding ``point``
-    (each axis clamped to its end nodes), nodes in C order, corners of weight zero left out."""
-    shape = tuple(a.size for a in axes)
-    idx, frac = [], []
-    for a, x in zip(axes, point):
-        v = a.values
-        x = min(max(float(x), v[0]), v[-1])
-        i = min(int(np.searchsorted(v, x, side="right")) - 1, len(v) - 2) if len(v) > 1 else 0
-        i = max(i, 0)
-        idx.append(i)
-        frac.append(0.0 if len(v) == 1 else (x - v[i]) / (v[i + 1] - v[i]))
-    out = []
-    for corner in range(2 ** len(shape)):
-        w = 1.0
-        node = []
-        for k in range(len(shape)):
-            bit = (corner >> k) & 1
-            if bit and shape[k] == 1:
-                w = 0.0
-                break
-            w *= frac[k] if bit else 1.0 - frac[k]
-            node.append(idx[k] + bit)
-        if w != 0.0:
-            out.append((int(np.ravel_multi_index(node, shape)), w))
-    return out
 
 
 def grid_axes(model, travel_mm=DEFAULT_TRAVEL_MM, travel_nodes=DEFAULT_TRAVEL_NODES, rack_mm=DEFAULT_RACK_MM,
