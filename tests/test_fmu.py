@@ -27,9 +27,10 @@ from fmpy.validation import validate_fmu  # noqa: E402
 from virtual_kc.cli import main  # noqa: E402
 from virtual_kc.errors import ConfigError  # noqa: E402
 from virtual_kc.maps.fmu import build_fmu, variables  # noqa: E402
+from virtual_kc.maps.hermite import spline_operator  # noqa: E402
 from virtual_kc.maps.load_tables import AMPLITUDES, CHANNELS, hermite, pattern_matrix  # noqa: E402
-from virtual_kc.maps.maps import (OUTPUTS, grid_axes, load_grid_axes, output_errors, random_states, read_maps,  # noqa: E402
-                                  solve_outputs, tabulate, write_maps)
+from virtual_kc.maps.maps import (OUTPUTS, grid_axes, held_slopes, load_grid_axes, output_errors,  # noqa: E402
+                                  random_states, read_maps, solve_outputs, tabulate, write_maps)
 from virtual_kc.model.loading import load_model, model_from_text  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
@@ -37,8 +38,8 @@ pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc
 TOE_CAMBER_DEG = 0.01
 CENTRE_MM = 0.1
 LOAD_FRACTION = 0.05
-PATTERN_BOUND = (CENTRE_MM, 0.03)  # mm, deg: one pattern at full amplitude, default grid (docs/fmu.md: toe up to
-# 0.025 deg at the grid's rebound / full-rack corner under 5 kN of braking; 0.1 mm and 0.01 deg elsewhere)
+PATTERN_BOUND = (CENTRE_MM, TOE_CAMBER_DEG)  # mm, deg: one pattern at full amplitude, default grid: the targets
+# (docs/fmu.md: with the cubic interpolation along the travels and the rack braking toe is within 0.003 deg)
 AXLE_COARSE_BOUND = (0.5, 0.1)  # mm, deg: the axle's 3 x 3 x 3 load grid (the slopes alone: 5.8 mm, 1.7 deg)
 COMBINED_FULL = (4.0, 2.5, 1.0)  # mm, toe deg, camber deg: every pattern at once at full amplitude (100 states:
 # 3.0 mm, 2.14 deg, 0.86 deg; the slopes alone 8.1 mm, 3.54 deg, 1.27 deg)
@@ -270,7 +271,7 @@ def test_corner_fmu_validates_simulates_and_agrees_with_solves(corner):
 
 def test_error_falls_with_the_grid(corner):
     """Interpolation error against full solves (no load): the default grid beats a coarse one by
-    about the square of the cell ratio (multilinear interpolation is second order)."""
+    far more than the cell ratio (the cubic interpolation is of the fourth order in the cell)."""
     model, fine, _, _ = corner
     coarse = tabulate(model, grid_axes(model, travel_nodes=4, rack_nodes=4), load_levels=0)
     pts, _ = random_states(fine, 30, 0.0, seed=5)
@@ -278,7 +279,7 @@ def test_error_falls_with_the_grid(corner):
     e_fine = output_errors(fine, [fine.interpolate(p) for p in pts], exact)
     e_coarse = output_errors(coarse, [coarse.interpolate(p) for p in pts], exact)
     for k in ("centre_mm", "toe_deg", "camber_deg"):
-        assert e_coarse[k].max() > 4 * e_fine[k].max(), k
+        assert e_coarse[k].max() > 16 * e_fine[k].max(), k
 
 
 def test_axle_export_fmu_cli_and_maps(tmp_path, capsys):
@@ -414,3 +415,88 @@ def test_combined_loads_are_superposed(corner):
     tab = output_errors(maps, [maps.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
     assert tab["centre_mm"].max() <= CENTRE_MM
     assert tab["toe_deg"].max() <= 0.015 and tab["camber_deg"].max() <= 0.015
+
+
+def _bicubic(points):
+    """A function cubic in travel and in rack (and their product): what the interpolation along
+    the two axes reproduces exactly."""
+    t, r = np.asarray(points, float).T
+    return (1.0 + 0.02 * t - 3e-4 * t ** 2 + 4e-6 * t ** 3) * (1.0 - 0.03 * r + 1e-3 * r ** 2 - 3e-5 * r ** 3)
+
+
+def test_interpolation_is_exact_for_a_cubic_in_travel_and_rack(corner, tmp_path):
+    """Node values, slopes and load remainders that are cubic in travel and rack (a product of
+    cubics): the maps' interpolation (Python reference) and the FMU (C) return them exactly
+    between the nodes; the multilinear interpolation does not. The spline operator gives a
+    cubic's derivative at the nodes exactly."""
+    model, maps, _, _ = corner
+    x = maps.axes[0].values
+    S = spline_operator(x)
+    assert np.allclose(S @ (x ** 3 - 2 * x), 3 * x ** 2 - 2, rtol=0, atol=1e-9)
+    g = _bicubic(maps.nodes())
+    v0, v1 = maps.values[100], maps.values[40]
+    values = g[:, None] * v0 + (1.0 - g[:, None]) * v1
+    slopes = g[:, None, None] * maps.slopes[100]
+    lt = maps.loads
+    gl = _bicubic(np.stack([m.ravel() for m in np.meshgrid(*[a.values for a in lt.axes], indexing="ij")], axis=1))
+    table = gl[:, None, None, None, None, None] * lt.table[10]
+    synth = replace(maps, values=values, slopes=slopes, loads=replace(lt, table=table))
+    flat = replace(synth, loads=replace(lt, table=np.broadcast_to(lt.table[10], lt.table.shape).copy()))
+    fmu = build_fmu(synth, tmp_path / "cubic.fmu")
+    slave = Slave(fmu, tmp_path)
+    keep = [i for i in range(len(OUTPUTS)) if not OUTPUTS[i].startswith("q_")]  # the quaternion is normalised
+    try:
+        rng = np.random.default_rng(4)
+        worst_linear = 0.0
+        for p in rng.uniform([-60.0, -30.0], [60.0, 30.0], (12, 2)):
+            u = pattern_matrix(model, model.wheels[0])[:, CHANNELS.index("Fx_cp_N")] * rng.uniform(-6000.0, 6000.0)
+            gp = _bicubic([p])[0]
+            want = gp * v0 + (1.0 - gp) * v1 + gp * maps.slopes[100] @ u
+            want = want + gp * flat.loads.remainders(p, u)[0]  # the remainder at a constant table, scaled
+            got = synth.interpolate(p, u)
+            assert np.allclose(got[keep], want[keep], rtol=0, atol=1e-9), np.abs(got - want)[keep].max()
+            assert np.allclose(slave.step(np.concatenate([p, u])), got, rtol=0, atol=1e-9)
+            worst_linear = max(worst_linear, np.abs(synth.interpolate(p, u, cubic=False) - want)[keep].max())
+        assert worst_linear > 1e-3
+    finally:
+        slave.close()
+
+
+def test_spline_derivatives_match_finite_differences_of_solves(corner):
+    """The derivatives the interpolation uses (the spline's, :mod:`virtual_kc.maps.hermite`) of the
+    node values and of the slopes along travel and rack match central differences of the library's
+    full solves (+-0.25 mm) at an inner node and at two corners of the grid."""
+    model, maps, _, _ = corner
+    no = len(OUTPUTS)
+    for idx in ((6, 6), (0, 12), (12, 0)):
+        n = int(np.ravel_multi_index(idx, maps.shape))
+        p = maps.nodes()[n]
+        for mask, ax in ((1, 0), (2, 1)):
+            ys, Ds = [], []
+            for sg in (1.0, -1.0):
+                q = p.copy()
+                q[ax] += sg * 0.25
+                y, res = solve_outputs(model, q)
+                ys.append(y)
+                Ds.append(held_slopes(model, res).ravel())
+            fd, fd_d = (ys[0] - ys[1]) / 0.5, (Ds[0] - Ds[1]) / 0.5
+            spline = maps.derivatives[mask][n]
+            assert np.abs(fd).max() > 0.4 and np.abs(fd_d).max() > 1e-5  # travel and rack move the wheel
+            assert np.abs(spline[:no] - fd).max() < 5e-4 * np.abs(fd).max(), (idx, ax, np.abs(spline[:no] - fd).max())
+            assert np.abs(spline[no:] - fd_d).max() < 1e-2 * np.abs(fd_d).max(), (idx, ax)
+
+
+def test_braking_at_the_rebound_full_rack_corner_needs_the_cubic_terms(corner):
+    """Where the loaded response bends most along the travels (rebound, full rack, 5-6 kN of
+    braking), the default grid meets the targets with the cubic interpolation and misses toe
+    without it (multilinear: up to 0.04 deg)."""
+    model, maps, _, _ = corner
+    B = pattern_matrix(model, model.wheels[0])[:, CHANNELS.index("Fx_cp_N")]
+    pts = [(-53.7, -27.0), (-51.9, -27.0), (-54.5, -30.0), (-48.5, -30.0)]
+    u = [B * -6000.0] * len(pts)
+    exact = [solve_outputs(model, p, ld)[0] for p, ld in zip(pts, u)]
+    cub = output_errors(maps, [maps.interpolate(p, ld) for p, ld in zip(pts, u)], exact)
+    lin = output_errors(maps, [maps.interpolate(p, ld, cubic=False) for p, ld in zip(pts, u)], exact)
+    assert cub["toe_deg"].max() <= TOE_CAMBER_DEG and cub["camber_deg"].max() <= TOE_CAMBER_DEG
+    assert cub["centre_mm"].max() <= CENTRE_MM
+    assert lin["toe_deg"].max() > 2 * TOE_CAMBER_DEG, lin["toe_deg"]
