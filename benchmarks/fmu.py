@@ -4,7 +4,8 @@
 For the bundled corner (config/double_wishbone.yaml) and the bundled axle
 (config/double_wishbone_axle.yaml), each at several grids (the default among them):
 
-- the time to tabulate the maps and to build the FMU;
+- the time to tabulate the maps and to build the FMU, and to instantiate it (the derivative
+  tables of the cubic interpolation are built then);
 - **one FMU step's cost** (target <= 20 us): a small C driver compiled here loads the FMU's
   binary with dlopen and times ``fmi2SetReal`` (every input) + ``fmi2DoStep`` + ``fmi2GetReal``
   (every output) over 200,000 steps of changing inputs; fmpy's step (Python, ctypes) beside it;
@@ -60,9 +61,12 @@ int main(int argc, char **argv) {
     dostep_t step = (dostep_t)dlsym(h, "fmi2DoStep");
     free_t fr = (free_t)dlsym(h, "fmi2FreeInstance");
     struct callbacks cb = {(void *)logger, (void *)calloc, (void *)free, NULL, NULL};
-    void *c = inst("bench", 1, argv[2], "", &cb, 0, 0);
+    struct timespec i0, i1;
+    clock_gettime(CLOCK_MONOTONIC, &i0);
+    void *c = inst("bench", 1, argv[2], "", &cb, 0, 0);  /* builds the derivative tables */
     if (!c) return 3;
     setup(c, 0, 0.0, 0.0, 0, 0.0); enter(c); leave(c);
+    clock_gettime(CLOCK_MONOTONIC, &i1);
     unsigned *vin = malloc(sizeof(unsigned) * n_in), *vout = malloc(sizeof(unsigned) * n_out);
     for (int k = 0; k < n_in; k++) vin[k] = k;
     for (int k = 0; k < n_out; k++) vout[k] = n_in + k;
@@ -86,7 +90,8 @@ int main(int argc, char **argv) {
     }
     clock_gettime(CLOCK_MONOTONIC, &b);
     double us = ((b.tv_sec - a.tv_sec) * 1e6 + (b.tv_nsec - a.tv_nsec) / 1e3) / n_steps;
-    printf("%.6f %.17g\n", us, sum);
+    double inst_ms = (i1.tv_sec - i0.tv_sec) * 1e3 + (i1.tv_nsec - i0.tv_nsec) / 1e6;
+    printf("%.6f %.17g %.6f\n", us, sum, inst_ms);
     fr(c);
     return 0;
 }
@@ -141,8 +146,9 @@ def _driver(tmp: Path) -> Path:
     return exe
 
 
-def step_cost_us(fmu: Path, maps, tmp: Path, steps: int) -> float:
-    """One step (set every input, fmi2DoStep, get every output) in us, by the C driver."""
+def step_cost_us(fmu: Path, maps, tmp: Path, steps: int) -> tuple:
+    """One step (set every input, fmi2DoStep, get every output) in us, by the C driver, and the
+    instantiation's time in ms (fmi2Instantiate builds the derivative tables)."""
     import fmpy
     from virtual_kc.maps.maps import SEQUENCE_AMPLITUDES
     md = fmpy.read_model_description(str(fmu))
@@ -157,7 +163,8 @@ def step_cost_us(fmu: Path, maps, tmp: Path, steps: int) -> float:
         ranges += [-amp, amp]
     p = subprocess.run([str(_driver(tmp)), str(so), md.guid, str(n_in), str(n_out), str(steps)]
                        + [repr(float(v)) for v in ranges], check=True, capture_output=True, text=True)
-    return float(p.stdout.split()[0])
+    words = p.stdout.split()
+    return float(words[0]), float(words[2])
 
 
 def _slave(fmu: Path, unzip: Path):
@@ -258,7 +265,8 @@ def fmu_bench(plan_or_smoke) -> dict:
                              "load_rack_nodes": lrn if lv else None,
                              "load_nodes": 0 if maps.loads is None else int(np.prod(maps.loads.shape)),
                              "tabulate_s": t1 - t0, "build_s": t2 - t1, "fmu_bytes": fmu.stat().st_size,
-                             "step_us": step_cost_us(fmu, maps, tmp, 2000 if smoke else 200_000),
+                             **dict(zip(("step_us", "instantiate_ms"),
+                                        step_cost_us(fmu, maps, tmp, 2000 if smoke else 200_000))),
                              "fmpy_step_us": fmpy_step_us(fmu, tmp, 200 if smoke else 5000),
                              "errors": fmu_errors(fmu, maps, model, tmp, load_cases(maps, n, is_default or smoke))})
             out["models"][name] = rows

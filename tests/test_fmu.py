@@ -417,28 +417,30 @@ def test_combined_loads_are_superposed(corner):
     assert tab["toe_deg"].max() <= 0.015 and tab["camber_deg"].max() <= 0.015
 
 
-def _bicubic(points):
-    """A function cubic in travel and in rack (and their product): what the interpolation along
-    the two axes reproduces exactly."""
+def _cubic(points, rack_cubic=True):
+    """A function cubic in travel times one cubic (``rack_cubic``) or linear in rack: what the
+    interpolation reproduces exactly (the node values cubic along both, the slopes and the load
+    remainders along the travel)."""
     t, r = np.asarray(points, float).T
-    return (1.0 + 0.02 * t - 3e-4 * t ** 2 + 4e-6 * t ** 3) * (1.0 - 0.03 * r + 1e-3 * r ** 2 - 3e-5 * r ** 3)
+    rack = 1.0 - 0.03 * r + (1e-3 * r ** 2 - 3e-5 * r ** 3 if rack_cubic else 0.0)
+    return (1.0 + 0.02 * t - 3e-4 * t ** 2 + 4e-6 * t ** 3) * rack
 
 
-def test_interpolation_is_exact_for_a_cubic_in_travel_and_rack(corner, tmp_path):
-    """Node values, slopes and load remainders that are cubic in travel and rack (a product of
-    cubics): the maps' interpolation (Python reference) and the FMU (C) return them exactly
-    between the nodes; the multilinear interpolation does not. The spline operator gives a
-    cubic's derivative at the nodes exactly."""
+def test_interpolation_is_exact_for_a_cubic_in_travel(corner, tmp_path):
+    """Node values cubic in travel and rack (a product of cubics), slopes and load remainders cubic
+    in travel and linear in rack: the maps' interpolation (Python reference) and the FMU (C) return
+    them exactly between the nodes; the multilinear interpolation does not. The spline operator
+    gives a cubic's derivative at the nodes exactly."""
     model, maps, _, _ = corner
     x = maps.axes[0].values
     S = spline_operator(x)
     assert np.allclose(S @ (x ** 3 - 2 * x), 3 * x ** 2 - 2, rtol=0, atol=1e-9)
-    g = _bicubic(maps.nodes())
+    g, g1 = _cubic(maps.nodes()), _cubic(maps.nodes(), False)
     v0, v1 = maps.values[100], maps.values[40]
     values = g[:, None] * v0 + (1.0 - g[:, None]) * v1
-    slopes = g[:, None, None] * maps.slopes[100]
+    slopes = g1[:, None, None] * maps.slopes[100]
     lt = maps.loads
-    gl = _bicubic(np.stack([m.ravel() for m in np.meshgrid(*[a.values for a in lt.axes], indexing="ij")], axis=1))
+    gl = _cubic(np.stack([m.ravel() for m in np.meshgrid(*[a.values for a in lt.axes], indexing="ij")], axis=1), False)
     table = gl[:, None, None, None, None, None] * lt.table[10]
     synth = replace(maps, values=values, slopes=slopes, loads=replace(lt, table=table))
     flat = replace(synth, loads=replace(lt, table=np.broadcast_to(lt.table[10], lt.table.shape).copy()))
@@ -450,9 +452,9 @@ def test_interpolation_is_exact_for_a_cubic_in_travel_and_rack(corner, tmp_path)
         worst_linear = 0.0
         for p in rng.uniform([-60.0, -30.0], [60.0, 30.0], (12, 2)):
             u = pattern_matrix(model, model.wheels[0])[:, CHANNELS.index("Fx_cp_N")] * rng.uniform(-6000.0, 6000.0)
-            gp = _bicubic([p])[0]
-            want = gp * v0 + (1.0 - gp) * v1 + gp * maps.slopes[100] @ u
-            want = want + gp * flat.loads.remainders(p, u)[0]  # the remainder at a constant table, scaled
+            gp, gp1 = _cubic([p])[0], _cubic([p], False)[0]
+            want = gp * v0 + (1.0 - gp) * v1 + gp1 * maps.slopes[100] @ u
+            want = want + gp1 * flat.loads.remainders(p, u)[0]  # the remainder at a constant table, scaled
             got = synth.interpolate(p, u)
             assert np.allclose(got[keep], want[keep], rtol=0, atol=1e-9), np.abs(got - want)[keep].max()
             assert np.allclose(slave.step(np.concatenate([p, u])), got, rtol=0, atol=1e-9)

@@ -203,7 +203,7 @@ def build_fmu(maps: Maps, out_path, *, identifier: str | None = None) -> Path:
         (src / "kc_data.h").write_text(data_header(maps, guid))
         (t / "modelDescription.xml").write_text(model_description(maps, ident, guid))
         so = binp / f"{ident}.so"
-        cmd = [compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-fno-strict-aliasing", "-fvisibility=hidden", "-o", str(so),
+        cmd = [compiler(), "-shared", "-fPIC", "-O3", "-std=c99", "-fno-strict-aliasing", "-fvisibility=hidden", "-o", str(so),
                str(src / "kc_fmu.c"), "-lm"]
         p = subprocess.run(cmd, capture_output=True, text=True)
         if p.returncode != 0:

@@ -67,9 +67,10 @@ def derivative(table, axis_sizes, axis: int, S) -> np.ndarray:
     return d.reshape(t.shape)
 
 
-def cubic_axes(n_wheels: int, n_axes: int, wheel: int) -> tuple:
-    """The axes along which wheel ``wheel``'s outputs are cubic: its own travel, and the rack."""
-    return (wheel,) + ((n_axes - 1,) if n_axes > n_wheels else ())
+def cubic_axes(n_wheels: int, n_axes: int, wheel: int, rack: bool = True) -> tuple:
+    """The axes along which a table of wheel ``wheel``'s outputs is cubic: its own travel, and
+    with ``rack`` the rack (the node values; the slopes and the load remainders: ``rack=False``)."""
+    return (wheel,) + ((n_axes - 1,) if rack and n_axes > n_wheels else ())
 
 
 def terms(axes, point, cubic) -> list:

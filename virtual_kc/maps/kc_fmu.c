@@ -70,9 +70,15 @@ typedef struct {
 #define KC_NODE_STRIDE (KC_N_OUTPUTS * (1 + KC_N_LOADS))
 #define KC_LOAD_STRIDE (KC_N_WHEELS * KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
 
-#define KC_N_COMBOS (2 << KC_HAS_RACK)  /* per node: the table, d/d own travel, (d/d rack, d2/d own travel d rack) */
-#define KC_WHEEL_VALUES KC_OUTPUTS_PER_WHEEL
+#if defined(__GNUC__) || defined(__clang__)
+#define KC_PREFETCH(p) __builtin_prefetch(p)
+#else
+#define KC_PREFETCH(p) ((void)(p))
+#endif
+#define KC_NCV (2 << KC_HAS_RACK)  /* blocks of the values: the values, d/d own travel (, d/d rack, d2/d own travel d rack) */
+#define KC_NCT 2                   /* blocks of the slopes and the load remainders: the table, d/d own travel */
 #define KC_WHEEL_SLOPES (KC_OUTPUTS_PER_WHEEL * KC_N_LOADS)
+#define KC_WHEEL_BLOCK (KC_NCV * KC_OUTPUTS_PER_WHEEL + KC_NCT * KC_WHEEL_SLOPES)
 #define KC_WHEEL_LOAD_BLOCK (KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
 
 typedef struct {
@@ -95,18 +101,22 @@ static void kc_log(Instance *s, fmi2Status st, const char *msg) {
 }
 
 /* ---- the derivative tables (docs/fmu.md, "What a step computes"), built at the first
- * instantiation and shared by the instances: per node KC_N_COMBOS blocks of the table's stride,
- * block m = the table differentiated along the row's wheel's own travel (bit 0 of m) and the rack
- * (bit 1) by the not-a-knot cubic spline through the nodes of the axis line (KC_SPLINE: per axis
- * the n x n matrix S, f' = S f; virtual_kc/maps/hermite.py) ---- */
+ * instantiation and shared by the instances. The tables are differentiated along the row's
+ * wheel's own travel and the rack by the not-a-knot cubic spline through the nodes of each axis
+ * line (KC_SPLINE: per axis the n x n matrix S, f' = S f; virtual_kc/maps/hermite.py), then
+ * stored in the order a step reads them:
+ *   kc_ext:  per node and wheel, the wheel's values' KC_NCV blocks, then its slopes' KC_NCT blocks;
+ *   kc_lext: per load node, wheel, channel and level, the KC_NCT blocks of [values, derivatives]
+ *            of the wheel's outputs. ---- */
 static double *kc_ext = NULL;
 #if KC_N_LEVELS > 0
 static double *kc_lext = NULL;
 #endif
 static int kc_users = 0;
 
-/* Block mdst of every node = block msrc differentiated along, per row r, the axis row_axis[r]. */
-static void kc_derive(double *t, long n_nodes, int stride, int msrc, int mdst, const int *size,
+/* Block mdst of every node of t (n_nodes x nc blocks x stride) = block msrc differentiated
+ * along, per row r, the axis row_axis[r]. */
+static void kc_derive(double *t, long n_nodes, int nc, int stride, int msrc, int mdst, const int *size,
                       const double *spline, const int *spline_offset, const int *row_axis) {
     long astr[KC_N_AXES], n;
     int a, r, j;
@@ -114,72 +124,98 @@ static void kc_derive(double *t, long n_nodes, int stride, int msrc, int mdst, c
     for (a = KC_N_AXES - 2; a >= 0; a--) astr[a] = astr[a + 1] * size[a + 1];
     for (n = 0; n < n_nodes; n++) {
         int idx[KC_N_AXES];
-        double *dst = t + (n * KC_N_COMBOS + mdst) * (long)stride;
+        double *dst = t + (n * nc + mdst) * (long)stride;
         for (a = 0; a < KC_N_AXES; a++) idx[a] = (int)((n / astr[a]) % size[a]);
         for (r = 0; r < stride; r++) {
             int ax = row_axis[r], i = idx[ax];
             const double *S = spline + spline_offset[ax] + (long)i * size[ax];
             long base = n - i * astr[ax];
             double v = 0.0;
-            for (j = 0; j < size[ax]; j++) v += S[j] * t[((base + j * astr[ax]) * KC_N_COMBOS + msrc) * (long)stride + r];
+            for (j = 0; j < size[ax]; j++) v += S[j] * t[((base + j * astr[ax]) * nc + msrc) * (long)stride + r];
             dst[r] = v;
         }
     }
 }
 
-/* The table src (n_nodes x stride) with its derivative blocks; row_wheel[r]: the wheel whose
- * outputs row r holds. NULL when out of memory. */
-static double *kc_extend(const double *src, long n_nodes, int stride, const int *size, const double *spline,
-                         const int *spline_offset, const int *row_wheel) {
-    double *t = (double *)malloc(sizeof(double) * (size_t)n_nodes * KC_N_COMBOS * (size_t)stride);
+/* The table src (n_nodes x stride) with its derivative blocks (nc = 2: along the row's wheel's
+ * travel, row_wheel[r]; nc = 4: and along the rack, and both). NULL when out of memory. */
+static double *kc_extend(const double *src, long n_nodes, int nc, int stride, const int *size,
+                         const double *spline, const int *spline_offset, const int *row_wheel) {
+    double *t = (double *)malloc(sizeof(double) * (size_t)n_nodes * nc * (size_t)stride);
     int *rack = (int *)malloc(sizeof(int) * (size_t)stride);
     long n;
     int r;
     if (!t || !rack) { free(t); free(rack); return NULL; }
-    for (n = 0; n < n_nodes; n++) memcpy(t + n * KC_N_COMBOS * (long)stride, src + n * (long)stride, sizeof(double) * stride);
-    kc_derive(t, n_nodes, stride, 0, 1, size, spline, spline_offset, row_wheel);
-#if KC_HAS_RACK
-    for (r = 0; r < stride; r++) rack[r] = KC_N_AXES - 1;
-    kc_derive(t, n_nodes, stride, 0, 2, size, spline, spline_offset, rack);
-    kc_derive(t, n_nodes, stride, 1, 3, size, spline, spline_offset, rack);
-#else
-    (void)r;
-#endif
+    for (n = 0; n < n_nodes; n++) memcpy(t + n * nc * (long)stride, src + n * (long)stride, sizeof(double) * stride);
+    kc_derive(t, n_nodes, nc, stride, 0, 1, size, spline, spline_offset, row_wheel);
+    if (nc == 4) {
+        for (r = 0; r < stride; r++) rack[r] = KC_N_AXES - 1;
+        kc_derive(t, n_nodes, nc, stride, 0, 2, size, spline, spline_offset, rack);
+        kc_derive(t, n_nodes, nc, stride, 1, 3, size, spline, spline_offset, rack);
+    }
     free(rack);
     return t;
 }
 
 static int kc_build_tables(void) {
     int *rw = (int *)malloc(sizeof(int) * KC_NODE_STRIDE);
-    int r;
+    double *ext;
+    long n;
+    int r, k, m;
     if (!rw) return 0;
     for (r = 0; r < KC_NODE_STRIDE; r++)
         rw[r] = r < KC_N_OUTPUTS ? r / KC_OUTPUTS_PER_WHEEL : (r - KC_N_OUTPUTS) / KC_N_LOADS / KC_OUTPUTS_PER_WHEEL;
-    kc_ext = kc_extend(KC_NODES, KC_N_NODES, KC_NODE_STRIDE, KC_AXIS_SIZE, KC_SPLINE, KC_SPLINE_OFFSET, rw);
+    ext = kc_extend(KC_NODES, KC_N_NODES, KC_NCV, KC_NODE_STRIDE, KC_AXIS_SIZE, KC_SPLINE, KC_SPLINE_OFFSET, rw);
     free(rw);
-    if (!kc_ext) return 0;
+    kc_ext = ext ? (double *)malloc(sizeof(double) * (size_t)KC_N_NODES * KC_N_WHEELS * KC_WHEEL_BLOCK) : NULL;
+    if (!kc_ext) { free(ext); return 0; }
+    for (n = 0; n < KC_N_NODES; n++)
+        for (k = 0; k < KC_N_WHEELS; k++) {
+            double *dst = kc_ext + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_BLOCK;
+            for (m = 0; m < KC_NCV; m++)
+                memcpy(dst + m * KC_OUTPUTS_PER_WHEEL, ext + (n * KC_NCV + m) * (long)KC_NODE_STRIDE + k * KC_OUTPUTS_PER_WHEEL,
+                       sizeof(double) * KC_OUTPUTS_PER_WHEEL);
+            for (m = 0; m < KC_NCT; m++)
+                memcpy(dst + KC_NCV * KC_OUTPUTS_PER_WHEEL + m * KC_WHEEL_SLOPES,
+                       ext + (n * KC_NCV + m) * (long)KC_NODE_STRIDE + KC_N_OUTPUTS + k * KC_WHEEL_SLOPES,
+                       sizeof(double) * KC_WHEEL_SLOPES);
+        }
+    free(ext);
 #if KC_N_LEVELS > 0
     rw = (int *)malloc(sizeof(int) * KC_LOAD_STRIDE);
     if (!rw) { free(kc_ext); kc_ext = NULL; return 0; }
     for (r = 0; r < KC_LOAD_STRIDE; r++) rw[r] = r / KC_WHEEL_LOAD_BLOCK;
-    kc_lext = kc_extend(KC_LOAD_NODES, KC_N_LOAD_NODES, KC_LOAD_STRIDE, KC_LOAD_AXIS_SIZE, KC_LOAD_SPLINE,
-                        KC_LOAD_SPLINE_OFFSET, rw);
+    ext = kc_extend(KC_LOAD_NODES, KC_N_LOAD_NODES, KC_NCT, KC_LOAD_STRIDE, KC_LOAD_AXIS_SIZE, KC_LOAD_SPLINE,
+                    KC_LOAD_SPLINE_OFFSET, rw);
     free(rw);
-    if (!kc_lext) { free(kc_ext); kc_ext = NULL; return 0; }
+    kc_lext = ext ? (double *)malloc(sizeof(double) * (size_t)KC_N_LOAD_NODES * KC_NCT * KC_LOAD_STRIDE) : NULL;
+    if (!kc_lext) { free(ext); free(kc_ext); kc_ext = NULL; return 0; }
+    /* from (node, block, wheel, output, channel, [value, derivative], level) to (node, wheel,
+     * channel, level, block, [value, derivative], output) */
+    for (n = 0; n < KC_N_LOAD_NODES; n++)
+        for (m = 0; m < KC_NCT; m++)
+            for (k = 0; k < KC_N_WHEELS; k++) {
+                const double *src = ext + (n * KC_NCT + m) * (long)KC_LOAD_STRIDE + k * (long)KC_WHEEL_LOAD_BLOCK;
+                double *dst = kc_lext + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_LOAD_BLOCK * KC_NCT;
+                int o, i, v, l;
+                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
+                    for (i = 0; i < 6; i++)
+                        for (v = 0; v < 2; v++)
+                            for (l = 0; l < KC_N_LEVELS; l++)
+                                dst[(((i * KC_N_LEVELS + l) * KC_NCT + m) * 2 + v) * KC_OUTPUTS_PER_WHEEL + o] =
+                                    src[((o * 6 + i) * 2 + v) * KC_N_LEVELS + l];
+            }
+    free(ext);
 #endif
     return 1;
 }
 
 /* The grid cell holding the inputs x (one per axis, each clamped to its end nodes; NaN -> the
- * first node) and, per wheel, the weights of its 2^d corners' KC_N_COMBOS blocks: along the
- * wheel's own travel and the rack the cubic Hermite basis (the blocks' derivatives times the cell
- * width), along the other travels the linear one (virtual_kc/maps/hermite.py's terms). Returns
- * the corners' node numbers (C order) in nodes. */
+ * first node): its corners' node numbers (C order) in nodes, the cell's fractions and widths. */
 static void kc_cell(const int *size, const int *offset, const double *values, const double *x,
-                    long nodes[], double weights[][1 << KC_N_AXES][KC_N_COMBOS]) {
+                    long nodes[], double frac[], double width[]) {
     int base[KC_N_AXES];
-    double frac[KC_N_AXES], width[KC_N_AXES];
-    int a, c, k, m;
+    int a, c;
     for (a = 0; a < KC_N_AXES; a++) {
         const double *v = values + offset[a];
         int n = size[a];
@@ -200,14 +236,22 @@ static void kc_cell(const int *size, const int *offset, const double *values, co
         for (a = 0; a < KC_N_AXES; a++) node = node * size[a] + base[a] + ((c >> a) & 1);
         nodes[c] = node;
     }
+}
+
+/* Per wheel the weights of the cell's corners' nc blocks (nc = KC_NCV: cubic along the wheel's
+ * own travel and the rack; nc = KC_NCT: along its own travel), the cubic Hermite basis along
+ * those axes (a derivative block's times the cell width), the linear one along the others
+ * (virtual_kc/maps/hermite.py's terms). */
+static void kc_weights(const double *frac, const double *width, int nc, double weights[][1 << KC_N_AXES][KC_NCV]) {
+    int a, c, k, m;
     for (k = 0; k < KC_N_WHEELS; k++)
         for (c = 0; c < (1 << KC_N_AXES); c++)
-            for (m = 0; m < KC_N_COMBOS; m++) {
+            for (m = 0; m < nc; m++) {
                 double w = 1.0;
                 for (a = 0; a < KC_N_AXES; a++) {
                     int bit = (c >> a) & 1;
                     double s = frac[a];
-                    int cubic_bit = a == k ? 0 : (KC_HAS_RACK && a == KC_N_AXES - 1) ? 1 : -1;
+                    int cubic_bit = a == k ? 0 : (nc == 4 && a == KC_N_AXES - 1) ? 1 : -1;
                     if (cubic_bit < 0) {
                         w *= bit ? s : 1.0 - s;
                     } else {
@@ -229,11 +273,12 @@ static void kc_cell(const int *size, const int *offset, const double *values, co
  * channels. */
 static void kc_add_load_remainders(Instance *s) {
     long nodes[1 << KC_N_AXES];
-    double wts[KC_N_WHEELS][1 << KC_N_AXES][KC_N_COMBOS];
+    double frac[KC_N_AXES], width[KC_N_AXES], wts[KC_N_WHEELS][1 << KC_N_AXES][KC_NCV];
     int seg[KC_N_WHEELS * 6], inside[KC_N_WHEELS * 6];
     double x[KC_N_WHEELS * 6], h[KC_N_WHEELS * 6], t[KC_N_WHEELS * 6];
-    int k, i, j, o, c, m;
-    kc_cell(KC_LOAD_AXIS_SIZE, KC_LOAD_AXIS_OFFSET, KC_LOAD_AXIS_VALUES, s->u, nodes, wts);
+    int k, i, j, o, c;
+    kc_cell(KC_LOAD_AXIS_SIZE, KC_LOAD_AXIS_OFFSET, KC_LOAD_AXIS_VALUES, s->u, nodes, frac, width);
+    kc_weights(frac, width, KC_NCT, wts);
     /* each wheel's channel coordinates and the level segment holding each */
     for (k = 0; k < KC_N_WHEELS; k++) {
         const double *binv = KC_BINV + 36 * k;
@@ -259,44 +304,49 @@ static void kc_add_load_remainders(Instance *s) {
             }
         }
     }
-    /* the cell's weighted sums of the four numbers each (wheel, output, channel) needs, reading
-     * every load node's blocks in order */
+    for (c = 0; c < (1 << KC_N_AXES); c++)  /* the rows read below, requested at once */
+        for (k = 0; k < KC_N_WHEELS; k++)
+            for (i = 0; i < 6; i++) {
+                const char *p = (const char *)(kc_lext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_LOAD_BLOCK * KC_NCT
+                                               + (i * KC_N_LEVELS + seg[6 * k + i]) * (2 * KC_NCT * KC_OUTPUTS_PER_WHEEL));
+                int l;
+                for (l = 0; l < (int)(4 * KC_NCT * KC_OUTPUTS_PER_WHEEL * sizeof(double)); l += 64) KC_PREFETCH(p + l);
+            }
+    /* the cell's weighted sums of the four rows each (wheel, channel) needs: the values and
+     * derivatives of its two levels around the coordinate, every output (kc_lext's order) */
     memset(s->lacc, 0, sizeof(s->lacc));
     for (c = 0; c < (1 << KC_N_AXES); c++)
-        for (m = 0; m < KC_N_COMBOS; m++) {
-            const double *blk = kc_lext + (nodes[c] * KC_N_COMBOS + m) * (long)KC_LOAD_STRIDE;
-            for (k = 0; k < KC_N_WHEELS; k++) {
-                const double *p = blk + k * (long)KC_WHEEL_LOAD_BLOCK;
-                double w = wts[k][c][m];
-                double *acc = s->lacc + 4 * 6 * KC_OUTPUTS_PER_WHEEL * k;
-                if (w == 0.0) continue;
-                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
-                    for (i = 0; i < 6; i++, p += 2 * KC_N_LEVELS, acc += 4) {
-                        int q = 6 * k + i, sg = seg[q];
-                        acc[0] += w * p[sg];
-                        acc[1] += w * p[KC_N_LEVELS + sg];
-                        if (inside[q]) {
-                            acc[2] += w * p[sg + 1];
-                            acc[3] += w * p[KC_N_LEVELS + sg + 1];
-                        }
-                    }
+        for (k = 0; k < KC_N_WHEELS; k++) {
+            double w0 = wts[k][c][0], w1 = wts[k][c][1];
+            const double *blk = kc_lext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_LOAD_BLOCK * KC_NCT;
+            if (w0 == 0.0 && w1 == 0.0) continue;
+            for (i = 0; i < 6; i++) {
+                int q = 6 * k + i;
+                const double *p = blk + (i * KC_N_LEVELS + seg[q]) * (2 * KC_NCT * KC_OUTPUTS_PER_WHEEL);
+                double *acc = s->lacc + 4 * KC_OUTPUTS_PER_WHEEL * q;
+                int lv, nl = inside[q] ? 2 : 1;   /* level seg (and seg + 1) */
+                for (lv = 0; lv < nl; lv++, p += 2 * KC_NCT * KC_OUTPUTS_PER_WHEEL, acc += 2 * KC_OUTPUTS_PER_WHEEL)
+                    for (o = 0; o < 2 * KC_OUTPUTS_PER_WHEEL; o++)   /* [values, derivatives] */
+                        acc[o] += w0 * p[o] + w1 * p[2 * KC_OUTPUTS_PER_WHEEL + o];
             }
         }
     for (k = 0; k < KC_N_WHEELS; k++)
-        for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
-            for (i = 0; i < 6; i++) {
-                int q = 6 * k + i;
-                const double *acc = s->lacc + 4 * ((k * KC_OUTPUTS_PER_WHEEL + o) * 6 + i);
-                const double *lv = KC_LEVELS + i * KC_N_LEVELS;
-                if (inside[q]) {
-                    double tt = t[q], t2 = tt * tt, t3 = t2 * tt;
-                    s->y[k * KC_OUTPUTS_PER_WHEEL + o] +=
-                        (2.0 * t3 - 3.0 * t2 + 1.0) * acc[0] + (t3 - 2.0 * t2 + tt) * h[q] * acc[1]
-                        + (-2.0 * t3 + 3.0 * t2) * acc[2] + (t3 - t2) * h[q] * acc[3];
-                } else {
-                    s->y[k * KC_OUTPUTS_PER_WHEEL + o] += acc[0] + acc[1] * (x[q] - lv[seg[q]]);
-                }
+        for (i = 0; i < 6; i++) {
+            int q = 6 * k + i;
+            const double *acc = s->lacc + 4 * KC_OUTPUTS_PER_WHEEL * q;
+            const double *v0 = acc, *d0 = acc + KC_OUTPUTS_PER_WHEEL;
+            const double *v1 = acc + 2 * KC_OUTPUTS_PER_WHEEL, *d1 = acc + 3 * KC_OUTPUTS_PER_WHEEL;
+            double *y = s->y + k * KC_OUTPUTS_PER_WHEEL;
+            if (inside[q]) {
+                double tt = t[q], t2 = tt * tt, t3 = t2 * tt, hh = h[q];
+                double b0 = 2.0 * t3 - 3.0 * t2 + 1.0, b1 = (t3 - 2.0 * t2 + tt) * hh;
+                double b2 = -2.0 * t3 + 3.0 * t2, b3 = (t3 - t2) * hh;
+                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) y[o] += b0 * v0[o] + b1 * d0[o] + b2 * v1[o] + b3 * d1[o];
+            } else {
+                double dx = x[q] - KC_LEVELS[i * KC_N_LEVELS + seg[q]];
+                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) y[o] += v0[o] + d0[o] * dx;
             }
+        }
 }
 #endif
 
@@ -305,20 +355,30 @@ static void kc_add_load_remainders(Instance *s) {
  * wheel's own load. */
 static void kc_evaluate(Instance *s) {
     long nodes[1 << KC_N_AXES];
-    double wts[KC_N_WHEELS][1 << KC_N_AXES][KC_N_COMBOS];
+    double frac[KC_N_AXES], width[KC_N_AXES];
+    double wv[KC_N_WHEELS][1 << KC_N_AXES][KC_NCV], wt[KC_N_WHEELS][1 << KC_N_AXES][KC_NCV];
     int c, k, j, m;
-    kc_cell(KC_AXIS_SIZE, KC_AXIS_OFFSET, KC_AXIS_VALUES, s->u, nodes, wts);
+    kc_cell(KC_AXIS_SIZE, KC_AXIS_OFFSET, KC_AXIS_VALUES, s->u, nodes, frac, width);
+    kc_weights(frac, width, KC_NCV, wv);
+    kc_weights(frac, width, KC_NCT, wt);
+    for (c = 0; c < (1 << KC_N_AXES); c++)  /* the blocks a step reads, requested at once: the cost is their latency */
+        for (k = 0; k < KC_N_WHEELS; k++) {
+            const char *p = (const char *)(kc_ext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_BLOCK);
+            int l;
+            for (l = 0; l < (int)(KC_WHEEL_BLOCK * sizeof(double)); l += 64) KC_PREFETCH(p + l);
+        }
     memset(s->acc, 0, sizeof(s->acc));
     for (c = 0; c < (1 << KC_N_AXES); c++)
-        for (m = 0; m < KC_N_COMBOS; m++) {
-            const double *p = kc_ext + (nodes[c] * KC_N_COMBOS + m) * (long)KC_NODE_STRIDE;
-            for (k = 0; k < KC_N_WHEELS; k++) {
-                double w = wts[k][c][m];
-                const double *pv = p + k * KC_WHEEL_VALUES, *ps = p + KC_N_OUTPUTS + k * KC_WHEEL_SLOPES;
-                double *av = s->acc + k * KC_WHEEL_VALUES, *as = s->acc + KC_N_OUTPUTS + k * KC_WHEEL_SLOPES;
-                if (w == 0.0) continue;
-                for (j = 0; j < KC_WHEEL_VALUES; j++) av[j] += w * pv[j];
-                for (j = 0; j < KC_WHEEL_SLOPES; j++) as[j] += w * ps[j];
+        for (k = 0; k < KC_N_WHEELS; k++) {
+            const double *p = kc_ext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_BLOCK;
+            double *av = s->acc + k * KC_OUTPUTS_PER_WHEEL, *as = s->acc + KC_N_OUTPUTS + k * KC_WHEEL_SLOPES;
+            for (m = 0; m < KC_NCV; m++, p += KC_OUTPUTS_PER_WHEEL) {
+                double w = wv[k][c][m];
+                if (w != 0.0) for (j = 0; j < KC_OUTPUTS_PER_WHEEL; j++) av[j] += w * p[j];
+            }
+            if (wt[k][c][0] != 0.0 || wt[k][c][1] != 0.0) {
+                double w0 = wt[k][c][0], w1 = wt[k][c][1];
+                for (j = 0; j < KC_WHEEL_SLOPES; j++) as[j] += w0 * p[j] + w1 * p[KC_WHEEL_SLOPES + j];
             }
         }
     for (k = 0; k < KC_N_OUTPUTS; k++) {

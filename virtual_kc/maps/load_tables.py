@@ -119,15 +119,16 @@ class LoadTables:
 
     def remainders(self, point, load, cubic: bool = True) -> np.ndarray:
         """(W, outputs per wheel) every wheel's own outputs' remainder under ``load``: the Hermite
-        interpolation of each channel's levels, interpolated over the load grid's cell as the node
-        table is (:mod:`.hermite`; ``cubic=False``: multilinear), summed over the channels."""
+        interpolation of each channel's levels, interpolated over the load grid's cell (:mod:`.hermite`:
+        cubic along the wheel's own travel, linear along the other axes; ``cubic=False``:
+        multilinear), summed over the channels."""
         nw = len(self.patterns)
         a = self.coordinates(load)
         lev = self.levels()
         out = np.zeros((nw, self.table.shape[2]))
         for k in range(nw):
             acc = 0.0
-            cub = cubic_axes(nw, len(self.axes), k) if cubic else ()
+            cub = cubic_axes(nw, len(self.axes), k, False) if cubic else ()
             for n, mask, w in terms(self.axes, point, cub):
                 acc = acc + w * self.derivatives[mask][n, k]
             for i in range(6):

@@ -127,8 +127,8 @@ class Maps:
         """The outputs at ``point`` (one value per axis, clamped to the grid) under ``load`` (W * 6,
         LOADS units), each wheel's quaternion normalised; the reference the FMU's C code is checked
         against: the node values and slopes interpolated (:mod:`.hermite`: cubic Hermite along each
-        wheel's own travel and the rack, linear along the other travels; ``cubic=False``: multilinear
-        along every axis, the interpolation of maps format /2), plus slopes @ load, plus with load
+        wheel's own travel, the values along the rack too, linear along the other axes;
+        ``cubic=False``: multilinear along every axis, as before), plus slopes @ load, plus with load
         tables (:mod:`.load_tables`) the remainder their levels hold beyond the slopes."""
         nw, no = len(self.wheels), len(OUTPUTS)
         nl = 6 * nw
@@ -137,11 +137,10 @@ class Maps:
         for k in range(nw):
             rows = slice(k * no, (k + 1) * no)
             srows = slice(nw * no + k * no * nl, nw * no + (k + 1) * no * nl)
-            cub = cubic_axes(nw, len(self.axes), k) if cubic else ()
-            for n, mask, w in terms(self.axes, point, cub):
-                t = self.derivatives[mask][n]
-                y[rows] += w * t[rows]
-                D[rows] += w * t[srows].reshape(no, nl)
+            for n, mask, w in terms(self.axes, point, cubic_axes(nw, len(self.axes), k) if cubic else ()):
+                y[rows] += w * self.derivatives[mask][n][rows]
+            for n, mask, w in terms(self.axes, point, cubic_axes(nw, len(self.axes), k, False) if cubic else ()):
+                D[rows] += w * self.derivatives[mask][n][srows].reshape(no, nl)
         if load is not None:
             load = np.asarray(load, float)
             y = y + D @ load
