@@ -239,8 +239,8 @@ def fmu_bench(plan_or_smoke) -> dict:
     default = (DEFAULT_TRAVEL_NODES, DEFAULT_RACK_NODES, DEFAULT_LEVELS, DEFAULT_LOAD_TRAVEL_NODES,
                DEFAULT_LOAD_RACK_NODES)
     cases = {"double_wishbone.yaml": [(4, 4, 5, 4, 4), (7, 7, 5, 7, 7), default, (13, 13, 0, 0, 0),
-                                      (13, 13, 5, 13, 13), (25, 25, 5, 13, 13)],
-             "double_wishbone_axle.yaml": [(5, 5, 5, 5, 5), default, (13, 13, 0, 0, 0)]}
+                                      (13, 13, 5, 5, 5), (13, 13, 5, 13, 13), (25, 25, 5, 13, 13)],
+             "double_wishbone_axle.yaml": [(5, 5, 5, 5, 5), default, (13, 13, 5, 5, 5), (13, 13, 0, 0, 0)]}
     if smoke:
         cases = {"double_wishbone.yaml": [(4, 4, 3, 3, 3)], "double_wishbone_axle.yaml": [(3, 3, 3, 2, 2)]}
     out = {"smoke": bool(smoke), "target_step_us": 20.0, "target_centre_mm": 0.1, "target_toe_camber_deg": 0.01,

@@ -59,6 +59,9 @@ DEFAULT_TRAVEL_NODES = 13           # 10 mm cells
 DEFAULT_RACK_MM = (-30.0, 30.0)     # the steer sequence's range
 DEFAULT_RACK_NODES = 13             # 5 mm cells
 MAX_NODES = 200_000
+INTERPOLATION = ("tensor-product cubic Hermite with the node derivatives of the not-a-knot cubic spline along each "
+                 "axis line (virtual_kc/maps/hermite.py): a wheel's values along its own travel and the rack, its "
+                 "slopes and load remainders along its own travel; linear along the other axes")
 
 POSE = ("centre_x_mm", "centre_y_mm", "centre_z_mm", "q_x", "q_y", "q_z", "q_w")
 CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
@@ -440,6 +443,7 @@ def write_maps(maps: Maps, out_dir) -> Path:
         "shape": list(maps.shape),
         "drive": "displacement control: a stiff wheel pad (1e6 N/mm) holds each wheel's contact patch at its travel; "
                  "rack_mm moves the rack; nothing else applied (the spring preloads as designed)",
+        "interpolation": INTERPOLATION,
         "outputs": list(maps.output_names),
         "loads": list(maps.load_names),
         "tables": {
@@ -458,7 +462,7 @@ def write_maps(maps: Maps, out_dir) -> Path:
             "axes": [{"name": a.name, "unit": "mm", "nodes": a.size, "values": a.values.tolist()} for a in lt.axes],
             "shape": list(lt.shape),
             "interpolation": "a = B^-1 u per wheel; per channel cubic Hermite over the levels (beyond the end "
-                             "levels the end level's tangent line), multilinear over the load grid; channels summed",
+                             "levels the end level's tangent line), over the load grid as the slopes; channels summed",
         },
         "tabulate_s": maps.tabulate_s,
     }
