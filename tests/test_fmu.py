@@ -40,7 +40,8 @@ CENTRE_MM = 0.1
 LOAD_FRACTION = 0.05
 PATTERN_BOUND = (CENTRE_MM, TOE_CAMBER_DEG)  # mm, deg: one pattern at full amplitude, default grid: the targets
 # (docs/fmu.md: with the cubic interpolation along the travels and the rack braking toe is within 0.003 deg)
-AXLE_COARSE_BOUND = (0.5, 0.1)  # mm, deg: the axle's 3 x 3 x 3 load grid (the slopes alone: 5.8 mm, 1.7 deg)
+AXLE_COARSE_BOUND = (0.2, 0.08)  # mm, deg: the axle's 3 x 3 x 3 load grid, both wheels loaded (30 states of braking:
+# 0.057 mm, 0.035 deg, the two wheels' loads interacting, docs/fmu.md; the slopes alone: 5.8 mm, 1.7 deg)
 COMBINED_FULL = (4.0, 2.5, 1.0)  # mm, toe deg, camber deg: every pattern at once at full amplitude (100 states:
 # 3.0 mm, 2.14 deg, 0.86 deg; the slopes alone 8.1 mm, 3.54 deg, 1.27 deg)
 SEQUENCE_CHANNELS = ("Fx_cp_N", "Fx_hub_N", "Fy_cp_N", "Fz_cp_N", "Mz_Nm")  # braking, traction, lateral, wheel load, aligning
