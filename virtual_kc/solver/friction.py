@@ -70,6 +70,12 @@ class FrictionLayout:
     gain: np.ndarray = None  # limit growth per N of normal force (JenkinsFriction.gain); zeros: constant
 
     @cached_property
+    def rotational(self) -> np.ndarray:
+        """True for an element on a bushing's rotation (rx, ry, rz: N*mm), False for a
+        translation or a spring rod (N)."""
+        return (self.bank == 0) & (self.channel % 6 >= 3)
+
+    @cached_property
     def force_dependent(self) -> bool:
         """True when some element's limit grows with a force (the solver's fixed point is needed)."""
         return self.gain is not None and bool(np.any(self.gain > 0))

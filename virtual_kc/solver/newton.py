@@ -269,7 +269,6 @@ def solve(model, load: LoadCase, start: Equilibrium | None = None,
         return _solve_once(model, load, start, options, result_type, friction_state)
     t0 = time.perf_counter()
     fstate = friction_state if friction_state is not None else friction.start_state(model, start)
-    rotational = fl.energy_factor != 1.0
     iterations = 0
     res = start
     for _ in range(LIMIT_ITERATIONS):
@@ -279,7 +278,7 @@ def solve(model, load: LoadCase, start: Equilibrium | None = None,
             return replace(res, iterations=iterations, solve_ms=1e3 * (time.perf_counter() - t0))
         new = friction.limits_at(fl, model, res.details)
         change = np.abs(new - fstate.limit)
-        if np.all(change <= LIMIT_TOLERANCE * np.where(rotational, res.tol_Nmm, res.tol_N)):
+        if np.all(change <= LIMIT_TOLERANCE * np.where(fl.rotational, res.tol_Nmm, res.tol_N)):
             return replace(res, iterations=iterations, solve_ms=1e3 * (time.perf_counter() - t0))
         fstate = fstate.with_limits(new)
     worst = int(np.argmax(change))

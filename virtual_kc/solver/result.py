@@ -318,7 +318,7 @@ class Equilibrium:
             ch["rack_force_N"] = steering.pop("rack_force_N")
             tail.update(steering)
         if m.anti_roll_bars:
-            idx = {b.name: k for k, b in enumerate(m.bushings)}
+            idx = self._bushing_index
             for bar in m.anti_roll_bars:
                 k = idx[bar.torsion_bushing]
                 tail[f"{bar.name}.twist_deg"] = float(det["q"][0, k, bar.twist_direction])
@@ -486,15 +486,24 @@ class Equilibrium:
 
     def equilibrium_error(self) -> float:
         """Relative mismatch between chassis reactions and applied loads (global equilibrium)."""
+        mismatch = self._reaction_mismatch()
+        if mismatch is None:
+            return float("nan")
+        dF, dM, scale_F, scale_M = mismatch
+        return float(max(dF / scale_F, dM / scale_M))
+
+    def _reaction_mismatch(self):
+        """(largest force mismatch N, largest moment mismatch N*mm, force scale, moment scale) of
+        the chassis reactions against the applied loads; None when either is not finite."""
         c, a = self.chassis_load, self.applied_load
         if not (np.isfinite(c).all() and np.isfinite(a).all()):
-            return float("nan")
+            return None
         # six numbers: Python floats (the same IEEE operations as numpy's, a tenth of the overhead)
         c, a = c.tolist(), a.tolist()
         diff = [abs(x - y) for x, y in zip(c, a)]
         scale_F = max(abs(a[0]), abs(a[1]), abs(a[2]), 1.0)
         scale_M = max(abs(a[3]), abs(a[4]), abs(a[5]), scale_F * self.model.layout.size_mm)
-        return float(max(max(diff[:3]) / scale_F, max(diff[3:]) / scale_M))
+        return max(diff[:3]), max(diff[3:]), scale_F, scale_M
 
     def balanced(self, tolerance: float) -> bool:
         """The global equilibrium check: the chassis reactions balance the applied loads to
@@ -502,17 +511,16 @@ class Equilibrium:
         leaves: the global imbalance is the sum of the bodies' force (and moment) balances, each
         within ``tol_N`` (``tol_Nmm``), so with little or nothing applied (a model without
         spring preload at zero load) a converged state may differ from zero by that much."""
-        eq = self.equilibrium_error()
-        if eq <= tolerance:
-            return True
-        if not eq == eq:  # nan: not finite
+        mismatch = self._reaction_mismatch()
+        if mismatch is None:
             return False
-        c, a = self.chassis_load.tolist(), self.applied_load.tolist()
+        dF, dM, scale_F, scale_M = mismatch
+        if max(dF / scale_F, dM / scale_M) <= tolerance:
+            return True
         n = self.model.layout.n_entities
         allowed_F = n * self.tol_N * (1.0 + 1e-9)
         allowed_M = n * (self.tol_Nmm + 2.0 * self.model.layout.size_mm * self.tol_N) * (1.0 + 1e-9)
-        return (max(abs(x - y) for x, y in zip(c[:3], a[:3])) <= allowed_F
-                and max(abs(x - y) for x, y in zip(c[3:], a[3:])) <= allowed_M)
+        return dF <= allowed_F and dM <= allowed_M
 
 
 __all__ = ["Equilibrium", "exact_jacobian", "BushingState", "SpringRodState", "WheelState", "WHEEL_CHANNELS", "DIRECTIONS",
