@@ -6,8 +6,9 @@ solves at random states inside the grid: to 0.01 deg (toe, camber) and 0.1 mm (w
 default grid without loads, with loads up to 5 % of the bundled sequences' amplitudes and, through
 the load tables, with each bundled sequence's load pattern alone at up to its full amplitude; on a
 bundled corner, the bundled axle (a coarser load grid, a looser bound that the slopes alone miss)
-and a corner written here (right side, no rack). Combined loads (every pattern at once) are not
-held to the targets: their bound is the one docs/fmu.md's table measures.
+and a corner written here (right side, no rack); an axle written here (that corner twice and an
+anti-roll bar) checks the coupling of the two wheels' loads. Combined loads (every pattern at
+once) are not held to the targets: their bound is the one docs/fmu.md's table measures.
 """
 from __future__ import annotations
 
@@ -40,8 +41,9 @@ CENTRE_MM = 0.1
 LOAD_FRACTION = 0.05
 PATTERN_BOUND = (CENTRE_MM, TOE_CAMBER_DEG)  # mm, deg: one pattern at full amplitude, default grid: the targets
 # (docs/fmu.md: with the cubic interpolation along the travels and the rack braking toe is within 0.003 deg)
-AXLE_COARSE_BOUND = (0.2, 0.08)  # mm, deg: the axle's 3 x 3 x 3 load grid, both wheels loaded (30 states of braking:
-# 0.057 mm, 0.035 deg, the two wheels' loads interacting, docs/fmu.md; the slopes alone: 5.8 mm, 1.7 deg)
+AXLE_COARSE_BOUND = (0.1, 0.05)  # mm, deg: the axle's 3 x 3 x 3 load grid, both wheels loaded (30 states of braking:
+# 0.042 mm, 0.028 deg, the load grid's 60 mm travel cells; the default 7 x 7 x 7 grid meets the targets, docs/fmu.md;
+# the slopes alone: 5.8 mm, 1.7 deg)
 COMBINED_FULL = (4.0, 2.5, 1.0)  # mm, toe deg, camber deg: every pattern at once at full amplitude (100 states:
 # 3.0 mm, 2.14 deg, 0.86 deg; the slopes alone 8.1 mm, 3.54 deg, 1.27 deg)
 SEQUENCE_CHANNELS = ("Fx_cp_N", "Fx_hub_N", "Fy_cp_N", "Fz_cp_N", "Mz_Nm")  # braking, traction, lateral, wheel load, aligning
@@ -503,3 +505,72 @@ def test_braking_at_the_rebound_full_rack_corner_needs_the_cubic_terms(corner):
     assert cub["toe_deg"].max() <= TOE_CAMBER_DEG and cub["camber_deg"].max() <= TOE_CAMBER_DEG
     assert cub["centre_mm"].max() <= CENTRE_MM
     assert lin["toe_deg"].max() > 2 * TOE_CAMBER_DEG, lin["toe_deg"]
+
+
+OWN_AXLE = """\
+name: rear_sla_axle
+description: The right rear corner of this file twice (the left one mirrored) with a rear anti-roll bar, for the coupling test.
+units: {length: mm, force: N, moment: N*mm, angle: deg}
+corners:
+  rear_left:  {file: rear_sla.yaml, mirror: true, suffix: _L}
+  rear_right: {file: rear_sla.yaml, suffix: _R}
+hardpoints:
+  bar_pivot_L: [-350, 330, 300]
+  bar_pivot_R: [-350, -330, 300]
+  bar_arm_L:   [-100, 560, 310]
+  bar_arm_R:   [-100, -560, 310]
+  bar_link_L:  [-100, 560, 200]
+  bar_link_R:  [-100, -560, 200]
+anti_roll_bars:
+  rear_bar:
+    pivots: [bar_pivot_L, bar_pivot_R]
+    arm_ends: [bar_arm_L, bar_arm_R]
+    drop_links:
+      - {to: bar_link_L, body: bottom_link_L}
+      - {to: bar_link_R, body: bottom_link_R}
+    rate_Nm_per_deg: 25
+"""
+
+
+def test_own_axle_coupling_holds_both_wheels_loaded(tmp_path):
+    """An axle written here (the corner above twice, a rear anti-roll bar, no rack): braking, or
+    pushing sideways, both wheels at once is not the sum of each wheel alone (the bar carries
+    both), and the coupling tables hold it. At the load-grid nodes, where only the loads are
+    interpolated, with both wheels loaded on the same channel at random levels, the maps with the
+    coupling meet the targets and miss by at least three times less than without it; the FMU is
+    the Python reference there, and its maps read back from disk are the same."""
+    (tmp_path / "rear_sla.yaml").write_text(OWN)
+    model = model_from_text(OWN_AXLE, str(tmp_path / "rear_sla_axle.yaml"))
+    assert [w.name for w in model.wheels] == ["rear_left", "rear_right"]
+    axes = grid_axes(model, travel_nodes=5)
+    maps = tabulate(model, axes, load_axes=load_grid_axes(model, axes, 3))
+    lt = maps.loads
+    assert lt.coupling.shape == (9, 2, 1, len(OUTPUTS), 6, 5) and lt.psi.shape == (9, 2, 1, 6, 2, 5)
+    write_maps(maps, tmp_path / "maps")
+    back = read_maps(tmp_path / "maps")
+    assert np.array_equal(back.loads.coupling, lt.coupling) and np.array_equal(back.loads.psi, lt.psi)
+    uncoupled = replace(maps, loads=replace(lt, coupling=None, psi=None))
+    rng = np.random.default_rng(5)
+    nodes = [[a.values[i] for a in lt.axes] for i in (0, 1, 2)]  # the diagonal of the 3 x 3 load grid
+    fmu = build_fmu(back, tmp_path / "own_axle.fmu")
+    assert validate_fmu(str(fmu)) == []
+    slave = Slave(fmu, tmp_path)
+    try:
+        for c in ("Fx_cp_N", "Fy_cp_N"):
+            i = CHANNELS.index(c)
+            got, plain, exact = [], [], []
+            for s in range(8):
+                point = nodes[s % 3]
+                a = rng.uniform(0.4, 1.0, 2) * AMPLITUDES[i] * rng.choice([-1.0, 1.0], 2)
+                u = np.concatenate([lt.patterns[0][:, i] * a[0], lt.patterns[1][:, i] * a[1]])
+                exact.append(solve_outputs(model, point, u)[0])
+                got.append(maps.interpolate(point, u))
+                plain.append(uncoupled.interpolate(point, u))
+                assert np.allclose(slave.step(np.concatenate([point, u])), got[-1], rtol=0, atol=1e-9)
+            e, e0 = output_errors(maps, got, exact), output_errors(maps, plain, exact)
+            assert e["centre_mm"].max() <= CENTRE_MM and e["toe_deg"].max() <= TOE_CAMBER_DEG, (c, e)
+            assert e["camber_deg"].max() <= TOE_CAMBER_DEG, (c, e)
+            for k in ("centre_mm", "toe_deg", "camber_deg"):
+                assert e[k].max() * 3 < e0[k].max(), (c, k, e[k].max(), e0[k].max())
+    finally:
+        slave.close()

@@ -119,8 +119,8 @@ def _c_array(name: str, ctype: str, values) -> str:
 def data_header(maps: Maps, guid: str) -> str:
     """``kc_data.h``: the sizes, the axes and the node table (per node the outputs, then d output /
     d load row by row) as C constants; with load tables (:mod:`.load_tables`) their grid, the
-    channels' levels (N, N*m), every wheel's B^-1 and the load-node table; the axes' spline
-    derivative matrices (:mod:`.hermite`)."""
+    channels' levels (N, N*m), every wheel's B^-1 and the load-node table, on an axle B and the
+    coupling tables; the axes' spline derivative matrices (:mod:`.hermite`)."""
     from .load_tables import inverse
     nw = len(maps.wheels)
     no = len(OUTPUTS)
@@ -151,6 +151,11 @@ def data_header(maps: Maps, guid: str) -> str:
                   _c_array("KC_LEVELS", "double", lt.levels().ravel()),
                   _c_array("KC_BINV", "double", np.concatenate([inverse(B).ravel() for B in lt.patterns])),
                   _node_bytes(lt.table.ravel(), "KC_LOAD_NODES")]
+    coupled = lt is not None and lt.coupling is not None and nw > 1
+    parts.append(f"#define KC_COUPLING {int(coupled)}\n#define KC_N_OTHERS {max(nw - 1, 1)}\n")
+    if coupled:  # the axle's coupling (load_tables.py): B by rows, the coupling and the factor tables
+        parts += [_c_array("KC_B", "double", np.concatenate([np.asarray(B).ravel() for B in lt.patterns])),
+                  _node_bytes(lt.coupling.ravel(), "KC_COUPLING_NODES"), _node_bytes(lt.psi.ravel(), "KC_PSI_NODES")]
     return "".join(parts + ["#endif\n"])
 
 

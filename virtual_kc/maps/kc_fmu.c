@@ -14,7 +14,8 @@
  * computed at the first instantiation), w_cm the cubic Hermite weights along those axes and the
  * multilinear ones along the other wheels' travels; with load
  * tables (KC_N_LEVELS > 0) a wheel's own load enters its outputs through the tables instead of D_c
- * (kc_add_load_remainders). Each wheel's quaternion is then normalised. Outside the grid an axis
+ * (kc_add_load_remainders), and on an axle (KC_COUPLING) the interaction of the wheels' loads
+ * through the coupling tables (kc_add_coupling). Each wheel's quaternion is then normalised. Outside the grid an axis
  * is clamped to its end node.
  *
  * Built with -fno-strict-aliasing: the node table is read as doubles from its bytes (kc_data.h).
@@ -80,6 +81,10 @@ typedef struct {
 #define KC_WHEEL_SLOPES (KC_OUTPUTS_PER_WHEEL * KC_N_LOADS)
 #define KC_WHEEL_BLOCK (KC_NCV * KC_OUTPUTS_PER_WHEEL + KC_NCT * KC_WHEEL_SLOPES)
 #define KC_WHEEL_LOAD_BLOCK (KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
+#if KC_COUPLING   /* an axle's coupling tables (kc_add_coupling): per wheel, in kc_data.h's order */
+#define KC_WHEEL_COUPLING_BLOCK (KC_N_OTHERS * KC_OUTPUTS_PER_WHEEL * 6 * KC_N_LEVELS)
+#define KC_WHEEL_PSI_BLOCK (KC_N_OTHERS * 6 * 2 * KC_N_LEVELS)
+#endif
 
 typedef struct {
     double u[KC_N_INPUTS];
@@ -87,6 +92,10 @@ typedef struct {
     double acc[KC_NODE_STRIDE];
 #if KC_N_LEVELS > 0
     double lacc[KC_N_WHEELS * KC_OUTPUTS_PER_WHEEL * 6 * 4];
+#endif
+#if KC_COUPLING
+    double cacc[KC_N_WHEELS * KC_N_OTHERS * 6 * 2 * KC_OUTPUTS_PER_WHEEL];
+    double pacc[KC_N_WHEELS * KC_N_OTHERS * 6 * 4];
 #endif
     int dirty;
     double time;
@@ -107,10 +116,16 @@ static void kc_log(Instance *s, fmi2Status st, const char *msg) {
  * stored in the order a step reads them:
  *   kc_ext:  per node and wheel, the wheel's values' KC_NCV blocks, then its slopes' KC_NCT blocks;
  *   kc_lext: per load node, wheel, channel and level, the KC_NCT blocks of [values, derivatives]
- *            of the wheel's outputs. ---- */
+ *            of the wheel's outputs;
+ *   kc_cext, kc_pext (an axle's coupling): per load node, wheel, other wheel, channel and level,
+ *            the wheel's slope change along the other wheel's channel (every output), and the
+ *            coupling factor with its derivative. ---- */
 static double *kc_ext = NULL;
 #if KC_N_LEVELS > 0
 static double *kc_lext = NULL;
+#endif
+#if KC_COUPLING
+static double *kc_cext = NULL, *kc_pext = NULL;
 #endif
 static int kc_users = 0;
 
@@ -156,6 +171,37 @@ static double *kc_extend(const double *src, long n_nodes, int nc, int stride, co
     free(rack);
     return t;
 }
+
+#if KC_COUPLING
+/* The coupling tables in the order a step reads them: the slope changes from (node, wheel, other,
+ * output, channel, level) to (node, wheel, other, channel, level, output), the factors from
+ * (node, wheel, other, channel, [value, derivative], level) to (node, wheel, other, channel,
+ * level, [value, derivative]). */
+static int kc_build_coupling(void) {
+    long n;
+    int k, p, o, i, v, l;
+    kc_cext = (double *)malloc(sizeof(double) * (size_t)KC_N_LOAD_NODES * KC_N_WHEELS * KC_WHEEL_COUPLING_BLOCK);
+    kc_pext = kc_cext ? (double *)malloc(sizeof(double) * (size_t)KC_N_LOAD_NODES * KC_N_WHEELS * KC_WHEEL_PSI_BLOCK) : NULL;
+    if (!kc_pext) { free(kc_cext); kc_cext = NULL; return 0; }
+    for (n = 0; n < KC_N_LOAD_NODES; n++)
+        for (k = 0; k < KC_N_WHEELS; k++) {
+            const double *src = KC_COUPLING_NODES + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_COUPLING_BLOCK;
+            const double *psrc = KC_PSI_NODES + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_PSI_BLOCK;
+            double *dst = kc_cext + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_COUPLING_BLOCK;
+            double *pdst = kc_pext + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_PSI_BLOCK;
+            for (p = 0; p < KC_N_OTHERS; p++)
+                for (i = 0; i < 6; i++)
+                    for (l = 0; l < KC_N_LEVELS; l++) {
+                        for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
+                            dst[((p * 6 + i) * KC_N_LEVELS + l) * KC_OUTPUTS_PER_WHEEL + o] =
+                                src[((p * KC_OUTPUTS_PER_WHEEL + o) * 6 + i) * KC_N_LEVELS + l];
+                        for (v = 0; v < 2; v++)
+                            pdst[((p * 6 + i) * KC_N_LEVELS + l) * 2 + v] = psrc[((p * 6 + i) * 2 + v) * KC_N_LEVELS + l];
+                    }
+        }
+    return 1;
+}
+#endif
 
 static int kc_build_tables(void) {
     int *rw = (int *)malloc(sizeof(int) * KC_NODE_STRIDE);
@@ -206,6 +252,9 @@ static int kc_build_tables(void) {
                                     src[((o * 6 + i) * 2 + v) * KC_N_LEVELS + l];
             }
     free(ext);
+#endif
+#if KC_COUPLING
+    if (!kc_build_coupling()) { free(kc_lext); kc_lext = NULL; free(kc_ext); kc_ext = NULL; return 0; }
 #endif
     return 1;
 }
@@ -271,6 +320,76 @@ static void kc_weights(const double *frac, const double *width, int nc, double w
  * interpolation of the levels' increments and derivatives (beyond the end levels the end level's
  * tangent line), interpolated over the load grid's cell as the node table is, summed over the
  * channels. */
+#if KC_COUPLING
+/* The cubic Hermite basis at t of a level cell of width h, or beyond the end levels (inside 0)
+ * the end level's tangent line at the distance dx: b[0] v0 + b[1] d0 + b[2] v1 + b[3] d1. */
+static void kc_level_basis(int inside, double t, double h, double dx, double b[4]) {
+    if (inside) {
+        double t2 = t * t, t3 = t2 * t;
+        b[0] = 2.0 * t3 - 3.0 * t2 + 1.0; b[1] = (t3 - 2.0 * t2 + t) * h;
+        b[2] = -2.0 * t3 + 3.0 * t2; b[3] = (t3 - t2) * h;
+    } else {
+        b[0] = 1.0; b[1] = dx; b[2] = b[3] = 0.0;
+    }
+}
+
+/* An axle's coupling (docs/fmu.md, "The load tables"): per wheel k, other wheel o and channel i,
+ * (G0 + dG(a_k,i)) psi(a_o,i) - G0 a_o,i, with G0 wheel k's slope along o's channel i (the
+ * interpolated slopes in s->acc times B), dG the change of that slope at k's own levels (linear
+ * between them, held beyond) and psi the coupling factor at o's levels (cubic Hermite, beyond the
+ * end levels the tangent line), both multilinear over the load grid's cell. */
+static void kc_add_coupling(Instance *s, const long nodes[], const double frac[], const int seg[],
+                            const int inside[], const double x[], const double h[], const double t[]) {
+    int c, k, p, i, o, a;
+    const int cl = KC_OUTPUTS_PER_WHEEL;   /* a level's rows in kc_cext */
+    memset(s->cacc, 0, sizeof(s->cacc));
+    memset(s->pacc, 0, sizeof(s->pacc));
+    for (c = 0; c < (1 << KC_N_AXES); c++) {
+        double w = 1.0;
+        for (a = 0; a < KC_N_AXES; a++) w *= ((c >> a) & 1) ? frac[a] : 1.0 - frac[a];
+        if (w == 0.0) continue;
+        for (k = 0; k < KC_N_WHEELS; k++) {
+            const double *cb = kc_cext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_COUPLING_BLOCK;
+            const double *pb = kc_pext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_PSI_BLOCK;
+            for (p = 0; p < KC_N_OTHERS; p++) {
+                int ow = p < k ? p : p + 1;
+                for (i = 0; i < 6; i++) {
+                    int q = 6 * k + i, qo = 6 * ow + i, r = (k * KC_N_OTHERS + p) * 6 + i;
+                    const double *cp = cb + ((p * 6 + i) * KC_N_LEVELS + seg[q]) * (long)cl;
+                    const double *pp = pb + ((p * 6 + i) * KC_N_LEVELS + seg[qo]) * 2;
+                    double *ca = s->cacc + r * 2 * KC_OUTPUTS_PER_WHEEL, *pa = s->pacc + r * 4;
+                    int nl = inside[q] ? 2 : 1;
+                    for (o = 0; o < nl * KC_OUTPUTS_PER_WHEEL; o++) ca[o] += w * cp[o];
+                    pa[0] += w * pp[0];
+                    pa[1] += w * pp[1];
+                    if (inside[qo]) { pa[2] += w * pp[2]; pa[3] += w * pp[3]; }
+                }
+            }
+        }
+    }
+    for (k = 0; k < KC_N_WHEELS; k++)
+        for (p = 0; p < KC_N_OTHERS; p++) {
+            int ow = p < k ? p : p + 1;
+            double *y = s->y + k * KC_OUTPUTS_PER_WHEEL;
+            for (i = 0; i < 6; i++) {
+                int q = 6 * k + i, qo = 6 * ow + i, r = (k * KC_N_OTHERS + p) * 6 + i;
+                const double *ca = s->cacc + r * 2 * KC_OUTPUTS_PER_WHEEL, *pa = s->pacc + r * 4;
+                const double *B = KC_B + 36 * ow;
+                double bp[4], psi, s0 = inside[q] ? 1.0 - t[q] : 1.0, s1 = inside[q] ? t[q] : 0.0;
+                kc_level_basis(inside[qo], t[qo], h[qo], x[qo] - KC_LEVELS[i * KC_N_LEVELS + seg[qo]], bp);
+                psi = bp[0] * pa[0] + bp[1] * pa[1] + bp[2] * pa[2] + bp[3] * pa[3];
+                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) {
+                    const double *d = s->acc + KC_N_OUTPUTS + (k * KC_OUTPUTS_PER_WHEEL + o) * KC_N_LOADS + 6 * ow;
+                    double g0 = 0.0, dg = s0 * ca[o] + s1 * ca[KC_OUTPUTS_PER_WHEEL + o];
+                    int j;
+                    for (j = 0; j < 6; j++) g0 += d[j] * B[6 * j + i];
+                    y[o] += (g0 + dg) * psi - g0 * x[qo];
+                }
+            }
+        }
+}
+#endif
+
 static void kc_add_load_remainders(Instance *s) {
     long nodes[1 << KC_N_AXES];
     double frac[KC_N_AXES], width[KC_N_AXES], wts[KC_N_WHEELS][1 << KC_N_AXES][KC_NCV];
@@ -347,6 +466,9 @@ static void kc_add_load_remainders(Instance *s) {
                 for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) y[o] += v0[o] + d0[o] * dx;
             }
         }
+#if KC_COUPLING
+    kc_add_coupling(s, nodes, frac, seg, inside, x, h, t);
+#endif
 }
 #endif
 
@@ -427,6 +549,9 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
 #if KC_N_LEVELS > 0
         || KC_LOAD_NODES[0] != KC_LOAD_NODES_FIRST
 #endif
+#if KC_COUPLING
+        || KC_COUPLING_NODES[0] != KC_COUPLING_NODES_FIRST || KC_PSI_NODES[0] != KC_PSI_NODES_FIRST
+#endif
         ) {  /* a host that does not read the table's bytes as written */
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
@@ -459,6 +584,11 @@ KC_EXPORT void fmi2FreeInstance(fmi2Component c) {
 #if KC_N_LEVELS > 0
         free(kc_lext);
         kc_lext = NULL;
+#endif
+#if KC_COUPLING
+        free(kc_cext);
+        free(kc_pext);
+        kc_cext = kc_pext = NULL;
 #endif
     }
 }

@@ -25,7 +25,17 @@ by 1.7 deg). So each wheel's load is also tabulated, one *load channel* at a tim
   end level's tangent line), multilinear over the load grid's cell; a combined load adds the
   channels' remainders (superposition). The slopes' part comes from the maps' own (finer) grid,
   so that a load grid coarser than the maps' costs less accuracy than the increments would.
-  Another wheel's load enters a wheel's outputs through the slopes alone.
+- On an axle the wheels' loads interact (the anti-roll bar carries both): braking one wheel changes
+  how the other answers its own braking. The *coupling* holds it, channel by channel, without a
+  solve of its own (:func:`coupling_factor`): a wheel's response to the other wheel's load on the
+  same channel is its slope ``G`` along that load times a scalar of the other wheel's load alone,
+  ``psi`` (the coupling through one force, the bar's, is exactly of this form), so that
+  ``y_w(a_w, a_o) = y_w(a_w, 0) + G(a_w) psi(a_o) - G(0) a_o`` on top of the slopes. ``G(a_w)`` is
+  the level solves' own tangent along the other wheel's load, at the wheel's own levels, linear
+  between them and over the load grid's cell (a correction: cubic changed the errors by a few
+  percent and doubled a step's reads); ``psi`` is fitted at the other wheel's levels to the
+  wheel's outputs and their tangent (least squares over the outputs), cubic Hermite between them,
+  linear over the cell. Loads on different channels of the two wheels superpose.
 """
 from __future__ import annotations
 
@@ -91,13 +101,20 @@ class LoadTables:
     the levels as fractions of :data:`AMPLITUDES`. ``patterns``: (W, 6, 6) every wheel's ``B``.
     ``table``: (load nodes, W, outputs per wheel, 6 channels, 2, K): [..., 0, k] the wheel's outputs'
     remainder at level k (the increment over the unloaded node minus the node's slopes' part),
-    [..., 1, k] its derivative along the channel (per N or N*m)."""
+    [..., 1, k] its derivative along the channel (per N or N*m).
+    ``coupling`` (axles, else None): (load nodes, W, W - 1, outputs per wheel, 6, K): for wheel w
+    and every other wheel o (model order, w left out), the change of w's outputs' slope along o's
+    channel (per N or N*m) at w's own level k over the unloaded node's. ``psi``: (load nodes, W,
+    W - 1, 6, 2, K): [..., 0, k] the coupling factor of o's channel at o's level k on w's outputs
+    (:func:`coupling_factor`, N or N*m), [..., 1, k] its derivative along o's channel."""
 
     axes: tuple
     fractions: np.ndarray
     patterns: np.ndarray
     table: np.ndarray
     amplitudes: np.ndarray = field(default_factory=AMPLITUDES.copy)
+    coupling: np.ndarray | None = None
+    psi: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple:
@@ -117,11 +134,14 @@ class LoadTables:
         """The table and its spline derivatives along the load grid's axes (:mod:`.hermite`), by mask."""
         return Derivatives(self.axes, self.table)
 
-    def remainders(self, point, load, cubic: bool = True) -> np.ndarray:
-        """(W, outputs per wheel) every wheel's own outputs' remainder under ``load``: the Hermite
+    def remainders(self, point, load, cubic: bool = True, slopes=None) -> np.ndarray:
+        """(W, outputs per wheel) every wheel's outputs' remainder under ``load``: the Hermite
         interpolation of each channel's levels, interpolated over the load grid's cell (:mod:`.hermite`:
         cubic along the wheel's own travel, linear along the other axes; ``cubic=False``:
-        multilinear), summed over the channels."""
+        multilinear), summed over the channels; with the coupling (axles) plus, per other wheel and
+        channel, ``(G0 + dG(a_w)) psi(a_o) - G0 a_o``, ``G0`` from ``slopes`` (W outputs, 6 W: the
+        maps' slopes at ``point``, LOADS units) and the patterns, ``dG`` linear between the levels
+        (held beyond the end levels), ``psi`` cubic Hermite, both multilinear over the cell."""
         nw = len(self.patterns)
         a = self.coordinates(load)
         lev = self.levels()
@@ -133,7 +153,60 @@ class LoadTables:
                 acc = acc + w * self.derivatives[mask][n, k]
             for i in range(6):
                 out[k] += hermite(lev[i], acc[:, i, 0, :], acc[:, i, 1, :], a[k, i])
+        if self.coupling is None or nw < 2:
+            return out
+        if slopes is None:
+            raise ValueError("the coupling needs the maps' slopes at the point")
+        no = self.table.shape[2]
+        cell = terms(self.axes, point, ())
+        for k in range(nw):
+            cacc = sum(w * self.coupling[n, k] for n, _, w in cell)
+            pacc = sum(w * self.psi[n, k] for n, _, w in cell)
+            for p, o in enumerate(others(nw, k)):
+                G0 = np.asarray(slopes, float)[k * no:(k + 1) * no, 6 * o:6 * o + 6] @ self.patterns[o]
+                for i in range(6):
+                    dG = linear(lev[i], cacc[p, :, i, :], a[k, i])
+                    psi = hermite(lev[i], pacc[p, i, 0, :], pacc[p, i, 1, :], a[o, i])
+                    out[k] += (G0[:, i] + dG) * psi - G0[:, i] * a[o, i]
         return out
+
+
+def others(n_wheels: int, wheel: int) -> list:
+    """The other wheels of ``wheel``, model order: the coupling tables' third axis."""
+    return [o for o in range(n_wheels) if o != wheel]
+
+
+OUTPUT_WEIGHTS = np.array([1.0] * 3 + [360.0 / np.pi] * 4 + [1.0] * 8)
+"""Per output (:data:`.maps.OUTPUTS`) its weight in the coupling factor's fit: mm and deg as they
+are, the quaternion's components in about deg (a rotation of t rad moves them t/2)."""
+
+
+def coupling_factor(change, slope) -> float:
+    """``psi``: the scalar that best takes a wheel's slope along another wheel's channel
+    (``slope``, per output) to its outputs' ``change`` (least squares over the outputs, weighted
+    by :data:`OUTPUT_WEIGHTS`). Exact when the wheels are coupled through one force (an anti-roll
+    bar): the change is then the slope times that force's change per its rate. NaN when the
+    slope is zero (no coupling: the caller keeps the load itself)."""
+    g = OUTPUT_WEIGHTS * np.asarray(slope, float)
+    den = float(g @ g)
+    if not den > 1e-24:
+        return float("nan")
+    return float(g @ (OUTPUT_WEIGHTS * np.asarray(change, float))) / den
+
+
+def linear(levels, values, x) -> np.ndarray:
+    """Piecewise-linear interpolation at ``x`` of ``values`` (..., K) at the increasing ``levels``,
+    held beyond the end levels. The arithmetic of kc_fmu.c's coupling."""
+    K = len(levels)
+    if x <= levels[0]:
+        return values[..., 0]
+    if x >= levels[K - 1]:
+        return values[..., K - 1]
+    j = 0
+    while j < K - 2 and x >= levels[j + 1]:
+        j += 1
+    s = (x - levels[j]) / (levels[j + 1] - levels[j])
+    return (1.0 - s) * values[..., j] + s * values[..., j + 1]
 
 
 def inverse(B) -> np.ndarray:
@@ -159,6 +232,29 @@ def hermite(levels, values, slopes, x) -> np.ndarray:
     s3 = s2 * s
     return ((2.0 * s3 - 3.0 * s2 + 1.0) * values[..., j] + (s3 - 2.0 * s2 + s) * h * slopes[..., j]
             + (-2.0 * s3 + 3.0 * s2) * values[..., j + 1] + (s3 - s2) * h * slopes[..., j + 1])
+
+
+def coupling_column_names(prefixes, outputs, n_levels: int) -> list:
+    """``load_coupling.csv``'s columns after ``node`` and the axes, in the order of
+    :attr:`LoadTables.coupling` raveled then :attr:`LoadTables.psi` raveled: per wheel, other
+    wheel, output, channel ``<p>cG_<output>_per_<o>.<channel>_L<k>`` (the change of the slope along
+    the other wheel's channel at the wheel's own level k) for every k; then per wheel, other
+    wheel, channel ``<p>psi_<o>.<channel>_L<k>`` and ``<p>dpsi_<o>.<channel>_L<k>``."""
+    K = range(int(n_levels))
+    cols = []
+    for k, p in enumerate(prefixes):
+        for o in others(len(prefixes), k):
+            q = prefixes[o]
+            for out in outputs:
+                for c in CHANNELS:
+                    cols += [f"{p}cG_{out}_per_{q}{c}_L{j}" for j in K]
+    for k, p in enumerate(prefixes):
+        for o in others(len(prefixes), k):
+            q = prefixes[o]
+            for c in CHANNELS:
+                cols += [f"{p}psi_{q}{c}_L{j}" for j in K]
+                cols += [f"{p}dpsi_{q}{c}_L{j}" for j in K]
+    return cols
 
 
 def column_names(prefixes, outputs, n_levels: int) -> list:

@@ -49,9 +49,10 @@ from .load_tables import CHANNELS as LOAD_CHANNELS
 from .load_tables import (CHANNEL_TEXT, DEFAULT_LEVELS, DEFAULT_LOAD_RACK_NODES, DEFAULT_LOAD_TRAVEL_NODES, LoadTables,
                           check_basis, check_levels, level_fractions, pattern_matrix)
 from .load_tables import column_names as load_table_columns
+from .load_tables import coupling_column_names
 
-FORMAT = "virtual_kc.kc_maps/2"
-FORMATS_READ = ("virtual_kc.kc_maps/1", FORMAT)  # /1: maps without load tables
+FORMAT = "virtual_kc.kc_maps/3"
+FORMATS_READ = ("virtual_kc.kc_maps/1", "virtual_kc.kc_maps/2", FORMAT)  # /1: no load tables; /2: no coupling
 TRAVEL_AXIS = "wheel_travel_mm"
 RACK_AXIS = "rack_mm"
 DEFAULT_TRAVEL_MM = (-60.0, 60.0)   # the bounce sequence's range
@@ -148,7 +149,7 @@ class Maps:
             load = np.asarray(load, float)
             y = y + D @ load
             if self.loads is not None:
-                y = y + self.loads.remainders(point, load, cubic).ravel()
+                y = y + self.loads.remainders(point, load, cubic, D).ravel()
         for k in range(nw):
             q = y[k * no + 3: k * no + 7]
             y[k * no + 3: k * no + 7] = q / np.linalg.norm(q)
@@ -278,9 +279,11 @@ def tabulate(model, axes=None, *, solver_options: SolverOptions | None = None, p
 def tabulate_loads(model, load_axes, n_levels: int, options: SolverOptions, progress=None) -> LoadTables:
     """The load tables (:mod:`.load_tables`): at every node of ``load_axes``, for every wheel and
     channel, the solves at the channel's levels, warm-started outward from the unloaded node, one
-    level from the one before. Raises ValueError naming the node, the wheel, the channel and the
-    level whose solve did not converge."""
-    from .load_tables import AMPLITUDES
+    level from the one before; on an axle the same solves give the coupling (the loaded wheel's
+    slope along every other wheel's channel, the other wheels' change: their coupling factor).
+    Raises ValueError naming the node, the wheel, the channel and the level whose solve did not
+    converge."""
+    from .load_tables import AMPLITUDES, coupling_factor, others
     nw = len(model.wheels)
     no = len(OUTPUTS)
     patterns = np.array([pattern_matrix(model, w) for w in model.wheels])
@@ -288,7 +291,12 @@ def tabulate_loads(model, load_axes, n_levels: int, options: SolverOptions, prog
     fr = level_fractions(n_levels)
     zero = int(np.argmin(np.abs(fr)))
     shape = tuple(a.size for a in load_axes)
-    table = np.zeros((int(np.prod(shape)), nw, no, 6, 2, len(fr)))
+    nn = int(np.prod(shape))
+    table = np.zeros((nn, nw, no, 6, 2, len(fr)))
+    coupling = np.zeros((nn, nw, nw - 1, no, 6, len(fr))) if nw > 1 else None
+    psi = np.zeros((nn, nw, nw - 1, 6, 2, len(fr))) if nw > 1 else None
+    if psi is not None:
+        psi[..., 1, zero] = 1.0  # no load: psi(0) = 0, psi'(0) = 1
     for n, idx, res0 in _node_solves(model, load_axes, options, "load-grid node"):
         point = [a.values[i] for a, i in zip(load_axes, idx)]
         y0 = outputs_of(model, res0)
@@ -310,12 +318,24 @@ def tabulate_loads(model, load_axes, n_levels: int, options: SolverOptions, prog
                                 f"{LOAD_CHANNELS[i]} = {AMPLITUDES[i] * fr[j]:g} did not converge ({res.message}); "
                                 "expected fewer --load-levels or a smaller grid range")
                         level = AMPLITUDES[i] * fr[j]
-                        table[n, k, :, i, 0, j] = outputs_of(model, res)[own] - y0[own] - lin * level
-                        table[n, k, :, i, 1, j] = held_slopes(model, res)[own, 6 * k: 6 * k + 6] @ patterns[k][:, i] - lin
+                        y, D = outputs_of(model, res), held_slopes(model, res)
+                        table[n, k, :, i, 0, j] = y[own] - y0[own] - lin * level
+                        table[n, k, :, i, 1, j] = D[own, 6 * k: 6 * k + 6] @ patterns[k][:, i] - lin
+                        for p, o in enumerate(others(nw, k)):
+                            # the loaded wheel's slope along o's channel i, over the unloaded node's
+                            cols = slice(6 * o, 6 * o + 6)
+                            coupling[n, k, p, :, i, j] = (D[own, cols] - D0[own, cols]) @ patterns[o][:, i]
+                            # o's outputs under k's load: their coupling factor and its derivative
+                            rows = slice(o * no, (o + 1) * no)
+                            g0 = D0[rows, 6 * k: 6 * k + 6] @ patterns[k][:, i]
+                            f = coupling_factor(y[rows] - y0[rows], g0)
+                            df = coupling_factor(D[rows, 6 * k: 6 * k + 6] @ patterns[k][:, i], g0)
+                            q = others(nw, o).index(k)
+                            psi[n, o, q, i, :, j] = (level, 1.0) if np.isnan(f) else (f, df)
                         start = res
         if progress is not None:
             progress(n + 1, table.shape[0])
-    return LoadTables(load_axes, fr, patterns, table)
+    return LoadTables(load_axes, fr, patterns, table, coupling=coupling, psi=psi)
 
 
 def held_slopes(model, res) -> np.ndarray:
@@ -379,6 +399,7 @@ SLOPES_CSV = "slopes.csv"
 COMPLIANCE_CSV = "compliance.csv"
 GRID_JSON = "grid.json"
 LOAD_TABLES_CSV = "load_tables.csv"
+LOAD_COUPLING_CSV = "load_coupling.csv"
 
 
 def _f(v) -> str:
@@ -434,6 +455,14 @@ def write_maps(maps: Maps, out_dir) -> Path:
             wr.writerow(["node"] + axis_names + load_table_columns(maps.prefixes, OUTPUTS, len(lt.fractions)))
             for n in range(len(lnodes)):
                 wr.writerow([n] + [_f(v) for v in lnodes[n]] + [_f(v) for v in lt.table[n].ravel()])
+    (out / LOAD_COUPLING_CSV).unlink(missing_ok=True)
+    if lt is not None and lt.coupling is not None:
+        with open(out / LOAD_COUPLING_CSV, "w", newline="") as fh:
+            wr = csv.writer(fh)
+            wr.writerow(["node"] + axis_names + coupling_column_names(maps.prefixes, OUTPUTS, len(lt.fractions)))
+            for n in range(len(lnodes)):
+                wr.writerow([n] + [_f(v) for v in lnodes[n]] + [_f(v) for v in lt.coupling[n].ravel()]
+                            + [_f(v) for v in lt.psi[n].ravel()])
     grid = {
         "format": FORMAT,
         "model": {"name": maps.model_name, "file": maps.model_file, "digest": maps.digest},
@@ -452,6 +481,9 @@ def write_maps(maps: Maps, out_dir) -> Path:
             COMPLIANCE_CSV: "per node: the suspension's own 6 W x 6 W wheel-centre compliance (mm, deg per N, N*mm)",
             **({} if lt is None else {LOAD_TABLES_CSV: "per load-grid node: every wheel's outputs' increment and "
                                                        "derivative at each load level of each load channel"}),
+            **({} if lt is None or lt.coupling is None else {
+                LOAD_COUPLING_CSV: "per load-grid node (axles): every wheel's slope along each other wheel's channel "
+                                   "at its own levels, and the other wheel's coupling factor at the other's levels"}),
         },
         "load_tables": None if lt is None else {
             "channels": [{"name": c, "unit": c.rsplit("_", 1)[1].replace("Nm", "N*m"), "amplitude": float(a),
@@ -463,6 +495,10 @@ def write_maps(maps: Maps, out_dir) -> Path:
             "shape": list(lt.shape),
             "interpolation": "a = B^-1 u per wheel; per channel cubic Hermite over the levels (beyond the end "
                              "levels the end level's tangent line), over the load grid as the slopes; channels summed",
+            "coupling": None if lt.coupling is None else (
+                "per wheel w, other wheel o, channel i: (G0 + dG(a_w,i)) psi(a_o,i) - G0 a_o,i, G0 w's slope along "
+                "o's channel i (the slopes times B), dG linear over w's levels (held beyond), psi cubic Hermite over "
+                "o's levels, both multilinear over the load grid's cell"),
         },
         "tabulate_s": maps.tabulate_s,
     }
@@ -543,7 +579,15 @@ def _read_load_tables(d: Path, grid: dict, axes, nw: int):
     n = int(np.prod([a.size for a in laxes]))
     per = nw * len(OUTPUTS) * 6 * 2 * len(fr)
     t = _read_table(d / LOAD_TABLES_CSV, n, 1 + len(laxes) + per)
-    return LoadTables(laxes, fr, patterns, t[:, 1 + len(laxes):].reshape(n, nw, len(OUTPUTS), 6, 2, len(fr)), amps)
+    coupling = psi = None
+    if nw > 1 and grid.get("format") == FORMAT:
+        K, no = len(fr), len(OUTPUTS)
+        nc, npsi = nw * (nw - 1) * no * 6 * K, nw * (nw - 1) * 6 * 2 * K
+        c = _read_table(d / LOAD_COUPLING_CSV, n, 1 + len(laxes) + nc + npsi)[:, 1 + len(laxes):]
+        coupling = c[:, :nc].reshape(n, nw, nw - 1, no, 6, K)
+        psi = c[:, nc:].reshape(n, nw, nw - 1, 6, 2, K)
+    return LoadTables(laxes, fr, patterns, t[:, 1 + len(laxes):].reshape(n, nw, len(OUTPUTS), 6, 2, len(fr)), amps,
+                      coupling, psi)
 
 
 def _read_table(path: Path, rows: int, cols: int) -> np.ndarray:
