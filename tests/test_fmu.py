@@ -8,7 +8,8 @@ the load tables, with each bundled sequence's load pattern alone at up to its fu
 bundled corner, the bundled axle (a coarser load grid, a looser bound that the slopes alone miss)
 and a corner written here (right side, no rack); an axle written here (that corner twice and an
 anti-roll bar) checks the coupling of the two wheels' loads. Combined loads (every pattern at
-once) are not held to the targets: their bound is the one docs/fmu.md's table measures.
+once) meet the targets at a quarter of the amplitudes through the cross tables; at full amplitude
+they are held to the bound docs/fmu.md's table measures.
 """
 from __future__ import annotations
 
@@ -44,8 +45,8 @@ PATTERN_BOUND = (CENTRE_MM, TOE_CAMBER_DEG)  # mm, deg: one pattern at full ampl
 AXLE_COARSE_BOUND = (0.1, 0.05)  # mm, deg: the axle's 3 x 3 x 3 load grid, both wheels loaded (30 states of braking:
 # 0.042 mm, 0.028 deg, the load grid's 60 mm travel cells; the default 7 x 7 x 7 grid meets the targets, docs/fmu.md;
 # the slopes alone: 5.8 mm, 1.7 deg)
-COMBINED_FULL = (4.0, 2.5, 1.0)  # mm, toe deg, camber deg: every pattern at once at full amplitude (100 states:
-# 3.0 mm, 2.14 deg, 0.86 deg; the slopes alone 8.1 mm, 3.54 deg, 1.27 deg)
+COMBINED_FULL = (2.0, 0.4, 0.15)  # mm, toe deg, camber deg: every pattern at once at full amplitude, the corner
+# (300 states: 1.16 mm, 0.23 deg, 0.072 deg; the channels superposed without the cross tables 6.0, 2.7, 1.2)
 SEQUENCE_CHANNELS = ("Fx_cp_N", "Fx_hub_N", "Fy_cp_N", "Fz_cp_N", "Mz_Nm")  # braking, traction, lateral, wheel load, aligning
 
 
@@ -396,29 +397,30 @@ def test_load_tables_hold_the_level_solves(corner):
     assert hermite(x, cubic[0](x), cubic[1](x), 4.0) == pytest.approx(cubic[0](3.0) + cubic[1](3.0))  # tangent beyond
 
 
-def test_combined_loads_are_superposed(corner):
+def test_combined_loads_through_the_cross_tables(corner):
     """Every bundled pattern at once (braking, traction, lateral, wheel load, aligning torque, each
-    uniform in +-its amplitude) is the superposition of the channels' tables. The FMU does not
-    meet the targets there (docs/fmu.md: the channels interact): at full amplitude the tables cut
-    the slopes' wheel-centre error by more than half and their toe error by a fifth (camber by a
-    third over 100 states, 0.86 against 1.27 deg, hardly over these 16); at 10 % of the amplitudes
-    the wheel centre meets 0.1 mm, toe and camber stay within 0.015 deg."""
+    uniform in +-its amplitude): the channels interact (braking winds the upright up, and the
+    other loads act on another geometry), and the cross tables hold that to first order in the
+    other channels. At a quarter of the amplitudes the maps meet the targets, and superposing
+    the channels alone (no cross tables) misses toe by more than twice the target; at full
+    amplitude the cross tables cut the superposition's error four- to sevenfold (docs/fmu.md:
+    300 states, 1.2 mm, 0.23 deg, 0.07 deg against 6.0 mm, 2.7 deg, 1.2 deg) and stay within
+    the bound measured there."""
     model, maps, _, _ = corner
-    slopes_only = replace(maps, loads=None)
-    pts, loads = pattern_states(maps, 16, SEQUENCE_CHANNELS, seed=11)
-    exact = [solve_outputs(model, p, ld)[0] for p, ld in zip(pts, loads)]
-    tab = output_errors(maps, [maps.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
-    lin = output_errors(maps, [slopes_only.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
-    assert tab["centre_mm"].max() < 0.5 * lin["centre_mm"].max()
-    assert tab["toe_deg"].max() < 0.8 * lin["toe_deg"].max()
-    for k, bound in zip(("centre_mm", "toe_deg", "camber_deg"), COMBINED_FULL):
-        assert tab[k].max() < bound, (k, tab[k].max())
-    pts, loads = pattern_states(maps, 16, SEQUENCE_CHANNELS, seed=12, fraction=0.1)
-    exact = [solve_outputs(model, p, ld)[0] for p, ld in zip(pts, loads)]
-    tab = output_errors(maps, [maps.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
-    assert tab["centre_mm"].max() <= CENTRE_MM
-    assert tab["toe_deg"].max() <= 0.015 and tab["camber_deg"].max() <= 0.015
-
+    superposed = replace(maps, loads=replace(maps.loads, cross=None))
+    for fraction, seed in ((0.25, 12), (1.0, 11)):
+        pts, loads = pattern_states(maps, 16, SEQUENCE_CHANNELS, seed=seed, fraction=fraction)
+        exact = [solve_outputs(model, p, ld)[0] for p, ld in zip(pts, loads)]
+        tab = output_errors(maps, [maps.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
+        sup = output_errors(maps, [superposed.interpolate(p, ld) for p, ld in zip(pts, loads)], exact)
+        if fraction < 1.0:
+            assert tab["centre_mm"].max() <= CENTRE_MM, tab["centre_mm"].max()
+            assert tab["toe_deg"].max() <= TOE_CAMBER_DEG and tab["camber_deg"].max() <= TOE_CAMBER_DEG, tab
+            assert sup["toe_deg"].max() > 2 * TOE_CAMBER_DEG, sup["toe_deg"].max()
+        else:
+            for k, bound in zip(("centre_mm", "toe_deg", "camber_deg"), COMBINED_FULL):
+                assert tab[k].max() < bound, (k, tab[k].max())
+                assert tab[k].max() * 4 < sup[k].max(), (k, tab[k].max(), sup[k].max())
 
 def _cubic(points, rack_cubic=True):
     """A function cubic in travel times one cubic (``rack_cubic``) or linear in rack: what the

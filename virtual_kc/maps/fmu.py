@@ -27,7 +27,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from .. import __version__
-from .maps import LOADS, OUTPUTS, Maps
+from .maps import LOADS, OUTPUTS, STORED_OUTPUTS, Maps
 
 TEMPLATE = Path(__file__).resolve().parent / "kc_fmu.c"
 PLATFORM = "linux64"
@@ -141,6 +141,7 @@ def data_header(maps: Maps, guid: str) -> str:
              f"#define KC_HAS_RACK {int(len(maps.axes) > nw)}\n",
              *_splines("KC_SPLINE", maps.axes),
              _c_array("KC_INPUT_START", "double", np.zeros(len(maps.axes) + 6 * nw)),
+             *_derived_outputs(maps),
              _node_bytes(table.ravel())]
     if lt is not None:
         ls = [a.size for a in lt.axes]
@@ -151,12 +152,69 @@ def data_header(maps: Maps, guid: str) -> str:
                   _c_array("KC_LEVELS", "double", lt.levels().ravel()),
                   _c_array("KC_BINV", "double", np.concatenate([inverse(B).ravel() for B in lt.patterns])),
                   _node_bytes(lt.table.ravel(), "KC_LOAD_NODES")]
+    crossed = lt is not None and lt.cross is not None
+    parts.append(f"#define KC_CROSS {int(crossed)}\n")
+    if crossed:  # per load node, wheel, channel i, level: [values, derivatives] x the other channels x stored outputs
+        from .maps import _cross_stored
+        xv = _cross_stored(lt.cross)           # (n, W, S, 6, 5, K)
+        xd = _cross_stored(lt.cross_derivatives)
+        both = np.stack([xv, xd], axis=2)      # (n, W, 2, S, 6, 5, K)
+        parts.append(_float_bytes(np.transpose(both, (0, 1, 4, 6, 2, 5, 3)).ravel(), "KC_CROSS_NODES"))
     coupled = lt is not None and lt.coupling is not None and nw > 1
     parts.append(f"#define KC_COUPLING {int(coupled)}\n#define KC_N_OTHERS {max(nw - 1, 1)}\n")
     if coupled:  # the axle's coupling (load_tables.py): B by rows, the coupling and the factor tables
         parts += [_c_array("KC_B", "double", np.concatenate([np.asarray(B).ravel() for B in lt.patterns])),
                   _node_bytes(lt.coupling.ravel(), "KC_COUPLING_NODES"), _node_bytes(lt.psi.ravel(), "KC_PSI_NODES")]
     return "".join(parts + ["#endif\n"])
+
+
+STORED = STORED_OUTPUTS
+"""The outputs per wheel a step interpolates; the others (the displacements, track and wheelbase
+changes) are the centre's, each ``scale * centre_<axis> + offset`` (:func:`_derived_outputs`)."""
+
+
+def _derived_outputs(maps: Maps) -> list:
+    """The C constants of the outputs that follow from the stored ones: per derived output its
+    source (a centre coordinate), and per wheel the scale (+-1) and offset, found from the node
+    table and checked on it, the slopes and the load tables to 1e-9 (they are definitions:
+    dX = centre x - design, dTrack = side sign x dY, ...)."""
+    nw, no = len(maps.wheels), len(OUTPUTS)
+    derived = [o for o in OUTPUTS if o not in STORED]
+    src, scale, offset = [], np.zeros((nw, len(derived))), np.zeros((nw, len(derived)))
+    tables = [maps.values.reshape(-1, nw, no), np.moveaxis(maps.slopes.reshape(len(maps.values), nw, no, -1), 2, -1)]
+    if maps.loads is not None:
+        tables.append(np.moveaxis(maps.loads.table, 2, -1))
+    for d, name in enumerate(derived):
+        j = OUTPUTS.index(name)
+        found = None
+        for c in range(3):
+            ok = []
+            for k in range(nw):
+                for sg in (1.0, -1.0):
+                    off = maps.values[0, k * no + j] - sg * maps.values[0, k * no + c]
+                    if all(np.allclose(_take(t, k, j), sg * _take(t, k, c) + (off if i == 0 else 0.0), rtol=0, atol=1e-9)
+                           for i, t in enumerate(tables)):
+                        ok.append((sg, off))
+                        break
+            if len(ok) == nw:
+                found = (c, ok)
+                break
+        if found is None:
+            raise ValueError(f"the FMU's output {name} does not follow from the wheel centre (expected dX, dY, dZ, "
+                             "dTrack, dWheelbase to be the centre's displacement)")
+        src.append(STORED.index(OUTPUTS[found[0]]))
+        for k, (sg, off) in enumerate(found[1]):
+            scale[k, d], offset[k, d] = sg, off
+    return [f"#define KC_STORED_PER_WHEEL {len(STORED)}\n#define KC_N_DERIVED {len(derived)}\n",
+            _c_array("KC_STORED", "int", [OUTPUTS.index(o) for o in STORED]),
+            _c_array("KC_DERIVED_OUT", "int", [OUTPUTS.index(o) for o in derived]),
+            _c_array("KC_DERIVED_SRC", "int", src),
+            _c_array("KC_DERIVED_SCALE", "double", scale.ravel()), _c_array("KC_DERIVED_OFFSET", "double", offset.ravel())]
+
+
+def _take(t, k, j):
+    """Output ``j`` of wheel ``k`` of a table whose second axis is the wheel and last the output."""
+    return t[:, k, ..., j]
 
 
 def _splines(name: str, axes) -> list:
@@ -182,6 +240,21 @@ def _node_bytes(values, name: str = "KC_NODES") -> str:
             f"static const char {name}_BYTES[{len(raw) + 1}] __attribute__((aligned(8))) =\n"
             + "\n".join(f'  "{e}"' for e in esc) + ";\n"
             f"#define {name} ((const double *)(const void *)({name}_BYTES))\n")
+
+
+def _float_bytes(values, name: str) -> str:
+    """A table of single-precision numbers as the bytes of little-endian IEEE floats (as
+    :func:`_node_bytes`); ``values`` must be floats already (:func:`.load_tables.single`)."""
+    data = np.ascontiguousarray(values, dtype="<f4")
+    if not np.array_equal(data.astype(np.float64), np.asarray(values, np.float64)):
+        raise ValueError(f"{name}: the table is not single precision")
+    raw = data.tobytes()
+    octal = [f"\\{c:03o}" for c in range(256)]
+    esc = ["".join(map(octal.__getitem__, raw[i:i + 64])) for i in range(0, len(raw), 64)]
+    return (f"#define {name}_FIRST {float(data[0])!r}f\n"
+            f"static const char {name}_BYTES[{len(raw) + 1}] __attribute__((aligned(8))) =\n"
+            + "\n".join(f'  "{e}"' for e in esc) + ";\n"
+            f"#define {name} ((const float *)(const void *)({name}_BYTES))\n")
 
 
 def compiler() -> str:

@@ -78,23 +78,38 @@ typedef struct {
 #endif
 #define KC_NCV (2 << KC_HAS_RACK)  /* blocks of the values: the values, d/d own travel (, d/d rack, d2/d own travel d rack) */
 #define KC_NCT 2                   /* blocks of the slopes and the load remainders: the table, d/d own travel */
-#define KC_WHEEL_SLOPES (KC_OUTPUTS_PER_WHEEL * KC_N_LOADS)
-#define KC_WHEEL_BLOCK (KC_NCV * KC_OUTPUTS_PER_WHEEL + KC_NCT * KC_WHEEL_SLOPES)
-#define KC_WHEEL_LOAD_BLOCK (KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)
-#if KC_COUPLING   /* an axle's coupling tables (kc_add_coupling): per wheel, in kc_data.h's order */
-#define KC_WHEEL_COUPLING_BLOCK (KC_N_OTHERS * KC_OUTPUTS_PER_WHEEL * 6 * KC_N_LEVELS)
+/* The step works on the KC_S outputs per wheel that the others follow from (KC_STORED: the
+ * centre, the quaternion, camber, side view angle and toe); the displacements, track and
+ * wheelbase changes are the centre's, offset (KC_DERIVED_*), written out at the end. */
+#define KC_S KC_STORED_PER_WHEEL
+#define KC_N_STORED (KC_N_WHEELS * KC_S)
+#define KC_WHEEL_SLOPES (KC_S * KC_N_LOADS)
+#define KC_WHEEL_BLOCK (KC_NCV * KC_S + KC_NCT * KC_WHEEL_SLOPES)
+#define KC_SRC_WHEEL_LOAD (KC_OUTPUTS_PER_WHEEL * 6 * 2 * KC_N_LEVELS)   /* kc_data.h's, per wheel */
+#define KC_WHEEL_LOAD_BLOCK (KC_S * 6 * 2 * KC_N_LEVELS)
+#if KC_COUPLING   /* an axle's coupling tables (kc_add_coupling): per wheel */
+#define KC_SRC_WHEEL_COUPLING (KC_N_OTHERS * KC_OUTPUTS_PER_WHEEL * 6 * KC_N_LEVELS)
+#define KC_WHEEL_COUPLING_BLOCK (KC_N_OTHERS * KC_S * 6 * KC_N_LEVELS)
 #define KC_WHEEL_PSI_BLOCK (KC_N_OTHERS * 6 * 2 * KC_N_LEVELS)
+#endif
+
+#if KC_CROSS   /* the cross tables (kc_add_cross): a level's floats, [value, derivative] x the other five channels x KC_S */
+#define KC_CROSS_LEVEL (2 * 5 * KC_S)
 #endif
 
 typedef struct {
     double u[KC_N_INPUTS];
     double y[KC_N_OUTPUTS];
-    double acc[KC_NODE_STRIDE];
+    double ys[KC_N_STORED];
+    double acc[KC_N_STORED * (1 + KC_N_LOADS)];
 #if KC_N_LEVELS > 0
-    double lacc[KC_N_WHEELS * KC_OUTPUTS_PER_WHEEL * 6 * 4];
+    double lacc[KC_N_WHEELS * KC_S * 6 * 4];
+#endif
+#if KC_CROSS
+    double xacc[KC_N_WHEELS * 6 * 2 * KC_CROSS_LEVEL];
 #endif
 #if KC_COUPLING
-    double cacc[KC_N_WHEELS * KC_N_OTHERS * 6 * 2 * KC_OUTPUTS_PER_WHEEL];
+    double cacc[KC_N_WHEELS * KC_N_OTHERS * 6 * 2 * KC_S];
     double pacc[KC_N_WHEELS * KC_N_OTHERS * 6 * 4];
 #endif
     int dirty;
@@ -185,16 +200,16 @@ static int kc_build_coupling(void) {
     if (!kc_pext) { free(kc_cext); kc_cext = NULL; return 0; }
     for (n = 0; n < KC_N_LOAD_NODES; n++)
         for (k = 0; k < KC_N_WHEELS; k++) {
-            const double *src = KC_COUPLING_NODES + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_COUPLING_BLOCK;
+            const double *src = KC_COUPLING_NODES + (n * KC_N_WHEELS + k) * (long)KC_SRC_WHEEL_COUPLING;
             const double *psrc = KC_PSI_NODES + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_PSI_BLOCK;
             double *dst = kc_cext + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_COUPLING_BLOCK;
             double *pdst = kc_pext + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_PSI_BLOCK;
             for (p = 0; p < KC_N_OTHERS; p++)
                 for (i = 0; i < 6; i++)
                     for (l = 0; l < KC_N_LEVELS; l++) {
-                        for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
-                            dst[((p * 6 + i) * KC_N_LEVELS + l) * KC_OUTPUTS_PER_WHEEL + o] =
-                                src[((p * KC_OUTPUTS_PER_WHEEL + o) * 6 + i) * KC_N_LEVELS + l];
+                        for (o = 0; o < KC_S; o++)
+                            dst[((p * 6 + i) * KC_N_LEVELS + l) * KC_S + o] =
+                                src[((p * KC_OUTPUTS_PER_WHEEL + KC_STORED[o]) * 6 + i) * KC_N_LEVELS + l];
                         for (v = 0; v < 2; v++)
                             pdst[((p * 6 + i) * KC_N_LEVELS + l) * 2 + v] = psrc[((p * 6 + i) * 2 + v) * KC_N_LEVELS + l];
                     }
@@ -219,37 +234,39 @@ static int kc_build_tables(void) {
         for (k = 0; k < KC_N_WHEELS; k++) {
             double *dst = kc_ext + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_BLOCK;
             for (m = 0; m < KC_NCV; m++)
-                memcpy(dst + m * KC_OUTPUTS_PER_WHEEL, ext + (n * KC_NCV + m) * (long)KC_NODE_STRIDE + k * KC_OUTPUTS_PER_WHEEL,
-                       sizeof(double) * KC_OUTPUTS_PER_WHEEL);
+                for (r = 0; r < KC_S; r++)
+                    dst[m * KC_S + r] = ext[(n * KC_NCV + m) * (long)KC_NODE_STRIDE + k * KC_OUTPUTS_PER_WHEEL + KC_STORED[r]];
             for (m = 0; m < KC_NCT; m++)
-                memcpy(dst + KC_NCV * KC_OUTPUTS_PER_WHEEL + m * KC_WHEEL_SLOPES,
-                       ext + (n * KC_NCV + m) * (long)KC_NODE_STRIDE + KC_N_OUTPUTS + k * KC_WHEEL_SLOPES,
-                       sizeof(double) * KC_WHEEL_SLOPES);
+                for (r = 0; r < KC_S; r++)
+                    memcpy(dst + KC_NCV * KC_S + m * KC_WHEEL_SLOPES + r * KC_N_LOADS,
+                           ext + (n * KC_NCV + m) * (long)KC_NODE_STRIDE + KC_N_OUTPUTS
+                               + (k * KC_OUTPUTS_PER_WHEEL + KC_STORED[r]) * (long)KC_N_LOADS,
+                           sizeof(double) * KC_N_LOADS);
         }
     free(ext);
 #if KC_N_LEVELS > 0
     rw = (int *)malloc(sizeof(int) * KC_LOAD_STRIDE);
     if (!rw) { free(kc_ext); kc_ext = NULL; return 0; }
-    for (r = 0; r < KC_LOAD_STRIDE; r++) rw[r] = r / KC_WHEEL_LOAD_BLOCK;
+    for (r = 0; r < KC_LOAD_STRIDE; r++) rw[r] = r / KC_SRC_WHEEL_LOAD;
     ext = kc_extend(KC_LOAD_NODES, KC_N_LOAD_NODES, KC_NCT, KC_LOAD_STRIDE, KC_LOAD_AXIS_SIZE, KC_LOAD_SPLINE,
                     KC_LOAD_SPLINE_OFFSET, rw);
     free(rw);
-    kc_lext = ext ? (double *)malloc(sizeof(double) * (size_t)KC_N_LOAD_NODES * KC_NCT * KC_LOAD_STRIDE) : NULL;
+    kc_lext = ext ? (double *)malloc(sizeof(double) * (size_t)KC_N_LOAD_NODES * KC_NCT * KC_N_WHEELS * KC_WHEEL_LOAD_BLOCK) : NULL;
     if (!kc_lext) { free(ext); free(kc_ext); kc_ext = NULL; return 0; }
     /* from (node, block, wheel, output, channel, [value, derivative], level) to (node, wheel,
      * channel, level, block, [value, derivative], output) */
     for (n = 0; n < KC_N_LOAD_NODES; n++)
         for (m = 0; m < KC_NCT; m++)
             for (k = 0; k < KC_N_WHEELS; k++) {
-                const double *src = ext + (n * KC_NCT + m) * (long)KC_LOAD_STRIDE + k * (long)KC_WHEEL_LOAD_BLOCK;
+                const double *src = ext + (n * KC_NCT + m) * (long)KC_LOAD_STRIDE + k * (long)KC_SRC_WHEEL_LOAD;
                 double *dst = kc_lext + (n * KC_N_WHEELS + k) * (long)KC_WHEEL_LOAD_BLOCK * KC_NCT;
                 int o, i, v, l;
-                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++)
+                for (o = 0; o < KC_S; o++)
                     for (i = 0; i < 6; i++)
                         for (v = 0; v < 2; v++)
                             for (l = 0; l < KC_N_LEVELS; l++)
-                                dst[(((i * KC_N_LEVELS + l) * KC_NCT + m) * 2 + v) * KC_OUTPUTS_PER_WHEEL + o] =
-                                    src[((o * 6 + i) * 2 + v) * KC_N_LEVELS + l];
+                                dst[(((i * KC_N_LEVELS + l) * KC_NCT + m) * 2 + v) * KC_S + o] =
+                                    src[((KC_STORED[o] * 6 + i) * 2 + v) * KC_N_LEVELS + l];
             }
     free(ext);
 #endif
@@ -315,12 +332,7 @@ static void kc_weights(const double *frac, const double *width, int nc, double w
 
 #if KC_N_LEVELS > 0
 
-/* Every wheel's own outputs' remainder under its load beyond the slopes' part (docs/fmu.md, "The
- * load tables"): the load's channel coordinates a = B^-1 u, per channel the cubic Hermite
- * interpolation of the levels' increments and derivatives (beyond the end levels the end level's
- * tangent line), interpolated over the load grid's cell as the node table is, summed over the
- * channels. */
-#if KC_COUPLING
+#if KC_COUPLING || KC_CROSS
 /* The cubic Hermite basis at t of a level cell of width h, or beyond the end levels (inside 0)
  * the end level's tangent line at the distance dx: b[0] v0 + b[1] d0 + b[2] v1 + b[3] d1. */
 static void kc_level_basis(int inside, double t, double h, double dx, double b[4]) {
@@ -332,7 +344,9 @@ static void kc_level_basis(int inside, double t, double h, double dx, double b[4
         b[0] = 1.0; b[1] = dx; b[2] = b[3] = 0.0;
     }
 }
+#endif
 
+#if KC_COUPLING
 /* An axle's coupling (docs/fmu.md, "The load tables"): per wheel k, other wheel o and channel i,
  * (G0 + dG(a_k,i)) psi(a_o,i) - G0 a_o,i, with G0 wheel k's slope along o's channel i (the
  * interpolated slopes in s->acc times B), dG the change of that slope at k's own levels (linear
@@ -341,7 +355,7 @@ static void kc_level_basis(int inside, double t, double h, double dx, double b[4
 static void kc_add_coupling(Instance *s, const long nodes[], const double frac[], const int seg[],
                             const int inside[], const double x[], const double h[], const double t[]) {
     int c, k, p, i, o, a;
-    const int cl = KC_OUTPUTS_PER_WHEEL;   /* a level's rows in kc_cext */
+    const int cl = KC_S;   /* a level's rows in kc_cext */
     memset(s->cacc, 0, sizeof(s->cacc));
     memset(s->pacc, 0, sizeof(s->pacc));
     for (c = 0; c < (1 << KC_N_AXES); c++) {
@@ -357,9 +371,9 @@ static void kc_add_coupling(Instance *s, const long nodes[], const double frac[]
                     int q = 6 * k + i, qo = 6 * ow + i, r = (k * KC_N_OTHERS + p) * 6 + i;
                     const double *cp = cb + ((p * 6 + i) * KC_N_LEVELS + seg[q]) * (long)cl;
                     const double *pp = pb + ((p * 6 + i) * KC_N_LEVELS + seg[qo]) * 2;
-                    double *ca = s->cacc + r * 2 * KC_OUTPUTS_PER_WHEEL, *pa = s->pacc + r * 4;
+                    double *ca = s->cacc + r * 2 * KC_S, *pa = s->pacc + r * 4;
                     int nl = inside[q] ? 2 : 1;
-                    for (o = 0; o < nl * KC_OUTPUTS_PER_WHEEL; o++) ca[o] += w * cp[o];
+                    for (o = 0; o < nl * KC_S; o++) ca[o] += w * cp[o];
                     pa[0] += w * pp[0];
                     pa[1] += w * pp[1];
                     if (inside[qo]) { pa[2] += w * pp[2]; pa[3] += w * pp[3]; }
@@ -370,17 +384,17 @@ static void kc_add_coupling(Instance *s, const long nodes[], const double frac[]
     for (k = 0; k < KC_N_WHEELS; k++)
         for (p = 0; p < KC_N_OTHERS; p++) {
             int ow = p < k ? p : p + 1;
-            double *y = s->y + k * KC_OUTPUTS_PER_WHEEL;
+            double *y = s->ys + k * KC_S;
             for (i = 0; i < 6; i++) {
                 int q = 6 * k + i, qo = 6 * ow + i, r = (k * KC_N_OTHERS + p) * 6 + i;
-                const double *ca = s->cacc + r * 2 * KC_OUTPUTS_PER_WHEEL, *pa = s->pacc + r * 4;
+                const double *ca = s->cacc + r * 2 * KC_S, *pa = s->pacc + r * 4;
                 const double *B = KC_B + 36 * ow;
                 double bp[4], psi, s0 = inside[q] ? 1.0 - t[q] : 1.0, s1 = inside[q] ? t[q] : 0.0;
                 kc_level_basis(inside[qo], t[qo], h[qo], x[qo] - KC_LEVELS[i * KC_N_LEVELS + seg[qo]], bp);
                 psi = bp[0] * pa[0] + bp[1] * pa[1] + bp[2] * pa[2] + bp[3] * pa[3];
-                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) {
-                    const double *d = s->acc + KC_N_OUTPUTS + (k * KC_OUTPUTS_PER_WHEEL + o) * KC_N_LOADS + 6 * ow;
-                    double g0 = 0.0, dg = s0 * ca[o] + s1 * ca[KC_OUTPUTS_PER_WHEEL + o];
+                for (o = 0; o < KC_S; o++) {
+                    const double *d = s->acc + KC_N_STORED + (k * KC_S + o) * KC_N_LOADS + 6 * ow;
+                    double g0 = 0.0, dg = s0 * ca[o] + s1 * ca[KC_S + o];
                     int j;
                     for (j = 0; j < 6; j++) g0 += d[j] * B[6 * j + i];
                     y[o] += (g0 + dg) * psi - g0 * x[qo];
@@ -390,6 +404,53 @@ static void kc_add_coupling(Instance *s, const long nodes[], const double frac[]
 }
 #endif
 
+#if KC_CROSS
+/* Several channels of a wheel at once (docs/fmu.md, "The load tables"): per wheel and channel i,
+ * sum over the other channels j of dG_ij(a_i) a_j, dG the cubic Hermite interpolation over i's
+ * levels of the single-precision cross table (its values and the spline's derivatives,
+ * kc_data.h), multilinear over the load grid's cell. */
+static void kc_add_cross(Instance *s, const long nodes[], const double frac[], const int seg[],
+                         const int inside[], const double x[], const double h[], const double t[]) {
+    int c, k, i, j, o, a, e;
+    memset(s->xacc, 0, sizeof(s->xacc));
+    for (c = 0; c < (1 << KC_N_AXES); c++) {
+        double w = 1.0;
+        for (a = 0; a < KC_N_AXES; a++) w *= ((c >> a) & 1) ? frac[a] : 1.0 - frac[a];
+        if (w == 0.0) continue;
+        for (k = 0; k < KC_N_WHEELS; k++)
+            for (i = 0; i < 6; i++) {
+                int q = 6 * k + i, ne = (inside[q] ? 2 : 1) * KC_CROSS_LEVEL;
+                const float *p = KC_CROSS_NODES + (((nodes[c] * KC_N_WHEELS + k) * 6 + i) * (long)KC_N_LEVELS + seg[q])
+                                                   * KC_CROSS_LEVEL;
+                double *acc = s->xacc + (long)q * 2 * KC_CROSS_LEVEL;
+                for (e = 0; e < ne; e++) acc[e] += w * (double)p[e];
+            }
+    }
+    for (k = 0; k < KC_N_WHEELS; k++)
+        for (i = 0; i < 6; i++) {
+            int q = 6 * k + i;
+            const double *acc = s->xacc + (long)q * 2 * KC_CROSS_LEVEL;
+            double b[4], aj[5], *y = s->ys + k * KC_S;
+            kc_level_basis(inside[q], t[q], h[q], x[q] - KC_LEVELS[i * KC_N_LEVELS + seg[q]], b);
+            for (j = 0, e = 0; j < 6; j++) if (j != i) aj[e++] = x[6 * k + j];
+            for (o = 0; o < KC_S; o++) {
+                double v = 0.0;
+                for (j = 0; j < 5; j++) {
+                    double g = b[0] * acc[j * KC_S + o] + b[1] * acc[(5 + j) * KC_S + o];
+                    if (inside[q]) g += b[2] * acc[KC_CROSS_LEVEL + j * KC_S + o] + b[3] * acc[KC_CROSS_LEVEL + (5 + j) * KC_S + o];
+                    v += g * aj[j];
+                }
+                y[o] += v;
+            }
+        }
+}
+#endif
+
+/* Every wheel's own outputs' remainder under its load beyond the slopes' part (docs/fmu.md, "The
+ * load tables"): the load's channel coordinates a = B^-1 u, per channel the cubic Hermite
+ * interpolation of the levels' increments and derivatives (beyond the end levels the end level's
+ * tangent line), interpolated over the load grid's cell as the node table is, summed over the
+ * channels. */
 static void kc_add_load_remainders(Instance *s) {
     long nodes[1 << KC_N_AXES];
     double frac[KC_N_AXES], width[KC_N_AXES], wts[KC_N_WHEELS][1 << KC_N_AXES][KC_NCV];
@@ -427,9 +488,24 @@ static void kc_add_load_remainders(Instance *s) {
         for (k = 0; k < KC_N_WHEELS; k++)
             for (i = 0; i < 6; i++) {
                 const char *p = (const char *)(kc_lext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_LOAD_BLOCK * KC_NCT
-                                               + (i * KC_N_LEVELS + seg[6 * k + i]) * (2 * KC_NCT * KC_OUTPUTS_PER_WHEEL));
+                                               + (i * KC_N_LEVELS + seg[6 * k + i]) * (2 * KC_NCT * KC_S));
                 int l;
-                for (l = 0; l < (int)(4 * KC_NCT * KC_OUTPUTS_PER_WHEEL * sizeof(double)); l += 64) KC_PREFETCH(p + l);
+                for (l = 0; l < (int)(4 * KC_NCT * KC_S * sizeof(double)); l += 64) KC_PREFETCH(p + l);
+#if KC_CROSS
+                p = (const char *)(KC_CROSS_NODES + (((nodes[c] * KC_N_WHEELS + k) * 6 + i) * (long)KC_N_LEVELS
+                                                     + seg[6 * k + i]) * KC_CROSS_LEVEL);
+                for (l = 0; l < (int)(2 * KC_CROSS_LEVEL * sizeof(float)); l += 64) KC_PREFETCH(p + l);
+#endif
+#if KC_COUPLING
+                {
+                    int pp;
+                    for (pp = 0; pp < KC_N_OTHERS; pp++) {
+                        p = (const char *)(kc_cext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_COUPLING_BLOCK
+                                           + ((pp * 6 + i) * KC_N_LEVELS + seg[6 * k + i]) * (long)KC_S);
+                        for (l = 0; l < (int)(2 * KC_S * sizeof(double)); l += 64) KC_PREFETCH(p + l);
+                    }
+                }
+#endif
             }
     /* the cell's weighted sums of the four rows each (wheel, channel) needs: the values and
      * derivatives of its two levels around the coordinate, every output (kc_lext's order) */
@@ -441,31 +517,34 @@ static void kc_add_load_remainders(Instance *s) {
             if (w0 == 0.0 && w1 == 0.0) continue;
             for (i = 0; i < 6; i++) {
                 int q = 6 * k + i;
-                const double *p = blk + (i * KC_N_LEVELS + seg[q]) * (2 * KC_NCT * KC_OUTPUTS_PER_WHEEL);
-                double *acc = s->lacc + 4 * KC_OUTPUTS_PER_WHEEL * q;
+                const double *p = blk + (i * KC_N_LEVELS + seg[q]) * (2 * KC_NCT * KC_S);
+                double *acc = s->lacc + 4 * KC_S * q;
                 int lv, nl = inside[q] ? 2 : 1;   /* level seg (and seg + 1) */
-                for (lv = 0; lv < nl; lv++, p += 2 * KC_NCT * KC_OUTPUTS_PER_WHEEL, acc += 2 * KC_OUTPUTS_PER_WHEEL)
-                    for (o = 0; o < 2 * KC_OUTPUTS_PER_WHEEL; o++)   /* [values, derivatives] */
-                        acc[o] += w0 * p[o] + w1 * p[2 * KC_OUTPUTS_PER_WHEEL + o];
+                for (lv = 0; lv < nl; lv++, p += 2 * KC_NCT * KC_S, acc += 2 * KC_S)
+                    for (o = 0; o < 2 * KC_S; o++)   /* [values, derivatives] */
+                        acc[o] += w0 * p[o] + w1 * p[2 * KC_S + o];
             }
         }
     for (k = 0; k < KC_N_WHEELS; k++)
         for (i = 0; i < 6; i++) {
             int q = 6 * k + i;
-            const double *acc = s->lacc + 4 * KC_OUTPUTS_PER_WHEEL * q;
-            const double *v0 = acc, *d0 = acc + KC_OUTPUTS_PER_WHEEL;
-            const double *v1 = acc + 2 * KC_OUTPUTS_PER_WHEEL, *d1 = acc + 3 * KC_OUTPUTS_PER_WHEEL;
-            double *y = s->y + k * KC_OUTPUTS_PER_WHEEL;
+            const double *acc = s->lacc + 4 * KC_S * q;
+            const double *v0 = acc, *d0 = acc + KC_S;
+            const double *v1 = acc + 2 * KC_S, *d1 = acc + 3 * KC_S;
+            double *y = s->ys + k * KC_S;
             if (inside[q]) {
                 double tt = t[q], t2 = tt * tt, t3 = t2 * tt, hh = h[q];
                 double b0 = 2.0 * t3 - 3.0 * t2 + 1.0, b1 = (t3 - 2.0 * t2 + tt) * hh;
                 double b2 = -2.0 * t3 + 3.0 * t2, b3 = (t3 - t2) * hh;
-                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) y[o] += b0 * v0[o] + b1 * d0[o] + b2 * v1[o] + b3 * d1[o];
+                for (o = 0; o < KC_S; o++) y[o] += b0 * v0[o] + b1 * d0[o] + b2 * v1[o] + b3 * d1[o];
             } else {
                 double dx = x[q] - KC_LEVELS[i * KC_N_LEVELS + seg[q]];
-                for (o = 0; o < KC_OUTPUTS_PER_WHEEL; o++) y[o] += v0[o] + d0[o] * dx;
+                for (o = 0; o < KC_S; o++) y[o] += v0[o] + d0[o] * dx;
             }
         }
+#if KC_CROSS
+    kc_add_cross(s, nodes, frac, seg, inside, x, h, t);
+#endif
 #if KC_COUPLING
     kc_add_coupling(s, nodes, frac, seg, inside, x, h, t);
 #endif
@@ -493,25 +572,33 @@ static void kc_evaluate(Instance *s) {
     for (c = 0; c < (1 << KC_N_AXES); c++)
         for (k = 0; k < KC_N_WHEELS; k++) {
             const double *p = kc_ext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_BLOCK;
-            double *av = s->acc + k * KC_OUTPUTS_PER_WHEEL, *as = s->acc + KC_N_OUTPUTS + k * KC_WHEEL_SLOPES;
-            for (m = 0; m < KC_NCV; m++, p += KC_OUTPUTS_PER_WHEEL) {
+            double *av = s->acc + k * KC_S, *as = s->acc + KC_N_STORED + k * KC_WHEEL_SLOPES;
+            for (m = 0; m < KC_NCV; m++, p += KC_S) {
                 double w = wv[k][c][m];
-                if (w != 0.0) for (j = 0; j < KC_OUTPUTS_PER_WHEEL; j++) av[j] += w * p[j];
+                if (w != 0.0) for (j = 0; j < KC_S; j++) av[j] += w * p[j];
             }
             if (wt[k][c][0] != 0.0 || wt[k][c][1] != 0.0) {
                 double w0 = wt[k][c][0], w1 = wt[k][c][1];
                 for (j = 0; j < KC_WHEEL_SLOPES; j++) as[j] += w0 * p[j] + w1 * p[KC_WHEEL_SLOPES + j];
             }
         }
-    for (k = 0; k < KC_N_OUTPUTS; k++) {
-        const double *d = s->acc + KC_N_OUTPUTS + k * KC_N_LOADS;
+    for (k = 0; k < KC_N_STORED; k++) {
+        const double *d = s->acc + KC_N_STORED + k * KC_N_LOADS;
         double y = s->acc[k];
         for (j = 0; j < KC_N_LOADS; j++) y += d[j] * s->u[KC_N_AXES + j];
-        s->y[k] = y;
+        s->ys[k] = y;
     }
 #if KC_N_LEVELS > 0
     kc_add_load_remainders(s);
 #endif
+    for (k = 0; k < KC_N_WHEELS; k++) {     /* every output: the stored ones, then those that follow from them */
+        double *y = s->y + k * KC_OUTPUTS_PER_WHEEL;
+        const double *ys = s->ys + k * KC_S;
+        for (j = 0; j < KC_S; j++) y[KC_STORED[j]] = ys[j];
+        for (j = 0; j < KC_N_DERIVED; j++)
+            y[KC_DERIVED_OUT[j]] = KC_DERIVED_SCALE[k * KC_N_DERIVED + j] * ys[KC_DERIVED_SRC[j]]
+                                   + KC_DERIVED_OFFSET[k * KC_N_DERIVED + j];
+    }
     for (k = 0; k < KC_N_WHEELS; k++) {     /* each wheel's quaternion back to unit length */
         double *q = s->y + k * KC_OUTPUTS_PER_WHEEL + KC_QUAT_OFFSET;
         double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
@@ -548,6 +635,9 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
     if (KC_NODES[0] != KC_NODES_FIRST
 #if KC_N_LEVELS > 0
         || KC_LOAD_NODES[0] != KC_LOAD_NODES_FIRST
+#endif
+#if KC_CROSS
+        || KC_CROSS_NODES[0] != KC_CROSS_NODES_FIRST
 #endif
 #if KC_COUPLING
         || KC_COUPLING_NODES[0] != KC_COUPLING_NODES_FIRST || KC_PSI_NODES[0] != KC_PSI_NODES_FIRST

@@ -25,6 +25,16 @@ by 1.7 deg). So each wheel's load is also tabulated, one *load channel* at a tim
   end level's tangent line), multilinear over the load grid's cell; a combined load adds the
   channels' remainders (superposition). The slopes' part comes from the maps' own (finer) grid,
   so that a load grid coarser than the maps' costs less accuracy than the increments would.
+- Loads on several channels of a wheel at once interact (braking winds the upright up 10 deg in
+  side view, and a lateral force then acts on another geometry). The *cross* tables hold that to
+  first order in the other channels, also from the level solves' own tangents: at channel i's
+  level, the change of the wheel's slope along every other channel j, so that a combined load adds
+  ``sum_i sum_(j != i) dG_ij(a_i) a_j`` (exact for every term linear in one of two channels; the
+  bilinear term, which both ``dG_ij`` and ``dG_ji`` hold, is taken once: half of the mixed
+  derivative times the level is taken off each table). Cubic Hermite between the levels with the
+  not-a-knot spline's derivatives through them (beyond the end levels the tangent line), linear
+  over the load grid's cell; held in single precision (the FMU reads them as floats: a step's cost
+  is its reads), both here and in the FMU.
 - On an axle the wheels' loads interact (the anti-roll bar carries both): braking one wheel changes
   how the other answers its own braking. The *coupling* holds it, channel by channel, without a
   solve of its own (:func:`coupling_factor`): a wheel's response to the other wheel's load on the
@@ -44,7 +54,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .hermite import Derivatives, cubic_axes, terms
+from .hermite import Derivatives, cubic_axes, spline_operator, terms
 
 CHANNELS = ("Fx_cp_N", "Fx_hub_N", "Fy_cp_N", "Fz_cp_N", "Mx_Nm", "Mz_Nm")
 AMPLITUDES = np.array([6000.0, 4000.0, 4000.0, 4709.0, 1280.0, 200.0])
@@ -106,7 +116,11 @@ class LoadTables:
     and every other wheel o (model order, w left out), the change of w's outputs' slope along o's
     channel (per N or N*m) at w's own level k over the unloaded node's. ``psi``: (load nodes, W,
     W - 1, 6, 2, K): [..., 0, k] the coupling factor of o's channel at o's level k on w's outputs
-    (:func:`coupling_factor`, N or N*m), [..., 1, k] its derivative along o's channel."""
+    (:func:`coupling_factor`, N or N*m), [..., 1, k] its derivative along o's channel.
+    ``cross`` (None: maps of format /2): (load nodes, W, outputs per wheel, 6, 6, K): at channel
+    i's level k, the change of the wheel's slope along channel j over the unloaded node's less
+    half the mixed derivative times the level ([..., i, i, :] zero), each a single-precision
+    number (:func:`single`)."""
 
     axes: tuple
     fractions: np.ndarray
@@ -115,10 +129,26 @@ class LoadTables:
     amplitudes: np.ndarray = field(default_factory=AMPLITUDES.copy)
     coupling: np.ndarray | None = None
     psi: np.ndarray | None = None
+    cross: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple:
         return tuple(a.size for a in self.axes)
+
+    @cached_property
+    def cross_derivatives(self) -> np.ndarray:
+        """The cross tables' derivatives along channel i's levels (the not-a-knot spline's, in a
+        fixed order of operations so that the FMU's header holds the same numbers), single."""
+        lev = self.levels()
+        d = np.zeros_like(self.cross)
+        for i in range(6):
+            S = spline_operator(lev[i])
+            for k in range(S.shape[0]):
+                acc = 0.0
+                for m in range(S.shape[1]):
+                    acc = acc + S[k, m] * self.cross[..., i, :, m]
+                d[..., i, :, k] = acc
+        return single(d)
 
     def levels(self) -> np.ndarray:
         """(6, K) the levels of every channel, N or N*m."""
@@ -138,7 +168,9 @@ class LoadTables:
         """(W, outputs per wheel) every wheel's outputs' remainder under ``load``: the Hermite
         interpolation of each channel's levels, interpolated over the load grid's cell (:mod:`.hermite`:
         cubic along the wheel's own travel, linear along the other axes; ``cubic=False``:
-        multilinear), summed over the channels; with the coupling (axles) plus, per other wheel and
+        multilinear), summed over the channels; with the cross tables plus ``dG_ij(a_i) a_j`` for
+        every two channels (``dG`` cubic Hermite between the levels, multilinear over the cell); with
+        the coupling (axles) plus, per other wheel and
         channel, ``(G0 + dG(a_w)) psi(a_o) - G0 a_o``, ``G0`` from ``slopes`` (W outputs, 6 W: the
         maps' slopes at ``point``, LOADS units) and the patterns, ``dG`` linear between the levels
         (held beyond the end levels), ``psi`` cubic Hermite, both multilinear over the cell."""
@@ -153,12 +185,19 @@ class LoadTables:
                 acc = acc + w * self.derivatives[mask][n, k]
             for i in range(6):
                 out[k] += hermite(lev[i], acc[:, i, 0, :], acc[:, i, 1, :], a[k, i])
+        cell = terms(self.axes, point, ())
+        if self.cross is not None:
+            dx = self.cross_derivatives
+            for k in range(nw):
+                xv = sum(w * self.cross[n, k] for n, _, w in cell)
+                xd = sum(w * dx[n, k] for n, _, w in cell)
+                for i in range(6):
+                    out[k] += hermite(lev[i], xv[:, i, :, :], xd[:, i, :, :], a[k, i]) @ a[k]
         if self.coupling is None or nw < 2:
             return out
         if slopes is None:
             raise ValueError("the coupling needs the maps' slopes at the point")
         no = self.table.shape[2]
-        cell = terms(self.axes, point, ())
         for k in range(nw):
             cacc = sum(w * self.coupling[n, k] for n, _, w in cell)
             pacc = sum(w * self.psi[n, k] for n, _, w in cell)
@@ -192,6 +231,11 @@ def coupling_factor(change, slope) -> float:
     if not den > 1e-24:
         return float("nan")
     return float(g @ (OUTPUT_WEIGHTS * np.asarray(change, float))) / den
+
+
+def single(values) -> np.ndarray:
+    """``values`` rounded to single precision (the FMU's floats), as doubles."""
+    return np.asarray(values, dtype=np.float64).astype(np.float32).astype(np.float64)
 
 
 def linear(levels, values, x) -> np.ndarray:
@@ -232,6 +276,14 @@ def hermite(levels, values, slopes, x) -> np.ndarray:
     s3 = s2 * s
     return ((2.0 * s3 - 3.0 * s2 + 1.0) * values[..., j] + (s3 - 2.0 * s2 + s) * h * slopes[..., j]
             + (-2.0 * s3 + 3.0 * s2) * values[..., j + 1] + (s3 - s2) * h * slopes[..., j + 1])
+
+
+def cross_column_names(prefixes, outputs, n_levels: int) -> list:
+    """``load_cross.csv``'s columns after ``node`` and the axes: per wheel, output (``outputs``:
+    those the others follow from), channel i, other channel j ``<p>xG_<output>_<i>_per_<j>_L<k>``
+    for every level k of channel i (per N or N*m of j)."""
+    return [f"{p}xG_{out}_{ci}_per_{cj}_L{k}" for p in prefixes for out in outputs for ci in CHANNELS
+            for cj in CHANNELS if cj != ci for k in range(int(n_levels))]
 
 
 def coupling_column_names(prefixes, outputs, n_levels: int) -> list:

@@ -49,7 +49,7 @@ from .load_tables import CHANNELS as LOAD_CHANNELS
 from .load_tables import (CHANNEL_TEXT, DEFAULT_LEVELS, DEFAULT_LOAD_RACK_NODES, DEFAULT_LOAD_TRAVEL_NODES, LoadTables,
                           check_basis, check_levels, level_fractions, pattern_matrix)
 from .load_tables import column_names as load_table_columns
-from .load_tables import coupling_column_names
+from .load_tables import coupling_column_names, cross_column_names, single
 
 FORMAT = "virtual_kc.kc_maps/3"
 FORMATS_READ = ("virtual_kc.kc_maps/1", "virtual_kc.kc_maps/2", FORMAT)  # /1: no load tables; /2: no coupling
@@ -67,6 +67,12 @@ INTERPOLATION = ("tensor-product cubic Hermite with the node derivatives of the 
 POSE = ("centre_x_mm", "centre_y_mm", "centre_z_mm", "q_x", "q_y", "q_z", "q_w")
 CHANNELS = ("dX_mm", "dY_mm", "dZ_mm", "dCamber_deg", "dSWA_deg", "dToe_deg", "dTrack_mm", "dWheelbase_mm")
 OUTPUTS = POSE + CHANNELS  # per wheel, in this order: what the FMU outputs
+STORED_OUTPUTS = POSE + ("dCamber_deg", "dSWA_deg", "dToe_deg")
+"""The outputs the others follow from: the FMU interpolates these, the cross tables hold these."""
+DERIVED_OUTPUTS = {"dX_mm": ("centre_x_mm", False), "dY_mm": ("centre_y_mm", False), "dZ_mm": ("centre_z_mm", False),
+                   "dTrack_mm": ("centre_y_mm", True), "dWheelbase_mm": ("centre_x_mm", False)}
+"""The others: each the centre coordinate's displacement from design (True: times the wheel's side
+sign, +1 left, -1 right), so that their changes are that coordinate's."""
 LOADS = ("Fx_wc_N", "Fy_wc_N", "Fz_wc_N", "Mx_wc_Nm", "My_wc_Nm", "Mz_wc_Nm")  # per wheel: the FMU's load inputs
 LOAD_SCALE = np.array([1.0, 1.0, 1.0, 1000.0, 1000.0, 1000.0])  # LOADS -> the compliance's (N, N*mm)
 _QUAT_H = 1e-6  # rad: the central difference of the quaternion per carrier angle
@@ -297,6 +303,8 @@ def tabulate_loads(model, load_axes, n_levels: int, options: SolverOptions, prog
     psi = np.zeros((nn, nw, nw - 1, 6, 2, len(fr))) if nw > 1 else None
     if psi is not None:
         psi[..., 1, zero] = 1.0  # no load: psi(0) = 0, psi'(0) = 1
+    cross = np.zeros((nn, nw, no, 6, 6, len(fr)))
+    lev_all = AMPLITUDES[:, None] * fr[None, :]
     for n, idx, res0 in _node_solves(model, load_axes, options, "load-grid node"):
         point = [a.values[i] for a, i in zip(load_axes, idx)]
         y0 = outputs_of(model, res0)
@@ -321,6 +329,9 @@ def tabulate_loads(model, load_axes, n_levels: int, options: SolverOptions, prog
                         y, D = outputs_of(model, res), held_slopes(model, res)
                         table[n, k, :, i, 0, j] = y[own] - y0[own] - lin * level
                         table[n, k, :, i, 1, j] = D[own, 6 * k: 6 * k + 6] @ patterns[k][:, i] - lin
+                        # the slope along the wheel's other channels at this level, over the node's
+                        cross[n, k, :, i, :, j] = (D[own, 6 * k: 6 * k + 6] - D0[own, 6 * k: 6 * k + 6]) @ patterns[k]
+                        cross[n, k, :, i, i, j] = 0.0
                         for p, o in enumerate(others(nw, k)):
                             # the loaded wheel's slope along o's channel i, over the unloaded node's
                             cols = slice(6 * o, 6 * o + 6)
@@ -333,9 +344,15 @@ def tabulate_loads(model, load_axes, n_levels: int, options: SolverOptions, prog
                             q = others(nw, o).index(k)
                             psi[n, o, q, i, :, j] = (level, 1.0) if np.isnan(f) else (f, df)
                         start = res
+                # the bilinear term once: half the mixed derivative (central difference) off each table
+                lv = lev_all[i]
+                mixed = (cross[n, k, :, i, :, zero + 1] - cross[n, k, :, i, :, zero - 1]) / (lv[zero + 1] - lv[zero - 1])
+                cross[n, k, :, i, :, :] -= 0.5 * mixed[:, :, None] * lv[None, None, :]
         if progress is not None:
             progress(n + 1, table.shape[0])
-    return LoadTables(load_axes, fr, patterns, table, coupling=coupling, psi=psi)
+    # the derived outputs' rows exactly their centre coordinate's (as the FMU computes them), single precision
+    cross = _cross_full(single(_cross_stored(cross)), [w.side_sign for w in model.wheels])
+    return LoadTables(load_axes, fr, patterns, table, coupling=coupling, psi=psi, cross=cross)
 
 
 def held_slopes(model, res) -> np.ndarray:
@@ -400,6 +417,7 @@ COMPLIANCE_CSV = "compliance.csv"
 GRID_JSON = "grid.json"
 LOAD_TABLES_CSV = "load_tables.csv"
 LOAD_COUPLING_CSV = "load_coupling.csv"
+LOAD_CROSS_CSV = "load_cross.csv"
 
 
 def _f(v) -> str:
@@ -455,6 +473,13 @@ def write_maps(maps: Maps, out_dir) -> Path:
             wr.writerow(["node"] + axis_names + load_table_columns(maps.prefixes, OUTPUTS, len(lt.fractions)))
             for n in range(len(lnodes)):
                 wr.writerow([n] + [_f(v) for v in lnodes[n]] + [_f(v) for v in lt.table[n].ravel()])
+    (out / LOAD_CROSS_CSV).unlink(missing_ok=True)
+    if lt is not None and lt.cross is not None:
+        with open(out / LOAD_CROSS_CSV, "w", newline="") as fh:
+            wr = csv.writer(fh)
+            wr.writerow(["node"] + axis_names + cross_column_names(maps.prefixes, STORED_OUTPUTS, len(lt.fractions)))
+            for n in range(len(lnodes)):
+                wr.writerow([n] + [_f(v) for v in lnodes[n]] + [str(np.float32(v)) for v in _cross_stored(lt.cross[n]).ravel()])
     (out / LOAD_COUPLING_CSV).unlink(missing_ok=True)
     if lt is not None and lt.coupling is not None:
         with open(out / LOAD_COUPLING_CSV, "w", newline="") as fh:
@@ -481,6 +506,9 @@ def write_maps(maps: Maps, out_dir) -> Path:
             COMPLIANCE_CSV: "per node: the suspension's own 6 W x 6 W wheel-centre compliance (mm, deg per N, N*mm)",
             **({} if lt is None else {LOAD_TABLES_CSV: "per load-grid node: every wheel's outputs' increment and "
                                                        "derivative at each load level of each load channel"}),
+            **({} if lt is None or lt.cross is None else {
+                LOAD_CROSS_CSV: "per load-grid node: every wheel's slope change along each other load channel at each "
+                                "level of each channel (the outputs the others follow from; single precision)"}),
             **({} if lt is None or lt.coupling is None else {
                 LOAD_COUPLING_CSV: "per load-grid node (axles): every wheel's slope along each other wheel's channel "
                                    "at its own levels, and the other wheel's coupling factor at the other's levels"}),
@@ -495,6 +523,9 @@ def write_maps(maps: Maps, out_dir) -> Path:
             "shape": list(lt.shape),
             "interpolation": "a = B^-1 u per wheel; per channel cubic Hermite over the levels (beyond the end "
                              "levels the end level's tangent line), over the load grid as the slopes; channels summed",
+            "cross": None if lt.cross is None else (
+                "per wheel, channel i, other channel j: dG_ij(a_i) a_j, dG cubic Hermite over i's levels with the "
+                "not-a-knot spline's derivatives, multilinear over the load grid's cell"),
             "coupling": None if lt.coupling is None else (
                 "per wheel w, other wheel o, channel i: (G0 + dG(a_w,i)) psi(a_o,i) - G0 a_o,i, G0 w's slope along "
                 "o's channel i (the slopes times B), dG linear over w's levels (held beyond), psi cubic Hermite over "
@@ -579,7 +610,13 @@ def _read_load_tables(d: Path, grid: dict, axes, nw: int):
     n = int(np.prod([a.size for a in laxes]))
     per = nw * len(OUTPUTS) * 6 * 2 * len(fr)
     t = _read_table(d / LOAD_TABLES_CSV, n, 1 + len(laxes) + per)
-    coupling = psi = None
+    coupling = psi = cross = None
+    if grid.get("format") == FORMAT:
+        K = len(fr)
+        nx = nw * len(STORED_OUTPUTS) * 6 * 5 * K
+        x = _read_table(d / LOAD_CROSS_CSV, n, 1 + len(laxes) + nx)[:, 1 + len(laxes):]
+        signs = [1.0 if sd == "left" else -1.0 for sd in (w["side"] for w in grid["wheels"])]
+        cross = _cross_full(single(x).reshape(n, nw, len(STORED_OUTPUTS), 6, 5, K), signs)
     if nw > 1 and grid.get("format") == FORMAT:
         K, no = len(fr), len(OUTPUTS)
         nc, npsi = nw * (nw - 1) * no * 6 * K, nw * (nw - 1) * 6 * 2 * K
@@ -587,7 +624,29 @@ def _read_load_tables(d: Path, grid: dict, axes, nw: int):
         coupling = c[:, :nc].reshape(n, nw, nw - 1, no, 6, K)
         psi = c[:, nc:].reshape(n, nw, nw - 1, 6, 2, K)
     return LoadTables(laxes, fr, patterns, t[:, 1 + len(laxes):].reshape(n, nw, len(OUTPUTS), 6, 2, len(fr)), amps,
-                      coupling, psi)
+                      coupling, psi, cross)
+
+
+def _cross_stored(cross) -> np.ndarray:
+    """(..., W, len(STORED_OUTPUTS), 6, 5, K) the cross tables of the outputs the others follow
+    from and the channels j != i, from (..., W, len(OUTPUTS), 6, 6, K)."""
+    rows = [OUTPUTS.index(o) for o in STORED_OUTPUTS]
+    c = np.asarray(cross)[..., rows, :, :, :]
+    return np.stack([np.delete(c[..., i, :, :], i, axis=-2) for i in range(6)], axis=-3)
+
+
+def _cross_full(stored, signs) -> np.ndarray:
+    """The inverse of :func:`_cross_stored`: the derived outputs' rows from their centre
+    coordinate's (:data:`DERIVED_OUTPUTS`, ``signs`` the wheels' side signs), zero for j = i."""
+    sh = stored.shape
+    full = np.zeros(sh[:-4] + (len(OUTPUTS), 6, 6, sh[-1]))
+    for r, o in enumerate(STORED_OUTPUTS):
+        for i in range(6):
+            full[..., OUTPUTS.index(o), i, [j for j in range(6) if j != i], :] = stored[..., r, i, :, :]
+    for o, (src, sided) in DERIVED_OUTPUTS.items():
+        for k, sg in enumerate(signs):
+            full[:, k, OUTPUTS.index(o)] = (sg if sided else 1.0) * full[:, k, OUTPUTS.index(src)]
+    return full
 
 
 def _read_table(path: Path, rows: int, cols: int) -> np.ndarray:
