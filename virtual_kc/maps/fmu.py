@@ -27,7 +27,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from .. import __version__
-from .maps import LOADS, OUTPUTS, STORED_OUTPUTS, Maps
+from .maps import LOADS, OUTPUTS, STORED_OUTPUTS, Maps, cross_stored
 
 TEMPLATE = Path(__file__).resolve().parent / "kc_fmu.c"
 PLATFORM = "linux64"
@@ -155,11 +155,13 @@ def data_header(maps: Maps, guid: str) -> str:
     crossed = lt is not None and lt.cross is not None
     parts.append(f"#define KC_CROSS {int(crossed)}\n")
     if crossed:  # per load node, wheel, channel i, level: [values, derivatives] x the other channels x stored outputs
-        from .maps import _cross_stored
-        xv = _cross_stored(lt.cross)           # (n, W, S, 6, 5, K)
-        xd = _cross_stored(lt.cross_derivatives)
-        both = np.stack([xv, xd], axis=2)      # (n, W, 2, S, 6, 5, K)
-        parts.append(_float_bytes(np.transpose(both, (0, 1, 4, 6, 2, 5, 3)).ravel(), "KC_CROSS_NODES"))
+        from .load_tables import OUTPUT_WEIGHTS
+        codes, scales = lt.cross_codes
+        both = np.stack([cross_stored(codes[..., 0]), cross_stored(codes[..., 1])], axis=2)  # (n, W, 2, S, 6, 5, K)
+        parts += [_int16_bytes(np.transpose(both, (0, 1, 4, 6, 2, 5, 3)).ravel(), "KC_CROSS_CODES"),
+                  _node_bytes(scales.ravel(), "KC_CROSS_SCALE"),
+                  _c_array("KC_AMPLITUDES", "double", lt.amplitudes),
+                  _c_array("KC_CROSS_UNIT", "double", [1.0 / OUTPUT_WEIGHTS[OUTPUTS.index(o)] for o in STORED])]
     coupled = lt is not None and lt.coupling is not None and nw > 1
     parts.append(f"#define KC_COUPLING {int(coupled)}\n#define KC_N_OTHERS {max(nw - 1, 1)}\n")
     if coupled:  # the axle's coupling (load_tables.py): B by rows, the coupling and the factor tables
@@ -242,19 +244,19 @@ def _node_bytes(values, name: str = "KC_NODES") -> str:
             f"#define {name} ((const double *)(const void *)({name}_BYTES))\n")
 
 
-def _float_bytes(values, name: str) -> str:
-    """A table of single-precision numbers as the bytes of little-endian IEEE floats (as
-    :func:`_node_bytes`); ``values`` must be floats already (:func:`.load_tables.single`)."""
-    data = np.ascontiguousarray(values, dtype="<f4")
-    if not np.array_equal(data.astype(np.float64), np.asarray(values, np.float64)):
-        raise ValueError(f"{name}: the table is not single precision")
-    raw = data.tobytes()
+def _int16_bytes(values, name: str) -> str:
+    """A table of whole numbers in +-32767 as the bytes of little-endian 16-bit integers (as
+    :func:`_node_bytes`)."""
+    v = np.asarray(values, np.float64)
+    if not (np.all(v == np.rint(v)) and np.all(np.abs(v) <= 32767)):
+        raise ValueError(f"{name}: the codes are not 16-bit whole numbers")
+    raw = np.ascontiguousarray(v.astype("<i2")).tobytes()
     octal = [f"\\{c:03o}" for c in range(256)]
     esc = ["".join(map(octal.__getitem__, raw[i:i + 64])) for i in range(0, len(raw), 64)]
-    return (f"#define {name}_FIRST {float(data[0])!r}f\n"
+    return (f"#define {name}_FIRST {int(v.ravel()[0])}\n"
             f"static const char {name}_BYTES[{len(raw) + 1}] __attribute__((aligned(8))) =\n"
             + "\n".join(f'  "{e}"' for e in esc) + ";\n"
-            f"#define {name} ((const float *)(const void *)({name}_BYTES))\n")
+            f"#define {name} ((const short *)(const void *)({name}_BYTES))\n")
 
 
 def compiler() -> str:

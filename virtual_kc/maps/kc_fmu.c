@@ -93,7 +93,7 @@ typedef struct {
 #define KC_WHEEL_PSI_BLOCK (KC_N_OTHERS * 6 * 2 * KC_N_LEVELS)
 #endif
 
-#if KC_CROSS   /* the cross tables (kc_add_cross): a level's floats, [value, derivative] x the other five channels x KC_S */
+#if KC_CROSS   /* the cross tables (kc_add_cross): a level's codes, [value, derivative] x the other five channels x KC_S */
 #define KC_CROSS_LEVEL (2 * 5 * KC_S)
 #endif
 
@@ -142,6 +142,7 @@ static double *kc_lext = NULL;
 #if KC_COUPLING
 static double *kc_cext = NULL, *kc_pext = NULL;
 #endif
+
 static int kc_users = 0;
 
 /* Block mdst of every node of t (n_nodes x nc blocks x stride) = block msrc differentiated
@@ -405,13 +406,25 @@ static void kc_add_coupling(Instance *s, const long nodes[], const double frac[]
 #endif
 
 #if KC_CROSS
-/* Several channels of a wheel at once (docs/fmu.md, "The load tables"): per wheel and channel i,
- * sum over the other channels j of dG_ij(a_i) a_j, dG the cubic Hermite interpolation over i's
- * levels of the single-precision cross table (its values and the spline's derivatives,
- * kc_data.h), multilinear over the load grid's cell. */
+/* Several channels of a wheel at once (docs/fmu.md, "Combined loads: the cross tables"): per
+ * wheel and channel i, sum over the other channels j of X_ij(a_i) a_j, X the cubic Hermite
+ * interpolation over i's levels of the cross table (16-bit codes times a power of two per node,
+ * wheel, channel and level: the effects at full amplitudes, in the outputs' units times
+ * KC_CROSS_UNIT's inverse; the value and its derivative along i times i's amplitude),
+ * multilinear over the load grid's cell. */
+/* acc[e] += ws * p[e], the cross table's largest loop (a function of its own, built for AVX2 as
+ * kc_evaluate is, below, since it is not inlined) */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && defined(__GLIBC__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+static void kc_cross_accumulate(double *acc, const short *p, double ws) {
+    int e;
+    for (e = 0; e < KC_CROSS_LEVEL; e++) acc[e] += ws * (double)p[e];
+}
+
 static void kc_add_cross(Instance *s, const long nodes[], const double frac[], const int seg[],
                          const int inside[], const double x[], const double h[], const double t[]) {
-    int c, k, i, j, o, a, e;
+    int c, k, i, j, o, a, e, lv;
     memset(s->xacc, 0, sizeof(s->xacc));
     for (c = 0; c < (1 << KC_N_AXES); c++) {
         double w = 1.0;
@@ -419,11 +432,12 @@ static void kc_add_cross(Instance *s, const long nodes[], const double frac[], c
         if (w == 0.0) continue;
         for (k = 0; k < KC_N_WHEELS; k++)
             for (i = 0; i < 6; i++) {
-                int q = 6 * k + i, ne = (inside[q] ? 2 : 1) * KC_CROSS_LEVEL;
-                const float *p = KC_CROSS_NODES + (((nodes[c] * KC_N_WHEELS + k) * 6 + i) * (long)KC_N_LEVELS + seg[q])
-                                                   * KC_CROSS_LEVEL;
-                double *acc = s->xacc + (long)q * 2 * KC_CROSS_LEVEL;
-                for (e = 0; e < ne; e++) acc[e] += w * (double)p[e];
+                int q = 6 * k + i, nl = inside[q] ? 2 : 1;
+                long row = ((nodes[c] * KC_N_WHEELS + k) * 6 + i) * (long)KC_N_LEVELS + seg[q];
+                for (lv = 0; lv < nl; lv++) {
+                    kc_cross_accumulate(s->xacc + ((long)q * 2 + lv) * KC_CROSS_LEVEL, KC_CROSS_CODES + (row + lv) * KC_CROSS_LEVEL,
+                                        w * KC_CROSS_SCALE[row + lv]);
+                }
             }
     }
     for (k = 0; k < KC_N_WHEELS; k++)
@@ -432,7 +446,9 @@ static void kc_add_cross(Instance *s, const long nodes[], const double frac[], c
             const double *acc = s->xacc + (long)q * 2 * KC_CROSS_LEVEL;
             double b[4], aj[5], *y = s->ys + k * KC_S;
             kc_level_basis(inside[q], t[q], h[q], x[q] - KC_LEVELS[i * KC_N_LEVELS + seg[q]], b);
-            for (j = 0, e = 0; j < 6; j++) if (j != i) aj[e++] = x[6 * k + j];
+            b[1] /= KC_AMPLITUDES[i];
+            b[3] /= KC_AMPLITUDES[i];
+            for (j = 0, e = 0; j < 6; j++) if (j != i) aj[e++] = x[6 * k + j] / KC_AMPLITUDES[j];
             for (o = 0; o < KC_S; o++) {
                 double v = 0.0;
                 for (j = 0; j < 5; j++) {
@@ -440,7 +456,7 @@ static void kc_add_cross(Instance *s, const long nodes[], const double frac[], c
                     if (inside[q]) g += b[2] * acc[KC_CROSS_LEVEL + j * KC_S + o] + b[3] * acc[KC_CROSS_LEVEL + (5 + j) * KC_S + o];
                     v += g * aj[j];
                 }
-                y[o] += v;
+                y[o] += v * KC_CROSS_UNIT[o];
             }
         }
 }
@@ -492,9 +508,9 @@ static void kc_add_load_remainders(Instance *s) {
                 int l;
                 for (l = 0; l < (int)(4 * KC_NCT * KC_S * sizeof(double)); l += 64) KC_PREFETCH(p + l);
 #if KC_CROSS
-                p = (const char *)(KC_CROSS_NODES + (((nodes[c] * KC_N_WHEELS + k) * 6 + i) * (long)KC_N_LEVELS
+                p = (const char *)(KC_CROSS_CODES + (((nodes[c] * KC_N_WHEELS + k) * 6 + i) * (long)KC_N_LEVELS
                                                      + seg[6 * k + i]) * KC_CROSS_LEVEL);
-                for (l = 0; l < (int)(2 * KC_CROSS_LEVEL * sizeof(float)); l += 64) KC_PREFETCH(p + l);
+                for (l = 0; l < (int)(2 * KC_CROSS_LEVEL * sizeof(short)); l += 64) KC_PREFETCH(p + l);
 #endif
 #if KC_COUPLING
                 {
@@ -554,6 +570,12 @@ static void kc_add_load_remainders(Instance *s) {
 /* The outputs at the current inputs: the node values and slopes interpolated (cubic along each
  * wheel's own travel and the rack), plus (with load tables) the tables' remainders of every
  * wheel's own load. */
+/* Built for AVX2 as well where gcc can (x86-64 Linux: chosen at load time): the same IEEE
+ * operations in the same order (no contraction into FMA in ISO C mode, no reassociation), so
+ * the same results, several elements at a time. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && defined(__GLIBC__)
+__attribute__((target_clones("avx2", "default")))
+#endif
 static void kc_evaluate(Instance *s) {
     long nodes[1 << KC_N_AXES];
     double frac[KC_N_AXES], width[KC_N_AXES];
@@ -637,7 +659,7 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
         || KC_LOAD_NODES[0] != KC_LOAD_NODES_FIRST
 #endif
 #if KC_CROSS
-        || KC_CROSS_NODES[0] != KC_CROSS_NODES_FIRST
+        || KC_CROSS_CODES[0] != KC_CROSS_CODES_FIRST || KC_CROSS_SCALE[0] != KC_CROSS_SCALE_FIRST
 #endif
 #if KC_COUPLING
         || KC_COUPLING_NODES[0] != KC_COUPLING_NODES_FIRST || KC_PSI_NODES[0] != KC_PSI_NODES_FIRST
@@ -680,6 +702,7 @@ KC_EXPORT void fmi2FreeInstance(fmi2Component c) {
         free(kc_pext);
         kc_cext = kc_pext = NULL;
 #endif
+
     }
 }
 

@@ -33,8 +33,9 @@ by 1.7 deg). So each wheel's load is also tabulated, one *load channel* at a tim
   bilinear term, which both ``dG_ij`` and ``dG_ji`` hold, is taken once: half of the mixed
   derivative times the level is taken off each table). Cubic Hermite between the levels with the
   not-a-knot spline's derivatives through them (beyond the end levels the tangent line), linear
-  over the load grid's cell; held in single precision (the FMU reads them as floats: a step's cost
-  is its reads), both here and in the FMU.
+  over the load grid's cell. Held in single precision, and read by the FMU (and the reference
+  here) as 16-bit codes times a power of two per node, wheel, channel and level (the effects at
+  full amplitude in mm and deg: 1/65,000 of the largest): a step's cost is its reads.
 - On an axle the wheels' loads interact (the anti-roll bar carries both): braking one wheel changes
   how the other answers its own braking. The *coupling* holds it, channel by channel, without a
   solve of its own (:func:`coupling_factor`): a wheel's response to the other wheel's load on the
@@ -150,6 +151,30 @@ class LoadTables:
                 d[..., i, :, k] = acc
         return single(d)
 
+    @cached_property
+    def cross_codes(self) -> tuple:
+        """The cross tables as the FMU holds them: ``(codes, scales)``, codes (load nodes, W,
+        outputs per wheel, 6 (i), 6 (j), K, 2) whole numbers in +-CROSS_CODE_MAX, scales (load
+        nodes, W, 6, K) powers of two, so that ``codes * scale`` is, per output, channels i, j
+        and level k, ``[X_ij A_j w_o, X_ij' A_j A_i w_o]``: the table and its derivative along i
+        in the output's unit (``w_o``: :data:`OUTPUT_WEIGHTS`) at full amplitudes of j (and of i),
+        one scale per node, wheel, channel i and level (the outputs' magnitudes are alike so)."""
+        A = self.amplitudes
+        w = OUTPUT_WEIGHTS[:self.cross.shape[2]][None, None, :, None, None, None]
+        t = np.stack([self.cross * A[None, None, None, None, :, None] * w,
+                      self.cross_derivatives * A[None, None, None, None, :, None] * A[None, None, None, :, None, None] * w],
+                     axis=-1)
+        big = np.abs(t).max(axis=(2, 4, 6))  # (n, W, 6, K)
+        scales = np.where(big > 0, 2.0 ** np.ceil(np.log2(np.where(big > 0, big, 1.0) / CROSS_CODE_MAX)), 1.0)
+        codes = np.rint(t / scales[:, :, None, :, None, :, None])
+        return codes, scales
+
+    @cached_property
+    def cross_decoded(self) -> np.ndarray:
+        """``codes * scale`` of :attr:`cross_codes`: what the FMU's step reads."""
+        codes, scales = self.cross_codes
+        return codes * scales[:, :, None, :, None, :, None]
+
     def levels(self) -> np.ndarray:
         """(6, K) the levels of every channel, N or N*m."""
         return self.amplitudes[:, None] * self.fractions[None, :]
@@ -187,12 +212,13 @@ class LoadTables:
                 out[k] += hermite(lev[i], acc[:, i, 0, :], acc[:, i, 1, :], a[k, i])
         cell = terms(self.axes, point, ())
         if self.cross is not None:
-            dx = self.cross_derivatives
+            dec = self.cross_decoded
+            unit = 1.0 / OUTPUT_WEIGHTS[:self.table.shape[2]]
             for k in range(nw):
-                xv = sum(w * self.cross[n, k] for n, _, w in cell)
-                xd = sum(w * dx[n, k] for n, _, w in cell)
+                x = sum(w * dec[n, k] for n, _, w in cell)   # (outputs, i, j, K, 2)
                 for i in range(6):
-                    out[k] += hermite(lev[i], xv[:, i, :, :], xd[:, i, :, :], a[k, i]) @ a[k]
+                    g = hermite(lev[i], x[:, i, :, :, 0], x[:, i, :, :, 1] / self.amplitudes[i], a[k, i])
+                    out[k] += (g @ (a[k] / self.amplitudes)) * unit
         if self.coupling is None or nw < 2:
             return out
         if slopes is None:
@@ -215,6 +241,8 @@ def others(n_wheels: int, wheel: int) -> list:
     return [o for o in range(n_wheels) if o != wheel]
 
 
+CROSS_CODE_MAX = 32767.0
+"""The cross tables' codes are 16-bit whole numbers (:attr:`LoadTables.cross_codes`)."""
 OUTPUT_WEIGHTS = np.array([1.0] * 3 + [360.0 / np.pi] * 4 + [1.0] * 8)
 """Per output (:data:`.maps.OUTPUTS`) its weight in the coupling factor's fit: mm and deg as they
 are, the quaternion's components in about deg (a rotation of t rad moves them t/2)."""

@@ -351,7 +351,7 @@ def tabulate_loads(model, load_axes, n_levels: int, options: SolverOptions, prog
         if progress is not None:
             progress(n + 1, table.shape[0])
     # the derived outputs' rows exactly their centre coordinate's (as the FMU computes them), single precision
-    cross = _cross_full(single(_cross_stored(cross)), [w.side_sign for w in model.wheels])
+    cross = _cross_full(single(cross_stored(cross)), [w.side_sign for w in model.wheels])
     return LoadTables(load_axes, fr, patterns, table, coupling=coupling, psi=psi, cross=cross)
 
 
@@ -479,7 +479,7 @@ def write_maps(maps: Maps, out_dir) -> Path:
             wr = csv.writer(fh)
             wr.writerow(["node"] + axis_names + cross_column_names(maps.prefixes, STORED_OUTPUTS, len(lt.fractions)))
             for n in range(len(lnodes)):
-                wr.writerow([n] + [_f(v) for v in lnodes[n]] + [str(np.float32(v)) for v in _cross_stored(lt.cross[n]).ravel()])
+                wr.writerow([n] + [_f(v) for v in lnodes[n]] + [str(np.float32(v)) for v in cross_stored(lt.cross[n]).ravel()])
     (out / LOAD_COUPLING_CSV).unlink(missing_ok=True)
     if lt is not None and lt.coupling is not None:
         with open(out / LOAD_COUPLING_CSV, "w", newline="") as fh:
@@ -627,7 +627,7 @@ def _read_load_tables(d: Path, grid: dict, axes, nw: int):
                       coupling, psi, cross)
 
 
-def _cross_stored(cross) -> np.ndarray:
+def cross_stored(cross) -> np.ndarray:
     """(..., W, len(STORED_OUTPUTS), 6, 5, K) the cross tables of the outputs the others follow
     from and the channels j != i, from (..., W, len(OUTPUTS), 6, 6, K)."""
     rows = [OUTPUTS.index(o) for o in STORED_OUTPUTS]
@@ -636,7 +636,7 @@ def _cross_stored(cross) -> np.ndarray:
 
 
 def _cross_full(stored, signs) -> np.ndarray:
-    """The inverse of :func:`_cross_stored`: the derived outputs' rows from their centre
+    """The inverse of :func:`cross_stored`: the derived outputs' rows from their centre
     coordinate's (:data:`DERIVED_OUTPUTS`, ``signs`` the wheels' side signs), zero for j = i."""
     sh = stored.shape
     full = np.zeros(sh[:-4] + (len(OUTPUTS), 6, 6, sh[-1]))
