@@ -576,3 +576,21 @@ def test_own_axle_coupling_holds_both_wheels_loaded(tmp_path):
                 assert e[k].max() * 3 < e0[k].max(), (c, k, e[k].max(), e0[k].max())
     finally:
         slave.close()
+    # maps of format /3 name a missing table; maps of before (format /2: no cross tables, no
+    # coupling) still read, without them, and build an FMU that is their reference
+    (tmp_path / "maps" / "load_cross.csv").rename(tmp_path / "cross.csv")
+    with pytest.raises(ConfigError, match=r"load_cross\.csv"):
+        read_maps(tmp_path / "maps")
+    (tmp_path / "maps" / "load_coupling.csv").unlink()
+    g = tmp_path / "maps" / "grid.json"
+    g.write_text(g.read_text().replace("virtual_kc.kc_maps/3", "virtual_kc.kc_maps/2"))
+    old = read_maps(tmp_path / "maps")
+    assert old.loads.cross is None and old.loads.coupling is None
+    assert np.array_equal(old.loads.table, lt.table)
+    fmu2 = build_fmu(old, tmp_path / "format2.fmu")
+    slave = Slave(fmu2, tmp_path / "f2")
+    try:
+        u = np.concatenate([lt.patterns[0] @ [900.0, 300.0, -700.0, 400.0, 60.0, 20.0], lt.patterns[1][:, 0] * -2500.0])
+        assert np.allclose(slave.step(np.concatenate([nodes[1], u])), old.interpolate(nodes[1], u), rtol=0, atol=1e-9)
+    finally:
+        slave.close()
