@@ -27,7 +27,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from .. import __version__
-from .maps import LOADS, OUTPUTS, STORED_OUTPUTS, Maps, cross_stored
+from .maps import DERIVED_OUTPUTS, LOADS, OUTPUTS, STORED_OUTPUTS, Maps, cross_stored, side_signs
 
 TEMPLATE = Path(__file__).resolve().parent / "kc_fmu.c"
 PLATFORM = "linux64"
@@ -161,7 +161,7 @@ def data_header(maps: Maps, guid: str) -> str:
         parts += [_int16_bytes(np.transpose(both, (0, 1, 4, 6, 2, 5, 3)).ravel(), "KC_CROSS_CODES"),
                   _node_bytes(scales.ravel(), "KC_CROSS_SCALE"),
                   _c_array("KC_AMPLITUDES", "double", lt.amplitudes),
-                  _c_array("KC_CROSS_UNIT", "double", [1.0 / OUTPUT_WEIGHTS[OUTPUTS.index(o)] for o in STORED])]
+                  _c_array("KC_CROSS_UNIT", "double", [1.0 / OUTPUT_WEIGHTS[OUTPUTS.index(o)] for o in STORED_OUTPUTS])]
     coupled = lt is not None and lt.coupling is not None and nw > 1
     parts.append(f"#define KC_COUPLING {int(coupled)}\n#define KC_N_OTHERS {max(nw - 1, 1)}\n")
     if coupled:  # the axle's coupling (load_tables.py): B by rows, the coupling and the factor tables
@@ -170,47 +170,33 @@ def data_header(maps: Maps, guid: str) -> str:
     return "".join(parts + ["#endif\n"])
 
 
-STORED = STORED_OUTPUTS
-"""The outputs per wheel a step interpolates; the others (the displacements, track and wheelbase
-changes) are the centre's, each ``scale * centre_<axis> + offset`` (:func:`_derived_outputs`)."""
-
-
 def _derived_outputs(maps: Maps) -> list:
-    """The C constants of the outputs that follow from the stored ones: per derived output its
-    source (a centre coordinate), and per wheel the scale (+-1) and offset, found from the node
-    table and checked on it, the slopes and the load tables to 1e-9 (they are definitions:
-    dX = centre x - design, dTrack = side sign x dY, ...)."""
+    """The C constants of the outputs that follow from the stored ones (:data:`.maps.DERIVED_OUTPUTS`):
+    per derived output its source (a centre coordinate), and per wheel the scale (+-1: the side
+    sign where the definition takes it) and the offset (the design position), checked on the node
+    table, the slopes and the load tables to 1e-9."""
     nw, no = len(maps.wheels), len(OUTPUTS)
-    derived = [o for o in OUTPUTS if o not in STORED]
-    src, scale, offset = [], np.zeros((nw, len(derived))), np.zeros((nw, len(derived)))
+    derived = list(DERIVED_OUTPUTS)
+    signs = side_signs(maps.sides)
+    scale, offset = np.zeros((nw, len(derived))), np.zeros((nw, len(derived)))
     tables = [maps.values.reshape(-1, nw, no), np.moveaxis(maps.slopes.reshape(len(maps.values), nw, no, -1), 2, -1)]
     if maps.loads is not None:
         tables.append(np.moveaxis(maps.loads.table, 2, -1))
     for d, name in enumerate(derived):
-        j = OUTPUTS.index(name)
-        found = None
-        for c in range(3):
-            ok = []
-            for k in range(nw):
-                for sg in (1.0, -1.0):
-                    off = maps.values[0, k * no + j] - sg * maps.values[0, k * no + c]
-                    if all(np.allclose(_take(t, k, j), sg * _take(t, k, c) + (off if i == 0 else 0.0), rtol=0, atol=1e-9)
-                           for i, t in enumerate(tables)):
-                        ok.append((sg, off))
-                        break
-            if len(ok) == nw:
-                found = (c, ok)
-                break
-        if found is None:
-            raise ValueError(f"the FMU's output {name} does not follow from the wheel centre (expected dX, dY, dZ, "
-                             "dTrack, dWheelbase to be the centre's displacement)")
-        src.append(STORED.index(OUTPUTS[found[0]]))
-        for k, (sg, off) in enumerate(found[1]):
+        src, sided = DERIVED_OUTPUTS[name]
+        j, c = OUTPUTS.index(name), OUTPUTS.index(src)
+        for k in range(nw):
+            sg = signs[k] if sided else 1.0
+            off = maps.values[0, k * no + j] - sg * maps.values[0, k * no + c]
+            if not all(np.allclose(_take(t, k, j), sg * _take(t, k, c) + (off if i == 0 else 0.0), rtol=0, atol=1e-9)
+                       for i, t in enumerate(tables)):
+                raise ValueError(f"the FMU's output {name} of wheel {maps.wheels[k]} does not follow from the wheel "
+                                 f"centre (expected {name} = {'side sign x ' if sided else ''}{src} - design)")
             scale[k, d], offset[k, d] = sg, off
-    return [f"#define KC_STORED_PER_WHEEL {len(STORED)}\n#define KC_N_DERIVED {len(derived)}\n",
-            _c_array("KC_STORED", "int", [OUTPUTS.index(o) for o in STORED]),
+    return [f"#define KC_STORED_PER_WHEEL {len(STORED_OUTPUTS)}\n#define KC_N_DERIVED {len(derived)}\n",
+            _c_array("KC_STORED", "int", [OUTPUTS.index(o) for o in STORED_OUTPUTS]),
             _c_array("KC_DERIVED_OUT", "int", [OUTPUTS.index(o) for o in derived]),
-            _c_array("KC_DERIVED_SRC", "int", src),
+            _c_array("KC_DERIVED_SRC", "int", [STORED_OUTPUTS.index(DERIVED_OUTPUTS[o][0]) for o in derived]),
             _c_array("KC_DERIVED_SCALE", "double", scale.ravel()), _c_array("KC_DERIVED_OFFSET", "double", offset.ravel())]
 
 
@@ -234,14 +220,8 @@ def _node_bytes(values, name: str = "KC_NODES") -> str:
     literals takes it a quarter of a minute. ``<name>_FIRST`` lets the FMU check, at
     instantiation, that the host reads the bytes back as the same doubles."""
     data = np.ascontiguousarray(values, dtype="<f8")
-    raw = data.tobytes()
-    octal = [f"\\{c:03o}" for c in range(256)]
-    esc = ["".join(map(octal.__getitem__, raw[i:i + 64])) for i in range(0, len(raw), 64)]
-    return (f"#define {name}_FIRST {float(data[0])!r}\n"
-            "/* little-endian IEEE 754 doubles (the x86-64 and AArch64 layout) */\n"
-            f"static const char {name}_BYTES[{len(raw) + 1}] __attribute__((aligned(8))) =\n"
-            + "\n".join(f'  "{e}"' for e in esc) + ";\n"
-            f"#define {name} ((const double *)(const void *)({name}_BYTES))\n")
+    return _bytes_literal(data.tobytes(), name, "double", repr(float(data[0])),
+                          "little-endian IEEE 754 doubles (the x86-64 and AArch64 layout)")
 
 
 def _int16_bytes(values, name: str) -> str:
@@ -250,13 +230,20 @@ def _int16_bytes(values, name: str) -> str:
     v = np.asarray(values, np.float64)
     if not (np.all(v == np.rint(v)) and np.all(np.abs(v) <= 32767)):
         raise ValueError(f"{name}: the codes are not 16-bit whole numbers")
-    raw = np.ascontiguousarray(v.astype("<i2")).tobytes()
+    return _bytes_literal(np.ascontiguousarray(v.astype("<i2")).tobytes(), name, "short", str(int(v.ravel()[0])),
+                          "little-endian 16-bit integers")
+
+
+def _bytes_literal(raw: bytes, name: str, ctype: str, first: str, layout: str) -> str:
+    """``raw`` as a C string literal ``<name>_BYTES`` (octal escapes), read as ``ctype`` through
+    ``<name>``, with ``<name>_FIRST`` (``first``: the first element as C reads it back)."""
     octal = [f"\\{c:03o}" for c in range(256)]
     esc = ["".join(map(octal.__getitem__, raw[i:i + 64])) for i in range(0, len(raw), 64)]
-    return (f"#define {name}_FIRST {int(v.ravel()[0])}\n"
+    return (f"#define {name}_FIRST {first}\n"
+            f"/* {layout} */\n"
             f"static const char {name}_BYTES[{len(raw) + 1}] __attribute__((aligned(8))) =\n"
             + "\n".join(f'  "{e}"' for e in esc) + ";\n"
-            f"#define {name} ((const short *)(const void *)({name}_BYTES))\n")
+            f"#define {name} ((const {ctype} *)(const void *)({name}_BYTES))\n")
 
 
 def compiler() -> str:

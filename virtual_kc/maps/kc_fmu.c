@@ -333,7 +333,6 @@ static void kc_weights(const double *frac, const double *width, int nc, double w
 
 #if KC_N_LEVELS > 0
 
-#if KC_COUPLING || KC_CROSS
 /* The cubic Hermite basis at t of a level cell of width h, or beyond the end levels (inside 0)
  * the end level's tangent line at the distance dx: b[0] v0 + b[1] d0 + b[2] v1 + b[3] d1. */
 static void kc_level_basis(int inside, double t, double h, double dx, double b[4]) {
@@ -345,7 +344,6 @@ static void kc_level_basis(int inside, double t, double h, double dx, double b[4
         b[0] = 1.0; b[1] = dx; b[2] = b[3] = 0.0;
     }
 }
-#endif
 
 #if KC_COUPLING
 /* An axle's coupling (docs/fmu.md, "The load tables"): per wheel k, other wheel o and channel i,
@@ -353,15 +351,14 @@ static void kc_level_basis(int inside, double t, double h, double dx, double b[4
  * interpolated slopes in s->acc times B), dG the change of that slope at k's own levels (linear
  * between them, held beyond) and psi the coupling factor at o's levels (cubic Hermite, beyond the
  * end levels the tangent line), both multilinear over the load grid's cell. */
-static void kc_add_coupling(Instance *s, const long nodes[], const double frac[], const int seg[],
+static void kc_add_coupling(Instance *s, const long nodes[], const double wc[], const int seg[],
                             const int inside[], const double x[], const double h[], const double t[]) {
-    int c, k, p, i, o, a;
+    int c, k, p, i, o;
     const int cl = KC_S;   /* a level's rows in kc_cext */
     memset(s->cacc, 0, sizeof(s->cacc));
     memset(s->pacc, 0, sizeof(s->pacc));
     for (c = 0; c < (1 << KC_N_AXES); c++) {
-        double w = 1.0;
-        for (a = 0; a < KC_N_AXES; a++) w *= ((c >> a) & 1) ? frac[a] : 1.0 - frac[a];
+        double w = wc[c];
         if (w == 0.0) continue;
         for (k = 0; k < KC_N_WHEELS; k++) {
             const double *cb = kc_cext + (nodes[c] * KC_N_WHEELS + k) * (long)KC_WHEEL_COUPLING_BLOCK;
@@ -422,13 +419,12 @@ static void kc_cross_accumulate(double *acc, const short *p, double ws) {
     for (e = 0; e < KC_CROSS_LEVEL; e++) acc[e] += ws * (double)p[e];
 }
 
-static void kc_add_cross(Instance *s, const long nodes[], const double frac[], const int seg[],
+static void kc_add_cross(Instance *s, const long nodes[], const double wc[], const int seg[],
                          const int inside[], const double x[], const double h[], const double t[]) {
-    int c, k, i, j, o, a, e, lv;
+    int c, k, i, j, o, e, lv;
     memset(s->xacc, 0, sizeof(s->xacc));
     for (c = 0; c < (1 << KC_N_AXES); c++) {
-        double w = 1.0;
-        for (a = 0; a < KC_N_AXES; a++) w *= ((c >> a) & 1) ? frac[a] : 1.0 - frac[a];
+        double w = wc[c];
         if (w == 0.0) continue;
         for (k = 0; k < KC_N_WHEELS; k++)
             for (i = 0; i < 6; i++) {
@@ -548,21 +544,26 @@ static void kc_add_load_remainders(Instance *s) {
             const double *v0 = acc, *d0 = acc + KC_S;
             const double *v1 = acc + 2 * KC_S, *d1 = acc + 3 * KC_S;
             double *y = s->ys + k * KC_S;
-            if (inside[q]) {
-                double tt = t[q], t2 = tt * tt, t3 = t2 * tt, hh = h[q];
-                double b0 = 2.0 * t3 - 3.0 * t2 + 1.0, b1 = (t3 - 2.0 * t2 + tt) * hh;
-                double b2 = -2.0 * t3 + 3.0 * t2, b3 = (t3 - t2) * hh;
-                for (o = 0; o < KC_S; o++) y[o] += b0 * v0[o] + b1 * d0[o] + b2 * v1[o] + b3 * d1[o];
-            } else {
-                double dx = x[q] - KC_LEVELS[i * KC_N_LEVELS + seg[q]];
-                for (o = 0; o < KC_S; o++) y[o] += v0[o] + d0[o] * dx;
-            }
+            double b[4];
+            kc_level_basis(inside[q], t[q], h[q], x[q] - KC_LEVELS[i * KC_N_LEVELS + seg[q]], b);
+            if (inside[q])
+                for (o = 0; o < KC_S; o++) y[o] += b[0] * v0[o] + b[1] * d0[o] + b[2] * v1[o] + b[3] * d1[o];
+            else
+                for (o = 0; o < KC_S; o++) y[o] += v0[o] + d0[o] * b[1];
         }
+#if KC_CROSS || KC_COUPLING
+    {
+        double wc[1 << KC_N_AXES];   /* the load cell's corners' multilinear weights */
+        int a;
+        for (c = 0; c < (1 << KC_N_AXES); c++)
+            for (wc[c] = 1.0, a = 0; a < KC_N_AXES; a++) wc[c] *= ((c >> a) & 1) ? frac[a] : 1.0 - frac[a];
 #if KC_CROSS
-    kc_add_cross(s, nodes, frac, seg, inside, x, h, t);
+        kc_add_cross(s, nodes, wc, seg, inside, x, h, t);
 #endif
 #if KC_COUPLING
-    kc_add_coupling(s, nodes, frac, seg, inside, x, h, t);
+        kc_add_coupling(s, nodes, wc, seg, inside, x, h, t);
+#endif
+    }
 #endif
 }
 #endif

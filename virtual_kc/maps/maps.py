@@ -449,45 +449,27 @@ def write_maps(maps: Maps, out_dir) -> Path:
     nodes = maps.nodes()
     axis_names = [a.name for a in maps.axes]
     pad_names = [p + "pad_force_N" for p in maps.prefixes]
-    with open(out / NODES_CSV, "w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(["node"] + axis_names + list(maps.output_names) + pad_names)
-        for n in range(len(nodes)):
-            wr.writerow([n] + [_f(v) for v in nodes[n]] + [_f(v) for v in maps.values[n]] + [_f(v) for v in maps.pad_force_N[n]])
-    with open(out / SLOPES_CSV, "w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(["node"] + slope_columns(maps))
-        for n in range(len(nodes)):
-            wr.writerow([n] + [_f(v) for v in maps.slopes[n].ravel()])
-    with open(out / COMPLIANCE_CSV, "w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(["node"] + compliance_columns(maps))
-        for n in range(len(nodes)):
-            wr.writerow([n] + [_f(v) for v in maps.compliance[n].ravel()])
+    _write_table(out / NODES_CSV, axis_names + list(maps.output_names) + pad_names,
+                 ([_f(v) for v in nodes[n]] + [_f(v) for v in maps.values[n]] + [_f(v) for v in maps.pad_force_N[n]]
+                  for n in range(len(nodes))))
+    _write_table(out / SLOPES_CSV, slope_columns(maps), ([_f(v) for v in row.ravel()] for row in maps.slopes))
+    _write_table(out / COMPLIANCE_CSV, compliance_columns(maps), ([_f(v) for v in row.ravel()] for row in maps.compliance))
     lt = maps.loads
-    (out / LOAD_TABLES_CSV).unlink(missing_ok=True)
+    for name in (LOAD_TABLES_CSV, LOAD_CROSS_CSV, LOAD_COUPLING_CSV):
+        (out / name).unlink(missing_ok=True)
     if lt is not None:
         lnodes = np.stack([g.ravel() for g in np.meshgrid(*[a.values for a in lt.axes], indexing="ij")], axis=1)
-        with open(out / LOAD_TABLES_CSV, "w", newline="") as fh:
-            wr = csv.writer(fh)
-            wr.writerow(["node"] + axis_names + load_table_columns(maps.prefixes, OUTPUTS, len(lt.fractions)))
-            for n in range(len(lnodes)):
-                wr.writerow([n] + [_f(v) for v in lnodes[n]] + [_f(v) for v in lt.table[n].ravel()])
-    (out / LOAD_CROSS_CSV).unlink(missing_ok=True)
-    if lt is not None and lt.cross is not None:
-        with open(out / LOAD_CROSS_CSV, "w", newline="") as fh:
-            wr = csv.writer(fh)
-            wr.writerow(["node"] + axis_names + cross_column_names(maps.prefixes, STORED_OUTPUTS, len(lt.fractions)))
-            for n in range(len(lnodes)):
-                wr.writerow([n] + [_f(v) for v in lnodes[n]] + [str(np.float32(v)) for v in cross_stored(lt.cross[n]).ravel()])
-    (out / LOAD_COUPLING_CSV).unlink(missing_ok=True)
-    if lt is not None and lt.coupling is not None:
-        with open(out / LOAD_COUPLING_CSV, "w", newline="") as fh:
-            wr = csv.writer(fh)
-            wr.writerow(["node"] + axis_names + coupling_column_names(maps.prefixes, OUTPUTS, len(lt.fractions)))
-            for n in range(len(lnodes)):
-                wr.writerow([n] + [_f(v) for v in lnodes[n]] + [_f(v) for v in lt.coupling[n].ravel()]
-                            + [_f(v) for v in lt.psi[n].ravel()])
+        K = len(lt.fractions)
+        _write_table(out / LOAD_TABLES_CSV, axis_names + load_table_columns(maps.prefixes, OUTPUTS, K),
+                     ([_f(v) for v in lnodes[n]] + [_f(v) for v in lt.table[n].ravel()] for n in range(len(lnodes))))
+        if lt.cross is not None:
+            _write_table(out / LOAD_CROSS_CSV, axis_names + cross_column_names(maps.prefixes, STORED_OUTPUTS, K),
+                         ([_f(v) for v in lnodes[n]] + [str(np.float32(v)) for v in cross_stored(lt.cross[n]).ravel()]
+                          for n in range(len(lnodes))))
+        if lt.coupling is not None:
+            _write_table(out / LOAD_COUPLING_CSV, axis_names + coupling_column_names(maps.prefixes, OUTPUTS, K),
+                         ([_f(v) for v in lnodes[n]] + [_f(v) for v in lt.coupling[n].ravel()]
+                          + [_f(v) for v in lt.psi[n].ravel()] for n in range(len(lnodes))))
     grid = {
         "format": FORMAT,
         "model": {"name": maps.model_name, "file": maps.model_file, "digest": maps.digest},
@@ -535,6 +517,21 @@ def write_maps(maps: Maps, out_dir) -> Path:
     }
     (out / GRID_JSON).write_text(json.dumps(grid, indent=2) + "\n")
     return out
+
+
+def _write_table(path: Path, columns, rows) -> None:
+    """A table of export-maps: the header ``node`` and ``columns``, then per node its number and
+    its row (``rows``: the nodes' values as text, in node order)."""
+    with open(path, "w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["node"] + list(columns))
+        for n, row in enumerate(rows):
+            wr.writerow([n] + row)
+
+
+def side_signs(sides) -> list:
+    """The wheels' side signs (+1 left, -1 right) of their sides (``"left"``, ``"right"``)."""
+    return [1.0 if sd == "left" else -1.0 for sd in sides]
 
 
 def read_maps(maps_dir) -> Maps:
@@ -611,18 +608,15 @@ def _read_load_tables(d: Path, grid: dict, axes, nw: int):
     per = nw * len(OUTPUTS) * 6 * 2 * len(fr)
     t = _read_table(d / LOAD_TABLES_CSV, n, 1 + len(laxes) + per)
     coupling = psi = cross = None
-    if grid.get("format") == FORMAT:
-        K = len(fr)
-        nx = nw * len(STORED_OUTPUTS) * 6 * 5 * K
-        x = _read_table(d / LOAD_CROSS_CSV, n, 1 + len(laxes) + nx)[:, 1 + len(laxes):]
-        signs = [1.0 if sd == "left" else -1.0 for sd in (w["side"] for w in grid["wheels"])]
-        cross = _cross_full(single(x).reshape(n, nw, len(STORED_OUTPUTS), 6, 5, K), signs)
-    if nw > 1 and grid.get("format") == FORMAT:
-        K, no = len(fr), len(OUTPUTS)
-        nc, npsi = nw * (nw - 1) * no * 6 * K, nw * (nw - 1) * 6 * 2 * K
-        c = _read_table(d / LOAD_COUPLING_CSV, n, 1 + len(laxes) + nc + npsi)[:, 1 + len(laxes):]
-        coupling = c[:, :nc].reshape(n, nw, nw - 1, no, 6, K)
-        psi = c[:, nc:].reshape(n, nw, nw - 1, 6, 2, K)
+    if grid.get("format") == FORMAT:  # /3: the cross tables, and on an axle the coupling
+        K, no, ns = len(fr), len(OUTPUTS), len(STORED_OUTPUTS)
+        x = _read_table(d / LOAD_CROSS_CSV, n, 1 + len(laxes) + nw * ns * 6 * 5 * K)[:, 1 + len(laxes):]
+        cross = _cross_full(single(x).reshape(n, nw, ns, 6, 5, K), side_signs(w["side"] for w in grid["wheels"]))
+        if nw > 1:
+            nc, npsi = nw * (nw - 1) * no * 6 * K, nw * (nw - 1) * 6 * 2 * K
+            c = _read_table(d / LOAD_COUPLING_CSV, n, 1 + len(laxes) + nc + npsi)[:, 1 + len(laxes):]
+            coupling = c[:, :nc].reshape(n, nw, nw - 1, no, 6, K)
+            psi = c[:, nc:].reshape(n, nw, nw - 1, 6, 2, K)
     return LoadTables(laxes, fr, patterns, t[:, 1 + len(laxes):].reshape(n, nw, len(OUTPUTS), 6, 2, len(fr)), amps,
                       coupling, psi, cross)
 
