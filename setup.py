@@ -108,7 +108,7 @@ setup(
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
     # the Fast DDS participant profile of the rig and replay (virtual_kc/ros/discovery.py) and the
     # C source of the K&C map FMU (virtual_kc/maps/fmu.py compiles it at export)
-    package_data={PACKAGE + ".ros": ["*.xml"], PACKAGE + ".maps": ["*.c"]},
+    package_data={PACKAGE + ".ros": ["*.xml"], PACKAGE + ".maps": ["*.c", "*.h"]},
     data_files=data_files,
     zip_safe=False,
     maintainer="virtual_kc maintainers",

@@ -17,7 +17,11 @@ For the bundled corner (config/double_wishbone.yaml) and the bundled axle
   grid; the others 0 and 0.05); each load channel alone (:mod:`virtual_kc.maps.load_tables`: the
   sequences' patterns) uniform in +-its full amplitude; every sequence pattern at once at
   f = 0.1, 0.25, 0.5, 1 (the default grid). A state whose full solve does not converge (some at
-  full amplitude near the ends of travel) is left out and counted.
+  full amplitude near the ends of travel) is left out and counted;
+- at the default grid (and the smoke run's), the same FMU **with the model's equations**
+  (:func:`equations_bench`, parameter use_model_equations on): its step on a smooth 1 kHz sweep
+  and on random jumps, its error at every wrench component and every pattern at once, full
+  amplitude.
 """
 from __future__ import annotations
 
@@ -36,19 +40,25 @@ DRIVER = r"""
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
+#include <math.h>
+#include <string.h>
 typedef void *(*inst_t)(const char *, int, const char *, const char *, const void *, int, int);
 typedef int (*setup_t)(void *, int, double, double, int, double);
 typedef int (*mode_t)(void *);
 typedef int (*setreal_t)(void *, const unsigned *, size_t, const double *);
 typedef int (*getreal_t)(void *, const unsigned *, size_t, double *);
 typedef int (*dostep_t)(void *, double, double, int);
+typedef int (*setbool_t)(void *, const unsigned *, size_t, const int *);
 typedef void (*free_t)(void *);
 static void logger(void *env, const char *name, int status, const char *cat, const char *msg, ...) {
     (void)env; (void)name; (void)status; (void)cat; fprintf(stderr, "fmu: %s\n", msg);
 }
 struct callbacks { void *logger, *alloc, *freem, *step, *env; };
 int main(int argc, char **argv) {
-    /* so guid n_in n_out n_steps lo_1 hi_1 ... (axes) amp_1 ... (loads) */
+    /* so guid n_in n_out n_steps mode lo_1 hi_1 ... (every input's range); mode "random": every
+       step's inputs uniform in their ranges (4096 rows, cycled); "sweep": a 1 kHz trajectory, each
+       input a sine over its range at its own frequency (0.5 .. 2 Hz); "...-equations": with the
+       FMU's parameter use_model_equations set */
     void *h = dlopen(argv[1], RTLD_NOW);
     if (!h) { fprintf(stderr, "%s\n", dlerror()); return 2; }
     int n_in = atoi(argv[3]), n_out = atoi(argv[4]);
@@ -65,24 +75,35 @@ int main(int argc, char **argv) {
     clock_gettime(CLOCK_MONOTONIC, &i0);
     void *c = inst("bench", 1, argv[2], "", &cb, 0, 0);  /* builds the derivative tables */
     if (!c) return 3;
-    setup(c, 0, 0.0, 0.0, 0, 0.0); enter(c); leave(c);
+    setup(c, 0, 0.0, 0.0, 0, 0.0);
+    if (strstr(argv[6], "equations")) {  /* the parameter use_model_equations (Boolean 0) on */
+        setbool_t setb = (setbool_t)dlsym(h, "fmi2SetBoolean");
+        unsigned vr0 = 0;
+        int on = 1;
+        if (setb(c, &vr0, 1, &on) != 0) return 4;
+    }
+    enter(c); leave(c);
     clock_gettime(CLOCK_MONOTONIC, &i1);
     unsigned *vin = malloc(sizeof(unsigned) * n_in), *vout = malloc(sizeof(unsigned) * n_out);
     for (int k = 0; k < n_in; k++) vin[k] = k;
     for (int k = 0; k < n_out; k++) vout[k] = n_in + k;
-    int n_tab = 4096;
+    int n_tab = 4096, sweep = argv[6][0] == 's';  /* "sweep..." */
     double *u = malloc(sizeof(double) * n_in * n_tab), *y = malloc(sizeof(double) * n_out);
     srand(1);
     for (int r = 0; r < n_tab; r++)
         for (int k = 0; k < n_in; k++) {
-            double lo = atof(argv[6 + 2 * k]), hi = atof(argv[7 + 2 * k]);
-            u[r * n_in + k] = lo + (hi - lo) * (rand() / (double)RAND_MAX);
+            double lo = atof(argv[7 + 2 * k]), hi = atof(argv[8 + 2 * k]);
+            double f = 0.5 + 1.5 * k / (double)n_in;  /* Hz */
+            u[r * n_in + k] = sweep ? 0.5 * (lo + hi) + 0.5 * (hi - lo) * sin(6.283185307179586 * f * r * 0.001 + k)
+                                    : lo + (hi - lo) * (rand() / (double)RAND_MAX);
         }
     double sum = 0.0, t = 0.0;
     struct timespec a, b;
     clock_gettime(CLOCK_MONOTONIC, &a);
-    for (long s = 0; s < n_steps; s++) {
-        setr(c, vin, n_in, u + (s % n_tab) * n_in);
+    for (long s = 0; s < n_steps; s++) {  /* a sweep's 4096 rows run forth and back: the trajectory stays smooth */
+        long r = s % n_tab;
+        if (sweep && (s / n_tab) % 2) r = n_tab - 1 - r;
+        setr(c, vin, n_in, u + r * n_in);
         step(c, t, 0.001, 1);
         getr(c, vout, n_out, y);
         sum += y[s % n_out];
@@ -141,34 +162,37 @@ def _driver(tmp: Path) -> Path:
     src = tmp / "fmu_driver.c"
     src.write_text(DRIVER)
     exe = tmp / "fmu_driver"
-    subprocess.run([compiler(), "-O2", "-std=c99", "-D_POSIX_C_SOURCE=199309L", "-o", str(exe), str(src), "-ldl"],
+    subprocess.run([compiler(), "-O2", "-std=c99", "-D_POSIX_C_SOURCE=199309L", "-o", str(exe), str(src), "-ldl", "-lm"],
                    check=True, capture_output=True, text=True)
     return exe
 
 
-def step_cost_us(fmu: Path, maps, tmp: Path, steps: int) -> tuple:
+def step_cost_us(fmu: Path, maps, tmp: Path, steps: int, mode: str = "random", fraction: float = 1.0) -> tuple:
     """One step (set every input, fmi2DoStep, get every output) in us, by the C driver, and the
-    instantiation's time in ms (fmi2Instantiate builds the derivative tables)."""
+    instantiation's time in ms (fmi2Instantiate builds the derivative tables). ``mode``: the
+    driver's (random inputs every step, or a smooth 1 kHz sweep); the loads over +-``fraction``
+    x their amplitudes."""
     import fmpy
     from virtual_kc.maps.maps import SEQUENCE_AMPLITUDES
     md = fmpy.read_model_description(str(fmu))
     d = Path(fmpy.extract(str(fmu), unzipdir=str(tmp / ("x_" + fmu.stem))))
     so = d / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
-    n_in = sum(1 for v in md.modelVariables if v.causality == "input")
-    n_out = sum(1 for v in md.modelVariables if v.causality == "output")
+    n_in = sum(1 for v in md.modelVariables if v.causality == "input" and v.type == "Real")
+    n_out = sum(1 for v in md.modelVariables if v.causality == "output" and v.type == "Real")
     ranges = []
     for a in maps.axes:
         ranges += [a.values[0], a.values[-1]]
-    for amp in np.tile(SEQUENCE_AMPLITUDES, len(maps.wheels)):  # loads over the tables' whole range
+    for amp in np.tile(SEQUENCE_AMPLITUDES, len(maps.wheels)) * fraction:  # loads over the tables' whole range
         ranges += [-amp, amp]
-    p = subprocess.run([str(_driver(tmp)), str(so), md.guid, str(n_in), str(n_out), str(steps)]
+    p = subprocess.run([str(_driver(tmp)), str(so), md.guid, str(n_in), str(n_out), str(steps), mode]
                        + [repr(float(v)) for v in ranges], check=True, capture_output=True, text=True)
     words = p.stdout.split()
     return float(words[0]), float(words[2])
 
 
-def _slave(fmu: Path, unzip: Path):
-    """(an initialised fmpy FMU2Slave of ``fmu``, its input and output value references)."""
+def _slave(fmu: Path, unzip: Path, equations: bool = False):
+    """(an initialised fmpy FMU2Slave of ``fmu``, its input and output value references); with
+    ``equations`` its parameter use_model_equations set."""
     import fmpy
     from fmpy.fmi2 import FMU2Slave
     md = fmpy.read_model_description(str(fmu))
@@ -176,10 +200,12 @@ def _slave(fmu: Path, unzip: Path):
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
     s.instantiate()
     s.setupExperiment(startTime=0.0)
+    if equations:
+        s.setBoolean([0], [True])
     s.enterInitializationMode()
     s.exitInitializationMode()
-    return (s, [v.valueReference for v in md.modelVariables if v.causality == "input"],
-            [v.valueReference for v in md.modelVariables if v.causality == "output"])
+    return (s, [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Real"],
+            [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"])
 
 
 def fmpy_step_us(fmu: Path, tmp: Path, steps: int) -> float:
@@ -197,15 +223,16 @@ def fmpy_step_us(fmu: Path, tmp: Path, steps: int) -> float:
     return us
 
 
-def fmu_errors(fmu: Path, maps, model, tmp: Path, cases) -> dict:
+def fmu_errors(fmu: Path, maps, model, tmp: Path, cases, equations: bool = False) -> dict:
     """Largest and 99th-percentile errors of the FMU (through fmpy) against full solves, per load
-    case of :func:`load_cases`."""
+    case of :func:`load_cases`; with ``equations`` the FMU solving the model's equations (its
+    steps' solve_status counted: those it did not solve give the maps' values)."""
     from virtual_kc.maps.maps import output_errors, solve_outputs
-    s, vin, vout = _slave(fmu, tmp / ("e_" + fmu.stem))
+    s, vin, vout = _slave(fmu, tmp / ("e_" + fmu.stem + ("_eq" if equations else "")), equations)
     out = {}
     for label, pts, loads in cases:
         got, exact = [], []
-        failed = 0
+        failed = unsolved = 0
         for k, (p, ld) in enumerate(zip(pts, loads)):
             try:
                 exact.append(solve_outputs(model, p, ld)[0])
@@ -215,8 +242,11 @@ def fmu_errors(fmu: Path, maps, model, tmp: Path, cases) -> dict:
             s.setReal(vin, list(np.concatenate([p, ld])))
             s.doStep(k * 0.001, 0.001)
             got.append(s.getReal(vout))
+            if equations and s.getInteger([0])[0] != 1:
+                unsolved += 1
         e = output_errors(maps, got, exact)
         out[label] = {"states": len(exact), "solves_not_converged": failed,
+                      **({"fmu_steps_not_solved": unsolved} if equations else {}),
                       **{f"{k}_max": float(v.max()) for k, v in e.items()},
                       **{f"{k}_p99": float(np.percentile(v, 99)) for k, v in e.items()},
                       "met": bool(e["centre_mm"].max() <= 0.1 and e["toe_deg"].max() <= 0.01
@@ -269,8 +299,31 @@ def fmu_bench(plan_or_smoke) -> dict:
                                         step_cost_us(fmu, maps, tmp, 2000 if smoke else 200_000))),
                              "fmpy_step_us": fmpy_step_us(fmu, tmp, 200 if smoke else 5000),
                              "errors": fmu_errors(fmu, maps, model, tmp, load_cases(maps, n, is_default or smoke))})
+                if is_default or smoke:  # the same maps with the model's equations (kc_solve.h)
+                    rows[-1]["equations"] = equations_bench(model, maps, tmp, smoke, n)
             out["models"][name] = rows
     return out
+
+
+def equations_bench(model, maps, tmp: Path, smoke: bool, n: int) -> dict:
+    """The FMU with the model's equations, use_model_equations on: its build time, its step cost on
+    a smooth 1 kHz sweep of every input (the loads to 25 % and to 100 % of the amplitudes) and on
+    random inputs every step (each step a jump: the worst case), and its error against full solves
+    at every wrench component at once and every sequence pattern at once, full amplitude."""
+    from virtual_kc.maps.fmu import build_fmu
+    t0 = time.perf_counter()
+    fmu = build_fmu(maps, tmp / f"{Path(model.file).stem}_equations.fmu", model=model)
+    build_s = time.perf_counter() - t0
+    ed = tmp / "equations_driver"
+    ed.mkdir(exist_ok=True)
+    steps = 500 if smoke else 20_000
+    cost = {}
+    for label, mode, frac, k in (("sweep@0.25", "sweep", 0.25, steps), ("sweep@1", "sweep", 1.0, steps),
+                                 ("random@1", "random", 1.0, max(steps // 20, 100))):
+        cost[label] = step_cost_us(fmu, maps, ed, k, mode + "-equations", frac)[0]
+    cases = [c for c in load_cases(maps, max(n // 2, 10), True) if c[0] in ("all@1", "patterns@1")]
+    return {"build_s": build_s, "fmu_bytes": fmu.stat().st_size, "step_us": cost,
+            "errors": fmu_errors(fmu, maps, model, tmp, cases, equations=True)}
 
 
 def main(argv=None) -> int:

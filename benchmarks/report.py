@@ -176,6 +176,17 @@ def targets(results) -> list:
                     add(f"FMU error vs full solves, {name} ({grid}), {_fmu_case(f)}",
                         "<= 0.1 mm, <= 0.01 deg", e["centre_mm_max"], e["met"], unit="mm",
                         note=f"{e['states']} states; toe {e['toe_deg_max']:.3g} deg, camber {e['camber_deg_max']:.3g} deg")
+                eq = r.get("equations")
+                if eq:  # the same FMU solving the model's equations (use_model_equations true)
+                    for f, us in eq["step_us"].items():
+                        add(f"FMU step with the model's equations, {name}, {f}", "<= 20 us", us, us <= 20.0,
+                            unit="us", note="C driver; sweep: a smooth 1 kHz trajectory of every input, the loads "
+                                            "to the fraction of the amplitudes; random: a jump every step")
+                    for f, e in eq["errors"].items():
+                        add(f"FMU error with the model's equations, {name}, {_fmu_case(f)}",
+                            "<= 0.1 mm, <= 0.01 deg", e["centre_mm_max"], e["met"], unit="mm",
+                            note=f"{e['states']} states, {e['fmu_steps_not_solved']} steps not solved; toe "
+                                 f"{e['toe_deg_max']:.3g} deg, camber {e['camber_deg_max']:.3g} deg")
     elif fm:
         add("FMU step and error", "<= 20 us; 0.1 mm, 0.01 deg", None, None, note=fm.get("reason") or _why(fm))
 

@@ -9,7 +9,10 @@ bundled corner, the bundled axle (a coarser load grid, a looser bound that the s
 and a corner written here (right side, no rack); an axle written here (that corner twice and an
 anti-roll bar) checks the coupling of the two wheels' loads. Combined loads (every pattern at
 once) meet the targets at a quarter of the amplitudes through the cross tables; at full amplitude
-they are held to the bound docs/fmu.md's table measures.
+they are held to the bound docs/fmu.md's table measures. With the model's equations in the FMU
+(kc_solve.h, parameter use_model_equations) every wrench component at once at full amplitude is
+the library's solve to 1e-4 mm and 1e-5 deg, on the corner and the axle written here; the
+Jacobian's sparsity pattern the FMU factorises over holds every bundled model's Jacobian.
 """
 from __future__ import annotations
 
@@ -121,8 +124,8 @@ class Slave:
     def __init__(self, fmu: Path, tmp: Path):
         md = fmpy.read_model_description(str(fmu))
         self.unzipped = fmpy.extract(str(fmu), unzipdir=str(tmp / "unzipped"))
-        self.inputs = [v for v in md.modelVariables if v.causality == "input"]
-        self.outputs = [v for v in md.modelVariables if v.causality == "output"]
+        self.inputs = [v for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+        self.outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
         self.s = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipped,
                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="kc")
         self.s.instantiate()
@@ -136,6 +139,10 @@ class Slave:
         self.s.doStep(self.t, 0.001)
         self.t += 0.001
         return np.array(self.s.getReal([v.valueReference for v in self.outputs]))
+
+    def status(self) -> tuple:
+        """(solve_status, solve_iterations) of an FMU with the model's equations."""
+        return tuple(self.s.getInteger([0, 1]))
 
     def close(self):
         self.s.terminate()
@@ -594,3 +601,139 @@ def test_own_axle_coupling_holds_both_wheels_loaded(tmp_path):
         assert np.allclose(slave.step(np.concatenate([nodes[1], u])), old.interpolate(nodes[1], u), rtol=0, atol=1e-9)
     finally:
         slave.close()
+
+
+# -- the model's equations in the FMU (kc_solve.h, docs/fmu.md "The model's equations") --------------
+EQ_MM, EQ_DEG = 1e-4, 1e-5  # the FMU's solve against the library's: its tolerance (1e-3 N, 1 N*mm) is looser
+
+
+def _equations_agree(model, maps, slave, pts, loads, least: int):
+    """Step the FMU (use_model_equations on) through the states; where the library's solve converges
+    the FMU's answer is the library's to EQ_MM / EQ_DEG and the step says it solved them."""
+    checked = 0
+    for p, ld in zip(pts, loads):
+        y = slave.step(np.concatenate([p, ld]))
+        assert slave.status()[0] == 1, (p, ld)
+        try:
+            exact = solve_outputs(model, p, ld)[0]
+        except ValueError:  # the library's own solve does not converge there
+            continue
+        e = output_errors(maps, [y], [exact])
+        assert e["centre_mm"].max() <= EQ_MM and e["toe_deg"].max() <= EQ_DEG, (p, ld, e)
+        assert e["camber_deg"].max() <= EQ_DEG and e["swa_deg"].max() <= EQ_DEG, (p, ld, e)
+        assert np.allclose(y, exact, rtol=0, atol=EQ_MM), np.abs(y - exact).max()
+        checked += 1
+    assert checked >= least, checked
+
+
+def test_own_corner_equations_meet_any_combination_of_loads(tmp_path, capfd):
+    """The right corner written here, its equations in the FMU: fmpy validates it; by default
+    (use_model_equations false) it is the maps' FMU; with the parameter set, every wrench component
+    at once at the bundled sequences' full amplitudes (where the maps miss by millimetres) is the
+    library's solve; a step its equations cannot solve gives the maps' answer, says so (status -1,
+    fmi2Warning) and the next step solves again."""
+    model = model_from_text(OWN, str(tmp_path / "rear_sla.yaml"))
+    maps = tabulate(model, grid_axes(model, travel_nodes=5), load_levels=0)
+    fmu = build_fmu(maps, tmp_path / "own_eq.fmu", model=model)
+    assert validate_fmu(str(fmu)) == []
+    md = fmpy.read_model_description(str(fmu))
+    extra = {v.name: (v.type, v.causality, v.start) for v in md.modelVariables if v.type != "Real"}
+    assert extra == {"use_model_equations": ("Boolean", "parameter", "false"),
+                     "solve_status": ("Integer", "output", None), "solve_iterations": ("Integer", "output", None)}
+    slave = Slave(fmu, tmp_path)
+    try:
+        pts, loads = random_states(maps, 14, 1.0, seed=11)
+        assert np.allclose(slave.step(np.concatenate([pts[0], loads[0]])), maps.interpolate(pts[0], loads[0]),
+                           rtol=0, atol=1e-9)
+        assert slave.status() == (0, 0)
+        slave.s.setBoolean([0], [True])
+        _equations_agree(model, maps, slave, pts, loads, least=10)
+        p2, l2 = pattern_states(replace(maps, loads=tabulate(model, grid_axes(model, travel_nodes=3)).loads),
+                                6, SEQUENCE_CHANNELS, seed=12)
+        _equations_agree(model, maps, slave, p2, l2, least=5)
+        # an input no equilibrium answers: the maps' values, status -1, a warning, not an error
+        bad = np.concatenate([pts[1], [0.0, 0.0, 1e12, 0.0, 0.0, 0.0]])
+        slave.s.setReal([v.valueReference for v in slave.inputs], [float(x) for x in bad])
+        capfd.readouterr()
+        slave.s.doStep(slave.t, 0.001)  # fmi2Warning: fmpy logs it and goes on
+        assert "equations did not converge" in "".join(capfd.readouterr())
+        y = np.array(slave.s.getReal([v.valueReference for v in slave.outputs]))
+        assert slave.status()[0] == -1 and np.allclose(y, maps.interpolate(bad[:1], bad[1:]), rtol=1e-12, atol=1e-9)
+        _equations_agree(model, maps, slave, pts[2:5], loads[2:5], least=2)
+    finally:
+        slave.close()
+
+
+def test_own_axle_equations_and_what_cannot_go_in(tmp_path, capsys):
+    """The axle written here (anti-roll bar, no rack): with its equations the FMU answers every
+    wrench component of both wheels at once at full amplitude as the library's solve does. A model
+    with friction elements (a history the FMU does not have) is refused by build_fmu, and
+    export-fmu builds its FMU from the maps alone and says why."""
+    (tmp_path / "rear_sla.yaml").write_text(OWN)
+    model = model_from_text(OWN_AXLE, str(tmp_path / "rear_sla_axle.yaml"))
+    maps = tabulate(model, grid_axes(model, travel_nodes=3), load_levels=0)
+    fmu = build_fmu(maps, tmp_path / "own_axle_eq.fmu", model=model)
+    assert validate_fmu(str(fmu)) == []
+    slave = Slave(fmu, tmp_path)
+    try:
+        slave.s.setBoolean([0], [True])
+        pts, loads = random_states(maps, 6, 1.0, seed=13)
+        _equations_agree(model, maps, slave, pts, loads, least=4)
+    finally:
+        slave.close()
+    friction = load_model("double_wishbone_friction.yaml")
+    fmaps = tabulate(friction, grid_axes(friction, travel_nodes=3, rack_nodes=3), load_levels=0)
+    with pytest.raises(ValueError, match="friction elements"):
+        build_fmu(fmaps, tmp_path / "f.fmu", model=friction)
+    assert main(["export-fmu", "--model", "double_wishbone_friction.yaml", "--out", str(tmp_path / "g.fmu"),
+                 "--travel-nodes", "3", "--rack-nodes", "3", "--load-levels", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "without the model's equations (it has friction elements" in out
+    names = {v.name for v in fmpy.read_model_description(str(tmp_path / "g.fmu")).modelVariables}
+    assert "use_model_equations" not in names
+
+
+@pytest.mark.parametrize("name", ["double_wishbone.yaml", "double_wishbone_axle.yaml", "multilink_5link_axle.yaml",
+                                  "double_wishbone_axle_steering.yaml", "twist_beam_axle.yaml"])
+def test_sparse_pattern_holds_the_jacobian(name):
+    """The FMU factorises the Jacobian over the pattern equations.sparse_lu_pattern derives from the
+    model's elements (no pivoting, its fill included): every entry the library's exact Jacobian has
+    at random states lies inside it, and the order's factors solve as the dense solve does."""
+    from virtual_kc.maps.equations import sparse_lu_pattern
+    from virtual_kc.solver import kernel
+    model = load_model(name)
+    order, starts, rows, flops = sparse_lu_pattern(model.layout)
+    n = model.n_unknowns
+    assert sorted(order) == list(range(n)) and flops < (2 * n ** 3) // 3 // 10
+    pos = np.empty(n, int)
+    pos[order] = np.arange(n)
+    inside = np.eye(n, dtype=bool)
+    for k, p in enumerate(order):
+        r = rows[starts[k]: starts[k + 1]]
+        assert np.all(pos[r] > k)
+        inside[r, p] = inside[p, r] = True
+    nw = len(model.wheels)
+    rng = np.random.default_rng(4)
+    axes = grid_axes(model, travel_nodes=3, rack_nodes=3)
+    for _ in range(3):
+        p = [rng.uniform(a.values[0], a.values[-1]) for a in axes]
+        out, res = solve_outputs(model, p, rng.uniform(-0.3, 0.3, (nw, 6)) * [4000, 3000, 3000, 500, 500, 100])
+        x = np.asarray(res.x) + rng.normal(0.0, 1e-3, n)
+        J = kernel.jacobian(model, x, res.action)[1]
+        assert not np.any((J != 0.0) & ~inside), np.argwhere((J != 0.0) & ~inside)[:5]
+        # LU in that order, no pivoting, over the pattern: the dense solve's answer
+        A = J.copy()
+        for k, p in enumerate(order):
+            r = rows[starts[k]: starts[k + 1]]
+            A[r, p] /= A[p, p]
+            A[np.ix_(r, r)] -= np.outer(A[r, p], A[p, r])
+        b = rng.normal(size=n)
+        y = b.copy()
+        for k, p in enumerate(order):
+            r = rows[starts[k]: starts[k + 1]]
+            y[r] -= A[r, p] * y[p]
+        for k in range(n - 1, -1, -1):
+            p = order[k]
+            r = rows[starts[k]: starts[k + 1]]
+            y[p] = (y[p] - A[p, r] @ y[r]) / A[p, p]
+        assert np.allclose(y, np.linalg.solve(J, b), rtol=1e-8, atol=1e-12 * np.abs(np.linalg.solve(J, b)).max())

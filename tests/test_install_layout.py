@@ -126,6 +126,8 @@ def test_python_package_installed(ws):
     # and the K&C map FMU's C source, which export-fmu compiles (virtual_kc/maps/fmu.py)
     c = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}/maps/kc_fmu.c"))
     assert len(c) == 1 and c[0].read_bytes() == (REPO / PKG / "maps" / "kc_fmu.c").read_bytes()
+    h = list(ws["install"].glob(f"lib/python3*/*-packages/{PKG}/maps/kc_solve.h"))
+    assert len(h) == 1 and h[0].read_bytes() == (REPO / PKG / "maps" / "kc_solve.h").read_bytes()
 
 
 def test_versions_agree(ws):

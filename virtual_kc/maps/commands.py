@@ -41,6 +41,9 @@ def add_subcommands(sub) -> None:
     what.add_argument("--maps", metavar="DIR", help="a maps folder written by export-maps")
     ef.add_argument("--out", "-o", required=True, help="the FMU file (e.g. kc.fmu)")
     ef.add_argument("--maps-out", metavar="DIR", help="with --model: also write the maps to DIR")
+    ef.add_argument("--no-equations", action="store_true",
+                    help="with --model: leave the model's own equations out of the FMU (its parameter "
+                         "use_model_equations solves them at every step instead of interpolating the maps)")
     add_grid_options(ef)
 
 
@@ -55,9 +58,9 @@ def _progress(stream):
     return show
 
 
-def _tabulated(args):
+def _tabulated(args, model=None):
     from ..model.loading import load_model
-    model = load_model(args.model)
+    model = load_model(args.model) if model is None else model
     axes = grid_axes(model, args.travel_mm, args.travel_nodes, args.rack_mm, args.rack_nodes)
     check_levels(args.load_levels)
     load_axes = load_grid_axes(model, axes, args.load_travel_nodes, args.load_rack_nodes) if args.load_levels else None
@@ -81,15 +84,28 @@ def export_maps(args) -> str:
 
 
 def export_fmu(args) -> str:
+    from .equations import equations_unsupported
     from .fmu import build_fmu, model_identifier
+    model = None
     if args.maps is not None:
         if args.maps_out:
             raise ValueError("--maps-out goes with --model (with --maps the maps are already written)")
+        if args.no_equations:
+            raise ValueError("--no-equations goes with --model (an FMU of --maps holds the maps alone)")
         maps = read_maps(args.maps)
+        equations = "without the model's equations (they come with --model)"
     else:
-        maps = _tabulated(args)
+        from ..model.loading import load_model
+        model = load_model(args.model)
+        maps = _tabulated(args, model)
         if args.maps_out:
             write_maps(maps, args.maps_out)
-    out = build_fmu(maps, args.out)
+        why = equations_unsupported(model)
+        if args.no_equations or why:
+            equations = "without the model's equations (" + ("--no-equations" if args.no_equations else why) + ")"
+            model = None
+        else:
+            equations = "with the model's equations (parameter use_model_equations, default false: the maps)"
+    out = build_fmu(maps, args.out, model=model)
     return (f"FMU {model_identifier(maps.model_name)} (FMI 2.0 co-simulation) of {maps.model_name}: "
-            f"{len(maps.nodes())} nodes, {_grid_text(maps)}\n  -> {out}")
+            f"{len(maps.nodes())} nodes, {_grid_text(maps)}; {equations}\n  -> {out}")

@@ -5,12 +5,15 @@
 - ``modelDescription.xml``: the inputs (each grid axis, then each wheel's wheel-centre wrench) and
   the outputs (each wheel's pose and channels, :data:`virtual_kc.maps.maps.OUTPUTS`), with units;
 - ``sources/kc_fmu.c`` (the interpolation and the FMI 2.0 functions, package data of
-  :mod:`virtual_kc.maps`) and ``sources/kc_data.h`` (the grid and the node table, generated here);
+  :mod:`virtual_kc.maps`), ``sources/kc_solve.h`` (the model's equations and their Newton solve,
+  package data too) and ``sources/kc_data.h`` (the grid and the node table, generated here; with
+  the model, its equations' arrays, :mod:`.equations`);
 - ``binaries/linux64/<modelIdentifier>.so``, compiled at export with the system's C compiler
   (``cc``/``gcc``, or ``$CC``).
 
 The FMU is quasi-static: the outputs are a function of the current inputs (direct feedthrough,
-no states), evaluated on ``fmi2DoStep`` and whenever an output is read after an input changed.
+no states), evaluated on ``fmi2DoStep`` and whenever an output is read after an input changed. With
+the model's equations on, the last solved state is only where the next solve starts from.
 """
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ from .. import __version__
 from .maps import DERIVED_OUTPUTS, LOADS, OUTPUTS, STORED_OUTPUTS, Maps, cross_stored, side_signs
 
 TEMPLATE = Path(__file__).resolve().parent / "kc_fmu.c"
+SOLVER = Path(__file__).resolve().parent / "kc_solve.h"
 PLATFORM = "linux64"
 
 _OUTPUT_UNITS = {"centre_x_mm": "mm", "centre_y_mm": "mm", "centre_z_mm": "mm", "q_x": "1", "q_y": "1", "q_z": "1",
@@ -79,7 +83,18 @@ def variables(maps: Maps) -> list:
     return out
 
 
-def model_description(maps: Maps, ident: str, guid: str) -> str:
+EQUATION_VARIABLES = (
+    ("use_model_equations", "Boolean", "parameter", "fixed",
+     "solve the model's own equations at every step (true), or interpolate the maps (false, the default)"),
+    ("solve_status", "Integer", "output", "discrete",
+     "1: the model's equations solved the step; 0: the maps answered (use_model_equations false); "
+     "-1: the equations did not converge and the maps answered"),
+    ("solve_iterations", "Integer", "output", "discrete", "Newton iterations of the last solve (0 with the maps)"))
+"""The FMU's variables beside the Real ones when it holds the model's equations (kc_solve.h):
+``(name, type, causality, variability, description)``, value references 0, 0, 1 (per type)."""
+
+
+def model_description(maps: Maps, ident: str, guid: str, equations: bool = False) -> str:
     vs = variables(maps)
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(maps.model_name or ident)} guid="{guid}"',
@@ -98,13 +113,23 @@ def model_description(maps: Maps, ident: str, guid: str) -> str:
         start = ' start="0"' if causality == "input" else ""
         lines.append(f'    <ScalarVariable name={quoteattr(name)} valueReference="{vr}" causality="{causality}"'
                      f' variability="continuous" description={quoteattr(text)}><Real{u}{start}/></ScalarVariable>')
+    out_index = [vr + 1 for vr, _, c, _, _ in vs if c == "output"]
+    if equations:  # the parameter and the solve's Integer outputs (ModelVariables index = position)
+        counts = {"Boolean": 0, "Integer": 0}
+        for name, typ, causality, variability, text in EQUATION_VARIABLES:
+            vr = counts[typ]
+            counts[typ] += 1
+            start = ' start="false"' if causality == "parameter" else ""
+            lines.append(f'    <ScalarVariable name={quoteattr(name)} valueReference="{vr}" causality="{causality}"'
+                         f' variability="{variability}" description={quoteattr(text)}><{typ}{start}/></ScalarVariable>')
+            if causality == "output":
+                out_index.append(len(vs) + sum(counts.values()))
     lines.append('  </ModelVariables>')
     lines.append('  <ModelStructure>')
     n_in = sum(1 for v in vs if v[2] == "input")
     deps = " ".join(str(i + 1) for i in range(n_in))
     kinds = " ".join(["dependent"] * n_in)
-    outs = [f'      <Unknown index="{vr + 1}" dependencies="{deps}" dependenciesKind="{kinds}"/>'
-            for vr, _, c, _, _ in vs if c == "output"]
+    outs = [f'      <Unknown index="{i}" dependencies="{deps}" dependenciesKind="{kinds}"/>' for i in out_index]
     lines += ['    <Outputs>'] + outs + ['    </Outputs>', '    <InitialUnknowns>'] + outs + \
              ['    </InitialUnknowns>', '  </ModelStructure>', '</fmiModelDescription>', '']
     return "\n".join(lines)
@@ -254,12 +279,20 @@ def compiler() -> str:
     return cc
 
 
-def build_fmu(maps: Maps, out_path, *, identifier: str | None = None) -> Path:
-    """Write the FMU of ``maps`` to ``out_path`` (a ``.fmu`` zip). Returns its path. Raises
-    RuntimeError with the compiler's message when the binary cannot be built."""
+def build_fmu(maps: Maps, out_path, *, identifier: str | None = None, model=None) -> Path:
+    """Write the FMU of ``maps`` to ``out_path`` (a ``.fmu`` zip). Returns its path. With ``model``
+    (the model the maps tabulate) the FMU also holds the model's equations and solves them at every
+    step (:mod:`.equations`, kc_solve.h; its parameter ``use_model_equations``), the maps its
+    fallback. Raises RuntimeError with the compiler's message when the binary cannot be built,
+    ValueError when the model's equations cannot go into an FMU."""
     out = Path(out_path)
     ident = identifier or model_identifier(maps.model_name)
-    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"virtual_kc/{maps.digest}/{ident}/{maps.shape}")) + "}"
+    equations = ""
+    if model is not None:
+        from .equations import equations_header
+        equations = equations_header(model, maps.axes, _c_array)
+    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"virtual_kc/{maps.digest}/{ident}/{maps.shape}"
+                                                     f"/{int(bool(equations))}")) + "}"
     with tempfile.TemporaryDirectory(prefix="kc_fmu_") as tmp:
         t = Path(tmp)
         src = t / "sources"
@@ -267,8 +300,12 @@ def build_fmu(maps: Maps, out_path, *, identifier: str | None = None) -> Path:
         src.mkdir(parents=True)
         binp.mkdir(parents=True)
         shutil.copyfile(TEMPLATE, src / "kc_fmu.c")
-        (src / "kc_data.h").write_text(data_header(maps, guid))
-        (t / "modelDescription.xml").write_text(model_description(maps, ident, guid))
+        shutil.copyfile(SOLVER, src / "kc_solve.h")
+        header = data_header(maps, guid)
+        if equations:
+            header = header[:header.rindex("#endif")] + equations + "#endif\n"
+        (src / "kc_data.h").write_text(header)
+        (t / "modelDescription.xml").write_text(model_description(maps, ident, guid, bool(equations)))
         so = binp / f"{ident}.so"
         cmd = [compiler(), "-shared", "-fPIC", "-O3", "-std=c99", "-fno-strict-aliasing", "-fvisibility=hidden", "-o", str(so),
                str(src / "kc_fmu.c"), "-lm"]
@@ -280,7 +317,7 @@ def build_fmu(maps: Maps, out_path, *, identifier: str | None = None) -> Path:
         tmp_zip = out.with_name(out.name + ".part")
         try:  # the FMU whole or not at all, also when interrupted
             with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as z:
-                for f in ("modelDescription.xml", "sources/kc_fmu.c", "sources/kc_data.h",
+                for f in ("modelDescription.xml", "sources/kc_fmu.c", "sources/kc_data.h", "sources/kc_solve.h",
                           f"binaries/{PLATFORM}/{ident}.so"):
                     z.write(t / f, f)
             os.replace(tmp_zip, out)

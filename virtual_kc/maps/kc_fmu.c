@@ -28,6 +28,9 @@
 #include <math.h>
 
 #include "kc_data.h"
+#ifndef KC_EQUATIONS
+#define KC_EQUATIONS 0  /* maps of format /1 .. /3 without the model: the maps alone */
+#endif
 
 /* ---- FMI 2.0 platform types and enumerations (standard, section 2.1.2 and 2.1.3) ---- */
 typedef void *fmi2Component;
@@ -97,6 +100,8 @@ typedef struct {
 #define KC_CROSS_LEVEL (2 * 5 * KC_S)
 #endif
 
+#include "kc_solve.h"
+
 typedef struct {
     double u[KC_N_INPUTS];
     double y[KC_N_OUTPUTS];
@@ -112,6 +117,12 @@ typedef struct {
     double cacc[KC_N_WHEELS * KC_N_OTHERS * 6 * 2 * KC_S];
     double pacc[KC_N_WHEELS * KC_N_OTHERS * 6 * 4];
 #endif
+#if KC_EQUATIONS
+    kc_solver *eq;         /* the model's equations' state (kc_solve.h) */
+#endif
+    int use_equations;     /* the parameter use_model_equations */
+    int status;            /* solve_status: 1 the equations solved the step, 0 the maps answered, -1 the
+                              equations failed and the maps answered */
     int dirty;
     double time;
     fmi2CallbackFunctions cb;
@@ -577,7 +588,7 @@ static void kc_add_load_remainders(Instance *s) {
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && defined(__GLIBC__)
 __attribute__((target_clones("avx2", "default")))
 #endif
-static void kc_evaluate(Instance *s) {
+static void kc_evaluate_maps(Instance *s) {
     long nodes[1 << KC_N_AXES];
     double frac[KC_N_AXES], width[KC_N_AXES];
     double wv[KC_N_WHEELS][1 << KC_N_AXES][KC_NCV], wt[KC_N_WHEELS][1 << KC_N_AXES][KC_NCV];
@@ -630,6 +641,31 @@ static void kc_evaluate(Instance *s) {
     s->dirty = 0;
 }
 
+/* The outputs at the current inputs: the model's equations solved (kc_solve.h) when the FMU has
+ * them and use_model_equations is true, the maps otherwise and when the solve fails. */
+static void kc_evaluate(Instance *s) {
+#if KC_EQUATIONS
+    if (s->use_equations) {
+        if (kc_solve(s->eq, s->u)) {
+            s->eq->status = 1;
+            kc_outputs_of(s->eq, s->y);
+            s->status = 1;
+            s->dirty = 0;
+            return;
+        }
+        if (s->status != -1)  /* once per run of failed steps */
+            kc_log(s, fmi2Warning, "the model's equations did not converge at this step's inputs: the outputs are the "
+                               "maps' (solve_status -1); the next step starts from the last inputs solved");
+        s->eq->status = -1;
+        s->status = -1;
+        kc_evaluate_maps(s);
+        return;
+    }
+#endif
+    s->status = 0;
+    kc_evaluate_maps(s);
+}
+
 /* ---- FMI 2.0 common functions ---- */
 KC_EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 KC_EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
@@ -679,6 +715,12 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
     }
     s = (Instance *)calloc(1, sizeof(Instance));
     if (!s) return NULL;
+#if KC_EQUATIONS
+    s->eq = (kc_solver *)calloc(1, sizeof(kc_solver));
+    if (!s->eq) { free(s); return NULL; }
+    kc_solver_reset(s->eq);
+    s->use_equations = 0;  /* the parameter's start value: the maps */
+#endif
     kc_users++;
     if (functions) memcpy((void *)&s->cb, functions, sizeof(fmi2CallbackFunctions));
     strncpy(s->name, instanceName ? instanceName : "kc", sizeof(s->name) - 1);
@@ -690,6 +732,9 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
 
 KC_EXPORT void fmi2FreeInstance(fmi2Component c) {
     if (!c) return;
+#if KC_EQUATIONS
+    free(((Instance *)c)->eq);
+#endif
     free(c);
     if (--kc_users == 0) {  /* the last instance: the derivative tables go too */
         free(kc_ext);
@@ -727,6 +772,10 @@ KC_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     int k;
     if (!s) return fmi2Error;
     for (k = 0; k < KC_N_INPUTS; k++) s->u[k] = KC_INPUT_START[k];
+#if KC_EQUATIONS
+    kc_solver_reset(s->eq);
+    s->use_equations = 0;  /* the parameter's start value: the maps */
+#endif
     s->time = 0.0;
     s->dirty = 1;
     return fmi2OK;
@@ -756,28 +805,68 @@ KC_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[],
     return fmi2OK;
 }
 
-static fmi2Status kc_none(fmi2Component c, size_t nvr) {
+static fmi2Status kc_none(fmi2Component c, size_t nvr, const char *what) {
     if (!c) return fmi2Error;
-    if (nvr) { kc_log((Instance *)c, fmi2Error, "this FMU has no Integer, Boolean or String variables"); return fmi2Error; }
+    if (nvr) { kc_log((Instance *)c, fmi2Error, what); return fmi2Error; }
     return fmi2OK;
 }
+#if KC_EQUATIONS
+/* Integer outputs: solve_status (0), solve_iterations (1); Boolean parameter: use_model_equations (0) */
 KC_EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    (void)vr; (void)value; return kc_none(c, nvr);
-}
-KC_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    (void)vr; (void)value; return kc_none(c, nvr);
-}
-KC_EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    (void)vr; (void)value; return kc_none(c, nvr);
+    Instance *s = (Instance *)c;
+    size_t i;
+    if (!s) return fmi2Error;
+    if (s->dirty) kc_evaluate(s);
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] == 0) value[i] = s->status;
+        else if (vr[i] == 1) value[i] = s->status == 0 ? 0 : (fmi2Integer)s->eq->iterations;
+        else { kc_log(s, fmi2Error, "fmi2GetInteger: unknown value reference"); return fmi2Error; }
+    }
+    return fmi2OK;
 }
 KC_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    (void)vr; (void)value; return kc_none(c, nvr);
+    (void)vr; (void)value; return kc_none(c, nvr, "fmi2SetInteger: the Integer variables are outputs");
+}
+KC_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    Instance *s = (Instance *)c;
+    size_t i;
+    if (!s) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != 0) { kc_log(s, fmi2Error, "fmi2GetBoolean: unknown value reference"); return fmi2Error; }
+        value[i] = s->use_equations ? fmi2True : fmi2False;
+    }
+    return fmi2OK;
 }
 KC_EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    (void)vr; (void)value; return kc_none(c, nvr);
+    Instance *s = (Instance *)c;
+    size_t i;
+    if (!s) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != 0) { kc_log(s, fmi2Error, "fmi2SetBoolean: unknown value reference"); return fmi2Error; }
+        s->use_equations = value[i] ? 1 : 0;
+    }
+    s->dirty = 1;
+    return fmi2OK;
+}
+#else
+KC_EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    (void)vr; (void)value; return kc_none(c, nvr, "this FMU has no Integer variables");
+}
+KC_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    (void)vr; (void)value; return kc_none(c, nvr, "this FMU has no Integer variables");
+}
+KC_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    (void)vr; (void)value; return kc_none(c, nvr, "this FMU has no Boolean variables");
+}
+KC_EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    (void)vr; (void)value; return kc_none(c, nvr, "this FMU has no Boolean variables");
+}
+#endif
+KC_EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    (void)vr; (void)value; return kc_none(c, nvr, "this FMU has no String variables");
 }
 KC_EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    (void)vr; (void)value; return kc_none(c, nvr);
+    (void)vr; (void)value; return kc_none(c, nvr, "this FMU has no String variables");
 }
 
 /* canGetAndSetFMUstate, canSerializeFMUstate and providesDirectionalDerivative are false */
@@ -816,9 +905,9 @@ KC_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPo
     Instance *s = (Instance *)c;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!s) return fmi2Error;
-    kc_evaluate(s);  /* quasi-static: the outputs are the map's answer to the inputs of this step */
+    kc_evaluate(s);  /* quasi-static: the outputs are the answer to the inputs of this step */
     s->time = currentCommunicationPoint + communicationStepSize;
-    return fmi2OK;
+    return s->status < 0 ? fmi2Warning : fmi2OK;
 }
 KC_EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
 

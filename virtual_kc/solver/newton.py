@@ -75,6 +75,17 @@ def _moment_mask(model):
     return _layout_constants(model)[2]
 
 
+def tolerances(model, options: SolverOptions = DEFAULT_OPTIONS) -> tuple:
+    """(force, moment) tolerances a solve of ``model`` with ``options`` uses, N and N*mm: the
+    options', raised to the floating-point floor of the model's size and stiffest rate."""
+    return _tolerances(model, options)
+
+
+def moment_mask(model) -> np.ndarray:
+    """Per unknown of ``model``, True for the rotations (their balance rows are moments)."""
+    return _moment_mask(model).copy()
+
+
 def _norms(f, mmask):
     """(max |force balance|, max |moment balance|); compiled when numba is there (the same maxima;
     numpy's when a value is not finite, which it propagates)."""

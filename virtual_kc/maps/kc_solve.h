@@ -1,0 +1,849 @@
+/* The model's own equations in the FMU (docs/fmu.md, "The model's equations"): included by
+ * kc_fmu.c when kc_data.h defines KC_EQUATIONS (virtual_kc/maps/equations.py writes the model's
+ * arrays there). With them, a step solves the model's equilibrium for the step's inputs instead
+ * of interpolating the maps: the same residual as the library's solver
+ * (virtual_kc/solver/kernel.py, residual_kernel: every element a bushing between two entities,
+ * spring rods' axial deformations as unknowns, the wheel pads and the wheel-centre loads), the
+ * same convergence test (every force and axial balance within KC_TOL_N, every moment balance
+ * within KC_TOL_NMM), so the same answer to the solver's tolerance, for any combination of loads.
+ *
+ * Newton's method from the last solved state (the previous step's): chord steps with the last
+ * factorised Jacobian while each cuts the scaled residual by KC_CHORD, a fresh Jacobian
+ * (the bodies' columns in closed form, as the library's kernel has them; the rods' by central
+ * differences) and LU factorisation otherwise, the trust region on rotations (KC_MAX_ROT rad per step) and a
+ * backtracking line search, as the library's kernel does. When that fails, the step from the last
+ * solved inputs to the new ones is split (continuation in the inputs, halved down to
+ * KC_MIN_STAGE); when that fails too, the step returns the maps' values and status -1. */
+#if KC_EQUATIONS
+
+#define KC_NT (KC_NE + 2)
+#define KC_DEG 57.29577951308232  /* 180 / pi */
+#define KC_NX (6 * KC_NE + KC_NR)
+#define KC_NACTION (6 * KC_NL + KC_NA + 1)   /* load forces, load moments, pad targets, rack travel */
+#define KC_CHORD 0.05
+#define KC_MAX_ROT 0.1
+#define KC_MAX_IT 40
+#define KC_MIN_STAGE (1.0 / 256.0)
+#define KC_MIN_STAGE_FAILING (1.0 / 4.0)  /* after a step that failed: the cost of each failing step bounded */
+#define KC_H_ROD 1e-4     /* mm (relative above 1 mm): central-difference step of the rods' axial deformations */
+
+typedef struct {
+    double trans[KC_NT][3];
+    double R[KC_NT][3][3];
+} kc_poses;
+
+typedef struct {           /* the solver's state of one instance */
+    double x[KC_NX];       /* the last solved state */
+    double u[KC_N_INPUTS]; /* the inputs it solves */
+    double lu[KC_NX * KC_NX];
+    double jac[KC_NX * KC_NX];  /* the Jacobian, kept while the sparse factorisation is tried */
+    int piv[KC_NX];
+    int have_lu, sparse;
+    int status;            /* 1 solved, -1 failed (the maps' values given) */
+    long iterations;       /* Newton iterations of the last evaluation */
+    long factorisations;   /* Jacobians factorised since instantiation */
+    /* work space */
+    double xp[KC_NX];      /* the state solved before it, for the predictor (kc_solve) */
+    double up[KC_N_INPUTS];
+    int have_prev;
+    double f[KC_NX], f1[KC_NX], x1[KC_NX], dx[KC_NX], xg[KC_NX], xs[KC_NX];
+    double rb[KC_NX], rp[KC_NX];
+    double act[KC_NACTION];
+    kc_poses P;
+} kc_solver;
+
+static void kc_rot(double a, double b, double c, double out[3][3]) {
+    double ca = cos(a), sa = sin(a), cb = cos(b), sb = sin(b), cc = cos(c), sc = sin(c);
+    out[0][0] = cc * cb;
+    out[0][1] = -sc;
+    out[0][2] = cc * sb;
+    out[1][0] = ca * sc * cb + sa * sb;
+    out[1][1] = ca * cc;
+    out[1][2] = ca * sc * sb - sa * cb;
+    out[2][0] = sa * sc * cb - ca * sb;
+    out[2][1] = sa * cc;
+    out[2][2] = sa * sc * sb + ca * cb;
+}
+
+/* One piecewise quintic of a curve table (kernel.curve_force): channel ch's segment holding u. */
+static double kc_curve(double u, int ch, int nk, const double *knots, const double *origins, const double *coeffs) {
+    int seg = 0, j;
+    const double *c;
+    double xx, out;
+    for (j = 0; j < nk; j++)
+        if (u >= knots[ch * nk + j]) seg++;
+    xx = u - origins[ch * (nk + 1) + seg];
+    c = coeffs + ((long)ch * (nk + 1) + seg) * 6;
+    out = c[5] * xx;
+    for (j = 4; j > 0; j--) out = (out + c[j]) * xx;
+    return out + c[0];
+}
+
+static void kc_entity_pose(const double *x, int e, kc_poses *P) {
+    int i;
+    for (i = 0; i < 3; i++) P->trans[e][i] = x[6 * e + i];
+    kc_rot(x[6 * e + 3], x[6 * e + 4], x[6 * e + 5], P->R[e]);
+}
+
+static void kc_all_poses(const double *x, double rack_mm, kc_poses *P) {
+    int e, i, j;
+    for (e = 0; e < KC_NE; e++) kc_entity_pose(x, e, P);
+    for (e = KC_NE; e < KC_NT; e++)
+        for (i = 0; i < 3; i++) {
+            P->trans[e][i] = 0.0;
+            for (j = 0; j < 3; j++) P->R[e][i][j] = i == j ? 1.0 : 0.0;
+        }
+    for (i = 0; i < 3; i++) P->trans[KC_NE + 1][i] = rack_mm * KC_M_RACK_AXIS[i];
+}
+
+/* Bushing k's wrench on its entities (kernel.bushing_kinematics and _core): added to W (per
+ * entity, force then moment about its centre); its global force into Fk. */
+static void kc_bushing(const double *x, const kc_poses *P, int k, double rack_mm, double W[][6], double Fk[3]) {
+    double scale[2], arms[2][3], xs[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], Fl[3], Ml[3], Mg[3];
+    int s, i, j, m, eA, eB;
+    for (s = 0; s < 2; s++) {
+        int e = KC_M_SIDE_ENTITY[2 * k + s], iu = KC_M_SIDE_UA[2 * k + s];
+        double ua = iu < KC_NR ? x[6 * KC_NE + iu] : 0.0;
+        scale[s] = 1.0 - ua * KC_M_SIDE_INV_LEN[2 * k + s];
+        for (i = 0; i < 3; i++) {
+            double acc = 0.0;
+            for (j = 0; j < 3; j++) acc += P->R[e][i][j] * KC_M_REL[(2 * k + s) * 3 + j];
+            arms[s][i] = scale[s] * acc;
+            xs[s][i] = KC_M_REF[3 * e + i] + P->trans[e][i] + arms[s][i];
+        }
+    }
+    eA = KC_M_SIDE_ENTITY[2 * k];
+    eB = KC_M_SIDE_ENTITY[2 * k + 1];
+    for (i = 0; i < 3; i++) {
+        d[i] = xs[1][i] - xs[0][i];
+        for (j = 0; j < 3; j++) {
+            double a1 = 0.0, a2 = 0.0;
+            for (m = 0; m < 3; m++) {
+                a1 += P->R[eA][i][m] * KC_M_RB[9 * k + 3 * m + j];
+                a2 += P->R[eB][i][m] * KC_M_RB[9 * k + 3 * m + j];
+            }
+            E[i][j] = a1;
+            EB[i][j] = a2;
+        }
+    }
+    for (i = 0; i < 3; i++) {
+        double acc = 0.0;
+        for (m = 0; m < 3; m++) acc += E[m][i] * d[m];
+        q[i] = acc;
+        for (j = 0; j < 3; j++) {
+            acc = 0.0;
+            for (m = 0; m < 3; m++) acc += E[m][i] * EB[m][j];
+            Rr[i][j] = acc;
+        }
+    }
+    q[5] = asin(-Rr[0][1]) * KC_DEG;
+    q[3] = atan(Rr[2][1] / Rr[1][1]) * KC_DEG;
+    q[4] = atan(Rr[0][2] / Rr[0][0]) * KC_DEG;
+#if KC_HAS_SHIFT
+    for (i = 0; i < 6; i++) q[i] -= rack_mm * KC_M_SHIFT[6 * k + i];
+#else
+    (void)rack_mm;
+#endif
+    for (i = 0; i < 3; i++) {
+        Fl[i] = kc_curve(q[i], 6 * k + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS);
+        Ml[i] = kc_curve(q[3 + i], 6 * k + 3 + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS);
+    }
+    for (i = 0; i < 3; i++) {
+        double a1 = 0.0, a2 = 0.0;
+        for (m = 0; m < 3; m++) {
+            a1 += E[i][m] * Fl[m];
+            a2 += E[i][m] * Ml[m];
+        }
+        Fk[i] = a1;
+        Mg[i] = a2;
+    }
+    {   /* side A: +F at xA, +M + d x F; side B: -F at xB, -M; moments about the entity centres */
+        const double *aA = arms[0], *aB = arms[1], *F = Fk;
+        W[eA][0] += F[0];
+        W[eA][1] += F[1];
+        W[eA][2] += F[2];
+        W[eA][3] += Mg[0] + (d[1] + aA[1]) * F[2] - (d[2] + aA[2]) * F[1];
+        W[eA][4] += Mg[1] + (d[2] + aA[2]) * F[0] - (d[0] + aA[0]) * F[2];
+        W[eA][5] += Mg[2] + (d[0] + aA[0]) * F[1] - (d[1] + aA[1]) * F[0];
+        W[eB][0] -= F[0];
+        W[eB][1] -= F[1];
+        W[eB][2] -= F[2];
+        W[eB][3] -= Mg[0] + aB[1] * F[2] - aB[2] * F[1];
+        W[eB][4] -= Mg[1] + aB[2] * F[0] - aB[0] * F[2];
+        W[eB][5] -= Mg[2] + aB[0] * F[1] - aB[1] * F[0];
+    }
+}
+
+/* The residual's part from the bushings in list[0 .. n) (all of them when list is NULL), the
+ * loads and pads on entity only_e (every entity when -1, none when -2), the spring rods whose second end is a
+ * listed bushing, and the axial curve of rod only_r (every rod when -1): the whole residual
+ * with list NULL and both -1 (kernel._core). */
+static void kc_residual_part(const double *x, const kc_poses *P, const double *act, const int *list, int n,
+                             int only_e, int only_r, double *out) {
+    double W[KC_NT][6], Fall[KC_NBU > 0 ? KC_NBU : 1][3];
+    signed char done[KC_NBU > 0 ? KC_NBU : 1];
+    const double *load_F = act, *load_M = act + 3 * KC_NL, *target = act + 6 * KC_NL;
+    double rack_mm = act[6 * KC_NL + KC_NA];
+    int e, i, j, l, r, c;
+    memset(W, 0, sizeof(W));
+    memset(done, 0, sizeof(done));
+    for (c = 0; c < (list ? n : KC_NBU); c++) {
+        int k = list ? list[c] : c;
+        kc_bushing(x, P, k, rack_mm, W, Fall[k]);
+        done[k] = 1;
+    }
+    for (l = 0; l < KC_NL; l++) {
+        double a[3];
+        e = KC_M_LOAD_ENTITY[l];
+        if (only_e != -1 && e != only_e) continue;
+        for (i = 0; i < 3; i++) {
+            a[i] = 0.0;
+            for (j = 0; j < 3; j++) a[i] += P->R[e][i][j] * KC_M_LOAD_REL[3 * l + j];
+        }
+        {
+            const double *F = load_F + 3 * l, *M = load_M + 3 * l;
+            W[e][0] += F[0];
+            W[e][1] += F[1];
+            W[e][2] += F[2];
+            W[e][3] += M[0] + a[1] * F[2] - a[2] * F[1];
+            W[e][4] += M[1] + a[2] * F[0] - a[0] * F[2];
+            W[e][5] += M[2] + a[0] * F[1] - a[1] * F[0];
+        }
+    }
+    for (l = 0; l < KC_NA; l++) {  /* the wheel pads (kernel._pad_force) */
+        double a[3], disp = 0.0, fm, F[3];
+        e = KC_M_ACT_ENTITY[l];
+        if (only_e != -1 && e != only_e) continue;
+        for (i = 0; i < 3; i++) {
+            a[i] = 0.0;
+            for (j = 0; j < 3; j++) a[i] += P->R[e][i][j] * KC_M_ACT_REL[3 * l + j];
+            disp += (P->trans[e][i] + a[i] - KC_M_ACT_REL[3 * l + i]) * KC_M_ACT_DIR[3 * l + i];
+        }
+        fm = KC_M_ACT_RATE[l] * (target[l] - disp);
+        for (i = 0; i < 3; i++) F[i] = fm * KC_M_ACT_DIR[3 * l + i];
+        W[e][0] += F[0];
+        W[e][1] += F[1];
+        W[e][2] += F[2];
+        W[e][3] += a[1] * F[2] - a[2] * F[1];
+        W[e][4] += a[2] * F[0] - a[0] * F[2];
+        W[e][5] += a[0] * F[1] - a[1] * F[0];
+    }
+    for (e = 0; e < KC_NE; e++)
+        for (i = 0; i < 6; i++) out[6 * e + i] = W[e][i];
+    for (r = 0; r < KC_NR; r++) {
+        int b = KC_M_ROD_END2[r], er = KC_M_ROD_ENTITY[r];
+        double dot = 0.0, ua = x[6 * KC_NE + r];
+        const double *ax = KC_M_ROD_AXIS + 3 * r;
+        double L = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
+        if (done[b])
+            for (i = 0; i < 3; i++) {
+                double acc = 0.0;
+                for (j = 0; j < 3; j++) acc += P->R[er][i][j] * ax[j];
+                dot += KC_M_ROD_SIGN[r] * Fall[b][i] * (-acc / L);
+            }
+        out[6 * KC_NE + r] = dot;
+        if (only_r < 0 || only_r == r)
+            out[6 * KC_NE + r] -= kc_curve(ua, r, KC_M_NRK, KC_M_RKNOTS, KC_M_RORIGINS, KC_M_RCOEFFS)
+                                  + KC_M_PRELOAD * KC_M_ROD_PRELOAD[r];
+    }
+}
+
+static void kc_residual(kc_solver *S, const double *x, double *out) {
+    kc_all_poses(x, S->act[6 * KC_NL + KC_NA], &S->P);
+    kc_residual_part(x, &S->P, S->act, NULL, 0, -1, -1, out);
+}
+
+/* dR/d(angle j) of kc_rot, in closed form. */
+static void kc_rot_derivatives(double a, double b, double c, double dR[3][3][3]) {
+    double ca = cos(a), sa = sin(a), cb = cos(b), sb = sin(b), cc = cos(c), sc = sin(c);
+    /* about x */
+    dR[0][0][0] = 0.0; dR[0][0][1] = 0.0; dR[0][0][2] = 0.0;
+    dR[0][1][0] = -sa * sc * cb + ca * sb; dR[0][1][1] = -sa * cc; dR[0][1][2] = -sa * sc * sb - ca * cb;
+    dR[0][2][0] = ca * sc * cb + sa * sb; dR[0][2][1] = ca * cc; dR[0][2][2] = ca * sc * sb - sa * cb;
+    /* about y */
+    dR[1][0][0] = -cc * sb; dR[1][0][1] = 0.0; dR[1][0][2] = cc * cb;
+    dR[1][1][0] = -ca * sc * sb + sa * cb; dR[1][1][1] = 0.0; dR[1][1][2] = ca * sc * cb + sa * sb;
+    dR[1][2][0] = -sa * sc * sb - ca * cb; dR[1][2][1] = 0.0; dR[1][2][2] = sa * sc * cb - ca * sb;
+    /* about z */
+    dR[2][0][0] = -sc * cb; dR[2][0][1] = -cc; dR[2][0][2] = -sc * sb;
+    dR[2][1][0] = ca * cc * cb; dR[2][1][1] = -ca * sc; dR[2][1][2] = ca * cc * sb;
+    dR[2][2][0] = sa * cc * cb; dR[2][2][1] = -sa * sc; dR[2][2][2] = sa * cc * sb;
+}
+
+/* The spring rods reading the change dF of bushing k's force (kernel._add_rod_readings). */
+static void kc_rod_readings(const kc_poses *P, double *J, int c, int k, const double dF[3]) {
+    int r, m, n;
+    for (r = 0; r < KC_NR; r++) {
+        int er;
+        double L, dot = 0.0;
+        const double *ax;
+        if (KC_M_ROD_END2[r] != k) continue;
+        er = KC_M_ROD_ENTITY[r];
+        ax = KC_M_ROD_AXIS + 3 * r;
+        L = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
+        for (m = 0; m < 3; m++) {
+            double acc = 0.0;
+            for (n = 0; n < 3; n++) acc += P->R[er][m][n] * ax[n];
+            dot += dF[m] * (-acc / L);
+        }
+        J[(long)(6 * KC_NE + r) * KC_NX + c] += KC_M_ROD_SIGN[r] * dot;
+    }
+}
+
+/* f and the Jacobian (row-major) at x (kernel.jacobian_kernel): the bodies' columns in closed
+ * form (kernel._body_columns: per bushing its chain once, then differentiated for each coordinate
+ * of each side's entity), the spring rods' axial-deformation columns by central differences
+ * (each re-evaluating only the bushings its rod's ends touch, KC_M_GROUP_BUSHINGS). */
+static void kc_jacobian(kc_solver *S, double *x, double *J) {
+    static const double deg = KC_DEG;
+    double dR[KC_NE > 0 ? KC_NE : 1][3][3][3], Fall[KC_NBU > 0 ? KC_NBU : 1][3];
+    double rack_mm = S->act[6 * KC_NL + KC_NA];
+    const kc_poses *P = &S->P;
+    int e, g, c, i, j, k, m, n, l, r, s_;
+    kc_residual(S, x, S->f);  /* also leaves the poses at x in S->P */
+    memset(J, 0, sizeof(double) * KC_NX * KC_NX);
+    for (e = 0; e < KC_NE; e++) kc_rot_derivatives(x[6 * e + 3], x[6 * e + 4], x[6 * e + 5], dR[e]);
+    for (k = 0; k < KC_NBU; k++) {
+        double scale[2], arms[2][3], xs[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], gq[6], slope[6];
+        double Fg[3];
+        int eA = KC_M_SIDE_ENTITY[2 * k], eB = KC_M_SIDE_ENTITY[2 * k + 1];
+        for (i = 0; i < 3; i++) Fall[k][i] = 0.0;
+        if ((eA >= KC_NE && eB >= KC_NE) || eA == eB) continue;  /* nothing moves it, or it moves rigidly */
+        for (s_ = 0; s_ < 2; s_++) {
+            int es = KC_M_SIDE_ENTITY[2 * k + s_], iu = KC_M_SIDE_UA[2 * k + s_];
+            double ua = iu < KC_NR ? x[6 * KC_NE + iu] : 0.0;
+            scale[s_] = 1.0 - ua * KC_M_SIDE_INV_LEN[2 * k + s_];
+            for (i = 0; i < 3; i++) {
+                double acc = 0.0;
+                for (j = 0; j < 3; j++) acc += P->R[es][i][j] * KC_M_REL[(2 * k + s_) * 3 + j];
+                arms[s_][i] = scale[s_] * acc;
+                xs[s_][i] = KC_M_REF[3 * es + i] + P->trans[es][i] + arms[s_][i];
+            }
+        }
+        for (i = 0; i < 3; i++) {
+            d[i] = xs[1][i] - xs[0][i];
+            for (j = 0; j < 3; j++) {
+                double a1 = 0.0, a2 = 0.0;
+                for (m = 0; m < 3; m++) {
+                    a1 += P->R[eA][i][m] * KC_M_RB[9 * k + 3 * m + j];
+                    a2 += P->R[eB][i][m] * KC_M_RB[9 * k + 3 * m + j];
+                }
+                E[i][j] = a1;
+                EB[i][j] = a2;
+            }
+        }
+        for (i = 0; i < 3; i++) {
+            double acc = 0.0;
+            for (m = 0; m < 3; m++) acc += E[m][i] * d[m];
+            q[i] = acc;
+            for (j = 0; j < 3; j++) {
+                acc = 0.0;
+                for (m = 0; m < 3; m++) acc += E[m][i] * EB[m][j];
+                Rr[i][j] = acc;
+            }
+        }
+        q[5] = asin(-Rr[0][1]) * deg;
+        q[3] = atan(Rr[2][1] / Rr[1][1]) * deg;
+        q[4] = atan(Rr[0][2] / Rr[0][0]) * deg;
+#if KC_HAS_SHIFT
+        for (i = 0; i < 6; i++) q[i] -= rack_mm * KC_M_SHIFT[6 * k + i];
+#endif
+        for (i = 0; i < 6; i++) {
+            int ch = 6 * k + i, seg = 0, t;
+            const double *cf;
+            double xx, v, dv;
+            for (t = 0; t < KC_M_NK; t++)
+                if (q[i] >= KC_M_KNOTS[ch * KC_M_NK + t]) seg++;
+            xx = q[i] - KC_M_ORIGINS[ch * (KC_M_NK + 1) + seg];
+            cf = KC_M_COEFFS + ((long)ch * (KC_M_NK + 1) + seg) * 6;
+            v = cf[5] * xx;
+            for (t = 4; t > 0; t--) v = (v + cf[t]) * xx;
+            gq[i] = v + cf[0];
+            dv = 5.0 * cf[5];
+            for (t = 4; t > 0; t--) dv = dv * xx + t * cf[t];
+            slope[i] = dv;
+        }
+        for (i = 0; i < 3; i++) {
+            Fg[i] = E[i][0] * gq[0] + E[i][1] * gq[1] + E[i][2] * gq[2];
+            Fall[k][i] = Fg[i];
+        }
+        for (s_ = 0; s_ < 2; s_++) {
+            int es = KC_M_SIDE_ENTITY[2 * k + s_];
+            double sigma = s_ == 1 ? 1.0 : -1.0;
+            if (es >= KC_NE) continue;
+            for (j = 0; j < 6; j++) {
+                double dd[3], darms[2][3] = {{0, 0, 0}, {0, 0, 0}}, dE[3][3], dEB[3][3], dRr[3][3], dq[6], dgl[6];
+                double dFg[3], dMg[3];
+                c = 6 * es + j;
+                if (j < 3) {  /* translation along axis j: d moves by sigma u_j, nothing turns */
+                    for (i = 0; i < 3; i++) {
+                        dd[i] = i == j ? sigma : 0.0;
+                        for (n = 0; n < 3; n++) dE[i][n] = dEB[i][n] = 0.0;
+                    }
+                    for (i = 0; i < 3; i++) {
+                        dq[i] = sigma * E[j][i];
+                        dq[3 + i] = 0.0;
+                    }
+                } else {  /* rotation about angle j - 3: the side's arm and frame turn */
+                    const double (*D)[3] = (const double (*)[3])dR[es][j - 3];
+                    for (i = 0; i < 3; i++) {
+                        double acc = 0.0;
+                        for (m = 0; m < 3; m++) acc += D[i][m] * KC_M_REL[(2 * k + s_) * 3 + m];
+                        darms[s_][i] = scale[s_] * acc;
+                    }
+                    for (i = 0; i < 3; i++) {
+                        dd[i] = sigma * darms[s_][i];
+                        for (n = 0; n < 3; n++) {
+                            double acc = 0.0;
+                            for (m = 0; m < 3; m++) acc += D[i][m] * KC_M_RB[9 * k + 3 * m + n];
+                            dE[i][n] = s_ == 0 ? acc : 0.0;
+                            dEB[i][n] = s_ == 1 ? acc : 0.0;
+                        }
+                    }
+                    for (i = 0; i < 3; i++) {
+                        double acc = 0.0;
+                        for (m = 0; m < 3; m++) acc += dE[m][i] * d[m] + E[m][i] * dd[m];
+                        dq[i] = acc;
+                        for (n = 0; n < 3; n++) {
+                            acc = 0.0;
+                            for (m = 0; m < 3; m++) acc += dE[m][i] * EB[m][n] + E[m][i] * dEB[m][n];
+                            dRr[i][n] = acc;
+                        }
+                    }
+                    dq[5] = -dRr[0][1] / sqrt(1.0 - Rr[0][1] * Rr[0][1]) * deg;
+                    dq[3] = (dRr[2][1] * Rr[1][1] - Rr[2][1] * dRr[1][1]) / (Rr[1][1] * Rr[1][1] + Rr[2][1] * Rr[2][1]) * deg;
+                    dq[4] = (dRr[0][2] * Rr[0][0] - Rr[0][2] * dRr[0][0]) / (Rr[0][0] * Rr[0][0] + Rr[0][2] * Rr[0][2]) * deg;
+                }
+                for (i = 0; i < 6; i++) dgl[i] = slope[i] * dq[i];
+                for (i = 0; i < 3; i++) {
+                    dFg[i] = dE[i][0] * gq[0] + dE[i][1] * gq[1] + dE[i][2] * gq[2]
+                             + E[i][0] * dgl[0] + E[i][1] * dgl[1] + E[i][2] * dgl[2];
+                    dMg[i] = dE[i][0] * gq[3] + dE[i][1] * gq[4] + dE[i][2] * gq[5]
+                             + E[i][0] * dgl[3] + E[i][1] * dgl[4] + E[i][2] * dgl[5];
+                }
+                if (eA < KC_NE) {  /* d[M + (d + a_A) x F] = dM + (dd + da_A) x F + (d + a_A) x dF */
+                    long rA = 6 * eA;
+                    double lx = d[0] + arms[0][0], ly = d[1] + arms[0][1], lz = d[2] + arms[0][2];
+                    double dlx = dd[0] + darms[0][0], dly = dd[1] + darms[0][1], dlz = dd[2] + darms[0][2];
+                    J[(rA + 0) * KC_NX + c] += dFg[0];
+                    J[(rA + 1) * KC_NX + c] += dFg[1];
+                    J[(rA + 2) * KC_NX + c] += dFg[2];
+                    J[(rA + 3) * KC_NX + c] += dMg[0] + dly * Fg[2] - dlz * Fg[1] + ly * dFg[2] - lz * dFg[1];
+                    J[(rA + 4) * KC_NX + c] += dMg[1] + dlz * Fg[0] - dlx * Fg[2] + lz * dFg[0] - lx * dFg[2];
+                    J[(rA + 5) * KC_NX + c] += dMg[2] + dlx * Fg[1] - dly * Fg[0] + lx * dFg[1] - ly * dFg[0];
+                }
+                if (eB < KC_NE) {
+                    long rB = 6 * eB;
+                    double bx = arms[1][0], by = arms[1][1], bz = arms[1][2];
+                    double dbx = darms[1][0], dby = darms[1][1], dbz = darms[1][2];
+                    J[(rB + 0) * KC_NX + c] -= dFg[0];
+                    J[(rB + 1) * KC_NX + c] -= dFg[1];
+                    J[(rB + 2) * KC_NX + c] -= dFg[2];
+                    J[(rB + 3) * KC_NX + c] -= dMg[0] + dby * Fg[2] - dbz * Fg[1] + by * dFg[2] - bz * dFg[1];
+                    J[(rB + 4) * KC_NX + c] -= dMg[1] + dbz * Fg[0] - dbx * Fg[2] + bz * dFg[0] - bx * dFg[2];
+                    J[(rB + 5) * KC_NX + c] -= dMg[2] + dbx * Fg[1] - dby * Fg[0] + bx * dFg[1] - by * dFg[0];
+                }
+                kc_rod_readings(P, J, c, k, dFg);
+            }
+        }
+    }
+    for (r = 0; r < KC_NR; r++) {  /* a spring rod's axis turns with the rod: its reading of the bushing force */
+        int er = KC_M_ROD_ENTITY[r], b = KC_M_ROD_END2[r];
+        const double *ax = KC_M_ROD_AXIS + 3 * r;
+        double L = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
+        if (er >= KC_NE) continue;
+        for (j = 0; j < 3; j++) {
+            double dot = 0.0;
+            for (m = 0; m < 3; m++) {
+                double acc = 0.0;
+                for (n = 0; n < 3; n++) acc += dR[er][j][m][n] * ax[n];
+                dot += Fall[b][m] * (-acc / L);
+            }
+            J[(long)(6 * KC_NE + r) * KC_NX + 6 * er + 3 + j] += KC_M_ROD_SIGN[r] * dot;
+        }
+    }
+    for (l = 0; l < KC_NL; l++) {  /* loads: the application point turns with the entity */
+        const double *F = S->act + 3 * l;
+        e = KC_M_LOAD_ENTITY[l];
+        if (e >= KC_NE) continue;
+        for (j = 0; j < 3; j++) {
+            double a[3];
+            c = 6 * e + 3 + j;
+            for (i = 0; i < 3; i++)
+                a[i] = dR[e][j][i][0] * KC_M_LOAD_REL[3 * l] + dR[e][j][i][1] * KC_M_LOAD_REL[3 * l + 1]
+                       + dR[e][j][i][2] * KC_M_LOAD_REL[3 * l + 2];
+            J[(long)(6 * e + 3) * KC_NX + c] += a[1] * F[2] - a[2] * F[1];
+            J[(long)(6 * e + 4) * KC_NX + c] += a[2] * F[0] - a[0] * F[2];
+            J[(long)(6 * e + 5) * KC_NX + c] += a[0] * F[1] - a[1] * F[0];
+        }
+    }
+    for (l = 0; l < KC_NA; l++) {  /* wheel pads: the contact point moves with the entity and turns with it */
+        double a[3], disp = 0.0, fm, F[3];
+        const double *dir = KC_M_ACT_DIR + 3 * l, *rel = KC_M_ACT_REL + 3 * l;
+        e = KC_M_ACT_ENTITY[l];
+        if (e >= KC_NE) continue;
+        for (i = 0; i < 3; i++) {
+            a[i] = 0.0;
+            for (j = 0; j < 3; j++) a[i] += P->R[e][i][j] * rel[j];
+            disp += (P->trans[e][i] + a[i] - rel[i]) * dir[i];
+        }
+        fm = KC_M_ACT_RATE[l] * (S->act[6 * KC_NL + l] - disp);
+        for (i = 0; i < 3; i++) F[i] = fm * dir[i];
+        for (j = 0; j < 6; j++) {
+            double da[3], ddisp = 0.0, dfm, d0, d1, d2;
+            c = 6 * e + j;
+            for (i = 0; i < 3; i++) {
+                if (j < 3) {
+                    da[i] = 0.0;
+                    ddisp += i == j ? dir[i] : 0.0;
+                } else {
+                    da[i] = dR[e][j - 3][i][0] * rel[0] + dR[e][j - 3][i][1] * rel[1] + dR[e][j - 3][i][2] * rel[2];
+                    ddisp += da[i] * dir[i];
+                }
+            }
+            dfm = -KC_M_ACT_RATE[l] * ddisp;
+            d0 = dfm * dir[0]; d1 = dfm * dir[1]; d2 = dfm * dir[2];
+            J[(long)(6 * e + 0) * KC_NX + c] += d0;
+            J[(long)(6 * e + 1) * KC_NX + c] += d1;
+            J[(long)(6 * e + 2) * KC_NX + c] += d2;
+            J[(long)(6 * e + 3) * KC_NX + c] += da[1] * F[2] - da[2] * F[1] + a[1] * d2 - a[2] * d1;
+            J[(long)(6 * e + 4) * KC_NX + c] += da[2] * F[0] - da[0] * F[2] + a[2] * d0 - a[0] * d2;
+            J[(long)(6 * e + 5) * KC_NX + c] += da[0] * F[1] - da[1] * F[0] + a[0] * d1 - a[1] * d0;
+        }
+    }
+    for (g = KC_NE; g < KC_NE + KC_NR; g++) {  /* the rods' axial deformations: central differences */
+        const int *list = KC_M_GROUP_BUSHINGS + KC_M_GROUP_START[g];
+        int nb = KC_M_GROUP_START[g + 1] - KC_M_GROUP_START[g], rod = g - KC_NE;
+        double xc, h;
+        volatile double xh;
+        c = 6 * KC_NE + rod;
+        xc = x[c];
+        h = KC_H_ROD * (1.0 + fabs(xc));
+        xh = xc + h;
+        h = xh - xc;
+        x[c] = xc + h;
+        kc_residual_part(x, P, S->act, list, nb, -2, rod, S->rp);
+        x[c] = xc - h;
+        kc_residual_part(x, P, S->act, list, nb, -2, rod, S->rb);
+        x[c] = xc;
+        for (i = 0; i < KC_NX; i++) J[(long)i * KC_NX + c] = (S->rp[i] - S->rb[i]) / (2.0 * h);
+    }
+    (void)rack_mm;
+}
+
+/* LU factorisation with partial pivoting, in place (row-major). Returns 0 when singular. */
+static int kc_lu(double *A, int *piv) {
+    int n = KC_NX, i, j, k;
+    for (k = 0; k < n; k++) {
+        int p = k;
+        double big = fabs(A[(long)k * n + k]);
+        for (i = k + 1; i < n; i++)
+            if (fabs(A[(long)i * n + k]) > big) { big = fabs(A[(long)i * n + k]); p = i; }
+        if (!(big > 0.0)) return 0;
+        piv[k] = p;
+        if (p != k)
+            for (j = 0; j < n; j++) { double t = A[(long)k * n + j]; A[(long)k * n + j] = A[(long)p * n + j]; A[(long)p * n + j] = t; }
+        {
+            double inv = 1.0 / A[(long)k * n + k];
+            const double *rk = A + (long)k * n;
+            for (i = k + 1; i < n; i++) {
+                double *ri = A + (long)i * n, m = ri[k] * inv;
+                if (m == 0.0) continue;
+                ri[k] = m;
+                for (j = k + 1; j < n; j++) ri[j] -= m * rk[j];
+            }
+        }
+    }
+    return 1;
+}
+
+static void kc_lu_solve(const double *A, const int *piv, double *b) {
+    int n = KC_NX, i, j;
+    for (i = 0; i < n; i++) {
+        if (piv[i] != i) { double t = b[i]; b[i] = b[piv[i]]; b[piv[i]] = t; }
+    }
+    for (i = 1; i < n; i++) {
+        const double *ri = A + (long)i * n;
+        double acc = b[i];
+        for (j = 0; j < i; j++) acc -= ri[j] * b[j];
+        b[i] = acc;
+    }
+    for (i = n - 1; i >= 0; i--) {
+        const double *ri = A + (long)i * n;
+        double acc = b[i];
+        for (j = i + 1; j < n; j++) acc -= ri[j] * b[j];
+        b[i] = acc / ri[i];
+    }
+}
+
+/* (finite, converged, merit): the balances against the tolerances (kernel.stats_kernel). */
+static double kc_merit(const double *f, int *finite, int *converged) {
+    double s2 = 0.0, fN = 0.0, fM = 0.0;
+    int i;
+    *finite = 1;
+    for (i = 0; i < KC_NX; i++) {
+        double v = f[i], a = fabs(v);
+        if (!isfinite(v)) *finite = 0;
+        if (KC_M_MOMENT_ROW[i]) { if (a > fM) fM = a; s2 += (v / KC_TOL_NMM) * (v / KC_TOL_NMM); }
+        else { if (a > fN) fN = a; s2 += (v / KC_TOL_N) * (v / KC_TOL_N); }
+    }
+    *converged = *finite && fN <= KC_TOL_N && fM <= KC_TOL_NMM;
+    return *finite ? sqrt(s2) : INFINITY;
+}
+
+/* LU factorisation without pivoting in the order KC_S_ORDER, over the pattern KC_S_ROWS (the
+ * Jacobian's block pattern with its fill, equations.sparse_lu_pattern), in place in the dense
+ * row-major array. Returns 0 when a pivot is not finite or below 1e-12 of its row's original
+ * size in the Jacobian J0 (then kc_lu, with partial pivoting, factorises instead). */
+static int kc_sparse_lu(double *A, const double *J0) {
+    int k, a, b;
+    for (k = 0; k < KC_NX; k++) {
+        int p = KC_S_ORDER[k];
+        const int *rows = KC_S_ROWS + KC_S_START[k];
+        int n = KC_S_START[k + 1] - KC_S_START[k];
+        double piv = A[(long)p * KC_NX + p], inv, size = fabs(J0[(long)p * KC_NX + p]);
+        for (a = 0; a < n; a++) {
+            double v = fabs(J0[(long)p * KC_NX + rows[a]]);
+            if (v > size) size = v;
+        }
+        if (!isfinite(piv) || !(fabs(piv) > 1e-12 * size)) return 0;
+        inv = 1.0 / piv;
+        for (a = 0; a < n; a++) {
+            int i = rows[a];
+            double *ri = A + (long)i * KC_NX, l = ri[p] * inv;
+            const double *rp = A + (long)p * KC_NX;
+            ri[p] = l;
+            if (l == 0.0) continue;
+            for (b = 0; b < n; b++) ri[rows[b]] -= l * rp[rows[b]];
+        }
+    }
+    return 1;
+}
+
+static void kc_sparse_solve(const double *A, double *x) {
+    int k, a;
+    for (k = 0; k < KC_NX; k++) {  /* L y = b, unit diagonal */
+        int p = KC_S_ORDER[k];
+        const int *rows = KC_S_ROWS + KC_S_START[k];
+        int n = KC_S_START[k + 1] - KC_S_START[k];
+        double v = x[p];
+        if (v != 0.0)
+            for (a = 0; a < n; a++) x[rows[a]] -= A[(long)rows[a] * KC_NX + p] * v;
+    }
+    for (k = KC_NX - 1; k >= 0; k--) {  /* U x = y */
+        int p = KC_S_ORDER[k];
+        const int *rows = KC_S_ROWS + KC_S_START[k];
+        int n = KC_S_START[k + 1] - KC_S_START[k];
+        const double *rp = A + (long)p * KC_NX;
+        double acc = x[p];
+        for (a = 0; a < n; a++) acc -= rp[rows[a]] * x[rows[a]];
+        x[p] = acc / rp[p];
+    }
+}
+
+static int kc_tangent(kc_solver *S, double *x) {
+    kc_jacobian(S, x, S->lu);
+    S->factorisations++;
+    memcpy(S->jac, S->lu, sizeof(S->jac));
+    S->sparse = kc_sparse_lu(S->lu, S->jac);
+    if (!S->sparse) {  /* a pivot the order cannot take: the dense factorisation with partial pivoting */
+        memcpy(S->lu, S->jac, sizeof(S->lu));
+        S->have_lu = kc_lu(S->lu, S->piv);
+    } else
+        S->have_lu = 1;
+    return S->have_lu;
+}
+
+static void kc_step_solve(const kc_solver *S, double *b) {
+    if (S->sparse) kc_sparse_solve(S->lu, b);
+    else kc_lu_solve(S->lu, S->piv, b);
+}
+
+/* Newton's method for the action S->act from S->x (kernel.newton_kernel without its watchdog):
+ * 1 converged (S->x the solution), 0 not. */
+static int kc_newton(kc_solver *S) {
+    int finite, conv, fresh, i, it = 0;
+    double merit0;
+    if (!S->have_lu) {
+        if (!kc_tangent(S, S->x)) return 0;
+        fresh = 1;
+    } else {
+        kc_residual(S, S->x, S->f);
+        fresh = 0;
+    }
+    merit0 = kc_merit(S->f, &finite, &conv);
+    for (;;) {
+        double alpha = 1.0, rot = 0.0, merit1;
+        int finite1, conv1;
+        if (!finite) return 0;
+        if (conv) { S->iterations += it; return 1; }
+        if (it >= KC_MAX_IT) { S->iterations += it; return 0; }
+        for (i = 0; i < KC_NX; i++) S->dx[i] = -S->f[i];
+        kc_step_solve(S, S->dx);
+        for (i = 0; i < KC_NX; i++) {
+            if (!isfinite(S->dx[i])) return 0;
+            if (KC_M_MOMENT_ROW[i] && fabs(S->dx[i]) > rot) rot = fabs(S->dx[i]);
+        }
+        if (rot > KC_MAX_ROT) alpha = KC_MAX_ROT / rot;
+        for (i = 0; i < KC_NX; i++) S->x1[i] = S->x[i] + alpha * S->dx[i];
+        kc_residual(S, S->x1, S->f1);
+        merit1 = kc_merit(S->f1, &finite1, &conv1);
+        if (!fresh && !conv1 && !(merit1 < KC_CHORD * merit0)) {  /* the old tangent no longer serves */
+            if (!kc_tangent(S, S->x)) return 0;
+            fresh = 1;
+            continue;
+        }
+        while (!(merit1 < merit0)) {
+            alpha *= 0.5;
+            if (alpha < 1.0 / 64) { S->iterations += it + 1; return 0; }
+            for (i = 0; i < KC_NX; i++) S->x1[i] = S->x[i] + alpha * S->dx[i];
+            kc_residual(S, S->x1, S->f1);
+            merit1 = kc_merit(S->f1, &finite1, &conv1);
+        }
+        it++;
+        {
+            double contraction = merit0 > 0 ? merit1 / merit0 : 0.0;
+            memcpy(S->x, S->x1, sizeof(S->x));
+            memcpy(S->f, S->f1, sizeof(S->f));
+            merit0 = merit1;
+            finite = finite1;
+            conv = conv1;
+            if (conv) { S->iterations += it; return 1; }
+            if (fresh) {
+                if (contraction < 0.1) fresh = 0;  /* converging fast: keep the tangent */
+                else {
+                    if (!kc_tangent(S, S->x)) return 0;
+                    merit0 = kc_merit(S->f, &finite, &conv);
+                }
+            }
+        }
+    }
+}
+
+/* The action (virtual_kc.model.equations.Action, flattened) of the inputs u: each component its
+ * base value plus its gain times its input (KC_M_ACTION_*, written by equations.py). */
+static void kc_action_of(const double *u, double *act) {
+    int c;
+    for (c = 0; c < KC_NACTION; c++) {
+        int k = KC_M_ACTION_INPUT[c];
+        act[c] = KC_M_ACTION_BASE[c] + (k >= 0 ? KC_M_ACTION_GAIN[c] * u[k] : 0.0);
+    }
+}
+
+/* The outputs (kc_fmu.c's layout per wheel: centre, quaternion, dX dY dZ, dCamber dSWA dToe,
+ * dTrack dWheelbase) of the solved state (virtual_kc.solver.result: wheel_states, kc_channels). */
+static void kc_outputs_of(kc_solver *S, double *y) {
+    int k, i, j, m;
+    kc_all_poses(S->x, S->act[6 * KC_NL + KC_NA], &S->P);
+    for (k = 0; k < KC_N_WHEELS; k++) {
+        int e = KC_M_WHEEL_ENTITY[k];
+        double s = KC_M_WHEEL_SIDE[k], A[3][3], c[3], d[3], q[4], n, camber, swa, toe;
+        const double *W0 = KC_M_WHEEL_FRAME + 9 * k;
+        double *o = y + k * KC_OUTPUTS_PER_WHEEL;
+        for (i = 0; i < 3; i++) {
+            double acc = 0.0;
+            for (j = 0; j < 3; j++) acc += S->P.R[e][i][j] * KC_M_WHEEL_CENTRE_REL[3 * k + j];
+            c[i] = KC_M_REF[3 * e + i] + S->P.trans[e][i] + acc;
+            d[i] = c[i] - KC_M_WHEEL_CENTRE[3 * k + i];
+            for (j = 0; j < 3; j++) {
+                acc = 0.0;
+                for (m = 0; m < 3; m++) acc += S->P.R[e][i][m] * W0[3 * m + j];
+                A[i][j] = acc;
+            }
+        }
+        {   /* the quaternion (x, y, z, w) of A (model.quaternions.quat_from_matrix), w >= 0 */
+            double a = A[0][0], b = A[0][1], cc = A[0][2], dd = A[1][0], ee = A[1][1], ff = A[1][2];
+            double g = A[2][0], h = A[2][1], ii = A[2][2], tr = a + ee + ii;
+            if (a >= ee && a >= ii && a >= tr) { q[0] = 1.0 - tr + 2.0 * a; q[1] = dd + b; q[2] = g + cc; q[3] = h - ff; }
+            else if (ee >= ii && ee >= tr) { q[0] = dd + b; q[1] = 1.0 - tr + 2.0 * ee; q[2] = h + ff; q[3] = cc - g; }
+            else if (ii >= tr) { q[0] = g + cc; q[1] = h + ff; q[2] = 1.0 - tr + 2.0 * ii; q[3] = dd - b; }
+            else { q[0] = h - ff; q[1] = cc - g; q[2] = dd - b; q[3] = 1.0 + tr; }
+            n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+            if (q[3] < 0) n = -n;
+            for (i = 0; i < 4; i++) q[i] /= n;
+        }
+        if (KC_M_WHEEL_SPIN[k]) {  /* the declared spin axis: ISO camber and toe (model.wheel_axes) */
+            double phi = atan2(A[2][1], hypot(A[0][1], A[1][1])), psi = atan2(-A[0][1], A[1][1]);
+            double theta = atan2(-A[2][0], A[2][2]);
+            camber = -s * phi * KC_DEG - KC_M_WHEEL_STATIC[2 * k];
+            swa = -theta * KC_DEG;
+            toe = -s * psi * KC_DEG - KC_M_WHEEL_STATIC[2 * k + 1];
+        } else {  /* the carrier's X1Z2Y3 angles (paper Eq. 27) */
+            const double (*R)[3] = (const double (*)[3])S->P.R[e];
+            double rx = atan(R[2][1] / R[1][1]), ry = atan(R[0][2] / R[0][0]), rz = asin(-R[0][1]);
+            camber = -s * rx * KC_DEG;
+            swa = -ry * KC_DEG;
+            toe = -s * rz * KC_DEG;
+        }
+        o[0] = c[0]; o[1] = c[1]; o[2] = c[2];
+        o[3] = q[0]; o[4] = q[1]; o[5] = q[2]; o[6] = q[3];
+        o[7] = d[0]; o[8] = d[1]; o[9] = d[2];
+        o[10] = camber; o[11] = swa; o[12] = toe;
+        o[13] = s * d[1]; o[14] = d[0];
+    }
+}
+
+static void kc_solver_reset(kc_solver *S) {
+    memcpy(S->x, KC_M_X0, sizeof(S->x));
+    memcpy(S->u, KC_M_U0, sizeof(S->u));
+    S->have_lu = 0;
+    S->have_prev = 0;
+    S->status = 1;
+    S->iterations = 0;
+}
+
+/* The predictor's factor: how far along the last solved step's direction (x_last - x_prev) the new
+ * inputs go, by the inputs' changes (each over its scale, KC_M_INPUT_SCALE) projected on the last
+ * step's; 0 (start from x_last) when that is not a step forward of at most twice the last. */
+static double kc_predictor(const kc_solver *S, const double *u) {
+    double a = 0.0, b = 0.0, beta;
+    int i;
+    if (!S->have_prev) return 0.0;
+    for (i = 0; i < KC_N_INPUTS; i++) {
+        double dn = (u[i] - S->u[i]) / KC_M_INPUT_SCALE[i], dl = (S->u[i] - S->up[i]) / KC_M_INPUT_SCALE[i];
+        a += dn * dl;
+        b += dl * dl;
+    }
+    if (!(b > 0.0)) return 0.0;
+    beta = a / b;
+    return beta > 0.0 && beta <= 2.0 ? beta : 0.0;
+}
+
+/* Solve for the inputs u from the last solved state: the whole step first (from the predictor's
+ * extrapolation of the last two solved states), then split (from the last state solved). Returns
+ * 1 when solved (S->x, S->u the new state), 0 when not (S->x, S->u the last stage solved). */
+static int kc_solve(kc_solver *S, const double *u) {
+    double done = 0.0, stage = 1.0, ua[KC_N_INPUTS], u0[KC_N_INPUTS], beta;
+    double min_stage = S->status == -1 ? KC_MIN_STAGE_FAILING : KC_MIN_STAGE;
+    int i, same = 1;
+    S->iterations = 0;
+    for (i = 0; i < KC_N_INPUTS; i++) if (u[i] != S->u[i]) same = 0;
+    if (same && S->status == 1) return 1;
+    beta = kc_predictor(S, u);
+    memcpy(u0, S->u, sizeof(u0));
+    memcpy(S->xg, S->x, sizeof(S->xg));
+    memcpy(S->xs, S->x, sizeof(S->xs));
+    if (beta > 0.0)
+        for (i = 0; i < KC_NX; i++) S->x[i] = S->xg[i] + beta * (S->xg[i] - S->xp[i]);
+    while (done < 1.0) {
+        double lam = done + stage > 1.0 ? 1.0 : done + stage;
+        for (i = 0; i < KC_N_INPUTS; i++) ua[i] = lam == 1.0 ? u[i] : (1.0 - lam) * u0[i] + lam * u[i];
+        kc_action_of(ua, S->act);
+        if (kc_newton(S)) {
+            done = lam;
+            memcpy(S->xg, S->x, sizeof(S->xg));
+            memcpy(S->u, ua, sizeof(S->u));
+        } else {
+            memcpy(S->x, S->xg, sizeof(S->x));
+            S->have_lu = 0;
+            stage *= 0.5;
+            if (stage < min_stage) return 0;
+        }
+    }
+    memcpy(S->xp, S->xs, sizeof(S->xp));
+    memcpy(S->up, u0, sizeof(S->up));
+    S->have_prev = 1;
+    return 1;
+}
+
+#endif /* KC_EQUATIONS */
