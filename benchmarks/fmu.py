@@ -307,21 +307,23 @@ def fmu_bench(plan_or_smoke) -> dict:
 
 def equations_bench(model, maps, tmp: Path, smoke: bool, n: int) -> dict:
     """The FMU with the model's equations, use_model_equations on: its build time, its step cost on
-    a smooth 1 kHz sweep of every input (the loads to 25 % and to 100 % of the amplitudes) and on
-    random inputs every step (each step a jump: the worst case), and its error against full solves
-    at every wrench component at once and every sequence pattern at once, full amplitude."""
+    a smooth 1 kHz sweep of every input (the loads to 25 %, 50 % and 100 % of the amplitudes; the
+    least of three runs of 5,000 steps) and on random inputs every step (each step a jump: the
+    worst case), and its error against full solves at ``n`` random states, every wrench
+    component at once and every sequence pattern at once, full amplitude."""
     from virtual_kc.maps.fmu import build_fmu
     t0 = time.perf_counter()
     fmu = build_fmu(maps, tmp / f"{Path(model.file).stem}_equations.fmu", model=model)
     build_s = time.perf_counter() - t0
     ed = tmp / "equations_driver"
     ed.mkdir(exist_ok=True)
-    steps = 500 if smoke else 20_000
+    steps = 500 if smoke else 5_000
     cost = {}
-    for label, mode, frac, k in (("sweep@0.25", "sweep", 0.25, steps), ("sweep@1", "sweep", 1.0, steps),
-                                 ("random@1", "random", 1.0, max(steps // 20, 100))):
-        cost[label] = step_cost_us(fmu, maps, ed, k, mode + "-equations", frac)[0]
-    cases = [c for c in load_cases(maps, max(n // 2, 10), True) if c[0] in ("all@1", "patterns@1")]
+    for label, mode, frac, k in (("sweep@0.25", "sweep", 0.25, steps), ("sweep@0.5", "sweep", 0.5, steps),
+                                 ("sweep@1", "sweep", 1.0, steps), ("random@1", "random", 1.0, max(steps // 20, 100))):
+        # the least of three runs: this host's other load only ever adds
+        cost[label] = min(step_cost_us(fmu, maps, ed, k, mode + "-equations", frac)[0] for _ in range(3))
+    cases = [c for c in load_cases(maps, n, True) if c[0] in ("all@1", "patterns@1")]
     return {"build_s": build_s, "fmu_bytes": fmu.stat().st_size, "step_us": cost,
             "errors": fmu_errors(fmu, maps, model, tmp, cases, equations=True)}
 

@@ -7,7 +7,7 @@
  * same convergence test (every force and axial balance within KC_TOL_N, every moment balance
  * within KC_TOL_NMM), so the same answer to the solver's tolerance, for any combination of loads.
  *
- * Newton's method from the last solved state (the previous step's): chord steps with the last
+ * Newton's method from the last solved states extrapolated to the step's inputs (kc_predictor): chord steps with the last
  * factorised Jacobian while each cuts the scaled residual by KC_CHORD, a fresh Jacobian
  * (the bodies' columns in closed form, as the library's kernel has them; the rods' by central
  * differences) and LU factorisation otherwise, the trust region on rotations (KC_MAX_ROT rad per step) and a
@@ -23,8 +23,11 @@
 #define KC_CHORD 0.05
 #define KC_MAX_ROT 0.1
 #define KC_MAX_IT 40
+#define KC_FRESH_STEPS 3  /* steps that start with a fresh Jacobian after a chord attempt failed */
 #define KC_MIN_STAGE (1.0 / 256.0)
 #define KC_MIN_STAGE_FAILING (1.0 / 4.0)  /* after a step that failed: the cost of each failing step bounded */
+#define KC_MIN_STAGE_REST (1.0 / 1024.0)  /* the solve from rest when the continuation fails */
+#define KC_RESTART_EVERY 8                 /* in a run of failed steps, every 8th also tries from rest */
 #define KC_H_ROD 1e-4     /* mm (relative above 1 mm): central-difference step of the rods' axial deformations */
 
 typedef struct {
@@ -39,13 +42,15 @@ typedef struct {           /* the solver's state of one instance */
     double jac[KC_NX * KC_NX];  /* the Jacobian, kept while the sparse factorisation is tried */
     int piv[KC_NX];
     int have_lu, sparse;
+    int fresh_steps;       /* steps that start with a fresh Jacobian: after a chord attempt failed */
+    long failed_steps;     /* in the current run of failed steps */
     int status;            /* 1 solved, -1 failed (the maps' values given) */
     long iterations;       /* Newton iterations of the last evaluation */
     long factorisations;   /* Jacobians factorised since instantiation */
     /* work space */
-    double xp[KC_NX];      /* the state solved before it, for the predictor (kc_solve) */
-    double up[KC_N_INPUTS];
-    int have_prev;
+    double xp[KC_NX], xpp[KC_NX];  /* the two states solved before it, for the predictor (kc_solve) */
+    double up[KC_N_INPUTS], upp[KC_N_INPUTS];
+    int have_prev;                 /* how many of them there are: 0, 1, 2 */
     double f[KC_NX], f1[KC_NX], x1[KC_NX], dx[KC_NX], xg[KC_NX], xs[KC_NX];
     double rb[KC_NX], rp[KC_NX];
     double act[KC_NACTION];
@@ -96,10 +101,15 @@ static void kc_all_poses(const double *x, double rack_mm, kc_poses *P) {
     for (i = 0; i < 3; i++) P->trans[KC_NE + 1][i] = rack_mm * KC_M_RACK_AXIS[i];
 }
 
-/* Bushing k's wrench on its entities (kernel.bushing_kinematics and _core): added to W (per
- * entity, force then moment about its centre); its global force into Fk. */
-static void kc_bushing(const double *x, const kc_poses *P, int k, double rack_mm, double W[][6], double Fk[3]) {
-    double scale[2], arms[2][3], xs[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], Fl[3], Ml[3], Mg[3];
+/* Bushing k at the poses P (kernel.bushing_kinematics): each side's spring-rod scale and arm
+ * from its entity's centre, the separation d (side B - side A), the frames E (side A) and EB
+ * (side B), the relative rotation Rr = E^T EB and the local deflections q (E^T d in mm, then the
+ * X1Z2Y3 angles of Rr in deg, less the steering gear's offset). The residual and the Jacobian read
+ * the bushing through this one function. */
+static void kc_bushing_state(const double *x, const kc_poses *P, int k, double rack_mm, double scale[2],
+                             double arms[2][3], double d[3], double E[3][3], double EB[3][3], double Rr[3][3],
+                             double q[6]) {
+    double xs[2][3];
     int s, i, j, m, eA, eB;
     for (s = 0; s < 2; s++) {
         int e = KC_M_SIDE_ENTITY[2 * k + s], iu = KC_M_SIDE_UA[2 * k + s];
@@ -144,6 +154,14 @@ static void kc_bushing(const double *x, const kc_poses *P, int k, double rack_mm
 #else
     (void)rack_mm;
 #endif
+}
+
+/* Bushing k's wrench on its entities (kernel._core): added to W (per entity, force then moment
+ * about its centre); its global force into Fk. */
+static void kc_bushing(const double *x, const kc_poses *P, int k, double rack_mm, double W[][6], double Fk[3]) {
+    double scale[2], arms[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], Fl[3], Ml[3], Mg[3];
+    int i, m, eA = KC_M_SIDE_ENTITY[2 * k], eB = KC_M_SIDE_ENTITY[2 * k + 1];
+    kc_bushing_state(x, P, k, rack_mm, scale, arms, d, E, EB, Rr, q);
     for (i = 0; i < 3; i++) {
         Fl[i] = kc_curve(q[i], 6 * k + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS);
         Ml[i] = kc_curve(q[3 + i], 6 * k + 3 + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS);
@@ -253,6 +271,12 @@ static void kc_residual(kc_solver *S, const double *x, double *out) {
     kc_residual_part(x, &S->P, S->act, NULL, 0, -1, -1, out);
 }
 
+static void kc_cross(const double a[3], const double b[3], double out[3]) {
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
 /* dR/d(angle j) of kc_rot, in closed form. */
 static void kc_rot_derivatives(double a, double b, double c, double dR[3][3][3]) {
     double ca = cos(a), sa = sin(a), cb = cos(b), sb = sin(b), cc = cos(c), sc = sin(c);
@@ -296,58 +320,27 @@ static void kc_rod_readings(const kc_poses *P, double *J, int c, int k, const do
  * (each re-evaluating only the bushings its rod's ends touch, KC_M_GROUP_BUSHINGS). */
 static void kc_jacobian(kc_solver *S, double *x, double *J) {
     static const double deg = KC_DEG;
-    double dR[KC_NE > 0 ? KC_NE : 1][3][3][3], Fall[KC_NBU > 0 ? KC_NBU : 1][3];
+    double dR[KC_NE > 0 ? KC_NE : 1][3][3][3], Fall[KC_NBU > 0 ? KC_NBU : 1][3], Wax[KC_NE > 0 ? KC_NE : 1][3][3];
     double rack_mm = S->act[6 * KC_NL + KC_NA];
     const kc_poses *P = &S->P;
     int e, g, c, i, j, k, m, n, l, r, s_;
     kc_residual(S, x, S->f);  /* also leaves the poses at x in S->P */
     memset(J, 0, sizeof(double) * KC_NX * KC_NX);
-    for (e = 0; e < KC_NE; e++) kc_rot_derivatives(x[6 * e + 3], x[6 * e + 4], x[6 * e + 5], dR[e]);
+    for (e = 0; e < KC_NE; e++) {
+        kc_rot_derivatives(x[6 * e + 3], x[6 * e + 4], x[6 * e + 5], dR[e]);
+        /* the global axes of the angles: R = Rx(a) Rz(c) Ry(b), so dR/da = [e_x]x R,
+           dR/db = [R e_y]x R, dR/dc = [Rx(a) e_z]x R */
+        Wax[e][0][0] = 1.0; Wax[e][0][1] = 0.0; Wax[e][0][2] = 0.0;
+        for (i = 0; i < 3; i++) Wax[e][1][i] = P->R[e][i][1];
+        Wax[e][2][0] = 0.0; Wax[e][2][1] = -sin(x[6 * e + 3]); Wax[e][2][2] = cos(x[6 * e + 3]);
+    }
     for (k = 0; k < KC_NBU; k++) {
-        double scale[2], arms[2][3], xs[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], gq[6], slope[6];
-        double Fg[3];
+        double scale[2], arms[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], gq[6], slope[6];
+        double Fg[3], Mg[3], Qa[6][3], Qb[3][3];
         int eA = KC_M_SIDE_ENTITY[2 * k], eB = KC_M_SIDE_ENTITY[2 * k + 1];
         for (i = 0; i < 3; i++) Fall[k][i] = 0.0;
         if ((eA >= KC_NE && eB >= KC_NE) || eA == eB) continue;  /* nothing moves it, or it moves rigidly */
-        for (s_ = 0; s_ < 2; s_++) {
-            int es = KC_M_SIDE_ENTITY[2 * k + s_], iu = KC_M_SIDE_UA[2 * k + s_];
-            double ua = iu < KC_NR ? x[6 * KC_NE + iu] : 0.0;
-            scale[s_] = 1.0 - ua * KC_M_SIDE_INV_LEN[2 * k + s_];
-            for (i = 0; i < 3; i++) {
-                double acc = 0.0;
-                for (j = 0; j < 3; j++) acc += P->R[es][i][j] * KC_M_REL[(2 * k + s_) * 3 + j];
-                arms[s_][i] = scale[s_] * acc;
-                xs[s_][i] = KC_M_REF[3 * es + i] + P->trans[es][i] + arms[s_][i];
-            }
-        }
-        for (i = 0; i < 3; i++) {
-            d[i] = xs[1][i] - xs[0][i];
-            for (j = 0; j < 3; j++) {
-                double a1 = 0.0, a2 = 0.0;
-                for (m = 0; m < 3; m++) {
-                    a1 += P->R[eA][i][m] * KC_M_RB[9 * k + 3 * m + j];
-                    a2 += P->R[eB][i][m] * KC_M_RB[9 * k + 3 * m + j];
-                }
-                E[i][j] = a1;
-                EB[i][j] = a2;
-            }
-        }
-        for (i = 0; i < 3; i++) {
-            double acc = 0.0;
-            for (m = 0; m < 3; m++) acc += E[m][i] * d[m];
-            q[i] = acc;
-            for (j = 0; j < 3; j++) {
-                acc = 0.0;
-                for (m = 0; m < 3; m++) acc += E[m][i] * EB[m][j];
-                Rr[i][j] = acc;
-            }
-        }
-        q[5] = asin(-Rr[0][1]) * deg;
-        q[3] = atan(Rr[2][1] / Rr[1][1]) * deg;
-        q[4] = atan(Rr[0][2] / Rr[0][0]) * deg;
-#if KC_HAS_SHIFT
-        for (i = 0; i < 6; i++) q[i] -= rack_mm * KC_M_SHIFT[6 * k + i];
-#endif
+        kc_bushing_state(x, P, k, rack_mm, scale, arms, d, E, EB, Rr, q);
         for (i = 0; i < 6; i++) {
             int ch = 6 * k + i, seg = 0, t;
             const double *cf;
@@ -365,61 +358,74 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
         }
         for (i = 0; i < 3; i++) {
             Fg[i] = E[i][0] * gq[0] + E[i][1] * gq[1] + E[i][2] * gq[2];
+            Mg[i] = E[i][0] * gq[3] + E[i][1] * gq[4] + E[i][2] * gq[5];
             Fall[k][i] = Fg[i];
+        }
+        {   /* the deflection angles' rates per global rotation of side A (side B: the opposite):
+               dR_rel[m][n] = w . (E_m x EB_n) (E_m, EB_n the frames' columns) */
+            double C00[3], C01[3], C02[3], C11[3], C21[3], Em[3][3], EBn[3][3];
+            double r5 = -deg / sqrt(1.0 - Rr[0][1] * Rr[0][1]);
+            double r3 = deg / (Rr[1][1] * Rr[1][1] + Rr[2][1] * Rr[2][1]);
+            double r4 = deg / (Rr[0][0] * Rr[0][0] + Rr[0][2] * Rr[0][2]);
+            for (m = 0; m < 3; m++)
+                for (i = 0; i < 3; i++) { Em[m][i] = E[i][m]; EBn[m][i] = EB[i][m]; }
+            kc_cross(Em[0], EBn[0], C00); kc_cross(Em[0], EBn[1], C01); kc_cross(Em[0], EBn[2], C02);
+            kc_cross(Em[1], EBn[1], C11); kc_cross(Em[2], EBn[1], C21);
+            for (i = 0; i < 3; i++) {
+                Qa[5][i] = r5 * C01[i];
+                Qa[3][i] = r3 * (C21[i] * Rr[1][1] - Rr[2][1] * C11[i]);
+                Qa[4][i] = r4 * (C02[i] * Rr[0][0] - Rr[0][2] * C00[i]);
+            }
+            /* the local translations' rates: side A E_i x (d + a_A), side B a_B x E_i */
+            {
+                double la[3] = {d[0] + arms[0][0], d[1] + arms[0][1], d[2] + arms[0][2]};
+                for (i = 0; i < 3; i++) {
+                    kc_cross(Em[i], la, Qa[i]);
+                    kc_cross(arms[1], Em[i], Qb[i]);
+                }
+            }
         }
         for (s_ = 0; s_ < 2; s_++) {
             int es = KC_M_SIDE_ENTITY[2 * k + s_];
             double sigma = s_ == 1 ? 1.0 : -1.0;
             if (es >= KC_NE) continue;
             for (j = 0; j < 6; j++) {
-                double dd[3], darms[2][3] = {{0, 0, 0}, {0, 0, 0}}, dE[3][3], dEB[3][3], dRr[3][3], dq[6], dgl[6];
+                double dd[3], darms[2][3] = {{0, 0, 0}, {0, 0, 0}}, dq[6], dgl[6];
                 double dFg[3], dMg[3];
+                const double *wj = NULL;
+                int rotA = 0;
                 c = 6 * es + j;
                 if (j < 3) {  /* translation along axis j: d moves by sigma u_j, nothing turns */
-                    for (i = 0; i < 3; i++) {
-                        dd[i] = i == j ? sigma : 0.0;
-                        for (n = 0; n < 3; n++) dE[i][n] = dEB[i][n] = 0.0;
-                    }
+                    for (i = 0; i < 3; i++) dd[i] = i == j ? sigma : 0.0;
                     for (i = 0; i < 3; i++) {
                         dq[i] = sigma * E[j][i];
                         dq[3 + i] = 0.0;
                     }
-                } else {  /* rotation about angle j - 3: the side's arm and frame turn */
-                    const double (*D)[3] = (const double (*)[3])dR[es][j - 3];
+                } else {  /* rotation about angle j - 3, i.e. about the entity's axis w_j (dR = [w_j]x R):
+                             the side's arm and (side A) frame turn */
+                    const double *w = Wax[es][j - 3];
+                    double sg = s_ == 0 ? 1.0 : -1.0;
+                    kc_cross(w, arms[s_], darms[s_]);
+                    for (i = 0; i < 3; i++) dd[i] = sigma * darms[s_][i];
                     for (i = 0; i < 3; i++) {
-                        double acc = 0.0;
-                        for (m = 0; m < 3; m++) acc += D[i][m] * KC_M_REL[(2 * k + s_) * 3 + m];
-                        darms[s_][i] = scale[s_] * acc;
+                        const double *V = s_ == 0 ? Qa[i] : Qb[i];
+                        dq[i] = w[0] * V[0] + w[1] * V[1] + w[2] * V[2];
+                        dq[3 + i] = sg * (w[0] * Qa[3 + i][0] + w[1] * Qa[3 + i][1] + w[2] * Qa[3 + i][2]);
                     }
-                    for (i = 0; i < 3; i++) {
-                        dd[i] = sigma * darms[s_][i];
-                        for (n = 0; n < 3; n++) {
-                            double acc = 0.0;
-                            for (m = 0; m < 3; m++) acc += D[i][m] * KC_M_RB[9 * k + 3 * m + n];
-                            dE[i][n] = s_ == 0 ? acc : 0.0;
-                            dEB[i][n] = s_ == 1 ? acc : 0.0;
-                        }
-                    }
-                    for (i = 0; i < 3; i++) {
-                        double acc = 0.0;
-                        for (m = 0; m < 3; m++) acc += dE[m][i] * d[m] + E[m][i] * dd[m];
-                        dq[i] = acc;
-                        for (n = 0; n < 3; n++) {
-                            acc = 0.0;
-                            for (m = 0; m < 3; m++) acc += dE[m][i] * EB[m][n] + E[m][i] * dEB[m][n];
-                            dRr[i][n] = acc;
-                        }
-                    }
-                    dq[5] = -dRr[0][1] / sqrt(1.0 - Rr[0][1] * Rr[0][1]) * deg;
-                    dq[3] = (dRr[2][1] * Rr[1][1] - Rr[2][1] * dRr[1][1]) / (Rr[1][1] * Rr[1][1] + Rr[2][1] * Rr[2][1]) * deg;
-                    dq[4] = (dRr[0][2] * Rr[0][0] - Rr[0][2] * dRr[0][0]) / (Rr[0][0] * Rr[0][0] + Rr[0][2] * Rr[0][2]) * deg;
+                    rotA = s_ == 0;
+                    wj = w;
                 }
                 for (i = 0; i < 6; i++) dgl[i] = slope[i] * dq[i];
                 for (i = 0; i < 3; i++) {
-                    dFg[i] = dE[i][0] * gq[0] + dE[i][1] * gq[1] + dE[i][2] * gq[2]
-                             + E[i][0] * dgl[0] + E[i][1] * dgl[1] + E[i][2] * dgl[2];
-                    dMg[i] = dE[i][0] * gq[3] + dE[i][1] * gq[4] + dE[i][2] * gq[5]
-                             + E[i][0] * dgl[3] + E[i][1] * dgl[4] + E[i][2] * dgl[5];
+                    dFg[i] = E[i][0] * dgl[0] + E[i][1] * dgl[1] + E[i][2] * dgl[2];
+                    dMg[i] = E[i][0] * dgl[3] + E[i][1] * dgl[4] + E[i][2] * dgl[5];
+                }
+                if (rotA) {  /* side A's frame turns: dE g = w x (E g) */
+                    double t[3];
+                    kc_cross(wj, Fg, t);
+                    dFg[0] += t[0]; dFg[1] += t[1]; dFg[2] += t[2];
+                    kc_cross(wj, Mg, t);
+                    dMg[0] += t[0]; dMg[1] += t[1]; dMg[2] += t[2];
                 }
                 if (eA < KC_NE) {  /* d[M + (d + a_A) x F] = dM + (dd + da_A) x F + (d + a_A) x dF */
                     long rA = 6 * eA;
@@ -659,9 +665,9 @@ static void kc_step_solve(const kc_solver *S, double *b) {
     else kc_lu_solve(S->lu, S->piv, b);
 }
 
-/* Newton's method for the action S->act from S->x (kernel.newton_kernel without its watchdog):
- * 1 converged (S->x the solution), 0 not. */
-static int kc_newton(kc_solver *S) {
+/* Newton's method for the action S->act from S->x (kernel.newton_kernel without its watchdog),
+ * at most max_it iterations: 1 converged (S->x the solution), 0 not. */
+static int kc_newton(kc_solver *S, int max_it) {
     int finite, conv, fresh, i, it = 0;
     double merit0;
     if (!S->have_lu) {
@@ -677,7 +683,7 @@ static int kc_newton(kc_solver *S) {
         int finite1, conv1;
         if (!finite) return 0;
         if (conv) { S->iterations += it; return 1; }
-        if (it >= KC_MAX_IT) { S->iterations += it; return 0; }
+        if (it >= max_it) { S->iterations += it; return 0; }
         for (i = 0; i < KC_NX; i++) S->dx[i] = -S->f[i];
         kc_step_solve(S, S->dx);
         for (i = 0; i < KC_NX; i++) {
@@ -688,7 +694,12 @@ static int kc_newton(kc_solver *S) {
         for (i = 0; i < KC_NX; i++) S->x1[i] = S->x[i] + alpha * S->dx[i];
         kc_residual(S, S->x1, S->f1);
         merit1 = kc_merit(S->f1, &finite1, &conv1);
-        if (!fresh && !conv1 && !(merit1 < KC_CHORD * merit0)) {  /* the old tangent no longer serves */
+        if (!fresh && !conv1 && !(merit1 < KC_CHORD * merit0)
+            && !(merit1 < 0.5 * merit0 && merit1 * (merit1 / merit0) * (merit1 / merit0) < 0.5)) {
+            /* the old tangent no longer serves: it contracts too slowly to be cheaper than a fresh one
+               (two more chord steps at this rate would not converge); the next steps start with a
+               fresh one, and then try the chord again */
+            S->fresh_steps = KC_FRESH_STEPS;
             if (!kc_tangent(S, S->x)) return 0;
             fresh = 1;
             continue;
@@ -788,48 +799,60 @@ static void kc_solver_reset(kc_solver *S) {
     memcpy(S->u, KC_M_U0, sizeof(S->u));
     S->have_lu = 0;
     S->have_prev = 0;
+    S->fresh_steps = 0;
     S->status = 1;
     S->iterations = 0;
 }
 
-/* The predictor's factor: how far along the last solved step's direction (x_last - x_prev) the new
- * inputs go, by the inputs' changes (each over its scale, KC_M_INPUT_SCALE) projected on the last
- * step's; 0 (start from x_last) when that is not a step forward of at most twice the last. */
-static double kc_predictor(const kc_solver *S, const double *u) {
-    double a = 0.0, b = 0.0, beta;
+/* The predictor: weights (of x_last, x_prev, x_prev2) of the extrapolation of the last solved
+ * states to the inputs u, along the inputs' path (each input over its scale, KC_M_INPUT_SCALE): a
+ * parabola through the last three by the path's length when the last steps go the same way
+ * (the inputs of a smooth trajectory: 3, -3, 1 at a constant step), else a line through the last
+ * two by the new step's projection on the last; (1, 0, 0), x_last itself, when neither is a step
+ * forward of at most twice the last. */
+static void kc_predictor(const kc_solver *S, const double *u, double w[3]) {
+    double d0 = 0.0, d1 = 0.0, d2 = 0.0, c01 = 0.0, c12 = 0.0, beta;
     int i;
-    if (!S->have_prev) return 0.0;
+    w[0] = 1.0;
+    w[1] = w[2] = 0.0;
+    if (S->have_prev < 1) return;
     for (i = 0; i < KC_N_INPUTS; i++) {
-        double dn = (u[i] - S->u[i]) / KC_M_INPUT_SCALE[i], dl = (S->u[i] - S->up[i]) / KC_M_INPUT_SCALE[i];
-        a += dn * dl;
-        b += dl * dl;
+        double sc = KC_M_INPUT_SCALE[i];
+        double a = (u[i] - S->u[i]) / sc, b = (S->u[i] - S->up[i]) / sc;
+        double c = S->have_prev >= 2 ? (S->up[i] - S->upp[i]) / sc : 0.0;
+        d0 += a * a; d1 += b * b; d2 += c * c;
+        c01 += a * b; c12 += b * c;
     }
-    if (!(b > 0.0)) return 0.0;
-    beta = a / b;
-    return beta > 0.0 && beta <= 2.0 ? beta : 0.0;
+    if (!(d1 > 0.0) || !(d0 > 0.0)) return;
+    if (S->have_prev >= 2 && d2 > 0.0 && c01 > 0.9 * sqrt(d0 * d1) && c12 > 0.9 * sqrt(d1 * d2)
+        && d0 <= 4.0 * d1 && d1 <= 4.0 * d2 && d2 <= 4.0 * d1) {
+        double s0 = sqrt(d0), s1 = sqrt(d1), s2 = sqrt(d2);
+        double tpp = 0.0, tp = s2, tl = s2 + s1, t = s2 + s1 + s0;
+        w[0] = (t - tp) * (t - tpp) / ((tl - tp) * (tl - tpp));
+        w[1] = (t - tl) * (t - tpp) / ((tp - tl) * (tp - tpp));
+        w[2] = (t - tl) * (t - tp) / ((tpp - tl) * (tpp - tp));
+        return;
+    }
+    beta = c01 / d1;
+    if (beta > 0.0 && beta <= 2.0) {
+        w[0] = 1.0 + beta;
+        w[1] = -beta;
+    }
 }
 
-/* Solve for the inputs u from the last solved state: the whole step first (from the predictor's
- * extrapolation of the last two solved states), then split (from the last state solved). Returns
- * 1 when solved (S->x, S->u the new state), 0 when not (S->x, S->u the last stage solved). */
-static int kc_solve(kc_solver *S, const double *u) {
-    double done = 0.0, stage = 1.0, ua[KC_N_INPUTS], u0[KC_N_INPUTS], beta;
-    double min_stage = S->status == -1 ? KC_MIN_STAGE_FAILING : KC_MIN_STAGE;
-    int i, same = 1;
-    S->iterations = 0;
-    for (i = 0; i < KC_N_INPUTS; i++) if (u[i] != S->u[i]) same = 0;
-    if (same && S->status == 1) return 1;
-    beta = kc_predictor(S, u);
+/* The continuation from S->x (solved at S->u) to the inputs u: the whole change first, then split,
+ * stage by stage, down to min_stage. Returns 1 when solved (S->x, S->u the new state), 0 when not
+ * (S->x, S->u the last stage solved). */
+static int kc_continue(kc_solver *S, const double *u, double min_stage) {
+    double done = 0.0, stage = 1.0, ua[KC_N_INPUTS], u0[KC_N_INPUTS];
+    int i;
     memcpy(u0, S->u, sizeof(u0));
     memcpy(S->xg, S->x, sizeof(S->xg));
-    memcpy(S->xs, S->x, sizeof(S->xs));
-    if (beta > 0.0)
-        for (i = 0; i < KC_NX; i++) S->x[i] = S->xg[i] + beta * (S->xg[i] - S->xp[i]);
     while (done < 1.0) {
         double lam = done + stage > 1.0 ? 1.0 : done + stage;
         for (i = 0; i < KC_N_INPUTS; i++) ua[i] = lam == 1.0 ? u[i] : (1.0 - lam) * u0[i] + lam * u[i];
         kc_action_of(ua, S->act);
-        if (kc_newton(S)) {
+        if (kc_newton(S, KC_MAX_IT)) {
             done = lam;
             memcpy(S->xg, S->x, sizeof(S->xg));
             memcpy(S->u, ua, sizeof(S->u));
@@ -840,9 +863,47 @@ static int kc_solve(kc_solver *S, const double *u) {
             if (stage < min_stage) return 0;
         }
     }
+    return 1;
+}
+
+/* Solve for the inputs u: from the last solved states extrapolated to u (kc_predictor), by the
+ * continuation from the last solved state; when that fails, from the start state (the inputs'
+ * start values, as the library's solve starts from rest) on the first failed step of a run and
+ * every KC_RESTART_EVERY-th after. Returns 1 when solved, 0 when not (S->x, S->u then the last
+ * stage solved). */
+static int kc_solve(kc_solver *S, const double *u) {
+    double w[3], u_start[KC_N_INPUTS];
+    int i, same = 1, failing = S->status == -1;
+    S->iterations = 0;
+    for (i = 0; i < KC_N_INPUTS; i++) if (u[i] != S->u[i]) same = 0;
+    if (same && S->status == 1) return 1;
+    kc_predictor(S, u, w);
+    if (S->fresh_steps > 0) {
+        S->fresh_steps--;
+        S->have_lu = 0;
+    }
+    memcpy(u_start, S->u, sizeof(u_start));
+    memcpy(S->xs, S->x, sizeof(S->xs));
+    if (w[2] != 0.0)
+        for (i = 0; i < KC_NX; i++) S->x[i] = w[0] * S->xs[i] + w[1] * S->xp[i] + w[2] * S->xpp[i];
+    else if (w[1] != 0.0)
+        for (i = 0; i < KC_NX; i++) S->x[i] = w[0] * S->xs[i] + w[1] * S->xp[i];
+    if (!kc_continue(S, u, failing ? KC_MIN_STAGE_FAILING : KC_MIN_STAGE)) {
+        S->have_prev = 0;  /* the history no longer leads here */
+        if (failing && ++S->failed_steps % KC_RESTART_EVERY != 0) return 0;
+        if (!failing) S->failed_steps = 0;
+        memcpy(S->x, KC_M_X0, sizeof(S->x));  /* from rest */
+        memcpy(S->u, KC_M_U0, sizeof(S->u));
+        S->have_lu = 0;
+        if (!kc_continue(S, u, KC_MIN_STAGE_REST)) return 0;
+        memcpy(S->xs, S->x, sizeof(S->xs));  /* no history: the next step extrapolates from here */
+        return 1;
+    }
+    memcpy(S->xpp, S->xp, sizeof(S->xpp));
+    memcpy(S->upp, S->up, sizeof(S->upp));
     memcpy(S->xp, S->xs, sizeof(S->xp));
-    memcpy(S->up, u0, sizeof(S->up));
-    S->have_prev = 1;
+    memcpy(S->up, u_start, sizeof(S->up));
+    S->have_prev = S->have_prev >= 1 ? 2 : 1;
     return 1;
 }
 
