@@ -92,25 +92,6 @@ def input_scales(axes, n_wheels: int) -> np.ndarray:
     return np.concatenate([spans, np.tile(SEQUENCE_AMPLITUDES, n_wheels)])
 
 
-def column_groups(L) -> list:
-    """Per column group (an entity's six coordinates, then each spring rod's axial deformation) the
-    bushings whose wrench or rod reading it changes: those on the entity (or the rod's end), and
-    the second-end bushing of every rod the entity carries (the rod reads it along its axis)."""
-    se = np.asarray(L.side_entity)
-    su = np.asarray(L.side_ua)
-    rod_ent = np.asarray(L.rod_entity)
-    end2 = np.asarray(L.rod_end2_bushing)
-    groups = []
-    for e in range(L.n_entities):
-        ks = set(np.flatnonzero((se[:, 0] == e) | (se[:, 1] == e)).tolist())
-        ks |= {int(end2[r]) for r in range(L.n_rods) if rod_ent[r] == e}
-        groups.append(sorted(ks))
-    for r in range(L.n_rods):
-        ks = set(np.flatnonzero((su[:, 0] == r) | (su[:, 1] == r)).tolist()) | {int(end2[r])}
-        groups.append(sorted(ks))
-    return groups
-
-
 def _finite_safe(c_array):
     """``c_array`` that also writes infinite doubles (curve knots at +-inf) as C's HUGE_VAL."""
     def write(name, ctype, values):
@@ -128,8 +109,8 @@ def _finite_safe(c_array):
 
 
 def group_graph(L) -> list:
-    """Per column group (each entity's six coordinates, then each spring rod's axial deformation:
-    :func:`column_groups`' order) the set of groups its rows and columns of the Jacobian touch:
+    """Per column group (each entity's six coordinates, then each spring rod's axial deformation)
+    the set of groups its rows and columns of the Jacobian touch:
     a bushing joins its sides' entities, the rods that scale its arms and the rods that read its
     force; a rod joins its own entity. A superset of the Jacobian's block pattern (symmetric)."""
     nE, nR = L.n_entities, L.n_rods
@@ -205,9 +186,7 @@ def equations_header(model, axes, c_array) -> str:
     point0 = np.zeros(n_axes)
     _, res = solve_outputs(model, point0, np.zeros((nw, 6)), solver_options=SolverOptions())
     tol_N, tol_Nmm = tolerances(model, SolverOptions(tol_N=FMU_TOL_N, tol_Nmm=FMU_TOL_NMM))
-    groups = column_groups(L)
     order, sstart, srows, _ = sparse_lu_pattern(L)
-    starts = np.concatenate([[0], np.cumsum([len(g) for g in groups])]).astype(int)
     wheel_entity, side, centre_rel, centre, frame, spin, static = [], [], [], [], [], [], []
     for w in model.wheels:
         e = model.entity_index(w.carrier)
@@ -255,8 +234,6 @@ def equations_header(model, axes, c_array) -> str:
              c_array("KC_M_ACTION_INPUT", "int", inp),
              c_array("KC_M_ACTION_GAIN", "double", gain),
              c_array("KC_M_MOMENT_ROW", "int", moment_mask(model).astype(int)),
-             c_array("KC_M_GROUP_START", "int", starts),
-             c_array("KC_M_GROUP_BUSHINGS", "int", np.concatenate([np.asarray(g, int) for g in groups] + [[0]])),
              c_array("KC_M_X0", "double", np.asarray(res.x, float)),
              c_array("KC_S_ORDER", "int", order), c_array("KC_S_START", "int", sstart),
              c_array("KC_S_ROWS", "int", srows),
@@ -272,5 +249,5 @@ def equations_header(model, axes, c_array) -> str:
     return "".join(parts)
 
 
-__all__ = ["FMU_TOL_N", "FMU_TOL_NMM", "equations_unsupported", "action_map", "input_scales", "column_groups",
-           "group_graph", "sparse_lu_pattern", "equations_header"]
+__all__ = ["FMU_TOL_N", "FMU_TOL_NMM", "equations_unsupported", "action_map", "input_scales", "group_graph",
+           "sparse_lu_pattern", "equations_header"]

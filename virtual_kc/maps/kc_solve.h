@@ -7,13 +7,16 @@
  * same convergence test (every force and axial balance within KC_TOL_N, every moment balance
  * within KC_TOL_NMM), so the same answer to the solver's tolerance, for any combination of loads.
  *
- * Newton's method from the last solved states extrapolated to the step's inputs (kc_predictor): chord steps with the last
- * factorised Jacobian while each cuts the scaled residual by KC_CHORD, a fresh Jacobian
- * (the bodies' columns in closed form, as the library's kernel has them; the rods' by central
- * differences) and LU factorisation otherwise, the trust region on rotations (KC_MAX_ROT rad per step) and a
- * backtracking line search, as the library's kernel does. When that fails, the step from the last
- * solved inputs to the new ones is split (continuation in the inputs, halved down to
- * KC_MIN_STAGE); when that fails too, the step returns the maps' values and status -1. */
+ * Newton's method from the last solved states extrapolated to the step's inputs (kc_predictor):
+ * chord steps with the last factorised Jacobian while they converge fast enough to be cheaper than
+ * a fresh one; otherwise a fresh Jacobian (in closed form: the library kernel's body columns,
+ * written with the entities' global rotation axes, and the spring rods' arm-scale columns),
+ * factorised over its sparsity pattern (kc_sparse_lu; dense LU with partial pivoting when a pivot
+ * is too small); the trust region on rotations (KC_MAX_ROT rad per step) and a backtracking line
+ * search, as the library's kernel does. When that fails, the step from the last solved inputs to
+ * the new ones is split (continuation in the inputs, halved down to KC_MIN_STAGE), and then
+ * solved from rest (kc_solve); when that fails too, the step returns the maps' values and
+ * status -1. */
 #if KC_EQUATIONS
 
 #define KC_NT (KC_NE + 2)
@@ -23,23 +26,26 @@
 #define KC_CHORD 0.05
 #define KC_MAX_ROT 0.1
 #define KC_MAX_IT 40
-#define KC_FRESH_STEPS 3  /* steps that start with a fresh Jacobian after a chord attempt failed */
+#define KC_FRESH_STEPS 8  /* steps that start with a fresh Jacobian after a chord attempt failed */
 #define KC_MIN_STAGE (1.0 / 256.0)
 #define KC_MIN_STAGE_FAILING (1.0 / 4.0)  /* after a step that failed: the cost of each failing step bounded */
 #define KC_MIN_STAGE_REST (1.0 / 1024.0)  /* the solve from rest when the continuation fails */
 #define KC_RESTART_EVERY 8                 /* in a run of failed steps, every 8th also tries from rest */
-#define KC_H_ROD 1e-4     /* mm (relative above 1 mm): central-difference step of the rods' axial deformations */
 
 typedef struct {
     double trans[KC_NT][3];
     double R[KC_NT][3][3];
 } kc_poses;
 
+typedef struct {           /* a bushing's state (kc_bushing_state), kept by the residual for the Jacobian */
+    double scale[2], arms[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6];
+} kc_bstate;
+
 typedef struct {           /* the solver's state of one instance */
     double x[KC_NX];       /* the last solved state */
     double u[KC_N_INPUTS]; /* the inputs it solves */
     double lu[KC_NX * KC_NX];
-    double jac[KC_NX * KC_NX];  /* the Jacobian, kept while the sparse factorisation is tried */
+    double rowsize[KC_NX];      /* the Jacobian's diagonal's sizes, for the sparse pivots' test */
     int piv[KC_NX];
     int have_lu, sparse;
     int fresh_steps;       /* steps that start with a fresh Jacobian: after a chord attempt failed */
@@ -55,6 +61,7 @@ typedef struct {           /* the solver's state of one instance */
     double rb[KC_NX], rp[KC_NX];
     double act[KC_NACTION];
     kc_poses P;
+    kc_bstate bs[KC_NBU > 0 ? KC_NBU : 1];
 } kc_solver;
 
 static void kc_rot(double a, double b, double c, double out[3][3]) {
@@ -158,10 +165,12 @@ static void kc_bushing_state(const double *x, const kc_poses *P, int k, double r
 
 /* Bushing k's wrench on its entities (kernel._core): added to W (per entity, force then moment
  * about its centre); its global force into Fk. */
-static void kc_bushing(const double *x, const kc_poses *P, int k, double rack_mm, double W[][6], double Fk[3]) {
-    double scale[2], arms[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], Fl[3], Ml[3], Mg[3];
+static void kc_bushing(const double *x, const kc_poses *P, int k, double rack_mm, double W[][6], double Fk[3],
+                       kc_bstate *keep) {
+    kc_bstate local, *b = keep ? keep : &local;
+    double (*arms)[3] = b->arms, *d = b->d, (*E)[3] = b->E, *q = b->q, Fl[3], Ml[3], Mg[3];
     int i, m, eA = KC_M_SIDE_ENTITY[2 * k], eB = KC_M_SIDE_ENTITY[2 * k + 1];
-    kc_bushing_state(x, P, k, rack_mm, scale, arms, d, E, EB, Rr, q);
+    kc_bushing_state(x, P, k, rack_mm, b->scale, b->arms, b->d, b->E, b->EB, b->Rr, b->q);
     for (i = 0; i < 3; i++) {
         Fl[i] = kc_curve(q[i], 6 * k + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS);
         Ml[i] = kc_curve(q[3 + i], 6 * k + 3 + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS);
@@ -192,28 +201,18 @@ static void kc_bushing(const double *x, const kc_poses *P, int k, double rack_mm
     }
 }
 
-/* The residual's part from the bushings in list[0 .. n) (all of them when list is NULL), the
- * loads and pads on entity only_e (every entity when -1, none when -2), the spring rods whose second end is a
- * listed bushing, and the axial curve of rod only_r (every rod when -1): the whole residual
- * with list NULL and both -1 (kernel._core). */
-static void kc_residual_part(const double *x, const kc_poses *P, const double *act, const int *list, int n,
-                             int only_e, int only_r, double *out) {
+/* The residual at x for the poses P and the action act (kernel._core): every bushing's wrench,
+ * the loads, the wheel pads, the spring rods' axial balances. */
+static void kc_residual_at(const double *x, const kc_poses *P, const double *act, double *out, kc_bstate *keep) {
     double W[KC_NT][6], Fall[KC_NBU > 0 ? KC_NBU : 1][3];
-    signed char done[KC_NBU > 0 ? KC_NBU : 1];
     const double *load_F = act, *load_M = act + 3 * KC_NL, *target = act + 6 * KC_NL;
     double rack_mm = act[6 * KC_NL + KC_NA];
     int e, i, j, l, r, c;
     memset(W, 0, sizeof(W));
-    memset(done, 0, sizeof(done));
-    for (c = 0; c < (list ? n : KC_NBU); c++) {
-        int k = list ? list[c] : c;
-        kc_bushing(x, P, k, rack_mm, W, Fall[k]);
-        done[k] = 1;
-    }
+    for (c = 0; c < KC_NBU; c++) kc_bushing(x, P, c, rack_mm, W, Fall[c], keep ? keep + c : NULL);
     for (l = 0; l < KC_NL; l++) {
         double a[3];
         e = KC_M_LOAD_ENTITY[l];
-        if (only_e != -1 && e != only_e) continue;
         for (i = 0; i < 3; i++) {
             a[i] = 0.0;
             for (j = 0; j < 3; j++) a[i] += P->R[e][i][j] * KC_M_LOAD_REL[3 * l + j];
@@ -231,7 +230,6 @@ static void kc_residual_part(const double *x, const kc_poses *P, const double *a
     for (l = 0; l < KC_NA; l++) {  /* the wheel pads (kernel._pad_force) */
         double a[3], disp = 0.0, fm, F[3];
         e = KC_M_ACT_ENTITY[l];
-        if (only_e != -1 && e != only_e) continue;
         for (i = 0; i < 3; i++) {
             a[i] = 0.0;
             for (j = 0; j < 3; j++) a[i] += P->R[e][i][j] * KC_M_ACT_REL[3 * l + j];
@@ -253,22 +251,19 @@ static void kc_residual_part(const double *x, const kc_poses *P, const double *a
         double dot = 0.0, ua = x[6 * KC_NE + r];
         const double *ax = KC_M_ROD_AXIS + 3 * r;
         double L = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
-        if (done[b])
-            for (i = 0; i < 3; i++) {
-                double acc = 0.0;
-                for (j = 0; j < 3; j++) acc += P->R[er][i][j] * ax[j];
-                dot += KC_M_ROD_SIGN[r] * Fall[b][i] * (-acc / L);
-            }
-        out[6 * KC_NE + r] = dot;
-        if (only_r < 0 || only_r == r)
-            out[6 * KC_NE + r] -= kc_curve(ua, r, KC_M_NRK, KC_M_RKNOTS, KC_M_RORIGINS, KC_M_RCOEFFS)
-                                  + KC_M_PRELOAD * KC_M_ROD_PRELOAD[r];
+        for (i = 0; i < 3; i++) {
+            double acc = 0.0;
+            for (j = 0; j < 3; j++) acc += P->R[er][i][j] * ax[j];
+            dot += KC_M_ROD_SIGN[r] * Fall[b][i] * (-acc / L);
+        }
+        out[6 * KC_NE + r] = dot - (kc_curve(ua, r, KC_M_NRK, KC_M_RKNOTS, KC_M_RORIGINS, KC_M_RCOEFFS)
+                                    + KC_M_PRELOAD * KC_M_ROD_PRELOAD[r]);
     }
 }
 
 static void kc_residual(kc_solver *S, const double *x, double *out) {
     kc_all_poses(x, S->act[6 * KC_NL + KC_NA], &S->P);
-    kc_residual_part(x, &S->P, S->act, NULL, 0, -1, -1, out);
+    kc_residual_at(x, &S->P, S->act, out, NULL);
 }
 
 static void kc_cross(const double a[3], const double b[3], double out[3]) {
@@ -277,57 +272,47 @@ static void kc_cross(const double a[3], const double b[3], double out[3]) {
     out[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-/* dR/d(angle j) of kc_rot, in closed form. */
-static void kc_rot_derivatives(double a, double b, double c, double dR[3][3][3]) {
-    double ca = cos(a), sa = sin(a), cb = cos(b), sb = sin(b), cc = cos(c), sc = sin(c);
-    /* about x */
-    dR[0][0][0] = 0.0; dR[0][0][1] = 0.0; dR[0][0][2] = 0.0;
-    dR[0][1][0] = -sa * sc * cb + ca * sb; dR[0][1][1] = -sa * cc; dR[0][1][2] = -sa * sc * sb - ca * cb;
-    dR[0][2][0] = ca * sc * cb + sa * sb; dR[0][2][1] = ca * cc; dR[0][2][2] = ca * sc * sb - sa * cb;
-    /* about y */
-    dR[1][0][0] = -cc * sb; dR[1][0][1] = 0.0; dR[1][0][2] = cc * cb;
-    dR[1][1][0] = -ca * sc * sb + sa * cb; dR[1][1][1] = 0.0; dR[1][1][2] = ca * sc * cb + sa * sb;
-    dR[1][2][0] = -sa * sc * sb - ca * cb; dR[1][2][1] = 0.0; dR[1][2][2] = sa * sc * cb - ca * sb;
-    /* about z */
-    dR[2][0][0] = -sc * cb; dR[2][0][1] = -cc; dR[2][0][2] = -sc * sb;
-    dR[2][1][0] = ca * cc * cb; dR[2][1][1] = -ca * sc; dR[2][1][2] = ca * cc * sb;
-    dR[2][2][0] = sa * cc * cb; dR[2][2][1] = -sa * sc; dR[2][2][2] = sa * cc * sb;
-}
-
-/* The spring rods reading the change dF of bushing k's force (kernel._add_rod_readings). */
-static void kc_rod_readings(const kc_poses *P, double *J, int c, int k, const double dF[3]) {
-    int r, m, n;
-    for (r = 0; r < KC_NR; r++) {
-        int er;
-        double L, dot = 0.0;
-        const double *ax;
-        if (KC_M_ROD_END2[r] != k) continue;
-        er = KC_M_ROD_ENTITY[r];
-        ax = KC_M_ROD_AXIS + 3 * r;
-        L = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
-        for (m = 0; m < 3; m++) {
-            double acc = 0.0;
-            for (n = 0; n < 3; n++) acc += P->R[er][m][n] * ax[n];
-            dot += dF[m] * (-acc / L);
-        }
-        J[(long)(6 * KC_NE + r) * KC_NX + c] += KC_M_ROD_SIGN[r] * dot;
-    }
+/* The spring rods reading the change dF of bushing k's force (kernel._add_rod_readings): each
+ * rod r whose second end is k reads sign_r dF . rodv[r] (rodv: minus its unit axis, turned). */
+static void kc_rod_readings(double *J, int c, int k, const double dF[3], double rodv[][3]) {
+    int r;
+    for (r = 0; r < KC_NR; r++)
+        if (KC_M_ROD_END2[r] == k)
+            J[(long)(6 * KC_NE + r) * KC_NX + c] += KC_M_ROD_SIGN[r] * (dF[0] * rodv[r][0] + dF[1] * rodv[r][1]
+                                                                         + dF[2] * rodv[r][2]);
 }
 
 /* f and the Jacobian (row-major) at x (kernel.jacobian_kernel): the bodies' columns in closed
  * form (kernel._body_columns: per bushing its chain once, then differentiated for each coordinate
- * of each side's entity), the spring rods' axial-deformation columns by central differences
- * (each re-evaluating only the bushings its rod's ends touch, KC_M_GROUP_BUSHINGS). */
-static void kc_jacobian(kc_solver *S, double *x, double *J) {
+ * of each side's entity, and for the spring rod whose axial deformation scales a side's arm). */
+static void kc_jacobian(kc_solver *S, double *x, double *J, int whole) {
     static const double deg = KC_DEG;
-    double dR[KC_NE > 0 ? KC_NE : 1][3][3][3], Fall[KC_NBU > 0 ? KC_NBU : 1][3], Wax[KC_NE > 0 ? KC_NE : 1][3][3];
+    double Fall[KC_NBU > 0 ? KC_NBU : 1][3], Wax[KC_NE > 0 ? KC_NE : 1][3][3], rodv[KC_NR > 0 ? KC_NR : 1][3];
     double rack_mm = S->act[6 * KC_NL + KC_NA];
     const kc_poses *P = &S->P;
-    int e, g, c, i, j, k, m, n, l, r, s_;
-    kc_residual(S, x, S->f);  /* also leaves the poses at x in S->P */
-    memset(J, 0, sizeof(double) * KC_NX * KC_NX);
+    int e, c, i, j, k, m, l, r, s_;
+    kc_all_poses(x, rack_mm, &S->P);  /* f at x, the poses in S->P and every bushing's state in S->bs */
+    kc_residual_at(x, &S->P, S->act, S->f, S->bs);
+    if (whole)  /* every entry (for the dense factorisation) */
+        memset(J, 0, sizeof(double) * KC_NX * KC_NX);
+    else  /* the pattern's only (the sparse factorisation reads nothing else) */
+        for (k = 0; k < KC_NX; k++) {
+            int p = KC_S_ORDER[k], a;
+            const int *rows = KC_S_ROWS + KC_S_START[k];
+            J[(long)p * KC_NX + p] = 0.0;
+            for (a = 0; a < KC_S_START[k + 1] - KC_S_START[k]; a++) {
+                J[(long)p * KC_NX + rows[a]] = 0.0;
+                J[(long)rows[a] * KC_NX + p] = 0.0;
+            }
+        }
+    for (r = 0; r < KC_NR; r++) {  /* each rod's reading direction: minus its unit axis, turned with it */
+        int er = KC_M_ROD_ENTITY[r];
+        const double *ax = KC_M_ROD_AXIS + 3 * r;
+        double L = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
+        for (i = 0; i < 3; i++)
+            rodv[r][i] = -(P->R[er][i][0] * ax[0] + P->R[er][i][1] * ax[1] + P->R[er][i][2] * ax[2]) / L;
+    }
     for (e = 0; e < KC_NE; e++) {
-        kc_rot_derivatives(x[6 * e + 3], x[6 * e + 4], x[6 * e + 5], dR[e]);
         /* the global axes of the angles: R = Rx(a) Rz(c) Ry(b), so dR/da = [e_x]x R,
            dR/db = [R e_y]x R, dR/dc = [Rx(a) e_z]x R */
         Wax[e][0][0] = 1.0; Wax[e][0][1] = 0.0; Wax[e][0][2] = 0.0;
@@ -336,11 +321,19 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
     }
     for (k = 0; k < KC_NBU; k++) {
         double scale[2], arms[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], gq[6], slope[6];
-        double Fg[3], Mg[3], Qa[6][3], Qb[3][3];
+        double Fg[3], Mg[3], Qa[6][3], Qb[3][3], K[3][3];
         int eA = KC_M_SIDE_ENTITY[2 * k], eB = KC_M_SIDE_ENTITY[2 * k + 1];
         for (i = 0; i < 3; i++) Fall[k][i] = 0.0;
-        if ((eA >= KC_NE && eB >= KC_NE) || eA == eB) continue;  /* nothing moves it, or it moves rigidly */
-        kc_bushing_state(x, P, k, rack_mm, scale, arms, d, E, EB, Rr, q);
+        int has_ua = KC_M_SIDE_UA[2 * k] < KC_NR || KC_M_SIDE_UA[2 * k + 1] < KC_NR, read = 0;
+        for (r = 0; r < KC_NR; r++) read |= KC_M_ROD_END2[r] == k;
+        if (((eA >= KC_NE && eB >= KC_NE) || eA == eB) && !has_ua) continue;  /* nothing moves it, or it moves rigidly */
+        memcpy(scale, S->bs[k].scale, sizeof(scale));
+        memcpy(arms, S->bs[k].arms, sizeof(arms));
+        memcpy(d, S->bs[k].d, sizeof(d));
+        memcpy(E, S->bs[k].E, sizeof(E));
+        memcpy(EB, S->bs[k].EB, sizeof(EB));
+        memcpy(Rr, S->bs[k].Rr, sizeof(Rr));
+        memcpy(q, S->bs[k].q, sizeof(q));
         for (i = 0; i < 6; i++) {
             int ch = 6 * k + i, seg = 0, t;
             const double *cf;
@@ -360,6 +353,9 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
             Fg[i] = E[i][0] * gq[0] + E[i][1] * gq[1] + E[i][2] * gq[2];
             Mg[i] = E[i][0] * gq[3] + E[i][1] * gq[4] + E[i][2] * gq[5];
             Fall[k][i] = Fg[i];
+            for (j = 0; j <= i; j++)
+                K[i][j] = K[j][i] = E[i][0] * slope[0] * E[j][0] + E[i][1] * slope[1] * E[j][1]
+                                    + E[i][2] * slope[2] * E[j][2];
         }
         {   /* the deflection angles' rates per global rotation of side A (side B: the opposite):
                dR_rel[m][n] = w . (E_m x EB_n) (E_m, EB_n the frames' columns) */
@@ -386,21 +382,32 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
             }
         }
         for (s_ = 0; s_ < 2; s_++) {
-            int es = KC_M_SIDE_ENTITY[2 * k + s_];
+            int es = KC_M_SIDE_ENTITY[2 * k + s_], iu = KC_M_SIDE_UA[2 * k + s_];
             double sigma = s_ == 1 ? 1.0 : -1.0;
-            if (es >= KC_NE) continue;
-            for (j = 0; j < 6; j++) {
+            /* the side's entity's six columns (unless it is fixed, or both sides' entity), then the
+               column of the spring rod whose axial deformation scales the side's arm */
+            for (j = (es < KC_NE && eA != eB) ? 0 : 6; j < (iu < KC_NR ? 7 : 6); j++) {
                 double dd[3], darms[2][3] = {{0, 0, 0}, {0, 0, 0}}, dq[6], dgl[6];
                 double dFg[3], dMg[3];
                 const double *wj = NULL;
-                int rotA = 0;
-                c = 6 * es + j;
-                if (j < 3) {  /* translation along axis j: d moves by sigma u_j, nothing turns */
-                    for (i = 0; i < 3; i++) dd[i] = i == j ? sigma : 0.0;
+                int rotA = 0, trans = 0;
+                c = j < 6 ? 6 * es + j : 6 * KC_NE + iu;
+                if (j == 6) {  /* the rod's axial deformation ua: the arm scale (1 - ua / L) R rel */
+                    double il = KC_M_SIDE_INV_LEN[2 * k + s_];
                     for (i = 0; i < 3; i++) {
-                        dq[i] = sigma * E[j][i];
+                        double raw = 0.0;
+                        for (m = 0; m < 3; m++) raw += P->R[es][i][m] * KC_M_REL[(2 * k + s_) * 3 + m];
+                        darms[s_][i] = -il * raw;
+                        dd[i] = sigma * darms[s_][i];
+                    }
+                    for (i = 0; i < 3; i++) {
+                        dq[i] = E[0][i] * dd[0] + E[1][i] * dd[1] + E[2][i] * dd[2];
                         dq[3 + i] = 0.0;
                     }
+                } else if (j < 3) {  /* translation along axis j: d moves by sigma u_j, nothing turns:
+                                        dF = sigma K e_j, K = E diag(g') E^T, no moment */
+                    for (i = 0; i < 3; i++) dd[i] = i == j ? sigma : 0.0;
+                    trans = 1;
                 } else {  /* rotation about angle j - 3, i.e. about the entity's axis w_j (dR = [w_j]x R):
                              the side's arm and (side A) frame turn */
                     const double *w = Wax[es][j - 3];
@@ -415,10 +422,17 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
                     rotA = s_ == 0;
                     wj = w;
                 }
-                for (i = 0; i < 6; i++) dgl[i] = slope[i] * dq[i];
-                for (i = 0; i < 3; i++) {
-                    dFg[i] = E[i][0] * dgl[0] + E[i][1] * dgl[1] + E[i][2] * dgl[2];
-                    dMg[i] = E[i][0] * dgl[3] + E[i][1] * dgl[4] + E[i][2] * dgl[5];
+                if (trans)
+                    for (i = 0; i < 3; i++) {
+                        dFg[i] = sigma * K[i][j];
+                        dMg[i] = 0.0;
+                    }
+                else {
+                    for (i = 0; i < 6; i++) dgl[i] = slope[i] * dq[i];
+                    for (i = 0; i < 3; i++) {
+                        dFg[i] = E[i][0] * dgl[0] + E[i][1] * dgl[1] + E[i][2] * dgl[2];
+                        dMg[i] = E[i][0] * dgl[3] + E[i][1] * dgl[4] + E[i][2] * dgl[5];
+                    }
                 }
                 if (rotA) {  /* side A's frame turns: dE g = w x (E g) */
                     double t[3];
@@ -449,23 +463,18 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
                     J[(rB + 4) * KC_NX + c] -= dMg[1] + dbz * Fg[0] - dbx * Fg[2] + bz * dFg[0] - bx * dFg[2];
                     J[(rB + 5) * KC_NX + c] -= dMg[2] + dbx * Fg[1] - dby * Fg[0] + bx * dFg[1] - by * dFg[0];
                 }
-                kc_rod_readings(P, J, c, k, dFg);
+                if (read) kc_rod_readings(J, c, k, dFg, rodv);
             }
         }
     }
     for (r = 0; r < KC_NR; r++) {  /* a spring rod's axis turns with the rod: its reading of the bushing force */
         int er = KC_M_ROD_ENTITY[r], b = KC_M_ROD_END2[r];
-        const double *ax = KC_M_ROD_AXIS + 3 * r;
-        double L = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
         if (er >= KC_NE) continue;
-        for (j = 0; j < 3; j++) {
-            double dot = 0.0;
-            for (m = 0; m < 3; m++) {
-                double acc = 0.0;
-                for (n = 0; n < 3; n++) acc += dR[er][j][m][n] * ax[n];
-                dot += Fall[b][m] * (-acc / L);
-            }
-            J[(long)(6 * KC_NE + r) * KC_NX + 6 * er + 3 + j] += KC_M_ROD_SIGN[r] * dot;
+        for (j = 0; j < 3; j++) {  /* the reading direction turns: d rodv = w_j x rodv */
+            double t[3];
+            kc_cross(Wax[er][j], rodv[r], t);
+            J[(long)(6 * KC_NE + r) * KC_NX + 6 * er + 3 + j] +=
+                KC_M_ROD_SIGN[r] * (Fall[b][0] * t[0] + Fall[b][1] * t[1] + Fall[b][2] * t[2]);
         }
     }
     for (l = 0; l < KC_NL; l++) {  /* loads: the application point turns with the entity */
@@ -475,9 +484,11 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
         for (j = 0; j < 3; j++) {
             double a[3];
             c = 6 * e + 3 + j;
+            double arm[3];
             for (i = 0; i < 3; i++)
-                a[i] = dR[e][j][i][0] * KC_M_LOAD_REL[3 * l] + dR[e][j][i][1] * KC_M_LOAD_REL[3 * l + 1]
-                       + dR[e][j][i][2] * KC_M_LOAD_REL[3 * l + 2];
+                arm[i] = P->R[e][i][0] * KC_M_LOAD_REL[3 * l] + P->R[e][i][1] * KC_M_LOAD_REL[3 * l + 1]
+                         + P->R[e][i][2] * KC_M_LOAD_REL[3 * l + 2];
+            kc_cross(Wax[e][j], arm, a);
             J[(long)(6 * e + 3) * KC_NX + c] += a[1] * F[2] - a[2] * F[1];
             J[(long)(6 * e + 4) * KC_NX + c] += a[2] * F[0] - a[0] * F[2];
             J[(long)(6 * e + 5) * KC_NX + c] += a[0] * F[1] - a[1] * F[0];
@@ -498,14 +509,12 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
         for (j = 0; j < 6; j++) {
             double da[3], ddisp = 0.0, dfm, d0, d1, d2;
             c = 6 * e + j;
-            for (i = 0; i < 3; i++) {
-                if (j < 3) {
-                    da[i] = 0.0;
-                    ddisp += i == j ? dir[i] : 0.0;
-                } else {
-                    da[i] = dR[e][j - 3][i][0] * rel[0] + dR[e][j - 3][i][1] * rel[1] + dR[e][j - 3][i][2] * rel[2];
-                    ddisp += da[i] * dir[i];
-                }
+            if (j < 3) {
+                da[0] = da[1] = da[2] = 0.0;
+                ddisp = dir[j];
+            } else {  /* the arm turns: da = w_j x a */
+                kc_cross(Wax[e][j - 3], a, da);
+                ddisp = da[0] * dir[0] + da[1] * dir[1] + da[2] * dir[2];
             }
             dfm = -KC_M_ACT_RATE[l] * ddisp;
             d0 = dfm * dir[0]; d1 = dfm * dir[1]; d2 = dfm * dir[2];
@@ -517,22 +526,17 @@ static void kc_jacobian(kc_solver *S, double *x, double *J) {
             J[(long)(6 * e + 5) * KC_NX + c] += da[0] * F[1] - da[1] * F[0] + a[0] * d1 - a[1] * d0;
         }
     }
-    for (g = KC_NE; g < KC_NE + KC_NR; g++) {  /* the rods' axial deformations: central differences */
-        const int *list = KC_M_GROUP_BUSHINGS + KC_M_GROUP_START[g];
-        int nb = KC_M_GROUP_START[g + 1] - KC_M_GROUP_START[g], rod = g - KC_NE;
-        double xc, h;
-        volatile double xh;
-        c = 6 * KC_NE + rod;
-        xc = x[c];
-        h = KC_H_ROD * (1.0 + fabs(xc));
-        xh = xc + h;
-        h = xh - xc;
-        x[c] = xc + h;
-        kc_residual_part(x, P, S->act, list, nb, -2, rod, S->rp);
-        x[c] = xc - h;
-        kc_residual_part(x, P, S->act, list, nb, -2, rod, S->rb);
-        x[c] = xc;
-        for (i = 0; i < KC_NX; i++) J[(long)i * KC_NX + c] = (S->rp[i] - S->rb[i]) / (2.0 * h);
+    for (r = 0; r < KC_NR; r++) {  /* a rod's own balance: - its axial curve */
+        int seg = 0, t;
+        double ua = x[6 * KC_NE + r], xx, dv;
+        const double *cf;
+        for (t = 0; t < KC_M_NRK; t++)
+            if (ua >= KC_M_RKNOTS[r * KC_M_NRK + t]) seg++;
+        xx = ua - KC_M_RORIGINS[r * (KC_M_NRK + 1) + seg];
+        cf = KC_M_RCOEFFS + ((long)r * (KC_M_NRK + 1) + seg) * 6;
+        dv = 5.0 * cf[5];
+        for (t = 4; t > 0; t--) dv = dv * xx + t * cf[t];
+        J[(long)(6 * KC_NE + r) * KC_NX + 6 * KC_NE + r] -= dv;
     }
     (void)rack_mm;
 }
@@ -599,28 +603,25 @@ static double kc_merit(const double *f, int *finite, int *converged) {
 
 /* LU factorisation without pivoting in the order KC_S_ORDER, over the pattern KC_S_ROWS (the
  * Jacobian's block pattern with its fill, equations.sparse_lu_pattern), in place in the dense
- * row-major array. Returns 0 when a pivot is not finite or below 1e-12 of its row's original
- * size in the Jacobian J0 (then kc_lu, with partial pivoting, factorises instead). */
-static int kc_sparse_lu(double *A, const double *J0) {
+ * row-major array. Returns 0 when a pivot is not finite or below 1e-12 of its diagonal entry in
+ * the Jacobian, rowsize (then kc_lu, with partial pivoting, factorises instead). */
+static int kc_sparse_lu(double *A, const double *rowsize) {
+    double u[KC_NX];  /* the pivot's row over the pattern, gathered once */
     int k, a, b;
     for (k = 0; k < KC_NX; k++) {
         int p = KC_S_ORDER[k];
         const int *rows = KC_S_ROWS + KC_S_START[k];
         int n = KC_S_START[k + 1] - KC_S_START[k];
-        double piv = A[(long)p * KC_NX + p], inv, size = fabs(J0[(long)p * KC_NX + p]);
-        for (a = 0; a < n; a++) {
-            double v = fabs(J0[(long)p * KC_NX + rows[a]]);
-            if (v > size) size = v;
-        }
-        if (!isfinite(piv) || !(fabs(piv) > 1e-12 * size)) return 0;
+        const double *rp = A + (long)p * KC_NX;
+        double piv = rp[p], inv;
+        if (!isfinite(piv) || !(fabs(piv) > 1e-12 * rowsize[p])) return 0;
         inv = 1.0 / piv;
+        for (b = 0; b < n; b++) u[b] = rp[rows[b]];
         for (a = 0; a < n; a++) {
-            int i = rows[a];
-            double *ri = A + (long)i * KC_NX, l = ri[p] * inv;
-            const double *rp = A + (long)p * KC_NX;
+            double *ri = A + (long)rows[a] * KC_NX, l = ri[p] * inv;
             ri[p] = l;
             if (l == 0.0) continue;
-            for (b = 0; b < n; b++) ri[rows[b]] -= l * rp[rows[b]];
+            for (b = 0; b < n; b++) ri[rows[b]] -= l * u[b];
         }
     }
     return 1;
@@ -648,12 +649,13 @@ static void kc_sparse_solve(const double *A, double *x) {
 }
 
 static int kc_tangent(kc_solver *S, double *x) {
-    kc_jacobian(S, x, S->lu);
+    int k;
+    kc_jacobian(S, x, S->lu, 0);
     S->factorisations++;
-    memcpy(S->jac, S->lu, sizeof(S->jac));
-    S->sparse = kc_sparse_lu(S->lu, S->jac);
-    if (!S->sparse) {  /* a pivot the order cannot take: the dense factorisation with partial pivoting */
-        memcpy(S->lu, S->jac, sizeof(S->lu));
+    for (k = 0; k < KC_NX; k++) S->rowsize[k] = fabs(S->lu[(long)k * KC_NX + k]);  /* for the pivots' test */
+    S->sparse = kc_sparse_lu(S->lu, S->rowsize);
+    if (!S->sparse) {  /* a pivot the order cannot take: the whole Jacobian again, dense LU with partial pivoting */
+        kc_jacobian(S, x, S->lu, 1);
         S->have_lu = kc_lu(S->lu, S->piv);
     } else
         S->have_lu = 1;
