@@ -92,22 +92,6 @@ def input_scales(axes, n_wheels: int) -> np.ndarray:
     return np.concatenate([spans, np.tile(SEQUENCE_AMPLITUDES, n_wheels)])
 
 
-def _finite_safe(c_array):
-    """``c_array`` that also writes infinite doubles (curve knots at +-inf) as C's HUGE_VAL."""
-    def write(name, ctype, values):
-        if ctype != "double":
-            return c_array(name, ctype, values)
-        v = np.asarray(values, float).ravel()
-        if np.all(np.isfinite(v)):
-            return c_array(name, ctype, v)
-        if np.any(np.isnan(v)):
-            raise ValueError(f"the model's array {name} holds a NaN")
-        vals = ["HUGE_VAL" if x == np.inf else "-HUGE_VAL" if x == -np.inf else repr(float(x)) for x in v]
-        rows = [", ".join(vals[i:i + 6]) for i in range(0, len(vals), 6)]
-        return f"static const double {name}[{len(vals)}] = {{\n  " + ",\n  ".join(rows) + "\n};\n"
-    return write
-
-
 def group_graph(L) -> list:
     """Per column group (each entity's six coordinates, then each spring rod's axial deformation)
     the set of groups its rows and columns of the Jacobian touch:
@@ -164,7 +148,6 @@ def equations_header(model, axes, c_array) -> str:
     """The C constants of ``model``'s equations (module docstring) for an FMU whose inputs are the
     grid axes ``axes`` then every wheel's wheel-centre wrench. ``c_array(name, ctype, values)``
     writes one array. Raises ValueError when the model's equations cannot go into an FMU."""
-    c_array = _finite_safe(c_array)
     why = equations_unsupported(model)
     if why:
         raise ValueError(f"{model.file}: the model's equations cannot go into the FMU: {why}")
@@ -183,8 +166,9 @@ def equations_header(model, axes, c_array) -> str:
     nw = len(model.wheels)
     base, inp, gain, a0 = action_map(model, n_axes)
     nL, nA = len(a0.load_entity), len(a0.act_entity)
-    point0 = np.zeros(n_axes)
-    _, res = solve_outputs(model, point0, np.zeros((nw, 6)), solver_options=SolverOptions())
+    # the state the FMU starts from: solved at its inputs' start values (fmu.data_header's
+    # KC_INPUT_START, zero travels, rack and loads)
+    _, res = solve_outputs(model, np.zeros(n_axes), np.zeros((nw, 6)))
     tol_N, tol_Nmm = tolerances(model, SolverOptions(tol_N=FMU_TOL_N, tol_Nmm=FMU_TOL_NMM))
     order, sstart, srows, _ = sparse_lu_pattern(L)
     wheel_entity, side, centre_rel, centre, frame, spin, static = [], [], [], [], [], [], []
@@ -237,7 +221,6 @@ def equations_header(model, axes, c_array) -> str:
              c_array("KC_M_X0", "double", np.asarray(res.x, float)),
              c_array("KC_S_ORDER", "int", order), c_array("KC_S_START", "int", sstart),
              c_array("KC_S_ROWS", "int", srows),
-             c_array("KC_M_U0", "double", np.zeros(n_axes + 6 * nw)),
              c_array("KC_M_INPUT_SCALE", "double", input_scales(axes, nw)),
              c_array("KC_M_WHEEL_ENTITY", "int", wheel_entity),
              c_array("KC_M_WHEEL_SIDE", "double", side),

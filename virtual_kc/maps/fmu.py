@@ -135,8 +135,16 @@ def model_description(maps: Maps, ident: str, guid: str, equations: bool = False
     return "\n".join(lines)
 
 
+def _c_double(v) -> str:
+    """A double as a C literal: infinities (a curve's outer knots) as +-HUGE_VAL; NaN refused."""
+    v = float(v)
+    if v != v:
+        raise ValueError("a NaN where the FMU's C source expects a number")
+    return "HUGE_VAL" if v == float("inf") else "-HUGE_VAL" if v == float("-inf") else repr(v)
+
+
 def _c_array(name: str, ctype: str, values) -> str:
-    vals = [repr(float(v)) if ctype == "double" else str(int(v)) for v in values]
+    vals = [_c_double(v) if ctype == "double" else str(int(v)) for v in values]
     rows = [", ".join(vals[i:i + 6]) for i in range(0, len(vals), 6)]
     return f"static const {ctype} {name}[{max(len(vals), 1)}] = {{\n  " + ",\n  ".join(rows or ["0"]) + "\n};\n"
 

@@ -647,7 +647,6 @@ static void kc_evaluate(Instance *s) {
 #if KC_EQUATIONS
     if (s->use_equations) {
         if (kc_solve(s->eq, s->u)) {
-            s->eq->status = 1;
             kc_outputs_of(s->eq, s->y);
             s->status = 1;
             s->dirty = 0;
@@ -656,7 +655,6 @@ static void kc_evaluate(Instance *s) {
         if (s->status != -1)  /* once per run of failed steps */
             kc_log(s, fmi2Warning, "the model's equations did not converge at this step's inputs: the outputs are the "
                                "maps' (solve_status -1); the next step starts from the last inputs solved");
-        s->eq->status = -1;
         s->status = -1;
         kc_evaluate_maps(s);
         return;
@@ -781,15 +779,21 @@ KC_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     return fmi2OK;
 }
 
+/* 1 when every value reference is below n; else 0, logging what (the caller then returns fmi2Error). */
+static int kc_known(Instance *s, const fmi2ValueReference vr[], size_t nvr, unsigned n, const char *what) {
+    size_t i;
+    for (i = 0; i < nvr; i++)
+        if (vr[i] >= n) { kc_log(s, fmi2Error, what); return 0; }
+    return 1;
+}
+
 KC_EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     Instance *s = (Instance *)c;
     size_t i;
     if (!s) return fmi2Error;
+    if (!kc_known(s, vr, nvr, KC_N_VARS, "fmi2GetReal: unknown value reference")) return fmi2Error;
     if (s->dirty) kc_evaluate(s);
-    for (i = 0; i < nvr; i++) {
-        if (vr[i] >= KC_N_VARS) { kc_log(s, fmi2Error, "fmi2GetReal: unknown value reference"); return fmi2Error; }
-        value[i] = vr[i] < KC_N_INPUTS ? s->u[vr[i]] : s->y[vr[i] - KC_N_INPUTS];
-    }
+    for (i = 0; i < nvr; i++) value[i] = vr[i] < KC_N_INPUTS ? s->u[vr[i]] : s->y[vr[i] - KC_N_INPUTS];
     return fmi2OK;
 }
 
@@ -797,10 +801,8 @@ KC_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[],
     Instance *s = (Instance *)c;
     size_t i;
     if (!s) return fmi2Error;
-    for (i = 0; i < nvr; i++) {
-        if (vr[i] >= KC_N_INPUTS) { kc_log(s, fmi2Error, "fmi2SetReal: not an input"); return fmi2Error; }
-        s->u[vr[i]] = value[i];
-    }
+    if (!kc_known(s, vr, nvr, KC_N_INPUTS, "fmi2SetReal: not an input")) return fmi2Error;
+    for (i = 0; i < nvr; i++) s->u[vr[i]] = value[i];
     s->dirty = 1;
     return fmi2OK;
 }
@@ -816,12 +818,9 @@ KC_EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr
     Instance *s = (Instance *)c;
     size_t i;
     if (!s) return fmi2Error;
+    if (!kc_known(s, vr, nvr, 2, "fmi2GetInteger: unknown value reference")) return fmi2Error;
     if (s->dirty) kc_evaluate(s);
-    for (i = 0; i < nvr; i++) {
-        if (vr[i] == 0) value[i] = s->status;
-        else if (vr[i] == 1) value[i] = s->status == 0 ? 0 : (fmi2Integer)s->eq->iterations;
-        else { kc_log(s, fmi2Error, "fmi2GetInteger: unknown value reference"); return fmi2Error; }
-    }
+    for (i = 0; i < nvr; i++) value[i] = vr[i] == 0 ? s->status : s->status == 0 ? 0 : (fmi2Integer)s->eq->iterations;
     return fmi2OK;
 }
 KC_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
@@ -831,20 +830,16 @@ KC_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr
     Instance *s = (Instance *)c;
     size_t i;
     if (!s) return fmi2Error;
-    for (i = 0; i < nvr; i++) {
-        if (vr[i] != 0) { kc_log(s, fmi2Error, "fmi2GetBoolean: unknown value reference"); return fmi2Error; }
-        value[i] = s->use_equations ? fmi2True : fmi2False;
-    }
+    if (!kc_known(s, vr, nvr, 1, "fmi2GetBoolean: unknown value reference")) return fmi2Error;
+    for (i = 0; i < nvr; i++) value[i] = s->use_equations ? fmi2True : fmi2False;
     return fmi2OK;
 }
 KC_EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
     Instance *s = (Instance *)c;
     size_t i;
     if (!s) return fmi2Error;
-    for (i = 0; i < nvr; i++) {
-        if (vr[i] != 0) { kc_log(s, fmi2Error, "fmi2SetBoolean: unknown value reference"); return fmi2Error; }
-        s->use_equations = value[i] ? 1 : 0;
-    }
+    if (!kc_known(s, vr, nvr, 1, "fmi2SetBoolean: unknown value reference")) return fmi2Error;
+    for (i = 0; i < nvr; i++) s->use_equations = value[i] ? 1 : 0;
     s->dirty = 1;
     return fmi2OK;
 }

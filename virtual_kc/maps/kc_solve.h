@@ -52,13 +52,11 @@ typedef struct {           /* the solver's state of one instance */
     long failed_steps;     /* in the current run of failed steps */
     int status;            /* 1 solved, -1 failed (the maps' values given) */
     long iterations;       /* Newton iterations of the last evaluation */
-    long factorisations;   /* Jacobians factorised since instantiation */
     /* work space */
     double xp[KC_NX], xpp[KC_NX];  /* the two states solved before it, for the predictor (kc_solve) */
     double up[KC_N_INPUTS], upp[KC_N_INPUTS];
     int have_prev;                 /* how many of them there are: 0, 1, 2 */
     double f[KC_NX], f1[KC_NX], x1[KC_NX], dx[KC_NX], xg[KC_NX], xs[KC_NX];
-    double rb[KC_NX], rp[KC_NX];
     double act[KC_NACTION];
     kc_poses P;
     kc_bstate bs[KC_NBU > 0 ? KC_NBU : 1];
@@ -77,8 +75,10 @@ static void kc_rot(double a, double b, double c, double out[3][3]) {
     out[2][2] = sa * sc * sb + ca * cb;
 }
 
-/* One piecewise quintic of a curve table (kernel.curve_force): channel ch's segment holding u. */
-static double kc_curve(double u, int ch, int nk, const double *knots, const double *origins, const double *coeffs) {
+/* One piecewise quintic of a curve table (kernel.curve_force): channel ch's segment holding u, its
+ * value and, when slope is not NULL, its derivative there (kernel._curve_slope). */
+static double kc_curve_slope(double u, int ch, int nk, const double *knots, const double *origins,
+                             const double *coeffs, double *slope) {
     int seg = 0, j;
     const double *c;
     double xx, out;
@@ -86,9 +86,18 @@ static double kc_curve(double u, int ch, int nk, const double *knots, const doub
         if (u >= knots[ch * nk + j]) seg++;
     xx = u - origins[ch * (nk + 1) + seg];
     c = coeffs + ((long)ch * (nk + 1) + seg) * 6;
+    if (slope) {
+        double dv = 5.0 * c[5];
+        for (j = 4; j > 0; j--) dv = dv * xx + j * c[j];
+        *slope = dv;
+    }
     out = c[5] * xx;
     for (j = 4; j > 0; j--) out = (out + c[j]) * xx;
     return out + c[0];
+}
+
+static double kc_curve(double u, int ch, int nk, const double *knots, const double *origins, const double *coeffs) {
+    return kc_curve_slope(u, ch, nk, knots, origins, coeffs, NULL);
 }
 
 static void kc_entity_pose(const double *x, int e, kc_poses *P) {
@@ -320,35 +329,17 @@ static void kc_jacobian(kc_solver *S, double *x, double *J, int whole) {
         Wax[e][2][0] = 0.0; Wax[e][2][1] = -sin(x[6 * e + 3]); Wax[e][2][2] = cos(x[6 * e + 3]);
     }
     for (k = 0; k < KC_NBU; k++) {
-        double scale[2], arms[2][3], d[3], E[3][3], EB[3][3], Rr[3][3], q[6], gq[6], slope[6];
-        double Fg[3], Mg[3], Qa[6][3], Qb[3][3], K[3][3];
+        const kc_bstate *b = &S->bs[k];  /* the bushing's state, as the residual left it */
+        const double (*arms)[3] = b->arms, *d = b->d, (*E)[3] = b->E, (*EB)[3] = b->EB, (*Rr)[3] = b->Rr;
+        const double *q = b->q;
+        double gq[6], slope[6], Fg[3], Mg[3], Qa[6][3], Qb[3][3], K[3][3];
         int eA = KC_M_SIDE_ENTITY[2 * k], eB = KC_M_SIDE_ENTITY[2 * k + 1];
         for (i = 0; i < 3; i++) Fall[k][i] = 0.0;
         int has_ua = KC_M_SIDE_UA[2 * k] < KC_NR || KC_M_SIDE_UA[2 * k + 1] < KC_NR, read = 0;
         for (r = 0; r < KC_NR; r++) read |= KC_M_ROD_END2[r] == k;
         if (((eA >= KC_NE && eB >= KC_NE) || eA == eB) && !has_ua) continue;  /* nothing moves it, or it moves rigidly */
-        memcpy(scale, S->bs[k].scale, sizeof(scale));
-        memcpy(arms, S->bs[k].arms, sizeof(arms));
-        memcpy(d, S->bs[k].d, sizeof(d));
-        memcpy(E, S->bs[k].E, sizeof(E));
-        memcpy(EB, S->bs[k].EB, sizeof(EB));
-        memcpy(Rr, S->bs[k].Rr, sizeof(Rr));
-        memcpy(q, S->bs[k].q, sizeof(q));
-        for (i = 0; i < 6; i++) {
-            int ch = 6 * k + i, seg = 0, t;
-            const double *cf;
-            double xx, v, dv;
-            for (t = 0; t < KC_M_NK; t++)
-                if (q[i] >= KC_M_KNOTS[ch * KC_M_NK + t]) seg++;
-            xx = q[i] - KC_M_ORIGINS[ch * (KC_M_NK + 1) + seg];
-            cf = KC_M_COEFFS + ((long)ch * (KC_M_NK + 1) + seg) * 6;
-            v = cf[5] * xx;
-            for (t = 4; t > 0; t--) v = (v + cf[t]) * xx;
-            gq[i] = v + cf[0];
-            dv = 5.0 * cf[5];
-            for (t = 4; t > 0; t--) dv = dv * xx + t * cf[t];
-            slope[i] = dv;
-        }
+        for (i = 0; i < 6; i++)
+            gq[i] = kc_curve_slope(q[i], 6 * k + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS, &slope[i]);
         for (i = 0; i < 3; i++) {
             Fg[i] = E[i][0] * gq[0] + E[i][1] * gq[1] + E[i][2] * gq[2];
             Mg[i] = E[i][0] * gq[3] + E[i][1] * gq[4] + E[i][2] * gq[5];
@@ -527,15 +518,8 @@ static void kc_jacobian(kc_solver *S, double *x, double *J, int whole) {
         }
     }
     for (r = 0; r < KC_NR; r++) {  /* a rod's own balance: - its axial curve */
-        int seg = 0, t;
-        double ua = x[6 * KC_NE + r], xx, dv;
-        const double *cf;
-        for (t = 0; t < KC_M_NRK; t++)
-            if (ua >= KC_M_RKNOTS[r * KC_M_NRK + t]) seg++;
-        xx = ua - KC_M_RORIGINS[r * (KC_M_NRK + 1) + seg];
-        cf = KC_M_RCOEFFS + ((long)r * (KC_M_NRK + 1) + seg) * 6;
-        dv = 5.0 * cf[5];
-        for (t = 4; t > 0; t--) dv = dv * xx + t * cf[t];
+        double dv;
+        kc_curve_slope(x[6 * KC_NE + r], r, KC_M_NRK, KC_M_RKNOTS, KC_M_RORIGINS, KC_M_RCOEFFS, &dv);
         J[(long)(6 * KC_NE + r) * KC_NX + 6 * KC_NE + r] -= dv;
     }
     (void)rack_mm;
@@ -651,7 +635,6 @@ static void kc_sparse_solve(const double *A, double *x) {
 static int kc_tangent(kc_solver *S, double *x) {
     int k;
     kc_jacobian(S, x, S->lu, 0);
-    S->factorisations++;
     for (k = 0; k < KC_NX; k++) S->rowsize[k] = fabs(S->lu[(long)k * KC_NX + k]);  /* for the pivots' test */
     S->sparse = kc_sparse_lu(S->lu, S->rowsize);
     if (!S->sparse) {  /* a pivot the order cannot take: the whole Jacobian again, dense LU with partial pivoting */
@@ -798,7 +781,7 @@ static void kc_outputs_of(kc_solver *S, double *y) {
 
 static void kc_solver_reset(kc_solver *S) {
     memcpy(S->x, KC_M_X0, sizeof(S->x));
-    memcpy(S->u, KC_M_U0, sizeof(S->u));
+    memcpy(S->u, KC_INPUT_START, sizeof(S->u));
     S->have_lu = 0;
     S->have_prev = 0;
     S->fresh_steps = 0;
@@ -873,7 +856,16 @@ static int kc_continue(kc_solver *S, const double *u, double min_stage) {
  * start values, as the library's solve starts from rest) on the first failed step of a run and
  * every KC_RESTART_EVERY-th after. Returns 1 when solved, 0 when not (S->x, S->u then the last
  * stage solved). */
+static int kc_solve_inputs(kc_solver *S, const double *u);
+
+/* kc_solve_inputs, its outcome kept in S->status (1 solved, -1 not): what the next solve reads. */
 static int kc_solve(kc_solver *S, const double *u) {
+    int ok = kc_solve_inputs(S, u);
+    S->status = ok ? 1 : -1;
+    return ok;
+}
+
+static int kc_solve_inputs(kc_solver *S, const double *u) {
     double w[3], u_start[KC_N_INPUTS];
     int i, same = 1, failing = S->status == -1;
     S->iterations = 0;
@@ -895,7 +887,7 @@ static int kc_solve(kc_solver *S, const double *u) {
         if (failing && ++S->failed_steps % KC_RESTART_EVERY != 0) return 0;
         if (!failing) S->failed_steps = 0;
         memcpy(S->x, KC_M_X0, sizeof(S->x));  /* from rest */
-        memcpy(S->u, KC_M_U0, sizeof(S->u));
+        memcpy(S->u, KC_INPUT_START, sizeof(S->u));
         S->have_lu = 0;
         if (!kc_continue(S, u, KC_MIN_STAGE_REST)) return 0;
         memcpy(S->xs, S->x, sizeof(S->xs));  /* no history: the next step extrapolates from here */
