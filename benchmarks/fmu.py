@@ -50,6 +50,11 @@ typedef int (*getreal_t)(void *, const unsigned *, size_t, double *);
 typedef int (*dostep_t)(void *, double, double, int);
 typedef int (*setbool_t)(void *, const unsigned *, size_t, const int *);
 typedef void (*free_t)(void *);
+typedef int (*getint_t)(void *, const unsigned *, size_t, int *);
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
 static void logger(void *env, const char *name, int status, const char *cat, const char *msg, ...) {
     (void)env; (void)name; (void)status; (void)cat; fprintf(stderr, "fmu: %s\n", msg);
 }
@@ -57,8 +62,10 @@ struct callbacks { void *logger, *alloc, *freem, *step, *env; };
 int main(int argc, char **argv) {
     /* so guid n_in n_out n_steps mode lo_1 hi_1 ... (every input's range); mode "random": every
        step's inputs uniform in their ranges (4096 rows, cycled); "sweep": a 1 kHz trajectory, each
-       input a sine over its range at its own frequency (0.5 .. 2 Hz); "...-equations": with the
-       FMU's parameter use_model_equations set */
+       input a sine over its range at its own frequency (0.5 .. 2 Hz); "table FILE": the rows of
+       FILE (n_in doubles each, a 1 kHz trajectory, run forth and back); "...-equations" /
+       "...-maps": the FMU's parameter use_model_equations set true / false (an FMU of maps alone
+       has none: no suffix) */
     void *h = dlopen(argv[1], RTLD_NOW);
     if (!h) { fprintf(stderr, "%s\n", dlerror()); return 2; }
     int n_in = atoi(argv[3]), n_out = atoi(argv[4]);
@@ -76,10 +83,10 @@ int main(int argc, char **argv) {
     void *c = inst("bench", 1, argv[2], "", &cb, 0, 0);  /* builds the derivative tables */
     if (!c) return 3;
     setup(c, 0, 0.0, 0.0, 0, 0.0);
-    if (strstr(argv[6], "equations")) {  /* the parameter use_model_equations (Boolean 0) on */
+    if (strstr(argv[6], "-equations") || strstr(argv[6], "-maps")) {  /* the parameter use_model_equations (Boolean 0) */
         setbool_t setb = (setbool_t)dlsym(h, "fmi2SetBoolean");
         unsigned vr0 = 0;
-        int on = 1;
+        int on = strstr(argv[6], "-equations") != NULL;
         if (setb(c, &vr0, 1, &on) != 0) return 4;
     }
     enter(c); leave(c);
@@ -87,32 +94,59 @@ int main(int argc, char **argv) {
     unsigned *vin = malloc(sizeof(unsigned) * n_in), *vout = malloc(sizeof(unsigned) * n_out);
     for (int k = 0; k < n_in; k++) vin[k] = k;
     for (int k = 0; k < n_out; k++) vout[k] = n_in + k;
-    int n_tab = 4096, sweep = argv[6][0] == 's';  /* "sweep..." */
-    double *u = malloc(sizeof(double) * n_in * n_tab), *y = malloc(sizeof(double) * n_out);
+    int n_tab = 4096, sweep = argv[6][0] == 's' || argv[6][0] == 't';  /* "sweep...", "table..." */
+    double *u, *y = malloc(sizeof(double) * n_out);
+    if (argv[6][0] == 't') {  /* "table": the rows of the trajectory in argv[7], n_in doubles each */
+        FILE *f = fopen(argv[7], "rb");
+        if (!f) return 5;
+        fseek(f, 0, SEEK_END);
+        n_tab = (int)(ftell(f) / (long)(sizeof(double) * n_in));
+        fseek(f, 0, SEEK_SET);
+        u = malloc(sizeof(double) * n_in * n_tab);
+        if (n_tab < 1 || fread(u, sizeof(double) * n_in, n_tab, f) != (size_t)n_tab) return 5;
+        fclose(f);
+    } else
+        u = malloc(sizeof(double) * n_in * n_tab);
     srand(1);
-    for (int r = 0; r < n_tab; r++)
+    for (int r = 0; r < n_tab && argv[6][0] != 't'; r++)
         for (int k = 0; k < n_in; k++) {
             double lo = atof(argv[7 + 2 * k]), hi = atof(argv[8 + 2 * k]);
             double f = 0.5 + 1.5 * k / (double)n_in;  /* Hz */
             u[r * n_in + k] = sweep ? 0.5 * (lo + hi) + 0.5 * (hi - lo) * sin(6.283185307179586 * f * r * 0.001 + k)
                                     : lo + (hi - lo) * (rand() / (double)RAND_MAX);
         }
-    double sum = 0.0, t = 0.0;
-    struct timespec a, b;
+    double sum = 0.0, t = 0.0, *dt = malloc(sizeof(double) * n_steps);
+    long unsolved = 0;
+    int equations = strstr(argv[6], "-equations") != NULL;
+    getint_t geti = (getint_t)dlsym(h, "fmi2GetInteger");
+    struct timespec a, b, s0, s1;
     clock_gettime(CLOCK_MONOTONIC, &a);
     for (long s = 0; s < n_steps; s++) {  /* a sweep's 4096 rows run forth and back: the trajectory stays smooth */
         long r = s % n_tab;
         if (sweep && (s / n_tab) % 2) r = n_tab - 1 - r;
+        clock_gettime(CLOCK_MONOTONIC, &s0);
         setr(c, vin, n_in, u + r * n_in);
         step(c, t, 0.001, 1);
         getr(c, vout, n_out, y);
+        clock_gettime(CLOCK_MONOTONIC, &s1);
+        dt[s] = (s1.tv_sec - s0.tv_sec) * 1e6 + (s1.tv_nsec - s0.tv_nsec) / 1e3;
+        if (equations) {  /* solve_status (Integer 0): 1 solved, -1 the maps answered */
+            unsigned vr0 = 0;
+            int st = 0;
+            geti(c, &vr0, 1, &st);
+            unsolved += st != 1;
+        }
         sum += y[s % n_out];
         t += 0.001;
     }
     clock_gettime(CLOCK_MONOTONIC, &b);
     double us = ((b.tv_sec - a.tv_sec) * 1e6 + (b.tv_nsec - a.tv_nsec) / 1e3) / n_steps;
     double inst_ms = (i1.tv_sec - i0.tv_sec) * 1e3 + (i1.tv_nsec - i0.tv_nsec) / 1e6;
-    printf("%.6f %.17g %.6f\n", us, sum, inst_ms);
+    qsort(dt, n_steps, sizeof(double), cmp_double);
+    /* mean (the whole loop over the steps), check sum, instantiation, median, 99th percentile,
+       largest step, steps not solved by the equations */
+    printf("%.6f %.17g %.6f %.6f %.6f %.6f %ld\n", us, sum, inst_ms, dt[n_steps / 2], dt[(long)(0.99 * (n_steps - 1))],
+           dt[n_steps - 1], unsolved);
     fr(c);
     return 0;
 }
@@ -170,8 +204,41 @@ def _driver(tmp: Path) -> Path:
 def step_cost_us(fmu: Path, maps, tmp: Path, steps: int, mode: str = "random", fraction: float = 1.0) -> tuple:
     """One step (set every input, fmi2DoStep, get every output) in us, by the C driver, and the
     instantiation's time in ms (fmi2Instantiate builds the derivative tables). ``mode``: the
-    driver's (random inputs every step, or a smooth 1 kHz sweep); the loads over +-``fraction``
-    x their amplitudes."""
+    driver's (random inputs every step, or a smooth 1 kHz sweep; "-equations" with the model's
+    equations, else the maps); the loads over +-``fraction`` x their amplitudes."""
+    st = step_cost(fmu, maps, tmp, steps, mode, fraction)
+    return st["mean_us"], st["instantiate_ms"]
+
+
+def pattern_sweep(maps, model, rows: int, fraction: float) -> np.ndarray:
+    """A 1 kHz trajectory of ``rows`` steps (rows x inputs): every travel and the rack a sine over
+    its range (the driver's sweep), and on every wheel every bundled sequence's load pattern at
+    once (:data:`SEQUENCE_CHANNELS`: braking and traction, lateral, vertical, aligning torque), each
+    a sine of +-``fraction`` x its amplitude at its own frequency (0.4 .. 1.9 Hz), as wheel-centre
+    wrenches: the loads the sequences apply, all together."""
+    from virtual_kc.maps.load_tables import AMPLITUDES, CHANNELS, pattern_matrix
+    t = np.arange(rows) * 0.001
+    n_ax = len(maps.axes)
+    n_in = n_ax + 6 * len(maps.wheels)
+    u = np.zeros((rows, n_in))
+    for k, a in enumerate(maps.axes):
+        lo, hi = a.values[0], a.values[-1]
+        u[:, k] = 0.5 * (lo + hi) + 0.5 * (hi - lo) * np.sin(2 * np.pi * (0.5 + 1.5 * k / n_in) * t + k)
+    idx = [CHANNELS.index(c) for c in SEQUENCE_CHANNELS]
+    for w, wheel in enumerate(model.wheels):
+        ch = np.zeros((rows, len(CHANNELS)))
+        for i, c in enumerate(idx):
+            f_hz = 0.4 + 0.3 * i + 0.15 * w
+            ch[:, c] = fraction * AMPLITUDES[c] * np.sin(2 * np.pi * f_hz * t + 1.0 + i + 2 * w)
+        u[:, n_ax + 6 * w: n_ax + 6 * w + 6] = ch @ pattern_matrix(model, wheel).T
+    return u
+
+
+def step_cost(fmu: Path, maps, tmp: Path, steps: int, mode: str = "random", fraction: float = 1.0,
+              table: np.ndarray | None = None) -> dict:
+    """:func:`step_cost_us` with the distribution: the mean step, its median, 99th percentile and
+    largest (us), and with the equations the steps they did not solve (the maps answered).
+    ``table`` (mode "table..."): the trajectory's rows (:func:`pattern_sweep`)."""
     import fmpy
     from virtual_kc.maps.maps import SEQUENCE_AMPLITUDES
     md = fmpy.read_model_description(str(fmu))
@@ -184,15 +251,24 @@ def step_cost_us(fmu: Path, maps, tmp: Path, steps: int, mode: str = "random", f
         ranges += [a.values[0], a.values[-1]]
     for amp in np.tile(SEQUENCE_AMPLITUDES, len(maps.wheels)) * fraction:  # loads over the tables' whole range
         ranges += [-amp, amp]
+    if "-" not in mode and any(v.name == "use_model_equations" for v in md.modelVariables):
+        mode += "-maps"  # an FMU with the equations: the maps unless asked
+    if mode.startswith("table"):
+        path = tmp / "trajectory.f64"
+        np.ascontiguousarray(table, dtype="<f8").tofile(path)
+        ranges = [str(path)]
     p = subprocess.run([str(_driver(tmp)), str(so), md.guid, str(n_in), str(n_out), str(steps), mode]
-                       + [repr(float(v)) for v in ranges], check=True, capture_output=True, text=True)
-    words = p.stdout.split()
-    return float(words[0]), float(words[2])
+                       + [v if isinstance(v, str) else repr(float(v)) for v in ranges],
+                       check=True, capture_output=True, text=True)
+    w = p.stdout.split()
+    return {"mean_us": float(w[0]), "instantiate_ms": float(w[2]), "median_us": float(w[3]), "p99_us": float(w[4]),
+            "max_us": float(w[5]), "steps": steps, **({"not_solved": int(w[6])} if "-equations" in mode else {})}
 
 
 def _slave(fmu: Path, unzip: Path, equations: bool = False):
     """(an initialised fmpy FMU2Slave of ``fmu``, its input and output value references); with
-    ``equations`` its parameter use_model_equations set."""
+    ``equations`` its parameter use_model_equations set (without, set false where the FMU has it:
+    the maps)."""
     import fmpy
     from fmpy.fmi2 import FMU2Slave
     md = fmpy.read_model_description(str(fmu))
@@ -200,8 +276,8 @@ def _slave(fmu: Path, unzip: Path, equations: bool = False):
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
     s.instantiate()
     s.setupExperiment(startTime=0.0)
-    if equations:
-        s.setBoolean([0], [True])
+    if equations or any(v.name == "use_model_equations" for v in md.modelVariables):
+        s.setBoolean([0], [bool(equations)])
     s.enterInitializationMode()
     s.exitInitializationMode()
     return (s, [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Real"],
@@ -308,9 +384,12 @@ def fmu_bench(plan_or_smoke) -> dict:
 def equations_bench(model, maps, tmp: Path, smoke: bool, n: int) -> dict:
     """The FMU with the model's equations, use_model_equations on: its build time, its step cost on
     a smooth 1 kHz sweep of every input (the loads to 25 %, 50 % and 100 % of the amplitudes; the
-    least of three runs of 5,000 steps) and on random inputs every step (each step a jump: the
-    worst case), and its error against full solves at ``n`` random states, every wrench
-    component at once and every sequence pattern at once, full amplitude."""
+    least of three runs of 5,000 steps), on the travels' sweep with every bundled sequence's load
+    pattern at once at full amplitude (:func:`pattern_sweep`: the loads the sequences apply, all
+    together) and on random inputs every step (each step a jump: the worst case); each with its
+    distribution (median, p99, largest step, steps not solved); and its error against full
+    solves at ``n`` random states, every wrench component at once and every sequence pattern at
+    once, full amplitude."""
     from virtual_kc.maps.fmu import build_fmu
     t0 = time.perf_counter()
     fmu = build_fmu(maps, tmp / f"{Path(model.file).stem}_equations.fmu", model=model)
@@ -318,13 +397,22 @@ def equations_bench(model, maps, tmp: Path, smoke: bool, n: int) -> dict:
     ed = tmp / "equations_driver"
     ed.mkdir(exist_ok=True)
     steps = 500 if smoke else 5_000
-    cost = {}
+    cost, dist = {}, {}
     for label, mode, frac, k in (("sweep@0.25", "sweep", 0.25, steps), ("sweep@0.5", "sweep", 0.5, steps),
                                  ("sweep@1", "sweep", 1.0, steps), ("random@1", "random", 1.0, max(steps // 20, 100))):
         # the least of three runs: this host's other load only ever adds
-        cost[label] = min(step_cost_us(fmu, maps, ed, k, mode + "-equations", frac)[0] for _ in range(3))
+        runs = [step_cost(fmu, maps, ed, k, mode + "-equations", frac) for _ in range(3)]
+        best = min(runs, key=lambda r: r["mean_us"])
+        cost[label] = best["mean_us"]
+        dist[label] = best
+    # the bundled sequences' load patterns all at once, full amplitude, on the travels' sweep
+    table = pattern_sweep(maps, model, 4096, 1.0)
+    runs = [step_cost(fmu, maps, ed, steps, "table-equations", 1.0, table=table) for _ in range(3)]
+    best = min(runs, key=lambda r: r["mean_us"])
+    cost["patterns-sweep@1"] = best["mean_us"]
+    dist["patterns-sweep@1"] = best
     cases = [c for c in load_cases(maps, n, True) if c[0] in ("all@1", "patterns@1")]
-    return {"build_s": build_s, "fmu_bytes": fmu.stat().st_size, "step_us": cost,
+    return {"build_s": build_s, "fmu_bytes": fmu.stat().st_size, "step_us": cost, "step_distribution": dist,
             "errors": fmu_errors(fmu, maps, model, tmp, cases, equations=True)}
 
 

@@ -179,9 +179,15 @@ def targets(results) -> list:
                 eq = r.get("equations")
                 if eq:  # the same FMU solving the model's equations (use_model_equations true)
                     for f, us in eq["step_us"].items():
+                        d = eq.get("step_distribution", {}).get(f)
+                        spread = (f"; median {d['median_us']:.3g}, p99 {d['p99_us']:.3g}, largest {d['max_us']:.3g} us, "
+                                  f"{d['not_solved']} of {d['steps']} steps not solved (the maps answered)") if d else ""
+                        what = ("C driver; a smooth 1 kHz sweep of the travels and the rack with every bundled "
+                                "sequence's load pattern at once at full amplitude" if f.startswith("patterns") else
+                                "C driver; sweep: a smooth 1 kHz trajectory of every input, the loads to the fraction "
+                                "of the amplitudes; random: a jump every step")
                         add(f"FMU step with the model's equations, {name}, {f}", "<= 20 us", us, us <= 20.0,
-                            unit="us", note="C driver; sweep: a smooth 1 kHz trajectory of every input, the loads "
-                                            "to the fraction of the amplitudes; random: a jump every step")
+                            unit="us", note=what + spread)
                     for f, e in eq["errors"].items():
                         add(f"FMU error with the model's equations, {name}, {_fmu_case(f)}",
                             "<= 0.1 mm, <= 0.01 deg", e["centre_mm_max"], e["met"], unit="mm",

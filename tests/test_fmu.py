@@ -121,7 +121,8 @@ wheel: {carrier: knuckle, centre: HC, contact_patch: GC, radius_mm: 315, width_m
 class Slave:
     """One instance of an FMU through fmpy's FMI 2.0 co-simulation interface."""
 
-    def __init__(self, fmu: Path, tmp: Path):
+    def __init__(self, fmu: Path, tmp: Path, equations: bool | None = None):
+        """``equations``: the parameter use_model_equations set so (None: its start value)."""
         md = fmpy.read_model_description(str(fmu))
         self.unzipped = fmpy.extract(str(fmu), unzipdir=str(tmp / "unzipped"))
         self.inputs = [v for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
@@ -130,6 +131,8 @@ class Slave:
                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="kc")
         self.s.instantiate()
         self.s.setupExperiment(startTime=0.0)
+        if equations is not None:
+            self.s.setBoolean([0], [equations])
         self.s.enterInitializationMode()
         self.s.exitInitializationMode()
         self.t = 0.0
@@ -150,12 +153,13 @@ class Slave:
 
 
 def _check_fmu(maps, fmu: Path, tmp: Path, model, n_states: int, seed: int, pattern_bound=PATTERN_BOUND):
-    """fmpy validates and simulates the FMU; its outputs equal the maps' interpolation (the C code
-    is the Python reference's arithmetic) and agree with full solves to the targets (with no load
-    and 5 % loads), and to ``pattern_bound`` (mm, deg) with each bundled sequence's load pattern
-    alone at up to its full amplitude, where the slopes alone miss the wheel centre beyond the bound
-    and five times as far."""
+    """fmpy validates and simulates the FMU (with the model's equations in it: switched off); its
+    outputs equal the maps' interpolation (the C code is the Python reference's arithmetic) and
+    agree with full solves to the targets (with no load and 5 % loads), and to ``pattern_bound``
+    (mm, deg) with each bundled sequence's load pattern alone at up to its full amplitude, where the
+    slopes alone miss the wheel centre beyond the bound and five times as far."""
     assert validate_fmu(str(fmu)) == []
+    has_equations = any(v.name == "use_model_equations" for v in fmpy.read_model_description(str(fmu)).modelVariables)
     names = [v[1] for v in variables(maps)]
     n_ax = len(maps.axes)
     ins = names[: n_ax + 6 * len(maps.wheels)]
@@ -170,14 +174,14 @@ def _check_fmu(maps, fmu: Path, tmp: Path, model, n_states: int, seed: int, patt
         b = hi[k] if k < n_ax else 200.0 * (1 + k % 3)
         sig[n] = [a, b]
     res = fmpy.simulate_fmu(str(fmu), input=sig, stop_time=1.0, step_size=0.05, output_interval=0.05,
-                            output=ins + outs)
+                            output=ins + outs, start_values={"use_model_equations": False} if has_equations else {})
     assert len(res) >= 20
     for row in res[:: 5]:
         u = np.array([row[n] for n in ins])
         y = np.array([row[n] for n in outs])
         assert np.allclose(y, maps.interpolate(u[:n_ax], u[n_ax:]), rtol=0, atol=1e-9)
     # full solves at random states
-    slave = Slave(fmu, tmp)
+    slave = Slave(fmu, tmp, equations=False if has_equations else None)
     try:
         # outside the grid every axis is clamped to its end node (docs/fmu.md)
         beyond = np.where(np.arange(n_ax) % 2 == 0, hi + 25.0, lo - 25.0)
@@ -296,12 +300,17 @@ def test_error_falls_with_the_grid(corner):
 def test_axle_export_fmu_cli_and_maps(tmp_path, capsys):
     """The bundled axle through the command line, default grid, a coarse load grid (3 x 3 x 3, to
     keep the test short: the default one's errors are docs/fmu.md's): both wheels' travels and the
-    rack are axes; fmpy validates and simulates the FMU; the maps read back are what was tabulated."""
+    rack are axes; the FMU holds the model's equations and solves them by default: fmpy validates
+    it and simulates it, the library's answers; with the equations switched off it is the maps'
+    FMU, fmpy simulates that too; the maps read back are what was tabulated."""
     fmu = tmp_path / "axle.fmu"
     assert main(["export-fmu", "--model", "double_wishbone_axle.yaml", "--out", str(fmu),
                  "--maps-out", str(tmp_path / "maps"), "--load-travel-nodes", "3", "--load-rack-nodes", "3"]) == 0
     out = capsys.readouterr().out
     assert "2197 nodes" in out and "load tables: 5 levels per channel on 3 x 3 x 3 nodes" in out
+    assert "with the model's equations, solved at every step" in out
+    md = fmpy.read_model_description(str(fmu))
+    assert [v.start for v in md.modelVariables if v.name == "use_model_equations"] == ["true"]
     maps = read_maps(tmp_path / "maps")
     grid = json.loads((tmp_path / "maps" / "grid.json").read_text())
     assert [a["name"] for a in grid["axes"]] == ["front_left.wheel_travel_mm", "front_right.wheel_travel_mm", "rack_mm"]
@@ -310,6 +319,33 @@ def test_axle_export_fmu_cli_and_maps(tmp_path, capsys):
     a = maps.interpolate([30.0, -30.0, 0.0])
     b = maps.interpolate([30.0, 30.0, 0.0])
     assert abs(a[2] - b[2]) > 0.01 or abs(a[1] - b[1]) > 0.01
+    # as exported: fmpy simulates the model's equations, both wheels' full braking and lateral
+    # loads at once (where the maps miss by millimetres) on a travel ramp: the library's answers
+    assert validate_fmu(str(fmu)) == []
+    ins = [v.name for v in md.modelVariables if v.causality == "input"]
+    outs = [v.name for v in md.modelVariables if v.causality == "output"]
+    sig = np.zeros(2, dtype=[("time", float)] + [(n, float) for n in ins])
+    sig["time"] = [0.0, 1.0]
+    sig["front_left.wheel_travel_mm"] = [-40.0, 50.0]
+    sig["front_right.wheel_travel_mm"] = [30.0, -50.0]
+    sig["rack_mm"] = [-10.0, 15.0]
+    for w in ("front_left.", "front_right."):  # 6 kN braking and 4 kN lateral at the contact patch
+        sig[w + "Fx_wc_N"] = [0.0, -6000.0]
+        sig[w + "Fy_wc_N"] = [0.0, 4000.0]
+        sig[w + "Mx_wc_Nm"] = [0.0, 1280.0]
+        sig[w + "My_wc_Nm"] = [0.0, 1920.0]
+    res = fmpy.simulate_fmu(str(fmu), input=sig, stop_time=1.0, step_size=0.05, output_interval=0.05,
+                            output=ins + outs)
+    assert len(res) >= 20 and set(res["solve_status"]) == {1}
+    got, exact, by_maps = [], [], []
+    for row in res[4::5]:
+        u = np.array([row[n] for n in ins])  # the inputs the FMU had when these outputs were recorded
+        exact.append(solve_outputs(model, u[:3], u[3:])[0])
+        got.append([row[n] for n in outs if n not in ("solve_status", "solve_iterations")])
+        by_maps.append(maps.interpolate(u[:3], u[3:]))
+    assert len(got) >= 4 and np.allclose(got, exact, rtol=0, atol=EQ_MM), np.abs(np.subtract(got, exact)).max()
+    e, m = output_errors(maps, got, exact), output_errors(maps, by_maps, exact)  # the maps' miss is far larger
+    assert m["centre_mm"].max() > 100 * e["centre_mm"].max() and m["toe_deg"].max() > 100 * e["toe_deg"].max(), (e, m)
     _check_fmu(maps, fmu, tmp_path, model, 40, seed=2, pattern_bound=AXLE_COARSE_BOUND)
 
 
@@ -356,6 +392,12 @@ def test_bad_grid_options_and_maps_name_the_problem(tmp_path, capsys):
         read_maps(tmp_path / "maps")
     assert main(["export-fmu", "--maps", str(tmp_path / "maps"), "--out", str(tmp_path / "x.fmu")]) == 2
     assert "axes[0].values" in capsys.readouterr().err
+    assert main(["export-fmu", "--maps", str(tmp_path / "maps"), "--out", str(tmp_path / "x.fmu"),
+                 "--start-with-maps"]) == 2
+    assert "--start-with-maps goes with --model" in capsys.readouterr().err
+    assert main(["export-fmu", "--model", "double_wishbone.yaml", "--out", str(tmp_path / "x.fmu"),
+                 "--start-with-maps", "--no-equations"]) == 2
+    assert "choose one" in capsys.readouterr().err and not (tmp_path / "x.fmu").exists()
     (tmp_path / "maps" / "slopes.csv").write_text("node\n0\n")
     data["axes"][0]["values"] = [-60.0, 0.0, 60.0]
     g.write_text(json.dumps(data))
@@ -628,26 +670,36 @@ def _equations_agree(model, maps, slave, pts, loads, least: int):
 
 def test_own_corner_equations_meet_any_combination_of_loads(tmp_path, capfd):
     """The right corner written here, its equations in the FMU: fmpy validates it; by default
-    (use_model_equations false) it is the maps' FMU; with the parameter set, every wrench component
-    at once at the bundled sequences' full amplitudes (where the maps miss by millimetres) is the
-    library's solve; a step its equations cannot solve gives the maps' answer, says so (status -1,
-    fmi2Warning) and the next step solves again."""
+    (use_model_equations true) every wrench component at once at the bundled sequences' full
+    amplitudes (where the maps miss by millimetres) is the library's solve; with the parameter
+    false (or the FMU built to start so) it is the maps' FMU; a step its equations cannot solve
+    gives the maps' answer, says so (status -1, fmi2Warning) and the next step solves again."""
     model = model_from_text(OWN, str(tmp_path / "rear_sla.yaml"))
     maps = tabulate(model, grid_axes(model, travel_nodes=5), load_levels=0)
     fmu = build_fmu(maps, tmp_path / "own_eq.fmu", model=model)
     assert validate_fmu(str(fmu)) == []
     md = fmpy.read_model_description(str(fmu))
     extra = {v.name: (v.type, v.causality, v.start) for v in md.modelVariables if v.type != "Real"}
-    assert extra == {"use_model_equations": ("Boolean", "parameter", "false"),
+    assert extra == {"use_model_equations": ("Boolean", "parameter", "true"),
                      "solve_status": ("Integer", "output", None), "solve_iterations": ("Integer", "output", None)}
-    slave = Slave(fmu, tmp_path)
+    pts, loads = random_states(maps, 14, 1.0, seed=11)
+    off = build_fmu(maps, tmp_path / "own_maps_first.fmu", model=model, equations_start=False)
+    assert validate_fmu(str(off)) == []
+    assert [v.start for v in fmpy.read_model_description(str(off)).modelVariables
+            if v.name == "use_model_equations"] == ["false"]
+    assert fmpy.read_model_description(str(off)).guid != md.guid
+    for f, equations in ((off, None), (fmu, False)):  # the maps: started so, or switched off
+        first = Slave(f, tmp_path / f.stem, equations=equations)
+        try:
+            assert np.allclose(first.step(np.concatenate([pts[0], loads[0]])), maps.interpolate(pts[0], loads[0]),
+                               rtol=0, atol=1e-9)
+            assert first.status() == (0, 0)
+        finally:
+            first.close()
+    slave = Slave(fmu, tmp_path)  # as built: the equations
     try:
-        pts, loads = random_states(maps, 14, 1.0, seed=11)
-        assert np.allclose(slave.step(np.concatenate([pts[0], loads[0]])), maps.interpolate(pts[0], loads[0]),
-                           rtol=0, atol=1e-9)
-        assert slave.status() == (0, 0)
-        slave.s.setBoolean([0], [True])
         _equations_agree(model, maps, slave, pts, loads, least=10)
+        assert slave.status()[1] > 0
         p2, l2 = pattern_states(replace(maps, loads=tabulate(model, grid_axes(model, travel_nodes=3)).loads),
                                 6, SEQUENCE_CHANNELS, seed=12)
         _equations_agree(model, maps, slave, p2, l2, least=5)
@@ -674,9 +726,8 @@ def test_own_axle_equations_and_what_cannot_go_in(tmp_path, capsys):
     maps = tabulate(model, grid_axes(model, travel_nodes=3), load_levels=0)
     fmu = build_fmu(maps, tmp_path / "own_axle_eq.fmu", model=model)
     assert validate_fmu(str(fmu)) == []
-    slave = Slave(fmu, tmp_path)
+    slave = Slave(fmu, tmp_path)  # as built: the equations
     try:
-        slave.s.setBoolean([0], [True])
         pts, loads = random_states(maps, 6, 1.0, seed=13)
         _equations_agree(model, maps, slave, pts, loads, least=4)
     finally:
@@ -686,9 +737,10 @@ def test_own_axle_equations_and_what_cannot_go_in(tmp_path, capsys):
     with pytest.raises(ValueError, match="friction elements"):
         build_fmu(fmaps, tmp_path / "f.fmu", model=friction)
     assert main(["export-fmu", "--model", "double_wishbone_friction.yaml", "--out", str(tmp_path / "g.fmu"),
-                 "--travel-nodes", "3", "--rack-nodes", "3", "--load-levels", "0"]) == 0
+                 "--travel-nodes", "3", "--rack-nodes", "3", "--load-levels", "0", "--start-with-maps"]) == 0
     out = capsys.readouterr().out
     assert "without the model's equations (it has friction elements" in out
+    assert "--start-with-maps has nothing to switch" in out
     names = {v.name for v in fmpy.read_model_description(str(tmp_path / "g.fmu")).modelVariables}
     assert "use_model_equations" not in names
 

@@ -42,8 +42,12 @@ def add_subcommands(sub) -> None:
     ef.add_argument("--out", "-o", required=True, help="the FMU file (e.g. kc.fmu)")
     ef.add_argument("--maps-out", metavar="DIR", help="with --model: also write the maps to DIR")
     ef.add_argument("--no-equations", action="store_true",
-                    help="with --model: leave the model's own equations out of the FMU (its parameter "
-                         "use_model_equations solves them at every step instead of interpolating the maps)")
+                    help="with --model: leave the model's own equations out of the FMU (by default it "
+                         "holds them and solves them at every step, the maps its fallback)")
+    ef.add_argument("--start-with-maps", action="store_true",
+                    help="with --model: the FMU holds the equations, but its parameter use_model_equations "
+                         "starts false, so the maps answer (a bounded step cost, for hard real time) until "
+                         "the importer sets it")
     add_grid_options(ef)
 
 
@@ -87,11 +91,15 @@ def export_fmu(args) -> str:
     from .equations import equations_unsupported
     from .fmu import build_fmu, model_identifier
     model = None
+    if args.start_with_maps and args.no_equations:  # before the tabulation's minutes
+        raise ValueError("--start-with-maps and --no-equations: choose one (the first keeps the equations, "
+                         "switched off; the second leaves them out)")
     if args.maps is not None:
         if args.maps_out:
             raise ValueError("--maps-out goes with --model (with --maps the maps are already written)")
-        if args.no_equations:
-            raise ValueError("--no-equations goes with --model (an FMU of --maps holds the maps alone)")
+        for flag, given in (("--no-equations", args.no_equations), ("--start-with-maps", args.start_with_maps)):
+            if given:
+                raise ValueError(f"{flag} goes with --model (an FMU of --maps holds the maps alone)")
         maps = read_maps(args.maps)
         equations = "without the model's equations (they come with --model)"
     else:
@@ -103,9 +111,15 @@ def export_fmu(args) -> str:
         why = equations_unsupported(model)
         if args.no_equations or why:
             equations = "without the model's equations (" + ("--no-equations" if args.no_equations else why) + ")"
+            if args.start_with_maps:
+                equations += "; --start-with-maps has nothing to switch"
             model = None
+        elif args.start_with_maps:
+            equations = ("with the model's equations, switched off (parameter use_model_equations starts false: "
+                         "the maps answer until it is set)")
         else:
-            equations = "with the model's equations (parameter use_model_equations, default false: the maps)"
-    out = build_fmu(maps, args.out, model=model)
+            equations = ("with the model's equations, solved at every step (parameter use_model_equations, "
+                         "default true; the maps answer where they do not converge)")
+    out = build_fmu(maps, args.out, model=model, equations_start=not args.start_with_maps)
     return (f"FMU {model_identifier(maps.model_name)} (FMI 2.0 co-simulation) of {maps.model_name}: "
             f"{len(maps.nodes())} nodes, {_grid_text(maps)}; {equations}\n  -> {out}")

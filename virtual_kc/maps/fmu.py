@@ -85,7 +85,8 @@ def variables(maps: Maps) -> list:
 
 EQUATION_VARIABLES = (
     ("use_model_equations", "Boolean", "parameter", "fixed",
-     "solve the model's own equations at every step (true), or interpolate the maps (false, the default)"),
+     "solve the model's own equations at every step (true, the default of export-fmu --model), or "
+     "interpolate the maps (false: a bounded step cost)"),
     ("solve_status", "Integer", "output", "discrete",
      "1: the model's equations solved the step; 0: the maps answered (use_model_equations false); "
      "-1: the equations did not converge and the maps answered"),
@@ -94,7 +95,8 @@ EQUATION_VARIABLES = (
 ``(name, type, causality, variability, description)``, value references 0, 0, 1 (per type)."""
 
 
-def model_description(maps: Maps, ident: str, guid: str, equations: bool = False) -> str:
+def model_description(maps: Maps, ident: str, guid: str, equations: bool = False,
+                      equations_start: bool = True) -> str:
     vs = variables(maps)
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(maps.model_name or ident)} guid="{guid}"',
@@ -119,7 +121,7 @@ def model_description(maps: Maps, ident: str, guid: str, equations: bool = False
         for name, typ, causality, variability, text in EQUATION_VARIABLES:
             vr = counts[typ]
             counts[typ] += 1
-            start = ' start="false"' if causality == "parameter" else ""
+            start = f' start="{str(bool(equations_start)).lower()}"' if causality == "parameter" else ""
             lines.append(f'    <ScalarVariable name={quoteattr(name)} valueReference="{vr}" causality="{causality}"'
                          f' variability="{variability}" description={quoteattr(text)}><{typ}{start}/></ScalarVariable>')
             if causality == "output":
@@ -287,11 +289,13 @@ def compiler() -> str:
     return cc
 
 
-def build_fmu(maps: Maps, out_path, *, identifier: str | None = None, model=None) -> Path:
+def build_fmu(maps: Maps, out_path, *, identifier: str | None = None, model=None,
+              equations_start: bool = True) -> Path:
     """Write the FMU of ``maps`` to ``out_path`` (a ``.fmu`` zip). Returns its path. With ``model``
     (the model the maps tabulate) the FMU also holds the model's equations and solves them at every
-    step (:mod:`.equations`, kc_solve.h; its parameter ``use_model_equations``), the maps its
-    fallback. Raises RuntimeError with the compiler's message when the binary cannot be built,
+    step (:mod:`.equations`, kc_solve.h), the maps its fallback; its parameter
+    ``use_model_equations`` starts ``equations_start`` (false: the maps answer until the importer
+    sets it). Raises RuntimeError with the compiler's message when the binary cannot be built,
     ValueError when the model's equations cannot go into an FMU."""
     out = Path(out_path)
     ident = identifier or model_identifier(maps.model_name)
@@ -299,8 +303,11 @@ def build_fmu(maps: Maps, out_path, *, identifier: str | None = None, model=None
     if model is not None:
         from .equations import equations_header
         equations = equations_header(model, maps.axes, _c_array)
+        # the parameter's start value, for kc_fmu.c (its modelDescription.xml says the same)
+        equations += f"#define KC_EQUATIONS_START {int(bool(equations_start))}\n"
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"virtual_kc/{maps.digest}/{ident}/{maps.shape}"
-                                                     f"/{int(bool(equations))}")) + "}"
+                                                     f"/{int(bool(equations))}"
+                                                     f"{'' if not equations or equations_start else '/maps'}")) + "}"
     with tempfile.TemporaryDirectory(prefix="kc_fmu_") as tmp:
         t = Path(tmp)
         src = t / "sources"
@@ -313,7 +320,8 @@ def build_fmu(maps: Maps, out_path, *, identifier: str | None = None, model=None
         if equations:
             header = header[:header.rindex("#endif")] + equations + "#endif\n"
         (src / "kc_data.h").write_text(header)
-        (t / "modelDescription.xml").write_text(model_description(maps, ident, guid, bool(equations)))
+        (t / "modelDescription.xml").write_text(model_description(maps, ident, guid, bool(equations),
+                                                                  equations_start))
         so = binp / f"{ident}.so"
         cmd = [compiler(), "-shared", "-fPIC", "-O3", "-std=c99", "-fno-strict-aliasing", "-fvisibility=hidden", "-o", str(so),
                str(src / "kc_fmu.c"), "-lm"]

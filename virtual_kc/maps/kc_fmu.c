@@ -31,6 +31,9 @@
 #ifndef KC_EQUATIONS
 #define KC_EQUATIONS 0  /* maps of format /1 .. /3 without the model: the maps alone */
 #endif
+#if KC_EQUATIONS && !defined(KC_EQUATIONS_START)
+#error "kc_data.h defines no KC_EQUATIONS_START (use_model_equations' start value, written by virtual_kc/maps/fmu.py)"
+#endif
 
 /* ---- FMI 2.0 platform types and enumerations (standard, section 2.1.2 and 2.1.3) ---- */
 typedef void *fmi2Component;
@@ -717,7 +720,7 @@ KC_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuTyp
     s->eq = (kc_solver *)calloc(1, sizeof(kc_solver));
     if (!s->eq) { free(s); return NULL; }
     kc_solver_reset(s->eq);
-    s->use_equations = 0;  /* the parameter's start value: the maps */
+    s->use_equations = KC_EQUATIONS_START;  /* the parameter's start value (kc_data.h, as the XML's) */
 #endif
     kc_users++;
     if (functions) memcpy((void *)&s->cb, functions, sizeof(fmi2CallbackFunctions));
@@ -772,7 +775,7 @@ KC_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     for (k = 0; k < KC_N_INPUTS; k++) s->u[k] = KC_INPUT_START[k];
 #if KC_EQUATIONS
     kc_solver_reset(s->eq);
-    s->use_equations = 0;  /* the parameter's start value: the maps */
+    s->use_equations = KC_EQUATIONS_START;  /* the parameter's start value (kc_data.h, as the XML's) */
 #endif
     s->time = 0.0;
     s->dirty = 1;
