@@ -750,8 +750,10 @@ def test_own_axle_equations_and_what_cannot_go_in(tmp_path, capsys):
 def test_sparse_pattern_holds_the_jacobian(name):
     """The FMU factorises the Jacobian over the pattern equations.sparse_lu_pattern derives from the
     model's elements (no pivoting, its fill included): every entry the library's exact Jacobian has
-    at random states lies inside it, and the order's factors solve as the dense solve does."""
-    from virtual_kc.maps.equations import sparse_lu_pattern
+    at random states lies inside it, and the order's factors solve as the dense solve does; the
+    compressed storage kc_solve.h factorises in (equations.compact_lu_layout) holds those factors,
+    its updates reaching the entries the dense array's do, bit for bit."""
+    from virtual_kc.maps.equations import compact_lu_layout, sparse_lu_pattern
     from virtual_kc.solver import kernel
     model = load_model(name)
     order, starts, rows, flops = sparse_lu_pattern(model.layout)
@@ -789,3 +791,12 @@ def test_sparse_pattern_holds_the_jacobian(name):
             r = rows[starts[k]: starts[k + 1]]
             y[p] = (y[p] - A[p, r] @ y[r]) / A[p, p]
         assert np.allclose(y, np.linalg.solve(J, b), rtol=1e-8, atol=1e-12 * np.abs(np.linalg.solve(J, b)).max())
+        # the same factorisation in the compressed storage: the same entries, the same values
+        gather, ustart, upd = compact_lu_layout(order, starts, rows)
+        assert len(gather) == n + 2 * starts[-1] and len(set(gather.tolist())) == len(gather)
+        V = J.ravel()[gather].copy()
+        for k in range(n):
+            nk, v0 = starts[k + 1] - starts[k], k + 2 * starts[k]
+            V[v0 + 1 + nk: v0 + 1 + 2 * nk] /= V[v0]
+            V[upd[ustart[k]: ustart[k + 1]]] -= np.outer(V[v0 + 1 + nk: v0 + 1 + 2 * nk], V[v0 + 1: v0 + 1 + nk]).ravel()
+        assert np.array_equal(V, A.ravel()[gather])

@@ -144,6 +144,43 @@ def sparse_lu_pattern(L):
     return np.array(order, int), starts, np.array([u for r in rows for u in r] + [0], int), flops
 
 
+def compact_lu_layout(order, starts, rows) -> tuple:
+    """The compressed storage kc_solve.h factorises in (:func:`sparse_lu_pattern`'s pattern, the
+    entries of the dense array's rows gathered, each pivot's entries together): per pivot k, at
+    ``k + 2 * starts[k]``, its diagonal entry, then its row's entries at the columns ``rows(k)``
+    (U), then its column's entries at those rows (L). Returns ``(gather, upd_starts, upd)``:
+    ``gather[i]`` the dense array's index (row * n + column) of entry i; for pivot k and its
+    rows' entries a, b (in ``rows(k)``), ``upd[upd_starts[k] + a * n_k + b]`` the entry that
+    the elimination updates by L[a] U[b], the entry of (rows(k)[a], rows(k)[b]); the same
+    operations in the same order as the dense array's, so the same values."""
+    order = [int(v) for v in order]
+    n = len(order)
+    kpos = {v: k for k, v in enumerate(order)}
+    rows_k = [[int(u) for u in rows[starts[k]:starts[k + 1]]] for k in range(n)]
+    where = [{u: a for a, u in enumerate(r)} for r in rows_k]
+    vstart = [k + 2 * int(starts[k]) for k in range(n)]
+
+    def entry(i, j):
+        ki, kj = kpos[i], kpos[j]
+        if i == j:
+            return vstart[ki]
+        if ki < kj:  # row i's U entry at column j
+            return vstart[ki] + 1 + where[ki][j]
+        return vstart[kj] + 1 + len(rows_k[kj]) + where[kj][i]  # column j's L entry at row i
+
+    gather = []
+    for k, p in enumerate(order):
+        gather.append(p * n + p)
+        gather += [p * n + u for u in rows_k[k]]
+        gather += [u * n + p for u in rows_k[k]]
+    upd, upd_starts = [], [0]
+    for k in range(n):
+        r = rows_k[k]
+        upd += [entry(i, j) for i in r for j in r]
+        upd_starts.append(len(upd))
+    return np.array(gather, int), np.array(upd_starts, int), np.array(upd + [0], int)
+
+
 def equations_header(model, axes, c_array) -> str:
     """The C constants of ``model``'s equations (module docstring) for an FMU whose inputs are the
     grid axes ``axes`` then every wheel's wheel-centre wrench. ``c_array(name, ctype, values)``
@@ -171,6 +208,7 @@ def equations_header(model, axes, c_array) -> str:
     _, res = solve_outputs(model, np.zeros(n_axes), np.zeros((nw, 6)))
     tol_N, tol_Nmm = tolerances(model, SolverOptions(tol_N=FMU_TOL_N, tol_Nmm=FMU_TOL_NMM))
     order, sstart, srows, _ = sparse_lu_pattern(L)
+    gather, ustart, upd = compact_lu_layout(order, sstart, srows)
     wheel_entity, side, centre_rel, centre, frame, spin, static = [], [], [], [], [], [], []
     for w in model.wheels:
         e = model.entity_index(w.carrier)
@@ -221,6 +259,9 @@ def equations_header(model, axes, c_array) -> str:
              c_array("KC_M_X0", "double", np.asarray(res.x, float)),
              c_array("KC_S_ORDER", "int", order), c_array("KC_S_START", "int", sstart),
              c_array("KC_S_ROWS", "int", srows),
+             f"#define KC_S_NV {len(gather)}\n",
+             c_array("KC_S_GATHER", "int", gather), c_array("KC_S_USTART", "int", ustart),
+             c_array("KC_S_UPD", "int", upd),
              c_array("KC_M_INPUT_SCALE", "double", input_scales(axes, nw)),
              c_array("KC_M_WHEEL_ENTITY", "int", wheel_entity),
              c_array("KC_M_WHEEL_SIDE", "double", side),
@@ -233,4 +274,4 @@ def equations_header(model, axes, c_array) -> str:
 
 
 __all__ = ["FMU_TOL_N", "FMU_TOL_NMM", "equations_unsupported", "action_map", "input_scales", "group_graph",
-           "sparse_lu_pattern", "equations_header"]
+           "sparse_lu_pattern", "compact_lu_layout", "equations_header"]

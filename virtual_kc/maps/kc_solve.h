@@ -44,7 +44,8 @@ typedef struct {           /* a bushing's state (kc_bushing_state), kept by the 
 typedef struct {           /* the solver's state of one instance */
     double x[KC_NX];       /* the last solved state */
     double u[KC_N_INPUTS]; /* the inputs it solves */
-    double lu[KC_NX * KC_NX];
+    double lu[KC_NX * KC_NX];   /* the Jacobian (dense rows), or its dense LU factors */
+    double cv[KC_S_NV];         /* its sparse LU factors (compressed: equations.compact_lu_layout) */
     double rowsize[KC_NX];      /* the Jacobian's diagonal's sizes, for the sparse pivots' test */
     int piv[KC_NX];
     int have_lu, sparse;
@@ -586,49 +587,53 @@ static double kc_merit(const double *f, int *finite, int *converged) {
 }
 
 /* LU factorisation without pivoting in the order KC_S_ORDER, over the pattern KC_S_ROWS (the
- * Jacobian's block pattern with its fill, equations.sparse_lu_pattern), in place in the dense
- * row-major array. Returns 0 when a pivot is not finite or below 1e-12 of its diagonal entry in
- * the Jacobian, rowsize (then kc_lu, with partial pivoting, factorises instead). */
-static int kc_sparse_lu(double *A, const double *rowsize) {
-    double u[KC_NX];  /* the pivot's row over the pattern, gathered once */
-    int k, a, b;
+ * Jacobian's block pattern with its fill, equations.sparse_lu_pattern), of the dense row-major
+ * Jacobian A, in the compressed storage V (equations.compact_lu_layout: per pivot k at
+ * k + 2 KC_S_START[k] its diagonal entry, its row's entries at the columns of its pattern (U),
+ * its column's at those rows (L); KC_S_UPD the entries each update reaches): A's pattern gathered,
+ * then the dense elimination's operations in its order. Returns 0 when a pivot is not finite or
+ * below 1e-12 of its diagonal entry in the Jacobian, rowsize (then kc_lu, with partial pivoting,
+ * factorises instead). */
+static int kc_sparse_lu(const double *A, double *V, const double *rowsize) {
+    int k, a, b, i;
+    for (i = 0; i < KC_S_NV; i++) V[i] = A[KC_S_GATHER[i]];
     for (k = 0; k < KC_NX; k++) {
-        int p = KC_S_ORDER[k];
-        const int *rows = KC_S_ROWS + KC_S_START[k];
-        int n = KC_S_START[k + 1] - KC_S_START[k];
-        const double *rp = A + (long)p * KC_NX;
-        double piv = rp[p], inv;
-        if (!isfinite(piv) || !(fabs(piv) > 1e-12 * rowsize[p])) return 0;
+        int n = KC_S_START[k + 1] - KC_S_START[k], v0 = k + 2 * KC_S_START[k];
+        const double *U = V + v0 + 1;
+        double *Lc = V + v0 + 1 + n, piv = V[v0], inv;
+        const int *upd = KC_S_UPD + KC_S_USTART[k];
+        if (!isfinite(piv) || !(fabs(piv) > 1e-12 * rowsize[KC_S_ORDER[k]])) return 0;
         inv = 1.0 / piv;
-        for (b = 0; b < n; b++) u[b] = rp[rows[b]];
         for (a = 0; a < n; a++) {
-            double *ri = A + (long)rows[a] * KC_NX, l = ri[p] * inv;
-            ri[p] = l;
+            const int *t = upd + a * n;
+            double l = Lc[a] * inv;
+            Lc[a] = l;
             if (l == 0.0) continue;
-            for (b = 0; b < n; b++) ri[rows[b]] -= l * u[b];
+            for (b = 0; b < n; b++) V[t[b]] -= l * U[b];
         }
     }
     return 1;
 }
 
-static void kc_sparse_solve(const double *A, double *x) {
+static void kc_sparse_solve(const double *V, double *x) {
     int k, a;
     for (k = 0; k < KC_NX; k++) {  /* L y = b, unit diagonal */
         int p = KC_S_ORDER[k];
         const int *rows = KC_S_ROWS + KC_S_START[k];
         int n = KC_S_START[k + 1] - KC_S_START[k];
+        const double *Lc = V + k + 2 * KC_S_START[k] + 1 + n;
         double v = x[p];
         if (v != 0.0)
-            for (a = 0; a < n; a++) x[rows[a]] -= A[(long)rows[a] * KC_NX + p] * v;
+            for (a = 0; a < n; a++) x[rows[a]] -= Lc[a] * v;
     }
     for (k = KC_NX - 1; k >= 0; k--) {  /* U x = y */
         int p = KC_S_ORDER[k];
         const int *rows = KC_S_ROWS + KC_S_START[k];
         int n = KC_S_START[k + 1] - KC_S_START[k];
-        const double *rp = A + (long)p * KC_NX;
+        const double *D = V + k + 2 * KC_S_START[k];
         double acc = x[p];
-        for (a = 0; a < n; a++) acc -= rp[rows[a]] * x[rows[a]];
-        x[p] = acc / rp[p];
+        for (a = 0; a < n; a++) acc -= D[1 + a] * x[rows[a]];
+        x[p] = acc / D[0];
     }
 }
 
@@ -636,7 +641,7 @@ static int kc_tangent(kc_solver *S, double *x) {
     int k;
     kc_jacobian(S, x, S->lu, 0);
     for (k = 0; k < KC_NX; k++) S->rowsize[k] = fabs(S->lu[(long)k * KC_NX + k]);  /* for the pivots' test */
-    S->sparse = kc_sparse_lu(S->lu, S->rowsize);
+    S->sparse = kc_sparse_lu(S->lu, S->cv, S->rowsize);
     if (!S->sparse) {  /* a pivot the order cannot take: the whole Jacobian again, dense LU with partial pivoting */
         kc_jacobian(S, x, S->lu, 1);
         S->have_lu = kc_lu(S->lu, S->piv);
@@ -646,7 +651,7 @@ static int kc_tangent(kc_solver *S, double *x) {
 }
 
 static void kc_step_solve(const kc_solver *S, double *b) {
-    if (S->sparse) kc_sparse_solve(S->lu, b);
+    if (S->sparse) kc_sparse_solve(S->cv, b);
     else kc_lu_solve(S->lu, S->piv, b);
 }
 
