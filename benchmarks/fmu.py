@@ -105,16 +105,17 @@ int main(int argc, char **argv) {
         u = malloc(sizeof(double) * n_in * n_tab);
         if (n_tab < 1 || fread(u, sizeof(double) * n_in, n_tab, f) != (size_t)n_tab) return 5;
         fclose(f);
-    } else
+    } else {  /* "random", "sweep": the rows from every input's range */
         u = malloc(sizeof(double) * n_in * n_tab);
-    srand(1);
-    for (int r = 0; r < n_tab && argv[6][0] != 't'; r++)
-        for (int k = 0; k < n_in; k++) {
-            double lo = atof(argv[7 + 2 * k]), hi = atof(argv[8 + 2 * k]);
-            double f = 0.5 + 1.5 * k / (double)n_in;  /* Hz */
-            u[r * n_in + k] = sweep ? 0.5 * (lo + hi) + 0.5 * (hi - lo) * sin(6.283185307179586 * f * r * 0.001 + k)
-                                    : lo + (hi - lo) * (rand() / (double)RAND_MAX);
-        }
+        srand(1);
+        for (int r = 0; r < n_tab; r++)
+            for (int k = 0; k < n_in; k++) {
+                double lo = atof(argv[7 + 2 * k]), hi = atof(argv[8 + 2 * k]);
+                double f = 0.5 + 1.5 * k / (double)n_in;  /* Hz */
+                u[r * n_in + k] = sweep ? 0.5 * (lo + hi) + 0.5 * (hi - lo) * sin(6.283185307179586 * f * r * 0.001 + k)
+                                        : lo + (hi - lo) * (rand() / (double)RAND_MAX);
+            }
+    }
     double sum = 0.0, t = 0.0, *dt = malloc(sizeof(double) * n_steps);
     long unsolved = 0;
     int equations = strstr(argv[6], "-equations") != NULL;
@@ -201,6 +202,11 @@ def _driver(tmp: Path) -> Path:
     return exe
 
 
+def _has_equations(md) -> bool:
+    """Whether the FMU of model description ``md`` holds the model's equations (their parameter)."""
+    return any(v.name == "use_model_equations" for v in md.modelVariables)
+
+
 def step_cost_us(fmu: Path, maps, tmp: Path, steps: int, mode: str = "random", fraction: float = 1.0) -> tuple:
     """One step (set every input, fmi2DoStep, get every output) in us, by the C driver, and the
     instantiation's time in ms (fmi2Instantiate builds the derivative tables). ``mode``: the
@@ -251,7 +257,7 @@ def step_cost(fmu: Path, maps, tmp: Path, steps: int, mode: str = "random", frac
         ranges += [a.values[0], a.values[-1]]
     for amp in np.tile(SEQUENCE_AMPLITUDES, len(maps.wheels)) * fraction:  # loads over the tables' whole range
         ranges += [-amp, amp]
-    if "-" not in mode and any(v.name == "use_model_equations" for v in md.modelVariables):
+    if "-" not in mode and _has_equations(md):
         mode += "-maps"  # an FMU with the equations: the maps unless asked
     if mode.startswith("table"):
         path = tmp / "trajectory.f64"
@@ -276,7 +282,7 @@ def _slave(fmu: Path, unzip: Path, equations: bool = False):
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
     s.instantiate()
     s.setupExperiment(startTime=0.0)
-    if equations or any(v.name == "use_model_equations" for v in md.modelVariables):
+    if equations or _has_equations(md):
         s.setBoolean([0], [bool(equations)])
     s.enterInitializationMode()
     s.exitInitializationMode()
@@ -397,20 +403,16 @@ def equations_bench(model, maps, tmp: Path, smoke: bool, n: int) -> dict:
     ed = tmp / "equations_driver"
     ed.mkdir(exist_ok=True)
     steps = 500 if smoke else 5_000
-    cost, dist = {}, {}
-    for label, mode, frac, k in (("sweep@0.25", "sweep", 0.25, steps), ("sweep@0.5", "sweep", 0.5, steps),
-                                 ("sweep@1", "sweep", 1.0, steps), ("random@1", "random", 1.0, max(steps // 20, 100))):
+    # the last: the bundled sequences' load patterns all at once, full amplitude, on the travels' sweep
+    trajectories = (("sweep@0.25", "sweep", 0.25, steps, None), ("sweep@0.5", "sweep", 0.5, steps, None),
+                    ("sweep@1", "sweep", 1.0, steps, None), ("random@1", "random", 1.0, max(steps // 20, 100), None),
+                    ("patterns-sweep@1", "table", 1.0, steps, pattern_sweep(maps, model, 4096, 1.0)))
+    dist = {}
+    for label, mode, frac, k, table in trajectories:
         # the least of three runs: this host's other load only ever adds
-        runs = [step_cost(fmu, maps, ed, k, mode + "-equations", frac) for _ in range(3)]
-        best = min(runs, key=lambda r: r["mean_us"])
-        cost[label] = best["mean_us"]
-        dist[label] = best
-    # the bundled sequences' load patterns all at once, full amplitude, on the travels' sweep
-    table = pattern_sweep(maps, model, 4096, 1.0)
-    runs = [step_cost(fmu, maps, ed, steps, "table-equations", 1.0, table=table) for _ in range(3)]
-    best = min(runs, key=lambda r: r["mean_us"])
-    cost["patterns-sweep@1"] = best["mean_us"]
-    dist["patterns-sweep@1"] = best
+        runs = [step_cost(fmu, maps, ed, k, mode + "-equations", frac, table=table) for _ in range(3)]
+        dist[label] = min(runs, key=lambda r: r["mean_us"])
+    cost = {label: d["mean_us"] for label, d in dist.items()}
     cases = [c for c in load_cases(maps, n, True) if c[0] in ("all@1", "patterns@1")]
     return {"build_s": build_s, "fmu_bytes": fmu.stat().st_size, "step_us": cost, "step_distribution": dist,
             "errors": fmu_errors(fmu, maps, model, tmp, cases, equations=True)}
