@@ -800,3 +800,78 @@ def test_sparse_pattern_holds_the_jacobian(name):
             V[v0 + 1 + nk: v0 + 1 + 2 * nk] /= V[v0]
             V[upd[ustart[k]: ustart[k + 1]]] -= np.outer(V[v0 + 1 + nk: v0 + 1 + 2 * nk], V[v0 + 1: v0 + 1 + nk]).ravel()
         assert np.array_equal(V, A.ravel()[gather])
+
+
+JACOBIAN_PROBE = r"""
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "kc_probe.h"
+#include "kc_solve.h"
+/* reads the inputs u and a state x; writes f and the Jacobian at x (kc_jacobian, every entry),
+   then the Jacobian's entries the sparse factorisation reads (its pattern) */
+int main(void) {
+    static kc_solver S;
+    static double x[KC_NX], J[KC_NX * KC_NX];
+    double u[KC_N_INPUTS];
+    int i;
+    for (i = 0; i < KC_N_INPUTS; i++) if (scanf("%lf", &u[i]) != 1) return 2;
+    for (i = 0; i < KC_NX; i++) if (scanf("%lf", &x[i]) != 1) return 2;
+    kc_action_of(u, S.act);
+    kc_jacobian(&S, x, J, 1);
+    for (i = 0; i < KC_NX; i++) printf("%.17g\n", S.f[i]);
+    for (i = 0; i < KC_NX * KC_NX; i++) printf("%.17g\n", J[i]);
+    for (i = 0; i < KC_NX * KC_NX; i++) J[i] = NAN;
+    kc_jacobian(&S, x, J, 0);
+    for (i = 0; i < KC_NX * KC_NX; i++) printf("%.17g\n", J[i]);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("name", ["own", "double_wishbone_axle.yaml", "multilink_5link_axle.yaml",
+                                  "double_wishbone_axle_steering.yaml", "twist_beam_axle.yaml"])
+def test_fmu_equations_tangent_is_the_librarys(name, tmp_path):
+    """The Jacobian the FMU's Newton steps factorise (kc_solve.h's kc_jacobian, compiled from the
+    header export-fmu writes) is the library's exact Jacobian (kernel.jacobian: closed form and
+    complex step), entry for entry, at loaded states off equilibrium; its residual is the
+    library's; the entries the sparse factorisation reads are those of the whole Jacobian. A wrong
+    tangent would not show in the FMU's answers (Newton's test is the residual), only in its
+    cost: this is where it shows."""
+    import subprocess
+    from virtual_kc.maps.equations import equations_header
+    from virtual_kc.maps.fmu import c_array, compiler
+    from virtual_kc.solver import kernel
+    from virtual_kc.solver.loads import to_action
+    from virtual_kc.maps.maps import loaded_case
+    if name == "own":
+        model = model_from_text(OWN, str(tmp_path / "rear_sla.yaml"))
+    else:
+        model = load_model(name)
+    axes = grid_axes(model, travel_nodes=3, rack_nodes=3)
+    nw, n_ax, n = len(model.wheels), len(axes), model.n_unknowns
+    header = (f"#define KC_N_INPUTS {n_ax + 6 * nw}\n#define KC_N_WHEELS {nw}\n#define KC_OUTPUTS_PER_WHEEL {len(OUTPUTS)}\n"
+              + c_array("KC_INPUT_START", "double", np.zeros(n_ax + 6 * nw)) + equations_header(model, axes, c_array))
+    (tmp_path / "kc_probe.h").write_text(header)
+    (tmp_path / "kc_solve.h").write_bytes((Path(__file__).parents[1] / "virtual_kc" / "maps" / "kc_solve.h").read_bytes())
+    (tmp_path / "probe.c").write_text(JACOBIAN_PROBE)
+    subprocess.run([compiler(), "-O2", "-std=c99", "-o", str(tmp_path / "probe"), str(tmp_path / "probe.c"), "-lm"],
+                   check=True, capture_output=True)
+    rng = np.random.default_rng(21)
+    amp = np.array([4000.0, 3000.0, 3000.0, 5e5, 5e5, 1e5])  # N, N*mm: the wheel-centre wrench
+    for _ in range(3):
+        p = np.array([rng.uniform(a.values[0], a.values[-1]) for a in axes])
+        loads = rng.uniform(-0.5, 0.5, (nw, 6)) * amp
+        _, res = solve_outputs(model, p)  # a state near the travel's: off equilibrium, every term of the tangent at work
+        x = np.asarray(res.x) + rng.normal(0.0, 1e-2, n)
+        u = np.concatenate([p, loads.ravel()])
+        out = subprocess.run([str(tmp_path / "probe")], input=" ".join(repr(float(v)) for v in np.concatenate([u, x])),
+                             capture_output=True, text=True, check=True).stdout.split()
+        vals = np.array([float(v) for v in out])
+        f_c, J_c, Jp_c = vals[:n], vals[n: n + n * n].reshape(n, n), vals[n + n * n:].reshape(n, n)
+        f_lib, J_lib = kernel.jacobian(model, x, to_action(model, loaded_case(model, p, loads)))
+        scale = np.abs(J_lib).max(axis=1, keepdims=True)  # each row's size: moments in N*mm, forces in N
+        assert np.allclose(f_c, f_lib, rtol=1e-9, atol=1e-9 * np.abs(f_lib).max())
+        assert np.all(np.abs(J_c - J_lib) <= 1e-12 * scale), np.unravel_index(np.argmax(np.abs(J_c - J_lib) / scale), J_c.shape)
+        seen = ~np.isnan(Jp_c)
+        assert np.array_equal(Jp_c[seen], J_c[seen]) and np.all(J_c[~seen] == 0.0)

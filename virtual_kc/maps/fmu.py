@@ -145,7 +145,9 @@ def _c_double(v) -> str:
     return "HUGE_VAL" if v == float("inf") else "-HUGE_VAL" if v == float("-inf") else repr(v)
 
 
-def _c_array(name: str, ctype: str, values) -> str:
+def c_array(name: str, ctype: str, values) -> str:
+    """One C array constant, ``static const ctype name[n] = {...};`` (doubles written exactly, ints as
+    ints; at least one element): how kc_data.h holds every table."""
     vals = [_c_double(v) if ctype == "double" else str(int(v)) for v in values]
     rows = [", ".join(vals[i:i + 6]) for i in range(0, len(vals), 6)]
     return f"static const {ctype} {name}[{max(len(vals), 1)}] = {{\n  " + ",\n  ".join(rows or ["0"]) + "\n};\n"
@@ -171,21 +173,21 @@ def data_header(maps: Maps, guid: str) -> str:
              f"#define KC_N_LOADS {6 * nw}\n#define KC_OUTPUTS_PER_WHEEL {no}\n#define KC_N_OUTPUTS {no * nw}\n",
              f"#define KC_QUAT_OFFSET {OUTPUTS.index('q_x')}\n#define KC_N_NODES {n_nodes}\n",
              f"#define KC_N_LEVELS {0 if lt is None else len(lt.fractions)}\n",
-             _c_array("KC_AXIS_SIZE", "int", sizes), _c_array("KC_AXIS_OFFSET", "int", offsets),
-             _c_array("KC_AXIS_VALUES", "double", np.concatenate([a.values for a in maps.axes])),
+             c_array("KC_AXIS_SIZE", "int", sizes), c_array("KC_AXIS_OFFSET", "int", offsets),
+             c_array("KC_AXIS_VALUES", "double", np.concatenate([a.values for a in maps.axes])),
              f"#define KC_HAS_RACK {int(len(maps.axes) > nw)}\n",
              *_splines("KC_SPLINE", maps.axes),
-             _c_array("KC_INPUT_START", "double", np.zeros(len(maps.axes) + 6 * nw)),
+             c_array("KC_INPUT_START", "double", np.zeros(len(maps.axes) + 6 * nw)),
              *_derived_outputs(maps),
              _node_bytes(table.ravel())]
     if lt is not None:
         ls = [a.size for a in lt.axes]
-        parts += [_c_array("KC_LOAD_AXIS_SIZE", "int", ls),
-                  _c_array("KC_LOAD_AXIS_OFFSET", "int", np.concatenate([[0], np.cumsum(ls)[:-1]]).astype(int)),
-                  _c_array("KC_LOAD_AXIS_VALUES", "double", np.concatenate([a.values for a in lt.axes])),
+        parts += [c_array("KC_LOAD_AXIS_SIZE", "int", ls),
+                  c_array("KC_LOAD_AXIS_OFFSET", "int", np.concatenate([[0], np.cumsum(ls)[:-1]]).astype(int)),
+                  c_array("KC_LOAD_AXIS_VALUES", "double", np.concatenate([a.values for a in lt.axes])),
                   f"#define KC_N_LOAD_NODES {int(np.prod(ls))}\n", *_splines("KC_LOAD_SPLINE", lt.axes),
-                  _c_array("KC_LEVELS", "double", lt.levels().ravel()),
-                  _c_array("KC_BINV", "double", np.concatenate([inverse(B).ravel() for B in lt.patterns])),
+                  c_array("KC_LEVELS", "double", lt.levels().ravel()),
+                  c_array("KC_BINV", "double", np.concatenate([inverse(B).ravel() for B in lt.patterns])),
                   _node_bytes(lt.table.ravel(), "KC_LOAD_NODES")]
     crossed = lt is not None and lt.cross is not None
     parts.append(f"#define KC_CROSS {int(crossed)}\n")
@@ -195,12 +197,12 @@ def data_header(maps: Maps, guid: str) -> str:
         both = np.stack([cross_stored(codes[..., 0]), cross_stored(codes[..., 1])], axis=2)  # (n, W, 2, S, 6, 5, K)
         parts += [_int16_bytes(np.transpose(both, (0, 1, 4, 6, 2, 5, 3)).ravel(), "KC_CROSS_CODES"),
                   _node_bytes(scales.ravel(), "KC_CROSS_SCALE"),
-                  _c_array("KC_AMPLITUDES", "double", lt.amplitudes),
-                  _c_array("KC_CROSS_UNIT", "double", [1.0 / OUTPUT_WEIGHTS[OUTPUTS.index(o)] for o in STORED_OUTPUTS])]
+                  c_array("KC_AMPLITUDES", "double", lt.amplitudes),
+                  c_array("KC_CROSS_UNIT", "double", [1.0 / OUTPUT_WEIGHTS[OUTPUTS.index(o)] for o in STORED_OUTPUTS])]
     coupled = lt is not None and lt.coupling is not None and nw > 1
     parts.append(f"#define KC_COUPLING {int(coupled)}\n#define KC_N_OTHERS {max(nw - 1, 1)}\n")
     if coupled:  # the axle's coupling (load_tables.py): B by rows, the coupling and the factor tables
-        parts += [_c_array("KC_B", "double", np.concatenate([np.asarray(B).ravel() for B in lt.patterns])),
+        parts += [c_array("KC_B", "double", np.concatenate([np.asarray(B).ravel() for B in lt.patterns])),
                   _node_bytes(lt.coupling.ravel(), "KC_COUPLING_NODES"), _node_bytes(lt.psi.ravel(), "KC_PSI_NODES")]
     return "".join(parts + ["#endif\n"])
 
@@ -229,10 +231,10 @@ def _derived_outputs(maps: Maps) -> list:
                                  f"centre (expected {name} = {'side sign x ' if sided else ''}{src} - design)")
             scale[k, d], offset[k, d] = sg, off
     return [f"#define KC_STORED_PER_WHEEL {len(STORED_OUTPUTS)}\n#define KC_N_DERIVED {len(derived)}\n",
-            _c_array("KC_STORED", "int", [OUTPUTS.index(o) for o in STORED_OUTPUTS]),
-            _c_array("KC_DERIVED_OUT", "int", [OUTPUTS.index(o) for o in derived]),
-            _c_array("KC_DERIVED_SRC", "int", [STORED_OUTPUTS.index(DERIVED_OUTPUTS[o][0]) for o in derived]),
-            _c_array("KC_DERIVED_SCALE", "double", scale.ravel()), _c_array("KC_DERIVED_OFFSET", "double", offset.ravel())]
+            c_array("KC_STORED", "int", [OUTPUTS.index(o) for o in STORED_OUTPUTS]),
+            c_array("KC_DERIVED_OUT", "int", [OUTPUTS.index(o) for o in derived]),
+            c_array("KC_DERIVED_SRC", "int", [STORED_OUTPUTS.index(DERIVED_OUTPUTS[o][0]) for o in derived]),
+            c_array("KC_DERIVED_SCALE", "double", scale.ravel()), c_array("KC_DERIVED_OFFSET", "double", offset.ravel())]
 
 
 def _take(t, k, j):
@@ -245,8 +247,8 @@ def _splines(name: str, axes) -> list:
     row, concatenated, and their offsets: what kc_fmu.c differentiates the tables with."""
     from .hermite import spline_operator
     ops = [spline_operator(a.values).ravel() for a in axes]
-    return [_c_array(name, "double", np.concatenate(ops)),
-            _c_array(name + "_OFFSET", "int", np.concatenate([[0], np.cumsum([len(o) for o in ops])[:-1]]).astype(int))]
+    return [c_array(name, "double", np.concatenate(ops)),
+            c_array(name + "_OFFSET", "int", np.concatenate([[0], np.cumsum([len(o) for o in ops])[:-1]]).astype(int))]
 
 
 def _node_bytes(values, name: str = "KC_NODES") -> str:
@@ -302,7 +304,7 @@ def build_fmu(maps: Maps, out_path, *, identifier: str | None = None, model=None
     equations = ""
     if model is not None:
         from .equations import equations_header
-        equations = equations_header(model, maps.axes, _c_array)
+        equations = equations_header(model, maps.axes, c_array)
         # the parameter's start value, for kc_fmu.c (its modelDescription.xml says the same)
         equations += f"#define KC_EQUATIONS_START {int(bool(equations_start))}\n"
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"virtual_kc/{maps.digest}/{ident}/{maps.shape}"

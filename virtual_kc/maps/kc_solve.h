@@ -26,11 +26,12 @@
 #define KC_CHORD 0.05
 #define KC_MAX_ROT 0.1
 #define KC_MAX_IT 40
-#define KC_FRESH_STEPS 8  /* steps that start with a fresh Jacobian after a chord attempt failed */
+#define KC_FRESH_STEPS 4  /* steps that start with a fresh Jacobian after a chord attempt failed */
 #define KC_MIN_STAGE (1.0 / 256.0)
 #define KC_MIN_STAGE_FAILING (1.0 / 4.0)  /* after a step that failed: the cost of each failing step bounded */
 #define KC_MIN_STAGE_REST (1.0 / 1024.0)  /* the solve from rest when the continuation fails */
 #define KC_RESTART_EVERY 8                 /* in a run of failed steps, every 8th also tries from rest */
+#define KC_HIST 4                          /* the predictor's history: a quartic through the last five solved states */
 
 typedef struct {
     double trans[KC_NT][3];
@@ -54,9 +55,9 @@ typedef struct {           /* the solver's state of one instance */
     int status;            /* 1 solved, -1 failed (the maps' values given) */
     long iterations;       /* Newton iterations of the last evaluation */
     /* work space */
-    double xp[KC_NX], xpp[KC_NX];  /* the two states solved before it, for the predictor (kc_solve) */
-    double up[KC_N_INPUTS], upp[KC_N_INPUTS];
-    int have_prev;                 /* how many of them there are: 0, 1, 2 */
+    double xh[KC_HIST][KC_NX];     /* the states solved before it, the latest first, for the predictor */
+    double uh[KC_HIST][KC_N_INPUTS];
+    int have_prev;                 /* how many of them there are: 0 to KC_HIST */
     double f[KC_NX], f1[KC_NX], x1[KC_NX], dx[KC_NX], xg[KC_NX], xs[KC_NX];
     double act[KC_NACTION];
     kc_poses P;
@@ -794,40 +795,56 @@ static void kc_solver_reset(kc_solver *S) {
     S->iterations = 0;
 }
 
-/* The predictor: weights (of x_last, x_prev, x_prev2) of the extrapolation of the last solved
- * states to the inputs u, along the inputs' path (each input over its scale, KC_M_INPUT_SCALE): a
- * parabola through the last three by the path's length when the last steps go the same way
- * (the inputs of a smooth trajectory: 3, -3, 1 at a constant step), else a line through the last
- * two by the new step's projection on the last; (1, 0, 0), x_last itself, when neither is a step
- * forward of at most twice the last. */
-static void kc_predictor(const kc_solver *S, const double *u, double w[3]) {
-    double d0 = 0.0, d1 = 0.0, d2 = 0.0, c01 = 0.0, c12 = 0.0, beta;
-    int i;
+/* The predictor: weights (of x_last, then the history S->xh) of the extrapolation of the last solved
+ * states to the inputs u, along the inputs' path (each input over its scale, KC_M_INPUT_SCALE): the
+ * polynomial by the path's length through the last solved states (up to KC_HIST + 1) whose steps go
+ * the same way as the new one (each step within 0.9 of the next's direction and within a factor two
+ * of its length, the new one at most twice the last: the inputs of a smooth trajectory; through
+ * five, the quartic: 5, -10, 10, -5, 1 at a constant step), when at least three do; else a line
+ * through the last two by the new step's projection on the last; (1, 0, ...), x_last itself, when
+ * neither is a step forward of at most twice the last. Returns how many weights. */
+static int kc_predictor(const kc_solver *S, const double *u, double w[KC_HIST + 1]) {
+    double d[KC_HIST + 1], c[KC_HIST], t[KC_HIST + 1], tn, beta;
+    const double *ua[KC_HIST + 2];
+    int i, k, m, n;
     w[0] = 1.0;
-    w[1] = w[2] = 0.0;
-    if (S->have_prev < 1) return;
-    for (i = 0; i < KC_N_INPUTS; i++) {
-        double sc = KC_M_INPUT_SCALE[i];
-        double a = (u[i] - S->u[i]) / sc, b = (S->u[i] - S->up[i]) / sc;
-        double c = S->have_prev >= 2 ? (S->up[i] - S->upp[i]) / sc : 0.0;
-        d0 += a * a; d1 += b * b; d2 += c * c;
-        c01 += a * b; c12 += b * c;
+    for (k = 1; k <= KC_HIST; k++) w[k] = 0.0;
+    if (S->have_prev < 1) return 1;
+    ua[0] = u;
+    ua[1] = S->u;
+    for (k = 0; k < S->have_prev; k++) ua[k + 2] = S->uh[k];
+    for (k = 0; k <= S->have_prev; k++) {  /* step k: ua[k + 1] -> ua[k]; d its length squared, c the next's product */
+        d[k] = 0.0;
+        if (k < S->have_prev) c[k] = 0.0;
+        for (i = 0; i < KC_N_INPUTS; i++) {
+            double sc = KC_M_INPUT_SCALE[i], a = (ua[k][i] - ua[k + 1][i]) / sc;
+            d[k] += a * a;
+            if (k < S->have_prev) c[k] += a * (ua[k + 1][i] - ua[k + 2][i]) / sc;
+        }
     }
-    if (!(d1 > 0.0) || !(d0 > 0.0)) return;
-    if (S->have_prev >= 2 && d2 > 0.0 && c01 > 0.9 * sqrt(d0 * d1) && c12 > 0.9 * sqrt(d1 * d2)
-        && d0 <= 4.0 * d1 && d1 <= 4.0 * d2 && d2 <= 4.0 * d1) {
-        double s0 = sqrt(d0), s1 = sqrt(d1), s2 = sqrt(d2);
-        double tpp = 0.0, tp = s2, tl = s2 + s1, t = s2 + s1 + s0;
-        w[0] = (t - tp) * (t - tpp) / ((tl - tp) * (tl - tpp));
-        w[1] = (t - tl) * (t - tpp) / ((tp - tl) * (tp - tpp));
-        w[2] = (t - tl) * (t - tp) / ((tpp - tl) * (tpp - tp));
-        return;
+    if (!(d[1] > 0.0) || !(d[0] > 0.0)) return 1;
+    for (n = 0; n < S->have_prev; n++)  /* steps 0 .. n go the same way */
+        if (!(d[n + 1] > 0.0 && c[n] > 0.9 * sqrt(d[n] * d[n + 1]) && d[n] <= 4.0 * d[n + 1]
+              && (n == 0 || d[n + 1] <= 4.0 * d[n])))
+            break;
+    if (n >= 2) {  /* the polynomial through the last n + 1 states (the latest's t the largest) */
+        t[n] = 0.0;
+        for (k = n - 1; k >= 0; k--) t[k] = t[k + 1] + sqrt(d[k + 1]);
+        tn = t[0] + sqrt(d[0]);
+        for (k = 0; k <= n; k++) {
+            w[k] = 1.0;
+            for (m = 0; m <= n; m++)
+                if (m != k) w[k] *= (tn - t[m]) / (t[k] - t[m]);
+        }
+        return n + 1;
     }
-    beta = c01 / d1;
+    beta = c[0] / d[1];
     if (beta > 0.0 && beta <= 2.0) {
         w[0] = 1.0 + beta;
         w[1] = -beta;
+        return 2;
     }
+    return 1;
 }
 
 /* The continuation from S->x (solved at S->u) to the inputs u: the whole change first, then split,
@@ -871,22 +888,24 @@ static int kc_solve(kc_solver *S, const double *u) {
 }
 
 static int kc_solve_inputs(kc_solver *S, const double *u) {
-    double w[3], u_start[KC_N_INPUTS];
-    int i, same = 1, failing = S->status == -1;
+    double w[KC_HIST + 1], u_start[KC_N_INPUTS];
+    int i, k, nw, same = 1, failing = S->status == -1;
     S->iterations = 0;
     for (i = 0; i < KC_N_INPUTS; i++) if (u[i] != S->u[i]) same = 0;
     if (same && S->status == 1) return 1;
-    kc_predictor(S, u, w);
+    nw = kc_predictor(S, u, w);
     if (S->fresh_steps > 0) {
         S->fresh_steps--;
         S->have_lu = 0;
     }
     memcpy(u_start, S->u, sizeof(u_start));
     memcpy(S->xs, S->x, sizeof(S->xs));
-    if (w[2] != 0.0)
-        for (i = 0; i < KC_NX; i++) S->x[i] = w[0] * S->xs[i] + w[1] * S->xp[i] + w[2] * S->xpp[i];
-    else if (w[1] != 0.0)
-        for (i = 0; i < KC_NX; i++) S->x[i] = w[0] * S->xs[i] + w[1] * S->xp[i];
+    if (nw > 1)
+        for (i = 0; i < KC_NX; i++) {
+            double acc = w[0] * S->xs[i];
+            for (k = 1; k < nw; k++) acc += w[k] * S->xh[k - 1][i];
+            S->x[i] = acc;
+        }
     if (!kc_continue(S, u, failing ? KC_MIN_STAGE_FAILING : KC_MIN_STAGE)) {
         S->have_prev = 0;  /* the history no longer leads here */
         if (failing && ++S->failed_steps % KC_RESTART_EVERY != 0) return 0;
@@ -898,11 +917,13 @@ static int kc_solve_inputs(kc_solver *S, const double *u) {
         memcpy(S->xs, S->x, sizeof(S->xs));  /* no history: the next step extrapolates from here */
         return 1;
     }
-    memcpy(S->xpp, S->xp, sizeof(S->xpp));
-    memcpy(S->upp, S->up, sizeof(S->upp));
-    memcpy(S->xp, S->xs, sizeof(S->xp));
-    memcpy(S->up, u_start, sizeof(S->up));
-    S->have_prev = S->have_prev >= 1 ? 2 : 1;
+    for (k = KC_HIST - 1; k > 0; k--) {  /* the history shifts by one */
+        memcpy(S->xh[k], S->xh[k - 1], sizeof(S->xh[k]));
+        memcpy(S->uh[k], S->uh[k - 1], sizeof(S->uh[k]));
+    }
+    memcpy(S->xh[0], S->xs, sizeof(S->xh[0]));
+    memcpy(S->uh[0], u_start, sizeof(S->uh[0]));
+    if (S->have_prev < KC_HIST) S->have_prev++;
     return 1;
 }
 
