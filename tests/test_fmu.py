@@ -808,8 +808,9 @@ JACOBIAN_PROBE = r"""
 #include <string.h>
 #include "kc_probe.h"
 #include "kc_solve.h"
-/* reads the inputs u and a state x; writes f and the Jacobian at x (kc_jacobian, every entry),
-   then the Jacobian's entries the sparse factorisation reads (its pattern) */
+/* reads the inputs u and a state x; writes f and the Jacobian at x (kc_jacobian, every entry; the
+   angles' sines and cosines from anchors near x, as in a Newton iteration), then the Jacobian's
+   entries the sparse factorisation reads (its pattern) */
 int main(void) {
     static kc_solver S;
     static double x[KC_NX], J[KC_NX * KC_NX];
@@ -817,7 +818,10 @@ int main(void) {
     int i;
     for (i = 0; i < KC_N_INPUTS; i++) if (scanf("%lf", &u[i]) != 1) return 2;
     for (i = 0; i < KC_NX; i++) if (scanf("%lf", &x[i]) != 1) return 2;
+    kc_solver_reset(&S);
     kc_action_of(u, S.act);
+    for (i = 0; i < KC_NX; i++) J[i] = x[i] + (i < 6 * KC_NE && i % 6 >= 3 ? 0.004 : 0.0);
+    kc_residual(&S, J, S.f);  /* the angles' sines and cosines anchored 0.004 rad away (kc_sincos_near) */
     kc_jacobian(&S, x, J, 1);
     for (i = 0; i < KC_NX; i++) printf("%.17g\n", S.f[i]);
     for (i = 0; i < KC_NX * KC_NX; i++) printf("%.17g\n", J[i]);

@@ -181,6 +181,15 @@ def compact_lu_layout(order, starts, rows) -> tuple:
     return np.array(gather, int), np.array(upd_starts, int), np.array(upd + [0], int)
 
 
+def segment_degrees(coeffs) -> np.ndarray:
+    """Per segment of a curve table (coefficients ``(..., 6)``, constant term first) the power of
+    its highest non-zero coefficient (0 for a constant or zero segment): where kc_solve.h's
+    Horner evaluation starts."""
+    c = np.asarray(coeffs, float).reshape(-1, 6)
+    nz = c != 0.0
+    return np.where(nz.any(axis=1), 5 - np.argmax(nz[:, ::-1], axis=1), 0).astype(int)
+
+
 def equations_header(model, axes, c_array) -> str:
     """The C constants of ``model``'s equations (module docstring) for an FMU whose inputs are the
     grid axes ``axes`` then every wheel's wheel-centre wrench. ``c_array(name, ctype, values)``
@@ -236,9 +245,11 @@ def equations_header(model, axes, c_array) -> str:
              c_array("KC_M_KNOTS", "double", knots.ravel() if knots.size else z),
              c_array("KC_M_ORIGINS", "double", origins.ravel()),
              c_array("KC_M_COEFFS", "double", coeffs.ravel()),
+             c_array("KC_M_DEGREE", "int", segment_degrees(coeffs)),
              c_array("KC_M_RKNOTS", "double", rk.ravel() if rk.size else z),
              c_array("KC_M_RORIGINS", "double", ro.ravel() if ro.size else z),
              c_array("KC_M_RCOEFFS", "double", rco.ravel() if rco.size else z),
+             c_array("KC_M_RDEGREE", "int", segment_degrees(rco) if rco.size else z),
              c_array("KC_M_ROD_PRELOAD", "double", rod_preload.ravel() if nR else z),
              c_array("KC_M_ROD_ENTITY", "int", rod_entity.ravel() if nR else z),
              c_array("KC_M_ROD_END2", "int", rod_end2.ravel() if nR else z),
@@ -274,4 +285,4 @@ def equations_header(model, axes, c_array) -> str:
 
 
 __all__ = ["FMU_TOL_N", "FMU_TOL_NMM", "equations_unsupported", "action_map", "input_scales", "group_graph",
-           "sparse_lu_pattern", "compact_lu_layout", "equations_header"]
+           "sparse_lu_pattern", "compact_lu_layout", "segment_degrees", "equations_header"]

@@ -33,9 +33,15 @@
 #define KC_RESTART_EVERY 8                 /* in a run of failed steps, every 8th also tries from rest */
 #define KC_HIST 4                          /* the predictor's history: a quartic through the last five solved states */
 
+typedef struct {           /* an angle whose sine and cosine libm computed: kc_sincos_near */
+    double x, s, c;
+} kc_anchor;
+
 typedef struct {
     double trans[KC_NT][3];
     double R[KC_NT][3][3];
+    double sa[KC_NT], ca[KC_NT];     /* the sine and cosine of each entity's first angle (a) */
+    kc_anchor an[KC_NE > 0 ? KC_NE : 1][3];  /* each entity's angles where libm last evaluated them */
 } kc_poses;
 
 typedef struct {           /* a bushing's state (kc_bushing_state), kept by the residual for the Jacobian */
@@ -64,8 +70,34 @@ typedef struct {           /* the solver's state of one instance */
     kc_bstate bs[KC_NBU > 0 ? KC_NBU : 1];
 } kc_solver;
 
-static void kc_rot(double a, double b, double c, double out[3][3]) {
-    double ca = cos(a), sa = sin(a), cb = cos(b), sb = sin(b), cc = cos(c), sc = sin(c);
+/* The sine and cosine of x: from the anchor A (an angle libm evaluated) by the angle sum, the
+ * difference's sine and cosine by their series (to d^7 and d^6: below 1e-21 for |d| < 0.01 rad);
+ * libm, and x the new anchor, when x is not within 0.01 rad of it. A Newton iteration's and a
+ * 1 kHz step's angles move by far less, so libm runs about once per hundred residuals. */
+static void kc_sincos_near(double x, kc_anchor *A, double *s, double *c) {
+    double d = x - A->x, d2, sd, cd;
+    if (!(fabs(d) < 0.01)) {  /* also the first call (the anchor's NaN) and a NaN x */
+        A->x = x;
+        A->s = sin(x);
+        A->c = cos(x);
+        *s = A->s;
+        *c = A->c;
+        return;
+    }
+    d2 = d * d;
+    sd = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0))));
+    cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0)));
+    *s = A->s * cd + A->c * sd;
+    *c = A->c * cd - A->s * sd;
+}
+
+static void kc_rot(double a, double b, double c, kc_anchor an[3], double out[3][3], double *sin_a, double *cos_a) {
+    double ca, sa, cb, sb, cc, sc;
+    kc_sincos_near(a, &an[0], &sa, &ca);
+    kc_sincos_near(b, &an[1], &sb, &cb);
+    kc_sincos_near(c, &an[2], &sc, &cc);
+    *sin_a = sa;
+    *cos_a = ca;
     out[0][0] = cc * cb;
     out[0][1] = -sc;
     out[0][2] = cc * sb;
@@ -78,34 +110,39 @@ static void kc_rot(double a, double b, double c, double out[3][3]) {
 }
 
 /* One piecewise quintic of a curve table (kernel.curve_force): channel ch's segment holding u, its
- * value and, when slope is not NULL, its derivative there (kernel._curve_slope). */
+ * value and, when slope is not NULL, its derivative there (kernel._curve_slope), by Horner's rule
+ * from the segment's highest non-zero coefficient (degree, equations.py): the terms above it are
+ * zeros, so the same value (a linear bushing's two terms instead of six). */
 static double kc_curve_slope(double u, int ch, int nk, const double *knots, const double *origins,
-                             const double *coeffs, double *slope) {
-    int seg = 0, j;
+                             const double *coeffs, const int *degree, double *slope) {
+    int seg = 0, j, d;
     const double *c;
     double xx, out;
     for (j = 0; j < nk; j++)
         if (u >= knots[ch * nk + j]) seg++;
     xx = u - origins[ch * (nk + 1) + seg];
     c = coeffs + ((long)ch * (nk + 1) + seg) * 6;
+    d = degree[ch * (nk + 1) + seg];
     if (slope) {
-        double dv = 5.0 * c[5];
-        for (j = 4; j > 0; j--) dv = dv * xx + j * c[j];
+        double dv = d * c[d];
+        for (j = d - 1; j > 0; j--) dv = dv * xx + j * c[j];
         *slope = dv;
     }
-    out = c[5] * xx;
-    for (j = 4; j > 0; j--) out = (out + c[j]) * xx;
+    if (d == 0) return c[0];
+    out = c[d] * xx;
+    for (j = d - 1; j > 0; j--) out = (out + c[j]) * xx;
     return out + c[0];
 }
 
-static double kc_curve(double u, int ch, int nk, const double *knots, const double *origins, const double *coeffs) {
-    return kc_curve_slope(u, ch, nk, knots, origins, coeffs, NULL);
+static double kc_curve(double u, int ch, int nk, const double *knots, const double *origins, const double *coeffs,
+                       const int *degree) {
+    return kc_curve_slope(u, ch, nk, knots, origins, coeffs, degree, NULL);
 }
 
 static void kc_entity_pose(const double *x, int e, kc_poses *P) {
     int i;
     for (i = 0; i < 3; i++) P->trans[e][i] = x[6 * e + i];
-    kc_rot(x[6 * e + 3], x[6 * e + 4], x[6 * e + 5], P->R[e]);
+    kc_rot(x[6 * e + 3], x[6 * e + 4], x[6 * e + 5], P->an[e], P->R[e], &P->sa[e], &P->ca[e]);
 }
 
 static void kc_all_poses(const double *x, double rack_mm, kc_poses *P) {
@@ -183,8 +220,8 @@ static void kc_bushing(const double *x, const kc_poses *P, int k, double rack_mm
     int i, m, eA = KC_M_SIDE_ENTITY[2 * k], eB = KC_M_SIDE_ENTITY[2 * k + 1];
     kc_bushing_state(x, P, k, rack_mm, b->scale, b->arms, b->d, b->E, b->EB, b->Rr, b->q);
     for (i = 0; i < 3; i++) {
-        Fl[i] = kc_curve(q[i], 6 * k + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS);
-        Ml[i] = kc_curve(q[3 + i], 6 * k + 3 + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS);
+        Fl[i] = kc_curve(q[i], 6 * k + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS, KC_M_DEGREE);
+        Ml[i] = kc_curve(q[3 + i], 6 * k + 3 + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS, KC_M_DEGREE);
     }
     for (i = 0; i < 3; i++) {
         double a1 = 0.0, a2 = 0.0;
@@ -267,7 +304,7 @@ static void kc_residual_at(const double *x, const kc_poses *P, const double *act
             for (j = 0; j < 3; j++) acc += P->R[er][i][j] * ax[j];
             dot += KC_M_ROD_SIGN[r] * Fall[b][i] * (-acc / L);
         }
-        out[6 * KC_NE + r] = dot - (kc_curve(ua, r, KC_M_NRK, KC_M_RKNOTS, KC_M_RORIGINS, KC_M_RCOEFFS)
+        out[6 * KC_NE + r] = dot - (kc_curve(ua, r, KC_M_NRK, KC_M_RKNOTS, KC_M_RORIGINS, KC_M_RCOEFFS, KC_M_RDEGREE)
                                     + KC_M_PRELOAD * KC_M_ROD_PRELOAD[r]);
     }
 }
@@ -328,7 +365,7 @@ static void kc_jacobian(kc_solver *S, double *x, double *J, int whole) {
            dR/db = [R e_y]x R, dR/dc = [Rx(a) e_z]x R */
         Wax[e][0][0] = 1.0; Wax[e][0][1] = 0.0; Wax[e][0][2] = 0.0;
         for (i = 0; i < 3; i++) Wax[e][1][i] = P->R[e][i][1];
-        Wax[e][2][0] = 0.0; Wax[e][2][1] = -sin(x[6 * e + 3]); Wax[e][2][2] = cos(x[6 * e + 3]);
+        Wax[e][2][0] = 0.0; Wax[e][2][1] = -P->sa[e]; Wax[e][2][2] = P->ca[e];  /* kc_all_poses' at x */
     }
     for (k = 0; k < KC_NBU; k++) {
         const kc_bstate *b = &S->bs[k];  /* the bushing's state, as the residual left it */
@@ -341,7 +378,7 @@ static void kc_jacobian(kc_solver *S, double *x, double *J, int whole) {
         for (r = 0; r < KC_NR; r++) read |= KC_M_ROD_END2[r] == k;
         if (((eA >= KC_NE && eB >= KC_NE) || eA == eB) && !has_ua) continue;  /* nothing moves it, or it moves rigidly */
         for (i = 0; i < 6; i++)
-            gq[i] = kc_curve_slope(q[i], 6 * k + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS, &slope[i]);
+            gq[i] = kc_curve_slope(q[i], 6 * k + i, KC_M_NK, KC_M_KNOTS, KC_M_ORIGINS, KC_M_COEFFS, KC_M_DEGREE, &slope[i]);
         for (i = 0; i < 3; i++) {
             Fg[i] = E[i][0] * gq[0] + E[i][1] * gq[1] + E[i][2] * gq[2];
             Mg[i] = E[i][0] * gq[3] + E[i][1] * gq[4] + E[i][2] * gq[5];
@@ -521,7 +558,7 @@ static void kc_jacobian(kc_solver *S, double *x, double *J, int whole) {
     }
     for (r = 0; r < KC_NR; r++) {  /* a rod's own balance: - its axial curve */
         double dv;
-        kc_curve_slope(x[6 * KC_NE + r], r, KC_M_NRK, KC_M_RKNOTS, KC_M_RORIGINS, KC_M_RCOEFFS, &dv);
+        kc_curve_slope(x[6 * KC_NE + r], r, KC_M_NRK, KC_M_RKNOTS, KC_M_RORIGINS, KC_M_RCOEFFS, KC_M_RDEGREE, &dv);
         J[(long)(6 * KC_NE + r) * KC_NX + 6 * KC_NE + r] -= dv;
     }
     (void)rack_mm;
@@ -786,6 +823,9 @@ static void kc_outputs_of(kc_solver *S, double *y) {
 }
 
 static void kc_solver_reset(kc_solver *S) {
+    int e, k;
+    for (e = 0; e < KC_NE; e++)  /* no anchor yet: libm evaluates each angle's first sine and cosine */
+        for (k = 0; k < 3; k++) S->P.an[e][k].x = NAN;
     memcpy(S->x, KC_M_X0, sizeof(S->x));
     memcpy(S->u, KC_INPUT_START, sizeof(S->u));
     S->have_lu = 0;
