@@ -844,7 +844,7 @@ def test_fmu_equations_tangent_is_the_librarys(name, tmp_path):
     cost: this is where it shows."""
     import subprocess
     from virtual_kc.maps.equations import equations_header
-    from virtual_kc.maps.fmu import c_array, compiler
+    from virtual_kc.maps.fmu import SOLVER, c_array, compiler
     from virtual_kc.solver import kernel
     from virtual_kc.solver.loads import to_action
     from virtual_kc.maps.maps import loaded_case
@@ -857,7 +857,7 @@ def test_fmu_equations_tangent_is_the_librarys(name, tmp_path):
     header = (f"#define KC_N_INPUTS {n_ax + 6 * nw}\n#define KC_N_WHEELS {nw}\n#define KC_OUTPUTS_PER_WHEEL {len(OUTPUTS)}\n"
               + c_array("KC_INPUT_START", "double", np.zeros(n_ax + 6 * nw)) + equations_header(model, axes, c_array))
     (tmp_path / "kc_probe.h").write_text(header)
-    (tmp_path / "kc_solve.h").write_bytes((Path(__file__).parents[1] / "virtual_kc" / "maps" / "kc_solve.h").read_bytes())
+    (tmp_path / "kc_solve.h").write_bytes(SOLVER.read_bytes())
     (tmp_path / "probe.c").write_text(JACOBIAN_PROBE)
     subprocess.run([compiler(), "-O2", "-std=c99", "-o", str(tmp_path / "probe"), str(tmp_path / "probe.c"), "-lm"],
                    check=True, capture_output=True)

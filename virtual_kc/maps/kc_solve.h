@@ -40,7 +40,7 @@ typedef struct {           /* an angle whose sine and cosine libm computed: kc_s
 typedef struct {
     double trans[KC_NT][3];
     double R[KC_NT][3][3];
-    double sa[KC_NT], ca[KC_NT];     /* the sine and cosine of each entity's first angle (a) */
+    double sa[KC_NE > 0 ? KC_NE : 1], ca[KC_NE > 0 ? KC_NE : 1];  /* each entity's first angle's (a) sine, cosine */
     kc_anchor an[KC_NE > 0 ? KC_NE : 1][3];  /* each entity's angles where libm last evaluated them */
 } kc_poses;
 
@@ -841,14 +841,13 @@ static void kc_solver_reset(kc_solver *S) {
  * the same way as the new one (each step within 0.9 of the next's direction and within a factor two
  * of its length, the new one at most twice the last: the inputs of a smooth trajectory; through
  * five, the quartic: 5, -10, 10, -5, 1 at a constant step), when at least three do; else a line
- * through the last two by the new step's projection on the last; (1, 0, ...), x_last itself, when
- * neither is a step forward of at most twice the last. Returns how many weights. */
+ * through the last two by the new step's projection on the last; (1), x_last itself, when neither
+ * is a step forward of at most twice the last. Returns how many weights (the others are not set). */
 static int kc_predictor(const kc_solver *S, const double *u, double w[KC_HIST + 1]) {
     double d[KC_HIST + 1], c[KC_HIST], t[KC_HIST + 1], tn, beta;
     const double *ua[KC_HIST + 2];
     int i, k, m, n;
     w[0] = 1.0;
-    for (k = 1; k <= KC_HIST; k++) w[k] = 0.0;
     if (S->have_prev < 1) return 1;
     ua[0] = u;
     ua[1] = S->u;
